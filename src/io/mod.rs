@@ -1,0 +1,113 @@
+//! Readers and writers for scan files, one file per format.
+//!
+//! [`read_cloud`] picks the reader from the file's extension (and, where the
+//! extension says nothing, its first bytes) and returns a [`CloudFile`]: the
+//! [`PointCloud`] plus what `info` reports about the file. Every failure is an
+//! [`Error`] that names the file and says what is wrong with it; no reader
+//! panics, hangs or allocates more than the file's size justifies.
+
+pub mod e57;
+pub mod las;
+pub mod pcd;
+pub mod ply;
+pub mod text;
+
+use std::path::{Path, PathBuf};
+
+use crate::cloud::PointCloud;
+
+/// Everything that can go wrong reading or writing a scan file.
+#[derive(Debug, thiserror::Error)]
+pub enum Error {
+    /// The operating system refused (missing file, permissions, a directory).
+    #[error("{}: {source}", path.display())]
+    Io { path: PathBuf, source: std::io::Error },
+    /// The file's content is not valid for its format. `detail` says where
+    /// (line, byte offset, field) and what.
+    #[error("{}: {detail}", path.display())]
+    Format { path: PathBuf, detail: String },
+    /// The extension or content names no format scan2twin reads.
+    #[error("{}: {detail}", path.display())]
+    Unsupported { path: PathBuf, detail: String },
+}
+
+impl Error {
+    pub fn io(path: &Path, source: std::io::Error) -> Self {
+        Error::Io { path: path.to_path_buf(), source }
+    }
+
+    pub fn format(path: &Path, detail: impl Into<String>) -> Self {
+        Error::Format { path: path.to_path_buf(), detail: detail.into() }
+    }
+
+    pub fn unsupported(path: &Path, detail: impl Into<String>) -> Self {
+        Error::Unsupported { path: path.to_path_buf(), detail: detail.into() }
+    }
+
+    /// The file the error is about.
+    pub fn path(&self) -> &Path {
+        match self {
+            Error::Io { path, .. } | Error::Format { path, .. } | Error::Unsupported { path, .. } => path,
+        }
+    }
+}
+
+pub type Result<T> = std::result::Result<T, Error>;
+
+/// A scan file as read: the cloud and what the file said about itself.
+#[derive(Debug, Clone)]
+pub struct CloudFile {
+    pub cloud: PointCloud,
+    /// Format and variant, e.g. `"PLY binary_little_endian 1.0"`, `"LAS 1.2 pdrf 3 (LAZ)"`.
+    pub format: String,
+    /// Per-point fields as the file names them, in file order.
+    pub fields: Vec<String>,
+    /// Records the file holds, including those dropped as invalid (NaN, invalid state).
+    pub records: u64,
+}
+
+/// The scan formats scan2twin reads.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum CloudFormat {
+    Ply,
+    Pcd,
+    Text,
+    Las,
+    E57,
+}
+
+impl CloudFormat {
+    /// The format a file's extension names, if any.
+    pub fn from_extension(path: &Path) -> Option<CloudFormat> {
+        let ext = path.extension()?.to_str()?.to_ascii_lowercase();
+        Some(match ext.as_str() {
+            "ply" => CloudFormat::Ply,
+            "pcd" => CloudFormat::Pcd,
+            "xyz" | "pts" | "txt" | "csv" | "asc" => CloudFormat::Text,
+            "las" | "laz" => CloudFormat::Las,
+            "e57" => CloudFormat::E57,
+            _ => return None,
+        })
+    }
+}
+
+/// Reads any supported scan file.
+pub fn read_cloud(path: &Path) -> Result<CloudFile> {
+    let meta = std::fs::metadata(path).map_err(|e| Error::io(path, e))?;
+    if meta.is_dir() {
+        return Err(Error::unsupported(path, "is a directory, not a scan file"));
+    }
+    if meta.len() == 0 {
+        return Err(Error::format(path, "file is empty"));
+    }
+    let format = CloudFormat::from_extension(path).ok_or_else(|| {
+        Error::unsupported(path, "unknown scan extension (expected .ply, .pcd, .xyz, .pts, .txt, .csv, .las, .laz or .e57)")
+    })?;
+    match format {
+        CloudFormat::Ply => ply::read(path).map(|p| p.file),
+        CloudFormat::Pcd => pcd::read(path),
+        CloudFormat::Text => text::read(path),
+        CloudFormat::Las => las::read(path),
+        CloudFormat::E57 => e57::read(path),
+    }
+}

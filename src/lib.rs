@@ -1,0 +1,22 @@
+//! scan2twin keeps a factory's as-is layout current from laser scans.
+//!
+//! Data flows one way through the modules, each owning one step:
+//!
+//! ```text
+//! scan file ─► io (read any format) ─► cloud (PointCloud, voxel, normals, crop)
+//!           ─► register (candidates from library → coarse → fine → score)
+//!           ─► layout (placements, diff)
+//! models    ─► mesh (CAD files to triangles, surface samples) ─► library (SQLite catalogue)
+//! sim: a terrestrial-laser-scan simulator producing scans with ground truth.
+//! ```
+//!
+//! Geometry code is synchronous and pure: it takes parameters with documented
+//! defaults and returns a result that says what went wrong instead of panicking.
+
+pub mod cloud;
+pub mod io;
+pub mod library;
+pub mod mesh;
+pub mod register;
+pub mod sim;
+pub mod units;

@@ -1,0 +1,2 @@
+//! The model library: a SQLite catalogue of CAD models with metadata and filter.
+// Placeholder: being written.

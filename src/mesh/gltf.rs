@@ -1,0 +1,12 @@
+//! gltf model reader.
+// Placeholder: being written.
+
+use std::path::Path;
+
+use super::RawMesh;
+use crate::io::{Error, Result};
+
+/// Reads a gltf model file in its own units and axes.
+pub fn read(path: &Path) -> Result<RawMesh> {
+    Err(Error::unsupported(path, "gltf reader not built yet"))
+}

@@ -1,0 +1,12 @@
+//! obj model reader.
+// Placeholder: being written.
+
+use std::path::Path;
+
+use super::RawMesh;
+use crate::io::{Error, Result};
+
+/// Reads a obj model file in its own units and axes.
+pub fn read(path: &Path) -> Result<RawMesh> {
+    Err(Error::unsupported(path, "obj reader not built yet"))
+}

@@ -1,0 +1,12 @@
+//! step model reader.
+// Placeholder: being written.
+
+use std::path::Path;
+
+use super::RawMesh;
+use crate::io::{Error, Result};
+
+/// Reads a step model file in its own units and axes.
+pub fn read(path: &Path) -> Result<RawMesh> {
+    Err(Error::unsupported(path, "step reader not built yet"))
+}

@@ -1,0 +1,2 @@
+//! Registration of models to scan regions.
+// Placeholder: being written.

@@ -1,0 +1,2 @@
+//! The terrestrial-laser-scan simulator.
+// Placeholder: being written.
