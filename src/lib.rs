@@ -18,5 +18,6 @@ pub mod io;
 pub mod library;
 pub mod mesh;
 pub mod register;
+pub mod rng;
 pub mod sim;
 pub mod units;
