@@ -67,8 +67,9 @@ pub struct ModelFile {
 pub struct ImportOptions {
     /// The file's length unit. `None`: what the file declares (STEP, COLLADA), else metres.
     pub unit: Option<LengthUnit>,
-    /// The file's up axis.
-    pub up: UpAxis,
+    /// The file's up axis. `None`: what the file declares (glTF is y-up by spec,
+    /// COLLADA says so in `<up_axis>`), else z.
+    pub up: Option<UpAxis>,
 }
 
 /// A mesh read by a format reader, before unit and axis are applied.
@@ -78,6 +79,8 @@ pub struct RawMesh {
     pub format: String,
     /// Metres per unit the file itself declares, if it declares one.
     pub declared_unit_m: Option<f64>,
+    /// The up axis the file itself declares, if it declares one.
+    pub declared_up: Option<UpAxis>,
 }
 
 /// The model formats, by extension.
@@ -102,14 +105,14 @@ pub fn read_model(path: &Path, opts: &ImportOptions) -> Result<ModelFile> {
     if meta.len() == 0 {
         return Err(Error::format(path, "file is empty"));
     }
-    let transform = |declared: Option<f64>| {
+    let transform = |declared: Option<f64>, declared_up: Option<UpAxis>| {
         let scale = opts.unit.map(LengthUnit::metres).or(declared).unwrap_or(1.0);
-        let up = opts.up;
+        let up = opts.up.or(declared_up).unwrap_or_default();
         (scale, move |p: [f64; 3]| up.to_z_up([p[0] * scale, p[1] * scale, p[2] * scale]))
     };
     if let Some(reader) = mesh_reader(path) {
         let raw = reader(path)?;
-        let (scale, f) = transform(raw.declared_unit_m);
+        let (scale, f) = transform(raw.declared_unit_m, raw.declared_up);
         let mut mesh = raw.mesh;
         mesh.map_vertices(f);
         return finish_mesh(path, mesh, raw.format, scale);
@@ -117,7 +120,7 @@ pub fn read_model(path: &Path, opts: &ImportOptions) -> Result<ModelFile> {
     match CloudFormat::from_extension(path) {
         Some(CloudFormat::Ply) => {
             let ply = io::ply::read(path)?;
-            let (scale, f) = transform(None);
+            let (scale, f) = transform(None, None);
             match ply.faces {
                 Some(faces) if !faces.is_empty() => {
                     let mut mesh = Mesh { vertices: ply.file.cloud.points.clone(), triangles: faces };
@@ -130,7 +133,7 @@ pub fn read_model(path: &Path, opts: &ImportOptions) -> Result<ModelFile> {
         }
         Some(_) => {
             let file = io::read_cloud(path)?;
-            let (scale, f) = transform(None);
+            let (scale, f) = transform(None, None);
             Ok(points_model(file, scale, f))
         }
         None => Err(Error::unsupported(
