@@ -1,5 +1,8 @@
-//! The `scan2twin` command line. Parsing and reporting only; the work is in the library.
+//! The `scan2twin` command line. Parsing, reporting and exit codes only; the work
+//! is in the library crate.
+
+mod cli;
 
 fn main() {
-    println!("scan2twin");
+    std::process::exit(cli::run());
 }

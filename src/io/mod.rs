@@ -91,15 +91,22 @@ impl CloudFormat {
     }
 }
 
-/// Reads any supported scan file.
-pub fn read_cloud(path: &Path) -> Result<CloudFile> {
+/// Checks that `path` is a non-empty regular file before a reader opens it, so
+/// that a directory or an empty file gets the same clear error from every format.
+pub fn check_input_file(path: &Path) -> Result<u64> {
     let meta = std::fs::metadata(path).map_err(|e| Error::io(path, e))?;
     if meta.is_dir() {
-        return Err(Error::unsupported(path, "is a directory, not a scan file"));
+        return Err(Error::unsupported(path, "is a directory, not a file"));
     }
     if meta.len() == 0 {
         return Err(Error::format(path, "file is empty"));
     }
+    Ok(meta.len())
+}
+
+/// Reads any supported scan file.
+pub fn read_cloud(path: &Path) -> Result<CloudFile> {
+    check_input_file(path)?;
     let format = CloudFormat::from_extension(path).ok_or_else(|| {
         Error::unsupported(path, "unknown scan extension (expected .ply, .pcd, .xyz, .pts, .txt, .csv, .las, .laz or .e57)")
     })?;

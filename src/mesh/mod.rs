@@ -98,13 +98,7 @@ fn mesh_reader(path: &Path) -> Option<fn(&Path) -> Result<RawMesh>> {
 
 /// Reads a model file and brings it into metres, z up.
 pub fn read_model(path: &Path, opts: &ImportOptions) -> Result<ModelFile> {
-    let meta = std::fs::metadata(path).map_err(|e| Error::io(path, e))?;
-    if meta.is_dir() {
-        return Err(Error::unsupported(path, "is a directory, not a model file"));
-    }
-    if meta.len() == 0 {
-        return Err(Error::format(path, "file is empty"));
-    }
+    io::check_input_file(path)?;
     let transform = |declared: Option<f64>, declared_up: Option<UpAxis>| {
         let scale = opts.unit.map(LengthUnit::metres).or(declared).unwrap_or(1.0);
         let up = opts.up.or(declared_up).unwrap_or_default();
