@@ -15,6 +15,7 @@
 
 pub mod cloud;
 pub mod io;
+pub mod layout;
 pub mod library;
 pub mod mesh;
 pub mod register;

@@ -2,6 +2,7 @@
 //! command lives in a file of its own, and every failure becomes one message on
 //! stderr and an exit code (0 done, 1 failed at run time, 2 bad usage, 3 bad input file).
 
+mod diff;
 mod exit;
 mod info;
 
@@ -34,6 +35,8 @@ pub struct Cli {
 pub enum Command {
     /// What a scan or model file holds: format, exact point/triangle count, extents, fields.
     Info(info::Args),
+    /// Facility-level changes between two layouts.
+    Diff(diff::Args),
 }
 
 /// Parses the arguments, runs the command and returns the process exit code.
@@ -49,6 +52,7 @@ pub fn run() -> i32 {
     init_logging(cli.verbose, cli.quiet);
     let result = match cli.command {
         Command::Info(args) => info::run(&args),
+        Command::Diff(args) => diff::run(&args),
     };
     match result {
         Ok(()) => 0,

@@ -1,0 +1,253 @@
+//! Facility-level changes between two layouts (`diff.json` of the contract).
+//!
+//! Facilities are matched by their stable id first. Those left over on both sides
+//! are then paired greedily by distance when they stand within a facility's own
+//! size of each other, so two layouts registered independently (ids assigned
+//! afresh) still diff as `moved`/`replaced` rather than as a removal plus an
+//! arrival. A facility the new scan did not observe is never reported as changed.
+
+use serde::{Deserialize, Serialize};
+
+use super::{Layout, Placement, Status};
+
+/// Thresholds below which a pose difference is noise, not a move.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct DiffParams {
+    /// Translations up to this count as unchanged (default 0.02 m).
+    pub translation_m: f64,
+    /// Rotations up to this count as unchanged (default 1°).
+    pub rotation_deg: f64,
+}
+
+impl Default for DiffParams {
+    fn default() -> Self {
+        DiffParams { translation_m: 0.02, rotation_deg: 1.0 }
+    }
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ChangeKind {
+    Added,
+    Removed,
+    Moved,
+    Replaced,
+}
+
+/// One facility's change.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Change {
+    pub kind: ChangeKind,
+    pub facility: String,
+    /// The model after the change (before it, for `removed`).
+    pub model: String,
+    /// For `replaced`: the model that stood there before.
+    #[serde(skip_serializing_if = "Option::is_none", default)]
+    pub model_before: Option<String>,
+    #[serde(skip_serializing_if = "Option::is_none", default)]
+    pub translation_m: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none", default)]
+    pub rotation_deg: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none", default)]
+    pub before: Option<[[f64; 4]; 4]>,
+    #[serde(skip_serializing_if = "Option::is_none", default)]
+    pub after: Option<[[f64; 4]; 4]>,
+}
+
+/// All changes from one layout to the next.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+pub struct Diff {
+    pub from: String,
+    pub to: String,
+    pub changes: Vec<Change>,
+    /// Facilities seen in both and not moved.
+    pub unchanged: Vec<String>,
+    /// Facilities the new scan did not see enough of (kept at their last pose).
+    #[serde(default)]
+    pub not_observed: Vec<String>,
+}
+
+impl Diff {
+    pub fn is_empty(&self) -> bool {
+        self.changes.is_empty()
+    }
+}
+
+/// Compares `old` to `new`. Output is sorted by facility id, so it is deterministic.
+pub fn diff(old: &Layout, new: &Layout, params: &DiffParams) -> Diff {
+    let mut out = Diff { from: old.scan.file.clone(), to: new.scan.file.clone(), ..Default::default() };
+    let mut old_left: Vec<&Placement> = Vec::new();
+    let mut new_matched = vec![false; new.placements.len()];
+    for before in &old.placements {
+        match new.placements.iter().position(|p| p.facility == before.facility) {
+            Some(j) => {
+                new_matched[j] = true;
+                compare(before, &new.placements[j], params, &mut out);
+            }
+            None => old_left.push(before),
+        }
+    }
+    let mut new_left: Vec<&Placement> =
+        new.placements.iter().zip(&new_matched).filter(|(_, m)| !**m).map(|(p, _)| p).collect();
+
+    // Pair what is left by proximity: closest pairs first, within the larger footprint.
+    let mut pairs: Vec<(f64, usize, usize)> = Vec::new();
+    for (i, a) in old_left.iter().enumerate() {
+        for (j, b) in new_left.iter().enumerate() {
+            let d = a.pose().translation_to(&b.pose());
+            let reach = 0.5 * a.extent_m[0].max(b.extent_m[0]).max(a.extent_m[1]).max(b.extent_m[1]);
+            if d <= reach {
+                pairs.push((d, i, j));
+            }
+        }
+    }
+    pairs.sort_by(|x, y| x.0.total_cmp(&y.0).then(x.1.cmp(&y.1)).then(x.2.cmp(&y.2)));
+    let mut old_used = vec![false; old_left.len()];
+    let mut new_used = vec![false; new_left.len()];
+    for (_, i, j) in pairs {
+        if old_used[i] || new_used[j] {
+            continue;
+        }
+        old_used[i] = true;
+        new_used[j] = true;
+        let mut renamed = new_left[j].clone();
+        renamed.facility = old_left[i].facility.clone();
+        compare(old_left[i], &renamed, params, &mut out);
+    }
+    for (p, used) in old_left.iter().zip(&old_used) {
+        if !used {
+            out.changes.push(Change {
+                kind: ChangeKind::Removed,
+                facility: p.facility.clone(),
+                model: p.model.clone(),
+                model_before: None,
+                translation_m: None,
+                rotation_deg: None,
+                before: Some(p.world_from_model),
+                after: None,
+            });
+        }
+    }
+    new_left = new_left.into_iter().zip(&new_used).filter(|(_, u)| !**u).map(|(p, _)| p).collect();
+    for p in new_left {
+        if p.status == Status::NotObserved {
+            continue;
+        }
+        out.changes.push(Change {
+            kind: ChangeKind::Added,
+            facility: p.facility.clone(),
+            model: p.model.clone(),
+            model_before: None,
+            translation_m: None,
+            rotation_deg: None,
+            before: None,
+            after: Some(p.world_from_model),
+        });
+    }
+    out.changes.sort_by(|a, b| a.facility.cmp(&b.facility).then(a.kind.cmp(&b.kind)));
+    out.unchanged.sort();
+    out.not_observed.sort();
+    out
+}
+
+/// Compares one facility's two placements and records the outcome.
+fn compare(before: &Placement, after: &Placement, params: &DiffParams, out: &mut Diff) {
+    if after.status == Status::NotObserved {
+        out.not_observed.push(before.facility.clone());
+        return;
+    }
+    let (a, b) = (before.pose(), after.pose());
+    let translation_m = a.translation_to(&b);
+    let rotation_deg = a.rotation_to_deg(&b);
+    let kind = if before.model != after.model {
+        ChangeKind::Replaced
+    } else if translation_m > params.translation_m || rotation_deg > params.rotation_deg {
+        ChangeKind::Moved
+    } else {
+        out.unchanged.push(before.facility.clone());
+        return;
+    };
+    out.changes.push(Change {
+        kind,
+        facility: before.facility.clone(),
+        model: after.model.clone(),
+        model_before: (kind == ChangeKind::Replaced).then(|| before.model.clone()),
+        translation_m: Some(translation_m),
+        rotation_deg: Some(rotation_deg),
+        before: Some(before.world_from_model),
+        after: Some(after.world_from_model),
+    });
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::layout::Pose;
+    use crate::rng::Rng;
+
+    fn placement(id: &str, model: &str, t: [f64; 3], yaw: f64) -> Placement {
+        Placement::new(id.into(), model.into(), Status::Placed, &Pose::from_xyz_yaw(t, yaw), [2.0, 1.0, 1.5])
+    }
+
+    fn random_layout(seed: u64) -> Layout {
+        let mut rng = Rng::new(seed);
+        let placements = (0..10)
+            .map(|i| {
+                placement(&format!("F-{:04}", i + 1), &format!("m{}", rng.below(3)), [rng.range(0.0, 30.0), rng.range(0.0, 20.0), 0.0], rng.range(-180.0, 180.0))
+            })
+            .collect();
+        Layout { placements, ..Default::default() }
+    }
+
+    #[test]
+    fn diff_of_a_layout_with_itself_is_empty() {
+        for seed in 0..20 {
+            let a = random_layout(seed);
+            let d = diff(&a, &a, &DiffParams::default());
+            assert!(d.is_empty(), "seed {seed}: {:?}", d.changes);
+            assert_eq!(d.unchanged.len(), 10);
+        }
+    }
+
+    #[test]
+    fn each_kind_is_reported() {
+        let old = Layout {
+            placements: vec![
+                placement("F-0001", "lathe", [1.0, 1.0, 0.0], 0.0),
+                placement("F-0002", "rack", [5.0, 1.0, 0.0], 0.0),
+                placement("F-0003", "press", [9.0, 1.0, 0.0], 0.0),
+                placement("F-0004", "mill", [13.0, 1.0, 0.0], 0.0),
+                placement("F-0005", "mill", [17.0, 1.0, 0.0], 0.0),
+            ],
+            ..Default::default()
+        };
+        let mut new = old.clone();
+        new.placements[0] = placement("F-0001", "lathe", [1.01, 1.0, 0.0], 0.5); // noise
+        new.placements[1] = placement("F-0002", "rack", [5.0, 4.0, 0.0], 0.0); // moved
+        new.placements[2] = placement("F-0003", "drill", [9.0, 1.0, 0.0], 0.0); // replaced
+        new.placements.remove(3); // removed
+        new.placements[3].status = Status::NotObserved; // F-0005 occluded
+        new.placements[3].world_from_model = Pose::from_xyz_yaw([0.0; 3], 0.0).to_rows();
+        new.placements.push(placement("F-0006", "agv", [20.0, 10.0, 0.0], 0.0)); // added
+        let d = diff(&old, &new, &DiffParams::default());
+        let kinds: Vec<(&str, ChangeKind)> = d.changes.iter().map(|c| (c.facility.as_str(), c.kind)).collect();
+        assert_eq!(
+            kinds,
+            vec![("F-0002", ChangeKind::Moved), ("F-0003", ChangeKind::Replaced), ("F-0004", ChangeKind::Removed), ("F-0006", ChangeKind::Added)]
+        );
+        assert_eq!(d.unchanged, vec!["F-0001"]);
+        assert_eq!(d.not_observed, vec!["F-0005"]);
+        assert!((d.changes[0].translation_m.unwrap() - 3.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn fresh_ids_are_paired_by_place() {
+        let old = Layout { placements: vec![placement("F-0001", "lathe", [1.0, 1.0, 0.0], 0.0)], ..Default::default() };
+        let new = Layout { placements: vec![placement("F-0009", "lathe", [1.3, 1.0, 0.0], 0.0)], ..Default::default() };
+        let d = diff(&old, &new, &DiffParams::default());
+        assert_eq!(d.changes.len(), 1);
+        assert_eq!(d.changes[0].kind, ChangeKind::Moved);
+        assert_eq!(d.changes[0].facility, "F-0001");
+    }
+}

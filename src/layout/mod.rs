@@ -1,0 +1,120 @@
+//! The layout: which facility stands where, as a library model with a pose.
+//!
+//! These types are the `layout.json` of the public contract (DESIGN.md) and are
+//! shared by registration, tracking, the store and the exports. [`diff`] compares
+//! two layouts facility by facility; [`pose`] holds the small rigid-transform
+//! helpers that everything written out uses (row-major 4×4 `world_from_model`).
+
+pub mod diff;
+pub mod pose;
+
+use serde::{Deserialize, Serialize};
+
+pub use diff::{diff, Change, ChangeKind, Diff, DiffParams};
+pub use pose::Pose;
+
+/// What a placement's registration concluded.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Status {
+    /// The model fits and no other candidate comes close.
+    Placed,
+    /// A close second candidate, or too little coverage to be sure.
+    Uncertain,
+    /// No library model fits: a box of the region's size, for a person to enrich.
+    Dummy,
+    /// A known facility the scan did not see enough of; it keeps its last pose.
+    NotObserved,
+}
+
+/// The scan a layout was made from.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+pub struct ScanRef {
+    pub file: String,
+    pub points: u64,
+    pub sha256: String,
+}
+
+/// One candidate model's fit, as registration scored it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct CandidateScore {
+    pub model: String,
+    pub rmse_m: f64,
+    pub fitness: f64,
+    pub coverage: f64,
+}
+
+/// One facility in the layout.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Placement {
+    /// Stable id across rescans, `F-0001`, ….
+    pub facility: String,
+    /// The region the facility was found in.
+    #[serde(default)]
+    pub region: String,
+    /// Library model name (`dummy` for a dummy box).
+    pub model: String,
+    pub status: Status,
+    /// Row-major 4×4 rigid transform from model to world coordinates, metres.
+    pub world_from_model: [[f64; 4]; 4],
+    /// Translation of `world_from_model` in millimetres (for planners).
+    pub position_mm: [f64; 3],
+    /// Rotation about z in degrees, (−180, 180].
+    pub yaw_deg: f64,
+    /// The model's length, width, height in metres.
+    pub extent_m: [f64; 3],
+    #[serde(default)]
+    pub rmse_m: f64,
+    #[serde(default)]
+    pub fitness: f64,
+    #[serde(default)]
+    pub coverage: f64,
+    #[serde(default)]
+    pub candidates: Vec<CandidateScore>,
+}
+
+impl Placement {
+    /// A placement whose derived fields (`position_mm`, `yaw_deg`) follow from the pose.
+    pub fn new(facility: String, model: String, status: Status, pose: &Pose, extent_m: [f64; 3]) -> Self {
+        Placement {
+            facility,
+            region: String::new(),
+            model,
+            status,
+            world_from_model: pose.to_rows(),
+            position_mm: pose.translation().map(|v| v * 1000.0),
+            yaw_deg: pose.yaw_deg(),
+            extent_m,
+            rmse_m: 0.0,
+            fitness: 0.0,
+            coverage: 0.0,
+            candidates: Vec::new(),
+        }
+    }
+
+    pub fn pose(&self) -> Pose {
+        Pose::from_rows(&self.world_from_model)
+    }
+}
+
+/// A layout: every facility of a hall as seen in one scan.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Layout {
+    pub units: String,
+    #[serde(default)]
+    pub scan: ScanRef,
+    pub placements: Vec<Placement>,
+}
+
+impl Default for Layout {
+    fn default() -> Self {
+        Layout { units: "m".into(), scan: ScanRef::default(), placements: Vec::new() }
+    }
+}
+
+impl Layout {
+    /// The placement of facility `id`, if any.
+    pub fn facility(&self, id: &str) -> Option<&Placement> {
+        self.placements.iter().find(|p| p.facility == id)
+    }
+}
