@@ -8,8 +8,11 @@
 pub mod dae;
 pub mod gltf;
 pub mod obj;
+pub mod parametric;
+pub mod primitives;
 pub mod step;
 pub mod stl;
+pub mod stl_write;
 
 use std::path::Path;
 
