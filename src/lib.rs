@@ -20,5 +20,6 @@ pub mod library;
 pub mod mesh;
 pub mod register;
 pub mod rng;
+pub mod segment;
 pub mod sim;
 pub mod units;

@@ -5,6 +5,7 @@
 mod diff;
 mod exit;
 mod info;
+mod segment;
 
 use std::path::PathBuf;
 
@@ -37,6 +38,8 @@ pub enum Command {
     Info(info::Args),
     /// Facility-level changes between two layouts.
     Diff(diff::Args),
+    /// Automatic regions: the building out, one region per facility.
+    Segment(segment::Args),
 }
 
 /// Parses the arguments, runs the command and returns the process exit code.
@@ -53,6 +56,7 @@ pub fn run() -> i32 {
     let result = match cli.command {
         Command::Info(args) => info::run(&args),
         Command::Diff(args) => diff::run(&args),
+        Command::Segment(args) => segment::run(&args),
     };
     match result {
         Ok(()) => 0,

@@ -1,0 +1,340 @@
+//! Automatic segmentation: the building out, one region per facility.
+//!
+//! Steps: [`structure`] finds floor (tilted or stepped), ceiling and walls as
+//! large planes; the points left between floor and ceiling are projected onto a
+//! fine 2-D grid whose connected components ([`clusters`]) become candidate
+//! facilities; parts that occlusion cut apart are merged when the floor between
+//! them was never seen; columns (floor-to-ceiling, small footprint) and clutter
+//! too small to be a facility are dropped. Each remaining cluster is a
+//! [`Region`] as `regions.json` writes it. Pure and deterministic.
+
+pub mod clusters;
+pub mod planes;
+pub mod structure;
+
+use serde::{Deserialize, Serialize};
+
+use crate::cloud::{Aabb, PointCloud};
+use clusters::{cell_boxes, components, floor_seen_between, Grid, Merges};
+pub use structure::Structure;
+
+/// Settings of the segmentation, with defaults for factory halls.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(default)]
+pub struct SegmentParams {
+    /// Fine grid cell for footprints (m).
+    pub cell_m: f64,
+    /// Coarse cell for floor/ceiling statistics (m).
+    pub structure_cell_m: f64,
+    /// Points up to this above the floor (below the ceiling) belong to it (m).
+    pub floor_margin_m: f64,
+    /// Points within this of a wall plane belong to the wall (m).
+    pub wall_margin_m: f64,
+    pub plane_inlier_m: f64,
+    pub plane_iterations: usize,
+    pub max_plane_candidates: usize,
+    pub max_floor_tilt_deg: f64,
+    /// A second floor level must cover at least this area (m²) …
+    pub min_floor_level_area_m2: f64,
+    /// … and lie within this height of the main floor (m).
+    pub max_step_m: f64,
+    pub min_ceiling_area_m2: f64,
+    pub min_ceiling_height_m: f64,
+    pub max_walls: usize,
+    pub min_wall_length_m: f64,
+    pub min_wall_height_m: f64,
+    /// Components closer than this may be parts of one machine (m) …
+    pub merge_gap_m: f64,
+    /// … and are merged when less than this share of the floor between them was seen.
+    pub merge_max_floor_seen: f64,
+    /// Columns: reach at least this share of the floor-to-ceiling height …
+    pub column_height_share: f64,
+    /// … with a footprint of at most this (m²).
+    pub max_column_area_m2: f64,
+    /// Clutter: clusters lower than this (m), …
+    pub min_height_m: f64,
+    /// … with a footprint smaller than this (m²), …
+    pub min_footprint_m2: f64,
+    /// … or with fewer points are dropped.
+    pub min_points: usize,
+    pub seed: u64,
+}
+
+impl Default for SegmentParams {
+    fn default() -> Self {
+        SegmentParams {
+            cell_m: 0.05,
+            structure_cell_m: 0.5,
+            floor_margin_m: 0.04,
+            wall_margin_m: 0.06,
+            plane_inlier_m: 0.025,
+            plane_iterations: 400,
+            max_plane_candidates: 40_000,
+            max_floor_tilt_deg: 8.0,
+            min_floor_level_area_m2: 6.0,
+            max_step_m: 0.6,
+            min_ceiling_area_m2: 20.0,
+            min_ceiling_height_m: 2.5,
+            max_walls: 8,
+            min_wall_length_m: 5.0,
+            min_wall_height_m: 2.0,
+            merge_gap_m: 0.45,
+            merge_max_floor_seen: 0.25,
+            column_height_share: 0.8,
+            max_column_area_m2: 1.5,
+            min_height_m: 0.1,
+            min_footprint_m2: 0.04,
+            min_points: 100,
+            seed: 1,
+        }
+    }
+}
+
+/// A region around one facility: two opposite corners in world coordinates, metres.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Region {
+    pub id: String,
+    pub min: [f64; 3],
+    pub max: [f64; 3],
+    /// Points of the cluster (not part of regions.json's contract; informational).
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub points: usize,
+}
+
+fn is_zero(n: &usize) -> bool {
+    *n == 0
+}
+
+impl Region {
+    pub fn aabb(&self) -> Aabb {
+        Aabb::from_corners(self.min, self.max)
+    }
+}
+
+/// The `regions.json` file.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+pub struct RegionsFile {
+    pub regions: Vec<Region>,
+}
+
+/// Per-point outcome of the segmentation.
+pub const LABEL_STRUCTURE: u32 = 0;
+pub const LABEL_CLUTTER: u32 = u32::MAX;
+
+/// What segmentation found.
+#[derive(Debug, Clone)]
+pub struct Segmentation {
+    pub structure: Structure,
+    pub regions: Vec<Region>,
+    /// Per point: `LABEL_STRUCTURE`, `LABEL_CLUTTER`, or the 1-based region index.
+    pub labels: Vec<u32>,
+}
+
+/// Segments a scan into the building and one region per facility.
+pub fn segment(cloud: &PointCloud, params: &SegmentParams) -> Segmentation {
+    let pts = &cloud.points;
+    let structure = structure::find_structure(pts, params);
+    let mut labels = vec![LABEL_STRUCTURE; pts.len()];
+    if structure.floor.is_none() || pts.is_empty() {
+        return Segmentation { structure, regions: Vec::new(), labels };
+    }
+
+    // Classify: floor, ceiling, walls are structure; the rest are object points.
+    let mut object = Vec::new();
+    let mut floor_pts = Vec::new();
+    for (i, p) in pts.iter().enumerate() {
+        let (x, y, z) = (p[0] as f64, p[1] as f64, p[2] as f64);
+        let fz = structure.floor_z(x, y);
+        if z <= fz + params.floor_margin_m {
+            if z >= fz - 3.0 * params.floor_margin_m {
+                floor_pts.push(i);
+            }
+            continue;
+        }
+        if z >= structure.ceiling_z(x, y) - params.floor_margin_m {
+            continue;
+        }
+        if structure.walls.iter().any(|w| w.distance(*p).abs() <= params.wall_margin_m) {
+            continue;
+        }
+        object.push(i);
+    }
+    if object.is_empty() {
+        return Segmentation { structure, regions: Vec::new(), labels };
+    }
+
+    // Footprint grid over the object points.
+    let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
+    for &i in &object {
+        for k in 0..2 {
+            lo[k] = lo[k].min(pts[i][k] as f64);
+            hi[k] = hi[k].max(pts[i][k] as f64);
+        }
+    }
+    let pad = params.merge_gap_m + params.cell_m;
+    let (lo, hi) = ([lo[0] - pad, lo[1] - pad], [hi[0] + pad, hi[1] + pad]);
+    // Very large scans get a coarser grid rather than an unbounded allocation.
+    let area_cells = (hi[0] - lo[0]) * (hi[1] - lo[1]) / (params.cell_m * params.cell_m);
+    let cell_m = if area_cells > 64e6 { params.cell_m * (area_cells / 64e6).sqrt() } else { params.cell_m };
+    let grid = Grid::new(lo, hi, cell_m);
+    let mut occupied = vec![false; grid.nx * grid.ny];
+    let cell_of: Vec<usize> = object.iter().map(|&i| grid.index(pts[i][0] as f64, pts[i][1] as f64).unwrap_or(0)).collect();
+    for &c in &cell_of {
+        occupied[c] = true;
+    }
+    // Floor seen: cells with floor points, dilated to the floor's point spacing.
+    let mut floor_seen = vec![false; occupied.len()];
+    let spread = 2i64;
+    for &i in &floor_pts {
+        if let Some(c) = grid.index(pts[i][0] as f64, pts[i][1] as f64) {
+            let (ci, cj) = ((c % grid.nx) as i64, (c / grid.nx) as i64);
+            for dj in -spread..=spread {
+                for di in -spread..=spread {
+                    let (a, b) = (ci + di, cj + dj);
+                    if a >= 0 && b >= 0 && a < grid.nx as i64 && b < grid.ny as i64 {
+                        floor_seen[b as usize * grid.nx + a as usize] = true;
+                    }
+                }
+            }
+        }
+    }
+    let (cell_label, count) = components(&occupied, &grid);
+    let boxes = cell_boxes(&cell_label, count, &grid);
+
+    // Merge parts of one machine that a shadow separated.
+    let reach = (params.merge_gap_m / cell_m).ceil() as usize;
+    let mut merges = Merges::new(count);
+    for a in 1..=count {
+        for b in a + 1..=count {
+            let (Some(ba), Some(bb)) = (boxes[a as usize], boxes[b as usize]) else { continue };
+            if ba.gap_cells(&bb) > reach {
+                continue;
+            }
+            let seen = floor_seen_between(a, b, &boxes, &cell_label, &floor_seen, &grid, reach);
+            if seen < params.merge_max_floor_seen {
+                merges.union(a, b);
+            }
+        }
+    }
+
+    // Gather clusters.
+    #[derive(Clone)]
+    struct Acc {
+        min: [f64; 3],
+        max: [f64; 3],
+        points: Vec<usize>,
+    }
+    let mut acc: Vec<Option<Acc>> = vec![None; count as usize + 1];
+    for (k, &i) in object.iter().enumerate() {
+        let root = merges.find(cell_label[cell_of[k]]);
+        let w = cloud.world(i);
+        let a = acc[root as usize].get_or_insert(Acc { min: w, max: w, points: Vec::new() });
+        for d in 0..3 {
+            a.min[d] = a.min[d].min(w[d]);
+            a.max[d] = a.max[d].max(w[d]);
+        }
+        a.points.push(i);
+    }
+    let mut clusters: Vec<Acc> = acc.into_iter().flatten().collect();
+    clusters.sort_by(|a, b| a.min[0].total_cmp(&b.min[0]).then(a.min[1].total_cmp(&b.min[1])));
+
+    let mut regions = Vec::new();
+    for c in clusters {
+        let local_center = [(c.min[0] + c.max[0]) / 2.0 - cloud.origin[0], (c.min[1] + c.max[1]) / 2.0 - cloud.origin[1]];
+        let floor_z = structure.floor_z(local_center[0], local_center[1]) + cloud.origin[2];
+        let ceiling_z = structure.ceiling_z(local_center[0], local_center[1]) + cloud.origin[2];
+        let height = c.max[2] - floor_z;
+        let area = (c.max[0] - c.min[0]) * (c.max[1] - c.min[1]);
+        let room = ceiling_z - floor_z;
+        let is_column = room.is_finite() && height >= params.column_height_share * room && area <= params.max_column_area_m2;
+        let is_clutter = c.points.len() < params.min_points || height < params.min_height_m || area < params.min_footprint_m2;
+        if is_column {
+            continue;
+        }
+        if is_clutter {
+            for &i in &c.points {
+                labels[i] = LABEL_CLUTTER;
+            }
+            continue;
+        }
+        let index = regions.len() as u32 + 1;
+        for &i in &c.points {
+            labels[i] = index;
+        }
+        regions.push(Region {
+            id: format!("R{index}"),
+            min: [c.min[0], c.min[1], floor_z.min(c.min[2])],
+            max: c.max,
+            points: c.points.len(),
+        });
+    }
+    Segmentation { structure, regions, labels }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::rng::Rng;
+
+    /// Points on the visible faces of an axis-aligned box (no bottom).
+    fn box_points(rng: &mut Rng, min: [f64; 3], max: [f64; 3], n: usize, out: &mut Vec<[f32; 3]>) {
+        for _ in 0..n {
+            let u = rng.uniform();
+            let (a, b) = (rng.uniform(), rng.uniform());
+            let lerp = |k: usize, t: f64| min[k] + t * (max[k] - min[k]);
+            let p = match (u * 5.0) as usize {
+                0 => [lerp(0, a), lerp(1, b), max[2]],
+                1 => [min[0], lerp(1, a), lerp(2, b)],
+                2 => [max[0], lerp(1, a), lerp(2, b)],
+                3 => [lerp(0, a), min[1], lerp(2, b)],
+                _ => [lerp(0, a), max[1], lerp(2, b)],
+            };
+            out.push([p[0] as f32, p[1] as f32, (p[2] + 0.002 * rng.gaussian()) as f32]);
+        }
+    }
+
+    fn hall(rng: &mut Rng, floor_tilt: f64) -> Vec<[f32; 3]> {
+        let mut pts = Vec::new();
+        for _ in 0..60_000 {
+            let (x, y) = (rng.range(0.0, 20.0), rng.range(0.0, 12.0));
+            pts.push([x as f32, y as f32, (floor_tilt * x + 0.002 * rng.gaussian()) as f32]);
+            pts.push([x as f32, y as f32, (6.0 + 0.002 * rng.gaussian()) as f32]);
+        }
+        for _ in 0..20_000 {
+            let (t, z) = (rng.uniform(), rng.range(0.0, 6.0));
+            pts.push([(20.0 * t) as f32, 0.0, z as f32]);
+            pts.push([(20.0 * t) as f32, 12.0, z as f32]);
+            pts.push([0.0, (12.0 * t) as f32, z as f32]);
+            pts.push([20.0, (12.0 * t) as f32, z as f32]);
+        }
+        pts
+    }
+
+    #[test]
+    fn finds_each_machine_once_and_drops_building_and_columns() {
+        let mut rng = Rng::new(5);
+        for tilt in [0.0, 0.005] {
+            let mut pts = hall(&mut rng, tilt);
+            let machines = [([2.0, 2.0, 0.0], [4.0, 3.5, 1.5]), ([4.3, 2.0, 0.0], [6.0, 3.0, 2.0]), ([10.0, 6.0, 0.0], [13.0, 7.0, 2.5])];
+            for (min, max) in machines {
+                let lift = tilt * min[0];
+                box_points(&mut rng, [min[0], min[1], lift], [max[0], max[1], max[2] + lift], 20_000, &mut pts);
+            }
+            box_points(&mut rng, [16.0, 8.0, 0.0], [16.4, 8.4, 6.0], 5_000, &mut pts); // a column
+            let cloud = PointCloud::from_points([0.0; 3], pts);
+            let seg = segment(&cloud, &SegmentParams::default());
+            assert!(seg.structure.ceiling.is_some());
+            assert!(seg.structure.walls.len() >= 4, "walls: {}", seg.structure.walls.len());
+            assert_eq!(seg.regions.len(), 3, "tilt {tilt}: {:?}", seg.regions);
+            for ((min, max), r) in machines.iter().zip(&seg.regions) {
+                assert!((r.min[0] - min[0]).abs() < 0.05 && (r.max[1] - max[1]).abs() < 0.05, "{r:?}");
+            }
+        }
+    }
+
+    #[test]
+    fn empty_cloud_gives_no_regions() {
+        let seg = segment(&PointCloud::default(), &SegmentParams::default());
+        assert!(seg.regions.is_empty());
+    }
+}

@@ -1,0 +1,156 @@
+//! RANSAC plane fitting with an orientation constraint (horizontal or vertical planes).
+
+use crate::rng::Rng;
+
+/// A plane `n · p = d` with unit normal `n`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Plane {
+    pub normal: [f64; 3],
+    pub d: f64,
+}
+
+impl Plane {
+    pub fn distance(&self, p: [f32; 3]) -> f64 {
+        self.normal[0] * p[0] as f64 + self.normal[1] * p[1] as f64 + self.normal[2] * p[2] as f64 - self.d
+    }
+
+    /// Height of the plane at (x, y); only meaningful for planes that are not vertical.
+    pub fn z_at(&self, x: f64, y: f64) -> f64 {
+        (self.d - self.normal[0] * x - self.normal[1] * y) / self.normal[2]
+    }
+
+    fn through(a: [f32; 3], b: [f32; 3], c: [f32; 3]) -> Option<Plane> {
+        let a = a.map(f64::from);
+        let b = b.map(f64::from);
+        let c = c.map(f64::from);
+        let u = [b[0] - a[0], b[1] - a[1], b[2] - a[2]];
+        let v = [c[0] - a[0], c[1] - a[1], c[2] - a[2]];
+        let n = [u[1] * v[2] - u[2] * v[1], u[2] * v[0] - u[0] * v[2], u[0] * v[1] - u[1] * v[0]];
+        let len = (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt();
+        if len < 1e-9 {
+            return None;
+        }
+        let mut n = n.map(|x| x / len);
+        if n[2] < 0.0 || (n[2] == 0.0 && (n[0] < 0.0 || (n[0] == 0.0 && n[1] < 0.0))) {
+            n = n.map(|x| -x);
+        }
+        let d = n[0] * a[0] + n[1] * a[1] + n[2] * a[2];
+        Some(Plane { normal: n, d })
+    }
+}
+
+/// Which planes a search accepts.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Orientation {
+    /// Normal within `max_tilt_deg` of z.
+    Horizontal { max_tilt_deg: f64 },
+    /// Normal within `max_tilt_deg` of the xy plane.
+    Vertical { max_tilt_deg: f64 },
+}
+
+impl Orientation {
+    fn accepts(&self, n: [f64; 3]) -> bool {
+        match *self {
+            Orientation::Horizontal { max_tilt_deg } => n[2].abs() >= max_tilt_deg.to_radians().cos(),
+            Orientation::Vertical { max_tilt_deg } => n[2].abs() <= max_tilt_deg.to_radians().sin(),
+        }
+    }
+}
+
+/// Finds the plane of the given orientation with the most points within
+/// `inlier_m`, scoring hypotheses on a subsample (`candidates`) for speed.
+/// Deterministic for a given seed. `None` when no plane has `min_inliers`.
+pub fn best_plane(
+    points: &[[f32; 3]],
+    candidates: &[usize],
+    orientation: Orientation,
+    inlier_m: f64,
+    iterations: usize,
+    min_inliers: usize,
+    seed: u64,
+) -> Option<Plane> {
+    if candidates.len() < 3 {
+        return None;
+    }
+    let mut best: Option<(usize, Plane)> = None;
+    for it in 0..iterations {
+        let mut rng = Rng::derive(seed, it as u64);
+        let a = points[candidates[rng.below(candidates.len())]];
+        let b = points[candidates[rng.below(candidates.len())]];
+        let c = points[candidates[rng.below(candidates.len())]];
+        let Some(plane) = Plane::through(a, b, c) else { continue };
+        if !orientation.accepts(plane.normal) {
+            continue;
+        }
+        let count = candidates.iter().filter(|&&i| plane.distance(points[i]).abs() <= inlier_m).count();
+        if best.as_ref().is_none_or(|(n, _)| count > *n) {
+            best = Some((count, plane));
+        }
+    }
+    let (count, plane) = best?;
+    if count < min_inliers.min(candidates.len()) {
+        return None;
+    }
+    Some(refine(points, candidates, plane, inlier_m))
+}
+
+/// Least-squares refit of a plane to its inliers (normal = smallest eigenvector of the covariance).
+fn refine(points: &[[f32; 3]], candidates: &[usize], plane: Plane, inlier_m: f64) -> Plane {
+    let inliers: Vec<[f64; 3]> = candidates
+        .iter()
+        .map(|&i| points[i])
+        .filter(|p| plane.distance(*p).abs() <= inlier_m)
+        .map(|p| p.map(f64::from))
+        .collect();
+    if inliers.len() < 3 {
+        return plane;
+    }
+    let n = inliers.len() as f64;
+    let mut c = [0.0; 3];
+    for p in &inliers {
+        for k in 0..3 {
+            c[k] += p[k] / n;
+        }
+    }
+    let mut cov = nalgebra::Matrix3::<f64>::zeros();
+    for p in &inliers {
+        let d = nalgebra::Vector3::new(p[0] - c[0], p[1] - c[1], p[2] - c[2]);
+        cov += d * d.transpose();
+    }
+    let eig = cov.symmetric_eigen();
+    let (mut k_min, mut v_min) = (0, f64::INFINITY);
+    for k in 0..3 {
+        if eig.eigenvalues[k] < v_min {
+            v_min = eig.eigenvalues[k];
+            k_min = k;
+        }
+    }
+    let e = eig.eigenvectors.column(k_min);
+    let mut normal = [e[0], e[1], e[2]];
+    if normal[0] * plane.normal[0] + normal[1] * plane.normal[1] + normal[2] * plane.normal[2] < 0.0 {
+        normal = normal.map(|x| -x);
+    }
+    let d = normal[0] * c[0] + normal[1] * c[1] + normal[2] * c[2];
+    Plane { normal, d }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn finds_a_tilted_floor_among_clutter() {
+        let mut rng = Rng::new(3);
+        let mut pts = Vec::new();
+        for _ in 0..5000 {
+            let (x, y) = (rng.range(0.0, 10.0), rng.range(0.0, 10.0));
+            pts.push([x as f32, y as f32, (0.01 * x + 0.002 * rng.gaussian()) as f32]);
+        }
+        for _ in 0..2000 {
+            pts.push([rng.range(0.0, 10.0) as f32, rng.range(0.0, 10.0) as f32, rng.range(0.0, 3.0) as f32]);
+        }
+        let idx: Vec<usize> = (0..pts.len()).collect();
+        let p = best_plane(&pts, &idx, Orientation::Horizontal { max_tilt_deg: 10.0 }, 0.01, 300, 1000, 1).expect("plane");
+        assert!((p.z_at(5.0, 5.0) - 0.05).abs() < 0.005, "{p:?}");
+    }
+}

@@ -1,0 +1,174 @@
+//! The building: floor (tilted, or with steps), ceiling and walls, found as
+//! large horizontal and vertical planes, so that what remains stands on the floor.
+
+use std::collections::BTreeMap;
+
+use super::planes::{best_plane, Orientation, Plane};
+use super::SegmentParams;
+
+/// The building's planes, in the cloud's local coordinates.
+#[derive(Debug, Clone, Default)]
+pub struct Structure {
+    /// The main floor plane.
+    pub floor: Option<Plane>,
+    /// Further floor levels (steps, platforms) with the coarse cells they cover.
+    pub floor_levels: Vec<(Plane, Vec<(i64, i64)>)>,
+    pub ceiling: Option<Plane>,
+    pub walls: Vec<Plane>,
+    /// Cell size of `floor_levels` cells.
+    pub cell_m: f64,
+}
+
+impl Structure {
+    /// Floor height under (x, y): a step's plane where a step covers the cell, else the main floor.
+    pub fn floor_z(&self, x: f64, y: f64) -> f64 {
+        let key = cell_key(x, y, self.cell_m);
+        for (plane, cells) in &self.floor_levels {
+            if cells.binary_search(&key).is_ok() {
+                return plane.z_at(x, y);
+            }
+        }
+        self.floor.map_or(f64::NEG_INFINITY, |f| f.z_at(x, y))
+    }
+
+    /// Height of the ceiling above (x, y), or +∞ when there is none.
+    pub fn ceiling_z(&self, x: f64, y: f64) -> f64 {
+        self.ceiling.map_or(f64::INFINITY, |c| c.z_at(x, y))
+    }
+}
+
+pub(crate) fn cell_key(x: f64, y: f64, cell_m: f64) -> (i64, i64) {
+    ((x / cell_m).floor() as i64, (y / cell_m).floor() as i64)
+}
+
+/// Per coarse cell, the points within `band_m` of that cell's lowest (or highest) point.
+fn extreme_band(points: &[[f32; 3]], cell_m: f64, band_m: f64, lowest: bool) -> Vec<usize> {
+    let mut extreme: BTreeMap<(i64, i64), f32> = BTreeMap::new();
+    for p in points {
+        let key = cell_key(p[0] as f64, p[1] as f64, cell_m);
+        let e = extreme.entry(key).or_insert(p[2]);
+        if (lowest && p[2] < *e) || (!lowest && p[2] > *e) {
+            *e = p[2];
+        }
+    }
+    (0..points.len())
+        .filter(|&i| {
+            let p = points[i];
+            let e = extreme[&cell_key(p[0] as f64, p[1] as f64, cell_m)];
+            (p[2] - e).abs() as f64 <= band_m
+        })
+        .collect()
+}
+
+/// Evenly thins an index list to at most `max` entries (deterministic).
+fn thin(indices: Vec<usize>, max: usize) -> Vec<usize> {
+    if indices.len() <= max {
+        return indices;
+    }
+    let step = indices.len() as f64 / max as f64;
+    (0..max).map(|k| indices[(k as f64 * step) as usize]).collect()
+}
+
+fn covered_cells(points: &[[f32; 3]], idx: &[usize], plane: &Plane, inlier_m: f64, cell_m: f64) -> Vec<(i64, i64)> {
+    let mut cells: Vec<(i64, i64)> = idx
+        .iter()
+        .map(|&i| points[i])
+        .filter(|p| plane.distance(*p).abs() <= inlier_m)
+        .map(|p| cell_key(p[0] as f64, p[1] as f64, cell_m))
+        .collect();
+    cells.sort_unstable();
+    cells.dedup();
+    cells
+}
+
+/// Finds floor, floor levels, ceiling and walls.
+pub fn find_structure(points: &[[f32; 3]], params: &SegmentParams) -> Structure {
+    let cell_m = params.structure_cell_m;
+    let cell_area = cell_m * cell_m;
+    let mut s = Structure { cell_m, ..Default::default() };
+    let seed = params.seed;
+    let horizontal = Orientation::Horizontal { max_tilt_deg: params.max_floor_tilt_deg };
+
+    // Floor: the lowest points of each cell vote; the best horizontal plane is the main floor.
+    let low = thin(extreme_band(points, cell_m, 0.15, true), params.max_plane_candidates);
+    let Some(floor) = best_plane(points, &low, horizontal, params.plane_inlier_m, params.plane_iterations, 50, seed) else {
+        return s;
+    };
+    s.floor = Some(floor);
+    // Steps and platforms: more horizontal planes among the remaining low points,
+    // kept when they cover a large area close above or below the main floor.
+    let mut rest: Vec<usize> = low.iter().copied().filter(|&i| floor.distance(points[i]).abs() > params.plane_inlier_m).collect();
+    for level in 0..3 {
+        let Some(plane) = best_plane(points, &rest, horizontal, params.plane_inlier_m, params.plane_iterations, 50, seed + 1 + level)
+        else {
+            break;
+        };
+        let cells = covered_cells(points, &rest, &plane, params.plane_inlier_m, cell_m);
+        let dz = plane.z_at(0.0, 0.0) - floor.z_at(0.0, 0.0);
+        if (cells.len() as f64 * cell_area) < params.min_floor_level_area_m2 || dz.abs() > params.max_step_m {
+            break;
+        }
+        rest.retain(|&i| plane.distance(points[i]).abs() > params.plane_inlier_m);
+        s.floor_levels.push((plane, cells));
+    }
+
+    // Ceiling: the best horizontal plane among each cell's highest points, well above the floor.
+    let high = thin(extreme_band(points, cell_m, 0.15, false), params.max_plane_candidates);
+    if let Some(c) = best_plane(points, &high, horizontal, params.plane_inlier_m, params.plane_iterations, 50, seed + 10) {
+        let area = covered_cells(points, &high, &c, params.plane_inlier_m, cell_m).len() as f64 * cell_area;
+        let (cx, cy) = centroid_xy(points, &high);
+        if area >= params.min_ceiling_area_m2 && c.z_at(cx, cy) - floor.z_at(cx, cy) >= params.min_ceiling_height_m {
+            s.ceiling = Some(c);
+        }
+    }
+
+    // Walls: large vertical planes that reach most of the way from floor to ceiling.
+    let mut cand: Vec<usize> = (0..points.len())
+        .filter(|&i| {
+            let p = points[i];
+            let (x, y) = (p[0] as f64, p[1] as f64);
+            p[2] as f64 > s.floor_z(x, y) + params.floor_margin_m && (p[2] as f64) < s.ceiling_z(x, y) - params.floor_margin_m
+        })
+        .collect();
+    cand = thin(cand, params.max_plane_candidates);
+    let vertical = Orientation::Vertical { max_tilt_deg: 3.0 };
+    for w in 0..params.max_walls {
+        let Some(plane) = best_plane(points, &cand, vertical, params.plane_inlier_m, params.plane_iterations, 200, seed + 20 + w as u64)
+        else {
+            break;
+        };
+        let inliers: Vec<[f32; 3]> = cand.iter().map(|&i| points[i]).filter(|p| plane.distance(*p).abs() <= params.plane_inlier_m).collect();
+        let (length, z_span) = extent_in_plane(&inliers, &plane);
+        let room = match s.ceiling {
+            Some(c) => c.z_at(0.0, 0.0) - floor.z_at(0.0, 0.0),
+            None => params.min_wall_height_m,
+        };
+        if length < params.min_wall_length_m || z_span < params.min_wall_height_m.max(0.7 * room) {
+            break;
+        }
+        cand.retain(|&i| plane.distance(points[i]).abs() > params.plane_inlier_m);
+        s.walls.push(plane);
+    }
+    s
+}
+
+fn centroid_xy(points: &[[f32; 3]], idx: &[usize]) -> (f64, f64) {
+    let n = idx.len().max(1) as f64;
+    let (sx, sy) = idx.iter().fold((0.0, 0.0), |(sx, sy), &i| (sx + points[i][0] as f64, sy + points[i][1] as f64));
+    (sx / n, sy / n)
+}
+
+/// Horizontal length along a vertical plane and vertical span of its inliers,
+/// ignoring the outer 1 % on each end (stray points).
+fn extent_in_plane(inliers: &[[f32; 3]], plane: &Plane) -> (f64, f64) {
+    if inliers.is_empty() {
+        return (0.0, 0.0);
+    }
+    let along = [-plane.normal[1], plane.normal[0]];
+    let mut u: Vec<f64> = inliers.iter().map(|p| along[0] * p[0] as f64 + along[1] * p[1] as f64).collect();
+    let mut z: Vec<f64> = inliers.iter().map(|p| p[2] as f64).collect();
+    u.sort_by(f64::total_cmp);
+    z.sort_by(f64::total_cmp);
+    let q = |v: &[f64], f: f64| v[((v.len() - 1) as f64 * f) as usize];
+    (q(&u, 0.99) - q(&u, 0.01), q(&z, 0.99) - q(&z, 0.01))
+}
