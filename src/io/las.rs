@@ -41,7 +41,7 @@ const MAX_RESERVE_POINTS: u64 = 1 << 20;
 pub fn read(path: &Path) -> Result<CloudFile> {
     let las_err = |what: &str, e: las::Error| Error::format(path, format!("{what}: {e}"));
     let file_len_bytes = std::fs::metadata(path).map_err(|e| Error::io(path, e))?.len();
-    let mut reader = Reader::from_path(path).map_err(|e| match e {
+    let mut reader = contain_panic(path, || Reader::from_path(path))?.map_err(|e| match e {
         las::Error::Io(io) => Error::io(path, io),
         other => las_err("not a readable LAS/LAZ header", other),
     })?;
@@ -54,7 +54,7 @@ pub fn read(path: &Path) -> Result<CloudFile> {
 
     let format = format!(
         "LAS {} pdrf {}{}",
-        header.version(),
+        file_version(path).unwrap_or_else(|| header.version().to_string()),
         format_id,
         if point_format.is_compressed { " (LAZ)" } else { "" }
     );
@@ -69,7 +69,7 @@ pub fn read(path: &Path) -> Result<CloudFile> {
     let mut read_points: u64 = 0;
     while read_points < claimed_points {
         let want = (claimed_points - read_points).min(CHUNK_POINTS);
-        let got = reader.fill_points(want, &mut chunk).map_err(|e| {
+        let got = contain_panic(path, || reader.fill_points(want, &mut chunk))?.map_err(|e| {
             Error::format(
                 path,
                 format!(
@@ -97,6 +97,33 @@ pub fn read(path: &Path) -> Result<CloudFile> {
     cloud.colors = rgb16.map(|c| to_8bit(&c));
 
     Ok(CloudFile { cloud, format, fields, records: read_points })
+}
+
+/// Runs a `las`/`laz` call, turning a panic into an error.
+///
+/// Last resort, on purpose: the `laz` decoder (0.13) `assert!`s on symbols that
+/// corrupt data produces (`sym < (1 << 16)` in `decoders.rs`, found by
+/// `damaged_copies_never_panic`), and scan2twin must not panic on any input. The
+/// reader is dropped right after a caught panic, so no broken state is reused.
+fn contain_panic<T>(path: &Path, f: impl FnOnce() -> T) -> Result<T> {
+    std::panic::catch_unwind(std::panic::AssertUnwindSafe(f)).map_err(|payload| {
+        let why = payload
+            .downcast_ref::<&str>()
+            .map(|s| s.to_string())
+            .or_else(|| payload.downcast_ref::<String>().cloned())
+            .unwrap_or_else(|| "unknown reason".to_string());
+        Error::format(path, format!("corrupt LAS/LAZ data (the decoder gave up: {why})"))
+    })
+}
+
+/// The version as the file states it (header bytes 24–25). The `las` crate raises
+/// `header.version()` to the lowest version that supports the features it finds,
+/// so a LAS 1.1 file with a 1.2 global-encoding bit would be reported as 1.2.
+fn file_version(path: &Path) -> Option<String> {
+    use std::io::Read;
+    let mut start = [0u8; 26];
+    std::fs::File::open(path).ok()?.read_exact(&mut start).ok()?;
+    Some(format!("{}.{}", start[24], start[25]))
 }
 
 /// An uncompressed file must hold `points × record length` bytes after the header;

@@ -294,10 +294,12 @@ fn decode_point(
 
 /// Concatenates the scans, keeping an attribute only when every scan with points has it.
 fn merge(parts: Vec<ScanPoints>, origin: [f64; 3]) -> PointCloud {
+    // `all` over no scans is true; an empty cloud claims no attributes instead.
+    let any_points = parts.iter().any(|p| !p.points.is_empty());
     let non_empty = || parts.iter().filter(|p| !p.points.is_empty());
-    let keep_normals = non_empty().all(|p| p.normals.is_some());
-    let keep_colors = non_empty().all(|p| p.colors.is_some());
-    let keep_intensity = non_empty().all(|p| p.intensity.is_some());
+    let keep_normals = any_points && non_empty().all(|p| p.normals.is_some());
+    let keep_colors = any_points && non_empty().all(|p| p.colors.is_some());
+    let keep_intensity = any_points && non_empty().all(|p| p.intensity.is_some());
     let total: usize = parts.iter().map(|p| p.points.len()).sum();
     let mut cloud = PointCloud {
         origin,
