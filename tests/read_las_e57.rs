@@ -16,11 +16,42 @@ fn scan(rel: &str) -> PathBuf {
     common::data(&format!("scans/{rel}"))
 }
 
-/// A scratch path unique to this test process.
-fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("scan2twin-read_las_e57-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).expect("create scratch dir");
-    dir.join(name)
+/// A scratch file unique to this test process, deleted when dropped.
+struct Scratch(PathBuf);
+
+impl Scratch {
+    fn new(name: &str) -> Scratch {
+        let dir = std::env::temp_dir().join(format!("scan2twin-read_las_e57-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).expect("create scratch dir");
+        Scratch(dir.join(name))
+    }
+}
+
+impl std::ops::Deref for Scratch {
+    type Target = Path;
+    fn deref(&self) -> &Path {
+        &self.0
+    }
+}
+
+impl AsRef<Path> for Scratch {
+    fn as_ref(&self) -> &Path {
+        &self.0
+    }
+}
+
+impl Drop for Scratch {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_file(&self.0);
+        // Succeeds only for the last file out, while other tests still use the dir.
+        if let Some(dir) = self.0.parent() {
+            let _ = std::fs::remove_dir(dir);
+        }
+    }
+}
+
+fn scratch(name: &str) -> Scratch {
+    Scratch::new(name)
 }
 
 fn extent(cloud: &PointCloud) -> [f64; 3] {
@@ -359,7 +390,7 @@ fn e57_output_is_deterministic() {
     let (a, b) = (scratch("det-a.e57"), scratch("det-b.e57"));
     e57io::write(&a, &cloud).expect("write a");
     e57io::write(&b, &cloud).expect("write b");
-    assert_eq!(std::fs::read(a).expect("a"), std::fs::read(b).expect("b"));
+    assert_eq!(std::fs::read(&*a).expect("a"), std::fs::read(&*b).expect("b"));
 }
 
 #[test]
@@ -382,4 +413,13 @@ fn e57_write_rejects_overlapping_stations() {
     let err = e57io::write(&path, &cloud).expect_err("overlap");
     assert!(err.to_string().contains("overlap.e57") && err.to_string().contains("both claim"), "{err}");
     assert!(!path.exists(), "no half-written file is left behind");
+}
+
+#[test]
+fn e57_write_of_an_empty_cloud_reads_back_empty() {
+    let path = scratch("empty-written.e57");
+    e57io::write(&path, &PointCloud::default()).unwrap_or_else(|e| panic!("{e}"));
+    let back = e57io::read(&path).unwrap_or_else(|e| panic!("{e}"));
+    assert!(back.cloud.is_empty());
+    assert_eq!(back.records, 0);
 }

@@ -62,7 +62,8 @@ impl Pose {
             for j in 0..3 {
                 let dot: f64 = (0..3).map(|k| rotation[k][i] * rotation[k][j]).sum();
                 let expected = if i == j { 1.0 } else { 0.0 };
-                if !((dot - expected).abs() < TOLERANCE) {
+                let error = (dot - expected).abs();
+                if error.is_nan() || error >= TOLERANCE {
                     return None;
                 }
             }

@@ -220,7 +220,8 @@ impl ValueRange {
 
     fn to_u8(self, value: f64) -> u8 {
         let span = self.max - self.min;
-        if !(span > 0.0) || !value.is_finite() {
+        // `span` is NaN or ≤ 0 for degenerate limits: no scale to map through.
+        if span.is_nan() || span <= 0.0 || !value.is_finite() {
             return 0;
         }
         (((value - self.min) / span).clamp(0.0, 1.0) * 255.0).round() as u8

@@ -67,7 +67,7 @@ fn check_attributes(path: &Path, cloud: &PointCloud) -> Result<()> {
 fn plan_scans(path: &Path, cloud: &PointCloud) -> Result<Vec<ScanPlan>> {
     let n = cloud.points.len();
     if cloud.sensor_origins.is_empty() {
-        return Ok(vec![ScanPlan { points: vec![0..n], pose: None }]);
+        return Ok(vec![ScanPlan { points: std::iter::once(0..n).collect(), pose: None }]);
     }
     let mut plans = Vec::with_capacity(cloud.sensor_origins.len() + 1);
     let mut claimed: Vec<(Range<usize>, usize)> = Vec::with_capacity(cloud.sensor_origins.len());
