@@ -270,7 +270,7 @@ fn decode_point(
     // The first point fixes the file-wide origin, rounded to whole units so it is
     // tidy to print; every later point is within scanner range of it, well inside
     // f32's millimetre range even when the file is georeferenced.
-    let o = *origin.get_or_insert(world.map(f64::round));
+    let o = *origin.get_or_insert(world.map(|c| c.round() + 0.0)); // + 0.0 turns -0.0 into 0.0
     out.points.push([0, 1, 2].map(|i| (world[i] - o[i]) as f32));
     if let (Some(normals), Some(n)) = (out.normals.as_mut(), layout.normal) {
         let local_n = [layout.f64_at(v, n[0])?, layout.f64_at(v, n[1])?, layout.f64_at(v, n[2])?];

@@ -32,8 +32,10 @@ struct ScanPlan {
 
 /// Writes `cloud` to `path` as E57 (see the module docs).
 ///
-/// Stations are written in `sensor_origins` order. A station pose that is not rigid
-/// cannot be stored in E57, so such a station is written with its position as a
+/// Stations are written in `sensor_origins` order, each with its `position` as the
+/// pose translation (so [`read`](super::read) reports the same station) and the
+/// rotation of `world_from_sensor`. A station without `world_from_sensor`, or with
+/// one that is not rigid (E57 cannot store scale or mirrors), gets a
 /// translation-only pose. Points that belong to no station go into one extra scan
 /// without a pose (file frame). Overlapping or out-of-range station point ranges
 /// are an error, since they would duplicate or invent points.
