@@ -1,0 +1,466 @@
+//! What the simulator scans: the scene file (DESIGN.md "simulate: SCENE.json") and
+//! the resolved [`Scene`] with meshes in memory.
+//!
+//! This module owns parsing and validating scenes. It does not read model files:
+//! [`Scene::resolve`] takes a closure from model name to [`Mesh`], so the CLI can plug
+//! in the model library while tests hand over generated boxes.
+//!
+//! The hall is an axis-aligned box: floor z = 0 over [0, x] × [0, y], walls at the
+//! four sides, ceiling at z = hall height, optional square columns floor to ceiling.
+
+use std::collections::{BTreeMap, BTreeSet};
+use std::sync::Arc;
+
+use serde::{Deserialize, Serialize};
+
+use crate::mesh::Mesh;
+
+use super::footprint::Footprint;
+use super::pose::{self, RowMajor4};
+
+/// Everything wrong with a scene, naming the field.
+#[derive(Debug, thiserror::Error)]
+pub enum SceneError {
+    #[error("scene file is not valid JSON for a scene: {0}")]
+    Json(#[from] serde_json::Error),
+    #[error("{field}: {detail}")]
+    Invalid { field: String, detail: String },
+    #[error("placements: model {model:?} could not be loaded: {source}")]
+    Model { model: String, source: Box<dyn std::error::Error + Send + Sync> },
+}
+
+fn invalid(field: impl Into<String>, detail: impl Into<String>) -> SceneError {
+    SceneError::Invalid { field: field.into(), detail: detail.into() }
+}
+
+/// A scene file exactly as DESIGN.md shows it, plus optional fields with defaults.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SceneFile {
+    /// Model library the placements' names refer to (used by the CLI, not here).
+    #[serde(default)]
+    pub library: String,
+    /// Hall size x, y, z in metres; the floor spans [0, x] × [0, y] at z = 0.
+    pub hall_m: [f64; 3],
+    #[serde(default)]
+    pub placements: Vec<PlacementSpec>,
+    /// Scanner positions in world coordinates, metres.
+    pub stations: Vec<[f64; 3]>,
+    #[serde(default = "defaults::step_deg")]
+    pub step_deg: f64,
+    #[serde(default = "defaults::range_noise_m")]
+    pub range_noise_m: f64,
+    #[serde(default = "defaults::max_range_m")]
+    pub max_range_m: f64,
+    #[serde(default = "defaults::seed")]
+    pub seed: u64,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub columns: Option<Columns>,
+    #[serde(default = "defaults::column_size_m")]
+    pub column_size_m: f64,
+    #[serde(default = "defaults::elevation_min_deg")]
+    pub elevation_min_deg: f64,
+    #[serde(default = "defaults::elevation_max_deg")]
+    pub elevation_max_deg: f64,
+    #[serde(default = "defaults::stray_share")]
+    pub stray_share: f64,
+}
+
+/// One model in the scene.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PlacementSpec {
+    pub model: String,
+    pub world_from_model: RowMajor4,
+    /// Stable facility id (`F-0001`); assigned in placement order when absent.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub facility: Option<String>,
+}
+
+/// Hall columns: explicit floor positions, or a regular grid.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum Columns {
+    /// Column centres `[x, y]`, metres.
+    At(Vec<[f64; 2]>),
+    /// A column at every multiple of the spacing that stands at least 1 m from the walls.
+    Grid { spacing_m: [f64; 2] },
+}
+
+/// Defaults of the optional scene fields, in one place.
+pub mod defaults {
+    pub fn step_deg() -> f64 {
+        0.2
+    }
+    pub fn range_noise_m() -> f64 {
+        0.003
+    }
+    pub fn max_range_m() -> f64 {
+        40.0
+    }
+    pub fn seed() -> u64 {
+        1
+    }
+    /// Typical steel column of a hall, 40 cm square.
+    pub fn column_size_m() -> f64 {
+        0.4
+    }
+    /// Terrestrial scanners do not see their own tripod: about −60° is their lower limit.
+    pub fn elevation_min_deg() -> f64 {
+        -60.0
+    }
+    pub fn elevation_max_deg() -> f64 {
+        80.0
+    }
+    /// One point in a thousand: dust, edge mixed pixels, people walking by.
+    pub fn stray_share() -> f64 {
+        0.001
+    }
+}
+
+/// How the scanner samples: the part of a scene file that is not geometry.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ScannerParams {
+    /// Angular step in azimuth and elevation, degrees.
+    pub step_deg: f64,
+    pub elevation_min_deg: f64,
+    pub elevation_max_deg: f64,
+    /// Standard deviation of the Gaussian range noise, metres.
+    pub range_noise_m: f64,
+    /// Hits farther than this give no point.
+    pub max_range_m: f64,
+    /// Share of rays that return a stray point at a random range short of the hit.
+    pub stray_share: f64,
+}
+
+impl Default for ScannerParams {
+    fn default() -> Self {
+        ScannerParams {
+            step_deg: defaults::step_deg(),
+            elevation_min_deg: defaults::elevation_min_deg(),
+            elevation_max_deg: defaults::elevation_max_deg(),
+            range_noise_m: defaults::range_noise_m(),
+            max_range_m: defaults::max_range_m(),
+            stray_share: defaults::stray_share(),
+        }
+    }
+}
+
+/// More rays than this per station is a typo (0.002°), not a scan: refuse it
+/// rather than allocate tens of gigabytes.
+pub const MAX_RAYS_PER_STATION: u64 = 200_000_000;
+
+impl ScannerParams {
+    /// Azimuth columns and elevation rows of the spherical pattern.
+    ///
+    /// Azimuth covers the full turn in `round(360 / step)` equal steps so the
+    /// pattern closes without a doubled column; elevation runs from the minimum
+    /// in `step_deg` steps up to and including the maximum when it falls on a step.
+    pub fn pattern(&self) -> (usize, usize) {
+        let n_az = (360.0 / self.step_deg).round().max(1.0) as usize;
+        let span = self.elevation_max_deg - self.elevation_min_deg;
+        let n_el = (span / self.step_deg + 1e-9).floor() as usize + 1;
+        (n_az, n_el)
+    }
+
+    pub fn rays_per_station(&self) -> u64 {
+        let (a, e) = self.pattern();
+        a as u64 * e as u64
+    }
+
+    /// The first field that is out of range, if any.
+    pub fn check(&self) -> Result<(), SceneError> {
+        let finite = |name: &str, v: f64| if v.is_finite() { Ok(()) } else { Err(invalid(name, "must be a finite number")) };
+        finite("step_deg", self.step_deg)?;
+        finite("elevation_min_deg", self.elevation_min_deg)?;
+        finite("elevation_max_deg", self.elevation_max_deg)?;
+        finite("range_noise_m", self.range_noise_m)?;
+        finite("max_range_m", self.max_range_m)?;
+        finite("stray_share", self.stray_share)?;
+        if !(self.step_deg > 0.0 && self.step_deg <= 90.0) {
+            return Err(invalid("step_deg", format!("{} is outside (0, 90]", self.step_deg)));
+        }
+        if !(-90.0..=90.0).contains(&self.elevation_min_deg) || !(-90.0..=90.0).contains(&self.elevation_max_deg) {
+            return Err(invalid("elevation_min_deg", "elevations must lie in [−90, 90]"));
+        }
+        if self.elevation_min_deg > self.elevation_max_deg {
+            return Err(invalid("elevation_min_deg", "is above elevation_max_deg"));
+        }
+        if self.range_noise_m < 0.0 {
+            return Err(invalid("range_noise_m", "must not be negative"));
+        }
+        if self.max_range_m <= 0.0 {
+            return Err(invalid("max_range_m", "must be positive"));
+        }
+        if !(0.0..=1.0).contains(&self.stray_share) {
+            return Err(invalid("stray_share", "must lie in [0, 1]"));
+        }
+        let rays = self.rays_per_station();
+        if rays > MAX_RAYS_PER_STATION {
+            return Err(invalid(
+                "step_deg",
+                format!("{} gives {rays} rays per station, more than {MAX_RAYS_PER_STATION}", self.step_deg),
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// The hall's structure: its box and its columns.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Hall {
+    pub size_m: [f64; 3],
+    /// Column centres on the floor, metres.
+    pub columns: Vec<[f64; 2]>,
+    pub column_size_m: f64,
+}
+
+impl Hall {
+    /// A hall with no columns.
+    pub fn new(size_m: [f64; 3]) -> Hall {
+        Hall { size_m, columns: vec![], column_size_m: defaults::column_size_m() }
+    }
+
+    /// Column outlines on the floor.
+    pub fn column_footprints(&self) -> Vec<Footprint> {
+        self.columns.iter().map(|&c| Footprint::square(c, self.column_size_m)).collect()
+    }
+
+    /// Column centres for a grid of the given spacing, ≥ 1 m from every wall.
+    pub fn grid_columns(size_m: [f64; 3], spacing_m: [f64; 2]) -> Vec<[f64; 2]> {
+        let along = |len: f64, s: f64| -> Vec<f64> {
+            (1..).map(|k| k as f64 * s).take_while(|&x| x <= len - 1.0).filter(|&x| x >= 1.0).collect()
+        };
+        let xs = along(size_m[0], spacing_m[0]);
+        let ys = along(size_m[1], spacing_m[1]);
+        ys.iter().flat_map(|&y| xs.iter().map(move |&x| [x, y])).collect()
+    }
+}
+
+/// A model placed in the scene, its mesh in the model frame.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PlacedModel {
+    pub facility: String,
+    pub model: String,
+    pub mesh: Arc<Mesh>,
+    pub world_from_model: RowMajor4,
+}
+
+impl PlacedModel {
+    pub fn footprint(&self) -> Footprint {
+        Footprint::of_mesh(&self.mesh, &self.world_from_model)
+    }
+
+    /// World-space bounds `(min, max)` of the placed mesh.
+    pub fn world_bounds(&self) -> ([f64; 3], [f64; 3]) {
+        let mut lo = [f64::INFINITY; 3];
+        let mut hi = [f64::NEG_INFINITY; 3];
+        for v in &self.mesh.vertices {
+            let w = pose::apply(&self.world_from_model, v.map(f64::from));
+            for k in 0..3 {
+                lo[k] = lo[k].min(w[k]);
+                hi[k] = hi[k].max(w[k]);
+            }
+        }
+        (lo, hi)
+    }
+}
+
+/// A scene ready to scan.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Scene {
+    pub library: String,
+    pub hall: Hall,
+    pub objects: Vec<PlacedModel>,
+    pub stations: Vec<[f64; 3]>,
+    pub scanner: ScannerParams,
+    pub seed: u64,
+}
+
+/// Facility id number `n` (1-based): `F-0001`.
+pub fn facility_id(n: usize) -> String {
+    format!("F-{n:04}")
+}
+
+impl SceneFile {
+    pub fn from_json(text: &str) -> Result<SceneFile, SceneError> {
+        Ok(serde_json::from_str(text)?)
+    }
+
+    /// Pretty JSON with a trailing newline; the same scene gives the same bytes.
+    pub fn to_json(&self) -> String {
+        // A struct of numbers, strings and vectors always serialises.
+        let mut s = serde_json::to_string_pretty(self).unwrap_or_default();
+        s.push('\n');
+        s
+    }
+}
+
+impl Scene {
+    /// Validates `file` and loads each distinct model once through `load`.
+    pub fn resolve<E>(file: &SceneFile, mut load: impl FnMut(&str) -> Result<Mesh, E>) -> Result<Scene, SceneError>
+    where
+        E: Into<Box<dyn std::error::Error + Send + Sync>>,
+    {
+        let size = file.hall_m;
+        if size.iter().any(|v| !v.is_finite() || *v <= 0.0) {
+            return Err(invalid("hall_m", format!("{size:?}: every side must be a positive number")));
+        }
+        let columns = match &file.columns {
+            None => vec![],
+            Some(Columns::At(cs)) => cs.clone(),
+            Some(Columns::Grid { spacing_m }) => {
+                if spacing_m.iter().any(|s| !s.is_finite() || *s < 1.0) {
+                    return Err(invalid("columns.spacing_m", "spacing must be at least 1 m"));
+                }
+                Hall::grid_columns(size, *spacing_m)
+            }
+        };
+        if !(file.column_size_m.is_finite() && file.column_size_m > 0.0) {
+            return Err(invalid("column_size_m", "must be positive"));
+        }
+        for (i, c) in columns.iter().enumerate() {
+            if !(c[0] > 0.0 && c[0] < size[0] && c[1] > 0.0 && c[1] < size[1]) {
+                return Err(invalid(format!("columns[{i}]"), format!("{c:?} is not inside the hall floor")));
+            }
+        }
+        let hall = Hall { size_m: size, columns, column_size_m: file.column_size_m };
+
+        let scanner = ScannerParams {
+            step_deg: file.step_deg,
+            elevation_min_deg: file.elevation_min_deg,
+            elevation_max_deg: file.elevation_max_deg,
+            range_noise_m: file.range_noise_m,
+            max_range_m: file.max_range_m,
+            stray_share: file.stray_share,
+        };
+        scanner.check()?;
+
+        if file.stations.is_empty() {
+            return Err(invalid("stations", "at least one scanner station is needed"));
+        }
+        for (i, s) in file.stations.iter().enumerate() {
+            // Strictly inside: a station on a wall would see half the world through it.
+            if !(0..3).all(|k| s[k].is_finite() && s[k] > 0.0 && s[k] < size[k]) {
+                return Err(invalid(format!("stations[{i}]"), format!("{s:?} is not inside the hall {size:?}")));
+            }
+        }
+
+        let mut meshes: BTreeMap<String, Arc<Mesh>> = BTreeMap::new();
+        let mut seen_ids = BTreeSet::new();
+        let mut objects = Vec::with_capacity(file.placements.len());
+        for (i, p) in file.placements.iter().enumerate() {
+            let field = format!("placements[{i}]");
+            if let Some(problem) = pose::rigid_problem(&p.world_from_model) {
+                return Err(invalid(format!("{field}.world_from_model"), problem));
+            }
+            let mesh = match meshes.get(&p.model) {
+                Some(m) => m.clone(),
+                None => {
+                    let mesh = load(&p.model).map_err(|e| SceneError::Model { model: p.model.clone(), source: e.into() })?;
+                    check_mesh(&mesh).map_err(|d| invalid(format!("{field}.model"), format!("model {:?}: {d}", p.model)))?;
+                    let mesh = Arc::new(mesh);
+                    meshes.insert(p.model.clone(), mesh.clone());
+                    mesh
+                }
+            };
+            let facility = p.facility.clone().unwrap_or_else(|| facility_id(i + 1));
+            if !seen_ids.insert(facility.clone()) {
+                return Err(invalid(format!("{field}.facility"), format!("{facility} is used twice")));
+            }
+            objects.push(PlacedModel { facility, model: p.model.clone(), mesh, world_from_model: p.world_from_model });
+        }
+
+        Ok(Scene { library: file.library.clone(), hall, objects, stations: file.stations.clone(), scanner, seed: file.seed })
+    }
+
+    /// The scene as a file again, with facility ids written out so that a later
+    /// rescan keeps them.
+    pub fn to_file(&self) -> SceneFile {
+        SceneFile {
+            library: self.library.clone(),
+            hall_m: self.hall.size_m,
+            placements: self
+                .objects
+                .iter()
+                .map(|o| PlacementSpec { model: o.model.clone(), world_from_model: o.world_from_model, facility: Some(o.facility.clone()) })
+                .collect(),
+            stations: self.stations.clone(),
+            step_deg: self.scanner.step_deg,
+            range_noise_m: self.scanner.range_noise_m,
+            max_range_m: self.scanner.max_range_m,
+            seed: self.seed,
+            columns: (!self.hall.columns.is_empty()).then(|| Columns::At(self.hall.columns.clone())),
+            column_size_m: self.hall.column_size_m,
+            elevation_min_deg: self.scanner.elevation_min_deg,
+            elevation_max_deg: self.scanner.elevation_max_deg,
+            stray_share: self.scanner.stray_share,
+        }
+    }
+}
+
+/// A mesh the ray caster can use: triangles, valid indices, finite vertices.
+fn check_mesh(mesh: &Mesh) -> Result<(), String> {
+    if mesh.triangles.is_empty() {
+        return Err("has no triangles".into());
+    }
+    if let Some(i) = mesh.vertices.iter().position(|v| v.iter().any(|c| !c.is_finite())) {
+        return Err(format!("vertex {i} is not finite"));
+    }
+    let n = mesh.vertices.len() as u32;
+    if let Some(t) = mesh.triangles.iter().position(|t| t.iter().any(|&i| i >= n)) {
+        return Err(format!("triangle {t} indexes past the {n} vertices"));
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sim::shapes::box_mesh;
+
+    const MINIMAL: &str = r#"{"library": "lib.sqlite", "hall_m": [30, 20, 7],
+        "placements": [{"model": "agv", "world_from_model": [[1,0,0,5],[0,1,0,5],[0,0,1,0],[0,0,0,1]]}],
+        "stations": [[15, 10, 1.6]], "step_deg": 0.2, "range_noise_m": 0.003, "max_range_m": 40, "seed": 1}"#;
+
+    fn boxes(_: &str) -> Result<Mesh, String> {
+        Ok(box_mesh([-0.5, -0.5, 0.0], [0.5, 0.5, 1.0]))
+    }
+
+    #[test]
+    fn design_example_parses_and_gets_defaults() {
+        let file = SceneFile::from_json(MINIMAL).unwrap();
+        assert_eq!(file.elevation_min_deg, -60.0);
+        let scene = Scene::resolve(&file, boxes).unwrap();
+        assert_eq!(scene.objects[0].facility, "F-0001");
+        assert_eq!(scene.scanner.pattern(), (1800, 701));
+        let again = SceneFile::from_json(&scene.to_file().to_json()).unwrap();
+        assert_eq!(Scene::resolve(&again, boxes).unwrap(), scene);
+    }
+
+    #[test]
+    fn errors_name_the_field() {
+        let mut file = SceneFile::from_json(MINIMAL).unwrap();
+        file.stations[0] = [31.0, 1.0, 1.0];
+        let e = Scene::resolve(&file, boxes).unwrap_err().to_string();
+        assert!(e.starts_with("stations[0]"), "{e}");
+
+        let mut file = SceneFile::from_json(MINIMAL).unwrap();
+        file.placements[0].world_from_model[0][0] = 2.0;
+        let e = Scene::resolve(&file, boxes).unwrap_err().to_string();
+        assert!(e.starts_with("placements[0].world_from_model"), "{e}");
+
+        let file = SceneFile::from_json(MINIMAL).unwrap();
+        let e = Scene::resolve(&file, |_| Err::<Mesh, _>("no such model")).unwrap_err().to_string();
+        assert!(e.contains("\"agv\"") && e.contains("no such model"), "{e}");
+
+        let e = SceneFile::from_json(r#"{"hall_m": [1,1,1], "stations": [], "step_dge": 1}"#).unwrap_err().to_string();
+        assert!(e.contains("step_dge"), "{e}");
+    }
+
+    #[test]
+    fn grid_columns_keep_off_the_walls() {
+        let cs = Hall::grid_columns([30.0, 20.0, 7.0], [10.0, 10.0]);
+        assert_eq!(cs, vec![[10.0, 10.0], [20.0, 10.0]]);
+    }
+}
