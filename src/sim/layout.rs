@@ -171,7 +171,8 @@ impl ModelOutline {
         let (s, c) = yaw_rad.sin_cos();
         let rotated_center = [c * self.center[0] - s * self.center[1], s * self.center[0] + c * self.center[1]];
         let t = [at[0] - rotated_center[0], at[1] - rotated_center[1]];
-        (pose::upright([t[0], t[1], -self.min_z], yaw_rad), self.hull.transformed(yaw_rad, t))
+        // `+ 0.0` turns the −0.0 of a model already on the floor into 0.0, which files print plainly.
+        (pose::upright([t[0], t[1], -self.min_z + 0.0], yaw_rad), self.hull.transformed(yaw_rad, t))
     }
 }
 
