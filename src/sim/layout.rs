@@ -273,7 +273,8 @@ pub fn pick_stations(plan: &FloorPlan, n: usize, rng: &mut Rng) -> Result<Vec<[f
 /// machine), the sensor at a height drawn from `height_m` (AGV lidar to mast).
 pub fn agv_stations(plan: &FloorPlan, n: usize, inset_m: f64, height_m: [f64; 2], rng: &mut Rng) -> Result<Vec<[f64; 3]>, LayoutError> {
     let [hx, hy, hz] = plan.hall.size_m;
-    let inset = inset_m.clamp(0.5, 0.5 * hx.min(hy) - 0.1);
+    // min/max rather than clamp: clamp panics when a tiny hall makes the bounds cross.
+    let inset = inset_m.min(0.5 * hx.min(hy) - 0.1).max(0.5);
     let (w, h) = (hx - 2.0 * inset, hy - 2.0 * inset);
     let perimeter = 2.0 * (w + h);
     let point_at = |d: f64| -> [f64; 2] {

@@ -22,7 +22,7 @@ use crate::mesh::Mesh;
 use crate::rng::Rng;
 
 use super::pose;
-use super::scene::{Scene, SceneError};
+use super::scene::{check_mesh, Scene, SceneError};
 use super::shapes::box_mesh;
 
 /// Label of points on the hall: floor, walls, ceiling, columns.
@@ -37,7 +37,7 @@ const STRAY_MIN_RANGE_M: f64 = 0.5;
 pub enum ScanError {
     #[error(transparent)]
     Scene(#[from] SceneError),
-    #[error("could not build the ray-casting structure: {0}")]
+    #[error("cannot cast rays against the scene: {0}")]
     Mesh(String),
 }
 
@@ -101,6 +101,12 @@ impl Raycaster {
             add(&box_mesh([c[0] - half, c[1] - half, 0.0], [c[0] + half, c[1] + half, h[2]]), &pose::IDENTITY, LABEL_STRUCTURE);
         }
         for (k, o) in scene.objects.iter().enumerate() {
+            // `Scene` fields are public, so a scene need not have come through
+            // `Scene::resolve`: parry must never see a bad index or a NaN.
+            check_mesh(&o.mesh).map_err(|d| ScanError::Mesh(format!("object {k} ({}): {d}", o.model)))?;
+            if let Some(problem) = pose::rigid_problem(&o.world_from_model) {
+                return Err(ScanError::Mesh(format!("object {k} ({}): world_from_model {problem}", o.model)));
+            }
             add(&o.mesh, &o.world_from_model, k as u32 + 1);
         }
         let mesh = if indices.is_empty() {
@@ -281,6 +287,15 @@ mod tests {
         assert_eq!(scan.labels.len(), scan.cloud.len());
         // Nothing is beyond reach in a 10 m hall: one point per ray.
         assert_eq!(scan.cloud.len() as u64, 2 * scene.scanner.rays_per_station());
+    }
+
+    #[test]
+    fn a_broken_mesh_is_an_error_not_a_panic() {
+        let mut scene = scene_with_cube();
+        let mut mesh = (*scene.objects[0].mesh).clone();
+        mesh.triangles.push([0, 1, 99]);
+        scene.objects[0].mesh = Arc::new(mesh);
+        assert!(matches!(simulate(&scene), Err(ScanError::Mesh(_))));
     }
 
     #[test]

@@ -400,7 +400,7 @@ impl Scene {
 }
 
 /// A mesh the ray caster can use: triangles, valid indices, finite vertices.
-fn check_mesh(mesh: &Mesh) -> Result<(), String> {
+pub(crate) fn check_mesh(mesh: &Mesh) -> Result<(), String> {
     if mesh.triangles.is_empty() {
         return Err("has no triangles".into());
     }
