@@ -7,6 +7,9 @@
 //! Filters (voxel grids, normals, crops) live in submodules of their own.
 
 mod bounds;
+pub mod kdtree;
+pub mod normals;
+pub mod voxel;
 
 pub use bounds::Aabb;
 
