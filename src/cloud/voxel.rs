@@ -165,8 +165,9 @@ mod tests {
         let flat: Vec<[f32; 3]> = pts.iter().map(|p| [p[0], p[1], 0.0]).collect();
         let one_layer = downsample(&flat, None, &VoxelParams::new(0.1)).points.len();
         assert_eq!(d.points.len(), one_layer, "the jitter about z = 0 must not split the layer");
-        let unshifted = downsample(&pts, None, &VoxelParams { voxel_m: 0.1, grid_offset_voxels: 0.0 });
-        assert_eq!(unshifted.points.len(), 2 * one_layer, "without the shift the floor doubles");
+        let unshifted = VoxelParams { voxel_m: 0.1, grid_offset_voxels: 0.0 };
+        let flat_unshifted = downsample(&flat, None, &unshifted).points.len();
+        assert_eq!(downsample(&pts, None, &unshifted).points.len(), 2 * flat_unshifted, "unshifted, it doubles");
         assert!(d.points.iter().all(|p| p[2].abs() < 1e-3));
     }
 
