@@ -1,2 +1,14 @@
-//! Registration of models to scan regions.
-// Placeholder: being written.
+//! Registration of models and scans: the pure, synchronous core.
+//!
+//! * [`prepared`]: downsampled clouds with KD-tree and normals, built once, reused.
+//! * [`icp`]: point-to-plane ICP and GICP, robust, coarse to fine, 4 or 6 DOF.
+//! * [`features`]: FPFH descriptors and mutual-nearest correspondences.
+//! * [`coarse`]: RANSAC global registration (4-DOF with one-point samples, 6-DOF
+//!   with three-point samples and prerejection) and yaw hypotheses.
+//! * [`pairwise`](fn@pairwise): the two-scan pipeline on [`PointCloud`]s.
+//!
+//! Everything here works on `f32` local coordinates (offsets from a cloud's
+//! origin); only [`pairwise`](fn@pairwise) deals with the clouds' `f64` origins.
+
+pub mod icp;
+pub mod prepared;

@@ -1,0 +1,82 @@
+//! A cloud made ready for registration: downsampled, with its KD-tree, normals
+//! and curvature, built once and reused by ICP, RANSAC scoring and every
+//! candidate model ("build each KD-tree once", DESIGN.md).
+//!
+//! A [`Pyramid`] holds one prepared cloud per voxel size of a coarse-to-fine
+//! schedule, so a library model can be prepared once and aligned many times.
+
+use crate::cloud::kdtree::KdTree;
+use crate::cloud::normals::{self, NormalParams};
+use crate::cloud::voxel::{self, VoxelParams};
+
+/// How to prepare one level.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PrepareParams {
+    /// Voxel size for downsampling, metres; 0 keeps every point. Default 0.05.
+    pub voxel_m: f32,
+    /// Grid shift in voxels (see [`VoxelParams::grid_offset_voxels`]). Default 0.5.
+    pub grid_offset_voxels: f32,
+    /// Normal estimation (k neighbours, viewpoint). Default: k = 10, no viewpoint.
+    pub normals: NormalParams,
+}
+
+impl Default for PrepareParams {
+    fn default() -> Self {
+        PrepareParams { voxel_m: 0.05, grid_offset_voxels: 0.5, normals: NormalParams::default() }
+    }
+}
+
+/// Downsampled points with their KD-tree, normals and surface variation.
+#[derive(Debug)]
+pub struct PreparedCloud {
+    pub points: Vec<[f32; 3]>,
+    pub normals: Vec<[f32; 3]>,
+    /// Surface variation per point, 0 on planes (see [`normals::LocalShape::curvature`]).
+    pub curvature: Vec<f32>,
+    pub tree: KdTree,
+    /// The voxel size this level was made with, metres.
+    pub voxel_m: f32,
+}
+
+impl PreparedCloud {
+    /// Downsamples `points` (local coordinates) and estimates normals. Normals
+    /// given with the input are averaged per voxel and kept instead of re-estimated.
+    pub fn new(points: &[[f32; 3]], given_normals: Option<&[[f32; 3]]>, params: &PrepareParams) -> Self {
+        let vp = VoxelParams { voxel_m: params.voxel_m, grid_offset_voxels: params.grid_offset_voxels };
+        let d = voxel::downsample(points, given_normals, &vp);
+        let tree = KdTree::build(&d.points);
+        let shape = normals::estimate(&d.points, &tree, &params.normals);
+        let normals = d.normals.unwrap_or(shape.normals);
+        PreparedCloud { points: d.points, normals, curvature: shape.curvature, tree, voxel_m: params.voxel_m }
+    }
+
+    pub fn len(&self) -> usize {
+        self.points.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.points.is_empty()
+    }
+}
+
+/// One [`PreparedCloud`] per voxel size, coarsest first.
+#[derive(Debug)]
+pub struct Pyramid {
+    pub levels: Vec<PreparedCloud>,
+}
+
+impl Pyramid {
+    /// Prepares `points` at each of `voxel_sizes_m` (in the given order).
+    pub fn build(
+        points: &[[f32; 3]],
+        given_normals: Option<&[[f32; 3]]>,
+        voxel_sizes_m: &[f32],
+        params: &PrepareParams,
+    ) -> Self {
+        let levels = voxel_sizes_m
+            .iter()
+            .map(|&voxel_m| PreparedCloud::new(points, given_normals, &PrepareParams { voxel_m, ..*params }))
+            .collect();
+        Pyramid { levels }
+    }
+}
