@@ -10,5 +10,6 @@
 //! Everything here works on `f32` local coordinates (offsets from a cloud's
 //! origin); only [`pairwise`](fn@pairwise) deals with the clouds' `f64` origins.
 
+pub mod features;
 pub mod icp;
 pub mod prepared;
