@@ -19,7 +19,7 @@
 //! singular system) returns the initial guess with `degenerate = true`,
 //! as KISS-ICP does, rather than an error.
 
-use nalgebra::{Isometry3, Matrix3, Matrix4, Matrix6, Point3, Translation3, UnitQuaternion, Vector3, Vector6};
+use nalgebra::{Isometry3, Matrix3, Matrix4, Matrix6, Translation3, UnitQuaternion, Vector3, Vector6};
 use rayon::prelude::*;
 
 use super::prepared::{PreparedCloud, Pyramid};
@@ -348,11 +348,6 @@ pub fn pose_error(a: &Isometry3<f64>, b: &Isometry3<f64>) -> (f64, f64) {
     (d.rotation.angle().to_degrees(), (a.translation.vector - b.translation.vector).norm())
 }
 
-#[allow(dead_code)]
-fn point(p: &[f32; 3]) -> Point3<f64> {
-    Point3::new(p[0] as f64, p[1] as f64, p[2] as f64)
-}
-
 #[cfg(test)]
 pub(crate) mod tests {
     use super::*;
@@ -387,7 +382,7 @@ pub(crate) mod tests {
         points
             .iter()
             .map(|p| {
-                let q = pose * point(p);
+                let q = pose * nalgebra::Point3::new(p[0] as f64, p[1] as f64, p[2] as f64);
                 [q.x as f32, q.y as f32, q.z as f32]
             })
             .collect()

@@ -10,6 +10,7 @@
 //! Everything here works on `f32` local coordinates (offsets from a cloud's
 //! origin); only [`pairwise`](fn@pairwise) deals with the clouds' `f64` origins.
 
+pub mod coarse;
 pub mod features;
 pub mod icp;
 pub mod prepared;
