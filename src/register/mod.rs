@@ -14,3 +14,6 @@ pub mod coarse;
 pub mod features;
 pub mod icp;
 pub mod prepared;
+pub mod pairwise;
+
+pub use pairwise::{pairwise, PairwiseParams, PairwiseResult};
