@@ -50,8 +50,8 @@ impl Default for CoarseStage {
 /// Parameters of [`pairwise`]. Defaults suit scans of halls and machines (metres).
 #[derive(Debug, Clone, PartialEq)]
 pub struct PairwiseParams {
-    /// Coarse to fine ICP stages. Default 0.25 m voxels / 1 m (small_gicp's
-    /// defaults), then 0.1 m / 0.25 m.
+    /// Coarse to fine ICP stages. Default one stage, 0.25 m voxels / 1 m
+    /// (small_gicp's defaults); add finer stages for sub-centimetre work.
     pub stages: Vec<Stage>,
     /// Default GICP, 6-DOF, Geman–McClure.
     pub icp: IcpParams,
@@ -71,10 +71,7 @@ pub struct PairwiseParams {
 impl Default for PairwiseParams {
     fn default() -> Self {
         PairwiseParams {
-            stages: vec![
-                Stage { voxel_m: 0.25, max_distance_m: 1.0 },
-                Stage { voxel_m: 0.1, max_distance_m: 0.25 },
-            ],
+            stages: vec![Stage { voxel_m: 0.25, max_distance_m: 1.0 }],
             icp: IcpParams::default(),
             normal_neighbours: 10,
             coarse: None,
