@@ -56,6 +56,7 @@ fn small_gicp_pair_matches_stated_truth() {
     let truth = from_rows(&std::array::from_fn(|r| std::array::from_fn(|c| v[r * 4 + c])));
     let r = pairwise(&source, &target, &PairwiseParams::default()).unwrap();
     let (deg, m) = pose_error(&r.target_from_source, &truth);
+    eprintln!("small_gicp pair: {:.2} cm {:.3}° from the stated truth", m * 100.0, deg);
     assert!(m < 0.05 && deg < 0.5, "{:.3} m {:.3}° from the stated truth: {:?}", m, deg, r.fine);
     assert!(r.fine.fitness > 0.5 && !r.fine.degenerate, "{:?}", r.fine);
 }
@@ -116,6 +117,7 @@ fn bunny_range_scans_align_pairwise_like_bun_conf() {
             .unwrap();
         let r = pairwise(&source, &target, &bunny_params()).unwrap();
         let (deg, m) = pose_error(&r.target_from_source, &truth);
+        eprintln!("{src} → {tgt}: {deg:.3}° {:.2} mm off bun.conf, {} feature matches", m * 1e3, r.correspondences);
         assert!(deg < 2.0 && m < 0.005, "{src} → {tgt}: {deg:.2}° {m:.4} m off bun.conf; {:?}", r.fine);
     }
 }
@@ -151,5 +153,6 @@ fn milk_carton_found_in_cluttered_scene_6dof() {
     };
     let r = pairwise(&moved, &scene, &params).unwrap();
     let (deg, m) = pose_error(&r.target_from_source, &moved_from_model.inverse());
+    eprintln!("milk: {deg:.3}° {:.2} mm off, {} feature matches, coarse {:?}", m * 1e3, r.correspondences, r.coarse);
     assert!(deg < 3.0 && m < 0.01, "milk found {deg:.2}° {m:.4} m off; coarse {:?} fine {:?}", r.coarse, r.fine);
 }
