@@ -1,0 +1,47 @@
+//! A whole scan file in memory: mapped when large, read when small.
+//!
+//! Shared by the PLY, PCD and text readers, which all parse from one byte
+//! slice (so every bounds check is against the real file size).
+
+use std::path::Path;
+
+use crate::io::{Error, Result};
+
+/// Below this, a plain read is as fast as mapping and needs no `unsafe`.
+const MAP_FROM_BYTES: u64 = 4 << 20;
+
+/// The bytes of a file.
+pub(crate) enum FileBytes {
+    Mapped(memmap2::Mmap),
+    Owned(Vec<u8>),
+}
+
+impl std::ops::Deref for FileBytes {
+    type Target = [u8];
+    fn deref(&self) -> &[u8] {
+        match self {
+            FileBytes::Mapped(map) => map,
+            FileBytes::Owned(bytes) => bytes,
+        }
+    }
+}
+
+/// Loads `path`; an empty file is a format error, since no scan format allows it.
+pub(crate) fn load(path: &Path) -> Result<FileBytes> {
+    let file = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
+    let len = file.metadata().map_err(|e| Error::io(path, e))?.len();
+    if len == 0 {
+        return Err(Error::format(path, "file is empty"));
+    }
+    if len >= MAP_FROM_BYTES {
+        // SAFETY: the map is read-only and dropped before the reader returns.
+        // Its one hazard is another process truncating the file while we read
+        // it (the access would fault); the daemon only reads scans whose size
+        // has settled (DESIGN.md, inbox), and a mapped read of large scans
+        // avoids copying hundreds of megabytes.
+        if let Ok(map) = unsafe { memmap2::Mmap::map(&file) } {
+            return Ok(FileBytes::Mapped(map));
+        }
+    }
+    std::fs::read(path).map(FileBytes::Owned).map_err(|e| Error::io(path, e))
+}
