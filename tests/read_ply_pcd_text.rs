@@ -189,3 +189,37 @@ fn read_cloud_dispatches_ply_and_pcd() {
     let f = io::read_cloud(&common::data("scans/small_gicp/target.ply")).unwrap();
     assert_eq!(f.cloud.len(), 69088);
 }
+
+#[test]
+fn a_real_scan_round_trips_through_the_ply_writer() {
+    let original = ply::read(&common::data("scans/small_gicp/source.ply")).unwrap().file.cloud;
+    let dir = std::env::temp_dir().join(format!("scan2twin-rt-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("source_copy.ply");
+    ply::write(&path, &original).unwrap();
+    let back = ply::read(&path).unwrap().file.cloud;
+    assert_eq!(back, original);
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn text_formats_read_through_read_cloud() {
+    let dir = std::env::temp_dir().join(format!("scan2twin-text-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let files = [
+        ("a.csv", "x,y,z,intensity\n1,2,3,0.5\n4,5,6,0.25\n"),
+        ("b.pts", "2\n1 2 3 -5 1 2 3\n4 5 6 7 4 5 6\n"),
+        ("c.xyz", "# xyz\n1 2 3\n4 5 6\n"),
+    ];
+    for (name, text) in files {
+        let path = dir.join(name);
+        std::fs::write(&path, text).unwrap();
+        let f = io::read_cloud(&path).unwrap_or_else(|e| panic!("{name}: {e}"));
+        assert_eq!(f.cloud.points, vec![[1.0, 2.0, 3.0], [4.0, 5.0, 6.0]], "{name}");
+    }
+    let bad = dir.join("bad.txt");
+    std::fs::write(&bad, "1 2 3\n4 five 6\n").unwrap();
+    let err = io::read_cloud(&bad).unwrap_err().to_string();
+    assert!(err.contains("bad.txt") && err.contains("line 2"), "{err}");
+    std::fs::remove_dir_all(&dir).ok();
+}
