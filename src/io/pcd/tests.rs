@@ -125,3 +125,23 @@ fn bad_ascii_values_name_line_and_field() {
     let err = from_bytes(text.as_bytes()).unwrap_err();
     assert!(err.contains("line 13") && err.contains("field 'z'"), "{err}");
 }
+
+#[test]
+fn every_truncation_and_corruption_is_an_error_or_a_cloud_never_a_panic() {
+    let mut rng = crate::rng::Rng::new(5);
+    let mut compressed = header("binary_compressed").into_bytes();
+    compressed.extend_from_slice(&compressed_body());
+    let mut binary = header("binary").into_bytes();
+    binary.extend_from_slice(&records());
+    for file in [compressed, binary] {
+        for len in 0..file.len() {
+            let _ = from_bytes(&file[..len]);
+        }
+        for _ in 0..2000 {
+            let mut bad = file.clone();
+            let at = rng.below(bad.len());
+            bad[at] = rng.next_u64() as u8;
+            let _ = from_bytes(&bad);
+        }
+    }
+}

@@ -12,20 +12,21 @@ use super::scalar::{push_token, read_int, shorten, ScalarType};
 pub(crate) struct Tokens<'a> {
     bytes: &'a [u8],
     pos: usize,
-    line: usize,
+    /// Line the scan position is on.
+    scan_line: usize,
     /// Line of the last token returned: where an error is.
-    token_line: usize,
+    line: usize,
 }
 
 impl<'a> Tokens<'a> {
     /// Tokens of `bytes`, whose first line is file line `first_line`.
     pub(crate) fn new(bytes: &'a [u8], first_line: usize) -> Self {
-        Tokens { bytes, pos: 0, line: first_line, token_line: first_line }
+        Tokens { bytes, pos: 0, scan_line: first_line, line: first_line }
     }
 
     /// The file line of the last token returned.
     pub(crate) fn line(&self) -> usize {
-        self.token_line
+        self.line
     }
 
     pub(crate) fn next_token(&mut self) -> Option<&'a [u8]> {
@@ -34,7 +35,7 @@ impl<'a> Tokens<'a> {
                 break;
             }
             if b == b'\n' {
-                self.line += 1;
+                self.scan_line += 1;
             }
             self.pos += 1;
         }
@@ -48,7 +49,7 @@ impl<'a> Tokens<'a> {
         if self.pos == start {
             return None;
         }
-        self.token_line = self.line;
+        self.line = self.scan_line;
         Some(&self.bytes[start..self.pos])
     }
 }

@@ -209,7 +209,7 @@ impl<'a> Body<'a> {
                                 self.file_offset + *pos - count_ty.size()
                             )
                         })?;
-                        let items_len = len.checked_mul(item_ty.size()).unwrap_or(usize::MAX);
+                        let items_len = len.saturating_mul(item_ty.size());
                         Value::List { len, items: self.take(element, record, pos, items_len)? }
                     }
                 };

@@ -149,9 +149,9 @@ impl PositionStats {
     #[inline(always)]
     fn add(&mut self, p: [f64; 3]) {
         if p.iter().all(|v| v.is_finite()) {
-            for k in 0..3 {
-                self.min[k] = self.min[k].min(p[k]);
-                self.max[k] = self.max[k].max(p[k]);
+            for (k, v) in p.into_iter().enumerate() {
+                self.min[k] = self.min[k].min(v);
+                self.max[k] = self.max[k].max(v);
             }
         } else {
             self.non_finite += 1;
@@ -292,7 +292,7 @@ mod tests {
         assert_eq!(decoded.kept, Some(vec![true, true, false]));
         assert_eq!(decoded.cloud.origin, [500_005.0, 5_400_010.0, 100.0]);
         let w = decoded.cloud.world(0);
-        assert!((w[0] - 500_000.1234).abs() < 1e-5 && (w[1] - 5_400_000.9876).abs() < 1e-5);
+        assert!((w[0] - 500_000.123_4).abs() < 1e-5 && (w[1] - 5_400_000.987_6).abs() < 1e-5);
     }
 
     #[test]

@@ -229,3 +229,21 @@ fn written_clouds_read_back_the_same() {
     assert_eq!(back.colors, far.colors);
     std::fs::remove_dir_all(&dir).ok();
 }
+
+#[test]
+fn every_truncation_and_corruption_is_an_error_or_a_cloud_never_a_panic() {
+    let mut rng = crate::rng::Rng::new(11);
+    for file in [ascii_file(), binary_file(false), binary_file(true)] {
+        for len in 0..file.len() {
+            let _ = from_bytes(&file[..len]);
+        }
+        for _ in 0..2000 {
+            let mut bad = file.clone();
+            for _ in 0..1 + rng.below(4) {
+                let at = rng.below(bad.len());
+                bad[at] = rng.next_u64() as u8;
+            }
+            let _ = from_bytes(&bad);
+        }
+    }
+}
