@@ -187,13 +187,15 @@ impl<'a> HeaderLines<'a> {
             return Ok(None);
         }
         let rest = &self.bytes[self.pos..];
-        let Some(len) = rest.iter().take(MAX_HEADER_BYTES).position(|&b| b == b'\n') else {
-            if rest.len() > MAX_HEADER_BYTES {
-                return Err(format!("PLY header line {} is longer than {MAX_HEADER_BYTES} bytes", self.line + 1));
+        let (len, ended) = match rest.iter().take(MAX_HEADER_BYTES).position(|&b| b == b'\n') {
+            Some(len) => (len, 1),
+            // The last line of a file may lack its newline (an empty body).
+            None if rest.len() <= MAX_HEADER_BYTES => (rest.len(), 0),
+            None => {
+                return Err(format!("PLY header line {} is longer than {MAX_HEADER_BYTES} bytes", self.line + 1))
             }
-            return Ok(None);
         };
-        self.pos += len + 1;
+        self.pos += len + ended;
         self.line += 1;
         if self.pos > MAX_HEADER_BYTES {
             return Err(format!("PLY header is longer than {MAX_HEADER_BYTES} bytes without end_header"));
@@ -232,5 +234,7 @@ property list uint8 int vertex_indices\r\nend_header\r\nBODY";
         assert!(parse(b"ply\nformat ascii 1.0\n").unwrap_err().contains("end_header"));
         assert!(parse(b"PK\x03\x04").unwrap_err().contains("not a PLY"));
         assert!(parse(b"").is_err());
+        let h = parse(b"ply\nformat ascii 1.0\nelement vertex 0\nend_header").unwrap();
+        assert_eq!(h.body_offset, 48);
     }
 }
