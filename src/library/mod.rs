@@ -1,2 +1,42 @@
-//! The model library: a SQLite catalogue of CAD models with metadata and filter.
-// Placeholder: being written.
+//! The model library (the paper's module): a SQLite catalogue of CAD models with
+//! the metadata the filter needs and precomputed registration samples.
+//!
+//! It owns the catalogue file (default [`DEFAULT_DB`], `var/library.sqlite`) and
+//! everything stored in it. Reading model files is [`crate::mesh`]'s job;
+//! choosing and placing candidates is registration's.
+//!
+//! - [`catalogue`]: opening (WAL, foreign keys), all SQL, list/get/tag/remove/samples.
+//! - [`migrations`]: the schema as an append-only list of steps (`PRAGMA user_version`).
+//! - [`import`]: files and folders into the catalogue, one outcome per file.
+//! - [`metadata`]: pure geometry — footprint rectangle, height, volumes, area.
+//! - [`samples`]: area-weighted, voxel-thinned surface samples with normals.
+//! - [`filter`]: the JSON filter `{"filters": [...], "tags": [...], "limit": n}`.
+//!
+//! ```no_run
+//! use scan2twin::library::{Filter, ImportSettings, Library};
+//! # fn main() -> Result<(), scan2twin::library::Error> {
+//! let mut lib = Library::open("var/library.sqlite".as_ref())?;
+//! for outcome in lib.import(&["models/".into()], &ImportSettings::default(), |_| {}) {
+//!     if let Err(e) = outcome.result { eprintln!("{e}"); }
+//! }
+//! let shelves = lib.filter(&Filter::from_json(r#"{"filters": [{"criterion": "length", "value": 3.9, "tolerance": 0.05}]}"#)?)?;
+//! let samples = lib.samples(shelves[0].model.name.as_str(), 0.02)?;
+//! # Ok(()) }
+//! ```
+
+pub mod catalogue;
+pub mod error;
+pub mod filter;
+pub mod import;
+pub mod metadata;
+pub mod migrations;
+pub mod record;
+pub mod samples;
+
+pub use catalogue::{Library, LibraryParams, ModelKey, DEFAULT_DB};
+pub use error::{Error, Result};
+pub use filter::{Criterion, Filter, FilterMatch, Measure};
+pub use import::{ImportOutcome, ImportProgress, ImportSettings, ImportStatus, Imported};
+pub use metadata::{Footprint, ModelMetrics};
+pub use record::ModelRecord;
+pub use samples::{SampleParams, Samples};

@@ -60,6 +60,8 @@ pub struct ModelFile {
     pub format: String,
     /// Metres per file unit that was applied.
     pub unit_m: f64,
+    /// The file's up axis that was applied (given, declared by the file, or z).
+    pub up: UpAxis,
 }
 
 /// How to interpret a model file on import.
@@ -108,33 +110,33 @@ pub fn read_model(path: &Path, opts: &ImportOptions) -> Result<ModelFile> {
     let transform = |declared: Option<f64>, declared_up: Option<UpAxis>| {
         let scale = opts.unit.map(LengthUnit::metres).or(declared).unwrap_or(1.0);
         let up = opts.up.or(declared_up).unwrap_or_default();
-        (scale, move |p: [f64; 3]| up.to_z_up([p[0] * scale, p[1] * scale, p[2] * scale]))
+        (scale, up, move |p: [f64; 3]| up.to_z_up([p[0] * scale, p[1] * scale, p[2] * scale]))
     };
     if let Some(reader) = mesh_reader(path) {
         let raw = reader(path)?;
-        let (scale, f) = transform(raw.declared_unit_m, raw.declared_up);
+        let (scale, up, f) = transform(raw.declared_unit_m, raw.declared_up);
         let mut mesh = raw.mesh;
         mesh.map_vertices(f);
-        return finish_mesh(path, mesh, raw.format, scale);
+        return finish_mesh(path, mesh, raw.format, scale, up);
     }
     match CloudFormat::from_extension(path) {
         Some(CloudFormat::Ply) => {
             let ply = io::ply::read(path)?;
-            let (scale, f) = transform(None, None);
+            let (scale, up, f) = transform(None, None);
             match ply.faces {
                 Some(faces) if !faces.is_empty() => {
                     let mut mesh = Mesh { vertices: ply.file.cloud.points.clone(), triangles: faces };
                     let origin = ply.file.cloud.origin;
                     mesh.map_vertices(|p| f([p[0] + origin[0], p[1] + origin[1], p[2] + origin[2]]));
-                    finish_mesh(path, mesh, ply.file.format, scale)
+                    finish_mesh(path, mesh, ply.file.format, scale, up)
                 }
-                _ => Ok(points_model(ply.file, scale, f)),
+                _ => Ok(points_model(ply.file, scale, up, f)),
             }
         }
         Some(_) => {
             let file = io::read_cloud(path)?;
-            let (scale, f) = transform(None, None);
-            Ok(points_model(file, scale, f))
+            let (scale, up, f) = transform(None, None);
+            Ok(points_model(file, scale, up, f))
         }
         None => Err(Error::unsupported(
             path,
@@ -143,14 +145,14 @@ pub fn read_model(path: &Path, opts: &ImportOptions) -> Result<ModelFile> {
     }
 }
 
-fn finish_mesh(path: &Path, mesh: Mesh, format: String, unit_m: f64) -> Result<ModelFile> {
+fn finish_mesh(path: &Path, mesh: Mesh, format: String, unit_m: f64, up: UpAxis) -> Result<ModelFile> {
     if mesh.triangles.is_empty() {
         return Err(Error::format(path, "model holds no triangles"));
     }
-    Ok(ModelFile { shape: ModelShape::Mesh(mesh), format, unit_m })
+    Ok(ModelFile { shape: ModelShape::Mesh(mesh), format, unit_m, up })
 }
 
-fn points_model(file: io::CloudFile, unit_m: f64, f: impl Fn([f64; 3]) -> [f64; 3]) -> ModelFile {
+fn points_model(file: io::CloudFile, unit_m: f64, up: UpAxis, f: impl Fn([f64; 3]) -> [f64; 3]) -> ModelFile {
     let cloud = &file.cloud;
     let points: Vec<[f32; 3]> = (0..cloud.len()).map(|i| f(cloud.world(i)).map(|c| c as f32)).collect();
     let normals = cloud.normals.as_ref().map(|ns| {
@@ -159,5 +161,5 @@ fn points_model(file: io::CloudFile, unit_m: f64, f: impl Fn([f64; 3]) -> [f64; 
             .collect()
     });
     let out = PointCloud { origin: [0.0; 3], points, normals, colors: cloud.colors.clone(), intensity: cloud.intensity.clone(), sensor_origins: vec![] };
-    ModelFile { shape: ModelShape::Points(out), format: file.format, unit_m }
+    ModelFile { shape: ModelShape::Points(out), format: file.format, unit_m, up }
 }

@@ -1,0 +1,404 @@
+//! The SQLite catalogue: opening (WAL, foreign keys, migrations) and every SQL
+//! statement the library runs. Import, filter and sampling call in here; no
+//! other file speaks SQL.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::time::Duration;
+
+use rusqlite::{params, Connection, OptionalExtension, Row};
+
+use super::error::{Error, Result};
+use super::metadata::ModelMetrics;
+use super::migrations::{self, MigrateError};
+use super::record::ModelRecord;
+use super::samples::{self, SampleParams, Samples};
+use crate::cloud::Aabb;
+use crate::units::UpAxis;
+
+/// Where `library …` keeps its catalogue when no `--db` is given.
+pub const DEFAULT_DB: &str = "var/library.sqlite";
+
+/// Settings of a library handle. Defaults: see [`SampleParams`].
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct LibraryParams {
+    pub samples: SampleParams,
+}
+
+/// A model by library name or by catalogue id.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ModelKey<'a> {
+    Name(&'a str),
+    Id(i64),
+}
+
+impl<'a> From<&'a str> for ModelKey<'a> {
+    fn from(name: &'a str) -> Self {
+        ModelKey::Name(name)
+    }
+}
+
+impl<'a> From<&'a String> for ModelKey<'a> {
+    fn from(name: &'a String) -> Self {
+        ModelKey::Name(name)
+    }
+}
+
+impl From<i64> for ModelKey<'_> {
+    fn from(id: i64) -> Self {
+        ModelKey::Id(id)
+    }
+}
+
+impl std::fmt::Display for ModelKey<'_> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            ModelKey::Name(n) => write!(f, "{n:?}"),
+            ModelKey::Id(id) => write!(f, "with id {id}"),
+        }
+    }
+}
+
+/// A handle on one catalogue file. Not `Sync`: open one per thread.
+pub struct Library {
+    pub(crate) conn: Connection,
+    pub(crate) db: PathBuf,
+    pub(crate) params: LibraryParams,
+}
+
+/// A new entry as import hands it to the catalogue.
+pub(crate) struct NewModel<'a> {
+    pub name_stem: &'a str,
+    pub path: &'a str,
+    pub sha256: &'a str,
+    pub format: &'a str,
+    pub unit: &'a str,
+    pub unit_m: f64,
+    pub up: UpAxis,
+    pub metrics: &'a ModelMetrics,
+    pub tags: &'a [String],
+    pub samples: &'a [Samples],
+}
+
+const MODEL_COLUMNS: &str = "id, name, path, sha256, format, unit, unit_m, up, triangles, points, \
+     length_m, width_m, height_m, box_volume_m3, mesh_volume_m3, surface_area_m2, footprint_yaw_deg, \
+     min_x, min_y, min_z, max_x, max_y, max_z, created";
+
+impl Library {
+    /// Opens (creating it and its directory if needed) the catalogue at `db`.
+    pub fn open(db: &Path) -> Result<Library> {
+        Library::open_with(db, LibraryParams::default())
+    }
+
+    /// [`Library::open`] with explicit settings.
+    pub fn open_with(db: &Path, params: LibraryParams) -> Result<Library> {
+        if let Some(dir) = db.parent().filter(|d| !d.as_os_str().is_empty()) {
+            std::fs::create_dir_all(dir).map_err(|source| Error::CreateDir { db: db.to_path_buf(), source })?;
+        }
+        let conn = Connection::open(db).map_err(|source| Error::Database { db: db.to_path_buf(), source })?;
+        Library::setup(conn, db.to_path_buf(), params)
+    }
+
+    /// A catalogue that lives in memory only (tests, one-shot runs).
+    pub fn open_in_memory(params: LibraryParams) -> Result<Library> {
+        let db = PathBuf::from(":memory:");
+        let conn = Connection::open_in_memory().map_err(|source| Error::Database { db: db.clone(), source })?;
+        Library::setup(conn, db, params)
+    }
+
+    fn setup(mut conn: Connection, db: PathBuf, params: LibraryParams) -> Result<Library> {
+        let sql = |source| Error::Database { db: db.clone(), source };
+        conn.busy_timeout(Duration::from_secs(5)).map_err(sql)?;
+        // `journal_mode` answers with the mode in effect ("memory" for in-memory databases).
+        let _mode: String = conn.pragma_update_and_check(None, "journal_mode", "WAL", |r| r.get(0)).map_err(sql)?;
+        conn.pragma_update(None, "foreign_keys", true).map_err(sql)?;
+        match migrations::migrate(&mut conn) {
+            Ok(()) => {}
+            Err(MigrateError::Sql(source)) => return Err(Error::Database { db, source }),
+            Err(MigrateError::TooNew { found }) => {
+                return Err(Error::SchemaTooNew { db, found, supported: migrations::latest_version() })
+            }
+        }
+        Ok(Library { conn, db, params })
+    }
+
+    /// The catalogue file (`:memory:` for an in-memory one).
+    pub fn db_path(&self) -> &Path {
+        &self.db
+    }
+
+    pub fn params(&self) -> &LibraryParams {
+        &self.params
+    }
+
+    pub(crate) fn sql_err(&self, source: rusqlite::Error) -> Error {
+        Error::Database { db: self.db.clone(), source }
+    }
+
+    fn not_found(&self, key: ModelKey<'_>) -> Error {
+        Error::NotFound { db: self.db.clone(), model: key.to_string() }
+    }
+
+    /// Every model, ordered by name.
+    pub fn list(&self) -> Result<Vec<ModelRecord>> {
+        let sql = format!("SELECT {MODEL_COLUMNS} FROM models ORDER BY name");
+        let mut models = self.query_models(&sql, [])?;
+        let mut tags = self.all_tags()?;
+        for m in &mut models {
+            m.tags = tags.remove(&m.id).unwrap_or_default();
+        }
+        Ok(models)
+    }
+
+    /// One model by name or id.
+    pub fn get<'a>(&self, key: impl Into<ModelKey<'a>>) -> Result<ModelRecord> {
+        let key = key.into();
+        self.find(key)?.ok_or_else(|| self.not_found(key))
+    }
+
+    /// One model by name or id, `None` when there is none.
+    pub fn find(&self, key: ModelKey<'_>) -> Result<Option<ModelRecord>> {
+        let found = match key {
+            ModelKey::Name(name) => {
+                let sql = format!("SELECT {MODEL_COLUMNS} FROM models WHERE name = ?1");
+                self.query_models(&sql, [name])?
+            }
+            ModelKey::Id(id) => {
+                let sql = format!("SELECT {MODEL_COLUMNS} FROM models WHERE id = ?1");
+                self.query_models(&sql, [id])?
+            }
+        };
+        let Some(mut model) = found.into_iter().next() else { return Ok(None) };
+        model.tags = self.tags_of(model.id)?;
+        Ok(Some(model))
+    }
+
+    /// The model whose file has this SHA-256, if catalogued.
+    pub fn find_by_sha256(&self, sha256: &str) -> Result<Option<ModelRecord>> {
+        let id: Option<i64> = self
+            .conn
+            .query_row("SELECT id FROM models WHERE sha256 = ?1", [sha256], |r| r.get(0))
+            .optional()
+            .map_err(|e| self.sql_err(e))?;
+        match id {
+            Some(id) => self.find(ModelKey::Id(id)),
+            None => Ok(None),
+        }
+    }
+
+    /// Adds tags (trimmed; duplicates ignored) and returns the updated record.
+    pub fn tag<'a>(&mut self, key: impl Into<ModelKey<'a>>, tags: &[String]) -> Result<ModelRecord> {
+        let key = key.into();
+        let tags = normalise_tags(tags)?;
+        let id = self.get(key)?.id;
+        let tx = self.conn.transaction().map_err(|e| Error::Database { db: self.db.clone(), source: e })?;
+        insert_tags(&tx, id, &tags).map_err(|e| Error::Database { db: self.db.clone(), source: e })?;
+        tx.commit().map_err(|e| Error::Database { db: self.db.clone(), source: e })?;
+        self.get(ModelKey::Id(id))
+    }
+
+    /// Removes tags (those it does not carry are ignored) and returns the updated record.
+    pub fn untag<'a>(&mut self, key: impl Into<ModelKey<'a>>, tags: &[String]) -> Result<ModelRecord> {
+        let key = key.into();
+        let tags = normalise_tags(tags)?;
+        let id = self.get(key)?.id;
+        let tx = self.conn.transaction().map_err(|e| Error::Database { db: self.db.clone(), source: e })?;
+        for t in &tags {
+            tx.execute("DELETE FROM tags WHERE model_id = ?1 AND tag = ?2", params![id, t])
+                .map_err(|e| Error::Database { db: self.db.clone(), source: e })?;
+        }
+        tx.commit().map_err(|e| Error::Database { db: self.db.clone(), source: e })?;
+        self.get(ModelKey::Id(id))
+    }
+
+    /// Removes a model with its tags and samples; returns what was removed.
+    /// The model file itself is left alone.
+    pub fn remove<'a>(&mut self, key: impl Into<ModelKey<'a>>) -> Result<ModelRecord> {
+        let record = self.get(key)?;
+        let db = self.db.clone();
+        let sql = |source| Error::Database { db: db.clone(), source };
+        let tx = self.conn.transaction().map_err(sql)?;
+        tx.execute("DELETE FROM samples WHERE model_id = ?1", [record.id]).map_err(sql)?;
+        tx.execute("DELETE FROM tags WHERE model_id = ?1", [record.id]).map_err(sql)?;
+        tx.execute("DELETE FROM models WHERE id = ?1", [record.id]).map_err(sql)?;
+        tx.commit().map_err(sql)?;
+        Ok(record)
+    }
+
+    /// The stored registration samples of a model at one spacing (metres).
+    pub fn samples<'a>(&self, key: impl Into<ModelKey<'a>>, spacing_m: f64) -> Result<Samples> {
+        let model = self.get(key)?;
+        let row: Option<(i64, Vec<u8>, Option<Vec<u8>>)> = self
+            .conn
+            .query_row(
+                "SELECT count, points, normals FROM samples WHERE model_id = ?1 AND spacing_um = ?2",
+                params![model.id, samples::spacing_key_um(spacing_m)],
+                |r| Ok((r.get(0)?, r.get(1)?, r.get(2)?)),
+            )
+            .optional()
+            .map_err(|e| self.sql_err(e))?;
+        let Some((count, points, normals)) = row else {
+            let stored = self.sample_spacings_m(ModelKey::Id(model.id))?;
+            let stored = if stored.is_empty() {
+                "none".to_string()
+            } else {
+                stored.iter().map(|s| format!("{s} m")).collect::<Vec<_>>().join(", ")
+            };
+            return Err(Error::NoSamples { db: self.db.clone(), model: model.name, spacing_m, stored });
+        };
+        let corrupt = |detail: String| Error::CorruptSamples { db: self.db.clone(), model: model.name.clone(), spacing_m, detail };
+        let points = samples::decode(&points).ok_or_else(|| corrupt("points blob is not a whole number of xyz triples".into()))?;
+        let normals = match normals {
+            Some(n) => Some(samples::decode(&n).ok_or_else(|| corrupt("normals blob is not a whole number of xyz triples".into()))?),
+            None => None,
+        };
+        if points.len() as i64 != count || normals.as_ref().is_some_and(|n| n.len() != points.len()) {
+            return Err(corrupt(format!("expected {count} points, blobs hold {} points and {:?} normals", points.len(), normals.as_ref().map(Vec::len))));
+        }
+        Ok(Samples { spacing_m, points, normals })
+    }
+
+    /// The spacings (metres, ascending) stored for a model.
+    pub fn sample_spacings_m<'a>(&self, key: impl Into<ModelKey<'a>>) -> Result<Vec<f64>> {
+        let id = self.get(key)?.id;
+        let mut stmt = self
+            .conn
+            .prepare("SELECT spacing_um FROM samples WHERE model_id = ?1 ORDER BY spacing_um")
+            .map_err(|e| self.sql_err(e))?;
+        let rows = stmt.query_map([id], |r| r.get::<_, i64>(0)).map_err(|e| self.sql_err(e))?;
+        rows.map(|r| r.map(|um| um as f64 / 1e6).map_err(|e| self.sql_err(e))).collect()
+    }
+
+    /// A name not yet taken: `stem`, else `stem-2`, `stem-3`, …
+    fn free_name(&self, stem: &str) -> Result<String> {
+        let taken = |name: &str| -> Result<bool> {
+            self.conn
+                .query_row("SELECT 1 FROM models WHERE name = ?1", [name], |_| Ok(()))
+                .optional()
+                .map(|r| r.is_some())
+                .map_err(|e| self.sql_err(e))
+        };
+        if !taken(stem)? {
+            return Ok(stem.to_string());
+        }
+        let mut n = 2u64;
+        loop {
+            let candidate = format!("{stem}-{n}");
+            if !taken(&candidate)? {
+                return Ok(candidate);
+            }
+            n += 1;
+        }
+    }
+
+    /// Stores a new model with its tags and samples in one transaction; returns its id.
+    pub(crate) fn insert(&mut self, m: &NewModel<'_>) -> Result<i64> {
+        let name = self.free_name(m.name_stem)?;
+        let db = self.db.clone();
+        let sql = |source| Error::Database { db: db.clone(), source };
+        let tx = self.conn.transaction().map_err(sql)?;
+        let x = m.metrics;
+        tx.execute(
+            "INSERT INTO models (name, path, sha256, format, unit, unit_m, up, triangles, points,
+                 length_m, width_m, height_m, box_volume_m3, mesh_volume_m3, surface_area_m2, footprint_yaw_deg,
+                 min_x, min_y, min_z, max_x, max_y, max_z)
+             VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12, ?13, ?14, ?15, ?16, ?17, ?18, ?19, ?20, ?21, ?22)",
+            params![
+                name, m.path, m.sha256, m.format, m.unit, m.unit_m, m.up.as_str(), x.triangles as i64, x.points as i64,
+                x.length_m, x.width_m, x.height_m, x.box_volume_m3, x.mesh_volume_m3, x.surface_area_m2, x.footprint_yaw_deg,
+                x.bounds.min[0], x.bounds.min[1], x.bounds.min[2], x.bounds.max[0], x.bounds.max[1], x.bounds.max[2],
+            ],
+        )
+        .map_err(sql)?;
+        let id = tx.last_insert_rowid();
+        insert_tags(&tx, id, m.tags).map_err(sql)?;
+        for s in m.samples {
+            tx.execute(
+                "INSERT INTO samples (model_id, spacing_um, count, points, normals) VALUES (?1, ?2, ?3, ?4, ?5)",
+                params![
+                    id,
+                    samples::spacing_key_um(s.spacing_m),
+                    s.points.len() as i64,
+                    samples::encode(&s.points),
+                    s.normals.as_deref().map(samples::encode)
+                ],
+            )
+            .map_err(sql)?;
+        }
+        tx.commit().map_err(sql)?;
+        Ok(id)
+    }
+
+    fn query_models<P: rusqlite::Params>(&self, sql: &str, params: P) -> Result<Vec<ModelRecord>> {
+        let mut stmt = self.conn.prepare(sql).map_err(|e| self.sql_err(e))?;
+        let rows = stmt.query_map(params, model_from_row).map_err(|e| self.sql_err(e))?;
+        rows.map(|r| r.map_err(|e| self.sql_err(e))).collect()
+    }
+
+    fn tags_of(&self, id: i64) -> Result<Vec<String>> {
+        let mut stmt = self.conn.prepare("SELECT tag FROM tags WHERE model_id = ?1 ORDER BY tag").map_err(|e| self.sql_err(e))?;
+        let rows = stmt.query_map([id], |r| r.get(0)).map_err(|e| self.sql_err(e))?;
+        rows.map(|r| r.map_err(|e| self.sql_err(e))).collect()
+    }
+
+    fn all_tags(&self) -> Result<BTreeMap<i64, Vec<String>>> {
+        let mut stmt = self.conn.prepare("SELECT model_id, tag FROM tags ORDER BY model_id, tag").map_err(|e| self.sql_err(e))?;
+        let rows = stmt.query_map([], |r| Ok((r.get::<_, i64>(0)?, r.get::<_, String>(1)?))).map_err(|e| self.sql_err(e))?;
+        let mut out: BTreeMap<i64, Vec<String>> = BTreeMap::new();
+        for row in rows {
+            let (id, tag) = row.map_err(|e| self.sql_err(e))?;
+            out.entry(id).or_default().push(tag);
+        }
+        Ok(out)
+    }
+}
+
+fn insert_tags(tx: &rusqlite::Transaction<'_>, id: i64, tags: &[String]) -> rusqlite::Result<()> {
+    for t in tags {
+        tx.execute("INSERT OR IGNORE INTO tags (model_id, tag) VALUES (?1, ?2)", params![id, t])?;
+    }
+    Ok(())
+}
+
+/// Tags trimmed, sorted, deduplicated; an empty one is an error.
+pub(crate) fn normalise_tags(tags: &[String]) -> Result<Vec<String>> {
+    let mut out = Vec::with_capacity(tags.len());
+    for t in tags {
+        let t = t.trim();
+        if t.is_empty() {
+            return Err(Error::BadTag(t.to_string()));
+        }
+        out.push(t.to_string());
+    }
+    out.sort();
+    out.dedup();
+    Ok(out)
+}
+
+fn model_from_row(r: &Row<'_>) -> rusqlite::Result<ModelRecord> {
+    let up: String = r.get(7)?;
+    let up = up.parse::<UpAxis>().map_err(|e| rusqlite::Error::FromSqlConversionFailure(7, rusqlite::types::Type::Text, e.into()))?;
+    let path: String = r.get(2)?;
+    Ok(ModelRecord {
+        id: r.get(0)?,
+        name: r.get(1)?,
+        path: PathBuf::from(path),
+        sha256: r.get(3)?,
+        format: r.get(4)?,
+        unit: r.get(5)?,
+        unit_m: r.get(6)?,
+        up,
+        tags: Vec::new(),
+        triangles: r.get::<_, i64>(8)?.max(0) as u64,
+        points: r.get::<_, i64>(9)?.max(0) as u64,
+        length_m: r.get(10)?,
+        width_m: r.get(11)?,
+        height_m: r.get(12)?,
+        box_volume_m3: r.get(13)?,
+        mesh_volume_m3: r.get(14)?,
+        surface_area_m2: r.get(15)?,
+        footprint_yaw_deg: r.get(16)?,
+        bounds: Aabb { min: [r.get(17)?, r.get(18)?, r.get(19)?], max: [r.get(20)?, r.get(21)?, r.get(22)?] },
+        created: r.get(23)?,
+    })
+}

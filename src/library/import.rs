@@ -1,0 +1,393 @@
+//! Importing model files and folders into the catalogue.
+//!
+//! Folders are walked recursively in sorted order (so names like `base_link-2`
+//! come out the same on every machine); inside folders, files without a model
+//! extension (README, URDF, textures) and hidden entries are skipped, and the
+//! generic text extensions `.txt`/`.csv`/`.asc` are only imported when named
+//! explicitly. A file named explicitly with an unknown extension is an error.
+//! Each file is hashed first: a SHA-256 already in the catalogue is reported
+//! as [`ImportStatus::AlreadyPresent`] without reading the file again (the
+//! given tags are still added). Dedupe is by file content, so a DAE and the STL
+//! converted from it are two models even when their geometry is the same.
+//! One failing file is reported and the rest still import.
+
+use std::io::Read;
+use std::path::{Path, PathBuf};
+
+use serde::Serialize;
+use sha2::{Digest, Sha256};
+
+use super::catalogue::{normalise_tags, Library, ModelKey, NewModel};
+use super::error::{Error, Result};
+use super::metadata;
+use super::record::ModelRecord;
+use super::samples::{sample_shape, seed_from_sha256, Samples};
+use crate::mesh::{read_model, ImportOptions, ModelFile};
+use crate::units::{LengthUnit, UpAxis};
+
+/// How to interpret the files of one import.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct ImportSettings {
+    /// The files' length unit; `None`: what each file declares, else metres.
+    pub unit: Option<LengthUnit>,
+    /// The files' up axis; `None`: what each file declares, else z.
+    pub up: Option<UpAxis>,
+    /// Tags given to every imported model.
+    pub tags: Vec<String>,
+}
+
+/// Reported before each file is imported.
+#[derive(Debug, Clone, Copy)]
+pub struct ImportProgress<'a> {
+    /// 0-based position of this file among all files found.
+    pub index: usize,
+    pub total: usize,
+    pub path: &'a Path,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ImportStatus {
+    Imported,
+    /// A file with the same SHA-256 was already catalogued; nothing was added.
+    AlreadyPresent,
+}
+
+/// A successfully imported (or already present) model: `{"status": …, <record>}`.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Imported {
+    pub status: ImportStatus,
+    #[serde(flatten)]
+    pub model: ModelRecord,
+}
+
+/// What became of one file (or of a path that could not be walked).
+#[derive(Debug)]
+pub struct ImportOutcome {
+    pub path: PathBuf,
+    pub result: Result<Imported>,
+}
+
+/// Extensions a folder walk picks up: every model format plus the scan formats
+/// that make sense as reference objects.
+const WALK_EXTENSIONS: &[&str] = &["stl", "obj", "gltf", "glb", "step", "stp", "dae", "ply", "pcd", "xyz", "pts", "las", "laz", "e57"];
+/// Extensions accepted when a file is named explicitly.
+const EXPLICIT_EXTENSIONS: &[&str] = &["txt", "csv", "asc"];
+/// Deeper folders than this are not walked (guards against symlink loops).
+const MAX_DEPTH: usize = 64;
+
+fn extension(path: &Path) -> Option<String> {
+    Some(path.extension()?.to_str()?.to_ascii_lowercase())
+}
+
+fn is_walk_model(path: &Path) -> bool {
+    extension(path).is_some_and(|e| WALK_EXTENSIONS.contains(&e.as_str()))
+}
+
+fn is_model(path: &Path) -> bool {
+    is_walk_model(path) || extension(path).is_some_and(|e| EXPLICIT_EXTENSIONS.contains(&e.as_str()))
+}
+
+/// The files an import of `paths` covers, in order; a path that cannot be
+/// walked is an `Err` in its place.
+pub fn collect_files(paths: &[PathBuf]) -> Vec<Result<PathBuf>> {
+    let mut out = Vec::new();
+    for path in paths {
+        match std::fs::metadata(path) {
+            Ok(meta) if meta.is_dir() => walk(path, 0, &mut out),
+            Ok(_) => out.push(Ok(path.clone())),
+            Err(source) => out.push(Err(Error::Io { path: path.clone(), source })),
+        }
+    }
+    out
+}
+
+fn walk(dir: &Path, depth: usize, out: &mut Vec<Result<PathBuf>>) {
+    if depth > MAX_DEPTH {
+        tracing::warn!(dir = %dir.display(), "folder nested too deep, not walked");
+        return;
+    }
+    let entries = match std::fs::read_dir(dir) {
+        Ok(entries) => entries,
+        Err(source) => return out.push(Err(Error::Io { path: dir.to_path_buf(), source })),
+    };
+    let mut children = Vec::new();
+    for entry in entries {
+        match entry {
+            Ok(e) => children.push(e.path()),
+            Err(source) => out.push(Err(Error::Io { path: dir.to_path_buf(), source })),
+        }
+    }
+    children.sort();
+    for child in children {
+        if child.file_name().and_then(|n| n.to_str()).is_some_and(|n| n.starts_with('.')) {
+            continue;
+        }
+        match std::fs::metadata(&child) {
+            Ok(meta) if meta.is_dir() => walk(&child, depth + 1, out),
+            Ok(_) if is_walk_model(&child) => out.push(Ok(child)),
+            Ok(_) => tracing::debug!(file = %child.display(), "not a model file, skipped"),
+            Err(source) => out.push(Err(Error::Io { path: child, source })),
+        }
+    }
+}
+
+/// SHA-256 of a file's bytes, lower-case hex.
+pub fn sha256_file(path: &Path) -> Result<String> {
+    let io_err = |source| Error::Io { path: path.to_path_buf(), source };
+    let mut file = std::fs::File::open(path).map_err(io_err)?;
+    let mut hasher = Sha256::new();
+    let mut buf = vec![0u8; 1 << 20];
+    loop {
+        let n = file.read(&mut buf).map_err(io_err)?;
+        if n == 0 {
+            break;
+        }
+        hasher.update(&buf[..n]);
+    }
+    Ok(hasher.finalize().iter().map(|b| format!("{b:02x}")).collect())
+}
+
+/// How the applied unit is written in the catalogue.
+fn unit_label(unit_m: f64) -> String {
+    [LengthUnit::Mm, LengthUnit::Cm, LengthUnit::M, LengthUnit::In, LengthUnit::Ft]
+        .into_iter()
+        .find(|u| (u.metres() - unit_m).abs() <= 1e-12 * unit_m.abs())
+        .map(|u| u.as_str().to_string())
+        .unwrap_or_else(|| format!("{unit_m} m"))
+}
+
+impl Library {
+    /// Imports files and folders; one outcome per file found (or per path that
+    /// could not be walked), in walk order. Never stops at a failing file.
+    pub fn import(
+        &mut self,
+        paths: &[PathBuf],
+        settings: &ImportSettings,
+        mut on_progress: impl FnMut(ImportProgress<'_>),
+    ) -> Vec<ImportOutcome> {
+        let _span = tracing::info_span!("library_import", db = %self.db.display()).entered();
+        let files = collect_files(paths);
+        let total = files.len();
+        let mut outcomes = Vec::with_capacity(total);
+        for (index, file) in files.into_iter().enumerate() {
+            let outcome = match file {
+                Ok(path) => {
+                    on_progress(ImportProgress { index, total, path: &path });
+                    let result = self.import_file(&path, settings);
+                    match &result {
+                        Ok(done) => tracing::info!(file = %path.display(), model = %done.model.name, status = ?done.status, "model imported"),
+                        Err(e) => tracing::warn!("{e}"),
+                    }
+                    ImportOutcome { path, result }
+                }
+                Err(e) => {
+                    let path = match &e {
+                        Error::Io { path, .. } => path.clone(),
+                        _ => PathBuf::new(),
+                    };
+                    tracing::warn!("{e}");
+                    ImportOutcome { path, result: Err(e) }
+                }
+            };
+            outcomes.push(outcome);
+        }
+        outcomes
+    }
+
+    /// Imports one model file: hash, skip if catalogued, read, describe, sample, store.
+    pub fn import_file(&mut self, path: &Path, settings: &ImportSettings) -> Result<Imported> {
+        if !is_model(path) {
+            return Err(Error::Read(crate::io::Error::unsupported(
+                path,
+                "unknown model extension (expected .stl, .obj, .gltf, .glb, .step, .stp, .dae, or a scan format: .ply, .pcd, .xyz, .pts, .txt, .csv, .las, .laz, .e57)",
+            )));
+        }
+        let tags = normalise_tags(&settings.tags)?;
+        let sha256 = sha256_file(path)?;
+        if let Some(done) = self.already_present(&sha256, &tags)? {
+            return Ok(done);
+        }
+        let model = read_model(path, &ImportOptions { unit: settings.unit, up: settings.up })?;
+        self.store(path, &sha256, model, &tags)
+    }
+
+    /// Imports a model already read into memory; `path` is the file it came
+    /// from (hashed for identity, stored as its absolute path). The lower-level
+    /// half of [`Library::import_file`], usable without any format reader.
+    pub fn import_model(&mut self, path: &Path, model: ModelFile, settings: &ImportSettings) -> Result<Imported> {
+        let tags = normalise_tags(&settings.tags)?;
+        let sha256 = sha256_file(path)?;
+        if let Some(done) = self.already_present(&sha256, &tags)? {
+            return Ok(done);
+        }
+        self.store(path, &sha256, model, &tags)
+    }
+
+    fn already_present(&mut self, sha256: &str, tags: &[String]) -> Result<Option<Imported>> {
+        let Some(existing) = self.find_by_sha256(sha256)? else { return Ok(None) };
+        let model = if tags.is_empty() { existing } else { self.tag(ModelKey::Id(existing.id), tags)? };
+        Ok(Some(Imported { status: ImportStatus::AlreadyPresent, model }))
+    }
+
+    fn store(&mut self, path: &Path, sha256: &str, model: ModelFile, tags: &[String]) -> Result<Imported> {
+        let absolute = std::fs::canonicalize(path).map_err(|source| Error::Io { path: path.to_path_buf(), source })?;
+        let bad = |detail: String| Error::BadModel { path: path.to_path_buf(), detail };
+        let path_text = absolute.to_str().ok_or_else(|| bad("path is not valid UTF-8; the catalogue stores text paths".into()))?;
+        let stem = absolute
+            .file_stem()
+            .and_then(|s| s.to_str())
+            .filter(|s| !s.is_empty())
+            .ok_or_else(|| bad("file name has no usable stem to name the model by".into()))?;
+        let metrics = metadata::metrics(&model.shape).map_err(|e| bad(e.to_string()))?;
+        let seed = seed_from_sha256(sha256);
+        let mut samples: Vec<Samples> = Vec::new();
+        for &spacing_m in &self.params.samples.spacings_m {
+            match sample_shape(&model.shape, spacing_m, seed, &self.params.samples) {
+                Some(s) => samples.push(s),
+                None => tracing::warn!(file = %path.display(), spacing_m, "model too large to sample at this spacing; not stored"),
+            }
+        }
+        let unit = unit_label(model.unit_m);
+        let id = self.insert(&NewModel {
+            name_stem: stem,
+            path: path_text,
+            sha256,
+            format: &model.format,
+            unit: &unit,
+            unit_m: model.unit_m,
+            up: model.up,
+            metrics: &metrics,
+            tags,
+            samples: &samples,
+        })?;
+        Ok(Imported { status: ImportStatus::Imported, model: self.get(ModelKey::Id(id))? })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::library::catalogue::LibraryParams;
+    use crate::library::metadata::tests::box_mesh;
+    use crate::mesh::ModelShape;
+    use std::sync::atomic::{AtomicUsize, Ordering};
+
+    /// A fresh scratch folder under the system temp dir.
+    fn scratch(tag: &str) -> PathBuf {
+        static N: AtomicUsize = AtomicUsize::new(0);
+        let dir = std::env::temp_dir().join(format!("scan2twin-lib-{}-{tag}-{}", std::process::id(), N.fetch_add(1, Ordering::SeqCst)));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).unwrap();
+        dir
+    }
+
+    fn box_file(size: [f32; 3]) -> ModelFile {
+        ModelFile { shape: ModelShape::Mesh(box_mesh(size)), format: "test box".into(), unit_m: 1.0, up: UpAxis::Z }
+    }
+
+    #[test]
+    fn import_model_stores_metadata_tags_and_samples() {
+        let dir = scratch("meta");
+        let file = dir.join("crate.stl");
+        std::fs::write(&file, b"box one").unwrap();
+        let mut lib = Library::open_in_memory(LibraryParams::default()).unwrap();
+        let settings = ImportSettings { tags: vec!["pallet ".into(), "box".into()], ..Default::default() };
+        let done = lib.import_model(&file, box_file([1.2, 0.8, 0.5]), &settings).unwrap();
+        assert_eq!(done.status, ImportStatus::Imported);
+        let m = &done.model;
+        assert_eq!(m.name, "crate");
+        assert!(m.path.is_absolute());
+        assert_eq!(m.tags, ["box", "pallet"]);
+        assert_eq!(m.unit, "m");
+        assert!((m.length_m - 1.2).abs() < 1e-6 && (m.width_m - 0.8).abs() < 1e-6 && (m.height_m - 0.5).abs() < 1e-6);
+        assert!((m.mesh_volume_m3.unwrap() - 0.48).abs() < 1e-6);
+        assert_eq!(m.sha256, sha256_file(&file).unwrap());
+        assert_eq!(lib.sample_spacings_m("crate").unwrap(), [0.01, 0.02, 0.05]);
+        let s = lib.samples("crate", 0.05).unwrap();
+        assert_eq!(s.normals.as_ref().map(Vec::len), Some(s.points.len()));
+        assert!(s.points.len() > 500, "{}", s.points.len());
+        assert_eq!(lib.samples(m.id, 0.05).unwrap(), s);
+        let err = lib.samples("crate", 0.03).unwrap_err().to_string();
+        assert!(err.contains("crate") && err.contains("0.01 m, 0.02 m, 0.05 m"), "{err}");
+        // The JSON record has the documented keys.
+        let json = serde_json::to_value(&done).unwrap();
+        for key in ["status", "name", "path", "sha256", "format", "unit", "up", "tags", "triangles", "points", "length", "width", "height", "volume", "mesh_volume", "surface_area", "footprint_yaw_deg", "bounds"] {
+            assert!(json.get(key).is_some(), "missing {key} in {json}");
+        }
+        assert_eq!(json["status"], "imported");
+    }
+
+    #[test]
+    fn same_bytes_twice_is_already_present_and_names_are_deduplicated() {
+        let dir = scratch("dedupe");
+        let (a, b) = (dir.join("a/shelf.stl"), dir.join("b/shelf.stl"));
+        std::fs::create_dir_all(a.parent().unwrap()).unwrap();
+        std::fs::create_dir_all(b.parent().unwrap()).unwrap();
+        std::fs::write(&a, b"first").unwrap();
+        std::fs::write(&b, b"second").unwrap();
+        let mut lib = Library::open_in_memory(LibraryParams::default()).unwrap();
+        let s = ImportSettings::default();
+        assert_eq!(lib.import_model(&a, box_file([1.0; 3]), &s).unwrap().model.name, "shelf");
+        let again = lib.import_model(&a, box_file([1.0; 3]), &ImportSettings { tags: vec!["rack".into()], ..Default::default() }).unwrap();
+        assert_eq!(again.status, ImportStatus::AlreadyPresent);
+        assert_eq!(again.model.tags, ["rack"]);
+        assert_eq!(lib.import_model(&b, box_file([2.0; 3]), &s).unwrap().model.name, "shelf-2");
+        let c = dir.join("shelf.stl");
+        std::fs::write(&c, b"third").unwrap();
+        assert_eq!(lib.import_model(&c, box_file([3.0; 3]), &s).unwrap().model.name, "shelf-3");
+        assert_eq!(lib.list().unwrap().len(), 3);
+    }
+
+    #[test]
+    fn walk_is_sorted_skips_non_models_and_reports_missing_paths() {
+        let dir = scratch("walk");
+        std::fs::create_dir_all(dir.join("sub/deeper")).unwrap();
+        for f in ["b.stl", "a.DAE", "readme.txt", "robot.urdf", "sub/c.step", "sub/deeper/d.ply", ".hidden.stl"] {
+            std::fs::write(dir.join(f), b"x").unwrap();
+        }
+        let explicit = dir.join("readme.txt");
+        let missing = dir.join("nope.stl");
+        let found = collect_files(&[dir.clone(), explicit.clone(), missing.clone()]);
+        let ok: Vec<PathBuf> = found.iter().filter_map(|r| r.as_ref().ok().cloned()).collect();
+        assert_eq!(ok, [dir.join("a.DAE"), dir.join("b.stl"), dir.join("sub/c.step"), dir.join("sub/deeper/d.ply"), explicit]);
+        let err = found.iter().find_map(|r| r.as_ref().err()).unwrap().to_string();
+        assert!(err.contains("nope.stl"), "{err}");
+    }
+
+    #[test]
+    fn failing_files_are_reported_and_do_not_stop_the_rest() {
+        let dir = scratch("fail");
+        std::fs::write(dir.join("empty.stl"), b"").unwrap();
+        std::fs::write(dir.join("notes.docx"), b"x").unwrap();
+        let mut lib = Library::open_in_memory(LibraryParams::default()).unwrap();
+        let mut seen = Vec::new();
+        let outcomes = lib.import(&[dir.clone(), dir.join("notes.docx"), dir.join("missing.obj")], &ImportSettings::default(), |p| seen.push((p.index, p.total)));
+        assert_eq!(outcomes.len(), 3);
+        assert_eq!(seen, [(0, 3), (1, 3)]);
+        for (o, needle) in outcomes.iter().zip(["empty.stl", "notes.docx", "missing.obj"]) {
+            let err = o.result.as_ref().unwrap_err().to_string();
+            assert!(err.contains(needle), "{err}");
+        }
+        let err = outcomes[1].result.as_ref().unwrap_err().to_string();
+        assert!(err.contains("unknown model extension"), "{err}");
+        assert!(lib.list().unwrap().is_empty());
+    }
+
+    #[test]
+    fn empty_tags_are_refused() {
+        let dir = scratch("tags");
+        let file = dir.join("m.stl");
+        std::fs::write(&file, b"m").unwrap();
+        let mut lib = Library::open_in_memory(LibraryParams::default()).unwrap();
+        let bad = ImportSettings { tags: vec!["  ".into()], ..Default::default() };
+        assert!(matches!(lib.import_model(&file, box_file([1.0; 3]), &bad), Err(Error::BadTag(_))));
+    }
+
+    #[test]
+    fn unit_labels() {
+        assert_eq!(unit_label(0.01), "cm");
+        assert_eq!(unit_label(0.0254), "in");
+        assert_eq!(unit_label(0.5), "0.5 m");
+    }
+}

@@ -1,0 +1,83 @@
+//! The catalogue's schema, as an append-only list of migrations.
+//!
+//! `PRAGMA user_version` holds how many steps a database has had; opening applies
+//! the rest, each in its own transaction together with the version bump, so a
+//! crash leaves the database at a step boundary. Never edit a released step:
+//! append a new one.
+
+use rusqlite::Connection;
+
+/// Step `i` brings a database from version `i` to `i + 1`.
+pub const MIGRATIONS: &[&str] = &[
+    // 1: models, tags, registration samples.
+    "CREATE TABLE models (
+        id                INTEGER PRIMARY KEY,
+        name              TEXT NOT NULL UNIQUE,
+        path              TEXT NOT NULL,
+        sha256            TEXT NOT NULL UNIQUE,
+        format            TEXT NOT NULL,
+        unit              TEXT NOT NULL,
+        unit_m            REAL NOT NULL,
+        up                TEXT NOT NULL,
+        triangles         INTEGER NOT NULL,
+        points            INTEGER NOT NULL,
+        length_m          REAL NOT NULL,
+        width_m           REAL NOT NULL,
+        height_m          REAL NOT NULL,
+        box_volume_m3     REAL NOT NULL,
+        mesh_volume_m3    REAL,
+        surface_area_m2   REAL,
+        footprint_yaw_deg REAL NOT NULL,
+        min_x REAL NOT NULL, min_y REAL NOT NULL, min_z REAL NOT NULL,
+        max_x REAL NOT NULL, max_y REAL NOT NULL, max_z REAL NOT NULL,
+        created           TEXT NOT NULL DEFAULT (strftime('%Y-%m-%dT%H:%M:%SZ', 'now'))
+    );
+    CREATE TABLE tags (
+        model_id INTEGER NOT NULL REFERENCES models(id) ON DELETE CASCADE,
+        tag      TEXT NOT NULL,
+        PRIMARY KEY (model_id, tag)
+    );
+    CREATE INDEX tags_by_tag ON tags(tag);
+    CREATE TABLE samples (
+        model_id   INTEGER NOT NULL REFERENCES models(id) ON DELETE CASCADE,
+        spacing_um INTEGER NOT NULL,
+        count      INTEGER NOT NULL,
+        points     BLOB NOT NULL,
+        normals    BLOB,
+        PRIMARY KEY (model_id, spacing_um)
+    );",
+];
+
+/// The schema version this build writes.
+pub fn latest_version() -> i64 {
+    MIGRATIONS.len() as i64
+}
+
+/// Why migrating failed.
+#[derive(Debug)]
+pub enum MigrateError {
+    Sql(rusqlite::Error),
+    TooNew { found: i64 },
+}
+
+impl From<rusqlite::Error> for MigrateError {
+    fn from(e: rusqlite::Error) -> Self {
+        MigrateError::Sql(e)
+    }
+}
+
+/// Brings the database to [`latest_version`].
+pub fn migrate(conn: &mut Connection) -> Result<(), MigrateError> {
+    let found: i64 = conn.pragma_query_value(None, "user_version", |r| r.get(0))?;
+    if found > latest_version() {
+        return Err(MigrateError::TooNew { found });
+    }
+    for (step, sql) in MIGRATIONS.iter().enumerate().skip(found.max(0) as usize) {
+        let tx = conn.transaction()?;
+        tx.execute_batch(sql)?;
+        tx.pragma_update(None, "user_version", step as i64 + 1)?;
+        tx.commit()?;
+        tracing::info!(version = step + 1, "model library schema migrated");
+    }
+    Ok(())
+}
