@@ -402,3 +402,92 @@ fn model_from_row(r: &Row<'_>) -> rusqlite::Result<ModelRecord> {
         created: r.get(23)?,
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::library::import::ImportSettings;
+    use crate::library::metadata::tests::box_mesh;
+    use crate::mesh::{ModelFile, ModelShape};
+
+    fn scratch(tag: &str) -> PathBuf {
+        let dir = std::env::temp_dir().join(format!("scan2twin-cat-{}-{tag}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).unwrap();
+        dir
+    }
+
+    fn coarse() -> LibraryParams {
+        LibraryParams { samples: SampleParams { spacings_m: vec![0.1], ..Default::default() } }
+    }
+
+    fn add(lib: &mut Library, dir: &Path, name: &str, size: [f32; 3], tags: &[&str]) -> ModelRecord {
+        let file = dir.join(format!("{name}.stl"));
+        std::fs::write(&file, name.as_bytes()).unwrap();
+        let model = ModelFile { shape: ModelShape::Mesh(box_mesh(size)), format: "test".into(), unit_m: 1.0, up: UpAxis::Z };
+        let settings = ImportSettings { tags: tags.iter().map(|t| t.to_string()).collect(), ..Default::default() };
+        lib.import_model(&file, model, &settings).unwrap().model
+    }
+
+    #[test]
+    fn file_catalogue_is_migrated_once_in_wal_mode_and_persists() {
+        let dir = scratch("persist");
+        let db = dir.join("nested/lib.sqlite");
+        {
+            let mut lib = Library::open_with(&db, coarse()).unwrap();
+            add(&mut lib, &dir, "press", [2.0, 1.0, 1.5], &["machine"]);
+        }
+        let lib = Library::open_with(&db, coarse()).unwrap();
+        let version: i64 = lib.conn.pragma_query_value(None, "user_version", |r| r.get(0)).unwrap();
+        assert_eq!(version, migrations::latest_version());
+        let mode: String = lib.conn.pragma_query_value(None, "journal_mode", |r| r.get(0)).unwrap();
+        assert_eq!(mode, "wal");
+        let fk: i64 = lib.conn.pragma_query_value(None, "foreign_keys", |r| r.get(0)).unwrap();
+        assert_eq!(fk, 1);
+        let m = lib.get("press").unwrap();
+        assert_eq!(m.tags, ["machine"]);
+        assert!(!m.created.is_empty());
+        assert_eq!(lib.samples("press", 0.1).unwrap().points.len() as i64, {
+            lib.conn.query_row("SELECT count FROM samples WHERE model_id = ?1", [m.id], |r| r.get::<_, i64>(0)).unwrap()
+        });
+    }
+
+    #[test]
+    fn newer_schema_and_non_databases_are_refused_naming_the_file() {
+        let dir = scratch("refuse");
+        let db = dir.join("future.sqlite");
+        {
+            let conn = Connection::open(&db).unwrap();
+            conn.pragma_update(None, "user_version", 99).unwrap();
+        }
+        let err = Library::open(&db).err().unwrap().to_string();
+        assert!(err.contains("future.sqlite") && err.contains("schema version 99"), "{err}");
+        let junk = dir.join("junk.sqlite");
+        std::fs::write(&junk, vec![b'x'; 4096]).unwrap();
+        let err = Library::open(&junk).err().unwrap().to_string();
+        assert!(err.contains("junk.sqlite") && err.contains("not a database"), "{err}");
+    }
+
+    #[test]
+    fn tag_untag_remove_and_list_order() {
+        let dir = scratch("crud");
+        let mut lib = Library::open_in_memory(coarse()).unwrap();
+        let b = add(&mut lib, &dir, "b_lathe", [2.0, 1.0, 1.5], &[]);
+        add(&mut lib, &dir, "a_mill", [1.0, 1.0, 1.0], &["cnc"]);
+        let names: Vec<String> = lib.list().unwrap().into_iter().map(|m| m.name).collect();
+        assert_eq!(names, ["a_mill", "b_lathe"]);
+        let tagged = lib.tag("b_lathe", &["turning".into(), "cnc".into(), "cnc".into()]).unwrap();
+        assert_eq!(tagged.tags, ["cnc", "turning"]);
+        assert_eq!(lib.untag("b_lathe", &["turning".into(), "absent".into()]).unwrap().tags, ["cnc"]);
+        let removed = lib.remove(ModelKey::Id(b.id)).unwrap();
+        assert_eq!(removed.name, "b_lathe");
+        for table in ["samples", "tags", "models"] {
+            let n: i64 = lib.conn.query_row(&format!("SELECT count(*) FROM {table} WHERE {} = ?1", if table == "models" { "id" } else { "model_id" }), [b.id], |r| r.get(0)).unwrap();
+            assert_eq!(n, 0, "{table}");
+        }
+        let err = lib.get("b_lathe").unwrap_err().to_string();
+        assert!(err.contains(":memory:") && err.contains("no model \"b_lathe\""), "{err}");
+        assert!(matches!(lib.remove("b_lathe"), Err(Error::NotFound { .. })));
+        assert!(matches!(lib.tag("a_mill", &[" ".into()]), Err(Error::BadTag(_))));
+    }
+}
