@@ -96,7 +96,7 @@ fn needs_readers_importing_twice_does_not_duplicate() {
     let db = scratch_db("twice");
     let folder = common::data("models/aws_warehouse");
     let mut lib = Library::open(&db).unwrap();
-    let first = lib.import(&[folder.clone()], &ImportSettings::default(), |_| {});
+    let first = lib.import(std::slice::from_ref(&folder), &ImportSettings::default(), |_| {});
     assert_eq!(first.len(), 16);
     assert!(first.iter().all(|o| matches!(&o.result, Ok(d) if d.status == ImportStatus::Imported)), "{first:?}");
     let before = lib.list().unwrap();

@@ -120,7 +120,8 @@ impl Filter {
         for c in &self.filters {
             let x = c.criterion.of(model)?;
             let d = (x - c.value).abs() / c.value;
-            if !(d <= c.tolerance + INCLUSIVE_SLACK) {
+            // NaN deviations (a NaN in the catalogue) never match.
+            if d.is_nan() || d > c.tolerance + INCLUSIVE_SLACK {
                 return None;
             }
             sum += d;

@@ -21,7 +21,7 @@ use super::catalogue::{normalise_tags, Library, ModelKey, NewModel};
 use super::error::{Error, Result};
 use super::metadata;
 use super::record::ModelRecord;
-use super::samples::{sample_shape, seed_from_sha256, Samples};
+use super::samples::{fallback_spacing_m, sample_shape, seed_from_sha256, Samples};
 use crate::mesh::{read_model, ImportOptions, ModelFile};
 use crate::units::{LengthUnit, UpAxis};
 
@@ -248,6 +248,12 @@ impl Library {
                 None => tracing::warn!(file = %path.display(), spacing_m, "model too large to sample at this spacing; not stored"),
             }
         }
+        if samples.is_empty() {
+            if let Some(spacing_m) = metrics.surface_area_m2.and_then(|a| fallback_spacing_m(a, &self.params.samples)) {
+                tracing::warn!(file = %path.display(), spacing_m, "model too large for every configured spacing; sampled coarser");
+                samples.extend(sample_shape(&model.shape, spacing_m, seed, &self.params.samples));
+            }
+        }
         let unit = unit_label(model.unit_m);
         let id = self.insert(&NewModel {
             name_stem: stem,
@@ -372,6 +378,17 @@ mod tests {
         let err = outcomes[1].result.as_ref().unwrap_err().to_string();
         assert!(err.contains("unknown model extension"), "{err}");
         assert!(lib.list().unwrap().is_empty());
+    }
+
+    #[test]
+    fn a_model_too_large_for_every_spacing_is_sampled_coarser() {
+        let dir = scratch("huge");
+        let file = dir.join("hall.stl");
+        std::fs::write(&file, b"hall").unwrap();
+        let samples = crate::library::SampleParams { spacings_m: vec![0.01], max_candidates: 1000, ..Default::default() };
+        let mut lib = Library::open_in_memory(LibraryParams { samples }).unwrap();
+        lib.import_model(&file, box_file([1.0; 3]), &ImportSettings::default()).unwrap();
+        assert_eq!(lib.sample_spacings_m("hall").unwrap(), [0.2]);
     }
 
     #[test]

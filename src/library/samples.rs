@@ -20,7 +20,8 @@ use crate::rng::Rng;
 use super::metadata::{cross, sub};
 
 /// How samples are made. Defaults: spacings 0.01, 0.02 and 0.05 m; 6 candidates
-/// per `spacing²` of surface; at most 8 million candidates per spacing.
+/// per `spacing²` of surface; at most 8 million candidates per spacing. A mesh
+/// too large for every spacing is sampled once at [`fallback_spacing_m`].
 #[derive(Debug, Clone, PartialEq)]
 pub struct SampleParams {
     /// The spacings stored for every model, metres.
@@ -170,9 +171,21 @@ impl Thinning {
     /// Survivors in cell order, so the output does not depend on hashing.
     fn finish(self) -> (Vec<[f32; 3]>, Vec<[f32; 3]>) {
         let mut kept: Vec<(([i64; 3], u8), Candidate)> = self.best.into_iter().collect();
-        kept.sort_by(|a, b| a.0.cmp(&b.0));
+        kept.sort_by_key(|k| k.0);
         kept.into_iter().map(|(_, c)| (c.point.map(|v| v as f32), c.normal.map(|v| v as f32))).unzip()
     }
+}
+
+/// The smallest "round" spacing (1, 2 or 5 × 10ⁿ m) at which a mesh of this
+/// surface area fits `params.max_candidates`: the fallback for models too large
+/// for every configured spacing, so every model has some samples.
+pub fn fallback_spacing_m(surface_area_m2: f64, params: &SampleParams) -> Option<f64> {
+    let needed = (params.oversample * surface_area_m2 / params.max_candidates.max(1) as f64).sqrt();
+    if !needed.is_finite() || needed <= 0.0 {
+        return None;
+    }
+    let decade = 10f64.powf(needed.log10().floor());
+    [1.0, 2.0, 5.0, 10.0].into_iter().map(|m| m * decade).find(|&s| s >= needed * (1.0 + 1e-9))
 }
 
 /// Little-endian `f32` triples, as stored in the catalogue's BLOBs.
@@ -188,7 +201,7 @@ pub fn encode(points: &[[f32; 3]]) -> Vec<u8> {
 
 /// Inverse of [`encode`]; `None` when the length is not a multiple of 12 bytes.
 pub fn decode(bytes: &[u8]) -> Option<Vec<[f32; 3]>> {
-    if bytes.len() % 12 != 0 {
+    if !bytes.len().is_multiple_of(12) {
         return None;
     }
     let f = |b: &[u8]| f32::from_le_bytes([b[0], b[1], b[2], b[3]]);
@@ -257,6 +270,16 @@ mod tests {
         let big = ModelShape::Mesh(box_mesh([100.0, 100.0, 10.0]));
         assert_eq!(sample_shape(&big, 0.001, 1, &SampleParams::default()), None);
         assert_eq!(sample_shape(&big, 0.0, 1, &SampleParams::default()), None);
+    }
+
+    #[test]
+    fn huge_models_get_a_round_fallback_spacing_that_fits() {
+        let p = SampleParams::default();
+        let area = 757_149.0; // a model imported 100× too large
+        let s = fallback_spacing_m(area, &p).unwrap();
+        assert_eq!(s, 1.0);
+        assert!(p.oversample * area / (s * s) <= p.max_candidates as f64);
+        assert_eq!(fallback_spacing_m(0.0, &p), None);
     }
 
     #[test]
