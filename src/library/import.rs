@@ -242,7 +242,9 @@ impl Library {
         let metrics = metadata::metrics(&model.shape).map_err(|e| bad(e.to_string()))?;
         let seed = seed_from_sha256(sha256);
         let mut samples: Vec<Samples> = Vec::new();
-        for &spacing_m in &self.params.samples.spacings_m {
+        let e = metrics.bounds.extent();
+        let diagonal_m = (e[0] * e[0] + e[1] * e[1] + e[2] * e[2]).sqrt();
+        for spacing_m in self.params.samples.spacings_for(diagonal_m) {
             match sample_shape(&model.shape, spacing_m, seed, &self.params.samples) {
                 Some(s) => samples.push(s),
                 None => tracing::warn!(file = %path.display(), spacing_m, "model too large to sample at this spacing; not stored"),
@@ -309,13 +311,14 @@ mod tests {
         assert!((m.length_m - 1.2).abs() < 1e-6 && (m.width_m - 0.8).abs() < 1e-6 && (m.height_m - 0.5).abs() < 1e-6);
         assert!((m.mesh_volume_m3.unwrap() - 0.48).abs() < 1e-6);
         assert_eq!(m.sha256, sha256_file(&file).unwrap());
-        assert_eq!(lib.sample_spacings_m("crate").unwrap(), [0.01, 0.02, 0.05]);
-        let s = lib.samples("crate", 0.05).unwrap();
+        // A 1.5 m box gets size-relative spacings: registration's finest and middle levels.
+        assert_eq!(lib.sample_spacings_m("crate").unwrap(), [0.005, 0.0125]);
+        let s = lib.samples("crate", 0.0125).unwrap();
         assert_eq!(s.normals.as_ref().map(Vec::len), Some(s.points.len()));
         assert!(s.points.len() > 500, "{}", s.points.len());
-        assert_eq!(lib.samples(m.id, 0.05).unwrap(), s);
+        assert_eq!(lib.samples(m.id, 0.0125).unwrap(), s);
         let err = lib.samples("crate", 0.03).unwrap_err().to_string();
-        assert!(err.contains("crate") && err.contains("0.01 m, 0.02 m, 0.05 m"), "{err}");
+        assert!(err.contains("crate") && err.contains("0.005 m, 0.0125 m"), "{err}");
         // The JSON record has the documented keys.
         let json = serde_json::to_value(&done).unwrap();
         for key in ["status", "name", "path", "sha256", "format", "unit", "up", "tags", "triangles", "points", "length", "width", "height", "volume", "mesh_volume", "surface_area", "footprint_yaw_deg", "bounds"] {

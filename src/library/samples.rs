@@ -24,7 +24,9 @@ use super::metadata::{cross, sub};
 /// too large for every spacing is sampled once at [`fallback_spacing_m`].
 #[derive(Debug, Clone, PartialEq)]
 pub struct SampleParams {
-    /// The spacings stored for every model, metres.
+    /// The spacings stored for every model, metres. Empty (the default): chosen
+    /// by the model's size with [`spacings_for_size`], so a 4 m machine and a
+    /// 25 cm carton both get samples as fine as registration's finest level.
     pub spacings_m: Vec<f64>,
     /// Area-weighted candidates drawn per `spacing²` of surface before thinning.
     pub oversample: f64,
@@ -35,8 +37,39 @@ pub struct SampleParams {
 
 impl Default for SampleParams {
     fn default() -> Self {
-        SampleParams { spacings_m: vec![0.01, 0.02, 0.05], oversample: 6.0, max_candidates: 8_000_000 }
+        SampleParams { spacings_m: Vec::new(), oversample: 6.0, max_candidates: 8_000_000 }
     }
+}
+
+impl SampleParams {
+    /// The spacings to store for a model with box diagonal `diagonal_m`.
+    pub fn spacings_for(&self, diagonal_m: f64) -> Vec<f64> {
+        if self.spacings_m.is_empty() {
+            spacings_for_size(diagonal_m).to_vec()
+        } else {
+            self.spacings_m.clone()
+        }
+    }
+}
+
+/// Registration's coarse voxel for an object of box diagonal `diagonal_m`:
+/// about diagonal / 40, on a factor-of-two ladder from 0.1 m down to 1.5625 mm.
+/// Registration's levels are this, a half and a fifth of it.
+pub fn coarse_voxel_m(diagonal_m: f64) -> (f64, u8) {
+    let mut key = 0u8;
+    let mut coarse = 0.1f64;
+    while coarse > diagonal_m / 40.0 && key < 6 {
+        coarse /= 2.0;
+        key += 1;
+    }
+    (coarse, key)
+}
+
+/// Size-relative sample spacings: registration's finest level (a fifth of the
+/// coarse voxel: 2 cm for machines) and its middle level (half of it).
+pub fn spacings_for_size(diagonal_m: f64) -> [f64; 2] {
+    let (coarse, _) = coarse_voxel_m(diagonal_m);
+    [coarse / 5.0, coarse / 2.0]
 }
 
 /// Points (model frame, metres) with unit normals for meshes, none for point models.

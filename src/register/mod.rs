@@ -10,10 +10,15 @@
 //! Everything here works on `f32` local coordinates (offsets from a cloud's
 //! origin); only [`pairwise`](fn@pairwise) deals with the clouds' `f64` origins.
 
+pub mod bank;
+pub mod candidates;
 pub mod coarse;
 pub mod features;
 pub mod icp;
 pub mod prepared;
 pub mod pairwise;
+pub mod pipeline;
+pub mod region;
+pub mod score;
 
 pub use pairwise::{pairwise, PairwiseParams, PairwiseResult};

@@ -52,18 +52,14 @@ pub fn sidecar_paths(scan: &Path) -> (PathBuf, PathBuf) {
     (dir.join(format!("{stem}.gt.json")), dir.join(format!("{stem}.changes.json")))
 }
 
-/// Writes the scan (format by extension: `.ply`; `.e57` once its writer lands),
+/// Writes the scan (format by extension: `.ply`, or `.e57` with one scan per station),
 /// then `name.gt.json` and, for a rescan, `name.changes.json` beside it.
 /// Returns the paths written, scan first.
 pub fn write_outputs(scan_path: &Path, scan: &SimScan, gt: &GroundTruth, changes: Option<&Changes>) -> Result<Vec<PathBuf>, OutputError> {
     let ext = scan_path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase);
     match ext.as_deref() {
         Some("ply") => crate::io::ply::write(scan_path, &scan.cloud)?,
-        // TODO(e57 writer): call `crate::io::e57::write` (one scan per station with its
-        // pose from `sensor_origins`) when it lands; it does not exist on this branch.
-        Some("e57") => {
-            return Err(OutputError::Unsupported { path: scan_path.to_path_buf(), detail: "E57 writer not built yet; write .ply".into() })
-        }
+        Some("e57") => crate::io::e57::write(scan_path, &scan.cloud)?,
         _ => {
             return Err(OutputError::Unsupported {
                 path: scan_path.to_path_buf(),

@@ -1,0 +1,190 @@
+//! The candidate models of a registration run, prepared once.
+//!
+//! A [`ModelEntry`] is what the library says about one model's size and
+//! footprint; its precomputed surface samples come from a [`SampleSource`] only
+//! when the model becomes a candidate. The [`ModelBank`] turns each candidate into
+//! voxel pyramids with KD-trees on first use and keeps them, so every region and
+//! every hypothesis reuses the same trees ("build each KD-tree once").
+
+use std::collections::BTreeMap;
+use std::sync::{Arc, Mutex};
+
+use super::features::{fpfh, Fpfh, FpfhParams};
+use super::prepared::{PrepareParams, PreparedCloud, Pyramid};
+use crate::library::{Library, ModelRecord};
+
+/// What registration needs to know about a library model (model frame, metres, z up).
+#[derive(Debug, Clone)]
+pub struct ModelEntry {
+    pub name: String,
+    /// Footprint length ≥ width, and height, metres.
+    pub length_m: f64,
+    pub width_m: f64,
+    pub height_m: f64,
+    /// Direction of the footprint's length side from +x, degrees.
+    pub footprint_yaw_deg: f64,
+    /// Bounds in the model frame.
+    pub min: [f64; 3],
+    pub max: [f64; 3],
+}
+
+impl ModelEntry {
+    /// The entry for a library record.
+    pub fn from_record(r: &ModelRecord) -> ModelEntry {
+        ModelEntry {
+            name: r.name.clone(),
+            length_m: r.length_m,
+            width_m: r.width_m,
+            height_m: r.height_m,
+            footprint_yaw_deg: r.footprint_yaw_deg,
+            min: r.bounds.min,
+            max: r.bounds.max,
+        }
+    }
+}
+
+/// Surface samples of a model (model frame), with normals for meshes.
+#[derive(Debug, Clone, Default)]
+pub struct ModelSamples {
+    pub points: Vec<[f32; 3]>,
+    pub normals: Option<Vec<[f32; 3]>>,
+}
+
+/// Where a bank gets a model's samples from: the library, or memory in tests.
+pub trait SampleSource: Sync {
+    /// The densest stored samples of `name`; an error message naming the model otherwise.
+    fn samples(&self, name: &str) -> Result<ModelSamples, String>;
+}
+
+/// Samples held in memory, by model name.
+#[derive(Debug, Default)]
+pub struct MemorySamples(pub BTreeMap<String, ModelSamples>);
+
+impl SampleSource for MemorySamples {
+    fn samples(&self, name: &str) -> Result<ModelSamples, String> {
+        self.0.get(name).cloned().ok_or_else(|| format!("no samples for model {name:?}"))
+    }
+}
+
+/// Samples from the model library (its finest stored spacing).
+pub struct LibrarySamples(pub Mutex<Library>);
+
+impl SampleSource for LibrarySamples {
+    fn samples(&self, name: &str) -> Result<ModelSamples, String> {
+        let lib = self.0.lock().map_err(|_| "library lock poisoned".to_string())?;
+        let spacings = lib.sample_spacings_m(name).map_err(|e| e.to_string())?;
+        let finest = spacings.first().copied().ok_or_else(|| format!("model {name:?} has no stored samples"))?;
+        let s = lib.samples(name, finest).map_err(|e| e.to_string())?;
+        Ok(ModelSamples { points: s.points, normals: s.normals })
+    }
+}
+
+impl ModelEntry {
+    /// Diagonal of the model's box, metres.
+    pub fn diagonal_m(&self) -> f64 {
+        (self.length_m.powi(2) + self.width_m.powi(2) + self.height_m.powi(2)).sqrt()
+    }
+}
+
+/// Voxel sizes of a coarse-to-fine schedule, chosen by object size so that a
+/// 4 m machine and a 25 cm carton both get a few thousand points per level.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Levels {
+    /// Coarse, middle, fine voxel sizes (m).
+    pub voxels_m: [f32; 3],
+    /// The ladder index, used as a cache key.
+    pub key: u8,
+}
+
+impl Levels {
+    /// For an object with diagonal `diagonal_m`: the coarse voxel is about
+    /// diagonal / 40 on the ladder the library samples models for.
+    pub fn for_size(diagonal_m: f64) -> Levels {
+        let (coarse, key) = crate::library::samples::coarse_voxel_m(diagonal_m);
+        let c = coarse as f32;
+        Levels { voxels_m: [c, c / 2.0, c / 5.0], key }
+    }
+}
+
+/// A model prepared at one set of levels.
+#[derive(Debug)]
+pub struct PreparedModel {
+    pub entry: Arc<ModelEntry>,
+    pub levels: Levels,
+    /// One level per voxel size of `levels`.
+    pub pyramid: Pyramid,
+    /// FPFH of the middle level, for RANSAC hypotheses.
+    pub features: Vec<Fpfh>,
+}
+
+/// All models of a run; samples are loaded and pyramids built lazily, then cached.
+pub struct ModelBank {
+    entries: Vec<Arc<ModelEntry>>,
+    source: Box<dyn SampleSource>,
+    prepared: Mutex<BTreeMap<(usize, u8), Arc<PreparedModel>>>,
+}
+
+impl std::fmt::Debug for ModelBank {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("ModelBank").field("entries", &self.entries.len()).finish()
+    }
+}
+
+impl ModelBank {
+    pub fn new(entries: Vec<ModelEntry>, source: Box<dyn SampleSource>) -> Self {
+        ModelBank { entries: entries.into_iter().map(Arc::new).collect(), source, prepared: Mutex::new(BTreeMap::new()) }
+    }
+
+    /// A bank of every model in `library`.
+    pub fn from_library(library: Library) -> Result<Self, crate::library::Error> {
+        let entries = library.list()?.iter().map(ModelEntry::from_record).collect();
+        Ok(ModelBank::new(entries, Box::new(LibrarySamples(Mutex::new(library)))))
+    }
+
+    pub fn entries(&self) -> &[Arc<ModelEntry>] {
+        &self.entries
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.entries.is_empty()
+    }
+
+    /// Model `index` prepared at `levels` (built on first request); `None`, with
+    /// the problem logged, when its samples cannot be had.
+    pub fn prepared(&self, index: usize, levels: Levels) -> Option<Arc<PreparedModel>> {
+        let key = (index, levels.key);
+        if let Some(p) = self.prepared.lock().map(|m| m.get(&key).cloned()).ok().flatten() {
+            return Some(p);
+        }
+        let entry = self.entries.get(index)?.clone();
+        let samples = match self.source.samples(&entry.name) {
+            Ok(s) if !s.points.is_empty() => s,
+            Ok(_) => {
+                tracing::error!(model = %entry.name, "model has no samples; skipped as a candidate");
+                return None;
+            }
+            Err(e) => {
+                tracing::error!(model = %entry.name, error = %e, "could not load model samples; skipped as a candidate");
+                return None;
+            }
+        };
+        let params = PrepareParams::default();
+        let pyramid = Pyramid::build(&samples.points, samples.normals.as_deref(), &levels.voxels_m, &params);
+        let features = fpfh(&pyramid.levels[1], &fpfh_params(levels));
+        let prepared = Arc::new(PreparedModel { entry, levels, pyramid, features });
+        if let Ok(mut m) = self.prepared.lock() {
+            m.entry(key).or_insert_with(|| prepared.clone());
+        }
+        Some(prepared)
+    }
+}
+
+/// FPFH radius: five middle-level voxels, as Open3D's tutorial (and the paper) use.
+pub fn fpfh_params(levels: Levels) -> FpfhParams {
+    FpfhParams { radius_m: levels.voxels_m[1] * 5.0, max_neighbours: 100 }
+}
+
+/// The level used for scoring (the finest).
+pub fn finest(p: &Pyramid) -> Option<&PreparedCloud> {
+    p.levels.last()
+}

@@ -1,0 +1,65 @@
+//! Candidate preselection: which library models could stand in a region.
+//!
+//! A scan sees only part of a machine, so the region's footprint and height are
+//! lower bounds on the model's size; a model is a candidate when it is at least
+//! as big as what was seen (within the tolerance) and no bigger than the region
+//! box allows. Candidates are ranked by how closely their size matches, with
+//! unseen size (model bigger than the observation) penalised half as much as a
+//! model that is too small, and the top K are kept — the paper's filter + top-K.
+
+use super::bank::ModelEntry;
+use super::region::Descriptor;
+
+/// Settings of the preselection.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CandidateParams {
+    /// How many candidates to register. Default 5 (the paper's).
+    pub top_k: usize,
+    /// Relative tolerance on each size (0.1 = ±10 %). Default 0.15.
+    pub tolerance: f64,
+    /// Extra room beyond the region box a model may take (m), for regions drawn tight. Default 0.1.
+    pub region_slack_m: f64,
+}
+
+impl Default for CandidateParams {
+    fn default() -> Self {
+        CandidateParams { top_k: 5, tolerance: 0.15, region_slack_m: 0.1 }
+    }
+}
+
+/// Indices into `models` of the best candidates, best first (ties by name).
+/// `region_extent` is the region box's x, y, z size.
+pub fn preselect(desc: &Descriptor, region_extent: [f64; 3], models: &[std::sync::Arc<ModelEntry>], params: &CandidateParams) -> Vec<usize> {
+    let tol = params.tolerance;
+    let region_xy_diag = region_extent[0].hypot(region_extent[1]) + params.region_slack_m;
+    let mut ranked: Vec<(f64, usize)> = models
+        .iter()
+        .enumerate()
+        .filter(|(_, m)| {
+            let big_enough = m.length_m >= desc.length_m * (1.0 - tol) - 0.05
+                && m.width_m >= desc.width_m * (1.0 - tol) - 0.05
+                && m.height_m >= desc.height_m * (1.0 - tol) - 0.05;
+            let fits = m.length_m <= region_xy_diag * (1.0 + tol)
+                && m.width_m <= region_extent[0].min(region_extent[1]).max(0.0) * (1.0 + tol) + params.region_slack_m
+                && m.height_m <= region_extent[2] * (1.0 + tol) + params.region_slack_m;
+            big_enough && fits
+        })
+        .map(|(i, m)| (deviation(desc, m), i))
+        .collect();
+    ranked.sort_by(|a, b| a.0.total_cmp(&b.0).then_with(|| models[a.1].name.cmp(&models[b.1].name)));
+    ranked.truncate(params.top_k);
+    ranked.into_iter().map(|(_, i)| i).collect()
+}
+
+/// Relative size mismatch; height counts double (it is seen best).
+fn deviation(desc: &Descriptor, m: &ModelEntry) -> f64 {
+    let one = |observed: f64, model: f64| {
+        let d = (model - observed) / model.max(1e-6);
+        if d >= 0.0 {
+            0.5 * d
+        } else {
+            -d
+        }
+    };
+    one(desc.length_m, m.length_m) + one(desc.width_m, m.width_m) + 2.0 * one(desc.height_m, m.height_m)
+}

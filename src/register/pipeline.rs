@@ -1,0 +1,291 @@
+//! The paper's registration, per region: candidates from the library → coarse
+//! hypotheses → fine ICP → score → decision. Regions × candidates run in parallel
+//! (rayon) and the result is deterministic for a given seed.
+//!
+//! Frames: ICP aligns the region's points (source) onto the model's samples
+//! (target), so the model's KD-trees, built once in the [`ModelBank`], serve
+//! every region; the result `model_from_region` is inverted into `world_from_model`.
+//!
+//! Upright mode (4-DOF, default): yaw hypotheses come from the footprint
+//! rectangles (region vs model, four quarter turns, centre and corner anchors,
+//! model base on the floor) and from FPFH correspondences under one-point
+//! RANSAC; each is refined by 4-DOF GICP at the coarse level, the best two go
+//! through the finer levels and are scored. 6-DOF mode uses three-point RANSAC
+//! on FPFH correspondences and 6-DOF GICP, and keeps the floor.
+
+use std::collections::BTreeMap;
+use std::time::Instant;
+
+use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
+use rayon::prelude::*;
+
+use super::bank::{fpfh_params, Levels, ModelBank, PreparedModel};
+use super::candidates::{preselect, CandidateParams};
+use super::coarse::{ransac, CoarseParams};
+use super::features::{correspondences, fpfh, Fpfh, MatchParams};
+use super::icp::{align, evaluate, Dof, IcpParams, Stage};
+use super::prepared::{PrepareParams, Pyramid};
+use super::region::{prepare_region, Descriptor, RegionCloud, RegionParams};
+use super::score::{decide, fit, Fit, ScoreParams, Verdict};
+use crate::cloud::{Aabb, PointCloud};
+
+/// Everything a registration run can be told.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RegisterParams {
+    /// Four (upright machines, default) or six degrees of freedom.
+    pub dof: Dof,
+    pub seed: u64,
+    pub region: RegionParams,
+    pub candidates: CandidateParams,
+    pub score: ScoreParams,
+    /// How many of the best coarse hypotheses get the fine stages. Default 2.
+    pub refine_hypotheses: usize,
+}
+
+impl Default for RegisterParams {
+    fn default() -> Self {
+        RegisterParams {
+            dof: Dof::Four,
+            seed: 1,
+            region: RegionParams::default(),
+            candidates: CandidateParams::default(),
+            score: ScoreParams::default(),
+            refine_hypotheses: 2,
+        }
+    }
+}
+
+/// A region to register: an id and its box in world coordinates.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RegionInput {
+    pub id: String,
+    pub bounds: Aabb,
+}
+
+/// One candidate's best placement in a region.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CandidateFit {
+    pub model: String,
+    /// Index into the bank's entries.
+    pub model_index: usize,
+    pub world_from_model: Isometry3<f64>,
+    pub fit: Fit,
+}
+
+/// What registration concluded for one region.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RegionOutcome {
+    pub region: String,
+    pub verdict: Verdict,
+    /// Candidates best first; the first is the placement unless the verdict is `Dummy`.
+    pub candidates: Vec<CandidateFit>,
+    /// For dummies: the observed box's pose (footprint centre on the floor, yaw) and size.
+    pub box_world_from_model: Isometry3<f64>,
+    pub box_extent_m: [f64; 3],
+    /// Points left in the region after floor and stray removal.
+    pub points: usize,
+    pub seconds: f64,
+}
+
+/// Registers every region against the bank's models.
+pub fn register_regions(cloud: &PointCloud, regions: &[RegionInput], bank: &ModelBank, params: &RegisterParams) -> Vec<RegionOutcome> {
+    let region_params = RegionParams { remove_floor: params.region.remove_floor && params.dof == Dof::Four, ..params.region };
+    regions
+        .par_iter()
+        .enumerate()
+        .map(|(index, r)| {
+            let started = Instant::now();
+            let mut out = match prepare_region(cloud, &r.bounds, &region_params) {
+                Some(rc) => register_one(&rc, &r.bounds, cloud.origin, bank, params, index as u64),
+                None => empty_outcome(&r.bounds),
+            };
+            out.region = r.id.clone();
+            out.seconds = started.elapsed().as_secs_f64();
+            out
+        })
+        .collect()
+}
+
+fn empty_outcome(bounds: &Aabb) -> RegionOutcome {
+    let c = bounds.center();
+    let e = bounds.extent();
+    RegionOutcome {
+        region: String::new(),
+        verdict: Verdict::Dummy,
+        candidates: Vec::new(),
+        box_world_from_model: Isometry3::translation(c[0], c[1], bounds.min[2]),
+        box_extent_m: e,
+        points: 0,
+        seconds: 0.0,
+    }
+}
+
+/// The region prepared at one set of levels: pyramid and features.
+struct RegionLevels {
+    pyramid: Pyramid,
+    features: Vec<Fpfh>,
+}
+
+fn register_one(rc: &RegionCloud, bounds: &Aabb, cloud_origin: [f64; 3], bank: &ModelBank, params: &RegisterParams, region_index: u64) -> RegionOutcome {
+    let desc = rc.descriptor;
+    let world_from_region = Isometry3::translation(
+        cloud_origin[0] + rc.frame_origin[0],
+        cloud_origin[1] + rc.frame_origin[1],
+        cloud_origin[2] + rc.frame_origin[2],
+    );
+    let box_pose = world_from_region
+        * Isometry3::from_parts(
+            Translation3::new(desc.center_xy[0], desc.center_xy[1], rc.floor_z),
+            UnitQuaternion::from_axis_angle(&Vector3::z_axis(), desc.yaw_deg.to_radians()),
+        );
+    let box_extent_m = [desc.length_m, desc.width_m, desc.height_m.max(0.0)];
+    let chosen = preselect(&desc, bounds.extent(), bank.entries(), &params.candidates);
+
+    // The region at each set of levels its candidates need.
+    let mut level_sets: BTreeMap<u8, Levels> = BTreeMap::new();
+    for &i in &chosen {
+        let l = Levels::for_size(bank.entries()[i].diagonal_m());
+        level_sets.insert(l.key, l);
+    }
+    let viewpoint = rc.stations.first().copied();
+    let prep = PrepareParams { normals: crate::cloud::normals::NormalParams { viewpoint, ..Default::default() }, ..Default::default() };
+    let prepared: BTreeMap<u8, RegionLevels> = level_sets
+        .values()
+        .map(|l| {
+            let pyramid = Pyramid::build(&rc.points, None, &l.voxels_m, &prep);
+            let features = fpfh(&pyramid.levels[1], &fpfh_params(*l));
+            (l.key, RegionLevels { pyramid, features })
+        })
+        .collect();
+
+    let mut fits: Vec<CandidateFit> = chosen
+        .par_iter()
+        .filter_map(|&i| {
+            let entry = &bank.entries()[i];
+            let levels = Levels::for_size(entry.diagonal_m());
+            let model = bank.prepared(i, levels)?;
+            let region = prepared.get(&levels.key)?;
+            let seed = params.seed ^ (region_index << 32) ^ i as u64;
+            let (model_from_region, fit) = best_pose(rc, &desc, region, &model, params, seed)?;
+            Some(CandidateFit {
+                model: entry.name.clone(),
+                model_index: i,
+                world_from_model: world_from_region * model_from_region.inverse(),
+                fit,
+            })
+        })
+        .collect();
+    fits.sort_by(|a, b| b.fit.score().total_cmp(&a.fit.score()).then(a.fit.rmse_m.total_cmp(&b.fit.rmse_m)).then(a.model.cmp(&b.model)));
+    let sorted: Vec<Fit> = fits.iter().map(|f| f.fit).collect();
+    RegionOutcome {
+        region: String::new(),
+        verdict: decide(&sorted, &params.score),
+        candidates: fits,
+        box_world_from_model: box_pose,
+        box_extent_m,
+        points: rc.points.len(),
+        seconds: 0.0,
+    }
+}
+
+/// Upright initial guesses `model_from_region` from the footprint rectangles.
+fn footprint_hypotheses(desc: &Descriptor, floor_z: f64, model: &PreparedModel) -> Vec<Isometry3<f64>> {
+    let m = &model.entry;
+    // The model's own footprint rectangle centre, from its samples.
+    let model_pts: Vec<[f32; 3]> = model.pyramid.levels[0].points.clone();
+    let model_desc = super::region::describe(&model_pts, m.min[2]);
+    let (mc, my) = (model_desc.center_xy, model_desc.yaw_deg.to_radians());
+    let (rcx, ry) = (desc.center_xy, desc.yaw_deg.to_radians());
+    let half_model = [0.5 * model_desc.length_m, 0.5 * model_desc.width_m];
+    let half_obs = [0.5 * desc.length_m, 0.5 * desc.width_m];
+    let mut out = Vec::new();
+    for k in 0..4 {
+        let yaw = ry - my + k as f64 * std::f64::consts::FRAC_PI_2;
+        let rot = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), yaw);
+        let rotate = |v: [f64; 2]| {
+            let r = rot * Vector3::new(v[0], v[1], 0.0);
+            [r.x, r.y]
+        };
+        let mut anchors: Vec<([f64; 2], [f64; 2])> = vec![(rcx, mc)];
+        // Corner anchors: an observed corner on the model corner pointing the same way.
+        let (ou, ov) = ([ry.cos(), ry.sin()], [-ry.sin(), ry.cos()]);
+        let (mu, mv) = ([my.cos(), my.sin()], [-my.sin(), my.cos()]);
+        for (su, sv) in [(1.0, 1.0), (1.0, -1.0), (-1.0, 1.0), (-1.0, -1.0)] {
+            let q = [
+                rcx[0] + su * half_obs[0] * ou[0] + sv * half_obs[1] * ov[0],
+                rcx[1] + su * half_obs[0] * ou[1] + sv * half_obs[1] * ov[1],
+            ];
+            let dir = [q[0] - rcx[0], q[1] - rcx[1]];
+            let mut best = (f64::NEG_INFINITY, mc);
+            for (tu, tv) in [(1.0, 1.0), (1.0, -1.0), (-1.0, 1.0), (-1.0, -1.0)] {
+                let corner = [
+                    mc[0] + tu * half_model[0] * mu[0] + tv * half_model[1] * mv[0],
+                    mc[1] + tu * half_model[0] * mu[1] + tv * half_model[1] * mv[1],
+                ];
+                let r = rotate([corner[0] - mc[0], corner[1] - mc[1]]);
+                let score = r[0] * dir[0] + r[1] * dir[1];
+                if score > best.0 {
+                    best = (score, corner);
+                }
+            }
+            anchors.push((q, best.1));
+        }
+        for (region_xy, model_xy) in anchors {
+            let r = rotate(model_xy);
+            let t = Vector3::new(region_xy[0] - r[0], region_xy[1] - r[1], floor_z - m.min[2]);
+            let region_from_model = Isometry3::from_parts(Translation3::from(t), rot);
+            out.push(region_from_model.inverse());
+        }
+    }
+    out
+}
+
+/// The best `model_from_region` for one candidate and its fit.
+fn best_pose(rc: &RegionCloud, desc: &Descriptor, region: &RegionLevels, model: &PreparedModel, params: &RegisterParams, seed: u64) -> Option<(Isometry3<f64>, Fit)> {
+    let [coarse_r, mid_r, fine_r] = [&region.pyramid.levels[0], &region.pyramid.levels[1], &region.pyramid.levels[2]];
+    let [coarse_m, mid_m, fine_m] = [&model.pyramid.levels[0], &model.pyramid.levels[1], &model.pyramid.levels[2]];
+    if coarse_r.is_empty() || coarse_m.is_empty() {
+        return None;
+    }
+    let v = model.levels.voxels_m;
+    let icp = IcpParams { dof: params.dof, ..Default::default() };
+    let mut hypotheses = if params.dof == Dof::Four { footprint_hypotheses(desc, rc.floor_z, model) } else { Vec::new() };
+    let corrs = correspondences(&region.features, &model.features, &MatchParams::default());
+    let coarse = CoarseParams { dof: params.dof, inlier_distance_m: 2.0 * v[1] as f64, seed, ..Default::default() };
+    if let Some(r) = ransac(mid_r, mid_m, &corrs, &coarse) {
+        hypotheses.push(r.target_from_source);
+    }
+    // Coarse ICP from every hypothesis; keep the best few by fitness at the middle level.
+    let coarse_icp = IcpParams { max_distance_m: 3.0 * v[0] as f64, max_iterations: 15, ..icp };
+    let mut tried: Vec<(f64, f64, usize, Isometry3<f64>)> = hypotheses
+        .par_iter()
+        .enumerate()
+        .map(|(k, h)| {
+            let r = align(coarse_r, coarse_m, h, &coarse_icp);
+            let (fitness, rmse) = evaluate(&mid_r.points, mid_m, &r.target_from_source, 1.5 * v[1] as f64);
+            (fitness, rmse, k, r.target_from_source)
+        })
+        .collect();
+    tried.sort_by(|a, b| b.0.total_cmp(&a.0).then(a.1.total_cmp(&b.1)).then(a.2.cmp(&b.2)));
+    tried.truncate(params.refine_hypotheses.max(1));
+    let stages = [Stage { voxel_m: v[1], max_distance_m: 2.0 * v[1] as f64 }, Stage { voxel_m: v[2], max_distance_m: 2.0 * v[2] as f64 }];
+    // Score distances are set for machines (2 cm fine voxels); smaller objects scale them down.
+    let scale = (v[2] as f64 / 0.02).min(1.0);
+    let score_params = ScoreParams {
+        fit_distance_m: params.score.fit_distance_m * scale,
+        cover_distance_m: params.score.cover_distance_m * scale,
+        floor_clearance_m: params.score.floor_clearance_m * scale,
+        ..params.score
+    };
+    let mut best: Option<(Isometry3<f64>, Fit)> = None;
+    for (_, _, _, start) in tried {
+        let mid = align(mid_r, mid_m, &start, &IcpParams { max_distance_m: stages[0].max_distance_m, ..icp });
+        let fine = align(fine_r, fine_m, &mid.target_from_source, &IcpParams { max_distance_m: stages[1].max_distance_m, ..icp });
+        let pose = fine.target_from_source;
+        let f = fit(&fine_r.points, &fine_r.tree, &fine_m.points, &fine_m.normals, &fine_m.tree, &pose, &rc.stations, rc.floor_z, &score_params);
+        if best.as_ref().is_none_or(|(_, b)| f.score() > b.score() + 1e-12) {
+            best = Some((pose, f));
+        }
+    }
+    best
+}

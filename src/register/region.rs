@@ -1,0 +1,150 @@
+//! One region of a scan made ready for registration: cropped, floor and stray
+//! points removed, described by its upright footprint and height.
+//!
+//! Coordinates are relative to the region's centre (`frame_origin`, cloud-local),
+//! so a region of a georeferenced scan works in small `f32` numbers.
+
+use crate::cloud::kdtree::KdTree;
+use crate::cloud::{Aabb, PointCloud};
+use crate::library::metadata::min_area_footprint;
+use crate::segment::planes::{best_plane, Orientation};
+
+/// Settings of region preparation.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RegionParams {
+    /// Points up to this above the floor plane are floor (m). Default 0.02.
+    pub floor_margin_m: f64,
+    /// Only points this close to the region's lowest point can be floor (m). Default 0.15.
+    pub floor_band_m: f64,
+    /// A point with no neighbour within this is a stray (m). Default 0.1.
+    pub stray_radius_m: f32,
+    /// Remove the floor (upright 4-DOF mode) or keep everything (6-DOF). Default true.
+    pub remove_floor: bool,
+}
+
+impl Default for RegionParams {
+    fn default() -> Self {
+        RegionParams { floor_margin_m: 0.02, floor_band_m: 0.15, stray_radius_m: 0.1, remove_floor: true }
+    }
+}
+
+/// The upright description of what a region holds.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Descriptor {
+    /// Observed footprint length ≥ width (m): a lower bound on the object's.
+    pub length_m: f64,
+    pub width_m: f64,
+    /// Observed top above the floor (m).
+    pub height_m: f64,
+    /// Direction of the observed length side, degrees.
+    pub yaw_deg: f64,
+    /// Centre of the observed footprint rectangle (region frame).
+    pub center_xy: [f64; 2],
+}
+
+/// A region's points in its own frame.
+#[derive(Debug, Clone)]
+pub struct RegionCloud {
+    /// Cloud-local position of the region frame's zero.
+    pub frame_origin: [f64; 3],
+    /// Object points (region frame), floor and strays removed.
+    pub points: Vec<[f32; 3]>,
+    /// Floor height (region frame); the region's lowest point when no floor was found.
+    pub floor_z: f64,
+    pub floor_found: bool,
+    /// Scanner stations (region frame).
+    pub stations: Vec<[f32; 3]>,
+    pub descriptor: Descriptor,
+    /// The region box (region frame).
+    pub bounds: Aabb,
+}
+
+/// Crops `cloud` to `region` (world corners) and prepares the points.
+/// `None` when the region holds no object points.
+pub fn prepare_region(cloud: &PointCloud, region: &Aabb, params: &RegionParams) -> Option<RegionCloud> {
+    let local = Aabb { min: sub3(region.min, cloud.origin), max: sub3(region.max, cloud.origin) };
+    let c = local.center();
+    let frame = [c[0] as f32, c[1] as f32, c[2] as f32];
+    let (lo, hi) = (local.min.map(|v| v as f32), local.max.map(|v| v as f32));
+    let mut pts: Vec<[f32; 3]> = cloud
+        .points
+        .iter()
+        .filter(|p| (0..3).all(|k| p[k] >= lo[k] && p[k] <= hi[k]))
+        .map(|p| [p[0] - frame[0], p[1] - frame[1], p[2] - frame[2]])
+        .collect();
+    if pts.is_empty() {
+        return None;
+    }
+    let min_z = pts.iter().map(|p| p[2]).fold(f32::INFINITY, f32::min) as f64;
+    let (mut floor_z, mut floor_found) = (min_z, false);
+    if params.remove_floor {
+        let band: Vec<usize> = (0..pts.len()).filter(|&i| (pts[i][2] as f64) <= min_z + params.floor_band_m).collect();
+        let band = thin(band, 20_000);
+        let horizontal = Orientation::Horizontal { max_tilt_deg: 5.0 };
+        if let Some(plane) = best_plane(&pts, &band, horizontal, 0.01, 200, 50, 7) {
+            floor_found = true;
+            floor_z = plane.z_at(0.0, 0.0);
+            pts.retain(|p| plane.distance(*p) > params.floor_margin_m);
+        }
+    }
+    remove_strays(&mut pts, params.stray_radius_m);
+    if pts.is_empty() {
+        return None;
+    }
+    let descriptor = describe(&pts, floor_z);
+    let stations = cloud
+        .sensor_origins
+        .iter()
+        .map(|s| {
+            let l = sub3(s.position, cloud.origin);
+            [(l[0] - c[0]) as f32, (l[1] - c[1]) as f32, (l[2] - c[2]) as f32]
+        })
+        .collect();
+    let bounds = Aabb { min: sub3(local.min, c), max: sub3(local.max, c) };
+    Some(RegionCloud { frame_origin: c, points: pts, floor_z, floor_found, stations, descriptor, bounds })
+}
+
+fn sub3(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
+}
+
+fn thin(indices: Vec<usize>, max: usize) -> Vec<usize> {
+    if indices.len() <= max {
+        return indices;
+    }
+    let step = indices.len() as f64 / max as f64;
+    (0..max).map(|k| indices[(k as f64 * step) as usize]).collect()
+}
+
+/// Drops points that have no other point within `radius_m` (stray returns).
+fn remove_strays(pts: &mut Vec<[f32; 3]>, radius_m: f32) {
+    if pts.len() < 3 {
+        return;
+    }
+    let tree = KdTree::build(pts);
+    let keep: Vec<bool> = pts.iter().map(|p| tree.k_nearest_within(p, 2, radius_m).len() >= 2).collect();
+    let mut k = keep.iter();
+    pts.retain(|_| *k.next().unwrap_or(&true));
+}
+
+/// The footprint rectangle and height of object points standing on `floor_z`.
+pub fn describe(pts: &[[f32; 3]], floor_z: f64) -> Descriptor {
+    // A few thousand evenly strided points give the same hull at a fraction of the cost.
+    let stride = (pts.len() / 20_000).max(1);
+    let xy: Vec<[f64; 2]> = pts.iter().step_by(stride).map(|p| [p[0] as f64, p[1] as f64]).collect();
+    let f = min_area_footprint(&xy);
+    let yaw = f.yaw_deg.to_radians();
+    let (u, v) = ([yaw.cos(), yaw.sin()], [-yaw.sin(), yaw.cos()]);
+    let (mut umin, mut umax, mut vmin, mut vmax) = (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY);
+    for p in &xy {
+        let (a, b) = (p[0] * u[0] + p[1] * u[1], p[0] * v[0] + p[1] * v[1]);
+        umin = umin.min(a);
+        umax = umax.max(a);
+        vmin = vmin.min(b);
+        vmax = vmax.max(b);
+    }
+    let (cu, cv) = (0.5 * (umin + umax), 0.5 * (vmin + vmax));
+    let center_xy = [cu * u[0] + cv * v[0], cu * u[1] + cv * v[1]];
+    let top = pts.iter().map(|p| p[2]).fold(f32::NEG_INFINITY, f32::max) as f64;
+    Descriptor { length_m: f.length_m, width_m: f.width_m, height_m: top - floor_z, yaw_deg: f.yaw_deg, center_xy }
+}

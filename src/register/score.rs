@@ -1,0 +1,160 @@
+//! How well a placed model explains a region, and the decision between candidates.
+//!
+//! MSE alone picks the wrong model when sizes are similar (the paper says so),
+//! so every candidate gets three numbers:
+//! * `rmse_m`: RMS distance of the region points to the placed model, over those within `fit_distance_m`;
+//! * `fitness`: the share of region points within `fit_distance_m` of the model (is the scan explained?);
+//! * `coverage`: the share of the model's surface the scan should see that it does see
+//!   (is the model's shape in the scan?). A sample counts as expected when it faces a
+//!   scanner station (or, without stations, does not face down) and lies above the floor.
+//!
+//! The winner has the highest `fitness · coverage`; a close runner-up makes the
+//! placement `uncertain`; a winner that explains too little makes it a `dummy`.
+
+use nalgebra::{Isometry3, Point3, Vector3};
+use rayon::prelude::*;
+
+use crate::cloud::kdtree::KdTree;
+
+/// Distances and thresholds of scoring and the decision.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ScoreParams {
+    /// A region point this close to the model is explained (m). Default 0.025.
+    pub fit_distance_m: f64,
+    /// A model sample this close to a scan point is seen (m). Default 0.03.
+    pub cover_distance_m: f64,
+    /// Samples this close above the floor are not expected to be seen (m). Default 0.05.
+    pub floor_clearance_m: f64,
+    /// Below this fitness nothing fits: the placement is a dummy. Default 0.5.
+    pub min_fitness: f64,
+    /// Below this coverage the placement is uncertain. Default 0.2.
+    pub min_coverage: f64,
+    /// A runner-up within this share of the winner's score makes it uncertain. Default 0.03.
+    pub close_share: f64,
+}
+
+impl Default for ScoreParams {
+    fn default() -> Self {
+        ScoreParams {
+            fit_distance_m: 0.025,
+            cover_distance_m: 0.03,
+            floor_clearance_m: 0.05,
+            min_fitness: 0.5,
+            min_coverage: 0.2,
+            close_share: 0.03,
+        }
+    }
+}
+
+/// The three numbers of one candidate at one pose.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Fit {
+    pub rmse_m: f64,
+    pub fitness: f64,
+    pub coverage: f64,
+}
+
+impl Fit {
+    /// What candidates are ranked by.
+    pub fn score(&self) -> f64 {
+        self.fitness * self.coverage
+    }
+}
+
+/// Scores `model_from_region` for region points (with their KD-tree) against
+/// model samples (with normals, and their KD-tree).
+#[allow(clippy::too_many_arguments)]
+pub fn fit(
+    region_points: &[[f32; 3]],
+    region_tree: &KdTree,
+    model_points: &[[f32; 3]],
+    model_normals: &[[f32; 3]],
+    model_tree: &KdTree,
+    model_from_region: &Isometry3<f64>,
+    stations: &[[f32; 3]],
+    floor_z: f64,
+    params: &ScoreParams,
+) -> Fit {
+    if region_points.is_empty() || model_points.is_empty() {
+        return Fit::default();
+    }
+    let to_model = model_from_region.to_homogeneous();
+    let fit_d = params.fit_distance_m as f32;
+    let (n_fit, sq) = region_points
+        .par_chunks(512)
+        .map(|chunk| {
+            let mut n = 0usize;
+            let mut sq = 0.0f64;
+            for p in chunk {
+                let q = to_model.transform_point(&Point3::new(p[0] as f64, p[1] as f64, p[2] as f64));
+                if let Some(nb) = model_tree.nearest_within(&[q.x as f32, q.y as f32, q.z as f32], fit_d) {
+                    // Point-to-plane distance to the nearest sample's tangent plane, so the
+                    // sample spacing does not inflate the RMSE.
+                    let (s, nrm) = (model_points[nb.index], model_normals[nb.index]);
+                    let d = (q.x - s[0] as f64) * nrm[0] as f64 + (q.y - s[1] as f64) * nrm[1] as f64 + (q.z - s[2] as f64) * nrm[2] as f64;
+                    n += 1;
+                    sq += d * d;
+                }
+            }
+            (n, sq)
+        })
+        .reduce(|| (0, 0.0), |a, b| (a.0 + b.0, a.1 + b.1));
+    let fitness = n_fit as f64 / region_points.len() as f64;
+    let rmse_m = if n_fit > 0 { (sq / n_fit as f64).sqrt() } else { 0.0 };
+
+    let region_from_model = model_from_region.inverse();
+    let rot = region_from_model.rotation;
+    let to_region = region_from_model.to_homogeneous();
+    let cover_d = params.cover_distance_m as f32;
+    let (expected, seen) = model_points
+        .par_chunks(512)
+        .zip(model_normals.par_chunks(512))
+        .map(|(pts, nrm)| {
+            let (mut expected, mut seen) = (0usize, 0usize);
+            for (p, n) in pts.iter().zip(nrm) {
+                let q = to_region.transform_point(&Point3::new(p[0] as f64, p[1] as f64, p[2] as f64));
+                if q.z < floor_z + params.floor_clearance_m {
+                    continue;
+                }
+                let nw = rot * Vector3::new(n[0] as f64, n[1] as f64, n[2] as f64);
+                let faces = if stations.is_empty() {
+                    nw.z > -0.5
+                } else {
+                    stations.iter().any(|s| nw.dot(&(Vector3::new(s[0] as f64, s[1] as f64, s[2] as f64) - q.coords)) > 0.0)
+                };
+                if !faces {
+                    continue;
+                }
+                expected += 1;
+                if region_tree.nearest_within(&[q.x as f32, q.y as f32, q.z as f32], cover_d).is_some() {
+                    seen += 1;
+                }
+            }
+            (expected, seen)
+        })
+        .reduce(|| (0, 0), |a, b| (a.0 + b.0, a.1 + b.1));
+    let coverage = if expected > 0 { seen as f64 / expected as f64 } else { 0.0 };
+    Fit { rmse_m, fitness, coverage }
+}
+
+/// The verdict on a region's ranked candidates.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Verdict {
+    Placed,
+    Uncertain,
+    Dummy,
+}
+
+/// Decides on candidates sorted best first.
+pub fn decide(sorted: &[Fit], params: &ScoreParams) -> Verdict {
+    let Some(best) = sorted.first() else { return Verdict::Dummy };
+    if best.fitness < params.min_fitness {
+        return Verdict::Dummy;
+    }
+    let close = sorted.get(1).is_some_and(|r| r.score() >= best.score() * (1.0 - params.close_share));
+    if close || best.coverage < params.min_coverage {
+        Verdict::Uncertain
+    } else {
+        Verdict::Placed
+    }
+}
