@@ -43,6 +43,24 @@ impl Mesh {
             *v = w.map(|c| c as f32);
         }
     }
+
+    /// Drops vertices no triangle uses (keeping the order of the rest), so
+    /// bounds and samples describe the surface only. Indices must be valid.
+    pub fn remove_unused_vertices(&mut self) {
+        let mut new_index = vec![u32::MAX; self.vertices.len()];
+        let mut kept = Vec::with_capacity(self.vertices.len());
+        for t in &mut self.triangles {
+            for i in t.iter_mut() {
+                let slot = &mut new_index[*i as usize];
+                if *slot == u32::MAX {
+                    *slot = kept.len() as u32;
+                    kept.push(self.vertices[*i as usize]);
+                }
+                *i = *slot;
+            }
+        }
+        self.vertices = kept;
+    }
 }
 
 /// The geometry of a model: triangles, or points for a scanned reference object.
