@@ -1,0 +1,244 @@
+//! Every model file in `../shared/data/MANIFEST.md` reads through
+//! `scan2twin::mesh::read_model` with the listed triangle count and extents.
+//!
+//! The expected figures are copied from MANIFEST.md's Models table. Its DAE
+//! extents are the object as Gazebo simulates it, i.e. including the SDF
+//! `<scale>` of the model's `.sdf`, which is not part of the `.dae`. For the
+//! three models with such a scale (box_pallet 0.01, dumpster 1.5, euro_pallet
+//! 0.1) the test multiplies the scale into the extents read from the DAE; the
+//! reader itself must not (and does not) know about SDF files.
+
+mod common;
+
+use std::path::Path;
+
+use scan2twin::mesh::{read_model, ImportOptions, Mesh, ModelFile, ModelShape};
+use scan2twin::units::{LengthUnit, UpAxis};
+
+/// (path under `models/`, triangles, extents in metres, Gazebo SDF scale not in the file).
+const MODELS: &[(&str, usize, [f64; 3], f64)] = &[
+    ("ariac/conveyor_belt.dae", 1532, [0.795, 9.0, 0.922], 1.0),
+    ("ariac/conveyor_belt.stl", 1532, [0.795, 9.0, 0.922], 1.0),
+    ("ariac/disposal_bin.stl", 1376, [0.733, 0.871, 0.482], 1.0),
+    ("ariac/kit_tray_table.stl", 774, [1.36, 0.925, 0.73], 1.0),
+    ("ariac/assembly_table.stl", 204, [1.0, 1.16, 1.0], 1.0),
+    ("ariac/parts_bin.stl", 196, [0.668, 0.668, 0.791], 1.0),
+    ("ariac/workcell_shelf.dae", 312, [4.02, 2.53, 2.88], 1.0),
+    ("ariac/workcell_shelf.stl", 312, [4.02, 2.53, 2.88], 1.0),
+    ("ariac/box_pallet.dae", 25320, [2.1, 1.51, 1.33], 0.01),
+    ("ariac/box_pallet.stl", 25320, [2.1, 1.51, 1.33], 1.0),
+    ("ariac/agv.dae", 624, [0.673, 1.17, 1.21], 1.0),
+    ("ariac/agv.stl", 624, [0.673, 1.17, 1.21], 1.0),
+    ("gazebo/control_console.dae", 1576, [1.84, 1.0, 2.63], 1.0),
+    ("gazebo/control_console.stl", 1576, [1.84, 1.0, 2.63], 1.0),
+    ("gazebo/dumpster.dae", 382, [2.51, 1.54, 1.77], 1.5),
+    ("gazebo/dumpster.stl", 382, [2.51, 1.54, 1.77], 1.0),
+    ("gazebo/euro_pallet.dae", 260, [0.795, 1.2, 0.144], 0.1),
+    ("gazebo/euro_pallet.stl", 260, [0.795, 1.2, 0.144], 1.0),
+    ("gazebo/grey_tote.dae", 4972, [0.679, 0.413, 0.311], 1.0),
+    ("gazebo/grey_tote.stl", 4972, [0.679, 0.413, 0.311], 1.0),
+    ("gazebo/trash_can.dae", 5764, [0.565, 0.638, 0.737], 1.0),
+    ("gazebo/trash_can.stl", 5764, [0.565, 0.638, 0.737], 1.0),
+    ("gazebo/warehouse_robot.dae", 624, [0.673, 1.17, 1.41], 1.0),
+    ("gazebo/warehouse_robot.stl", 624, [0.673, 1.17, 1.41], 1.0),
+    ("gazebo/bin_4_dropping_task.dae", 1666, [0.9, 0.609, 0.566], 1.0),
+    ("gazebo/bin_4_dropping_task.stl", 1666, [0.9, 0.609, 0.566], 1.0),
+    ("gazebo/jersey_barrier.dae", 432, [4.07, 0.813, 1.14], 1.0),
+    ("gazebo/jersey_barrier.stl", 432, [4.07, 0.813, 1.14], 1.0),
+    ("gazebo/cafe_table.dae", 68, [0.914, 0.914, 0.775], 1.0),
+    ("gazebo/cafe_table.stl", 68, [0.914, 0.914, 0.775], 1.0),
+    ("aws_warehouse/Bucket_01.DAE", 144, [0.941, 1.22, 1.4], 1.0),
+    ("aws_warehouse/Bucket_01.stl", 144, [0.941, 1.22, 1.4], 1.0),
+    ("aws_warehouse/ClutteringA_01.DAE", 292, [2.15, 1.98, 1.06], 1.0),
+    ("aws_warehouse/ClutteringA_01.stl", 292, [2.15, 1.98, 1.06], 1.0),
+    ("aws_warehouse/ClutteringD_01.DAE", 224, [0.996, 1.5, 1.47], 1.0),
+    ("aws_warehouse/ClutteringD_01.stl", 224, [0.996, 1.5, 1.47], 1.0),
+    ("aws_warehouse/DeskC_01.DAE", 677, [0.882, 1.56, 1.44], 1.0),
+    ("aws_warehouse/DeskC_01.stl", 677, [0.882, 1.56, 1.44], 1.0),
+    ("aws_warehouse/PalletJackB_01.DAE", 1883, [1.15, 0.532, 0.964], 1.0),
+    ("aws_warehouse/PalletJackB_01.stl", 1883, [1.15, 0.532, 0.964], 1.0),
+    ("aws_warehouse/ShelfD_01.DAE", 657, [3.92, 0.88, 2.61], 1.0),
+    ("aws_warehouse/ShelfD_01.stl", 657, [3.92, 0.88, 2.61], 1.0),
+    ("aws_warehouse/ShelfE_01.DAE", 632, [3.92, 0.88, 2.61], 1.0),
+    ("aws_warehouse/ShelfE_01.stl", 632, [3.92, 0.88, 2.61], 1.0),
+    ("aws_warehouse/TrashCanC_01.DAE", 1031, [1.45, 0.892, 1.27], 1.0),
+    ("aws_warehouse/TrashCanC_01.stl", 1031, [1.45, 0.892, 1.27], 1.0),
+    ("robots/kuka_kr16_2_zero_pose.stl", 3332, [2.17, 0.546, 0.846], 1.0),
+    ("robots/kuka_kr16_2_links/base_link.stl", 406, [0.684, 0.536, 0.397], 1.0),
+    ("robots/kuka_kr16_2_links/link_1.stl", 604, [0.663, 0.54, 0.462], 1.0),
+    ("robots/kuka_kr16_2_links/link_2.stl", 642, [0.864, 0.2, 0.219], 1.0),
+    ("robots/kuka_kr16_2_links/link_3.stl", 440, [0.759, 0.33, 0.287], 1.0),
+    ("robots/kuka_kr16_2_links/link_4.stl", 628, [0.331, 0.154, 0.154], 1.0),
+    ("robots/kuka_kr16_2_links/link_5.stl", 304, [0.207, 0.2, 0.12], 1.0),
+    ("robots/kuka_kr16_2_links/link_6.stl", 308, [0.012, 0.0778, 0.078], 1.0),
+    ("robots/kuka_kr210l150_zero_pose.stl", 4412, [2.77, 0.999, 2.21], 1.0),
+    ("robots/kuka_kr210l150_links/base_link.stl", 332, [1.19, 0.331, 0.999], 1.0),
+    ("robots/kuka_kr210l150_links/link_1.stl", 604, [1.14, 0.919, 0.664], 1.0),
+    ("robots/kuka_kr210l150_links/link_2.stl", 1248, [0.477, 0.492, 1.66], 1.0),
+    ("robots/kuka_kr210l150_links/link_3.stl", 398, [1.36, 0.477, 0.534], 1.0),
+    ("robots/kuka_kr210l150_links/link_4.stl", 332, [0.647, 0.337, 0.242], 1.0),
+    ("robots/kuka_kr210l150_links/link_5.stl", 1310, [0.313, 0.24, 0.24], 1.0),
+    ("robots/kuka_kr210l150_links/link_6.stl", 188, [0.0375, 0.198, 0.198], 1.0),
+];
+
+fn read(rel: &str, opts: &ImportOptions) -> ModelFile {
+    let path = common::data(&format!("models/{rel}"));
+    match read_model(&path, opts) {
+        Ok(m) => m,
+        Err(e) => panic!("{e}"),
+    }
+}
+
+fn mesh(model: &ModelFile) -> &Mesh {
+    match &model.shape {
+        ModelShape::Mesh(m) => m,
+        ModelShape::Points(_) => panic!("expected a mesh, got points ({})", model.format),
+    }
+}
+
+fn extent(mesh: &Mesh) -> [f64; 3] {
+    mesh.bounds().map(|b| b.extent()).unwrap_or([0.0; 3])
+}
+
+/// MANIFEST figures have three significant digits: allow 1 % or 2 mm.
+fn close(got: f64, want: f64) -> bool {
+    (got - want).abs() <= (0.01 * want.abs()).max(0.002)
+}
+
+/// Enclosed volume by the divergence theorem (file units cubed).
+fn volume(mesh: &Mesh) -> f64 {
+    let v = |i: u32| mesh.vertices[i as usize].map(f64::from);
+    mesh.triangles
+        .iter()
+        .map(|t| {
+            let (a, b, c) = (v(t[0]), v(t[1]), v(t[2]));
+            let cross = [b[1] * c[2] - b[2] * c[1], b[2] * c[0] - b[0] * c[2], b[0] * c[1] - b[1] * c[0]];
+            (a[0] * cross[0] + a[1] * cross[1] + a[2] * cross[2]) / 6.0
+        })
+        .sum()
+}
+
+/// Every undirected edge shared by exactly two triangles: a closed surface.
+fn is_closed(mesh: &Mesh) -> bool {
+    let mut edges = std::collections::BTreeMap::new();
+    for t in &mesh.triangles {
+        for k in 0..3 {
+            let (a, b) = (t[k], t[(k + 1) % 3]);
+            *edges.entry((a.min(b), a.max(b))).or_insert(0u32) += 1;
+        }
+    }
+    !edges.is_empty() && edges.values().all(|&n| n == 2)
+}
+
+#[test]
+fn every_manifest_model_has_the_listed_triangles_and_extents() {
+    let mut failures = Vec::new();
+    for &(rel, triangles, want, sdf_scale) in MODELS {
+        let model = read(rel, &ImportOptions::default());
+        let m = mesh(&model);
+        let got = extent(m).map(|e| e * sdf_scale);
+        if m.triangles.len() != triangles {
+            failures.push(format!("{rel}: {} triangles, MANIFEST says {triangles}", m.triangles.len()));
+        }
+        if !(0..3).all(|k| close(got[k], want[k])) {
+            failures.push(format!("{rel}: extents {got:.4?} m, MANIFEST says {want:?} ({})", model.format));
+        }
+        if m.triangles.iter().flatten().any(|&i| i as usize >= m.vertices.len()) {
+            failures.push(format!("{rel}: triangle index out of range"));
+        }
+    }
+    assert!(failures.is_empty(), "{} of {} models differ:\n{}", failures.len(), MODELS.len(), failures.join("\n"));
+}
+
+#[test]
+fn every_dae_matches_its_converted_stl() {
+    let pairs: Vec<&str> = MODELS.iter().map(|m| m.0).filter(|p| p.to_ascii_lowercase().ends_with(".dae")).collect();
+    assert_eq!(pairs.len(), 21);
+    for dae in pairs {
+        let stl = format!("{}.stl", &dae[..dae.len() - 4]);
+        let sdf_scale = MODELS.iter().find(|m| m.0 == dae).map_or(1.0, |m| m.3);
+        let a = read(dae, &ImportOptions::default());
+        let b = read(&stl, &ImportOptions::default());
+        let (ma, mb) = (mesh(&a), mesh(&b));
+        assert_eq!(ma.triangles.len(), mb.triangles.len(), "{dae} vs {stl}");
+        let (ba, bb) = (ma.bounds().unwrap(), mb.bounds().unwrap());
+        for k in 0..3 {
+            // Same box, not just the same size: the STL kept the DAE's placement.
+            for (ga, gb) in [(ba.min[k], bb.min[k]), (ba.max[k], bb.max[k])] {
+                assert!((ga * sdf_scale - gb).abs() < 1e-3, "{dae} {ba:?} ×{sdf_scale} vs {stl} {bb:?}");
+            }
+        }
+    }
+}
+
+#[test]
+fn stl_formats_and_welding() {
+    let model = read("ariac/parts_bin.stl", &ImportOptions::default());
+    assert_eq!(model.format, "STL binary");
+    assert_eq!(model.unit_m, 1.0);
+    let m = mesh(&model);
+    // Welded: a closed triangle mesh has far fewer vertices than 3 per triangle.
+    assert!(m.vertices.len() < m.triangles.len(), "{} vertices for {} triangles", m.vertices.len(), m.triangles.len());
+}
+
+#[test]
+fn dae_units_come_from_the_file() {
+    // cafe_table is drawn in inches, Bucket_01 in centimetres: the reader applies <unit meter>.
+    assert_eq!(read("gazebo/cafe_table.dae", &ImportOptions::default()).unit_m, 0.0254);
+    assert_eq!(read("aws_warehouse/Bucket_01.DAE", &ImportOptions::default()).unit_m, 0.01);
+    assert_eq!(read("gazebo/control_console.dae", &ImportOptions::default()).unit_m, 0.001);
+}
+
+#[test]
+fn unit_option_overrides_and_scales() {
+    let rel = "ariac/kit_tray_table.stl";
+    let m = read(rel, &ImportOptions::default());
+    let mm = read(rel, &ImportOptions { unit: Some(LengthUnit::Mm), up: None });
+    assert_eq!(mm.unit_m, 0.001);
+    let (e, emm) = (extent(mesh(&m)), extent(mesh(&mm)));
+    for k in 0..3 {
+        assert!((e[k] / 1000.0 - emm[k]).abs() < 1e-9, "{e:?} vs {emm:?}");
+    }
+    // --unit also overrides what a DAE declares.
+    let dae = read("gazebo/cafe_table.dae", &ImportOptions { unit: Some(LengthUnit::M), up: None });
+    assert_eq!(dae.unit_m, 1.0);
+    assert!((extent(mesh(&dae))[2] - 0.775 / 0.0254).abs() < 0.2);
+}
+
+#[test]
+fn up_option_turns_y_up_into_z_up() {
+    let rel = "ariac/kit_tray_table.stl";
+    let z = extent(mesh(&read(rel, &ImportOptions::default())));
+    let y = extent(mesh(&read(rel, &ImportOptions { unit: None, up: Some(UpAxis::Y) })));
+    // (x, y, z) → (x, −z, y): the file's y becomes the height.
+    assert!((y[0] - z[0]).abs() < 1e-6 && (y[1] - z[2]).abs() < 1e-6 && (y[2] - z[1]).abs() < 1e-6, "{z:?} {y:?}");
+}
+
+#[test]
+fn bad_input_gives_errors_naming_the_file() {
+    let dir = std::env::temp_dir().join(format!("scan2twin-read-models-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let parts_bin = std::fs::read(common::data("models/ariac/parts_bin.stl")).unwrap();
+    let mut lying = parts_bin.clone();
+    lying[80..84].copy_from_slice(&1_000_000u32.to_le_bytes());
+    let cases: Vec<(&str, Vec<u8>, &str)> = vec![
+        ("empty.stl", vec![], "empty"),
+        ("truncated.stl", parts_bin[..parts_bin.len() - 30].to_vec(), "truncated"),
+        ("lying.stl", lying, "1000000 triangles"),
+        ("garbage.dae", b"<COLLADA><library_geometries></COLLADA>".to_vec(), "XML"),
+        ("binary.dae", vec![0xff, 0xfe, 0x00, 0x01], "UTF-8"),
+        ("faceless.obj", b"v 0 0 0\nv 1 0 0\n".to_vec(), "no triangles"),
+        ("bad-index.obj", b"v 0 0 0\nf 1 2 3\n".to_vec(), "line 2"),
+    ];
+    for (name, bytes, what) in cases {
+        let path = dir.join(name);
+        std::fs::write(&path, bytes).unwrap();
+        let e = read_model(&path, &ImportOptions::default()).unwrap_err();
+        assert_eq!(e.path(), path.as_path());
+        let msg = e.to_string();
+        assert!(msg.contains(name) && msg.contains(what), "{name}: {msg}");
+    }
+    std::fs::remove_dir_all(&dir).ok();
+    let missing = read_model(Path::new("/nonexistent/model.stl"), &ImportOptions::default()).unwrap_err();
+    assert!(missing.to_string().contains("model.stl"));
+}
