@@ -118,8 +118,8 @@ fn volume(mesh: &Mesh) -> f64 {
         .sum()
 }
 
-/// Every undirected edge shared by exactly two triangles: a closed surface.
-fn is_closed(mesh: &Mesh) -> bool {
+/// Undirected edges not shared by exactly two triangles (0 for a closed surface).
+fn open_edges(mesh: &Mesh) -> usize {
     let mut edges = std::collections::BTreeMap::new();
     for t in &mesh.triangles {
         for k in 0..3 {
@@ -127,7 +127,11 @@ fn is_closed(mesh: &Mesh) -> bool {
             *edges.entry((a.min(b), a.max(b))).or_insert(0u32) += 1;
         }
     }
-    !edges.is_empty() && edges.values().all(|&n| n == 2)
+    edges.values().filter(|&&n| n != 2).count()
+}
+
+fn is_closed(mesh: &Mesh) -> bool {
+    !mesh.triangles.is_empty() && open_edges(mesh) == 0
 }
 
 #[test]
@@ -241,4 +245,57 @@ fn bad_input_gives_errors_naming_the_file() {
     std::fs::remove_dir_all(&dir).ok();
     let missing = read_model(Path::new("/nonexistent/model.stl"), &ImportOptions::default()).unwrap_err();
     assert!(missing.to_string().contains("model.stl"));
+}
+
+/// The STEP test parts (truck's test resources). The OCCT primitives are
+/// millimetre solids with known volumes in mm³ (a tessellation is inscribed,
+/// so it comes out slightly smaller); the ABC parts declare metres.
+const STEP: &[(&str, f64, Option<f64>)] = &[
+    ("occt-cube", 0.001, Some(1000.0)),
+    ("occt-cylinder", 0.001, Some(std::f64::consts::PI * 4.0 * 10.0)),
+    // A frustum, radii 4 and 2 mm, 10 mm high.
+    ("occt-cone", 0.001, Some(std::f64::consts::PI * 10.0 / 3.0 * (16.0 + 8.0 + 4.0))),
+    ("occt-sphere", 0.001, Some(4.0 / 3.0 * std::f64::consts::PI * 125.0)),
+    // Major radius 10 mm, minor 2 mm.
+    ("occt-torus", 0.001, Some(2.0 * std::f64::consts::PI * std::f64::consts::PI * 10.0 * 4.0)),
+    ("abc-0000", 1.0, None),
+    ("abc-0006", 1.0, None),
+    ("abc-0008", 1.0, None),
+    ("abc-0035", 1.0, None),
+];
+
+#[test]
+fn step_solids_mesh_closed_in_their_declared_unit() {
+    for &(name, unit_m, volume_mm3) in STEP {
+        let rel = format!("step/{name}.step");
+        let model = read(&rel, &ImportOptions::default());
+        let m = mesh(&model);
+        assert_eq!(model.unit_m, unit_m, "{rel}: declared unit");
+        assert!(model.format.starts_with("STEP AP214"), "{rel}: {}", model.format);
+        assert_eq!(open_edges(m), 0, "{rel}: every solid must mesh to a closed surface");
+        let v = volume(m);
+        assert!(v > 0.0, "{rel}: volume {v} (outward normals give a positive volume)");
+        if let Some(want) = volume_mm3 {
+            let got = v * 1e9;
+            assert!((got - want).abs() <= 0.02 * want, "{rel}: volume {got:.2} mm³, expected {want:.2}");
+        }
+        // Tolerance is relative to the part, so no part ends up with a silly count.
+        assert!((12..20_000).contains(&m.triangles.len()), "{rel}: {} triangles", m.triangles.len());
+    }
+}
+
+#[test]
+fn occt_cube_is_12_triangles_and_1000_cubic_mm() {
+    let model = read("step/occt-cube.step", &ImportOptions::default());
+    let m = mesh(&model);
+    assert_eq!(m.triangles.len(), 12);
+    assert_eq!(m.vertices.len(), 8);
+    assert!(is_closed(m));
+    assert!((volume(m) * 1e9 - 1000.0).abs() < 1e-3, "{}", volume(m) * 1e9);
+    for e in extent(m) {
+        assert!((e - 0.010).abs() < 1e-6);
+    }
+    // --unit m overrides the file's millimetres: 1000× larger.
+    let as_m = read("step/occt-cube.step", &ImportOptions { unit: Some(LengthUnit::M), up: None });
+    assert!((extent(mesh(&as_m))[0] - 10.0).abs() < 1e-4);
 }
