@@ -299,3 +299,104 @@ fn occt_cube_is_12_triangles_and_1000_cubic_mm() {
     let as_m = read("step/occt-cube.step", &ImportOptions { unit: Some(LengthUnit::M), up: None });
     assert!((extent(mesh(&as_m))[0] - 10.0).abs() < 1e-4);
 }
+
+/// A unit quad (two triangles) in glTF's y-up frame lying in the xz plane with
+/// its "height" along y: 4 float positions, then 6 u16 indices.
+fn quad_bin() -> Vec<u8> {
+    let mut bin = Vec::new();
+    for p in [[0f32, 0., 0.], [2., 0., 0.], [2., 3., 0.], [0., 3., 0.]] {
+        for v in p {
+            bin.extend_from_slice(&v.to_le_bytes());
+        }
+    }
+    for i in [0u16, 1, 2, 0, 2, 3] {
+        bin.extend_from_slice(&i.to_le_bytes());
+    }
+    bin
+}
+
+fn quad_json(buffer: &str) -> String {
+    format!(
+        r#"{{"asset":{{"version":"2.0"}},"scene":0,"scenes":[{{"nodes":[0]}}],
+        "nodes":[{{"children":[1],"translation":[0,0,5]}},{{"mesh":0,"scale":[1,1,1]}}],
+        "meshes":[{{"primitives":[{{"attributes":{{"POSITION":0}},"indices":1}}]}}],
+        "buffers":[{{"byteLength":60{buffer}}}],
+        "bufferViews":[{{"buffer":0,"byteOffset":0,"byteLength":48}},{{"buffer":0,"byteOffset":48,"byteLength":12}}],
+        "accessors":[{{"bufferView":0,"componentType":5126,"count":4,"type":"VEC3","min":[0,0,0],"max":[2,3,0]}},
+                     {{"bufferView":1,"componentType":5123,"count":6,"type":"SCALAR"}}]}}"#
+    )
+}
+
+#[test]
+fn gltf_and_glb_are_y_up_metres() {
+    let dir = std::env::temp_dir().join(format!("scan2twin-gltf-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    // .gltf with an external .bin beside it (the name needs percent-decoding).
+    std::fs::write(dir.join("quad data.bin"), quad_bin()).unwrap();
+    let gltf = dir.join("quad.gltf");
+    std::fs::write(&gltf, quad_json(r#","uri":"quad%20data.bin""#)).unwrap();
+    // .glb with the same JSON and the buffer in its BIN chunk.
+    let mut json = quad_json("").into_bytes();
+    while json.len() % 4 != 0 {
+        json.push(b' ');
+    }
+    let bin = quad_bin();
+    let mut glb = b"glTF".to_vec();
+    glb.extend_from_slice(&2u32.to_le_bytes());
+    glb.extend_from_slice(&((12 + 8 + json.len() + 8 + bin.len()) as u32).to_le_bytes());
+    glb.extend_from_slice(&(json.len() as u32).to_le_bytes());
+    glb.extend_from_slice(b"JSON");
+    glb.extend_from_slice(&json);
+    glb.extend_from_slice(&(bin.len() as u32).to_le_bytes());
+    glb.extend_from_slice(b"BIN\0");
+    glb.extend_from_slice(&bin);
+    let glb_path = dir.join("quad.glb");
+    std::fs::write(&glb_path, &glb).unwrap();
+
+    for path in [&gltf, &glb_path] {
+        let model = read_model(path, &ImportOptions::default()).unwrap();
+        assert_eq!(model.unit_m, 1.0);
+        let m = mesh(&model);
+        assert_eq!(m.triangles.len(), 2, "{}", path.display());
+        // y-up (x, y, z) → z-up (x, −z, y): the quad, 3 m along glTF's y, stands 3 m tall;
+        // the node's z = 5 becomes y = −5.
+        let b = m.bounds().unwrap();
+        let want_min = [0.0, -5.0, 0.0];
+        let want_max = [2.0, -5.0, 3.0];
+        for k in 0..3 {
+            assert!((b.min[k] - want_min[k]).abs() < 1e-6 && (b.max[k] - want_max[k]).abs() < 1e-6, "{}: {b:?}", path.display());
+        }
+    }
+    // --up z keeps the file's axes.
+    let kept = read_model(&gltf, &ImportOptions { unit: None, up: Some(UpAxis::Z) }).unwrap();
+    assert!((extent(mesh(&kept))[1] - 3.0).abs() < 1e-6);
+
+    // A missing external buffer and a truncated GLB name the file.
+    std::fs::remove_file(dir.join("quad data.bin")).unwrap();
+    let e = read_model(&gltf, &ImportOptions::default()).unwrap_err().to_string();
+    assert!(e.contains("quad.gltf") && e.contains("quad data.bin"), "{e}");
+    std::fs::write(&glb_path, &glb[..glb.len() - 8]).unwrap();
+    let e = read_model(&glb_path, &ImportOptions::default()).unwrap_err().to_string();
+    assert!(e.contains("quad.glb") && e.contains("truncated"), "{e}");
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn bad_step_and_obj_give_errors_not_panics() {
+    let dir = std::env::temp_dir().join(format!("scan2twin-bad-step-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let cube = std::fs::read_to_string(common::data("models/step/occt-cube.step")).unwrap();
+    let cases: Vec<(&str, String, &str)> = vec![
+        ("garbage.step", "hello, I am not a STEP file".into(), "ISO-10303-21"),
+        ("truncated.step", cube[..cube.len() / 2].to_string(), "STEP"),
+        ("no-shell.step", "ISO-10303-21;\nHEADER;\nFILE_DESCRIPTION(('x'),'2;1');\nFILE_NAME('x','',(''),(''),'','','');\nFILE_SCHEMA(('AUTOMOTIVE_DESIGN'));\nENDSEC;\nDATA;\n#1 = CARTESIAN_POINT('',(0.,0.,0.));\nENDSEC;\nEND-ISO-10303-21;\n".into(), "no CLOSED_SHELL"),
+        ("short-vertex.obj", "v 0 0 0\nv 1 0\n".into(), "line 2"),
+    ];
+    for (name, text, what) in cases {
+        let path = dir.join(name);
+        std::fs::write(&path, text).unwrap();
+        let e = read_model(&path, &ImportOptions::default()).unwrap_err().to_string();
+        assert!(e.contains(name) && e.contains(what), "{name}: {e}");
+    }
+    std::fs::remove_dir_all(&dir).ok();
+}
