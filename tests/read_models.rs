@@ -337,7 +337,7 @@ fn gltf_and_glb_are_y_up_metres() {
     std::fs::write(&gltf, quad_json(r#","uri":"quad%20data.bin""#)).unwrap();
     // .glb with the same JSON and the buffer in its BIN chunk.
     let mut json = quad_json("").into_bytes();
-    while json.len() % 4 != 0 {
+    while !json.len().is_multiple_of(4) {
         json.push(b' ');
     }
     let bin = quad_bin();
@@ -364,7 +364,11 @@ fn gltf_and_glb_are_y_up_metres() {
         let want_min = [0.0, -5.0, 0.0];
         let want_max = [2.0, -5.0, 3.0];
         for k in 0..3 {
-            assert!((b.min[k] - want_min[k]).abs() < 1e-6 && (b.max[k] - want_max[k]).abs() < 1e-6, "{}: {b:?}", path.display());
+            assert!(
+                (b.min[k] - want_min[k]).abs() < 1e-6 && (b.max[k] - want_max[k]).abs() < 1e-6,
+                "{}: {b:?}",
+                path.display()
+            );
         }
     }
     // --up z keeps the file's axes.

@@ -59,7 +59,8 @@ pub fn parse(path: &Path, bytes: &[u8]) -> Result<RawMesh> {
                 let mut p = [0f32; 3];
                 for (k, slot) in p.iter_mut().enumerate() {
                     let word = words.next().ok_or_else(|| err(format!("`v` has {k} coordinates, expected 3")))?;
-                    let v: f32 = word.parse().map_err(|_| err(format!("vertex coordinate {word:?} is not a number")))?;
+                    let v: f32 =
+                        word.parse().map_err(|_| err(format!("vertex coordinate {word:?} is not a number")))?;
                     if !v.is_finite() {
                         return Err(err(format!("vertex coordinate {word:?} is not finite")));
                     }
@@ -73,8 +74,9 @@ pub fn parse(path: &Path, bytes: &[u8]) -> Result<RawMesh> {
                 corners.clear();
                 for word in words {
                     let v = word.split('/').next().unwrap_or("");
-                    let idx: i64 =
-                        v.parse().map_err(|_| err(format!("face corner {word:?}: vertex index {v:?} is not an integer")))?;
+                    let idx: i64 = v
+                        .parse()
+                        .map_err(|_| err(format!("face corner {word:?}: vertex index {v:?} is not an integer")))?;
                     let zero_based = match idx {
                         0 => return Err(err(format!("face corner {word:?}: index 0 (OBJ indices start at 1)"))),
                         i if i > 0 => i - 1,
@@ -89,8 +91,8 @@ pub fn parse(path: &Path, bytes: &[u8]) -> Result<RawMesh> {
                             back
                         }
                     };
-                    let zero_based = u32::try_from(zero_based)
-                        .map_err(|_| err(format!("face corner {word:?}: index too large")))?;
+                    let zero_based =
+                        u32::try_from(zero_based).map_err(|_| err(format!("face corner {word:?}: index too large")))?;
                     if max_index.is_none_or(|(m, _)| zero_based > m) {
                         max_index = Some((zero_based, line_no));
                     }
@@ -105,9 +107,9 @@ pub fn parse(path: &Path, bytes: &[u8]) -> Result<RawMesh> {
             }
             // Geometry scan2twin does not use, and grouping/material statements.
             "vt" | "vn" | "vp" | "o" | "g" | "s" | "usemtl" | "mtllib" | "l" | "p" | "mg" | "usemap" | "maplib"
-            | "cstype" | "deg" | "curv" | "curv2" | "surf" | "parm" | "trim" | "hole" | "scrv" | "sp" | "end" | "bmat"
-            | "step" | "con" | "lod" | "bevel" | "c_interp" | "d_interp" | "shadow_obj" | "trace_obj" | "ctech"
-            | "stech" => {}
+            | "cstype" | "deg" | "curv" | "curv2" | "surf" | "parm" | "trim" | "hole" | "scrv" | "sp" | "end"
+            | "bmat" | "step" | "con" | "lod" | "bevel" | "c_interp" | "d_interp" | "shadow_obj" | "trace_obj"
+            | "ctech" | "stech" => {}
             other => {
                 tracing::debug!(file = %path.display(), line = line_no, keyword = other, "OBJ: unknown statement skipped");
             }
@@ -117,7 +119,11 @@ pub fn parse(path: &Path, bytes: &[u8]) -> Result<RawMesh> {
         if m as usize >= vertices.len() {
             return Err(Error::format(
                 path,
-                format!("OBJ: line {line_no}: face names vertex {} but the file defines {} vertices", m + 1, vertices.len()),
+                format!(
+                    "OBJ: line {line_no}: face names vertex {} but the file defines {} vertices",
+                    m + 1,
+                    vertices.len()
+                ),
             ));
         }
     }

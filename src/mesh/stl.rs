@@ -126,9 +126,8 @@ fn f32_le(b: &[u8]) -> f32 {
 }
 
 fn parse_ascii(path: &Path, bytes: &[u8]) -> Result<RawMesh> {
-    let text = std::str::from_utf8(bytes).map_err(|e| {
-        Error::format(path, format!("STL ASCII: invalid UTF-8 at byte offset {}", e.valid_up_to()))
-    })?;
+    let text = std::str::from_utf8(bytes)
+        .map_err(|e| Error::format(path, format!("STL ASCII: invalid UTF-8 at byte offset {}", e.valid_up_to())))?;
     let mut weld = Welder::with_capacity(bytes.len() / 256);
     let mut triangles = Vec::with_capacity(bytes.len() / 256);
     // Corners of the facet being read and the line its `facet` keyword was on.
@@ -154,7 +153,8 @@ fn parse_ascii(path: &Path, bytes: &[u8]) -> Result<RawMesh> {
                 let mut p = [0f32; 3];
                 for (k, slot) in p.iter_mut().enumerate() {
                     let word = words.next().ok_or_else(|| err(format!("vertex has {k} coordinates, expected 3")))?;
-                    let v: f32 = word.parse().map_err(|_| err(format!("vertex coordinate {word:?} is not a number")))?;
+                    let v: f32 =
+                        word.parse().map_err(|_| err(format!("vertex coordinate {word:?} is not a number")))?;
                     if !v.is_finite() {
                         return Err(err(format!("vertex coordinate {word:?} is not finite")));
                     }
@@ -179,7 +179,10 @@ fn parse_ascii(path: &Path, bytes: &[u8]) -> Result<RawMesh> {
         }
     }
     if let Some((start, _)) = facet {
-        return Err(Error::format(path, format!("STL ASCII: facet from line {start} has no `endfacet` (truncated file?)")));
+        return Err(Error::format(
+            path,
+            format!("STL ASCII: facet from line {start} has no `endfacet` (truncated file?)"),
+        ));
     }
     let format = if solids > 1 { format!("STL ASCII ({solids} solids)") } else { "STL ASCII".to_string() };
     Ok(RawMesh { mesh: Mesh { vertices: weld.vertices, triangles }, format, declared_unit_m: None, declared_up: None })

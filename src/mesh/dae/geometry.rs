@@ -70,7 +70,14 @@ pub(super) fn read_geometry(ctx: &Ctx<'_, '_>, geometry: Node<'_, '_>) -> Result
                 for (k, &n) in vcounts.iter().enumerate() {
                     let n = n as usize;
                     let polygon = corners.get(at..at + n).ok_or_else(|| {
-                        ctx.err(prim, format!("<vcount> polygon {k} needs corners {at}..{} but <p> holds {}", at + n, corners.len()))
+                        ctx.err(
+                            prim,
+                            format!(
+                                "<vcount> polygon {k} needs corners {at}..{} but <p> holds {}",
+                                at + n,
+                                corners.len()
+                            ),
+                        )
                     })?;
                     fan(polygon, &mut triangles, |i| check(i, prim))?;
                     at += n;
@@ -117,19 +124,26 @@ impl CornerLayout {
         let mut vertex_offset = None;
         for input in children_named(prim, "input") {
             let offset: usize = match input.attribute("offset") {
-                Some(s) => s.trim().parse().map_err(|_| ctx.err(input, format!("offset=\"{s}\" is not a non-negative integer")))?,
+                Some(s) => s
+                    .trim()
+                    .parse()
+                    .map_err(|_| ctx.err(input, format!("offset=\"{s}\" is not a non-negative integer")))?,
                 None => return Err(ctx.err(input, "<input> in a primitive has no offset")),
             };
             stride = stride.max(offset + 1);
             if input.attribute("semantic") == Some("VERTEX") {
                 let target = input.attribute("source").unwrap_or("").trim_start_matches('#');
                 if !vertices_id.is_empty() && target != vertices_id {
-                    return Err(ctx.err(input, format!("VERTEX input names #{target}, not this mesh's <vertices id=\"{vertices_id}\">")));
+                    return Err(ctx.err(
+                        input,
+                        format!("VERTEX input names #{target}, not this mesh's <vertices id=\"{vertices_id}\">"),
+                    ));
                 }
                 vertex_offset = Some(offset);
             }
         }
-        let vertex_offset = vertex_offset.ok_or_else(|| ctx.err(prim, "primitive has no <input semantic=\"VERTEX\">"))?;
+        let vertex_offset =
+            vertex_offset.ok_or_else(|| ctx.err(prim, "primitive has no <input semantic=\"VERTEX\">"))?;
         Ok(CornerLayout { stride, vertex_offset })
     }
 
@@ -201,12 +215,9 @@ fn read_positions(ctx: &Ctx<'_, '_>, source: Node<'_, '_>) -> Result<Vec<[f32; 3
     let count = attr("count", 0)?;
     // Params without a name are placeholders the spec says to skip.
     let params: Vec<Node<'_, '_>> = children_named(accessor, "param").collect();
-    let named: Vec<usize> = params.iter().enumerate().filter(|(_, p)| p.attribute("name").is_some()).map(|(i, _)| i).collect();
-    let places: [usize; 3] = if named.len() >= 3 {
-        [named[0], named[1], named[2]]
-    } else {
-        [0, 1, 2]
-    };
+    let named: Vec<usize> =
+        params.iter().enumerate().filter(|(_, p)| p.attribute("name").is_some()).map(|(i, _)| i).collect();
+    let places: [usize; 3] = if named.len() >= 3 { [named[0], named[1], named[2]] } else { [0, 1, 2] };
     if stride < places[2] + 1 {
         return Err(ctx.err(accessor, format!("stride {stride} is too small for xyz positions")));
     }
@@ -215,7 +226,10 @@ fn read_positions(ctx: &Ctx<'_, '_>, source: Node<'_, '_>) -> Result<Vec<[f32; 3
         if last >= floats.len() {
             return Err(ctx.err(
                 accessor,
-                format!("accessor reads {count} positions (stride {stride}, offset {offset}) but the array holds {} values", floats.len()),
+                format!(
+                    "accessor reads {count} positions (stride {stride}, offset {offset}) but the array holds {} values",
+                    floats.len()
+                ),
             ));
         }
     }

@@ -130,7 +130,9 @@ struct Walker<'c, 'a, 'input> {
 impl<'a, 'input> Walker<'_, 'a, 'input> {
     fn node(&mut self, node: Node<'a, 'input>, parent_from_node: &Matrix4<f64>, depth: usize) -> Result<()> {
         if depth > MAX_DEPTH {
-            return Err(self.ctx.err(node, format!("nodes nested deeper than {MAX_DEPTH} (an <instance_node> cycle?)")));
+            return Err(self
+                .ctx
+                .err(node, format!("nodes nested deeper than {MAX_DEPTH} (an <instance_node> cycle?)")));
         }
         let world_from_node = parent_from_node * local_transform(self.ctx, node)?;
         for c in node.children().filter(Node::is_element) {
@@ -277,7 +279,9 @@ impl<'a, 'input> Ctx<'a, 'input> {
         let text = el.text().unwrap_or("");
         let mut out = Vec::with_capacity(text.len() / 4);
         for (k, word) in text.split_ascii_whitespace().enumerate() {
-            let v = word.parse::<u32>().map_err(|_| self.err(el, format!("value {k} ({word:?}) is not a non-negative integer")))?;
+            let v = word
+                .parse::<u32>()
+                .map_err(|_| self.err(el, format!("value {k} ({word:?}) is not a non-negative integer")))?;
             out.push(v);
         }
         Ok(out)
@@ -301,7 +305,8 @@ fn children_named<'a, 'input>(node: Node<'a, 'input>, name: &'static str) -> imp
 mod tests {
     use super::*;
 
-    const HEADER: &str = r#"<?xml version="1.0"?><COLLADA xmlns="http://www.collada.org/2005/11/COLLADASchema" version="1.4.1">"#;
+    const HEADER: &str =
+        r#"<?xml version="1.0"?><COLLADA xmlns="http://www.collada.org/2005/11/COLLADASchema" version="1.4.1">"#;
 
     fn quad_geometry(id: &str) -> String {
         format!(
@@ -356,7 +361,8 @@ mod tests {
 
     #[test]
     fn mirrored_instance_flips_winding() {
-        let text = doc("<up_axis>Z_UP</up_axis>", r##"<node><scale>1 -1 1</scale><instance_geometry url="#quad"/></node>"##);
+        let text =
+            doc("<up_axis>Z_UP</up_axis>", r##"<node><scale>1 -1 1</scale><instance_geometry url="#quad"/></node>"##);
         let raw = parse(Path::new("t.dae"), text.as_bytes()).unwrap();
         assert_eq!(raw.mesh.triangles[0], [0, 2, 1]);
     }
@@ -370,7 +376,8 @@ mod tests {
         let text = doc("", "<node>\n<instance_geometry url=\"#nope\"/></node>");
         let e = parse(Path::new("link.dae"), text.as_bytes()).unwrap_err().to_string();
         assert!(e.contains("link.dae") && e.contains("line") && e.contains("\"nope\""), "{e}");
-        let text = doc("", r##"<node><instance_geometry url="#quad"/></node>"##).replace("0 0 1 0 2 0 3 0", "0 0 1 0 2 0 9 0");
+        let text =
+            doc("", r##"<node><instance_geometry url="#quad"/></node>"##).replace("0 0 1 0 2 0 3 0", "0 0 1 0 2 0 9 0");
         let e = parse(Path::new("idx.dae"), text.as_bytes()).unwrap_err().to_string();
         assert!(e.contains("index 9 out of range"), "{e}");
     }

@@ -18,6 +18,8 @@ use crate::io::{Error, Result};
 const GLB_MAGIC: &[u8; 4] = b"glTF";
 const CHUNK_JSON: u32 = 0x4E4F_534A;
 const CHUNK_BIN: u32 = 0x004E_4942;
+/// Largest element count accepted for an accessor without a buffer view.
+const MAX_VIEWLESS_COUNT: usize = 1 << 24;
 
 /// A glTF file's JSON and, for GLB, its `BIN` chunk.
 pub(super) struct Container<'a> {
@@ -32,7 +34,8 @@ pub(super) fn split<'a>(path: &Path, bytes: &'a [u8]) -> Result<Container<'a>> {
         return Ok(Container { json: bytes, bin: None, glb: false });
     }
     let err = |what: String| Error::format(path, format!("GLB: {what}"));
-    let u32_at = |o: usize| -> Option<u32> { bytes.get(o..o + 4).map(|b| u32::from_le_bytes([b[0], b[1], b[2], b[3]])) };
+    let u32_at =
+        |o: usize| -> Option<u32> { bytes.get(o..o + 4).map(|b| u32::from_le_bytes([b[0], b[1], b[2], b[3]])) };
     let version = u32_at(4).ok_or_else(|| err("truncated 12-byte header".into()))?;
     if version != 2 {
         return Err(err(format!("byte 4: version {version}, only glTF 2 is supported")));
@@ -73,7 +76,9 @@ pub(super) fn load_buffers(path: &Path, doc: &Document, bin: Option<&[u8]>) -> R
         let i = buffer.index();
         let data = match buffer.source() {
             Source::Bin => bin
-                .ok_or_else(|| Error::format(path, format!("glTF: buffer {i} refers to the GLB BIN chunk, but there is none")))?
+                .ok_or_else(|| {
+                    Error::format(path, format!("glTF: buffer {i} refers to the GLB BIN chunk, but there is none"))
+                })?
                 .to_vec(),
             Source::Uri(uri) => load_uri(path, i, uri)?,
         };
@@ -93,16 +98,19 @@ fn load_uri(path: &Path, buffer: usize, uri: &str) -> Result<Vec<u8>> {
         let (_, payload) = rest
             .split_once(";base64,")
             .ok_or_else(|| Error::format(path, format!("glTF: buffer {buffer}: data URI is not base64")))?;
-        return base64_decode(payload)
-            .map_err(|at| Error::format(path, format!("glTF: buffer {buffer}: invalid base64 at character {at} of the data URI")));
+        return base64_decode(payload).map_err(|at| {
+            Error::format(path, format!("glTF: buffer {buffer}: invalid base64 at character {at} of the data URI"))
+        });
     }
     if uri.contains("://") || uri.starts_with('/') {
-        return Err(Error::unsupported(path, format!("glTF: buffer {buffer}: URI {uri:?} is not relative to the file")));
+        return Err(Error::unsupported(
+            path,
+            format!("glTF: buffer {buffer}: URI {uri:?} is not relative to the file"),
+        ));
     }
     let file = sibling(path, &percent_decode(uri));
-    std::fs::read(&file).map_err(|e| {
-        Error::format(path, format!("glTF: buffer {buffer}: cannot read {}: {e}", file.display()))
-    })
+    std::fs::read(&file)
+        .map_err(|e| Error::format(path, format!("glTF: buffer {buffer}: cannot read {}: {e}", file.display())))
 }
 
 fn sibling(path: &Path, rel: &str) -> PathBuf {
@@ -187,19 +195,35 @@ fn component(t: DataType, normalized: bool, b: &[u8]) -> f64 {
         DataType::U32 => f64::from(u32::from_le_bytes([b[0], b[1], b[2], b[3]])),
         DataType::U16 => {
             let v = f64::from(u16::from_le_bytes([b[0], b[1]]));
-            if normalized { v / 65535.0 } else { v }
+            if normalized {
+                v / 65535.0
+            } else {
+                v
+            }
         }
         DataType::I16 => {
             let v = f64::from(i16::from_le_bytes([b[0], b[1]]));
-            if normalized { (v / 32767.0).max(-1.0) } else { v }
+            if normalized {
+                (v / 32767.0).max(-1.0)
+            } else {
+                v
+            }
         }
         DataType::U8 => {
             let v = f64::from(b[0]);
-            if normalized { v / 255.0 } else { v }
+            if normalized {
+                v / 255.0
+            } else {
+                v
+            }
         }
         DataType::I8 => {
             let v = f64::from(b[0] as i8);
-            if normalized { (v / 127.0).max(-1.0) } else { v }
+            if normalized {
+                (v / 127.0).max(-1.0)
+            } else {
+                v
+            }
         }
     }
 }
@@ -217,7 +241,13 @@ fn layout<'b>(
     let err = |detail: String| Error::format(path, format!("glTF: {what}: {detail}"));
     let buffer = buffers.get(view.buffer().index()).ok_or_else(|| err("buffer view names a missing buffer".into()))?;
     let view_end = view.offset().checked_add(view.length()).filter(|&e| e <= buffer.len()).ok_or_else(|| {
-        err(format!("buffer view {} ({} + {} bytes) runs past its buffer ({} bytes)", view.index(), view.offset(), view.length(), buffer.len()))
+        err(format!(
+            "buffer view {} ({} + {} bytes) runs past its buffer ({} bytes)",
+            view.index(),
+            view.offset(),
+            view.length(),
+            buffer.len()
+        ))
     })?;
     let data = &buffer[view.offset()..view_end];
     let stride = view.stride().unwrap_or(element_size);
@@ -242,10 +272,19 @@ fn read_components(path: &Path, what: &str, a: &Accessor<'_>, buffers: &[Vec<u8>
     let t = a.data_type();
     let size = component_size(t);
     let count = a.count();
-    // A missing view means all zeros (then usually filled by sparse values).
-    let mut out = vec![0.0; count.checked_mul(n).ok_or_else(|| Error::format(path, format!("glTF: {what}: count too large")))?];
-    if let Some(view) = a.view() {
-        let l = layout(path, what, buffers, view, a.offset(), count, n * size)?;
+    // Check the ranges before allocating, so a lying count cannot ask for more
+    // memory than the file justifies.
+    let dense = match a.view() {
+        Some(view) => Some(layout(path, what, buffers, view, a.offset(), count, n * size)?),
+        // A missing view means all zeros (then filled in by sparse values);
+        // nothing bounds its count, so cap it.
+        None if count > MAX_VIEWLESS_COUNT => {
+            return Err(Error::format(path, format!("glTF: {what}: {count} elements without a buffer view")));
+        }
+        None => None,
+    };
+    let mut out = vec![0.0; count * n];
+    if let Some(l) = dense {
         for (i, slot) in out.chunks_exact_mut(n).enumerate() {
             let at = l.start + i * l.stride;
             for (k, v) in slot.iter_mut().enumerate() {

@@ -50,11 +50,15 @@ pub fn parse(path: &Path, bytes: &[u8]) -> Result<RawMesh> {
 
 fn parse_inner(path: &Path, bytes: &[u8]) -> Result<RawMesh> {
     let container = buffers::split(path, bytes)?;
-    let gltf = Gltf::from_slice(container.json).map_err(|e| Error::format(path, format!("glTF: invalid JSON document: {e}")))?;
+    let gltf = Gltf::from_slice(container.json)
+        .map_err(|e| Error::format(path, format!("glTF: invalid JSON document: {e}")))?;
     let doc = &gltf.document;
     for ext in doc.extensions_required() {
         if matches!(ext, "KHR_draco_mesh_compression" | "EXT_meshopt_compression" | "KHR_meshopt_compression") {
-            return Err(Error::unsupported(path, format!("glTF: compressed meshes ({ext}) are not supported; export uncompressed")));
+            return Err(Error::unsupported(
+                path,
+                format!("glTF: compressed meshes ({ext}) are not supported; export uncompressed"),
+            ));
         }
     }
     let data = buffers::load_buffers(path, doc, container.bin)?;
@@ -98,9 +102,19 @@ fn local_transform(node: &Node<'_>) -> Matrix4<f64> {
     }
 }
 
-fn walk(path: &Path, data: &[Vec<u8>], node: Node<'_>, parent: &Matrix4<f64>, depth: usize, out: &mut Mesh) -> Result<()> {
+fn walk(
+    path: &Path,
+    data: &[Vec<u8>],
+    node: Node<'_>,
+    parent: &Matrix4<f64>,
+    depth: usize,
+    out: &mut Mesh,
+) -> Result<()> {
     if depth > MAX_DEPTH {
-        return Err(Error::format(path, format!("glTF: node {} nested deeper than {MAX_DEPTH} (a cycle?)", node.index())));
+        return Err(Error::format(
+            path,
+            format!("glTF: node {} nested deeper than {MAX_DEPTH} (a cycle?)", node.index()),
+        ));
     }
     let world_from_node = parent * local_transform(&node);
     if let Some(mesh) = node.mesh() {
@@ -139,17 +153,26 @@ fn primitive_triangles(
         None => (0..positions.len() as u32).collect(),
     };
     if let Some(&bad) = corners.iter().find(|&&i| i as usize >= positions.len()) {
-        return Err(Error::format(path, format!("glTF: {what}: index {bad} out of range ({} positions)", positions.len())));
+        return Err(Error::format(
+            path,
+            format!("glTF: {what}: index {bad} out of range ({} positions)", positions.len()),
+        ));
     }
     let mut triangles: Vec<[u32; 3]> = match mode {
         Mode::TriangleStrip => (0..corners.len().saturating_sub(2))
             .map(|k| {
                 let (a, b, c) = (corners[k], corners[k + 1], corners[k + 2]);
                 // Every second strip triangle is wound the other way round.
-                if k % 2 == 0 { [a, b, c] } else { [b, a, c] }
+                if k % 2 == 0 {
+                    [a, b, c]
+                } else {
+                    [b, a, c]
+                }
             })
             .collect(),
-        Mode::TriangleFan => (1..corners.len().saturating_sub(1)).map(|k| [corners[0], corners[k], corners[k + 1]]).collect(),
+        Mode::TriangleFan => {
+            (1..corners.len().saturating_sub(1)).map(|k| [corners[0], corners[k], corners[k + 1]]).collect()
+        }
         _ => corners.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect(),
     };
     if flip {
@@ -202,7 +225,9 @@ mod tests {
         const A: &[u8; 64] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
         let mut s = String::new();
         for c in b.chunks(3) {
-            let n = (u32::from(c[0]) << 16) | (u32::from(*c.get(1).unwrap_or(&0)) << 8) | u32::from(*c.get(2).unwrap_or(&0));
+            let n = (u32::from(c[0]) << 16)
+                | (u32::from(*c.get(1).unwrap_or(&0)) << 8)
+                | u32::from(*c.get(2).unwrap_or(&0));
             for k in 0..=c.len() {
                 s.push(A[((n >> (18 - 6 * k)) & 63) as usize] as char);
             }
@@ -219,7 +244,10 @@ mod tests {
         assert_eq!(raw.declared_up, Some(UpAxis::Y));
         assert_eq!(raw.mesh.triangles.len(), 2);
         let b = raw.mesh.bounds().unwrap();
-        assert!((b.min[0] - 8.0).abs() < 1e-5 && (b.max[0] - 10.0).abs() < 1e-5 && (b.max[1] - 2.0).abs() < 1e-5, "{b:?}");
+        assert!(
+            (b.min[0] - 8.0).abs() < 1e-5 && (b.max[0] - 10.0).abs() < 1e-5 && (b.max[1] - 2.0).abs() < 1e-5,
+            "{b:?}"
+        );
     }
 
     #[test]
@@ -237,7 +265,7 @@ mod tests {
     fn glb_container_and_errors() {
         let json = quad_gltf(r#"{"mesh":0}"#, 4);
         let mut padded = json.into_bytes();
-        while padded.len() % 4 != 0 {
+        while !padded.len().is_multiple_of(4) {
             padded.push(b' ');
         }
         let mut glb = b"glTF".to_vec();

@@ -101,7 +101,8 @@ fn schema_name(text: &str) -> Option<String> {
 }
 
 fn mesh_all(path: &Path, text: &str, points_diagonal: f64) -> Result<Mesh> {
-    let exchange = ruststep::parser::parse(text).map_err(|e| Error::format(path, format!("STEP: syntax error: {e}")))?;
+    let exchange =
+        ruststep::parser::parse(text).map_err(|e| Error::format(path, format!("STEP: syntax error: {e}")))?;
     let data = exchange.data.first().ok_or_else(|| Error::format(path, "STEP: no DATA section"))?;
     // Table::from_data_section prints unsupported entities to stderr; push
     // them one by one so the noise goes to the log instead.
@@ -125,9 +126,8 @@ fn mesh_all(path: &Path, text: &str, points_diagonal: f64) -> Result<Mesh> {
     let mut shells = Vec::with_capacity(ids.len());
     for id in &ids {
         let holder = &table.shell[id];
-        let shell = table
-            .to_compressed_shell(holder)
-            .map_err(|e| Error::format(path, format!("STEP: shell #{id}: {e}")))?;
+        let shell =
+            table.to_compressed_shell(holder).map_err(|e| Error::format(path, format!("STEP: shell #{id}: {e}")))?;
         shells.push((*id, shell));
     }
     let mut size = Bounds::default();
@@ -135,7 +135,9 @@ fn mesh_all(path: &Path, text: &str, points_diagonal: f64) -> Result<Mesh> {
         size.extend(&shell.vertices);
         // Edge curves bound every face; a few samples per edge catch the arcs
         // between vertices (a cylinder's seam has its two vertices on one line).
-        let samples = guarded(path, &format!("sampling the edges of shell #{id}"), || edge_samples(shell.edges.iter().map(|e| &e.curve)))?;
+        let samples = guarded(path, &format!("sampling the edges of shell #{id}"), || {
+            edge_samples(shell.edges.iter().map(|e| &e.curve))
+        })?;
         size.extend(&samples);
     }
     let diagonal = size.diagonal().unwrap_or(points_diagonal);
@@ -171,7 +173,12 @@ where
 /// Meshes one shell at `tolerance`. truck asserts that the tolerance is below
 /// every sphere and torus radius, which a tiny fillet on a large part breaks:
 /// after a panic, try again ten and a hundred times finer before giving up.
-fn mesh_shell<S: RobustMeshableShape>(path: &Path, id: u64, shell: &S, tolerance: f64) -> Result<(S::MeshedShape, f64)> {
+fn mesh_shell<S: RobustMeshableShape>(
+    path: &Path,
+    id: u64,
+    shell: &S,
+    tolerance: f64,
+) -> Result<(S::MeshedShape, f64)> {
     let mut tol = tolerance;
     let mut attempt = 0;
     loop {

@@ -173,13 +173,10 @@ fn metres_of(entities: &BTreeMap<u64, String>, id: u64, depth: usize) -> Option<
 /// Metres per length unit of the file, or `None` when it declares none that is understood.
 pub(super) fn length_unit_m(entities: &BTreeMap<u64, String>) -> Option<f64> {
     // The units the representation context assigns, in file order…
-    let assigned = entities
-        .values()
-        .filter_map(|b| args_of(b, "GLOBAL_UNIT_ASSIGNED_CONTEXT"))
-        .flat_map(|a| {
-            let inner = a.trim().trim_start_matches('(').trim_end_matches(')');
-            split_args(inner).into_iter().filter_map(reference).collect::<Vec<_>>()
-        });
+    let assigned = entities.values().filter_map(|b| args_of(b, "GLOBAL_UNIT_ASSIGNED_CONTEXT")).flat_map(|a| {
+        let inner = a.trim().trim_start_matches('(').trim_end_matches(')');
+        split_args(inner).into_iter().filter_map(reference).collect::<Vec<_>>()
+    });
     // …then, for files without a context, any length unit.
     let any = entities.iter().filter(|(_, b)| args_of(b, "LENGTH_UNIT").is_some()).map(|(id, _)| *id);
     assigned
@@ -216,12 +213,15 @@ mod tests {
     use super::*;
 
     fn unit(data: &str) -> Option<f64> {
-        length_unit_m(&entities(&format!("ISO-10303-21;\nHEADER;\nENDSEC;\nDATA;\n{data}\nENDSEC;\nEND-ISO-10303-21;\n")))
+        length_unit_m(&entities(&format!(
+            "ISO-10303-21;\nHEADER;\nENDSEC;\nDATA;\n{data}\nENDSEC;\nEND-ISO-10303-21;\n"
+        )))
     }
 
     #[test]
     fn diagonal_of_all_points() {
-        let e = entities("DATA;\n#1 = CARTESIAN_POINT('',(0.,0.,0.));\n#2 = CARTESIAN_POINT('a,b',(3.,4.,0.));\nENDSEC;");
+        let e =
+            entities("DATA;\n#1 = CARTESIAN_POINT('',(0.,0.,0.));\n#2 = CARTESIAN_POINT('a,b',(3.,4.,0.));\nENDSEC;");
         assert!((geometry_diagonal(&e) - 5.0).abs() < 1e-12);
     }
 
