@@ -14,6 +14,7 @@
 //! defaults and returns a result that says what went wrong instead of panicking.
 
 pub mod cloud;
+pub mod config;
 pub mod io;
 pub mod layout;
 pub mod library;

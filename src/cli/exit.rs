@@ -2,6 +2,8 @@
 
 use std::fmt;
 
+use scan2twin::library;
+
 /// A usage problem the argument parser cannot see (conflicting options, a bad value).
 #[derive(Debug)]
 pub struct UsageError(pub String);
@@ -14,14 +16,42 @@ impl fmt::Display for UsageError {
 
 impl std::error::Error for UsageError {}
 
-/// 2 for bad usage, 3 when an input file is missing or unreadable, else 1.
+/// An input file that is unreadable or invalid, already reported (e.g. one file of a batch).
+#[derive(Debug)]
+pub struct BadInput(pub String);
+
+impl fmt::Display for BadInput {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+impl std::error::Error for BadInput {}
+
+/// 2 for bad usage, 3 when an input file is missing, unreadable or invalid, else 1.
 pub fn exit_code(err: &anyhow::Error) -> i32 {
     for cause in err.chain() {
         if cause.is::<UsageError>() {
             return 2;
         }
-        if cause.is::<scan2twin::io::Error>() {
+        if cause.is::<BadInput>()
+            || cause.is::<scan2twin::io::Error>()
+            || cause.is::<scan2twin::config::Error>()
+            || cause.is::<scan2twin::sim::scene::SceneError>()
+        {
             return 3;
+        }
+        if let Some(e) = cause.downcast_ref::<library::Error>() {
+            return match e {
+                library::Error::Read(_)
+                | library::Error::Io { .. }
+                | library::Error::BadModel { .. }
+                | library::Error::Filter(_)
+                | library::Error::SchemaTooNew { .. }
+                | library::Error::Database { .. } => 3,
+                library::Error::BadTag(_) => 2,
+                _ => 1,
+            };
         }
     }
     1

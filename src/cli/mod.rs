@@ -5,7 +5,10 @@
 mod diff;
 mod exit;
 mod info;
+mod library;
+mod progress;
 mod segment;
+mod simulate;
 
 use std::path::PathBuf;
 
@@ -40,6 +43,10 @@ pub enum Command {
     Diff(diff::Args),
     /// Automatic regions: the building out, one region per facility.
     Segment(segment::Args),
+    /// The model library: import, list, filter, tag, untag, remove.
+    Library(library::Args),
+    /// A simulated terrestrial laser scan (of a scene, a random hall, or a rescan).
+    Simulate(simulate::Args),
 }
 
 /// Parses the arguments, runs the command and returns the process exit code.
@@ -53,10 +60,19 @@ pub fn run() -> i32 {
         }
     };
     init_logging(cli.verbose, cli.quiet);
+    let settings = match scan2twin::config::Settings::load(cli.config.as_deref()) {
+        Ok(s) => s,
+        Err(err) => {
+            eprintln!("error: {err}");
+            return 3;
+        }
+    };
     let result = match cli.command {
         Command::Info(args) => info::run(&args),
         Command::Diff(args) => diff::run(&args),
         Command::Segment(args) => segment::run(&args),
+        Command::Library(args) => library::run(&args, &settings),
+        Command::Simulate(args) => simulate::run(&args, &settings),
     };
     match result {
         Ok(()) => 0,

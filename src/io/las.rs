@@ -32,6 +32,83 @@ const CHUNK_POINTS: u64 = 65_536;
 /// header's point count cannot make us allocate more than the file can back.
 const MAX_RESERVE_POINTS: u64 = 1 << 20;
 
+/// Refuses a LAZ file whose chunk table claims more chunks than the file has
+/// bytes. The `laz` crate reserves memory for the claimed count before reading
+/// (16 bytes a chunk: a lying u32 asks for up to 64 GiB and aborts the process),
+/// so the claim is checked here first. Files that are not LAZ pass untouched.
+fn check_laz_chunk_table(path: &Path, file_len_bytes: u64) -> Result<()> {
+    use std::io::{Read, Seek, SeekFrom};
+    let mut f = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
+    let mut header = [0u8; 108];
+    if f.read_exact(&mut header).is_err() || &header[..4] != b"LASF" {
+        return Ok(()); // The las crate gives the precise error.
+    }
+    check_evlr_lengths(path, &mut f, &header, file_len_bytes)?;
+    let compressed = header[104] & 0x80 != 0 || header[104] & 0x40 != 0;
+    if !compressed {
+        return Ok(());
+    }
+    let data_offset = u32::from_le_bytes([header[96], header[97], header[98], header[99]]) as u64;
+    let read_i64_at = |f: &mut std::fs::File, pos: SeekFrom| -> Option<i64> {
+        let mut b = [0u8; 8];
+        f.seek(pos).ok()?;
+        f.read_exact(&mut b).ok()?;
+        Some(i64::from_le_bytes(b))
+    };
+    let mut table = read_i64_at(&mut f, SeekFrom::Start(data_offset)).unwrap_or(0);
+    if table <= data_offset as i64 {
+        table = read_i64_at(&mut f, SeekFrom::End(-8)).unwrap_or(0);
+    }
+    if table <= data_offset as i64 || table as u64 >= file_len_bytes {
+        return Ok(()); // No chunk table the decoder would trust; it reports what it finds.
+    }
+    let mut b = [0u8; 8];
+    if f.seek(SeekFrom::Start(table as u64)).is_err() || f.read_exact(&mut b).is_err() {
+        return Ok(());
+    }
+    let chunks = u32::from_le_bytes([b[4], b[5], b[6], b[7]]) as u64;
+    if chunks > file_len_bytes {
+        return Err(Error::format(
+            path,
+            format!("LAZ chunk table at byte offset {table} claims {chunks} chunks, more than the file's {file_len_bytes} bytes can hold"),
+        ));
+    }
+    Ok(())
+}
+
+/// Refuses LAS 1.4 extended VLRs whose claimed length runs past the end of the
+/// file: the `las` crate sizes a buffer from the claimed (u64) length before reading.
+fn check_evlr_lengths(path: &Path, f: &mut std::fs::File, header: &[u8; 108], file_len_bytes: u64) -> Result<()> {
+    use std::io::{Read, Seek, SeekFrom};
+    let (major, minor) = (header[24], header[25]);
+    if major != 1 || minor < 4 {
+        return Ok(());
+    }
+    let mut ext = [0u8; 12];
+    if f.seek(SeekFrom::Start(235)).is_err() || f.read_exact(&mut ext).is_err() {
+        return Ok(());
+    }
+    let mut at = u64::from_le_bytes([ext[0], ext[1], ext[2], ext[3], ext[4], ext[5], ext[6], ext[7]]);
+    let count = u32::from_le_bytes([ext[8], ext[9], ext[10], ext[11]]) as u64;
+    const EVLR_HEADER_BYTES: u64 = 60;
+    for k in 0..count.min(file_len_bytes / EVLR_HEADER_BYTES + 1) {
+        let mut h = [0u8; 60];
+        if f.seek(SeekFrom::Start(at)).is_err() || f.read_exact(&mut h).is_err() {
+            return Err(Error::format(path, format!("extended VLR {k} at byte offset {at} is past the end of the file")));
+        }
+        let len = u64::from_le_bytes([h[20], h[21], h[22], h[23], h[24], h[25], h[26], h[27]]);
+        let end = at.saturating_add(EVLR_HEADER_BYTES).saturating_add(len);
+        if end > file_len_bytes {
+            return Err(Error::format(
+                path,
+                format!("extended VLR {k} at byte offset {at} claims {len} bytes, past the end of the file ({file_len_bytes} bytes)"),
+            ));
+        }
+        at = end;
+    }
+    Ok(())
+}
+
 /// Reads a `.las` or `.laz` file.
 ///
 /// Positions keep the file's CRS units (see the module docs for how millimetres
@@ -41,6 +118,7 @@ const MAX_RESERVE_POINTS: u64 = 1 << 20;
 pub fn read(path: &Path) -> Result<CloudFile> {
     let las_err = |what: &str, e: las::Error| Error::format(path, format!("{what}: {e}"));
     let file_len_bytes = std::fs::metadata(path).map_err(|e| Error::io(path, e))?.len();
+    check_laz_chunk_table(path, file_len_bytes)?;
     let mut reader = contain_panic(path, || Reader::from_path(path))?.map_err(|e| match e {
         las::Error::Io(io) => Error::io(path, io),
         other => las_err("not a readable LAS/LAZ header", other),

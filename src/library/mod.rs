@@ -32,6 +32,7 @@ pub mod metadata;
 pub mod migrations;
 pub mod record;
 pub mod samples;
+pub mod shape;
 
 pub use catalogue::{Library, LibraryParams, ModelKey, DEFAULT_DB};
 pub use error::{Error, Result};

@@ -1,0 +1,148 @@
+//! `scan2twin simulate`: a simulated terrestrial laser scan of a scene, or of a
+//! random factory hall drawn from the model library, or a rescan of a scene with
+//! known changes. Writes the scan, `…gt.json`, `…changes.json` (rescans) and
+//! `…scene.json` (the scene that was scanned, so it can be rescanned later).
+
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use anyhow::{Context, Result};
+
+use scan2twin::config::Settings;
+use scan2twin::library::{shape::read_shape, Library};
+use scan2twin::mesh::{Mesh, ModelShape};
+use scan2twin::sim::{self, Candidate, GroundTruth, RandomSceneParams, RescanParams, Scene, SceneFile};
+
+use super::exit::UsageError;
+
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    /// The scene to scan (DESIGN.md's SCENE.json). Not with --random.
+    pub scene: Option<PathBuf>,
+    /// The scan to write (.ply or .e57).
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Seed for noise and random layouts (default: the scene's seed, else 1).
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// A random hall with this many machines from the library.
+    #[arg(long)]
+    pub random: Option<usize>,
+    /// The model library (default: the scene's "library", else var/library.sqlite).
+    #[arg(long)]
+    pub library: Option<PathBuf>,
+    /// Scanner stations of a random hall or a rescan.
+    #[arg(long)]
+    pub stations: Option<usize>,
+    /// Angular step of a random hall's scanner, degrees.
+    #[arg(long)]
+    pub step_deg: Option<f64>,
+    /// Hall size of a random hall, metres (x y z).
+    #[arg(long, num_args = 3, value_names = ["X", "Y", "Z"])]
+    pub hall_m: Option<Vec<f64>>,
+    /// Scan a changed copy of SCENE: one large move, a turn, a creep, a removal, an arrival.
+    #[arg(long)]
+    pub rescan: bool,
+    /// With --rescan: stations along an AGV's path at varying heights.
+    #[arg(long)]
+    pub agv: bool,
+}
+
+/// The mesh of a library model, for the simulator.
+fn library_mesh(lib: &Library, name: &str) -> Result<Mesh> {
+    let record = lib.get(name)?;
+    match read_shape(&record)? {
+        ModelShape::Mesh(m) => Ok(m),
+        ModelShape::Points(_) => anyhow::bail!("model {name:?} is a point cloud; the simulator needs a mesh"),
+    }
+}
+
+/// Machine-like library models: meshes between 0.3 m and 12 m long.
+fn candidates(lib: &Library) -> Result<Vec<Candidate>> {
+    let mut out = Vec::new();
+    for r in lib.list()? {
+        if r.triangles == 0 || r.length_m < 0.3 || r.length_m > 12.0 || r.height_m < 0.1 {
+            continue;
+        }
+        out.push(Candidate::new(r.name.clone(), library_mesh(lib, &r.name)?));
+    }
+    Ok(out)
+}
+
+fn sidecar(out: &Path, suffix: &str) -> PathBuf {
+    let stem = out.file_stem().and_then(|s| s.to_str()).unwrap_or("scan");
+    out.with_file_name(format!("{stem}.{suffix}"))
+}
+
+pub fn run(args: &Args, settings: &Settings) -> Result<()> {
+    let started = Instant::now();
+    let (mut scene, lib_path) = match (&args.scene, args.random) {
+        (Some(_), Some(_)) => return Err(UsageError("give a SCENE.json or --random N, not both".into()).into()),
+        (None, None) => return Err(UsageError("give a SCENE.json or --random N".into()).into()),
+        (None, Some(n)) => {
+            let lib_path = args.library.clone().unwrap_or_else(|| settings.library_db());
+            let lib = Library::open(&lib_path)?;
+            let cands = candidates(&lib)?;
+            if cands.is_empty() {
+                anyhow::bail!("model library {} has no machine-sized meshes to place", lib_path.display());
+            }
+            let mut params = RandomSceneParams { machines: n, library: lib_path.display().to_string(), ..Default::default() };
+            if let Some(k) = args.stations {
+                params.stations = k;
+            }
+            if let Some(step) = args.step_deg {
+                params.scanner.step_deg = step;
+            }
+            if let Some(h) = &args.hall_m {
+                params.hall = sim::scene::Hall::new([h[0], h[1], h[2]]);
+            }
+            let scene = sim::random_scene(&cands, &params, args.seed.unwrap_or(1)).context("drawing a random hall")?;
+            (scene, lib_path)
+        }
+        (Some(path), None) => {
+            let text = std::fs::read_to_string(path).map_err(|e| scan2twin::io::Error::io(path, e))?;
+            let file = SceneFile::from_json(&text).map_err(|e| scan2twin::io::Error::format(path, e.to_string()))?;
+            let lib_path = match (&args.library, file.library.is_empty()) {
+                (Some(l), _) => l.clone(),
+                (None, false) => path.parent().unwrap_or(Path::new(".")).join(&file.library),
+                (None, true) => settings.library_db(),
+            };
+            let lib = Library::open(&lib_path)?;
+            let scene = Scene::resolve(&file, |name| library_mesh(&lib, name).map_err(|e| format!("{e:#}")))
+                .map_err(|e| scan2twin::io::Error::format(path, e.to_string()))?;
+            (scene, lib_path)
+        }
+    };
+    if let Some(seed) = args.seed {
+        scene.seed = seed;
+    }
+    let changes = if args.rescan {
+        let lib = Library::open(&lib_path)?;
+        let arrivals = candidates(&lib)?;
+        let params = RescanParams { stations: args.stations, agv: args.agv, ..Default::default() };
+        let r = sim::rescan(&scene, &arrivals, scene.seed, &params).context("generating the rescan")?;
+        scene = r.scene;
+        Some(r.changes)
+    } else {
+        None
+    };
+    let drawn_secs = started.elapsed().as_secs_f64();
+    let scan = sim::simulate(&scene).context("ray casting the scene")?;
+    let scan_secs = started.elapsed().as_secs_f64() - drawn_secs;
+    let gt = GroundTruth::of_scene(&scene, Some(&scan));
+    let mut written = sim::write_outputs(&args.out, &scan, &gt, changes.as_ref())?;
+    let scene_path = sidecar(&args.out, "scene.json");
+    std::fs::write(&scene_path, scene.to_file().to_json()).map_err(|e| scan2twin::io::Error::io(&scene_path, e))?;
+    written.push(scene_path);
+    eprintln!(
+        "simulated {} points from {} stations ({} machines) in {:.2} s",
+        scan.cloud.len(),
+        scene.stations.len(),
+        scene.objects.len(),
+        scan_secs
+    );
+    for p in written {
+        println!("{}", p.display());
+    }
+    Ok(())
+}
