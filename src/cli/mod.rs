@@ -7,6 +7,7 @@ mod exit;
 mod info;
 mod library;
 mod progress;
+mod register;
 mod segment;
 mod simulate;
 
@@ -47,6 +48,8 @@ pub enum Command {
     Library(library::Args),
     /// A simulated terrestrial laser scan (of a scene, a random hall, or a rescan).
     Simulate(simulate::Args),
+    /// Place the right library model in every region of a scan.
+    Register(register::Args),
 }
 
 /// Parses the arguments, runs the command and returns the process exit code.
@@ -73,6 +76,7 @@ pub fn run() -> i32 {
         Command::Segment(args) => segment::run(&args),
         Command::Library(args) => library::run(&args, &settings),
         Command::Simulate(args) => simulate::run(&args, &settings),
+        Command::Register(args) => register::run(&args, &settings),
     };
     match result {
         Ok(()) => 0,

@@ -13,7 +13,9 @@
 pub mod bank;
 pub mod candidates;
 pub mod coarse;
+pub mod eval;
 pub mod features;
+pub mod layout;
 pub mod icp;
 pub mod prepared;
 pub mod pairwise;
