@@ -2,6 +2,7 @@
 //! command lives in a file of its own, and every failure becomes one message on
 //! stderr and an exit code (0 done, 1 failed at run time, 2 bad usage, 3 bad input file).
 
+mod demo;
 mod diff;
 mod exit;
 mod info;
@@ -50,6 +51,8 @@ pub enum Command {
     Simulate(simulate::Args),
     /// Place the right library model in every region of a scan.
     Register(register::Args),
+    /// The whole job end to end on generated sample data.
+    Demo(demo::Args),
 }
 
 /// Parses the arguments, runs the command and returns the process exit code.
@@ -77,6 +80,7 @@ pub fn run() -> i32 {
         Command::Library(args) => library::run(&args, &settings),
         Command::Simulate(args) => simulate::run(&args, &settings),
         Command::Register(args) => register::run(&args, &settings),
+        Command::Demo(args) => demo::run(&args, &settings),
     };
     match result {
         Ok(()) => 0,

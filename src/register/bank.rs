@@ -113,7 +113,7 @@ pub struct PreparedModel {
     pub levels: Levels,
     /// One level per voxel size of `levels`.
     pub pyramid: Pyramid,
-    /// FPFH of the middle level, for RANSAC hypotheses.
+    /// FPFH of the coarse level, for RANSAC hypotheses.
     pub features: Vec<Fpfh>,
 }
 
@@ -157,6 +157,7 @@ impl ModelBank {
             return Some(p);
         }
         let entry = self.entries.get(index)?.clone();
+        let started = std::time::Instant::now();
         let samples = match self.source.samples(&entry.name) {
             Ok(s) if !s.points.is_empty() => s,
             Ok(_) => {
@@ -170,7 +171,16 @@ impl ModelBank {
         };
         let params = PrepareParams::default();
         let pyramid = Pyramid::build(&samples.points, samples.normals.as_deref(), &levels.voxels_m, &params);
-        let features = fpfh(&pyramid.levels[1], &fpfh_params(levels));
+        let pyramid_secs = started.elapsed().as_secs_f64();
+        let features = fpfh(&pyramid.levels[0], &fpfh_params(levels));
+        tracing::debug!(
+            model = %entry.name,
+            samples = samples.points.len(),
+            levels = ?pyramid.levels.iter().map(|l| l.len()).collect::<Vec<_>>(),
+            pyramid_secs,
+            total_secs = started.elapsed().as_secs_f64(),
+            "prepared model"
+        );
         let prepared = Arc::new(PreparedModel { entry, levels, pyramid, features });
         if let Ok(mut m) = self.prepared.lock() {
             m.entry(key).or_insert_with(|| prepared.clone());
@@ -179,9 +189,11 @@ impl ModelBank {
     }
 }
 
-/// FPFH radius: five middle-level voxels, as Open3D's tutorial (and the paper) use.
+/// FPFH on the coarse level with a radius of five of its voxels (Open3D's
+/// tutorial ratio, which the paper follows): features only have to propose
+/// hypotheses, and the coarse level keeps them cheap.
 pub fn fpfh_params(levels: Levels) -> FpfhParams {
-    FpfhParams { radius_m: levels.voxels_m[1] * 5.0, max_neighbours: 100 }
+    FpfhParams { radius_m: levels.voxels_m[0] * 5.0, max_neighbours: 100 }
 }
 
 /// The level used for scoring (the finest).

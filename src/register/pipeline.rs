@@ -38,7 +38,9 @@ pub struct RegisterParams {
     pub region: RegionParams,
     pub candidates: CandidateParams,
     pub score: ScoreParams,
-    /// How many of the best coarse hypotheses get the fine stages. Default 2.
+    /// How many of the initial hypotheses (scored as they stand) get coarse ICP. Default 6.
+    pub coarse_hypotheses: usize,
+    /// How many of the best coarse results get the fine stages. Default 2.
     pub refine_hypotheses: usize,
 }
 
@@ -50,6 +52,7 @@ impl Default for RegisterParams {
             region: RegionParams::default(),
             candidates: CandidateParams::default(),
             score: ScoreParams::default(),
+            coarse_hypotheses: 6,
             refine_hypotheses: 2,
         }
     }
@@ -124,6 +127,25 @@ fn empty_outcome(bounds: &Aabb) -> RegionOutcome {
 struct RegionLevels {
     pyramid: Pyramid,
     features: Vec<Fpfh>,
+    /// Typical distance between neighbouring points of the finest level (m).
+    spacing_m: f64,
+}
+
+/// Median nearest-neighbour distance over (at most 2 000 of) the points.
+fn typical_spacing_m(level: &super::prepared::PreparedCloud) -> f64 {
+    let stride = (level.len() / 2000).max(1);
+    let mut d: Vec<f32> = level
+        .points
+        .iter()
+        .step_by(stride)
+        .filter_map(|p| level.tree.k_nearest(p, 2).get(1).map(|n| n.distance_sq_m2.sqrt()))
+        .collect();
+    if d.is_empty() {
+        return 0.0;
+    }
+    let mid = d.len() / 2;
+    d.select_nth_unstable_by(mid, f32::total_cmp);
+    d[mid] as f64
 }
 
 fn register_one(rc: &RegionCloud, bounds: &Aabb, cloud_origin: [f64; 3], bank: &ModelBank, params: &RegisterParams, region_index: u64) -> RegionOutcome {
@@ -153,8 +175,9 @@ fn register_one(rc: &RegionCloud, bounds: &Aabb, cloud_origin: [f64; 3], bank: &
         .values()
         .map(|l| {
             let pyramid = Pyramid::build(&rc.points, None, &l.voxels_m, &prep);
-            let features = fpfh(&pyramid.levels[1], &fpfh_params(*l));
-            (l.key, RegionLevels { pyramid, features })
+            let features = fpfh(&pyramid.levels[0], &fpfh_params(*l));
+            let spacing_m = typical_spacing_m(&pyramid.levels[2]);
+            (l.key, RegionLevels { pyramid, features, spacing_m })
         })
         .collect();
 
@@ -248,44 +271,74 @@ fn best_pose(rc: &RegionCloud, desc: &Descriptor, region: &RegionLevels, model: 
         return None;
     }
     let v = model.levels.voxels_m;
+    let started = Instant::now();
     let icp = IcpParams { dof: params.dof, ..Default::default() };
     let mut hypotheses = if params.dof == Dof::Four { footprint_hypotheses(desc, rc.floor_z, model) } else { Vec::new() };
     let corrs = correspondences(&region.features, &model.features, &MatchParams::default());
-    let coarse = CoarseParams { dof: params.dof, inlier_distance_m: 2.0 * v[1] as f64, seed, ..Default::default() };
-    if let Some(r) = ransac(mid_r, mid_m, &corrs, &coarse) {
+    let coarse = CoarseParams {
+        dof: params.dof,
+        inlier_distance_m: 2.0 * v[0] as f64,
+        seed,
+        iterations: if params.dof == Dof::Four { 300 } else { 0 },
+        verify_hypotheses: 16,
+        verify_points: 1000,
+        ..Default::default()
+    };
+    if let Some(r) = ransac(coarse_r, coarse_m, &corrs, &coarse) {
         hypotheses.push(r.target_from_source);
     }
-    // Coarse ICP from every hypothesis; keep the best few by fitness at the middle level.
-    let coarse_icp = IcpParams { max_distance_m: 3.0 * v[0] as f64, max_iterations: 15, ..icp };
-    let mut tried: Vec<(f64, f64, usize, Isometry3<f64>)> = hypotheses
+    let ransac_secs = started.elapsed().as_secs_f64();
+    // ICP sources are strided: a few thousand points fix a pose as well as all of them.
+    let (coarse_s, mid_s, fine_s) = (coarse_r.strided_source(1000), mid_r.strided_source(2000), fine_r.strided_source(3000));
+    // Every hypothesis is scored as it stands; the best few get coarse ICP, and
+    // the best of those (by fitness at the middle level) the finer levels.
+    let coarse_d = 3.0 * v[0] as f64;
+    let mut scored: Vec<(f64, usize)> =
+        hypotheses.par_iter().enumerate().map(|(k, h)| (evaluate(&coarse_s.points, coarse_m, h, coarse_d).0, k)).collect();
+    scored.sort_by(|a, b| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1)));
+    scored.truncate(params.coarse_hypotheses.max(1));
+    let coarse_icp = IcpParams { max_distance_m: coarse_d, max_iterations: 10, ..icp };
+    let mut tried: Vec<(f64, f64, usize, Isometry3<f64>)> = scored
         .par_iter()
-        .enumerate()
-        .map(|(k, h)| {
-            let r = align(coarse_r, coarse_m, h, &coarse_icp);
-            let (fitness, rmse) = evaluate(&mid_r.points, mid_m, &r.target_from_source, 1.5 * v[1] as f64);
+        .map(|&(_, k)| {
+            let r = align(&coarse_s, coarse_m, &hypotheses[k], &coarse_icp);
+            let (fitness, rmse) = evaluate(&mid_s.points, mid_m, &r.target_from_source, 1.5 * v[1] as f64);
             (fitness, rmse, k, r.target_from_source)
         })
         .collect();
     tried.sort_by(|a, b| b.0.total_cmp(&a.0).then(a.1.total_cmp(&b.1)).then(a.2.cmp(&b.2)));
     tried.truncate(params.refine_hypotheses.max(1));
+    let coarse_secs = started.elapsed().as_secs_f64() - ransac_secs;
     let stages = [Stage { voxel_m: v[1], max_distance_m: 2.0 * v[1] as f64 }, Stage { voxel_m: v[2], max_distance_m: 2.0 * v[2] as f64 }];
     // Score distances are set for machines (2 cm fine voxels); smaller objects scale them down.
     let scale = (v[2] as f64 / 0.02).min(1.0);
+    // A far-away object is sampled sparsely: a model sample counts as seen when a
+    // scan point is within about one scan spacing of it.
     let score_params = ScoreParams {
         fit_distance_m: params.score.fit_distance_m * scale,
-        cover_distance_m: params.score.cover_distance_m * scale,
+        cover_distance_m: (params.score.cover_distance_m * scale).max(1.5 * region.spacing_m),
         floor_clearance_m: params.score.floor_clearance_m * scale,
         ..params.score
     };
     let mut best: Option<(Isometry3<f64>, Fit)> = None;
     for (_, _, _, start) in tried {
-        let mid = align(mid_r, mid_m, &start, &IcpParams { max_distance_m: stages[0].max_distance_m, ..icp });
-        let fine = align(fine_r, fine_m, &mid.target_from_source, &IcpParams { max_distance_m: stages[1].max_distance_m, ..icp });
+        let mid = align(&mid_s, mid_m, &start, &IcpParams { max_distance_m: stages[0].max_distance_m, max_iterations: 10, ..icp });
+        let fine_icp = IcpParams { max_distance_m: stages[1].max_distance_m, max_iterations: 10, ..icp };
+        let fine = align(&fine_s, fine_m, &mid.target_from_source, &fine_icp);
         let pose = fine.target_from_source;
-        let f = fit(&fine_r.points, &fine_r.tree, &fine_m.points, &fine_m.normals, &fine_m.tree, &pose, &rc.stations, rc.floor_z, &score_params);
+        let f = fit(fine_r, fine_m, mid_m, &pose, &rc.stations, rc.floor_z, &score_params);
         if best.as_ref().is_none_or(|(_, b)| f.score() > b.score() + 1e-12) {
             best = Some((pose, f));
         }
     }
+    tracing::debug!(
+        model = %model.entry.name,
+        region_points = ?[coarse_r.len(), mid_r.len(), fine_r.len()],
+        correspondences = corrs.len(),
+        ransac_secs,
+        coarse_secs,
+        fine_secs = started.elapsed().as_secs_f64() - ransac_secs - coarse_secs,
+        "candidate registered"
+    );
     best
 }

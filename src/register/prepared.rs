@@ -31,7 +31,8 @@ impl Default for PrepareParams {
 pub struct PreparedCloud {
     pub points: Vec<[f32; 3]>,
     pub normals: Vec<[f32; 3]>,
-    /// Surface variation per point, 0 on planes (see [`normals::LocalShape::curvature`]).
+    /// Surface variation per point, 0 on planes (see [`normals::LocalShape::curvature`]);
+    /// empty when the normals were given rather than estimated.
     pub curvature: Vec<f32>,
     pub tree: KdTree,
     /// The voxel size this level was made with, metres.
@@ -45,13 +46,34 @@ impl PreparedCloud {
         let vp = VoxelParams { voxel_m: params.voxel_m, grid_offset_voxels: params.grid_offset_voxels };
         let d = voxel::downsample(points, given_normals, &vp);
         let tree = KdTree::build(&d.points);
-        let shape = normals::estimate(&d.points, &tree, &params.normals);
-        let normals = d.normals.unwrap_or(shape.normals);
-        PreparedCloud { points: d.points, normals, curvature: shape.curvature, tree, voxel_m: params.voxel_m }
+        // Given normals (a mesh's triangle normals) are better than estimated ones and
+        // save the k-nearest search, which dominates preparing a large model.
+        let (normals, curvature) = match d.normals {
+            Some(n) => (n, Vec::new()),
+            None => {
+                let shape = normals::estimate(&d.points, &tree, &params.normals);
+                (shape.normals, shape.curvature)
+            }
+        };
+        PreparedCloud { points: d.points, normals, curvature, tree, voxel_m: params.voxel_m }
     }
 
     pub fn len(&self) -> usize {
         self.points.len()
+    }
+
+    /// At most `max_points` of the points, evenly strided, for use as an ICP
+    /// source (a source's own tree is never searched, so it is left empty).
+    pub fn strided_source(&self, max_points: usize) -> PreparedCloud {
+        let stride = self.len().div_ceil(max_points.max(1)).max(1);
+        let pick = |v: &Vec<[f32; 3]>| v.iter().step_by(stride).copied().collect::<Vec<_>>();
+        PreparedCloud {
+            points: pick(&self.points),
+            normals: pick(&self.normals),
+            curvature: self.curvature.iter().step_by(stride).copied().collect(),
+            tree: KdTree::build(&[]),
+            voxel_m: self.voxel_m,
+        }
     }
 
     pub fn is_empty(&self) -> bool {

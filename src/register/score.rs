@@ -14,7 +14,7 @@
 use nalgebra::{Isometry3, Point3, Vector3};
 use rayon::prelude::*;
 
-use crate::cloud::kdtree::KdTree;
+use super::prepared::PreparedCloud;
 
 /// Distances and thresholds of scoring and the decision.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -61,20 +61,20 @@ impl Fit {
     }
 }
 
-/// Scores `model_from_region` for region points (with their KD-tree) against
-/// model samples (with normals, and their KD-tree).
-#[allow(clippy::too_many_arguments)]
+/// Scores `model_from_region`: fitness and RMSE of the region's points against
+/// `model_fit` (the model's finest level), coverage of `model_cover` (a coarser
+/// level: coverage is a share, it needs no more detail) by the region's points.
 pub fn fit(
-    region_points: &[[f32; 3]],
-    region_tree: &KdTree,
-    model_points: &[[f32; 3]],
-    model_normals: &[[f32; 3]],
-    model_tree: &KdTree,
+    region: &PreparedCloud,
+    model_fit: &PreparedCloud,
+    model_cover: &PreparedCloud,
     model_from_region: &Isometry3<f64>,
     stations: &[[f32; 3]],
     floor_z: f64,
     params: &ScoreParams,
 ) -> Fit {
+    let (region_points, region_tree) = (&region.points, &region.tree);
+    let (model_points, model_normals, model_tree) = (&model_fit.points, &model_fit.normals, &model_fit.tree);
     if region_points.is_empty() || model_points.is_empty() {
         return Fit::default();
     }
@@ -106,9 +106,10 @@ pub fn fit(
     let rot = region_from_model.rotation;
     let to_region = region_from_model.to_homogeneous();
     let cover_d = params.cover_distance_m as f32;
-    let (expected, seen) = model_points
+    let (expected, seen) = model_cover
+        .points
         .par_chunks(512)
-        .zip(model_normals.par_chunks(512))
+        .zip(model_cover.normals.par_chunks(512))
         .map(|(pts, nrm)| {
             let (mut expected, mut seen) = (0usize, 0usize);
             for (p, n) in pts.iter().zip(nrm) {
