@@ -7,6 +7,7 @@
 //! Filters (voxel grids, normals, crops) live in submodules of their own.
 
 mod bounds;
+pub mod filters;
 pub mod kdtree;
 pub mod normals;
 pub mod voxel;

@@ -4,7 +4,7 @@
 //! Coordinates are relative to the region's centre (`frame_origin`, cloud-local),
 //! so a region of a georeferenced scan works in small `f32` numbers.
 
-use crate::cloud::kdtree::KdTree;
+use crate::cloud::filters::has_neighbours;
 use crate::cloud::{Aabb, PointCloud};
 use crate::library::metadata::min_area_footprint;
 use crate::segment::planes::{best_plane, Orientation};
@@ -121,8 +121,7 @@ fn remove_strays(pts: &mut Vec<[f32; 3]>, radius_m: f32) {
     if pts.len() < 3 {
         return;
     }
-    let tree = KdTree::build(pts);
-    let keep: Vec<bool> = pts.iter().map(|p| tree.k_nearest_within(p, 2, radius_m).len() >= 2).collect();
+    let keep = has_neighbours(pts, radius_m, 1);
     let mut k = keep.iter();
     pts.retain(|_| *k.next().unwrap_or(&true));
 }

@@ -14,6 +14,7 @@ pub mod structure;
 
 use serde::{Deserialize, Serialize};
 
+use crate::cloud::filters::has_neighbours;
 use crate::cloud::{Aabb, PointCloud};
 use clusters::{cell_boxes, components, floor_seen_between, Grid, Merges};
 pub use structure::Structure;
@@ -51,6 +52,8 @@ pub struct SegmentParams {
     pub column_height_share: f64,
     /// … with a footprint of at most this (m²).
     pub max_column_area_m2: f64,
+    /// Object points with fewer than two others within this are strays (m).
+    pub stray_radius_m: f64,
     /// Clutter: clusters lower than this (m), …
     pub min_height_m: f64,
     /// … with a footprint smaller than this (m²), …
@@ -71,7 +74,7 @@ impl Default for SegmentParams {
             plane_iterations: 400,
             max_plane_candidates: 40_000,
             max_floor_tilt_deg: 8.0,
-            min_floor_level_area_m2: 6.0,
+            min_floor_level_area_m2: 25.0,
             max_step_m: 0.6,
             min_ceiling_area_m2: 20.0,
             min_ceiling_height_m: 2.5,
@@ -82,6 +85,7 @@ impl Default for SegmentParams {
             merge_max_floor_seen: 0.25,
             column_height_share: 0.8,
             max_column_area_m2: 1.5,
+            stray_radius_m: 0.15,
             min_height_m: 0.1,
             min_footprint_m2: 0.04,
             min_points: 100,
@@ -159,6 +163,22 @@ pub fn segment(cloud: &PointCloud, params: &SegmentParams) -> Segmentation {
         }
         object.push(i);
     }
+    // Stray returns hang in the air above machines and would stretch their boxes.
+    let object_pts: Vec<[f32; 3]> = object.iter().map(|&i| pts[i]).collect();
+    let keep = has_neighbours(&object_pts, params.stray_radius_m as f32, 2);
+    let mut strays = 0usize;
+    object = object
+        .into_iter()
+        .zip(keep)
+        .filter_map(|(i, k)| {
+            if !k {
+                labels[i] = LABEL_CLUTTER;
+                strays += 1;
+            }
+            k.then_some(i)
+        })
+        .collect();
+    tracing::debug!(strays, "stray points dropped");
     if object.is_empty() {
         return Segmentation { structure, regions: Vec::new(), labels };
     }
@@ -217,6 +237,21 @@ pub fn segment(cloud: &PointCloud, params: &SegmentParams) -> Segmentation {
         }
     }
 
+    // A component standing inside another's outline is part of it (a robot inside
+    // its fence, a tool on a bench whose legs are separate components).
+    let hulls: Vec<Vec<[f64; 2]>> = component_hulls(&cell_label, count, &grid);
+    for a in 1..=count as usize {
+        for b in 1..=count as usize {
+            if a == b || hulls[a].len() < 3 {
+                continue;
+            }
+            let Some(cb) = centroid(&hulls[b]) else { continue };
+            if inside_convex(&hulls[a], cb) {
+                merges.union(a as u32, b as u32);
+            }
+        }
+    }
+
     // Gather clusters.
     #[derive(Clone)]
     struct Acc {
@@ -269,6 +304,44 @@ pub fn segment(cloud: &PointCloud, params: &SegmentParams) -> Segmentation {
         });
     }
     Segmentation { structure, regions, labels }
+}
+
+/// Convex hull of each component's cell centres (index = component id).
+fn component_hulls(label: &[u32], count: u32, grid: &Grid) -> Vec<Vec<[f64; 2]>> {
+    let mut cells: Vec<Vec<[f64; 2]>> = vec![Vec::new(); count as usize + 1];
+    for (c, &l) in label.iter().enumerate() {
+        if l != 0 {
+            let (i, j) = (c % grid.nx, c / grid.nx);
+            cells[l as usize].push([grid.min[0] + (i as f64 + 0.5) * grid.cell_m, grid.min[1] + (j as f64 + 0.5) * grid.cell_m]);
+        }
+    }
+    cells.iter().map(|c| crate::library::metadata::convex_hull(c)).collect()
+}
+
+fn centroid(poly: &[[f64; 2]]) -> Option<[f64; 2]> {
+    if poly.is_empty() {
+        return None;
+    }
+    let n = poly.len() as f64;
+    Some(poly.iter().fold([0.0, 0.0], |s, p| [s[0] + p[0] / n, s[1] + p[1] / n]))
+}
+
+/// Whether `p` lies inside a convex polygon (either winding).
+fn inside_convex(poly: &[[f64; 2]], p: [f64; 2]) -> bool {
+    let mut sign = 0.0f64;
+    for k in 0..poly.len() {
+        let (a, b) = (poly[k], poly[(k + 1) % poly.len()]);
+        let cross = (b[0] - a[0]) * (p[1] - a[1]) - (b[1] - a[1]) * (p[0] - a[0]);
+        if cross.abs() < 1e-12 {
+            continue;
+        }
+        if sign == 0.0 {
+            sign = cross.signum();
+        } else if cross.signum() != sign {
+            return false;
+        }
+    }
+    sign != 0.0
 }
 
 #[cfg(test)]
