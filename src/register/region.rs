@@ -7,6 +7,7 @@
 use crate::cloud::filters::has_neighbours;
 use crate::cloud::{Aabb, PointCloud};
 use crate::library::metadata::min_area_footprint;
+use crate::segment::clusters::{cell_boxes, components, Grid};
 use crate::segment::planes::{best_plane, Orientation};
 
 /// Settings of region preparation.
@@ -14,17 +15,29 @@ use crate::segment::planes::{best_plane, Orientation};
 pub struct RegionParams {
     /// Points up to this above the floor plane are floor (m). Default 0.02.
     pub floor_margin_m: f64,
-    /// Only points this close to the region's lowest point can be floor (m). Default 0.15.
+    /// Only points this close to the region's lowest point can be floor (m). Default 0.08.
     pub floor_band_m: f64,
     /// A point with no neighbour within this is a stray (m). Default 0.1.
     pub stray_radius_m: f32,
     /// Remove the floor (upright 4-DOF mode) or keep everything (6-DOF). Default true.
     pub remove_floor: bool,
+    /// Footprint grid cell for finding the region's main object (m). Default 0.05.
+    pub cluster_cell_m: f64,
+    /// Footprint parts within this of the main object belong to it (m); farther
+    /// ones are a neighbour's corner caught by a rough region. Default 0.25.
+    pub join_gap_m: f64,
 }
 
 impl Default for RegionParams {
     fn default() -> Self {
-        RegionParams { floor_margin_m: 0.02, floor_band_m: 0.15, stray_radius_m: 0.1, remove_floor: true }
+        RegionParams {
+            floor_margin_m: 0.02,
+            floor_band_m: 0.08,
+            stray_radius_m: 0.1,
+            remove_floor: true,
+            cluster_cell_m: 0.05,
+            join_gap_m: 0.25,
+        }
     }
 }
 
@@ -80,7 +93,7 @@ pub fn prepare_region(cloud: &PointCloud, region: &Aabb, params: &RegionParams) 
     if params.remove_floor {
         let band: Vec<usize> = (0..pts.len()).filter(|&i| (pts[i][2] as f64) <= min_z + params.floor_band_m).collect();
         let band = thin(band, 20_000);
-        let horizontal = Orientation::Horizontal { max_tilt_deg: 5.0 };
+        let horizontal = Orientation::Horizontal { max_tilt_deg: 2.0 };
         if let Some(plane) = best_plane(&pts, &band, horizontal, 0.01, 200, 50, 7) {
             floor_found = true;
             floor_z = plane.z_at(0.0, 0.0);
@@ -88,6 +101,9 @@ pub fn prepare_region(cloud: &PointCloud, region: &Aabb, params: &RegionParams) 
         }
     }
     remove_strays(&mut pts, params.stray_radius_m);
+    if params.remove_floor {
+        keep_main_cluster(&mut pts, params.cluster_cell_m, params.join_gap_m);
+    }
     if pts.is_empty() {
         return None;
     }
@@ -124,6 +140,54 @@ fn remove_strays(pts: &mut Vec<[f32; 3]>, radius_m: f32) {
     let keep = has_neighbours(pts, radius_m, 1);
     let mut k = keep.iter();
     pts.retain(|_| *k.next().unwrap_or(&true));
+}
+
+/// Keeps the region's main object: the footprint component with the most points
+/// and those within `join_gap_m` of it. A box drawn around a turned machine also
+/// catches corners of its neighbours; they would spoil the descriptor and the fit.
+fn keep_main_cluster(pts: &mut Vec<[f32; 3]>, cell_m: f64, join_gap_m: f64) {
+    if pts.is_empty() {
+        return;
+    }
+    let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
+    for p in pts.iter() {
+        for k in 0..2 {
+            lo[k] = lo[k].min(p[k] as f64);
+            hi[k] = hi[k].max(p[k] as f64);
+        }
+    }
+    let grid = Grid::new(lo, hi, cell_m);
+    let cells: Vec<usize> = pts.iter().map(|p| grid.index(p[0] as f64, p[1] as f64).unwrap_or(0)).collect();
+    let mut occupied = vec![false; grid.nx * grid.ny];
+    for &c in &cells {
+        occupied[c] = true;
+    }
+    let (label, count) = components(&occupied, &grid);
+    if count <= 1 {
+        return;
+    }
+    let mut points_per = vec![0usize; count as usize + 1];
+    for &c in &cells {
+        points_per[label[c] as usize] += 1;
+    }
+    let main = (1..=count as usize).max_by_key(|&k| (points_per[k], std::cmp::Reverse(k))).unwrap_or(1);
+    let boxes = cell_boxes(&label, count, &grid);
+    let reach = (join_gap_m / cell_m).ceil() as usize;
+    // Specks (a stray with a neighbour, a glint) never join, however close:
+    // a box gap says little next to a turned machine, whose box covers the region.
+    let min_points = (points_per[main] / 100).max(20);
+    let keep: Vec<bool> = (0..=count as usize)
+        .map(|k| match (boxes[k], boxes[main]) {
+            (Some(b), Some(m)) => k == main || (points_per[k] >= min_points && b.gap_cells(&m) <= reach),
+            _ => false,
+        })
+        .collect();
+    let mut i = 0;
+    pts.retain(|_| {
+        let k = keep[label[cells[i]] as usize];
+        i += 1;
+        k
+    });
 }
 
 /// The footprint rectangle and height of object points standing on `floor_z`.

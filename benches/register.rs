@@ -1,0 +1,228 @@
+//! Registration benchmark (prints figures; run with `cargo bench --bench register`).
+//!
+//! 1. Accuracy: random simulated halls (8 machines, 3 mm noise, 4 stations at
+//!    0.2°) drawn from a library of every machine-like model in ../shared/data/models
+//!    (the STL files, incl. look-alikes ShelfD/ShelfE and agv/warehouse_robot, and
+//!    the two assembled KUKA arms; not the loose link parts), rough regions 5–30 cm
+//!    too big on each side; a machine counts when it gets the right model with
+//!    ADD-S ≤ 2 cm. Several seeds.
+//! 2. Speed: the paper's workload, 4 regions around workcell_shelf-sized machines
+//!    (≈ 4 × 2.5 × 2.9 m), 5 candidates each; cold (models prepared on first use)
+//!    and warm (the daemon's case: the model bank stays prepared).
+//! 3. The same speed scene through Open3D's pipeline (FPFH + RANSAC + point-to-plane
+//!    ICP, lowest MSE wins: benches/open3d_pipeline.py, pip package open3d-cpu) on
+//!    the same regions and candidates, if Open3D imports.
+//!
+//! Arguments: `--seeds N` (default 5), `--no-open3d`.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::time::Instant;
+
+use scan2twin::cloud::PointCloud;
+use scan2twin::layout::Pose;
+use scan2twin::library::{shape::read_shape, ImportSettings, Library};
+use scan2twin::mesh::ModelShape;
+use scan2twin::register::bank::ModelBank;
+use scan2twin::register::eval::{evaluate, rough_regions};
+use scan2twin::register::pipeline::{register_regions, RegionInput, RegisterParams};
+use scan2twin::sim::{self, Candidate, GroundTruth, RandomSceneParams};
+
+fn data() -> PathBuf {
+    std::env::var_os("SCAN2TWIN_DATA").map(PathBuf::from).unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/data"))
+}
+
+fn model_files() -> Vec<PathBuf> {
+    let mut files = Vec::new();
+    for dir in ["models/ariac", "models/aws_warehouse", "models/gazebo", "models/robots"] {
+        let Ok(entries) = std::fs::read_dir(data().join(dir)) else { continue };
+        for e in entries.flatten() {
+            let p = e.path();
+            if p.extension().and_then(|x| x.to_str()) == Some("stl") {
+                files.push(p);
+            }
+        }
+    }
+    files.sort();
+    files
+}
+
+fn samples_of(lib: &Library, name: &str) -> Option<Vec<[f32; 3]>> {
+    let s = lib.sample_spacings_m(name).ok()?;
+    lib.samples(name, *s.first()?).ok().map(|s| s.points)
+}
+
+fn main() {
+    let args: Vec<String> = std::env::args().collect();
+    let seeds: u64 = args.iter().position(|a| a == "--seeds").and_then(|i| args.get(i + 1)).and_then(|s| s.parse().ok()).unwrap_or(5);
+    let run_open3d = !args.iter().any(|a| a == "--no-open3d");
+    let dir = std::env::temp_dir().join(format!("scan2twin-bench-register-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    let db = dir.join("lib.sqlite");
+    let mut lib = Library::open(&db).expect("library");
+    let t = Instant::now();
+    let outcomes = lib.import(&model_files(), &ImportSettings::default(), |_| {});
+    let failed = outcomes.iter().filter(|o| o.result.is_err()).count();
+    let records = lib.list().expect("list");
+    println!("library: {} models imported in {:.1} s ({failed} failed)", records.len(), t.elapsed().as_secs_f64());
+    let candidates: Vec<Candidate> = records
+        .iter()
+        .filter(|r| r.length_m <= 6.0)
+        .filter_map(|r| match read_shape(r) {
+            Ok(ModelShape::Mesh(m)) => Some(Candidate::new(r.name.clone(), m)),
+            _ => None,
+        })
+        .collect();
+
+    // 1. Accuracy over seeds.
+    let (mut total, mut correct) = (0usize, 0usize);
+    let mut register_secs = 0.0;
+    for seed in 1..=seeds {
+        let params = RandomSceneParams { machines: 8, ..Default::default() };
+        let scene = sim::random_scene(&candidates, &params, seed).expect("scene");
+        let scan = sim::simulate(&scene).expect("simulate");
+        let gt = GroundTruth::of_scene(&scene, Some(&scan));
+        let regions = rough_regions(&gt.placements, [0.05, 0.30], seed);
+        let bank = ModelBank::from_library(Library::open(&db).expect("library")).expect("bank");
+        let t = Instant::now();
+        let out = register_regions(&scan.cloud, &regions, &bank, &RegisterParams { seed, ..Default::default() });
+        let secs = t.elapsed().as_secs_f64();
+        register_secs += secs;
+        let ev = evaluate(&out, &gt.placements, 0.02, |m| samples_of(&lib, m));
+        total += ev.machines.len();
+        correct += ev.correct;
+        println!("seed {seed}: {}/{} right model with ADD-S ≤ 2 cm, {} points, registration {:.2} s (cold bank)", ev.correct, ev.machines.len(), scan.cloud.len(), secs);
+        for ((m, o), r) in ev.machines.iter().zip(&out).zip(&regions).filter(|((m, _), _)| !m.correct) {
+            if let Some(dump) = args.iter().position(|a| a == "--dump").and_then(|i| args.get(i + 1)) {
+                let (lo, hi) = (r.bounds.min, r.bounds.max);
+                let pts: Vec<[f32; 3]> = scan.cloud.points.iter().copied().filter(|p| (0..3).all(|k| (p[k] as f64) >= lo[k] && (p[k] as f64) <= hi[k])).collect();
+                let file = Path::new(dump).join(format!("seed{seed}_{}.ply", m.facility));
+                let _ = scan2twin::io::ply::write(&file, &PointCloud::from_points([0.0; 3], pts));
+                println!("   dumped {}", file.display());
+            }
+            let seen: Vec<String> = o.candidates.iter().map(|c| format!("{} f{:.2} c{:.2}", c.model, c.fit.fitness, c.fit.coverage)).collect();
+            println!(
+                "   miss {} true {} chose {:?} ADD-S {:?}; observed {:.2?} m, {} points; candidates {:?}",
+                m.facility,
+                m.true_model,
+                m.chosen_model,
+                m.add_s_m.map(|a| (a * 1000.0).round() / 1000.0),
+                o.box_extent_m,
+                o.points,
+                seen
+            );
+        }
+    }
+    println!(
+        "ACCURACY: {correct}/{total} = {:.1} % right model with ADD-S ≤ 2 cm over {seeds} seeds; mean registration {:.2} s per 8-machine hall",
+        100.0 * correct as f64 / total.max(1) as f64,
+        register_secs / seeds as f64
+    );
+
+    // 2. Speed: the paper's workload.
+    let big: Vec<Candidate> = candidates.iter().filter(|c| c.name == "workcell_shelf").cloned().collect();
+    let params = RandomSceneParams { machines: 4, ..Default::default() };
+    let scene = sim::random_scene(&big, &params, 7).expect("speed scene");
+    let scan = sim::simulate(&scene).expect("simulate");
+    let gt = GroundTruth::of_scene(&scene, Some(&scan));
+    let regions = rough_regions(&gt.placements, [0.05, 0.30], 7);
+    let bank = ModelBank::from_library(Library::open(&db).expect("library")).expect("bank");
+    // The paper registers 5 candidates per region; the library has one model of
+    // this size, so the size filter is opened until the 5 closest sizes pass.
+    let rp = RegisterParams {
+        candidates: scan2twin::register::candidates::CandidateParams { tolerance: 0.99, top_k: 5, ..Default::default() },
+        ..Default::default()
+    };
+    let t = Instant::now();
+    let cold = register_regions(&scan.cloud, &regions, &bank, &rp);
+    let cold_secs = t.elapsed().as_secs_f64();
+    let mut warm_secs = f64::INFINITY;
+    let mut warm = cold.clone();
+    for _ in 0..3 {
+        let t = Instant::now();
+        warm = register_regions(&scan.cloud, &regions, &bank, &rp);
+        warm_secs = warm_secs.min(t.elapsed().as_secs_f64());
+    }
+    let ev = evaluate(&warm, &gt.placements, 0.02, |m| samples_of(&lib, m));
+    let cands: usize = warm.iter().map(|o| o.candidates.len()).sum();
+    println!(
+        "SPEED: 4 regions, {cands} candidates in all: cold {cold_secs:.3} s, warm {warm_secs:.3} s (best of 3); {}/{} right with ADD-S ≤ 2 cm",
+        ev.correct,
+        ev.machines.len()
+    );
+
+    // 3. Open3D on the same regions and candidates.
+    if run_open3d {
+        match open3d_job(&dir, &scan.cloud, &regions, &warm, &lib) {
+            Ok(job) => run_open3d_job(&job, &gt.placements, &lib, warm_secs, ev.correct),
+            Err(e) => println!("OPEN3D: skipped ({e})"),
+        }
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// Writes the scan, every candidate's samples and the job file for open3d_pipeline.py.
+fn open3d_job(dir: &Path, cloud: &PointCloud, regions: &[RegionInput], outcomes: &[scan2twin::register::pipeline::RegionOutcome], lib: &Library) -> Result<PathBuf, String> {
+    let scan = dir.join("speed.ply");
+    scan2twin::io::ply::write(&scan, cloud).map_err(|e| e.to_string())?;
+    let mut job_regions = Vec::new();
+    for (r, o) in regions.iter().zip(outcomes) {
+        let mut cands = Vec::new();
+        for c in &o.candidates {
+            let file = dir.join(format!("{}.samples.ply", c.model));
+            if !file.exists() {
+                let pts = samples_of(lib, &c.model).ok_or("no samples")?;
+                scan2twin::io::ply::write(&file, &PointCloud::from_points([0.0; 3], pts)).map_err(|e| e.to_string())?;
+            }
+            cands.push(serde_json::json!({"model": c.model, "samples": file}));
+        }
+        job_regions.push(serde_json::json!({"id": r.id, "min": r.bounds.min, "max": r.bounds.max, "candidates": cands}));
+    }
+    let job = dir.join("job.json");
+    let text = serde_json::json!({"scan": scan, "voxel_m": 0.05, "seed": 1, "regions": job_regions}).to_string();
+    std::fs::write(&job, text).map_err(|e| e.to_string())?;
+    Ok(job)
+}
+
+fn run_open3d_job(job: &Path, truth: &[scan2twin::sim::truth::TruePlacement], lib: &Library, ours_secs: f64, ours_correct: usize) {
+    let script = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("benches/open3d_pipeline.py");
+    let out = match Command::new("python3").arg(&script).arg(job).output() {
+        Ok(o) if o.status.success() => o,
+        Ok(o) => {
+            println!("OPEN3D: skipped (python3 failed: {})", String::from_utf8_lossy(&o.stderr).lines().last().unwrap_or(""));
+            return;
+        }
+        Err(e) => {
+            println!("OPEN3D: skipped ({e})");
+            return;
+        }
+    };
+    let Ok(v) = serde_json::from_slice::<serde_json::Value>(&out.stdout) else {
+        println!("OPEN3D: skipped (unreadable output)");
+        return;
+    };
+    let secs = v["seconds"].as_f64().unwrap_or(f64::NAN);
+    let mut correct = 0;
+    for (r, t) in v["regions"].as_array().cloned().unwrap_or_default().iter().zip(truth) {
+        let model = r["model"].as_str().unwrap_or("");
+        let Some(rows) = r["world_from_model"].as_array() else { continue };
+        let mut m = [[0.0; 4]; 4];
+        for (i, row) in rows.iter().enumerate().take(4) {
+            for (j, x) in row.as_array().cloned().unwrap_or_default().iter().enumerate().take(4) {
+                m[i][j] = x.as_f64().unwrap_or(0.0);
+            }
+        }
+        if model == t.model {
+            let s = samples_of(lib, model).unwrap_or_default();
+            let a = scan2twin::register::eval::add_s(&s, &Pose::from_rows(&t.world_from_model).0, &Pose::from_rows(&m).0);
+            if a <= 0.02 {
+                correct += 1;
+            }
+        }
+    }
+    println!(
+        "OPEN3D: same 4 regions and candidates: {secs:.2} s, {correct}/{} right with ADD-S ≤ 2 cm; scan2twin warm {ours_secs:.3} s ({ours_correct} right): {:.0}× faster",
+        truth.len(),
+        secs / ours_secs
+    );
+}
