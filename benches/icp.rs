@@ -29,9 +29,16 @@ fn load(path: &Path) -> PointCloud {
         return file.cloud;
     }
     let bytes = std::fs::read(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
-    let end = bytes.windows(11).position(|w| w == b"end_header\n").expect("PLY header") + 11;
+    let end = bytes
+        .windows(11)
+        .position(|w| w == b"end_header\n")
+        .expect("PLY header")
+        + 11;
     let header = String::from_utf8_lossy(&bytes[..end]);
-    assert!(header.contains("binary_little_endian"), "stand-in reads binary LE only");
+    assert!(
+        header.contains("binary_little_endian"),
+        "stand-in reads binary LE only"
+    );
     let mut count = 0usize;
     let mut props = 0usize;
     for line in header.lines() {
@@ -42,26 +49,48 @@ fn load(path: &Path) -> PointCloud {
             _ => {}
         }
     }
-    let f = |i: usize| f32::from_le_bytes(bytes[end + 4 * i..end + 4 * i + 4].try_into().expect("4 bytes"));
-    let points = (0..count).map(|k| [f(k * props), f(k * props + 1), f(k * props + 2)]).collect();
+    let f = |i: usize| {
+        f32::from_le_bytes(
+            bytes[end + 4 * i..end + 4 * i + 4]
+                .try_into()
+                .expect("4 bytes"),
+        )
+    };
+    let points = (0..count)
+        .map(|k| [f(k * props), f(k * props + 1), f(k * props + 2)])
+        .collect();
     PointCloud::from_points([0.0; 3], points)
 }
 
 fn read_truth(path: &Path) -> Isometry3<f64> {
     let text = std::fs::read_to_string(path).expect("truth file");
-    let v: Vec<f64> = text.split_whitespace().map(|s| s.parse().expect("number")).collect();
+    let v: Vec<f64> = text
+        .split_whitespace()
+        .map(|s| s.parse().expect("number"))
+        .collect();
     let rows: [[f64; 4]; 4] = std::array::from_fn(|r| std::array::from_fn(|c| v[r * 4 + c]));
     from_rows(&rows)
 }
 
-fn run(name: &str, source: &PointCloud, target: &PointCloud, truth: &Isometry3<f64>, params: &PairwiseParams) {
+fn run(
+    name: &str,
+    source: &PointCloud,
+    target: &PointCloud,
+    truth: &Isometry3<f64>,
+    params: &PairwiseParams,
+) {
     for threads in [1, 2] {
-        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().expect("pool");
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .expect("pool");
         let mut best_ms = f64::INFINITY;
         let mut last = None;
         for _ in 0..RUNS {
             let t0 = Instant::now();
-            let r = pool.install(|| pairwise(source, target, params)).expect("pairwise");
+            let r = pool
+                .install(|| pairwise(source, target, params))
+                .expect("pairwise");
             best_ms = best_ms.min(t0.elapsed().as_secs_f64() * 1e3);
             last = Some(r);
         }
@@ -106,11 +135,30 @@ fn main() {
     let dir = data_dir().join("scans/small_gicp");
     let (source, target) = (load(&dir.join("source.ply")), load(&dir.join("target.ply")));
     let truth = read_truth(&dir.join("T_target_source.txt"));
-    println!("small_gicp pair: {} source, {} target points; best of {RUNS}", source.len(), target.len());
+    println!(
+        "small_gicp pair: {} source, {} target points; best of {RUNS}",
+        source.len(),
+        target.len()
+    );
 
-    run("GICP 0.25 m / 1.0 m (default)", &source, &target, &truth, &PairwiseParams::default());
+    run(
+        "GICP 0.25 m / 1.0 m (default)",
+        &source,
+        &target,
+        &truth,
+        &PairwiseParams::default(),
+    );
     let two = PairwiseParams {
-        stages: vec![Stage { voxel_m: 0.25, max_distance_m: 1.0 }, Stage { voxel_m: 0.1, max_distance_m: 0.25 }],
+        stages: vec![
+            Stage {
+                voxel_m: 0.25,
+                max_distance_m: 1.0,
+            },
+            Stage {
+                voxel_m: 0.1,
+                max_distance_m: 0.25,
+            },
+        ],
         ..Default::default()
     };
     run("GICP 0.25 → 0.1 m", &source, &target, &truth, &two);
@@ -125,7 +173,13 @@ fn main() {
         .output();
     match out {
         Ok(o) if o.status.success() => print!("{}", String::from_utf8_lossy(&o.stdout)),
-        Ok(o) => println!("small_gicp (python) not run: {}", String::from_utf8_lossy(&o.stderr).lines().last().unwrap_or("")),
+        Ok(o) => println!(
+            "small_gicp (python) not run: {}",
+            String::from_utf8_lossy(&o.stderr)
+                .lines()
+                .last()
+                .unwrap_or("")
+        ),
         Err(e) => println!("small_gicp (python) not run: {e}"),
     }
 }

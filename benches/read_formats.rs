@@ -39,7 +39,9 @@ fn bench_ply(path: &Path) {
         eprintln!("writing the benchmark PLY failed: {e}");
         return;
     }
-    let size_mb = std::fs::metadata(path).map(|m| m.len() as f64 / 1e6).unwrap_or(0.0);
+    let size_mb = std::fs::metadata(path)
+        .map(|m| m.len() as f64 / 1e6)
+        .unwrap_or(0.0);
     println!(
         "PLY binary_little_endian, float xyz: {BENCH_POINTS} points, {size_mb:.1} MB, written in {:.3} s",
         start.elapsed().as_secs_f64()
@@ -103,7 +105,10 @@ fn bench_laz() {
         println!("LAZ: no .laz file under {}", data.display());
         return;
     };
-    let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
     // The file is small: read it many times per run so the timer sees milliseconds.
     const READS_PER_RUN: usize = 50;
     let mut result = Ok(0);
@@ -127,7 +132,11 @@ fn largest_laz(dir: &Path) -> Option<PathBuf> {
     std::fs::read_dir(dir)
         .ok()?
         .filter_map(|e| e.ok())
-        .filter(|e| e.path().extension().is_some_and(|x| x.eq_ignore_ascii_case("laz")))
+        .filter(|e| {
+            e.path()
+                .extension()
+                .is_some_and(|x| x.eq_ignore_ascii_case("laz"))
+        })
         .max_by_key(|e| e.metadata().map(|m| m.len()).unwrap_or(0))
         .map(|e| e.path())
 }
@@ -154,9 +163,17 @@ fn simulated_hall(n: usize, seed: u64) -> PointCloud {
             } else if u < 0.75 {
                 let x_wall = rng.uniform() < 0.5;
                 if x_wall {
-                    [if rng.uniform() < 0.5 { 0.0 } else { 30.0 }, a * 20.0, b * 7.0]
+                    [
+                        if rng.uniform() < 0.5 { 0.0 } else { 30.0 },
+                        a * 20.0,
+                        b * 7.0,
+                    ]
                 } else {
-                    [a * 30.0, if rng.uniform() < 0.5 { 0.0 } else { 20.0 }, b * 7.0]
+                    [
+                        a * 30.0,
+                        if rng.uniform() < 0.5 { 0.0 } else { 20.0 },
+                        b * 7.0,
+                    ]
                 }
             } else {
                 let (corner, size) = machines[rng.below(machines.len())];
@@ -168,7 +185,11 @@ fn simulated_hall(n: usize, seed: u64) -> PointCloud {
                 }
             };
             let noise = 0.003 * rng.gaussian();
-            [(p[0] + noise) as f32, (p[1] + noise) as f32, (p[2] + noise) as f32]
+            [
+                (p[0] + noise) as f32,
+                (p[1] + noise) as f32,
+                (p[2] + noise) as f32,
+            ]
         })
         .collect();
     PointCloud::from_points([0.0; 3], points)

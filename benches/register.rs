@@ -29,13 +29,22 @@ use scan2twin::register::pipeline::{register_regions, RegionInput, RegisterParam
 use scan2twin::sim::{self, Candidate, GroundTruth, RandomSceneParams};
 
 fn data() -> PathBuf {
-    std::env::var_os("SCAN2TWIN_DATA").map(PathBuf::from).unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/data"))
+    std::env::var_os("SCAN2TWIN_DATA")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/data"))
 }
 
 fn model_files() -> Vec<PathBuf> {
     let mut files = Vec::new();
-    for dir in ["models/ariac", "models/aws_warehouse", "models/gazebo", "models/robots"] {
-        let Ok(entries) = std::fs::read_dir(data().join(dir)) else { continue };
+    for dir in [
+        "models/ariac",
+        "models/aws_warehouse",
+        "models/gazebo",
+        "models/robots",
+    ] {
+        let Ok(entries) = std::fs::read_dir(data().join(dir)) else {
+            continue;
+        };
         for e in entries.flatten() {
             let p = e.path();
             if p.extension().and_then(|x| x.to_str()) == Some("stl") {
@@ -53,9 +62,21 @@ fn samples_of(lib: &Library, name: &str) -> Option<Vec<[f32; 3]>> {
 }
 
 fn main() {
+    if let Ok(filter) = tracing_subscriber::EnvFilter::try_from_env("SCAN2TWIN_LOG") {
+        let _ = tracing_subscriber::fmt()
+            .with_env_filter(filter)
+            .with_writer(std::io::stderr)
+            .try_init();
+    }
     let args: Vec<String> = std::env::args().collect();
-    let seeds: u64 = args.iter().position(|a| a == "--seeds").and_then(|i| args.get(i + 1)).and_then(|s| s.parse().ok()).unwrap_or(5);
+    let seeds: u64 = args
+        .iter()
+        .position(|a| a == "--seeds")
+        .and_then(|i| args.get(i + 1))
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(5);
     let run_open3d = !args.iter().any(|a| a == "--no-open3d");
+    let skip_accuracy = args.iter().any(|a| a == "--speed-only");
     let dir = std::env::temp_dir().join(format!("scan2twin-bench-register-{}", std::process::id()));
     std::fs::create_dir_all(&dir).expect("temp dir");
     let db = dir.join("lib.sqlite");
@@ -64,7 +85,11 @@ fn main() {
     let outcomes = lib.import(&model_files(), &ImportSettings::default(), |_| {});
     let failed = outcomes.iter().filter(|o| o.result.is_err()).count();
     let records = lib.list().expect("list");
-    println!("library: {} models imported in {:.1} s ({failed} failed)", records.len(), t.elapsed().as_secs_f64());
+    println!(
+        "library: {} models imported in {:.1} s ({failed} failed)",
+        records.len(),
+        t.elapsed().as_secs_f64()
+    );
     let candidates: Vec<Candidate> = records
         .iter()
         .filter(|r| r.length_m <= 6.0)
@@ -77,30 +102,61 @@ fn main() {
     // 1. Accuracy over seeds.
     let (mut total, mut correct) = (0usize, 0usize);
     let mut register_secs = 0.0;
-    for seed in 1..=seeds {
-        let params = RandomSceneParams { machines: 8, ..Default::default() };
+    for seed in (1..=seeds).filter(|_| !skip_accuracy) {
+        let params = RandomSceneParams {
+            machines: 8,
+            ..Default::default()
+        };
         let scene = sim::random_scene(&candidates, &params, seed).expect("scene");
         let scan = sim::simulate(&scene).expect("simulate");
         let gt = GroundTruth::of_scene(&scene, Some(&scan));
         let regions = rough_regions(&gt.placements, [0.05, 0.30], seed);
         let bank = ModelBank::from_library(Library::open(&db).expect("library")).expect("bank");
         let t = Instant::now();
-        let out = register_regions(&scan.cloud, &regions, &bank, &RegisterParams { seed, ..Default::default() });
+        let out = register_regions(
+            &scan.cloud,
+            &regions,
+            &bank,
+            &RegisterParams {
+                seed,
+                ..Default::default()
+            },
+        );
         let secs = t.elapsed().as_secs_f64();
         register_secs += secs;
         let ev = evaluate(&out, &gt.placements, 0.02, |m| samples_of(&lib, m));
         total += ev.machines.len();
         correct += ev.correct;
         println!("seed {seed}: {}/{} right model with ADD-S ≤ 2 cm, {} points, registration {:.2} s (cold bank)", ev.correct, ev.machines.len(), scan.cloud.len(), secs);
-        for ((m, o), r) in ev.machines.iter().zip(&out).zip(&regions).filter(|((m, _), _)| !m.correct) {
-            if let Some(dump) = args.iter().position(|a| a == "--dump").and_then(|i| args.get(i + 1)) {
+        for ((m, o), r) in ev
+            .machines
+            .iter()
+            .zip(&out)
+            .zip(&regions)
+            .filter(|((m, _), _)| !m.correct)
+        {
+            if let Some(dump) = args
+                .iter()
+                .position(|a| a == "--dump")
+                .and_then(|i| args.get(i + 1))
+            {
                 let (lo, hi) = (r.bounds.min, r.bounds.max);
-                let pts: Vec<[f32; 3]> = scan.cloud.points.iter().copied().filter(|p| (0..3).all(|k| (p[k] as f64) >= lo[k] && (p[k] as f64) <= hi[k])).collect();
+                let pts: Vec<[f32; 3]> = scan
+                    .cloud
+                    .points
+                    .iter()
+                    .copied()
+                    .filter(|p| (0..3).all(|k| (p[k] as f64) >= lo[k] && (p[k] as f64) <= hi[k]))
+                    .collect();
                 let file = Path::new(dump).join(format!("seed{seed}_{}.ply", m.facility));
                 let _ = scan2twin::io::ply::write(&file, &PointCloud::from_points([0.0; 3], pts));
                 println!("   dumped {}", file.display());
             }
-            let seen: Vec<String> = o.candidates.iter().map(|c| format!("{} f{:.2} c{:.2}", c.model, c.fit.fitness, c.fit.coverage)).collect();
+            let seen: Vec<String> = o
+                .candidates
+                .iter()
+                .map(|c| format!("{} f{:.2} c{:.2}", c.model, c.fit.fitness, c.fit.coverage))
+                .collect();
             println!(
                 "   miss {} true {} chose {:?} ADD-S {:?}; observed {:.2?} m, {} points; candidates {:?}",
                 m.facility,
@@ -120,8 +176,15 @@ fn main() {
     );
 
     // 2. Speed: the paper's workload.
-    let big: Vec<Candidate> = candidates.iter().filter(|c| c.name == "workcell_shelf").cloned().collect();
-    let params = RandomSceneParams { machines: 4, ..Default::default() };
+    let big: Vec<Candidate> = candidates
+        .iter()
+        .filter(|c| c.name == "workcell_shelf")
+        .cloned()
+        .collect();
+    let params = RandomSceneParams {
+        machines: 4,
+        ..Default::default()
+    };
     let scene = sim::random_scene(&big, &params, 7).expect("speed scene");
     let scan = sim::simulate(&scene).expect("simulate");
     let gt = GroundTruth::of_scene(&scene, Some(&scan));
@@ -130,7 +193,11 @@ fn main() {
     // The paper registers 5 candidates per region; the library has one model of
     // this size, so the size filter is opened until the 5 closest sizes pass.
     let rp = RegisterParams {
-        candidates: scan2twin::register::candidates::CandidateParams { tolerance: 0.99, top_k: 5, ..Default::default() },
+        candidates: scan2twin::register::candidates::CandidateParams {
+            tolerance: 0.99,
+            top_k: 5,
+            ..Default::default()
+        },
         ..Default::default()
     };
     let t = Instant::now();
@@ -162,7 +229,13 @@ fn main() {
 }
 
 /// Writes the scan, every candidate's samples and the job file for open3d_pipeline.py.
-fn open3d_job(dir: &Path, cloud: &PointCloud, regions: &[RegionInput], outcomes: &[scan2twin::register::pipeline::RegionOutcome], lib: &Library) -> Result<PathBuf, String> {
+fn open3d_job(
+    dir: &Path,
+    cloud: &PointCloud,
+    regions: &[RegionInput],
+    outcomes: &[scan2twin::register::pipeline::RegionOutcome],
+    lib: &Library,
+) -> Result<PathBuf, String> {
     let scan = dir.join("speed.ply");
     scan2twin::io::ply::write(&scan, cloud).map_err(|e| e.to_string())?;
     let mut job_regions = Vec::new();
@@ -172,24 +245,39 @@ fn open3d_job(dir: &Path, cloud: &PointCloud, regions: &[RegionInput], outcomes:
             let file = dir.join(format!("{}.samples.ply", c.model));
             if !file.exists() {
                 let pts = samples_of(lib, &c.model).ok_or("no samples")?;
-                scan2twin::io::ply::write(&file, &PointCloud::from_points([0.0; 3], pts)).map_err(|e| e.to_string())?;
+                scan2twin::io::ply::write(&file, &PointCloud::from_points([0.0; 3], pts))
+                    .map_err(|e| e.to_string())?;
             }
             cands.push(serde_json::json!({"model": c.model, "samples": file}));
         }
         job_regions.push(serde_json::json!({"id": r.id, "min": r.bounds.min, "max": r.bounds.max, "candidates": cands}));
     }
     let job = dir.join("job.json");
-    let text = serde_json::json!({"scan": scan, "voxel_m": 0.05, "seed": 1, "regions": job_regions}).to_string();
+    let text =
+        serde_json::json!({"scan": scan, "voxel_m": 0.05, "seed": 1, "regions": job_regions})
+            .to_string();
     std::fs::write(&job, text).map_err(|e| e.to_string())?;
     Ok(job)
 }
 
-fn run_open3d_job(job: &Path, truth: &[scan2twin::sim::truth::TruePlacement], lib: &Library, ours_secs: f64, ours_correct: usize) {
+fn run_open3d_job(
+    job: &Path,
+    truth: &[scan2twin::sim::truth::TruePlacement],
+    lib: &Library,
+    ours_secs: f64,
+    ours_correct: usize,
+) {
     let script = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("benches/open3d_pipeline.py");
     let out = match Command::new("python3").arg(&script).arg(job).output() {
         Ok(o) if o.status.success() => o,
         Ok(o) => {
-            println!("OPEN3D: skipped (python3 failed: {})", String::from_utf8_lossy(&o.stderr).lines().last().unwrap_or(""));
+            println!(
+                "OPEN3D: skipped (python3 failed: {})",
+                String::from_utf8_lossy(&o.stderr)
+                    .lines()
+                    .last()
+                    .unwrap_or("")
+            );
             return;
         }
         Err(e) => {
@@ -203,18 +291,37 @@ fn run_open3d_job(job: &Path, truth: &[scan2twin::sim::truth::TruePlacement], li
     };
     let secs = v["seconds"].as_f64().unwrap_or(f64::NAN);
     let mut correct = 0;
-    for (r, t) in v["regions"].as_array().cloned().unwrap_or_default().iter().zip(truth) {
+    for (r, t) in v["regions"]
+        .as_array()
+        .cloned()
+        .unwrap_or_default()
+        .iter()
+        .zip(truth)
+    {
         let model = r["model"].as_str().unwrap_or("");
-        let Some(rows) = r["world_from_model"].as_array() else { continue };
+        let Some(rows) = r["world_from_model"].as_array() else {
+            continue;
+        };
         let mut m = [[0.0; 4]; 4];
         for (i, row) in rows.iter().enumerate().take(4) {
-            for (j, x) in row.as_array().cloned().unwrap_or_default().iter().enumerate().take(4) {
+            for (j, x) in row
+                .as_array()
+                .cloned()
+                .unwrap_or_default()
+                .iter()
+                .enumerate()
+                .take(4)
+            {
                 m[i][j] = x.as_f64().unwrap_or(0.0);
             }
         }
         if model == t.model {
             let s = samples_of(lib, model).unwrap_or_default();
-            let a = scan2twin::register::eval::add_s(&s, &Pose::from_rows(&t.world_from_model).0, &Pose::from_rows(&m).0);
+            let a = scan2twin::register::eval::add_s(
+                &s,
+                &Pose::from_rows(&t.world_from_model).0,
+                &Pose::from_rows(&m).0,
+            );
             if a <= 0.02 {
                 correct += 1;
             }

@@ -10,10 +10,28 @@ use scan2twin::sim::shapes::machine_mesh;
 use scan2twin::sim::{self, GroundTruth};
 
 fn main() {
-    let sizes = [[4.0, 2.0, 2.5], [3.0, 1.5, 2.0], [2.5, 2.5, 1.8], [2.0, 1.0, 1.5], [3.5, 1.2, 1.2], [1.5, 1.5, 2.2], [1.2, 1.0, 1.0], [3.0, 2.0, 3.0]];
-    let candidates: Vec<Candidate> =
-        sizes.iter().enumerate().map(|(i, &s)| Candidate::new(format!("machine_{i}"), machine_mesh(i as u64, s))).collect();
-    let params = RandomSceneParams { scanner: ScannerParams { step_deg: 0.2, ..Default::default() }, ..Default::default() };
+    let sizes = [
+        [4.0, 2.0, 2.5],
+        [3.0, 1.5, 2.0],
+        [2.5, 2.5, 1.8],
+        [2.0, 1.0, 1.5],
+        [3.5, 1.2, 1.2],
+        [1.5, 1.5, 2.2],
+        [1.2, 1.0, 1.0],
+        [3.0, 2.0, 3.0],
+    ];
+    let candidates: Vec<Candidate> = sizes
+        .iter()
+        .enumerate()
+        .map(|(i, &s)| Candidate::new(format!("machine_{i}"), machine_mesh(i as u64, s)))
+        .collect();
+    let params = RandomSceneParams {
+        scanner: ScannerParams {
+            step_deg: 0.2,
+            ..Default::default()
+        },
+        ..Default::default()
+    };
     let scene = match sim::random_scene(&candidates, &params, 1) {
         Ok(s) => s,
         Err(e) => {
@@ -46,8 +64,19 @@ fn main() {
         let secs = t0.elapsed().as_secs_f64();
         let gt = GroundTruth::of_scene(&scene, Some(&scan));
         // FNV-1a over the point bits: equal across runs proves determinism at a glance.
-        let checksum = scan.cloud.points.iter().flatten().fold(0xcbf2_9ce4_8422_2325u64, |h, v| (h ^ u64::from(v.to_bits())).wrapping_mul(0x100_0000_01b3));
-        let seen: Vec<u64> = gt.placements.iter().map(|p| p.points.unwrap_or(0)).collect();
+        let checksum = scan
+            .cloud
+            .points
+            .iter()
+            .flatten()
+            .fold(0xcbf2_9ce4_8422_2325u64, |h, v| {
+                (h ^ u64::from(v.to_bits())).wrapping_mul(0x100_0000_01b3)
+            });
+        let seen: Vec<u64> = gt
+            .placements
+            .iter()
+            .map(|p| p.points.unwrap_or(0))
+            .collect();
         println!(
             "run {run}: {} points in {secs:.2} s = {:.2} M points/s; checksum {checksum:016x}; points per machine {seen:?}",
             scan.cloud.len(),

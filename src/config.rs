@@ -25,7 +25,11 @@ pub struct Settings {
 
 impl Default for Settings {
     fn default() -> Self {
-        Settings { data_dir: PathBuf::from("var"), library: None, diff: DiffParams::default() }
+        Settings {
+            data_dir: PathBuf::from("var"),
+            library: None,
+            diff: DiffParams::default(),
+        }
     }
 }
 
@@ -33,7 +37,10 @@ impl Default for Settings {
 #[derive(Debug, thiserror::Error)]
 pub enum Error {
     #[error("{}: {source}", path.display())]
-    Read { path: PathBuf, source: std::io::Error },
+    Read {
+        path: PathBuf,
+        source: std::io::Error,
+    },
     #[error("{}: {detail}", path.display())]
     Parse { path: PathBuf, detail: String },
 }
@@ -43,8 +50,14 @@ impl Settings {
     pub fn load(file: Option<&Path>) -> Result<Settings, Error> {
         let mut s = match file {
             Some(path) => {
-                let text = std::fs::read_to_string(path).map_err(|source| Error::Read { path: path.to_path_buf(), source })?;
-                toml::from_str(&text).map_err(|e| Error::Parse { path: path.to_path_buf(), detail: e.to_string() })?
+                let text = std::fs::read_to_string(path).map_err(|source| Error::Read {
+                    path: path.to_path_buf(),
+                    source,
+                })?;
+                toml::from_str(&text).map_err(|e| Error::Parse {
+                    path: path.to_path_buf(),
+                    detail: e.to_string(),
+                })?
             }
             None => Settings::default(),
         };
@@ -59,7 +72,9 @@ impl Settings {
 
     /// The model library database.
     pub fn library_db(&self) -> PathBuf {
-        self.library.clone().unwrap_or_else(|| self.data_dir.join("library.sqlite"))
+        self.library
+            .clone()
+            .unwrap_or_else(|| self.data_dir.join("library.sqlite"))
     }
 }
 
@@ -72,7 +87,11 @@ mod tests {
         let dir = std::env::temp_dir().join(format!("s2t-config-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
         let f = dir.join("c.toml");
-        std::fs::write(&f, "data_dir = \"/srv/twin\"\n[diff]\ntranslation_m = 0.05\n").unwrap();
+        std::fs::write(
+            &f,
+            "data_dir = \"/srv/twin\"\n[diff]\ntranslation_m = 0.05\n",
+        )
+        .unwrap();
         let s = Settings::load(Some(&f)).unwrap();
         assert_eq!(s.data_dir, PathBuf::from("/srv/twin"));
         assert_eq!(s.library_db(), PathBuf::from("/srv/twin/library.sqlite"));

@@ -58,7 +58,9 @@ impl FromStr for LengthUnit {
             "m" => Ok(LengthUnit::M),
             "in" | "inch" => Ok(LengthUnit::In),
             "ft" | "foot" | "feet" => Ok(LengthUnit::Ft),
-            other => Err(format!("unknown length unit {other:?} (expected mm, cm, m, in or ft)")),
+            other => Err(format!(
+                "unknown length unit {other:?} (expected mm, cm, m, in or ft)"
+            )),
         }
     }
 }

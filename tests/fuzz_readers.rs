@@ -21,18 +21,24 @@ const MUTATIONS_PER_FILE: usize = 120;
 const HANG_SECS: u64 = 20;
 
 const MODEL_EXTENSIONS: [&str; 7] = ["stl", "obj", "gltf", "glb", "step", "stp", "dae"];
-const SCAN_EXTENSIONS: [&str; 9] = ["ply", "pcd", "xyz", "pts", "txt", "csv", "las", "laz", "e57"];
+const SCAN_EXTENSIONS: [&str; 9] = [
+    "ply", "pcd", "xyz", "pts", "txt", "csv", "las", "laz", "e57",
+];
 
 fn sample_files() -> Vec<PathBuf> {
     let mut files = Vec::new();
     let mut stack = vec![common::data("scans"), common::data("models")];
     while let Some(dir) = stack.pop() {
-        let Ok(entries) = std::fs::read_dir(&dir) else { continue };
+        let Ok(entries) = std::fs::read_dir(&dir) else {
+            continue;
+        };
         for entry in entries.flatten() {
             let path = entry.path();
             if path.is_dir() {
                 stack.push(path);
-            } else if extension(&path).is_some_and(|e| MODEL_EXTENSIONS.contains(&e.as_str()) || SCAN_EXTENSIONS.contains(&e.as_str())) {
+            } else if extension(&path).is_some_and(|e| {
+                MODEL_EXTENSIONS.contains(&e.as_str()) || SCAN_EXTENSIONS.contains(&e.as_str())
+            }) {
                 files.push(path);
             }
         }
@@ -61,9 +67,13 @@ fn mutate(bytes: &[u8], rng: &mut Rng) -> Vec<u8> {
         // Edit a number in the header: replace a digit run with a huge or odd value.
         2 => {
             let head = out.len().min(4096);
-            let starts: Vec<usize> = (0..head).filter(|&i| out[i].is_ascii_digit() && (i == 0 || !out[i - 1].is_ascii_digit())).collect();
+            let starts: Vec<usize> = (0..head)
+                .filter(|&i| out[i].is_ascii_digit() && (i == 0 || !out[i - 1].is_ascii_digit()))
+                .collect();
             if let Some(&s) = starts.get(rng.below(starts.len().max(1))) {
-                let e = (s..out.len()).find(|&i| !out[i].is_ascii_digit()).unwrap_or(out.len());
+                let e = (s..out.len())
+                    .find(|&i| !out[i].is_ascii_digit())
+                    .unwrap_or(out.len());
                 let replacement: &[u8] = match rng.below(5) {
                     0 => b"1000000000000",
                     1 => b"0",
@@ -79,7 +89,11 @@ fn mutate(bytes: &[u8], rng: &mut Rng) -> Vec<u8> {
             let head = out.len().min(512);
             if head >= 8 {
                 let i = rng.below(head - 7);
-                let v: u64 = if rng.below(2) == 0 { u64::MAX } else { 0x7FFF_FFFF };
+                let v: u64 = if rng.below(2) == 0 {
+                    u64::MAX
+                } else {
+                    0x7FFF_FFFF
+                };
                 out[i..i + 8].copy_from_slice(&v.to_le_bytes());
             }
         }
@@ -118,7 +132,11 @@ fn read_guarded(path: PathBuf, as_model: bool) -> Result<(), String> {
 #[test]
 fn mutated_sample_files_never_panic_or_hang() {
     let files = sample_files();
-    assert!(files.len() > 40, "expected the sample data beside the crate, found {} files", files.len());
+    assert!(
+        files.len() > 40,
+        "expected the sample data beside the crate, found {} files",
+        files.len()
+    );
     let scratch = std::env::temp_dir().join(format!("scan2twin-fuzz-{}", std::process::id()));
     std::fs::create_dir_all(&scratch).expect("scratch dir");
     let mut failures = Vec::new();
@@ -130,9 +148,17 @@ fn mutated_sample_files_never_panic_or_hang() {
         }
         let ext = extension(file).unwrap_or_default();
         let as_model = MODEL_EXTENSIONS.contains(&ext.as_str());
-        let count = if (bytes.len() as u64) <= SMALL_FILE_BYTES { MUTATIONS_PER_FILE } else { MUTATIONS_PER_FILE / 10 };
+        let count = if (bytes.len() as u64) <= SMALL_FILE_BYTES {
+            MUTATIONS_PER_FILE
+        } else {
+            MUTATIONS_PER_FILE / 10
+        };
         // STEP meshing is slow per read; fewer mutations keep the suite quick.
-        let count = if ext == "step" || ext == "stp" { count / 4 } else { count };
+        let count = if ext == "step" || ext == "stp" {
+            count / 4
+        } else {
+            count
+        };
         for m in 0..count {
             let mut rng = Rng::derive(0x5EED, (file_index * 100_000 + m) as u64);
             let mutated = mutate(&bytes, &mut rng);
@@ -140,7 +166,11 @@ fn mutated_sample_files_never_panic_or_hang() {
             std::fs::write(&target, &mutated).expect("write mutated file");
             runs += 1;
             if let Err(what) = read_guarded(target.clone(), as_model) {
-                failures.push(format!("{} mutation {m}: {what} (kept at {})", file.display(), target.display()));
+                failures.push(format!(
+                    "{} mutation {m}: {what} (kept at {})",
+                    file.display(),
+                    target.display()
+                ));
                 continue;
             }
             let _ = std::fs::remove_file(&target);
@@ -148,6 +178,11 @@ fn mutated_sample_files_never_panic_or_hang() {
     }
     eprintln!("fuzzed {runs} mutated files from {} samples", files.len());
     assert!(runs >= 2000, "only {runs} mutations ran");
-    assert!(failures.is_empty(), "{} mutated files broke a reader:\n{}", failures.len(), failures.join("\n"));
+    assert!(
+        failures.is_empty(),
+        "{} mutated files broke a reader:\n{}",
+        failures.len(),
+        failures.join("\n")
+    );
     let _ = std::fs::remove_dir_all(&scratch);
 }

@@ -41,44 +41,174 @@ const MODELS: &[(&str, usize, [f64; 3], f64)] = &[
     ("gazebo/trash_can.stl", 5764, [0.565, 0.638, 0.737], 1.0),
     ("gazebo/warehouse_robot.dae", 624, [0.673, 1.17, 1.41], 1.0),
     ("gazebo/warehouse_robot.stl", 624, [0.673, 1.17, 1.41], 1.0),
-    ("gazebo/bin_4_dropping_task.dae", 1666, [0.9, 0.609, 0.566], 1.0),
-    ("gazebo/bin_4_dropping_task.stl", 1666, [0.9, 0.609, 0.566], 1.0),
+    (
+        "gazebo/bin_4_dropping_task.dae",
+        1666,
+        [0.9, 0.609, 0.566],
+        1.0,
+    ),
+    (
+        "gazebo/bin_4_dropping_task.stl",
+        1666,
+        [0.9, 0.609, 0.566],
+        1.0,
+    ),
     ("gazebo/jersey_barrier.dae", 432, [4.07, 0.813, 1.14], 1.0),
     ("gazebo/jersey_barrier.stl", 432, [4.07, 0.813, 1.14], 1.0),
     ("gazebo/cafe_table.dae", 68, [0.914, 0.914, 0.775], 1.0),
     ("gazebo/cafe_table.stl", 68, [0.914, 0.914, 0.775], 1.0),
     ("aws_warehouse/Bucket_01.DAE", 144, [0.941, 1.22, 1.4], 1.0),
     ("aws_warehouse/Bucket_01.stl", 144, [0.941, 1.22, 1.4], 1.0),
-    ("aws_warehouse/ClutteringA_01.DAE", 292, [2.15, 1.98, 1.06], 1.0),
-    ("aws_warehouse/ClutteringA_01.stl", 292, [2.15, 1.98, 1.06], 1.0),
-    ("aws_warehouse/ClutteringD_01.DAE", 224, [0.996, 1.5, 1.47], 1.0),
-    ("aws_warehouse/ClutteringD_01.stl", 224, [0.996, 1.5, 1.47], 1.0),
+    (
+        "aws_warehouse/ClutteringA_01.DAE",
+        292,
+        [2.15, 1.98, 1.06],
+        1.0,
+    ),
+    (
+        "aws_warehouse/ClutteringA_01.stl",
+        292,
+        [2.15, 1.98, 1.06],
+        1.0,
+    ),
+    (
+        "aws_warehouse/ClutteringD_01.DAE",
+        224,
+        [0.996, 1.5, 1.47],
+        1.0,
+    ),
+    (
+        "aws_warehouse/ClutteringD_01.stl",
+        224,
+        [0.996, 1.5, 1.47],
+        1.0,
+    ),
     ("aws_warehouse/DeskC_01.DAE", 677, [0.882, 1.56, 1.44], 1.0),
     ("aws_warehouse/DeskC_01.stl", 677, [0.882, 1.56, 1.44], 1.0),
-    ("aws_warehouse/PalletJackB_01.DAE", 1883, [1.15, 0.532, 0.964], 1.0),
-    ("aws_warehouse/PalletJackB_01.stl", 1883, [1.15, 0.532, 0.964], 1.0),
+    (
+        "aws_warehouse/PalletJackB_01.DAE",
+        1883,
+        [1.15, 0.532, 0.964],
+        1.0,
+    ),
+    (
+        "aws_warehouse/PalletJackB_01.stl",
+        1883,
+        [1.15, 0.532, 0.964],
+        1.0,
+    ),
     ("aws_warehouse/ShelfD_01.DAE", 657, [3.92, 0.88, 2.61], 1.0),
     ("aws_warehouse/ShelfD_01.stl", 657, [3.92, 0.88, 2.61], 1.0),
     ("aws_warehouse/ShelfE_01.DAE", 632, [3.92, 0.88, 2.61], 1.0),
     ("aws_warehouse/ShelfE_01.stl", 632, [3.92, 0.88, 2.61], 1.0),
-    ("aws_warehouse/TrashCanC_01.DAE", 1031, [1.45, 0.892, 1.27], 1.0),
-    ("aws_warehouse/TrashCanC_01.stl", 1031, [1.45, 0.892, 1.27], 1.0),
-    ("robots/kuka_kr16_2_zero_pose.stl", 3332, [2.17, 0.546, 0.846], 1.0),
-    ("robots/kuka_kr16_2_links/base_link.stl", 406, [0.684, 0.536, 0.397], 1.0),
-    ("robots/kuka_kr16_2_links/link_1.stl", 604, [0.663, 0.54, 0.462], 1.0),
-    ("robots/kuka_kr16_2_links/link_2.stl", 642, [0.864, 0.2, 0.219], 1.0),
-    ("robots/kuka_kr16_2_links/link_3.stl", 440, [0.759, 0.33, 0.287], 1.0),
-    ("robots/kuka_kr16_2_links/link_4.stl", 628, [0.331, 0.154, 0.154], 1.0),
-    ("robots/kuka_kr16_2_links/link_5.stl", 304, [0.207, 0.2, 0.12], 1.0),
-    ("robots/kuka_kr16_2_links/link_6.stl", 308, [0.012, 0.0778, 0.078], 1.0),
-    ("robots/kuka_kr210l150_zero_pose.stl", 4412, [2.77, 0.999, 2.21], 1.0),
-    ("robots/kuka_kr210l150_links/base_link.stl", 332, [1.19, 0.331, 0.999], 1.0),
-    ("robots/kuka_kr210l150_links/link_1.stl", 604, [1.14, 0.919, 0.664], 1.0),
-    ("robots/kuka_kr210l150_links/link_2.stl", 1248, [0.477, 0.492, 1.66], 1.0),
-    ("robots/kuka_kr210l150_links/link_3.stl", 398, [1.36, 0.477, 0.534], 1.0),
-    ("robots/kuka_kr210l150_links/link_4.stl", 332, [0.647, 0.337, 0.242], 1.0),
-    ("robots/kuka_kr210l150_links/link_5.stl", 1310, [0.313, 0.24, 0.24], 1.0),
-    ("robots/kuka_kr210l150_links/link_6.stl", 188, [0.0375, 0.198, 0.198], 1.0),
+    (
+        "aws_warehouse/TrashCanC_01.DAE",
+        1031,
+        [1.45, 0.892, 1.27],
+        1.0,
+    ),
+    (
+        "aws_warehouse/TrashCanC_01.stl",
+        1031,
+        [1.45, 0.892, 1.27],
+        1.0,
+    ),
+    (
+        "robots/kuka_kr16_2_zero_pose.stl",
+        3332,
+        [2.17, 0.546, 0.846],
+        1.0,
+    ),
+    (
+        "robots/kuka_kr16_2_links/base_link.stl",
+        406,
+        [0.684, 0.536, 0.397],
+        1.0,
+    ),
+    (
+        "robots/kuka_kr16_2_links/link_1.stl",
+        604,
+        [0.663, 0.54, 0.462],
+        1.0,
+    ),
+    (
+        "robots/kuka_kr16_2_links/link_2.stl",
+        642,
+        [0.864, 0.2, 0.219],
+        1.0,
+    ),
+    (
+        "robots/kuka_kr16_2_links/link_3.stl",
+        440,
+        [0.759, 0.33, 0.287],
+        1.0,
+    ),
+    (
+        "robots/kuka_kr16_2_links/link_4.stl",
+        628,
+        [0.331, 0.154, 0.154],
+        1.0,
+    ),
+    (
+        "robots/kuka_kr16_2_links/link_5.stl",
+        304,
+        [0.207, 0.2, 0.12],
+        1.0,
+    ),
+    (
+        "robots/kuka_kr16_2_links/link_6.stl",
+        308,
+        [0.012, 0.0778, 0.078],
+        1.0,
+    ),
+    (
+        "robots/kuka_kr210l150_zero_pose.stl",
+        4412,
+        [2.77, 0.999, 2.21],
+        1.0,
+    ),
+    (
+        "robots/kuka_kr210l150_links/base_link.stl",
+        332,
+        [1.19, 0.331, 0.999],
+        1.0,
+    ),
+    (
+        "robots/kuka_kr210l150_links/link_1.stl",
+        604,
+        [1.14, 0.919, 0.664],
+        1.0,
+    ),
+    (
+        "robots/kuka_kr210l150_links/link_2.stl",
+        1248,
+        [0.477, 0.492, 1.66],
+        1.0,
+    ),
+    (
+        "robots/kuka_kr210l150_links/link_3.stl",
+        398,
+        [1.36, 0.477, 0.534],
+        1.0,
+    ),
+    (
+        "robots/kuka_kr210l150_links/link_4.stl",
+        332,
+        [0.647, 0.337, 0.242],
+        1.0,
+    ),
+    (
+        "robots/kuka_kr210l150_links/link_5.stl",
+        1310,
+        [0.313, 0.24, 0.24],
+        1.0,
+    ),
+    (
+        "robots/kuka_kr210l150_links/link_6.stl",
+        188,
+        [0.0375, 0.198, 0.198],
+        1.0,
+    ),
 ];
 
 fn read(rel: &str, opts: &ImportOptions) -> ModelFile {
@@ -112,7 +242,11 @@ fn volume(mesh: &Mesh) -> f64 {
         .iter()
         .map(|t| {
             let (a, b, c) = (v(t[0]), v(t[1]), v(t[2]));
-            let cross = [b[1] * c[2] - b[2] * c[1], b[2] * c[0] - b[0] * c[2], b[0] * c[1] - b[1] * c[0]];
+            let cross = [
+                b[1] * c[2] - b[2] * c[1],
+                b[2] * c[0] - b[0] * c[2],
+                b[0] * c[1] - b[1] * c[0],
+            ];
             (a[0] * cross[0] + a[1] * cross[1] + a[2] * cross[2]) / 6.0
         })
         .sum()
@@ -142,21 +276,41 @@ fn every_manifest_model_has_the_listed_triangles_and_extents() {
         let m = mesh(&model);
         let got = extent(m).map(|e| e * sdf_scale);
         if m.triangles.len() != triangles {
-            failures.push(format!("{rel}: {} triangles, MANIFEST says {triangles}", m.triangles.len()));
+            failures.push(format!(
+                "{rel}: {} triangles, MANIFEST says {triangles}",
+                m.triangles.len()
+            ));
         }
         if !(0..3).all(|k| close(got[k], want[k])) {
-            failures.push(format!("{rel}: extents {got:.4?} m, MANIFEST says {want:?} ({})", model.format));
+            failures.push(format!(
+                "{rel}: extents {got:.4?} m, MANIFEST says {want:?} ({})",
+                model.format
+            ));
         }
-        if m.triangles.iter().flatten().any(|&i| i as usize >= m.vertices.len()) {
+        if m.triangles
+            .iter()
+            .flatten()
+            .any(|&i| i as usize >= m.vertices.len())
+        {
             failures.push(format!("{rel}: triangle index out of range"));
         }
     }
-    assert!(failures.is_empty(), "{} of {} models differ:\n{}", failures.len(), MODELS.len(), failures.join("\n"));
+    assert!(
+        failures.is_empty(),
+        "{} of {} models differ:\n{}",
+        failures.len(),
+        MODELS.len(),
+        failures.join("\n")
+    );
 }
 
 #[test]
 fn every_dae_matches_its_converted_stl() {
-    let pairs: Vec<&str> = MODELS.iter().map(|m| m.0).filter(|p| p.to_ascii_lowercase().ends_with(".dae")).collect();
+    let pairs: Vec<&str> = MODELS
+        .iter()
+        .map(|m| m.0)
+        .filter(|p| p.to_ascii_lowercase().ends_with(".dae"))
+        .collect();
     assert_eq!(pairs.len(), 21);
     for dae in pairs {
         let stl = format!("{}.stl", &dae[..dae.len() - 4]);
@@ -169,7 +323,10 @@ fn every_dae_matches_its_converted_stl() {
         for k in 0..3 {
             // Same box, not just the same size: the STL kept the DAE's placement.
             for (ga, gb) in [(ba.min[k], bb.min[k]), (ba.max[k], bb.max[k])] {
-                assert!((ga * sdf_scale - gb).abs() < 1e-3, "{dae} {ba:?} ×{sdf_scale} vs {stl} {bb:?}");
+                assert!(
+                    (ga * sdf_scale - gb).abs() < 1e-3,
+                    "{dae} {ba:?} ×{sdf_scale} vs {stl} {bb:?}"
+                );
             }
         }
     }
@@ -182,29 +339,55 @@ fn stl_formats_and_welding() {
     assert_eq!(model.unit_m, 1.0);
     let m = mesh(&model);
     // Welded: a closed triangle mesh has far fewer vertices than 3 per triangle.
-    assert!(m.vertices.len() < m.triangles.len(), "{} vertices for {} triangles", m.vertices.len(), m.triangles.len());
+    assert!(
+        m.vertices.len() < m.triangles.len(),
+        "{} vertices for {} triangles",
+        m.vertices.len(),
+        m.triangles.len()
+    );
 }
 
 #[test]
 fn dae_units_come_from_the_file() {
     // cafe_table is drawn in inches, Bucket_01 in centimetres: the reader applies <unit meter>.
-    assert_eq!(read("gazebo/cafe_table.dae", &ImportOptions::default()).unit_m, 0.0254);
-    assert_eq!(read("aws_warehouse/Bucket_01.DAE", &ImportOptions::default()).unit_m, 0.01);
-    assert_eq!(read("gazebo/control_console.dae", &ImportOptions::default()).unit_m, 0.001);
+    assert_eq!(
+        read("gazebo/cafe_table.dae", &ImportOptions::default()).unit_m,
+        0.0254
+    );
+    assert_eq!(
+        read("aws_warehouse/Bucket_01.DAE", &ImportOptions::default()).unit_m,
+        0.01
+    );
+    assert_eq!(
+        read("gazebo/control_console.dae", &ImportOptions::default()).unit_m,
+        0.001
+    );
 }
 
 #[test]
 fn unit_option_overrides_and_scales() {
     let rel = "ariac/kit_tray_table.stl";
     let m = read(rel, &ImportOptions::default());
-    let mm = read(rel, &ImportOptions { unit: Some(LengthUnit::Mm), up: None });
+    let mm = read(
+        rel,
+        &ImportOptions {
+            unit: Some(LengthUnit::Mm),
+            up: None,
+        },
+    );
     assert_eq!(mm.unit_m, 0.001);
     let (e, emm) = (extent(mesh(&m)), extent(mesh(&mm)));
     for k in 0..3 {
         assert!((e[k] / 1000.0 - emm[k]).abs() < 1e-9, "{e:?} vs {emm:?}");
     }
     // --unit also overrides what a DAE declares.
-    let dae = read("gazebo/cafe_table.dae", &ImportOptions { unit: Some(LengthUnit::M), up: None });
+    let dae = read(
+        "gazebo/cafe_table.dae",
+        &ImportOptions {
+            unit: Some(LengthUnit::M),
+            up: None,
+        },
+    );
     assert_eq!(dae.unit_m, 1.0);
     assert!((extent(mesh(&dae))[2] - 0.775 / 0.0254).abs() < 0.2);
 }
@@ -213,9 +396,18 @@ fn unit_option_overrides_and_scales() {
 fn up_option_turns_y_up_into_z_up() {
     let rel = "ariac/kit_tray_table.stl";
     let z = extent(mesh(&read(rel, &ImportOptions::default())));
-    let y = extent(mesh(&read(rel, &ImportOptions { unit: None, up: Some(UpAxis::Y) })));
+    let y = extent(mesh(&read(
+        rel,
+        &ImportOptions {
+            unit: None,
+            up: Some(UpAxis::Y),
+        },
+    )));
     // (x, y, z) → (x, −z, y): the file's y becomes the height.
-    assert!((y[0] - z[0]).abs() < 1e-6 && (y[1] - z[2]).abs() < 1e-6 && (y[2] - z[1]).abs() < 1e-6, "{z:?} {y:?}");
+    assert!(
+        (y[0] - z[0]).abs() < 1e-6 && (y[1] - z[2]).abs() < 1e-6 && (y[2] - z[1]).abs() < 1e-6,
+        "{z:?} {y:?}"
+    );
 }
 
 #[test]
@@ -227,11 +419,23 @@ fn bad_input_gives_errors_naming_the_file() {
     lying[80..84].copy_from_slice(&1_000_000u32.to_le_bytes());
     let cases: Vec<(&str, Vec<u8>, &str)> = vec![
         ("empty.stl", vec![], "empty"),
-        ("truncated.stl", parts_bin[..parts_bin.len() - 30].to_vec(), "truncated"),
+        (
+            "truncated.stl",
+            parts_bin[..parts_bin.len() - 30].to_vec(),
+            "truncated",
+        ),
         ("lying.stl", lying, "1000000 triangles"),
-        ("garbage.dae", b"<COLLADA><library_geometries></COLLADA>".to_vec(), "XML"),
+        (
+            "garbage.dae",
+            b"<COLLADA><library_geometries></COLLADA>".to_vec(),
+            "XML",
+        ),
         ("binary.dae", vec![0xff, 0xfe, 0x00, 0x01], "UTF-8"),
-        ("faceless.obj", b"v 0 0 0\nv 1 0 0\n".to_vec(), "no triangles"),
+        (
+            "faceless.obj",
+            b"v 0 0 0\nv 1 0 0\n".to_vec(),
+            "no triangles",
+        ),
         ("bad-index.obj", b"v 0 0 0\nf 1 2 3\n".to_vec(), "line 2"),
     ];
     for (name, bytes, what) in cases {
@@ -243,7 +447,11 @@ fn bad_input_gives_errors_naming_the_file() {
         assert!(msg.contains(name) && msg.contains(what), "{name}: {msg}");
     }
     std::fs::remove_dir_all(&dir).ok();
-    let missing = read_model(Path::new("/nonexistent/model.stl"), &ImportOptions::default()).unwrap_err();
+    let missing = read_model(
+        Path::new("/nonexistent/model.stl"),
+        &ImportOptions::default(),
+    )
+    .unwrap_err();
     assert!(missing.to_string().contains("model.stl"));
 }
 
@@ -252,12 +460,28 @@ fn bad_input_gives_errors_naming_the_file() {
 /// so it comes out slightly smaller); the ABC parts declare metres.
 const STEP: &[(&str, f64, Option<f64>)] = &[
     ("occt-cube", 0.001, Some(1000.0)),
-    ("occt-cylinder", 0.001, Some(std::f64::consts::PI * 4.0 * 10.0)),
+    (
+        "occt-cylinder",
+        0.001,
+        Some(std::f64::consts::PI * 4.0 * 10.0),
+    ),
     // A frustum, radii 4 and 2 mm, 10 mm high.
-    ("occt-cone", 0.001, Some(std::f64::consts::PI * 10.0 / 3.0 * (16.0 + 8.0 + 4.0))),
-    ("occt-sphere", 0.001, Some(4.0 / 3.0 * std::f64::consts::PI * 125.0)),
+    (
+        "occt-cone",
+        0.001,
+        Some(std::f64::consts::PI * 10.0 / 3.0 * (16.0 + 8.0 + 4.0)),
+    ),
+    (
+        "occt-sphere",
+        0.001,
+        Some(4.0 / 3.0 * std::f64::consts::PI * 125.0),
+    ),
     // Major radius 10 mm, minor 2 mm.
-    ("occt-torus", 0.001, Some(2.0 * std::f64::consts::PI * std::f64::consts::PI * 10.0 * 4.0)),
+    (
+        "occt-torus",
+        0.001,
+        Some(2.0 * std::f64::consts::PI * std::f64::consts::PI * 10.0 * 4.0),
+    ),
     ("abc-0000", 1.0, None),
     ("abc-0006", 1.0, None),
     ("abc-0008", 1.0, None),
@@ -271,16 +495,34 @@ fn step_solids_mesh_closed_in_their_declared_unit() {
         let model = read(&rel, &ImportOptions::default());
         let m = mesh(&model);
         assert_eq!(model.unit_m, unit_m, "{rel}: declared unit");
-        assert!(model.format.starts_with("STEP AP214"), "{rel}: {}", model.format);
-        assert_eq!(open_edges(m), 0, "{rel}: every solid must mesh to a closed surface");
+        assert!(
+            model.format.starts_with("STEP AP214"),
+            "{rel}: {}",
+            model.format
+        );
+        assert_eq!(
+            open_edges(m),
+            0,
+            "{rel}: every solid must mesh to a closed surface"
+        );
         let v = volume(m);
-        assert!(v > 0.0, "{rel}: volume {v} (outward normals give a positive volume)");
+        assert!(
+            v > 0.0,
+            "{rel}: volume {v} (outward normals give a positive volume)"
+        );
         if let Some(want) = volume_mm3 {
             let got = v * 1e9;
-            assert!((got - want).abs() <= 0.02 * want, "{rel}: volume {got:.2} mm³, expected {want:.2}");
+            assert!(
+                (got - want).abs() <= 0.02 * want,
+                "{rel}: volume {got:.2} mm³, expected {want:.2}"
+            );
         }
         // Tolerance is relative to the part, so no part ends up with a silly count.
-        assert!((12..20_000).contains(&m.triangles.len()), "{rel}: {} triangles", m.triangles.len());
+        assert!(
+            (12..20_000).contains(&m.triangles.len()),
+            "{rel}: {} triangles",
+            m.triangles.len()
+        );
     }
 }
 
@@ -291,12 +533,22 @@ fn occt_cube_is_12_triangles_and_1000_cubic_mm() {
     assert_eq!(m.triangles.len(), 12);
     assert_eq!(m.vertices.len(), 8);
     assert!(is_closed(m));
-    assert!((volume(m) * 1e9 - 1000.0).abs() < 1e-3, "{}", volume(m) * 1e9);
+    assert!(
+        (volume(m) * 1e9 - 1000.0).abs() < 1e-3,
+        "{}",
+        volume(m) * 1e9
+    );
     for e in extent(m) {
         assert!((e - 0.010).abs() < 1e-6);
     }
     // --unit m overrides the file's millimetres: 1000× larger.
-    let as_m = read("step/occt-cube.step", &ImportOptions { unit: Some(LengthUnit::M), up: None });
+    let as_m = read(
+        "step/occt-cube.step",
+        &ImportOptions {
+            unit: Some(LengthUnit::M),
+            up: None,
+        },
+    );
     assert!((extent(mesh(&as_m))[0] - 10.0).abs() < 1e-4);
 }
 
@@ -372,15 +624,29 @@ fn gltf_and_glb_are_y_up_metres() {
         }
     }
     // --up z keeps the file's axes.
-    let kept = read_model(&gltf, &ImportOptions { unit: None, up: Some(UpAxis::Z) }).unwrap();
+    let kept = read_model(
+        &gltf,
+        &ImportOptions {
+            unit: None,
+            up: Some(UpAxis::Z),
+        },
+    )
+    .unwrap();
     assert!((extent(mesh(&kept))[1] - 3.0).abs() < 1e-6);
 
     // A missing external buffer and a truncated GLB name the file.
     std::fs::remove_file(dir.join("quad data.bin")).unwrap();
-    let e = read_model(&gltf, &ImportOptions::default()).unwrap_err().to_string();
-    assert!(e.contains("quad.gltf") && e.contains("quad data.bin"), "{e}");
+    let e = read_model(&gltf, &ImportOptions::default())
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("quad.gltf") && e.contains("quad data.bin"),
+        "{e}"
+    );
     std::fs::write(&glb_path, &glb[..glb.len() - 8]).unwrap();
-    let e = read_model(&glb_path, &ImportOptions::default()).unwrap_err().to_string();
+    let e = read_model(&glb_path, &ImportOptions::default())
+        .unwrap_err()
+        .to_string();
     assert!(e.contains("quad.glb") && e.contains("truncated"), "{e}");
     std::fs::remove_dir_all(&dir).ok();
 }
@@ -399,7 +665,9 @@ fn bad_step_and_obj_give_errors_not_panics() {
     for (name, text, what) in cases {
         let path = dir.join(name);
         std::fs::write(&path, text).unwrap();
-        let e = read_model(&path, &ImportOptions::default()).unwrap_err().to_string();
+        let e = read_model(&path, &ImportOptions::default())
+            .unwrap_err()
+            .to_string();
         assert!(e.contains(name) && e.contains(what), "{name}: {e}");
     }
     std::fs::remove_dir_all(&dir).ok();

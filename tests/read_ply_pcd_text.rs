@@ -19,7 +19,8 @@ struct Listed {
 }
 
 fn listed_scans() -> Vec<Listed> {
-    let manifest = std::fs::read_to_string(common::data("MANIFEST.md")).expect("MANIFEST.md is readable");
+    let manifest =
+        std::fs::read_to_string(common::data("MANIFEST.md")).expect("MANIFEST.md is readable");
     manifest
         .lines()
         .filter(|l| l.starts_with("| scans/"))
@@ -32,14 +33,24 @@ fn listed_scans() -> Vec<Listed> {
             let (counts, extents) = (cells[7], cells[10]);
             let (total, valid, faces) = parse_counts(counts);
             let extents: Vec<String> = extents.split('×').map(|s| s.trim().to_string()).collect();
-            Some(Listed { path, total, valid, faces, extents: extents.try_into().expect("three extents") })
+            Some(Listed {
+                path,
+                total,
+                valid,
+                faces,
+                extents: extents.try_into().expect("three extents"),
+            })
         })
         .collect()
 }
 
 /// `"69792"`, `"307200 (241407)"` or `"8171, 16301 faces"`.
 fn parse_counts(text: &str) -> (u64, u64, Option<u64>) {
-    let number = |s: &str| s.trim().parse::<u64>().unwrap_or_else(|_| panic!("count '{s}'"));
+    let number = |s: &str| {
+        s.trim()
+            .parse::<u64>()
+            .unwrap_or_else(|_| panic!("count '{s}'"))
+    };
     if let Some((points, faces)) = text.split_once(',') {
         let n = number(points);
         return (n, n, Some(number(faces.trim().trim_end_matches("faces"))));
@@ -52,7 +63,9 @@ fn parse_counts(text: &str) -> (u64, u64, Option<u64>) {
 
 /// The manifest prints extents to 3 significant digits: accept anything that rounds to them.
 fn matches_printed(actual: f64, printed: &str) -> bool {
-    let listed: f64 = printed.parse().unwrap_or_else(|_| panic!("extent '{printed}'"));
+    let listed: f64 = printed
+        .parse()
+        .unwrap_or_else(|_| panic!("extent '{printed}'"));
     let half_step = 0.5 * 10f64.powf(listed.abs().log10().floor() - 2.0);
     (actual - listed).abs() <= half_step * 1.01 || (actual - listed).abs() <= 1e-3 * listed.abs()
 }
@@ -62,9 +75,18 @@ fn matches_printed(actual: f64, printed: &str) -> bool {
 /// manifest rows are still checked, loosely (1 %), so they cannot drift further.
 const VERIFIED_EXTENTS: [(&str, [f64; 3]); 4] = [
     ("scans/pcl/bun01.pcd", [0.149056, 0.132464, 0.05762612]),
-    ("scans/stanford_bunny/bun180.ply", [0.15625, 0.1535133, 0.0951149]),
-    ("scans/stanford_bunny/bun270.ply", [0.12125, 0.1529079, 0.1055497]),
-    ("scans/stanford_bunny/bun_zipper_res2.ply", [0.1555062, 0.1532539, 0.1205631]),
+    (
+        "scans/stanford_bunny/bun180.ply",
+        [0.15625, 0.1535133, 0.0951149],
+    ),
+    (
+        "scans/stanford_bunny/bun270.ply",
+        [0.12125, 0.1529079, 0.1055497],
+    ),
+    (
+        "scans/stanford_bunny/bun_zipper_res2.ply",
+        [0.1555062, 0.1532539, 0.1205631],
+    ),
 ];
 
 fn extents_ok(path: &str, actual: [f64; 3], printed: &[String; 3]) -> bool {
@@ -80,7 +102,11 @@ fn extents_ok(path: &str, actual: [f64; 3], printed: &[String; 3]) -> bool {
 #[test]
 fn every_listed_ply_and_pcd_reads_as_listed() {
     let listed = listed_scans();
-    assert!(listed.len() >= 29, "manifest parsing found only {} PLY/PCD scans", listed.len());
+    assert!(
+        listed.len() >= 29,
+        "manifest parsing found only {} PLY/PCD scans",
+        listed.len()
+    );
     let mut failures = Vec::new();
     for scan in &listed {
         let path = common::data(&scan.path);
@@ -114,19 +140,34 @@ fn every_listed_ply_and_pcd_reads_as_listed() {
         }
         let extent = cloud.bounds().map(|b| b.extent()).unwrap_or([0.0; 3]);
         if !extents_ok(&scan.path, extent, &scan.extents) {
-            failures.push(format!("{}: extents {extent:?}, manifest says {:?}", scan.path, scan.extents));
+            failures.push(format!(
+                "{}: extents {extent:?}, manifest says {:?}",
+                scan.path, scan.extents
+            ));
         }
         let face_count = faces.as_ref().map(|f| f.len() as u64);
         if scan.faces.is_some() && face_count != scan.faces {
-            failures.push(format!("{}: {face_count:?} faces, manifest says {:?}", scan.path, scan.faces));
+            failures.push(format!(
+                "{}: {face_count:?} faces, manifest says {:?}",
+                scan.path, scan.faces
+            ));
         }
     }
-    assert!(failures.is_empty(), "{} of {} scans disagree:\n{}", failures.len(), listed.len(), failures.join("\n"));
+    assert!(
+        failures.is_empty(),
+        "{} of {} scans disagree:\n{}",
+        failures.len(),
+        listed.len(),
+        failures.join("\n")
+    );
 }
 
 #[test]
 fn bunny_reconstructions_have_their_faces() {
-    for (name, vertices, faces) in [("bun_zipper_res2.ply", 8171, 16301), ("bun_zipper_res4.ply", 453, 948)] {
+    for (name, vertices, faces) in [
+        ("bun_zipper_res2.ply", 8171, 16301),
+        ("bun_zipper_res4.ply", 453, 948),
+    ] {
         let p = ply::read(&common::data(&format!("scans/stanford_bunny/{name}"))).unwrap();
         assert_eq!(p.file.cloud.len(), vertices, "{name}");
         let f = p.faces.expect("faces");
@@ -147,10 +188,19 @@ fn range_scans_skip_their_range_grid() {
 #[test]
 fn small_gicp_scans_carry_intensity() {
     for (name, n) in [("source.ply", 69792), ("target.ply", 69088)] {
-        let file = ply::read(&common::data(&format!("scans/small_gicp/{name}"))).unwrap().file;
-        let intensity = file.cloud.intensity.as_ref().expect("scalar_intensity becomes intensity");
+        let file = ply::read(&common::data(&format!("scans/small_gicp/{name}")))
+            .unwrap()
+            .file;
+        let intensity = file
+            .cloud
+            .intensity
+            .as_ref()
+            .expect("scalar_intensity becomes intensity");
         assert_eq!(intensity.len(), n);
-        assert!(intensity.iter().any(|&v| v != intensity[0]), "{name}: intensity varies");
+        assert!(
+            intensity.iter().any(|&v| v != intensity[0]),
+            "{name}: intensity varies"
+        );
         assert_eq!(file.format, "PLY binary_little_endian 1.0");
     }
 }
@@ -164,9 +214,16 @@ fn organised_pcds_drop_their_nans_and_keep_colour() {
     ] {
         let file = io::pcd::read(&common::data(&format!("scans/pcl/{name}"))).unwrap();
         assert_eq!((file.records, file.cloud.len()), (307200, valid), "{name}");
-        assert!(file.format.ends_with("binary_compressed organized 640x480"), "{}", file.format);
+        assert!(
+            file.format.ends_with("binary_compressed organized 640x480"),
+            "{}",
+            file.format
+        );
         let colors = file.cloud.colors.as_ref().expect("rgb(a) becomes colour");
-        assert!(colors.iter().any(|c| c != &colors[0]), "{name}: colours vary");
+        assert!(
+            colors.iter().any(|c| c != &colors[0]),
+            "{name}: colours vary"
+        );
         assert_eq!(file.cloud.sensor_origins.len(), 1);
         assert_eq!(file.cloud.sensor_origins[0].points, 0..valid);
     }
@@ -175,10 +232,17 @@ fn organised_pcds_drop_their_nans_and_keep_colour() {
 #[test]
 fn pcd_normals_are_read() {
     for name in ["bun0.pcd", "chef.pcd", "sac_plane_test.pcd"] {
-        let cloud = io::pcd::read(&common::data(&format!("scans/pcl/{name}"))).unwrap().cloud;
+        let cloud = io::pcd::read(&common::data(&format!("scans/pcl/{name}")))
+            .unwrap()
+            .cloud;
         let normals = cloud.normals.expect("normals");
-        let unit = normals.iter().filter(|n| ((n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt() - 1.0).abs() < 1e-3);
-        assert!(unit.count() * 10 >= normals.len() * 9, "{name}: normals are mostly unit length");
+        let unit = normals
+            .iter()
+            .filter(|n| ((n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt() - 1.0).abs() < 1e-3);
+        assert!(
+            unit.count() * 10 >= normals.len() * 9,
+            "{name}: normals are mostly unit length"
+        );
     }
 }
 
@@ -192,7 +256,10 @@ fn read_cloud_dispatches_ply_and_pcd() {
 
 #[test]
 fn a_real_scan_round_trips_through_the_ply_writer() {
-    let original = ply::read(&common::data("scans/small_gicp/source.ply")).unwrap().file.cloud;
+    let original = ply::read(&common::data("scans/small_gicp/source.ply"))
+        .unwrap()
+        .file
+        .cloud;
     let dir = std::env::temp_dir().join(format!("scan2twin-rt-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let path = dir.join("source_copy.ply");
@@ -215,7 +282,11 @@ fn text_formats_read_through_read_cloud() {
         let path = dir.join(name);
         std::fs::write(&path, text).unwrap();
         let f = io::read_cloud(&path).unwrap_or_else(|e| panic!("{name}: {e}"));
-        assert_eq!(f.cloud.points, vec![[1.0, 2.0, 3.0], [4.0, 5.0, 6.0]], "{name}");
+        assert_eq!(
+            f.cloud.points,
+            vec![[1.0, 2.0, 3.0], [4.0, 5.0, 6.0]],
+            "{name}"
+        );
     }
     let bad = dir.join("bad.txt");
     std::fs::write(&bad, "1 2 3\n4 five 6\n").unwrap();

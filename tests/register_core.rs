@@ -17,7 +17,9 @@ use scan2twin::rng::Rng;
 
 fn load(rel: &str) -> PointCloud {
     let path = common::data(rel);
-    scan2twin::io::read_cloud(&path).unwrap_or_else(|e| panic!("{e}")).cloud
+    scan2twin::io::read_cloud(&path)
+        .unwrap_or_else(|e| panic!("{e}"))
+        .cloud
 }
 
 fn transformed(cloud: &PointCloud, pose: &Isometry3<f64>) -> PointCloud {
@@ -39,7 +41,11 @@ fn residual_m(source: &PointCloud, target: &KdTree, pose: &Isometry3<f64>) -> f6
         .points
         .iter()
         .step_by(10)
-        .filter_map(|p| target.nearest_within(p, 0.05).map(|n| n.distance_sq_m2 as f64))
+        .filter_map(|p| {
+            target
+                .nearest_within(p, 0.05)
+                .map(|n| n.distance_sq_m2 as f64)
+        })
         .collect();
     let miss = moved.points.len() / 10 + 1 - sq.len();
     // Points without a neighbour count as 5 cm off.
@@ -51,13 +57,29 @@ fn small_gicp_pair_matches_stated_truth() {
     let source = load("scans/small_gicp/source.ply");
     let target = load("scans/small_gicp/target.ply");
     assert_eq!(source.len(), 69792);
-    let text = std::fs::read_to_string(common::data("scans/small_gicp/T_target_source.txt")).unwrap();
-    let v: Vec<f64> = text.split_whitespace().map(|s| s.parse().unwrap()).collect();
-    let truth = from_rows(&std::array::from_fn(|r| std::array::from_fn(|c| v[r * 4 + c])));
+    let text =
+        std::fs::read_to_string(common::data("scans/small_gicp/T_target_source.txt")).unwrap();
+    let v: Vec<f64> = text
+        .split_whitespace()
+        .map(|s| s.parse().unwrap())
+        .collect();
+    let truth = from_rows(&std::array::from_fn(|r| {
+        std::array::from_fn(|c| v[r * 4 + c])
+    }));
     let r = pairwise(&source, &target, &PairwiseParams::default()).unwrap();
     let (deg, m) = pose_error(&r.target_from_source, &truth);
-    eprintln!("small_gicp pair: {:.2} cm {:.3}° from the stated truth", m * 100.0, deg);
-    assert!(m < 0.05 && deg < 0.5, "{:.3} m {:.3}° from the stated truth: {:?}", m, deg, r.fine);
+    eprintln!(
+        "small_gicp pair: {:.2} cm {:.3}° from the stated truth",
+        m * 100.0,
+        deg
+    );
+    assert!(
+        m < 0.05 && deg < 0.5,
+        "{:.3} m {:.3}° from the stated truth: {:?}",
+        m,
+        deg,
+        r.fine
+    );
     assert!(r.fine.fitness > 0.5 && !r.fine.degenerate, "{:?}", r.fine);
 }
 
@@ -70,7 +92,10 @@ fn bun_conf() -> Vec<(String, Isometry3<f64>)> {
             let w: Vec<&str> = l.split_whitespace().collect();
             let n: Vec<f64> = w[2..9].iter().map(|s| s.parse().unwrap()).collect();
             let q = UnitQuaternion::from_quaternion(Quaternion::new(n[6], n[3], n[4], n[5]));
-            (w[1].to_string(), Isometry3::from_parts(Translation3::new(n[0], n[1], n[2]), q))
+            (
+                w[1].to_string(),
+                Isometry3::from_parts(Translation3::new(n[0], n[1], n[2]), q),
+            )
         })
         .collect()
 }
@@ -79,12 +104,29 @@ fn bunny_params() -> PairwiseParams {
     // Each range scan is in the scanner's frame, which looks along −z.
     let viewpoint = Some([0.0, 0.1, 1.0]);
     PairwiseParams {
-        stages: vec![Stage { voxel_m: 0.004, max_distance_m: 0.02 }, Stage { voxel_m: 0.002, max_distance_m: 0.005 }],
+        stages: vec![
+            Stage {
+                voxel_m: 0.004,
+                max_distance_m: 0.02,
+            },
+            Stage {
+                voxel_m: 0.002,
+                max_distance_m: 0.005,
+            },
+        ],
         normal_neighbours: 15,
         coarse: Some(CoarseStage {
             voxel_m: 0.003,
-            fpfh: FpfhParams { radius_m: 0.015, max_neighbours: 100 },
-            ransac: CoarseParams { dof: Dof::Six, inlier_distance_m: 0.005, seed: 7, ..Default::default() },
+            fpfh: FpfhParams {
+                radius_m: 0.015,
+                max_neighbours: 100,
+            },
+            ransac: CoarseParams {
+                dof: Dof::Six,
+                inlier_distance_m: 0.005,
+                seed: 7,
+                ..Default::default()
+            },
             ..Default::default()
         }),
         source_viewpoint: viewpoint,
@@ -96,14 +138,24 @@ fn bunny_params() -> PairwiseParams {
 #[test]
 fn bunny_range_scans_align_pairwise_like_bun_conf() {
     let conf = bun_conf();
-    let pose_of = |name: &str| conf.iter().find(|(f, _)| f == name).map(|(_, p)| *p).unwrap();
-    for (src, tgt) in [("bun045.ply", "bun000.ply"), ("bun315.ply", "bun000.ply"), ("bun090.ply", "bun045.ply")] {
+    let pose_of = |name: &str| {
+        conf.iter()
+            .find(|(f, _)| f == name)
+            .map(|(_, p)| *p)
+            .unwrap()
+    };
+    for (src, tgt) in [
+        ("bun045.ply", "bun000.ply"),
+        ("bun315.ply", "bun000.ply"),
+        ("bun090.ply", "bun045.ply"),
+    ] {
         let source = load(&format!("scans/stanford_bunny/{src}"));
         let target = load(&format!("scans/stanford_bunny/{tgt}"));
         let (ws, wt) = (pose_of(src), pose_of(tgt));
         // The conventions are a known trap: try the pose and its inverse, with the
         // quaternion as given and conjugated; keep the one that fits the data best.
-        let conj = |p: &Isometry3<f64>| Isometry3::from_parts(p.translation, p.rotation.conjugate());
+        let conj =
+            |p: &Isometry3<f64>| Isometry3::from_parts(p.translation, p.rotation.conjugate());
         let candidates = [
             wt.inverse() * ws,
             wt * ws.inverse(),
@@ -117,8 +169,16 @@ fn bunny_range_scans_align_pairwise_like_bun_conf() {
             .unwrap();
         let r = pairwise(&source, &target, &bunny_params()).unwrap();
         let (deg, m) = pose_error(&r.target_from_source, &truth);
-        eprintln!("{src} → {tgt}: {deg:.3}° {:.2} mm off bun.conf, {} feature matches", m * 1e3, r.correspondences);
-        assert!(deg < 2.0 && m < 0.005, "{src} → {tgt}: {deg:.2}° {m:.4} m off bun.conf; {:?}", r.fine);
+        eprintln!(
+            "{src} → {tgt}: {deg:.3}° {:.2} mm off bun.conf, {} feature matches",
+            m * 1e3,
+            r.correspondences
+        );
+        assert!(
+            deg < 2.0 && m < 0.005,
+            "{src} → {tgt}: {deg:.2}° {m:.4} m off bun.conf; {:?}",
+            r.fine
+        );
     }
 }
 
@@ -132,19 +192,40 @@ fn milk_carton_found_in_cluttered_scene_6dof() {
     let mut rng = Rng::new(2024);
     let axis = Vector3::new(rng.gaussian(), rng.gaussian(), rng.gaussian()).normalize();
     let moved_from_model = Isometry3::from_parts(
-        Translation3::new(rng.range(-0.5, 0.5), rng.range(-0.5, 0.5), rng.range(-0.5, 0.5)),
+        Translation3::new(
+            rng.range(-0.5, 0.5),
+            rng.range(-0.5, 0.5),
+            rng.range(-0.5, 0.5),
+        ),
         UnitQuaternion::from_scaled_axis(axis * rng.range(0.5, 2.5)),
     );
     let moved = transformed(&model, &moved_from_model);
     // The Kinect sits at the scene's zero; it moves with the model.
     let camera = moved_from_model * Point3::origin();
     let params = PairwiseParams {
-        stages: vec![Stage { voxel_m: 0.005, max_distance_m: 0.02 }, Stage { voxel_m: 0.003, max_distance_m: 0.008 }],
+        stages: vec![
+            Stage {
+                voxel_m: 0.005,
+                max_distance_m: 0.02,
+            },
+            Stage {
+                voxel_m: 0.003,
+                max_distance_m: 0.008,
+            },
+        ],
         normal_neighbours: 15,
         coarse: Some(CoarseStage {
             voxel_m: 0.005,
-            fpfh: FpfhParams { radius_m: 0.025, max_neighbours: 100 },
-            ransac: CoarseParams { dof: Dof::Six, inlier_distance_m: 0.0075, seed: 3, ..Default::default() },
+            fpfh: FpfhParams {
+                radius_m: 0.025,
+                max_neighbours: 100,
+            },
+            ransac: CoarseParams {
+                dof: Dof::Six,
+                inlier_distance_m: 0.0075,
+                seed: 3,
+                ..Default::default()
+            },
             ..Default::default()
         }),
         source_viewpoint: Some([camera.x, camera.y, camera.z]),
@@ -153,6 +234,16 @@ fn milk_carton_found_in_cluttered_scene_6dof() {
     };
     let r = pairwise(&moved, &scene, &params).unwrap();
     let (deg, m) = pose_error(&r.target_from_source, &moved_from_model.inverse());
-    eprintln!("milk: {deg:.3}° {:.2} mm off, {} feature matches, coarse {:?}", m * 1e3, r.correspondences, r.coarse);
-    assert!(deg < 3.0 && m < 0.01, "milk found {deg:.2}° {m:.4} m off; coarse {:?} fine {:?}", r.coarse, r.fine);
+    eprintln!(
+        "milk: {deg:.3}° {:.2} mm off, {} feature matches, coarse {:?}",
+        m * 1e3,
+        r.correspondences,
+        r.coarse
+    );
+    assert!(
+        deg < 3.0 && m < 0.01,
+        "milk found {deg:.2}° {m:.4} m off; coarse {:?} fine {:?}",
+        r.coarse,
+        r.fine
+    );
 }

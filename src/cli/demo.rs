@@ -37,29 +37,57 @@ pub struct Args {
 }
 
 fn write_json<T: serde::Serialize>(path: &Path, value: &T) -> Result<()> {
-    std::fs::write(path, serde_json::to_string_pretty(value)? + "\n").with_context(|| format!("writing {}", path.display()))
+    std::fs::write(path, serde_json::to_string_pretty(value)? + "\n")
+        .with_context(|| format!("writing {}", path.display()))
 }
 
 /// Segments and registers one scan file; returns the layout and timings (read, segment, register).
-fn register_file(scan_path: &Path, bank: &ModelBank, extents: &[[f64; 3]], regions_out: &Path) -> Result<(Layout, [f64; 3])> {
+fn register_file(
+    scan_path: &Path,
+    bank: &ModelBank,
+    extents: &[[f64; 3]],
+    regions_out: &Path,
+) -> Result<(Layout, [f64; 3])> {
     let t = Instant::now();
     let scan = read_cloud(scan_path)?;
     let read_secs = t.elapsed().as_secs_f64();
     let t = Instant::now();
     let seg = segment(&scan.cloud, &SegmentParams::default());
     let segment_secs = t.elapsed().as_secs_f64();
-    write_json(regions_out, &RegionsFile { regions: seg.regions.clone() })?;
-    let regions: Vec<RegionInput> = seg.regions.iter().map(|r| RegionInput { id: r.id.clone(), bounds: r.aabb() }).collect();
+    write_json(
+        regions_out,
+        &RegionsFile {
+            regions: seg.regions.clone(),
+        },
+    )?;
+    let regions: Vec<RegionInput> = seg
+        .regions
+        .iter()
+        .map(|r| RegionInput {
+            id: r.id.clone(),
+            bounds: r.aabb(),
+        })
+        .collect();
     let t = Instant::now();
     let outcomes = register_regions(&scan.cloud, &regions, bank, &RegisterParams::default());
     let register_secs = t.elapsed().as_secs_f64();
-    let scan_ref = ScanRef { file: scan_path.display().to_string(), points: scan.cloud.len() as u64, sha256: sha256_file(scan_path)? };
-    Ok((to_layout(&outcomes, |i| extents[i], scan_ref), [read_secs, segment_secs, register_secs]))
+    let scan_ref = ScanRef {
+        file: scan_path.display().to_string(),
+        points: scan.cloud.len() as u64,
+        sha256: sha256_file(scan_path)?,
+    };
+    Ok((
+        to_layout(&outcomes, |i| extents[i], scan_ref),
+        [read_secs, segment_secs, register_secs],
+    ))
 }
 
 pub fn run(args: &Args, settings: &scan2twin::config::Settings) -> Result<()> {
     let started = Instant::now();
-    let out = args.out.clone().unwrap_or_else(|| settings.data_dir.join("demo"));
+    let out = args
+        .out
+        .clone()
+        .unwrap_or_else(|| settings.data_dir.join("demo"));
     std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;
     let out = std::fs::canonicalize(&out).unwrap_or(out);
 
@@ -77,7 +105,11 @@ pub fn run(args: &Args, settings: &scan2twin::config::Settings) -> Result<()> {
     };
     let lib_path = out.join("library.sqlite");
     let mut lib = Library::open(&lib_path)?;
-    let imported = lib.import(std::slice::from_ref(&models_dir), &ImportSettings::default(), |_| {});
+    let imported = lib.import(
+        std::slice::from_ref(&models_dir),
+        &ImportSettings::default(),
+        |_| {},
+    );
     for o in &imported {
         if let Err(e) = &o.result {
             eprintln!("warning: {e}");
@@ -93,19 +125,38 @@ pub fn run(args: &Args, settings: &scan2twin::config::Settings) -> Result<()> {
     let library_secs = started.elapsed().as_secs_f64();
 
     // 2. A hall and a rescan of it.
-    let params = RandomSceneParams { machines: args.machines, library: lib_path.display().to_string(), ..Default::default() };
-    let scene = sim::random_scene(&candidates, &params, args.seed).context("drawing the demo hall")?;
+    let params = RandomSceneParams {
+        machines: args.machines,
+        library: lib_path.display().to_string(),
+        ..Default::default()
+    };
+    let scene =
+        sim::random_scene(&candidates, &params, args.seed).context("drawing the demo hall")?;
     let scan1 = out.join("scan1.ply");
     let sim1 = sim::simulate(&scene)?;
-    sim::write_outputs(&scan1, &sim1, &GroundTruth::of_scene(&scene, Some(&sim1)), None)?;
-    let rescan = sim::rescan(&scene, &candidates, args.seed + 1, &RescanParams::default()).context("generating the rescan")?;
+    sim::write_outputs(
+        &scan1,
+        &sim1,
+        &GroundTruth::of_scene(&scene, Some(&sim1)),
+        None,
+    )?;
+    let rescan = sim::rescan(&scene, &candidates, args.seed + 1, &RescanParams::default())
+        .context("generating the rescan")?;
     let scan2 = out.join("scan2.ply");
     let sim2 = sim::simulate(&rescan.scene)?;
-    sim::write_outputs(&scan2, &sim2, &GroundTruth::of_scene(&rescan.scene, Some(&sim2)), Some(&rescan.changes))?;
+    sim::write_outputs(
+        &scan2,
+        &sim2,
+        &GroundTruth::of_scene(&rescan.scene, Some(&sim2)),
+        Some(&rescan.changes),
+    )?;
     let simulate_secs = started.elapsed().as_secs_f64() - library_secs;
 
     // 3. Both scans registered automatically, then diffed.
-    let extents: Vec<[f64; 3]> = records.iter().map(|r| [r.length_m, r.width_m, r.height_m]).collect();
+    let extents: Vec<[f64; 3]> = records
+        .iter()
+        .map(|r| [r.length_m, r.width_m, r.height_m])
+        .collect();
     let bank = ModelBank::from_library(lib)?;
     let (layout1, t1) = register_file(&scan1, &bank, &extents, &out.join("scan1.regions.json"))?;
     let (layout2, t2) = register_file(&scan2, &bank, &extents, &out.join("scan2.regions.json"))?;
@@ -116,7 +167,11 @@ pub fn run(args: &Args, settings: &scan2twin::config::Settings) -> Result<()> {
 
     // 4. The report.
     println!("scan2twin demo — everything is in {}", out.display());
-    println!("library: {} models in {}", records.len(), lib_path.display());
+    println!(
+        "library: {} models in {}",
+        records.len(),
+        lib_path.display()
+    );
     println!(
         "hall: {} machines, scan 1: {} points, scan 2 (rescan from other stations): {} points",
         scene.objects.len(),
@@ -124,7 +179,13 @@ pub fn run(args: &Args, settings: &scan2twin::config::Settings) -> Result<()> {
         sim2.cloud.len()
     );
     for (name, layout, t) in [("scan 1", &layout1, t1), ("scan 2", &layout2, t2)] {
-        println!("{name}: {} facilities found (read {:.2} s, segment {:.2} s, register {:.2} s)", layout.placements.len(), t[0], t[1], t[2]);
+        println!(
+            "{name}: {} facilities found (read {:.2} s, segment {:.2} s, register {:.2} s)",
+            layout.placements.len(),
+            t[0],
+            t[1],
+            t[2]
+        );
         for p in &layout.placements {
             println!(
                 "  {} {:<16} {:<12} at ({:7.2}, {:7.2}) m, yaw {:7.1}°, fitness {:.2}, coverage {:.2}",
@@ -151,7 +212,10 @@ pub fn run(args: &Args, settings: &scan2twin::config::Settings) -> Result<()> {
     for c in &rescan.changes.changes {
         println!("  {:?} {} {}", c.kind, c.facility, c.model);
     }
-    println!("timings: library {library_secs:.2} s, simulation {simulate_secs:.2} s, total {:.2} s", started.elapsed().as_secs_f64());
+    println!(
+        "timings: library {library_secs:.2} s, simulation {simulate_secs:.2} s, total {:.2} s",
+        started.elapsed().as_secs_f64()
+    );
     println!("files: models/ library.sqlite scan1.ply scan2.ply *.gt.json scan2.changes.json *.regions.json *.layout.json diff.json");
     Ok(())
 }

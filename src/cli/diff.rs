@@ -34,7 +34,10 @@ pub fn read_layout(path: &Path) -> Result<Layout> {
 pub fn run(args: &Args) -> Result<()> {
     let old = read_layout(&args.old)?;
     let new = read_layout(&args.new)?;
-    let params = DiffParams { translation_m: args.translation_m, rotation_deg: args.rotation_deg };
+    let params = DiffParams {
+        translation_m: args.translation_m,
+        rotation_deg: args.rotation_deg,
+    };
     let mut d = diff(&old, &new, &params);
     if d.from.is_empty() {
         d.from = args.old.display().to_string();
@@ -44,7 +47,9 @@ pub fn run(args: &Args) -> Result<()> {
     }
     let text = serde_json::to_string_pretty(&d)? + "\n";
     match &args.out {
-        Some(out) => std::fs::write(out, text).with_context(|| format!("writing {}", out.display()))?,
+        Some(out) => {
+            std::fs::write(out, text).with_context(|| format!("writing {}", out.display()))?
+        }
         None => print!("{text}"),
     }
     Ok(())

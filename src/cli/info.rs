@@ -41,13 +41,23 @@ struct Report {
 }
 
 fn is_mesh_extension(path: &Path) -> bool {
-    let ext = path.extension().and_then(|e| e.to_str()).unwrap_or("").to_ascii_lowercase();
-    matches!(ext.as_str(), "stl" | "obj" | "gltf" | "glb" | "step" | "stp" | "dae")
+    let ext = path
+        .extension()
+        .and_then(|e| e.to_str())
+        .unwrap_or("")
+        .to_ascii_lowercase();
+    matches!(
+        ext.as_str(),
+        "stl" | "obj" | "gltf" | "glb" | "step" | "stp" | "dae"
+    )
 }
 
 fn report(path: &Path) -> Result<Report> {
     io::check_input_file(path)?;
-    let file = std::fs::canonicalize(path).unwrap_or_else(|_| path.to_path_buf()).display().to_string();
+    let file = std::fs::canonicalize(path)
+        .unwrap_or_else(|_| path.to_path_buf())
+        .display()
+        .to_string();
     if is_mesh_extension(path) {
         let model = mesh::read_model(path, &ImportOptions::default())?;
         return Ok(match model.shape {
@@ -94,7 +104,12 @@ fn report(path: &Path) -> Result<Report> {
         fields: loaded.fields,
         bounds,
         extent: bounds.map(|b| b.extent()),
-        sensor_origins: loaded.cloud.sensor_origins.iter().map(|s| s.position).collect(),
+        sensor_origins: loaded
+            .cloud
+            .sensor_origins
+            .iter()
+            .map(|s| s.position)
+            .collect(),
     })
 }
 
@@ -108,7 +123,12 @@ pub fn run(args: &Args) -> Result<()> {
     println!("kind:       {}", r.kind);
     println!("format:     {}", r.format);
     match r.records {
-        Some(n) if n != r.points as u64 => println!("points:     {} ({} records, {} invalid dropped)", r.points, n, n - r.points as u64),
+        Some(n) if n != r.points as u64 => println!(
+            "points:     {} ({} records, {} invalid dropped)",
+            r.points,
+            n,
+            n - r.points as u64
+        ),
         _ => println!("points:     {}", r.points),
     }
     if let Some(t) = r.triangles {
@@ -117,12 +137,21 @@ pub fn run(args: &Args) -> Result<()> {
     println!("fields:     {}", r.fields.join(" "));
     if let (Some(b), Some(e)) = (r.bounds, r.extent) {
         println!("extent:     {:.4} × {:.4} × {:.4}", e[0], e[1], e[2]);
-        println!("bounds:     [{:.4}, {:.4}, {:.4}] – [{:.4}, {:.4}, {:.4}]", b.min[0], b.min[1], b.min[2], b.max[0], b.max[1], b.max[2]);
+        println!(
+            "bounds:     [{:.4}, {:.4}, {:.4}] – [{:.4}, {:.4}, {:.4}]",
+            b.min[0], b.min[1], b.min[2], b.max[0], b.max[1], b.max[2]
+        );
     } else {
         println!("extent:     (no points)");
     }
     for (i, s) in r.sensor_origins.iter().enumerate() {
-        println!("station {}:  [{:.4}, {:.4}, {:.4}]", i + 1, s[0], s[1], s[2]);
+        println!(
+            "station {}:  [{:.4}, {:.4}, {:.4}]",
+            i + 1,
+            s[0],
+            s[1],
+            s[2]
+        );
     }
     Ok(())
 }

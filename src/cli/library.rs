@@ -94,9 +94,19 @@ fn print_json<T: serde::Serialize>(value: &T) -> Result<()> {
 
 pub fn run(args: &Args, settings: &Settings) -> Result<()> {
     match &args.command {
-        LibraryCommand::Import { db, unit, up, tags, paths } => {
+        LibraryCommand::Import {
+            db,
+            unit,
+            up,
+            tags,
+            paths,
+        } => {
             let mut lib = open(db, settings)?;
-            let import = ImportSettings { unit: *unit, up: *up, tags: tags.clone() };
+            let import = ImportSettings {
+                unit: *unit,
+                up: *up,
+                tags: tags.clone(),
+            };
             let bar = progress::bar(0, "importing");
             let outcomes = lib.import(paths, &import, |p| {
                 bar.set_length(p.total as u64);
@@ -115,7 +125,11 @@ pub fn run(args: &Args, settings: &Settings) -> Result<()> {
                 }
             }
             if failed > 0 {
-                return Err(BadInput(format!("{failed} of {} files could not be imported", outcomes.len())).into());
+                return Err(BadInput(format!(
+                    "{failed} of {} files could not be imported",
+                    outcomes.len()
+                ))
+                .into());
             }
             Ok(())
         }
@@ -123,16 +137,25 @@ pub fn run(args: &Args, settings: &Settings) -> Result<()> {
         LibraryCommand::Filter { db, filter } => {
             let text = if filter.as_os_str() == "-" {
                 let mut s = String::new();
-                std::io::stdin().read_to_string(&mut s).context("reading the filter from stdin")?;
+                std::io::stdin()
+                    .read_to_string(&mut s)
+                    .context("reading the filter from stdin")?;
                 s
             } else {
                 std::fs::read_to_string(filter).map_err(|e| scan2twin::io::Error::io(filter, e))?
             };
-            let parsed = Filter::from_json(&text).with_context(|| format!("filter {}", filter.display()))?;
+            let parsed =
+                Filter::from_json(&text).with_context(|| format!("filter {}", filter.display()))?;
             print_json(&open(db, settings)?.filter(&parsed)?)
         }
-        LibraryCommand::Tag { db, model, tags } => print_json(&open(db, settings)?.tag(model.as_str(), tags)?),
-        LibraryCommand::Untag { db, model, tags } => print_json(&open(db, settings)?.untag(model.as_str(), tags)?),
-        LibraryCommand::Remove { db, model } => print_json(&open(db, settings)?.remove(model.as_str())?),
+        LibraryCommand::Tag { db, model, tags } => {
+            print_json(&open(db, settings)?.tag(model.as_str(), tags)?)
+        }
+        LibraryCommand::Untag { db, model, tags } => {
+            print_json(&open(db, settings)?.untag(model.as_str(), tags)?)
+        }
+        LibraryCommand::Remove { db, model } => {
+            print_json(&open(db, settings)?.remove(model.as_str())?)
+        }
     }
 }

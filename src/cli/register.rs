@@ -41,8 +41,16 @@ pub struct Args {
 
 fn read_regions(path: &PathBuf) -> Result<Vec<RegionInput>> {
     let text = std::fs::read_to_string(path).map_err(|e| scan2twin::io::Error::io(path, e))?;
-    let file: RegionsFile = serde_json::from_str(&text).map_err(|e| scan2twin::io::Error::format(path, format!("not a regions.json: {e}")))?;
-    Ok(file.regions.into_iter().map(|r| RegionInput { bounds: Aabb::from_corners(r.min, r.max), id: r.id }).collect())
+    let file: RegionsFile = serde_json::from_str(&text)
+        .map_err(|e| scan2twin::io::Error::format(path, format!("not a regions.json: {e}")))?;
+    Ok(file
+        .regions
+        .into_iter()
+        .map(|r| RegionInput {
+            bounds: Aabb::from_corners(r.min, r.max),
+            id: r.id,
+        })
+        .collect())
 }
 
 pub fn run(args: &Args, settings: &Settings) -> Result<()> {
@@ -62,21 +70,39 @@ pub fn run(args: &Args, settings: &Settings) -> Result<()> {
         None => segment(&scan.cloud, &SegmentParams::default())
             .regions
             .into_iter()
-            .map(|r| RegionInput { bounds: r.aabb(), id: r.id })
+            .map(|r| RegionInput {
+                bounds: r.aabb(),
+                id: r.id,
+            })
             .collect(),
     };
     let segment_secs = started.elapsed().as_secs_f64() - read_secs;
-    let lib_path = args.library.clone().unwrap_or_else(|| settings.library_db());
+    let lib_path = args
+        .library
+        .clone()
+        .unwrap_or_else(|| settings.library_db());
     let lib = Library::open(&lib_path)?;
     let records = lib.list()?;
     let bank = ModelBank::from_library(lib)?;
-    let params = RegisterParams { dof, seed: args.seed, ..Default::default() };
+    let params = RegisterParams {
+        dof,
+        seed: args.seed,
+        ..Default::default()
+    };
     let t = Instant::now();
     let outcomes = register_regions(&scan.cloud, &regions, &bank, &params);
     let register_secs = t.elapsed().as_secs_f64();
     let sha256 = sha256_file(&args.scan)?;
-    let scan_ref = ScanRef { file: args.scan.display().to_string(), points: scan.cloud.len() as u64, sha256 };
-    let layout = to_layout(&outcomes, |i| [records[i].length_m, records[i].width_m, records[i].height_m], scan_ref);
+    let scan_ref = ScanRef {
+        file: args.scan.display().to_string(),
+        points: scan.cloud.len() as u64,
+        sha256,
+    };
+    let layout = to_layout(
+        &outcomes,
+        |i| [records[i].length_m, records[i].width_m, records[i].height_m],
+        scan_ref,
+    );
     let text = serde_json::to_string_pretty(&layout)? + "\n";
     std::fs::write(&args.out, text).with_context(|| format!("writing {}", args.out.display()))?;
     for (p, o) in layout.placements.iter().zip(&outcomes) {

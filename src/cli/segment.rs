@@ -29,9 +29,13 @@ pub fn run(args: &Args) -> Result<()> {
         segment_secs = started.elapsed().as_secs_f64() - read_secs,
         "segmented"
     );
-    let text = serde_json::to_string_pretty(&RegionsFile { regions: seg.regions })? + "\n";
+    let text = serde_json::to_string_pretty(&RegionsFile {
+        regions: seg.regions,
+    })? + "\n";
     match &args.out {
-        Some(out) => std::fs::write(out, text).with_context(|| format!("writing {}", out.display()))?,
+        Some(out) => {
+            std::fs::write(out, text).with_context(|| format!("writing {}", out.display()))?
+        }
         None => print!("{text}"),
     }
     Ok(())

@@ -11,7 +11,9 @@ use anyhow::{Context, Result};
 use scan2twin::config::Settings;
 use scan2twin::library::{shape::read_shape, Library};
 use scan2twin::mesh::{Mesh, ModelShape};
-use scan2twin::sim::{self, Candidate, GroundTruth, RandomSceneParams, RescanParams, Scene, SceneFile};
+use scan2twin::sim::{
+    self, Candidate, GroundTruth, RandomSceneParams, RescanParams, Scene, SceneFile,
+};
 
 use super::exit::UsageError;
 
@@ -53,7 +55,9 @@ fn library_mesh(lib: &Library, name: &str) -> Result<Mesh> {
     let record = lib.get(name)?;
     match read_shape(&record)? {
         ModelShape::Mesh(m) => Ok(m),
-        ModelShape::Points(_) => anyhow::bail!("model {name:?} is a point cloud; the simulator needs a mesh"),
+        ModelShape::Points(_) => {
+            anyhow::bail!("model {name:?} is a point cloud; the simulator needs a mesh")
+        }
     }
 }
 
@@ -77,16 +81,28 @@ fn sidecar(out: &Path, suffix: &str) -> PathBuf {
 pub fn run(args: &Args, settings: &Settings) -> Result<()> {
     let started = Instant::now();
     let (mut scene, lib_path) = match (&args.scene, args.random) {
-        (Some(_), Some(_)) => return Err(UsageError("give a SCENE.json or --random N, not both".into()).into()),
+        (Some(_), Some(_)) => {
+            return Err(UsageError("give a SCENE.json or --random N, not both".into()).into())
+        }
         (None, None) => return Err(UsageError("give a SCENE.json or --random N".into()).into()),
         (None, Some(n)) => {
-            let lib_path = args.library.clone().unwrap_or_else(|| settings.library_db());
+            let lib_path = args
+                .library
+                .clone()
+                .unwrap_or_else(|| settings.library_db());
             let lib = Library::open(&lib_path)?;
             let cands = candidates(&lib)?;
             if cands.is_empty() {
-                anyhow::bail!("model library {} has no machine-sized meshes to place", lib_path.display());
+                anyhow::bail!(
+                    "model library {} has no machine-sized meshes to place",
+                    lib_path.display()
+                );
             }
-            let mut params = RandomSceneParams { machines: n, library: lib_path.display().to_string(), ..Default::default() };
+            let mut params = RandomSceneParams {
+                machines: n,
+                library: lib_path.display().to_string(),
+                ..Default::default()
+            };
             if let Some(k) = args.stations {
                 params.stations = k;
             }
@@ -96,20 +112,25 @@ pub fn run(args: &Args, settings: &Settings) -> Result<()> {
             if let Some(h) = &args.hall_m {
                 params.hall = sim::scene::Hall::new([h[0], h[1], h[2]]);
             }
-            let scene = sim::random_scene(&cands, &params, args.seed.unwrap_or(1)).context("drawing a random hall")?;
+            let scene = sim::random_scene(&cands, &params, args.seed.unwrap_or(1))
+                .context("drawing a random hall")?;
             (scene, lib_path)
         }
         (Some(path), None) => {
-            let text = std::fs::read_to_string(path).map_err(|e| scan2twin::io::Error::io(path, e))?;
-            let file = SceneFile::from_json(&text).map_err(|e| scan2twin::io::Error::format(path, e.to_string()))?;
+            let text =
+                std::fs::read_to_string(path).map_err(|e| scan2twin::io::Error::io(path, e))?;
+            let file = SceneFile::from_json(&text)
+                .map_err(|e| scan2twin::io::Error::format(path, e.to_string()))?;
             let lib_path = match (&args.library, file.library.is_empty()) {
                 (Some(l), _) => l.clone(),
                 (None, false) => path.parent().unwrap_or(Path::new(".")).join(&file.library),
                 (None, true) => settings.library_db(),
             };
             let lib = Library::open(&lib_path)?;
-            let scene = Scene::resolve(&file, |name| library_mesh(&lib, name).map_err(|e| format!("{e:#}")))
-                .map_err(|e| scan2twin::io::Error::format(path, e.to_string()))?;
+            let scene = Scene::resolve(&file, |name| {
+                library_mesh(&lib, name).map_err(|e| format!("{e:#}"))
+            })
+            .map_err(|e| scan2twin::io::Error::format(path, e.to_string()))?;
             (scene, lib_path)
         }
     };
@@ -119,8 +140,13 @@ pub fn run(args: &Args, settings: &Settings) -> Result<()> {
     let changes = if args.rescan {
         let lib = Library::open(&lib_path)?;
         let arrivals = candidates(&lib)?;
-        let params = RescanParams { stations: args.stations, agv: args.agv, ..Default::default() };
-        let r = sim::rescan(&scene, &arrivals, scene.seed, &params).context("generating the rescan")?;
+        let params = RescanParams {
+            stations: args.stations,
+            agv: args.agv,
+            ..Default::default()
+        };
+        let r =
+            sim::rescan(&scene, &arrivals, scene.seed, &params).context("generating the rescan")?;
         scene = r.scene;
         Some(r.changes)
     } else {
@@ -132,7 +158,8 @@ pub fn run(args: &Args, settings: &Settings) -> Result<()> {
     let gt = GroundTruth::of_scene(&scene, Some(&scan));
     let mut written = sim::write_outputs(&args.out, &scan, &gt, changes.as_ref())?;
     let scene_path = sidecar(&args.out, "scene.json");
-    std::fs::write(&scene_path, scene.to_file().to_json()).map_err(|e| scan2twin::io::Error::io(&scene_path, e))?;
+    std::fs::write(&scene_path, scene.to_file().to_json())
+        .map_err(|e| scan2twin::io::Error::io(&scene_path, e))?;
     written.push(scene_path);
     eprintln!(
         "simulated {} points from {} stations ({} machines) in {:.2} s",

@@ -29,19 +29,34 @@ impl Aabb {
                 max[k] = max[k].max(p[k]);
             }
         }
-        Some(Aabb { min: min.map(f64::from), max: max.map(f64::from) })
+        Some(Aabb {
+            min: min.map(f64::from),
+            max: max.map(f64::from),
+        })
     }
 
     pub fn translated(&self, by: [f64; 3]) -> Aabb {
         Aabb {
-            min: [self.min[0] + by[0], self.min[1] + by[1], self.min[2] + by[2]],
-            max: [self.max[0] + by[0], self.max[1] + by[1], self.max[2] + by[2]],
+            min: [
+                self.min[0] + by[0],
+                self.min[1] + by[1],
+                self.min[2] + by[2],
+            ],
+            max: [
+                self.max[0] + by[0],
+                self.max[1] + by[1],
+                self.max[2] + by[2],
+            ],
         }
     }
 
     /// Edge lengths x, y, z.
     pub fn extent(&self) -> [f64; 3] {
-        [self.max[0] - self.min[0], self.max[1] - self.min[1], self.max[2] - self.min[2]]
+        [
+            self.max[0] - self.min[0],
+            self.max[1] - self.min[1],
+            self.max[2] - self.min[2],
+        ]
     }
 
     pub fn center(&self) -> [f64; 3] {
@@ -58,6 +73,9 @@ impl Aabb {
 
     /// The box grown by `margin` on every side.
     pub fn expanded(&self, margin: f64) -> Aabb {
-        Aabb { min: self.min.map(|v| v - margin), max: self.max.map(|v| v + margin) }
+        Aabb {
+            min: self.min.map(|v| v - margin),
+            max: self.max.map(|v| v + margin),
+        }
     }
 }

@@ -10,5 +10,8 @@ pub fn has_neighbours(points: &[[f32; 3]], radius_m: f32, min_neighbours: usize)
         return Vec::new();
     }
     let tree = KdTree::build(points);
-    points.par_iter().map(|p| tree.k_nearest_within(p, min_neighbours + 1, radius_m).len() > min_neighbours).collect()
+    points
+        .par_iter()
+        .map(|p| tree.k_nearest_within(p, min_neighbours + 1, radius_m).len() > min_neighbours)
+        .collect()
 }

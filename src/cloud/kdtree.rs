@@ -28,7 +28,9 @@ pub struct KdTree {
 
 impl std::fmt::Debug for KdTree {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("KdTree").field("points", &self.points.len()).finish()
+        f.debug_struct("KdTree")
+            .field("points", &self.points.len())
+            .finish()
     }
 }
 
@@ -38,10 +40,23 @@ impl KdTree {
     pub fn build(points: &[[f32; 3]]) -> Self {
         let finite: Vec<[f32; 3]> = points
             .iter()
-            .map(|p| if p.iter().all(|c| c.is_finite()) { *p } else { [f32::MAX / 4.0; 3] })
+            .map(|p| {
+                if p.iter().all(|c| c.is_finite()) {
+                    *p
+                } else {
+                    [f32::MAX / 4.0; 3]
+                }
+            })
             .collect();
-        let tree = if finite.is_empty() { None } else { kiddo::ImmutableKdTree::new_from_slice(&finite).ok() };
-        KdTree { tree, points: points.to_vec() }
+        let tree = if finite.is_empty() {
+            None
+        } else {
+            kiddo::ImmutableKdTree::new_from_slice(&finite).ok()
+        };
+        KdTree {
+            tree,
+            points: points.to_vec(),
+        }
     }
 
     pub fn len(&self) -> usize {
@@ -60,10 +75,17 @@ impl KdTree {
     /// The nearest point no farther than `max_distance_m`, if any.
     pub fn nearest_within(&self, query: &[f32; 3], max_distance_m: f32) -> Option<Neighbour> {
         let tree = self.tree.as_ref()?;
-        let found = tree.query(query).nearest_one::<SquaredEuclidean<f32>>().execute();
+        let found = tree
+            .query(query)
+            .nearest_one::<SquaredEuclidean<f32>>()
+            .execute();
         let index = found.item as usize;
-        (found.distance <= max_distance_m * max_distance_m && index < self.points.len())
-            .then_some(Neighbour { index, distance_sq_m2: found.distance })
+        (found.distance <= max_distance_m * max_distance_m && index < self.points.len()).then_some(
+            Neighbour {
+                index,
+                distance_sq_m2: found.distance,
+            },
+        )
     }
 
     /// Up to `k` nearest points, nearest first (no distance cap).
@@ -71,12 +93,26 @@ impl KdTree {
         let (Some(tree), Some(k)) = (self.tree.as_ref(), NonZeroUsize::new(k)) else {
             return Vec::new();
         };
-        let found = tree.query(query).nearest_n::<SquaredEuclidean<f32>>(k).execute();
-        found.into_iter().map(|r| Neighbour { index: r.item as usize, distance_sq_m2: r.distance }).collect()
+        let found = tree
+            .query(query)
+            .nearest_n::<SquaredEuclidean<f32>>(k)
+            .execute();
+        found
+            .into_iter()
+            .map(|r| Neighbour {
+                index: r.item as usize,
+                distance_sq_m2: r.distance,
+            })
+            .collect()
     }
 
     /// Up to `k` nearest points within `max_distance_m`, nearest first.
-    pub fn k_nearest_within(&self, query: &[f32; 3], k: usize, max_distance_m: f32) -> Vec<Neighbour> {
+    pub fn k_nearest_within(
+        &self,
+        query: &[f32; 3],
+        k: usize,
+        max_distance_m: f32,
+    ) -> Vec<Neighbour> {
         let (Some(tree), Some(k)) = (self.tree.as_ref(), NonZeroUsize::new(k)) else {
             return Vec::new();
         };
@@ -85,7 +121,13 @@ impl KdTree {
             .nearest_n::<SquaredEuclidean<f32>>(k)
             .within(max_distance_m * max_distance_m)
             .execute();
-        found.into_iter().map(|r| Neighbour { index: r.item as usize, distance_sq_m2: r.distance }).collect()
+        found
+            .into_iter()
+            .map(|r| Neighbour {
+                index: r.item as usize,
+                distance_sq_m2: r.distance,
+            })
+            .collect()
     }
 
     /// Every point within `radius_m`, nearest first (ties by index, so the
@@ -94,10 +136,22 @@ impl KdTree {
         let Some(tree) = self.tree.as_ref() else {
             return Vec::new();
         };
-        let found = tree.query(query).within::<SquaredEuclidean<f32>>(radius_m * radius_m).execute();
-        let mut out: Vec<Neighbour> =
-            found.into_iter().map(|r| Neighbour { index: r.item as usize, distance_sq_m2: r.distance }).collect();
-        out.sort_by(|a, b| a.distance_sq_m2.total_cmp(&b.distance_sq_m2).then(a.index.cmp(&b.index)));
+        let found = tree
+            .query(query)
+            .within::<SquaredEuclidean<f32>>(radius_m * radius_m)
+            .execute();
+        let mut out: Vec<Neighbour> = found
+            .into_iter()
+            .map(|r| Neighbour {
+                index: r.item as usize,
+                distance_sq_m2: r.distance,
+            })
+            .collect();
+        out.sort_by(|a, b| {
+            a.distance_sq_m2
+                .total_cmp(&b.distance_sq_m2)
+                .then(a.index.cmp(&b.index))
+        });
         out
     }
 }

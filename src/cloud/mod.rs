@@ -50,7 +50,11 @@ pub struct PointCloud {
 impl PointCloud {
     /// A cloud of bare positions, offsets from `origin`.
     pub fn from_points(origin: [f64; 3], points: Vec<[f32; 3]>) -> Self {
-        PointCloud { origin, points, ..Default::default() }
+        PointCloud {
+            origin,
+            points,
+            ..Default::default()
+        }
     }
 
     pub fn len(&self) -> usize {
@@ -105,14 +109,20 @@ impl PointCloud {
             (other.origin[2] - self.origin[2]) as f32,
         ];
         let was_empty = base == 0;
-        self.points.extend(other.points.iter().map(|p| [p[0] + shift[0], p[1] + shift[1], p[2] + shift[2]]));
+        self.points.extend(
+            other
+                .points
+                .iter()
+                .map(|p| [p[0] + shift[0], p[1] + shift[1], p[2] + shift[2]]),
+        );
         merge_attr(&mut self.normals, &other.normals, was_empty);
         merge_attr(&mut self.colors, &other.colors, was_empty);
         merge_attr(&mut self.intensity, &other.intensity, was_empty);
-        self.sensor_origins.extend(other.sensor_origins.iter().map(|s| SensorOrigin {
-            points: s.points.start + base..s.points.end + base,
-            ..s.clone()
-        }));
+        self.sensor_origins
+            .extend(other.sensor_origins.iter().map(|s| SensorOrigin {
+                points: s.points.start + base..s.points.end + base,
+                ..s.clone()
+            }));
     }
 }
 

@@ -30,7 +30,11 @@ pub struct NormalParams {
 
 impl Default for NormalParams {
     fn default() -> Self {
-        NormalParams { k_neighbours: 10, max_radius_m: f32::INFINITY, viewpoint: None }
+        NormalParams {
+            k_neighbours: 10,
+            max_radius_m: f32::INFINITY,
+            viewpoint: None,
+        }
     }
 }
 
@@ -61,7 +65,9 @@ pub fn estimate(points: &[[f32; 3]], tree: &KdTree, params: &NormalParams) -> Lo
             let pts = nb.iter().filter_map(|n| tree.points().get(n.index));
             let (normal, cov, curv) = shape_of(pts);
             let normal = match params.viewpoint {
-                Some(v) if dot(&normal, &[v[0] - p[0], v[1] - p[1], v[2] - p[2]]) < 0.0 => normal.map(|c| -c),
+                Some(v) if dot(&normal, &[v[0] - p[0], v[1] - p[1], v[2] - p[2]]) < 0.0 => {
+                    normal.map(|c| -c)
+                }
                 _ => normal,
             };
             (normal, cov, curv)
@@ -95,11 +101,27 @@ fn shape_of<'a>(pts: impl Iterator<Item = &'a [f32; 3]>) -> ([f32; 3], Covarianc
     order.sort_by(|&a, &b| eig.eigenvalues[a].total_cmp(&eig.eigenvalues[b]));
     let normal = eig.eigenvectors.column(order[0]);
     let total: f64 = eig.eigenvalues.iter().map(|l| l.max(0.0)).sum();
-    let curvature = if total > 0.0 { (eig.eigenvalues[order[0]].max(0.0) / total) as f32 } else { 0.0 };
-    let packed = [cov[(0, 0)], cov[(0, 1)], cov[(0, 2)], cov[(1, 1)], cov[(1, 2)], cov[(2, 2)]].map(|c| c as f32);
+    let curvature = if total > 0.0 {
+        (eig.eigenvalues[order[0]].max(0.0) / total) as f32
+    } else {
+        0.0
+    };
+    let packed = [
+        cov[(0, 0)],
+        cov[(0, 1)],
+        cov[(0, 2)],
+        cov[(1, 1)],
+        cov[(1, 2)],
+        cov[(2, 2)],
+    ]
+    .map(|c| c as f32);
     let nn = [normal[0] as f32, normal[1] as f32, normal[2] as f32];
     let len = dot(&nn, &nn).sqrt();
-    let nn = if len > 0.0 && len.is_finite() { nn.map(|c| c / len) } else { [0.0, 0.0, 1.0] };
+    let nn = if len > 0.0 && len.is_finite() {
+        nn.map(|c| c / len)
+    } else {
+        [0.0, 0.0, 1.0]
+    };
     (nn, packed, curvature)
 }
 
@@ -126,12 +148,20 @@ mod tests {
 
     #[test]
     fn plane_normals_face_viewpoint() {
-        let pts: Vec<[f32; 3]> = (0..400).map(|i| [(i % 20) as f32 * 0.01, (i / 20) as f32 * 0.01, 0.5]).collect();
+        let pts: Vec<[f32; 3]> = (0..400)
+            .map(|i| [(i % 20) as f32 * 0.01, (i / 20) as f32 * 0.01, 0.5])
+            .collect();
         let tree = KdTree::build(&pts);
-        let params = NormalParams { viewpoint: Some([0.0, 0.0, 0.0]), ..Default::default() };
+        let params = NormalParams {
+            viewpoint: Some([0.0, 0.0, 0.0]),
+            ..Default::default()
+        };
         let shape = estimate(&pts, &tree, &params);
         for (n, c) in shape.normals.iter().zip(&shape.curvature) {
-            assert!((n[2] + 1.0).abs() < 1e-4, "normal {n:?} should face down towards the viewpoint");
+            assert!(
+                (n[2] + 1.0).abs() < 1e-4,
+                "normal {n:?} should face down towards the viewpoint"
+            );
             assert!(*c < 1e-4);
         }
         let c = plane_covariance(&[0.0, 0.0, 1.0], 1e-3);
@@ -144,6 +174,8 @@ mod tests {
         let tree = KdTree::build(&pts);
         let shape = estimate(&pts, &tree, &NormalParams::default());
         assert_eq!(shape.normals, vec![[0.0, 0.0, 1.0]; 2]);
-        assert!(estimate(&[], &KdTree::build(&[]), &NormalParams::default()).normals.is_empty());
+        assert!(estimate(&[], &KdTree::build(&[]), &NormalParams::default())
+            .normals
+            .is_empty());
     }
 }

@@ -26,13 +26,19 @@ pub struct VoxelParams {
 
 impl Default for VoxelParams {
     fn default() -> Self {
-        VoxelParams { voxel_m: 0.05, grid_offset_voxels: 0.5 }
+        VoxelParams {
+            voxel_m: 0.05,
+            grid_offset_voxels: 0.5,
+        }
     }
 }
 
 impl VoxelParams {
     pub fn new(voxel_m: f32) -> Self {
-        VoxelParams { voxel_m, ..Default::default() }
+        VoxelParams {
+            voxel_m,
+            ..Default::default()
+        }
     }
 }
 
@@ -75,10 +81,16 @@ pub(crate) fn cell_of(p: &[f32; 3], voxel_m: f32, offset_voxels: f32) -> [i64; 3
 
 /// Centroid per occupied voxel. A non-positive or non-finite `voxel_m` returns the
 /// input unchanged (nothing to merge); non-finite points are dropped.
-pub fn downsample(points: &[[f32; 3]], normals: Option<&[[f32; 3]]>, params: &VoxelParams) -> Downsampled {
+pub fn downsample(
+    points: &[[f32; 3]],
+    normals: Option<&[[f32; 3]]>,
+    params: &VoxelParams,
+) -> Downsampled {
     let normals = normals.filter(|n| n.len() == points.len());
     if !(params.voxel_m > 0.0 && params.voxel_m.is_finite()) {
-        let keep: Vec<usize> = (0..points.len()).filter(|&i| points[i].iter().all(|c| c.is_finite())).collect();
+        let keep: Vec<usize> = (0..points.len())
+            .filter(|&i| points[i].iter().all(|c| c.is_finite()))
+            .collect();
         return Downsampled {
             points: keep.iter().map(|&i| points[i]).collect(),
             normals: normals.map(|n| keep.iter().map(|&i| n[i]).collect()),
@@ -99,7 +111,11 @@ pub fn downsample(points: &[[f32; 3]], normals: Option<&[[f32; 3]]>, params: &Vo
         }
         let key = cell_of(p, params.voxel_m, params.grid_offset_voxels);
         let slot = *index.entry(key).or_insert_with(|| {
-            cells.push(Acc { sum: [0.0; 3], normal: [0.0; 3], count: 0 });
+            cells.push(Acc {
+                sum: [0.0; 3],
+                normal: [0.0; 3],
+                count: 0,
+            });
             cells.len() - 1
         });
         let acc = &mut cells[slot];
@@ -108,16 +124,26 @@ pub fn downsample(points: &[[f32; 3]], normals: Option<&[[f32; 3]]>, params: &Vo
         }
         if let Some(n) = normals {
             // Average normals of one orientation: flip those facing against the first.
-            let s = if acc.count > 0 && dot(&acc.normal, &n[i]) < 0.0 { -1.0 } else { 1.0 };
+            let s = if acc.count > 0 && dot(&acc.normal, &n[i]) < 0.0 {
+                -1.0
+            } else {
+                1.0
+            };
             for a in 0..3 {
                 acc.normal[a] += s * n[i][a];
             }
         }
         acc.count += 1;
     }
-    let out_points = cells.iter().map(|c| c.sum.map(|s| (s / c.count as f64) as f32)).collect();
+    let out_points = cells
+        .iter()
+        .map(|c| c.sum.map(|s| (s / c.count as f64) as f32))
+        .collect();
     let out_normals = normals.map(|_| cells.iter().map(|c| normalized(c.normal)).collect());
-    Downsampled { points: out_points, normals: out_normals }
+    Downsampled {
+        points: out_points,
+        normals: out_normals,
+    }
 }
 
 /// [`downsample`] on a whole cloud: keeps the origin and sensor positions (the
@@ -133,7 +159,10 @@ pub fn downsample_cloud(cloud: &PointCloud, params: &VoxelParams) -> PointCloud 
         sensor_origins: cloud
             .sensor_origins
             .iter()
-            .map(|s| super::SensorOrigin { points: 0..0, ..s.clone() })
+            .map(|s| super::SensorOrigin {
+                points: 0..0,
+                ..s.clone()
+            })
             .collect(),
     }
 }
@@ -159,15 +188,32 @@ mod tests {
     fn floor_at_zero_gives_one_layer() {
         // A floor sampled exactly on z = 0 with jitter of ±1 mm either side.
         let pts: Vec<[f32; 3]> = (0..1000)
-            .map(|i| [(i % 100) as f32 * 0.01, (i / 100) as f32 * 0.01, if i % 2 == 0 { 0.001 } else { -0.001 }])
+            .map(|i| {
+                [
+                    (i % 100) as f32 * 0.01,
+                    (i / 100) as f32 * 0.01,
+                    if i % 2 == 0 { 0.001 } else { -0.001 },
+                ]
+            })
             .collect();
         let d = downsample(&pts, None, &VoxelParams::new(0.1));
         let flat: Vec<[f32; 3]> = pts.iter().map(|p| [p[0], p[1], 0.0]).collect();
         let one_layer = downsample(&flat, None, &VoxelParams::new(0.1)).points.len();
-        assert_eq!(d.points.len(), one_layer, "the jitter about z = 0 must not split the layer");
-        let unshifted = VoxelParams { voxel_m: 0.1, grid_offset_voxels: 0.0 };
+        assert_eq!(
+            d.points.len(),
+            one_layer,
+            "the jitter about z = 0 must not split the layer"
+        );
+        let unshifted = VoxelParams {
+            voxel_m: 0.1,
+            grid_offset_voxels: 0.0,
+        };
         let flat_unshifted = downsample(&flat, None, &unshifted).points.len();
-        assert_eq!(downsample(&pts, None, &unshifted).points.len(), 2 * flat_unshifted, "unshifted, it doubles");
+        assert_eq!(
+            downsample(&pts, None, &unshifted).points.len(),
+            2 * flat_unshifted,
+            "unshifted, it doubles"
+        );
         assert!(d.points.iter().all(|p| p[2].abs() < 1e-3));
     }
 
@@ -185,9 +231,17 @@ mod tests {
 
     #[test]
     fn empty_and_degenerate_inputs() {
-        assert!(downsample(&[], None, &VoxelParams::default()).points.is_empty());
+        assert!(downsample(&[], None, &VoxelParams::default())
+            .points
+            .is_empty());
         let pts = [[0.0, 0.0, 0.0], [f32::NAN, 0.0, 0.0]];
-        assert_eq!(downsample(&pts, None, &VoxelParams::new(0.0)).points.len(), 1);
-        assert_eq!(downsample(&pts, None, &VoxelParams::new(0.1)).points.len(), 1);
+        assert_eq!(
+            downsample(&pts, None, &VoxelParams::new(0.0)).points.len(),
+            1
+        );
+        assert_eq!(
+            downsample(&pts, None, &VoxelParams::new(0.1)).points.len(),
+            1
+        );
     }
 }

@@ -43,12 +43,27 @@ impl Pose {
         }
         let (w, x, y, z) = (q.w / norm, q.x / norm, q.y / norm, q.z / norm);
         let rotation = [
-            [1.0 - 2.0 * (y * y + z * z), 2.0 * (x * y - w * z), 2.0 * (x * z + w * y)],
-            [2.0 * (x * y + w * z), 1.0 - 2.0 * (x * x + z * z), 2.0 * (y * z - w * x)],
-            [2.0 * (x * z - w * y), 2.0 * (y * z + w * x), 1.0 - 2.0 * (x * x + y * y)],
+            [
+                1.0 - 2.0 * (y * y + z * z),
+                2.0 * (x * y - w * z),
+                2.0 * (x * z + w * y),
+            ],
+            [
+                2.0 * (x * y + w * z),
+                1.0 - 2.0 * (x * x + z * z),
+                2.0 * (y * z - w * x),
+            ],
+            [
+                2.0 * (x * z - w * y),
+                2.0 * (y * z + w * x),
+                1.0 - 2.0 * (x * x + y * y),
+            ],
         ];
         let translation = [t.translation.x, t.translation.y, t.translation.z];
-        translation.iter().all(|v| v.is_finite()).then_some(Pose { rotation, translation })
+        translation.iter().all(|v| v.is_finite()).then_some(Pose {
+            rotation,
+            translation,
+        })
     }
 
     /// From a row-major 4×4 `world_from_sensor`; `None` unless its upper-left 3×3 is a
@@ -72,12 +87,17 @@ impl Pose {
         let det = a[0] * (b[1] * c[2] - b[2] * c[1]) - a[1] * (b[0] * c[2] - b[2] * c[0])
             + a[2] * (b[0] * c[1] - b[1] * c[0]);
         let last_row_ok = m[3] == [0.0, 0.0, 0.0, 1.0];
-        (det > 0.0 && last_row_ok && translation.iter().all(|v| v.is_finite()))
-            .then_some(Pose { rotation, translation })
+        (det > 0.0 && last_row_ok && translation.iter().all(|v| v.is_finite())).then_some(Pose {
+            rotation,
+            translation,
+        })
     }
 
     fn translation_only(translation: [f64; 3]) -> Pose {
-        Pose { translation, ..Pose::IDENTITY }
+        Pose {
+            translation,
+            ..Pose::IDENTITY
+        }
     }
 
     fn to_matrix(self) -> [[f64; 4]; 4] {
@@ -98,22 +118,51 @@ impl Pose {
         let trace = r[0][0] + r[1][1] + r[2][2];
         let (w, x, y, z) = if trace > 0.0 {
             let s = (trace + 1.0).sqrt() * 2.0;
-            (0.25 * s, (r[2][1] - r[1][2]) / s, (r[0][2] - r[2][0]) / s, (r[1][0] - r[0][1]) / s)
+            (
+                0.25 * s,
+                (r[2][1] - r[1][2]) / s,
+                (r[0][2] - r[2][0]) / s,
+                (r[1][0] - r[0][1]) / s,
+            )
         } else if r[0][0] > r[1][1] && r[0][0] > r[2][2] {
             let s = (1.0 + r[0][0] - r[1][1] - r[2][2]).sqrt() * 2.0;
-            ((r[2][1] - r[1][2]) / s, 0.25 * s, (r[0][1] + r[1][0]) / s, (r[0][2] + r[2][0]) / s)
+            (
+                (r[2][1] - r[1][2]) / s,
+                0.25 * s,
+                (r[0][1] + r[1][0]) / s,
+                (r[0][2] + r[2][0]) / s,
+            )
         } else if r[1][1] > r[2][2] {
             let s = (1.0 + r[1][1] - r[0][0] - r[2][2]).sqrt() * 2.0;
-            ((r[0][2] - r[2][0]) / s, (r[0][1] + r[1][0]) / s, 0.25 * s, (r[1][2] + r[2][1]) / s)
+            (
+                (r[0][2] - r[2][0]) / s,
+                (r[0][1] + r[1][0]) / s,
+                0.25 * s,
+                (r[1][2] + r[2][1]) / s,
+            )
         } else {
             let s = (1.0 + r[2][2] - r[0][0] - r[1][1]).sqrt() * 2.0;
-            ((r[1][0] - r[0][1]) / s, (r[0][2] + r[2][0]) / s, (r[1][2] + r[2][1]) / s, 0.25 * s)
+            (
+                (r[1][0] - r[0][1]) / s,
+                (r[0][2] + r[2][0]) / s,
+                (r[1][2] + r[2][1]) / s,
+                0.25 * s,
+            )
         };
         // q and -q are the same rotation; keep w ≥ 0 so output is canonical.
         let sign = if w < 0.0 { -1.0 } else { 1.0 };
         e57::Transform {
-            rotation: e57::Quaternion { w: sign * w, x: sign * x, y: sign * y, z: sign * z },
-            translation: e57::Translation { x: self.translation[0], y: self.translation[1], z: self.translation[2] },
+            rotation: e57::Quaternion {
+                w: sign * w,
+                x: sign * x,
+                y: sign * y,
+                z: sign * z,
+            },
+            translation: e57::Translation {
+                x: self.translation[0],
+                y: self.translation[1],
+                z: self.translation[2],
+            },
         }
     }
 
@@ -163,10 +212,16 @@ mod tests {
             [[-1.0, 0.0, 0.0], [0.0, -1.0, 0.0], [0.0, 0.0, 1.0]],
         ];
         for rotation in rotations {
-            let pose = Pose { rotation, translation: [1.0, -2.0, 3.5] };
+            let pose = Pose {
+                rotation,
+                translation: [1.0, -2.0, 3.5],
+            };
             let back = Pose::from_e57(&pose.to_e57()).expect("valid quaternion");
             for i in 0..3 {
-                assert!(close(back.rotation[i], pose.rotation[i]), "{rotation:?} → {back:?}");
+                assert!(
+                    close(back.rotation[i], pose.rotation[i]),
+                    "{rotation:?} → {back:?}"
+                );
             }
             let p = [0.3, -4.0, 2.0];
             assert!(close(pose.apply_inverse(pose.apply(p)), p));

@@ -78,7 +78,12 @@ fn check_laz_chunk_table(path: &Path, file_len_bytes: u64) -> Result<()> {
 
 /// Refuses LAS 1.4 extended VLRs whose claimed length runs past the end of the
 /// file: the `las` crate sizes a buffer from the claimed (u64) length before reading.
-fn check_evlr_lengths(path: &Path, f: &mut std::fs::File, header: &[u8; 108], file_len_bytes: u64) -> Result<()> {
+fn check_evlr_lengths(
+    path: &Path,
+    f: &mut std::fs::File,
+    header: &[u8; 108],
+    file_len_bytes: u64,
+) -> Result<()> {
     use std::io::{Read, Seek, SeekFrom};
     let (major, minor) = (header[24], header[25]);
     if major != 1 || minor < 4 {
@@ -88,13 +93,18 @@ fn check_evlr_lengths(path: &Path, f: &mut std::fs::File, header: &[u8; 108], fi
     if f.seek(SeekFrom::Start(235)).is_err() || f.read_exact(&mut ext).is_err() {
         return Ok(());
     }
-    let mut at = u64::from_le_bytes([ext[0], ext[1], ext[2], ext[3], ext[4], ext[5], ext[6], ext[7]]);
+    let mut at = u64::from_le_bytes([
+        ext[0], ext[1], ext[2], ext[3], ext[4], ext[5], ext[6], ext[7],
+    ]);
     let count = u32::from_le_bytes([ext[8], ext[9], ext[10], ext[11]]) as u64;
     const EVLR_HEADER_BYTES: u64 = 60;
     for k in 0..count.min(file_len_bytes / EVLR_HEADER_BYTES + 1) {
         let mut h = [0u8; 60];
         if f.seek(SeekFrom::Start(at)).is_err() || f.read_exact(&mut h).is_err() {
-            return Err(Error::format(path, format!("extended VLR {k} at byte offset {at} is past the end of the file")));
+            return Err(Error::format(
+                path,
+                format!("extended VLR {k} at byte offset {at} is past the end of the file"),
+            ));
         }
         let len = u64::from_le_bytes([h[20], h[21], h[22], h[23], h[24], h[25], h[26], h[27]]);
         let end = at.saturating_add(EVLR_HEADER_BYTES).saturating_add(len);
@@ -117,7 +127,9 @@ fn check_evlr_lengths(path: &Path, f: &mut std::fs::File, header: &[u8; 108], fi
 /// value exceeds 255. Intensity is kept as stored (no rescaling).
 pub fn read(path: &Path) -> Result<CloudFile> {
     let las_err = |what: &str, e: las::Error| Error::format(path, format!("{what}: {e}"));
-    let file_len_bytes = std::fs::metadata(path).map_err(|e| Error::io(path, e))?.len();
+    let file_len_bytes = std::fs::metadata(path)
+        .map_err(|e| Error::io(path, e))?
+        .len();
     check_laz_chunk_table(path, file_len_bytes)?;
     let mut reader = contain_panic(path, || Reader::from_path(path))?.map_err(|e| match e {
         las::Error::Io(io) => Error::io(path, io),
@@ -126,7 +138,9 @@ pub fn read(path: &Path) -> Result<CloudFile> {
 
     let header = reader.header().clone();
     let point_format = *header.point_format();
-    let format_id = point_format.to_u8().map_err(|e| las_err("bad point format", e))?;
+    let format_id = point_format
+        .to_u8()
+        .map_err(|e| las_err("bad point format", e))?;
     let claimed_points = header.number_of_points();
     check_claim_fits_file(path, &header, file_len_bytes)?;
 
@@ -134,14 +148,19 @@ pub fn read(path: &Path) -> Result<CloudFile> {
         "LAS {} pdrf {}{}",
         file_version(path).unwrap_or_else(|| header.version().to_string()),
         format_id,
-        if point_format.is_compressed { " (LAZ)" } else { "" }
+        if point_format.is_compressed {
+            " (LAZ)"
+        } else {
+            ""
+        }
     );
     let fields = field_names(&header);
 
     let reserve = claimed_points.min(MAX_RESERVE_POINTS) as usize;
     let mut raw_xyz: Vec<[i32; 3]> = Vec::with_capacity(reserve);
     let mut intensity: Vec<f32> = Vec::with_capacity(reserve);
-    let mut rgb16: Option<Vec<[u16; 3]>> = point_format.has_color.then(|| Vec::with_capacity(reserve));
+    let mut rgb16: Option<Vec<[u16; 3]>> =
+        point_format.has_color.then(|| Vec::with_capacity(reserve));
 
     let mut chunk = PointDataBuilder::new().for_header(&header).build();
     let mut read_points: u64 = 0;
@@ -161,7 +180,13 @@ pub fn read(path: &Path) -> Result<CloudFile> {
                 format!("point data ends after {read_points} of the {claimed_points} points the header claims"),
             ));
         }
-        raw_xyz.extend(chunk.x_raw().zip(chunk.y_raw()).zip(chunk.z_raw()).map(|((x, y), z)| [x, y, z]));
+        raw_xyz.extend(
+            chunk
+                .x_raw()
+                .zip(chunk.y_raw())
+                .zip(chunk.z_raw())
+                .map(|((x, y), z)| [x, y, z]),
+        );
         intensity.extend(chunk.intensity().map(f32::from));
         if let (Some(out), Some(col)) = (rgb16.as_mut(), chunk.rgb()) {
             out.extend(col.map(|(r, g, b)| [r, g, b]));
@@ -174,7 +199,12 @@ pub fn read(path: &Path) -> Result<CloudFile> {
     cloud.intensity = Some(intensity);
     cloud.colors = rgb16.map(|c| to_8bit(&c));
 
-    Ok(CloudFile { cloud, format, fields, records: read_points })
+    Ok(CloudFile {
+        cloud,
+        format,
+        fields,
+        records: read_points,
+    })
 }
 
 /// Runs a `las`/`laz` call, turning a panic into an error.
@@ -190,7 +220,10 @@ fn contain_panic<T>(path: &Path, f: impl FnOnce() -> T) -> Result<T> {
             .map(|s| s.to_string())
             .or_else(|| payload.downcast_ref::<String>().cloned())
             .unwrap_or_else(|| "unknown reason".to_string());
-        Error::format(path, format!("corrupt LAS/LAZ data (the decoder gave up: {why})"))
+        Error::format(
+            path,
+            format!("corrupt LAS/LAZ data (the decoder gave up: {why})"),
+        )
     })
 }
 
@@ -200,7 +233,10 @@ fn contain_panic<T>(path: &Path, f: impl FnOnce() -> T) -> Result<T> {
 fn file_version(path: &Path) -> Option<String> {
     use std::io::Read;
     let mut start = [0u8; 26];
-    std::fs::File::open(path).ok()?.read_exact(&mut start).ok()?;
+    std::fs::File::open(path)
+        .ok()?
+        .read_exact(&mut start)
+        .ok()?;
     Some(format!("{}.{}", start[24], start[25]))
 }
 
@@ -212,7 +248,9 @@ fn check_claim_fits_file(path: &Path, header: &las::Header, file_len_bytes: u64)
     if point_format.is_compressed {
         return Ok(());
     }
-    let need_bytes = header.number_of_points().saturating_mul(u64::from(point_format.len()));
+    let need_bytes = header
+        .number_of_points()
+        .saturating_mul(u64::from(point_format.len()));
     if need_bytes > file_len_bytes {
         return Err(Error::format(
             path,
@@ -243,7 +281,8 @@ fn to_cloud(raw_xyz: &[[i32; 3]], transforms: &las::Vector<las::Transform>) -> P
         .iter()
         .map(|p| {
             // i64 difference: exact even across the full i32 range.
-            [0, 1, 2].map(|a| ((i64::from(p[a]) - i64::from(raw_min[a])) as f64 * axes[a].scale) as f32)
+            [0, 1, 2]
+                .map(|a| ((i64::from(p[a]) - i64::from(raw_min[a])) as f64 * axes[a].scale) as f32)
         })
         .collect();
     PointCloud::from_points(origin, points)
@@ -254,24 +293,41 @@ fn to_cloud(raw_xyz: &[[i32; 3]], transforms: &las::Vector<las::Transform>) -> P
 fn to_8bit(rgb16: &[[u16; 3]]) -> Vec<[u8; 3]> {
     let is_16_bit = rgb16.iter().flatten().any(|&c| c > 255);
     let shift = if is_16_bit { 8 } else { 0 };
-    rgb16.iter().map(|c| c.map(|v| (v >> shift) as u8)).collect()
+    rgb16
+        .iter()
+        .map(|c| c.map(|v| (v >> shift) as u8))
+        .collect()
 }
 
 /// The point attributes a record of this header's format carries, in record order,
 /// with extra-bytes fields named from their descriptor VLR when there is one.
 fn field_names(header: &las::Header) -> Vec<String> {
     let f = header.point_format();
-    let mut names: Vec<String> = ["x", "y", "z", "intensity", "return_number", "number_of_returns"]
-        .into_iter()
-        .map(String::from)
-        .collect();
+    let mut names: Vec<String> = [
+        "x",
+        "y",
+        "z",
+        "intensity",
+        "return_number",
+        "number_of_returns",
+    ]
+    .into_iter()
+    .map(String::from)
+    .collect();
     if f.is_extended {
         names.push("classification_flags".into());
         names.push("scanner_channel".into());
     }
     names.extend(
-        ["scan_direction", "edge_of_flight_line", "classification", "scan_angle", "user_data", "point_source_id"]
-            .map(String::from),
+        [
+            "scan_direction",
+            "edge_of_flight_line",
+            "classification",
+            "scan_angle",
+            "user_data",
+            "point_source_id",
+        ]
+        .map(String::from),
     );
     if f.has_gps_time {
         names.push("gps_time".into());
@@ -300,7 +356,9 @@ fn field_names(header: &las::Header) -> Vec<String> {
 /// 192-byte descriptor per field, its name in bytes 4..36, NUL-padded.
 fn extra_bytes_names(header: &las::Header) -> Vec<String> {
     const DESCRIPTOR_BYTES: usize = 192;
-    let Some(vlr) = header.all_vlrs().find(|v| v.user_id.trim_end_matches('\0') == "LASF_Spec" && v.record_id == 4)
+    let Some(vlr) = header
+        .all_vlrs()
+        .find(|v| v.user_id.trim_end_matches('\0') == "LASF_Spec" && v.record_id == 4)
     else {
         return Vec::new();
     };
@@ -322,20 +380,38 @@ mod tests {
     #[test]
     fn colours_stay_8_bit_when_the_file_stores_8_bit_values() {
         assert_eq!(to_8bit(&[[255, 0, 17]]), vec![[255, 0, 17]]);
-        assert_eq!(to_8bit(&[[65535, 256, 0], [255, 0, 0]]), vec![[255, 1, 0], [0, 0, 0]]);
+        assert_eq!(
+            to_8bit(&[[65535, 256, 0], [255, 0, 0]]),
+            vec![[255, 1, 0], [0, 0, 0]]
+        );
     }
 
     #[test]
     fn large_offsets_keep_sub_millimetre_precision() {
         // State-plane-like: 0.001 scale, offset in the millions.
-        let t = las::Transform { scale: 0.001, offset: 4_000_000.0 };
-        let transforms = las::Vector { x: t, y: t, z: las::Transform { scale: 0.01, offset: 0.0 } };
+        let t = las::Transform {
+            scale: 0.001,
+            offset: 4_000_000.0,
+        };
+        let transforms = las::Vector {
+            x: t,
+            y: t,
+            z: las::Transform {
+                scale: 0.01,
+                offset: 0.0,
+            },
+        };
         let raw = [[1_234_567, -7, 10], [1_234_568, 3_000_000, -10]];
         let cloud = to_cloud(&raw, &transforms);
         for (i, r) in raw.iter().enumerate() {
             let w = cloud.world(i);
             assert!((w[0] - t.direct(r[0])).abs() < 1e-6);
-            assert!((w[1] - t.direct(r[1])).abs() < 1e-3, "{} vs {}", w[1], t.direct(r[1]));
+            assert!(
+                (w[1] - t.direct(r[1])).abs() < 1e-3,
+                "{} vs {}",
+                w[1],
+                t.direct(r[1])
+            );
         }
     }
 }

@@ -21,7 +21,10 @@ use crate::cloud::PointCloud;
 pub enum Error {
     /// The operating system refused (missing file, permissions, a directory).
     #[error("{}: {source}", path.display())]
-    Io { path: PathBuf, source: std::io::Error },
+    Io {
+        path: PathBuf,
+        source: std::io::Error,
+    },
     /// The file's content is not valid for its format. `detail` says where
     /// (line, byte offset, field) and what.
     #[error("{}: {detail}", path.display())]
@@ -33,21 +36,32 @@ pub enum Error {
 
 impl Error {
     pub fn io(path: &Path, source: std::io::Error) -> Self {
-        Error::Io { path: path.to_path_buf(), source }
+        Error::Io {
+            path: path.to_path_buf(),
+            source,
+        }
     }
 
     pub fn format(path: &Path, detail: impl Into<String>) -> Self {
-        Error::Format { path: path.to_path_buf(), detail: detail.into() }
+        Error::Format {
+            path: path.to_path_buf(),
+            detail: detail.into(),
+        }
     }
 
     pub fn unsupported(path: &Path, detail: impl Into<String>) -> Self {
-        Error::Unsupported { path: path.to_path_buf(), detail: detail.into() }
+        Error::Unsupported {
+            path: path.to_path_buf(),
+            detail: detail.into(),
+        }
     }
 
     /// The file the error is about.
     pub fn path(&self) -> &Path {
         match self {
-            Error::Io { path, .. } | Error::Format { path, .. } | Error::Unsupported { path, .. } => path,
+            Error::Io { path, .. }
+            | Error::Format { path, .. }
+            | Error::Unsupported { path, .. } => path,
         }
     }
 }

@@ -46,14 +46,26 @@ fn from_bytes(bytes: &[u8]) -> std::result::Result<CloudFile, String> {
     let header = header::parse(bytes)?;
     let body = &bytes[header.data_offset..];
     let (records, layout): (Cow<'_, [u8]>, Layout) = match header.data {
-        Data::Ascii => (Cow::Owned(transcode_ascii(body, &header)?), Layout::Interleaved),
-        Data::Binary => (Cow::Borrowed(binary_block(body, &header)?), Layout::Interleaved),
-        Data::BinaryCompressed => (Cow::Owned(decompress_block(body, &header)?), Layout::FieldMajor),
+        Data::Ascii => (
+            Cow::Owned(transcode_ascii(body, &header)?),
+            Layout::Interleaved,
+        ),
+        Data::Binary => (
+            Cow::Borrowed(binary_block(body, &header)?),
+            Layout::Interleaved,
+        ),
+        Data::BinaryCompressed => (
+            Cow::Owned(decompress_block(body, &header)?),
+            Layout::FieldMajor,
+        ),
     };
     // Every branch above returned exactly POINTS × point_step bytes, and a
     // point takes at least one byte, so the count fits in memory and usize.
     let count = header.points as usize;
-    let point_layout = point_layout(&header.fields, &field_columns(&header.fields, count, layout))?;
+    let point_layout = point_layout(
+        &header.fields,
+        &field_columns(&header.fields, count, layout),
+    )?;
     if !point_layout.fits(count, records.len()) {
         return Err("PCD records are shorter than their fields (internal check)".into());
     }
@@ -100,9 +112,14 @@ fn binary_block<'a>(body: &'a [u8], header: &Header) -> std::result::Result<&'a 
 /// The field-major records of a `binary_compressed` body.
 fn decompress_block(body: &[u8], header: &Header) -> std::result::Result<Vec<u8>, String> {
     let at = header.data_offset;
-    let word = |k: usize| body.get(4 * k..4 * k + 4).map(|b| u32::from_le_bytes([b[0], b[1], b[2], b[3]]));
+    let word = |k: usize| {
+        body.get(4 * k..4 * k + 4)
+            .map(|b| u32::from_le_bytes([b[0], b[1], b[2], b[3]]))
+    };
     let (Some(compressed), Some(uncompressed)) = (word(0), word(1)) else {
-        return Err(format!("PCD binary_compressed body at byte offset {at}: file ends inside the size words"));
+        return Err(format!(
+            "PCD binary_compressed body at byte offset {at}: file ends inside the size words"
+        ));
     };
     let (compressed, uncompressed) = (compressed as usize, uncompressed as usize);
     let expected = u128::from(header.points) * header.point_step() as u128;
@@ -120,8 +137,12 @@ fn decompress_block(body: &[u8], header: &Header) -> std::result::Result<Vec<u8>
             body.len().saturating_sub(8)
         )
     })?;
-    lzf::decompress(payload, uncompressed)
-        .map_err(|e| format!("PCD binary_compressed body (payload from byte offset {}): {e}", at + 8))
+    lzf::decompress(payload, uncompressed).map_err(|e| {
+        format!(
+            "PCD binary_compressed body (payload from byte offset {}): {e}",
+            at + 8
+        )
+    })
 }
 
 /// The ascii body re-encoded as interleaved little-endian records.
@@ -129,7 +150,9 @@ fn transcode_ascii(body: &[u8], header: &Header) -> std::result::Result<Vec<u8>,
     let step = header.point_step();
     // A value takes at least two characters and at most 8 bytes: the binary
     // form is never more than 4× the text, whatever POINTS claims.
-    let cap = (header.points as usize).saturating_mul(step).min(body.len().saturating_mul(4));
+    let cap = (header.points as usize)
+        .saturating_mul(step)
+        .min(body.len().saturating_mul(4));
     let mut out = Vec::with_capacity(cap);
     let mut tokens = Tokens::new(body, header.lines + 1);
     for point in 0..header.points {
@@ -143,7 +166,11 @@ fn transcode_ascii(body: &[u8], header: &Header) -> std::result::Result<Vec<u8>,
                     )
                 })?;
                 push_token(&mut out, token, field.ty).map_err(|e| {
-                    format!("PCD ascii body line {}: point {point} field '{}': {e}", tokens.line(), field.name)
+                    format!(
+                        "PCD ascii body line {}: point {point} field '{}': {e}",
+                        tokens.line(),
+                        field.name
+                    )
                 })?;
             }
         }
@@ -163,23 +190,46 @@ fn field_columns(fields: &[Field], count: usize, layout: Layout) -> Vec<Column> 
                 Layout::FieldMajor => (before * count, f.bytes()),
             };
             before += f.bytes();
-            Column { base, stride, ty: f.ty, big_endian: false }
+            Column {
+                base,
+                stride,
+                ty: f.ty,
+                big_endian: false,
+            }
         })
         .collect()
 }
 
 fn point_layout(fields: &[Field], columns: &[Column]) -> std::result::Result<PointLayout, String> {
     let find = |names: &[&str]| {
-        fields.iter().zip(columns).find(|(f, _)| names.iter().any(|n| n.eq_ignore_ascii_case(&f.name))).map(|(_, c)| *c)
+        fields
+            .iter()
+            .zip(columns)
+            .find(|(f, _)| names.iter().any(|n| n.eq_ignore_ascii_case(&f.name)))
+            .map(|(_, c)| *c)
     };
     let triple = |names: [&[&str]; 3]| Some([find(names[0])?, find(names[1])?, find(names[2])?]);
     let position = triple([&["x"], &["y"], &["z"]]).ok_or("PCD has no x, y and z fields")?;
-    let normal = triple([&["normal_x", "nx"], &["normal_y", "ny"], &["normal_z", "nz"]]);
-    let packed = find(&["rgb", "rgba"]).filter(|c| c.ty.size() == 4).map(ColorSource::Packed);
+    let normal = triple([
+        &["normal_x", "nx"],
+        &["normal_y", "ny"],
+        &["normal_z", "nz"],
+    ]);
+    let packed = find(&["rgb", "rgba"])
+        .filter(|c| c.ty.size() == 4)
+        .map(ColorSource::Packed);
     let channels =
-        triple([&["r", "red"], &["g", "green"], &["b", "blue"]]).map(|rgb| ColorSource::Channels { rgb, float_is_unit: true });
+        triple([&["r", "red"], &["g", "green"], &["b", "blue"]]).map(|rgb| ColorSource::Channels {
+            rgb,
+            float_is_unit: true,
+        });
     let intensity = find(&["intensity"]);
-    Ok(PointLayout { position, normal, color: packed.or(channels), intensity })
+    Ok(PointLayout {
+        position,
+        normal,
+        color: packed.or(channels),
+        intensity,
+    })
 }
 
 /// The rotation of the VIEWPOINT quaternion with its translation, row-major;
@@ -192,9 +242,24 @@ fn world_from_sensor(v: [f64; 7]) -> Option<[[f64; 4]; 4]> {
     }
     let (w, x, y, z) = (qw / norm, qx / norm, qy / norm, qz / norm);
     Some([
-        [1.0 - 2.0 * (y * y + z * z), 2.0 * (x * y - w * z), 2.0 * (x * z + w * y), tx],
-        [2.0 * (x * y + w * z), 1.0 - 2.0 * (x * x + z * z), 2.0 * (y * z - w * x), ty],
-        [2.0 * (x * z - w * y), 2.0 * (y * z + w * x), 1.0 - 2.0 * (x * x + y * y), tz],
+        [
+            1.0 - 2.0 * (y * y + z * z),
+            2.0 * (x * y - w * z),
+            2.0 * (x * z + w * y),
+            tx,
+        ],
+        [
+            2.0 * (x * y + w * z),
+            1.0 - 2.0 * (x * x + z * z),
+            2.0 * (y * z - w * x),
+            ty,
+        ],
+        [
+            2.0 * (x * z - w * y),
+            2.0 * (y * z + w * x),
+            1.0 - 2.0 * (x * x + y * y),
+            tz,
+        ],
         [0.0, 0.0, 0.0, 1.0],
     ])
 }

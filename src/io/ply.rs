@@ -28,7 +28,7 @@ use std::path::Path;
 
 use self::body::{Body, StationRecord};
 use self::header::{Element, Encoding, Property};
-use self::points::{Column, ColorSource, PointLayout};
+use self::points::{ColorSource, Column, PointLayout};
 use super::{CloudFile, Error, Result};
 use crate::cloud::{PointCloud, SensorOrigin};
 
@@ -69,12 +69,22 @@ fn from_bytes(bytes: &[u8]) -> std::result::Result<PlyFile, String> {
     let transcoded;
     let body = if header.encoding == Encoding::Ascii {
         transcoded = ascii::transcode(body, &header)?;
-        Body { bytes: &transcoded, big_endian: false, file_offset: 0 }
+        Body {
+            bytes: &transcoded,
+            big_endian: false,
+            file_offset: 0,
+        }
     } else {
-        Body { bytes: body, big_endian, file_offset: header.body_offset }
+        Body {
+            bytes: body,
+            big_endian,
+            file_offset: header.body_offset,
+        }
     };
     let parts = body.split(&header.elements, vertex.count)?;
-    let records = parts.vertex_records.ok_or("PLY header has no vertex element")?;
+    let records = parts
+        .vertex_records
+        .ok_or("PLY header has no vertex element")?;
     // The block holds exactly `count` records of at least one byte each, so the count fits.
     let count = vertex.count as usize;
     if !layout.fits(count, records.len()) {
@@ -91,7 +101,11 @@ fn from_bytes(bytes: &[u8]) -> std::result::Result<PlyFile, String> {
         file: CloudFile {
             cloud,
             format: format!("PLY {} {version}", header.encoding.name()),
-            fields: vertex.properties.iter().map(|p| p.name().to_string()).collect(),
+            fields: vertex
+                .properties
+                .iter()
+                .map(|p| p.name().to_string())
+                .collect(),
             records: vertex.count,
         },
         faces,
@@ -102,19 +116,41 @@ fn from_bytes(bytes: &[u8]) -> std::result::Result<PlyFile, String> {
 fn vertex_layout(vertex: &Element, big_endian: bool) -> std::result::Result<PointLayout, String> {
     let (stride, offsets) = vertex.scalar_offsets();
     let find = |names: &[&str]| -> Option<Column> {
-        vertex.properties.iter().zip(&offsets).find_map(|(p, offset)| match (p, offset) {
-            (Property::Scalar { name, ty }, Some(base)) if names.iter().any(|n| n.eq_ignore_ascii_case(name)) => {
-                Some(Column { base: *base, stride, ty: *ty, big_endian })
-            }
-            _ => None,
-        })
+        vertex
+            .properties
+            .iter()
+            .zip(&offsets)
+            .find_map(|(p, offset)| match (p, offset) {
+                (Property::Scalar { name, ty }, Some(base))
+                    if names.iter().any(|n| n.eq_ignore_ascii_case(name)) =>
+                {
+                    Some(Column {
+                        base: *base,
+                        stride,
+                        ty: *ty,
+                        big_endian,
+                    })
+                }
+                _ => None,
+            })
     };
     let triple = |names: [&[&str]; 3]| Some([find(names[0])?, find(names[1])?, find(names[2])?]);
     let position = triple([&["x"], &["y"], &["z"]])
         .ok_or("PLY vertex element lacks one of the scalar properties x, y, z")?;
-    let normal = triple([&["nx", "normal_x"], &["ny", "normal_y"], &["nz", "normal_z"]]);
-    let color = triple([&["red", "r", "diffuse_red"], &["green", "g", "diffuse_green"], &["blue", "b", "diffuse_blue"]])
-        .map(|rgb| ColorSource::Channels { rgb, float_is_unit: true });
+    let normal = triple([
+        &["nx", "normal_x"],
+        &["ny", "normal_y"],
+        &["nz", "normal_z"],
+    ]);
+    let color = triple([
+        &["red", "r", "diffuse_red"],
+        &["green", "g", "diffuse_green"],
+        &["blue", "b", "diffuse_blue"],
+    ])
+    .map(|rgb| ColorSource::Channels {
+        rgb,
+        float_is_unit: true,
+    });
     let intensity = find(&[
         "intensity",
         "scalar_intensity",
@@ -123,7 +159,12 @@ fn vertex_layout(vertex: &Element, big_endian: bool) -> std::result::Result<Poin
         "remission",
         "scalar_remission",
     ]);
-    Ok(PointLayout { position, normal, color, intensity })
+    Ok(PointLayout {
+        position,
+        normal,
+        color,
+        intensity,
+    })
 }
 
 /// Renumbers faces after dropped vertices; faces touching one are dropped.
@@ -168,18 +209,26 @@ fn sensor_origins(
         .iter()
         .enumerate()
         .map(|(k, s)| {
-            let end = s.first.checked_add(s.count).filter(|&end| end <= vertex_count as u64).ok_or_else(|| {
-                format!(
-                    "PLY station {k}: points {}..{}+{} exceed the {vertex_count} vertices",
-                    s.first, s.first, s.count
-                )
-            })?;
+            let end = s
+                .first
+                .checked_add(s.count)
+                .filter(|&end| end <= vertex_count as u64)
+                .ok_or_else(|| {
+                    format!(
+                        "PLY station {k}: points {}..{}+{} exceed the {vertex_count} vertices",
+                        s.first, s.first, s.count
+                    )
+                })?;
             let (start, end) = (s.first as usize, end as usize);
             let points = match &kept_before {
                 Some(before) => before[start]..before[end],
                 None => start..end,
             };
-            Ok(SensorOrigin { position: s.position, world_from_sensor: None, points })
+            Ok(SensorOrigin {
+                position: s.position,
+                world_from_sensor: None,
+                points,
+            })
         })
         .collect()
 }

@@ -30,7 +30,10 @@ use super::{CloudFile, Error, Result};
 /// Reads a text point cloud.
 pub fn read(path: &Path) -> Result<CloudFile> {
     let bytes = bytes::load(path)?;
-    let ext = path.extension().map(|e| e.to_string_lossy().to_ascii_lowercase()).unwrap_or_default();
+    let ext = path
+        .extension()
+        .map(|e| e.to_string_lossy().to_ascii_lowercase())
+        .unwrap_or_default();
     from_bytes(&bytes, &ext).map_err(|detail| Error::format(path, detail))
 }
 
@@ -62,7 +65,12 @@ impl Rows {
     }
 
     fn column(&self, col: usize) -> Column {
-        Column { base: col * 8, stride: self.columns * 8, ty: ScalarType::F64, big_endian: false }
+        Column {
+            base: col * 8,
+            stride: self.columns * 8,
+            ty: ScalarType::F64,
+            big_endian: false,
+        }
     }
 
     fn all_bytes(&self, col: usize) -> bool {
@@ -74,16 +82,24 @@ impl Rows {
 
     /// True when every value of `cols` lies in 0–1 and at least one is fractional.
     fn unit_floats(&self, cols: &[usize]) -> bool {
-        let values = || (0..self.count).flat_map(move |r| cols.iter().map(move |&c| self.get(r, c)));
+        let values =
+            || (0..self.count).flat_map(move |r| cols.iter().map(move |&c| self.get(r, c)));
         values().all(|v| (0.0..=1.0).contains(&v)) && values().any(|v| v.fract() != 0.0)
     }
 }
 
 fn from_bytes(bytes: &[u8], ext: &str) -> std::result::Result<CloudFile, String> {
     let pts = ext == "pts";
-    let mut lines = bytes.split(|&b| b == b'\n').enumerate().map(|(k, l)| (k + 1, l));
+    let mut lines = bytes
+        .split(|&b| b == b'\n')
+        .enumerate()
+        .map(|(k, l)| (k + 1, l));
     let mut header: Option<Vec<String>> = None;
-    let mut rows = Rows { values: Vec::with_capacity(bytes.len().min(1 << 26)), columns: 0, count: 0 };
+    let mut rows = Rows {
+        values: Vec::with_capacity(bytes.len().min(1 << 26)),
+        columns: 0,
+        count: 0,
+    };
     for (line_no, raw) in &mut lines {
         let (comment, content) = strip_comment(raw);
         let tokens: Vec<&[u8]> = split_fields(content).collect();
@@ -100,7 +116,11 @@ fn from_bytes(bytes: &[u8], ext: &str) -> std::result::Result<CloudFile, String>
         if comment {
             continue;
         }
-        if rows.columns == 0 && tokens.len() == 1 && is_integer(tokens[0]) && (pts || header.is_none()) {
+        if rows.columns == 0
+            && tokens.len() == 1
+            && is_integer(tokens[0])
+            && (pts || header.is_none())
+        {
             // A point count (PTS); the next rows say how many columns there are.
             continue;
         }
@@ -149,7 +169,8 @@ fn strip_comment(raw: &[u8]) -> (bool, &[u8]) {
 }
 
 fn split_fields(line: &[u8]) -> impl Iterator<Item = &[u8]> {
-    line.split(|&b| matches!(b, b' ' | b'\t' | b',' | b';' | b'\r')).filter(|t| !t.is_empty())
+    line.split(|&b| matches!(b, b' ' | b'\t' | b',' | b';' | b'\r'))
+        .filter(|t| !t.is_empty())
 }
 
 fn is_integer(token: &[u8]) -> bool {
@@ -165,24 +186,46 @@ fn header_names(tokens: &[&[u8]]) -> Option<Vec<String>> {
     if tokens.iter().any(|t| parse_number(t).is_some()) {
         return None;
     }
-    let names: Vec<String> = tokens.iter().map(|t| String::from_utf8_lossy(t).trim_matches('"').to_string()).collect();
+    let names: Vec<String> = tokens
+        .iter()
+        .map(|t| String::from_utf8_lossy(t).trim_matches('"').to_string())
+        .collect();
     let roles = roles_from_names(&names);
-    [Role::X, Role::Y, Role::Z].iter().all(|r| roles.contains(r)).then_some(names)
+    [Role::X, Role::Y, Role::Z]
+        .iter()
+        .all(|r| roles.contains(r))
+        .then_some(names)
 }
 
-fn push_row(rows: &mut Rows, tokens: &[&[u8]], line_no: usize, header_len: Option<usize>) -> std::result::Result<(), String> {
+fn push_row(
+    rows: &mut Rows,
+    tokens: &[&[u8]],
+    line_no: usize,
+    header_len: Option<usize>,
+) -> std::result::Result<(), String> {
     if rows.columns == 0 {
         if tokens.len() < 3 {
-            return Err(format!("line {line_no}: {} values, a point needs at least x y z", tokens.len()));
+            return Err(format!(
+                "line {line_no}: {} values, a point needs at least x y z",
+                tokens.len()
+            ));
         }
         rows.columns = header_len.unwrap_or(tokens.len());
     }
     if tokens.len() != rows.columns {
-        return Err(format!("line {line_no}: expected {} values, found {}", rows.columns, tokens.len()));
+        return Err(format!(
+            "line {line_no}: expected {} values, found {}",
+            rows.columns,
+            tokens.len()
+        ));
     }
     for (k, token) in tokens.iter().enumerate() {
         let value = parse_number(token).ok_or_else(|| {
-            format!("line {line_no} column {}: '{}' is not a number", k + 1, shorten(&String::from_utf8_lossy(token)))
+            format!(
+                "line {line_no} column {}: '{}' is not a number",
+                k + 1,
+                shorten(&String::from_utf8_lossy(token))
+            )
         })?;
         rows.values.extend_from_slice(&value.to_le_bytes());
     }
@@ -255,19 +298,36 @@ fn roles_from_values(rows: &Rows) -> Vec<Role> {
 }
 
 fn layout(rows: &Rows, roles: &[Role]) -> std::result::Result<PointLayout, String> {
-    let find = |role: Role| roles.iter().position(|r| *r == role).map(|c| rows.column(c));
+    let find = |role: Role| {
+        roles
+            .iter()
+            .position(|r| *r == role)
+            .map(|c| rows.column(c))
+    };
     let position = [find(Role::X), find(Role::Y), find(Role::Z)];
     let [Some(x), Some(y), Some(z)] = position else {
         return Err("text point cloud: no x, y and z columns".into());
     };
     let triple = |f: fn(usize) -> Role| Some([find(f(0))?, find(f(1))?, find(f(2))?]);
     let color = triple(Role::Color).map(|rgb| {
-        let cols: Vec<usize> =
-            roles.iter().enumerate().filter(|(_, r)| matches!(r, Role::Color(_))).map(|(c, _)| c).collect();
+        let cols: Vec<usize> = roles
+            .iter()
+            .enumerate()
+            .filter(|(_, r)| matches!(r, Role::Color(_)))
+            .map(|(c, _)| c)
+            .collect();
         let unit = rows.unit_floats(&cols);
-        ColorSource::Channels { rgb, float_is_unit: unit }
+        ColorSource::Channels {
+            rgb,
+            float_is_unit: unit,
+        }
     });
-    Ok(PointLayout { position: [x, y, z], normal: triple(Role::Normal), color, intensity: find(Role::Intensity) })
+    Ok(PointLayout {
+        position: [x, y, z],
+        normal: triple(Role::Normal),
+        color,
+        intensity: find(Role::Intensity),
+    })
 }
 
 fn role_name(role: Role) -> &'static str {
@@ -292,21 +352,35 @@ mod tests {
 
     #[test]
     fn plain_xyz_with_comments_and_separators() {
-        let f = read_str("# a comment\n// another\n1 2 3\n4,5,6\n\n7;8;9 # trailing note\r\n", "xyz").unwrap();
-        assert_eq!(f.cloud.points, vec![[1.0, 2.0, 3.0], [4.0, 5.0, 6.0], [7.0, 8.0, 9.0]]);
+        let f = read_str(
+            "# a comment\n// another\n1 2 3\n4,5,6\n\n7;8;9 # trailing note\r\n",
+            "xyz",
+        )
+        .unwrap();
+        assert_eq!(
+            f.cloud.points,
+            vec![[1.0, 2.0, 3.0], [4.0, 5.0, 6.0], [7.0, 8.0, 9.0]]
+        );
         assert_eq!(f.records, 3);
         assert_eq!(f.fields, ["x", "y", "z"]);
     }
 
     #[test]
     fn six_columns_are_colour_or_normals_by_their_values() {
-        let colour = read_str("0 0 0 255 0 10\n1 1 1 0 128 7\n", "txt").unwrap().cloud;
+        let colour = read_str("0 0 0 255 0 10\n1 1 1 0 128 7\n", "txt")
+            .unwrap()
+            .cloud;
         assert_eq!(colour.colors, Some(vec![[255, 0, 10], [0, 128, 7]]));
         assert!(colour.normals.is_none());
-        let normal = read_str("0 0 0 0 0 1\n1 1 1 0.6 0.8 0\n", "txt").unwrap().cloud;
+        let normal = read_str("0 0 0 0 0 1\n1 1 1 0.6 0.8 0\n", "txt")
+            .unwrap()
+            .cloud;
         assert_eq!(normal.normals, Some(vec![[0.0, 0.0, 1.0], [0.6, 0.8, 0.0]]));
         let seven = read_str("0 0 0 1 2 3 0.5\n", "asc").unwrap();
-        assert_eq!(seven.fields, ["x", "y", "z", "red", "green", "blue", "intensity"]);
+        assert_eq!(
+            seven.fields,
+            ["x", "y", "z", "red", "green", "blue", "intensity"]
+        );
         assert_eq!(seven.cloud.intensity, Some(vec![0.5]));
         let four = read_str("0 0 0 -12\n", "xyz").unwrap().cloud;
         assert_eq!(four.intensity, Some(vec![-12.0]));
@@ -321,18 +395,32 @@ mod tests {
 
     #[test]
     fn csv_header_names_the_columns() {
-        let f = read_str("Intensity,X,Y,Z,Red,Green,Blue,label\n5,1,2,3,0.5,1,0,9\n", "csv").unwrap();
+        let f = read_str(
+            "Intensity,X,Y,Z,Red,Green,Blue,label\n5,1,2,3,0.5,1,0,9\n",
+            "csv",
+        )
+        .unwrap();
         assert_eq!(f.cloud.points, vec![[1.0, 2.0, 3.0]]);
         assert_eq!(f.cloud.intensity, Some(vec![5.0]));
-        assert_eq!(f.cloud.colors, Some(vec![[128, 255, 0]]), "unit floats are scaled");
+        assert_eq!(
+            f.cloud.colors,
+            Some(vec![[128, 255, 0]]),
+            "unit floats are scaled"
+        );
         assert_eq!(f.fields[7], "label");
-        let cc = read_str("//X,Y,Z,Nx,Ny,Nz\n1,2,3,0,0,1\n", "txt").unwrap().cloud;
+        let cc = read_str("//X,Y,Z,Nx,Ny,Nz\n1,2,3,0,0,1\n", "txt")
+            .unwrap()
+            .cloud;
         assert_eq!(cc.normals, Some(vec![[0.0, 0.0, 1.0]]));
     }
 
     #[test]
     fn far_coordinates_keep_millimetres() {
-        let f = read_str("512345.1234 5401234.5678 250.001\n512355.0 5401244.0 251.0\n", "xyz").unwrap();
+        let f = read_str(
+            "512345.1234 5401234.5678 250.001\n512355.0 5401244.0 251.0\n",
+            "xyz",
+        )
+        .unwrap();
         let w = f.cloud.world(0);
         assert!(f.cloud.origin != [0.0; 3]);
         assert!((w[0] - 512345.1234).abs() < 1e-4 && (w[1] - 5401234.5678).abs() < 1e-4);
@@ -341,10 +429,18 @@ mod tests {
     #[test]
     fn errors_give_the_line() {
         let err = read_str("1 2 3\n4 5\n", "xyz").unwrap_err();
-        assert!(err.contains("line 2") && err.contains("expected 3"), "{err}");
+        assert!(
+            err.contains("line 2") && err.contains("expected 3"),
+            "{err}"
+        );
         let err = read_str("1 2 3\n4 5 abc\n", "xyz").unwrap_err();
-        assert!(err.contains("line 2 column 3") && err.contains("abc"), "{err}");
-        assert!(read_str("# nothing\n", "xyz").unwrap_err().contains("no data rows"));
+        assert!(
+            err.contains("line 2 column 3") && err.contains("abc"),
+            "{err}"
+        );
+        assert!(read_str("# nothing\n", "xyz")
+            .unwrap_err()
+            .contains("no data rows"));
         assert!(read_str("1 2\n", "xyz").unwrap_err().contains("line 1"));
         let nan = read_str("1 2 3\nnan 0 0\n", "xyz").unwrap();
         assert_eq!((nan.records, nan.cloud.len()), (2, 1));

@@ -22,7 +22,10 @@ pub struct DiffParams {
 
 impl Default for DiffParams {
     fn default() -> Self {
-        DiffParams { translation_m: 0.02, rotation_deg: 1.0 }
+        DiffParams {
+            translation_m: 0.02,
+            rotation_deg: 1.0,
+        }
     }
 }
 
@@ -76,11 +79,19 @@ impl Diff {
 
 /// Compares `old` to `new`. Output is sorted by facility id, so it is deterministic.
 pub fn diff(old: &Layout, new: &Layout, params: &DiffParams) -> Diff {
-    let mut out = Diff { from: old.scan.file.clone(), to: new.scan.file.clone(), ..Default::default() };
+    let mut out = Diff {
+        from: old.scan.file.clone(),
+        to: new.scan.file.clone(),
+        ..Default::default()
+    };
     let mut old_left: Vec<&Placement> = Vec::new();
     let mut new_matched = vec![false; new.placements.len()];
     for before in &old.placements {
-        match new.placements.iter().position(|p| p.facility == before.facility) {
+        match new
+            .placements
+            .iter()
+            .position(|p| p.facility == before.facility)
+        {
             Some(j) => {
                 new_matched[j] = true;
                 compare(before, &new.placements[j], params, &mut out);
@@ -88,15 +99,24 @@ pub fn diff(old: &Layout, new: &Layout, params: &DiffParams) -> Diff {
             None => old_left.push(before),
         }
     }
-    let mut new_left: Vec<&Placement> =
-        new.placements.iter().zip(&new_matched).filter(|(_, m)| !**m).map(|(p, _)| p).collect();
+    let mut new_left: Vec<&Placement> = new
+        .placements
+        .iter()
+        .zip(&new_matched)
+        .filter(|(_, m)| !**m)
+        .map(|(p, _)| p)
+        .collect();
 
     // Pair what is left by proximity: closest pairs first, within the larger footprint.
     let mut pairs: Vec<(f64, usize, usize)> = Vec::new();
     for (i, a) in old_left.iter().enumerate() {
         for (j, b) in new_left.iter().enumerate() {
             let d = a.pose().translation_to(&b.pose());
-            let reach = 0.5 * a.extent_m[0].max(b.extent_m[0]).max(a.extent_m[1]).max(b.extent_m[1]);
+            let reach = 0.5
+                * a.extent_m[0]
+                    .max(b.extent_m[0])
+                    .max(a.extent_m[1])
+                    .max(b.extent_m[1]);
             if d <= reach {
                 pairs.push((d, i, j));
             }
@@ -129,7 +149,12 @@ pub fn diff(old: &Layout, new: &Layout, params: &DiffParams) -> Diff {
             });
         }
     }
-    new_left = new_left.into_iter().zip(&new_used).filter(|(_, u)| !**u).map(|(p, _)| p).collect();
+    new_left = new_left
+        .into_iter()
+        .zip(&new_used)
+        .filter(|(_, u)| !**u)
+        .map(|(p, _)| p)
+        .collect();
     for p in new_left {
         if p.status == Status::NotObserved {
             continue;
@@ -145,7 +170,8 @@ pub fn diff(old: &Layout, new: &Layout, params: &DiffParams) -> Diff {
             after: Some(p.world_from_model),
         });
     }
-    out.changes.sort_by(|a, b| a.facility.cmp(&b.facility).then(a.kind.cmp(&b.kind)));
+    out.changes
+        .sort_by(|a, b| a.facility.cmp(&b.facility).then(a.kind.cmp(&b.kind)));
     out.unchanged.sort();
     out.not_observed.sort();
     out
@@ -187,17 +213,31 @@ mod tests {
     use crate::rng::Rng;
 
     fn placement(id: &str, model: &str, t: [f64; 3], yaw: f64) -> Placement {
-        Placement::new(id.into(), model.into(), Status::Placed, &Pose::from_xyz_yaw(t, yaw), [2.0, 1.0, 1.5])
+        Placement::new(
+            id.into(),
+            model.into(),
+            Status::Placed,
+            &Pose::from_xyz_yaw(t, yaw),
+            [2.0, 1.0, 1.5],
+        )
     }
 
     fn random_layout(seed: u64) -> Layout {
         let mut rng = Rng::new(seed);
         let placements = (0..10)
             .map(|i| {
-                placement(&format!("F-{:04}", i + 1), &format!("m{}", rng.below(3)), [rng.range(0.0, 30.0), rng.range(0.0, 20.0), 0.0], rng.range(-180.0, 180.0))
+                placement(
+                    &format!("F-{:04}", i + 1),
+                    &format!("m{}", rng.below(3)),
+                    [rng.range(0.0, 30.0), rng.range(0.0, 20.0), 0.0],
+                    rng.range(-180.0, 180.0),
+                )
             })
             .collect();
-        Layout { placements, ..Default::default() }
+        Layout {
+            placements,
+            ..Default::default()
+        }
     }
 
     #[test]
@@ -229,12 +269,22 @@ mod tests {
         new.placements.remove(3); // removed
         new.placements[3].status = Status::NotObserved; // F-0005 occluded
         new.placements[3].world_from_model = Pose::from_xyz_yaw([0.0; 3], 0.0).to_rows();
-        new.placements.push(placement("F-0006", "agv", [20.0, 10.0, 0.0], 0.0)); // added
+        new.placements
+            .push(placement("F-0006", "agv", [20.0, 10.0, 0.0], 0.0)); // added
         let d = diff(&old, &new, &DiffParams::default());
-        let kinds: Vec<(&str, ChangeKind)> = d.changes.iter().map(|c| (c.facility.as_str(), c.kind)).collect();
+        let kinds: Vec<(&str, ChangeKind)> = d
+            .changes
+            .iter()
+            .map(|c| (c.facility.as_str(), c.kind))
+            .collect();
         assert_eq!(
             kinds,
-            vec![("F-0002", ChangeKind::Moved), ("F-0003", ChangeKind::Replaced), ("F-0004", ChangeKind::Removed), ("F-0006", ChangeKind::Added)]
+            vec![
+                ("F-0002", ChangeKind::Moved),
+                ("F-0003", ChangeKind::Replaced),
+                ("F-0004", ChangeKind::Removed),
+                ("F-0006", ChangeKind::Added)
+            ]
         );
         assert_eq!(d.unchanged, vec!["F-0001"]);
         assert_eq!(d.not_observed, vec!["F-0005"]);
@@ -243,8 +293,14 @@ mod tests {
 
     #[test]
     fn fresh_ids_are_paired_by_place() {
-        let old = Layout { placements: vec![placement("F-0001", "lathe", [1.0, 1.0, 0.0], 0.0)], ..Default::default() };
-        let new = Layout { placements: vec![placement("F-0009", "lathe", [1.3, 1.0, 0.0], 0.0)], ..Default::default() };
+        let old = Layout {
+            placements: vec![placement("F-0001", "lathe", [1.0, 1.0, 0.0], 0.0)],
+            ..Default::default()
+        };
+        let new = Layout {
+            placements: vec![placement("F-0009", "lathe", [1.3, 1.0, 0.0], 0.0)],
+            ..Default::default()
+        };
         let d = diff(&old, &new, &DiffParams::default());
         assert_eq!(d.changes.len(), 1);
         assert_eq!(d.changes[0].kind, ChangeKind::Moved);

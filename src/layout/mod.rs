@@ -75,7 +75,13 @@ pub struct Placement {
 
 impl Placement {
     /// A placement whose derived fields (`position_mm`, `yaw_deg`) follow from the pose.
-    pub fn new(facility: String, model: String, status: Status, pose: &Pose, extent_m: [f64; 3]) -> Self {
+    pub fn new(
+        facility: String,
+        model: String,
+        status: Status,
+        pose: &Pose,
+        extent_m: [f64; 3],
+    ) -> Self {
         Placement {
             facility,
             region: String::new(),
@@ -108,7 +114,11 @@ pub struct Layout {
 
 impl Default for Layout {
     fn default() -> Self {
-        Layout { units: "m".into(), scan: ScanRef::default(), placements: Vec::new() }
+        Layout {
+            units: "m".into(),
+            scan: ScanRef::default(),
+            placements: Vec::new(),
+        }
     }
 }
 

@@ -14,18 +14,25 @@ impl Pose {
     /// An upright pose: a turn of `yaw_deg` about z, then a translation.
     pub fn from_xyz_yaw(t: [f64; 3], yaw_deg: f64) -> Self {
         let rot = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), yaw_deg.to_radians());
-        Pose(Isometry3::from_parts(Translation3::new(t[0], t[1], t[2]), rot))
+        Pose(Isometry3::from_parts(
+            Translation3::new(t[0], t[1], t[2]),
+            rot,
+        ))
     }
 
     /// Reads a row-major 4×4. The rotation part is re-orthonormalised, so a
     /// matrix typed with a few decimals still gives a proper rotation.
     pub fn from_rows(rows: &[[f64; 4]; 4]) -> Self {
         let m = Matrix3::new(
-            rows[0][0], rows[0][1], rows[0][2], rows[1][0], rows[1][1], rows[1][2], rows[2][0], rows[2][1], rows[2][2],
+            rows[0][0], rows[0][1], rows[0][2], rows[1][0], rows[1][1], rows[1][2], rows[2][0],
+            rows[2][1], rows[2][2],
         );
         let rot = Rotation3::from_matrix(&m);
         let t = Translation3::new(rows[0][3], rows[1][3], rows[2][3]);
-        Pose(Isometry3::from_parts(t, UnitQuaternion::from_rotation_matrix(&rot)))
+        Pose(Isometry3::from_parts(
+            t,
+            UnitQuaternion::from_rotation_matrix(&rot),
+        ))
     }
 
     pub fn from_matrix(m: &Matrix4<f64>) -> Self {
@@ -64,7 +71,9 @@ impl Pose {
 
     /// Applies the pose to a point.
     pub fn apply(&self, p: [f64; 3]) -> [f64; 3] {
-        let q = self.0.transform_point(&nalgebra::Point3::new(p[0], p[1], p[2]));
+        let q = self
+            .0
+            .transform_point(&nalgebra::Point3::new(p[0], p[1], p[2]));
         [q.x, q.y, q.z]
     }
 

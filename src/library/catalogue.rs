@@ -93,30 +93,49 @@ impl Library {
     /// [`Library::open`] with explicit settings.
     pub fn open_with(db: &Path, params: LibraryParams) -> Result<Library> {
         if let Some(dir) = db.parent().filter(|d| !d.as_os_str().is_empty()) {
-            std::fs::create_dir_all(dir).map_err(|source| Error::CreateDir { db: db.to_path_buf(), source })?;
+            std::fs::create_dir_all(dir).map_err(|source| Error::CreateDir {
+                db: db.to_path_buf(),
+                source,
+            })?;
         }
-        let conn = Connection::open(db).map_err(|source| Error::Database { db: db.to_path_buf(), source })?;
+        let conn = Connection::open(db).map_err(|source| Error::Database {
+            db: db.to_path_buf(),
+            source,
+        })?;
         Library::setup(conn, db.to_path_buf(), params)
     }
 
     /// A catalogue that lives in memory only (tests, one-shot runs).
     pub fn open_in_memory(params: LibraryParams) -> Result<Library> {
         let db = PathBuf::from(":memory:");
-        let conn = Connection::open_in_memory().map_err(|source| Error::Database { db: db.clone(), source })?;
+        let conn = Connection::open_in_memory().map_err(|source| Error::Database {
+            db: db.clone(),
+            source,
+        })?;
         Library::setup(conn, db, params)
     }
 
     fn setup(mut conn: Connection, db: PathBuf, params: LibraryParams) -> Result<Library> {
-        let sql = |source| Error::Database { db: db.clone(), source };
+        let sql = |source| Error::Database {
+            db: db.clone(),
+            source,
+        };
         conn.busy_timeout(Duration::from_secs(5)).map_err(sql)?;
         // `journal_mode` answers with the mode in effect ("memory" for in-memory databases).
-        let _mode: String = conn.pragma_update_and_check(None, "journal_mode", "WAL", |r| r.get(0)).map_err(sql)?;
-        conn.pragma_update(None, "foreign_keys", true).map_err(sql)?;
+        let _mode: String = conn
+            .pragma_update_and_check(None, "journal_mode", "WAL", |r| r.get(0))
+            .map_err(sql)?;
+        conn.pragma_update(None, "foreign_keys", true)
+            .map_err(sql)?;
         match migrations::migrate(&mut conn) {
             Ok(()) => {}
             Err(MigrateError::Sql(source)) => return Err(Error::Database { db, source }),
             Err(MigrateError::TooNew { found }) => {
-                return Err(Error::SchemaTooNew { db, found, supported: migrations::latest_version() })
+                return Err(Error::SchemaTooNew {
+                    db,
+                    found,
+                    supported: migrations::latest_version(),
+                })
             }
         }
         Ok(Library { conn, db, params })
@@ -132,11 +151,17 @@ impl Library {
     }
 
     pub(crate) fn sql_err(&self, source: rusqlite::Error) -> Error {
-        Error::Database { db: self.db.clone(), source }
+        Error::Database {
+            db: self.db.clone(),
+            source,
+        }
     }
 
     fn not_found(&self, key: ModelKey<'_>) -> Error {
-        Error::NotFound { db: self.db.clone(), model: key.to_string() }
+        Error::NotFound {
+            db: self.db.clone(),
+            model: key.to_string(),
+        }
     }
 
     /// Every model, ordered by name.
@@ -168,7 +193,9 @@ impl Library {
                 self.query_models(&sql, [id])?
             }
         };
-        let Some(mut model) = found.into_iter().next() else { return Ok(None) };
+        let Some(mut model) = found.into_iter().next() else {
+            return Ok(None);
+        };
         model.tags = self.tags_of(model.id)?;
         Ok(Some(model))
     }
@@ -177,7 +204,9 @@ impl Library {
     pub fn find_by_sha256(&self, sha256: &str) -> Result<Option<ModelRecord>> {
         let id: Option<i64> = self
             .conn
-            .query_row("SELECT id FROM models WHERE sha256 = ?1", [sha256], |r| r.get(0))
+            .query_row("SELECT id FROM models WHERE sha256 = ?1", [sha256], |r| {
+                r.get(0)
+            })
             .optional()
             .map_err(|e| self.sql_err(e))?;
         match id {
@@ -187,27 +216,56 @@ impl Library {
     }
 
     /// Adds tags (trimmed; duplicates ignored) and returns the updated record.
-    pub fn tag<'a>(&mut self, key: impl Into<ModelKey<'a>>, tags: &[String]) -> Result<ModelRecord> {
+    pub fn tag<'a>(
+        &mut self,
+        key: impl Into<ModelKey<'a>>,
+        tags: &[String],
+    ) -> Result<ModelRecord> {
         let key = key.into();
         let tags = normalise_tags(tags)?;
         let id = self.get(key)?.id;
-        let tx = self.conn.transaction().map_err(|e| Error::Database { db: self.db.clone(), source: e })?;
-        insert_tags(&tx, id, &tags).map_err(|e| Error::Database { db: self.db.clone(), source: e })?;
-        tx.commit().map_err(|e| Error::Database { db: self.db.clone(), source: e })?;
+        let tx = self.conn.transaction().map_err(|e| Error::Database {
+            db: self.db.clone(),
+            source: e,
+        })?;
+        insert_tags(&tx, id, &tags).map_err(|e| Error::Database {
+            db: self.db.clone(),
+            source: e,
+        })?;
+        tx.commit().map_err(|e| Error::Database {
+            db: self.db.clone(),
+            source: e,
+        })?;
         self.get(ModelKey::Id(id))
     }
 
     /// Removes tags (those it does not carry are ignored) and returns the updated record.
-    pub fn untag<'a>(&mut self, key: impl Into<ModelKey<'a>>, tags: &[String]) -> Result<ModelRecord> {
+    pub fn untag<'a>(
+        &mut self,
+        key: impl Into<ModelKey<'a>>,
+        tags: &[String],
+    ) -> Result<ModelRecord> {
         let key = key.into();
         let tags = normalise_tags(tags)?;
         let id = self.get(key)?.id;
-        let tx = self.conn.transaction().map_err(|e| Error::Database { db: self.db.clone(), source: e })?;
+        let tx = self.conn.transaction().map_err(|e| Error::Database {
+            db: self.db.clone(),
+            source: e,
+        })?;
         for t in &tags {
-            tx.execute("DELETE FROM tags WHERE model_id = ?1 AND tag = ?2", params![id, t])
-                .map_err(|e| Error::Database { db: self.db.clone(), source: e })?;
+            tx.execute(
+                "DELETE FROM tags WHERE model_id = ?1 AND tag = ?2",
+                params![id, t],
+            )
+            .map_err(|e| Error::Database {
+                db: self.db.clone(),
+                source: e,
+            })?;
         }
-        tx.commit().map_err(|e| Error::Database { db: self.db.clone(), source: e })?;
+        tx.commit().map_err(|e| Error::Database {
+            db: self.db.clone(),
+            source: e,
+        })?;
         self.get(ModelKey::Id(id))
     }
 
@@ -216,11 +274,17 @@ impl Library {
     pub fn remove<'a>(&mut self, key: impl Into<ModelKey<'a>>) -> Result<ModelRecord> {
         let record = self.get(key)?;
         let db = self.db.clone();
-        let sql = |source| Error::Database { db: db.clone(), source };
+        let sql = |source| Error::Database {
+            db: db.clone(),
+            source,
+        };
         let tx = self.conn.transaction().map_err(sql)?;
-        tx.execute("DELETE FROM samples WHERE model_id = ?1", [record.id]).map_err(sql)?;
-        tx.execute("DELETE FROM tags WHERE model_id = ?1", [record.id]).map_err(sql)?;
-        tx.execute("DELETE FROM models WHERE id = ?1", [record.id]).map_err(sql)?;
+        tx.execute("DELETE FROM samples WHERE model_id = ?1", [record.id])
+            .map_err(sql)?;
+        tx.execute("DELETE FROM tags WHERE model_id = ?1", [record.id])
+            .map_err(sql)?;
+        tx.execute("DELETE FROM models WHERE id = ?1", [record.id])
+            .map_err(sql)?;
         tx.commit().map_err(sql)?;
         Ok(record)
     }
@@ -242,20 +306,46 @@ impl Library {
             let stored = if stored.is_empty() {
                 "none".to_string()
             } else {
-                stored.iter().map(|s| format!("{s} m")).collect::<Vec<_>>().join(", ")
+                stored
+                    .iter()
+                    .map(|s| format!("{s} m"))
+                    .collect::<Vec<_>>()
+                    .join(", ")
             };
-            return Err(Error::NoSamples { db: self.db.clone(), model: model.name, spacing_m, stored });
+            return Err(Error::NoSamples {
+                db: self.db.clone(),
+                model: model.name,
+                spacing_m,
+                stored,
+            });
         };
-        let corrupt = |detail: String| Error::CorruptSamples { db: self.db.clone(), model: model.name.clone(), spacing_m, detail };
-        let points = samples::decode(&points).ok_or_else(|| corrupt("points blob is not a whole number of xyz triples".into()))?;
+        let corrupt = |detail: String| Error::CorruptSamples {
+            db: self.db.clone(),
+            model: model.name.clone(),
+            spacing_m,
+            detail,
+        };
+        let points = samples::decode(&points)
+            .ok_or_else(|| corrupt("points blob is not a whole number of xyz triples".into()))?;
         let normals = match normals {
-            Some(n) => Some(samples::decode(&n).ok_or_else(|| corrupt("normals blob is not a whole number of xyz triples".into()))?),
+            Some(n) => Some(samples::decode(&n).ok_or_else(|| {
+                corrupt("normals blob is not a whole number of xyz triples".into())
+            })?),
             None => None,
         };
-        if points.len() as i64 != count || normals.as_ref().is_some_and(|n| n.len() != points.len()) {
-            return Err(corrupt(format!("expected {count} points, blobs hold {} points and {:?} normals", points.len(), normals.as_ref().map(Vec::len))));
+        if points.len() as i64 != count || normals.as_ref().is_some_and(|n| n.len() != points.len())
+        {
+            return Err(corrupt(format!(
+                "expected {count} points, blobs hold {} points and {:?} normals",
+                points.len(),
+                normals.as_ref().map(Vec::len)
+            )));
         }
-        Ok(Samples { spacing_m, points, normals })
+        Ok(Samples {
+            spacing_m,
+            points,
+            normals,
+        })
     }
 
     /// The spacings (metres, ascending) stored for a model.
@@ -265,8 +355,11 @@ impl Library {
             .conn
             .prepare("SELECT spacing_um FROM samples WHERE model_id = ?1 ORDER BY spacing_um")
             .map_err(|e| self.sql_err(e))?;
-        let rows = stmt.query_map([id], |r| r.get::<_, i64>(0)).map_err(|e| self.sql_err(e))?;
-        rows.map(|r| r.map(|um| um as f64 / 1e6).map_err(|e| self.sql_err(e))).collect()
+        let rows = stmt
+            .query_map([id], |r| r.get::<_, i64>(0))
+            .map_err(|e| self.sql_err(e))?;
+        rows.map(|r| r.map(|um| um as f64 / 1e6).map_err(|e| self.sql_err(e)))
+            .collect()
     }
 
     /// A name not yet taken: `stem`, else `stem-2`, `stem-3`, …
@@ -295,7 +388,10 @@ impl Library {
     pub(crate) fn insert(&mut self, m: &NewModel<'_>) -> Result<i64> {
         let name = self.free_name(m.name_stem)?;
         let db = self.db.clone();
-        let sql = |source| Error::Database { db: db.clone(), source };
+        let sql = |source| Error::Database {
+            db: db.clone(),
+            source,
+        };
         let tx = self.conn.transaction().map_err(sql)?;
         let x = m.metrics;
         tx.execute(
@@ -331,19 +427,31 @@ impl Library {
 
     fn query_models<P: rusqlite::Params>(&self, sql: &str, params: P) -> Result<Vec<ModelRecord>> {
         let mut stmt = self.conn.prepare(sql).map_err(|e| self.sql_err(e))?;
-        let rows = stmt.query_map(params, model_from_row).map_err(|e| self.sql_err(e))?;
+        let rows = stmt
+            .query_map(params, model_from_row)
+            .map_err(|e| self.sql_err(e))?;
         rows.map(|r| r.map_err(|e| self.sql_err(e))).collect()
     }
 
     fn tags_of(&self, id: i64) -> Result<Vec<String>> {
-        let mut stmt = self.conn.prepare("SELECT tag FROM tags WHERE model_id = ?1 ORDER BY tag").map_err(|e| self.sql_err(e))?;
-        let rows = stmt.query_map([id], |r| r.get(0)).map_err(|e| self.sql_err(e))?;
+        let mut stmt = self
+            .conn
+            .prepare("SELECT tag FROM tags WHERE model_id = ?1 ORDER BY tag")
+            .map_err(|e| self.sql_err(e))?;
+        let rows = stmt
+            .query_map([id], |r| r.get(0))
+            .map_err(|e| self.sql_err(e))?;
         rows.map(|r| r.map_err(|e| self.sql_err(e))).collect()
     }
 
     fn all_tags(&self) -> Result<BTreeMap<i64, Vec<String>>> {
-        let mut stmt = self.conn.prepare("SELECT model_id, tag FROM tags ORDER BY model_id, tag").map_err(|e| self.sql_err(e))?;
-        let rows = stmt.query_map([], |r| Ok((r.get::<_, i64>(0)?, r.get::<_, String>(1)?))).map_err(|e| self.sql_err(e))?;
+        let mut stmt = self
+            .conn
+            .prepare("SELECT model_id, tag FROM tags ORDER BY model_id, tag")
+            .map_err(|e| self.sql_err(e))?;
+        let rows = stmt
+            .query_map([], |r| Ok((r.get::<_, i64>(0)?, r.get::<_, String>(1)?)))
+            .map_err(|e| self.sql_err(e))?;
         let mut out: BTreeMap<i64, Vec<String>> = BTreeMap::new();
         for row in rows {
             let (id, tag) = row.map_err(|e| self.sql_err(e))?;
@@ -355,7 +463,10 @@ impl Library {
 
 fn insert_tags(tx: &rusqlite::Transaction<'_>, id: i64, tags: &[String]) -> rusqlite::Result<()> {
     for t in tags {
-        tx.execute("INSERT OR IGNORE INTO tags (model_id, tag) VALUES (?1, ?2)", params![id, t])?;
+        tx.execute(
+            "INSERT OR IGNORE INTO tags (model_id, tag) VALUES (?1, ?2)",
+            params![id, t],
+        )?;
     }
     Ok(())
 }
@@ -377,7 +488,9 @@ pub(crate) fn normalise_tags(tags: &[String]) -> Result<Vec<String>> {
 
 fn model_from_row(r: &Row<'_>) -> rusqlite::Result<ModelRecord> {
     let up: String = r.get(7)?;
-    let up = up.parse::<UpAxis>().map_err(|e| rusqlite::Error::FromSqlConversionFailure(7, rusqlite::types::Type::Text, e.into()))?;
+    let up = up.parse::<UpAxis>().map_err(|e| {
+        rusqlite::Error::FromSqlConversionFailure(7, rusqlite::types::Type::Text, e.into())
+    })?;
     let path: String = r.get(2)?;
     Ok(ModelRecord {
         id: r.get(0)?,
@@ -398,7 +511,10 @@ fn model_from_row(r: &Row<'_>) -> rusqlite::Result<ModelRecord> {
         mesh_volume_m3: r.get(14)?,
         surface_area_m2: r.get(15)?,
         footprint_yaw_deg: r.get(16)?,
-        bounds: Aabb { min: [r.get(17)?, r.get(18)?, r.get(19)?], max: [r.get(20)?, r.get(21)?, r.get(22)?] },
+        bounds: Aabb {
+            min: [r.get(17)?, r.get(18)?, r.get(19)?],
+            max: [r.get(20)?, r.get(21)?, r.get(22)?],
+        },
         created: r.get(23)?,
     })
 }
@@ -418,14 +534,33 @@ mod tests {
     }
 
     fn coarse() -> LibraryParams {
-        LibraryParams { samples: SampleParams { spacings_m: vec![0.1], ..Default::default() } }
+        LibraryParams {
+            samples: SampleParams {
+                spacings_m: vec![0.1],
+                ..Default::default()
+            },
+        }
     }
 
-    fn add(lib: &mut Library, dir: &Path, name: &str, size: [f32; 3], tags: &[&str]) -> ModelRecord {
+    fn add(
+        lib: &mut Library,
+        dir: &Path,
+        name: &str,
+        size: [f32; 3],
+        tags: &[&str],
+    ) -> ModelRecord {
         let file = dir.join(format!("{name}.stl"));
         std::fs::write(&file, name.as_bytes()).unwrap();
-        let model = ModelFile { shape: ModelShape::Mesh(box_mesh(size)), format: "test".into(), unit_m: 1.0, up: UpAxis::Z };
-        let settings = ImportSettings { tags: tags.iter().map(|t| t.to_string()).collect(), ..Default::default() };
+        let model = ModelFile {
+            shape: ModelShape::Mesh(box_mesh(size)),
+            format: "test".into(),
+            unit_m: 1.0,
+            up: UpAxis::Z,
+        };
+        let settings = ImportSettings {
+            tags: tags.iter().map(|t| t.to_string()).collect(),
+            ..Default::default()
+        };
         lib.import_model(&file, model, &settings).unwrap().model
     }
 
@@ -438,17 +573,32 @@ mod tests {
             add(&mut lib, &dir, "press", [2.0, 1.0, 1.5], &["machine"]);
         }
         let lib = Library::open_with(&db, coarse()).unwrap();
-        let version: i64 = lib.conn.pragma_query_value(None, "user_version", |r| r.get(0)).unwrap();
+        let version: i64 = lib
+            .conn
+            .pragma_query_value(None, "user_version", |r| r.get(0))
+            .unwrap();
         assert_eq!(version, migrations::latest_version());
-        let mode: String = lib.conn.pragma_query_value(None, "journal_mode", |r| r.get(0)).unwrap();
+        let mode: String = lib
+            .conn
+            .pragma_query_value(None, "journal_mode", |r| r.get(0))
+            .unwrap();
         assert_eq!(mode, "wal");
-        let fk: i64 = lib.conn.pragma_query_value(None, "foreign_keys", |r| r.get(0)).unwrap();
+        let fk: i64 = lib
+            .conn
+            .pragma_query_value(None, "foreign_keys", |r| r.get(0))
+            .unwrap();
         assert_eq!(fk, 1);
         let m = lib.get("press").unwrap();
         assert_eq!(m.tags, ["machine"]);
         assert!(!m.created.is_empty());
         assert_eq!(lib.samples("press", 0.1).unwrap().points.len() as i64, {
-            lib.conn.query_row("SELECT count FROM samples WHERE model_id = ?1", [m.id], |r| r.get::<_, i64>(0)).unwrap()
+            lib.conn
+                .query_row(
+                    "SELECT count FROM samples WHERE model_id = ?1",
+                    [m.id],
+                    |r| r.get::<_, i64>(0),
+                )
+                .unwrap()
         });
     }
 
@@ -461,11 +611,17 @@ mod tests {
             conn.pragma_update(None, "user_version", 99).unwrap();
         }
         let err = Library::open(&db).err().unwrap().to_string();
-        assert!(err.contains("future.sqlite") && err.contains("schema version 99"), "{err}");
+        assert!(
+            err.contains("future.sqlite") && err.contains("schema version 99"),
+            "{err}"
+        );
         let junk = dir.join("junk.sqlite");
         std::fs::write(&junk, vec![b'x'; 4096]).unwrap();
         let err = Library::open(&junk).err().unwrap().to_string();
-        assert!(err.contains("junk.sqlite") && err.contains("not a database"), "{err}");
+        assert!(
+            err.contains("junk.sqlite") && err.contains("not a database"),
+            "{err}"
+        );
     }
 
     #[test]
@@ -476,18 +632,41 @@ mod tests {
         add(&mut lib, &dir, "a_mill", [1.0, 1.0, 1.0], &["cnc"]);
         let names: Vec<String> = lib.list().unwrap().into_iter().map(|m| m.name).collect();
         assert_eq!(names, ["a_mill", "b_lathe"]);
-        let tagged = lib.tag("b_lathe", &["turning".into(), "cnc".into(), "cnc".into()]).unwrap();
+        let tagged = lib
+            .tag("b_lathe", &["turning".into(), "cnc".into(), "cnc".into()])
+            .unwrap();
         assert_eq!(tagged.tags, ["cnc", "turning"]);
-        assert_eq!(lib.untag("b_lathe", &["turning".into(), "absent".into()]).unwrap().tags, ["cnc"]);
+        assert_eq!(
+            lib.untag("b_lathe", &["turning".into(), "absent".into()])
+                .unwrap()
+                .tags,
+            ["cnc"]
+        );
         let removed = lib.remove(ModelKey::Id(b.id)).unwrap();
         assert_eq!(removed.name, "b_lathe");
         for table in ["samples", "tags", "models"] {
-            let n: i64 = lib.conn.query_row(&format!("SELECT count(*) FROM {table} WHERE {} = ?1", if table == "models" { "id" } else { "model_id" }), [b.id], |r| r.get(0)).unwrap();
+            let n: i64 = lib
+                .conn
+                .query_row(
+                    &format!(
+                        "SELECT count(*) FROM {table} WHERE {} = ?1",
+                        if table == "models" { "id" } else { "model_id" }
+                    ),
+                    [b.id],
+                    |r| r.get(0),
+                )
+                .unwrap();
             assert_eq!(n, 0, "{table}");
         }
         let err = lib.get("b_lathe").unwrap_err().to_string();
-        assert!(err.contains(":memory:") && err.contains("no model \"b_lathe\""), "{err}");
+        assert!(
+            err.contains(":memory:") && err.contains("no model \"b_lathe\""),
+            "{err}"
+        );
         assert!(matches!(lib.remove("b_lathe"), Err(Error::NotFound { .. })));
-        assert!(matches!(lib.tag("a_mill", &[" ".into()]), Err(Error::BadTag(_))));
+        assert!(matches!(
+            lib.tag("a_mill", &[" ".into()]),
+            Err(Error::BadTag(_))
+        ));
     }
 }

@@ -8,10 +8,17 @@ use std::path::PathBuf;
 pub enum Error {
     /// SQLite refused: the file is not a database, is locked, a query failed.
     #[error("model library {}: {source}", db.display())]
-    Database { db: PathBuf, source: rusqlite::Error },
+    Database {
+        db: PathBuf,
+        source: rusqlite::Error,
+    },
     /// The catalogue was written by a newer scan2twin.
     #[error("model library {}: schema version {found} is newer than this build understands (up to {supported}); use a newer scan2twin", db.display())]
-    SchemaTooNew { db: PathBuf, found: i64, supported: i64 },
+    SchemaTooNew {
+        db: PathBuf,
+        found: i64,
+        supported: i64,
+    },
     /// The library's directory could not be created.
     #[error("model library {}: cannot create its directory: {source}", db.display())]
     CreateDir { db: PathBuf, source: std::io::Error },
@@ -20,7 +27,10 @@ pub enum Error {
     Read(#[from] crate::io::Error),
     /// A file or folder given to import could not be listed or hashed.
     #[error("{}: {source}", path.display())]
-    Io { path: PathBuf, source: std::io::Error },
+    Io {
+        path: PathBuf,
+        source: std::io::Error,
+    },
     /// The file was read but its geometry cannot be catalogued (no vertices, NaN).
     #[error("{}: {detail}", path.display())]
     BadModel { path: PathBuf, detail: String },
@@ -35,10 +45,20 @@ pub enum Error {
     BadTag(String),
     /// Samples at a spacing the catalogue does not hold for that model.
     #[error("model library {}: model {model:?} has no samples at {spacing_m} m (stored spacings: {stored})", db.display())]
-    NoSamples { db: PathBuf, model: String, spacing_m: f64, stored: String },
+    NoSamples {
+        db: PathBuf,
+        model: String,
+        spacing_m: f64,
+        stored: String,
+    },
     /// A stored sample blob whose length does not match its point count.
     #[error("model library {}: samples of model {model:?} at {spacing_m} m are corrupt: {detail}", db.display())]
-    CorruptSamples { db: PathBuf, model: String, spacing_m: f64, detail: String },
+    CorruptSamples {
+        db: PathBuf,
+        model: String,
+        spacing_m: f64,
+        detail: String,
+    },
 }
 
 pub type Result<T> = std::result::Result<T, Error>;

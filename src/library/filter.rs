@@ -85,7 +85,8 @@ const INCLUSIVE_SLACK: f64 = 1e-9;
 impl Filter {
     /// Parses and validates filter JSON.
     pub fn from_json(text: &str) -> Result<Filter> {
-        let filter: Filter = serde_json::from_str(text).map_err(|e| Error::Filter(e.to_string()))?;
+        let filter: Filter =
+            serde_json::from_str(text).map_err(|e| Error::Filter(e.to_string()))?;
         filter.validate()?;
         Ok(filter)
     }
@@ -93,9 +94,15 @@ impl Filter {
     /// Checks values serde cannot: positive finite values, non-negative tolerances, tags.
     pub fn validate(&self) -> Result<()> {
         for (i, c) in self.filters.iter().enumerate() {
-            let name = serde_json::to_value(c.criterion).ok().and_then(|v| v.as_str().map(str::to_string)).unwrap_or_default();
+            let name = serde_json::to_value(c.criterion)
+                .ok()
+                .and_then(|v| v.as_str().map(str::to_string))
+                .unwrap_or_default();
             if !(c.value.is_finite() && c.value > 0.0) {
-                return Err(Error::Filter(format!("filters[{i}] ({name}): value must be a positive number, got {}", c.value)));
+                return Err(Error::Filter(format!(
+                    "filters[{i}] ({name}): value must be a positive number, got {}",
+                    c.value
+                )));
             }
             if !(c.tolerance.is_finite() && c.tolerance >= 0.0) {
                 return Err(Error::Filter(format!(
@@ -113,7 +120,11 @@ impl Filter {
     /// The relative deviation of a model from every criterion summed, or `None`
     /// when it misses one (or lacks a tag).
     pub fn deviation(&self, model: &ModelRecord) -> Option<f64> {
-        if !self.tags.iter().all(|t| model.tags.iter().any(|m| m == t.trim())) {
+        if !self
+            .tags
+            .iter()
+            .all(|t| model.tags.iter().any(|m| m == t.trim()))
+        {
             return None;
         }
         let mut sum = 0.0;
@@ -131,11 +142,22 @@ impl Filter {
 
     /// Applies the filter to records: matches, closest first, then by name, at most `limit`.
     pub fn apply(&self, models: Vec<ModelRecord>) -> Vec<FilterMatch> {
-        let mut out: Vec<FilterMatch> =
-            models.into_iter().filter_map(|m| self.deviation(&m).map(|deviation| FilterMatch { model: m, deviation })).collect();
+        let mut out: Vec<FilterMatch> = models
+            .into_iter()
+            .filter_map(|m| {
+                self.deviation(&m).map(|deviation| FilterMatch {
+                    model: m,
+                    deviation,
+                })
+            })
+            .collect();
         // Deviations equal to 1e-9 count as ties, so float noise never outranks the name.
         let rank = |m: &FilterMatch| (m.deviation * 1e9).round() as i64;
-        out.sort_by(|a, b| rank(a).cmp(&rank(b)).then_with(|| a.model.name.cmp(&b.model.name)));
+        out.sort_by(|a, b| {
+            rank(a)
+                .cmp(&rank(b))
+                .then_with(|| a.model.name.cmp(&b.model.name))
+        });
         if let Some(limit) = self.limit {
             out.truncate(limit);
         }
@@ -157,7 +179,14 @@ mod tests {
     use crate::cloud::Aabb;
     use crate::units::UpAxis;
 
-    fn model(name: &str, l: f64, w: f64, h: f64, mesh_volume: Option<f64>, tags: &[&str]) -> ModelRecord {
+    fn model(
+        name: &str,
+        l: f64,
+        w: f64,
+        h: f64,
+        mesh_volume: Option<f64>,
+        tags: &[&str],
+    ) -> ModelRecord {
         ModelRecord {
             id: 0,
             name: name.into(),
@@ -177,7 +206,10 @@ mod tests {
             mesh_volume_m3: mesh_volume,
             surface_area_m2: None,
             footprint_yaw_deg: 0.0,
-            bounds: Aabb { min: [0.0; 3], max: [l, w, h] },
+            bounds: Aabb {
+                min: [0.0; 3],
+                max: [l, w, h],
+            },
             created: String::new(),
         }
     }
@@ -201,7 +233,10 @@ mod tests {
         let f = Filter::from_json(r#"{"filters": [{"criterion": "length", "value": 4.0, "tolerance": 0.1}], "tags": ["conveyor"], "limit": 5}"#).unwrap();
         let got = f.apply(library());
         // Inclusive: 4.4 is exactly +10 %. Ordered by deviation (0, 0.075, 0.075, 0.1), ties by name.
-        assert_eq!(names(&got), ["conveyor_a", "conveyor_b", "conveyor_c", "edge"]);
+        assert_eq!(
+            names(&got),
+            ["conveyor_a", "conveyor_b", "conveyor_c", "edge"]
+        );
         assert!((got[1].deviation - 0.075).abs() < 1e-12);
     }
 
@@ -219,26 +254,47 @@ mod tests {
 
     #[test]
     fn mesh_volume_needs_a_closed_mesh() {
-        let f = Filter::from_json(r#"{"filters": [{"criterion": "mesh_volume", "value": 2.0, "tolerance": 1.0}]}"#).unwrap();
+        let f = Filter::from_json(
+            r#"{"filters": [{"criterion": "mesh_volume", "value": 2.0, "tolerance": 1.0}]}"#,
+        )
+        .unwrap();
         assert_eq!(names(&f.apply(library())), ["conveyor_a"]);
-        let f = Filter::from_json(r#"{"filters": [{"criterion": "volume", "value": 4.0, "tolerance": 0.0}]}"#).unwrap();
+        let f = Filter::from_json(
+            r#"{"filters": [{"criterion": "volume", "value": 4.0, "tolerance": 0.0}]}"#,
+        )
+        .unwrap();
         assert_eq!(names(&f.apply(library())), ["conveyor_a"]);
     }
 
     #[test]
     fn bad_filters_are_clear_errors() {
         let cases = [
-            (r#"{"filters": [{"criterion": "depth", "value": 1, "tolerance": 0.1}]}"#, "unknown variant `depth`"),
-            (r#"{"filters": [{"criterion": "length", "value": 1, "tolerance": -0.1}]}"#, "tolerance must be a non-negative"),
-            (r#"{"filters": [{"criterion": "length", "value": 0, "tolerance": 0.1}]}"#, "value must be a positive"),
-            (r#"{"filters": [{"criterion": "length", "value": 1}]}"#, "missing field `tolerance`"),
+            (
+                r#"{"filters": [{"criterion": "depth", "value": 1, "tolerance": 0.1}]}"#,
+                "unknown variant `depth`",
+            ),
+            (
+                r#"{"filters": [{"criterion": "length", "value": 1, "tolerance": -0.1}]}"#,
+                "tolerance must be a non-negative",
+            ),
+            (
+                r#"{"filters": [{"criterion": "length", "value": 0, "tolerance": 0.1}]}"#,
+                "value must be a positive",
+            ),
+            (
+                r#"{"filters": [{"criterion": "length", "value": 1}]}"#,
+                "missing field `tolerance`",
+            ),
             (r#"{"filter": []}"#, "unknown field `filter`"),
             (r#"{"tags": [""]}"#, "tags[0]"),
             (r#"{"limit": -1}"#, "invalid value"),
         ];
         for (json, needle) in cases {
             let err = Filter::from_json(json).unwrap_err().to_string();
-            assert!(err.starts_with("library filter: ") && err.contains(needle), "{json}: {err}");
+            assert!(
+                err.starts_with("library filter: ") && err.contains(needle),
+                "{json}: {err}"
+            );
         }
     }
 

@@ -70,7 +70,10 @@ pub struct ImportOutcome {
 
 /// Extensions a folder walk picks up: every model format plus the scan formats
 /// that make sense as reference objects.
-const WALK_EXTENSIONS: &[&str] = &["stl", "obj", "gltf", "glb", "step", "stp", "dae", "ply", "pcd", "xyz", "pts", "las", "laz", "e57"];
+const WALK_EXTENSIONS: &[&str] = &[
+    "stl", "obj", "gltf", "glb", "step", "stp", "dae", "ply", "pcd", "xyz", "pts", "las", "laz",
+    "e57",
+];
 /// Extensions accepted when a file is named explicitly.
 const EXPLICIT_EXTENSIONS: &[&str] = &["txt", "csv", "asc"];
 /// Deeper folders than this are not walked (guards against symlink loops).
@@ -85,7 +88,8 @@ fn is_walk_model(path: &Path) -> bool {
 }
 
 fn is_model(path: &Path) -> bool {
-    is_walk_model(path) || extension(path).is_some_and(|e| EXPLICIT_EXTENSIONS.contains(&e.as_str()))
+    is_walk_model(path)
+        || extension(path).is_some_and(|e| EXPLICIT_EXTENSIONS.contains(&e.as_str()))
 }
 
 /// The files an import of `paths` covers, in order; a path that cannot be
@@ -96,7 +100,10 @@ pub fn collect_files(paths: &[PathBuf]) -> Vec<Result<PathBuf>> {
         match std::fs::metadata(path) {
             Ok(meta) if meta.is_dir() => walk(path, 0, &mut out),
             Ok(_) => out.push(Ok(path.clone())),
-            Err(source) => out.push(Err(Error::Io { path: path.clone(), source })),
+            Err(source) => out.push(Err(Error::Io {
+                path: path.clone(),
+                source,
+            })),
         }
     }
     out
@@ -109,32 +116,50 @@ fn walk(dir: &Path, depth: usize, out: &mut Vec<Result<PathBuf>>) {
     }
     let entries = match std::fs::read_dir(dir) {
         Ok(entries) => entries,
-        Err(source) => return out.push(Err(Error::Io { path: dir.to_path_buf(), source })),
+        Err(source) => {
+            return out.push(Err(Error::Io {
+                path: dir.to_path_buf(),
+                source,
+            }))
+        }
     };
     let mut children = Vec::new();
     for entry in entries {
         match entry {
             Ok(e) => children.push(e.path()),
-            Err(source) => out.push(Err(Error::Io { path: dir.to_path_buf(), source })),
+            Err(source) => out.push(Err(Error::Io {
+                path: dir.to_path_buf(),
+                source,
+            })),
         }
     }
     children.sort();
     for child in children {
-        if child.file_name().and_then(|n| n.to_str()).is_some_and(|n| n.starts_with('.')) {
+        if child
+            .file_name()
+            .and_then(|n| n.to_str())
+            .is_some_and(|n| n.starts_with('.'))
+        {
             continue;
         }
         match std::fs::metadata(&child) {
             Ok(meta) if meta.is_dir() => walk(&child, depth + 1, out),
             Ok(_) if is_walk_model(&child) => out.push(Ok(child)),
             Ok(_) => tracing::debug!(file = %child.display(), "not a model file, skipped"),
-            Err(source) => out.push(Err(Error::Io { path: child, source })),
+            Err(source) => out.push(Err(Error::Io {
+                path: child,
+                source,
+            })),
         }
     }
 }
 
 /// SHA-256 of a file's bytes, lower-case hex.
 pub fn sha256_file(path: &Path) -> Result<String> {
-    let io_err = |source| Error::Io { path: path.to_path_buf(), source };
+    let io_err = |source| Error::Io {
+        path: path.to_path_buf(),
+        source,
+    };
     let mut file = std::fs::File::open(path).map_err(io_err)?;
     let mut hasher = Sha256::new();
     let mut buf = vec![0u8; 1 << 20];
@@ -145,16 +170,26 @@ pub fn sha256_file(path: &Path) -> Result<String> {
         }
         hasher.update(&buf[..n]);
     }
-    Ok(hasher.finalize().iter().map(|b| format!("{b:02x}")).collect())
+    Ok(hasher
+        .finalize()
+        .iter()
+        .map(|b| format!("{b:02x}"))
+        .collect())
 }
 
 /// How the applied unit is written in the catalogue.
 fn unit_label(unit_m: f64) -> String {
-    [LengthUnit::Mm, LengthUnit::Cm, LengthUnit::M, LengthUnit::In, LengthUnit::Ft]
-        .into_iter()
-        .find(|u| (u.metres() - unit_m).abs() <= 1e-12 * unit_m.abs())
-        .map(|u| u.as_str().to_string())
-        .unwrap_or_else(|| format!("{unit_m} m"))
+    [
+        LengthUnit::Mm,
+        LengthUnit::Cm,
+        LengthUnit::M,
+        LengthUnit::In,
+        LengthUnit::Ft,
+    ]
+    .into_iter()
+    .find(|u| (u.metres() - unit_m).abs() <= 1e-12 * unit_m.abs())
+    .map(|u| u.as_str().to_string())
+    .unwrap_or_else(|| format!("{unit_m} m"))
 }
 
 impl Library {
@@ -173,10 +208,16 @@ impl Library {
         for (index, file) in files.into_iter().enumerate() {
             let outcome = match file {
                 Ok(path) => {
-                    on_progress(ImportProgress { index, total, path: &path });
+                    on_progress(ImportProgress {
+                        index,
+                        total,
+                        path: &path,
+                    });
                     let result = self.import_file(&path, settings);
                     match &result {
-                        Ok(done) => tracing::info!(file = %path.display(), model = %done.model.name, status = ?done.status, "model imported"),
+                        Ok(done) => {
+                            tracing::info!(file = %path.display(), model = %done.model.name, status = ?done.status, "model imported")
+                        }
                         Err(e) => tracing::warn!("{e}"),
                     }
                     ImportOutcome { path, result }
@@ -187,7 +228,10 @@ impl Library {
                         _ => PathBuf::new(),
                     };
                     tracing::warn!("{e}");
-                    ImportOutcome { path, result: Err(e) }
+                    ImportOutcome {
+                        path,
+                        result: Err(e),
+                    }
                 }
             };
             outcomes.push(outcome);
@@ -208,14 +252,25 @@ impl Library {
         if let Some(done) = self.already_present(&sha256, &tags)? {
             return Ok(done);
         }
-        let model = read_model(path, &ImportOptions { unit: settings.unit, up: settings.up })?;
+        let model = read_model(
+            path,
+            &ImportOptions {
+                unit: settings.unit,
+                up: settings.up,
+            },
+        )?;
         self.store(path, &sha256, model, &tags)
     }
 
     /// Imports a model already read into memory; `path` is the file it came
     /// from (hashed for identity, stored as its absolute path). The lower-level
     /// half of [`Library::import_file`], usable without any format reader.
-    pub fn import_model(&mut self, path: &Path, model: ModelFile, settings: &ImportSettings) -> Result<Imported> {
+    pub fn import_model(
+        &mut self,
+        path: &Path,
+        model: ModelFile,
+        settings: &ImportSettings,
+    ) -> Result<Imported> {
         let tags = normalise_tags(&settings.tags)?;
         let sha256 = sha256_file(path)?;
         if let Some(done) = self.already_present(&sha256, &tags)? {
@@ -225,15 +280,38 @@ impl Library {
     }
 
     fn already_present(&mut self, sha256: &str, tags: &[String]) -> Result<Option<Imported>> {
-        let Some(existing) = self.find_by_sha256(sha256)? else { return Ok(None) };
-        let model = if tags.is_empty() { existing } else { self.tag(ModelKey::Id(existing.id), tags)? };
-        Ok(Some(Imported { status: ImportStatus::AlreadyPresent, model }))
+        let Some(existing) = self.find_by_sha256(sha256)? else {
+            return Ok(None);
+        };
+        let model = if tags.is_empty() {
+            existing
+        } else {
+            self.tag(ModelKey::Id(existing.id), tags)?
+        };
+        Ok(Some(Imported {
+            status: ImportStatus::AlreadyPresent,
+            model,
+        }))
     }
 
-    fn store(&mut self, path: &Path, sha256: &str, model: ModelFile, tags: &[String]) -> Result<Imported> {
-        let absolute = std::fs::canonicalize(path).map_err(|source| Error::Io { path: path.to_path_buf(), source })?;
-        let bad = |detail: String| Error::BadModel { path: path.to_path_buf(), detail };
-        let path_text = absolute.to_str().ok_or_else(|| bad("path is not valid UTF-8; the catalogue stores text paths".into()))?;
+    fn store(
+        &mut self,
+        path: &Path,
+        sha256: &str,
+        model: ModelFile,
+        tags: &[String],
+    ) -> Result<Imported> {
+        let absolute = std::fs::canonicalize(path).map_err(|source| Error::Io {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        let bad = |detail: String| Error::BadModel {
+            path: path.to_path_buf(),
+            detail,
+        };
+        let path_text = absolute.to_str().ok_or_else(|| {
+            bad("path is not valid UTF-8; the catalogue stores text paths".into())
+        })?;
         let stem = absolute
             .file_stem()
             .and_then(|s| s.to_str())
@@ -247,13 +325,23 @@ impl Library {
         for spacing_m in self.params.samples.spacings_for(diagonal_m) {
             match sample_shape(&model.shape, spacing_m, seed, &self.params.samples) {
                 Some(s) => samples.push(s),
-                None => tracing::warn!(file = %path.display(), spacing_m, "model too large to sample at this spacing; not stored"),
+                None => {
+                    tracing::warn!(file = %path.display(), spacing_m, "model too large to sample at this spacing; not stored")
+                }
             }
         }
         if samples.is_empty() {
-            if let Some(spacing_m) = metrics.surface_area_m2.and_then(|a| fallback_spacing_m(a, &self.params.samples)) {
+            if let Some(spacing_m) = metrics
+                .surface_area_m2
+                .and_then(|a| fallback_spacing_m(a, &self.params.samples))
+            {
                 tracing::warn!(file = %path.display(), spacing_m, "model too large for every configured spacing; sampled coarser");
-                samples.extend(sample_shape(&model.shape, spacing_m, seed, &self.params.samples));
+                samples.extend(sample_shape(
+                    &model.shape,
+                    spacing_m,
+                    seed,
+                    &self.params.samples,
+                ));
             }
         }
         let unit = unit_label(model.unit_m);
@@ -269,7 +357,10 @@ impl Library {
             tags,
             samples: &samples,
         })?;
-        Ok(Imported { status: ImportStatus::Imported, model: self.get(ModelKey::Id(id))? })
+        Ok(Imported {
+            status: ImportStatus::Imported,
+            model: self.get(ModelKey::Id(id))?,
+        })
     }
 }
 
@@ -284,14 +375,23 @@ mod tests {
     /// A fresh scratch folder under the system temp dir.
     fn scratch(tag: &str) -> PathBuf {
         static N: AtomicUsize = AtomicUsize::new(0);
-        let dir = std::env::temp_dir().join(format!("scan2twin-lib-{}-{tag}-{}", std::process::id(), N.fetch_add(1, Ordering::SeqCst)));
+        let dir = std::env::temp_dir().join(format!(
+            "scan2twin-lib-{}-{tag}-{}",
+            std::process::id(),
+            N.fetch_add(1, Ordering::SeqCst)
+        ));
         let _ = std::fs::remove_dir_all(&dir);
         std::fs::create_dir_all(&dir).unwrap();
         dir
     }
 
     fn box_file(size: [f32; 3]) -> ModelFile {
-        ModelFile { shape: ModelShape::Mesh(box_mesh(size)), format: "test box".into(), unit_m: 1.0, up: UpAxis::Z }
+        ModelFile {
+            shape: ModelShape::Mesh(box_mesh(size)),
+            format: "test box".into(),
+            unit_m: 1.0,
+            up: UpAxis::Z,
+        }
     }
 
     #[test]
@@ -300,15 +400,24 @@ mod tests {
         let file = dir.join("crate.stl");
         std::fs::write(&file, b"box one").unwrap();
         let mut lib = Library::open_in_memory(LibraryParams::default()).unwrap();
-        let settings = ImportSettings { tags: vec!["pallet ".into(), "box".into()], ..Default::default() };
-        let done = lib.import_model(&file, box_file([1.2, 0.8, 0.5]), &settings).unwrap();
+        let settings = ImportSettings {
+            tags: vec!["pallet ".into(), "box".into()],
+            ..Default::default()
+        };
+        let done = lib
+            .import_model(&file, box_file([1.2, 0.8, 0.5]), &settings)
+            .unwrap();
         assert_eq!(done.status, ImportStatus::Imported);
         let m = &done.model;
         assert_eq!(m.name, "crate");
         assert!(m.path.is_absolute());
         assert_eq!(m.tags, ["box", "pallet"]);
         assert_eq!(m.unit, "m");
-        assert!((m.length_m - 1.2).abs() < 1e-6 && (m.width_m - 0.8).abs() < 1e-6 && (m.height_m - 0.5).abs() < 1e-6);
+        assert!(
+            (m.length_m - 1.2).abs() < 1e-6
+                && (m.width_m - 0.8).abs() < 1e-6
+                && (m.height_m - 0.5).abs() < 1e-6
+        );
         assert!((m.mesh_volume_m3.unwrap() - 0.48).abs() < 1e-6);
         assert_eq!(m.sha256, sha256_file(&file).unwrap());
         // A 1.5 m box gets size-relative spacings: registration's finest and middle levels.
@@ -318,10 +427,32 @@ mod tests {
         assert!(s.points.len() > 500, "{}", s.points.len());
         assert_eq!(lib.samples(m.id, 0.0125).unwrap(), s);
         let err = lib.samples("crate", 0.03).unwrap_err().to_string();
-        assert!(err.contains("crate") && err.contains("0.005 m, 0.0125 m"), "{err}");
+        assert!(
+            err.contains("crate") && err.contains("0.005 m, 0.0125 m"),
+            "{err}"
+        );
         // The JSON record has the documented keys.
         let json = serde_json::to_value(&done).unwrap();
-        for key in ["status", "name", "path", "sha256", "format", "unit", "up", "tags", "triangles", "points", "length", "width", "height", "volume", "mesh_volume", "surface_area", "footprint_yaw_deg", "bounds"] {
+        for key in [
+            "status",
+            "name",
+            "path",
+            "sha256",
+            "format",
+            "unit",
+            "up",
+            "tags",
+            "triangles",
+            "points",
+            "length",
+            "width",
+            "height",
+            "volume",
+            "mesh_volume",
+            "surface_area",
+            "footprint_yaw_deg",
+            "bounds",
+        ] {
             assert!(json.get(key).is_some(), "missing {key} in {json}");
         }
         assert_eq!(json["status"], "imported");
@@ -337,14 +468,41 @@ mod tests {
         std::fs::write(&b, b"second").unwrap();
         let mut lib = Library::open_in_memory(LibraryParams::default()).unwrap();
         let s = ImportSettings::default();
-        assert_eq!(lib.import_model(&a, box_file([1.0; 3]), &s).unwrap().model.name, "shelf");
-        let again = lib.import_model(&a, box_file([1.0; 3]), &ImportSettings { tags: vec!["rack".into()], ..Default::default() }).unwrap();
+        assert_eq!(
+            lib.import_model(&a, box_file([1.0; 3]), &s)
+                .unwrap()
+                .model
+                .name,
+            "shelf"
+        );
+        let again = lib
+            .import_model(
+                &a,
+                box_file([1.0; 3]),
+                &ImportSettings {
+                    tags: vec!["rack".into()],
+                    ..Default::default()
+                },
+            )
+            .unwrap();
         assert_eq!(again.status, ImportStatus::AlreadyPresent);
         assert_eq!(again.model.tags, ["rack"]);
-        assert_eq!(lib.import_model(&b, box_file([2.0; 3]), &s).unwrap().model.name, "shelf-2");
+        assert_eq!(
+            lib.import_model(&b, box_file([2.0; 3]), &s)
+                .unwrap()
+                .model
+                .name,
+            "shelf-2"
+        );
         let c = dir.join("shelf.stl");
         std::fs::write(&c, b"third").unwrap();
-        assert_eq!(lib.import_model(&c, box_file([3.0; 3]), &s).unwrap().model.name, "shelf-3");
+        assert_eq!(
+            lib.import_model(&c, box_file([3.0; 3]), &s)
+                .unwrap()
+                .model
+                .name,
+            "shelf-3"
+        );
         assert_eq!(lib.list().unwrap().len(), 3);
     }
 
@@ -352,15 +510,39 @@ mod tests {
     fn walk_is_sorted_skips_non_models_and_reports_missing_paths() {
         let dir = scratch("walk");
         std::fs::create_dir_all(dir.join("sub/deeper")).unwrap();
-        for f in ["b.stl", "a.DAE", "readme.txt", "robot.urdf", "sub/c.step", "sub/deeper/d.ply", ".hidden.stl"] {
+        for f in [
+            "b.stl",
+            "a.DAE",
+            "readme.txt",
+            "robot.urdf",
+            "sub/c.step",
+            "sub/deeper/d.ply",
+            ".hidden.stl",
+        ] {
             std::fs::write(dir.join(f), b"x").unwrap();
         }
         let explicit = dir.join("readme.txt");
         let missing = dir.join("nope.stl");
         let found = collect_files(&[dir.clone(), explicit.clone(), missing.clone()]);
-        let ok: Vec<PathBuf> = found.iter().filter_map(|r| r.as_ref().ok().cloned()).collect();
-        assert_eq!(ok, [dir.join("a.DAE"), dir.join("b.stl"), dir.join("sub/c.step"), dir.join("sub/deeper/d.ply"), explicit]);
-        let err = found.iter().find_map(|r| r.as_ref().err()).unwrap().to_string();
+        let ok: Vec<PathBuf> = found
+            .iter()
+            .filter_map(|r| r.as_ref().ok().cloned())
+            .collect();
+        assert_eq!(
+            ok,
+            [
+                dir.join("a.DAE"),
+                dir.join("b.stl"),
+                dir.join("sub/c.step"),
+                dir.join("sub/deeper/d.ply"),
+                explicit
+            ]
+        );
+        let err = found
+            .iter()
+            .find_map(|r| r.as_ref().err())
+            .unwrap()
+            .to_string();
         assert!(err.contains("nope.stl"), "{err}");
     }
 
@@ -371,10 +553,17 @@ mod tests {
         std::fs::write(dir.join("notes.docx"), b"x").unwrap();
         let mut lib = Library::open_in_memory(LibraryParams::default()).unwrap();
         let mut seen = Vec::new();
-        let outcomes = lib.import(&[dir.clone(), dir.join("notes.docx"), dir.join("missing.obj")], &ImportSettings::default(), |p| seen.push((p.index, p.total)));
+        let outcomes = lib.import(
+            &[dir.clone(), dir.join("notes.docx"), dir.join("missing.obj")],
+            &ImportSettings::default(),
+            |p| seen.push((p.index, p.total)),
+        );
         assert_eq!(outcomes.len(), 3);
         assert_eq!(seen, [(0, 3), (1, 3)]);
-        for (o, needle) in outcomes.iter().zip(["empty.stl", "notes.docx", "missing.obj"]) {
+        for (o, needle) in outcomes
+            .iter()
+            .zip(["empty.stl", "notes.docx", "missing.obj"])
+        {
             let err = o.result.as_ref().unwrap_err().to_string();
             assert!(err.contains(needle), "{err}");
         }
@@ -388,9 +577,14 @@ mod tests {
         let dir = scratch("huge");
         let file = dir.join("hall.stl");
         std::fs::write(&file, b"hall").unwrap();
-        let samples = crate::library::SampleParams { spacings_m: vec![0.01], max_candidates: 1000, ..Default::default() };
+        let samples = crate::library::SampleParams {
+            spacings_m: vec![0.01],
+            max_candidates: 1000,
+            ..Default::default()
+        };
         let mut lib = Library::open_in_memory(LibraryParams { samples }).unwrap();
-        lib.import_model(&file, box_file([1.0; 3]), &ImportSettings::default()).unwrap();
+        lib.import_model(&file, box_file([1.0; 3]), &ImportSettings::default())
+            .unwrap();
         assert_eq!(lib.sample_spacings_m("hall").unwrap(), [0.2]);
     }
 
@@ -400,8 +594,14 @@ mod tests {
         let file = dir.join("m.stl");
         std::fs::write(&file, b"m").unwrap();
         let mut lib = Library::open_in_memory(LibraryParams::default()).unwrap();
-        let bad = ImportSettings { tags: vec!["  ".into()], ..Default::default() };
-        assert!(matches!(lib.import_model(&file, box_file([1.0; 3]), &bad), Err(Error::BadTag(_))));
+        let bad = ImportSettings {
+            tags: vec!["  ".into()],
+            ..Default::default()
+        };
+        assert!(matches!(
+            lib.import_model(&file, box_file([1.0; 3]), &bad),
+            Err(Error::BadTag(_))
+        ));
     }
 
     #[test]

@@ -54,7 +54,9 @@ impl std::fmt::Display for MetricsError {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
             MetricsError::Empty => f.write_str("model has no vertices or points"),
-            MetricsError::NonFinite => f.write_str("model has a non-finite (NaN or infinite) coordinate"),
+            MetricsError::NonFinite => {
+                f.write_str("model has a non-finite (NaN or infinite) coordinate")
+            }
         }
     }
 }
@@ -100,14 +102,21 @@ pub fn convex_hull(points: &[[f64; 2]]) -> Vec<[f64; 2]> {
     if pts.len() < 3 {
         return pts;
     }
-    let cross = |o: [f64; 2], a: [f64; 2], b: [f64; 2]| (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0]);
+    let cross = |o: [f64; 2], a: [f64; 2], b: [f64; 2]| {
+        (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
+    };
     let mut hull: Vec<[f64; 2]> = Vec::with_capacity(2 * pts.len());
     for pass in 0..2 {
         let start = hull.len();
-        let iter: Box<dyn Iterator<Item = &[f64; 2]>> =
-            if pass == 0 { Box::new(pts.iter()) } else { Box::new(pts.iter().rev()) };
+        let iter: Box<dyn Iterator<Item = &[f64; 2]>> = if pass == 0 {
+            Box::new(pts.iter())
+        } else {
+            Box::new(pts.iter().rev())
+        };
         for &p in iter {
-            while hull.len() >= start + 2 && cross(hull[hull.len() - 2], hull[hull.len() - 1], p) <= 0.0 {
+            while hull.len() >= start + 2
+                && cross(hull[hull.len() - 2], hull[hull.len() - 1], p) <= 0.0
+            {
                 hull.pop();
             }
             hull.push(p);
@@ -123,18 +132,34 @@ pub fn convex_hull(points: &[[f64; 2]]) -> Vec<[f64; 2]> {
 /// points → the segment's length × 0.
 pub fn min_area_footprint(points: &[[f64; 2]]) -> Footprint {
     if points.is_empty() {
-        return Footprint { length_m: 0.0, width_m: 0.0, yaw_deg: 0.0 };
+        return Footprint {
+            length_m: 0.0,
+            width_m: 0.0,
+            yaw_deg: 0.0,
+        };
     }
     // Centre first: hull arithmetic on coordinates far from zero loses digits.
     let n = points.len() as f64;
-    let c = points.iter().fold([0.0, 0.0], |s, p| [s[0] + p[0] / n, s[1] + p[1] / n]);
+    let c = points
+        .iter()
+        .fold([0.0, 0.0], |s, p| [s[0] + p[0] / n, s[1] + p[1] / n]);
     let centred: Vec<[f64; 2]> = points.iter().map(|p| [p[0] - c[0], p[1] - c[1]]).collect();
     let hull = convex_hull(&centred);
     match hull.len() {
-        0 | 1 => return Footprint { length_m: 0.0, width_m: 0.0, yaw_deg: 0.0 },
+        0 | 1 => {
+            return Footprint {
+                length_m: 0.0,
+                width_m: 0.0,
+                yaw_deg: 0.0,
+            }
+        }
         2 => {
             let d = [hull[1][0] - hull[0][0], hull[1][1] - hull[0][1]];
-            return Footprint { length_m: d[0].hypot(d[1]), width_m: 0.0, yaw_deg: normalise_yaw_deg(d[1].atan2(d[0])) };
+            return Footprint {
+                length_m: d[0].hypot(d[1]),
+                width_m: 0.0,
+                yaw_deg: normalise_yaw_deg(d[1].atan2(d[0])),
+            };
         }
         _ => {}
     }
@@ -164,9 +189,17 @@ pub fn min_area_footprint(points: &[[f64; 2]]) -> Footprint {
         let side_v = dot(at(top), v) - dot(a, v);
         let area = side_u * side_v;
         let rect = if side_u >= side_v {
-            Footprint { length_m: side_u, width_m: side_v, yaw_deg: normalise_yaw_deg(u[1].atan2(u[0])) }
+            Footprint {
+                length_m: side_u,
+                width_m: side_v,
+                yaw_deg: normalise_yaw_deg(u[1].atan2(u[0])),
+            }
         } else {
-            Footprint { length_m: side_v, width_m: side_u, yaw_deg: normalise_yaw_deg(v[1].atan2(v[0])) }
+            Footprint {
+                length_m: side_v,
+                width_m: side_u,
+                yaw_deg: normalise_yaw_deg(v[1].atan2(v[0])),
+            }
         };
         // Equal areas (a box has two edges that give it): keep the smaller |yaw|, so
         // the answer does not depend on where the hull starts.
@@ -174,14 +207,19 @@ pub fn min_area_footprint(points: &[[f64; 2]]) -> Footprint {
             None => true,
             Some((best_area, b)) => {
                 let tol = 1e-12 * best_area.abs().max(f64::MIN_POSITIVE);
-                area < best_area - tol || (area <= best_area + tol && rect.yaw_deg.abs() < b.yaw_deg.abs())
+                area < best_area - tol
+                    || (area <= best_area + tol && rect.yaw_deg.abs() < b.yaw_deg.abs())
             }
         };
         if better {
             best = Some((area, rect));
         }
     }
-    best.map(|(_, r)| r).unwrap_or(Footprint { length_m: 0.0, width_m: 0.0, yaw_deg: 0.0 })
+    best.map(|(_, r)| r).unwrap_or(Footprint {
+        length_m: 0.0,
+        width_m: 0.0,
+        yaw_deg: 0.0,
+    })
 }
 
 /// Moves a caliper forward while `improves(k)` holds, at most once round the hull.
@@ -232,7 +270,11 @@ pub(crate) fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
 }
 
 pub(crate) fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+    [
+        a[1] * b[2] - a[2] * b[1],
+        a[2] * b[0] - a[0] * b[2],
+        a[0] * b[1] - a[1] * b[0],
+    ]
 }
 
 /// Welds bit-equal vertices (−0 = +0): the welded vertices, and each triangle's
@@ -281,7 +323,9 @@ fn closed_welded(tris: &[[u32; 3]]) -> bool {
             }
         }
     }
-    directed.keys().all(|&(a, b)| directed.contains_key(&(b, a)))
+    directed
+        .keys()
+        .all(|&(a, b)| directed.contains_key(&(b, a)))
 }
 
 /// Enclosed volume of a closed, consistently oriented mesh (m³); `None` when open.
@@ -316,18 +360,33 @@ pub(crate) mod tests {
     pub(crate) fn box_mesh(size: [f32; 3]) -> Mesh {
         let [x, y, z] = size;
         let vertices = vec![
-            [0.0, 0.0, 0.0], [x, 0.0, 0.0], [x, y, 0.0], [0.0, y, 0.0],
-            [0.0, 0.0, z], [x, 0.0, z], [x, y, z], [0.0, y, z],
+            [0.0, 0.0, 0.0],
+            [x, 0.0, 0.0],
+            [x, y, 0.0],
+            [0.0, y, 0.0],
+            [0.0, 0.0, z],
+            [x, 0.0, z],
+            [x, y, z],
+            [0.0, y, z],
         ];
         let triangles = vec![
-            [0, 2, 1], [0, 3, 2], // bottom (−z)
-            [4, 5, 6], [4, 6, 7], // top (+z)
-            [0, 1, 5], [0, 5, 4], // −y
-            [2, 3, 7], [2, 7, 6], // +y
-            [1, 2, 6], [1, 6, 5], // +x
-            [3, 0, 4], [3, 4, 7], // −x
+            [0, 2, 1],
+            [0, 3, 2], // bottom (−z)
+            [4, 5, 6],
+            [4, 6, 7], // top (+z)
+            [0, 1, 5],
+            [0, 5, 4], // −y
+            [2, 3, 7],
+            [2, 7, 6], // +y
+            [1, 2, 6],
+            [1, 6, 5], // +x
+            [3, 0, 4],
+            [3, 4, 7], // −x
         ];
-        Mesh { vertices, triangles }
+        Mesh {
+            vertices,
+            triangles,
+        }
     }
 
     /// The same box with every triangle on its own vertices (as STL stores it).
@@ -335,7 +394,8 @@ pub(crate) mod tests {
         let mut out = Mesh::default();
         for t in &mesh.triangles {
             let base = out.vertices.len() as u32;
-            out.vertices.extend(t.iter().map(|&i| mesh.vertices[i as usize]));
+            out.vertices
+                .extend(t.iter().map(|&i| mesh.vertices[i as usize]));
             out.triangles.push([base, base + 1, base + 2]);
         }
         out
@@ -344,7 +404,13 @@ pub(crate) mod tests {
     fn rotated_z(mesh: &Mesh, deg: f64, shift: [f64; 3]) -> Mesh {
         let (s, c) = deg.to_radians().sin_cos();
         let mut m = mesh.clone();
-        m.map_vertices(|p| [c * p[0] - s * p[1] + shift[0], s * p[0] + c * p[1] + shift[1], p[2] + shift[2]]);
+        m.map_vertices(|p| {
+            [
+                c * p[0] - s * p[1] + shift[0],
+                s * p[0] + c * p[1] + shift[1],
+                p[2] + shift[2],
+            ]
+        });
         m
     }
 
@@ -395,7 +461,11 @@ pub(crate) mod tests {
             assert!((m.box_volume_m3 - 12.0).abs() < 1e-4);
         }
         assert_eq!(straight.footprint_yaw_deg, 0.0);
-        assert!((turned.footprint_yaw_deg - 30.0).abs() < 1e-3, "yaw {}", turned.footprint_yaw_deg);
+        assert!(
+            (turned.footprint_yaw_deg - 30.0).abs() < 1e-3,
+            "yaw {}",
+            turned.footprint_yaw_deg
+        );
         // The axis-aligned box of the turned model is larger: the footprint is not the AABB.
         let e = turned.bounds.extent();
         assert!(e[0] > 4.0 && e[1] > 1.5);
@@ -408,7 +478,11 @@ pub(crate) mod tests {
         let m = metrics(&ModelShape::Mesh(b.clone())).unwrap();
         assert_eq!(m.footprint_yaw_deg, 90.0);
         let m = metrics(&ModelShape::Mesh(rotated_z(&b, -20.0, [0.0; 3]))).unwrap();
-        assert!((m.footprint_yaw_deg - 70.0).abs() < 1e-3, "yaw {}", m.footprint_yaw_deg);
+        assert!(
+            (m.footprint_yaw_deg - 70.0).abs() < 1e-3,
+            "yaw {}",
+            m.footprint_yaw_deg
+        );
     }
 
     fn brute_force_area(points: &[[f64; 2]]) -> f64 {
@@ -438,11 +512,16 @@ pub(crate) mod tests {
         for trial in 0..300 {
             let n = 3 + rng.below(60);
             let (sx, sy) = (rng.range(0.1, 5.0), rng.range(0.1, 5.0));
-            let pts: Vec<[f64; 2]> = (0..n).map(|_| [rng.range(-sx, sx), rng.range(-sy, sy)]).collect();
+            let pts: Vec<[f64; 2]> = (0..n)
+                .map(|_| [rng.range(-sx, sx), rng.range(-sy, sy)])
+                .collect();
             let f = min_area_footprint(&pts);
             let expected = brute_force_area(&pts);
             let got = f.length_m * f.width_m;
-            assert!((got - expected).abs() <= 1e-9 * expected.max(1e-12), "trial {trial}: {got} vs {expected}");
+            assert!(
+                (got - expected).abs() <= 1e-9 * expected.max(1e-12),
+                "trial {trial}: {got} vs {expected}"
+            );
             assert!(f.length_m >= f.width_m);
             assert!(f.yaw_deg > -90.0 && f.yaw_deg <= 90.0);
         }
@@ -456,12 +535,23 @@ pub(crate) mod tests {
         assert!((line.length_m - 8f64.sqrt()).abs() < 1e-12);
         assert_eq!(line.width_m, 0.0);
         assert!((line.yaw_deg - 45.0).abs() < 1e-9);
-        assert_eq!(metrics(&ModelShape::Mesh(Mesh::default())), Err(MetricsError::Empty));
+        assert_eq!(
+            metrics(&ModelShape::Mesh(Mesh::default())),
+            Err(MetricsError::Empty)
+        );
     }
 
     #[test]
     fn point_models_have_no_volume_or_area() {
-        let cloud = PointCloud::from_points([10.0, 0.0, 0.0], vec![[0.0, 0.0, 0.0], [2.0, 1.0, 0.5], [2.0, 0.0, 0.0], [0.0, 1.0, 0.0]]);
+        let cloud = PointCloud::from_points(
+            [10.0, 0.0, 0.0],
+            vec![
+                [0.0, 0.0, 0.0],
+                [2.0, 1.0, 0.5],
+                [2.0, 0.0, 0.0],
+                [0.0, 1.0, 0.0],
+            ],
+        );
         let m = metrics(&ModelShape::Points(cloud)).unwrap();
         assert_eq!(m.mesh_volume_m3, None);
         assert_eq!(m.surface_area_m2, None);
@@ -470,6 +560,9 @@ pub(crate) mod tests {
         assert!((m.length_m - 2.0).abs() < 1e-9 && (m.width_m - 1.0).abs() < 1e-9);
         assert_eq!(m.bounds.min[0], 10.0);
         let nan = PointCloud::from_points([0.0; 3], vec![[f32::NAN, 0.0, 0.0]]);
-        assert_eq!(metrics(&ModelShape::Points(nan)), Err(MetricsError::NonFinite));
+        assert_eq!(
+            metrics(&ModelShape::Points(nan)),
+            Err(MetricsError::NonFinite)
+        );
     }
 }

@@ -37,7 +37,11 @@ pub struct SampleParams {
 
 impl Default for SampleParams {
     fn default() -> Self {
-        SampleParams { spacings_m: Vec::new(), oversample: 6.0, max_candidates: 8_000_000 }
+        SampleParams {
+            spacings_m: Vec::new(),
+            oversample: 6.0,
+            max_candidates: 8_000_000,
+        }
     }
 }
 
@@ -92,7 +96,12 @@ pub fn seed_from_sha256(sha256_hex: &str) -> u64 {
 
 /// Samples a model at one spacing; `None` when that would need more than
 /// `params.max_candidates` candidates, or the spacing is not positive.
-pub fn sample_shape(shape: &ModelShape, spacing_m: f64, seed: u64, params: &SampleParams) -> Option<Samples> {
+pub fn sample_shape(
+    shape: &ModelShape,
+    spacing_m: f64,
+    seed: u64,
+    params: &SampleParams,
+) -> Option<Samples> {
     if !(spacing_m.is_finite() && spacing_m > 0.0) {
         return None;
     }
@@ -105,7 +114,11 @@ pub fn sample_shape(shape: &ModelShape, spacing_m: f64, seed: u64, params: &Samp
                 grid.offer(*p, None, i);
             }
             let (points, _) = grid.finish();
-            Some(Samples { spacing_m, points, normals: None })
+            Some(Samples {
+                spacing_m,
+                points,
+                normals: None,
+            })
         }
     }
 }
@@ -116,27 +129,45 @@ fn sample_mesh(mesh: &Mesh, spacing_m: f64, seed: u64, params: &SampleParams) ->
     let mut normals = Vec::with_capacity(mesh.triangles.len());
     let mut total = 0.0;
     for t in &mesh.triangles {
-        let (a, b, c) = (verts[t[0] as usize], verts[t[1] as usize], verts[t[2] as usize]);
+        let (a, b, c) = (
+            verts[t[0] as usize],
+            verts[t[1] as usize],
+            verts[t[2] as usize],
+        );
         let n = cross(sub(b, a), sub(c, a));
         let len = (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt();
         total += 0.5 * len;
         cumulative.push(total);
-        normals.push(if len > 0.0 { [n[0] / len, n[1] / len, n[2] / len] } else { [0.0, 0.0, 1.0] });
+        normals.push(if len > 0.0 {
+            [n[0] / len, n[1] / len, n[2] / len]
+        } else {
+            [0.0, 0.0, 1.0]
+        });
     }
     let wanted = (params.oversample * total / (spacing_m * spacing_m)).ceil();
     if !wanted.is_finite() || wanted > params.max_candidates as f64 {
         return None;
     }
     if total <= 0.0 {
-        return Some(Samples { spacing_m, points: vec![], normals: Some(vec![]) });
+        return Some(Samples {
+            spacing_m,
+            points: vec![],
+            normals: Some(vec![]),
+        });
     }
     let mut grid = Thinning::new(&verts, spacing_m);
     let mut rng = Rng::derive(seed, spacing_key_um(spacing_m) as u64);
     for i in 0..wanted as usize {
         let r = rng.uniform() * total;
-        let k = cumulative.partition_point(|&c| c <= r).min(cumulative.len() - 1);
+        let k = cumulative
+            .partition_point(|&c| c <= r)
+            .min(cumulative.len() - 1);
         let t = mesh.triangles[k];
-        let (a, b, c) = (verts[t[0] as usize], verts[t[1] as usize], verts[t[2] as usize]);
+        let (a, b, c) = (
+            verts[t[0] as usize],
+            verts[t[1] as usize],
+            verts[t[2] as usize],
+        );
         // Uniform on the triangle (Osada et al. 2002, eq. 1).
         let r1 = rng.uniform().sqrt();
         let r2 = rng.uniform();
@@ -145,7 +176,11 @@ fn sample_mesh(mesh: &Mesh, spacing_m: f64, seed: u64, params: &SampleParams) ->
         grid.offer(p, Some(normals[k]), i);
     }
     let (points, normals) = grid.finish();
-    Some(Samples { spacing_m, points, normals: Some(normals) })
+    Some(Samples {
+        spacing_m,
+        points,
+        normals: Some(normals),
+    })
 }
 
 /// Voxel thinning: per (cell, normal class) the candidate nearest the cell centre.
@@ -177,7 +212,11 @@ impl Thinning {
         // lie on cell boundaries, where rounding would split them over two layers.
         let offset = [0.31, 0.37, 0.43];
         let origin = [0, 1, 2].map(|d| min[d] - offset[d] * spacing_m);
-        Thinning { origin, spacing_m, best: HashMap::new() }
+        Thinning {
+            origin,
+            spacing_m,
+            best: HashMap::new(),
+        }
     }
 
     fn offer(&mut self, p: [f64; 3], normal: Option<[f64; 3]>, index: usize) {
@@ -185,10 +224,18 @@ impl Thinning {
         let cell = f.map(|c| c.floor() as i64);
         let dist2: f64 = (0..3).map(|d| (f[d] - cell[d] as f64 - 0.5).powi(2)).sum();
         let class = normal.map_or(0, |n| {
-            let d = (0..3).fold(0, |best, d| if n[d].abs() > n[best].abs() { d } else { best });
+            let d = (0..3).fold(
+                0,
+                |best, d| if n[d].abs() > n[best].abs() { d } else { best },
+            );
             (2 * d + usize::from(n[d] < 0.0)) as u8
         });
-        let cand = Candidate { dist2, index, point: p, normal: normal.unwrap_or([0.0; 3]) };
+        let cand = Candidate {
+            dist2,
+            index,
+            point: p,
+            normal: normal.unwrap_or([0.0; 3]),
+        };
         match self.best.entry((cell, class)) {
             Entry::Occupied(mut e) => {
                 if (cand.dist2, cand.index) < (e.get().dist2, e.get().index) {
@@ -205,7 +252,9 @@ impl Thinning {
     fn finish(self) -> (Vec<[f32; 3]>, Vec<[f32; 3]>) {
         let mut kept: Vec<(([i64; 3], u8), Candidate)> = self.best.into_iter().collect();
         kept.sort_by_key(|k| k.0);
-        kept.into_iter().map(|(_, c)| (c.point.map(|v| v as f32), c.normal.map(|v| v as f32))).unzip()
+        kept.into_iter()
+            .map(|(_, c)| (c.point.map(|v| v as f32), c.normal.map(|v| v as f32)))
+            .unzip()
     }
 }
 
@@ -218,7 +267,10 @@ pub fn fallback_spacing_m(surface_area_m2: f64, params: &SampleParams) -> Option
         return None;
     }
     let decade = 10f64.powf(needed.log10().floor());
-    [1.0, 2.0, 5.0, 10.0].into_iter().map(|m| m * decade).find(|&s| s >= needed * (1.0 + 1e-9))
+    [1.0, 2.0, 5.0, 10.0]
+        .into_iter()
+        .map(|m| m * decade)
+        .find(|&s| s >= needed * (1.0 + 1e-9))
 }
 
 /// Little-endian `f32` triples, as stored in the catalogue's BLOBs.
@@ -238,7 +290,12 @@ pub fn decode(bytes: &[u8]) -> Option<Vec<[f32; 3]>> {
         return None;
     }
     let f = |b: &[u8]| f32::from_le_bytes([b[0], b[1], b[2], b[3]]);
-    Some(bytes.chunks_exact(12).map(|c| [f(&c[0..4]), f(&c[4..8]), f(&c[8..12])]).collect())
+    Some(
+        bytes
+            .chunks_exact(12)
+            .map(|c| [f(&c[0..4]), f(&c[4..8]), f(&c[8..12])])
+            .collect(),
+    )
 }
 
 #[cfg(test)]
@@ -253,7 +310,9 @@ mod tests {
             .iter()
             .enumerate()
             .filter(|&(j, _)| j != i)
-            .map(|(_, q)| ((p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2) + (p[2] - q[2]).powi(2)).sqrt())
+            .map(|(_, q)| {
+                ((p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2) + (p[2] - q[2]).powi(2)).sqrt()
+            })
             .fold(f32::INFINITY, f32::min)
     }
 
@@ -264,17 +323,31 @@ mod tests {
         let normals = s.normals.as_ref().unwrap();
         assert_eq!(s.points.len(), normals.len());
         // Six faces of 10 × 10 cells (11 × 11 with the offset grid): 600 to 726 points.
-        assert!((550..=726).contains(&s.points.len()), "{} points", s.points.len());
+        assert!(
+            (550..=726).contains(&s.points.len()),
+            "{} points",
+            s.points.len()
+        );
         for (p, n) in s.points.iter().zip(normals) {
             // On the surface, and the normal points out of the face it lies on.
-            let on_face = (0..3).find(|&d| (p[d] - 0.0).abs() < 1e-5 || (p[d] - 1.0).abs() < 1e-5).unwrap();
+            let on_face = (0..3)
+                .find(|&d| (p[d] - 0.0).abs() < 1e-5 || (p[d] - 1.0).abs() < 1e-5)
+                .unwrap();
             let outward = if p[on_face] > 0.5 { 1.0 } else { -1.0 };
-            assert!((n[on_face] - outward).abs() < 1e-5, "point {p:?} normal {n:?}");
+            assert!(
+                (n[on_face] - outward).abs() < 1e-5,
+                "point {p:?} normal {n:?}"
+            );
         }
         // Uniform: no two samples nearly coincide, none is far from a neighbour.
-        let dists: Vec<f32> = (0..s.points.len()).map(|i| nearest_dist(&s.points, i)).collect();
+        let dists: Vec<f32> = (0..s.points.len())
+            .map(|i| nearest_dist(&s.points, i))
+            .collect();
         let mean = dists.iter().sum::<f32>() / dists.len() as f32;
-        assert!(mean > 0.05 && mean < 0.12, "mean nearest-neighbour distance {mean}");
+        assert!(
+            mean > 0.05 && mean < 0.12,
+            "mean nearest-neighbour distance {mean}"
+        );
         assert!(dists.iter().all(|&d| d < 0.2));
     }
 
@@ -317,10 +390,28 @@ mod tests {
 
     #[test]
     fn point_models_are_thinned_without_normals() {
-        let pts: Vec<[f32; 3]> = (0..1000).map(|i| [(i % 10) as f32 * 0.001, (i / 10 % 10) as f32 * 0.001, (i / 100) as f32 * 0.001]).collect();
-        let s = sample_shape(&ModelShape::Points(PointCloud::from_points([0.0; 3], pts)), 0.005, 0, &SampleParams::default()).unwrap();
+        let pts: Vec<[f32; 3]> = (0..1000)
+            .map(|i| {
+                [
+                    (i % 10) as f32 * 0.001,
+                    (i / 10 % 10) as f32 * 0.001,
+                    (i / 100) as f32 * 0.001,
+                ]
+            })
+            .collect();
+        let s = sample_shape(
+            &ModelShape::Points(PointCloud::from_points([0.0; 3], pts)),
+            0.005,
+            0,
+            &SampleParams::default(),
+        )
+        .unwrap();
         assert_eq!(s.normals, None);
-        assert!(s.points.len() >= 8 && s.points.len() <= 27, "{}", s.points.len());
+        assert!(
+            s.points.len() >= 8 && s.points.len() <= 27,
+            "{}",
+            s.points.len()
+        );
     }
 
     #[test]

@@ -8,8 +8,18 @@ use super::{ModelRecord, Result};
 
 /// Reads the model's file and applies the record's unit and up axis.
 pub fn read_shape(record: &ModelRecord) -> Result<ModelShape> {
-    let file = read_model(&record.path, &ImportOptions { unit: None, up: Some(record.up) })?;
-    let scale = if file.unit_m > 0.0 { record.unit_m / file.unit_m } else { 1.0 };
+    let file = read_model(
+        &record.path,
+        &ImportOptions {
+            unit: None,
+            up: Some(record.up),
+        },
+    )?;
+    let scale = if file.unit_m > 0.0 {
+        record.unit_m / file.unit_m
+    } else {
+        1.0
+    };
     let mut shape = file.shape;
     if (scale - 1.0).abs() > 1e-12 {
         match &mut shape {

@@ -36,7 +36,12 @@ impl Mesh {
     pub fn append(&mut self, other: &Mesh) {
         let base = self.vertices.len() as u32;
         self.vertices.extend_from_slice(&other.vertices);
-        self.triangles.extend(other.triangles.iter().map(|t| [t[0] + base, t[1] + base, t[2] + base]));
+        self.triangles.extend(
+            other
+                .triangles
+                .iter()
+                .map(|t| [t[0] + base, t[1] + base, t[2] + base]),
+        );
     }
 
     /// Applies `f` to every vertex (in f64) and stores the result.
@@ -123,9 +128,15 @@ fn mesh_reader(path: &Path) -> Option<fn(&Path) -> Result<RawMesh>> {
 pub fn read_model(path: &Path, opts: &ImportOptions) -> Result<ModelFile> {
     io::check_input_file(path)?;
     let transform = |declared: Option<f64>, declared_up: Option<UpAxis>| {
-        let scale = opts.unit.map(LengthUnit::metres).or(declared).unwrap_or(1.0);
+        let scale = opts
+            .unit
+            .map(LengthUnit::metres)
+            .or(declared)
+            .unwrap_or(1.0);
         let up = opts.up.or(declared_up).unwrap_or_default();
-        (scale, up, move |p: [f64; 3]| up.to_z_up([p[0] * scale, p[1] * scale, p[2] * scale]))
+        (scale, up, move |p: [f64; 3]| {
+            up.to_z_up([p[0] * scale, p[1] * scale, p[2] * scale])
+        })
     };
     if let Some(reader) = mesh_reader(path) {
         let raw = reader(path)?;
@@ -160,21 +171,58 @@ pub fn read_model(path: &Path, opts: &ImportOptions) -> Result<ModelFile> {
     }
 }
 
-fn finish_mesh(path: &Path, mesh: Mesh, format: String, unit_m: f64, up: UpAxis) -> Result<ModelFile> {
+fn finish_mesh(
+    path: &Path,
+    mesh: Mesh,
+    format: String,
+    unit_m: f64,
+    up: UpAxis,
+) -> Result<ModelFile> {
     if mesh.triangles.is_empty() {
         return Err(Error::format(path, "model holds no triangles"));
     }
-    Ok(ModelFile { shape: ModelShape::Mesh(mesh), format, unit_m, up })
+    Ok(ModelFile {
+        shape: ModelShape::Mesh(mesh),
+        format,
+        unit_m,
+        up,
+    })
 }
 
-fn points_model(file: io::CloudFile, unit_m: f64, up: UpAxis, f: impl Fn([f64; 3]) -> [f64; 3]) -> ModelFile {
+fn points_model(
+    file: io::CloudFile,
+    unit_m: f64,
+    up: UpAxis,
+    f: impl Fn([f64; 3]) -> [f64; 3],
+) -> ModelFile {
     let cloud = &file.cloud;
-    let points: Vec<[f32; 3]> = (0..cloud.len()).map(|i| f(cloud.world(i)).map(|c| c as f32)).collect();
+    let points: Vec<[f32; 3]> = (0..cloud.len())
+        .map(|i| f(cloud.world(i)).map(|c| c as f32))
+        .collect();
     let normals = cloud.normals.as_ref().map(|ns| {
         ns.iter()
-            .map(|n| f([n[0] as f64 / unit_m, n[1] as f64 / unit_m, n[2] as f64 / unit_m]).map(|c| c as f32))
+            .map(|n| {
+                f([
+                    n[0] as f64 / unit_m,
+                    n[1] as f64 / unit_m,
+                    n[2] as f64 / unit_m,
+                ])
+                .map(|c| c as f32)
+            })
             .collect()
     });
-    let out = PointCloud { origin: [0.0; 3], points, normals, colors: cloud.colors.clone(), intensity: cloud.intensity.clone(), sensor_origins: vec![] };
-    ModelFile { shape: ModelShape::Points(out), format: file.format, unit_m, up }
+    let out = PointCloud {
+        origin: [0.0; 3],
+        points,
+        normals,
+        colors: cloud.colors.clone(),
+        intensity: cloud.intensity.clone(),
+        sensor_origins: vec![],
+    };
+    ModelFile {
+        shape: ModelShape::Points(out),
+        format: file.format,
+        unit_m,
+        up,
+    }
 }

@@ -52,15 +52,20 @@ pub fn parse(path: &Path, bytes: &[u8]) -> Result<RawMesh> {
         }
         let content = line.split('#').next().unwrap_or("");
         let mut words = content.split_ascii_whitespace();
-        let Some(keyword) = words.next() else { continue };
+        let Some(keyword) = words.next() else {
+            continue;
+        };
         let err = |what: String| Error::format(path, format!("OBJ: line {line_no}: {what}"));
         match keyword {
             "v" => {
                 let mut p = [0f32; 3];
                 for (k, slot) in p.iter_mut().enumerate() {
-                    let word = words.next().ok_or_else(|| err(format!("`v` has {k} coordinates, expected 3")))?;
-                    let v: f32 =
-                        word.parse().map_err(|_| err(format!("vertex coordinate {word:?} is not a number")))?;
+                    let word = words
+                        .next()
+                        .ok_or_else(|| err(format!("`v` has {k} coordinates, expected 3")))?;
+                    let v: f32 = word
+                        .parse()
+                        .map_err(|_| err(format!("vertex coordinate {word:?} is not a number")))?;
                     if !v.is_finite() {
                         return Err(err(format!("vertex coordinate {word:?} is not finite")));
                     }
@@ -74,11 +79,17 @@ pub fn parse(path: &Path, bytes: &[u8]) -> Result<RawMesh> {
                 corners.clear();
                 for word in words {
                     let v = word.split('/').next().unwrap_or("");
-                    let idx: i64 = v
-                        .parse()
-                        .map_err(|_| err(format!("face corner {word:?}: vertex index {v:?} is not an integer")))?;
+                    let idx: i64 = v.parse().map_err(|_| {
+                        err(format!(
+                            "face corner {word:?}: vertex index {v:?} is not an integer"
+                        ))
+                    })?;
                     let zero_based = match idx {
-                        0 => return Err(err(format!("face corner {word:?}: index 0 (OBJ indices start at 1)"))),
+                        0 => {
+                            return Err(err(format!(
+                                "face corner {word:?}: index 0 (OBJ indices start at 1)"
+                            )))
+                        }
                         i if i > 0 => i - 1,
                         i => {
                             let back = vertices.len() as i64 + i;
@@ -91,25 +102,29 @@ pub fn parse(path: &Path, bytes: &[u8]) -> Result<RawMesh> {
                             back
                         }
                     };
-                    let zero_based =
-                        u32::try_from(zero_based).map_err(|_| err(format!("face corner {word:?}: index too large")))?;
+                    let zero_based = u32::try_from(zero_based)
+                        .map_err(|_| err(format!("face corner {word:?}: index too large")))?;
                     if max_index.is_none_or(|(m, _)| zero_based > m) {
                         max_index = Some((zero_based, line_no));
                     }
                     corners.push(zero_based);
                 }
                 if corners.len() < 3 {
-                    return Err(err(format!("face has {} corners, expected at least 3", corners.len())));
+                    return Err(err(format!(
+                        "face has {} corners, expected at least 3",
+                        corners.len()
+                    )));
                 }
                 for k in 1..corners.len() - 1 {
                     triangles.push([corners[0], corners[k], corners[k + 1]]);
                 }
             }
             // Geometry scan2twin does not use, and grouping/material statements.
-            "vt" | "vn" | "vp" | "o" | "g" | "s" | "usemtl" | "mtllib" | "l" | "p" | "mg" | "usemap" | "maplib"
-            | "cstype" | "deg" | "curv" | "curv2" | "surf" | "parm" | "trim" | "hole" | "scrv" | "sp" | "end"
-            | "bmat" | "step" | "con" | "lod" | "bevel" | "c_interp" | "d_interp" | "shadow_obj" | "trace_obj"
-            | "ctech" | "stech" => {}
+            "vt" | "vn" | "vp" | "o" | "g" | "s" | "usemtl" | "mtllib" | "l" | "p" | "mg"
+            | "usemap" | "maplib" | "cstype" | "deg" | "curv" | "curv2" | "surf" | "parm"
+            | "trim" | "hole" | "scrv" | "sp" | "end" | "bmat" | "step" | "con" | "lod"
+            | "bevel" | "c_interp" | "d_interp" | "shadow_obj" | "trace_obj" | "ctech"
+            | "stech" => {}
             other => {
                 tracing::debug!(file = %path.display(), line = line_no, keyword = other, "OBJ: unknown statement skipped");
             }
@@ -127,9 +142,17 @@ pub fn parse(path: &Path, bytes: &[u8]) -> Result<RawMesh> {
             ));
         }
     }
-    let mut mesh = Mesh { vertices, triangles };
+    let mut mesh = Mesh {
+        vertices,
+        triangles,
+    };
     mesh.remove_unused_vertices();
-    Ok(RawMesh { mesh, format: "OBJ".into(), declared_unit_m: None, declared_up: None })
+    Ok(RawMesh {
+        mesh,
+        format: "OBJ".into(),
+        declared_unit_m: None,
+        declared_up: None,
+    })
 }
 
 #[cfg(test)]
@@ -150,19 +173,33 @@ mod tests {
     fn unused_vertices_are_dropped() {
         let text = "v 9 9 9\nv 0 0 0\nv 1 0 0\nv 0 1 0\nf 2 3 4\n";
         let raw = parse(Path::new("u.obj"), text.as_bytes()).unwrap();
-        assert_eq!(raw.mesh.vertices, vec![[0., 0., 0.], [1., 0., 0.], [0., 1., 0.]]);
+        assert_eq!(
+            raw.mesh.vertices,
+            vec![[0., 0., 0.], [1., 0., 0.], [0., 1., 0.]]
+        );
         assert_eq!(raw.mesh.triangles, vec![[0, 1, 2]]);
     }
 
     #[test]
     fn errors_name_file_and_line() {
-        let e = parse(Path::new("bad.obj"), b"v 0 0 0\nv 1 0\n").unwrap_err().to_string();
+        let e = parse(Path::new("bad.obj"), b"v 0 0 0\nv 1 0\n")
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("bad.obj") && e.contains("line 2"), "{e}");
-        let e = parse(Path::new("bad.obj"), b"v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 7\n").unwrap_err().to_string();
+        let e = parse(
+            Path::new("bad.obj"),
+            b"v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 7\n",
+        )
+        .unwrap_err()
+        .to_string();
         assert!(e.contains("line 4") && e.contains("vertex 7"), "{e}");
-        let e = parse(Path::new("bad.obj"), b"v 0 0 0\nf 1 -5 1\n").unwrap_err().to_string();
+        let e = parse(Path::new("bad.obj"), b"v 0 0 0\nf 1 -5 1\n")
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("line 2") && e.contains("-5"), "{e}");
-        let e = parse(Path::new("bad.obj"), b"v 0 0 0\nf 0 1 1\n").unwrap_err().to_string();
+        let e = parse(Path::new("bad.obj"), b"v 0 0 0\nf 0 1 1\n")
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("index 0"), "{e}");
     }
 }

@@ -19,14 +19,20 @@ pub struct ParametricModel {
 /// A 6 m belt conveyor: belt bed on legs, a drive motor on one end.
 pub fn conveyor() -> Mesh {
     let (l, w, h) = (6.0, 0.8, 0.9);
-    let mut parts = vec![cuboid([-l / 2.0, -w / 2.0, h - 0.15], [l / 2.0, w / 2.0, h])];
+    let mut parts = vec![cuboid(
+        [-l / 2.0, -w / 2.0, h - 0.15],
+        [l / 2.0, w / 2.0, h],
+    )];
     for k in 0..4 {
         let x = -l / 2.0 + 0.2 + k as f64 * (l - 0.4) / 3.0;
         for y in [-w / 2.0 + 0.05, w / 2.0 - 0.1] {
             parts.push(cuboid([x, y, 0.0], [x + 0.05, y + 0.05, h - 0.15]));
         }
     }
-    parts.push(cuboid([l / 2.0 - 0.5, w / 2.0, h - 0.45], [l / 2.0 - 0.1, w / 2.0 + 0.3, h - 0.1]));
+    parts.push(cuboid(
+        [l / 2.0 - 0.5, w / 2.0, h - 0.45],
+        [l / 2.0 - 0.1, w / 2.0 + 0.3, h - 0.1],
+    ));
     union(&parts)
 }
 
@@ -50,7 +56,10 @@ pub fn rack() -> Mesh {
         }
     }
     for z in [0.1, 0.8, 1.5, 2.2] {
-        parts.push(cuboid([-l / 2.0, -w / 2.0, z], [l / 2.0, w / 2.0, z + 0.05]));
+        parts.push(cuboid(
+            [-l / 2.0, -w / 2.0, z],
+            [l / 2.0, w / 2.0, z + 0.05],
+        ));
     }
     parts.push(cuboid([-l / 2.0, w / 2.0 - 0.03, 0.8], [0.0, w / 2.0, 1.5]));
     union(&parts)
@@ -59,14 +68,20 @@ pub fn rack() -> Mesh {
 /// A workbench: top, legs, a lower shelf and a drawer block under one end.
 pub fn workbench() -> Mesh {
     let (l, w, h) = (2.0, 0.8, 0.9);
-    let mut parts = vec![cuboid([-l / 2.0, -w / 2.0, h - 0.05], [l / 2.0, w / 2.0, h])];
+    let mut parts = vec![cuboid(
+        [-l / 2.0, -w / 2.0, h - 0.05],
+        [l / 2.0, w / 2.0, h],
+    )];
     for x in [-l / 2.0, l / 2.0 - 0.06] {
         for y in [-w / 2.0, w / 2.0 - 0.06] {
             parts.push(cuboid([x, y, 0.0], [x + 0.06, y + 0.06, h - 0.05]));
         }
     }
     parts.push(cuboid([-l / 2.0, -w / 2.0, 0.15], [l / 2.0, w / 2.0, 0.18]));
-    parts.push(cuboid([l / 2.0 - 0.6, -w / 2.0, 0.4], [l / 2.0 - 0.06, w / 2.0, h - 0.05]));
+    parts.push(cuboid(
+        [l / 2.0 - 0.6, -w / 2.0, 0.4],
+        [l / 2.0 - 0.06, w / 2.0, h - 0.05],
+    ));
     union(&parts)
 }
 
@@ -87,11 +102,31 @@ pub fn robot_cell() -> Mesh {
 /// The demo library: every generated model with its tags.
 pub fn catalogue() -> Vec<ParametricModel> {
     vec![
-        ParametricModel { name: "conveyor", tags: &["conveyor"], mesh: conveyor() },
-        ParametricModel { name: "machine_tool", tags: &["machine"], mesh: machine_tool() },
-        ParametricModel { name: "rack", tags: &["storage"], mesh: rack() },
-        ParametricModel { name: "workbench", tags: &["workplace"], mesh: workbench() },
-        ParametricModel { name: "robot_cell", tags: &["robot"], mesh: robot_cell() },
+        ParametricModel {
+            name: "conveyor",
+            tags: &["conveyor"],
+            mesh: conveyor(),
+        },
+        ParametricModel {
+            name: "machine_tool",
+            tags: &["machine"],
+            mesh: machine_tool(),
+        },
+        ParametricModel {
+            name: "rack",
+            tags: &["storage"],
+            mesh: rack(),
+        },
+        ParametricModel {
+            name: "workbench",
+            tags: &["workplace"],
+            mesh: workbench(),
+        },
+        ParametricModel {
+            name: "robot_cell",
+            tags: &["robot"],
+            mesh: robot_cell(),
+        },
     ]
 }
 

@@ -11,16 +11,34 @@ pub fn cuboid(min: [f64; 3], max: [f64; 3]) -> Mesh {
             if z == 0 { min[2] } else { max[2] } as f32,
         ]
     };
-    let vertices = vec![v(0, 0, 0), v(1, 0, 0), v(1, 1, 0), v(0, 1, 0), v(0, 0, 1), v(1, 0, 1), v(1, 1, 1), v(0, 1, 1)];
-    let triangles = vec![
-        [0, 2, 1], [0, 3, 2], // bottom (−z)
-        [4, 5, 6], [4, 6, 7], // top (+z)
-        [0, 1, 5], [0, 5, 4], // −y
-        [2, 3, 7], [2, 7, 6], // +y
-        [1, 2, 6], [1, 6, 5], // +x
-        [3, 0, 4], [3, 4, 7], // −x
+    let vertices = vec![
+        v(0, 0, 0),
+        v(1, 0, 0),
+        v(1, 1, 0),
+        v(0, 1, 0),
+        v(0, 0, 1),
+        v(1, 0, 1),
+        v(1, 1, 1),
+        v(0, 1, 1),
     ];
-    Mesh { vertices, triangles }
+    let triangles = vec![
+        [0, 2, 1],
+        [0, 3, 2], // bottom (−z)
+        [4, 5, 6],
+        [4, 6, 7], // top (+z)
+        [0, 1, 5],
+        [0, 5, 4], // −y
+        [2, 3, 7],
+        [2, 7, 6], // +y
+        [1, 2, 6],
+        [1, 6, 5], // +x
+        [3, 0, 4],
+        [3, 4, 7], // −x
+    ];
+    Mesh {
+        vertices,
+        triangles,
+    }
 }
 
 /// A closed upright cylinder (axis along z) with `segments` sides.
@@ -29,7 +47,10 @@ pub fn cylinder(center_xy: [f64; 2], radius_m: f64, z0: f64, z1: f64, segments: 
     let mut vertices = Vec::with_capacity(2 * n + 2);
     for k in 0..n {
         let a = std::f64::consts::TAU * k as f64 / n as f64;
-        let (x, y) = (center_xy[0] + radius_m * a.cos(), center_xy[1] + radius_m * a.sin());
+        let (x, y) = (
+            center_xy[0] + radius_m * a.cos(),
+            center_xy[1] + radius_m * a.sin(),
+        );
         vertices.push([x as f32, y as f32, z0 as f32]);
         vertices.push([x as f32, y as f32, z1 as f32]);
     }
@@ -46,7 +67,10 @@ pub fn cylinder(center_xy: [f64; 2], radius_m: f64, z0: f64, z1: f64, segments: 
         triangles.push([bottom, b1, b0]);
         triangles.push([top, t0, t1]);
     }
-    Mesh { vertices, triangles }
+    Mesh {
+        vertices,
+        triangles,
+    }
 }
 
 /// Several meshes as one.
@@ -68,7 +92,9 @@ mod tests {
             .iter()
             .map(|t| {
                 let [a, b, c] = t.map(|i| m.vertices[i as usize].map(f64::from));
-                (a[0] * (b[1] * c[2] - b[2] * c[1]) - a[1] * (b[0] * c[2] - b[2] * c[0]) + a[2] * (b[0] * c[1] - b[1] * c[0])) / 6.0
+                (a[0] * (b[1] * c[2] - b[2] * c[1]) - a[1] * (b[0] * c[2] - b[2] * c[0])
+                    + a[2] * (b[0] * c[1] - b[1] * c[0]))
+                    / 6.0
             })
             .sum()
     }

@@ -53,13 +53,18 @@ fn binary_count(bytes: &[u8]) -> u32 {
 /// ASCII STL starts with `solid` and holds only text. Binary headers that start
 /// with `solid` are caught because their records hold NUL and high bytes.
 fn looks_ascii(bytes: &[u8]) -> bool {
-    let start = bytes.iter().position(|b| !b.is_ascii_whitespace()).unwrap_or(bytes.len());
+    let start = bytes
+        .iter()
+        .position(|b| !b.is_ascii_whitespace())
+        .unwrap_or(bytes.len());
     let rest = &bytes[start..];
     if rest.len() < 5 || !rest[..5].eq_ignore_ascii_case(b"solid") {
         return false;
     }
     let probe = &bytes[..bytes.len().min(1024)];
-    probe.iter().all(|&b| b == b'\t' || b == b'\n' || b == b'\r' || (0x20..0x7f).contains(&b))
+    probe
+        .iter()
+        .all(|&b| b == b'\t' || b == b'\n' || b == b'\r' || (0x20..0x7f).contains(&b))
 }
 
 fn parse_binary(path: &Path, bytes: &[u8]) -> Result<RawMesh> {
@@ -96,12 +101,19 @@ fn parse_binary(path: &Path, bytes: &[u8]) -> Result<RawMesh> {
     }
     let mut weld = Welder::with_capacity(n);
     let mut triangles = Vec::with_capacity(n);
-    for (i, rec) in bytes[HEADER_LEN..HEADER_LEN + n * RECORD_LEN].chunks_exact(RECORD_LEN).enumerate() {
+    for (i, rec) in bytes[HEADER_LEN..HEADER_LEN + n * RECORD_LEN]
+        .chunks_exact(RECORD_LEN)
+        .enumerate()
+    {
         let mut tri = [0u32; 3];
         for (c, slot) in tri.iter_mut().enumerate() {
             // Skip the 12-byte facet normal: it is often wrong and is recomputed from the corners.
             let o = 12 + 12 * c;
-            let p = [f32_le(&rec[o..]), f32_le(&rec[o + 4..]), f32_le(&rec[o + 8..])];
+            let p = [
+                f32_le(&rec[o..]),
+                f32_le(&rec[o + 4..]),
+                f32_le(&rec[o + 8..]),
+            ];
             if !p.iter().all(|v| v.is_finite()) {
                 let offset = HEADER_LEN + i * RECORD_LEN + o;
                 return Err(Error::format(
@@ -114,7 +126,10 @@ fn parse_binary(path: &Path, bytes: &[u8]) -> Result<RawMesh> {
         triangles.push(tri);
     }
     Ok(RawMesh {
-        mesh: Mesh { vertices: weld.vertices, triangles },
+        mesh: Mesh {
+            vertices: weld.vertices,
+            triangles,
+        },
         format: "STL binary".into(),
         declared_unit_m: None,
         declared_up: None,
@@ -126,8 +141,15 @@ fn f32_le(b: &[u8]) -> f32 {
 }
 
 fn parse_ascii(path: &Path, bytes: &[u8]) -> Result<RawMesh> {
-    let text = std::str::from_utf8(bytes)
-        .map_err(|e| Error::format(path, format!("STL ASCII: invalid UTF-8 at byte offset {}", e.valid_up_to())))?;
+    let text = std::str::from_utf8(bytes).map_err(|e| {
+        Error::format(
+            path,
+            format!(
+                "STL ASCII: invalid UTF-8 at byte offset {}",
+                e.valid_up_to()
+            ),
+        )
+    })?;
     let mut weld = Welder::with_capacity(bytes.len() / 256);
     let mut triangles = Vec::with_capacity(bytes.len() / 256);
     // Corners of the facet being read and the line its `facet` keyword was on.
@@ -136,7 +158,9 @@ fn parse_ascii(path: &Path, bytes: &[u8]) -> Result<RawMesh> {
     for (i, line) in text.lines().enumerate() {
         let line_no = i + 1;
         let mut words = line.split_ascii_whitespace();
-        let Some(keyword) = words.next() else { continue };
+        let Some(keyword) = words.next() else {
+            continue;
+        };
         let err = |what: String| Error::format(path, format!("STL ASCII: line {line_no}: {what}"));
         match keyword.to_ascii_lowercase().as_str() {
             "solid" => solids += 1,
@@ -152,9 +176,12 @@ fn parse_ascii(path: &Path, bytes: &[u8]) -> Result<RawMesh> {
                 };
                 let mut p = [0f32; 3];
                 for (k, slot) in p.iter_mut().enumerate() {
-                    let word = words.next().ok_or_else(|| err(format!("vertex has {k} coordinates, expected 3")))?;
-                    let v: f32 =
-                        word.parse().map_err(|_| err(format!("vertex coordinate {word:?} is not a number")))?;
+                    let word = words
+                        .next()
+                        .ok_or_else(|| err(format!("vertex has {k} coordinates, expected 3")))?;
+                    let v: f32 = word
+                        .parse()
+                        .map_err(|_| err(format!("vertex coordinate {word:?} is not a number")))?;
                     if !v.is_finite() {
                         return Err(err(format!("vertex coordinate {word:?} is not finite")));
                     }
@@ -167,7 +194,10 @@ fn parse_ascii(path: &Path, bytes: &[u8]) -> Result<RawMesh> {
                     return Err(err("`endfacet` without `facet`".into()));
                 };
                 if corners.len() < 3 {
-                    return Err(err(format!("facet from line {start} has {} vertices, expected 3", corners.len())));
+                    return Err(err(format!(
+                        "facet from line {start} has {} vertices, expected 3",
+                        corners.len()
+                    )));
                 }
                 // A few exporters write planar polygons as one facet; fan them into triangles.
                 for k in 1..corners.len() - 1 {
@@ -184,8 +214,20 @@ fn parse_ascii(path: &Path, bytes: &[u8]) -> Result<RawMesh> {
             format!("STL ASCII: facet from line {start} has no `endfacet` (truncated file?)"),
         ));
     }
-    let format = if solids > 1 { format!("STL ASCII ({solids} solids)") } else { "STL ASCII".to_string() };
-    Ok(RawMesh { mesh: Mesh { vertices: weld.vertices, triangles }, format, declared_unit_m: None, declared_up: None })
+    let format = if solids > 1 {
+        format!("STL ASCII ({solids} solids)")
+    } else {
+        "STL ASCII".to_string()
+    };
+    Ok(RawMesh {
+        mesh: Mesh {
+            vertices: weld.vertices,
+            triangles,
+        },
+        format,
+        declared_unit_m: None,
+        declared_up: None,
+    })
 }
 
 /// Welds corners that are bitwise identical into one vertex.
@@ -198,7 +240,10 @@ impl Welder {
     fn with_capacity(n_triangles: usize) -> Self {
         // A closed mesh has about half as many vertices as triangles.
         let cap = (n_triangles / 2 + 16).min(1 << 24);
-        Welder { vertices: Vec::with_capacity(cap), index_of: HashMap::with_capacity(cap) }
+        Welder {
+            vertices: Vec::with_capacity(cap),
+            index_of: HashMap::with_capacity(cap),
+        }
     }
 
     fn index(&mut self, p: [f32; 3]) -> u32 {
@@ -270,15 +315,22 @@ mod tests {
     fn lying_count_is_an_error_naming_file_and_count() {
         let b = binary(b"", &TET, 1000);
         let e = parse(Path::new("liar.stl"), &b).unwrap_err().to_string();
-        assert!(e.contains("liar.stl") && e.contains("1000 triangles"), "{e}");
+        assert!(
+            e.contains("liar.stl") && e.contains("1000 triangles"),
+            "{e}"
+        );
     }
 
     #[test]
     fn truncated_binary_is_an_error() {
         let b = binary(b"", &TET, 4);
-        let e = parse(Path::new("cut.stl"), &b[..b.len() - 7]).unwrap_err().to_string();
+        let e = parse(Path::new("cut.stl"), &b[..b.len() - 7])
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("cut.stl") && e.contains("truncated"), "{e}");
-        let e = parse(Path::new("tiny.stl"), &b[..40]).unwrap_err().to_string();
+        let e = parse(Path::new("tiny.stl"), &b[..40])
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("tiny.stl") && e.contains("header"), "{e}");
     }
 
@@ -292,8 +344,13 @@ mod tests {
     fn non_finite_corner_names_byte_offset() {
         let mut tris = TET;
         tris[1][2] = [f32::NAN, 0., 0.];
-        let e = parse(Path::new("nan.stl"), &binary(b"", &tris, 4)).unwrap_err().to_string();
-        assert!(e.contains("triangle 1 corner 2") && e.contains("byte offset 170"), "{e}");
+        let e = parse(Path::new("nan.stl"), &binary(b"", &tris, 4))
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("triangle 1 corner 2") && e.contains("byte offset 170"),
+            "{e}"
+        );
     }
 
     #[test]
@@ -311,10 +368,17 @@ mod tests {
     #[test]
     fn ascii_error_names_the_line() {
         let text = "solid x\nfacet normal 0 0 1\nouter loop\nvertex 0 0 zero\n";
-        let e = parse(Path::new("bad.stl"), text.as_bytes()).unwrap_err().to_string();
-        assert!(e.contains("bad.stl") && e.contains("line 4") && e.contains("\"zero\""), "{e}");
+        let e = parse(Path::new("bad.stl"), text.as_bytes())
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("bad.stl") && e.contains("line 4") && e.contains("\"zero\""),
+            "{e}"
+        );
         let text = "solid x\nfacet normal 0 0 1\nouter loop\nvertex 0 0 0\nvertex 1 0 0\n";
-        let e = parse(Path::new("cut.stl"), text.as_bytes()).unwrap_err().to_string();
+        let e = parse(Path::new("cut.stl"), text.as_bytes())
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("line 2") && e.contains("endfacet"), "{e}");
     }
 }

@@ -18,9 +18,17 @@ pub fn write_stl(path: &Path, mesh: &Mesh) -> Result<()> {
         let [a, b, c] = t.map(|i| mesh.vertices[i as usize]);
         let u = [b[0] - a[0], b[1] - a[1], b[2] - a[2]];
         let v = [c[0] - a[0], c[1] - a[1], c[2] - a[2]];
-        let n = [u[1] * v[2] - u[2] * v[1], u[2] * v[0] - u[0] * v[2], u[0] * v[1] - u[1] * v[0]];
+        let n = [
+            u[1] * v[2] - u[2] * v[1],
+            u[2] * v[0] - u[0] * v[2],
+            u[0] * v[1] - u[1] * v[0],
+        ];
         let len = (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt();
-        let n = if len > 0.0 { n.map(|x| x / len) } else { [0.0; 3] };
+        let n = if len > 0.0 {
+            n.map(|x| x / len)
+        } else {
+            [0.0; 3]
+        };
         for x in n.iter().chain(&a).chain(&b).chain(&c) {
             buf.extend_from_slice(&x.to_le_bytes());
         }

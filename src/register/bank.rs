@@ -62,7 +62,10 @@ pub struct MemorySamples(pub BTreeMap<String, ModelSamples>);
 
 impl SampleSource for MemorySamples {
     fn samples(&self, name: &str) -> Result<ModelSamples, String> {
-        self.0.get(name).cloned().ok_or_else(|| format!("no samples for model {name:?}"))
+        self.0
+            .get(name)
+            .cloned()
+            .ok_or_else(|| format!("no samples for model {name:?}"))
     }
 }
 
@@ -71,11 +74,20 @@ pub struct LibrarySamples(pub Mutex<Library>);
 
 impl SampleSource for LibrarySamples {
     fn samples(&self, name: &str) -> Result<ModelSamples, String> {
-        let lib = self.0.lock().map_err(|_| "library lock poisoned".to_string())?;
+        let lib = self
+            .0
+            .lock()
+            .map_err(|_| "library lock poisoned".to_string())?;
         let spacings = lib.sample_spacings_m(name).map_err(|e| e.to_string())?;
-        let finest = spacings.first().copied().ok_or_else(|| format!("model {name:?} has no stored samples"))?;
+        let finest = spacings
+            .first()
+            .copied()
+            .ok_or_else(|| format!("model {name:?} has no stored samples"))?;
         let s = lib.samples(name, finest).map_err(|e| e.to_string())?;
-        Ok(ModelSamples { points: s.points, normals: s.normals })
+        Ok(ModelSamples {
+            points: s.points,
+            normals: s.normals,
+        })
     }
 }
 
@@ -102,7 +114,10 @@ impl Levels {
     pub fn for_size(diagonal_m: f64) -> Levels {
         let (coarse, key) = crate::library::samples::coarse_voxel_m(diagonal_m);
         let c = coarse as f32;
-        Levels { voxels_m: [c, c / 2.0, c / 5.0], key }
+        Levels {
+            voxels_m: [c, c / 2.0, c / 5.0],
+            key,
+        }
     }
 }
 
@@ -126,19 +141,32 @@ pub struct ModelBank {
 
 impl std::fmt::Debug for ModelBank {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("ModelBank").field("entries", &self.entries.len()).finish()
+        f.debug_struct("ModelBank")
+            .field("entries", &self.entries.len())
+            .finish()
     }
 }
 
 impl ModelBank {
     pub fn new(entries: Vec<ModelEntry>, source: Box<dyn SampleSource>) -> Self {
-        ModelBank { entries: entries.into_iter().map(Arc::new).collect(), source, prepared: Mutex::new(BTreeMap::new()) }
+        ModelBank {
+            entries: entries.into_iter().map(Arc::new).collect(),
+            source,
+            prepared: Mutex::new(BTreeMap::new()),
+        }
     }
 
     /// A bank of every model in `library`.
     pub fn from_library(library: Library) -> Result<Self, crate::library::Error> {
-        let entries = library.list()?.iter().map(ModelEntry::from_record).collect();
-        Ok(ModelBank::new(entries, Box::new(LibrarySamples(Mutex::new(library)))))
+        let entries = library
+            .list()?
+            .iter()
+            .map(ModelEntry::from_record)
+            .collect();
+        Ok(ModelBank::new(
+            entries,
+            Box::new(LibrarySamples(Mutex::new(library))),
+        ))
     }
 
     pub fn entries(&self) -> &[Arc<ModelEntry>] {
@@ -153,7 +181,13 @@ impl ModelBank {
     /// the problem logged, when its samples cannot be had.
     pub fn prepared(&self, index: usize, levels: Levels) -> Option<Arc<PreparedModel>> {
         let key = (index, levels.key);
-        if let Some(p) = self.prepared.lock().map(|m| m.get(&key).cloned()).ok().flatten() {
+        if let Some(p) = self
+            .prepared
+            .lock()
+            .map(|m| m.get(&key).cloned())
+            .ok()
+            .flatten()
+        {
             return Some(p);
         }
         let entry = self.entries.get(index)?.clone();
@@ -170,7 +204,12 @@ impl ModelBank {
             }
         };
         let params = PrepareParams::default();
-        let pyramid = Pyramid::build(&samples.points, samples.normals.as_deref(), &levels.voxels_m, &params);
+        let pyramid = Pyramid::build(
+            &samples.points,
+            samples.normals.as_deref(),
+            &levels.voxels_m,
+            &params,
+        );
         let pyramid_secs = started.elapsed().as_secs_f64();
         let features = fpfh(&pyramid.levels[0], &fpfh_params(levels));
         tracing::debug!(
@@ -181,7 +220,12 @@ impl ModelBank {
             total_secs = started.elapsed().as_secs_f64(),
             "prepared model"
         );
-        let prepared = Arc::new(PreparedModel { entry, levels, pyramid, features });
+        let prepared = Arc::new(PreparedModel {
+            entry,
+            levels,
+            pyramid,
+            features,
+        });
         if let Ok(mut m) = self.prepared.lock() {
             m.entry(key).or_insert_with(|| prepared.clone());
         }
@@ -193,7 +237,10 @@ impl ModelBank {
 /// tutorial ratio, which the paper follows): features only have to propose
 /// hypotheses, and the coarse level keeps them cheap.
 pub fn fpfh_params(levels: Levels) -> FpfhParams {
-    FpfhParams { radius_m: levels.voxels_m[0] * 5.0, max_neighbours: 100 }
+    FpfhParams {
+        radius_m: levels.voxels_m[0] * 5.0,
+        max_neighbours: 100,
+    }
 }
 
 /// The level used for scoring (the finest).

@@ -23,13 +23,22 @@ pub struct CandidateParams {
 
 impl Default for CandidateParams {
     fn default() -> Self {
-        CandidateParams { top_k: 5, tolerance: 0.15, region_slack_m: 0.1 }
+        CandidateParams {
+            top_k: 5,
+            tolerance: 0.15,
+            region_slack_m: 0.1,
+        }
     }
 }
 
 /// Indices into `models` of the best candidates, best first (ties by name).
 /// `region_extent` is the region box's x, y, z size.
-pub fn preselect(desc: &Descriptor, region_extent: [f64; 3], models: &[std::sync::Arc<ModelEntry>], params: &CandidateParams) -> Vec<usize> {
+pub fn preselect(
+    desc: &Descriptor,
+    region_extent: [f64; 3],
+    models: &[std::sync::Arc<ModelEntry>],
+    params: &CandidateParams,
+) -> Vec<usize> {
     let tol = params.tolerance;
     let region_xy_diag = region_extent[0].hypot(region_extent[1]) + params.region_slack_m;
     let mut ranked: Vec<(f64, usize)> = models
@@ -40,13 +49,18 @@ pub fn preselect(desc: &Descriptor, region_extent: [f64; 3], models: &[std::sync
                 && m.width_m >= desc.width_m * (1.0 - tol) - 0.05
                 && m.height_m >= desc.height_m * (1.0 - tol) - 0.05;
             let fits = m.length_m <= region_xy_diag * (1.0 + tol)
-                && m.width_m <= region_extent[0].min(region_extent[1]).max(0.0) * (1.0 + tol) + params.region_slack_m
+                && m.width_m
+                    <= region_extent[0].min(region_extent[1]).max(0.0) * (1.0 + tol)
+                        + params.region_slack_m
                 && m.height_m <= region_extent[2] * (1.0 + tol) + params.region_slack_m;
             big_enough && fits
         })
         .map(|(i, m)| (deviation(desc, m), i))
         .collect();
-    ranked.sort_by(|a, b| a.0.total_cmp(&b.0).then_with(|| models[a.1].name.cmp(&models[b.1].name)));
+    ranked.sort_by(|a, b| {
+        a.0.total_cmp(&b.0)
+            .then_with(|| models[a.1].name.cmp(&models[b.1].name))
+    });
     ranked.truncate(params.top_k);
     ranked.into_iter().map(|(_, i)| i).collect()
 }
@@ -61,5 +75,7 @@ fn deviation(desc: &Descriptor, m: &ModelEntry) -> f64 {
             -d
         }
     };
-    one(desc.length_m, m.length_m) + one(desc.width_m, m.width_m) + 2.0 * one(desc.height_m, m.height_m)
+    one(desc.length_m, m.length_m)
+        + one(desc.width_m, m.width_m)
+        + 2.0 * one(desc.height_m, m.height_m)
 }

@@ -114,7 +114,9 @@ pub fn kabsch(src: &[Vector3<f64>], dst: &[Vector3<f64>]) -> Option<Isometry3<f6
     let r = vt.transpose() * d * u.transpose();
     let rot = UnitQuaternion::from_matrix(&r);
     let t = cd - rot * cs;
-    t.iter().all(|v| v.is_finite()).then(|| Isometry3::from_parts(Translation3::from(t), rot))
+    t.iter()
+        .all(|v| v.is_finite())
+        .then(|| Isometry3::from_parts(Translation3::from(t), rot))
 }
 
 /// Hypotheses of one draw (4-DOF gives two: the normals' yaw and yaw + π, for
@@ -144,12 +146,18 @@ fn hypotheses(
                 let dt = v3(&target.points[j2]) - pt;
                 let (ls, lt) = (ds.xy().norm(), dt.xy().norm());
                 let min_len = 2.0 * p.inlier_distance_m;
-                if ls < min_len || lt < min_len || (ls - lt).abs() > (1.0 - p.edge_similarity) * ls.max(lt) {
+                if ls < min_len
+                    || lt < min_len
+                    || (ls - lt).abs() > (1.0 - p.edge_similarity) * ls.max(lt)
+                {
                     return Vec::new();
                 }
                 dt.y.atan2(dt.x) - ds.y.atan2(ds.x)
             };
-            vec![upright_pose(yaw, &ps, &pt), upright_pose(yaw + std::f64::consts::PI, &ps, &pt)]
+            vec![
+                upright_pose(yaw, &ps, &pt),
+                upright_pose(yaw + std::f64::consts::PI, &ps, &pt),
+            ]
         }
         Dof::Six => {
             let picks = [pick(&mut rng), pick(&mut rng), pick(&mut rng)];
@@ -157,7 +165,9 @@ fn hypotheses(
             let t: Vec<Vector3<f64>> = picks.iter().map(|c| v3(&target.points[c.1])).collect();
             for (a, b) in [(0, 1), (1, 2), (0, 2)] {
                 let (ls, lt) = ((s[a] - s[b]).norm(), (t[a] - t[b]).norm());
-                if ls < p.inlier_distance_m || (ls - lt).abs() > (1.0 - p.edge_similarity) * ls.max(lt) {
+                if ls < p.inlier_distance_m
+                    || (ls - lt).abs() > (1.0 - p.edge_similarity) * ls.max(lt)
+                {
                     return Vec::new();
                 }
             }
@@ -179,8 +189,11 @@ pub fn ransac(
     corrs: &[(usize, usize)],
     params: &CoarseParams,
 ) -> Option<CoarseResult> {
-    let corrs: Vec<(usize, usize)> =
-        corrs.iter().copied().filter(|&(i, j)| i < source.len() && j < target.len()).collect();
+    let corrs: Vec<(usize, usize)> = corrs
+        .iter()
+        .copied()
+        .filter(|&(i, j)| i < source.len() && j < target.len())
+        .collect();
     let needed = if params.dof == Dof::Six { 3 } else { 1 };
     if corrs.len() < needed {
         return None;
@@ -192,12 +205,19 @@ pub fn ransac(
     let mut scored: Vec<(usize, usize, usize, Isometry3<f64>)> = (0..params.draws())
         .into_par_iter()
         .flat_map_iter(|draw| {
-            hypotheses(draw, source, target, &corrs, params).into_iter().enumerate().map(move |(k, pose)| (draw, k, pose))
+            hypotheses(draw, source, target, &corrs, params)
+                .into_iter()
+                .enumerate()
+                .map(move |(k, pose)| (draw, k, pose))
         })
         .map(|(draw, k, pose)| {
             let rot = pose.rotation.to_rotation_matrix().into_inner();
             let t = pose.translation.vector;
-            let count = src.iter().zip(&dst).filter(|(s, d)| (rot * *s + t - *d).norm_squared() <= inlier_sq).count();
+            let count = src
+                .iter()
+                .zip(&dst)
+                .filter(|(s, d)| (rot * *s + t - *d).norm_squared() <= inlier_sq)
+                .count();
             (count, draw, k, pose)
         })
         .collect();
@@ -210,7 +230,13 @@ pub fn ransac(
         .par_iter()
         .map(|&(count, _, _, pose)| {
             let (fitness, rmse_m) = icp::evaluate(&sample, target, &pose, params.inlier_distance_m);
-            CoarseResult { target_from_source: pose, correspondence_inliers: count, fitness, rmse_m, hypotheses }
+            CoarseResult {
+                target_from_source: pose,
+                correspondence_inliers: count,
+                fitness,
+                rmse_m,
+                hypotheses,
+            }
         })
         .collect();
     // Highest point fitness wins; ties go to the better correspondence score, then to
@@ -235,7 +261,9 @@ pub fn footprint_yaw(points: &[[f32; 3]]) -> Option<f64> {
         return None;
     }
     let n = points.len() as f64;
-    let (mx, my) = points.iter().fold((0.0, 0.0), |a, p| (a.0 + p[0] as f64, a.1 + p[1] as f64));
+    let (mx, my) = points
+        .iter()
+        .fold((0.0, 0.0), |a, p| (a.0 + p[0] as f64, a.1 + p[1] as f64));
     let (mx, my) = (mx / n, my / n);
     let (mut sxx, mut sxy, mut syy) = (0.0, 0.0, 0.0);
     for p in points {
@@ -257,7 +285,9 @@ pub fn yaw_candidates(source: &[[f32; 3]], target: &[[f32; 3]]) -> Vec<f64> {
         (Some(s), Some(t)) => t - s,
         _ => 0.0,
     };
-    (0..4).map(|k| base + k as f64 * std::f64::consts::FRAC_PI_2).collect()
+    (0..4)
+        .map(|k| base + k as f64 * std::f64::consts::FRAC_PI_2)
+        .collect()
 }
 
 fn centroid(points: &[[f32; 3]]) -> Vector3<f64> {
@@ -284,14 +314,20 @@ pub fn best_yaw_by_icp(
         .par_iter()
         .map(|&yaw| {
             let init = upright_pose(yaw, &cs, &ct);
-            (yaw, icp::align_multiscale(source, target, stages, &init, params))
+            (
+                yaw,
+                icp::align_multiscale(source, target, stages, &init, params),
+            )
         })
         .collect();
     let mut best: Option<(f64, IcpResult)> = None;
     for (yaw, r) in results {
         let better = match &best {
             None => true,
-            Some((_, b)) => r.fitness > b.fitness + 1e-9 || (r.fitness > b.fitness - 1e-9 && r.rmse_m < b.rmse_m),
+            Some((_, b)) => {
+                r.fitness > b.fitness + 1e-9
+                    || (r.fitness > b.fitness - 1e-9 && r.rmse_m < b.rmse_m)
+            }
         };
         if better {
             best = Some((yaw, r));
@@ -317,12 +353,27 @@ mod tests {
         let vp_t = [1.0f32, 1.0, 5.0];
         let q = pose.inverse() * Point3::new(1.0, 1.0, 5.0);
         let vp_s = [q.x as f32, q.y as f32, q.z as f32];
-        let prep = |v| PrepareParams { voxel_m: 0.05, normals: NormalParams { viewpoint: Some(v), k_neighbours: 15, ..Default::default() }, ..Default::default() };
+        let prep = |v| PrepareParams {
+            voxel_m: 0.05,
+            normals: NormalParams {
+                viewpoint: Some(v),
+                k_neighbours: 15,
+                ..Default::default()
+            },
+            ..Default::default()
+        };
         let s = PreparedCloud::new(&source_pts, None, &prep(vp_s));
         let t = PreparedCloud::new(&target_pts, None, &prep(vp_t));
-        let fp = FpfhParams { radius_m: 0.25, max_neighbours: 100 };
+        let fp = FpfhParams {
+            radius_m: 0.25,
+            max_neighbours: 100,
+        };
         let corrs = correspondences(&fpfh(&s, &fp), &fpfh(&t, &fp), &MatchParams::default());
-        let p = CoarseParams { dof, inlier_distance_m: 0.08, ..Default::default() };
+        let p = CoarseParams {
+            dof,
+            inlier_distance_m: 0.08,
+            ..Default::default()
+        };
         let r = ransac(&s, &t, &corrs, &p).expect("a hypothesis");
         let (deg, m) = pose_error(&r.target_from_source, &pose);
         (deg, m, r)
@@ -330,14 +381,20 @@ mod tests {
 
     #[test]
     fn ransac_4dof_finds_large_yaw() {
-        let pose = Isometry3::from_parts(Translation3::new(3.0, -2.0, 0.1), UnitQuaternion::from_euler_angles(0.0, 0.0, 2.3));
+        let pose = Isometry3::from_parts(
+            Translation3::new(3.0, -2.0, 0.1),
+            UnitQuaternion::from_euler_angles(0.0, 0.0, 2.3),
+        );
         let (deg, m, r) = run(Dof::Four, pose);
         assert!(deg < 5.0 && m < 0.15, "{deg}° {m} m {r:?}");
     }
 
     #[test]
     fn ransac_6dof_finds_any_rotation() {
-        let pose = Isometry3::from_parts(Translation3::new(1.0, 0.5, -0.4), UnitQuaternion::from_euler_angles(1.1, -0.6, 2.0));
+        let pose = Isometry3::from_parts(
+            Translation3::new(1.0, 0.5, -0.4),
+            UnitQuaternion::from_euler_angles(1.1, -0.6, 2.0),
+        );
         let (deg, m, r) = run(Dof::Six, pose);
         assert!(deg < 5.0 && m < 0.15, "{deg}° {m} m {r:?}");
     }
@@ -348,24 +405,58 @@ mod tests {
         let a = PreparedCloud::new(&l_shape(2000, 1), None, &prep);
         assert!(ransac(&a, &a, &[], &CoarseParams::default()).is_none());
         let corrs: Vec<(usize, usize)> = (0..a.len()).step_by(7).map(|i| (i, i)).collect();
-        let p = CoarseParams { dof: Dof::Six, iterations: 2000, ..Default::default() };
-        let one = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap().install(|| ransac(&a, &a, &corrs, &p));
-        let two = rayon::ThreadPoolBuilder::new().num_threads(2).build().unwrap().install(|| ransac(&a, &a, &corrs, &p));
+        let p = CoarseParams {
+            dof: Dof::Six,
+            iterations: 2000,
+            ..Default::default()
+        };
+        let one = rayon::ThreadPoolBuilder::new()
+            .num_threads(1)
+            .build()
+            .unwrap()
+            .install(|| ransac(&a, &a, &corrs, &p));
+        let two = rayon::ThreadPoolBuilder::new()
+            .num_threads(2)
+            .build()
+            .unwrap()
+            .install(|| ransac(&a, &a, &corrs, &p));
         assert_eq!(one, two);
     }
 
     #[test]
     fn yaw_helper_recovers_turn() {
         let pts = l_shape(6000, 41);
-        let pose = Isometry3::from_parts(Translation3::new(0.4, 0.3, 0.0), UnitQuaternion::from_euler_angles(0.0, 0.0, 1.2));
+        let pose = Isometry3::from_parts(
+            Translation3::new(0.4, 0.3, 0.0),
+            UnitQuaternion::from_euler_angles(0.0, 0.0, 1.2),
+        );
         let moved = transform(&pts, &pose.inverse());
         let prep = PrepareParams::default();
-        let stages = [Stage { voxel_m: 0.1, max_distance_m: 0.5 }, Stage { voxel_m: 0.05, max_distance_m: 0.2 }];
+        let stages = [
+            Stage {
+                voxel_m: 0.1,
+                max_distance_m: 0.5,
+            },
+            Stage {
+                voxel_m: 0.05,
+                max_distance_m: 0.2,
+            },
+        ];
         let vs: Vec<f32> = stages.iter().map(|s| s.voxel_m).collect();
         let s = Pyramid::build(&moved, None, &vs, &prep);
         let t = Pyramid::build(&pts, None, &vs, &prep);
         let yaws = yaw_candidates(&moved, &pts);
-        let (_, r) = best_yaw_by_icp(&s, &t, &stages, &yaws, &IcpParams { dof: Dof::Four, ..Default::default() }).unwrap();
+        let (_, r) = best_yaw_by_icp(
+            &s,
+            &t,
+            &stages,
+            &yaws,
+            &IcpParams {
+                dof: Dof::Four,
+                ..Default::default()
+            },
+        )
+        .unwrap();
         let (deg, m) = pose_error(&r.target_from_source, &pose);
         assert!(deg < 0.5 && m < 0.02, "{deg}° {m} m");
         assert!(footprint_yaw(&[]).is_none());

@@ -27,7 +27,10 @@ pub fn add_s(samples: &[[f32; 3]], truth: &Isometry3<f64>, est: &Isometry3<f64>)
         samples
             .iter()
             .map(|s| {
-                let q = pose.transform_point(&Point3::new(s[0] as f64, s[1] as f64, s[2] as f64)).coords - origin;
+                let q = pose
+                    .transform_point(&Point3::new(s[0] as f64, s[1] as f64, s[2] as f64))
+                    .coords
+                    - origin;
                 [q.x as f32, q.y as f32, q.z as f32]
             })
             .collect()
@@ -35,7 +38,14 @@ pub fn add_s(samples: &[[f32; 3]], truth: &Isometry3<f64>, est: &Isometry3<f64>)
     let placed = place(est);
     let tree = KdTree::build(&placed);
     let truth_pts = place(truth);
-    let sum: f64 = truth_pts.iter().map(|p| tree.k_nearest(p, 1).first().map_or(f64::INFINITY, |n| (n.distance_sq_m2 as f64).sqrt())).sum();
+    let sum: f64 = truth_pts
+        .iter()
+        .map(|p| {
+            tree.k_nearest(p, 1)
+                .first()
+                .map_or(f64::INFINITY, |n| (n.distance_sq_m2 as f64).sqrt())
+        })
+        .sum();
     sum / truth_pts.len() as f64
 }
 
@@ -53,7 +63,10 @@ pub fn rough_regions(truth: &[TruePlacement], margin_m: [f64; 2], seed: u64) -> 
                 lo[a] -= rng.range(margin_m[0], margin_m[1]);
                 hi[a] += rng.range(margin_m[0], margin_m[1]);
             }
-            RegionInput { id: t.facility.clone(), bounds: Aabb::from_corners(lo, hi) }
+            RegionInput {
+                id: t.facility.clone(),
+                bounds: Aabb::from_corners(lo, hi),
+            }
         })
         .collect()
 }
@@ -96,9 +109,14 @@ pub fn evaluate(
 ) -> Evaluation {
     let mut machines = Vec::new();
     for (o, t) in outcomes.iter().zip(truth) {
-        let best = o.candidates.first().filter(|_| o.verdict != super::score::Verdict::Dummy);
+        let best = o
+            .candidates
+            .first()
+            .filter(|_| o.verdict != super::score::Verdict::Dummy);
         let true_pose = crate::layout::Pose::from_rows(&t.world_from_model).0;
-        let add = best.filter(|b| b.model == t.model).and_then(|b| samples_of(&b.model).map(|s| add_s(&s, &true_pose, &b.world_from_model)));
+        let add = best
+            .filter(|b| b.model == t.model)
+            .and_then(|b| samples_of(&b.model).map(|s| add_s(&s, &true_pose, &b.world_from_model)));
         let correct = add.is_some_and(|a| a <= max_add_s_m);
         machines.push(MachineResult {
             facility: t.facility.clone(),
@@ -121,8 +139,19 @@ mod tests {
     #[test]
     fn add_s_is_zero_for_the_true_pose_and_grows_with_the_error() {
         let mut rng = Rng::new(2);
-        let samples: Vec<[f32; 3]> = (0..2000).map(|_| [rng.range(0.0, 2.0) as f32, rng.range(0.0, 1.0) as f32, rng.range(0.0, 1.5) as f32]).collect();
-        let truth = Isometry3::from_parts(Translation3::new(10.0, 5.0, 0.0), UnitQuaternion::from_axis_angle(&Vector3::z_axis(), 0.3));
+        let samples: Vec<[f32; 3]> = (0..2000)
+            .map(|_| {
+                [
+                    rng.range(0.0, 2.0) as f32,
+                    rng.range(0.0, 1.0) as f32,
+                    rng.range(0.0, 1.5) as f32,
+                ]
+            })
+            .collect();
+        let truth = Isometry3::from_parts(
+            Translation3::new(10.0, 5.0, 0.0),
+            UnitQuaternion::from_axis_angle(&Vector3::z_axis(), 0.3),
+        );
         assert!(add_s(&samples, &truth, &truth) < 1e-6);
         let off = Isometry3::translation(0.05, 0.0, 0.0) * truth;
         let e = add_s(&samples, &truth, &off);

@@ -36,7 +36,10 @@ pub struct FpfhParams {
 
 impl Default for FpfhParams {
     fn default() -> Self {
-        FpfhParams { radius_m: 0.25, max_neighbours: 100 }
+        FpfhParams {
+            radius_m: 0.25,
+            max_neighbours: 100,
+        }
     }
 }
 
@@ -47,7 +50,11 @@ fn dot(a: &[f32; 3], b: &[f32; 3]) -> f32 {
     a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 }
 fn cross(a: &[f32; 3], b: &[f32; 3]) -> [f32; 3] {
-    [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+    [
+        a[1] * b[2] - a[2] * b[1],
+        a[2] * b[0] - a[0] * b[2],
+        a[0] * b[1] - a[1] * b[0],
+    ]
 }
 
 /// (θ, α, φ) of a point pair, as PCL's `computePairFeatures`; `None` for coincident points.
@@ -99,7 +106,10 @@ pub fn fpfh(cloud: &PreparedCloud, params: &FpfhParams) -> Vec<Fpfh> {
         .par_iter()
         .enumerate()
         .map(|(i, p)| {
-            let mut nb = cloud.tree.k_nearest_within(p, params.max_neighbours.max(1) + 1, params.radius_m);
+            let mut nb =
+                cloud
+                    .tree
+                    .k_nearest_within(p, params.max_neighbours.max(1) + 1, params.radius_m);
             nb.retain(|n| n.index != i && n.index < pts.len());
             nb
         })
@@ -114,7 +124,9 @@ pub fn fpfh(cloud: &PreparedCloud, params: &FpfhParams) -> Vec<Fpfh> {
             }
             let inc = 100.0 / nb.len() as f32;
             for n in nb {
-                let Some([theta, alpha, phi]) = pair_features(&pts[i], &nrm[i], &pts[n.index], &nrm[n.index]) else {
+                let Some([theta, alpha, phi]) =
+                    pair_features(&pts[i], &nrm[i], &pts[n.index], &nrm[n.index])
+                else {
                     continue;
                 };
                 h[bin(theta, -std::f32::consts::PI, std::f32::consts::PI)] += inc;
@@ -164,13 +176,20 @@ pub struct MatchParams {
 
 impl Default for MatchParams {
     fn default() -> Self {
-        MatchParams { mutual: true, min_mutual: 30 }
+        MatchParams {
+            mutual: true,
+            min_mutual: 30,
+        }
     }
 }
 
 /// Feature-space matches `(source index, target index)`, sorted by source index.
 /// All-zero descriptors (isolated points) never match.
-pub fn correspondences(source: &[Fpfh], target: &[Fpfh], params: &MatchParams) -> Vec<(usize, usize)> {
+pub fn correspondences(
+    source: &[Fpfh],
+    target: &[Fpfh],
+    params: &MatchParams,
+) -> Vec<(usize, usize)> {
     let valid = |f: &Fpfh| f.iter().any(|v| *v != 0.0);
     let src_idx: Vec<usize> = (0..source.len()).filter(|&i| valid(&source[i])).collect();
     let tgt_idx: Vec<usize> = (0..target.len()).filter(|&i| valid(&target[i])).collect();
@@ -181,15 +200,25 @@ pub fn correspondences(source: &[Fpfh], target: &[Fpfh], params: &MatchParams) -
         let rows: Vec<Fpfh> = idx.iter().map(|&i| feats[i]).collect();
         kiddo::ImmutableKdTree::<f32, FPFH_LEN>::new_from_slice(&rows).ok()
     };
-    let (Some(src_tree), Some(tgt_tree)) = (build(source, &src_idx), build(target, &tgt_idx)) else {
+    let (Some(src_tree), Some(tgt_tree)) = (build(source, &src_idx), build(target, &tgt_idx))
+    else {
         return Vec::new();
     };
     let nearest = |tree: &kiddo::ImmutableKdTree<f32, FPFH_LEN>, q: &Fpfh| -> usize {
-        tree.query(q).nearest_one::<SquaredEuclidean<f32>>().execute().item as usize
+        tree.query(q)
+            .nearest_one::<SquaredEuclidean<f32>>()
+            .execute()
+            .item as usize
     };
-    let forward: Vec<(usize, usize)> =
-        src_idx.par_iter().enumerate().map(|(k, &i)| (k, nearest(&tgt_tree, &source[i]))).collect();
-    let one_way: Vec<(usize, usize)> = forward.iter().map(|&(k, j)| (src_idx[k], tgt_idx[j])).collect();
+    let forward: Vec<(usize, usize)> = src_idx
+        .par_iter()
+        .enumerate()
+        .map(|(k, &i)| (k, nearest(&tgt_tree, &source[i])))
+        .collect();
+    let one_way: Vec<(usize, usize)> = forward
+        .iter()
+        .map(|&(k, j)| (src_idx[k], tgt_idx[j]))
+        .collect();
     if !params.mutual {
         return one_way;
     }
@@ -215,7 +244,10 @@ mod tests {
     #[test]
     fn fpfh_is_rotation_invariant() {
         let pts = l_shape(8000, 21);
-        let pose = Isometry3::from_parts(Translation3::new(3.0, -1.0, 0.5), UnitQuaternion::from_euler_angles(0.4, -0.7, 1.9));
+        let pose = Isometry3::from_parts(
+            Translation3::new(3.0, -1.0, 0.5),
+            UnitQuaternion::from_euler_angles(0.4, -0.7, 1.9),
+        );
         let moved = transform(&pts, &pose);
         // Normals face a viewpoint that moves with the object.
         let vp = [1.0f32, -3.0, 4.0];
@@ -223,23 +255,42 @@ mod tests {
             let q = pose * nalgebra::Point3::new(vp[0] as f64, vp[1] as f64, vp[2] as f64);
             [q.x as f32, q.y as f32, q.z as f32]
         };
-        let prep = |v| PrepareParams { voxel_m: 0.0, normals: crate::cloud::normals::NormalParams { viewpoint: Some(v), ..Default::default() }, ..Default::default() };
+        let prep = |v| PrepareParams {
+            voxel_m: 0.0,
+            normals: crate::cloud::normals::NormalParams {
+                viewpoint: Some(v),
+                ..Default::default()
+            },
+            ..Default::default()
+        };
         let a = PreparedCloud::new(&pts, None, &prep(vp));
         let b = PreparedCloud::new(&moved, None, &prep(vp_moved));
-        let params = FpfhParams { radius_m: 0.15, max_neighbours: 60 };
+        let params = FpfhParams {
+            radius_m: 0.15,
+            max_neighbours: 60,
+        };
         let fa = fpfh(&a, &params);
         let fb = fpfh(&b, &params);
         assert_eq!(fa.len(), fb.len());
         let mut total = 0.0f64;
         for (x, y) in fa.iter().zip(&fb) {
-            total += x.iter().zip(y).map(|(a, b)| (a - b).abs() as f64).sum::<f64>();
+            total += x
+                .iter()
+                .zip(y)
+                .map(|(a, b)| (a - b).abs() as f64)
+                .sum::<f64>();
         }
         let mean_l1 = total / fa.len() as f64;
         assert!(mean_l1 < 1.0, "mean L1 difference {mean_l1} of 300");
         // Mutual matching of identical-but-moved clouds finds mostly the same points.
         let m = correspondences(&fa, &fb, &MatchParams::default());
         let right = m.iter().filter(|(i, j)| i == j).count();
-        assert!(m.len() > 100 && right * 2 > m.len(), "{} of {} right", right, m.len());
+        assert!(
+            m.len() > 100 && right * 2 > m.len(),
+            "{} of {} right",
+            right,
+            m.len()
+        );
     }
 
     #[test]

@@ -19,7 +19,9 @@
 //! singular system) returns the initial guess with `degenerate = true`,
 //! as KISS-ICP does, rather than an error.
 
-use nalgebra::{Isometry3, Matrix3, Matrix4, Matrix6, Translation3, UnitQuaternion, Vector3, Vector6};
+use nalgebra::{
+    Isometry3, Matrix3, Matrix4, Matrix6, Translation3, UnitQuaternion, Vector3, Vector6,
+};
 use rayon::prelude::*;
 
 use super::prepared::{PreparedCloud, Pyramid};
@@ -49,9 +51,13 @@ pub enum Dof {
 pub enum Kernel {
     None,
     /// Huber: weight 1 up to the scale, then scale/|e|.
-    Huber { scale_share: f64 },
+    Huber {
+        scale_share: f64,
+    },
     /// Geman–McClure: weight (k² / (k² + e²))², as KISS-ICP.
-    GemanMcClure { scale_share: f64 },
+    GemanMcClure {
+        scale_share: f64,
+    },
 }
 
 impl Kernel {
@@ -103,7 +109,9 @@ impl Default for IcpParams {
         IcpParams {
             method: Method::Gicp,
             dof: Dof::Six,
-            kernel: Kernel::GemanMcClure { scale_share: 1.0 / 3.0 },
+            kernel: Kernel::GemanMcClure {
+                scale_share: 1.0 / 3.0,
+            },
             max_distance_m: 1.0,
             max_iterations: 30,
             translation_tolerance_m: 1e-4,
@@ -150,7 +158,11 @@ struct Sums {
 
 impl Sums {
     fn zero() -> Self {
-        Sums { h: Matrix6::zeros(), b: Vector6::zeros(), count: 0 }
+        Sums {
+            h: Matrix6::zeros(),
+            b: Vector6::zeros(),
+            count: 0,
+        }
     }
     fn add(mut self, o: &Sums) -> Self {
         self.h += o.h;
@@ -169,7 +181,12 @@ fn skew(v: &Vector3<f64>) -> Matrix3<f64> {
 }
 
 /// Builds the linear system at `pose`.
-fn linearise(source: &PreparedCloud, target: &PreparedCloud, pose: &Isometry3<f64>, p: &IcpParams) -> Sums {
+fn linearise(
+    source: &PreparedCloud,
+    target: &PreparedCloud,
+    pose: &Isometry3<f64>,
+    p: &IcpParams,
+) -> Sums {
     let rot = pose.rotation.to_rotation_matrix().into_inner();
     let t = pose.translation.vector;
     let max_d = p.max_distance_m as f32;
@@ -184,7 +201,9 @@ fn linearise(source: &PreparedCloud, target: &PreparedCloud, pose: &Isometry3<f6
                 let i = c * CHUNK + k;
                 let q = rot * to_v(sp) + t;
                 let qf = [q.x as f32, q.y as f32, q.z as f32];
-                let Some(nb) = target.tree.nearest_within(&qf, max_d) else { continue };
+                let Some(nb) = target.tree.nearest_within(&qf, max_d) else {
+                    continue;
+                };
                 let y = to_v(&target.points[nb.index]);
                 let d = y - q;
                 let w = p.kernel.weight(d.norm(), p.max_distance_m);
@@ -207,7 +226,8 @@ fn linearise(source: &PreparedCloud, target: &PreparedCloud, pose: &Isometry3<f6
                         let qx = skew(&q);
                         let mut j = nalgebra::Matrix3x6::<f64>::zeros();
                         j.fixed_view_mut::<3, 3>(0, 0).copy_from(&qx);
-                        j.fixed_view_mut::<3, 3>(0, 3).copy_from(&(-Matrix3::identity()));
+                        j.fixed_view_mut::<3, 3>(0, 3)
+                            .copy_from(&(-Matrix3::identity()));
                         let jt_m = j.transpose() * m;
                         s.h += w * jt_m * j;
                         s.b += w * jt_m * d;
@@ -243,7 +263,12 @@ fn solve(sums: &Sums, dof: Dof) -> Option<Vector6<f64>> {
 
 /// Share of `source` points (under `pose`) with a target point within
 /// `max_distance_m`, and the RMS of those distances. (0, 0) on empty input.
-pub fn evaluate(source: &[[f32; 3]], target: &PreparedCloud, pose: &Isometry3<f64>, max_distance_m: f64) -> (f64, f64) {
+pub fn evaluate(
+    source: &[[f32; 3]],
+    target: &PreparedCloud,
+    pose: &Isometry3<f64>,
+    max_distance_m: f64,
+) -> (f64, f64) {
     if source.is_empty() {
         return (0.0, 0.0);
     }
@@ -257,7 +282,10 @@ pub fn evaluate(source: &[[f32; 3]], target: &PreparedCloud, pose: &Isometry3<f6
             let mut sq = 0.0f64;
             for sp in chunk {
                 let q = rot * to_v(sp) + t;
-                if let Some(nb) = target.tree.nearest_within(&[q.x as f32, q.y as f32, q.z as f32], max_d) {
+                if let Some(nb) = target
+                    .tree
+                    .nearest_within(&[q.x as f32, q.y as f32, q.z as f32], max_d)
+                {
                     n += 1;
                     sq += nb.distance_sq_m2 as f64;
                 }
@@ -265,17 +293,25 @@ pub fn evaluate(source: &[[f32; 3]], target: &PreparedCloud, pose: &Isometry3<f6
             (n, sq)
         })
         .collect();
-    let (n, sq) = partial.iter().fold((0usize, 0.0f64), |a, b| (a.0 + b.0, a.1 + b.1));
+    let (n, sq) = partial
+        .iter()
+        .fold((0usize, 0.0f64), |a, b| (a.0 + b.0, a.1 + b.1));
     let rmse = if n > 0 { (sq / n as f64).sqrt() } else { 0.0 };
     (n as f64 / source.len() as f64, rmse)
 }
 
 /// ICP at one resolution from `initial` (target_from_source in local coordinates).
-pub fn align(source: &PreparedCloud, target: &PreparedCloud, initial: &Isometry3<f64>, params: &IcpParams) -> IcpResult {
+pub fn align(
+    source: &PreparedCloud,
+    target: &PreparedCloud,
+    initial: &Isometry3<f64>,
+    params: &IcpParams,
+) -> IcpResult {
     let mut pose = *initial;
     let mut iterations = 0;
     let mut converged = false;
-    let mut degenerate = source.len() < params.min_correspondences || target.len() < params.min_correspondences;
+    let mut degenerate =
+        source.len() < params.min_correspondences || target.len() < params.min_correspondences;
     while !degenerate && iterations < params.max_iterations {
         let sums = linearise(source, target, &pose, params);
         if sums.count < params.min_correspondences {
@@ -289,15 +325,26 @@ pub fn align(source: &PreparedCloud, target: &PreparedCloud, initial: &Isometry3
         iterations += 1;
         let omega = Vector3::new(delta[0], delta[1], delta[2]);
         let v = Vector3::new(delta[3], delta[4], delta[5]);
-        let update = Isometry3::from_parts(Translation3::from(v), UnitQuaternion::from_scaled_axis(omega));
+        let update = Isometry3::from_parts(
+            Translation3::from(v),
+            UnitQuaternion::from_scaled_axis(omega),
+        );
         pose = update * pose;
-        if v.norm() < params.translation_tolerance_m && omega.norm() < params.rotation_tolerance_rad {
+        if v.norm() < params.translation_tolerance_m && omega.norm() < params.rotation_tolerance_rad
+        {
             converged = true;
             break;
         }
     }
     let (fitness, rmse_m) = evaluate(&source.points, target, &pose, params.max_distance_m);
-    IcpResult { target_from_source: pose, rmse_m, fitness, iterations, converged, degenerate }
+    IcpResult {
+        target_from_source: pose,
+        rmse_m,
+        fitness,
+        iterations,
+        converged,
+        degenerate,
+    }
 }
 
 /// Coarse-to-fine ICP: stage `i` aligns `source.levels[i]` to `target.levels[i]`
@@ -320,7 +367,10 @@ pub fn align_multiscale(
     };
     let mut iterations = 0;
     for ((s, t), stage) in source.levels.iter().zip(&target.levels).zip(stages) {
-        let p = IcpParams { max_distance_m: stage.max_distance_m, ..*params };
+        let p = IcpParams {
+            max_distance_m: stage.max_distance_m,
+            ..*params
+        };
         let r = align(s, t, &result.target_from_source, &p);
         iterations += r.iterations;
         result = r;
@@ -339,13 +389,19 @@ pub fn to_rows(pose: &Isometry3<f64>) -> [[f64; 4]; 4] {
 pub fn from_rows(rows: &[[f64; 4]; 4]) -> Isometry3<f64> {
     let m = Matrix3::from_fn(|r, c| rows[r][c]);
     let rot = nalgebra::Rotation3::from_matrix(&m);
-    Isometry3::from_parts(Translation3::new(rows[0][3], rows[1][3], rows[2][3]), UnitQuaternion::from_rotation_matrix(&rot))
+    Isometry3::from_parts(
+        Translation3::new(rows[0][3], rows[1][3], rows[2][3]),
+        UnitQuaternion::from_rotation_matrix(&rot),
+    )
 }
 
 /// Rotation angle (degrees) and translation (metres) between two poses.
 pub fn pose_error(a: &Isometry3<f64>, b: &Isometry3<f64>) -> (f64, f64) {
     let d = a.inverse() * b;
-    (d.rotation.angle().to_degrees(), (a.translation.vector - b.translation.vector).norm())
+    (
+        d.rotation.angle().to_degrees(),
+        (a.translation.vector - b.translation.vector).norm(),
+    )
 }
 
 #[cfg(test)]
@@ -388,15 +444,27 @@ pub(crate) mod tests {
             .collect()
     }
 
-    fn random_pose(rng: &mut Rng, max_angle_deg: f64, max_shift_m: f64, upright: bool) -> Isometry3<f64> {
+    fn random_pose(
+        rng: &mut Rng,
+        max_angle_deg: f64,
+        max_shift_m: f64,
+        upright: bool,
+    ) -> Isometry3<f64> {
         let axis = if upright {
             Vector3::z()
         } else {
             Vector3::new(rng.gaussian(), rng.gaussian(), rng.gaussian()).normalize()
         };
         let angle = rng.range(-max_angle_deg, max_angle_deg).to_radians();
-        let t = Vector3::new(rng.range(-1.0, 1.0), rng.range(-1.0, 1.0), rng.range(-1.0, 1.0)) * max_shift_m;
-        Isometry3::from_parts(Translation3::from(t), UnitQuaternion::from_scaled_axis(axis * angle))
+        let t = Vector3::new(
+            rng.range(-1.0, 1.0),
+            rng.range(-1.0, 1.0),
+            rng.range(-1.0, 1.0),
+        ) * max_shift_m;
+        Isometry3::from_parts(
+            Translation3::from(t),
+            UnitQuaternion::from_scaled_axis(axis * angle),
+        )
     }
 
     fn check(method: Method, dof: Dof, noise_m: f64, seed: u64) {
@@ -410,14 +478,25 @@ pub(crate) mod tests {
                 *c += (rng.gaussian() * noise_m) as f32;
             }
         }
-        let prep = PrepareParams { voxel_m: 0.05, ..Default::default() };
+        let prep = PrepareParams {
+            voxel_m: 0.05,
+            ..Default::default()
+        };
         let source = PreparedCloud::new(&source_pts, None, &prep);
         let target = PreparedCloud::new(&target_pts, None, &prep);
-        let params = IcpParams { method, dof, max_distance_m: 0.5, ..Default::default() };
+        let params = IcpParams {
+            method,
+            dof,
+            max_distance_m: 0.5,
+            ..Default::default()
+        };
         let r = align(&source, &target, &Isometry3::identity(), &params);
         let (deg, m) = pose_error(&r.target_from_source, &truth);
         assert!(!r.degenerate);
-        assert!(deg < 0.3 && m < 0.01, "{method:?} {dof:?} noise {noise_m}: {deg}° {m} m, {r:?}");
+        assert!(
+            deg < 0.3 && m < 0.01,
+            "{method:?} {dof:?} noise {noise_m}: {deg}° {m} m, {r:?}"
+        );
         assert!(r.fitness > 0.95, "{r:?}");
     }
 
@@ -446,14 +525,27 @@ pub(crate) mod tests {
     #[test]
     fn four_dof_keeps_upright() {
         let pts = l_shape(3000, 9);
-        let prep = PrepareParams { voxel_m: 0.05, ..Default::default() };
+        let prep = PrepareParams {
+            voxel_m: 0.05,
+            ..Default::default()
+        };
         let target = PreparedCloud::new(&pts, None, &prep);
-        let tilt = Isometry3::from_parts(Translation3::new(0.05, 0.0, 0.0), UnitQuaternion::from_euler_angles(0.05, 0.0, 0.1));
+        let tilt = Isometry3::from_parts(
+            Translation3::new(0.05, 0.0, 0.0),
+            UnitQuaternion::from_euler_angles(0.05, 0.0, 0.1),
+        );
         let source = PreparedCloud::new(&transform(&pts, &tilt), None, &prep);
-        let p = IcpParams { dof: Dof::Four, max_distance_m: 0.5, ..Default::default() };
+        let p = IcpParams {
+            dof: Dof::Four,
+            max_distance_m: 0.5,
+            ..Default::default()
+        };
         let r = align(&source, &target, &Isometry3::identity(), &p);
         let z = r.target_from_source.rotation * Vector3::z();
-        assert!((z - Vector3::z()).norm() < 1e-9, "4-DOF must not tilt: {z:?}");
+        assert!(
+            (z - Vector3::z()).norm() < 1e-9,
+            "4-DOF must not tilt: {z:?}"
+        );
     }
 
     #[test]
@@ -478,13 +570,29 @@ pub(crate) mod tests {
     #[test]
     fn deterministic_across_thread_counts() {
         let pts = l_shape(5000, 11);
-        let prep = PrepareParams { voxel_m: 0.03, ..Default::default() };
+        let prep = PrepareParams {
+            voxel_m: 0.03,
+            ..Default::default()
+        };
         let target = PreparedCloud::new(&pts, None, &prep);
-        let pose = Isometry3::from_parts(Translation3::new(0.1, -0.05, 0.02), UnitQuaternion::from_euler_angles(0.05, -0.03, 0.2));
+        let pose = Isometry3::from_parts(
+            Translation3::new(0.1, -0.05, 0.02),
+            UnitQuaternion::from_euler_angles(0.05, -0.03, 0.2),
+        );
         let source = PreparedCloud::new(&transform(&pts, &pose), None, &prep);
         let run = |threads| {
-            let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
-            pool.install(|| align(&source, &target, &Isometry3::identity(), &IcpParams::default()))
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap();
+            pool.install(|| {
+                align(
+                    &source,
+                    &target,
+                    &Isometry3::identity(),
+                    &IcpParams::default(),
+                )
+            })
         };
         assert_eq!(run(1), run(3));
     }

@@ -8,7 +8,11 @@ use crate::layout::{CandidateScore, Layout, Placement, Pose, ScanRef, Status};
 pub const DUMMY_MODEL: &str = "dummy";
 
 /// One placement per region, facility ids `F-0001`… in region order.
-pub fn to_layout(outcomes: &[RegionOutcome], extents: impl Fn(usize) -> [f64; 3], scan: ScanRef) -> Layout {
+pub fn to_layout(
+    outcomes: &[RegionOutcome],
+    extents: impl Fn(usize) -> [f64; 3],
+    scan: ScanRef,
+) -> Layout {
     let placements = outcomes
         .iter()
         .enumerate()
@@ -16,7 +20,13 @@ pub fn to_layout(outcomes: &[RegionOutcome], extents: impl Fn(usize) -> [f64; 3]
             let facility = format!("F-{:04}", k + 1);
             let mut p = match (o.verdict, o.candidates.first()) {
                 (Verdict::Dummy, _) | (_, None) => {
-                    let mut p = Placement::new(facility, DUMMY_MODEL.into(), Status::Dummy, &Pose(o.box_world_from_model), o.box_extent_m);
+                    let mut p = Placement::new(
+                        facility,
+                        DUMMY_MODEL.into(),
+                        Status::Dummy,
+                        &Pose(o.box_world_from_model),
+                        o.box_extent_m,
+                    );
                     if let Some(best) = o.candidates.first() {
                         p.rmse_m = best.fit.rmse_m;
                         p.fitness = best.fit.fitness;
@@ -25,8 +35,18 @@ pub fn to_layout(outcomes: &[RegionOutcome], extents: impl Fn(usize) -> [f64; 3]
                     p
                 }
                 (verdict, Some(best)) => {
-                    let status = if verdict == Verdict::Placed { Status::Placed } else { Status::Uncertain };
-                    let mut p = Placement::new(facility, best.model.clone(), status, &Pose(best.world_from_model), extents(best.model_index));
+                    let status = if verdict == Verdict::Placed {
+                        Status::Placed
+                    } else {
+                        Status::Uncertain
+                    };
+                    let mut p = Placement::new(
+                        facility,
+                        best.model.clone(),
+                        status,
+                        &Pose(best.world_from_model),
+                        extents(best.model_index),
+                    );
                     p.rmse_m = best.fit.rmse_m;
                     p.fitness = best.fit.fitness;
                     p.coverage = best.fit.coverage;
@@ -37,10 +57,19 @@ pub fn to_layout(outcomes: &[RegionOutcome], extents: impl Fn(usize) -> [f64; 3]
             p.candidates = o
                 .candidates
                 .iter()
-                .map(|c| CandidateScore { model: c.model.clone(), rmse_m: c.fit.rmse_m, fitness: c.fit.fitness, coverage: c.fit.coverage })
+                .map(|c| CandidateScore {
+                    model: c.model.clone(),
+                    rmse_m: c.fit.rmse_m,
+                    fitness: c.fit.fitness,
+                    coverage: c.fit.coverage,
+                })
                 .collect();
             p
         })
         .collect();
-    Layout { units: "m".into(), scan, placements }
+    Layout {
+        units: "m".into(),
+        scan,
+        placements,
+    }
 }

@@ -15,11 +15,11 @@ pub mod candidates;
 pub mod coarse;
 pub mod eval;
 pub mod features;
-pub mod layout;
 pub mod icp;
-pub mod prepared;
+pub mod layout;
 pub mod pairwise;
 pub mod pipeline;
+pub mod prepared;
 pub mod region;
 pub mod score;
 

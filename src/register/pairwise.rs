@@ -40,9 +40,15 @@ impl Default for CoarseStage {
     fn default() -> Self {
         CoarseStage {
             voxel_m: 0.1,
-            fpfh: FpfhParams { radius_m: 0.5, max_neighbours: 100 },
+            fpfh: FpfhParams {
+                radius_m: 0.5,
+                max_neighbours: 100,
+            },
             matching: MatchParams::default(),
-            ransac: CoarseParams { inlier_distance_m: 0.2, ..Default::default() },
+            ransac: CoarseParams {
+                inlier_distance_m: 0.2,
+                ..Default::default()
+            },
         }
     }
 }
@@ -71,7 +77,10 @@ pub struct PairwiseParams {
 impl Default for PairwiseParams {
     fn default() -> Self {
         PairwiseParams {
-            stages: vec![Stage { voxel_m: 0.25, max_distance_m: 1.0 }],
+            stages: vec![Stage {
+                voxel_m: 0.25,
+                max_distance_m: 1.0,
+            }],
             icp: IcpParams::default(),
             normal_neighbours: 10,
             coarse: None,
@@ -102,12 +111,20 @@ fn translation(o: &[f64; 3]) -> Isometry3<f64> {
 }
 
 /// World transform → transform between the two clouds' local coordinates.
-pub fn local_from_world(world: &Isometry3<f64>, source_origin: &[f64; 3], target_origin: &[f64; 3]) -> Isometry3<f64> {
+pub fn local_from_world(
+    world: &Isometry3<f64>,
+    source_origin: &[f64; 3],
+    target_origin: &[f64; 3],
+) -> Isometry3<f64> {
     translation(target_origin).inverse() * world * translation(source_origin)
 }
 
 /// Local transform → world transform (inverse of [`local_from_world`]).
-pub fn world_from_local(local: &Isometry3<f64>, source_origin: &[f64; 3], target_origin: &[f64; 3]) -> Isometry3<f64> {
+pub fn world_from_local(
+    local: &Isometry3<f64>,
+    source_origin: &[f64; 3],
+    target_origin: &[f64; 3],
+) -> Isometry3<f64> {
     translation(target_origin) * local * translation(source_origin).inverse()
 }
 
@@ -118,7 +135,11 @@ fn viewpoint(cloud: &PointCloud, given: Option<[f64; 3]>) -> Option<[f32; 3]> {
 
 /// Registers `source` onto `target`. Errors only for empty clouds or an empty
 /// schedule; a degenerate ICP is reported in `fine.degenerate` with the start pose kept.
-pub fn pairwise(source: &PointCloud, target: &PointCloud, params: &PairwiseParams) -> Result<PairwiseResult, Error> {
+pub fn pairwise(
+    source: &PointCloud,
+    target: &PointCloud,
+    params: &PairwiseParams,
+) -> Result<PairwiseResult, Error> {
     if source.is_empty() {
         return Err(Error::Empty("source"));
     }
@@ -129,20 +150,52 @@ pub fn pairwise(source: &PointCloud, target: &PointCloud, params: &PairwiseParam
         return Err(Error::NoStages);
     }
     let prep = |cloud: &PointCloud, vp: Option<[f64; 3]>| PrepareParams {
-        normals: NormalParams { k_neighbours: params.normal_neighbours, viewpoint: viewpoint(cloud, vp), ..Default::default() },
+        normals: NormalParams {
+            k_neighbours: params.normal_neighbours,
+            viewpoint: viewpoint(cloud, vp),
+            ..Default::default()
+        },
         ..Default::default()
     };
-    let (sp, tp) = (prep(source, params.source_viewpoint), prep(target, params.target_viewpoint));
-    let mut local = local_from_world(&params.initial_target_from_source, &source.origin, &target.origin);
+    let (sp, tp) = (
+        prep(source, params.source_viewpoint),
+        prep(target, params.target_viewpoint),
+    );
+    let mut local = local_from_world(
+        &params.initial_target_from_source,
+        &source.origin,
+        &target.origin,
+    );
 
     let mut coarse_result = None;
     let mut n_corrs = 0;
     if let Some(c) = &params.coarse {
         let (s, t) = rayon::join(
-            || PreparedCloud::new(&source.points, None, &PrepareParams { voxel_m: c.voxel_m, ..sp }),
-            || PreparedCloud::new(&target.points, None, &PrepareParams { voxel_m: c.voxel_m, ..tp }),
+            || {
+                PreparedCloud::new(
+                    &source.points,
+                    None,
+                    &PrepareParams {
+                        voxel_m: c.voxel_m,
+                        ..sp
+                    },
+                )
+            },
+            || {
+                PreparedCloud::new(
+                    &target.points,
+                    None,
+                    &PrepareParams {
+                        voxel_m: c.voxel_m,
+                        ..tp
+                    },
+                )
+            },
         );
-        let (fs, ft) = rayon::join(|| features::fpfh(&s, &c.fpfh), || features::fpfh(&t, &c.fpfh));
+        let (fs, ft) = rayon::join(
+            || features::fpfh(&s, &c.fpfh),
+            || features::fpfh(&t, &c.fpfh),
+        );
         let corrs = features::correspondences(&fs, &ft, &c.matching);
         n_corrs = corrs.len();
         // RANSAC samples in the target frame: move the source by the initial guess first.
@@ -162,10 +215,19 @@ pub fn pairwise(source: &PointCloud, target: &PointCloud, params: &PairwiseParam
                 [v.x as f32, v.y as f32, v.z as f32]
             })
             .collect();
-        let s_moved = PreparedCloud { points: moved, normals, curvature: s.curvature.clone(), tree: s.tree, voxel_m: s.voxel_m };
+        let s_moved = PreparedCloud {
+            points: moved,
+            normals,
+            curvature: s.curvature.clone(),
+            tree: s.tree,
+            voxel_m: s.voxel_m,
+        };
         if let Some(r) = coarse::ransac(&s_moved, &t, &corrs, &c.ransac) {
             local = r.target_from_source * local;
-            coarse_result = Some(CoarseResult { target_from_source: local, ..r });
+            coarse_result = Some(CoarseResult {
+                target_from_source: local,
+                ..r
+            });
         }
     }
 
@@ -176,7 +238,11 @@ pub fn pairwise(source: &PointCloud, target: &PointCloud, params: &PairwiseParam
     );
     let fine = icp::align_multiscale(&s_pyr, &t_pyr, &params.stages, &local, &params.icp);
     Ok(PairwiseResult {
-        target_from_source: world_from_local(&fine.target_from_source, &source.origin, &target.origin),
+        target_from_source: world_from_local(
+            &fine.target_from_source,
+            &source.origin,
+            &target.origin,
+        ),
         fine,
         coarse: coarse_result,
         correspondences: n_corrs,
@@ -193,7 +259,10 @@ mod tests {
     #[test]
     fn pairwise_handles_origins_and_coarse() {
         let pts = l_shape(20000, 51);
-        let truth = Isometry3::from_parts(Translation3::new(2.0, -1.0, 0.0), UnitQuaternion::from_euler_angles(0.0, 0.0, 2.0));
+        let truth = Isometry3::from_parts(
+            Translation3::new(2.0, -1.0, 0.0),
+            UnitQuaternion::from_euler_angles(0.0, 0.0, 2.0),
+        );
         let target = PointCloud::from_points([500_000.0, 5_000_000.0, 100.0], pts.clone());
         // Source local coordinates: truth⁻¹ in world, expressed against another origin.
         let src_origin = [500_010.0, 4_999_990.0, 101.0];
@@ -206,11 +275,26 @@ mod tests {
         let source = PointCloud::from_points(src_origin, transform(&world_src, &shift));
         let truth_world = world_from_local(&truth, &target.origin, &target.origin);
         let params = PairwiseParams {
-            stages: vec![Stage { voxel_m: 0.1, max_distance_m: 0.4 }, Stage { voxel_m: 0.04, max_distance_m: 0.1 }],
+            stages: vec![
+                Stage {
+                    voxel_m: 0.1,
+                    max_distance_m: 0.4,
+                },
+                Stage {
+                    voxel_m: 0.04,
+                    max_distance_m: 0.1,
+                },
+            ],
             coarse: Some(CoarseStage {
                 voxel_m: 0.05,
-                fpfh: FpfhParams { radius_m: 0.25, max_neighbours: 100 },
-                ransac: CoarseParams { inlier_distance_m: 0.08, ..Default::default() },
+                fpfh: FpfhParams {
+                    radius_m: 0.25,
+                    max_neighbours: 100,
+                },
+                ransac: CoarseParams {
+                    inlier_distance_m: 0.08,
+                    ..Default::default()
+                },
                 ..Default::default()
             }),
             source_viewpoint: Some([500_001.0, 5_000_001.0, 105.0]),
@@ -231,8 +315,14 @@ mod tests {
     fn pairwise_rejects_empty() {
         let some = PointCloud::from_points([0.0; 3], l_shape(100, 1));
         let empty = PointCloud::default();
-        assert_eq!(pairwise(&empty, &some, &PairwiseParams::default()), Err(Error::Empty("source")));
-        assert_eq!(pairwise(&some, &empty, &PairwiseParams::default()), Err(Error::Empty("target")));
+        assert_eq!(
+            pairwise(&empty, &some, &PairwiseParams::default()),
+            Err(Error::Empty("source"))
+        );
+        assert_eq!(
+            pairwise(&some, &empty, &PairwiseParams::default()),
+            Err(Error::Empty("target"))
+        );
         let tiny = PointCloud::from_points([0.0; 3], vec![[0.0; 3]]);
         let r = pairwise(&tiny, &some, &PairwiseParams::default()).unwrap();
         assert!(r.fine.degenerate);

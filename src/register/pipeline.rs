@@ -13,7 +13,7 @@
 //! through the finer levels and are scored. 6-DOF mode uses three-point RANSAC
 //! on FPFH correspondences and 6-DOF GICP, and keeps the floor.
 
-use std::collections::BTreeMap;
+use std::sync::Arc;
 use std::time::Instant;
 
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
@@ -42,6 +42,11 @@ pub struct RegisterParams {
     pub coarse_hypotheses: usize,
     /// How many of the best coarse results get the fine stages. Default 2.
     pub refine_hypotheses: usize,
+    /// Region features matched against each candidate's, at most. Default 300.
+    pub max_features: usize,
+    /// Candidates whose coarse fitness is below this share of the region's best
+    /// coarse fitness are not refined. Default 0.8.
+    pub refine_share: f64,
 }
 
 impl Default for RegisterParams {
@@ -54,6 +59,8 @@ impl Default for RegisterParams {
             score: ScoreParams::default(),
             coarse_hypotheses: 6,
             refine_hypotheses: 2,
+            refine_share: 0.8,
+            max_features: 300,
         }
     }
 }
@@ -91,8 +98,16 @@ pub struct RegionOutcome {
 }
 
 /// Registers every region against the bank's models.
-pub fn register_regions(cloud: &PointCloud, regions: &[RegionInput], bank: &ModelBank, params: &RegisterParams) -> Vec<RegionOutcome> {
-    let region_params = RegionParams { remove_floor: params.region.remove_floor && params.dof == Dof::Four, ..params.region };
+pub fn register_regions(
+    cloud: &PointCloud,
+    regions: &[RegionInput],
+    bank: &ModelBank,
+    params: &RegisterParams,
+) -> Vec<RegionOutcome> {
+    let region_params = RegionParams {
+        remove_floor: params.region.remove_floor && params.dof == Dof::Four,
+        ..params.region
+    };
     regions
         .par_iter()
         .enumerate()
@@ -138,7 +153,13 @@ fn typical_spacing_m(level: &super::prepared::PreparedCloud) -> f64 {
         .points
         .iter()
         .step_by(stride)
-        .filter_map(|p| level.tree.k_nearest(p, 2).get(1).map(|n| n.distance_sq_m2.sqrt()))
+        .filter_map(|p| {
+            level
+                .tree
+                .k_nearest(p, 2)
+                .get(1)
+                .map(|n| n.distance_sq_m2.sqrt())
+        })
         .collect();
     if d.is_empty() {
         return 0.0;
@@ -148,7 +169,14 @@ fn typical_spacing_m(level: &super::prepared::PreparedCloud) -> f64 {
     d[mid] as f64
 }
 
-fn register_one(rc: &RegionCloud, bounds: &Aabb, cloud_origin: [f64; 3], bank: &ModelBank, params: &RegisterParams, region_index: u64) -> RegionOutcome {
+fn register_one(
+    rc: &RegionCloud,
+    bounds: &Aabb,
+    cloud_origin: [f64; 3],
+    bank: &ModelBank,
+    params: &RegisterParams,
+    region_index: u64,
+) -> RegionOutcome {
     let desc = rc.descriptor;
     let world_from_region = Isometry3::translation(
         cloud_origin[0] + rc.frame_origin[0],
@@ -163,33 +191,52 @@ fn register_one(rc: &RegionCloud, bounds: &Aabb, cloud_origin: [f64; 3], bank: &
     let box_extent_m = [desc.length_m, desc.width_m, desc.height_m.max(0.0)];
     let chosen = preselect(&desc, bounds.extent(), bank.entries(), &params.candidates);
 
-    // The region at each set of levels its candidates need.
-    let mut level_sets: BTreeMap<u8, Levels> = BTreeMap::new();
-    for &i in &chosen {
-        let l = Levels::for_size(bank.entries()[i].diagonal_m());
-        level_sets.insert(l.key, l);
-    }
+    // One set of voxel levels per region, from the size of what it holds: a small
+    // candidate in a big region is compared at the region's scale (preparing a
+    // 4 m region at a small model's 2 mm voxels would cost millions of points).
+    let observed_diag_m =
+        (desc.length_m.powi(2) + desc.width_m.powi(2) + desc.height_m.max(0.0).powi(2)).sqrt();
+    let levels = Levels::for_size(observed_diag_m);
     let viewpoint = rc.stations.first().copied();
-    let prep = PrepareParams { normals: crate::cloud::normals::NormalParams { viewpoint, ..Default::default() }, ..Default::default() };
-    let prepared: BTreeMap<u8, RegionLevels> = level_sets
-        .values()
-        .map(|l| {
-            let pyramid = Pyramid::build(&rc.points, None, &l.voxels_m, &prep);
-            let features = fpfh(&pyramid.levels[0], &fpfh_params(*l));
-            let spacing_m = typical_spacing_m(&pyramid.levels[2]);
-            (l.key, RegionLevels { pyramid, features, spacing_m })
-        })
-        .collect();
+    let prep = PrepareParams {
+        normals: crate::cloud::normals::NormalParams {
+            viewpoint,
+            ..Default::default()
+        },
+        ..Default::default()
+    };
+    let pyramid = Pyramid::build(&rc.points, None, &levels.voxels_m, &prep);
+    let features = fpfh(&pyramid.levels[0], &fpfh_params(levels));
+    let spacing_m = typical_spacing_m(&pyramid.levels[2]);
+    let region = RegionLevels {
+        pyramid,
+        features,
+        spacing_m,
+    };
 
-    let mut fits: Vec<CandidateFit> = chosen
+    // Phase 1: coarse poses of every candidate. Phase 2: only candidates whose
+    // coarse fitness comes near the best one's get the fine stages and a score;
+    // the others cannot win and are not worth the fine ICP.
+    let coarse: Vec<(usize, Arc<PreparedModel>, Coarse)> = chosen
         .par_iter()
         .filter_map(|&i| {
-            let entry = &bank.entries()[i];
-            let levels = Levels::for_size(entry.diagonal_m());
             let model = bank.prepared(i, levels)?;
-            let region = prepared.get(&levels.key)?;
             let seed = params.seed ^ (region_index << 32) ^ i as u64;
-            let (model_from_region, fit) = best_pose(rc, &desc, region, &model, params, seed)?;
+            let c = coarse_pose(rc, &desc, &region, &model, params, seed)?;
+            Some((i, model, c))
+        })
+        .collect();
+    let best_coarse = coarse
+        .iter()
+        .map(|(_, _, c)| c.best_fitness)
+        .fold(0.0, f64::max);
+    let mut fits: Vec<CandidateFit> = coarse
+        .par_iter()
+        .filter(|(_, _, c)| c.best_fitness >= params.refine_share * best_coarse)
+        .filter_map(|(i, model, c)| {
+            let entry = &bank.entries()[*i];
+            let (model_from_region, fit) = fine_pose(rc, &region, model, c, params)?;
+            let i = *i;
             Some(CandidateFit {
                 model: entry.name.clone(),
                 model_index: i,
@@ -198,7 +245,13 @@ fn register_one(rc: &RegionCloud, bounds: &Aabb, cloud_origin: [f64; 3], bank: &
             })
         })
         .collect();
-    fits.sort_by(|a, b| b.fit.score().total_cmp(&a.fit.score()).then(a.fit.rmse_m.total_cmp(&b.fit.rmse_m)).then(a.model.cmp(&b.model)));
+    fits.sort_by(|a, b| {
+        b.fit
+            .score()
+            .total_cmp(&a.fit.score())
+            .then(a.fit.rmse_m.total_cmp(&b.fit.rmse_m))
+            .then(a.model.cmp(&b.model))
+    });
     let sorted: Vec<Fit> = fits.iter().map(|f| f.fit).collect();
     RegionOutcome {
         region: String::new(),
@@ -212,7 +265,11 @@ fn register_one(rc: &RegionCloud, bounds: &Aabb, cloud_origin: [f64; 3], bank: &
 }
 
 /// Upright initial guesses `model_from_region` from the footprint rectangles.
-fn footprint_hypotheses(desc: &Descriptor, floor_z: f64, model: &PreparedModel) -> Vec<Isometry3<f64>> {
+fn footprint_hypotheses(
+    desc: &Descriptor,
+    floor_z: f64,
+    model: &PreparedModel,
+) -> Vec<Isometry3<f64>> {
     let m = &model.entry;
     // The model's own footprint rectangle centre, from its samples.
     let model_pts: Vec<[f32; 3]> = model.pyramid.levels[0].points.clone();
@@ -263,18 +320,50 @@ fn footprint_hypotheses(desc: &Descriptor, floor_z: f64, model: &PreparedModel) 
     out
 }
 
-/// The best `model_from_region` for one candidate and its fit.
-fn best_pose(rc: &RegionCloud, desc: &Descriptor, region: &RegionLevels, model: &PreparedModel, params: &RegisterParams, seed: u64) -> Option<(Isometry3<f64>, Fit)> {
-    let [coarse_r, mid_r, fine_r] = [&region.pyramid.levels[0], &region.pyramid.levels[1], &region.pyramid.levels[2]];
-    let [coarse_m, mid_m, fine_m] = [&model.pyramid.levels[0], &model.pyramid.levels[1], &model.pyramid.levels[2]];
+/// A candidate's best coarse poses (`model_from_region`), best first.
+struct Coarse {
+    starts: Vec<Isometry3<f64>>,
+    best_fitness: f64,
+}
+
+/// Hypotheses → coarse ICP for one candidate.
+fn coarse_pose(
+    rc: &RegionCloud,
+    desc: &Descriptor,
+    region: &RegionLevels,
+    model: &PreparedModel,
+    params: &RegisterParams,
+    seed: u64,
+) -> Option<Coarse> {
+    let [coarse_r, mid_r, fine_r] = [
+        &region.pyramid.levels[0],
+        &region.pyramid.levels[1],
+        &region.pyramid.levels[2],
+    ];
+    let [coarse_m, mid_m] = [&model.pyramid.levels[0], &model.pyramid.levels[1]];
     if coarse_r.is_empty() || coarse_m.is_empty() {
         return None;
     }
     let v = model.levels.voxels_m;
     let started = Instant::now();
-    let icp = IcpParams { dof: params.dof, ..Default::default() };
-    let mut hypotheses = if params.dof == Dof::Four { footprint_hypotheses(desc, rc.floor_z, model) } else { Vec::new() };
-    let corrs = correspondences(&region.features, &model.features, &MatchParams::default());
+    let icp = IcpParams {
+        dof: params.dof,
+        ..Default::default()
+    };
+    let mut hypotheses = if params.dof == Dof::Four {
+        footprint_hypotheses(desc, rc.floor_z, model)
+    } else {
+        Vec::new()
+    };
+    // Matching in 33-D is the costly part of RANSAC; a few hundred region
+    // features (strided) propose as many good hypotheses as all of them.
+    let stride = region.features.len().div_ceil(params.max_features).max(1);
+    let few: Vec<Fpfh> = region.features.iter().step_by(stride).copied().collect();
+    let corrs: Vec<(usize, usize)> =
+        correspondences(&few, &model.features, &MatchParams::default())
+            .into_iter()
+            .map(|(i, j)| (i * stride, j))
+            .collect();
     let coarse = CoarseParams {
         dof: params.dof,
         inlier_distance_m: 2.0 * v[0] as f64,
@@ -289,27 +378,83 @@ fn best_pose(rc: &RegionCloud, desc: &Descriptor, region: &RegionLevels, model: 
     }
     let ransac_secs = started.elapsed().as_secs_f64();
     // ICP sources are strided: a few thousand points fix a pose as well as all of them.
-    let (coarse_s, mid_s, fine_s) = (coarse_r.strided_source(1000), mid_r.strided_source(2000), fine_r.strided_source(3000));
+    let (coarse_s, mid_s) = (coarse_r.strided_source(1000), mid_r.strided_source(2000));
     // Every hypothesis is scored as it stands; the best few get coarse ICP, and
     // the best of those (by fitness at the middle level) the finer levels.
     let coarse_d = 3.0 * v[0] as f64;
-    let mut scored: Vec<(f64, usize)> =
-        hypotheses.par_iter().enumerate().map(|(k, h)| (evaluate(&coarse_s.points, coarse_m, h, coarse_d).0, k)).collect();
+    let mut scored: Vec<(f64, usize)> = hypotheses
+        .par_iter()
+        .enumerate()
+        .map(|(k, h)| (evaluate(&coarse_s.points, coarse_m, h, coarse_d).0, k))
+        .collect();
     scored.sort_by(|a, b| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1)));
     scored.truncate(params.coarse_hypotheses.max(1));
-    let coarse_icp = IcpParams { max_distance_m: coarse_d, max_iterations: 10, ..icp };
+    let coarse_icp = IcpParams {
+        max_distance_m: coarse_d,
+        max_iterations: 10,
+        ..icp
+    };
     let mut tried: Vec<(f64, f64, usize, Isometry3<f64>)> = scored
         .par_iter()
         .map(|&(_, k)| {
             let r = align(&coarse_s, coarse_m, &hypotheses[k], &coarse_icp);
-            let (fitness, rmse) = evaluate(&mid_s.points, mid_m, &r.target_from_source, 1.5 * v[1] as f64);
+            let (fitness, rmse) = evaluate(
+                &mid_s.points,
+                mid_m,
+                &r.target_from_source,
+                1.5 * v[1] as f64,
+            );
             (fitness, rmse, k, r.target_from_source)
         })
         .collect();
-    tried.sort_by(|a, b| b.0.total_cmp(&a.0).then(a.1.total_cmp(&b.1)).then(a.2.cmp(&b.2)));
+    tried.sort_by(|a, b| {
+        b.0.total_cmp(&a.0)
+            .then(a.1.total_cmp(&b.1))
+            .then(a.2.cmp(&b.2))
+    });
     tried.truncate(params.refine_hypotheses.max(1));
-    let coarse_secs = started.elapsed().as_secs_f64() - ransac_secs;
-    let stages = [Stage { voxel_m: v[1], max_distance_m: 2.0 * v[1] as f64 }, Stage { voxel_m: v[2], max_distance_m: 2.0 * v[2] as f64 }];
+    tracing::debug!(
+        model = %model.entry.name,
+        region_points = ?[coarse_r.len(), mid_r.len(), fine_r.len()],
+        correspondences = corrs.len(),
+        ransac_secs,
+        coarse_secs = started.elapsed().as_secs_f64() - ransac_secs,
+        "candidate coarse"
+    );
+    let best_fitness = tried.first().map_or(0.0, |t| t.0);
+    Some(Coarse {
+        starts: tried.into_iter().map(|t| t.3).collect(),
+        best_fitness,
+    })
+}
+
+/// Fine stages from a candidate's coarse poses, and the score of the best.
+fn fine_pose(
+    rc: &RegionCloud,
+    region: &RegionLevels,
+    model: &PreparedModel,
+    coarse: &Coarse,
+    params: &RegisterParams,
+) -> Option<(Isometry3<f64>, Fit)> {
+    let [mid_r, fine_r] = [&region.pyramid.levels[1], &region.pyramid.levels[2]];
+    let [mid_m, fine_m] = [&model.pyramid.levels[1], &model.pyramid.levels[2]];
+    let v = model.levels.voxels_m;
+    let started = Instant::now();
+    let icp = IcpParams {
+        dof: params.dof,
+        ..Default::default()
+    };
+    let (mid_s, fine_s) = (mid_r.strided_source(2000), fine_r.strided_source(3000));
+    let stages = [
+        Stage {
+            voxel_m: v[1],
+            max_distance_m: 2.0 * v[1] as f64,
+        },
+        Stage {
+            voxel_m: v[2],
+            max_distance_m: 2.0 * v[2] as f64,
+        },
+    ];
     // Score distances are set for machines (2 cm fine voxels); smaller objects scale them down.
     let scale = (v[2] as f64 / 0.02).min(1.0);
     // A far-away object is sampled sparsely: a model sample counts as seen when a
@@ -321,24 +466,40 @@ fn best_pose(rc: &RegionCloud, desc: &Descriptor, region: &RegionLevels, model: 
         ..params.score
     };
     let mut best: Option<(Isometry3<f64>, Fit)> = None;
-    for (_, _, _, start) in tried {
-        let mid = align(&mid_s, mid_m, &start, &IcpParams { max_distance_m: stages[0].max_distance_m, max_iterations: 10, ..icp });
-        let fine_icp = IcpParams { max_distance_m: stages[1].max_distance_m, max_iterations: 10, ..icp };
+    for start in &coarse.starts {
+        let mid = align(
+            &mid_s,
+            mid_m,
+            start,
+            &IcpParams {
+                max_distance_m: stages[0].max_distance_m,
+                max_iterations: 10,
+                ..icp
+            },
+        );
+        let fine_icp = IcpParams {
+            max_distance_m: stages[1].max_distance_m,
+            max_iterations: 10,
+            ..icp
+        };
         let fine = align(&fine_s, fine_m, &mid.target_from_source, &fine_icp);
         let pose = fine.target_from_source;
-        let f = fit(fine_r, fine_m, mid_m, &pose, &rc.stations, rc.floor_z, &score_params);
-        if best.as_ref().is_none_or(|(_, b)| f.score() > b.score() + 1e-12) {
+        let f = fit(
+            fine_r,
+            fine_m,
+            mid_m,
+            &pose,
+            &rc.stations,
+            rc.floor_z,
+            &score_params,
+        );
+        if best
+            .as_ref()
+            .is_none_or(|(_, b)| f.score() > b.score() + 1e-12)
+        {
             best = Some((pose, f));
         }
     }
-    tracing::debug!(
-        model = %model.entry.name,
-        region_points = ?[coarse_r.len(), mid_r.len(), fine_r.len()],
-        correspondences = corrs.len(),
-        ransac_secs,
-        coarse_secs,
-        fine_secs = started.elapsed().as_secs_f64() - ransac_secs - coarse_secs,
-        "candidate registered"
-    );
+    tracing::debug!(model = %model.entry.name, fine_secs = started.elapsed().as_secs_f64(), "candidate refined");
     best
 }

@@ -22,7 +22,11 @@ pub struct PrepareParams {
 
 impl Default for PrepareParams {
     fn default() -> Self {
-        PrepareParams { voxel_m: 0.05, grid_offset_voxels: 0.5, normals: NormalParams::default() }
+        PrepareParams {
+            voxel_m: 0.05,
+            grid_offset_voxels: 0.5,
+            normals: NormalParams::default(),
+        }
     }
 }
 
@@ -42,8 +46,15 @@ pub struct PreparedCloud {
 impl PreparedCloud {
     /// Downsamples `points` (local coordinates) and estimates normals. Normals
     /// given with the input are averaged per voxel and kept instead of re-estimated.
-    pub fn new(points: &[[f32; 3]], given_normals: Option<&[[f32; 3]]>, params: &PrepareParams) -> Self {
-        let vp = VoxelParams { voxel_m: params.voxel_m, grid_offset_voxels: params.grid_offset_voxels };
+    pub fn new(
+        points: &[[f32; 3]],
+        given_normals: Option<&[[f32; 3]]>,
+        params: &PrepareParams,
+    ) -> Self {
+        let vp = VoxelParams {
+            voxel_m: params.voxel_m,
+            grid_offset_voxels: params.grid_offset_voxels,
+        };
         let d = voxel::downsample(points, given_normals, &vp);
         let tree = KdTree::build(&d.points);
         // Given normals (a mesh's triangle normals) are better than estimated ones and
@@ -55,7 +66,13 @@ impl PreparedCloud {
                 (shape.normals, shape.curvature)
             }
         };
-        PreparedCloud { points: d.points, normals, curvature, tree, voxel_m: params.voxel_m }
+        PreparedCloud {
+            points: d.points,
+            normals,
+            curvature,
+            tree,
+            voxel_m: params.voxel_m,
+        }
     }
 
     pub fn len(&self) -> usize {
@@ -97,7 +114,9 @@ impl Pyramid {
     ) -> Self {
         let levels = voxel_sizes_m
             .iter()
-            .map(|&voxel_m| PreparedCloud::new(points, given_normals, &PrepareParams { voxel_m, ..*params }))
+            .map(|&voxel_m| {
+                PreparedCloud::new(points, given_normals, &PrepareParams { voxel_m, ..*params })
+            })
             .collect();
         Pyramid { levels }
     }

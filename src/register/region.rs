@@ -74,8 +74,15 @@ pub struct RegionCloud {
 
 /// Crops `cloud` to `region` (world corners) and prepares the points.
 /// `None` when the region holds no object points.
-pub fn prepare_region(cloud: &PointCloud, region: &Aabb, params: &RegionParams) -> Option<RegionCloud> {
-    let local = Aabb { min: sub3(region.min, cloud.origin), max: sub3(region.max, cloud.origin) };
+pub fn prepare_region(
+    cloud: &PointCloud,
+    region: &Aabb,
+    params: &RegionParams,
+) -> Option<RegionCloud> {
+    let local = Aabb {
+        min: sub3(region.min, cloud.origin),
+        max: sub3(region.max, cloud.origin),
+    };
     let c = local.center();
     let frame = [c[0] as f32, c[1] as f32, c[2] as f32];
     let (lo, hi) = (local.min.map(|v| v as f32), local.max.map(|v| v as f32));
@@ -91,7 +98,9 @@ pub fn prepare_region(cloud: &PointCloud, region: &Aabb, params: &RegionParams) 
     let min_z = pts.iter().map(|p| p[2]).fold(f32::INFINITY, f32::min) as f64;
     let (mut floor_z, mut floor_found) = (min_z, false);
     if params.remove_floor {
-        let band: Vec<usize> = (0..pts.len()).filter(|&i| (pts[i][2] as f64) <= min_z + params.floor_band_m).collect();
+        let band: Vec<usize> = (0..pts.len())
+            .filter(|&i| (pts[i][2] as f64) <= min_z + params.floor_band_m)
+            .collect();
         let band = thin(band, 20_000);
         let horizontal = Orientation::Horizontal { max_tilt_deg: 2.0 };
         if let Some(plane) = best_plane(&pts, &band, horizontal, 0.01, 200, 50, 7) {
@@ -113,11 +122,26 @@ pub fn prepare_region(cloud: &PointCloud, region: &Aabb, params: &RegionParams) 
         .iter()
         .map(|s| {
             let l = sub3(s.position, cloud.origin);
-            [(l[0] - c[0]) as f32, (l[1] - c[1]) as f32, (l[2] - c[2]) as f32]
+            [
+                (l[0] - c[0]) as f32,
+                (l[1] - c[1]) as f32,
+                (l[2] - c[2]) as f32,
+            ]
         })
         .collect();
-    let bounds = Aabb { min: sub3(local.min, c), max: sub3(local.max, c) };
-    Some(RegionCloud { frame_origin: c, points: pts, floor_z, floor_found, stations, descriptor, bounds })
+    let bounds = Aabb {
+        min: sub3(local.min, c),
+        max: sub3(local.max, c),
+    };
+    Some(RegionCloud {
+        frame_origin: c,
+        points: pts,
+        floor_z,
+        floor_found,
+        stations,
+        descriptor,
+        bounds,
+    })
 }
 
 fn sub3(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
@@ -129,7 +153,9 @@ fn thin(indices: Vec<usize>, max: usize) -> Vec<usize> {
         return indices;
     }
     let step = indices.len() as f64 / max as f64;
-    (0..max).map(|k| indices[(k as f64 * step) as usize]).collect()
+    (0..max)
+        .map(|k| indices[(k as f64 * step) as usize])
+        .collect()
 }
 
 /// Drops points that have no other point within `radius_m` (stray returns).
@@ -157,7 +183,10 @@ fn keep_main_cluster(pts: &mut Vec<[f32; 3]>, cell_m: f64, join_gap_m: f64) {
         }
     }
     let grid = Grid::new(lo, hi, cell_m);
-    let cells: Vec<usize> = pts.iter().map(|p| grid.index(p[0] as f64, p[1] as f64).unwrap_or(0)).collect();
+    let cells: Vec<usize> = pts
+        .iter()
+        .map(|p| grid.index(p[0] as f64, p[1] as f64).unwrap_or(0))
+        .collect();
     let mut occupied = vec![false; grid.nx * grid.ny];
     for &c in &cells {
         occupied[c] = true;
@@ -170,7 +199,9 @@ fn keep_main_cluster(pts: &mut Vec<[f32; 3]>, cell_m: f64, join_gap_m: f64) {
     for &c in &cells {
         points_per[label[c] as usize] += 1;
     }
-    let main = (1..=count as usize).max_by_key(|&k| (points_per[k], std::cmp::Reverse(k))).unwrap_or(1);
+    let main = (1..=count as usize)
+        .max_by_key(|&k| (points_per[k], std::cmp::Reverse(k)))
+        .unwrap_or(1);
     let boxes = cell_boxes(&label, count, &grid);
     let reach = (join_gap_m / cell_m).ceil() as usize;
     // Specks (a stray with a neighbour, a glint) never join, however close:
@@ -178,7 +209,9 @@ fn keep_main_cluster(pts: &mut Vec<[f32; 3]>, cell_m: f64, join_gap_m: f64) {
     let min_points = (points_per[main] / 100).max(20);
     let keep: Vec<bool> = (0..=count as usize)
         .map(|k| match (boxes[k], boxes[main]) {
-            (Some(b), Some(m)) => k == main || (points_per[k] >= min_points && b.gap_cells(&m) <= reach),
+            (Some(b), Some(m)) => {
+                k == main || (points_per[k] >= min_points && b.gap_cells(&m) <= reach)
+            }
             _ => false,
         })
         .collect();
@@ -194,11 +227,20 @@ fn keep_main_cluster(pts: &mut Vec<[f32; 3]>, cell_m: f64, join_gap_m: f64) {
 pub fn describe(pts: &[[f32; 3]], floor_z: f64) -> Descriptor {
     // A few thousand evenly strided points give the same hull at a fraction of the cost.
     let stride = (pts.len() / 20_000).max(1);
-    let xy: Vec<[f64; 2]> = pts.iter().step_by(stride).map(|p| [p[0] as f64, p[1] as f64]).collect();
+    let xy: Vec<[f64; 2]> = pts
+        .iter()
+        .step_by(stride)
+        .map(|p| [p[0] as f64, p[1] as f64])
+        .collect();
     let f = min_area_footprint(&xy);
     let yaw = f.yaw_deg.to_radians();
     let (u, v) = ([yaw.cos(), yaw.sin()], [-yaw.sin(), yaw.cos()]);
-    let (mut umin, mut umax, mut vmin, mut vmax) = (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY);
+    let (mut umin, mut umax, mut vmin, mut vmax) = (
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+    );
     for p in &xy {
         let (a, b) = (p[0] * u[0] + p[1] * u[1], p[0] * v[0] + p[1] * v[1]);
         umin = umin.min(a);
@@ -209,5 +251,11 @@ pub fn describe(pts: &[[f32; 3]], floor_z: f64) -> Descriptor {
     let (cu, cv) = (0.5 * (umin + umax), 0.5 * (vmin + vmax));
     let center_xy = [cu * u[0] + cv * v[0], cu * u[1] + cv * v[1]];
     let top = pts.iter().map(|p| p[2]).fold(f32::NEG_INFINITY, f32::max) as f64;
-    Descriptor { length_m: f.length_m, width_m: f.width_m, height_m: top - floor_z, yaw_deg: f.yaw_deg, center_xy }
+    Descriptor {
+        length_m: f.length_m,
+        width_m: f.width_m,
+        height_m: top - floor_z,
+        yaw_deg: f.yaw_deg,
+        center_xy,
+    }
 }

@@ -74,7 +74,8 @@ pub fn fit(
     params: &ScoreParams,
 ) -> Fit {
     let (region_points, region_tree) = (&region.points, &region.tree);
-    let (model_points, model_normals, model_tree) = (&model_fit.points, &model_fit.normals, &model_fit.tree);
+    let (model_points, model_normals, model_tree) =
+        (&model_fit.points, &model_fit.normals, &model_fit.tree);
     if region_points.is_empty() || model_points.is_empty() {
         return Fit::default();
     }
@@ -86,12 +87,17 @@ pub fn fit(
             let mut n = 0usize;
             let mut sq = 0.0f64;
             for p in chunk {
-                let q = to_model.transform_point(&Point3::new(p[0] as f64, p[1] as f64, p[2] as f64));
-                if let Some(nb) = model_tree.nearest_within(&[q.x as f32, q.y as f32, q.z as f32], fit_d) {
+                let q =
+                    to_model.transform_point(&Point3::new(p[0] as f64, p[1] as f64, p[2] as f64));
+                if let Some(nb) =
+                    model_tree.nearest_within(&[q.x as f32, q.y as f32, q.z as f32], fit_d)
+                {
                     // Point-to-plane distance to the nearest sample's tangent plane, so the
                     // sample spacing does not inflate the RMSE.
                     let (s, nrm) = (model_points[nb.index], model_normals[nb.index]);
-                    let d = (q.x - s[0] as f64) * nrm[0] as f64 + (q.y - s[1] as f64) * nrm[1] as f64 + (q.z - s[2] as f64) * nrm[2] as f64;
+                    let d = (q.x - s[0] as f64) * nrm[0] as f64
+                        + (q.y - s[1] as f64) * nrm[1] as f64
+                        + (q.z - s[2] as f64) * nrm[2] as f64;
                     n += 1;
                     sq += d * d;
                 }
@@ -100,7 +106,11 @@ pub fn fit(
         })
         .reduce(|| (0, 0.0), |a, b| (a.0 + b.0, a.1 + b.1));
     let fitness = n_fit as f64 / region_points.len() as f64;
-    let rmse_m = if n_fit > 0 { (sq / n_fit as f64).sqrt() } else { 0.0 };
+    let rmse_m = if n_fit > 0 {
+        (sq / n_fit as f64).sqrt()
+    } else {
+        0.0
+    };
 
     let region_from_model = model_from_region.inverse();
     let rot = region_from_model.rotation;
@@ -113,7 +123,8 @@ pub fn fit(
         .map(|(pts, nrm)| {
             let (mut expected, mut seen) = (0usize, 0usize);
             for (p, n) in pts.iter().zip(nrm) {
-                let q = to_region.transform_point(&Point3::new(p[0] as f64, p[1] as f64, p[2] as f64));
+                let q =
+                    to_region.transform_point(&Point3::new(p[0] as f64, p[1] as f64, p[2] as f64));
                 if q.z < floor_z + params.floor_clearance_m {
                     continue;
                 }
@@ -121,21 +132,35 @@ pub fn fit(
                 let faces = if stations.is_empty() {
                     nw.z > -0.5
                 } else {
-                    stations.iter().any(|s| nw.dot(&(Vector3::new(s[0] as f64, s[1] as f64, s[2] as f64) - q.coords)) > 0.0)
+                    stations.iter().any(|s| {
+                        nw.dot(&(Vector3::new(s[0] as f64, s[1] as f64, s[2] as f64) - q.coords))
+                            > 0.0
+                    })
                 };
                 if !faces {
                     continue;
                 }
                 expected += 1;
-                if region_tree.nearest_within(&[q.x as f32, q.y as f32, q.z as f32], cover_d).is_some() {
+                if region_tree
+                    .nearest_within(&[q.x as f32, q.y as f32, q.z as f32], cover_d)
+                    .is_some()
+                {
                     seen += 1;
                 }
             }
             (expected, seen)
         })
         .reduce(|| (0, 0), |a, b| (a.0 + b.0, a.1 + b.1));
-    let coverage = if expected > 0 { seen as f64 / expected as f64 } else { 0.0 };
-    Fit { rmse_m, fitness, coverage }
+    let coverage = if expected > 0 {
+        seen as f64 / expected as f64
+    } else {
+        0.0
+    };
+    Fit {
+        rmse_m,
+        fitness,
+        coverage,
+    }
 }
 
 /// The verdict on a region's ranked candidates.
@@ -148,11 +173,15 @@ pub enum Verdict {
 
 /// Decides on candidates sorted best first.
 pub fn decide(sorted: &[Fit], params: &ScoreParams) -> Verdict {
-    let Some(best) = sorted.first() else { return Verdict::Dummy };
+    let Some(best) = sorted.first() else {
+        return Verdict::Dummy;
+    };
     if best.fitness < params.min_fitness {
         return Verdict::Dummy;
     }
-    let close = sorted.get(1).is_some_and(|r| r.score() >= best.score() * (1.0 - params.close_share));
+    let close = sorted
+        .get(1)
+        .is_some_and(|r| r.score() >= best.score() * (1.0 - params.close_share));
     if close || best.coverage < params.min_coverage {
         Verdict::Uncertain
     } else {

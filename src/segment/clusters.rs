@@ -18,7 +18,12 @@ impl Grid {
     pub fn new(min: [f64; 2], max: [f64; 2], cell_m: f64) -> Grid {
         let nx = (((max[0] - min[0]) / cell_m).floor() as usize + 1).max(1);
         let ny = (((max[1] - min[1]) / cell_m).floor() as usize + 1).max(1);
-        Grid { min, cell_m, nx, ny }
+        Grid {
+            min,
+            cell_m,
+            nx,
+            ny,
+        }
     }
 
     pub fn index(&self, x: f64, y: f64) -> Option<usize> {
@@ -70,7 +75,9 @@ pub struct Merges {
 
 impl Merges {
     pub fn new(n: u32) -> Self {
-        Merges { parent: (0..=n).collect() }
+        Merges {
+            parent: (0..=n).collect(),
+        }
     }
 
     pub fn find(&mut self, mut a: u32) -> u32 {
@@ -103,8 +110,12 @@ pub struct CellBox {
 
 impl CellBox {
     pub fn gap_cells(&self, other: &CellBox) -> usize {
-        let gx = (other.i0 as i64 - self.i1 as i64).max(self.i0 as i64 - other.i1 as i64).max(0);
-        let gy = (other.j0 as i64 - self.j1 as i64).max(self.j0 as i64 - other.j1 as i64).max(0);
+        let gx = (other.i0 as i64 - self.i1 as i64)
+            .max(self.i0 as i64 - other.i1 as i64)
+            .max(0);
+        let gy = (other.j0 as i64 - self.j1 as i64)
+            .max(self.j0 as i64 - other.j1 as i64)
+            .max(0);
         gx.max(gy) as usize
     }
 }
@@ -117,7 +128,12 @@ pub fn cell_boxes(label: &[u32], count: u32, grid: &Grid) -> Vec<Option<CellBox>
             continue;
         }
         let (i, j) = (c % grid.nx, c / grid.nx);
-        let b = boxes[l as usize].get_or_insert(CellBox { i0: i, j0: j, i1: i, j1: j });
+        let b = boxes[l as usize].get_or_insert(CellBox {
+            i0: i,
+            j0: j,
+            i1: i,
+            j1: j,
+        });
         b.i0 = b.i0.min(i);
         b.j0 = b.j0.min(j);
         b.i1 = b.i1.max(i);
@@ -138,7 +154,9 @@ pub fn floor_seen_between(
     grid: &Grid,
     reach: usize,
 ) -> f64 {
-    let (Some(ba), Some(bb)) = (boxes[a as usize], boxes[b as usize]) else { return 1.0 };
+    let (Some(ba), Some(bb)) = (boxes[a as usize], boxes[b as usize]) else {
+        return 1.0;
+    };
     let i0 = ba.i0.saturating_sub(reach).max(bb.i0.saturating_sub(reach));
     let j0 = ba.j0.saturating_sub(reach).max(bb.j0.saturating_sub(reach));
     let i1 = (ba.i1 + reach).min(bb.i1 + reach).min(grid.nx - 1);

@@ -140,7 +140,11 @@ pub fn segment(cloud: &PointCloud, params: &SegmentParams) -> Segmentation {
     let structure = structure::find_structure(pts, params);
     let mut labels = vec![LABEL_STRUCTURE; pts.len()];
     if structure.floor.is_none() || pts.is_empty() {
-        return Segmentation { structure, regions: Vec::new(), labels };
+        return Segmentation {
+            structure,
+            regions: Vec::new(),
+            labels,
+        };
     }
 
     // Classify: floor, ceiling, walls are structure; the rest are object points.
@@ -158,7 +162,11 @@ pub fn segment(cloud: &PointCloud, params: &SegmentParams) -> Segmentation {
         if z >= structure.ceiling_z(x, y) - params.floor_margin_m {
             continue;
         }
-        if structure.walls.iter().any(|w| w.distance(*p).abs() <= params.wall_margin_m) {
+        if structure
+            .walls
+            .iter()
+            .any(|w| w.distance(*p).abs() <= params.wall_margin_m)
+        {
             continue;
         }
         object.push(i);
@@ -180,7 +188,11 @@ pub fn segment(cloud: &PointCloud, params: &SegmentParams) -> Segmentation {
         .collect();
     tracing::debug!(strays, "stray points dropped");
     if object.is_empty() {
-        return Segmentation { structure, regions: Vec::new(), labels };
+        return Segmentation {
+            structure,
+            regions: Vec::new(),
+            labels,
+        };
     }
 
     // Footprint grid over the object points.
@@ -195,10 +207,17 @@ pub fn segment(cloud: &PointCloud, params: &SegmentParams) -> Segmentation {
     let (lo, hi) = ([lo[0] - pad, lo[1] - pad], [hi[0] + pad, hi[1] + pad]);
     // Very large scans get a coarser grid rather than an unbounded allocation.
     let area_cells = (hi[0] - lo[0]) * (hi[1] - lo[1]) / (params.cell_m * params.cell_m);
-    let cell_m = if area_cells > 64e6 { params.cell_m * (area_cells / 64e6).sqrt() } else { params.cell_m };
+    let cell_m = if area_cells > 64e6 {
+        params.cell_m * (area_cells / 64e6).sqrt()
+    } else {
+        params.cell_m
+    };
     let grid = Grid::new(lo, hi, cell_m);
     let mut occupied = vec![false; grid.nx * grid.ny];
-    let cell_of: Vec<usize> = object.iter().map(|&i| grid.index(pts[i][0] as f64, pts[i][1] as f64).unwrap_or(0)).collect();
+    let cell_of: Vec<usize> = object
+        .iter()
+        .map(|&i| grid.index(pts[i][0] as f64, pts[i][1] as f64).unwrap_or(0))
+        .collect();
     for &c in &cell_of {
         occupied[c] = true;
     }
@@ -226,7 +245,9 @@ pub fn segment(cloud: &PointCloud, params: &SegmentParams) -> Segmentation {
     let mut merges = Merges::new(count);
     for a in 1..=count {
         for b in a + 1..=count {
-            let (Some(ba), Some(bb)) = (boxes[a as usize], boxes[b as usize]) else { continue };
+            let (Some(ba), Some(bb)) = (boxes[a as usize], boxes[b as usize]) else {
+                continue;
+            };
             if ba.gap_cells(&bb) > reach {
                 continue;
             }
@@ -245,7 +266,9 @@ pub fn segment(cloud: &PointCloud, params: &SegmentParams) -> Segmentation {
             if a == b || hulls[a].len() < 3 {
                 continue;
             }
-            let Some(cb) = centroid(&hulls[b]) else { continue };
+            let Some(cb) = centroid(&hulls[b]) else {
+                continue;
+            };
             if inside_convex(&hulls[a], cb) {
                 merges.union(a as u32, b as u32);
             }
@@ -263,7 +286,11 @@ pub fn segment(cloud: &PointCloud, params: &SegmentParams) -> Segmentation {
     for (k, &i) in object.iter().enumerate() {
         let root = merges.find(cell_label[cell_of[k]]);
         let w = cloud.world(i);
-        let a = acc[root as usize].get_or_insert(Acc { min: w, max: w, points: Vec::new() });
+        let a = acc[root as usize].get_or_insert(Acc {
+            min: w,
+            max: w,
+            points: Vec::new(),
+        });
         for d in 0..3 {
             a.min[d] = a.min[d].min(w[d]);
             a.max[d] = a.max[d].max(w[d]);
@@ -271,18 +298,29 @@ pub fn segment(cloud: &PointCloud, params: &SegmentParams) -> Segmentation {
         a.points.push(i);
     }
     let mut clusters: Vec<Acc> = acc.into_iter().flatten().collect();
-    clusters.sort_by(|a, b| a.min[0].total_cmp(&b.min[0]).then(a.min[1].total_cmp(&b.min[1])));
+    clusters.sort_by(|a, b| {
+        a.min[0]
+            .total_cmp(&b.min[0])
+            .then(a.min[1].total_cmp(&b.min[1]))
+    });
 
     let mut regions = Vec::new();
     for c in clusters {
-        let local_center = [(c.min[0] + c.max[0]) / 2.0 - cloud.origin[0], (c.min[1] + c.max[1]) / 2.0 - cloud.origin[1]];
+        let local_center = [
+            (c.min[0] + c.max[0]) / 2.0 - cloud.origin[0],
+            (c.min[1] + c.max[1]) / 2.0 - cloud.origin[1],
+        ];
         let floor_z = structure.floor_z(local_center[0], local_center[1]) + cloud.origin[2];
         let ceiling_z = structure.ceiling_z(local_center[0], local_center[1]) + cloud.origin[2];
         let height = c.max[2] - floor_z;
         let area = (c.max[0] - c.min[0]) * (c.max[1] - c.min[1]);
         let room = ceiling_z - floor_z;
-        let is_column = room.is_finite() && height >= params.column_height_share * room && area <= params.max_column_area_m2;
-        let is_clutter = c.points.len() < params.min_points || height < params.min_height_m || area < params.min_footprint_m2;
+        let is_column = room.is_finite()
+            && height >= params.column_height_share * room
+            && area <= params.max_column_area_m2;
+        let is_clutter = c.points.len() < params.min_points
+            || height < params.min_height_m
+            || area < params.min_footprint_m2;
         if is_column {
             continue;
         }
@@ -303,7 +341,11 @@ pub fn segment(cloud: &PointCloud, params: &SegmentParams) -> Segmentation {
             points: c.points.len(),
         });
     }
-    Segmentation { structure, regions, labels }
+    Segmentation {
+        structure,
+        regions,
+        labels,
+    }
 }
 
 /// Convex hull of each component's cell centres (index = component id).
@@ -312,10 +354,16 @@ fn component_hulls(label: &[u32], count: u32, grid: &Grid) -> Vec<Vec<[f64; 2]>>
     for (c, &l) in label.iter().enumerate() {
         if l != 0 {
             let (i, j) = (c % grid.nx, c / grid.nx);
-            cells[l as usize].push([grid.min[0] + (i as f64 + 0.5) * grid.cell_m, grid.min[1] + (j as f64 + 0.5) * grid.cell_m]);
+            cells[l as usize].push([
+                grid.min[0] + (i as f64 + 0.5) * grid.cell_m,
+                grid.min[1] + (j as f64 + 0.5) * grid.cell_m,
+            ]);
         }
     }
-    cells.iter().map(|c| crate::library::metadata::convex_hull(c)).collect()
+    cells
+        .iter()
+        .map(|c| crate::library::metadata::convex_hull(c))
+        .collect()
 }
 
 fn centroid(poly: &[[f64; 2]]) -> Option<[f64; 2]> {
@@ -323,7 +371,10 @@ fn centroid(poly: &[[f64; 2]]) -> Option<[f64; 2]> {
         return None;
     }
     let n = poly.len() as f64;
-    Some(poly.iter().fold([0.0, 0.0], |s, p| [s[0] + p[0] / n, s[1] + p[1] / n]))
+    Some(
+        poly.iter()
+            .fold([0.0, 0.0], |s, p| [s[0] + p[0] / n, s[1] + p[1] / n]),
+    )
 }
 
 /// Whether `p` lies inside a convex polygon (either winding).
@@ -362,7 +413,11 @@ mod tests {
                 3 => [lerp(0, a), min[1], lerp(2, b)],
                 _ => [lerp(0, a), max[1], lerp(2, b)],
             };
-            out.push([p[0] as f32, p[1] as f32, (p[2] + 0.002 * rng.gaussian()) as f32]);
+            out.push([
+                p[0] as f32,
+                p[1] as f32,
+                (p[2] + 0.002 * rng.gaussian()) as f32,
+            ]);
         }
     }
 
@@ -370,7 +425,11 @@ mod tests {
         let mut pts = Vec::new();
         for _ in 0..60_000 {
             let (x, y) = (rng.range(0.0, 20.0), rng.range(0.0, 12.0));
-            pts.push([x as f32, y as f32, (floor_tilt * x + 0.002 * rng.gaussian()) as f32]);
+            pts.push([
+                x as f32,
+                y as f32,
+                (floor_tilt * x + 0.002 * rng.gaussian()) as f32,
+            ]);
             pts.push([x as f32, y as f32, (6.0 + 0.002 * rng.gaussian()) as f32]);
         }
         for _ in 0..20_000 {
@@ -388,19 +447,42 @@ mod tests {
         let mut rng = Rng::new(5);
         for tilt in [0.0, 0.005] {
             let mut pts = hall(&mut rng, tilt);
-            let machines = [([2.0, 2.0, 0.0], [4.0, 3.5, 1.5]), ([4.3, 2.0, 0.0], [6.0, 3.0, 2.0]), ([10.0, 6.0, 0.0], [13.0, 7.0, 2.5])];
+            let machines = [
+                ([2.0, 2.0, 0.0], [4.0, 3.5, 1.5]),
+                ([4.3, 2.0, 0.0], [6.0, 3.0, 2.0]),
+                ([10.0, 6.0, 0.0], [13.0, 7.0, 2.5]),
+            ];
             for (min, max) in machines {
                 let lift = tilt * min[0];
-                box_points(&mut rng, [min[0], min[1], lift], [max[0], max[1], max[2] + lift], 20_000, &mut pts);
+                box_points(
+                    &mut rng,
+                    [min[0], min[1], lift],
+                    [max[0], max[1], max[2] + lift],
+                    20_000,
+                    &mut pts,
+                );
             }
-            box_points(&mut rng, [16.0, 8.0, 0.0], [16.4, 8.4, 6.0], 5_000, &mut pts); // a column
+            box_points(
+                &mut rng,
+                [16.0, 8.0, 0.0],
+                [16.4, 8.4, 6.0],
+                5_000,
+                &mut pts,
+            ); // a column
             let cloud = PointCloud::from_points([0.0; 3], pts);
             let seg = segment(&cloud, &SegmentParams::default());
             assert!(seg.structure.ceiling.is_some());
-            assert!(seg.structure.walls.len() >= 4, "walls: {}", seg.structure.walls.len());
+            assert!(
+                seg.structure.walls.len() >= 4,
+                "walls: {}",
+                seg.structure.walls.len()
+            );
             assert_eq!(seg.regions.len(), 3, "tilt {tilt}: {:?}", seg.regions);
             for ((min, max), r) in machines.iter().zip(&seg.regions) {
-                assert!((r.min[0] - min[0]).abs() < 0.05 && (r.max[1] - max[1]).abs() < 0.05, "{r:?}");
+                assert!(
+                    (r.min[0] - min[0]).abs() < 0.05 && (r.max[1] - max[1]).abs() < 0.05,
+                    "{r:?}"
+                );
             }
         }
     }

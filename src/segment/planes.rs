@@ -11,7 +11,8 @@ pub struct Plane {
 
 impl Plane {
     pub fn distance(&self, p: [f32; 3]) -> f64 {
-        self.normal[0] * p[0] as f64 + self.normal[1] * p[1] as f64 + self.normal[2] * p[2] as f64 - self.d
+        self.normal[0] * p[0] as f64 + self.normal[1] * p[1] as f64 + self.normal[2] * p[2] as f64
+            - self.d
     }
 
     /// Height of the plane at (x, y); only meaningful for planes that are not vertical.
@@ -25,7 +26,11 @@ impl Plane {
         let c = c.map(f64::from);
         let u = [b[0] - a[0], b[1] - a[1], b[2] - a[2]];
         let v = [c[0] - a[0], c[1] - a[1], c[2] - a[2]];
-        let n = [u[1] * v[2] - u[2] * v[1], u[2] * v[0] - u[0] * v[2], u[0] * v[1] - u[1] * v[0]];
+        let n = [
+            u[1] * v[2] - u[2] * v[1],
+            u[2] * v[0] - u[0] * v[2],
+            u[0] * v[1] - u[1] * v[0],
+        ];
         let len = (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt();
         if len < 1e-9 {
             return None;
@@ -51,7 +56,9 @@ pub enum Orientation {
 impl Orientation {
     fn accepts(&self, n: [f64; 3]) -> bool {
         match *self {
-            Orientation::Horizontal { max_tilt_deg } => n[2].abs() >= max_tilt_deg.to_radians().cos(),
+            Orientation::Horizontal { max_tilt_deg } => {
+                n[2].abs() >= max_tilt_deg.to_radians().cos()
+            }
             Orientation::Vertical { max_tilt_deg } => n[2].abs() <= max_tilt_deg.to_radians().sin(),
         }
     }
@@ -78,11 +85,16 @@ pub fn best_plane(
         let a = points[candidates[rng.below(candidates.len())]];
         let b = points[candidates[rng.below(candidates.len())]];
         let c = points[candidates[rng.below(candidates.len())]];
-        let Some(plane) = Plane::through(a, b, c) else { continue };
+        let Some(plane) = Plane::through(a, b, c) else {
+            continue;
+        };
         if !orientation.accepts(plane.normal) {
             continue;
         }
-        let count = candidates.iter().filter(|&&i| plane.distance(points[i]).abs() <= inlier_m).count();
+        let count = candidates
+            .iter()
+            .filter(|&&i| plane.distance(points[i]).abs() <= inlier_m)
+            .count();
         if best.as_ref().is_none_or(|(n, _)| count > *n) {
             best = Some((count, plane));
         }
@@ -127,7 +139,8 @@ fn refine(points: &[[f32; 3]], candidates: &[usize], plane: Plane, inlier_m: f64
     }
     let e = eig.eigenvectors.column(k_min);
     let mut normal = [e[0], e[1], e[2]];
-    if normal[0] * plane.normal[0] + normal[1] * plane.normal[1] + normal[2] * plane.normal[2] < 0.0 {
+    if normal[0] * plane.normal[0] + normal[1] * plane.normal[1] + normal[2] * plane.normal[2] < 0.0
+    {
         normal = normal.map(|x| -x);
     }
     let d = normal[0] * c[0] + normal[1] * c[1] + normal[2] * c[2];
@@ -144,13 +157,30 @@ mod tests {
         let mut pts = Vec::new();
         for _ in 0..5000 {
             let (x, y) = (rng.range(0.0, 10.0), rng.range(0.0, 10.0));
-            pts.push([x as f32, y as f32, (0.01 * x + 0.002 * rng.gaussian()) as f32]);
+            pts.push([
+                x as f32,
+                y as f32,
+                (0.01 * x + 0.002 * rng.gaussian()) as f32,
+            ]);
         }
         for _ in 0..2000 {
-            pts.push([rng.range(0.0, 10.0) as f32, rng.range(0.0, 10.0) as f32, rng.range(0.0, 3.0) as f32]);
+            pts.push([
+                rng.range(0.0, 10.0) as f32,
+                rng.range(0.0, 10.0) as f32,
+                rng.range(0.0, 3.0) as f32,
+            ]);
         }
         let idx: Vec<usize> = (0..pts.len()).collect();
-        let p = best_plane(&pts, &idx, Orientation::Horizontal { max_tilt_deg: 10.0 }, 0.01, 300, 1000, 1).expect("plane");
+        let p = best_plane(
+            &pts,
+            &idx,
+            Orientation::Horizontal { max_tilt_deg: 10.0 },
+            0.01,
+            300,
+            1000,
+            1,
+        )
+        .expect("plane");
         assert!((p.z_at(5.0, 5.0) - 0.05).abs() < 0.005, "{p:?}");
     }
 }

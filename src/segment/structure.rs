@@ -66,10 +66,18 @@ fn thin(indices: Vec<usize>, max: usize) -> Vec<usize> {
         return indices;
     }
     let step = indices.len() as f64 / max as f64;
-    (0..max).map(|k| indices[(k as f64 * step) as usize]).collect()
+    (0..max)
+        .map(|k| indices[(k as f64 * step) as usize])
+        .collect()
 }
 
-fn covered_cells(points: &[[f32; 3]], idx: &[usize], plane: &Plane, inlier_m: f64, cell_m: f64) -> Vec<(i64, i64)> {
+fn covered_cells(
+    points: &[[f32; 3]],
+    idx: &[usize],
+    plane: &Plane,
+    inlier_m: f64,
+    cell_m: f64,
+) -> Vec<(i64, i64)> {
     let mut cells: Vec<(i64, i64)> = idx
         .iter()
         .map(|&i| points[i])
@@ -85,27 +93,56 @@ fn covered_cells(points: &[[f32; 3]], idx: &[usize], plane: &Plane, inlier_m: f6
 pub fn find_structure(points: &[[f32; 3]], params: &SegmentParams) -> Structure {
     let cell_m = params.structure_cell_m;
     let cell_area = cell_m * cell_m;
-    let mut s = Structure { cell_m, ..Default::default() };
+    let mut s = Structure {
+        cell_m,
+        ..Default::default()
+    };
     let seed = params.seed;
-    let horizontal = Orientation::Horizontal { max_tilt_deg: params.max_floor_tilt_deg };
+    let horizontal = Orientation::Horizontal {
+        max_tilt_deg: params.max_floor_tilt_deg,
+    };
 
     // Floor: the lowest points of each cell vote; the best horizontal plane is the main floor.
-    let low = thin(extreme_band(points, cell_m, 0.15, true), params.max_plane_candidates);
-    let Some(floor) = best_plane(points, &low, horizontal, params.plane_inlier_m, params.plane_iterations, 50, seed) else {
+    let low = thin(
+        extreme_band(points, cell_m, 0.15, true),
+        params.max_plane_candidates,
+    );
+    let Some(floor) = best_plane(
+        points,
+        &low,
+        horizontal,
+        params.plane_inlier_m,
+        params.plane_iterations,
+        50,
+        seed,
+    ) else {
         return s;
     };
     s.floor = Some(floor);
     // Steps and platforms: more horizontal planes among the remaining low points,
     // kept when they cover a large area close above or below the main floor.
-    let mut rest: Vec<usize> = low.iter().copied().filter(|&i| floor.distance(points[i]).abs() > params.plane_inlier_m).collect();
+    let mut rest: Vec<usize> = low
+        .iter()
+        .copied()
+        .filter(|&i| floor.distance(points[i]).abs() > params.plane_inlier_m)
+        .collect();
     for level in 0..3 {
-        let Some(plane) = best_plane(points, &rest, horizontal, params.plane_inlier_m, params.plane_iterations, 50, seed + 1 + level)
-        else {
+        let Some(plane) = best_plane(
+            points,
+            &rest,
+            horizontal,
+            params.plane_inlier_m,
+            params.plane_iterations,
+            50,
+            seed + 1 + level,
+        ) else {
             break;
         };
         let cells = covered_cells(points, &rest, &plane, params.plane_inlier_m, cell_m);
         let dz = plane.z_at(0.0, 0.0) - floor.z_at(0.0, 0.0);
-        if (cells.len() as f64 * cell_area) < params.min_floor_level_area_m2 || dz.abs() > params.max_step_m {
+        if (cells.len() as f64 * cell_area) < params.min_floor_level_area_m2
+            || dz.abs() > params.max_step_m
+        {
             break;
         }
         rest.retain(|&i| plane.distance(points[i]).abs() > params.plane_inlier_m);
@@ -113,11 +150,25 @@ pub fn find_structure(points: &[[f32; 3]], params: &SegmentParams) -> Structure 
     }
 
     // Ceiling: the best horizontal plane among each cell's highest points, well above the floor.
-    let high = thin(extreme_band(points, cell_m, 0.15, false), params.max_plane_candidates);
-    if let Some(c) = best_plane(points, &high, horizontal, params.plane_inlier_m, params.plane_iterations, 50, seed + 10) {
-        let area = covered_cells(points, &high, &c, params.plane_inlier_m, cell_m).len() as f64 * cell_area;
+    let high = thin(
+        extreme_band(points, cell_m, 0.15, false),
+        params.max_plane_candidates,
+    );
+    if let Some(c) = best_plane(
+        points,
+        &high,
+        horizontal,
+        params.plane_inlier_m,
+        params.plane_iterations,
+        50,
+        seed + 10,
+    ) {
+        let area = covered_cells(points, &high, &c, params.plane_inlier_m, cell_m).len() as f64
+            * cell_area;
         let (cx, cy) = centroid_xy(points, &high);
-        if area >= params.min_ceiling_area_m2 && c.z_at(cx, cy) - floor.z_at(cx, cy) >= params.min_ceiling_height_m {
+        if area >= params.min_ceiling_area_m2
+            && c.z_at(cx, cy) - floor.z_at(cx, cy) >= params.min_ceiling_height_m
+        {
             s.ceiling = Some(c);
         }
     }
@@ -127,17 +178,29 @@ pub fn find_structure(points: &[[f32; 3]], params: &SegmentParams) -> Structure 
         .filter(|&i| {
             let p = points[i];
             let (x, y) = (p[0] as f64, p[1] as f64);
-            p[2] as f64 > s.floor_z(x, y) + params.floor_margin_m && (p[2] as f64) < s.ceiling_z(x, y) - params.floor_margin_m
+            p[2] as f64 > s.floor_z(x, y) + params.floor_margin_m
+                && (p[2] as f64) < s.ceiling_z(x, y) - params.floor_margin_m
         })
         .collect();
     cand = thin(cand, params.max_plane_candidates);
     let vertical = Orientation::Vertical { max_tilt_deg: 3.0 };
     for w in 0..params.max_walls {
-        let Some(plane) = best_plane(points, &cand, vertical, params.plane_inlier_m, params.plane_iterations, 200, seed + 20 + w as u64)
-        else {
+        let Some(plane) = best_plane(
+            points,
+            &cand,
+            vertical,
+            params.plane_inlier_m,
+            params.plane_iterations,
+            200,
+            seed + 20 + w as u64,
+        ) else {
             break;
         };
-        let inliers: Vec<[f32; 3]> = cand.iter().map(|&i| points[i]).filter(|p| plane.distance(*p).abs() <= params.plane_inlier_m).collect();
+        let inliers: Vec<[f32; 3]> = cand
+            .iter()
+            .map(|&i| points[i])
+            .filter(|p| plane.distance(*p).abs() <= params.plane_inlier_m)
+            .collect();
         let (length, z_span) = extent_in_plane(&inliers, &plane);
         let room = match s.ceiling {
             Some(c) => c.z_at(0.0, 0.0) - floor.z_at(0.0, 0.0),
@@ -154,7 +217,9 @@ pub fn find_structure(points: &[[f32; 3]], params: &SegmentParams) -> Structure 
 
 fn centroid_xy(points: &[[f32; 3]], idx: &[usize]) -> (f64, f64) {
     let n = idx.len().max(1) as f64;
-    let (sx, sy) = idx.iter().fold((0.0, 0.0), |(sx, sy), &i| (sx + points[i][0] as f64, sy + points[i][1] as f64));
+    let (sx, sy) = idx.iter().fold((0.0, 0.0), |(sx, sy), &i| {
+        (sx + points[i][0] as f64, sy + points[i][1] as f64)
+    });
     (sx / n, sy / n)
 }
 
@@ -165,7 +230,10 @@ fn extent_in_plane(inliers: &[[f32; 3]], plane: &Plane) -> (f64, f64) {
         return (0.0, 0.0);
     }
     let along = [-plane.normal[1], plane.normal[0]];
-    let mut u: Vec<f64> = inliers.iter().map(|p| along[0] * p[0] as f64 + along[1] * p[1] as f64).collect();
+    let mut u: Vec<f64> = inliers
+        .iter()
+        .map(|p| along[0] * p[0] as f64 + along[1] * p[1] as f64)
+        .collect();
     let mut z: Vec<f64> = inliers.iter().map(|p| p[2] as f64).collect();
     u.sort_by(f64::total_cmp);
     z.sort_by(f64::total_cmp);

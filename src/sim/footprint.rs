@@ -25,14 +25,18 @@ impl Footprint {
         }
         let mut lower: Vec<[f64; 2]> = Vec::with_capacity(points.len());
         for &p in &points {
-            while lower.len() >= 2 && cross(lower[lower.len() - 2], lower[lower.len() - 1], p) <= 0.0 {
+            while lower.len() >= 2
+                && cross(lower[lower.len() - 2], lower[lower.len() - 1], p) <= 0.0
+            {
                 lower.pop();
             }
             lower.push(p);
         }
         let mut upper: Vec<[f64; 2]> = Vec::with_capacity(points.len());
         for &p in points.iter().rev() {
-            while upper.len() >= 2 && cross(upper[upper.len() - 2], upper[upper.len() - 1], p) <= 0.0 {
+            while upper.len() >= 2
+                && cross(upper[upper.len() - 2], upper[upper.len() - 1], p) <= 0.0
+            {
                 upper.pop();
             }
             upper.push(p);
@@ -59,7 +63,14 @@ impl Footprint {
     /// An axis-aligned square of side `size_m` centred on `c` (a column).
     pub fn square(c: [f64; 2], size_m: f64) -> Footprint {
         let h = 0.5 * size_m;
-        Footprint { corners: vec![[c[0] - h, c[1] - h], [c[0] + h, c[1] - h], [c[0] + h, c[1] + h], [c[0] - h, c[1] + h]] }
+        Footprint {
+            corners: vec![
+                [c[0] - h, c[1] - h],
+                [c[0] + h, c[1] - h],
+                [c[0] + h, c[1] + h],
+                [c[0] - h, c[1] + h],
+            ],
+        }
     }
 
     /// A single point (a scanner station), for the same gap test.
@@ -70,14 +81,23 @@ impl Footprint {
     /// This footprint turned by `yaw_rad` about the origin and moved by `t`.
     pub fn transformed(&self, yaw_rad: f64, t: [f64; 2]) -> Footprint {
         let (s, c) = yaw_rad.sin_cos();
-        Footprint { corners: self.corners.iter().map(|p| [c * p[0] - s * p[1] + t[0], s * p[0] + c * p[1] + t[1]]).collect() }
+        Footprint {
+            corners: self
+                .corners
+                .iter()
+                .map(|p| [c * p[0] - s * p[1] + t[0], s * p[0] + c * p[1] + t[1]])
+                .collect(),
+        }
     }
 
     /// Axis-aligned bounds `(min, max)`; `None` when empty.
     pub fn bounds(&self) -> Option<([f64; 2], [f64; 2])> {
         let first = *self.corners.first()?;
         Some(self.corners.iter().fold((first, first), |(lo, hi), p| {
-            ([lo[0].min(p[0]), lo[1].min(p[1])], [hi[0].max(p[0]), hi[1].max(p[1])])
+            (
+                [lo[0].min(p[0]), lo[1].min(p[1])],
+                [hi[0].max(p[0]), hi[1].max(p[1])],
+            )
         }))
     }
 
@@ -117,7 +137,12 @@ impl Footprint {
                 continue;
             }
             let (ux, uy) = (dx / len, dy / len);
-            let (mut a_lo, mut a_hi, mut b_lo, mut b_hi) = (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY);
+            let (mut a_lo, mut a_hi, mut b_lo, mut b_hi) = (
+                f64::INFINITY,
+                f64::NEG_INFINITY,
+                f64::INFINITY,
+                f64::NEG_INFINITY,
+            );
             for c in &self.corners {
                 let a = c[0] * ux + c[1] * uy;
                 let b = -c[0] * uy + c[1] * ux;
@@ -154,8 +179,16 @@ fn separated_along_edges(a: &Footprint, b: &Footprint, gap: f64) -> bool {
         }
         // Outward normal of a counter-clockwise edge points to its right.
         let (nx, ny) = (ey / len, -ex / len);
-        let a_max = a.corners.iter().map(|c| c[0] * nx + c[1] * ny).fold(f64::NEG_INFINITY, f64::max);
-        let b_min = b.corners.iter().map(|c| c[0] * nx + c[1] * ny).fold(f64::INFINITY, f64::min);
+        let a_max = a
+            .corners
+            .iter()
+            .map(|c| c[0] * nx + c[1] * ny)
+            .fold(f64::NEG_INFINITY, f64::max);
+        let b_min = b
+            .corners
+            .iter()
+            .map(|c| c[0] * nx + c[1] * ny)
+            .fold(f64::INFINITY, f64::min);
         b_min - a_max >= gap
     })
 }
@@ -166,8 +199,18 @@ mod tests {
 
     #[test]
     fn hull_of_a_square_with_inner_points_is_the_square() {
-        let h = Footprint::hull(vec![[0.0, 0.0], [1.0, 0.0], [0.5, 0.5], [1.0, 1.0], [0.0, 1.0], [0.5, 0.0]]);
-        assert_eq!(h.corners, vec![[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]]);
+        let h = Footprint::hull(vec![
+            [0.0, 0.0],
+            [1.0, 0.0],
+            [0.5, 0.5],
+            [1.0, 1.0],
+            [0.0, 1.0],
+            [0.5, 0.0],
+        ]);
+        assert_eq!(
+            h.corners,
+            vec![[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]]
+        );
     }
 
     #[test]
@@ -186,6 +229,9 @@ mod tests {
         let rect = Footprint::hull(vec![[0.0, 0.0], [4.0, 0.0], [4.0, 1.5], [0.0, 1.5]]);
         let turned = rect.transformed(0.6, [3.0, -2.0]);
         let s = turned.min_area_sides();
-        assert!((s[0] - 4.0).abs() < 1e-9 && (s[1] - 1.5).abs() < 1e-9, "{s:?}");
+        assert!(
+            (s[0] - 4.0).abs() < 1e-9 && (s[1] - 1.5).abs() < 1e-9,
+            "{s:?}"
+        );
     }
 }

@@ -36,7 +36,10 @@ pub struct Candidate {
 
 impl Candidate {
     pub fn new(name: impl Into<String>, mesh: Mesh) -> Candidate {
-        Candidate { name: name.into(), mesh: Arc::new(mesh) }
+        Candidate {
+            name: name.into(),
+            mesh: Arc::new(mesh),
+        }
     }
 }
 
@@ -58,7 +61,13 @@ pub struct LayoutParams {
 
 impl Default for LayoutParams {
     fn default() -> Self {
-        LayoutParams { clearance_m: 0.6, wall_margin_m: 1.0, station_clearance_m: 0.5, station_height_m: [1.5, 1.8], attempts: 2000 }
+        LayoutParams {
+            clearance_m: 0.6,
+            wall_margin_m: 1.0,
+            station_clearance_m: 0.5,
+            station_height_m: [1.5, 1.8],
+            attempts: 2000,
+        }
     }
 }
 
@@ -75,7 +84,12 @@ pub struct FloorPlan {
 
 impl FloorPlan {
     pub fn new(hall: &Hall, params: LayoutParams) -> FloorPlan {
-        FloorPlan { hall: hall.clone(), params, fixed: hall.column_footprints(), machines: vec![] }
+        FloorPlan {
+            hall: hall.clone(),
+            params,
+            fixed: hall.column_footprints(),
+            machines: vec![],
+        }
     }
 
     /// The plan of an existing scene, one machine slot per scene object.
@@ -88,7 +102,9 @@ impl FloorPlan {
     /// May `outline` stand here? `ignore` names a machine slot not to test against
     /// (the machine being moved).
     pub fn is_free(&self, outline: &Footprint, ignore: Option<usize>) -> bool {
-        let Some((lo, hi)) = outline.bounds() else { return false };
+        let Some((lo, hi)) = outline.bounds() else {
+            return false;
+        };
         let m = self.params.wall_margin_m;
         let [hx, hy, _] = self.hall.size_m;
         if lo[0] < m || lo[1] < m || hi[0] > hx - m || hi[1] > hy - m {
@@ -119,7 +135,12 @@ impl FloorPlan {
 
     /// Draws an upright pose for `mesh` at a free spot with a random heading, or
     /// `None` after `params.attempts` draws. The model's lowest point rests on the floor.
-    pub fn draw_free_pose(&self, mesh: &Mesh, rng: &mut Rng, ignore: Option<usize>) -> Option<(RowMajor4, Footprint)> {
+    pub fn draw_free_pose(
+        &self,
+        mesh: &Mesh,
+        rng: &mut Rng,
+        ignore: Option<usize>,
+    ) -> Option<(RowMajor4, Footprint)> {
         self.draw_free_pose_where(mesh, rng, ignore, |_| true)
     }
 
@@ -160,19 +181,34 @@ pub struct ModelOutline {
 impl ModelOutline {
     pub fn of(mesh: &Mesh) -> Option<ModelOutline> {
         let bounds = mesh.bounds()?;
-        let hull = Footprint::hull(mesh.vertices.iter().map(|v| [f64::from(v[0]), f64::from(v[1])]).collect());
+        let hull = Footprint::hull(
+            mesh.vertices
+                .iter()
+                .map(|v| [f64::from(v[0]), f64::from(v[1])])
+                .collect(),
+        );
         let center = hull.center()?;
-        Some(ModelOutline { hull, center, min_z: bounds.min[2] })
+        Some(ModelOutline {
+            hull,
+            center,
+            min_z: bounds.min[2],
+        })
     }
 
     /// The pose that turns the model by `yaw_rad` and puts its outline centre at `at`,
     /// resting on the floor; and the outline there.
     pub fn placed(&self, at: [f64; 2], yaw_rad: f64) -> (RowMajor4, Footprint) {
         let (s, c) = yaw_rad.sin_cos();
-        let rotated_center = [c * self.center[0] - s * self.center[1], s * self.center[0] + c * self.center[1]];
+        let rotated_center = [
+            c * self.center[0] - s * self.center[1],
+            s * self.center[0] + c * self.center[1],
+        ];
         let t = [at[0] - rotated_center[0], at[1] - rotated_center[1]];
         // `+ 0.0` turns the −0.0 of a model already on the floor into 0.0, which files print plainly.
-        (pose::upright([t[0], t[1], -self.min_z + 0.0], yaw_rad), self.hull.transformed(yaw_rad, t))
+        (
+            pose::upright([t[0], t[1], -self.min_z + 0.0], yaw_rad),
+            self.hull.transformed(yaw_rad, t),
+        )
     }
 }
 
@@ -204,7 +240,11 @@ impl Default for RandomSceneParams {
 /// `candidates`, with stations in the aisles. Each candidate is used once before
 /// any is used twice, so small layouts hold distinct models (what registration
 /// tests want); the order is shuffled by `seed`.
-pub fn random_scene(candidates: &[Candidate], params: &RandomSceneParams, seed: u64) -> Result<Scene, LayoutError> {
+pub fn random_scene(
+    candidates: &[Candidate],
+    params: &RandomSceneParams,
+    seed: u64,
+) -> Result<Scene, LayoutError> {
     if candidates.is_empty() {
         return Err(LayoutError::NoCandidates);
     }
@@ -218,16 +258,26 @@ pub fn random_scene(candidates: &[Candidate], params: &RandomSceneParams, seed: 
             shuffle(&mut order, &mut rng);
             order.reverse(); // popped from the back
         }
-        let Some(ci) = order.pop() else { return Err(LayoutError::NoCandidates) };
+        let Some(ci) = order.pop() else {
+            return Err(LayoutError::NoCandidates);
+        };
         let cand = &candidates[ci];
         if cand.mesh.vertices.is_empty() {
             return Err(LayoutError::EmptyModel(cand.name.clone()));
         }
         let (world_from_model, outline) = plan
             .draw_free_pose(&cand.mesh, &mut rng, None)
-            .ok_or_else(|| LayoutError::NoRoom { model: cand.name.clone(), attempts: params.layout.attempts })?;
+            .ok_or_else(|| LayoutError::NoRoom {
+                model: cand.name.clone(),
+                attempts: params.layout.attempts,
+            })?;
         plan.machines.push(Some(outline));
-        objects.push(PlacedModel { facility: facility_id(k + 1), model: cand.name.clone(), mesh: cand.mesh.clone(), world_from_model });
+        objects.push(PlacedModel {
+            facility: facility_id(k + 1),
+            model: cand.name.clone(),
+            mesh: cand.mesh.clone(),
+            world_from_model,
+        });
     }
     let stations = pick_stations(&plan, params.stations, &mut rng)?;
     Ok(Scene {
@@ -242,7 +292,11 @@ pub fn random_scene(candidates: &[Candidate], params: &RandomSceneParams, seed: 
 
 /// `n` tripod stations spread over the hall: one per cell of a grid shaped like
 /// the hall, jittered inside its cell, never inside or beside a machine.
-pub fn pick_stations(plan: &FloorPlan, n: usize, rng: &mut Rng) -> Result<Vec<[f64; 3]>, LayoutError> {
+pub fn pick_stations(
+    plan: &FloorPlan,
+    n: usize,
+    rng: &mut Rng,
+) -> Result<Vec<[f64; 3]>, LayoutError> {
     let [hx, hy, hz] = plan.hall.size_m;
     let cols = ((n as f64 * hx / hy).sqrt().ceil() as usize).clamp(1, n.max(1));
     let rows = n.div_ceil(cols).max(1);
@@ -256,7 +310,10 @@ pub fn pick_stations(plan: &FloorPlan, n: usize, rng: &mut Rng) -> Result<Vec<[f
         let xy = (0..plan.params.attempts)
             .map(|a| {
                 if a < plan.params.attempts / 2 {
-                    [centre[0] + rng.range(-0.25, 0.25) * cw, centre[1] + rng.range(-0.25, 0.25) * ch]
+                    [
+                        centre[0] + rng.range(-0.25, 0.25) * cw,
+                        centre[1] + rng.range(-0.25, 0.25) * ch,
+                    ]
                 } else {
                     [rng.range(0.0, hx), rng.range(0.0, hy)]
                 }
@@ -271,7 +328,13 @@ pub fn pick_stations(plan: &FloorPlan, n: usize, rng: &mut Rng) -> Result<Vec<[f
 /// `n` stations along an AGV's round trip: a loop `inset_m` inside the walls,
 /// stations evenly spaced along it (shifted forward when one would stand in a
 /// machine), the sensor at a height drawn from `height_m` (AGV lidar to mast).
-pub fn agv_stations(plan: &FloorPlan, n: usize, inset_m: f64, height_m: [f64; 2], rng: &mut Rng) -> Result<Vec<[f64; 3]>, LayoutError> {
+pub fn agv_stations(
+    plan: &FloorPlan,
+    n: usize,
+    inset_m: f64,
+    height_m: [f64; 2],
+    rng: &mut Rng,
+) -> Result<Vec<[f64; 3]>, LayoutError> {
     let [hx, hy, hz] = plan.hall.size_m;
     // min/max rather than clamp: clamp panics when a tiny hall makes the bounds cross.
     let inset = inset_m.min(0.5 * hx.min(hy) - 0.1).max(0.5);
@@ -296,8 +359,15 @@ pub fn agv_stations(plan: &FloorPlan, n: usize, inset_m: f64, height_m: [f64; 2]
         let base = start + index as f64 * spacing;
         // Walk forward along the path in 10 cm steps, at most one spacing.
         let steps = (spacing / 0.1).ceil().max(1.0) as usize;
-        let xy = (0..steps).map(|k| point_at(base + k as f64 * 0.1)).find(|&xy| plan.station_free(xy)).ok_or(LayoutError::NoStationRoom { index })?;
-        stations.push([xy[0], xy[1], rng.range(height_m[0], height_m[1]).min(hz - 0.1)]);
+        let xy = (0..steps)
+            .map(|k| point_at(base + k as f64 * 0.1))
+            .find(|&xy| plan.station_free(xy))
+            .ok_or(LayoutError::NoStationRoom { index })?;
+        stations.push([
+            xy[0],
+            xy[1],
+            rng.range(height_m[0], height_m[1]).min(hz - 0.1),
+        ]);
     }
     Ok(stations)
 }
@@ -315,27 +385,48 @@ mod tests {
     use crate::sim::shapes::machine_mesh;
 
     fn candidates() -> Vec<Candidate> {
-        (0..5).map(|i| Candidate::new(format!("m{i}"), machine_mesh(i, [1.5 + 0.5 * i as f64, 1.2, 1.5]))).collect()
+        (0..5)
+            .map(|i| {
+                Candidate::new(
+                    format!("m{i}"),
+                    machine_mesh(i, [1.5 + 0.5 * i as f64, 1.2, 1.5]),
+                )
+            })
+            .collect()
     }
 
     #[test]
     fn random_layout_is_apart_upright_and_reproducible() {
-        let params = RandomSceneParams { machines: 8, ..Default::default() };
+        let params = RandomSceneParams {
+            machines: 8,
+            ..Default::default()
+        };
         let scene = random_scene(&candidates(), &params, 42).unwrap();
         assert_eq!(scene.objects.len(), 8);
         let outlines: Vec<Footprint> = scene.objects.iter().map(|o| o.footprint()).collect();
         for i in 0..outlines.len() {
             for j in i + 1..outlines.len() {
-                assert!(outlines[i].clear_of(&outlines[j], 0.6 - 1e-6), "{i} and {j} are too close");
+                assert!(
+                    outlines[i].clear_of(&outlines[j], 0.6 - 1e-6),
+                    "{i} and {j} are too close"
+                );
             }
             let (lo, hi) = scene.objects[i].world_bounds();
             assert!(lo[2].abs() < 1e-5, "machine {i} floats or sinks: {}", lo[2]);
-            assert!(lo[0] >= 1.0 - 1e-6 && lo[1] >= 1.0 - 1e-6 && hi[0] <= 29.0 + 1e-6 && hi[1] <= 19.0 + 1e-6);
+            assert!(
+                lo[0] >= 1.0 - 1e-6
+                    && lo[1] >= 1.0 - 1e-6
+                    && hi[0] <= 29.0 + 1e-6
+                    && hi[1] <= 19.0 + 1e-6
+            );
             assert!(pose::rigid_problem(&scene.objects[i].world_from_model).is_none());
             assert_eq!(scene.objects[i].world_from_model[2][2], 1.0, "upright");
         }
         // The first five use each candidate once.
-        let mut first: Vec<&str> = scene.objects[..5].iter().map(|o| o.model.as_str()).collect();
+        let mut first: Vec<&str> = scene.objects[..5]
+            .iter()
+            .map(|o| o.model.as_str())
+            .collect();
         first.sort();
         assert_eq!(first, ["m0", "m1", "m2", "m3", "m4"]);
         let plan = FloorPlan::of_scene(&scene, LayoutParams::default());
@@ -345,12 +436,19 @@ mod tests {
             assert!((1.5..=1.8).contains(&s[2]));
         }
         assert_eq!(random_scene(&candidates(), &params, 42).unwrap(), scene);
-        assert_ne!(random_scene(&candidates(), &params, 43).unwrap().objects, scene.objects);
+        assert_ne!(
+            random_scene(&candidates(), &params, 43).unwrap().objects,
+            scene.objects
+        );
     }
 
     #[test]
     fn a_full_hall_says_so() {
-        let params = RandomSceneParams { hall: Hall::new([6.0, 6.0, 4.0]), machines: 10, ..Default::default() };
+        let params = RandomSceneParams {
+            hall: Hall::new([6.0, 6.0, 4.0]),
+            machines: 10,
+            ..Default::default()
+        };
         let e = random_scene(&candidates(), &params, 1).unwrap_err();
         assert!(matches!(e, LayoutError::NoRoom { .. }), "{e}");
     }
@@ -364,7 +462,10 @@ mod tests {
         for s in &st {
             assert!(plan.station_free([s[0], s[1]]));
             assert!((0.5..=2.0).contains(&s[2]));
-            let on_loop = (s[0] - 2.0).abs() < 1e-9 || (s[0] - 28.0).abs() < 1e-9 || (s[1] - 2.0).abs() < 1e-9 || (s[1] - 18.0).abs() < 1e-9;
+            let on_loop = (s[0] - 2.0).abs() < 1e-9
+                || (s[0] - 28.0).abs() < 1e-9
+                || (s[1] - 2.0).abs() < 1e-9
+                || (s[1] - 18.0).abs() < 1e-9;
             assert!(on_loop, "{s:?}");
         }
     }

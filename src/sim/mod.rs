@@ -38,32 +38,53 @@ pub enum OutputError {
     #[error(transparent)]
     Scan(#[from] crate::io::Error),
     #[error("{}: {source}", path.display())]
-    Io { path: PathBuf, source: std::io::Error },
+    Io {
+        path: PathBuf,
+        source: std::io::Error,
+    },
     #[error("{}: could not serialise: {source}", path.display())]
-    Json { path: PathBuf, source: serde_json::Error },
+    Json {
+        path: PathBuf,
+        source: serde_json::Error,
+    },
     #[error("{}: {detail}", path.display())]
     Unsupported { path: PathBuf, detail: String },
 }
 
 /// The files written beside `scan` (`hall.ply` → `hall.gt.json`, `hall.changes.json`).
 pub fn sidecar_paths(scan: &Path) -> (PathBuf, PathBuf) {
-    let stem = scan.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+    let stem = scan
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_default();
     let dir = scan.parent().unwrap_or(Path::new(""));
-    (dir.join(format!("{stem}.gt.json")), dir.join(format!("{stem}.changes.json")))
+    (
+        dir.join(format!("{stem}.gt.json")),
+        dir.join(format!("{stem}.changes.json")),
+    )
 }
 
 /// Writes the scan (format by extension: `.ply`, or `.e57` with one scan per station),
 /// then `name.gt.json` and, for a rescan, `name.changes.json` beside it.
 /// Returns the paths written, scan first.
-pub fn write_outputs(scan_path: &Path, scan: &SimScan, gt: &GroundTruth, changes: Option<&Changes>) -> Result<Vec<PathBuf>, OutputError> {
-    let ext = scan_path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase);
+pub fn write_outputs(
+    scan_path: &Path,
+    scan: &SimScan,
+    gt: &GroundTruth,
+    changes: Option<&Changes>,
+) -> Result<Vec<PathBuf>, OutputError> {
+    let ext = scan_path
+        .extension()
+        .and_then(|e| e.to_str())
+        .map(str::to_ascii_lowercase);
     match ext.as_deref() {
         Some("ply") => crate::io::ply::write(scan_path, &scan.cloud)?,
         Some("e57") => crate::io::e57::write(scan_path, &scan.cloud)?,
         _ => {
             return Err(OutputError::Unsupported {
                 path: scan_path.to_path_buf(),
-                detail: "unknown scan extension for a simulated scan (expected .ply or .e57)".into(),
+                detail: "unknown scan extension for a simulated scan (expected .ply or .e57)"
+                    .into(),
             })
         }
     }
@@ -80,6 +101,12 @@ pub fn write_outputs(scan_path: &Path, scan: &SimScan, gt: &GroundTruth, changes
 
 /// Writes `value` as pretty JSON (same value, same bytes).
 pub fn write_json<T: serde::Serialize>(path: &Path, value: &T) -> Result<(), OutputError> {
-    let text = truth::to_json(value).map_err(|source| OutputError::Json { path: path.to_path_buf(), source })?;
-    std::fs::write(path, text).map_err(|source| OutputError::Io { path: path.to_path_buf(), source })
+    let text = truth::to_json(value).map_err(|source| OutputError::Json {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    std::fs::write(path, text).map_err(|source| OutputError::Io {
+        path: path.to_path_buf(),
+        source,
+    })
 }

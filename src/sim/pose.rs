@@ -10,7 +10,12 @@ use nalgebra::{Matrix3, Matrix4, Vector3};
 pub type RowMajor4 = [[f64; 4]; 4];
 
 /// The identity pose.
-pub const IDENTITY: RowMajor4 = [[1.0, 0.0, 0.0, 0.0], [0.0, 1.0, 0.0, 0.0], [0.0, 0.0, 1.0, 0.0], [0.0, 0.0, 0.0, 1.0]];
+pub const IDENTITY: RowMajor4 = [
+    [1.0, 0.0, 0.0, 0.0],
+    [0.0, 1.0, 0.0, 0.0],
+    [0.0, 0.0, 1.0, 0.0],
+    [0.0, 0.0, 0.0, 1.0],
+];
 
 /// Rotation tolerance for "rigid": hand-written files round to 4 digits (0.7071), so
 /// demanding 1e-9 would reject honest input while 1e-3 still rejects any scale or shear
@@ -28,7 +33,9 @@ pub fn rigid_problem(m: &RowMajor4) -> Option<String> {
     let r = rotation(m);
     let err = (r.transpose() * r - Matrix3::identity()).abs().max();
     if err > RIGID_TOLERANCE {
-        return Some(format!("rotation part is not orthonormal (RᵀR deviates from I by {err:.2e}): scale or shear"));
+        return Some(format!(
+            "rotation part is not orthonormal (RᵀR deviates from I by {err:.2e}): scale or shear"
+        ));
     }
     if r.determinant() < 0.0 {
         return Some("rotation part is a reflection (determinant < 0)".into());
@@ -38,7 +45,9 @@ pub fn rigid_problem(m: &RowMajor4) -> Option<String> {
 
 /// The upper-left 3×3 block.
 pub fn rotation(m: &RowMajor4) -> Matrix3<f64> {
-    Matrix3::new(m[0][0], m[0][1], m[0][2], m[1][0], m[1][1], m[1][2], m[2][0], m[2][1], m[2][2])
+    Matrix3::new(
+        m[0][0], m[0][1], m[0][2], m[1][0], m[1][1], m[1][2], m[2][0], m[2][1], m[2][2],
+    )
 }
 
 /// The translation column.
@@ -75,7 +84,12 @@ pub fn from_matrix(m: &Matrix4<f64>) -> RowMajor4 {
 /// An upright pose: turn by `yaw_rad` about z, then move to `t`.
 pub fn upright(t: [f64; 3], yaw_rad: f64) -> RowMajor4 {
     let (s, c) = yaw_rad.sin_cos();
-    [[c, -s, 0.0, t[0]], [s, c, 0.0, t[1]], [0.0, 0.0, 1.0, t[2]], [0.0, 0.0, 0.0, 1.0]]
+    [
+        [c, -s, 0.0, t[0]],
+        [s, c, 0.0, t[1]],
+        [0.0, 0.0, 1.0, t[2]],
+        [0.0, 0.0, 0.0, 1.0],
+    ]
 }
 
 /// `world_from_model` turned by `yaw_rad` about the vertical axis through `pivot` (world xy).

@@ -13,7 +13,9 @@
 use crate::rng::Rng;
 
 use super::footprint::Footprint;
-use super::layout::{agv_stations, pick_stations, shuffle, Candidate, FloorPlan, LayoutError, LayoutParams};
+use super::layout::{
+    agv_stations, pick_stations, shuffle, Candidate, FloorPlan, LayoutError, LayoutParams,
+};
 use super::pose;
 use super::scene::{facility_id, PlacedModel, Scene};
 use super::truth::{ChangeKind, Changes, Motion, TrueChange};
@@ -22,8 +24,15 @@ use super::truth::{ChangeKind, Changes, Motion, TrueChange};
 pub enum RescanError {
     #[error(transparent)]
     Layout(#[from] LayoutError),
-    #[error("facility {facility} ({model}): no free pose for its {motion:?} after {attempts} attempts")]
-    Stuck { facility: String, model: String, motion: Motion, attempts: usize },
+    #[error(
+        "facility {facility} ({model}): no free pose for its {motion:?} after {attempts} attempts"
+    )]
+    Stuck {
+        facility: String,
+        model: String,
+        motion: Motion,
+        attempts: usize,
+    },
 }
 
 /// What a rescan changes, with documented defaults.
@@ -75,7 +84,12 @@ const MOTION_ATTEMPTS: usize = 200;
 /// are drawn at random; a scene with fewer than four machines gets the roles in
 /// the order large move, turn, creep, removal. The arrival is drawn from
 /// `arrivals`, or from the scene's own models when that is empty.
-pub fn rescan(scene: &Scene, arrivals: &[Candidate], seed: u64, params: &RescanParams) -> Result<Rescan, RescanError> {
+pub fn rescan(
+    scene: &Scene,
+    arrivals: &[Candidate],
+    seed: u64,
+    params: &RescanParams,
+) -> Result<Rescan, RescanError> {
     let mut rng = Rng::new(seed);
     let mut plan = FloorPlan::of_scene(scene, params.layout);
     let mut objects = scene.objects.clone();
@@ -107,7 +121,9 @@ pub fn rescan(scene: &Scene, arrivals: &[Candidate], seed: u64, params: &RescanP
                 let old_outline = objects[k].footprint();
                 let old_centre = old_outline.center().unwrap_or([0.0; 2]);
                 let far_enough = |after: &pose::RowMajor4| {
-                    let c = Footprint::of_mesh(&objects[k].mesh, after).center().unwrap_or([0.0; 2]);
+                    let c = Footprint::of_mesh(&objects[k].mesh, after)
+                        .center()
+                        .unwrap_or([0.0; 2]);
                     pose::translation_between_m(&before, after) >= params.min_move_m
                         && (c[0] - old_centre[0]).hypot(c[1] - old_centre[1]) >= params.min_move_m
                 };
@@ -125,7 +141,10 @@ pub fn rescan(scene: &Scene, arrivals: &[Candidate], seed: u64, params: &RescanP
                 let (after, outline) = (0..MOTION_ATTEMPTS)
                     .find_map(|_| {
                         let sign = if rng.uniform() < 0.5 { -1.0 } else { 1.0 };
-                        let yaw_rad = sign * rng.range(params.turn_deg[0], params.turn_deg[1]).to_radians();
+                        let yaw_rad = sign
+                            * rng
+                                .range(params.turn_deg[0], params.turn_deg[1])
+                                .to_radians();
                         let after = pose::turned_about(&before, pivot, yaw_rad);
                         let outline = Footprint::of_mesh(&objects[k].mesh, &after);
                         plan.is_free(&outline, Some(k)).then_some((after, outline))
@@ -140,7 +159,8 @@ pub fn rescan(scene: &Scene, arrivals: &[Candidate], seed: u64, params: &RescanP
                     .find_map(|_| {
                         let heading = rng.range(0.0, std::f64::consts::TAU);
                         let d = rng.range(params.creep_m[0], params.creep_m[1]);
-                        let after = pose::translated(&before, [d * heading.cos(), d * heading.sin(), 0.0]);
+                        let after =
+                            pose::translated(&before, [d * heading.cos(), d * heading.sin(), 0.0]);
                         let outline = Footprint::of_mesh(&objects[k].mesh, &after);
                         plan.is_free(&outline, Some(k)).then_some((after, outline))
                     })
@@ -167,13 +187,27 @@ pub fn rescan(scene: &Scene, arrivals: &[Candidate], seed: u64, params: &RescanP
     }
 
     // The arrival.
-    let own: Vec<Candidate> = scene.objects.iter().map(|o| Candidate { name: o.model.clone(), mesh: o.mesh.clone() }).collect();
-    let pool = if arrivals.is_empty() { &own[..] } else { arrivals };
+    let own: Vec<Candidate> = scene
+        .objects
+        .iter()
+        .map(|o| Candidate {
+            name: o.model.clone(),
+            mesh: o.mesh.clone(),
+        })
+        .collect();
+    let pool = if arrivals.is_empty() {
+        &own[..]
+    } else {
+        arrivals
+    };
     if !pool.is_empty() {
         let cand = &pool[rng.below(pool.len())];
         let (after, _) = plan
             .draw_free_pose(&cand.mesh, &mut rng, None)
-            .ok_or_else(|| LayoutError::NoRoom { model: cand.name.clone(), attempts: params.layout.attempts })?;
+            .ok_or_else(|| LayoutError::NoRoom {
+                model: cand.name.clone(),
+                attempts: params.layout.attempts,
+            })?;
         let facility = next_facility_id(scene);
         changes.push(TrueChange {
             kind: ChangeKind::Added,
@@ -185,13 +219,22 @@ pub fn rescan(scene: &Scene, arrivals: &[Candidate], seed: u64, params: &RescanP
             before: None,
             after: Some(after),
         });
-        objects.push(PlacedModel { facility, model: cand.name.clone(), mesh: cand.mesh.clone(), world_from_model: after });
+        objects.push(PlacedModel {
+            facility,
+            model: cand.name.clone(),
+            mesh: cand.mesh.clone(),
+            world_from_model: after,
+        });
     }
     if let Some(k) = removed {
         objects.remove(k);
     }
 
-    let mut new_scene = Scene { objects, seed, ..scene.clone() };
+    let mut new_scene = Scene {
+        objects,
+        seed,
+        ..scene.clone()
+    };
     // Stations see the hall as it is now: no ghosts of old places.
     let now = FloorPlan::of_scene(&new_scene, params.layout);
     let n = params.stations.unwrap_or(scene.stations.len());
@@ -202,15 +245,32 @@ pub fn rescan(scene: &Scene, arrivals: &[Candidate], seed: u64, params: &RescanP
     };
 
     changes.sort_by(|a, b| a.facility.cmp(&b.facility));
-    let mut unchanged: Vec<String> =
-        scene.objects.iter().map(|o| o.facility.clone()).filter(|f| !changes.iter().any(|c| &c.facility == f)).collect();
+    let mut unchanged: Vec<String> = scene
+        .objects
+        .iter()
+        .map(|o| o.facility.clone())
+        .filter(|f| !changes.iter().any(|c| &c.facility == f))
+        .collect();
     unchanged.sort();
-    let changes = Changes { from: format!("scene seed {}", scene.seed), to: format!("rescan seed {seed}"), changes, unchanged };
-    Ok(Rescan { scene: new_scene, changes })
+    let changes = Changes {
+        from: format!("scene seed {}", scene.seed),
+        to: format!("rescan seed {seed}"),
+        changes,
+        unchanged,
+    };
+    Ok(Rescan {
+        scene: new_scene,
+        changes,
+    })
 }
 
 /// One past the highest `F-nnnn` in the scene (ids of another shape are skipped).
 fn next_facility_id(scene: &Scene) -> String {
-    let highest = scene.objects.iter().filter_map(|o| o.facility.strip_prefix("F-")?.parse::<usize>().ok()).max().unwrap_or(0);
+    let highest = scene
+        .objects
+        .iter()
+        .filter_map(|o| o.facility.strip_prefix("F-")?.parse::<usize>().ok())
+        .max()
+        .unwrap_or(0);
     facility_id(highest + 1)
 }

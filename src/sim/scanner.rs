@@ -92,20 +92,35 @@ impl Raycaster {
                 let w = pose::apply(world_from_model, v.map(f64::from));
                 Vector::new(w[0] as f32, w[1] as f32, w[2] as f32)
             }));
-            indices.extend(mesh.triangles.iter().map(|t| [t[0] + base, t[1] + base, t[2] + base]));
+            indices.extend(
+                mesh.triangles
+                    .iter()
+                    .map(|t| [t[0] + base, t[1] + base, t[2] + base]),
+            );
             owner.extend(std::iter::repeat_n(label, mesh.triangles.len()));
         };
         let h = scene.hall.size_m;
         let half = 0.5 * scene.hall.column_size_m;
         for c in &scene.hall.columns {
-            add(&box_mesh([c[0] - half, c[1] - half, 0.0], [c[0] + half, c[1] + half, h[2]]), &pose::IDENTITY, LABEL_STRUCTURE);
+            add(
+                &box_mesh(
+                    [c[0] - half, c[1] - half, 0.0],
+                    [c[0] + half, c[1] + half, h[2]],
+                ),
+                &pose::IDENTITY,
+                LABEL_STRUCTURE,
+            );
         }
         for (k, o) in scene.objects.iter().enumerate() {
             // `Scene` fields are public, so a scene need not have come through
             // `Scene::resolve`: parry must never see a bad index or a NaN.
-            check_mesh(&o.mesh).map_err(|d| ScanError::Mesh(format!("object {k} ({}): {d}", o.model)))?;
+            check_mesh(&o.mesh)
+                .map_err(|d| ScanError::Mesh(format!("object {k} ({}): {d}", o.model)))?;
             if let Some(problem) = pose::rigid_problem(&o.world_from_model) {
-                return Err(ScanError::Mesh(format!("object {k} ({}): world_from_model {problem}", o.model)));
+                return Err(ScanError::Mesh(format!(
+                    "object {k} ({}): world_from_model {problem}",
+                    o.model
+                )));
             }
             add(&o.mesh, &o.world_from_model, k as u32 + 1);
         }
@@ -113,9 +128,16 @@ impl Raycaster {
             None
         } else {
             // No cleaning flags: deleting or merging triangles would break `owner`'s indexing.
-            Some(TriMesh::with_flags(vertices, indices, TriMeshFlags::empty()).map_err(|e| ScanError::Mesh(format!("{e:?}")))?)
+            Some(
+                TriMesh::with_flags(vertices, indices, TriMeshFlags::empty())
+                    .map_err(|e| ScanError::Mesh(format!("{e:?}")))?,
+            )
         };
-        Ok(Raycaster { mesh, owner, hall_m: h })
+        Ok(Raycaster {
+            mesh,
+            owner,
+            hall_m: h,
+        })
     }
 
     /// Triangles in the BVH (models and columns; the hall shell is analytic).
@@ -135,12 +157,23 @@ impl Raycaster {
             );
             // `solid`: a station is never inside a model, and a hollow cast would
             // only matter for rays that start inside one.
-            if let Some((tri, t)) = CompositeShapeRef(mesh).cast_local_ray(&ray, limit as f32, true) {
-                let label = self.owner.get(tri as usize).copied().unwrap_or(LABEL_STRUCTURE);
-                return Some(Hit { range_m: f64::from(t), label });
+            if let Some((tri, t)) = CompositeShapeRef(mesh).cast_local_ray(&ray, limit as f32, true)
+            {
+                let label = self
+                    .owner
+                    .get(tri as usize)
+                    .copied()
+                    .unwrap_or(LABEL_STRUCTURE);
+                return Some(Hit {
+                    range_m: f64::from(t),
+                    label,
+                });
             }
         }
-        (shell <= max_range_m).then_some(Hit { range_m: shell, label: LABEL_STRUCTURE })
+        (shell <= max_range_m).then_some(Hit {
+            range_m: shell,
+            label: LABEL_STRUCTURE,
+        })
     }
 
     /// Distance from `origin` inside the hall box to where the ray leaves it.
@@ -169,13 +202,23 @@ pub fn simulate(scene: &Scene) -> Result<SimScan, ScanError> {
     params.check()?;
     let (n_az, n_el) = params.pattern();
     let rays_per_station = params.rays_per_station();
-    let _span = tracing::info_span!("simulate", stations = scene.stations.len(), rays_per_station).entered();
+    let _span = tracing::info_span!(
+        "simulate",
+        stations = scene.stations.len(),
+        rays_per_station
+    )
+    .entered();
 
     let caster = Raycaster::new(scene)?;
-    tracing::debug!(triangles = caster.triangles(), "ray-casting structure built");
+    tracing::debug!(
+        triangles = caster.triangles(),
+        "ray-casting structure built"
+    );
 
     let az_step_rad = std::f64::consts::TAU / n_az as f64;
-    let azimuth: Vec<(f64, f64)> = (0..n_az).map(|c| (c as f64 * az_step_rad).sin_cos()).collect();
+    let azimuth: Vec<(f64, f64)> = (0..n_az)
+        .map(|c| (c as f64 * az_step_rad).sin_cos())
+        .collect();
     let seed = scene.seed;
 
     // One task per (station, elevation row): ~700 rays each at 0.2°, enough work to
@@ -187,10 +230,15 @@ pub fn simulate(scene: &Scene) -> Result<SimScan, ScanError> {
             let origin = scene.stations[s];
             let el_rad = (params.elevation_min_deg + r as f64 * params.step_deg).to_radians();
             let (sin_el, cos_el) = el_rad.sin_cos();
-            let mut row = Row { points: Vec::with_capacity(n_az), labels: Vec::with_capacity(n_az) };
+            let mut row = Row {
+                points: Vec::with_capacity(n_az),
+                labels: Vec::with_capacity(n_az),
+            };
             for (c, &(sin_az, cos_az)) in azimuth.iter().enumerate() {
                 let dir = [cos_el * cos_az, cos_el * sin_az, sin_el];
-                let Some(hit) = caster.cast(origin, dir, params.max_range_m) else { continue };
+                let Some(hit) = caster.cast(origin, dir, params.max_range_m) else {
+                    continue;
+                };
                 let ray_index = s as u64 * rays_per_station + (r * n_az + c) as u64;
                 let mut rng = Rng::derive(seed, ray_index);
                 let stray = rng.uniform() < params.stray_share && hit.range_m > STRAY_MIN_RANGE_M;
@@ -199,7 +247,10 @@ pub fn simulate(scene: &Scene) -> Result<SimScan, ScanError> {
                 } else {
                     // Range noise acts along the beam: that is how a time-of-flight or
                     // phase scanner errs, not as isotropic jitter.
-                    ((hit.range_m + params.range_noise_m * rng.gaussian()).max(0.0), hit.label)
+                    (
+                        (hit.range_m + params.range_noise_m * rng.gaussian()).max(0.0),
+                        hit.label,
+                    )
                 };
                 row.points.push([
                     (origin[0] + range_m * dir[0]) as f32,
@@ -232,7 +283,12 @@ pub fn simulate(scene: &Scene) -> Result<SimScan, ScanError> {
     }
     tracing::info!(points = points.len(), "simulated scan");
     // The hall lies near the world origin, so offsets from zero keep f32 precision.
-    let cloud = PointCloud { origin: [0.0; 3], points, sensor_origins, ..Default::default() };
+    let cloud = PointCloud {
+        origin: [0.0; 3],
+        points,
+        sensor_origins,
+        ..Default::default()
+    };
     Ok(SimScan { cloud, labels })
 }
 
@@ -254,7 +310,12 @@ mod tests {
                 world_from_model: pose::upright([6.0, 5.0, 0.0], 0.0),
             }],
             stations: vec![[2.0, 5.0, 0.5]],
-            scanner: ScannerParams { step_deg: 5.0, range_noise_m: 0.0, stray_share: 0.0, ..Default::default() },
+            scanner: ScannerParams {
+                step_deg: 5.0,
+                range_noise_m: 0.0,
+                stray_share: 0.0,
+                ..Default::default()
+            },
             seed: 1,
         }
     }
@@ -264,13 +325,20 @@ mod tests {
         let scene = scene_with_cube();
         let caster = Raycaster::new(&scene).unwrap();
         let hit = caster.cast([2.0, 5.0, 0.5], [1.0, 0.0, 0.0], 40.0).unwrap();
-        assert!((hit.range_m - 3.5).abs() < 1e-5 && hit.label == 1, "{hit:?}");
-        let wall = caster.cast([2.0, 5.0, 0.5], [-1.0, 0.0, 0.0], 40.0).unwrap();
+        assert!(
+            (hit.range_m - 3.5).abs() < 1e-5 && hit.label == 1,
+            "{hit:?}"
+        );
+        let wall = caster
+            .cast([2.0, 5.0, 0.5], [-1.0, 0.0, 0.0], 40.0)
+            .unwrap();
         assert!((wall.range_m - 2.0).abs() < 1e-12 && wall.label == LABEL_STRUCTURE);
         let ceiling = caster.cast([2.0, 5.0, 0.5], [0.0, 0.0, 1.0], 40.0).unwrap();
         assert!((ceiling.range_m - 3.5).abs() < 1e-12);
         assert!(caster.cast([2.0, 5.0, 0.5], [1.0, 0.0, 0.0], 3.0).is_none());
-        assert!(caster.cast([2.0, 5.0, 0.5], [-1.0, 0.0, 0.0], 1.9).is_none());
+        assert!(caster
+            .cast([2.0, 5.0, 0.5], [-1.0, 0.0, 0.0], 1.9)
+            .is_none());
     }
 
     #[test]
@@ -286,7 +354,10 @@ mod tests {
         assert_eq!(origins[1].position, [8.0, 2.0, 1.5]);
         assert_eq!(scan.labels.len(), scan.cloud.len());
         // Nothing is beyond reach in a 10 m hall: one point per ray.
-        assert_eq!(scan.cloud.len() as u64, 2 * scene.scanner.rays_per_station());
+        assert_eq!(
+            scan.cloud.len() as u64,
+            2 * scene.scanner.rays_per_station()
+        );
     }
 
     #[test]

@@ -26,11 +26,17 @@ pub enum SceneError {
     #[error("{field}: {detail}")]
     Invalid { field: String, detail: String },
     #[error("placements: model {model:?} could not be loaded: {source}")]
-    Model { model: String, source: Box<dyn std::error::Error + Send + Sync> },
+    Model {
+        model: String,
+        source: Box<dyn std::error::Error + Send + Sync>,
+    },
 }
 
 fn invalid(field: impl Into<String>, detail: impl Into<String>) -> SceneError {
-    SceneError::Invalid { field: field.into(), detail: detail.into() }
+    SceneError::Invalid {
+        field: field.into(),
+        detail: detail.into(),
+    }
 }
 
 /// A scene file exactly as DESIGN.md shows it, plus optional fields with defaults.
@@ -170,7 +176,13 @@ impl ScannerParams {
 
     /// The first field that is out of range, if any.
     pub fn check(&self) -> Result<(), SceneError> {
-        let finite = |name: &str, v: f64| if v.is_finite() { Ok(()) } else { Err(invalid(name, "must be a finite number")) };
+        let finite = |name: &str, v: f64| {
+            if v.is_finite() {
+                Ok(())
+            } else {
+                Err(invalid(name, "must be a finite number"))
+            }
+        };
         finite("step_deg", self.step_deg)?;
         finite("elevation_min_deg", self.elevation_min_deg)?;
         finite("elevation_max_deg", self.elevation_max_deg)?;
@@ -178,10 +190,18 @@ impl ScannerParams {
         finite("max_range_m", self.max_range_m)?;
         finite("stray_share", self.stray_share)?;
         if !(self.step_deg > 0.0 && self.step_deg <= 90.0) {
-            return Err(invalid("step_deg", format!("{} is outside (0, 90]", self.step_deg)));
+            return Err(invalid(
+                "step_deg",
+                format!("{} is outside (0, 90]", self.step_deg),
+            ));
         }
-        if !(-90.0..=90.0).contains(&self.elevation_min_deg) || !(-90.0..=90.0).contains(&self.elevation_max_deg) {
-            return Err(invalid("elevation_min_deg", "elevations must lie in [−90, 90]"));
+        if !(-90.0..=90.0).contains(&self.elevation_min_deg)
+            || !(-90.0..=90.0).contains(&self.elevation_max_deg)
+        {
+            return Err(invalid(
+                "elevation_min_deg",
+                "elevations must lie in [−90, 90]",
+            ));
         }
         if self.elevation_min_deg > self.elevation_max_deg {
             return Err(invalid("elevation_min_deg", "is above elevation_max_deg"));
@@ -199,7 +219,10 @@ impl ScannerParams {
         if rays > MAX_RAYS_PER_STATION {
             return Err(invalid(
                 "step_deg",
-                format!("{} gives {rays} rays per station, more than {MAX_RAYS_PER_STATION}", self.step_deg),
+                format!(
+                    "{} gives {rays} rays per station, more than {MAX_RAYS_PER_STATION}",
+                    self.step_deg
+                ),
             ));
         }
         Ok(())
@@ -218,22 +241,35 @@ pub struct Hall {
 impl Hall {
     /// A hall with no columns.
     pub fn new(size_m: [f64; 3]) -> Hall {
-        Hall { size_m, columns: vec![], column_size_m: defaults::column_size_m() }
+        Hall {
+            size_m,
+            columns: vec![],
+            column_size_m: defaults::column_size_m(),
+        }
     }
 
     /// Column outlines on the floor.
     pub fn column_footprints(&self) -> Vec<Footprint> {
-        self.columns.iter().map(|&c| Footprint::square(c, self.column_size_m)).collect()
+        self.columns
+            .iter()
+            .map(|&c| Footprint::square(c, self.column_size_m))
+            .collect()
     }
 
     /// Column centres for a grid of the given spacing, ≥ 1 m from every wall.
     pub fn grid_columns(size_m: [f64; 3], spacing_m: [f64; 2]) -> Vec<[f64; 2]> {
         let along = |len: f64, s: f64| -> Vec<f64> {
-            (1..).map(|k| k as f64 * s).take_while(|&x| x <= len - 1.0).filter(|&x| x >= 1.0).collect()
+            (1..)
+                .map(|k| k as f64 * s)
+                .take_while(|&x| x <= len - 1.0)
+                .filter(|&x| x >= 1.0)
+                .collect()
         };
         let xs = along(size_m[0], spacing_m[0]);
         let ys = along(size_m[1], spacing_m[1]);
-        ys.iter().flat_map(|&y| xs.iter().map(move |&x| [x, y])).collect()
+        ys.iter()
+            .flat_map(|&y| xs.iter().map(move |&x| [x, y]))
+            .collect()
     }
 }
 
@@ -298,13 +334,19 @@ impl SceneFile {
 
 impl Scene {
     /// Validates `file` and loads each distinct model once through `load`.
-    pub fn resolve<E>(file: &SceneFile, mut load: impl FnMut(&str) -> Result<Mesh, E>) -> Result<Scene, SceneError>
+    pub fn resolve<E>(
+        file: &SceneFile,
+        mut load: impl FnMut(&str) -> Result<Mesh, E>,
+    ) -> Result<Scene, SceneError>
     where
         E: Into<Box<dyn std::error::Error + Send + Sync>>,
     {
         let size = file.hall_m;
         if size.iter().any(|v| !v.is_finite() || *v <= 0.0) {
-            return Err(invalid("hall_m", format!("{size:?}: every side must be a positive number")));
+            return Err(invalid(
+                "hall_m",
+                format!("{size:?}: every side must be a positive number"),
+            ));
         }
         let columns = match &file.columns {
             None => vec![],
@@ -321,10 +363,17 @@ impl Scene {
         }
         for (i, c) in columns.iter().enumerate() {
             if !(c[0] > 0.0 && c[0] < size[0] && c[1] > 0.0 && c[1] < size[1]) {
-                return Err(invalid(format!("columns[{i}]"), format!("{c:?} is not inside the hall floor")));
+                return Err(invalid(
+                    format!("columns[{i}]"),
+                    format!("{c:?} is not inside the hall floor"),
+                ));
             }
         }
-        let hall = Hall { size_m: size, columns, column_size_m: file.column_size_m };
+        let hall = Hall {
+            size_m: size,
+            columns,
+            column_size_m: file.column_size_m,
+        };
 
         let scanner = ScannerParams {
             step_deg: file.step_deg,
@@ -337,12 +386,18 @@ impl Scene {
         scanner.check()?;
 
         if file.stations.is_empty() {
-            return Err(invalid("stations", "at least one scanner station is needed"));
+            return Err(invalid(
+                "stations",
+                "at least one scanner station is needed",
+            ));
         }
         for (i, s) in file.stations.iter().enumerate() {
             // Strictly inside: a station on a wall would see half the world through it.
             if !(0..3).all(|k| s[k].is_finite() && s[k] > 0.0 && s[k] < size[k]) {
-                return Err(invalid(format!("stations[{i}]"), format!("{s:?} is not inside the hall {size:?}")));
+                return Err(invalid(
+                    format!("stations[{i}]"),
+                    format!("{s:?} is not inside the hall {size:?}"),
+                ));
             }
         }
 
@@ -357,8 +412,16 @@ impl Scene {
             let mesh = match meshes.get(&p.model) {
                 Some(m) => m.clone(),
                 None => {
-                    let mesh = load(&p.model).map_err(|e| SceneError::Model { model: p.model.clone(), source: e.into() })?;
-                    check_mesh(&mesh).map_err(|d| invalid(format!("{field}.model"), format!("model {:?}: {d}", p.model)))?;
+                    let mesh = load(&p.model).map_err(|e| SceneError::Model {
+                        model: p.model.clone(),
+                        source: e.into(),
+                    })?;
+                    check_mesh(&mesh).map_err(|d| {
+                        invalid(
+                            format!("{field}.model"),
+                            format!("model {:?}: {d}", p.model),
+                        )
+                    })?;
                     let mesh = Arc::new(mesh);
                     meshes.insert(p.model.clone(), mesh.clone());
                     mesh
@@ -366,12 +429,27 @@ impl Scene {
             };
             let facility = p.facility.clone().unwrap_or_else(|| facility_id(i + 1));
             if !seen_ids.insert(facility.clone()) {
-                return Err(invalid(format!("{field}.facility"), format!("{facility} is used twice")));
+                return Err(invalid(
+                    format!("{field}.facility"),
+                    format!("{facility} is used twice"),
+                ));
             }
-            objects.push(PlacedModel { facility, model: p.model.clone(), mesh, world_from_model: p.world_from_model });
+            objects.push(PlacedModel {
+                facility,
+                model: p.model.clone(),
+                mesh,
+                world_from_model: p.world_from_model,
+            });
         }
 
-        Ok(Scene { library: file.library.clone(), hall, objects, stations: file.stations.clone(), scanner, seed: file.seed })
+        Ok(Scene {
+            library: file.library.clone(),
+            hall,
+            objects,
+            stations: file.stations.clone(),
+            scanner,
+            seed: file.seed,
+        })
     }
 
     /// The scene as a file again, with facility ids written out so that a later
@@ -383,14 +461,19 @@ impl Scene {
             placements: self
                 .objects
                 .iter()
-                .map(|o| PlacementSpec { model: o.model.clone(), world_from_model: o.world_from_model, facility: Some(o.facility.clone()) })
+                .map(|o| PlacementSpec {
+                    model: o.model.clone(),
+                    world_from_model: o.world_from_model,
+                    facility: Some(o.facility.clone()),
+                })
                 .collect(),
             stations: self.stations.clone(),
             step_deg: self.scanner.step_deg,
             range_noise_m: self.scanner.range_noise_m,
             max_range_m: self.scanner.max_range_m,
             seed: self.seed,
-            columns: (!self.hall.columns.is_empty()).then(|| Columns::At(self.hall.columns.clone())),
+            columns: (!self.hall.columns.is_empty())
+                .then(|| Columns::At(self.hall.columns.clone())),
             column_size_m: self.hall.column_size_m,
             elevation_min_deg: self.scanner.elevation_min_deg,
             elevation_max_deg: self.scanner.elevation_max_deg,
@@ -404,11 +487,19 @@ pub(crate) fn check_mesh(mesh: &Mesh) -> Result<(), String> {
     if mesh.triangles.is_empty() {
         return Err("has no triangles".into());
     }
-    if let Some(i) = mesh.vertices.iter().position(|v| v.iter().any(|c| !c.is_finite())) {
+    if let Some(i) = mesh
+        .vertices
+        .iter()
+        .position(|v| v.iter().any(|c| !c.is_finite()))
+    {
         return Err(format!("vertex {i} is not finite"));
     }
     let n = mesh.vertices.len() as u32;
-    if let Some(t) = mesh.triangles.iter().position(|t| t.iter().any(|&i| i >= n)) {
+    if let Some(t) = mesh
+        .triangles
+        .iter()
+        .position(|t| t.iter().any(|&i| i >= n))
+    {
         return Err(format!("triangle {t} indexes past the {n} vertices"));
     }
     Ok(())
@@ -451,10 +542,14 @@ mod tests {
         assert!(e.starts_with("placements[0].world_from_model"), "{e}");
 
         let file = SceneFile::from_json(MINIMAL).unwrap();
-        let e = Scene::resolve(&file, |_| Err::<Mesh, _>("no such model")).unwrap_err().to_string();
+        let e = Scene::resolve(&file, |_| Err::<Mesh, _>("no such model"))
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("\"agv\"") && e.contains("no such model"), "{e}");
 
-        let e = SceneFile::from_json(r#"{"hall_m": [1,1,1], "stations": [], "step_dge": 1}"#).unwrap_err().to_string();
+        let e = SceneFile::from_json(r#"{"hall_m": [1,1,1], "stations": [], "step_dge": 1}"#)
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("step_dge"), "{e}");
     }
 

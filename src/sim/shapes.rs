@@ -56,13 +56,18 @@ pub fn cylinder(center: [f64; 2], radius_m: f64, z0: f64, z1: f64, segments: usi
     let mut mesh = Mesh::default();
     for k in 0..segments {
         let a = std::f64::consts::TAU * k as f64 / segments as f64;
-        let (x, y) = (center[0] + radius_m * a.cos(), center[1] + radius_m * a.sin());
+        let (x, y) = (
+            center[0] + radius_m * a.cos(),
+            center[1] + radius_m * a.sin(),
+        );
         mesh.vertices.push([x as f32, y as f32, z0 as f32]);
         mesh.vertices.push([x as f32, y as f32, z1 as f32]);
     }
     let bottom = mesh.vertices.len() as u32;
-    mesh.vertices.push([center[0] as f32, center[1] as f32, z0 as f32]);
-    mesh.vertices.push([center[0] as f32, center[1] as f32, z1 as f32]);
+    mesh.vertices
+        .push([center[0] as f32, center[1] as f32, z0 as f32]);
+    mesh.vertices
+        .push([center[0] as f32, center[1] as f32, z1 as f32]);
     let s = segments as u32;
     for k in 0..s {
         let (a0, a1) = (2 * k, 2 * k + 1);
@@ -90,18 +95,36 @@ pub fn machine_mesh(seed: u64, size_m: [f64; 3]) -> Mesh {
     let house_w = w * rng.range(0.6, 0.9);
     let x0 = rng.range(-hl, hl - house_l);
     let y0 = rng.range(-hw, hw - house_w);
-    mesh.append(&subdivided_box([x0, y0, plinth_h], [x0 + house_l, y0 + house_w, h], 5));
+    mesh.append(&subdivided_box(
+        [x0, y0, plinth_h],
+        [x0 + house_l, y0 + house_w, h],
+        5,
+    ));
 
     // A tank at the free end: it makes the outline asymmetric, so a turned machine
     // is distinguishable from itself rotated by 180°.
     let r = 0.18 * w.min(l);
-    let tank_x = if x0 + 0.5 * house_l < 0.0 { hl - 1.2 * r } else { -hl + 1.2 * r };
-    mesh.append(&cylinder([tank_x, hw - 1.2 * r], r, plinth_h, plinth_h + (h - plinth_h) * rng.range(0.5, 0.9), 48));
+    let tank_x = if x0 + 0.5 * house_l < 0.0 {
+        hl - 1.2 * r
+    } else {
+        -hl + 1.2 * r
+    };
+    mesh.append(&cylinder(
+        [tank_x, hw - 1.2 * r],
+        r,
+        plinth_h,
+        plinth_h + (h - plinth_h) * rng.range(0.5, 0.9),
+        48,
+    ));
 
     // Control cabinet standing on the floor beside the plinth.
     let cab = [0.25 * l.min(2.0), 0.2 * w.min(1.5), 0.8 * h];
     let cx = rng.range(-hl + 0.5 * cab[0], hl - 0.5 * cab[0]);
-    mesh.append(&subdivided_box([cx - 0.5 * cab[0], -hw - cab[1], 0.0], [cx + 0.5 * cab[0], -hw, cab[2]], 4));
+    mesh.append(&subdivided_box(
+        [cx - 0.5 * cab[0], -hw - cab[1], 0.0],
+        [cx + 0.5 * cab[0], -hw, cab[2]],
+        4,
+    ));
     mesh
 }
 
@@ -115,7 +138,11 @@ mod tests {
             .iter()
             .map(|t| {
                 let [a, b, c] = t.map(|i| m.vertices[i as usize].map(f64::from));
-                let cr = [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]];
+                let cr = [
+                    a[1] * b[2] - a[2] * b[1],
+                    a[2] * b[0] - a[0] * b[2],
+                    a[0] * b[1] - a[1] * b[0],
+                ];
                 (cr[0] * c[0] + cr[1] * c[1] + cr[2] * c[2]) / 6.0
             })
             .sum()
@@ -139,7 +166,14 @@ mod tests {
         let b = m.bounds().unwrap();
         assert!(b.min[2].abs() < 1e-6);
         assert!((b.max[2] - 2.0).abs() < 1e-5);
-        assert!((500..5000).contains(&m.triangles.len()), "{}", m.triangles.len());
-        assert_ne!(machine_mesh(3, [3.0, 1.5, 2.0]).vertices, machine_mesh(4, [3.0, 1.5, 2.0]).vertices);
+        assert!(
+            (500..5000).contains(&m.triangles.len()),
+            "{}",
+            m.triangles.len()
+        );
+        assert_ne!(
+            machine_mesh(3, [3.0, 1.5, 2.0]).vertices,
+            machine_mesh(4, [3.0, 1.5, 2.0]).vertices
+        );
     }
 }

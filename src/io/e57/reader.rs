@@ -41,7 +41,8 @@ const MAX_RESERVE_POINTS: u64 = 1 << 20;
 ///
 /// An attribute is kept only if every scan that has points has it.
 pub fn read(path: &Path) -> Result<CloudFile> {
-    let mut file = E57Reader::from_file(path).map_err(|e| Error::format(path, format!("not a readable E57 file: {e}")))?;
+    let mut file = E57Reader::from_file(path)
+        .map_err(|e| Error::format(path, format!("not a readable E57 file: {e}")))?;
     let header = file.header();
     let scans = file.pointclouds();
 
@@ -51,7 +52,8 @@ pub fn read(path: &Path) -> Result<CloudFile> {
     let mut records: u64 = 0;
     for (index, scan) in scans.iter().enumerate() {
         let label = scan_label(index, scan);
-        let layout = Layout::of(scan).map_err(|detail| Error::format(path, format!("{label}: {detail}")))?;
+        let layout =
+            Layout::of(scan).map_err(|detail| Error::format(path, format!("{label}: {detail}")))?;
         for record in &scan.prototype {
             let name = field_name(&record.name).to_string();
             if !fields.contains(&name) {
@@ -61,12 +63,22 @@ pub fn read(path: &Path) -> Result<CloudFile> {
         let pose = match &scan.transform {
             None => None,
             Some(t) => Some(Pose::from_e57(t).ok_or_else(|| {
-                Error::format(path, format!("{label}: pose has a zero or non-finite quaternion or translation"))
+                Error::format(
+                    path,
+                    format!("{label}: pose has a zero or non-finite quaternion or translation"),
+                )
             })?),
         };
-        let raw = file.pointcloud_raw(scan).map_err(|e| Error::format(path, format!("{label}: {e}")))?;
-        let part = read_scan(raw, &layout, pose, scan.records, &mut origin)
-            .map_err(|(read, e)| Error::format(path, format!("{label}: after {read} of {} records: {e}", scan.records)))?;
+        let raw = file
+            .pointcloud_raw(scan)
+            .map_err(|e| Error::format(path, format!("{label}: {e}")))?;
+        let part =
+            read_scan(raw, &layout, pose, scan.records, &mut origin).map_err(|(read, e)| {
+                Error::format(
+                    path,
+                    format!("{label}: after {read} of {} records: {e}", scan.records),
+                )
+            })?;
         records += part.records;
         parts.push(part);
     }
@@ -75,7 +87,12 @@ pub fn read(path: &Path) -> Result<CloudFile> {
         1 => format!("E57 {}.{}", header.major, header.minor),
         n => format!("E57 {}.{} ({n} scans)", header.major, header.minor),
     };
-    Ok(CloudFile { cloud: merge(parts, origin.unwrap_or([0.0; 3])), format, fields, records })
+    Ok(CloudFile {
+        cloud: merge(parts, origin.unwrap_or([0.0; 3])),
+        format,
+        fields,
+        records,
+    })
 }
 
 /// "scan 0 'name'" for error messages, so a user can find the scan in a viewer.
@@ -111,11 +128,17 @@ impl Layout {
         let proto = &scan.prototype;
         let find = |name: RecordName| proto.iter().position(|r| r.name == name);
         let find_ext = |tag: &str| {
-            proto.iter().position(|r| matches!(&r.name, RecordName::Unknown { name, .. } if name == tag))
+            proto
+                .iter()
+                .position(|r| matches!(&r.name, RecordName::Unknown { name, .. } if name == tag))
         };
         let triple = |a: Option<usize>, b: Option<usize>, c: Option<usize>| Some([a?, b?, c?]);
-        let cartesian = triple(find(RecordName::CartesianX), find(RecordName::CartesianY), find(RecordName::CartesianZ))
-            .map(|xyz| (xyz, find(RecordName::CartesianInvalidState)));
+        let cartesian = triple(
+            find(RecordName::CartesianX),
+            find(RecordName::CartesianY),
+            find(RecordName::CartesianZ),
+        )
+        .map(|xyz| (xyz, find(RecordName::CartesianInvalidState)));
         let spherical = triple(
             find(RecordName::SphericalRange),
             find(RecordName::SphericalAzimuth),
@@ -123,25 +146,51 @@ impl Layout {
         )
         .map(|rae| (rae, find(RecordName::SphericalInvalidState)));
         if cartesian.is_none() && spherical.is_none() {
-            return Err("has neither cartesianX/Y/Z nor sphericalRange/Azimuth/Elevation fields".into());
+            return Err(
+                "has neither cartesianX/Y/Z nor sphericalRange/Azimuth/Elevation fields".into(),
+            );
         }
-        let color = match triple(find(RecordName::ColorRed), find(RecordName::ColorGreen), find(RecordName::ColorBlue)) {
+        let color = match triple(
+            find(RecordName::ColorRed),
+            find(RecordName::ColorGreen),
+            find(RecordName::ColorBlue),
+        ) {
             None => None,
             Some(rgb) => {
                 let limits = scan.color_limits.as_ref();
                 let channel = |i: usize| {
                     let (min, max) = match limits {
-                        Some(l) => [(&l.red_min, &l.red_max), (&l.green_min, &l.green_max), (&l.blue_min, &l.blue_max)][i],
+                        Some(l) => [
+                            (&l.red_min, &l.red_max),
+                            (&l.green_min, &l.green_max),
+                            (&l.blue_min, &l.blue_max),
+                        ][i],
                         None => (&None, &None),
                     };
                     ValueRange::for_channel(min, max, &proto[rgb[i]].data_type)
                 };
-                Some((rgb, find(RecordName::IsColorInvalid), [channel(0), channel(1), channel(2)]))
+                Some((
+                    rgb,
+                    find(RecordName::IsColorInvalid),
+                    [channel(0), channel(1), channel(2)],
+                ))
             }
         };
-        let intensity = find(RecordName::Intensity).map(|i| (i, find(RecordName::IsIntensityInvalid)));
-        let normal = triple(find_ext("normalX"), find_ext("normalY"), find_ext("normalZ"));
-        Ok(Layout { prototype: proto.clone(), cartesian, spherical, color, intensity, normal })
+        let intensity =
+            find(RecordName::Intensity).map(|i| (i, find(RecordName::IsIntensityInvalid)));
+        let normal = triple(
+            find_ext("normalX"),
+            find_ext("normalY"),
+            find_ext("normalZ"),
+        );
+        Ok(Layout {
+            prototype: proto.clone(),
+            cartesian,
+            spherical,
+            color,
+            intensity,
+            normal,
+        })
     }
 
     fn f64_at(&self, values: &[RecordValue], i: usize) -> e57::Result<f64> {
@@ -166,14 +215,26 @@ impl Layout {
     fn position(&self, v: &[RecordValue]) -> e57::Result<Option<[f64; 3]>> {
         if let Some((xyz, state)) = self.cartesian {
             if self.state_at(v, state)? == 0 {
-                return Ok(Some([self.f64_at(v, xyz[0])?, self.f64_at(v, xyz[1])?, self.f64_at(v, xyz[2])?]));
+                return Ok(Some([
+                    self.f64_at(v, xyz[0])?,
+                    self.f64_at(v, xyz[1])?,
+                    self.f64_at(v, xyz[2])?,
+                ]));
             }
         }
         if let Some((rae, state)) = self.spherical {
             if self.state_at(v, state)? == 0 {
-                let (range, azimuth, elevation) = (self.f64_at(v, rae[0])?, self.f64_at(v, rae[1])?, self.f64_at(v, rae[2])?);
+                let (range, azimuth, elevation) = (
+                    self.f64_at(v, rae[0])?,
+                    self.f64_at(v, rae[1])?,
+                    self.f64_at(v, rae[2])?,
+                );
                 let horizontal = range * elevation.cos();
-                return Ok(Some([horizontal * azimuth.cos(), horizontal * azimuth.sin(), range * elevation.sin()]));
+                return Ok(Some([
+                    horizontal * azimuth.cos(),
+                    horizontal * azimuth.sin(),
+                    range * elevation.sin(),
+                ]));
             }
         }
         Ok(None)
@@ -189,7 +250,11 @@ struct ValueRange {
 
 impl ValueRange {
     /// From the scan's colour limits when they are usable, else the field's type.
-    fn for_channel(min: &Option<RecordValue>, max: &Option<RecordValue>, field: &RecordDataType) -> ValueRange {
+    fn for_channel(
+        min: &Option<RecordValue>,
+        max: &Option<RecordValue>,
+        field: &RecordDataType,
+    ) -> ValueRange {
         let limit = |v: &Option<RecordValue>| -> Option<f64> {
             match v.as_ref()? {
                 RecordValue::Integer(i) => Some(*i as f64),
@@ -197,7 +262,9 @@ impl ValueRange {
                 RecordValue::Double(d) => Some(*d),
                 // Limits in ScaledInteger are raw integers in the field's own scaling.
                 RecordValue::ScaledInteger(i) => match field {
-                    RecordDataType::ScaledInteger { scale, offset, .. } => Some(*i as f64 * scale + offset),
+                    RecordDataType::ScaledInteger { scale, offset, .. } => {
+                        Some(*i as f64 * scale + offset)
+                    }
                     _ => Some(*i as f64),
                 },
             }
@@ -209,13 +276,21 @@ impl ValueRange {
         }
         let (min, max) = match *field {
             RecordDataType::Integer { min, max } => (min as f64, max as f64),
-            RecordDataType::ScaledInteger { min, max, scale, offset } => {
-                (min as f64 * scale + offset, max as f64 * scale + offset)
+            RecordDataType::ScaledInteger {
+                min,
+                max,
+                scale,
+                offset,
+            } => (min as f64 * scale + offset, max as f64 * scale + offset),
+            RecordDataType::Single { min, max } => {
+                (min.map_or(0.0, f64::from), max.map_or(1.0, f64::from))
             }
-            RecordDataType::Single { min, max } => (min.map_or(0.0, f64::from), max.map_or(1.0, f64::from)),
             RecordDataType::Double { min, max } => (min.unwrap_or(0.0), max.unwrap_or(1.0)),
         };
-        ValueRange { min: min.min(max), max: max.max(min) }
+        ValueRange {
+            min: min.min(max),
+            max: max.max(min),
+        }
     }
 
     fn to_u8(self, value: f64) -> u8 {
@@ -262,7 +337,9 @@ fn decode_point(
     origin: &mut Option<[f64; 3]>,
     out: &mut ScanPoints,
 ) -> e57::Result<()> {
-    let Some(local) = layout.position(v)? else { return Ok(()) };
+    let Some(local) = layout.position(v)? else {
+        return Ok(());
+    };
     let world = to_world.apply(local);
     if !world.iter().all(|c| c.is_finite()) {
         return Ok(());
@@ -273,21 +350,34 @@ fn decode_point(
     let o = *origin.get_or_insert(world.map(|c| c.round() + 0.0)); // + 0.0 turns -0.0 into 0.0
     out.points.push([0, 1, 2].map(|i| (world[i] - o[i]) as f32));
     if let (Some(normals), Some(n)) = (out.normals.as_mut(), layout.normal) {
-        let local_n = [layout.f64_at(v, n[0])?, layout.f64_at(v, n[1])?, layout.f64_at(v, n[2])?];
+        let local_n = [
+            layout.f64_at(v, n[0])?,
+            layout.f64_at(v, n[1])?,
+            layout.f64_at(v, n[2])?,
+        ];
         normals.push(to_world.rotate(local_n).map(|c| c as f32));
     }
-    if let (Some(colors), Some((rgb, state, ranges))) = (out.colors.as_mut(), layout.color.as_ref()) {
+    if let (Some(colors), Some((rgb, state, ranges))) = (out.colors.as_mut(), layout.color.as_ref())
+    {
         // A point with an invalid colour still has a position; black keeps the
         // colour array aligned with the points.
         let color = if layout.state_at(v, *state)? == 0 {
-            [ranges[0].to_u8(layout.f64_at(v, rgb[0])?), ranges[1].to_u8(layout.f64_at(v, rgb[1])?), ranges[2].to_u8(layout.f64_at(v, rgb[2])?)]
+            [
+                ranges[0].to_u8(layout.f64_at(v, rgb[0])?),
+                ranges[1].to_u8(layout.f64_at(v, rgb[1])?),
+                ranges[2].to_u8(layout.f64_at(v, rgb[2])?),
+            ]
         } else {
             [0, 0, 0]
         };
         colors.push(color);
     }
     if let (Some(intensity), Some((i, state))) = (out.intensity.as_mut(), layout.intensity) {
-        let value = if layout.state_at(v, state)? == 0 { layout.f64_at(v, i)? as f32 } else { 0.0 };
+        let value = if layout.state_at(v, state)? == 0 {
+            layout.f64_at(v, i)? as f32
+        } else {
+            0.0
+        };
         intensity.push(value);
     }
     Ok(())
@@ -366,16 +456,44 @@ mod tests {
 
     #[test]
     fn colour_ranges_map_onto_8_bit() {
-        let r = ValueRange::for_channel(&None, &None, &RecordDataType::Integer { min: 0, max: 65535 });
-        assert_eq!((r.to_u8(0.0), r.to_u8(65535.0), r.to_u8(32767.5)), (0, 255, 128));
+        let r = ValueRange::for_channel(
+            &None,
+            &None,
+            &RecordDataType::Integer { min: 0, max: 65535 },
+        );
+        assert_eq!(
+            (r.to_u8(0.0), r.to_u8(65535.0), r.to_u8(32767.5)),
+            (0, 255, 128)
+        );
         // Usable limits win over the field type; degenerate limits fall back to it.
-        let limits = (Some(RecordValue::Integer(0)), Some(RecordValue::Integer(255)));
-        let r = ValueRange::for_channel(&limits.0, &limits.1, &RecordDataType::Integer { min: 0, max: 65535 });
+        let limits = (
+            Some(RecordValue::Integer(0)),
+            Some(RecordValue::Integer(255)),
+        );
+        let r = ValueRange::for_channel(
+            &limits.0,
+            &limits.1,
+            &RecordDataType::Integer { min: 0, max: 65535 },
+        );
         assert_eq!(r.to_u8(255.0), 255);
         let zero = (Some(RecordValue::Integer(0)), Some(RecordValue::Integer(0)));
-        let r = ValueRange::for_channel(&zero.0, &zero.1, &RecordDataType::Integer { min: 0, max: 255 });
+        let r = ValueRange::for_channel(
+            &zero.0,
+            &zero.1,
+            &RecordDataType::Integer { min: 0, max: 255 },
+        );
         assert_eq!(r.to_u8(255.0), 255);
-        let float = ValueRange::for_channel(&None, &None, &RecordDataType::Single { min: None, max: None });
-        assert_eq!((float.to_u8(1.0), float.to_u8(7.0), float.to_u8(f64::NAN)), (255, 255, 0));
+        let float = ValueRange::for_channel(
+            &None,
+            &None,
+            &RecordDataType::Single {
+                min: None,
+                max: None,
+            },
+        );
+        assert_eq!(
+            (float.to_u8(1.0), float.to_u8(7.0), float.to_u8(f64::NAN)),
+            (255, 255, 0)
+        );
     }
 }

@@ -60,7 +60,10 @@ fn check_attributes(path: &Path, cloud: &PointCloud) -> Result<()> {
     ];
     for (name, len) in lens {
         if let Some(len) = len.filter(|&len| len != n) {
-            return Err(Error::format(path, format!("cannot write: cloud has {n} points but {len} {name}")));
+            return Err(Error::format(
+                path,
+                format!("cannot write: cloud has {n} points but {len} {name}"),
+            ));
         }
     }
     Ok(())
@@ -69,7 +72,10 @@ fn check_attributes(path: &Path, cloud: &PointCloud) -> Result<()> {
 fn plan_scans(path: &Path, cloud: &PointCloud) -> Result<Vec<ScanPlan>> {
     let n = cloud.points.len();
     if cloud.sensor_origins.is_empty() {
-        return Ok(vec![ScanPlan { points: std::iter::once(0..n).collect(), pose: None }]);
+        return Ok(vec![ScanPlan {
+            points: std::iter::once(0..n).collect(),
+            pose: None,
+        }]);
     }
     let mut plans = Vec::with_capacity(cloud.sensor_origins.len() + 1);
     let mut claimed: Vec<(Range<usize>, usize)> = Vec::with_capacity(cloud.sensor_origins.len());
@@ -78,12 +84,19 @@ fn plan_scans(path: &Path, cloud: &PointCloud) -> Result<Vec<ScanPlan>> {
         if r.start > r.end || r.end > n {
             return Err(Error::format(
                 path,
-                format!("cannot write: sensor origin {i} claims points {}..{} of a {n}-point cloud", r.start, r.end),
+                format!(
+                    "cannot write: sensor origin {i} claims points {}..{} of a {n}-point cloud",
+                    r.start, r.end
+                ),
             ));
         }
         // Any consistent (R, t) round-trips the points; the position is what a
         // reader reports as the station, so it is the translation that is kept.
-        let rotation = station.world_from_sensor.as_ref().and_then(Pose::from_matrix).map(|p| p.rotation);
+        let rotation = station
+            .world_from_sensor
+            .as_ref()
+            .and_then(Pose::from_matrix)
+            .map(|p| p.rotation);
         if station.world_from_sensor.is_some() && rotation.is_none() {
             tracing::warn!(file = %path.display(), station = i, "station pose is not rigid; writing a translation-only pose");
         }
@@ -92,7 +105,10 @@ fn plan_scans(path: &Path, cloud: &PointCloud) -> Result<Vec<ScanPlan>> {
             pose.rotation = rotation;
         }
         claimed.push((r.clone(), i));
-        plans.push(ScanPlan { points: vec![r], pose: Some(pose) });
+        plans.push(ScanPlan {
+            points: vec![r],
+            pose: Some(pose),
+        });
     }
     claimed.sort_by_key(|(r, _)| (r.start, r.end));
     let mut unassigned = Vec::new();
@@ -102,7 +118,11 @@ fn plan_scans(path: &Path, cloud: &PointCloud) -> Result<Vec<ScanPlan>> {
         if b.start < a.end {
             return Err(Error::format(
                 path,
-                format!("cannot write: sensor origins {ia} and {ib} both claim points {}..{}", b.start, a.end.min(b.end)),
+                format!(
+                    "cannot write: sensor origins {ia} and {ib} both claim points {}..{}",
+                    b.start,
+                    a.end.min(b.end)
+                ),
             ));
         }
     }
@@ -116,31 +136,65 @@ fn plan_scans(path: &Path, cloud: &PointCloud) -> Result<Vec<ScanPlan>> {
         unassigned.push(next..n);
     }
     if !unassigned.is_empty() {
-        plans.push(ScanPlan { points: unassigned, pose: None });
+        plans.push(ScanPlan {
+            points: unassigned,
+            pose: None,
+        });
     }
     Ok(plans)
 }
 
 fn prototype(cloud: &PointCloud) -> Vec<Record> {
-    let double = || RecordDataType::Double { min: None, max: None };
-    let single = || RecordDataType::Single { min: None, max: None };
+    let double = || RecordDataType::Double {
+        min: None,
+        max: None,
+    };
+    let single = || RecordDataType::Single {
+        min: None,
+        max: None,
+    };
     let mut proto = vec![
-        Record { name: RecordName::CartesianX, data_type: double() },
-        Record { name: RecordName::CartesianY, data_type: double() },
-        Record { name: RecordName::CartesianZ, data_type: double() },
+        Record {
+            name: RecordName::CartesianX,
+            data_type: double(),
+        },
+        Record {
+            name: RecordName::CartesianY,
+            data_type: double(),
+        },
+        Record {
+            name: RecordName::CartesianZ,
+            data_type: double(),
+        },
     ];
     if cloud.colors.is_some() {
-        for name in [RecordName::ColorRed, RecordName::ColorGreen, RecordName::ColorBlue] {
-            proto.push(Record { name, data_type: RecordDataType::Integer { min: 0, max: 255 } });
+        for name in [
+            RecordName::ColorRed,
+            RecordName::ColorGreen,
+            RecordName::ColorBlue,
+        ] {
+            proto.push(Record {
+                name,
+                data_type: RecordDataType::Integer { min: 0, max: 255 },
+            });
         }
     }
     if cloud.intensity.is_some() {
-        proto.push(Record { name: RecordName::Intensity, data_type: single() });
+        proto.push(Record {
+            name: RecordName::Intensity,
+            data_type: single(),
+        });
     }
     if cloud.normals.is_some() {
         for tag in ["normalX", "normalY", "normalZ"] {
-            let name = RecordName::Unknown { namespace: NORMALS_PREFIX.into(), name: tag.into() };
-            proto.push(Record { name, data_type: single() });
+            let name = RecordName::Unknown {
+                namespace: NORMALS_PREFIX.into(),
+                name: tag.into(),
+            };
+            proto.push(Record {
+                name,
+                data_type: single(),
+            });
         }
     }
     proto
@@ -149,7 +203,8 @@ fn prototype(cloud: &PointCloud) -> Vec<Record> {
 fn write_plans(path: &Path, cloud: &PointCloud, plans: &[ScanPlan]) -> Result<()> {
     let e57_err = |what: &str, e: e57::Error| Error::format(path, format!("{what}: {e}"));
     let file_hash = content_hash(cloud);
-    let mut writer = E57Writer::from_file(path, &guid(&file_hash, None)).map_err(|e| e57_err("cannot create E57 file", e))?;
+    let mut writer = E57Writer::from_file(path, &guid(&file_hash, None))
+        .map_err(|e| e57_err("cannot create E57 file", e))?;
     if cloud.normals.is_some() {
         writer
             .register_extension(Extension::new(NORMALS_PREFIX, NORMALS_URI))
@@ -158,7 +213,9 @@ fn write_plans(path: &Path, cloud: &PointCloud, plans: &[ScanPlan]) -> Result<()
     let proto = prototype(cloud);
     for (index, plan) in plans.iter().enumerate() {
         let label = format!("cannot write scan {index}");
-        let mut scan = writer.add_pointcloud(&guid(&file_hash, Some(index)), proto.clone()).map_err(|e| e57_err(&label, e))?;
+        let mut scan = writer
+            .add_pointcloud(&guid(&file_hash, Some(index)), proto.clone())
+            .map_err(|e| e57_err(&label, e))?;
         scan.set_name(Some(match plan.pose {
             Some(_) => format!("station {}", index + 1),
             None => "unassigned points".to_string(),
@@ -166,8 +223,13 @@ fn write_plans(path: &Path, cloud: &PointCloud, plans: &[ScanPlan]) -> Result<()
         scan.set_transform(plan.pose.map(Pose::to_e57));
         if let Some(intensity) = &cloud.intensity {
             // Declared limits let other readers (CloudCompare, PDAL) scale intensity sensibly.
-            let values = plan.points.iter().flat_map(|r| intensity[r.clone()].iter().copied());
-            let (min, max) = values.fold((f32::INFINITY, f32::NEG_INFINITY), |(lo, hi), v| (lo.min(v), hi.max(v)));
+            let values = plan
+                .points
+                .iter()
+                .flat_map(|r| intensity[r.clone()].iter().copied());
+            let (min, max) = values.fold((f32::INFINITY, f32::NEG_INFINITY), |(lo, hi), v| {
+                (lo.min(v), hi.max(v))
+            });
             if min <= max {
                 scan.set_intensity_limits(Some(IntensityLimits {
                     intensity_min: Some(RecordValue::Single(min)),
@@ -178,9 +240,14 @@ fn write_plans(path: &Path, cloud: &PointCloud, plans: &[ScanPlan]) -> Result<()
         let frame = plan.pose.unwrap_or(Pose::IDENTITY);
         for i in plan.points.iter().flat_map(Clone::clone) {
             let local = frame.apply_inverse(cloud.world(i));
-            let mut values: Vec<RecordValue> = local.iter().map(|&c| RecordValue::Double(c)).collect();
+            let mut values: Vec<RecordValue> =
+                local.iter().map(|&c| RecordValue::Double(c)).collect();
             if let Some(colors) = &cloud.colors {
-                values.extend(colors[i].iter().map(|&c| RecordValue::Integer(i64::from(c))));
+                values.extend(
+                    colors[i]
+                        .iter()
+                        .map(|&c| RecordValue::Integer(i64::from(c))),
+                );
             }
             if let Some(intensity) = &cloud.intensity {
                 values.push(RecordValue::Single(intensity[i]));
@@ -193,7 +260,9 @@ fn write_plans(path: &Path, cloud: &PointCloud, plans: &[ScanPlan]) -> Result<()
         }
         scan.finalize().map_err(|e| e57_err(&label, e))?;
     }
-    writer.finalize().map_err(|e| e57_err("cannot finish E57 file", e))
+    writer
+        .finalize()
+        .map_err(|e| e57_err("cannot finish E57 file", e))
 }
 
 /// SHA-256 of everything written, so equal clouds get equal GUIDs (and bytes).
@@ -226,7 +295,11 @@ fn content_hash(cloud: &PointCloud) -> [u8; 32] {
         }
     }
     for s in &cloud.sensor_origins {
-        for c in s.position.iter().chain(s.world_from_sensor.iter().flatten().flatten()) {
+        for c in s
+            .position
+            .iter()
+            .chain(s.world_from_sensor.iter().flatten().flatten())
+        {
             h.update(c.to_le_bytes());
         }
         h.update((s.points.start as u64).to_le_bytes());
@@ -239,8 +312,19 @@ fn content_hash(cloud: &PointCloud) -> [u8; 32] {
 fn guid(file_hash: &[u8; 32], scan: Option<usize>) -> String {
     let bytes: [u8; 32] = match scan {
         None => *file_hash,
-        Some(i) => Sha256::new().chain_update(file_hash).chain_update((i as u64).to_le_bytes()).finalize().into(),
+        Some(i) => Sha256::new()
+            .chain_update(file_hash)
+            .chain_update((i as u64).to_le_bytes())
+            .finalize()
+            .into(),
     };
     let hex: String = bytes[..16].iter().map(|b| format!("{b:02x}")).collect();
-    format!("{{{}-{}-{}-{}-{}}}", &hex[0..8], &hex[8..12], &hex[12..16], &hex[16..20], &hex[20..32])
+    format!(
+        "{{{}-{}-{}-{}-{}}}",
+        &hex[0..8],
+        &hex[8..12],
+        &hex[12..16],
+        &hex[16..20],
+        &hex[20..32]
+    )
 }

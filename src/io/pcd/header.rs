@@ -73,21 +73,30 @@ struct Lists {
 
 pub(crate) fn parse(bytes: &[u8]) -> Result<Header, String> {
     let mut lists = Lists::default();
-    let (mut version, mut width, mut height, mut points, mut viewpoint) = (String::new(), None, 1u64, None, None);
+    let (mut version, mut width, mut height, mut points, mut viewpoint) =
+        (String::new(), None, 1u64, None, None);
     let mut pos = 0usize;
     let mut line_no = 0usize;
     let data = loop {
-        let Some(len) = bytes[pos..].iter().take(MAX_HEADER_BYTES).position(|&b| b == b'\n') else {
+        let Some(len) = bytes[pos..]
+            .iter()
+            .take(MAX_HEADER_BYTES)
+            .position(|&b| b == b'\n')
+        else {
             return Err("PCD header has no DATA line".into());
         };
         let raw = &bytes[pos..pos + len];
         pos += len + 1;
         line_no += 1;
         if pos > MAX_HEADER_BYTES {
-            return Err(format!("PCD header is longer than {MAX_HEADER_BYTES} bytes without a DATA line"));
+            return Err(format!(
+                "PCD header is longer than {MAX_HEADER_BYTES} bytes without a DATA line"
+            ));
         }
         let at = |what: String| format!("PCD header line {line_no}: {what}");
-        let line = std::str::from_utf8(raw).map_err(|_| at("is not text".into()))?.trim();
+        let line = std::str::from_utf8(raw)
+            .map_err(|_| at("is not text".into()))?
+            .trim();
         let mut words = line.split_ascii_whitespace();
         let Some(key) = words.next() else { continue };
         if key.starts_with('#') {
@@ -109,18 +118,35 @@ pub(crate) fn parse(bytes: &[u8]) -> Result<Header, String> {
         }
     };
     let fields = check_fields(lists)?;
-    let width = width.or(points).ok_or("PCD header has neither WIDTH nor POINTS")?;
+    let width = width
+        .or(points)
+        .ok_or("PCD header has neither WIDTH nor POINTS")?;
     let points = match points {
         Some(p) => p,
-        None => width.checked_mul(height).ok_or("PCD header: WIDTH × HEIGHT overflows")?,
+        None => width
+            .checked_mul(height)
+            .ok_or("PCD header: WIDTH × HEIGHT overflows")?,
     };
-    Ok(Header { version, fields, width, height, viewpoint, points, data, data_offset: pos, lines: line_no })
+    Ok(Header {
+        version,
+        fields,
+        width,
+        height,
+        viewpoint,
+        points,
+        data,
+        data_offset: pos,
+        lines: line_no,
+    })
 }
 
 fn numbers<T: std::str::FromStr>(words: &[&str], key: &str) -> Result<Vec<T>, String> {
     words
         .iter()
-        .map(|w| w.parse::<T>().map_err(|_| format!("{key} value '{}' is not a non-negative integer", shorten(w))))
+        .map(|w| {
+            w.parse::<T>()
+                .map_err(|_| format!("{key} value '{}' is not a non-negative integer", shorten(w)))
+        })
         .collect()
 }
 
@@ -134,7 +160,10 @@ fn single(words: &[&str], key: &str) -> Result<u64, String> {
 fn parse_viewpoint(words: &[&str]) -> Result<[f64; 7], String> {
     let values: Vec<f64> = words
         .iter()
-        .map(|w| w.parse::<f64>().map_err(|_| format!("VIEWPOINT value '{}' is not a number", shorten(w))))
+        .map(|w| {
+            w.parse::<f64>()
+                .map_err(|_| format!("VIEWPOINT value '{}' is not a number", shorten(w)))
+        })
         .collect::<Result<_, _>>()?;
     <[f64; 7]>::try_from(values.as_slice())
         .ok()
@@ -171,12 +200,24 @@ fn check_fields(lists: Lists) -> Result<Vec<Field>, String> {
     (0..n)
         .map(|k| {
             let (name, size, ty) = (&lists.names[k], lists.sizes[k], &lists.types[k]);
-            let ty = ScalarType::from_pcd(ty, size)
-                .ok_or_else(|| format!("PCD header: field '{}' has TYPE {ty} with SIZE {size}", shorten(name)))?;
+            let ty = ScalarType::from_pcd(ty, size).ok_or_else(|| {
+                format!(
+                    "PCD header: field '{}' has TYPE {ty} with SIZE {size}",
+                    shorten(name)
+                )
+            })?;
             if counts[k] == 0 || counts[k] > 1 << 20 {
-                return Err(format!("PCD header: field '{}' has COUNT {}", shorten(name), counts[k]));
+                return Err(format!(
+                    "PCD header: field '{}' has COUNT {}",
+                    shorten(name),
+                    counts[k]
+                ));
             }
-            Ok(Field { name: name.clone(), ty, count: counts[k] })
+            Ok(Field {
+                name: name.clone(),
+                ty,
+                count: counts[k],
+            })
         })
         .collect()
 }
@@ -187,7 +228,8 @@ mod tests {
 
     #[test]
     fn parses_a_pcl_header() {
-        let text = b"# .PCD v0.7\nVERSION 0.7\nFIELDS x y z rgb fpfh\nSIZE 4 4 4 4 4\nTYPE F F F F F\n\
+        let text =
+            b"# .PCD v0.7\nVERSION 0.7\nFIELDS x y z rgb fpfh\nSIZE 4 4 4 4 4\nTYPE F F F F F\n\
 COUNT 1 1 1 1 33\nWIDTH 640\nHEIGHT 480\nVIEWPOINT 0 0 0 1 0 0 0\nPOINTS 307200\nDATA binary\nrest";
         let h = parse(text).unwrap();
         assert_eq!(h.fields.len(), 5);

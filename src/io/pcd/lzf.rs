@@ -20,7 +20,9 @@ pub(crate) fn decompress(input: &[u8], out_len: usize) -> Result<Vec<u8>, String
     let mut out: Vec<u8> = Vec::with_capacity(out_len);
     let mut ip = 0usize;
     let next = |ip: &mut usize| -> Result<usize, String> {
-        let b = *input.get(*ip).ok_or_else(|| format!("LZF: stream ends inside a back-reference at byte {ip}"))?;
+        let b = *input
+            .get(*ip)
+            .ok_or_else(|| format!("LZF: stream ends inside a back-reference at byte {ip}"))?;
         *ip += 1;
         Ok(usize::from(b))
     };
@@ -29,9 +31,12 @@ pub(crate) fn decompress(input: &[u8], out_len: usize) -> Result<Vec<u8>, String
         if ctrl < 32 {
             // Literal run of ctrl + 1 bytes.
             let len = ctrl + 1;
-            let literal = input
-                .get(ip..ip + len)
-                .ok_or_else(|| format!("LZF: literal run at byte {} runs past the end of the stream", ip - 1))?;
+            let literal = input.get(ip..ip + len).ok_or_else(|| {
+                format!(
+                    "LZF: literal run at byte {} runs past the end of the stream",
+                    ip - 1
+                )
+            })?;
             check_room(&out, len, out_len, ip - 1)?;
             out.extend_from_slice(literal);
             ip += len;
@@ -63,14 +68,19 @@ pub(crate) fn decompress(input: &[u8], out_len: usize) -> Result<Vec<u8>, String
         }
     }
     if out.len() != out_len {
-        return Err(format!("LZF: stream expands to {} bytes, the header declares {out_len}", out.len()));
+        return Err(format!(
+            "LZF: stream expands to {} bytes, the header declares {out_len}",
+            out.len()
+        ));
     }
     Ok(out)
 }
 
 fn check_room(out: &[u8], len: usize, out_len: usize, at: usize) -> Result<(), String> {
     if out.len() + len > out_len {
-        return Err(format!("LZF: data at byte {at} expands past the declared {out_len} bytes"));
+        return Err(format!(
+            "LZF: data at byte {at} expands past the declared {out_len} bytes"
+        ));
     }
     Ok(())
 }
@@ -91,11 +101,23 @@ mod tests {
 
     #[test]
     fn corrupt_streams_are_errors() {
-        assert!(decompress(&[5, b'a'], 6).unwrap_err().contains("past the end"));
-        assert!(decompress(&[0, b'a', (1 << 5), 5], 4).unwrap_err().contains("before the start"));
-        assert!(decompress(&[2, b'a', b'b', b'c'], 2).unwrap_err().contains("past the declared"));
-        assert!(decompress(&[2, b'a', b'b', b'c'], 4).unwrap_err().contains("declares 4"));
-        assert!(decompress(&[0, b'a', (1 << 5)], 4).unwrap_err().contains("ends inside"));
-        assert!(decompress(&[1, 2, 3], 1 << 40).unwrap_err().contains("cannot expand"));
+        assert!(decompress(&[5, b'a'], 6)
+            .unwrap_err()
+            .contains("past the end"));
+        assert!(decompress(&[0, b'a', (1 << 5), 5], 4)
+            .unwrap_err()
+            .contains("before the start"));
+        assert!(decompress(&[2, b'a', b'b', b'c'], 2)
+            .unwrap_err()
+            .contains("past the declared"));
+        assert!(decompress(&[2, b'a', b'b', b'c'], 4)
+            .unwrap_err()
+            .contains("declares 4"));
+        assert!(decompress(&[0, b'a', (1 << 5)], 4)
+            .unwrap_err()
+            .contains("ends inside"));
+        assert!(decompress(&[1, 2, 3], 1 << 40)
+            .unwrap_err()
+            .contains("cannot expand"));
     }
 }

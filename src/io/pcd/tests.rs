@@ -74,7 +74,13 @@ fn check(file: &CloudFile) {
 fn ascii_binary_and_compressed_read_the_same() {
     let mut ascii = header("ascii");
     for (p, rgb, i) in POINTS {
-        ascii.push_str(&format!("{} {} {} {:e} 1 2 3 {i}\n", p[0], p[1], p[2], f32::from_bits(rgb)));
+        ascii.push_str(&format!(
+            "{} {} {} {:e} 1 2 3 {i}\n",
+            p[0],
+            p[1],
+            p[2],
+            f32::from_bits(rgb)
+        ));
     }
     let file = from_bytes(ascii.as_bytes()).unwrap();
     assert_eq!(file.format, "PCD 0.7 ascii");
@@ -96,11 +102,16 @@ fn lying_sizes_fail_fast() {
     let lie = header("binary").replace("POINTS 3", "POINTS 1000000000000");
     let mut bytes = lie.into_bytes();
     bytes.extend_from_slice(&records());
-    assert!(from_bytes(&bytes).unwrap_err().contains("POINTS 1000000000000"));
+    assert!(from_bytes(&bytes)
+        .unwrap_err()
+        .contains("POINTS 1000000000000"));
 
     let lie = header("ascii").replace("POINTS 3", "POINTS 1000000000000");
     let err = from_bytes(format!("{lie}1 2 3 0 1 2 3 4\n").as_bytes()).unwrap_err();
-    assert!(err.contains("line 12") && err.contains("point 1 of 1000000000000"), "{err}");
+    assert!(
+        err.contains("line 12") && err.contains("point 1 of 1000000000000"),
+        "{err}"
+    );
 
     let mut bytes = header("binary_compressed").into_bytes();
     let mut body = compressed_body();
@@ -115,7 +126,10 @@ fn truncated_binary_is_an_error() {
     let offset = bytes.len();
     bytes.extend_from_slice(&records()[..40]);
     let err = from_bytes(&bytes).unwrap_err();
-    assert!(err.contains(&format!("byte offset {offset}")) && err.contains("78 bytes"), "{err}");
+    assert!(
+        err.contains(&format!("byte offset {offset}")) && err.contains("78 bytes"),
+        "{err}"
+    );
     assert!(from_bytes(b"").unwrap_err().contains("empty"));
 }
 
@@ -123,7 +137,10 @@ fn truncated_binary_is_an_error() {
 fn bad_ascii_values_name_line_and_field() {
     let text = format!("{}1 2 3 0 1 2 3 4\n1 2 x 0 1 2 3 4\n", header("ascii"));
     let err = from_bytes(text.as_bytes()).unwrap_err();
-    assert!(err.contains("line 13") && err.contains("field 'z'"), "{err}");
+    assert!(
+        err.contains("line 13") && err.contains("field 'z'"),
+        "{err}"
+    );
 }
 
 #[test]

@@ -21,7 +21,12 @@ pub(crate) struct Tokens<'a> {
 impl<'a> Tokens<'a> {
     /// Tokens of `bytes`, whose first line is file line `first_line`.
     pub(crate) fn new(bytes: &'a [u8], first_line: usize) -> Self {
-        Tokens { bytes, pos: 0, scan_line: first_line, line: first_line }
+        Tokens {
+            bytes,
+            pos: 0,
+            scan_line: first_line,
+            line: first_line,
+        }
     }
 
     /// The file line of the last token returned.
@@ -66,7 +71,11 @@ pub(crate) fn transcode(body: &[u8], header: &Header) -> Result<Vec<u8>, String>
     Ok(out)
 }
 
-fn transcode_element(element: &Element, tokens: &mut Tokens<'_>, out: &mut Vec<u8>) -> Result<(), String> {
+fn transcode_element(
+    element: &Element,
+    tokens: &mut Tokens<'_>,
+    out: &mut Vec<u8>,
+) -> Result<(), String> {
     if element.properties.is_empty() {
         // Records without properties hold no tokens; looping over a lying
         // count of them would only burn time.
@@ -94,7 +103,9 @@ fn transcode_element(element: &Element, tokens: &mut Tokens<'_>, out: &mut Vec<u
             };
             match property {
                 Property::Scalar { ty, .. } => value(*ty, out)?,
-                Property::List { count_ty, item_ty, .. } => {
+                Property::List {
+                    count_ty, item_ty, ..
+                } => {
                     let start = out.len();
                     value(*count_ty, out)?;
                     let len = read_int(out, start, *count_ty, false).unwrap_or(0);

@@ -45,7 +45,11 @@ enum Value<'a> {
 
 impl<'a> Body<'a> {
     /// Splits the body; `vertex_count` (from the header) bounds face indices.
-    pub(crate) fn split(&self, elements: &[Element], vertex_count: u64) -> Result<Parts<'a>, String> {
+    pub(crate) fn split(
+        &self,
+        elements: &[Element],
+        vertex_count: u64,
+    ) -> Result<Parts<'a>, String> {
         let mut parts = Parts::default();
         let mut pos = 0usize;
         for element in elements {
@@ -53,7 +57,9 @@ impl<'a> Body<'a> {
                 "vertex" if parts.vertex_records.is_none() => {
                     parts.vertex_records = Some(self.vertex_records(element, &mut pos)?);
                 }
-                "face" if parts.faces.is_none() => parts.faces = Some(self.faces(element, vertex_count, &mut pos)?),
+                "face" if parts.faces.is_none() => {
+                    parts.faces = Some(self.faces(element, vertex_count, &mut pos)?)
+                }
                 "station" => parts.stations.extend(self.stations(element, &mut pos)?),
                 // Anything else (Stanford range_grid, edges, materials) is skipped.
                 _ => self.skip(element, &mut pos)?,
@@ -63,7 +69,12 @@ impl<'a> Body<'a> {
     }
 
     /// The whole of a fixed-size element, after checking it fits.
-    fn fixed_block(&self, element: &Element, size: usize, pos: &mut usize) -> Result<&'a [u8], String> {
+    fn fixed_block(
+        &self,
+        element: &Element,
+        size: usize,
+        pos: &mut usize,
+    ) -> Result<&'a [u8], String> {
         let left = self.bytes.len() - *pos;
         let total = u128::from(element.count) * size as u128;
         if total > left as u128 {
@@ -94,7 +105,9 @@ impl<'a> Body<'a> {
         // Lists among the vertex properties: copy the scalars out into fixed
         // records, so vertices decode the same way (and in parallel) as ever.
         let (scalar_size, _) = element.scalar_offsets();
-        let cap = (element.count as usize).saturating_mul(scalar_size).min(self.bytes.len() - *pos);
+        let cap = (element.count as usize)
+            .saturating_mul(scalar_size)
+            .min(self.bytes.len() - *pos);
         let mut records = Vec::with_capacity(cap);
         self.walk(element, pos, |_, _, value| {
             if let Value::Scalar(bytes) = value {
@@ -105,7 +118,12 @@ impl<'a> Body<'a> {
         Ok(Cow::Owned(records))
     }
 
-    fn faces(&self, element: &Element, vertex_count: u64, pos: &mut usize) -> Result<Vec<[u32; 3]>, String> {
+    fn faces(
+        &self,
+        element: &Element,
+        vertex_count: u64,
+        pos: &mut usize,
+    ) -> Result<Vec<[u32; 3]>, String> {
         let index_prop = element
             .properties
             .iter()
@@ -155,11 +173,16 @@ impl<'a> Body<'a> {
 
     fn stations(&self, element: &Element, pos: &mut usize) -> Result<Vec<StationRecord>, String> {
         const NAMES: [&str; 5] = ["x", "y", "z", "first", "count"];
-        let slots: Vec<Option<usize>> =
-            element.properties.iter().map(|p| NAMES.iter().position(|n| *n == p.name())).collect();
+        let slots: Vec<Option<usize>> = element
+            .properties
+            .iter()
+            .map(|p| NAMES.iter().position(|n| *n == p.name()))
+            .collect();
         for (k, name) in NAMES.iter().enumerate() {
             if !slots.contains(&Some(k)) {
-                return Err(format!("PLY header: element 'station' has no property '{name}'"));
+                return Err(format!(
+                    "PLY header: element 'station' has no property '{name}'"
+                ));
             }
         }
         let types: Vec<Option<ScalarType>> = element
@@ -174,7 +197,8 @@ impl<'a> Body<'a> {
         let mut values = [0f64; 5];
         let big_endian = self.big_endian;
         self.walk(element, pos, |record, prop, value| {
-            if let (Value::Scalar(bytes), Some(slot), Some(ty)) = (value, slots[prop], types[prop]) {
+            if let (Value::Scalar(bytes), Some(slot), Some(ty)) = (value, slots[prop], types[prop])
+            {
                 values[slot] = read_f64(bytes, 0, ty, big_endian);
             }
             if prop + 1 == slots.len() {
@@ -198,8 +222,12 @@ impl<'a> Body<'a> {
         for record in 0..element.count {
             for (k, property) in element.properties.iter().enumerate() {
                 let value = match property {
-                    Property::Scalar { ty, .. } => Value::Scalar(self.take(element, record, pos, ty.size())?),
-                    Property::List { count_ty, item_ty, .. } => {
+                    Property::Scalar { ty, .. } => {
+                        Value::Scalar(self.take(element, record, pos, ty.size())?)
+                    }
+                    Property::List {
+                        count_ty, item_ty, ..
+                    } => {
                         let len_bytes = self.take(element, record, pos, count_ty.size())?;
                         let len = read_int(len_bytes, 0, *count_ty, self.big_endian).unwrap_or(-1);
                         let len = usize::try_from(len).map_err(|_| {
@@ -210,7 +238,10 @@ impl<'a> Body<'a> {
                             )
                         })?;
                         let items_len = len.saturating_mul(item_ty.size());
-                        Value::List { len, items: self.take(element, record, pos, items_len)? }
+                        Value::List {
+                            len,
+                            items: self.take(element, record, pos, items_len)?,
+                        }
                     }
                 };
                 visit(record, k, value)?;
@@ -220,7 +251,13 @@ impl<'a> Body<'a> {
     }
 
     /// The next `len` bytes, or an error naming the record and offset.
-    fn take(&self, element: &Element, record: u64, pos: &mut usize, len: usize) -> Result<&'a [u8], String> {
+    fn take(
+        &self,
+        element: &Element,
+        record: u64,
+        pos: &mut usize,
+        len: usize,
+    ) -> Result<&'a [u8], String> {
         let left = self.bytes.len() - *pos;
         if len > left {
             return Err(format!(
@@ -242,7 +279,9 @@ fn station_from(values: [f64; 5], record: u64) -> Result<StationRecord, String> 
         if v.is_finite() && v >= 0.0 && v.fract() == 0.0 && v <= u64::MAX as f64 {
             Ok(v as u64)
         } else {
-            Err(format!("PLY body: station {record} has {name} = {v}, which is not a point index"))
+            Err(format!(
+                "PLY body: station {record} has {name} = {v}, which is not a point index"
+            ))
         }
     };
     Ok(StationRecord {

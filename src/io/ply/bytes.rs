@@ -43,5 +43,7 @@ pub(crate) fn load(path: &Path) -> Result<FileBytes> {
             return Ok(FileBytes::Mapped(map));
         }
     }
-    std::fs::read(path).map(FileBytes::Owned).map_err(|e| Error::io(path, e))
+    std::fs::read(path)
+        .map(FileBytes::Owned)
+        .map_err(|e| Error::io(path, e))
 }

@@ -30,8 +30,15 @@ impl Encoding {
 
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub(crate) enum Property {
-    Scalar { name: String, ty: ScalarType },
-    List { name: String, count_ty: ScalarType, item_ty: ScalarType },
+    Scalar {
+        name: String,
+        ty: ScalarType,
+    },
+    List {
+        name: String,
+        count_ty: ScalarType,
+        item_ty: ScalarType,
+    },
 }
 
 impl Property {
@@ -94,7 +101,11 @@ pub(crate) struct Header {
 
 /// Parses the header at the start of `bytes`.
 pub(crate) fn parse(bytes: &[u8]) -> Result<Header, String> {
-    let mut lines = HeaderLines { bytes, pos: 0, line: 0 };
+    let mut lines = HeaderLines {
+        bytes,
+        pos: 0,
+        line: 0,
+    };
     match lines.next_line()? {
         Some("ply") => {}
         _ => return Err("not a PLY file: the first line is not 'ply'".into()),
@@ -118,18 +129,30 @@ pub(crate) fn parse(bytes: &[u8]) -> Result<Header, String> {
             }
             Some("element") => elements.push(parse_element(&mut words).map_err(at)?),
             Some("property") => {
-                let element = elements.last_mut().ok_or_else(|| at("property before any element".into()))?;
-                element.properties.push(parse_property(&mut words).map_err(at)?);
+                let element = elements
+                    .last_mut()
+                    .ok_or_else(|| at("property before any element".into()))?;
+                element
+                    .properties
+                    .push(parse_property(&mut words).map_err(at)?);
             }
             Some("end_header") => break,
             Some(other) => return Err(at(format!("unknown header keyword '{}'", shorten(other)))),
         }
     }
     let encoding = encoding.ok_or("PLY header has no format line")?;
-    Ok(Header { encoding, version, elements, body_offset: lines.pos, lines: lines.line })
+    Ok(Header {
+        encoding,
+        version,
+        elements,
+        body_offset: lines.pos,
+        lines: lines.line,
+    })
 }
 
-fn parse_format<'a>(words: &mut impl Iterator<Item = &'a str>) -> Result<(Encoding, String), String> {
+fn parse_format<'a>(
+    words: &mut impl Iterator<Item = &'a str>,
+) -> Result<(Encoding, String), String> {
     let encoding = match words.next() {
         Some("ascii") => Encoding::Ascii,
         Some("binary_little_endian") => Encoding::BinaryLittleEndian,
@@ -147,27 +170,44 @@ fn parse_format<'a>(words: &mut impl Iterator<Item = &'a str>) -> Result<(Encodi
 
 fn parse_element<'a>(words: &mut impl Iterator<Item = &'a str>) -> Result<Element, String> {
     let name = words.next().ok_or("element without a name")?.to_string();
-    let count_text = words.next().ok_or_else(|| format!("element '{name}' without a count"))?;
-    let count = count_text
-        .parse::<u64>()
-        .map_err(|_| format!("element '{name}' count '{}' is not a non-negative integer", shorten(count_text)))?;
-    Ok(Element { name, count, properties: Vec::new() })
+    let count_text = words
+        .next()
+        .ok_or_else(|| format!("element '{name}' without a count"))?;
+    let count = count_text.parse::<u64>().map_err(|_| {
+        format!(
+            "element '{name}' count '{}' is not a non-negative integer",
+            shorten(count_text)
+        )
+    })?;
+    Ok(Element {
+        name,
+        count,
+        properties: Vec::new(),
+    })
 }
 
 fn parse_property<'a>(words: &mut impl Iterator<Item = &'a str>) -> Result<Property, String> {
     let ty_name = |w: Option<&str>| -> Result<ScalarType, String> {
         let w = w.ok_or("property line is incomplete")?;
-        ScalarType::from_ply_name(w).ok_or_else(|| format!("unknown property type '{}'", shorten(w)))
+        ScalarType::from_ply_name(w)
+            .ok_or_else(|| format!("unknown property type '{}'", shorten(w)))
     };
     let first = words.next();
     if first == Some("list") {
         let count_ty = ty_name(words.next())?;
         let item_ty = ty_name(words.next())?;
-        let name = words.next().ok_or("list property without a name")?.to_string();
+        let name = words
+            .next()
+            .ok_or("list property without a name")?
+            .to_string();
         if count_ty.is_float() {
             return Err(format!("list property '{name}' has a float count type"));
         }
-        return Ok(Property::List { name, count_ty, item_ty });
+        return Ok(Property::List {
+            name,
+            count_ty,
+            item_ty,
+        });
     }
     let ty = ty_name(first)?;
     let name = words.next().ok_or("property without a name")?.to_string();
@@ -192,13 +232,18 @@ impl<'a> HeaderLines<'a> {
             // The last line of a file may lack its newline (an empty body).
             None if rest.len() <= MAX_HEADER_BYTES => (rest.len(), 0),
             None => {
-                return Err(format!("PLY header line {} is longer than {MAX_HEADER_BYTES} bytes", self.line + 1))
+                return Err(format!(
+                    "PLY header line {} is longer than {MAX_HEADER_BYTES} bytes",
+                    self.line + 1
+                ))
             }
         };
         self.pos += len + ended;
         self.line += 1;
         if self.pos > MAX_HEADER_BYTES {
-            return Err(format!("PLY header is longer than {MAX_HEADER_BYTES} bytes without end_header"));
+            return Err(format!(
+                "PLY header is longer than {MAX_HEADER_BYTES} bytes without end_header"
+            ));
         }
         let raw = &rest[..len];
         let raw = raw.strip_suffix(b"\r").unwrap_or(raw);
@@ -227,11 +272,14 @@ property list uint8 int vertex_indices\r\nend_header\r\nBODY";
 
     #[test]
     fn errors_name_the_line() {
-        let err = parse(b"ply\nformat ascii 1.0\nelement vertex 1\nproperty flot x\nend_header\n").unwrap_err();
+        let err = parse(b"ply\nformat ascii 1.0\nelement vertex 1\nproperty flot x\nend_header\n")
+            .unwrap_err();
         assert!(err.contains("line 4") && err.contains("flot"), "{err}");
         let err = parse(b"ply\nformat ascii 1.0\nelement vertex -1\nend_header\n").unwrap_err();
         assert!(err.contains("line 3"), "{err}");
-        assert!(parse(b"ply\nformat ascii 1.0\n").unwrap_err().contains("end_header"));
+        assert!(parse(b"ply\nformat ascii 1.0\n")
+            .unwrap_err()
+            .contains("end_header"));
         assert!(parse(b"PK\x03\x04").unwrap_err().contains("not a PLY"));
         assert!(parse(b"").is_err());
         let h = parse(b"ply\nformat ascii 1.0\nelement vertex 0\nend_header").unwrap();

@@ -61,7 +61,10 @@ impl Column {
 pub(crate) enum ColorSource {
     /// Three channels. 8-bit integers are taken as they are, 16-bit ones
     /// scaled down; floats are `0..=1` when `float_is_unit`, else `0..=255`.
-    Channels { rgb: [Column; 3], float_is_unit: bool },
+    Channels {
+        rgb: [Column; 3],
+        float_is_unit: bool,
+    },
     /// PCD `rgb`/`rgba`: the 32 bits of one value hold `0xAARRGGBB`.
     Packed(Column),
 }
@@ -109,22 +112,37 @@ pub(crate) fn decode(bytes: &[u8], count: usize, layout: &PointLayout) -> Decode
             .map(|i| cols.map(|c| c.get(bytes, i) as f32))
             .collect::<Vec<_>>()
     });
-    let mut colors = layout.color.map(|source| decode_colors(bytes, count, source));
-    let mut intensity = layout
-        .intensity
-        .map(|c| (0..count).into_par_iter().map(|i| c.get(bytes, i) as f32).collect::<Vec<_>>());
+    let mut colors = layout
+        .color
+        .map(|source| decode_colors(bytes, count, source));
+    let mut intensity = layout.intensity.map(|c| {
+        (0..count)
+            .into_par_iter()
+            .map(|i| c.get(bytes, i) as f32)
+            .collect::<Vec<_>>()
+    });
 
     let kept = if non_finite == 0 {
         None
     } else {
-        let kept: Vec<bool> = points.par_iter().map(|p| p.iter().all(|v| v.is_finite())).collect();
+        let kept: Vec<bool> = points
+            .par_iter()
+            .map(|p| p.iter().all(|v| v.is_finite()))
+            .collect();
         retain_kept(&mut points, &kept);
         normals.iter_mut().for_each(|v| retain_kept(v, &kept));
         colors.iter_mut().for_each(|v| retain_kept(v, &kept));
         intensity.iter_mut().for_each(|v| retain_kept(v, &kept));
         Some(kept)
     };
-    let cloud = PointCloud { origin, points, normals, colors, intensity, sensor_origins: Vec::new() };
+    let cloud = PointCloud {
+        origin,
+        points,
+        normals,
+        colors,
+        intensity,
+        sensor_origins: Vec::new(),
+    };
     Decoded { cloud, kept }
 }
 
@@ -143,8 +161,11 @@ struct PositionStats {
 }
 
 impl PositionStats {
-    const EMPTY: PositionStats =
-        PositionStats { min: [f64::INFINITY; 3], max: [f64::NEG_INFINITY; 3], non_finite: 0 };
+    const EMPTY: PositionStats = PositionStats {
+        min: [f64::INFINITY; 3],
+        max: [f64::NEG_INFINITY; 3],
+        non_finite: 0,
+    };
 
     #[inline(always)]
     fn add(&mut self, p: [f64; 3]) {
@@ -169,7 +190,11 @@ impl PositionStats {
 
 /// Decodes positions as offsets from a chosen origin; returns the origin, the
 /// offsets (non-finite ones included) and how many are not finite.
-fn decode_positions(bytes: &[u8], count: usize, cols: &[Column; 3]) -> ([f64; 3], Vec<[f32; 3]>, usize) {
+fn decode_positions(
+    bytes: &[u8],
+    count: usize,
+    cols: &[Column; 3],
+) -> ([f64; 3], Vec<[f32; 3]>, usize) {
     if cols.iter().all(Column::is_f32_le) {
         return decode_positions_f32(bytes, count, cols);
     }
@@ -191,14 +216,22 @@ fn decode_positions(bytes: &[u8], count: usize, cols: &[Column; 3]) -> ([f64; 3]
         .into_par_iter()
         .map(|i| {
             let p = cols.map(|c| c.get(bytes, i));
-            [(p[0] - origin[0]) as f32, (p[1] - origin[1]) as f32, (p[2] - origin[2]) as f32]
+            [
+                (p[0] - origin[0]) as f32,
+                (p[1] - origin[1]) as f32,
+                (p[2] - origin[2]) as f32,
+            ]
         })
         .collect();
     (origin, points, stats.non_finite)
 }
 
 /// The fast path: little-endian `f32` x, y, z, decoded straight into place.
-fn decode_positions_f32(bytes: &[u8], count: usize, cols: &[Column; 3]) -> ([f64; 3], Vec<[f32; 3]>, usize) {
+fn decode_positions_f32(
+    bytes: &[u8],
+    count: usize,
+    cols: &[Column; 3],
+) -> ([f64; 3], Vec<[f32; 3]>, usize) {
     let mut points = vec![[0f32; 3]; count];
     let stats = points
         .par_chunks_mut(CHUNK_RECORDS)
@@ -269,13 +302,22 @@ mod tests {
     use super::*;
 
     fn col(base: usize, stride: usize, ty: ScalarType) -> Column {
-        Column { base, stride, ty, big_endian: false }
+        Column {
+            base,
+            stride,
+            ty,
+            big_endian: false,
+        }
     }
 
     #[test]
     fn far_double_coordinates_get_an_origin_and_keep_millimetres() {
         let mut bytes = Vec::new();
-        for p in [[500_000.123_4f64, 5_400_000.987_6, 101.5], [500_010.0, 5_400_020.0, 99.0], [f64::NAN, 0.0, 0.0]] {
+        for p in [
+            [500_000.123_4f64, 5_400_000.987_6, 101.5],
+            [500_010.0, 5_400_020.0, 99.0],
+            [f64::NAN, 0.0, 0.0],
+        ] {
             for v in p {
                 bytes.extend_from_slice(&v.to_le_bytes());
             }

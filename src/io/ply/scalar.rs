@@ -132,7 +132,11 @@ pub(crate) fn read_int(bytes: &[u8], at: usize, ty: ScalarType, big_endian: bool
     macro_rules! get {
         ($t:ty, $n:literal) => {{
             let b = take::<$n>(bytes, at)?;
-            Some(if big_endian { <$t>::from_be_bytes(b) } else { <$t>::from_le_bytes(b) } as i128)
+            Some(if big_endian {
+                <$t>::from_be_bytes(b)
+            } else {
+                <$t>::from_le_bytes(b)
+            } as i128)
         }};
     }
     match ty {
@@ -162,8 +166,12 @@ pub(crate) fn push_token(out: &mut Vec<u8>, token: &[u8], ty: ScalarType) -> Res
     let text = std::str::from_utf8(token).map_err(|_| "is not text".to_string())?;
     let bad = || format!("'{}' is not a valid {}", shorten(text), type_label(ty));
     match ty {
-        ScalarType::F32 => out.extend_from_slice(&text.parse::<f32>().map_err(|_| bad())?.to_le_bytes()),
-        ScalarType::F64 => out.extend_from_slice(&text.parse::<f64>().map_err(|_| bad())?.to_le_bytes()),
+        ScalarType::F32 => {
+            out.extend_from_slice(&text.parse::<f32>().map_err(|_| bad())?.to_le_bytes())
+        }
+        ScalarType::F64 => {
+            out.extend_from_slice(&text.parse::<f64>().map_err(|_| bad())?.to_le_bytes())
+        }
         _ => {
             let value = parse_integer(text, ty).ok_or_else(bad)?;
             push_int(out, value, ty);

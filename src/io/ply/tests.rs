@@ -26,14 +26,22 @@ fn ascii_file() -> Vec<u8> {
     let mut text = header("ascii");
     for (k, (p, c, i)) in VERTICES.iter().enumerate() {
         let tags = if k == 0 { "0" } else { "3 1 2 3" };
-        text.push_str(&format!("{} {} 7 {} {tags} {} {} {} {i}\n", p[0], p[1], p[2], c[0], c[1], c[2]));
+        text.push_str(&format!(
+            "{} {} 7 {} {tags} {} {} {} {i}\n",
+            p[0], p[1], p[2], c[0], c[1], c[2]
+        ));
     }
     text.push_str("4 0 1 2 3 9\n1 0\n0\n10 20 30 0 4\n");
     text.into_bytes()
 }
 
 fn binary_file(big_endian: bool) -> Vec<u8> {
-    let mut out = header(if big_endian { "binary_big_endian" } else { "binary_little_endian" }).into_bytes();
+    let mut out = header(if big_endian {
+        "binary_big_endian"
+    } else {
+        "binary_little_endian"
+    })
+    .into_bytes();
     macro_rules! put {
         ($v:expr) => {
             if big_endian {
@@ -106,18 +114,25 @@ fn ascii_and_both_binary_encodings_read_the_same() {
 
 #[test]
 fn a_lying_vertex_count_fails_fast() {
-    let text = "ply\nformat binary_little_endian 1.0\nelement vertex 1000000000000\nproperty float x\n\
+    let text =
+        "ply\nformat binary_little_endian 1.0\nelement vertex 1000000000000\nproperty float x\n\
                 property float y\nproperty float z\nend_header\n";
     let mut bytes = text.as_bytes().to_vec();
     bytes.extend_from_slice(&[0u8; 36]);
     let start = std::time::Instant::now();
     let err = from_bytes(&bytes).unwrap_err();
-    assert!(err.contains("1000000000000 records") && err.contains("36 bytes"), "{err}");
+    assert!(
+        err.contains("1000000000000 records") && err.contains("36 bytes"),
+        "{err}"
+    );
     // Ascii cannot be checked up front; it must still stop at the end of the text.
     let text = "ply\nformat ascii 1.0\nelement vertex 1000000000000\nproperty float x\nproperty float y\n\
                 property float z\nelement face 1000000000000\nproperty list uchar int vertex_indices\nend_header\n1 2 3\n";
     let err = from_bytes(text.as_bytes()).unwrap_err();
-    assert!(err.contains("line 10") && err.contains("record 1 of 1000000000000"), "{err}");
+    assert!(
+        err.contains("line 10") && err.contains("record 1 of 1000000000000"),
+        "{err}"
+    );
     // And a list-length claim in a binary face.
     let mut bytes = b"ply\nformat binary_little_endian 1.0\nelement vertex 0\nproperty float x\nproperty float y\n\
 property float z\nelement face 1000000000000\nproperty list uint int vertex_indices\nend_header\n"
@@ -133,14 +148,19 @@ fn a_truncated_body_names_the_byte_offset() {
     let bytes = binary_file(false);
     let header_len = header("binary_little_endian").len();
     let err = from_bytes(&bytes[..header_len + 30]).unwrap_err();
-    assert!(err.contains(&format!("byte offset {}", header_len + 26)), "{err}");
+    assert!(
+        err.contains(&format!("byte offset {}", header_len + 26)),
+        "{err}"
+    );
     assert!(err.contains("'vertex' record 1"), "{err}");
 }
 
 #[test]
 fn empty_and_garbage_files_are_errors() {
     assert!(from_bytes(b"").unwrap_err().contains("empty"));
-    assert!(from_bytes(b"\x00\x01\x02").unwrap_err().contains("not a PLY"));
+    assert!(from_bytes(b"\x00\x01\x02")
+        .unwrap_err()
+        .contains("not a PLY"));
     let no_xyz = b"ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nend_header\n1\n";
     assert!(from_bytes(no_xyz).unwrap_err().contains("x, y, z"));
 }
@@ -152,7 +172,9 @@ fn out_of_range_face_indices_are_errors() {
     let err = from_bytes(text.as_bytes()).unwrap_err();
     assert!(err.contains("face 0") && err.contains("index 3"), "{err}");
     let negative = text.replace("3 0 1 3", "3 0 1 -1");
-    assert!(from_bytes(negative.as_bytes()).unwrap_err().contains("index -1"));
+    assert!(from_bytes(negative.as_bytes())
+        .unwrap_err()
+        .contains("index -1"));
 }
 
 #[test]
@@ -163,7 +185,10 @@ fn non_finite_vertices_are_dropped_and_faces_stations_renumbered() {
                 0 0 0\nnan 0 0\n1 0 0\n0 inf 1\n3 0 2 3\n3 0 1 2\n0 0 0 2 2\n";
     let ply = from_bytes(text.as_bytes()).unwrap();
     assert_eq!(ply.file.records, 4);
-    assert_eq!(ply.file.cloud.points, vec![[0.0, 0.0, 0.0], [1.0, 0.0, 0.0]]);
+    assert_eq!(
+        ply.file.cloud.points,
+        vec![[0.0, 0.0, 0.0], [1.0, 0.0, 0.0]]
+    );
     assert_eq!(ply.faces, Some(vec![]));
     assert_eq!(ply.file.cloud.sensor_origins[0].points, 1..2);
 }
@@ -173,7 +198,9 @@ fn station_ranges_are_validated() {
     let text = "ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nproperty float y\nproperty float z\n\
                 element station 1\nproperty double x\nproperty double y\nproperty double z\nproperty uint first\n\
                 property uint count\nend_header\n0 0 0\n0 0 0 0 2\n";
-    assert!(from_bytes(text.as_bytes()).unwrap_err().contains("station 0"));
+    assert!(from_bytes(text.as_bytes())
+        .unwrap_err()
+        .contains("station 0"));
 }
 
 #[test]
@@ -192,15 +219,30 @@ fn written_clouds_read_back_the_same() {
     std::fs::create_dir_all(&dir).unwrap();
     let mut rng = crate::rng::Rng::new(3);
     let n = 1000;
-    let points: Vec<[f32; 3]> =
-        (0..n).map(|_| [rng.range(-50.0, 50.0) as f32, rng.range(-50.0, 50.0) as f32, rng.range(0.0, 7.0) as f32]).collect();
+    let points: Vec<[f32; 3]> = (0..n)
+        .map(|_| {
+            [
+                rng.range(-50.0, 50.0) as f32,
+                rng.range(-50.0, 50.0) as f32,
+                rng.range(0.0, 7.0) as f32,
+            ]
+        })
+        .collect();
     let mut cloud = PointCloud::from_points([0.0; 3], points);
     cloud.normals = Some((0..n).map(|i| [0.0, (i % 2) as f32, 1.0]).collect());
     cloud.colors = Some((0..n).map(|i| [i as u8, (i / 7) as u8, 3]).collect());
     cloud.intensity = Some((0..n).map(|i| i as f32 * 0.5).collect());
     cloud.sensor_origins = vec![
-        SensorOrigin { position: [1.0, 2.0, 1.5], world_from_sensor: None, points: 0..600 },
-        SensorOrigin { position: [-3.0, 2.0, 1.5], world_from_sensor: None, points: 600..1000 },
+        SensorOrigin {
+            position: [1.0, 2.0, 1.5],
+            world_from_sensor: None,
+            points: 0..600,
+        },
+        SensorOrigin {
+            position: [-3.0, 2.0, 1.5],
+            world_from_sensor: None,
+            points: 600..1000,
+        },
     ];
     let path = dir.join("near.ply");
     write(&path, &cloud).unwrap();

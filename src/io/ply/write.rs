@@ -40,7 +40,9 @@ fn check_attributes(cloud: &PointCloud) -> std::result::Result<(), String> {
     ];
     for (name, len) in lens {
         if let Some(len) = len.filter(|&len| len != n) {
-            return Err(format!("cannot write PLY: {name} has {len} entries for {n} points"));
+            return Err(format!(
+                "cannot write PLY: {name} has {len} entries for {n} points"
+            ));
         }
     }
     Ok(())
@@ -66,7 +68,9 @@ fn station_rows(cloud: &PointCloud) -> std::result::Result<Vec<([f64; 3], u32, u
             let count = u32::try_from(range.end - range.start);
             match (first, count) {
                 (Ok(first), Ok(count)) => Ok((s.position, first, count)),
-                _ => Err(format!("cannot write PLY: sensor origin {k} indexes beyond 2^32 points")),
+                _ => Err(format!(
+                    "cannot write PLY: sensor origin {k} indexes beyond 2^32 points"
+                )),
             }
         })
         .collect()
@@ -135,7 +139,10 @@ fn push_vertices(out: &mut Vec<u8>, cloud: &PointCloud, double: bool) {
 
 /// Writes to `.<name>.tmp` beside `path`, then renames over `path`.
 fn write_atomically(path: &Path, bytes: &[u8]) -> Result<()> {
-    let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_else(|| "cloud.ply".into());
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "cloud.ply".into());
     let tmp = path.with_file_name(format!(".{name}.tmp"));
     let result = std::fs::File::create(&tmp)
         .and_then(|mut f| {

@@ -24,10 +24,16 @@ pub(super) fn read_geometry(ctx: &Ctx<'_, '_>, geometry: Node<'_, '_>) -> Result
         tracing::warn!(file = %ctx.path.display(), line = ctx.line(geometry), "COLLADA: <geometry> without <mesh> skipped");
         return Ok(Mesh::default());
     };
-    let vertices_el = child(mesh, "vertices").ok_or_else(|| ctx.err(mesh, "<mesh> has no <vertices>"))?;
+    let vertices_el =
+        child(mesh, "vertices").ok_or_else(|| ctx.err(mesh, "<mesh> has no <vertices>"))?;
     let position_input = children_named(vertices_el, "input")
         .find(|i| i.attribute("semantic") == Some("POSITION"))
-        .ok_or_else(|| ctx.err(vertices_el, "<vertices> has no <input semantic=\"POSITION\">"))?;
+        .ok_or_else(|| {
+            ctx.err(
+                vertices_el,
+                "<vertices> has no <input semantic=\"POSITION\">",
+            )
+        })?;
     let source = ctx.resolve(position_input, "source")?;
     let positions = read_positions(ctx, source)?;
     let vertices_id = vertices_el.attribute("id").unwrap_or("");
@@ -35,7 +41,10 @@ pub(super) fn read_geometry(ctx: &Ctx<'_, '_>, geometry: Node<'_, '_>) -> Result
     let mut triangles: Vec<[u32; 3]> = Vec::new();
     for prim in mesh.children().filter(Node::is_element) {
         let name = local(prim);
-        if !matches!(name, "triangles" | "polylist" | "polygons" | "tristrips" | "trifans") {
+        if !matches!(
+            name,
+            "triangles" | "polylist" | "polygons" | "tristrips" | "trifans"
+        ) {
             continue;
         }
         let layout = CornerLayout::of(ctx, prim, vertices_id)?;
@@ -43,7 +52,13 @@ pub(super) fn read_geometry(ctx: &Ctx<'_, '_>, geometry: Node<'_, '_>) -> Result
             if (i as usize) < positions.len() {
                 Ok(i)
             } else {
-                Err(ctx.err(at, format!("position index {i} out of range ({} positions)", positions.len())))
+                Err(ctx.err(
+                    at,
+                    format!(
+                        "position index {i} out of range ({} positions)",
+                        positions.len()
+                    ),
+                ))
             }
         };
         match name {
@@ -55,7 +70,10 @@ pub(super) fn read_geometry(ctx: &Ctx<'_, '_>, geometry: Node<'_, '_>) -> Result
                 if declared.is_some_and(|c| c > available) {
                     return Err(ctx.err(
                         prim,
-                        format!("count=\"{}\" triangles but <p> holds {available}", declared.unwrap_or(0)),
+                        format!(
+                            "count=\"{}\" triangles but <p> holds {available}",
+                            declared.unwrap_or(0)
+                        ),
                     ));
                 }
                 for t in corners[..3 * n].chunks_exact(3) {
@@ -64,7 +82,8 @@ pub(super) fn read_geometry(ctx: &Ctx<'_, '_>, geometry: Node<'_, '_>) -> Result
             }
             "polylist" => {
                 let corners = layout.corners(ctx, prim)?;
-                let vcount_el = child(prim, "vcount").ok_or_else(|| ctx.err(prim, "<polylist> has no <vcount>"))?;
+                let vcount_el = child(prim, "vcount")
+                    .ok_or_else(|| ctx.err(prim, "<polylist> has no <vcount>"))?;
                 let vcounts = ctx.ints(vcount_el)?;
                 let mut at = 0usize;
                 for (k, &n) in vcounts.iter().enumerate() {
@@ -105,7 +124,10 @@ pub(super) fn read_geometry(ctx: &Ctx<'_, '_>, geometry: Node<'_, '_>) -> Result
             _ => {}
         }
     }
-    let mut out = Mesh { vertices: positions, triangles };
+    let mut out = Mesh {
+        vertices: positions,
+        triangles,
+    };
     out.remove_unused_vertices();
     Ok(out)
 }
@@ -124,15 +146,20 @@ impl CornerLayout {
         let mut vertex_offset = None;
         for input in children_named(prim, "input") {
             let offset: usize = match input.attribute("offset") {
-                Some(s) => s
-                    .trim()
-                    .parse()
-                    .map_err(|_| ctx.err(input, format!("offset=\"{s}\" is not a non-negative integer")))?,
+                Some(s) => s.trim().parse().map_err(|_| {
+                    ctx.err(
+                        input,
+                        format!("offset=\"{s}\" is not a non-negative integer"),
+                    )
+                })?,
                 None => return Err(ctx.err(input, "<input> in a primitive has no offset")),
             };
             stride = stride.max(offset + 1);
             if input.attribute("semantic") == Some("VERTEX") {
-                let target = input.attribute("source").unwrap_or("").trim_start_matches('#');
+                let target = input
+                    .attribute("source")
+                    .unwrap_or("")
+                    .trim_start_matches('#');
                 if !vertices_id.is_empty() && target != vertices_id {
                     return Err(ctx.err(
                         input,
@@ -142,47 +169,77 @@ impl CornerLayout {
                 vertex_offset = Some(offset);
             }
         }
-        let vertex_offset =
-            vertex_offset.ok_or_else(|| ctx.err(prim, "primitive has no <input semantic=\"VERTEX\">"))?;
-        Ok(CornerLayout { stride, vertex_offset })
+        let vertex_offset = vertex_offset
+            .ok_or_else(|| ctx.err(prim, "primitive has no <input semantic=\"VERTEX\">"))?;
+        Ok(CornerLayout {
+            stride,
+            vertex_offset,
+        })
     }
 
     /// The position index of every corner in `p` (the `<p>` element or, for
     /// one-`<p>` primitives, its parent).
     fn corners(&self, ctx: &Ctx<'_, '_>, p_or_prim: Node<'_, '_>) -> Result<Vec<u32>> {
-        let p = if local(p_or_prim) == "p" { Some(p_or_prim) } else { child(p_or_prim, "p") };
+        let p = if local(p_or_prim) == "p" {
+            Some(p_or_prim)
+        } else {
+            child(p_or_prim, "p")
+        };
         let Some(p) = p else { return Ok(Vec::new()) };
         let indices = ctx.ints(p)?;
         if indices.len() % self.stride != 0 {
             return Err(ctx.err(
                 p,
-                format!("<p> holds {} indices, not a multiple of the {} inputs per corner", indices.len(), self.stride),
+                format!(
+                    "<p> holds {} indices, not a multiple of the {} inputs per corner",
+                    indices.len(),
+                    self.stride
+                ),
             ));
         }
-        Ok(indices.chunks_exact(self.stride).map(|c| c[self.vertex_offset]).collect())
+        Ok(indices
+            .chunks_exact(self.stride)
+            .map(|c| c[self.vertex_offset])
+            .collect())
     }
 }
 
 fn declared_count(ctx: &Ctx<'_, '_>, prim: Node<'_, '_>) -> Result<Option<usize>> {
     match prim.attribute("count") {
         None => Ok(None),
-        Some(s) => s.trim().parse().map(Some).map_err(|_| ctx.err(prim, format!("count=\"{s}\" is not an integer"))),
+        Some(s) => s
+            .trim()
+            .parse()
+            .map(Some)
+            .map_err(|_| ctx.err(prim, format!("count=\"{s}\" is not an integer"))),
     }
 }
 
 /// Fans a polygon (corners in order) into triangles; fewer than 3 corners make none.
 fn fan(polygon: &[u32], out: &mut Vec<[u32; 3]>, check: impl Fn(u32) -> Result<u32>) -> Result<()> {
     for k in 1..polygon.len().saturating_sub(1) {
-        out.push([check(polygon[0])?, check(polygon[k])?, check(polygon[k + 1])?]);
+        out.push([
+            check(polygon[0])?,
+            check(polygon[k])?,
+            check(polygon[k + 1])?,
+        ]);
     }
     Ok(())
 }
 
 /// Turns a triangle strip into triangles, flipping every second one so all keep
 /// the strip's winding.
-fn strip(corners: &[u32], out: &mut Vec<[u32; 3]>, check: impl Fn(u32) -> Result<u32>) -> Result<()> {
+fn strip(
+    corners: &[u32],
+    out: &mut Vec<[u32; 3]>,
+    check: impl Fn(u32) -> Result<u32>,
+) -> Result<()> {
     for k in 0..corners.len().saturating_sub(2) {
-        let (a, b, c) = (check(corners[k])?, check(corners[k + 1])?, check(corners[k + 2])?);
+        let (a, b, c) = (
+            check(corners[k])?,
+            check(corners[k + 1])?,
+            check(corners[k + 2])?,
+        );
         out.push(if k % 2 == 0 { [a, b, c] } else { [b, a, c] });
     }
     Ok(())
@@ -197,17 +254,24 @@ fn read_positions(ctx: &Ctx<'_, '_>, source: Node<'_, '_>) -> Result<Vec<[f32; 3
     let accessor = child(source, "technique_common").and_then(|t| child(t, "accessor"));
     let array = match accessor.and_then(|a| a.attribute("source")) {
         Some(_) => ctx.resolve(accessor.unwrap_or(source), "source")?,
-        None => child(source, "float_array").ok_or_else(|| ctx.err(source, "<source> has no <float_array>"))?,
+        None => child(source, "float_array")
+            .ok_or_else(|| ctx.err(source, "<source> has no <float_array>"))?,
     };
     let floats = ctx.floats(array)?;
     let Some(accessor) = accessor else {
         // Without an accessor the array is plain xyz triples.
-        return Ok(floats.chunks_exact(3).map(|c| [c[0] as f32, c[1] as f32, c[2] as f32]).collect());
+        return Ok(floats
+            .chunks_exact(3)
+            .map(|c| [c[0] as f32, c[1] as f32, c[2] as f32])
+            .collect());
     };
     let attr = |name: &str, default: usize| -> Result<usize> {
         match accessor.attribute(name) {
             None => Ok(default),
-            Some(s) => s.trim().parse().map_err(|_| ctx.err(accessor, format!("{name}=\"{s}\" is not an integer"))),
+            Some(s) => s
+                .trim()
+                .parse()
+                .map_err(|_| ctx.err(accessor, format!("{name}=\"{s}\" is not an integer"))),
         }
     };
     let stride = attr("stride", 1)?;
@@ -215,11 +279,22 @@ fn read_positions(ctx: &Ctx<'_, '_>, source: Node<'_, '_>) -> Result<Vec<[f32; 3
     let count = attr("count", 0)?;
     // Params without a name are placeholders the spec says to skip.
     let params: Vec<Node<'_, '_>> = children_named(accessor, "param").collect();
-    let named: Vec<usize> =
-        params.iter().enumerate().filter(|(_, p)| p.attribute("name").is_some()).map(|(i, _)| i).collect();
-    let places: [usize; 3] = if named.len() >= 3 { [named[0], named[1], named[2]] } else { [0, 1, 2] };
+    let named: Vec<usize> = params
+        .iter()
+        .enumerate()
+        .filter(|(_, p)| p.attribute("name").is_some())
+        .map(|(i, _)| i)
+        .collect();
+    let places: [usize; 3] = if named.len() >= 3 {
+        [named[0], named[1], named[2]]
+    } else {
+        [0, 1, 2]
+    };
     if stride < places[2] + 1 {
-        return Err(ctx.err(accessor, format!("stride {stride} is too small for xyz positions")));
+        return Err(ctx.err(
+            accessor,
+            format!("stride {stride} is too small for xyz positions"),
+        ));
     }
     if count > 0 {
         let last = offset + (count - 1) * stride + places[2];

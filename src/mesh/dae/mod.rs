@@ -43,12 +43,20 @@ pub fn parse(path: &Path, bytes: &[u8]) -> Result<RawMesh> {
         return Err(Error::format(path, "COLLADA: file is empty"));
     }
     let bytes = bytes.strip_prefix(b"\xEF\xBB\xBF").unwrap_or(bytes);
-    let text = std::str::from_utf8(bytes)
-        .map_err(|e| Error::format(path, format!("COLLADA: not UTF-8 text (byte offset {})", e.valid_up_to())))?;
-    let doc = Document::parse(text).map_err(|e| Error::format(path, format!("COLLADA: not valid XML: {e}")))?;
+    let text = std::str::from_utf8(bytes).map_err(|e| {
+        Error::format(
+            path,
+            format!("COLLADA: not UTF-8 text (byte offset {})", e.valid_up_to()),
+        )
+    })?;
+    let doc = Document::parse(text)
+        .map_err(|e| Error::format(path, format!("COLLADA: not valid XML: {e}")))?;
     let root = doc.root_element();
     if local(root) != "COLLADA" {
-        return Err(Error::format(path, format!("COLLADA: root element is <{}>, not <COLLADA>", local(root))));
+        return Err(Error::format(
+            path,
+            format!("COLLADA: root element is <{}>, not <COLLADA>", local(root)),
+        ));
     }
     let mut ids = HashMap::new();
     for n in doc.descendants().filter(Node::is_element) {
@@ -59,7 +67,11 @@ pub fn parse(path: &Path, bytes: &[u8]) -> Result<RawMesh> {
     }
     let ctx = Ctx { path, ids };
     let (declared_unit_m, up) = read_asset(&ctx, root)?;
-    let mut walker = Walker { ctx: &ctx, geometries: HashMap::new(), out: Mesh::default() };
+    let mut walker = Walker {
+        ctx: &ctx,
+        geometries: HashMap::new(),
+        out: Mesh::default(),
+    };
 
     let scene = match child(root, "scene").and_then(|s| child(s, "instance_visual_scene")) {
         Some(instance) => Some(ctx.resolve(instance, "url")?),
@@ -89,7 +101,12 @@ pub fn parse(path: &Path, bytes: &[u8]) -> Result<RawMesh> {
         }
     };
     let version = root.attribute("version").unwrap_or("?");
-    Ok(RawMesh { mesh, format: format!("COLLADA {version}"), declared_unit_m, declared_up })
+    Ok(RawMesh {
+        mesh,
+        format: format!("COLLADA {version}"),
+        declared_unit_m,
+        declared_up,
+    })
 }
 
 enum Up {
@@ -99,7 +116,9 @@ enum Up {
 }
 
 fn read_asset(ctx: &Ctx<'_, '_>, root: Node<'_, '_>) -> Result<(Option<f64>, Up)> {
-    let Some(asset) = child(root, "asset") else { return Ok((None, Up::Y)) };
+    let Some(asset) = child(root, "asset") else {
+        return Ok((None, Up::Y));
+    };
     let unit_m = match child(asset, "unit").and_then(|u| u.attribute("meter").map(|m| (u, m))) {
         None => None,
         Some((unit, m)) => match m.trim().parse::<f64>() {
@@ -113,7 +132,12 @@ fn read_asset(ctx: &Ctx<'_, '_>, root: Node<'_, '_>) -> Result<(Option<f64>, Up)
             "Z_UP" => Up::Z,
             "Y_UP" => Up::Y,
             "X_UP" => Up::X,
-            other => return Err(ctx.err(el, format!("unknown up axis {other:?} (expected X_UP, Y_UP or Z_UP)"))),
+            other => {
+                return Err(ctx.err(
+                    el,
+                    format!("unknown up axis {other:?} (expected X_UP, Y_UP or Z_UP)"),
+                ))
+            }
         },
     };
     Ok((unit_m, up))
@@ -128,11 +152,17 @@ struct Walker<'c, 'a, 'input> {
 }
 
 impl<'a, 'input> Walker<'_, 'a, 'input> {
-    fn node(&mut self, node: Node<'a, 'input>, parent_from_node: &Matrix4<f64>, depth: usize) -> Result<()> {
+    fn node(
+        &mut self,
+        node: Node<'a, 'input>,
+        parent_from_node: &Matrix4<f64>,
+        depth: usize,
+    ) -> Result<()> {
         if depth > MAX_DEPTH {
-            return Err(self
-                .ctx
-                .err(node, format!("nodes nested deeper than {MAX_DEPTH} (an <instance_node> cycle?)")));
+            return Err(self.ctx.err(
+                node,
+                format!("nodes nested deeper than {MAX_DEPTH} (an <instance_node> cycle?)"),
+            ));
         }
         let world_from_node = parent_from_node * local_transform(self.ctx, node)?;
         for c in node.children().filter(Node::is_element) {
@@ -149,7 +179,9 @@ impl<'a, 'input> Walker<'_, 'a, 'input> {
                 "instance_controller" => {
                     // A skinned mesh: its <skin source> geometry at the bind shape.
                     let controller = self.ctx.resolve(c, "url")?;
-                    let Some(skin) = child(controller, "skin") else { continue };
+                    let Some(skin) = child(controller, "skin") else {
+                        continue;
+                    };
                     let g = self.ctx.resolve(skin, "source")?;
                     let bind = match child(skin, "bind_shape_matrix") {
                         Some(m) => matrix(self.ctx, m)?,
@@ -172,7 +204,9 @@ impl<'a, 'input> Walker<'_, 'a, 'input> {
             let mesh = geometry::read_geometry(self.ctx, g)?;
             self.geometries.insert(key, mesh);
         }
-        let Some(mesh) = self.geometries.get(key) else { return Ok(()) };
+        let Some(mesh) = self.geometries.get(key) else {
+            return Ok(());
+        };
         let mut placed = mesh.clone();
         let m = world_from_geometry;
         placed.map_vertices(|p| {
@@ -208,7 +242,9 @@ fn local_transform(ctx: &Ctx<'_, '_>, node: Node<'_, '_>) -> Result<Matrix4<f64>
             "rotate" => {
                 let [x, y, z, angle_deg] = fixed::<4>(ctx, c)?;
                 match Unit::try_new(Vector3::new(x, y, z), 1e-12) {
-                    Some(axis) => Rotation3::from_axis_angle(&axis, angle_deg.to_radians()).to_homogeneous(),
+                    Some(axis) => {
+                        Rotation3::from_axis_angle(&axis, angle_deg.to_radians()).to_homogeneous()
+                    }
                     // A zero axis rotates nothing; exporters write `0 0 0 0`.
                     None => Matrix4::identity(),
                 }
@@ -232,7 +268,8 @@ fn matrix(ctx: &Ctx<'_, '_>, el: Node<'_, '_>) -> Result<Matrix4<f64>> {
 
 fn fixed<const N: usize>(ctx: &Ctx<'_, '_>, el: Node<'_, '_>) -> Result<[f64; N]> {
     let v = ctx.floats(el)?;
-    <[f64; N]>::try_from(v.as_slice()).map_err(|_| ctx.err(el, format!("holds {} numbers, expected {N}", v.len())))
+    <[f64; N]>::try_from(v.as_slice())
+        .map_err(|_| ctx.err(el, format!("holds {} numbers, expected {N}", v.len())))
 }
 
 /// The file being read and its elements by id, for errors and `#id` links.
@@ -249,16 +286,33 @@ impl<'a, 'input> Ctx<'a, 'input> {
 
     /// An error naming the file, the line and the element.
     fn err(&self, node: Node<'_, '_>, what: impl std::fmt::Display) -> Error {
-        Error::format(self.path, format!("COLLADA: line {}: <{}>: {what}", self.line(node), local(node)))
+        Error::format(
+            self.path,
+            format!(
+                "COLLADA: line {}: <{}>: {what}",
+                self.line(node),
+                local(node)
+            ),
+        )
     }
 
     /// The element a `#id` link in attribute `attr` of `node` points to.
     fn resolve(&self, node: Node<'_, '_>, attr: &str) -> Result<Node<'a, 'input>> {
-        let url = node.attribute(attr).ok_or_else(|| self.err(node, format!("has no {attr}=\"#…\" link")))?;
+        let url = node
+            .attribute(attr)
+            .ok_or_else(|| self.err(node, format!("has no {attr}=\"#…\" link")))?;
         let id = url.strip_prefix('#').ok_or_else(|| {
-            self.err(node, format!("{attr}=\"{url}\" links outside the file, which scan2twin does not follow"))
+            self.err(
+                node,
+                format!("{attr}=\"{url}\" links outside the file, which scan2twin does not follow"),
+            )
         })?;
-        self.ids.get(id).copied().ok_or_else(|| self.err(node, format!("{attr}=\"{url}\": no element has id \"{id}\"")))
+        self.ids.get(id).copied().ok_or_else(|| {
+            self.err(
+                node,
+                format!("{attr}=\"{url}\": no element has id \"{id}\""),
+            )
+        })
     }
 
     /// The whitespace-separated finite numbers an element holds.
@@ -268,7 +322,9 @@ impl<'a, 'input> Ctx<'a, 'input> {
         for (k, word) in text.split_ascii_whitespace().enumerate() {
             match word.parse::<f64>() {
                 Ok(v) if v.is_finite() => out.push(v),
-                _ => return Err(self.err(el, format!("value {k} ({word:?}) is not a finite number"))),
+                _ => {
+                    return Err(self.err(el, format!("value {k} ({word:?}) is not a finite number")))
+                }
             }
         }
         Ok(out)
@@ -279,9 +335,12 @@ impl<'a, 'input> Ctx<'a, 'input> {
         let text = el.text().unwrap_or("");
         let mut out = Vec::with_capacity(text.len() / 4);
         for (k, word) in text.split_ascii_whitespace().enumerate() {
-            let v = word
-                .parse::<u32>()
-                .map_err(|_| self.err(el, format!("value {k} ({word:?}) is not a non-negative integer")))?;
+            let v = word.parse::<u32>().map_err(|_| {
+                self.err(
+                    el,
+                    format!("value {k} ({word:?}) is not a non-negative integer"),
+                )
+            })?;
             out.push(v);
         }
         Ok(out)
@@ -294,19 +353,23 @@ fn local<'a>(node: Node<'a, '_>) -> &'a str {
 }
 
 fn child<'a, 'input>(node: Node<'a, 'input>, name: &str) -> Option<Node<'a, 'input>> {
-    node.children().find(|c| c.is_element() && local(*c) == name)
+    node.children()
+        .find(|c| c.is_element() && local(*c) == name)
 }
 
-fn children_named<'a, 'input>(node: Node<'a, 'input>, name: &'static str) -> impl Iterator<Item = Node<'a, 'input>> {
-    node.children().filter(move |c| c.is_element() && local(*c) == name)
+fn children_named<'a, 'input>(
+    node: Node<'a, 'input>,
+    name: &'static str,
+) -> impl Iterator<Item = Node<'a, 'input>> {
+    node.children()
+        .filter(move |c| c.is_element() && local(*c) == name)
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
 
-    const HEADER: &str =
-        r#"<?xml version="1.0"?><COLLADA xmlns="http://www.collada.org/2005/11/COLLADASchema" version="1.4.1">"#;
+    const HEADER: &str = r#"<?xml version="1.0"?><COLLADA xmlns="http://www.collada.org/2005/11/COLLADASchema" version="1.4.1">"#;
 
     fn quad_geometry(id: &str) -> String {
         format!(
@@ -346,7 +409,12 @@ mod tests {
         assert_eq!(raw.mesh.triangles.len(), 4);
         let b = raw.mesh.bounds().unwrap();
         // scale 2, then 90° about z: x ∈ [-2, 0] + 10, y ∈ [0, 2]; the library node sits at z = 2·(5 − 1) = 8.
-        for (got, want) in b.min.iter().zip([8.0, 0.0, 0.0]).chain(b.max.iter().zip([10.0, 2.0, 8.0])) {
+        for (got, want) in b
+            .min
+            .iter()
+            .zip([8.0, 0.0, 0.0])
+            .chain(b.max.iter().zip([10.0, 2.0, 8.0]))
+        {
             assert!((got - want).abs() < 1e-5, "{b:?}");
         }
     }
@@ -361,31 +429,49 @@ mod tests {
 
     #[test]
     fn mirrored_instance_flips_winding() {
-        let text =
-            doc("<up_axis>Z_UP</up_axis>", r##"<node><scale>1 -1 1</scale><instance_geometry url="#quad"/></node>"##);
+        let text = doc(
+            "<up_axis>Z_UP</up_axis>",
+            r##"<node><scale>1 -1 1</scale><instance_geometry url="#quad"/></node>"##,
+        );
         let raw = parse(Path::new("t.dae"), text.as_bytes()).unwrap();
         assert_eq!(raw.mesh.triangles[0], [0, 2, 1]);
     }
 
     #[test]
     fn garbage_and_broken_links_name_file_and_line() {
-        let e = parse(Path::new("junk.dae"), b"<COLLADA><asset>").unwrap_err().to_string();
+        let e = parse(Path::new("junk.dae"), b"<COLLADA><asset>")
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("junk.dae") && e.contains("XML"), "{e}");
-        let e = parse(Path::new("html.dae"), b"<html></html>").unwrap_err().to_string();
+        let e = parse(Path::new("html.dae"), b"<html></html>")
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("html.dae") && e.contains("<COLLADA>"), "{e}");
         let text = doc("", "<node>\n<instance_geometry url=\"#nope\"/></node>");
-        let e = parse(Path::new("link.dae"), text.as_bytes()).unwrap_err().to_string();
-        assert!(e.contains("link.dae") && e.contains("line") && e.contains("\"nope\""), "{e}");
-        let text =
-            doc("", r##"<node><instance_geometry url="#quad"/></node>"##).replace("0 0 1 0 2 0 3 0", "0 0 1 0 2 0 9 0");
-        let e = parse(Path::new("idx.dae"), text.as_bytes()).unwrap_err().to_string();
+        let e = parse(Path::new("link.dae"), text.as_bytes())
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("link.dae") && e.contains("line") && e.contains("\"nope\""),
+            "{e}"
+        );
+        let text = doc("", r##"<node><instance_geometry url="#quad"/></node>"##)
+            .replace("0 0 1 0 2 0 3 0", "0 0 1 0 2 0 9 0");
+        let e = parse(Path::new("idx.dae"), text.as_bytes())
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("index 9 out of range"), "{e}");
     }
 
     #[test]
     fn instance_node_cycle_is_an_error() {
-        let text = doc("", r##"<node id="loop"><instance_node url="#loop"/></node>"##);
-        let e = parse(Path::new("cycle.dae"), text.as_bytes()).unwrap_err().to_string();
+        let text = doc(
+            "",
+            r##"<node id="loop"><instance_node url="#loop"/></node>"##,
+        );
+        let e = parse(Path::new("cycle.dae"), text.as_bytes())
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("cycle"), "{e}");
     }
 }

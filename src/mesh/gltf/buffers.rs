@@ -31,18 +31,30 @@ pub(super) struct Container<'a> {
 /// Splits a GLB file into its chunks, or takes a `.gltf` file as JSON.
 pub(super) fn split<'a>(path: &Path, bytes: &'a [u8]) -> Result<Container<'a>> {
     if !bytes.starts_with(GLB_MAGIC) {
-        return Ok(Container { json: bytes, bin: None, glb: false });
+        return Ok(Container {
+            json: bytes,
+            bin: None,
+            glb: false,
+        });
     }
     let err = |what: String| Error::format(path, format!("GLB: {what}"));
-    let u32_at =
-        |o: usize| -> Option<u32> { bytes.get(o..o + 4).map(|b| u32::from_le_bytes([b[0], b[1], b[2], b[3]])) };
+    let u32_at = |o: usize| -> Option<u32> {
+        bytes
+            .get(o..o + 4)
+            .map(|b| u32::from_le_bytes([b[0], b[1], b[2], b[3]]))
+    };
     let version = u32_at(4).ok_or_else(|| err("truncated 12-byte header".into()))?;
     if version != 2 {
-        return Err(err(format!("byte 4: version {version}, only glTF 2 is supported")));
+        return Err(err(format!(
+            "byte 4: version {version}, only glTF 2 is supported"
+        )));
     }
     let length = u32_at(8).ok_or_else(|| err("truncated 12-byte header".into()))? as usize;
     if length > bytes.len() {
-        return Err(err(format!("byte 8: header says {length} bytes, the file has {} (truncated?)", bytes.len())));
+        return Err(err(format!(
+            "byte 8: header says {length} bytes, the file has {} (truncated?)",
+            bytes.len()
+        )));
     }
     let body = &bytes[..length];
     let mut at = 12usize;
@@ -53,9 +65,15 @@ pub(super) fn split<'a>(path: &Path, bytes: &'a [u8]) -> Result<Container<'a>> {
             return Err(err(format!("byte {at}: truncated chunk header")));
         };
         let start = at + 8;
-        let end = start.checked_add(len as usize).filter(|&e| e <= body.len()).ok_or_else(|| {
-            err(format!("byte {at}: chunk of {len} bytes runs past the end of the file ({} bytes)", body.len()))
-        })?;
+        let end = start
+            .checked_add(len as usize)
+            .filter(|&e| e <= body.len())
+            .ok_or_else(|| {
+                err(format!(
+                    "byte {at}: chunk of {len} bytes runs past the end of the file ({} bytes)",
+                    body.len()
+                ))
+            })?;
         match kind {
             CHUNK_JSON if json.is_none() => json = Some(&body[start..end]),
             CHUNK_BIN if bin.is_none() => bin = Some(&body[start..end]),
@@ -66,18 +84,29 @@ pub(super) fn split<'a>(path: &Path, bytes: &'a [u8]) -> Result<Container<'a>> {
         at = end.div_ceil(4) * 4;
     }
     let json = json.ok_or_else(|| err("no JSON chunk".into()))?;
-    Ok(Container { json, bin, glb: true })
+    Ok(Container {
+        json,
+        bin,
+        glb: true,
+    })
 }
 
 /// The bytes of every buffer of the document, in buffer order.
-pub(super) fn load_buffers(path: &Path, doc: &Document, bin: Option<&[u8]>) -> Result<Vec<Vec<u8>>> {
+pub(super) fn load_buffers(
+    path: &Path,
+    doc: &Document,
+    bin: Option<&[u8]>,
+) -> Result<Vec<Vec<u8>>> {
     let mut out = Vec::new();
     for buffer in doc.buffers() {
         let i = buffer.index();
         let data = match buffer.source() {
             Source::Bin => bin
                 .ok_or_else(|| {
-                    Error::format(path, format!("glTF: buffer {i} refers to the GLB BIN chunk, but there is none"))
+                    Error::format(
+                        path,
+                        format!("glTF: buffer {i} refers to the GLB BIN chunk, but there is none"),
+                    )
                 })?
                 .to_vec(),
             Source::Uri(uri) => load_uri(path, i, uri)?,
@@ -85,7 +114,11 @@ pub(super) fn load_buffers(path: &Path, doc: &Document, bin: Option<&[u8]>) -> R
         if data.len() < buffer.length() {
             return Err(Error::format(
                 path,
-                format!("glTF: buffer {i} holds {} bytes, its byteLength says {}", data.len(), buffer.length()),
+                format!(
+                    "glTF: buffer {i} holds {} bytes, its byteLength says {}",
+                    data.len(),
+                    buffer.length()
+                ),
             ));
         }
         out.push(data);
@@ -95,11 +128,17 @@ pub(super) fn load_buffers(path: &Path, doc: &Document, bin: Option<&[u8]>) -> R
 
 fn load_uri(path: &Path, buffer: usize, uri: &str) -> Result<Vec<u8>> {
     if let Some(rest) = uri.strip_prefix("data:") {
-        let (_, payload) = rest
-            .split_once(";base64,")
-            .ok_or_else(|| Error::format(path, format!("glTF: buffer {buffer}: data URI is not base64")))?;
+        let (_, payload) = rest.split_once(";base64,").ok_or_else(|| {
+            Error::format(
+                path,
+                format!("glTF: buffer {buffer}: data URI is not base64"),
+            )
+        })?;
         return base64_decode(payload).map_err(|at| {
-            Error::format(path, format!("glTF: buffer {buffer}: invalid base64 at character {at} of the data URI"))
+            Error::format(
+                path,
+                format!("glTF: buffer {buffer}: invalid base64 at character {at} of the data URI"),
+            )
         });
     }
     if uri.contains("://") || uri.starts_with('/') {
@@ -109,8 +148,12 @@ fn load_uri(path: &Path, buffer: usize, uri: &str) -> Result<Vec<u8>> {
         ));
     }
     let file = sibling(path, &percent_decode(uri));
-    std::fs::read(&file)
-        .map_err(|e| Error::format(path, format!("glTF: buffer {buffer}: cannot read {}: {e}", file.display())))
+    std::fs::read(&file).map_err(|e| {
+        Error::format(
+            path,
+            format!("glTF: buffer {buffer}: cannot read {}: {e}", file.display()),
+        )
+    })
 }
 
 fn sibling(path: &Path, rel: &str) -> PathBuf {
@@ -239,23 +282,33 @@ fn layout<'b>(
     element_size: usize,
 ) -> Result<Layout<'b>> {
     let err = |detail: String| Error::format(path, format!("glTF: {what}: {detail}"));
-    let buffer = buffers.get(view.buffer().index()).ok_or_else(|| err("buffer view names a missing buffer".into()))?;
-    let view_end = view.offset().checked_add(view.length()).filter(|&e| e <= buffer.len()).ok_or_else(|| {
-        err(format!(
-            "buffer view {} ({} + {} bytes) runs past its buffer ({} bytes)",
-            view.index(),
-            view.offset(),
-            view.length(),
-            buffer.len()
-        ))
-    })?;
+    let buffer = buffers
+        .get(view.buffer().index())
+        .ok_or_else(|| err("buffer view names a missing buffer".into()))?;
+    let view_end = view
+        .offset()
+        .checked_add(view.length())
+        .filter(|&e| e <= buffer.len())
+        .ok_or_else(|| {
+            err(format!(
+                "buffer view {} ({} + {} bytes) runs past its buffer ({} bytes)",
+                view.index(),
+                view.offset(),
+                view.length(),
+                buffer.len()
+            ))
+        })?;
     let data = &buffer[view.offset()..view_end];
     let stride = view.stride().unwrap_or(element_size);
     if stride < element_size {
-        return Err(err(format!("byteStride {stride} is smaller than one element ({element_size} bytes)")));
+        return Err(err(format!(
+            "byteStride {stride} is smaller than one element ({element_size} bytes)"
+        )));
     }
     if count > 0 {
-        let need = (count - 1).checked_mul(stride).and_then(|n| n.checked_add(offset + element_size));
+        let need = (count - 1)
+            .checked_mul(stride)
+            .and_then(|n| n.checked_add(offset + element_size));
         if need.is_none_or(|n| n > data.len()) {
             return Err(err(format!(
                 "{count} elements of {element_size} bytes (stride {stride}, offset {offset}) do not fit buffer view {} ({} bytes)",
@@ -264,22 +317,44 @@ fn layout<'b>(
             )));
         }
     }
-    Ok(Layout { data, start: offset, stride, element_size })
+    Ok(Layout {
+        data,
+        start: offset,
+        stride,
+        element_size,
+    })
 }
 
 /// Reads an accessor as `n`-component numbers (dense part, then sparse substitutions).
-fn read_components(path: &Path, what: &str, a: &Accessor<'_>, buffers: &[Vec<u8>], n: usize) -> Result<Vec<f64>> {
+fn read_components(
+    path: &Path,
+    what: &str,
+    a: &Accessor<'_>,
+    buffers: &[Vec<u8>],
+    n: usize,
+) -> Result<Vec<f64>> {
     let t = a.data_type();
     let size = component_size(t);
     let count = a.count();
     // Check the ranges before allocating, so a lying count cannot ask for more
     // memory than the file justifies.
     let dense = match a.view() {
-        Some(view) => Some(layout(path, what, buffers, view, a.offset(), count, n * size)?),
+        Some(view) => Some(layout(
+            path,
+            what,
+            buffers,
+            view,
+            a.offset(),
+            count,
+            n * size,
+        )?),
         // A missing view means all zeros (then filled in by sparse values);
         // nothing bounds its count, so cap it.
         None if count > MAX_VIEWLESS_COUNT => {
-            return Err(Error::format(path, format!("glTF: {what}: {count} elements without a buffer view")));
+            return Err(Error::format(
+                path,
+                format!("glTF: {what}: {count} elements without a buffer view"),
+            ));
         }
         None => None,
     };
@@ -301,16 +376,31 @@ fn read_components(path: &Path, what: &str, a: &Accessor<'_>, buffers: &[Vec<u8>
             ::gltf::accessor::sparse::IndexType::U16 => DataType::U16,
             ::gltf::accessor::sparse::IndexType::U32 => DataType::U32,
         };
-        let il = layout(path, what, buffers, idx.view(), idx.offset(), m, component_size(idx_type))?;
+        let il = layout(
+            path,
+            what,
+            buffers,
+            idx.view(),
+            idx.offset(),
+            m,
+            component_size(idx_type),
+        )?;
         let vals = sparse.values();
         let vl = layout(path, what, buffers, vals.view(), vals.offset(), m, n * size)?;
         for j in 0..m {
             let target = component(idx_type, false, &il.data[il.start + j * il.stride..]) as usize;
             if target >= count {
-                return Err(Error::format(path, format!("glTF: {what}: sparse index {target} ≥ count {count}")));
+                return Err(Error::format(
+                    path,
+                    format!("glTF: {what}: sparse index {target} ≥ count {count}"),
+                ));
             }
             for k in 0..n {
-                out[target * n + k] = component(t, a.normalized(), &vl.data[vl.start + j * vl.stride + k * size..]);
+                out[target * n + k] = component(
+                    t,
+                    a.normalized(),
+                    &vl.data[vl.start + j * vl.stride + k * size..],
+                );
             }
         }
     }
@@ -318,25 +408,50 @@ fn read_components(path: &Path, what: &str, a: &Accessor<'_>, buffers: &[Vec<u8>
 }
 
 /// Positions: a `VEC3` accessor of floats (or quantized integers).
-pub(super) fn read_positions(path: &Path, what: &str, a: &Accessor<'_>, buffers: &[Vec<u8>]) -> Result<Vec<[f64; 3]>> {
+pub(super) fn read_positions(
+    path: &Path,
+    what: &str,
+    a: &Accessor<'_>,
+    buffers: &[Vec<u8>],
+) -> Result<Vec<[f64; 3]>> {
     if a.dimensions() != Dimensions::Vec3 {
-        return Err(Error::format(path, format!("glTF: {what}: POSITION accessor {} is not VEC3", a.index())));
+        return Err(Error::format(
+            path,
+            format!("glTF: {what}: POSITION accessor {} is not VEC3", a.index()),
+        ));
     }
     let flat = read_components(path, what, a, buffers, 3)?;
     let out: Vec<[f64; 3]> = flat.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect();
     if let Some(i) = out.iter().position(|p| !p.iter().all(|v| v.is_finite())) {
-        return Err(Error::format(path, format!("glTF: {what}: position {i} is not finite")));
+        return Err(Error::format(
+            path,
+            format!("glTF: {what}: position {i} is not finite"),
+        ));
     }
     Ok(out)
 }
 
 /// Indices: a `SCALAR` accessor of unsigned integers.
-pub(super) fn read_indices(path: &Path, what: &str, a: &Accessor<'_>, buffers: &[Vec<u8>]) -> Result<Vec<u32>> {
+pub(super) fn read_indices(
+    path: &Path,
+    what: &str,
+    a: &Accessor<'_>,
+    buffers: &[Vec<u8>],
+) -> Result<Vec<u32>> {
     let ok_type = matches!(a.data_type(), DataType::U8 | DataType::U16 | DataType::U32);
     if a.dimensions() != Dimensions::Scalar || !ok_type {
-        return Err(Error::format(path, format!("glTF: {what}: index accessor {} is not unsigned SCALAR", a.index())));
+        return Err(Error::format(
+            path,
+            format!(
+                "glTF: {what}: index accessor {} is not unsigned SCALAR",
+                a.index()
+            ),
+        ));
     }
-    Ok(read_components(path, what, a, buffers, 1)?.into_iter().map(|v| v as u32).collect())
+    Ok(read_components(path, what, a, buffers, 1)?
+        .into_iter()
+        .map(|v| v as u32)
+        .collect())
 }
 
 #[cfg(test)]

@@ -44,7 +44,10 @@ pub fn parse(path: &Path, bytes: &[u8]) -> Result<RawMesh> {
     // the daemon down.
     match std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| parse_inner(path, bytes))) {
         Ok(result) => result,
-        Err(_) => Err(Error::format(path, "glTF: the gltf crate panicked on this file (malformed document)")),
+        Err(_) => Err(Error::format(
+            path,
+            "glTF: the gltf crate panicked on this file (malformed document)",
+        )),
     }
 }
 
@@ -54,7 +57,10 @@ fn parse_inner(path: &Path, bytes: &[u8]) -> Result<RawMesh> {
         .map_err(|e| Error::format(path, format!("glTF: invalid JSON document: {e}")))?;
     let doc = &gltf.document;
     for ext in doc.extensions_required() {
-        if matches!(ext, "KHR_draco_mesh_compression" | "EXT_meshopt_compression" | "KHR_meshopt_compression") {
+        if matches!(
+            ext,
+            "KHR_draco_mesh_compression" | "EXT_meshopt_compression" | "KHR_meshopt_compression"
+        ) {
             return Err(Error::unsupported(
                 path,
                 format!("glTF: compressed meshes ({ext}) are not supported; export uncompressed"),
@@ -66,8 +72,17 @@ fn parse_inner(path: &Path, bytes: &[u8]) -> Result<RawMesh> {
     for node in root_nodes(doc) {
         walk(path, &data, node, &Matrix4::identity(), 0, &mut out)?;
     }
-    let format = if container.glb { "glTF 2.0 binary (GLB)" } else { "glTF 2.0" };
-    Ok(RawMesh { mesh: out, format: format.into(), declared_unit_m: Some(1.0), declared_up: Some(UpAxis::Y) })
+    let format = if container.glb {
+        "glTF 2.0 binary (GLB)"
+    } else {
+        "glTF 2.0"
+    };
+    Ok(RawMesh {
+        mesh: out,
+        format: format.into(),
+        declared_unit_m: Some(1.0),
+        declared_up: Some(UpAxis::Y),
+    })
 }
 
 /// The default scene's nodes, else the first scene's, else all nodes no other node lists as a child.
@@ -91,8 +106,16 @@ fn local_transform(node: &Node<'_>) -> Matrix4<f64> {
             let flat: Vec<f64> = matrix.iter().flatten().map(|&v| f64::from(v)).collect();
             Matrix4::from_column_slice(&flat)
         }
-        ::gltf::scene::Transform::Decomposed { translation: t, rotation: r, scale: s } => {
-            let [t, r, s] = [t.map(f64::from).to_vec(), r.map(f64::from).to_vec(), s.map(f64::from).to_vec()];
+        ::gltf::scene::Transform::Decomposed {
+            translation: t,
+            rotation: r,
+            scale: s,
+        } => {
+            let [t, r, s] = [
+                t.map(f64::from).to_vec(),
+                r.map(f64::from).to_vec(),
+                s.map(f64::from).to_vec(),
+            ];
             // glTF stores quaternions as x, y, z, w; normalise in case the writer did not.
             let q = UnitQuaternion::from_quaternion(Quaternion::new(r[3], r[0], r[1], r[2]));
             Matrix4::new_translation(&Vector3::new(t[0], t[1], t[2]))
@@ -113,7 +136,10 @@ fn walk(
     if depth > MAX_DEPTH {
         return Err(Error::format(
             path,
-            format!("glTF: node {} nested deeper than {MAX_DEPTH} (a cycle?)", node.index()),
+            format!(
+                "glTF: node {} nested deeper than {MAX_DEPTH} (a cycle?)",
+                node.index()
+            ),
         ));
     }
     let world_from_node = parent * local_transform(&node);
@@ -121,7 +147,10 @@ fn walk(
         let flip = world_from_node.fixed_view::<3, 3>(0, 0).determinant() < 0.0;
         for prim in mesh.primitives() {
             let what = format!("mesh {} primitive {}", mesh.index(), prim.index());
-            let Some(tris) = primitive_triangles(path, data, &prim, &what, &world_from_node, flip)? else { continue };
+            let Some(tris) = primitive_triangles(path, data, &prim, &what, &world_from_node, flip)?
+            else {
+                continue;
+            };
             out.append(&tris);
         }
     }
@@ -141,11 +170,17 @@ fn primitive_triangles(
     flip: bool,
 ) -> Result<Option<Mesh>> {
     let mode = prim.mode();
-    if !matches!(mode, Mode::Triangles | Mode::TriangleStrip | Mode::TriangleFan) {
+    if !matches!(
+        mode,
+        Mode::Triangles | Mode::TriangleStrip | Mode::TriangleFan
+    ) {
         return Ok(None);
     }
     let Some(pos) = prim.get(&Semantic::Positions) else {
-        return Err(Error::format(path, format!("glTF: {what} has no POSITION attribute")));
+        return Err(Error::format(
+            path,
+            format!("glTF: {what} has no POSITION attribute"),
+        ));
     };
     let positions = buffers::read_positions(path, what, &pos, data)?;
     let corners: Vec<u32> = match prim.indices() {
@@ -155,7 +190,10 @@ fn primitive_triangles(
     if let Some(&bad) = corners.iter().find(|&&i| i as usize >= positions.len()) {
         return Err(Error::format(
             path,
-            format!("glTF: {what}: index {bad} out of range ({} positions)", positions.len()),
+            format!(
+                "glTF: {what}: index {bad} out of range ({} positions)",
+                positions.len()
+            ),
         ));
     }
     let mut triangles: Vec<[u32; 3]> = match mode {
@@ -170,10 +208,13 @@ fn primitive_triangles(
                 }
             })
             .collect(),
-        Mode::TriangleFan => {
-            (1..corners.len().saturating_sub(1)).map(|k| [corners[0], corners[k], corners[k + 1]]).collect()
-        }
-        _ => corners.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect(),
+        Mode::TriangleFan => (1..corners.len().saturating_sub(1))
+            .map(|k| [corners[0], corners[k], corners[k + 1]])
+            .collect(),
+        _ => corners
+            .chunks_exact(3)
+            .map(|c| [c[0], c[1], c[2]])
+            .collect(),
     };
     if flip {
         for t in &mut triangles {
@@ -187,7 +228,10 @@ fn primitive_triangles(
             [q.x as f32, q.y as f32, q.z as f32]
         })
         .collect();
-    let mut mesh = Mesh { vertices, triangles };
+    let mut mesh = Mesh {
+        vertices,
+        triangles,
+    };
     mesh.remove_unused_vertices();
     Ok(Some(mesh))
 }
@@ -239,13 +283,17 @@ mod tests {
     fn trs_node_and_data_uri() {
         // Scale 2, then 90° about z, then move by (10, 0, 0).
         let h = std::f64::consts::FRAC_1_SQRT_2;
-        let node = format!(r#"{{"mesh":0,"translation":[10,0,0],"rotation":[0,0,{h},{h}],"scale":[2,2,2]}}"#);
+        let node = format!(
+            r#"{{"mesh":0,"translation":[10,0,0],"rotation":[0,0,{h},{h}],"scale":[2,2,2]}}"#
+        );
         let raw = parse(Path::new("q.gltf"), quad_gltf(&node, 4).as_bytes()).unwrap();
         assert_eq!(raw.declared_up, Some(UpAxis::Y));
         assert_eq!(raw.mesh.triangles.len(), 2);
         let b = raw.mesh.bounds().unwrap();
         assert!(
-            (b.min[0] - 8.0).abs() < 1e-5 && (b.max[0] - 10.0).abs() < 1e-5 && (b.max[1] - 2.0).abs() < 1e-5,
+            (b.min[0] - 8.0).abs() < 1e-5
+                && (b.max[0] - 10.0).abs() < 1e-5
+                && (b.max[1] - 2.0).abs() < 1e-5,
             "{b:?}"
         );
     }
@@ -257,7 +305,11 @@ mod tests {
         // Strip 0 1 2 0 2 3 makes four triangles.
         assert_eq!(raw.mesh.triangles.len(), 4);
         assert!((raw.mesh.bounds().unwrap().min[2] - 5.0).abs() < 1e-6);
-        let raw = parse(Path::new("q.gltf"), quad_gltf(r#"{"mesh":0}"#, 1).as_bytes()).unwrap();
+        let raw = parse(
+            Path::new("q.gltf"),
+            quad_gltf(r#"{"mesh":0}"#, 1).as_bytes(),
+        )
+        .unwrap();
         assert!(raw.mesh.triangles.is_empty(), "lines carry no triangles");
     }
 
@@ -278,12 +330,18 @@ mod tests {
         assert_eq!(raw.format, "glTF 2.0 binary (GLB)");
         assert_eq!(raw.mesh.triangles.len(), 2);
 
-        let e = parse(Path::new("cut.glb"), &glb[..glb.len() - 10]).unwrap_err().to_string();
+        let e = parse(Path::new("cut.glb"), &glb[..glb.len() - 10])
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("cut.glb") && e.contains("truncated"), "{e}");
-        let e = parse(Path::new("junk.gltf"), b"{\"asset\": ").unwrap_err().to_string();
+        let e = parse(Path::new("junk.gltf"), b"{\"asset\": ")
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("junk.gltf") && e.contains("JSON"), "{e}");
         let short = quad_gltf(r#"{"mesh":0}"#, 4).replace(r#""count":6"#, r#""count":60"#);
-        let e = parse(Path::new("short.gltf"), short.as_bytes()).unwrap_err().to_string();
+        let e = parse(Path::new("short.gltf"), short.as_bytes())
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("short.gltf") && e.contains("do not fit"), "{e}");
     }
 }

@@ -48,10 +48,20 @@ pub fn parse(path: &Path, bytes: &[u8]) -> Result<RawMesh> {
     if bytes.is_empty() {
         return Err(Error::format(path, "STEP: file is empty"));
     }
-    let text = std::str::from_utf8(bytes)
-        .map_err(|e| Error::format(path, format!("STEP: not UTF-8/ASCII text (byte offset {})", e.valid_up_to())))?;
+    let text = std::str::from_utf8(bytes).map_err(|e| {
+        Error::format(
+            path,
+            format!(
+                "STEP: not UTF-8/ASCII text (byte offset {})",
+                e.valid_up_to()
+            ),
+        )
+    })?;
     if !text.trim_start().starts_with("ISO-10303-21") {
-        return Err(Error::format(path, "STEP: does not start with ISO-10303-21; (not a STEP exchange file)"));
+        return Err(Error::format(
+            path,
+            "STEP: does not start with ISO-10303-21; (not a STEP exchange file)",
+        ));
     }
     let entities = units::entities(text);
     let declared_unit_m = units::length_unit_m(&entities);
@@ -66,7 +76,12 @@ pub fn parse(path: &Path, bytes: &[u8]) -> Result<RawMesh> {
         Some(s) => format!("STEP {s}"),
         None => "STEP".to_string(),
     };
-    Ok(RawMesh { mesh, format, declared_unit_m, declared_up: None })
+    Ok(RawMesh {
+        mesh,
+        format,
+        declared_unit_m,
+        declared_up: None,
+    })
 }
 
 /// Runs `f`, turning a panic inside truck into an error naming the file and the step.
@@ -77,7 +92,10 @@ fn guarded<T>(path: &Path, what: &str, f: impl FnOnce() -> T) -> Result<T> {
             .map(|s| s.to_string())
             .or_else(|| panic.downcast_ref::<String>().cloned())
             .unwrap_or_else(|| "unknown panic".into());
-        Error::format(path, format!("STEP: the truck CAD kernel failed while {what}: {msg}"))
+        Error::format(
+            path,
+            format!("STEP: the truck CAD kernel failed while {what}: {msg}"),
+        )
     })
 }
 
@@ -86,7 +104,11 @@ fn schema_name(text: &str) -> Option<String> {
     let i = text.find("FILE_SCHEMA")?;
     let rest = &text[i..];
     let name = rest.split('\'').nth(1)?;
-    for (needle, ap) in [("10303 214", "AP214"), ("10303 203", "AP203"), ("10303 242", "AP242")] {
+    for (needle, ap) in [
+        ("10303 214", "AP214"),
+        ("10303 203", "AP203"),
+        ("10303 242", "AP242"),
+    ] {
         if name.contains(needle) {
             return Some(ap.into());
         }
@@ -101,9 +123,12 @@ fn schema_name(text: &str) -> Option<String> {
 }
 
 fn mesh_all(path: &Path, text: &str, points_diagonal: f64) -> Result<Mesh> {
-    let exchange =
-        ruststep::parser::parse(text).map_err(|e| Error::format(path, format!("STEP: syntax error: {e}")))?;
-    let data = exchange.data.first().ok_or_else(|| Error::format(path, "STEP: no DATA section"))?;
+    let exchange = ruststep::parser::parse(text)
+        .map_err(|e| Error::format(path, format!("STEP: syntax error: {e}")))?;
+    let data = exchange
+        .data
+        .first()
+        .ok_or_else(|| Error::format(path, "STEP: no DATA section"))?;
     // Table::from_data_section prints unsupported entities to stderr; push
     // them one by one so the noise goes to the log instead.
     let mut table = Table::default();
@@ -121,13 +146,17 @@ fn mesh_all(path: &Path, text: &str, points_diagonal: f64) -> Result<Mesh> {
     let mut ids: Vec<u64> = table.shell.keys().copied().collect();
     ids.sort_unstable();
     if ids.is_empty() {
-        return Err(Error::format(path, "STEP: no CLOSED_SHELL or OPEN_SHELL (no B-rep geometry to mesh)"));
+        return Err(Error::format(
+            path,
+            "STEP: no CLOSED_SHELL or OPEN_SHELL (no B-rep geometry to mesh)",
+        ));
     }
     let mut shells = Vec::with_capacity(ids.len());
     for id in &ids {
         let holder = &table.shell[id];
-        let shell =
-            table.to_compressed_shell(holder).map_err(|e| Error::format(path, format!("STEP: shell #{id}: {e}")))?;
+        let shell = table
+            .to_compressed_shell(holder)
+            .map_err(|e| Error::format(path, format!("STEP: shell #{id}: {e}")))?;
         shells.push((*id, shell));
     }
     let mut size = Bounds::default();
@@ -141,7 +170,11 @@ fn mesh_all(path: &Path, text: &str, points_diagonal: f64) -> Result<Mesh> {
         size.extend(&samples);
     }
     let diagonal = size.diagonal().unwrap_or(points_diagonal);
-    let tolerance = if diagonal > 0.0 { diagonal * RELATIVE_TOLERANCE } else { RELATIVE_TOLERANCE };
+    let tolerance = if diagonal > 0.0 {
+        diagonal * RELATIVE_TOLERANCE
+    } else {
+        RELATIVE_TOLERANCE
+    };
     let mut out = Mesh::default();
     let mut failed_faces = 0usize;
     for (id, shell) in &shells {
@@ -164,7 +197,9 @@ where
     let mut out = Vec::new();
     for curve in curves {
         if let Some((t0, t1)) = curve.try_range_tuple() {
-            out.extend((0..=PER_EDGE).map(|i| curve.subs(t0 + (t1 - t0) * i as f64 / PER_EDGE as f64)));
+            out.extend(
+                (0..=PER_EDGE).map(|i| curve.subs(t0 + (t1 - t0) * i as f64 / PER_EDGE as f64)),
+            );
         }
     }
     out
@@ -182,7 +217,11 @@ fn mesh_shell<S: RobustMeshableShape>(
     let mut tol = tolerance;
     let mut attempt = 0;
     loop {
-        match guarded(path, &format!("meshing shell #{id} at tolerance {tol:e}"), || shell.robust_triangulation(tol)) {
+        match guarded(
+            path,
+            &format!("meshing shell #{id} at tolerance {tol:e}"),
+            || shell.robust_triangulation(tol),
+        ) {
             Ok(meshed) => return Ok((meshed, tol)),
             Err(e) if attempt >= 2 => return Err(e),
             Err(e) => {
@@ -226,7 +265,10 @@ impl Bounds {
     /// The diagonal's length, if there was a point and it is not zero.
     fn diagonal(&self) -> Option<f64> {
         let min = self.min?;
-        let d = (0..3).map(|k| (self.max[k] - min[k]).powi(2)).sum::<f64>().sqrt();
+        let d = (0..3)
+            .map(|k| (self.max[k] - min[k]).powi(2))
+            .sum::<f64>()
+            .sqrt();
         (d > 0.0).then_some(d)
     }
 }
@@ -276,8 +318,14 @@ fn weld(polygon: &PolygonMesh, weld_tol: f64) -> Mesh {
             triangles.push(tri);
         }
     }
-    let vertices = kept.iter().map(|p| [p[0] as f32, p[1] as f32, p[2] as f32]).collect();
-    let mut mesh = Mesh { vertices, triangles };
+    let vertices = kept
+        .iter()
+        .map(|p| [p[0] as f32, p[1] as f32, p[2] as f32])
+        .collect();
+    let mut mesh = Mesh {
+        vertices,
+        triangles,
+    };
     mesh.remove_unused_vertices();
     mesh
 }

@@ -76,7 +76,9 @@ fn args_of<'a>(body: &'a str, keyword: &str) -> Option<&'a str> {
             continue;
         }
         let rest = body[from..].trim_start();
-        let Some(inner) = rest.strip_prefix('(') else { continue };
+        let Some(inner) = rest.strip_prefix('(') else {
+            continue;
+        };
         let open = body.len() - inner.len();
         let mut depth = 1;
         let mut in_string = false;
@@ -173,14 +175,27 @@ fn metres_of(entities: &BTreeMap<u64, String>, id: u64, depth: usize) -> Option<
 /// Metres per length unit of the file, or `None` when it declares none that is understood.
 pub(super) fn length_unit_m(entities: &BTreeMap<u64, String>) -> Option<f64> {
     // The units the representation context assigns, in file order…
-    let assigned = entities.values().filter_map(|b| args_of(b, "GLOBAL_UNIT_ASSIGNED_CONTEXT")).flat_map(|a| {
-        let inner = a.trim().trim_start_matches('(').trim_end_matches(')');
-        split_args(inner).into_iter().filter_map(reference).collect::<Vec<_>>()
-    });
+    let assigned = entities
+        .values()
+        .filter_map(|b| args_of(b, "GLOBAL_UNIT_ASSIGNED_CONTEXT"))
+        .flat_map(|a| {
+            let inner = a.trim().trim_start_matches('(').trim_end_matches(')');
+            split_args(inner)
+                .into_iter()
+                .filter_map(reference)
+                .collect::<Vec<_>>()
+        });
     // …then, for files without a context, any length unit.
-    let any = entities.iter().filter(|(_, b)| args_of(b, "LENGTH_UNIT").is_some()).map(|(id, _)| *id);
+    let any = entities
+        .iter()
+        .filter(|(_, b)| args_of(b, "LENGTH_UNIT").is_some())
+        .map(|(id, _)| *id);
     assigned
-        .filter(|id| entities.get(id).is_some_and(|b| args_of(b, "LENGTH_UNIT").is_some()))
+        .filter(|id| {
+            entities
+                .get(id)
+                .is_some_and(|b| args_of(b, "LENGTH_UNIT").is_some())
+        })
         .chain(any)
         .find_map(|id| metres_of(entities, id, 0))
 }
@@ -191,7 +206,9 @@ pub(super) fn geometry_diagonal(entities: &BTreeMap<u64, String>) -> f64 {
     let mut min = [f64::INFINITY; 3];
     let mut max = [f64::NEG_INFINITY; 3];
     for body in entities.values() {
-        let Some(args) = args_of(body, "CARTESIAN_POINT") else { continue };
+        let Some(args) = args_of(body, "CARTESIAN_POINT") else {
+            continue;
+        };
         let args = split_args(args);
         let Some(coords) = args.get(1) else { continue };
         let coords = coords.trim().trim_start_matches('(').trim_end_matches(')');
@@ -204,7 +221,10 @@ pub(super) fn geometry_diagonal(entities: &BTreeMap<u64, String>) -> f64 {
             }
         }
     }
-    let d2: f64 = (0..3).filter(|&k| max[k] >= min[k]).map(|k| (max[k] - min[k]).powi(2)).sum();
+    let d2: f64 = (0..3)
+        .filter(|&k| max[k] >= min[k])
+        .map(|k| (max[k] - min[k]).powi(2))
+        .sum();
     d2.sqrt()
 }
 
@@ -227,9 +247,18 @@ mod tests {
 
     #[test]
     fn si_units() {
-        assert_eq!(unit("#1 = ( LENGTH_UNIT() NAMED_UNIT(*) SI_UNIT(.MILLI.,.METRE.) );"), Some(1e-3));
-        assert_eq!(unit("#1 = ( LENGTH_UNIT() NAMED_UNIT(*) SI_UNIT($,.METRE.) );"), Some(1.0));
-        assert_eq!(unit("#1 = ( NAMED_UNIT(*) PLANE_ANGLE_UNIT() SI_UNIT($,.RADIAN.) );"), None);
+        assert_eq!(
+            unit("#1 = ( LENGTH_UNIT() NAMED_UNIT(*) SI_UNIT(.MILLI.,.METRE.) );"),
+            Some(1e-3)
+        );
+        assert_eq!(
+            unit("#1 = ( LENGTH_UNIT() NAMED_UNIT(*) SI_UNIT($,.METRE.) );"),
+            Some(1.0)
+        );
+        assert_eq!(
+            unit("#1 = ( NAMED_UNIT(*) PLANE_ANGLE_UNIT() SI_UNIT($,.RADIAN.) );"),
+            None
+        );
     }
 
     #[test]
