@@ -285,7 +285,10 @@ fn run_open3d_job(
             return;
         }
     };
-    let Ok(v) = serde_json::from_slice::<serde_json::Value>(&out.stdout) else {
+    // Open3D prints its own warnings on stdout; the result is the last line.
+    let text = String::from_utf8_lossy(&out.stdout);
+    let last = text.lines().rev().find(|l| l.trim_start().starts_with('{')).unwrap_or("");
+    let Ok(v) = serde_json::from_str::<serde_json::Value>(last) else {
         println!("OPEN3D: skipped (unreadable output)");
         return;
     };
