@@ -211,7 +211,7 @@ fn main() {
         warm_secs = warm_secs.min(t.elapsed().as_secs_f64());
     }
     let ev = evaluate(&warm, &gt.placements, 0.02, |m| samples_of(&lib, m));
-    let cands: usize = warm.iter().map(|o| o.candidates.len()).sum();
+    let cands: usize = warm.iter().map(|o| o.considered.len()).sum();
     println!(
         "SPEED: 4 regions, {cands} candidates in all: cold {cold_secs:.3} s, warm {warm_secs:.3} s (best of 3); {}/{} right with ADD-S ≤ 2 cm",
         ev.correct,
@@ -287,7 +287,11 @@ fn run_open3d_job(
     };
     // Open3D prints its own warnings on stdout; the result is the last line.
     let text = String::from_utf8_lossy(&out.stdout);
-    let last = text.lines().rev().find(|l| l.trim_start().starts_with('{')).unwrap_or("");
+    let last = text
+        .lines()
+        .rev()
+        .find(|l| l.trim_start().starts_with('{'))
+        .unwrap_or("");
     let Ok(v) = serde_json::from_str::<serde_json::Value>(last) else {
         println!("OPEN3D: skipped (unreadable output)");
         return;

@@ -88,7 +88,10 @@ pub struct RegionOutcome {
     pub region: String,
     pub verdict: Verdict,
     /// Candidates best first; the first is the placement unless the verdict is `Dummy`.
+    /// Only candidates that reached the fine stage are scored and listed.
     pub candidates: Vec<CandidateFit>,
+    /// Every model the size filter preselected for this region (best size match first).
+    pub considered: Vec<String>,
     /// For dummies: the observed box's pose (footprint centre on the floor, yaw) and size.
     pub box_world_from_model: Isometry3<f64>,
     pub box_extent_m: [f64; 3],
@@ -131,6 +134,7 @@ fn empty_outcome(bounds: &Aabb) -> RegionOutcome {
         region: String::new(),
         verdict: Verdict::Dummy,
         candidates: Vec::new(),
+        considered: Vec::new(),
         box_world_from_model: Isometry3::translation(c[0], c[1], bounds.min[2]),
         box_extent_m: e,
         points: 0,
@@ -257,6 +261,10 @@ fn register_one(
         region: String::new(),
         verdict: decide(&sorted, &params.score),
         candidates: fits,
+        considered: chosen
+            .iter()
+            .map(|&i| bank.entries()[i].name.clone())
+            .collect(),
         box_world_from_model: box_pose,
         box_extent_m,
         points: rc.points.len(),
