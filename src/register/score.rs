@@ -31,6 +31,8 @@ pub struct ScoreParams {
     pub min_coverage: f64,
     /// A runner-up within this share of the winner's score makes it uncertain. Default 0.03.
     pub close_share: f64,
+    /// Region points and model samples scored, at most (evenly strided). Default 5 000.
+    pub max_points: usize,
 }
 
 impl Default for ScoreParams {
@@ -42,6 +44,7 @@ impl Default for ScoreParams {
             min_fitness: 0.5,
             min_coverage: 0.2,
             close_share: 0.03,
+            max_points: 5000,
         }
     }
 }
@@ -73,9 +76,13 @@ pub fn fit(
     floor_z: f64,
     params: &ScoreParams,
 ) -> Fit {
-    let (region_points, region_tree) = (&region.points, &region.tree);
-    let (model_points, model_normals, model_tree) =
-        (&model_fit.points, &model_fit.normals, &model_fit.tree);
+    // Shares and an RMS are estimated well from a few thousand evenly strided
+    // points; scoring every point of a large region would cost more than the ICP.
+    let region_points: Vec<[f32; 3]> = region.points.iter().step_by(region.len().div_ceil(params.max_points).max(1)).copied().collect();
+    let region_points = &region_points;
+    let region_tree = &region.tree;
+    let (model_points, model_normals, model_tree) = (&model_fit.points, &model_fit.normals, &model_fit.tree);
+    let cover_stride = model_cover.len().div_ceil(params.max_points).max(1);
     if region_points.is_empty() || model_points.is_empty() {
         return Fit::default();
     }
@@ -118,11 +125,11 @@ pub fn fit(
     let cover_d = params.cover_distance_m as f32;
     let (expected, seen) = model_cover
         .points
-        .par_chunks(512)
-        .zip(model_cover.normals.par_chunks(512))
+        .par_chunks(512 * cover_stride)
+        .zip(model_cover.normals.par_chunks(512 * cover_stride))
         .map(|(pts, nrm)| {
             let (mut expected, mut seen) = (0usize, 0usize);
-            for (p, n) in pts.iter().zip(nrm) {
+            for (p, n) in pts.iter().zip(nrm).step_by(cover_stride) {
                 let q =
                     to_region.transform_point(&Point3::new(p[0] as f64, p[1] as f64, p[2] as f64));
                 if q.z < floor_z + params.floor_clearance_m {
