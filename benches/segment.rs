@@ -327,13 +327,20 @@ fn main() {
                 for k in (0..n).filter(|&k| !found[k]) {
                     let parts: Vec<String> = (0..nr)
                         .filter(|&r| counts[r][k] > 0)
-                        .map(|r| format!("{}: {}/{} pts", seg.regions[r].id, counts[r][k], total_of(r)))
+                        .map(|r| {
+                            let g = &seg.regions[r];
+                            format!(
+                                "{}: {}/{} pts {:.2?}..{:.2?}",
+                                g.id, counts[r][k], total_of(r), g.min, g.max
+                            )
+                        })
                         .collect();
                     println!(
-                        "   not found {} {} ({} object points, at {:.1?}..{:.1?}): {parts:?}",
+                        "   not found {} {} ({} object points of {:?}, at {:.1?}..{:.1?}): {parts:?}",
                         gt.placements[k].facility,
                         gt.placements[k].model,
                         survived[k],
+                        gt.placements[k].points,
                         gt.placements[k].world_min_m,
                         gt.placements[k].world_max_m
                     );

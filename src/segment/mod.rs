@@ -44,6 +44,12 @@ pub struct SegmentParams {
     pub max_walls: usize,
     pub min_wall_length_m: f64,
     pub min_wall_height_m: f64,
+    /// Components closer than this are parts of one machine, whatever was seen
+    /// between them: two machines this close leave no walkway (m).
+    pub join_gap_m: f64,
+    /// Components whose outlines (convex hulls) overlap by at least this share of
+    /// the smaller outline are parts of one machine (an L-shaped part beside a box).
+    pub merge_hull_overlap: f64,
     /// Components closer than this may be parts of one machine (m) …
     pub merge_gap_m: f64,
     /// … and are merged when less than this share of the floor between them was seen.
@@ -81,6 +87,8 @@ impl Default for SegmentParams {
             max_walls: 8,
             min_wall_length_m: 5.0,
             min_wall_height_m: 2.0,
+            join_gap_m: 0.15,
+            merge_hull_overlap: 0.2,
             merge_gap_m: 0.45,
             merge_max_floor_seen: 0.25,
             column_height_share: 0.8,
@@ -258,9 +266,19 @@ pub fn segment(cloud: &PointCloud, params: &SegmentParams) -> Segmentation {
         }
     }
 
+    // Components almost touching are one machine (occlusion or thin parts cut it).
+    join_near(&cell_label, &grid, params.join_gap_m / cell_m, &mut merges);
+
     // A component standing inside another's outline is part of it (a robot inside
-    // its fence, a tool on a bench whose legs are separate components).
+    // its fence, a tool on a bench whose legs are separate components), and so is
+    // one whose outline largely overlaps another's.
     let hulls: Vec<Vec<[f64; 2]>> = component_hulls(&cell_label, count, &grid);
+    let hull_cells: Vec<usize> = (0..=count as usize)
+        .map(|a| match boxes[a] {
+            Some(b) if hulls[a].len() >= 3 => cells_inside(&grid, b, &[&hulls[a]]),
+            _ => 0,
+        })
+        .collect();
     for a in 1..=count as usize {
         for b in 1..=count as usize {
             if a == b || hulls[a].len() < 3 {
@@ -270,6 +288,27 @@ pub fn segment(cloud: &PointCloud, params: &SegmentParams) -> Segmentation {
                 continue;
             };
             if inside_convex(&hulls[a], cb) {
+                merges.union(a as u32, b as u32);
+                continue;
+            }
+            let (Some(ba), Some(bb)) = (boxes[a], boxes[b]) else {
+                continue;
+            };
+            if b < a || hulls[b].len() < 3 || ba.gap_cells(&bb) > 0 {
+                continue;
+            }
+            let both = clusters::CellBox {
+                i0: ba.i0.max(bb.i0),
+                j0: ba.j0.max(bb.j0),
+                i1: ba.i1.min(bb.i1),
+                j1: ba.j1.min(bb.j1),
+            };
+            if both.i0 > both.i1 || both.j0 > both.j1 {
+                continue;
+            }
+            let overlap = cells_inside(&grid, both, &[&hulls[a], &hulls[b]]);
+            let smaller = hull_cells[a].min(hull_cells[b]).max(1);
+            if overlap as f64 >= params.merge_hull_overlap * smaller as f64 {
                 merges.union(a as u32, b as u32);
             }
         }
@@ -346,6 +385,55 @@ pub fn segment(cloud: &PointCloud, params: &SegmentParams) -> Segmentation {
         regions,
         labels,
     }
+}
+
+/// Joins components with cells whose centres lie within `radius_cells` of each other.
+fn join_near(label: &[u32], grid: &Grid, radius_cells: f64, merges: &mut Merges) {
+    let r = radius_cells.floor() as i64;
+    if r < 2 {
+        return; // 8-connected components are already apart by more than this
+    }
+    let r2 = radius_cells * radius_cells;
+    for (c, &l) in label.iter().enumerate() {
+        if l == 0 {
+            continue;
+        }
+        let (i, j) = ((c % grid.nx) as i64, (c / grid.nx) as i64);
+        for dj in -r..=r {
+            for di in -r..=r {
+                let (a, b) = (i + di, j + dj);
+                if (di * di + dj * dj) as f64 > r2
+                    || a < 0
+                    || b < 0
+                    || a >= grid.nx as i64
+                    || b >= grid.ny as i64
+                {
+                    continue;
+                }
+                let m = label[b as usize * grid.nx + a as usize];
+                if m != 0 && m != l {
+                    merges.union(l, m);
+                }
+            }
+        }
+    }
+}
+
+/// Number of grid cells of `b` whose centres lie inside every polygon of `polys`.
+fn cells_inside(grid: &Grid, b: clusters::CellBox, polys: &[&Vec<[f64; 2]>]) -> usize {
+    let mut n = 0;
+    for j in b.j0..=b.j1 {
+        for i in b.i0..=b.i1 {
+            let p = [
+                grid.min[0] + (i as f64 + 0.5) * grid.cell_m,
+                grid.min[1] + (j as f64 + 0.5) * grid.cell_m,
+            ];
+            if polys.iter().all(|h| inside_convex(h, p)) {
+                n += 1;
+            }
+        }
+    }
+    n
 }
 
 /// Convex hull of each component's cell centres (index = component id).

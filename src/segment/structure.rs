@@ -89,6 +89,40 @@ fn covered_cells(
     cells
 }
 
+/// The cells (sorted) of the 8-connected patches of `cells` (sorted) with at least `min_cells` cells.
+fn large_patches(cells: &[(i64, i64)], min_cells: usize) -> Vec<(i64, i64)> {
+    let mut seen = vec![false; cells.len()];
+    let mut kept = Vec::new();
+    let mut stack = Vec::new();
+    for start in 0..cells.len() {
+        if seen[start] {
+            continue;
+        }
+        seen[start] = true;
+        stack.push(start);
+        let mut patch = Vec::new();
+        while let Some(k) = stack.pop() {
+            patch.push(cells[k]);
+            let (i, j) = cells[k];
+            for dj in -1..=1 {
+                for di in -1..=1 {
+                    if let Ok(n) = cells.binary_search(&(i + di, j + dj)) {
+                        if !seen[n] {
+                            seen[n] = true;
+                            stack.push(n);
+                        }
+                    }
+                }
+            }
+        }
+        if patch.len() >= min_cells {
+            kept.extend(patch);
+        }
+    }
+    kept.sort_unstable();
+    kept
+}
+
 /// Finds floor, floor levels, ceiling and walls.
 pub fn find_structure(points: &[[f32; 3]], params: &SegmentParams) -> Structure {
     let cell_m = params.structure_cell_m;
@@ -138,11 +172,15 @@ pub fn find_structure(points: &[[f32; 3]], params: &SegmentParams) -> Structure 
         ) else {
             break;
         };
-        let cells = covered_cells(points, &rest, &plane, params.plane_inlier_m, cell_m);
+        // Only connected patches count: the low boards of shelves and the tops of
+        // pallets spread over the hall can add up to a large area at one height, but
+        // each is a small patch; a step or a platform is one large patch.
+        let cells = large_patches(
+            &covered_cells(points, &rest, &plane, params.plane_inlier_m, cell_m),
+            (params.min_floor_level_area_m2 / cell_area).ceil() as usize,
+        );
         let dz = plane.z_at(0.0, 0.0) - floor.z_at(0.0, 0.0);
-        if (cells.len() as f64 * cell_area) < params.min_floor_level_area_m2
-            || dz.abs() > params.max_step_m
-        {
+        if cells.is_empty() || dz.abs() > params.max_step_m {
             break;
         }
         rest.retain(|&i| plane.distance(points[i]).abs() > params.plane_inlier_m);
