@@ -170,6 +170,7 @@ fn main() {
         .unwrap_or_else(|| vec![8, 12, 15]);
     let register = !args.iter().any(|a| a == "--no-register");
     let verbose = args.iter().any(|a| a == "--verbose");
+    let pad_m: f64 = arg(&args, "--pad").unwrap_or(0.0);
 
     let dir = std::env::temp_dir().join(format!("scan2twin-bench-segment-{}", std::process::id()));
     std::fs::create_dir_all(&dir).expect("temp dir");
@@ -282,9 +283,13 @@ fn main() {
                 let inputs: Vec<RegionInput> = seg
                     .regions
                     .iter()
-                    .map(|r| RegionInput {
-                        id: r.id.clone(),
-                        bounds: r.aabb(),
+                    .map(|r| {
+                        let lo = [r.min[0] - pad_m, r.min[1] - pad_m, r.min[2]];
+                        let hi = [r.max[0] + pad_m, r.max[1] + pad_m, r.max[2] + pad_m];
+                        RegionInput {
+                            id: r.id.clone(),
+                            bounds: scan2twin::cloud::Aabb::from_corners(lo, hi),
+                        }
                     })
                     .collect();
                 let t = Instant::now();

@@ -66,6 +66,10 @@ pub struct SegmentParams {
     pub min_footprint_m2: f64,
     /// … or with fewer points are dropped.
     pub min_points: usize,
+    /// Each region's box reaches this far beyond its cluster's points, to the sides
+    /// and up (m): registration then sees the machine's edges that noise, strays
+    /// removal or a thin shadow cut off, as in a box a person would draw.
+    pub region_margin_m: f64,
     pub seed: u64,
 }
 
@@ -97,6 +101,7 @@ impl Default for SegmentParams {
             min_height_m: 0.1,
             min_footprint_m2: 0.04,
             min_points: 100,
+            region_margin_m: 0.1,
             seed: 1,
         }
     }
@@ -344,6 +349,7 @@ pub fn segment(cloud: &PointCloud, params: &SegmentParams) -> Segmentation {
     });
 
     let mut regions = Vec::new();
+    let margin = params.region_margin_m.max(0.0);
     for c in clusters {
         let local_center = [
             (c.min[0] + c.max[0]) / 2.0 - cloud.origin[0],
@@ -375,8 +381,8 @@ pub fn segment(cloud: &PointCloud, params: &SegmentParams) -> Segmentation {
         }
         regions.push(Region {
             id: format!("R{index}"),
-            min: [c.min[0], c.min[1], floor_z.min(c.min[2])],
-            max: c.max,
+            min: [c.min[0] - margin, c.min[1] - margin, floor_z.min(c.min[2])],
+            max: [c.max[0] + margin, c.max[1] + margin, c.max[2] + margin],
             points: c.points.len(),
         });
     }
@@ -568,7 +574,7 @@ mod tests {
             assert_eq!(seg.regions.len(), 3, "tilt {tilt}: {:?}", seg.regions);
             for ((min, max), r) in machines.iter().zip(&seg.regions) {
                 assert!(
-                    (r.min[0] - min[0]).abs() < 0.05 && (r.max[1] - max[1]).abs() < 0.05,
+                    (r.min[0] + 0.1 - min[0]).abs() < 0.05 && (r.max[1] - 0.1 - max[1]).abs() < 0.05,
                     "{r:?}"
                 );
             }
