@@ -44,7 +44,12 @@ fn data() -> PathBuf {
 
 fn model_files() -> Vec<PathBuf> {
     let mut files = Vec::new();
-    for dir in ["models/ariac", "models/aws_warehouse", "models/gazebo", "models/robots"] {
+    for dir in [
+        "models/ariac",
+        "models/aws_warehouse",
+        "models/gazebo",
+        "models/robots",
+    ] {
         let Ok(entries) = std::fs::read_dir(data().join(dir)) else {
             continue;
         };
@@ -192,7 +197,8 @@ fn main() {
         records.len(),
         candidates.len()
     );
-    let bank = register.then(|| ModelBank::from_library(Library::open(&db).expect("library")).expect("bank"));
+    let bank = register
+        .then(|| ModelBank::from_library(Library::open(&db).expect("library")).expect("bank"));
 
     let mut total = Figures::default();
     for &machines in &sizes {
@@ -226,7 +232,11 @@ fn main() {
             let mut counts = vec![vec![0usize; n + 1]; nr];
             let mut survived = vec![0usize; n];
             for (&truth, &label) in scan.labels.iter().zip(&seg.labels) {
-                let k = if truth >= 1 && (truth as usize) <= n { truth as usize - 1 } else { n };
+                let k = if truth >= 1 && (truth as usize) <= n {
+                    truth as usize - 1
+                } else {
+                    n
+                };
                 if label != LABEL_STRUCTURE && k < n {
                     survived[k] += 1;
                 }
@@ -245,14 +255,18 @@ fn main() {
             let owner: Vec<Option<usize>> = (0..nr)
                 .map(|r| {
                     let t = total_of(r).max(1);
-                    (0..n).max_by_key(|&k| counts[r][k]).filter(|&k| 2 * counts[r][k] > t)
+                    (0..n)
+                        .max_by_key(|&k| counts[r][k])
+                        .filter(|&k| 2 * counts[r][k] > t)
                 })
                 .collect();
             let mut found = vec![false; n];
             for k in 0..n {
                 found[k] = (0..nr).any(|r| {
                     let c = counts[r][k] as f64;
-                    survived[k] > 0 && c >= 0.8 * survived[k] as f64 && c >= 0.9 * total_of(r) as f64
+                    survived[k] > 0
+                        && c >= 0.8 * survived[k] as f64
+                        && c >= 0.9 * total_of(r) as f64
                 });
             }
             f.found = found.iter().filter(|&&x| x).count();
@@ -311,7 +325,8 @@ fn main() {
                 f.phantom_outputs = (0..nr).filter(|&r| owner[r].is_none()).count();
                 f.fragment_placements = (0..nr)
                     .filter(|&r| {
-                        owner[r].is_some_and(|k| main[k] != Some(r)) && out[r].verdict != Verdict::Dummy
+                        owner[r].is_some_and(|k| main[k] != Some(r))
+                            && out[r].verdict != Verdict::Dummy
                     })
                     .count();
                 reg_line = format!(", registration {reg_secs:.1} s");
@@ -336,7 +351,11 @@ fn main() {
                             let g = &seg.regions[r];
                             format!(
                                 "{}: {}/{} pts {:.2?}..{:.2?}",
-                                g.id, counts[r][k], total_of(r), g.min, g.max
+                                g.id,
+                                counts[r][k],
+                                total_of(r),
+                                g.min,
+                                g.max
                             )
                         })
                         .collect();
@@ -354,7 +373,11 @@ fn main() {
                     let reg = &seg.regions[r];
                     println!(
                         "   phantom {} {:.1?}..{:.1?} ({} points, {} of no machine)",
-                        reg.id, reg.min, reg.max, total_of(r), counts[r][n]
+                        reg.id,
+                        reg.min,
+                        reg.max,
+                        total_of(r),
+                        counts[r][n]
                     );
                 }
             }
@@ -366,7 +389,10 @@ fn main() {
             );
             per_size.add(&f);
         }
-        println!("== {machines} machines, {seeds} seeds: {}", per_size.line(register));
+        println!(
+            "== {machines} machines, {seeds} seeds: {}",
+            per_size.line(register)
+        );
         total.add(&per_size);
     }
     println!(

@@ -34,11 +34,20 @@ fn candidates() -> Vec<Candidate> {
 
 /// Per region, the points of each machine (index = placement; last = no machine),
 /// and per machine the points segmentation kept as object points.
-fn tally(truth: &[u32], labels: &[u32], machines: usize, regions: usize) -> (Vec<Vec<usize>>, Vec<usize>) {
+fn tally(
+    truth: &[u32],
+    labels: &[u32],
+    machines: usize,
+    regions: usize,
+) -> (Vec<Vec<usize>>, Vec<usize>) {
     let mut counts = vec![vec![0usize; machines + 1]; regions];
     let mut kept = vec![0usize; machines];
     for (&t, &l) in truth.iter().zip(labels) {
-        let k = if t >= 1 && (t as usize) <= machines { t as usize - 1 } else { machines };
+        let k = if t >= 1 && (t as usize) <= machines {
+            t as usize - 1
+        } else {
+            machines
+        };
         if l != LABEL_STRUCTURE && k < machines {
             kept[k] += 1;
         }
@@ -89,8 +98,15 @@ fn every_machine_of_a_simulated_hall_is_one_region() {
     }
     for (r, c) in counts.iter().enumerate() {
         let total: usize = c.iter().sum();
-        let owners = c[..n].iter().filter(|&&x| x as f64 >= 0.1 * total as f64).count();
-        assert!(owners <= 1, "region {:?} covers {owners} machines: {c:?}", seg.regions[r]);
+        let owners = c[..n]
+            .iter()
+            .filter(|&&x| x as f64 >= 0.1 * total as f64)
+            .count();
+        assert!(
+            owners <= 1,
+            "region {:?} covers {owners} machines: {c:?}",
+            seg.regions[r]
+        );
         assert!(
             2 * c[..n].iter().max().copied().unwrap_or(0) > total,
             "region {:?} belongs to no machine (column, wall, clutter): {c:?}",
@@ -104,7 +120,11 @@ fn every_machine_of_a_simulated_hall_is_one_region() {
 fn box_surface(min: [f64; 3], max: [f64; 3], out: &mut Vec<[f32; 3]>) {
     let step = 0.01;
     let steps = |a: f64, b: f64| ((b - a) / step).round() as usize;
-    let (nx, ny, nz) = (steps(min[0], max[0]), steps(min[1], max[1]), steps(min[2], max[2]));
+    let (nx, ny, nz) = (
+        steps(min[0], max[0]),
+        steps(min[1], max[1]),
+        steps(min[2], max[2]),
+    );
     for i in 0..=nx {
         for j in 0..=ny {
             let (x, y) = (min[0] + i as f64 * step, min[1] + j as f64 * step);
@@ -133,8 +153,8 @@ fn two_boxes_a_narrow_walkway_apart_are_two_regions() {
     for i in 0..=300 {
         for j in 0..=200 {
             let (x, y) = (i as f64 * 0.05, j as f64 * 0.05);
-            let under = ((4.0..=5.5).contains(&x) || (5.8..=7.3).contains(&x))
-                && (4.0..=6.0).contains(&y);
+            let under =
+                ((4.0..=5.5).contains(&x) || (5.8..=7.3).contains(&x)) && (4.0..=6.0).contains(&y);
             if !under {
                 pts.push([x as f32, y as f32, 0.0]);
             }
@@ -148,6 +168,14 @@ fn two_boxes_a_narrow_walkway_apart_are_two_regions() {
     };
     let seg = segment(&PointCloud::from_points([0.0; 3], pts), &params);
     assert_eq!(seg.regions.len(), 2, "{:?}", seg.regions);
-    assert!((seg.regions[0].max[0] - 5.5).abs() < 0.02, "{:?}", seg.regions);
-    assert!((seg.regions[1].min[0] - 5.8).abs() < 0.02, "{:?}", seg.regions);
+    assert!(
+        (seg.regions[0].max[0] - 5.5).abs() < 0.02,
+        "{:?}",
+        seg.regions
+    );
+    assert!(
+        (seg.regions[1].min[0] - 5.8).abs() < 0.02,
+        "{:?}",
+        seg.regions
+    );
 }

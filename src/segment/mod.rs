@@ -3,8 +3,10 @@
 //! Steps: [`structure`] finds floor (tilted or stepped), ceiling and walls as
 //! large planes; the points left between floor and ceiling are projected onto a
 //! fine 2-D grid whose connected components ([`clusters`]) become candidate
-//! facilities; parts that occlusion cut apart are merged when the floor between
-//! them was never seen; columns (floor-to-ceiling, small footprint) and clutter
+//! facilities; parts that occlusion cut apart are merged when they almost touch
+//! (`join_gap_m`: closer than any walkway), when their outlines overlap or one
+//! stands inside the other, or when the floor between them was never seen; two
+//! machines a walkway apart (0.3 m and more) stay two regions; columns (floor-to-ceiling, small footprint) and clutter
 //! too small to be a facility are dropped. Each remaining cluster is a
 //! [`Region`] as `regions.json` writes it. Pure and deterministic.
 
@@ -91,7 +93,7 @@ impl Default for SegmentParams {
             max_walls: 8,
             min_wall_length_m: 5.0,
             min_wall_height_m: 2.0,
-            join_gap_m: 0.15,
+            join_gap_m: 0.2,
             merge_hull_overlap: 0.2,
             merge_gap_m: 0.45,
             merge_max_floor_seen: 0.25,
@@ -574,7 +576,8 @@ mod tests {
             assert_eq!(seg.regions.len(), 3, "tilt {tilt}: {:?}", seg.regions);
             for ((min, max), r) in machines.iter().zip(&seg.regions) {
                 assert!(
-                    (r.min[0] + 0.1 - min[0]).abs() < 0.05 && (r.max[1] - 0.1 - max[1]).abs() < 0.05,
+                    (r.min[0] + 0.1 - min[0]).abs() < 0.05
+                        && (r.max[1] - 0.1 - max[1]).abs() < 0.05,
                     "{r:?}"
                 );
             }

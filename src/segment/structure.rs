@@ -278,3 +278,26 @@ fn extent_in_plane(inliers: &[[f32; 3]], plane: &Plane) -> (f64, f64) {
     let q = |v: &[f64], f: f64| v[((v.len() - 1) as f64 * f) as usize];
     (q(&u, 0.99) - q(&u, 0.01), q(&z, 0.99) - q(&z, 0.01))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::large_patches;
+
+    #[test]
+    fn scattered_small_patches_are_no_floor_level_but_one_large_patch_is() {
+        // Twelve 3×3-cell patches (shelf boards, pallet tops) apart from each other:
+        // 108 cells together, none large.
+        let mut cells: Vec<(i64, i64)> = (0..12)
+            .flat_map(|p| (0..9).map(move |k| (10 * p + k % 3, k / 3)))
+            .collect();
+        cells.sort_unstable();
+        assert!(large_patches(&cells, 100).is_empty());
+        // One 10×11-cell step.
+        let mut step: Vec<(i64, i64)> = (0..110).map(|k| (k % 10, 20 + k / 10)).collect();
+        step.sort_unstable();
+        let mut all = cells.clone();
+        all.extend(&step);
+        all.sort_unstable();
+        assert_eq!(large_patches(&all, 100), step);
+    }
+}
