@@ -3,8 +3,10 @@
 //! Steps: [`structure`] finds floor (tilted or stepped), ceiling and walls as
 //! large planes; the points left between floor and ceiling are projected onto a
 //! fine 2-D grid whose connected components ([`clusters`]) become candidate
-//! facilities; parts that occlusion cut apart are merged when the floor between
-//! them was never seen; columns (floor-to-ceiling, small footprint) and clutter
+//! facilities; parts that occlusion cut apart are merged when they almost touch
+//! (`join_gap_m`: closer than any walkway), when their outlines overlap or one
+//! stands inside the other, or when the floor between them was never seen; two
+//! machines a walkway apart (0.3 m and more) stay two regions; columns (floor-to-ceiling, small footprint) and clutter
 //! too small to be a facility are dropped. Each remaining cluster is a
 //! [`Region`] as `regions.json` writes it. Pure and deterministic.
 
@@ -44,6 +46,12 @@ pub struct SegmentParams {
     pub max_walls: usize,
     pub min_wall_length_m: f64,
     pub min_wall_height_m: f64,
+    /// Components closer than this are parts of one machine, whatever was seen
+    /// between them: two machines this close leave no walkway (m).
+    pub join_gap_m: f64,
+    /// Components whose outlines (convex hulls) overlap by at least this share of
+    /// the smaller outline are parts of one machine (an L-shaped part beside a box).
+    pub merge_hull_overlap: f64,
     /// Components closer than this may be parts of one machine (m) …
     pub merge_gap_m: f64,
     /// … and are merged when less than this share of the floor between them was seen.
@@ -60,6 +68,10 @@ pub struct SegmentParams {
     pub min_footprint_m2: f64,
     /// … or with fewer points are dropped.
     pub min_points: usize,
+    /// Each region's box reaches this far beyond its cluster's points, to the sides
+    /// and up (m): registration then sees the machine's edges that noise, strays
+    /// removal or a thin shadow cut off, as in a box a person would draw.
+    pub region_margin_m: f64,
     pub seed: u64,
 }
 
@@ -81,6 +93,8 @@ impl Default for SegmentParams {
             max_walls: 8,
             min_wall_length_m: 5.0,
             min_wall_height_m: 2.0,
+            join_gap_m: 0.2,
+            merge_hull_overlap: 0.2,
             merge_gap_m: 0.45,
             merge_max_floor_seen: 0.25,
             column_height_share: 0.8,
@@ -89,6 +103,7 @@ impl Default for SegmentParams {
             min_height_m: 0.1,
             min_footprint_m2: 0.04,
             min_points: 100,
+            region_margin_m: 0.1,
             seed: 1,
         }
     }
@@ -258,9 +273,19 @@ pub fn segment(cloud: &PointCloud, params: &SegmentParams) -> Segmentation {
         }
     }
 
+    // Components almost touching are one machine (occlusion or thin parts cut it).
+    join_near(&cell_label, &grid, params.join_gap_m / cell_m, &mut merges);
+
     // A component standing inside another's outline is part of it (a robot inside
-    // its fence, a tool on a bench whose legs are separate components).
+    // its fence, a tool on a bench whose legs are separate components), and so is
+    // one whose outline largely overlaps another's.
     let hulls: Vec<Vec<[f64; 2]>> = component_hulls(&cell_label, count, &grid);
+    let hull_cells: Vec<usize> = (0..=count as usize)
+        .map(|a| match boxes[a] {
+            Some(b) if hulls[a].len() >= 3 => cells_inside(&grid, b, &[&hulls[a]]),
+            _ => 0,
+        })
+        .collect();
     for a in 1..=count as usize {
         for b in 1..=count as usize {
             if a == b || hulls[a].len() < 3 {
@@ -270,6 +295,27 @@ pub fn segment(cloud: &PointCloud, params: &SegmentParams) -> Segmentation {
                 continue;
             };
             if inside_convex(&hulls[a], cb) {
+                merges.union(a as u32, b as u32);
+                continue;
+            }
+            let (Some(ba), Some(bb)) = (boxes[a], boxes[b]) else {
+                continue;
+            };
+            if b < a || hulls[b].len() < 3 || ba.gap_cells(&bb) > 0 {
+                continue;
+            }
+            let both = clusters::CellBox {
+                i0: ba.i0.max(bb.i0),
+                j0: ba.j0.max(bb.j0),
+                i1: ba.i1.min(bb.i1),
+                j1: ba.j1.min(bb.j1),
+            };
+            if both.i0 > both.i1 || both.j0 > both.j1 {
+                continue;
+            }
+            let overlap = cells_inside(&grid, both, &[&hulls[a], &hulls[b]]);
+            let smaller = hull_cells[a].min(hull_cells[b]).max(1);
+            if overlap as f64 >= params.merge_hull_overlap * smaller as f64 {
                 merges.union(a as u32, b as u32);
             }
         }
@@ -305,6 +351,7 @@ pub fn segment(cloud: &PointCloud, params: &SegmentParams) -> Segmentation {
     });
 
     let mut regions = Vec::new();
+    let margin = params.region_margin_m.max(0.0);
     for c in clusters {
         let local_center = [
             (c.min[0] + c.max[0]) / 2.0 - cloud.origin[0],
@@ -336,8 +383,8 @@ pub fn segment(cloud: &PointCloud, params: &SegmentParams) -> Segmentation {
         }
         regions.push(Region {
             id: format!("R{index}"),
-            min: [c.min[0], c.min[1], floor_z.min(c.min[2])],
-            max: c.max,
+            min: [c.min[0] - margin, c.min[1] - margin, floor_z.min(c.min[2])],
+            max: [c.max[0] + margin, c.max[1] + margin, c.max[2] + margin],
             points: c.points.len(),
         });
     }
@@ -346,6 +393,55 @@ pub fn segment(cloud: &PointCloud, params: &SegmentParams) -> Segmentation {
         regions,
         labels,
     }
+}
+
+/// Joins components with cells whose centres lie within `radius_cells` of each other.
+fn join_near(label: &[u32], grid: &Grid, radius_cells: f64, merges: &mut Merges) {
+    let r = radius_cells.floor() as i64;
+    if r < 2 {
+        return; // 8-connected components are already apart by more than this
+    }
+    let r2 = radius_cells * radius_cells;
+    for (c, &l) in label.iter().enumerate() {
+        if l == 0 {
+            continue;
+        }
+        let (i, j) = ((c % grid.nx) as i64, (c / grid.nx) as i64);
+        for dj in -r..=r {
+            for di in -r..=r {
+                let (a, b) = (i + di, j + dj);
+                if (di * di + dj * dj) as f64 > r2
+                    || a < 0
+                    || b < 0
+                    || a >= grid.nx as i64
+                    || b >= grid.ny as i64
+                {
+                    continue;
+                }
+                let m = label[b as usize * grid.nx + a as usize];
+                if m != 0 && m != l {
+                    merges.union(l, m);
+                }
+            }
+        }
+    }
+}
+
+/// Number of grid cells of `b` whose centres lie inside every polygon of `polys`.
+fn cells_inside(grid: &Grid, b: clusters::CellBox, polys: &[&Vec<[f64; 2]>]) -> usize {
+    let mut n = 0;
+    for j in b.j0..=b.j1 {
+        for i in b.i0..=b.i1 {
+            let p = [
+                grid.min[0] + (i as f64 + 0.5) * grid.cell_m,
+                grid.min[1] + (j as f64 + 0.5) * grid.cell_m,
+            ];
+            if polys.iter().all(|h| inside_convex(h, p)) {
+                n += 1;
+            }
+        }
+    }
+    n
 }
 
 /// Convex hull of each component's cell centres (index = component id).
@@ -480,7 +576,8 @@ mod tests {
             assert_eq!(seg.regions.len(), 3, "tilt {tilt}: {:?}", seg.regions);
             for ((min, max), r) in machines.iter().zip(&seg.regions) {
                 assert!(
-                    (r.min[0] - min[0]).abs() < 0.05 && (r.max[1] - max[1]).abs() < 0.05,
+                    (r.min[0] + 0.1 - min[0]).abs() < 0.05
+                        && (r.max[1] - 0.1 - max[1]).abs() < 0.05,
                     "{r:?}"
                 );
             }

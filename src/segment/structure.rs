@@ -89,6 +89,40 @@ fn covered_cells(
     cells
 }
 
+/// The cells (sorted) of the 8-connected patches of `cells` (sorted) with at least `min_cells` cells.
+fn large_patches(cells: &[(i64, i64)], min_cells: usize) -> Vec<(i64, i64)> {
+    let mut seen = vec![false; cells.len()];
+    let mut kept = Vec::new();
+    let mut stack = Vec::new();
+    for start in 0..cells.len() {
+        if seen[start] {
+            continue;
+        }
+        seen[start] = true;
+        stack.push(start);
+        let mut patch = Vec::new();
+        while let Some(k) = stack.pop() {
+            patch.push(cells[k]);
+            let (i, j) = cells[k];
+            for dj in -1..=1 {
+                for di in -1..=1 {
+                    if let Ok(n) = cells.binary_search(&(i + di, j + dj)) {
+                        if !seen[n] {
+                            seen[n] = true;
+                            stack.push(n);
+                        }
+                    }
+                }
+            }
+        }
+        if patch.len() >= min_cells {
+            kept.extend(patch);
+        }
+    }
+    kept.sort_unstable();
+    kept
+}
+
 /// Finds floor, floor levels, ceiling and walls.
 pub fn find_structure(points: &[[f32; 3]], params: &SegmentParams) -> Structure {
     let cell_m = params.structure_cell_m;
@@ -138,11 +172,15 @@ pub fn find_structure(points: &[[f32; 3]], params: &SegmentParams) -> Structure 
         ) else {
             break;
         };
-        let cells = covered_cells(points, &rest, &plane, params.plane_inlier_m, cell_m);
+        // Only connected patches count: the low boards of shelves and the tops of
+        // pallets spread over the hall can add up to a large area at one height, but
+        // each is a small patch; a step or a platform is one large patch.
+        let cells = large_patches(
+            &covered_cells(points, &rest, &plane, params.plane_inlier_m, cell_m),
+            (params.min_floor_level_area_m2 / cell_area).ceil() as usize,
+        );
         let dz = plane.z_at(0.0, 0.0) - floor.z_at(0.0, 0.0);
-        if (cells.len() as f64 * cell_area) < params.min_floor_level_area_m2
-            || dz.abs() > params.max_step_m
-        {
+        if cells.is_empty() || dz.abs() > params.max_step_m {
             break;
         }
         rest.retain(|&i| plane.distance(points[i]).abs() > params.plane_inlier_m);
@@ -239,4 +277,27 @@ fn extent_in_plane(inliers: &[[f32; 3]], plane: &Plane) -> (f64, f64) {
     z.sort_by(f64::total_cmp);
     let q = |v: &[f64], f: f64| v[((v.len() - 1) as f64 * f) as usize];
     (q(&u, 0.99) - q(&u, 0.01), q(&z, 0.99) - q(&z, 0.01))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::large_patches;
+
+    #[test]
+    fn scattered_small_patches_are_no_floor_level_but_one_large_patch_is() {
+        // Twelve 3×3-cell patches (shelf boards, pallet tops) apart from each other:
+        // 108 cells together, none large.
+        let mut cells: Vec<(i64, i64)> = (0..12)
+            .flat_map(|p| (0..9).map(move |k| (10 * p + k % 3, k / 3)))
+            .collect();
+        cells.sort_unstable();
+        assert!(large_patches(&cells, 100).is_empty());
+        // One 10×11-cell step.
+        let mut step: Vec<(i64, i64)> = (0..110).map(|k| (k % 10, 20 + k / 10)).collect();
+        step.sort_unstable();
+        let mut all = cells.clone();
+        all.extend(&step);
+        all.sort_unstable();
+        assert_eq!(large_patches(&all, 100), step);
+    }
 }
