@@ -30,7 +30,7 @@ use scan2twin::library::{shape::read_shape, ImportSettings, Library};
 use scan2twin::mesh::ModelShape;
 use scan2twin::register::bank::ModelBank;
 use scan2twin::register::eval::evaluate;
-use scan2twin::register::pipeline::{register_regions, RegionInput, RegionOutcome, RegisterParams};
+use scan2twin::register::pipeline::{RegionOutcome, RegisterParams};
 use scan2twin::register::score::Verdict;
 use scan2twin::segment::{segment, SegmentParams, LABEL_CLUTTER, LABEL_STRUCTURE};
 use scan2twin::sim::scene::Hall;
@@ -175,7 +175,6 @@ fn main() {
         .unwrap_or_else(|| vec![8, 12, 15]);
     let register = !args.iter().any(|a| a == "--no-register");
     let verbose = args.iter().any(|a| a == "--verbose");
-    let pad_m: f64 = arg(&args, "--pad").unwrap_or(0.0);
 
     let dir = std::env::temp_dir().join(format!("scan2twin-bench-segment-{}", std::process::id()));
     std::fs::create_dir_all(&dir).expect("temp dir");
@@ -294,22 +293,10 @@ fn main() {
 
             let mut reg_line = String::new();
             if let Some(bank) = &bank {
-                let inputs: Vec<RegionInput> = seg
-                    .regions
-                    .iter()
-                    .map(|r| {
-                        let lo = [r.min[0] - pad_m, r.min[1] - pad_m, r.min[2]];
-                        let hi = [r.max[0] + pad_m, r.max[1] + pad_m, r.max[2] + pad_m];
-                        RegionInput {
-                            id: r.id.clone(),
-                            bounds: scan2twin::cloud::Aabb::from_corners(lo, hi),
-                        }
-                    })
-                    .collect();
                 let t = Instant::now();
-                let out = register_regions(
+                let out = scan2twin::register::pipeline::register_segmented(
                     &scan.cloud,
-                    &inputs,
+                    &seg,
                     bank,
                     &RegisterParams {
                         seed,
@@ -332,13 +319,28 @@ fn main() {
                 reg_line = format!(", registration {reg_secs:.1} s");
                 if verbose {
                     for (k, m) in ev.machines.iter().enumerate().filter(|(_, m)| !m.correct) {
+                        let o = &per_machine[k];
+                        let cands: Vec<String> = o
+                            .candidates
+                            .iter()
+                            .map(|c| {
+                                format!(
+                                    "{} f{:.2} c{:.2} r{:.4}",
+                                    c.model, c.fit.fitness, c.fit.coverage, c.fit.rmse_m
+                                )
+                            })
+                            .collect();
                         println!(
-                            "   miss {} true {} chose {:?} ADD-S {:?} region {:?}",
+                            "   miss {} true {} chose {:?} ADD-S {:?} region {:?}; observed {:.2?} m, {} points; considered {:?}; scored {:?}",
                             m.facility,
                             m.true_model,
                             m.chosen_model,
                             m.add_s_m.map(|a| (a * 1000.0).round() / 1000.0),
-                            main[k].map(|r| &seg.regions[r].id)
+                            main[k].map(|r| &seg.regions[r].id),
+                            o.box_extent_m,
+                            o.points,
+                            o.considered,
+                            cands
                         );
                     }
                 }

@@ -17,7 +17,7 @@ use scan2twin::library::{import::sha256_file, shape::read_shape, ImportSettings,
 use scan2twin::mesh::{parametric, stl_write::write_stl, ModelShape};
 use scan2twin::register::bank::ModelBank;
 use scan2twin::register::layout::to_layout;
-use scan2twin::register::pipeline::{register_regions, RegionInput, RegisterParams};
+use scan2twin::register::pipeline::{register_segmented, RegisterParams};
 use scan2twin::segment::{segment, RegionsFile, SegmentParams};
 use scan2twin::sim::{self, Candidate, GroundTruth, RandomSceneParams, RescanParams};
 
@@ -60,16 +60,8 @@ fn register_file(
             regions: seg.regions.clone(),
         },
     )?;
-    let regions: Vec<RegionInput> = seg
-        .regions
-        .iter()
-        .map(|r| RegionInput {
-            id: r.id.clone(),
-            bounds: r.aabb(),
-        })
-        .collect();
     let t = Instant::now();
-    let outcomes = register_regions(&scan.cloud, &regions, bank, &RegisterParams::default());
+    let outcomes = register_segmented(&scan.cloud, &seg, bank, &RegisterParams::default());
     let register_secs = t.elapsed().as_secs_f64();
     let scan_ref = ScanRef {
         file: scan_path.display().to_string(),

@@ -14,7 +14,9 @@ use scan2twin::library::{import::sha256_file, Library};
 use scan2twin::register::bank::ModelBank;
 use scan2twin::register::icp::Dof;
 use scan2twin::register::layout::to_layout;
-use scan2twin::register::pipeline::{register_regions, RegionInput, RegisterParams};
+use scan2twin::register::pipeline::{
+    register_regions, register_segmented, RegionInput, RegisterParams,
+};
 use scan2twin::segment::{segment, RegionsFile, SegmentParams};
 
 use super::exit::UsageError;
@@ -65,16 +67,22 @@ pub fn run(args: &Args, settings: &Settings) -> Result<()> {
         return Err(scan2twin::io::Error::format(&args.scan, "scan holds no points").into());
     }
     let read_secs = started.elapsed().as_secs_f64();
-    let regions = match &args.regions {
-        Some(path) => read_regions(path)?,
-        None => segment(&scan.cloud, &SegmentParams::default())
-            .regions
-            .into_iter()
-            .map(|r| RegionInput {
-                bounds: r.aabb(),
-                id: r.id,
-            })
-            .collect(),
+    // Automatic regions are registered each on its own points, so a wall, a column
+    // or a turned neighbour inside a region's box does not join the machine.
+    let (regions, seg) = match &args.regions {
+        Some(path) => (read_regions(path)?, None),
+        None => {
+            let seg = segment(&scan.cloud, &SegmentParams::default());
+            let regions = seg
+                .regions
+                .iter()
+                .map(|r| RegionInput {
+                    bounds: r.aabb(),
+                    id: r.id.clone(),
+                })
+                .collect();
+            (regions, Some(seg))
+        }
     };
     let segment_secs = started.elapsed().as_secs_f64() - read_secs;
     let lib_path = args
@@ -90,7 +98,10 @@ pub fn run(args: &Args, settings: &Settings) -> Result<()> {
         ..Default::default()
     };
     let t = Instant::now();
-    let outcomes = register_regions(&scan.cloud, &regions, &bank, &params);
+    let outcomes = match &seg {
+        Some(seg) => register_segmented(&scan.cloud, seg, &bank, &params),
+        None => register_regions(&scan.cloud, &regions, &bank, &params),
+    };
     let register_secs = t.elapsed().as_secs_f64();
     let sha256 = sha256_file(&args.scan)?;
     let scan_ref = ScanRef {

@@ -127,6 +127,73 @@ pub fn register_regions(
         .collect()
 }
 
+/// Registers the regions of an automatic segmentation, each on its own points
+/// (and the floor around it) only: a turned neighbour or a column whose points
+/// fall inside a region's box cannot join the machine.
+pub fn register_segmented(
+    cloud: &PointCloud,
+    seg: &crate::segment::Segmentation,
+    bank: &ModelBank,
+    params: &RegisterParams,
+) -> Vec<RegionOutcome> {
+    let regions: Vec<RegionInput> = seg
+        .regions
+        .iter()
+        .map(|r| RegionInput {
+            id: r.id.clone(),
+            bounds: r.aabb(),
+        })
+        .collect();
+    let mut members: Vec<Vec<usize>> = vec![Vec::new(); regions.len()];
+    for (i, &l) in seg.labels.iter().enumerate() {
+        if l != crate::segment::LABEL_STRUCTURE && l != crate::segment::LABEL_CLUTTER {
+            if let Some(m) = members.get_mut(l as usize - 1) {
+                m.push(i);
+            }
+        }
+    }
+    let region_params = RegionParams {
+        remove_floor: params.region.remove_floor && params.dof == Dof::Four,
+        ..params.region
+    };
+    regions
+        .par_iter()
+        .zip(members.par_iter())
+        .enumerate()
+        .map(|(index, (r, own))| {
+            let started = Instant::now();
+            let local = Aabb {
+                min: sub(r.bounds.min, cloud.origin),
+                max: sub(r.bounds.max, cloud.origin),
+            };
+            let mut idx: Vec<usize> = seg
+                .floor_points
+                .iter()
+                .copied()
+                .filter(|&i| local.contains(cloud.points[i].map(f64::from)))
+                .collect();
+            idx.extend_from_slice(own);
+            let sub_cloud = PointCloud {
+                origin: cloud.origin,
+                points: idx.iter().map(|&i| cloud.points[i]).collect(),
+                sensor_origins: cloud.sensor_origins.clone(),
+                ..Default::default()
+            };
+            let mut out = match prepare_region(&sub_cloud, &r.bounds, &region_params) {
+                Some(rc) => register_one(&rc, &r.bounds, cloud.origin, bank, params, index as u64),
+                None => empty_outcome(&r.bounds),
+            };
+            out.region = r.id.clone();
+            out.seconds = started.elapsed().as_secs_f64();
+            out
+        })
+        .collect()
+}
+
+fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
+}
+
 fn empty_outcome(bounds: &Aabb) -> RegionOutcome {
     let c = bounds.center();
     let e = bounds.extent();

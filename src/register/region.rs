@@ -158,12 +158,15 @@ fn thin(indices: Vec<usize>, max: usize) -> Vec<usize> {
         .collect()
 }
 
-/// Drops points that have no other point within `radius_m` (stray returns).
+/// Drops points with fewer than three others within `radius_m`: stray returns
+/// come alone or in pairs, while even a far, sparsely scanned surface has a
+/// dozen neighbours at 10 cm. One stray left in the air would raise the
+/// region's height or widen its footprint past every right candidate.
 fn remove_strays(pts: &mut Vec<[f32; 3]>, radius_m: f32) {
-    if pts.len() < 3 {
+    if pts.len() < 4 {
         return;
     }
-    let keep = has_neighbours(pts, radius_m, 1);
+    let keep = has_neighbours(pts, radius_m, 3);
     let mut k = keep.iter();
     pts.retain(|_| *k.next().unwrap_or(&true));
 }

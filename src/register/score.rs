@@ -78,10 +78,16 @@ pub fn fit(
 ) -> Fit {
     // Shares and an RMS are estimated well from a few thousand evenly strided
     // points; scoring every point of a large region would cost more than the ICP.
-    let region_points: Vec<[f32; 3]> = region.points.iter().step_by(region.len().div_ceil(params.max_points).max(1)).copied().collect();
+    let region_points: Vec<[f32; 3]> = region
+        .points
+        .iter()
+        .step_by(region.len().div_ceil(params.max_points).max(1))
+        .copied()
+        .collect();
     let region_points = &region_points;
     let region_tree = &region.tree;
-    let (model_points, model_normals, model_tree) = (&model_fit.points, &model_fit.normals, &model_fit.tree);
+    let (model_points, model_normals, model_tree) =
+        (&model_fit.points, &model_fit.normals, &model_fit.tree);
     let cover_stride = model_cover.len().div_ceil(params.max_points).max(1);
     if region_points.is_empty() || model_points.is_empty() {
         return Fit::default();

@@ -60,6 +60,8 @@ pub struct SegmentParams {
     pub column_height_share: f64,
     /// … with a footprint of at most this (m²).
     pub max_column_area_m2: f64,
+    /// Footprint cell for finding columns (m).
+    pub column_cell_m: f64,
     /// Object points with fewer than two others within this are strays (m).
     pub stray_radius_m: f64,
     /// Clutter: clusters lower than this (m), …
@@ -100,6 +102,7 @@ impl Default for SegmentParams {
             column_height_share: 0.8,
             max_column_area_m2: 1.5,
             stray_radius_m: 0.15,
+            column_cell_m: 0.1,
             min_height_m: 0.1,
             min_footprint_m2: 0.04,
             min_points: 100,
@@ -147,6 +150,48 @@ pub struct Segmentation {
     pub regions: Vec<Region>,
     /// Per point: `LABEL_STRUCTURE`, `LABEL_CLUTTER`, or the 1-based region index.
     pub labels: Vec<u32>,
+    /// Indices of the points found to be floor (also labelled `LABEL_STRUCTURE`).
+    pub floor_points: Vec<usize>,
+}
+
+impl Segmentation {
+    /// The scan with the building taken out: the regions' points plus the floor
+    /// (registration finds the floor height under each machine from it). Used to
+    /// register automatic regions, so a wall or column inside a region's box does
+    /// not join the machine. Sensor origins are kept (positions only).
+    pub fn object_cloud(&self, cloud: &PointCloud) -> PointCloud {
+        let mut keep: Vec<usize> = (0..cloud.len())
+            .filter(|&i| self.labels[i] != LABEL_STRUCTURE && self.labels[i] != LABEL_CLUTTER)
+            .collect();
+        keep.extend_from_slice(&self.floor_points);
+        keep.sort_unstable();
+        let pick = |v: &Option<Vec<_>>| {
+            v.as_ref()
+                .map(|v: &Vec<_>| keep.iter().map(|&i| v[i]).collect())
+        };
+        let n = keep.len();
+        PointCloud {
+            origin: cloud.origin,
+            points: keep.iter().map(|&i| cloud.points[i]).collect(),
+            normals: pick(&cloud.normals),
+            colors: cloud
+                .colors
+                .as_ref()
+                .map(|v| keep.iter().map(|&i| v[i]).collect()),
+            intensity: cloud
+                .intensity
+                .as_ref()
+                .map(|v| keep.iter().map(|&i| v[i]).collect()),
+            sensor_origins: cloud
+                .sensor_origins
+                .iter()
+                .map(|s| crate::cloud::SensorOrigin {
+                    points: 0..n,
+                    ..s.clone()
+                })
+                .collect(),
+        }
+    }
 }
 
 /// Segments a scan into the building and one region per facility.
@@ -159,6 +204,7 @@ pub fn segment(cloud: &PointCloud, params: &SegmentParams) -> Segmentation {
             structure,
             regions: Vec::new(),
             labels,
+            floor_points: Vec::new(),
         };
     }
 
@@ -202,11 +248,14 @@ pub fn segment(cloud: &PointCloud, params: &SegmentParams) -> Segmentation {
         })
         .collect();
     tracing::debug!(strays, "stray points dropped");
+    let columns = drop_column_cells(pts, &mut object, &mut labels, &structure, params);
+    tracing::debug!(columns, "column points dropped");
     if object.is_empty() {
         return Segmentation {
             structure,
             regions: Vec::new(),
             labels,
+            floor_points: Vec::new(),
         };
     }
 
@@ -392,6 +441,7 @@ pub fn segment(cloud: &PointCloud, params: &SegmentParams) -> Segmentation {
         structure,
         regions,
         labels,
+        floor_points: floor_pts,
     }
 }
 
@@ -442,6 +492,61 @@ fn cells_inside(grid: &Grid, b: clusters::CellBox, polys: &[&Vec<[f64; 2]>]) -> 
         }
     }
     n
+}
+
+/// Drops object points in footprint cells that reach from the floor nearly to
+/// the ceiling (columns, pipes), with a one-cell border, before clustering: a
+/// column beside a machine would otherwise join its cluster. Machines do not
+/// reach the ceiling. Returns how many points were dropped.
+fn drop_column_cells(
+    pts: &[[f32; 3]],
+    object: &mut Vec<usize>,
+    labels: &mut [u32],
+    structure: &Structure,
+    params: &SegmentParams,
+) -> usize {
+    if structure.ceiling.is_none() || object.is_empty() {
+        return 0;
+    }
+    let cell = params.column_cell_m;
+    let key = |p: &[f32; 3]| {
+        (
+            (p[0] as f64 / cell).floor() as i64,
+            (p[1] as f64 / cell).floor() as i64,
+        )
+    };
+    let mut span: std::collections::HashMap<(i64, i64), (f32, f32)> =
+        std::collections::HashMap::new();
+    for &i in object.iter() {
+        let p = &pts[i];
+        let e = span.entry(key(p)).or_insert((p[2], p[2]));
+        e.0 = e.0.min(p[2]);
+        e.1 = e.1.max(p[2]);
+    }
+    let mut column: std::collections::HashSet<(i64, i64)> = std::collections::HashSet::new();
+    for (&(i, j), &(lo, hi)) in &span {
+        let (x, y) = ((i as f64 + 0.5) * cell, (j as f64 + 0.5) * cell);
+        let room = structure.ceiling_z(x, y) - structure.floor_z(x, y);
+        if room.is_finite() && (hi - lo) as f64 >= params.column_height_share * room {
+            for dj in -1..=1 {
+                for di in -1..=1 {
+                    column.insert((i + di, j + dj));
+                }
+            }
+        }
+    }
+    if column.is_empty() {
+        return 0;
+    }
+    let before = object.len();
+    object.retain(|&i| {
+        let inside = column.contains(&key(&pts[i]));
+        if inside {
+            labels[i] = LABEL_STRUCTURE;
+        }
+        !inside
+    });
+    before - object.len()
 }
 
 /// Convex hull of each component's cell centres (index = component id).
