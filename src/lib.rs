@@ -4,7 +4,9 @@
 //!
 //! ```text
 //! scan file ─► io (read any format) ─► cloud (PointCloud, voxel, normals, crop)
+//!           ─► segment (structure out, clusters → regions)
 //!           ─► register (candidates from library → coarse → fine → score)
+//!           ─► track (previous layout: re-register from last poses, keep facility ids)
 //!           ─► layout (placements, diff)
 //! models    ─► mesh (CAD files to triangles, surface samples) ─► library (SQLite catalogue)
 //! sim: a terrestrial-laser-scan simulator producing scans with ground truth.
@@ -23,4 +25,5 @@ pub mod register;
 pub mod rng;
 pub mod segment;
 pub mod sim;
+pub mod track;
 pub mod units;

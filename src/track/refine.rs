@@ -1,0 +1,187 @@
+//! Step 1 of tracking: a known facility re-registered from its last pose.
+//!
+//! The scan is cropped to the model's box at its last pose grown by a margin
+//! ([`prepare_region`] removes floor and strays and keeps the main object), and
+//! 4-DOF GICP runs from the last pose at the model's middle then fine level with
+//! small correspondence distances. No hypotheses, no features: a machine that did
+//! not move (or crept a few centimetres) converges in a few iterations. The
+//! result is scored with [`fit`]; the caller decides whether the score holds.
+
+use nalgebra::Isometry3;
+
+use super::crop::CropIndex;
+use super::TrackParams;
+use crate::cloud::normals::NormalParams;
+use crate::cloud::{Aabb, PointCloud};
+use crate::layout::{Placement, Pose};
+use crate::register::bank::{Levels, ModelBank, ModelEntry};
+use crate::register::icp::{align, IcpParams};
+use crate::register::prepared::{PrepareParams, PreparedCloud, Pyramid};
+use crate::register::region::{prepare_region, RegionParams};
+use crate::register::score::{fit, Fit, ScoreParams};
+
+/// What re-registering one facility from its last pose gave.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Refined {
+    /// Index of the facility's model in the bank.
+    pub model_index: usize,
+    pub world_from_model: Isometry3<f64>,
+    pub fit: Fit,
+    /// Object points found in the box around the last pose.
+    pub points: usize,
+    /// How far the refined pose is from the last one (m, degrees).
+    pub translation_m: f64,
+    pub rotation_deg: f64,
+}
+
+/// Why a facility could not be re-registered at all.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Unrefined {
+    /// Its model is not in the bank (or has no samples), e.g. a dummy.
+    NoModel,
+    /// The box around its last pose holds no object points.
+    Empty,
+}
+
+/// The world box of `entry` placed at `world_from_model`.
+pub fn world_box(entry: &ModelEntry, world_from_model: &Pose) -> Aabb {
+    let (lo, hi) = (entry.min, entry.max);
+    let mut out_lo = [f64::INFINITY; 3];
+    let mut out_hi = [f64::NEG_INFINITY; 3];
+    for k in 0..8 {
+        let c = [
+            if k & 1 == 0 { lo[0] } else { hi[0] },
+            if k & 2 == 0 { lo[1] } else { hi[1] },
+            if k & 4 == 0 { lo[2] } else { hi[2] },
+        ];
+        let w = world_from_model.apply(c);
+        for a in 0..3 {
+            out_lo[a] = out_lo[a].min(w[a]);
+            out_hi[a] = out_hi[a].max(w[a]);
+        }
+    }
+    Aabb {
+        min: out_lo,
+        max: out_hi,
+    }
+}
+
+/// Median distance to the nearest neighbour over (at most 1 000 of) the points.
+fn spacing_m(level: &PreparedCloud) -> f64 {
+    let stride = (level.len() / 1000).max(1);
+    let mut d: Vec<f32> = level
+        .points
+        .iter()
+        .step_by(stride)
+        .filter_map(|p| level.tree.k_nearest(p, 2).get(1).map(|n| n.distance_sq_m2))
+        .collect();
+    if d.is_empty() {
+        return 0.0;
+    }
+    let mid = d.len() / 2;
+    d.select_nth_unstable_by(mid, f32::total_cmp);
+    (d[mid] as f64).sqrt()
+}
+
+/// Re-registers `placement` from its last pose.
+pub fn refine(
+    cloud: &PointCloud,
+    index: &CropIndex,
+    placement: &Placement,
+    bank: &ModelBank,
+    params: &TrackParams,
+) -> Result<Refined, Unrefined> {
+    let model_index = bank
+        .entries()
+        .iter()
+        .position(|e| e.name == placement.model)
+        .ok_or(Unrefined::NoModel)?;
+    let entry = &bank.entries()[model_index];
+    let levels = Levels::for_size(entry.diagonal_m());
+    let model = bank
+        .prepared(model_index, levels)
+        .ok_or(Unrefined::NoModel)?;
+    let last = placement.pose();
+    let bounds = world_box(entry, &last).expanded(params.margin_m);
+    let sub = index.crop(cloud, &bounds);
+    let region_params = RegionParams {
+        remove_floor: params.register.region.remove_floor
+            && params.register.dof == crate::register::icp::Dof::Four,
+        ..params.register.region
+    };
+    let rc = prepare_region(&sub, &bounds, &region_params).ok_or(Unrefined::Empty)?;
+    let world_from_region = Isometry3::translation(
+        cloud.origin[0] + rc.frame_origin[0],
+        cloud.origin[1] + rc.frame_origin[1],
+        cloud.origin[2] + rc.frame_origin[2],
+    );
+    let model_from_region = (world_from_region.inverse() * last.0).inverse();
+
+    let v = levels.voxels_m;
+    let prep = PrepareParams {
+        normals: NormalParams {
+            viewpoint: rc.stations.first().copied(),
+            ..Default::default()
+        },
+        ..Default::default()
+    };
+    let region = Pyramid::build(&rc.points, None, &[v[1], v[2]], &prep);
+    let [mid_r, fine_r] = [&region.levels[0], &region.levels[1]];
+    let [mid_m, fine_m] = [&model.pyramid.levels[1], &model.pyramid.levels[2]];
+    let icp = IcpParams {
+        dof: params.register.dof,
+        ..Default::default()
+    };
+    let [mid_d, fine_d] = params.icp_distances_m;
+    let mid = align(
+        &mid_r.strided_source(2000),
+        mid_m,
+        &model_from_region,
+        &IcpParams {
+            max_distance_m: mid_d,
+            max_iterations: 15,
+            ..icp
+        },
+    );
+    let fine = align(
+        &fine_r.strided_source(3000),
+        fine_m,
+        &mid.target_from_source,
+        &IcpParams {
+            max_distance_m: fine_d,
+            max_iterations: 10,
+            ..icp
+        },
+    );
+    let pose = fine.target_from_source;
+    // As the pipeline scores: distances set for machines scale down for small
+    // objects, and a sparsely sampled far object counts a sample as seen within
+    // about one scan spacing.
+    let scale = (v[2] as f64 / 0.02).min(1.0);
+    let sp = &params.register.score;
+    let score_params = ScoreParams {
+        fit_distance_m: sp.fit_distance_m * scale,
+        cover_distance_m: (sp.cover_distance_m * scale).max(1.5 * spacing_m(fine_r)),
+        floor_clearance_m: sp.floor_clearance_m * scale,
+        ..*sp
+    };
+    let f = fit(
+        fine_r,
+        fine_m,
+        mid_m,
+        &pose,
+        &rc.stations,
+        rc.floor_z,
+        &score_params,
+    );
+    let world_from_model = world_from_region * pose.inverse();
+    let now = Pose(world_from_model);
+    Ok(Refined {
+        model_index,
+        world_from_model,
+        fit: f,
+        points: rc.points.len(),
+        translation_m: last.translation_to(&now),
+        rotation_deg: last.rotation_to_deg(&now),
+    })
+}

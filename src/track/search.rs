@@ -1,0 +1,177 @@
+//! Steps 2 and 4 of tracking: the clusters the tracked facilities do not explain.
+//!
+//! The scan is segmented; a cluster whose points lie mostly inside the boxes of
+//! facilities tracked in step 1 is theirs. The rest are registered with the full
+//! pipeline, and each facility that step 1 lost is matched to the cluster that
+//! its own model fits (a machine moved across the hall keeps its id); clusters
+//! left over become new facilities.
+
+use nalgebra::Isometry3;
+
+use crate::cloud::{Aabb, PointCloud};
+use crate::layout::Pose;
+use crate::register::bank::ModelEntry;
+use crate::register::pipeline::{RegionInput, RegionOutcome};
+use crate::register::score::Verdict;
+use crate::segment::Segmentation;
+
+/// A placed model's box, to test points against (model frame).
+#[derive(Debug, Clone)]
+pub struct PlacedBox {
+    pub model_from_world: Isometry3<f64>,
+    pub min: [f64; 3],
+    pub max: [f64; 3],
+    /// World bounds, for a cheap first test.
+    pub world: Aabb,
+}
+
+impl PlacedBox {
+    pub fn new(entry: &ModelEntry, world_from_model: &Pose, grow_m: f64) -> PlacedBox {
+        PlacedBox {
+            model_from_world: world_from_model.0.inverse(),
+            min: entry.min.map(|v| v - grow_m),
+            max: entry.max.map(|v| v + grow_m),
+            world: super::refine::world_box(entry, world_from_model).expanded(grow_m),
+        }
+    }
+
+    pub fn contains(&self, world: [f64; 3]) -> bool {
+        if !self.world.contains(world) {
+            return false;
+        }
+        let q = self
+            .model_from_world
+            .transform_point(&nalgebra::Point3::new(world[0], world[1], world[2]));
+        (0..3).all(|k| q[k] >= self.min[k] && q[k] <= self.max[k])
+    }
+}
+
+/// Unexplained clusters as regions to register: a cluster is explained when at
+/// least `explained_share` of its points lie inside `boxes`; a partly explained
+/// one is cut down to the box of its unexplained points.
+pub fn unexplained_regions(
+    cloud: &PointCloud,
+    seg: &Segmentation,
+    boxes: &[PlacedBox],
+    explained_share: f64,
+    min_points: usize,
+) -> Vec<RegionInput> {
+    let mut members: Vec<Vec<usize>> = vec![Vec::new(); seg.regions.len()];
+    for (i, &l) in seg.labels.iter().enumerate() {
+        if l != crate::segment::LABEL_STRUCTURE && l != crate::segment::LABEL_CLUTTER {
+            if let Some(m) = members.get_mut(l as usize - 1) {
+                m.push(i);
+            }
+        }
+    }
+    let mut out = Vec::new();
+    for (region, pts) in seg.regions.iter().zip(&members) {
+        let rbox = region.aabb();
+        let near: Vec<&PlacedBox> = boxes
+            .iter()
+            .filter(|b| overlaps(&b.world, &rbox))
+            .collect();
+        let outside: Vec<[f64; 3]> = pts
+            .iter()
+            .map(|&i| cloud.world(i))
+            .filter(|w| !near.iter().any(|b| b.contains(*w)))
+            .collect();
+        if pts.is_empty() {
+            continue;
+        }
+        let unexplained = outside.len() as f64 / pts.len() as f64;
+        if unexplained <= 1.0 - explained_share || outside.len() < min_points {
+            continue;
+        }
+        let bounds = if outside.len() == pts.len() {
+            rbox
+        } else {
+            let mut lo = [f64::INFINITY; 3];
+            let mut hi = [f64::NEG_INFINITY; 3];
+            for w in &outside {
+                for k in 0..3 {
+                    lo[k] = lo[k].min(w[k]);
+                    hi[k] = hi[k].max(w[k]);
+                }
+            }
+            // Down to the floor, so region preparation finds it.
+            lo[2] = lo[2].min(rbox.min[2]);
+            Aabb { min: lo, max: hi }.expanded(0.1)
+        };
+        out.push(RegionInput {
+            id: region.id.clone(),
+            bounds,
+        });
+    }
+    out
+}
+
+fn overlaps(a: &Aabb, b: &Aabb) -> bool {
+    (0..3).all(|k| a.min[k] <= b.max[k] && b.min[k] <= a.max[k])
+}
+
+/// One lost facility's claim on a registered cluster.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Claim {
+    /// Index into the lost facilities.
+    pub lost: usize,
+    /// Index into the outcomes.
+    pub outcome: usize,
+    /// Index into the outcome's candidates.
+    pub candidate: usize,
+}
+
+/// Matches lost facilities (their model names and last poses) to outcomes whose
+/// candidates include that model with a fit near the best one's: the facility's
+/// own model winning counts first, then nearness to the last pose. Each facility
+/// and each outcome is used once.
+pub fn match_lost(
+    lost: &[(String, Pose)],
+    outcomes: &[RegionOutcome],
+    min_fitness: f64,
+    near_best_share: f64,
+) -> Vec<Claim> {
+    let mut options: Vec<(bool, f64, Claim)> = Vec::new();
+    for (l, (model, last)) in lost.iter().enumerate() {
+        for (o, out) in outcomes.iter().enumerate() {
+            let best = out.candidates.first().map_or(0.0, |c| c.fit.score());
+            for (c, cand) in out.candidates.iter().enumerate() {
+                if &cand.model != model
+                    || cand.fit.fitness < min_fitness
+                    || cand.fit.score() < near_best_share * best
+                {
+                    continue;
+                }
+                let d = last.translation_to(&Pose(cand.world_from_model));
+                let is_best = c == 0 && out.verdict != Verdict::Dummy;
+                options.push((
+                    is_best,
+                    d,
+                    Claim {
+                        lost: l,
+                        outcome: o,
+                        candidate: c,
+                    },
+                ));
+            }
+        }
+    }
+    options.sort_by(|a, b| {
+        b.0.cmp(&a.0)
+            .then(a.1.total_cmp(&b.1))
+            .then(a.2.lost.cmp(&b.2.lost))
+            .then(a.2.outcome.cmp(&b.2.outcome))
+    });
+    let (mut lost_used, mut out_used) = (vec![false; lost.len()], vec![false; outcomes.len()]);
+    let mut claims = Vec::new();
+    for (_, _, c) in options {
+        if lost_used[c.lost] || out_used[c.outcome] {
+            continue;
+        }
+        lost_used[c.lost] = true;
+        out_used[c.outcome] = true;
+        claims.push(c);
+    }
+    claims.sort_by_key(|c| c.lost);
+    claims
+}

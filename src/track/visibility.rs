@@ -1,0 +1,242 @@
+//! Step 3 of tracking: was a missing facility's former place seen empty, or not seen?
+//!
+//! A facility counts as `removed` only when the scan saw through its former
+//! place. With scanner stations known, every station gets a range image (the
+//! nearest return per angular bin); a sample of the model's surface at the old
+//! pose is *seen through* when a station's ray towards it returned from well
+//! beyond it, *blocked* when it returned well before it (something in front),
+//! *occupied* when it returned at the sample (a surface is there), and unknown
+//! without a return (out of range, sky). The place is empty when most samples
+//! are seen through and almost none are occupied.
+//!
+//! Without stations the floor decides: the old footprint is empty when the floor
+//! inside it was seen in most cells and hardly any object points stand on it.
+
+use rayon::prelude::*;
+
+use super::crop::CropIndex;
+use crate::cloud::PointCloud;
+use crate::layout::Pose;
+use crate::register::bank::ModelEntry;
+
+/// Settings of the visibility test, with defaults for terrestrial scans.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct VisibilityParams {
+    /// Angular bin of the range images (degrees). Default 0.5.
+    pub bin_deg: f64,
+    /// A return this much beyond / before a sample passes / blocks it (m). Default 0.15.
+    pub range_tolerance_m: f64,
+    /// Stations farther than this from a sample say nothing about it (m). Default 40.
+    pub max_range_m: f64,
+    /// Samples this close above the model's base are not tested (floor contact). Default 0.1.
+    pub floor_clearance_m: f64,
+    /// Model samples tested, at most. Default 400.
+    pub max_samples: usize,
+    /// The place is empty when at least this share of the samples is seen through … Default 0.5.
+    pub min_seen_through: f64,
+    /// … and at most this share is occupied. Default 0.1.
+    pub max_occupied: f64,
+    /// Without stations: footprint cell (m). Default 0.2.
+    pub floor_cell_m: f64,
+}
+
+impl Default for VisibilityParams {
+    fn default() -> Self {
+        VisibilityParams {
+            bin_deg: 0.5,
+            range_tolerance_m: 0.15,
+            max_range_m: 40.0,
+            floor_clearance_m: 0.1,
+            max_samples: 400,
+            min_seen_through: 0.5,
+            max_occupied: 0.1,
+            floor_cell_m: 0.2,
+        }
+    }
+}
+
+/// What the scan says about a former place.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct PlaceEvidence {
+    pub samples: usize,
+    pub seen_through: usize,
+    pub blocked: usize,
+    pub occupied: usize,
+    /// Seen empty: the facility is gone.
+    pub empty: bool,
+}
+
+use serde::Serialize;
+
+/// Nearest return per angular bin, per station (cloud-local coordinates).
+#[derive(Debug, Clone)]
+pub struct RangeImages {
+    bin_rad: f64,
+    n_el: usize,
+    n_az: usize,
+    stations: Vec<([f64; 3], Vec<f32>)>,
+}
+
+impl RangeImages {
+    /// `None` when the cloud records no station with points.
+    pub fn build(cloud: &PointCloud, params: &VisibilityParams) -> Option<RangeImages> {
+        let bin_rad = params.bin_deg.max(0.01).to_radians();
+        let n_az = (std::f64::consts::TAU / bin_rad).ceil() as usize;
+        let n_el = (std::f64::consts::PI / bin_rad).ceil() as usize + 1;
+        let stations: Vec<([f64; 3], Vec<f32>)> = cloud
+            .sensor_origins
+            .par_iter()
+            .filter(|s| !s.points.is_empty() && s.points.end <= cloud.len())
+            .map(|s| {
+                let o: [f64; 3] = std::array::from_fn(|k| s.position[k] - cloud.origin[k]);
+                let mut image = vec![f32::INFINITY; n_az * n_el];
+                for p in &cloud.points[s.points.clone()] {
+                    let d = [p[0] as f64 - o[0], p[1] as f64 - o[1], p[2] as f64 - o[2]];
+                    if let Some((bin, r)) = bin_of(d, bin_rad, n_az, n_el) {
+                        let slot = &mut image[bin];
+                        *slot = slot.min(r as f32);
+                    }
+                }
+                (o, image)
+            })
+            .collect();
+        (!stations.is_empty()).then_some(RangeImages {
+            bin_rad,
+            n_el,
+            n_az,
+            stations,
+        })
+    }
+}
+
+fn bin_of(d: [f64; 3], bin_rad: f64, n_az: usize, n_el: usize) -> Option<(usize, f64)> {
+    let r = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
+    if r < 1e-6 {
+        return None;
+    }
+    let az = d[1].atan2(d[0]) + std::f64::consts::PI;
+    let el = (d[2] / r).clamp(-1.0, 1.0).asin() + std::f64::consts::FRAC_PI_2;
+    let i = ((az / bin_rad) as usize).min(n_az - 1);
+    let j = ((el / bin_rad) as usize).min(n_el - 1);
+    Some((i * n_el + j, r))
+}
+
+/// Model samples at the old pose that a scan could test (cloud-local), strided.
+fn place_samples(
+    samples: &[[f32; 3]],
+    entry: &ModelEntry,
+    old: &Pose,
+    origin: [f64; 3],
+    params: &VisibilityParams,
+) -> Vec<[f64; 3]> {
+    let above: Vec<&[f32; 3]> = samples
+        .iter()
+        .filter(|s| s[2] as f64 >= entry.min[2] + params.floor_clearance_m)
+        .collect();
+    let stride = above.len().div_ceil(params.max_samples.max(1)).max(1);
+    above
+        .into_iter()
+        .step_by(stride)
+        .map(|s| {
+            let w = old.apply([s[0] as f64, s[1] as f64, s[2] as f64]);
+            [w[0] - origin[0], w[1] - origin[1], w[2] - origin[2]]
+        })
+        .collect()
+}
+
+/// Judges the former place of a model (its `samples`, model frame) at `old`
+/// against the stations' range images.
+pub fn judge_by_rays(
+    images: &RangeImages,
+    samples: &[[f32; 3]],
+    entry: &ModelEntry,
+    old: &Pose,
+    origin: [f64; 3],
+    params: &VisibilityParams,
+) -> PlaceEvidence {
+    let pts = place_samples(samples, entry, old, origin, params);
+    let tol = params.range_tolerance_m;
+    let (mut through, mut blocked, mut occupied) = (0, 0, 0);
+    for q in &pts {
+        let (mut t, mut b, mut o) = (false, false, false);
+        for (s, image) in &images.stations {
+            let d = [q[0] - s[0], q[1] - s[1], q[2] - s[2]];
+            let Some((bin, r)) = bin_of(d, images.bin_rad, images.n_az, images.n_el) else {
+                continue;
+            };
+            if r > params.max_range_m {
+                continue;
+            }
+            let got = image[bin] as f64;
+            if !got.is_finite() {
+                continue;
+            }
+            if got > r + tol {
+                t = true;
+            } else if got < r - tol {
+                b = true;
+            } else {
+                o = true;
+            }
+        }
+        if o {
+            occupied += 1;
+        } else if t {
+            through += 1;
+        } else if b {
+            blocked += 1;
+        }
+    }
+    let n = pts.len();
+    let empty = n > 0
+        && through as f64 >= params.min_seen_through * n as f64
+        && occupied as f64 <= params.max_occupied * n as f64;
+    PlaceEvidence {
+        samples: n,
+        seen_through: through,
+        blocked,
+        occupied,
+        empty,
+    }
+}
+
+/// Without stations: floor seen inside the old footprint and nothing standing on it.
+pub fn judge_by_floor(
+    cloud: &PointCloud,
+    index: &CropIndex,
+    entry: &ModelEntry,
+    old: &Pose,
+    params: &VisibilityParams,
+) -> PlaceEvidence {
+    let bounds = super::refine::world_box(entry, old);
+    let cell = params.floor_cell_m.max(0.01);
+    let nx = (((entry.max[0] - entry.min[0]) / cell).ceil() as usize).max(1);
+    let ny = (((entry.max[1] - entry.min[1]) / cell).ceil() as usize).max(1);
+    let (mut floor, mut object) = (vec![false; nx * ny], vec![false; nx * ny]);
+    let model_from_world = old.inverse();
+    for i in index.indices(cloud, &bounds.expanded(0.1)) {
+        let m = model_from_world.apply(cloud.world(i));
+        let (u, v) = ((m[0] - entry.min[0]) / cell, (m[1] - entry.min[1]) / cell);
+        if u < 0.0 || v < 0.0 || u >= nx as f64 || v >= ny as f64 {
+            continue;
+        }
+        let c = v as usize * nx + u as usize;
+        let h = m[2] - entry.min[2];
+        if h.abs() <= 0.05 {
+            floor[c] = true;
+        } else if h > params.floor_clearance_m && m[2] <= entry.max[2] {
+            object[c] = true;
+        }
+    }
+    let n = nx * ny;
+    let seen = floor.iter().filter(|f| **f).count();
+    let occupied = object.iter().filter(|f| **f).count();
+    PlaceEvidence {
+        samples: n,
+        seen_through: seen,
+        blocked: 0,
+        occupied,
+        empty: seen as f64 >= params.min_seen_through * n as f64
+            && occupied as f64 <= 0.05 * n as f64,
+    }
+}

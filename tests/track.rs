@@ -1,0 +1,196 @@
+//! Tracking on simulated rescans of a small hall of real machine models
+//! (../shared/data/models): the layout of the first scan (its ground truth)
+//! carried onto a rescan with one large move, one turn in place, one creep, one
+//! removal and one arrival, from other stations; and onto an identical-layout
+//! rescan from other stations, which must diff empty.
+
+mod common;
+
+use std::path::PathBuf;
+use std::sync::OnceLock;
+
+use scan2twin::layout::{diff, ChangeKind, DiffParams, Layout, Placement, Pose, Status};
+use scan2twin::library::{shape::read_shape, ImportSettings, Library};
+use scan2twin::mesh::ModelShape;
+use scan2twin::register::bank::ModelBank;
+use scan2twin::rng::Rng;
+use scan2twin::sim::layout::{pick_stations, FloorPlan, LayoutParams};
+use scan2twin::sim::scene::{Hall, Scene};
+use scan2twin::sim::truth::ChangeKind as TrueKind;
+use scan2twin::sim::{self, Candidate, GroundTruth, RandomSceneParams, RescanParams};
+use scan2twin::track::{track, TrackOutcome, TrackParams};
+
+const MODELS: [&str; 8] = [
+    "ariac/conveyor_belt.stl",
+    "ariac/assembly_table.stl",
+    "ariac/kit_tray_table.stl",
+    "aws_warehouse/ShelfD_01.stl",
+    "aws_warehouse/DeskC_01.stl",
+    "gazebo/dumpster.stl",
+    "gazebo/control_console.stl",
+    "gazebo/jersey_barrier.stl",
+];
+
+struct Fixture {
+    db: PathBuf,
+    candidates: Vec<Candidate>,
+}
+
+fn fixture() -> &'static Fixture {
+    static F: OnceLock<Fixture> = OnceLock::new();
+    F.get_or_init(|| {
+        let dir = std::env::temp_dir().join(format!("scan2twin-track-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).expect("temp dir");
+        let db = dir.join("lib.sqlite");
+        let mut lib = Library::open(&db).expect("library");
+        let files: Vec<PathBuf> = MODELS
+            .iter()
+            .map(|m| common::data(&format!("models/{m}")))
+            .collect();
+        let out = lib.import(&files, &ImportSettings::default(), |_| {});
+        assert!(out.iter().all(|o| o.result.is_ok()), "import failed");
+        let candidates = lib
+            .list()
+            .expect("list")
+            .iter()
+            .filter_map(|r| match read_shape(r) {
+                Ok(ModelShape::Mesh(m)) => Some(Candidate::new(r.name.clone(), m)),
+                _ => None,
+            })
+            .collect();
+        Fixture { db, candidates }
+    })
+}
+
+fn bank() -> ModelBank {
+    ModelBank::from_library(Library::open(&fixture().db).expect("library")).expect("bank")
+}
+
+fn first_scene(seed: u64) -> Scene {
+    let params = RandomSceneParams {
+        hall: Hall::new([16.0, 12.0, 5.0]),
+        machines: 6,
+        stations: 4,
+        scanner: scan2twin::sim::scene::ScannerParams {
+            step_deg: 0.3,
+            ..Default::default()
+        },
+        ..Default::default()
+    };
+    sim::random_scene(&fixture().candidates, &params, seed).expect("scene")
+}
+
+/// The first scan's layout: its ground truth, as registration would write it.
+fn layout_of(scene: &Scene) -> Layout {
+    let gt = GroundTruth::of_scene(scene, None);
+    Layout {
+        placements: gt
+            .placements
+            .iter()
+            .map(|t| {
+                Placement::new(
+                    t.facility.clone(),
+                    t.model.clone(),
+                    Status::Placed,
+                    &Pose::from_rows(&t.world_from_model),
+                    t.extent_m,
+                )
+            })
+            .collect(),
+        ..Default::default()
+    }
+}
+
+fn run(scene: &Scene, previous: &Layout) -> TrackOutcome {
+    let scan = sim::simulate(scene).expect("simulate");
+    let out = track(&scan.cloud, previous, &bank(), &TrackParams::default());
+    for f in &out.facilities {
+        eprintln!(
+            "{} {}: {:?} step 1 fitness {:.2} coverage {:.2} moved {:?} m {:?}°",
+            f.facility,
+            f.model,
+            f.resolution,
+            f.step1_fitness,
+            f.step1_coverage,
+            f.step1_translation_m.map(|v| (v * 1000.0).round() / 1000.0),
+            f.step1_rotation_deg.map(|v| (v * 100.0).round() / 100.0)
+        );
+    }
+    eprintln!("{} points; {:?}", scan.cloud.len(), out.timings);
+    out
+}
+
+/// Translation (m) and rotation (°) of each tracked facility from the truth.
+fn errors_from_truth(layout: &Layout, scene: &Scene) -> Vec<(String, f64, f64)> {
+    let gt = GroundTruth::of_scene(scene, None);
+    layout
+        .placements
+        .iter()
+        .filter_map(|p| {
+            let t = gt.placements.iter().find(|t| t.facility == p.facility)?;
+            let truth = Pose::from_rows(&t.world_from_model);
+            Some((
+                p.facility.clone(),
+                p.pose().translation_to(&truth),
+                p.pose().rotation_to_deg(&truth),
+            ))
+        })
+        .collect()
+}
+
+#[test]
+fn identical_layout_from_other_stations_diffs_empty() {
+    let scene = first_scene(11);
+    let previous = layout_of(&scene);
+    let mut again = scene.clone();
+    let plan = FloorPlan::of_scene(&scene, LayoutParams::default());
+    again.stations = pick_stations(&plan, 4, &mut Rng::new(99)).expect("stations");
+    again.seed = 12;
+    let out = run(&again, &previous);
+    let d = diff(&previous, &out.layout, &DiffParams::default());
+    for (f, t, r) in errors_from_truth(&out.layout, &again) {
+        eprintln!("{f}: {:.1} mm, {:.2}° from the truth", t * 1000.0, r);
+        assert!(t < 0.01 && r < 0.5, "{f}: ICP noise {t} m {r}°");
+    }
+    assert!(d.changes.is_empty(), "false changes: {:#?}", d.changes);
+}
+
+#[test]
+fn moves_turn_creep_removal_and_arrival_are_reported_with_their_ids() {
+    let scene = first_scene(21);
+    let previous = layout_of(&scene);
+    let re = sim::rescan(&scene, &fixture().candidates, 22, &RescanParams::default())
+        .expect("rescan");
+    let out = run(&re.scene, &previous);
+    let d = diff(&previous, &out.layout, &DiffParams::default());
+    eprintln!("true changes: {:?}", re.changes.changes.iter().map(|c| (c.kind, &c.facility, c.motion)).collect::<Vec<_>>());
+    eprintln!("diff: {:?}", d.changes.iter().map(|c| (c.kind, &c.facility, c.translation_m, c.rotation_deg)).collect::<Vec<_>>());
+    for c in &re.changes.changes {
+        let kind = match c.kind {
+            TrueKind::Added => ChangeKind::Added,
+            TrueKind::Removed => ChangeKind::Removed,
+            TrueKind::Moved => ChangeKind::Moved,
+        };
+        assert!(
+            d.changes
+                .iter()
+                .any(|g| g.kind == kind && g.facility == c.facility),
+            "{:?} {} ({:?}) not reported: {:#?}",
+            c.kind,
+            c.facility,
+            c.motion,
+            d.changes
+        );
+    }
+    assert_eq!(
+        d.changes.len(),
+        re.changes.changes.len(),
+        "extra changes: {:#?}",
+        d.changes
+    );
+    // Every machine that stayed or moved keeps its id and stands where it really is.
+    for (f, t, r) in errors_from_truth(&out.layout, &re.scene) {
+        assert!(t < 0.02 && r < 1.0, "{f}: {t} m {r}° from the truth");
+    }
+}
