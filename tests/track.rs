@@ -18,7 +18,7 @@ use scan2twin::sim::layout::{pick_stations, FloorPlan, LayoutParams};
 use scan2twin::sim::scene::{Hall, Scene};
 use scan2twin::sim::truth::ChangeKind as TrueKind;
 use scan2twin::sim::{self, Candidate, GroundTruth, RandomSceneParams, RescanParams};
-use scan2twin::track::{track, TrackOutcome, TrackParams};
+use scan2twin::track::{track, Resolution, TrackOutcome, TrackParams};
 
 const MODELS: [&str; 8] = [
     "ariac/conveyor_belt.stl",
@@ -189,8 +189,18 @@ fn moves_turn_creep_removal_and_arrival_are_reported_with_their_ids() {
         "extra changes: {:#?}",
         d.changes
     );
-    // Every machine that stayed or moved keeps its id and stands where it really is.
-    for (f, t, r) in errors_from_truth(&out.layout, &re.scene) {
-        assert!(t < 0.02 && r < 1.0, "{f}: {t} m {r}° from the truth");
+    // Every machine that stayed or moved keeps its id and model; those tracked
+    // from their last pose stand where they really are.
+    let errors = errors_from_truth(&out.layout, &re.scene);
+    for p in &previous.placements {
+        if re.changes.changes.iter().any(|c| c.facility == p.facility && c.kind == TrueKind::Removed) {
+            continue;
+        }
+        let now = out.layout.facility(&p.facility).expect("facility kept");
+        assert_eq!(now.model, p.model, "{}", p.facility);
+    }
+    for f in out.facilities.iter().filter(|f| f.resolution == Resolution::Tracked) {
+        let (_, t, r) = errors.iter().find(|e| e.0 == f.facility).expect("tracked");
+        assert!(*t < 0.01 && *r < 0.5, "{}: {t} m {r}° from the truth", f.facility);
     }
 }

@@ -343,7 +343,11 @@ pub fn track(
                 let mut np = p.clone();
                 np.status = Status::NotObserved;
                 if let Some(i) = bank.entries().iter().position(|e| e.name == p.model) {
-                    kept_boxes.push(PlacedBox::new(&bank.entries()[i], &p.pose(), 0.0));
+                    kept_boxes.push(PlacedBox::new(
+                        &bank.entries()[i],
+                        &p.pose(),
+                        params.explain_grow_m,
+                    ));
                 }
                 placements.push(np);
                 facilities[k].resolution = Resolution::NotObserved { evidence };

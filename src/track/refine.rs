@@ -103,7 +103,17 @@ pub fn refine(
         .ok_or(Unrefined::NoModel)?;
     let last = placement.pose();
     let bounds = world_box(entry, &last).expanded(params.margin_m);
-    let sub = index.crop(cloud, &bounds);
+    // Only what stands inside the model's own (turned) box: the axis-aligned box
+    // of a long machine standing diagonally also holds its neighbours.
+    let mut sub = index.crop(cloud, &bounds);
+    let inside = super::search::PlacedBox::new(entry, &last, params.margin_m);
+    sub.points.retain(|p| {
+        inside.contains([
+            cloud.origin[0] + p[0] as f64,
+            cloud.origin[1] + p[1] as f64,
+            cloud.origin[2] + p[2] as f64,
+        ])
+    });
     let region_params = RegionParams {
         remove_floor: params.register.region.remove_floor
             && params.register.dof == crate::register::icp::Dof::Four,
