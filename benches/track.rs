@@ -1,0 +1,323 @@
+//! Tracking benchmark (prints figures; run with `cargo bench --bench track`).
+//!
+//! 1. Identical rescans: random halls (8 machines from every machine-like model
+//!    in ../shared/data/models, 4 stations at 0.2°) whose ground truth is the
+//!    previous layout, rescanned unchanged from other stations; every reported
+//!    change is a false one. 10 seeds.
+//! 2. Changed rescans (`sim::rescan`: one large move, one turn, one 5–10 cm creep,
+//!    one removal, one arrival, other stations): per kind, is the change reported
+//!    with the right kind and facility id; are unchanged machines left alone; do
+//!    the machines that stayed or moved keep their ids. 10 seeds.
+//! 3. Speed: a 60 × 40 m hall with 50 machines and 8 stations at 0.2° (~10 M
+//!    points), unchanged from other stations: step 1 (re-registering the 50 known
+//!    facilities from their last poses) timed apart from reading the scan and
+//!    from segmentation; cold (models prepared on first use) and warm bank.
+//!
+//! Arguments: `--seeds N` (default 10), `--speed-only`, `--no-speed`.
+
+use std::path::PathBuf;
+use std::time::Instant;
+
+use scan2twin::layout::{diff, ChangeKind, DiffParams, Layout, Placement, Pose, Status};
+use scan2twin::library::{shape::read_shape, ImportSettings, Library};
+use scan2twin::mesh::ModelShape;
+use scan2twin::register::bank::ModelBank;
+use scan2twin::rng::Rng;
+use scan2twin::sim::layout::{pick_stations, FloorPlan, LayoutParams};
+use scan2twin::sim::scene::{Hall, Scene};
+use scan2twin::sim::truth::{ChangeKind as TrueKind, Motion};
+use scan2twin::sim::{self, Candidate, GroundTruth, RandomSceneParams, RescanParams};
+use scan2twin::track::{track, TrackParams};
+
+fn data() -> PathBuf {
+    std::env::var_os("SCAN2TWIN_DATA")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/data"))
+}
+
+fn model_files() -> Vec<PathBuf> {
+    let mut files = Vec::new();
+    for dir in [
+        "models/ariac",
+        "models/aws_warehouse",
+        "models/gazebo",
+        "models/robots",
+    ] {
+        let Ok(entries) = std::fs::read_dir(data().join(dir)) else {
+            continue;
+        };
+        for e in entries.flatten() {
+            let p = e.path();
+            if p.extension().and_then(|x| x.to_str()) == Some("stl") {
+                files.push(p);
+            }
+        }
+    }
+    files.sort();
+    files
+}
+
+fn layout_of(scene: &Scene) -> Layout {
+    let gt = GroundTruth::of_scene(scene, None);
+    Layout {
+        placements: gt
+            .placements
+            .iter()
+            .map(|t| {
+                Placement::new(
+                    t.facility.clone(),
+                    t.model.clone(),
+                    Status::Placed,
+                    &Pose::from_rows(&t.world_from_model),
+                    t.extent_m,
+                )
+            })
+            .collect(),
+        ..Default::default()
+    }
+}
+
+fn restationed(scene: &Scene, n: usize, seed: u64) -> Scene {
+    let mut again = scene.clone();
+    let plan = FloorPlan::of_scene(scene, LayoutParams::default());
+    again.stations = pick_stations(&plan, n, &mut Rng::new(seed)).expect("stations");
+    again.seed = seed;
+    again
+}
+
+fn main() {
+    if let Ok(filter) = tracing_subscriber::EnvFilter::try_from_env("SCAN2TWIN_LOG") {
+        let _ = tracing_subscriber::fmt()
+            .with_env_filter(filter)
+            .with_writer(std::io::stderr)
+            .try_init();
+    }
+    let args: Vec<String> = std::env::args().collect();
+    let seeds: u64 = args
+        .iter()
+        .position(|a| a == "--seeds")
+        .and_then(|i| args.get(i + 1))
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(10);
+    let speed_only = args.iter().any(|a| a == "--speed-only");
+    let no_speed = args.iter().any(|a| a == "--no-speed");
+    let dir = std::env::temp_dir().join(format!("scan2twin-bench-track-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    let db = dir.join("lib.sqlite");
+    let mut lib = Library::open(&db).expect("library");
+    let t = Instant::now();
+    let outcomes = lib.import(&model_files(), &ImportSettings::default(), |_| {});
+    let failed = outcomes.iter().filter(|o| o.result.is_err()).count();
+    let records = lib.list().expect("list");
+    println!(
+        "library: {} models imported in {:.1} s ({failed} failed)",
+        records.len(),
+        t.elapsed().as_secs_f64()
+    );
+    let candidates: Vec<Candidate> = records
+        .iter()
+        .filter(|r| r.length_m <= 6.0)
+        .filter_map(|r| match read_shape(r) {
+            Ok(ModelShape::Mesh(m)) => Some(Candidate::new(r.name.clone(), m)),
+            _ => None,
+        })
+        .collect();
+    let bank = || ModelBank::from_library(Library::open(&db).expect("library")).expect("bank");
+    let params = TrackParams::default();
+    let dp = DiffParams::default();
+    let scene_params = RandomSceneParams {
+        machines: 8,
+        ..Default::default()
+    };
+
+    if !speed_only {
+        // 1. Identical rescans.
+        let mut clean = 0;
+        let mut false_changes = 0;
+        for seed in 1..=seeds {
+            let scene = sim::random_scene(&candidates, &scene_params, seed).expect("scene");
+            let previous = layout_of(&scene);
+            let again = restationed(&scene, 4, 1000 + seed);
+            let scan = sim::simulate(&again).expect("simulate");
+            let out = track(&scan.cloud, &previous, &bank(), &params);
+            let d = diff(&previous, &out.layout, &dp);
+            let worst = previous
+                .placements
+                .iter()
+                .filter_map(|p| {
+                    let n = out.layout.facility(&p.facility)?;
+                    Some((
+                        p.pose().translation_to(&n.pose()),
+                        p.pose().rotation_to_deg(&n.pose()),
+                    ))
+                })
+                .fold((0.0f64, 0.0f64), |a, b| (a.0.max(b.0), a.1.max(b.1)));
+            let not_observed = d.not_observed.len();
+            println!(
+                "identical seed {seed}: {} false changes, {not_observed} not observed, worst pose change {:.1} mm / {:.2}°, {} points, tracking {:.2} s + segmentation {:.2} s + search {:.2} s",
+                d.changes.len(),
+                worst.0 * 1000.0,
+                worst.1,
+                scan.cloud.len(),
+                out.timings.refine_secs,
+                out.timings.segment_secs,
+                out.timings.search_secs
+            );
+            for c in &d.changes {
+                println!(
+                    "   false {:?} {} {} {:?} m {:?}°",
+                    c.kind, c.facility, c.model, c.translation_m, c.rotation_deg
+                );
+            }
+            false_changes += d.changes.len();
+            clean += usize::from(d.changes.is_empty());
+        }
+        println!("IDENTICAL: {clean}/{seeds} seeds with an empty diff; {false_changes} false changes in all");
+
+        // 2. Changed rescans.
+        let kinds = ["large_move", "turn", "creep", "removed", "added"];
+        let mut right = [0usize; 5];
+        let mut total = [0usize; 5];
+        let (mut false_moves, mut ids_lost, mut extra, mut all_right) = (0, 0, 0, 0);
+        for seed in 1..=seeds {
+            let scene = sim::random_scene(&candidates, &scene_params, 100 + seed).expect("scene");
+            let previous = layout_of(&scene);
+            let re = match sim::rescan(&scene, &candidates, 200 + seed, &RescanParams::default()) {
+                Ok(r) => r,
+                Err(e) => {
+                    println!("changed seed {seed}: no rescan ({e})");
+                    continue;
+                }
+            };
+            let scan = sim::simulate(&re.scene).expect("simulate");
+            let out = track(&scan.cloud, &previous, &bank(), &params);
+            let d = diff(&previous, &out.layout, &dp);
+            let mut ok_all = true;
+            for c in &re.changes.changes {
+                let (k, kind) = match (c.kind, c.motion) {
+                    (TrueKind::Moved, Some(Motion::LargeMove)) => (0, ChangeKind::Moved),
+                    (TrueKind::Moved, Some(Motion::Turn)) => (1, ChangeKind::Moved),
+                    (TrueKind::Moved, _) => (2, ChangeKind::Moved),
+                    (TrueKind::Removed, _) => (3, ChangeKind::Removed),
+                    (TrueKind::Added, _) => (4, ChangeKind::Added),
+                };
+                total[k] += 1;
+                let found = d
+                    .changes
+                    .iter()
+                    .any(|g| g.kind == kind && g.facility == c.facility);
+                if found {
+                    right[k] += 1;
+                } else {
+                    ok_all = false;
+                    println!(
+                        "   miss {} {} {} ({:?})",
+                        kinds[k],
+                        c.facility,
+                        c.model,
+                        out.facilities
+                            .iter()
+                            .find(|f| f.facility == c.facility)
+                            .map(|f| (&f.resolution, f.step1_fitness, f.step1_coverage))
+                    );
+                }
+            }
+            for g in &d.changes {
+                if !re.changes.changes.iter().any(|c| c.facility == g.facility) {
+                    ok_all = false;
+                    extra += 1;
+                    if g.kind == ChangeKind::Moved {
+                        false_moves += 1;
+                    }
+                    println!(
+                        "   extra {:?} {} {} {:?} m {:?}°",
+                        g.kind, g.facility, g.model, g.translation_m, g.rotation_deg
+                    );
+                }
+            }
+            for p in &previous.placements {
+                let removed = re
+                    .changes
+                    .changes
+                    .iter()
+                    .any(|c| c.facility == p.facility && c.kind == TrueKind::Removed);
+                if !removed && out.layout.facility(&p.facility).is_none() {
+                    ids_lost += 1;
+                    ok_all = false;
+                }
+            }
+            all_right += usize::from(ok_all);
+            println!(
+                "changed seed {seed}: {} true changes, {} reported, {} points, tracking {:.2} s + segmentation {:.2} s + search {:.2} s + visibility {:.2} s{}",
+                re.changes.changes.len(),
+                d.changes.len(),
+                scan.cloud.len(),
+                out.timings.refine_secs,
+                out.timings.segment_secs,
+                out.timings.search_secs,
+                out.timings.visibility_secs,
+                if ok_all { "" } else { "  ← not all right" }
+            );
+        }
+        let per_kind: Vec<String> = kinds
+            .iter()
+            .zip(right.iter().zip(&total))
+            .map(|(k, (r, t))| format!("{k} {r}/{t}"))
+            .collect();
+        println!(
+            "CHANGED: {all_right}/{seeds} seeds all right; per kind {}; unchanged reported moved {false_moves}; other extra changes {}; ids lost {ids_lost}",
+            per_kind.join(", "),
+            extra - false_moves
+        );
+    }
+
+    if !no_speed {
+        // 3. Speed.
+        let speed = RandomSceneParams {
+            hall: Hall::new([60.0, 40.0, 8.0]),
+            machines: 50,
+            stations: 8,
+            ..Default::default()
+        };
+        let t = Instant::now();
+        let scene = sim::random_scene(&candidates, &speed, 5).expect("speed scene");
+        let previous = layout_of(&scene);
+        let again = restationed(&scene, 8, 55);
+        let scan = sim::simulate(&again).expect("simulate");
+        let gt = GroundTruth::of_scene(&again, Some(&scan));
+        let path = dir.join("speed.ply");
+        sim::write_outputs(&path, &scan, &gt, None).expect("write");
+        println!(
+            "speed scene: 50 machines, {} points, simulated and written in {:.1} s",
+            scan.cloud.len(),
+            t.elapsed().as_secs_f64()
+        );
+        drop(scan);
+        let t = Instant::now();
+        let read = scan2twin::io::read_cloud(&path).expect("read");
+        let read_secs = t.elapsed().as_secs_f64();
+        let bank = bank();
+        let cold = track(&read.cloud, &previous, &bank, &params);
+        let warm = track(&read.cloud, &previous, &bank, &params);
+        let d = diff(&previous, &warm.layout, &dp);
+        let tracked = warm
+            .facilities
+            .iter()
+            .filter(|f| f.resolution == scan2twin::track::Resolution::Tracked)
+            .count();
+        println!(
+            "SPEED: 50 facilities in {} points: tracking (step 1) {:.2} s warm, {:.2} s cold (models prepared on first use); reading {read_secs:.2} s, segmentation {:.2} s, search {:.2} s, visibility {:.2} s; {tracked}/50 tracked in step 1, {} changes",
+            read.cloud.len(),
+            warm.timings.refine_secs,
+            cold.timings.refine_secs,
+            warm.timings.segment_secs,
+            warm.timings.search_secs,
+            warm.timings.visibility_secs,
+            d.changes.len()
+        );
+        for c in &d.changes {
+            println!("   false {:?} {} {}", c.kind, c.facility, c.model);
+        }
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
