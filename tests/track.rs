@@ -204,3 +204,88 @@ fn moves_turn_creep_removal_and_arrival_are_reported_with_their_ids() {
         assert!(*t < 0.01 && *r < 0.5, "{}: {t} m {r}° from the truth", f.facility);
     }
 }
+
+/// The binary: `register --initial` on a rescan of an unchanged hall keeps every
+/// id and `diff` finds nothing; `--initial` with `--regions` is bad usage.
+#[test]
+fn register_initial_keeps_ids_through_the_cli() {
+    use std::process::Command;
+    let dir = std::env::temp_dir().join(format!("scan2twin-track-cli-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).expect("scratch");
+    let db = &fixture().db;
+    let bin = || Command::new(env!("CARGO_BIN_EXE_scan2twin"));
+    let ok = |cmd: &mut Command| {
+        let out = cmd.output().expect("run scan2twin");
+        assert!(out.status.success(), "{cmd:?}: {}", String::from_utf8_lossy(&out.stderr));
+        String::from_utf8_lossy(&out.stdout).into_owned()
+    };
+    let scene = serde_json::json!({
+        "library": db, "hall_m": [14, 10, 5],
+        "placements": [
+            {"model": "ShelfD_01", "world_from_model": [[1,0,0,4],[0,1,0,3],[0,0,1,0],[0,0,0,1]]},
+            {"model": "dumpster", "world_from_model": [[0,-1,0,10],[1,0,0,5],[0,0,1,0],[0,0,0,1]]},
+            {"model": "assembly_table", "world_from_model": [[0.866,-0.5,0,4],[0.5,0.866,0,7],[0,0,1,0],[0,0,0,1]]}
+        ],
+        "stations": [[2, 5, 1.6], [12, 5, 1.6], [7, 1.5, 1.6]],
+        "step_deg": 0.3, "range_noise_m": 0.003, "max_range_m": 40, "seed": 4
+    });
+    let scene_path = dir.join("scene.json");
+    std::fs::write(&scene_path, scene.to_string()).expect("write scene");
+    let scan = dir.join("hall.ply");
+    ok(bin().arg("simulate").arg(&scene_path).arg("--out").arg(&scan));
+    let gt: GroundTruth = serde_json::from_str(
+        &std::fs::read_to_string(dir.join("hall.gt.json")).expect("gt"),
+    )
+    .expect("gt json");
+    let previous = Layout {
+        placements: gt
+            .placements
+            .iter()
+            .map(|t| {
+                Placement::new(
+                    t.facility.clone(),
+                    t.model.clone(),
+                    Status::Placed,
+                    &Pose::from_rows(&t.world_from_model),
+                    t.extent_m,
+                )
+            })
+            .collect(),
+        ..Default::default()
+    };
+    let before = dir.join("before.json");
+    std::fs::write(&before, serde_json::to_string(&previous).expect("json")).expect("write");
+    let after = dir.join("after.json");
+    ok(bin()
+        .arg("register")
+        .arg(&scan)
+        .arg("--library")
+        .arg(db)
+        .arg("--initial")
+        .arg(&before)
+        .arg("--out")
+        .arg(&after));
+    let tracked: Layout =
+        serde_json::from_str(&std::fs::read_to_string(&after).expect("after")).expect("layout");
+    let ids: Vec<&str> = tracked.placements.iter().map(|p| p.facility.as_str()).collect();
+    assert_eq!(ids, ["F-0001", "F-0002", "F-0003"]);
+    assert!(tracked.scan.points > 0 && !tracked.scan.sha256.is_empty());
+    let d: serde_json::Value =
+        serde_json::from_str(&ok(bin().arg("diff").arg(&before).arg(&after))).expect("diff json");
+    assert_eq!(d["changes"].as_array().map(Vec::len), Some(0), "{d}");
+
+    let out = bin()
+        .arg("register")
+        .arg(&scan)
+        .arg("--initial")
+        .arg(&before)
+        .arg("--regions")
+        .arg(&before)
+        .arg("--out")
+        .arg(dir.join("x.json"))
+        .output()
+        .expect("run");
+    assert_eq!(out.status.code(), Some(2));
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -240,3 +240,101 @@ pub fn judge_by_floor(
             && occupied as f64 <= 0.05 * n as f64,
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::cloud::SensorOrigin;
+
+    /// A wall of points at x = `x_m` seen from the origin, as one station's scan.
+    fn wall(x_m: f32, extra: &[[f32; 3]]) -> PointCloud {
+        let mut pts = Vec::new();
+        for i in 0..200 {
+            for j in 0..100 {
+                pts.push([x_m, -5.0 + i as f32 * 0.05, j as f32 * 0.05]);
+            }
+        }
+        pts.extend_from_slice(extra);
+        let n = pts.len();
+        let mut cloud = PointCloud::from_points([0.0; 3], pts);
+        cloud.sensor_origins = vec![SensorOrigin {
+            position: [0.0, 0.0, 1.0],
+            world_from_sensor: None,
+            points: 0..n,
+        }];
+        cloud
+    }
+
+    fn cube() -> (ModelEntry, Vec<[f32; 3]>) {
+        let entry = ModelEntry {
+            name: "cube".into(),
+            length_m: 1.0,
+            width_m: 1.0,
+            height_m: 1.0,
+            footprint_yaw_deg: 0.0,
+            min: [-0.5, -0.5, 0.0],
+            max: [0.5, 0.5, 1.0],
+        };
+        let mut s = Vec::new();
+        for i in 0..10 {
+            for j in 0..10 {
+                let (u, v) = (-0.5 + i as f32 * 0.1, j as f32 * 0.1 + 0.05);
+                s.push([-0.5, u, v]);
+                s.push([0.5, u, v]);
+            }
+        }
+        (entry, s)
+    }
+
+    fn judge(cloud: &PointCloud) -> PlaceEvidence {
+        let params = VisibilityParams::default();
+        let images = RangeImages::build(cloud, &params).expect("stations");
+        let (entry, samples) = cube();
+        let old = Pose::from_xyz_yaw([5.0, 0.0, 0.0], 0.0);
+        judge_by_rays(&images, &samples, &entry, &old, cloud.origin, &params)
+    }
+
+    #[test]
+    fn a_place_seen_through_is_empty() {
+        let e = judge(&wall(10.0, &[]));
+        assert!(e.empty, "{e:?}");
+    }
+
+    #[test]
+    fn a_place_behind_an_obstacle_is_not_empty() {
+        // A screen at x = 2 in front of the old place.
+        let mut screen = Vec::new();
+        // As dense in angle as the wall behind it (a scan's step is angular).
+        for i in 0..300 {
+            for j in 0..300 {
+                screen.push([2.0, -1.5 + i as f32 * 0.01, j as f32 * 0.01]);
+            }
+        }
+        let e = judge(&wall(10.0, &screen));
+        assert!(!e.empty && e.blocked > e.seen_through, "{e:?}");
+    }
+
+    #[test]
+    fn a_place_still_occupied_is_not_empty() {
+        // Its front face is still there.
+        let mut face = Vec::new();
+        for i in 0..40 {
+            for j in 0..40 {
+                face.push([4.5, -0.5 + i as f32 * 0.025, j as f32 * 0.025]);
+            }
+        }
+        let e = judge(&wall(10.0, &face));
+        assert!(!e.empty, "{e:?}");
+    }
+
+    #[test]
+    fn no_return_says_nothing() {
+        // Only a wall beside the line of sight: the old place's rays got no return.
+        let mut cloud = wall(10.0, &[]);
+        cloud.points.retain(|p| p[1] > 3.0);
+        let n = cloud.points.len();
+        cloud.sensor_origins[0].points = 0..n;
+        let e = judge(&cloud);
+        assert!(!e.empty && e.seen_through == 0, "{e:?}");
+    }
+}
