@@ -52,6 +52,10 @@ pub struct TrackParams {
     pub min_coverage: f64,
     /// … turned by at most this (degrees). Default 15.
     pub max_turn_deg: f64,
+    /// A refined pose that moves the model's surface less than this on average
+    /// (ADD-S, m) keeps the last pose: the change is not observable (symmetric
+    /// models turn freely under ICP). Default 0.003.
+    pub same_surface_m: f64,
     /// A cluster is explained when this share of its points lies in tracked boxes. Default 0.7.
     pub explained_share: f64,
     /// Tracked boxes are grown by this for explaining clusters (m). Default 0.15.
@@ -75,6 +79,7 @@ impl Default for TrackParams {
             min_fitness: 0.8,
             min_coverage: 0.15,
             max_turn_deg: 15.0,
+            same_surface_m: 0.003,
             explained_share: 0.7,
             explain_grow_m: 0.15,
             min_new_points: 300,
@@ -261,7 +266,7 @@ pub fn track(
         params.claim_share,
     );
     let mut outcome_used = vec![false; outcomes.len()];
-    let mut still_lost = Vec::new();
+    let mut still_lost: Vec<usize> = Vec::new();
     for (l, &k) in lost.iter().enumerate() {
         let p = &previous.placements[k];
         let Some(c) = claims.iter().find(|c| c.lost == l) else {
@@ -300,6 +305,45 @@ pub fn track(
         placements.push(np);
         facilities[k].resolution = Resolution::Found {
             region: out.region.clone(),
+        };
+    }
+
+    // Step 2b: a lost facility whose model the registration did not rank (a
+    // look-alike won, or nothing fitted well enough) is tried on the clusters left,
+    // from each cluster's box in four quarter turns.
+    let found = search_by_hypotheses(
+        cloud,
+        &index,
+        previous,
+        &still_lost,
+        &outcomes,
+        &outcome_used,
+        bank,
+        params,
+    );
+    for (k, o, r) in found {
+        let p = &previous.placements[k];
+        outcome_used[o] = true;
+        still_lost.retain(|&j| j != k);
+        let status = if r.fit.coverage >= params.register.score.min_coverage {
+            Status::Placed
+        } else {
+            Status::Uncertain
+        };
+        let mut np = Placement::new(
+            p.facility.clone(),
+            p.model.clone(),
+            status,
+            &Pose(r.world_from_model),
+            p.extent_m,
+        );
+        np.region = outcomes[o].region.clone();
+        np.rmse_m = r.fit.rmse_m;
+        np.fitness = r.fit.fitness;
+        np.coverage = r.fit.coverage;
+        placements.push(np);
+        facilities[k].resolution = Resolution::Found {
+            region: outcomes[o].region.clone(),
         };
     }
 
@@ -413,4 +457,76 @@ pub fn track(
         facilities,
         timings,
     }
+}
+
+/// Step 2b (see [`track`]): `(facility index, outcome index, result)` per find.
+#[allow(clippy::too_many_arguments)]
+fn search_by_hypotheses(
+    cloud: &PointCloud,
+    index: &CropIndex,
+    previous: &Layout,
+    lost: &[usize],
+    outcomes: &[crate::register::pipeline::RegionOutcome],
+    used: &[bool],
+    bank: &ModelBank,
+    params: &TrackParams,
+) -> Vec<(usize, usize, refine::Refined)> {
+    let mut tries: Vec<(usize, usize, usize, Pose)> = Vec::new();
+    for &k in lost {
+        let p = &previous.placements[k];
+        let Some(mi) = bank.entries().iter().position(|e| e.name == p.model) else {
+            continue;
+        };
+        let e = &bank.entries()[mi];
+        for (o, out) in outcomes.iter().enumerate() {
+            let [l, w, h] = out.box_extent_m;
+            let plausible = used.get(o) == Some(&false)
+                && out.points >= params.min_new_points
+                && e.length_m >= 0.85 * l - 0.05
+                && e.width_m >= 0.85 * w - 0.05
+                && e.height_m >= 0.85 * h - 0.05
+                && e.height_m <= 1.15 * h + 0.1;
+            if !plausible {
+                continue;
+            }
+            let boxed = Pose(out.box_world_from_model);
+            let [bx, by, bz] = boxed.translation();
+            let centre = [
+                0.5 * (e.min[0] + e.max[0]),
+                0.5 * (e.min[1] + e.max[1]),
+            ];
+            for quarter in 0..4 {
+                let yaw = boxed.yaw_deg() - e.footprint_yaw_deg + 90.0 * quarter as f64;
+                let turn = Pose::from_xyz_yaw([0.0; 3], yaw);
+                let c = turn.apply([centre[0], centre[1], 0.0]);
+                let pose = Pose::from_xyz_yaw([bx - c[0], by - c[1], bz - e.min[2]], yaw);
+                tries.push((k, o, mi, pose));
+            }
+        }
+    }
+    let results: Vec<(usize, usize, refine::Refined)> = tries
+        .par_iter()
+        .filter_map(|(k, o, mi, pose)| {
+            let r = refine::refine_from(cloud, index, *mi, pose, bank, params, true).ok()?;
+            (r.fit.fitness >= params.min_fitness && r.fit.coverage >= params.min_coverage)
+                .then_some((*k, *o, r))
+        })
+        .collect();
+    let mut ranked = results;
+    ranked.sort_by(|a, b| {
+        b.2.fit
+            .score()
+            .total_cmp(&a.2.fit.score())
+            .then(a.0.cmp(&b.0))
+            .then(a.1.cmp(&b.1))
+    });
+    let mut out: Vec<(usize, usize, refine::Refined)> = Vec::new();
+    for (k, o, r) in ranked {
+        if out.iter().any(|f| f.0 == k || f.1 == o) {
+            continue;
+        }
+        out.push((k, o, r));
+    }
+    out.sort_by_key(|f| f.0);
+    out
 }

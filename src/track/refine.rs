@@ -15,6 +15,7 @@ use crate::cloud::normals::NormalParams;
 use crate::cloud::{Aabb, PointCloud};
 use crate::layout::{Placement, Pose};
 use crate::register::bank::{Levels, ModelBank, ModelEntry};
+use crate::register::eval::add_s;
 use crate::register::icp::{align, IcpParams};
 use crate::register::prepared::{PrepareParams, PreparedCloud, Pyramid};
 use crate::register::region::{prepare_region, RegionParams};
@@ -32,6 +33,8 @@ pub struct Refined {
     /// How far the refined pose is from the last one (m, degrees).
     pub translation_m: f64,
     pub rotation_deg: f64,
+    /// Mean distance the model's surface moved from the start pose (ADD-S, m).
+    pub moved_surface_m: f64,
 }
 
 /// Why a facility could not be re-registered at all.
@@ -96,12 +99,35 @@ pub fn refine(
         .iter()
         .position(|e| e.name == placement.model)
         .ok_or(Unrefined::NoModel)?;
-    let entry = &bank.entries()[model_index];
+    refine_from(
+        cloud,
+        index,
+        model_index,
+        &placement.pose(),
+        bank,
+        params,
+        false,
+    )
+}
+
+/// Registers bank model `model_index` from the guess `start`; with `coarse`, a
+/// coarse-level ICP with a wide correspondence distance runs first (for guesses
+/// that are off by decimetres, such as a cluster's box).
+pub fn refine_from(
+    cloud: &PointCloud,
+    index: &CropIndex,
+    model_index: usize,
+    start: &Pose,
+    bank: &ModelBank,
+    params: &TrackParams,
+    coarse: bool,
+) -> Result<Refined, Unrefined> {
+    let entry = bank.entries().get(model_index).ok_or(Unrefined::NoModel)?;
     let levels = Levels::for_size(entry.diagonal_m());
     let model = bank
         .prepared(model_index, levels)
         .ok_or(Unrefined::NoModel)?;
-    let last = placement.pose();
+    let last = *start;
     let bounds = world_box(entry, &last).expanded(params.margin_m);
     // Only what stands inside the model's own (turned) box: the axis-aligned box
     // of a long machine standing diagonally also holds its neighbours.
@@ -135,18 +161,43 @@ pub fn refine(
         },
         ..Default::default()
     };
-    let region = Pyramid::build(&rc.points, None, &[v[1], v[2]], &prep);
-    let [mid_r, fine_r] = [&region.levels[0], &region.levels[1]];
-    let [mid_m, fine_m] = [&model.pyramid.levels[1], &model.pyramid.levels[2]];
+    let sizes: &[f32] = if coarse { &v } else { &v[1..] };
+    let region = Pyramid::build(&rc.points, None, sizes, &prep);
+    let first = usize::from(coarse);
+    let [coarse_r, mid_r, fine_r] = [
+        &region.levels[0],
+        &region.levels[first],
+        &region.levels[first + 1],
+    ];
+    let [coarse_m, mid_m, fine_m] = [
+        &model.pyramid.levels[0],
+        &model.pyramid.levels[1],
+        &model.pyramid.levels[2],
+    ];
     let icp = IcpParams {
         dof: params.register.dof,
         ..Default::default()
     };
     let [mid_d, fine_d] = params.icp_distances_m;
+    let start_icp = if coarse {
+        align(
+            &coarse_r.strided_source(1000),
+            coarse_m,
+            &model_from_region,
+            &IcpParams {
+                max_distance_m: 3.0 * v[0] as f64,
+                max_iterations: 15,
+                ..icp
+            },
+        )
+        .target_from_source
+    } else {
+        model_from_region
+    };
     let mid = align(
         &mid_r.strided_source(2000),
         mid_m,
-        &model_from_region,
+        &start_icp,
         &IcpParams {
             max_distance_m: mid_d,
             max_iterations: 15,
@@ -186,9 +237,18 @@ pub fn refine(
     );
     let world_from_model = world_from_region * pose.inverse();
     let now = Pose(world_from_model);
+    // A change the model's surface does not show is no change: a round bin turns
+    // freely under ICP, a long wall slides along itself. Such a pose keeps the last one.
+    let moved_surface_m = add_s(&mid_m.points, &last.0, &world_from_model);
+    let world_from_model = if !coarse && moved_surface_m < params.same_surface_m {
+        last.0
+    } else {
+        world_from_model
+    };
     Ok(Refined {
         model_index,
         world_from_model,
+        moved_surface_m,
         fit: f,
         points: rc.points.len(),
         translation_m: last.translation_to(&now),
