@@ -28,7 +28,7 @@ use serde::Serialize;
 
 use crate::cloud::PointCloud;
 use crate::layout::{CandidateScore, Layout, Placement, Pose, ScanRef, Status};
-use crate::register::bank::{Levels, ModelBank};
+use crate::register::bank::{Levels, ModelBank, ModelEntry};
 use crate::register::layout::to_layout;
 use crate::register::pipeline::{register_regions, RegisterParams};
 use crate::register::score::Verdict;
@@ -308,6 +308,32 @@ pub fn track(
         };
     }
 
+    // A dummy (no library model fitted) is the cluster that stands where it stood.
+    for (l, &k) in lost.iter().enumerate() {
+        let p = &previous.placements[k];
+        if p.status != Status::Dummy || claims.iter().any(|c| c.lost == l) {
+            continue;
+        }
+        let Some((entry, _)) = shape_of(p, bank) else {
+            continue;
+        };
+        let own = PlacedBox::new(&entry, &p.pose(), params.margin_m);
+        let Some(o) = (0..outcomes.len()).find(|&o| {
+            !outcome_used[o] && own.contains(Pose(outcomes[o].box_world_from_model).translation())
+        }) else {
+            continue;
+        };
+        outcome_used[o] = true;
+        still_lost.retain(|&j| j != k);
+        if let Some(mut np) = placement_of(&outcomes[o], bank) {
+            np.facility = p.facility.clone();
+            placements.push(np);
+        }
+        facilities[k].resolution = Resolution::Found {
+            region: outcomes[o].region.clone(),
+        };
+    }
+
     // Step 2b: a lost facility whose model the registration did not rank (a
     // look-alike won, or nothing fitted well enough) is tried on the clusters left,
     // from each cluster's box in four quarter turns.
@@ -357,28 +383,19 @@ pub fn track(
     let mut kept_boxes: Vec<PlacedBox> = Vec::new();
     for &k in &still_lost {
         let p = &previous.placements[k];
-        let evidence = bank
-            .entries()
-            .iter()
-            .position(|e| e.name == p.model)
-            .and_then(|i| {
-                let entry = &bank.entries()[i];
-                let old = p.pose();
-                Some(match &images {
-                    Some(images) => {
-                        let model = bank.prepared(i, Levels::for_size(entry.diagonal_m()))?;
-                        judge_by_rays(
-                            images,
-                            &model.pyramid.levels[1].points,
-                            entry,
-                            &old,
-                            cloud.origin,
-                            &params.visibility,
-                        )
-                    }
-                    None => judge_by_floor(cloud, &index, entry, &old, &params.visibility),
-                })
-            });
+        let old = p.pose();
+        let shape = shape_of(p, bank);
+        let evidence = shape.as_ref().map(|(entry, samples)| match &images {
+            Some(images) => judge_by_rays(
+                images,
+                samples,
+                entry,
+                &old,
+                cloud.origin,
+                &params.visibility,
+            ),
+            None => judge_by_floor(cloud, &index, entry, &old, &params.visibility),
+        });
         match evidence {
             Some(e) if e.empty => {
                 facilities[k].resolution = Resolution::Removed { evidence: e };
@@ -386,12 +403,8 @@ pub fn track(
             _ => {
                 let mut np = p.clone();
                 np.status = Status::NotObserved;
-                if let Some(i) = bank.entries().iter().position(|e| e.name == p.model) {
-                    kept_boxes.push(PlacedBox::new(
-                        &bank.entries()[i],
-                        &p.pose(),
-                        params.explain_grow_m,
-                    ));
+                if let Some((entry, _)) = &shape {
+                    kept_boxes.push(PlacedBox::new(entry, &old, params.explain_grow_m));
                 }
                 placements.push(np);
                 facilities[k].resolution = Resolution::NotObserved { evidence };
@@ -413,15 +426,7 @@ pub fn track(
         if outcome_used[o] || out.points < params.min_new_points {
             continue;
         }
-        let mut one = to_layout(
-            std::slice::from_ref(out),
-            |i| {
-                let e = &bank.entries()[i];
-                [e.length_m, e.width_m, e.height_m]
-            },
-            ScanRef::default(),
-        );
-        let Some(mut np) = one.placements.pop() else {
+        let Some(mut np) = placement_of(out, bank) else {
             continue;
         };
         let centre = np.pose().translation();
@@ -529,4 +534,162 @@ fn search_by_hypotheses(
     }
     out.sort_by_key(|f| f.0);
     out
+}
+
+/// A registration outcome as a placement (its facility id still to be set).
+fn placement_of(
+    out: &crate::register::pipeline::RegionOutcome,
+    bank: &ModelBank,
+) -> Option<Placement> {
+    let mut one = to_layout(
+        std::slice::from_ref(out),
+        |i| {
+            let e = &bank.entries()[i];
+            [e.length_m, e.width_m, e.height_m]
+        },
+        ScanRef::default(),
+    );
+    one.placements.pop()
+}
+
+/// The box and surface samples (model frame) of a placement's model: the bank's
+/// middle level, or for a dummy its box of `extent_m` (footprint centre on the floor).
+fn shape_of(p: &Placement, bank: &ModelBank) -> Option<(ModelEntry, Vec<[f32; 3]>)> {
+    if let Some(i) = bank.entries().iter().position(|e| e.name == p.model) {
+        let entry = bank.entries()[i].as_ref().clone();
+        let model = bank.prepared(i, Levels::for_size(entry.diagonal_m()))?;
+        return Some((entry, model.pyramid.levels[1].points.clone()));
+    }
+    if p.status != Status::Dummy {
+        return None;
+    }
+    let [l, w, h] = p.extent_m;
+    if !(l > 0.0 && w > 0.0 && h > 0.0) {
+        return None;
+    }
+    let entry = ModelEntry {
+        name: p.model.clone(),
+        length_m: l,
+        width_m: w,
+        height_m: h,
+        footprint_yaw_deg: 0.0,
+        min: [-0.5 * l, -0.5 * w, 0.0],
+        max: [0.5 * l, 0.5 * w, h],
+    };
+    // The box's four sides and top on a 10 cm grid.
+    let step = 0.1;
+    let grid = |a: f64, b: f64| -> Vec<(f64, f64)> {
+        let (na, nb) = ((a / step).ceil() as usize, (b / step).ceil() as usize);
+        (0..=na)
+            .flat_map(|i| (0..=nb).map(move |j| (a * i as f64 / na.max(1) as f64, b * j as f64 / nb.max(1) as f64)))
+            .collect()
+    };
+    let mut s = Vec::new();
+    for (u, z) in grid(l, h) {
+        s.push([(u - 0.5 * l) as f32, (-0.5 * w) as f32, z as f32]);
+        s.push([(u - 0.5 * l) as f32, (0.5 * w) as f32, z as f32]);
+    }
+    for (v, z) in grid(w, h) {
+        s.push([(-0.5 * l) as f32, (v - 0.5 * w) as f32, z as f32]);
+        s.push([(0.5 * l) as f32, (v - 0.5 * w) as f32, z as f32]);
+    }
+    for (u, v) in grid(l, w) {
+        s.push([(u - 0.5 * l) as f32, (v - 0.5 * w) as f32, h as f32]);
+    }
+    Some((entry, s))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::register::bank::{MemorySamples, ModelSamples};
+
+    fn cube_bank() -> ModelBank {
+        let entry = ModelEntry {
+            name: "cube".into(),
+            length_m: 1.0,
+            width_m: 1.0,
+            height_m: 1.0,
+            footprint_yaw_deg: 0.0,
+            min: [-0.5, -0.5, 0.0],
+            max: [0.5, 0.5, 1.0],
+        };
+        let mut points = Vec::new();
+        for i in 0..=20 {
+            for j in 0..=20 {
+                let (u, v) = (-0.5 + i as f32 * 0.05, j as f32 * 0.05);
+                points.extend([[u, -0.5, v], [u, 0.5, v], [-0.5, u, v], [0.5, u, v]]);
+            }
+        }
+        let samples = MemorySamples(
+            [(
+                "cube".to_string(),
+                ModelSamples {
+                    points,
+                    normals: None,
+                },
+            )]
+            .into_iter()
+            .collect(),
+        );
+        ModelBank::new(vec![entry], Box::new(samples))
+    }
+
+    fn layout() -> Layout {
+        let mut dummy = Placement::new(
+            "F-0002".into(),
+            "dummy".into(),
+            Status::Dummy,
+            &Pose::from_xyz_yaw([5.0, 5.0, 0.0], 0.0),
+            [1.0, 1.0, 1.0],
+        );
+        dummy.region = "R2".into();
+        Layout {
+            placements: vec![
+                Placement::new(
+                    "F-0001".into(),
+                    "cube".into(),
+                    Status::Placed,
+                    &Pose::from_xyz_yaw([1.0, 2.0, 0.0], 30.0),
+                    [1.0, 1.0, 1.0],
+                ),
+                dummy,
+            ],
+            ..Default::default()
+        }
+    }
+
+    #[test]
+    fn an_empty_scan_observes_nothing_and_removes_nothing() {
+        let previous = layout();
+        let out = track(
+            &PointCloud::default(),
+            &previous,
+            &cube_bank(),
+            &TrackParams::default(),
+        );
+        assert_eq!(out.layout.placements.len(), 2);
+        assert!(out
+            .layout
+            .placements
+            .iter()
+            .all(|p| p.status == Status::NotObserved));
+        for (a, b) in previous.placements.iter().zip(&out.layout.placements) {
+            assert_eq!(a.facility, b.facility);
+            assert_eq!(a.world_from_model, b.world_from_model);
+        }
+        let d = crate::layout::diff(&previous, &out.layout, &Default::default());
+        assert!(d.changes.is_empty(), "{:?}", d.changes);
+    }
+
+    #[test]
+    fn an_empty_layout_tracks_nothing() {
+        let out = track(
+            &PointCloud::default(),
+            &Layout::default(),
+            &cube_bank(),
+            &TrackParams::default(),
+        );
+        assert!(out.layout.placements.is_empty() && out.facilities.is_empty());
+    }
 }
