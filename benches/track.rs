@@ -233,6 +233,10 @@ fn main() {
                         "   extra {:?} {} {} {:?} m {:?}°",
                         g.kind, g.facility, g.model, g.translation_m, g.rotation_deg
                     );
+                    println!(
+                        "      {:?}",
+                        out.facilities.iter().find(|f| f.facility == g.facility)
+                    );
                 }
             }
             for p in &previous.placements {
@@ -244,6 +248,11 @@ fn main() {
                 if !removed && out.layout.facility(&p.facility).is_none() {
                     ids_lost += 1;
                     ok_all = false;
+                }
+            }
+            if !ok_all {
+                for r in &out.searched {
+                    println!("      searched {r:?}");
                 }
             }
             all_right += usize::from(ok_all);
@@ -316,7 +325,15 @@ fn main() {
             d.changes.len()
         );
         for c in &d.changes {
-            println!("   false {:?} {} {}", c.kind, c.facility, c.model);
+            println!(
+                "   false {:?} {} {} {:?} m {:?}°: {:?}",
+                c.kind,
+                c.facility,
+                c.model,
+                c.translation_m,
+                c.rotation_deg,
+                warm.facilities.iter().find(|f| f.facility == c.facility)
+            );
         }
     }
     let _ = std::fs::remove_dir_all(&dir);

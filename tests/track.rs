@@ -160,12 +160,25 @@ fn identical_layout_from_other_stations_diffs_empty() {
 fn moves_turn_creep_removal_and_arrival_are_reported_with_their_ids() {
     let scene = first_scene(21);
     let previous = layout_of(&scene);
-    let re = sim::rescan(&scene, &fixture().candidates, 22, &RescanParams::default())
-        .expect("rescan");
+    let re =
+        sim::rescan(&scene, &fixture().candidates, 22, &RescanParams::default()).expect("rescan");
     let out = run(&re.scene, &previous);
     let d = diff(&previous, &out.layout, &DiffParams::default());
-    eprintln!("true changes: {:?}", re.changes.changes.iter().map(|c| (c.kind, &c.facility, c.motion)).collect::<Vec<_>>());
-    eprintln!("diff: {:?}", d.changes.iter().map(|c| (c.kind, &c.facility, c.translation_m, c.rotation_deg)).collect::<Vec<_>>());
+    eprintln!(
+        "true changes: {:?}",
+        re.changes
+            .changes
+            .iter()
+            .map(|c| (c.kind, &c.facility, c.motion))
+            .collect::<Vec<_>>()
+    );
+    eprintln!(
+        "diff: {:?}",
+        d.changes
+            .iter()
+            .map(|c| (c.kind, &c.facility, c.translation_m, c.rotation_deg))
+            .collect::<Vec<_>>()
+    );
     for c in &re.changes.changes {
         let kind = match c.kind {
             TrueKind::Added => ChangeKind::Added,
@@ -193,15 +206,28 @@ fn moves_turn_creep_removal_and_arrival_are_reported_with_their_ids() {
     // from their last pose stand where they really are.
     let errors = errors_from_truth(&out.layout, &re.scene);
     for p in &previous.placements {
-        if re.changes.changes.iter().any(|c| c.facility == p.facility && c.kind == TrueKind::Removed) {
+        if re
+            .changes
+            .changes
+            .iter()
+            .any(|c| c.facility == p.facility && c.kind == TrueKind::Removed)
+        {
             continue;
         }
         let now = out.layout.facility(&p.facility).expect("facility kept");
         assert_eq!(now.model, p.model, "{}", p.facility);
     }
-    for f in out.facilities.iter().filter(|f| f.resolution == Resolution::Tracked) {
+    for f in out
+        .facilities
+        .iter()
+        .filter(|f| f.resolution == Resolution::Tracked)
+    {
         let (_, t, r) = errors.iter().find(|e| e.0 == f.facility).expect("tracked");
-        assert!(*t < 0.01 && *r < 0.5, "{}: {t} m {r}° from the truth", f.facility);
+        assert!(
+            *t < 0.01 && *r < 0.5,
+            "{}: {t} m {r}° from the truth",
+            f.facility
+        );
     }
 }
 
@@ -217,7 +243,11 @@ fn register_initial_keeps_ids_through_the_cli() {
     let bin = || Command::new(env!("CARGO_BIN_EXE_scan2twin"));
     let ok = |cmd: &mut Command| {
         let out = cmd.output().expect("run scan2twin");
-        assert!(out.status.success(), "{cmd:?}: {}", String::from_utf8_lossy(&out.stderr));
+        assert!(
+            out.status.success(),
+            "{cmd:?}: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
         String::from_utf8_lossy(&out.stdout).into_owned()
     };
     let scene = serde_json::json!({
@@ -233,11 +263,14 @@ fn register_initial_keeps_ids_through_the_cli() {
     let scene_path = dir.join("scene.json");
     std::fs::write(&scene_path, scene.to_string()).expect("write scene");
     let scan = dir.join("hall.ply");
-    ok(bin().arg("simulate").arg(&scene_path).arg("--out").arg(&scan));
-    let gt: GroundTruth = serde_json::from_str(
-        &std::fs::read_to_string(dir.join("hall.gt.json")).expect("gt"),
-    )
-    .expect("gt json");
+    ok(bin()
+        .arg("simulate")
+        .arg(&scene_path)
+        .arg("--out")
+        .arg(&scan));
+    let gt: GroundTruth =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("hall.gt.json")).expect("gt"))
+            .expect("gt json");
     let previous = Layout {
         placements: gt
             .placements
@@ -268,7 +301,11 @@ fn register_initial_keeps_ids_through_the_cli() {
         .arg(&after));
     let tracked: Layout =
         serde_json::from_str(&std::fs::read_to_string(&after).expect("after")).expect("layout");
-    let ids: Vec<&str> = tracked.placements.iter().map(|p| p.facility.as_str()).collect();
+    let ids: Vec<&str> = tracked
+        .placements
+        .iter()
+        .map(|p| p.facility.as_str())
+        .collect();
     assert_eq!(ids, ["F-0001", "F-0002", "F-0003"]);
     assert!(tracked.scan.points > 0 && !tracked.scan.sha256.is_empty());
     let d: serde_json::Value =

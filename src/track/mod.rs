@@ -53,7 +53,7 @@ pub struct TrackParams {
     /// … turned by at most this (degrees). Default 15.
     pub max_turn_deg: f64,
     /// A refined pose that moves the model's surface less than this on average
-    /// (ADD-S, m) keeps the last pose: the change is not observable (symmetric
+    /// (point to plane, m) keeps the last pose: the change is not observable (symmetric
     /// models turn freely under ICP). Default 0.003.
     pub same_surface_m: f64,
     /// A cluster is explained when this share of its points lies in tracked boxes. Default 0.7.
@@ -119,7 +119,22 @@ pub struct FacilityTrack {
     /// Step 1's pose change (m, degrees), when it ran.
     pub step1_translation_m: Option<f64>,
     pub step1_rotation_deg: Option<f64>,
+    /// Step 1's mean surface motion (point to plane from the last pose, m), when it ran.
+    pub step1_moved_surface_m: Option<f64>,
     pub step1_secs: f64,
+}
+
+/// An unexplained cluster registered in step 2, and who took it.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct SearchedRegion {
+    pub region: String,
+    pub points: usize,
+    /// The registration's best model and its fit (none when nothing fitted).
+    pub best_model: Option<String>,
+    pub fitness: f64,
+    pub coverage: f64,
+    /// The facility that claimed it (a lost one or a new one), if any.
+    pub facility: Option<String>,
 }
 
 /// Seconds per step.
@@ -141,6 +156,8 @@ pub struct TrackOutcome {
     pub layout: Layout,
     /// Previous facilities in their order, then the added ones.
     pub facilities: Vec<FacilityTrack>,
+    /// The clusters step 1 left unexplained, in segmentation order.
+    pub searched: Vec<SearchedRegion>,
     pub timings: TrackTimings,
 }
 
@@ -187,6 +204,7 @@ pub fn track(
             step1_coverage: 0.0,
             step1_translation_m: None,
             step1_rotation_deg: None,
+            step1_moved_surface_m: None,
             step1_secs: *secs,
         };
         if let Ok(r) = r {
@@ -194,6 +212,7 @@ pub fn track(
             f.step1_coverage = r.fit.coverage;
             f.step1_translation_m = Some(r.translation_m);
             f.step1_rotation_deg = Some(r.rotation_deg);
+            f.step1_moved_surface_m = Some(r.moved_surface_m);
             let holds = r.fit.fitness >= params.min_fitness
                 && r.fit.coverage >= params.min_coverage
                 && r.translation_m < params.margin_m
@@ -445,11 +464,35 @@ pub fn track(
             step1_coverage: 0.0,
             step1_translation_m: None,
             step1_rotation_deg: None,
+            step1_moved_surface_m: None,
             step1_secs: 0.0,
         });
         placements.push(np);
     }
 
+    let searched = outcomes
+        .iter()
+        .map(|o| SearchedRegion {
+            region: o.region.clone(),
+            points: o.points,
+            best_model: o
+                .candidates
+                .first()
+                .filter(|_| o.verdict != Verdict::Dummy)
+                .map(|c| c.model.clone()),
+            fitness: o.candidates.first().map_or(0.0, |c| c.fit.fitness),
+            coverage: o.candidates.first().map_or(0.0, |c| c.fit.coverage),
+            facility: facilities
+                .iter()
+                .find(|f| match &f.resolution {
+                    Resolution::Found { region } | Resolution::Added { region } => {
+                        *region == o.region
+                    }
+                    _ => false,
+                })
+                .map(|f| f.facility.clone()),
+        })
+        .collect();
     placements.sort_by(|a, b| a.facility.cmp(&b.facility));
     timings.total_secs = started.elapsed().as_secs_f64();
     tracing::info!(?timings, "tracking done");
@@ -459,6 +502,7 @@ pub fn track(
             scan: ScanRef::default(),
             placements,
         },
+        searched,
         facilities,
         timings,
     }
@@ -496,10 +540,7 @@ fn search_by_hypotheses(
             }
             let boxed = Pose(out.box_world_from_model);
             let [bx, by, bz] = boxed.translation();
-            let centre = [
-                0.5 * (e.min[0] + e.max[0]),
-                0.5 * (e.min[1] + e.max[1]),
-            ];
+            let centre = [0.5 * (e.min[0] + e.max[0]), 0.5 * (e.min[1] + e.max[1])];
             for quarter in 0..4 {
                 let yaw = boxed.yaw_deg() - e.footprint_yaw_deg + 90.0 * quarter as f64;
                 let turn = Pose::from_xyz_yaw([0.0; 3], yaw);
@@ -581,7 +622,14 @@ fn shape_of(p: &Placement, bank: &ModelBank) -> Option<(ModelEntry, Vec<[f32; 3]
     let grid = |a: f64, b: f64| -> Vec<(f64, f64)> {
         let (na, nb) = ((a / step).ceil() as usize, (b / step).ceil() as usize);
         (0..=na)
-            .flat_map(|i| (0..=nb).map(move |j| (a * i as f64 / na.max(1) as f64, b * j as f64 / nb.max(1) as f64)))
+            .flat_map(|i| {
+                (0..=nb).map(move |j| {
+                    (
+                        a * i as f64 / na.max(1) as f64,
+                        b * j as f64 / nb.max(1) as f64,
+                    )
+                })
+            })
             .collect()
     };
     let mut s = Vec::new();

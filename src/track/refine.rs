@@ -15,7 +15,6 @@ use crate::cloud::normals::NormalParams;
 use crate::cloud::{Aabb, PointCloud};
 use crate::layout::{Placement, Pose};
 use crate::register::bank::{Levels, ModelBank, ModelEntry};
-use crate::register::eval::add_s;
 use crate::register::icp::{align, IcpParams};
 use crate::register::prepared::{PrepareParams, PreparedCloud, Pyramid};
 use crate::register::region::{prepare_region, RegionParams};
@@ -33,7 +32,7 @@ pub struct Refined {
     /// How far the refined pose is from the last one (m, degrees).
     pub translation_m: f64,
     pub rotation_deg: f64,
-    /// Mean distance the model's surface moved from the start pose (ADD-S, m).
+    /// Mean distance the model's surface moved from the start pose (point to plane, m).
     pub moved_surface_m: f64,
 }
 
@@ -84,6 +83,43 @@ fn spacing_m(level: &PreparedCloud) -> f64 {
     let mid = d.len() / 2;
     d.select_nth_unstable_by(mid, f32::total_cmp);
     (d[mid] as f64).sqrt()
+}
+
+/// How far `delta` (model frame to model frame) moves the model's surface: the
+/// mean point-to-plane distance of (at most 1 000 of) the `samples`, moved, to
+/// the `surface` (its KD-tree and normals), each capped at 0.2 m. Unlike ADD-S
+/// on discrete samples, sliding along the surface (a round bin turning) counts nothing.
+fn surface_motion_m(
+    samples: &PreparedCloud,
+    surface: &PreparedCloud,
+    delta: &Isometry3<f64>,
+) -> f64 {
+    const CAP_M: f32 = 0.2;
+    let stride = (samples.len() / 1000).max(1);
+    let (mut sum, mut n) = (0.0f64, 0usize);
+    for p in samples.points.iter().step_by(stride) {
+        let q = delta.transform_point(&nalgebra::Point3::new(
+            p[0] as f64,
+            p[1] as f64,
+            p[2] as f64,
+        ));
+        let q32 = [q.x as f32, q.y as f32, q.z as f32];
+        let d = match surface.tree.nearest_within(&q32, CAP_M) {
+            Some(nb) => {
+                let (s, nrm) = (surface.points[nb.index], surface.normals[nb.index]);
+                ((q32[0] - s[0]) * nrm[0] + (q32[1] - s[1]) * nrm[1] + (q32[2] - s[2]) * nrm[2])
+                    .abs()
+            }
+            None => CAP_M,
+        };
+        sum += d as f64;
+        n += 1;
+    }
+    if n == 0 {
+        0.0
+    } else {
+        sum / n as f64
+    }
 }
 
 /// Re-registers `placement` from its last pose.
@@ -239,7 +275,7 @@ pub fn refine_from(
     let now = Pose(world_from_model);
     // A change the model's surface does not show is no change: a round bin turns
     // freely under ICP, a long wall slides along itself. Such a pose keeps the last one.
-    let moved_surface_m = add_s(&mid_m.points, &last.0, &world_from_model);
+    let moved_surface_m = surface_motion_m(mid_m, fine_m, &(last.0.inverse() * world_from_model));
     let world_from_model = if !coarse && moved_surface_m < params.same_surface_m {
         last.0
     } else {

@@ -67,10 +67,7 @@ pub fn unexplained_regions(
     let mut out = Vec::new();
     for (region, pts) in seg.regions.iter().zip(&members) {
         let rbox = region.aabb();
-        let near: Vec<&PlacedBox> = boxes
-            .iter()
-            .filter(|b| overlaps(&b.world, &rbox))
-            .collect();
+        let near: Vec<&PlacedBox> = boxes.iter().filter(|b| overlaps(&b.world, &rbox)).collect();
         let outside: Vec<[f64; 3]> = pts
             .iter()
             .map(|&i| cloud.world(i))
