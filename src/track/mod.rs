@@ -56,6 +56,8 @@ pub struct TrackParams {
     /// (point to plane, m) keeps the last pose: the change is not observable (symmetric
     /// models turn freely under ICP). Default 0.003.
     pub same_surface_m: f64,
+    /// A facility lost near its old place is tried turned by multiples of this (degrees). Default 15.
+    pub turn_step_deg: f64,
     /// A cluster is explained when this share of its points lies in tracked boxes. Default 0.7.
     pub explained_share: f64,
     /// Tracked boxes are grown by this for explaining clusters (m). Default 0.15.
@@ -80,6 +82,7 @@ impl Default for TrackParams {
             min_coverage: 0.15,
             max_turn_deg: 15.0,
             same_surface_m: 0.003,
+            turn_step_deg: 15.0,
             explained_share: 0.7,
             explain_grow_m: 0.15,
             min_new_points: 300,
@@ -392,6 +395,41 @@ pub fn track(
         };
     }
 
+    // Step 2c: turned in place. Quarter-turn guesses from a cluster's box miss a
+    // machine whose cluster was not registered (too odd a shape to preselect);
+    // its old place is tried in turns of `turn_step_deg` about its own centre.
+    let turned = search_turned(cloud, &index, previous, &still_lost, bank, params);
+    for (k, r) in turned {
+        let p = &previous.placements[k];
+        still_lost.retain(|&j| j != k);
+        let pose = Pose(r.world_from_model);
+        let entry = &bank.entries()[r.model_index];
+        let now = PlacedBox::new(entry, &pose, params.explain_grow_m);
+        let region = (0..outcomes.len())
+            .find(|&o| {
+                !outcome_used[o]
+                    && now.contains(Pose(outcomes[o].box_world_from_model).translation())
+            })
+            .map(|o| {
+                outcome_used[o] = true;
+                outcomes[o].region.clone()
+            })
+            .unwrap_or_else(|| p.region.clone());
+        let mut np = Placement::new(
+            p.facility.clone(),
+            p.model.clone(),
+            Status::Placed,
+            &pose,
+            p.extent_m,
+        );
+        np.region = region.clone();
+        np.rmse_m = r.fit.rmse_m;
+        np.fitness = r.fit.fitness;
+        np.coverage = r.fit.coverage;
+        placements.push(np);
+        facilities[k].resolution = Resolution::Found { region };
+    }
+
     // Step 3: removed only when the former place was seen empty.
     let t = Instant::now();
     let images = if still_lost.is_empty() {
@@ -554,7 +592,17 @@ fn search_by_hypotheses(
         .par_iter()
         .filter_map(|(k, o, mi, pose)| {
             let r = refine::refine_from(cloud, index, *mi, pose, bank, params, true).ok()?;
-            (r.fit.fitness >= params.min_fitness && r.fit.coverage >= params.min_coverage)
+            // The facility's own model, where registration found nothing better:
+            // the pipeline's bar for a fit, not step 1's.
+            let out = &outcomes[*o];
+            let beaten = out.verdict != Verdict::Dummy
+                && out
+                    .candidates
+                    .first()
+                    .is_some_and(|c| c.fit.score() >= r.fit.score());
+            (r.fit.fitness >= params.register.score.min_fitness
+                && r.fit.coverage >= params.min_coverage
+                && !beaten)
                 .then_some((*k, *o, r))
         })
         .collect();
@@ -740,4 +788,52 @@ mod tests {
         );
         assert!(out.layout.placements.is_empty() && out.facilities.is_empty());
     }
+}
+
+/// Step 2c (see [`track`]): `(facility index, result)` per facility found turned in place.
+fn search_turned(
+    cloud: &PointCloud,
+    index: &CropIndex,
+    previous: &Layout,
+    lost: &[usize],
+    bank: &ModelBank,
+    params: &TrackParams,
+) -> Vec<(usize, refine::Refined)> {
+    let step = params.turn_step_deg.clamp(1.0, 90.0);
+    let turns = (360.0 / step).round() as usize;
+    let tries: Vec<(usize, usize, Pose)> = lost
+        .iter()
+        .filter_map(|&k| {
+            let p = &previous.placements[k];
+            let mi = bank.entries().iter().position(|e| e.name == p.model)?;
+            Some((k, mi, p.pose()))
+        })
+        .flat_map(|(k, mi, last)| {
+            let e = &bank.entries()[mi];
+            let c = last.apply([
+                0.5 * (e.min[0] + e.max[0]),
+                0.5 * (e.min[1] + e.max[1]),
+                0.0,
+            ]);
+            (1..turns).map(move |j| {
+                let about = Pose::from_xyz_yaw([c[0], c[1], 0.0], step * j as f64);
+                let back = Pose::from_xyz_yaw([-c[0], -c[1], 0.0], 0.0);
+                (k, mi, about.compose(&back).compose(&last))
+            })
+        })
+        .collect();
+    let mut results: Vec<(usize, refine::Refined)> = tries
+        .par_iter()
+        .filter_map(|(k, mi, pose)| {
+            let r = refine::refine_from(cloud, index, *mi, pose, bank, params, true).ok()?;
+            (r.fit.fitness >= params.min_fitness && r.fit.coverage >= params.min_coverage)
+                .then_some((*k, r))
+        })
+        .collect();
+    results.sort_by(|a, b| {
+        a.0.cmp(&b.0)
+            .then(b.1.fit.score().total_cmp(&a.1.fit.score()))
+    });
+    results.dedup_by_key(|r| r.0);
+    results
 }
