@@ -695,6 +695,54 @@ fn shape_of(p: &Placement, bank: &ModelBank) -> Option<(ModelEntry, Vec<[f32; 3]
     Some((entry, s))
 }
 
+/// Step 2c (see [`track`]): `(facility index, result)` per facility found turned in place.
+fn search_turned(
+    cloud: &PointCloud,
+    index: &CropIndex,
+    previous: &Layout,
+    lost: &[usize],
+    bank: &ModelBank,
+    params: &TrackParams,
+) -> Vec<(usize, refine::Refined)> {
+    let step = params.turn_step_deg.clamp(1.0, 90.0);
+    let turns = (360.0 / step).round() as usize;
+    let tries: Vec<(usize, usize, Pose)> = lost
+        .iter()
+        .filter_map(|&k| {
+            let p = &previous.placements[k];
+            let mi = bank.entries().iter().position(|e| e.name == p.model)?;
+            Some((k, mi, p.pose()))
+        })
+        .flat_map(|(k, mi, last)| {
+            let e = &bank.entries()[mi];
+            let c = last.apply([
+                0.5 * (e.min[0] + e.max[0]),
+                0.5 * (e.min[1] + e.max[1]),
+                0.0,
+            ]);
+            (1..turns).map(move |j| {
+                let about = Pose::from_xyz_yaw([c[0], c[1], 0.0], step * j as f64);
+                let back = Pose::from_xyz_yaw([-c[0], -c[1], 0.0], 0.0);
+                (k, mi, about.compose(&back).compose(&last))
+            })
+        })
+        .collect();
+    let mut results: Vec<(usize, refine::Refined)> = tries
+        .par_iter()
+        .filter_map(|(k, mi, pose)| {
+            let r = refine::refine_from(cloud, index, *mi, pose, bank, params, true).ok()?;
+            (r.fit.fitness >= params.min_fitness && r.fit.coverage >= params.min_coverage)
+                .then_some((*k, r))
+        })
+        .collect();
+    results.sort_by(|a, b| {
+        a.0.cmp(&b.0)
+            .then(b.1.fit.score().total_cmp(&a.1.fit.score()))
+    });
+    results.dedup_by_key(|r| r.0);
+    results
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -788,52 +836,4 @@ mod tests {
         );
         assert!(out.layout.placements.is_empty() && out.facilities.is_empty());
     }
-}
-
-/// Step 2c (see [`track`]): `(facility index, result)` per facility found turned in place.
-fn search_turned(
-    cloud: &PointCloud,
-    index: &CropIndex,
-    previous: &Layout,
-    lost: &[usize],
-    bank: &ModelBank,
-    params: &TrackParams,
-) -> Vec<(usize, refine::Refined)> {
-    let step = params.turn_step_deg.clamp(1.0, 90.0);
-    let turns = (360.0 / step).round() as usize;
-    let tries: Vec<(usize, usize, Pose)> = lost
-        .iter()
-        .filter_map(|&k| {
-            let p = &previous.placements[k];
-            let mi = bank.entries().iter().position(|e| e.name == p.model)?;
-            Some((k, mi, p.pose()))
-        })
-        .flat_map(|(k, mi, last)| {
-            let e = &bank.entries()[mi];
-            let c = last.apply([
-                0.5 * (e.min[0] + e.max[0]),
-                0.5 * (e.min[1] + e.max[1]),
-                0.0,
-            ]);
-            (1..turns).map(move |j| {
-                let about = Pose::from_xyz_yaw([c[0], c[1], 0.0], step * j as f64);
-                let back = Pose::from_xyz_yaw([-c[0], -c[1], 0.0], 0.0);
-                (k, mi, about.compose(&back).compose(&last))
-            })
-        })
-        .collect();
-    let mut results: Vec<(usize, refine::Refined)> = tries
-        .par_iter()
-        .filter_map(|(k, mi, pose)| {
-            let r = refine::refine_from(cloud, index, *mi, pose, bank, params, true).ok()?;
-            (r.fit.fitness >= params.min_fitness && r.fit.coverage >= params.min_coverage)
-                .then_some((*k, r))
-        })
-        .collect();
-    results.sort_by(|a, b| {
-        a.0.cmp(&b.0)
-            .then(b.1.fit.score().total_cmp(&a.1.fit.score()))
-    });
-    results.dedup_by_key(|r| r.0);
-    results
 }
