@@ -8,12 +8,16 @@
 //!    this is the cheap common case; it is accepted when the score holds.
 //! 2. [`search`]: the scan is segmented and clusters the accepted facilities do
 //!    not explain are registered; a facility step 1 lost is matched to a cluster
-//!    its own model fits (moved across the hall, same id).
+//!    its own model fits (moved across the hall, same id); failing that, its
+//!    model is tried on the leftover clusters' boxes and turned at its old place.
+//!    A dummy claims the cluster standing where it stood.
 //! 3. [`visibility`]: a facility still missing is `removed` only when the scan
 //!    saw its former place empty; occluded or out of range it is `not_observed`
 //!    and keeps its last pose.
 //! 4. Clusters nobody explains become new facilities, `F-<highest + 1>`, ….
 //!
+//! A refined pose whose change the model's surface does not show (a round bin
+//! turning under ICP) keeps the last pose, so noise never becomes a move.
 //! The diff ([`crate::layout::diff`]) then compares the layouts by facility id.
 
 pub mod crop;
@@ -35,7 +39,7 @@ use crate::register::score::Verdict;
 use crate::segment::{segment, SegmentParams};
 use crop::CropIndex;
 use refine::{refine, Unrefined};
-use search::{match_lost, unexplained_regions, PlacedBox};
+use search::{match_lost, search_by_hypotheses, search_turned, unexplained_regions, PlacedBox};
 use visibility::{judge_by_floor, judge_by_rays, PlaceEvidence, RangeImages, VisibilityParams};
 
 /// Everything tracking can be told, with defaults for factory halls.
@@ -546,85 +550,6 @@ pub fn track(
     }
 }
 
-/// Step 2b (see [`track`]): `(facility index, outcome index, result)` per find.
-#[allow(clippy::too_many_arguments)]
-fn search_by_hypotheses(
-    cloud: &PointCloud,
-    index: &CropIndex,
-    previous: &Layout,
-    lost: &[usize],
-    outcomes: &[crate::register::pipeline::RegionOutcome],
-    used: &[bool],
-    bank: &ModelBank,
-    params: &TrackParams,
-) -> Vec<(usize, usize, refine::Refined)> {
-    let mut tries: Vec<(usize, usize, usize, Pose)> = Vec::new();
-    for &k in lost {
-        let p = &previous.placements[k];
-        let Some(mi) = bank.entries().iter().position(|e| e.name == p.model) else {
-            continue;
-        };
-        let e = &bank.entries()[mi];
-        for (o, out) in outcomes.iter().enumerate() {
-            let [l, w, h] = out.box_extent_m;
-            let plausible = used.get(o) == Some(&false)
-                && out.points >= params.min_new_points
-                && e.length_m >= 0.85 * l - 0.05
-                && e.width_m >= 0.85 * w - 0.05
-                && e.height_m >= 0.85 * h - 0.05
-                && e.height_m <= 1.15 * h + 0.1;
-            if !plausible {
-                continue;
-            }
-            let boxed = Pose(out.box_world_from_model);
-            let [bx, by, bz] = boxed.translation();
-            let centre = [0.5 * (e.min[0] + e.max[0]), 0.5 * (e.min[1] + e.max[1])];
-            for quarter in 0..4 {
-                let yaw = boxed.yaw_deg() - e.footprint_yaw_deg + 90.0 * quarter as f64;
-                let turn = Pose::from_xyz_yaw([0.0; 3], yaw);
-                let c = turn.apply([centre[0], centre[1], 0.0]);
-                let pose = Pose::from_xyz_yaw([bx - c[0], by - c[1], bz - e.min[2]], yaw);
-                tries.push((k, o, mi, pose));
-            }
-        }
-    }
-    let results: Vec<(usize, usize, refine::Refined)> = tries
-        .par_iter()
-        .filter_map(|(k, o, mi, pose)| {
-            let r = refine::refine_from(cloud, index, *mi, pose, bank, params, true).ok()?;
-            // The facility's own model, where registration found nothing better:
-            // the pipeline's bar for a fit, not step 1's.
-            let out = &outcomes[*o];
-            let beaten = out.verdict != Verdict::Dummy
-                && out
-                    .candidates
-                    .first()
-                    .is_some_and(|c| c.fit.score() >= r.fit.score());
-            (r.fit.fitness >= params.register.score.min_fitness
-                && r.fit.coverage >= params.min_coverage
-                && !beaten)
-                .then_some((*k, *o, r))
-        })
-        .collect();
-    let mut ranked = results;
-    ranked.sort_by(|a, b| {
-        b.2.fit
-            .score()
-            .total_cmp(&a.2.fit.score())
-            .then(a.0.cmp(&b.0))
-            .then(a.1.cmp(&b.1))
-    });
-    let mut out: Vec<(usize, usize, refine::Refined)> = Vec::new();
-    for (k, o, r) in ranked {
-        if out.iter().any(|f| f.0 == k || f.1 == o) {
-            continue;
-        }
-        out.push((k, o, r));
-    }
-    out.sort_by_key(|f| f.0);
-    out
-}
-
 /// A registration outcome as a placement (its facility id still to be set).
 fn placement_of(
     out: &crate::register::pipeline::RegionOutcome,
@@ -693,54 +618,6 @@ fn shape_of(p: &Placement, bank: &ModelBank) -> Option<(ModelEntry, Vec<[f32; 3]
         s.push([(u - 0.5 * l) as f32, (v - 0.5 * w) as f32, h as f32]);
     }
     Some((entry, s))
-}
-
-/// Step 2c (see [`track`]): `(facility index, result)` per facility found turned in place.
-fn search_turned(
-    cloud: &PointCloud,
-    index: &CropIndex,
-    previous: &Layout,
-    lost: &[usize],
-    bank: &ModelBank,
-    params: &TrackParams,
-) -> Vec<(usize, refine::Refined)> {
-    let step = params.turn_step_deg.clamp(1.0, 90.0);
-    let turns = (360.0 / step).round() as usize;
-    let tries: Vec<(usize, usize, Pose)> = lost
-        .iter()
-        .filter_map(|&k| {
-            let p = &previous.placements[k];
-            let mi = bank.entries().iter().position(|e| e.name == p.model)?;
-            Some((k, mi, p.pose()))
-        })
-        .flat_map(|(k, mi, last)| {
-            let e = &bank.entries()[mi];
-            let c = last.apply([
-                0.5 * (e.min[0] + e.max[0]),
-                0.5 * (e.min[1] + e.max[1]),
-                0.0,
-            ]);
-            (1..turns).map(move |j| {
-                let about = Pose::from_xyz_yaw([c[0], c[1], 0.0], step * j as f64);
-                let back = Pose::from_xyz_yaw([-c[0], -c[1], 0.0], 0.0);
-                (k, mi, about.compose(&back).compose(&last))
-            })
-        })
-        .collect();
-    let mut results: Vec<(usize, refine::Refined)> = tries
-        .par_iter()
-        .filter_map(|(k, mi, pose)| {
-            let r = refine::refine_from(cloud, index, *mi, pose, bank, params, true).ok()?;
-            (r.fit.fitness >= params.min_fitness && r.fit.coverage >= params.min_coverage)
-                .then_some((*k, r))
-        })
-        .collect();
-    results.sort_by(|a, b| {
-        a.0.cmp(&b.0)
-            .then(b.1.fit.score().total_cmp(&a.1.fit.score()))
-    });
-    results.dedup_by_key(|r| r.0);
-    results
 }
 
 #[cfg(test)]

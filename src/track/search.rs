@@ -5,11 +5,22 @@
 //! pipeline, and each facility that step 1 lost is matched to the cluster that
 //! its own model fits (a machine moved across the hall keeps its id); clusters
 //! left over become new facilities.
+//!
+//! When registration did not rank a lost facility's model (a look-alike won, or
+//! nothing fitted), [`search_by_hypotheses`] tries that model on the leftover
+//! clusters from their boxes in four quarter turns, and [`search_turned`] tries
+//! it at its old place turned in steps (a machine turned in place whose cluster
+//! was too odd for the size filter).
 
 use nalgebra::Isometry3;
+use rayon::prelude::*;
+
+use super::crop::CropIndex;
+use super::{refine, TrackParams};
 
 use crate::cloud::{Aabb, PointCloud};
-use crate::layout::Pose;
+use crate::layout::{Layout, Pose};
+use crate::register::bank::ModelBank;
 use crate::register::bank::ModelEntry;
 use crate::register::pipeline::{RegionInput, RegionOutcome};
 use crate::register::score::Verdict;
@@ -171,4 +182,131 @@ pub fn match_lost(
     }
     claims.sort_by_key(|c| c.lost);
     claims
+}
+
+/// Step 2b (see [`super::track`]): `(facility index, outcome index, result)` per find.
+#[allow(clippy::too_many_arguments)]
+pub fn search_by_hypotheses(
+    cloud: &PointCloud,
+    index: &CropIndex,
+    previous: &Layout,
+    lost: &[usize],
+    outcomes: &[RegionOutcome],
+    used: &[bool],
+    bank: &ModelBank,
+    params: &TrackParams,
+) -> Vec<(usize, usize, refine::Refined)> {
+    let mut tries: Vec<(usize, usize, usize, Pose)> = Vec::new();
+    for &k in lost {
+        let p = &previous.placements[k];
+        let Some(mi) = bank.entries().iter().position(|e| e.name == p.model) else {
+            continue;
+        };
+        let e = &bank.entries()[mi];
+        for (o, out) in outcomes.iter().enumerate() {
+            let [l, w, h] = out.box_extent_m;
+            let plausible = used.get(o) == Some(&false)
+                && out.points >= params.min_new_points
+                && e.length_m >= 0.85 * l - 0.05
+                && e.width_m >= 0.85 * w - 0.05
+                && e.height_m >= 0.85 * h - 0.05
+                && e.height_m <= 1.15 * h + 0.1;
+            if !plausible {
+                continue;
+            }
+            let boxed = Pose(out.box_world_from_model);
+            let [bx, by, bz] = boxed.translation();
+            let centre = [0.5 * (e.min[0] + e.max[0]), 0.5 * (e.min[1] + e.max[1])];
+            for quarter in 0..4 {
+                let yaw = boxed.yaw_deg() - e.footprint_yaw_deg + 90.0 * quarter as f64;
+                let turn = Pose::from_xyz_yaw([0.0; 3], yaw);
+                let c = turn.apply([centre[0], centre[1], 0.0]);
+                let pose = Pose::from_xyz_yaw([bx - c[0], by - c[1], bz - e.min[2]], yaw);
+                tries.push((k, o, mi, pose));
+            }
+        }
+    }
+    let results: Vec<(usize, usize, refine::Refined)> = tries
+        .par_iter()
+        .filter_map(|(k, o, mi, pose)| {
+            let r = refine::refine_from(cloud, index, *mi, pose, bank, params, true).ok()?;
+            // The facility's own model, where registration found nothing better:
+            // the pipeline's bar for a fit, not step 1's.
+            let out = &outcomes[*o];
+            let beaten = out.verdict != Verdict::Dummy
+                && out
+                    .candidates
+                    .first()
+                    .is_some_and(|c| c.fit.score() >= r.fit.score());
+            (r.fit.fitness >= params.register.score.min_fitness
+                && r.fit.coverage >= params.min_coverage
+                && !beaten)
+                .then_some((*k, *o, r))
+        })
+        .collect();
+    let mut ranked = results;
+    ranked.sort_by(|a, b| {
+        b.2.fit
+            .score()
+            .total_cmp(&a.2.fit.score())
+            .then(a.0.cmp(&b.0))
+            .then(a.1.cmp(&b.1))
+    });
+    let mut out: Vec<(usize, usize, refine::Refined)> = Vec::new();
+    for (k, o, r) in ranked {
+        if out.iter().any(|f| f.0 == k || f.1 == o) {
+            continue;
+        }
+        out.push((k, o, r));
+    }
+    out.sort_by_key(|f| f.0);
+    out
+}
+
+/// Step 2c (see [`super::track`]): `(facility index, result)` per facility found turned in place.
+pub fn search_turned(
+    cloud: &PointCloud,
+    index: &CropIndex,
+    previous: &Layout,
+    lost: &[usize],
+    bank: &ModelBank,
+    params: &TrackParams,
+) -> Vec<(usize, refine::Refined)> {
+    let step = params.turn_step_deg.clamp(1.0, 90.0);
+    let turns = (360.0 / step).round() as usize;
+    let tries: Vec<(usize, usize, Pose)> = lost
+        .iter()
+        .filter_map(|&k| {
+            let p = &previous.placements[k];
+            let mi = bank.entries().iter().position(|e| e.name == p.model)?;
+            Some((k, mi, p.pose()))
+        })
+        .flat_map(|(k, mi, last)| {
+            let e = &bank.entries()[mi];
+            let c = last.apply([
+                0.5 * (e.min[0] + e.max[0]),
+                0.5 * (e.min[1] + e.max[1]),
+                0.0,
+            ]);
+            (1..turns).map(move |j| {
+                let about = Pose::from_xyz_yaw([c[0], c[1], 0.0], step * j as f64);
+                let back = Pose::from_xyz_yaw([-c[0], -c[1], 0.0], 0.0);
+                (k, mi, about.compose(&back).compose(&last))
+            })
+        })
+        .collect();
+    let mut results: Vec<(usize, refine::Refined)> = tries
+        .par_iter()
+        .filter_map(|(k, mi, pose)| {
+            let r = refine::refine_from(cloud, index, *mi, pose, bank, params, true).ok()?;
+            (r.fit.fitness >= params.min_fitness && r.fit.coverage >= params.min_coverage)
+                .then_some((*k, r))
+        })
+        .collect();
+    results.sort_by(|a, b| {
+        a.0.cmp(&b.0)
+            .then(b.1.fit.score().total_cmp(&a.1.fit.score()))
+    });
+    results.dedup_by_key(|r| r.0);
+    results
 }
