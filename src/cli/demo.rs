@@ -20,6 +20,7 @@ use scan2twin::register::layout::to_layout;
 use scan2twin::register::pipeline::{register_segmented, RegisterParams};
 use scan2twin::segment::{segment, RegionsFile, SegmentParams};
 use scan2twin::sim::{self, Candidate, GroundTruth, RandomSceneParams, RescanParams};
+use scan2twin::track::{track, TrackParams};
 
 #[derive(Debug, clap::Args)]
 pub struct Args {
@@ -151,7 +152,23 @@ pub fn run(args: &Args, settings: &scan2twin::config::Settings) -> Result<()> {
         .collect();
     let bank = ModelBank::from_library(lib)?;
     let (layout1, t1) = register_file(&scan1, &bank, &extents, &out.join("scan1.regions.json"))?;
-    let (layout2, t2) = register_file(&scan2, &bank, &extents, &out.join("scan2.regions.json"))?;
+    // The rescan is tracked: known facilities re-registered from their last poses.
+    let t = Instant::now();
+    let cloud2 = read_cloud(&scan2)?.cloud;
+    let read2 = t.elapsed().as_secs_f64();
+    let t = Instant::now();
+    let mut tracked = track(&cloud2, &layout1, &bank, &TrackParams::default());
+    tracked.layout.scan = ScanRef {
+        file: scan2.display().to_string(),
+        points: cloud2.len() as u64,
+        sha256: sha256_file(&scan2)?,
+    };
+    let layout2 = tracked.layout;
+    let t2 = [
+        read2,
+        tracked.timings.segment_secs,
+        t.elapsed().as_secs_f64() - tracked.timings.segment_secs,
+    ];
     write_json(&out.join("scan1.layout.json"), &layout1)?;
     write_json(&out.join("scan2.layout.json"), &layout2)?;
     let d = diff(&layout1, &layout2, &DiffParams::default());

@@ -535,6 +535,7 @@ pub fn track(
                 .map(|f| f.facility.clone()),
         })
         .collect();
+    keep_unmoved_poses(&mut placements, previous, bank, params);
     placements.sort_by(|a, b| a.facility.cmp(&b.facility));
     timings.total_secs = started.elapsed().as_secs_f64();
     tracing::info!(?timings, "tracking done");
@@ -568,6 +569,50 @@ fn placement_of(
 
 /// The box and surface samples (model frame) of a placement's model: the bank's
 /// middle level, or for a dummy its box of `extent_m` (footprint centre on the floor).
+/// A facility found again with the same model whose surface did not move (a
+/// symmetric bin found turned by 180° in the search, say) keeps its last pose, as
+/// step 1 does: a change the surface does not show is no change.
+fn keep_unmoved_poses(
+    placements: &mut [Placement],
+    previous: &Layout,
+    bank: &ModelBank,
+    params: &TrackParams,
+) {
+    for p in placements.iter_mut() {
+        let Some(before) = previous.facility(&p.facility) else {
+            continue;
+        };
+        if before.model != p.model || before.status == Status::NotObserved {
+            continue;
+        }
+        let Some(i) = bank.entries().iter().position(|e| e.name == p.model) else {
+            continue;
+        };
+        let Some(model) = bank.prepared(i, Levels::for_size(bank.entries()[i].diagonal_m())) else {
+            continue;
+        };
+        let delta = before.pose().0.inverse() * p.pose().0;
+        let moved =
+            refine::surface_motion_m(&model.pyramid.levels[1], &model.pyramid.levels[2], &delta);
+        if moved < params.same_surface_m {
+            let (region, status) = (p.region.clone(), p.status);
+            let mut kept = Placement::new(
+                p.facility.clone(),
+                p.model.clone(),
+                status,
+                &before.pose(),
+                p.extent_m,
+            );
+            kept.region = region;
+            kept.rmse_m = p.rmse_m;
+            kept.fitness = p.fitness;
+            kept.coverage = p.coverage;
+            kept.candidates = std::mem::take(&mut p.candidates);
+            *p = kept;
+        }
+    }
+}
+
 fn shape_of(p: &Placement, bank: &ModelBank) -> Option<(ModelEntry, Vec<[f32; 3]>)> {
     if let Some(i) = bank.entries().iter().position(|e| e.name == p.model) {
         let entry = bank.entries()[i].as_ref().clone();

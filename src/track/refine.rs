@@ -89,7 +89,7 @@ fn spacing_m(level: &PreparedCloud) -> f64 {
 /// mean point-to-plane distance of (at most 1 000 of) the `samples`, moved, to
 /// the `surface` (its KD-tree and normals), each capped at 0.2 m. Unlike ADD-S
 /// on discrete samples, sliding along the surface (a round bin turning) counts nothing.
-fn surface_motion_m(
+pub(crate) fn surface_motion_m(
     samples: &PreparedCloud,
     surface: &PreparedCloud,
     delta: &Isometry3<f64>,
