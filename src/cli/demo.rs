@@ -217,7 +217,10 @@ pub fn run(args: &Args, settings: &scan2twin::config::Settings) -> Result<()> {
         };
         println!("  {:?} {} {}{}", c.kind, c.facility, c.model, motion);
     }
-    println!("true changes ({}):", rescan.changes.changes.len());
+    println!(
+        "true changes ({}, the simulator's own facility ids):",
+        rescan.changes.changes.len()
+    );
     for c in &rescan.changes.changes {
         println!("  {:?} {} {}", c.kind, c.facility, c.model);
     }

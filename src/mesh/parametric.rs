@@ -85,11 +85,12 @@ pub fn workbench() -> Mesh {
     union(&parts)
 }
 
-/// A robot cell: fence panels on three sides, a robot base and arm inside.
+/// A robot cell: a base frame, fence panels on three sides, a robot base and arm inside.
 pub fn robot_cell() -> Mesh {
     let (s, h) = (3.0, 2.0);
     let t = 0.04;
     union(&[
+        cuboid([-s / 2.0, -s / 2.0, 0.0], [s / 2.0, s / 2.0, 0.1]),
         cuboid([-s / 2.0, -s / 2.0, 0.0], [s / 2.0, -s / 2.0 + t, h]),
         cuboid([-s / 2.0, s / 2.0 - t, 0.0], [s / 2.0, s / 2.0, h]),
         cuboid([-s / 2.0, -s / 2.0, 0.0], [-s / 2.0 + t, s / 2.0, h]),
