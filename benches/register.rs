@@ -28,38 +28,8 @@ use scan2twin::register::eval::{evaluate, rough_regions};
 use scan2twin::register::pipeline::{register_regions, RegionInput, RegisterParams};
 use scan2twin::sim::{self, Candidate, GroundTruth, RandomSceneParams};
 
-fn data() -> PathBuf {
-    std::env::var_os("SCAN2TWIN_DATA")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/data"))
-}
-
-fn model_files() -> Vec<PathBuf> {
-    let mut files = Vec::new();
-    for dir in [
-        "models/ariac",
-        "models/aws_warehouse",
-        "models/gazebo",
-        "models/robots",
-    ] {
-        let Ok(entries) = std::fs::read_dir(data().join(dir)) else {
-            continue;
-        };
-        for e in entries.flatten() {
-            let p = e.path();
-            if p.extension().and_then(|x| x.to_str()) == Some("stl") {
-                files.push(p);
-            }
-        }
-    }
-    files.sort();
-    files
-}
-
-fn samples_of(lib: &Library, name: &str) -> Option<Vec<[f32; 3]>> {
-    let s = lib.sample_spacings_m(name).ok()?;
-    lib.samples(name, *s.first()?).ok().map(|s| s.points)
-}
+mod common;
+use common::{model_files, samples_of};
 
 fn main() {
     if let Ok(filter) = tracing_subscriber::EnvFilter::try_from_env("SCAN2TWIN_LOG") {

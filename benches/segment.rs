@@ -22,7 +22,6 @@
 //! between machines, default 0.3 m: closer than segmentation's 0.5 m target),
 //! `--no-register`, `--verbose`.
 
-use std::path::PathBuf;
 use std::time::Instant;
 
 use nalgebra::Isometry3;
@@ -36,38 +35,8 @@ use scan2twin::segment::{segment, SegmentParams, LABEL_CLUTTER, LABEL_STRUCTURE}
 use scan2twin::sim::scene::Hall;
 use scan2twin::sim::{self, Candidate, GroundTruth, LayoutParams, RandomSceneParams};
 
-fn data() -> PathBuf {
-    std::env::var_os("SCAN2TWIN_DATA")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/data"))
-}
-
-fn model_files() -> Vec<PathBuf> {
-    let mut files = Vec::new();
-    for dir in [
-        "models/ariac",
-        "models/aws_warehouse",
-        "models/gazebo",
-        "models/robots",
-    ] {
-        let Ok(entries) = std::fs::read_dir(data().join(dir)) else {
-            continue;
-        };
-        for e in entries.flatten() {
-            let p = e.path();
-            if p.extension().and_then(|x| x.to_str()) == Some("stl") {
-                files.push(p);
-            }
-        }
-    }
-    files.sort();
-    files
-}
-
-fn samples_of(lib: &Library, name: &str) -> Option<Vec<[f32; 3]>> {
-    let s = lib.sample_spacings_m(name).ok()?;
-    lib.samples(name, *s.first()?).ok().map(|s| s.points)
-}
+mod common;
+use common::{model_files, samples_of};
 
 fn arg<T: std::str::FromStr>(args: &[String], name: &str) -> Option<T> {
     args.iter()

@@ -15,7 +15,6 @@
 //!
 //! Arguments: `--seeds N` (default 10), `--speed-only`, `--no-speed`.
 
-use std::path::PathBuf;
 use std::time::Instant;
 
 use scan2twin::layout::{diff, ChangeKind, DiffParams, Layout, Placement, Pose, Status};
@@ -29,33 +28,8 @@ use scan2twin::sim::truth::{ChangeKind as TrueKind, Motion};
 use scan2twin::sim::{self, Candidate, GroundTruth, RandomSceneParams, RescanParams};
 use scan2twin::track::{track, TrackParams};
 
-fn data() -> PathBuf {
-    std::env::var_os("SCAN2TWIN_DATA")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/data"))
-}
-
-fn model_files() -> Vec<PathBuf> {
-    let mut files = Vec::new();
-    for dir in [
-        "models/ariac",
-        "models/aws_warehouse",
-        "models/gazebo",
-        "models/robots",
-    ] {
-        let Ok(entries) = std::fs::read_dir(data().join(dir)) else {
-            continue;
-        };
-        for e in entries.flatten() {
-            let p = e.path();
-            if p.extension().and_then(|x| x.to_str()) == Some("stl") {
-                files.push(p);
-            }
-        }
-    }
-    files.sort();
-    files
-}
+mod common;
+use common::model_files;
 
 fn layout_of(scene: &Scene) -> Layout {
     let gt = GroundTruth::of_scene(scene, None);
