@@ -6,7 +6,7 @@
 
 use crate::cloud::filters::has_neighbours;
 use crate::cloud::{Aabb, PointCloud};
-use crate::library::metadata::min_area_footprint;
+use crate::footprint::min_area_footprint;
 use crate::segment::clusters::{cell_boxes, components, Grid};
 use crate::segment::planes::{best_plane, Orientation};
 

@@ -563,7 +563,7 @@ fn component_hulls(label: &[u32], count: u32, grid: &Grid) -> Vec<Vec<[f64; 2]>>
     }
     cells
         .iter()
-        .map(|c| crate::library::metadata::convex_hull(c))
+        .map(|c| crate::footprint::convex_hull(c))
         .collect()
 }
 

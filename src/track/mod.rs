@@ -579,6 +579,9 @@ fn keep_unmoved_poses(
     params: &TrackParams,
 ) {
     for p in placements.iter_mut() {
+        if p.status == Status::NotObserved {
+            continue;
+        }
         let Some(before) = previous.facility(&p.facility) else {
             continue;
         };
@@ -595,20 +598,10 @@ fn keep_unmoved_poses(
         let moved =
             refine::surface_motion_m(&model.pyramid.levels[1], &model.pyramid.levels[2], &delta);
         if moved < params.same_surface_m {
-            let (region, status) = (p.region.clone(), p.status);
-            let mut kept = Placement::new(
-                p.facility.clone(),
-                p.model.clone(),
-                status,
-                &before.pose(),
-                p.extent_m,
-            );
-            kept.region = region;
-            kept.rmse_m = p.rmse_m;
-            kept.fitness = p.fitness;
-            kept.coverage = p.coverage;
-            kept.candidates = std::mem::take(&mut p.candidates);
-            *p = kept;
+            // The previous pose exactly as it was written, not re-derived.
+            p.world_from_model = before.world_from_model;
+            p.position_mm = before.position_mm;
+            p.yaw_deg = before.yaw_deg;
         }
     }
 }
