@@ -83,6 +83,14 @@ mod tests {
     use super::*;
 
     #[test]
+    fn the_shipped_example_config_loads_and_says_the_defaults() {
+        let example =
+            PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("config/scan2twin.example.toml");
+        let s = Settings::load(Some(&example)).unwrap();
+        assert_eq!(s, Settings::default());
+    }
+
+    #[test]
     fn a_file_overrides_defaults_and_unknown_keys_are_refused() {
         let dir = std::env::temp_dir().join(format!("s2t-config-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
