@@ -21,23 +21,17 @@ use std::time::Instant;
 
 use scan2twin::cloud::PointCloud;
 use scan2twin::layout::Pose;
-use scan2twin::library::{shape::read_shape, ImportSettings, Library};
-use scan2twin::mesh::ModelShape;
+use scan2twin::library::Library;
 use scan2twin::register::bank::ModelBank;
 use scan2twin::register::eval::{evaluate, rough_regions};
 use scan2twin::register::pipeline::{register_regions, RegionInput, RegisterParams};
 use scan2twin::sim::{self, Candidate, GroundTruth, RandomSceneParams};
 
 mod common;
-use common::{model_files, samples_of};
+use common::{init_logging, samples_of, BenchLibrary};
 
 fn main() {
-    if let Ok(filter) = tracing_subscriber::EnvFilter::try_from_env("SCAN2TWIN_LOG") {
-        let _ = tracing_subscriber::fmt()
-            .with_env_filter(filter)
-            .with_writer(std::io::stderr)
-            .try_init();
-    }
+    init_logging();
     let args: Vec<String> = std::env::args().collect();
     let seeds: u64 = args
         .iter()
@@ -47,27 +41,20 @@ fn main() {
         .unwrap_or(5);
     let run_open3d = !args.iter().any(|a| a == "--no-open3d");
     let skip_accuracy = args.iter().any(|a| a == "--speed-only");
-    let dir = std::env::temp_dir().join(format!("scan2twin-bench-register-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).expect("temp dir");
-    let db = dir.join("lib.sqlite");
-    let mut lib = Library::open(&db).expect("library");
-    let t = Instant::now();
-    let outcomes = lib.import(&model_files(), &ImportSettings::default(), |_| {});
-    let failed = outcomes.iter().filter(|o| o.result.is_err()).count();
-    let records = lib.list().expect("list");
+    let bench = BenchLibrary::build("register");
+    let (dir, db, lib, records, candidates, failed) = (
+        &bench.dir,
+        &bench.db,
+        &bench.lib,
+        &bench.records,
+        &bench.candidates,
+        bench.failed,
+    );
     println!(
         "library: {} models imported in {:.1} s ({failed} failed)",
         records.len(),
-        t.elapsed().as_secs_f64()
+        bench.import_secs
     );
-    let candidates: Vec<Candidate> = records
-        .iter()
-        .filter(|r| r.length_m <= 6.0)
-        .filter_map(|r| match read_shape(r) {
-            Ok(ModelShape::Mesh(m)) => Some(Candidate::new(r.name.clone(), m)),
-            _ => None,
-        })
-        .collect();
 
     // 1. Accuracy over seeds.
     let (mut total, mut correct) = (0usize, 0usize);

@@ -25,18 +25,17 @@
 use std::time::Instant;
 
 use nalgebra::Isometry3;
-use scan2twin::library::{shape::read_shape, ImportSettings, Library};
-use scan2twin::mesh::ModelShape;
+use scan2twin::library::Library;
 use scan2twin::register::bank::ModelBank;
 use scan2twin::register::eval::evaluate;
 use scan2twin::register::pipeline::{RegionOutcome, RegisterParams};
 use scan2twin::register::score::Verdict;
 use scan2twin::segment::{segment, SegmentParams, LABEL_CLUTTER, LABEL_STRUCTURE};
 use scan2twin::sim::scene::Hall;
-use scan2twin::sim::{self, Candidate, GroundTruth, LayoutParams, RandomSceneParams};
+use scan2twin::sim::{self, GroundTruth, LayoutParams, RandomSceneParams};
 
 mod common;
-use common::{model_files, samples_of};
+use common::{init_logging, samples_of, BenchLibrary};
 
 fn arg<T: std::str::FromStr>(args: &[String], name: &str) -> Option<T> {
     args.iter()
@@ -129,12 +128,7 @@ fn empty_outcome(id: &str) -> RegionOutcome {
 }
 
 fn main() {
-    if let Ok(filter) = tracing_subscriber::EnvFilter::try_from_env("SCAN2TWIN_LOG") {
-        let _ = tracing_subscriber::fmt()
-            .with_env_filter(filter)
-            .with_writer(std::io::stderr)
-            .try_init();
-    }
+    init_logging();
     let args: Vec<String> = std::env::args().collect();
     let seeds: u64 = arg(&args, "--seeds").unwrap_or(3);
     let first_seed: u64 = arg(&args, "--first-seed").unwrap_or(1);
@@ -145,21 +139,15 @@ fn main() {
     let register = !args.iter().any(|a| a == "--no-register");
     let verbose = args.iter().any(|a| a == "--verbose");
 
-    let dir = std::env::temp_dir().join(format!("scan2twin-bench-segment-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).expect("temp dir");
-    let db = dir.join("lib.sqlite");
-    let mut lib = Library::open(&db).expect("library");
-    let outcomes = lib.import(&model_files(), &ImportSettings::default(), |_| {});
-    let failed = outcomes.iter().filter(|o| o.result.is_err()).count();
-    let records = lib.list().expect("list");
-    let candidates: Vec<Candidate> = records
-        .iter()
-        .filter(|r| r.length_m <= 6.0)
-        .filter_map(|r| match read_shape(r) {
-            Ok(ModelShape::Mesh(m)) => Some(Candidate::new(r.name.clone(), m)),
-            _ => None,
-        })
-        .collect();
+    let bench = BenchLibrary::build("segment");
+    let (dir, db, lib, records, candidates, failed) = (
+        &bench.dir,
+        &bench.db,
+        &bench.lib,
+        &bench.records,
+        &bench.candidates,
+        bench.failed,
+    );
     println!(
         "library: {} models ({failed} failed), {} in the simulator's candidates; clearance {clearance_m} m",
         records.len(),

@@ -18,18 +18,17 @@
 use std::time::Instant;
 
 use scan2twin::layout::{diff, ChangeKind, DiffParams, Layout, Placement, Pose, Status};
-use scan2twin::library::{shape::read_shape, ImportSettings, Library};
-use scan2twin::mesh::ModelShape;
+use scan2twin::library::Library;
 use scan2twin::register::bank::ModelBank;
 use scan2twin::rng::Rng;
 use scan2twin::sim::layout::{pick_stations, FloorPlan, LayoutParams};
 use scan2twin::sim::scene::{Hall, Scene};
 use scan2twin::sim::truth::{ChangeKind as TrueKind, Motion};
-use scan2twin::sim::{self, Candidate, GroundTruth, RandomSceneParams, RescanParams};
+use scan2twin::sim::{self, GroundTruth, RandomSceneParams, RescanParams};
 use scan2twin::track::{track, TrackParams};
 
 mod common;
-use common::model_files;
+use common::{init_logging, BenchLibrary};
 
 fn layout_of(scene: &Scene) -> Layout {
     let gt = GroundTruth::of_scene(scene, None);
@@ -60,12 +59,7 @@ fn restationed(scene: &Scene, n: usize, seed: u64) -> Scene {
 }
 
 fn main() {
-    if let Ok(filter) = tracing_subscriber::EnvFilter::try_from_env("SCAN2TWIN_LOG") {
-        let _ = tracing_subscriber::fmt()
-            .with_env_filter(filter)
-            .with_writer(std::io::stderr)
-            .try_init();
-    }
+    init_logging();
     let args: Vec<String> = std::env::args().collect();
     let seeds: u64 = args
         .iter()
@@ -75,27 +69,19 @@ fn main() {
         .unwrap_or(10);
     let speed_only = args.iter().any(|a| a == "--speed-only");
     let no_speed = args.iter().any(|a| a == "--no-speed");
-    let dir = std::env::temp_dir().join(format!("scan2twin-bench-track-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).expect("temp dir");
-    let db = dir.join("lib.sqlite");
-    let mut lib = Library::open(&db).expect("library");
-    let t = Instant::now();
-    let outcomes = lib.import(&model_files(), &ImportSettings::default(), |_| {});
-    let failed = outcomes.iter().filter(|o| o.result.is_err()).count();
-    let records = lib.list().expect("list");
+    let bench = BenchLibrary::build("track");
+    let (dir, db, records, candidates, failed) = (
+        &bench.dir,
+        &bench.db,
+        &bench.records,
+        &bench.candidates,
+        bench.failed,
+    );
     println!(
         "library: {} models imported in {:.1} s ({failed} failed)",
         records.len(),
-        t.elapsed().as_secs_f64()
+        bench.import_secs
     );
-    let candidates: Vec<Candidate> = records
-        .iter()
-        .filter(|r| r.length_m <= 6.0)
-        .filter_map(|r| match read_shape(r) {
-            Ok(ModelShape::Mesh(m)) => Some(Candidate::new(r.name.clone(), m)),
-            _ => None,
-        })
-        .collect();
     let bank = || ModelBank::from_library(Library::open(&db).expect("library")).expect("bank");
     let params = TrackParams::default();
     let dp = DiffParams::default();

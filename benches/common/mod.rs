@@ -3,8 +3,11 @@
 #![allow(dead_code)]
 
 use std::path::PathBuf;
+use std::time::Instant;
 
-use scan2twin::library::Library;
+use scan2twin::library::{shape::read_shape, ImportSettings, Library};
+use scan2twin::mesh::ModelShape;
+use scan2twin::sim::Candidate;
 
 /// `../shared/data` beside the crate, or `$SCAN2TWIN_DATA`.
 pub fn data() -> PathBuf {
@@ -42,4 +45,67 @@ pub fn model_files() -> Vec<PathBuf> {
 pub fn samples_of(lib: &Library, name: &str) -> Option<Vec<[f32; 3]>> {
     let s = lib.sample_spacings_m(name).ok()?;
     lib.samples(name, *s.first()?).ok().map(|s| s.points)
+}
+
+/// The library every benchmark builds in a scratch folder: all [`model_files`].
+pub struct BenchLibrary {
+    pub dir: PathBuf,
+    pub db: PathBuf,
+    pub lib: Library,
+    pub records: Vec<scan2twin::library::ModelRecord>,
+    /// Meshes up to 6 m long, for the simulator's random halls.
+    pub candidates: Vec<Candidate>,
+    pub failed: usize,
+    pub import_secs: f64,
+}
+
+impl BenchLibrary {
+    /// Imports the models into `<tmp>/scan2twin-bench-<name>-<pid>/lib.sqlite`.
+    pub fn build(name: &str) -> BenchLibrary {
+        let dir =
+            std::env::temp_dir().join(format!("scan2twin-bench-{name}-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).expect("temp dir");
+        let db = dir.join("lib.sqlite");
+        let mut lib = Library::open(&db).expect("library");
+        let t = Instant::now();
+        let outcomes = lib.import(&model_files(), &ImportSettings::default(), |_| {});
+        let import_secs = t.elapsed().as_secs_f64();
+        let failed = outcomes.iter().filter(|o| o.result.is_err()).count();
+        let records = lib.list().expect("list");
+        let candidates = records
+            .iter()
+            .filter(|r| r.length_m <= 6.0)
+            .filter_map(|r| match read_shape(r) {
+                Ok(ModelShape::Mesh(m)) => Some(Candidate::new(r.name.clone(), m)),
+                _ => None,
+            })
+            .collect();
+        BenchLibrary {
+            dir,
+            db,
+            lib,
+            records,
+            candidates,
+            failed,
+            import_secs,
+        }
+    }
+
+    /// A fresh model bank over the same catalogue.
+    pub fn bank(&self) -> scan2twin::register::bank::ModelBank {
+        scan2twin::register::bank::ModelBank::from_library(
+            Library::open(&self.db).expect("library"),
+        )
+        .expect("bank")
+    }
+}
+
+/// Logs to stderr when `SCAN2TWIN_LOG` is set (e.g. `scan2twin=debug` for stage timings).
+pub fn init_logging() {
+    if let Ok(filter) = tracing_subscriber::EnvFilter::try_from_env("SCAN2TWIN_LOG") {
+        let _ = tracing_subscriber::fmt()
+            .with_env_filter(filter)
+            .with_writer(std::io::stderr)
+            .try_init();
+    }
 }

@@ -192,35 +192,7 @@ pub(crate) mod tests {
 
     /// An axis-aligned closed box mesh, outward triangles, 8 shared vertices.
     pub(crate) fn box_mesh(size: [f32; 3]) -> Mesh {
-        let [x, y, z] = size;
-        let vertices = vec![
-            [0.0, 0.0, 0.0],
-            [x, 0.0, 0.0],
-            [x, y, 0.0],
-            [0.0, y, 0.0],
-            [0.0, 0.0, z],
-            [x, 0.0, z],
-            [x, y, z],
-            [0.0, y, z],
-        ];
-        let triangles = vec![
-            [0, 2, 1],
-            [0, 3, 2], // bottom (−z)
-            [4, 5, 6],
-            [4, 6, 7], // top (+z)
-            [0, 1, 5],
-            [0, 5, 4], // −y
-            [2, 3, 7],
-            [2, 7, 6], // +y
-            [1, 2, 6],
-            [1, 6, 5], // +x
-            [3, 0, 4],
-            [3, 4, 7], // −x
-        ];
-        Mesh {
-            vertices,
-            triangles,
-        }
+        crate::mesh::primitives::cuboid([0.0; 3], size.map(f64::from))
     }
 
     /// The same box with every triangle on its own vertices (as STL stores it).
