@@ -50,35 +50,8 @@ pub fn subdivided_box(min: [f64; 3], max: [f64; 3], n: usize) -> Mesh {
     mesh
 }
 
-/// A vertical cylinder (prism with `segments` sides) standing on `center` from z0 to z1.
-pub fn cylinder(center: [f64; 2], radius_m: f64, z0: f64, z1: f64, segments: usize) -> Mesh {
-    let segments = segments.max(3);
-    let mut mesh = Mesh::default();
-    for k in 0..segments {
-        let a = std::f64::consts::TAU * k as f64 / segments as f64;
-        let (x, y) = (
-            center[0] + radius_m * a.cos(),
-            center[1] + radius_m * a.sin(),
-        );
-        mesh.vertices.push([x as f32, y as f32, z0 as f32]);
-        mesh.vertices.push([x as f32, y as f32, z1 as f32]);
-    }
-    let bottom = mesh.vertices.len() as u32;
-    mesh.vertices
-        .push([center[0] as f32, center[1] as f32, z0 as f32]);
-    mesh.vertices
-        .push([center[0] as f32, center[1] as f32, z1 as f32]);
-    let s = segments as u32;
-    for k in 0..s {
-        let (a0, a1) = (2 * k, 2 * k + 1);
-        let (b0, b1) = (2 * ((k + 1) % s), 2 * ((k + 1) % s) + 1);
-        mesh.triangles.push([a0, b0, b1]);
-        mesh.triangles.push([a0, b1, a1]);
-        mesh.triangles.push([bottom, b0, a0]);
-        mesh.triangles.push([bottom + 1, a1, b1]);
-    }
-    mesh
-}
+/// Closed upright cylinders: the same primitive the parametric models use.
+pub use crate::mesh::primitives::cylinder;
 
 /// A box-ish machine of roughly `size_m` = [length, width, height]: a plinth, a
 /// housing on top, a vertical tank and a control cabinet, placed by `seed` so that
