@@ -9,6 +9,7 @@ use crate::cloud::{Aabb, PointCloud};
 use crate::footprint::min_area_footprint;
 use crate::segment::clusters::{cell_boxes, components, Grid};
 use crate::segment::planes::{best_plane, Orientation};
+use crate::segment::structure::thin;
 
 /// Settings of region preparation.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -146,16 +147,6 @@ pub fn prepare_region(
 
 fn sub3(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
     [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
-}
-
-fn thin(indices: Vec<usize>, max: usize) -> Vec<usize> {
-    if indices.len() <= max {
-        return indices;
-    }
-    let step = indices.len() as f64 / max as f64;
-    (0..max)
-        .map(|k| indices[(k as f64 * step) as usize])
-        .collect()
 }
 
 /// Drops points with fewer than three others within `radius_m`: stray returns

@@ -61,7 +61,7 @@ fn extreme_band(points: &[[f32; 3]], cell_m: f64, band_m: f64, lowest: bool) -> 
 }
 
 /// Evenly thins an index list to at most `max` entries (deterministic).
-fn thin(indices: Vec<usize>, max: usize) -> Vec<usize> {
+pub(crate) fn thin(indices: Vec<usize>, max: usize) -> Vec<usize> {
     if indices.len() <= max {
         return indices;
     }
