@@ -21,6 +21,12 @@ pub struct Settings {
     pub library: Option<PathBuf>,
     /// Thresholds below which a pose change is noise.
     pub diff: DiffParams,
+    /// The daemon's HTTP server.
+    pub server: ServerSettings,
+    /// The scan inbox the daemon watches.
+    pub inbox: InboxSettings,
+    /// Where change notifications are POSTed.
+    pub webhooks: Vec<WebhookSettings>,
 }
 
 impl Default for Settings {
@@ -29,7 +35,89 @@ impl Default for Settings {
             data_dir: PathBuf::from("var"),
             library: None,
             diff: DiffParams::default(),
+            server: ServerSettings::default(),
+            inbox: InboxSettings::default(),
+            webhooks: Vec::new(),
         }
+    }
+}
+
+/// `[server]`: the HTTP API of `serve`.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct ServerSettings {
+    /// Address and port to listen on. Default `127.0.0.1:8077`; port 0 picks a free one.
+    pub listen: String,
+    /// Bearer token that mutating calls must carry. Default none (then only a
+    /// loopback address may be listened on).
+    pub token: Option<String>,
+    /// Largest scan or model upload, MiB. Default 4096.
+    pub max_upload_mb: u64,
+}
+
+impl Default for ServerSettings {
+    fn default() -> Self {
+        ServerSettings {
+            listen: "127.0.0.1:8077".into(),
+            token: None,
+            max_upload_mb: 4096,
+        }
+    }
+}
+
+/// `[inbox]`: where scans arrive.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct InboxSettings {
+    /// The watched folder. Default `<data_dir>/inbox`.
+    pub dir: Option<PathBuf>,
+    /// A file counts once its size and time stayed unchanged this long after it
+    /// was closed or renamed into the inbox, ms. Default 1000.
+    pub stable_ms: u64,
+}
+
+impl Default for InboxSettings {
+    fn default() -> Self {
+        InboxSettings {
+            dir: None,
+            stable_ms: 1000,
+        }
+    }
+}
+
+/// `[[webhooks]]`: one receiver of change notifications.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct WebhookSettings {
+    pub url: String,
+    /// HMAC-SHA256 key for `X-Scan2twin-Signature`. Default none (unsigned).
+    #[serde(default)]
+    pub secret: Option<String>,
+    /// Change kinds to send (`added`, `removed`, `moved`, `replaced`, `manual`). Default all.
+    #[serde(default)]
+    pub kinds: Vec<String>,
+    /// Event types to send (`change`, `scan_done`, `scan_failed`, `overdue`, …).
+    /// Default `change`, `scan_failed`, `overdue`.
+    #[serde(default)]
+    pub events: Vec<String>,
+}
+
+impl WebhookSettings {
+    /// Whether this receiver wants an event of `kind` (with `change`, for `change` events).
+    pub fn wants(&self, kind: &str, change: Option<&crate::layout::Change>) -> bool {
+        let wanted = if self.events.is_empty() {
+            matches!(kind, "change" | "scan_failed" | "overdue")
+        } else {
+            self.events.iter().any(|e| e == kind || (e == "changes" && kind == "change"))
+        };
+        let kind_ok = match change {
+            Some(c) if !self.kinds.is_empty() => {
+                let k = serde_json::to_value(c.kind).ok();
+                self.kinds.iter().any(|want| k.as_ref().and_then(|v| v.as_str()) == Some(want))
+            }
+            _ => true,
+        };
+        wanted && kind_ok
     }
 }
 
@@ -67,7 +155,56 @@ impl Settings {
         if let Some(lib) = std::env::var_os("SCAN2TWIN_LIBRARY") {
             s.library = Some(PathBuf::from(lib));
         }
+        s.apply_env(|key| std::env::var(key).ok())?;
         Ok(s)
+    }
+
+    /// `SCAN2TWIN_<SECTION>_<KEY>` overrides for the scalar settings.
+    fn apply_env(&mut self, var: impl Fn(&str) -> Option<String>) -> Result<(), Error> {
+        fn parse<T: std::str::FromStr>(key: &str, value: String) -> Result<T, Error> {
+            value.parse().map_err(|_| Error::Parse {
+                path: PathBuf::from(format!("${key}")),
+                detail: format!("cannot parse {value:?}"),
+            })
+        }
+        if let Some(v) = var("SCAN2TWIN_SERVER_LISTEN") {
+            self.server.listen = v;
+        }
+        if let Some(v) = var("SCAN2TWIN_SERVER_TOKEN") {
+            self.server.token = Some(v).filter(|t| !t.is_empty());
+        }
+        if let Some(v) = var("SCAN2TWIN_SERVER_MAX_UPLOAD_MB") {
+            self.server.max_upload_mb = parse("SCAN2TWIN_SERVER_MAX_UPLOAD_MB", v)?;
+        }
+        if let Some(v) = var("SCAN2TWIN_INBOX_DIR") {
+            self.inbox.dir = Some(PathBuf::from(v));
+        }
+        if let Some(v) = var("SCAN2TWIN_INBOX_STABLE_MS") {
+            self.inbox.stable_ms = parse("SCAN2TWIN_INBOX_STABLE_MS", v)?;
+        }
+        if let Some(v) = var("SCAN2TWIN_DIFF_TRANSLATION_M") {
+            self.diff.translation_m = parse("SCAN2TWIN_DIFF_TRANSLATION_M", v)?;
+        }
+        if let Some(v) = var("SCAN2TWIN_DIFF_ROTATION_DEG") {
+            self.diff.rotation_deg = parse("SCAN2TWIN_DIFF_ROTATION_DEG", v)?;
+        }
+        Ok(())
+    }
+
+    /// The scan inbox.
+    pub fn inbox_dir(&self) -> PathBuf {
+        self.inbox
+            .dir
+            .clone()
+            .unwrap_or_else(|| self.data_dir.join("inbox"))
+    }
+
+    /// The parameters of scan processing these settings give.
+    pub fn twin_params(&self) -> crate::twin::TwinParams {
+        crate::twin::TwinParams {
+            diff: self.diff,
+            ..Default::default()
+        }
     }
 
     /// The model library database.

@@ -15,8 +15,10 @@
 //! Geometry code is synchronous and pure: it takes parameters with documented
 //! defaults and returns a result that says what went wrong instead of panicking.
 
+pub mod api;
 pub mod cloud;
 pub mod config;
+pub mod daemon;
 pub mod footprint;
 pub mod io;
 pub mod layout;
@@ -26,5 +28,7 @@ pub mod register;
 pub mod rng;
 pub mod segment;
 pub mod sim;
+pub mod store;
 pub mod track;
+pub mod twin;
 pub mod units;

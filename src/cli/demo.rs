@@ -11,16 +11,11 @@ use std::time::Instant;
 
 use anyhow::{Context, Result};
 
-use scan2twin::io::read_cloud;
-use scan2twin::layout::{diff, DiffParams, Layout, ScanRef};
-use scan2twin::library::{import::sha256_file, shape::read_shape, ImportSettings, Library};
+use scan2twin::library::{shape::read_shape, ImportSettings, Library};
 use scan2twin::mesh::{parametric, stl_write::write_stl, ModelShape};
-use scan2twin::register::bank::ModelBank;
-use scan2twin::register::layout::to_layout;
-use scan2twin::register::pipeline::{register_segmented, RegisterParams};
-use scan2twin::segment::{segment, RegionsFile, SegmentParams};
+use scan2twin::segment::RegionsFile;
 use scan2twin::sim::{self, Candidate, GroundTruth, RandomSceneParams, RescanParams};
-use scan2twin::track::{track, TrackParams};
+use scan2twin::twin::{ScanInput, Twin};
 
 #[derive(Debug, clap::Args)]
 pub struct Args {
@@ -42,37 +37,80 @@ fn write_json<T: serde::Serialize>(path: &Path, value: &T) -> Result<()> {
         .with_context(|| format!("writing {}", path.display()))
 }
 
-/// Segments and registers one scan file; returns the layout and timings (read, segment, register).
-fn register_file(
-    scan_path: &Path,
-    bank: &ModelBank,
-    extents: &[[f64; 3]],
-    regions_out: &Path,
-) -> Result<(Layout, [f64; 3])> {
-    let t = Instant::now();
-    let scan = read_cloud(scan_path)?;
-    let read_secs = t.elapsed().as_secs_f64();
-    let t = Instant::now();
-    let seg = segment(&scan.cloud, &SegmentParams::default());
-    let segment_secs = t.elapsed().as_secs_f64();
-    write_json(
-        regions_out,
-        &RegionsFile {
-            regions: seg.regions.clone(),
-        },
-    )?;
-    let t = Instant::now();
-    let outcomes = register_segmented(&scan.cloud, &seg, bank, &RegisterParams::default());
-    let register_secs = t.elapsed().as_secs_f64();
-    let scan_ref = ScanRef {
-        file: scan_path.display().to_string(),
-        points: scan.cloud.len() as u64,
-        sha256: sha256_file(scan_path)?,
+/// The demo's model library at `lib_path`: the files under `models`, or the
+/// machine models the crate generates (written as STL under `out/models`).
+/// Returns the library's meshes, for the simulator.
+pub fn build_library(lib_path: &Path, out: &Path, models: Option<&Path>) -> Result<Vec<Candidate>> {
+    let models_dir = match models {
+        Some(dir) => dir.to_path_buf(),
+        None => {
+            let dir = out.join("models");
+            std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
+            for m in parametric::catalogue() {
+                write_stl(&dir.join(format!("{}.stl", m.name)), &m.mesh)?;
+            }
+            dir
+        }
     };
-    Ok((
-        to_layout(&outcomes, |i| extents[i], scan_ref),
-        [read_secs, segment_secs, register_secs],
-    ))
+    let mut lib = Library::open(lib_path)?;
+    let imported = lib.import(std::slice::from_ref(&models_dir), &ImportSettings::default(), |_| {});
+    for o in &imported {
+        if let Err(e) = &o.result {
+            eprintln!("warning: {e}");
+        }
+    }
+    let mut candidates = Vec::new();
+    for r in &lib.list()? {
+        if let ModelShape::Mesh(mesh) = read_shape(r)? {
+            candidates.push(Candidate::new(r.name.clone(), mesh));
+        }
+    }
+    Ok(candidates)
+}
+
+/// The demo's two scans: a random hall and a rescan of it with known changes.
+pub struct DemoScans {
+    pub scan1: PathBuf,
+    pub scan2: PathBuf,
+    pub machines: usize,
+    pub points: [usize; 2],
+    pub true_changes: Vec<scan2twin::sim::truth::TrueChange>,
+}
+
+/// Simulates the demo hall (`out/scan1.ply`) and its rescan (`out/scan2.ply`).
+pub fn simulate_pair(
+    out: &Path,
+    lib_path: &Path,
+    candidates: &[Candidate],
+    machines: usize,
+    seed: u64,
+) -> Result<DemoScans> {
+    let params = RandomSceneParams {
+        machines,
+        library: lib_path.display().to_string(),
+        ..Default::default()
+    };
+    let scene = sim::random_scene(candidates, &params, seed).context("drawing the demo hall")?;
+    let scan1 = out.join("scan1.ply");
+    let sim1 = sim::simulate(&scene)?;
+    sim::write_outputs(&scan1, &sim1, &GroundTruth::of_scene(&scene, Some(&sim1)), None)?;
+    let rescan = sim::rescan(&scene, candidates, seed + 1, &RescanParams::default())
+        .context("generating the rescan")?;
+    let scan2 = out.join("scan2.ply");
+    let sim2 = sim::simulate(&rescan.scene)?;
+    sim::write_outputs(
+        &scan2,
+        &sim2,
+        &GroundTruth::of_scene(&rescan.scene, Some(&sim2)),
+        Some(&rescan.changes),
+    )?;
+    Ok(DemoScans {
+        scan1,
+        scan2,
+        machines: scene.objects.len(),
+        points: [sim1.cloud.len(), sim2.cloud.len()],
+        true_changes: rescan.changes.changes,
+    })
 }
 
 pub fn run(args: &Args, settings: &scan2twin::config::Settings) -> Result<()> {
@@ -84,116 +122,45 @@ pub fn run(args: &Args, settings: &scan2twin::config::Settings) -> Result<()> {
     std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;
     let out = std::fs::canonicalize(&out).unwrap_or(out);
 
-    // 1. The model library.
-    let models_dir = match &args.models {
-        Some(dir) => dir.clone(),
-        None => {
-            let dir = out.join("models");
-            std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
-            for m in parametric::catalogue() {
-                write_stl(&dir.join(format!("{}.stl", m.name)), &m.mesh)?;
-            }
-            dir
-        }
-    };
+    // 1. The model library. 2. A hall and a rescan of it.
     let lib_path = out.join("library.sqlite");
-    let mut lib = Library::open(&lib_path)?;
-    let imported = lib.import(
-        std::slice::from_ref(&models_dir),
-        &ImportSettings::default(),
-        |_| {},
-    );
-    for o in &imported {
-        if let Err(e) = &o.result {
-            eprintln!("warning: {e}");
-        }
-    }
-    let records = lib.list()?;
-    let mut candidates = Vec::new();
-    for r in &records {
-        if let ModelShape::Mesh(mesh) = read_shape(r)? {
-            candidates.push(Candidate::new(r.name.clone(), mesh));
-        }
-    }
+    let candidates = build_library(&lib_path, &out, args.models.as_deref())?;
+    let records_len = candidates.len();
     let library_secs = started.elapsed().as_secs_f64();
-
-    // 2. A hall and a rescan of it.
-    let params = RandomSceneParams {
-        machines: args.machines,
-        library: lib_path.display().to_string(),
-        ..Default::default()
-    };
-    let scene =
-        sim::random_scene(&candidates, &params, args.seed).context("drawing the demo hall")?;
-    let scan1 = out.join("scan1.ply");
-    let sim1 = sim::simulate(&scene)?;
-    sim::write_outputs(
-        &scan1,
-        &sim1,
-        &GroundTruth::of_scene(&scene, Some(&sim1)),
-        None,
-    )?;
-    let rescan = sim::rescan(&scene, &candidates, args.seed + 1, &RescanParams::default())
-        .context("generating the rescan")?;
-    let scan2 = out.join("scan2.ply");
-    let sim2 = sim::simulate(&rescan.scene)?;
-    sim::write_outputs(
-        &scan2,
-        &sim2,
-        &GroundTruth::of_scene(&rescan.scene, Some(&sim2)),
-        Some(&rescan.changes),
-    )?;
+    let data = simulate_pair(&out, &lib_path, &candidates, args.machines, args.seed)?;
+    let (scan1, scan2) = (data.scan1.clone(), data.scan2.clone());
     let simulate_secs = started.elapsed().as_secs_f64() - library_secs;
 
-    // 3. Both scans registered automatically, then diffed.
-    let extents: Vec<[f64; 3]> = records
-        .iter()
-        .map(|r| [r.length_m, r.width_m, r.height_m])
-        .collect();
-    let bank = ModelBank::from_library(lib)?;
-    let (layout1, t1) = register_file(&scan1, &bank, &extents, &out.join("scan1.regions.json"))?;
-    // The rescan is tracked: known facilities re-registered from their last poses.
-    let t = Instant::now();
-    let cloud2 = read_cloud(&scan2)?.cloud;
-    let read2 = t.elapsed().as_secs_f64();
-    let t = Instant::now();
-    let mut tracked = track(&cloud2, &layout1, &bank, &TrackParams::default());
-    tracked.layout.scan = ScanRef {
-        file: scan2.display().to_string(),
-        points: cloud2.len() as u64,
-        sha256: sha256_file(&scan2)?,
-    };
-    let layout2 = tracked.layout;
-    let t2 = [
-        read2,
-        tracked.timings.segment_secs,
-        t.elapsed().as_secs_f64() - tracked.timings.segment_secs,
-    ];
-    write_json(&out.join("scan1.layout.json"), &layout1)?;
-    write_json(&out.join("scan2.layout.json"), &layout2)?;
-    let d = diff(&layout1, &layout2, &DiffParams::default());
+    // 3. Both scans through the twin: the first registered automatically, the
+    // rescan tracked from the first layout's poses, then diffed.
+    let twin = Twin::open(&lib_path, settings.twin_params())?;
+    let first = twin.process(&ScanInput { path: scan1.clone(), ..Default::default() }, None)?;
+    write_json(
+        &out.join("scan1.regions.json"),
+        &RegionsFile { regions: first.regions.clone() },
+    )?;
+    let second = twin.process(&ScanInput { path: scan2.clone(), ..Default::default() }, Some(&first.layout))?;
+    let (layout1, layout2) = (&first.layout, &second.layout);
+    write_json(&out.join("scan1.layout.json"), layout1)?;
+    write_json(&out.join("scan2.layout.json"), layout2)?;
+    let d = second.diff.clone().unwrap_or_default();
     write_json(&out.join("diff.json"), &d)?;
 
     // 4. The report.
     println!("scan2twin demo — everything is in {}", out.display());
-    println!(
-        "library: {} models in {}",
-        records.len(),
-        lib_path.display()
-    );
+    println!("library: {records_len} models in {}", lib_path.display());
     println!(
         "hall: {} machines, scan 1: {} points, scan 2 (rescan from other stations): {} points",
-        scene.objects.len(),
-        sim1.cloud.len(),
-        sim2.cloud.len()
+        data.machines, data.points[0], data.points[1]
     );
-    for (name, layout, t) in [("scan 1", &layout1, t1), ("scan 2", &layout2, t2)] {
+    for (name, report) in [("scan 1", &first), ("scan 2", &second)] {
+        let (layout, t) = (&report.layout, report.timings);
         println!(
             "{name}: {} facilities found (read {:.2} s, segment {:.2} s, register {:.2} s)",
             layout.placements.len(),
-            t[0],
-            t[1],
-            t[2]
+            t.read_secs,
+            t.segment_secs,
+            t.register_secs
         );
         for p in &layout.placements {
             println!(
@@ -219,9 +186,9 @@ pub fn run(args: &Args, settings: &scan2twin::config::Settings) -> Result<()> {
     }
     println!(
         "true changes ({}, the simulator's own facility ids):",
-        rescan.changes.changes.len()
+        data.true_changes.len()
     );
-    for c in &rescan.changes.changes {
+    for c in &data.true_changes {
         println!("  {:?} {} {}", c.kind, c.facility, c.model);
     }
     println!(

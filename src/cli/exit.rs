@@ -28,13 +28,24 @@ impl fmt::Display for BadInput {
 
 impl std::error::Error for BadInput {}
 
+fn is_bad_twin_input(cause: &(dyn std::error::Error + 'static)) -> bool {
+    match cause.downcast_ref::<scan2twin::twin::Error>() {
+        Some(e) => e.is_bad_input() || matches!(e, scan2twin::twin::Error::NoLibrary(_) | scan2twin::twin::Error::EmptyLibrary(_)),
+        None => false,
+    }
+}
+
 /// 2 for bad usage, 3 when an input file is missing, unreadable or invalid, else 1.
 pub fn exit_code(err: &anyhow::Error) -> i32 {
     for cause in err.chain() {
         if cause.is::<UsageError>() {
             return 2;
         }
+        if cause.is::<scan2twin::daemon::StartError>() {
+            return 2;
+        }
         if cause.is::<BadInput>()
+            || cause.is::<scan2twin::twin::Error>() && is_bad_twin_input(cause)
             || cause.is::<scan2twin::io::Error>()
             || cause.is::<scan2twin::config::Error>()
             || cause.is::<scan2twin::sim::scene::SceneError>()

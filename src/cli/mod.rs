@@ -10,6 +10,7 @@ mod library;
 mod progress;
 mod register;
 mod segment;
+mod serve;
 mod simulate;
 
 use std::path::PathBuf;
@@ -53,6 +54,8 @@ pub enum Command {
     Register(register::Args),
     /// The whole job end to end on generated sample data.
     Demo(demo::Args),
+    /// Run the daemon: watch the inbox, process every scan, serve the HTTP API.
+    Serve(serve::Args),
 }
 
 /// Parses the arguments, runs the command and returns the process exit code.
@@ -81,6 +84,7 @@ pub fn run() -> i32 {
         Command::Simulate(args) => simulate::run(&args, &settings),
         Command::Register(args) => register::run(&args, &settings),
         Command::Demo(args) => demo::run(&args, &settings),
+        Command::Serve(args) => serve::run(&args, &settings),
     };
     match result {
         Ok(()) => 0,

@@ -1,33 +1,38 @@
 //! `scan2twin register SCAN --library F [--regions R.json] [--initial LAYOUT.json] [--dof 4|6] [--seed N] --out LAYOUT.json`:
 //! place the right library model in every region (automatic regions without `--regions`);
 //! with `--initial`, carry that layout onto the scan first (tracking: facility ids kept).
+//! Parses the arguments, calls [`scan2twin::twin::Twin::process`] and prints.
 
-use std::path::PathBuf;
-use std::time::Instant;
+use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
 
 use scan2twin::cloud::Aabb;
 use scan2twin::config::Settings;
-use scan2twin::io::read_cloud;
-use scan2twin::layout::{Layout, ScanRef};
-use scan2twin::library::{import::sha256_file, Library};
-use scan2twin::register::bank::ModelBank;
+use scan2twin::layout::Layout;
 use scan2twin::register::icp::Dof;
-use scan2twin::register::layout::to_layout;
-use scan2twin::register::pipeline::{
-    register_regions, register_segmented, RegionInput, RegisterParams,
-};
-use scan2twin::segment::{segment, RegionsFile, SegmentParams};
-use scan2twin::track::{track, TrackParams};
+use scan2twin::register::pipeline::{RegionInput, RegisterParams};
+use scan2twin::segment::RegionsFile;
+use scan2twin::twin::{ScanInput, ScanReport, Twin};
 
 use super::exit::UsageError;
 
+/// Degrees of freedom of the search.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum DofArg {
+    /// Upright machines: x, y, z and yaw.
+    #[value(name = "4")]
+    Four,
+    /// Any orientation.
+    #[value(name = "6")]
+    Six,
+}
+
 #[derive(Debug, clap::Args)]
 pub struct Args {
-    /// The scan.
+    /// The scan (PLY, PCD, XYZ/PTS/TXT/CSV, LAS/LAZ, E57).
     pub scan: PathBuf,
-    /// The model library (default: var/library.sqlite).
+    /// The model library (default: var/library.sqlite); it must exist and hold models.
     #[arg(long)]
     pub library: Option<PathBuf>,
     /// Regions around machines (regions.json); without it the scan is segmented automatically.
@@ -38,8 +43,9 @@ pub struct Args {
     #[arg(long, conflicts_with = "regions")]
     pub initial: Option<PathBuf>,
     /// 4: upright machines (x, y, z, yaw); 6: any orientation.
-    #[arg(long, default_value_t = 4)]
-    pub dof: u8,
+    #[arg(long, value_enum, default_value = "4")]
+    pub dof: DofArg,
+    /// Seed of the random hypotheses (same seed, same layout).
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
     /// Where to write layout.json.
@@ -47,7 +53,7 @@ pub struct Args {
     pub out: PathBuf,
 }
 
-fn read_regions(path: &PathBuf) -> Result<Vec<RegionInput>> {
+fn read_regions(path: &Path) -> Result<Vec<RegionInput>> {
     let text = std::fs::read_to_string(path).map_err(|e| scan2twin::io::Error::io(path, e))?;
     let file: RegionsFile = serde_json::from_str(&text)
         .map_err(|e| scan2twin::io::Error::format(path, format!("not a regions.json: {e}")))?;
@@ -61,139 +67,76 @@ fn read_regions(path: &PathBuf) -> Result<Vec<RegionInput>> {
         .collect())
 }
 
-pub fn run(args: &Args, settings: &Settings) -> Result<()> {
-    let dof = match args.dof {
-        4 => Dof::Four,
-        6 => Dof::Six,
-        other => return Err(UsageError(format!("--dof must be 4 or 6, not {other}")).into()),
-    };
-    let started = Instant::now();
-    let scan = read_cloud(&args.scan)?;
-    if scan.cloud.is_empty() {
-        return Err(scan2twin::io::Error::format(&args.scan, "scan holds no points").into());
-    }
-    let read_secs = started.elapsed().as_secs_f64();
-    if let Some(initial) = &args.initial {
-        return run_tracking(args, settings, dof, initial, &scan.cloud, read_secs);
-    }
-    // Automatic regions are registered each on its own points, so a wall, a column
-    // or a turned neighbour inside a region's box does not join the machine.
-    let (regions, seg) = match &args.regions {
-        Some(path) => (read_regions(path)?, None),
-        None => {
-            let seg = segment(&scan.cloud, &SegmentParams::default());
-            let regions = seg
-                .regions
-                .iter()
-                .map(|r| RegionInput {
-                    bounds: r.aabb(),
-                    id: r.id.clone(),
-                })
-                .collect();
-            (regions, Some(seg))
-        }
-    };
-    let segment_secs = started.elapsed().as_secs_f64() - read_secs;
-    let lib_path = args
-        .library
-        .clone()
-        .unwrap_or_else(|| settings.library_db());
-    let lib = Library::open(&lib_path)?;
-    let records = lib.list()?;
-    let bank = ModelBank::from_library(lib)?;
-    let params = RegisterParams {
-        dof,
-        seed: args.seed,
-        ..Default::default()
-    };
-    let t = Instant::now();
-    let outcomes = match &seg {
-        Some(seg) => register_segmented(&scan.cloud, seg, &bank, &params),
-        None => register_regions(&scan.cloud, &regions, &bank, &params),
-    };
-    let register_secs = t.elapsed().as_secs_f64();
-    let sha256 = sha256_file(&args.scan)?;
-    let scan_ref = ScanRef {
-        file: args.scan.display().to_string(),
-        points: scan.cloud.len() as u64,
-        sha256,
-    };
-    let layout = to_layout(
-        &outcomes,
-        |i| [records[i].length_m, records[i].width_m, records[i].height_m],
-        scan_ref,
-    );
-    let text = serde_json::to_string_pretty(&layout)? + "\n";
-    std::fs::write(&args.out, text).with_context(|| format!("writing {}", args.out.display()))?;
-    for (p, o) in layout.placements.iter().zip(&outcomes) {
-        eprintln!(
-            "{} {}: {} ({:?}) fitness {:.3} coverage {:.3} rmse {:.4} m, {:.2} s",
-            p.facility, p.region, p.model, p.status, p.fitness, p.coverage, p.rmse_m, o.seconds
-        );
-    }
-    eprintln!(
-        "{} regions; read {:.2} s, regions {:.2} s, registration {:.2} s",
-        regions.len(),
-        read_secs,
-        segment_secs,
-        register_secs
-    );
-    Ok(())
-}
-
-fn read_layout(path: &PathBuf) -> Result<Layout> {
+/// Reads a layout.json, naming the file in every error.
+pub fn read_layout(path: &Path) -> Result<Layout> {
     let text = std::fs::read_to_string(path).map_err(|e| scan2twin::io::Error::io(path, e))?;
     Ok(serde_json::from_str(&text)
         .map_err(|e| scan2twin::io::Error::format(path, format!("not a layout.json: {e}")))?)
 }
 
-/// `--initial`: tracking instead of registration from scratch.
-fn run_tracking(
-    args: &Args,
-    settings: &Settings,
-    dof: Dof,
-    initial: &PathBuf,
-    cloud: &scan2twin::cloud::PointCloud,
-    read_secs: f64,
-) -> Result<()> {
-    let previous = read_layout(initial)?;
-    let lib_path = args
-        .library
-        .clone()
-        .unwrap_or_else(|| settings.library_db());
-    let bank = ModelBank::from_library(Library::open(&lib_path)?)?;
-    let params = TrackParams {
-        register: RegisterParams {
-            dof,
-            seed: args.seed,
-            ..Default::default()
+/// Refuses an output path whose folder does not exist, before any work is done.
+pub fn check_out_dir(out: &Path) -> Result<()> {
+    let dir = out.parent().filter(|d| !d.as_os_str().is_empty());
+    if let Some(dir) = dir {
+        if !dir.is_dir() {
+            return Err(UsageError(format!(
+                "{}: the output folder {} does not exist",
+                out.display(),
+                dir.display()
+            ))
+            .into());
+        }
+    }
+    Ok(())
+}
+
+pub fn run(args: &Args, settings: &Settings) -> Result<()> {
+    check_out_dir(&args.out)?;
+    let previous = args.initial.as_deref().map(read_layout).transpose()?;
+    let regions = args.regions.as_deref().map(read_regions).transpose()?;
+    let register = RegisterParams {
+        dof: match args.dof {
+            DofArg::Four => Dof::Four,
+            DofArg::Six => Dof::Six,
         },
+        seed: args.seed,
+        ..settings.twin_params().register
+    };
+    let lib_path = args.library.clone().unwrap_or_else(|| settings.library_db());
+    let twin = Twin::open(&lib_path, settings.twin_params().with_register(register))?;
+    let input = ScanInput {
+        path: args.scan.clone(),
+        regions,
         ..Default::default()
     };
-    let mut out = track(cloud, &previous, &bank, &params);
-    out.layout.scan = ScanRef {
-        file: args.scan.display().to_string(),
-        points: cloud.len() as u64,
-        sha256: sha256_file(&args.scan)?,
-    };
-    let text = serde_json::to_string_pretty(&out.layout)? + "\n";
+    let report = twin.process(&input, previous.as_ref())?;
+    let text = serde_json::to_string_pretty(&report.layout)? + "\n";
     std::fs::write(&args.out, text).with_context(|| format!("writing {}", args.out.display()))?;
-    for f in &out.facilities {
+    print_report(&report);
+    Ok(())
+}
+
+fn print_report(report: &ScanReport) {
+    for p in &report.layout.placements {
+        eprintln!(
+            "{} {}: {} ({:?}) fitness {:.3} coverage {:.3} rmse {:.4} m",
+            p.facility, p.region, p.model, p.status, p.fitness, p.coverage, p.rmse_m
+        );
+    }
+    for f in &report.facilities {
         let how = serde_json::to_string(&f.resolution).unwrap_or_default();
         eprintln!(
             "{} {}: {how} (step 1 fitness {:.3} coverage {:.3}, {:.2} s)",
             f.facility, f.model, f.step1_fitness, f.step1_coverage, f.step1_secs
         );
     }
-    let t = out.timings;
+    let t = report.timings;
     eprintln!(
-        "{} known facilities; read {:.2} s, tracking {:.2} s, segmentation {:.2} s, search {:.2} s, visibility {:.2} s",
-        previous.placements.len(),
-        read_secs,
-        t.refine_secs,
+        "{} facilities; read {:.2} s, segmentation {:.2} s, registration {:.2} s, total {:.2} s",
+        report.layout.placements.len(),
+        t.read_secs,
         t.segment_secs,
-        t.search_secs,
-        t.visibility_secs
+        t.register_secs,
+        t.total_secs
     );
-    Ok(())
 }

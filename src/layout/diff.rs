@@ -36,6 +36,8 @@ pub enum ChangeKind {
     Removed,
     Moved,
     Replaced,
+    /// A person's edit through the API (confirmed, other model, corrected pose, named).
+    Manual,
 }
 
 /// One facility's change.

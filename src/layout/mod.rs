@@ -33,6 +33,12 @@ pub struct ScanRef {
     pub file: String,
     pub points: u64,
     pub sha256: String,
+    /// The scan's id in the twin (`S-…`), when it came through the daemon or was given one.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub id: Option<String>,
+    /// When the scan was taken or received (RFC 3339).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub time: Option<String>,
 }
 
 /// One candidate model's fit, as registration scored it.
@@ -71,6 +77,17 @@ pub struct Placement {
     pub coverage: f64,
     #[serde(default)]
     pub candidates: Vec<CandidateScore>,
+    /// A person confirmed this placement (or chose its model or pose) through the
+    /// API; tracking keeps its model from then on.
+    #[serde(default, skip_serializing_if = "is_false")]
+    pub confirmed: bool,
+    /// A person's name for the facility (e.g. for a dummy awaiting a model).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub name: Option<String>,
+}
+
+fn is_false(b: &bool) -> bool {
+    !*b
 }
 
 impl Placement {
@@ -95,6 +112,8 @@ impl Placement {
             fitness: 0.0,
             coverage: 0.0,
             candidates: Vec::new(),
+            confirmed: false,
+            name: None,
         }
     }
 

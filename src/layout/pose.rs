@@ -20,6 +20,30 @@ impl Pose {
         ))
     }
 
+    /// Reads a row-major 4×4 that must be a rigid transform: a rotation (within
+    /// 1e-3, so a few typed decimals pass) with a translation and `0 0 0 1` below.
+    /// A reflection, a scale or a shear is refused with what is wrong.
+    pub fn parse_rows(rows: &[[f64; 4]; 4]) -> Result<Self, String> {
+        if rows.iter().flatten().any(|v| !v.is_finite()) {
+            return Err("the matrix holds a value that is not a finite number".into());
+        }
+        if rows[3] != [0.0, 0.0, 0.0, 1.0] {
+            return Err(format!("the last row must be [0, 0, 0, 1], not {:?}", rows[3]));
+        }
+        let m = Matrix3::new(
+            rows[0][0], rows[0][1], rows[0][2], rows[1][0], rows[1][1], rows[1][2], rows[2][0],
+            rows[2][1], rows[2][2],
+        );
+        let off = (m.transpose() * m - Matrix3::identity()).abs().max();
+        if off > 1e-3 {
+            return Err(format!("the rotation part is not orthonormal (RᵀR differs from I by {off:.4}): a scale or shear is not a pose"));
+        }
+        if m.determinant() < 0.0 {
+            return Err("the rotation part is a reflection (determinant −1), not a rotation".into());
+        }
+        Ok(Pose::from_rows(rows))
+    }
+
     /// Reads a row-major 4×4. The rotation part is re-orthonormalised, so a
     /// matrix typed with a few decimals still gives a proper rotation.
     pub fn from_rows(rows: &[[f64; 4]; 4]) -> Self {

@@ -87,7 +87,7 @@ fn is_walk_model(path: &Path) -> bool {
     extension(path).is_some_and(|e| WALK_EXTENSIONS.contains(&e.as_str()))
 }
 
-fn is_model(path: &Path) -> bool {
+pub fn is_model(path: &Path) -> bool {
     is_walk_model(path)
         || extension(path).is_some_and(|e| EXPLICIT_EXTENSIONS.contains(&e.as_str()))
 }

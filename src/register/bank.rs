@@ -51,7 +51,7 @@ pub struct ModelSamples {
 }
 
 /// Where a bank gets a model's samples from: the library, or memory in tests.
-pub trait SampleSource: Sync {
+pub trait SampleSource: Send + Sync {
     /// The densest stored samples of `name`; an error message naming the model otherwise.
     fn samples(&self, name: &str) -> Result<ModelSamples, String>;
 }

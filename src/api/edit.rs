@@ -1,0 +1,57 @@
+//! `PUT /api/v1/facilities/{id}`: a person's edit becomes a new layout version
+//! with a `manual` change (see [`crate::twin::edit`]).
+
+use std::sync::Arc;
+
+use axum::extract::State;
+use axum::Json;
+
+use super::error::{ApiError, ApiResult, JsonBody, PathArg};
+use super::layout::VersionedLayout;
+use crate::daemon::hub::Hub;
+use crate::store::NewVersion;
+use crate::twin::edit::{apply_edit, EditError, FacilityEdit};
+
+pub async fn put(
+    State(hub): State<Arc<Hub>>,
+    PathArg(id): PathArg<String>,
+    JsonBody(edit): JsonBody<FacilityEdit>,
+) -> ApiResult<Json<VersionedLayout>> {
+    let (info, current) = super::layout::resolve(&hub, None).await?;
+    let scan_path = match info.scan.clone() {
+        Some(scan) => hub.db(move |s| s.scan(&scan)).await.ok().map(|row| row.path),
+        None => current.scan.file.clone().into(),
+    };
+    let worker = hub.clone();
+    let edited = tokio::task::spawn_blocking(move || {
+        let cloud = scan_path
+            .filter(|_| edit.model.is_some())
+            .and_then(|p| crate::io::read_cloud(std::path::Path::new(&p)).ok())
+            .map(|f| f.cloud);
+        let guard = worker.twin.lock().ok();
+        let twin = guard.as_ref().and_then(|g| g.as_ref());
+        apply_edit(&current, &id, &edit, twin, cloud.as_ref())
+    })
+    .await
+    .map_err(|e| ApiError::internal(e.to_string()))?;
+    let (layout, change) = edited.map_err(|e| match e {
+        EditError::UnknownFacility(_) => ApiError::not_found(e.to_string()),
+        _ => ApiError::bad_request(e.to_string()),
+    })?;
+    let (stored, hook_hub) = (layout.clone(), hub.clone());
+    let (version, events) = hub
+        .db(move |s| {
+            s.commit_manual(
+                NewVersion { layout: &stored, changes: &[change], kind: "manual", note: None },
+                &|kind, change| hook_hub.webhooks_for(kind, change),
+            )
+        })
+        .await?;
+    hub.publish(events);
+    let info = hub
+        .db(move |s| s.layout_version(version))
+        .await?
+        .map(|(info, _)| info)
+        .ok_or_else(|| ApiError::internal("the new version vanished"))?;
+    Ok(Json(VersionedLayout { layout, version: info }))
+}

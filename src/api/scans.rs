@@ -1,0 +1,108 @@
+//! `/api/v1/scans`: list, one scan's status and timings, upload into the queue.
+
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::Arc;
+
+use axum::body::Body;
+use axum::extract::State;
+use axum::http::StatusCode;
+use axum::Json;
+use futures_util::StreamExt;
+use serde::Deserialize;
+use tokio::io::AsyncWriteExt;
+
+use super::error::{ApiError, ApiResult, PathArg, QueryArgs};
+use crate::daemon::hub::Hub;
+use crate::daemon::intake;
+use crate::io::CloudFormat;
+use crate::store::ScanRow;
+
+pub async fn list(State(hub): State<Arc<Hub>>) -> ApiResult<Json<Vec<ScanRow>>> {
+    Ok(Json(hub.db(|s| s.scans()).await?))
+}
+
+pub async fn one(State(hub): State<Arc<Hub>>, PathArg(id): PathArg<String>) -> ApiResult<Json<ScanRow>> {
+    Ok(Json(hub.db(move |s| s.scan(&id)).await?))
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct UploadArgs {
+    /// The scan's file name; its extension names the format.
+    name: String,
+}
+
+/// A safe file name with a scan extension, or why not.
+pub fn check_name(name: &str, known: impl Fn(&std::path::Path) -> bool, what: &str) -> ApiResult<()> {
+    let path = std::path::Path::new(name);
+    let plain = path.file_name().and_then(|n| n.to_str()) == Some(name) && !name.starts_with('.');
+    if !plain {
+        return Err(ApiError::bad_request(format!("name {name:?} must be a plain file name")));
+    }
+    if !known(path) {
+        return Err(ApiError::new(
+            StatusCode::UNSUPPORTED_MEDIA_TYPE,
+            format!("name {name:?}: unknown {what} extension"),
+        ));
+    }
+    Ok(())
+}
+
+static UPLOADS: AtomicU64 = AtomicU64::new(0);
+
+/// Streams a request body to a new file under the uploads folder, refusing more than `limit_bytes`.
+pub async fn receive(hub: &Hub, body: Body, limit_bytes: u64) -> ApiResult<std::path::PathBuf> {
+    let n = UPLOADS.fetch_add(1, Ordering::Relaxed);
+    let part = hub.dirs.uploads.join(format!("upload-{}-{n}.part", std::process::id()));
+    let mut file = tokio::fs::File::create(&part)
+        .await
+        .map_err(|e| ApiError::internal(format!("{}: {e}", part.display())))?;
+    let mut stream = body.into_data_stream();
+    let mut written = 0u64;
+    while let Some(chunk) = stream.next().await {
+        let chunk = match chunk {
+            Ok(c) => c,
+            Err(e) => {
+                let _ = tokio::fs::remove_file(&part).await;
+                return Err(ApiError::bad_request(format!("upload interrupted: {e}")));
+            }
+        };
+        written += chunk.len() as u64;
+        if written > limit_bytes {
+            let _ = tokio::fs::remove_file(&part).await;
+            return Err(ApiError::new(
+                StatusCode::PAYLOAD_TOO_LARGE,
+                format!("upload larger than the limit of {} MiB ([server] max_upload_mb)", limit_bytes >> 20),
+            ));
+        }
+        if let Err(e) = file.write_all(&chunk).await {
+            let _ = tokio::fs::remove_file(&part).await;
+            return Err(ApiError::internal(format!("{}: {e}", part.display())));
+        }
+    }
+    if let Err(e) = file.sync_all().await {
+        let _ = tokio::fs::remove_file(&part).await;
+        return Err(ApiError::internal(format!("{}: {e}", part.display())));
+    }
+    if written == 0 {
+        let _ = tokio::fs::remove_file(&part).await;
+        return Err(ApiError::bad_request("upload is empty"));
+    }
+    Ok(part)
+}
+
+/// `POST /scans?name=hall.ply` with the file as the body: queued like an inbox arrival.
+pub async fn upload(
+    State(hub): State<Arc<Hub>>,
+    QueryArgs(args): QueryArgs<UploadArgs>,
+    body: Body,
+) -> ApiResult<(StatusCode, Json<ScanRow>)> {
+    check_name(&args.name, |p| CloudFormat::from_extension(p).is_some(), "scan")?;
+    let limit = hub.settings.server.max_upload_mb.saturating_mul(1 << 20);
+    let part = receive(&hub, body, limit).await?;
+    let id = intake::accept(&hub, &part, Some(&args.name), "upload")
+        .await
+        .map_err(|e| ApiError::internal(e.to_string()))?;
+    let row = hub.db(move |s| s.scan(&id)).await?;
+    Ok((StatusCode::ACCEPTED, Json(row)))
+}

@@ -1,0 +1,71 @@
+//! `scan2twin serve [--demo] [--listen ADDR]`: run the daemon (see
+//! [`scan2twin::daemon`]). With `--demo`, a generated model library is set up
+//! (when none exists) and the demo's scan and rescan are dropped into the inbox
+//! once the daemon listens, so a newcomer sees it work end to end.
+
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, Result};
+
+use scan2twin::config::Settings;
+use scan2twin::daemon::dirs::DataDirs;
+
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    /// Seed a generated model library and feed the demo's scan and rescan through the inbox.
+    #[arg(long)]
+    pub demo: bool,
+    /// Address to listen on (overrides [server] listen; port 0 picks a free port).
+    #[arg(long, value_name = "ADDR")]
+    pub listen: Option<String>,
+}
+
+pub fn run(args: &Args, settings: &Settings) -> Result<()> {
+    let mut settings = settings.clone();
+    if let Some(listen) = &args.listen {
+        settings.server.listen = listen.clone();
+    }
+    let demo = if args.demo { Some(prepare_demo(&settings)?) } else { None };
+    let runtime = tokio::runtime::Builder::new_multi_thread()
+        .enable_all()
+        .build()
+        .context("starting the async runtime")?;
+    runtime.block_on(scan2twin::daemon::serve(settings, move |addr, dirs| {
+        println!("scan2twin serving http://{addr}/api/v1 — data in {}, drop scans into {}", dirs.data.display(), dirs.inbox.display());
+        if let Some(scans) = demo {
+            let inbox = dirs.inbox.clone();
+            std::thread::spawn(move || drop_into_inbox(&scans, &inbox));
+        }
+    }))
+}
+
+/// The demo's library (generated models, unless a library exists) and its two
+/// simulated scans, under `<data_dir>/demo-input`.
+fn prepare_demo(settings: &Settings) -> Result<Vec<PathBuf>> {
+    let dirs = DataDirs::of(settings);
+    let input = dirs.data.join("demo-input");
+    std::fs::create_dir_all(&input).with_context(|| format!("creating {}", input.display()))?;
+    let input = std::fs::canonicalize(&input).unwrap_or(input);
+    println!("demo: generating the model library and two simulated scans in {}", input.display());
+    let candidates = super::demo::build_library(&dirs.library_db, &input, None)?;
+    let scans = super::demo::simulate_pair(&input, &dirs.library_db, &candidates, 8, 1)?;
+    println!(
+        "demo: {} models, a hall with {} machines; the rescan moves, removes and adds some",
+        candidates.len(),
+        scans.machines
+    );
+    Ok(vec![scans.scan1, scans.scan2])
+}
+
+/// Copies each file into the inbox the safe way: as `NAME.part`, then renamed.
+fn drop_into_inbox(files: &[PathBuf], inbox: &Path) {
+    for file in files {
+        let Some(name) = file.file_name() else { continue };
+        let part = inbox.join(format!("{}.part", name.to_string_lossy()));
+        let done = std::fs::copy(file, &part).and_then(|_| std::fs::rename(&part, inbox.join(name)));
+        match done {
+            Ok(()) => println!("demo: dropped {} into the inbox", name.to_string_lossy()),
+            Err(e) => eprintln!("error: demo: {}: {e}", part.display()),
+        }
+    }
+}

@@ -1,0 +1,68 @@
+//! The daemon's folders under the data directory (DESIGN.md's `./var` layout).
+
+use std::io;
+use std::path::{Path, PathBuf};
+
+use crate::config::Settings;
+
+/// Where everything the daemon keeps on disk lives.
+#[derive(Debug, Clone)]
+pub struct DataDirs {
+    pub data: PathBuf,
+    /// Watched for arriving scans.
+    pub inbox: PathBuf,
+    /// One folder per accepted scan, `scans/S-…/NAME`.
+    pub scans: PathBuf,
+    /// Unreadable scans, each with `NAME.reason.txt`.
+    pub quarantine: PathBuf,
+    /// Uploads being received.
+    pub uploads: PathBuf,
+    /// The twin database.
+    pub twin_db: PathBuf,
+    pub library_db: PathBuf,
+}
+
+impl DataDirs {
+    pub fn of(settings: &Settings) -> DataDirs {
+        let data = settings.data_dir.clone();
+        DataDirs {
+            inbox: settings.inbox_dir(),
+            scans: data.join("scans"),
+            quarantine: data.join("quarantine"),
+            uploads: data.join("uploads"),
+            twin_db: data.join("twin.sqlite"),
+            library_db: settings.library_db(),
+            data,
+        }
+    }
+
+    /// Creates every folder (not the databases).
+    pub fn create(&self) -> io::Result<()> {
+        for dir in [&self.data, &self.inbox, &self.scans, &self.quarantine, &self.uploads] {
+            std::fs::create_dir_all(dir)
+                .map_err(|e| io::Error::new(e.kind(), format!("{}: {e}", dir.display())))?;
+        }
+        Ok(())
+    }
+
+    /// Where an accepted scan's file goes.
+    pub fn scan_file(&self, scan_id: &str, file_name: &str) -> PathBuf {
+        self.scans.join(scan_id).join(file_name)
+    }
+}
+
+/// Moves a file, across file systems if need be (copy, sync, remove).
+pub fn move_file(from: &Path, to: &Path) -> io::Result<()> {
+    if let Some(dir) = to.parent() {
+        std::fs::create_dir_all(dir)?;
+    }
+    match std::fs::rename(from, to) {
+        Ok(()) => Ok(()),
+        Err(e) if e.kind() == io::ErrorKind::CrossesDevices => {
+            std::fs::copy(from, to)?;
+            std::fs::File::open(to)?.sync_all()?;
+            std::fs::remove_file(from)
+        }
+        Err(e) => Err(e),
+    }
+}

@@ -1,0 +1,233 @@
+//! The inbox: a scan counts as arrived only when it is complete, then it gets a
+//! scan row, moves to its own folder (`scans/S-…/`) and joins the queue.
+//!
+//! Complete means: renamed into the inbox (the `NAME.part` → `NAME` idiom) or
+//! closed after writing, and then its size and modification time stayed the same
+//! for `stable_ms`. A file seen only by the periodic sweep (files present at
+//! start-up, or an event the watcher missed) must stay unchanged three times as
+//! long, since no close was seen. `*.part` files and hidden files are ignored
+//! until renamed. The move out of the inbox is what makes a restart never take
+//! a scan twice; a crash between the row and the move is finished at start-up.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::time::{Duration, Instant, SystemTime};
+
+use notify::{EventKind, RecursiveMode, Watcher};
+use tokio::sync::{mpsc, watch};
+
+use super::dirs::move_file;
+use super::hub::Hub;
+
+/// How often the inbox is listed even without events, as a safety net.
+const SWEEP_EVERY: Duration = Duration::from_secs(3);
+/// How often pending files are looked at.
+const TICK: Duration = Duration::from_millis(200);
+
+/// A file waiting to become stable.
+#[derive(Debug, Clone)]
+struct Pending {
+    size: u64,
+    modified: Option<SystemTime>,
+    /// When size or time last changed (or the file was first seen).
+    since: Instant,
+    /// A close-after-write or a rename into the inbox was seen.
+    closed: bool,
+    /// Order of first sight, so simultaneous arrivals keep their order.
+    order: u64,
+}
+
+/// Whether a name in the inbox is a scan candidate.
+fn is_candidate(path: &Path) -> bool {
+    let Some(name) = path.file_name().and_then(|n| n.to_str()) else {
+        return false;
+    };
+    !(name.starts_with('.') || name.ends_with(".part") || name.ends_with(".tmp"))
+}
+
+/// Finishes what a crash interrupted: rows left `receiving` are queued when
+/// their file reached its folder, moved when it is still in the inbox, and
+/// forgotten when the file is gone.
+pub async fn recover(hub: &Arc<Hub>) -> anyhow::Result<()> {
+    let receiving = hub.db(|s| s.receiving()).await?;
+    for scan in receiving {
+        let target = PathBuf::from(&scan.path);
+        let in_inbox = hub.dirs.inbox.join(&scan.file_name);
+        if !target.exists() && in_inbox.exists() {
+            move_file(&in_inbox, &target)?;
+        }
+        let id = scan.id.clone();
+        if target.exists() {
+            hub.db(move |s| s.mark_queued(&id)).await?;
+            tracing::info!(scan = %scan.id, "recovered a scan received before the restart");
+        } else {
+            hub.db(move |s| s.delete_receiving(&id)).await?;
+            tracing::warn!(scan = %scan.id, file = %scan.file_name, "a scan row whose file vanished before the restart was dropped");
+        }
+    }
+    let requeued = hub.db(|s| s.requeue_interrupted()).await?;
+    if requeued > 0 {
+        tracing::warn!(requeued, "scans interrupted by a stop are queued again");
+    }
+    Ok(())
+}
+
+/// Takes a complete file into the twin: scan row, move, queue. Returns the scan
+/// id. `name` is the scan's file name (default: the file's own).
+pub async fn accept(
+    hub: &Arc<Hub>,
+    file: &Path,
+    name: Option<&str>,
+    source: &'static str,
+) -> anyhow::Result<String> {
+    let file_name = name
+        .or_else(|| file.file_name().and_then(|n| n.to_str()))
+        .unwrap_or("scan")
+        .to_string();
+    let bytes = std::fs::metadata(file)?.len();
+    let dirs = hub.dirs.clone();
+    let name = file_name.clone();
+    let row = hub
+        .db(move |s| {
+            s.insert_scan(&name, source, bytes, |id| {
+                dirs.scan_file(id, &name).display().to_string()
+            })
+        })
+        .await?;
+    move_file(file, Path::new(&row.path))?;
+    let id = row.id.clone();
+    hub.db(move |s| s.mark_queued(&id)).await?;
+    tracing::info!(scan = %row.id, file = %file_name, bytes, source, "scan queued");
+    hub.emit("scan_queued", Some(row.id.clone())).await;
+    hub.queued.notify_one();
+    Ok(row.id)
+}
+
+/// Watches the inbox until `shutdown` turns true.
+pub async fn run(hub: Arc<Hub>, mut shutdown: watch::Receiver<bool>) -> anyhow::Result<()> {
+    let inbox = hub.dirs.inbox.clone();
+    let (tx, mut rx) = mpsc::channel::<(PathBuf, bool)>(1024);
+    let mut watcher = notify::recommended_watcher(move |res: notify::Result<notify::Event>| {
+        let Ok(event) = res else { return };
+        let closed = matches!(
+            event.kind,
+            EventKind::Access(notify::event::AccessKind::Close(notify::event::AccessMode::Write))
+                | EventKind::Modify(notify::event::ModifyKind::Name(_))
+        );
+        for path in event.paths {
+            // A full channel only delays the file to the next sweep.
+            let _ = tx.try_send((path, closed));
+        }
+    })?;
+    watcher.watch(&inbox, RecursiveMode::NonRecursive)?;
+    tracing::info!(inbox = %inbox.display(), "watching the inbox");
+
+    let stable = Duration::from_millis(hub.settings.inbox.stable_ms);
+    let mut pending: BTreeMap<PathBuf, Pending> = BTreeMap::new();
+    let mut order = 0u64;
+    sweep(&inbox, &mut pending, &mut order);
+    let mut last_sweep = Instant::now();
+    let mut tick = tokio::time::interval(TICK);
+    loop {
+        tokio::select! {
+            _ = shutdown.changed() => break,
+            Some((path, closed)) = rx.recv() => {
+                if path.parent() == Some(inbox.as_path()) && is_candidate(&path) {
+                    let entry = pending.entry(path).or_insert_with(|| {
+                        order += 1;
+                        Pending { size: u64::MAX, modified: None, since: Instant::now(), closed, order }
+                    });
+                    entry.closed |= closed;
+                }
+            }
+            _ = tick.tick() => {
+                if last_sweep.elapsed() >= SWEEP_EVERY {
+                    sweep(&inbox, &mut pending, &mut order);
+                    last_sweep = Instant::now();
+                }
+                for path in ready(&mut pending, stable) {
+                    if let Err(e) = accept(&hub, &path, None, "inbox").await {
+                        tracing::error!(file = %path.display(), error = %e, "could not take a scan from the inbox; it stays there");
+                    }
+                }
+            }
+        }
+    }
+    drop(watcher);
+    Ok(())
+}
+
+/// Adds every candidate file in the inbox that is not pending yet, oldest first.
+fn sweep(inbox: &Path, pending: &mut BTreeMap<PathBuf, Pending>, order: &mut u64) {
+    let Ok(entries) = std::fs::read_dir(inbox) else {
+        return;
+    };
+    let mut found: Vec<(Option<SystemTime>, PathBuf)> = entries
+        .filter_map(|e| e.ok())
+        .filter(|e| e.file_type().map(|t| t.is_file()).unwrap_or(false))
+        .map(|e| (e.metadata().ok().and_then(|m| m.modified().ok()), e.path()))
+        .filter(|(_, p)| is_candidate(p) && !pending.contains_key(p))
+        .collect();
+    found.sort();
+    for (_, path) in found {
+        *order += 1;
+        pending.insert(
+            path,
+            Pending { size: u64::MAX, modified: None, since: Instant::now(), closed: false, order: *order },
+        );
+    }
+}
+
+/// The pending files that are complete, in arrival order; they leave `pending`.
+fn ready(pending: &mut BTreeMap<PathBuf, Pending>, stable: Duration) -> Vec<PathBuf> {
+    let mut done = Vec::new();
+    pending.retain(|path, p| {
+        let Ok(meta) = std::fs::metadata(path) else {
+            return false; // gone (renamed away or deleted)
+        };
+        let modified = meta.modified().ok();
+        if meta.len() != p.size || modified != p.modified {
+            p.size = meta.len();
+            p.modified = modified;
+            p.since = Instant::now();
+            return true;
+        }
+        let needed = if p.closed { stable } else { stable * 3 };
+        if p.since.elapsed() >= needed {
+            done.push((p.order, path.clone()));
+            return false;
+        }
+        true
+    });
+    done.sort();
+    done.into_iter().map(|(_, p)| p).collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn part_and_hidden_files_wait_for_their_rename() {
+        assert!(is_candidate(Path::new("/in/hall.ply")));
+        assert!(!is_candidate(Path::new("/in/hall.ply.part")));
+        assert!(!is_candidate(Path::new("/in/.hall.ply")));
+    }
+
+    #[test]
+    fn a_growing_file_is_not_ready_until_it_stays_the_same() {
+        let dir = tempfile::tempdir().unwrap();
+        let f = dir.path().join("a.ply");
+        std::fs::write(&f, b"12").unwrap();
+        let mut pending = BTreeMap::new();
+        let mut order = 0;
+        sweep(dir.path(), &mut pending, &mut order);
+        pending.get_mut(&f).unwrap().closed = true;
+        assert!(ready(&mut pending, Duration::ZERO).is_empty(), "first look records the size");
+        std::fs::write(&f, b"1234").unwrap();
+        assert!(ready(&mut pending, Duration::from_secs(60)).is_empty());
+        assert_eq!(ready(&mut pending, Duration::ZERO), vec![f]);
+        assert!(pending.is_empty());
+    }
+}

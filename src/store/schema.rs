@@ -1,0 +1,116 @@
+//! The twin database's schema and its migrations, applied in order at open.
+
+use rusqlite::Connection;
+
+/// Each step brings the schema from version `index` to `index + 1`.
+const MIGRATIONS: &[&str] = &[r#"
+CREATE TABLE scans (
+    seq         INTEGER PRIMARY KEY AUTOINCREMENT,
+    id          TEXT NOT NULL UNIQUE,
+    file_name   TEXT NOT NULL,
+    source      TEXT NOT NULL,
+    path        TEXT NOT NULL,
+    bytes       INTEGER NOT NULL,
+    sha256      TEXT,
+    points      INTEGER,
+    status      TEXT NOT NULL,
+    attempts    INTEGER NOT NULL DEFAULT 0,
+    error       TEXT,
+    received_at TEXT NOT NULL,
+    started_at  TEXT,
+    finished_at TEXT,
+    timings     TEXT,
+    version     INTEGER
+);
+CREATE INDEX scans_status ON scans(status, seq);
+
+CREATE TABLE layout_versions (
+    version    INTEGER PRIMARY KEY,
+    scan_id    TEXT REFERENCES scans(id),
+    kind       TEXT NOT NULL,
+    created_at TEXT NOT NULL,
+    note       TEXT,
+    layout     TEXT NOT NULL
+);
+CREATE INDEX layout_versions_time ON layout_versions(created_at);
+
+CREATE TABLE placements (
+    version   INTEGER NOT NULL REFERENCES layout_versions(version),
+    facility  TEXT NOT NULL,
+    model     TEXT NOT NULL,
+    status    TEXT NOT NULL,
+    placement TEXT NOT NULL,
+    PRIMARY KEY (version, facility)
+);
+CREATE INDEX placements_facility ON placements(facility, version);
+
+CREATE TABLE facilities (
+    id              TEXT PRIMARY KEY,
+    model           TEXT NOT NULL,
+    status          TEXT NOT NULL,
+    first_version   INTEGER NOT NULL,
+    last_version    INTEGER NOT NULL,
+    removed_version INTEGER
+);
+
+CREATE TABLE changes (
+    seq      INTEGER PRIMARY KEY AUTOINCREMENT,
+    version  INTEGER NOT NULL REFERENCES layout_versions(version),
+    scan_id  TEXT,
+    time     TEXT NOT NULL,
+    kind     TEXT NOT NULL,
+    facility TEXT NOT NULL,
+    change   TEXT NOT NULL
+);
+CREATE INDEX changes_time ON changes(time);
+
+CREATE TABLE events (
+    seq     INTEGER PRIMARY KEY AUTOINCREMENT,
+    id      TEXT NOT NULL UNIQUE,
+    type    TEXT NOT NULL,
+    time    TEXT NOT NULL,
+    scan_id TEXT,
+    body    TEXT NOT NULL
+);
+
+CREATE TABLE deliveries (
+    event_seq       INTEGER NOT NULL REFERENCES events(seq),
+    webhook         TEXT NOT NULL,
+    state           TEXT NOT NULL,
+    attempts        INTEGER NOT NULL DEFAULT 0,
+    next_attempt_at TEXT NOT NULL,
+    last_error      TEXT,
+    delivered_at    TEXT,
+    PRIMARY KEY (event_seq, webhook)
+);
+CREATE INDEX deliveries_due ON deliveries(state, next_attempt_at);
+"#];
+
+/// Why the schema could not be brought up to date.
+#[derive(Debug)]
+pub enum MigrateError {
+    Sqlite(rusqlite::Error),
+    TooNew { found: i64, known: i64 },
+}
+
+impl From<rusqlite::Error> for MigrateError {
+    fn from(e: rusqlite::Error) -> Self {
+        MigrateError::Sqlite(e)
+    }
+}
+
+/// Applies the migrations the database has not seen, each in its own transaction.
+pub fn migrate(conn: &mut Connection) -> Result<(), MigrateError> {
+    let found: i64 = conn.query_row("PRAGMA user_version", [], |r| r.get(0))?;
+    let known = MIGRATIONS.len() as i64;
+    if found > known {
+        return Err(MigrateError::TooNew { found, known });
+    }
+    for (index, sql) in MIGRATIONS.iter().enumerate().skip(found as usize) {
+        let tx = conn.transaction()?;
+        tx.execute_batch(sql)?;
+        tx.pragma_update(None, "user_version", index as i64 + 1)?;
+        tx.commit()?;
+    }
+    Ok(())
+}

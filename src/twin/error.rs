@@ -1,0 +1,37 @@
+//! Why a scan could not be processed, and whether it is the file's fault.
+
+use std::io::ErrorKind;
+use std::path::PathBuf;
+
+/// A scan that failed. [`Error::is_bad_input`] tells the daemon whether to
+/// quarantine the file (it will never work) or to retry later (the library,
+/// the disk or the database was the problem).
+#[derive(Debug, thiserror::Error)]
+pub enum Error {
+    /// The scan file cannot be read as a scan.
+    #[error(transparent)]
+    Read(#[from] crate::io::Error),
+    #[error("{}: the scan holds no points", .0.display())]
+    NoPoints(PathBuf),
+    #[error("{}: no model library there (create one with `scan2twin library import`)", .0.display())]
+    NoLibrary(PathBuf),
+    #[error("{}: the model library holds no models (add some with `scan2twin library import`)", .0.display())]
+    EmptyLibrary(PathBuf),
+    #[error(transparent)]
+    Library(#[from] crate::library::Error),
+}
+
+impl Error {
+    /// The scan file itself is at fault: retrying cannot help.
+    pub fn is_bad_input(&self) -> bool {
+        match self {
+            Error::Read(crate::io::Error::Io { source, .. }) => matches!(
+                source.kind(),
+                ErrorKind::NotFound | ErrorKind::UnexpectedEof | ErrorKind::InvalidData
+            ),
+            Error::Read(_) => true,
+            Error::NoPoints(_) => true,
+            Error::NoLibrary(_) | Error::EmptyLibrary(_) | Error::Library(_) => false,
+        }
+    }
+}

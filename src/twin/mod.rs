@@ -1,0 +1,310 @@
+//! One scan end to end: the only place that composes the geometry steps.
+//!
+//! [`Twin`] holds what stays warm between scans — the model bank (samples,
+//! pyramids and KD-trees built on first use) and the parameters — and
+//! [`Twin::process`] takes one scan file and the current layout (or none) to the
+//! next layout:
+//!
+//! ```text
+//! read ─► (no layout yet)  segment ─► register every region  ─► layout
+//!     └─► (a layout)       track from the last poses          ─► layout ─► diff
+//! ```
+//!
+//! The CLI (`register`, `demo`) and the daemon (`serve`) are thin edges around
+//! it, so they cannot drift apart. The bank is rebuilt only when the library's
+//! models change ([`Twin::refresh_library`]); extents written into the layout come
+//! from the bank's own entries, so a library edited meanwhile cannot mix sizes.
+
+pub mod edit;
+mod error;
+
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use serde::Serialize;
+
+use crate::io::read_cloud;
+use crate::layout::{diff, Diff, DiffParams, Layout, ScanRef};
+use crate::library::{import::sha256_file, Library};
+use crate::register::bank::ModelBank;
+use crate::register::layout::to_layout;
+use crate::register::pipeline::{register_regions, register_segmented, RegionInput, RegisterParams};
+use crate::segment::{segment, Region, SegmentParams};
+use crate::track::{track, FacilityTrack, TrackParams};
+
+pub use error::Error;
+
+/// Every setting a scan's processing reads, with the defaults of each step.
+#[derive(Debug, Clone, Default)]
+pub struct TwinParams {
+    pub segment: SegmentParams,
+    /// Registration of first scans; tracking registers its new clusters with
+    /// `track.register`, which [`TwinParams::with_register`] keeps equal.
+    pub register: RegisterParams,
+    pub track: TrackParams,
+    pub diff: DiffParams,
+}
+
+impl TwinParams {
+    /// The same registration settings for first scans and for tracking.
+    pub fn with_register(mut self, register: RegisterParams) -> Self {
+        self.register = register;
+        self.track.register = register;
+        self
+    }
+}
+
+/// One scan to process.
+#[derive(Debug, Clone, Default)]
+pub struct ScanInput {
+    pub path: PathBuf,
+    /// The scan's id (`S-…`) and time (RFC 3339), recorded in `layout.scan`.
+    pub id: Option<String>,
+    pub time: Option<String>,
+    /// Regions a person drew; `None` segments the scan automatically. Ignored
+    /// when there is a previous layout (tracking finds its own clusters).
+    pub regions: Option<Vec<RegionInput>>,
+}
+
+/// Seconds per stage of one scan.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize)]
+pub struct StageTimings {
+    pub read_secs: f64,
+    pub segment_secs: f64,
+    /// Registration of first-scan regions, or tracking less its segmentation.
+    pub register_secs: f64,
+    pub diff_secs: f64,
+    pub total_secs: f64,
+}
+
+/// What one scan gave.
+#[derive(Debug, Clone)]
+pub struct ScanReport {
+    pub layout: Layout,
+    /// Changes from the previous layout (`None` for a first scan).
+    pub diff: Option<Diff>,
+    /// The regions registered (first scans; empty when tracking).
+    pub regions: Vec<Region>,
+    /// Per known facility: how tracking resolved it (empty for a first scan).
+    pub facilities: Vec<FacilityTrack>,
+    pub timings: StageTimings,
+}
+
+/// The warm state between scans: the library's bank and the parameters.
+pub struct Twin {
+    library_path: PathBuf,
+    bank: ModelBank,
+    /// `(name, sha256)` of every model the bank was built from, sorted.
+    fingerprint: Vec<(String, String)>,
+    params: TwinParams,
+}
+
+impl std::fmt::Debug for Twin {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Twin")
+            .field("library", &self.library_path)
+            .field("models", &self.fingerprint.len())
+            .finish()
+    }
+}
+
+impl Twin {
+    /// A twin on the library at `library_path`, which must exist and hold models.
+    pub fn open(library_path: &Path, params: TwinParams) -> Result<Twin, Error> {
+        let (bank, fingerprint) = load_bank(library_path)?;
+        Ok(Twin {
+            library_path: library_path.to_path_buf(),
+            bank,
+            fingerprint,
+            params,
+        })
+    }
+
+    pub fn params(&self) -> &TwinParams {
+        &self.params
+    }
+
+    pub fn bank(&self) -> &ModelBank {
+        &self.bank
+    }
+
+    pub fn library_path(&self) -> &Path {
+        &self.library_path
+    }
+
+    /// Rebuilds the bank when the library's models changed since it was built;
+    /// returns whether it did.
+    pub fn refresh_library(&mut self) -> Result<bool, Error> {
+        let library = open_library(&self.library_path)?;
+        if fingerprint(&library)? == self.fingerprint {
+            return Ok(false);
+        }
+        let (bank, fingerprint) = load_bank(&self.library_path)?;
+        tracing::info!(library = %self.library_path.display(), models = fingerprint.len(), "library changed; model bank rebuilt");
+        self.bank = bank;
+        self.fingerprint = fingerprint;
+        Ok(true)
+    }
+
+    /// One scan to the next layout (module doc). `previous` is the current
+    /// layout; `None` (or a layout without placements) registers from scratch.
+    pub fn process(&self, scan: &ScanInput, previous: Option<&Layout>) -> Result<ScanReport, Error> {
+        let span = tracing::info_span!("scan", id = scan.id.as_deref().unwrap_or("-"), file = %scan.path.display());
+        let _enter = span.enter();
+        let started = Instant::now();
+        let mut timings = StageTimings::default();
+        let file = read_cloud(&scan.path)?;
+        if file.cloud.is_empty() {
+            return Err(Error::NoPoints(scan.path.clone()));
+        }
+        let cloud = file.cloud;
+        timings.read_secs = started.elapsed().as_secs_f64();
+        let scan_ref = ScanRef {
+            file: absolute(&scan.path).display().to_string(),
+            points: cloud.len() as u64,
+            sha256: sha256_file(&scan.path)?,
+            id: scan.id.clone(),
+            time: scan.time.clone(),
+        };
+        let previous = previous.filter(|l| !l.placements.is_empty());
+        let mut report = match previous {
+            None => self.register_first(&cloud, scan, scan_ref, &mut timings),
+            Some(previous) => {
+                let t = Instant::now();
+                let out = track(&cloud, previous, &self.bank, &self.params.track);
+                timings.segment_secs = out.timings.segment_secs;
+                timings.register_secs = t.elapsed().as_secs_f64() - out.timings.segment_secs;
+                let mut layout = out.layout;
+                layout.scan = scan_ref;
+                keep_manual(previous, &mut layout);
+                ScanReport {
+                    layout,
+                    diff: None,
+                    regions: Vec::new(),
+                    facilities: out.facilities,
+                    timings,
+                }
+            }
+        };
+        if let Some(previous) = previous {
+            let t = Instant::now();
+            report.diff = Some(diff(previous, &report.layout, &self.params.diff));
+            report.timings.diff_secs = t.elapsed().as_secs_f64();
+        }
+        report.timings.total_secs = started.elapsed().as_secs_f64();
+        tracing::info!(
+            facilities = report.layout.placements.len(),
+            changes = report.diff.as_ref().map_or(0, |d| d.changes.len()),
+            total_secs = report.timings.total_secs,
+            "scan processed"
+        );
+        Ok(report)
+    }
+
+    /// A first scan: the given regions, or automatic segmentation, each registered.
+    fn register_first(
+        &self,
+        cloud: &crate::cloud::PointCloud,
+        scan: &ScanInput,
+        scan_ref: ScanRef,
+        timings: &mut StageTimings,
+    ) -> ScanReport {
+        let t = Instant::now();
+        let (outcomes, regions) = match &scan.regions {
+            Some(regions) => {
+                let outcomes = register_regions(cloud, regions, &self.bank, &self.params.register);
+                let regions = regions
+                    .iter()
+                    .map(|r| Region {
+                        id: r.id.clone(),
+                        min: r.bounds.min,
+                        max: r.bounds.max,
+                        points: 0,
+                    })
+                    .collect();
+                timings.register_secs = t.elapsed().as_secs_f64();
+                (outcomes, regions)
+            }
+            None => {
+                let seg = segment(cloud, &self.params.segment);
+                timings.segment_secs = t.elapsed().as_secs_f64();
+                let t = Instant::now();
+                let outcomes = register_segmented(cloud, &seg, &self.bank, &self.params.register);
+                timings.register_secs = t.elapsed().as_secs_f64();
+                (outcomes, seg.regions)
+            }
+        };
+        let entries = self.bank.entries();
+        let layout = to_layout(
+            &outcomes,
+            |i| {
+                entries
+                    .get(i)
+                    .map_or([0.0; 3], |e| [e.length_m, e.width_m, e.height_m])
+            },
+            scan_ref,
+        );
+        ScanReport {
+            layout,
+            diff: None,
+            regions,
+            facilities: Vec::new(),
+            timings: *timings,
+        }
+    }
+}
+
+/// What people said through the API outlives the rescan: names carry over, and a
+/// confirmed facility keeps its model (a different model proposed by tracking is
+/// refused: the confirmed placement stays, `uncertain`, with the proposal logged).
+fn keep_manual(previous: &Layout, layout: &mut Layout) {
+    for p in &mut layout.placements {
+        let Some(q) = previous.placements.iter().find(|q| q.facility == p.facility) else {
+            continue;
+        };
+        if p.name.is_none() {
+            p.name = q.name.clone();
+        }
+        if !q.confirmed {
+            continue;
+        }
+        if p.model != q.model && p.status != crate::layout::Status::NotObserved {
+            tracing::warn!(facility = %p.facility, confirmed = %q.model, proposed = %p.model, "tracking proposed another model for a confirmed facility; the confirmed one is kept");
+            let mut kept = q.clone();
+            kept.status = crate::layout::Status::Uncertain;
+            *p = kept;
+        }
+        p.confirmed = true;
+    }
+}
+
+/// The library at `path`; refuses to create one (only `library import` does).
+fn open_library(path: &Path) -> Result<Library, Error> {
+    if !path.is_file() {
+        return Err(Error::NoLibrary(path.to_path_buf()));
+    }
+    Ok(Library::open(path)?)
+}
+
+fn fingerprint(library: &Library) -> Result<Vec<(String, String)>, Error> {
+    let mut f: Vec<(String, String)> = library
+        .list()?
+        .into_iter()
+        .map(|r| (r.name, r.sha256))
+        .collect();
+    f.sort();
+    Ok(f)
+}
+
+fn load_bank(path: &Path) -> Result<(ModelBank, Vec<(String, String)>), Error> {
+    let library = open_library(path)?;
+    let fingerprint = fingerprint(&library)?;
+    if fingerprint.is_empty() {
+        return Err(Error::EmptyLibrary(path.to_path_buf()));
+    }
+    Ok((ModelBank::from_library(library)?, fingerprint))
+}
+
+fn absolute(path: &Path) -> PathBuf {
+    std::fs::canonicalize(path).unwrap_or_else(|_| path.to_path_buf())
+}
