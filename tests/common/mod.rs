@@ -15,3 +15,4 @@ pub fn data_dir() -> PathBuf {
 pub fn data(rel: &str) -> PathBuf {
     data_dir().join(rel)
 }
+pub mod daemon;

@@ -1,0 +1,344 @@
+//! The daemon as its users meet it: the real binary on port 0, a real inbox,
+//! real HTTP, `kill -9`. Scans are simulated halls of real machine models
+//! (../shared/data/models) with ground truth.
+
+mod common;
+
+use std::ffi::OsStr;
+use std::path::{Path, PathBuf};
+use std::sync::OnceLock;
+use std::time::Duration;
+
+use common::daemon::{drop_scan, run_ok, Daemon};
+use serde_json::Value;
+
+const MODELS: [&str; 6] = [
+    "ariac/conveyor_belt.stl",
+    "ariac/assembly_table.stl",
+    "aws_warehouse/ShelfD_01.stl",
+    "gazebo/dumpster.stl",
+    "gazebo/control_console.stl",
+    "gazebo/jersey_barrier.stl",
+];
+
+/// Made once per test run: a library and simulated scans.
+struct Fixture {
+    _dir: tempfile::TempDir,
+    library: PathBuf,
+    /// A hall and its rescan (moves, a removal, an arrival), with truth files beside.
+    /// The rescan's seed is one whose arrival is not a second copy of the model
+    /// that moved far: a copy arriving while its twin moves is ambiguous (either
+    /// may be called the moved one), which no scan can decide.
+    scan1: PathBuf,
+    scan2: PathBuf,
+    /// A small hall (two machines, coarse), for load tests.
+    small: PathBuf,
+}
+
+fn os(s: &Path) -> &OsStr {
+    s.as_os_str()
+}
+
+fn fixture() -> &'static Fixture {
+    static F: OnceLock<Fixture> = OnceLock::new();
+    F.get_or_init(|| {
+        let dir = tempfile::tempdir().expect("temp dir");
+        let library = dir.path().join("library.sqlite");
+        let mut args: Vec<std::ffi::OsString> = vec!["library".into(), "import".into(), "--db".into(), library.clone().into()];
+        args.extend(MODELS.iter().map(|m| common::data(&format!("models/{m}")).into_os_string()));
+        let refs: Vec<&OsStr> = args.iter().map(|a| a.as_os_str()).collect();
+        run_ok(&refs);
+        let scan1 = dir.path().join("hall.ply");
+        run_ok(&[
+            "simulate".as_ref(), "--random".as_ref(), "5".as_ref(), "--library".as_ref(), os(&library),
+            "--seed".as_ref(), "21".as_ref(), "--hall-m".as_ref(), "16".as_ref(), "12".as_ref(), "5".as_ref(),
+            "--stations".as_ref(), "4".as_ref(), "--step-deg".as_ref(), "0.3".as_ref(), "--out".as_ref(), os(&scan1),
+        ]);
+        let scan2 = dir.path().join("rescan.ply");
+        run_ok(&[
+            "simulate".as_ref(), os(&dir.path().join("hall.scene.json")), "--rescan".as_ref(),
+            "--seed".as_ref(), "23".as_ref(), "--out".as_ref(), os(&scan2),
+        ]);
+        let small = dir.path().join("small.ply");
+        run_ok(&[
+            "simulate".as_ref(), "--random".as_ref(), "2".as_ref(), "--library".as_ref(), os(&library),
+            "--seed".as_ref(), "5".as_ref(), "--hall-m".as_ref(), "10".as_ref(), "8".as_ref(), "4".as_ref(),
+            "--stations".as_ref(), "2".as_ref(), "--step-deg".as_ref(), "0.6".as_ref(), "--out".as_ref(), os(&small),
+        ]);
+        Fixture { library, scan1, scan2, small, _dir: dir }
+    })
+}
+
+/// A fresh data folder holding a copy of the fixture's library.
+fn data_dir() -> tempfile::TempDir {
+    let dir = tempfile::tempdir().expect("data dir");
+    std::fs::copy(&fixture().library, dir.path().join("library.sqlite")).expect("copy library");
+    dir
+}
+
+fn json_file(path: &Path) -> Value {
+    serde_json::from_str(&std::fs::read_to_string(path).expect("read json")).expect("parse json")
+}
+
+fn translation(m: &Value) -> [f64; 2] {
+    [m[0][3].as_f64().unwrap_or(f64::NAN), m[1][3].as_f64().unwrap_or(f64::NAN)]
+}
+
+fn dist(a: [f64; 2], b: [f64; 2]) -> f64 {
+    ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)).sqrt()
+}
+
+/// The daemon's facility of `model` standing nearest to `at` in `placements`,
+/// within 2 m (a symmetric model's origin may sit on the other side of its
+/// footprint when registration found it turned by 180°).
+fn facility_at(placements: &[Value], model: &Value, at: [f64; 2]) -> Option<String> {
+    placements
+        .iter()
+        .filter(|p| p["model"] == *model)
+        .map(|p| (dist(translation(&p["world_from_model"]), at), p["facility"].as_str().unwrap_or("").to_string()))
+        .filter(|(d, _)| *d < 2.0)
+        .min_by(|a, b| a.0.total_cmp(&b.0))
+        .map(|(_, id)| id)
+}
+
+#[test]
+fn two_scans_through_the_inbox_give_the_true_changes_and_the_history() {
+    let f = fixture();
+    let data = data_dir();
+    let daemon = Daemon::start(data.path(), &[]);
+    let inbox = data.path().join("inbox");
+    drop_scan(&f.scan1, &inbox, "hall.ply");
+    drop_scan(&f.scan2, &inbox, "rescan.ply");
+    let scans = daemon.wait_for_scans(2, 300);
+    assert!(scans.iter().all(|s| s["status"] == "done"), "{scans:#?}");
+    assert_eq!(scans[0]["file_name"], "hall.ply");
+    assert!(!inbox.join("hall.ply").exists() && !inbox.join("rescan.ply").exists(), "processed scans leave the inbox");
+
+    // Version 1 holds every true machine, version 2 is current.
+    let (status, v1) = daemon.get("/layout?at=S-000001");
+    assert_eq!(status, 200, "{v1}");
+    let v1 = v1["placements"].as_array().cloned().unwrap_or_default();
+    let truth1 = json_file(&f.scan1.with_file_name("hall.gt.json"));
+    let truth1 = truth1["placements"].as_array().cloned().unwrap_or_default();
+    assert_eq!(v1.len(), truth1.len(), "first layout: {v1:#?}");
+    let (_, current) = daemon.get("/layout");
+    assert_eq!(current["version"]["version"], 2);
+    assert_eq!(current["scan"]["id"], "S-000002");
+    let (_, by_time) = daemon.get(&format!("/layout?at={}", scans[0]["finished_at"].as_str().unwrap_or("")));
+    assert_eq!(by_time["version"]["version"], 1);
+
+    // Exactly the true changes, each on the daemon's facility standing where the truth's stood.
+    let truth = json_file(&f.scan2.with_file_name("rescan.changes.json"));
+    let truth = truth["changes"].as_array().cloned().unwrap_or_default();
+    let (_, changes) = daemon.get("/changes");
+    let changes = changes.as_array().cloned().unwrap_or_default();
+    eprintln!("true: {truth:#?}\nfound: {changes:#?}");
+    let current_placements = current["placements"].as_array().cloned().unwrap_or_default();
+    for t in &truth {
+        let kind = t["kind"].as_str().unwrap_or("");
+        let id = match kind {
+            "added" => facility_at(&current_placements, &t["model"], translation(&t["after"])),
+            _ => facility_at(&v1, &t["model"], translation(&t["before"])),
+        }
+        .unwrap_or_else(|| panic!("no facility where the true {kind} change is: {t}"));
+        assert!(
+            changes.iter().any(|c| c["kind"] == kind && c["facility"] == id.as_str()),
+            "true {kind} of {id} not reported: {changes:#?}"
+        );
+    }
+    assert_eq!(changes.len(), truth.len(), "extra changes: {changes:#?}");
+
+    // Each facility's history: a moved one has two versions, a removed one one.
+    for c in &changes {
+        let id = c["facility"].as_str().unwrap_or("");
+        let (status, h) = daemon.get(&format!("/facilities/{id}/history"));
+        assert_eq!(status, 200);
+        let versions = h["history"].as_array().map_or(0, |a| a.len());
+        let expected = match c["kind"].as_str() {
+            Some("moved") => 2,
+            _ => 1,
+        };
+        assert_eq!(versions, expected, "{id}: {h:#}");
+    }
+    let (status, _) = daemon.get("/facilities/F-9999/history");
+    assert_eq!(status, 404);
+}
+
+#[test]
+fn kill_9_while_processing_then_restart_processes_the_scan_exactly_once() {
+    let f = fixture();
+    let data = data_dir();
+    let mut daemon = Daemon::start(data.path(), &[]);
+    let inbox = data.path().join("inbox");
+    drop_scan(&f.scan1, &inbox, "hall.ply");
+    // Wait until the scan is being processed, then kill the daemon hard.
+    let deadline = std::time::Instant::now() + Duration::from_secs(60);
+    loop {
+        let (_, scans) = daemon.get("/scans");
+        if scans[0]["status"] == "processing" {
+            break;
+        }
+        assert!(std::time::Instant::now() < deadline, "never processing: {scans}");
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    daemon.kill();
+    let daemon = Daemon::start(data.path(), &[]);
+    let scans = daemon.wait_for_scans(1, 300);
+    assert_eq!(scans.len(), 1, "{scans:#?}");
+    assert_eq!(scans[0]["status"], "done");
+    assert_eq!(scans[0]["attempts"], 2, "processed again after the kill, once");
+    let (_, health) = daemon.get("/health");
+    assert_eq!((health["scans"].as_i64(), health["layout_versions"].as_i64(), health["changes"].as_i64()), (Some(1), Some(1), Some(0)), "{health}");
+    // A third start finds nothing left to do.
+    drop(daemon);
+    let daemon = Daemon::start(data.path(), &[]);
+    std::thread::sleep(Duration::from_secs(2));
+    let (_, health) = daemon.get("/health");
+    assert_eq!((health["scans"].as_i64(), health["layout_versions"].as_i64(), health["queue"].as_i64()), (Some(1), Some(1), Some(0)), "{health}");
+}
+
+#[test]
+fn twenty_scans_at_once_three_broken_are_taken_in_order_and_quarantined() {
+    let f = fixture();
+    let data = data_dir();
+    let daemon = Daemon::start(data.path(), &[]);
+    let inbox = data.path().join("inbox");
+    let staging = data.path().join("staging");
+    std::fs::create_dir_all(&staging).expect("staging");
+    let broken: [(usize, &str, Vec<u8>); 3] = [
+        (4, "truncated.ply", std::fs::read(&f.small).expect("small")[..2000].to_vec()),
+        (9, "empty.ply", Vec::new()),
+        (15, "garbage.las", b"this is not a LAS file at all, just words".repeat(10)),
+    ];
+    let mut names = Vec::new();
+    for k in 0..20 {
+        let (name, path) = match broken.iter().find(|b| b.0 == k) {
+            Some((_, name, bytes)) => {
+                let p = staging.join(name);
+                std::fs::write(&p, bytes).expect("write broken");
+                (name.to_string(), p)
+            }
+            None => (format!("scan{k:02}.ply"), f.small.clone()),
+        };
+        drop_scan(&path, &inbox, &name);
+        names.push(name);
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let scans = daemon.wait_for_scans(20, 600);
+    let order: Vec<&str> = scans.iter().map(|s| s["file_name"].as_str().unwrap_or("")).collect();
+    assert_eq!(order, names.iter().map(String::as_str).collect::<Vec<_>>(), "arrival order");
+    for s in &scans {
+        let name = s["file_name"].as_str().unwrap_or("");
+        let bad = broken.iter().any(|b| b.1 == name);
+        assert_eq!(s["status"], if bad { "failed" } else { "done" }, "{s:#}");
+        if bad {
+            let q = data.path().join("quarantine").join(format!("{}-{name}", s["id"].as_str().unwrap_or("")));
+            let reason = std::fs::read_to_string(q.with_file_name(format!("{}.reason.txt", q.file_name().unwrap_or_default().to_string_lossy())))
+                .expect("reason file");
+            assert!(reason.contains(name), "{reason}");
+            assert!(s["error"].as_str().is_some_and(|e| !e.is_empty()));
+        }
+    }
+    let done: Vec<i64> = scans.iter().filter(|s| s["status"] == "done").filter_map(|s| s["version"].as_i64()).collect();
+    assert_eq!(done, (1..=17).collect::<Vec<_>>(), "each good scan one version, in order");
+    let peak = daemon.peak_rss_kib();
+    let largest = std::fs::metadata(&f.small).map(|m| m.len()).unwrap_or(0);
+    eprintln!("peak RSS {} MiB over 20 scans; largest scan {} MiB", peak / 1024, largest >> 20);
+    assert!(peak < 2 * 1024 * 1024, "peak RSS {peak} KiB");
+}
+
+#[test]
+fn malformed_requests_get_a_4xx_with_a_message_never_a_500() {
+    let data = data_dir();
+    let daemon = Daemon::start(data.path(), &[]);
+    let json = "application/json";
+    let cases: Vec<(&str, &str, &str, &str)> = vec![
+        ("POST", "/models/filter", "{", json),
+        ("POST", "/models/filter", "[]", json),
+        ("POST", "/models/filter", "{\"filters\": 3}", json),
+        ("POST", "/models/filter", "{\"filters\": [{\"criterion\": \"colour\", \"value\": 1}]}", json),
+        ("POST", "/models/filter", "{\"filters\": [{\"criterion\": \"length\", \"value\": \"long\"}]}", json),
+        ("POST", "/models/filter", "{\"filters\": [{\"criterion\": \"length\", \"value\": -1, \"tolerance\": 0.1}]}", json),
+        ("POST", "/models/filter", "{\"limit\": -5}", json),
+        ("POST", "/models/filter", "{}", "text/plain"),
+        ("POST", "/models/filter", "null", json),
+        ("PUT", "/facilities/F-0001", "{}", json),
+        ("PUT", "/facilities/F-0001", "{\"confirm\": \"yes\"}", json),
+        ("PUT", "/facilities/F-0001", "not json", json),
+        ("PUT", "/facilities/F-0001", "{\"model\": 7}", json),
+        ("PUT", "/facilities/F-0001", "{\"colour\": \"red\"}", json),
+        ("PUT", "/facilities/F-0001", "{\"world_from_model\": [[1,0,0]]}", json),
+        ("PUT", "/facilities/F-0001", "{\"confirm\": true}", "text/plain"),
+        ("GET", "/scans/S-999999", "", json),
+        ("GET", "/scans/nonsense", "", json),
+        ("GET", "/layout", "", json),
+        ("GET", "/layout?at=yesterday", "", json),
+        ("GET", "/layout?at=S-000042", "", json),
+        ("GET", "/layout?colour=red", "", json),
+        ("GET", "/changes?since=last-week", "", json),
+        ("GET", "/facilities/F-0001/history", "", json),
+        ("GET", "/nowhere", "", json),
+        ("DELETE", "/layout", "", json),
+        ("POST", "/health", "{}", json),
+        ("POST", "/scans", "some bytes", "application/octet-stream"),
+        ("POST", "/scans?name=../../etc/passwd.ply", "some bytes", "application/octet-stream"),
+        ("POST", "/scans?name=hall.docx", "some bytes", "application/octet-stream"),
+        ("POST", "/scans?name=hall.ply", "", "application/octet-stream"),
+        ("POST", "/models?name=press.exe", "bytes", "application/octet-stream"),
+        ("POST", "/models?name=press.stl&unit=furlong", "bytes", "application/octet-stream"),
+        ("POST", "/models?name=press.stl", "solid nothing here", "application/octet-stream"),
+    ];
+    for (method, path, body, ct) in &cases {
+        let (status, v) = daemon.send(method, path, body, ct);
+        assert!((400..500).contains(&status), "{method} {path} {body:?}: {status} {v}");
+        assert!(v["error"].as_str().is_some_and(|m| m.len() > 5), "{method} {path}: no message: {v}");
+    }
+    // An oversized JSON body and an oversized upload.
+    let big = format!("{{\"tags\": [\"{}\"]}}", "x".repeat(2 << 20));
+    let (status, v) = daemon.send("POST", "/models/filter", &big, json);
+    assert_eq!(status, 413, "{v}");
+    drop(daemon);
+    let daemon = Daemon::start(data.path(), &[("SCAN2TWIN_SERVER_MAX_UPLOAD_MB", "1")]);
+    let (status, v) = daemon.send("POST", "/scans?name=big.ply", &"x".repeat(3 << 20), "application/octet-stream");
+    assert_eq!(status, 413, "{v}");
+    let (status, _) = daemon.get("/health");
+    assert_eq!(status, 200, "still up after {} bad requests", cases.len() + 2);
+    assert!(std::fs::read_dir(data.path().join("uploads")).map_or(0, |d| d.count()) == 0, "no upload left behind");
+}
+
+#[test]
+fn a_manual_model_change_shows_in_the_layout_and_history_and_survives_the_rescan() {
+    let f = fixture();
+    let data = data_dir();
+    let daemon = Daemon::start(data.path(), &[]);
+    let inbox = data.path().join("inbox");
+    drop_scan(&f.scan1, &inbox, "hall.ply");
+    daemon.wait_for_scans(1, 300);
+    let (_, layout) = daemon.get("/layout");
+    let first = layout["placements"][0].clone();
+    let id = first["facility"].as_str().unwrap_or("").to_string();
+    let other = MODELS
+        .iter()
+        .map(|m| Path::new(m).file_stem().and_then(|s| s.to_str()).unwrap_or(""))
+        .find(|m| *m != first["model"].as_str().unwrap_or(""))
+        .unwrap_or("dumpster");
+    let (status, edited) = daemon.send("PUT", &format!("/facilities/{id}"), &format!("{{\"model\": \"{other}\"}}"), "application/json");
+    assert_eq!(status, 200, "{edited}");
+    assert_eq!(edited["version"]["kind"], "manual");
+    let (_, now) = daemon.get("/layout");
+    let p = now["placements"].as_array().and_then(|a| a.iter().find(|p| p["facility"] == id.as_str()).cloned()).unwrap_or_default();
+    assert_eq!((p["model"].as_str(), p["confirmed"].as_bool()), (Some(other), Some(true)), "{p:#}");
+    let (_, h) = daemon.get(&format!("/facilities/{id}/history"));
+    assert_eq!(h["history"].as_array().map(|a| a.len()), Some(2));
+    let (_, changes) = daemon.get("/changes");
+    assert!(changes.as_array().is_some_and(|c| c.iter().any(|c| c["kind"] == "manual" && c["facility"] == id.as_str())), "{changes}");
+    // The rescan keeps the person's choice.
+    drop_scan(&f.scan2, &inbox, "rescan.ply");
+    daemon.wait_for_scans(2, 300);
+    let (_, after) = daemon.get("/layout");
+    assert_eq!(after["version"]["version"], 3);
+    let p = after["placements"].as_array().and_then(|a| a.iter().find(|p| p["facility"] == id.as_str()).cloned());
+    if let Some(p) = p {
+        assert_eq!(p["model"].as_str(), Some(other), "{p:#}");
+    }
+}
