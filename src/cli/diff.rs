@@ -15,12 +15,12 @@ pub struct Args {
     /// Write diff.json here instead of printing it.
     #[arg(long)]
     pub out: Option<PathBuf>,
-    /// Translations up to this are noise, metres.
-    #[arg(long, default_value_t = DiffParams::default().translation_m)]
-    pub translation_m: f64,
-    /// Rotations up to this are noise, degrees.
-    #[arg(long, default_value_t = DiffParams::default().rotation_deg)]
-    pub rotation_deg: f64,
+    /// Translations up to this are noise, metres (default: the config's `[diff]`, else 0.02).
+    #[arg(long)]
+    pub translation_m: Option<f64>,
+    /// Rotations up to this are noise, degrees (default: the config's `[diff]`, else 1).
+    #[arg(long)]
+    pub rotation_deg: Option<f64>,
 }
 
 /// Reads a layout.json, naming the file in every error.
@@ -31,12 +31,13 @@ pub fn read_layout(path: &Path) -> Result<Layout> {
         .map_err(anyhow::Error::from)
 }
 
-pub fn run(args: &Args) -> Result<()> {
+pub fn run(args: &Args, settings: &scan2twin::config::Settings) -> Result<()> {
     let old = read_layout(&args.old)?;
     let new = read_layout(&args.new)?;
+    // Flags override the config, the config overrides the defaults.
     let params = DiffParams {
-        translation_m: args.translation_m,
-        rotation_deg: args.rotation_deg,
+        translation_m: args.translation_m.unwrap_or(settings.diff.translation_m),
+        rotation_deg: args.rotation_deg.unwrap_or(settings.diff.rotation_deg),
     };
     let mut d = diff(&old, &new, &params);
     if d.from.is_empty() {

@@ -82,8 +82,24 @@ fn parse_up(s: &str) -> Result<UpAxis, String> {
     s.parse()
 }
 
+/// The library for `import`, created when it does not exist yet.
+fn open_or_create(db: &Option<PathBuf>, settings: &Settings) -> Result<Library> {
+    let path = db.clone().unwrap_or_else(|| settings.library_db());
+    Ok(Library::open(&path)?)
+}
+
+/// An existing library: reading or editing commands never create one (a typo
+/// in `--db` must not look like an empty library).
 fn open(db: &Option<PathBuf>, settings: &Settings) -> Result<Library> {
     let path = db.clone().unwrap_or_else(|| settings.library_db());
+    if !path.is_file() {
+        return Err(BadInput(format!(
+            "{}: no model library there (create one with `scan2twin library import --db {} FILES…`)",
+            path.display(),
+            path.display()
+        ))
+        .into());
+    }
     Ok(Library::open(&path)?)
 }
 
@@ -101,7 +117,7 @@ pub fn run(args: &Args, settings: &Settings) -> Result<()> {
             tags,
             paths,
         } => {
-            let mut lib = open(db, settings)?;
+            let mut lib = open_or_create(db, settings)?;
             let import = ImportSettings {
                 unit: *unit,
                 up: *up,

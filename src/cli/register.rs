@@ -9,7 +9,6 @@ use anyhow::{Context, Result};
 
 use scan2twin::cloud::Aabb;
 use scan2twin::config::Settings;
-use scan2twin::layout::Layout;
 use scan2twin::register::icp::Dof;
 use scan2twin::register::pipeline::{RegionInput, RegisterParams};
 use scan2twin::segment::RegionsFile;
@@ -67,13 +66,6 @@ fn read_regions(path: &Path) -> Result<Vec<RegionInput>> {
         .collect())
 }
 
-/// Reads a layout.json, naming the file in every error.
-pub fn read_layout(path: &Path) -> Result<Layout> {
-    let text = std::fs::read_to_string(path).map_err(|e| scan2twin::io::Error::io(path, e))?;
-    Ok(serde_json::from_str(&text)
-        .map_err(|e| scan2twin::io::Error::format(path, format!("not a layout.json: {e}")))?)
-}
-
 /// Refuses an output path whose folder does not exist, before any work is done.
 pub fn check_out_dir(out: &Path) -> Result<()> {
     let dir = out.parent().filter(|d| !d.as_os_str().is_empty());
@@ -92,7 +84,7 @@ pub fn check_out_dir(out: &Path) -> Result<()> {
 
 pub fn run(args: &Args, settings: &Settings) -> Result<()> {
     check_out_dir(&args.out)?;
-    let previous = args.initial.as_deref().map(read_layout).transpose()?;
+    let previous = args.initial.as_deref().map(super::diff::read_layout).transpose()?;
     let regions = args.regions.as_deref().map(read_regions).transpose()?;
     let register = RegisterParams {
         dof: match args.dof {

@@ -78,7 +78,20 @@ fn sidecar(out: &Path, suffix: &str) -> PathBuf {
     out.with_file_name(format!("{stem}.{suffix}"))
 }
 
+/// An existing library (simulate never creates one).
+fn open_library(path: &Path) -> Result<Library> {
+    if !path.is_file() {
+        return Err(super::exit::BadInput(format!(
+            "{}: no model library there (create one with `scan2twin library import`)",
+            path.display()
+        ))
+        .into());
+    }
+    Ok(Library::open(path)?)
+}
+
 pub fn run(args: &Args, settings: &Settings) -> Result<()> {
+    super::register::check_out_dir(&args.out)?;
     let started = Instant::now();
     let (mut scene, lib_path) = match (&args.scene, args.random) {
         (Some(_), Some(_)) => {
@@ -90,7 +103,7 @@ pub fn run(args: &Args, settings: &Settings) -> Result<()> {
                 .library
                 .clone()
                 .unwrap_or_else(|| settings.library_db());
-            let lib = Library::open(&lib_path)?;
+            let lib = open_library(&lib_path)?;
             let cands = candidates(&lib)?;
             if cands.is_empty() {
                 anyhow::bail!(
@@ -98,9 +111,12 @@ pub fn run(args: &Args, settings: &Settings) -> Result<()> {
                     lib_path.display()
                 );
             }
+            // Written absolute into NAME.scene.json, so a rescan of the scene
+            // finds the library from any working directory.
+            let absolute = std::fs::canonicalize(&lib_path).unwrap_or_else(|_| lib_path.clone());
             let mut params = RandomSceneParams {
                 machines: n,
-                library: lib_path.display().to_string(),
+                library: absolute.display().to_string(),
                 ..Default::default()
             };
             if let Some(k) = args.stations {
@@ -126,7 +142,7 @@ pub fn run(args: &Args, settings: &Settings) -> Result<()> {
                 (None, false) => path.parent().unwrap_or(Path::new(".")).join(&file.library),
                 (None, true) => settings.library_db(),
             };
-            let lib = Library::open(&lib_path)?;
+            let lib = open_library(&lib_path)?;
             let scene = Scene::resolve(&file, |name| {
                 library_mesh(&lib, name).map_err(|e| format!("{e:#}"))
             })
@@ -138,7 +154,7 @@ pub fn run(args: &Args, settings: &Settings) -> Result<()> {
         scene.seed = seed;
     }
     let changes = if args.rescan {
-        let lib = Library::open(&lib_path)?;
+        let lib = open_library(&lib_path)?;
         let arrivals = candidates(&lib)?;
         let params = RescanParams {
             stations: args.stations,

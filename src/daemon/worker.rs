@@ -15,7 +15,7 @@ use tokio::sync::watch;
 
 use super::dirs::move_file;
 use super::hub::Hub;
-use crate::layout::{Layout, Status};
+use crate::layout::{FacilityId, Layout, Status};
 use crate::store::{NewVersion, ScanRow};
 use crate::twin::{ScanInput, ScanReport, Twin};
 
@@ -58,8 +58,17 @@ pub async fn run(hub: Arc<Hub>, mut shutdown: watch::Receiver<bool>) {
 /// One scan; false when it hit a passing problem (the worker then waits).
 async fn process(hub: &Arc<Hub>, scan: ScanRow) -> bool {
     hub.emit("scan_started", Some(scan.id.clone())).await;
-    let previous = match hub.db(|s| s.current_layout()).await {
-        Ok(current) => current.map(|(_, layout)| layout),
+    let state = hub
+        .db(|s| {
+            let ids: Vec<String> = s.facilities()?.into_iter().map(|f| f.id).collect();
+            Ok((s.current_layout()?, ids))
+        })
+        .await;
+    let (previous, next_facility) = match state {
+        Ok((current, ids)) => (
+            current.map(|(_, layout)| layout),
+            FacilityId::next_after(ids.iter().map(String::as_str)),
+        ),
         Err(e) => return retry(hub, &scan, &e.to_string()).await,
     };
     let input = ScanInput {
@@ -67,6 +76,7 @@ async fn process(hub: &Arc<Hub>, scan: ScanRow) -> bool {
         id: Some(scan.id.clone()),
         time: Some(scan.received_at.clone()),
         regions: None,
+        next_facility: Some(next_facility),
     };
     let worker_hub = hub.clone();
     let outcome = tokio::task::spawn_blocking(move || run_twin(&worker_hub, &input, previous.as_ref()))

@@ -6,11 +6,13 @@
 //! helpers that everything written out uses (row-major 4×4 `world_from_model`).
 
 pub mod diff;
+pub mod facility;
 pub mod pose;
 
 use serde::{Deserialize, Serialize};
 
 pub use diff::{diff, Change, ChangeKind, Diff, DiffParams};
+pub use facility::FacilityId;
 pub use pose::Pose;
 
 /// What a placement's registration concluded.

@@ -2,7 +2,7 @@
 
 use super::pipeline::RegionOutcome;
 use super::score::Verdict;
-use crate::layout::{CandidateScore, Layout, Placement, Pose, ScanRef, Status};
+use crate::layout::{CandidateScore, FacilityId, Layout, Placement, Pose, ScanRef, Status};
 
 /// The model name of a dummy placement (a box of the region's size).
 pub const DUMMY_MODEL: &str = "dummy";
@@ -17,7 +17,7 @@ pub fn to_layout(
         .iter()
         .enumerate()
         .map(|(k, o)| {
-            let facility = format!("F-{:04}", k + 1);
+            let facility = FacilityId(k as u32 + 1).to_string();
             let mut p = match (o.verdict, o.candidates.first()) {
                 (Verdict::Dummy, _) | (_, None) => {
                     let mut p = Placement::new(

@@ -17,7 +17,7 @@ use super::layout::{
     agv_stations, pick_stations, shuffle, Candidate, FloorPlan, LayoutError, LayoutParams,
 };
 use super::pose;
-use super::scene::{facility_id, PlacedModel, Scene};
+use super::scene::{PlacedModel, Scene};
 use super::truth::{ChangeKind, Changes, Motion, TrueChange};
 
 #[derive(Debug, thiserror::Error)]
@@ -266,11 +266,6 @@ pub fn rescan(
 
 /// One past the highest `F-nnnn` in the scene (ids of another shape are skipped).
 fn next_facility_id(scene: &Scene) -> String {
-    let highest = scene
-        .objects
-        .iter()
-        .filter_map(|o| o.facility.strip_prefix("F-")?.parse::<usize>().ok())
-        .max()
-        .unwrap_or(0);
-    facility_id(highest + 1)
+    crate::layout::FacilityId::next_after(scene.objects.iter().map(|o| o.facility.as_str()))
+        .to_string()
 }

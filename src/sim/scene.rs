@@ -315,7 +315,7 @@ pub struct Scene {
 
 /// Facility id number `n` (1-based): `F-0001`.
 pub fn facility_id(n: usize) -> String {
-    format!("F-{n:04}")
+    crate::layout::FacilityId(n as u32).to_string()
 }
 
 impl SceneFile {

@@ -31,7 +31,7 @@ use rayon::prelude::*;
 use serde::Serialize;
 
 use crate::cloud::PointCloud;
-use crate::layout::{CandidateScore, Layout, Placement, Pose, ScanRef, Status};
+use crate::layout::{CandidateScore, FacilityId, Layout, Placement, Pose, ScanRef, Status};
 use crate::register::bank::{Levels, ModelBank, ModelEntry};
 use crate::register::layout::to_layout;
 use crate::register::pipeline::{register_regions, RegisterParams};
@@ -477,12 +477,7 @@ pub fn track(
     // Step 4: clusters nobody explains are new facilities. One whose placement
     // stands inside a facility kept at its last pose is that facility, seen too
     // poorly to be sure, not an arrival.
-    let mut next = previous
-        .placements
-        .iter()
-        .filter_map(|p| p.facility.strip_prefix("F-")?.parse::<usize>().ok())
-        .max()
-        .unwrap_or(0);
+    let mut next = FacilityId::next_after(previous.placements.iter().map(|p| p.facility.as_str()));
     for (o, out) in outcomes.iter().enumerate() {
         if outcome_used[o] || out.points < params.min_new_points {
             continue;
@@ -494,8 +489,8 @@ pub fn track(
         if kept_boxes.iter().any(|b| b.contains(centre)) {
             continue;
         }
-        next += 1;
-        np.facility = format!("F-{next:04}");
+        np.facility = next.to_string();
+        next.0 += 1;
         facilities.push(FacilityTrack {
             facility: np.facility.clone(),
             model: np.model.clone(),

@@ -24,7 +24,7 @@ use std::time::Instant;
 use serde::Serialize;
 
 use crate::io::read_cloud;
-use crate::layout::{diff, Diff, DiffParams, Layout, ScanRef};
+use crate::layout::{diff, Diff, DiffParams, FacilityId, Layout, ScanRef};
 use crate::library::{import::sha256_file, Library};
 use crate::register::bank::ModelBank;
 use crate::register::layout::to_layout;
@@ -64,6 +64,10 @@ pub struct ScanInput {
     /// Regions a person drew; `None` segments the scan automatically. Ignored
     /// when there is a previous layout (tracking finds its own clusters).
     pub regions: Option<Vec<RegionInput>>,
+    /// The lowest id a new facility may get: one past every id ever issued
+    /// (the daemon's store knows removed ones the previous layout no longer
+    /// holds). Default: past the previous layout's ids.
+    pub next_facility: Option<FacilityId>,
 }
 
 /// Seconds per stage of one scan.
@@ -177,11 +181,15 @@ impl Twin {
                 let mut layout = out.layout;
                 layout.scan = scan_ref;
                 keep_manual(previous, &mut layout);
+                let mut facilities = out.facilities;
+                if let Some(floor) = scan.next_facility {
+                    renumber_new(&mut layout, &mut facilities, floor);
+                }
                 ScanReport {
                     layout,
                     diff: None,
                     regions: Vec::new(),
-                    facilities: out.facilities,
+                    facilities,
                     timings,
                 }
             }
@@ -254,6 +262,31 @@ impl Twin {
     }
 }
 
+/// Gives new facilities ids from `floor` on, so an id a removed facility had
+/// is never issued again (its history stays its own).
+fn renumber_new(layout: &mut Layout, facilities: &mut [FacilityTrack], floor: FacilityId) {
+    let mut next = floor;
+    for f in facilities.iter_mut() {
+        if !matches!(f.resolution, crate::track::Resolution::Added { .. }) {
+            continue;
+        }
+        let Some(id) = FacilityId::parse(&f.facility) else {
+            continue;
+        };
+        if id >= next {
+            next = FacilityId(id.0 + 1);
+            continue;
+        }
+        let fresh = next.to_string();
+        next.0 += 1;
+        if let Some(p) = layout.placements.iter_mut().find(|p| p.facility == f.facility) {
+            p.facility = fresh.clone();
+        }
+        f.facility = fresh;
+    }
+    layout.placements.sort_by(|a, b| a.facility.cmp(&b.facility));
+}
+
 /// What people said through the API outlives the rescan: names carry over, and a
 /// confirmed facility keeps its model (a different model proposed by tracking is
 /// refused: the confirmed placement stays, `uncertain`, with the proposal logged).
@@ -307,4 +340,54 @@ fn load_bank(path: &Path) -> Result<(ModelBank, Vec<(String, String)>), Error> {
 
 fn absolute(path: &Path) -> PathBuf {
     std::fs::canonicalize(path).unwrap_or_else(|_| path.to_path_buf())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::layout::{Placement, Pose, Status};
+    use crate::track::Resolution;
+
+    fn track_of(id: &str, resolution: Resolution) -> FacilityTrack {
+        FacilityTrack {
+            facility: id.into(),
+            model: "m".into(),
+            resolution,
+            step1_fitness: 0.0,
+            step1_coverage: 0.0,
+            step1_translation_m: None,
+            step1_rotation_deg: None,
+            step1_moved_surface_m: None,
+            step1_secs: 0.0,
+        }
+    }
+
+    #[test]
+    fn a_new_facility_never_gets_the_id_of_a_removed_one() {
+        let place = |id: &str| Placement::new(id.into(), "m".into(), Status::Placed, &Pose::identity(), [1.0; 3]);
+        let mut layout = Layout {
+            placements: vec![place("F-0001"), place("F-0002")],
+            ..Default::default()
+        };
+        let added = Resolution::Added { region: "R1".into() };
+        let mut facilities = vec![track_of("F-0001", Resolution::Tracked), track_of("F-0002", added)];
+        // F-0002 and F-0003 were issued before (F-0003 removed since): the arrival is F-0004.
+        renumber_new(&mut layout, &mut facilities, FacilityId(4));
+        let ids: Vec<&str> = layout.placements.iter().map(|p| p.facility.as_str()).collect();
+        assert_eq!(ids, ["F-0001", "F-0004"]);
+        assert_eq!(facilities[1].facility, "F-0004");
+    }
+
+    #[test]
+    fn a_confirmed_model_outlives_a_rescan_that_proposes_another() {
+        let mut confirmed = Placement::new("F-0001".into(), "press".into(), Status::Placed, &Pose::identity(), [1.0; 3]);
+        confirmed.confirmed = true;
+        confirmed.name = Some("Press 3".into());
+        let previous = Layout { placements: vec![confirmed.clone()], ..Default::default() };
+        let proposed = Placement::new("F-0001".into(), "lathe".into(), Status::Placed, &Pose::identity(), [1.0; 3]);
+        let mut layout = Layout { placements: vec![proposed], ..Default::default() };
+        keep_manual(&previous, &mut layout);
+        let p = &layout.placements[0];
+        assert_eq!((p.model.as_str(), p.confirmed, p.name.as_deref()), ("press", true, Some("Press 3")));
+    }
 }
