@@ -21,6 +21,9 @@ pub struct Settings {
     pub library: Option<PathBuf>,
     /// Thresholds below which a pose change is noise.
     pub diff: DiffParams,
+    /// Planner exports: visTABLE defaults, Plant Simulation classes, aisle width.
+    #[serde(default)]
+    pub export: crate::export::ExportSettings,
 }
 
 impl Default for Settings {
@@ -29,6 +32,7 @@ impl Default for Settings {
             data_dir: PathBuf::from("var"),
             library: None,
             diff: DiffParams::default(),
+            export: crate::export::ExportSettings::default(),
         }
     }
 }

@@ -17,6 +17,7 @@
 
 pub mod cloud;
 pub mod config;
+pub mod export;
 pub mod footprint;
 pub mod io;
 pub mod layout;

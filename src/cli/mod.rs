@@ -5,6 +5,7 @@
 mod demo;
 mod diff;
 mod exit;
+mod export;
 mod info;
 mod library;
 mod progress;
@@ -43,6 +44,8 @@ pub enum Command {
     Info(info::Args),
     /// Facility-level changes between two layouts.
     Diff(diff::Args),
+    /// Planner and viewer exports (visTABLE, Plant Simulation, glTF, SVG/PNG floor plan) and KPIs.
+    Export(export::Args),
     /// Automatic regions: the building out, one region per facility.
     Segment(segment::Args),
     /// The model library: import, list, filter, tag, untag, remove.
@@ -76,6 +79,7 @@ pub fn run() -> i32 {
     let result = match cli.command {
         Command::Info(args) => info::run(&args),
         Command::Diff(args) => diff::run(&args),
+        Command::Export(args) => export::run(&args, &settings),
         Command::Segment(args) => segment::run(&args),
         Command::Library(args) => library::run(&args, &settings),
         Command::Simulate(args) => simulate::run(&args, &settings),
