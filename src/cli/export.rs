@@ -71,6 +71,9 @@ pub fn run(args: &Args, settings: &Settings) -> Result<()> {
     let files = export::render_input(args.format, &input, &settings.export).map_err(bad_layout)?;
     let kpis = export::kpis_input(&input, &settings.export).map_err(bad_layout)?;
     let dir = args.out.parent().unwrap_or(Path::new(""));
+    if !dir.as_os_str().is_empty() {
+        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    }
     let mut written = Vec::new();
     for f in &files {
         let path = if files.len() == 1 { args.out.clone() } else { dir.join(&f.name) };

@@ -40,6 +40,10 @@ pub struct FloorParams {
     pub floor_band_m: f64,
     /// Heights above the floor that count as standing structure (default 0.3–2.0 m).
     pub structure_band_m: [f64; 2],
+    /// A structure cell has points in at least this many of the band's 10 cm
+    /// slices: walls and columns stand, stray returns near a scanner
+    /// (dust, mixed pixels) are scattered (default 12 of 17).
+    pub structure_min_slices: u32,
     /// Most raster cells (default 4 000 000; the cell grows to stay below).
     pub max_cells: usize,
 }
@@ -52,6 +56,7 @@ impl Default for FloorParams {
             floor_bin_m: 0.05,
             floor_band_m: 0.08,
             structure_band_m: [0.3, 2.0],
+            structure_min_slices: 12,
             max_cells: 4_000_000,
         }
     }
@@ -97,6 +102,7 @@ pub struct Floor {
 struct Cell {
     points: u32,
     floor: u32,
+    /// One bit per 10 cm slice of the structure band that holds a point.
     structure: u32,
     /// Indices of the points with least x, most x, least y, most y.
     extremes: [u32; 4],
@@ -146,7 +152,8 @@ impl Floor {
                 cell.floor += 1;
             }
             if h >= params.structure_band_m[0] && h <= params.structure_band_m[1] {
-                cell.structure += 1;
+                let slice = (((h - params.structure_band_m[0]) / 0.1) as u32).min(31);
+                cell.structure |= 1 << slice;
             }
             let e = cell.extremes.map(|k| at(k as usize));
             let better = [p[0] < e[0][0], p[0] > e[1][0], p[1] < e[2][1], p[1] > e[3][1]];
@@ -177,8 +184,13 @@ impl Floor {
                 cell_m,
                 cols,
                 rows,
-                floor: cells.iter().map(|c| c.floor >= min).collect(),
-                structure: cells.iter().map(|c| c.structure >= min).collect(),
+                // Far floor is sampled sparsely at grazing angles: one point marks a
+                // cell, and gaps of a cell or two between seen cells are closed.
+                floor: close(&cells.iter().map(|c| c.floor > 0).collect::<Vec<_>>(), cols, rows),
+                structure: cells
+                    .iter()
+                    .map(|c| c.points >= min && c.structure.count_ones() >= params.structure_min_slices)
+                    .collect(),
             },
         })
     }
@@ -207,6 +219,30 @@ impl Floor {
             raster: Raster::default(),
         }
     }
+}
+
+/// Morphological closing with a 3 × 3 cell: fills gaps up to two cells wide.
+fn close(seen: &[bool], cols: usize, rows: usize) -> Vec<bool> {
+    let pass = |src: &[bool], dilate: bool| -> Vec<bool> {
+        (0..rows * cols)
+            .map(|k| {
+                let (r, c) = ((k / cols) as isize, (k % cols) as isize);
+                let mut around = (-1..=1).flat_map(|dr| (-1..=1).map(move |dc| (r + dr, c + dc))).map(|(rr, cc)| {
+                    if rr < 0 || cc < 0 || rr >= rows as isize || cc >= cols as isize {
+                        !dilate
+                    } else {
+                        src[rr as usize * cols + cc as usize]
+                    }
+                });
+                if dilate {
+                    around.any(|v| v)
+                } else {
+                    around.all(|v| v)
+                }
+            })
+            .collect()
+    };
+    pass(&pass(seen, true), false)
 }
 
 /// The lowest well-filled height bin: the floor.
@@ -257,7 +293,9 @@ mod tests {
             for j in 0..=120 {
                 pts.push([i as f32 * 0.05, j as f32 * 0.05, 0.0]);
             }
-            pts.push([i as f32 * 0.05, 6.0, 1.0]);
+            for k in 0..40 {
+                pts.push([i as f32 * 0.05, 6.0, 0.3 + k as f32 * 0.05]);
+            }
         }
         pts.push([30.0, 30.0, 0.0]);
         let cloud = PointCloud::from_points([100.0, 200.0, 0.0], pts);
@@ -265,6 +303,7 @@ mod tests {
         assert!((floor.area_m2 - 60.0).abs() < 1e-3, "{}", floor.area_m2);
         assert!(floor.floor_z_m.abs() < 0.05);
         assert!(floor.raster.structure.iter().any(|s| *s));
+        assert!(floor.raster.floor.iter().filter(|s| **s).count() > 900);
         assert!(floor.outline.iter().all(|p| p[0] <= 110.0 + 1e-9));
     }
 

@@ -106,6 +106,12 @@ pub fn document(prepared: &Prepared<'_>) -> String {
     for f in &prepared.resolved.facilities {
         footprint(&mut body, &view, f, marks.get(f.placement.facility.as_str()).copied());
     }
+    for g in &ghosts {
+        if let Some(to) = g.to {
+            let (from, to) = (leave(&g.rect, g.rect.centre, to.centre), leave(&to, to.centre, g.rect.centre));
+            arrow(&mut body, &view, from, to, change_colour(g.kind));
+        }
+    }
     clearances(&mut body, prepared, &view);
     for f in &prepared.resolved.facilities {
         label(&mut body, &view, &f.footprint, &f.placement.facility, &f.placement.model, "#111111");
@@ -237,9 +243,26 @@ fn ghost(out: &mut String, view: &View, g: &Ghost) {
             }
             label(out, view, &g.rect, &g.facility, &format!("removed: {}", g.model), colour);
         }
-        (_, Some(to)) => arrow(out, view, g.rect.centre, to.centre, colour),
         _ => {}
     }
+}
+
+/// Where the segment from `inside` (in `r`) to `outside` leaves `r` (bisection).
+fn leave(r: &Rect, inside: [f64; 2], outside: [f64; 2]) -> [f64; 2] {
+    let at = |t: f64| [inside[0] + t * (outside[0] - inside[0]), inside[1] + t * (outside[1] - inside[1])];
+    if r.contains(outside, 0.0) {
+        return inside;
+    }
+    let (mut lo, mut hi) = (0.0, 1.0);
+    for _ in 0..40 {
+        let mid = 0.5 * (lo + hi);
+        if r.contains(at(mid), 0.0) {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    at(hi)
 }
 
 fn footprint(out: &mut String, view: &View, f: &Facility, change: Option<ChangeKind>) {
