@@ -76,11 +76,16 @@ pub fn run(args: &Args, settings: &Settings) -> Result<()> {
     }
     let mut written = Vec::new();
     for f in &files {
-        let path = if files.len() == 1 { args.out.clone() } else { dir.join(&f.name) };
+        let path = if files.len() == 1 {
+            args.out.clone()
+        } else {
+            dir.join(&f.name)
+        };
         std::fs::write(&path, &f.bytes).with_context(|| format!("writing {}", path.display()))?;
         written.push(path.display().to_string());
     }
-    let report = serde_json::json!({"format": args.format.as_str(), "files": written, "kpis": kpis});
+    let report =
+        serde_json::json!({"format": args.format.as_str(), "files": written, "kpis": kpis});
     println!("{}", serde_json::to_string_pretty(&report)?);
     Ok(())
 }
@@ -113,7 +118,10 @@ fn scan_floor(layout: &Layout, layout_path: &Path) -> Option<Floor> {
     match found {
         Some(p) => Floor::from_scan_file(&p, &Pose::identity(), &FloorParams::default()),
         None => {
-            tracing::warn!("scan {} not found: the floor is the layout's extent", file.display());
+            tracing::warn!(
+                "scan {} not found: the floor is the layout's extent",
+                file.display()
+            );
             None
         }
     }

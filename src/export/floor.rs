@@ -110,9 +110,18 @@ struct Cell {
 
 impl Floor {
     /// The floor of a scan file; `None` (with a warning) when the file cannot be read.
-    pub fn from_scan_file(path: &Path, site_from_scan: &Pose, params: &FloorParams) -> Option<Floor> {
+    pub fn from_scan_file(
+        path: &Path,
+        site_from_scan: &Pose,
+        params: &FloorParams,
+    ) -> Option<Floor> {
         match crate::io::read_cloud(path) {
-            Ok(file) => Floor::from_cloud(&file.cloud, site_from_scan, &path.display().to_string(), params),
+            Ok(file) => Floor::from_cloud(
+                &file.cloud,
+                site_from_scan,
+                &path.display().to_string(),
+                params,
+            ),
             Err(e) => {
                 tracing::warn!("floor plan without the scan: {e}");
                 None
@@ -137,7 +146,10 @@ impl Floor {
         while (span[0] / cell_m).ceil() * (span[1] / cell_m).ceil() > params.max_cells as f64 {
             cell_m *= 2.0;
         }
-        let (cols, rows) = ((span[0] / cell_m) as usize + 1, (span[1] / cell_m) as usize + 1);
+        let (cols, rows) = (
+            (span[0] / cell_m) as usize + 1,
+            (span[1] / cell_m) as usize + 1,
+        );
         let mut cells = vec![Cell::default(); cols * rows];
         for (i, p) in points().enumerate() {
             let c = ((p[0] - lo[0]) / cell_m) as usize;
@@ -156,7 +168,12 @@ impl Floor {
                 cell.structure |= 1 << slice;
             }
             let e = cell.extremes.map(|k| at(k as usize));
-            let better = [p[0] < e[0][0], p[0] > e[1][0], p[1] < e[2][1], p[1] > e[3][1]];
+            let better = [
+                p[0] < e[0][0],
+                p[0] > e[1][0],
+                p[1] < e[2][1],
+                p[1] > e[3][1],
+            ];
             for (slot, b) in cell.extremes.iter_mut().zip(better) {
                 if b {
                     *slot = i as u32;
@@ -175,7 +192,9 @@ impl Floor {
             return None;
         }
         Some(Floor {
-            source: FloorSource::Scan { file: file.to_string() },
+            source: FloorSource::Scan {
+                file: file.to_string(),
+            },
             area_m2: polygon_area_m2(&outline),
             outline,
             floor_z_m,
@@ -186,10 +205,16 @@ impl Floor {
                 rows,
                 // Far floor is sampled sparsely at grazing angles: one point marks a
                 // cell, and gaps of a cell or two between seen cells are closed.
-                floor: close(&cells.iter().map(|c| c.floor > 0).collect::<Vec<_>>(), cols, rows),
+                floor: close(
+                    &cells.iter().map(|c| c.floor > 0).collect::<Vec<_>>(),
+                    cols,
+                    rows,
+                ),
                 structure: cells
                     .iter()
-                    .map(|c| c.points >= min && c.structure.count_ones() >= params.structure_min_slices)
+                    .map(|c| {
+                        c.points >= min && c.structure.count_ones() >= params.structure_min_slices
+                    })
                     .collect(),
             },
         })
@@ -208,7 +233,10 @@ impl Floor {
         let outline = if corners.is_empty() {
             Vec::new()
         } else {
-            let (a, b) = ([lo[0] - margin_m, lo[1] - margin_m], [hi[0] + margin_m, hi[1] + margin_m]);
+            let (a, b) = (
+                [lo[0] - margin_m, lo[1] - margin_m],
+                [hi[0] + margin_m, hi[1] + margin_m],
+            );
             vec![a, [b[0], a[1]], b, [a[0], b[1]]]
         };
         Floor {
@@ -227,13 +255,15 @@ fn close(seen: &[bool], cols: usize, rows: usize) -> Vec<bool> {
         (0..rows * cols)
             .map(|k| {
                 let (r, c) = ((k / cols) as isize, (k % cols) as isize);
-                let mut around = (-1..=1).flat_map(|dr| (-1..=1).map(move |dc| (r + dr, c + dc))).map(|(rr, cc)| {
-                    if rr < 0 || cc < 0 || rr >= rows as isize || cc >= cols as isize {
-                        !dilate
-                    } else {
-                        src[rr as usize * cols + cc as usize]
-                    }
-                });
+                let mut around = (-1..=1)
+                    .flat_map(|dr| (-1..=1).map(move |dc| (r + dr, c + dc)))
+                    .map(|(rr, cc)| {
+                        if rr < 0 || cc < 0 || rr >= rows as isize || cc >= cols as isize {
+                            !dilate
+                        } else {
+                            src[rr as usize * cols + cc as usize]
+                        }
+                    });
                 if dilate {
                     around.any(|v| v)
                 } else {
@@ -246,10 +276,15 @@ fn close(seen: &[bool], cols: usize, rows: usize) -> Vec<bool> {
 }
 
 /// The lowest well-filled height bin: the floor.
-fn floor_level(points: impl Iterator<Item = [f64; 3]> + Clone, params: &FloorParams) -> Option<f64> {
+fn floor_level(
+    points: impl Iterator<Item = [f64; 3]> + Clone,
+    params: &FloorParams,
+) -> Option<f64> {
     let (zmin, zmax) = points
         .clone()
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| (a.min(p[2]), b.max(p[2])));
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| {
+            (a.min(p[2]), b.max(p[2]))
+        });
     if !zmin.is_finite() {
         return None;
     }
@@ -264,7 +299,11 @@ fn floor_level(points: impl Iterator<Item = [f64; 3]> + Clone, params: &FloorPar
     // that holds a fifth of the fullest one is it (stray points below are few).
     let k = hist.iter().position(|&c| c as f64 >= 0.2 * peak as f64)?;
     // The floor's centre: the fuller of this bin and the next.
-    let k = if k + 1 < n && hist[k + 1] > hist[k] { k + 1 } else { k };
+    let k = if k + 1 < n && hist[k + 1] > hist[k] {
+        k + 1
+    } else {
+        k
+    };
     Some(zmin + (k as f64 + 0.5) * bin)
 }
 
@@ -299,7 +338,13 @@ mod tests {
         }
         pts.push([30.0, 30.0, 0.0]);
         let cloud = PointCloud::from_points([100.0, 200.0, 0.0], pts);
-        let floor = Floor::from_cloud(&cloud, &Pose::identity(), "hall.ply", &FloorParams::default()).unwrap();
+        let floor = Floor::from_cloud(
+            &cloud,
+            &Pose::identity(),
+            "hall.ply",
+            &FloorParams::default(),
+        )
+        .unwrap();
         assert!((floor.area_m2 - 60.0).abs() < 1e-3, "{}", floor.area_m2);
         assert!(floor.floor_z_m.abs() < 0.05);
         assert!(floor.raster.structure.iter().any(|s| *s));
@@ -309,7 +354,12 @@ mod tests {
 
     #[test]
     fn without_a_scan_the_extent_plus_margin() {
-        let r = Rect { centre: [5.0, 5.0], yaw_rad: 0.0, length_m: 2.0, width_m: 1.0 };
+        let r = Rect {
+            centre: [5.0, 5.0],
+            yaw_rad: 0.0,
+            length_m: 2.0,
+            width_m: 1.0,
+        };
         let f = Floor::from_extent(&[r], 1.0);
         assert!((f.area_m2 - 4.0 * 3.0).abs() < 1e-9);
         assert_eq!(Floor::from_extent(&[], 1.0).area_m2, 0.0);

@@ -157,7 +157,11 @@ mod tests {
         // A unit square whose corner lies 0.3 m from a's corner (1, 1) along the diagonal.
         let off = 1.0 + 0.3 / 2f64.sqrt() + 0.5;
         let b = rect(off, off, 0.0, 1.0, 1.0);
-        assert!((a.distance_to(&b) - 0.3).abs() < 1e-9, "{}", a.distance_to(&b));
+        assert!(
+            (a.distance_to(&b) - 0.3).abs() < 1e-9,
+            "{}",
+            a.distance_to(&b)
+        );
         let c = rect(0.5, 0.5, 30.0, 2.0, 1.0);
         assert!(a.overlaps(&c));
         assert_eq!(a.distance_to(&c), 0.0);

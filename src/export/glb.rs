@@ -54,7 +54,9 @@ pub fn write(prepared: &Prepared<'_>, stem: &str) -> Result<ExportFile, Error> {
         let accessors = builder.add_accessors(&floor);
         builder.meshes.push(json!({"name": "floor", "primitives": [
             {"attributes": {"POSITION": accessors.0}, "indices": accessors.1, "material": STATUS_COLOURS.len()}]}));
-        builder.nodes.push(json!({"name": "floor", "mesh": builder.meshes.len() - 1}));
+        builder
+            .nodes
+            .push(json!({"name": "floor", "mesh": builder.meshes.len() - 1}));
         children.push(builder.nodes.len() - 1);
     }
     let bytes = builder.finish(children).map_err(|detail| Error::Write {
@@ -71,14 +73,20 @@ pub fn write(prepared: &Prepared<'_>, stem: &str) -> Result<ExportFile, Error> {
 /// Facilities of one model share its mesh; boxes are per facility.
 fn shape_key(f: &Facility, prepared: &Prepared<'_>) -> String {
     match prepared.resolved.models.get(&f.placement.model) {
-        Some(m) if m.mesh.is_some() && f.placement.status != Status::Dummy => format!("model:{}", f.placement.model),
+        Some(m) if m.mesh.is_some() && f.placement.status != Status::Dummy => {
+            format!("model:{}", f.placement.model)
+        }
         _ => format!("box:{}", f.placement.facility),
     }
 }
 
 fn shape_of(f: &Facility, prepared: &Prepared<'_>) -> Option<Shape> {
     let model = prepared.resolved.models.get(&f.placement.model);
-    if let Some(Mesh { vertices, triangles }) = model.and_then(|m| m.mesh.as_ref()) {
+    if let Some(Mesh {
+        vertices,
+        triangles,
+    }) = model.and_then(|m| m.mesh.as_ref())
+    {
         if f.placement.status != Status::Dummy && !triangles.is_empty() {
             return Some(Shape {
                 vertices: vertices.clone(),
@@ -87,9 +95,10 @@ fn shape_of(f: &Facility, prepared: &Prepared<'_>) -> Option<Shape> {
         }
     }
     let (rect, z) = match model {
-        Some(m) if f.placement.status != Status::Dummy => {
-            (m.footprint, [m.record.bounds.min[2], m.record.bounds.max[2]])
-        }
+        Some(m) if f.placement.status != Status::Dummy => (
+            m.footprint,
+            [m.record.bounds.min[2], m.record.bounds.max[2]],
+        ),
         _ => (extent_rect(&f.placement), [0.0, f.placement.extent_m[2]]),
     };
     (rect.area_m2() > 0.0 && z[1] > z[0]).then(|| box_shape(&rect, z))
@@ -108,7 +117,10 @@ fn box_shape(rect: &Rect, z: [f64; 2]) -> Shape {
         triangles.push([i, j, j + 4]);
         triangles.push([i, j + 4, i + 4]);
     }
-    Shape { vertices, triangles }
+    Shape {
+        vertices,
+        triangles,
+    }
 }
 
 /// The hall outline as a triangle fan (the outline is convex).
@@ -116,9 +128,17 @@ fn floor_shape(outline: &[[f64; 2]], z: f64) -> Option<Shape> {
     if outline.len() < 3 {
         return None;
     }
-    let vertices = outline.iter().map(|p| [p[0] as f32, p[1] as f32, z as f32]).collect();
-    let triangles = (1..outline.len() as u32 - 1).map(|i| [0, i, i + 1]).collect();
-    Some(Shape { vertices, triangles })
+    let vertices = outline
+        .iter()
+        .map(|p| [p[0] as f32, p[1] as f32, z as f32])
+        .collect();
+    let triangles = (1..outline.len() as u32 - 1)
+        .map(|i| [0, i, i + 1])
+        .collect();
+    Some(Shape {
+        vertices,
+        triangles,
+    })
 }
 
 #[derive(Default)]
@@ -155,10 +175,17 @@ impl Builder {
                 pos.extend_from_slice(&v[k].to_le_bytes());
             }
         }
-        let idx: Vec<u8> = s.triangles.iter().flatten().flat_map(|i| i.to_le_bytes()).collect();
+        let idx: Vec<u8> = s
+            .triangles
+            .iter()
+            .flatten()
+            .flat_map(|i| i.to_le_bytes())
+            .collect();
         let pv = self.add_view(&pos, 34962);
-        self.accessors.push(json!({"bufferView": pv, "componentType": 5126, "count": s.vertices.len(),
-            "type": "VEC3", "min": lo, "max": hi}));
+        self.accessors.push(
+            json!({"bufferView": pv, "componentType": 5126, "count": s.vertices.len(),
+            "type": "VEC3", "min": lo, "max": hi}),
+        );
         let iv = self.add_view(&idx, 34963);
         self.accessors.push(json!({"bufferView": iv, "componentType": 5125, "count": 3 * s.triangles.len(), "type": "SCALAR"}));
         (self.accessors.len() - 2, self.accessors.len() - 1)
@@ -172,7 +199,10 @@ impl Builder {
 
     fn add_facility(&mut self, f: &Facility, shape: Option<(usize, usize)>) -> usize {
         let p = &f.placement;
-        let status = STATUS_COLOURS.iter().position(|(s, _, _)| *s == p.status).unwrap_or(0);
+        let status = STATUS_COLOURS
+            .iter()
+            .position(|(s, _, _)| *s == p.status)
+            .unwrap_or(0);
         let mut node = json!({
             "name": p.facility,
             "matrix": column_major(&p.world_from_model),
@@ -197,7 +227,8 @@ impl Builder {
 
     fn finish(mut self, children: Vec<usize>) -> Result<Vec<u8>, String> {
         let h = std::f64::consts::FRAC_1_SQRT_2;
-        self.nodes.push(json!({"name": "site", "rotation": [-h, 0.0, 0.0, h], "children": children}));
+        self.nodes
+            .push(json!({"name": "site", "rotation": [-h, 0.0, 0.0, h], "children": children}));
         let root = self.nodes.len() - 1;
         let mut materials: Vec<Value> = STATUS_COLOURS
             .iter()
@@ -224,9 +255,14 @@ impl Builder {
         while !text.len().is_multiple_of(4) {
             text.push(b' ');
         }
-        let bin_chunk = if self.bin.is_empty() { 0 } else { 8 + self.bin.len() };
+        let bin_chunk = if self.bin.is_empty() {
+            0
+        } else {
+            8 + self.bin.len()
+        };
         let total = 12 + 8 + text.len() + bin_chunk;
-        let total = u32::try_from(total).map_err(|_| format!("{total} bytes is more than GLB can hold"))?;
+        let total =
+            u32::try_from(total).map_err(|_| format!("{total} bytes is more than GLB can hold"))?;
         let mut out = Vec::with_capacity(total as usize);
         out.extend_from_slice(b"glTF");
         out.extend_from_slice(&2u32.to_le_bytes());
@@ -278,21 +314,37 @@ mod tests {
 
     #[test]
     fn matrices_are_written_column_major() {
-        let rows = [[1.0, 0.0, 0.0, 4.0], [0.0, 1.0, 0.0, 5.0], [0.0, 0.0, 1.0, 6.0], [0.0, 0.0, 0.0, 1.0]];
+        let rows = [
+            [1.0, 0.0, 0.0, 4.0],
+            [0.0, 1.0, 0.0, 5.0],
+            [0.0, 0.0, 1.0, 6.0],
+            [0.0, 0.0, 0.0, 1.0],
+        ];
         let m = column_major(&rows);
         assert_eq!(&m[12..15], &[4.0, 5.0, 6.0]);
     }
 
     #[test]
     fn a_box_is_closed_and_outward() {
-        let r = Rect { centre: [0.0, 0.0], yaw_rad: 0.3, length_m: 2.0, width_m: 1.0 };
+        let r = Rect {
+            centre: [0.0, 0.0],
+            yaw_rad: 0.3,
+            length_m: 2.0,
+            width_m: 1.0,
+        };
         let s = box_shape(&r, [0.0, 1.0]);
         assert_eq!(s.triangles.len(), 12);
         // Signed volume by the divergence theorem: positive for outward faces, = 2 m³.
-        let v: f64 = s.triangles.iter().map(|t| {
-            let [a, b, c] = t.map(|i| s.vertices[i as usize].map(f64::from));
-            a[0] * (b[1] * c[2] - b[2] * c[1]) - a[1] * (b[0] * c[2] - b[2] * c[0]) + a[2] * (b[0] * c[1] - b[1] * c[0])
-        }).sum::<f64>() / 6.0;
+        let v: f64 = s
+            .triangles
+            .iter()
+            .map(|t| {
+                let [a, b, c] = t.map(|i| s.vertices[i as usize].map(f64::from));
+                a[0] * (b[1] * c[2] - b[2] * c[1]) - a[1] * (b[0] * c[2] - b[2] * c[0])
+                    + a[2] * (b[0] * c[1] - b[1] * c[0])
+            })
+            .sum::<f64>()
+            / 6.0;
         assert!((v - 2.0).abs() < 1e-5, "{v}");
     }
 }

@@ -92,7 +92,10 @@ pub fn compute(facilities: &[Facility], floor: &Floor, min_clearance_m: f64) -> 
     let mut sorted: Vec<Clearance> = pairs
         .iter()
         .map(|&(i, j, d)| {
-            let (a, b) = (&facilities[i].placement.facility, &facilities[j].placement.facility);
+            let (a, b) = (
+                &facilities[i].placement.facility,
+                &facilities[j].placement.facility,
+            );
             let (a, b) = if a <= b { (a, b) } else { (b, a) };
             Clearance {
                 a: a.clone(),
@@ -187,7 +190,11 @@ mod tests {
         assert_eq!(k.below_min_clearance.len(), 1);
         assert_eq!(k.nearest[2].neighbour, "F-0001");
         // F-0003 is turned: its footprint ends 1 m below its centre at y = 7; F-0001's top is 3.5.
-        assert!((k.nearest[2].clearance_m - 3.5).abs() < 1e-9, "{:?}", k.nearest[2]);
+        assert!(
+            (k.nearest[2].clearance_m - 3.5).abs() < 1e-9,
+            "{:?}",
+            k.nearest[2]
+        );
     }
 
     #[test]

@@ -29,6 +29,7 @@ pub mod plantsim;
 pub mod png;
 pub mod settings;
 pub mod svg;
+mod svg_changes;
 mod svg_legend;
 pub mod vistable;
 
@@ -180,7 +181,11 @@ pub fn render_input(
 }
 
 /// The KPIs of `layout` (floor from its scan when readable, see [`floor`]).
-pub fn kpis(layout: &Layout, library: Option<&Library>, settings: &ExportSettings) -> Result<Kpis, Error> {
+pub fn kpis(
+    layout: &Layout,
+    library: Option<&Library>,
+    settings: &ExportSettings,
+) -> Result<Kpis, Error> {
     let input = ExportInput {
         library,
         ..ExportInput::new(layout)
@@ -192,17 +197,27 @@ pub fn kpis(layout: &Layout, library: Option<&Library>, settings: &ExportSetting
 pub fn kpis_input(input: &ExportInput<'_>, settings: &ExportSettings) -> Result<Kpis, Error> {
     let resolved = plan::resolve(input.layout, input.library, settings)?;
     let floor = floor_for(input, &resolved, settings);
-    Ok(kpis::compute(&resolved.facilities, &floor, settings.min_clearance_m))
+    Ok(kpis::compute(
+        &resolved.facilities,
+        &floor,
+        settings.min_clearance_m,
+    ))
 }
 
 /// The floor of `input`: given, from the scan, or from the layout's extent.
-fn floor_for(input: &ExportInput<'_>, resolved: &plan::Resolved, settings: &ExportSettings) -> Floor {
+fn floor_for(
+    input: &ExportInput<'_>,
+    resolved: &plan::Resolved,
+    settings: &ExportSettings,
+) -> Floor {
     if let Some(f) = input.floor {
         return f.clone();
     }
     let file = &input.layout.scan.file;
     if !file.is_empty() {
-        if let Some(f) = Floor::from_scan_file(Path::new(file), &Pose::identity(), &FloorParams::default()) {
+        if let Some(f) =
+            Floor::from_scan_file(Path::new(file), &Pose::identity(), &FloorParams::default())
+        {
             return f;
         }
     }
@@ -252,6 +267,10 @@ mod tests {
             assert_eq!(f.as_str().parse::<Format>().unwrap(), f);
         }
         assert_eq!("PNG".parse::<Format>().unwrap(), Format::Png);
-        assert!("ifc".parse::<Format>().unwrap_err().to_string().contains("vistable"));
+        assert!("ifc"
+            .parse::<Format>()
+            .unwrap_err()
+            .to_string()
+            .contains("vistable"));
     }
 }

@@ -86,7 +86,11 @@ fn model_geometry(record: ModelRecord) -> Result<ModelGeometry, Error> {
     let shape = read_shape(&record)?;
     let (mesh, xy): (Option<Mesh>, Vec<[f64; 2]>) = match shape {
         ModelShape::Mesh(m) => {
-            let xy = m.vertices.iter().map(|v| [v[0] as f64, v[1] as f64]).collect();
+            let xy = m
+                .vertices
+                .iter()
+                .map(|v| [v[0] as f64, v[1] as f64])
+                .collect();
             (Some(m), xy)
         }
         ModelShape::Points(c) => {
@@ -114,7 +118,9 @@ pub fn footprint_of(xy: &[[f64; 2]]) -> Rect {
     let span = |axis: [f64; 2]| {
         xy.iter()
             .map(|p| p[0] * axis[0] + p[1] * axis[1])
-            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), d| (lo.min(d), hi.max(d)))
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), d| {
+                (lo.min(d), hi.max(d))
+            })
     };
     let ((lo_u, hi_u), (lo_v, hi_v)) = (span([c, s]), span([-s, c]));
     if !(lo_u.is_finite() && lo_v.is_finite()) {

@@ -24,8 +24,20 @@ use super::{Error, ExportFile, ExportSettings, Format, Prepared};
 
 /// The CSV header, in column order.
 pub const CSV_COLUMNS: [&str; 14] = [
-    "facility", "model", "type", "class", "x_mm", "y_mm", "z_mm", "rotation_deg", "centre_x_mm",
-    "centre_y_mm", "length_mm", "width_mm", "height_mm", "status",
+    "facility",
+    "model",
+    "type",
+    "class",
+    "x_mm",
+    "y_mm",
+    "z_mm",
+    "rotation_deg",
+    "centre_x_mm",
+    "centre_y_mm",
+    "length_mm",
+    "width_mm",
+    "height_mm",
+    "status",
 ];
 
 /// One row of `layout.csv` / `layout.json`.
@@ -54,7 +66,11 @@ struct JsonFile<'a> {
 }
 
 /// The three files of a prepared layout.
-pub fn write(prepared: &Prepared<'_>, stem: &str, settings: &ExportSettings) -> Result<Vec<ExportFile>, Error> {
+pub fn write(
+    prepared: &Prepared<'_>,
+    stem: &str,
+    settings: &ExportSettings,
+) -> Result<Vec<ExportFile>, Error> {
     let rows: Vec<Row<'_>> = prepared
         .resolved
         .facilities
@@ -103,7 +119,11 @@ fn row<'a>(f: &'a Facility, settings: &'a ExportSettings) -> Row<'a> {
         position_mm: p.position_mm.map(|v| (v * 10.0).round() / 10.0),
         rotation_deg: (p.yaw_deg * 100.0).round() / 100.0,
         centre_mm: f.footprint.centre.map(mm),
-        size_mm: [mm(f.footprint.length_m), mm(f.footprint.width_m), mm(p.extent_m[2])],
+        size_mm: [
+            mm(f.footprint.length_m),
+            mm(f.footprint.width_m),
+            mm(p.extent_m[2]),
+        ],
         status: status_name(p.status),
     }
 }
@@ -114,8 +134,15 @@ fn csv(rows: &[Row<'_>]) -> String {
     for r in rows {
         let texts = [r.facility, r.model, r.kind, r.class].map(quote);
         let nums = [
-            r.position_mm[0], r.position_mm[1], r.position_mm[2], r.rotation_deg, r.centre_mm[0],
-            r.centre_mm[1], r.size_mm[0], r.size_mm[1], r.size_mm[2],
+            r.position_mm[0],
+            r.position_mm[1],
+            r.position_mm[2],
+            r.rotation_deg,
+            r.centre_mm[0],
+            r.centre_mm[1],
+            r.size_mm[0],
+            r.size_mm[1],
+            r.size_mm[2],
         ];
         let nums: Vec<String> = nums.iter().map(|v| format!("{v:.1}")).collect();
         let _ = writeln!(out, "{},{},{}", texts.join(","), nums.join(","), r.status);
@@ -139,7 +166,11 @@ fn literal(s: &str) -> String {
 
 /// The SimTalk 2.0 method that reads `csv_name` and builds the layout.
 fn simtalk(csv_name: &str, kinds: &BTreeSet<&str>, settings: &ExportSettings) -> String {
-    let mut all: BTreeSet<&str> = settings.plantsim_classes.keys().map(String::as_str).collect();
+    let mut all: BTreeSet<&str> = settings
+        .plantsim_classes
+        .keys()
+        .map(String::as_str)
+        .collect();
     all.extend(kinds.iter().copied());
     let mut map = String::new();
     for kind in &all {
@@ -152,7 +183,12 @@ fn simtalk(csv_name: &str, kinds: &BTreeSet<&str>, settings: &ExportSettings) ->
     }
     let mut doc = String::new();
     for kind in kinds {
-        let _ = writeln!(doc, "--   {} -> {}", literal(kind), literal(settings.plantsim_class(kind)));
+        let _ = writeln!(
+            doc,
+            "--   {} -> {}",
+            literal(kind),
+            literal(settings.plantsim_class(kind))
+        );
     }
     format!(
         r#"-- scan2twin: creates and places the facilities of a scanned layout.

@@ -45,10 +45,16 @@ pub fn rasterise(svg_text: &str) -> Result<Vec<u8>, Error> {
         fontdb: fonts(),
         ..usvg::Options::default()
     };
-    let tree = usvg::Tree::from_str(svg_text, &options).map_err(|e| fail(format!("the floor plan SVG does not parse: {e}")))?;
+    let tree = usvg::Tree::from_str(svg_text, &options)
+        .map_err(|e| fail(format!("the floor plan SVG does not parse: {e}")))?;
     let size = tree.size().to_int_size();
-    let mut pixmap = tiny_skia::Pixmap::new(size.width(), size.height())
-        .ok_or_else(|| fail(format!("cannot allocate a {}×{} picture", size.width(), size.height())))?;
+    let mut pixmap = tiny_skia::Pixmap::new(size.width(), size.height()).ok_or_else(|| {
+        fail(format!(
+            "cannot allocate a {}×{} picture",
+            size.width(),
+            size.height()
+        ))
+    })?;
     resvg::render(&tree, tiny_skia::Transform::default(), &mut pixmap.as_mut());
     pixmap.encode_png().map_err(|e| fail(e.to_string()))
 }

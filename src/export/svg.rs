@@ -7,7 +7,8 @@
 //! cross), every facility's footprint filled by status and outlined by its change
 //! (added, moved, replaced), aisle-width violations as red dimension lines, the
 //! labels (id and model, haloed so they stay legible), then the title with the
-//! KPIs, a legend, a scale bar and a north arrow ([`super::svg_legend`]).
+//! KPIs, a legend, a scale bar and a north arrow. The changes are drawn by
+//! `svg_changes`, the frame around the plan by `svg_legend`.
 //! North is the site's +y. Coordinates are written with one decimal: same layout,
 //! same bytes.
 
@@ -16,7 +17,7 @@ use std::fmt::Write as _;
 
 use super::geometry::Rect;
 use super::plan::Facility;
-use super::svg_legend;
+use super::{svg_changes, svg_legend};
 use super::{ExportFile, Prepared};
 use crate::layout::{ChangeKind, Status};
 
@@ -68,7 +69,7 @@ impl View {
         (self.max[1] - self.min[1]) * self.px_per_m
     }
 
-    fn points(&self, poly: &[[f64; 2]]) -> String {
+    pub fn points(&self, poly: &[[f64; 2]]) -> String {
         let pts: Vec<String> = poly
             .iter()
             .map(|p| {
@@ -91,38 +92,63 @@ pub fn file(prepared: &Prepared<'_>, stem: &str) -> ExportFile {
 
 /// The floor plan as an SVG document.
 pub fn document(prepared: &Prepared<'_>) -> String {
-    let ghosts = ghosts(prepared);
+    let ghosts = svg_changes::ghosts(prepared);
     let view = view_of(prepared, &ghosts);
     let mut body = String::new();
     floor_raster(&mut body, prepared, &view);
     svg_legend::grid(&mut body, &view);
     if prepared.floor.outline.len() >= 3 {
-        let _ = writeln!(body, r##"<polygon points="{}" fill="none" stroke="#303030" stroke-width="3"/>"##, view.points(&prepared.floor.outline));
+        let _ = writeln!(
+            body,
+            r##"<polygon points="{}" fill="none" stroke="#303030" stroke-width="3"/>"##,
+            view.points(&prepared.floor.outline)
+        );
     }
     for g in &ghosts {
-        ghost(&mut body, &view, g);
+        svg_changes::ghost(&mut body, &view, g);
     }
-    let marks = change_marks(prepared);
+    let marks = svg_changes::change_marks(prepared);
     for f in &prepared.resolved.facilities {
-        footprint(&mut body, &view, f, marks.get(f.placement.facility.as_str()).copied());
+        footprint(
+            &mut body,
+            &view,
+            f,
+            marks.get(f.placement.facility.as_str()).copied(),
+        );
     }
     for g in &ghosts {
         if let Some(to) = g.to {
-            let (from, to) = (leave(&g.rect, g.rect.centre, to.centre), leave(&to, to.centre, g.rect.centre));
-            arrow(&mut body, &view, from, to, change_colour(g.kind));
+            let (from, to) = (
+                svg_changes::leave(&g.rect, g.rect.centre, to.centre),
+                svg_changes::leave(&to, to.centre, g.rect.centre),
+            );
+            svg_changes::arrow(&mut body, &view, from, to, change_colour(g.kind));
         }
     }
     clearances(&mut body, prepared, &view);
     for f in &prepared.resolved.facilities {
-        label(&mut body, &view, &f.footprint, &f.placement.facility, &f.placement.model, "#111111");
+        label(
+            &mut body,
+            &view,
+            &f.footprint,
+            &f.placement.facility,
+            &f.placement.model,
+            "#111111",
+        );
     }
     svg_legend::wrap(prepared, &view, &body, &marks)
 }
 
 /// The picture's extent: floor, footprints and ghosts, one metre of margin.
-fn view_of(prepared: &Prepared<'_>, ghosts: &[Ghost]) -> View {
+fn view_of(prepared: &Prepared<'_>, ghosts: &[svg_changes::Ghost]) -> View {
     let mut pts: Vec<[f64; 2]> = prepared.floor.outline.clone();
-    pts.extend(prepared.resolved.facilities.iter().flat_map(|f| f.footprint.corners()));
+    pts.extend(
+        prepared
+            .resolved
+            .facilities
+            .iter()
+            .flat_map(|f| f.footprint.corners()),
+    );
     pts.extend(ghosts.iter().flat_map(|g| g.rect.corners()));
     let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
     for p in &pts {
@@ -149,9 +175,17 @@ fn view_of(prepared: &Prepared<'_>, ghosts: &[Ghost]) -> View {
 /// Floor seen (light) and unexplained standing structure (grey), as row runs.
 fn floor_raster(out: &mut String, prepared: &Prepared<'_>, view: &View) {
     let r = &prepared.floor.raster;
-    let rects: Vec<Rect> = prepared.resolved.facilities.iter().map(|f| f.footprint).collect();
+    let rects: Vec<Rect> = prepared
+        .resolved
+        .facilities
+        .iter()
+        .map(|f| f.footprint)
+        .collect();
     let centre = |i: usize, j: usize| {
-        [r.origin[0] + (i as f64 + 0.5) * r.cell_m, r.origin[1] + (j as f64 + 0.5) * r.cell_m]
+        [
+            r.origin[0] + (i as f64 + 0.5) * r.cell_m,
+            r.origin[1] + (j as f64 + 0.5) * r.cell_m,
+        ]
     };
     let is_structure = |i: usize, j: usize| {
         r.structure[j * r.cols + i] && !rects.iter().any(|f| f.contains(centre(i, j), 0.3))
@@ -161,7 +195,13 @@ fn floor_raster(out: &mut String, prepared: &Prepared<'_>, view: &View) {
         for j in 0..r.rows {
             let mut i = 0;
             while i < r.cols {
-                let on = |i: usize| if layer == 0 { r.floor[j * r.cols + i] } else { is_structure(i, j) };
+                let on = |i: usize| {
+                    if layer == 0 {
+                        r.floor[j * r.cols + i]
+                    } else {
+                        is_structure(i, j)
+                    }
+                };
                 if !on(i) {
                     i += 1;
                     continue;
@@ -170,99 +210,22 @@ fn floor_raster(out: &mut String, prepared: &Prepared<'_>, view: &View) {
                 while i < r.cols && on(i) {
                     i += 1;
                 }
-                let (x, y) = view.px([r.origin[0] + start as f64 * r.cell_m, r.origin[1] + (j + 1) as f64 * r.cell_m]);
+                let (x, y) = view.px([
+                    r.origin[0] + start as f64 * r.cell_m,
+                    r.origin[1] + (j + 1) as f64 * r.cell_m,
+                ]);
                 let w = (i - start) as f64 * r.cell_m * view.px_per_m;
                 let h = r.cell_m * view.px_per_m;
-                let _ = writeln!(out, r#"<rect x="{x:.1}" y="{y:.1}" width="{:.1}" height="{:.1}"/>"#, w + 0.3, h + 0.3);
+                let _ = writeln!(
+                    out,
+                    r#"<rect x="{x:.1}" y="{y:.1}" width="{:.1}" height="{:.1}"/>"#,
+                    w + 0.3,
+                    h + 0.3
+                );
             }
         }
         out.push_str("</g>\n");
     }
-}
-
-/// A footprint of the previous version that is no longer where it was.
-struct Ghost {
-    rect: Rect,
-    facility: String,
-    model: String,
-    kind: ChangeKind,
-    /// For a move: the new footprint.
-    to: Option<Rect>,
-}
-
-fn ghosts(prepared: &Prepared<'_>) -> Vec<Ghost> {
-    let Some((diff, before)) = &prepared.changes else {
-        return Vec::new();
-    };
-    let old = |id: &str, pose: Option<&[[f64; 4]; 4]>| -> Option<&Facility> {
-        before
-            .facilities
-            .iter()
-            .find(|f| pose.is_some_and(|p| &f.placement.world_from_model == p))
-            .or_else(|| before.facilities.iter().find(|f| f.placement.facility == id))
-    };
-    let now = |id: &str| prepared.resolved.facilities.iter().find(|f| f.placement.facility == id);
-    diff.changes
-        .iter()
-        .filter(|c| matches!(c.kind, ChangeKind::Moved | ChangeKind::Removed))
-        .filter_map(|c| {
-            let was = old(&c.facility, c.before.as_ref())?;
-            Some(Ghost {
-                rect: was.footprint,
-                facility: c.facility.clone(),
-                model: was.placement.model.clone(),
-                kind: c.kind,
-                to: now(&c.facility).map(|f| f.footprint).filter(|_| c.kind == ChangeKind::Moved),
-            })
-        })
-        .collect()
-}
-
-/// Which change outlines each current facility.
-fn change_marks<'p>(prepared: &'p Prepared<'_>) -> BTreeMap<&'p str, ChangeKind> {
-    let mut marks = BTreeMap::new();
-    if let Some((diff, _)) = &prepared.changes {
-        for c in &diff.changes {
-            if c.kind != ChangeKind::Removed {
-                marks.insert(c.facility.as_str(), c.kind);
-            }
-        }
-    }
-    marks
-}
-
-fn ghost(out: &mut String, view: &View, g: &Ghost) {
-    let colour = change_colour(g.kind);
-    let fill = if g.kind == ChangeKind::Removed { "#F9D6D5" } else { "none" };
-    let _ = writeln!(out, r#"<polygon points="{}" fill="{fill}" fill-opacity="0.7" stroke="{colour}" stroke-width="2" stroke-dasharray="7 5"/>"#, view.points(&g.rect.corners()));
-    match (g.kind, g.to) {
-        (ChangeKind::Removed, _) => {
-            let c = g.rect.corners();
-            for (a, b) in [(c[0], c[2]), (c[1], c[3])] {
-                line(out, view, a, b, colour, 1.5, "");
-            }
-            label(out, view, &g.rect, &g.facility, &format!("removed: {}", g.model), colour);
-        }
-        _ => {}
-    }
-}
-
-/// Where the segment from `inside` (in `r`) to `outside` leaves `r` (bisection).
-fn leave(r: &Rect, inside: [f64; 2], outside: [f64; 2]) -> [f64; 2] {
-    let at = |t: f64| [inside[0] + t * (outside[0] - inside[0]), inside[1] + t * (outside[1] - inside[1])];
-    if r.contains(outside, 0.0) {
-        return inside;
-    }
-    let (mut lo, mut hi) = (0.0, 1.0);
-    for _ in 0..40 {
-        let mid = 0.5 * (lo + hi);
-        if r.contains(at(mid), 0.0) {
-            lo = mid;
-        } else {
-            hi = mid;
-        }
-    }
-    at(hi)
 }
 
 fn footprint(out: &mut String, view: &View, f: &Facility, change: Option<ChangeKind>) {
@@ -271,8 +234,16 @@ fn footprint(out: &mut String, view: &View, f: &Facility, change: Option<ChangeK
         Some(k) => (change_colour(k), 3.5),
         None => (stroke, 1.5),
     };
-    let dash = if dash.is_empty() { String::new() } else { format!(r#" stroke-dasharray="{dash}""#) };
-    let _ = writeln!(out, r#"<polygon points="{}" fill="{fill}" stroke="{stroke}" stroke-width="{width}"{dash}/>"#, view.points(&f.footprint.corners()));
+    let dash = if dash.is_empty() {
+        String::new()
+    } else {
+        format!(r#" stroke-dasharray="{dash}""#)
+    };
+    let _ = writeln!(
+        out,
+        r#"<polygon points="{}" fill="{fill}" stroke="{stroke}" stroke-width="{width}"{dash}/>"#,
+        view.points(&f.footprint.corners())
+    );
 }
 
 fn clearances(out: &mut String, prepared: &Prepared<'_>, view: &View) {
@@ -290,51 +261,79 @@ fn clearances(out: &mut String, prepared: &Prepared<'_>, view: &View) {
         line(out, view, p, q, CLEARANCE, 2.5, "");
         for end in [p, q] {
             let (x, y) = view.px(end);
-            let _ = writeln!(out, r#"<circle cx="{x:.1}" cy="{y:.1}" r="3" fill="{CLEARANCE}"/>"#);
+            let _ = writeln!(
+                out,
+                r#"<circle cx="{x:.1}" cy="{y:.1}" r="3" fill="{CLEARANCE}"/>"#
+            );
         }
         let (x, y) = view.px([0.5 * (p[0] + q[0]), 0.5 * (p[1] + q[1])]);
-        let _ = writeln!(out, r##"<text x="{x:.1}" y="{:.1}" font-family="{FONT}" font-size="12" font-weight="bold" fill="{CLEARANCE}" text-anchor="middle" paint-order="stroke" stroke="#FFFFFF" stroke-width="3">{:.2} m</text>"##, y - 6.0, c.clearance_m);
+        let _ = writeln!(
+            out,
+            r##"<text x="{x:.1}" y="{:.1}" font-family="{FONT}" font-size="12" font-weight="bold" fill="{CLEARANCE}" text-anchor="middle" paint-order="stroke" stroke="#FFFFFF" stroke-width="3">{:.2} m</text>"##,
+            y - 6.0,
+            c.clearance_m
+        );
     }
 }
 
-pub(crate) fn line(out: &mut String, view: &View, a: [f64; 2], b: [f64; 2], colour: &str, width: f64, dash: &str) {
+pub(crate) fn line(
+    out: &mut String,
+    view: &View,
+    a: [f64; 2],
+    b: [f64; 2],
+    colour: &str,
+    width: f64,
+    dash: &str,
+) {
     if width <= 0.0 {
         return;
     }
     let ((x1, y1), (x2, y2)) = (view.px(a), view.px(b));
-    let dash = if dash.is_empty() { String::new() } else { format!(r#" stroke-dasharray="{dash}""#) };
-    let _ = writeln!(out, r#"<line x1="{x1:.1}" y1="{y1:.1}" x2="{x2:.1}" y2="{y2:.1}" stroke="{colour}" stroke-width="{width}"{dash}/>"#);
-}
-
-fn arrow(out: &mut String, view: &View, from: [f64; 2], to: [f64; 2], colour: &str) {
-    let ((x1, y1), (x2, y2)) = (view.px(from), view.px(to));
-    let len = (x2 - x1).hypot(y2 - y1);
-    if len < 4.0 {
-        return;
-    }
-    let (ux, uy) = ((x2 - x1) / len, (y2 - y1) / len);
-    let head = 12.0f64.min(0.5 * len);
-    let (bx, by) = (x2 - head * ux, y2 - head * uy);
-    let _ = writeln!(out, r#"<line x1="{x1:.1}" y1="{y1:.1}" x2="{bx:.1}" y2="{by:.1}" stroke="{colour}" stroke-width="3"/>"#);
-    let _ = writeln!(out, r#"<polygon points="{x2:.1},{y2:.1} {:.1},{:.1} {:.1},{:.1}" fill="{colour}"/>"#, bx - 0.5 * head * uy, by + 0.5 * head * ux, bx + 0.5 * head * uy, by - 0.5 * head * ux);
+    let dash = if dash.is_empty() {
+        String::new()
+    } else {
+        format!(r#" stroke-dasharray="{dash}""#)
+    };
+    let _ = writeln!(
+        out,
+        r#"<line x1="{x1:.1}" y1="{y1:.1}" x2="{x2:.1}" y2="{y2:.1}" stroke="{colour}" stroke-width="{width}"{dash}/>"#
+    );
 }
 
 /// Id (bold) over model name at the footprint centre, with a white halo.
-fn label(out: &mut String, view: &View, r: &Rect, id: &str, model: &str, colour: &str) {
+pub(crate) fn label(out: &mut String, view: &View, r: &Rect, id: &str, model: &str, colour: &str) {
     let (x, y) = view.px(r.centre);
-    let halo = r##"paint-order="stroke" stroke="#FFFFFF" stroke-width="3" stroke-linejoin="round""##;
-    let _ = writeln!(out, r#"<text x="{x:.1}" y="{:.1}" font-family="{FONT}" font-size="13" font-weight="bold" fill="{colour}" text-anchor="middle" {halo}>{}</text>"#, y - 2.0, escape(id));
-    let _ = writeln!(out, r#"<text x="{x:.1}" y="{:.1}" font-family="{FONT}" font-size="11" fill="{colour}" text-anchor="middle" {halo}>{}</text>"#, y + 11.0, escape(model));
+    let halo =
+        r##"paint-order="stroke" stroke="#FFFFFF" stroke-width="3" stroke-linejoin="round""##;
+    let _ = writeln!(
+        out,
+        r#"<text x="{x:.1}" y="{:.1}" font-family="{FONT}" font-size="13" font-weight="bold" fill="{colour}" text-anchor="middle" {halo}>{}</text>"#,
+        y - 2.0,
+        escape(id)
+    );
+    let _ = writeln!(
+        out,
+        r#"<text x="{x:.1}" y="{:.1}" font-family="{FONT}" font-size="11" fill="{colour}" text-anchor="middle" {halo}>{}</text>"#,
+        y + 11.0,
+        escape(model)
+    );
 }
 
 /// Text for XML content and attributes.
 pub(crate) fn escape(s: &str) -> String {
-    s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;").replace('"', "&quot;")
+    s.replace('&', "&amp;")
+        .replace('<', "&lt;")
+        .replace('>', "&gt;")
+        .replace('"', "&quot;")
 }
 
 /// `#RRGGBB` as bytes (black when malformed).
 pub(crate) fn rgb(hex: &str) -> [u8; 3] {
     let h = hex.trim_start_matches('#');
-    let at = |i: usize| h.get(i..i + 2).and_then(|s| u8::from_str_radix(s, 16).ok()).unwrap_or(0);
+    let at = |i: usize| {
+        h.get(i..i + 2)
+            .and_then(|s| u8::from_str_radix(s, 16).ok())
+            .unwrap_or(0)
+    };
     [at(0), at(2), at(4)]
 }

@@ -7,7 +7,9 @@
 //! fit figures. Sheet `KPIs`: floor utilisation, areas, clearances, per-layer areas.
 //! The document's creation time is fixed, so the same layout gives the same bytes.
 
-use rust_xlsxwriter::{DocProperties, ExcelDateTime, Format as Cell, Workbook, Worksheet, XlsxError};
+use rust_xlsxwriter::{
+    DocProperties, ExcelDateTime, Format as Cell, Workbook, Worksheet, XlsxError,
+};
 
 use super::kpis::Kpis;
 use super::plan::Facility;
@@ -105,7 +107,7 @@ fn layout_sheet(sheet: &mut Worksheet, facilities: &[Facility]) -> Result<(), Xl
             (f.volume_m3, &share),
         ];
         for (c, (v, fmt)) in numbers.iter().enumerate() {
-            sheet.write_number_with_format(r, 4 + c as u16, *v, *fmt)?;
+            sheet.write_number_with_format(r, 4 + c as u16, *v, fmt)?;
         }
         for (c, t) in [&f.surface, &f.layer, &f.colour].iter().enumerate() {
             sheet.write_string(r, 12 + c as u16, t.as_str())?;
@@ -118,7 +120,7 @@ fn layout_sheet(sheet: &mut Worksheet, facilities: &[Facility]) -> Result<(), Xl
             (p.coverage, &share),
         ];
         for (c, (v, fmt)) in tail.iter().enumerate() {
-            sheet.write_number_with_format(r, 15 + c as u16, *v, *fmt)?;
+            sheet.write_number_with_format(r, 15 + c as u16, *v, fmt)?;
         }
     }
     Ok(())
@@ -140,10 +142,26 @@ fn kpi_sheet(sheet: &mut Worksheet, k: &Kpis) -> Result<(), XlsxError> {
     };
     let mut rows: Vec<(&str, Option<f64>, String)> = vec![
         ("Facilities", Some(k.facilities as f64), String::new()),
-        ("Occupied footprint area", Some(k.occupied_area_m2), "m²".into()),
-        ("Usable floor area", Some(k.floor_area_m2), format!("m², {source}")),
-        ("Floor utilisation", k.floor_utilisation.map(|u| u * 100.0), "%".into()),
-        ("Aisle width checked", Some(k.min_clearance_setting_m * 1000.0), "mm".into()),
+        (
+            "Occupied footprint area",
+            Some(k.occupied_area_m2),
+            "m²".into(),
+        ),
+        (
+            "Usable floor area",
+            Some(k.floor_area_m2),
+            format!("m², {source}"),
+        ),
+        (
+            "Floor utilisation",
+            k.floor_utilisation.map(|u| u * 100.0),
+            "%".into(),
+        ),
+        (
+            "Aisle width checked",
+            Some(k.min_clearance_setting_m * 1000.0),
+            "mm".into(),
+        ),
         (
             "Minimum clearance",
             k.min_clearance.as_ref().map(|c| c.clearance_m * 1000.0),
@@ -152,7 +170,11 @@ fn kpi_sheet(sheet: &mut Worksheet, k: &Kpis) -> Result<(), XlsxError> {
                 .map(|c| format!("mm, {} – {}", c.a, c.b))
                 .unwrap_or_default(),
         ),
-        ("Pairs below the aisle width", Some(k.below_min_clearance.len() as f64), String::new()),
+        (
+            "Pairs below the aisle width",
+            Some(k.below_min_clearance.len() as f64),
+            String::new(),
+        ),
     ];
     let mut r = 1u32;
     for (name, value, unit) in rows.drain(..) {
@@ -175,7 +197,10 @@ fn kpi_sheet(sheet: &mut Worksheet, k: &Kpis) -> Result<(), XlsxError> {
         sheet.write_number(r, 2, l.facilities as f64)?;
     }
     r += 2;
-    for (c, h) in ["Below aisle width: facility", "Clearance [mm]", "Facility"].iter().enumerate() {
+    for (c, h) in ["Below aisle width: facility", "Clearance [mm]", "Facility"]
+        .iter()
+        .enumerate()
+    {
         sheet.write_string_with_format(r, c as u16, *h, &bold)?;
     }
     for p in &k.below_min_clearance {
