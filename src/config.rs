@@ -27,6 +27,9 @@ pub struct Settings {
     pub inbox: InboxSettings,
     /// Where change notifications are POSTed.
     pub webhooks: Vec<WebhookSettings>,
+    /// Planner exports: visTABLE defaults, Plant Simulation classes, aisle width.
+    #[serde(default)]
+    pub export: crate::export::ExportSettings,
 }
 
 impl Default for Settings {
@@ -38,6 +41,7 @@ impl Default for Settings {
             server: ServerSettings::default(),
             inbox: InboxSettings::default(),
             webhooks: Vec::new(),
+            export: crate::export::ExportSettings::default(),
         }
     }
 }

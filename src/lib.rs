@@ -19,6 +19,7 @@ pub mod api;
 pub mod cloud;
 pub mod config;
 pub mod daemon;
+pub mod export;
 pub mod footprint;
 pub mod io;
 pub mod layout;

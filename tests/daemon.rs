@@ -162,6 +162,22 @@ fn two_scans_through_the_inbox_give_the_true_changes_and_the_history() {
     }
     let (status, _) = daemon.get("/facilities/F-9999/history");
     assert_eq!(status, 404);
+
+    // Exports and KPIs of any version, through the same code as `scan2twin export`.
+    let (status, kpis) = daemon.get("/layout/kpis?at=1");
+    assert_eq!(status, 200, "{kpis}");
+    assert!(kpis.to_string().contains("utilisation"), "{kpis}");
+    let svg = common::daemon::client().get(daemon.url("/layout/export?format=svg")).send().expect("svg");
+    assert_eq!(svg.status().as_u16(), 200);
+    assert_eq!(svg.headers()["content-type"], "image/svg+xml");
+    assert!(svg.text().expect("svg body").contains("<svg"));
+    let (status, list) = daemon.get("/layout/export?format=plantsim");
+    assert_eq!(status, 200);
+    let first = list["files"][0]["name"].as_str().unwrap_or("").to_string();
+    let one = common::daemon::client().get(daemon.url(&format!("/layout/export?format=plantsim&file={first}"))).send().expect("file");
+    assert_eq!(one.status().as_u16(), 200);
+    let (status, _) = daemon.get("/layout/export?format=dwg");
+    assert_eq!(status, 400);
 }
 
 #[test]

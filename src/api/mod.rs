@@ -7,6 +7,7 @@
 
 mod edit;
 mod error;
+mod export;
 mod layout;
 mod live;
 mod models;
@@ -43,6 +44,8 @@ pub fn router(hub: Arc<Hub>) -> Router {
         .route("/scans/{id}", get(scans::one))
         .route("/layout", get(layout::layout))
         .route("/layout/versions", get(layout::versions))
+        .route("/layout/export", get(export::export))
+        .route("/layout/kpis", get(export::kpis))
         .route("/facilities", get(layout::facilities))
         .route("/facilities/{id}", put(edit::put))
         .route("/facilities/{id}/history", get(layout::history))

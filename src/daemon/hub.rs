@@ -24,6 +24,8 @@ pub struct Hub {
     pub dirs: DataDirs,
     pub settings: Settings,
     pub metrics: Metrics,
+    /// The floor of the last scan an export or KPI call read: (scan file, floor).
+    pub floor_cache: Mutex<Option<(String, crate::export::Floor)>>,
 }
 
 /// Why a store call from async code failed.
@@ -48,6 +50,7 @@ impl Hub {
             dirs,
             settings,
             metrics: Metrics::default(),
+            floor_cache: Mutex::new(None),
         })
     }
 
