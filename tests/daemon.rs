@@ -358,3 +358,56 @@ fn a_manual_model_change_shows_in_the_layout_and_history_and_survives_the_rescan
         assert_eq!(p["model"].as_str(), Some(other), "{p:#}");
     }
 }
+
+/// The dashboard in a real headless browser (Chromium driven by playwright-core,
+/// `tests/browser/dashboard.js`): it shows the facilities of a processed scan
+/// and moves to the next version by itself when another scan is processed.
+#[test]
+fn the_dashboard_shows_the_facilities_and_follows_the_next_scan() {
+    use std::io::BufRead;
+    let browser_dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/browser");
+    let ready = Path::new("/usr/bin/chromium").exists() && browser_dir.join("node_modules/playwright-core").exists();
+    if !ready && std::env::var_os("CI").is_none() {
+        eprintln!("SKIPPED: needs Debian's chromium and `npm ci` in tests/browser (.ci/run installs both)");
+        return;
+    }
+    let f = fixture();
+    let data = data_dir();
+    let daemon = Daemon::start(data.path(), &[]);
+    let inbox = data.path().join("inbox");
+    drop_scan(&f.small, &inbox, "first.ply");
+    daemon.wait_for_scans(1, 300);
+    let (_, layout) = daemon.get("/layout");
+    let facilities = layout["placements"].as_array().map_or(0, |p| p.len());
+    let shot = data.path().join("dashboard.png");
+    let page = daemon.base.trim_end_matches("/api/v1").to_string() + "/";
+    let mut node = std::process::Command::new("node")
+        .arg(browser_dir.join("dashboard.js"))
+        .arg(&page)
+        .arg(&shot)
+        .stdout(std::process::Stdio::piped())
+        .spawn()
+        .expect("node (with playwright-core from tests/browser)");
+    let out = std::io::BufReader::new(node.stdout.take().expect("stdout"));
+    let mut done = None;
+    for line in out.lines().map_while(Result::ok) {
+        eprintln!("[browser] {line}");
+        if line.starts_with("READY") {
+            drop_scan(&f.small, &inbox, "second.ply");
+        }
+        if let Some(rest) = line.strip_prefix("DONE ") {
+            done = serde_json::from_str::<Value>(rest).ok();
+        }
+    }
+    let _ = node.wait();
+    let done = done.expect("the browser script finished");
+    assert_eq!(done["first"].as_u64(), Some(facilities as u64), "{done}");
+    assert!(done["version"].as_str().is_some_and(|v| v.starts_with("v2 ")), "{done}");
+    assert_eq!(done["plan"], true, "the floor plan image loaded: {done}");
+    assert_eq!(done["errors"].as_array().map(|e| e.len()), Some(0), "{done}");
+    let png = std::fs::read(&shot).expect("screenshot");
+    assert!(png.len() > 10_000 && png.starts_with(b"\x89PNG"), "a real screenshot");
+    if let Some(dir) = std::env::var_os("SCAN2TWIN_SCREENSHOTS") {
+        let _ = std::fs::copy(&shot, Path::new(&dir).join("dashboard.png"));
+    }
+}

@@ -5,6 +5,7 @@
 //! limited to 1 MiB, uploads to `[server] max_upload_mb`. Every error, including
 //! unknown routes and wrong methods, is `{"error": "…"}` with its status.
 
+mod dashboard;
 mod edit;
 mod error;
 mod export;
@@ -57,6 +58,7 @@ pub fn router(hub: Arc<Hub>) -> Router {
         .method_not_allowed_fallback(method_not_allowed)
         .fallback(not_found);
     Router::new()
+        .route("/", get(dashboard::page))
         .nest("/api/v1", api)
         .fallback(not_found)
         .layer(middleware::from_fn_with_state(hub.clone(), authorise))
