@@ -119,6 +119,15 @@ impl Placement {
         }
     }
 
+    /// The placement with the region it was found in and registration's fit figures.
+    pub fn with_fit(mut self, region: &str, rmse_m: f64, fitness: f64, coverage: f64) -> Self {
+        self.region = region.to_string();
+        self.rmse_m = rmse_m;
+        self.fitness = fitness;
+        self.coverage = coverage;
+        self
+    }
+
     pub fn pose(&self) -> Pose {
         Pose::from_rows(&self.world_from_model)
     }
