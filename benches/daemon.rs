@@ -9,6 +9,8 @@
 //!   of the scan into the inbox to the new layout version answering on
 //!   `GET /layout` (includes the inbox's `stable_ms`, set to 200 ms here).
 
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
 mod common;
 
 use std::io::{BufRead, BufReader};
@@ -30,7 +32,7 @@ fn get(url: &str) -> Option<serde_json::Value> {
     if !r.status().is_success() {
         return None;
     }
-    r.json().ok()
+    serde_json::from_str(&r.text().ok()?).ok()
 }
 
 /// From dropping `scan` into the inbox to `/layout` answering with `version`.

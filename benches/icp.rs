@@ -6,6 +6,8 @@
 //!
 //! Run: `CARGO_TARGET_DIR=/work/target cargo bench --bench icp`
 
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 

@@ -9,6 +9,8 @@
 //!
 //! A benchmark prints figures; it does not assert them.
 
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
 use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::Instant;

@@ -15,6 +15,8 @@
 //!
 //! Arguments: `--seeds N` (default 5), `--no-open3d`.
 
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
 use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::Instant;

@@ -22,6 +22,8 @@
 //! between machines, default 0.3 m: closer than segmentation's 0.5 m target),
 //! `--no-register`, `--verbose`.
 
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
 use std::time::Instant;
 
 use nalgebra::Isometry3;

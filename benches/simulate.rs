@@ -2,6 +2,8 @@
 //! ~1 000–3 000 triangles each), 4 stations at 0.2° — about 5 million points.
 //! Prints figures; run with `cargo bench --bench simulate`. Target: < 10 s on 2 cores.
 
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
 use std::time::Instant;
 
 use scan2twin::sim::layout::{Candidate, RandomSceneParams};

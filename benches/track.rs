@@ -15,6 +15,8 @@
 //!
 //! Arguments: `--seeds N` (default 10), `--speed-only`, `--no-speed`.
 
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
 use std::time::Instant;
 
 use scan2twin::layout::{diff, ChangeKind, DiffParams, Layout, Placement, Pose, Status};

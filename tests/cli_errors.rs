@@ -1,6 +1,8 @@
 //! No silent failures (issue 15): the binary refuses what would surprise a
 //! person, with one clear message and the right exit code.
 
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
 mod common;
 
 use std::path::Path;

@@ -2,6 +2,8 @@
 //! simulate a hall with look-alike machines (Shelf D and Shelf E share one box),
 //! register it with rough regions, and diff the layout with itself.
 
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
 mod common;
 
 use std::path::{Path, PathBuf};

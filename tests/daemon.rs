@@ -2,6 +2,8 @@
 //! real HTTP, `kill -9`. Scans are simulated halls of real machine models
 //! (../shared/data/models) with ground truth.
 
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
 mod common;
 
 use std::ffi::OsStr;

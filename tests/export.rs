@@ -7,6 +7,8 @@
 //! Needs `python3` with `openpyxl`, `trimesh` and `numpy` (`.ci/run` installs
 //! them): without them the test fails and says so.
 
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
 mod common;
 
 use std::path::{Path, PathBuf};

@@ -2,6 +2,8 @@
 //! bit-flipped, truncated and has its header numbers edited thousands of times in
 //! all; no reader may panic or hang. Errors are fine, they are what bad input gets.
 
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
 mod common;
 
 use std::panic::{catch_unwind, AssertUnwindSafe};

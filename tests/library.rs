@@ -9,6 +9,8 @@
 //! models. Folders are walked in sorted byte order, so the `.DAE` (upper-case
 //! extension sorts first) gets the plain stem and the `.stl` gets `stem-2`.
 
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
 mod common;
 
 use std::collections::BTreeSet;

@@ -5,6 +5,8 @@
 //! itself says and the comment explains why (two E57 files: the manifest counts
 //! finite records, E57 counts points whose invalid state is 0).
 
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
 mod common;
 
 use std::path::{Path, PathBuf};

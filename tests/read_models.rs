@@ -8,6 +8,8 @@
 //! 0.1) the test multiplies the scale into the extents read from the DAE; the
 //! reader itself must not (and does not) know about SDF files.
 
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
 mod common;
 
 use std::path::Path;

@@ -2,6 +2,8 @@
 //! listed valid point count, total record count and extents; plus the few
 //! per-file facts the manifest states in words (faces, intensity, NaNs).
 
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
 mod common;
 
 use scan2twin::io::{self, ply};

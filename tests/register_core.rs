@@ -3,6 +3,8 @@
 //! range scans against `bun.conf`, and PCL's milk carton found in its cluttered
 //! Kinect scene with 6-DOF RANSAC + GICP.
 
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
 mod common;
 
 use nalgebra::{Isometry3, Point3, Quaternion, Translation3, UnitQuaternion, Vector3};

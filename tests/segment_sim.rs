@@ -1,6 +1,8 @@
 //! Segmentation on a simulated hall of real models: every machine one region,
 //! no region covering two machines, walls and a column left out.
 
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
 mod common;
 
 use scan2twin::cloud::PointCloud;

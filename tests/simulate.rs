@@ -2,6 +2,8 @@
 //! centre, a cube casting a shadow on a wall, and the bookkeeping of random
 //! layouts and rescans.
 
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
 use std::sync::Arc;
 
 use scan2twin::mesh::Mesh;

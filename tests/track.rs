@@ -4,6 +4,8 @@
 //! removal and one arrival, from other stations; and onto an identical-layout
 //! rescan from other stations, which must diff empty.
 
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
 mod common;
 
 use std::path::PathBuf;
