@@ -27,6 +27,8 @@ pub struct Settings {
     pub inbox: InboxSettings,
     /// Where change notifications are POSTed.
     pub webhooks: Vec<WebhookSettings>,
+    /// Logging to the Rerun viewer (`viz`).
+    pub rerun: RerunSettings,
 }
 
 impl Default for Settings {
@@ -38,6 +40,7 @@ impl Default for Settings {
             server: ServerSettings::default(),
             inbox: InboxSettings::default(),
             webhooks: Vec::new(),
+            rerun: RerunSettings::default(),
         }
     }
 }
@@ -121,6 +124,59 @@ impl WebhookSettings {
     }
 }
 
+/// Where the daemon's Rerun logging goes (`[rerun] sink`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum RerunSink {
+    /// Nothing is logged.
+    Off,
+    /// One `.rrd` per scan in `path` (a folder).
+    File,
+    /// One `.rrd` for the daemon's whole life at `path` (a file).
+    Rolling,
+    /// A running viewer over gRPC at `url` (start it with `rerun`).
+    Grpc,
+}
+
+impl std::str::FromStr for RerunSink {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "off" => Ok(RerunSink::Off),
+            "file" => Ok(RerunSink::File),
+            "rolling" => Ok(RerunSink::Rolling),
+            "grpc" => Ok(RerunSink::Grpc),
+            other => Err(format!("{other:?} is not off, file, rolling or grpc")),
+        }
+    }
+}
+
+/// `[rerun]`: what the daemon logs to the Rerun viewer (the CLI's `--rerun FILE.rrd` overrides).
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct RerunSettings {
+    /// `off`, `file`, `rolling` or `grpc`. Default `off`.
+    pub sink: RerunSink,
+    /// `file`: the folder (default `<data_dir>/rerun`); `rolling`: the file
+    /// (default `<data_dir>/rerun/twin-<start time>.rrd`).
+    pub path: Option<PathBuf>,
+    /// `grpc`: the viewer's address. Default `rerun+http://127.0.0.1:9876/proxy`.
+    pub url: String,
+    /// Most scan points logged per scan (evenly thinned). Default 1 000 000.
+    pub max_points: usize,
+}
+
+impl Default for RerunSettings {
+    fn default() -> Self {
+        RerunSettings {
+            sink: RerunSink::Off,
+            path: None,
+            url: "rerun+http://127.0.0.1:9876/proxy".into(),
+            max_points: 1_000_000,
+        }
+    }
+}
+
 /// Why settings could not be loaded.
 #[derive(Debug, thiserror::Error)]
 pub enum Error {
@@ -181,6 +237,21 @@ impl Settings {
         }
         if let Some(v) = var("SCAN2TWIN_INBOX_STABLE_MS") {
             self.inbox.stable_ms = parse("SCAN2TWIN_INBOX_STABLE_MS", v)?;
+        }
+        if let Some(v) = var("SCAN2TWIN_RERUN_SINK") {
+            self.rerun.sink = v.parse().map_err(|detail| Error::Parse {
+                path: PathBuf::from("$SCAN2TWIN_RERUN_SINK"),
+                detail,
+            })?;
+        }
+        if let Some(v) = var("SCAN2TWIN_RERUN_PATH") {
+            self.rerun.path = Some(PathBuf::from(v));
+        }
+        if let Some(v) = var("SCAN2TWIN_RERUN_URL") {
+            self.rerun.url = v;
+        }
+        if let Some(v) = var("SCAN2TWIN_RERUN_MAX_POINTS") {
+            self.rerun.max_points = parse("SCAN2TWIN_RERUN_MAX_POINTS", v)?;
         }
         if let Some(v) = var("SCAN2TWIN_DIFF_TRANSLATION_M") {
             self.diff.translation_m = parse("SCAN2TWIN_DIFF_TRANSLATION_M", v)?;

@@ -32,3 +32,4 @@ pub mod store;
 pub mod track;
 pub mod twin;
 pub mod units;
+pub mod viz;

@@ -30,6 +30,10 @@ pub struct Args {
     pub machines: usize,
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
+    /// Where to write the Rerun recording of both scans (default: <out>/demo.rrd
+    /// when built with Rerun support).
+    #[arg(long, value_name = "FILE.rrd")]
+    pub rerun: Option<PathBuf>,
 }
 
 fn write_json<T: serde::Serialize>(path: &Path, value: &T) -> Result<()> {
@@ -133,13 +137,18 @@ pub fn run(args: &Args, settings: &scan2twin::config::Settings) -> Result<()> {
 
     // 3. Both scans through the twin: the first registered automatically, the
     // rescan tracked from the first layout's poses, then diffed.
+    let rrd = args.rerun.clone().or_else(|| cfg!(feature = "rerun").then(|| out.join("demo.rrd")));
+    let mut viz = super::register::open_viz(rrd.clone(), settings, &lib_path)?;
     let twin = Twin::open(&lib_path, settings.twin_params())?;
     let first = twin.process(&ScanInput { path: scan1.clone(), ..Default::default() }, None)?;
+    viz.log_scan(&first, None);
     write_json(
         &out.join("scan1.regions.json"),
         &RegionsFile { regions: first.regions.clone() },
     )?;
     let second = twin.process(&ScanInput { path: scan2.clone(), ..Default::default() }, Some(&first.layout))?;
+    viz.log_scan(&second, Some(&first.layout));
+    viz.flush(std::time::Duration::from_secs(30));
     let (layout1, layout2) = (&first.layout, &second.layout);
     write_json(&out.join("scan1.layout.json"), layout1)?;
     write_json(&out.join("scan2.layout.json"), layout2)?;
@@ -196,5 +205,8 @@ pub fn run(args: &Args, settings: &scan2twin::config::Settings) -> Result<()> {
         started.elapsed().as_secs_f64()
     );
     println!("files: models/ library.sqlite scan1.ply scan2.ply *.gt.json scan2.changes.json *.regions.json *.layout.json diff.json");
+    if let Some(rrd) = rrd.filter(|_| viz.is_enabled()) {
+        println!("rerun: {} (look at it with `rerun {}`)", rrd.display(), rrd.display());
+    }
     Ok(())
 }

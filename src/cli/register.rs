@@ -14,6 +14,7 @@ use scan2twin::register::icp::Dof;
 use scan2twin::register::pipeline::{RegionInput, RegisterParams};
 use scan2twin::segment::RegionsFile;
 use scan2twin::twin::{ScanInput, ScanReport, Twin};
+use scan2twin::viz::{Viz, VizOptions};
 
 use super::exit::UsageError;
 
@@ -51,6 +52,16 @@ pub struct Args {
     /// Where to write layout.json.
     #[arg(long)]
     pub out: PathBuf,
+    /// Also log the scan, regions, placed models and changes to this Rerun file.
+    #[arg(long, value_name = "FILE.rrd")]
+    pub rerun: Option<PathBuf>,
+}
+
+/// The `--rerun FILE.rrd` recording of a CLI run; refused (bad usage) by a
+/// build without Rerun support, a WARN for anything else.
+pub fn open_viz(file: Option<PathBuf>, settings: &Settings, library: &Path) -> Result<Viz> {
+    let options = VizOptions::for_file(file, settings.rerun.max_points, library.to_path_buf());
+    Viz::open_best_effort(&options).map_err(|e| UsageError(format!("--rerun: {e}")).into())
 }
 
 fn read_regions(path: &Path) -> Result<Vec<RegionInput>> {
@@ -103,6 +114,7 @@ pub fn run(args: &Args, settings: &Settings) -> Result<()> {
         ..settings.twin_params().register
     };
     let lib_path = args.library.clone().unwrap_or_else(|| settings.library_db());
+    let mut viz = open_viz(args.rerun.clone(), settings, &lib_path)?;
     let twin = Twin::open(&lib_path, settings.twin_params().with_register(register))?;
     let input = ScanInput {
         path: args.scan.clone(),
@@ -113,6 +125,8 @@ pub fn run(args: &Args, settings: &Settings) -> Result<()> {
     let text = serde_json::to_string_pretty(&report.layout)? + "\n";
     std::fs::write(&args.out, text).with_context(|| format!("writing {}", args.out.display()))?;
     print_report(&report);
+    viz.log_scan(&report, previous.as_ref());
+    viz.flush(std::time::Duration::from_secs(30));
     Ok(())
 }
 

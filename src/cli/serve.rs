@@ -18,12 +18,22 @@ pub struct Args {
     /// Address to listen on (overrides [server] listen; port 0 picks a free port).
     #[arg(long, value_name = "ADDR")]
     pub listen: Option<String>,
+    /// Log every scan into this one Rerun file (as `[rerun] sink = "rolling"`, `path = FILE`).
+    #[arg(long, value_name = "FILE.rrd")]
+    pub rerun: Option<PathBuf>,
 }
 
 pub fn run(args: &Args, settings: &Settings) -> Result<()> {
     let mut settings = settings.clone();
     if let Some(listen) = &args.listen {
         settings.server.listen = listen.clone();
+    }
+    if let Some(file) = &args.rerun {
+        settings.rerun.sink = scan2twin::config::RerunSink::Rolling;
+        settings.rerun.path = Some(file.clone());
+    }
+    if !scan2twin::viz::BUILT && settings.rerun.sink != scan2twin::config::RerunSink::Off {
+        return Err(super::UsageError(format!("--rerun / [rerun] sink: {}", scan2twin::viz::Error::NotBuilt)).into());
     }
     let demo = if args.demo { Some(prepare_demo(&settings)?) } else { None };
     let runtime = tokio::runtime::Builder::new_multi_thread()

@@ -18,6 +18,7 @@ use super::hub::Hub;
 use crate::layout::{Layout, Status};
 use crate::store::{NewVersion, ScanRow};
 use crate::twin::{ScanInput, ScanReport, Twin};
+use crate::viz::{Viz, VizOptions, VizWorker};
 
 /// How long the worker waits after a passing failure before the next try.
 const RETRY_AFTER: Duration = Duration::from_secs(5);
@@ -26,13 +27,14 @@ const MAX_ATTEMPTS: i64 = 5;
 
 /// Processes queued scans until `shutdown` turns true; the scan in progress is finished first.
 pub async fn run(hub: Arc<Hub>, mut shutdown: watch::Receiver<bool>) {
+    let viz = start_viz(&hub);
     loop {
         if *shutdown.borrow() {
             break;
         }
         match hub.db(|s| s.claim_next()).await {
             Ok(Some(scan)) => {
-                if !process(&hub, scan).await {
+                if !process(&hub, &viz, scan).await {
                     tokio::select! {
                         _ = tokio::time::sleep(RETRY_AFTER) => {}
                         _ = shutdown.changed() => {}
@@ -52,11 +54,30 @@ pub async fn run(hub: Arc<Hub>, mut shutdown: watch::Receiver<bool>) {
             }
         }
     }
+    let _ = tokio::task::spawn_blocking(move || viz.stop()).await;
     tracing::info!("worker stopped");
 }
 
+/// The Rerun logging of `[rerun]` (`serve --rerun F` set it to a rolling file);
+/// one recording id for the daemon's life, on a thread of its own.
+fn start_viz(hub: &Hub) -> VizWorker {
+    let options = VizOptions::from_settings(&hub.settings.rerun, &hub.dirs.data, hub.dirs.library_db.clone(), None);
+    match Viz::open_best_effort(&options) {
+        Ok(viz) => {
+            if viz.is_enabled() {
+                tracing::info!(target = ?options.target, recording = %options.recording_id, "viz: logging every scan to Rerun");
+            }
+            VizWorker::start(viz)
+        }
+        Err(e) => {
+            tracing::error!(error = %e, "viz: nothing is logged to Rerun");
+            VizWorker::off()
+        }
+    }
+}
+
 /// One scan; false when it hit a passing problem (the worker then waits).
-async fn process(hub: &Arc<Hub>, scan: ScanRow) -> bool {
+async fn process(hub: &Arc<Hub>, viz: &VizWorker, scan: ScanRow) -> bool {
     hub.emit("scan_started", Some(scan.id.clone())).await;
     let previous = match hub.db(|s| s.current_layout()).await {
         Ok(current) => current.map(|(_, layout)| layout),
@@ -68,12 +89,20 @@ async fn process(hub: &Arc<Hub>, scan: ScanRow) -> bool {
         time: Some(scan.received_at.clone()),
         regions: None,
     };
+    let viz_previous = previous.clone().filter(|_| viz.is_enabled());
     let worker_hub = hub.clone();
     let outcome = tokio::task::spawn_blocking(move || run_twin(&worker_hub, &input, previous.as_ref()))
         .await
         .unwrap_or_else(|e| Err(Failure::Passing(format!("processing task failed: {e}"))));
     match outcome {
-        Ok(report) => commit(hub, &scan, report).await,
+        Ok(report) => {
+            let for_viz = viz.is_enabled().then(|| report.clone());
+            let committed = commit(hub, &scan, report).await;
+            if let Some(report) = for_viz.filter(|_| committed) {
+                viz.submit(report, viz_previous);
+            }
+            committed
+        }
         Err(Failure::BadInput(reason)) => {
             quarantine(hub, &scan, &reason).await;
             true

@@ -19,10 +19,12 @@ pub mod edit;
 mod error;
 
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 use std::time::Instant;
 
 use serde::Serialize;
 
+use crate::cloud::PointCloud;
 use crate::io::read_cloud;
 use crate::layout::{diff, Diff, DiffParams, Layout, ScanRef};
 use crate::library::{import::sha256_file, Library};
@@ -88,6 +90,29 @@ pub struct ScanReport {
     /// Per known facility: how tracking resolved it (empty for a first scan).
     pub facilities: Vec<FacilityTrack>,
     pub timings: StageTimings,
+    /// The scan's points (moved here, not copied), for viewers (`viz`).
+    pub points: Arc<ScanPoints>,
+}
+
+/// A processed scan's points and what segmentation said of each.
+#[derive(Clone, Default)]
+pub struct ScanPoints {
+    pub cloud: PointCloud,
+    /// Per point, for an automatically segmented first scan: `LABEL_STRUCTURE`,
+    /// `LABEL_CLUTTER` or the 1-based index into `ScanReport::regions`.
+    pub labels: Option<Vec<u32>>,
+    /// Indices of the floor points (empty when not segmented here).
+    pub floor: Vec<usize>,
+}
+
+impl std::fmt::Debug for ScanPoints {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("ScanPoints")
+            .field("points", &self.cloud.len())
+            .field("labels", &self.labels.is_some())
+            .field("floor", &self.floor.len())
+            .finish()
+    }
 }
 
 /// The warm state between scans: the library's bank and the parameters.
@@ -183,9 +208,12 @@ impl Twin {
                     regions: Vec::new(),
                     facilities: out.facilities,
                     timings,
+                    points: Arc::default(),
                 }
             }
         };
+        let points = Arc::make_mut(&mut report.points);
+        points.cloud = cloud;
         if let Some(previous) = previous {
             let t = Instant::now();
             report.diff = Some(diff(previous, &report.layout, &self.params.diff));
@@ -210,6 +238,7 @@ impl Twin {
         timings: &mut StageTimings,
     ) -> ScanReport {
         let t = Instant::now();
+        let mut points = ScanPoints::default();
         let (outcomes, regions) = match &scan.regions {
             Some(regions) => {
                 let outcomes = register_regions(cloud, regions, &self.bank, &self.params.register);
@@ -231,6 +260,8 @@ impl Twin {
                 let t = Instant::now();
                 let outcomes = register_segmented(cloud, &seg, &self.bank, &self.params.register);
                 timings.register_secs = t.elapsed().as_secs_f64();
+                points.labels = Some(seg.labels);
+                points.floor = seg.floor_points;
                 (outcomes, seg.regions)
             }
         };
@@ -250,6 +281,7 @@ impl Twin {
             regions,
             facilities: Vec::new(),
             timings: *timings,
+            points: Arc::new(points),
         }
     }
 }
