@@ -14,8 +14,9 @@ use super::Viz;
 use crate::layout::Layout;
 use crate::twin::ScanReport;
 
-/// How long [`VizWorker::stop`] waits for the sink to take what was logged.
-const FLUSH_SECS: u64 = 10;
+/// How long [`VizWorker::stop`] waits for the sink to take what was logged
+/// (a gRPC sink with no viewer then spends a few more seconds giving up).
+const FLUSH_SECS: u64 = 5;
 
 struct Job {
     report: ScanReport,
@@ -101,7 +102,7 @@ impl VizWorker {
         self.tx = None;
         let Some(stopped) = self.stopped.take() else { return };
         let Ok(stopped) = stopped.into_inner() else { return };
-        match stopped.recv_timeout(Duration::from_secs(FLUSH_SECS + 5)) {
+        match stopped.recv_timeout(Duration::from_secs(FLUSH_SECS + 3)) {
             Ok(()) | Err(RecvTimeoutError::Disconnected) => {
                 if let Some(t) = self.thread.take() {
                     let _ = t.join();
