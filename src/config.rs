@@ -27,6 +27,10 @@ pub struct Settings {
     pub inbox: InboxSettings,
     /// Where change notifications are POSTed.
     pub webhooks: Vec<WebhookSettings>,
+    /// How webhook deliveries are retried.
+    pub delivery: crate::alerts::DeliveryParams,
+    /// Scheduled rescans and the overdue watch.
+    pub schedule: crate::daemon::schedule::ScheduleSettings,
 }
 
 impl Default for Settings {
@@ -38,12 +42,14 @@ impl Default for Settings {
             server: ServerSettings::default(),
             inbox: InboxSettings::default(),
             webhooks: Vec::new(),
+            delivery: Default::default(),
+            schedule: Default::default(),
         }
     }
 }
 
-/// `[server]`: the HTTP API of `serve`.
-#[derive(Debug, Clone, PartialEq, Deserialize)]
+/// `[server]`: the HTTP API of `serve`. Its `Debug` never shows the token.
+#[derive(Clone, PartialEq, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct ServerSettings {
     /// Address and port to listen on. Default `127.0.0.1:8077`; port 0 picks a free one.
@@ -53,6 +59,11 @@ pub struct ServerSettings {
     pub token: Option<String>,
     /// Largest scan or model upload, MiB. Default 4096.
     pub max_upload_mb: u64,
+    /// A request (other than an upload or the event stream) that takes longer
+    /// gets 408, seconds. Default 30.
+    pub request_timeout_secs: f64,
+    /// An upload that sends nothing for this long is cut off with 408, seconds. Default 60.
+    pub upload_idle_secs: f64,
 }
 
 impl Default for ServerSettings {
@@ -61,7 +72,21 @@ impl Default for ServerSettings {
             listen: "127.0.0.1:8077".into(),
             token: None,
             max_upload_mb: 4096,
+            request_timeout_secs: 30.0,
+            upload_idle_secs: 60.0,
         }
+    }
+}
+
+impl std::fmt::Debug for ServerSettings {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("ServerSettings")
+            .field("listen", &self.listen)
+            .field("token", &self.token.as_ref().map(|_| "<redacted>"))
+            .field("max_upload_mb", &self.max_upload_mb)
+            .field("request_timeout_secs", &self.request_timeout_secs)
+            .field("upload_idle_secs", &self.upload_idle_secs)
+            .finish()
     }
 }
 
@@ -85,8 +110,8 @@ impl Default for InboxSettings {
     }
 }
 
-/// `[[webhooks]]`: one receiver of change notifications.
-#[derive(Debug, Clone, PartialEq, Deserialize)]
+/// `[[webhooks]]`: one receiver of change notifications. Its `Debug` never shows the secret.
+#[derive(Clone, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct WebhookSettings {
     pub url: String,
@@ -100,6 +125,17 @@ pub struct WebhookSettings {
     /// Default `change`, `scan_failed`, `overdue`.
     #[serde(default)]
     pub events: Vec<String>,
+}
+
+impl std::fmt::Debug for WebhookSettings {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("WebhookSettings")
+            .field("url", &crate::alerts::redacted(&self.url))
+            .field("secret", &self.secret.as_ref().map(|_| "<redacted>"))
+            .field("kinds", &self.kinds)
+            .field("events", &self.events)
+            .finish()
+    }
 }
 
 impl WebhookSettings {
@@ -176,6 +212,18 @@ impl Settings {
         if let Some(v) = var("SCAN2TWIN_SERVER_MAX_UPLOAD_MB") {
             self.server.max_upload_mb = parse("SCAN2TWIN_SERVER_MAX_UPLOAD_MB", v)?;
         }
+        if let Some(v) = var("SCAN2TWIN_SERVER_REQUEST_TIMEOUT_SECS") {
+            self.server.request_timeout_secs = parse("SCAN2TWIN_SERVER_REQUEST_TIMEOUT_SECS", v)?;
+        }
+        if let Some(v) = var("SCAN2TWIN_SCHEDULE_CRON") {
+            self.schedule.cron = Some(v).filter(|c| !c.is_empty());
+        }
+        if let Some(v) = var("SCAN2TWIN_SCHEDULE_COMMAND") {
+            self.schedule.command = Some(v).filter(|c| !c.is_empty());
+        }
+        if let Some(v) = var("SCAN2TWIN_SCHEDULE_OVERDUE_AFTER") {
+            self.schedule.overdue_after = Some(v).filter(|c| !c.is_empty());
+        }
         if let Some(v) = var("SCAN2TWIN_INBOX_DIR") {
             self.inbox.dir = Some(PathBuf::from(v));
         }
@@ -225,6 +273,23 @@ mod tests {
             PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("config/scan2twin.example.toml");
         let s = Settings::load(Some(&example)).unwrap();
         assert_eq!(s, Settings::default());
+    }
+
+    #[test]
+    fn debug_output_never_shows_the_token_or_a_webhook_secret() {
+        let mut s = Settings::default();
+        s.server.token = Some("tok-123".into());
+        s.webhooks.push(WebhookSettings {
+            url: "https://h.example/in?key=k-456".into(),
+            secret: Some("sec-789".into()),
+            kinds: vec![],
+            events: vec![],
+        });
+        let text = format!("{s:?}");
+        for secret in ["tok-123", "k-456", "sec-789"] {
+            assert!(!text.contains(secret), "{text}");
+        }
+        assert!(text.contains("redacted"), "{text}");
     }
 
     #[test]

@@ -15,6 +15,7 @@
 //! Geometry code is synchronous and pure: it takes parameters with documented
 //! defaults and returns a result that says what went wrong instead of panicking.
 
+pub mod alerts;
 pub mod api;
 pub mod cloud;
 pub mod config;

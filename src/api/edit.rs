@@ -12,6 +12,14 @@ use crate::daemon::hub::Hub;
 use crate::store::NewVersion;
 use crate::twin::edit::{apply_edit, EditError, FacilityEdit};
 
+#[utoipa::path(put, path = "/facilities/{id}", tag = "layout",
+    params(("id" = String, Path, description = "Facility id, F-…")),
+    request_body(content = serde_json::Value, description = "confirm, model, world_from_model, name, … (a person's edit)"),
+    responses((status = 200, description = "The new layout version", body = serde_json::Value),
+        (status = 400, description = "Malformed edit", body = super::openapi::ErrorBody),
+        (status = 401, description = "Token missing or wrong", body = super::openapi::ErrorBody),
+        (status = 404, description = "No such facility or no layout", body = super::openapi::ErrorBody)),
+    security((), ("bearer" = [])))]
 pub async fn put(
     State(hub): State<Arc<Hub>>,
     PathArg(id): PathArg<String>,

@@ -51,11 +51,18 @@ pub async fn resolve(hub: &Arc<Hub>, at: Option<String>) -> ApiResult<(VersionIn
     })
 }
 
+#[utoipa::path(get, path = "/layout", tag = "layout",
+    params(("at" = Option<String>, Query, description = "Scan id (S-…), version number or RFC 3339 time; default current")),
+    responses((status = 200, description = "layout.json with its version", body = serde_json::Value),
+        (status = 400, description = "Unreadable `at`", body = super::openapi::ErrorBody),
+        (status = 404, description = "No layout (at that point)", body = super::openapi::ErrorBody)))]
 pub async fn layout(State(hub): State<Arc<Hub>>, QueryArgs(args): QueryArgs<AtArgs>) -> ApiResult<Json<VersionedLayout>> {
     let (version, layout) = resolve(&hub, args.at).await?;
     Ok(Json(VersionedLayout { layout, version }))
 }
 
+#[utoipa::path(get, path = "/layout/versions", tag = "layout",
+    responses((status = 200, description = "Every layout version", body = serde_json::Value)))]
 pub async fn versions(State(hub): State<Arc<Hub>>) -> ApiResult<Json<Vec<VersionInfo>>> {
     Ok(Json(hub.db(|s| s.versions()).await?))
 }
@@ -69,6 +76,8 @@ pub struct Facility {
     pub placement: Option<Placement>,
 }
 
+#[utoipa::path(get, path = "/facilities", tag = "layout",
+    responses((status = 200, description = "Every facility with its current placement", body = serde_json::Value)))]
 pub async fn facilities(State(hub): State<Arc<Hub>>) -> ApiResult<Json<Vec<Facility>>> {
     let (rows, current) = hub
         .db(|s| Ok((s.facilities()?, s.current_layout()?)))
@@ -90,6 +99,10 @@ pub struct History {
     pub history: Vec<HistoryEntry>,
 }
 
+#[utoipa::path(get, path = "/facilities/{id}/history", tag = "layout",
+    params(("id" = String, Path, description = "Facility id, F-…")),
+    responses((status = 200, description = "The facility's placements over the versions", body = serde_json::Value),
+        (status = 404, description = "No such facility", body = super::openapi::ErrorBody)))]
 pub async fn history(State(hub): State<Arc<Hub>>, PathArg(id): PathArg<String>) -> ApiResult<Json<History>> {
     let key = id.clone();
     let history = hub
@@ -106,6 +119,10 @@ pub struct SinceArgs {
     pub since: Option<String>,
 }
 
+#[utoipa::path(get, path = "/changes", tag = "layout",
+    params(("since" = Option<String>, Query, description = "RFC 3339; default every change")),
+    responses((status = 200, description = "Changes, oldest first", body = serde_json::Value),
+        (status = 400, description = "Unreadable `since`", body = super::openapi::ErrorBody)))]
 pub async fn changes(State(hub): State<Arc<Hub>>, QueryArgs(args): QueryArgs<SinceArgs>) -> ApiResult<Json<Vec<StoredChange>>> {
     let since = match args.since.as_deref() {
         None | Some("") => "0000".to_string(),

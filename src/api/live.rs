@@ -16,9 +16,14 @@ use super::error::ApiResult;
 use crate::daemon::hub::Hub;
 use crate::store::StoredEvent;
 
+#[utoipa::path(get, path = "/health", tag = "live",
+    responses((status = 200, description = "Queue, counts, library, schedule and webhook state", body = serde_json::Value)))]
 pub async fn health(State(hub): State<Arc<Hub>>) -> ApiResult<Json<serde_json::Value>> {
-    let (queue, (scans, versions, changes)) = hub.db(|s| Ok((s.queue_depth()?, s.counts()?))).await?;
+    let (queue, (scans, versions, changes), deliveries) =
+        hub.db(|s| Ok((s.queue_depth()?, s.counts()?, s.delivery_counts()?))).await?;
     let library = hub.dirs.library_db.is_file();
+    let deliveries: serde_json::Map<String, serde_json::Value> =
+        deliveries.into_iter().map(|(state, n)| (state, n.into())).collect();
     Ok(Json(serde_json::json!({
         "status": "ok",
         "version": env!("CARGO_PKG_VERSION"),
@@ -27,6 +32,8 @@ pub async fn health(State(hub): State<Arc<Hub>>) -> ApiResult<Json<serde_json::V
         "layout_versions": versions,
         "changes": changes,
         "library": if library { "present" } else { "missing" },
+        "schedule": hub.schedule.view(),
+        "webhooks": {"receivers": hub.settings.webhooks.len(), "deliveries": deliveries},
     })))
 }
 
@@ -35,6 +42,12 @@ fn to_sse(e: &StoredEvent) -> Event {
 }
 
 /// Live events; a client that sends `Last-Event-ID` first gets what it missed.
+#[utoipa::path(get, path = "/events", tag = "live",
+    params(("Last-Event-ID" = Option<String>, Header, description = "Replay the events after this id first")),
+    responses(
+        (status = 200, description = "Server-sent events; each `data:` is an event body", content_type = "text/event-stream", body = super::openapi::EventBody),
+        (status = 401, description = "A token is configured and was not sent", body = super::openapi::ErrorBody)),
+    security((), ("bearer" = [])))]
 pub async fn events(State(hub): State<Arc<Hub>>, headers: HeaderMap) -> ApiResult<impl IntoResponse> {
     // Subscribe before reading the backlog, so nothing falls between the two.
     let live = BroadcastStream::new(hub.events.subscribe());
@@ -66,6 +79,8 @@ pub async fn events(State(hub): State<Arc<Hub>>, headers: HeaderMap) -> ApiResul
     Ok(Sse::new(stream).keep_alive(KeepAlive::new().interval(Duration::from_secs(15))))
 }
 
+#[utoipa::path(get, path = "/metrics", tag = "live",
+    responses((status = 200, description = "Prometheus text format 0.0.4", content_type = "text/plain", body = String)))]
 pub async fn metrics(State(hub): State<Arc<Hub>>) -> ApiResult<impl IntoResponse> {
     let (scans, facilities, deliveries, queue) = hub
         .db(|s| {

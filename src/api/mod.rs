@@ -1,15 +1,19 @@
 //! The HTTP API under `/api/v1` (DESIGN.md), one file per group of routes.
 //!
-//! Reads go to the store on blocking threads; mutating calls need
-//! `Authorization: Bearer <token>` when `[server] token` is set; JSON bodies are
-//! limited to 1 MiB, uploads to `[server] max_upload_mb`. Every error, including
-//! unknown routes and wrong methods, is `{"error": "…"}` with its status.
+//! Reads go to the store on blocking threads; mutating calls and the event
+//! stream need `Authorization: Bearer <token>` when `[server] token` is set;
+//! JSON bodies are limited to 1 MiB, uploads to `[server] max_upload_mb`;
+//! requests other than uploads and streams time out ([`limits`]). Every error,
+//! including unknown routes and wrong methods, is `{"error": "…"}` with its
+//! status. `/openapi.json` documents every route ([`openapi`]).
 
 mod edit;
 mod error;
 mod layout;
+mod limits;
 mod live;
 mod models;
+pub mod openapi;
 mod scans;
 
 use std::sync::Arc;
@@ -18,9 +22,12 @@ use axum::extract::{DefaultBodyLimit, Request, State};
 use axum::http::{header, Method, StatusCode};
 use axum::middleware::{self, Next};
 use axum::response::{IntoResponse, Response};
-use axum::routing::{get, post, put};
-use axum::Router;
+use axum::{Extension, Router};
+use sha2::{Digest, Sha256};
 use subtle::ConstantTimeEq;
+use utoipa::OpenApi;
+use utoipa_axum::router::OpenApiRouter;
+use utoipa_axum::routes;
 
 pub use error::ApiError;
 
@@ -31,26 +38,10 @@ const MAX_JSON_BYTES: usize = 1 << 20;
 
 /// The whole API on `hub`.
 pub fn router(hub: Arc<Hub>) -> Router {
-    let uploads = Router::new()
-        .route("/scans", post(scans::upload))
-        .route("/models", post(models::upload))
-        .layer(DefaultBodyLimit::disable());
-    let api = Router::new()
-        .route("/health", get(live::health))
-        .route("/models", get(models::list))
-        .route("/models/filter", post(models::filter))
-        .route("/scans", get(scans::list))
-        .route("/scans/{id}", get(scans::one))
-        .route("/layout", get(layout::layout))
-        .route("/layout/versions", get(layout::versions))
-        .route("/facilities", get(layout::facilities))
-        .route("/facilities/{id}", put(edit::put))
-        .route("/facilities/{id}/history", get(layout::history))
-        .route("/changes", get(layout::changes))
-        .route("/events", get(live::events))
-        .route("/metrics", get(live::metrics))
-        .layer(DefaultBodyLimit::max(MAX_JSON_BYTES))
-        .merge(uploads)
+    let (api, _) = routes(&hub.settings.server).split_for_parts();
+    let doc = openapi::Document(Arc::new(serde_json::to_string_pretty(&openapi()).unwrap_or_default()));
+    let api = api
+        .layer(Extension(doc))
         .method_not_allowed_fallback(method_not_allowed)
         .fallback(not_found);
     Router::new()
@@ -58,6 +49,41 @@ pub fn router(hub: Arc<Hub>) -> Router {
         .fallback(not_found)
         .layer(middleware::from_fn_with_state(hub.clone(), authorise))
         .with_state(hub)
+}
+
+/// The OpenAPI document of [`router`] (the same `routes!` build both).
+pub fn openapi() -> utoipa::openapi::OpenApi {
+    let nested = OpenApiRouter::with_openapi(openapi::ApiDoc::openapi())
+        .nest("/api/v1", routes(&crate::config::ServerSettings::default()));
+    nested.into_openapi()
+}
+
+/// Every route, each through `routes!` so it is in the document by construction.
+fn routes(server: &crate::config::ServerSettings) -> OpenApiRouter<Arc<Hub>> {
+    let uploads = OpenApiRouter::new()
+        .routes(routes!(scans::upload))
+        .routes(routes!(models::upload))
+        .layer(DefaultBodyLimit::disable());
+    // Streams: the request timeout would not cut them anyway, but keep them apart.
+    let streams = OpenApiRouter::new().routes(routes!(live::events));
+    OpenApiRouter::new()
+        .routes(routes!(live::health))
+        .routes(routes!(live::metrics))
+        .routes(routes!(openapi::document))
+        .routes(routes!(models::list))
+        .routes(routes!(models::filter))
+        .routes(routes!(scans::list))
+        .routes(routes!(scans::one))
+        .routes(routes!(layout::layout))
+        .routes(routes!(layout::versions))
+        .routes(routes!(layout::facilities))
+        .routes(routes!(edit::put))
+        .routes(routes!(layout::history))
+        .routes(routes!(layout::changes))
+        .layer(DefaultBodyLimit::max(MAX_JSON_BYTES))
+        .layer(middleware::from_fn_with_state(limits::secs(server.request_timeout_secs), limits::timeout))
+        .merge(streams)
+        .merge(uploads)
 }
 
 async fn not_found(req: Request) -> ApiError {
@@ -71,20 +97,25 @@ async fn method_not_allowed(req: Request) -> ApiError {
     )
 }
 
-/// Mutating calls carry the configured bearer token (compared in constant time).
+/// Mutating calls, and the event stream, carry the configured bearer token.
+/// Both sides are hashed first, so the constant-time compare does not even
+/// leak the token's length; the token itself is never logged.
 async fn authorise(State(hub): State<Arc<Hub>>, req: Request, next: Next) -> Response {
     let reading = matches!(*req.method(), Method::GET | Method::HEAD | Method::OPTIONS);
-    if let (false, Some(token)) = (reading, hub.settings.server.token.as_deref()) {
+    let stream = req.uri().path() == "/api/v1/events";
+    if let (true, Some(token)) = (!reading || stream, hub.settings.server.token.as_deref()) {
         let given = req
             .headers()
             .get(header::AUTHORIZATION)
             .and_then(|v| v.to_str().ok())
             .and_then(|v| v.strip_prefix("Bearer "))
             .unwrap_or("");
-        if !bool::from(given.as_bytes().ct_eq(token.as_bytes())) {
+        let (given, token) = (Sha256::digest(given.as_bytes()), Sha256::digest(token.as_bytes()));
+        if !bool::from(given.as_slice().ct_eq(token.as_slice())) {
+            let what = if stream { "the event stream needs a token:" } else { "this call changes the twin:" };
             return ApiError::new(
                 StatusCode::UNAUTHORIZED,
-                "this call changes the twin: send Authorization: Bearer <token>",
+                format!("{what} send Authorization: Bearer <token>"),
             )
             .into_response();
         }

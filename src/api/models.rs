@@ -43,10 +43,19 @@ async fn with_library<T: Send + 'static>(
     .map_err(|e| ApiError::internal(e.to_string()))?
 }
 
+#[utoipa::path(get, path = "/models", tag = "models",
+    responses((status = 200, description = "Every library model with its metadata", body = serde_json::Value),
+        (status = 404, description = "No library yet", body = super::openapi::ErrorBody)))]
 pub async fn list(State(hub): State<Arc<Hub>>) -> ApiResult<Json<Vec<ModelRecord>>> {
     Ok(Json(with_library(&hub, false, |lib| lib.list()).await?))
 }
 
+#[utoipa::path(post, path = "/models/filter", tag = "models",
+    request_body(content = serde_json::Value, description = "The paper's filter: filters, tags, attributes, limit"),
+    responses((status = 200, description = "Matching models, best first", body = serde_json::Value),
+        (status = 400, description = "Malformed filter", body = super::openapi::ErrorBody),
+        (status = 401, description = "Token missing or wrong", body = super::openapi::ErrorBody)),
+    security((), ("bearer" = [])))]
 pub async fn filter(State(hub): State<Arc<Hub>>, JsonBody(filter): JsonBody<Filter>) -> ApiResult<Json<Vec<FilterMatch>>> {
     filter.validate().map_err(|e| ApiError::bad_request(e.to_string()))?;
     Ok(Json(with_library(&hub, false, move |lib| lib.filter(&filter)).await?))
@@ -67,6 +76,18 @@ pub struct UploadArgs {
 
 /// `POST /models?name=press.stl[&unit=mm][&up=y][&tags=a,b]`: the file as the
 /// body; kept under `<data_dir>/models/` (the library refers to it) and imported.
+#[utoipa::path(post, path = "/models", tag = "models",
+    params(("name" = String, Query, description = "Plain file name; extension = format, stem = model name"),
+        ("unit" = Option<String>, Query, description = "mm, cm, m, in or ft"),
+        ("up" = Option<String>, Query, description = "z or y"),
+        ("tags" = Option<String>, Query, description = "Comma-separated tags")),
+    request_body(content = Vec<u8>, content_type = "application/octet-stream", description = "The model file"),
+    responses((status = 201, description = "Imported", body = serde_json::Value),
+        (status = 200, description = "Already in the library", body = serde_json::Value),
+        (status = 400, description = "Bad name or arguments", body = super::openapi::ErrorBody),
+        (status = 401, description = "Token missing or wrong", body = super::openapi::ErrorBody),
+        (status = 422, description = "Unreadable model", body = super::openapi::ErrorBody)),
+    security((), ("bearer" = [])))]
 pub async fn upload(
     State(hub): State<Arc<Hub>>,
     QueryArgs(args): QueryArgs<UploadArgs>,

@@ -17,10 +17,16 @@ use crate::daemon::intake;
 use crate::io::CloudFormat;
 use crate::store::ScanRow;
 
+#[utoipa::path(get, path = "/scans", tag = "scans",
+    responses((status = 200, description = "Every scan, oldest first", body = serde_json::Value)))]
 pub async fn list(State(hub): State<Arc<Hub>>) -> ApiResult<Json<Vec<ScanRow>>> {
     Ok(Json(hub.db(|s| s.scans()).await?))
 }
 
+#[utoipa::path(get, path = "/scans/{id}", tag = "scans",
+    params(("id" = String, Path, description = "Scan id, S-…")),
+    responses((status = 200, description = "Status, timings and error of one scan", body = serde_json::Value),
+        (status = 404, description = "No such scan", body = super::openapi::ErrorBody)))]
 pub async fn one(State(hub): State<Arc<Hub>>, PathArg(id): PathArg<String>) -> ApiResult<Json<ScanRow>> {
     Ok(Json(hub.db(move |s| s.scan(&id)).await?))
 }
@@ -59,7 +65,16 @@ pub async fn receive(hub: &Hub, body: Body, limit_bytes: u64) -> ApiResult<std::
         .map_err(|e| ApiError::internal(format!("{}: {e}", part.display())))?;
     let mut stream = body.into_data_stream();
     let mut written = 0u64;
-    while let Some(chunk) = stream.next().await {
+    let idle = super::limits::secs(hub.settings.server.upload_idle_secs);
+    loop {
+        let Ok(next) = tokio::time::timeout(idle, stream.next()).await else {
+            let _ = tokio::fs::remove_file(&part).await;
+            return Err(ApiError::new(
+                StatusCode::REQUEST_TIMEOUT,
+                format!("upload sent nothing for {:.0} s ([server] upload_idle_secs)", idle.as_secs_f64()),
+            ));
+        };
+        let Some(chunk) = next else { break };
         let chunk = match chunk {
             Ok(c) => c,
             Err(e) => {
@@ -92,6 +107,16 @@ pub async fn receive(hub: &Hub, body: Body, limit_bytes: u64) -> ApiResult<std::
 }
 
 /// `POST /scans?name=hall.ply` with the file as the body: queued like an inbox arrival.
+#[utoipa::path(post, path = "/scans", tag = "scans",
+    params(("name" = String, Query, description = "The scan's plain file name; its extension names the format")),
+    request_body(content = Vec<u8>, content_type = "application/octet-stream", description = "The scan file"),
+    responses((status = 202, description = "Queued", body = serde_json::Value),
+        (status = 400, description = "Bad name or empty body", body = super::openapi::ErrorBody),
+        (status = 401, description = "Token missing or wrong", body = super::openapi::ErrorBody),
+        (status = 408, description = "The body stalled", body = super::openapi::ErrorBody),
+        (status = 413, description = "Larger than [server] max_upload_mb", body = super::openapi::ErrorBody),
+        (status = 415, description = "Unknown scan extension", body = super::openapi::ErrorBody)),
+    security((), ("bearer" = [])))]
 pub async fn upload(
     State(hub): State<Arc<Hub>>,
     QueryArgs(args): QueryArgs<UploadArgs>,

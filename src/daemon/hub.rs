@@ -6,6 +6,7 @@ use tokio::sync::{broadcast, Notify};
 
 use super::dirs::DataDirs;
 use super::metrics::Metrics;
+use super::schedule::ScheduleStatus;
 use crate::config::Settings;
 use crate::layout::Change;
 use crate::store::{Store, StoredEvent};
@@ -24,6 +25,8 @@ pub struct Hub {
     pub dirs: DataDirs,
     pub settings: Settings,
     pub metrics: Metrics,
+    /// Scheduled rescans and the overdue watch, for `/health`.
+    pub schedule: ScheduleStatus,
 }
 
 /// Why a store call from async code failed.
@@ -48,6 +51,7 @@ impl Hub {
             dirs,
             settings,
             metrics: Metrics::default(),
+            schedule: ScheduleStatus::default(),
         })
     }
 

@@ -3,7 +3,8 @@
 //! ```text
 //! inbox ─► intake (complete files only) ─► store queue ─► worker ─► twin::process
 //!                                    POST /scans ─┘          └─► store (one transaction) ─► events
-//! api (axum) reads and edits the store; SSE subscribers get the committed events.
+//! api (axum) reads and edits the store; SSE subscribers get the committed events;
+//! alerts (webhook sender) drains the outbox; schedule runs rescans, watches for overdue.
 //! ```
 //!
 //! Start-up finishes what a crash interrupted (see [`intake::recover`]); SIGTERM
@@ -14,6 +15,7 @@ pub mod dirs;
 pub mod hub;
 pub mod intake;
 pub mod metrics;
+pub mod schedule;
 pub mod worker;
 
 use std::net::SocketAddr;
@@ -44,6 +46,8 @@ pub async fn serve(settings: Settings, on_ready: impl FnOnce(SocketAddr, &DataDi
             "refusing to listen on {addr} without [server] token (SCAN2TWIN_SERVER_TOKEN): anyone on the network could change the twin"
         )));
     }
+    let plan = schedule::Schedule::from_settings(&settings.schedule).map_err(|e| StartError(e.to_string()))?;
+    crate::alerts::check(&settings.webhooks, &settings.delivery).map_err(|e| StartError(e.to_string()))?;
     let dirs = DataDirs::of(&settings);
     dirs.create().context("creating the data folders")?;
     let store = Store::open(&dirs.twin_db)?;
@@ -58,6 +62,8 @@ pub async fn serve(settings: Settings, on_ready: impl FnOnce(SocketAddr, &DataDi
     let (stop, stopped) = watch::channel(false);
     let intake_task = tokio::spawn(intake::run(hub.clone(), stopped.clone()));
     let worker_task = tokio::spawn(worker::run(hub.clone(), stopped.clone()));
+    let sender_task = tokio::spawn(crate::alerts::run(hub.clone(), stopped.clone()));
+    let schedule_task = plan.map(|s| tokio::spawn(schedule::run(hub.clone(), s, stopped.clone())));
     let mut server_stop = stopped.clone();
     let app = crate::api::router(hub.clone());
     let server = tokio::spawn(async move {
@@ -80,6 +86,14 @@ pub async fn serve(settings: Settings, on_ready: impl FnOnce(SocketAddr, &DataDi
     }
     if let Err(e) = worker_task.await {
         tracing::error!(error = %e, "the worker panicked");
+    }
+    if let Err(e) = sender_task.await {
+        tracing::error!(error = %e, "the webhook sender panicked");
+    }
+    if let Some(task) = schedule_task {
+        if let Err(e) = task.await {
+            tracing::error!(error = %e, "the scheduler panicked");
+        }
     }
     // Open SSE streams would hold the server; they end with the process.
     let _ = tokio::time::timeout(std::time::Duration::from_secs(5), server).await;

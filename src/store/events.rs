@@ -146,6 +146,44 @@ impl Store {
         Ok(rows)
     }
 
+    /// Deliveries to one webhook due now, oldest first, at most `limit` (the
+    /// sender drains each receiver on its own, so a dead one starves no other).
+    pub fn due_deliveries_for(&self, webhook: &str, limit: usize) -> Result<Vec<Delivery>> {
+        let mut stmt = self
+            .conn
+            .prepare(
+                "SELECT e.seq, e.id, e.type, e.time, e.scan_id, e.body, d.webhook, d.attempts
+                 FROM deliveries d JOIN events e ON e.seq = d.event_seq
+                 WHERE d.webhook = ?3 AND d.state = 'pending' AND d.next_attempt_at <= ?1
+                 ORDER BY d.next_attempt_at, e.seq LIMIT ?2",
+            )
+            .map_err(|e| self.err(e))?;
+        let rows = stmt
+            .query_map(params![now_rfc3339(), limit as i64, webhook], |row| {
+                Ok(Delivery {
+                    event: row_to_event(row)?,
+                    webhook: row.get(6)?,
+                    attempts: row.get(7)?,
+                })
+            })
+            .map_err(|e| self.err(e))?
+            .collect::<rusqlite::Result<Vec<_>>>()
+            .map_err(|e| self.err(e))?;
+        Ok(rows)
+    }
+
+    /// The newest event of one type (the scheduler's last `overdue`).
+    pub fn last_event_of(&self, kind: &str) -> Result<Option<StoredEvent>> {
+        self.conn
+            .query_row(
+                "SELECT seq, id, type, time, scan_id, body FROM events WHERE type = ?1 ORDER BY seq DESC LIMIT 1",
+                [kind],
+                row_to_event,
+            )
+            .optional()
+            .map_err(|e| self.err(e))
+    }
+
     pub fn mark_delivered(&self, event_seq: i64, webhook: &str) -> Result<()> {
         self.conn
             .execute(

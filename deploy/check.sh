@@ -1,0 +1,90 @@
+#!/bin/sh
+# Checks the deployment files in this folder:
+#  1. scan2twin.service: `systemd-analyze verify` when systemd is installed
+#     (apt-get install -y systemd), always a parse and the hardening keys.
+#  2. Dockerfile: hadolint when installed, always a parse (known instructions,
+#     multi-stage, non-root USER, VOLUME, HEALTHCHECK).
+#  3. scan2twin.toml: the daemon itself starts on it (data in a temporary
+#     directory, port 0) — so every section and value is checked by its parser.
+# SCAN2TWIN_BIN names the binary (default target/release, else target/debug).
+set -eu
+here=$(cd "$(dirname "$0")" && pwd)
+root=$(dirname "$here")
+bin=${SCAN2TWIN_BIN:-}
+if [ -z "$bin" ]; then
+    for b in "$root/target/release/scan2twin" "$root/target/debug/scan2twin"; do
+        [ -x "$b" ] && bin=$b && break
+    done
+fi
+[ -n "$bin" ] && [ -x "$bin" ] || { echo "check.sh: build scan2twin first (or set SCAN2TWIN_BIN)" >&2; exit 1; }
+tmp=$(mktemp -d)
+trap 'rm -rf "$tmp"' EXIT
+fail() { echo "check.sh: $*" >&2; exit 1; }
+
+# 1. The systemd unit.
+unit=$here/scan2twin.service
+awk '
+    /^[ \t]*(#|;|$)/ { next }
+    /^\[(Unit|Service|Install)\]$/ { next }
+    /^[A-Za-z]+=/ { next }
+    { printf "scan2twin.service:%d: not a section or Key=value: %s\n", NR, $0; bad = 1 }
+    END { exit bad }
+' "$unit" || fail "scan2twin.service does not parse"
+for key in 'ExecStart=' 'User=scan2twin' 'ProtectSystem=strict' 'ReadWritePaths=/var/lib/scan2twin' \
+           'NoNewPrivileges=yes' 'Restart=on-failure' 'WantedBy=multi-user.target'; do
+    grep -q "^$key" "$unit" || fail "scan2twin.service lacks $key"
+done
+if command -v systemd-analyze >/dev/null 2>&1; then
+    # verify wants the ExecStart binary to exist: point it at the one built.
+    sed "s#^ExecStart=/usr/local/bin/scan2twin#ExecStart=$bin#" "$unit" > "$tmp/scan2twin.service"
+    out=$(SYSTEMD_LOG_LEVEL=warning systemd-analyze verify --man=no "$tmp/scan2twin.service" 2>&1) || {
+        echo "$out" >&2; fail "systemd-analyze verify failed"; }
+    # Warnings about the host (no D-Bus, no such user yet) are not the unit's fault.
+    echo "$out" | grep -v -e 'dbus' -e 'bus' -e "User" -e 'Failed to' -e '^$' >&2 || true
+    echo "scan2twin.service: systemd-analyze verify passed"
+else
+    echo "scan2twin.service: parsed (systemd-analyze not installed)"
+fi
+
+# 2. The Dockerfile.
+docker=$here/Dockerfile
+awk '
+    BEGIN { split("FROM RUN CMD LABEL EXPOSE ENV ADD COPY ENTRYPOINT VOLUME USER WORKDIR ARG ONBUILD STOPSIGNAL HEALTHCHECK SHELL", k, " "); for (i in k) known[k[i]] = 1 }
+    /^[ \t]*#/ || /^[ \t]*$/ { next }
+    cont { cont = ($0 ~ /\\$/); next }
+    { word = toupper($1); if (!(word in known)) { printf "Dockerfile:%d: unknown instruction %s\n", NR, $1; bad = 1 }
+      if (word == "FROM") froms++
+      if (word == "USER") user = $2
+      if (word == "VOLUME") volume = 1
+      if (word == "HEALTHCHECK") health = 1
+      if (NR > 0 && !seen++ && word != "FROM" && word != "ARG") { print "Dockerfile: must start with FROM"; bad = 1 }
+      cont = ($0 ~ /\\$/) }
+    END {
+      if (froms < 2) { print "Dockerfile: not multi-stage"; bad = 1 }
+      if (user == "" || user ~ /^(root|0)(:|$)/) { print "Dockerfile: the last USER must not be root"; bad = 1 }
+      if (!volume) { print "Dockerfile: no VOLUME for the data directory"; bad = 1 }
+      if (!health) { print "Dockerfile: no HEALTHCHECK"; bad = 1 }
+      exit bad }
+' "$docker" || fail "Dockerfile does not pass"
+if command -v hadolint >/dev/null 2>&1; then
+    hadolint "$docker" || fail "hadolint failed"
+    echo "Dockerfile: hadolint passed"
+else
+    echo "Dockerfile: parsed (hadolint not installed)"
+fi
+grep -q 'COPY deploy/scan2twin.toml' "$docker" || fail "the image does not ship deploy/scan2twin.toml"
+
+# 3. The production config: the daemon starts on it.
+SCAN2TWIN_DATA_DIR=$tmp/data SCAN2TWIN_SERVER_LISTEN=127.0.0.1:0 SCAN2TWIN_LOG=warn \
+    "$bin" --config "$here/scan2twin.toml" serve > "$tmp/out" 2> "$tmp/err" &
+pid=$!
+n=0
+until grep -q '^scan2twin serving http://' "$tmp/out"; do
+    if ! kill -0 "$pid" 2>/dev/null; then cat "$tmp/err" >&2; fail "scan2twin.toml: the daemon refused it"; fi
+    n=$((n + 1)); [ "$n" -lt 200 ] || { kill "$pid"; fail "scan2twin.toml: the daemon did not start in 20 s"; }
+    sleep 0.1
+done
+kill -TERM "$pid"
+wait "$pid" || fail "the daemon did not stop cleanly on SIGTERM"
+echo "scan2twin.toml: the daemon starts on it and stops cleanly"
+echo "deploy/: all checks passed"

@@ -1,0 +1,123 @@
+//! `GET /api/v1/openapi.json`: the API's OpenAPI 3.1 document.
+//!
+//! It is not written by hand: every route is registered through utoipa-axum's
+//! `routes!` (see [`super::router`]), which takes the method and path from the
+//! handler's `#[utoipa::path]` attribute and adds both the axum route and the
+//! document's operation. A route cannot be served without being documented,
+//! nor documented without being served; the tests check that no route slips
+//! past `routes!` and that the document lists the contract's endpoints.
+
+use std::sync::Arc;
+
+use axum::http::header;
+use axum::response::IntoResponse;
+use axum::Extension;
+use serde::Serialize;
+use utoipa::openapi::security::{Http, HttpAuthScheme, SecurityScheme};
+use utoipa::{Modify, OpenApi, ToSchema};
+
+/// The body of every error response.
+#[derive(Debug, Serialize, ToSchema)]
+pub struct ErrorBody {
+    /// What went wrong, naming the offending input.
+    pub error: String,
+}
+
+/// One event as SSE `data:` and webhook body carry it (DESIGN.md).
+#[derive(Debug, Serialize, ToSchema)]
+pub struct EventBody {
+    /// Stable id (`E-…`); receivers de-duplicate on it.
+    pub event_id: String,
+    /// `scan_queued`, `scan_started`, `scan_done`, `scan_failed`, `change` or `overdue`.
+    #[serde(rename = "type")]
+    pub kind: String,
+    /// RFC 3339.
+    pub time: String,
+    /// The scan (`S-…`) the event is about.
+    pub scan: Option<String>,
+    /// For `change`: the diff change (kind, facility, model, before/after poses).
+    pub change: Option<serde_json::Value>,
+}
+
+/// The document's fixed parts; paths are added by the router.
+#[derive(OpenApi)]
+#[openapi(
+    info(
+        title = "scan2twin",
+        description = "Keeps a factory's as-is layout current from laser scans. Mutating calls (and the event stream) need `Authorization: Bearer <token>` when the daemon has a token.",
+    ),
+    components(schemas(ErrorBody, EventBody)),
+    modifiers(&BearerAuth),
+    tags(
+        (name = "live", description = "Health, events, metrics"),
+        (name = "scans", description = "Scans and their queue"),
+        (name = "models", description = "The model library"),
+        (name = "layout", description = "Layout, facilities, history, changes"),
+    )
+)]
+pub struct ApiDoc;
+
+struct BearerAuth;
+
+impl Modify for BearerAuth {
+    fn modify(&self, openapi: &mut utoipa::openapi::OpenApi) {
+        let components = openapi.components.get_or_insert_with(Default::default);
+        components.add_security_scheme("bearer", SecurityScheme::Http(Http::new(HttpAuthScheme::Bearer)));
+    }
+}
+
+/// The rendered document, shared by the handler.
+#[derive(Clone)]
+pub struct Document(pub Arc<String>);
+
+#[utoipa::path(get, path = "/openapi.json", tag = "live",
+    responses((status = 200, description = "This document", content_type = "application/json", body = serde_json::Value)))]
+pub async fn document(Extension(doc): Extension<Document>) -> impl IntoResponse {
+    ([(header::CONTENT_TYPE, "application/json")], doc.0.as_str().to_owned())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Every endpoint of DESIGN.md's HTTP API that this daemon serves.
+    const CONTRACT: &[(&str, &str)] = &[
+        ("get", "/api/v1/health"),
+        ("get", "/api/v1/models"),
+        ("post", "/api/v1/models"),
+        ("post", "/api/v1/models/filter"),
+        ("get", "/api/v1/scans"),
+        ("post", "/api/v1/scans"),
+        ("get", "/api/v1/scans/{id}"),
+        ("get", "/api/v1/layout"),
+        ("get", "/api/v1/facilities"),
+        ("put", "/api/v1/facilities/{id}"),
+        ("get", "/api/v1/facilities/{id}/history"),
+        ("get", "/api/v1/changes"),
+        ("get", "/api/v1/events"),
+        ("get", "/api/v1/metrics"),
+        ("get", "/api/v1/openapi.json"),
+    ];
+
+    #[test]
+    fn the_document_lists_the_contracts_endpoints() {
+        let doc: serde_json::Value = serde_json::to_value(crate::api::openapi()).unwrap();
+        for (method, path) in CONTRACT {
+            assert!(doc["paths"][path][method].is_object(), "{method} {path} missing from the document");
+        }
+        assert_eq!(doc["components"]["securitySchemes"]["bearer"]["scheme"], "bearer");
+    }
+
+    #[test]
+    fn no_route_bypasses_the_document() {
+        // Routes added with plain `.route(…)` would be served but undocumented.
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("src/api");
+        for entry in std::fs::read_dir(&dir).unwrap() {
+            let path = entry.unwrap().path();
+            let text = std::fs::read_to_string(&path).unwrap();
+            for bad in [concat!(".route", "(\""), concat!(".route", "_service(")] {
+                assert!(!text.contains(bad), "{}: register routes with utoipa_axum::routes!, not {bad}", path.display());
+            }
+        }
+    }
+}
