@@ -217,12 +217,12 @@ fn the_token_guards_mutations_and_the_stream_and_is_never_logged() {
     for auth in [None, Some(bearer("wrong")), Some(TOKEN.to_string()), Some(bearer(&format!("{TOKEN}x")))] {
         let r = upload(auth.clone(), "a.ply");
         assert_eq!(r.status(), 401, "{auth:?}");
-        let body: serde_json::Value = r.json().unwrap();
+        let body: serde_json::Value = serde_json::from_str(&r.text().unwrap()).unwrap();
         assert!(body["error"].as_str().unwrap().contains("Bearer"));
     }
-    let put = c.put(daemon.url("/facilities/F-0001")).json(&serde_json::json!({"confirm": true})).send().unwrap();
+    let put = c.put(daemon.url("/facilities/F-0001")).header("content-type", "application/json").body(r#"{"confirm": true}"#).send().unwrap();
     assert_eq!(put.status(), 401);
-    let filter = c.post(daemon.url("/models/filter")).header("Authorization", bearer("nope")).json(&serde_json::json!({})).send().unwrap();
+    let filter = c.post(daemon.url("/models/filter")).header("Authorization", bearer("nope")).header("content-type", "application/json").body("{}").send().unwrap();
     assert_eq!(filter.status(), 401);
     assert_eq!(upload(Some(bearer(TOKEN)), "a.ply").status(), 202);
 

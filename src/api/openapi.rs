@@ -78,8 +78,6 @@ pub async fn document(Extension(doc): Extension<Document>) -> impl IntoResponse 
 
 #[cfg(test)]
 mod tests {
-    use super::*;
-
     /// Every endpoint of DESIGN.md's HTTP API that this daemon serves.
     const CONTRACT: &[(&str, &str)] = &[
         ("get", "/api/v1/health"),

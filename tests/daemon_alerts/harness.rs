@@ -94,7 +94,7 @@ impl Daemon {
     pub fn get_json(&self, path: &str) -> serde_json::Value {
         let r = http().get(self.url(path)).send().expect("GET");
         assert!(r.status().is_success(), "GET {path}: {}", r.status());
-        r.json().expect("JSON")
+        serde_json::from_str(&r.text().expect("body")).expect("JSON")
     }
 
     /// Waits until `n` scans are done (or failed); returns the scans.
