@@ -39,8 +39,11 @@ if command -v systemd-analyze >/dev/null 2>&1; then
     sed "s#^ExecStart=/usr/local/bin/scan2twin#ExecStart=$bin#" "$unit" > "$tmp/scan2twin.service"
     out=$(SYSTEMD_LOG_LEVEL=warning systemd-analyze verify --man=no "$tmp/scan2twin.service" 2>&1) || {
         echo "$out" >&2; fail "systemd-analyze verify failed"; }
-    # Warnings about the host (no D-Bus, no such user yet) are not the unit's fault.
-    echo "$out" | grep -v -e 'dbus' -e 'bus' -e "User" -e 'Failed to' -e '^$' >&2 || true
+    # verify exits 0 on keys it ignores: an unknown key or a bad value is a failure here.
+    if echo "$out" | grep -i -e 'unknown' -e 'ignoring' -e 'failed to parse' -e 'invalid' -e 'missing' >&2; then
+        fail "systemd-analyze verify found problems in scan2twin.service"
+    fi
+    [ -z "$out" ] || echo "$out" >&2
     echo "scan2twin.service: systemd-analyze verify passed"
 else
     echo "scan2twin.service: parsed (systemd-analyze not installed)"

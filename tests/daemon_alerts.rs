@@ -134,6 +134,7 @@ fn webhooks_arrive_signed_once_per_change_across_an_outage_and_a_kill_9() {
         (health["webhooks"]["deliveries"]["delivered"] == 3).then_some(())
     });
     let metrics = parse_prometheus(&http().get(second.url("/metrics")).send().unwrap().text().unwrap());
+    assert_eq!(metrics["scan2twin_webhook_outbox{state=\"delivered\"}"], 3.0);
     assert!(metrics["scan2twin_webhook_deliveries_total"] >= 3.0);
 }
 
@@ -143,13 +144,18 @@ fn a_schedule_fires_its_command_and_overdue_is_emitted() {
     let listener = TcpListener::bind("127.0.0.1:0").unwrap();
     let port = listener.local_addr().unwrap().port();
     let receiver = Receiver::start(listener);
+    // A receiver that takes connections and never answers: it must hold up nothing.
+    let stuck = TcpListener::bind("127.0.0.1:0").unwrap();
+    let stuck_port = stuck.local_addr().unwrap().port();
     // The command records each run and drops one (unreadable) scan into the inbox once.
     let command = r#"echo tick >> "$SCAN2TWIN_DATA_DIR/ticks.log"; [ -e "$SCAN2TWIN_DATA_DIR/once" ] || { touch "$SCAN2TWIN_DATA_DIR/once"; printf 'not a scan' > "$SCAN2TWIN_INBOX/scheduled.ply"; }; echo fired"#;
     let cfg = write_config(
         dir.path(),
         &format!(
             "[inbox]\nstable_ms = 200\n[schedule]\ncron = \"*/2 * * * * *\"\ncommand = {command:?}\noverdue_after = \"3s\"\n\
-             [delivery]\npoll_secs = 0.2\n[[webhooks]]\nurl = \"http://127.0.0.1:{port}/in\"\nsecret = {SECRET:?}\nevents = [\"overdue\"]\n"
+             [delivery]\npoll_secs = 0.2\ntimeout_secs = 2\nretry_base_secs = 0.5\n\
+             [[webhooks]]\nurl = \"http://127.0.0.1:{stuck_port}/never\"\nevents = [\"overdue\", \"scan_queued\"]\n\
+             [[webhooks]]\nurl = \"http://127.0.0.1:{port}/in\"\nsecret = {SECRET:?}\nevents = [\"overdue\"]\n"
         ),
     );
     let daemon = Daemon::start(&cfg);
@@ -192,6 +198,10 @@ fn a_schedule_fires_its_command_and_overdue_is_emitted() {
     assert_eq!(h["schedule"]["overdue"], true, "{h}");
     assert!(h["schedule"]["overdue_events"].as_u64().unwrap() >= 1);
     assert!(daemon.stderr().contains("scheduled command finished"), "{}", daemon.stderr());
+    // The stuck receiver got nothing through, and held up neither scans nor the other receiver.
+    assert!(h["webhooks"]["deliveries"]["pending"].as_u64().unwrap() >= 1, "{h}");
+    assert!(daemon.stderr().contains("webhook delivery failed"), "{}", daemon.stderr());
+    drop(stuck);
 }
 
 /// A tiny ASCII PLY (three points): a valid upload body.

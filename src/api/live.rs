@@ -105,9 +105,10 @@ pub async fn metrics(State(hub): State<Arc<Hub>>) -> ApiResult<impl IntoResponse
             .count();
         extra.push_str(&format!("scan2twin_facilities{{status=\"{status}\"}} {n}\n"));
     }
-    extra.push_str("# HELP scan2twin_webhook_deliveries Webhook deliveries in the outbox by state.\n# TYPE scan2twin_webhook_deliveries gauge\n");
+    // Not `scan2twin_webhook_deliveries`: that is the family of the `…_total` counter (OpenMetrics).
+    extra.push_str("# HELP scan2twin_webhook_outbox Webhook deliveries in the outbox by state.\n# TYPE scan2twin_webhook_outbox gauge\n");
     for (state, n) in deliveries {
-        extra.push_str(&format!("scan2twin_webhook_deliveries{{state=\"{state}\"}} {n}\n"));
+        extra.push_str(&format!("scan2twin_webhook_outbox{{state=\"{state}\"}} {n}\n"));
     }
     Ok(([(header::CONTENT_TYPE, "text/plain; version=0.0.4")], hub.metrics.render(&extra)))
 }

@@ -274,6 +274,12 @@ pub fn parse_prometheus(text: &str) -> BTreeMap<String, f64> {
         assert!(typed.contains_key(base) || typed.contains_key(name), "sample before its TYPE: {line:?}");
         assert!(samples.insert(series.to_string(), value).is_none(), "sample twice: {line:?}");
     }
+    // OpenMetrics names a counter's family without `_total`: no other metric may take that name.
+    for (name, t) in &typed {
+        if let (Some(family), "counter") = (name.strip_suffix("_total"), t.as_str()) {
+            assert!(!typed.contains_key(family), "{family} clashes with the counter {name}");
+        }
+    }
     samples
 }
 
