@@ -169,6 +169,14 @@ pub enum Error {
     Parse { path: PathBuf, detail: String },
 }
 
+/// An environment override's value, or an error naming the variable.
+fn parse<T: std::str::FromStr>(key: &str, value: String) -> Result<T, Error> {
+    value.parse().map_err(|_| Error::Parse {
+        path: PathBuf::from(format!("${key}")),
+        detail: format!("cannot parse {value:?}"),
+    })
+}
+
 impl Settings {
     /// Defaults, then the file (if given), then the environment.
     pub fn load(file: Option<&Path>) -> Result<Settings, Error> {
@@ -197,12 +205,6 @@ impl Settings {
 
     /// `SCAN2TWIN_<SECTION>_<KEY>` overrides for the scalar settings.
     fn apply_env(&mut self, var: impl Fn(&str) -> Option<String>) -> Result<(), Error> {
-        fn parse<T: std::str::FromStr>(key: &str, value: String) -> Result<T, Error> {
-            value.parse().map_err(|_| Error::Parse {
-                path: PathBuf::from(format!("${key}")),
-                detail: format!("cannot parse {value:?}"),
-            })
-        }
         if let Some(v) = var("SCAN2TWIN_SERVER_LISTEN") {
             self.server.listen = v;
         }
@@ -211,18 +213,6 @@ impl Settings {
         }
         if let Some(v) = var("SCAN2TWIN_SERVER_MAX_UPLOAD_MB") {
             self.server.max_upload_mb = parse("SCAN2TWIN_SERVER_MAX_UPLOAD_MB", v)?;
-        }
-        if let Some(v) = var("SCAN2TWIN_SERVER_REQUEST_TIMEOUT_SECS") {
-            self.server.request_timeout_secs = parse("SCAN2TWIN_SERVER_REQUEST_TIMEOUT_SECS", v)?;
-        }
-        if let Some(v) = var("SCAN2TWIN_SCHEDULE_CRON") {
-            self.schedule.cron = Some(v).filter(|c| !c.is_empty());
-        }
-        if let Some(v) = var("SCAN2TWIN_SCHEDULE_COMMAND") {
-            self.schedule.command = Some(v).filter(|c| !c.is_empty());
-        }
-        if let Some(v) = var("SCAN2TWIN_SCHEDULE_OVERDUE_AFTER") {
-            self.schedule.overdue_after = Some(v).filter(|c| !c.is_empty());
         }
         if let Some(v) = var("SCAN2TWIN_INBOX_DIR") {
             self.inbox.dir = Some(PathBuf::from(v));
@@ -236,6 +226,38 @@ impl Settings {
         if let Some(v) = var("SCAN2TWIN_DIFF_ROTATION_DEG") {
             self.diff.rotation_deg = parse("SCAN2TWIN_DIFF_ROTATION_DEG", v)?;
         }
+        self.apply_daemon_env(&var)
+    }
+
+    /// The overrides of the daemon's timeouts, `[delivery]` and `[schedule]`.
+    fn apply_daemon_env(&mut self, var: &impl Fn(&str) -> Option<String>) -> Result<(), Error> {
+        let number = |key: &str, slot: &mut f64| -> Result<(), Error> {
+            if let Some(v) = var(key) {
+                *slot = parse(key, v)?;
+            }
+            Ok(())
+        };
+        number("SCAN2TWIN_SERVER_REQUEST_TIMEOUT_SECS", &mut self.server.request_timeout_secs)?;
+        number("SCAN2TWIN_SERVER_UPLOAD_IDLE_SECS", &mut self.server.upload_idle_secs)?;
+        number("SCAN2TWIN_DELIVERY_TIMEOUT_SECS", &mut self.delivery.timeout_secs)?;
+        number("SCAN2TWIN_DELIVERY_RETRY_BASE_SECS", &mut self.delivery.retry_base_secs)?;
+        number("SCAN2TWIN_DELIVERY_RETRY_CAP_SECS", &mut self.delivery.retry_cap_secs)?;
+        number("SCAN2TWIN_DELIVERY_POLL_SECS", &mut self.delivery.poll_secs)?;
+        number("SCAN2TWIN_SCHEDULE_COMMAND_TIMEOUT_SECS", &mut self.schedule.command_timeout_secs)?;
+        if let Some(v) = var("SCAN2TWIN_DELIVERY_MAX_ATTEMPTS") {
+            self.delivery.max_attempts = parse("SCAN2TWIN_DELIVERY_MAX_ATTEMPTS", v)?;
+        }
+        if let Some(v) = var("SCAN2TWIN_DELIVERY_CONCURRENCY") {
+            self.delivery.concurrency = parse("SCAN2TWIN_DELIVERY_CONCURRENCY", v)?;
+        }
+        let text = |key: &str, slot: &mut Option<String>| {
+            if let Some(v) = var(key) {
+                *slot = Some(v).filter(|c| !c.is_empty());
+            }
+        };
+        text("SCAN2TWIN_SCHEDULE_CRON", &mut self.schedule.cron);
+        text("SCAN2TWIN_SCHEDULE_COMMAND", &mut self.schedule.command);
+        text("SCAN2TWIN_SCHEDULE_OVERDUE_AFTER", &mut self.schedule.overdue_after);
         Ok(())
     }
 
@@ -273,6 +295,24 @@ mod tests {
             PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("config/scan2twin.example.toml");
         let s = Settings::load(Some(&example)).unwrap();
         assert_eq!(s, Settings::default());
+    }
+
+    #[test]
+    fn the_daemons_settings_take_environment_overrides() {
+        let mut s = Settings::default();
+        let env = |k: &str| match k {
+            "SCAN2TWIN_DELIVERY_MAX_ATTEMPTS" => Some("5".to_string()),
+            "SCAN2TWIN_DELIVERY_RETRY_BASE_SECS" => Some("0.5".to_string()),
+            "SCAN2TWIN_SCHEDULE_OVERDUE_AFTER" => Some("36h".to_string()),
+            "SCAN2TWIN_SERVER_REQUEST_TIMEOUT_SECS" => Some("7".to_string()),
+            _ => None,
+        };
+        s.apply_env(env).unwrap();
+        assert_eq!((s.delivery.max_attempts, s.delivery.retry_base_secs), (5, 0.5));
+        assert_eq!(s.schedule.overdue_after.as_deref(), Some("36h"));
+        assert_eq!(s.server.request_timeout_secs, 7.0);
+        let err = s.apply_env(|k: &str| (k == "SCAN2TWIN_DELIVERY_MAX_ATTEMPTS").then(|| "3.7".to_string()));
+        assert!(err.unwrap_err().to_string().contains("SCAN2TWIN_DELIVERY_MAX_ATTEMPTS"));
     }
 
     #[test]
