@@ -201,6 +201,11 @@ fn a_schedule_fires_its_command_and_overdue_is_emitted() {
     // The stuck receiver got nothing through, and held up neither scans nor the other receiver.
     assert!(h["webhooks"]["deliveries"]["pending"].as_u64().unwrap() >= 1, "{h}");
     assert!(daemon.stderr().contains("webhook delivery failed"), "{}", daemon.stderr());
+    // SIGTERM with the scheduler, the overdue watch and a stuck receiver busy: a clean, prompt stop.
+    let log = daemon.stderr_log.clone();
+    assert_eq!(daemon.terminate(15), Some(0));
+    let log = std::fs::read_to_string(log).unwrap();
+    assert!(log.contains("webhook sender stopped") && log.contains("stopped"), "{log}");
     drop(stuck);
 }
 

@@ -91,6 +91,13 @@ impl Daemon {
         let _ = self.child.wait();
     }
 
+    /// SIGTERM, then waits (at most `secs`) for the exit; returns the exit code.
+    pub fn terminate(mut self, secs: u64) -> Option<i32> {
+        let pid = self.child.id().to_string();
+        let _ = Command::new("kill").args(["-s", "TERM", &pid]).status();
+        wait_for(secs, "the daemon to stop after SIGTERM", || self.child.try_wait().ok().flatten()).code()
+    }
+
     pub fn get_json(&self, path: &str) -> serde_json::Value {
         let r = http().get(self.url(path)).send().expect("GET");
         assert!(r.status().is_success(), "GET {path}: {}", r.status());
