@@ -31,6 +31,9 @@ pub struct Settings {
     pub delivery: crate::alerts::DeliveryParams,
     /// Scheduled rescans and the overdue watch.
     pub schedule: crate::daemon::schedule::ScheduleSettings,
+    /// Planner exports: visTABLE defaults, Plant Simulation classes, aisle width.
+    #[serde(default)]
+    pub export: crate::export::ExportSettings,
 }
 
 impl Default for Settings {
@@ -44,6 +47,7 @@ impl Default for Settings {
             webhooks: Vec::new(),
             delivery: Default::default(),
             schedule: Default::default(),
+            export: crate::export::ExportSettings::default(),
         }
     }
 }
@@ -59,7 +63,7 @@ pub struct ServerSettings {
     pub token: Option<String>,
     /// Largest scan or model upload, MiB. Default 4096.
     pub max_upload_mb: u64,
-    /// A request (other than an upload or the event stream) that takes longer
+    /// A request (other than an upload, the event stream or an export) that takes longer
     /// gets 408, seconds. Default 30.
     pub request_timeout_secs: f64,
     /// An upload that sends nothing for this long is cut off with 408, seconds. Default 60.

@@ -1,9 +1,9 @@
 //! Request time limits. Ordinary calls get `[server] request_timeout_secs` to
 //! produce their response, or a 408 `{"error": …}`. The limit covers reading
 //! the request body and the handler, not the streaming of a response, so the
-//! event stream is never cut; uploads are exempt (they can take long) and are
-//! guarded instead by an idle limit while their body streams in
-//! (`[server] upload_idle_secs`, in `scans::receive`).
+//! event stream is never cut. Uploads and exports are exempt (they can take
+//! long); an upload is guarded instead by an idle limit while its body streams
+//! in (`[server] upload_idle_secs`, in `scans::receive`).
 
 use std::time::Duration;
 

@@ -9,6 +9,7 @@
 
 mod edit;
 mod error;
+mod export;
 mod layout;
 mod limits;
 mod live;
@@ -64,8 +65,12 @@ fn routes(server: &crate::config::ServerSettings) -> OpenApiRouter<Arc<Hub>> {
         .routes(routes!(scans::upload))
         .routes(routes!(models::upload))
         .layer(DefaultBodyLimit::disable());
-    // Streams: the request timeout would not cut them anyway, but keep them apart.
-    let streams = OpenApiRouter::new().routes(routes!(live::events));
+    // Streams and heavy reads (exports compute a floor plan): not cut by the
+    // request timeout, which would only waste the work already under way.
+    let long = OpenApiRouter::new()
+        .routes(routes!(live::events))
+        .routes(routes!(export::export))
+        .routes(routes!(export::kpis));
     OpenApiRouter::new()
         .routes(routes!(live::health))
         .routes(routes!(live::metrics))
@@ -82,7 +87,7 @@ fn routes(server: &crate::config::ServerSettings) -> OpenApiRouter<Arc<Hub>> {
         .routes(routes!(layout::changes))
         .layer(DefaultBodyLimit::max(MAX_JSON_BYTES))
         .layer(middleware::from_fn_with_state(limits::secs(server.request_timeout_secs), limits::timeout))
-        .merge(streams)
+        .merge(long)
         .merge(uploads)
 }
 

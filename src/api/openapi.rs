@@ -88,6 +88,8 @@ mod tests {
         ("post", "/api/v1/scans"),
         ("get", "/api/v1/scans/{id}"),
         ("get", "/api/v1/layout"),
+        ("get", "/api/v1/layout/export"),
+        ("get", "/api/v1/layout/kpis"),
         ("get", "/api/v1/facilities"),
         ("put", "/api/v1/facilities/{id}"),
         ("get", "/api/v1/facilities/{id}/history"),

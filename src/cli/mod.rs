@@ -5,6 +5,7 @@
 mod demo;
 mod diff;
 mod exit;
+mod export;
 mod info;
 mod library;
 mod progress;
@@ -34,8 +35,18 @@ pub struct Cli {
     /// Only errors.
     #[arg(short, long, global = true)]
     pub quiet: bool,
+    /// Log lines as human-readable text or as one JSON object each (for log collectors).
+    #[arg(long, global = true, value_enum, default_value = "text")]
+    pub log_format: LogFormat,
     #[command(subcommand)]
     pub command: Command,
+}
+
+/// How log lines are written to stderr.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum LogFormat {
+    Text,
+    Json,
 }
 
 #[derive(Debug, Subcommand)]
@@ -44,6 +55,8 @@ pub enum Command {
     Info(info::Args),
     /// Facility-level changes between two layouts.
     Diff(diff::Args),
+    /// Planner and viewer exports (visTABLE, Plant Simulation, glTF, SVG/PNG floor plan) and KPIs.
+    Export(export::Args),
     /// Automatic regions: the building out, one region per facility.
     Segment(segment::Args),
     /// The model library: import, list, filter, tag, untag, remove.
@@ -68,7 +81,9 @@ pub fn run() -> i32 {
             return code;
         }
     };
-    init_logging(cli.verbose, cli.quiet);
+    // A daemon's log is its operators' view of it: info by default.
+    let serving = matches!(cli.command, Command::Serve(_));
+    init_logging(cli.verbose + u8::from(serving), cli.quiet, cli.log_format);
     let settings = match scan2twin::config::Settings::load(cli.config.as_deref()) {
         Ok(s) => s,
         Err(err) => {
@@ -78,7 +93,8 @@ pub fn run() -> i32 {
     };
     let result = match cli.command {
         Command::Info(args) => info::run(&args),
-        Command::Diff(args) => diff::run(&args),
+        Command::Diff(args) => diff::run(&args, &settings),
+        Command::Export(args) => export::run(&args, &settings),
         Command::Segment(args) => segment::run(&args),
         Command::Library(args) => library::run(&args, &settings),
         Command::Simulate(args) => simulate::run(&args, &settings),
@@ -89,13 +105,31 @@ pub fn run() -> i32 {
     match result {
         Ok(()) => 0,
         Err(err) => {
-            eprintln!("error: {err:#}");
+            eprintln!("error: {}", report(&err));
             exit_code(&err)
         }
     }
 }
 
-fn init_logging(verbose: u8, quiet: bool) {
+/// The error and its causes on one line, each said once: a cause whose text
+/// the message before it already holds (`file: No such file…` then `No such
+/// file…`) is not repeated.
+fn report(err: &anyhow::Error) -> String {
+    let mut out = String::new();
+    for cause in err.chain() {
+        let text = cause.to_string();
+        if out.contains(&text) {
+            continue;
+        }
+        if !out.is_empty() {
+            out.push_str(": ");
+        }
+        out.push_str(&text);
+    }
+    out
+}
+
+fn init_logging(verbose: u8, quiet: bool, format: LogFormat) {
     let level = match (quiet, verbose) {
         (true, _) => "error",
         (false, 0) => "warn",
@@ -105,8 +139,14 @@ fn init_logging(verbose: u8, quiet: bool) {
     };
     let filter = tracing_subscriber::EnvFilter::try_from_env("SCAN2TWIN_LOG")
         .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new(level));
-    let _ = tracing_subscriber::fmt()
+    let builder = tracing_subscriber::fmt()
         .with_env_filter(filter)
-        .with_writer(std::io::stderr)
-        .try_init();
+        .with_writer(std::io::stderr);
+    let _ = match format {
+        LogFormat::Json => builder.json().try_init(),
+        // Colour only for a person at a terminal, never into a log file.
+        LogFormat::Text => builder
+            .with_ansi(std::io::IsTerminal::is_terminal(&std::io::stderr()))
+            .try_init(),
+    };
 }

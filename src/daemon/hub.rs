@@ -27,6 +27,8 @@ pub struct Hub {
     pub metrics: Metrics,
     /// Scheduled rescans and the overdue watch, for `/health`.
     pub schedule: ScheduleStatus,
+    /// The floor of the last scan an export or KPI call read: (scan file, floor).
+    pub floor_cache: Mutex<Option<(String, crate::export::Floor)>>,
 }
 
 /// Why a store call from async code failed.
@@ -52,6 +54,7 @@ impl Hub {
             settings,
             metrics: Metrics::default(),
             schedule: ScheduleStatus::default(),
+            floor_cache: Mutex::new(None),
         })
     }
 
