@@ -7,6 +7,7 @@
 //! including unknown routes and wrong methods, is `{"error": "…"}` with its
 //! status. `/openapi.json` documents every route ([`openapi`]).
 
+mod dashboard;
 mod edit;
 mod error;
 mod export;
@@ -23,6 +24,7 @@ use axum::extract::{DefaultBodyLimit, Request, State};
 use axum::http::{header, Method, StatusCode};
 use axum::middleware::{self, Next};
 use axum::response::{IntoResponse, Response};
+use axum::routing::get;
 use axum::{Extension, Router};
 use sha2::{Digest, Sha256};
 use subtle::ConstantTimeEq;
@@ -46,6 +48,7 @@ pub fn router(hub: Arc<Hub>) -> Router {
         .method_not_allowed_fallback(method_not_allowed)
         .fallback(not_found);
     Router::new()
+        .route("/", get(dashboard::page))
         .nest("/api/v1", api)
         .fallback(not_found)
         .layer(middleware::from_fn_with_state(hub.clone(), authorise))

@@ -111,13 +111,15 @@ mod tests {
     #[test]
     fn no_route_bypasses_the_document() {
         // Routes added with plain `.route(…)` would be served but undocumented.
+        // Only the dashboard page at `/` (HTML, outside `/api/v1`) may be one.
         let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("src/api");
         for entry in std::fs::read_dir(&dir).unwrap() {
             let path = entry.unwrap().path();
             let text = std::fs::read_to_string(&path).unwrap();
-            for bad in [concat!(".route", "(\""), concat!(".route", "_service(")] {
-                assert!(!text.contains(bad), "{}: register routes with utoipa_axum::routes!, not {bad}", path.display());
-            }
+            let plain = text.matches(concat!(".route", "(\"")).count();
+            let page = text.matches(concat!(".route", "(\"/\", ")).count();
+            assert_eq!(plain, page, "{}: register API routes with utoipa_axum::routes!, not .route", path.display());
+            assert!(!text.contains(concat!(".route", "_service(")), "{}: .route_service bypasses the document", path.display());
         }
     }
 }
