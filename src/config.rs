@@ -27,6 +27,10 @@ pub struct Settings {
     pub inbox: InboxSettings,
     /// Where change notifications are POSTed.
     pub webhooks: Vec<WebhookSettings>,
+    /// How webhook deliveries are retried.
+    pub delivery: crate::alerts::DeliveryParams,
+    /// Scheduled rescans and the overdue watch.
+    pub schedule: crate::daemon::schedule::ScheduleSettings,
     /// Planner exports: visTABLE defaults, Plant Simulation classes, aisle width.
     #[serde(default)]
     pub export: crate::export::ExportSettings,
@@ -43,14 +47,16 @@ impl Default for Settings {
             server: ServerSettings::default(),
             inbox: InboxSettings::default(),
             webhooks: Vec::new(),
+            delivery: Default::default(),
+            schedule: Default::default(),
             export: crate::export::ExportSettings::default(),
             rerun: RerunSettings::default(),
         }
     }
 }
 
-/// `[server]`: the HTTP API of `serve`.
-#[derive(Debug, Clone, PartialEq, Deserialize)]
+/// `[server]`: the HTTP API of `serve`. Its `Debug` never shows the token.
+#[derive(Clone, PartialEq, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct ServerSettings {
     /// Address and port to listen on. Default `127.0.0.1:8077`; port 0 picks a free one.
@@ -60,6 +66,11 @@ pub struct ServerSettings {
     pub token: Option<String>,
     /// Largest scan or model upload, MiB. Default 4096.
     pub max_upload_mb: u64,
+    /// A request (other than an upload, the event stream or an export) that takes longer
+    /// gets 408, seconds. Default 30.
+    pub request_timeout_secs: f64,
+    /// An upload that sends nothing for this long is cut off with 408, seconds. Default 60.
+    pub upload_idle_secs: f64,
 }
 
 impl Default for ServerSettings {
@@ -68,7 +79,21 @@ impl Default for ServerSettings {
             listen: "127.0.0.1:8077".into(),
             token: None,
             max_upload_mb: 4096,
+            request_timeout_secs: 30.0,
+            upload_idle_secs: 60.0,
         }
+    }
+}
+
+impl std::fmt::Debug for ServerSettings {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("ServerSettings")
+            .field("listen", &self.listen)
+            .field("token", &self.token.as_ref().map(|_| "<redacted>"))
+            .field("max_upload_mb", &self.max_upload_mb)
+            .field("request_timeout_secs", &self.request_timeout_secs)
+            .field("upload_idle_secs", &self.upload_idle_secs)
+            .finish()
     }
 }
 
@@ -92,8 +117,8 @@ impl Default for InboxSettings {
     }
 }
 
-/// `[[webhooks]]`: one receiver of change notifications.
-#[derive(Debug, Clone, PartialEq, Deserialize)]
+/// `[[webhooks]]`: one receiver of change notifications. Its `Debug` never shows the secret.
+#[derive(Clone, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct WebhookSettings {
     pub url: String,
@@ -107,6 +132,17 @@ pub struct WebhookSettings {
     /// Default `change`, `scan_failed`, `overdue`.
     #[serde(default)]
     pub events: Vec<String>,
+}
+
+impl std::fmt::Debug for WebhookSettings {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("WebhookSettings")
+            .field("url", &crate::alerts::redacted(&self.url))
+            .field("secret", &self.secret.as_ref().map(|_| "<redacted>"))
+            .field("kinds", &self.kinds)
+            .field("events", &self.events)
+            .finish()
+    }
 }
 
 impl WebhookSettings {
@@ -193,6 +229,14 @@ pub enum Error {
     Parse { path: PathBuf, detail: String },
 }
 
+/// An environment override's value, or an error naming the variable.
+fn parse<T: std::str::FromStr>(key: &str, value: String) -> Result<T, Error> {
+    value.parse().map_err(|_| Error::Parse {
+        path: PathBuf::from(format!("${key}")),
+        detail: format!("cannot parse {value:?}"),
+    })
+}
+
 impl Settings {
     /// Defaults, then the file (if given), then the environment.
     pub fn load(file: Option<&Path>) -> Result<Settings, Error> {
@@ -221,12 +265,6 @@ impl Settings {
 
     /// `SCAN2TWIN_<SECTION>_<KEY>` overrides for the scalar settings.
     fn apply_env(&mut self, var: impl Fn(&str) -> Option<String>) -> Result<(), Error> {
-        fn parse<T: std::str::FromStr>(key: &str, value: String) -> Result<T, Error> {
-            value.parse().map_err(|_| Error::Parse {
-                path: PathBuf::from(format!("${key}")),
-                detail: format!("cannot parse {value:?}"),
-            })
-        }
         if let Some(v) = var("SCAN2TWIN_SERVER_LISTEN") {
             self.server.listen = v;
         }
@@ -263,6 +301,38 @@ impl Settings {
         if let Some(v) = var("SCAN2TWIN_DIFF_ROTATION_DEG") {
             self.diff.rotation_deg = parse("SCAN2TWIN_DIFF_ROTATION_DEG", v)?;
         }
+        self.apply_daemon_env(&var)
+    }
+
+    /// The overrides of the daemon's timeouts, `[delivery]` and `[schedule]`.
+    fn apply_daemon_env(&mut self, var: &impl Fn(&str) -> Option<String>) -> Result<(), Error> {
+        let number = |key: &str, slot: &mut f64| -> Result<(), Error> {
+            if let Some(v) = var(key) {
+                *slot = parse(key, v)?;
+            }
+            Ok(())
+        };
+        number("SCAN2TWIN_SERVER_REQUEST_TIMEOUT_SECS", &mut self.server.request_timeout_secs)?;
+        number("SCAN2TWIN_SERVER_UPLOAD_IDLE_SECS", &mut self.server.upload_idle_secs)?;
+        number("SCAN2TWIN_DELIVERY_TIMEOUT_SECS", &mut self.delivery.timeout_secs)?;
+        number("SCAN2TWIN_DELIVERY_RETRY_BASE_SECS", &mut self.delivery.retry_base_secs)?;
+        number("SCAN2TWIN_DELIVERY_RETRY_CAP_SECS", &mut self.delivery.retry_cap_secs)?;
+        number("SCAN2TWIN_DELIVERY_POLL_SECS", &mut self.delivery.poll_secs)?;
+        number("SCAN2TWIN_SCHEDULE_COMMAND_TIMEOUT_SECS", &mut self.schedule.command_timeout_secs)?;
+        if let Some(v) = var("SCAN2TWIN_DELIVERY_MAX_ATTEMPTS") {
+            self.delivery.max_attempts = parse("SCAN2TWIN_DELIVERY_MAX_ATTEMPTS", v)?;
+        }
+        if let Some(v) = var("SCAN2TWIN_DELIVERY_CONCURRENCY") {
+            self.delivery.concurrency = parse("SCAN2TWIN_DELIVERY_CONCURRENCY", v)?;
+        }
+        let text = |key: &str, slot: &mut Option<String>| {
+            if let Some(v) = var(key) {
+                *slot = Some(v).filter(|c| !c.is_empty());
+            }
+        };
+        text("SCAN2TWIN_SCHEDULE_CRON", &mut self.schedule.cron);
+        text("SCAN2TWIN_SCHEDULE_COMMAND", &mut self.schedule.command);
+        text("SCAN2TWIN_SCHEDULE_OVERDUE_AFTER", &mut self.schedule.overdue_after);
         Ok(())
     }
 
@@ -300,6 +370,41 @@ mod tests {
             PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("config/scan2twin.example.toml");
         let s = Settings::load(Some(&example)).unwrap();
         assert_eq!(s, Settings::default());
+    }
+
+    #[test]
+    fn the_daemons_settings_take_environment_overrides() {
+        let mut s = Settings::default();
+        let env = |k: &str| match k {
+            "SCAN2TWIN_DELIVERY_MAX_ATTEMPTS" => Some("5".to_string()),
+            "SCAN2TWIN_DELIVERY_RETRY_BASE_SECS" => Some("0.5".to_string()),
+            "SCAN2TWIN_SCHEDULE_OVERDUE_AFTER" => Some("36h".to_string()),
+            "SCAN2TWIN_SERVER_REQUEST_TIMEOUT_SECS" => Some("7".to_string()),
+            _ => None,
+        };
+        s.apply_env(env).unwrap();
+        assert_eq!((s.delivery.max_attempts, s.delivery.retry_base_secs), (5, 0.5));
+        assert_eq!(s.schedule.overdue_after.as_deref(), Some("36h"));
+        assert_eq!(s.server.request_timeout_secs, 7.0);
+        let err = s.apply_env(|k: &str| (k == "SCAN2TWIN_DELIVERY_MAX_ATTEMPTS").then(|| "3.7".to_string()));
+        assert!(err.unwrap_err().to_string().contains("SCAN2TWIN_DELIVERY_MAX_ATTEMPTS"));
+    }
+
+    #[test]
+    fn debug_output_never_shows_the_token_or_a_webhook_secret() {
+        let mut s = Settings::default();
+        s.server.token = Some("tok-123".into());
+        s.webhooks.push(WebhookSettings {
+            url: "https://h.example/in?key=k-456".into(),
+            secret: Some("sec-789".into()),
+            kinds: vec![],
+            events: vec![],
+        });
+        let text = format!("{s:?}");
+        for secret in ["tok-123", "k-456", "sec-789"] {
+            assert!(!text.contains(secret), "{text}");
+        }
+        assert!(text.contains("redacted"), "{text}");
     }
 
     #[test]

@@ -71,6 +71,13 @@ fn export_error(e: crate::export::Error) -> ApiError {
     }
 }
 
+#[utoipa::path(get, path = "/layout/export", tag = "layout",
+    params(("format" = String, Query, description = "vistable, plantsim, gltf, svg or png"),
+        ("at" = Option<String>, Query, description = "Which version (as GET /layout); default current"),
+        ("file" = Option<String>, Query, description = "For formats of several files (plantsim): which one; without it, the list")),
+    responses((status = 200, description = "The export file (or, for plantsim without `file`, the list of files)", body = Vec<u8>),
+        (status = 400, description = "Unknown format or unreadable arguments", body = super::openapi::ErrorBody),
+        (status = 404, description = "No layout (at that point)", body = super::openapi::ErrorBody)))]
 pub async fn export(State(hub): State<Arc<Hub>>, QueryArgs(args): QueryArgs<ExportArgs>) -> ApiResult<Response> {
     let format: Format = args.format.parse().map_err(export_error)?;
     let (layout, previous) = layouts(&hub, args.at.clone()).await?;
@@ -117,6 +124,10 @@ pub async fn export(State(hub): State<Arc<Hub>>, QueryArgs(args): QueryArgs<Expo
         .into_response())
 }
 
+#[utoipa::path(get, path = "/layout/kpis", tag = "layout",
+    params(("at" = Option<String>, Query, description = "Which version (as GET /layout); default current")),
+    responses((status = 200, description = "Floor utilisation, clearances", body = serde_json::Value),
+        (status = 404, description = "No layout (at that point)", body = super::openapi::ErrorBody)))]
 pub async fn kpis(State(hub): State<Arc<Hub>>, QueryArgs(args): QueryArgs<KpiArgs>) -> ApiResult<Json<Kpis>> {
     let (layout, _) = layouts(&hub, args.at).await?;
     let worker = hub.clone();
