@@ -22,8 +22,15 @@ const BIN: &str = env!("CARGO_BIN_EXE_scan2twin");
 
 fn run(args: &[&str]) -> f64 {
     let t = Instant::now();
-    let out = Command::new(BIN).args(args).output().expect("run scan2twin");
-    assert!(out.status.success(), "{args:?}: {}", String::from_utf8_lossy(&out.stderr));
+    let out = Command::new(BIN)
+        .args(args)
+        .output()
+        .expect("run scan2twin");
+    assert!(
+        out.status.success(),
+        "{args:?}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     t.elapsed().as_secs_f64()
 }
 
@@ -60,13 +67,32 @@ fn main() {
     std::fs::create_dir_all(&data).expect("data dir");
     let lib = data.join("library.sqlite");
     let files = common::model_files();
-    let mut args: Vec<String> = vec!["library".into(), "import".into(), "--db".into(), lib.display().to_string()];
+    let mut args: Vec<String> = vec![
+        "library".into(),
+        "import".into(),
+        "--db".into(),
+        lib.display().to_string(),
+    ];
     args.extend(files.iter().map(|f| f.display().to_string()));
     let refs: Vec<&str> = args.iter().map(String::as_str).collect();
     let import_secs = run(&refs);
     let (scan1, scan2) = (d.join("hall.ply"), d.join("rescan.ply"));
-    let (lib_s, s1, s2) = (lib.display().to_string(), scan1.display().to_string(), scan2.display().to_string());
-    run(&["simulate", "--random", "8", "--library", &lib_s, "--seed", "1", "--out", &s1]);
+    let (lib_s, s1, s2) = (
+        lib.display().to_string(),
+        scan1.display().to_string(),
+        scan2.display().to_string(),
+    );
+    run(&[
+        "simulate",
+        "--random",
+        "8",
+        "--library",
+        &lib_s,
+        "--seed",
+        "1",
+        "--out",
+        &s1,
+    ]);
     let scene = d.join("hall.scene.json").display().to_string();
     run(&["simulate", &scene, "--rescan", "--seed", "2", "--out", &s2]);
     let points = |p: &Path| std::fs::metadata(p).map(|m| m.len() >> 20).unwrap_or(0);
@@ -80,7 +106,16 @@ fn main() {
     let l1 = d.join("l1.json").display().to_string();
     let l2 = d.join("l2.json").display().to_string();
     let cli1 = run(&["register", &s1, "--library", &lib_s, "--out", &l1]);
-    let cli2 = run(&["register", &s2, "--library", &lib_s, "--initial", &l1, "--out", &l2]);
+    let cli2 = run(&[
+        "register",
+        &s2,
+        "--library",
+        &lib_s,
+        "--initial",
+        &l1,
+        "--out",
+        &l2,
+    ]);
 
     let mut child = Command::new(BIN)
         .args(["-q", "serve", "--listen", "127.0.0.1:0"])

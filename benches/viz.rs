@@ -15,8 +15,8 @@
 use std::time::{Duration, Instant};
 
 use scan2twin::layout::{Layout, Placement, Pose, Status};
-use scan2twin::sim::{self, GroundTruth, RandomSceneParams};
 use scan2twin::sim::scene::Hall;
+use scan2twin::sim::{self, GroundTruth, RandomSceneParams};
 use scan2twin::twin::{ScanInput, ScanReport, Twin, TwinParams};
 use scan2twin::viz::{Target, Viz, VizOptions, VizWorker};
 
@@ -37,7 +37,13 @@ fn truth_layout(gt: &GroundTruth) -> Layout {
             .placements
             .iter()
             .map(|t| {
-                Placement::new(t.facility.clone(), t.model.clone(), Status::Placed, &Pose::from_rows(&t.world_from_model), t.extent_m)
+                Placement::new(
+                    t.facility.clone(),
+                    t.model.clone(),
+                    Status::Placed,
+                    &Pose::from_rows(&t.world_from_model),
+                    t.extent_m,
+                )
             })
             .collect(),
         ..Default::default()
@@ -54,7 +60,13 @@ fn options(target: Target, db: &std::path::Path) -> VizOptions {
 }
 
 /// Processing times of `n` rescans with `viz` taking every report.
-fn process_many(twin: &Twin, input: &ScanInput, previous: &Layout, viz: &VizWorker, n: usize) -> Vec<f64> {
+fn process_many(
+    twin: &Twin,
+    input: &ScanInput,
+    previous: &Layout,
+    viz: &VizWorker,
+    n: usize,
+) -> Vec<f64> {
     (0..n)
         .map(|_| {
             let t = Instant::now();
@@ -88,11 +100,18 @@ fn main() {
     sim::write_outputs(&path, &simulated, &gt, None).expect("write");
     let points = simulated.cloud.len();
     drop(simulated);
-    println!("scene: {} machines, {points} points, {stations} stations, made in {:.1} s", gt.placements.len(), t.elapsed().as_secs_f64());
+    println!(
+        "scene: {} machines, {points} points, {stations} stations, made in {:.1} s",
+        gt.placements.len(),
+        t.elapsed().as_secs_f64()
+    );
 
     let previous = truth_layout(&gt);
     let twin = Twin::open(&library.db, TwinParams::default()).expect("twin");
-    let input = ScanInput { path: path.clone(), ..Default::default() };
+    let input = ScanInput {
+        path: path.clone(),
+        ..Default::default()
+    };
     let _warm_up = twin.process(&input, Some(&previous)).expect("process");
     let t = Instant::now();
     let report: ScanReport = twin.process(&input, Some(&previous)).expect("process");
@@ -101,7 +120,10 @@ fn main() {
     // 1. Logging cost, in line, to a file.
     let rrd = dir.join("bench.rrd");
     let mut viz = Viz::open(&options(Target::File(rrd.clone()), &library.db)).expect("viz");
-    for pass in ["first scan (meshes read and logged)", "second scan (meshes cached)"] {
+    for pass in [
+        "first scan (meshes read and logged)",
+        "second scan (meshes cached)",
+    ] {
         let t = Instant::now();
         viz.log_scan(&report, Some(&previous));
         let log_secs = t.elapsed().as_secs_f64();
@@ -116,20 +138,37 @@ fn main() {
     }
     drop(viz);
     let size = std::fs::metadata(&rrd).map_or(0, |m| m.len());
-    println!("file: {} MB for two scans ({} facilities, 1 M points each)", size / 1_000_000, report.layout.placements.len());
+    println!(
+        "file: {} MB for two scans ({} facilities, 1 M points each)",
+        size / 1_000_000,
+        report.layout.placements.len()
+    );
 
     // 2. gRPC without a viewer vs off, as the daemon's worker runs it.
     let off = VizWorker::off();
     let off_secs = process_many(&twin, &input, &previous, &off, scans);
     off.stop();
     // Port 1 on loopback: nothing listens, the client keeps retrying.
-    let grpc = VizWorker::start(Viz::open(&options(Target::Grpc("rerun+http://127.0.0.1:1/proxy".into()), &library.db)).expect("viz"));
+    let grpc = VizWorker::start(
+        Viz::open(&options(
+            Target::Grpc("rerun+http://127.0.0.1:1/proxy".into()),
+            &library.db,
+        ))
+        .expect("viz"),
+    );
     let grpc_secs = process_many(&twin, &input, &previous, &grpc, scans);
     let t = Instant::now();
     grpc.stop();
     let stop_secs = t.elapsed().as_secs_f64();
     let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len().max(1) as f64;
-    println!("DAEMON viz off: per scan {:?} s, mean {:.2} s", off_secs.iter().map(|s| (s * 100.0).round() / 100.0).collect::<Vec<_>>(), mean(&off_secs));
+    println!(
+        "DAEMON viz off: per scan {:?} s, mean {:.2} s",
+        off_secs
+            .iter()
+            .map(|s| (s * 100.0).round() / 100.0)
+            .collect::<Vec<_>>(),
+        mean(&off_secs)
+    );
     println!(
         "DAEMON gRPC, no viewer: per scan {:?} s, mean {:.2} s ({:+.1} %); stopping the worker took {stop_secs:.1} s",
         grpc_secs.iter().map(|s| (s * 100.0).round() / 100.0).collect::<Vec<_>>(),

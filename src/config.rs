@@ -151,12 +151,16 @@ impl WebhookSettings {
         let wanted = if self.events.is_empty() {
             matches!(kind, "change" | "scan_failed" | "overdue")
         } else {
-            self.events.iter().any(|e| e == kind || (e == "changes" && kind == "change"))
+            self.events
+                .iter()
+                .any(|e| e == kind || (e == "changes" && kind == "change"))
         };
         let kind_ok = match change {
             Some(c) if !self.kinds.is_empty() => {
                 let k = serde_json::to_value(c.kind).ok();
-                self.kinds.iter().any(|want| k.as_ref().and_then(|v| v.as_str()) == Some(want))
+                self.kinds
+                    .iter()
+                    .any(|want| k.as_ref().and_then(|v| v.as_str()) == Some(want))
             }
             _ => true,
         };
@@ -312,13 +316,31 @@ impl Settings {
             }
             Ok(())
         };
-        number("SCAN2TWIN_SERVER_REQUEST_TIMEOUT_SECS", &mut self.server.request_timeout_secs)?;
-        number("SCAN2TWIN_SERVER_UPLOAD_IDLE_SECS", &mut self.server.upload_idle_secs)?;
-        number("SCAN2TWIN_DELIVERY_TIMEOUT_SECS", &mut self.delivery.timeout_secs)?;
-        number("SCAN2TWIN_DELIVERY_RETRY_BASE_SECS", &mut self.delivery.retry_base_secs)?;
-        number("SCAN2TWIN_DELIVERY_RETRY_CAP_SECS", &mut self.delivery.retry_cap_secs)?;
+        number(
+            "SCAN2TWIN_SERVER_REQUEST_TIMEOUT_SECS",
+            &mut self.server.request_timeout_secs,
+        )?;
+        number(
+            "SCAN2TWIN_SERVER_UPLOAD_IDLE_SECS",
+            &mut self.server.upload_idle_secs,
+        )?;
+        number(
+            "SCAN2TWIN_DELIVERY_TIMEOUT_SECS",
+            &mut self.delivery.timeout_secs,
+        )?;
+        number(
+            "SCAN2TWIN_DELIVERY_RETRY_BASE_SECS",
+            &mut self.delivery.retry_base_secs,
+        )?;
+        number(
+            "SCAN2TWIN_DELIVERY_RETRY_CAP_SECS",
+            &mut self.delivery.retry_cap_secs,
+        )?;
         number("SCAN2TWIN_DELIVERY_POLL_SECS", &mut self.delivery.poll_secs)?;
-        number("SCAN2TWIN_SCHEDULE_COMMAND_TIMEOUT_SECS", &mut self.schedule.command_timeout_secs)?;
+        number(
+            "SCAN2TWIN_SCHEDULE_COMMAND_TIMEOUT_SECS",
+            &mut self.schedule.command_timeout_secs,
+        )?;
         if let Some(v) = var("SCAN2TWIN_DELIVERY_MAX_ATTEMPTS") {
             self.delivery.max_attempts = parse("SCAN2TWIN_DELIVERY_MAX_ATTEMPTS", v)?;
         }
@@ -332,7 +354,10 @@ impl Settings {
         };
         text("SCAN2TWIN_SCHEDULE_CRON", &mut self.schedule.cron);
         text("SCAN2TWIN_SCHEDULE_COMMAND", &mut self.schedule.command);
-        text("SCAN2TWIN_SCHEDULE_OVERDUE_AFTER", &mut self.schedule.overdue_after);
+        text(
+            "SCAN2TWIN_SCHEDULE_OVERDUE_AFTER",
+            &mut self.schedule.overdue_after,
+        );
         Ok(())
     }
 
@@ -383,11 +408,19 @@ mod tests {
             _ => None,
         };
         s.apply_env(env).unwrap();
-        assert_eq!((s.delivery.max_attempts, s.delivery.retry_base_secs), (5, 0.5));
+        assert_eq!(
+            (s.delivery.max_attempts, s.delivery.retry_base_secs),
+            (5, 0.5)
+        );
         assert_eq!(s.schedule.overdue_after.as_deref(), Some("36h"));
         assert_eq!(s.server.request_timeout_secs, 7.0);
-        let err = s.apply_env(|k: &str| (k == "SCAN2TWIN_DELIVERY_MAX_ATTEMPTS").then(|| "3.7".to_string()));
-        assert!(err.unwrap_err().to_string().contains("SCAN2TWIN_DELIVERY_MAX_ATTEMPTS"));
+        let err = s.apply_env(|k: &str| {
+            (k == "SCAN2TWIN_DELIVERY_MAX_ATTEMPTS").then(|| "3.7".to_string())
+        });
+        assert!(err
+            .unwrap_err()
+            .to_string()
+            .contains("SCAN2TWIN_DELIVERY_MAX_ATTEMPTS"));
     }
 
     #[test]

@@ -10,7 +10,9 @@ use std::process::{Command, Output};
 
 fn bin(dir: &Path) -> Command {
     let mut c = Command::new(env!("CARGO_BIN_EXE_scan2twin"));
-    c.current_dir(dir).env_remove("SCAN2TWIN_DATA_DIR").env_remove("SCAN2TWIN_LIBRARY");
+    c.current_dir(dir)
+        .env_remove("SCAN2TWIN_DATA_DIR")
+        .env_remove("SCAN2TWIN_LIBRARY");
     c
 }
 
@@ -23,16 +25,39 @@ fn a_missing_library_is_refused_not_created() {
     let dir = tempfile::tempdir().expect("dir");
     let scan = common::data("scans/stanford_bunny/bun000.ply");
     for args in [
-        vec!["register".as_ref(), scan.as_os_str(), "--library".as_ref(), "typo.sqlite".as_ref(), "--out".as_ref(), "x.json".as_ref()],
-        vec!["register".as_ref(), scan.as_os_str(), "--out".as_ref(), "x.json".as_ref()],
-        vec!["library".as_ref(), "list".as_ref(), "--db".as_ref(), "nonexist.sqlite".as_ref()],
+        vec![
+            "register".as_ref(),
+            scan.as_os_str(),
+            "--library".as_ref(),
+            "typo.sqlite".as_ref(),
+            "--out".as_ref(),
+            "x.json".as_ref(),
+        ],
+        vec![
+            "register".as_ref(),
+            scan.as_os_str(),
+            "--out".as_ref(),
+            "x.json".as_ref(),
+        ],
+        vec![
+            "library".as_ref(),
+            "list".as_ref(),
+            "--db".as_ref(),
+            "nonexist.sqlite".as_ref(),
+        ],
     ] {
         let o = bin(dir.path()).args(&args).output().expect("run");
         assert_eq!(o.status.code(), Some(3), "{args:?}: {}", stderr(&o));
         assert!(stderr(&o).contains("no model library"), "{}", stderr(&o));
     }
-    assert!(!dir.path().join("typo.sqlite").exists() && !dir.path().join("nonexist.sqlite").exists());
-    assert!(!dir.path().join("var").exists(), "nothing created: {:?}", std::fs::read_dir(dir.path()).map(|d| d.count()));
+    assert!(
+        !dir.path().join("typo.sqlite").exists() && !dir.path().join("nonexist.sqlite").exists()
+    );
+    assert!(
+        !dir.path().join("var").exists(),
+        "nothing created: {:?}",
+        std::fs::read_dir(dir.path()).map(|d| d.count())
+    );
 }
 
 #[test]
@@ -41,9 +66,17 @@ fn an_empty_library_is_an_error_for_register() {
     // A library that exists but holds nothing: one import of a file that fails.
     let bad = dir.path().join("bad.stl");
     std::fs::write(&bad, b"solid x\nendsolid x\n").expect("write");
-    let _ = bin(dir.path()).args(["library", "import", "--db", "lib.sqlite"]).arg(&bad).output();
+    let _ = bin(dir.path())
+        .args(["library", "import", "--db", "lib.sqlite"])
+        .arg(&bad)
+        .output();
     let scan = common::data("scans/stanford_bunny/bun000.ply");
-    let o = bin(dir.path()).arg("register").arg(&scan).args(["--library", "lib.sqlite", "--out", "x.json"]).output().expect("run");
+    let o = bin(dir.path())
+        .arg("register")
+        .arg(&scan)
+        .args(["--library", "lib.sqlite", "--out", "x.json"])
+        .output()
+        .expect("run");
     assert_eq!(o.status.code(), Some(3), "{}", stderr(&o));
     assert!(stderr(&o).contains("holds no models"), "{}", stderr(&o));
 }
@@ -52,22 +85,40 @@ fn an_empty_library_is_an_error_for_register() {
 fn an_output_folder_that_does_not_exist_fails_before_any_work() {
     let dir = tempfile::tempdir().expect("dir");
     let scan = common::data("scans/stanford_bunny/bun000.ply");
-    let o = bin(dir.path()).arg("register").arg(&scan).args(["--library", "x.sqlite", "--out", "/missing/dir/x.json"]).output().expect("run");
+    let o = bin(dir.path())
+        .arg("register")
+        .arg(&scan)
+        .args(["--library", "x.sqlite", "--out", "/missing/dir/x.json"])
+        .output()
+        .expect("run");
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
-    assert!(stderr(&o).contains("/missing/dir") && stderr(&o).contains("does not exist"), "{}", stderr(&o));
-    let o = bin(dir.path()).args(["simulate", "--random", "2", "--out", "/missing/dir/s.ply"]).output().expect("run");
+    assert!(
+        stderr(&o).contains("/missing/dir") && stderr(&o).contains("does not exist"),
+        "{}",
+        stderr(&o)
+    );
+    let o = bin(dir.path())
+        .args(["simulate", "--random", "2", "--out", "/missing/dir/s.ply"])
+        .output()
+        .expect("run");
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
 }
 
 #[test]
 fn a_missing_file_is_said_once() {
     let dir = tempfile::tempdir().expect("dir");
-    let o = bin(dir.path()).args(["info", "nothere.ply"]).output().expect("run");
+    let o = bin(dir.path())
+        .args(["info", "nothere.ply"])
+        .output()
+        .expect("run");
     assert_eq!(o.status.code(), Some(3));
     let e = stderr(&o);
     assert!(e.contains("nothere.ply"), "{e}");
     assert_eq!(e.matches("No such file").count(), 1, "{e}");
-    assert!(!e.contains('\u{1b}'), "no colour codes off a terminal: {e:?}");
+    assert!(
+        !e.contains('\u{1b}'),
+        "no colour codes off a terminal: {e:?}"
+    );
 }
 
 #[test]
@@ -84,14 +135,37 @@ fn the_config_diff_thresholds_apply_and_flags_override_them() {
     std::fs::write(dir.path().join("b.json"), layout(0.05)).expect("write");
     std::fs::write(dir.path().join("c.toml"), "[diff]\ntranslation_m = 0.1\n").expect("write");
     let changes = |extra: &[&str]| -> usize {
-        let o = bin(dir.path()).args(extra).args(["diff", "a.json", "b.json"]).output().expect("run");
+        let o = bin(dir.path())
+            .args(extra)
+            .args(["diff", "a.json", "b.json"])
+            .output()
+            .expect("run");
         assert!(o.status.success(), "{}", stderr(&o));
         let d: serde_json::Value = serde_json::from_slice(&o.stdout).expect("diff json");
         d["changes"].as_array().map_or(0, |c| c.len())
     };
     assert_eq!(changes(&[]), 1, "5 cm is a move by default");
-    assert_eq!(changes(&["--config", "c.toml"]), 0, "the config's 10 cm threshold applies");
-    let o = bin(dir.path()).args(["--config", "c.toml", "diff", "a.json", "b.json", "--translation-m", "0.01"]).output().expect("run");
+    assert_eq!(
+        changes(&["--config", "c.toml"]),
+        0,
+        "the config's 10 cm threshold applies"
+    );
+    let o = bin(dir.path())
+        .args([
+            "--config",
+            "c.toml",
+            "diff",
+            "a.json",
+            "b.json",
+            "--translation-m",
+            "0.01",
+        ])
+        .output()
+        .expect("run");
     let d: serde_json::Value = serde_json::from_slice(&o.stdout).expect("diff json");
-    assert_eq!(d["changes"].as_array().map(|c| c.len()), Some(1), "the flag overrides the config");
+    assert_eq!(
+        d["changes"].as_array().map(|c| c.len()),
+        Some(1),
+        "the flag overrides the config"
+    );
 }

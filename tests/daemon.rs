@@ -46,28 +46,76 @@ fn fixture() -> &'static Fixture {
     F.get_or_init(|| {
         let dir = tempfile::tempdir().expect("temp dir");
         let library = dir.path().join("library.sqlite");
-        let mut args: Vec<std::ffi::OsString> = vec!["library".into(), "import".into(), "--db".into(), library.clone().into()];
-        args.extend(MODELS.iter().map(|m| common::data(&format!("models/{m}")).into_os_string()));
+        let mut args: Vec<std::ffi::OsString> = vec![
+            "library".into(),
+            "import".into(),
+            "--db".into(),
+            library.clone().into(),
+        ];
+        args.extend(
+            MODELS
+                .iter()
+                .map(|m| common::data(&format!("models/{m}")).into_os_string()),
+        );
         let refs: Vec<&OsStr> = args.iter().map(|a| a.as_os_str()).collect();
         run_ok(&refs);
         let scan1 = dir.path().join("hall.ply");
         run_ok(&[
-            "simulate".as_ref(), "--random".as_ref(), "5".as_ref(), "--library".as_ref(), os(&library),
-            "--seed".as_ref(), "21".as_ref(), "--hall-m".as_ref(), "16".as_ref(), "12".as_ref(), "5".as_ref(),
-            "--stations".as_ref(), "4".as_ref(), "--step-deg".as_ref(), "0.3".as_ref(), "--out".as_ref(), os(&scan1),
+            "simulate".as_ref(),
+            "--random".as_ref(),
+            "5".as_ref(),
+            "--library".as_ref(),
+            os(&library),
+            "--seed".as_ref(),
+            "21".as_ref(),
+            "--hall-m".as_ref(),
+            "16".as_ref(),
+            "12".as_ref(),
+            "5".as_ref(),
+            "--stations".as_ref(),
+            "4".as_ref(),
+            "--step-deg".as_ref(),
+            "0.3".as_ref(),
+            "--out".as_ref(),
+            os(&scan1),
         ]);
         let scan2 = dir.path().join("rescan.ply");
         run_ok(&[
-            "simulate".as_ref(), os(&dir.path().join("hall.scene.json")), "--rescan".as_ref(),
-            "--seed".as_ref(), "23".as_ref(), "--out".as_ref(), os(&scan2),
+            "simulate".as_ref(),
+            os(&dir.path().join("hall.scene.json")),
+            "--rescan".as_ref(),
+            "--seed".as_ref(),
+            "23".as_ref(),
+            "--out".as_ref(),
+            os(&scan2),
         ]);
         let small = dir.path().join("small.ply");
         run_ok(&[
-            "simulate".as_ref(), "--random".as_ref(), "2".as_ref(), "--library".as_ref(), os(&library),
-            "--seed".as_ref(), "5".as_ref(), "--hall-m".as_ref(), "10".as_ref(), "8".as_ref(), "4".as_ref(),
-            "--stations".as_ref(), "2".as_ref(), "--step-deg".as_ref(), "0.6".as_ref(), "--out".as_ref(), os(&small),
+            "simulate".as_ref(),
+            "--random".as_ref(),
+            "2".as_ref(),
+            "--library".as_ref(),
+            os(&library),
+            "--seed".as_ref(),
+            "5".as_ref(),
+            "--hall-m".as_ref(),
+            "10".as_ref(),
+            "8".as_ref(),
+            "4".as_ref(),
+            "--stations".as_ref(),
+            "2".as_ref(),
+            "--step-deg".as_ref(),
+            "0.6".as_ref(),
+            "--out".as_ref(),
+            os(&small),
         ]);
-        Fixture { library, scan1, scan2, small, _dir: dir }
+        Fixture {
+            library,
+            scan1,
+            scan2,
+            small,
+            _dir: dir,
+        }
     })
 }
 
@@ -83,7 +131,10 @@ fn json_file(path: &Path) -> Value {
 }
 
 fn translation(m: &Value) -> [f64; 2] {
-    [m[0][3].as_f64().unwrap_or(f64::NAN), m[1][3].as_f64().unwrap_or(f64::NAN)]
+    [
+        m[0][3].as_f64().unwrap_or(f64::NAN),
+        m[1][3].as_f64().unwrap_or(f64::NAN),
+    ]
 }
 
 fn dist(a: [f64; 2], b: [f64; 2]) -> f64 {
@@ -97,7 +148,12 @@ fn facility_at(placements: &[Value], model: &Value, at: [f64; 2]) -> Option<Stri
     placements
         .iter()
         .filter(|p| p["model"] == *model)
-        .map(|p| (dist(translation(&p["world_from_model"]), at), p["facility"].as_str().unwrap_or("").to_string()))
+        .map(|p| {
+            (
+                dist(translation(&p["world_from_model"]), at),
+                p["facility"].as_str().unwrap_or("").to_string(),
+            )
+        })
         .filter(|(d, _)| *d < 2.0)
         .min_by(|a, b| a.0.total_cmp(&b.0))
         .map(|(_, id)| id)
@@ -114,7 +170,10 @@ fn two_scans_through_the_inbox_give_the_true_changes_and_the_history() {
     let scans = daemon.wait_for_scans(2, 300);
     assert!(scans.iter().all(|s| s["status"] == "done"), "{scans:#?}");
     assert_eq!(scans[0]["file_name"], "hall.ply");
-    assert!(!inbox.join("hall.ply").exists() && !inbox.join("rescan.ply").exists(), "processed scans leave the inbox");
+    assert!(
+        !inbox.join("hall.ply").exists() && !inbox.join("rescan.ply").exists(),
+        "processed scans leave the inbox"
+    );
 
     // Version 1 holds every true machine, version 2 is current.
     let (status, v1) = daemon.get("/layout?at=S-000001");
@@ -126,7 +185,10 @@ fn two_scans_through_the_inbox_give_the_true_changes_and_the_history() {
     let (_, current) = daemon.get("/layout");
     assert_eq!(current["version"]["version"], 2);
     assert_eq!(current["scan"]["id"], "S-000002");
-    let (_, by_time) = daemon.get(&format!("/layout?at={}", scans[0]["finished_at"].as_str().unwrap_or("")));
+    let (_, by_time) = daemon.get(&format!(
+        "/layout?at={}",
+        scans[0]["finished_at"].as_str().unwrap_or("")
+    ));
     assert_eq!(by_time["version"]["version"], 1);
 
     // Exactly the true changes, each on the daemon's facility standing where the truth's stood.
@@ -135,7 +197,10 @@ fn two_scans_through_the_inbox_give_the_true_changes_and_the_history() {
     let (_, changes) = daemon.get("/changes");
     let changes = changes.as_array().cloned().unwrap_or_default();
     eprintln!("true: {truth:#?}\nfound: {changes:#?}");
-    let current_placements = current["placements"].as_array().cloned().unwrap_or_default();
+    let current_placements = current["placements"]
+        .as_array()
+        .cloned()
+        .unwrap_or_default();
     for t in &truth {
         let kind = t["kind"].as_str().unwrap_or("");
         let id = match kind {
@@ -144,7 +209,9 @@ fn two_scans_through_the_inbox_give_the_true_changes_and_the_history() {
         }
         .unwrap_or_else(|| panic!("no facility where the true {kind} change is: {t}"));
         assert!(
-            changes.iter().any(|c| c["kind"] == kind && c["facility"] == id.as_str()),
+            changes
+                .iter()
+                .any(|c| c["kind"] == kind && c["facility"] == id.as_str()),
             "true {kind} of {id} not reported: {changes:#?}"
         );
     }
@@ -169,14 +236,20 @@ fn two_scans_through_the_inbox_give_the_true_changes_and_the_history() {
     let (status, kpis) = daemon.get("/layout/kpis?at=1");
     assert_eq!(status, 200, "{kpis}");
     assert!(kpis.to_string().contains("utilisation"), "{kpis}");
-    let svg = common::daemon::client().get(daemon.url("/layout/export?format=svg")).send().expect("svg");
+    let svg = common::daemon::client()
+        .get(daemon.url("/layout/export?format=svg"))
+        .send()
+        .expect("svg");
     assert_eq!(svg.status().as_u16(), 200);
     assert_eq!(svg.headers()["content-type"], "image/svg+xml");
     assert!(svg.text().expect("svg body").contains("<svg"));
     let (status, list) = daemon.get("/layout/export?format=plantsim");
     assert_eq!(status, 200);
     let first = list["files"][0]["name"].as_str().unwrap_or("").to_string();
-    let one = common::daemon::client().get(daemon.url(&format!("/layout/export?format=plantsim&file={first}"))).send().expect("file");
+    let one = common::daemon::client()
+        .get(daemon.url(&format!("/layout/export?format=plantsim&file={first}")))
+        .send()
+        .expect("file");
     assert_eq!(one.status().as_u16(), 200);
     let (status, _) = daemon.get("/layout/export?format=dwg");
     assert_eq!(status, 400);
@@ -196,7 +269,10 @@ fn kill_9_while_processing_then_restart_processes_the_scan_exactly_once() {
         if scans[0]["status"] == "processing" {
             break;
         }
-        assert!(std::time::Instant::now() < deadline, "never processing: {scans}");
+        assert!(
+            std::time::Instant::now() < deadline,
+            "never processing: {scans}"
+        );
         std::thread::sleep(Duration::from_millis(50));
     }
     daemon.kill();
@@ -204,15 +280,34 @@ fn kill_9_while_processing_then_restart_processes_the_scan_exactly_once() {
     let scans = daemon.wait_for_scans(1, 300);
     assert_eq!(scans.len(), 1, "{scans:#?}");
     assert_eq!(scans[0]["status"], "done");
-    assert_eq!(scans[0]["attempts"], 2, "processed again after the kill, once");
+    assert_eq!(
+        scans[0]["attempts"], 2,
+        "processed again after the kill, once"
+    );
     let (_, health) = daemon.get("/health");
-    assert_eq!((health["scans"].as_i64(), health["layout_versions"].as_i64(), health["changes"].as_i64()), (Some(1), Some(1), Some(0)), "{health}");
+    assert_eq!(
+        (
+            health["scans"].as_i64(),
+            health["layout_versions"].as_i64(),
+            health["changes"].as_i64()
+        ),
+        (Some(1), Some(1), Some(0)),
+        "{health}"
+    );
     // A third start finds nothing left to do.
     drop(daemon);
     let daemon = Daemon::start(data.path(), &[]);
     std::thread::sleep(Duration::from_secs(2));
     let (_, health) = daemon.get("/health");
-    assert_eq!((health["scans"].as_i64(), health["layout_versions"].as_i64(), health["queue"].as_i64()), (Some(1), Some(1), Some(0)), "{health}");
+    assert_eq!(
+        (
+            health["scans"].as_i64(),
+            health["layout_versions"].as_i64(),
+            health["queue"].as_i64()
+        ),
+        (Some(1), Some(1), Some(0)),
+        "{health}"
+    );
 }
 
 #[test]
@@ -224,9 +319,17 @@ fn twenty_scans_at_once_three_broken_are_taken_in_order_and_quarantined() {
     let staging = data.path().join("staging");
     std::fs::create_dir_all(&staging).expect("staging");
     let broken: [(usize, &str, Vec<u8>); 3] = [
-        (4, "truncated.ply", std::fs::read(&f.small).expect("small")[..2000].to_vec()),
+        (
+            4,
+            "truncated.ply",
+            std::fs::read(&f.small).expect("small")[..2000].to_vec(),
+        ),
         (9, "empty.ply", Vec::new()),
-        (15, "garbage.las", b"this is not a LAS file at all, just words".repeat(10)),
+        (
+            15,
+            "garbage.las",
+            b"this is not a LAS file at all, just words".repeat(10),
+        ),
     ];
     let mut names = Vec::new();
     for k in 0..20 {
@@ -243,25 +346,50 @@ fn twenty_scans_at_once_three_broken_are_taken_in_order_and_quarantined() {
         std::thread::sleep(Duration::from_millis(20));
     }
     let scans = daemon.wait_for_scans(20, 600);
-    let order: Vec<&str> = scans.iter().map(|s| s["file_name"].as_str().unwrap_or("")).collect();
-    assert_eq!(order, names.iter().map(String::as_str).collect::<Vec<_>>(), "arrival order");
+    let order: Vec<&str> = scans
+        .iter()
+        .map(|s| s["file_name"].as_str().unwrap_or(""))
+        .collect();
+    assert_eq!(
+        order,
+        names.iter().map(String::as_str).collect::<Vec<_>>(),
+        "arrival order"
+    );
     for s in &scans {
         let name = s["file_name"].as_str().unwrap_or("");
         let bad = broken.iter().any(|b| b.1 == name);
         assert_eq!(s["status"], if bad { "failed" } else { "done" }, "{s:#}");
         if bad {
-            let q = data.path().join("quarantine").join(format!("{}-{name}", s["id"].as_str().unwrap_or("")));
-            let reason = std::fs::read_to_string(q.with_file_name(format!("{}.reason.txt", q.file_name().unwrap_or_default().to_string_lossy())))
-                .expect("reason file");
+            let q = data
+                .path()
+                .join("quarantine")
+                .join(format!("{}-{name}", s["id"].as_str().unwrap_or("")));
+            let reason = std::fs::read_to_string(q.with_file_name(format!(
+                "{}.reason.txt",
+                q.file_name().unwrap_or_default().to_string_lossy()
+            )))
+            .expect("reason file");
             assert!(reason.contains(name), "{reason}");
             assert!(s["error"].as_str().is_some_and(|e| !e.is_empty()));
         }
     }
-    let done: Vec<i64> = scans.iter().filter(|s| s["status"] == "done").filter_map(|s| s["version"].as_i64()).collect();
-    assert_eq!(done, (1..=17).collect::<Vec<_>>(), "each good scan one version, in order");
+    let done: Vec<i64> = scans
+        .iter()
+        .filter(|s| s["status"] == "done")
+        .filter_map(|s| s["version"].as_i64())
+        .collect();
+    assert_eq!(
+        done,
+        (1..=17).collect::<Vec<_>>(),
+        "each good scan one version, in order"
+    );
     let peak = daemon.peak_rss_kib();
     let largest = std::fs::metadata(&f.small).map(|m| m.len()).unwrap_or(0);
-    eprintln!("peak RSS {} MiB over 20 scans; largest scan {} MiB", peak / 1024, largest >> 20);
+    eprintln!(
+        "peak RSS {} MiB over 20 scans; largest scan {} MiB",
+        peak / 1024,
+        largest >> 20
+    );
     assert!(peak < 2 * 1024 * 1024, "peak RSS {peak} KiB");
 }
 
@@ -274,9 +402,24 @@ fn malformed_requests_get_a_4xx_with_a_message_never_a_500() {
         ("POST", "/models/filter", "{", json),
         ("POST", "/models/filter", "[]", json),
         ("POST", "/models/filter", "{\"filters\": 3}", json),
-        ("POST", "/models/filter", "{\"filters\": [{\"criterion\": \"colour\", \"value\": 1}]}", json),
-        ("POST", "/models/filter", "{\"filters\": [{\"criterion\": \"length\", \"value\": \"long\"}]}", json),
-        ("POST", "/models/filter", "{\"filters\": [{\"criterion\": \"length\", \"value\": -1, \"tolerance\": 0.1}]}", json),
+        (
+            "POST",
+            "/models/filter",
+            "{\"filters\": [{\"criterion\": \"colour\", \"value\": 1}]}",
+            json,
+        ),
+        (
+            "POST",
+            "/models/filter",
+            "{\"filters\": [{\"criterion\": \"length\", \"value\": \"long\"}]}",
+            json,
+        ),
+        (
+            "POST",
+            "/models/filter",
+            "{\"filters\": [{\"criterion\": \"length\", \"value\": -1, \"tolerance\": 0.1}]}",
+            json,
+        ),
         ("POST", "/models/filter", "{\"limit\": -5}", json),
         ("POST", "/models/filter", "{}", "text/plain"),
         ("POST", "/models/filter", "null", json),
@@ -285,8 +428,18 @@ fn malformed_requests_get_a_4xx_with_a_message_never_a_500() {
         ("PUT", "/facilities/F-0001", "not json", json),
         ("PUT", "/facilities/F-0001", "{\"model\": 7}", json),
         ("PUT", "/facilities/F-0001", "{\"colour\": \"red\"}", json),
-        ("PUT", "/facilities/F-0001", "{\"world_from_model\": [[1,0,0]]}", json),
-        ("PUT", "/facilities/F-0001", "{\"confirm\": true}", "text/plain"),
+        (
+            "PUT",
+            "/facilities/F-0001",
+            "{\"world_from_model\": [[1,0,0]]}",
+            json,
+        ),
+        (
+            "PUT",
+            "/facilities/F-0001",
+            "{\"confirm\": true}",
+            "text/plain",
+        ),
         ("GET", "/scans/S-999999", "", json),
         ("GET", "/scans/nonsense", "", json),
         ("GET", "/layout", "", json),
@@ -299,17 +452,53 @@ fn malformed_requests_get_a_4xx_with_a_message_never_a_500() {
         ("DELETE", "/layout", "", json),
         ("POST", "/health", "{}", json),
         ("POST", "/scans", "some bytes", "application/octet-stream"),
-        ("POST", "/scans?name=../../etc/passwd.ply", "some bytes", "application/octet-stream"),
-        ("POST", "/scans?name=hall.docx", "some bytes", "application/octet-stream"),
-        ("POST", "/scans?name=hall.ply", "", "application/octet-stream"),
-        ("POST", "/models?name=press.exe", "bytes", "application/octet-stream"),
-        ("POST", "/models?name=press.stl&unit=furlong", "bytes", "application/octet-stream"),
-        ("POST", "/models?name=press.stl", "solid nothing here", "application/octet-stream"),
+        (
+            "POST",
+            "/scans?name=../../etc/passwd.ply",
+            "some bytes",
+            "application/octet-stream",
+        ),
+        (
+            "POST",
+            "/scans?name=hall.docx",
+            "some bytes",
+            "application/octet-stream",
+        ),
+        (
+            "POST",
+            "/scans?name=hall.ply",
+            "",
+            "application/octet-stream",
+        ),
+        (
+            "POST",
+            "/models?name=press.exe",
+            "bytes",
+            "application/octet-stream",
+        ),
+        (
+            "POST",
+            "/models?name=press.stl&unit=furlong",
+            "bytes",
+            "application/octet-stream",
+        ),
+        (
+            "POST",
+            "/models?name=press.stl",
+            "solid nothing here",
+            "application/octet-stream",
+        ),
     ];
     for (method, path, body, ct) in &cases {
         let (status, v) = daemon.send(method, path, body, ct);
-        assert!((400..500).contains(&status), "{method} {path} {body:?}: {status} {v}");
-        assert!(v["error"].as_str().is_some_and(|m| m.len() > 5), "{method} {path}: no message: {v}");
+        assert!(
+            (400..500).contains(&status),
+            "{method} {path} {body:?}: {status} {v}"
+        );
+        assert!(
+            v["error"].as_str().is_some_and(|m| m.len() > 5),
+            "{method} {path}: no message: {v}"
+        );
     }
     // An oversized JSON body and an oversized upload.
     let big = format!("{{\"tags\": [\"{}\"]}}", "x".repeat(2 << 20));
@@ -317,11 +506,24 @@ fn malformed_requests_get_a_4xx_with_a_message_never_a_500() {
     assert_eq!(status, 413, "{v}");
     drop(daemon);
     let daemon = Daemon::start(data.path(), &[("SCAN2TWIN_SERVER_MAX_UPLOAD_MB", "1")]);
-    let (status, v) = daemon.send("POST", "/scans?name=big.ply", &"x".repeat(3 << 20), "application/octet-stream");
+    let (status, v) = daemon.send(
+        "POST",
+        "/scans?name=big.ply",
+        &"x".repeat(3 << 20),
+        "application/octet-stream",
+    );
     assert_eq!(status, 413, "{v}");
     let (status, _) = daemon.get("/health");
-    assert_eq!(status, 200, "still up after {} bad requests", cases.len() + 2);
-    assert!(std::fs::read_dir(data.path().join("uploads")).map_or(0, |d| d.count()) == 0, "no upload left behind");
+    assert_eq!(
+        status,
+        200,
+        "still up after {} bad requests",
+        cases.len() + 2
+    );
+    assert!(
+        std::fs::read_dir(data.path().join("uploads")).map_or(0, |d| d.count()) == 0,
+        "no upload left behind"
+    );
 }
 
 #[test]
@@ -337,25 +539,49 @@ fn a_manual_model_change_shows_in_the_layout_and_history_and_survives_the_rescan
     let id = first["facility"].as_str().unwrap_or("").to_string();
     let other = MODELS
         .iter()
-        .map(|m| Path::new(m).file_stem().and_then(|s| s.to_str()).unwrap_or(""))
+        .map(|m| {
+            Path::new(m)
+                .file_stem()
+                .and_then(|s| s.to_str())
+                .unwrap_or("")
+        })
         .find(|m| *m != first["model"].as_str().unwrap_or(""))
         .unwrap_or("dumpster");
-    let (status, edited) = daemon.send("PUT", &format!("/facilities/{id}"), &format!("{{\"model\": \"{other}\"}}"), "application/json");
+    let (status, edited) = daemon.send(
+        "PUT",
+        &format!("/facilities/{id}"),
+        &format!("{{\"model\": \"{other}\"}}"),
+        "application/json",
+    );
     assert_eq!(status, 200, "{edited}");
     assert_eq!(edited["version"]["kind"], "manual");
     let (_, now) = daemon.get("/layout");
-    let p = now["placements"].as_array().and_then(|a| a.iter().find(|p| p["facility"] == id.as_str()).cloned()).unwrap_or_default();
-    assert_eq!((p["model"].as_str(), p["confirmed"].as_bool()), (Some(other), Some(true)), "{p:#}");
+    let p = now["placements"]
+        .as_array()
+        .and_then(|a| a.iter().find(|p| p["facility"] == id.as_str()).cloned())
+        .unwrap_or_default();
+    assert_eq!(
+        (p["model"].as_str(), p["confirmed"].as_bool()),
+        (Some(other), Some(true)),
+        "{p:#}"
+    );
     let (_, h) = daemon.get(&format!("/facilities/{id}/history"));
     assert_eq!(h["history"].as_array().map(|a| a.len()), Some(2));
     let (_, changes) = daemon.get("/changes");
-    assert!(changes.as_array().is_some_and(|c| c.iter().any(|c| c["kind"] == "manual" && c["facility"] == id.as_str())), "{changes}");
+    assert!(
+        changes.as_array().is_some_and(|c| c
+            .iter()
+            .any(|c| c["kind"] == "manual" && c["facility"] == id.as_str())),
+        "{changes}"
+    );
     // The rescan keeps the person's choice.
     drop_scan(&f.scan2, &inbox, "rescan.ply");
     daemon.wait_for_scans(2, 300);
     let (_, after) = daemon.get("/layout");
     assert_eq!(after["version"]["version"], 3);
-    let p = after["placements"].as_array().and_then(|a| a.iter().find(|p| p["facility"] == id.as_str()).cloned());
+    let p = after["placements"]
+        .as_array()
+        .and_then(|a| a.iter().find(|p| p["facility"] == id.as_str()).cloned());
     if let Some(p) = p {
         assert_eq!(p["model"].as_str(), Some(other), "{p:#}");
     }
@@ -368,7 +594,8 @@ fn a_manual_model_change_shows_in_the_layout_and_history_and_survives_the_rescan
 fn the_dashboard_shows_the_facilities_and_follows_the_next_scan() {
     use std::io::BufRead;
     let browser_dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/browser");
-    let ready = Path::new("/usr/bin/chromium").exists() && browser_dir.join("node_modules/playwright-core").exists();
+    let ready = Path::new("/usr/bin/chromium").exists()
+        && browser_dir.join("node_modules/playwright-core").exists();
     if !ready && std::env::var_os("CI").is_none() {
         eprintln!("SKIPPED: needs Debian's chromium and `npm ci` in tests/browser (.ci/run installs both)");
         return;
@@ -404,11 +631,23 @@ fn the_dashboard_shows_the_facilities_and_follows_the_next_scan() {
     let _ = node.wait();
     let done = done.expect("the browser script finished");
     assert_eq!(done["first"].as_u64(), Some(facilities as u64), "{done}");
-    assert!(done["version"].as_str().is_some_and(|v| v.starts_with("v2 ")), "{done}");
+    assert!(
+        done["version"]
+            .as_str()
+            .is_some_and(|v| v.starts_with("v2 ")),
+        "{done}"
+    );
     assert_eq!(done["plan"], true, "the floor plan image loaded: {done}");
-    assert_eq!(done["errors"].as_array().map(|e| e.len()), Some(0), "{done}");
+    assert_eq!(
+        done["errors"].as_array().map(|e| e.len()),
+        Some(0),
+        "{done}"
+    );
     let png = std::fs::read(&shot).expect("screenshot");
-    assert!(png.len() > 10_000 && png.starts_with(b"\x89PNG"), "a real screenshot");
+    assert!(
+        png.len() > 10_000 && png.starts_with(b"\x89PNG"),
+        "a real screenshot"
+    );
     if let Some(dir) = std::env::var_os("SCAN2TWIN_SCREENSHOTS") {
         let _ = std::fs::copy(&shot, Path::new(&dir).join("dashboard.png"));
     }

@@ -32,7 +32,11 @@ fn webhooks_arrive_signed_once_per_change_across_an_outage_and_a_kill_9() {
     let dir = tempfile::tempdir().unwrap();
     let hall = hall::build(dir.path());
     // A port for the receiver, closed while the receiver is "down".
-    let port = TcpListener::bind("127.0.0.1:0").unwrap().local_addr().unwrap().port();
+    let port = TcpListener::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port();
     let cfg = write_config(
         dir.path(),
         &format!(
@@ -61,21 +65,34 @@ fn webhooks_arrive_signed_once_per_change_across_an_outage_and_a_kill_9() {
     let live = read_events(second.url("/events"), vec![]);
     drop_scan(&hall.scan2, &inbox, "hall2.ply");
     let scans = second.wait_scans_finished(2, 120);
-    assert!(scans.iter().all(|s| s["status"] == "done"), "{scans:?}\n{}", second.stderr());
+    assert!(
+        scans.iter().all(|s| s["status"] == "done"),
+        "{scans:?}\n{}",
+        second.stderr()
+    );
     let scan2 = scans[1]["id"].as_str().unwrap().to_string();
     let changes = second.get_json("/changes");
     let changes = changes.as_array().unwrap();
 
     // The rescan's events, in order: queued, started, done, then each change.
     let seen = wait_for(10, "the rescan's events on the stream", || {
-        let seen: Vec<_> = live.lock().unwrap().iter().filter(|e| e.data.contains(&scan2)).cloned().collect();
+        let seen: Vec<_> = live
+            .lock()
+            .unwrap()
+            .iter()
+            .filter(|e| e.data.contains(&scan2))
+            .cloned()
+            .collect();
         (seen.len() >= 3 + changes.len()).then_some(seen)
     });
     let kinds: Vec<&str> = seen.iter().map(|e| e.event.as_str()).collect();
     let mut expected = vec!["scan_queued", "scan_started", "scan_done"];
     expected.extend(std::iter::repeat_n("change", changes.len()));
     assert_eq!(kinds, expected);
-    assert!(seen.windows(2).all(|w| w[0].id < w[1].id), "ids rise: {seen:?}");
+    assert!(
+        seen.windows(2).all(|w| w[0].id < w[1].id),
+        "ids rise: {seen:?}"
+    );
     for e in &seen {
         let body: serde_json::Value = serde_json::from_str(&e.data).unwrap();
         assert_eq!(body["event_id"], e.id.as_str());
@@ -87,24 +104,45 @@ fn webhooks_arrive_signed_once_per_change_across_an_outage_and_a_kill_9() {
     assert_eq!(changes[0]["kind"], "moved", "{changes:?}");
 
     // /metrics is Prometheus text and counts the scans.
-    let metrics = parse_prometheus(&http().get(second.url("/metrics")).send().unwrap().text().unwrap());
-    assert_eq!(metrics["scan2twin_scans_processed_total"], 1.0, "one since the restart");
+    let metrics = parse_prometheus(
+        &http()
+            .get(second.url("/metrics"))
+            .send()
+            .unwrap()
+            .text()
+            .unwrap(),
+    );
+    assert_eq!(
+        metrics["scan2twin_scans_processed_total"], 1.0,
+        "one since the restart"
+    );
     assert_eq!(metrics["scan2twin_scans{status=\"done\"}"], 2.0);
     assert_eq!(metrics["scan2twin_queue_depth"], 0.0);
     assert!(metrics["scan2twin_last_scan_timestamp_seconds"] > 1.7e9);
     let count = metrics["scan2twin_stage_duration_seconds_count{stage=\"total\"}"];
-    assert_eq!(metrics["scan2twin_stage_duration_seconds_bucket{stage=\"total\",le=\"+Inf\"}"], count);
+    assert_eq!(
+        metrics["scan2twin_stage_duration_seconds_bucket{stage=\"total\",le=\"+Inf\"}"],
+        count
+    );
 
     // 3. Everything the outbox holds for the receiver, replayed from the start.
-    let all = read_events(second.url("/events"), vec![("Last-Event-ID", "E-00000000".into())]);
+    let all = read_events(
+        second.url("/events"),
+        vec![("Last-Event-ID", "E-00000000".into())],
+    );
     let wanted: BTreeMap<String, String> = wait_for(10, "the replay", || {
         let all = all.lock().unwrap();
-        all.iter().any(|e| e.id == seen.last().unwrap().id).then(|| {
-            all.iter()
-                .filter(|e| ["change", "scan_done", "scan_failed", "overdue"].contains(&e.event.as_str()))
-                .map(|e| (e.id.clone(), e.data.clone()))
-                .collect()
-        })
+        all.iter()
+            .any(|e| e.id == seen.last().unwrap().id)
+            .then(|| {
+                all.iter()
+                    .filter(|e| {
+                        ["change", "scan_done", "scan_failed", "overdue"]
+                            .contains(&e.event.as_str())
+                    })
+                    .map(|e| (e.id.clone(), e.data.clone()))
+                    .collect()
+            })
     });
     assert_eq!(wanted.len(), 3, "two scan_done, one change: {wanted:?}");
 
@@ -112,7 +150,10 @@ fn webhooks_arrive_signed_once_per_change_across_an_outage_and_a_kill_9() {
     let receiver = Receiver::start(TcpListener::bind(("127.0.0.1", port)).unwrap());
     let got = wait_for(30, "every event at the receiver", || {
         let got = receiver.received();
-        let ids: BTreeSet<String> = got.iter().filter_map(|r| r.headers.get("x-scan2twin-event").cloned()).collect();
+        let ids: BTreeSet<String> = got
+            .iter()
+            .filter_map(|r| r.headers.get("x-scan2twin-event").cloned())
+            .collect();
         wanted.keys().all(|id| ids.contains(id)).then_some(got)
     });
     for r in &got {
@@ -120,21 +161,42 @@ fn webhooks_arrive_signed_once_per_change_across_an_outage_and_a_kill_9() {
         let body = String::from_utf8(r.body.clone()).unwrap();
         assert_eq!(wanted.get(id), Some(&body), "the exact stored body of {id}");
         assert_eq!(r.headers["content-type"], "application/json");
-        assert!(sign::verify(SECRET, &r.body, &r.headers["x-scan2twin-signature"]), "signature of {id}");
-        assert!(!sign::verify("wrong", &r.body, &r.headers["x-scan2twin-signature"]));
+        assert!(
+            sign::verify(SECRET, &r.body, &r.headers["x-scan2twin-signature"]),
+            "signature of {id}"
+        );
+        assert!(!sign::verify(
+            "wrong",
+            &r.body,
+            &r.headers["x-scan2twin-signature"]
+        ));
     }
     let change_deliveries: BTreeSet<&String> = got
         .iter()
         .filter(|r| String::from_utf8_lossy(&r.body).contains("\"type\":\"change\""))
         .map(|r| &r.headers["x-scan2twin-event"])
         .collect();
-    assert_eq!(change_deliveries.len(), changes.len(), "one delivery per change");
+    assert_eq!(
+        change_deliveries.len(),
+        changes.len(),
+        "one delivery per change"
+    );
     wait_for(10, "deliveries marked", || {
         let health = second.get_json("/health");
         (health["webhooks"]["deliveries"]["delivered"] == 3).then_some(())
     });
-    let metrics = parse_prometheus(&http().get(second.url("/metrics")).send().unwrap().text().unwrap());
-    assert_eq!(metrics["scan2twin_webhook_outbox{state=\"delivered\"}"], 3.0);
+    let metrics = parse_prometheus(
+        &http()
+            .get(second.url("/metrics"))
+            .send()
+            .unwrap()
+            .text()
+            .unwrap(),
+    );
+    assert_eq!(
+        metrics["scan2twin_webhook_outbox{state=\"delivered\"}"],
+        3.0
+    );
     assert!(metrics["scan2twin_webhook_deliveries_total"] >= 3.0);
 }
 
@@ -178,34 +240,65 @@ fn a_schedule_fires_its_command_and_overdue_is_emitted() {
     // The scan the command dropped arrived.
     wait_for(10, "the scheduled scan queued", || {
         let scans = daemon.get_json("/scans");
-        (scans.as_array()?.iter().any(|s| s["file_name"] == "scheduled.ply")).then_some(())
+        (scans
+            .as_array()?
+            .iter()
+            .any(|s| s["file_name"] == "scheduled.ply"))
+        .then_some(())
     });
 
     // Nothing more arrives: overdue, through the outbox (stream and webhook).
-    let events = read_events(daemon.url("/events"), vec![("Last-Event-ID", "E-00000000".into())]);
+    let events = read_events(
+        daemon.url("/events"),
+        vec![("Last-Event-ID", "E-00000000".into())],
+    );
     let overdue = wait_for(20, "an overdue event", || {
         let all = events.lock().unwrap();
         let queued = all.iter().position(|e| e.event == "scan_queued")?;
-        all.iter().skip(queued).find(|e| e.event == "overdue").cloned()
+        all.iter()
+            .skip(queued)
+            .find(|e| e.event == "overdue")
+            .cloned()
     });
     let body: serde_json::Value = serde_json::from_str(&overdue.data).unwrap();
     assert_eq!(body["type"], "overdue");
     let delivered = wait_for(20, "the overdue webhook", || {
-        receiver.received().into_iter().find(|r| r.headers.get("x-scan2twin-event") == Some(&overdue.id))
+        receiver
+            .received()
+            .into_iter()
+            .find(|r| r.headers.get("x-scan2twin-event") == Some(&overdue.id))
     });
-    assert!(sign::verify(SECRET, &delivered.body, &delivered.headers["x-scan2twin-signature"]));
+    assert!(sign::verify(
+        SECRET,
+        &delivered.body,
+        &delivered.headers["x-scan2twin-signature"]
+    ));
     let h = daemon.get_json("/health");
     assert_eq!(h["schedule"]["overdue"], true, "{h}");
     assert!(h["schedule"]["overdue_events"].as_u64().unwrap() >= 1);
-    assert!(daemon.stderr().contains("scheduled command finished"), "{}", daemon.stderr());
+    assert!(
+        daemon.stderr().contains("scheduled command finished"),
+        "{}",
+        daemon.stderr()
+    );
     // The stuck receiver got nothing through, and held up neither scans nor the other receiver.
-    assert!(h["webhooks"]["deliveries"]["pending"].as_u64().unwrap() >= 1, "{h}");
-    assert!(daemon.stderr().contains("webhook delivery failed"), "{}", daemon.stderr());
+    assert!(
+        h["webhooks"]["deliveries"]["pending"].as_u64().unwrap() >= 1,
+        "{h}"
+    );
+    assert!(
+        daemon.stderr().contains("webhook delivery failed"),
+        "{}",
+        daemon.stderr()
+    );
     // SIGTERM with the scheduler, the overdue watch and a stuck receiver busy: a clean, prompt stop.
     let log = daemon.stderr_log.clone();
     assert_eq!(daemon.terminate(15), Some(0));
     let log = std::fs::read_to_string(log).unwrap();
-    assert!(log.contains("webhook sender stopped") && log.contains("stopped"), "{log}");
+    assert!(
+        log.contains("webhook sender stopped") && log.contains("stopped"),
+        "{log}"
+    );
     drop(stuck);
 }
 
@@ -215,47 +308,95 @@ const TINY_PLY: &str = "ply\nformat ascii 1.0\nelement vertex 3\nproperty float 
 #[test]
 fn the_token_guards_mutations_and_the_stream_and_is_never_logged() {
     let dir = tempfile::tempdir().unwrap();
-    let cfg = write_config(dir.path(), &format!("[server]\ntoken = {TOKEN:?}\nupload_idle_secs = 1\n"));
+    let cfg = write_config(
+        dir.path(),
+        &format!("[server]\ntoken = {TOKEN:?}\nupload_idle_secs = 1\n"),
+    );
     let daemon = Daemon::start_logging(&cfg, "debug");
     let c = http();
     let bearer = |t: &str| format!("Bearer {t}");
-    assert_eq!(c.get(daemon.url("/health")).send().unwrap().status(), 200, "reads need no token");
+    assert_eq!(
+        c.get(daemon.url("/health")).send().unwrap().status(),
+        200,
+        "reads need no token"
+    );
 
     // Mutating calls: no token, a wrong one → 401; the right one → done.
     let upload = |auth: Option<String>, name: &str| {
-        let mut r = c.post(daemon.url("/scans")).query(&[("name", name)]).body(TINY_PLY);
+        let mut r = c
+            .post(daemon.url("/scans"))
+            .query(&[("name", name)])
+            .body(TINY_PLY);
         if let Some(a) = auth {
             r = r.header("Authorization", a);
         }
         r.send().unwrap()
     };
-    for auth in [None, Some(bearer("wrong")), Some(TOKEN.to_string()), Some(bearer(&format!("{TOKEN}x")))] {
+    for auth in [
+        None,
+        Some(bearer("wrong")),
+        Some(TOKEN.to_string()),
+        Some(bearer(&format!("{TOKEN}x"))),
+    ] {
         let r = upload(auth.clone(), "a.ply");
         assert_eq!(r.status(), 401, "{auth:?}");
         let body: serde_json::Value = serde_json::from_str(&r.text().unwrap()).unwrap();
         assert!(body["error"].as_str().unwrap().contains("Bearer"));
     }
-    let put = c.put(daemon.url("/facilities/F-0001")).header("content-type", "application/json").body(r#"{"confirm": true}"#).send().unwrap();
+    let put = c
+        .put(daemon.url("/facilities/F-0001"))
+        .header("content-type", "application/json")
+        .body(r#"{"confirm": true}"#)
+        .send()
+        .unwrap();
     assert_eq!(put.status(), 401);
-    let filter = c.post(daemon.url("/models/filter")).header("Authorization", bearer("nope")).header("content-type", "application/json").body("{}").send().unwrap();
+    let filter = c
+        .post(daemon.url("/models/filter"))
+        .header("Authorization", bearer("nope"))
+        .header("content-type", "application/json")
+        .body("{}")
+        .send()
+        .unwrap();
     assert_eq!(filter.status(), 401);
     assert_eq!(upload(Some(bearer(TOKEN)), "a.ply").status(), 202);
 
     // The event stream too.
     assert_eq!(c.get(daemon.url("/events")).send().unwrap().status(), 401);
-    assert_eq!(c.get(daemon.url("/events")).header("Authorization", bearer("x")).send().unwrap().status(), 401);
-    let stream = read_events(daemon.url("/events"), vec![("Authorization", bearer(TOKEN))]);
+    assert_eq!(
+        c.get(daemon.url("/events"))
+            .header("Authorization", bearer("x"))
+            .send()
+            .unwrap()
+            .status(),
+        401
+    );
+    let stream = read_events(
+        daemon.url("/events"),
+        vec![("Authorization", bearer(TOKEN))],
+    );
     drop(stream);
 
     // File names never reach the file system unsanitised.
-    for name in ["../evil.ply", "../../evil.ply", "sub/evil.ply", "/tmp/evil.ply", ".evil.ply", "..", "evil.ply/"] {
+    for name in [
+        "../evil.ply",
+        "../../evil.ply",
+        "sub/evil.ply",
+        "/tmp/evil.ply",
+        ".evil.ply",
+        "..",
+        "evil.ply/",
+    ] {
         let r = upload(Some(bearer(TOKEN)), name);
         assert_eq!(r.status(), 400, "{name}");
     }
     assert_eq!(upload(Some(bearer(TOKEN)), "evil.exe").status(), 415);
     let scans = daemon.get_json("/scans");
     assert_eq!(scans.as_array().unwrap().len(), 1, "{scans}");
-    for place in [dir.path().join("evil.ply"), dir.path().join("var/evil.ply"), dir.path().join("var/scans/evil.ply")] {
+    for place in [
+        dir.path().join("evil.ply"),
+        dir.path().join("var/evil.ply"),
+        dir.path().join("var/scans/evil.ply"),
+    ] {
         assert!(!place.exists(), "{}", place.display());
     }
 
@@ -265,13 +406,20 @@ fn the_token_guards_mutations_and_the_stream_and_is_never_logged() {
     write!(raw, "POST /api/v1/scans?name=slow.ply HTTP/1.1\r\nhost: x\r\nauthorization: Bearer {TOKEN}\r\ncontent-length: 100000\r\n\r\nply\n").unwrap();
     let mut answer = [0u8; 64];
     let n = raw.read(&mut answer).unwrap();
-    assert!(String::from_utf8_lossy(&answer[..n]).starts_with("HTTP/1.1 408"), "{}", String::from_utf8_lossy(&answer[..n]));
+    assert!(
+        String::from_utf8_lossy(&answer[..n]).starts_with("HTTP/1.1 408"),
+        "{}",
+        String::from_utf8_lossy(&answer[..n])
+    );
 
     // The token appears in no log line and no output.
     let out = daemon.stdout.lock().unwrap().join("\n");
     let err = daemon.stderr();
     assert!(err.contains("serving"), "debug logs were written: {err}");
-    assert!(!err.contains(TOKEN) && !out.contains(TOKEN), "the token leaked into the output");
+    assert!(
+        !err.contains(TOKEN) && !out.contains(TOKEN),
+        "the token leaked into the output"
+    );
 }
 
 #[test]
@@ -287,10 +435,18 @@ fn a_non_loopback_address_without_a_token_is_refused() {
         .unwrap();
     assert_eq!(out.status.code(), Some(2));
     let err = String::from_utf8_lossy(&out.stderr);
-    assert!(err.contains("refusing to listen on 0.0.0.0") && err.contains("token"), "{err}");
+    assert!(
+        err.contains("refusing to listen on 0.0.0.0") && err.contains("token"),
+        "{err}"
+    );
     // A broken schedule is refused the same way, naming the setting.
     let cfg = write_config(dir.path(), "[schedule]\noverdue_after = \"36 hours\"\n");
-    let out = harness::bin().arg("--config").arg(&cfg).args(["serve", "--listen", "127.0.0.1:0"]).output().unwrap();
+    let out = harness::bin()
+        .arg("--config")
+        .arg(&cfg)
+        .args(["serve", "--listen", "127.0.0.1:0"])
+        .output()
+        .unwrap();
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("overdue_after"));
 }
@@ -304,7 +460,10 @@ fn openapi_documents_every_route_the_router_serves() {
     assert!(doc["openapi"].as_str().unwrap().starts_with("3."));
     let paths = doc["paths"].as_object().unwrap();
     assert!(paths.len() >= 14, "{paths:?}");
-    let c = reqwest::blocking::Client::builder().timeout(Duration::from_secs(5)).build().unwrap();
+    let c = reqwest::blocking::Client::builder()
+        .timeout(Duration::from_secs(5))
+        .build()
+        .unwrap();
     for (path, item) in paths {
         for method in item.as_object().unwrap().keys() {
             let url = format!("http://{}{}", daemon.addr, path.replace("{id}", "X-1"));
@@ -315,7 +474,10 @@ fn openapi_documents_every_route_the_router_serves() {
             // (Only a 404's body is read: the event stream's never ends.)
             if status == 404 {
                 let body = r.text().unwrap_or_default();
-                assert!(!body.contains("no route"), "{method} {path} is documented but not served");
+                assert!(
+                    !body.contains("no route"),
+                    "{method} {path} is documented but not served"
+                );
             }
         }
     }

@@ -29,7 +29,12 @@ fn run(cmd: &mut Command) -> String {
 }
 
 fn rerun_cli() -> Option<PathBuf> {
-    let ok = Command::new("rerun").arg("--version").output().ok()?.status.success();
+    let ok = Command::new("rerun")
+        .arg("--version")
+        .output()
+        .ok()?
+        .status
+        .success();
     ok.then(|| PathBuf::from("rerun"))
 }
 
@@ -75,22 +80,37 @@ fn last(c: &Counts, entity: &str, component: &str) -> usize {
 }
 
 fn verify_and_print(rerun: &Path, rrd: &Path) -> String {
-    let verify = Command::new(rerun).args(["rrd", "verify"]).arg(rrd).output().expect("rerun rrd verify");
-    assert!(verify.status.success(), "rerun rrd verify {}: {}", rrd.display(), String::from_utf8_lossy(&verify.stderr));
+    let verify = Command::new(rerun)
+        .args(["rrd", "verify"])
+        .arg(rrd)
+        .output()
+        .expect("rerun rrd verify");
+    assert!(
+        verify.status.success(),
+        "rerun rrd verify {}: {}",
+        rrd.display(),
+        String::from_utf8_lossy(&verify.stderr)
+    );
     run(Command::new(rerun).args(["rrd", "print"]).arg(rrd))
 }
 
 #[test]
 fn register_with_rerun_logs_points_regions_meshes_moves_and_changes() {
     let Some(rerun) = rerun_cli() else {
-        eprintln!("SKIPPED viz test: the `rerun` CLI is not installed (pip install rerun-sdk==0.36.3)");
+        eprintln!(
+            "SKIPPED viz test: the `rerun` CLI is not installed (pip install rerun-sdk==0.36.3)"
+        );
         return;
     };
     let dir = scratch("viz");
     let db = dir.join("lib.sqlite");
     let mut import = bin();
     import.args(["library", "import", "--db"]).arg(&db);
-    for m in ["ariac/assembly_table.stl", "gazebo/dumpster.stl", "ariac/kit_tray_table.stl"] {
+    for m in [
+        "ariac/assembly_table.stl",
+        "gazebo/dumpster.stl",
+        "ariac/kit_tray_table.stl",
+    ] {
         import.arg(common::data(&format!("models/{m}")));
     }
     run(&mut import);
@@ -110,7 +130,11 @@ fn register_with_rerun_logs_points_regions_meshes_moves_and_changes() {
         let scene_path = dir.join(format!("{name}.json"));
         std::fs::write(&scene_path, scene.to_string()).expect("scene");
         let out = dir.join(format!("{name}.ply"));
-        run(bin().arg("simulate").arg(&scene_path).arg("--out").arg(&out));
+        run(bin()
+            .arg("simulate")
+            .arg(&scene_path)
+            .arg("--out")
+            .arg(&out));
         out
     };
     let (scan1, scan2) = (scan("hall", 5.0), scan("rescan", 6.6));
@@ -127,48 +151,114 @@ fn register_with_rerun_logs_points_regions_meshes_moves_and_changes() {
         })
         .collect();
     let regions_path = dir.join("regions.json");
-    std::fs::write(&regions_path, serde_json::json!({"regions": regions}).to_string()).expect("regions");
+    std::fs::write(
+        &regions_path,
+        serde_json::json!({"regions": regions}).to_string(),
+    )
+    .expect("regions");
     let (layout1, first) = (dir.join("layout1.json"), dir.join("first.rrd"));
-    run(bin().arg("register").arg(&scan1).arg("--library").arg(&db).arg("--regions").arg(&regions_path)
-        .arg("--out").arg(&layout1).arg("--rerun").arg(&first));
+    run(bin()
+        .arg("register")
+        .arg(&scan1)
+        .arg("--library")
+        .arg(&db)
+        .arg("--regions")
+        .arg(&regions_path)
+        .arg("--out")
+        .arg(&layout1)
+        .arg("--rerun")
+        .arg(&first));
     let printed = verify_and_print(&rerun, &first);
-    for entity in ["/world/scan/points", "/world/scan/stations", "/world/regions", "/world/facilities", "/plan/facilities"] {
-        assert!(printed.contains(entity), "rerun rrd print lists no {entity}:\n{printed}");
+    for entity in [
+        "/world/scan/points",
+        "/world/scan/stations",
+        "/world/regions",
+        "/world/facilities",
+        "/plan/facilities",
+    ] {
+        assert!(
+            printed.contains(entity),
+            "rerun rrd print lists no {entity}:\n{printed}"
+        );
     }
     let c = counts(&first);
-    let placements = json(&layout1)["placements"].as_array().expect("placements").len();
+    let placements = json(&layout1)["placements"]
+        .as_array()
+        .expect("placements")
+        .len();
     assert_eq!(placements, 3);
     assert_eq!(last(&c, "/world/regions", "Boxes3D:centers"), 3, "{c:?}");
     assert_eq!(last(&c, "/world/facilities", "Boxes3D:centers"), placements);
     assert_eq!(last(&c, "/world/scan/stations", "Points3D:positions"), 3);
     let points = last(&c, "/world/scan/points", "Points3D:positions");
-    assert!(points > 10_000 && points <= 1_000_000, "{points} points logged");
+    assert!(
+        points > 10_000 && points <= 1_000_000,
+        "{points} points logged"
+    );
 
     // The rescan, tracked from the first layout: one arrow per move.
     let (layout2, second) = (dir.join("layout2.json"), dir.join("out.rrd"));
-    run(bin().arg("register").arg(&scan2).arg("--library").arg(&db).arg("--initial").arg(&layout1)
-        .arg("--out").arg(&layout2).arg("--rerun").arg(&second));
-    let diff: serde_json::Value = serde_json::from_str(&run(bin().arg("diff").arg(&layout1).arg(&layout2))).expect("diff");
+    run(bin()
+        .arg("register")
+        .arg(&scan2)
+        .arg("--library")
+        .arg(&db)
+        .arg("--initial")
+        .arg(&layout1)
+        .arg("--out")
+        .arg(&layout2)
+        .arg("--rerun")
+        .arg(&second));
+    let diff: serde_json::Value =
+        serde_json::from_str(&run(bin().arg("diff").arg(&layout1).arg(&layout2))).expect("diff");
     let changes = diff["changes"].as_array().expect("changes");
     let moves = changes.iter().filter(|c| c["kind"] == "moved").count();
     assert!(moves >= 1, "the rescan moved the dumpster: {diff}");
     let printed = verify_and_print(&rerun, &second);
-    for entity in ["/world/scan/points", "/world/facilities", "/world/changes/moved", "/plan/changes/moved", "/log/changes"] {
-        assert!(printed.contains(entity), "rerun rrd print lists no {entity}:\n{printed}");
+    for entity in [
+        "/world/scan/points",
+        "/world/facilities",
+        "/world/changes/moved",
+        "/plan/changes/moved",
+        "/log/changes",
+    ] {
+        assert!(
+            printed.contains(entity),
+            "rerun rrd print lists no {entity}:\n{printed}"
+        );
     }
     let c = counts(&second);
     let layout2 = json(&layout2);
     let placed = layout2["placements"].as_array().expect("placements");
     let with_mesh = placed.iter().filter(|p| p["model"] != "dummy").count();
-    let mesh_entities: Vec<&String> = c.keys().filter(|e| e.starts_with("/world/models/")).collect();
-    let instances: usize = mesh_entities.iter().map(|e| last(&c, e, "InstancePoses3D:translations")).sum();
-    assert_eq!(instances, with_mesh, "one mesh instance per placement: {c:?}");
+    let mesh_entities: Vec<&String> = c
+        .keys()
+        .filter(|e| e.starts_with("/world/models/"))
+        .collect();
+    let instances: usize = mesh_entities
+        .iter()
+        .map(|e| last(&c, e, "InstancePoses3D:translations"))
+        .sum();
+    assert_eq!(
+        instances, with_mesh,
+        "one mesh instance per placement: {c:?}"
+    );
     for e in &mesh_entities {
-        assert_eq!(c[*e].get("Mesh3D:vertex_positions").map(Vec::len), Some(1), "{e}: its mesh is logged once");
+        assert_eq!(
+            c[*e].get("Mesh3D:vertex_positions").map(Vec::len),
+            Some(1),
+            "{e}: its mesh is logged once"
+        );
     }
-    assert_eq!(last(&c, "/world/facilities", "Boxes3D:centers"), placed.len());
+    assert_eq!(
+        last(&c, "/world/facilities", "Boxes3D:centers"),
+        placed.len()
+    );
     assert_eq!(last(&c, "/world/changes/moved", "Arrows3D:vectors"), moves);
-    let texts = c.get("/log/changes").and_then(|e| e.get("TextLog:text")).map_or(0, Vec::len);
+    let texts = c
+        .get("/log/changes")
+        .and_then(|e| e.get("TextLog:text"))
+        .map_or(0, Vec::len);
     assert_eq!(texts, changes.len(), "a text entry per change");
     let _ = std::fs::remove_dir_all(&dir);
 }
@@ -178,8 +268,18 @@ fn serve_refuses_an_unknown_rerun_sink_in_the_config() {
     let dir = scratch("viz-config");
     let cfg = dir.join("c.toml");
     std::fs::write(&cfg, "[rerun]\nsink = \"carrier-pigeon\"\n").expect("config");
-    let out = bin().arg("--config").arg(&cfg).args(["serve", "--listen", "127.0.0.1:0"]).output().expect("run");
-    assert_eq!(out.status.code(), Some(3), "{}", String::from_utf8_lossy(&out.stderr));
+    let out = bin()
+        .arg("--config")
+        .arg(&cfg)
+        .args(["serve", "--listen", "127.0.0.1:0"])
+        .output()
+        .expect("run");
+    assert_eq!(
+        out.status.code(),
+        Some(3),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     assert!(String::from_utf8_lossy(&out.stderr).contains("carrier-pigeon"));
     let _ = std::fs::remove_dir_all(&dir);
 }

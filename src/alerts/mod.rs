@@ -72,17 +72,28 @@ mod tests {
     use super::*;
 
     fn hook(url: &str) -> WebhookSettings {
-        WebhookSettings { url: url.into(), secret: None, kinds: vec![], events: vec![] }
+        WebhookSettings {
+            url: url.into(),
+            secret: None,
+            kinds: vec![],
+            events: vec![],
+        }
     }
 
     #[test]
     fn bad_and_duplicate_urls_are_refused_before_start() {
         let p = DeliveryParams::default();
-        assert!(check(&[hook("http://127.0.0.1:9/a"), hook("https://x.invalid/b")], &p).is_ok());
+        assert!(check(
+            &[hook("http://127.0.0.1:9/a"), hook("https://x.invalid/b")],
+            &p
+        )
+        .is_ok());
         let err = check(&[hook("ftp://x/y")], &p).unwrap_err().to_string();
         assert!(err.contains("ftp://x/y"), "{err}");
         assert!(check(&[hook("not a url")], &p).is_err());
-        let err = check(&[hook("http://a/x"), hook("http://a/x")], &p).unwrap_err().to_string();
+        let err = check(&[hook("http://a/x"), hook("http://a/x")], &p)
+            .unwrap_err()
+            .to_string();
         assert!(err.contains("twice"), "{err}");
     }
 

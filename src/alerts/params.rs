@@ -86,16 +86,27 @@ mod tests {
         assert_eq!(&secs[..4], &[5.0, 10.0, 20.0, 40.0]);
         assert_eq!(secs[10], 3600.0);
         assert_eq!(p.delay_after(1000).as_secs_f64(), 3600.0);
-        let total: f64 = (1..p.max_attempts).map(|n| p.delay_after(n).as_secs_f64()).sum();
-        assert!((2.5..2.7).contains(&(total / 86400.0)), "{total} s of retrying");
+        let total: f64 = (1..p.max_attempts)
+            .map(|n| p.delay_after(n).as_secs_f64())
+            .sum();
+        assert!(
+            (2.5..2.7).contains(&(total / 86400.0)),
+            "{total} s of retrying"
+        );
     }
 
     #[test]
     fn nonsense_values_are_refused() {
         assert!(DeliveryParams::default().check().is_ok());
-        let p = DeliveryParams { retry_base_secs: 0.0, ..Default::default() };
+        let p = DeliveryParams {
+            retry_base_secs: 0.0,
+            ..Default::default()
+        };
         assert!(p.check().unwrap_err().contains("retry_base_secs"));
-        let p = DeliveryParams { concurrency: 0, ..Default::default() };
+        let p = DeliveryParams {
+            concurrency: 0,
+            ..Default::default()
+        };
         assert!(p.check().is_err());
     }
 }

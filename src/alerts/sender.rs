@@ -53,7 +53,12 @@ pub async fn run(hub: Arc<Hub>, shutdown: watch::Receiver<bool>) {
     let mut loops = JoinSet::new();
     for hook in hub.settings.webhooks.clone() {
         let span = tracing::info_span!("webhook", url = %redacted(&hook.url));
-        let receiver = Receiver { hub: hub.clone(), client: client.clone(), hook, slots: slots.clone() };
+        let receiver = Receiver {
+            hub: hub.clone(),
+            client: client.clone(),
+            hook,
+            slots: slots.clone(),
+        };
         loops.spawn(receiver.run(shutdown.clone()).instrument(span));
     }
     while let Some(done) = loops.join_next().await {
@@ -104,7 +109,11 @@ impl Receiver {
     async fn drain(&self, shutdown: &watch::Receiver<bool>) -> Option<Duration> {
         loop {
             let url = self.hook.url.clone();
-            let due = match self.hub.db(move |s| s.due_deliveries_for(&url, BATCH)).await {
+            let due = match self
+                .hub
+                .db(move |s| s.due_deliveries_for(&url, BATCH))
+                .await
+            {
                 Ok(d) => d,
                 Err(e) => {
                     tracing::error!(error = %e, "cannot read the outbox");
@@ -137,7 +146,10 @@ impl Receiver {
             let (seq, url) = (delivery.event.seq, self.hook.url.clone());
             match sent {
                 Ok(()) => {
-                    self.hub.metrics.webhook_deliveries.fetch_add(1, Ordering::Relaxed);
+                    self.hub
+                        .metrics
+                        .webhook_deliveries
+                        .fetch_add(1, Ordering::Relaxed);
                     tracing::info!("delivered");
                     if let Err(e) = self.hub.db(move |s| s.mark_delivered(seq, &url)).await {
                         // It stays pending and is sent again: at least once.
@@ -160,7 +172,10 @@ impl Receiver {
             .header(CONTENT_TYPE, "application/json")
             .header("X-Scan2twin-Event", &delivery.event.id);
         if let Some(secret) = &self.hook.secret {
-            request = request.header("X-Scan2twin-Signature", sign::signature(secret, body.as_bytes()));
+            request = request.header(
+                "X-Scan2twin-Signature",
+                sign::signature(secret, body.as_bytes()),
+            );
         }
         let response = request
             .body(body)
@@ -180,7 +195,10 @@ impl Receiver {
     /// Records a failed attempt: the next one after the backoff, or dead.
     async fn failed(&self, delivery: &Delivery, why: SendError) -> Duration {
         let params = &self.hub.settings.delivery;
-        self.hub.metrics.webhook_failures.fetch_add(1, Ordering::Relaxed);
+        self.hub
+            .metrics
+            .webhook_failures
+            .fetch_add(1, Ordering::Relaxed);
         let failures = u32::try_from(delivery.attempts + 1).unwrap_or(u32::MAX);
         let delay = params.delay_after(failures);
         let next = if failures >= params.max_attempts {

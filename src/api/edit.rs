@@ -27,7 +27,11 @@ pub async fn put(
 ) -> ApiResult<Json<VersionedLayout>> {
     let (info, current) = super::layout::resolve(&hub, None).await?;
     let scan_path = match info.scan.clone() {
-        Some(scan) => hub.db(move |s| s.scan(&scan)).await.ok().map(|row| row.path),
+        Some(scan) => hub
+            .db(move |s| s.scan(&scan))
+            .await
+            .ok()
+            .map(|row| row.path),
         None => current.scan.file.clone().into(),
     };
     let worker = hub.clone();
@@ -50,7 +54,12 @@ pub async fn put(
     let (version, events) = hub
         .db(move |s| {
             s.commit_manual(
-                NewVersion { layout: &stored, changes: &[change], kind: "manual", note: None },
+                NewVersion {
+                    layout: &stored,
+                    changes: &[change],
+                    kind: "manual",
+                    note: None,
+                },
                 &|kind, change| hook_hub.webhooks_for(kind, change),
             )
         })
@@ -61,5 +70,8 @@ pub async fn put(
         .await?
         .map(|(info, _)| info)
         .ok_or_else(|| ApiError::internal("the new version vanished"))?;
-    Ok(Json(VersionedLayout { layout, version: info }))
+    Ok(Json(VersionedLayout {
+        layout,
+        version: info,
+    }))
 }

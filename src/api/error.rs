@@ -42,7 +42,11 @@ impl ApiError {
 
 impl IntoResponse for ApiError {
     fn into_response(self) -> Response {
-        (self.status, axum::Json(serde_json::json!({"error": self.message}))).into_response()
+        (
+            self.status,
+            axum::Json(serde_json::json!({"error": self.message})),
+        )
+            .into_response()
     }
 }
 
@@ -87,10 +91,16 @@ where
 fn json_rejection(r: JsonRejection) -> ApiError {
     let status = match &r {
         JsonRejection::MissingJsonContentType(_) => StatusCode::UNSUPPORTED_MEDIA_TYPE,
-        JsonRejection::JsonSyntaxError(_) | JsonRejection::JsonDataError(_) => StatusCode::BAD_REQUEST,
+        JsonRejection::JsonSyntaxError(_) | JsonRejection::JsonDataError(_) => {
+            StatusCode::BAD_REQUEST
+        }
         _ => r.status(),
     };
-    let status = if status.is_server_error() { StatusCode::BAD_REQUEST } else { status };
+    let status = if status.is_server_error() {
+        StatusCode::BAD_REQUEST
+    } else {
+        status
+    };
     ApiError::new(status, format!("request body: {}", r.body_text()))
 }
 

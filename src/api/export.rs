@@ -38,7 +38,10 @@ pub struct KpiArgs {
 async fn layouts(hub: &Arc<Hub>, at: Option<String>) -> ApiResult<(Layout, Option<Layout>)> {
     let (info, layout) = resolve(hub, at).await?;
     let before = info.version - 1;
-    let previous = hub.db(move |s| s.layout_version(before)).await?.map(|(_, l)| l);
+    let previous = hub
+        .db(move |s| s.layout_version(before))
+        .await?
+        .map(|(_, l)| l);
     Ok((layout, previous))
 }
 
@@ -52,7 +55,11 @@ fn floor_of(hub: &Hub, layout: &Layout) -> Option<Floor> {
             }
         }
     }
-    let floor = Floor::from_scan_file(std::path::Path::new(&file), &Pose::identity(), &FloorParams::default())?;
+    let floor = Floor::from_scan_file(
+        std::path::Path::new(&file),
+        &Pose::identity(),
+        &FloorParams::default(),
+    )?;
     if let Ok(mut cache) = hub.floor_cache.lock() {
         *cache = Some((file, floor.clone()));
     }
@@ -66,7 +73,9 @@ fn open_library(hub: &Hub) -> Option<Library> {
 
 fn export_error(e: crate::export::Error) -> ApiError {
     match e {
-        crate::export::Error::UnknownFormat(_) | crate::export::Error::BadLayout(_) => ApiError::bad_request(e.to_string()),
+        crate::export::Error::UnknownFormat(_) | crate::export::Error::BadLayout(_) => {
+            ApiError::bad_request(e.to_string())
+        }
         other => ApiError::internal(other.to_string()),
     }
 }
@@ -78,7 +87,10 @@ fn export_error(e: crate::export::Error) -> ApiError {
     responses((status = 200, description = "The export file (or, for plantsim without `file`, the list of files)", body = Vec<u8>),
         (status = 400, description = "Unknown format or unreadable arguments", body = super::openapi::ErrorBody),
         (status = 404, description = "No layout (at that point)", body = super::openapi::ErrorBody)))]
-pub async fn export(State(hub): State<Arc<Hub>>, QueryArgs(args): QueryArgs<ExportArgs>) -> ApiResult<Response> {
+pub async fn export(
+    State(hub): State<Arc<Hub>>,
+    QueryArgs(args): QueryArgs<ExportArgs>,
+) -> ApiResult<Response> {
     let format: Format = args.format.parse().map_err(export_error)?;
     let (layout, previous) = layouts(&hub, args.at.clone()).await?;
     let worker = hub.clone();
@@ -104,20 +116,22 @@ pub async fn export(State(hub): State<Arc<Hub>>, QueryArgs(args): QueryArgs<Expo
                 .iter()
                 .map(|f| serde_json::json!({"name": f.name, "media_type": f.media_type, "bytes": f.bytes.len()}))
                 .collect();
-            return Ok(Json(serde_json::json!({"format": format.as_str(), "files": list})).into_response());
+            return Ok(
+                Json(serde_json::json!({"format": format.as_str(), "files": list})).into_response(),
+            );
         }
-        (Some(name), _) => Some(
-            files
-                .into_iter()
-                .find(|f| f.name == *name)
-                .ok_or_else(|| ApiError::not_found(format!("{} export has no file {name:?}", format.as_str())))?,
-        ),
+        (Some(name), _) => Some(files.into_iter().find(|f| f.name == *name).ok_or_else(|| {
+            ApiError::not_found(format!("{} export has no file {name:?}", format.as_str()))
+        })?),
     };
     let file = chosen.ok_or_else(|| ApiError::internal("the export wrote no file"))?;
     Ok((
         [
             (header::CONTENT_TYPE, file.media_type.to_string()),
-            (header::CONTENT_DISPOSITION, format!("attachment; filename=\"{}\"", file.name)),
+            (
+                header::CONTENT_DISPOSITION,
+                format!("attachment; filename=\"{}\"", file.name),
+            ),
         ],
         file.bytes,
     )
@@ -128,7 +142,10 @@ pub async fn export(State(hub): State<Arc<Hub>>, QueryArgs(args): QueryArgs<Expo
     params(("at" = Option<String>, Query, description = "Which version (as GET /layout); default current")),
     responses((status = 200, description = "Floor utilisation, clearances", body = serde_json::Value),
         (status = 404, description = "No layout (at that point)", body = super::openapi::ErrorBody)))]
-pub async fn kpis(State(hub): State<Arc<Hub>>, QueryArgs(args): QueryArgs<KpiArgs>) -> ApiResult<Json<Kpis>> {
+pub async fn kpis(
+    State(hub): State<Arc<Hub>>,
+    QueryArgs(args): QueryArgs<KpiArgs>,
+) -> ApiResult<Json<Kpis>> {
     let (layout, _) = layouts(&hub, args.at).await?;
     let worker = hub.clone();
     let kpis = tokio::task::spawn_blocking(move || {

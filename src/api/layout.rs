@@ -56,7 +56,10 @@ pub async fn resolve(hub: &Arc<Hub>, at: Option<String>) -> ApiResult<(VersionIn
     responses((status = 200, description = "layout.json with its version", body = serde_json::Value),
         (status = 400, description = "Unreadable `at`", body = super::openapi::ErrorBody),
         (status = 404, description = "No layout (at that point)", body = super::openapi::ErrorBody)))]
-pub async fn layout(State(hub): State<Arc<Hub>>, QueryArgs(args): QueryArgs<AtArgs>) -> ApiResult<Json<VersionedLayout>> {
+pub async fn layout(
+    State(hub): State<Arc<Hub>>,
+    QueryArgs(args): QueryArgs<AtArgs>,
+) -> ApiResult<Json<VersionedLayout>> {
     let (version, layout) = resolve(&hub, args.at).await?;
     Ok(Json(VersionedLayout { layout, version }))
 }
@@ -103,13 +106,19 @@ pub struct History {
     params(("id" = String, Path, description = "Facility id, F-…")),
     responses((status = 200, description = "The facility's placements over the versions", body = serde_json::Value),
         (status = 404, description = "No such facility", body = super::openapi::ErrorBody)))]
-pub async fn history(State(hub): State<Arc<Hub>>, PathArg(id): PathArg<String>) -> ApiResult<Json<History>> {
+pub async fn history(
+    State(hub): State<Arc<Hub>>,
+    PathArg(id): PathArg<String>,
+) -> ApiResult<Json<History>> {
     let key = id.clone();
     let history = hub
         .db(move |s| s.facility_history(&key))
         .await?
         .ok_or_else(|| ApiError::not_found(format!("no facility {id}")))?;
-    Ok(Json(History { facility: id, history }))
+    Ok(Json(History {
+        facility: id,
+        history,
+    }))
 }
 
 #[derive(Debug, Deserialize)]
@@ -123,7 +132,10 @@ pub struct SinceArgs {
     params(("since" = Option<String>, Query, description = "RFC 3339; default every change")),
     responses((status = 200, description = "Changes, oldest first", body = serde_json::Value),
         (status = 400, description = "Unreadable `since`", body = super::openapi::ErrorBody)))]
-pub async fn changes(State(hub): State<Arc<Hub>>, QueryArgs(args): QueryArgs<SinceArgs>) -> ApiResult<Json<Vec<StoredChange>>> {
+pub async fn changes(
+    State(hub): State<Arc<Hub>>,
+    QueryArgs(args): QueryArgs<SinceArgs>,
+) -> ApiResult<Json<Vec<StoredChange>>> {
     let since = match args.since.as_deref() {
         None | Some("") => "0000".to_string(),
         Some(t) => normalise_time(t)

@@ -23,7 +23,10 @@ pub async fn timeout(State(limit): State<Duration>, req: Request, next: Next) ->
             tracing::warn!(request = %what, limit_secs = limit.as_secs_f64(), "request timed out");
             ApiError::new(
                 StatusCode::REQUEST_TIMEOUT,
-                format!("{what} took longer than {:.0} s ([server] request_timeout_secs)", limit.as_secs_f64()),
+                format!(
+                    "{what} took longer than {:.0} s ([server] request_timeout_secs)",
+                    limit.as_secs_f64()
+                ),
             )
             .into_response()
         }

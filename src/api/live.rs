@@ -19,11 +19,14 @@ use crate::store::StoredEvent;
 #[utoipa::path(get, path = "/health", tag = "live",
     responses((status = 200, description = "Queue, counts, library, schedule and webhook state", body = serde_json::Value)))]
 pub async fn health(State(hub): State<Arc<Hub>>) -> ApiResult<Json<serde_json::Value>> {
-    let (queue, (scans, versions, changes), deliveries) =
-        hub.db(|s| Ok((s.queue_depth()?, s.counts()?, s.delivery_counts()?))).await?;
+    let (queue, (scans, versions, changes), deliveries) = hub
+        .db(|s| Ok((s.queue_depth()?, s.counts()?, s.delivery_counts()?)))
+        .await?;
     let library = hub.dirs.library_db.is_file();
-    let deliveries: serde_json::Map<String, serde_json::Value> =
-        deliveries.into_iter().map(|(state, n)| (state, n.into())).collect();
+    let deliveries: serde_json::Map<String, serde_json::Value> = deliveries
+        .into_iter()
+        .map(|(state, n)| (state, n.into()))
+        .collect();
     Ok(Json(serde_json::json!({
         "status": "ok",
         "version": env!("CARGO_PKG_VERSION"),
@@ -38,7 +41,10 @@ pub async fn health(State(hub): State<Arc<Hub>>) -> ApiResult<Json<serde_json::V
 }
 
 fn to_sse(e: &StoredEvent) -> Event {
-    Event::default().id(e.id.clone()).event(e.kind.clone()).data(e.body.clone())
+    Event::default()
+        .id(e.id.clone())
+        .event(e.kind.clone())
+        .data(e.body.clone())
 }
 
 /// Live events; a client that sends `Last-Event-ID` first gets what it missed.
@@ -48,7 +54,10 @@ fn to_sse(e: &StoredEvent) -> Event {
         (status = 200, description = "Server-sent events; each `data:` is an event body", content_type = "text/event-stream", body = super::openapi::EventBody),
         (status = 401, description = "A token is configured and was not sent", body = super::openapi::ErrorBody)),
     security((), ("bearer" = [])))]
-pub async fn events(State(hub): State<Arc<Hub>>, headers: HeaderMap) -> ApiResult<impl IntoResponse> {
+pub async fn events(
+    State(hub): State<Arc<Hub>>,
+    headers: HeaderMap,
+) -> ApiResult<impl IntoResponse> {
     // Subscribe before reading the backlog, so nothing falls between the two.
     let live = BroadcastStream::new(hub.events.subscribe());
     let last = headers
@@ -72,10 +81,13 @@ pub async fn events(State(hub): State<Arc<Hub>>, headers: HeaderMap) -> ApiResul
             Ok(e) if e.seq > after => Some(Ok(to_sse(&e))),
             Ok(_) => None,
             // A slow client missed events: say so; it can resume with Last-Event-ID.
-            Err(_) => Some(Ok(Event::default().event("lagged").data("{\"lagged\": true}"))),
+            Err(_) => Some(Ok(Event::default()
+                .event("lagged")
+                .data("{\"lagged\": true}"))),
         }
     });
-    let stream: std::pin::Pin<Box<dyn Stream<Item = Result<Event, Infallible>> + Send>> = Box::pin(replay.chain(live));
+    let stream: std::pin::Pin<Box<dyn Stream<Item = Result<Event, Infallible>> + Send>> =
+        Box::pin(replay.chain(live));
     Ok(Sse::new(stream).keep_alive(KeepAlive::new().interval(Duration::from_secs(15))))
 }
 
@@ -85,14 +97,19 @@ pub async fn metrics(State(hub): State<Arc<Hub>>) -> ApiResult<impl IntoResponse
     let (scans, facilities, deliveries, queue) = hub
         .db(|s| {
             let scans = s.scans()?;
-            let facilities = s.current_layout()?.map(|(_, l)| l.placements).unwrap_or_default();
+            let facilities = s
+                .current_layout()?
+                .map(|(_, l)| l.placements)
+                .unwrap_or_default();
             Ok((scans, facilities, s.delivery_counts()?, s.queue_depth()?))
         })
         .await?;
     let mut extra = String::new();
     extra.push_str("# HELP scan2twin_queue_depth Scans waiting or being processed.\n# TYPE scan2twin_queue_depth gauge\n");
     extra.push_str(&format!("scan2twin_queue_depth {queue}\n"));
-    extra.push_str("# HELP scan2twin_scans Scans in the store by status.\n# TYPE scan2twin_scans gauge\n");
+    extra.push_str(
+        "# HELP scan2twin_scans Scans in the store by status.\n# TYPE scan2twin_scans gauge\n",
+    );
     for status in ["queued", "processing", "done", "failed"] {
         let n = scans.iter().filter(|s| s.status.as_str() == status).count();
         extra.push_str(&format!("scan2twin_scans{{status=\"{status}\"}} {n}\n"));
@@ -101,14 +118,26 @@ pub async fn metrics(State(hub): State<Arc<Hub>>) -> ApiResult<impl IntoResponse
     for status in ["placed", "uncertain", "dummy", "not_observed"] {
         let n = facilities
             .iter()
-            .filter(|p| serde_json::to_value(p.status).ok().and_then(|v| v.as_str().map(|s| s == status)) == Some(true))
+            .filter(|p| {
+                serde_json::to_value(p.status)
+                    .ok()
+                    .and_then(|v| v.as_str().map(|s| s == status))
+                    == Some(true)
+            })
             .count();
-        extra.push_str(&format!("scan2twin_facilities{{status=\"{status}\"}} {n}\n"));
+        extra.push_str(&format!(
+            "scan2twin_facilities{{status=\"{status}\"}} {n}\n"
+        ));
     }
     // Not `scan2twin_webhook_deliveries`: that is the family of the `…_total` counter (OpenMetrics).
     extra.push_str("# HELP scan2twin_webhook_outbox Webhook deliveries in the outbox by state.\n# TYPE scan2twin_webhook_outbox gauge\n");
     for (state, n) in deliveries {
-        extra.push_str(&format!("scan2twin_webhook_outbox{{state=\"{state}\"}} {n}\n"));
+        extra.push_str(&format!(
+            "scan2twin_webhook_outbox{{state=\"{state}\"}} {n}\n"
+        ));
     }
-    Ok(([(header::CONTENT_TYPE, "text/plain; version=0.0.4")], hub.metrics.render(&extra)))
+    Ok((
+        [(header::CONTENT_TYPE, "text/plain; version=0.0.4")],
+        hub.metrics.render(&extra),
+    ))
 }

@@ -42,7 +42,9 @@ const MAX_JSON_BYTES: usize = 1 << 20;
 /// The whole API on `hub`.
 pub fn router(hub: Arc<Hub>) -> Router {
     let (api, _) = routes(&hub.settings.server).split_for_parts();
-    let doc = openapi::Document(Arc::new(serde_json::to_string_pretty(&openapi()).unwrap_or_default()));
+    let doc = openapi::Document(Arc::new(
+        serde_json::to_string_pretty(&openapi()).unwrap_or_default(),
+    ));
     let api = api
         .layer(Extension(doc))
         .method_not_allowed_fallback(method_not_allowed)
@@ -89,7 +91,10 @@ fn routes(server: &crate::config::ServerSettings) -> OpenApiRouter<Arc<Hub>> {
         .routes(routes!(layout::history))
         .routes(routes!(layout::changes))
         .layer(DefaultBodyLimit::max(MAX_JSON_BYTES))
-        .layer(middleware::from_fn_with_state(limits::secs(server.request_timeout_secs), limits::timeout))
+        .layer(middleware::from_fn_with_state(
+            limits::secs(server.request_timeout_secs),
+            limits::timeout,
+        ))
         .merge(long)
         .merge(uploads)
 }
@@ -118,9 +123,16 @@ async fn authorise(State(hub): State<Arc<Hub>>, req: Request, next: Next) -> Res
             .and_then(|v| v.to_str().ok())
             .and_then(|v| v.strip_prefix("Bearer "))
             .unwrap_or("");
-        let (given, token) = (Sha256::digest(given.as_bytes()), Sha256::digest(token.as_bytes()));
+        let (given, token) = (
+            Sha256::digest(given.as_bytes()),
+            Sha256::digest(token.as_bytes()),
+        );
         if !bool::from(given.as_slice().ct_eq(token.as_slice())) {
-            let what = if stream { "the event stream needs a token:" } else { "this call changes the twin:" };
+            let what = if stream {
+                "the event stream needs a token:"
+            } else {
+                "this call changes the twin:"
+            };
             return ApiError::new(
                 StatusCode::UNAUTHORIZED,
                 format!("{what} send Authorization: Bearer <token>"),

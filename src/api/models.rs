@@ -56,9 +56,16 @@ pub async fn list(State(hub): State<Arc<Hub>>) -> ApiResult<Json<Vec<ModelRecord
         (status = 400, description = "Malformed filter", body = super::openapi::ErrorBody),
         (status = 401, description = "Token missing or wrong", body = super::openapi::ErrorBody)),
     security((), ("bearer" = [])))]
-pub async fn filter(State(hub): State<Arc<Hub>>, JsonBody(filter): JsonBody<Filter>) -> ApiResult<Json<Vec<FilterMatch>>> {
-    filter.validate().map_err(|e| ApiError::bad_request(e.to_string()))?;
-    Ok(Json(with_library(&hub, false, move |lib| lib.filter(&filter)).await?))
+pub async fn filter(
+    State(hub): State<Arc<Hub>>,
+    JsonBody(filter): JsonBody<Filter>,
+) -> ApiResult<Json<Vec<FilterMatch>>> {
+    filter
+        .validate()
+        .map_err(|e| ApiError::bad_request(e.to_string()))?;
+    Ok(Json(
+        with_library(&hub, false, move |lib| lib.filter(&filter)).await?,
+    ))
 }
 
 #[derive(Debug, Deserialize)]
@@ -96,15 +103,27 @@ pub async fn upload(
     check_name(&args.name, is_model_name, "model")?;
     let mut settings = ImportSettings::default();
     if let Some(unit) = &args.unit {
-        settings.unit = Some(unit.parse().map_err(|e| ApiError::bad_request(format!("unit: {e}")))?);
+        settings.unit = Some(
+            unit.parse()
+                .map_err(|e| ApiError::bad_request(format!("unit: {e}")))?,
+        );
     }
     if let Some(up) = &args.up {
-        settings.up = Some(up.parse().map_err(|e| ApiError::bad_request(format!("up: {e}")))?);
+        settings.up = Some(
+            up.parse()
+                .map_err(|e| ApiError::bad_request(format!("up: {e}")))?,
+        );
     }
     settings.tags = args
         .tags
         .as_deref()
-        .map(|t| t.split(',').map(str::trim).filter(|t| !t.is_empty()).map(str::to_string).collect())
+        .map(|t| {
+            t.split(',')
+                .map(str::trim)
+                .filter(|t| !t.is_empty())
+                .map(str::to_string)
+                .collect()
+        })
         .unwrap_or_default();
     let limit = hub.settings.server.max_upload_mb.saturating_mul(1 << 20);
     let part = receive(&hub, body, limit).await?;

@@ -62,7 +62,10 @@ struct BearerAuth;
 impl Modify for BearerAuth {
     fn modify(&self, openapi: &mut utoipa::openapi::OpenApi) {
         let components = openapi.components.get_or_insert_with(Default::default);
-        components.add_security_scheme("bearer", SecurityScheme::Http(Http::new(HttpAuthScheme::Bearer)));
+        components.add_security_scheme(
+            "bearer",
+            SecurityScheme::Http(Http::new(HttpAuthScheme::Bearer)),
+        );
     }
 }
 
@@ -73,7 +76,10 @@ pub struct Document(pub Arc<String>);
 #[utoipa::path(get, path = "/openapi.json", tag = "live",
     responses((status = 200, description = "This document", content_type = "application/json", body = serde_json::Value)))]
 pub async fn document(Extension(doc): Extension<Document>) -> impl IntoResponse {
-    ([(header::CONTENT_TYPE, "application/json")], doc.0.as_str().to_owned())
+    (
+        [(header::CONTENT_TYPE, "application/json")],
+        doc.0.as_str().to_owned(),
+    )
 }
 
 #[cfg(test)]
@@ -103,9 +109,15 @@ mod tests {
     fn the_document_lists_the_contracts_endpoints() {
         let doc: serde_json::Value = serde_json::to_value(crate::api::openapi()).unwrap();
         for (method, path) in CONTRACT {
-            assert!(doc["paths"][path][method].is_object(), "{method} {path} missing from the document");
+            assert!(
+                doc["paths"][path][method].is_object(),
+                "{method} {path} missing from the document"
+            );
         }
-        assert_eq!(doc["components"]["securitySchemes"]["bearer"]["scheme"], "bearer");
+        assert_eq!(
+            doc["components"]["securitySchemes"]["bearer"]["scheme"],
+            "bearer"
+        );
     }
 
     #[test]
@@ -118,8 +130,17 @@ mod tests {
             let text = std::fs::read_to_string(&path).unwrap();
             let plain = text.matches(concat!(".route", "(\"")).count();
             let page = text.matches(concat!(".route", "(\"/\", ")).count();
-            assert_eq!(plain, page, "{}: register API routes with utoipa_axum::routes!, not .route", path.display());
-            assert!(!text.contains(concat!(".route", "_service(")), "{}: .route_service bypasses the document", path.display());
+            assert_eq!(
+                plain,
+                page,
+                "{}: register API routes with utoipa_axum::routes!, not .route",
+                path.display()
+            );
+            assert!(
+                !text.contains(concat!(".route", "_service(")),
+                "{}: .route_service bypasses the document",
+                path.display()
+            );
         }
     }
 }

@@ -27,7 +27,10 @@ pub async fn list(State(hub): State<Arc<Hub>>) -> ApiResult<Json<Vec<ScanRow>>> 
     params(("id" = String, Path, description = "Scan id, S-…")),
     responses((status = 200, description = "Status, timings and error of one scan", body = serde_json::Value),
         (status = 404, description = "No such scan", body = super::openapi::ErrorBody)))]
-pub async fn one(State(hub): State<Arc<Hub>>, PathArg(id): PathArg<String>) -> ApiResult<Json<ScanRow>> {
+pub async fn one(
+    State(hub): State<Arc<Hub>>,
+    PathArg(id): PathArg<String>,
+) -> ApiResult<Json<ScanRow>> {
     Ok(Json(hub.db(move |s| s.scan(&id)).await?))
 }
 
@@ -39,11 +42,17 @@ pub struct UploadArgs {
 }
 
 /// A safe file name with a scan extension, or why not.
-pub fn check_name(name: &str, known: impl Fn(&std::path::Path) -> bool, what: &str) -> ApiResult<()> {
+pub fn check_name(
+    name: &str,
+    known: impl Fn(&std::path::Path) -> bool,
+    what: &str,
+) -> ApiResult<()> {
     let path = std::path::Path::new(name);
     let plain = path.file_name().and_then(|n| n.to_str()) == Some(name) && !name.starts_with('.');
     if !plain {
-        return Err(ApiError::bad_request(format!("name {name:?} must be a plain file name")));
+        return Err(ApiError::bad_request(format!(
+            "name {name:?} must be a plain file name"
+        )));
     }
     if !known(path) {
         return Err(ApiError::new(
@@ -59,7 +68,10 @@ static UPLOADS: AtomicU64 = AtomicU64::new(0);
 /// Streams a request body to a new file under the uploads folder, refusing more than `limit_bytes`.
 pub async fn receive(hub: &Hub, body: Body, limit_bytes: u64) -> ApiResult<std::path::PathBuf> {
     let n = UPLOADS.fetch_add(1, Ordering::Relaxed);
-    let part = hub.dirs.uploads.join(format!("upload-{}-{n}.part", std::process::id()));
+    let part = hub
+        .dirs
+        .uploads
+        .join(format!("upload-{}-{n}.part", std::process::id()));
     let mut file = tokio::fs::File::create(&part)
         .await
         .map_err(|e| ApiError::internal(format!("{}: {e}", part.display())))?;
@@ -71,7 +83,10 @@ pub async fn receive(hub: &Hub, body: Body, limit_bytes: u64) -> ApiResult<std::
             let _ = tokio::fs::remove_file(&part).await;
             return Err(ApiError::new(
                 StatusCode::REQUEST_TIMEOUT,
-                format!("upload sent nothing for {:.0} s ([server] upload_idle_secs)", idle.as_secs_f64()),
+                format!(
+                    "upload sent nothing for {:.0} s ([server] upload_idle_secs)",
+                    idle.as_secs_f64()
+                ),
             ));
         };
         let Some(chunk) = next else { break };
@@ -87,7 +102,10 @@ pub async fn receive(hub: &Hub, body: Body, limit_bytes: u64) -> ApiResult<std::
             let _ = tokio::fs::remove_file(&part).await;
             return Err(ApiError::new(
                 StatusCode::PAYLOAD_TOO_LARGE,
-                format!("upload larger than the limit of {} MiB ([server] max_upload_mb)", limit_bytes >> 20),
+                format!(
+                    "upload larger than the limit of {} MiB ([server] max_upload_mb)",
+                    limit_bytes >> 20
+                ),
             ));
         }
         if let Err(e) = file.write_all(&chunk).await {
@@ -122,7 +140,11 @@ pub async fn upload(
     QueryArgs(args): QueryArgs<UploadArgs>,
     body: Body,
 ) -> ApiResult<(StatusCode, Json<ScanRow>)> {
-    check_name(&args.name, |p| CloudFormat::from_extension(p).is_some(), "scan")?;
+    check_name(
+        &args.name,
+        |p| CloudFormat::from_extension(p).is_some(),
+        "scan",
+    )?;
     let limit = hub.settings.server.max_upload_mb.saturating_mul(1 << 20);
     let part = receive(&hub, body, limit).await?;
     let id = intake::accept(&hub, &part, Some(&args.name), "upload")

@@ -57,7 +57,11 @@ pub fn build_library(lib_path: &Path, out: &Path, models: Option<&Path>) -> Resu
         }
     };
     let mut lib = Library::open(lib_path)?;
-    let imported = lib.import(std::slice::from_ref(&models_dir), &ImportSettings::default(), |_| {});
+    let imported = lib.import(
+        std::slice::from_ref(&models_dir),
+        &ImportSettings::default(),
+        |_| {},
+    );
     for o in &imported {
         if let Err(e) = &o.result {
             eprintln!("warning: {e}");
@@ -97,7 +101,12 @@ pub fn simulate_pair(
     let scene = sim::random_scene(candidates, &params, seed).context("drawing the demo hall")?;
     let scan1 = out.join("scan1.ply");
     let sim1 = sim::simulate(&scene)?;
-    sim::write_outputs(&scan1, &sim1, &GroundTruth::of_scene(&scene, Some(&sim1)), None)?;
+    sim::write_outputs(
+        &scan1,
+        &sim1,
+        &GroundTruth::of_scene(&scene, Some(&sim1)),
+        None,
+    )?;
     let rescan = sim::rescan(&scene, candidates, seed + 1, &RescanParams::default())
         .context("generating the rescan")?;
     let scan2 = out.join("scan2.ply");
@@ -137,16 +146,33 @@ pub fn run(args: &Args, settings: &scan2twin::config::Settings) -> Result<()> {
 
     // 3. Both scans through the twin: the first registered automatically, the
     // rescan tracked from the first layout's poses, then diffed.
-    let rrd = args.rerun.clone().or_else(|| cfg!(feature = "rerun").then(|| out.join("demo.rrd")));
+    let rrd = args
+        .rerun
+        .clone()
+        .or_else(|| cfg!(feature = "rerun").then(|| out.join("demo.rrd")));
     let mut viz = super::register::open_viz(rrd.clone(), settings, &lib_path)?;
     let twin = Twin::open(&lib_path, settings.twin_params())?;
-    let first = twin.process(&ScanInput { path: scan1.clone(), ..Default::default() }, None)?;
+    let first = twin.process(
+        &ScanInput {
+            path: scan1.clone(),
+            ..Default::default()
+        },
+        None,
+    )?;
     viz.log_scan(&first, None);
     write_json(
         &out.join("scan1.regions.json"),
-        &RegionsFile { regions: first.regions.clone() },
+        &RegionsFile {
+            regions: first.regions.clone(),
+        },
     )?;
-    let second = twin.process(&ScanInput { path: scan2.clone(), ..Default::default() }, Some(&first.layout))?;
+    let second = twin.process(
+        &ScanInput {
+            path: scan2.clone(),
+            ..Default::default()
+        },
+        Some(&first.layout),
+    )?;
     viz.log_scan(&second, Some(&first.layout));
     viz.flush(std::time::Duration::from_secs(30));
     let (layout1, layout2) = (&first.layout, &second.layout);
@@ -206,7 +232,11 @@ pub fn run(args: &Args, settings: &scan2twin::config::Settings) -> Result<()> {
     );
     println!("files: models/ library.sqlite scan1.ply scan2.ply *.gt.json scan2.changes.json *.regions.json *.layout.json diff.json");
     if let Some(rrd) = rrd.filter(|_| viz.is_enabled()) {
-        println!("rerun: {} (look at it with `rerun {}`)", rrd.display(), rrd.display());
+        println!(
+            "rerun: {} (look at it with `rerun {}`)",
+            rrd.display(),
+            rrd.display()
+        );
     }
     Ok(())
 }

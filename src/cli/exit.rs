@@ -30,7 +30,13 @@ impl std::error::Error for BadInput {}
 
 fn is_bad_twin_input(cause: &(dyn std::error::Error + 'static)) -> bool {
     match cause.downcast_ref::<scan2twin::twin::Error>() {
-        Some(e) => e.is_bad_input() || matches!(e, scan2twin::twin::Error::NoLibrary(_) | scan2twin::twin::Error::EmptyLibrary(_)),
+        Some(e) => {
+            e.is_bad_input()
+                || matches!(
+                    e,
+                    scan2twin::twin::Error::NoLibrary(_) | scan2twin::twin::Error::EmptyLibrary(_)
+                )
+        }
         None => false,
     }
 }

@@ -95,7 +95,11 @@ pub fn check_out_dir(out: &Path) -> Result<()> {
 
 pub fn run(args: &Args, settings: &Settings) -> Result<()> {
     check_out_dir(&args.out)?;
-    let previous = args.initial.as_deref().map(super::diff::read_layout).transpose()?;
+    let previous = args
+        .initial
+        .as_deref()
+        .map(super::diff::read_layout)
+        .transpose()?;
     let regions = args.regions.as_deref().map(read_regions).transpose()?;
     let register = RegisterParams {
         dof: match args.dof {
@@ -105,7 +109,10 @@ pub fn run(args: &Args, settings: &Settings) -> Result<()> {
         seed: args.seed,
         ..settings.twin_params().register
     };
-    let lib_path = args.library.clone().unwrap_or_else(|| settings.library_db());
+    let lib_path = args
+        .library
+        .clone()
+        .unwrap_or_else(|| settings.library_db());
     let mut viz = open_viz(args.rerun.clone(), settings, &lib_path)?;
     let twin = Twin::open(&lib_path, settings.twin_params().with_register(register))?;
     let input = ScanInput {

@@ -33,15 +33,27 @@ pub fn run(args: &Args, settings: &Settings) -> Result<()> {
         settings.rerun.path = Some(file.clone());
     }
     if !scan2twin::viz::BUILT && settings.rerun.sink != scan2twin::config::RerunSink::Off {
-        return Err(super::UsageError(format!("--rerun / [rerun] sink: {}", scan2twin::viz::Error::NotBuilt)).into());
+        return Err(super::UsageError(format!(
+            "--rerun / [rerun] sink: {}",
+            scan2twin::viz::Error::NotBuilt
+        ))
+        .into());
     }
-    let demo = if args.demo { Some(prepare_demo(&settings)?) } else { None };
+    let demo = if args.demo {
+        Some(prepare_demo(&settings)?)
+    } else {
+        None
+    };
     let runtime = tokio::runtime::Builder::new_multi_thread()
         .enable_all()
         .build()
         .context("starting the async runtime")?;
     runtime.block_on(scan2twin::daemon::serve(settings, move |addr, dirs| {
-        println!("scan2twin serving http://{addr}/api/v1 — data in {}, drop scans into {}", dirs.data.display(), dirs.inbox.display());
+        println!(
+            "scan2twin serving http://{addr}/api/v1 — data in {}, drop scans into {}",
+            dirs.data.display(),
+            dirs.inbox.display()
+        );
         if let Some(scans) = demo {
             let inbox = dirs.inbox.clone();
             std::thread::spawn(move || drop_into_inbox(&scans, &inbox));
@@ -56,7 +68,10 @@ fn prepare_demo(settings: &Settings) -> Result<Vec<PathBuf>> {
     let input = dirs.data.join("demo-input");
     std::fs::create_dir_all(&input).with_context(|| format!("creating {}", input.display()))?;
     let input = std::fs::canonicalize(&input).unwrap_or(input);
-    println!("demo: generating the model library and two simulated scans in {}", input.display());
+    println!(
+        "demo: generating the model library and two simulated scans in {}",
+        input.display()
+    );
     let candidates = super::demo::build_library(&dirs.library_db, &input, None)?;
     let scans = super::demo::simulate_pair(&input, &dirs.library_db, &candidates, 8, 1)?;
     println!(
@@ -70,9 +85,12 @@ fn prepare_demo(settings: &Settings) -> Result<Vec<PathBuf>> {
 /// Copies each file into the inbox the safe way: as `NAME.part`, then renamed.
 fn drop_into_inbox(files: &[PathBuf], inbox: &Path) {
     for file in files {
-        let Some(name) = file.file_name() else { continue };
+        let Some(name) = file.file_name() else {
+            continue;
+        };
         let part = inbox.join(format!("{}.part", name.to_string_lossy()));
-        let done = std::fs::copy(file, &part).and_then(|_| std::fs::rename(&part, inbox.join(name)));
+        let done =
+            std::fs::copy(file, &part).and_then(|_| std::fs::rename(&part, inbox.join(name)));
         match done {
             Ok(()) => println!("demo: dropped {} into the inbox", name.to_string_lossy()),
             Err(e) => eprintln!("error: demo: {}: {e}", part.display()),

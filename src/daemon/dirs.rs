@@ -38,7 +38,13 @@ impl DataDirs {
 
     /// Creates every folder (not the databases).
     pub fn create(&self) -> io::Result<()> {
-        for dir in [&self.data, &self.inbox, &self.scans, &self.quarantine, &self.uploads] {
+        for dir in [
+            &self.data,
+            &self.inbox,
+            &self.scans,
+            &self.quarantine,
+            &self.uploads,
+        ] {
             std::fs::create_dir_all(dir)
                 .map_err(|e| io::Error::new(e.kind(), format!("{}: {e}", dir.display())))?;
         }

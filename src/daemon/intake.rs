@@ -112,8 +112,9 @@ pub async fn run(hub: Arc<Hub>, mut shutdown: watch::Receiver<bool>) -> anyhow::
         let Ok(event) = res else { return };
         let closed = matches!(
             event.kind,
-            EventKind::Access(notify::event::AccessKind::Close(notify::event::AccessMode::Write))
-                | EventKind::Modify(notify::event::ModifyKind::Name(_))
+            EventKind::Access(notify::event::AccessKind::Close(
+                notify::event::AccessMode::Write
+            )) | EventKind::Modify(notify::event::ModifyKind::Name(_))
         );
         for path in event.paths {
             // A full channel only delays the file to the next sweep.
@@ -174,7 +175,13 @@ fn sweep(inbox: &Path, pending: &mut BTreeMap<PathBuf, Pending>, order: &mut u64
         *order += 1;
         pending.insert(
             path,
-            Pending { size: u64::MAX, modified: None, since: Instant::now(), closed: false, order: *order },
+            Pending {
+                size: u64::MAX,
+                modified: None,
+                since: Instant::now(),
+                closed: false,
+                order: *order,
+            },
         );
     }
 }
@@ -224,7 +231,10 @@ mod tests {
         let mut order = 0;
         sweep(dir.path(), &mut pending, &mut order);
         pending.get_mut(&f).unwrap().closed = true;
-        assert!(ready(&mut pending, Duration::ZERO).is_empty(), "first look records the size");
+        assert!(
+            ready(&mut pending, Duration::ZERO).is_empty(),
+            "first look records the size"
+        );
         std::fs::write(&f, b"1234").unwrap();
         assert!(ready(&mut pending, Duration::from_secs(60)).is_empty());
         assert_eq!(ready(&mut pending, Duration::ZERO), vec![f]);

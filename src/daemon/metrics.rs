@@ -62,12 +62,36 @@ impl Metrics {
     pub fn render(&self, extra: &str) -> String {
         let mut out = String::new();
         let counter = |out: &mut String, name: &str, help: &str, v: &AtomicU64| {
-            let _ = writeln!(out, "# HELP {name} {help}\n# TYPE {name} counter\n{name} {}", v.load(Ordering::Relaxed));
+            let _ = writeln!(
+                out,
+                "# HELP {name} {help}\n# TYPE {name} counter\n{name} {}",
+                v.load(Ordering::Relaxed)
+            );
         };
-        counter(&mut out, "scan2twin_scans_processed_total", "Scans processed since start.", &self.scans_processed);
-        counter(&mut out, "scan2twin_scans_failed_total", "Scans failed (quarantined or given up) since start.", &self.scans_failed);
-        counter(&mut out, "scan2twin_webhook_deliveries_total", "Webhook deliveries that succeeded since start.", &self.webhook_deliveries);
-        counter(&mut out, "scan2twin_webhook_failures_total", "Webhook delivery attempts that failed since start.", &self.webhook_failures);
+        counter(
+            &mut out,
+            "scan2twin_scans_processed_total",
+            "Scans processed since start.",
+            &self.scans_processed,
+        );
+        counter(
+            &mut out,
+            "scan2twin_scans_failed_total",
+            "Scans failed (quarantined or given up) since start.",
+            &self.scans_failed,
+        );
+        counter(
+            &mut out,
+            "scan2twin_webhook_deliveries_total",
+            "Webhook deliveries that succeeded since start.",
+            &self.webhook_deliveries,
+        );
+        counter(
+            &mut out,
+            "scan2twin_webhook_failures_total",
+            "Webhook delivery attempts that failed since start.",
+            &self.webhook_failures,
+        );
         let _ = writeln!(
             out,
             "# HELP scan2twin_last_scan_timestamp_seconds When the last scan was processed.\n# TYPE scan2twin_last_scan_timestamp_seconds gauge\nscan2twin_last_scan_timestamp_seconds {}",
@@ -83,9 +107,21 @@ impl Metrics {
                     cumulative += count;
                     let _ = writeln!(out, "scan2twin_stage_duration_seconds_bucket{{stage=\"{stage}\",le=\"{bound}\"}} {cumulative}");
                 }
-                let _ = writeln!(out, "scan2twin_stage_duration_seconds_bucket{{stage=\"{stage}\",le=\"+Inf\"}} {}", hist.count);
-                let _ = writeln!(out, "scan2twin_stage_duration_seconds_sum{{stage=\"{stage}\"}} {}", hist.sum);
-                let _ = writeln!(out, "scan2twin_stage_duration_seconds_count{{stage=\"{stage}\"}} {}", hist.count);
+                let _ = writeln!(
+                    out,
+                    "scan2twin_stage_duration_seconds_bucket{{stage=\"{stage}\",le=\"+Inf\"}} {}",
+                    hist.count
+                );
+                let _ = writeln!(
+                    out,
+                    "scan2twin_stage_duration_seconds_sum{{stage=\"{stage}\"}} {}",
+                    hist.sum
+                );
+                let _ = writeln!(
+                    out,
+                    "scan2twin_stage_duration_seconds_count{{stage=\"{stage}\"}} {}",
+                    hist.count
+                );
             }
         }
         out.push_str(extra);

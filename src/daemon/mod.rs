@@ -39,21 +39,28 @@ pub struct StartError(pub String);
 /// address actually listened on (port 0 picks one) once requests are served.
 pub async fn serve(settings: Settings, on_ready: impl FnOnce(SocketAddr, &DataDirs)) -> Result<()> {
     let addr: SocketAddr = settings.server.listen.parse().map_err(|_| {
-        StartError(format!("[server] listen = {:?} is not an address:port", settings.server.listen))
+        StartError(format!(
+            "[server] listen = {:?} is not an address:port",
+            settings.server.listen
+        ))
     })?;
     if !addr.ip().is_loopback() && settings.server.token.is_none() {
         bail!(StartError(format!(
             "refusing to listen on {addr} without [server] token (SCAN2TWIN_SERVER_TOKEN): anyone on the network could change the twin"
         )));
     }
-    let plan = schedule::Schedule::from_settings(&settings.schedule).map_err(|e| StartError(e.to_string()))?;
-    crate::alerts::check(&settings.webhooks, &settings.delivery).map_err(|e| StartError(e.to_string()))?;
+    let plan = schedule::Schedule::from_settings(&settings.schedule)
+        .map_err(|e| StartError(e.to_string()))?;
+    crate::alerts::check(&settings.webhooks, &settings.delivery)
+        .map_err(|e| StartError(e.to_string()))?;
     let dirs = DataDirs::of(&settings);
     dirs.create().context("creating the data folders")?;
     let store = Store::open(&dirs.twin_db)?;
     let hub = Hub::new(store, dirs.clone(), settings);
     warm_up(&hub).await;
-    intake::recover(&hub).await.context("recovering after the last stop")?;
+    intake::recover(&hub)
+        .await
+        .context("recovering after the last stop")?;
 
     let listener = tokio::net::TcpListener::bind(addr)
         .await
@@ -114,8 +121,12 @@ async fn warm_up(hub: &Arc<Hub>) {
     })
     .await;
     match opened {
-        Ok(Ok(())) => tracing::info!(library = %hub.dirs.library_db.display(), "model library loaded"),
-        Ok(Err(e)) => tracing::warn!(error = %e, "scans wait in the queue until the library holds models"),
+        Ok(Ok(())) => {
+            tracing::info!(library = %hub.dirs.library_db.display(), "model library loaded")
+        }
+        Ok(Err(e)) => {
+            tracing::warn!(error = %e, "scans wait in the queue until the library holds models")
+        }
         Err(e) => tracing::error!(error = %e, "loading the library failed"),
     }
 }
@@ -124,14 +135,15 @@ async fn wait_for_signal() {
     let ctrl_c = tokio::signal::ctrl_c();
     #[cfg(unix)]
     {
-        let mut term = match tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate()) {
-            Ok(s) => s,
-            Err(e) => {
-                tracing::error!(error = %e, "cannot listen for SIGTERM; Ctrl-C only");
-                let _ = ctrl_c.await;
-                return;
-            }
-        };
+        let mut term =
+            match tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate()) {
+                Ok(s) => s,
+                Err(e) => {
+                    tracing::error!(error = %e, "cannot listen for SIGTERM; Ctrl-C only");
+                    let _ = ctrl_c.await;
+                    return;
+                }
+            };
         tokio::select! {
             _ = ctrl_c => {}
             _ = term.recv() => {}

@@ -41,7 +41,12 @@ pub struct ScheduleSettings {
 
 impl Default for ScheduleSettings {
     fn default() -> Self {
-        ScheduleSettings { cron: None, command: None, command_timeout_secs: 600.0, overdue_after: None }
+        ScheduleSettings {
+            cron: None,
+            command: None,
+            command_timeout_secs: 600.0,
+            overdue_after: None,
+        }
     }
 }
 
@@ -73,24 +78,40 @@ impl Schedule {
                     .seconds(Seconds::Optional)
                     .build()
                     .parse(pattern)
-                    .map_err(|e| ScheduleError::Cron { pattern: pattern.clone(), detail: e.to_string() })?;
+                    .map_err(|e| ScheduleError::Cron {
+                        pattern: pattern.clone(),
+                        detail: e.to_string(),
+                    })?;
                 Some((cron, command.clone()))
             }
             (None, None) => None,
-            (Some(_), None) => return Err(ScheduleError::Incomplete("cron is set but command is not")),
-            (None, Some(_)) => return Err(ScheduleError::Incomplete("command is set but cron is not")),
+            (Some(_), None) => {
+                return Err(ScheduleError::Incomplete("cron is set but command is not"))
+            }
+            (None, Some(_)) => {
+                return Err(ScheduleError::Incomplete("command is set but cron is not"))
+            }
         };
         if !(s.command_timeout_secs.is_finite() && s.command_timeout_secs > 0.0) {
-            return Err(ScheduleError::Incomplete("command_timeout_secs must be a positive number"));
+            return Err(ScheduleError::Incomplete(
+                "command_timeout_secs must be a positive number",
+            ));
         }
         let overdue_after = match &s.overdue_after {
-            Some(text) => Some((parse_duration(text).ok_or_else(|| ScheduleError::Duration(text.clone()))?, text.clone())),
+            Some(text) => Some((
+                parse_duration(text).ok_or_else(|| ScheduleError::Duration(text.clone()))?,
+                text.clone(),
+            )),
             None => None,
         };
         if cron.is_none() && overdue_after.is_none() {
             return Ok(None);
         }
-        Ok(Some(Schedule { cron, command_timeout: Duration::from_secs_f64(s.command_timeout_secs), overdue_after }))
+        Ok(Some(Schedule {
+            cron,
+            command_timeout: Duration::from_secs_f64(s.command_timeout_secs),
+            overdue_after,
+        }))
     }
 }
 
@@ -105,7 +126,9 @@ pub fn parse_duration(text: &str) -> Option<Duration> {
         let split = rest.find(|c: char| !(c.is_ascii_digit() || c == '.'))?;
         let (number, tail) = rest.split_at(split);
         let value: f64 = number.parse().ok()?;
-        let unit_len = tail.find(|c: char| !c.is_ascii_alphabetic()).unwrap_or(tail.len());
+        let unit_len = tail
+            .find(|c: char| !c.is_ascii_alphabetic())
+            .unwrap_or(tail.len());
         let (unit, tail) = tail.split_at(unit_len);
         let scale = match unit {
             "s" => 1.0,
@@ -168,7 +191,13 @@ pub async fn run(hub: Arc<Hub>, schedule: Schedule, shutdown: watch::Receiver<bo
         v.overdue_after = schedule.overdue_after.as_ref().map(|(_, t)| t.clone());
     });
     let cron_task = schedule.cron.clone().map(|(cron, command)| {
-        tokio::spawn(run_cron(hub.clone(), cron, command, schedule.command_timeout, shutdown.clone()))
+        tokio::spawn(run_cron(
+            hub.clone(),
+            cron,
+            command,
+            schedule.command_timeout,
+            shutdown.clone(),
+        ))
     });
     if let Some((after, _)) = schedule.overdue_after {
         watch_overdue(&hub, after, shutdown).await;
@@ -180,7 +209,13 @@ pub async fn run(hub: Arc<Hub>, schedule: Schedule, shutdown: watch::Receiver<bo
     }
 }
 
-async fn run_cron(hub: Arc<Hub>, cron: Cron, command: String, timeout: Duration, mut shutdown: watch::Receiver<bool>) {
+async fn run_cron(
+    hub: Arc<Hub>,
+    cron: Cron,
+    command: String,
+    timeout: Duration,
+    mut shutdown: watch::Receiver<bool>,
+) {
     loop {
         let now = chrono::Utc::now();
         let next = match cron.find_next_occurrence(&now, false) {
@@ -190,7 +225,9 @@ async fn run_cron(hub: Arc<Hub>, cron: Cron, command: String, timeout: Duration,
                 return;
             }
         };
-        hub.schedule.update(|v| v.next_run = Some(next.to_rfc3339_opts(chrono::SecondsFormat::Millis, true)));
+        hub.schedule.update(|v| {
+            v.next_run = Some(next.to_rfc3339_opts(chrono::SecondsFormat::Millis, true))
+        });
         let wait = (next - now).to_std().unwrap_or(Duration::ZERO);
         tokio::select! {
             _ = shutdown.changed() => return,
@@ -255,7 +292,10 @@ async fn run_command(hub: &Hub, command: &str, timeout: Duration) -> RunReport {
         }
         Err(_) => {
             kill_group(pid);
-            tracing::warn!(timeout_secs = timeout.as_secs_f64(), "scheduled command timed out and was killed");
+            tracing::warn!(
+                timeout_secs = timeout.as_secs_f64(),
+                "scheduled command timed out and was killed"
+            );
             report("timeout", None)
         }
     }
@@ -270,7 +310,9 @@ fn tail(bytes: &[u8]) -> String {
     let text = String::from_utf8_lossy(bytes);
     let text = text.trim();
     let start = text.len().saturating_sub(2048);
-    let start = (start..text.len()).find(|i| text.is_char_boundary(*i)).unwrap_or(text.len());
+    let start = (start..text.len())
+        .find(|i| text.is_char_boundary(*i))
+        .unwrap_or(text.len());
     text[start..].to_string()
 }
 
@@ -278,7 +320,9 @@ fn tail(bytes: &[u8]) -> String {
 fn kill_group(pid: Option<u32>) {
     #[cfg(unix)]
     if let Some(pid) = pid {
-        let _ = std::process::Command::new("kill").args(["-s", "KILL", "--", &format!("-{pid}")]).status();
+        let _ = std::process::Command::new("kill")
+            .args(["-s", "KILL", "--", &format!("-{pid}")])
+            .status();
     }
 }
 
@@ -287,18 +331,31 @@ async fn watch_overdue(hub: &Arc<Hub>, after: Duration, mut shutdown: watch::Rec
     let mut events = hub.events.subscribe();
     let started = OffsetDateTime::now_utc();
     let (last_scan, last_overdue) = hub
-        .db(|s| Ok((s.scans()?.into_iter().map(|r| r.received_at).max(), s.last_event_of("overdue")?.map(|e| e.time))))
+        .db(|s| {
+            Ok((
+                s.scans()?.into_iter().map(|r| r.received_at).max(),
+                s.last_event_of("overdue")?.map(|e| e.time),
+            ))
+        })
         .await
         .unwrap_or_default();
     let parse = |t: &str| {
-        normalise_time(t)
-            .and_then(|n| OffsetDateTime::parse(&n, &time::format_description::well_known::Rfc3339).ok())
+        normalise_time(t).and_then(|n| {
+            OffsetDateTime::parse(&n, &time::format_description::well_known::Rfc3339).ok()
+        })
     };
     let mut last_arrival = last_scan.as_deref().and_then(parse).unwrap_or(started);
     // A restart does not repeat an overdue already sent for this silence.
-    let mut last_emitted = last_overdue.as_deref().and_then(parse).filter(|t| *t > last_arrival);
+    let mut last_emitted = last_overdue
+        .as_deref()
+        .and_then(parse)
+        .filter(|t| *t > last_arrival);
     hub.schedule.update(|v| v.last_scan_at = last_scan.clone());
-    let mut tick = tokio::time::interval(Duration::from_millis(500).min(after / 4).max(Duration::from_millis(10)));
+    let mut tick = tokio::time::interval(
+        Duration::from_millis(500)
+            .min(after / 4)
+            .max(Duration::from_millis(10)),
+    );
     loop {
         tokio::select! {
             _ = shutdown.changed() => return,
@@ -348,16 +405,36 @@ mod tests {
     fn settings_are_checked_whole() {
         let none = Schedule::from_settings(&ScheduleSettings::default()).unwrap();
         assert!(none.is_none());
-        let s = ScheduleSettings { cron: Some("*/5 * * * * *".into()), command: Some("true".into()), ..Default::default() };
+        let s = ScheduleSettings {
+            cron: Some("*/5 * * * * *".into()),
+            command: Some("true".into()),
+            ..Default::default()
+        };
         assert!(Schedule::from_settings(&s).unwrap().unwrap().cron.is_some());
-        let bad = ScheduleSettings { cron: Some("every day".into()), command: Some("true".into()), ..Default::default() };
-        assert!(Schedule::from_settings(&bad).unwrap_err().to_string().contains("every day"));
-        let half = ScheduleSettings { cron: Some("0 2 * * *".into()), ..Default::default() };
+        let bad = ScheduleSettings {
+            cron: Some("every day".into()),
+            command: Some("true".into()),
+            ..Default::default()
+        };
+        assert!(Schedule::from_settings(&bad)
+            .unwrap_err()
+            .to_string()
+            .contains("every day"));
+        let half = ScheduleSettings {
+            cron: Some("0 2 * * *".into()),
+            ..Default::default()
+        };
         assert!(Schedule::from_settings(&half).is_err());
-        let overdue = ScheduleSettings { overdue_after: Some("36h".into()), ..Default::default() };
+        let overdue = ScheduleSettings {
+            overdue_after: Some("36h".into()),
+            ..Default::default()
+        };
         let s = Schedule::from_settings(&overdue).unwrap().unwrap();
         assert_eq!(s.overdue_after.map(|(d, _)| d.as_secs()), Some(36 * 3600));
-        let wrong = ScheduleSettings { overdue_after: Some("36 hours".into()), ..Default::default() };
+        let wrong = ScheduleSettings {
+            overdue_after: Some("36 hours".into()),
+            ..Default::default()
+        };
         assert!(Schedule::from_settings(&wrong).is_err());
     }
 }

@@ -61,7 +61,12 @@ pub async fn run(hub: Arc<Hub>, mut shutdown: watch::Receiver<bool>) {
 /// The Rerun logging of `[rerun]` (`serve --rerun F` set it to a rolling file);
 /// one recording id for the daemon's life, on a thread of its own.
 fn start_viz(hub: &Hub) -> VizWorker {
-    let options = VizOptions::from_settings(&hub.settings.rerun, &hub.dirs.data, hub.dirs.library_db.clone(), None);
+    let options = VizOptions::from_settings(
+        &hub.settings.rerun,
+        &hub.dirs.data,
+        hub.dirs.library_db.clone(),
+        None,
+    );
     match Viz::open_best_effort(&options) {
         Ok(viz) => {
             if viz.is_enabled() {
@@ -101,9 +106,10 @@ async fn process(hub: &Arc<Hub>, viz: &VizWorker, scan: ScanRow) -> bool {
     };
     let viz_previous = previous.clone().filter(|_| viz.is_enabled());
     let worker_hub = hub.clone();
-    let outcome = tokio::task::spawn_blocking(move || run_twin(&worker_hub, &input, previous.as_ref()))
-        .await
-        .unwrap_or_else(|e| Err(Failure::Passing(format!("processing task failed: {e}"))));
+    let outcome =
+        tokio::task::spawn_blocking(move || run_twin(&worker_hub, &input, previous.as_ref()))
+            .await
+            .unwrap_or_else(|e| Err(Failure::Passing(format!("processing task failed: {e}"))));
     match outcome {
         Ok(report) => {
             let for_viz = viz.is_enabled().then(|| report.clone());
@@ -129,7 +135,11 @@ enum Failure {
 }
 
 /// Opens the twin on first use, rebuilds its bank when the library changed, processes.
-fn run_twin(hub: &Hub, input: &ScanInput, previous: Option<&Layout>) -> Result<ScanReport, Failure> {
+fn run_twin(
+    hub: &Hub,
+    input: &ScanInput,
+    previous: Option<&Layout>,
+) -> Result<ScanReport, Failure> {
     let mut guard = hub
         .twin
         .lock()
@@ -140,7 +150,8 @@ fn run_twin(hub: &Hub, input: &ScanInput, previous: Option<&Layout>) -> Result<S
             twin.refresh_library().map_err(passing)?;
         }
         None => {
-            let twin = Twin::open(&hub.dirs.library_db, hub.settings.twin_params()).map_err(passing)?;
+            let twin =
+                Twin::open(&hub.dirs.library_db, hub.settings.twin_params()).map_err(passing)?;
             *guard = Some(twin);
         }
     }
@@ -159,7 +170,11 @@ fn run_twin(hub: &Hub, input: &ScanInput, previous: Option<&Layout>) -> Result<S
 async fn commit(hub: &Arc<Hub>, scan: &ScanRow, report: ScanReport) -> bool {
     let t = report.timings;
     let timings = serde_json::to_value(t).unwrap_or_default();
-    let changes = report.diff.as_ref().map(|d| d.changes.clone()).unwrap_or_default();
+    let changes = report
+        .diff
+        .as_ref()
+        .map(|d| d.changes.clone())
+        .unwrap_or_default();
     let layout = report.layout.clone();
     let id = scan.id.clone();
     let hook_hub = hub.clone();
@@ -168,7 +183,12 @@ async fn commit(hub: &Arc<Hub>, scan: &ScanRow, report: ScanReport) -> bool {
             s.commit_scan(
                 &id,
                 &timings,
-                NewVersion { layout: &layout, changes: &changes, kind: "scan", note: None },
+                NewVersion {
+                    layout: &layout,
+                    changes: &changes,
+                    kind: "scan",
+                    note: None,
+                },
                 &|kind, change| hook_hub.webhooks_for(kind, change),
             )
         })
@@ -197,7 +217,14 @@ async fn commit(hub: &Arc<Hub>, scan: &ScanRow, report: ScanReport) -> bool {
 
 /// One line per processed scan, then one per change.
 fn summary(scan: &ScanRow, version: i64, report: &ScanReport) -> String {
-    let count = |s: Status| report.layout.placements.iter().filter(|p| p.status == s).count();
+    let count = |s: Status| {
+        report
+            .layout
+            .placements
+            .iter()
+            .filter(|p| p.status == s)
+            .count()
+    };
     let changes = report.diff.as_ref().map_or(&[][..], |d| &d.changes[..]);
     let mut line = format!(
         "{} {}: layout v{version}, {} facilities ({} placed, {} uncertain, {} dummy, {} not observed), {} changes, {:.1} s",
@@ -212,7 +239,10 @@ fn summary(scan: &ScanRow, version: i64, report: &ScanReport) -> String {
         report.timings.total_secs
     );
     for c in changes {
-        let kind = serde_json::to_value(c.kind).ok().and_then(|v| v.as_str().map(str::to_string)).unwrap_or_default();
+        let kind = serde_json::to_value(c.kind)
+            .ok()
+            .and_then(|v| v.as_str().map(str::to_string))
+            .unwrap_or_default();
         line.push_str(&format!("\n  {kind} {} {}", c.facility, c.model));
         if let (Some(t), Some(r)) = (c.translation_m, c.rotation_deg) {
             line.push_str(&format!(" by {t:.2} m, {r:.1}°"));
@@ -227,7 +257,10 @@ async fn quarantine(hub: &Arc<Hub>, scan: &ScanRow, reason: &str) {
     let name = format!("{}-{}", scan.id, scan.file_name);
     let to = hub.dirs.quarantine.join(&name);
     let reason_file = hub.dirs.quarantine.join(format!("{name}.reason.txt"));
-    let text = format!("scan {} ({}) was not processed:\n{reason}\n", scan.id, scan.file_name);
+    let text = format!(
+        "scan {} ({}) was not processed:\n{reason}\n",
+        scan.id, scan.file_name
+    );
     let kept_at = match move_quarantined(&from, &to, &reason_file, &text) {
         Ok(()) => to.display().to_string(),
         Err(e) => {

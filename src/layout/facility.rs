@@ -18,7 +18,12 @@ impl FacilityId {
 
     /// One past the highest of `ids` (`F-0001` when there are none of this shape).
     pub fn next_after<'a>(ids: impl IntoIterator<Item = &'a str>) -> FacilityId {
-        let highest = ids.into_iter().filter_map(FacilityId::parse).map(|f| f.0).max().unwrap_or(0);
+        let highest = ids
+            .into_iter()
+            .filter_map(FacilityId::parse)
+            .map(|f| f.0)
+            .max()
+            .unwrap_or(0);
         FacilityId(highest + 1)
     }
 }
@@ -41,7 +46,10 @@ mod tests {
         assert_eq!(FacilityId::parse("F-"), None);
         assert_eq!(FacilityId::parse("press-1"), None);
         assert_eq!(FacilityId::parse("F-+3"), None);
-        assert_eq!(FacilityId::next_after(["F-0002", "lathe", "F-0010"]), FacilityId(11));
+        assert_eq!(
+            FacilityId::next_after(["F-0002", "lathe", "F-0010"]),
+            FacilityId(11)
+        );
         assert_eq!(FacilityId::next_after([]), FacilityId(1));
     }
 }

@@ -28,7 +28,10 @@ impl Pose {
             return Err("the matrix holds a value that is not a finite number".into());
         }
         if rows[3] != [0.0, 0.0, 0.0, 1.0] {
-            return Err(format!("the last row must be [0, 0, 0, 1], not {:?}", rows[3]));
+            return Err(format!(
+                "the last row must be [0, 0, 0, 1], not {:?}",
+                rows[3]
+            ));
         }
         let m = Matrix3::new(
             rows[0][0], rows[0][1], rows[0][2], rows[1][0], rows[1][1], rows[1][2], rows[2][0],
@@ -39,7 +42,9 @@ impl Pose {
             return Err(format!("the rotation part is not orthonormal (RᵀR differs from I by {off:.4}): a scale or shear is not a pose"));
         }
         if m.determinant() < 0.0 {
-            return Err("the rotation part is a reflection (determinant −1), not a rotation".into());
+            return Err(
+                "the rotation part is a reflection (determinant −1), not a rotation".into(),
+            );
         }
         Ok(Pose::from_rows(rows))
     }

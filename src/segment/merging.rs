@@ -154,4 +154,3 @@ pub(super) fn inside_convex(poly: &[[f64; 2]], p: [f64; 2]) -> bool {
     }
     sign != 0.0
 }
-

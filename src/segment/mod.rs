@@ -21,9 +21,11 @@ use serde::{Deserialize, Serialize};
 use crate::cloud::filters::has_neighbours;
 use crate::cloud::{Aabb, PointCloud};
 use clusters::{cell_boxes, components, floor_seen_between, Grid, Merges};
+use merging::{
+    cells_inside, centroid, component_hulls, drop_column_cells, inside_convex, join_near,
+};
 pub use params::SegmentParams;
 pub use structure::Structure;
-use merging::{cells_inside, centroid, component_hulls, drop_column_cells, inside_convex, join_near};
 
 /// A region around one facility: two opposite corners in world coordinates, metres.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

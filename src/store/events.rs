@@ -36,7 +36,9 @@ pub(super) fn insert_event(
     change: Option<&serde_json::Value>,
     webhooks: &[String],
 ) -> rusqlite::Result<StoredEvent> {
-    let seq: i64 = tx.query_row("SELECT COALESCE(MAX(seq), 0) + 1 FROM events", [], |r| r.get(0))?;
+    let seq: i64 = tx.query_row("SELECT COALESCE(MAX(seq), 0) + 1 FROM events", [], |r| {
+        r.get(0)
+    })?;
     let id = format!("E-{seq:08}");
     let time = now_rfc3339();
     let mut body = serde_json::json!({"event_id": id, "type": kind, "time": time});
@@ -86,8 +88,12 @@ impl Store {
         scan: Option<&str>,
         webhooks: &[String],
     ) -> Result<StoredEvent> {
-        let tx = self.conn.transaction().map_err(|e| Self::err_at(&self.path, e))?;
-        let event = insert_event(&tx, kind, scan, None, webhooks).map_err(|e| Self::err_at(&self.path, e))?;
+        let tx = self
+            .conn
+            .transaction()
+            .map_err(|e| Self::err_at(&self.path, e))?;
+        let event = insert_event(&tx, kind, scan, None, webhooks)
+            .map_err(|e| Self::err_at(&self.path, e))?;
         tx.commit().map_err(|e| Self::err_at(&self.path, e))?;
         Ok(event)
     }

@@ -91,7 +91,8 @@ impl Store {
             ],
         )
         .map_err(e)?;
-        let events = write_events(&tx, "scan_done", Some(scan_id), new.changes, webhooks).map_err(e)?;
+        let events =
+            write_events(&tx, "scan_done", Some(scan_id), new.changes, webhooks).map_err(e)?;
         tx.commit().map_err(e)?;
         Ok((version, events))
     }
@@ -109,7 +110,16 @@ impl Store {
         let mut events = Vec::new();
         for change in new.changes {
             let value = serde_json::to_value(change).unwrap_or_default();
-            events.push(insert_event(&tx, "change", None, Some(&value), &webhooks("change", Some(change))).map_err(e)?);
+            events.push(
+                insert_event(
+                    &tx,
+                    "change",
+                    None,
+                    Some(&value),
+                    &webhooks("change", Some(change)),
+                )
+                .map_err(e)?,
+            );
         }
         tx.commit().map_err(e)?;
         Ok((version, events))
@@ -130,7 +140,10 @@ impl Store {
 
     /// The version that was current at `time` (store form, see `normalise_time`).
     pub fn layout_at_time(&self, time: &str) -> Result<Option<(VersionInfo, Layout)>> {
-        self.layout_where("created_at <= ?1 ORDER BY version DESC LIMIT 1", params![time])
+        self.layout_where(
+            "created_at <= ?1 ORDER BY version DESC LIMIT 1",
+            params![time],
+        )
     }
 
     pub fn layout_version(&self, version: i64) -> Result<Option<(VersionInfo, Layout)>> {
@@ -203,7 +216,9 @@ impl Store {
     pub fn facility_history(&self, id: &str) -> Result<Option<Vec<HistoryEntry>>> {
         let known: Option<String> = self
             .conn
-            .query_row("SELECT id FROM facilities WHERE id = ?1", [id], |r| r.get(0))
+            .query_row("SELECT id FROM facilities WHERE id = ?1", [id], |r| {
+                r.get(0)
+            })
             .optional()
             .map_err(|e| self.err(e))?;
         if known.is_none() {
@@ -239,7 +254,13 @@ impl Store {
             .map_err(|e| self.err(e))?;
         let rows = stmt
             .query_map([since], |r| {
-                Ok((r.get(0)?, r.get(1)?, r.get(2)?, r.get(3)?, r.get::<_, String>(4)?))
+                Ok((
+                    r.get(0)?,
+                    r.get(1)?,
+                    r.get(2)?,
+                    r.get(3)?,
+                    r.get::<_, String>(4)?,
+                ))
             })
             .map_err(|e| self.err(e))?
             .collect::<rusqlite::Result<Vec<(i64, i64, Option<String>, String, String)>>>()
@@ -248,7 +269,13 @@ impl Store {
         for (seq, version, scan, time, text) in rows {
             let change = serde_json::from_str(&text)
                 .map_err(|e| self.damaged(format!("change {seq}: {e}")))?;
-            out.push(StoredChange { seq, version, scan, time, change });
+            out.push(StoredChange {
+                seq,
+                version,
+                scan,
+                time,
+                change,
+            });
         }
         Ok(out)
     }
@@ -276,8 +303,16 @@ fn row_to_version(r: &rusqlite::Row<'_>) -> rusqlite::Result<VersionInfo> {
 }
 
 /// The version row, its placements, the facilities' state and the changes.
-fn write_version(tx: &Transaction<'_>, scan: Option<&str>, new: NewVersion<'_>) -> rusqlite::Result<i64> {
-    let version: i64 = tx.query_row("SELECT COALESCE(MAX(version), 0) + 1 FROM layout_versions", [], |r| r.get(0))?;
+fn write_version(
+    tx: &Transaction<'_>,
+    scan: Option<&str>,
+    new: NewVersion<'_>,
+) -> rusqlite::Result<i64> {
+    let version: i64 = tx.query_row(
+        "SELECT COALESCE(MAX(version), 0) + 1 FROM layout_versions",
+        [],
+        |r| r.get(0),
+    )?;
     let now = now_rfc3339();
     let layout_json = serde_json::to_string(new.layout).unwrap_or_default();
     tx.execute(
@@ -285,7 +320,10 @@ fn write_version(tx: &Transaction<'_>, scan: Option<&str>, new: NewVersion<'_>) 
         params![version, scan, new.kind, now, new.note, layout_json],
     )?;
     for p in &new.layout.placements {
-        let status = serde_json::to_value(p.status).ok().and_then(|v| v.as_str().map(str::to_string)).unwrap_or_default();
+        let status = serde_json::to_value(p.status)
+            .ok()
+            .and_then(|v| v.as_str().map(str::to_string))
+            .unwrap_or_default();
         tx.execute(
             "INSERT INTO placements (version, facility, model, status, placement) VALUES (?1, ?2, ?3, ?4, ?5)",
             params![version, p.facility, p.model, status, serde_json::to_string(p).unwrap_or_default()],
@@ -297,7 +335,10 @@ fn write_version(tx: &Transaction<'_>, scan: Option<&str>, new: NewVersion<'_>) 
         )?;
     }
     for c in new.changes {
-        let kind = serde_json::to_value(c.kind).ok().and_then(|v| v.as_str().map(str::to_string)).unwrap_or_default();
+        let kind = serde_json::to_value(c.kind)
+            .ok()
+            .and_then(|v| v.as_str().map(str::to_string))
+            .unwrap_or_default();
         if kind == "removed" {
             tx.execute(
                 "UPDATE facilities SET status = 'removed', removed_version = ?2 WHERE id = ?1",
@@ -320,10 +361,22 @@ fn write_events(
     changes: &[Change],
     webhooks: &dyn Fn(&str, Option<&Change>) -> Vec<String>,
 ) -> rusqlite::Result<Vec<StoredEvent>> {
-    let mut events = vec![insert_event(tx, summary, scan, None, &webhooks(summary, None))?];
+    let mut events = vec![insert_event(
+        tx,
+        summary,
+        scan,
+        None,
+        &webhooks(summary, None),
+    )?];
     for change in changes {
         let value = serde_json::to_value(change).unwrap_or_default();
-        events.push(insert_event(tx, "change", scan, Some(&value), &webhooks("change", Some(change)))?);
+        events.push(insert_event(
+            tx,
+            "change",
+            scan,
+            Some(&value),
+            &webhooks("change", Some(change)),
+        )?);
     }
     Ok(events)
 }

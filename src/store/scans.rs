@@ -101,9 +101,14 @@ impl Store {
         bytes: u64,
         path_of: impl FnOnce(&str) -> String,
     ) -> Result<ScanRow> {
-        let tx = self.conn.transaction().map_err(|e| Self::err_at(&self.path, e))?;
+        let tx = self
+            .conn
+            .transaction()
+            .map_err(|e| Self::err_at(&self.path, e))?;
         let next: i64 = tx
-            .query_row("SELECT COALESCE(MAX(seq), 0) + 1 FROM scans", [], |r| r.get(0))
+            .query_row("SELECT COALESCE(MAX(seq), 0) + 1 FROM scans", [], |r| {
+                r.get(0)
+            })
             .map_err(|e| Self::err_at(&self.path, e))?;
         let id = format!("S-{next:06}");
         let path = path_of(&id);
@@ -137,7 +142,10 @@ impl Store {
     /// Forgets a row whose file never arrived (a crash before the move, file gone).
     pub fn delete_receiving(&self, id: &str) -> Result<()> {
         self.conn
-            .execute("DELETE FROM scans WHERE id = ?1 AND status = 'receiving'", [id])
+            .execute(
+                "DELETE FROM scans WHERE id = ?1 AND status = 'receiving'",
+                [id],
+            )
             .map_err(|e| self.err(e))?;
         Ok(())
     }
@@ -160,7 +168,10 @@ impl Store {
 
     /// The oldest queued scan, now marked `processing`, or `None`.
     pub fn claim_next(&mut self) -> Result<Option<ScanRow>> {
-        let tx = self.conn.transaction().map_err(|e| Self::err_at(&self.path, e))?;
+        let tx = self
+            .conn
+            .transaction()
+            .map_err(|e| Self::err_at(&self.path, e))?;
         let id: Option<String> = tx
             .query_row(
                 "SELECT id FROM scans WHERE status = 'queued' ORDER BY seq LIMIT 1",
@@ -237,7 +248,9 @@ impl Store {
     fn scans_where(&self, condition: &str) -> Result<Vec<ScanRow>> {
         let mut stmt = self
             .conn
-            .prepare(&format!("SELECT {COLUMNS} FROM scans WHERE {condition} ORDER BY seq"))
+            .prepare(&format!(
+                "SELECT {COLUMNS} FROM scans WHERE {condition} ORDER BY seq"
+            ))
             .map_err(|e| self.err(e))?;
         let rows = stmt
             .query_map([], row_to_scan)

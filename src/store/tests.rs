@@ -9,8 +9,19 @@ fn layout(facilities: &[(&str, f64)]) -> Layout {
         placements: facilities
             .iter()
             .map(|(id, x)| {
-                let pose = Pose::from_rows(&[[1.0, 0.0, 0.0, *x], [0.0, 1.0, 0.0, 0.0], [0.0, 0.0, 1.0, 0.0], [0.0, 0.0, 0.0, 1.0]]);
-                Placement::new(id.to_string(), "conveyor".into(), Status::Placed, &pose, [2.0, 1.0, 1.0])
+                let pose = Pose::from_rows(&[
+                    [1.0, 0.0, 0.0, *x],
+                    [0.0, 1.0, 0.0, 0.0],
+                    [0.0, 0.0, 1.0, 0.0],
+                    [0.0, 0.0, 0.0, 1.0],
+                ]);
+                Placement::new(
+                    id.to_string(),
+                    "conveyor".into(),
+                    Status::Placed,
+                    &pose,
+                    [2.0, 1.0, 1.0],
+                )
             })
             .collect(),
         ..Default::default()
@@ -24,10 +35,18 @@ fn no_webhooks(_: &str, _: Option<&Change>) -> Vec<String> {
 #[test]
 fn the_queue_hands_out_scans_in_arrival_order_once() {
     let mut s = Store::open_in_memory().unwrap();
-    let a = s.insert_scan("a.ply", "inbox", 10, |id| format!("scans/{id}/a.ply")).unwrap();
-    let b = s.insert_scan("b.ply", "inbox", 10, |id| format!("scans/{id}/b.ply")).unwrap();
+    let a = s
+        .insert_scan("a.ply", "inbox", 10, |id| format!("scans/{id}/a.ply"))
+        .unwrap();
+    let b = s
+        .insert_scan("b.ply", "inbox", 10, |id| format!("scans/{id}/b.ply"))
+        .unwrap();
     assert_eq!((a.id.as_str(), b.id.as_str()), ("S-000001", "S-000002"));
-    assert_eq!(s.claim_next().unwrap(), None, "receiving scans are not queued yet");
+    assert_eq!(
+        s.claim_next().unwrap(),
+        None,
+        "receiving scans are not queued yet"
+    );
     s.mark_queued(&b.id).unwrap();
     s.mark_queued(&a.id).unwrap();
     assert_eq!(s.claim_next().unwrap().unwrap().id, "S-000001");
@@ -41,22 +60,64 @@ fn the_queue_hands_out_scans_in_arrival_order_once() {
 #[test]
 fn a_committed_scan_is_a_version_with_history_changes_and_events() {
     let mut s = Store::open_in_memory().unwrap();
-    let scan = s.insert_scan("a.ply", "inbox", 10, |id| id.to_string()).unwrap();
+    let scan = s
+        .insert_scan("a.ply", "inbox", 10, |id| id.to_string())
+        .unwrap();
     s.mark_queued(&scan.id).unwrap();
     s.claim_next().unwrap();
     let first = layout(&[("F-0001", 1.0), ("F-0002", 5.0)]);
     let (v1, events) = s
-        .commit_scan(&scan.id, &serde_json::json!({}), NewVersion { layout: &first, changes: &[], kind: "scan", note: None }, &no_webhooks)
+        .commit_scan(
+            &scan.id,
+            &serde_json::json!({}),
+            NewVersion {
+                layout: &first,
+                changes: &[],
+                kind: "scan",
+                note: None,
+            },
+            &no_webhooks,
+        )
         .unwrap();
     assert_eq!((v1, events.len()), (1, 1));
     let second = layout(&[("F-0001", 2.0)]);
     let changes = vec![
-        Change { kind: ChangeKind::Moved, facility: "F-0001".into(), model: "conveyor".into(), model_before: None, translation_m: Some(1.0), rotation_deg: Some(0.0), before: None, after: None },
-        Change { kind: ChangeKind::Removed, facility: "F-0002".into(), model: "conveyor".into(), model_before: None, translation_m: None, rotation_deg: None, before: None, after: None },
+        Change {
+            kind: ChangeKind::Moved,
+            facility: "F-0001".into(),
+            model: "conveyor".into(),
+            model_before: None,
+            translation_m: Some(1.0),
+            rotation_deg: Some(0.0),
+            before: None,
+            after: None,
+        },
+        Change {
+            kind: ChangeKind::Removed,
+            facility: "F-0002".into(),
+            model: "conveyor".into(),
+            model_before: None,
+            translation_m: None,
+            rotation_deg: None,
+            before: None,
+            after: None,
+        },
     ];
-    let scan2 = s.insert_scan("b.ply", "inbox", 10, |id| id.to_string()).unwrap();
+    let scan2 = s
+        .insert_scan("b.ply", "inbox", 10, |id| id.to_string())
+        .unwrap();
     let (v2, events) = s
-        .commit_scan(&scan2.id, &serde_json::json!({}), NewVersion { layout: &second, changes: &changes, kind: "scan", note: None }, &no_webhooks)
+        .commit_scan(
+            &scan2.id,
+            &serde_json::json!({}),
+            NewVersion {
+                layout: &second,
+                changes: &changes,
+                kind: "scan",
+                note: None,
+            },
+            &no_webhooks,
+        )
         .unwrap();
     assert_eq!((v2, events.len()), (2, 3));
     assert_eq!(s.current_layout().unwrap().unwrap().1, second);
@@ -64,9 +125,17 @@ fn a_committed_scan_is_a_version_with_history_changes_and_events() {
     let history = s.facility_history("F-0001").unwrap().unwrap();
     assert_eq!(history.len(), 2);
     assert_eq!(s.facility_history("F-9999").unwrap(), None);
-    let removed = s.facilities().unwrap().into_iter().find(|f| f.id == "F-0002").unwrap();
+    let removed = s
+        .facilities()
+        .unwrap()
+        .into_iter()
+        .find(|f| f.id == "F-0002")
+        .unwrap();
     assert_eq!(removed.removed_version, Some(2));
-    assert_eq!(s.changes_since("1970-01-01T00:00:00.000Z").unwrap().len(), 2);
+    assert_eq!(
+        s.changes_since("1970-01-01T00:00:00.000Z").unwrap().len(),
+        2
+    );
     assert_eq!(s.counts().unwrap(), (2, 2, 2));
     assert_eq!(s.due_deliveries(100).unwrap().len(), 4);
     let body: serde_json::Value = serde_json::from_str(&events[1].body).unwrap();
@@ -77,7 +146,10 @@ fn a_committed_scan_is_a_version_with_history_changes_and_events() {
 
 #[test]
 fn times_in_any_offset_normalise_to_utc_milliseconds() {
-    assert_eq!(normalise_time("2026-12-16T15:00:00+02:00").as_deref(), Some("2026-12-16T13:00:00.000Z"));
+    assert_eq!(
+        normalise_time("2026-12-16T15:00:00+02:00").as_deref(),
+        Some("2026-12-16T13:00:00.000Z")
+    );
     assert_eq!(normalise_time("yesterday"), None);
     assert_eq!(now_rfc3339().len(), 24);
 }

@@ -114,4 +114,3 @@ pub(super) fn shape_of(p: &Placement, bank: &ModelBank) -> Option<(ModelEntry, V
     }
     Some((entry, s))
 }
-

@@ -8,7 +8,9 @@ use rayon::prelude::*;
 
 use super::crop::CropIndex;
 use super::refine::{refine, Refined, Unrefined};
-use super::search::{match_lost, search_by_hypotheses, search_turned, unexplained_regions, PlacedBox};
+use super::search::{
+    match_lost, search_by_hypotheses, search_turned, unexplained_regions, PlacedBox,
+};
 use super::shapes::{keep_unmoved_poses, placement_of, shape_of};
 use super::visibility::{judge_by_floor, judge_by_rays, RangeImages};
 use super::{FacilityTrack, Resolution, SearchedRegion, TrackOutcome, TrackParams, TrackTimings};
@@ -44,7 +46,12 @@ pub(super) struct Tracker<'a> {
 }
 
 impl<'a> Tracker<'a> {
-    pub fn new(cloud: &'a PointCloud, previous: &'a Layout, bank: &'a ModelBank, params: &'a TrackParams) -> Self {
+    pub fn new(
+        cloud: &'a PointCloud,
+        previous: &'a Layout,
+        bank: &'a ModelBank,
+        params: &'a TrackParams,
+    ) -> Self {
         let started = Instant::now();
         Tracker {
             cloud,
@@ -145,8 +152,14 @@ impl<'a> Tracker<'a> {
             Status::Uncertain => Status::Uncertain,
             _ => Status::Placed,
         };
-        let mut np = Placement::new(p.facility.clone(), p.model.clone(), status, &pose, p.extent_m)
-            .with_fit(&p.region, r.fit.rmse_m, r.fit.fitness, r.fit.coverage);
+        let mut np = Placement::new(
+            p.facility.clone(),
+            p.model.clone(),
+            status,
+            &pose,
+            p.extent_m,
+        )
+        .with_fit(&p.region, r.fit.rmse_m, r.fit.fitness, r.fit.coverage);
         np.candidates = vec![CandidateScore {
             model: p.model.clone(),
             rmse_m: r.fit.rmse_m,
@@ -154,7 +167,8 @@ impl<'a> Tracker<'a> {
             coverage: r.fit.coverage,
         }];
         let entry = &self.bank.entries()[r.model_index];
-        self.tracked_boxes.push(PlacedBox::new(entry, &pose, self.params.explain_grow_m));
+        self.tracked_boxes
+            .push(PlacedBox::new(entry, &pose, self.params.explain_grow_m));
         self.placements.push(np);
     }
 
@@ -206,8 +220,19 @@ impl<'a> Tracker<'a> {
             } else {
                 Status::Uncertain
             };
-            let mut np = Placement::new(p.facility.clone(), p.model.clone(), status, &Pose(cand.world_from_model), p.extent_m)
-                .with_fit(&out.region, cand.fit.rmse_m, cand.fit.fitness, cand.fit.coverage);
+            let mut np = Placement::new(
+                p.facility.clone(),
+                p.model.clone(),
+                status,
+                &Pose(cand.world_from_model),
+                p.extent_m,
+            )
+            .with_fit(
+                &out.region,
+                cand.fit.rmse_m,
+                cand.fit.fitness,
+                cand.fit.coverage,
+            );
             np.candidates = out
                 .candidates
                 .iter()
@@ -219,7 +244,9 @@ impl<'a> Tracker<'a> {
                 })
                 .collect();
             self.placements.push(np);
-            self.facilities[k].resolution = Resolution::Found { region: out.region.clone() };
+            self.facilities[k].resolution = Resolution::Found {
+                region: out.region.clone(),
+            };
         }
     }
 
@@ -235,7 +262,8 @@ impl<'a> Tracker<'a> {
             };
             let own = PlacedBox::new(&entry, &p.pose(), self.params.margin_m);
             let Some(o) = (0..self.outcomes.len()).find(|&o| {
-                !self.outcome_used[o] && own.contains(Pose(self.outcomes[o].box_world_from_model).translation())
+                !self.outcome_used[o]
+                    && own.contains(Pose(self.outcomes[o].box_world_from_model).translation())
             }) else {
                 continue;
             };
@@ -245,7 +273,9 @@ impl<'a> Tracker<'a> {
                 np.facility = p.facility.clone();
                 self.placements.push(np);
             }
-            self.facilities[k].resolution = Resolution::Found { region: self.outcomes[o].region.clone() };
+            self.facilities[k].resolution = Resolution::Found {
+                region: self.outcomes[o].region.clone(),
+            };
         }
     }
 
@@ -273,8 +303,14 @@ impl<'a> Tracker<'a> {
                 Status::Uncertain
             };
             let region = self.outcomes[o].region.clone();
-            let np = Placement::new(p.facility.clone(), p.model.clone(), status, &Pose(r.world_from_model), p.extent_m)
-                .with_fit(&region, r.fit.rmse_m, r.fit.fitness, r.fit.coverage);
+            let np = Placement::new(
+                p.facility.clone(),
+                p.model.clone(),
+                status,
+                &Pose(r.world_from_model),
+                p.extent_m,
+            )
+            .with_fit(&region, r.fit.rmse_m, r.fit.fitness, r.fit.coverage);
             self.placements.push(np);
             self.facilities[k].resolution = Resolution::Found { region };
         }
@@ -284,15 +320,24 @@ impl<'a> Tracker<'a> {
     /// machine whose cluster was not registered (too odd a shape to preselect);
     /// its old place is tried in turns of `turn_step_deg` about its own centre.
     fn search_turned(&mut self) {
-        let turned = search_turned(self.cloud, &self.index, self.previous, &self.still_lost, self.bank, self.params);
+        let turned = search_turned(
+            self.cloud,
+            &self.index,
+            self.previous,
+            &self.still_lost,
+            self.bank,
+            self.params,
+        );
         for (k, r) in turned {
             let p = &self.previous.placements[k];
             self.still_lost.retain(|&j| j != k);
             let pose = Pose(r.world_from_model);
             let entry = &self.bank.entries()[r.model_index];
             let now = PlacedBox::new(entry, &pose, self.params.explain_grow_m);
-            let taken = (0..self.outcomes.len())
-                .find(|&o| !self.outcome_used[o] && now.contains(Pose(self.outcomes[o].box_world_from_model).translation()));
+            let taken = (0..self.outcomes.len()).find(|&o| {
+                !self.outcome_used[o]
+                    && now.contains(Pose(self.outcomes[o].box_world_from_model).translation())
+            });
             let region = match taken {
                 Some(o) => {
                     self.outcome_used[o] = true;
@@ -300,8 +345,14 @@ impl<'a> Tracker<'a> {
                 }
                 None => p.region.clone(),
             };
-            let np = Placement::new(p.facility.clone(), p.model.clone(), Status::Placed, &pose, p.extent_m)
-                .with_fit(&region, r.fit.rmse_m, r.fit.fitness, r.fit.coverage);
+            let np = Placement::new(
+                p.facility.clone(),
+                p.model.clone(),
+                Status::Placed,
+                &pose,
+                p.extent_m,
+            )
+            .with_fit(&region, r.fit.rmse_m, r.fit.fitness, r.fit.coverage);
             self.placements.push(np);
             self.facilities[k].resolution = Resolution::Found { region };
         }
@@ -322,7 +373,14 @@ impl<'a> Tracker<'a> {
             let old = p.pose();
             let shape = shape_of(p, self.bank);
             let evidence = shape.as_ref().map(|(entry, samples)| match &images {
-                Some(images) => judge_by_rays(images, samples, entry, &old, self.cloud.origin, &params.visibility),
+                Some(images) => judge_by_rays(
+                    images,
+                    samples,
+                    entry,
+                    &old,
+                    self.cloud.origin,
+                    &params.visibility,
+                ),
                 None => judge_by_floor(self.cloud, &self.index, entry, &old, &params.visibility),
             });
             match evidence {
@@ -333,7 +391,8 @@ impl<'a> Tracker<'a> {
                     let mut np = p.clone();
                     np.status = Status::NotObserved;
                     if let Some((entry, _)) = &shape {
-                        self.kept_boxes.push(PlacedBox::new(entry, &old, params.explain_grow_m));
+                        self.kept_boxes
+                            .push(PlacedBox::new(entry, &old, params.explain_grow_m));
                     }
                     self.placements.push(np);
                     self.facilities[k].resolution = Resolution::NotObserved { evidence };
@@ -347,7 +406,8 @@ impl<'a> Tracker<'a> {
     /// One standing inside a facility kept at its last pose is that facility,
     /// seen too poorly to be sure, not an arrival.
     fn add_new(&mut self) {
-        let mut next = FacilityId::next_after(self.previous.placements.iter().map(|p| p.facility.as_str()));
+        let mut next =
+            FacilityId::next_after(self.previous.placements.iter().map(|p| p.facility.as_str()));
         for (o, out) in self.outcomes.iter().enumerate() {
             if self.outcome_used[o] || out.points < self.params.min_new_points {
                 continue;
@@ -364,7 +424,9 @@ impl<'a> Tracker<'a> {
             self.facilities.push(FacilityTrack {
                 facility: np.facility.clone(),
                 model: np.model.clone(),
-                resolution: Resolution::Added { region: out.region.clone() },
+                resolution: Resolution::Added {
+                    region: out.region.clone(),
+                },
                 step1_fitness: 0.0,
                 step1_coverage: 0.0,
                 step1_translation_m: None,
@@ -401,14 +463,20 @@ impl<'a> Tracker<'a> {
             .map(|o| SearchedRegion {
                 region: o.region.clone(),
                 points: o.points,
-                best_model: o.candidates.first().filter(|_| o.verdict != Verdict::Dummy).map(|c| c.model.clone()),
+                best_model: o
+                    .candidates
+                    .first()
+                    .filter(|_| o.verdict != Verdict::Dummy)
+                    .map(|c| c.model.clone()),
                 fitness: o.candidates.first().map_or(0.0, |c| c.fit.fitness),
                 coverage: o.candidates.first().map_or(0.0, |c| c.fit.coverage),
                 facility: self
                     .facilities
                     .iter()
                     .find(|f| match &f.resolution {
-                        Resolution::Found { region } | Resolution::Added { region } => *region == o.region,
+                        Resolution::Found { region } | Resolution::Added { region } => {
+                            *region == o.region
+                        }
                         _ => false,
                     })
                     .map(|f| f.facility.clone()),

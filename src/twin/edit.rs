@@ -69,9 +69,13 @@ pub fn apply_edit(
         pose = Pose::parse_rows(rows).map_err(EditError::BadPose)?;
     }
     if edit.position_mm.is_some() || edit.yaw_deg.is_some() {
-        let t = edit.position_mm.map_or(pose.translation(), |mm| mm.map(|v| v / 1000.0));
+        let t = edit
+            .position_mm
+            .map_or(pose.translation(), |mm| mm.map(|v| v / 1000.0));
         if t.iter().any(|v| !v.is_finite()) || edit.yaw_deg.is_some_and(|y| !y.is_finite()) {
-            return Err(EditError::Invalid("position_mm and yaw_deg must be finite numbers".into()));
+            return Err(EditError::Invalid(
+                "position_mm and yaw_deg must be finite numbers".into(),
+            ));
         }
         pose = Pose::from_xyz_yaw(t, edit.yaw_deg.unwrap_or_else(|| pose.yaw_deg()));
     }
@@ -127,7 +131,8 @@ fn refit(
     twin: Option<&Twin>,
     cloud: Option<&PointCloud>,
 ) -> Result<Placement, EditError> {
-    let twin = twin.ok_or_else(|| EditError::Invalid("the model library is not available".into()))?;
+    let twin =
+        twin.ok_or_else(|| EditError::Invalid("the model library is not available".into()))?;
     let bank = twin.bank();
     let (index, entry) = bank
         .entries()
@@ -148,11 +153,31 @@ fn refit(
         guess = start.compose(&Pose::from_xyz_yaw(centre.map(|v| -v), 0.0));
     }
     let extent = [entry.length_m, entry.width_m, entry.height_m];
-    let mut placed = Placement::new(current.facility.clone(), model.to_string(), Status::Placed, &guess, extent);
+    let mut placed = Placement::new(
+        current.facility.clone(),
+        model.to_string(),
+        Status::Placed,
+        &guess,
+        extent,
+    );
     if let Some(cloud) = cloud {
         let crop = CropIndex::build(cloud, 1.0);
-        if let Ok(r) = refine_from(cloud, &crop, index, &guess, bank, &twin.params().track, true) {
-            placed = Placement::new(current.facility.clone(), model.to_string(), Status::Placed, &Pose(r.world_from_model), extent);
+        if let Ok(r) = refine_from(
+            cloud,
+            &crop,
+            index,
+            &guess,
+            bank,
+            &twin.params().track,
+            true,
+        ) {
+            placed = Placement::new(
+                current.facility.clone(),
+                model.to_string(),
+                Status::Placed,
+                &Pose(r.world_from_model),
+                extent,
+            );
             placed.rmse_m = r.fit.rmse_m;
             placed.fitness = r.fit.fitness;
             placed.coverage = r.fit.coverage;

@@ -30,7 +30,9 @@ use crate::layout::{diff, Diff, DiffParams, FacilityId, Layout, ScanRef};
 use crate::library::{import::sha256_file, Library};
 use crate::register::bank::ModelBank;
 use crate::register::layout::to_layout;
-use crate::register::pipeline::{register_regions, register_segmented, RegionInput, RegisterParams};
+use crate::register::pipeline::{
+    register_regions, register_segmented, RegionInput, RegisterParams,
+};
 use crate::segment::{segment, Region, SegmentParams};
 use crate::track::{track, FacilityTrack, TrackParams};
 
@@ -177,7 +179,11 @@ impl Twin {
 
     /// One scan to the next layout (module doc). `previous` is the current
     /// layout; `None` (or a layout without placements) registers from scratch.
-    pub fn process(&self, scan: &ScanInput, previous: Option<&Layout>) -> Result<ScanReport, Error> {
+    pub fn process(
+        &self,
+        scan: &ScanInput,
+        previous: Option<&Layout>,
+    ) -> Result<ScanReport, Error> {
         let span = tracing::info_span!("scan", id = scan.id.as_deref().unwrap_or("-"), file = %scan.path.display());
         let _enter = span.enter();
         let started = Instant::now();
@@ -311,12 +317,18 @@ fn renumber_new(layout: &mut Layout, facilities: &mut [FacilityTrack], floor: Fa
         }
         let fresh = next.to_string();
         next.0 += 1;
-        if let Some(p) = layout.placements.iter_mut().find(|p| p.facility == f.facility) {
+        if let Some(p) = layout
+            .placements
+            .iter_mut()
+            .find(|p| p.facility == f.facility)
+        {
             p.facility = fresh.clone();
         }
         f.facility = fresh;
     }
-    layout.placements.sort_by(|a, b| a.facility.cmp(&b.facility));
+    layout
+        .placements
+        .sort_by(|a, b| a.facility.cmp(&b.facility));
 }
 
 /// What people said through the API outlives the rescan: names carry over, and a
@@ -324,7 +336,11 @@ fn renumber_new(layout: &mut Layout, facilities: &mut [FacilityTrack], floor: Fa
 /// refused: the confirmed placement stays, `uncertain`, with the proposal logged).
 fn keep_manual(previous: &Layout, layout: &mut Layout) {
     for p in &mut layout.placements {
-        let Some(q) = previous.placements.iter().find(|q| q.facility == p.facility) else {
+        let Some(q) = previous
+            .placements
+            .iter()
+            .find(|q| q.facility == p.facility)
+        else {
             continue;
         };
         if p.name.is_none() {
@@ -396,30 +412,68 @@ mod tests {
 
     #[test]
     fn a_new_facility_never_gets_the_id_of_a_removed_one() {
-        let place = |id: &str| Placement::new(id.into(), "m".into(), Status::Placed, &Pose::identity(), [1.0; 3]);
+        let place = |id: &str| {
+            Placement::new(
+                id.into(),
+                "m".into(),
+                Status::Placed,
+                &Pose::identity(),
+                [1.0; 3],
+            )
+        };
         let mut layout = Layout {
             placements: vec![place("F-0001"), place("F-0002")],
             ..Default::default()
         };
-        let added = Resolution::Added { region: "R1".into() };
-        let mut facilities = vec![track_of("F-0001", Resolution::Tracked), track_of("F-0002", added)];
+        let added = Resolution::Added {
+            region: "R1".into(),
+        };
+        let mut facilities = vec![
+            track_of("F-0001", Resolution::Tracked),
+            track_of("F-0002", added),
+        ];
         // F-0002 and F-0003 were issued before (F-0003 removed since): the arrival is F-0004.
         renumber_new(&mut layout, &mut facilities, FacilityId(4));
-        let ids: Vec<&str> = layout.placements.iter().map(|p| p.facility.as_str()).collect();
+        let ids: Vec<&str> = layout
+            .placements
+            .iter()
+            .map(|p| p.facility.as_str())
+            .collect();
         assert_eq!(ids, ["F-0001", "F-0004"]);
         assert_eq!(facilities[1].facility, "F-0004");
     }
 
     #[test]
     fn a_confirmed_model_outlives_a_rescan_that_proposes_another() {
-        let mut confirmed = Placement::new("F-0001".into(), "press".into(), Status::Placed, &Pose::identity(), [1.0; 3]);
+        let mut confirmed = Placement::new(
+            "F-0001".into(),
+            "press".into(),
+            Status::Placed,
+            &Pose::identity(),
+            [1.0; 3],
+        );
         confirmed.confirmed = true;
         confirmed.name = Some("Press 3".into());
-        let previous = Layout { placements: vec![confirmed.clone()], ..Default::default() };
-        let proposed = Placement::new("F-0001".into(), "lathe".into(), Status::Placed, &Pose::identity(), [1.0; 3]);
-        let mut layout = Layout { placements: vec![proposed], ..Default::default() };
+        let previous = Layout {
+            placements: vec![confirmed.clone()],
+            ..Default::default()
+        };
+        let proposed = Placement::new(
+            "F-0001".into(),
+            "lathe".into(),
+            Status::Placed,
+            &Pose::identity(),
+            [1.0; 3],
+        );
+        let mut layout = Layout {
+            placements: vec![proposed],
+            ..Default::default()
+        };
         keep_manual(&previous, &mut layout);
         let p = &layout.placements[0];
-        assert_eq!((p.model.as_str(), p.confirmed, p.name.as_deref()), ("press", true, Some("Press 3")));
+        assert_eq!(
+            (p.model.as_str(), p.confirmed, p.name.as_deref()),
+            ("press", true, Some("Press 3"))
+        );
     }
 }

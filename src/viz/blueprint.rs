@@ -8,9 +8,13 @@ use rerun::RecordingStream;
 /// Sends the layout; a failure only costs the layout (the viewer picks its own).
 pub fn send(stream: &RecordingStream) {
     let layout = Horizontal::new([
-        Spatial3DView::new("Hall (3-D)").with_origin("/world").into(),
+        Spatial3DView::new("Hall (3-D)")
+            .with_origin("/world")
+            .into(),
         Vertical::new([
-            Spatial2DView::new("Plan (top-down, north up)").with_origin("/plan").into(),
+            Spatial2DView::new("Plan (top-down, north up)")
+                .with_origin("/plan")
+                .into(),
             TextLogView::new("Changes").with_origin("/log").into(),
         ])
         .with_row_shares([2.0, 1.0])

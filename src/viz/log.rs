@@ -9,9 +9,9 @@ use std::sync::Arc;
 
 use rerun::datatypes::Mat3x3;
 use rerun::{
-    Arrows2D, Arrows3D, Boxes2D, Boxes3D, Clear, Color, EntityPath, EntityPathPart, FillMode, InstancePoses3D,
-    LineStrips2D, Mesh3D, Points2D, Points3D, RecordingStream, RecordingStreamError, TextLog,
-    TextLogLevel, TimeCell, ViewCoordinates,
+    Arrows2D, Arrows3D, Boxes2D, Boxes3D, Clear, Color, EntityPath, EntityPathPart, FillMode,
+    InstancePoses3D, LineStrips2D, Mesh3D, Points2D, Points3D, RecordingStream,
+    RecordingStreamError, TextLog, TextLogLevel, TimeCell, ViewCoordinates,
 };
 
 use super::meshes::{MeshCache, VizMesh};
@@ -80,13 +80,27 @@ pub fn log_scan(
         logged.statics = true;
     }
     stream.set_time_sequence("scan", ctx.seq);
-    stream.set_time("time", TimeCell::from_timestamp_nanos_since_epoch(ctx.time_ns));
-    let mut scan = Scan { stream, now: BTreeSet::new() };
+    stream.set_time(
+        "time",
+        TimeCell::from_timestamp_nanos_since_epoch(ctx.time_ns),
+    );
+    let mut scan = Scan {
+        stream,
+        now: BTreeSet::new(),
+    };
     let layout = &report.layout;
     let boxes: Vec<(String, Obb)> = layout
         .placements
         .iter()
-        .map(|p| (p.facility.clone(), ctx.frame.obb(&p.world_from_model, &local_box(meshes, &p.model, p.extent_m))))
+        .map(|p| {
+            (
+                p.facility.clone(),
+                ctx.frame.obb(
+                    &p.world_from_model,
+                    &local_box(meshes, &p.model, p.extent_m),
+                ),
+            )
+        })
         .collect();
     log_points(ctx, &mut scan, report, &boxes)?;
     log_regions(ctx, &mut scan, report)?;
@@ -103,7 +117,10 @@ pub fn log_scan(
         layout.scan.points,
         report.timings.total_secs
     );
-    stream.log("log/scans", &TextLog::new(summary).with_level(TextLogLevel::INFO))?;
+    stream.log(
+        "log/scans",
+        &TextLog::new(summary).with_level(TextLogLevel::INFO),
+    )?;
     for gone in logged.transient.difference(&scan.now) {
         stream.log(gone.as_str(), &Clear::flat())?;
     }
@@ -112,11 +129,25 @@ pub fn log_scan(
 }
 
 fn local_box(meshes: &mut MeshCache, model: &str, extent_m: [f64; 3]) -> LocalBox {
-    meshes.get(model).map_or(LocalBox::of_extent(extent_m), |m| m.bounds)
+    meshes
+        .get(model)
+        .map_or(LocalBox::of_extent(extent_m), |m| m.bounds)
 }
 
-fn log_points(ctx: &Context<'_>, scan: &mut Scan<'_>, report: &ScanReport, boxes: &[(String, Obb)]) -> Result {
-    let thin = scene::thin_points(&report.points, &report.regions, &report.layout, boxes, ctx.frame, ctx.max_points);
+fn log_points(
+    ctx: &Context<'_>,
+    scan: &mut Scan<'_>,
+    report: &ScanReport,
+    boxes: &[(String, Obb)],
+) -> Result {
+    let thin = scene::thin_points(
+        &report.points,
+        &report.regions,
+        &report.layout,
+        boxes,
+        ctx.frame,
+        ctx.max_points,
+    );
     if !thin.positions.is_empty() {
         let colours: Vec<Color> = thin.colours.iter().map(|c| colour(*c)).collect();
         scan.log(
@@ -137,10 +168,15 @@ fn log_points(ctx: &Context<'_>, scan: &mut Scan<'_>, report: &ScanReport, boxes
     if !cloud.sensor_origins.is_empty() {
         scan.log(
             &["world", "scan", "stations"],
-            &Points3D::new(cloud.sensor_origins.iter().map(|s| ctx.frame.point(s.position)))
-                .with_labels((1..=cloud.sensor_origins.len()).map(|k| format!("station {k}")))
-                .with_colors([colour([255, 255, 255, 255])])
-                .with_radii([0.12f32]),
+            &Points3D::new(
+                cloud
+                    .sensor_origins
+                    .iter()
+                    .map(|s| ctx.frame.point(s.position)),
+            )
+            .with_labels((1..=cloud.sensor_origins.len()).map(|k| format!("station {k}")))
+            .with_colors([colour([255, 255, 255, 255])])
+            .with_radii([0.12f32]),
         )?;
     }
     Ok(())
@@ -182,10 +218,19 @@ fn mat3(r: [[f32; 3]; 3]) -> Mat3x3 {
     Mat3x3(std::array::from_fn(|k| r[k % 3][k / 3]))
 }
 
-fn log_meshes(ctx: &Context<'_>, stream: &RecordingStream, layout: &Layout, meshes: &mut MeshCache, logged: &mut Logged) -> Result {
-    let mut groups: BTreeMap<(String, &'static str), (Arc<VizMesh>, Rgba, Vec<&Placement>)> = BTreeMap::new();
+fn log_meshes(
+    ctx: &Context<'_>,
+    stream: &RecordingStream,
+    layout: &Layout,
+    meshes: &mut MeshCache,
+    logged: &mut Logged,
+) -> Result {
+    let mut groups: BTreeMap<(String, &'static str), (Arc<VizMesh>, Rgba, Vec<&Placement>)> =
+        BTreeMap::new();
     for p in &layout.placements {
-        let Some(mesh) = meshes.get(&p.model) else { continue };
+        let Some(mesh) = meshes.get(&p.model) else {
+            continue;
+        };
         let status = scene::status_name(p.status);
         groups
             .entry((p.model.clone(), status))
@@ -203,10 +248,15 @@ fn log_meshes(ctx: &Context<'_>, stream: &RecordingStream, layout: &Layout, mesh
                 &Mesh3D::new(mesh.positions.iter().copied())
                     .with_triangle_indices(mesh.triangles.iter().copied())
                     .with_vertex_normals(mesh.normals.iter().copied())
-                    .with_albedo_factor(rerun::Rgba32::from_unmultiplied_rgba(rgba[0], rgba[1], rgba[2], rgba[3])),
+                    .with_albedo_factor(rerun::Rgba32::from_unmultiplied_rgba(
+                        rgba[0], rgba[1], rgba[2], rgba[3],
+                    )),
             )?;
         }
-        let poses: Vec<_> = placements.iter().map(|p| ctx.frame.pose(&p.world_from_model)).collect();
+        let poses: Vec<_> = placements
+            .iter()
+            .map(|p| ctx.frame.pose(&p.world_from_model))
+            .collect();
         stream.log(
             entity,
             &InstancePoses3D::new()
@@ -226,8 +276,16 @@ fn log_facilities(scan: &mut Scan<'_>, layout: &Layout, boxes: &[(String, Obb)])
     if boxes.is_empty() {
         return Ok(());
     }
-    let colours: Vec<Color> = layout.placements.iter().map(|p| colour(scene::status_colour(p.status))).collect();
-    let labels: Vec<String> = layout.placements.iter().map(scene::facility_label).collect();
+    let colours: Vec<Color> = layout
+        .placements
+        .iter()
+        .map(|p| colour(scene::status_colour(p.status)))
+        .collect();
+    let labels: Vec<String> = layout
+        .placements
+        .iter()
+        .map(scene::facility_label)
+        .collect();
     scan.log(
         &["world", "facilities"],
         &obb_boxes(boxes.iter().map(|(_, b)| b))
@@ -244,8 +302,11 @@ fn log_facilities(scan: &mut Scan<'_>, layout: &Layout, boxes: &[(String, Obb)])
 }
 
 fn obb_boxes<'a>(boxes: impl Iterator<Item = &'a Obb> + Clone) -> Boxes3D {
-    Boxes3D::from_centers_and_half_sizes(boxes.clone().map(|b| b.centre), boxes.clone().map(|b| b.half_size))
-        .with_quaternions(boxes.map(|b| rerun::Quaternion::from_xyzw(b.quaternion)))
+    Boxes3D::from_centers_and_half_sizes(
+        boxes.clone().map(|b| b.centre),
+        boxes.clone().map(|b| b.half_size),
+    )
+    .with_quaternions(boxes.map(|b| rerun::Quaternion::from_xyzw(b.quaternion)))
 }
 
 /// The footprint as a closed strip, y flipped for the plan.
@@ -273,12 +334,24 @@ fn change_text(c: &Change) -> String {
     text
 }
 
-fn log_changes(ctx: &Context<'_>, scan: &mut Scan<'_>, changes: &[Change], previous: Option<&Layout>, meshes: &mut MeshCache) -> Result {
-    let extent_before = |f: &str| previous.and_then(|l| l.facility(f)).map_or([1.0; 3], |p| p.extent_m);
+fn log_changes(
+    ctx: &Context<'_>,
+    scan: &mut Scan<'_>,
+    changes: &[Change],
+    previous: Option<&Layout>,
+    meshes: &mut MeshCache,
+) -> Result {
+    let extent_before = |f: &str| {
+        previous
+            .and_then(|l| l.facility(f))
+            .map_or([1.0; 3], |p| p.extent_m)
+    };
     let (mut arrows, mut ghosts, mut highlights) = (Vec::new(), Vec::new(), Vec::new());
     for c in changes {
         match (c.kind, &c.before, &c.after) {
-            (ChangeKind::Moved, Some(b), Some(a)) => arrows.push((scene::arrow(ctx.frame, b, a), change_text(c))),
+            (ChangeKind::Moved, Some(b), Some(a)) => {
+                arrows.push((scene::arrow(ctx.frame, b, a), change_text(c)))
+            }
             (ChangeKind::Removed, Some(b), _) => {
                 let local = local_box(meshes, &c.model, extent_before(&c.facility));
                 ghosts.push((ctx.frame.obb(b, &local), change_text(c)));
@@ -289,8 +362,15 @@ fn log_changes(ctx: &Context<'_>, scan: &mut Scan<'_>, changes: &[Change], previ
             }
             _ => {}
         }
-        let level = if c.kind == ChangeKind::Removed { TextLogLevel::WARN } else { TextLogLevel::INFO };
-        ctx.stream.log("log/changes", &TextLog::new(change_text(c)).with_level(level))?;
+        let level = if c.kind == ChangeKind::Removed {
+            TextLogLevel::WARN
+        } else {
+            TextLogLevel::INFO
+        };
+        ctx.stream.log(
+            "log/changes",
+            &TextLog::new(change_text(c)).with_level(level),
+        )?;
     }
     if !arrows.is_empty() {
         let labels: Vec<&String> = arrows.iter().map(|(_, t)| t).collect();

@@ -74,7 +74,10 @@ impl MeshCache {
                     positions: m.vertices,
                     triangles: m.triangles,
                     normals,
-                    bounds: LocalBox { min: b.min, max: b.max },
+                    bounds: LocalBox {
+                        min: b.min,
+                        max: b.max,
+                    },
                 })
             }
             _ => Err("a point-cloud model or an empty mesh".into()),
@@ -89,7 +92,11 @@ fn vertex_normals(vertices: &[[f32; 3]], triangles: &[[u32; 3]]) -> Vec<[f32; 3]
         let [a, b, c] = t.map(|i| vertices.get(i as usize).copied().unwrap_or_default());
         let u = [b[0] - a[0], b[1] - a[1], b[2] - a[2]];
         let v = [c[0] - a[0], c[1] - a[1], c[2] - a[2]];
-        let n = [u[1] * v[2] - u[2] * v[1], u[2] * v[0] - u[0] * v[2], u[0] * v[1] - u[1] * v[0]];
+        let n = [
+            u[1] * v[2] - u[2] * v[1],
+            u[2] * v[0] - u[0] * v[2],
+            u[0] * v[1] - u[1] * v[0],
+        ];
         for &i in t {
             if let Some(s) = acc.get_mut(i as usize) {
                 for k in 0..3 {
@@ -116,7 +123,10 @@ mod tests {
 
     #[test]
     fn normals_of_a_flat_triangle_point_up() {
-        let n = vertex_normals(&[[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]], &[[0, 1, 2]]);
+        let n = vertex_normals(
+            &[[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]],
+            &[[0, 1, 2]],
+        );
         assert_eq!(n, vec![[0.0, 0.0, 1.0]; 3]);
     }
 

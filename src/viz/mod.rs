@@ -102,11 +102,18 @@ impl VizOptions {
             (Some(file), _) => Target::File(file),
             (None, RerunSink::Off) => Target::Off,
             (None, RerunSink::File) => Target::PerScan(
-                settings.path.clone().unwrap_or_else(|| data_dir.join("rerun")),
+                settings
+                    .path
+                    .clone()
+                    .unwrap_or_else(|| data_dir.join("rerun")),
             ),
-            (None, RerunSink::Rolling) => Target::File(settings.path.clone().unwrap_or_else(|| {
-                data_dir.join("rerun").join(format!("twin-{recording_id}.rrd"))
-            })),
+            (None, RerunSink::Rolling) => {
+                Target::File(settings.path.clone().unwrap_or_else(|| {
+                    data_dir
+                        .join("rerun")
+                        .join(format!("twin-{recording_id}.rrd"))
+                }))
+            }
             (None, RerunSink::Grpc) => Target::Grpc(settings.url.clone()),
         };
         VizOptions {
@@ -153,7 +160,9 @@ pub struct Viz {
 
 impl std::fmt::Debug for Viz {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("Viz").field("enabled", &self.is_enabled()).finish()
+        f.debug_struct("Viz")
+            .field("enabled", &self.is_enabled())
+            .finish()
     }
 }
 

@@ -75,7 +75,9 @@ impl Recorder {
                 }
             }
         }
-        let Some(stream) = self.stream.as_ref() else { return };
+        let Some(stream) = self.stream.as_ref() else {
+            return;
+        };
         let frame = *self.frame.get_or_insert(Frame {
             viz_origin: report.points.cloud.origin,
         });
@@ -152,7 +154,9 @@ fn open_grpc(url: &str, recording_id: &str) -> Result<RecordingStream, Error> {
 /// The scan's time (RFC 3339) in ns since the epoch; now when it has none.
 fn scan_time_ns(time: Option<&str>) -> i64 {
     let at = time
-        .and_then(|t| time::OffsetDateTime::parse(t, &time::format_description::well_known::Rfc3339).ok())
+        .and_then(|t| {
+            time::OffsetDateTime::parse(t, &time::format_description::well_known::Rfc3339).ok()
+        })
         .unwrap_or_else(time::OffsetDateTime::now_utc);
     i64::try_from(at.unix_timestamp_nanos()).unwrap_or(0)
 }

@@ -40,9 +40,9 @@ const PALETTE: [Rgba; 10] = [
 /// A facility keeps its colour across rescans: it follows from its id.
 pub fn facility_colour(id: &str) -> Rgba {
     // FNV-1a: stable across runs and platforms (std's hasher is not).
-    let h = id
-        .bytes()
-        .fold(0xcbf2_9ce4_8422_2325_u64, |h, b| (h ^ b as u64).wrapping_mul(0x1000_0000_01b3));
+    let h = id.bytes().fold(0xcbf2_9ce4_8422_2325_u64, |h, b| {
+        (h ^ b as u64).wrapping_mul(0x1000_0000_01b3)
+    });
     PALETTE[(h % PALETTE.len() as u64) as usize]
 }
 
@@ -132,7 +132,8 @@ impl Frame {
         let c = rot * c_local + Vector3::new(rows[0][3], rows[1][3], rows[2][3]);
         let half = std::array::from_fn(|i| ((local.max[i] - local.min[i]) / 2.0).abs() as f32);
         let corner = |x: f64, y: f64| {
-            let w = rot * Vector3::new(x, y, local.min[2]) + Vector3::new(rows[0][3], rows[1][3], rows[2][3]);
+            let w = rot * Vector3::new(x, y, local.min[2])
+                + Vector3::new(rows[0][3], rows[1][3], rows[2][3]);
             let p = self.point([w.x, w.y, w.z]);
             [p[0], p[1]]
         };
@@ -141,7 +142,12 @@ impl Frame {
             centre: self.point([c.x, c.y, c.z]),
             half_size: half,
             quaternion: [q.i as f32, q.j as f32, q.k as f32, q.w as f32],
-            footprint: [corner(a[0], a[1]), corner(b[0], a[1]), corner(b[0], b[1]), corner(a[0], b[1])],
+            footprint: [
+                corner(a[0], a[1]),
+                corner(b[0], a[1]),
+                corner(b[0], b[1]),
+                corner(a[0], b[1]),
+            ],
         }
     }
 }
@@ -190,7 +196,13 @@ pub fn thin_points(
     out
 }
 
-fn by_label(scan: &ScanPoints, labels: &[u32], regions: &[Region], layout: &Layout, stride: usize) -> Vec<Rgba> {
+fn by_label(
+    scan: &ScanPoints,
+    labels: &[u32],
+    regions: &[Region],
+    layout: &Layout,
+    stride: usize,
+) -> Vec<Rgba> {
     let n = labels.len();
     let mut floor = vec![false; n];
     for &i in &scan.floor {
@@ -235,10 +247,19 @@ fn by_box(positions: &[[f32; 3]], boxes: &[(String, Obb)]) -> Vec<Rgba> {
             let r = b.half_size.iter().map(|h| h * h).sum::<f32>().sqrt() + GROW_M;
             let lo = std::array::from_fn(|i| b.centre[i] - r);
             let hi = std::array::from_fn(|i| b.centre[i] + r);
-            (q.inverse(), Vector3::from(b.centre), lo, hi, facility_colour(id))
+            (
+                q.inverse(),
+                Vector3::from(b.centre),
+                lo,
+                hi,
+                facility_colour(id),
+            )
         })
         .collect();
-    let half: Vec<[f32; 3]> = boxes.iter().map(|(_, b)| b.half_size.map(|h| h + GROW_M)).collect();
+    let half: Vec<[f32; 3]> = boxes
+        .iter()
+        .map(|(_, b)| b.half_size.map(|h| h + GROW_M))
+        .collect();
     positions
         .iter()
         .map(|p| {
@@ -300,25 +321,45 @@ mod tests {
     #[test]
     fn thinning_keeps_the_budget_and_colours_points_by_the_box_they_are_in() {
         let pts: Vec<[f32; 3]> = (0..1000).map(|i| [i as f32 * 0.01, 0.0, 0.5]).collect();
-        let scan = ScanPoints { cloud: PointCloud::from_points([100.0, 0.0, 0.0], pts), ..Default::default() };
-        let frame = Frame { viz_origin: [100.0, 0.0, 0.0] };
+        let scan = ScanPoints {
+            cloud: PointCloud::from_points([100.0, 0.0, 0.0], pts),
+            ..Default::default()
+        };
+        let frame = Frame {
+            viz_origin: [100.0, 0.0, 0.0],
+        };
         let pose = Pose::from_xyz_yaw([102.0, 0.0, 0.0], 90.0);
         let local = LocalBox::of_extent([1.0, 1.0, 1.0]);
         let boxes = vec![("F-0001".to_string(), frame.obb(&pose.to_rows(), &local))];
         let thin = thin_points(&scan, &[], &Layout::default(), &boxes, &frame, 100);
         assert_eq!(thin.positions.len(), 100);
         assert!((thin.positions[1][0] - 0.1).abs() < 1e-6 && thin.positions[1][2] == 0.5);
-        let inside = thin.positions.iter().zip(&thin.colours).filter(|(_, c)| **c == facility_colour("F-0001"));
+        let inside = thin
+            .positions
+            .iter()
+            .zip(&thin.colours)
+            .filter(|(_, c)| **c == facility_colour("F-0001"));
         assert!(inside.clone().all(|(p, _)| (1.45..=2.55).contains(&p[0])));
         assert_eq!(inside.count(), 11);
         let obb = &boxes[0].1;
         assert!((obb.centre[0] - 2.0).abs() < 1e-6 && (obb.centre[2] - 0.5).abs() < 1e-6);
-        assert!((obb.quaternion[2] - (0.5f32).sqrt()).abs() < 1e-6, "{:?}", obb.quaternion);
+        assert!(
+            (obb.quaternion[2] - (0.5f32).sqrt()).abs() < 1e-6,
+            "{:?}",
+            obb.quaternion
+        );
     }
 
     #[test]
     fn an_empty_scan_gives_no_points() {
-        let thin = thin_points(&ScanPoints::default(), &[], &Layout::default(), &[], &Frame::default(), 10);
+        let thin = thin_points(
+            &ScanPoints::default(),
+            &[],
+            &Layout::default(),
+            &[],
+            &Frame::default(),
+            10,
+        );
         assert!(thin.positions.is_empty());
     }
 }

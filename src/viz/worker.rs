@@ -33,7 +33,9 @@ pub struct VizWorker {
 
 impl std::fmt::Debug for VizWorker {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("VizWorker").field("running", &self.tx.is_some()).finish()
+        f.debug_struct("VizWorker")
+            .field("running", &self.tx.is_some())
+            .finish()
     }
 }
 
@@ -91,7 +93,10 @@ impl VizWorker {
                 tracing::warn!(scan, "viz: still logging the last scan (slow sink or no viewer); this scan is not logged")
             }
             Err(TrySendError::Disconnected(_)) => {
-                tracing::warn!(scan, "viz: the logging thread stopped; this scan is not logged")
+                tracing::warn!(
+                    scan,
+                    "viz: the logging thread stopped; this scan is not logged"
+                )
             }
         }
     }
@@ -100,8 +105,12 @@ impl VizWorker {
     /// longer than the flush timeout; a sink that hangs is left behind.
     pub fn stop(mut self) {
         self.tx = None;
-        let Some(stopped) = self.stopped.take() else { return };
-        let Ok(stopped) = stopped.into_inner() else { return };
+        let Some(stopped) = self.stopped.take() else {
+            return;
+        };
+        let Ok(stopped) = stopped.into_inner() else {
+            return;
+        };
         match stopped.recv_timeout(Duration::from_secs(FLUSH_SECS + 3)) {
             Ok(()) | Err(RecvTimeoutError::Disconnected) => {
                 if let Some(t) = self.thread.take() {
@@ -109,7 +118,9 @@ impl VizWorker {
                 }
             }
             Err(RecvTimeoutError::Timeout) => {
-                tracing::warn!("viz: the Rerun sink did not finish in time; what it still held is lost")
+                tracing::warn!(
+                    "viz: the Rerun sink did not finish in time; what it still held is lost"
+                )
             }
         }
     }

@@ -45,13 +45,20 @@ impl Daemon {
         let deadline = Instant::now() + Duration::from_secs(60);
         let base = loop {
             let left = deadline.saturating_duration_since(Instant::now());
-            let line = rx.recv_timeout(left).expect("the daemon did not say where it listens");
+            let line = rx
+                .recv_timeout(left)
+                .expect("the daemon did not say where it listens");
             if let Some(rest) = line.strip_prefix("scan2twin serving http://") {
                 let addr = rest.split('/').next().expect("address");
                 break format!("http://{addr}/api/v1");
             }
         };
-        Daemon { child, base, data: data.to_path_buf(), lines: rx }
+        Daemon {
+            child,
+            base,
+            data: data.to_path_buf(),
+            lines: rx,
+        }
     }
 
     pub fn url(&self, path: &str) -> String {
@@ -62,10 +69,19 @@ impl Daemon {
         let r = client().get(self.url(path)).send().expect("GET");
         let status = r.status().as_u16();
         let text = r.text().expect("body");
-        (status, serde_json::from_str(&text).unwrap_or(serde_json::Value::String(text)))
+        (
+            status,
+            serde_json::from_str(&text).unwrap_or(serde_json::Value::String(text)),
+        )
     }
 
-    pub fn send(&self, method: &str, path: &str, body: &str, content_type: &str) -> (u16, serde_json::Value) {
+    pub fn send(
+        &self,
+        method: &str,
+        path: &str,
+        body: &str,
+        content_type: &str,
+    ) -> (u16, serde_json::Value) {
         let method = reqwest::Method::from_bytes(method.as_bytes()).expect("method");
         let r = client()
             .request(method, self.url(path))
@@ -75,7 +91,10 @@ impl Daemon {
             .expect("request");
         let status = r.status().as_u16();
         let text = r.text().expect("body");
-        (status, serde_json::from_str(&text).unwrap_or(serde_json::Value::String(text)))
+        (
+            status,
+            serde_json::from_str(&text).unwrap_or(serde_json::Value::String(text)),
+        )
     }
 
     /// Polls `GET /scans` until `n` scans are done or failed (at most `secs`).
@@ -84,18 +103,25 @@ impl Daemon {
         loop {
             let (_, scans) = self.get("/scans");
             let scans = scans.as_array().cloned().unwrap_or_default();
-            let finished = scans.iter().filter(|s| matches!(s["status"].as_str(), Some("done" | "failed"))).count();
+            let finished = scans
+                .iter()
+                .filter(|s| matches!(s["status"].as_str(), Some("done" | "failed")))
+                .count();
             if finished >= n {
                 return scans;
             }
-            assert!(Instant::now() < deadline, "only {finished} of {n} scans finished in {secs} s: {scans:#?}");
+            assert!(
+                Instant::now() < deadline,
+                "only {finished} of {n} scans finished in {secs} s: {scans:#?}"
+            );
             std::thread::sleep(Duration::from_millis(250));
         }
     }
 
     /// The daemon's peak resident memory so far (VmHWM), KiB.
     pub fn peak_rss_kib(&self) -> u64 {
-        let status = std::fs::read_to_string(format!("/proc/{}/status", self.child.id())).unwrap_or_default();
+        let status = std::fs::read_to_string(format!("/proc/{}/status", self.child.id()))
+            .unwrap_or_default();
         status
             .lines()
             .find_map(|l| l.strip_prefix("VmHWM:"))
@@ -110,7 +136,10 @@ impl Daemon {
 
     /// SIGTERM, then waits (at most 60 s) for a clean exit; returns its status code.
     pub fn terminate(&mut self) -> Option<i32> {
-        let _ = Command::new("kill").arg("-TERM").arg(self.child.id().to_string()).status();
+        let _ = Command::new("kill")
+            .arg("-TERM")
+            .arg(self.child.id().to_string())
+            .status();
         let deadline = Instant::now() + Duration::from_secs(60);
         while Instant::now() < deadline {
             if let Ok(Some(status)) = self.child.try_wait() {
@@ -146,7 +175,14 @@ pub fn drop_scan(file: &Path, inbox: &Path, name: &str) {
 
 /// Runs the binary; panics with its stderr unless it succeeds.
 pub fn run_ok(args: &[&std::ffi::OsStr]) -> String {
-    let out = Command::new(env!("CARGO_BIN_EXE_scan2twin")).args(args).output().expect("run scan2twin");
-    assert!(out.status.success(), "scan2twin {args:?}: {}", String::from_utf8_lossy(&out.stderr));
+    let out = Command::new(env!("CARGO_BIN_EXE_scan2twin"))
+        .args(args)
+        .output()
+        .expect("run scan2twin");
+    assert!(
+        out.status.success(),
+        "scan2twin {args:?}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     String::from_utf8_lossy(&out.stdout).into_owned()
 }

@@ -12,11 +12,19 @@ pub struct Hall {
     pub scan2: PathBuf,
 }
 
-const MODELS: [&str; 3] = ["ariac/agv.stl", "gazebo/warehouse_robot.stl", "ariac/kit_tray_table.stl"];
+const MODELS: [&str; 3] = [
+    "ariac/agv.stl",
+    "gazebo/warehouse_robot.stl",
+    "ariac/kit_tray_table.stl",
+];
 
 fn run(cmd: &mut std::process::Command) {
     let out = cmd.output().expect("run scan2twin");
-    assert!(out.status.success(), "{cmd:?}: {}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{cmd:?}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
 }
 
 fn scene(library: &Path, agv_x: f64) -> serde_json::Value {
@@ -48,10 +56,18 @@ pub fn build(dir: &Path) -> Hall {
         let scene_path = input.join(format!("scene{k}.json"));
         std::fs::write(&scene_path, scene(&library, agv_x).to_string()).unwrap();
         let scan = input.join(format!("hall{k}.ply"));
-        run(bin().arg("simulate").arg(&scene_path).arg("--out").arg(&scan));
+        run(bin()
+            .arg("simulate")
+            .arg(&scene_path)
+            .arg("--out")
+            .arg(&scan));
         scans.push(scan);
     }
     let scan2 = scans.pop().unwrap();
     let scan1 = scans.pop().unwrap();
-    Hall { library, scan1, scan2 }
+    Hall {
+        library,
+        scan1,
+        scan2,
+    }
 }

@@ -22,7 +22,10 @@ pub fn wait_for<T>(secs: u64, what: &str, mut f: impl FnMut() -> Option<T>) -> T
         if let Some(v) = f() {
             return v;
         }
-        assert!(Instant::now() < deadline, "timed out after {secs} s waiting for {what}");
+        assert!(
+            Instant::now() < deadline,
+            "timed out after {secs} s waiting for {what}"
+        );
         std::thread::sleep(Duration::from_millis(100));
     }
 }
@@ -43,7 +46,10 @@ impl Daemon {
 
     /// The same, logging at `level` (`SCAN2TWIN_LOG`) into `stderr_log`.
     pub fn start_logging(config: &Path, level: &str) -> Daemon {
-        let n = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).unwrap().as_nanos();
+        let n = std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .unwrap()
+            .as_nanos();
         let stderr_log = config.with_file_name(format!("daemon-{n}.stderr.log"));
         let mut child = bin()
             .arg("--config")
@@ -69,7 +75,12 @@ impl Daemon {
                 lines.lock().unwrap().push(line);
             }
         });
-        let mut daemon = Daemon { child, addr: "0.0.0.0:0".parse().unwrap(), stdout, stderr_log };
+        let mut daemon = Daemon {
+            child,
+            addr: "0.0.0.0:0".parse().unwrap(),
+            stdout,
+            stderr_log,
+        };
         match rx.recv_timeout(Duration::from_secs(60)) {
             Ok(addr) => daemon.addr = addr.parse().expect("address in the serving line"),
             Err(_) => panic!("the daemon printed no serving line: {}", daemon.stderr()),
@@ -95,7 +106,10 @@ impl Daemon {
     pub fn terminate(mut self, secs: u64) -> Option<i32> {
         let pid = self.child.id().to_string();
         let _ = Command::new("kill").args(["-s", "TERM", &pid]).status();
-        wait_for(secs, "the daemon to stop after SIGTERM", || self.child.try_wait().ok().flatten()).code()
+        wait_for(secs, "the daemon to stop after SIGTERM", || {
+            self.child.try_wait().ok().flatten()
+        })
+        .code()
     }
 
     pub fn get_json(&self, path: &str) -> serde_json::Value {
@@ -109,7 +123,10 @@ impl Daemon {
         wait_for(secs, &format!("{n} scans processed"), || {
             let scans = self.get_json("/scans");
             let list = scans.as_array()?.clone();
-            let finished = list.iter().filter(|s| s["status"] == "done" || s["status"] == "failed").count();
+            let finished = list
+                .iter()
+                .filter(|s| s["status"] == "done" || s["status"] == "failed")
+                .count();
             (finished >= n).then_some(list)
         })
     }
@@ -123,7 +140,10 @@ impl Drop for Daemon {
 }
 
 pub fn http() -> reqwest::blocking::Client {
-    reqwest::blocking::Client::builder().timeout(Duration::from_secs(30)).build().unwrap()
+    reqwest::blocking::Client::builder()
+        .timeout(Duration::from_secs(30))
+        .build()
+        .unwrap()
 }
 
 /// Copies a scan into the inbox the safe way (`NAME.part`, then rename).
@@ -188,7 +208,10 @@ fn serve_one(stream: TcpStream, store: &Mutex<Vec<Received>>) {
                 headers.insert(k.trim().to_ascii_lowercase(), v.trim().to_string());
             }
         }
-        let len: usize = headers.get("content-length").and_then(|v| v.parse().ok()).unwrap_or(0);
+        let len: usize = headers
+            .get("content-length")
+            .and_then(|v| v.parse().ok())
+            .unwrap_or(0);
         let mut body = vec![0; len];
         if reader.read_exact(&mut body).is_err() {
             return;
@@ -212,7 +235,10 @@ pub fn read_events(url: String, headers: Vec<(&'static str, String)>) -> Arc<Mut
     let out = events.clone();
     let (ready_tx, ready_rx) = std::sync::mpsc::channel();
     std::thread::spawn(move || {
-        let client = reqwest::blocking::Client::builder().timeout(Duration::from_secs(300)).build().unwrap();
+        let client = reqwest::blocking::Client::builder()
+            .timeout(Duration::from_secs(300))
+            .build()
+            .unwrap();
         let mut req = client.get(url);
         for (k, v) in headers {
             req = req.header(k, v);
@@ -224,7 +250,11 @@ pub fn read_events(url: String, headers: Vec<(&'static str, String)>) -> Arc<Mut
         for line in BufReader::new(response).lines().map_while(Result::ok) {
             if line.is_empty() {
                 if !data.is_empty() {
-                    out.lock().unwrap().push(Sse { id: id.clone(), event: event.clone(), data: data.clone() });
+                    out.lock().unwrap().push(Sse {
+                        id: id.clone(),
+                        event: event.clone(),
+                        data: data.clone(),
+                    });
                 }
                 (id, event, data) = (String::new(), String::new(), String::new());
             } else if let Some(v) = line.strip_prefix("id:") {
@@ -236,7 +266,9 @@ pub fn read_events(url: String, headers: Vec<(&'static str, String)>) -> Arc<Mut
             }
         }
     });
-    ready_rx.recv_timeout(Duration::from_secs(20)).expect("the event stream opened");
+    ready_rx
+        .recv_timeout(Duration::from_secs(20))
+        .expect("the event stream opened");
     events
 }
 
@@ -252,25 +284,43 @@ pub fn parse_prometheus(text: &str) -> BTreeMap<String, f64> {
             assert!(valid_name(name), "bad metric name in {line:?}");
             if kind == "TYPE" {
                 let t = parts.next().expect("type");
-                assert!(["counter", "gauge", "histogram", "summary", "untyped"].contains(&t), "{line:?}");
-                assert!(typed.insert(name.to_string(), t.to_string()).is_none(), "TYPE twice: {line:?}");
+                assert!(
+                    ["counter", "gauge", "histogram", "summary", "untyped"].contains(&t),
+                    "{line:?}"
+                );
+                assert!(
+                    typed.insert(name.to_string(), t.to_string()).is_none(),
+                    "TYPE twice: {line:?}"
+                );
             }
             continue;
         }
-        let (series, value) = line.rsplit_once(' ').unwrap_or_else(|| panic!("no value: {line:?}"));
+        let (series, value) = line
+            .rsplit_once(' ')
+            .unwrap_or_else(|| panic!("no value: {line:?}"));
         let value: f64 = match value {
             "+Inf" => f64::INFINITY,
             "-Inf" => f64::NEG_INFINITY,
-            v => v.parse().unwrap_or_else(|_| panic!("bad value in {line:?}")),
+            v => v
+                .parse()
+                .unwrap_or_else(|_| panic!("bad value in {line:?}")),
         };
         let name = series.split('{').next().unwrap();
         assert!(valid_name(name), "bad name in {line:?}");
         if let Some(labels) = series.strip_prefix(name) {
             if !labels.is_empty() {
-                assert!(labels.starts_with('{') && labels.ends_with('}'), "labels in {line:?}");
+                assert!(
+                    labels.starts_with('{') && labels.ends_with('}'),
+                    "labels in {line:?}"
+                );
                 for pair in labels[1..labels.len() - 1].split(',') {
-                    let (k, v) = pair.split_once('=').unwrap_or_else(|| panic!("label in {line:?}"));
-                    assert!(valid_name(k) && v.starts_with('"') && v.ends_with('"'), "label {pair:?} in {line:?}");
+                    let (k, v) = pair
+                        .split_once('=')
+                        .unwrap_or_else(|| panic!("label in {line:?}"));
+                    assert!(
+                        valid_name(k) && v.starts_with('"') && v.ends_with('"'),
+                        "label {pair:?} in {line:?}"
+                    );
                 }
             }
         }
@@ -278,13 +328,22 @@ pub fn parse_prometheus(text: &str) -> BTreeMap<String, f64> {
             .iter()
             .find_map(|s| name.strip_suffix(s).filter(|b| typed.contains_key(*b)))
             .unwrap_or(name);
-        assert!(typed.contains_key(base) || typed.contains_key(name), "sample before its TYPE: {line:?}");
-        assert!(samples.insert(series.to_string(), value).is_none(), "sample twice: {line:?}");
+        assert!(
+            typed.contains_key(base) || typed.contains_key(name),
+            "sample before its TYPE: {line:?}"
+        );
+        assert!(
+            samples.insert(series.to_string(), value).is_none(),
+            "sample twice: {line:?}"
+        );
     }
     // OpenMetrics names a counter's family without `_total`: no other metric may take that name.
     for (name, t) in &typed {
         if let (Some(family), "counter") = (name.strip_suffix("_total"), t.as_str()) {
-            assert!(!typed.contains_key(family), "{family} clashes with the counter {name}");
+            assert!(
+                !typed.contains_key(family),
+                "{family} clashes with the counter {name}"
+            );
         }
     }
     samples
