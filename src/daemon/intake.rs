@@ -104,25 +104,48 @@ pub async fn accept(
     Ok(row.id)
 }
 
-/// Watches the inbox until `shutdown` turns true.
-pub async fn run(hub: Arc<Hub>, mut shutdown: watch::Receiver<bool>) -> anyhow::Result<()> {
+/// The inbox watch, registered before the daemon says it is ready, so a scan
+/// dropped right after that is seen by its events (not only by a later sweep).
+pub struct InboxWatch {
+    watcher: notify::RecommendedWatcher,
+    events: mpsc::Receiver<(PathBuf, bool)>,
+}
+
+impl InboxWatch {
+    pub fn start(hub: &Hub) -> anyhow::Result<InboxWatch> {
+        let inbox = hub.dirs.inbox.clone();
+        let (tx, events) = mpsc::channel::<(PathBuf, bool)>(1024);
+        let mut watcher =
+            notify::recommended_watcher(move |res: notify::Result<notify::Event>| {
+                let Ok(event) = res else { return };
+                let closed = matches!(
+                    event.kind,
+                    EventKind::Access(notify::event::AccessKind::Close(
+                        notify::event::AccessMode::Write
+                    )) | EventKind::Modify(notify::event::ModifyKind::Name(_))
+                );
+                for path in event.paths {
+                    // A full channel only delays the file to the next sweep.
+                    let _ = tx.try_send((path, closed));
+                }
+            })?;
+        watcher.watch(&inbox, RecursiveMode::NonRecursive)?;
+        tracing::info!(inbox = %inbox.display(), "watching the inbox");
+        Ok(InboxWatch { watcher, events })
+    }
+}
+
+/// Takes complete files from the inbox until `shutdown` turns true.
+pub async fn run(
+    hub: Arc<Hub>,
+    watch: InboxWatch,
+    mut shutdown: watch::Receiver<bool>,
+) -> anyhow::Result<()> {
     let inbox = hub.dirs.inbox.clone();
-    let (tx, mut rx) = mpsc::channel::<(PathBuf, bool)>(1024);
-    let mut watcher = notify::recommended_watcher(move |res: notify::Result<notify::Event>| {
-        let Ok(event) = res else { return };
-        let closed = matches!(
-            event.kind,
-            EventKind::Access(notify::event::AccessKind::Close(
-                notify::event::AccessMode::Write
-            )) | EventKind::Modify(notify::event::ModifyKind::Name(_))
-        );
-        for path in event.paths {
-            // A full channel only delays the file to the next sweep.
-            let _ = tx.try_send((path, closed));
-        }
-    })?;
-    watcher.watch(&inbox, RecursiveMode::NonRecursive)?;
-    tracing::info!(inbox = %inbox.display(), "watching the inbox");
+    let InboxWatch {
+        watcher,
+        events: mut rx,
+    } = watch;
 
     let stable = Duration::from_millis(hub.settings.inbox.stable_ms);
     let mut pending: BTreeMap<PathBuf, Pending> = BTreeMap::new();

@@ -67,7 +67,8 @@ pub async fn serve(settings: Settings, on_ready: impl FnOnce(SocketAddr, &DataDi
         .with_context(|| format!("listening on {addr}"))?;
     let local = listener.local_addr()?;
     let (stop, stopped) = watch::channel(false);
-    let intake_task = tokio::spawn(intake::run(hub.clone(), stopped.clone()));
+    let inbox_watch = intake::InboxWatch::start(&hub).context("watching the inbox")?;
+    let intake_task = tokio::spawn(intake::run(hub.clone(), inbox_watch, stopped.clone()));
     let worker_task = tokio::spawn(worker::run(hub.clone(), stopped.clone()));
     let sender_task = tokio::spawn(crate::alerts::run(hub.clone(), stopped.clone()));
     let schedule_task = plan.map(|s| tokio::spawn(schedule::run(hub.clone(), s, stopped.clone())));
