@@ -115,6 +115,13 @@ async fn warm_up(hub: &Arc<Hub>) {
     let h = hub.clone();
     let opened = tokio::task::spawn_blocking(move || {
         let twin = Twin::open(&h.dirs.library_db, h.settings.twin_params())?;
+        let t = std::time::Instant::now();
+        let prepared = twin.warm_up();
+        tracing::info!(
+            prepared,
+            secs = t.elapsed().as_secs_f64(),
+            "model bank warmed up"
+        );
         if let Ok(mut slot) = h.twin.lock() {
             *slot = Some(twin);
         }

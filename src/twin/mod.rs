@@ -163,6 +163,22 @@ impl Twin {
         &self.library_path
     }
 
+    /// Prepares every model's pyramids and features at the levels its own size
+    /// gives (those tracking and machine-sized regions use), so the first scan
+    /// does not pay for them. Returns how many models were prepared.
+    pub fn warm_up(&self) -> usize {
+        use rayon::prelude::*;
+        let bank = &self.bank;
+        (0..bank.entries().len())
+            .into_par_iter()
+            .filter(|&i| {
+                let levels =
+                    crate::register::bank::Levels::for_size(bank.entries()[i].diagonal_m());
+                bank.prepared(i, levels).is_some()
+            })
+            .count()
+    }
+
     /// Rebuilds the bank when the library's models changed since it was built;
     /// returns whether it did.
     pub fn refresh_library(&mut self) -> Result<bool, Error> {
