@@ -66,11 +66,11 @@ fn main() {
             machines: 8,
             ..Default::default()
         };
-        let scene = sim::random_scene(&candidates, &params, seed).expect("scene");
+        let scene = sim::random_scene(candidates, &params, seed).expect("scene");
         let scan = sim::simulate(&scene).expect("simulate");
         let gt = GroundTruth::of_scene(&scene, Some(&scan));
         let regions = rough_regions(&gt.placements, [0.05, 0.30], seed);
-        let bank = ModelBank::from_library(Library::open(&db).expect("library")).expect("bank");
+        let bank = ModelBank::from_library(Library::open(db).expect("library")).expect("bank");
         let t = Instant::now();
         let out = register_regions(
             &scan.cloud,
@@ -83,7 +83,7 @@ fn main() {
         );
         let secs = t.elapsed().as_secs_f64();
         register_secs += secs;
-        let ev = evaluate(&out, &gt.placements, 0.02, |m| samples_of(&lib, m));
+        let ev = evaluate(&out, &gt.placements, 0.02, |m| samples_of(lib, m));
         total += ev.machines.len();
         correct += ev.correct;
         println!("seed {seed}: {}/{} right model with ADD-S ≤ 2 cm, {} points, registration {:.2} s (cold bank)", ev.correct, ev.machines.len(), scan.cloud.len(), secs);
@@ -148,7 +148,7 @@ fn main() {
     let scan = sim::simulate(&scene).expect("simulate");
     let gt = GroundTruth::of_scene(&scene, Some(&scan));
     let regions = rough_regions(&gt.placements, [0.05, 0.30], 7);
-    let bank = ModelBank::from_library(Library::open(&db).expect("library")).expect("bank");
+    let bank = ModelBank::from_library(Library::open(db).expect("library")).expect("bank");
     // The paper registers 5 candidates per region; the library has one model of
     // this size, so the size filter is opened until the 5 closest sizes pass.
     let rp = RegisterParams {
@@ -169,7 +169,7 @@ fn main() {
         warm = register_regions(&scan.cloud, &regions, &bank, &rp);
         warm_secs = warm_secs.min(t.elapsed().as_secs_f64());
     }
-    let ev = evaluate(&warm, &gt.placements, 0.02, |m| samples_of(&lib, m));
+    let ev = evaluate(&warm, &gt.placements, 0.02, |m| samples_of(lib, m));
     let cands: usize = warm.iter().map(|o| o.considered.len()).sum();
     println!(
         "SPEED: 4 regions, {cands} candidates in all: cold {cold_secs:.3} s, warm {warm_secs:.3} s (best of 3); {}/{} right with ADD-S ≤ 2 cm",
@@ -179,12 +179,12 @@ fn main() {
 
     // 3. Open3D on the same regions and candidates.
     if run_open3d {
-        match open3d_job(&dir, &scan.cloud, &regions, &warm, &lib) {
-            Ok(job) => run_open3d_job(&job, &gt.placements, &lib, warm_secs, ev.correct),
+        match open3d_job(dir, &scan.cloud, &regions, &warm, lib) {
+            Ok(job) => run_open3d_job(&job, &gt.placements, lib, warm_secs, ev.correct),
             Err(e) => println!("OPEN3D: skipped ({e})"),
         }
     }
-    let _ = std::fs::remove_dir_all(&dir);
+    let _ = std::fs::remove_dir_all(dir);
 }
 
 /// Writes the scan, every candidate's samples and the job file for open3d_pipeline.py.

@@ -156,7 +156,7 @@ fn main() {
         candidates.len()
     );
     let bank = register
-        .then(|| ModelBank::from_library(Library::open(&db).expect("library")).expect("bank"));
+        .then(|| ModelBank::from_library(Library::open(db).expect("library")).expect("bank"));
 
     let mut total = Figures::default();
     for &machines in &sizes {
@@ -171,7 +171,7 @@ fn main() {
                 },
                 ..Default::default()
             };
-            let scene = match sim::random_scene(&candidates, &params, seed) {
+            let scene = match sim::random_scene(candidates, &params, seed) {
                 Ok(s) => s,
                 Err(e) => {
                     println!("{machines} machines, seed {seed}: no scene ({e})");
@@ -266,7 +266,7 @@ fn main() {
                 let per_machine: Vec<RegionOutcome> = (0..n)
                     .map(|k| main[k].map_or_else(|| empty_outcome("none"), |r| out[r].clone()))
                     .collect();
-                let ev = evaluate(&per_machine, &gt.placements, 0.02, |m| samples_of(&lib, m));
+                let ev = evaluate(&per_machine, &gt.placements, 0.02, |m| samples_of(lib, m));
                 f.registered = ev.correct;
                 f.phantom_outputs = (0..nr).filter(|&r| owner[r].is_none()).count();
                 f.fragment_placements = (0..nr)
@@ -361,5 +361,5 @@ fn main() {
         total.line(register),
         total.segment_secs / (seeds as usize * sizes.len()).max(1) as f64
     );
-    let _ = std::fs::remove_dir_all(&dir);
+    let _ = std::fs::remove_dir_all(dir);
 }

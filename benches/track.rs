@@ -84,7 +84,7 @@ fn main() {
         records.len(),
         bench.import_secs
     );
-    let bank = || ModelBank::from_library(Library::open(&db).expect("library")).expect("bank");
+    let bank = || ModelBank::from_library(Library::open(db).expect("library")).expect("bank");
     let params = TrackParams::default();
     let dp = DiffParams::default();
     let scene_params = RandomSceneParams {
@@ -97,7 +97,7 @@ fn main() {
         let mut clean = 0;
         let mut false_changes = 0;
         for seed in 1..=seeds {
-            let scene = sim::random_scene(&candidates, &scene_params, seed).expect("scene");
+            let scene = sim::random_scene(candidates, &scene_params, seed).expect("scene");
             let previous = layout_of(&scene);
             let again = restationed(&scene, 4, 1000 + seed);
             let scan = sim::simulate(&again).expect("simulate");
@@ -142,9 +142,9 @@ fn main() {
         let mut total = [0usize; 5];
         let (mut false_moves, mut ids_lost, mut extra, mut all_right) = (0, 0, 0, 0);
         for seed in 1..=seeds {
-            let scene = sim::random_scene(&candidates, &scene_params, 100 + seed).expect("scene");
+            let scene = sim::random_scene(candidates, &scene_params, 100 + seed).expect("scene");
             let previous = layout_of(&scene);
-            let re = match sim::rescan(&scene, &candidates, 200 + seed, &RescanParams::default()) {
+            let re = match sim::rescan(&scene, candidates, 200 + seed, &RescanParams::default()) {
                 Ok(r) => r,
                 Err(e) => {
                     println!("changed seed {seed}: no rescan ({e})");
@@ -251,7 +251,7 @@ fn main() {
             ..Default::default()
         };
         let t = Instant::now();
-        let scene = sim::random_scene(&candidates, &speed, 5).expect("speed scene");
+        let scene = sim::random_scene(candidates, &speed, 5).expect("speed scene");
         let previous = layout_of(&scene);
         let again = restationed(&scene, 8, 55);
         let scan = sim::simulate(&again).expect("simulate");
@@ -298,5 +298,5 @@ fn main() {
             );
         }
     }
-    let _ = std::fs::remove_dir_all(&dir);
+    let _ = std::fs::remove_dir_all(dir);
 }

@@ -12,6 +12,8 @@
 //!
 //! Arguments: `--stations N` (default 4, ~5 M points), `--scans N` (default 3).
 
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
 use std::time::{Duration, Instant};
 
 use scan2twin::layout::{Layout, Placement, Pose, Status};

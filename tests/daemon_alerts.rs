@@ -1,6 +1,8 @@
 //! The daemon's notifications, schedule, security and deployment (issue 11),
 //! on the real binary: port 0, a temporary data directory, a local receiver.
 
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
 mod common;
 #[path = "daemon_alerts/hall.rs"]
 mod hall;

@@ -6,6 +6,8 @@
 //! Skipped, with a message, only when the `rerun` CLI is not installed; CI
 //! (`.ci/run`) installs it.
 
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
 mod common;
 
 use std::collections::BTreeMap;

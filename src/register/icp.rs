@@ -428,7 +428,11 @@ pub(crate) mod tests {
             for a in 0..3 {
                 p[a] = rng.range(lo[a], hi[a]);
             }
-            p[axis] = if face % 2 == 0 { lo[axis] } else { hi[axis] };
+            p[axis] = if face.is_multiple_of(2) {
+                lo[axis]
+            } else {
+                hi[axis]
+            };
             out.push(p.map(|c| c as f32));
         }
         out

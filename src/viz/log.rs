@@ -218,6 +218,7 @@ fn mat3(r: [[f32; 3]; 3]) -> Mat3x3 {
     Mat3x3(std::array::from_fn(|k| r[k % 3][k / 3]))
 }
 
+#[allow(clippy::type_complexity)] // a group key and its members, used right here
 fn log_meshes(
     ctx: &Context<'_>,
     stream: &RecordingStream,

@@ -237,6 +237,7 @@ fn by_label(
 }
 
 /// The facility box (grown by 5 cm) each point lies in, else structure grey.
+#[allow(clippy::type_complexity)] // one tuple per box, used right here
 fn by_box(positions: &[[f32; 3]], boxes: &[(String, Obb)]) -> Vec<Rgba> {
     const GROW_M: f32 = 0.05;
     let tests: Vec<(UnitQuaternion<f32>, Vector3<f32>, [f32; 3], [f32; 3], Rgba)> = boxes
