@@ -54,6 +54,7 @@ pub fn run(args: &Args, settings: &Settings) -> Result<()> {
             dirs.data.display(),
             dirs.inbox.display()
         );
+        println!("dashboard: http://{addr}/ · Ctrl-C stops (the scan in progress finishes first)");
         if let Some(scans) = demo {
             let inbox = dirs.inbox.clone();
             std::thread::spawn(move || drop_into_inbox(&scans, &inbox));

@@ -1,8 +1,19 @@
 //! From region outcomes to a [`Layout`]: facility ids, statuses, the contract's fields.
 
-use super::pipeline::RegionOutcome;
+use super::pipeline::{CandidateFit, RegionOutcome};
 use super::score::Verdict;
 use crate::layout::{CandidateScore, FacilityId, Layout, Placement, Pose, ScanRef, Status};
+
+impl From<&CandidateFit> for CandidateScore {
+    fn from(c: &CandidateFit) -> Self {
+        CandidateScore {
+            model: c.model.clone(),
+            rmse_m: c.fit.rmse_m,
+            fitness: c.fit.fitness,
+            coverage: c.fit.coverage,
+        }
+    }
+}
 
 /// The model name of a dummy placement (a box of the region's size).
 pub const DUMMY_MODEL: &str = "dummy";
@@ -54,16 +65,7 @@ pub fn to_layout(
                 }
             };
             p.region = o.region.clone();
-            p.candidates = o
-                .candidates
-                .iter()
-                .map(|c| CandidateScore {
-                    model: c.model.clone(),
-                    rmse_m: c.fit.rmse_m,
-                    fitness: c.fit.fitness,
-                    coverage: c.fit.coverage,
-                })
-                .collect();
+            p.candidates = o.candidates.iter().map(CandidateScore::from).collect();
             p
         })
         .collect();

@@ -125,6 +125,23 @@ pub struct FacilityTrack {
     pub step1_secs: f64,
 }
 
+impl FacilityTrack {
+    /// A facility's record before step 1 ran on it (no figures yet).
+    pub fn new(facility: &str, model: &str, resolution: Resolution) -> Self {
+        FacilityTrack {
+            facility: facility.to_string(),
+            model: model.to_string(),
+            resolution,
+            step1_fitness: 0.0,
+            step1_coverage: 0.0,
+            step1_translation_m: None,
+            step1_rotation_deg: None,
+            step1_moved_surface_m: None,
+            step1_secs: 0.0,
+        }
+    }
+}
+
 /// An unexplained cluster registered in step 2, and who took it.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct SearchedRegion {

@@ -104,17 +104,8 @@ impl<'a> Tracker<'a> {
             .collect();
         self.timings.refine_secs = self.started.elapsed().as_secs_f64();
         for (k, (p, (r, secs))) in self.previous.placements.iter().zip(&step1).enumerate() {
-            let mut f = FacilityTrack {
-                facility: p.facility.clone(),
-                model: p.model.clone(),
-                resolution: Resolution::Tracked,
-                step1_fitness: 0.0,
-                step1_coverage: 0.0,
-                step1_translation_m: None,
-                step1_rotation_deg: None,
-                step1_moved_surface_m: None,
-                step1_secs: *secs,
-            };
+            let mut f = FacilityTrack::new(&p.facility, &p.model, Resolution::Tracked);
+            f.step1_secs = *secs;
             if let Ok(r) = r {
                 f.step1_fitness = r.fit.fitness;
                 f.step1_coverage = r.fit.coverage;
@@ -233,16 +224,7 @@ impl<'a> Tracker<'a> {
                 cand.fit.fitness,
                 cand.fit.coverage,
             );
-            np.candidates = out
-                .candidates
-                .iter()
-                .map(|c| CandidateScore {
-                    model: c.model.clone(),
-                    rmse_m: c.fit.rmse_m,
-                    fitness: c.fit.fitness,
-                    coverage: c.fit.coverage,
-                })
-                .collect();
+            np.candidates = out.candidates.iter().map(CandidateScore::from).collect();
             self.placements.push(np);
             self.facilities[k].resolution = Resolution::Found {
                 region: out.region.clone(),
@@ -421,19 +403,13 @@ impl<'a> Tracker<'a> {
             }
             np.facility = next.to_string();
             next.0 += 1;
-            self.facilities.push(FacilityTrack {
-                facility: np.facility.clone(),
-                model: np.model.clone(),
-                resolution: Resolution::Added {
+            self.facilities.push(FacilityTrack::new(
+                &np.facility,
+                &np.model,
+                Resolution::Added {
                     region: out.region.clone(),
                 },
-                step1_fitness: 0.0,
-                step1_coverage: 0.0,
-                step1_translation_m: None,
-                step1_rotation_deg: None,
-                step1_moved_surface_m: None,
-                step1_secs: 0.0,
-            });
+            ));
             self.placements.push(np);
         }
     }

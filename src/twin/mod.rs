@@ -413,17 +413,7 @@ mod tests {
     use crate::track::Resolution;
 
     fn track_of(id: &str, resolution: Resolution) -> FacilityTrack {
-        FacilityTrack {
-            facility: id.into(),
-            model: "m".into(),
-            resolution,
-            step1_fitness: 0.0,
-            step1_coverage: 0.0,
-            step1_translation_m: None,
-            step1_rotation_deg: None,
-            step1_moved_surface_m: None,
-            step1_secs: 0.0,
-        }
+        FacilityTrack::new(id, "m", resolution)
     }
 
     #[test]
