@@ -96,7 +96,7 @@ pub async fn events(
 pub async fn metrics(State(hub): State<Arc<Hub>>) -> ApiResult<impl IntoResponse> {
     let (scans, facilities, deliveries, queue) = hub
         .db(|s| {
-            let scans = s.scans()?;
+            let scans = s.scan_counts()?;
             let facilities = s
                 .current_layout()?
                 .map(|(_, l)| l.placements)
@@ -111,7 +111,10 @@ pub async fn metrics(State(hub): State<Arc<Hub>>) -> ApiResult<impl IntoResponse
         "# HELP scan2twin_scans Scans in the store by status.\n# TYPE scan2twin_scans gauge\n",
     );
     for status in ["queued", "processing", "done", "failed"] {
-        let n = scans.iter().filter(|s| s.status.as_str() == status).count();
+        let n = scans
+            .iter()
+            .find(|(s, _)| s == status)
+            .map_or(0, |(_, n)| *n);
         extra.push_str(&format!("scan2twin_scans{{status=\"{status}\"}} {n}\n"));
     }
     extra.push_str("# HELP scan2twin_facilities Facilities of the current layout by status.\n# TYPE scan2twin_facilities gauge\n");

@@ -100,15 +100,7 @@ impl Store {
 
     /// Events after `seq`, oldest first, at most `limit`.
     pub fn events_after(&self, seq: i64, limit: usize) -> Result<Vec<StoredEvent>> {
-        let mut stmt = self
-            .conn
-            .prepare("SELECT seq, id, type, time, scan_id, body FROM events WHERE seq > ?1 ORDER BY seq LIMIT ?2")
-            .map_err(|e| self.err(e))?;
-        let rows = stmt
-            .query_map(params![seq, limit as i64], row_to_event)
-            .map_err(|e| self.err(e))?
-            .collect::<rusqlite::Result<Vec<_>>>()
-            .map_err(|e| self.err(e))?;
+        let rows = self.rows("SELECT seq, id, type, time, scan_id, body FROM events WHERE seq > ?1 ORDER BY seq LIMIT ?2", params![seq, limit as i64], row_to_event)?;
         Ok(rows)
     }
 
@@ -129,52 +121,40 @@ impl Store {
 
     /// Deliveries due now, oldest first, at most `limit`.
     pub fn due_deliveries(&self, limit: usize) -> Result<Vec<Delivery>> {
-        let mut stmt = self
-            .conn
-            .prepare(
-                "SELECT e.seq, e.id, e.type, e.time, e.scan_id, e.body, d.webhook, d.attempts
+        let rows = self.rows(
+            "SELECT e.seq, e.id, e.type, e.time, e.scan_id, e.body, d.webhook, d.attempts
                  FROM deliveries d JOIN events e ON e.seq = d.event_seq
                  WHERE d.state = 'pending' AND d.next_attempt_at <= ?1
                  ORDER BY d.next_attempt_at, e.seq LIMIT ?2",
-            )
-            .map_err(|e| self.err(e))?;
-        let rows = stmt
-            .query_map(params![now_rfc3339(), limit as i64], |row| {
+            params![now_rfc3339(), limit as i64],
+            |row| {
                 Ok(Delivery {
                     event: row_to_event(row)?,
                     webhook: row.get(6)?,
                     attempts: row.get(7)?,
                 })
-            })
-            .map_err(|e| self.err(e))?
-            .collect::<rusqlite::Result<Vec<_>>>()
-            .map_err(|e| self.err(e))?;
+            },
+        )?;
         Ok(rows)
     }
 
     /// Deliveries to one webhook due now, oldest first, at most `limit` (the
     /// sender drains each receiver on its own, so a dead one starves no other).
     pub fn due_deliveries_for(&self, webhook: &str, limit: usize) -> Result<Vec<Delivery>> {
-        let mut stmt = self
-            .conn
-            .prepare(
-                "SELECT e.seq, e.id, e.type, e.time, e.scan_id, e.body, d.webhook, d.attempts
+        let rows = self.rows(
+            "SELECT e.seq, e.id, e.type, e.time, e.scan_id, e.body, d.webhook, d.attempts
                  FROM deliveries d JOIN events e ON e.seq = d.event_seq
                  WHERE d.webhook = ?3 AND d.state = 'pending' AND d.next_attempt_at <= ?1
                  ORDER BY d.next_attempt_at, e.seq LIMIT ?2",
-            )
-            .map_err(|e| self.err(e))?;
-        let rows = stmt
-            .query_map(params![now_rfc3339(), limit as i64, webhook], |row| {
+            params![now_rfc3339(), limit as i64, webhook],
+            |row| {
                 Ok(Delivery {
                     event: row_to_event(row)?,
                     webhook: row.get(6)?,
                     attempts: row.get(7)?,
                 })
-            })
-            .map_err(|e| self.err(e))?
-            .collect::<rusqlite::Result<Vec<_>>>()
-            .map_err(|e| self.err(e))?;
+            },
+        )?;
         Ok(rows)
     }
 
@@ -223,15 +203,11 @@ impl Store {
 
     /// Delivery counts by state (`pending`, `delivered`, `dead`), for metrics.
     pub fn delivery_counts(&self) -> Result<Vec<(String, i64)>> {
-        let mut stmt = self
-            .conn
-            .prepare("SELECT state, COUNT(*) FROM deliveries GROUP BY state ORDER BY state")
-            .map_err(|e| self.err(e))?;
-        let rows = stmt
-            .query_map([], |r| Ok((r.get(0)?, r.get(1)?)))
-            .map_err(|e| self.err(e))?
-            .collect::<rusqlite::Result<Vec<_>>>()
-            .map_err(|e| self.err(e))?;
+        let rows = self.rows(
+            "SELECT state, COUNT(*) FROM deliveries GROUP BY state ORDER BY state",
+            [],
+            |r| Ok((r.get(0)?, r.get(1)?)),
+        )?;
         Ok(rows)
     }
 }

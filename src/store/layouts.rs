@@ -152,15 +152,11 @@ impl Store {
 
     /// Every version's header, oldest first.
     pub fn versions(&self) -> Result<Vec<VersionInfo>> {
-        let mut stmt = self
-            .conn
-            .prepare("SELECT version, scan_id, kind, created_at, note FROM layout_versions ORDER BY version")
-            .map_err(|e| self.err(e))?;
-        let rows = stmt
-            .query_map([], row_to_version)
-            .map_err(|e| self.err(e))?
-            .collect::<rusqlite::Result<Vec<_>>>()
-            .map_err(|e| self.err(e))?;
+        let rows = self.rows(
+            "SELECT version, scan_id, kind, created_at, note FROM layout_versions ORDER BY version",
+            [],
+            row_to_version,
+        )?;
         Ok(rows)
     }
 
@@ -190,12 +186,7 @@ impl Store {
 
     /// Every facility ever seen, by id.
     pub fn facilities(&self) -> Result<Vec<FacilityRow>> {
-        let mut stmt = self
-            .conn
-            .prepare("SELECT id, model, status, first_version, last_version, removed_version FROM facilities ORDER BY id")
-            .map_err(|e| self.err(e))?;
-        let rows = stmt
-            .query_map([], |r| {
+        let rows = self.rows("SELECT id, model, status, first_version, last_version, removed_version FROM facilities ORDER BY id", [], |r| {
                 Ok(FacilityRow {
                     id: r.get(0)?,
                     model: r.get(1)?,
@@ -204,10 +195,7 @@ impl Store {
                     last_version: r.get(4)?,
                     removed_version: r.get(5)?,
                 })
-            })
-            .map_err(|e| self.err(e))?
-            .collect::<rusqlite::Result<Vec<_>>>()
-            .map_err(|e| self.err(e))?;
+            })?;
         Ok(rows)
     }
 
@@ -224,19 +212,13 @@ impl Store {
         if known.is_none() {
             return Ok(None);
         }
-        let mut stmt = self
-            .conn
-            .prepare(
-                "SELECT v.version, v.scan_id, v.kind, v.created_at, v.note, p.placement
+        let rows = self.rows(
+            "SELECT v.version, v.scan_id, v.kind, v.created_at, v.note, p.placement
                  FROM placements p JOIN layout_versions v ON v.version = p.version
                  WHERE p.facility = ?1 ORDER BY v.version",
-            )
-            .map_err(|e| self.err(e))?;
-        let rows = stmt
-            .query_map([id], |r| Ok((row_to_version(r)?, r.get::<_, String>(5)?)))
-            .map_err(|e| self.err(e))?
-            .collect::<rusqlite::Result<Vec<_>>>()
-            .map_err(|e| self.err(e))?;
+            [id],
+            |r| Ok((row_to_version(r)?, r.get::<_, String>(5)?)),
+        )?;
         let mut out = Vec::with_capacity(rows.len());
         for (version, text) in rows {
             let placement = serde_json::from_str(&text)
@@ -248,12 +230,10 @@ impl Store {
 
     /// Changes recorded at or after `since` (store time form), oldest first.
     pub fn changes_since(&self, since: &str) -> Result<Vec<StoredChange>> {
-        let mut stmt = self
-            .conn
-            .prepare("SELECT seq, version, scan_id, time, change FROM changes WHERE time >= ?1 ORDER BY seq")
-            .map_err(|e| self.err(e))?;
-        let rows = stmt
-            .query_map([since], |r| {
+        let rows: Vec<(i64, i64, Option<String>, String, String)> = self.rows(
+            "SELECT seq, version, scan_id, time, change FROM changes WHERE time >= ?1 ORDER BY seq",
+            [since],
+            |r| {
                 Ok((
                     r.get(0)?,
                     r.get(1)?,
@@ -261,10 +241,8 @@ impl Store {
                     r.get(3)?,
                     r.get::<_, String>(4)?,
                 ))
-            })
-            .map_err(|e| self.err(e))?
-            .collect::<rusqlite::Result<Vec<(i64, i64, Option<String>, String, String)>>>()
-            .map_err(|e| self.err(e))?;
+            },
+        )?;
         let mut out = Vec::with_capacity(rows.len());
         for (seq, version, scan, time, text) in rows {
             let change = serde_json::from_str(&text)

@@ -126,6 +126,22 @@ impl Store {
         }
     }
 
+    /// Every row of `sql` with `args`, each read by `read`.
+    fn rows<T, P: rusqlite::Params>(
+        &self,
+        sql: &str,
+        args: P,
+        read: impl FnMut(&rusqlite::Row<'_>) -> rusqlite::Result<T>,
+    ) -> Result<Vec<T>> {
+        let mut stmt = self.conn.prepare(sql).map_err(|e| self.err(e))?;
+        let rows = stmt
+            .query_map(args, read)
+            .map_err(|e| self.err(e))?
+            .collect::<rusqlite::Result<Vec<T>>>()
+            .map_err(|e| self.err(e))?;
+        Ok(rows)
+    }
+
     fn damaged(&self, detail: impl std::fmt::Display) -> Error {
         Error::Damaged {
             path: self.path.clone(),

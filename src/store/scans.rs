@@ -234,6 +234,15 @@ impl Store {
         self.scans_where("1")
     }
 
+    /// How many scans are in each status (statuses with none are left out), for metrics.
+    pub fn scan_counts(&self) -> Result<Vec<(String, i64)>> {
+        self.rows(
+            "SELECT status, COUNT(*) FROM scans GROUP BY status ORDER BY status",
+            [],
+            |r| Ok((r.get(0)?, r.get(1)?)),
+        )
+    }
+
     /// Scans waiting or being processed.
     pub fn queue_depth(&self) -> Result<i64> {
         self.conn
@@ -246,17 +255,11 @@ impl Store {
     }
 
     fn scans_where(&self, condition: &str) -> Result<Vec<ScanRow>> {
-        let mut stmt = self
-            .conn
-            .prepare(&format!(
-                "SELECT {COLUMNS} FROM scans WHERE {condition} ORDER BY seq"
-            ))
-            .map_err(|e| self.err(e))?;
-        let rows = stmt
-            .query_map([], row_to_scan)
-            .map_err(|e| self.err(e))?
-            .collect::<rusqlite::Result<Vec<_>>>()
-            .map_err(|e| self.err(e))?;
+        let rows = self.rows(
+            &format!("SELECT {COLUMNS} FROM scans WHERE {condition} ORDER BY seq"),
+            [],
+            row_to_scan,
+        )?;
         Ok(rows)
     }
 }
