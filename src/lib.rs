@@ -4,6 +4,7 @@
 //!
 //! ```text
 //! scan file ─► io (read any format) ─► cloud (PointCloud, voxel, normals, crop)
+//!           ─► align (a rescan into the site frame of the last layout)
 //!           ─► segment (structure out, clusters → regions)
 //!           ─► register (candidates from library → coarse → fine → score)
 //!           ─► track (previous layout: re-register from last poses, keep facility ids)
@@ -16,6 +17,7 @@
 //! defaults and returns a result that says what went wrong instead of panicking.
 
 pub mod alerts;
+pub mod align;
 pub mod api;
 pub mod cloud;
 pub mod config;

@@ -131,6 +131,37 @@ impl Placement {
     pub fn pose(&self) -> Pose {
         Pose::from_rows(&self.world_from_model)
     }
+
+    /// Moves the placement to `pose`, with its derived fields.
+    pub fn set_pose(&mut self, pose: &Pose) {
+        self.world_from_model = pose.to_rows();
+        self.position_mm = pose.translation().map(|v| v * 1000.0);
+        self.yaw_deg = pose.yaw_deg();
+    }
+}
+
+/// How a scan was put into the site frame (`alignment` of layout.json).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum AlignStatus {
+    /// Moved into the site frame by `site_from_scan`.
+    Aligned,
+    /// Already in the site frame (or a first scan, which defines it).
+    Identity,
+    /// Two distinct poses explain the scan about equally: not used.
+    Ambiguous,
+}
+
+/// The figures of a scan's site alignment.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Alignment {
+    pub status: AlignStatus,
+    /// RMS distance of the explained scan points to the facilities' surfaces (m).
+    pub rmse_m: f64,
+    /// Share of the scan's points above the floor that the last layout's
+    /// facilities explain at the chosen pose (moved machines, walls and clutter are not).
+    #[serde(default)]
+    pub explained: f64,
 }
 
 /// A layout: every facility of a hall as seen in one scan.
@@ -139,6 +170,12 @@ pub struct Layout {
     pub units: String,
     #[serde(default)]
     pub scan: ScanRef,
+    /// The rigid transform that took the scan into the site frame (row-major 4×4);
+    /// identity for a first scan or a scan already in it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub site_from_scan: Option<[[f64; 4]; 4]>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub alignment: Option<Alignment>,
     pub placements: Vec<Placement>,
 }
 
@@ -147,6 +184,8 @@ impl Default for Layout {
         Layout {
             units: "m".into(),
             scan: ScanRef::default(),
+            site_from_scan: None,
+            alignment: None,
             placements: Vec::new(),
         }
     }

@@ -70,8 +70,8 @@ pub fn to_layout(
         })
         .collect();
     Layout {
-        units: "m".into(),
         scan,
         placements,
+        ..Layout::default()
     }
 }

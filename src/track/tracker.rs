@@ -15,7 +15,7 @@ use super::shapes::{keep_unmoved_poses, placement_of, shape_of};
 use super::visibility::{judge_by_floor, judge_by_rays, RangeImages};
 use super::{FacilityTrack, Resolution, SearchedRegion, TrackOutcome, TrackParams, TrackTimings};
 use crate::cloud::PointCloud;
-use crate::layout::{CandidateScore, FacilityId, Layout, Placement, Pose, ScanRef, Status};
+use crate::layout::{CandidateScore, FacilityId, Layout, Placement, Pose, Status};
 use crate::register::bank::ModelBank;
 use crate::register::pipeline::{register_regions, RegionOutcome};
 use crate::register::score::Verdict;
@@ -423,8 +423,8 @@ impl<'a> Tracker<'a> {
         TrackOutcome {
             layout: Layout {
                 units: self.previous.units.clone(),
-                scan: ScanRef::default(),
                 placements: self.placements,
+                ..Layout::default()
             },
             searched,
             facilities: self.facilities,

@@ -90,7 +90,7 @@ pub fn apply_edit(
         pose = p.pose();
     }
     let moved = pose.to_rows() != before;
-    set_pose(p, &pose);
+    p.set_pose(&pose);
     if edit.model.is_some() || moved || edit.confirm == Some(true) {
         p.confirmed = true;
         if p.model != crate::register::layout::DUMMY_MODEL {
@@ -114,12 +114,6 @@ pub fn apply_edit(
         after: Some(p.world_from_model),
     };
     Ok((out, change))
-}
-
-fn set_pose(p: &mut Placement, pose: &Pose) {
-    p.world_from_model = pose.to_rows();
-    p.position_mm = pose.translation().map(|v| v * 1000.0);
-    p.yaw_deg = pose.yaw_deg();
 }
 
 /// `model` placed from `start`: for a dummy, the model's footprint centre and

@@ -19,6 +19,9 @@ pub enum Error {
     EmptyLibrary(PathBuf),
     #[error(transparent)]
     Library(#[from] crate::library::Error),
+    /// Two distinct poses put the scan into the site frame about equally well.
+    #[error("{}: the scan cannot be aligned to the site unambiguously (two distinct poses explain it about equally; the best explains {:.0} % of its points above the floor); rescan with more of the hall in view, or give the scan in the site frame", .file.display(), .explained * 100.0)]
+    Ambiguous { file: PathBuf, explained: f64 },
 }
 
 impl Error {
@@ -30,7 +33,7 @@ impl Error {
                 ErrorKind::NotFound | ErrorKind::UnexpectedEof | ErrorKind::InvalidData
             ),
             Error::Read(_) => true,
-            Error::NoPoints(_) => true,
+            Error::NoPoints(_) | Error::Ambiguous { .. } => true,
             Error::NoLibrary(_) | Error::EmptyLibrary(_) | Error::Library(_) => false,
         }
     }

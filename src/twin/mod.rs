@@ -6,8 +6,8 @@
 //! next layout:
 //!
 //! ```text
-//! read ─► (no layout yet)  segment ─► register every region  ─► layout
-//!     └─► (a layout)       track from the last poses          ─► layout ─► diff
+//! read ─► (no layout yet)  segment ─► register every region            ─► layout
+//!     └─► (a layout)       align to its site ─► track from the last poses ─► layout ─► diff
 //! ```
 //!
 //! The CLI (`register`, `demo`) and the daemon (`serve`) are thin edges around
@@ -24,9 +24,10 @@ use std::time::Instant;
 
 use serde::Serialize;
 
+use crate::align::{align_to_site, into_site, settle, AlignParams, SiteAlignment};
 use crate::cloud::PointCloud;
 use crate::io::read_cloud;
-use crate::layout::{diff, Diff, DiffParams, FacilityId, Layout, ScanRef};
+use crate::layout::{diff, AlignStatus, Diff, DiffParams, FacilityId, Layout, ScanRef};
 use crate::library::{import::sha256_file, Library};
 use crate::register::bank::ModelBank;
 use crate::register::layout::to_layout;
@@ -41,6 +42,8 @@ pub use error::Error;
 /// Every setting a scan's processing reads, with the defaults of each step.
 #[derive(Debug, Clone, Default)]
 pub struct TwinParams {
+    /// Site alignment of rescans.
+    pub align: AlignParams,
     pub segment: SegmentParams,
     /// Registration of first scans; tracking registers its new clusters with
     /// `track.register`, which [`TwinParams::with_register`] keeps equal.
@@ -78,6 +81,8 @@ pub struct ScanInput {
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize)]
 pub struct StageTimings {
     pub read_secs: f64,
+    /// Site alignment of a rescan.
+    pub align_secs: f64,
     pub segment_secs: f64,
     /// Registration of first-scan regions, or tracking less its segmentation.
     pub register_secs: f64,
@@ -203,30 +208,79 @@ impl Twin {
         let span = tracing::info_span!("scan", id = scan.id.as_deref().unwrap_or("-"), file = %scan.path.display());
         let _enter = span.enter();
         let started = Instant::now();
-        let mut timings = StageTimings::default();
         let file = read_cloud(&scan.path)?;
         if file.cloud.is_empty() {
             return Err(Error::NoPoints(scan.path.clone()));
         }
-        let cloud = file.cloud;
-        timings.read_secs = started.elapsed().as_secs_f64();
+        let read_secs = started.elapsed().as_secs_f64();
         let scan_ref = ScanRef {
             file: absolute(&scan.path).display().to_string(),
-            points: cloud.len() as u64,
+            points: file.cloud.len() as u64,
             sha256: sha256_file(&scan.path)?,
             id: scan.id.clone(),
             time: scan.time.clone(),
         };
+        let mut report = self.process_cloud(file.cloud, scan_ref, scan, previous)?;
+        report.timings.read_secs = read_secs;
+        report.timings.total_secs = started.elapsed().as_secs_f64();
+        Ok(report)
+    }
+
+    /// [`Twin::process`] on a cloud already in memory (`scan.path` is only named
+    /// in messages; `scan_ref` is what the layout records).
+    pub fn process_cloud(
+        &self,
+        mut cloud: PointCloud,
+        scan_ref: ScanRef,
+        scan: &ScanInput,
+        previous: Option<&Layout>,
+    ) -> Result<ScanReport, Error> {
+        let started = Instant::now();
+        let mut timings = StageTimings::default();
         let previous = previous.filter(|l| !l.placements.is_empty());
         let mut report = match previous {
-            None => self.register_first(&cloud, scan, scan_ref, &mut timings),
+            None => {
+                let mut report = self.register_first(&cloud, scan, scan_ref, &mut timings);
+                set_alignment(&mut report.layout, &SiteAlignment::identity());
+                report
+            }
             Some(previous) => {
+                let site = align_to_site(&cloud, previous, &self.bank, &self.params.align);
+                timings.align_secs = site.secs;
+                if site.alignment.status == AlignStatus::Ambiguous {
+                    return Err(Error::Ambiguous {
+                        file: scan.path.clone(),
+                        explained: site.alignment.explained,
+                    });
+                }
+                into_site(&mut cloud, &site.site_from_scan);
                 let t = Instant::now();
                 let out = track(&cloud, previous, &self.bank, &self.params.track);
                 timings.segment_secs = out.timings.segment_secs;
                 timings.register_secs = t.elapsed().as_secs_f64() - out.timings.segment_secs;
                 let mut layout = out.layout;
                 layout.scan = scan_ref;
+                let mut site = site;
+                if site.alignment.status == AlignStatus::Aligned {
+                    let tracked: Vec<&str> = out
+                        .facilities
+                        .iter()
+                        .filter(|f| f.resolution == crate::track::Resolution::Tracked)
+                        .map(|f| f.facility.as_str())
+                        .collect();
+                    if let Some(s) = settle(
+                        previous,
+                        &mut layout,
+                        &tracked,
+                        &self.bank,
+                        &self.params.align.settle,
+                    ) {
+                        tracing::info!(agreeing = s.agreeing, shift_m = ?s.correction.translation(), yaw_deg = s.correction.yaw_deg(), "alignment settled on the facilities that stayed");
+                        into_site(&mut cloud, &s.correction);
+                        site.site_from_scan = s.correction.compose(&site.site_from_scan);
+                    }
+                }
+                set_alignment(&mut layout, &site);
                 keep_manual(previous, &mut layout);
                 let mut facilities = out.facilities;
                 if let Some(floor) = scan.next_facility {
@@ -314,6 +368,12 @@ impl Twin {
             points: Arc::new(points),
         }
     }
+}
+
+/// Records in `layout` how its scan was put into the site frame.
+fn set_alignment(layout: &mut Layout, site: &SiteAlignment) {
+    layout.site_from_scan = Some(site.site_from_scan.to_rows());
+    layout.alignment = Some(site.alignment);
 }
 
 /// Gives new facilities ids from `floor` on, so an id a removed facility had
