@@ -13,15 +13,15 @@
 //! 2. Coarse: the floor plans of both (cells with points in a band above the
 //!    floor) are correlated over every yaw by FFT ([`coarse::search`]): the few
 //!    best yaw/shift peaks, wherever the scan lies.
-//! 3. Fine: from each peak, and from the identity, robust 4-DOF GICP of the
-//!    scan's band points onto the facilities' model surfaces, shrinking the
-//!    correspondence distance so moved machines, walls and clutter fall out.
-//! 4. Decision: the identity is kept ([`AlignStatus::Identity`]) when it
-//!    explains the scan about as well as the best hypothesis and the best
-//!    refinement of it moves the scan less than the tracking thresholds; a best
-//!    hypothesis that a distinct one explains about as well is
-//!    [`AlignStatus::Ambiguous`] — the scan is not used rather than given a
-//!    wrong layout; otherwise it is [`AlignStatus::Aligned`].
+//!    Each peak, and the identity, is polished on finer plans (0.25 m, 0.1 m).
+//! 3. Decision: the identity is kept ([`AlignStatus::Identity`]) when its plan
+//!    overlap is about the best one's, or the best is the identity give or
+//!    take a cell; a best hypothesis that a distinct one matches about as well
+//!    is [`AlignStatus::Ambiguous`] — the scan is refused rather than given a
+//!    wrong layout; otherwise the best is refined and [`AlignStatus::Aligned`].
+//! 4. Fine: robust 4-DOF GICP of the scan's band points onto the facilities'
+//!    model surfaces, the correspondence distance shrinking below a creeping
+//!    machine's few centimetres, so moved machines, walls and clutter fall out.
 //! 5. After tracking, an aligned scan is settled on the facilities that stayed
 //!    ([`settle`]): their common pose change is the alignment's residual.
 
@@ -53,7 +53,7 @@ pub struct AlignParams {
     /// A plan cell with points in this band too is structure (walls, columns,
     /// tall racks run through both) and left out on both sides (m). Default [2.5, 4.0].
     pub structure_m: [f64; 2],
-    /// Coarse peaks polished on the finer plans. Default 6.
+    /// Coarse peaks polished on the finer plans. Default 12.
     pub peaks: usize,
     /// Voxel of the scan's band points for the fine step (m). Default 0.05.
     pub source_voxel_m: f32,
@@ -91,7 +91,7 @@ impl Default for AlignParams {
             yaw_step_deg: 3.0,
             band_m: [0.3, 2.5],
             structure_m: [2.5, 4.0],
-            peaks: 6,
+            peaks: 12,
             source_voxel_m: 0.05,
             max_source_points: 30_000,
             target_voxel_m: 0.03,
@@ -196,21 +196,18 @@ pub fn align_to_site(
         .max_by(|&a, &b| polished[a].overlap.total_cmp(&polished[b].overlap))
         .unwrap_or(0);
     let best = polished[best_index];
-    let keep_identity = identity_score >= params.identity_share * best.overlap;
-    let rival = polished.iter().enumerate().any(|(i, p)| {
-        i != best_index
+    // The identity stands when it explains about as much as the best, or the
+    // best is the identity give or take a cell (the plans cannot tell apart).
+    let keep_identity = identity_score >= params.identity_share * best.overlap
+        || !distinct_peaks(&polished[0], &best, &plans.fine, params)
+            && polished[0].overlap >= params.identity_share * best.overlap;
+    let rival = polished.iter().enumerate().find(|(i, p)| {
+        *i != best_index
             && p.overlap >= params.ambiguity_share * best.overlap
             && distinct_peaks(p, &best, &plans.fine, params)
     });
-    let dz = target.floor_z - source.floor_z;
-    let start = if keep_identity {
-        Isometry3::from_parts(Translation3::from(o_s - o_t), UnitQuaternion::identity())
-    } else {
-        Isometry3::from_parts(
-            Translation3::new(best.shift_m[0], best.shift_m[1], dz),
-            UnitQuaternion::from_axis_angle(&Vector3::z_axis(), best.yaw_deg.to_radians()),
-        )
-    };
+    tracing::debug!(?best, ?rival, keep_identity, "decision");
+    let rival = rival.is_some();
     let prepared = PreparedCloud::new(
         &source.points,
         None,
@@ -220,35 +217,63 @@ pub fn align_to_site(
         },
     )
     .strided_source(params.max_source_points);
-    let refined = refine(&prepared, &target.surface, &start, params);
-    let pose = Pose(Translation3::from(o_t) * refined.local * Translation3::from(-o_s));
-    let small = pose.translation_to(&Pose::identity()) < params.identity_m
-        && pose.rotation_to_deg(&Pose::identity()) < params.identity_deg;
-    let status = if keep_identity && small {
-        AlignStatus::Identity
-    } else if !keep_identity && rival {
-        AlignStatus::Ambiguous
-    } else if small {
-        AlignStatus::Identity
+    let (pose, status, fit) = if keep_identity {
+        // Trusted as it is: tracking re-registers every facility anyway, and
+        // settling corrects a frame that is off by more than the tolerances.
+        let local =
+            Isometry3::from_parts(Translation3::from(o_s - o_t), UnitQuaternion::identity());
+        let (explained, rmse_m) = icp::evaluate(
+            &prepared.points,
+            &target.surface,
+            &local,
+            params.explained_m,
+        );
+        let fit = Hypothesis {
+            local,
+            explained,
+            rmse_m,
+        };
+        (Pose::identity(), AlignStatus::Identity, fit)
     } else {
-        AlignStatus::Aligned
-    };
-    let out = SiteAlignment {
-        site_from_scan: if status == AlignStatus::Identity {
+        let dz = target.floor_z - source.floor_z;
+        let start = Isometry3::from_parts(
+            Translation3::new(best.shift_m[0], best.shift_m[1], dz),
+            UnitQuaternion::from_axis_angle(&Vector3::z_axis(), best.yaw_deg.to_radians()),
+        );
+        let fit = refine(&prepared, &target.surface, &start, params);
+        let pose = Pose(Translation3::from(o_t) * fit.local * Translation3::from(-o_s));
+        let status = if rival {
+            AlignStatus::Ambiguous
+        } else if is_small(&pose, params) {
+            AlignStatus::Identity
+        } else {
+            AlignStatus::Aligned
+        };
+        let pose = if status == AlignStatus::Identity {
             Pose::identity()
         } else {
             pose
-        },
+        };
+        (pose, status, fit)
+    };
+    let out = SiteAlignment {
+        site_from_scan: pose,
         alignment: Alignment {
             status,
-            rmse_m: refined.rmse_m,
-            explained: refined.explained,
+            rmse_m: fit.rmse_m,
+            explained: fit.explained,
         },
         hypotheses: polished.len(),
         secs: started.elapsed().as_secs_f64(),
     };
     log(&out);
     out
+}
+
+/// A transform within the identity tolerances (too small to tell from noise).
+pub fn is_small(pose: &Pose, params: &AlignParams) -> bool {
+    pose.translation_to(&Pose::identity()) < params.identity_m
+        && pose.rotation_to_deg(&Pose::identity()) < params.identity_deg
 }
 
 fn log(out: &SiteAlignment) {

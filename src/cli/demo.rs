@@ -4,7 +4,8 @@
 //! files under `--models`), simulates a factory hall and a rescan of it with
 //! known changes, registers both scans automatically (segmentation, candidate
 //! models, registration), diffs the two layouts and prints a short report with
-//! the files it wrote.
+//! the files it wrote — and scores itself: every true change found or missed,
+//! every false one.
 
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -14,6 +15,7 @@ use anyhow::{Context, Result};
 use scan2twin::library::{shape::read_shape, ImportSettings, Library};
 use scan2twin::mesh::{parametric, stl_write::write_stl, ModelShape};
 use scan2twin::segment::RegionsFile;
+use scan2twin::sim::score::{score_rescan, IdMap};
 use scan2twin::sim::{self, Candidate, GroundTruth, RandomSceneParams, RescanParams};
 use scan2twin::twin::{ScanInput, Twin};
 
@@ -83,6 +85,8 @@ pub struct DemoScans {
     pub machines: usize,
     pub points: [usize; 2],
     pub true_changes: Vec<scan2twin::sim::truth::TrueChange>,
+    /// The ground truth of each scan.
+    pub truth: [GroundTruth; 2],
 }
 
 /// Simulates the demo hall (`out/scan1.ply`) and its rescan (`out/scan2.ply`).
@@ -101,28 +105,21 @@ pub fn simulate_pair(
     let scene = sim::random_scene(candidates, &params, seed).context("drawing the demo hall")?;
     let scan1 = out.join("scan1.ply");
     let sim1 = sim::simulate(&scene)?;
-    sim::write_outputs(
-        &scan1,
-        &sim1,
-        &GroundTruth::of_scene(&scene, Some(&sim1)),
-        None,
-    )?;
+    let truth1 = GroundTruth::of_scene(&scene, Some(&sim1));
+    sim::write_outputs(&scan1, &sim1, &truth1, None)?;
     let rescan = sim::rescan(&scene, candidates, seed + 1, &RescanParams::default())
         .context("generating the rescan")?;
     let scan2 = out.join("scan2.ply");
     let sim2 = sim::simulate(&rescan.scene)?;
-    sim::write_outputs(
-        &scan2,
-        &sim2,
-        &GroundTruth::of_scene(&rescan.scene, Some(&sim2)),
-        Some(&rescan.changes),
-    )?;
+    let truth2 = GroundTruth::of_scene(&rescan.scene, Some(&sim2));
+    sim::write_outputs(&scan2, &sim2, &truth2, Some(&rescan.changes))?;
     Ok(DemoScans {
         scan1,
         scan2,
         machines: scene.objects.len(),
         points: [sim1.cloud.len(), sim2.cloud.len()],
         true_changes: rescan.changes.changes,
+        truth: [truth1, truth2],
     })
 }
 
@@ -213,19 +210,42 @@ pub fn run(args: &Args, settings: &scan2twin::config::Settings) -> Result<()> {
     }
     println!("changes found ({}):", d.changes.len());
     for c in &d.changes {
-        let motion = match (c.translation_m, c.rotation_deg) {
-            (Some(t), Some(r)) => format!(" by {t:.2} m, {r:.1}°"),
-            _ => String::new(),
-        };
-        println!("  {:?} {} {}{}", c.kind, c.facility, c.model, motion);
+        println!("  {}", describe(c));
     }
+    // 5. The demo scores itself: the twin's ids mapped to the simulator's.
+    let centre = |p: &scan2twin::layout::Placement| twin.footprint_centre(p);
+    let ids = IdMap::by_footprint(layout1, &data.truth[0], &centre, 1.0);
+    let score = score_rescan(
+        &d,
+        layout2,
+        &ids,
+        &data.true_changes,
+        &data.truth[1],
+        &centre,
+        0.5,
+    );
     println!(
-        "true changes ({}, the simulator's own facility ids):",
+        "against the simulator's truth ({} true changes; its ids in brackets):",
         data.true_changes.len()
     );
-    for c in &data.true_changes {
-        println!("  {:?} {} {}", c.kind, c.facility, c.model);
+    for (c, facility) in &score.found {
+        println!(
+            "  found  {:?} {facility} [{}] {}",
+            c.kind, c.facility, c.model
+        );
     }
+    for c in &score.missed {
+        println!("  MISSED {:?} [{}] {}", c.kind, c.facility, c.model);
+    }
+    for c in &score.false_changes {
+        println!("  FALSE  {}", describe(c));
+    }
+    println!(
+        "score: {}/{} true changes found, {} false",
+        score.found.len(),
+        data.true_changes.len(),
+        score.false_changes.len()
+    );
     println!(
         "timings: library {library_secs:.2} s, simulation {simulate_secs:.2} s, total {:.2} s",
         started.elapsed().as_secs_f64()
@@ -239,4 +259,13 @@ pub fn run(args: &Args, settings: &scan2twin::config::Settings) -> Result<()> {
         );
     }
     Ok(())
+}
+
+/// One reported change as a line: kind, facility, model and motion.
+fn describe(c: &scan2twin::layout::Change) -> String {
+    let motion = match (c.translation_m, c.rotation_deg) {
+        (Some(t), Some(r)) => format!(" by {t:.2} m, {r:.1}°"),
+        _ => String::new(),
+    };
+    format!("{:?} {} {}{}", c.kind, c.facility, c.model, motion)
 }

@@ -12,6 +12,7 @@
 //! - [`layout`]: random non-overlapping upright layouts and station positions.
 //! - [`rescan`]: a changed scene and the list of true changes.
 //! - [`truth`]: `gt.json` and `changes.json`.
+//! - [`score`]: a rescan's diff judged against the true changes.
 //! - [`shapes`]: generated boxes and machines for tests and benchmarks.
 //! - [`footprint`], [`pose`]: floor outlines and rigid poses.
 
@@ -21,6 +22,7 @@ pub mod pose;
 pub mod rescan;
 pub mod scanner;
 pub mod scene;
+pub mod score;
 pub mod shapes;
 pub mod truth;
 

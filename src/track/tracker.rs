@@ -363,7 +363,14 @@ impl<'a> Tracker<'a> {
                     self.cloud.origin,
                     &params.visibility,
                 ),
-                None => judge_by_floor(self.cloud, &self.index, entry, &old, &params.visibility),
+                None => judge_by_floor(
+                    self.cloud,
+                    &self.index,
+                    samples,
+                    entry,
+                    &old,
+                    &params.visibility,
+                ),
             });
             match evidence {
                 Some(e) if e.empty => {

@@ -38,6 +38,8 @@ pub struct VisibilityParams {
     pub max_occupied: f64,
     /// Without stations: footprint cell (m). Default 0.2.
     pub floor_cell_m: f64,
+    /// Without stations: a cell is occupied with at least this many points on it. Default 3.
+    pub floor_min_object_points: usize,
 }
 
 impl Default for VisibilityParams {
@@ -51,6 +53,7 @@ impl Default for VisibilityParams {
             min_seen_through: 0.5,
             max_occupied: 0.1,
             floor_cell_m: 0.2,
+            floor_min_object_points: 3,
         }
     }
 }
@@ -201,9 +204,19 @@ pub fn judge_by_rays(
 }
 
 /// Without stations: floor seen inside the old footprint and nothing standing on it.
+///
+/// The footprint is the model's own: the floor cells under its `samples`
+/// (model frame), not its box, so a neighbour reaching into the box of an
+/// L-shaped cell or an open rack does not count. A cell is floor when a point
+/// lies within 5 cm of the old base, occupied when at least
+/// `floor_min_object_points` stand above the floor clearance and below the
+/// model's top (a stray point or a cable is not a machine). Empty when the floor
+/// was seen in at least `min_seen_through` of the cells and at most
+/// `max_occupied` of them are occupied — the same shares the rays use.
 pub fn judge_by_floor(
     cloud: &PointCloud,
     index: &CropIndex,
+    samples: &[[f32; 3]],
     entry: &ModelEntry,
     old: &Pose,
     params: &VisibilityParams,
@@ -212,32 +225,49 @@ pub fn judge_by_floor(
     let cell = params.floor_cell_m.max(0.01);
     let nx = (((entry.max[0] - entry.min[0]) / cell).ceil() as usize).max(1);
     let ny = (((entry.max[1] - entry.min[1]) / cell).ceil() as usize).max(1);
-    let (mut floor, mut object) = (vec![false; nx * ny], vec![false; nx * ny]);
+    let cell_of = |x: f64, y: f64| -> Option<usize> {
+        let (u, v) = ((x - entry.min[0]) / cell, (y - entry.min[1]) / cell);
+        (u >= 0.0 && v >= 0.0 && u < nx as f64 && v < ny as f64)
+            .then(|| v as usize * nx + u as usize)
+    };
+    let mut footprint = vec![false; nx * ny];
+    for s in samples {
+        if let Some(c) = cell_of(s[0] as f64, s[1] as f64) {
+            footprint[c] = true;
+        }
+    }
+    if samples.is_empty() {
+        footprint.iter_mut().for_each(|f| *f = true);
+    }
+    let (mut floor, mut object) = (vec![false; nx * ny], vec![0usize; nx * ny]);
     let model_from_world = old.inverse();
     for i in index.indices(cloud, &bounds.expanded(0.1)) {
         let m = model_from_world.apply(cloud.world(i));
-        let (u, v) = ((m[0] - entry.min[0]) / cell, (m[1] - entry.min[1]) / cell);
-        if u < 0.0 || v < 0.0 || u >= nx as f64 || v >= ny as f64 {
+        let Some(c) = cell_of(m[0], m[1]) else {
             continue;
-        }
-        let c = v as usize * nx + u as usize;
+        };
         let h = m[2] - entry.min[2];
         if h.abs() <= 0.05 {
             floor[c] = true;
         } else if h > params.floor_clearance_m && m[2] <= entry.max[2] {
-            object[c] = true;
+            object[c] += 1;
         }
     }
-    let n = nx * ny;
-    let seen = floor.iter().filter(|f| **f).count();
-    let occupied = object.iter().filter(|f| **f).count();
+    let cells: Vec<usize> = (0..nx * ny).filter(|&c| footprint[c]).collect();
+    let n = cells.len();
+    let seen = cells.iter().filter(|&&c| floor[c]).count();
+    let occupied = cells
+        .iter()
+        .filter(|&&c| object[c] >= params.floor_min_object_points)
+        .count();
     PlaceEvidence {
         samples: n,
         seen_through: seen,
         blocked: 0,
         occupied,
-        empty: seen as f64 >= params.min_seen_through * n as f64
-            && occupied as f64 <= 0.05 * n as f64,
+        empty: n > 0
+            && seen as f64 >= params.min_seen_through * n as f64
+            && occupied as f64 <= params.max_occupied * n as f64,
     }
 }
 
@@ -336,5 +366,49 @@ mod tests {
         cloud.sensor_origins[0].points = 0..n;
         let e = judge(&cloud);
         assert!(!e.empty && e.seen_through == 0, "{e:?}");
+    }
+
+    /// A merged scan (no stations): the floor around (5, 0) and `extra` points.
+    fn floor_judged(extra: &[[f32; 3]]) -> PlaceEvidence {
+        let mut pts = Vec::new();
+        for i in 0..60 {
+            for j in 0..60 {
+                pts.push([3.5 + i as f32 * 0.05, -1.5 + j as f32 * 0.05, 0.0]);
+            }
+        }
+        pts.extend_from_slice(extra);
+        let cloud = PointCloud::from_points([0.0; 3], pts);
+        let index = CropIndex::build(&cloud, 1.0);
+        let (entry, samples) = cube();
+        let old = Pose::from_xyz_yaw([5.0, 0.0, 0.0], 0.0);
+        judge_by_floor(
+            &cloud,
+            &index,
+            &samples,
+            &entry,
+            &old,
+            &VisibilityParams::default(),
+        )
+    }
+
+    #[test]
+    fn without_stations_a_bare_floor_is_empty_even_with_stray_points() {
+        let strays = [[4.5, 0.0, 0.5], [5.5, 0.3, 0.7], [4.52, -0.4, 0.2]];
+        let e = floor_judged(&strays);
+        assert!(e.empty && e.samples > 0, "{e:?}");
+    }
+
+    #[test]
+    fn without_stations_a_standing_machine_is_not_empty() {
+        let mut faces = Vec::new();
+        for i in 0..20 {
+            for j in 0..20 {
+                let (u, v) = (-0.5 + i as f32 * 0.05, 0.1 + j as f32 * 0.045);
+                faces.push([4.5, u, v]);
+                faces.push([5.5, u, v]);
+            }
+        }
+        let e = floor_judged(&faces);
+        assert!(!e.empty, "{e:?}");
     }
 }

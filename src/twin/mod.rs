@@ -24,7 +24,7 @@ use std::time::Instant;
 
 use serde::Serialize;
 
-use crate::align::{align_to_site, into_site, settle, AlignParams, SiteAlignment};
+use crate::align::{align_to_site, into_site, is_small, settle, AlignParams, SiteAlignment};
 use crate::cloud::PointCloud;
 use crate::io::read_cloud;
 use crate::layout::{diff, AlignStatus, Diff, DiffParams, FacilityId, Layout, ScanRef};
@@ -168,6 +168,21 @@ impl Twin {
         &self.library_path
     }
 
+    /// The footprint centre (x, y) of a placement: its model's box centre at its
+    /// pose (a dummy's box is centred on its pose).
+    pub fn footprint_centre(&self, p: &crate::layout::Placement) -> [f64; 2] {
+        let centre = self
+            .bank
+            .entries()
+            .iter()
+            .find(|e| e.name == p.model)
+            .map_or([0.0; 3], |e| {
+                std::array::from_fn(|k| 0.5 * (e.min[k] + e.max[k]))
+            });
+        let w = p.pose().apply(centre);
+        [w[0], w[1]]
+    }
+
     /// Prepares every model's pyramids and features at the levels its own size
     /// gives (those tracking and machine-sized regions use), so the first scan
     /// does not pay for them. Returns how many models were prepared.
@@ -261,25 +276,13 @@ impl Twin {
                 let mut layout = out.layout;
                 layout.scan = scan_ref;
                 let mut site = site;
-                if site.alignment.status == AlignStatus::Aligned {
-                    let tracked: Vec<&str> = out
-                        .facilities
-                        .iter()
-                        .filter(|f| f.resolution == crate::track::Resolution::Tracked)
-                        .map(|f| f.facility.as_str())
-                        .collect();
-                    if let Some(s) = settle(
-                        previous,
-                        &mut layout,
-                        &tracked,
-                        &self.bank,
-                        &self.params.align.settle,
-                    ) {
-                        tracing::info!(agreeing = s.agreeing, shift_m = ?s.correction.translation(), yaw_deg = s.correction.yaw_deg(), "alignment settled on the facilities that stayed");
-                        into_site(&mut cloud, &s.correction);
-                        site.site_from_scan = s.correction.compose(&site.site_from_scan);
-                    }
-                }
+                self.settle(
+                    previous,
+                    &mut layout,
+                    &out.facilities,
+                    &mut site,
+                    &mut cloud,
+                );
                 set_alignment(&mut layout, &site);
                 keep_manual(previous, &mut layout);
                 let mut facilities = out.facilities;
@@ -311,6 +314,37 @@ impl Twin {
             "scan processed"
         );
         Ok(report)
+    }
+
+    /// Settles the alignment on the facilities step 1 tracked ([`settle`]). A
+    /// scan taken as in the site frame is corrected only when they say it is off
+    /// by more than the identity tolerances.
+    fn settle(
+        &self,
+        previous: &Layout,
+        layout: &mut Layout,
+        facilities: &[FacilityTrack],
+        site: &mut SiteAlignment,
+        cloud: &mut PointCloud,
+    ) {
+        let tracked: Vec<&str> = facilities
+            .iter()
+            .filter(|f| f.resolution == crate::track::Resolution::Tracked)
+            .map(|f| f.facility.as_str())
+            .collect();
+        let params = &self.params.align;
+        let mut settled = layout.clone();
+        let Some(s) = settle(previous, &mut settled, &tracked, &self.bank, &params.settle) else {
+            return;
+        };
+        if site.alignment.status == AlignStatus::Identity && is_small(&s.correction, params) {
+            return;
+        }
+        tracing::info!(agreeing = s.agreeing, shift_m = ?s.correction.translation(), yaw_deg = s.correction.yaw_deg(), "alignment settled on the facilities that stayed");
+        into_site(cloud, &s.correction);
+        site.site_from_scan = s.correction.compose(&site.site_from_scan);
+        site.alignment.status = AlignStatus::Aligned;
+        *layout = settled;
     }
 
     /// A first scan: the given regions, or automatic segmentation, each registered.
