@@ -291,6 +291,22 @@ fn main() {
         let truth = re.changes.changes.clone();
         if wants("tls") || wants("merged") || wants("own_frame") {
             let scan = sim::simulate(&re.scene).expect("simulate");
+            let counts = scan.points_per_object(re.scene.objects.len());
+            let seen: Vec<String> = truth
+                .iter()
+                .filter_map(|c| {
+                    let k = re
+                        .scene
+                        .objects
+                        .iter()
+                        .position(|o| o.facility == c.facility)?;
+                    Some(format!(
+                        "{:?} {} {}: {} points",
+                        c.kind, c.facility, c.model, counts[k]
+                    ))
+                })
+                .collect();
+            println!("   changed machines in the tls rescan: {}", seen.join("; "));
             if wants("tls") {
                 let (ok, _) = judge(&case, "tls", &truth, &re.scene, scan.cloud.clone());
                 tally("tls", ok);

@@ -62,6 +62,9 @@ pub struct TrackParams {
     pub explain_grow_m: f64,
     /// Fewer unexplained points than this in a cluster make no new facility. Default 300.
     pub min_new_points: usize,
+    /// A lost facility may still claim a cluster with this many (a machine moved
+    /// where it is barely seen). Default 100.
+    pub min_claim_points: usize,
     /// A lost facility claims a cluster where its model's score is at least this
     /// share of the cluster's best. Default 0.8.
     pub claim_share: f64,
@@ -84,6 +87,7 @@ impl Default for TrackParams {
             explained_share: 0.7,
             explain_grow_m: 0.15,
             min_new_points: 300,
+            min_claim_points: 100,
             claim_share: 0.8,
             register: RegisterParams::default(),
             segment: SegmentParams::default(),

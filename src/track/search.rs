@@ -57,16 +57,28 @@ impl PlacedBox {
     }
 }
 
-/// Unexplained clusters as regions to register: a cluster is explained when at
-/// least `explained_share` of its points lie inside `boxes`; a partly explained
-/// one is cut down to the box of its unexplained points.
+/// A region step 1 left unexplained.
+#[derive(Debug, Clone)]
+pub struct Unexplained {
+    pub region: RegionInput,
+    /// Most of its cluster lies in tracked boxes (at least `explained_share`):
+    /// what is left may be a lost facility that moved beside a tracked one, so it
+    /// is registered for lost facilities to claim, but never becomes a new one.
+    pub claim_only: bool,
+}
+
+/// Unexplained clusters as regions to register: the points of a cluster outside
+/// `boxes`, when there are at least `min_points[0]` of them, cut down to their
+/// box. A cluster with at least `explained_share` of its points inside, or
+/// fewer than `min_points[1]` outside (a machine barely seen), is
+/// [`Unexplained::claim_only`].
 pub fn unexplained_regions(
     cloud: &PointCloud,
     seg: &Segmentation,
     boxes: &[PlacedBox],
     explained_share: f64,
-    min_points: usize,
-) -> Vec<RegionInput> {
+    min_points: [usize; 2],
+) -> Vec<Unexplained> {
     let mut members: Vec<Vec<usize>> = vec![Vec::new(); seg.regions.len()];
     for (i, &l) in seg.labels.iter().enumerate() {
         if l != crate::segment::LABEL_STRUCTURE && l != crate::segment::LABEL_CLUTTER {
@@ -88,7 +100,7 @@ pub fn unexplained_regions(
             continue;
         }
         let unexplained = outside.len() as f64 / pts.len() as f64;
-        if unexplained <= 1.0 - explained_share || outside.len() < min_points {
+        if outside.len() < min_points[0] {
             continue;
         }
         let bounds = if outside.len() == pts.len() {
@@ -106,9 +118,12 @@ pub fn unexplained_regions(
             lo[2] = lo[2].min(rbox.min[2]);
             Aabb { min: lo, max: hi }.expanded(0.1)
         };
-        out.push(RegionInput {
-            id: region.id.clone(),
-            bounds,
+        out.push(Unexplained {
+            region: RegionInput {
+                id: region.id.clone(),
+                bounds,
+            },
+            claim_only: unexplained <= 1.0 - explained_share || outside.len() < min_points[1],
         });
     }
     out

@@ -41,6 +41,8 @@ pub(super) struct Tracker<'a> {
     /// The unexplained clusters, registered, and whether one is taken.
     outcomes: Vec<RegionOutcome>,
     outcome_used: Vec<bool>,
+    /// Per outcome: mostly inside tracked boxes, so only a lost facility may take it.
+    claim_only: Vec<bool>,
     /// Boxes of facilities kept at their last pose (not observed).
     kept_boxes: Vec<PlacedBox>,
 }
@@ -68,6 +70,7 @@ impl<'a> Tracker<'a> {
             still_lost: Vec::new(),
             outcomes: Vec::new(),
             outcome_used: Vec::new(),
+            claim_only: Vec::new(),
             kept_boxes: Vec::new(),
         }
     }
@@ -174,10 +177,20 @@ impl<'a> Tracker<'a> {
             &seg,
             &self.tracked_boxes,
             self.params.explained_share,
-            self.params.min_new_points,
+            // Barely seen clusters only matter when a facility is to be found.
+            [
+                if self.lost.is_empty() {
+                    self.params.min_new_points
+                } else {
+                    self.params.min_claim_points.min(self.params.min_new_points)
+                },
+                self.params.min_new_points,
+            ],
         );
-        self.outcomes = register_regions(self.cloud, &regions, self.bank, &self.params.register);
+        let inputs: Vec<_> = regions.iter().map(|r| r.region.clone()).collect();
+        self.outcomes = register_regions(self.cloud, &inputs, self.bank, &self.params.register);
         self.outcome_used = vec![false; self.outcomes.len()];
+        self.claim_only = regions.iter().map(|r| r.claim_only).collect();
         self.timings.search_secs = t.elapsed().as_secs_f64();
     }
 
@@ -398,7 +411,10 @@ impl<'a> Tracker<'a> {
         let mut next =
             FacilityId::next_after(self.previous.placements.iter().map(|p| p.facility.as_str()));
         for (o, out) in self.outcomes.iter().enumerate() {
-            if self.outcome_used[o] || out.points < self.params.min_new_points {
+            if self.outcome_used[o]
+                || self.claim_only.get(o).copied().unwrap_or(false)
+                || out.points < self.params.min_new_points
+            {
                 continue;
             }
             let Some(mut np) = placement_of(out, self.bank) else {

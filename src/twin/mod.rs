@@ -271,6 +271,7 @@ impl Twin {
                 into_site(&mut cloud, &site.site_from_scan);
                 let t = Instant::now();
                 let out = track(&cloud, previous, &self.bank, &self.params.track);
+                tracing::debug!(searched = ?out.searched, facilities = ?out.facilities, "tracked");
                 timings.segment_secs = out.timings.segment_secs;
                 timings.register_secs = t.elapsed().as_secs_f64() - out.timings.segment_secs;
                 let mut layout = out.layout;
