@@ -77,12 +77,22 @@ pub(crate) struct NewModel<'a> {
     pub up: UpAxis,
     pub metrics: &'a ModelMetrics,
     pub tags: &'a [String],
+    pub attributes: &'a BTreeMap<String, String>,
+    pub thumbnail_png: Option<&'a [u8]>,
     pub samples: &'a [Samples],
+    /// Set when this is a new version of an existing model.
+    pub version: Option<NewVersion>,
+}
+
+/// The version number and family (first version's name) of a new version.
+pub(crate) struct NewVersion {
+    pub number: u32,
+    pub family: String,
 }
 
 const MODEL_COLUMNS: &str = "id, name, path, sha256, format, unit, unit_m, up, triangles, points, \
      length_m, width_m, height_m, box_volume_m3, mesh_volume_m3, surface_area_m2, footprint_yaw_deg, \
-     min_x, min_y, min_z, max_x, max_y, max_z, created";
+     min_x, min_y, min_z, max_x, max_y, max_z, created, version, retired, superseded_by";
 
 impl Library {
     /// Opens (creating it and its directory if needed) the catalogue at `db`.
@@ -164,13 +174,25 @@ impl Library {
         }
     }
 
-    /// Every model, ordered by name.
+    /// Every model in service (not retired), ordered by name: the registration
+    /// candidates, what `library list` and the filter see.
     pub fn list(&self) -> Result<Vec<ModelRecord>> {
-        let sql = format!("SELECT {MODEL_COLUMNS} FROM models ORDER BY name");
+        self.list_where("WHERE retired = 0")
+    }
+
+    /// Every model, retired versions included, ordered by name.
+    pub fn list_all(&self) -> Result<Vec<ModelRecord>> {
+        self.list_where("")
+    }
+
+    fn list_where(&self, clause: &str) -> Result<Vec<ModelRecord>> {
+        let sql = format!("SELECT {MODEL_COLUMNS} FROM models {clause} ORDER BY name");
         let mut models = self.query_models(&sql, [])?;
         let mut tags = self.all_tags()?;
+        let mut attributes = self.all_attributes()?;
         for m in &mut models {
             m.tags = tags.remove(&m.id).unwrap_or_default();
+            m.attributes = attributes.remove(&m.id).unwrap_or_default();
         }
         Ok(models)
     }
@@ -197,6 +219,7 @@ impl Library {
             return Ok(None);
         };
         model.tags = self.tags_of(model.id)?;
+        model.attributes = self.attributes_of(model.id)?;
         Ok(Some(model))
     }
 
@@ -283,6 +306,15 @@ impl Library {
             .map_err(sql)?;
         tx.execute("DELETE FROM tags WHERE model_id = ?1", [record.id])
             .map_err(sql)?;
+        tx.execute("DELETE FROM attributes WHERE model_id = ?1", [record.id])
+            .map_err(sql)?;
+        tx.execute("DELETE FROM thumbnails WHERE model_id = ?1", [record.id])
+            .map_err(sql)?;
+        tx.execute(
+            "UPDATE models SET superseded_by = NULL WHERE superseded_by = ?1",
+            [&record.name],
+        )
+        .map_err(sql)?;
         tx.execute("DELETE FROM models WHERE id = ?1", [record.id])
             .map_err(sql)?;
         tx.commit().map_err(sql)?;
@@ -384,9 +416,15 @@ impl Library {
         }
     }
 
-    /// Stores a new model with its tags and samples in one transaction; returns its id.
+    /// Stores a new model with its tags, attributes, thumbnail and samples in one
+    /// transaction; returns its id. With `m.version` the model is that version of
+    /// an existing one: it gets exactly `m.name_stem` as its name and the
+    /// version's number and family.
     pub(crate) fn insert(&mut self, m: &NewModel<'_>) -> Result<i64> {
-        let name = self.free_name(m.name_stem)?;
+        let name = match &m.version {
+            Some(_) => m.name_stem.to_string(),
+            None => self.free_name(m.name_stem)?,
+        };
         let db = self.db.clone();
         let sql = |source| Error::Database {
             db: db.clone(),
@@ -407,7 +445,28 @@ impl Library {
         )
         .map_err(sql)?;
         let id = tx.last_insert_rowid();
+        if let Some(v) = &m.version {
+            tx.execute(
+                "UPDATE models SET version = ?2, family = ?3 WHERE id = ?1",
+                params![id, v.number, v.family],
+            )
+            .map_err(sql)?;
+        }
         insert_tags(&tx, id, m.tags).map_err(sql)?;
+        for (k, v) in m.attributes {
+            tx.execute(
+                "INSERT INTO attributes (model_id, key, value) VALUES (?1, ?2, ?3)",
+                params![id, k, v],
+            )
+            .map_err(sql)?;
+        }
+        if let Some(png) = m.thumbnail_png {
+            tx.execute(
+                "INSERT INTO thumbnails (model_id, png) VALUES (?1, ?2)",
+                params![id, png],
+            )
+            .map_err(sql)?;
+        }
         for s in m.samples {
             tx.execute(
                 "INSERT INTO samples (model_id, spacing_um, count, points, normals) VALUES (?1, ?2, ?3, ?4, ?5)",
@@ -516,6 +575,10 @@ fn model_from_row(r: &Row<'_>) -> rusqlite::Result<ModelRecord> {
             max: [r.get(20)?, r.get(21)?, r.get(22)?],
         },
         created: r.get(23)?,
+        attributes: BTreeMap::new(),
+        version: r.get::<_, i64>(24)?.clamp(1, u32::MAX as i64) as u32,
+        retired: r.get::<_, i64>(25)? != 0,
+        superseded_by: r.get(26)?,
     })
 }
 

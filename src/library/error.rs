@@ -43,6 +43,21 @@ pub enum Error {
     /// A tag that is empty or only whitespace.
     #[error("invalid tag {0:?}: tags must not be empty")]
     BadTag(String),
+    /// An attribute with a bad key or value (`key=value` syntax, `colour` not `#RRGGBB`).
+    #[error("invalid attribute: {0}")]
+    BadAttribute(String),
+    /// A sidecar import file (`NAME.toml`, `_import.toml`) that does not parse.
+    #[error("{}: {detail}", path.display())]
+    BadSidecar { path: PathBuf, detail: String },
+    /// A model still placed in the current layout cannot be removed.
+    #[error("model {model:?} is used by the current layout (facilities {}); it cannot be removed", facilities.join(", "))]
+    InUse {
+        model: String,
+        facilities: Vec<String>,
+    },
+    /// A model that cannot be converted to the asked format (a point-cloud model to STL).
+    #[error("model {model:?}: {detail}")]
+    Convert { model: String, detail: String },
     /// Samples at a spacing the catalogue does not hold for that model.
     #[error("model library {}: model {model:?} has no samples at {spacing_m} m (stored spacings: {stored})", db.display())]
     NoSamples {

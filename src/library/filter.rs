@@ -9,7 +9,12 @@
 //! Matches are ordered by closeness — the sum of relative deviations
 //! `|model − value| / value` over the criteria — then by name; `limit` keeps the
 //! first ones. A `mesh_volume` criterion never matches a model whose mesh is not
-//! closed (it has no mesh volume). All fields are optional; `{}` lists everything.
+//! closed (it has no mesh volume). `"attributes": {"type": "conveyor"}` keeps
+//! the models whose attributes hold exactly these values (`color` is read as
+//! `colour`, colours compare case-insensitively). All fields are optional; `{}`
+//! lists every model in service (retired versions are never matched).
+
+use std::collections::BTreeMap;
 
 use serde::{Deserialize, Serialize};
 
@@ -26,6 +31,9 @@ pub struct Filter {
     pub filters: Vec<Criterion>,
     #[serde(default)]
     pub tags: Vec<String>,
+    /// Attributes the model must hold with exactly these values.
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub attributes: BTreeMap<String, String>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub limit: Option<usize>,
 }
@@ -114,6 +122,10 @@ impl Filter {
         if let Some(i) = self.tags.iter().position(|t| t.trim().is_empty()) {
             return Err(Error::Filter(format!("tags[{i}]: tags must not be empty")));
         }
+        for key in self.attributes.keys() {
+            super::attributes::normalise_key(key)
+                .map_err(|e| Error::Filter(format!("attributes: {e}")))?;
+        }
         Ok(())
     }
 
@@ -126,6 +138,18 @@ impl Filter {
             .all(|t| model.tags.iter().any(|m| m == t.trim()))
         {
             return None;
+        }
+        for (key, want) in &self.attributes {
+            let key = super::attributes::normalise_key(key).ok()?;
+            let have = model.attributes.get(&key)?;
+            let same = if key == "colour" {
+                have.eq_ignore_ascii_case(want.trim())
+            } else {
+                have == want.trim()
+            };
+            if !same {
+                return None;
+            }
         }
         let mut sum = 0.0;
         for c in &self.filters {
@@ -197,6 +221,10 @@ mod tests {
             unit_m: 1.0,
             up: UpAxis::Z,
             tags: tags.iter().map(|t| t.to_string()).collect(),
+            attributes: BTreeMap::new(),
+            version: 1,
+            retired: false,
+            superseded_by: None,
             triangles: 12,
             points: 8,
             length_m: l,
@@ -250,6 +278,23 @@ mod tests {
         assert_eq!(names(&f.apply(library())), ["conveyor_a", "conveyor_b"]);
         let f = Filter::from_json("{}").unwrap();
         assert_eq!(f.apply(library()).len(), 5);
+    }
+
+    #[test]
+    fn attributes_match_exactly() {
+        let mut models = library();
+        models[1].attributes.insert("type".into(), "conveyor".into());
+        models[1].attributes.insert("colour".into(), "#F58518".into());
+        models[3].attributes.insert("type".into(), "rack".into());
+        let f = Filter::from_json(r#"{"attributes": {"type": "conveyor"}}"#).unwrap();
+        assert_eq!(names(&f.apply(models.clone())), ["conveyor_b"]);
+        let f = Filter::from_json(r##"{"attributes": {"type": "conveyor", "color": "#f58518"}}"##)
+            .unwrap();
+        assert_eq!(names(&f.apply(models.clone())), ["conveyor_b"]);
+        let f = Filter::from_json(r#"{"attributes": {"type": "conveyor", "layer": "x"}}"#).unwrap();
+        assert!(f.apply(models.clone()).is_empty());
+        let err = Filter::from_json(r#"{"attributes": {"a b": "x"}}"#).unwrap_err().to_string();
+        assert!(err.contains("attributes"), "{err}");
     }
 
     #[test]

@@ -9,15 +9,18 @@
 //! as [`ImportStatus::AlreadyPresent`] without reading the file again (the
 //! given tags are still added). Dedupe is by file content, so a DAE and the STL
 //! converted from it are two models even when their geometry is the same.
-//! One failing file is reported and the rest still import.
+//! One failing file is reported and the rest still import. A sidecar
+//! `NAME.toml` or `_import.toml` beside a file adds its settings
+//! ([`super::sidecar`]); `.toml` files are never models.
 
+use std::collections::BTreeMap;
 use std::io::Read;
 use std::path::{Path, PathBuf};
 
 use serde::Serialize;
 use sha2::{Digest, Sha256};
 
-use super::catalogue::{normalise_tags, Library, ModelKey, NewModel};
+use super::catalogue::{normalise_tags, Library, ModelKey, NewModel, NewVersion};
 use super::error::{Error, Result};
 use super::metadata;
 use super::record::ModelRecord;
@@ -34,6 +37,8 @@ pub struct ImportSettings {
     pub up: Option<UpAxis>,
     /// Tags given to every imported model.
     pub tags: Vec<String>,
+    /// Planner attributes given to every imported model (see [`super::attributes`]).
+    pub attributes: BTreeMap<String, String>,
 }
 
 /// Reported before each file is imported.
@@ -51,6 +56,11 @@ pub enum ImportStatus {
     Imported,
     /// A file with the same SHA-256 was already catalogued; nothing was added.
     AlreadyPresent,
+    /// A changed file under the name of a model layouts use: a new version
+    /// (`stem@2`, …); the old one is retired and kept for history.
+    NewVersion,
+    /// A changed file under the name of a model no layout uses: it replaced it.
+    Replaced,
 }
 
 /// A successfully imported (or already present) model: `{"status": …, <record>}`.
@@ -213,7 +223,8 @@ impl Library {
                         total,
                         path: &path,
                     });
-                    let result = self.import_file(&path, settings);
+                    let result = super::sidecar::settings_for(&path, settings)
+                        .and_then(|s| self.import_file(&path, &s));
                     match &result {
                         Ok(done) => {
                             tracing::info!(file = %path.display(), model = %done.model.name, status = ?done.status, "model imported")
@@ -248,6 +259,7 @@ impl Library {
             )));
         }
         let tags = normalise_tags(&settings.tags)?;
+        let attributes = super::attributes::normalise(&settings.attributes)?;
         let sha256 = sha256_file(path)?;
         if let Some(done) = self.already_present(&sha256, &tags)? {
             return Ok(done);
@@ -259,7 +271,7 @@ impl Library {
                 up: settings.up,
             },
         )?;
-        self.store(path, &sha256, model, &tags)
+        self.store(path, &sha256, model, &tags, &attributes, None)
     }
 
     /// Imports a model already read into memory; `path` is the file it came
@@ -272,14 +284,15 @@ impl Library {
         settings: &ImportSettings,
     ) -> Result<Imported> {
         let tags = normalise_tags(&settings.tags)?;
+        let attributes = super::attributes::normalise(&settings.attributes)?;
         let sha256 = sha256_file(path)?;
         if let Some(done) = self.already_present(&sha256, &tags)? {
             return Ok(done);
         }
-        self.store(path, &sha256, model, &tags)
+        self.store(path, &sha256, model, &tags, &attributes, None)
     }
 
-    fn already_present(&mut self, sha256: &str, tags: &[String]) -> Result<Option<Imported>> {
+    pub(crate) fn already_present(&mut self, sha256: &str, tags: &[String]) -> Result<Option<Imported>> {
         let Some(existing) = self.find_by_sha256(sha256)? else {
             return Ok(None);
         };
@@ -294,12 +307,16 @@ impl Library {
         }))
     }
 
-    fn store(
+    /// Describes, samples, renders and stores a model read from `path`. With
+    /// `as_version` it is stored under exactly that name as that version.
+    pub(crate) fn store(
         &mut self,
         path: &Path,
         sha256: &str,
         model: ModelFile,
         tags: &[String],
+        attributes: &BTreeMap<String, String>,
+        as_version: Option<(String, NewVersion)>,
     ) -> Result<Imported> {
         let absolute = std::fs::canonicalize(path).map_err(|source| Error::Io {
             path: path.to_path_buf(),
@@ -345,8 +362,19 @@ impl Library {
             }
         }
         let unit = unit_label(model.unit_m);
+        let thumbnail = match super::thumbnail::render_png(&model.shape) {
+            Ok(png) => Some(png),
+            Err(e) => {
+                tracing::warn!(file = %path.display(), error = %e, "no thumbnail rendered");
+                None
+            }
+        };
+        let (name, version) = match as_version {
+            Some((name, v)) => (name, Some(v)),
+            None => (stem.to_string(), None),
+        };
         let id = self.insert(&NewModel {
-            name_stem: stem,
+            name_stem: &name,
             path: path_text,
             sha256,
             format: &model.format,
@@ -355,7 +383,10 @@ impl Library {
             up: model.up,
             metrics: &metrics,
             tags,
+            attributes,
+            thumbnail_png: thumbnail.as_deref(),
             samples: &samples,
+            version,
         })?;
         Ok(Imported {
             status: ImportStatus::Imported,

@@ -46,6 +46,23 @@ pub const MIGRATIONS: &[&str] = &[
         normals    BLOB,
         PRIMARY KEY (model_id, spacing_um)
     );",
+    // 2: versions (a changed file under a name in use is a new version, the old
+    // one retired but kept for history), planner attributes, thumbnails.
+    "ALTER TABLE models ADD COLUMN version INTEGER NOT NULL DEFAULT 1;
+    ALTER TABLE models ADD COLUMN retired INTEGER NOT NULL DEFAULT 0;
+    ALTER TABLE models ADD COLUMN superseded_by TEXT;
+    ALTER TABLE models ADD COLUMN family TEXT;
+    CREATE TABLE attributes (
+        model_id INTEGER NOT NULL REFERENCES models(id) ON DELETE CASCADE,
+        key      TEXT NOT NULL,
+        value    TEXT NOT NULL,
+        PRIMARY KEY (model_id, key)
+    );
+    CREATE INDEX attributes_by_value ON attributes(key, value);
+    CREATE TABLE thumbnails (
+        model_id INTEGER PRIMARY KEY REFERENCES models(id) ON DELETE CASCADE,
+        png      BLOB NOT NULL
+    );",
 ];
 
 /// The schema version this build writes.

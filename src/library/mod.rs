@@ -10,7 +10,12 @@
 //! - [`import`]: files and folders into the catalogue, one outcome per file.
 //! - [`metadata`]: pure geometry — footprint rectangle, height, volumes, area.
 //! - [`samples`]: area-weighted, voxel-thinned surface samples with normals.
-//! - [`filter`]: the JSON filter `{"filters": [...], "tags": [...], "limit": n}`.
+//! - [`filter`]: the JSON filter `{"filters": [...], "tags": [...], "attributes": {...}, "limit": n}`.
+//! - [`attributes`]: planner attributes per model (`type`, `layer`, `colour`, …).
+//! - [`versions`]: a changed file under a name in use becomes a new version.
+//! - [`sidecar`]: `NAME.toml` / `_import.toml` import settings beside model files.
+//! - [`thumbnail`]: a rendered PNG per model, made at import.
+//! - [`convert`]: models out as STL or GLB, metres, z or y up.
 //!
 //! ```no_run
 //! use scan2twin::library::{Filter, ImportSettings, Library};
@@ -24,7 +29,9 @@
 //! # Ok(()) }
 //! ```
 
+pub mod attributes;
 pub mod catalogue;
+pub mod convert;
 pub mod error;
 pub mod filter;
 pub mod import;
@@ -33,6 +40,9 @@ pub mod migrations;
 pub mod record;
 pub mod samples;
 pub mod shape;
+pub mod sidecar;
+pub mod thumbnail;
+pub mod versions;
 
 pub use catalogue::{Library, LibraryParams, ModelKey, DEFAULT_DB};
 pub use error::{Error, Result};
@@ -41,3 +51,4 @@ pub use import::{ImportOutcome, ImportProgress, ImportSettings, ImportStatus, Im
 pub use metadata::{Footprint, ModelMetrics};
 pub use record::ModelRecord;
 pub use samples::{SampleParams, Samples};
+pub use versions::{Removal, RemovalOutcome, VersionedImport};

@@ -1,5 +1,6 @@
 //! What the library says about one model: the record every command prints.
 
+use std::collections::BTreeMap;
 use std::path::PathBuf;
 
 use serde::{Deserialize, Serialize};
@@ -10,7 +11,9 @@ use crate::units::UpAxis;
 /// One catalogued model. Serialises to the JSON object `library list|filter|import`
 /// print: `name, path, sha256, format, unit, up, tags, triangles, points, length,
 /// width, height, volume, mesh_volume, surface_area, footprint_yaw_deg, bounds`
-/// (plus `id` and `unit_m`). Lengths are metres, volumes m³, areas m².
+/// (plus `id` and `unit_m`), and `version`, `retired`, `superseded_by` (when
+/// set), `attributes` (the planner attributes, see [`super::attributes`]).
+/// Lengths are metres, volumes m³, areas m².
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct ModelRecord {
     /// Catalogue id; stable for the life of the entry.
@@ -31,6 +34,21 @@ pub struct ModelRecord {
     pub up: UpAxis,
     /// Sorted, without duplicates.
     pub tags: Vec<String>,
+    /// Planner attributes (`type`, `display_name`, `layer`, `colour`,
+    /// `surface_type`, `plantsim_class`, free keys), by key.
+    #[serde(default)]
+    pub attributes: BTreeMap<String, String>,
+    /// 1 for a model's first file; a changed file under a name that layouts use
+    /// is version 2, 3, … (named `stem@2`, …), see [`super::versions`].
+    #[serde(default = "first_version")]
+    pub version: u32,
+    /// A retired model is kept so that old layouts still resolve it, but it is no
+    /// registration candidate and not in `list`/`filter`.
+    #[serde(default)]
+    pub retired: bool,
+    /// The version that replaced this one, if any.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub superseded_by: Option<String>,
     pub triangles: u64,
     /// Mesh vertices, or points of a point-cloud model.
     pub points: u64,
@@ -60,4 +78,8 @@ pub struct ModelRecord {
     /// byte-identical for the same imports.
     #[serde(skip)]
     pub created: String,
+}
+
+fn first_version() -> u32 {
+    1
 }

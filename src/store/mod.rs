@@ -14,6 +14,7 @@
 
 mod events;
 mod layouts;
+mod model_use;
 mod scans;
 mod schema;
 
@@ -23,6 +24,7 @@ use rusqlite::Connection;
 
 pub use events::{Delivery, StoredEvent};
 pub use layouts::NewVersion;
+pub use model_use::ModelUse;
 pub use layouts::{FacilityRow, HistoryEntry, StoredChange, VersionInfo};
 pub use scans::{ScanRow, ScanStatus};
 

@@ -1,0 +1,45 @@
+//! Which layouts name a library model: what keeps a model from being removed
+//! or silently replaced (the library itself knows nothing of layouts).
+
+use rusqlite::params;
+use serde::Serialize;
+
+use super::{Result, Store};
+
+/// Where a model is placed.
+#[derive(Debug, Clone, Default, PartialEq, Eq, Serialize)]
+pub struct ModelUse {
+    /// Facilities of the current layout placed with the model, by id.
+    pub current_facilities: Vec<String>,
+    /// How many layout versions (the current one included) name the model.
+    pub versions: i64,
+}
+
+impl ModelUse {
+    /// Whether any layout, current or past, names the model.
+    pub fn in_history(&self) -> bool {
+        self.versions > 0
+    }
+}
+
+impl Store {
+    /// Where the model called `model` is placed, now and in the history.
+    pub fn model_use(&self, model: &str) -> Result<ModelUse> {
+        let current_facilities = self.rows(
+            "SELECT facility FROM placements
+                 WHERE model = ?1 AND status != 'dummy' AND version = (SELECT MAX(version) FROM layout_versions)
+                 ORDER BY facility",
+            params![model],
+            |r| r.get(0),
+        )?;
+        let versions: Vec<i64> = self.rows(
+            "SELECT COUNT(DISTINCT version) FROM placements WHERE model = ?1 AND status != 'dummy'",
+            params![model],
+            |r| r.get(0),
+        )?;
+        Ok(ModelUse {
+            current_facilities,
+            versions: versions.first().copied().unwrap_or(0),
+        })
+    }
+}
