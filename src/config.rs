@@ -106,6 +106,9 @@ pub struct InboxSettings {
     /// A file counts once its size and time stayed unchanged this long after it
     /// was closed or renamed into the inbox, ms. Default 1000.
     pub stable_ms: u64,
+    /// The models inbox: CAD files dropped here are imported into the library
+    /// (with `NAME.toml` / `_import.toml` sidecars). Default `<data_dir>/models-inbox`.
+    pub models_dir: Option<PathBuf>,
 }
 
 impl Default for InboxSettings {
@@ -113,6 +116,7 @@ impl Default for InboxSettings {
         InboxSettings {
             dir: None,
             stable_ms: 1000,
+            models_dir: None,
         }
     }
 }
@@ -281,6 +285,9 @@ impl Settings {
         if let Some(v) = var("SCAN2TWIN_INBOX_DIR") {
             self.inbox.dir = Some(PathBuf::from(v));
         }
+        if let Some(v) = var("SCAN2TWIN_INBOX_MODELS_DIR") {
+            self.inbox.models_dir = Some(PathBuf::from(v));
+        }
         if let Some(v) = var("SCAN2TWIN_INBOX_STABLE_MS") {
             self.inbox.stable_ms = parse("SCAN2TWIN_INBOX_STABLE_MS", v)?;
         }
@@ -367,6 +374,14 @@ impl Settings {
             .dir
             .clone()
             .unwrap_or_else(|| self.data_dir.join("inbox"))
+    }
+
+    /// The models inbox.
+    pub fn models_inbox_dir(&self) -> PathBuf {
+        self.inbox
+            .models_dir
+            .clone()
+            .unwrap_or_else(|| self.data_dir.join("models-inbox"))
     }
 
     /// The parameters of scan processing these settings give.

@@ -17,6 +17,12 @@ pub struct DataDirs {
     pub quarantine: PathBuf,
     /// Uploads being received.
     pub uploads: PathBuf,
+    /// Watched for arriving model files.
+    pub models_inbox: PathBuf,
+    /// The library's own store of model files (uploads and the models inbox).
+    pub models: PathBuf,
+    /// Unreadable model files, each with `NAME.reason.txt`.
+    pub models_quarantine: PathBuf,
     /// The twin database.
     pub twin_db: PathBuf,
     pub library_db: PathBuf,
@@ -30,6 +36,9 @@ impl DataDirs {
             scans: data.join("scans"),
             quarantine: data.join("quarantine"),
             uploads: data.join("uploads"),
+            models_inbox: settings.models_inbox_dir(),
+            models: data.join("models"),
+            models_quarantine: data.join("quarantine").join("models"),
             twin_db: data.join("twin.sqlite"),
             library_db: settings.library_db(),
             data,
@@ -44,6 +53,9 @@ impl DataDirs {
             &self.scans,
             &self.quarantine,
             &self.uploads,
+            &self.models_inbox,
+            &self.models,
+            &self.models_quarantine,
         ] {
             std::fs::create_dir_all(dir)
                 .map_err(|e| io::Error::new(e.kind(), format!("{}: {e}", dir.display())))?;

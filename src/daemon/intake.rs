@@ -27,7 +27,7 @@ const TICK: Duration = Duration::from_millis(200);
 
 /// A file waiting to become stable.
 #[derive(Debug, Clone)]
-struct Pending {
+pub(super) struct Pending {
     size: u64,
     modified: Option<SystemTime>,
     /// When size or time last changed (or the file was first seen).
@@ -39,7 +39,7 @@ struct Pending {
 }
 
 /// Whether a name in the inbox is a scan candidate.
-fn is_candidate(path: &Path) -> bool {
+pub(super) fn is_candidate(path: &Path) -> bool {
     let Some(name) = path.file_name().and_then(|n| n.to_str()) else {
         return false;
     };
@@ -107,13 +107,18 @@ pub async fn accept(
 /// The inbox watch, registered before the daemon says it is ready, so a scan
 /// dropped right after that is seen by its events (not only by a later sweep).
 pub struct InboxWatch {
-    watcher: notify::RecommendedWatcher,
-    events: mpsc::Receiver<(PathBuf, bool)>,
+    pub(super) watcher: notify::RecommendedWatcher,
+    pub(super) events: mpsc::Receiver<(PathBuf, bool)>,
 }
 
 impl InboxWatch {
     pub fn start(hub: &Hub) -> anyhow::Result<InboxWatch> {
-        let inbox = hub.dirs.inbox.clone();
+        InboxWatch::watch(&hub.dirs.inbox)
+    }
+
+    /// Watches one folder (not recursively) for created, closed and renamed files.
+    pub fn watch(inbox: &Path) -> anyhow::Result<InboxWatch> {
+        let inbox = inbox.to_path_buf();
         let (tx, events) = mpsc::channel::<(PathBuf, bool)>(1024);
         let mut watcher =
             notify::recommended_watcher(move |res: notify::Result<notify::Event>| {
@@ -146,6 +151,7 @@ pub async fn run(
         watcher,
         events: mut rx,
     } = watch;
+    let sweep = |inbox: &Path, pending: &mut _, order: &mut _| sweep(inbox, pending, order, is_candidate);
 
     let stable = Duration::from_millis(hub.settings.inbox.stable_ms);
     let mut pending: BTreeMap<PathBuf, Pending> = BTreeMap::new();
@@ -158,11 +164,7 @@ pub async fn run(
             _ = shutdown.changed() => break,
             Some((path, closed)) = rx.recv() => {
                 if path.parent() == Some(inbox.as_path()) && is_candidate(&path) {
-                    let entry = pending.entry(path).or_insert_with(|| {
-                        order += 1;
-                        Pending { size: u64::MAX, modified: None, since: Instant::now(), closed, order }
-                    });
-                    entry.closed |= closed;
+                    note_event(&mut pending, &mut order, path, closed);
                 }
             }
             _ = tick.tick() => {
@@ -182,8 +184,33 @@ pub async fn run(
     Ok(())
 }
 
+/// Records a watcher event for a candidate file.
+pub(super) fn note_event(
+    pending: &mut BTreeMap<PathBuf, Pending>,
+    order: &mut u64,
+    path: PathBuf,
+    closed: bool,
+) {
+    let entry = pending.entry(path).or_insert_with(|| {
+        *order += 1;
+        Pending {
+            size: u64::MAX,
+            modified: None,
+            since: Instant::now(),
+            closed,
+            order: *order,
+        }
+    });
+    entry.closed |= closed;
+}
+
 /// Adds every candidate file in the inbox that is not pending yet, oldest first.
-fn sweep(inbox: &Path, pending: &mut BTreeMap<PathBuf, Pending>, order: &mut u64) {
+pub(super) fn sweep(
+    inbox: &Path,
+    pending: &mut BTreeMap<PathBuf, Pending>,
+    order: &mut u64,
+    is_candidate: fn(&Path) -> bool,
+) {
     let Ok(entries) = std::fs::read_dir(inbox) else {
         return;
     };
@@ -210,7 +237,7 @@ fn sweep(inbox: &Path, pending: &mut BTreeMap<PathBuf, Pending>, order: &mut u64
 }
 
 /// The pending files that are complete, in arrival order; they leave `pending`.
-fn ready(pending: &mut BTreeMap<PathBuf, Pending>, stable: Duration) -> Vec<PathBuf> {
+pub(super) fn ready(pending: &mut BTreeMap<PathBuf, Pending>, stable: Duration) -> Vec<PathBuf> {
     let mut done = Vec::new();
     pending.retain(|path, p| {
         let Ok(meta) = std::fs::metadata(path) else {
@@ -252,7 +279,7 @@ mod tests {
         std::fs::write(&f, b"12").unwrap();
         let mut pending = BTreeMap::new();
         let mut order = 0;
-        sweep(dir.path(), &mut pending, &mut order);
+        sweep(dir.path(), &mut pending, &mut order, is_candidate);
         pending.get_mut(&f).unwrap().closed = true;
         assert!(
             ready(&mut pending, Duration::ZERO).is_empty(),

@@ -5,6 +5,7 @@
 //!                                    POST /scans ─┘          └─► store (one transaction) ─► events
 //! api (axum) reads and edits the store; SSE subscribers get the committed events;
 //! alerts (webhook sender) drains the outbox; schedule runs rescans, watches for overdue.
+//! models inbox ─► models_intake ─► library (new model, version or replacement) ─► events
 //! ```
 //!
 //! Start-up finishes what a crash interrupted (see [`intake::recover`]); SIGTERM
@@ -15,6 +16,7 @@ pub mod dirs;
 pub mod hub;
 pub mod intake;
 pub mod metrics;
+pub mod models_intake;
 pub mod schedule;
 pub mod worker;
 
@@ -29,6 +31,7 @@ use crate::store::Store;
 use crate::twin::Twin;
 use dirs::DataDirs;
 use hub::Hub;
+use intake::InboxWatch;
 
 /// Why the daemon refused to start with these settings.
 #[derive(Debug, thiserror::Error)]
@@ -68,7 +71,10 @@ pub async fn serve(settings: Settings, on_ready: impl FnOnce(SocketAddr, &DataDi
     let local = listener.local_addr()?;
     let (stop, stopped) = watch::channel(false);
     let inbox_watch = intake::InboxWatch::start(&hub).context("watching the inbox")?;
+    let models_watch =
+        InboxWatch::watch(&hub.dirs.models_inbox).context("watching the models inbox")?;
     let intake_task = tokio::spawn(intake::run(hub.clone(), inbox_watch, stopped.clone()));
+    let models_task = tokio::spawn(models_intake::run(hub.clone(), models_watch, stopped.clone()));
     let worker_task = tokio::spawn(worker::run(hub.clone(), stopped.clone()));
     let sender_task = tokio::spawn(crate::alerts::run(hub.clone(), stopped.clone()));
     let schedule_task = plan.map(|s| tokio::spawn(schedule::run(hub.clone(), s, stopped.clone())));
@@ -91,6 +97,9 @@ pub async fn serve(settings: Settings, on_ready: impl FnOnce(SocketAddr, &DataDi
         Ok(Err(e)) => tracing::error!(error = %e, "the inbox watcher failed"),
         Err(e) => tracing::error!(error = %e, "the inbox watcher panicked"),
         Ok(Ok(())) => {}
+    }
+    if let Err(e) = models_task.await {
+        tracing::error!(error = %e, "the models inbox panicked");
     }
     if let Err(e) = worker_task.await {
         tracing::error!(error = %e, "the worker panicked");

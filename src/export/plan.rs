@@ -36,12 +36,16 @@ pub struct Facility {
     pub pose: Pose,
     /// The footprint on the floor, world frame.
     pub footprint: Rect,
-    /// Type string (Plant Simulation): `type=…` tag, a tag the class map names, or the model.
+    /// Type string (Plant Simulation): the `type` attribute (or `type=…` tag), a
+    /// tag the class map names, or the model.
     pub kind: String,
+    /// The model's `plantsim_class` attribute: a class path that wins over the
+    /// `[export] plantsim_classes` map.
+    pub plantsim_class: Option<String>,
     pub layer: String,
     pub colour: String,
     pub surface: String,
-    /// `display_name=…` tag, else the model name.
+    /// The `display_name` attribute (or tag), else the model name.
     pub display_name: String,
     /// Box volume `length · width · height`, m³.
     pub volume_m3: f64,
@@ -198,7 +202,15 @@ fn facility(
     let model_rect = model.map(|m| m.footprint).unwrap_or_else(|| extent_rect(p));
     let footprint = placed_rect(&model_rect, &pose);
     let tags: &[String] = model.map(|m| m.record.tags.as_slice()).unwrap_or(&[]);
-    let attr = |key: &str| tag_value(tags, key);
+    // The model's attributes first (library set, sidecar, PUT /models/{id}),
+    // then the older `key=value` tags.
+    let attr = |key: &str| {
+        model
+            .and_then(|m| m.record.attributes.get(key))
+            .filter(|v| !v.trim().is_empty())
+            .cloned()
+            .or_else(|| tag_value(tags, key))
+    };
     let kind = attr("type")
         .or_else(|| {
             tags.iter()
@@ -211,6 +223,7 @@ fn facility(
         pose,
         footprint,
         kind,
+        plantsim_class: attr("plantsim_class"),
         layer: attr("layer").unwrap_or_else(|| settings.layer.clone()),
         colour: attr("colour")
             .or_else(|| attr("color"))

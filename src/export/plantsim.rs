@@ -2,6 +2,11 @@
 //! generated SimTalk method that reads the CSV and creates and places one object
 //! per facility, as the paper's SimTalk import does.
 //!
+//! A facility's type and name are its model's `type` and `display_name`
+//! attributes; its class is the model's `plantsim_class` attribute when set,
+//! else the map's class of its type (the CSV's `class` column, which the
+//! method uses).
+//!
 //! Files (stem `layout` unless told otherwise): `layout.csv` (one line per
 //! facility, millimetres and degrees, `,`-separated, `.` decimals, RFC 4180
 //! quoting), `layout.json` (the same rows as JSON) and `layout_import.st`, the
@@ -23,7 +28,7 @@ use super::vistable::status_name;
 use super::{Error, ExportFile, ExportSettings, Format, Prepared};
 
 /// The CSV header, in column order.
-pub const CSV_COLUMNS: [&str; 14] = [
+pub const CSV_COLUMNS: [&str; 15] = [
     "facility",
     "model",
     "type",
@@ -38,6 +43,7 @@ pub const CSV_COLUMNS: [&str; 14] = [
     "width_mm",
     "height_mm",
     "status",
+    "name",
 ];
 
 /// One row of `layout.csv` / `layout.json`.
@@ -56,6 +62,8 @@ struct Row<'a> {
     /// Length, width, height.
     size_mm: [f64; 3],
     status: &'static str,
+    /// The model's `display_name` attribute, else the model name.
+    name: &'a str,
 }
 
 #[derive(Serialize)]
@@ -115,7 +123,10 @@ fn row<'a>(f: &'a Facility, settings: &'a ExportSettings) -> Row<'a> {
         facility: &p.facility,
         model: &p.model,
         kind: &f.kind,
-        class: settings.plantsim_class(&f.kind),
+        class: f
+            .plantsim_class
+            .as_deref()
+            .unwrap_or_else(|| settings.plantsim_class(&f.kind)),
         position_mm: p.position_mm.map(|v| (v * 10.0).round() / 10.0),
         rotation_deg: (p.yaw_deg * 100.0).round() / 100.0,
         centre_mm: f.footprint.centre.map(mm),
@@ -125,6 +136,7 @@ fn row<'a>(f: &'a Facility, settings: &'a ExportSettings) -> Row<'a> {
             mm(p.extent_m[2]),
         ],
         status: status_name(p.status),
+        name: &f.display_name,
     }
 }
 
@@ -145,7 +157,14 @@ fn csv(rows: &[Row<'_>]) -> String {
             r.size_mm[2],
         ];
         let nums: Vec<String> = nums.iter().map(|v| format!("{v:.1}")).collect();
-        let _ = writeln!(out, "{},{},{}", texts.join(","), nums.join(","), r.status);
+        let _ = writeln!(
+            out,
+            "{},{},{},{}",
+            texts.join(","),
+            nums.join(","),
+            r.status,
+            quote(r.name)
+        );
     }
     out
 }
@@ -222,6 +241,9 @@ while not File.EOF loop
 		switch Kind
 {map}		else
 			ClassPath := "{default}"
+		end
+		if strLen(Fields[4]) > 0 then
+			ClassPath := Fields[4] -- the model's own class (plantsim_class attribute) or the map's
 		end
 		Cls := str_to_obj(ClassPath)
 		if Cls = void then

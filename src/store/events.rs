@@ -36,6 +36,18 @@ pub(super) fn insert_event(
     change: Option<&serde_json::Value>,
     webhooks: &[String],
 ) -> rusqlite::Result<StoredEvent> {
+    let fields: Vec<(&str, &serde_json::Value)> = change.map(|c| ("change", c)).into_iter().collect();
+    insert_event_with(tx, kind, scan, &fields, webhooks)
+}
+
+/// [`insert_event`] with any extra top-level fields (`change`, `model`).
+fn insert_event_with(
+    tx: &Transaction<'_>,
+    kind: &str,
+    scan: Option<&str>,
+    fields: &[(&str, &serde_json::Value)],
+    webhooks: &[String],
+) -> rusqlite::Result<StoredEvent> {
     let seq: i64 = tx.query_row("SELECT COALESCE(MAX(seq), 0) + 1 FROM events", [], |r| {
         r.get(0)
     })?;
@@ -45,8 +57,8 @@ pub(super) fn insert_event(
     if let Some(scan) = scan {
         body["scan"] = serde_json::Value::from(scan);
     }
-    if let Some(change) = change {
-        body["change"] = change.clone();
+    for (key, value) in fields {
+        body[*key] = (*value).clone();
     }
     let body = body.to_string();
     tx.execute(
@@ -93,6 +105,23 @@ impl Store {
             .transaction()
             .map_err(|e| Self::err_at(&self.path, e))?;
         let event = insert_event(&tx, kind, scan, None, webhooks)
+            .map_err(|e| Self::err_at(&self.path, e))?;
+        tx.commit().map_err(|e| Self::err_at(&self.path, e))?;
+        Ok(event)
+    }
+
+    /// A library event (`model_imported`, `model_failed`) carrying `"model": {…}`.
+    pub fn record_model_event(
+        &mut self,
+        kind: &str,
+        model: &serde_json::Value,
+        webhooks: &[String],
+    ) -> Result<StoredEvent> {
+        let tx = self
+            .conn
+            .transaction()
+            .map_err(|e| Self::err_at(&self.path, e))?;
+        let event = insert_event_with(&tx, kind, None, &[("model", model)], webhooks)
             .map_err(|e| Self::err_at(&self.path, e))?;
         tx.commit().map_err(|e| Self::err_at(&self.path, e))?;
         Ok(event)

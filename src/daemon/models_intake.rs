@@ -1,0 +1,224 @@
+//! The models inbox (the paper's watched import folder): CAD files dropped into
+//! `<data_dir>/models-inbox/` (`[inbox] models_dir`) are imported into the
+//! library, the way scans are taken from the scan inbox.
+//!
+//! A file counts once it is complete (renamed in or closed, then unchanged for
+//! `[inbox] stable_ms`; files present at start-up are picked up by the sweep).
+//! Its settings are the folder's `_import.toml` and its own `NAME.toml`
+//! ([`crate::library::sidecar`]); both are read, not imported. The file moves
+//! into the library's own store, `<data_dir>/models/<sha256 prefix>/NAME`
+//! (its `NAME.toml` with it), and is imported there; a changed file under
+//! the name of a model that layouts use becomes a new version
+//! ([`crate::library::versions`]). A file that cannot be imported (unreadable,
+//! bad sidecar) moves to `<data_dir>/quarantine/models/` with
+//! `NAME.reason.txt`. Each outcome is an event: `model_imported` with
+//! `"model": {"id", "name", "version", "status", "previous"?}` or `model_failed`
+//! with `"model": {"file", "error"}`.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+use serde_json::json;
+use tokio::sync::watch;
+
+use super::dirs::move_file;
+use super::hub::Hub;
+use super::intake::{self, note_event, ready, sweep, InboxWatch, Pending};
+use crate::library::sidecar::{is_sidecar, settings_for};
+use crate::library::{ImportSettings, ImportStatus, Library, VersionedImport};
+
+const SWEEP_EVERY: Duration = Duration::from_secs(3);
+const TICK: Duration = Duration::from_millis(200);
+
+/// Whether a name in the models inbox is a model candidate (sidecars and
+/// `.reason.txt` notes are not).
+fn is_model_candidate(path: &Path) -> bool {
+    intake::is_candidate(path)
+        && !is_sidecar(path)
+        && !path
+            .file_name()
+            .and_then(|n| n.to_str())
+            .is_some_and(|n| n.ends_with(".reason.txt"))
+}
+
+/// Imports complete files from the models inbox until `shutdown` turns true.
+pub async fn run(hub: Arc<Hub>, watch: InboxWatch, mut shutdown: watch::Receiver<bool>) {
+    let inbox = hub.dirs.models_inbox.clone();
+    let InboxWatch {
+        watcher,
+        events: mut rx,
+    } = watch;
+    let stable = Duration::from_millis(hub.settings.inbox.stable_ms);
+    let mut pending: BTreeMap<PathBuf, Pending> = BTreeMap::new();
+    let mut order = 0u64;
+    sweep(&inbox, &mut pending, &mut order, is_model_candidate);
+    let mut last_sweep = Instant::now();
+    let mut tick = tokio::time::interval(TICK);
+    loop {
+        tokio::select! {
+            _ = shutdown.changed() => break,
+            Some((path, closed)) = rx.recv() => {
+                if path.parent() == Some(inbox.as_path()) && is_model_candidate(&path) {
+                    note_event(&mut pending, &mut order, path, closed);
+                }
+            }
+            _ = tick.tick() => {
+                if last_sweep.elapsed() >= SWEEP_EVERY {
+                    sweep(&inbox, &mut pending, &mut order, is_model_candidate);
+                    last_sweep = Instant::now();
+                }
+                for path in ready(&mut pending, stable) {
+                    take(&hub, path).await;
+                }
+            }
+        }
+    }
+    drop(watcher);
+    tracing::info!("models inbox stopped");
+}
+
+/// Imports one complete file and reports the outcome as an event.
+async fn take(hub: &Arc<Hub>, path: PathBuf) {
+    let h = hub.clone();
+    let file = path.clone();
+    let outcome = tokio::task::spawn_blocking(move || import(&h, &file)).await;
+    let (kind, body) = match outcome {
+        Ok(Ok(done)) => {
+            let m = &done.imported.model;
+            tracing::info!(file = %path.display(), model = %m.name, version = m.version, status = ?done.imported.status, "model imported from the inbox");
+            let mut body = json!({
+                "id": m.id, "name": m.name, "version": m.version,
+                "status": done.imported.status, "file": file_name(&path),
+            });
+            if let Some(prev) = &done.previous {
+                body["previous"] = json!(prev.name);
+            }
+            ("model_imported", body)
+        }
+        Ok(Err(reason)) => {
+            tracing::warn!(file = %path.display(), reason = %reason, "model quarantined");
+            (
+                "model_failed",
+                json!({"file": file_name(&path), "error": reason}),
+            )
+        }
+        Err(e) => {
+            tracing::error!(file = %path.display(), error = %e, "importing a model panicked");
+            (
+                "model_failed",
+                json!({"file": file_name(&path), "error": e.to_string()}),
+            )
+        }
+    };
+    let webhooks = hub.webhooks_for(kind, None);
+    match hub
+        .db(move |s| s.record_model_event(kind, &body, &webhooks))
+        .await
+    {
+        Ok(event) => hub.publish(vec![event]),
+        Err(e) => tracing::error!(error = %e, kind, "could not record a model event"),
+    }
+}
+
+fn file_name(path: &Path) -> String {
+    path.file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default()
+}
+
+/// Settings, move into the store, import; on failure the file is quarantined
+/// and the reason returned.
+fn import(hub: &Hub, file: &Path) -> Result<VersionedImport, String> {
+    let name = file_name(file);
+    let settings = match settings_for(file, &ImportSettings::default()) {
+        Ok(s) => s,
+        Err(e) => return Err(quarantine(hub, file, &e.to_string())),
+    };
+    let sha = match crate::library::import::sha256_file(file) {
+        Ok(s) => s,
+        Err(e) => return Err(e.to_string()), // gone or unreadable: nothing to move
+    };
+    let folder = hub.dirs.models.join(&sha[..16]);
+    let stored = folder.join(&name);
+    if let Err(e) = move_file(file, &stored) {
+        return Err(format!("{}: cannot move into the library store: {e}", file.display()));
+    }
+    let sidecar = file.with_extension("toml");
+    if sidecar.is_file() {
+        let _ = move_file(&sidecar, &folder.join(format!("{}.toml", stem(file))));
+    }
+    let result = Library::open(&hub.dirs.library_db).and_then(|mut lib| {
+        // Asked once, for the model in service under this name; an unreadable
+        // store counts as "in use", so nothing is replaced on doubt.
+        let in_use = |model: &str| match hub.store.lock() {
+            Ok(s) => s.model_use(model).map(|u| u.in_history()).unwrap_or(true),
+            Err(_) => true,
+        };
+        lib.import_versioned(&stored, &settings, &in_use)
+    });
+    match result {
+        Ok(done) => {
+            if done.imported.status == ImportStatus::AlreadyPresent {
+                let _ = std::fs::remove_dir_all(&folder);
+            }
+            if done.imported.status == ImportStatus::Replaced {
+                if let Some(prev) = &done.previous {
+                    remove_stored(hub, &prev.path);
+                }
+            }
+            Ok(done)
+        }
+        Err(e) => {
+            let reason = e.to_string().replace(&stored.display().to_string(), &file.display().to_string());
+            let reason = quarantine(hub, &stored, &reason);
+            let _ = std::fs::remove_dir_all(&folder);
+            Err(reason)
+        }
+    }
+}
+
+fn stem(path: &Path) -> String {
+    path.file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_default()
+}
+
+/// Removes a replaced model's file when it lives in the library's own store.
+fn remove_stored(hub: &Hub, path: &Path) {
+    let (Ok(store), Some(folder)) = (std::fs::canonicalize(&hub.dirs.models), path.parent()) else {
+        return;
+    };
+    if folder.starts_with(&store) && folder != store {
+        let _ = std::fs::remove_dir_all(folder);
+    }
+}
+
+/// Moves `file` to the models quarantine with `NAME.reason.txt`; returns the reason.
+fn quarantine(hub: &Hub, file: &Path, reason: &str) -> String {
+    let name = file_name(file);
+    let target = hub.dirs.models_quarantine.join(&name);
+    if let Err(e) = move_file(file, &target) {
+        tracing::error!(file = %file.display(), error = %e, "could not quarantine a model file");
+    }
+    let note = hub.dirs.models_quarantine.join(format!("{name}.reason.txt"));
+    if let Err(e) = std::fs::write(&note, format!("{reason}\n")) {
+        tracing::error!(file = %note.display(), error = %e, "could not write the quarantine reason");
+    }
+    reason.to_string()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn sidecars_and_notes_are_not_models() {
+        assert!(is_model_candidate(Path::new("/in/press.stl")));
+        assert!(!is_model_candidate(Path::new("/in/press.toml")));
+        assert!(!is_model_candidate(Path::new("/in/_import.toml")));
+        assert!(!is_model_candidate(Path::new("/in/press.stl.part")));
+        assert!(!is_model_candidate(Path::new("/in/press.stl.reason.txt")));
+    }
+}
