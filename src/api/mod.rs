@@ -14,6 +14,7 @@ mod export;
 mod layout;
 mod limits;
 mod live;
+mod model;
 mod models;
 pub mod openapi;
 mod scans;
@@ -75,13 +76,16 @@ fn routes(server: &crate::config::ServerSettings) -> OpenApiRouter<Arc<Hub>> {
     let long = OpenApiRouter::new()
         .routes(routes!(live::events))
         .routes(routes!(export::export))
-        .routes(routes!(export::kpis));
+        .routes(routes!(export::kpis))
+        .routes(routes!(model::file));
     OpenApiRouter::new()
         .routes(routes!(live::health))
         .routes(routes!(live::metrics))
         .routes(routes!(openapi::document))
         .routes(routes!(models::list))
         .routes(routes!(models::filter))
+        .routes(routes!(model::one, model::put, model::delete))
+        .routes(routes!(model::thumbnail))
         .routes(routes!(scans::list))
         .routes(routes!(scans::one))
         .routes(routes!(layout::layout))

@@ -1,4 +1,5 @@
 //! `/api/v1/models`: the model library — list, the paper's JSON filter, upload.
+//! One model's routes (attributes, file, thumbnail, removal) are in [`super::model`].
 
 use std::path::Path;
 use std::sync::Arc;
@@ -15,7 +16,7 @@ use crate::daemon::hub::Hub;
 use crate::library::{Filter, FilterMatch, ImportSettings, Imported, Library, ModelRecord};
 
 /// Runs `f` on the library on a blocking thread; a missing library is a 404.
-async fn with_library<T: Send + 'static>(
+pub(super) async fn with_library<T: Send + 'static>(
     hub: &Arc<Hub>,
     create: bool,
     f: impl FnOnce(&mut Library) -> crate::library::Result<T> + Send + 'static,
@@ -30,8 +31,15 @@ async fn with_library<T: Send + 'static>(
         }
         let mut lib = Library::open(&path).map_err(|e| ApiError::internal(e.to_string()))?;
         f(&mut lib).map_err(|e| match e {
-            crate::library::Error::Filter(_) | crate::library::Error::BadTag(_) => {
-                ApiError::bad_request(e.to_string())
+            crate::library::Error::Filter(_)
+            | crate::library::Error::BadTag(_)
+            | crate::library::Error::BadAttribute(_) => ApiError::bad_request(e.to_string()),
+            crate::library::Error::NotFound { .. } => ApiError::not_found(e.to_string()),
+            crate::library::Error::InUse { .. } => {
+                ApiError::new(StatusCode::CONFLICT, e.to_string())
+            }
+            crate::library::Error::Convert { .. } => {
+                ApiError::new(StatusCode::UNPROCESSABLE_ENTITY, e.to_string())
             }
             crate::library::Error::Read(_) | crate::library::Error::BadModel { .. } => {
                 ApiError::new(StatusCode::UNPROCESSABLE_ENTITY, e.to_string())
