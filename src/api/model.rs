@@ -155,12 +155,11 @@ pub async fn file(
                 convert(&record, f, up)?,
             )),
             None => {
-                let bytes = std::fs::read(&record.path).map_err(|source| {
-                    crate::library::Error::Io {
+                let bytes =
+                    std::fs::read(&record.path).map_err(|source| crate::library::Error::Io {
                         path: record.path.clone(),
                         source,
-                    }
-                })?;
+                    })?;
                 let name = record
                     .path
                     .file_name()
@@ -197,6 +196,8 @@ pub async fn thumbnail(
         Ok(lib.thumbnail(record.id)?.map(|png| (record.name, png)))
     })
     .await?;
-    let (_, png) = png.ok_or_else(|| ApiError::not_found("this model has no thumbnail (it could not be rendered)"))?;
+    let (_, png) = png.ok_or_else(|| {
+        ApiError::not_found("this model has no thumbnail (it could not be rendered)")
+    })?;
     Ok(([(header::CONTENT_TYPE, "image/png")], png).into_response())
 }

@@ -151,7 +151,8 @@ pub async fn run(
         watcher,
         events: mut rx,
     } = watch;
-    let sweep = |inbox: &Path, pending: &mut _, order: &mut _| sweep(inbox, pending, order, is_candidate);
+    let sweep =
+        |inbox: &Path, pending: &mut _, order: &mut _| sweep(inbox, pending, order, is_candidate);
 
     let stable = Duration::from_millis(hub.settings.inbox.stable_ms);
     let mut pending: BTreeMap<PathBuf, Pending> = BTreeMap::new();

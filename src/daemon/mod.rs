@@ -74,7 +74,11 @@ pub async fn serve(settings: Settings, on_ready: impl FnOnce(SocketAddr, &DataDi
     let models_watch =
         InboxWatch::watch(&hub.dirs.models_inbox).context("watching the models inbox")?;
     let intake_task = tokio::spawn(intake::run(hub.clone(), inbox_watch, stopped.clone()));
-    let models_task = tokio::spawn(models_intake::run(hub.clone(), models_watch, stopped.clone()));
+    let models_task = tokio::spawn(models_intake::run(
+        hub.clone(),
+        models_watch,
+        stopped.clone(),
+    ));
     let worker_task = tokio::spawn(worker::run(hub.clone(), stopped.clone()));
     let sender_task = tokio::spawn(crate::alerts::run(hub.clone(), stopped.clone()));
     let schedule_task = plan.map(|s| tokio::spawn(schedule::run(hub.clone(), s, stopped.clone())));

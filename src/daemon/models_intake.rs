@@ -143,7 +143,10 @@ fn import(hub: &Hub, file: &Path) -> Result<VersionedImport, String> {
     let folder = hub.dirs.models.join(&sha[..16]);
     let stored = folder.join(&name);
     if let Err(e) = move_file(file, &stored) {
-        return Err(format!("{}: cannot move into the library store: {e}", file.display()));
+        return Err(format!(
+            "{}: cannot move into the library store: {e}",
+            file.display()
+        ));
     }
     let sidecar = file.with_extension("toml");
     if sidecar.is_file() {
@@ -171,7 +174,9 @@ fn import(hub: &Hub, file: &Path) -> Result<VersionedImport, String> {
             Ok(done)
         }
         Err(e) => {
-            let reason = e.to_string().replace(&stored.display().to_string(), &file.display().to_string());
+            let reason = e
+                .to_string()
+                .replace(&stored.display().to_string(), &file.display().to_string());
             let reason = quarantine(hub, &stored, &reason);
             let _ = std::fs::remove_dir_all(&folder);
             Err(reason)
@@ -202,7 +207,10 @@ fn quarantine(hub: &Hub, file: &Path, reason: &str) -> String {
     if let Err(e) = move_file(file, &target) {
         tracing::error!(file = %file.display(), error = %e, "could not quarantine a model file");
     }
-    let note = hub.dirs.models_quarantine.join(format!("{name}.reason.txt"));
+    let note = hub
+        .dirs
+        .models_quarantine
+        .join(format!("{name}.reason.txt"));
     if let Err(e) = std::fs::write(&note, format!("{reason}\n")) {
         tracing::error!(file = %note.display(), error = %e, "could not write the quarantine reason");
     }

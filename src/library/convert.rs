@@ -29,7 +29,9 @@ impl std::str::FromStr for OutFormat {
         match s.to_ascii_lowercase().as_str() {
             "stl" => Ok(OutFormat::Stl),
             "glb" => Ok(OutFormat::Glb),
-            other => Err(format!("unknown model format {other:?} (expected stl or glb)")),
+            other => Err(format!(
+                "unknown model format {other:?} (expected stl or glb)"
+            )),
         }
     }
 }
@@ -105,7 +107,11 @@ pub fn stl_bytes(mesh: &Mesh) -> Vec<u8> {
             u[0] * v[1] - u[1] * v[0],
         ];
         let len = (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt();
-        let n = if len > 0.0 { n.map(|c| c / len) } else { [0.0; 3] };
+        let n = if len > 0.0 {
+            n.map(|c| c / len)
+        } else {
+            [0.0; 3]
+        };
         for p in [n, a, b, c] {
             for c in p {
                 out.extend_from_slice(&c.to_le_bytes());
@@ -192,13 +198,17 @@ mod tests {
         let stl = dir.path().join("box.stl");
         std::fs::write(&stl, stl_bytes(&mesh)).unwrap();
         let back = crate::mesh::read_model(&stl, &Default::default()).unwrap();
-        let ModelShape::Mesh(m) = back.shape else { panic!() };
+        let ModelShape::Mesh(m) = back.shape else {
+            panic!()
+        };
         assert_eq!(m.triangles.len(), mesh.triangles.len());
         let glb = dir.path().join("box.glb");
         std::fs::write(&glb, glb_bytes(&mesh, "box")).unwrap();
         // The project's glTF reader takes y up by spec and brings it back to z up.
         let back = crate::mesh::read_model(&glb, &Default::default()).unwrap();
-        let ModelShape::Mesh(m) = back.shape else { panic!() };
+        let ModelShape::Mesh(m) = back.shape else {
+            panic!()
+        };
         assert_eq!(m.triangles.len(), mesh.triangles.len());
     }
 }

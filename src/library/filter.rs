@@ -283,8 +283,12 @@ mod tests {
     #[test]
     fn attributes_match_exactly() {
         let mut models = library();
-        models[1].attributes.insert("type".into(), "conveyor".into());
-        models[1].attributes.insert("colour".into(), "#F58518".into());
+        models[1]
+            .attributes
+            .insert("type".into(), "conveyor".into());
+        models[1]
+            .attributes
+            .insert("colour".into(), "#F58518".into());
         models[3].attributes.insert("type".into(), "rack".into());
         let f = Filter::from_json(r#"{"attributes": {"type": "conveyor"}}"#).unwrap();
         assert_eq!(names(&f.apply(models.clone())), ["conveyor_b"]);
@@ -293,7 +297,9 @@ mod tests {
         assert_eq!(names(&f.apply(models.clone())), ["conveyor_b"]);
         let f = Filter::from_json(r#"{"attributes": {"type": "conveyor", "layer": "x"}}"#).unwrap();
         assert!(f.apply(models.clone()).is_empty());
-        let err = Filter::from_json(r#"{"attributes": {"a b": "x"}}"#).unwrap_err().to_string();
+        let err = Filter::from_json(r#"{"attributes": {"a b": "x"}}"#)
+            .unwrap_err()
+            .to_string();
         assert!(err.contains("attributes"), "{err}");
     }
 

@@ -292,7 +292,11 @@ impl Library {
         self.store(path, &sha256, model, &tags, &attributes, None)
     }
 
-    pub(crate) fn already_present(&mut self, sha256: &str, tags: &[String]) -> Result<Option<Imported>> {
+    pub(crate) fn already_present(
+        &mut self,
+        sha256: &str,
+        tags: &[String],
+    ) -> Result<Option<Imported>> {
         let Some(existing) = self.find_by_sha256(sha256)? else {
             return Ok(None);
         };

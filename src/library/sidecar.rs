@@ -72,7 +72,8 @@ fn apply(path: &Path, settings: &mut ImportSettings) -> Result<()> {
         detail,
     };
     let text = std::fs::read_to_string(path).map_err(|e| bad(format!("cannot read: {e}")))?;
-    let sidecar: Sidecar = toml::from_str(&text).map_err(|e| bad(e.to_string().trim().to_string()))?;
+    let sidecar: Sidecar =
+        toml::from_str(&text).map_err(|e| bad(e.to_string().trim().to_string()))?;
     if let Some(unit) = &sidecar.unit {
         settings.unit = Some(
             unit.parse::<LengthUnit>()
@@ -132,10 +133,17 @@ mod tests {
         assert_eq!(s.attributes["layer"], "Logistics");
         assert_eq!(s.attributes["colour"], "#F58518");
         std::fs::write(dir.path().join("belt.toml"), "units = \"mm\"\n").unwrap();
-        let err = settings_for(&model, &ImportSettings::default()).unwrap_err().to_string();
-        assert!(err.contains("belt.toml") && err.contains("unknown field"), "{err}");
+        let err = settings_for(&model, &ImportSettings::default())
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.contains("belt.toml") && err.contains("unknown field"),
+            "{err}"
+        );
         std::fs::write(dir.path().join("belt.toml"), "unit = \"furlong\"\n").unwrap();
-        let err = settings_for(&model, &ImportSettings::default()).unwrap_err().to_string();
+        let err = settings_for(&model, &ImportSettings::default())
+            .unwrap_err()
+            .to_string();
         assert!(err.contains("belt.toml") && err.contains("unit"), "{err}");
     }
 }

@@ -211,16 +211,39 @@ fn draw_mesh(canvas: &mut Canvas, view: &View, mesh: &Mesh) -> Result<(), Thumbn
 
 /// Fills one triangle (pixel coordinates, depth) through the z-buffer.
 fn fill_triangle(canvas: &mut Canvas, p: [[f64; 3]; 3], colour: [f32; 3]) {
-    let area = (p[1][0] - p[0][0]) * (p[2][1] - p[0][1]) - (p[2][0] - p[0][0]) * (p[1][1] - p[0][1]);
+    let area =
+        (p[1][0] - p[0][0]) * (p[2][1] - p[0][1]) - (p[2][0] - p[0][0]) * (p[1][1] - p[0][1]);
     if !area.is_finite() || area.abs() < 1e-12 {
         return;
     }
     let max = (canvas.size - 1) as f64;
-    let x0 = p.iter().map(|q| q[0]).fold(f64::INFINITY, f64::min).floor().clamp(0.0, max) as usize;
-    let x1 = p.iter().map(|q| q[0]).fold(f64::NEG_INFINITY, f64::max).ceil().clamp(0.0, max) as usize;
-    let y0 = p.iter().map(|q| q[1]).fold(f64::INFINITY, f64::min).floor().clamp(0.0, max) as usize;
-    let y1 = p.iter().map(|q| q[1]).fold(f64::NEG_INFINITY, f64::max).ceil().clamp(0.0, max) as usize;
-    let edge = |a: [f64; 3], b: [f64; 3], x: f64, y: f64| (b[0] - a[0]) * (y - a[1]) - (b[1] - a[1]) * (x - a[0]);
+    let x0 = p
+        .iter()
+        .map(|q| q[0])
+        .fold(f64::INFINITY, f64::min)
+        .floor()
+        .clamp(0.0, max) as usize;
+    let x1 = p
+        .iter()
+        .map(|q| q[0])
+        .fold(f64::NEG_INFINITY, f64::max)
+        .ceil()
+        .clamp(0.0, max) as usize;
+    let y0 = p
+        .iter()
+        .map(|q| q[1])
+        .fold(f64::INFINITY, f64::min)
+        .floor()
+        .clamp(0.0, max) as usize;
+    let y1 = p
+        .iter()
+        .map(|q| q[1])
+        .fold(f64::NEG_INFINITY, f64::max)
+        .ceil()
+        .clamp(0.0, max) as usize;
+    let edge = |a: [f64; 3], b: [f64; 3], x: f64, y: f64| {
+        (b[0] - a[0]) * (y - a[1]) - (b[1] - a[1]) * (x - a[0])
+    };
     for y in y0..=y1 {
         for x in x0..=x1 {
             let (fx, fy) = (x as f64 + 0.5, y as f64 + 0.5);
@@ -240,9 +263,11 @@ fn draw_points(canvas: &mut Canvas, view: &View, pts: &[[f64; 3]]) -> Result<(),
     let projected: Vec<[f64; 3]> = pts.iter().map(|p| view.project(*p)).collect();
     let sizef = canvas.size as f64;
     let fit = Fit::of(&projected, sizef).ok_or(ThumbnailError::Empty)?;
-    let (zlo, zhi) = pts.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| {
-        (lo.min(p[2]), hi.max(p[2]))
-    });
+    let (zlo, zhi) = pts
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| {
+            (lo.min(p[2]), hi.max(p[2]))
+        });
     let span = (zhi - zlo).max(1e-9);
     let max = canvas.size as i64 - 1;
     for (p, q) in pts.iter().zip(&projected) {
@@ -266,8 +291,17 @@ fn draw_points(canvas: &mut Canvas, view: &View, pts: &[[f64; 3]]) -> Result<(),
 
 /// Darkens pixels at depth jumps (silhouettes and creases between parts).
 fn outline(canvas: &mut Canvas) {
-    let finite: Vec<f64> = canvas.depth.iter().copied().filter(|d| d.is_finite()).collect();
-    let (lo, hi) = finite.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), d| (a.min(*d), b.max(*d)));
+    let finite: Vec<f64> = canvas
+        .depth
+        .iter()
+        .copied()
+        .filter(|d| d.is_finite())
+        .collect();
+    let (lo, hi) = finite
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), d| {
+            (a.min(*d), b.max(*d))
+        });
     let jump = 0.04 * (hi - lo).max(1e-9);
     let n = canvas.size;
     let depth = canvas.depth.clone();
@@ -334,7 +368,11 @@ impl super::Library {
     ) -> super::Result<Option<Vec<u8>>> {
         let id = self.get(key)?.id;
         self.conn
-            .query_row("SELECT png FROM thumbnails WHERE model_id = ?1", [id], |r| r.get(0))
+            .query_row(
+                "SELECT png FROM thumbnails WHERE model_id = ?1",
+                [id],
+                |r| r.get(0),
+            )
             .map(Some)
             .or_else(|e| match e {
                 rusqlite::Error::QueryReturnedNoRows => Ok(None),
@@ -353,14 +391,24 @@ mod tests {
         let mesh = crate::library::metadata::tests::box_mesh([2.0, 1.0, 1.0]);
         let png = render_png(&ModelShape::Mesh(mesh.clone())).unwrap();
         assert_eq!(&png[1..4], b"PNG");
-        assert_eq!(render_png(&ModelShape::Mesh(mesh)).unwrap(), png, "deterministic");
+        assert_eq!(
+            render_png(&ModelShape::Mesh(mesh)).unwrap(),
+            png,
+            "deterministic"
+        );
         let pixmap = tiny_skia::Pixmap::decode_png(&png).unwrap();
-        assert_eq!((pixmap.width(), pixmap.height()), (THUMBNAIL_PX, THUMBNAIL_PX));
+        assert_eq!(
+            (pixmap.width(), pixmap.height()),
+            (THUMBNAIL_PX, THUMBNAIL_PX)
+        );
         let px = pixmap.pixels();
         let centre = px[(128 * 256 + 128) as usize];
         let corner = px[0];
         assert_eq!(corner.red(), (BACKGROUND[0] * 255.0).round() as u8);
-        assert!(centre.blue() > centre.red(), "the model is drawn in blue at the centre");
+        assert!(
+            centre.blue() > centre.red(),
+            "the model is drawn in blue at the centre"
+        );
         // Three visible faces: more than two distinct shades in the picture.
         let mut shades: Vec<u8> = px.iter().map(|p| p.blue()).collect();
         shades.sort();

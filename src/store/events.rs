@@ -36,7 +36,8 @@ pub(super) fn insert_event(
     change: Option<&serde_json::Value>,
     webhooks: &[String],
 ) -> rusqlite::Result<StoredEvent> {
-    let fields: Vec<(&str, &serde_json::Value)> = change.map(|c| ("change", c)).into_iter().collect();
+    let fields: Vec<(&str, &serde_json::Value)> =
+        change.map(|c| ("change", c)).into_iter().collect();
     insert_event_with(tx, kind, scan, &fields, webhooks)
 }
 

@@ -24,8 +24,8 @@ use rusqlite::Connection;
 
 pub use events::{Delivery, StoredEvent};
 pub use layouts::NewVersion;
-pub use model_use::ModelUse;
 pub use layouts::{FacilityRow, HistoryEntry, StoredChange, VersionInfo};
+pub use model_use::ModelUse;
 pub use scans::{ScanRow, ScanStatus};
 
 /// What went wrong in the store.
