@@ -145,7 +145,7 @@ pub fn glb_bytes(mesh: &Mesh, name: &str) -> Vec<u8> {
     for i in &indices {
         bin.extend_from_slice(&i.to_le_bytes());
     }
-    while bin.len() % 4 != 0 {
+    while !bin.len().is_multiple_of(4) {
         bin.push(0);
     }
     if mesh.vertices.is_empty() {
@@ -170,7 +170,7 @@ pub fn glb_bytes(mesh: &Mesh, name: &str) -> Vec<u8> {
         ]
     });
     let mut text = doc.to_string().into_bytes();
-    while text.len() % 4 != 0 {
+    while !text.len().is_multiple_of(4) {
         text.push(b' ');
     }
     let total = 12 + 8 + text.len() + 8 + bin.len();

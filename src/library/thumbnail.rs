@@ -181,8 +181,7 @@ fn draw_mesh(canvas: &mut Canvas, view: &View, mesh: &Mesh) -> Result<(), Thumbn
     for t in &mesh.triangles {
         let Some(idx) = t
             .iter()
-            .map(|&i| (i as usize) < world.len())
-            .all(|ok| ok)
+            .all(|&i| (i as usize) < world.len())
             .then(|| t.map(|i| i as usize))
         else {
             continue;

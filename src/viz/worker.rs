@@ -54,6 +54,9 @@ impl VizWorker {
                     viz.log_scan(&job.report, job.previous.as_ref());
                 }
                 viz.flush(Duration::from_secs(FLUSH_SECS));
+                // With the rerun feature this closes the recording before the
+                // worker says it stopped; without it `Viz` holds nothing to drop.
+                #[allow(clippy::drop_non_drop)]
                 drop(viz);
                 let _ = done_tx.send(());
             });
