@@ -14,6 +14,7 @@
 
 mod events;
 mod layouts;
+mod model_use;
 mod scans;
 mod schema;
 
@@ -24,6 +25,7 @@ use rusqlite::Connection;
 pub use events::{Delivery, StoredEvent};
 pub use layouts::NewVersion;
 pub use layouts::{FacilityRow, HistoryEntry, StoredChange, VersionInfo};
+pub use model_use::ModelUse;
 pub use scans::{ScanRow, ScanStatus};
 
 /// What went wrong in the store.
