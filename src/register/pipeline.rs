@@ -107,6 +107,20 @@ pub fn register_regions(
     bank: &ModelBank,
     params: &RegisterParams,
 ) -> Vec<RegionOutcome> {
+    register_regions_with(cloud, regions, bank, params, &[])
+}
+
+/// [`register_regions`], with the models `also` (bank indices) tried on every
+/// region whatever the size preselection says: tracking passes the models of
+/// the facilities it lost, so a machine seen partly, or beside clutter that
+/// grew its cluster, is still tried with its own model.
+pub fn register_regions_with(
+    cloud: &PointCloud,
+    regions: &[RegionInput],
+    bank: &ModelBank,
+    params: &RegisterParams,
+    also: &[usize],
+) -> Vec<RegionOutcome> {
     let region_params = RegionParams {
         remove_floor: params.region.remove_floor && params.dof == Dof::Four,
         ..params.region
@@ -117,7 +131,14 @@ pub fn register_regions(
         .map(|(index, r)| {
             let started = Instant::now();
             let mut out = match prepare_region(cloud, &r.bounds, &region_params) {
-                Some(rc) => register_one(&rc, &r.bounds, cloud.origin, bank, params, index as u64),
+                Some(rc) => {
+                    let at = RegionAt {
+                        bounds: &r.bounds,
+                        cloud_origin: cloud.origin,
+                        index: index as u64,
+                    };
+                    register_one(&rc, &at, bank, params, also)
+                }
                 None => empty_outcome(&r.bounds),
             };
             out.region = r.id.clone();
@@ -125,6 +146,13 @@ pub fn register_regions(
             out
         })
         .collect()
+}
+
+/// Where a region lies: its box, the cloud's origin, its index (for seeds).
+struct RegionAt<'a> {
+    bounds: &'a Aabb,
+    cloud_origin: [f64; 3],
+    index: u64,
 }
 
 /// Registers the regions of an automatic segmentation, each on its own points
@@ -180,7 +208,14 @@ pub fn register_segmented(
                 ..Default::default()
             };
             let mut out = match prepare_region(&sub_cloud, &r.bounds, &region_params) {
-                Some(rc) => register_one(&rc, &r.bounds, cloud.origin, bank, params, index as u64),
+                Some(rc) => {
+                    let at = RegionAt {
+                        bounds: &r.bounds,
+                        cloud_origin: cloud.origin,
+                        index: index as u64,
+                    };
+                    register_one(&rc, &at, bank, params, &[])
+                }
                 None => empty_outcome(&r.bounds),
             };
             out.region = r.id.clone();
@@ -242,12 +277,12 @@ fn typical_spacing_m(level: &super::prepared::PreparedCloud) -> f64 {
 
 fn register_one(
     rc: &RegionCloud,
-    bounds: &Aabb,
-    cloud_origin: [f64; 3],
+    at: &RegionAt,
     bank: &ModelBank,
     params: &RegisterParams,
-    region_index: u64,
+    also: &[usize],
 ) -> RegionOutcome {
+    let (bounds, cloud_origin, region_index) = (at.bounds, at.cloud_origin, at.index);
     let desc = rc.descriptor;
     let world_from_region = Isometry3::translation(
         cloud_origin[0] + rc.frame_origin[0],
@@ -260,7 +295,12 @@ fn register_one(
             UnitQuaternion::from_axis_angle(&Vector3::z_axis(), desc.yaw_deg.to_radians()),
         );
     let box_extent_m = [desc.length_m, desc.width_m, desc.height_m.max(0.0)];
-    let chosen = preselect(&desc, bounds.extent(), bank.entries(), &params.candidates);
+    let mut chosen = preselect(&desc, bounds.extent(), bank.entries(), &params.candidates);
+    for &i in also {
+        if i < bank.entries().len() && !chosen.contains(&i) {
+            chosen.push(i);
+        }
+    }
 
     // One set of voxel levels per region, from the size of what it holds: a small
     // candidate in a big region is compared at the region's scale (preparing a

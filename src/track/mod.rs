@@ -65,6 +65,9 @@ pub struct TrackParams {
     /// A lost facility may still claim a cluster with this many (a machine moved
     /// where it is barely seen). Default 100.
     pub min_claim_points: usize,
+    /// … or one mostly inside tracked boxes, when its model covers at least
+    /// this share there. Default 0.3.
+    pub claim_only_min_coverage: f64,
     /// A lost facility claims a cluster where its model's score is at least this
     /// share of the cluster's best. Default 0.8.
     pub claim_share: f64,
@@ -88,6 +91,7 @@ impl Default for TrackParams {
             explain_grow_m: 0.15,
             min_new_points: 300,
             min_claim_points: 100,
+            claim_only_min_coverage: 0.3,
             claim_share: 0.8,
             register: RegisterParams::default(),
             segment: SegmentParams::default(),

@@ -14,10 +14,10 @@ use super::search::{
 use super::shapes::{keep_unmoved_poses, placement_of, shape_of};
 use super::visibility::{judge_by_floor, judge_by_rays, RangeImages};
 use super::{FacilityTrack, Resolution, SearchedRegion, TrackOutcome, TrackParams, TrackTimings};
-use crate::cloud::PointCloud;
+use crate::cloud::{Aabb, PointCloud};
 use crate::layout::{CandidateScore, FacilityId, Layout, Placement, Pose, Status};
 use crate::register::bank::ModelBank;
-use crate::register::pipeline::{register_regions, RegionOutcome};
+use crate::register::pipeline::{register_regions_with, RegionInput, RegionOutcome};
 use crate::register::score::Verdict;
 use crate::segment::segment;
 
@@ -43,6 +43,11 @@ pub(super) struct Tracker<'a> {
     outcome_used: Vec<bool>,
     /// Per outcome: mostly inside tracked boxes, so only a lost facility may take it.
     claim_only: Vec<bool>,
+    /// Per outcome: the region it was registered from.
+    inputs: Vec<RegionInput>,
+    /// Per outcome: a residual of a claimed cluster, which becomes a facility
+    /// only when a library model fits it.
+    residual: Vec<bool>,
     /// Boxes of facilities kept at their last pose (not observed).
     kept_boxes: Vec<PlacedBox>,
 }
@@ -71,6 +76,8 @@ impl<'a> Tracker<'a> {
             outcomes: Vec::new(),
             outcome_used: Vec::new(),
             claim_only: Vec::new(),
+            inputs: Vec::new(),
+            residual: Vec::new(),
             kept_boxes: Vec::new(),
         }
     }
@@ -82,6 +89,7 @@ impl<'a> Tracker<'a> {
         self.claim_for_dummies();
         self.search_by_hypotheses();
         self.search_turned();
+        self.register_residuals();
         self.judge_still_lost();
         self.add_new();
         self.finish()
@@ -187,8 +195,25 @@ impl<'a> Tracker<'a> {
                 self.params.min_new_points,
             ],
         );
-        let inputs: Vec<_> = regions.iter().map(|r| r.region.clone()).collect();
-        self.outcomes = register_regions(self.cloud, &inputs, self.bank, &self.params.register);
+        let inputs: Vec<RegionInput> = regions.iter().map(|r| r.region.clone()).collect();
+        self.inputs = inputs.clone();
+        // The lost facilities' own models are tried on every region.
+        let entries = self.bank.entries();
+        let lost_models: Vec<usize> = self
+            .lost
+            .iter()
+            .filter_map(|&k| {
+                let model = &self.previous.placements[k].model;
+                entries.iter().position(|e| &e.name == model)
+            })
+            .collect();
+        self.outcomes = register_regions_with(
+            self.cloud,
+            &inputs,
+            self.bank,
+            &self.params.register,
+            &lost_models,
+        );
         self.outcome_used = vec![false; self.outcomes.len()];
         self.claim_only = regions.iter().map(|r| r.claim_only).collect();
         self.timings.search_secs = t.elapsed().as_secs_f64();
@@ -212,7 +237,15 @@ impl<'a> Tracker<'a> {
         );
         for (l, &k) in self.lost.iter().enumerate() {
             let p = &self.previous.placements[k];
-            let Some(c) = claims.iter().find(|c| c.lost == l) else {
+            let Some(c) = claims.iter().find(|c| {
+                c.lost == l
+                    && self.claimable(
+                        c.outcome,
+                        self.outcomes[c.outcome].candidates[c.candidate]
+                            .fit
+                            .coverage,
+                    )
+            }) else {
                 self.still_lost.push(k);
                 continue;
             };
@@ -243,6 +276,19 @@ impl<'a> Tracker<'a> {
                 region: out.region.clone(),
             };
         }
+    }
+
+    /// Whether outcome `o` may be taken by a lost facility whose model covers
+    /// it this much: as much as step 1 asks (a small cluster that a big model
+    /// explains is not that model), and a claim-only region (mostly inside
+    /// tracked boxes, or barely seen) more, not a sliver of a neighbour.
+    fn claimable(&self, o: usize, coverage: f64) -> bool {
+        let min = if self.claim_only.get(o).copied().unwrap_or(false) {
+            self.params.claim_only_min_coverage
+        } else {
+            self.params.min_coverage
+        };
+        coverage >= min
     }
 
     /// A lost dummy (no library model fitted) is the cluster standing where it stood.
@@ -289,6 +335,9 @@ impl<'a> Tracker<'a> {
             self.params,
         );
         for (k, o, r) in found {
+            if !self.claimable(o, r.fit.coverage) {
+                continue;
+            }
             let p = &self.previous.placements[k];
             self.outcome_used[o] = true;
             self.still_lost.retain(|&j| j != k);
@@ -404,6 +453,74 @@ impl<'a> Tracker<'a> {
         self.timings.visibility_secs = t.elapsed().as_secs_f64();
     }
 
+    /// Step 2d: a claimed cluster can hold more than the facility that took it
+    /// (an arrival beside a moved machine, merged into one cluster): its points
+    /// outside every placed facility's box, when at least `min_new_points`, are
+    /// registered as a region of their own. Such a residual becomes a new
+    /// facility only when a library model fits it (no sliver dummies).
+    fn register_residuals(&mut self) {
+        let grow = self.params.explain_grow_m;
+        let boxes: Vec<PlacedBox> = self
+            .placements
+            .iter()
+            .filter_map(|p| {
+                let (entry, _) = shape_of(p, self.bank)?;
+                Some(PlacedBox::new(&entry, &p.pose(), grow))
+            })
+            .collect();
+        let mut residuals = Vec::new();
+        for (o, input) in self.inputs.iter().enumerate() {
+            if !self.outcome_used.get(o).copied().unwrap_or(false) {
+                continue;
+            }
+            let b = &input.bounds;
+            let floor = b.min[2] + self.params.segment.min_height_m;
+            let rest: Vec<[f64; 3]> = self
+                .index
+                .indices(self.cloud, b)
+                .into_iter()
+                .map(|i| self.cloud.world(i))
+                .filter(|w| w[2] > floor && !boxes.iter().any(|x| x.contains(*w)))
+                .collect();
+            if rest.len() < self.params.min_new_points {
+                continue;
+            }
+            let (mut lo, mut hi) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
+            for w in &rest {
+                for k in 0..3 {
+                    lo[k] = lo[k].min(w[k]);
+                    hi[k] = hi[k].max(w[k]);
+                }
+            }
+            lo[2] = b.min[2];
+            residuals.push(RegionInput {
+                id: format!("{}+", input.id),
+                bounds: Aabb { min: lo, max: hi }.expanded(0.1),
+            });
+        }
+        if residuals.is_empty() {
+            return;
+        }
+        tracing::debug!(
+            regions = residuals.len(),
+            "step 2d: residuals of claimed clusters registered"
+        );
+        let more = register_regions_with(
+            self.cloud,
+            &residuals,
+            self.bank,
+            &self.params.register,
+            &[],
+        );
+        let n = more.len();
+        self.outcomes.extend(more);
+        self.outcome_used.extend(std::iter::repeat_n(false, n));
+        self.claim_only.extend(std::iter::repeat_n(false, n));
+        self.residual.resize(self.outcomes.len() - n, false);
+        self.residual.extend(std::iter::repeat_n(true, n));
+        self.inputs.extend(residuals);
+    }
+
     /// Step 4: clusters nobody explains are new facilities, `F-<highest + 1>`, ….
     /// One standing inside a facility kept at its last pose is that facility,
     /// seen too poorly to be sure, not an arrival.
@@ -415,6 +532,9 @@ impl<'a> Tracker<'a> {
                 || self.claim_only.get(o).copied().unwrap_or(false)
                 || out.points < self.params.min_new_points
             {
+                continue;
+            }
+            if self.residual.get(o).copied().unwrap_or(false) && out.verdict == Verdict::Dummy {
                 continue;
             }
             let Some(mut np) = placement_of(out, self.bank) else {
