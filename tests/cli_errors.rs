@@ -169,3 +169,66 @@ fn the_config_diff_thresholds_apply_and_flags_override_them() {
         "the flag overrides the config"
     );
 }
+
+#[test]
+fn an_unknown_forced_model_and_duplicate_region_ids_are_refused() {
+    let dir = tempfile::tempdir().expect("dir");
+    let model = common::data("models/gazebo/dumpster.stl");
+    let o = bin(dir.path())
+        .args(["library", "import", "--db", "lib.sqlite"])
+        .arg(&model)
+        .output()
+        .expect("import");
+    assert!(o.status.success(), "{}", stderr(&o));
+    let scan = common::data("scans/stanford_bunny/bun000.ply");
+    let o = bin(dir.path())
+        .arg("register")
+        .arg(&scan)
+        .args([
+            "--library",
+            "lib.sqlite",
+            "--model",
+            "nosuch",
+            "--out",
+            "x.json",
+        ])
+        .output()
+        .expect("run");
+    assert!(!o.status.success());
+    assert!(stderr(&o).contains("no model \"nosuch\""), "{}", stderr(&o));
+    assert!(!dir.path().join("x.json").exists());
+    let regions = dir.path().join("regions.json");
+    std::fs::write(
+        &regions,
+        r#"{"regions": [{"id": "R1", "min": [0,0,0], "max": [1,1,1]},
+                        {"id": "R1", "min": [2,0,0], "max": [3,1,1]}]}"#,
+    )
+    .expect("write");
+    let o = bin(dir.path())
+        .arg("register")
+        .arg(&scan)
+        .args(["--library", "lib.sqlite", "--out", "x.json", "--regions"])
+        .arg(&regions)
+        .output()
+        .expect("run");
+    assert_eq!(o.status.code(), Some(3), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("regions.json") && stderr(&o).contains("more than once"),
+        "{}",
+        stderr(&o)
+    );
+    let o = bin(dir.path())
+        .arg("register")
+        .arg(&scan)
+        .args([
+            "--library",
+            "lib.sqlite",
+            "--tolerance",
+            "-1",
+            "--out",
+            "x.json",
+        ])
+        .output()
+        .expect("run");
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+}

@@ -82,6 +82,13 @@ pub struct AlignParams {
     pub distinct_m: f64,
     /// Settling on the facilities that stayed, after tracking.
     pub settle: SettleParams,
+    /// Distinct hypotheses kept beside an aligned scan's best, at most … Default 6.
+    pub alternatives: usize,
+    /// … with at least this share of its plan overlap. Default 0.3.
+    pub alternative_share: f64,
+    /// Tracking confirms an alignment when step 1 re-registers at least this
+    /// share of the last layout's facilities (and at least two). Default 0.25.
+    pub confirm_share: f64,
 }
 
 impl Default for AlignParams {
@@ -104,6 +111,9 @@ impl Default for AlignParams {
             distinct_deg: 5.0,
             distinct_m: 1.0,
             settle: SettleParams::default(),
+            alternatives: 6,
+            alternative_share: 0.3,
+            confirm_share: 0.25,
         }
     }
 }
@@ -116,6 +126,9 @@ pub struct SiteAlignment {
     pub alignment: Alignment,
     /// Hypotheses compared (coarse peaks plus the identity).
     pub hypotheses: usize,
+    /// For an aligned scan: the next best distinct hypotheses, refined, for
+    /// the caller to try when tracking does not confirm this one.
+    pub alternatives: Vec<SiteAlignment>,
     pub secs: f64,
 }
 
@@ -130,6 +143,7 @@ impl SiteAlignment {
                 explained: 1.0,
             },
             hypotheses: 0,
+            alternatives: Vec::new(),
             secs: 0.0,
         }
     }
@@ -217,6 +231,15 @@ pub fn align_to_site(
         },
     )
     .strided_source(params.max_source_points);
+    let to_world =
+        |local: &Isometry3<f64>| Pose(Translation3::from(o_t) * local * Translation3::from(-o_s));
+    let start_of = |p: &coarse::Peak| {
+        Isometry3::from_parts(
+            Translation3::new(p.shift_m[0], p.shift_m[1], target.floor_z - source.floor_z),
+            UnitQuaternion::from_axis_angle(&Vector3::z_axis(), p.yaw_deg.to_radians()),
+        )
+    };
+    let mut alternatives = Vec::new();
     let (pose, status, fit) = if keep_identity {
         // Trusted as it is: tracking re-registers every facility anyway, and
         // settling corrects a frame that is off by more than the tolerances.
@@ -235,13 +258,39 @@ pub fn align_to_site(
         };
         (Pose::identity(), AlignStatus::Identity, fit)
     } else {
-        let dz = target.floor_z - source.floor_z;
-        let start = Isometry3::from_parts(
-            Translation3::new(best.shift_m[0], best.shift_m[1], dz),
-            UnitQuaternion::from_axis_angle(&Vector3::z_axis(), best.yaw_deg.to_radians()),
-        );
-        let fit = refine(&prepared, &target.surface, &start, params);
-        let pose = Pose(Translation3::from(o_t) * fit.local * Translation3::from(-o_s));
+        let fit = refine(&prepared, &target.surface, &start_of(&best), params);
+        let pose = to_world(&fit.local);
+        // The next best distinct hypotheses, for tracking to confirm instead.
+        let mut others: Vec<&coarse::Peak> = Vec::new();
+        let mut order: Vec<&coarse::Peak> = polished.iter().collect();
+        order.sort_by(|a, b| b.overlap.total_cmp(&a.overlap));
+        for p in order {
+            if others.len() >= params.alternatives {
+                break;
+            }
+            if p.overlap >= params.alternative_share * best.overlap
+                && distinct_peaks(p, &best, &plans.fine, params)
+                && others
+                    .iter()
+                    .all(|q| distinct_peaks(p, q, &plans.fine, params))
+            {
+                others.push(p);
+            }
+        }
+        for p in others {
+            let f = refine(&prepared, &target.surface, &start_of(p), params);
+            alternatives.push(SiteAlignment {
+                site_from_scan: to_world(&f.local),
+                alignment: Alignment {
+                    status: AlignStatus::Aligned,
+                    rmse_m: f.rmse_m,
+                    explained: f.explained,
+                },
+                hypotheses: 0,
+                alternatives: Vec::new(),
+                secs: 0.0,
+            });
+        }
         let status = if rival {
             AlignStatus::Ambiguous
         } else if is_small(&pose, params) {
@@ -264,6 +313,7 @@ pub fn align_to_site(
             explained: fit.explained,
         },
         hypotheses: polished.len(),
+        alternatives,
         secs: started.elapsed().as_secs_f64(),
     };
     log(&out);

@@ -48,6 +48,12 @@ pub struct Args {
     /// Seed of the random hypotheses (same seed, same layout).
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
+    /// Register every region with this library model only (skips the size preselection).
+    #[arg(long, value_name = "NAME")]
+    pub model: Option<String>,
+    /// Relative size tolerance of the preselection (0.1 = ±10 %; default 0.15).
+    #[arg(long, value_name = "T")]
+    pub tolerance: Option<f64>,
     /// Where to write layout.json.
     #[arg(long)]
     pub out: PathBuf,
@@ -67,6 +73,14 @@ fn read_regions(path: &Path) -> Result<Vec<RegionInput>> {
     let text = std::fs::read_to_string(path).map_err(|e| scan2twin::io::Error::io(path, e))?;
     let file: RegionsFile = serde_json::from_str(&text)
         .map_err(|e| scan2twin::io::Error::format(path, format!("not a regions.json: {e}")))?;
+    let mut seen = std::collections::BTreeSet::new();
+    if let Some(r) = file.regions.iter().find(|r| !seen.insert(r.id.as_str())) {
+        return Err(scan2twin::io::Error::format(
+            path,
+            format!("region id {:?} appears more than once; ids name facilities' regions and must be unique", r.id),
+        )
+        .into());
+    }
     Ok(file
         .regions
         .into_iter()
@@ -101,7 +115,7 @@ pub fn run(args: &Args, settings: &Settings) -> Result<()> {
         .map(super::diff::read_layout)
         .transpose()?;
     let regions = args.regions.as_deref().map(read_regions).transpose()?;
-    let register = RegisterParams {
+    let mut register = RegisterParams {
         dof: match args.dof {
             DofArg::Four => Dof::Four,
             DofArg::Six => Dof::Six,
@@ -109,12 +123,24 @@ pub fn run(args: &Args, settings: &Settings) -> Result<()> {
         seed: args.seed,
         ..settings.twin_params().register
     };
+    if let Some(t) = args.tolerance {
+        if !(t.is_finite() && (0.0..10.0).contains(&t)) {
+            return Err(UsageError(format!(
+                "--tolerance {t}: a relative tolerance from 0 to 10 (0.1 = ±10 %)"
+            ))
+            .into());
+        }
+        register.candidates.tolerance = t;
+    }
     let lib_path = args
         .library
         .clone()
         .unwrap_or_else(|| settings.library_db());
     let mut viz = open_viz(args.rerun.clone(), settings, &lib_path)?;
-    let twin = Twin::open(&lib_path, settings.twin_params().with_register(register))?;
+    let mut twin = Twin::open(&lib_path, settings.twin_params().with_register(register))?;
+    if let Some(model) = &args.model {
+        twin.force_model(model)?;
+    }
     let input = ScanInput {
         path: args.scan.clone(),
         regions,

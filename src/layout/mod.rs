@@ -50,6 +50,9 @@ pub struct CandidateScore {
     pub rmse_m: f64,
     pub fitness: f64,
     pub coverage: f64,
+    /// A model set aside before fitting (its figures are zero), and why.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rejected: Option<String>,
 }
 
 /// One facility in the layout.
@@ -86,6 +89,9 @@ pub struct Placement {
     /// A person's name for the facility (e.g. for a dummy awaiting a model).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub name: Option<String>,
+    /// Why a dummy, why uncertain.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub reason: Option<String>,
 }
 
 fn is_false(b: &bool) -> bool {
@@ -116,6 +122,7 @@ impl Placement {
             candidates: Vec::new(),
             confirmed: false,
             name: None,
+            reason: None,
         }
     }
 

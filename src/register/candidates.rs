@@ -65,6 +65,63 @@ pub fn preselect(
     ranked.into_iter().map(|(_, i)| i).collect()
 }
 
+/// The models the size filter set aside that came closest to the view, at most
+/// `max` of them, each with why (a model smaller than what was seen, or bigger
+/// than the region allows) — so a placement says which models it never tried.
+pub fn set_aside(
+    desc: &Descriptor,
+    region_extent: [f64; 3],
+    models: &[std::sync::Arc<ModelEntry>],
+    params: &CandidateParams,
+    chosen: &[usize],
+    max: usize,
+) -> Vec<(usize, String)> {
+    let tol = params.tolerance;
+    let region_xy_diag = region_extent[0].hypot(region_extent[1]) + params.region_slack_m;
+    let short = region_extent[0].min(region_extent[1]).max(0.0);
+    let mut out: Vec<(f64, usize, String)> = models
+        .iter()
+        .enumerate()
+        .filter(|(i, _)| !chosen.contains(i))
+        .map(|(i, m)| {
+            let seen = [desc.length_m, desc.width_m, desc.height_m];
+            let size = [m.length_m, m.width_m, m.height_m];
+            let names = ["length", "width", "height"];
+            let small = (0..3).find(|&k| size[k] < seen[k] * (1.0 - tol) - 0.05);
+            let reason = if let Some(k) = small {
+                format!(
+                    "smaller than the view: {} {:.2} m < {:.2} m seen (tolerance {:.0} %)",
+                    names[k],
+                    size[k],
+                    seen[k],
+                    tol * 100.0
+                )
+            } else if m.length_m > region_xy_diag * (1.0 + tol) {
+                format!(
+                    "longer than the region allows: {:.2} m > {:.2} m",
+                    m.length_m, region_xy_diag
+                )
+            } else if m.width_m > short * (1.0 + tol) + params.region_slack_m {
+                format!(
+                    "wider than the region allows: {:.2} m > {:.2} m",
+                    m.width_m, short
+                )
+            } else if m.height_m > region_extent[2] * (1.0 + tol) + params.region_slack_m {
+                format!(
+                    "taller than the region allows: {:.2} m > {:.2} m",
+                    m.height_m, region_extent[2]
+                )
+            } else {
+                format!("size ranks below the best {} candidates", params.top_k)
+            };
+            (deviation(desc, m), i, reason)
+        })
+        .collect();
+    out.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+    out.truncate(max);
+    out.into_iter().map(|(_, i, r)| (i, r)).collect()
+}
+
 /// Relative size mismatch; height counts double (it is seen best).
 fn deviation(desc: &Descriptor, m: &ModelEntry) -> f64 {
     let one = |observed: f64, model: f64| {

@@ -1,7 +1,7 @@
 //! From region outcomes to a [`Layout`]: facility ids, statuses, the contract's fields.
 
 use super::pipeline::{CandidateFit, RegionOutcome};
-use super::score::Verdict;
+use super::score::{ScoreParams, Verdict};
 use crate::layout::{CandidateScore, FacilityId, Layout, Placement, Pose, ScanRef, Status};
 
 impl From<&CandidateFit> for CandidateScore {
@@ -11,7 +11,46 @@ impl From<&CandidateFit> for CandidateScore {
             rmse_m: c.fit.rmse_m,
             fitness: c.fit.fitness,
             coverage: c.fit.coverage,
+            rejected: None,
         }
+    }
+}
+
+/// Why a region's placement is a dummy or uncertain (`None` when placed).
+fn reason(o: &RegionOutcome, score: &ScoreParams) -> Option<String> {
+    let best = o.candidates.first();
+    match (o.verdict, best) {
+        (Verdict::Placed, _) => None,
+        (_, None) if o.considered.is_empty() => Some(match o.set_aside.first() {
+            Some((model, why)) => format!(
+                "no library model has the size of the view; the nearest, {model}, was set aside: {why}"
+            ),
+            None => "no library model to try".into(),
+        }),
+        (_, None) => Some(format!(
+            "no candidate reached a fit ({} tried: {})",
+            o.considered.len(),
+            o.considered.join(", ")
+        )),
+        (Verdict::Dummy, Some(b)) => Some(format!(
+            "no library model fits: the best, {}, explains {:.0} % of the points (at least {:.0} % needed)",
+            b.model,
+            b.fit.fitness * 100.0,
+            score.min_fitness * 100.0
+        )),
+        (Verdict::Uncertain, Some(b)) => Some(match o.candidates.get(1) {
+            Some(r) if r.fit.score() >= b.fit.score() * (1.0 - score.close_share) => format!(
+                "a close second candidate: {} scores {:.3} against {:.3} for {}",
+                r.model,
+                r.fit.score(),
+                b.fit.score(),
+                b.model
+            ),
+            _ => format!(
+                "too little of the model seen: coverage {:.2} (at least {:.2} for placed)",
+                b.fit.coverage, score.min_coverage
+            ),
+        }),
     }
 }
 
@@ -22,6 +61,7 @@ pub const DUMMY_MODEL: &str = "dummy";
 pub fn to_layout(
     outcomes: &[RegionOutcome],
     extents: impl Fn(usize) -> [f64; 3],
+    score: &ScoreParams,
     scan: ScanRef,
 ) -> Layout {
     let placements = outcomes
@@ -66,6 +106,15 @@ pub fn to_layout(
             };
             p.region = o.region.clone();
             p.candidates = o.candidates.iter().map(CandidateScore::from).collect();
+            p.candidates
+                .extend(o.set_aside.iter().map(|(model, why)| CandidateScore {
+                    model: model.clone(),
+                    rmse_m: 0.0,
+                    fitness: 0.0,
+                    coverage: 0.0,
+                    rejected: Some(why.clone()),
+                }));
+            p.reason = reason(o, score);
             p
         })
         .collect();

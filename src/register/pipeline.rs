@@ -20,7 +20,7 @@ use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 use rayon::prelude::*;
 
 use super::bank::{fpfh_params, Levels, ModelBank, PreparedModel};
-use super::candidates::{preselect, CandidateParams};
+use super::candidates::{preselect, set_aside, CandidateParams};
 use super::coarse::{ransac, CoarseParams};
 use super::features::{correspondences, fpfh, Fpfh, MatchParams};
 use super::icp::{align, evaluate, Dof, IcpParams, Stage};
@@ -47,6 +47,11 @@ pub struct RegisterParams {
     /// Candidates whose coarse fitness is below this share of the region's best
     /// coarse fitness are not refined. Default 0.8.
     pub refine_share: f64,
+    /// Every region is registered with this model only (a bank index; the
+    /// CLI's `--model NAME`, see [`crate::twin::Twin::force_model`]). Default none.
+    pub forced_model: Option<usize>,
+    /// Models set aside by size listed per region, at most. Default 5.
+    pub max_set_aside: usize,
 }
 
 impl Default for RegisterParams {
@@ -61,6 +66,8 @@ impl Default for RegisterParams {
             refine_hypotheses: 2,
             refine_share: 0.8,
             max_features: 300,
+            forced_model: None,
+            max_set_aside: 5,
         }
     }
 }
@@ -92,6 +99,8 @@ pub struct RegionOutcome {
     pub candidates: Vec<CandidateFit>,
     /// Every model the size filter preselected for this region (best size match first).
     pub considered: Vec<String>,
+    /// The closest models the size filter set aside, with why.
+    pub set_aside: Vec<(String, String)>,
     /// For dummies: the observed box's pose (footprint centre on the floor, yaw) and size.
     pub box_world_from_model: Isometry3<f64>,
     pub box_extent_m: [f64; 3],
@@ -237,6 +246,7 @@ fn empty_outcome(bounds: &Aabb) -> RegionOutcome {
         verdict: Verdict::Dummy,
         candidates: Vec::new(),
         considered: Vec::new(),
+        set_aside: Vec::new(),
         box_world_from_model: Isometry3::translation(c[0], c[1], bounds.min[2]),
         box_extent_m: e,
         points: 0,
@@ -295,12 +305,30 @@ fn register_one(
             UnitQuaternion::from_axis_angle(&Vector3::z_axis(), desc.yaw_deg.to_radians()),
         );
     let box_extent_m = [desc.length_m, desc.width_m, desc.height_m.max(0.0)];
-    let mut chosen = preselect(&desc, bounds.extent(), bank.entries(), &params.candidates);
+    let mut chosen = match params.forced_model {
+        Some(i) => vec![i],
+        None => preselect(&desc, bounds.extent(), bank.entries(), &params.candidates),
+    };
     for &i in also {
         if i < bank.entries().len() && !chosen.contains(&i) {
             chosen.push(i);
         }
     }
+    let set_aside: Vec<(String, String)> = if params.forced_model.is_some() {
+        Vec::new()
+    } else {
+        set_aside(
+            &desc,
+            bounds.extent(),
+            bank.entries(),
+            &params.candidates,
+            &chosen,
+            params.max_set_aside,
+        )
+        .into_iter()
+        .map(|(i, why)| (bank.entries()[i].name.clone(), why))
+        .collect()
+    };
 
     // One set of voxel levels per region, from the size of what it holds: a small
     // candidate in a big region is compared at the region's scale (preparing a
@@ -372,6 +400,7 @@ fn register_one(
             .iter()
             .map(|&i| bank.entries()[i].name.clone())
             .collect(),
+        set_aside,
         box_world_from_model: box_pose,
         box_extent_m,
         points: rc.points.len(),

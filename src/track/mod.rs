@@ -200,6 +200,18 @@ pub fn track(
     tracker::Tracker::new(cloud, previous, bank, params).run()
 }
 
+/// How many facilities of `previous` step 1 re-registers from their last poses
+/// in `cloud` (the cheap first step of [`track`] alone): what tells a right site
+/// alignment from a wrong one.
+pub fn count_tracked(
+    cloud: &PointCloud,
+    previous: &Layout,
+    bank: &ModelBank,
+    params: &TrackParams,
+) -> usize {
+    tracker::Tracker::new(cloud, previous, bank, params).count_tracked()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

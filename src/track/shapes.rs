@@ -12,6 +12,7 @@ use super::{refine, TrackParams};
 pub(super) fn placement_of(
     out: &crate::register::pipeline::RegionOutcome,
     bank: &ModelBank,
+    score: &crate::register::score::ScoreParams,
 ) -> Option<Placement> {
     let mut one = to_layout(
         std::slice::from_ref(out),
@@ -19,6 +20,7 @@ pub(super) fn placement_of(
             let e = &bank.entries()[i];
             [e.length_m, e.width_m, e.height_m]
         },
+        score,
         ScanRef::default(),
     );
     one.placements.pop()

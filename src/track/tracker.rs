@@ -82,6 +82,13 @@ impl<'a> Tracker<'a> {
         }
     }
 
+    /// Step 1 only: how many known facilities re-register from their last poses
+    /// (what confirms a site alignment).
+    pub fn count_tracked(mut self) -> usize {
+        self.refine_known();
+        self.placements.len()
+    }
+
     pub fn run(mut self) -> TrackOutcome {
         self.refine_known();
         self.register_unexplained();
@@ -167,6 +174,7 @@ impl<'a> Tracker<'a> {
             rmse_m: r.fit.rmse_m,
             fitness: r.fit.fitness,
             coverage: r.fit.coverage,
+            rejected: None,
         }];
         let entry = &self.bank.entries()[r.model_index];
         self.tracked_boxes
@@ -310,7 +318,9 @@ impl<'a> Tracker<'a> {
             };
             self.outcome_used[o] = true;
             self.still_lost.retain(|&j| j != k);
-            if let Some(mut np) = placement_of(&self.outcomes[o], self.bank) {
+            if let Some(mut np) =
+                placement_of(&self.outcomes[o], self.bank, &self.params.register.score)
+            {
                 np.facility = p.facility.clone();
                 self.placements.push(np);
             }
@@ -537,7 +547,7 @@ impl<'a> Tracker<'a> {
             if self.residual.get(o).copied().unwrap_or(false) && out.verdict == Verdict::Dummy {
                 continue;
             }
-            let Some(mut np) = placement_of(out, self.bank) else {
+            let Some(mut np) = placement_of(out, self.bank, &self.params.register.score) else {
                 continue;
             };
             let centre = np.pose().translation();

@@ -19,9 +19,18 @@ pub enum Error {
     EmptyLibrary(PathBuf),
     #[error(transparent)]
     Library(#[from] crate::library::Error),
+    #[error("{}: the library has no model {model:?} (see `scan2twin library list`)", .library.display())]
+    UnknownModel { library: PathBuf, model: String },
     /// Two distinct poses put the scan into the site frame about equally well.
     #[error("{}: the scan cannot be aligned to the site unambiguously (two distinct poses explain it about equally; the best explains {:.0} % of its points above the floor); rescan with more of the hall in view, or give the scan in the site frame", .file.display(), .explained * 100.0)]
     Ambiguous { file: PathBuf, explained: f64 },
+    /// No alignment hypothesis was confirmed by tracking.
+    #[error("{}: the scan cannot be aligned to the site: under every pose tried, at most {tracked} of the last layout's {facilities} facilities were found where they stood; give the scan in the site frame, or rescan with more of the hall in view", .file.display())]
+    NotAligned {
+        file: PathBuf,
+        tracked: usize,
+        facilities: usize,
+    },
 }
 
 impl Error {
@@ -33,8 +42,11 @@ impl Error {
                 ErrorKind::NotFound | ErrorKind::UnexpectedEof | ErrorKind::InvalidData
             ),
             Error::Read(_) => true,
-            Error::NoPoints(_) | Error::Ambiguous { .. } => true,
-            Error::NoLibrary(_) | Error::EmptyLibrary(_) | Error::Library(_) => false,
+            Error::NoPoints(_) | Error::Ambiguous { .. } | Error::NotAligned { .. } => true,
+            Error::NoLibrary(_)
+            | Error::EmptyLibrary(_)
+            | Error::Library(_)
+            | Error::UnknownModel { .. } => false,
         }
     }
 }

@@ -35,7 +35,7 @@ use crate::register::pipeline::{
     register_regions, register_segmented, RegionInput, RegisterParams,
 };
 use crate::segment::{segment, Region, SegmentParams};
-use crate::track::{track, FacilityTrack, TrackParams};
+use crate::track::{count_tracked, track, FacilityTrack, TrackParams};
 
 pub use error::Error;
 
@@ -183,6 +183,23 @@ impl Twin {
         [w[0], w[1]]
     }
 
+    /// Registers every region with the library model `name` only (the CLI's
+    /// `--model`), first scans and tracking alike. An unknown name is refused.
+    pub fn force_model(&mut self, name: &str) -> Result<(), Error> {
+        let i = self
+            .bank
+            .entries()
+            .iter()
+            .position(|e| e.name == name)
+            .ok_or_else(|| Error::UnknownModel {
+                library: self.library_path.clone(),
+                model: name.to_string(),
+            })?;
+        self.params.register.forced_model = Some(i);
+        self.params.track.register.forced_model = Some(i);
+        Ok(())
+    }
+
     /// Prepares every model's pyramids and features at the levels its own size
     /// gives (those tracking and machine-sized regions use), so the first scan
     /// does not pay for them. Returns how many models were prepared.
@@ -268,10 +285,8 @@ impl Twin {
                         explained: site.alignment.explained,
                     });
                 }
-                into_site(&mut cloud, &site.site_from_scan);
                 let t = Instant::now();
-                let out = track(&cloud, previous, &self.bank, &self.params.track);
-                tracing::debug!(searched = ?out.searched, facilities = ?out.facilities, "tracked");
+                let (site, out) = self.track_aligned(&mut cloud, previous, site, &scan.path)?;
                 timings.segment_secs = out.timings.segment_secs;
                 timings.register_secs = t.elapsed().as_secs_f64() - out.timings.segment_secs;
                 let mut layout = out.layout;
@@ -315,6 +330,68 @@ impl Twin {
             "scan processed"
         );
         Ok(report)
+    }
+
+    /// Moves `cloud` into the site frame and tracks `previous` on it. An aligned
+    /// (not identity) scan must be confirmed by tracking: step 1 re-registers
+    /// at least `confirm_share` of the facilities. When it does not, the next
+    /// distinct hypotheses are tried; when none is confirmed, the scan is refused
+    /// rather than given a wrong layout.
+    fn track_aligned(
+        &self,
+        cloud: &mut PointCloud,
+        previous: &Layout,
+        site: SiteAlignment,
+        path: &Path,
+    ) -> Result<(SiteAlignment, crate::track::TrackOutcome), Error> {
+        let params = &self.params.align;
+        let eligible = previous
+            .placements
+            .iter()
+            .filter(|p| self.bank.entries().iter().any(|e| e.name == p.model))
+            .count();
+        let needed = (params.confirm_share * eligible as f64).ceil().max(2.0) as usize;
+        let needed = needed.min(eligible);
+        if site.alignment.status != AlignStatus::Aligned {
+            into_site(cloud, &site.site_from_scan);
+            let out = track(cloud, previous, &self.bank, &self.params.track);
+            tracing::debug!(searched = ?out.searched, facilities = ?out.facilities, "tracked");
+            return Ok((site, out));
+        }
+        let mut tries = vec![site.clone()];
+        tries.extend(site.alternatives.iter().cloned());
+        let mut best_tracked = 0;
+        for (k, attempt) in tries.into_iter().enumerate() {
+            let mut moved = cloud.clone();
+            into_site(&mut moved, &attempt.site_from_scan);
+            let tracked = count_tracked(&moved, previous, &self.bank, &self.params.track);
+            if tracked >= needed {
+                if k > 0 {
+                    tracing::warn!(
+                        hypothesis = k,
+                        tracked,
+                        needed,
+                        "the best alignment was not confirmed by tracking; a distinct one was"
+                    );
+                }
+                let out = track(&moved, previous, &self.bank, &self.params.track);
+                tracing::debug!(searched = ?out.searched, facilities = ?out.facilities, "tracked");
+                *cloud = moved;
+                return Ok((attempt, out));
+            }
+            tracing::warn!(
+                hypothesis = k,
+                tracked,
+                needed,
+                "alignment not confirmed: too few facilities re-registered from their poses"
+            );
+            best_tracked = best_tracked.max(tracked);
+        }
+        Err(Error::NotAligned {
+            file: path.to_path_buf(),
+            tracked: best_tracked,
+            facilities: eligible,
+        })
     }
 
     /// Settles the alignment on the facilities step 1 tracked ([`settle`]). A
@@ -392,6 +469,7 @@ impl Twin {
                     .get(i)
                     .map_or([0.0; 3], |e| [e.length_m, e.width_m, e.height_m])
             },
+            &self.params.register.score,
             scan_ref,
         );
         ScanReport {
