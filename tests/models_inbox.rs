@@ -434,6 +434,23 @@ fn a_changed_file_of_a_model_in_use_becomes_a_new_version_and_the_old_layout_sti
     );
     let (status, _, _) = bytes(&d, "/layout/export?format=vistable");
     assert_eq!(status, 200);
+    // A rescan still tracks the facility with the retired version it was placed
+    // with (kept in the model bank, never proposed for new regions).
+    drop_scan(&scan, &data.path().join("inbox"), "hall-again.ply");
+    let scans = d.wait_for_scans(2, 300);
+    assert!(scans.iter().all(|s| s["status"] == "done"), "{scans:#?}");
+    let (_, layout) = d.get("/layout");
+    let kept = layout["placements"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|p| p["facility"] == facility.as_str())
+        .unwrap_or_else(|| panic!("{layout:#}"));
+    assert_eq!(
+        (kept["model"].as_str(), kept["status"].as_str()),
+        (Some("dumpster"), Some("placed")),
+        "{kept:#}"
+    );
 
     // Removing: refused for the model the current layout places, naming the facility.
     let (status, refused) = d.send("DELETE", "/models/dumpster", "", "application/json");

@@ -135,6 +135,9 @@ pub struct PreparedModel {
 /// All models of a run; samples are loaded and pyramids built lazily, then cached.
 pub struct ModelBank {
     entries: Vec<Arc<ModelEntry>>,
+    /// Per entry: a candidate for new regions. Retired versions are kept so
+    /// facilities placed with them are still tracked, but are never proposed.
+    in_service: Vec<bool>,
     source: Box<dyn SampleSource>,
     prepared: Mutex<BTreeMap<(usize, u8), Arc<PreparedModel>>>,
 }
@@ -150,23 +153,26 @@ impl std::fmt::Debug for ModelBank {
 impl ModelBank {
     pub fn new(entries: Vec<ModelEntry>, source: Box<dyn SampleSource>) -> Self {
         ModelBank {
+            in_service: vec![true; entries.len()],
             entries: entries.into_iter().map(Arc::new).collect(),
             source,
             prepared: Mutex::new(BTreeMap::new()),
         }
     }
 
-    /// A bank of every model in `library`.
+    /// A bank of every model in `library`, retired versions included (tracked,
+    /// never proposed).
     pub fn from_library(library: Library) -> Result<Self, crate::library::Error> {
-        let entries = library
-            .list()?
-            .iter()
-            .map(ModelEntry::from_record)
-            .collect();
-        Ok(ModelBank::new(
-            entries,
-            Box::new(LibrarySamples(Mutex::new(library))),
-        ))
+        let records = library.list_all()?;
+        let entries = records.iter().map(ModelEntry::from_record).collect();
+        let mut bank = ModelBank::new(entries, Box::new(LibrarySamples(Mutex::new(library))));
+        bank.in_service = records.iter().map(|r| !r.retired).collect();
+        Ok(bank)
+    }
+
+    /// Whether entry `index` may be proposed for a new region (not a retired version).
+    pub fn in_service(&self, index: usize) -> bool {
+        self.in_service.get(index).copied().unwrap_or(false)
     }
 
     pub fn entries(&self) -> &[Arc<ModelEntry>] {

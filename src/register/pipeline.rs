@@ -307,7 +307,10 @@ fn register_one(
     let box_extent_m = [desc.length_m, desc.width_m, desc.height_m.max(0.0)];
     let mut chosen = match params.forced_model {
         Some(i) => vec![i],
-        None => preselect(&desc, bounds.extent(), bank.entries(), &params.candidates),
+        None => preselect(&desc, bounds.extent(), bank.entries(), &params.candidates)
+            .into_iter()
+            .filter(|&i| bank.in_service(i))
+            .collect(),
     };
     for &i in also {
         if i < bank.entries().len() && !chosen.contains(&i) {
@@ -326,6 +329,7 @@ fn register_one(
             params.max_set_aside,
         )
         .into_iter()
+        .filter(|(i, _)| bank.in_service(*i))
         .map(|(i, why)| (bank.entries()[i].name.clone(), why))
         .collect()
     };
