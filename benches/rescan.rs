@@ -25,11 +25,12 @@ use std::collections::BTreeMap;
 
 use scan2twin::align::into_site;
 use scan2twin::cloud::PointCloud;
-use scan2twin::layout::{ChangeKind, Layout, Pose, ScanRef};
+use scan2twin::layout::{Layout, Pose, ScanRef};
 use scan2twin::rng::Rng;
 use scan2twin::sim::layout::{pick_stations, FloorPlan, LayoutParams};
 use scan2twin::sim::scene::{Hall, Scene};
-use scan2twin::sim::truth::{ChangeKind as TrueKind, TrueChange};
+use scan2twin::sim::score::{score_rescan, IdMap};
+use scan2twin::sim::truth::TrueChange;
 use scan2twin::sim::{self, GroundTruth, RandomSceneParams, RescanParams};
 use scan2twin::twin::{ScanInput, Twin, TwinParams};
 
@@ -37,61 +38,6 @@ mod common;
 use common::{init_logging, BenchLibrary};
 
 const KINDS: [&str; 5] = ["identical", "tls", "merged", "agv", "own_frame"];
-
-/// Footprint centre (xy) of a placement: its model box centre at its pose.
-fn centre_of(twin: &Twin, layout: &Layout, id: &str) -> Option<[f64; 2]> {
-    let p = layout.facility(id)?;
-    let c = twin
-        .bank()
-        .entries()
-        .iter()
-        .find(|e| e.name == p.model)
-        .map(|e| std::array::from_fn(|k| 0.5 * (e.min[k] + e.max[k])))
-        .unwrap_or([0.0; 3]);
-    let w = p.pose().apply(c);
-    Some([w[0], w[1]])
-}
-
-fn truth_centres(scene: &Scene) -> BTreeMap<String, [f64; 2]> {
-    GroundTruth::of_scene(scene, None)
-        .placements
-        .iter()
-        .map(|t| {
-            (
-                t.facility.clone(),
-                [
-                    0.5 * (t.world_min_m[0] + t.world_max_m[0]),
-                    0.5 * (t.world_min_m[1] + t.world_max_m[1]),
-                ],
-            )
-        })
-        .collect()
-}
-
-fn near(a: [f64; 2], b: [f64; 2], within_m: f64) -> bool {
-    (a[0] - b[0]).hypot(a[1] - b[1]) <= within_m
-}
-
-/// Registered facility id → the simulator's, by nearest footprint centre within 1 m.
-fn map_ids(twin: &Twin, layout: &Layout, scene: &Scene) -> BTreeMap<String, String> {
-    let truth = truth_centres(scene);
-    let mut map = BTreeMap::new();
-    for p in &layout.placements {
-        let Some(c) = centre_of(twin, layout, &p.facility) else {
-            continue;
-        };
-        let best = truth
-            .iter()
-            .map(|(id, t)| (id, (t[0] - c[0]).hypot(t[1] - c[1])))
-            .min_by(|a, b| a.1.total_cmp(&b.1));
-        if let Some((id, d)) = best {
-            if d <= 1.0 {
-                map.insert(p.facility.clone(), id.clone());
-            }
-        }
-    }
-    map
-}
 
 fn restationed(scene: &Scene, n: usize, seed: u64) -> Scene {
     let mut again = scene.clone();
@@ -106,10 +52,11 @@ struct Seed<'a> {
     twin: &'a Twin,
     seed: u64,
     previous: Layout,
-    ids: BTreeMap<String, String>,
+    ids: IdMap,
 }
 
-/// Checks one rescan's report against the true changes; prints what is wrong.
+/// Checks one rescan's report against the true changes (`sim::score`); prints
+/// what is wrong and returns whether all is right, with the site transform.
 fn judge(
     s: &Seed,
     kind: &str,
@@ -117,12 +64,12 @@ fn judge(
     changed: &Scene,
     cloud: PointCloud,
 ) -> (bool, Option<Pose>) {
-    let (twin, seed, previous, ids) = (s.twin, s.seed, &s.previous, &s.ids);
+    let (twin, seed) = (s.twin, s.seed);
     let report = match twin.process_cloud(
         cloud,
         ScanRef::default(),
         &ScanInput::default(),
-        Some(previous),
+        Some(&s.previous),
     ) {
         Ok(r) => r,
         Err(e) => {
@@ -131,71 +78,46 @@ fn judge(
         }
     };
     let d = report.diff.clone().unwrap_or_default();
-    let after_centres = truth_centres(changed);
-    let mut problems = Vec::new();
-    let mut explained = vec![false; d.changes.len()];
-    for c in truth {
-        let found = d.changes.iter().enumerate().find(|(_, g)| match c.kind {
-            TrueKind::Added => {
-                g.kind == ChangeKind::Added
-                    && match (
-                        centre_of(twin, &report.layout, &g.facility),
-                        after_centres.get(&c.facility),
-                    ) {
-                        (Some(a), Some(b)) => near(a, *b, 0.5),
-                        _ => false,
-                    }
-            }
-            TrueKind::Moved => {
-                g.kind == ChangeKind::Moved && ids.get(&g.facility) == Some(&c.facility)
-            }
-            TrueKind::Removed => {
-                g.kind == ChangeKind::Removed && ids.get(&g.facility) == Some(&c.facility)
-            }
-        });
-        match found {
-            Some((i, _)) => explained[i] = true,
-            None => problems.push(format!(
-                "missed {:?} {} {} ({:?})",
-                c.kind,
-                c.facility,
-                c.model,
-                ids.iter()
-                    .find(|(_, t)| **t == c.facility)
-                    .and_then(|(f, _)| report.facilities.iter().find(|r| &r.facility == f))
-                    .map(|r| (&r.facility, &r.resolution))
-            )),
-        }
-    }
-    for (g, ok) in d.changes.iter().zip(&explained) {
-        if !ok {
-            problems.push(format!(
-                "false {:?} {} {} ({:?} m, {:?}°; truth {:?})",
-                g.kind,
-                g.facility,
-                g.model,
-                g.translation_m.map(|v| (v * 1000.0).round() / 1000.0),
-                g.rotation_deg.map(|v| (v * 10.0).round() / 10.0),
-                ids.get(&g.facility)
-            ));
-        }
-    }
+    let centre = |p: &scan2twin::layout::Placement| twin.footprint_centre(p);
+    let after = GroundTruth::of_scene(changed, None);
+    let score = score_rescan(&d, &report.layout, &s.ids, truth, &after, &centre, 0.5);
     let a = report.layout.alignment;
     println!(
         "{kind} seed {seed}: {} true, {} reported, {} points, align {:?} ({:.2} s), total {:.1} s{}",
         truth.len(),
         d.changes.len(),
-        report.layout.scan.points.max(report.points.cloud.len() as u64),
+        report.points.cloud.len(),
         a.map(|a| (a.status, (a.explained * 100.0).round())),
         report.timings.align_secs,
         report.timings.total_secs,
-        if problems.is_empty() { "" } else { "  ← not all right" }
+        if score.all_right() { "" } else { "  ← not all right" }
     );
-    for p in &problems {
-        println!("   {p}");
+    for c in &score.missed {
+        let how = s
+            .ids
+            .0
+            .iter()
+            .find(|(_, t)| **t == c.facility)
+            .and_then(|(f, _)| report.facilities.iter().find(|r| &r.facility == f))
+            .map(|r| (&r.facility, &r.resolution));
+        println!(
+            "   missed {:?} {} {} ({how:?})",
+            c.kind, c.facility, c.model
+        );
+    }
+    for g in &score.false_changes {
+        println!(
+            "   false {:?} {} {} ({:?} m, {:?}°; truth {:?})",
+            g.kind,
+            g.facility,
+            g.model,
+            g.translation_m.map(|v| (v * 1000.0).round() / 1000.0),
+            g.rotation_deg.map(|v| (v * 10.0).round() / 10.0),
+            s.ids.truth_of(&g.facility)
+        );
     }
     let site = report.layout.site_from_scan.map(|r| Pose::from_rows(&r));
-    (problems.is_empty(), site)
+    (score.all_right(), site)
 }
 
 fn main() {
@@ -236,7 +158,13 @@ fn main() {
         let first_report = twin
             .process_cloud(scan.cloud, ScanRef::default(), &ScanInput::default(), None)
             .expect("first scan");
-        let ids = map_ids(&twin, &first_report.layout, &scene);
+        let centre = |p: &scan2twin::layout::Placement| twin.footprint_centre(p);
+        let ids = IdMap::by_footprint(
+            &first_report.layout,
+            &GroundTruth::of_scene(&scene, None),
+            &centre,
+            1.0,
+        );
         let case = Seed {
             twin: &twin,
             seed,
@@ -248,11 +176,11 @@ fn main() {
             .placements
             .iter()
             .filter(|p| {
-                ids.get(&p.facility).is_none_or(|t| {
+                ids.truth_of(&p.facility).is_none_or(|t| {
                     scene
                         .objects
                         .iter()
-                        .find(|o| &o.facility == t)
+                        .find(|o| o.facility == t)
                         .map(|o| &o.model)
                         != Some(&p.model)
                 })
@@ -262,7 +190,7 @@ fn main() {
         println!(
             "seed {seed}: first scan {} placements, {} mapped to the truth{}",
             previous.placements.len(),
-            ids.len(),
+            ids.0.len(),
             if wrong_first.is_empty() {
                 String::new()
             } else {

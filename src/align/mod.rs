@@ -27,7 +27,10 @@
 
 mod coarse;
 mod fft;
+mod inputs;
 mod settle;
+
+use inputs::{Plans, ScanBand, SiteSurface};
 
 pub use settle::{settle, SettleParams, Settled};
 
@@ -36,8 +39,8 @@ use std::time::Instant;
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 
 use crate::cloud::PointCloud;
-use crate::layout::{AlignStatus, Alignment, Layout, Pose, Status};
-use crate::register::bank::{Levels, ModelBank};
+use crate::layout::{AlignStatus, Alignment, Layout, Pose};
+use crate::register::bank::ModelBank;
 use crate::register::icp::{self, Dof, IcpParams, Kernel, Method};
 use crate::register::prepared::{PrepareParams, PreparedCloud};
 
@@ -361,26 +364,6 @@ fn distinct_peaks(
     dyaw > params.distinct_deg || (pa[0] - pb[0]).hypot(pa[1] - pb[1]) > params.distinct_m
 }
 
-/// A plan at the coarse, middle and fine cells.
-struct Plans {
-    coarse: coarse::Plan,
-    middle: coarse::Plan,
-    fine: coarse::Plan,
-}
-
-impl Plans {
-    fn of(points: &[[f32; 3]], params: &AlignParams) -> Plans {
-        let plan = |cell: f64| {
-            coarse::Plan::of_points(points.iter().map(|p| [p[0] as f64, p[1] as f64]), cell)
-        };
-        Plans {
-            coarse: plan(params.cell_m),
-            middle: plan(params.cell_m / 2.0),
-            fine: plan(params.cell_m / 5.0),
-        }
-    }
-}
-
 /// A refined hypothesis (cloud-local frames).
 #[derive(Debug, Clone, Copy)]
 struct Hypothesis {
@@ -425,118 +408,6 @@ fn refine(
         local: pose,
         explained,
         rmse_m,
-    }
-}
-
-/// The scan's points in the band above its floor (cloud-local).
-struct ScanBand {
-    floor_z: f64,
-    points: Vec<[f32; 3]>,
-}
-
-impl ScanBand {
-    fn of_cloud(cloud: &PointCloud, params: &AlignParams) -> Option<ScanBand> {
-        let stride = cloud.len().div_ceil(500_000).max(1);
-        let z: Vec<f64> = cloud
-            .points
-            .iter()
-            .step_by(stride)
-            .map(|p| p[2] as f64)
-            .collect();
-        let floor_z = coarse::floor_height(&z)?;
-        let points = coarse::loose_band(
-            &cloud.points,
-            floor_z,
-            params.band_m,
-            params.structure_m,
-            params.cell_m,
-        );
-        (points.len() >= 100).then_some(ScanBand { floor_z, points })
-    }
-}
-
-/// The facilities' model surfaces at their poses (local to `origin`).
-struct SiteSurface {
-    origin: [f64; 3],
-    floor_z: f64,
-    coarse: coarse::Plan,
-    middle: coarse::Bitmap,
-    fine: coarse::Bitmap,
-    surface: PreparedCloud,
-}
-
-impl SiteSurface {
-    fn of_layout(site: &Layout, bank: &ModelBank, params: &AlignParams) -> Option<SiteSurface> {
-        let entries = bank.entries();
-        let mut placed = Vec::new();
-        for p in &site.placements {
-            if p.status == Status::Dummy {
-                continue;
-            }
-            let Some(i) = entries.iter().position(|e| e.name == p.model) else {
-                continue;
-            };
-            let Some(model) = bank.prepared(i, Levels::for_size(entries[i].diagonal_m())) else {
-                continue;
-            };
-            placed.push((p.pose(), entries[i].min[2], model));
-        }
-        if placed.is_empty() {
-            return None;
-        }
-        let n = placed.len() as f64;
-        let origin = placed.iter().fold([0.0; 3], |a, (pose, _, _)| {
-            let t = pose.translation();
-            [a[0] + t[0] / n, a[1] + t[1] / n, a[2] + t[2] / n]
-        });
-        let origin = origin.map(f64::round);
-        let mut bases: Vec<f64> = placed
-            .iter()
-            .map(|(pose, min_z, _)| pose.apply([0.0, 0.0, *min_z])[2] - origin[2])
-            .collect();
-        bases.sort_by(f64::total_cmp);
-        let floor_z = bases[bases.len() / 2];
-        let mut points = Vec::new();
-        for (pose, _, model) in &placed {
-            let Some(level) = model.pyramid.levels.last() else {
-                continue;
-            };
-            for s in &level.points {
-                let w = pose.apply([s[0] as f64, s[1] as f64, s[2] as f64]);
-                points.push([
-                    (w[0] - origin[0]) as f32,
-                    (w[1] - origin[1]) as f32,
-                    (w[2] - origin[2]) as f32,
-                ]);
-            }
-        }
-        let band = coarse::loose_band(
-            &points,
-            floor_z,
-            params.band_m,
-            params.structure_m,
-            params.cell_m,
-        );
-        if band.is_empty() {
-            return None;
-        }
-        let plans = Plans::of(&band, params);
-        let surface = PreparedCloud::new(
-            &points,
-            None,
-            &PrepareParams {
-                voxel_m: params.target_voxel_m,
-                ..Default::default()
-            },
-        );
-        Some(SiteSurface {
-            origin,
-            floor_z,
-            coarse: plans.coarse,
-            middle: coarse::Bitmap::of_plan(&plans.middle),
-            fine: coarse::Bitmap::of_plan(&plans.fine),
-            surface,
-        })
     }
 }
 
