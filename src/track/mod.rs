@@ -68,6 +68,9 @@ pub struct TrackParams {
     /// … or one mostly inside tracked boxes, when its model covers at least
     /// this share there. Default 0.3.
     pub claim_only_min_coverage: f64,
+    /// A lost facility's own model claims a cluster below the usual fitness
+    /// when at least this fitness and this coverage (a noisy scan). Default [0.35, 0.5].
+    pub claim_well_seen: [f64; 2],
     /// A lost facility claims a cluster where its model's score is at least this
     /// share of the cluster's best. Default 0.8.
     pub claim_share: f64,
@@ -92,6 +95,7 @@ impl Default for TrackParams {
             min_new_points: 300,
             min_claim_points: 100,
             claim_only_min_coverage: 0.3,
+            claim_well_seen: [0.35, 0.5],
             claim_share: 0.8,
             register: RegisterParams::default(),
             segment: SegmentParams::default(),

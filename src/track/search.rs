@@ -144,6 +144,15 @@ pub struct Claim {
     pub candidate: usize,
 }
 
+/// A lost facility's own model may claim a cluster with less than the usual
+/// fitness when it is this well seen there: noisy scans (an AGV's lidar, 1.5 cm)
+/// leave points off the surface, while the model's own coverage stays high.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct WellSeen {
+    pub min_fitness: f64,
+    pub min_coverage: f64,
+}
+
 /// Matches lost facilities (their model names and last poses) to outcomes whose
 /// candidates include that model with a fit near the best one's: the facility's
 /// own model winning counts first, then nearness to the last pose. Each facility
@@ -152,6 +161,7 @@ pub fn match_lost(
     lost: &[(String, Pose)],
     outcomes: &[RegionOutcome],
     min_fitness: f64,
+    well_seen: WellSeen,
     near_best_share: f64,
 ) -> Vec<Claim> {
     let mut options: Vec<(bool, f64, Claim)> = Vec::new();
@@ -159,10 +169,10 @@ pub fn match_lost(
         for (o, out) in outcomes.iter().enumerate() {
             let best = out.candidates.first().map_or(0.0, |c| c.fit.score());
             for (c, cand) in out.candidates.iter().enumerate() {
-                if &cand.model != model
-                    || cand.fit.fitness < min_fitness
-                    || cand.fit.score() < near_best_share * best
-                {
+                let fits = cand.fit.fitness >= min_fitness
+                    || (cand.fit.fitness >= well_seen.min_fitness
+                        && cand.fit.coverage >= well_seen.min_coverage);
+                if &cand.model != model || !fits || cand.fit.score() < near_best_share * best {
                     continue;
                 }
                 let d = last.translation_to(&Pose(cand.world_from_model));

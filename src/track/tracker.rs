@@ -9,7 +9,7 @@ use rayon::prelude::*;
 use super::crop::CropIndex;
 use super::refine::{refine, Refined, Unrefined};
 use super::search::{
-    match_lost, search_by_hypotheses, search_turned, unexplained_regions, PlacedBox,
+    match_lost, search_by_hypotheses, search_turned, unexplained_regions, PlacedBox, WellSeen,
 };
 use super::shapes::{keep_unmoved_poses, placement_of, shape_of};
 use super::visibility::{judge_by_floor, judge_by_rays, RangeImages};
@@ -241,6 +241,10 @@ impl<'a> Tracker<'a> {
             &lost_models,
             &self.outcomes,
             self.params.register.score.min_fitness,
+            WellSeen {
+                min_fitness: self.params.claim_well_seen[0],
+                min_coverage: self.params.claim_well_seen[1],
+            },
             self.params.claim_share,
         );
         for (l, &k) in self.lost.iter().enumerate() {
