@@ -19,7 +19,7 @@
 
 use std::time::Instant;
 
-use scan2twin::layout::{diff, ChangeKind, DiffParams, Layout, Placement, Pose, Status};
+use scan2twin::layout::{diff, ChangeKind, DiffParams, Layout};
 use scan2twin::library::Library;
 use scan2twin::register::bank::ModelBank;
 use scan2twin::rng::Rng;
@@ -33,23 +33,7 @@ mod common;
 use common::{init_logging, BenchLibrary};
 
 fn layout_of(scene: &Scene) -> Layout {
-    let gt = GroundTruth::of_scene(scene, None);
-    Layout {
-        placements: gt
-            .placements
-            .iter()
-            .map(|t| {
-                Placement::new(
-                    t.facility.clone(),
-                    t.model.clone(),
-                    Status::Placed,
-                    &Pose::from_rows(&t.world_from_model),
-                    t.extent_m,
-                )
-            })
-            .collect(),
-        ..Default::default()
-    }
+    GroundTruth::of_scene(scene, None).layout()
 }
 
 fn restationed(scene: &Scene, n: usize, seed: u64) -> Scene {

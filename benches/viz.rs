@@ -34,22 +34,7 @@ fn arg(args: &[String], name: &str, default: usize) -> usize {
 }
 
 fn truth_layout(gt: &GroundTruth) -> Layout {
-    Layout {
-        placements: gt
-            .placements
-            .iter()
-            .map(|t| {
-                Placement::new(
-                    t.facility.clone(),
-                    t.model.clone(),
-                    Status::Placed,
-                    &Pose::from_rows(&t.world_from_model),
-                    t.extent_m,
-                )
-            })
-            .collect(),
-        ..Default::default()
-    }
+    gt.layout()
 }
 
 fn options(target: Target, db: &std::path::Path) -> VizOptions {

@@ -13,7 +13,7 @@ use std::sync::OnceLock;
 
 use scan2twin::align::into_site;
 use scan2twin::cloud::PointCloud;
-use scan2twin::layout::{AlignStatus, ChangeKind, Layout, Placement, Pose, ScanRef, Status};
+use scan2twin::layout::{AlignStatus, ChangeKind, Layout, Pose, ScanRef};
 use scan2twin::library::{shape::read_shape, ImportSettings, Library};
 use scan2twin::mesh::ModelShape;
 use scan2twin::rng::Rng;
@@ -81,23 +81,7 @@ fn scene(seed: u64) -> Scene {
 
 /// The scene's ground truth as the last layout.
 fn layout_of(scene: &Scene) -> Layout {
-    let gt = GroundTruth::of_scene(scene, None);
-    Layout {
-        placements: gt
-            .placements
-            .iter()
-            .map(|t| {
-                Placement::new(
-                    t.facility.clone(),
-                    t.model.clone(),
-                    Status::Placed,
-                    &Pose::from_rows(&t.world_from_model),
-                    t.extent_m,
-                )
-            })
-            .collect(),
-        ..Default::default()
-    }
+    GroundTruth::of_scene(scene, None).layout()
 }
 
 /// The scene rescanned from other stations.

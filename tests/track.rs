@@ -11,7 +11,7 @@ mod common;
 use std::path::PathBuf;
 use std::sync::OnceLock;
 
-use scan2twin::layout::{diff, ChangeKind, DiffParams, Layout, Placement, Pose, Status};
+use scan2twin::layout::{diff, ChangeKind, DiffParams, Layout, Pose};
 use scan2twin::library::{shape::read_shape, ImportSettings, Library};
 use scan2twin::mesh::ModelShape;
 use scan2twin::register::bank::ModelBank;
@@ -85,23 +85,7 @@ fn first_scene(seed: u64) -> Scene {
 
 /// The first scan's layout: its ground truth, as registration would write it.
 fn layout_of(scene: &Scene) -> Layout {
-    let gt = GroundTruth::of_scene(scene, None);
-    Layout {
-        placements: gt
-            .placements
-            .iter()
-            .map(|t| {
-                Placement::new(
-                    t.facility.clone(),
-                    t.model.clone(),
-                    Status::Placed,
-                    &Pose::from_rows(&t.world_from_model),
-                    t.extent_m,
-                )
-            })
-            .collect(),
-        ..Default::default()
-    }
+    GroundTruth::of_scene(scene, None).layout()
 }
 
 fn run(scene: &Scene, previous: &Layout) -> TrackOutcome {
@@ -273,22 +257,7 @@ fn register_initial_keeps_ids_through_the_cli() {
     let gt: GroundTruth =
         serde_json::from_str(&std::fs::read_to_string(dir.join("hall.gt.json")).expect("gt"))
             .expect("gt json");
-    let previous = Layout {
-        placements: gt
-            .placements
-            .iter()
-            .map(|t| {
-                Placement::new(
-                    t.facility.clone(),
-                    t.model.clone(),
-                    Status::Placed,
-                    &Pose::from_rows(&t.world_from_model),
-                    t.extent_m,
-                )
-            })
-            .collect(),
-        ..Default::default()
-    };
+    let previous = gt.layout();
     let before = dir.join("before.json");
     std::fs::write(&before, serde_json::to_string(&previous).expect("json")).expect("write");
     let after = dir.join("after.json");

@@ -84,42 +84,9 @@ pub fn convert(record: &ModelRecord, format: OutFormat, up: Option<UpAxis>) -> R
     })
 }
 
-/// Binary STL: 80-byte header, count, 50 bytes per triangle (normal, 3 vertices, 0).
+/// Binary STL of a converted model ([`crate::mesh::stl_write::stl_bytes`]).
 pub fn stl_bytes(mesh: &Mesh) -> Vec<u8> {
-    let mut out = Vec::with_capacity(84 + 50 * mesh.triangles.len());
-    let mut header = [0u8; 80];
-    let text = b"scan2twin model export, metres";
-    header[..text.len()].copy_from_slice(text);
-    out.extend_from_slice(&header);
-    let valid: Vec<&[u32; 3]> = mesh
-        .triangles
-        .iter()
-        .filter(|t| t.iter().all(|&i| (i as usize) < mesh.vertices.len()))
-        .collect();
-    out.extend_from_slice(&(valid.len() as u32).to_le_bytes());
-    for t in valid {
-        let [a, b, c] = t.map(|i| mesh.vertices[i as usize]);
-        let u = [b[0] - a[0], b[1] - a[1], b[2] - a[2]];
-        let v = [c[0] - a[0], c[1] - a[1], c[2] - a[2]];
-        let n = [
-            u[1] * v[2] - u[2] * v[1],
-            u[2] * v[0] - u[0] * v[2],
-            u[0] * v[1] - u[1] * v[0],
-        ];
-        let len = (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt();
-        let n = if len > 0.0 {
-            n.map(|c| c / len)
-        } else {
-            [0.0; 3]
-        };
-        for p in [n, a, b, c] {
-            for c in p {
-                out.extend_from_slice(&c.to_le_bytes());
-            }
-        }
-        out.extend_from_slice(&[0, 0]);
-    }
-    out
+    crate::mesh::stl_write::stl_bytes(mesh, "scan2twin model export, metres")
 }
 
 /// A one-mesh GLB (glTF 2.0 binary): positions and u32 indices.

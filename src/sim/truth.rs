@@ -68,6 +68,28 @@ impl TruePlacement {
 }
 
 impl GroundTruth {
+    /// The truth as a layout (every machine `placed` at its true pose): the
+    /// previous layout of tracking tests and benchmarks that start from the truth.
+    pub fn layout(&self) -> crate::layout::Layout {
+        use crate::layout::{Layout, Placement, Pose, Status};
+        Layout {
+            placements: self
+                .placements
+                .iter()
+                .map(|t| {
+                    Placement::new(
+                        t.facility.clone(),
+                        t.model.clone(),
+                        Status::Placed,
+                        &Pose::from_rows(&t.world_from_model),
+                        t.extent_m,
+                    )
+                })
+                .collect(),
+            ..Default::default()
+        }
+    }
+
     /// The truth of `scene`; with `scan`, also how many points each model got.
     pub fn of_scene(scene: &Scene, scan: Option<&SimScan>) -> GroundTruth {
         let counts = scan.map(|s| s.points_per_object(scene.objects.len()));
