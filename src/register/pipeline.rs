@@ -101,6 +101,8 @@ pub struct RegionOutcome {
     pub considered: Vec<String>,
     /// The closest models the size filter set aside, with why.
     pub set_aside: Vec<(String, String)>,
+    /// Models tried only because the caller asked (`also`), not preselected.
+    pub asked: Vec<String>,
     /// For dummies: the observed box's pose (footprint centre on the floor, yaw) and size.
     pub box_world_from_model: Isometry3<f64>,
     pub box_extent_m: [f64; 3],
@@ -155,6 +157,21 @@ pub fn register_regions_with(
             out
         })
         .collect()
+}
+
+impl RegionOutcome {
+    /// The outcome as the size preselection alone would have given it: the
+    /// models tried only because they were asked for are dropped and the
+    /// verdict decided again (a new facility is not given a lost one's model).
+    pub fn preselected_only(&self, score: &ScoreParams) -> RegionOutcome {
+        let mut out = self.clone();
+        out.candidates.retain(|c| !self.asked.contains(&c.model));
+        out.considered.retain(|m| !self.asked.contains(m));
+        let sorted: Vec<Fit> = out.candidates.iter().map(|c| c.fit).collect();
+        out.verdict = decide(&sorted, score);
+        out.asked.clear();
+        out
+    }
 }
 
 /// Where a region lies: its box, the cloud's origin, its index (for seeds).
@@ -247,6 +264,7 @@ fn empty_outcome(bounds: &Aabb) -> RegionOutcome {
         candidates: Vec::new(),
         considered: Vec::new(),
         set_aside: Vec::new(),
+        asked: Vec::new(),
         box_world_from_model: Isometry3::translation(c[0], c[1], bounds.min[2]),
         box_extent_m: e,
         points: 0,
@@ -312,9 +330,11 @@ fn register_one(
             .filter(|&i| bank.in_service(i))
             .collect(),
     };
+    let mut asked = Vec::new();
     for &i in also {
         if i < bank.entries().len() && !chosen.contains(&i) {
             chosen.push(i);
+            asked.push(bank.entries()[i].name.clone());
         }
     }
     let set_aside: Vec<(String, String)> = if params.forced_model.is_some() {
@@ -405,6 +425,7 @@ fn register_one(
             .map(|&i| bank.entries()[i].name.clone())
             .collect(),
         set_aside,
+        asked,
         box_world_from_model: box_pose,
         box_extent_m,
         points: rc.points.len(),

@@ -551,6 +551,7 @@ impl<'a> Tracker<'a> {
             if self.residual.get(o).copied().unwrap_or(false) && out.verdict == Verdict::Dummy {
                 continue;
             }
+            let out = &out.preselected_only(&self.params.register.score);
             let Some(mut np) = placement_of(out, self.bank, &self.params.register.score) else {
                 continue;
             };
