@@ -16,7 +16,7 @@
 
 use std::time::{Duration, Instant};
 
-use scan2twin::layout::{Layout, Placement, Pose, Status};
+use scan2twin::layout::Layout;
 use scan2twin::sim::scene::Hall;
 use scan2twin::sim::{self, GroundTruth, RandomSceneParams};
 use scan2twin::twin::{ScanInput, ScanReport, Twin, TwinParams};
