@@ -21,6 +21,14 @@ pub struct Settings {
     pub library: Option<PathBuf>,
     /// Thresholds below which a pose change is noise.
     pub diff: DiffParams,
+    /// Automatic segmentation of first scans and of tracking's clusters.
+    pub segment: crate::segment::SegmentParams,
+    /// Registration: candidates, hypotheses, the ICP schedule, the score.
+    pub register: crate::register::pipeline::RegisterParams,
+    /// Tracking known facilities through a rescan.
+    pub track: crate::track::TrackParams,
+    /// Site alignment of rescans.
+    pub align: crate::align::AlignParams,
     /// The daemon's HTTP server.
     pub server: ServerSettings,
     /// The scan inbox the daemon watches.
@@ -44,6 +52,10 @@ impl Default for Settings {
             data_dir: PathBuf::from("var"),
             library: None,
             diff: DiffParams::default(),
+            segment: Default::default(),
+            register: Default::default(),
+            track: Default::default(),
+            align: Default::default(),
             server: ServerSettings::default(),
             inbox: InboxSettings::default(),
             webhooks: Vec::new(),
@@ -385,10 +397,19 @@ impl Settings {
     }
 
     /// The parameters of scan processing these settings give.
+    /// `[register]` and `[segment]` serve first scans and tracking alike.
     pub fn twin_params(&self) -> crate::twin::TwinParams {
+        let track = crate::track::TrackParams {
+            register: self.register,
+            segment: self.segment.clone(),
+            ..self.track.clone()
+        };
         crate::twin::TwinParams {
+            align: self.align,
+            segment: self.segment.clone(),
+            register: self.register,
+            track,
             diff: self.diff,
-            ..Default::default()
         }
     }
 

@@ -75,7 +75,7 @@ impl SiteSurface {
             let Some(i) = entries.iter().position(|e| e.name == p.model) else {
                 continue;
             };
-            let Some(model) = bank.prepared(i, Levels::for_size(entries[i].diagonal_m())) else {
+            let Ok(model) = bank.prepared(i, Levels::for_size(entries[i].diagonal_m())) else {
                 continue;
             };
             placed.push((p.pose(), entries[i].min[2], model));

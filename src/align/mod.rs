@@ -45,7 +45,8 @@ use crate::register::icp::{self, Dof, IcpParams, Kernel, Method};
 use crate::register::prepared::{PrepareParams, PreparedCloud};
 
 /// Settings of site alignment, with defaults for factory halls.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct AlignParams {
     /// Floor-plan cell of the coarse search (m). Default 0.5.
     pub cell_m: f64,

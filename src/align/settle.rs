@@ -18,7 +18,8 @@ use crate::layout::{Layout, Pose};
 use crate::register::bank::ModelBank;
 
 /// Settings of [`settle`], with defaults for factory halls.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct SettleParams {
     /// Two facilities agree when their pose changes differ by less than this at
     /// every footprint corner (m). Default 0.015.

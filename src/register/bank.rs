@@ -140,6 +140,16 @@ pub struct ModelBank {
     in_service: Vec<bool>,
     source: Box<dyn SampleSource>,
     prepared: Mutex<BTreeMap<(usize, u8), Arc<PreparedModel>>>,
+    /// Models whose samples could not be had, with why: said once, not retried.
+    unusable: Mutex<BTreeMap<usize, Unusable>>,
+}
+
+/// A model that cannot be registered: its samples are missing or unreadable.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("model {model} cannot be used: {reason}")]
+pub struct Unusable {
+    pub model: String,
+    pub reason: String,
 }
 
 impl std::fmt::Debug for ModelBank {
@@ -157,6 +167,7 @@ impl ModelBank {
             entries: entries.into_iter().map(Arc::new).collect(),
             source,
             prepared: Mutex::new(BTreeMap::new()),
+            unusable: Mutex::new(BTreeMap::new()),
         }
     }
 
@@ -183,9 +194,10 @@ impl ModelBank {
         self.entries.is_empty()
     }
 
-    /// Model `index` prepared at `levels` (built on first request); `None`, with
-    /// the problem logged, when its samples cannot be had.
-    pub fn prepared(&self, index: usize, levels: Levels) -> Option<Arc<PreparedModel>> {
+    /// Model `index` prepared at `levels` (built on first request), or why it
+    /// cannot be: the first failure is logged as a warning and remembered, so a
+    /// broken model is said once and every caller can say why it was skipped.
+    pub fn prepared(&self, index: usize, levels: Levels) -> Result<Arc<PreparedModel>, Unusable> {
         let key = (index, levels.key);
         if let Some(p) = self
             .prepared
@@ -194,19 +206,37 @@ impl ModelBank {
             .ok()
             .flatten()
         {
-            return Some(p);
+            return Ok(p);
         }
-        let entry = self.entries.get(index)?.clone();
+        let entry = self.entries.get(index).cloned().ok_or_else(|| Unusable {
+            model: format!("#{index}"),
+            reason: "no such entry in the model bank".into(),
+        })?;
+        if let Some(known) = self
+            .unusable
+            .lock()
+            .ok()
+            .and_then(|m| m.get(&index).cloned())
+        {
+            return Err(known);
+        }
         let started = std::time::Instant::now();
         let samples = match self.source.samples(&entry.name) {
             Ok(s) if !s.points.is_empty() => s,
-            Ok(_) => {
-                tracing::error!(model = %entry.name, "model has no samples; skipped as a candidate");
-                return None;
-            }
-            Err(e) => {
-                tracing::error!(model = %entry.name, error = %e, "could not load model samples; skipped as a candidate");
-                return None;
+            found => {
+                let reason = match found {
+                    Err(e) => format!("its samples could not be loaded ({e})"),
+                    Ok(_) => "it has no surface samples".to_string(),
+                };
+                let why = Unusable {
+                    model: entry.name.clone(),
+                    reason,
+                };
+                tracing::warn!(model = %entry.name, problem = %why.reason, "model skipped as a candidate and for tracking");
+                if let Ok(mut m) = self.unusable.lock() {
+                    m.insert(index, why.clone());
+                }
+                return Err(why);
             }
         };
         let params = PrepareParams::default();
@@ -235,7 +265,7 @@ impl ModelBank {
         if let Ok(mut m) = self.prepared.lock() {
             m.entry(key).or_insert_with(|| prepared.clone());
         }
-        Some(prepared)
+        Ok(prepared)
     }
 }
 

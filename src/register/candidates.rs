@@ -11,7 +11,8 @@ use super::bank::ModelEntry;
 use super::region::Descriptor;
 
 /// Settings of the preselection.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct CandidateParams {
     /// How many candidates to register. Default 5 (the paper's).
     pub top_k: usize,

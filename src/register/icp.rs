@@ -36,13 +36,34 @@ pub enum Method {
     Gicp,
 }
 
-/// Which motions are free.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+/// Which motions are free; in settings files the number 4 or 6.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(try_from = "u8", into = "u8")]
 pub enum Dof {
     /// x, y, z and yaw about z: upright machines on a floor.
     Four,
     /// Any rigid motion.
     Six,
+}
+
+impl TryFrom<u8> for Dof {
+    type Error = String;
+    fn try_from(n: u8) -> Result<Self, String> {
+        match n {
+            4 => Ok(Dof::Four),
+            6 => Ok(Dof::Six),
+            _ => Err(format!("dof must be 4 or 6, not {n}")),
+        }
+    }
+}
+
+impl From<Dof> for u8 {
+    fn from(d: Dof) -> u8 {
+        match d {
+            Dof::Four => 4,
+            Dof::Six => 6,
+        }
+    }
 }
 
 /// Robust kernel on the Euclidean correspondence distance, with its scale as a

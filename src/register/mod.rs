@@ -15,11 +15,14 @@ pub mod candidates;
 pub mod coarse;
 pub mod eval;
 pub mod features;
+mod hypotheses;
 pub mod icp;
 pub mod layout;
 pub mod pairwise;
+mod per_region;
 pub mod pipeline;
 pub mod prepared;
+pub mod refine;
 pub mod region;
 pub mod score;
 

@@ -13,26 +13,25 @@
 //! through the finer levels and are scored. 6-DOF mode uses three-point RANSAC
 //! on FPFH correspondences and 6-DOF GICP, and keeps the floor.
 
-use std::sync::Arc;
 use std::time::Instant;
 
-use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
+use nalgebra::Isometry3;
 use rayon::prelude::*;
 
-use super::bank::{fpfh_params, Levels, ModelBank, PreparedModel};
-use super::candidates::{preselect, set_aside, CandidateParams};
-use super::coarse::{ransac, CoarseParams};
-use super::features::{correspondences, fpfh, Fpfh, MatchParams};
-use super::icp::{align, evaluate, Dof, IcpParams, Stage};
-use super::prepared::{PrepareParams, Pyramid};
-use super::region::{prepare_region, Descriptor, RegionCloud, RegionParams};
-use super::score::{decide, fit, Fit, ScoreParams, Verdict};
+use super::bank::ModelBank;
+use super::candidates::CandidateParams;
+use super::icp::Dof;
+use super::per_region::{register_one, RegionAt};
+use super::refine::Schedule;
+use super::region::{prepare_region, RegionParams};
+use super::score::{decide, Fit, ScoreParams, Verdict};
 use crate::cloud::{Aabb, PointCloud};
 
 /// Everything a registration run can be told.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct RegisterParams {
-    /// Four (upright machines, default) or six degrees of freedom.
+    /// Four (upright machines, default) or six degrees of freedom (`dof = 4|6`).
     pub dof: Dof,
     pub seed: u64,
     pub region: RegionParams,
@@ -49,9 +48,12 @@ pub struct RegisterParams {
     pub refine_share: f64,
     /// Every region is registered with this model only (a bank index; the
     /// CLI's `--model NAME`, see [`crate::twin::Twin::force_model`]). Default none.
+    #[serde(skip)]
     pub forced_model: Option<usize>,
     /// Models set aside by size listed per region, at most. Default 5.
     pub max_set_aside: usize,
+    /// The numbers of the coarse and fine phases.
+    pub schedule: Schedule,
 }
 
 impl Default for RegisterParams {
@@ -68,6 +70,7 @@ impl Default for RegisterParams {
             max_features: 300,
             forced_model: None,
             max_set_aside: 5,
+            schedule: Schedule::default(),
         }
     }
 }
@@ -174,13 +177,6 @@ impl RegionOutcome {
     }
 }
 
-/// Where a region lies: its box, the cloud's origin, its index (for seeds).
-struct RegionAt<'a> {
-    bounds: &'a Aabb,
-    cloud_origin: [f64; 3],
-    index: u64,
-}
-
 /// Registers the regions of an automatic segmentation, each on its own points
 /// (and the floor around it) only: a turned neighbour or a column whose points
 /// fall inside a region's box cannot join the machine.
@@ -270,405 +266,4 @@ fn empty_outcome(bounds: &Aabb) -> RegionOutcome {
         points: 0,
         seconds: 0.0,
     }
-}
-
-/// The region prepared at one set of levels: pyramid and features.
-struct RegionLevels {
-    pyramid: Pyramid,
-    features: Vec<Fpfh>,
-    /// Typical distance between neighbouring points of the finest level (m).
-    spacing_m: f64,
-}
-
-/// Median nearest-neighbour distance over (at most 2 000 of) the points.
-fn typical_spacing_m(level: &super::prepared::PreparedCloud) -> f64 {
-    let stride = (level.len() / 2000).max(1);
-    let mut d: Vec<f32> = level
-        .points
-        .iter()
-        .step_by(stride)
-        .filter_map(|p| {
-            level
-                .tree
-                .k_nearest(p, 2)
-                .get(1)
-                .map(|n| n.distance_sq_m2.sqrt())
-        })
-        .collect();
-    if d.is_empty() {
-        return 0.0;
-    }
-    let mid = d.len() / 2;
-    d.select_nth_unstable_by(mid, f32::total_cmp);
-    d[mid] as f64
-}
-
-fn register_one(
-    rc: &RegionCloud,
-    at: &RegionAt,
-    bank: &ModelBank,
-    params: &RegisterParams,
-    also: &[usize],
-) -> RegionOutcome {
-    let (bounds, cloud_origin, region_index) = (at.bounds, at.cloud_origin, at.index);
-    let desc = rc.descriptor;
-    let world_from_region = Isometry3::translation(
-        cloud_origin[0] + rc.frame_origin[0],
-        cloud_origin[1] + rc.frame_origin[1],
-        cloud_origin[2] + rc.frame_origin[2],
-    );
-    let box_pose = world_from_region
-        * Isometry3::from_parts(
-            Translation3::new(desc.center_xy[0], desc.center_xy[1], rc.floor_z),
-            UnitQuaternion::from_axis_angle(&Vector3::z_axis(), desc.yaw_deg.to_radians()),
-        );
-    let box_extent_m = [desc.length_m, desc.width_m, desc.height_m.max(0.0)];
-    let mut chosen = match params.forced_model {
-        Some(i) => vec![i],
-        None => preselect(&desc, bounds.extent(), bank.entries(), &params.candidates)
-            .into_iter()
-            .filter(|&i| bank.in_service(i))
-            .collect(),
-    };
-    let mut asked = Vec::new();
-    for &i in also {
-        if i < bank.entries().len() && !chosen.contains(&i) {
-            chosen.push(i);
-            asked.push(bank.entries()[i].name.clone());
-        }
-    }
-    let set_aside: Vec<(String, String)> = if params.forced_model.is_some() {
-        Vec::new()
-    } else {
-        set_aside(
-            &desc,
-            bounds.extent(),
-            bank.entries(),
-            &params.candidates,
-            &chosen,
-            params.max_set_aside,
-        )
-        .into_iter()
-        .filter(|(i, _)| bank.in_service(*i))
-        .map(|(i, why)| (bank.entries()[i].name.clone(), why))
-        .collect()
-    };
-
-    // One set of voxel levels per region, from the size of what it holds: a small
-    // candidate in a big region is compared at the region's scale (preparing a
-    // 4 m region at a small model's 2 mm voxels would cost millions of points).
-    let observed_diag_m =
-        (desc.length_m.powi(2) + desc.width_m.powi(2) + desc.height_m.max(0.0).powi(2)).sqrt();
-    let levels = Levels::for_size(observed_diag_m);
-    let viewpoint = rc.stations.first().copied();
-    let prep = PrepareParams {
-        normals: crate::cloud::normals::NormalParams {
-            viewpoint,
-            ..Default::default()
-        },
-        ..Default::default()
-    };
-    let pyramid = Pyramid::build(&rc.points, None, &levels.voxels_m, &prep);
-    let features = fpfh(&pyramid.levels[0], &fpfh_params(levels));
-    let spacing_m = typical_spacing_m(&pyramid.levels[2]);
-    let region = RegionLevels {
-        pyramid,
-        features,
-        spacing_m,
-    };
-
-    // Phase 1: coarse poses of every candidate. Phase 2: only candidates whose
-    // coarse fitness comes near the best one's get the fine stages and a score;
-    // the others cannot win and are not worth the fine ICP.
-    let coarse: Vec<(usize, Arc<PreparedModel>, Coarse)> = chosen
-        .par_iter()
-        .filter_map(|&i| {
-            let model = bank.prepared(i, levels)?;
-            let seed = params.seed ^ (region_index << 32) ^ i as u64;
-            let c = coarse_pose(rc, &desc, &region, &model, params, seed)?;
-            Some((i, model, c))
-        })
-        .collect();
-    let best_coarse = coarse
-        .iter()
-        .map(|(_, _, c)| c.best_fitness)
-        .fold(0.0, f64::max);
-    let mut fits: Vec<CandidateFit> = coarse
-        .par_iter()
-        .filter(|(_, _, c)| c.best_fitness >= params.refine_share * best_coarse)
-        .filter_map(|(i, model, c)| {
-            let entry = &bank.entries()[*i];
-            let (model_from_region, fit) = fine_pose(rc, &region, model, c, params)?;
-            let i = *i;
-            Some(CandidateFit {
-                model: entry.name.clone(),
-                model_index: i,
-                world_from_model: world_from_region * model_from_region.inverse(),
-                fit,
-            })
-        })
-        .collect();
-    fits.sort_by(|a, b| {
-        b.fit
-            .score()
-            .total_cmp(&a.fit.score())
-            .then(a.fit.rmse_m.total_cmp(&b.fit.rmse_m))
-            .then(a.model.cmp(&b.model))
-    });
-    let sorted: Vec<Fit> = fits.iter().map(|f| f.fit).collect();
-    RegionOutcome {
-        region: String::new(),
-        verdict: decide(&sorted, &params.score),
-        candidates: fits,
-        considered: chosen
-            .iter()
-            .map(|&i| bank.entries()[i].name.clone())
-            .collect(),
-        set_aside,
-        asked,
-        box_world_from_model: box_pose,
-        box_extent_m,
-        points: rc.points.len(),
-        seconds: 0.0,
-    }
-}
-
-/// Upright initial guesses `model_from_region` from the footprint rectangles.
-fn footprint_hypotheses(
-    desc: &Descriptor,
-    floor_z: f64,
-    model: &PreparedModel,
-) -> Vec<Isometry3<f64>> {
-    let m = &model.entry;
-    // The model's own footprint rectangle centre, from its samples.
-    let model_pts: Vec<[f32; 3]> = model.pyramid.levels[0].points.clone();
-    let model_desc = super::region::describe(&model_pts, m.min[2]);
-    let (mc, my) = (model_desc.center_xy, model_desc.yaw_deg.to_radians());
-    let (rcx, ry) = (desc.center_xy, desc.yaw_deg.to_radians());
-    let half_model = [0.5 * model_desc.length_m, 0.5 * model_desc.width_m];
-    let half_obs = [0.5 * desc.length_m, 0.5 * desc.width_m];
-    let mut out = Vec::new();
-    for k in 0..4 {
-        let yaw = ry - my + k as f64 * std::f64::consts::FRAC_PI_2;
-        let rot = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), yaw);
-        let rotate = |v: [f64; 2]| {
-            let r = rot * Vector3::new(v[0], v[1], 0.0);
-            [r.x, r.y]
-        };
-        let mut anchors: Vec<([f64; 2], [f64; 2])> = vec![(rcx, mc)];
-        // Corner anchors: an observed corner on the model corner pointing the same way.
-        let (ou, ov) = ([ry.cos(), ry.sin()], [-ry.sin(), ry.cos()]);
-        let (mu, mv) = ([my.cos(), my.sin()], [-my.sin(), my.cos()]);
-        for (su, sv) in [(1.0, 1.0), (1.0, -1.0), (-1.0, 1.0), (-1.0, -1.0)] {
-            let q = [
-                rcx[0] + su * half_obs[0] * ou[0] + sv * half_obs[1] * ov[0],
-                rcx[1] + su * half_obs[0] * ou[1] + sv * half_obs[1] * ov[1],
-            ];
-            let dir = [q[0] - rcx[0], q[1] - rcx[1]];
-            let mut best = (f64::NEG_INFINITY, mc);
-            for (tu, tv) in [(1.0, 1.0), (1.0, -1.0), (-1.0, 1.0), (-1.0, -1.0)] {
-                let corner = [
-                    mc[0] + tu * half_model[0] * mu[0] + tv * half_model[1] * mv[0],
-                    mc[1] + tu * half_model[0] * mu[1] + tv * half_model[1] * mv[1],
-                ];
-                let r = rotate([corner[0] - mc[0], corner[1] - mc[1]]);
-                let score = r[0] * dir[0] + r[1] * dir[1];
-                if score > best.0 {
-                    best = (score, corner);
-                }
-            }
-            anchors.push((q, best.1));
-        }
-        for (region_xy, model_xy) in anchors {
-            let r = rotate(model_xy);
-            let t = Vector3::new(region_xy[0] - r[0], region_xy[1] - r[1], floor_z - m.min[2]);
-            let region_from_model = Isometry3::from_parts(Translation3::from(t), rot);
-            out.push(region_from_model.inverse());
-        }
-    }
-    out
-}
-
-/// A candidate's best coarse poses (`model_from_region`), best first.
-struct Coarse {
-    starts: Vec<Isometry3<f64>>,
-    best_fitness: f64,
-}
-
-/// Hypotheses → coarse ICP for one candidate.
-fn coarse_pose(
-    rc: &RegionCloud,
-    desc: &Descriptor,
-    region: &RegionLevels,
-    model: &PreparedModel,
-    params: &RegisterParams,
-    seed: u64,
-) -> Option<Coarse> {
-    let [coarse_r, mid_r, fine_r] = [
-        &region.pyramid.levels[0],
-        &region.pyramid.levels[1],
-        &region.pyramid.levels[2],
-    ];
-    let [coarse_m, mid_m] = [&model.pyramid.levels[0], &model.pyramid.levels[1]];
-    if coarse_r.is_empty() || coarse_m.is_empty() {
-        return None;
-    }
-    let v = model.levels.voxels_m;
-    let started = Instant::now();
-    let icp = IcpParams {
-        dof: params.dof,
-        ..Default::default()
-    };
-    let mut hypotheses = if params.dof == Dof::Four {
-        footprint_hypotheses(desc, rc.floor_z, model)
-    } else {
-        Vec::new()
-    };
-    // Matching in 33-D is the costly part of RANSAC; a few hundred region
-    // features (strided) propose as many good hypotheses as all of them.
-    let stride = region.features.len().div_ceil(params.max_features).max(1);
-    let few: Vec<Fpfh> = region.features.iter().step_by(stride).copied().collect();
-    let corrs: Vec<(usize, usize)> =
-        correspondences(&few, &model.features, &MatchParams::default())
-            .into_iter()
-            .map(|(i, j)| (i * stride, j))
-            .collect();
-    let coarse = CoarseParams {
-        dof: params.dof,
-        inlier_distance_m: 2.0 * v[0] as f64,
-        seed,
-        iterations: if params.dof == Dof::Four { 300 } else { 0 },
-        verify_hypotheses: 16,
-        verify_points: 1000,
-        ..Default::default()
-    };
-    if let Some(r) = ransac(coarse_r, coarse_m, &corrs, &coarse) {
-        hypotheses.push(r.target_from_source);
-    }
-    let ransac_secs = started.elapsed().as_secs_f64();
-    // ICP sources are strided: a few thousand points fix a pose as well as all of them.
-    let (coarse_s, mid_s) = (coarse_r.strided_source(1000), mid_r.strided_source(2000));
-    // Every hypothesis is scored as it stands; the best few get coarse ICP, and
-    // the best of those (by fitness at the middle level) the finer levels.
-    let coarse_d = 3.0 * v[0] as f64;
-    let mut scored: Vec<(f64, usize)> = hypotheses
-        .par_iter()
-        .enumerate()
-        .map(|(k, h)| (evaluate(&coarse_s.points, coarse_m, h, coarse_d).0, k))
-        .collect();
-    scored.sort_by(|a, b| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1)));
-    scored.truncate(params.coarse_hypotheses.max(1));
-    let coarse_icp = IcpParams {
-        max_distance_m: coarse_d,
-        max_iterations: 10,
-        ..icp
-    };
-    let mut tried: Vec<(f64, f64, usize, Isometry3<f64>)> = scored
-        .par_iter()
-        .map(|&(_, k)| {
-            let r = align(&coarse_s, coarse_m, &hypotheses[k], &coarse_icp);
-            let (fitness, rmse) = evaluate(
-                &mid_s.points,
-                mid_m,
-                &r.target_from_source,
-                1.5 * v[1] as f64,
-            );
-            (fitness, rmse, k, r.target_from_source)
-        })
-        .collect();
-    tried.sort_by(|a, b| {
-        b.0.total_cmp(&a.0)
-            .then(a.1.total_cmp(&b.1))
-            .then(a.2.cmp(&b.2))
-    });
-    tried.truncate(params.refine_hypotheses.max(1));
-    tracing::debug!(
-        model = %model.entry.name,
-        region_points = ?[coarse_r.len(), mid_r.len(), fine_r.len()],
-        correspondences = corrs.len(),
-        ransac_secs,
-        coarse_secs = started.elapsed().as_secs_f64() - ransac_secs,
-        "candidate coarse"
-    );
-    let best_fitness = tried.first().map_or(0.0, |t| t.0);
-    Some(Coarse {
-        starts: tried.into_iter().map(|t| t.3).collect(),
-        best_fitness,
-    })
-}
-
-/// Fine stages from a candidate's coarse poses, and the score of the best.
-fn fine_pose(
-    rc: &RegionCloud,
-    region: &RegionLevels,
-    model: &PreparedModel,
-    coarse: &Coarse,
-    params: &RegisterParams,
-) -> Option<(Isometry3<f64>, Fit)> {
-    let [mid_r, fine_r] = [&region.pyramid.levels[1], &region.pyramid.levels[2]];
-    let [mid_m, fine_m] = [&model.pyramid.levels[1], &model.pyramid.levels[2]];
-    let v = model.levels.voxels_m;
-    let started = Instant::now();
-    let icp = IcpParams {
-        dof: params.dof,
-        ..Default::default()
-    };
-    let (mid_s, fine_s) = (mid_r.strided_source(2000), fine_r.strided_source(3000));
-    let stages = [
-        Stage {
-            voxel_m: v[1],
-            max_distance_m: 2.0 * v[1] as f64,
-        },
-        Stage {
-            voxel_m: v[2],
-            max_distance_m: 2.0 * v[2] as f64,
-        },
-    ];
-    // Score distances are set for machines (2 cm fine voxels); smaller objects scale them down.
-    let scale = (v[2] as f64 / 0.02).min(1.0);
-    // A far-away object is sampled sparsely: a model sample counts as seen when a
-    // scan point is within about one scan spacing of it.
-    let score_params = ScoreParams {
-        fit_distance_m: params.score.fit_distance_m * scale,
-        cover_distance_m: (params.score.cover_distance_m * scale).max(1.5 * region.spacing_m),
-        floor_clearance_m: params.score.floor_clearance_m * scale,
-        ..params.score
-    };
-    let mut best: Option<(Isometry3<f64>, Fit)> = None;
-    for start in &coarse.starts {
-        let mid = align(
-            &mid_s,
-            mid_m,
-            start,
-            &IcpParams {
-                max_distance_m: stages[0].max_distance_m,
-                max_iterations: 10,
-                ..icp
-            },
-        );
-        let fine_icp = IcpParams {
-            max_distance_m: stages[1].max_distance_m,
-            max_iterations: 10,
-            ..icp
-        };
-        let fine = align(&fine_s, fine_m, &mid.target_from_source, &fine_icp);
-        let pose = fine.target_from_source;
-        let f = fit(
-            fine_r,
-            fine_m,
-            mid_m,
-            &pose,
-            &rc.stations,
-            rc.floor_z,
-            &score_params,
-        );
-        if best
-            .as_ref()
-            .is_none_or(|(_, b)| f.score() > b.score() + 1e-12)
-        {
-            best = Some((pose, f));
-        }
-    }
-    tracing::debug!(model = %model.entry.name, fine_secs = started.elapsed().as_secs_f64(), "candidate refined");
-    best
 }

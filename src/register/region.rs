@@ -12,7 +12,8 @@ use crate::segment::planes::{best_plane, Orientation};
 use crate::segment::structure::thin;
 
 /// Settings of region preparation.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct RegionParams {
     /// Points up to this above the floor plane are floor (m). Default 0.02.
     pub floor_margin_m: f64,

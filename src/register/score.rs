@@ -17,7 +17,8 @@ use rayon::prelude::*;
 use super::prepared::PreparedCloud;
 
 /// Distances and thresholds of scoring and the decision.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct ScoreParams {
     /// A region point this close to the model is explained (m). Default 0.025.
     pub fit_distance_m: f64,

@@ -3,8 +3,8 @@
 use serde::{Deserialize, Serialize};
 
 /// Settings of the segmentation, with defaults for factory halls.
-#[derive(Debug, Clone, Serialize, Deserialize)]
-#[serde(default)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct SegmentParams {
     /// Fine grid cell for footprints (m).
     pub cell_m: f64,

@@ -37,7 +37,8 @@ use crate::segment::SegmentParams;
 use visibility::{PlaceEvidence, VisibilityParams};
 
 /// Everything tracking can be told, with defaults for factory halls.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct TrackParams {
     /// The box around a last pose is the model's box grown by this (m); a refined
     /// pose that moved farther is not accepted. Default 0.3.
@@ -74,8 +75,12 @@ pub struct TrackParams {
     /// A lost facility claims a cluster where its model's score is at least this
     /// share of the cluster's best. Default 0.8.
     pub claim_share: f64,
-    /// Registration of unexplained clusters (also dof, score and region settings of step 1).
+    /// Registration of unexplained clusters (also dof, score and region settings
+    /// of step 1): the `[register]` settings, not a `[track]` table of its own.
+    #[serde(skip)]
     pub register: RegisterParams,
+    /// The `[segment]` settings.
+    #[serde(skip)]
     pub segment: SegmentParams,
     pub visibility: VisibilityParams,
 }

@@ -2,8 +2,8 @@
 //!
 //! The scan is cropped to the model's box at its last pose grown by a margin
 //! ([`prepare_region`] removes floor and strays and keeps the main object), and
-//! 4-DOF GICP runs from the last pose at the model's middle then fine level with
-//! small correspondence distances. No hypotheses, no features: a machine that did
+//! registration's refinement ([`refine_pose`]) runs from the last pose at the
+//! model's middle then fine level with tracking's small correspondence distances. No hypotheses, no features: a machine that did
 //! not move (or crept a few centimetres) converges in a few iterations. The
 //! result is scored with [`fit`]; the caller decides whether the score holds.
 
@@ -15,10 +15,10 @@ use crate::cloud::normals::NormalParams;
 use crate::cloud::{Aabb, PointCloud};
 use crate::layout::{Placement, Pose};
 use crate::register::bank::{Levels, ModelBank, ModelEntry};
-use crate::register::icp::{align, IcpParams};
 use crate::register::prepared::{PrepareParams, PreparedCloud, Pyramid};
+use crate::register::refine::{refine_pose, scaled_score, typical_spacing_m, Step};
 use crate::register::region::{prepare_region, RegionParams};
-use crate::register::score::{fit, Fit, ScoreParams};
+use crate::register::score::{fit, Fit};
 
 /// What re-registering one facility from its last pose gave.
 #[derive(Debug, Clone, PartialEq)]
@@ -66,23 +66,6 @@ pub fn world_box(entry: &ModelEntry, world_from_model: &Pose) -> Aabb {
         min: out_lo,
         max: out_hi,
     }
-}
-
-/// Median distance to the nearest neighbour over (at most 1 000 of) the points.
-fn spacing_m(level: &PreparedCloud) -> f64 {
-    let stride = (level.len() / 1000).max(1);
-    let mut d: Vec<f32> = level
-        .points
-        .iter()
-        .step_by(stride)
-        .filter_map(|p| level.tree.k_nearest(p, 2).get(1).map(|n| n.distance_sq_m2))
-        .collect();
-    if d.is_empty() {
-        return 0.0;
-    }
-    let mid = d.len() / 2;
-    d.select_nth_unstable_by(mid, f32::total_cmp);
-    (d[mid] as f64).sqrt()
 }
 
 /// How far `delta` (model frame to model frame) moves the model's surface: the
@@ -162,7 +145,7 @@ pub fn refine_from(
     let levels = Levels::for_size(entry.diagonal_m());
     let model = bank
         .prepared(model_index, levels)
-        .ok_or(Unrefined::NoModel)?;
+        .map_err(|_| Unrefined::NoModel)?;
     let last = *start;
     let bounds = world_box(entry, &last).expanded(params.margin_m);
     // Only what stands inside the model's own (turned) box: the axis-aligned box
@@ -197,71 +180,38 @@ pub fn refine_from(
         },
         ..Default::default()
     };
-    let sizes: &[f32] = if coarse { &v } else { &v[1..] };
-    let region = Pyramid::build(&rc.points, None, sizes, &prep);
-    let first = usize::from(coarse);
-    let [coarse_r, mid_r, fine_r] = [
-        &region.levels[0],
-        &region.levels[first],
-        &region.levels[first + 1],
-    ];
-    let [coarse_m, mid_m, fine_m] = [
-        &model.pyramid.levels[0],
-        &model.pyramid.levels[1],
-        &model.pyramid.levels[2],
-    ];
-    let icp = IcpParams {
-        dof: params.register.dof,
-        ..Default::default()
-    };
+    let region = Pyramid::build(&rc.points, None, &v, &prep);
+    let sched = &params.register.schedule;
     let [mid_d, fine_d] = params.icp_distances_m;
-    let start_icp = if coarse {
-        align(
-            &coarse_r.strided_source(1000),
-            coarse_m,
-            &model_from_region,
-            &IcpParams {
-                max_distance_m: 3.0 * v[0] as f64,
-                max_iterations: 15,
-                ..icp
-            },
-        )
-        .target_from_source
-    } else {
-        model_from_region
+    let coarse_step = Step {
+        level: 0,
+        max_distance_m: sched.coarse_distance_voxels * v[0] as f64,
+        max_iterations: sched.track_iterations[0],
     };
-    let mid = align(
-        &mid_r.strided_source(2000),
-        mid_m,
-        &start_icp,
-        &IcpParams {
-            max_distance_m: mid_d,
-            max_iterations: 15,
-            ..icp
-        },
+    let fine_steps = [(1, mid_d), (2, fine_d)].map(|(level, max_distance_m)| Step {
+        level,
+        max_distance_m,
+        max_iterations: sched.track_iterations[level],
+    });
+    let steps: Vec<Step> = coarse
+        .then_some(coarse_step)
+        .into_iter()
+        .chain(fine_steps)
+        .collect();
+    let pose = refine_pose(
+        &region,
+        &model.pyramid,
+        &model_from_region,
+        &steps,
+        params.register.dof,
+        sched,
     );
-    let fine = align(
-        &fine_r.strided_source(3000),
-        fine_m,
-        &mid.target_from_source,
-        &IcpParams {
-            max_distance_m: fine_d,
-            max_iterations: 10,
-            ..icp
-        },
+    let (fine_r, [mid_m, fine_m]) = (
+        &region.levels[2],
+        [&model.pyramid.levels[1], &model.pyramid.levels[2]],
     );
-    let pose = fine.target_from_source;
-    // As the pipeline scores: distances set for machines scale down for small
-    // objects, and a sparsely sampled far object counts a sample as seen within
-    // about one scan spacing.
-    let scale = (v[2] as f64 / 0.02).min(1.0);
-    let sp = &params.register.score;
-    let score_params = ScoreParams {
-        fit_distance_m: sp.fit_distance_m * scale,
-        cover_distance_m: (sp.cover_distance_m * scale).max(1.5 * spacing_m(fine_r)),
-        floor_clearance_m: sp.floor_clearance_m * scale,
-        ..*sp
-    };
+    let spacing_m = typical_spacing_m(fine_r, sched.spacing_sample_points);
+    let score_params = scaled_score(&params.register.score, v[2], spacing_m, sched);
     let f = fit(
         fine_r,
         fine_m,

@@ -48,7 +48,7 @@ pub(super) fn keep_unmoved_poses(
         let Some(i) = bank.entries().iter().position(|e| e.name == p.model) else {
             continue;
         };
-        let Some(model) = bank.prepared(i, Levels::for_size(bank.entries()[i].diagonal_m())) else {
+        let Ok(model) = bank.prepared(i, Levels::for_size(bank.entries()[i].diagonal_m())) else {
             continue;
         };
         let delta = before.pose().0.inverse() * p.pose().0;
@@ -68,7 +68,9 @@ pub(super) fn keep_unmoved_poses(
 pub(super) fn shape_of(p: &Placement, bank: &ModelBank) -> Option<(ModelEntry, Vec<[f32; 3]>)> {
     if let Some(i) = bank.entries().iter().position(|e| e.name == p.model) {
         let entry = bank.entries()[i].as_ref().clone();
-        let model = bank.prepared(i, Levels::for_size(entry.diagonal_m()))?;
+        let model = bank
+            .prepared(i, Levels::for_size(entry.diagonal_m()))
+            .ok()?;
         return Some((entry, model.pyramid.levels[1].points.clone()));
     }
     if p.status != Status::Dummy {

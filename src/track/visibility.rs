@@ -20,7 +20,8 @@ use crate::layout::Pose;
 use crate::register::bank::ModelEntry;
 
 /// Settings of the visibility test, with defaults for terrestrial scans.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct VisibilityParams {
     /// Angular bin of the range images (degrees). Default 0.5.
     pub bin_deg: f64,

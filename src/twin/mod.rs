@@ -212,7 +212,7 @@ impl Twin {
             .filter(|&i| {
                 let levels =
                     crate::register::bank::Levels::for_size(bank.entries()[i].diagonal_m());
-                bank.prepared(i, levels).is_some()
+                bank.prepared(i, levels).is_ok()
             })
             .count()
     }

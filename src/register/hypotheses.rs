@@ -1,0 +1,190 @@
+//! The coarse phase of automatic registration for one candidate: initial
+//! guesses (footprint rectangles in upright mode, RANSAC on FPFH
+//! correspondences), each scored as it stands, the best few through coarse ICP
+//! and ranked at the middle level. What comes out are the starts of the fine
+//! phase ([`super::refine`]).
+
+use std::time::Instant;
+
+use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
+use rayon::prelude::*;
+
+use super::bank::PreparedModel;
+use super::coarse::{ransac, CoarseParams};
+use super::features::{correspondences, Fpfh, MatchParams};
+use super::icp::{align, evaluate, Dof, IcpParams};
+use super::per_region::RegionLevels;
+use super::pipeline::RegisterParams;
+use super::region::{Descriptor, RegionCloud};
+
+/// Upright initial guesses `model_from_region` from the footprint rectangles.
+fn footprint_hypotheses(
+    desc: &Descriptor,
+    floor_z: f64,
+    model: &PreparedModel,
+) -> Vec<Isometry3<f64>> {
+    let m = &model.entry;
+    // The model's own footprint rectangle centre, from its samples.
+    let model_pts: Vec<[f32; 3]> = model.pyramid.levels[0].points.clone();
+    let model_desc = super::region::describe(&model_pts, m.min[2]);
+    let (mc, my) = (model_desc.center_xy, model_desc.yaw_deg.to_radians());
+    let (rcx, ry) = (desc.center_xy, desc.yaw_deg.to_radians());
+    let half_model = [0.5 * model_desc.length_m, 0.5 * model_desc.width_m];
+    let half_obs = [0.5 * desc.length_m, 0.5 * desc.width_m];
+    let mut out = Vec::new();
+    for k in 0..4 {
+        let yaw = ry - my + k as f64 * std::f64::consts::FRAC_PI_2;
+        let rot = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), yaw);
+        let rotate = |v: [f64; 2]| {
+            let r = rot * Vector3::new(v[0], v[1], 0.0);
+            [r.x, r.y]
+        };
+        let mut anchors: Vec<([f64; 2], [f64; 2])> = vec![(rcx, mc)];
+        // Corner anchors: an observed corner on the model corner pointing the same way.
+        let (ou, ov) = ([ry.cos(), ry.sin()], [-ry.sin(), ry.cos()]);
+        let (mu, mv) = ([my.cos(), my.sin()], [-my.sin(), my.cos()]);
+        for (su, sv) in [(1.0, 1.0), (1.0, -1.0), (-1.0, 1.0), (-1.0, -1.0)] {
+            let q = [
+                rcx[0] + su * half_obs[0] * ou[0] + sv * half_obs[1] * ov[0],
+                rcx[1] + su * half_obs[0] * ou[1] + sv * half_obs[1] * ov[1],
+            ];
+            let dir = [q[0] - rcx[0], q[1] - rcx[1]];
+            let mut best = (f64::NEG_INFINITY, mc);
+            for (tu, tv) in [(1.0, 1.0), (1.0, -1.0), (-1.0, 1.0), (-1.0, -1.0)] {
+                let corner = [
+                    mc[0] + tu * half_model[0] * mu[0] + tv * half_model[1] * mv[0],
+                    mc[1] + tu * half_model[0] * mu[1] + tv * half_model[1] * mv[1],
+                ];
+                let r = rotate([corner[0] - mc[0], corner[1] - mc[1]]);
+                let score = r[0] * dir[0] + r[1] * dir[1];
+                if score > best.0 {
+                    best = (score, corner);
+                }
+            }
+            anchors.push((q, best.1));
+        }
+        for (region_xy, model_xy) in anchors {
+            let r = rotate(model_xy);
+            let t = Vector3::new(region_xy[0] - r[0], region_xy[1] - r[1], floor_z - m.min[2]);
+            let region_from_model = Isometry3::from_parts(Translation3::from(t), rot);
+            out.push(region_from_model.inverse());
+        }
+    }
+    out
+}
+
+/// A candidate's best coarse poses (`model_from_region`), best first.
+pub(super) struct Coarse {
+    pub starts: Vec<Isometry3<f64>>,
+    pub best_fitness: f64,
+}
+
+/// Hypotheses → coarse ICP for one candidate.
+pub(super) fn coarse_pose(
+    rc: &RegionCloud,
+    desc: &Descriptor,
+    region: &RegionLevels,
+    model: &PreparedModel,
+    params: &RegisterParams,
+    seed: u64,
+) -> Option<Coarse> {
+    let [coarse_r, mid_r, fine_r] = [
+        &region.pyramid.levels[0],
+        &region.pyramid.levels[1],
+        &region.pyramid.levels[2],
+    ];
+    let [coarse_m, mid_m] = [&model.pyramid.levels[0], &model.pyramid.levels[1]];
+    if coarse_r.is_empty() || coarse_m.is_empty() {
+        return None;
+    }
+    let v = model.levels.voxels_m;
+    let sched = &params.schedule;
+    let started = Instant::now();
+    let icp = IcpParams {
+        dof: params.dof,
+        ..Default::default()
+    };
+    let mut hypotheses = if params.dof == Dof::Four {
+        footprint_hypotheses(desc, rc.floor_z, model)
+    } else {
+        Vec::new()
+    };
+    // Matching in 33-D is the costly part of RANSAC; a few hundred region
+    // features (strided) propose as many good hypotheses as all of them.
+    let stride = region.features.len().div_ceil(params.max_features).max(1);
+    let few: Vec<Fpfh> = region.features.iter().step_by(stride).copied().collect();
+    let corrs: Vec<(usize, usize)> =
+        correspondences(&few, &model.features, &MatchParams::default())
+            .into_iter()
+            .map(|(i, j)| (i * stride, j))
+            .collect();
+    let coarse = CoarseParams {
+        dof: params.dof,
+        inlier_distance_m: sched.ransac_inlier_voxels * v[0] as f64,
+        seed,
+        iterations: if params.dof == Dof::Four {
+            sched.ransac_iterations
+        } else {
+            sched.ransac_iterations_6dof
+        },
+        verify_hypotheses: sched.verify_hypotheses,
+        verify_points: sched.verify_points,
+        ..Default::default()
+    };
+    if let Some(r) = ransac(coarse_r, coarse_m, &corrs, &coarse) {
+        hypotheses.push(r.target_from_source);
+    }
+    let ransac_secs = started.elapsed().as_secs_f64();
+    // ICP sources are strided: a few thousand points fix a pose as well as all of them.
+    let (coarse_s, mid_s) = (
+        coarse_r.strided_source(sched.source_points[0]),
+        mid_r.strided_source(sched.source_points[1]),
+    );
+    // Every hypothesis is scored as it stands; the best few get coarse ICP, and
+    // the best of those (by fitness at the middle level) the finer levels.
+    let coarse_d = sched.coarse_distance_voxels * v[0] as f64;
+    let mut scored: Vec<(f64, usize)> = hypotheses
+        .par_iter()
+        .enumerate()
+        .map(|(k, h)| (evaluate(&coarse_s.points, coarse_m, h, coarse_d).0, k))
+        .collect();
+    scored.sort_by(|a, b| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1)));
+    scored.truncate(params.coarse_hypotheses.max(1));
+    let coarse_icp = IcpParams {
+        max_distance_m: coarse_d,
+        max_iterations: sched.iterations[0],
+        ..icp
+    };
+    let mut tried: Vec<(f64, f64, usize, Isometry3<f64>)> = scored
+        .par_iter()
+        .map(|&(_, k)| {
+            let r = align(&coarse_s, coarse_m, &hypotheses[k], &coarse_icp);
+            let (fitness, rmse) = evaluate(
+                &mid_s.points,
+                mid_m,
+                &r.target_from_source,
+                sched.rank_distance_voxels * v[1] as f64,
+            );
+            (fitness, rmse, k, r.target_from_source)
+        })
+        .collect();
+    tried.sort_by(|a, b| {
+        b.0.total_cmp(&a.0)
+            .then(a.1.total_cmp(&b.1))
+            .then(a.2.cmp(&b.2))
+    });
+    tried.truncate(params.refine_hypotheses.max(1));
+    tracing::debug!(
+        model = %model.entry.name,
+        region_points = ?[coarse_r.len(), mid_r.len(), fine_r.len()],
+        correspondences = corrs.len(),
+        ransac_secs,
+        coarse_secs = started.elapsed().as_secs_f64() - ransac_secs,
+        "candidate coarse"
+    );
+    let best_fitness = tried.first().map_or(0.0, |t| t.0);
+    Some(Coarse {
+        starts: tried.into_iter().map(|t| t.3).collect(),
+        best_fitness,
+    })
+}

@@ -1,0 +1,221 @@
+//! Registration of one region: its candidates (size preselection, models
+//! asked for, models set aside and why), its pyramid and features at the
+//! levels of what it holds, every candidate's coarse poses
+//! ([`super::hypotheses`]), the fine phase ([`super::refine`]) for those that
+//! come near the best, and the decision ([`decide`]).
+
+use std::sync::Arc;
+use std::time::Instant;
+
+use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
+use rayon::prelude::*;
+
+use super::bank::{fpfh_params, Levels, ModelBank, PreparedModel};
+use super::candidates::{preselect, set_aside};
+use super::features::{fpfh, Fpfh};
+use super::hypotheses::{coarse_pose, Coarse};
+use super::pipeline::{CandidateFit, RegionOutcome, RegisterParams};
+use super::prepared::{PrepareParams, Pyramid};
+use super::refine::{fine_steps, refine_pose, scaled_score, typical_spacing_m};
+use super::region::RegionCloud;
+use super::score::{decide, fit, Fit};
+use crate::cloud::Aabb;
+
+/// Where a region lies: its box, the cloud's origin, its index (for seeds).
+pub(super) struct RegionAt<'a> {
+    pub bounds: &'a Aabb,
+    pub cloud_origin: [f64; 3],
+    pub index: u64,
+}
+
+/// The region prepared at one set of levels: pyramid and features.
+pub(super) struct RegionLevels {
+    pub pyramid: Pyramid,
+    pub features: Vec<Fpfh>,
+    /// Typical distance between neighbouring points of the finest level (m).
+    pub spacing_m: f64,
+}
+
+pub(super) fn register_one(
+    rc: &RegionCloud,
+    at: &RegionAt,
+    bank: &ModelBank,
+    params: &RegisterParams,
+    also: &[usize],
+) -> RegionOutcome {
+    let (bounds, cloud_origin, region_index) = (at.bounds, at.cloud_origin, at.index);
+    let desc = rc.descriptor;
+    let world_from_region = Isometry3::translation(
+        cloud_origin[0] + rc.frame_origin[0],
+        cloud_origin[1] + rc.frame_origin[1],
+        cloud_origin[2] + rc.frame_origin[2],
+    );
+    let box_pose = world_from_region
+        * Isometry3::from_parts(
+            Translation3::new(desc.center_xy[0], desc.center_xy[1], rc.floor_z),
+            UnitQuaternion::from_axis_angle(&Vector3::z_axis(), desc.yaw_deg.to_radians()),
+        );
+    let box_extent_m = [desc.length_m, desc.width_m, desc.height_m.max(0.0)];
+    let mut chosen = match params.forced_model {
+        Some(i) => vec![i],
+        None => preselect(&desc, bounds.extent(), bank.entries(), &params.candidates)
+            .into_iter()
+            .filter(|&i| bank.in_service(i))
+            .collect(),
+    };
+    let mut asked = Vec::new();
+    for &i in also {
+        if i < bank.entries().len() && !chosen.contains(&i) {
+            chosen.push(i);
+            asked.push(bank.entries()[i].name.clone());
+        }
+    }
+    let mut set_aside: Vec<(String, String)> = if params.forced_model.is_some() {
+        Vec::new()
+    } else {
+        set_aside(
+            &desc,
+            bounds.extent(),
+            bank.entries(),
+            &params.candidates,
+            &chosen,
+            params.max_set_aside,
+        )
+        .into_iter()
+        .filter(|(i, _)| bank.in_service(*i))
+        .map(|(i, why)| (bank.entries()[i].name.clone(), why))
+        .collect()
+    };
+
+    // One set of voxel levels per region, from the size of what it holds: a small
+    // candidate in a big region is compared at the region's scale (preparing a
+    // 4 m region at a small model's 2 mm voxels would cost millions of points).
+    let observed_diag_m =
+        (desc.length_m.powi(2) + desc.width_m.powi(2) + desc.height_m.max(0.0).powi(2)).sqrt();
+    let levels = Levels::for_size(observed_diag_m);
+    let viewpoint = rc.stations.first().copied();
+    let prep = PrepareParams {
+        normals: crate::cloud::normals::NormalParams {
+            viewpoint,
+            ..Default::default()
+        },
+        ..Default::default()
+    };
+    let pyramid = Pyramid::build(&rc.points, None, &levels.voxels_m, &prep);
+    let features = fpfh(&pyramid.levels[0], &fpfh_params(levels));
+    let spacing_m = typical_spacing_m(&pyramid.levels[2], params.schedule.spacing_sample_points);
+    let region = RegionLevels {
+        pyramid,
+        features,
+        spacing_m,
+    };
+
+    // Phase 1: coarse poses of every candidate. Phase 2: only candidates whose
+    // coarse fitness comes near the best one's get the fine stages and a score;
+    // the others cannot win and are not worth the fine ICP.
+    // A model whose samples cannot be had is listed as set aside, with why.
+    let models: Vec<(usize, Arc<PreparedModel>)> = chosen
+        .iter()
+        .filter_map(|&i| match bank.prepared(i, levels) {
+            Ok(model) => Some((i, model)),
+            Err(why) => {
+                set_aside.push((why.model, why.reason));
+                None
+            }
+        })
+        .collect();
+    let coarse: Vec<(usize, Arc<PreparedModel>, Coarse)> = models
+        .into_par_iter()
+        .filter_map(|(i, model)| {
+            let seed = params.seed ^ (region_index << 32) ^ i as u64;
+            let c = coarse_pose(rc, &desc, &region, &model, params, seed)?;
+            Some((i, model, c))
+        })
+        .collect();
+    let best_coarse = coarse
+        .iter()
+        .map(|(_, _, c)| c.best_fitness)
+        .fold(0.0, f64::max);
+    let mut fits: Vec<CandidateFit> = coarse
+        .par_iter()
+        .filter(|(_, _, c)| c.best_fitness >= params.refine_share * best_coarse)
+        .filter_map(|(i, model, c)| {
+            let entry = &bank.entries()[*i];
+            let (model_from_region, fit) = fine_pose(rc, &region, model, c, params)?;
+            let i = *i;
+            Some(CandidateFit {
+                model: entry.name.clone(),
+                model_index: i,
+                world_from_model: world_from_region * model_from_region.inverse(),
+                fit,
+            })
+        })
+        .collect();
+    fits.sort_by(|a, b| {
+        b.fit
+            .score()
+            .total_cmp(&a.fit.score())
+            .then(a.fit.rmse_m.total_cmp(&b.fit.rmse_m))
+            .then(a.model.cmp(&b.model))
+    });
+    let sorted: Vec<Fit> = fits.iter().map(|f| f.fit).collect();
+    RegionOutcome {
+        region: String::new(),
+        verdict: decide(&sorted, &params.score),
+        candidates: fits,
+        considered: chosen
+            .iter()
+            .map(|&i| bank.entries()[i].name.clone())
+            .collect(),
+        set_aside,
+        asked,
+        box_world_from_model: box_pose,
+        box_extent_m,
+        points: rc.points.len(),
+        seconds: 0.0,
+    }
+}
+
+/// Fine stages from a candidate's coarse poses, and the score of the best.
+fn fine_pose(
+    rc: &RegionCloud,
+    region: &RegionLevels,
+    model: &PreparedModel,
+    coarse: &Coarse,
+    params: &RegisterParams,
+) -> Option<(Isometry3<f64>, Fit)> {
+    let fine_r = &region.pyramid.levels[2];
+    let [mid_m, fine_m] = [&model.pyramid.levels[1], &model.pyramid.levels[2]];
+    let v = model.levels.voxels_m;
+    let started = Instant::now();
+    let steps = fine_steps(v, &params.schedule);
+    let score_params = scaled_score(&params.score, v[2], region.spacing_m, &params.schedule);
+    let mut best: Option<(Isometry3<f64>, Fit)> = None;
+    for start in &coarse.starts {
+        let pose = refine_pose(
+            &region.pyramid,
+            &model.pyramid,
+            start,
+            &steps,
+            params.dof,
+            &params.schedule,
+        );
+        let f = fit(
+            fine_r,
+            fine_m,
+            mid_m,
+            &pose,
+            &rc.stations,
+            rc.floor_z,
+            &score_params,
+        );
+        if best
+            .as_ref()
+            .is_none_or(|(_, b)| f.score() > b.score() + 1e-12)
+        {
+            best = Some((pose, f));
+        }
+    }
+    tracing::debug!(model = %model.entry.name, fine_secs = started.elapsed().as_secs_f64(), "candidate refined");
+    best
+}

@@ -1,0 +1,183 @@
+//! Pose refinement: ICP down a region's and a model's pyramids by a schedule,
+//! and the score's distances scaled to the object. The one refinement that
+//! automatic registration (the fine stages after the hypotheses) and tracking
+//! (re-registration from a facility's last pose) both run.
+
+use nalgebra::Isometry3;
+use serde::{Deserialize, Serialize};
+
+use super::icp::{align, Dof, IcpParams};
+use super::prepared::{PreparedCloud, Pyramid};
+use super::score::ScoreParams;
+
+/// The numbers of the registration schedule, each with its default.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Schedule {
+    /// One-point RANSAC iterations on feature correspondences (4-DOF). Default 300.
+    pub ransac_iterations: usize,
+    /// Three-point RANSAC iterations (6-DOF); 0 lets RANSAC choose. Default 0.
+    pub ransac_iterations_6dof: usize,
+    /// A correspondence is a RANSAC inlier within this many coarse voxels. Default 2.
+    pub ransac_inlier_voxels: f64,
+    /// RANSAC hypotheses verified on points, at most. Default 16.
+    pub verify_hypotheses: usize,
+    /// Points a RANSAC hypothesis is verified on. Default 1 000.
+    pub verify_points: usize,
+    /// ICP sources at the coarse, middle and fine level are strided to at most
+    /// this many points: a few thousand fix a pose as well as all. Default [1 000, 2 000, 3 000].
+    pub source_points: [usize; 3],
+    /// Coarse ICP (and scoring the hypotheses as they stand): correspondences
+    /// within this many coarse voxels. Default 3.
+    pub coarse_distance_voxels: f64,
+    /// Coarse results are ranked by fitness at the middle level within this many
+    /// middle voxels. Default 1.5.
+    pub rank_distance_voxels: f64,
+    /// Middle and fine ICP of automatic registration: correspondences within this
+    /// many voxels of the level. Default 2.
+    pub fine_distance_voxels: f64,
+    /// ICP iterations at the coarse, middle and fine level. Default [10, 10, 10].
+    pub iterations: [usize; 3],
+    /// ICP iterations of tracking's re-registration from a last pose at the
+    /// coarse, middle and fine level (its distances are `TrackParams::icp_distances_m`).
+    /// Default [15, 15, 10].
+    pub track_iterations: [usize; 3],
+    /// The score's distances are set for machines prepared at this fine voxel
+    /// (m); smaller objects scale them down. Default 0.02.
+    pub score_voxel_m: f64,
+    /// A model sample counts as seen within this many typical scan spacings
+    /// (a far object is sampled sparsely). Default 1.5.
+    pub cover_spacings: f64,
+    /// Points sampled to measure a region's typical spacing, at most. Default 2 000.
+    pub spacing_sample_points: usize,
+}
+
+impl Default for Schedule {
+    fn default() -> Self {
+        Schedule {
+            ransac_iterations: 300,
+            ransac_iterations_6dof: 0,
+            ransac_inlier_voxels: 2.0,
+            verify_hypotheses: 16,
+            verify_points: 1000,
+            source_points: [1000, 2000, 3000],
+            coarse_distance_voxels: 3.0,
+            rank_distance_voxels: 1.5,
+            fine_distance_voxels: 2.0,
+            iterations: [10, 10, 10],
+            track_iterations: [15, 15, 10],
+            score_voxel_m: 0.02,
+            cover_spacings: 1.5,
+            spacing_sample_points: 2000,
+        }
+    }
+}
+
+/// One ICP stage of a refinement: a pyramid level, the correspondence
+/// distance and the iterations there.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Step {
+    /// Index into both pyramids' levels (0 coarse … 2 fine).
+    pub level: usize,
+    pub max_distance_m: f64,
+    pub max_iterations: usize,
+}
+
+/// The steps of automatic registration's fine phase (middle, then fine level).
+pub fn fine_steps(voxels_m: [f32; 3], schedule: &Schedule) -> [Step; 2] {
+    [1, 2].map(|level| Step {
+        level,
+        max_distance_m: schedule.fine_distance_voxels * voxels_m[level] as f64,
+        max_iterations: schedule.iterations[level],
+    })
+}
+
+/// `model_from_region` refined from `start` through `steps`: each step aligns
+/// the region's level (strided to the schedule's source size) onto the model's.
+pub fn refine_pose(
+    region: &Pyramid,
+    model: &Pyramid,
+    start: &Isometry3<f64>,
+    steps: &[Step],
+    dof: Dof,
+    schedule: &Schedule,
+) -> Isometry3<f64> {
+    let mut pose = *start;
+    for step in steps {
+        let (Some(r), Some(m)) = (region.levels.get(step.level), model.levels.get(step.level))
+        else {
+            continue;
+        };
+        let source_points = schedule.source_points[step.level.min(2)];
+        let params = IcpParams {
+            dof,
+            max_distance_m: step.max_distance_m,
+            max_iterations: step.max_iterations,
+            ..Default::default()
+        };
+        pose = align(&r.strided_source(source_points), m, &pose, &params).target_from_source;
+    }
+    pose
+}
+
+/// The score's distances for an object prepared at `fine_voxel_m` in a region
+/// whose points lie `spacing_m` apart: distances set for machines scale down
+/// for small objects, and a sparsely sampled far object counts a model sample
+/// as seen within about one scan spacing.
+pub fn scaled_score(
+    score: &ScoreParams,
+    fine_voxel_m: f32,
+    spacing_m: f64,
+    schedule: &Schedule,
+) -> ScoreParams {
+    let scale = (fine_voxel_m as f64 / schedule.score_voxel_m).min(1.0);
+    ScoreParams {
+        fit_distance_m: score.fit_distance_m * scale,
+        cover_distance_m: (score.cover_distance_m * scale).max(schedule.cover_spacings * spacing_m),
+        floor_clearance_m: score.floor_clearance_m * scale,
+        ..*score
+    }
+}
+
+/// Median distance to the nearest neighbour over (at most `max_points` of) the points (m).
+pub fn typical_spacing_m(level: &PreparedCloud, max_points: usize) -> f64 {
+    let stride = (level.len() / max_points.max(1)).max(1);
+    let mut d: Vec<f32> = level
+        .points
+        .iter()
+        .step_by(stride)
+        .filter_map(|p| level.tree.k_nearest(p, 2).get(1).map(|n| n.distance_sq_m2))
+        .collect();
+    if d.is_empty() {
+        return 0.0;
+    }
+    let mid = d.len() / 2;
+    d.select_nth_unstable_by(mid, f32::total_cmp);
+    (d[mid] as f64).sqrt()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn small_objects_get_tighter_score_distances_and_sparse_scans_looser_cover() {
+        let s = Schedule::default();
+        let base = ScoreParams::default();
+        let machine = scaled_score(&base, 0.02, 0.005, &s);
+        assert_eq!(machine.fit_distance_m, base.fit_distance_m);
+        assert_eq!(machine.cover_distance_m, base.cover_distance_m);
+        let small = scaled_score(&base, 0.005, 0.001, &s);
+        assert!((small.fit_distance_m - base.fit_distance_m / 4.0).abs() < 1e-12);
+        let sparse = scaled_score(&base, 0.02, 0.1, &s);
+        assert!((sparse.cover_distance_m - 0.15).abs() < 1e-12);
+    }
+
+    #[test]
+    fn fine_steps_follow_the_levels_voxels() {
+        let steps = fine_steps([0.08, 0.04, 0.02], &Schedule::default());
+        assert_eq!(steps[0].level, 1);
+        assert!((steps[0].max_distance_m - 0.08).abs() < 1e-9);
+        assert!((steps[1].max_distance_m - 0.04).abs() < 1e-9);
+    }
+}
