@@ -13,7 +13,8 @@ use std::time::Instant;
 
 use nalgebra::Isometry3;
 use scan2twin::cloud::PointCloud;
-use scan2twin::register::icp::{from_rows, pose_error, Stage};
+use scan2twin::layout::Pose;
+use scan2twin::register::icp::{pose_error, Stage};
 use scan2twin::register::{pairwise, PairwiseParams};
 
 const RUNS: usize = 7;
@@ -71,7 +72,7 @@ fn read_truth(path: &Path) -> Isometry3<f64> {
         .map(|s| s.parse().expect("number"))
         .collect();
     let rows: [[f64; 4]; 4] = std::array::from_fn(|r| std::array::from_fn(|c| v[r * 4 + c]));
-    from_rows(&rows)
+    Pose::parse_rows(&rows).expect("a rigid transform").0
 }
 
 fn run(

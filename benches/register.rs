@@ -25,8 +25,8 @@ use scan2twin::cloud::PointCloud;
 use scan2twin::layout::Pose;
 use scan2twin::library::Library;
 use scan2twin::register::bank::ModelBank;
-use scan2twin::register::eval::{evaluate, rough_regions};
 use scan2twin::register::pipeline::{register_regions, RegionInput, RegisterParams};
+use scan2twin::sim::eval::{evaluate, rough_regions};
 use scan2twin::sim::{self, Candidate, GroundTruth, RandomSceneParams};
 
 mod common;
@@ -283,7 +283,7 @@ fn run_open3d_job(
         }
         if model == t.model {
             let s = samples_of(lib, model).unwrap_or_default();
-            let a = scan2twin::register::eval::add_s(
+            let a = scan2twin::sim::eval::add_s(
                 &s,
                 &Pose::from_rows(&t.world_from_model).0,
                 &Pose::from_rows(&m).0,

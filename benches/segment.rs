@@ -29,10 +29,10 @@ use std::time::Instant;
 use nalgebra::Isometry3;
 use scan2twin::library::Library;
 use scan2twin::register::bank::ModelBank;
-use scan2twin::register::eval::evaluate;
 use scan2twin::register::pipeline::{RegionOutcome, RegisterParams};
 use scan2twin::register::score::Verdict;
 use scan2twin::segment::{segment, SegmentParams, LABEL_CLUTTER, LABEL_STRUCTURE};
+use scan2twin::sim::eval::evaluate;
 use scan2twin::sim::scene::Hall;
 use scan2twin::sim::{self, GroundTruth, LayoutParams, RandomSceneParams};
 

@@ -10,9 +10,10 @@ mod common;
 use nalgebra::{Isometry3, Point3, Quaternion, Translation3, UnitQuaternion, Vector3};
 use scan2twin::cloud::kdtree::KdTree;
 use scan2twin::cloud::PointCloud;
+use scan2twin::layout::Pose;
 use scan2twin::register::coarse::CoarseParams;
 use scan2twin::register::features::FpfhParams;
-use scan2twin::register::icp::{from_rows, pose_error, Dof, Stage};
+use scan2twin::register::icp::{pose_error, Dof, Stage};
 use scan2twin::register::pairwise::CoarseStage;
 use scan2twin::register::{pairwise, PairwiseParams};
 use scan2twin::rng::Rng;
@@ -65,9 +66,11 @@ fn small_gicp_pair_matches_stated_truth() {
         .split_whitespace()
         .map(|s| s.parse().unwrap())
         .collect();
-    let truth = from_rows(&std::array::from_fn(|r| {
+    let truth = Pose::parse_rows(&std::array::from_fn(|r| {
         std::array::from_fn(|c| v[r * 4 + c])
-    }));
+    }))
+    .unwrap()
+    .0;
     let r = pairwise(&source, &target, &PairwiseParams::default()).unwrap();
     let (deg, m) = pose_error(&r.target_from_source, &truth);
     eprintln!(

@@ -41,6 +41,43 @@ pub fn cuboid(min: [f64; 3], max: [f64; 3]) -> Mesh {
     }
 }
 
+/// An axis-aligned box whose faces are split into `n × n` quads (2·n² triangles each),
+/// for meshes with a realistic triangle count.
+pub fn subdivided_box(min: [f64; 3], max: [f64; 3], n: usize) -> Mesh {
+    let n = n.max(1);
+    let mut mesh = Mesh::default();
+    // Each face: a corner and two edge axes whose cross product points outward.
+    let faces: [([f64; 3], usize, usize); 6] = [
+        ([min[0], min[1], min[2]], 1, 0), // z = min, normal −z
+        ([min[0], min[1], max[2]], 0, 1), // z = max, normal +z
+        ([min[0], min[1], min[2]], 0, 2), // y = min, normal −y
+        ([min[0], max[1], min[2]], 2, 0), // y = max, normal +y
+        ([min[0], min[1], min[2]], 2, 1), // x = min, normal −x
+        ([max[0], min[1], min[2]], 1, 2), // x = max, normal +x
+    ];
+    for (corner, u_axis, v_axis) in faces {
+        let base = mesh.vertices.len() as u32;
+        for j in 0..=n {
+            for i in 0..=n {
+                let mut p = corner;
+                p[u_axis] = min[u_axis] + (max[u_axis] - min[u_axis]) * i as f64 / n as f64;
+                p[v_axis] = min[v_axis] + (max[v_axis] - min[v_axis]) * j as f64 / n as f64;
+                mesh.vertices.push(p.map(|c| c as f32));
+            }
+        }
+        let row = (n + 1) as u32;
+        for j in 0..n as u32 {
+            for i in 0..n as u32 {
+                let a = base + j * row + i;
+                let (b, c, d) = (a + 1, a + row + 1, a + row);
+                mesh.triangles.push([a, b, c]);
+                mesh.triangles.push([a, c, d]);
+            }
+        }
+    }
+    mesh
+}
+
 /// A closed upright cylinder (axis along z) with `segments` sides.
 pub fn cylinder(center_xy: [f64; 2], radius_m: f64, z0: f64, z1: f64, segments: usize) -> Mesh {
     let n = segments.max(3);

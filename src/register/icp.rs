@@ -400,22 +400,6 @@ pub fn align_multiscale(
     result
 }
 
-/// A row-major 4×4 matrix of an isometry (scan2twin's pose format).
-pub fn to_rows(pose: &Isometry3<f64>) -> [[f64; 4]; 4] {
-    let m = pose.to_homogeneous();
-    std::array::from_fn(|r| std::array::from_fn(|c| m[(r, c)]))
-}
-
-/// The isometry of a row-major 4×4 rigid transform (rotation re-orthonormalised).
-pub fn from_rows(rows: &[[f64; 4]; 4]) -> Isometry3<f64> {
-    let m = Matrix3::from_fn(|r, c| rows[r][c]);
-    let rot = nalgebra::Rotation3::from_matrix(&m);
-    Isometry3::from_parts(
-        Translation3::new(rows[0][3], rows[1][3], rows[2][3]),
-        UnitQuaternion::from_rotation_matrix(&rot),
-    )
-}
-
 /// Rotation angle (degrees) and translation (metres) between two poses.
 pub fn pose_error(a: &Isometry3<f64>, b: &Isometry3<f64>) -> (f64, f64) {
     let d = a.inverse() * b;

@@ -6,6 +6,9 @@
 //! * [`coarse`]: RANSAC global registration (4-DOF with one-point samples, 6-DOF
 //!   with three-point samples and prerejection) and yaw hypotheses.
 //! * [`pairwise`](fn@pairwise): the two-scan pipeline on [`PointCloud`]s.
+//! * [`pipeline`]: regions against the model bank ([`bank`]): candidates
+//!   ([`candidates`]), coarse hypotheses, the one pose refinement ([`refine`],
+//!   which tracking runs too) and the score ([`score`]); its [`layout`].
 //!
 //! Everything here works on `f32` local coordinates (offsets from a cloud's
 //! origin); only [`pairwise`](fn@pairwise) deals with the clouds' `f64` origins.
@@ -13,7 +16,6 @@
 pub mod bank;
 pub mod candidates;
 pub mod coarse;
-pub mod eval;
 pub mod features;
 mod hypotheses;
 pub mod icp;

@@ -3,8 +3,9 @@
 //! The layout generator and the rescan generator keep machines apart with these,
 //! and the ground truth reports each model's upright extent (length ≥ width of the
 //! minimum-area footprint rectangle, as the library filter defines it). Pure 2-D
-//! geometry; it knows nothing of scenes.
+//! geometry (hull and rectangle from [`crate::footprint`]); it knows nothing of scenes.
 
+use crate::footprint::{convex_hull, min_area_footprint};
 use crate::mesh::Mesh;
 
 use super::pose::{self, RowMajor4};
@@ -16,35 +17,11 @@ pub struct Footprint {
 }
 
 impl Footprint {
-    /// The convex hull of `points` (Andrew's monotone chain). Collinear points are dropped.
-    pub fn hull(mut points: Vec<[f64; 2]>) -> Footprint {
-        points.sort_by(|a, b| a[0].total_cmp(&b[0]).then(a[1].total_cmp(&b[1])));
-        points.dedup();
-        if points.len() < 3 {
-            return Footprint { corners: points };
+    /// The convex hull of `points` ([`convex_hull`]). Collinear points are dropped.
+    pub fn hull(points: Vec<[f64; 2]>) -> Footprint {
+        Footprint {
+            corners: convex_hull(&points),
         }
-        let mut lower: Vec<[f64; 2]> = Vec::with_capacity(points.len());
-        for &p in &points {
-            while lower.len() >= 2
-                && cross(lower[lower.len() - 2], lower[lower.len() - 1], p) <= 0.0
-            {
-                lower.pop();
-            }
-            lower.push(p);
-        }
-        let mut upper: Vec<[f64; 2]> = Vec::with_capacity(points.len());
-        for &p in points.iter().rev() {
-            while upper.len() >= 2
-                && cross(upper[upper.len() - 2], upper[upper.len() - 1], p) <= 0.0
-            {
-                upper.pop();
-            }
-            upper.push(p);
-        }
-        lower.pop();
-        upper.pop();
-        lower.extend(upper);
-        Footprint { corners: lower }
     }
 
     /// The footprint of `mesh` placed at `world_from_model` (any orientation).
@@ -119,49 +96,12 @@ impl Footprint {
     }
 
     /// Sides of the minimum-area enclosing rectangle, `[length, width]` with
-    /// length ≥ width. The optimum has a side on a hull edge, so trying every
-    /// edge direction is exact.
+    /// length ≥ width: the library's own [`min_area_footprint`], so the ground
+    /// truth's `extent_m` is measured as the library measures models.
     pub fn min_area_sides(&self) -> [f64; 2] {
-        let n = self.corners.len();
-        if n < 3 {
-            let (lo, hi) = self.bounds().unwrap_or(([0.0; 2], [0.0; 2]));
-            let (a, b) = (hi[0] - lo[0], hi[1] - lo[1]);
-            return [a.max(b), a.min(b)];
-        }
-        let mut best = [f64::INFINITY, 0.0, 0.0];
-        for i in 0..n {
-            let (p, q) = (self.corners[i], self.corners[(i + 1) % n]);
-            let (dx, dy) = (q[0] - p[0], q[1] - p[1]);
-            let len = (dx * dx + dy * dy).sqrt();
-            if len < 1e-12 {
-                continue;
-            }
-            let (ux, uy) = (dx / len, dy / len);
-            let (mut a_lo, mut a_hi, mut b_lo, mut b_hi) = (
-                f64::INFINITY,
-                f64::NEG_INFINITY,
-                f64::INFINITY,
-                f64::NEG_INFINITY,
-            );
-            for c in &self.corners {
-                let a = c[0] * ux + c[1] * uy;
-                let b = -c[0] * uy + c[1] * ux;
-                a_lo = a_lo.min(a);
-                a_hi = a_hi.max(a);
-                b_lo = b_lo.min(b);
-                b_hi = b_hi.max(b);
-            }
-            let (a, b) = (a_hi - a_lo, b_hi - b_lo);
-            if a * b < best[0] {
-                best = [a * b, a.max(b), a.min(b)];
-            }
-        }
-        [best[1], best[2]]
+        let f = min_area_footprint(&self.corners);
+        [f.length_m, f.width_m]
     }
-}
-
-fn cross(o: [f64; 2], a: [f64; 2], b: [f64; 2]) -> f64 {
-    (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
 }
 
 /// Is `b` at least `gap` beyond some edge of `a` (outward normal of a CCW polygon)?

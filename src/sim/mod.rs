@@ -13,9 +13,11 @@
 //! - [`rescan`]: a changed scene and the list of true changes.
 //! - [`truth`]: `gt.json` and `changes.json`.
 //! - [`score`]: a rescan's diff judged against the true changes.
+//! - [`eval`]: registration judged against the truth (rough regions, ADD-S).
 //! - [`shapes`]: generated boxes and machines for tests and benchmarks.
 //! - [`footprint`], [`pose`]: floor outlines and rigid poses.
 
+pub mod eval;
 pub mod footprint;
 pub mod layout;
 pub mod pose;

@@ -17,30 +17,11 @@ pub const IDENTITY: RowMajor4 = [
     [0.0, 0.0, 0.0, 1.0],
 ];
 
-/// Rotation tolerance for "rigid": hand-written files round to 4 digits (0.7071), so
-/// demanding 1e-9 would reject honest input while 1e-3 still rejects any scale or shear
-/// that would visibly distort a model.
-const RIGID_TOLERANCE: f64 = 1e-3;
-
-/// Why a matrix is not a rigid pose, or `None` when it is one.
+/// Why a matrix is not a rigid pose, or `None` when it is one: the layout's
+/// own check ([`Pose::parse_rows`](crate::layout::Pose::parse_rows)), so scene
+/// files and layout files accept the same matrices.
 pub fn rigid_problem(m: &RowMajor4) -> Option<String> {
-    if m.iter().flatten().any(|v| !v.is_finite()) {
-        return Some("holds a non-finite number".into());
-    }
-    if m[3] != [0.0, 0.0, 0.0, 1.0] {
-        return Some(format!("last row is {:?}, expected [0, 0, 0, 1]", m[3]));
-    }
-    let r = rotation(m);
-    let err = (r.transpose() * r - Matrix3::identity()).abs().max();
-    if err > RIGID_TOLERANCE {
-        return Some(format!(
-            "rotation part is not orthonormal (RᵀR deviates from I by {err:.2e}): scale or shear"
-        ));
-    }
-    if r.determinant() < 0.0 {
-        return Some("rotation part is a reflection (determinant < 0)".into());
-    }
-    None
+    crate::layout::Pose::parse_rows(m).err()
 }
 
 /// The upper-left 3×3 block.

@@ -10,11 +10,11 @@
 use nalgebra::{Isometry3, Point3};
 use serde::Serialize;
 
-use super::pipeline::{RegionInput, RegionOutcome};
+use super::truth::TruePlacement;
 use crate::cloud::kdtree::KdTree;
 use crate::cloud::Aabb;
+use crate::register::pipeline::{RegionInput, RegionOutcome};
 use crate::rng::Rng;
-use crate::sim::truth::TruePlacement;
 
 /// ADD-S of `est` against `truth` over `samples` (model frame), metres.
 pub fn add_s(samples: &[[f32; 3]], truth: &Isometry3<f64>, est: &Isometry3<f64>) -> f64 {
@@ -112,7 +112,7 @@ pub fn evaluate(
         let best = o
             .candidates
             .first()
-            .filter(|_| o.verdict != super::score::Verdict::Dummy);
+            .filter(|_| o.verdict != crate::register::score::Verdict::Dummy);
         let true_pose = crate::layout::Pose::from_rows(&t.world_from_model).0;
         let add = best
             .filter(|b| b.model == t.model)
