@@ -144,45 +144,65 @@ impl InboxWatch {
 pub async fn run(
     hub: Arc<Hub>,
     watch: InboxWatch,
-    mut shutdown: watch::Receiver<bool>,
+    shutdown: watch::Receiver<bool>,
 ) -> anyhow::Result<()> {
+    let stable = Duration::from_millis(hub.settings.inbox.stable_ms);
     let inbox = hub.dirs.inbox.clone();
+    drain(&inbox, watch, stable, is_candidate, shutdown, |path| {
+        let hub = hub.clone();
+        async move {
+            if let Err(e) = accept(&hub, &path, None, "inbox").await {
+                tracing::error!(file = %path.display(), error = %e, "could not take a scan from the inbox; it stays there");
+            }
+        }
+    })
+    .await;
+    Ok(())
+}
+
+/// The loop every watched folder runs until `shutdown` turns true: watcher
+/// events and a periodic sweep note the files `is_candidate` accepts, and each
+/// one that has stayed complete for `stable` is handed to `take`, oldest first.
+pub(super) async fn drain<F, Fut>(
+    inbox: &Path,
+    watch: InboxWatch,
+    stable: Duration,
+    is_candidate: fn(&Path) -> bool,
+    mut shutdown: watch::Receiver<bool>,
+    mut take: F,
+) where
+    F: FnMut(PathBuf) -> Fut,
+    Fut: std::future::Future<Output = ()>,
+{
     let InboxWatch {
         watcher,
         events: mut rx,
     } = watch;
-    let sweep =
-        |inbox: &Path, pending: &mut _, order: &mut _| sweep(inbox, pending, order, is_candidate);
-
-    let stable = Duration::from_millis(hub.settings.inbox.stable_ms);
     let mut pending: BTreeMap<PathBuf, Pending> = BTreeMap::new();
     let mut order = 0u64;
-    sweep(&inbox, &mut pending, &mut order);
+    sweep(inbox, &mut pending, &mut order, is_candidate);
     let mut last_sweep = Instant::now();
     let mut tick = tokio::time::interval(TICK);
     loop {
         tokio::select! {
             _ = shutdown.changed() => break,
             Some((path, closed)) = rx.recv() => {
-                if path.parent() == Some(inbox.as_path()) && is_candidate(&path) {
+                if path.parent() == Some(inbox) && is_candidate(&path) {
                     note_event(&mut pending, &mut order, path, closed);
                 }
             }
             _ = tick.tick() => {
                 if last_sweep.elapsed() >= SWEEP_EVERY {
-                    sweep(&inbox, &mut pending, &mut order);
+                    sweep(inbox, &mut pending, &mut order, is_candidate);
                     last_sweep = Instant::now();
                 }
                 for path in ready(&mut pending, stable) {
-                    if let Err(e) = accept(&hub, &path, None, "inbox").await {
-                        tracing::error!(file = %path.display(), error = %e, "could not take a scan from the inbox; it stays there");
-                    }
+                    take(path).await;
                 }
             }
         }
     }
     drop(watcher);
-    Ok(())
 }
 
 /// Records a watcher event for a candidate file.

@@ -15,22 +15,18 @@
 //! `"model": {"id", "name", "version", "status", "previous"?}` or `model_failed`
 //! with `"model": {"file", "error"}`.
 
-use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 use serde_json::json;
 use tokio::sync::watch;
 
 use super::dirs::move_file;
 use super::hub::Hub;
-use super::intake::{self, note_event, ready, sweep, InboxWatch, Pending};
+use super::intake::{self, InboxWatch};
 use crate::library::sidecar::{is_sidecar, settings_for};
 use crate::library::{ImportSettings, ImportStatus, Library, VersionedImport};
-
-const SWEEP_EVERY: Duration = Duration::from_secs(3);
-const TICK: Duration = Duration::from_millis(200);
 
 /// Whether a name in the models inbox is a model candidate (sidecars and
 /// `.reason.txt` notes are not).
@@ -44,38 +40,18 @@ fn is_model_candidate(path: &Path) -> bool {
 }
 
 /// Imports complete files from the models inbox until `shutdown` turns true.
-pub async fn run(hub: Arc<Hub>, watch: InboxWatch, mut shutdown: watch::Receiver<bool>) {
+pub async fn run(hub: Arc<Hub>, watch: InboxWatch, shutdown: watch::Receiver<bool>) {
     let inbox = hub.dirs.models_inbox.clone();
-    let InboxWatch {
-        watcher,
-        events: mut rx,
-    } = watch;
     let stable = Duration::from_millis(hub.settings.inbox.stable_ms);
-    let mut pending: BTreeMap<PathBuf, Pending> = BTreeMap::new();
-    let mut order = 0u64;
-    sweep(&inbox, &mut pending, &mut order, is_model_candidate);
-    let mut last_sweep = Instant::now();
-    let mut tick = tokio::time::interval(TICK);
-    loop {
-        tokio::select! {
-            _ = shutdown.changed() => break,
-            Some((path, closed)) = rx.recv() => {
-                if path.parent() == Some(inbox.as_path()) && is_model_candidate(&path) {
-                    note_event(&mut pending, &mut order, path, closed);
-                }
-            }
-            _ = tick.tick() => {
-                if last_sweep.elapsed() >= SWEEP_EVERY {
-                    sweep(&inbox, &mut pending, &mut order, is_model_candidate);
-                    last_sweep = Instant::now();
-                }
-                for path in ready(&mut pending, stable) {
-                    take(&hub, path).await;
-                }
-            }
-        }
-    }
-    drop(watcher);
+    intake::drain(
+        &inbox,
+        watch,
+        stable,
+        is_model_candidate,
+        shutdown,
+        |path| take(&hub, path),
+    )
+    .await;
     tracing::info!("models inbox stopped");
 }
 

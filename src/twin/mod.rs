@@ -15,6 +15,8 @@
 //! models change ([`Twin::refresh_library`]); extents written into the layout come
 //! from the bank's own entries, so a library edited meanwhile cannot mix sizes.
 
+mod bank;
+mod carry;
 pub mod edit;
 mod error;
 mod rescan;
@@ -29,7 +31,7 @@ use crate::align::{align_to_site, AlignParams, SiteAlignment};
 use crate::cloud::PointCloud;
 use crate::io::read_cloud;
 use crate::layout::{diff, AlignStatus, Diff, DiffParams, FacilityId, Layout, ScanRef};
-use crate::library::{import::sha256_file, Library};
+use crate::library::import::sha256_file;
 use crate::register::bank::ModelBank;
 use crate::register::layout::to_layout;
 use crate::register::pipeline::{
@@ -37,6 +39,8 @@ use crate::register::pipeline::{
 };
 use crate::segment::{segment, Region, SegmentParams};
 use crate::track::{FacilityTrack, TrackParams};
+use bank::load_bank;
+use carry::{keep_manual, renumber_new};
 
 pub use error::Error;
 
@@ -199,36 +203,6 @@ impl Twin {
         self.params.register.forced_model = Some(i);
         self.params.track.register.forced_model = Some(i);
         Ok(())
-    }
-
-    /// Prepares every model's pyramids and features at the levels its own size
-    /// gives (those tracking and machine-sized regions use), so the first scan
-    /// does not pay for them. Returns how many models were prepared.
-    pub fn warm_up(&self) -> usize {
-        use rayon::prelude::*;
-        let bank = &self.bank;
-        (0..bank.entries().len())
-            .into_par_iter()
-            .filter(|&i| {
-                let levels =
-                    crate::register::bank::Levels::for_size(bank.entries()[i].diagonal_m());
-                bank.prepared(i, levels).is_ok()
-            })
-            .count()
-    }
-
-    /// Rebuilds the bank when the library's models changed since it was built;
-    /// returns whether it did.
-    pub fn refresh_library(&mut self) -> Result<bool, Error> {
-        let library = open_library(&self.library_path)?;
-        if fingerprint(&library)? == self.fingerprint {
-            return Ok(false);
-        }
-        let (bank, fingerprint) = load_bank(&self.library_path)?;
-        tracing::info!(library = %self.library_path.display(), models = fingerprint.len(), "library changed; model bank rebuilt");
-        self.bank = bank;
-        self.fingerprint = fingerprint;
-        Ok(true)
     }
 
     /// One scan to the next layout (module doc). `previous` is the current
@@ -395,92 +369,6 @@ impl Twin {
 fn set_alignment(layout: &mut Layout, site: &SiteAlignment) {
     layout.site_from_scan = Some(site.site_from_scan.to_rows());
     layout.alignment = Some(site.alignment);
-}
-
-/// Gives new facilities ids from `floor` on, so an id a removed facility had
-/// is never issued again (its history stays its own).
-fn renumber_new(layout: &mut Layout, facilities: &mut [FacilityTrack], floor: FacilityId) {
-    let mut next = floor;
-    for f in facilities.iter_mut() {
-        if !matches!(f.resolution, crate::track::Resolution::Added { .. }) {
-            continue;
-        }
-        let Some(id) = FacilityId::parse(&f.facility) else {
-            continue;
-        };
-        if id >= next {
-            next = FacilityId(id.0 + 1);
-            continue;
-        }
-        let fresh = next.to_string();
-        next.0 += 1;
-        if let Some(p) = layout
-            .placements
-            .iter_mut()
-            .find(|p| p.facility == f.facility)
-        {
-            p.facility = fresh.clone();
-        }
-        f.facility = fresh;
-    }
-    layout
-        .placements
-        .sort_by(|a, b| a.facility.cmp(&b.facility));
-}
-
-/// What people said through the API outlives the rescan: names carry over, and a
-/// confirmed facility keeps its model (a different model proposed by tracking is
-/// refused: the confirmed placement stays, `uncertain`, with the proposal logged).
-fn keep_manual(previous: &Layout, layout: &mut Layout) {
-    for p in &mut layout.placements {
-        let Some(q) = previous
-            .placements
-            .iter()
-            .find(|q| q.facility == p.facility)
-        else {
-            continue;
-        };
-        if p.name.is_none() {
-            p.name = q.name.clone();
-        }
-        if !q.confirmed {
-            continue;
-        }
-        if p.model != q.model && p.status != crate::layout::Status::NotObserved {
-            tracing::warn!(facility = %p.facility, confirmed = %q.model, proposed = %p.model, "tracking proposed another model for a confirmed facility; the confirmed one is kept");
-            let mut kept = q.clone();
-            kept.status = crate::layout::Status::Uncertain;
-            *p = kept;
-        }
-        p.confirmed = true;
-    }
-}
-
-/// The library at `path`; refuses to create one (only `library import` does).
-fn open_library(path: &Path) -> Result<Library, Error> {
-    if !path.is_file() {
-        return Err(Error::NoLibrary(path.to_path_buf()));
-    }
-    Ok(Library::open(path)?)
-}
-
-fn fingerprint(library: &Library) -> Result<Vec<(String, String)>, Error> {
-    let mut f: Vec<(String, String)> = library
-        .list()?
-        .into_iter()
-        .map(|r| (r.name, r.sha256))
-        .collect();
-    f.sort();
-    Ok(f)
-}
-
-fn load_bank(path: &Path) -> Result<(ModelBank, Vec<(String, String)>), Error> {
-    let library = open_library(path)?;
-    let fingerprint = fingerprint(&library)?;
-    if fingerprint.is_empty() {
-        return Err(Error::EmptyLibrary(path.to_path_buf()));
-    }
-    Ok((ModelBank::from_library(library)?, fingerprint))
 }
 
 fn absolute(path: &Path) -> PathBuf {

@@ -1,0 +1,68 @@
+//! The twin's model bank: opened from the library (which must exist and hold
+//! models; only `library import` creates one), warmed up, and rebuilt when
+//! the library's models change while the daemon runs.
+
+use std::path::Path;
+
+use super::{Error, Twin};
+use crate::library::Library;
+use crate::register::bank::ModelBank;
+
+impl Twin {
+    /// Prepares every model's pyramids and features at the levels its own size
+    /// gives (those tracking and machine-sized regions use), so the first scan
+    /// does not pay for them. Returns how many models were prepared.
+    pub fn warm_up(&self) -> usize {
+        use rayon::prelude::*;
+        let bank = &self.bank;
+        (0..bank.entries().len())
+            .into_par_iter()
+            .filter(|&i| {
+                let levels =
+                    crate::register::bank::Levels::for_size(bank.entries()[i].diagonal_m());
+                bank.prepared(i, levels).is_ok()
+            })
+            .count()
+    }
+
+    /// Rebuilds the bank when the library's models changed since it was built;
+    /// returns whether it did.
+    pub fn refresh_library(&mut self) -> Result<bool, Error> {
+        let library = open_library(&self.library_path)?;
+        if fingerprint(&library)? == self.fingerprint {
+            return Ok(false);
+        }
+        let (bank, fingerprint) = load_bank(&self.library_path)?;
+        tracing::info!(library = %self.library_path.display(), models = fingerprint.len(), "library changed; model bank rebuilt");
+        self.bank = bank;
+        self.fingerprint = fingerprint;
+        Ok(true)
+    }
+}
+
+/// The library at `path`; refuses to create one (only `library import` does).
+pub(super) fn open_library(path: &Path) -> Result<Library, Error> {
+    if !path.is_file() {
+        return Err(Error::NoLibrary(path.to_path_buf()));
+    }
+    Ok(Library::open(path)?)
+}
+
+pub(super) fn fingerprint(library: &Library) -> Result<Vec<(String, String)>, Error> {
+    let mut f: Vec<(String, String)> = library
+        .list()?
+        .into_iter()
+        .map(|r| (r.name, r.sha256))
+        .collect();
+    f.sort();
+    Ok(f)
+}
+
+pub(super) fn load_bank(path: &Path) -> Result<(ModelBank, Vec<(String, String)>), Error> {
+    let library = open_library(path)?;
+    let fingerprint = fingerprint(&library)?;
+    if fingerprint.is_empty() {
+        return Err(Error::EmptyLibrary(path.to_path_buf()));
+    }
+    Ok((ModelBank::from_library(library)?, fingerprint))
+}
