@@ -116,6 +116,15 @@ fn import_simulate_register_and_diff_with_look_alike_shelves() {
     let layout: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(&layout_path).expect("layout"))
             .expect("layout json");
+    // The layout says which scan it came from: absolute path, time, id (issue 15).
+    let absolute = std::fs::canonicalize(&scan).expect("canonical");
+    assert_eq!(layout["scan"]["file"], absolute.display().to_string());
+    assert_eq!(layout["scan"]["id"], "S-000001");
+    let time = layout["scan"]["time"].as_str().expect("scan.time");
+    assert!(
+        time.len() == 24 && time.ends_with('Z') && time.as_bytes()[10] == b'T',
+        "RFC 3339: {time}"
+    );
     let placed = layout["placements"].as_array().expect("placements");
     assert_eq!(placed.len(), 4);
     for (p, t) in placed

@@ -17,7 +17,7 @@ use scan2twin::mesh::{parametric, stl_write::write_stl, ModelShape};
 use scan2twin::segment::RegionsFile;
 use scan2twin::sim::score::{score_rescan, IdMap};
 use scan2twin::sim::{self, Candidate, GroundTruth, RandomSceneParams, RescanParams};
-use scan2twin::twin::{ScanInput, Twin};
+use scan2twin::twin::Twin;
 
 #[derive(Debug, clap::Args)]
 pub struct Args {
@@ -150,10 +150,7 @@ pub fn run(args: &Args, settings: &scan2twin::config::Settings) -> Result<()> {
     let mut viz = super::register::open_viz(rrd.clone(), settings, &lib_path)?;
     let twin = Twin::open(&lib_path, settings.twin_params())?;
     let first = twin.process(
-        &ScanInput {
-            path: scan1.clone(),
-            ..Default::default()
-        },
+        &super::register::scan_input(&scan1, None),
         None,
     )?;
     viz.log_scan(&first, None);
@@ -164,10 +161,7 @@ pub fn run(args: &Args, settings: &scan2twin::config::Settings) -> Result<()> {
         },
     )?;
     let second = twin.process(
-        &ScanInput {
-            path: scan2.clone(),
-            ..Default::default()
-        },
+        &super::register::scan_input(&scan2, Some(&first.layout)),
         Some(&first.layout),
     )?;
     viz.log_scan(&second, Some(&first.layout));

@@ -142,9 +142,8 @@ pub fn run(args: &Args, settings: &Settings) -> Result<()> {
         twin.force_model(model)?;
     }
     let input = ScanInput {
-        path: args.scan.clone(),
         regions,
-        ..Default::default()
+        ..scan_input(&args.scan, previous.as_ref())
     };
     let report = twin.process(&input, previous.as_ref())?;
     let text = serde_json::to_string_pretty(&report.layout)? + "\n";
@@ -153,6 +152,27 @@ pub fn run(args: &Args, settings: &Settings) -> Result<()> {
     viz.log_scan(&report, previous.as_ref());
     viz.flush(std::time::Duration::from_secs(30));
     Ok(())
+}
+
+/// A scan as the CLI hands it over: its id follows the previous layout's
+/// (`S-000001` for a first scan, so ids rise along a chain of rescans like the
+/// daemon's) and its time is the file's modification time (RFC 3339).
+pub fn scan_input(path: &Path, previous: Option<&scan2twin::layout::Layout>) -> ScanInput {
+    let number = previous
+        .and_then(|l| l.scan.id.as_deref())
+        .and_then(|id| id.strip_prefix("S-"))
+        .and_then(|n| n.parse::<u64>().ok())
+        .map_or(1, |n| n + 1);
+    let time = std::fs::metadata(path)
+        .and_then(|m| m.modified())
+        .ok()
+        .map(|t| scan2twin::store::format_time(t.into()));
+    ScanInput {
+        path: path.to_path_buf(),
+        id: Some(format!("S-{number:06}")),
+        time,
+        ..Default::default()
+    }
 }
 
 fn print_report(report: &ScanReport) {
