@@ -149,10 +149,7 @@ pub fn run(args: &Args, settings: &scan2twin::config::Settings) -> Result<()> {
         .or_else(|| cfg!(feature = "rerun").then(|| out.join("demo.rrd")));
     let mut viz = super::register::open_viz(rrd.clone(), settings, &lib_path)?;
     let twin = Twin::open(&lib_path, settings.twin_params())?;
-    let first = twin.process(
-        &super::register::scan_input(&scan1, None),
-        None,
-    )?;
+    let first = twin.process(&super::register::scan_input(&scan1, None), None)?;
     viz.log_scan(&first, None);
     write_json(
         &out.join("scan1.regions.json"),

@@ -78,6 +78,62 @@ fn sidecar(out: &Path, suffix: &str) -> PathBuf {
     out.with_file_name(format!("{stem}.{suffix}"))
 }
 
+/// `library` as a scene file at `scene` names it: relative to the scene's
+/// folder when both are on one tree, else absolute.
+fn library_from(scene: &Path, library: &Path) -> String {
+    let absolute = |p: &Path| std::fs::canonicalize(p).unwrap_or_else(|_| p.to_path_buf());
+    let library = absolute(library);
+    let folder = absolute(
+        scene
+            .parent()
+            .filter(|d| !d.as_os_str().is_empty())
+            .unwrap_or(Path::new(".")),
+    );
+    relative(&library, &folder)
+        .unwrap_or(library)
+        .display()
+        .to_string()
+}
+
+/// `path` relative to `base` (both absolute), `None` when they share no root.
+fn relative(path: &Path, base: &Path) -> Option<PathBuf> {
+    let (p, b): (Vec<_>, Vec<_>) = (path.components().collect(), base.components().collect());
+    let common = p.iter().zip(&b).take_while(|(x, y)| x == y).count();
+    if common == 0 {
+        return None;
+    }
+    let mut out: PathBuf = b[common..].iter().map(|_| "..").collect();
+    out.extend(&p[common..]);
+    Some(out)
+}
+
+/// The files a run writes, so that a failed run leaves none of them behind
+/// (only the ones it created: a file that was there before is the user's).
+struct Outputs {
+    new: Vec<PathBuf>,
+}
+
+impl Outputs {
+    fn before_writing(scan: &Path, scene: &Path) -> Self {
+        let (gt, changes) = sim::sidecar_paths(scan);
+        let new = [scan.to_path_buf(), gt, changes, scene.to_path_buf()]
+            .into_iter()
+            .filter(|p| !p.exists())
+            .collect();
+        Self { new }
+    }
+
+    fn or_remove<T>(&self, write: impl FnOnce() -> Result<T>) -> Result<T> {
+        let result = write();
+        if result.is_err() {
+            for p in &self.new {
+                let _ = std::fs::remove_file(p);
+            }
+        }
+        result
+    }
+}
+
 /// An existing library (simulate never creates one).
 fn open_library(path: &Path) -> Result<Library> {
     if !path.is_file() {
@@ -92,6 +148,18 @@ fn open_library(path: &Path) -> Result<Library> {
 
 pub fn run(args: &Args, settings: &Settings) -> Result<()> {
     super::register::check_out_dir(&args.out)?;
+    let ext = args
+        .out
+        .extension()
+        .and_then(|e| e.to_str())
+        .map(str::to_ascii_lowercase);
+    if !matches!(ext.as_deref(), Some("ply" | "e57")) {
+        return Err(UsageError(format!(
+            "--out {}: a simulated scan is written as .ply or .e57",
+            args.out.display()
+        ))
+        .into());
+    }
     let started = Instant::now();
     let (mut scene, lib_path) = match (&args.scene, args.random) {
         (Some(_), Some(_)) => {
@@ -111,12 +179,9 @@ pub fn run(args: &Args, settings: &Settings) -> Result<()> {
                     lib_path.display()
                 );
             }
-            // Written absolute into NAME.scene.json, so a rescan of the scene
-            // finds the library from any working directory.
-            let absolute = std::fs::canonicalize(&lib_path).unwrap_or_else(|_| lib_path.clone());
             let mut params = RandomSceneParams {
                 machines: n,
-                library: absolute.display().to_string(),
+                library: lib_path.display().to_string(),
                 ..Default::default()
             };
             if let Some(k) = args.stations {
@@ -172,11 +237,19 @@ pub fn run(args: &Args, settings: &Settings) -> Result<()> {
     let scan = sim::simulate(&scene).context("ray casting the scene")?;
     let scan_secs = started.elapsed().as_secs_f64() - drawn_secs;
     let gt = GroundTruth::of_scene(&scene, Some(&scan));
-    let mut written = sim::write_outputs(&args.out, &scan, &gt, changes.as_ref())?;
     let scene_path = sidecar(&args.out, "scene.json");
-    std::fs::write(&scene_path, scene.to_file().to_json())
-        .map_err(|e| scan2twin::io::Error::io(&scene_path, e))?;
-    written.push(scene_path);
+    // The scene written beside the scan names its library relative to itself,
+    // as a scene's library is read (`simulate NAME.scene.json --rescan` works
+    // from any working directory and after the folder is moved with its library).
+    scene.library = library_from(&scene_path, &lib_path);
+    let outputs = Outputs::before_writing(&args.out, &scene_path);
+    let written = outputs.or_remove(|| {
+        let mut written = sim::write_outputs(&args.out, &scan, &gt, changes.as_ref())?;
+        std::fs::write(&scene_path, scene.to_file().to_json())
+            .map_err(|e| scan2twin::io::Error::io(&scene_path, e))?;
+        written.push(scene_path.clone());
+        Ok(written)
+    })?;
     eprintln!(
         "simulated {} points from {} stations ({} machines) in {:.2} s",
         scan.cloud.len(),

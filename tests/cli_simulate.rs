@@ -1,0 +1,139 @@
+//! `simulate` as a person meets it (issue 15): a scene's library is read and
+//! written relative to the scene file, and a failed run leaves no file behind.
+
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+mod common;
+
+use std::path::Path;
+use std::process::{Command, Output};
+
+fn bin(dir: &Path) -> Command {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_scan2twin"));
+    c.current_dir(dir)
+        .env_remove("SCAN2TWIN_DATA_DIR")
+        .env_remove("SCAN2TWIN_LIBRARY");
+    c
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+fn files_in(dir: &Path) -> Vec<String> {
+    let mut names: Vec<String> = std::fs::read_dir(dir)
+        .expect("read dir")
+        .map(|e| e.expect("entry").file_name().to_string_lossy().into_owned())
+        .collect();
+    names.sort();
+    names
+}
+
+/// A small hall of two machines whose library sits in `lib/`, the scene in `scenes/`.
+fn setup(dir: &Path) {
+    for sub in ["lib", "scenes", "out"] {
+        std::fs::create_dir(dir.join(sub)).expect("mkdir");
+    }
+    let o = bin(dir)
+        .args(["library", "import", "--db", "lib/lib.sqlite"])
+        .arg(common::data("models/ariac/agv.stl"))
+        .arg(common::data("models/ariac/kit_tray_table.stl"))
+        .output()
+        .expect("import");
+    assert!(o.status.success(), "{}", stderr(&o));
+    let scene = serde_json::json!({
+        "library": "../lib/lib.sqlite", "hall_m": [12, 10, 4],
+        "placements": [
+            {"model": "agv", "world_from_model": [[1,0,0,3],[0,1,0,3],[0,0,1,0],[0,0,0,1]]},
+            {"model": "kit_tray_table", "world_from_model": [[1,0,0,8],[0,1,0,6],[0,0,1,0],[0,0,0,1]]}
+        ],
+        "stations": [[6, 5, 1.6]], "step_deg": 1.0, "range_noise_m": 0.003, "max_range_m": 30, "seed": 3
+    });
+    std::fs::write(dir.join("scenes/scene.json"), scene.to_string()).expect("write scene");
+}
+
+#[test]
+fn a_scenes_library_is_relative_to_the_scene_file_when_read_and_written() {
+    let dir = tempfile::tempdir().expect("dir");
+    let root = dir.path();
+    setup(root);
+    // Read relative to the scene file, not to the working directory.
+    let o = bin(root)
+        .args(["simulate", "scenes/scene.json", "--out", "out/s.ply"])
+        .output()
+        .expect("simulate");
+    assert!(o.status.success(), "{}", stderr(&o));
+    let written: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(root.join("out/s.scene.json")).expect("scene sidecar"),
+    )
+    .expect("scene json");
+    // Written relative to the written scene file.
+    assert_eq!(written["library"], "../lib/lib.sqlite");
+    // A rescan of the written scene from another working directory finds it.
+    let o = bin(&root.join("lib"))
+        .args(["simulate", "../out/s.scene.json", "--rescan", "--out"])
+        .arg(root.join("out/r.ply"))
+        .output()
+        .expect("rescan");
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(root.join("out/r.changes.json").is_file());
+    assert_eq!(
+        files_in(&root.join("lib")),
+        ["lib.sqlite"],
+        "nothing created"
+    );
+}
+
+#[test]
+fn a_scene_whose_library_is_missing_fails_and_leaves_nothing_behind() {
+    let dir = tempfile::tempdir().expect("dir");
+    let root = dir.path();
+    setup(root);
+    let text = std::fs::read_to_string(root.join("scenes/scene.json")).expect("scene");
+    std::fs::write(
+        root.join("scenes/typo.json"),
+        text.replace("../lib/lib.sqlite", "lib.sqlite"),
+    )
+    .expect("write");
+    let o = bin(root)
+        .args([
+            "simulate",
+            "scenes/typo.json",
+            "--rescan",
+            "--out",
+            "out/s.ply",
+        ])
+        .output()
+        .expect("simulate");
+    assert_eq!(o.status.code(), Some(3), "{}", stderr(&o));
+    let e = stderr(&o);
+    assert!(
+        e.contains("scenes/lib.sqlite") && e.contains("no model library"),
+        "{e}"
+    );
+    assert_eq!(files_in(&root.join("scenes")), ["scene.json", "typo.json"]);
+    assert!(files_in(&root.join("out")).is_empty());
+    assert!(!root.join("lib.sqlite").exists());
+}
+
+#[test]
+fn simulate_into_a_missing_folder_or_format_fails_before_any_work() {
+    let dir = tempfile::tempdir().expect("dir");
+    let root = dir.path();
+    setup(root);
+    let o = bin(root)
+        .args(["simulate", "scenes/scene.json", "--out", "nowhere/s.ply"])
+        .output()
+        .expect("simulate");
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    let e = stderr(&o);
+    assert!(e.contains("nowhere") && e.contains("does not exist"), "{e}");
+    assert_eq!(e.lines().count(), 1, "one message: {e}");
+    let o = bin(root)
+        .args(["simulate", "scenes/scene.json", "--out", "out/s.xyz"])
+        .output()
+        .expect("simulate");
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains(".ply or .e57"), "{}", stderr(&o));
+    assert!(files_in(&root.join("out")).is_empty());
+}
