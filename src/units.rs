@@ -32,6 +32,16 @@ impl LengthUnit {
         }
     }
 
+    /// How a unit of `unit_m` metres is written: `mm`, `cm`, `m`, `in`, `ft`,
+    /// or `"<x> m"` for any other.
+    pub fn label(unit_m: f64) -> String {
+        [Self::Mm, Self::Cm, Self::M, Self::In, Self::Ft]
+            .into_iter()
+            .find(|u| (u.metres() - unit_m).abs() <= 1e-12 * unit_m.abs())
+            .map(|u| u.as_str().to_string())
+            .unwrap_or_else(|| format!("{unit_m} m"))
+    }
+
     pub fn as_str(self) -> &'static str {
         match self {
             LengthUnit::Mm => "mm",

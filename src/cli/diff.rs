@@ -1,4 +1,5 @@
-//! `scan2twin diff OLD.json NEW.json [--out DIFF.json]`: facility-level changes.
+//! `scan2twin diff OLD.json NEW.json [--out DIFF.json] [--json]`: facility-level
+//! changes, as a table on a terminal and as diff.json otherwise (piped, `--json`, `--out`).
 
 use std::path::{Path, PathBuf};
 
@@ -9,17 +10,22 @@ use scan2twin::layout::{diff, DiffParams, Layout};
 #[derive(Debug, clap::Args)]
 pub struct Args {
     /// The earlier layout.json.
+    #[arg(value_name = "OLD.json")]
     pub old: PathBuf,
     /// The later layout.json.
+    #[arg(value_name = "NEW.json")]
     pub new: PathBuf,
     /// Write diff.json here instead of printing it.
-    #[arg(long)]
+    #[arg(long, value_name = "DIFF.json")]
     pub out: Option<PathBuf>,
-    /// Translations up to this are noise, metres (default: the config's `[diff]`, else 0.02).
+    /// Print diff.json even on a terminal (it is printed whenever stdout is piped).
     #[arg(long)]
+    pub json: bool,
+    /// Translations up to this are noise, metres (default: the config's `[diff]`, else 0.02).
+    #[arg(long, value_name = "M")]
     pub translation_m: Option<f64>,
     /// Rotations up to this are noise, degrees (default: the config's `[diff]`, else 1).
-    #[arg(long)]
+    #[arg(long, value_name = "DEG")]
     pub rotation_deg: Option<f64>,
 }
 
@@ -51,7 +57,8 @@ pub fn run(args: &Args, settings: &scan2twin::config::Settings) -> Result<()> {
         Some(out) => {
             std::fs::write(out, text).with_context(|| format!("writing {}", out.display()))?
         }
-        None => print!("{text}"),
+        None if super::table::wants_json(args.json) => print!("{text}"),
+        None => print!("{}", super::table::diff(&d)),
     }
     Ok(())
 }

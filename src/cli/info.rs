@@ -8,6 +8,7 @@ use serde::Serialize;
 use scan2twin::cloud::Aabb;
 use scan2twin::io::{self, CloudFormat};
 use scan2twin::mesh::{self, ImportOptions, ModelShape};
+use scan2twin::units::LengthUnit;
 
 #[derive(Debug, clap::Args)]
 pub struct Args {
@@ -24,6 +25,11 @@ struct Report {
     file: String,
     kind: &'static str,
     format: String,
+    /// The unit of every length reported (always metres: models are converted).
+    units: &'static str,
+    /// A model's own length unit, as declared by the file (else metres).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    file_unit: Option<String>,
     /// Points kept (finite, valid).
     points: usize,
     /// Records in the file, including invalid ones that were dropped.
@@ -64,7 +70,9 @@ fn report(path: &Path) -> Result<Report> {
             ModelShape::Mesh(m) => Report {
                 file,
                 kind: "model",
-                format: model.format,
+                format: model.format.clone(),
+                units: "m",
+                file_unit: Some(LengthUnit::label(model.unit_m)),
                 points: m.vertices.len(),
                 records: None,
                 triangles: Some(m.triangles.len()),
@@ -76,7 +84,9 @@ fn report(path: &Path) -> Result<Report> {
             ModelShape::Points(c) => Report {
                 file,
                 kind: "model",
-                format: model.format,
+                format: model.format.clone(),
+                units: "m",
+                file_unit: Some(LengthUnit::label(model.unit_m)),
                 points: c.len(),
                 records: None,
                 triangles: None,
@@ -98,6 +108,8 @@ fn report(path: &Path) -> Result<Report> {
         file,
         kind: if triangles.is_some() { "model" } else { "scan" },
         format: loaded.format,
+        units: "m",
+        file_unit: None,
         points: loaded.cloud.len(),
         records: Some(loaded.records),
         triangles,
@@ -122,6 +134,10 @@ pub fn run(args: &Args) -> Result<()> {
     println!("file:       {}", r.file);
     println!("kind:       {}", r.kind);
     println!("format:     {}", r.format);
+    match &r.file_unit {
+        Some(u) if u != r.units => println!("units:      {} (the file's {u}, converted)", r.units),
+        _ => println!("units:      {}", r.units),
+    }
     match r.records {
         Some(n) if n != r.points as u64 => println!(
             "points:     {} ({} records, {} invalid dropped)",
@@ -136,7 +152,10 @@ pub fn run(args: &Args) -> Result<()> {
     }
     println!("fields:     {}", r.fields.join(" "));
     if let (Some(b), Some(e)) = (r.bounds, r.extent) {
-        println!("extent:     {:.4} × {:.4} × {:.4}", e[0], e[1], e[2]);
+        println!(
+            "extent:     {:.4} × {:.4} × {:.4} {}",
+            e[0], e[1], e[2], r.units
+        );
         println!(
             "bounds:     [{:.4}, {:.4}, {:.4}] – [{:.4}, {:.4}, {:.4}]",
             b.min[0], b.min[1], b.min[2], b.max[0], b.max[1], b.max[2]

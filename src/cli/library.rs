@@ -1,7 +1,8 @@
 //! `scan2twin library …`: import, list, filter, tag, untag, set attributes,
-//! export, thumbnail and remove models. Every command prints JSON on stdout
-//! (except `export`/`thumbnail`, which write a file); progress and per-file
-//! errors go to stderr.
+//! export, thumbnail and remove models. `list` and `filter` print a table on a
+//! terminal and JSON with `--json` or when stdout is piped; the others print
+//! JSON (except `export`/`thumbnail`, which write a file). Progress, warnings and
+//! per-file errors go to stderr. A model is named by its name or by its id.
 
 use std::io::Read;
 use std::path::PathBuf;
@@ -12,12 +13,12 @@ use clap::Subcommand;
 use scan2twin::config::Settings;
 use scan2twin::library::attributes::parse_assignments;
 use scan2twin::library::convert::{convert, OutFormat};
-use scan2twin::library::{Filter, ImportSettings, Library};
+use scan2twin::library::{Filter, Library, ModelKey};
 use scan2twin::store::{ModelUse, Store};
 use scan2twin::units::{LengthUnit, UpAxis};
 
 use super::exit::BadInput;
-use super::progress;
+use super::table;
 
 #[derive(Debug, clap::Args)]
 pub struct Args {
@@ -29,8 +30,9 @@ pub struct Args {
 pub enum LibraryCommand {
     /// Import model files or folders (recursive); prints one JSON object per model.
     Import {
-        /// The catalogue (default: var/library.sqlite).
-        #[arg(long)]
+        /// The model library to import into; created when it does not exist
+        /// (default: var/library.sqlite, or the config's `library`).
+        #[arg(long, value_name = "FILE")]
         db: Option<PathBuf>,
         /// The files' length unit (default: what the file declares, else m).
         #[arg(long, value_parser = parse_unit)]
@@ -39,77 +41,118 @@ pub enum LibraryCommand {
         #[arg(long, value_parser = parse_up)]
         up: Option<UpAxis>,
         /// A tag for every imported model (repeatable).
-        #[arg(long = "tag")]
+        #[arg(long = "tag", value_name = "TAG")]
         tags: Vec<String>,
         /// An attribute for every imported model, `key=value` (repeatable).
-        #[arg(long = "attr")]
+        #[arg(long = "attr", value_name = "KEY=VALUE")]
         attributes: Vec<String>,
-        #[arg(required = true)]
+        /// Read files again that are already in the library (e.g. with another
+        /// --unit); each keeps its name, tags and attributes.
+        #[arg(long)]
+        force: bool,
+        /// Model files (STL, OBJ, PLY, glTF/GLB, STEP, DAE, or a scan format) or folders, walked recursively.
+        #[arg(required = true, value_name = "PATH")]
         paths: Vec<PathBuf>,
     },
-    /// Every model in service, as a JSON array (`--all`: retired versions too).
+    /// Every model in service: a table on a terminal, else a JSON array.
     List {
-        #[arg(long)]
+        /// The model library (default: var/library.sqlite, or the config's `library`).
+        #[arg(long, value_name = "FILE")]
         db: Option<PathBuf>,
+        /// Retired versions too (kept for the layouts that name them).
         #[arg(long)]
         all: bool,
+        /// Print the JSON array even on a terminal.
+        #[arg(long)]
+        json: bool,
     },
     /// Set planner attributes of a model: `key=value…` (`key=` removes one).
     Set {
-        #[arg(long)]
+        /// The model library (default: var/library.sqlite, or the config's `library`).
+        #[arg(long, value_name = "FILE")]
         db: Option<PathBuf>,
+        /// The model: its name or its id (as `library import` and `list` print them).
+        #[arg(value_name = "MODEL")]
         model: String,
-        #[arg(required = true)]
+        /// `key=value` sets an attribute, `key=` removes it.
+        #[arg(required = true, value_name = "KEY=VALUE")]
         assignments: Vec<String>,
     },
     /// Write a model as STL or GLB (metres; z up for STL, y up for GLB unless --up).
     Export {
-        #[arg(long)]
+        /// The model library (default: var/library.sqlite, or the config's `library`).
+        #[arg(long, value_name = "FILE")]
         db: Option<PathBuf>,
+        /// The model: its name or its id (as `library import` and `list` print them).
+        #[arg(value_name = "MODEL")]
         model: String,
+        /// `stl` or `glb`.
         #[arg(long, value_parser = parse_format)]
         format: OutFormat,
+        /// The written file's up axis, z or y (default: z for STL, y for GLB).
         #[arg(long, value_parser = parse_up)]
         up: Option<UpAxis>,
-        #[arg(long)]
+        /// The file to write.
+        #[arg(long, value_name = "FILE")]
         out: PathBuf,
     },
     /// Write a model's thumbnail (PNG, rendered at import).
     Thumbnail {
-        #[arg(long)]
+        /// The model library (default: var/library.sqlite, or the config's `library`).
+        #[arg(long, value_name = "FILE")]
         db: Option<PathBuf>,
+        /// The model: its name or its id (as `library import` and `list` print them).
+        #[arg(value_name = "MODEL")]
         model: String,
-        #[arg(long)]
+        /// The PNG file to write.
+        #[arg(long, value_name = "FILE.png")]
         out: PathBuf,
     },
-    /// Models within the filter's tolerances (the paper's filter JSON; `-` reads stdin).
+    /// Models within the filter's tolerances: a table on a terminal, else a JSON array.
     Filter {
-        #[arg(long)]
+        /// The model library (default: var/library.sqlite, or the config's `library`).
+        #[arg(long, value_name = "FILE")]
         db: Option<PathBuf>,
+        /// The filter, a JSON file (docs/formats.md); `-` reads it from stdin.
+        #[arg(value_name = "FILTER.json")]
         filter: PathBuf,
+        /// Print the JSON array even on a terminal.
+        #[arg(long)]
+        json: bool,
     },
     /// Add tags to a model.
     Tag {
-        #[arg(long)]
+        /// The model library (default: var/library.sqlite, or the config's `library`).
+        #[arg(long, value_name = "FILE")]
         db: Option<PathBuf>,
+        /// The model: its name or its id (as `library import` and `list` print them).
+        #[arg(value_name = "MODEL")]
         model: String,
-        #[arg(required = true)]
+        /// One or more tags.
+        #[arg(required = true, value_name = "TAG")]
         tags: Vec<String>,
     },
     /// Remove tags from a model.
     Untag {
-        #[arg(long)]
+        /// The model library (default: var/library.sqlite, or the config's `library`).
+        #[arg(long, value_name = "FILE")]
         db: Option<PathBuf>,
+        /// The model: its name or its id (as `library import` and `list` print them).
+        #[arg(value_name = "MODEL")]
         model: String,
-        #[arg(required = true)]
+        /// One or more tags.
+        #[arg(required = true, value_name = "TAG")]
         tags: Vec<String>,
     },
     /// Remove a model (its samples and tags too). Refused while the current
     /// layout (`<data_dir>/twin.sqlite`) places it; retired, kept for history,
     /// when only past layouts do.
     Remove {
-        #[arg(long)]
+        /// The model library (default: var/library.sqlite, or the config's `library`).
+        #[arg(long, value_name = "FILE")]
         db: Option<PathBuf>,
+        /// The model: its name or its id (as `library import` and `list` print them).
+        #[arg(value_name = "MODEL")]
         model: String,
     },
 }
@@ -139,12 +182,6 @@ fn write_file(path: &std::path::Path, bytes: &[u8]) -> Result<()> {
     std::fs::write(path, bytes).with_context(|| format!("writing {}", path.display()))
 }
 
-/// The library for `import`, created when it does not exist yet.
-fn open_or_create(db: &Option<PathBuf>, settings: &Settings) -> Result<Library> {
-    let path = db.clone().unwrap_or_else(|| settings.library_db());
-    Ok(Library::open(&path)?)
-}
-
 /// An existing library: reading or editing commands never create one (a typo
 /// in `--db` must not look like an empty library).
 fn open(db: &Option<PathBuf>, settings: &Settings) -> Result<Library> {
@@ -160,6 +197,18 @@ fn open(db: &Option<PathBuf>, settings: &Settings) -> Result<Library> {
     Ok(Library::open(&path)?)
 }
 
+/// The name of the model `key` names: a name, else an id as import and list
+/// print it (a model literally named `12` wins over id 12).
+fn model_name(lib: &Library, key: &str) -> Result<String> {
+    if let Some(m) = lib.find(ModelKey::Name(key))? {
+        return Ok(m.name);
+    }
+    match key.parse::<i64>() {
+        Ok(id) => Ok(lib.get(ModelKey::Id(id))?.name),
+        Err(_) => Ok(lib.get(key)?.name),
+    }
+}
+
 fn print_json<T: serde::Serialize>(value: &T) -> Result<()> {
     println!("{}", serde_json::to_string_pretty(value)?);
     Ok(())
@@ -173,50 +222,29 @@ pub fn run(args: &Args, settings: &Settings) -> Result<()> {
             up,
             tags,
             attributes,
+            force,
             paths,
         } => {
-            let mut attrs = std::collections::BTreeMap::new();
-            for (k, v) in parse_assignments(attributes).map_err(|e| BadInput(e.to_string()))? {
-                if let Some(v) = v {
-                    attrs.insert(k, v);
-                }
-            }
-            let mut lib = open_or_create(db, settings)?;
-            let import = ImportSettings {
+            let db = db.clone().unwrap_or_else(|| settings.library_db());
+            let request = super::import::Request {
                 unit: *unit,
                 up: *up,
-                tags: tags.clone(),
-                attributes: attrs,
+                tags,
+                attributes,
+                force: *force,
+                paths,
             };
-            let bar = progress::bar(0, "importing");
-            let outcomes = lib.import(paths, &import, |p| {
-                bar.set_length(p.total as u64);
-                bar.set_position(p.index as u64);
-                bar.set_message(p.path.display().to_string());
-            });
-            bar.finish_and_clear();
-            let mut failed = 0usize;
-            for outcome in &outcomes {
-                match &outcome.result {
-                    Ok(imported) => println!("{}", serde_json::to_string(imported)?),
-                    Err(e) => {
-                        failed += 1;
-                        eprintln!("error: {e}");
-                    }
-                }
-            }
-            if failed > 0 {
-                return Err(BadInput(format!(
-                    "{failed} of {} files could not be imported",
-                    outcomes.len()
-                ))
-                .into());
-            }
-            Ok(())
+            super::import::run(&db, &request)
         }
-        LibraryCommand::List { db, all } => {
+        LibraryCommand::List { db, all, json } => {
             let lib = open(db, settings)?;
-            print_json(&if *all { lib.list_all()? } else { lib.list()? })
+            let models = if *all { lib.list_all()? } else { lib.list()? };
+            if table::wants_json(*json) {
+                print_json(&models)
+            } else {
+                print!("{}", table::models(&models));
+                Ok(())
+            }
         }
         LibraryCommand::Set {
             db,
@@ -224,7 +252,9 @@ pub fn run(args: &Args, settings: &Settings) -> Result<()> {
             assignments,
         } => {
             let changes = parse_assignments(assignments).map_err(|e| BadInput(e.to_string()))?;
-            print_json(&open(db, settings)?.set_attributes(model.as_str(), &changes)?)
+            let mut lib = open(db, settings)?;
+            let name = model_name(&lib, model)?;
+            print_json(&lib.set_attributes(name.as_str(), &changes)?)
         }
         LibraryCommand::Export {
             db,
@@ -234,19 +264,21 @@ pub fn run(args: &Args, settings: &Settings) -> Result<()> {
             out,
         } => {
             let lib = open(db, settings)?;
-            let record = lib.get(model.as_str())?;
+            let record = lib.get(model_name(&lib, model)?.as_str())?;
             write_file(out, &convert(&record, *format, *up)?)
         }
         LibraryCommand::Thumbnail { db, model, out } => {
             let lib = open(db, settings)?;
-            let png = lib.thumbnail(model.as_str())?.ok_or_else(|| {
-                BadInput(format!(
-                    "model {model:?} has no thumbnail (it could not be rendered at import)"
-                ))
-            })?;
+            let png = lib
+                .thumbnail(model_name(&lib, model)?.as_str())?
+                .ok_or_else(|| {
+                    BadInput(format!(
+                        "model {model:?} has no thumbnail (it could not be rendered at import)"
+                    ))
+                })?;
             write_file(out, &png)
         }
-        LibraryCommand::Filter { db, filter } => {
+        LibraryCommand::Filter { db, filter, json } => {
             let text = if filter.as_os_str() == "-" {
                 let mut s = String::new();
                 std::io::stdin()
@@ -258,17 +290,27 @@ pub fn run(args: &Args, settings: &Settings) -> Result<()> {
             };
             let parsed =
                 Filter::from_json(&text).with_context(|| format!("filter {}", filter.display()))?;
-            print_json(&open(db, settings)?.filter(&parsed)?)
+            let found = open(db, settings)?.filter(&parsed)?;
+            if table::wants_json(*json) {
+                print_json(&found)
+            } else {
+                print!("{}", table::matches(&found));
+                Ok(())
+            }
         }
         LibraryCommand::Tag { db, model, tags } => {
-            print_json(&open(db, settings)?.tag(model.as_str(), tags)?)
+            let mut lib = open(db, settings)?;
+            let name = model_name(&lib, model)?;
+            print_json(&lib.tag(name.as_str(), tags)?)
         }
         LibraryCommand::Untag { db, model, tags } => {
-            print_json(&open(db, settings)?.untag(model.as_str(), tags)?)
+            let mut lib = open(db, settings)?;
+            let name = model_name(&lib, model)?;
+            print_json(&lib.untag(name.as_str(), tags)?)
         }
         LibraryCommand::Remove { db, model } => {
             let mut lib = open(db, settings)?;
-            let name = lib.get(model.as_str())?.name;
+            let name = model_name(&lib, model)?;
             let used = model_use(settings, &name)?;
             let done = lib
                 .remove_unless_used(name.as_str(), &used.current_facilities, used.in_history())

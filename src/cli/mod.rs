@@ -6,6 +6,7 @@ mod demo;
 mod diff;
 mod exit;
 mod export;
+mod import;
 mod info;
 mod library;
 mod progress;
@@ -13,6 +14,7 @@ mod register;
 mod segment;
 mod serve;
 mod simulate;
+mod table;
 
 use std::path::PathBuf;
 

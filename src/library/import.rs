@@ -25,6 +25,7 @@ use super::error::{Error, Result};
 use super::metadata;
 use super::record::ModelRecord;
 use super::samples::{fallback_spacing_m, sample_shape, seed_from_sha256, Samples};
+pub use super::walk::{collect_files, is_model};
 use crate::mesh::{read_model, ImportOptions, ModelFile};
 use crate::units::{LengthUnit, UpAxis};
 
@@ -39,6 +40,9 @@ pub struct ImportSettings {
     pub tags: Vec<String>,
     /// Planner attributes given to every imported model (see [`super::attributes`]).
     pub attributes: BTreeMap<String, String>,
+    /// Read files again that are already catalogued (another unit or up axis);
+    /// each replaces its entry under the same name ([`super::reimport`]).
+    pub force: bool,
 }
 
 /// Reported before each file is imported.
@@ -78,92 +82,6 @@ pub struct ImportOutcome {
     pub result: Result<Imported>,
 }
 
-/// Extensions a folder walk picks up: every model format plus the scan formats
-/// that make sense as reference objects.
-const WALK_EXTENSIONS: &[&str] = &[
-    "stl", "obj", "gltf", "glb", "step", "stp", "dae", "ply", "pcd", "xyz", "pts", "las", "laz",
-    "e57",
-];
-/// Extensions accepted when a file is named explicitly.
-const EXPLICIT_EXTENSIONS: &[&str] = &["txt", "csv", "asc"];
-/// Deeper folders than this are not walked (guards against symlink loops).
-const MAX_DEPTH: usize = 64;
-
-fn extension(path: &Path) -> Option<String> {
-    Some(path.extension()?.to_str()?.to_ascii_lowercase())
-}
-
-fn is_walk_model(path: &Path) -> bool {
-    extension(path).is_some_and(|e| WALK_EXTENSIONS.contains(&e.as_str()))
-}
-
-pub fn is_model(path: &Path) -> bool {
-    is_walk_model(path)
-        || extension(path).is_some_and(|e| EXPLICIT_EXTENSIONS.contains(&e.as_str()))
-}
-
-/// The files an import of `paths` covers, in order; a path that cannot be
-/// walked is an `Err` in its place.
-pub fn collect_files(paths: &[PathBuf]) -> Vec<Result<PathBuf>> {
-    let mut out = Vec::new();
-    for path in paths {
-        match std::fs::metadata(path) {
-            Ok(meta) if meta.is_dir() => walk(path, 0, &mut out),
-            Ok(_) => out.push(Ok(path.clone())),
-            Err(source) => out.push(Err(Error::Io {
-                path: path.clone(),
-                source,
-            })),
-        }
-    }
-    out
-}
-
-fn walk(dir: &Path, depth: usize, out: &mut Vec<Result<PathBuf>>) {
-    if depth > MAX_DEPTH {
-        tracing::warn!(dir = %dir.display(), "folder nested too deep, not walked");
-        return;
-    }
-    let entries = match std::fs::read_dir(dir) {
-        Ok(entries) => entries,
-        Err(source) => {
-            return out.push(Err(Error::Io {
-                path: dir.to_path_buf(),
-                source,
-            }))
-        }
-    };
-    let mut children = Vec::new();
-    for entry in entries {
-        match entry {
-            Ok(e) => children.push(e.path()),
-            Err(source) => out.push(Err(Error::Io {
-                path: dir.to_path_buf(),
-                source,
-            })),
-        }
-    }
-    children.sort();
-    for child in children {
-        if child
-            .file_name()
-            .and_then(|n| n.to_str())
-            .is_some_and(|n| n.starts_with('.'))
-        {
-            continue;
-        }
-        match std::fs::metadata(&child) {
-            Ok(meta) if meta.is_dir() => walk(&child, depth + 1, out),
-            Ok(_) if is_walk_model(&child) => out.push(Ok(child)),
-            Ok(_) => tracing::debug!(file = %child.display(), "not a model file, skipped"),
-            Err(source) => out.push(Err(Error::Io {
-                path: child,
-                source,
-            })),
-        }
-    }
-}
-
 /// SHA-256 of a file's bytes, lower-case hex.
 pub fn sha256_file(path: &Path) -> Result<String> {
     let io_err = |source| Error::Io {
@@ -189,17 +107,7 @@ pub fn sha256_file(path: &Path) -> Result<String> {
 
 /// How the applied unit is written in the catalogue.
 fn unit_label(unit_m: f64) -> String {
-    [
-        LengthUnit::Mm,
-        LengthUnit::Cm,
-        LengthUnit::M,
-        LengthUnit::In,
-        LengthUnit::Ft,
-    ]
-    .into_iter()
-    .find(|u| (u.metres() - unit_m).abs() <= 1e-12 * unit_m.abs())
-    .map(|u| u.as_str().to_string())
-    .unwrap_or_else(|| format!("{unit_m} m"))
+    LengthUnit::label(unit_m)
 }
 
 impl Library {
@@ -229,7 +137,8 @@ impl Library {
                         Ok(done) => {
                             tracing::info!(file = %path.display(), model = %done.model.name, status = ?done.status, "model imported")
                         }
-                        Err(e) => tracing::warn!("{e}"),
+                        // Returned in the outcome: the caller reports it, once.
+                        Err(e) => tracing::debug!("{e}"),
                     }
                     ImportOutcome { path, result }
                 }
@@ -238,7 +147,7 @@ impl Library {
                         Error::Io { path, .. } => path.clone(),
                         _ => PathBuf::new(),
                     };
-                    tracing::warn!("{e}");
+                    tracing::debug!("{e}");
                     ImportOutcome {
                         path,
                         result: Err(e),
@@ -261,6 +170,12 @@ impl Library {
         let tags = normalise_tags(&settings.tags)?;
         let attributes = super::attributes::normalise(&settings.attributes)?;
         let sha256 = sha256_file(path)?;
+        if let Some(existing) = self.find_by_sha256(&sha256)? {
+            if settings.force {
+                return self.reimport(path, &sha256, existing, settings);
+            }
+            super::reimport::warn_if_unit_differs(path, &existing, settings);
+        }
         if let Some(done) = self.already_present(&sha256, &tags)? {
             return Ok(done);
         }
@@ -339,6 +254,8 @@ impl Library {
             .filter(|s| !s.is_empty())
             .ok_or_else(|| bad("file name has no usable stem to name the model by".into()))?;
         let metrics = metadata::metrics(&model.shape).map_err(|e| bad(e.to_string()))?;
+        let unit = unit_label(model.unit_m);
+        super::reimport::warn_if_implausible_size(path, metrics.bounds.extent(), &unit);
         let seed = seed_from_sha256(sha256);
         let mut samples: Vec<Samples> = Vec::new();
         let e = metrics.bounds.extent();
@@ -365,7 +282,6 @@ impl Library {
                 ));
             }
         }
-        let unit = unit_label(model.unit_m);
         let thumbnail = match super::thumbnail::render_png(&model.shape) {
             Ok(png) => Some(png),
             Err(e) => {

@@ -12,6 +12,7 @@
 //! - [`samples`]: area-weighted, voxel-thinned surface samples with normals.
 //! - [`filter`]: the JSON filter `{"filters": [...], "tags": [...], "attributes": {...}, "limit": n}`.
 //! - [`attributes`]: planner attributes per model (`type`, `layer`, `colour`, …).
+//! - [`reimport`]: files already catalogued (`force`), unit and size warnings.
 //! - [`versions`]: a changed file under a name in use becomes a new version.
 //! - [`sidecar`]: `NAME.toml` / `_import.toml` import settings beside model files.
 //! - [`thumbnail`]: a rendered PNG per model, made at import.
@@ -38,11 +39,13 @@ pub mod import;
 pub mod metadata;
 pub mod migrations;
 pub mod record;
+pub mod reimport;
 pub mod samples;
 pub mod shape;
 pub mod sidecar;
 pub mod thumbnail;
 pub mod versions;
+mod walk;
 
 pub use catalogue::{Library, LibraryParams, ModelKey, DEFAULT_DB};
 pub use error::{Error, Result};

@@ -140,6 +140,7 @@ pub fn read_model(path: &Path, opts: &ImportOptions) -> Result<ModelFile> {
     };
     if let Some(reader) = mesh_reader(path) {
         let raw = reader(path)?;
+        warn_if_unit_overridden(path, opts.unit, raw.declared_unit_m);
         let (scale, up, f) = transform(raw.declared_unit_m, raw.declared_up);
         let mut mesh = raw.mesh;
         mesh.map_vertices(f);
@@ -168,6 +169,22 @@ pub fn read_model(path: &Path, opts: &ImportOptions) -> Result<ModelFile> {
             path,
             "unknown model extension (expected .stl, .obj, .ply, .gltf, .glb, .step, .stp, .dae, or a scan format)",
         )),
+    }
+}
+
+/// A unit given for a file that declares another one (STEP, COLLADA, glTF)
+/// overrides the file: allowed, but said, since it is usually a mistake.
+fn warn_if_unit_overridden(path: &Path, given: Option<LengthUnit>, declared_m: Option<f64>) {
+    let (Some(given), Some(declared_m)) = (given, declared_m) else {
+        return;
+    };
+    if (given.metres() - declared_m).abs() > 1e-9 * declared_m.abs() {
+        tracing::warn!(
+            "{}: the file declares its unit as {declared_m} m; the given unit {} ({} m) overrides it",
+            path.display(),
+            given.as_str(),
+            given.metres()
+        );
     }
 }
 

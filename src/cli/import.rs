@@ -1,0 +1,110 @@
+//! `scan2twin library import`: model files and folders into the library, one
+//! JSON object per model on stdout; progress (a bar on a terminal, a line per
+//! model otherwise), warnings and each failing file's error, said once, on stderr.
+
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
+
+use anyhow::Result;
+
+use scan2twin::library::attributes::parse_assignments;
+use scan2twin::library::{ImportProgress, ImportSettings, ImportStatus, Library};
+use scan2twin::units::{LengthUnit, UpAxis};
+
+use super::exit::BadInput;
+use super::progress;
+
+/// What `library import` was asked to do.
+pub struct Request<'a> {
+    pub unit: Option<LengthUnit>,
+    pub up: Option<UpAxis>,
+    pub tags: &'a [String],
+    pub attributes: &'a [String],
+    pub force: bool,
+    pub paths: &'a [PathBuf],
+}
+
+/// Reports each file as it is started: the bar on a terminal, else a line.
+struct Progress {
+    bar: Option<indicatif::ProgressBar>,
+}
+
+impl Progress {
+    fn new() -> Self {
+        let bar = std::io::stderr()
+            .is_terminal()
+            .then(|| progress::bar(0, "importing"));
+        Self { bar }
+    }
+
+    fn file(&self, p: &ImportProgress<'_>) {
+        match &self.bar {
+            Some(bar) => {
+                bar.set_length(p.total as u64);
+                bar.set_position(p.index as u64);
+                bar.set_message(p.path.display().to_string());
+            }
+            None => eprintln!(
+                "importing {}/{}: {}",
+                p.index + 1,
+                p.total,
+                p.path.display()
+            ),
+        }
+    }
+
+    fn finish(&self) {
+        if let Some(bar) = &self.bar {
+            bar.finish_and_clear();
+        }
+    }
+}
+
+pub fn run(db: &Path, request: &Request<'_>) -> Result<()> {
+    let mut attributes = std::collections::BTreeMap::new();
+    for (k, v) in parse_assignments(request.attributes).map_err(|e| BadInput(e.to_string()))? {
+        if let Some(v) = v {
+            attributes.insert(k, v);
+        }
+    }
+    let mut lib = Library::open(db)?;
+    let settings = ImportSettings {
+        unit: request.unit,
+        up: request.up,
+        tags: request.tags.to_vec(),
+        attributes,
+        force: request.force,
+    };
+    let progress = Progress::new();
+    let outcomes = lib.import(request.paths, &settings, |p| progress.file(&p));
+    progress.finish();
+    let mut failed = 0usize;
+    for outcome in &outcomes {
+        match &outcome.result {
+            Ok(imported) => {
+                println!("{}", serde_json::to_string(imported)?);
+                if imported.status == ImportStatus::Replaced && request.force {
+                    eprintln!(
+                        "re-imported {} as {} (id {}, unit {})",
+                        outcome.path.display(),
+                        imported.model.name,
+                        imported.model.id,
+                        imported.model.unit
+                    );
+                }
+            }
+            Err(e) => {
+                failed += 1;
+                eprintln!("error: {e}");
+            }
+        }
+    }
+    if failed > 0 {
+        return Err(BadInput(format!(
+            "{failed} of {} files could not be imported",
+            outcomes.len()
+        ))
+        .into());
+    }
+    Ok(())
+}
