@@ -8,6 +8,7 @@ use anyhow::{Context, Result};
 use scan2twin::layout::{diff, DiffParams, Layout};
 
 #[derive(Debug, clap::Args)]
+#[command(after_help = super::FORMATS_HELP)]
 pub struct Args {
     /// The earlier layout.json.
     #[arg(value_name = "OLD.json")]

@@ -13,6 +13,7 @@ use scan2twin::units::LengthUnit;
 #[derive(Debug, clap::Args)]
 pub struct Args {
     /// A scan (PLY, PCD, XYZ/PTS/TXT/CSV, LAS/LAZ, E57) or model (STL, OBJ, PLY, glTF/GLB, STEP, DAE).
+    #[arg(value_name = "FILE")]
     pub file: PathBuf,
     /// Print one JSON object instead of text.
     #[arg(long)]

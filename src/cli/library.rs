@@ -109,6 +109,7 @@ pub enum LibraryCommand {
         out: PathBuf,
     },
     /// Models within the filter's tolerances: a table on a terminal, else a JSON array.
+    #[command(after_help = super::FORMATS_HELP)]
     Filter {
         /// The model library (default: var/library.sqlite, or the config's `library`).
         #[arg(long, value_name = "FILE")]

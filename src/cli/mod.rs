@@ -24,9 +24,12 @@ pub use exit::exit_code;
 #[allow(unused_imports)]
 pub use exit::UsageError;
 
+/// Where the files a person writes are described; every `--help` that reads one says so.
+pub const FORMATS_HELP: &str = "File formats (filter, regions, scene, layout, diff): docs/formats.md in the scan2twin sources.";
+
 /// scan2twin keeps a factory's as-is layout current from laser scans.
 #[derive(Debug, Parser)]
-#[command(name = "scan2twin", version, about, long_about = None)]
+#[command(name = "scan2twin", version, about, long_about = None, after_help = FORMATS_HELP)]
 pub struct Cli {
     /// Configuration file (TOML). Without one, everything lives under ./var.
     #[arg(long, global = true, value_name = "FILE")]

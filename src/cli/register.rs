@@ -29,24 +29,26 @@ pub enum DofArg {
 }
 
 #[derive(Debug, clap::Args)]
+#[command(after_help = super::FORMATS_HELP)]
 pub struct Args {
     /// The scan (PLY, PCD, XYZ/PTS/TXT/CSV, LAS/LAZ, E57).
+    #[arg(value_name = "SCAN")]
     pub scan: PathBuf,
     /// The model library (default: var/library.sqlite); it must exist and hold models.
-    #[arg(long)]
+    #[arg(long, value_name = "FILE")]
     pub library: Option<PathBuf>,
-    /// Regions around machines (regions.json); without it the scan is segmented automatically.
-    #[arg(long)]
+    /// Regions around machines (regions.json, docs/formats.md); without it the scan is segmented automatically.
+    #[arg(long, value_name = "REGIONS.json")]
     pub regions: Option<PathBuf>,
     /// A previous layout.json: its facilities are re-registered from their poses
     /// first and keep their ids; only what they do not explain is registered afresh.
-    #[arg(long, conflicts_with = "regions")]
+    #[arg(long, conflicts_with = "regions", value_name = "LAYOUT.json")]
     pub initial: Option<PathBuf>,
     /// 4: upright machines (x, y, z, yaw); 6: any orientation.
     #[arg(long, value_enum, default_value = "4")]
     pub dof: DofArg,
     /// Seed of the random hypotheses (same seed, same layout).
-    #[arg(long, default_value_t = 1)]
+    #[arg(long, default_value_t = 1, value_name = "N")]
     pub seed: u64,
     /// Register every region with this library model only (skips the size preselection).
     #[arg(long, value_name = "NAME")]
@@ -54,8 +56,8 @@ pub struct Args {
     /// Relative size tolerance of the preselection (0.1 = ±10 %; default 0.15).
     #[arg(long, value_name = "T")]
     pub tolerance: Option<f64>,
-    /// Where to write layout.json.
-    #[arg(long)]
+    /// Where to write layout.json; its folder must exist.
+    #[arg(long, value_name = "LAYOUT.json")]
     pub out: PathBuf,
     /// Also log the scan, regions, placed models and changes to this Rerun file.
     #[arg(long, value_name = "FILE.rrd")]

@@ -8,11 +8,13 @@ use scan2twin::io::read_cloud;
 use scan2twin::segment::{segment, RegionsFile, SegmentParams};
 
 #[derive(Debug, clap::Args)]
+#[command(after_help = super::FORMATS_HELP)]
 pub struct Args {
-    /// The scan to segment.
+    /// The scan to segment (PLY, PCD, XYZ/PTS/TXT/CSV, LAS/LAZ, E57).
+    #[arg(value_name = "SCAN")]
     pub scan: PathBuf,
-    /// Write regions.json here instead of printing it.
-    #[arg(long)]
+    /// Write regions.json here instead of printing it (docs/formats.md).
+    #[arg(long, value_name = "REGIONS.json")]
     pub out: Option<PathBuf>,
 }
 

@@ -18,26 +18,28 @@ use scan2twin::sim::{
 use super::exit::UsageError;
 
 #[derive(Debug, clap::Args)]
+#[command(after_help = super::FORMATS_HELP)]
 pub struct Args {
-    /// The scene to scan (DESIGN.md's SCENE.json). Not with --random.
+    /// The scene to scan (SCENE.json, see docs/formats.md). Not with --random.
+    #[arg(value_name = "SCENE.json")]
     pub scene: Option<PathBuf>,
-    /// The scan to write (.ply or .e57).
-    #[arg(long)]
+    /// The scan to write (.ply or .e57); its folder must exist.
+    #[arg(long, value_name = "SCAN")]
     pub out: PathBuf,
     /// Seed for noise and random layouts (default: the scene's seed, else 1).
-    #[arg(long)]
+    #[arg(long, value_name = "N")]
     pub seed: Option<u64>,
     /// A random hall with this many machines from the library.
-    #[arg(long)]
+    #[arg(long, value_name = "N")]
     pub random: Option<usize>,
-    /// The model library (default: the scene's "library", else var/library.sqlite).
-    #[arg(long)]
+    /// The model library (default: the scene's "library", relative to the scene file, else var/library.sqlite).
+    #[arg(long, value_name = "FILE")]
     pub library: Option<PathBuf>,
     /// Scanner stations of a random hall or a rescan.
-    #[arg(long)]
+    #[arg(long, value_name = "K")]
     pub stations: Option<usize>,
     /// Angular step of a random hall's scanner, degrees.
-    #[arg(long)]
+    #[arg(long, value_name = "DEG")]
     pub step_deg: Option<f64>,
     /// Hall size of a random hall, metres (x y z).
     #[arg(long, num_args = 3, value_names = ["X", "Y", "Z"])]
