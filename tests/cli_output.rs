@@ -154,3 +154,37 @@ fn info_shows_units() {
     let text = run(bin(dir.path()).arg("info").arg(&scan));
     assert!(text.contains("units:      m"), "{text}");
 }
+
+/// `line` run under a pseudo-terminal by util-linux `script`, `None` where
+/// there is no `script` (the env-forced tests above still run).
+fn on_a_terminal(dir: &Path, line: &str) -> Option<String> {
+    let probe = Command::new("script").arg("--version").output().ok()?;
+    if !probe.status.success() {
+        return None;
+    }
+    let o = Command::new("script")
+        .args(["-qec", line, "/dev/null"])
+        .current_dir(dir)
+        .env_remove("SCAN2TWIN_TABLE")
+        .output()
+        .ok()?;
+    Some(String::from_utf8_lossy(&o.stdout).replace('\r', ""))
+}
+
+#[test]
+fn a_real_terminal_gets_the_table() {
+    let dir = tempfile::tempdir().expect("dir");
+    library(dir.path());
+    let line = format!(
+        "{} library list --db lib.sqlite",
+        env!("CARGO_BIN_EXE_scan2twin")
+    );
+    let Some(out) = on_a_terminal(dir.path(), &line) else {
+        eprintln!("no `script` here: the pty check is skipped");
+        return;
+    };
+    assert!(
+        out.starts_with("ID") && out.contains("euro_pallet"),
+        "{out}"
+    );
+}

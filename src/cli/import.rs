@@ -24,17 +24,19 @@ pub struct Request<'a> {
     pub paths: &'a [PathBuf],
 }
 
-/// Reports each file as it is started: the bar on a terminal, else a line.
+/// Reports each file as it is started: the bar on a terminal, else a line
+/// (nothing with `-q`, which leaves only errors on stderr).
 struct Progress {
     bar: Option<indicatif::ProgressBar>,
+    quiet: bool,
 }
 
 impl Progress {
     fn new() -> Self {
-        let bar = std::io::stderr()
-            .is_terminal()
-            .then(|| progress::bar(0, "importing"));
-        Self { bar }
+        let quiet = tracing::level_filters::LevelFilter::current() < tracing::Level::WARN;
+        let bar =
+            (!quiet && std::io::stderr().is_terminal()).then(|| progress::bar(0, "importing"));
+        Self { bar, quiet }
     }
 
     fn file(&self, p: &ImportProgress<'_>) {
@@ -44,6 +46,7 @@ impl Progress {
                 bar.set_position(p.index as u64);
                 bar.set_message(p.path.display().to_string());
             }
+            None if self.quiet => {}
             None => eprintln!(
                 "importing {}/{}: {}",
                 p.index + 1,
@@ -83,7 +86,7 @@ pub fn run(db: &Path, request: &Request<'_>) -> Result<()> {
         match &outcome.result {
             Ok(imported) => {
                 println!("{}", serde_json::to_string(imported)?);
-                if imported.status == ImportStatus::Replaced && request.force {
+                if imported.status == ImportStatus::Replaced && request.force && !progress.quiet {
                     eprintln!(
                         "re-imported {} as {} (id {}, unit {})",
                         outcome.path.display(),

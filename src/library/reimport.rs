@@ -92,7 +92,7 @@ pub const MIN_PLAUSIBLE_EXTENT_M: f64 = 0.005;
 /// between 5 mm and 100 m across, else its unit is probably wrong.
 pub(crate) fn warn_if_implausible_size(path: &Path, extent_m: [f64; 3], unit: &str) {
     let largest_m = extent_m.iter().copied().fold(0.0_f64, f64::max);
-    if !(largest_m.is_finite()) {
+    if !largest_m.is_finite() {
         return;
     }
     let hint = if largest_m > MAX_PLAUSIBLE_EXTENT_M {
