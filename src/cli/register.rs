@@ -157,14 +157,18 @@ pub fn run(args: &Args, settings: &Settings) -> Result<()> {
 }
 
 /// A scan as the CLI hands it over: its id follows the previous layout's
-/// (`S-000001` for a first scan, so ids rise along a chain of rescans like the
-/// daemon's) and its time is the file's modification time (RFC 3339).
+/// (`S-000001` for a first scan, so ids rise along a chain of rescans as the
+/// daemon's do) and its time is the file's modification time (RFC 3339).
 pub fn scan_input(path: &Path, previous: Option<&scan2twin::layout::Layout>) -> ScanInput {
-    let number = previous
-        .and_then(|l| l.scan.id.as_deref())
-        .and_then(|id| id.strip_prefix("S-"))
-        .and_then(|n| n.parse::<u64>().ok())
-        .map_or(1, |n| n + 1);
+    // A previous layout without a numbered id (an older file) was a first scan.
+    let number = previous.map_or(1, |l| {
+        l.scan
+            .id
+            .as_deref()
+            .and_then(|id| id.strip_prefix("S-"))
+            .and_then(|n| n.parse::<u64>().ok())
+            .map_or(2, |n| n + 1)
+    });
     let time = std::fs::metadata(path)
         .and_then(|m| m.modified())
         .ok()
@@ -200,4 +204,30 @@ fn print_report(report: &ScanReport) {
         t.register_secs,
         t.total_secs
     );
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use scan2twin::layout::Layout;
+
+    fn layout_with_id(id: Option<&str>) -> Layout {
+        let mut l = Layout::default();
+        l.scan.id = id.map(str::to_string);
+        l
+    }
+
+    #[test]
+    fn scan_ids_rise_along_a_chain_of_rescans_and_times_are_the_files() {
+        let file = std::env::current_exe().unwrap_or_default();
+        let first = scan_input(&file, None);
+        assert_eq!(first.id.as_deref(), Some("S-000001"));
+        let time = first.time.unwrap_or_default();
+        assert!(time.len() == 24 && time.ends_with('Z'), "{time}");
+        let next = scan_input(&file, Some(&layout_with_id(Some("S-000041"))));
+        assert_eq!(next.id.as_deref(), Some("S-000042"));
+        let after_old = scan_input(&file, Some(&layout_with_id(None)));
+        assert_eq!(after_old.id.as_deref(), Some("S-000002"));
+        assert_eq!(scan_input(Path::new("/no/such/scan.ply"), None).time, None);
+    }
 }
