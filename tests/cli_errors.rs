@@ -97,6 +97,7 @@ fn an_output_folder_that_does_not_exist_fails_before_any_work() {
         "{}",
         stderr(&o)
     );
+    assert_eq!(stderr(&o).lines().count(), 1, "one message: {}", stderr(&o));
     let o = bin(dir.path())
         .args(["simulate", "--random", "2", "--out", "/missing/dir/s.ply"])
         .output()
