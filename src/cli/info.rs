@@ -137,7 +137,16 @@ pub fn run(args: &Args) -> Result<()> {
     println!("format:     {}", r.format);
     match &r.file_unit {
         Some(u) if u != r.units => println!("units:      {} (the file's {u}, converted)", r.units),
-        _ => println!("units:      {}", r.units),
+        Some(_) => println!("units:      {}", r.units),
+        // Scans are read as they are: their numbers are taken as metres.
+        None if r.format.starts_with("LAS") || r.format.starts_with("LAZ") => println!(
+            "units:      {} (the file's CRS units, taken as metres; scans are not converted)",
+            r.units
+        ),
+        None => println!(
+            "units:      {} (the file's numbers, taken as metres; scans are not converted)",
+            r.units
+        ),
     }
     match r.records {
         Some(n) if n != r.points as u64 => println!(
