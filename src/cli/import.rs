@@ -2,6 +2,7 @@
 //! JSON object per model on stdout; progress (a bar on a terminal, a line per
 //! model otherwise), warnings and each failing file's error, said once, on stderr.
 
+use std::cell::OnceCell;
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 
@@ -24,40 +25,46 @@ pub struct Request<'a> {
     pub paths: &'a [PathBuf],
 }
 
-/// Reports each file as it is started: the bar on a terminal, else a line
-/// (nothing with `-q`, which leaves only errors on stderr).
+/// Reports each file as it is started: the bar on a terminal (made at the
+/// first file, once the count is known), else a line; nothing with `-q`,
+/// which leaves only errors on stderr.
 struct Progress {
-    bar: Option<indicatif::ProgressBar>,
+    terminal: bool,
     quiet: bool,
+    bar: OnceCell<indicatif::ProgressBar>,
 }
 
 impl Progress {
     fn new() -> Self {
-        let quiet = tracing::level_filters::LevelFilter::current() < tracing::Level::WARN;
-        let bar =
-            (!quiet && std::io::stderr().is_terminal()).then(|| progress::bar(0, "importing"));
-        Self { bar, quiet }
+        Self {
+            terminal: std::io::stderr().is_terminal(),
+            quiet: tracing::level_filters::LevelFilter::current() < tracing::Level::WARN,
+            bar: OnceCell::new(),
+        }
     }
 
     fn file(&self, p: &ImportProgress<'_>) {
-        match &self.bar {
-            Some(bar) => {
-                bar.set_length(p.total as u64);
-                bar.set_position(p.index as u64);
-                bar.set_message(p.path.display().to_string());
-            }
-            None if self.quiet => {}
-            None => eprintln!(
+        if self.quiet {
+            return;
+        }
+        if !self.terminal {
+            eprintln!(
                 "importing {}/{}: {}",
                 p.index + 1,
                 p.total,
                 p.path.display()
-            ),
+            );
+            return;
         }
+        let bar = self
+            .bar
+            .get_or_init(|| progress::bar(p.total as u64, "importing"));
+        bar.set_position(p.index as u64);
+        bar.set_message(p.path.display().to_string());
     }
 
     fn finish(&self) {
-        if let Some(bar) = &self.bar {
+        if let Some(bar) = self.bar.get() {
             bar.finish_and_clear();
         }
     }
