@@ -103,6 +103,19 @@ fn an_output_folder_that_does_not_exist_fails_before_any_work() {
         .output()
         .expect("run");
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    let o = bin(dir.path())
+        .arg("segment")
+        .arg(&scan)
+        .args(["--out", "/missing/dir/r.json"])
+        .output()
+        .expect("run");
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("does not exist"), "{}", stderr(&o));
+    let o = bin(dir.path())
+        .args(["diff", "a.json", "b.json", "--out", "/missing/dir/d.json"])
+        .output()
+        .expect("run");
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
 }
 
 #[test]

@@ -39,6 +39,9 @@ pub fn read_layout(path: &Path) -> Result<Layout> {
 }
 
 pub fn run(args: &Args, settings: &scan2twin::config::Settings) -> Result<()> {
+    if let Some(out) = &args.out {
+        super::register::check_out_dir(out)?;
+    }
     let old = read_layout(&args.old)?;
     let new = read_layout(&args.new)?;
     // Flags override the config, the config overrides the defaults.

@@ -19,6 +19,9 @@ pub struct Args {
 }
 
 pub fn run(args: &Args) -> Result<()> {
+    if let Some(out) = &args.out {
+        super::register::check_out_dir(out)?;
+    }
     let started = std::time::Instant::now();
     let scan = read_cloud(&args.scan)?;
     let read_secs = started.elapsed().as_secs_f64();
