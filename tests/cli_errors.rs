@@ -97,8 +97,22 @@ fn an_output_folder_that_does_not_exist_fails_before_any_work() {
         "{}",
         stderr(&o)
     );
+    assert_eq!(stderr(&o).lines().count(), 1, "one message: {}", stderr(&o));
     let o = bin(dir.path())
         .args(["simulate", "--random", "2", "--out", "/missing/dir/s.ply"])
+        .output()
+        .expect("run");
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    let o = bin(dir.path())
+        .arg("segment")
+        .arg(&scan)
+        .args(["--out", "/missing/dir/r.json"])
+        .output()
+        .expect("run");
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("does not exist"), "{}", stderr(&o));
+    let o = bin(dir.path())
+        .args(["diff", "a.json", "b.json", "--out", "/missing/dir/d.json"])
         .output()
         .expect("run");
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));

@@ -29,24 +29,26 @@ pub enum DofArg {
 }
 
 #[derive(Debug, clap::Args)]
+#[command(after_help = super::FORMATS_HELP)]
 pub struct Args {
     /// The scan (PLY, PCD, XYZ/PTS/TXT/CSV, LAS/LAZ, E57).
+    #[arg(value_name = "SCAN")]
     pub scan: PathBuf,
     /// The model library (default: var/library.sqlite); it must exist and hold models.
-    #[arg(long)]
+    #[arg(long, value_name = "FILE")]
     pub library: Option<PathBuf>,
-    /// Regions around machines (regions.json); without it the scan is segmented automatically.
-    #[arg(long)]
+    /// Regions around machines (regions.json, docs/formats.md); without it the scan is segmented automatically.
+    #[arg(long, value_name = "REGIONS.json")]
     pub regions: Option<PathBuf>,
     /// A previous layout.json: its facilities are re-registered from their poses
     /// first and keep their ids; only what they do not explain is registered afresh.
-    #[arg(long, conflicts_with = "regions")]
+    #[arg(long, conflicts_with = "regions", value_name = "LAYOUT.json")]
     pub initial: Option<PathBuf>,
     /// 4: upright machines (x, y, z, yaw); 6: any orientation.
     #[arg(long, value_enum, default_value = "4")]
     pub dof: DofArg,
     /// Seed of the random hypotheses (same seed, same layout).
-    #[arg(long, default_value_t = 1)]
+    #[arg(long, default_value_t = 1, value_name = "N")]
     pub seed: u64,
     /// Register every region with this library model only (skips the size preselection).
     #[arg(long, value_name = "NAME")]
@@ -54,8 +56,8 @@ pub struct Args {
     /// Relative size tolerance of the preselection (0.1 = ±10 %; default 0.15).
     #[arg(long, value_name = "T")]
     pub tolerance: Option<f64>,
-    /// Where to write layout.json.
-    #[arg(long)]
+    /// Where to write layout.json; its folder must exist.
+    #[arg(long, value_name = "LAYOUT.json")]
     pub out: PathBuf,
     /// Also log the scan, regions, placed models and changes to this Rerun file.
     #[arg(long, value_name = "FILE.rrd")]
@@ -142,9 +144,8 @@ pub fn run(args: &Args, settings: &Settings) -> Result<()> {
         twin.force_model(model)?;
     }
     let input = ScanInput {
-        path: args.scan.clone(),
         regions,
-        ..Default::default()
+        ..scan_input(&args.scan, previous.as_ref())
     };
     let report = twin.process(&input, previous.as_ref())?;
     let text = serde_json::to_string_pretty(&report.layout)? + "\n";
@@ -153,6 +154,31 @@ pub fn run(args: &Args, settings: &Settings) -> Result<()> {
     viz.log_scan(&report, previous.as_ref());
     viz.flush(std::time::Duration::from_secs(30));
     Ok(())
+}
+
+/// A scan as the CLI hands it over: its id follows the previous layout's
+/// (`S-000001` for a first scan, so ids rise along a chain of rescans as the
+/// daemon's do) and its time is the file's modification time (RFC 3339).
+pub fn scan_input(path: &Path, previous: Option<&scan2twin::layout::Layout>) -> ScanInput {
+    // A previous layout without a numbered id (an older file) was a first scan.
+    let number = previous.map_or(1, |l| {
+        l.scan
+            .id
+            .as_deref()
+            .and_then(|id| id.strip_prefix("S-"))
+            .and_then(|n| n.parse::<u64>().ok())
+            .map_or(2, |n| n + 1)
+    });
+    let time = std::fs::metadata(path)
+        .and_then(|m| m.modified())
+        .ok()
+        .map(|t| scan2twin::store::format_time(t.into()));
+    ScanInput {
+        path: path.to_path_buf(),
+        id: Some(format!("S-{number:06}")),
+        time,
+        ..Default::default()
+    }
 }
 
 fn print_report(report: &ScanReport) {
@@ -178,4 +204,30 @@ fn print_report(report: &ScanReport) {
         t.register_secs,
         t.total_secs
     );
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use scan2twin::layout::Layout;
+
+    fn layout_with_id(id: Option<&str>) -> Layout {
+        let mut l = Layout::default();
+        l.scan.id = id.map(str::to_string);
+        l
+    }
+
+    #[test]
+    fn scan_ids_rise_along_a_chain_of_rescans_and_times_are_the_files() {
+        let file = std::env::current_exe().unwrap_or_default();
+        let first = scan_input(&file, None);
+        assert_eq!(first.id.as_deref(), Some("S-000001"));
+        let time = first.time.unwrap_or_default();
+        assert!(time.len() == 24 && time.ends_with('Z'), "{time}");
+        let next = scan_input(&file, Some(&layout_with_id(Some("S-000041"))));
+        assert_eq!(next.id.as_deref(), Some("S-000042"));
+        let after_old = scan_input(&file, Some(&layout_with_id(None)));
+        assert_eq!(after_old.id.as_deref(), Some("S-000002"));
+        assert_eq!(scan_input(Path::new("/no/such/scan.ply"), None).time, None);
+    }
 }
