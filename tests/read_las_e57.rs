@@ -18,38 +18,31 @@ fn scan(rel: &str) -> PathBuf {
     common::data(&format!("scans/{rel}"))
 }
 
-/// A scratch file unique to this test process, deleted when dropped.
-struct Scratch(PathBuf);
+/// A scratch file in a folder of its own (tests run in parallel: a shared
+/// folder one test removes would vanish under another), deleted when dropped.
+struct Scratch(#[allow(dead_code)] tempfile::TempDir, PathBuf);
 
 impl Scratch {
     fn new(name: &str) -> Scratch {
-        let dir =
-            std::env::temp_dir().join(format!("scan2twin-read_las_e57-{}", std::process::id()));
-        std::fs::create_dir_all(&dir).expect("create scratch dir");
-        Scratch(dir.join(name))
+        let dir = tempfile::Builder::new()
+            .prefix("scan2twin-read_las_e57-")
+            .tempdir()
+            .expect("create scratch dir");
+        let path = dir.path().join(name);
+        Scratch(dir, path)
     }
 }
 
 impl std::ops::Deref for Scratch {
     type Target = Path;
     fn deref(&self) -> &Path {
-        &self.0
+        &self.1
     }
 }
 
 impl AsRef<Path> for Scratch {
     fn as_ref(&self) -> &Path {
-        &self.0
-    }
-}
-
-impl Drop for Scratch {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_file(&self.0);
-        // Succeeds only for the last file out, while other tests still use the dir.
-        if let Some(dir) = self.0.parent() {
-            let _ = std::fs::remove_dir(dir);
-        }
+        &self.1
     }
 }
 

@@ -4,8 +4,9 @@
 //! a labelled box per facility, one arrow per move and a text entry per change.
 //!
 //! Skipped, with a message, only when the `rerun` CLI is not installed; CI
-//! (`.ci/run`) installs it.
+//! (`.ci/run`) installs it. Built only with the `rerun` feature (default).
 
+#![cfg(feature = "rerun")]
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
 mod common;

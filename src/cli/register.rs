@@ -44,12 +44,14 @@ pub struct Args {
     /// first and keep their ids; only what they do not explain is registered afresh.
     #[arg(long, conflicts_with = "regions", value_name = "LAYOUT.json")]
     pub initial: Option<PathBuf>,
-    /// 4: upright machines (x, y, z, yaw); 6: any orientation.
-    #[arg(long, value_enum, default_value = "4")]
-    pub dof: DofArg,
-    /// Seed of the random hypotheses (same seed, same layout).
-    #[arg(long, default_value_t = 1, value_name = "N")]
-    pub seed: u64,
+    /// 4: upright machines (x, y, z, yaw); 6: any orientation (default: the
+    /// config's `[register] dof`, else 4).
+    #[arg(long, value_enum)]
+    pub dof: Option<DofArg>,
+    /// Seed of the random hypotheses, same seed same layout (default: the
+    /// config's `[register] seed`, else 1).
+    #[arg(long, value_name = "N")]
+    pub seed: Option<u64>,
     /// Register every region with this library model only (skips the size preselection).
     #[arg(long, value_name = "NAME")]
     pub model: Option<String>,
@@ -117,13 +119,16 @@ pub fn run(args: &Args, settings: &Settings) -> Result<()> {
         .map(super::diff::read_layout)
         .transpose()?;
     let regions = args.regions.as_deref().map(read_regions).transpose()?;
+    // Flags override the config, the config the defaults.
+    let configured = settings.twin_params().register;
     let mut register = RegisterParams {
         dof: match args.dof {
-            DofArg::Four => Dof::Four,
-            DofArg::Six => Dof::Six,
+            Some(DofArg::Four) => Dof::Four,
+            Some(DofArg::Six) => Dof::Six,
+            None => configured.dof,
         },
-        seed: args.seed,
-        ..settings.twin_params().register
+        seed: args.seed.unwrap_or(configured.seed),
+        ..configured
     };
     if let Some(t) = args.tolerance {
         if !(t.is_finite() && (0.0..10.0).contains(&t)) {

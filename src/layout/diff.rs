@@ -113,7 +113,9 @@ pub fn diff(old: &Layout, new: &Layout, params: &DiffParams) -> Diff {
     let mut pairs: Vec<(f64, usize, usize)> = Vec::new();
     for (i, a) in old_left.iter().enumerate() {
         for (j, b) in new_left.iter().enumerate() {
-            let d = a.pose().translation_to(&b.pose());
+            let (ca, cb) = (a.centre_m(), b.centre_m());
+            let d = ((ca[0] - cb[0]).powi(2) + (ca[1] - cb[1]).powi(2) + (ca[2] - cb[2]).powi(2))
+                .sqrt();
             let reach = 0.5
                 * a.extent_m[0]
                     .max(b.extent_m[0])
@@ -185,9 +187,7 @@ fn compare(before: &Placement, after: &Placement, params: &DiffParams, out: &mut
         out.not_observed.push(before.facility.clone());
         return;
     }
-    let (a, b) = (before.pose(), after.pose());
-    let translation_m = a.translation_to(&b);
-    let rotation_deg = a.rotation_to_deg(&b);
+    let (translation_m, rotation_deg) = pose_change(before, after);
     let kind = if before.model != after.model {
         ChangeKind::Replaced
     } else if translation_m > params.translation_m || rotation_deg > params.rotation_deg {
@@ -206,6 +206,52 @@ fn compare(before: &Placement, after: &Placement, params: &DiffParams, out: &mut
         before: Some(before.world_from_model),
         after: Some(after.world_from_model),
     });
+}
+
+/// How far a facility moved (m, between its box centres) and turned (degrees).
+/// For the same model a turn by its symmetry is no turn: an upright turn is
+/// reduced by `symmetry_deg`, and its box centre, unlike the model's origin,
+/// stays put under such a turn. A layout written before box centres were
+/// recorded takes the other side's (the same model has the same box).
+fn pose_change(before: &Placement, after: &Placement) -> (f64, f64) {
+    let (a, b) = (before.pose(), after.pose());
+    if before.model != after.model {
+        let d = sub(after.centre_m(), before.centre_m());
+        return (
+            (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt(),
+            a.rotation_to_deg(&b),
+        );
+    }
+    let centre = before
+        .box_centre_m
+        .or(after.box_centre_m)
+        .unwrap_or([0.0; 3]);
+    let d = sub(b.apply(centre), a.apply(centre));
+    let translation_m = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
+    let symmetry = before.symmetry_deg.or(after.symmetry_deg);
+    let relative = a.0.rotation.inverse() * b.0.rotation;
+    let axis = relative.scaled_axis();
+    let angle_deg = relative.angle().to_degrees();
+    // An upright turn: the rotation's axis is vertical (or the turn is nil).
+    let upright = angle_deg < 1e-9 || axis.z.abs() >= axis.norm() * (1.0f64).to_radians().cos();
+    let rotation_deg = if upright && symmetry.is_some() {
+        yaw_change_deg(0.0, angle_deg.copysign(axis.z), symmetry)
+    } else {
+        angle_deg
+    };
+    (translation_m, rotation_deg)
+}
+
+fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
+}
+
+/// The turn between two yaws (degrees) reduced by a symmetry: the smallest
+/// |a − b − k·symmetry| over whole k, or the plain difference in (−180, 180].
+pub fn yaw_change_deg(yaw_before_deg: f64, yaw_after_deg: f64, symmetry_deg: Option<f64>) -> f64 {
+    let period = symmetry_deg.filter(|s| *s > 0.0).unwrap_or(360.0);
+    let d = (yaw_after_deg - yaw_before_deg).rem_euclid(period);
+    d.min(period - d)
 }
 
 #[cfg(test)]
@@ -307,5 +353,53 @@ mod tests {
         assert_eq!(d.changes.len(), 1);
         assert_eq!(d.changes[0].kind, ChangeKind::Moved);
         assert_eq!(d.changes[0].facility, "F-0001");
+    }
+    #[test]
+    fn yaw_changes_are_reduced_by_the_symmetry() {
+        assert!((yaw_change_deg(10.0, 99.8, Some(90.0)) - 0.2).abs() < 1e-9);
+        assert!((yaw_change_deg(10.0, 99.8, None) - 89.8).abs() < 1e-9);
+        assert!((yaw_change_deg(-170.0, 170.0, None) - 20.0).abs() < 1e-9);
+        assert!((yaw_change_deg(0.0, 181.0, Some(180.0)) - 1.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn a_symmetric_model_turned_by_its_symmetry_is_unchanged_and_moves_are_measured_at_its_centre()
+    {
+        let mut old = Layout::default();
+        let mut bin = placement("F-0001", "bin", [2.0, 3.0, 0.0], 10.0);
+        // The model's origin at a corner of its 1 × 1 m box.
+        bin.box_centre_m = Some([0.5, 0.5, 0.6]);
+        bin.symmetry_deg = Some(90.0);
+        old.placements.push(bin.clone());
+        // Turned by a quarter about its box centre (+0.2° of noise): the same surface.
+        let turn = |p: &Placement, deg: f64, shift: [f64; 3]| {
+            let c = p.centre_m();
+            let yaw = (p.yaw_deg + deg).to_radians();
+            let origin = [
+                c[0] + shift[0] - (0.5 * yaw.cos() - 0.5 * yaw.sin()),
+                c[1] + shift[1] - (0.5 * yaw.sin() + 0.5 * yaw.cos()),
+                0.0,
+            ];
+            let mut q = p.clone();
+            q.set_pose(&Pose::from_xyz_yaw(origin, p.yaw_deg + deg));
+            q
+        };
+        let mut new = old.clone();
+        new.placements[0] = turn(&bin, 90.2, [0.0; 3]);
+        let d = diff(&old, &new, &DiffParams::default());
+        assert!(d.changes.is_empty(), "{:?}", d.changes);
+        // Without the symmetry it is a quarter turn.
+        let mut plain = new.clone();
+        plain.placements[0].symmetry_deg = None;
+        let mut old_plain = old.clone();
+        old_plain.placements[0].symmetry_deg = None;
+        let d = diff(&old_plain, &plain, &DiffParams::default());
+        assert!((d.changes[0].rotation_deg.unwrap() - 90.2).abs() < 1e-6);
+        // A true move of 3 m with a half turn: 3 m at the centre, no turn left.
+        new.placements[0] = turn(&bin, 180.0, [3.0, 0.0, 0.0]);
+        let d = diff(&old, &new, &DiffParams::default());
+        assert_eq!(d.changes[0].kind, ChangeKind::Moved);
+        assert!((d.changes[0].translation_m.unwrap() - 3.0).abs() < 1e-6);
+        assert!(d.changes[0].rotation_deg.unwrap() < 1e-6);
     }
 }

@@ -92,6 +92,17 @@ pub struct Placement {
     /// Why a dummy, why uncertain.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub reason: Option<String>,
+    /// The centre of the model's box in the model's frame (m): the diff measures
+    /// a move between box centres, which stay put whichever symmetric pose a
+    /// model is given (its origin does not).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub box_centre_m: Option<[f64; 3]>,
+    /// Turning the model by a multiple of this (degrees) about the vertical axis
+    /// through its box centre leaves its surface the same: 90 for a square bin,
+    /// 180 for a plain box; absent when only a full turn does. The diff reduces
+    /// turns by it: a scan cannot tell such poses apart.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub symmetry_deg: Option<f64>,
 }
 
 fn is_false(b: &bool) -> bool {
@@ -123,7 +134,15 @@ impl Placement {
             confirmed: false,
             name: None,
             reason: None,
+            box_centre_m: None,
+            symmetry_deg: None,
         }
+    }
+
+    /// Where the facility stands: its model's box centre in the site frame (the
+    /// pose's origin when the box is not known).
+    pub fn centre_m(&self) -> [f64; 3] {
+        self.pose().apply(self.box_centre_m.unwrap_or([0.0; 3]))
     }
 
     /// The placement with the region it was found in and registration's fit figures.

@@ -142,6 +142,8 @@ pub struct ModelBank {
     prepared: Mutex<BTreeMap<(usize, u8), Arc<PreparedModel>>>,
     /// Models whose samples could not be had, with why: said once, not retried.
     unusable: Mutex<BTreeMap<usize, Unusable>>,
+    /// Per entry, once asked: its turn symmetry (degrees), if any.
+    symmetry: Mutex<BTreeMap<usize, Option<f64>>>,
 }
 
 /// A model that cannot be registered: its samples are missing or unreadable.
@@ -168,6 +170,7 @@ impl ModelBank {
             source,
             prepared: Mutex::new(BTreeMap::new()),
             unusable: Mutex::new(BTreeMap::new()),
+            symmetry: Mutex::new(BTreeMap::new()),
         }
     }
 
@@ -266,6 +269,37 @@ impl ModelBank {
             m.entry(key).or_insert_with(|| prepared.clone());
         }
         Ok(prepared)
+    }
+
+    /// The turn (degrees) about the vertical axis through entry `index`'s box
+    /// centre that leaves its surface the same within 1 % of its diagonal (5 mm
+    /// to 2 cm), measured on its prepared samples and remembered; `None` when
+    /// only a full turn does, or the model cannot be prepared.
+    pub fn turn_symmetry_deg(&self, index: usize) -> Option<f64> {
+        if let Some(known) = self
+            .symmetry
+            .lock()
+            .ok()
+            .and_then(|m| m.get(&index).copied())
+        {
+            return known;
+        }
+        let entry = self.entries.get(index)?.clone();
+        let model = self
+            .prepared(index, Levels::for_size(entry.diagonal_m()))
+            .ok()?;
+        let centre = std::array::from_fn(|k| 0.5 * (entry.min[k] + entry.max[k]));
+        let tolerance_m = (0.01 * entry.diagonal_m()).clamp(0.005, 0.02);
+        let found = super::symmetry::turn_symmetry_deg(
+            &model.pyramid.levels[1],
+            &model.pyramid.levels[2],
+            centre,
+            tolerance_m,
+        );
+        if let Ok(mut m) = self.symmetry.lock() {
+            m.insert(index, found);
+        }
+        found
     }
 }
 

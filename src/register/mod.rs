@@ -27,5 +27,6 @@ pub mod prepared;
 pub mod refine;
 pub mod region;
 pub mod score;
+pub mod symmetry;
 
 pub use pairwise::{pairwise, PairwiseParams, PairwiseResult};

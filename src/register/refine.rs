@@ -165,19 +165,20 @@ mod tests {
         let s = Schedule::default();
         let base = ScoreParams::default();
         let machine = scaled_score(&base, 0.02, 0.005, &s);
-        assert_eq!(machine.fit_distance_m, base.fit_distance_m);
-        assert_eq!(machine.cover_distance_m, base.cover_distance_m);
+        // Voxels are f32: equal within its precision.
+        assert!((machine.fit_distance_m - base.fit_distance_m).abs() < 1e-6);
+        assert!((machine.cover_distance_m - base.cover_distance_m).abs() < 1e-6);
         let small = scaled_score(&base, 0.005, 0.001, &s);
-        assert!((small.fit_distance_m - base.fit_distance_m / 4.0).abs() < 1e-12);
+        assert!((small.fit_distance_m - base.fit_distance_m / 4.0).abs() < 1e-6);
         let sparse = scaled_score(&base, 0.02, 0.1, &s);
-        assert!((sparse.cover_distance_m - 0.15).abs() < 1e-12);
+        assert!((sparse.cover_distance_m - 0.15).abs() < 1e-9);
     }
 
     #[test]
     fn fine_steps_follow_the_levels_voxels() {
         let steps = fine_steps([0.08, 0.04, 0.02], &Schedule::default());
         assert_eq!(steps[0].level, 1);
-        assert!((steps[0].max_distance_m - 0.08).abs() < 1e-9);
-        assert!((steps[1].max_distance_m - 0.04).abs() < 1e-9);
+        assert!((steps[0].max_distance_m - 0.08).abs() < 1e-6);
+        assert!((steps[1].max_distance_m - 0.04).abs() < 1e-6);
     }
 }

@@ -15,7 +15,7 @@ use crate::cloud::normals::NormalParams;
 use crate::cloud::{Aabb, PointCloud};
 use crate::layout::{Placement, Pose};
 use crate::register::bank::{Levels, ModelBank, ModelEntry};
-use crate::register::prepared::{PrepareParams, PreparedCloud, Pyramid};
+use crate::register::prepared::{PrepareParams, Pyramid};
 use crate::register::refine::{refine_pose, scaled_score, typical_spacing_m, Step};
 use crate::register::region::{prepare_region, RegionParams};
 use crate::register::score::{fit, Fit};
@@ -68,42 +68,7 @@ pub fn world_box(entry: &ModelEntry, world_from_model: &Pose) -> Aabb {
     }
 }
 
-/// How far `delta` (model frame to model frame) moves the model's surface: the
-/// mean point-to-plane distance of (at most 1 000 of) the `samples`, moved, to
-/// the `surface` (its KD-tree and normals), each capped at 0.2 m. Unlike ADD-S
-/// on discrete samples, sliding along the surface (a round bin turning) counts nothing.
-pub(crate) fn surface_motion_m(
-    samples: &PreparedCloud,
-    surface: &PreparedCloud,
-    delta: &Isometry3<f64>,
-) -> f64 {
-    const CAP_M: f32 = 0.2;
-    let stride = (samples.len() / 1000).max(1);
-    let (mut sum, mut n) = (0.0f64, 0usize);
-    for p in samples.points.iter().step_by(stride) {
-        let q = delta.transform_point(&nalgebra::Point3::new(
-            p[0] as f64,
-            p[1] as f64,
-            p[2] as f64,
-        ));
-        let q32 = [q.x as f32, q.y as f32, q.z as f32];
-        let d = match surface.tree.nearest_within(&q32, CAP_M) {
-            Some(nb) => {
-                let (s, nrm) = (surface.points[nb.index], surface.normals[nb.index]);
-                ((q32[0] - s[0]) * nrm[0] + (q32[1] - s[1]) * nrm[1] + (q32[2] - s[2]) * nrm[2])
-                    .abs()
-            }
-            None => CAP_M,
-        };
-        sum += d as f64;
-        n += 1;
-    }
-    if n == 0 {
-        0.0
-    } else {
-        sum / n as f64
-    }
-}
+pub(crate) use crate::register::symmetry::surface_motion_m;
 
 /// Re-registers `placement` from its last pose.
 pub fn refine(

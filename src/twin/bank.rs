@@ -5,10 +5,36 @@
 use std::path::Path;
 
 use super::{Error, Twin};
+use crate::layout::{Layout, Placement};
 use crate::library::Library;
 use crate::register::bank::ModelBank;
 
 impl Twin {
+    /// Fills every placement's box centre and turn symmetry from its model
+    /// (what the diff measures moves and turns by).
+    pub fn describe_shapes(&self, layout: &mut Layout) {
+        for p in &mut layout.placements {
+            self.describe_shape(p);
+        }
+    }
+
+    /// [`Twin::describe_shapes`] for one placement; a dummy (no model in the
+    /// bank) has its box centred on its pose and no symmetry.
+    pub fn describe_shape(&self, p: &mut Placement) {
+        let entries = self.bank.entries();
+        match entries.iter().position(|e| e.name == p.model) {
+            Some(i) => {
+                let e = &entries[i];
+                p.box_centre_m = Some(std::array::from_fn(|k| 0.5 * (e.min[k] + e.max[k])));
+                p.symmetry_deg = self.bank.turn_symmetry_deg(i);
+            }
+            None => {
+                p.box_centre_m = None;
+                p.symmetry_deg = None;
+            }
+        }
+    }
+
     /// Prepares every model's pyramids and features at the levels its own size
     /// gives (those tracking and machine-sized regions use), so the first scan
     /// does not pay for them. Returns how many models were prepared.

@@ -87,6 +87,9 @@ pub fn apply_edit(
             name: p.name.clone(),
             ..fitted
         };
+        if let Some(t) = twin {
+            t.describe_shape(p);
+        }
         pose = p.pose();
     }
     let moved = pose.to_rows() != before;

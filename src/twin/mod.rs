@@ -290,6 +290,7 @@ impl Twin {
                 }
             }
         };
+        self.describe_shapes(&mut report.layout);
         let points = Arc::make_mut(&mut report.points);
         points.cloud = cloud;
         if let Some(previous) = previous {
