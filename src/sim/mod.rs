@@ -8,6 +8,7 @@
 //! files, and it leaves the scan formats to `io`.
 //!
 //! - [`scene`]: the scene file and the resolved scene (hall, columns, placements, stations).
+//! - [`scanner_params`]: the scanner's angular step, range, noise and their defaults.
 //! - [`scanner`]: ray casting of the spherical pattern, noise, strays, occlusion → [`SimScan`].
 //! - [`layout`]: random non-overlapping upright layouts and station positions.
 //! - [`rescan`]: a changed scene and the list of true changes.
@@ -23,6 +24,7 @@ pub mod layout;
 pub mod pose;
 pub mod rescan;
 pub mod scanner;
+pub mod scanner_params;
 pub mod scene;
 pub mod score;
 pub mod shapes;
