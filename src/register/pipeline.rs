@@ -251,7 +251,7 @@ fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
     [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
 }
 
-fn empty_outcome(bounds: &Aabb) -> RegionOutcome {
+pub(crate) fn empty_outcome(bounds: &Aabb) -> RegionOutcome {
     let c = bounds.center();
     let e = bounds.extent();
     RegionOutcome {

@@ -19,6 +19,7 @@ mod bank;
 mod carry;
 pub mod edit;
 mod error;
+mod first;
 mod rescan;
 
 use std::path::{Path, PathBuf};
@@ -33,11 +34,8 @@ use crate::io::read_cloud;
 use crate::layout::{diff, AlignStatus, Diff, DiffParams, FacilityId, Layout, ScanRef};
 use crate::library::import::sha256_file;
 use crate::register::bank::ModelBank;
-use crate::register::layout::to_layout;
-use crate::register::pipeline::{
-    register_regions, register_segmented, RegionInput, RegisterParams,
-};
-use crate::segment::{segment, Region, SegmentParams};
+use crate::register::pipeline::{RegionInput, RegisterParams};
+use crate::segment::{Region, SegmentParams};
 use crate::track::{FacilityTrack, TrackParams};
 use bank::load_bank;
 use carry::{keep_manual, renumber_new};
@@ -306,63 +304,6 @@ impl Twin {
             "scan processed"
         );
         Ok(report)
-    }
-
-    /// A first scan: the given regions, or automatic segmentation, each registered.
-    fn register_first(
-        &self,
-        cloud: &crate::cloud::PointCloud,
-        scan: &ScanInput,
-        scan_ref: ScanRef,
-        timings: &mut StageTimings,
-    ) -> ScanReport {
-        let t = Instant::now();
-        let mut points = ScanPoints::default();
-        let (outcomes, regions) = match &scan.regions {
-            Some(regions) => {
-                let outcomes = register_regions(cloud, regions, &self.bank, &self.params.register);
-                let regions = regions
-                    .iter()
-                    .map(|r| Region {
-                        id: r.id.clone(),
-                        min: r.bounds.min,
-                        max: r.bounds.max,
-                        points: 0,
-                    })
-                    .collect();
-                timings.register_secs = t.elapsed().as_secs_f64();
-                (outcomes, regions)
-            }
-            None => {
-                let seg = segment(cloud, &self.params.segment);
-                timings.segment_secs = t.elapsed().as_secs_f64();
-                let t = Instant::now();
-                let outcomes = register_segmented(cloud, &seg, &self.bank, &self.params.register);
-                timings.register_secs = t.elapsed().as_secs_f64();
-                points.labels = Some(seg.labels);
-                points.floor = seg.floor_points;
-                (outcomes, seg.regions)
-            }
-        };
-        let entries = self.bank.entries();
-        let layout = to_layout(
-            &outcomes,
-            |i| {
-                entries
-                    .get(i)
-                    .map_or([0.0; 3], |e| [e.length_m, e.width_m, e.height_m])
-            },
-            &self.params.register.score,
-            scan_ref,
-        );
-        ScanReport {
-            layout,
-            diff: None,
-            regions,
-            facilities: Vec::new(),
-            timings: *timings,
-            points: Arc::new(points),
-        }
     }
 }
 
