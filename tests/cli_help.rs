@@ -34,7 +34,19 @@ fn entries(help: &str, section: &str) -> Vec<(String, String)> {
             continue;
         }
         match entry.split_once("  ") {
-            Some((name, text)) => out.push((name.trim().to_string(), text.trim().to_string())),
+            // What clap adds by itself (`[default: 1]`, `[possible values: …]`) is no description.
+            Some((name, text)) => {
+                let said = text.split(" [default:").next().unwrap_or("");
+                let said = said.split(" [possible values:").next().unwrap_or("");
+                let said = if said.trim_start().starts_with("[default:")
+                    || said.trim_start().starts_with("[possible values:")
+                {
+                    ""
+                } else {
+                    said
+                };
+                out.push((name.trim().to_string(), said.trim().to_string()))
+            }
             None => out.push((entry.trim().to_string(), String::new())),
         }
     }
@@ -51,10 +63,13 @@ fn subcommands(command: &[&str]) -> Vec<String> {
 
 #[test]
 fn the_help_parser_sees_an_entry_without_description() {
-    let text = "Options:\n      --db <FILE>\n  -h, --help  Print help\n";
+    let text = "Options:\n      --db <FILE>\n      --seed <N>  [default: 1]\n      --n <N>  Machines [default: 8]\n  -h, --help  Print help\n";
     let found = entries(text, "Options:");
-    assert_eq!(found.len(), 2);
+    assert_eq!(found.len(), 4);
     assert_eq!(found[0], ("--db <FILE>".to_string(), String::new()));
+    // clap's own default note is not a description.
+    assert_eq!(found[1], ("--seed <N>".to_string(), String::new()));
+    assert_eq!(found[2].1, "Machines");
 }
 
 #[test]

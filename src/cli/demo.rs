@@ -30,7 +30,8 @@ pub struct Args {
     /// Machines in the hall.
     #[arg(long, default_value_t = 8)]
     pub machines: usize,
-    #[arg(long, default_value_t = 1)]
+    /// Seed of the generated hall, its models and the rescan: the same seed gives the same demo.
+    #[arg(long, default_value_t = 1, value_name = "N")]
     pub seed: u64,
     /// Where to write the Rerun recording of both scans (default: <out>/demo.rrd
     /// when built with Rerun support).
