@@ -1,11 +1,22 @@
-//! Read-speed figures for the scan readers (run with `cargo bench --bench read_formats`).
+//! Read-speed figures for the scan readers against the readers users would
+//! otherwise pick (run with `cargo bench --no-default-features --bench read_formats`).
 //!
-//! 1. Writes a 5-million-point binary PLY (float x y z) of a simulated hall
-//!    with machines, with scan2twin's own writer, and times `ply::read`, best of 3.
-//! 2. Times Open3D's `read_point_cloud` on the same file through
-//!    `benches/open3d_read.py` (pip package `open3d-cpu`), when it is installed,
-//!    and prints the ratio (the target is ≥ 3× faster).
-//! 3. Times `io::read_cloud` on the largest LAZ file in the shared data.
+//! For each size (default 5 M and 50 M points; `READ_BENCH_SIZES=5` for millions
+//! of your choice) the bench writes one simulated hall with machines as
+//! * E57 with 4 posed scans (doubles, with intensity), scan2twin's own writer;
+//! * LAS 1.2 point format 3 (georeferenced, 1 mm scale), the `las` crate;
+//! * LAZ of the same points;
+//! * binary PLY (float x y z), scan2twin's own writer;
+//!
+//! and prints, best of 3: scan2twin in-process (`io::read_cloud`), the whole
+//! `scan2twin info FILE` process, and the peer in-process from the same run
+//! (`benches/read_peers.py`: pye57 read + transform, laspy, laspy + lazrs,
+//! Open3D), with the ratio peer / scan2twin (> 1 means scan2twin is faster).
+//! A peer whose Python module is missing is reported as missing.
+//!
+//! Files go to a fresh folder under `target/` and are deleted at the end, unless
+//! `READ_BENCH_DIR` names a folder: then they are kept and reused by later runs.
+//! `SCAN2TWIN_BIN` times another `scan2twin` binary for the whole-process figure.
 //!
 //! A benchmark prints figures; it does not assert them.
 
@@ -15,58 +26,157 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::Instant;
 
-use scan2twin::cloud::PointCloud;
+use scan2twin::cloud::{PointCloud, SensorOrigin};
 use scan2twin::io;
 use scan2twin::rng::Rng;
 
-const BENCH_POINTS: usize = 5_000_000;
 const REPEATS: usize = 3;
+const STATIONS: usize = 4;
 
 fn main() {
-    let dir = std::env::temp_dir().join(format!("scan2twin-bench-{}", std::process::id()));
-    if let Err(e) = std::fs::create_dir_all(&dir) {
-        eprintln!("cannot create {}: {e}", dir.display());
-        return;
+    let sizes_m: Vec<usize> = std::env::var("READ_BENCH_SIZES")
+        .unwrap_or_else(|_| "5,50".into())
+        .split(',')
+        .filter_map(|s| s.trim().parse().ok())
+        .collect();
+    let keep = std::env::var_os("READ_BENCH_DIR").map(PathBuf::from);
+    let dir = keep.clone().unwrap_or_else(|| {
+        PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+            .join("target")
+            .join(format!("read-bench-{}", std::process::id()))
+    });
+    std::fs::create_dir_all(&dir).unwrap();
+    let bin = std::env::var_os("SCAN2TWIN_BIN")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| PathBuf::from(env!("CARGO_BIN_EXE_scan2twin")));
+    println!(
+        "files in {}, whole process: {}",
+        dir.display(),
+        bin.display()
+    );
+    println!(
+        "\n| format | points | MB | scan2twin in-process s | scan2twin `info` s | peer | peer s | peer / in-process | peer / info |"
+    );
+    println!("|---|---|---|---|---|---|---|---|---|");
+    for millions in sizes_m {
+        let files = write_files(&dir, millions);
+        for (kind, path) in files {
+            bench_one(kind, &path, &bin);
+        }
     }
-    let ply_path = dir.join("hall_5m.ply");
-    bench_ply(&ply_path);
-    bench_laz();
-    let _ = std::fs::remove_dir_all(&dir);
+    if keep.is_none() {
+        let _ = std::fs::remove_dir_all(&dir);
+    }
 }
 
-fn bench_ply(path: &Path) {
-    let cloud = simulated_hall(BENCH_POINTS, 7);
-    let start = Instant::now();
-    if let Err(e) = io::ply::write(path, &cloud) {
-        eprintln!("writing the benchmark PLY failed: {e}");
-        return;
+#[derive(Clone, Copy)]
+enum Kind {
+    E57,
+    Las,
+    Laz,
+    Ply,
+}
+
+impl Kind {
+    fn name(self) -> &'static str {
+        match self {
+            Kind::E57 => "E57, 4 posed scans",
+            Kind::Las => "LAS 1.2 pdrf 3",
+            Kind::Laz => "LAZ (same points)",
+            Kind::Ply => "binary PLY",
+        }
     }
+    fn peer(self) -> (&'static str, &'static str) {
+        match self {
+            Kind::E57 => ("e57", "pye57 read+transform"),
+            Kind::Las => ("las", "laspy"),
+            Kind::Laz => ("laz", "laspy+lazrs"),
+            Kind::Ply => ("ply", "Open3D"),
+        }
+    }
+}
+
+/// Writes (or, in a kept folder, reuses) the four files of one size.
+fn write_files(dir: &Path, millions: usize) -> Vec<(Kind, PathBuf)> {
+    let n = millions * 1_000_000;
+    let path = |ext: &str| dir.join(format!("hall_{millions}m.{ext}"));
+    let files = [
+        (Kind::E57, path("e57")),
+        (Kind::Las, path("las")),
+        (Kind::Laz, path("laz")),
+        (Kind::Ply, path("ply")),
+    ];
+    if files.iter().all(|(_, p)| p.exists()) {
+        return files.to_vec();
+    }
+    let start = Instant::now();
+    let cloud = posed_hall(n, 7);
+    for (kind, p) in &files {
+        let t = Instant::now();
+        match kind {
+            Kind::E57 => io::e57::write(p, &cloud).unwrap(),
+            Kind::Las => write_las(p, &cloud, false),
+            Kind::Laz => write_las(p, &cloud, true),
+            Kind::Ply => io::ply::write(
+                p,
+                &PointCloud::from_points(cloud.origin, cloud.points.clone()),
+            )
+            .unwrap(),
+        }
+        eprintln!(
+            "wrote {} in {:.1} s",
+            p.display(),
+            t.elapsed().as_secs_f64()
+        );
+    }
+    eprintln!(
+        "{millions} M files ready in {:.1} s",
+        start.elapsed().as_secs_f64()
+    );
+    files.to_vec()
+}
+
+fn bench_one(kind: Kind, path: &Path, bin: &Path) {
     let size_mb = std::fs::metadata(path)
         .map(|m| m.len() as f64 / 1e6)
         .unwrap_or(0.0);
-    println!(
-        "PLY binary_little_endian, float xyz: {BENCH_POINTS} points, {size_mb:.1} MB, written in {:.3} s",
-        start.elapsed().as_secs_f64()
-    );
-
-    let raw_secs = best_of(|| std::fs::read(path).map(|b| b.len()).unwrap_or(0));
-    println!("  std::fs::read (raw bytes)     {raw_secs:.4} s");
-    let mut read_points = 0;
-    let ours_secs = best_of(|| {
-        read_points = io::ply::read(path).map(|p| p.file.cloud.len()).unwrap_or(0);
+    let mut points = 0;
+    let ours = best_of(|| {
+        points = match io::read_cloud(path) {
+            Ok(f) => f.cloud.len(),
+            Err(e) => {
+                eprintln!("{}: {e}", path.display());
+                0
+            }
+        };
     });
-    println!(
-        "  scan2twin ply::read           {ours_secs:.4} s  ({:.1} M points/s, {read_points} points)",
-        BENCH_POINTS as f64 / ours_secs / 1e6
-    );
-    match open3d_secs(path) {
-        Ok(secs) => println!(
-            "  open3d read_point_cloud       {secs:.4} s  ({:.1} M points/s)\n  speed-up over Open3D          {:.2}×",
-            BENCH_POINTS as f64 / secs / 1e6,
-            secs / ours_secs
+    let info = best_of(|| {
+        let out = Command::new(bin).arg("info").arg(path).output().unwrap();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+    });
+    let (peer_arg, peer_name) = kind.peer();
+    let (peer, peer_secs, by_ours, by_info) = match peer_secs(peer_arg, path) {
+        Ok(secs) => (
+            peer_name.to_string(),
+            format!("{secs:.3}"),
+            format!("{:.2}", secs / ours),
+            format!("{:.2}", secs / info),
         ),
-        Err(why) => println!("  open3d read_point_cloud       skipped: {why}"),
-    }
+        Err(why) => (
+            format!("{peer_name}: missing ({why})"),
+            "–".into(),
+            "–".into(),
+            "–".into(),
+        ),
+    };
+    println!(
+        "| {} | {points} | {size_mb:.0} | {ours:.3} | {info:.3} | {peer} | {peer_secs} | {by_ours} | {by_info} |",
+        kind.name()
+    );
 }
 
 /// Best wall time of [`REPEATS`] runs, in seconds.
@@ -80,67 +190,99 @@ fn best_of<T>(mut f: impl FnMut() -> T) -> f64 {
         .fold(f64::INFINITY, f64::min)
 }
 
-fn open3d_secs(path: &Path) -> Result<f64, String> {
-    let script = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("benches/open3d_read.py");
+fn peer_secs(format: &str, path: &Path) -> Result<f64, String> {
+    let script = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("benches/read_peers.py");
     let out = Command::new("python3")
         .arg(&script)
+        .arg(format)
         .arg(path)
         .output()
         .map_err(|e| format!("cannot run python3: {e}"))?;
     if !out.status.success() {
         let why = String::from_utf8_lossy(&out.stderr);
-        return Err(format!(
-            "{} (install with `pip install open3d-cpu`)",
-            why.lines().last().unwrap_or("open3d_read.py failed")
-        ));
+        return Err(why
+            .lines()
+            .last()
+            .unwrap_or("read_peers.py failed")
+            .to_string());
     }
     let text = String::from_utf8_lossy(&out.stdout);
     text.split_whitespace()
         .next()
         .and_then(|s| s.parse::<f64>().ok())
-        .ok_or_else(|| format!("unexpected output from open3d_read.py: {text}"))
+        .ok_or_else(|| format!("unexpected output from read_peers.py: {text}"))
 }
 
-fn bench_laz() {
-    let data = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/data/scans/las");
-    let Some(path) = largest_laz(&data) else {
-        println!("LAZ: no .laz file under {}", data.display());
-        return;
+/// LAS 1.2 point format 3 (or its LAZ), georeferenced like a UTM survey: 1 mm
+/// scale, offsets in the hundred thousands, intensity, colour and GPS time.
+fn write_las(path: &Path, cloud: &PointCloud, compressed: bool) {
+    let mut builder = las::Builder::from((1, 2));
+    builder.point_format = las::point::Format::new(3).unwrap();
+    builder.point_format.is_compressed = compressed;
+    let t = |offset: f64| las::Transform {
+        scale: 0.001,
+        offset,
     };
-    let name = path
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_default();
-    // The file is small: read it many times per run so the timer sees milliseconds.
-    const READS_PER_RUN: usize = 50;
-    let mut result = Ok(0);
-    let secs = best_of(|| {
-        for _ in 0..READS_PER_RUN {
-            result = io::read_cloud(&path).map(|f| f.cloud.len());
-        }
-    });
-    match result {
-        Ok(points) => println!(
-            "LAZ {name}: {points} points, {:.2} ms per read ({:.1} M points/s, best of {REPEATS} × {READS_PER_RUN} reads)",
-            secs / READS_PER_RUN as f64 * 1e3,
-            (points * READS_PER_RUN) as f64 / secs / 1e6
-        ),
-        Err(e) if e.to_string().contains("not built yet") => println!("LAZ {name}: skipped, {e}"),
-        Err(e) => println!("LAZ {name}: read failed: {e}"),
+    builder.transforms = las::Vector {
+        x: t(512_000.0),
+        y: t(5_403_000.0),
+        z: t(0.0),
+    };
+    let header = builder.into_header().unwrap();
+    let mut writer = las::Writer::from_path(path, header).unwrap();
+    let mut rng = Rng::new(11);
+    for (i, p) in cloud.points.iter().enumerate() {
+        let grey = (rng.below(256) as u16) << 8;
+        writer
+            .write_point(las::Point {
+                x: cloud.origin[0] + f64::from(p[0]),
+                y: cloud.origin[1] + f64::from(p[1]),
+                z: cloud.origin[2] + f64::from(p[2]),
+                intensity: rng.below(4096) as u16,
+                return_number: 1,
+                number_of_returns: 1,
+                gps_time: Some(i as f64 * 1e-6),
+                color: Some(las::Color {
+                    red: grey,
+                    green: grey,
+                    blue: grey,
+                }),
+                ..Default::default()
+            })
+            .unwrap();
     }
+    writer.close().unwrap();
 }
 
-fn largest_laz(dir: &Path) -> Option<PathBuf> {
-    std::fs::read_dir(dir)
-        .ok()?
-        .filter_map(|e| e.ok())
-        .filter(|e| {
-            e.path()
-                .extension()
-                .is_some_and(|x| x.eq_ignore_ascii_case("laz"))
+/// A hall scanned from [`STATIONS`] stations: each station's share of the points,
+/// with a pose (a yaw and its position) so the E57 stores them in scanner frames.
+fn posed_hall(n: usize, seed: u64) -> PointCloud {
+    let mut cloud = simulated_hall(n, seed);
+    cloud.origin = [512_300.0, 5_403_100.0, 200.0];
+    cloud.intensity = Some((0..n).map(|i| (i % 4096) as f32).collect());
+    let per_station = n.div_ceil(STATIONS);
+    cloud.sensor_origins = (0..STATIONS)
+        .map(|k| {
+            let yaw = 0.4 + 1.3 * k as f64;
+            let (s, c) = yaw.sin_cos();
+            let position = [
+                cloud.origin[0] + 6.0 + 6.0 * k as f64,
+                cloud.origin[1] + 5.0 + 3.0 * (k % 2) as f64,
+                cloud.origin[2] + 1.6,
+            ];
+            SensorOrigin {
+                position,
+                world_from_sensor: Some([
+                    [c, -s, 0.0, position[0]],
+                    [s, c, 0.0, position[1]],
+                    [0.0, 0.0, 1.0, position[2]],
+                    [0.0, 0.0, 0.0, 1.0],
+                ]),
+                points: (k * per_station).min(n)..((k + 1) * per_station).min(n),
+            }
         })
-        .max_by_key(|e| e.metadata().map(|m| m.len()).unwrap_or(0))
-        .map(|e| e.path())
+        .collect();
+    cloud
 }
 
 /// Points on the floor, walls and ceiling of a 30 × 20 × 7 m hall and on a
