@@ -644,3 +644,65 @@ fn e57_write_of_an_empty_cloud_reads_back_empty() {
     assert!(back.cloud.is_empty());
     assert_eq!(back.records, 0);
 }
+
+// ------------------------------------------------------------- chunked reads
+
+/// The chunked readers deliver exactly the points, attributes and stations of
+/// the whole-file read, in bounded chunks that never mix stations.
+#[test]
+fn chunked_reads_give_the_whole_file_read() {
+    let written = scratch("chunks-two-stations.e57");
+    e57io::write(&written, &two_station_cloud()).unwrap_or_else(|e| panic!("{e}"));
+    for path in [
+        scan("las/autzen.las"),
+        scan("las/point-time-color.laz"),
+        scan("las/32-1-472-150-76.laz"),
+        scan("e57/pumpAVisualReferenceImage.e57"),
+        scan("e57/testWithNormals.e57"),
+        written.0.clone(),
+    ] {
+        let whole = io::read_cloud(&path).unwrap_or_else(|e| panic!("{e}"));
+        let mut chunks = Vec::new();
+        let info = io::read_chunks(&path, 100, &mut |c| {
+            chunks.push(c);
+            Ok(())
+        })
+        .unwrap_or_else(|e| panic!("{e}"));
+        let name = path.display();
+        assert_eq!(info.records, whole.records, "{name}");
+        assert_eq!(info.format, whole.format, "{name}");
+        assert!(
+            chunks
+                .iter()
+                .all(|c| !c.points.is_empty() && c.points.len() <= 100),
+            "{name}"
+        );
+        let points: Vec<[f64; 3]> = chunks
+            .iter()
+            .flat_map(|c| {
+                c.points
+                    .iter()
+                    .map(|p| [0, 1, 2].map(|a| c.origin[a] + f64::from(p[a])))
+            })
+            .collect();
+        assert_eq!(points.len(), whole.cloud.len(), "{name}");
+        for (i, p) in points.iter().enumerate() {
+            let w = whole.cloud.world(i);
+            assert!(
+                (0..3).all(|a| (p[a] - w[a]).abs() < 1e-9),
+                "{name} point {i}"
+            );
+        }
+        assert_eq!(
+            info.stations.len(),
+            whole.cloud.sensor_origins.len(),
+            "{name}"
+        );
+        for c in &chunks {
+            if let Some(s) = c.station {
+                let range = &whole.cloud.sensor_origins[s].points;
+                assert!(!range.is_empty(), "{name}: a chunk of an empty station");
+            }
+        }
+    }
+}

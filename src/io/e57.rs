@@ -8,13 +8,16 @@
 //! station. Images, and attributes scan2twin has no use for (row/column index, time
 //! stamps, return index), are left in the file and not read.
 //!
-//! Every page read goes through the `e57` crate's paged reader, which always checks
-//! the page CRC: a corrupt page is an error, never silently wrong points.
+//! Every page read checks the page CRC: a corrupt page is an error, never
+//! silently wrong points.
 
+mod decode;
+mod paged;
 mod reader;
+mod stream;
 mod writer;
 
-pub use reader::read;
+pub use reader::{read, read_chunks};
 pub use writer::write;
 
 /// A rigid transform as E57 stores it: unit quaternion plus translation.

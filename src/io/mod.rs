@@ -5,7 +5,11 @@
 //! [`PointCloud`] plus what `info` reports about the file. Every failure is an
 //! [`Error`] that names the file and says what is wrong with it; no reader
 //! panics, hangs or allocates more than the file's size justifies.
+//!
+//! [`read_chunks`] delivers the same points in bounded chunks (see [`chunks`]);
+//! the LAS/LAZ and E57 whole-file readers are a collect over it.
 
+pub mod chunks;
 pub mod e57;
 pub mod las;
 pub mod pcd;
@@ -16,23 +20,39 @@ use std::path::{Path, PathBuf};
 
 use crate::cloud::PointCloud;
 
+pub use chunks::{read_chunks, ChunkedFile, Colors, PointChunk, Station};
+
 /// Everything that can go wrong reading or writing a scan file.
-#[derive(Debug, thiserror::Error)]
+///
+/// Each message is whole: [`Error::Io`] prints the operating system's reason and
+/// so does not also report it as its `source()`, or every caller that prints a
+/// cause chain would say it twice ("No such file … : No such file …").
+#[derive(Debug)]
 pub enum Error {
     /// The operating system refused (missing file, permissions, a directory).
-    #[error("{}: {source}", path.display())]
     Io {
         path: PathBuf,
         source: std::io::Error,
     },
     /// The file's content is not valid for its format. `detail` says where
     /// (line, byte offset, field) and what.
-    #[error("{}: {detail}", path.display())]
     Format { path: PathBuf, detail: String },
     /// The extension or content names no format scan2twin reads.
-    #[error("{}: {detail}", path.display())]
     Unsupported { path: PathBuf, detail: String },
 }
+
+impl std::fmt::Display for Error {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Error::Io { path, source } => write!(f, "{}: {source}", path.display()),
+            Error::Format { path, detail } | Error::Unsupported { path, detail } => {
+                write!(f, "{}: {detail}", path.display())
+            }
+        }
+    }
+}
+
+impl std::error::Error for Error {}
 
 impl Error {
     pub fn io(path: &Path, source: std::io::Error) -> Self {

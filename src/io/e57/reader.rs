@@ -1,27 +1,31 @@
-//! Reading every scan of an E57 file into one world-frame [`PointCloud`].
+//! Reading every scan of an E57 file, chunk by chunk, in world coordinates.
 //!
-//! Decoding uses the crate's *raw* record reader rather than its "simple" one: the
-//! simple reader cannot return normals, rescales intensity to 0–1 and rejects
-//! nothing we want to be lenient about, whereas the raw values let this module keep
-//! intensity as stored, read the `nor:` normals extension and accept the
-//! non-conforming float invalid-state fields PDAL writes.
+//! The `e57` crate parses the XML (scans, prototypes, poses, limits); the binary
+//! sections are read here: pages checked and read a window at a time
+//! ([`super::paged`]), packets split into per-field bit streams
+//! ([`super::stream`]), and points decoded from the streams in parallel with the
+//! scan's pose applied in the same pass ([`super::decode`]). Reading the raw
+//! values directly keeps intensity as stored, reads the `nor:` normals extension
+//! and accepts the non-conforming float invalid-state fields PDAL writes.
 //!
 //! Empty files (no `data3D` entry, or scans with zero records) are *valid* E57 and
 //! read as a [`CloudFile`] with an empty cloud and `records == 0`; deciding that an
 //! empty scan is useless is the caller's job (the pipeline rejects it), not the
 //! reader's.
 
-use std::ops::Range;
 use std::path::Path;
 
-use e57::{E57Reader, Record, RecordDataType, RecordName, RecordValue};
+use e57::{E57Reader, RecordName};
 
+use super::decode::{Column, Layout, Window};
+use super::paged::PagedFile;
+use super::stream::{BitStream, Section};
 use super::Pose;
-use crate::cloud::{PointCloud, SensorOrigin};
+use crate::io::chunks::{ChunkedFile, CloudBuilder, PointChunk, Station, DEFAULT_CHUNK_POINTS};
 use crate::io::{CloudFile, Error, Result};
 
-/// Upper bound on the points reserved up front, so a scan whose XML claims
-/// billions of records cannot make us allocate before the data proves it.
+/// Upper bound on the points reserved up front when the file's size cannot
+/// confirm a scan's claimed record count.
 const MAX_RESERVE_POINTS: u64 = 1 << 20;
 
 /// Reads all scans of an E57 file, each transformed by its pose into the file's
@@ -35,25 +39,74 @@ const MAX_RESERVE_POINTS: u64 = 1 << 20;
 ///   limits, from the colour fields' declared ranges (an unbounded float colour is
 ///   taken as 0–1). Intensity is kept as stored. Normals (the libE57
 ///   `normalX/Y/Z` extension) are rotated into the common frame.
-/// * One [`SensorOrigin`] per scan, in file order: position = pose translation,
-///   `world_from_sensor` = the pose (`None` when the scan has no pose, in which case
-///   E57 defines the scan frame as the file frame and the position is its origin).
+/// * One [`SensorOrigin`](crate::cloud::SensorOrigin) per scan, in file order:
+///   position = pose translation, `world_from_sensor` = the pose (`None` when the
+///   scan has no pose, in which case E57 defines the scan frame as the file frame
+///   and the position is its origin).
 ///
 /// An attribute is kept only if every scan that has points has it.
 pub fn read(path: &Path) -> Result<CloudFile> {
-    let mut file = E57Reader::from_file(path)
-        .map_err(|e| Error::format(path, format!("not a readable E57 file: {e}")))?;
-    let header = file.header();
-    let scans = file.pointclouds();
+    let builder = std::cell::RefCell::new(CloudBuilder::default());
+    let info = read_inner(
+        path,
+        DEFAULT_CHUNK_POINTS,
+        &mut |claimed| builder.borrow_mut().reserve(claimed),
+        &mut |chunk| {
+            builder.borrow_mut().push(chunk);
+            Ok(())
+        },
+    )?;
+    Ok(CloudFile {
+        cloud: builder.into_inner().finish(&info.stations),
+        format: info.format,
+        fields: info.fields,
+        records: info.records,
+    })
+}
 
-    let mut parts: Vec<ScanPoints> = Vec::with_capacity(scans.len());
+/// Reads an E57 file chunk by chunk (see [`crate::io::chunks`]): every chunk holds
+/// points of one scan, already in the common frame, and names that scan as its
+/// station.
+pub fn read_chunks(
+    path: &Path,
+    chunk_points: usize,
+    on_chunk: &mut dyn FnMut(PointChunk) -> Result<()>,
+) -> Result<ChunkedFile> {
+    read_inner(path, chunk_points, &mut |_| {}, on_chunk)
+}
+
+fn read_inner(
+    path: &Path,
+    chunk_points: usize,
+    on_claim: &mut dyn FnMut(usize),
+    on_chunk: &mut dyn FnMut(PointChunk) -> Result<()>,
+) -> Result<ChunkedFile> {
+    let bad = |detail: String| Error::format(path, detail);
+    let file = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
+    let file_len_bytes = file.metadata().map_err(|e| Error::io(path, e))?.len();
+    let (mut paged, header) = PagedFile::open(file, file_len_bytes).map_err(bad)?;
+    // The XML's pages first, so a corrupt or cut file gets its own message rather
+    // than an XML error.
+    let mut xml = Vec::new();
+    paged
+        .read_logical(
+            paged.logical(header.xml_physical_offset),
+            header.xml_logical_length,
+            &mut xml,
+        )
+        .map_err(|d| bad(format!("XML section: {d}")))?;
+    drop(xml);
+    let e57 =
+        E57Reader::from_file(path).map_err(|e| bad(format!("not a readable E57 file: {e}")))?;
+    let e57_header = e57.header();
+    let scans = e57.pointclouds();
+
     let mut fields: Vec<String> = Vec::new();
-    let mut origin: Option<[f64; 3]> = None;
-    let mut records: u64 = 0;
+    let mut plans = Vec::with_capacity(scans.len());
+    let mut reserve = 0u64;
     for (index, scan) in scans.iter().enumerate() {
         let label = scan_label(index, scan);
-        let layout =
-            Layout::of(scan).map_err(|detail| Error::format(path, format!("{label}: {detail}")))?;
+        let layout = Layout::of(scan).map_err(|d| bad(format!("{label}: {d}")))?;
         for record in &scan.prototype {
             let name = field_name(&record.name).to_string();
             if !fields.contains(&name) {
@@ -63,36 +116,161 @@ pub fn read(path: &Path) -> Result<CloudFile> {
         let pose = match &scan.transform {
             None => None,
             Some(t) => Some(Pose::from_e57(t).ok_or_else(|| {
-                Error::format(
-                    path,
-                    format!("{label}: pose has a zero or non-finite quaternion or translation"),
-                )
+                bad(format!(
+                    "{label}: pose has a zero or non-finite quaternion or translation"
+                ))
             })?),
         };
-        let raw = file
-            .pointcloud_raw(scan)
-            .map_err(|e| Error::format(path, format!("{label}: {e}")))?;
-        let part =
-            read_scan(raw, &layout, pose, scan.records, &mut origin).map_err(|(read, e)| {
-                Error::format(
-                    path,
-                    format!("{label}: after {read} of {} records: {e}", scan.records),
-                )
+        let bits_per_record: u64 = scan
+            .prototype
+            .iter()
+            .map(|r| Column::bits(&r.data_type))
+            .sum();
+        let backed = match bits_per_record {
+            0 => MAX_RESERVE_POINTS,
+            bits => paged.logical_len().saturating_mul(8) / bits,
+        };
+        if scan.records > backed {
+            return Err(bad(format!(
+                "{label}: claims {} records of {bits_per_record} bits, more than the file's {file_len_bytes} bytes hold",
+                scan.records
+            )));
+        }
+        reserve += scan.records;
+        plans.push((label, layout, pose));
+    }
+    on_claim(reserve.min(paged.logical_len()) as usize);
+
+    let stations: Vec<Station> = plans
+        .iter()
+        .map(|(_, _, pose)| Station {
+            position: pose.map_or([0.0; 3], |p| p.translation),
+            world_from_sensor: pose.map(Pose::to_matrix),
+        })
+        .collect();
+    let mut origin: Option<[f64; 3]> = None;
+    let mut records = 0u64;
+    for (station, (scan, (label, layout, pose))) in scans.iter().zip(&plans).enumerate() {
+        let scan_read = ScanRead {
+            layout,
+            world_from_scan: pose.unwrap_or(Pose::IDENTITY),
+            station,
+            claimed: scan.records,
+            chunk_points: chunk_points.max(1),
+        };
+        records += scan_read
+            .run(&mut paged, scan, &mut origin, on_chunk)
+            .map_err(|(read, d)| {
+                bad(format!(
+                    "{label}: after {read} of {} records: {d}",
+                    scan.records
+                ))
             })?;
-        records += part.records;
-        parts.push(part);
     }
 
     let format = match scans.len() {
-        1 => format!("E57 {}.{}", header.major, header.minor),
-        n => format!("E57 {}.{} ({n} scans)", header.major, header.minor),
+        1 => format!("E57 {}.{}", e57_header.major, e57_header.minor),
+        n => format!("E57 {}.{} ({n} scans)", e57_header.major, e57_header.minor),
     };
-    Ok(CloudFile {
-        cloud: merge(parts, origin.unwrap_or([0.0; 3])),
+    Ok(ChunkedFile {
         format,
         fields,
         records,
+        stations,
     })
+}
+
+/// One scan's decoding.
+struct ScanRead<'a> {
+    layout: &'a Layout,
+    world_from_scan: Pose,
+    station: usize,
+    claimed: u64,
+    chunk_points: usize,
+}
+
+impl ScanRead<'_> {
+    /// Decodes the scan window by window. On failure returns how many records
+    /// were read before it.
+    fn run(
+        &self,
+        paged: &mut PagedFile,
+        scan: &e57::PointCloud,
+        origin: &mut Option<[f64; 3]>,
+        on_chunk: &mut dyn FnMut(PointChunk) -> Result<()>,
+    ) -> std::result::Result<u64, (u64, String)> {
+        let used = self.layout.used_fields();
+        let streams = scan
+            .prototype
+            .iter()
+            .enumerate()
+            .map(|(i, r)| {
+                used.contains(&i).then(|| BitStream {
+                    bits: Column::bits(&r.data_type),
+                    ..Default::default()
+                })
+            })
+            .collect();
+        // Opened even for a scan of no records: its section header must still be sound.
+        let mut section = Section::open(paged, scan.file_offset, streams).map_err(|d| (0, d))?;
+        let mut read = 0u64;
+        while read < self.claimed {
+            let more = section.fill(paged).map_err(|d| (read, d))?;
+            let n = section
+                .streams
+                .iter()
+                .flatten()
+                .map(BitStream::available)
+                .min()
+                .unwrap_or(u64::MAX)
+                .min(self.claimed - read);
+            if n > 0 {
+                self.decode(&section.streams, n, origin, on_chunk)
+                    .map_err(|e| (read, e.to_string()))?;
+                section
+                    .streams
+                    .iter_mut()
+                    .flatten()
+                    .for_each(|s| s.consume(n));
+                read += n;
+            } else if !more {
+                return Err((read, "the binary section ends early".into()));
+            }
+        }
+        Ok(read)
+    }
+
+    fn decode(
+        &self,
+        streams: &[Option<BitStream>],
+        n: u64,
+        origin: &mut Option<[f64; 3]>,
+        on_chunk: &mut dyn FnMut(PointChunk) -> Result<()>,
+    ) -> Result<()> {
+        let window = Window {
+            layout: self.layout,
+            streams,
+            world_from_scan: self.world_from_scan,
+            station: self.station,
+        };
+        // The first valid point fixes the file-wide origin, rounded to whole units
+        // so it is tidy to print; every later point is within scanner range of it,
+        // well inside f32's millimetre range even when the file is georeferenced.
+        if origin.is_none() {
+            *origin = (0..n)
+                .find_map(|i| window.world(i))
+                .map(|w| w.map(|c| c.round() + 0.0)); // + 0.0 turns -0.0 into 0.0
+        }
+        let Some(o) = *origin else {
+            return Ok(()); // No valid point yet: nothing to hand over.
+        };
+        for chunk in window.decode(n, o, self.chunk_points) {
+            if !chunk.points.is_empty() {
+                on_chunk(chunk)?;
+            }
+        }
+        Ok(())
+    }
 }
 
 /// "scan 0 'name'" for error messages, so a user can find the scan in a viewer.
@@ -100,326 +278,6 @@ fn scan_label(index: usize, scan: &e57::PointCloud) -> String {
     match &scan.name {
         Some(name) => format!("scan {index} '{name}'"),
         None => format!("scan {index}"),
-    }
-}
-
-/// One scan's decoded points, as offsets from the file-wide origin.
-struct ScanPoints {
-    points: Vec<[f32; 3]>,
-    normals: Option<Vec<[f32; 3]>>,
-    colors: Option<Vec<[u8; 3]>>,
-    intensity: Option<Vec<f32>>,
-    pose: Option<Pose>,
-    records: u64,
-}
-
-/// Where each attribute sits in a scan's records and how to scale it.
-struct Layout {
-    prototype: Vec<Record>,
-    cartesian: Option<([usize; 3], Option<usize>)>,
-    spherical: Option<([usize; 3], Option<usize>)>,
-    color: Option<([usize; 3], Option<usize>, [ValueRange; 3])>,
-    intensity: Option<(usize, Option<usize>)>,
-    normal: Option<[usize; 3]>,
-}
-
-impl Layout {
-    fn of(scan: &e57::PointCloud) -> std::result::Result<Layout, String> {
-        let proto = &scan.prototype;
-        let find = |name: RecordName| proto.iter().position(|r| r.name == name);
-        let find_ext = |tag: &str| {
-            proto
-                .iter()
-                .position(|r| matches!(&r.name, RecordName::Unknown { name, .. } if name == tag))
-        };
-        let triple = |a: Option<usize>, b: Option<usize>, c: Option<usize>| Some([a?, b?, c?]);
-        let cartesian = triple(
-            find(RecordName::CartesianX),
-            find(RecordName::CartesianY),
-            find(RecordName::CartesianZ),
-        )
-        .map(|xyz| (xyz, find(RecordName::CartesianInvalidState)));
-        let spherical = triple(
-            find(RecordName::SphericalRange),
-            find(RecordName::SphericalAzimuth),
-            find(RecordName::SphericalElevation),
-        )
-        .map(|rae| (rae, find(RecordName::SphericalInvalidState)));
-        if cartesian.is_none() && spherical.is_none() {
-            return Err(
-                "has neither cartesianX/Y/Z nor sphericalRange/Azimuth/Elevation fields".into(),
-            );
-        }
-        let color = match triple(
-            find(RecordName::ColorRed),
-            find(RecordName::ColorGreen),
-            find(RecordName::ColorBlue),
-        ) {
-            None => None,
-            Some(rgb) => {
-                let limits = scan.color_limits.as_ref();
-                let channel = |i: usize| {
-                    let (min, max) = match limits {
-                        Some(l) => [
-                            (&l.red_min, &l.red_max),
-                            (&l.green_min, &l.green_max),
-                            (&l.blue_min, &l.blue_max),
-                        ][i],
-                        None => (&None, &None),
-                    };
-                    ValueRange::for_channel(min, max, &proto[rgb[i]].data_type)
-                };
-                Some((
-                    rgb,
-                    find(RecordName::IsColorInvalid),
-                    [channel(0), channel(1), channel(2)],
-                ))
-            }
-        };
-        let intensity =
-            find(RecordName::Intensity).map(|i| (i, find(RecordName::IsIntensityInvalid)));
-        let normal = triple(
-            find_ext("normalX"),
-            find_ext("normalY"),
-            find_ext("normalZ"),
-        );
-        Ok(Layout {
-            prototype: proto.clone(),
-            cartesian,
-            spherical,
-            color,
-            intensity,
-            normal,
-        })
-    }
-
-    fn f64_at(&self, values: &[RecordValue], i: usize) -> e57::Result<f64> {
-        match (values.get(i), self.prototype.get(i)) {
-            (Some(v), Some(r)) => v.to_f64(&r.data_type),
-            _ => e57::Error::invalid("record has fewer values than its prototype"),
-        }
-    }
-
-    /// An invalid-state or is-invalid flag; absent means valid (0).
-    fn state_at(&self, values: &[RecordValue], i: Option<usize>) -> e57::Result<i64> {
-        match i {
-            Some(i) => match (values.get(i), self.prototype.get(i)) {
-                (Some(v), Some(r)) => v.to_i64(&r.data_type),
-                _ => e57::Error::invalid("record has fewer values than its prototype"),
-            },
-            None => Ok(0),
-        }
-    }
-
-    /// The point's position in the scan frame, or `None` if the record holds none.
-    fn position(&self, v: &[RecordValue]) -> e57::Result<Option<[f64; 3]>> {
-        if let Some((xyz, state)) = self.cartesian {
-            if self.state_at(v, state)? == 0 {
-                return Ok(Some([
-                    self.f64_at(v, xyz[0])?,
-                    self.f64_at(v, xyz[1])?,
-                    self.f64_at(v, xyz[2])?,
-                ]));
-            }
-        }
-        if let Some((rae, state)) = self.spherical {
-            if self.state_at(v, state)? == 0 {
-                let (range, azimuth, elevation) = (
-                    self.f64_at(v, rae[0])?,
-                    self.f64_at(v, rae[1])?,
-                    self.f64_at(v, rae[2])?,
-                );
-                let horizontal = range * elevation.cos();
-                return Ok(Some([
-                    horizontal * azimuth.cos(),
-                    horizontal * azimuth.sin(),
-                    range * elevation.sin(),
-                ]));
-            }
-        }
-        Ok(None)
-    }
-}
-
-/// The range a colour channel's values span, mapped linearly onto 0–255.
-#[derive(Debug, Clone, Copy)]
-struct ValueRange {
-    min: f64,
-    max: f64,
-}
-
-impl ValueRange {
-    /// From the scan's colour limits when they are usable, else the field's type.
-    fn for_channel(
-        min: &Option<RecordValue>,
-        max: &Option<RecordValue>,
-        field: &RecordDataType,
-    ) -> ValueRange {
-        let limit = |v: &Option<RecordValue>| -> Option<f64> {
-            match v.as_ref()? {
-                RecordValue::Integer(i) => Some(*i as f64),
-                RecordValue::Single(s) => Some(f64::from(*s)),
-                RecordValue::Double(d) => Some(*d),
-                // Limits in ScaledInteger are raw integers in the field's own scaling.
-                RecordValue::ScaledInteger(i) => match field {
-                    RecordDataType::ScaledInteger { scale, offset, .. } => {
-                        Some(*i as f64 * scale + offset)
-                    }
-                    _ => Some(*i as f64),
-                },
-            }
-        };
-        if let (Some(min), Some(max)) = (limit(min), limit(max)) {
-            if min.is_finite() && max.is_finite() && max > min {
-                return ValueRange { min, max };
-            }
-        }
-        let (min, max) = match *field {
-            RecordDataType::Integer { min, max } => (min as f64, max as f64),
-            RecordDataType::ScaledInteger {
-                min,
-                max,
-                scale,
-                offset,
-            } => (min as f64 * scale + offset, max as f64 * scale + offset),
-            RecordDataType::Single { min, max } => {
-                (min.map_or(0.0, f64::from), max.map_or(1.0, f64::from))
-            }
-            RecordDataType::Double { min, max } => (min.unwrap_or(0.0), max.unwrap_or(1.0)),
-        };
-        ValueRange {
-            min: min.min(max),
-            max: max.max(min),
-        }
-    }
-
-    fn to_u8(self, value: f64) -> u8 {
-        let span = self.max - self.min;
-        // `span` is NaN or ≤ 0 for degenerate limits: no scale to map through.
-        if span.is_nan() || span <= 0.0 || !value.is_finite() {
-            return 0;
-        }
-        (((value - self.min) / span).clamp(0.0, 1.0) * 255.0).round() as u8
-    }
-}
-
-/// Decodes one scan. On failure returns how many records were read before it.
-fn read_scan(
-    raw: impl Iterator<Item = e57::Result<e57::RawValues>>,
-    layout: &Layout,
-    pose: Option<Pose>,
-    claimed_records: u64,
-    origin: &mut Option<[f64; 3]>,
-) -> std::result::Result<ScanPoints, (u64, e57::Error)> {
-    let reserve = claimed_records.min(MAX_RESERVE_POINTS) as usize;
-    let mut out = ScanPoints {
-        points: Vec::with_capacity(reserve),
-        normals: layout.normal.map(|_| Vec::with_capacity(reserve)),
-        colors: layout.color.as_ref().map(|_| Vec::with_capacity(reserve)),
-        intensity: layout.intensity.map(|_| Vec::with_capacity(reserve)),
-        pose,
-        records: 0,
-    };
-    let to_world = pose.unwrap_or(Pose::IDENTITY);
-    for values in raw {
-        let read = out.records;
-        let v = values.map_err(|e| (read, e))?;
-        out.records += 1;
-        decode_point(&v, layout, &to_world, origin, &mut out).map_err(|e| (read, e))?;
-    }
-    Ok(out)
-}
-
-fn decode_point(
-    v: &[RecordValue],
-    layout: &Layout,
-    to_world: &Pose,
-    origin: &mut Option<[f64; 3]>,
-    out: &mut ScanPoints,
-) -> e57::Result<()> {
-    let Some(local) = layout.position(v)? else {
-        return Ok(());
-    };
-    let world = to_world.apply(local);
-    if !world.iter().all(|c| c.is_finite()) {
-        return Ok(());
-    }
-    // The first point fixes the file-wide origin, rounded to whole units so it is
-    // tidy to print; every later point is within scanner range of it, well inside
-    // f32's millimetre range even when the file is georeferenced.
-    let o = *origin.get_or_insert(world.map(|c| c.round() + 0.0)); // + 0.0 turns -0.0 into 0.0
-    out.points.push([0, 1, 2].map(|i| (world[i] - o[i]) as f32));
-    if let (Some(normals), Some(n)) = (out.normals.as_mut(), layout.normal) {
-        let local_n = [
-            layout.f64_at(v, n[0])?,
-            layout.f64_at(v, n[1])?,
-            layout.f64_at(v, n[2])?,
-        ];
-        normals.push(to_world.rotate(local_n).map(|c| c as f32));
-    }
-    if let (Some(colors), Some((rgb, state, ranges))) = (out.colors.as_mut(), layout.color.as_ref())
-    {
-        // A point with an invalid colour still has a position; black keeps the
-        // colour array aligned with the points.
-        let color = if layout.state_at(v, *state)? == 0 {
-            [
-                ranges[0].to_u8(layout.f64_at(v, rgb[0])?),
-                ranges[1].to_u8(layout.f64_at(v, rgb[1])?),
-                ranges[2].to_u8(layout.f64_at(v, rgb[2])?),
-            ]
-        } else {
-            [0, 0, 0]
-        };
-        colors.push(color);
-    }
-    if let (Some(intensity), Some((i, state))) = (out.intensity.as_mut(), layout.intensity) {
-        let value = if layout.state_at(v, state)? == 0 {
-            layout.f64_at(v, i)? as f32
-        } else {
-            0.0
-        };
-        intensity.push(value);
-    }
-    Ok(())
-}
-
-/// Concatenates the scans, keeping an attribute only when every scan with points has it.
-fn merge(parts: Vec<ScanPoints>, origin: [f64; 3]) -> PointCloud {
-    // `all` over no scans is true; an empty cloud claims no attributes instead.
-    let any_points = parts.iter().any(|p| !p.points.is_empty());
-    let non_empty = || parts.iter().filter(|p| !p.points.is_empty());
-    let keep_normals = any_points && non_empty().all(|p| p.normals.is_some());
-    let keep_colors = any_points && non_empty().all(|p| p.colors.is_some());
-    let keep_intensity = any_points && non_empty().all(|p| p.intensity.is_some());
-    let total: usize = parts.iter().map(|p| p.points.len()).sum();
-    let mut cloud = PointCloud {
-        origin,
-        points: Vec::with_capacity(total),
-        normals: keep_normals.then(Vec::new),
-        colors: keep_colors.then(Vec::new),
-        intensity: keep_intensity.then(Vec::new),
-        sensor_origins: Vec::with_capacity(parts.len()),
-    };
-    for part in parts {
-        let start = cloud.points.len();
-        let range: Range<usize> = start..start + part.points.len();
-        cloud.points.extend_from_slice(&part.points);
-        extend(&mut cloud.normals, part.normals);
-        extend(&mut cloud.colors, part.colors);
-        extend(&mut cloud.intensity, part.intensity);
-        let pose = part.pose;
-        cloud.sensor_origins.push(SensorOrigin {
-            position: pose.map_or([0.0; 3], |p| p.translation),
-            world_from_sensor: pose.map(Pose::to_matrix),
-            points: range,
-        });
-    }
-    cloud
-}
-
-fn extend<T>(all: &mut Option<Vec<T>>, part: Option<Vec<T>>) {
-    if let (Some(all), Some(part)) = (all.as_mut(), part) {
-        all.extend(part);
     }
 }
 
@@ -452,7 +310,8 @@ fn field_name(name: &RecordName) -> &str {
 
 #[cfg(test)]
 mod tests {
-    use super::*;
+    use super::super::decode::ValueRange;
+    use e57::{RecordDataType, RecordValue};
 
     #[test]
     fn colour_ranges_map_onto_8_bit() {
