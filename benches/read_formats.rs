@@ -6,7 +6,7 @@
 //! * E57 with 4 posed scans (doubles, with intensity), scan2twin's own writer;
 //! * LAS 1.2 point format 3 (georeferenced, 1 mm scale), the `las` crate;
 //! * LAZ of the same points;
-//! * binary PLY (float x y z), scan2twin's own writer;
+//! * binary PLY (float x y z, the hall's own frame), scan2twin's own writer;
 //!
 //! and prints, best of 3: scan2twin in-process (`io::read_cloud`), the whole
 //! `scan2twin info FILE` process, and the peer in-process from the same run
@@ -111,17 +111,16 @@ fn write_files(dir: &Path, millions: usize) -> Vec<(Kind, PathBuf)> {
     }
     let start = Instant::now();
     let cloud = posed_hall(n, 7);
-    for (kind, p) in &files {
+    for (kind, p) in files.iter().filter(|(_, p)| !p.exists()) {
         let t = Instant::now();
         match kind {
             Kind::E57 => io::e57::write(p, &cloud).unwrap(),
             Kind::Las => write_las(p, &cloud, false),
             Kind::Laz => write_las(p, &cloud, true),
-            Kind::Ply => io::ply::write(
-                p,
-                &PointCloud::from_points(cloud.origin, cloud.points.clone()),
-            )
-            .unwrap(),
+            // In the hall's own frame, so the PLY holds float x y z like most exports.
+            Kind::Ply => {
+                io::ply::write(p, &PointCloud::from_points([0.0; 3], cloud.points.clone())).unwrap()
+            }
         }
         eprintln!(
             "wrote {} in {:.1} s",

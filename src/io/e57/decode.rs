@@ -246,37 +246,105 @@ impl Window<'_> {
             .collect()
     }
 
+    /// One field's values for `range`, decoded in one tight loop per field
+    /// (byte-aligned doubles and floats straight from the bytes).
+    fn column(&self, field: usize, range: &std::ops::Range<u64>) -> Vec<f64> {
+        let n = (range.end - range.start) as usize;
+        let Some(stream) = self.streams[field].as_ref() else {
+            return vec![0.0; n];
+        };
+        let column = self.layout.columns[field];
+        let first_bit = stream.bit_pos + range.start * stream.bits;
+        let aligned = |width: u64| {
+            (stream.bits == width && first_bit % 8 == 0)
+                .then(|| stream.bytes.get((first_bit / 8) as usize..))
+                .flatten()
+                .filter(|b| b.len() as u64 >= n as u64 * width / 8)
+        };
+        match column {
+            Column::Double => {
+                if let Some(bytes) = aligned(64) {
+                    return bytes
+                        .chunks_exact(8)
+                        .take(n)
+                        .map(|b| {
+                            f64::from_le_bytes([b[0], b[1], b[2], b[3], b[4], b[5], b[6], b[7]])
+                        })
+                        .collect();
+                }
+            }
+            Column::Single => {
+                if let Some(bytes) = aligned(32) {
+                    return bytes
+                        .chunks_exact(4)
+                        .take(n)
+                        .map(|b| f64::from(f32::from_le_bytes([b[0], b[1], b[2], b[3]])))
+                        .collect();
+                }
+            }
+            _ => {}
+        }
+        range
+            .clone()
+            .map(|i| column.f64_of(stream.raw(i)))
+            .collect()
+    }
+
     fn decode_range(&self, range: std::ops::Range<u64>, origin: [f64; 3]) -> PointChunk {
         let l = self.layout;
-        let cap = (range.end - range.start) as usize;
-        let mut points = Vec::with_capacity(cap);
-        let mut normals = l.normal.map(|_| Vec::with_capacity(cap));
-        let mut colors = l.color.as_ref().map(|_| Vec::with_capacity(cap));
-        let mut intensity = l.intensity.map(|_| Vec::with_capacity(cap));
-        for i in range {
-            let Some(world) = self.world(i) else {
-                continue;
+        let n = (range.end - range.start) as usize;
+        let col = |f: usize| self.column(f, &range);
+        // Invalid states as the `e57` crate reads them: truncated to an integer.
+        let valid =
+            |f: Option<usize>| f.map(|f| col(f).iter().map(|&v| v as i64 == 0).collect::<Vec<_>>());
+        let cartesian = l.cartesian.map(|(xyz, state)| (xyz.map(col), valid(state)));
+        let spherical = l.spherical.map(|(rae, state)| (rae.map(col), valid(state)));
+        let normal = l.normal.map(|n| n.map(col));
+        let color = l
+            .color
+            .as_ref()
+            .map(|(rgb, state, ranges)| (rgb.map(col), valid(*state), *ranges));
+        let intensity_in = l.intensity.map(|(f, state)| (col(f), valid(state)));
+        let is_valid = |v: &Option<Vec<bool>>, j: usize| v.as_ref().is_none_or(|v| v[j]);
+
+        let mut points = Vec::with_capacity(n);
+        let mut normals = normal.as_ref().map(|_| Vec::with_capacity(n));
+        let mut colors = color.as_ref().map(|_| Vec::with_capacity(n));
+        let mut intensity = intensity_in.as_ref().map(|_| Vec::with_capacity(n));
+        for j in 0..n {
+            let local = match (&cartesian, &spherical) {
+                (Some((c, state)), _) if is_valid(state, j) => [c[0][j], c[1][j], c[2][j]],
+                (_, Some((s, state))) if is_valid(state, j) => {
+                    let (range, azimuth, elevation) = (s[0][j], s[1][j], s[2][j]);
+                    let horizontal = range * elevation.cos();
+                    [
+                        horizontal * azimuth.cos(),
+                        horizontal * azimuth.sin(),
+                        range * elevation.sin(),
+                    ]
+                }
+                _ => continue,
             };
+            let world = self.world_from_scan.apply(local);
+            if !world.iter().all(|c| c.is_finite()) {
+                continue;
+            }
             points.push([0, 1, 2].map(|a| (world[a] - origin[a]) as f32));
-            if let (Some(out), Some(n)) = (normals.as_mut(), l.normal) {
-                let local = n.map(|f| self.f64(f, i));
+            if let (Some(out), Some(nc)) = (normals.as_mut(), normal.as_ref()) {
+                let local = [nc[0][j], nc[1][j], nc[2][j]];
                 out.push(self.world_from_scan.rotate(local).map(|c| c as f32));
             }
-            if let (Some(out), Some((rgb, state, ranges))) = (colors.as_mut(), l.color.as_ref()) {
+            if let (Some(out), Some((rgb, state, ranges))) = (colors.as_mut(), color.as_ref()) {
                 // A point with an invalid colour still has a position; black keeps
                 // the colour array aligned with the points.
-                out.push(if self.state(*state, i) == 0 {
-                    [0, 1, 2].map(|c| ranges[c].to_u8(self.f64(rgb[c], i)))
+                out.push(if is_valid(state, j) {
+                    [0, 1, 2].map(|c| ranges[c].to_u8(rgb[c][j]))
                 } else {
                     [0, 0, 0]
                 });
             }
-            if let (Some(out), Some((f, state))) = (intensity.as_mut(), l.intensity) {
-                out.push(if self.state(state, i) == 0 {
-                    self.f64(f, i) as f32
-                } else {
-                    0.0
-                });
+            if let (Some(out), Some((v, state))) = (intensity.as_mut(), intensity_in.as_ref()) {
+                out.push(if is_valid(state, j) { v[j] as f32 } else { 0.0 });
             }
         }
         PointChunk {

@@ -31,6 +31,8 @@ pub(super) struct PagedFile {
     file: File,
     page_bytes: u64,
     pages: u64,
+    /// Physical pages of the last read, kept so its memory is reused.
+    scratch: Vec<u8>,
 }
 
 impl PagedFile {
@@ -74,6 +76,7 @@ impl PagedFile {
                 file,
                 page_bytes,
                 pages,
+                scratch: Vec::new(),
             },
             header,
         ))
@@ -112,10 +115,27 @@ impl PagedFile {
             })?;
         let data = self.data_bytes();
         let (first_page, last_page) = (start / data, (end - 1) / data);
-        let mut pages = vec![0u8; ((last_page - first_page + 1) * self.page_bytes) as usize];
+        let mut pages = std::mem::take(&mut self.scratch);
+        pages.resize(((last_page - first_page + 1) * self.page_bytes) as usize, 0);
+        let result = self.check_and_copy(&mut pages, first_page, start, end, out);
+        self.scratch = pages;
+        result
+    }
+
+    /// [`PagedFile::read_logical`] once the range is known to lie in the file.
+    fn check_and_copy(
+        &mut self,
+        pages: &mut [u8],
+        first_page: u64,
+        start: u64,
+        end: u64,
+        out: &mut Vec<u8>,
+    ) -> Result<(), String> {
+        let data = self.data_bytes();
+        let last_page = (end - 1) / data;
         self.file
             .seek(SeekFrom::Start(first_page * self.page_bytes))
-            .and_then(|_| self.file.read_exact(&mut pages))
+            .and_then(|_| self.file.read_exact(pages))
             .map_err(|e| format!("cannot read pages {first_page}..={last_page}: {e}"))?;
         let page_bytes = self.page_bytes as usize;
         if let Some((k, expected, actual)) = pages
@@ -136,7 +156,7 @@ impl PagedFile {
                 u32::from_be_bytes(actual)
             ));
         }
-        out.reserve(len as usize);
+        out.reserve((end - start) as usize);
         let mut at = start;
         while at < end {
             let page = at / data;
@@ -150,8 +170,38 @@ impl PagedFile {
     }
 }
 
-/// CRC-32C (Castagnoli), slicing by 8.
+/// CRC-32C (Castagnoli): the CPU's instruction where it has one (SSE 4.2 on
+/// x86-64, about 5× faster), else slicing by 8.
 pub(super) fn crc32c(bytes: &[u8]) -> u32 {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("sse4.2") {
+        // SAFETY: the CPU was just found to support SSE 4.2, the only
+        // requirement of `crc32c_sse42`.
+        return unsafe { crc32c_sse42(bytes) };
+    }
+    crc32c_table(bytes)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "sse4.2")]
+fn crc32c_sse42(bytes: &[u8]) -> u32 {
+    use std::arch::x86_64::{_mm_crc32_u64, _mm_crc32_u8};
+    let mut crc = u64::from(!0u32);
+    let mut words = bytes.chunks_exact(8);
+    for w in &mut words {
+        let mut b = [0u8; 8];
+        b.copy_from_slice(w);
+        crc = _mm_crc32_u64(crc, u64::from_le_bytes(b));
+    }
+    let mut crc = crc as u32;
+    for &b in words.remainder() {
+        crc = _mm_crc32_u8(crc, b);
+    }
+    !crc
+}
+
+/// CRC-32C in portable code, slicing by 8.
+fn crc32c_table(bytes: &[u8]) -> u32 {
     let t = &CRC_TABLES;
     let mut crc = !0u32;
     let mut words = bytes.chunks_exact(8);
@@ -214,5 +264,6 @@ mod tests {
             CRC_TABLES[0][((crc ^ u32::from(b)) & 0xff) as usize] ^ (crc >> 8)
         });
         assert_eq!(crc32c(&long), !bytewise);
+        assert_eq!(crc32c_table(&long), !bytewise);
     }
 }
