@@ -256,7 +256,7 @@ impl Window<'_> {
         let column = self.layout.columns[field];
         let first_bit = stream.bit_pos + range.start * stream.bits;
         let aligned = |width: u64| {
-            (stream.bits == width && first_bit % 8 == 0)
+            (stream.bits == width && first_bit.is_multiple_of(8))
                 .then(|| stream.bytes.get((first_bit / 8) as usize..))
                 .flatten()
                 .filter(|b| b.len() as u64 >= n as u64 * width / 8)

@@ -65,7 +65,7 @@ impl PagedFile {
                 "header gives an impossible page size of {page_bytes} bytes"
             ));
         }
-        if file_len_bytes % page_bytes != 0 {
+        if !file_len_bytes.is_multiple_of(page_bytes) {
             return Err(format!(
                 "file is truncated: its {file_len_bytes} bytes are not a whole number of {page_bytes}-byte pages"
             ));

@@ -169,7 +169,7 @@ impl Section {
             ));
         }
         let len = usize::from(u16::from_le_bytes([rest[2], rest[3]])) + 1;
-        if len % 4 != 0 {
+        if !len.is_multiple_of(4) {
             return Err(format!("packet length {len} is not a multiple of 4"));
         }
         if len > rest.len() {
