@@ -11,6 +11,7 @@
 //! Every page read checks the page CRC: a corrupt page is an error, never
 //! silently wrong points.
 
+mod color;
 mod decode;
 mod paged;
 mod reader;

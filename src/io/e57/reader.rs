@@ -310,7 +310,7 @@ fn field_name(name: &RecordName) -> &str {
 
 #[cfg(test)]
 mod tests {
-    use super::super::decode::ValueRange;
+    use super::super::color::ValueRange;
     use e57::{RecordDataType, RecordValue};
 
     #[test]
