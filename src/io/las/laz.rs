@@ -29,7 +29,7 @@ const MAX_POINTS_PER_CHUNK_FLOOR: u64 = 1 << 22;
 const MAX_POINTS_PER_BYTE: u64 = 256;
 
 /// Compressed chunks read and decompressed per batch, per thread.
-const CHUNKS_PER_THREAD: usize = 2;
+const CHUNKS_PER_THREAD: usize = 4;
 
 /// LASzip compressors, from the first `u16` of the laszip VLR.
 const POINT_WISE_CHUNKED: u16 = 2;
@@ -117,9 +117,7 @@ pub(super) fn read(
                 ),
             )
         })?;
-        for bytes in &raw {
-            records += batch.push_records(bytes)?;
-        }
+        records += batch.push_record_groups(&raw)?;
     }
     Ok(records)
 }

@@ -27,6 +27,8 @@ use std::fs::File;
 use std::io::{BufReader, Read, Seek, SeekFrom};
 use std::path::Path;
 
+use rayon::prelude::*;
+
 use self::records::RecordLayout;
 use super::chunks::{ChunkedFile, CloudBuilder, PointChunk, DEFAULT_CHUNK_POINTS};
 use super::{CloudFile, Error, Result};
@@ -174,6 +176,23 @@ impl Batch<'_> {
         };
         let chunks = self.layout.decode(bytes, origin, self.chunk_points);
         self.deliver(chunks)
+    }
+
+    /// [`Batch::push_records`] for several buffers (LAZ chunks), decoded in parallel.
+    fn push_record_groups(&mut self, groups: &[Vec<u8>]) -> Result<u64> {
+        let Some(origin) = groups.iter().find_map(|g| self.origin(g)) else {
+            return Ok(0);
+        };
+        let (layout, chunk_points) = (self.layout, self.chunk_points);
+        let decoded: Vec<Vec<PointChunk>> = groups
+            .par_iter()
+            .map(|g| layout.decode(g, origin, chunk_points))
+            .collect();
+        let mut n = 0;
+        for chunks in decoded {
+            n += self.deliver(chunks)?;
+        }
+        Ok(n)
     }
 
     fn origin(&mut self, bytes: &[u8]) -> Option<[i32; 3]> {
