@@ -28,6 +28,10 @@ use crate::io::{CloudFile, Error, Result};
 /// confirm a scan's claimed record count.
 const MAX_RESERVE_POINTS: u64 = 1 << 20;
 
+/// Points decoded at a time, whatever the window holds (fields whose values are
+/// all equal take no bytes, so the bytes alone do not bound a window).
+const MAX_WINDOW_POINTS: u64 = 1 << 21;
+
 /// Reads all scans of an E57 file, each transformed by its pose into the file's
 /// common frame.
 ///
@@ -139,7 +143,8 @@ fn read_inner(
         reserve += scan.records;
         plans.push((label, layout, pose));
     }
-    on_claim(reserve.min(paged.logical_len()) as usize);
+    // Never more room than the file's bytes would fill as f32 positions.
+    on_claim(reserve.min(paged.logical_len() / 12) as usize);
 
     let stations: Vec<Station> = plans
         .iter()
@@ -223,7 +228,8 @@ impl ScanRead<'_> {
                 .map(BitStream::available)
                 .min()
                 .unwrap_or(u64::MAX)
-                .min(self.claimed - read);
+                .min(self.claimed - read)
+                .min(MAX_WINDOW_POINTS);
             if n > 0 {
                 self.decode(&section.streams, n, origin, on_chunk)
                     .map_err(|e| (read, e.to_string()))?;

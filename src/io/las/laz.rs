@@ -21,12 +21,12 @@ use super::records::RecordLayout;
 use super::{contain_panic, Batch};
 use crate::io::{Error, Result};
 
-/// Points a single chunk may claim whatever its size; beyond this a chunk must
-/// hold at least one compressed byte per [`MAX_POINTS_PER_BYTE`] points, so a
-/// lying table cannot make a small file allocate gigabytes. (LASzip writes
-/// 50 000-point chunks; nothing real comes near either bound.)
-const MAX_POINTS_PER_CHUNK_FLOOR: u64 = 1 << 22;
-const MAX_POINTS_PER_BYTE: u64 = 256;
+/// Decompressed bytes a single chunk may claim whatever its size; beyond this a
+/// chunk may expand at most [`MAX_EXPANSION`] times, so a lying table cannot make
+/// a small file allocate gigabytes. (LASzip writes 50 000-point chunks of a few
+/// MB that compress 5–10 times; nothing real comes near either bound.)
+const MAX_CHUNK_BYTES_FLOOR: u64 = 64 << 20;
+const MAX_EXPANSION: u64 = 4096;
 
 /// Compressed chunks read and decompressed per batch, per thread.
 const CHUNKS_PER_THREAD: usize = 4;
@@ -219,8 +219,8 @@ fn chunk_table(
                 entry.byte_count
             )));
         }
-        let max_points = MAX_POINTS_PER_CHUNK_FLOOR.max(entry.byte_count * MAX_POINTS_PER_BYTE);
-        if entry.point_count > max_points {
+        let max_bytes = MAX_CHUNK_BYTES_FLOOR.max(entry.byte_count.saturating_mul(MAX_EXPANSION));
+        if entry.point_count.saturating_mul(vlr.items_size()) > max_bytes {
             return Err(bad(format!(
                 "LAZ chunk {k} claims {} points in {} bytes",
                 entry.point_count, entry.byte_count
