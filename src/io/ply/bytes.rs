@@ -39,7 +39,9 @@ pub(crate) fn load(path: &Path) -> Result<FileBytes> {
         // it (the access would fault); the daemon only reads scans whose size
         // has settled (DESIGN.md, inbox), and a mapped read of large scans
         // avoids copying hundreds of megabytes.
-        if let Ok(map) = unsafe { memmap2::Mmap::map(&file) } {
+        // `populate` maps the whole file in one call instead of one page fault
+        // per 4 KiB page as the decoder walks it (about a third of a read).
+        if let Ok(map) = unsafe { memmap2::MmapOptions::new().populate().map(&file) } {
             return Ok(FileBytes::Mapped(map));
         }
     }
