@@ -161,6 +161,8 @@ pub(crate) struct CloudBuilder {
     cloud: PointCloud,
     chunks: usize,
     colors16: Option<Vec<[u16; 3]>>,
+    /// Largest 16-bit channel value seen, to choose the colour depth at the end.
+    max_channel16: u16,
     /// Index range per station index, as chunks arrive.
     station_ranges: Vec<Option<Range<usize>>>,
 }
@@ -204,6 +206,10 @@ impl CloudBuilder {
             Some(Colors::Rgb16(c)) => {
                 extend(&mut self.colors16, Some(c), n);
                 self.cloud.colors = None;
+                self.max_channel16 = c
+                    .iter()
+                    .flatten()
+                    .fold(self.max_channel16, |m, &v| m.max(v));
             }
             None => {
                 self.cloud.colors = None;
@@ -223,7 +229,7 @@ impl CloudBuilder {
     /// The cloud, with one [`SensorOrigin`] per station (in file order).
     pub(crate) fn finish(mut self, stations: &[Station]) -> PointCloud {
         if let Some(rgb16) = self.colors16.take() {
-            self.cloud.colors = Some(colors_to_8bit(&rgb16));
+            self.cloud.colors = Some(shift_to_8bit(&rgb16, self.max_channel16 > 255));
         }
         let mut cursor = 0;
         self.cloud.sensor_origins = stations
@@ -262,8 +268,12 @@ fn extend<T: Copy>(all: &mut Option<Vec<T>>, part: Option<&[T]>, n: usize) {
 
 /// LAS colours are 16 bit by spec, but files written by 8-bit tools hold 0–255;
 /// treat the whole file as 8 bit unless some channel value says otherwise.
-pub(crate) fn colors_to_8bit(rgb16: &[[u16; 3]]) -> Vec<[u8; 3]> {
-    let is_16_bit = rgb16.iter().flatten().any(|&c| c > 255);
+#[cfg(test)]
+fn colors_to_8bit(rgb16: &[[u16; 3]]) -> Vec<[u8; 3]> {
+    shift_to_8bit(rgb16, rgb16.iter().flatten().any(|&c| c > 255))
+}
+
+fn shift_to_8bit(rgb16: &[[u16; 3]], is_16_bit: bool) -> Vec<[u8; 3]> {
     let shift = if is_16_bit { 8 } else { 0 };
     rgb16
         .iter()

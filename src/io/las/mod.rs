@@ -218,31 +218,34 @@ fn read_plain(path: &Path, data_offset: u64, claimed: u64, batch: &mut Batch<'_>
     file.seek(SeekFrom::Start(data_offset))
         .map_err(|e| Error::io(path, e))?;
     let record_len = batch.layout.record_len;
-    let mut read_batch = |done: u64| -> Result<Vec<u8>> {
+    // Two buffers, swapped: one decodes while the other fills, and neither is
+    // allocated (and faulted in) again per batch.
+    let mut read_batch = |done: u64, bytes: &mut Vec<u8>| -> Result<()> {
         let n = (claimed - done).min(BATCH_POINTS as u64) as usize;
-        let mut bytes = vec![0u8; n * record_len];
-        file.read_exact(&mut bytes).map_err(|e| {
+        bytes.resize(n * record_len, 0);
+        file.read_exact(bytes).map_err(|e| {
             Error::format(
                 path,
                 format!("point data ends or is corrupt after {done} of the {claimed} points the header claims: {e}"),
             )
-        })?;
-        Ok(bytes)
+        })
     };
     let mut done = 0u64;
-    let mut current = read_batch(0)?;
+    let (mut current, mut next) = (Vec::new(), Vec::new());
+    read_batch(0, &mut current)?;
     while !current.is_empty() {
         let Some(origin) = batch.origin(&current) else {
             break;
         };
         let next_start = done + (current.len() / record_len) as u64;
         let (layout, chunk_points) = (batch.layout, batch.chunk_points);
-        let (chunks, next) = rayon::join(
+        let (chunks, filled) = rayon::join(
             || layout.decode(&current, origin, chunk_points),
-            || read_batch(next_start),
+            || read_batch(next_start, &mut next),
         );
         done += batch.deliver(chunks)?;
-        current = next?;
+        filled?;
+        std::mem::swap(&mut current, &mut next);
     }
     Ok(done)
 }

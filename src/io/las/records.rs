@@ -79,13 +79,17 @@ impl RecordLayout {
         let mut points = Vec::with_capacity(n);
         let mut intensity = Vec::with_capacity(n);
         let mut colors = self.color_at.map(|_| Vec::with_capacity(n));
+        let [sx, sy, sz] = self.scale;
+        let [ox, oy, oz] = origin_raw.map(i64::from);
         for r in records {
             // The difference is exact in i64 even across the whole i32 range; the
             // product is the only rounding before the final f32 one.
-            points.push([0, 1, 2].map(|a| {
-                ((i64::from(i32_at(r, 4 * a)) - i64::from(origin_raw[a])) as f64 * self.scale[a])
-                    as f32
-            }));
+            let d = |at: usize, o: i64| (i64::from(i32_at(r, at)) - o) as f64;
+            points.push([
+                (d(0, ox) * sx) as f32,
+                (d(4, oy) * sy) as f32,
+                (d(8, oz) * sz) as f32,
+            ]);
             intensity.push(f32::from(u16_at(r, 12)));
             if let (Some(out), Some(c)) = (colors.as_mut(), self.color_at) {
                 out.push([u16_at(r, c), u16_at(r, c + 2), u16_at(r, c + 4)]);
@@ -103,12 +107,12 @@ impl RecordLayout {
 }
 
 /// Callers slice whole records whose length [`RecordLayout::of`] checked covers `at + 4`.
+#[inline(always)]
 fn i32_at(r: &[u8], at: usize) -> i32 {
-    let mut b = [0u8; 4];
-    b.copy_from_slice(&r[at..at + 4]);
-    i32::from_le_bytes(b)
+    i32::from_le_bytes([r[at], r[at + 1], r[at + 2], r[at + 3]])
 }
 
+#[inline(always)]
 fn u16_at(r: &[u8], at: usize) -> u16 {
     u16::from_le_bytes([r[at], r[at + 1]])
 }
