@@ -16,7 +16,8 @@
 //!
 //! Files go to a fresh folder under `target/` and are deleted at the end, unless
 //! `READ_BENCH_DIR` names a folder: then they are kept and reused by later runs.
-//! `SCAN2TWIN_BIN` times another `scan2twin` binary for the whole-process figure.
+//! `SCAN2TWIN_BIN` times another `scan2twin` binary for the whole-process figure;
+//! `READ_BENCH_FORMATS=las,laz` (of `e57`, `las`, `laz`, `ply`) times only those.
 //!
 //! A benchmark prints figures; it does not assert them.
 
@@ -60,8 +61,11 @@ fn main() {
     println!("|---|---|---|---|---|---|---|---|---|");
     for millions in sizes_m {
         let files = write_files(&dir, millions);
+        let only = std::env::var("READ_BENCH_FORMATS").unwrap_or_default();
         for (kind, path) in files {
-            bench_one(kind, &path, &bin);
+            if only.is_empty() || only.split(',').any(|f| f.trim() == kind.peer().0) {
+                bench_one(kind, &path, &bin);
+            }
         }
     }
     if keep.is_none() {

@@ -651,7 +651,9 @@ fn e57_write_of_an_empty_cloud_reads_back_empty() {
 /// the whole-file read, in bounded chunks that never mix stations.
 #[test]
 fn chunked_reads_give_the_whole_file_read() {
-    let written = scratch("chunks-two-stations.e57");
+    // Its own folder: a `Scratch` removes the shared one when it is the last out.
+    let dir = tempfile::tempdir().expect("dir");
+    let written = dir.path().join("two-stations.e57");
     e57io::write(&written, &two_station_cloud()).unwrap_or_else(|e| panic!("{e}"));
     for path in [
         scan("las/autzen.las"),
@@ -659,7 +661,7 @@ fn chunked_reads_give_the_whole_file_read() {
         scan("las/32-1-472-150-76.laz"),
         scan("e57/pumpAVisualReferenceImage.e57"),
         scan("e57/testWithNormals.e57"),
-        written.0.clone(),
+        written.clone(),
     ] {
         let whole = io::read_cloud(&path).unwrap_or_else(|e| panic!("{e}"));
         let mut chunks = Vec::new();

@@ -86,6 +86,9 @@ pub(super) fn read(
     let per_batch = CHUNKS_PER_THREAD * rayon::current_num_threads().max(1);
     let mut records = 0u64;
     let mut compressed = Vec::new();
+    // Batch k is handed over (decoded, copied to the caller) on this thread
+    // while batch k + 1 decompresses on the others.
+    let mut ready: Vec<Vec<u8>> = Vec::new();
     for group in chunks.chunks(per_batch) {
         let (Some(first), Some(last)) = (group.first(), group.last()) else {
             continue;
@@ -98,18 +101,19 @@ pub(super) fn read(
             .map_err(|e| {
                 Error::format(path, format!("LAZ chunk data at byte offset {start}: {e}"))
             })?;
-        let raw: Vec<Vec<u8>> = contain_panic(path, || {
-            group
-                .par_iter()
-                .map(|c| {
-                    let at = (c.offset_bytes - start) as usize;
-                    let bytes = &compressed[at..at + c.entry.byte_count as usize];
-                    let mut out = vec![0u8; c.entry.point_count as usize * layout.record_len];
-                    laz::par_decompress(bytes, &mut out, &vlr, &[c.entry]).map(|()| out)
-                })
-                .collect::<laz::Result<Vec<_>>>()
-        })?
-        .map_err(|e| {
+        let mut next = None;
+        let mut delivered = Ok(0);
+        contain_panic(path, || {
+            rayon::in_place_scope(|scope| {
+                let (compressed, vlr, next) = (&compressed, &vlr, &mut next);
+                scope.spawn(move |_| {
+                    *next = Some(decompress(group, start, compressed, vlr, layout.record_len));
+                });
+                delivered = batch.push_record_groups(&ready);
+            })
+        })?;
+        records += delivered?;
+        ready = next.unwrap_or_else(|| Ok(Vec::new())).map_err(|e| {
             Error::format(
                 path,
                 format!(
@@ -117,9 +121,29 @@ pub(super) fn read(
                 ),
             )
         })?;
-        records += batch.push_record_groups(&raw)?;
     }
+    records += batch.push_record_groups(&ready)?;
     Ok(records)
+}
+
+/// Decompresses a group of chunks whose bytes start at file offset `start` in
+/// `compressed`, one chunk per rayon task.
+fn decompress(
+    group: &[Chunk],
+    start: u64,
+    compressed: &[u8],
+    vlr: &LazVlr,
+    record_len: usize,
+) -> laz::Result<Vec<Vec<u8>>> {
+    group
+        .par_iter()
+        .map(|c| {
+            let at = (c.offset_bytes - start) as usize;
+            let bytes = &compressed[at..at + c.entry.byte_count as usize];
+            let mut out = vec![0u8; c.entry.point_count as usize * record_len];
+            laz::par_decompress(bytes, &mut out, vlr, &[c.entry]).map(|()| out)
+        })
+        .collect()
 }
 
 /// Where the chunk table starts: the `i64` at the start of the point data, or
