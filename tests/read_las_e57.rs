@@ -18,13 +18,17 @@ fn scan(rel: &str) -> PathBuf {
     common::data(&format!("scans/{rel}"))
 }
 
-/// A scratch file unique to this test process, deleted when dropped.
+/// A scratch file unique to this test process, deleted when dropped. Each gets
+/// its own folder: with one shared folder, a test dropping the last file removed
+/// it while another test was about to write into it.
 struct Scratch(PathBuf);
 
 impl Scratch {
     fn new(name: &str) -> Scratch {
-        let dir =
-            std::env::temp_dir().join(format!("scan2twin-read_las_e57-{}", std::process::id()));
+        let dir = std::env::temp_dir().join(format!(
+            "scan2twin-read_las_e57-{}-{name}",
+            std::process::id()
+        ));
         std::fs::create_dir_all(&dir).expect("create scratch dir");
         Scratch(dir.join(name))
     }
@@ -46,7 +50,6 @@ impl AsRef<Path> for Scratch {
 impl Drop for Scratch {
     fn drop(&mut self) {
         let _ = std::fs::remove_file(&self.0);
-        // Succeeds only for the last file out, while other tests still use the dir.
         if let Some(dir) = self.0.parent() {
             let _ = std::fs::remove_dir(dir);
         }
