@@ -18,31 +18,41 @@ fn scan(rel: &str) -> PathBuf {
     common::data(&format!("scans/{rel}"))
 }
 
-/// A scratch file in a folder of its own (tests run in parallel: a shared
-/// folder one test removes would vanish under another), deleted when dropped.
-struct Scratch(#[allow(dead_code)] tempfile::TempDir, PathBuf);
+/// A scratch file unique to this test process, deleted when dropped. Each gets
+/// its own folder: with one shared folder, a test dropping the last file removed
+/// it while another test was about to write into it.
+struct Scratch(PathBuf);
 
 impl Scratch {
     fn new(name: &str) -> Scratch {
-        let dir = tempfile::Builder::new()
-            .prefix("scan2twin-read_las_e57-")
-            .tempdir()
-            .expect("create scratch dir");
-        let path = dir.path().join(name);
-        Scratch(dir, path)
+        let dir = std::env::temp_dir().join(format!(
+            "scan2twin-read_las_e57-{}-{name}",
+            std::process::id()
+        ));
+        std::fs::create_dir_all(&dir).expect("create scratch dir");
+        Scratch(dir.join(name))
     }
 }
 
 impl std::ops::Deref for Scratch {
     type Target = Path;
     fn deref(&self) -> &Path {
-        &self.1
+        &self.0
     }
 }
 
 impl AsRef<Path> for Scratch {
     fn as_ref(&self) -> &Path {
-        &self.1
+        &self.0
+    }
+}
+
+impl Drop for Scratch {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_file(&self.0);
+        if let Some(dir) = self.0.parent() {
+            let _ = std::fs::remove_dir(dir);
+        }
     }
 }
 
@@ -636,4 +646,68 @@ fn e57_write_of_an_empty_cloud_reads_back_empty() {
     let back = e57io::read(&path).unwrap_or_else(|e| panic!("{e}"));
     assert!(back.cloud.is_empty());
     assert_eq!(back.records, 0);
+}
+
+// ------------------------------------------------------------- chunked reads
+
+/// The chunked readers deliver exactly the points, attributes and stations of
+/// the whole-file read, in bounded chunks that never mix stations.
+#[test]
+fn chunked_reads_give_the_whole_file_read() {
+    // Its own folder: a `Scratch` removes the shared one when it is the last out.
+    let dir = tempfile::tempdir().expect("dir");
+    let written = dir.path().join("two-stations.e57");
+    e57io::write(&written, &two_station_cloud()).unwrap_or_else(|e| panic!("{e}"));
+    for path in [
+        scan("las/autzen.las"),
+        scan("las/point-time-color.laz"),
+        scan("las/32-1-472-150-76.laz"),
+        scan("e57/pumpAVisualReferenceImage.e57"),
+        scan("e57/testWithNormals.e57"),
+        written.clone(),
+    ] {
+        let whole = io::read_cloud(&path).unwrap_or_else(|e| panic!("{e}"));
+        let mut chunks = Vec::new();
+        let info = io::read_chunks(&path, 100, &mut |c| {
+            chunks.push(c);
+            Ok(())
+        })
+        .unwrap_or_else(|e| panic!("{e}"));
+        let name = path.display();
+        assert_eq!(info.records, whole.records, "{name}");
+        assert_eq!(info.format, whole.format, "{name}");
+        assert!(
+            chunks
+                .iter()
+                .all(|c| !c.points.is_empty() && c.points.len() <= 100),
+            "{name}"
+        );
+        let points: Vec<[f64; 3]> = chunks
+            .iter()
+            .flat_map(|c| {
+                c.points
+                    .iter()
+                    .map(|p| [0, 1, 2].map(|a| c.origin[a] + f64::from(p[a])))
+            })
+            .collect();
+        assert_eq!(points.len(), whole.cloud.len(), "{name}");
+        for (i, p) in points.iter().enumerate() {
+            let w = whole.cloud.world(i);
+            assert!(
+                (0..3).all(|a| (p[a] - w[a]).abs() < 1e-9),
+                "{name} point {i}"
+            );
+        }
+        assert_eq!(
+            info.stations.len(),
+            whole.cloud.sensor_origins.len(),
+            "{name}"
+        );
+        for c in &chunks {
+            if let Some(s) = c.station {
+                let range = &whole.cloud.sensor_origins[s].points;
+                assert!(!range.is_empty(), "{name}: a chunk of an empty station");
+            }
+        }
+    }
 }
