@@ -246,3 +246,39 @@ fn an_unknown_forced_model_and_duplicate_region_ids_are_refused() {
         .expect("run");
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
 }
+
+/// `info SCAN | head` ends quietly when the reader goes away first (as `cat`
+/// does): no panic about a broken pipe, no error message.
+#[test]
+fn a_reader_that_goes_away_ends_the_output_quietly() {
+    let dir = tempfile::tempdir().unwrap();
+    let scan = common::data("scans/stanford_bunny/bun000.ply");
+    for _ in 0..3 {
+        let mut child = bin(dir.path())
+            .arg("info")
+            .arg(&scan)
+            .stdout(std::process::Stdio::piped())
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .unwrap();
+        // The reader is gone before the scan is read and described.
+        drop(child.stdout.take());
+        let out = child.wait_with_output().unwrap();
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert!(
+            !stderr.contains("panicked") && !stderr.contains("Broken pipe"),
+            "{stderr}"
+        );
+        use std::os::unix::process::ExitStatusExt;
+        assert!(
+            out.status.success() || out.status.signal() == Some(libc_sigpipe()),
+            "{:?}",
+            out.status
+        );
+    }
+}
+
+/// SIGPIPE's number on Linux.
+fn libc_sigpipe() -> i32 {
+    13
+}

@@ -88,6 +88,9 @@ pub fn run() -> i32 {
     };
     // A daemon's log is its operators' view of it: info by default.
     let serving = matches!(cli.command, Command::Serve(_));
+    if !serving {
+        quiet_broken_pipe();
+    }
     init_logging(cli.verbose + u8::from(serving), cli.quiet, cli.log_format);
     let settings = match scan2twin::config::Settings::load(cli.config.as_deref()) {
         Ok(s) => s,
@@ -113,6 +116,19 @@ pub fn run() -> i32 {
             eprintln!("error: {}", report(&err));
             exit_code(&err)
         }
+    }
+}
+
+/// A one-shot command whose output is piped into `head` ends when the reader
+/// goes away, as `cat` does, instead of panicking in `println!`: the Rust
+/// runtime ignores SIGPIPE, and this restores the default. The daemon keeps
+/// ignoring it (a client that hangs up must not stop the service).
+fn quiet_broken_pipe() {
+    #[cfg(unix)]
+    // SAFETY: setting a signal's disposition to its default before any thread
+    // that could be writing to a pipe is started; no handler is installed.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
     }
 }
 
