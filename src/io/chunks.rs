@@ -167,6 +167,32 @@ pub(crate) struct CloudBuilder {
     station_ranges: Vec<Option<Range<usize>>>,
 }
 
+/// A whole cloud from a chunked reader: `read` is told where to report how
+/// many points are worth reserving and where to hand each chunk; every chunk
+/// is collected, the stations come from the file's [`ChunkedFile`]. The one
+/// whole-file read of every chunked format.
+pub(crate) fn collect(
+    read: impl FnOnce(
+        &mut dyn FnMut(usize),
+        &mut dyn FnMut(PointChunk) -> Result<()>,
+    ) -> Result<ChunkedFile>,
+) -> Result<CloudFile> {
+    let builder = std::cell::RefCell::new(CloudBuilder::default());
+    let info = read(
+        &mut |claimed| builder.borrow_mut().reserve(claimed),
+        &mut |chunk| {
+            builder.borrow_mut().push(chunk);
+            Ok(())
+        },
+    )?;
+    Ok(CloudFile {
+        cloud: builder.into_inner().finish(&info.stations),
+        format: info.format,
+        fields: info.fields,
+        records: info.records,
+    })
+}
+
 impl CloudBuilder {
     /// Reserves room for `points` more (the caller bounds the claim by the file size).
     pub(crate) fn reserve(&mut self, points: usize) {

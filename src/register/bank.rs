@@ -96,6 +96,11 @@ impl ModelEntry {
     pub fn diagonal_m(&self) -> f64 {
         (self.length_m.powi(2) + self.width_m.powi(2) + self.height_m.powi(2)).sqrt()
     }
+
+    /// Centre of the model's box in its own frame, metres.
+    pub fn box_centre_m(&self) -> [f64; 3] {
+        std::array::from_fn(|k| 0.5 * (self.min[k] + self.max[k]))
+    }
 }
 
 /// Voxel sizes of a coarse-to-fine schedule, chosen by object size so that a
@@ -288,7 +293,7 @@ impl ModelBank {
         let model = self
             .prepared(index, Levels::for_size(entry.diagonal_m()))
             .ok()?;
-        let centre = std::array::from_fn(|k| 0.5 * (entry.min[k] + entry.max[k]));
+        let centre = entry.box_centre_m();
         let tolerance_m = (0.01 * entry.diagonal_m()).clamp(0.005, 0.02);
         let found = super::symmetry::turn_symmetry_deg(
             &model.pyramid.levels[1],

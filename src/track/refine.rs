@@ -19,6 +19,7 @@ use crate::register::prepared::{PrepareParams, Pyramid};
 use crate::register::refine::{refine_pose, scaled_score, typical_spacing_m, Step};
 use crate::register::region::{prepare_region, RegionParams};
 use crate::register::score::{fit, Fit};
+use crate::register::symmetry::surface_motion_m;
 
 /// What re-registering one facility from its last pose gave.
 #[derive(Debug, Clone, PartialEq)]
@@ -67,8 +68,6 @@ pub fn world_box(entry: &ModelEntry, world_from_model: &Pose) -> Aabb {
         max: out_hi,
     }
 }
-
-pub(crate) use crate::register::symmetry::surface_motion_m;
 
 /// Re-registers `placement` from its last pose.
 pub fn refine(

@@ -6,7 +6,8 @@ use crate::layout::{Layout, Placement, ScanRef, Status};
 use crate::register::bank::{Levels, ModelBank, ModelEntry};
 use crate::register::layout::to_layout;
 
-use super::{refine, TrackParams};
+use super::TrackParams;
+use crate::register::symmetry::surface_motion_m;
 
 /// A registration outcome as a placement (its facility id still to be set).
 pub(super) fn placement_of(
@@ -52,8 +53,7 @@ pub(super) fn keep_unmoved_poses(
             continue;
         };
         let delta = before.pose().0.inverse() * p.pose().0;
-        let moved =
-            refine::surface_motion_m(&model.pyramid.levels[1], &model.pyramid.levels[2], &delta);
+        let moved = surface_motion_m(&model.pyramid.levels[1], &model.pyramid.levels[2], &delta);
         if moved < params.same_surface_m {
             // The previous pose exactly as it was written, not re-derived.
             p.world_from_model = before.world_from_model;

@@ -24,8 +24,7 @@ impl Twin {
         let entries = self.bank.entries();
         match entries.iter().position(|e| e.name == p.model) {
             Some(i) => {
-                let e = &entries[i];
-                p.box_centre_m = Some(std::array::from_fn(|k| 0.5 * (e.min[k] + e.max[k])));
+                p.box_centre_m = Some(entries[i].box_centre_m());
                 p.symmetry_deg = self.bank.turn_symmetry_deg(i);
             }
             None => {
@@ -33,6 +32,21 @@ impl Twin {
                 p.symmetry_deg = None;
             }
         }
+    }
+
+    /// The footprint centre (x, y) of a placement: its model's box centre at its
+    /// pose (a dummy's box is centred on its pose). Unlike
+    /// [`Placement::centre_m`] it needs no described shape, so it serves layouts
+    /// from elsewhere too (the simulator's truth).
+    pub fn footprint_centre(&self, p: &Placement) -> [f64; 2] {
+        let centre = self
+            .bank
+            .entries()
+            .iter()
+            .find(|e| e.name == p.model)
+            .map_or([0.0; 3], |e| e.box_centre_m());
+        let w = p.pose().apply(centre);
+        [w[0], w[1]]
     }
 
     /// Prepares every model's pyramids and features at the levels its own size

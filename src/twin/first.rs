@@ -22,7 +22,7 @@ impl Twin {
     /// A first scan: the given regions, or automatic segmentation, each registered.
     pub(super) fn register_first(
         &self,
-        cloud: &crate::cloud::PointCloud,
+        cloud: &PointCloud,
         scan: &ScanInput,
         scan_ref: ScanRef,
         timings: &mut StageTimings,
@@ -155,37 +155,42 @@ fn parts_of_placed(
             ))
         })
         .collect();
+    // One pass over the points: per dummy region, its points and how many of
+    // them each placed box holds.
+    let dummy: Vec<bool> = outcomes
+        .iter()
+        .map(|o| o.verdict == Verdict::Dummy)
+        .collect();
+    if boxes.is_empty() || !dummy.contains(&true) {
+        return Vec::new();
+    }
+    let mut total = vec![0usize; outcomes.len()];
+    let mut inside = vec![vec![0usize; boxes.len()]; outcomes.len()];
+    for (p, &label) in cloud.points.iter().zip(labels) {
+        let k = (label as usize).wrapping_sub(1);
+        if !dummy.get(k).copied().unwrap_or(false) {
+            continue;
+        }
+        total[k] += 1;
+        let w = std::array::from_fn(|a| cloud.origin[a] + p[a] as f64);
+        if let Some(n) = boxes.iter().position(|(_, b)| b.contains(w)) {
+            inside[k][n] += 1;
+        }
+    }
     let mut parts = Vec::new();
     for (k, o) in outcomes.iter().enumerate() {
-        if o.verdict != Verdict::Dummy || boxes.is_empty() {
-            continue;
-        }
-        let label = k as u32 + 1;
-        let (mut total, mut inside) = (0usize, vec![0usize; boxes.len()]);
-        for (p, _) in cloud
-            .points
-            .iter()
-            .zip(labels)
-            .filter(|(_, l)| **l == label)
-        {
-            total += 1;
-            let w = std::array::from_fn(|a| cloud.origin[a] + p[a] as f64);
-            for (n, (_, b)) in boxes.iter().enumerate() {
-                if b.contains(w) {
-                    inside[n] += 1;
-                    break;
-                }
-            }
-        }
-        let Some((n, &most)) = inside.iter().enumerate().max_by_key(|(_, c)| **c) else {
+        let Some((n, &most)) = inside[k].iter().enumerate().max_by_key(|(_, c)| **c) else {
             continue;
         };
-        if total > 0 && most as f64 >= params.explained_share * total as f64 {
+        if !dummy[k] || total[k] == 0 {
+            continue;
+        }
+        if most as f64 >= params.explained_share * total[k] as f64 {
             let owner = &outcomes[boxes[n].0];
             tracing::info!(
                 region = %o.region,
-                points = total,
-                share = most as f64 / total as f64,
+                points = total[k],
+                share = most as f64 / total[k] as f64,
                 part_of = %owner.region,
                 model = owner.candidates.first().map_or("", |c| c.model.as_str()),
                 "a region no model fits lies inside a placed machine's box: a part of it, not a facility"

@@ -171,21 +171,6 @@ impl Twin {
         &self.library_path
     }
 
-    /// The footprint centre (x, y) of a placement: its model's box centre at its
-    /// pose (a dummy's box is centred on its pose).
-    pub fn footprint_centre(&self, p: &crate::layout::Placement) -> [f64; 2] {
-        let centre = self
-            .bank
-            .entries()
-            .iter()
-            .find(|e| e.name == p.model)
-            .map_or([0.0; 3], |e| {
-                std::array::from_fn(|k| 0.5 * (e.min[k] + e.max[k]))
-            });
-        let w = p.pose().apply(centre);
-        [w[0], w[1]]
-    }
-
     /// Registers every region with the library model `name` only (the CLI's
     /// `--model`), first scans and tracking alike. An unknown name is refused.
     pub fn force_model(&mut self, name: &str) -> Result<(), Error> {

@@ -21,7 +21,7 @@ use super::decode::{Column, Layout, Window};
 use super::paged::PagedFile;
 use super::stream::{BitStream, Section};
 use super::Pose;
-use crate::io::chunks::{ChunkedFile, CloudBuilder, PointChunk, Station, DEFAULT_CHUNK_POINTS};
+use crate::io::chunks::{collect, ChunkedFile, PointChunk, Station, DEFAULT_CHUNK_POINTS};
 use crate::io::{CloudFile, Error, Result};
 
 /// Upper bound on the points reserved up front when the file's size cannot
@@ -50,22 +50,7 @@ const MAX_WINDOW_POINTS: u64 = 1 << 21;
 ///
 /// An attribute is kept only if every scan that has points has it.
 pub fn read(path: &Path) -> Result<CloudFile> {
-    let builder = std::cell::RefCell::new(CloudBuilder::default());
-    let info = read_inner(
-        path,
-        DEFAULT_CHUNK_POINTS,
-        &mut |claimed| builder.borrow_mut().reserve(claimed),
-        &mut |chunk| {
-            builder.borrow_mut().push(chunk);
-            Ok(())
-        },
-    )?;
-    Ok(CloudFile {
-        cloud: builder.into_inner().finish(&info.stations),
-        format: info.format,
-        fields: info.fields,
-        records: info.records,
-    })
+    collect(|on_claim, on_chunk| read_inner(path, DEFAULT_CHUNK_POINTS, on_claim, on_chunk))
 }
 
 /// Reads an E57 file chunk by chunk (see [`crate::io::chunks`]): every chunk holds

@@ -30,7 +30,7 @@ use std::path::Path;
 use rayon::prelude::*;
 
 use self::records::RecordLayout;
-use super::chunks::{ChunkedFile, CloudBuilder, PointChunk, DEFAULT_CHUNK_POINTS};
+use super::chunks::{collect, ChunkedFile, PointChunk, DEFAULT_CHUNK_POINTS};
 use super::{CloudFile, Error, Result};
 
 /// Points read per batch: a few chunks per thread, ≈ 9–18 MB of records.
@@ -47,22 +47,7 @@ const MAX_RESERVE_POINTS: u64 = 1 << 24;
 /// writers store 0–255 in them, so channels are shifted down by 8 bits only when some
 /// value exceeds 255. Intensity is kept as stored (no rescaling).
 pub fn read(path: &Path) -> Result<CloudFile> {
-    let builder = std::cell::RefCell::new(CloudBuilder::default());
-    let info = read_inner(
-        path,
-        DEFAULT_CHUNK_POINTS,
-        &mut |claimed| builder.borrow_mut().reserve(claimed),
-        &mut |chunk| {
-            builder.borrow_mut().push(chunk);
-            Ok(())
-        },
-    )?;
-    Ok(CloudFile {
-        cloud: builder.into_inner().finish(&[]),
-        format: info.format,
-        fields: info.fields,
-        records: info.records,
-    })
+    collect(|on_claim, on_chunk| read_inner(path, DEFAULT_CHUNK_POINTS, on_claim, on_chunk))
 }
 
 /// Reads a `.las` or `.laz` file chunk by chunk (see [`super::chunks`]): at most
