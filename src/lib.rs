@@ -30,6 +30,7 @@ pub mod library;
 pub mod mesh;
 pub mod register;
 pub mod rng;
+pub mod scanned;
 pub mod segment;
 pub mod sim;
 pub mod store;

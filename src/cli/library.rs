@@ -1,4 +1,4 @@
-//! `scan2twin library …`: import, list, filter, tag, untag, set attributes,
+//! `scan2twin library …`: import, import from a scan ([`super::from_scan`]), list, filter, tag, untag, set attributes,
 //! export, thumbnail and remove models. `list` and `filter` print a table on a
 //! terminal and JSON with `--json` or when stdout is piped; the others print
 //! JSON (except `export`/`thumbnail`, which write a file). Progress, warnings and
@@ -54,6 +54,10 @@ pub enum LibraryCommand {
         #[arg(required = true, value_name = "PATH")]
         paths: Vec<PathBuf>,
     },
+    /// A machine without CAD becomes a model from its own points in a scan
+    /// (a region's or a dummy facility's box); with --facility the layout's
+    /// placement switches to it. Prints one JSON object.
+    ImportFromScan(super::from_scan::Args),
     /// Every model in service: a table on a terminal, else a JSON array.
     List {
         /// The model library (default: var/library.sqlite, or the config's `library`).
@@ -237,6 +241,7 @@ pub fn run(args: &Args, settings: &Settings) -> Result<()> {
             };
             super::import::run(&db, &request)
         }
+        LibraryCommand::ImportFromScan(args) => super::from_scan::run(args, settings),
         LibraryCommand::List { db, all, json } => {
             let lib = open(db, settings)?;
             let models = if *all { lib.list_all()? } else { lib.list()? };

@@ -6,6 +6,7 @@ mod demo;
 mod diff;
 mod exit;
 mod export;
+mod from_scan;
 mod import;
 mod info;
 mod library;

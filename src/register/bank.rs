@@ -26,6 +26,9 @@ pub struct ModelEntry {
     /// Bounds in the model frame.
     pub min: [f64; 3],
     pub max: [f64; 3],
+    /// A point-cloud model (a scanned object): it shows only the sides it was
+    /// scanned from, so scoring does not count what it never saw against it.
+    pub partial: bool,
 }
 
 impl ModelEntry {
@@ -39,6 +42,7 @@ impl ModelEntry {
             footprint_yaw_deg: r.footprint_yaw_deg,
             min: r.bounds.min,
             max: r.bounds.max,
+            partial: r.triangles == 0,
         }
     }
 }
@@ -92,6 +96,12 @@ impl SampleSource for LibrarySamples {
 }
 
 impl ModelEntry {
+    /// What scoring needs to know of a partial model: its bounds (module doc of
+    /// [`super::score`]); `None` for a mesh.
+    pub fn partial_bounds(&self) -> Option<([f64; 3], [f64; 3])> {
+        self.partial.then_some((self.min, self.max))
+    }
+
     /// Diagonal of the model's box, metres.
     pub fn diagonal_m(&self) -> f64 {
         (self.length_m.powi(2) + self.width_m.powi(2) + self.height_m.powi(2)).sqrt()

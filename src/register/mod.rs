@@ -6,6 +6,7 @@
 //! * [`coarse`]: RANSAC global registration (4-DOF with one-point samples, 6-DOF
 //!   with three-point samples and prerejection) and yaw hypotheses.
 //! * [`pairwise`](fn@pairwise): the two-scan pipeline on [`PointCloud`]s.
+//! * [`scanned_pair`]: a scanned object into another scan of it (no shared points, clutter).
 //! * [`pipeline`]: regions against the model bank ([`bank`]): candidates
 //!   ([`candidates`]), coarse hypotheses, the one pose refinement ([`refine`],
 //!   which tracking runs too) and the score ([`score`]); its [`layout`].
@@ -26,6 +27,7 @@ pub mod pipeline;
 pub mod prepared;
 pub mod refine;
 pub mod region;
+pub mod scanned_pair;
 pub mod score;
 pub mod symmetry;
 

@@ -18,7 +18,7 @@ use super::pipeline::{CandidateFit, RegionOutcome, RegisterParams};
 use super::prepared::{PrepareParams, Pyramid};
 use super::refine::{fine_steps, refine_pose, scaled_score, typical_spacing_m};
 use super::region::RegionCloud;
-use super::score::{decide, fit, Fit};
+use super::score::{decide, fit, Fit, ScoredModel};
 use crate::cloud::Aabb;
 
 /// Where a region lies: its box, the cloud's origin, its index (for seeds).
@@ -136,9 +136,12 @@ pub(super) fn register_one(
         .iter()
         .map(|(_, _, c)| c.best_fitness)
         .fold(0.0, f64::max);
+    // A model asked for (a lost facility's own) is always refined: a scanned
+    // model explains only the sides it was seen from, so its coarse fitness
+    // says little against a complete look-alike's.
     let mut fits: Vec<CandidateFit> = coarse
         .par_iter()
-        .filter(|(_, _, c)| c.best_fitness >= params.refine_share * best_coarse)
+        .filter(|(i, _, c)| c.best_fitness >= params.refine_share * best_coarse || also.contains(i))
         .filter_map(|(i, model, c)| {
             let entry = &bank.entries()[*i];
             let (model_from_region, fit) = fine_pose(rc, &region, model, c, params)?;
@@ -200,10 +203,14 @@ fn fine_pose(
             params.dof,
             &params.schedule,
         );
+        let scored = ScoredModel {
+            fit: fine_m,
+            cover: mid_m,
+            partial_bounds: model.entry.partial_bounds(),
+        };
         let f = fit(
             fine_r,
-            fine_m,
-            mid_m,
+            &scored,
             &pose,
             &rc.stations,
             rc.floor_z,

@@ -65,18 +65,31 @@ impl Fit {
     }
 }
 
+/// A model as scoring sees it.
+#[derive(Debug, Clone, Copy)]
+pub struct ScoredModel<'a> {
+    /// The finest level: region points are explained by it.
+    pub fit: &'a PreparedCloud,
+    /// A coarser level: coverage is a share, it needs no more detail.
+    pub cover: &'a PreparedCloud,
+    /// For a point-cloud model (a scanned object: it only shows the sides it
+    /// was scanned from), its bounds in the model frame: a region point inside
+    /// them that no model point explains lies on a side the model never saw,
+    /// and counts as explained for `fitness` (not for `rmse_m`). `None` for meshes.
+    pub partial_bounds: Option<([f64; 3], [f64; 3])>,
+}
+
 /// Scores `model_from_region`: fitness and RMSE of the region's points against
-/// `model_fit` (the model's finest level), coverage of `model_cover` (a coarser
-/// level: coverage is a share, it needs no more detail) by the region's points.
+/// the model's `fit` level, coverage of its `cover` level by the region's points.
 pub fn fit(
     region: &PreparedCloud,
-    model_fit: &PreparedCloud,
-    model_cover: &PreparedCloud,
+    model: &ScoredModel<'_>,
     model_from_region: &Isometry3<f64>,
     stations: &[[f32; 3]],
     floor_z: f64,
     params: &ScoreParams,
 ) -> Fit {
+    let (model_fit, model_cover) = (model.fit, model.cover);
     // Shares and an RMS are estimated well from a few thousand evenly strided
     // points; scoring every point of a large region would cost more than the ICP.
     let region_points: Vec<[f32; 3]> = region
@@ -95,17 +108,25 @@ pub fn fit(
     }
     let to_model = model_from_region.to_homogeneous();
     let fit_d = params.fit_distance_m as f32;
-    let (n_fit, sq) = region_points
+    let grow = params.fit_distance_m;
+    let inside = |q: &Point3<f64>| {
+        model
+            .partial_bounds
+            .is_some_and(|(lo, hi)| (0..3).all(|k| q[k] >= lo[k] - grow && q[k] <= hi[k] + grow))
+    };
+    let (n_fit, n_unseen, sq) = region_points
         .par_chunks(512)
         .map(|chunk| {
-            let mut n = 0usize;
+            let (mut n, mut n_unseen) = (0usize, 0usize);
             let mut sq = 0.0f64;
             for p in chunk {
                 let q =
                     to_model.transform_point(&Point3::new(p[0] as f64, p[1] as f64, p[2] as f64));
-                if let Some(nb) =
-                    model_tree.nearest_within(&[q.x as f32, q.y as f32, q.z as f32], fit_d)
-                {
+                let near = model_tree.nearest_within(&[q.x as f32, q.y as f32, q.z as f32], fit_d);
+                if near.is_none() && inside(&q) {
+                    n_unseen += 1;
+                }
+                if let Some(nb) = near {
                     // Point-to-plane distance to the nearest sample's tangent plane, so the
                     // sample spacing does not inflate the RMSE.
                     let (s, nrm) = (model_points[nb.index], model_normals[nb.index]);
@@ -116,10 +137,10 @@ pub fn fit(
                     sq += d * d;
                 }
             }
-            (n, sq)
+            (n, n_unseen, sq)
         })
-        .reduce(|| (0, 0.0), |a, b| (a.0 + b.0, a.1 + b.1));
-    let fitness = n_fit as f64 / region_points.len() as f64;
+        .reduce(|| (0, 0, 0.0), |a, b| (a.0 + b.0, a.1 + b.1, a.2 + b.2));
+    let fitness = (n_fit + n_unseen) as f64 / region_points.len() as f64;
     let rmse_m = if n_fit > 0 {
         (sq / n_fit as f64).sqrt()
     } else {

@@ -236,6 +236,7 @@ mod tests {
             footprint_yaw_deg: 0.0,
             min: [-0.5, -0.5, 0.0],
             max: [0.5, 0.5, 1.0],
+            partial: false,
         };
         let mut points = Vec::new();
         for i in 0..=20 {

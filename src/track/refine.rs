@@ -18,7 +18,7 @@ use crate::register::bank::{Levels, ModelBank, ModelEntry};
 use crate::register::prepared::{PrepareParams, Pyramid};
 use crate::register::refine::{refine_pose, scaled_score, typical_spacing_m, Step};
 use crate::register::region::{prepare_region, RegionParams};
-use crate::register::score::{fit, Fit};
+use crate::register::score::{fit, Fit, ScoredModel};
 use crate::register::symmetry::surface_motion_m;
 
 /// What re-registering one facility from its last pose gave.
@@ -176,10 +176,14 @@ pub fn refine_from(
     );
     let spacing_m = typical_spacing_m(fine_r, sched.spacing_sample_points);
     let score_params = scaled_score(&params.register.score, v[2], spacing_m, sched);
+    let scored = ScoredModel {
+        fit: fine_m,
+        cover: mid_m,
+        partial_bounds: model.entry.partial_bounds(),
+    };
     let f = fit(
         fine_r,
-        fine_m,
-        mid_m,
+        &scored,
         &pose,
         &rc.stations,
         rc.floor_z,

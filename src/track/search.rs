@@ -230,10 +230,13 @@ pub fn search_by_hypotheses(
         let e = &bank.entries()[mi];
         for (o, out) in outcomes.iter().enumerate() {
             let [l, w, h] = out.box_extent_m;
+            // A scanned model shows only the sides it was seen from: a view from
+            // elsewhere may measure larger than it.
+            let least = if e.partial { 0.6 } else { 0.85 };
             let plausible = used.get(o) == Some(&false)
                 && out.points >= params.min_new_points
-                && e.length_m >= 0.85 * l - 0.05
-                && e.width_m >= 0.85 * w - 0.05
+                && e.length_m >= least * l - 0.05
+                && e.width_m >= least * w - 0.05
                 && e.height_m >= 0.85 * h - 0.05
                 && e.height_m <= 1.15 * h + 0.1;
             if !plausible {

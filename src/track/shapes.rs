@@ -88,6 +88,7 @@ pub(super) fn shape_of(p: &Placement, bank: &ModelBank) -> Option<(ModelEntry, V
         footprint_yaw_deg: 0.0,
         min: [-0.5 * l, -0.5 * w, 0.0],
         max: [0.5 * l, 0.5 * w, h],
+        partial: false,
     };
     // The box's four sides and top on a 10 cm grid.
     let step = 0.1;

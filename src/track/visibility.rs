@@ -305,6 +305,7 @@ mod tests {
             footprint_yaw_deg: 0.0,
             min: [-0.5, -0.5, 0.0],
             max: [0.5, 0.5, 1.0],
+            partial: false,
         };
         let mut s = Vec::new();
         for i in 0..10 {
