@@ -2,9 +2,10 @@
 //! by a margin), less the floor it stands on, stray returns and the parts of
 //! neighbours that reach into the box.
 //!
-//! The floor is the horizontal plane with most points in a band at the box's
-//! base, searched over the box grown by [`CutParams::floor_ring_m`] so that the
-//! floor around the machine decides it even where the machine hides its own;
+//! The floor is the lowest dense horizontal level in the box grown by
+//! [`CutParams::floor_ring_m`] (from a little below the box's base to its top),
+//! so that the floor around the machine decides it even where the machine
+//! hides its own, and a box placed too low or too high still finds it;
 //! points up to [`CutParams::floor_clearance_m`] above it go. What is left is
 //! split into connected parts on a voxel grid ([`CutParams::link_m`]): the
 //! largest part is the machine; another part stays when it is large enough
@@ -26,7 +27,7 @@ pub struct CutParams {
     pub margin_m: f64,
     /// The floor is searched within the box grown by this in x and y. Default 0.5.
     pub floor_ring_m: f64,
-    /// ... and in a band this high about the box's base. Default 0.3.
+    /// ... from this far below the box's base up to its top. Default 0.5.
     pub floor_band_m: f64,
     /// Points up to this above the floor are floor. Default 0.02.
     pub floor_clearance_m: f64,
@@ -45,7 +46,7 @@ impl Default for CutParams {
         CutParams {
             margin_m: 0.05,
             floor_ring_m: 0.5,
-            floor_band_m: 0.3,
+            floor_band_m: 0.5,
             floor_clearance_m: 0.02,
             link_m: 0.05,
             stray_points: 30,
@@ -123,7 +124,11 @@ pub fn cut(cloud: &PointCloud, cut_box: &CutBox, params: &CutParams) -> Result<C
     let mut band: Vec<[f32; 3]> = Vec::new();
     for i in 0..cloud.len() {
         let p = box_from_world.apply(cloud.world(i));
-        if p[0].abs() <= hx + ring && p[1].abs() <= hy + ring && p[2].abs() <= params.floor_band_m {
+        if p[0].abs() <= hx + ring
+            && p[1].abs() <= hy + ring
+            && p[2] >= -params.floor_band_m
+            && p[2] <= h + m
+        {
             band.push(p.map(|v| v as f32));
         }
         if p[0].abs() <= hx + m && p[1].abs() <= hy + m && p[2] >= -m && p[2] <= h + m {
@@ -199,21 +204,43 @@ pub fn cut(cloud: &PointCloud, cut_box: &CutBox, params: &CutParams) -> Result<C
     })
 }
 
-/// The floor's height in the box frame: the horizontal plane with most of the
-/// band's points, if it holds a fair share of them.
+/// The floor's height in the box frame: the lowest height at which the band
+/// (the box and the ring around it) holds a large share of its points — the
+/// floor around a machine is the densest level, and lower than a pallet's or a
+/// table's top — refined as the horizontal plane through the points there.
+/// `None` when no level stands out (nothing to stand on was scanned).
 fn floor_height(band: &[[f32; 3]], params: &CutParams) -> Option<f64> {
     if band.len() < params.min_points {
         return None;
     }
-    let step = (band.len() / 20_000).max(1);
-    let sample: Vec<usize> = (0..band.len()).step_by(step).collect();
+    const BIN_M: f64 = 0.01;
+    let lo = band
+        .iter()
+        .map(|p| f64::from(p[2]))
+        .fold(f64::INFINITY, f64::min);
+    let mut bins: Vec<usize> = Vec::new();
+    for p in band {
+        let b = ((f64::from(p[2]) - lo) / BIN_M) as usize;
+        if b >= bins.len() {
+            bins.resize(b + 1, 0);
+        }
+        bins[b] += 1;
+    }
+    let most = bins.iter().copied().max().unwrap_or(0);
+    let level = bins.iter().position(|&n| n as f64 >= 0.3 * most as f64)?;
+    let z = lo + (level as f64 + 0.5) * BIN_M;
+    let near: Vec<usize> = (0..band.len())
+        .filter(|&i| (f64::from(band[i][2]) - z).abs() <= 2.0 * BIN_M)
+        .collect();
+    let step = (near.len() / 20_000).max(1);
+    let sample: Vec<usize> = near.iter().step_by(step).copied().collect();
     let plane = best_plane(
         band,
         &sample,
         Orientation::Horizontal { max_tilt_deg: 3.0 },
         params.floor_clearance_m / 2.0,
         300,
-        sample.len() / 10,
+        sample.len() / 2,
         0x5ca7,
     )?;
     Some(plane.z_at(0.0, 0.0))

@@ -153,26 +153,59 @@ pub struct WellSeen {
     pub min_coverage: f64,
 }
 
+/// A lost facility as [`match_lost`] sees it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Lost {
+    pub model: String,
+    pub last: Pose,
+    /// Its model is a scanned one (module doc of [`crate::register::score`]):
+    /// its fitness is not comparable with a complete model's, so it is held
+    /// near the best candidate's coverage instead of its score.
+    pub partial: bool,
+}
+
 /// Matches lost facilities (their model names and last poses) to outcomes whose
 /// candidates include that model with a fit near the best one's: the facility's
 /// own model winning counts first, then nearness to the last pose. Each facility
 /// and each outcome is used once.
 pub fn match_lost(
-    lost: &[(String, Pose)],
+    lost: &[Lost],
     outcomes: &[RegionOutcome],
     min_fitness: f64,
     well_seen: WellSeen,
     near_best_share: f64,
 ) -> Vec<Claim> {
     let mut options: Vec<(bool, f64, Claim)> = Vec::new();
-    for (l, (model, last)) in lost.iter().enumerate() {
+    for (
+        l,
+        Lost {
+            model,
+            last,
+            partial,
+        },
+    ) in lost.iter().enumerate()
+    {
         for (o, out) in outcomes.iter().enumerate() {
             let best = out.candidates.first().map_or(0.0, |c| c.fit.score());
+            let best_coverage = out
+                .candidates
+                .iter()
+                .map(|c| c.fit.coverage)
+                .fold(0.0, f64::max);
             for (c, cand) in out.candidates.iter().enumerate() {
                 let fits = cand.fit.fitness >= min_fitness
                     || (cand.fit.fitness >= well_seen.min_fitness
                         && cand.fit.coverage >= well_seen.min_coverage);
-                if &cand.model != model || !fits || cand.fit.score() < near_best_share * best {
+                if &cand.model != model {
+                    continue;
+                }
+                let near_best = if *partial {
+                    cand.fit.coverage >= near_best_share * best_coverage
+                } else {
+                    cand.fit.score() >= near_best_share * best
+                };
+                if !fits || !near_best {
+                    tracing::debug!(model = %model, region = %out.region, fitness = cand.fit.fitness, coverage = cand.fit.coverage, best_score = best, "a lost facility's own model fits a cluster too poorly to claim it");
                     continue;
                 }
                 let d = last.translation_to(&Pose(cand.world_from_model));

@@ -11,7 +11,7 @@ use crate::layout::{CandidateScore, FacilityId, Placement, Pose, Status};
 use crate::register::pipeline::{register_regions_with, RegionInput};
 use crate::register::score::Verdict;
 use crate::segment::segment;
-use crate::track::search::{match_lost, unexplained_regions, PlacedBox, WellSeen};
+use crate::track::search::{match_lost, unexplained_regions, Lost, PlacedBox, WellSeen};
 use crate::track::shapes::{placement_of, shape_of};
 use crate::track::{FacilityTrack, Resolution};
 
@@ -63,12 +63,20 @@ impl Tracker<'_> {
 
     /// Step 2: a lost facility claims the cluster its own model fits.
     pub(super) fn claim_registered(&mut self) {
-        let lost_models: Vec<(String, Pose)> = self
+        let lost_models: Vec<Lost> = self
             .lost
             .iter()
             .map(|&k| {
                 let p = &self.previous.placements[k];
-                (p.model.clone(), p.pose())
+                Lost {
+                    model: p.model.clone(),
+                    last: p.pose(),
+                    partial: self
+                        .bank
+                        .entries()
+                        .iter()
+                        .any(|e| e.name == p.model && e.partial),
+                }
             })
             .collect();
         let claims = match_lost(
