@@ -9,8 +9,10 @@
 //! `library import-from-scan --facility` does. The machine is then moved (≥ 2 m,
 //! any heading) and the hall scanned again from other stations; tracking must
 //! keep the facility id, report it `moved` and nothing else, and place the
-//! scanned model where the machine now stands: the mean distance of the model's
-//! points between the placed and the true pose (ADD) within 2 cm.
+//! scanned model where the machine now stands: ADD-S (the mean distance from
+//! the model's points at the placed pose to the nearest of them at the true
+//! pose, so that a symmetric machine turned onto itself counts as right)
+//! within 2 cm; ADD (no symmetry) is printed beside it.
 //!
 //! Arguments: `--seeds N` (default 10), `--first S` (first seed).
 
@@ -18,6 +20,7 @@
 
 use std::time::Instant;
 
+use scan2twin::cloud::kdtree::KdTree;
 use scan2twin::layout::{ChangeKind, Pose, ScanRef};
 use scan2twin::library::{ImportSettings, Library};
 use scan2twin::rng::Rng;
@@ -38,17 +41,40 @@ fn arg(args: &[String], name: &str) -> Option<u64> {
         .and_then(|s| s.parse().ok())
 }
 
-/// Mean and largest distance (m) of `points` (model frame) between two poses.
+/// ADD (mean distance of `points`, model frame, between two poses) and ADD-S
+/// (mean distance from each point at `a` to the nearest point at `b`: a
+/// symmetric machine turned onto itself is right).
 fn add_m(points: &[[f32; 3]], a: &Pose, b: &Pose) -> (f64, f64) {
-    let (mut sum, mut worst) = (0.0, 0.0f64);
-    for p in points {
-        let p = p.map(f64::from);
-        let (u, v) = (a.apply(p), b.apply(p));
-        let d = (0..3).map(|k| (u[k] - v[k]).powi(2)).sum::<f64>().sqrt();
-        sum += d;
-        worst = worst.max(d);
-    }
-    (sum / points.len().max(1) as f64, worst)
+    let at = |pose: &Pose| -> Vec<[f32; 3]> {
+        points
+            .iter()
+            .map(|p| pose.apply(p.map(f64::from)).map(|v| v as f32))
+            .collect()
+    };
+    let (pa, pb) = (at(a), at(b));
+    let tree = KdTree::build(&pb);
+    let n = points.len().max(1) as f64;
+    let add = pa
+        .iter()
+        .zip(&pb)
+        .map(|(u, v)| {
+            (0..3)
+                .map(|k| f64::from(u[k] - v[k]).powi(2))
+                .sum::<f64>()
+                .sqrt()
+        })
+        .sum::<f64>()
+        / n;
+    let adds = pa
+        .iter()
+        .map(|u| {
+            tree.k_nearest(u, 1)
+                .first()
+                .map_or(f64::INFINITY, |nb| f64::from(nb.distance_sq_m2).sqrt())
+        })
+        .sum::<f64>()
+        / n;
+    (add, adds)
 }
 
 fn main() {
@@ -185,7 +211,7 @@ fn main() {
         let (m1, m2) = (Pose::from_rows(&before), Pose::from_rows(&after));
         let truth = m2.compose(&m1.inverse()).compose(&made.world_from_model);
         let now = next.layout.facility(&facility);
-        let (add, worst) = now.map_or((f64::INFINITY, f64::INFINITY), |p| {
+        let (add, add_s) = now.map_or((f64::INFINITY, f64::INFINITY), |p| {
             add_m(&made.cut.points, &p.pose(), &truth)
         });
         let reported_move = diff
@@ -222,12 +248,12 @@ fn main() {
                 );
             }
         }
-        let ok = same_model && reported_move && add <= 0.02 && others.is_empty();
+        let ok = same_model && reported_move && add_s <= 0.02 && others.is_empty();
         runs += 1;
         right += usize::from(ok);
-        adds.push(add);
+        adds.push(add_s);
         println!(
-            "seed {seed}: {no_cad} ({truth_id}) first scan {facility} {} {:?}; scanned model {} points (floor {}, strays {}, neighbours {} removed); moved {:.2} m: {} {}, ADD {:.1} mm (worst point {:.1} mm), other changes {others:?}; track {track_secs:.1} s, seed {:.0} s{}",
+            "seed {seed}: {no_cad} ({truth_id}) first scan {facility} {} {:?}; scanned model {} points (floor {}, strays {}, neighbours {} removed); moved {:.2} m: {} {}, ADD-S {:.1} mm (ADD {:.1} mm), other changes {others:?}; track {track_secs:.1} s, seed {:.0} s{}",
             placed.model,
             placed.status,
             made.cut.points.len(),
@@ -237,8 +263,8 @@ fn main() {
             sim::pose::translation_between_m(&before, &after),
             now.map_or("gone".to_string(), |p| format!("{} {:?}", p.model, p.status)),
             if reported_move { "reported moved" } else { "NOT reported moved" },
+            add_s * 1e3,
             add * 1e3,
-            worst * 1e3,
             t0.elapsed().as_secs_f64(),
             if ok { "" } else { "  ← not right" }
         );
@@ -246,7 +272,7 @@ fn main() {
     }
     adds.sort_by(f64::total_cmp);
     println!(
-        "SCANNED hall: {right}/{runs} seeds with the scanned model tracked through its move (same id, moved, ADD ≤ 2 cm, nothing else); median ADD {:.1} mm",
+        "SCANNED hall: {right}/{runs} seeds with the scanned model tracked through its move (same id, moved, ADD-S ≤ 2 cm, nothing else); median ADD-S {:.1} mm",
         adds.get(adds.len() / 2).copied().unwrap_or(f64::NAN) * 1e3
     );
     let _ = std::fs::remove_dir_all(&bench.dir);

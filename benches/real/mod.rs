@@ -173,10 +173,18 @@ pub fn milk(starts: usize) -> (usize, usize) {
     let mut lib = Library::open(&db).unwrap();
     lib.import_file(&file, &ImportSettings::default()).unwrap();
     drop(lib);
-    let params = TwinParams::default().with_register(RegisterParams {
+    let mut register = RegisterParams {
         dof: Dof::Six,
         ..RegisterParams::default()
-    });
+    };
+    let env = |k: &str| std::env::var(k).ok().and_then(|v| v.parse::<usize>().ok());
+    if let Some(n) = env("MILK_ROUNDS") {
+        register.schedule.ransac_rounds_6dof = n;
+    }
+    if let Some(n) = env("MILK_REFINE") {
+        register.refine_hypotheses = n;
+    }
+    let params = TwinParams::default().with_register(register);
     let twin = Twin::open(&db, params).unwrap();
     let (mut right, mut adds, mut secs) = (0, Vec::new(), Vec::new());
     let mut rng = Rng::new(2025);

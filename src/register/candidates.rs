@@ -6,6 +6,11 @@
 //! box allows. Candidates are ranked by how closely their size matches, with
 //! unseen size (model bigger than the observation) penalised half as much as a
 //! model that is too small, and the top K are kept — the paper's filter + top-K.
+//!
+//! In 6 DOF (objects in any orientation) footprint and height mean nothing:
+//! [`preselect_any_orientation`] compares box diagonals instead — a model must
+//! fit in the region, and ranks by how near its diagonal is to the view's — so
+//! a loose region (clutter around, a person's rough box) never loses the model.
 
 use super::bank::ModelEntry;
 use super::region::Descriptor;
@@ -121,6 +126,57 @@ pub fn set_aside(
     out.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
     out.truncate(max);
     out.into_iter().map(|(_, i, r)| (i, r)).collect()
+}
+
+fn diagonal(size: [f64; 3]) -> f64 {
+    (size[0] * size[0] + size[1] * size[1] + size[2] * size[2]).sqrt()
+}
+
+/// [`preselect`] for objects in any orientation (module doc); with the models
+/// set aside (at most `max`), each with why.
+pub fn preselect_any_orientation(
+    desc: &Descriptor,
+    region_extent: [f64; 3],
+    models: &[std::sync::Arc<ModelEntry>],
+    params: &CandidateParams,
+    max: usize,
+) -> (Vec<usize>, Vec<(usize, String)>) {
+    let view = diagonal([desc.length_m, desc.width_m, desc.height_m.max(0.0)]);
+    let room = diagonal(region_extent) * (1.0 + params.tolerance) + params.region_slack_m;
+    let mut ranked: Vec<(f64, usize)> = Vec::new();
+    let mut aside: Vec<(f64, usize, String)> = Vec::new();
+    for (i, m) in models.iter().enumerate() {
+        let d = diagonal([m.length_m, m.width_m, m.height_m]);
+        let miss = (d - view).abs() / d.max(1e-6);
+        if d > room {
+            aside.push((
+                miss,
+                i,
+                format!("larger than the region allows: diagonal {d:.2} m > {room:.2} m"),
+            ));
+        } else {
+            ranked.push((miss, i));
+        }
+    }
+    let order = |a: &(f64, usize), b: &(f64, usize)| {
+        a.0.total_cmp(&b.0)
+            .then_with(|| models[a.1].name.cmp(&models[b.1].name))
+    };
+    ranked.sort_by(order);
+    for &(miss, i) in ranked.iter().skip(params.top_k) {
+        aside.push((
+            miss,
+            i,
+            format!("size ranks below the best {} candidates", params.top_k),
+        ));
+    }
+    ranked.truncate(params.top_k);
+    aside.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+    aside.truncate(max);
+    (
+        ranked.into_iter().map(|(_, i)| i).collect(),
+        aside.into_iter().map(|(_, i, why)| (i, why)).collect(),
+    )
 }
 
 /// Relative size mismatch; height counts double (it is seen best).

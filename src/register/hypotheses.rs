@@ -110,29 +110,45 @@ pub(super) fn coarse_pose(
         Vec::new()
     };
     // Matching in 33-D is the costly part of RANSAC; a few hundred region
-    // features (strided) propose as many good hypotheses as all of them.
+    // features (strided) propose as many good hypotheses as all of them. In
+    // 6 DOF, RANSAC is the only source of hypotheses: it runs several rounds,
+    // each on the next share of the strided features.
     let stride = region.features.len().div_ceil(params.max_features).max(1);
-    let few: Vec<Fpfh> = region.features.iter().step_by(stride).copied().collect();
-    let corrs: Vec<(usize, usize)> =
-        correspondences(&few, &model.features, &MatchParams::default())
-            .into_iter()
-            .map(|(i, j)| (i * stride, j))
-            .collect();
-    let coarse = CoarseParams {
-        dof: params.dof,
-        inlier_distance_m: sched.ransac_inlier_voxels * v[0] as f64,
-        seed,
-        iterations: if params.dof == Dof::Four {
-            sched.ransac_iterations
-        } else {
-            sched.ransac_iterations_6dof
-        },
-        verify_hypotheses: sched.verify_hypotheses,
-        verify_points: sched.verify_points,
-        ..Default::default()
+    let rounds = if params.dof == Dof::Four {
+        1
+    } else {
+        sched.ransac_rounds_6dof.max(1)
     };
-    if let Some(r) = ransac(coarse_r, coarse_m, &corrs, &coarse) {
-        hypotheses.push(r.target_from_source);
+    for round in 0..rounds {
+        let offset = round % stride;
+        let few: Vec<Fpfh> = region
+            .features
+            .iter()
+            .skip(offset)
+            .step_by(stride)
+            .copied()
+            .collect();
+        let corrs: Vec<(usize, usize)> =
+            correspondences(&few, &model.features, &MatchParams::default())
+                .into_iter()
+                .map(|(i, j)| (offset + i * stride, j))
+                .collect();
+        let coarse = CoarseParams {
+            dof: params.dof,
+            inlier_distance_m: sched.ransac_inlier_voxels * v[0] as f64,
+            seed: seed.wrapping_add(round as u64 * 0x9e37),
+            iterations: if params.dof == Dof::Four {
+                sched.ransac_iterations
+            } else {
+                sched.ransac_iterations_6dof
+            },
+            verify_hypotheses: sched.verify_hypotheses,
+            verify_points: sched.verify_points,
+            ..Default::default()
+        };
+        if let Some(r) = ransac(coarse_r, coarse_m, &corrs, &coarse) {
+            hypotheses.push(r.target_from_source);
+        }
     }
     let ransac_secs = started.elapsed().as_secs_f64();
     // ICP sources are strided: a few thousand points fix a pose as well as all of them.
@@ -177,7 +193,7 @@ pub(super) fn coarse_pose(
     tracing::debug!(
         model = %model.entry.name,
         region_points = ?[coarse_r.len(), mid_r.len(), fine_r.len()],
-        correspondences = corrs.len(),
+        hypotheses = hypotheses.len(),
         ransac_secs,
         coarse_secs = started.elapsed().as_secs_f64() - ransac_secs,
         "candidate coarse"

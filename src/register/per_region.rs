@@ -11,9 +11,10 @@ use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 use rayon::prelude::*;
 
 use super::bank::{fpfh_params, Levels, ModelBank, PreparedModel};
-use super::candidates::{preselect, set_aside};
+use super::candidates::{preselect, preselect_any_orientation, set_aside};
 use super::features::{fpfh, Fpfh};
 use super::hypotheses::{coarse_pose, Coarse};
+use super::icp::Dof;
 use super::pipeline::{CandidateFit, RegionOutcome, RegisterParams};
 use super::prepared::{PrepareParams, Pyramid};
 use super::refine::{fine_steps, refine_pose, scaled_score, typical_spacing_m};
@@ -56,13 +57,32 @@ pub(super) fn register_one(
             UnitQuaternion::from_axis_angle(&Vector3::z_axis(), desc.yaw_deg.to_radians()),
         );
     let box_extent_m = [desc.length_m, desc.width_m, desc.height_m.max(0.0)];
-    let mut chosen = match params.forced_model {
-        Some(i) => vec![i],
-        None => preselect(&desc, bounds.extent(), bank.entries(), &params.candidates)
-            .into_iter()
-            .filter(|&i| bank.in_service(i))
-            .collect(),
+    let (preselected, aside) = match (params.forced_model, params.dof) {
+        (Some(i), _) => (vec![i], Vec::new()),
+        (None, Dof::Four) => {
+            let chosen = preselect(&desc, bounds.extent(), bank.entries(), &params.candidates);
+            let aside = set_aside(
+                &desc,
+                bounds.extent(),
+                bank.entries(),
+                &params.candidates,
+                &chosen,
+                params.max_set_aside,
+            );
+            (chosen, aside)
+        }
+        (None, Dof::Six) => preselect_any_orientation(
+            &desc,
+            bounds.extent(),
+            bank.entries(),
+            &params.candidates,
+            params.max_set_aside,
+        ),
     };
+    let mut chosen: Vec<usize> = preselected
+        .into_iter()
+        .filter(|&i| bank.in_service(i))
+        .collect();
     let mut asked = Vec::new();
     for &i in also {
         if i < bank.entries().len() && !chosen.contains(&i) {
@@ -70,22 +90,11 @@ pub(super) fn register_one(
             asked.push(bank.entries()[i].name.clone());
         }
     }
-    let mut set_aside: Vec<(String, String)> = if params.forced_model.is_some() {
-        Vec::new()
-    } else {
-        set_aside(
-            &desc,
-            bounds.extent(),
-            bank.entries(),
-            &params.candidates,
-            &chosen,
-            params.max_set_aside,
-        )
+    let mut set_aside: Vec<(String, String)> = aside
         .into_iter()
-        .filter(|(i, _)| bank.in_service(*i))
+        .filter(|(i, _)| bank.in_service(*i) && !chosen.contains(i))
         .map(|(i, why)| (bank.entries()[i].name.clone(), why))
-        .collect()
-    };
+        .collect();
 
     // One set of voxel levels per region, from the size of what it holds: a small
     // candidate in a big region is compared at the region's scale (preparing a

@@ -18,6 +18,10 @@ pub struct Schedule {
     pub ransac_iterations: usize,
     /// Three-point RANSAC iterations (6-DOF); 0 lets RANSAC choose. Default 0.
     pub ransac_iterations_6dof: usize,
+    /// 6-DOF RANSAC runs this many times per candidate, each on another share
+    /// of the region's features and another seed; every result is a hypothesis
+    /// (4-DOF has its footprint hypotheses besides). Default 8.
+    pub ransac_rounds_6dof: usize,
     /// A correspondence is a RANSAC inlier within this many coarse voxels. Default 2.
     pub ransac_inlier_voxels: f64,
     /// RANSAC hypotheses verified on points, at most. Default 16.
@@ -57,6 +61,7 @@ impl Default for Schedule {
         Schedule {
             ransac_iterations: 300,
             ransac_iterations_6dof: 0,
+            ransac_rounds_6dof: 8,
             ransac_inlier_voxels: 2.0,
             verify_hypotheses: 16,
             verify_points: 1000,
