@@ -587,6 +587,62 @@ fn a_manual_model_change_shows_in_the_layout_and_history_and_survives_the_rescan
     }
 }
 
+/// A facility becomes a scanned model through the API (issue 17): the model
+/// joins the library tagged `scanned`, the facility switches to it in a manual
+/// version; a taken name and an unknown facility are refused.
+#[test]
+fn a_facility_becomes_a_scanned_model_through_the_api() {
+    let f = fixture();
+    let data = data_dir();
+    let daemon = Daemon::start(data.path(), &[]);
+    drop_scan(&f.scan1, &data.path().join("inbox"), "hall.ply");
+    daemon.wait_for_scans(1, 300);
+    let (_, layout) = daemon.get("/layout");
+    let id = layout["placements"][0]["facility"]
+        .as_str()
+        .unwrap_or("")
+        .to_string();
+    let body = r#"{"name": "first_scanned"}"#;
+    let path = format!("/facilities/{id}/scanned-model");
+    let (status, made) = daemon.send("POST", &path, body, "application/json");
+    assert_eq!(status, 201, "{made}");
+    assert_eq!(made["model"]["name"], "first_scanned");
+    assert!(made["points"].as_u64().unwrap_or(0) > 200, "{made}");
+    assert_eq!(made["version"]["kind"], "manual");
+    let (_, now) = daemon.get("/layout");
+    let p = now["placements"]
+        .as_array()
+        .and_then(|a| a.iter().find(|p| p["facility"] == id.as_str()).cloned())
+        .unwrap_or_default();
+    assert_eq!(
+        (p["model"].as_str(), p["confirmed"].as_bool()),
+        (Some("first_scanned"), Some(true)),
+        "{p:#}"
+    );
+    let (_, models) = daemon.get("/models");
+    let m = models
+        .as_array()
+        .and_then(|a| a.iter().find(|m| m["name"] == "first_scanned").cloned())
+        .unwrap_or_default();
+    assert_eq!(m["tags"], serde_json::json!(["scanned"]), "{models}");
+    let (status, again) = daemon.send("POST", &path, body, "application/json");
+    assert_eq!(status, 400, "{again}");
+    assert!(
+        again["error"]
+            .as_str()
+            .unwrap_or("")
+            .contains("already in the library"),
+        "{again}"
+    );
+    let (status, none) = daemon.send(
+        "POST",
+        "/facilities/F-9999/scanned-model",
+        r#"{"name": "x"}"#,
+        "application/json",
+    );
+    assert_eq!(status, 404, "{none}");
+}
+
 /// The dashboard in a real headless browser (Chromium driven by playwright-core,
 /// `tests/browser/dashboard.js`): it shows the facilities of a processed scan
 /// and moves to the next version by itself when another scan is processed.

@@ -17,6 +17,7 @@ mod live;
 mod model;
 mod models;
 pub mod openapi;
+mod scanned;
 mod scans;
 
 use std::sync::Arc;
@@ -77,7 +78,8 @@ fn routes(server: &crate::config::ServerSettings) -> OpenApiRouter<Arc<Hub>> {
         .routes(routes!(live::events))
         .routes(routes!(export::export))
         .routes(routes!(export::kpis))
-        .routes(routes!(model::file));
+        .routes(routes!(model::file))
+        .routes(routes!(scanned::create));
     OpenApiRouter::new()
         .routes(routes!(live::health))
         .routes(routes!(live::metrics))
