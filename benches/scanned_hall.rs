@@ -9,10 +9,10 @@
 //! `library import-from-scan --facility` does. The machine is then moved (≥ 2 m,
 //! any heading) and the hall scanned again from other stations; tracking must
 //! keep the facility id, report it `moved` and nothing else, and place the
-//! scanned model where the machine now stands: ADD-S (the mean distance from
-//! the model's points at the placed pose to the nearest of them at the true
-//! pose, so that a symmetric machine turned onto itself counts as right)
-//! within 2 cm; ADD (no symmetry) is printed beside it.
+//! scanned model where the machine now stands: ADD-S of the machine's true mesh
+//! carried by the placed pose against the true pose (the mean distance from
+//! each vertex to the nearest true one, so that a symmetric machine turned
+//! onto itself counts as right) within 2 cm; ADD (no symmetry) beside it.
 //!
 //! Arguments: `--seeds N` (default 10), `--first S` (first seed).
 
@@ -41,14 +41,14 @@ fn arg(args: &[String], name: &str) -> Option<u64> {
         .and_then(|s| s.parse().ok())
 }
 
-/// ADD (mean distance of `points`, model frame, between two poses) and ADD-S
-/// (mean distance from each point at `a` to the nearest point at `b`: a
+/// ADD (mean distance of `points` between their place at `a` and at `b`) and
+/// ADD-S (mean distance from each point at `a` to the nearest point at `b`: a
 /// symmetric machine turned onto itself is right).
-fn add_m(points: &[[f32; 3]], a: &Pose, b: &Pose) -> (f64, f64) {
+fn add_m(points: &[[f64; 3]], a: &Pose, b: &Pose) -> (f64, f64) {
     let at = |pose: &Pose| -> Vec<[f32; 3]> {
         points
             .iter()
-            .map(|p| pose.apply(p.map(f64::from)).map(|v| v as f32))
+            .map(|p| pose.apply(*p).map(|v| v as f32))
             .collect()
     };
     let (pa, pb) = (at(a), at(b));
@@ -211,8 +211,34 @@ fn main() {
         let (m1, m2) = (Pose::from_rows(&before), Pose::from_rows(&after));
         let truth = m2.compose(&m1.inverse()).compose(&made.world_from_model);
         let now = next.layout.facility(&facility);
+        // The whole machine (its true mesh, not only the scanned side), carried
+        // by the placed pose and by the true one.
+        let mesh_in_model: Vec<[f64; 3]> = scene.objects[k]
+            .mesh
+            .vertices
+            .iter()
+            .map(|v| {
+                made.world_from_model
+                    .inverse()
+                    .apply(m1.apply(v.map(f64::from)))
+            })
+            .collect();
         let (add, add_s) = now.map_or((f64::INFINITY, f64::INFINITY), |p| {
-            add_m(&made.cut.points, &p.pose(), &truth)
+            add_m(&mesh_in_model, &p.pose(), &truth)
+        });
+        let how = next
+            .facilities
+            .iter()
+            .find(|t| t.facility == facility)
+            .map(|t| format!("{:?}", t.resolution))
+            .unwrap_or_default();
+        let fit = now.map_or(String::new(), |p| {
+            format!(
+                "fitness {:.2} coverage {:.2} rmse {:.1} mm",
+                p.fitness,
+                p.coverage,
+                p.rmse_m * 1e3
+            )
         });
         let reported_move = diff
             .changes
@@ -253,7 +279,7 @@ fn main() {
         right += usize::from(ok);
         adds.push(add_s);
         println!(
-            "seed {seed}: {no_cad} ({truth_id}) first scan {facility} {} {:?}; scanned model {} points (floor {}, strays {}, neighbours {} removed); moved {:.2} m: {} {}, ADD-S {:.1} mm (ADD {:.1} mm), other changes {others:?}; track {track_secs:.1} s, seed {:.0} s{}",
+            "seed {seed}: {no_cad} ({truth_id}) first scan {facility} {} {:?}; scanned model {} points (floor {}, strays {}, neighbours {} removed); moved {:.2} m: {} {}, ADD-S {:.1} mm (ADD {:.1} mm; {how}, {fit}), other changes {others:?}; track {track_secs:.1} s, seed {:.0} s{}",
             placed.model,
             placed.status,
             made.cut.points.len(),

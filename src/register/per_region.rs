@@ -227,7 +227,7 @@ fn fine_pose(
         );
         if best
             .as_ref()
-            .is_none_or(|(_, b)| f.score() > b.score() + 1e-12)
+            .is_none_or(|(_, b)| f.pose_score() > b.pose_score() + 1e-12)
         {
             best = Some((pose, f));
         }

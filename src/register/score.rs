@@ -56,12 +56,22 @@ pub struct Fit {
     pub rmse_m: f64,
     pub fitness: f64,
     pub coverage: f64,
+    /// The share of region points a model point explains; `fitness` less the
+    /// unseen sides a partial model is credited with (equal for meshes).
+    pub explained: f64,
 }
 
 impl Fit {
     /// What candidates are ranked by.
     pub fn score(&self) -> f64 {
         self.fitness * self.coverage
+    }
+
+    /// What the poses of one candidate are ranked by: for a partial model, a
+    /// pose that puts its seen side where the scan shows that side beats one
+    /// that only lands inside the machine's volume (a flip, a slide).
+    pub fn pose_score(&self) -> f64 {
+        self.explained * self.coverage
     }
 }
 
@@ -195,6 +205,7 @@ pub fn fit(
         rmse_m,
         fitness,
         coverage,
+        explained: n_fit as f64 / region_points.len() as f64,
     }
 }
 

@@ -1,6 +1,7 @@
 //! Cutting one machine's points out of a scan: the points inside its box (grown
-//! by a margin), less the floor it stands on, stray returns and the parts of
-//! neighbours that reach into the box.
+//! by a margin, and reaching down to the floor when the box stands above it),
+//! less the floor it stands on, stray returns and the parts of neighbours that
+//! reach into the box.
 //!
 //! The floor is the lowest dense horizontal level in the box grown by
 //! [`CutParams::floor_ring_m`] (from a little below the box's base to its top),
@@ -131,7 +132,13 @@ pub fn cut(cloud: &PointCloud, cut_box: &CutBox, params: &CutParams) -> Result<C
         {
             band.push(p.map(|v| v as f32));
         }
-        if p[0].abs() <= hx + m && p[1].abs() <= hy + m && p[2] >= -m && p[2] <= h + m {
+        // Down to the floor band: a box placed too high (a look-alike's) still
+        // reaches the floor found below it.
+        if p[0].abs() <= hx + m
+            && p[1].abs() <= hy + m
+            && p[2] >= -params.floor_band_m.max(m)
+            && p[2] <= h + m
+        {
             inside.push(p);
         }
     }
@@ -150,9 +157,14 @@ pub fn cut(cloud: &PointCloud, cut_box: &CutBox, params: &CutParams) -> Result<C
             .copied()
             .filter(|p| p[2] > z + params.floor_clearance_m)
             .collect(),
-        None => inside.clone(),
+        None => inside.iter().copied().filter(|p| p[2] >= -m).collect(),
     };
-    let floor = inside.len() - above.len();
+    // What lies below the box as given only counts as floor when it was taken as floor.
+    let inside_n = inside
+        .iter()
+        .filter(|p| p[2] >= -m || floor_z.is_some())
+        .count();
+    let floor = inside_n - above.len();
     let parts = connected_parts(&above, params.link_m);
     let largest = parts.iter().map(Vec::len).max().unwrap_or(0);
     let (mut kept, mut strays, mut neighbours) = (Vec::new(), 0, 0);
@@ -184,7 +196,7 @@ pub fn cut(cloud: &PointCloud, cut_box: &CutBox, params: &CutParams) -> Result<C
     if points.len() < params.min_points {
         return Err(CutError::TooFew {
             left: points.len(),
-            in_box: inside.len(),
+            in_box: inside_n,
             floor,
             strays,
             neighbours,
@@ -196,7 +208,7 @@ pub fn cut(cloud: &PointCloud, cut_box: &CutBox, params: &CutParams) -> Result<C
             .world_from_box
             .compose(&Pose::from_xyz_yaw([0.0, 0.0, base], 0.0)),
         points,
-        in_box: inside.len(),
+        in_box: inside_n,
         floor,
         strays,
         neighbours,
@@ -229,6 +241,13 @@ fn floor_height(band: &[[f32; 3]], params: &CutParams) -> Option<f64> {
     let most = bins.iter().copied().max().unwrap_or(0);
     let level = bins.iter().position(|&n| n as f64 >= 0.3 * most as f64)?;
     let z = lo + (level as f64 + 0.5) * BIN_M;
+    tracing::debug!(
+        band = band.len(),
+        lowest_m = lo,
+        densest = most,
+        floor_guess_m = z,
+        "floor level"
+    );
     let near: Vec<usize> = (0..band.len())
         .filter(|&i| (f64::from(band[i][2]) - z).abs() <= 2.0 * BIN_M)
         .collect();

@@ -308,8 +308,8 @@ pub fn search_by_hypotheses(
     let mut ranked = results;
     ranked.sort_by(|a, b| {
         b.2.fit
-            .score()
-            .total_cmp(&a.2.fit.score())
+            .pose_score()
+            .total_cmp(&a.2.fit.pose_score())
             .then(a.0.cmp(&b.0))
             .then(a.1.cmp(&b.1))
     });
@@ -366,7 +366,7 @@ pub fn search_turned(
         .collect();
     results.sort_by(|a, b| {
         a.0.cmp(&b.0)
-            .then(b.1.fit.score().total_cmp(&a.1.fit.score()))
+            .then(b.1.fit.pose_score().total_cmp(&a.1.fit.pose_score()))
     });
     results.dedup_by_key(|r| r.0);
     results
