@@ -29,6 +29,8 @@ pub struct Settings {
     pub track: crate::track::TrackParams,
     /// Site alignment of rescans.
     pub align: crate::align::AlignParams,
+    /// How scan files are read: the voxel of the streaming downsampling.
+    pub ingest: crate::ingest::IngestParams,
     /// The daemon's HTTP server.
     pub server: ServerSettings,
     /// The scan inbox the daemon watches.
@@ -56,6 +58,7 @@ impl Default for Settings {
             register: Default::default(),
             track: Default::default(),
             align: Default::default(),
+            ingest: Default::default(),
             server: ServerSettings::default(),
             inbox: InboxSettings::default(),
             webhooks: Vec::new(),
@@ -410,6 +413,7 @@ impl Settings {
             register: self.register,
             track,
             diff: self.diff,
+            ingest: self.ingest,
         }
     }
 

@@ -3,7 +3,7 @@
 //! Data flows one way through the modules, each owning one step:
 //!
 //! ```text
-//! scan file ─► io (read any format) ─► cloud (PointCloud, voxel, normals, crop)
+//! scan file ─► io (read any format, in chunks) ─► ingest (voxels on the fly) ─► cloud (PointCloud, voxel, normals, crop)
 //!           ─► align (a rescan into the site frame of the last layout)
 //!           ─► segment (structure out, clusters → regions)
 //!           ─► register (candidates from library → coarse → fine → score)
@@ -24,6 +24,7 @@ pub mod config;
 pub mod daemon;
 pub mod export;
 pub mod footprint;
+pub mod ingest;
 pub mod io;
 pub mod layout;
 pub mod library;

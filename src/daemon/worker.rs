@@ -103,6 +103,7 @@ async fn process(hub: &Arc<Hub>, viz: &VizWorker, scan: ScanRow) -> bool {
         time: Some(scan.received_at.clone()),
         regions: None,
         next_facility: Some(next_facility),
+        progress: None,
     };
     let viz_previous = previous.clone().filter(|_| viz.is_enabled());
     let worker_hub = hub.clone();

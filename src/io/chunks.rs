@@ -82,9 +82,9 @@ pub struct ChunkedFile {
 /// Reads any supported scan file, handing `on_chunk` chunks of at most
 /// `chunk_points` points (0 means [`DEFAULT_CHUNK_POINTS`]) in file order.
 ///
-/// LAS/LAZ and E57 decode chunk by chunk in bounded memory. PLY, PCD and text
-/// are read whole and then handed over in chunks (their files are the small ones
-/// in practice; streaming them is still to do).
+/// LAS/LAZ, E57 and binary PLY decode chunk by chunk in bounded memory. Ascii
+/// PLY, PCD and text are read whole and then handed over in chunks (their files
+/// are the small ones in practice; streaming them is still to do).
 pub fn read_chunks(
     path: &Path,
     chunk_points: usize,
@@ -99,6 +99,7 @@ pub fn read_chunks(
     match CloudFormat::from_extension(path) {
         Some(CloudFormat::Las) => super::las::read_chunks(path, chunk_points, on_chunk),
         Some(CloudFormat::E57) => super::e57::read_chunks(path, chunk_points, on_chunk),
+        Some(CloudFormat::Ply) => super::ply::read_chunks(path, chunk_points, on_chunk),
         _ => {
             let file = super::read_cloud(path)?;
             split_into_chunks(file, chunk_points, on_chunk)
@@ -106,8 +107,20 @@ pub fn read_chunks(
     }
 }
 
+/// How many points the file's header claims, for progress (`None` when the
+/// format has no count in a header, or the header cannot be read: the read
+/// itself then reports what is wrong).
+pub fn expected_points(path: &Path) -> Option<u64> {
+    match CloudFormat::from_extension(path)? {
+        CloudFormat::Las => super::las::claimed_points(path),
+        CloudFormat::E57 => super::e57::claimed_points(path),
+        CloudFormat::Ply => super::ply::claimed_vertices(path),
+        CloudFormat::Pcd | CloudFormat::Text => None,
+    }
+}
+
 /// Hands a whole cloud over in chunks (for the readers that do not stream yet).
-fn split_into_chunks(
+pub(crate) fn split_into_chunks(
     file: CloudFile,
     chunk_points: usize,
     on_chunk: &mut dyn FnMut(PointChunk) -> Result<()>,

@@ -18,6 +18,7 @@ mod reader;
 mod stream;
 mod writer;
 
+pub(crate) use reader::claimed_points;
 pub use reader::{read, read_chunks};
 pub use writer::write;
 

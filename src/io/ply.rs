@@ -17,6 +17,7 @@
 mod ascii;
 mod body;
 pub(crate) mod bytes;
+mod chunked;
 mod header;
 pub(crate) mod points;
 pub(crate) mod scalar;
@@ -44,6 +45,17 @@ pub struct PlyFile {
 pub fn read(path: &Path) -> Result<PlyFile> {
     let bytes = bytes::load(path)?;
     from_bytes(&bytes).map_err(|detail| Error::format(path, detail))
+}
+
+pub(crate) use chunked::claimed_vertices;
+
+/// Reads a PLY file chunk by chunk in bounded memory (see [`crate::io::chunks`]).
+pub fn read_chunks(
+    path: &Path,
+    chunk_points: usize,
+    on_chunk: &mut dyn FnMut(crate::io::PointChunk) -> Result<()>,
+) -> Result<crate::io::ChunkedFile> {
+    chunked::read_chunks(path, chunk_points, on_chunk)
 }
 
 /// Writes a binary little-endian PLY with the cloud's attributes and sensor origins.

@@ -30,7 +30,7 @@ use serde::Serialize;
 
 use crate::align::{align_to_site, AlignParams, SiteAlignment};
 use crate::cloud::PointCloud;
-use crate::io::read_cloud;
+use crate::ingest::{ingest, IngestParams, ProgressObserver};
 use crate::layout::{diff, AlignStatus, Diff, DiffParams, FacilityId, Layout, ScanRef};
 use crate::library::import::sha256_file;
 use crate::register::bank::ModelBank;
@@ -53,6 +53,8 @@ pub struct TwinParams {
     pub register: RegisterParams,
     pub track: TrackParams,
     pub diff: DiffParams,
+    /// How [`Twin::process`] reads the scan file (voxel of the streaming ingest).
+    pub ingest: IngestParams,
 }
 
 impl TwinParams {
@@ -78,6 +80,8 @@ pub struct ScanInput {
     /// (the daemon's store knows removed ones the previous layout no longer
     /// holds). Default: past the previous layout's ids.
     pub next_facility: Option<FacilityId>,
+    /// Told how far the read of `path` has come (a terminal bar, the daemon's scan row).
+    pub progress: Option<ProgressObserver>,
 }
 
 /// Seconds per stage of one scan.
@@ -198,15 +202,32 @@ impl Twin {
         let span = tracing::info_span!("scan", id = scan.id.as_deref().unwrap_or("-"), file = %scan.path.display());
         let _enter = span.enter();
         let started = Instant::now();
-        let file = read_cloud(&scan.path)?;
+        // The file is read twice at once: hashed on one thread, downsampled on
+        // the other (the hash needs no more than a read buffer).
+        let (sha256, file) = std::thread::scope(|s| {
+            let hash = s.spawn(|| sha256_file(&scan.path));
+            let file = ingest(&scan.path, &self.params.ingest, scan.progress.as_ref());
+            (hash.join(), file)
+        });
+        let file = file?;
         if file.cloud.is_empty() {
             return Err(Error::NoPoints(scan.path.clone()));
         }
+        let sha256 = match sha256 {
+            Ok(hash) => hash?,
+            Err(_) => sha256_file(&scan.path)?,
+        };
         let read_secs = started.elapsed().as_secs_f64();
+        tracing::debug!(
+            points = file.points_read,
+            voxels = file.cloud.len(),
+            read_secs,
+            "scan read"
+        );
         let scan_ref = ScanRef {
             file: absolute(&scan.path).display().to_string(),
-            points: file.cloud.len() as u64,
-            sha256: sha256_file(&scan.path)?,
+            points: file.points_read,
+            sha256,
             id: scan.id.clone(),
             time: scan.time.clone(),
         };

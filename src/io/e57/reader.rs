@@ -64,6 +64,12 @@ pub fn read_chunks(
     read_inner(path, chunk_points, &mut |_| {}, on_chunk)
 }
 
+/// The record count the file's scans claim together (for progress).
+pub(crate) fn claimed_points(path: &Path) -> Option<u64> {
+    let e57 = E57Reader::from_file(path).ok()?;
+    Some(e57.pointclouds().iter().map(|pc| pc.records).sum())
+}
+
 fn read_inner(
     path: &Path,
     chunk_points: usize,

@@ -60,6 +60,11 @@ pub fn read_chunks(
     read_inner(path, chunk_points, &mut |_| {}, on_chunk)
 }
 
+/// The point count the header claims (for progress).
+pub(crate) fn claimed_points(path: &Path) -> Option<u64> {
+    open_header(path).ok().map(|h| h.number_of_points())
+}
+
 /// [`read_chunks`], telling `on_claim` first how many points are worth reserving.
 fn read_inner(
     path: &Path,

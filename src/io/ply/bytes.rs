@@ -26,6 +26,53 @@ impl std::ops::Deref for FileBytes {
     }
 }
 
+impl FileBytes {
+    /// Hands the pages of `from..to` back to the kernel once they were read
+    /// (mapped files only: the resident set then stays bounded while a large
+    /// file is walked once). Returns how far pages were released (page-aligned,
+    /// at most `to`; `from` when nothing was).
+    pub(crate) fn release(&self, from: usize, to: usize) -> usize {
+        let FileBytes::Mapped(map) = self else {
+            return from;
+        };
+        const PAGE: usize = 4096;
+        let start = from - from % PAGE;
+        let end = to.min(map.len());
+        let end = end - end % PAGE;
+        if end <= start {
+            return from;
+        }
+        // SAFETY: the map is a read-only shared mapping of a file; dropping its
+        // pages only makes a later access read them from the file again (the
+        // reader never touches them again), it cannot change what is read.
+        let _ = unsafe {
+            map.unchecked_advise_range(memmap2::UncheckedAdvice::DontNeed, start, end - start)
+        };
+        end
+    }
+}
+
+/// Like [`load`], for one pass over a large file: mapped without reading it in
+/// up front, with sequential read-ahead, so [`FileBytes::release`] can keep the
+/// resident set small.
+pub(crate) fn load_streaming(path: &Path) -> Result<FileBytes> {
+    let file = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
+    let len = file.metadata().map_err(|e| Error::io(path, e))?.len();
+    if len == 0 {
+        return Err(Error::format(path, "file is empty"));
+    }
+    if len >= MAP_FROM_BYTES {
+        // SAFETY: as in `load`: read-only, and the daemon reads only settled files.
+        if let Ok(map) = unsafe { memmap2::MmapOptions::new().map(&file) } {
+            let _ = map.advise(memmap2::Advice::Sequential);
+            return Ok(FileBytes::Mapped(map));
+        }
+    }
+    std::fs::read(path)
+        .map(FileBytes::Owned)
+        .map_err(|e| Error::io(path, e))
+}
+
 /// Loads `path`; an empty file is a format error, since no scan format allows it.
 pub(crate) fn load(path: &Path) -> Result<FileBytes> {
     let file = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
