@@ -14,24 +14,31 @@ use tokio::io::AsyncWriteExt;
 use super::error::{ApiError, ApiResult, PathArg, QueryArgs};
 use crate::daemon::hub::Hub;
 use crate::daemon::intake;
+use crate::daemon::worker::read_progress;
 use crate::io::CloudFormat;
 use crate::store::ScanRow;
 
 #[utoipa::path(get, path = "/scans", tag = "scans",
     responses((status = 200, description = "Every scan, oldest first", body = serde_json::Value)))]
 pub async fn list(State(hub): State<Arc<Hub>>) -> ApiResult<Json<Vec<ScanRow>>> {
-    Ok(Json(hub.db(|s| s.scans()).await?))
+    let mut rows = hub.db(|s| s.scans()).await?;
+    for row in &mut rows {
+        row.progress = read_progress(&row.id);
+    }
+    Ok(Json(rows))
 }
 
 #[utoipa::path(get, path = "/scans/{id}", tag = "scans",
     params(("id" = String, Path, description = "Scan id, S-…")),
-    responses((status = 200, description = "Status, timings and error of one scan", body = serde_json::Value),
+    responses((status = 200, description = "Status, timings and error of one scan, and `progress` of its read (`points_read`, `points_expected`, `voxels`, `fraction` 0–1, `done`) once the daemon has started reading it", body = serde_json::Value),
         (status = 404, description = "No such scan", body = super::openapi::ErrorBody)))]
 pub async fn one(
     State(hub): State<Arc<Hub>>,
     PathArg(id): PathArg<String>,
 ) -> ApiResult<Json<ScanRow>> {
-    Ok(Json(hub.db(move |s| s.scan(&id)).await?))
+    let mut row = hub.db(move |s| s.scan(&id)).await?;
+    row.progress = read_progress(&row.id);
+    Ok(Json(row))
 }
 
 #[derive(Debug, Deserialize)]

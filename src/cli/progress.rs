@@ -13,3 +13,20 @@ pub fn bar(len: u64, what: &str) -> ProgressBar {
     bar.set_prefix(what.to_string());
     bar
 }
+
+/// A bar for reading a scan, fed by the ingest (hidden when stderr is not a
+/// terminal; the ingest then logs a tracing event per 10 %). Finishes itself
+/// when the read is done.
+pub fn read_observer(what: &str) -> scan2twin::ingest::ProgressObserver {
+    let bar = bar(0, what);
+    scan2twin::ingest::ProgressObserver::new(move |p| {
+        if let Some(n) = p.points_expected {
+            bar.set_length(n);
+        }
+        bar.set_position(p.points_read);
+        bar.set_message(format!("{} voxels", p.voxels));
+        if p.done {
+            bar.finish_and_clear();
+        }
+    })
+}

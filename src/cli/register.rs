@@ -150,6 +150,7 @@ pub fn run(args: &Args, settings: &Settings) -> Result<()> {
     }
     let input = ScanInput {
         regions,
+        progress: Some(super::progress::read_observer("reading")),
         ..scan_input(&args.scan, previous.as_ref())
     };
     let report = twin.process(&input, previous.as_ref())?;
@@ -202,9 +203,12 @@ fn print_report(report: &ScanReport) {
     }
     let t = report.timings;
     eprintln!(
-        "{} facilities; read {:.2} s, segmentation {:.2} s, registration {:.2} s, total {:.2} s",
+        "{} facilities; read {:.2} s ({} points as {} voxels), alignment {:.2} s, segmentation {:.2} s, registration {:.2} s, total {:.2} s",
         report.layout.placements.len(),
         t.read_secs,
+        report.layout.scan.points,
+        report.points.cloud.len(),
+        t.align_secs,
         t.segment_secs,
         t.register_secs,
         t.total_secs

@@ -4,7 +4,7 @@ use std::path::PathBuf;
 
 use anyhow::{Context, Result};
 
-use scan2twin::io::read_cloud;
+use scan2twin::ingest::{ingest, IngestParams};
 use scan2twin::segment::{segment, RegionsFile, SegmentParams};
 
 #[derive(Debug, clap::Args)]
@@ -23,12 +23,15 @@ pub fn run(args: &Args) -> Result<()> {
         super::register::check_out_dir(out)?;
     }
     let started = std::time::Instant::now();
-    let scan = read_cloud(&args.scan)?;
+    // The same downsampled cloud `register` segments (the file is never held whole).
+    let observer = super::progress::read_observer("reading");
+    let scan = ingest(&args.scan, &IngestParams::default(), Some(&observer))?;
     let read_secs = started.elapsed().as_secs_f64();
     let seg = segment(&scan.cloud, &SegmentParams::default());
     tracing::info!(
         scan = %args.scan.display(),
-        points = scan.cloud.len(),
+        points = scan.points_read,
+        voxels = scan.cloud.len(),
         regions = seg.regions.len(),
         read_secs,
         segment_secs = started.elapsed().as_secs_f64() - read_secs,

@@ -6,15 +6,17 @@
 //! reason and marked `failed`; a passing problem (no library yet, a disk error)
 //! puts it back in the queue and the worker waits before trying again.
 
+use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::Ordering;
-use std::sync::Arc;
+use std::sync::{Arc, Mutex, OnceLock};
 use std::time::Duration;
 
 use tokio::sync::watch;
 
 use super::dirs::move_file;
 use super::hub::Hub;
+use crate::ingest::{ProgressObserver, ReadProgress};
 use crate::layout::{FacilityId, Layout, Status};
 use crate::store::{NewVersion, ScanRow};
 use crate::twin::{ScanInput, ScanReport, Twin};
@@ -24,6 +26,31 @@ use crate::viz::{Viz, VizOptions, VizWorker};
 const RETRY_AFTER: Duration = Duration::from_secs(5);
 /// A scan whose processing failed for passing reasons this often is given up.
 const MAX_ATTEMPTS: i64 = 5;
+
+/// The read progress of the scans this daemon has read, by scan id (a few
+/// dozen bytes per scan; [`read_progress`] serves `GET /scans/{id}`).
+fn reads() -> &'static Mutex<HashMap<String, ReadProgress>> {
+    static READS: OnceLock<Mutex<HashMap<String, ReadProgress>>> = OnceLock::new();
+    READS.get_or_init(Default::default)
+}
+
+/// How far the worker's read of scan `id` has come, if it has read it.
+pub fn read_progress(id: &str) -> Option<ReadProgress> {
+    reads().lock().ok()?.get(id).copied()
+}
+
+/// An observer that records a scan's read progress under its id.
+fn progress_of(id: &str) -> ProgressObserver {
+    let id = id.to_string();
+    if let Ok(mut all) = reads().lock() {
+        all.insert(id.clone(), ReadProgress::default());
+    }
+    ProgressObserver::new(move |p| {
+        if let Ok(mut all) = reads().lock() {
+            all.insert(id.clone(), *p);
+        }
+    })
+}
 
 /// Processes queued scans until `shutdown` turns true; the scan in progress is finished first.
 pub async fn run(hub: Arc<Hub>, mut shutdown: watch::Receiver<bool>) {
@@ -103,7 +130,7 @@ async fn process(hub: &Arc<Hub>, viz: &VizWorker, scan: ScanRow) -> bool {
         time: Some(scan.received_at.clone()),
         regions: None,
         next_facility: Some(next_facility),
-        progress: None,
+        progress: Some(progress_of(&scan.id)),
     };
     let viz_previous = previous.clone().filter(|_| viz.is_enabled());
     let worker_hub = hub.clone();

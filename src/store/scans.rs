@@ -64,6 +64,12 @@ pub struct ScanRow {
     pub timings: Option<serde_json::Value>,
     /// The layout version it produced.
     pub version: Option<i64>,
+    /// How far the daemon's read of the file has come (points read, points
+    /// the header claims, voxels, fraction, done), while it is processed and
+    /// after, for the daemon's life; absent when this daemon has not read it.
+    /// Not stored: the API fills it in from the worker.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub progress: Option<crate::ingest::ReadProgress>,
 }
 
 const COLUMNS: &str = "seq, id, file_name, source, path, bytes, sha256, points, status, attempts, error, received_at, started_at, finished_at, timings, version";
@@ -72,6 +78,7 @@ fn row_to_scan(row: &Row<'_>) -> rusqlite::Result<ScanRow> {
     let status: String = row.get(8)?;
     let timings: Option<String> = row.get(14)?;
     Ok(ScanRow {
+        progress: None,
         seq: row.get(0)?,
         id: row.get(1)?,
         file_name: row.get(2)?,
