@@ -23,6 +23,10 @@
 //!    as the ingest gives it (`ingest::ingest_cloud` first): the first layouts'
 //!    models and poses, and both rescans' scores side by side.
 //!
+//! 6. `--segment-points N [--seeds S]`: segmentation time of a small hall's
+//!    downsampled cloud scanned with N points (issue 14: 10 M input points ≤ 1 s),
+//!    beside the full cloud's.
+//!
 //! The binary is `$SCAN2TWIN_BIN` (default `target/release/scan2twin`, else
 //! `target/debug/scan2twin`; build it with `--no-default-features`). Scratch
 //! files go to `$SCAN2TWIN_SCALE_DIR` (default the temp folder) and are removed
@@ -512,6 +516,43 @@ fn compare(bench: &BenchLibrary, seeds: u64) {
     );
 }
 
+/// Segmentation of the downsampled cloud of a small hall scanned with ~`points` points.
+fn segment_speed(bench: &BenchLibrary, points: u64, seeds: u64) {
+    use scan2twin::segment::{segment, SegmentParams};
+    let size = [30.0, 20.0, 7.0];
+    let mut scene_params = RandomSceneParams {
+        hall: Hall {
+            columns: Hall::grid_columns(size, [10.0, 10.0]),
+            ..Hall::new(size)
+        },
+        machines: 8,
+        ..Default::default()
+    };
+    scene_params.scanner.step_deg = 0.2 * (5.05e6 / points as f64).sqrt();
+    for seed in 1..=seeds {
+        let scene = sim::random_scene(&bench.candidates, &scene_params, 300 + seed).expect("scene");
+        let scan = sim::simulate(&scene).expect("simulate");
+        let t = Instant::now();
+        let ingested = ingest_cloud(&scan.cloud, &IngestParams::default());
+        let ingest_secs = t.elapsed().as_secs_f64();
+        let params = SegmentParams::default();
+        let _warm = segment(&ingested.cloud, &params);
+        let t = Instant::now();
+        let down = segment(&ingested.cloud, &params);
+        let down_secs = t.elapsed().as_secs_f64();
+        let t = Instant::now();
+        let full = segment(&scan.cloud, &params);
+        let full_secs = t.elapsed().as_secs_f64();
+        println!(
+            "SEGMENT seed {seed}: {} points → {} voxels (in-memory ingest {ingest_secs:.2} s); segmentation of the voxels {down_secs:.2} s ({} regions), of the full cloud {full_secs:.2} s ({} regions)",
+            scan.cloud.len(),
+            ingested.cloud.len(),
+            down.regions.len(),
+            full.regions.len()
+        );
+    }
+}
+
 fn fmt(secs: f64) -> String {
     format!("{secs:.2}")
 }
@@ -555,7 +596,12 @@ fn main() {
         .map(PathBuf::from)
         .unwrap_or_else(|| bench.dir.clone());
     std::fs::create_dir_all(&dir).unwrap();
-    if let Some(seeds) = arg(&args, "--compare").and_then(|s| s.parse().ok()) {
+    if let Some(n) = arg(&args, "--segment-points").and_then(|s| s.parse().ok()) {
+        let seeds = arg(&args, "--seeds")
+            .and_then(|s| s.parse().ok())
+            .unwrap_or(2);
+        segment_speed(&bench, n, seeds);
+    } else if let Some(seeds) = arg(&args, "--compare").and_then(|s| s.parse().ok()) {
         compare(&bench, seeds);
     } else if let Some(n) = arg(&args, "--read-points").and_then(|s| s.parse().ok()) {
         read_only(&bench, &dir, n);

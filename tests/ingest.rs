@@ -85,6 +85,7 @@ fn the_ingest_gives_the_voxels_of_downsampling_the_whole_cloud() {
                 let params = IngestParams {
                     voxel_m,
                     chunk_points,
+                    near_stray_m: 0.0,
                     ..Default::default()
                 };
                 let got = ingest(&path, &params, None).unwrap();

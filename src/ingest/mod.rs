@@ -45,6 +45,13 @@ pub struct IngestParams {
     pub grid_offset_voxels: f64,
     /// Points per chunk handed from the reader (0: the reader's default, 65 536).
     pub chunk_points: usize,
+    /// Lone returns within this of their station are dropped when that station
+    /// samples its near field densely (see [`VoxelAccumulator::drop_near_strays`]);
+    /// 0 keeps them. Default 2.
+    pub near_stray_m: f64,
+    /// … dense: a median of at least this many points per voxel within
+    /// `near_stray_m`. Default 8.
+    pub near_stray_min_median: u32,
 }
 
 impl Default for IngestParams {
@@ -53,6 +60,8 @@ impl Default for IngestParams {
             voxel_m: 0.02,
             grid_offset_voxels: 0.5,
             chunk_points: 0,
+            near_stray_m: 2.0,
+            near_stray_min_median: 8,
         }
     }
 }
@@ -107,11 +116,17 @@ pub fn ingest(
     })?;
     let points_read = acc.points();
     reporter.done(points_read, acc.voxels() as u64);
+    let strays = acc.drop_near_strays(
+        &info.stations,
+        params.near_stray_m,
+        params.near_stray_min_median,
+    );
     tracing::debug!(
         file = %path.display(),
         points_read,
         voxels = acc.voxels(),
         voxel_m = params.voxel_m,
+        near_strays = strays,
         "scan downsampled"
     );
     let (cloud, counts) = acc.finish(&info.stations);
@@ -180,6 +195,7 @@ pub fn ingest_cloud(cloud: &PointCloud, params: &IngestParams) -> Ingested {
             world_from_sensor: s.world_from_sensor,
         })
         .collect();
+    acc.drop_near_strays(&stations, params.near_stray_m, params.near_stray_min_median);
     let (out, counts) = acc.finish(&stations);
     Ingested {
         cloud: out,

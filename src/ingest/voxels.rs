@@ -5,20 +5,64 @@
 //! gives on the whole cloud), a count, a normal sum when the file has normals,
 //! and a vote for the station that saw it (Boyer–Moore majority: the station
 //! that recorded most of the voxel's points when one recorded more than half,
-//! in O(1) memory per voxel). Memory is ~ 45–80 bytes per occupied voxel
-//! (map entry, sums, count, vote), whatever the number of points: it follows
+//! in O(1) memory per voxel). Memory is ~ 40–70 bytes per occupied voxel
+//! (map entry of a packed cell key, sums, count, vote), whatever the number of points: it follows
 //! the hall's surface area, not the file's size.
 //!
 //! Voxels are keyed by integer cell on the grid of
 //! [`crate::cloud::voxel::cell_of`] (same cells, same half-voxel shift), so the
 //! ingest and the in-memory downsampling agree voxel for voxel.
 
-use crate::cloud::voxel::{cell_of, KeyMap};
+use std::collections::HashMap;
+use std::hash::{BuildHasherDefault, Hasher};
+
+use crate::cloud::voxel::cell_of;
 use crate::cloud::{PointCloud, SensorOrigin};
 use crate::io::{PointChunk, Station};
 
 /// No station recorded the voxel's points (a file without stations).
 const NO_STATION: u16 = u16::MAX;
+
+/// Cells are packed into one `u64` key, 21 bits per axis: ±2²⁰ cells, ±21 km
+/// from the file's origin at 2 cm (readers keep offsets from an origin near
+/// the data, so georeferenced files fit too). Points outside are dropped.
+const AXIS_BITS: u32 = 21;
+const AXIS_HALF: i64 = 1 << (AXIS_BITS - 1);
+
+fn pack(cell: [i64; 3]) -> Option<u64> {
+    let mut key = 0u64;
+    for (a, c) in cell.into_iter().enumerate() {
+        let shifted = c.checked_add(AXIS_HALF)?;
+        if !(0..2 * AXIS_HALF).contains(&shifted) {
+            return None;
+        }
+        key |= (shifted as u64) << (a as u32 * AXIS_BITS);
+    }
+    Some(key)
+}
+
+/// splitmix64's finaliser: every key bit reaches the low bits the table indexes by.
+#[derive(Default)]
+struct MixHasher(u64);
+
+impl Hasher for MixHasher {
+    fn finish(&self) -> u64 {
+        self.0
+    }
+    fn write(&mut self, bytes: &[u8]) {
+        for b in bytes {
+            self.write_u64(self.0 ^ *b as u64);
+        }
+    }
+    fn write_u64(&mut self, v: u64) {
+        let mut z = v.wrapping_add(0x9e37_79b9_7f4a_7c15);
+        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+        self.0 = z ^ (z >> 31);
+    }
+}
+
+type KeyMap<V> = HashMap<u64, V, BuildHasherDefault<MixHasher>>;
 
 /// Count and station vote of one voxel (8 bytes).
 #[derive(Debug, Clone, Copy)]
@@ -42,7 +86,7 @@ pub struct VoxelAccumulator {
     points: u64,
     dropped: u64,
     /// The last key and slot, since consecutive points of a scan line often share a voxel.
-    last: Option<([i64; 3], u32)>,
+    last: Option<(u64, u32)>,
 }
 
 impl VoxelAccumulator {
@@ -115,7 +159,10 @@ impl VoxelAccumulator {
                 self.dropped += 1;
                 continue;
             }
-            let key = cell_of(&p, self.voxel_m, self.offset_voxels);
+            let Some(key) = pack(cell_of(&p, self.voxel_m, self.offset_voxels)) else {
+                self.dropped += 1;
+                continue;
+            };
             let slot = match self.last {
                 Some((k, s)) if k == key => s as usize,
                 _ => {
@@ -174,16 +221,19 @@ impl VoxelAccumulator {
     pub fn finish(self, stations: &[Station]) -> (PointCloud, Vec<u32>) {
         let n = self.sums.len();
         let has_stations = !stations.is_empty();
+        // Dropped voxels (count 0) go to a last bucket that is not output.
         let station_of = |i: usize| {
             let s = self.tallies[i].station;
-            if has_stations && (s as usize) < stations.len() {
+            if self.tallies[i].count == 0 {
+                stations.len() + 1
+            } else if has_stations && (s as usize) < stations.len() {
                 s as usize
             } else {
                 stations.len()
             }
         };
         // Stable counting sort by station.
-        let mut starts = vec![0usize; stations.len() + 2];
+        let mut starts = vec![0usize; stations.len() + 3];
         for i in 0..n {
             starts[station_of(i) + 1] += 1;
         }
@@ -197,6 +247,7 @@ impl VoxelAccumulator {
             order[starts[s]] = i as u32;
             starts[s] += 1;
         }
+        order.truncate(bounds[stations.len() + 1]);
         let points = order
             .iter()
             .map(|&i| {
@@ -229,6 +280,63 @@ impl VoxelAccumulator {
             sensor_origins,
         };
         (cloud, counts)
+    }
+}
+
+impl VoxelAccumulator {
+    /// Drops the lone returns hanging in the air near a dense station: voxels
+    /// of one point within `near_m` of the station that saw them, when that
+    /// station's voxels within `near_m` hold a median of at least `min_median`
+    /// points (so the scanner samples any surface there many times per voxel and
+    /// a voxel of one point is dust or a mixed pixel, not a surface). Strays
+    /// thin out as 1/r² from the scanner, so at 10 M points per station they
+    /// crowd near it into clusters the segmentation takes for objects; sparse
+    /// scans (medians of 1–3) are left alone. Returns the voxels dropped.
+    pub fn drop_near_strays(
+        &mut self,
+        stations: &[Station],
+        near_m: f64,
+        min_median: u32,
+    ) -> usize {
+        if !(near_m > 0.0) || stations.is_empty() {
+            return 0;
+        }
+        let origin = self.origin.unwrap_or([0.0; 3]);
+        let local: Vec<[f64; 3]> = stations
+            .iter()
+            .map(|s| std::array::from_fn(|k| s.position[k] - origin[k]))
+            .collect();
+        let near = |i: usize| -> Option<usize> {
+            let t = self.tallies[i];
+            let s = t.station as usize;
+            let o = local.get(s)?;
+            let c = self.sums[i].map(|v| v / t.count.max(1) as f64);
+            let d2: f64 = (0..3).map(|k| (c[k] - o[k]).powi(2)).sum();
+            (d2 <= near_m * near_m).then_some(s)
+        };
+        let mut counts: Vec<Vec<u32>> = vec![Vec::new(); stations.len()];
+        for i in 0..self.sums.len() {
+            if let Some(s) = near(i) {
+                counts[s].push(self.tallies[i].count);
+            }
+        }
+        let dense: Vec<bool> = counts
+            .iter_mut()
+            .map(|c| {
+                if c.len() < 100 {
+                    return false;
+                }
+                let mid = c.len() / 2;
+                *c.select_nth_unstable(mid).1 >= min_median
+            })
+            .collect();
+        let drop: Vec<usize> = (0..self.sums.len())
+            .filter(|&i| self.tallies[i].count == 1 && near(i).is_some_and(|s| dense[s]))
+            .collect();
+        for &i in &drop {
+            self.tallies[i].count = 0;
+        }
+        drop.len()
     }
 }
 
@@ -272,5 +380,33 @@ mod tests {
         assert_eq!(cloud.sensor_origins[1].points, 1..3);
         assert_eq!(counts, vec![1, 3, 1]);
         assert!((cloud.points[1][0] - 0.02).abs() < 1e-6);
+    }
+
+    #[test]
+    fn lone_returns_near_a_dense_station_are_dropped_and_sparse_ones_kept() {
+        let station = Station {
+            position: [0.0; 3],
+            world_from_sensor: None,
+        };
+        let wall = |per_voxel: usize| -> Vec<[f32; 3]> {
+            // A wall 1 m away: 20 × 20 voxels of 5 cm, `per_voxel` points each.
+            (0..400 * per_voxel)
+                .map(|i| {
+                    let v = i / per_voxel;
+                    [1.0, (v % 20) as f32 * 0.05, (v / 20) as f32 * 0.05]
+                })
+                .collect()
+        };
+        for (per_voxel, kept) in [(10, 400), (2, 401)] {
+            let mut acc = VoxelAccumulator::new(0.05, 0.5);
+            let mut pts = wall(per_voxel);
+            pts.push([0.5, -0.5, 0.3]); // dust in the air
+            acc.add(&chunk(pts, Some(0)));
+            let dropped = acc.drop_near_strays(&[station], 2.0, 8);
+            let (cloud, _) = acc.finish(&[station]);
+            assert_eq!(cloud.len(), kept, "{per_voxel} points per voxel");
+            assert_eq!(dropped, 401 - kept);
+            assert_eq!(cloud.sensor_origins[0].points, 0..kept);
+        }
     }
 }
