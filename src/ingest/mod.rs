@@ -49,8 +49,8 @@ pub struct IngestParams {
     /// samples its near field densely (see [`VoxelAccumulator::drop_near_strays`]);
     /// 0 keeps them. Default 2.
     pub near_stray_m: f64,
-    /// … dense: a median of at least this many points per voxel within
-    /// `near_stray_m`. Default 8.
+    /// … dense: a median of at least this many points per voxel between
+    /// `near_stray_m` and twice that from the station. Default 8.
     pub near_stray_min_median: u32,
 }
 

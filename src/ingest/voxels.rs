@@ -286,12 +286,14 @@ impl VoxelAccumulator {
 impl VoxelAccumulator {
     /// Drops the lone returns hanging in the air near a dense station: voxels
     /// of one point within `near_m` of the station that saw them, when that
-    /// station's voxels within `near_m` hold a median of at least `min_median`
-    /// points (so the scanner samples any surface there many times per voxel and
-    /// a voxel of one point is dust or a mixed pixel, not a surface). Strays
-    /// thin out as 1/r² from the scanner, so at 10 M points per station they
-    /// crowd near it into clusters the segmentation takes for objects; sparse
-    /// scans (medians of 1–3) are left alone. Returns the voxels dropped.
+    /// station's voxels between `near_m` and twice that hold a median of at
+    /// least `min_median` points (so the scanner samples any surface nearer
+    /// still more often per voxel, and a voxel of one point there is dust or a
+    /// mixed pixel, not a surface; the shell is measured, not the near field
+    /// itself, because a levelled scanner sees hardly any surface within 2 m).
+    /// Strays thin out as 1/r² from the scanner, so at 10 M points per station
+    /// they crowd near it into clusters the segmentation takes for objects;
+    /// sparse scans (medians of 1–3) are left alone. Returns the voxels dropped.
     pub fn drop_near_strays(
         &mut self,
         stations: &[Station],
@@ -306,18 +308,21 @@ impl VoxelAccumulator {
             .iter()
             .map(|s| std::array::from_fn(|k| s.position[k] - origin[k]))
             .collect();
-        let near = |i: usize| -> Option<usize> {
+        // The voxel's station and squared distance to it.
+        let reach = |i: usize| -> Option<(usize, f64)> {
             let t = self.tallies[i];
             let s = t.station as usize;
             let o = local.get(s)?;
             let c = self.sums[i].map(|v| v / t.count.max(1) as f64);
-            let d2: f64 = (0..3).map(|k| (c[k] - o[k]).powi(2)).sum();
-            (d2 <= near_m * near_m).then_some(s)
+            Some((s, (0..3).map(|k| (c[k] - o[k]).powi(2)).sum()))
         };
+        let near = |i: usize| reach(i).filter(|r| r.1 <= near_m * near_m).map(|r| r.0);
         let mut counts: Vec<Vec<u32>> = vec![Vec::new(); stations.len()];
         for i in 0..self.sums.len() {
-            if let Some(s) = near(i) {
-                counts[s].push(self.tallies[i].count);
+            if let Some((s, d2)) = reach(i) {
+                if d2 > near_m * near_m && d2 <= 4.0 * near_m * near_m {
+                    counts[s].push(self.tallies[i].count);
+                }
             }
         }
         let dense: Vec<bool> = counts
@@ -389,11 +394,11 @@ mod tests {
             world_from_sensor: None,
         };
         let wall = |per_voxel: usize| -> Vec<[f32; 3]> {
-            // A wall 1 m away: 20 × 20 voxels of 5 cm, `per_voxel` points each.
+            // A wall 3 m away: 20 × 20 voxels of 5 cm, `per_voxel` points each.
             (0..400 * per_voxel)
                 .map(|i| {
                     let v = i / per_voxel;
-                    [1.0, (v % 20) as f32 * 0.05, (v / 20) as f32 * 0.05]
+                    [3.0, (v % 20) as f32 * 0.05, (v / 20) as f32 * 0.05]
                 })
                 .collect()
         };

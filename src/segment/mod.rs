@@ -112,7 +112,16 @@ impl Segmentation {
 /// Segments a scan into the building and one region per facility.
 pub fn segment(cloud: &PointCloud, params: &SegmentParams) -> Segmentation {
     let pts = &cloud.points;
+    let started = std::time::Instant::now();
+    let lap = |what: &str| {
+        tracing::debug!(
+            stage = what,
+            secs = started.elapsed().as_secs_f64(),
+            "segmentation"
+        )
+    };
     let structure = structure::find_structure(pts, params);
+    lap("structure");
     let mut labels = vec![LABEL_STRUCTURE; pts.len()];
     if structure.floor.is_none() || pts.is_empty() {
         return Segmentation {
@@ -149,7 +158,9 @@ pub fn segment(cloud: &PointCloud, params: &SegmentParams) -> Segmentation {
     }
     // Stray returns hang in the air above machines and would stretch their boxes.
     let object_pts: Vec<[f32; 3]> = object.iter().map(|&i| pts[i]).collect();
+    lap("classified");
     let keep = has_neighbours(&object_pts, params.stray_radius_m as f32, 2);
+    lap("strays");
     let mut strays = 0usize;
     object = object
         .into_iter()
@@ -216,6 +227,7 @@ pub fn segment(cloud: &PointCloud, params: &SegmentParams) -> Segmentation {
             }
         }
     }
+    lap("columns and grid");
     let (cell_label, count) = components(&occupied, &grid);
     let boxes = cell_boxes(&cell_label, count, &grid);
 
@@ -285,6 +297,7 @@ pub fn segment(cloud: &PointCloud, params: &SegmentParams) -> Segmentation {
         }
     }
 
+    lap("merges");
     // Gather clusters.
     #[derive(Clone)]
     struct Acc {
@@ -352,6 +365,7 @@ pub fn segment(cloud: &PointCloud, params: &SegmentParams) -> Segmentation {
             points: c.points.len(),
         });
     }
+    lap("regions");
     Segmentation {
         structure,
         regions,
