@@ -11,6 +11,7 @@
 //! [`Region`] as `regions.json` writes it. Pure and deterministic.
 
 pub mod clusters;
+mod grids;
 mod merging;
 mod params;
 pub mod planes;
@@ -18,7 +19,6 @@ pub mod structure;
 
 use serde::{Deserialize, Serialize};
 
-use crate::cloud::filters::has_neighbours;
 use crate::cloud::{Aabb, PointCloud};
 use clusters::{cell_boxes, components, floor_seen_between, Grid, Merges};
 use merging::{
@@ -159,7 +159,7 @@ pub fn segment(cloud: &PointCloud, params: &SegmentParams) -> Segmentation {
     // Stray returns hang in the air above machines and would stretch their boxes.
     let object_pts: Vec<[f32; 3]> = object.iter().map(|&i| pts[i]).collect();
     lap("classified");
-    let keep = has_neighbours(&object_pts, params.stray_radius_m as f32, 2);
+    let keep = grids::has_neighbours(&object_pts, params.stray_radius_m as f32, 2);
     lap("strays");
     let mut strays = 0usize;
     object = object
@@ -212,17 +212,23 @@ pub fn segment(cloud: &PointCloud, params: &SegmentParams) -> Segmentation {
         occupied[c] = true;
     }
     // Floor seen: cells with floor points, dilated to the floor's point spacing.
-    let mut floor_seen = vec![false; occupied.len()];
-    let spread = 2i64;
+    // (Cells holding floor points first, then one dilation of those cells:
+    // the same cells as dilating around every floor point, far fewer writes.)
+    let mut has_floor = vec![false; occupied.len()];
     for &i in &floor_pts {
         if let Some(c) = grid.index(pts[i][0] as f64, pts[i][1] as f64) {
-            let (ci, cj) = ((c % grid.nx) as i64, (c / grid.nx) as i64);
-            for dj in -spread..=spread {
-                for di in -spread..=spread {
-                    let (a, b) = (ci + di, cj + dj);
-                    if a >= 0 && b >= 0 && a < grid.nx as i64 && b < grid.ny as i64 {
-                        floor_seen[b as usize * grid.nx + a as usize] = true;
-                    }
+            has_floor[c] = true;
+        }
+    }
+    let mut floor_seen = vec![false; occupied.len()];
+    let spread = 2i64;
+    for (c, _) in has_floor.iter().enumerate().filter(|(_, &f)| f) {
+        let (ci, cj) = ((c % grid.nx) as i64, (c / grid.nx) as i64);
+        for dj in -spread..=spread {
+            for di in -spread..=spread {
+                let (a, b) = (ci + di, cj + dj);
+                if a >= 0 && b >= 0 && a < grid.nx as i64 && b < grid.ny as i64 {
+                    floor_seen[b as usize * grid.nx + a as usize] = true;
                 }
             }
         }

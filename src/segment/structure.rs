@@ -43,6 +43,11 @@ pub(crate) fn cell_key(x: f64, y: f64, cell_m: f64) -> (i64, i64) {
 
 /// Per coarse cell, the points within `band_m` of that cell's lowest (or highest) point.
 fn extreme_band(points: &[[f32; 3]], cell_m: f64, band_m: f64, lowest: bool) -> Vec<usize> {
+    if let Some(grid) = super::grids::CellExtremes::new(points, cell_m, lowest) {
+        return (0..points.len())
+            .filter(|&i| (points[i][2] - grid.at(&points[i])).abs() as f64 <= band_m)
+            .collect();
+    }
     let mut extreme: BTreeMap<(i64, i64), f32> = BTreeMap::new();
     for p in points {
         let key = cell_key(p[0] as f64, p[1] as f64, cell_m);
