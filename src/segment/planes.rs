@@ -79,27 +79,36 @@ pub fn best_plane(
     if candidates.len() < 3 {
         return None;
     }
-    let mut best: Option<(usize, Plane)> = None;
-    for it in 0..iterations {
-        let mut rng = Rng::derive(seed, it as u64);
-        let a = points[candidates[rng.below(candidates.len())]];
-        let b = points[candidates[rng.below(candidates.len())]];
-        let c = points[candidates[rng.below(candidates.len())]];
-        let Some(plane) = Plane::through(a, b, c) else {
-            continue;
-        };
-        if !orientation.accepts(plane.normal) {
-            continue;
-        }
-        let count = candidates
-            .iter()
-            .filter(|&&i| plane.distance(points[i]).abs() <= inlier_m)
-            .count();
-        if best.as_ref().is_none_or(|(n, _)| count > *n) {
-            best = Some((count, plane));
-        }
-    }
-    let (count, plane) = best?;
+    // Every hypothesis draws from its own (seed, iteration) stream, so they are
+    // scored in parallel; the best is the one with most inliers, the earliest
+    // on ties, exactly as a sequential loop keeping the first strict maximum.
+    use rayon::prelude::*;
+    let gathered: Vec<[f32; 3]> = candidates.iter().map(|&i| points[i]).collect();
+    let best = (0..iterations)
+        .into_par_iter()
+        .filter_map(|it| {
+            let mut rng = Rng::derive(seed, it as u64);
+            let a = points[candidates[rng.below(candidates.len())]];
+            let b = points[candidates[rng.below(candidates.len())]];
+            let c = points[candidates[rng.below(candidates.len())]];
+            let plane = Plane::through(a, b, c)?;
+            if !orientation.accepts(plane.normal) {
+                return None;
+            }
+            let count = gathered
+                .iter()
+                .filter(|p| plane.distance(**p).abs() <= inlier_m)
+                .count();
+            Some((count, it, plane))
+        })
+        .reduce_with(|x, y| {
+            if y.0 > x.0 || (y.0 == x.0 && y.1 < x.1) {
+                y
+            } else {
+                x
+            }
+        });
+    let (count, _, plane) = best?;
     if count < min_inliers.min(candidates.len()) {
         return None;
     }
