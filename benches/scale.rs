@@ -399,10 +399,11 @@ fn read_only(bench: &BenchLibrary, dir: &Path, points: u64) {
         regions.to_str().unwrap(),
     ]);
     println!(
-        "READ {}: read + downsample + segment: peak RSS {:.0} MB, wall {:.1} s",
+        "READ {}: read + downsample + segment: peak RSS {:.0} MB, wall {:.1} s; {}",
         path.display(),
         run.peak_rss_mb,
-        run.wall_secs
+        run.wall_secs,
+        run.summary
     );
     let _ = std::fs::remove_file(&path);
 }
