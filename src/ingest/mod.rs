@@ -22,6 +22,7 @@
 //! turns the ingest off (the whole file at full resolution, as before).
 
 mod progress;
+mod shard;
 mod voxels;
 
 use std::path::Path;

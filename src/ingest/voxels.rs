@@ -13,96 +13,55 @@
 //! [`crate::cloud::voxel::cell_of`] (same cells, same half-voxel shift), so the
 //! ingest and the in-memory downsampling agree voxel for voxel.
 
-use std::collections::HashMap;
-use std::hash::{BuildHasherDefault, Hasher};
+use rayon::prelude::*;
 
+use super::shard::{pack, shard_of, Shard, Tally, NO_STATION};
 use crate::cloud::voxel::cell_of;
 use crate::cloud::{PointCloud, SensorOrigin};
 use crate::io::{PointChunk, Station};
 
-/// No station recorded the voxel's points (a file without stations).
-const NO_STATION: u16 = u16::MAX;
-
-/// Cells are packed into one `u64` key, 21 bits per axis: ±2²⁰ cells, ±21 km
-/// from the file's origin at 2 cm (readers keep offsets from an origin near
-/// the data, so georeferenced files fit too). Points outside are dropped.
-const AXIS_BITS: u32 = 21;
-const AXIS_HALF: i64 = 1 << (AXIS_BITS - 1);
-
-fn pack(cell: [i64; 3]) -> Option<u64> {
-    let mut key = 0u64;
-    for (a, c) in cell.into_iter().enumerate() {
-        let shifted = c.checked_add(AXIS_HALF)?;
-        if !(0..2 * AXIS_HALF).contains(&shifted) {
-            return None;
-        }
-        key |= (shifted as u64) << (a as u32 * AXIS_BITS);
-    }
-    Some(key)
-}
-
-/// splitmix64's finaliser: every key bit reaches the low bits the table indexes by.
-#[derive(Default)]
-struct MixHasher(u64);
-
-impl Hasher for MixHasher {
-    fn finish(&self) -> u64 {
-        self.0
-    }
-    fn write(&mut self, bytes: &[u8]) {
-        for b in bytes {
-            self.write_u64(self.0 ^ *b as u64);
-        }
-    }
-    fn write_u64(&mut self, v: u64) {
-        let mut z = v.wrapping_add(0x9e37_79b9_7f4a_7c15);
-        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-        self.0 = z ^ (z >> 31);
-    }
-}
-
-type KeyMap<V> = HashMap<u64, V, BuildHasherDefault<MixHasher>>;
-
-/// Count and station vote of one voxel (8 bytes).
-#[derive(Debug, Clone, Copy)]
-struct Tally {
-    count: u32,
-    station: u16,
-    votes: u16,
-}
-
-/// Voxels filled so far, in the order first met.
+/// Voxels filled so far. While chunks arrive they live in shards (by key),
+/// filled in parallel; [`Self::finish`] and [`Self::drop_near_strays`] first
+/// merge them into one list in the order voxels were first met, so the result
+/// does not depend on the number of shards (nor on threads).
 #[derive(Debug)]
 pub struct VoxelAccumulator {
     voxel_m: f32,
     offset_voxels: f32,
-    index: KeyMap<u32>,
+    shards: Vec<Shard>,
+    /// The merged voxels (filled by `flatten`).
     sums: Vec<[f64; 3]>,
     tallies: Vec<Tally>,
     /// Normal sums; `None` once a chunk came without normals.
     normals: Option<Vec<[f32; 3]>>,
+    /// Whether every chunk so far had normals (`None` before the first chunk).
+    with_normals: Option<bool>,
+    flattened: bool,
     origin: Option<[f64; 3]>,
     points: u64,
     dropped: u64,
-    /// The last key and slot, since consecutive points of a scan line often share a voxel.
-    last: Option<(u64, u32)>,
 }
 
 impl VoxelAccumulator {
     /// An empty accumulator on a grid of `voxel_m` shifted by `offset_voxels`.
     pub fn new(voxel_m: f32, offset_voxels: f32) -> VoxelAccumulator {
+        Self::with_shards(voxel_m, offset_voxels, rayon::current_num_threads())
+    }
+
+    /// [`Self::new`] with `shards` shards (1–8): the same result for any number.
+    pub fn with_shards(voxel_m: f32, offset_voxels: f32, shards: usize) -> VoxelAccumulator {
         VoxelAccumulator {
             voxel_m,
             offset_voxels,
-            index: KeyMap::default(),
+            shards: (0..shards.clamp(1, 8)).map(|_| Shard::default()).collect(),
             sums: Vec::new(),
             tallies: Vec::new(),
             normals: None,
+            with_normals: None,
+            flattened: false,
             origin: None,
             points: 0,
             dropped: 0,
-            last: None,
         }
     }
 
@@ -118,7 +77,7 @@ impl VoxelAccumulator {
 
     /// Occupied voxels.
     pub fn voxels(&self) -> usize {
-        self.sums.len()
+        self.sums.len() + self.shards.iter().map(Shard::len).sum::<usize>()
     }
 
     /// Adds one chunk. Its `origin` must be the file's (the same for every chunk,
@@ -128,6 +87,7 @@ impl VoxelAccumulator {
         if chunk.points.is_empty() {
             return;
         }
+        debug_assert!(!self.flattened, "chunks added after the voxels were merged");
         let origin = *self.origin.get_or_insert(chunk.origin);
         let shift = [0, 1, 2].map(|k| (chunk.origin[k] - origin[k]) as f32);
         let shifted = shift != [0.0; 3];
@@ -136,80 +96,81 @@ impl VoxelAccumulator {
             .and_then(|s| u16::try_from(s).ok())
             .filter(|&s| s != NO_STATION)
             .unwrap_or(NO_STATION);
-        let first = self.sums.is_empty() && self.points == 0;
-        match (&chunk.normals, first) {
-            (Some(_), true) => self.normals = Some(Vec::new()),
-            (None, _) => self.normals = None,
-            _ => {}
-        }
         let normals = chunk
             .normals
             .as_deref()
             .filter(|n| n.len() == chunk.points.len());
-        if normals.is_none() {
-            self.normals = None;
+        let with_normals = self.with_normals.unwrap_or(true) && normals.is_some();
+        self.with_normals = Some(with_normals);
+        let normals = normals.filter(|_| with_normals);
+        let (voxel_m, offset) = (self.voxel_m, self.offset_voxels);
+        let shards = self.shards.len();
+        // Keys (u64::MAX: dropped) and shards, in parallel; then every shard
+        // walks the chunk in order, taking its own points.
+        let keys: Vec<(u64, u8)> = chunk
+            .points
+            .par_iter()
+            .map(|p| {
+                let p = if shifted {
+                    [p[0] + shift[0], p[1] + shift[1], p[2] + shift[2]]
+                } else {
+                    *p
+                };
+                if !p.iter().all(|c| c.is_finite()) {
+                    return (u64::MAX, u8::MAX);
+                }
+                match pack(cell_of(&p, voxel_m, offset)) {
+                    Some(k) => (k, shard_of(k, shards)),
+                    None => (u64::MAX, u8::MAX),
+                }
+            })
+            .collect();
+        let dropped = keys.iter().filter(|k| k.0 == u64::MAX).count() as u64;
+        let base = self.points + self.dropped;
+        self.shards
+            .par_iter_mut()
+            .enumerate()
+            .for_each(|(s, shard)| {
+                shard.add(s as u8, &keys, &chunk.points, shift, normals, station, base)
+            });
+        self.dropped += dropped;
+        self.points += chunk.points.len() as u64 - dropped;
+    }
+
+    /// Merges the shards into one list in first-met order (once).
+    fn flatten(&mut self) {
+        if self.flattened {
+            return;
         }
-        for (i, p) in chunk.points.iter().enumerate() {
-            let p = if shifted {
-                [p[0] + shift[0], p[1] + shift[1], p[2] + shift[2]]
-            } else {
-                *p
+        self.flattened = true;
+        let mut shards = std::mem::take(&mut self.shards);
+        for s in &mut shards {
+            s.drop_index();
+        }
+        let n: usize = shards.iter().map(Shard::len).sum();
+        let with_normals = self.with_normals.unwrap_or(false);
+        self.sums = Vec::with_capacity(n);
+        self.tallies = Vec::with_capacity(n);
+        self.normals = with_normals.then(|| Vec::with_capacity(n));
+        let mut next = vec![0usize; shards.len()];
+        for _ in 0..n {
+            // The shard whose next voxel was met first (first points are unique).
+            let Some((k, _)) = shards
+                .iter()
+                .enumerate()
+                .filter_map(|(k, s)| s.first.get(next[k]).map(|&f| (k, f)))
+                .min_by_key(|&(_, f)| f)
+            else {
+                break;
             };
-            if !p.iter().all(|c| c.is_finite()) {
-                self.dropped += 1;
-                continue;
+            let i = next[k];
+            next[k] += 1;
+            let s = &shards[k];
+            self.sums.push(s.sums[i]);
+            self.tallies.push(s.tallies[i]);
+            if let (Some(all), Some(sn)) = (self.normals.as_mut(), s.normals.as_ref()) {
+                all.push(sn.get(i).copied().unwrap_or([0.0; 3]));
             }
-            let Some(key) = pack(cell_of(&p, self.voxel_m, self.offset_voxels)) else {
-                self.dropped += 1;
-                continue;
-            };
-            let slot = match self.last {
-                Some((k, s)) if k == key => s as usize,
-                _ => {
-                    let next = self.sums.len();
-                    let Ok(next32) = u32::try_from(next) else {
-                        self.dropped += 1;
-                        continue;
-                    };
-                    let s = *self.index.entry(key).or_insert(next32);
-                    if s as usize == next {
-                        self.sums.push([0.0; 3]);
-                        self.tallies.push(Tally {
-                            count: 0,
-                            station,
-                            votes: 0,
-                        });
-                        if let Some(n) = self.normals.as_mut() {
-                            n.push([0.0; 3]);
-                        }
-                    }
-                    self.last = Some((key, s));
-                    s as usize
-                }
-            };
-            let sum = &mut self.sums[slot];
-            for a in 0..3 {
-                sum[a] += p[a] as f64;
-            }
-            let t = &mut self.tallies[slot];
-            if let (Some(all), Some(n)) = (self.normals.as_mut(), normals) {
-                let acc = &mut all[slot];
-                let dot = acc[0] * n[i][0] + acc[1] * n[i][1] + acc[2] * n[i][2];
-                let s = if t.count > 0 && dot < 0.0 { -1.0 } else { 1.0 };
-                for a in 0..3 {
-                    acc[a] += s * n[i][a];
-                }
-            }
-            t.count = t.count.saturating_add(1);
-            if t.station == station {
-                t.votes = t.votes.saturating_add(1);
-            } else if t.votes == 0 {
-                t.station = station;
-                t.votes = 1;
-            } else {
-                t.votes -= 1;
-            }
-            self.points += 1;
         }
     }
 
@@ -218,7 +179,8 @@ impl VoxelAccumulator {
     /// every station's [`SensorOrigin::points`] is one range as tracking's ray
     /// tests expect; voxels of no station come last. Returns the cloud and
     /// each output point's count of input points.
-    pub fn finish(self, stations: &[Station]) -> (PointCloud, Vec<u32>) {
+    pub fn finish(mut self, stations: &[Station]) -> (PointCloud, Vec<u32>) {
+        self.flatten();
         let n = self.sums.len();
         let has_stations = !stations.is_empty();
         // Dropped voxels (count 0) go to a last bucket that is not output.
@@ -303,6 +265,7 @@ impl VoxelAccumulator {
         if !(near_m > 0.0) || stations.is_empty() {
             return 0;
         }
+        self.flatten();
         let origin = self.origin.unwrap_or([0.0; 3]);
         let local: Vec<[f64; 3]> = stations
             .iter()
@@ -385,6 +348,35 @@ mod tests {
         assert_eq!(cloud.sensor_origins[1].points, 1..3);
         assert_eq!(counts, vec![1, 3, 1]);
         assert!((cloud.points[1][0] - 0.02).abs() < 1e-6);
+    }
+
+    #[test]
+    fn the_result_does_not_depend_on_the_number_of_shards() {
+        let mut rng = crate::rng::Rng::new(11);
+        let chunks: Vec<PointChunk> = (0..5)
+            .map(|c| PointChunk {
+                points: (0..3000)
+                    .map(|_| [0, 1, 2].map(|_| rng.range(0.0, 1.0) as f32))
+                    .collect(),
+                normals: Some(vec![[0.0, 0.0, 1.0]; 3000]),
+                station: Some(c % 2),
+                ..Default::default()
+            })
+            .collect();
+        let station = Station {
+            position: [0.5; 3],
+            world_from_sensor: None,
+        };
+        let run = |shards| {
+            let mut acc = VoxelAccumulator::with_shards(0.05, 0.5, shards);
+            chunks.iter().for_each(|c| acc.add(c));
+            acc.finish(&[station; 2])
+        };
+        let one = run(1);
+        assert!(one.0.normals.is_some());
+        for shards in [2, 3, 8] {
+            assert_eq!(run(shards), one, "{shards} shards");
+        }
     }
 
     #[test]
