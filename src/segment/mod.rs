@@ -11,6 +11,7 @@
 //! [`Region`] as `regions.json` writes it. Pure and deterministic.
 
 pub mod clusters;
+mod grids;
 mod merging;
 mod params;
 pub mod planes;
@@ -18,7 +19,6 @@ pub mod structure;
 
 use serde::{Deserialize, Serialize};
 
-use crate::cloud::filters::has_neighbours;
 use crate::cloud::{Aabb, PointCloud};
 use clusters::{cell_boxes, components, floor_seen_between, Grid, Merges};
 use merging::{
@@ -112,7 +112,16 @@ impl Segmentation {
 /// Segments a scan into the building and one region per facility.
 pub fn segment(cloud: &PointCloud, params: &SegmentParams) -> Segmentation {
     let pts = &cloud.points;
+    let started = std::time::Instant::now();
+    let lap = |what: &str| {
+        tracing::debug!(
+            stage = what,
+            secs = started.elapsed().as_secs_f64(),
+            "segmentation"
+        )
+    };
     let structure = structure::find_structure(pts, params);
+    lap("structure");
     let mut labels = vec![LABEL_STRUCTURE; pts.len()];
     if structure.floor.is_none() || pts.is_empty() {
         return Segmentation {
@@ -149,7 +158,9 @@ pub fn segment(cloud: &PointCloud, params: &SegmentParams) -> Segmentation {
     }
     // Stray returns hang in the air above machines and would stretch their boxes.
     let object_pts: Vec<[f32; 3]> = object.iter().map(|&i| pts[i]).collect();
-    let keep = has_neighbours(&object_pts, params.stray_radius_m as f32, 2);
+    lap("classified");
+    let keep = grids::has_neighbours(&object_pts, params.stray_radius_m as f32, 2);
+    lap("strays");
     let mut strays = 0usize;
     object = object
         .into_iter()
@@ -201,21 +212,28 @@ pub fn segment(cloud: &PointCloud, params: &SegmentParams) -> Segmentation {
         occupied[c] = true;
     }
     // Floor seen: cells with floor points, dilated to the floor's point spacing.
-    let mut floor_seen = vec![false; occupied.len()];
-    let spread = 2i64;
+    // (Cells holding floor points first, then one dilation of those cells:
+    // the same cells as dilating around every floor point, far fewer writes.)
+    let mut has_floor = vec![false; occupied.len()];
     for &i in &floor_pts {
         if let Some(c) = grid.index(pts[i][0] as f64, pts[i][1] as f64) {
-            let (ci, cj) = ((c % grid.nx) as i64, (c / grid.nx) as i64);
-            for dj in -spread..=spread {
-                for di in -spread..=spread {
-                    let (a, b) = (ci + di, cj + dj);
-                    if a >= 0 && b >= 0 && a < grid.nx as i64 && b < grid.ny as i64 {
-                        floor_seen[b as usize * grid.nx + a as usize] = true;
-                    }
+            has_floor[c] = true;
+        }
+    }
+    let mut floor_seen = vec![false; occupied.len()];
+    let spread = 2i64;
+    for (c, _) in has_floor.iter().enumerate().filter(|(_, &f)| f) {
+        let (ci, cj) = ((c % grid.nx) as i64, (c / grid.nx) as i64);
+        for dj in -spread..=spread {
+            for di in -spread..=spread {
+                let (a, b) = (ci + di, cj + dj);
+                if a >= 0 && b >= 0 && a < grid.nx as i64 && b < grid.ny as i64 {
+                    floor_seen[b as usize * grid.nx + a as usize] = true;
                 }
             }
         }
     }
+    lap("columns and grid");
     let (cell_label, count) = components(&occupied, &grid);
     let boxes = cell_boxes(&cell_label, count, &grid);
 
@@ -285,6 +303,7 @@ pub fn segment(cloud: &PointCloud, params: &SegmentParams) -> Segmentation {
         }
     }
 
+    lap("merges");
     // Gather clusters.
     #[derive(Clone)]
     struct Acc {
@@ -352,6 +371,7 @@ pub fn segment(cloud: &PointCloud, params: &SegmentParams) -> Segmentation {
             points: c.points.len(),
         });
     }
+    lap("regions");
     Segmentation {
         structure,
         regions,
