@@ -79,8 +79,10 @@ pub async fn create(
         facility: Some(id.clone()),
     };
     let (facility, layout_now) = (id.clone(), current.clone());
+    let ingest = hub.settings.ingest;
     let made = tokio::task::spawn_blocking(move || {
-        let cloud = crate::io::read_cloud(std::path::Path::new(&scan_path))
+        // Through the ingest: bounded memory on a hall-sized scan.
+        let cloud = crate::ingest::ingest(std::path::Path::new(&scan_path), &ingest, None)
             .map_err(|e| ApiError::new(StatusCode::UNPROCESSABLE_ENTITY, e.to_string()))?
             .cloud;
         let mut library = Library::open(&db).map_err(|e| ApiError::internal(e.to_string()))?;

@@ -10,7 +10,6 @@ use anyhow::Result;
 use serde_json::json;
 
 use scan2twin::config::Settings;
-use scan2twin::io::read_cloud;
 use scan2twin::layout::Layout;
 use scan2twin::scanned::{self, box_of, CutBox, CutParams, Source};
 use scan2twin::segment::RegionsFile;
@@ -72,7 +71,8 @@ pub fn run(args: &Args, settings: &Settings) -> Result<()> {
         (Some(id), Some(layout)) => facility_box(layout, id, args.layout.as_deref())?,
         _ => region_box(args)?,
     };
-    let file = read_cloud(&args.scan)?;
+    // Through the ingest (bounded memory, the resolution the pipeline tracks with).
+    let file = scan2twin::ingest::ingest(&args.scan, &settings.ingest, None)?;
     let source = Source {
         scan: layout
             .as_ref()
