@@ -14,8 +14,10 @@
 //!   --dof 6`) in the cluttered Kinect scene moved by 20 random rigid
 //!   transforms, with a region 5 cm around the carton. Right = the model's
 //!   points within 5 mm of where they belong on average (ADD).
+//! * `milk_loose`: PCL's own carton (a subset of the scene's points) with one
+//!   region around the whole scene and no size hint (issue 10's loose region).
 //!
-//! Arguments: `--only bunny|milk`, `--starts N` (default 20).
+//! Arguments: `--only bunny|milk|milk_loose`, `--starts N` (default 20).
 
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
@@ -232,6 +234,9 @@ fn main() {
         bunny(starts);
     }
     if only.as_deref().is_none_or(|o| o == "milk") {
-        real::milk(starts);
+        real::milk(starts, real::MilkCase::Resampled);
+    }
+    if only.as_deref().is_none_or(|o| o == "milk_loose") {
+        real::milk(starts, real::MilkCase::LooseRegion);
     }
 }

@@ -146,10 +146,18 @@ pub fn paste_clutter(target: &PointCloud, pieces: &[PointCloud], rng: &mut Rng) 
     out
 }
 
-/// The milk carton re-sampled (every other point, 1 mm noise) as a library
-/// model, found in the moved scene through `Twin::process_cloud` with a region
-/// 5 cm around it and 6 DOF (module doc of `scanned_real`).
-pub fn milk(starts: usize) -> (usize, usize) {
+/// How the milk case is posed: the carton re-sampled in a region 5 cm around
+/// it (issue 17), or PCL's own carton in one region around the whole scene
+/// (issue 10's loose region, no size hint).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum MilkCase {
+    Resampled,
+    LooseRegion,
+}
+
+/// The milk carton as a library model, found in the moved scene through
+/// `Twin::process_cloud` in 6 DOF (module doc of `scanned_real`).
+pub fn milk(starts: usize, case: MilkCase) -> (usize, usize) {
     let dir = std::env::temp_dir().join(format!("scan2twin-bench-milk-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let model = scan2twin::io::read_cloud(&data().join("scans/pcl/milk.pcd"))
@@ -160,12 +168,15 @@ pub fn milk(starts: usize) -> (usize, usize) {
             .unwrap()
             .cloud;
     let mut rng = Rng::new(17);
-    let resampled: Vec<[f32; 3]> = model
-        .points
-        .iter()
-        .step_by(2)
-        .map(|p| p.map(|v| v + (rng.gaussian() * 0.001) as f32))
-        .collect();
+    let resampled: Vec<[f32; 3]> = match case {
+        MilkCase::Resampled => model
+            .points
+            .iter()
+            .step_by(2)
+            .map(|p| p.map(|v| v + (rng.gaussian() * 0.001) as f32))
+            .collect(),
+        MilkCase::LooseRegion => model.points.clone(),
+    };
     let file = dir.join("milk_scanned.ply");
     scan2twin::io::ply::write(&file, &PointCloud::from_points([0.0; 3], resampled.clone()))
         .unwrap();
@@ -197,8 +208,12 @@ pub fn milk(starts: usize) -> (usize, usize) {
             world_from_sensor: None,
             points: 0..cloud.len(),
         }];
-        let carton = moved(&model, &t);
-        let bounds = Aabb::of_points(&carton.points).unwrap().expanded(0.05);
+        let bounds = match case {
+            MilkCase::Resampled => Aabb::of_points(&moved(&model, &t).points)
+                .unwrap()
+                .expanded(0.05),
+            MilkCase::LooseRegion => Aabb::of_points(&cloud.points).unwrap().expanded(0.01),
+        };
         let input = ScanInput {
             regions: Some(vec![RegionInput {
                 id: "R1".into(),
@@ -238,8 +253,12 @@ pub fn milk(starts: usize) -> (usize, usize) {
     }
     adds.sort_by(f64::total_cmp);
     secs.sort_by(f64::total_cmp);
+    let what = match case {
+        MilkCase::Resampled => "MILK re-sampled, region 5 cm around",
+        MilkCase::LooseRegion => "MILK as cut from the scene, one region around the whole scene",
+    };
     println!(
-        "MILK re-sampled, region 5 cm around, 6 DOF: {right}/{starts} within 5 mm (ADD); median ADD {:.2} mm, worst {:.1} mm; per scan median {:.2} s",
+        "{what}, 6 DOF: {right}/{starts} within 5 mm (ADD); median ADD {:.2} mm, worst {:.1} mm; per scan median {:.2} s",
         adds[adds.len() / 2] * 1e3,
         adds[adds.len() - 1] * 1e3,
         secs[secs.len() / 2]

@@ -9,6 +9,7 @@ use axum::Json;
 use super::error::{ApiError, ApiResult, JsonBody, PathArg};
 use super::layout::VersionedLayout;
 use crate::daemon::hub::Hub;
+use crate::layout::{Change, Layout};
 use crate::store::NewVersion;
 use crate::twin::edit::{apply_edit, EditError, FacilityEdit};
 
@@ -50,6 +51,17 @@ pub async fn put(
         EditError::UnknownFacility(_) => ApiError::not_found(e.to_string()),
         _ => ApiError::bad_request(e.to_string()),
     })?;
+    Ok(Json(commit_manual(&hub, layout, change, None).await?))
+}
+
+/// Stores a person's `layout` with its one `manual` change as a new version,
+/// publishes the events (SSE, webhooks) and answers it with its version.
+pub(super) async fn commit_manual(
+    hub: &Arc<Hub>,
+    layout: Layout,
+    change: Change,
+    note: Option<&'static str>,
+) -> ApiResult<VersionedLayout> {
     let (stored, hook_hub) = (layout.clone(), hub.clone());
     let (version, events) = hub
         .db(move |s| {
@@ -58,7 +70,7 @@ pub async fn put(
                     layout: &stored,
                     changes: &[change],
                     kind: "manual",
-                    note: None,
+                    note,
                 },
                 &|kind, change| hook_hub.webhooks_for(kind, change),
             )
@@ -70,8 +82,8 @@ pub async fn put(
         .await?
         .map(|(info, _)| info)
         .ok_or_else(|| ApiError::internal("the new version vanished"))?;
-    Ok(Json(VersionedLayout {
+    Ok(VersionedLayout {
         layout,
         version: info,
-    }))
+    })
 }

@@ -16,7 +16,6 @@ use super::layout::VersionedLayout;
 use crate::daemon::hub::Hub;
 use crate::library::{Library, ModelRecord};
 use crate::scanned::{self, box_of, CutParams, Source};
-use crate::store::NewVersion;
 
 /// The request: the new model's name, and optionally the margin around the box.
 #[derive(Debug, Clone, Deserialize)]
@@ -111,26 +110,7 @@ pub async fn create(
     .await
     .map_err(|e| ApiError::internal(e.to_string()))??;
     let (made, layout, change) = made;
-    let (stored, hook_hub) = (layout.clone(), hub.clone());
-    let (version, events) = hub
-        .db(move |s| {
-            s.commit_manual(
-                NewVersion {
-                    layout: &stored,
-                    changes: &[change],
-                    kind: "manual",
-                    note: Some("scanned model"),
-                },
-                &|kind, change| hook_hub.webhooks_for(kind, change),
-            )
-        })
-        .await?;
-    hub.publish(events);
-    let info = hub
-        .db(move |s| s.layout_version(version))
-        .await?
-        .map(|(info, _)| info)
-        .ok_or_else(|| ApiError::internal("the new version vanished"))?;
+    let versioned = super::edit::commit_manual(&hub, layout, change, Some("scanned model")).await?;
     let c = &made.cut;
     Ok((
         StatusCode::CREATED,
@@ -142,10 +122,7 @@ pub async fn create(
                 strays: c.strays,
                 neighbours: c.neighbours,
             },
-            layout: VersionedLayout {
-                layout,
-                version: info,
-            },
+            layout: versioned,
         }),
     ))
 }

@@ -116,7 +116,10 @@ pub fn import_from_scan(
         attributes,
         ..ImportSettings::default()
     };
-    let imported = library.import_file(&file, &settings)?;
+    // A file the library would not take is not left under the model's name.
+    let imported = library.import_file(&file, &settings).inspect_err(|_| {
+        let _ = std::fs::remove_file(&file);
+    })?;
     tracing::info!(model = %imported.model.name, points = cut.points.len(), floor = cut.floor, strays = cut.strays, neighbours = cut.neighbours, file = %file.display(), "scanned model imported");
     Ok(ScannedModel {
         imported,
