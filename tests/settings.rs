@@ -1,6 +1,7 @@
 //! The geometry's settings reach the code: a `[register]` value in a config
 //! file changes what the real binary's `register` places, and a setting that
-//! would be ignored (an unknown key, an impossible value) is refused, named.
+//! would be ignored (an unknown key, an impossible value) is refused, named;
+//! `segment` reads its `[segment]` section as `register` does.
 
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
@@ -135,4 +136,26 @@ fn a_register_setting_in_the_config_changes_the_result_and_bad_ones_are_refused(
         );
         assert!(!dir.join("never.json").exists());
     }
+
+    // `segment` reads `[segment]` too: by default the table is a region; with
+    // `min_points` beyond the scan's, nothing is.
+    let regions_of = |config: Option<&Path>| -> usize {
+        let mut cmd = bin();
+        if let Some(c) = config {
+            cmd.arg("--config").arg(c);
+        }
+        let out = ok(cmd.arg("segment").arg(&scan));
+        let file: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        file["regions"].as_array().unwrap().len()
+    };
+    assert_eq!(regions_of(None), 1);
+    let few = dir.join("few.toml");
+    std::fs::write(
+        &few,
+        "[segment]
+min_points = 100000000
+",
+    )
+    .unwrap();
+    assert_eq!(regions_of(Some(&few)), 0);
 }

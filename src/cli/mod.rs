@@ -104,7 +104,7 @@ pub fn run() -> i32 {
         Command::Info(args) => info::run(&args),
         Command::Diff(args) => diff::run(&args, &settings),
         Command::Export(args) => export::run(&args, &settings),
-        Command::Segment(args) => segment::run(&args),
+        Command::Segment(args) => segment::run(&args, &settings),
         Command::Library(args) => library::run(&args, &settings),
         Command::Simulate(args) => simulate::run(&args, &settings),
         Command::Register(args) => register::run(&args, &settings),

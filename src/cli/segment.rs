@@ -4,8 +4,9 @@ use std::path::PathBuf;
 
 use anyhow::{Context, Result};
 
-use scan2twin::ingest::{ingest, IngestParams};
-use scan2twin::segment::{segment, RegionsFile, SegmentParams};
+use scan2twin::config::Settings;
+use scan2twin::ingest::ingest;
+use scan2twin::segment::{segment, RegionsFile};
 
 #[derive(Debug, clap::Args)]
 #[command(after_help = super::FORMATS_HELP)]
@@ -18,16 +19,17 @@ pub struct Args {
     pub out: Option<PathBuf>,
 }
 
-pub fn run(args: &Args) -> Result<()> {
+/// Segments with the config's `[ingest]` and `[segment]` settings, as `register` does.
+pub fn run(args: &Args, settings: &Settings) -> Result<()> {
     if let Some(out) = &args.out {
         super::register::check_out_dir(out)?;
     }
     let started = std::time::Instant::now();
     // The same downsampled cloud `register` segments (the file is never held whole).
     let observer = super::progress::read_observer("reading");
-    let scan = ingest(&args.scan, &IngestParams::default(), Some(&observer))?;
+    let scan = ingest(&args.scan, &settings.ingest, Some(&observer))?;
     let read_secs = started.elapsed().as_secs_f64();
-    let seg = segment(&scan.cloud, &SegmentParams::default());
+    let seg = segment(&scan.cloud, &settings.segment);
     tracing::info!(
         scan = %args.scan.display(),
         points = scan.points_read,
