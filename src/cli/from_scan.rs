@@ -12,7 +12,6 @@ use serde_json::json;
 use scan2twin::config::Settings;
 use scan2twin::layout::Layout;
 use scan2twin::scanned::{self, box_of, CutBox, CutParams, Source};
-use scan2twin::segment::RegionsFile;
 
 use super::exit::BadInput;
 
@@ -53,15 +52,8 @@ pub struct Args {
 }
 
 pub fn run(args: &Args, settings: &Settings) -> Result<()> {
-    let db = args.db.clone().unwrap_or_else(|| settings.library_db());
-    if !db.is_file() {
-        return Err(BadInput(format!(
-            "{}: no model library there (create one with `scan2twin library import --db {} FILES…`)",
-            db.display(),
-            db.display()
-        ))
-        .into());
-    }
+    // Refused, named, before any work when the library does not exist.
+    let mut library = super::library::open(&args.db, settings)?;
     let layout = args
         .layout
         .as_deref()
@@ -84,7 +76,6 @@ pub fn run(args: &Args, settings: &Settings) -> Result<()> {
         margin_m: args.margin_m,
         ..CutParams::default()
     };
-    let mut library = scan2twin::library::Library::open(&db)?;
     let made = scanned::import_from_scan(
         &mut library,
         &file.cloud,
@@ -145,10 +136,9 @@ fn region_box(args: &Args) -> Result<CutBox> {
             BadInput("give --region R.json or --facility F-… --layout L.json".into()).into(),
         );
     };
-    let text = std::fs::read_to_string(path).map_err(|e| scan2twin::io::Error::io(path, e))?;
-    let file: RegionsFile = serde_json::from_str(&text)
-        .map_err(|e| scan2twin::io::Error::format(path, format!("not a regions.json: {e}")))?;
-    let region = match (&args.region_id, file.regions.as_slice()) {
+    // As `register --regions` reads it: corners in any order, ids unique.
+    let regions = super::register::read_regions(path)?;
+    let region = match (&args.region_id, regions.as_slice()) {
         (Some(id), regions) => regions
             .iter()
             .find(|r| &r.id == id)
@@ -159,12 +149,12 @@ fn region_box(args: &Args) -> Result<CutBox> {
             return Err(BadInput(format!(
                 "{}: holds {} regions; say which with --region-id",
                 path.display(),
-                file.regions.len()
+                regions.len()
             ))
             .into())
         }
     };
-    Ok(CutBox::between(region.min, region.max))
+    Ok(CutBox::between(region.bounds.min, region.bounds.max))
 }
 
 fn write_layout(path: &Path, layout: &Layout) -> Result<()> {

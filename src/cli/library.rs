@@ -189,7 +189,7 @@ fn write_file(path: &std::path::Path, bytes: &[u8]) -> Result<()> {
 
 /// An existing library: reading or editing commands never create one (a typo
 /// in `--db` must not look like an empty library).
-fn open(db: &Option<PathBuf>, settings: &Settings) -> Result<Library> {
+pub(super) fn open(db: &Option<PathBuf>, settings: &Settings) -> Result<Library> {
     let path = db.clone().unwrap_or_else(|| settings.library_db());
     if !path.is_file() {
         return Err(BadInput(format!(

@@ -73,7 +73,7 @@ pub fn open_viz(file: Option<PathBuf>, settings: &Settings, library: &Path) -> R
     Viz::open_best_effort(&options).map_err(|e| UsageError(format!("--rerun: {e}")).into())
 }
 
-fn read_regions(path: &Path) -> Result<Vec<RegionInput>> {
+pub(super) fn read_regions(path: &Path) -> Result<Vec<RegionInput>> {
     let text = std::fs::read_to_string(path).map_err(|e| scan2twin::io::Error::io(path, e))?;
     let file: RegionsFile = serde_json::from_str(&text)
         .map_err(|e| scan2twin::io::Error::format(path, format!("not a regions.json: {e}")))?;

@@ -133,6 +133,23 @@ fn viewpoint(cloud: &PointCloud, given: Option<[f64; 3]>) -> Option<[f32; 3]> {
     Some([0, 1, 2].map(|a| (w[a] - cloud.origin[a]) as f32))
 }
 
+/// How to prepare `cloud`: `k` neighbours per normal, turned towards the
+/// given scanner position (world), else the cloud's first station, if any.
+pub(super) fn prepare_params(
+    cloud: &PointCloud,
+    given: Option<[f64; 3]>,
+    k: usize,
+) -> PrepareParams {
+    PrepareParams {
+        normals: NormalParams {
+            k_neighbours: k,
+            viewpoint: viewpoint(cloud, given),
+            ..Default::default()
+        },
+        ..Default::default()
+    }
+}
+
 /// Registers `source` onto `target`. Errors only for empty clouds or an empty
 /// schedule; a degenerate ICP is reported in `fine.degenerate` with the start pose kept.
 pub fn pairwise(
@@ -149,14 +166,7 @@ pub fn pairwise(
     if params.stages.is_empty() {
         return Err(Error::NoStages);
     }
-    let prep = |cloud: &PointCloud, vp: Option<[f64; 3]>| PrepareParams {
-        normals: NormalParams {
-            k_neighbours: params.normal_neighbours,
-            viewpoint: viewpoint(cloud, vp),
-            ..Default::default()
-        },
-        ..Default::default()
-    };
+    let prep = |cloud, vp| prepare_params(cloud, vp, params.normal_neighbours);
     let (sp, tp) = (
         prep(source, params.source_viewpoint),
         prep(target, params.target_viewpoint),

@@ -197,7 +197,6 @@ fn fine_pose(
     params: &RegisterParams,
 ) -> Option<(Isometry3<f64>, Fit)> {
     let fine_r = &region.pyramid.levels[2];
-    let [mid_m, fine_m] = [&model.pyramid.levels[1], &model.pyramid.levels[2]];
     let v = model.levels.voxels_m;
     let started = Instant::now();
     let steps = fine_steps(v, &params.schedule);
@@ -212,11 +211,7 @@ fn fine_pose(
             params.dof,
             &params.schedule,
         );
-        let scored = ScoredModel {
-            fit: fine_m,
-            cover: mid_m,
-            partial_bounds: model.entry.partial_bounds(),
-        };
+        let scored = ScoredModel::of(model);
         let f = fit(
             fine_r,
             &scored,

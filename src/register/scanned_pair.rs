@@ -16,8 +16,8 @@ use nalgebra::Isometry3;
 use super::coarse::{self, CoarseParams};
 use super::features::{self, FpfhParams, MatchParams};
 use super::icp::{self, Dof, IcpParams, IcpResult, Stage};
+use super::pairwise::{prepare_params, world_from_local};
 use super::prepared::{PrepareParams, PreparedCloud, Pyramid};
-use crate::cloud::normals::NormalParams;
 use crate::cloud::PointCloud;
 
 /// Parameters of [`register`]; [`ScannedPairParams::for_object_size`] derives them.
@@ -105,15 +105,6 @@ pub enum Error {
     NoHypothesis(usize),
 }
 
-fn viewpoint(cloud: &PointCloud, given: Option<[f64; 3]>) -> Option<[f32; 3]> {
-    let w = given.or_else(|| cloud.sensor_origins.first().map(|s| s.position))?;
-    Some([0, 1, 2].map(|a| (w[a] - cloud.origin[a]) as f32))
-}
-
-fn shifted(o: &[f64; 3]) -> Isometry3<f64> {
-    Isometry3::translation(o[0], o[1], o[2])
-}
-
 /// Registers `source` (the scanned object) into `target` (module doc).
 pub fn register(
     source: &PointCloud,
@@ -126,14 +117,7 @@ pub fn register(
     if target.is_empty() {
         return Err(Error::Empty("target"));
     }
-    let prep = |cloud: &PointCloud, vp: Option<[f64; 3]>| PrepareParams {
-        normals: NormalParams {
-            k_neighbours: params.normal_neighbours,
-            viewpoint: viewpoint(cloud, vp),
-            ..Default::default()
-        },
-        ..Default::default()
-    };
+    let prep = |cloud, vp| prepare_params(cloud, vp, params.normal_neighbours);
     let (sp, tp) = (
         prep(source, params.source_viewpoint),
         prep(target, params.target_viewpoint),
@@ -194,8 +178,7 @@ pub fn register(
         }
     }
     let fine = best.ok_or(Error::NoHypothesis(corrs.len()))?;
-    let world =
-        shifted(&target.origin) * fine.target_from_source * shifted(&source.origin).inverse();
+    let world = world_from_local(&fine.target_from_source, &source.origin, &target.origin);
     Ok(ScannedPairResult {
         target_from_source: world,
         fine,

@@ -89,6 +89,18 @@ pub struct ScoredModel<'a> {
     pub partial_bounds: Option<([f64; 3], [f64; 3])>,
 }
 
+impl<'a> ScoredModel<'a> {
+    /// A prepared model as scoring sees it: its finest level explains, its
+    /// middle level is covered, a point-cloud model is partial.
+    pub fn of(model: &'a super::bank::PreparedModel) -> Self {
+        ScoredModel {
+            fit: &model.pyramid.levels[2],
+            cover: &model.pyramid.levels[1],
+            partial_bounds: model.entry.partial_bounds(),
+        }
+    }
+}
+
 /// Scores `model_from_region`: fitness and RMSE of the region's points against
 /// the model's `fit` level, coverage of its `cover` level by the region's points.
 pub fn fit(

@@ -176,11 +176,7 @@ pub fn refine_from(
     );
     let spacing_m = typical_spacing_m(fine_r, sched.spacing_sample_points);
     let score_params = scaled_score(&params.register.score, v[2], spacing_m, sched);
-    let scored = ScoredModel {
-        fit: fine_m,
-        cover: mid_m,
-        partial_bounds: model.entry.partial_bounds(),
-    };
+    let scored = ScoredModel::of(&model);
     let f = fit(
         fine_r,
         &scored,
