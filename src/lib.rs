@@ -34,6 +34,7 @@ pub mod rng;
 pub mod scanned;
 pub mod segment;
 pub mod sim;
+pub mod sqlite;
 pub mod store;
 pub mod track;
 pub mod twin;

@@ -5,7 +5,7 @@
 //! crash leaves the database at a step boundary. Never edit a released step:
 //! append a new one.
 
-use rusqlite::Connection;
+use rusqlite::{Connection, TransactionBehavior};
 
 /// Step `i` brings a database from version `i` to `i + 1`.
 pub const MIGRATIONS: &[&str] = &[
@@ -84,17 +84,59 @@ impl From<rusqlite::Error> for MigrateError {
 }
 
 /// Brings the database to [`latest_version`].
+///
+/// Each step runs in an IMMEDIATE transaction that reads the version again
+/// once it holds the write lock, so two processes (or threads) opening a new
+/// catalogue at once never both create its tables.
 pub fn migrate(conn: &mut Connection) -> Result<(), MigrateError> {
-    let found: i64 = conn.pragma_query_value(None, "user_version", |r| r.get(0))?;
-    if found > latest_version() {
-        return Err(MigrateError::TooNew { found });
+    // Up to date (the usual case): no write lock, so a read-only file opens.
+    let current: i64 = conn.pragma_query_value(None, "user_version", |r| r.get(0))?;
+    if current == latest_version() {
+        return Ok(());
     }
-    for (step, sql) in MIGRATIONS.iter().enumerate().skip(found.max(0) as usize) {
-        let tx = conn.transaction()?;
+    loop {
+        let tx = conn.transaction_with_behavior(TransactionBehavior::Immediate)?;
+        let found: i64 = tx.pragma_query_value(None, "user_version", |r| r.get(0))?;
+        if found > latest_version() {
+            return Err(MigrateError::TooNew { found });
+        }
+        let Some(sql) = MIGRATIONS.get(found.max(0) as usize) else {
+            return Ok(());
+        };
         tx.execute_batch(sql)?;
-        tx.pragma_update(None, "user_version", step as i64 + 1)?;
+        tx.pragma_update(None, "user_version", found.max(0) + 1)?;
         tx.commit()?;
-        tracing::info!(version = step + 1, "model library schema migrated");
+        tracing::info!(version = found.max(0) + 1, "model library schema migrated");
     }
-    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use crate::library::Library;
+
+    #[test]
+    fn two_openers_of_a_new_catalogue_both_get_it() {
+        for round in 0..20 {
+            let dir = tempfile::tempdir().unwrap();
+            let db = dir.path().join("library.sqlite");
+            let openers: Vec<_> = (0..3)
+                .map(|_| {
+                    let db = db.clone();
+                    std::thread::spawn(move || {
+                        Library::open(&db).map(|lib| lib.list().map(|m| m.len()))
+                    })
+                })
+                .collect();
+            for o in openers {
+                let listed = o.join().unwrap();
+                assert!(
+                    matches!(listed, Ok(Ok(0))),
+                    "round {round}: {:?}",
+                    listed
+                        .map(|l| l.map_err(|e| e.to_string()))
+                        .map_err(|e| e.to_string())
+                );
+            }
+        }
+    }
 }

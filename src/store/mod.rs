@@ -103,10 +103,9 @@ impl Store {
     }
 
     fn configure(&self) -> Result<()> {
+        crate::sqlite::open_for_sharing(&self.conn).map_err(|e| self.err(e))?;
         self.conn
-            .execute_batch(
-                "PRAGMA journal_mode = WAL; PRAGMA synchronous = FULL; PRAGMA foreign_keys = ON; PRAGMA busy_timeout = 5000;",
-            )
+            .execute_batch("PRAGMA synchronous = FULL; PRAGMA foreign_keys = ON;")
             .map_err(|e| self.err(e))
     }
 

@@ -1,6 +1,6 @@
 //! The twin database's schema and its migrations, applied in order at open.
 
-use rusqlite::Connection;
+use rusqlite::{Connection, TransactionBehavior};
 
 /// Each step brings the schema from version `index` to `index + 1`.
 const MIGRATIONS: &[&str] = &[r#"
@@ -101,16 +101,25 @@ impl From<rusqlite::Error> for MigrateError {
 
 /// Applies the migrations the database has not seen, each in its own transaction.
 pub fn migrate(conn: &mut Connection) -> Result<(), MigrateError> {
-    let found: i64 = conn.query_row("PRAGMA user_version", [], |r| r.get(0))?;
     let known = MIGRATIONS.len() as i64;
-    if found > known {
-        return Err(MigrateError::TooNew { found, known });
+    // Each step holds the write lock while it reads the version again, so two
+    // openers of a new store never both create its tables.
+    // Up to date (the usual case): no write lock, so a read-only file opens.
+    let current: i64 = conn.query_row("PRAGMA user_version", [], |r| r.get(0))?;
+    if current == known {
+        return Ok(());
     }
-    for (index, sql) in MIGRATIONS.iter().enumerate().skip(found as usize) {
-        let tx = conn.transaction()?;
+    loop {
+        let tx = conn.transaction_with_behavior(TransactionBehavior::Immediate)?;
+        let found: i64 = tx.query_row("PRAGMA user_version", [], |r| r.get(0))?;
+        if found > known {
+            return Err(MigrateError::TooNew { found, known });
+        }
+        let Some(sql) = MIGRATIONS.get(found.max(0) as usize) else {
+            return Ok(());
+        };
         tx.execute_batch(sql)?;
-        tx.pragma_update(None, "user_version", index as i64 + 1)?;
+        tx.pragma_update(None, "user_version", found.max(0) + 1)?;
         tx.commit()?;
     }
-    Ok(())
 }

@@ -153,3 +153,21 @@ fn times_in_any_offset_normalise_to_utc_milliseconds() {
     assert_eq!(normalise_time("yesterday"), None);
     assert_eq!(now_rfc3339().len(), 24);
 }
+
+#[test]
+fn two_openers_of_a_new_store_both_get_it() {
+    for round in 0..20 {
+        let dir = tempfile::tempdir().unwrap();
+        let db = dir.path().join("twin.sqlite");
+        let openers: Vec<_> = (0..3)
+            .map(|_| {
+                let db = db.clone();
+                std::thread::spawn(move || Store::open(&db).map(|_| ()).map_err(|e| e.to_string()))
+            })
+            .collect();
+        for o in openers {
+            let opened = o.join().unwrap();
+            assert!(opened.is_ok(), "round {round}: {opened:?}");
+        }
+    }
+}

@@ -6,7 +6,6 @@ mod write;
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
-use std::time::Duration;
 
 use rusqlite::{params, Connection, OptionalExtension, Row};
 
@@ -132,11 +131,7 @@ impl Library {
             db: db.clone(),
             source,
         };
-        conn.busy_timeout(Duration::from_secs(5)).map_err(sql)?;
-        // `journal_mode` answers with the mode in effect ("memory" for in-memory databases).
-        let _mode: String = conn
-            .pragma_update_and_check(None, "journal_mode", "WAL", |r| r.get(0))
-            .map_err(sql)?;
+        crate::sqlite::open_for_sharing(&conn).map_err(sql)?;
         conn.pragma_update(None, "foreign_keys", true)
             .map_err(sql)?;
         match migrations::migrate(&mut conn) {
