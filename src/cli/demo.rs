@@ -226,6 +226,12 @@ pub fn run(args: &Args, settings: &scan2twin::config::Settings) -> Result<()> {
             c.kind, c.facility, c.model
         );
     }
+    for (c, by) in &score.equivalent {
+        println!(
+            "  found  {:?} [{}] {} — as {by}: identical machines, the scan cannot tell which one",
+            c.kind, c.facility, c.model
+        );
+    }
     for c in &score.missed {
         println!("  MISSED {:?} [{}] {}", c.kind, c.facility, c.model);
     }
@@ -234,7 +240,7 @@ pub fn run(args: &Args, settings: &scan2twin::config::Settings) -> Result<()> {
     }
     println!(
         "score: {}/{} true changes found, {} false",
-        score.found.len(),
+        score.found.len() + score.equivalent.len(),
         data.true_changes.len(),
         score.false_changes.len()
     );

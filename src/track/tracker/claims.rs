@@ -37,6 +37,10 @@ impl Tracker<'_> {
                 self.params.min_new_points,
             ],
         );
+        for r in &regions {
+            let b = &r.region.bounds;
+            tracing::debug!(region = %r.region.id, min = ?b.min, max = ?b.max, claim_only = r.claim_only, "unexplained cluster");
+        }
         let inputs: Vec<RegionInput> = regions.iter().map(|r| r.region.clone()).collect();
         self.inputs = inputs.clone();
         // The lost facilities' own models are tried on every region.
