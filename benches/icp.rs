@@ -14,7 +14,11 @@ use std::time::Instant;
 use nalgebra::Isometry3;
 use scan2twin::cloud::PointCloud;
 use scan2twin::layout::Pose;
-use scan2twin::register::icp::{pose_error, Stage};
+use scan2twin::cloud::kdtree::KdTree;
+use scan2twin::cloud::normals::{self, NormalParams};
+use scan2twin::cloud::voxel::{self, VoxelParams};
+use scan2twin::register::icp::{self, pose_error, IcpParams, Stage};
+use scan2twin::register::prepared::PreparedCloud;
 use scan2twin::register::{pairwise, PairwiseParams};
 
 const RUNS: usize = 7;
@@ -110,6 +114,62 @@ fn run(
     }
 }
 
+/// Where one single-threaded run of the default pipeline spends its time:
+/// best of `RUNS` per stage (voxel grid, KD-tree, normals, GICP), both clouds.
+fn stages(source: &PointCloud, target: &PointCloud) {
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .expect("pool");
+    let vp = VoxelParams::new(0.25);
+    let best = |f: &(dyn Fn() + Sync)| {
+        (0..RUNS)
+            .map(|_| {
+                let t0 = Instant::now();
+                pool.install(f);
+                t0.elapsed().as_secs_f64() * 1e3
+            })
+            .fold(f64::INFINITY, f64::min)
+    };
+    let voxel_ms = best(&|| {
+        voxel::downsample(&source.points, None, &vp);
+        voxel::downsample(&target.points, None, &vp);
+    });
+    let (s, t) = (
+        voxel::downsample(&source.points, None, &vp).points,
+        voxel::downsample(&target.points, None, &vp).points,
+    );
+    let tree_ms = best(&|| {
+        KdTree::build(&s);
+        KdTree::build(&t);
+    });
+    let (st, tt) = (KdTree::build(&s), KdTree::build(&t));
+    let normal_ms = best(&|| {
+        normals::estimate(&s, &st, &NormalParams::default());
+        normals::estimate(&t, &tt, &NormalParams::default());
+    });
+    let prep = scan2twin::register::prepared::PrepareParams {
+        voxel_m: 0.25,
+        ..Default::default()
+    };
+    let (sp, tp) = (
+        PreparedCloud::new(&source.points, None, &prep),
+        PreparedCloud::new(&target.points, None, &prep),
+    );
+    let icp_params = IcpParams {
+        max_distance_m: 1.0,
+        ..PairwiseParams::default().icp
+    };
+    let icp_ms = best(&|| {
+        icp::align(&sp, &tp, &Isometry3::identity(), &icp_params);
+    });
+    println!(
+        "scan2twin stages, threads 1 (both clouds): voxel grid {voxel_ms:.1} ms, KD-trees {tree_ms:.1} ms, normals {normal_ms:.1} ms, GICP {icp_ms:.1} ms ({} / {} points)",
+        sp.len(),
+        tp.len()
+    );
+}
+
 const PYTHON: &str = r#"
 import sys, time, numpy as np
 import small_gicp
@@ -144,6 +204,7 @@ fn main() {
         target.len()
     );
 
+    stages(&source, &target);
     run(
         "GICP 0.25 m / 1.0 m (default)",
         &source,

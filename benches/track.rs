@@ -11,7 +11,9 @@
 //! 3. Speed: a 60 × 40 m hall with 50 machines and 8 stations at 0.2° (~10 M
 //!    points), unchanged from other stations: step 1 (re-registering the 50 known
 //!    facilities from their last poses) timed apart from reading the scan and
-//!    from segmentation; cold (models prepared on first use) and warm bank.
+//!    from segmentation; cold (models prepared on first use) and warm bank. Then
+//!    the daemon's path: the file read through the 2 cm ingest and tracked with
+//!    the bank warm (best of 3), with the whole of `track` and its split.
 //!
 //! Arguments: `--seeds N` (default 10), `--speed-only`, `--no-speed`.
 
@@ -27,7 +29,8 @@ use scan2twin::sim::layout::{pick_stations, FloorPlan, LayoutParams};
 use scan2twin::sim::scene::{Hall, Scene};
 use scan2twin::sim::truth::{ChangeKind as TrueKind, Motion};
 use scan2twin::sim::{self, GroundTruth, RandomSceneParams, RescanParams};
-use scan2twin::track::{track, TrackParams};
+use scan2twin::ingest::{ingest, IngestParams};
+use scan2twin::track::{track, TrackOutcome, TrackParams};
 
 mod common;
 use common::{init_logging, BenchLibrary};
@@ -261,26 +264,65 @@ fn main() {
             .filter(|f| f.resolution == scan2twin::track::Resolution::Tracked)
             .count();
         println!(
-            "SPEED: 50 facilities in {} points: tracking (step 1) {:.2} s warm, {:.2} s cold (models prepared on first use); reading {read_secs:.2} s, segmentation {:.2} s, search {:.2} s, visibility {:.2} s; {tracked}/50 tracked in step 1, {} changes",
+            "SPEED: 50 facilities in {} points: tracking (step 1) {:.2} s warm, {:.2} s cold (models prepared on first use); reading {read_secs:.2} s, segmentation {:.2} s, search {:.2} s, visibility {:.2} s; track warm in all {:.2} s; {tracked}/50 tracked in step 1, {} changes",
             read.cloud.len(),
             warm.timings.refine_secs,
             cold.timings.refine_secs,
             warm.timings.segment_secs,
             warm.timings.search_secs,
             warm.timings.visibility_secs,
+            warm.timings.total_secs,
             d.changes.len()
         );
-        for c in &d.changes {
-            println!(
-                "   false {:?} {} {} {:?} m {:?}°: {:?}",
-                c.kind,
-                c.facility,
-                c.model,
-                c.translation_m,
-                c.rotation_deg,
-                warm.facilities.iter().find(|f| f.facility == c.facility)
-            );
-        }
+        print_false(&d, &warm);
+        drop(read);
+
+        // The daemon's path: the file read through the ingest (2 cm voxels,
+        // `twin::process`), then tracked with the model bank warm.
+        let t = Instant::now();
+        let ingested = ingest(&path, &IngestParams::default(), None).expect("ingest");
+        let ingest_secs = t.elapsed().as_secs_f64();
+        let _cold = track(&ingested.cloud, &previous, &bank, &params);
+        let mut runs: Vec<TrackOutcome> = (0..3)
+            .map(|_| track(&ingested.cloud, &previous, &bank, &params))
+            .collect();
+        runs.sort_by(|a, b| a.timings.total_secs.total_cmp(&b.timings.total_secs));
+        let warm = &runs[0];
+        let d = diff(&previous, &warm.layout, &dp);
+        let tracked = warm
+            .facilities
+            .iter()
+            .filter(|f| f.resolution == scan2twin::track::Resolution::Tracked)
+            .count();
+        let t = &warm.timings;
+        println!(
+            "SPEED (ingested): 50 facilities, {} points read → {} voxels in {ingest_secs:.2} s; track warm (best of 3) {:.2} s = step 1 {:.2} s + segmentation {:.2} s + search {:.2} s + visibility {:.2} s + rest {:.2} s; {tracked}/50 tracked in step 1, {} changes",
+            ingested.points_read,
+            ingested.cloud.len(),
+            t.total_secs,
+            t.refine_secs,
+            t.segment_secs,
+            t.search_secs,
+            t.visibility_secs,
+            t.total_secs - t.refine_secs - t.segment_secs - t.search_secs - t.visibility_secs,
+            d.changes.len()
+        );
+        print_false(&d, warm);
     }
     let _ = std::fs::remove_dir_all(dir);
+}
+
+/// The changes a rescan of an unchanged hall should not have had, with why.
+fn print_false(d: &scan2twin::layout::Diff, out: &TrackOutcome) {
+    for c in &d.changes {
+        println!(
+            "   false {:?} {} {} {:?} m {:?}°: {:?}",
+            c.kind,
+            c.facility,
+            c.model,
+            c.translation_m,
+            c.rotation_deg,
+            out.facilities.iter().find(|f| f.facility == c.facility)
+        );
+    }
 }

@@ -96,13 +96,10 @@ fn shape_of<'a>(pts: impl Iterator<Item = &'a [f32; 3]>) -> ([f32; 3], Covarianc
     }
     let mean = sum / n as f64;
     let cov = outer / n as f64 - mean * mean.transpose();
-    let eig = SymmetricEigen::new(cov);
-    let mut order = [0usize, 1, 2];
-    order.sort_by(|&a, &b| eig.eigenvalues[a].total_cmp(&eig.eigenvalues[b]));
-    let normal = eig.eigenvectors.column(order[0]);
-    let total: f64 = eig.eigenvalues.iter().map(|l| l.max(0.0)).sum();
+    let (eigenvalues, normal) = smallest_eigen(&cov).unwrap_or_else(|| iterative_eigen(&cov));
+    let total: f64 = eigenvalues.iter().map(|l| l.max(0.0)).sum();
     let curvature = if total > 0.0 {
-        (eig.eigenvalues[order[0]].max(0.0) / total) as f32
+        (eigenvalues[0].max(0.0) / total) as f32
     } else {
         0.0
     };
@@ -123,6 +120,63 @@ fn shape_of<'a>(pts: impl Iterator<Item = &'a [f32; 3]>) -> ([f32; 3], Covarianc
         [0.0, 0.0, 1.0]
     };
     (nn, packed, curvature)
+}
+
+/// Eigenvalues (ascending) of a symmetric 3×3 matrix and the unit eigenvector of
+/// the smallest, in closed form (the trigonometric solution of the characteristic
+/// cubic, O. K. Smith 1961; Eigen's `computeDirect`, which small_gicp uses): about
+/// ten times cheaper than an iterative solver. The eigenvector is the longest
+/// cross product of two rows of `A − λ₀ I`. `None` when that is not well defined
+/// (the smallest eigenvalue repeated: a line, a blob, a single point) or the
+/// input is not finite; the caller then asks the iterative solver.
+fn smallest_eigen(cov: &Matrix3<f64>) -> Option<([f64; 3], Vector3<f64>)> {
+    let scale = cov.amax();
+    if !(scale > 0.0 && scale.is_finite()) {
+        return None;
+    }
+    let a = cov / scale;
+    let m = a.trace() / 3.0;
+    let k = a - Matrix3::identity() * m;
+    let p = k.norm_squared() / 6.0;
+    if !(p > 1e-20) {
+        return None;
+    }
+    let sp = p.sqrt();
+    let r = (k.determinant() / (2.0 * p * sp)).clamp(-1.0, 1.0);
+    let phi = r.acos() / 3.0;
+    let largest = m + 2.0 * sp * phi.cos();
+    let smallest = m + 2.0 * sp * (phi + 2.0 * std::f64::consts::FRAC_PI_3).cos();
+    let middle = 3.0 * m - largest - smallest;
+    let b = a - Matrix3::identity() * smallest;
+    let rows = [0, 1, 2].map(|i| Vector3::new(b[(i, 0)], b[(i, 1)], b[(i, 2)]));
+    let crosses = [
+        rows[0].cross(&rows[1]),
+        rows[0].cross(&rows[2]),
+        rows[1].cross(&rows[2]),
+    ];
+    let best = crosses
+        .iter()
+        .max_by(|x, y| x.norm_squared().total_cmp(&y.norm_squared()))?;
+    // |cross| ≈ (λ₁ − λ₀)(λ₂ − λ₀) in units of the scale: too small, and rounding picks the direction.
+    let n2 = best.norm_squared();
+    if !(n2 > 1e-12 && n2.is_finite()) {
+        return None;
+    }
+    Some((
+        [smallest * scale, middle * scale, largest * scale],
+        best / n2.sqrt(),
+    ))
+}
+
+/// [`smallest_eigen`] by nalgebra's iterative solver, for the cases it refuses.
+fn iterative_eigen(cov: &Matrix3<f64>) -> ([f64; 3], Vector3<f64>) {
+    let eig = SymmetricEigen::new(*cov);
+    let mut order = [0usize, 1, 2];
+    order.sort_by(|&a, &b| eig.eigenvalues[a].total_cmp(&eig.eigenvalues[b]));
+    (
+        order.map(|k| eig.eigenvalues[k]),
+        eig.eigenvectors.column(order[0]).into_owned(),
+    )
 }
 
 /// The GICP plane covariance of a point with unit normal `normal`: eigenvalues
@@ -166,6 +220,71 @@ mod tests {
         }
         let c = plane_covariance(&[0.0, 0.0, 1.0], 1e-3);
         assert!((c[(2, 2)] - 1e-3).abs() < 1e-12 && (c[(0, 0)] - 1.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn closed_form_eigen_agrees_with_the_iterative_solver() {
+        let mut rng = crate::rng::Rng::new(7);
+        for case in 0..500 {
+            // Random neighbourhoods from flat discs to blobs, at scales from 1 mm to 10 m.
+            let scale = 10f64.powf(rng.range(-3.0, 1.0));
+            let flat = [1.0, rng.range(0.0, 1.0), rng.range(0.0, 0.3)];
+            let rot = nalgebra::UnitQuaternion::from_euler_angles(
+                rng.range(-3.0, 3.0),
+                rng.range(-3.0, 3.0),
+                rng.range(-3.0, 3.0),
+            );
+            let pts: Vec<[f32; 3]> = (0..10)
+                .map(|_| {
+                    let v = rot
+                        * Vector3::new(
+                            rng.gaussian() * flat[0],
+                            rng.gaussian() * flat[1],
+                            rng.gaussian() * flat[2],
+                        )
+                        * scale;
+                    [v.x as f32, v.y as f32, v.z as f32]
+                })
+                .collect();
+            let (mut sum, mut outer) = (Vector3::zeros(), Matrix3::zeros());
+            for p in &pts {
+                let v = Vector3::new(p[0] as f64, p[1] as f64, p[2] as f64);
+                sum += v;
+                outer += v * v.transpose();
+            }
+            let mean = sum / 10.0;
+            let cov = outer / 10.0 - mean * mean.transpose();
+            let (want_l, want_n) = iterative_eigen(&cov);
+            let Some((got_l, got_n)) = smallest_eigen(&cov) else {
+                continue;
+            };
+            let top = want_l[2].abs().max(1e-300);
+            for k in 0..3 {
+                assert!(
+                    (got_l[k] - want_l[k]).abs() < 1e-6 * top,
+                    "case {case}: {got_l:?} vs {want_l:?}"
+                );
+            }
+            // The direction is fixed up to sign when λ₀ is well apart from λ₁.
+            if want_l[1] - want_l[0] > 1e-3 * top {
+                let cos = got_n.dot(&want_n).abs();
+                assert!(cos > 1.0 - 1e-6, "case {case}: {got_n:?} vs {want_n:?}");
+            }
+        }
+    }
+
+    #[test]
+    fn closed_form_eigen_refuses_what_it_cannot_fix() {
+        // A line: the two smallest eigenvalues are equal.
+        let line = Vector3::new(1.0, 2.0, 3.0).normalize();
+        assert!(smallest_eigen(&(line * line.transpose())).is_none());
+        assert!(smallest_eigen(&Matrix3::identity()).is_none());
+        assert!(smallest_eigen(&Matrix3::zeros()).is_none());
+        assert!(smallest_eigen(&(Matrix3::identity() * f64::NAN)).is_none());
+        // A line of points still gets a unit normal (from the iterative solver).
+        let pts: Vec<[f32; 3]> = (0..10).map(|i| [i as f32 * 0.1, 0.0, 0.0]).collect();
+        let (n, _, _) = shape_of(pts.iter());
+        assert!((dot(&n, &n) - 1.0).abs() < 1e-5 && n[0].abs() < 1e-5, "{n:?}");
     }
 
     #[test]

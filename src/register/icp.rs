@@ -119,6 +119,14 @@ pub struct IcpParams {
     pub translation_tolerance_m: f64,
     /// … and turns less than this, radians. Default 1e-4 (0.006°).
     pub rotation_tolerance_rad: f64,
+    /// … or once an update moves the source's points by less than this share of
+    /// the target's voxel (its centroid's shift plus the turn times the source's
+    /// RMS radius): a tolerance that follows the resolution, so a coarse level
+    /// stops after two or three iterations as small_gicp does, and a fine one
+    /// still polishes to a small share of its voxel. 0 turns it off. Default 0
+    /// (off); [`crate::register::pairwise`] and tracking set it (see
+    /// [`TOLERANCE_VOXELS`]).
+    pub tolerance_voxels: f64,
     /// GICP plane covariance ε (eigenvalue along the normal). Default 1e-3 (small_gicp).
     pub gicp_epsilon: f64,
     /// Fewer source points or correspondences than this is degenerate. Default 6.
@@ -137,11 +145,18 @@ impl Default for IcpParams {
             max_iterations: 30,
             translation_tolerance_m: 1e-4,
             rotation_tolerance_rad: 1e-4,
+            tolerance_voxels: 0.0,
             gicp_epsilon: 1e-3,
             min_correspondences: 6,
         }
     }
 }
+
+/// The voxel-relative tolerance ([`IcpParams::tolerance_voxels`]) where it is
+/// on: an update that moves the source by less than 5 % of a voxel. At small_gicp's
+/// 25 cm voxels that is 1.25 cm of motion (its own criterion is 1 mm and 0.1°,
+/// 1.3 cm at the pair's 7.5 m radius); at tracking's 2 cm fine level, 1 mm.
+pub const TOLERANCE_VOXELS: f64 = 0.05;
 
 /// One stage of a coarse-to-fine schedule.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -321,6 +336,58 @@ pub fn evaluate(
     (n as f64 / source.len() as f64, rmse)
 }
 
+/// The centroid of `points` and their RMS distance from it (zeros when empty).
+fn centroid_and_radius(points: &[[f32; 3]]) -> (Vector3<f64>, f64) {
+    if points.is_empty() {
+        return (Vector3::zeros(), 0.0);
+    }
+    let n = points.len() as f64;
+    let c = points.iter().map(to_v).sum::<Vector3<f64>>() / n;
+    let sq: f64 = points.iter().map(|p| (to_v(p) - c).norm_squared()).sum();
+    (c, (sq / n).sqrt())
+}
+
+/// When ICP stops: both absolute tolerances met, or the update moved the
+/// source by less than [`IcpParams::tolerance_voxels`] of the target's voxel.
+struct Convergence {
+    centroid: Vector3<f64>,
+    radius_m: f64,
+    relative_m: f64,
+}
+
+impl Convergence {
+    fn new(source: &PreparedCloud, target: &PreparedCloud, p: &IcpParams) -> Self {
+        let (centroid, radius_m) = centroid_and_radius(&source.points);
+        let voxel_m = target.voxel_m as f64;
+        Convergence {
+            centroid,
+            radius_m,
+            relative_m: if voxel_m.is_finite() && voxel_m > 0.0 {
+                p.tolerance_voxels.max(0.0) * voxel_m
+            } else {
+                0.0
+            },
+        }
+    }
+
+    /// `pose` is the pose before the update (ω, v) was applied.
+    fn reached(
+        &self,
+        pose: &Isometry3<f64>,
+        omega: &Vector3<f64>,
+        v: &Vector3<f64>,
+        p: &IcpParams,
+    ) -> bool {
+        if v.norm() < p.translation_tolerance_m && omega.norm() < p.rotation_tolerance_rad {
+            return true;
+        }
+        // A left update moves a point q by about v + ω × q.
+        let c = pose * nalgebra::Point3::from(self.centroid);
+        let moved_m = (v + omega.cross(&c.coords)).norm() + omega.norm() * self.radius_m;
+        moved_m < self.relative_m
+    }
+}
+
 /// ICP at one resolution from `initial` (target_from_source in local coordinates).
 pub fn align(
     source: &PreparedCloud,
@@ -333,6 +400,7 @@ pub fn align(
     let mut converged = false;
     let mut degenerate =
         source.len() < params.min_correspondences || target.len() < params.min_correspondences;
+    let convergence = Convergence::new(source, target, params);
     while !degenerate && iterations < params.max_iterations {
         let sums = linearise(source, target, &pose, params);
         if sums.count < params.min_correspondences {
@@ -350,9 +418,9 @@ pub fn align(
             Translation3::from(v),
             UnitQuaternion::from_scaled_axis(omega),
         );
+        let reached = convergence.reached(&pose, &omega, &v, params);
         pose = update * pose;
-        if v.norm() < params.translation_tolerance_m && omega.norm() < params.rotation_tolerance_rad
-        {
+        if reached {
             converged = true;
             break;
         }

@@ -59,7 +59,8 @@ pub struct PairwiseParams {
     /// Coarse to fine ICP stages. Default one stage, 0.25 m voxels / 1 m
     /// (small_gicp's defaults); add finer stages for sub-centimetre work.
     pub stages: Vec<Stage>,
-    /// Default GICP, 6-DOF, Geman–McClure.
+    /// Default GICP, 6-DOF, Geman–McClure, stopping at [`icp::TOLERANCE_VOXELS`]
+    /// of the stage's voxel.
     pub icp: IcpParams,
     /// Normal estimation per level; the viewpoint is set from `*_viewpoint`. Default k = 10.
     pub normal_neighbours: usize,
@@ -81,7 +82,10 @@ impl Default for PairwiseParams {
                 voxel_m: 0.25,
                 max_distance_m: 1.0,
             }],
-            icp: IcpParams::default(),
+            icp: IcpParams {
+                tolerance_voxels: icp::TOLERANCE_VOXELS,
+                ..Default::default()
+            },
             normal_neighbours: 10,
             coarse: None,
             initial_target_from_source: Isometry3::identity(),

@@ -46,6 +46,13 @@ pub struct Schedule {
     /// coarse, middle and fine level (its distances are `TrackParams::icp_distances_m`).
     /// Default [15, 15, 10].
     pub track_iterations: [usize; 3],
+    /// Automatic registration's middle and fine ICP also stop once an update
+    /// moves the region by less than this share of the level's voxel
+    /// ([`IcpParams::tolerance_voxels`]); 0 keeps the absolute tolerances only. Default 0.
+    pub fine_tolerance_voxels: f64,
+    /// The same for tracking's re-registration from a last pose. Default 0.05
+    /// ([`super::icp::TOLERANCE_VOXELS`]).
+    pub track_tolerance_voxels: f64,
     /// The score's distances are set for machines prepared at this fine voxel
     /// (m); smaller objects scale them down. Default 0.02.
     pub score_voxel_m: f64,
@@ -71,6 +78,8 @@ impl Default for Schedule {
             fine_distance_voxels: 2.0,
             iterations: [10, 10, 10],
             track_iterations: [15, 15, 10],
+            fine_tolerance_voxels: 0.0,
+            track_tolerance_voxels: super::icp::TOLERANCE_VOXELS,
             score_voxel_m: 0.02,
             cover_spacings: 1.5,
             spacing_sample_points: 2000,
@@ -86,6 +95,8 @@ pub struct Step {
     pub level: usize,
     pub max_distance_m: f64,
     pub max_iterations: usize,
+    /// See [`IcpParams::tolerance_voxels`]; 0 is off.
+    pub tolerance_voxels: f64,
 }
 
 /// The steps of automatic registration's fine phase (middle, then fine level).
@@ -94,6 +105,7 @@ pub fn fine_steps(voxels_m: [f32; 3], schedule: &Schedule) -> [Step; 2] {
         level,
         max_distance_m: schedule.fine_distance_voxels * voxels_m[level] as f64,
         max_iterations: schedule.iterations[level],
+        tolerance_voxels: schedule.fine_tolerance_voxels,
     })
 }
 
@@ -118,6 +130,7 @@ pub fn refine_pose(
             dof,
             max_distance_m: step.max_distance_m,
             max_iterations: step.max_iterations,
+            tolerance_voxels: step.tolerance_voxels,
             ..Default::default()
         };
         pose = align(&r.strided_source(source_points), m, &pose, &params).target_from_source;

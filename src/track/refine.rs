@@ -151,11 +151,13 @@ pub fn refine_from(
         level: 0,
         max_distance_m: sched.coarse_distance_voxels * v[0] as f64,
         max_iterations: sched.track_iterations[0],
+        tolerance_voxels: sched.track_tolerance_voxels,
     };
     let fine_steps = [(1, mid_d), (2, fine_d)].map(|(level, max_distance_m)| Step {
         level,
         max_distance_m,
         max_iterations: sched.track_iterations[level],
+        tolerance_voxels: sched.track_tolerance_voxels,
     });
     let steps: Vec<Step> = coarse
         .then_some(coarse_step)
