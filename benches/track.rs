@@ -15,7 +15,8 @@
 //!    the daemon's path: the file read through the 2 cm ingest and tracked with
 //!    the bank warm (best of 3), with the whole of `track` and its split.
 //!
-//! Arguments: `--seeds N` (default 10), `--speed-only`, `--no-speed`.
+//! Arguments: `--seeds N` (default 10), `--speed-only`, `--no-speed`,
+//! `--step1-runs N` (step 1 on the ingested scan N more times, to profile it).
 
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
@@ -30,7 +31,7 @@ use scan2twin::sim::scene::{Hall, Scene};
 use scan2twin::sim::truth::{ChangeKind as TrueKind, Motion};
 use scan2twin::sim::{self, GroundTruth, RandomSceneParams, RescanParams};
 use scan2twin::ingest::{ingest, IngestParams};
-use scan2twin::track::{track, TrackOutcome, TrackParams};
+use scan2twin::track::{count_tracked, track, TrackOutcome, TrackParams};
 
 mod common;
 use common::{init_logging, BenchLibrary};
@@ -308,6 +309,24 @@ fn main() {
             d.changes.len()
         );
         print_false(&d, warm);
+
+        // `--step1-runs N`: step 1 alone N more times (to profile it).
+        let step1_runs: usize = args
+            .iter()
+            .position(|a| a == "--step1-runs")
+            .and_then(|i| args.get(i + 1))
+            .and_then(|s| s.parse().ok())
+            .unwrap_or(0);
+        if step1_runs > 0 {
+            let t = Instant::now();
+            for _ in 0..step1_runs {
+                count_tracked(&ingested.cloud, &previous, &bank, &params);
+            }
+            println!(
+                "STEP 1 (ingested): {:.3} s per run, {step1_runs} runs",
+                t.elapsed().as_secs_f64() / step1_runs as f64
+            );
+        }
     }
     let _ = std::fs::remove_dir_all(dir);
 }

@@ -50,7 +50,8 @@ pub struct LocalShape {
 }
 
 /// Estimates normals and covariances of `points` with their KD-tree `tree`
-/// (which must have been built from `points`). Parallel; each point's result
+/// (built from `points`, or from a cloud they are a subset of: a point's
+/// neighbours are then the whole cloud's, as if all had been estimated). Parallel; each point's result
 /// depends on its neighbourhood only, so the output is deterministic.
 pub fn estimate(points: &[[f32; 3]], tree: &KdTree, params: &NormalParams) -> LocalShape {
     let k = params.k_neighbours.max(3);

@@ -11,12 +11,14 @@ use nalgebra::Isometry3;
 
 use super::crop::CropIndex;
 use super::TrackParams;
-use crate::cloud::normals::NormalParams;
+use crate::cloud::kdtree::KdTree;
+use crate::cloud::normals::{self, NormalParams};
+use crate::cloud::voxel::{self, VoxelParams};
 use crate::cloud::{Aabb, PointCloud};
 use crate::layout::{Placement, Pose};
 use crate::register::bank::{Levels, ModelBank, ModelEntry};
-use crate::register::prepared::{PrepareParams, Pyramid};
-use crate::register::refine::{refine_pose, scaled_score, typical_spacing_m, Step};
+use crate::register::prepared::{PrepareParams, PreparedCloud, Pyramid};
+use crate::register::refine::{refine_pose, scaled_score, typical_spacing_m, Schedule, Step};
 use crate::register::region::{prepare_region, RegionParams};
 use crate::register::score::{fit, Fit, ScoredModel};
 use crate::register::symmetry::surface_motion_m;
@@ -67,6 +69,64 @@ pub fn world_box(entry: &ModelEntry, world_from_model: &Pose) -> Aabb {
         min: out_lo,
         max: out_hi,
     }
+}
+
+/// The region's levels for [`refine_pose`], and its whole fine level (points
+/// and KD-tree, no normals) for scoring. ICP only ever reads the strided source
+/// of a region level ([`Schedule::source_points`]), so normals are estimated
+/// for those points alone, from the whole level's neighbourhoods: the same
+/// normals as preparing the whole level and striding it, at a fraction of the
+/// cost (a machine's fine level holds tens of thousands of points, its source
+/// three thousand). Without `coarse` the coarse level is left empty (not used).
+fn region_levels(
+    points: &[[f32; 3]],
+    voxels_m: &[f32; 3],
+    prep: &PrepareParams,
+    sched: &Schedule,
+    coarse: bool,
+) -> (Pyramid, PreparedCloud) {
+    let level = |k: usize| {
+        let voxel = VoxelParams {
+            voxel_m: voxels_m[k],
+            grid_offset_voxels: prep.grid_offset_voxels,
+        };
+        let down = voxel::downsample(points, None, &voxel).points;
+        let tree = KdTree::build(&down);
+        let stride = down.len().div_ceil(sched.source_points[k].max(1)).max(1);
+        let picked: Vec<[f32; 3]> = down.iter().step_by(stride).copied().collect();
+        let shape = normals::estimate(&picked, &tree, &prep.normals);
+        let source = PreparedCloud {
+            points: picked,
+            normals: shape.normals,
+            curvature: shape.curvature,
+            tree: KdTree::build(&[]),
+            voxel_m: voxels_m[k],
+        };
+        let whole = PreparedCloud {
+            points: down,
+            normals: Vec::new(),
+            curvature: Vec::new(),
+            tree,
+            voxel_m: voxels_m[k],
+        };
+        (source, whole)
+    };
+    let empty = || PreparedCloud {
+        points: Vec::new(),
+        normals: Vec::new(),
+        curvature: Vec::new(),
+        tree: KdTree::build(&[]),
+        voxel_m: voxels_m[0],
+    };
+    let coarse_level = if coarse { level(0).0 } else { empty() };
+    let (mid, _) = level(1);
+    let (fine, fine_whole) = level(2);
+    (
+        Pyramid {
+            levels: vec![coarse_level, mid, fine],
+        },
+        fine_whole,
+    )
 }
 
 /// Re-registers `placement` from its last pose.
@@ -144,8 +204,8 @@ pub fn refine_from(
         },
         ..Default::default()
     };
-    let region = Pyramid::build(&rc.points, None, &v, &prep);
     let sched = &params.register.schedule;
+    let (region, fine_r) = region_levels(&rc.points, &v, &prep, sched, coarse);
     let [mid_d, fine_d] = params.icp_distances_m;
     let coarse_step = Step {
         level: 0,
@@ -173,7 +233,7 @@ pub fn refine_from(
         sched,
     );
     let (fine_r, [mid_m, fine_m]) = (
-        &region.levels[2],
+        &fine_r,
         [&model.pyramid.levels[1], &model.pyramid.levels[2]],
     );
     let spacing_m = typical_spacing_m(fine_r, sched.spacing_sample_points);
@@ -206,4 +266,38 @@ pub fn refine_from(
         translation_m: last.translation_to(&now),
         rotation_deg: last.rotation_to_deg(&now),
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::register::icp::tests::l_shape;
+
+    #[test]
+    fn region_levels_match_the_whole_pyramid_strided() {
+        let points = l_shape(40_000, 21);
+        let voxels_m = [0.1, 0.05, 0.02];
+        let prep = PrepareParams {
+            normals: NormalParams {
+                viewpoint: Some([3.0, -2.0, 4.0]),
+                ..Default::default()
+            },
+            ..Default::default()
+        };
+        let sched = Schedule::default();
+        let whole = Pyramid::build(&points, None, &voxels_m, &prep);
+        let (levels, fine) = region_levels(&points, &voxels_m, &prep, &sched, true);
+        for k in 0..3 {
+            let want = whole.levels[k].strided_source(sched.source_points[k]);
+            assert!(want.len() < whole.levels[k].len() || k == 0);
+            assert_eq!(levels.levels[k].points, want.points, "level {k}");
+            assert_eq!(levels.levels[k].normals, want.normals, "level {k}");
+            assert_eq!(levels.levels[k].curvature, want.curvature, "level {k}");
+        }
+        assert_eq!(fine.points, whole.levels[2].points);
+        assert_eq!(fine.tree.len(), whole.levels[2].len());
+        let (no_coarse, _) = region_levels(&points, &voxels_m, &prep, &sched, false);
+        assert!(no_coarse.levels[0].is_empty());
+        assert_eq!(no_coarse.levels[2].points, levels.levels[2].points);
+    }
 }
