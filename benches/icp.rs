@@ -12,11 +12,11 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use nalgebra::Isometry3;
-use scan2twin::cloud::PointCloud;
-use scan2twin::layout::Pose;
 use scan2twin::cloud::kdtree::KdTree;
 use scan2twin::cloud::normals::{self, NormalParams};
 use scan2twin::cloud::voxel::{self, VoxelParams};
+use scan2twin::cloud::PointCloud;
+use scan2twin::layout::Pose;
 use scan2twin::register::icp::{self, pose_error, IcpParams, Stage};
 use scan2twin::register::prepared::PreparedCloud;
 use scan2twin::register::{pairwise, PairwiseParams};

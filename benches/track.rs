@@ -22,6 +22,7 @@
 
 use std::time::Instant;
 
+use scan2twin::ingest::{ingest, IngestParams};
 use scan2twin::layout::{diff, ChangeKind, DiffParams, Layout};
 use scan2twin::library::Library;
 use scan2twin::register::bank::ModelBank;
@@ -30,7 +31,6 @@ use scan2twin::sim::layout::{pick_stations, FloorPlan, LayoutParams};
 use scan2twin::sim::scene::{Hall, Scene};
 use scan2twin::sim::truth::{ChangeKind as TrueKind, Motion};
 use scan2twin::sim::{self, GroundTruth, RandomSceneParams, RescanParams};
-use scan2twin::ingest::{ingest, IngestParams};
 use scan2twin::track::{count_tracked, track, TrackOutcome, TrackParams};
 
 mod common;

@@ -237,13 +237,12 @@ mod tests {
             );
             let pts: Vec<[f32; 3]> = (0..10)
                 .map(|_| {
-                    let v = rot
-                        * Vector3::new(
+                    let v =
+                        rot * Vector3::new(
                             rng.gaussian() * flat[0],
                             rng.gaussian() * flat[1],
                             rng.gaussian() * flat[2],
-                        )
-                        * scale;
+                        ) * scale;
                     [v.x as f32, v.y as f32, v.z as f32]
                 })
                 .collect();
@@ -285,7 +284,10 @@ mod tests {
         // A line of points still gets a unit normal (from the iterative solver).
         let pts: Vec<[f32; 3]> = (0..10).map(|i| [i as f32 * 0.1, 0.0, 0.0]).collect();
         let (n, _, _) = shape_of(pts.iter());
-        assert!((dot(&n, &n) - 1.0).abs() < 1e-5 && n[0].abs() < 1e-5, "{n:?}");
+        assert!(
+            (dot(&n, &n) - 1.0).abs() < 1e-5 && n[0].abs() < 1e-5,
+            "{n:?}"
+        );
     }
 
     #[test]

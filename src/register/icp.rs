@@ -395,6 +395,26 @@ pub fn align(
     initial: &Isometry3<f64>,
     params: &IcpParams,
 ) -> IcpResult {
+    let mut result = align_unscored(source, target, initial, params);
+    let (fitness, rmse_m) = evaluate(
+        &source.points,
+        target,
+        &result.target_from_source,
+        params.max_distance_m,
+    );
+    result.fitness = fitness;
+    result.rmse_m = rmse_m;
+    result
+}
+
+/// [`align`] without the closing pass that measures fitness and RMSE (both
+/// left 0): for callers that score the pose their own way, as refinement does.
+pub fn align_unscored(
+    source: &PreparedCloud,
+    target: &PreparedCloud,
+    initial: &Isometry3<f64>,
+    params: &IcpParams,
+) -> IcpResult {
     let mut pose = *initial;
     let mut iterations = 0;
     let mut converged = false;
@@ -425,11 +445,10 @@ pub fn align(
             break;
         }
     }
-    let (fitness, rmse_m) = evaluate(&source.points, target, &pose, params.max_distance_m);
     IcpResult {
         target_from_source: pose,
-        rmse_m,
-        fitness,
+        rmse_m: 0.0,
+        fitness: 0.0,
         iterations,
         converged,
         degenerate,

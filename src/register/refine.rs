@@ -6,7 +6,7 @@
 use nalgebra::Isometry3;
 use serde::{Deserialize, Serialize};
 
-use super::icp::{align, Dof, IcpParams};
+use super::icp::{align_unscored, Dof, IcpParams};
 use super::prepared::{PreparedCloud, Pyramid};
 use super::score::ScoreParams;
 
@@ -133,7 +133,9 @@ pub fn refine_pose(
             tolerance_voxels: step.tolerance_voxels,
             ..Default::default()
         };
-        pose = align(&r.strided_source(source_points), m, &pose, &params).target_from_source;
+        // Only the pose is kept: the caller scores it (its fitness here would be unused).
+        pose =
+            align_unscored(&r.strided_source(source_points), m, &pose, &params).target_from_source;
     }
     pose
 }

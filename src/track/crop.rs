@@ -29,13 +29,28 @@ impl CropIndex {
         } else {
             1.0
         };
-        let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
-        for p in &cloud.points {
-            for k in 0..2 {
-                lo[k] = lo[k].min(p[k] as f64);
-                hi[k] = hi[k].max(p[k] as f64);
-            }
-        }
+        let (mut lo, mut hi) = cloud
+            .points
+            .par_chunks(1 << 16)
+            .map(|chunk| {
+                let (mut lo, mut hi) = ([f32::INFINITY; 2], [f32::NEG_INFINITY; 2]);
+                for p in chunk {
+                    for k in 0..2 {
+                        lo[k] = lo[k].min(p[k]);
+                        hi[k] = hi[k].max(p[k]);
+                    }
+                }
+                (lo.map(f64::from), hi.map(f64::from))
+            })
+            .reduce(
+                || ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]),
+                |a, b| {
+                    (
+                        [a.0[0].min(b.0[0]), a.0[1].min(b.0[1])],
+                        [a.1[0].max(b.1[0]), a.1[1].max(b.1[1])],
+                    )
+                },
+            );
         if cloud.points.is_empty() {
             lo = [0.0; 2];
             hi = [0.0; 2];
