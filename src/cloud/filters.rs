@@ -108,7 +108,7 @@ mod tests {
                 ]
             })
             .collect();
-        pts.extend_from_slice(&pts[..50].to_vec());
+        pts.extend_from_within(..50);
         for radius_m in [0.02, 0.05, 0.1, 0.3] {
             for min in [0, 1, 3, 8] {
                 assert_eq!(
