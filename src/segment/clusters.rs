@@ -182,3 +182,52 @@ pub fn floor_seen_between(
     }
     seen as f64 / empty as f64
 }
+
+/// The share of floor seen strictly between two boxes that face each other
+/// across a gap: separated along one axis and overlapping along the other by
+/// at least half the shorter side. `None` when they do not face each other.
+/// Two walls of one solid machine taller than every scanner face each other
+/// over floor no station can see (it is under the machine).
+pub fn floor_seen_in_gap(
+    a: CellBox,
+    b: CellBox,
+    label: &[u32],
+    floor_seen: &[bool],
+    grid: &Grid,
+) -> Option<f64> {
+    let facing = |a0: usize, a1: usize, b0: usize, b1: usize| {
+        let (lo, hi) = (a0.max(b0), a1.min(b1));
+        let shorter = (a1 - a0).min(b1 - b0) + 1;
+        (hi >= lo && 2 * (hi - lo + 1) >= shorter).then_some((lo, hi))
+    };
+    let (is, js) = if a.i1 < b.i0 || b.i1 < a.i0 {
+        let (left, right) = if a.i1 < b.i0 { (a, b) } else { (b, a) };
+        (
+            (left.i1 + 1, right.i0.checked_sub(1)?),
+            facing(a.j0, a.j1, b.j0, b.j1)?,
+        )
+    } else if a.j1 < b.j0 || b.j1 < a.j0 {
+        let (low, high) = if a.j1 < b.j0 { (a, b) } else { (b, a) };
+        (
+            facing(a.i0, a.i1, b.i0, b.i1)?,
+            (low.j1 + 1, high.j0.checked_sub(1)?),
+        )
+    } else {
+        return None;
+    };
+    let (mut empty, mut seen) = (0usize, 0usize);
+    for j in js.0..=js.1.min(grid.ny - 1) {
+        for i in is.0..=is.1.min(grid.nx - 1) {
+            let c = j * grid.nx + i;
+            if label[c] == 0 {
+                empty += 1;
+                seen += usize::from(floor_seen[c]);
+            }
+        }
+    }
+    Some(if empty == 0 {
+        0.0
+    } else {
+        seen as f64 / empty as f64
+    })
+}

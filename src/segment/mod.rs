@@ -57,6 +57,9 @@ pub struct RegionsFile {
 /// Per-point outcome of the segmentation.
 pub const LABEL_STRUCTURE: u32 = 0;
 pub const LABEL_CLUTTER: u32 = u32::MAX;
+/// At most this share of the floor in a gap seen, and it counts as unseen
+/// (a few cells of spilled floor points at the walls' feet).
+const MAX_UNSEEN_GAP_FLOOR: f64 = 0.05;
 
 /// What segmentation found.
 #[derive(Debug, Clone)]
@@ -250,6 +253,23 @@ pub fn segment(cloud: &PointCloud, params: &SegmentParams) -> Segmentation {
             }
             let seen = floor_seen_between(a, b, &boxes, &cell_label, &floor_seen, &grid, reach);
             if seen < params.merge_max_floor_seen {
+                merges.union(a, b);
+            }
+        }
+    }
+    // Sides of one machine taller than every scanner: facing each other across
+    // floor that no station saw (module doc of `floor_seen_in_gap`).
+    let wide = (params.merge_unseen_gap_m / cell_m).ceil() as usize;
+    for a in 1..=count {
+        for b in a + 1..=count {
+            let (Some(ba), Some(bb)) = (boxes[a as usize], boxes[b as usize]) else {
+                continue;
+            };
+            if ba.gap_cells(&bb) <= reach || ba.gap_cells(&bb) > wide {
+                continue;
+            }
+            let seen = clusters::floor_seen_in_gap(ba, bb, &cell_label, &floor_seen, &grid);
+            if seen.is_some_and(|s| s < MAX_UNSEEN_GAP_FLOOR) {
                 merges.union(a, b);
             }
         }

@@ -37,6 +37,10 @@ pub struct SegmentParams {
     pub merge_gap_m: f64,
     /// … and are merged when less than this share of the floor between them was seen.
     pub merge_max_floor_seen: f64,
+    /// Components facing each other across a gap up to this wide, over floor no
+    /// station saw at all, are the sides of one machine taller than every
+    /// scanner (m); 0 turns this off.
+    pub merge_unseen_gap_m: f64,
     /// Columns: reach at least this share of the floor-to-ceiling height …
     pub column_height_share: f64,
     /// … with a footprint of at most this (m²).
@@ -80,6 +84,7 @@ impl Default for SegmentParams {
             merge_hull_overlap: 0.2,
             merge_gap_m: 0.45,
             merge_max_floor_seen: 0.25,
+            merge_unseen_gap_m: 2.5,
             column_height_share: 0.8,
             max_column_area_m2: 1.5,
             stray_radius_m: 0.15,
