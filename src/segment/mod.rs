@@ -162,7 +162,7 @@ pub fn segment(cloud: &PointCloud, params: &SegmentParams) -> Segmentation {
     // Stray returns hang in the air above machines and would stretch their boxes.
     let object_pts: Vec<[f32; 3]> = object.iter().map(|&i| pts[i]).collect();
     lap("classified");
-    let keep = grids::has_neighbours(&object_pts, params.stray_radius_m as f32, 2);
+    let keep = crate::cloud::filters::has_neighbours(&object_pts, params.stray_radius_m as f32, 2);
     lap("strays");
     let mut strays = 0usize;
     object = object
