@@ -7,13 +7,16 @@
 //!    too big on each side; a machine counts when it gets the right model with
 //!    ADD-S ≤ 2 cm. Several seeds.
 //! 2. Speed: the paper's workload, 4 regions around workcell_shelf-sized machines
-//!    (≈ 4 × 2.5 × 2.9 m), 5 candidates each; cold (models prepared on first use)
-//!    and warm (the daemon's case: the model bank stays prepared).
+//!    (≈ 4 × 2.5 × 2.9 m), 5 candidates each; cold (a new model bank over the
+//!    library, whose preparations `library import` stored: the first
+//!    registration after a start) and warm (the daemon's case: the bank stays prepared).
 //! 3. The same speed scene through Open3D's pipeline (FPFH + RANSAC + point-to-plane
 //!    ICP, lowest MSE wins: benches/open3d_pipeline.py, pip package open3d-cpu) on
 //!    the same regions and candidates, if Open3D imports.
 //!
-//! Arguments: `--seeds N` (default 5), `--no-open3d`.
+//! Arguments: `--seeds N` (default 5), `--no-open3d`, `--speed-only`,
+//! `--params JSON` (registration settings as the config's `[register]`
+//! section holds them, e.g. `'{"schedule": {"settled_fitness": 2}}'`).
 
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
@@ -42,6 +45,14 @@ fn main() {
         .and_then(|s| s.parse().ok())
         .unwrap_or(5);
     let run_open3d = !args.iter().any(|a| a == "--no-open3d");
+    // `--params JSON`: registration settings as in the config's [register]
+    // section (for trying schedules without a rebuild).
+    let base: RegisterParams = args
+        .iter()
+        .position(|a| a == "--params")
+        .and_then(|i| args.get(i + 1))
+        .map(|j| serde_json::from_str(j).expect("--params: RegisterParams as JSON"))
+        .unwrap_or_default();
     let skip_accuracy = args.iter().any(|a| a == "--speed-only");
     let bench = BenchLibrary::build("register");
     let (dir, db, lib, records, candidates, failed) = (
@@ -53,9 +64,10 @@ fn main() {
         bench.failed,
     );
     println!(
-        "library: {} models imported in {:.1} s ({failed} failed)",
+        "library: {} models imported in {:.1} s ({failed} failed), registration preparations stored in {:.1} s",
         records.len(),
-        bench.import_secs
+        bench.import_secs,
+        bench.prepare_secs
     );
 
     // 1. Accuracy over seeds.
@@ -76,10 +88,7 @@ fn main() {
             &scan.cloud,
             &regions,
             &bank,
-            &RegisterParams {
-                seed,
-                ..Default::default()
-            },
+            &RegisterParams { seed, ..base },
         );
         let secs = t.elapsed().as_secs_f64();
         register_secs += secs;
@@ -155,26 +164,30 @@ fn main() {
         candidates: scan2twin::register::candidates::CandidateParams {
             tolerance: 0.99,
             top_k: 5,
-            ..Default::default()
+            ..base.candidates
         },
-        ..Default::default()
+        ..base
     };
-    let t = Instant::now();
+    let (t, cpu) = (Instant::now(), cpu_secs());
     let cold = register_regions(&scan.cloud, &regions, &bank, &rp);
-    let cold_secs = t.elapsed().as_secs_f64();
-    let mut warm_secs = f64::INFINITY;
+    let (cold_secs, cold_cpu) = (t.elapsed().as_secs_f64(), cpu_secs() - cpu);
+    let (mut warm_secs, mut warm_cpu) = (f64::INFINITY, f64::INFINITY);
     let mut warm = cold.clone();
     for _ in 0..3 {
-        let t = Instant::now();
+        let (t, cpu) = (Instant::now(), cpu_secs());
         warm = register_regions(&scan.cloud, &regions, &bank, &rp);
         warm_secs = warm_secs.min(t.elapsed().as_secs_f64());
+        warm_cpu = warm_cpu.min(cpu_secs() - cpu);
     }
     let ev = evaluate(&warm, &gt.placements, 0.02, |m| samples_of(lib, m));
     let cands: usize = warm.iter().map(|o| o.considered.len()).sum();
+    let prep = bank.preparation_counts();
     println!(
-        "SPEED: 4 regions, {cands} candidates in all: cold {cold_secs:.3} s, warm {warm_secs:.3} s (best of 3); {}/{} right with ADD-S ≤ 2 cm",
+        "SPEED: 4 regions, {cands} candidates in all: cold {cold_secs:.3} s, warm {warm_secs:.3} s (best of 3); CPU time cold {cold_cpu:.3} s, warm {warm_cpu:.3} s; {}/{} right with ADD-S ≤ 2 cm; cold bank: {} models read from the library's stored preparations, {} built",
         ev.correct,
-        ev.machines.len()
+        ev.machines.len(),
+        prep.loaded,
+        prep.computed
     );
 
     // 3. Open3D on the same regions and candidates.
@@ -185,6 +198,18 @@ fn main() {
         }
     }
     let _ = std::fs::remove_dir_all(dir);
+}
+
+/// User + system CPU time of this process so far (s): on a shared machine it
+/// says what a run costs when the wall time also holds other programs' turns.
+fn cpu_secs() -> f64 {
+    // SAFETY: getrusage only writes the struct it is given.
+    let mut u: libc::rusage = unsafe { std::mem::zeroed() };
+    if unsafe { libc::getrusage(libc::RUSAGE_SELF, &mut u) } != 0 {
+        return f64::NAN;
+    }
+    let t = |v: libc::timeval| v.tv_sec as f64 + v.tv_usec as f64 * 1e-6;
+    t(u.ru_utime) + t(u.ru_stime)
 }
 
 /// Writes the scan, every candidate's samples and the job file for open3d_pipeline.py.

@@ -57,10 +57,13 @@ pub struct BenchLibrary {
     pub candidates: Vec<Candidate>,
     pub failed: usize,
     pub import_secs: f64,
+    /// Storing every model's registration preparation after the import.
+    pub prepare_secs: f64,
 }
 
 impl BenchLibrary {
-    /// Imports the models into `<tmp>/scan2twin-bench-<name>-<pid>/lib.sqlite`.
+    /// Imports the models into `<tmp>/scan2twin-bench-<name>-<pid>/lib.sqlite`
+    /// and stores their registration preparations, as `library import` does.
     pub fn build(name: &str) -> BenchLibrary {
         let dir =
             std::env::temp_dir().join(format!("scan2twin-bench-{name}-{}", std::process::id()));
@@ -70,6 +73,12 @@ impl BenchLibrary {
         let t = Instant::now();
         let outcomes = lib.import(&model_files(), &ImportSettings::default(), |_| {});
         let import_secs = t.elapsed().as_secs_f64();
+        // As `library import` does: every model's registration preparation stored.
+        let t = Instant::now();
+        scan2twin::register::bank::ModelBank::from_library(Library::open(&db).expect("library"))
+            .expect("bank")
+            .store_preparations();
+        let prepare_secs = t.elapsed().as_secs_f64();
         let failed = outcomes.iter().filter(|o| o.result.is_err()).count();
         let records = lib.list().expect("list");
         let candidates = records
@@ -88,6 +97,7 @@ impl BenchLibrary {
             candidates,
             failed,
             import_secs,
+            prepare_secs,
         }
     }
 

@@ -1,6 +1,8 @@
 //! `scan2twin library import`: model files and folders into the library, one
 //! JSON object per model on stdout; progress (a bar on a terminal, a line per
 //! model otherwise), warnings and each failing file's error, said once, on stderr.
+//! Afterwards every model's registration preparation is stored beside the
+//! catalogue (`register::stored`), built only where none is current.
 
 use std::cell::OnceCell;
 use std::io::IsTerminal;
@@ -10,6 +12,7 @@ use anyhow::Result;
 
 use scan2twin::library::attributes::parse_assignments;
 use scan2twin::library::{ImportProgress, ImportSettings, ImportStatus, Library};
+use scan2twin::register::bank::ModelBank;
 use scan2twin::units::{LengthUnit, UpAxis};
 
 use super::exit::BadInput;
@@ -109,6 +112,7 @@ pub fn run(db: &Path, request: &Request<'_>) -> Result<()> {
             }
         }
     }
+    prepare(lib)?;
     if failed > 0 {
         return Err(BadInput(format!(
             "{failed} of {} files could not be imported",
@@ -116,5 +120,24 @@ pub fn run(db: &Path, request: &Request<'_>) -> Result<()> {
         ))
         .into());
     }
+    Ok(())
+}
+
+/// Stores every model's registration preparation beside the catalogue (built
+/// only where none is current), so the first registration after a start costs
+/// what a warm one does.
+fn prepare(lib: Library) -> Result<()> {
+    let started = std::time::Instant::now();
+    let bank = ModelBank::from_library(lib)?;
+    let ready = bank.store_preparations();
+    let counts = bank.preparation_counts();
+    tracing::info!(
+        models = bank.entries().len(),
+        ready,
+        built = counts.computed,
+        stale = counts.stale,
+        secs = started.elapsed().as_secs_f64(),
+        "registration preparations stored"
+    );
     Ok(())
 }

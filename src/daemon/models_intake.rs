@@ -13,7 +13,8 @@
 //! bad sidecar) moves to `<data_dir>/quarantine/models/` with
 //! `NAME.reason.txt`. Each outcome is an event: `model_imported` with
 //! `"model": {"id", "name", "version", "status", "previous"?}` or `model_failed`
-//! with `"model": {"file", "error"}`.
+//! with `"model": {"file", "error"}`. A new model's registration preparation
+//! is stored as `library import` stores it.
 
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -27,6 +28,7 @@ use super::hub::Hub;
 use super::intake::{self, InboxWatch};
 use crate::library::sidecar::{is_sidecar, settings_for};
 use crate::library::{ImportSettings, ImportStatus, Library, VersionedImport};
+use crate::register::bank::ModelBank;
 
 /// Whether a name in the models inbox is a model candidate (sidecars and
 /// `.reason.txt` notes are not).
@@ -141,6 +143,8 @@ fn import(hub: &Hub, file: &Path) -> Result<VersionedImport, String> {
         Ok(done) => {
             if done.imported.status == ImportStatus::AlreadyPresent {
                 let _ = std::fs::remove_dir_all(&folder);
+            } else {
+                store_preparations(hub);
             }
             if done.imported.status == ImportStatus::Replaced {
                 if let Some(prev) = &done.previous {
@@ -156,6 +160,20 @@ fn import(hub: &Hub, file: &Path) -> Result<VersionedImport, String> {
             let reason = quarantine(hub, &stored, &reason);
             let _ = std::fs::remove_dir_all(&folder);
             Err(reason)
+        }
+    }
+}
+
+/// Stores the registration preparation of every model that lacks a current
+/// one (the new model), as `library import` does, so the first scan after it
+/// does not build it.
+fn store_preparations(hub: &Hub) {
+    match Library::open(&hub.dirs.library_db).and_then(ModelBank::from_library) {
+        Ok(bank) => {
+            bank.store_preparations();
+        }
+        Err(e) => {
+            tracing::warn!(error = %e, "registration preparations not stored; the first scan builds them")
         }
     }
 }

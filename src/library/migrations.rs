@@ -63,6 +63,18 @@ pub const MIGRATIONS: &[&str] = &[
         model_id INTEGER PRIMARY KEY REFERENCES models(id) ON DELETE CASCADE,
         png      BLOB NOT NULL
     );",
+    // 3: what registration prepares per model (voxel pyramids, normals, FPFH),
+    // computed once at import and read at every start: opaque to the library,
+    // written and checked by `register::stored`. `format` and `params` say
+    // what made the data; a row that does not match the code is rebuilt.
+    "CREATE TABLE prepared (
+        model_id   INTEGER NOT NULL REFERENCES models(id) ON DELETE CASCADE,
+        levels_key INTEGER NOT NULL,
+        format     INTEGER NOT NULL,
+        params     TEXT NOT NULL,
+        data       BLOB NOT NULL,
+        PRIMARY KEY (model_id, levels_key)
+    );",
 ];
 
 /// The schema version this build writes.

@@ -47,7 +47,7 @@ pub mod thumbnail;
 pub mod versions;
 mod walk;
 
-pub use catalogue::{Library, LibraryParams, ModelKey, DEFAULT_DB};
+pub use catalogue::{Library, LibraryParams, ModelKey, PreparedRow, DEFAULT_DB};
 pub use error::{Error, Result};
 pub use filter::{Criterion, Filter, FilterMatch, Measure};
 pub use import::{ImportOutcome, ImportProgress, ImportSettings, ImportStatus, Imported};

@@ -183,6 +183,49 @@ impl Default for MatchParams {
     }
 }
 
+/// Descriptors' KD-tree over the valid ones (all-zero descriptors of
+/// isolated points never match), built once per cloud: a model's serves
+/// every region it is matched against.
+pub struct FeatureIndex {
+    /// Descriptor index of each tree item.
+    valid: Vec<usize>,
+    tree: Option<kiddo::ImmutableKdTree<f32, FPFH_LEN>>,
+}
+
+impl std::fmt::Debug for FeatureIndex {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("FeatureIndex")
+            .field("valid", &self.valid.len())
+            .finish()
+    }
+}
+
+impl FeatureIndex {
+    pub fn build(features: &[Fpfh]) -> FeatureIndex {
+        let valid: Vec<usize> = (0..features.len())
+            .filter(|&i| features[i].iter().any(|v| *v != 0.0))
+            .collect();
+        let rows: Vec<Fpfh> = valid.iter().map(|&i| features[i]).collect();
+        let tree = if rows.is_empty() {
+            None
+        } else {
+            kiddo::ImmutableKdTree::<f32, FPFH_LEN>::new_from_slice(&rows).ok()
+        };
+        FeatureIndex { valid, tree }
+    }
+
+    /// Tree item nearest to `q` (an index into `valid`).
+    fn nearest(&self, q: &Fpfh) -> Option<usize> {
+        let t = self.tree.as_ref()?;
+        Some(
+            t.query(q)
+                .nearest_one::<SquaredEuclidean<f32>>()
+                .execute()
+                .item as usize,
+        )
+    }
+}
+
 /// Feature-space matches `(source index, target index)`, sorted by source index.
 /// All-zero descriptors (isolated points) never match.
 pub fn correspondences(
@@ -190,30 +233,27 @@ pub fn correspondences(
     target: &[Fpfh],
     params: &MatchParams,
 ) -> Vec<(usize, usize)> {
-    let valid = |f: &Fpfh| f.iter().any(|v| *v != 0.0);
-    let src_idx: Vec<usize> = (0..source.len()).filter(|&i| valid(&source[i])).collect();
-    let tgt_idx: Vec<usize> = (0..target.len()).filter(|&i| valid(&target[i])).collect();
-    if src_idx.is_empty() || tgt_idx.is_empty() {
+    let (si, ti) = (FeatureIndex::build(source), FeatureIndex::build(target));
+    correspondences_indexed(source, &si, target, &ti, params)
+}
+
+/// [`correspondences`] with both sides' indexes built already.
+pub fn correspondences_indexed(
+    source: &[Fpfh],
+    source_index: &FeatureIndex,
+    target: &[Fpfh],
+    target_index: &FeatureIndex,
+    params: &MatchParams,
+) -> Vec<(usize, usize)> {
+    let (src_idx, tgt_idx) = (&source_index.valid, &target_index.valid);
+    if source_index.tree.is_none() || target_index.tree.is_none() {
         return Vec::new();
     }
-    let build = |feats: &[Fpfh], idx: &[usize]| {
-        let rows: Vec<Fpfh> = idx.iter().map(|&i| feats[i]).collect();
-        kiddo::ImmutableKdTree::<f32, FPFH_LEN>::new_from_slice(&rows).ok()
-    };
-    let (Some(src_tree), Some(tgt_tree)) = (build(source, &src_idx), build(target, &tgt_idx))
-    else {
-        return Vec::new();
-    };
-    let nearest = |tree: &kiddo::ImmutableKdTree<f32, FPFH_LEN>, q: &Fpfh| -> usize {
-        tree.query(q)
-            .nearest_one::<SquaredEuclidean<f32>>()
-            .execute()
-            .item as usize
-    };
     let forward: Vec<(usize, usize)> = src_idx
         .par_iter()
         .enumerate()
-        .map(|(k, &i)| (k, nearest(&tgt_tree, &source[i])))
+        .filter_map(|(k, &i)| Some((k, target_index.nearest(source.get(i)?)?)))
+        .filter(|&(_, j)| j < tgt_idx.len())
         .collect();
     let one_way: Vec<(usize, usize)> = forward
         .iter()
@@ -224,7 +264,12 @@ pub fn correspondences(
     }
     let mutual: Vec<(usize, usize)> = forward
         .par_iter()
-        .filter(|&&(k, j)| nearest(&src_tree, &target[tgt_idx[j]]) == k)
+        .filter(|&&(k, j)| {
+            target
+                .get(tgt_idx[j])
+                .and_then(|f| source_index.nearest(f))
+                == Some(k)
+        })
         .map(|&(k, j)| (src_idx[k], tgt_idx[j]))
         .collect();
     if mutual.len() < params.min_mutual {

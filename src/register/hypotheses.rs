@@ -1,8 +1,9 @@
 //! The coarse phase of automatic registration for one candidate: initial
 //! guesses (footprint rectangles in upright mode, RANSAC on FPFH
-//! correspondences), each scored as it stands, the best few through coarse ICP
-//! and ranked at the middle level. What comes out are the starts of the fine
-//! phase ([`super::refine`]).
+//! correspondences), each scored as it stands ([`guesses`]), the best few
+//! through coarse ICP ([`coarse_pose`], which stops early once a pose is
+//! clear) and ranked at the middle level. What comes out are the starts of
+//! the fine phase ([`super::refine`]).
 
 use std::time::Instant;
 
@@ -11,7 +12,7 @@ use rayon::prelude::*;
 
 use super::bank::PreparedModel;
 use super::coarse::{ransac, CoarseParams};
-use super::features::{correspondences, Fpfh, MatchParams};
+use super::features::{correspondences_indexed, FeatureIndex, Fpfh, MatchParams};
 use super::icp::{align, evaluate, Dof, IcpParams};
 use super::per_region::RegionLevels;
 use super::pipeline::RegisterParams;
@@ -25,8 +26,7 @@ fn footprint_hypotheses(
 ) -> Vec<Isometry3<f64>> {
     let m = &model.entry;
     // The model's own footprint rectangle centre, from its samples.
-    let model_pts: Vec<[f32; 3]> = model.pyramid.levels[0].points.clone();
-    let model_desc = super::region::describe(&model_pts, m.min[2]);
+    let model_desc = model.footprint;
     let (mc, my) = (model_desc.center_xy, model_desc.yaw_deg.to_radians());
     let (rcx, ry) = (desc.center_xy, desc.yaw_deg.to_radians());
     let half_model = [0.5 * model_desc.length_m, 0.5 * model_desc.width_m];
@@ -73,37 +73,47 @@ fn footprint_hypotheses(
     out
 }
 
+/// A candidate's initial guesses (`model_from_region`), each scored as it
+/// stands: what decides, before any ICP, which candidates and which of their
+/// guesses are worth it.
+pub(super) struct Guesses {
+    hypotheses: Vec<Isometry3<f64>>,
+    /// (fitness as it stands at the coarse level, index into `hypotheses`), best first.
+    scored: Vec<(f64, usize)>,
+    ransac_secs: f64,
+}
+
+impl Guesses {
+    /// The best fitness of a guess as it stands (0 without guesses).
+    pub fn best_fitness(&self) -> f64 {
+        self.scored.first().map_or(0.0, |s| s.0)
+    }
+}
+
 /// A candidate's best coarse poses (`model_from_region`), best first.
 pub(super) struct Coarse {
     pub starts: Vec<Isometry3<f64>>,
     pub best_fitness: f64,
 }
 
-/// Hypotheses → coarse ICP for one candidate.
-pub(super) fn coarse_pose(
+/// Initial guesses for one candidate (footprint rectangles in upright mode,
+/// RANSAC on FPFH correspondences), each scored as it stands.
+pub(super) fn guesses(
     rc: &RegionCloud,
     desc: &Descriptor,
     region: &RegionLevels,
     model: &PreparedModel,
     params: &RegisterParams,
     seed: u64,
-) -> Option<Coarse> {
-    let [coarse_r, mid_r, fine_r] = [
-        &region.pyramid.levels[0],
-        &region.pyramid.levels[1],
-        &region.pyramid.levels[2],
-    ];
-    let [coarse_m, mid_m] = [&model.pyramid.levels[0], &model.pyramid.levels[1]];
+) -> Option<Guesses> {
+    let coarse_r = &region.pyramid.levels[0];
+    let coarse_m = &model.pyramid.levels[0];
     if coarse_r.is_empty() || coarse_m.is_empty() {
         return None;
     }
     let v = model.levels.voxels_m;
     let sched = &params.schedule;
     let started = Instant::now();
-    let icp = IcpParams {
-        dof: params.dof,
-        ..Default::default()
-    };
     let mut hypotheses = if params.dof == Dof::Four {
         footprint_hypotheses(desc, rc.floor_z, model)
     } else {
@@ -128,11 +138,16 @@ pub(super) fn coarse_pose(
             .step_by(stride)
             .copied()
             .collect();
-        let corrs: Vec<(usize, usize)> =
-            correspondences(&few, &model.features, &MatchParams::default())
-                .into_iter()
-                .map(|(i, j)| (offset + i * stride, j))
-                .collect();
+        let corrs: Vec<(usize, usize)> = correspondences_indexed(
+            &few,
+            &FeatureIndex::build(&few),
+            &model.features,
+            &model.feature_index,
+            &MatchParams::default(),
+        )
+        .into_iter()
+        .map(|(i, j)| (offset + i * stride, j))
+        .collect();
         let coarse = CoarseParams {
             dof: params.dof,
             inlier_distance_m: sched.ransac_inlier_voxels * v[0] as f64,
@@ -150,57 +165,89 @@ pub(super) fn coarse_pose(
             hypotheses.push(r.target_from_source);
         }
     }
-    let ransac_secs = started.elapsed().as_secs_f64();
-    // ICP sources are strided: a few thousand points fix a pose as well as all of them.
-    let (coarse_s, mid_s) = (
-        coarse_r.strided_source(sched.source_points[0]),
-        mid_r.strided_source(sched.source_points[1]),
-    );
-    // Every hypothesis is scored as it stands; the best few get coarse ICP, and
-    // the best of those (by fitness at the middle level) the finer levels.
     let coarse_d = sched.coarse_distance_voxels * v[0] as f64;
     let mut scored: Vec<(f64, usize)> = hypotheses
         .par_iter()
         .enumerate()
-        .map(|(k, h)| (evaluate(&coarse_s.points, coarse_m, h, coarse_d).0, k))
+        .map(|(k, h)| {
+            (
+                evaluate(&region.coarse_source.points, coarse_m, h, coarse_d).0,
+                k,
+            )
+        })
         .collect();
     scored.sort_by(|a, b| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1)));
-    scored.truncate(params.coarse_hypotheses.max(1));
+    Some(Guesses {
+        hypotheses,
+        scored,
+        ransac_secs: started.elapsed().as_secs_f64(),
+    })
+}
+
+/// Coarse ICP from a candidate's best guesses, in batches of
+/// `refine_hypotheses`, best guess first: the phase ends early once a result
+/// explains `schedule.settled_fitness` of the region at the middle level (a
+/// pose that clear is not beaten by a guess that stood worse), else after
+/// `coarse_hypotheses` guesses. Results are ranked by that fitness.
+pub(super) fn coarse_pose(
+    region: &RegionLevels,
+    model: &PreparedModel,
+    guesses: &Guesses,
+    params: &RegisterParams,
+) -> Coarse {
+    let [coarse_m, mid_m] = [&model.pyramid.levels[0], &model.pyramid.levels[1]];
+    let v = model.levels.voxels_m;
+    let sched = &params.schedule;
+    let started = Instant::now();
     let coarse_icp = IcpParams {
-        max_distance_m: coarse_d,
+        dof: params.dof,
+        max_distance_m: sched.coarse_distance_voxels * v[0] as f64,
         max_iterations: sched.iterations[0],
-        ..icp
+        ..Default::default()
     };
-    let mut tried: Vec<(f64, f64, usize, Isometry3<f64>)> = scored
-        .par_iter()
-        .map(|&(_, k)| {
-            let r = align(&coarse_s, coarse_m, &hypotheses[k], &coarse_icp);
+    let take = params.coarse_hypotheses.max(1).min(guesses.scored.len());
+    let batch = params.refine_hypotheses.max(1);
+    let mut tried: Vec<(f64, f64, usize, Isometry3<f64>)> = Vec::new();
+    for chunk in guesses.scored[..take].chunks(batch) {
+        tried.par_extend(chunk.par_iter().map(|&(_, k)| {
+            let r = align(
+                &region.coarse_source,
+                coarse_m,
+                &guesses.hypotheses[k],
+                &coarse_icp,
+            );
             let (fitness, rmse) = evaluate(
-                &mid_s.points,
+                &region.mid_source.points,
                 mid_m,
                 &r.target_from_source,
                 sched.rank_distance_voxels * v[1] as f64,
             );
             (fitness, rmse, k, r.target_from_source)
-        })
-        .collect();
+        }));
+        if tried.iter().any(|t| t.0 >= sched.settled_fitness) {
+            break;
+        }
+    }
     tried.sort_by(|a, b| {
         b.0.total_cmp(&a.0)
             .then(a.1.total_cmp(&b.1))
             .then(a.2.cmp(&b.2))
     });
+    let icp_runs = tried.len();
     tried.truncate(params.refine_hypotheses.max(1));
+    let best_fitness = tried.first().map_or(0.0, |t| t.0);
     tracing::debug!(
         model = %model.entry.name,
-        region_points = ?[coarse_r.len(), mid_r.len(), fine_r.len()],
-        hypotheses = hypotheses.len(),
-        ransac_secs,
-        coarse_secs = started.elapsed().as_secs_f64() - ransac_secs,
+        hypotheses = guesses.hypotheses.len(),
+        as_stand = guesses.best_fitness(),
+        icp_runs,
+        best_fitness,
+        ransac_secs = guesses.ransac_secs,
+        coarse_secs = started.elapsed().as_secs_f64(),
         "candidate coarse"
     );
-    let best_fitness = tried.first().map_or(0.0, |t| t.0);
-    Some(Coarse {
+    Coarse {
         starts: tried.into_iter().map(|t| t.3).collect(),
         best_fitness,
-    })
+    }
 }

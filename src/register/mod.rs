@@ -1,6 +1,7 @@
 //! Registration of models and scans: the pure, synchronous core.
 //!
-//! * [`prepared`]: downsampled clouds with KD-tree and normals, built once, reused.
+//! * [`prepared`]: downsampled clouds with KD-tree and normals, built once, reused;
+//!   a library model's are stored beside it ([`stored`]) and read back at start.
 //! * [`icp`]: point-to-plane ICP and GICP, robust, coarse to fine, 4 or 6 DOF.
 //! * [`features`]: FPFH descriptors and mutual-nearest correspondences.
 //! * [`coarse`]: RANSAC global registration (4-DOF with one-point samples, 6-DOF
@@ -29,6 +30,8 @@ pub mod refine;
 pub mod region;
 pub mod scanned_pair;
 pub mod score;
+pub mod sources;
+pub mod stored;
 pub mod symmetry;
 
 pub use pairwise::{pairwise, PairwiseParams, PairwiseResult};

@@ -13,10 +13,10 @@ use rayon::prelude::*;
 use super::bank::{fpfh_params, Levels, ModelBank, PreparedModel};
 use super::candidates::{preselect, preselect_any_orientation, set_aside};
 use super::features::{fpfh, Fpfh};
-use super::hypotheses::{coarse_pose, Coarse};
+use super::hypotheses::{coarse_pose, guesses, Coarse, Guesses};
 use super::icp::Dof;
 use super::pipeline::{CandidateFit, RegionOutcome, RegisterParams};
-use super::prepared::{PrepareParams, Pyramid};
+use super::prepared::{PrepareParams, PreparedCloud, Pyramid};
 use super::refine::{fine_steps, refine_pose, scaled_score, typical_spacing_m};
 use super::region::RegionCloud;
 use super::score::{decide, fit, Fit, ScoredModel};
@@ -35,6 +35,10 @@ pub(super) struct RegionLevels {
     pub features: Vec<Fpfh>,
     /// Typical distance between neighbouring points of the finest level (m).
     pub spacing_m: f64,
+    /// The coarse and middle levels strided to the schedule's ICP source
+    /// sizes: what every candidate's guesses are scored and aligned with.
+    pub coarse_source: PreparedCloud,
+    pub mid_source: PreparedCloud,
 }
 
 pub(super) fn register_one(
@@ -110,10 +114,14 @@ pub(super) fn register_one(
         },
         ..Default::default()
     };
+    let started = Instant::now();
     let pyramid = Pyramid::build(&rc.points, None, &levels.voxels_m, &prep);
     let features = fpfh(&pyramid.levels[0], &fpfh_params(levels));
     let spacing_m = typical_spacing_m(&pyramid.levels[2], params.schedule.spacing_sample_points);
+    let sched = &params.schedule;
     let region = RegionLevels {
+        coarse_source: pyramid.levels[0].strided_source(sched.source_points[0]),
+        mid_source: pyramid.levels[1].strided_source(sched.source_points[1]),
         pyramid,
         features,
         spacing_m,
@@ -123,6 +131,7 @@ pub(super) fn register_one(
     // coarse fitness comes near the best one's get the fine stages and a score;
     // the others cannot win and are not worth the fine ICP.
     // A model whose samples cannot be had is listed as set aside, with why.
+    let region_secs = started.elapsed().as_secs_f64();
     let models: Vec<(usize, Arc<PreparedModel>)> = chosen
         .iter()
         .filter_map(|&i| match bank.prepared(i, levels) {
@@ -133,14 +142,31 @@ pub(super) fn register_one(
             }
         })
         .collect();
-    let coarse: Vec<(usize, Arc<PreparedModel>, Coarse)> = models
+    let guessed: Vec<(usize, Arc<PreparedModel>, Guesses)> = models
         .into_par_iter()
         .filter_map(|(i, model)| {
             let seed = params.seed ^ (region_index << 32) ^ i as u64;
-            let c = coarse_pose(rc, &desc, &region, &model, params, seed)?;
-            Some((i, model, c))
+            let g = guesses(rc, &desc, &region, &model, params, seed)?;
+            Some((i, model, g))
         })
         .collect();
+    // Candidates whose best guess stands far below the best candidate's get
+    // no ICP (a model asked for always does, as below).
+    let best_guess = guessed
+        .iter()
+        .map(|(_, _, g)| g.best_fitness())
+        .fold(0.0, f64::max);
+    let coarse: Vec<(usize, Arc<PreparedModel>, Coarse)> = guessed
+        .into_par_iter()
+        .filter(|(i, _, g)| {
+            g.best_fitness() >= sched.as_stand_share * best_guess || also.contains(i)
+        })
+        .map(|(i, model, g)| {
+            let c = coarse_pose(&region, &model, &g, params);
+            (i, model, c)
+        })
+        .collect();
+    let coarse_secs = started.elapsed().as_secs_f64() - region_secs;
     let best_coarse = coarse
         .iter()
         .map(|(_, _, c)| c.best_fitness)
@@ -163,6 +189,14 @@ pub(super) fn register_one(
             })
         })
         .collect();
+    tracing::debug!(
+        points = rc.points.len(),
+        levels = ?region.pyramid.levels.iter().map(|l| l.len()).collect::<Vec<_>>(),
+        region_secs,
+        coarse_secs,
+        fine_secs = started.elapsed().as_secs_f64() - region_secs - coarse_secs,
+        "region registered"
+    );
     fits.sort_by(|a, b| {
         b.fit
             .score()

@@ -146,6 +146,7 @@ pub fn register_regions_with(
             let started = Instant::now();
             let mut out = match prepare_region(cloud, &r.bounds, &region_params) {
                 Some(rc) => {
+                    tracing::debug!(region = %r.id, points = rc.points.len(), secs = started.elapsed().as_secs_f64(), "region cropped");
                     let at = RegionAt {
                         bounds: &r.bounds,
                         cloud_origin: cloud.origin,

@@ -37,6 +37,14 @@ pub struct Schedule {
     /// Coarse results are ranked by fitness at the middle level within this many
     /// middle voxels. Default 1.5.
     pub rank_distance_voxels: f64,
+    /// Coarse ICP takes a candidate's guesses in batches (of `refine_hypotheses`),
+    /// best first, and stops once a result reaches this fitness at the middle
+    /// level: that pose is clear. Above 1 every guess is tried. Default 0.95.
+    pub settled_fitness: f64,
+    /// A candidate whose best guess, as it stands, explains less than this
+    /// share of what the region's best candidate's does gets no coarse ICP.
+    /// 0 = every candidate does. Default 0.7.
+    pub as_stand_share: f64,
     /// Middle and fine ICP of automatic registration: correspondences within this
     /// many voxels of the level. Default 2.
     pub fine_distance_voxels: f64,
@@ -68,6 +76,8 @@ impl Default for Schedule {
             source_points: [1000, 2000, 3000],
             coarse_distance_voxels: 3.0,
             rank_distance_voxels: 1.5,
+            settled_fitness: 0.95,
+            as_stand_share: 0.7,
             fine_distance_voxels: 2.0,
             iterations: [10, 10, 10],
             track_iterations: [15, 15, 10],

@@ -51,18 +51,10 @@ impl Twin {
 
     /// Prepares every model's pyramids and features at the levels its own size
     /// gives (those tracking and machine-sized regions use), so the first scan
-    /// does not pay for them. Returns how many models were prepared.
+    /// does not pay for them: read from the library where `library import`
+    /// stored them, else built and stored. Returns how many models were prepared.
     pub fn warm_up(&self) -> usize {
-        use rayon::prelude::*;
-        let bank = &self.bank;
-        (0..bank.entries().len())
-            .into_par_iter()
-            .filter(|&i| {
-                let levels =
-                    crate::register::bank::Levels::for_size(bank.entries()[i].diagonal_m());
-                bank.prepared(i, levels).is_ok()
-            })
-            .count()
+        self.bank.prepare_all()
     }
 
     /// Rebuilds the bank when the library's models changed since it was built;

@@ -1,8 +1,12 @@
 //! The SQLite catalogue: opening (WAL, foreign keys, migrations) and every SQL
 //! statement the library runs. Import, filter and sampling call in here; no
-//! other module speaks SQL. Reads are here, writes in [`write`].
+//! other module speaks SQL. Reads are here, writes in [`write`], what later
+//! steps prepared from a model in [`prepared`].
 
+mod prepared;
 mod write;
+
+pub use prepared::PreparedRow;
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};

@@ -1,5 +1,6 @@
 //! The catalogue's writes: a new model in one transaction (tags, attributes,
-//! thumbnail, samples), tags added and removed, a model removed.
+//! thumbnail, samples), tags added and removed, a model removed (with what
+//! was prepared from it).
 
 use rusqlite::{params, OptionalExtension};
 
@@ -74,6 +75,8 @@ impl Library {
         };
         let tx = self.conn.transaction().map_err(sql)?;
         tx.execute("DELETE FROM samples WHERE model_id = ?1", [record.id])
+            .map_err(sql)?;
+        tx.execute("DELETE FROM prepared WHERE model_id = ?1", [record.id])
             .map_err(sql)?;
         tx.execute("DELETE FROM tags WHERE model_id = ?1", [record.id])
             .map_err(sql)?;

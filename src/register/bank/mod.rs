@@ -4,13 +4,22 @@
 //! footprint; its precomputed surface samples come from a [`SampleSource`] only
 //! when the model becomes a candidate. The [`ModelBank`] turns each candidate into
 //! voxel pyramids with KD-trees on first use and keeps them, so every region and
-//! every hypothesis reuses the same trees ("build each KD-tree once").
+//! every hypothesis reuses the same trees ("build each KD-tree once"). A source
+//! that keeps preparations (the library) is asked for a stored one first, and
+//! given every one built ([`super::stored`]): `library import` prepares each
+//! model once ([`ModelBank::prepare_all`]), so a bank opened later only reads them.
 
 use std::collections::BTreeMap;
+use std::sync::atomic::AtomicUsize;
 use std::sync::{Arc, Mutex};
 
-use super::features::{fpfh, Fpfh, FpfhParams};
-use super::prepared::{PrepareParams, PreparedCloud, Pyramid};
+use super::features::{FeatureIndex, Fpfh, FpfhParams};
+use super::region::{describe, Descriptor};
+use super::prepared::{PreparedCloud, Pyramid};
+mod preparing;
+
+pub use preparing::PreparationCounts;
+pub use super::sources::{LibrarySamples, MemorySamples, ModelSamples, SampleSource};
 use crate::library::{Library, ModelRecord};
 
 /// What registration needs to know about a library model (model frame, metres, z up).
@@ -44,54 +53,6 @@ impl ModelEntry {
             max: r.bounds.max,
             partial: r.triangles == 0,
         }
-    }
-}
-
-/// Surface samples of a model (model frame), with normals for meshes.
-#[derive(Debug, Clone, Default)]
-pub struct ModelSamples {
-    pub points: Vec<[f32; 3]>,
-    pub normals: Option<Vec<[f32; 3]>>,
-}
-
-/// Where a bank gets a model's samples from: the library, or memory in tests.
-pub trait SampleSource: Send + Sync {
-    /// The densest stored samples of `name`; an error message naming the model otherwise.
-    fn samples(&self, name: &str) -> Result<ModelSamples, String>;
-}
-
-/// Samples held in memory, by model name.
-#[derive(Debug, Default)]
-pub struct MemorySamples(pub BTreeMap<String, ModelSamples>);
-
-impl SampleSource for MemorySamples {
-    fn samples(&self, name: &str) -> Result<ModelSamples, String> {
-        self.0
-            .get(name)
-            .cloned()
-            .ok_or_else(|| format!("no samples for model {name:?}"))
-    }
-}
-
-/// Samples from the model library (its finest stored spacing).
-pub struct LibrarySamples(pub Mutex<Library>);
-
-impl SampleSource for LibrarySamples {
-    fn samples(&self, name: &str) -> Result<ModelSamples, String> {
-        let lib = self
-            .0
-            .lock()
-            .map_err(|_| "library lock poisoned".to_string())?;
-        let spacings = lib.sample_spacings_m(name).map_err(|e| e.to_string())?;
-        let finest = spacings
-            .first()
-            .copied()
-            .ok_or_else(|| format!("model {name:?} has no stored samples"))?;
-        let s = lib.samples(name, finest).map_err(|e| e.to_string())?;
-        Ok(ModelSamples {
-            points: s.points,
-            normals: s.normals,
-        })
     }
 }
 
@@ -134,6 +95,22 @@ impl Levels {
             key,
         }
     }
+
+    /// The levels at ladder index `key` (0 = 0.1 m coarse voxels, each next
+    /// one half of it, up to 6).
+    pub fn at_key(key: u8) -> Levels {
+        Levels::for_size(4.0 * 1.01 / f64::powi(2.0, key.min(6) as i32))
+    }
+
+    /// The levels an object of diagonal `diagonal_m` is stored at: its own,
+    /// and one step coarser and finer (a region seen larger, with clutter, or
+    /// smaller, seen in part, is prepared at those), without duplicates.
+    pub fn stored_for_size(diagonal_m: f64) -> Vec<Levels> {
+        let own = Levels::for_size(diagonal_m).key;
+        (own.saturating_sub(1)..=(own + 1).min(6))
+            .map(Levels::at_key)
+            .collect()
+    }
 }
 
 /// A model prepared at one set of levels.
@@ -145,6 +122,33 @@ pub struct PreparedModel {
     pub pyramid: Pyramid,
     /// FPFH of the coarse level, for RANSAC hypotheses.
     pub features: Vec<Fpfh>,
+    /// Their KD-tree, built once for every region they are matched against.
+    pub feature_index: FeatureIndex,
+    /// The upright footprint rectangle and height of the coarse level (model
+    /// frame, standing on the model's base): the footprint hypotheses' anchor.
+    pub footprint: Descriptor,
+}
+
+impl PreparedModel {
+    fn new(
+        entry: Arc<ModelEntry>,
+        levels: Levels,
+        pyramid: Pyramid,
+        features: Vec<Fpfh>,
+    ) -> Self {
+        let footprint = describe(
+            pyramid.levels.first().map_or(&[][..], |l| &l.points),
+            entry.min[2],
+        );
+        PreparedModel {
+            feature_index: FeatureIndex::build(&features),
+            entry,
+            levels,
+            pyramid,
+            features,
+            footprint,
+        }
+    }
 }
 
 /// All models of a run; samples are loaded and pyramids built lazily, then cached.
@@ -159,6 +163,8 @@ pub struct ModelBank {
     unusable: Mutex<BTreeMap<usize, Unusable>>,
     /// Per entry, once asked: its turn symmetry (degrees), if any.
     symmetry: Mutex<BTreeMap<usize, Option<f64>>>,
+    /// [`PreparationCounts`]: loaded, computed, stale.
+    counts: [AtomicUsize; 3],
 }
 
 /// A model that cannot be registered: its samples are missing or unreadable.
@@ -186,6 +192,7 @@ impl ModelBank {
             prepared: Mutex::new(BTreeMap::new()),
             unusable: Mutex::new(BTreeMap::new()),
             symmetry: Mutex::new(BTreeMap::new()),
+            counts: Default::default(),
         }
     }
 
@@ -212,9 +219,11 @@ impl ModelBank {
         self.entries.is_empty()
     }
 
-    /// Model `index` prepared at `levels` (built on first request), or why it
-    /// cannot be: the first failure is logged as a warning and remembered, so a
-    /// broken model is said once and every caller can say why it was skipped.
+    /// Model `index` prepared at `levels` (read from the source's stored
+    /// preparation, else built from samples and stored, on first request), or
+    /// why it cannot be: the first failure is logged as a warning and
+    /// remembered, so a broken model is said once and every caller can say why
+    /// it was skipped.
     pub fn prepared(&self, index: usize, levels: Levels) -> Result<Arc<PreparedModel>, Unusable> {
         let key = (index, levels.key);
         if let Some(p) = self
@@ -238,14 +247,9 @@ impl ModelBank {
         {
             return Err(known);
         }
-        let started = std::time::Instant::now();
-        let samples = match self.source.samples(&entry.name) {
-            Ok(s) if !s.points.is_empty() => s,
-            found => {
-                let reason = match found {
-                    Err(e) => format!("its samples could not be loaded ({e})"),
-                    Ok(_) => "it has no surface samples".to_string(),
-                };
+        let prepared = match self.prepare(&entry, levels) {
+            Ok(p) => Arc::new(p),
+            Err(reason) => {
                 let why = Unusable {
                     model: entry.name.clone(),
                     reason,
@@ -257,33 +261,24 @@ impl ModelBank {
                 return Err(why);
             }
         };
-        let params = PrepareParams::default();
-        let pyramid = Pyramid::build(
-            &samples.points,
-            samples.normals.as_deref(),
-            &levels.voxels_m,
-            &params,
-        );
-        let pyramid_secs = started.elapsed().as_secs_f64();
-        let features = fpfh(&pyramid.levels[0], &fpfh_params(levels));
-        tracing::debug!(
-            model = %entry.name,
-            samples = samples.points.len(),
-            levels = ?pyramid.levels.iter().map(|l| l.len()).collect::<Vec<_>>(),
-            pyramid_secs,
-            total_secs = started.elapsed().as_secs_f64(),
-            "prepared model"
-        );
-        let prepared = Arc::new(PreparedModel {
-            entry,
-            levels,
-            pyramid,
-            features,
-        });
         if let Ok(mut m) = self.prepared.lock() {
             m.entry(key).or_insert_with(|| prepared.clone());
         }
         Ok(prepared)
+    }
+
+    /// Prepares every model at the levels its own size gives (those tracking
+    /// and machine-sized regions use), in parallel; what `library import` and
+    /// the daemon's warm-up run. Returns how many models could be prepared.
+    pub fn prepare_all(&self) -> usize {
+        use rayon::prelude::*;
+        (0..self.entries.len())
+            .into_par_iter()
+            .filter(|&i| {
+                let levels = Levels::for_size(self.entries[i].diagonal_m());
+                self.prepared(i, levels).is_ok()
+            })
+            .count()
     }
 
     /// The turn (degrees) about the vertical axis through entry `index`'s box
