@@ -96,92 +96,129 @@ pub(super) struct Coarse {
     pub best_fitness: f64,
 }
 
-/// Initial guesses for one candidate (footprint rectangles in upright mode,
-/// RANSAC on FPFH correspondences), each scored as it stands.
-pub(super) fn guesses(
+/// Initial guesses for one candidate from the footprint rectangles (upright
+/// mode; none in 6 DOF), each scored as it stands. `None` when the region's
+/// or the model's coarse level is empty.
+pub(super) fn footprint_guesses(
     rc: &RegionCloud,
     desc: &Descriptor,
     region: &RegionLevels,
     model: &PreparedModel,
     params: &RegisterParams,
-    seed: u64,
 ) -> Option<Guesses> {
-    let coarse_r = &region.pyramid.levels[0];
-    let coarse_m = &model.pyramid.levels[0];
-    if coarse_r.is_empty() || coarse_m.is_empty() {
+    if region.pyramid.levels[0].is_empty() || model.pyramid.levels[0].is_empty() {
         return None;
     }
-    let v = model.levels.voxels_m;
-    let sched = &params.schedule;
     let started = Instant::now();
-    let mut hypotheses = if params.dof == Dof::Four {
-        footprint_hypotheses(desc, rc.floor_z, model)
-    } else {
-        Vec::new()
+    let mut g = Guesses {
+        hypotheses: Vec::new(),
+        scored: Vec::new(),
+        ransac_secs: 0.0,
     };
-    // Matching in 33-D is the costly part of RANSAC; a few hundred region
-    // features (strided) propose as many good hypotheses as all of them. In
-    // 6 DOF, RANSAC is the only source of hypotheses: it runs several rounds,
-    // each on the next share of the strided features.
-    let stride = region.features.len().div_ceil(params.max_features).max(1);
-    let rounds = if params.dof == Dof::Four {
-        1
-    } else {
-        sched.ransac_rounds_6dof.max(1)
-    };
-    for round in 0..rounds {
-        let offset = round % stride;
-        let few: Vec<Fpfh> = region
-            .features
-            .iter()
-            .skip(offset)
-            .step_by(stride)
-            .copied()
-            .collect();
-        let corrs: Vec<(usize, usize)> = correspondences_indexed(
-            &few,
-            &FeatureIndex::build(&few),
-            &model.features,
-            &model.feature_index,
-            &MatchParams::default(),
-        )
-        .into_iter()
-        .map(|(i, j)| (offset + i * stride, j))
-        .collect();
-        let coarse = CoarseParams {
-            dof: params.dof,
-            inlier_distance_m: sched.ransac_inlier_voxels * v[0] as f64,
-            seed: seed.wrapping_add(round as u64 * 0x9e37),
-            iterations: if params.dof == Dof::Four {
-                sched.ransac_iterations
-            } else {
-                sched.ransac_iterations_6dof
-            },
-            verify_hypotheses: sched.verify_hypotheses,
-            verify_points: sched.verify_points,
-            ..Default::default()
-        };
-        if let Some(r) = ransac(coarse_r, coarse_m, &corrs, &coarse) {
-            hypotheses.push(r.target_from_source);
-        }
+    if params.dof == Dof::Four {
+        g.add(footprint_hypotheses(desc, rc.floor_z, model), region, model, params);
     }
-    let coarse_d = sched.coarse_distance_voxels * v[0] as f64;
-    let mut scored: Vec<(f64, usize)> = hypotheses
-        .par_iter()
-        .enumerate()
-        .map(|(k, h)| {
-            (
-                evaluate(&region.coarse_source.points, coarse_m, h, coarse_d).0,
-                k,
+    g.ransac_secs = started.elapsed().as_secs_f64();
+    Some(g)
+}
+
+impl Guesses {
+    /// Whether RANSAC on features should add its guesses: always in 6 DOF
+    /// (the only source there), in upright mode unless a footprint guess
+    /// already stands at `schedule.settled_fitness` (the coarse phase's early
+    /// exit: the region's features need not even be computed).
+    pub fn needs_ransac(&self, params: &RegisterParams) -> bool {
+        params.dof == Dof::Six || self.best_fitness() < params.schedule.settled_fitness
+    }
+
+    /// Scores `poses` as they stand and ranks them among the others.
+    fn add(
+        &mut self,
+        poses: Vec<Isometry3<f64>>,
+        region: &RegionLevels,
+        model: &PreparedModel,
+        params: &RegisterParams,
+    ) {
+        let coarse_d = params.schedule.coarse_distance_voxels * model.levels.voxels_m[0] as f64;
+        let first = self.hypotheses.len();
+        let coarse_m = &model.pyramid.levels[0];
+        let scored: Vec<(f64, usize)> = poses
+            .par_iter()
+            .enumerate()
+            .map(|(k, h)| {
+                let f = evaluate(&region.guess_points, coarse_m, h, coarse_d).0;
+                (f, first + k)
+            })
+            .collect();
+        self.hypotheses.extend(poses);
+        self.scored.extend(scored);
+        self.scored
+            .sort_by(|a, b| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1)));
+    }
+
+    /// Adds the guesses of RANSAC on the region's features (`region.features`,
+    /// computed by then) against the model's.
+    pub fn add_ransac(
+        &mut self,
+        region: &RegionLevels,
+        model: &PreparedModel,
+        params: &RegisterParams,
+        seed: u64,
+    ) {
+        let started = Instant::now();
+        let (coarse_r, coarse_m) = (&region.pyramid.levels[0], &model.pyramid.levels[0]);
+        let v = model.levels.voxels_m;
+        let sched = &params.schedule;
+        // Matching in 33-D is the costly part of RANSAC; a few hundred region
+        // features (strided) propose as many good hypotheses as all of them. In
+        // 6 DOF, RANSAC is the only source of hypotheses: it runs several rounds,
+        // each on the next share of the strided features.
+        let stride = region.features.len().div_ceil(params.max_features).max(1);
+        let rounds = if params.dof == Dof::Four {
+            1
+        } else {
+            sched.ransac_rounds_6dof.max(1)
+        };
+        let mut found = Vec::new();
+        for round in 0..rounds {
+            let offset = round % stride;
+            let few: Vec<Fpfh> = region
+                .features
+                .iter()
+                .skip(offset)
+                .step_by(stride)
+                .copied()
+                .collect();
+            let corrs: Vec<(usize, usize)> = correspondences_indexed(
+                &few,
+                &FeatureIndex::build(&few),
+                &model.features,
+                &model.feature_index,
+                &MatchParams::default(),
             )
-        })
-        .collect();
-    scored.sort_by(|a, b| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1)));
-    Some(Guesses {
-        hypotheses,
-        scored,
-        ransac_secs: started.elapsed().as_secs_f64(),
-    })
+            .into_iter()
+            .map(|(i, j)| (offset + i * stride, j))
+            .collect();
+            let coarse = CoarseParams {
+                dof: params.dof,
+                inlier_distance_m: sched.ransac_inlier_voxels * v[0] as f64,
+                seed: seed.wrapping_add(round as u64 * 0x9e37),
+                iterations: if params.dof == Dof::Four {
+                    sched.ransac_iterations
+                } else {
+                    sched.ransac_iterations_6dof
+                },
+                verify_hypotheses: sched.verify_hypotheses,
+                verify_points: sched.verify_points,
+                ..Default::default()
+            };
+            if let Some(r) = ransac(coarse_r, coarse_m, &corrs, &coarse) {
+                found.push(r.target_from_source);
+            }
+        }
+        self.add(found, region, model, params);
+        self.ransac_secs += started.elapsed().as_secs_f64();
+    }
 }
 
 /// Coarse ICP from a candidate's best guesses, in batches of

@@ -13,7 +13,7 @@ use rayon::prelude::*;
 use super::bank::{fpfh_params, Levels, ModelBank, PreparedModel};
 use super::candidates::{preselect, preselect_any_orientation, set_aside};
 use super::features::{fpfh, Fpfh};
-use super::hypotheses::{coarse_pose, guesses, Coarse, Guesses};
+use super::hypotheses::{coarse_pose, footprint_guesses, Coarse, Guesses};
 use super::icp::Dof;
 use super::pipeline::{CandidateFit, RegionOutcome, RegisterParams};
 use super::prepared::{PrepareParams, PreparedCloud, Pyramid};
@@ -32,6 +32,7 @@ pub(super) struct RegionAt<'a> {
 /// The region prepared at one set of levels: pyramid and features.
 pub(super) struct RegionLevels {
     pub pyramid: Pyramid,
+    /// FPFH of the coarse level; empty until a candidate needs RANSAC.
     pub features: Vec<Fpfh>,
     /// Typical distance between neighbouring points of the finest level (m).
     pub spacing_m: f64,
@@ -39,6 +40,9 @@ pub(super) struct RegionLevels {
     /// sizes: what every candidate's guesses are scored and aligned with.
     pub coarse_source: PreparedCloud,
     pub mid_source: PreparedCloud,
+    /// The coarse level strided to `schedule.guess_points`: what guesses are
+    /// scored on as they stand.
+    pub guess_points: Vec<[f32; 3]>,
 }
 
 pub(super) fn register_one(
@@ -116,14 +120,14 @@ pub(super) fn register_one(
     };
     let started = Instant::now();
     let pyramid = Pyramid::build(&rc.points, None, &levels.voxels_m, &prep);
-    let features = fpfh(&pyramid.levels[0], &fpfh_params(levels));
     let spacing_m = typical_spacing_m(&pyramid.levels[2], params.schedule.spacing_sample_points);
     let sched = &params.schedule;
-    let region = RegionLevels {
+    let mut region = RegionLevels {
         coarse_source: pyramid.levels[0].strided_source(sched.source_points[0]),
+        guess_points: pyramid.levels[0].strided_source(sched.guess_points).points,
         mid_source: pyramid.levels[1].strided_source(sched.source_points[1]),
         pyramid,
-        features,
+        features: Vec::new(),
         spacing_m,
     };
 
@@ -142,14 +146,36 @@ pub(super) fn register_one(
             }
         })
         .collect();
-    let guessed: Vec<(usize, Arc<PreparedModel>, Guesses)> = models
+    let mut guessed: Vec<(usize, Arc<PreparedModel>, Guesses)> = models
         .into_par_iter()
         .filter_map(|(i, model)| {
-            let seed = params.seed ^ (region_index << 32) ^ i as u64;
-            let g = guesses(rc, &desc, &region, &model, params, seed)?;
+            let g = footprint_guesses(rc, &desc, &region, &model, params)?;
             Some((i, model, g))
         })
         .collect();
+    // Once a candidate's footprint guess stands settled, those standing far
+    // below it get neither RANSAC nor ICP (a model asked for always does).
+    let best_footprint = guessed
+        .iter()
+        .map(|(_, _, g)| g.best_fitness())
+        .fold(0.0, f64::max);
+    if best_footprint >= sched.settled_fitness {
+        guessed.retain(|(i, _, g)| {
+            g.best_fitness() >= sched.as_stand_share * best_footprint || also.contains(i)
+        });
+    }
+    // The region's features only when some candidate needs RANSAC's guesses.
+    if guessed.iter().any(|(_, _, g)| g.needs_ransac(params)) {
+        region.features = fpfh(&region.pyramid.levels[0], &fpfh_params(levels));
+        let region = &region;
+        guessed
+            .par_iter_mut()
+            .filter(|(_, _, g)| g.needs_ransac(params))
+            .for_each(|(i, model, g)| {
+                let seed = params.seed ^ (region_index << 32) ^ *i as u64;
+                g.add_ransac(region, model, params, seed);
+            });
+    }
     // Candidates whose best guess stands far below the best candidate's get
     // no ICP (a model asked for always does, as below).
     let best_guess = guessed

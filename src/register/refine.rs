@@ -26,11 +26,14 @@ pub struct Schedule {
     pub ransac_inlier_voxels: f64,
     /// RANSAC hypotheses verified on points, at most. Default 16.
     pub verify_hypotheses: usize,
-    /// Points a RANSAC hypothesis is verified on. Default 1 000.
+    /// Points a RANSAC hypothesis is verified on. Default 300.
     pub verify_points: usize,
     /// ICP sources at the coarse, middle and fine level are strided to at most
     /// this many points: a few thousand fix a pose as well as all. Default [1 000, 2 000, 3 000].
     pub source_points: [usize; 3],
+    /// A candidate's guesses are scored as they stand on this many of the
+    /// coarse level's points (evenly strided): enough to rank them. Default 300.
+    pub guess_points: usize,
     /// Coarse ICP (and scoring the hypotheses as they stand): correspondences
     /// within this many coarse voxels. Default 3.
     pub coarse_distance_voxels: f64,
@@ -72,8 +75,9 @@ impl Default for Schedule {
             ransac_rounds_6dof: 8,
             ransac_inlier_voxels: 2.0,
             verify_hypotheses: 16,
-            verify_points: 1000,
+            verify_points: 300,
             source_points: [1000, 2000, 3000],
+            guess_points: 300,
             coarse_distance_voxels: 3.0,
             rank_distance_voxels: 1.5,
             settled_fitness: 0.95,
