@@ -42,7 +42,10 @@ fn counts(loaded: usize, computed: usize, stale: usize) -> PreparationCounts {
 fn a_second_open_reads_what_import_stored_and_a_format_change_rebuilds_it() {
     let dir = tempfile::tempdir().unwrap();
     let db = dir.path().join("lib.sqlite");
-    let files: Vec<_> = MODELS.iter().map(|m| common::data(&format!("models/{m}"))).collect();
+    let files: Vec<_> = MODELS
+        .iter()
+        .map(|m| common::data(&format!("models/{m}")))
+        .collect();
     let mut lib = Library::open(&db).unwrap();
     assert!(lib
         .import(&files, &ImportSettings::default(), |_| {})
@@ -63,7 +66,11 @@ fn a_second_open_reads_what_import_stored_and_a_format_change_rebuilds_it() {
     assert_eq!(first.preparation_counts(), counts(0, jobs, 0));
     let again = bank(&db);
     assert_eq!(again.store_preparations(), 2);
-    assert_eq!(again.preparation_counts(), counts(0, 0, 0), "checked, not built");
+    assert_eq!(
+        again.preparation_counts(),
+        counts(0, 0, 0),
+        "checked, not built"
+    );
 
     // A later bank reads the stored preparation: nothing is built.
     let (c, stored_points, n_features) = prepare(&db, "dumpster");
@@ -101,7 +108,10 @@ fn a_second_open_reads_what_import_stored_and_a_format_change_rebuilds_it() {
     // Unreadable bytes under the current stamp: said, built again, replaced.
     let broken = PreparedRow {
         data: b"S2TP".to_vec(),
-        ..lib.prepared_data("dumpster", key_of(&db, "dumpster")).unwrap().unwrap()
+        ..lib
+            .prepared_data("dumpster", key_of(&db, "dumpster"))
+            .unwrap()
+            .unwrap()
     };
     lib.store_prepared_data("dumpster", key_of(&db, "dumpster"), &broken)
         .unwrap();
@@ -126,7 +136,11 @@ fn library_import_through_the_binary_stores_every_models_preparation() {
         cmd.arg(common::data(&format!("models/{m}")));
     }
     let out = cmd.output().unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let lib = Library::open(&db).unwrap();
     for m in lib.list().unwrap() {
         let key = key_of(&db, &m.name);

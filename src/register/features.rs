@@ -264,12 +264,7 @@ pub fn correspondences_indexed(
     }
     let mutual: Vec<(usize, usize)> = forward
         .par_iter()
-        .filter(|&&(k, j)| {
-            target
-                .get(tgt_idx[j])
-                .and_then(|f| source_index.nearest(f))
-                == Some(k)
-        })
+        .filter(|&&(k, j)| target.get(tgt_idx[j]).and_then(|f| source_index.nearest(f)) == Some(k))
         .map(|&(k, j)| (src_idx[k], tgt_idx[j]))
         .collect();
     if mutual.len() < params.min_mutual {

@@ -116,7 +116,12 @@ pub(super) fn footprint_guesses(
         ransac_secs: 0.0,
     };
     if params.dof == Dof::Four {
-        g.add(footprint_hypotheses(desc, rc.floor_z, model), region, model, params);
+        g.add(
+            footprint_hypotheses(desc, rc.floor_z, model),
+            region,
+            model,
+            params,
+        );
     }
     g.ransac_secs = started.elapsed().as_secs_f64();
     Some(g)

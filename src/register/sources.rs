@@ -48,7 +48,12 @@ pub trait SampleSource: Send + Sync {
     }
 
     /// Keeps a preparation for the next start; a source that keeps none ignores it.
-    fn store_preparation(&self, _name: &str, _levels_key: u8, _row: &PreparedRow) -> Result<(), String> {
+    fn store_preparation(
+        &self,
+        _name: &str,
+        _levels_key: u8,
+        _row: &PreparedRow,
+    ) -> Result<(), String> {
         Ok(())
     }
 }
@@ -107,13 +112,17 @@ impl SampleSource for LibrarySamples {
     fn identity(&self, name: &str) -> Result<String, String> {
         self.with(|lib| {
             let sha256 = lib.get(name)?.sha256;
-            let spacing_um = finest_spacing_m(lib, name)?
-                .map_or(0, crate::library::samples::spacing_key_um);
+            let spacing_um =
+                finest_spacing_m(lib, name)?.map_or(0, crate::library::samples::spacing_key_um);
             Ok(format!("sha256={sha256} spacing_um={spacing_um}"))
         })
     }
 
-    fn stored_preparation(&self, name: &str, levels_key: u8) -> Result<Option<PreparedRow>, String> {
+    fn stored_preparation(
+        &self,
+        name: &str,
+        levels_key: u8,
+    ) -> Result<Option<PreparedRow>, String> {
         self.with(|lib| lib.prepared_data(name, levels_key))
     }
 
@@ -121,7 +130,12 @@ impl SampleSource for LibrarySamples {
         self.with(|lib| lib.prepared_stamp(name, levels_key))
     }
 
-    fn store_preparation(&self, name: &str, levels_key: u8, row: &PreparedRow) -> Result<(), String> {
+    fn store_preparation(
+        &self,
+        name: &str,
+        levels_key: u8,
+        row: &PreparedRow,
+    ) -> Result<(), String> {
         self.with(|lib| lib.store_prepared_data(name, levels_key, row))
     }
 }

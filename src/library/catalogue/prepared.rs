@@ -117,8 +117,10 @@ mod tests {
             params: "p".into(),
             data: data.to_vec(),
         };
-        lib.store_prepared_data("press", 0, &row(1, b"one")).unwrap();
-        lib.store_prepared_data("press", 0, &row(2, b"two")).unwrap();
+        lib.store_prepared_data("press", 0, &row(1, b"one"))
+            .unwrap();
+        lib.store_prepared_data("press", 0, &row(2, b"two"))
+            .unwrap();
         lib.store_prepared_data("press", 1, &row(2, b"finer"))
             .unwrap();
         assert_eq!(lib.prepared_data("press", 0).unwrap(), Some(row(2, b"two")));
@@ -130,7 +132,9 @@ mod tests {
             lib.prepared_data("press", 1).unwrap(),
             Some(row(2, b"finer"))
         );
-        assert!(lib.store_prepared_data("nothing", 0, &row(1, b"x")).is_err());
+        assert!(lib
+            .store_prepared_data("nothing", 0, &row(1, b"x"))
+            .is_err());
         lib.remove(ModelKey::Id(id)).unwrap();
         assert_eq!(lib.prepared_data("press", 0).unwrap(), None);
     }

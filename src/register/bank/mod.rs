@@ -14,13 +14,13 @@ use std::sync::atomic::AtomicUsize;
 use std::sync::{Arc, Mutex};
 
 use super::features::{FeatureIndex, Fpfh, FpfhParams};
-use super::region::{describe, Descriptor};
 use super::prepared::{PreparedCloud, Pyramid};
+use super::region::{describe, Descriptor};
 mod preparing;
 
-pub use preparing::PreparationCounts;
 pub use super::sources::{LibrarySamples, MemorySamples, ModelSamples, SampleSource};
 use crate::library::{Library, ModelRecord};
+pub use preparing::PreparationCounts;
 
 /// What registration needs to know about a library model (model frame, metres, z up).
 #[derive(Debug, Clone)]
@@ -130,12 +130,7 @@ pub struct PreparedModel {
 }
 
 impl PreparedModel {
-    fn new(
-        entry: Arc<ModelEntry>,
-        levels: Levels,
-        pyramid: Pyramid,
-        features: Vec<Fpfh>,
-    ) -> Self {
+    fn new(entry: Arc<ModelEntry>, levels: Levels, pyramid: Pyramid, features: Vec<Fpfh>) -> Self {
         let footprint = describe(
             pyramid.levels.first().map_or(&[][..], |l| &l.points),
             entry.min[2],

@@ -103,7 +103,11 @@ impl ModelBank {
     /// The stored preparation of `entry` when the source keeps one made by
     /// this code with these parameters; else built from samples and stored.
     /// The error says why the model's samples cannot be had.
-    pub(super) fn prepare(&self, entry: &Arc<ModelEntry>, levels: Levels) -> Result<PreparedModel, String> {
+    pub(super) fn prepare(
+        &self,
+        entry: &Arc<ModelEntry>,
+        levels: Levels,
+    ) -> Result<PreparedModel, String> {
         let (prep, fp) = (PrepareParams::default(), fpfh_params(levels));
         let params = self.params_text(entry, levels);
         if let Some(params) = &params {
@@ -180,5 +184,4 @@ impl ModelBank {
             }
         }
     }
-
 }
