@@ -26,17 +26,28 @@ pub struct Schedule {
     pub ransac_inlier_voxels: f64,
     /// RANSAC hypotheses verified on points, at most. Default 16.
     pub verify_hypotheses: usize,
-    /// Points a RANSAC hypothesis is verified on. Default 1 000.
+    /// Points a RANSAC hypothesis is verified on. Default 300.
     pub verify_points: usize,
     /// ICP sources at the coarse, middle and fine level are strided to at most
     /// this many points: a few thousand fix a pose as well as all. Default [1 000, 2 000, 3 000].
     pub source_points: [usize; 3],
+    /// A candidate's guesses are scored as they stand on this many of the
+    /// coarse level's points (evenly strided): enough to rank them. Default 300.
+    pub guess_points: usize,
     /// Coarse ICP (and scoring the hypotheses as they stand): correspondences
     /// within this many coarse voxels. Default 3.
     pub coarse_distance_voxels: f64,
     /// Coarse results are ranked by fitness at the middle level within this many
     /// middle voxels. Default 1.5.
     pub rank_distance_voxels: f64,
+    /// Coarse ICP takes a candidate's guesses in batches (of `refine_hypotheses`),
+    /// best first, and stops once a result reaches this fitness at the middle
+    /// level: that pose is clear. Above 1 every guess is tried. Default 0.95.
+    pub settled_fitness: f64,
+    /// A candidate whose best guess, as it stands, explains less than this
+    /// share of what the region's best candidate's does gets no coarse ICP.
+    /// 0 = every candidate does. Default 0.7.
+    pub as_stand_share: f64,
     /// Middle and fine ICP of automatic registration: correspondences within this
     /// many voxels of the level. Default 2.
     pub fine_distance_voxels: f64,
@@ -71,10 +82,13 @@ impl Default for Schedule {
             ransac_rounds_6dof: 8,
             ransac_inlier_voxels: 2.0,
             verify_hypotheses: 16,
-            verify_points: 1000,
+            verify_points: 300,
             source_points: [1000, 2000, 3000],
+            guess_points: 300,
             coarse_distance_voxels: 3.0,
             rank_distance_voxels: 1.5,
+            settled_fitness: 0.95,
+            as_stand_share: 0.7,
             fine_distance_voxels: 2.0,
             iterations: [10, 10, 10],
             track_iterations: [15, 15, 10],
