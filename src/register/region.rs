@@ -146,23 +146,6 @@ pub fn prepare_region(
     })
 }
 
-/// `occupied` with every cell next to an occupied one (8-neighbourhood) set too.
-fn dilate_one_cell(occupied: &[bool], grid: &Grid) -> Vec<bool> {
-    let mut out = occupied.to_vec();
-    for (c, _) in occupied.iter().enumerate().filter(|(_, &o)| o) {
-        let (i, j) = ((c % grid.nx) as i64, (c / grid.nx) as i64);
-        for dj in -1..=1 {
-            for di in -1..=1 {
-                let (a, b) = (i + di, j + dj);
-                if a >= 0 && b >= 0 && a < grid.nx as i64 && b < grid.ny as i64 {
-                    out[b as usize * grid.nx + a as usize] = true;
-                }
-            }
-        }
-    }
-    out
-}
-
 fn sub3(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
     [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
 }
@@ -203,10 +186,6 @@ fn keep_main_cluster(pts: &mut Vec<[f32; 3]>, cell_m: f64, join_gap_m: f64) {
     for &c in &cells {
         occupied[c] = true;
     }
-    // A far surface seen at a grazing angle (a fence panel across the hall) has
-    // points a cell or more apart: one cell of dilation keeps it one component
-    // rather than specks that each fall below `min_points`.
-    let occupied = dilate_one_cell(&occupied, &grid);
     let (label, count) = components(&occupied, &grid);
     if count <= 1 {
         return;
@@ -273,37 +252,5 @@ pub fn describe(pts: &[[f32; 3]], floor_z: f64) -> Descriptor {
         height_m: top - floor_z,
         yaw_deg: f.yaw_deg,
         center_xy,
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    /// A fence panel seen from across the hall, its points a cell or more
-    /// apart, stays with the cell it belongs to.
-    #[test]
-    fn a_sparsely_seen_panel_stays_with_its_machine() {
-        let mut pts = Vec::new();
-        for k in 0..300 {
-            for h in 0..20 {
-                let z = 0.1 * h as f32;
-                pts.push([0.01 * k as f32, 0.0, z]); // dense panel along x
-                pts.push([0.0, 0.01 * k as f32, z]); // dense panel along y
-            }
-        }
-        let dense = pts.len();
-        for k in 0..43 {
-            for h in 0..10 {
-                // The far panel at x = 3 m: 7 cm between points, as seen grazing.
-                pts.push([3.0, 0.07 * k as f32, 0.2 * h as f32]);
-            }
-        }
-        keep_main_cluster(&mut pts, 0.05, 0.25);
-        assert_eq!(pts.len(), dense + 430, "the sparse panel was dropped");
-        // A neighbour 1 m away is still cut off.
-        pts.extend((0..400).map(|k| [4.0 + 0.001 * k as f32, 1.0, 0.5]));
-        keep_main_cluster(&mut pts, 0.05, 0.25);
-        assert_eq!(pts.len(), dense + 430);
     }
 }
