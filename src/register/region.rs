@@ -146,6 +146,27 @@ pub fn prepare_region(
     })
 }
 
+/// Fewer points than this per metre of a footprint cell's height is a
+/// sparsely seen surface (a densely seen one at the 2 cm ingest has over 100).
+const SPARSE_POINTS_PER_M: f64 = 40.0;
+
+/// `occupied` with every cell next to a `from` cell (8-neighbourhood) set too.
+fn reach_from(occupied: &[bool], from: &[bool], grid: &Grid) -> Vec<bool> {
+    let mut out = occupied.to_vec();
+    for (c, _) in from.iter().enumerate().filter(|(_, &f)| f) {
+        let (i, j) = ((c % grid.nx) as i64, (c / grid.nx) as i64);
+        for dj in -1..=1 {
+            for di in -1..=1 {
+                let (a, b) = (i + di, j + dj);
+                if a >= 0 && b >= 0 && a < grid.nx as i64 && b < grid.ny as i64 {
+                    out[b as usize * grid.nx + a as usize] = true;
+                }
+            }
+        }
+    }
+    out
+}
+
 fn sub3(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
     [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
 }
@@ -183,9 +204,29 @@ fn keep_main_cluster(pts: &mut Vec<[f32; 3]>, cell_m: f64, join_gap_m: f64) {
         .map(|p| grid.index(p[0] as f64, p[1] as f64).unwrap_or(0))
         .collect();
     let mut occupied = vec![false; grid.nx * grid.ny];
-    for &c in &cells {
+    let mut per_cell = vec![0u32; grid.nx * grid.ny];
+    let (mut z_lo, mut z_hi) = (
+        vec![f32::INFINITY; grid.nx * grid.ny],
+        vec![f32::NEG_INFINITY; grid.nx * grid.ny],
+    );
+    for (p, &c) in pts.iter().zip(&cells) {
         occupied[c] = true;
+        per_cell[c] += 1;
+        z_lo[c] = z_lo[c].min(p[2]);
+        z_hi[c] = z_hi[c].max(p[2]);
     }
+    // A far surface seen at a grazing angle (a fence panel across the hall) has
+    // points a cell or more apart: its sparse cells reach one cell further, so
+    // it stays one component rather than specks that each fall below
+    // `min_points`. Densely seen surfaces (a neighbour close by) do not reach.
+    let sparse: Vec<bool> = (0..occupied.len())
+        .map(|c| {
+            occupied[c]
+                && (per_cell[c] as f64)
+                    < SPARSE_POINTS_PER_M * (z_hi[c] - z_lo[c]).max(0.0) as f64 + 1.0
+        })
+        .collect();
+    let occupied = reach_from(&occupied, &sparse, &grid);
     let (label, count) = components(&occupied, &grid);
     if count <= 1 {
         return;
@@ -252,5 +293,43 @@ pub fn describe(pts: &[[f32; 3]], floor_z: f64) -> Descriptor {
         height_m: top - floor_z,
         yaw_deg: f.yaw_deg,
         center_xy,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A fence panel seen from across the hall, its points a cell or more
+    /// apart, stays with the cell it belongs to; a densely seen neighbour a
+    /// few centimetres away does not join.
+    #[test]
+    fn a_sparsely_seen_panel_stays_with_its_machine() {
+        let mut pts = Vec::new();
+        for k in 0..300 {
+            for h in 0..40 {
+                let z = 0.05 * h as f32;
+                pts.push([0.01 * k as f32, 0.0, z]); // dense panel along x
+                pts.push([0.0, 0.01 * k as f32, z]); // dense panel along y
+            }
+        }
+        let dense = pts.len();
+        for k in 0..43 {
+            for h in 0..10 {
+                // The far panel at x = 3 m: 7 cm between points, as seen grazing.
+                pts.push([3.0, 0.07 * k as f32, 0.2 * h as f32]);
+            }
+        }
+        keep_main_cluster(&mut pts, 0.05, 0.25);
+        assert_eq!(pts.len(), dense + 430, "the sparse panel was dropped");
+        // A speck of a densely seen neighbour 8 cm beside the dense panel (too
+        // few points to keep on its own) is still cut off.
+        for k in 0..10 {
+            for h in 0..10 {
+                pts.push([-0.08 - 0.01 * k as f32, 1.5, 0.02 * h as f32]);
+            }
+        }
+        keep_main_cluster(&mut pts, 0.05, 0.25);
+        assert_eq!(pts.len(), dense + 430);
     }
 }
