@@ -6,30 +6,9 @@
 
 mod common;
 
-use std::path::{Path, PathBuf};
-use std::process::Command;
+use common::cli::{bin, run, scratch};
 
-fn bin() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_scan2twin"))
-}
-
-fn run(cmd: &mut Command) -> String {
-    let out = cmd.output().expect("run scan2twin");
-    assert!(
-        out.status.success(),
-        "{:?} failed: {}",
-        cmd,
-        String::from_utf8_lossy(&out.stderr)
-    );
-    String::from_utf8_lossy(&out.stdout).into_owned()
-}
-
-fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("scan2twin-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).expect("scratch dir");
-    dir
-}
+use std::path::Path;
 
 fn write(path: &Path, text: &str) {
     std::fs::write(path, text).expect("write");

@@ -11,7 +11,9 @@
 
 mod common;
 
-use std::path::{Path, PathBuf};
+use common::cli::{bin, run, scratch};
+
+use std::path::Path;
 use std::process::Command;
 
 use serde_json::Value;
@@ -26,27 +28,6 @@ const MODELS: [&str; 8] = [
     "gazebo/control_console.stl",
     "gazebo/jersey_barrier.stl",
 ];
-
-fn bin() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_scan2twin"))
-}
-
-fn run(cmd: &mut Command) -> String {
-    let out = cmd.output().expect("run scan2twin");
-    assert!(
-        out.status.success(),
-        "{cmd:?} failed: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    String::from_utf8_lossy(&out.stdout).into_owned()
-}
-
-fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("scan2twin-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).expect("scratch dir");
-    dir
-}
 
 fn json(path: &Path) -> Value {
     serde_json::from_str(&std::fs::read_to_string(path).expect("read json")).expect("json")

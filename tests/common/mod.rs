@@ -15,4 +15,5 @@ pub fn data_dir() -> PathBuf {
 pub fn data(rel: &str) -> PathBuf {
     data_dir().join(rel)
 }
+pub mod cli;
 pub mod daemon;
