@@ -28,10 +28,10 @@ use scan2twin::cloud::PointCloud;
 use scan2twin::layout::{Layout, Pose, ScanRef};
 use scan2twin::rng::Rng;
 use scan2twin::sim::layout::{pick_stations, FloorPlan, LayoutParams};
-use scan2twin::sim::scene::{Hall, Scene};
+use scan2twin::sim::scene::Scene;
 use scan2twin::sim::score::{score_rescan, IdMap};
 use scan2twin::sim::truth::TrueChange;
-use scan2twin::sim::{self, GroundTruth, RandomSceneParams, RescanParams};
+use scan2twin::sim::{self, GroundTruth, RescanParams};
 use scan2twin::twin::{ScanInput, Twin, TwinParams};
 
 mod common;
@@ -141,15 +141,8 @@ fn main() {
         bench.failed
     );
     let twin = Twin::open(&bench.db, TwinParams::default()).expect("twin");
-    let size = [30.0, 20.0, 7.0];
-    let scene_params = RandomSceneParams {
-        hall: Hall {
-            columns: Hall::grid_columns(size, [10.0, 10.0]),
-            ..Hall::new(size)
-        },
-        machines: 8,
-        ..Default::default()
-    };
+    let scene_params = common::columned_hall();
+    let size = scene_params.hall.size_m;
     let mut right: BTreeMap<&str, (usize, usize)> = BTreeMap::new();
     let mut align_errors: Vec<(f64, f64)> = Vec::new();
     for seed in first..first + seeds {

@@ -412,15 +412,7 @@ fn read_only(bench: &BenchLibrary, dir: &Path, points: u64) {
 fn compare(bench: &BenchLibrary, seeds: u64) {
     let twin = Twin::open(&bench.db, TwinParams::default()).expect("twin");
     let params = IngestParams::default();
-    let size = [30.0, 20.0, 7.0];
-    let scene_params = RandomSceneParams {
-        hall: Hall {
-            columns: Hall::grid_columns(size, [10.0, 10.0]),
-            ..Hall::new(size)
-        },
-        machines: 8,
-        ..Default::default()
-    };
+    let scene_params = common::columned_hall();
     let (mut same_first, mut right) = (0, [0usize; 2]);
     for seed in 1..=seeds {
         let scene = sim::random_scene(&bench.candidates, &scene_params, 300 + seed).expect("scene");

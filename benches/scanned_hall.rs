@@ -26,9 +26,9 @@ use scan2twin::library::{ImportSettings, Library};
 use scan2twin::rng::Rng;
 use scan2twin::scanned::{self, box_of, CutParams, Source};
 use scan2twin::sim::layout::{pick_stations, FloorPlan, LayoutParams};
-use scan2twin::sim::scene::Hall;
+
 use scan2twin::sim::score::IdMap;
-use scan2twin::sim::{self, GroundTruth, RandomSceneParams};
+use scan2twin::sim::{self, GroundTruth};
 use scan2twin::twin::{ScanInput, Twin, TwinParams};
 
 mod common;
@@ -83,15 +83,7 @@ fn main() {
     let seeds = arg(&args, "--seeds").unwrap_or(10);
     let first = arg(&args, "--first").unwrap_or(1);
     let bench = BenchLibrary::build("scanned-hall");
-    let size = [30.0, 20.0, 7.0];
-    let scene_params = RandomSceneParams {
-        hall: Hall {
-            columns: Hall::grid_columns(size, [10.0, 10.0]),
-            ..Hall::new(size)
-        },
-        machines: 8,
-        ..Default::default()
-    };
+    let scene_params = common::columned_hall();
     let (mut right, mut runs) = (0, 0);
     let mut adds = Vec::new();
     for seed in first..first + seeds {

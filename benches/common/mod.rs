@@ -119,3 +119,18 @@ pub fn init_logging() {
             .try_init();
     }
 }
+
+/// The rescan benches' hall: 30 × 20 × 7 m with a 10 m grid of columns and
+/// 8 machines (random scene settings otherwise at their defaults).
+pub fn columned_hall() -> scan2twin::sim::RandomSceneParams {
+    use scan2twin::sim::scene::Hall;
+    let size = [30.0, 20.0, 7.0];
+    scan2twin::sim::RandomSceneParams {
+        hall: Hall {
+            columns: Hall::grid_columns(size, [10.0, 10.0]),
+            ..Hall::new(size)
+        },
+        machines: 8,
+        ..Default::default()
+    }
+}
