@@ -10,6 +10,7 @@ mod bounds;
 pub mod filters;
 pub mod kdtree;
 pub mod normals;
+pub mod range_images;
 pub mod voxel;
 
 pub use bounds::Aabb;

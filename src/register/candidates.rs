@@ -6,6 +6,8 @@
 //! box allows. Candidates are ranked by how closely their size matches, with
 //! unseen size (model bigger than the observation) penalised half as much as a
 //! model that is too small, and the top K are kept — the paper's filter + top-K.
+//! What was seen is measured at the yaw where the model holds it best
+//! ([`Descriptor::seen_in`]): a cell seen along its diagonal is not too long.
 //!
 //! In 6 DOF (objects in any orientation) footprint and height mean nothing:
 //! [`preselect_any_orientation`] compares box diagonals instead — a model must
@@ -51,8 +53,9 @@ pub fn preselect(
         .iter()
         .enumerate()
         .filter(|(_, m)| {
-            let big_enough = m.length_m >= desc.length_m * (1.0 - tol) - 0.05
-                && m.width_m >= desc.width_m * (1.0 - tol) - 0.05
+            let seen = desc.seen_in(m.length_m, m.width_m);
+            let big_enough = m.length_m >= seen.length_m * (1.0 - tol) - 0.05
+                && m.width_m >= seen.width_m * (1.0 - tol) - 0.05
                 && m.height_m >= desc.height_m * (1.0 - tol) - 0.05;
             let fits = m.length_m <= region_xy_diag * (1.0 + tol)
                 && m.width_m
@@ -90,7 +93,8 @@ pub fn set_aside(
         .enumerate()
         .filter(|(i, _)| !chosen.contains(i))
         .map(|(i, m)| {
-            let seen = [desc.length_m, desc.width_m, desc.height_m];
+            let fit = desc.seen_in(m.length_m, m.width_m);
+            let seen = [fit.length_m, fit.width_m, desc.height_m];
             let size = [m.length_m, m.width_m, m.height_m];
             let names = ["length", "width", "height"];
             let small = (0..3).find(|&k| size[k] < seen[k] * (1.0 - tol) - 0.05);
@@ -189,7 +193,8 @@ fn deviation(desc: &Descriptor, m: &ModelEntry) -> f64 {
             -d
         }
     };
-    one(desc.length_m, m.length_m)
-        + one(desc.width_m, m.width_m)
+    let seen = desc.seen_in(m.length_m, m.width_m);
+    one(seen.length_m, m.length_m)
+        + one(seen.width_m, m.width_m)
         + 2.0 * one(desc.height_m, m.height_m)
 }

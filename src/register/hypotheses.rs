@@ -94,6 +94,8 @@ impl Guesses {
 pub(super) struct Coarse {
     pub starts: Vec<Isometry3<f64>>,
     pub best_fitness: f64,
+    /// The phase ended early, settled, before every guess it would try.
+    pub settled: bool,
 }
 
 /// Initial guesses for one candidate from the footprint rectangles (upright
@@ -116,12 +118,22 @@ pub(super) fn footprint_guesses(
         ransac_secs: 0.0,
     };
     if params.dof == Dof::Four {
-        g.add(
-            footprint_hypotheses(desc, rc.floor_z, model),
-            region,
-            model,
-            params,
-        );
+        let mut hypotheses = footprint_hypotheses(desc, rc.floor_z, model);
+        // The view fits the model better at another yaw than along its own
+        // rectangle (a cell seen along its diagonal): start from that yaw too.
+        let m = &model.footprint;
+        let fit = desc.seen_in(m.length_m, m.width_m);
+        if fit.yaw_deg != desc.yaw_deg {
+            let fitted = Descriptor {
+                length_m: fit.length_m,
+                width_m: fit.width_m,
+                yaw_deg: fit.yaw_deg,
+                center_xy: fit.center_xy,
+                ..*desc
+            };
+            hypotheses.extend(footprint_hypotheses(&fitted, rc.floor_z, model));
+        }
+        g.add(hypotheses, region, model, params);
     }
     g.ransac_secs = started.elapsed().as_secs_f64();
     Some(g)
@@ -250,6 +262,7 @@ pub(super) fn coarse_pose(
     let take = params.coarse_hypotheses.max(1).min(guesses.scored.len());
     let batch = params.refine_hypotheses.max(1);
     let mut tried: Vec<(f64, f64, usize, Isometry3<f64>)> = Vec::new();
+    let mut settled = false;
     for chunk in guesses.scored[..take].chunks(batch) {
         tried.par_extend(chunk.par_iter().map(|&(_, k)| {
             let r = align(
@@ -267,6 +280,7 @@ pub(super) fn coarse_pose(
             (fitness, rmse, k, r.target_from_source)
         }));
         if tried.iter().any(|t| t.0 >= sched.settled_fitness) {
+            settled = tried.len() < take;
             break;
         }
     }
@@ -291,5 +305,6 @@ pub(super) fn coarse_pose(
     Coarse {
         starts: tried.into_iter().map(|t| t.3).collect(),
         best_fitness,
+        settled,
     }
 }

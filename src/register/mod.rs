@@ -9,7 +9,7 @@
 //! * [`pairwise`](fn@pairwise): the two-scan pipeline on [`PointCloud`]s.
 //! * [`scanned_pair`]: a scanned object into another scan of it (no shared points, clutter).
 //! * [`pipeline`]: regions against the model bank ([`bank`]): candidates
-//!   ([`candidates`]), coarse hypotheses, the one pose refinement ([`refine`],
+//!   ([`candidates`], sized by the view's [`extent_profile`]), coarse hypotheses, the one pose refinement ([`refine`],
 //!   which tracking runs too) and the score ([`score`]); its [`layout`].
 //!
 //! Everything here works on `f32` local coordinates (offsets from a cloud's
@@ -18,6 +18,7 @@
 pub mod bank;
 pub mod candidates;
 pub mod coarse;
+pub mod extent_profile;
 pub mod features;
 mod hypotheses;
 pub mod icp;
@@ -31,6 +32,7 @@ pub mod region;
 pub mod scanned_pair;
 pub mod score;
 pub mod sources;
+mod specks;
 pub mod stored;
 pub mod symmetry;
 

@@ -19,7 +19,8 @@ use super::pipeline::{CandidateFit, RegionOutcome, RegisterParams};
 use super::prepared::{PrepareParams, PreparedCloud, Pyramid};
 use super::refine::{fine_steps, refine_pose, scaled_score, typical_spacing_m};
 use super::region::RegionCloud;
-use super::score::{decide, fit, Fit, ScoredModel};
+use super::score::{decide, fit_seen, Fit, ScoredModel, Views};
+use crate::cloud::range_images::RangeImages;
 use crate::cloud::Aabb;
 
 /// Where a region lies: its box, the cloud's origin, its index (for seeds).
@@ -27,6 +28,8 @@ pub(super) struct RegionAt<'a> {
     pub bounds: &'a Aabb,
     pub cloud_origin: [f64; 3],
     pub index: u64,
+    /// The scan's range images, when its stations' points are known.
+    pub images: Option<&'a RangeImages>,
 }
 
 /// The region prepared at one set of levels: pyramid and features.
@@ -45,6 +48,12 @@ pub(super) struct RegionLevels {
     pub guess_points: Vec<[f32; 3]>,
 }
 
+/// Registers one region. The coarse phase's early exits
+/// (`schedule.settled_fitness`) trust a pose that explains the region's coarse
+/// and middle levels; when the fine result then explains less than that (a
+/// long rack slid along itself from a footprint guess: the middle level cannot
+/// tell 8 cm), the region is registered again without them and the better
+/// outcome kept.
 pub(super) fn register_one(
     rc: &RegionCloud,
     at: &RegionAt,
@@ -52,6 +61,37 @@ pub(super) fn register_one(
     params: &RegisterParams,
     also: &[usize],
 ) -> RegionOutcome {
+    let (first, settled) = register_once(rc, at, bank, params, also);
+    let settled_fitness = params.schedule.settled_fitness;
+    let best = |o: &RegionOutcome| o.candidates.first().map(|c| c.fit);
+    let held = best(&first).is_some_and(|f| f.fitness >= settled_fitness);
+    if !settled || held || params.dof == Dof::Six {
+        return first;
+    }
+    let mut full = params.clone();
+    full.schedule.settled_fitness = f64::INFINITY;
+    let (second, _) = register_once(rc, at, bank, &full, also);
+    let score = |o: &RegionOutcome| best(o).map_or(0.0, |f| f.score());
+    tracing::debug!(
+        settled_score = score(&first),
+        full_score = score(&second),
+        "region registered again without the early exits"
+    );
+    if score(&second) > score(&first) {
+        second
+    } else {
+        first
+    }
+}
+
+/// One registration of a region, and whether an early exit cut it short.
+fn register_once(
+    rc: &RegionCloud,
+    at: &RegionAt,
+    bank: &ModelBank,
+    params: &RegisterParams,
+    also: &[usize],
+) -> (RegionOutcome, bool) {
     let (bounds, cloud_origin, region_index) = (at.bounds, at.cloud_origin, at.index);
     let desc = rc.descriptor;
     let world_from_region = Isometry3::translation(
@@ -159,7 +199,8 @@ pub(super) fn register_one(
         .iter()
         .map(|(_, _, g)| g.best_fitness())
         .fold(0.0, f64::max);
-    if best_footprint >= sched.settled_fitness {
+    let mut settled = best_footprint >= sched.settled_fitness;
+    if settled {
         guessed.retain(|(i, _, g)| {
             g.best_fitness() >= sched.as_stand_share * best_footprint || also.contains(i)
         });
@@ -192,6 +233,7 @@ pub(super) fn register_one(
             (i, model, c)
         })
         .collect();
+    settled |= coarse.iter().any(|(_, _, c)| c.settled);
     let coarse_secs = started.elapsed().as_secs_f64() - region_secs;
     let best_coarse = coarse
         .iter()
@@ -205,7 +247,7 @@ pub(super) fn register_one(
         .filter(|(i, _, c)| c.best_fitness >= params.refine_share * best_coarse || also.contains(i))
         .filter_map(|(i, model, c)| {
             let entry = &bank.entries()[*i];
-            let (model_from_region, fit) = fine_pose(rc, &region, model, c, params)?;
+            let (model_from_region, fit) = fine_pose(rc, at.images, &region, model, c, params)?;
             let i = *i;
             Some(CandidateFit {
                 model: entry.name.clone(),
@@ -217,6 +259,7 @@ pub(super) fn register_one(
         .collect();
     tracing::debug!(
         points = rc.points.len(),
+        seen_m = ?[rc.descriptor.length_m, rc.descriptor.width_m, rc.descriptor.height_m],
         levels = ?region.pyramid.levels.iter().map(|l| l.len()).collect::<Vec<_>>(),
         region_secs,
         coarse_secs,
@@ -231,7 +274,7 @@ pub(super) fn register_one(
             .then(a.model.cmp(&b.model))
     });
     let sorted: Vec<Fit> = fits.iter().map(|f| f.fit).collect();
-    RegionOutcome {
+    let outcome = RegionOutcome {
         region: String::new(),
         verdict: decide(&sorted, &params.score),
         candidates: fits,
@@ -245,12 +288,14 @@ pub(super) fn register_one(
         box_extent_m,
         points: rc.points.len(),
         seconds: 0.0,
-    }
+    };
+    (outcome, settled)
 }
 
 /// Fine stages from a candidate's coarse poses, and the score of the best.
 fn fine_pose(
     rc: &RegionCloud,
+    images: Option<&RangeImages>,
     region: &RegionLevels,
     model: &PreparedModel,
     coarse: &Coarse,
@@ -261,6 +306,10 @@ fn fine_pose(
     let started = Instant::now();
     let steps = fine_steps(v, &params.schedule);
     let score_params = scaled_score(&params.score, v[2], region.spacing_m, &params.schedule);
+    let views = Views {
+        stations: &rc.stations,
+        occlusion: images.map(|i| (i, rc.frame_origin)),
+    };
     let mut best: Option<(Isometry3<f64>, Fit)> = None;
     for start in &coarse.starts {
         let pose = refine_pose(
@@ -272,14 +321,7 @@ fn fine_pose(
             &params.schedule,
         );
         let scored = ScoredModel::of(model);
-        let f = fit(
-            fine_r,
-            &scored,
-            &pose,
-            &rc.stations,
-            rc.floor_z,
-            &score_params,
-        );
+        let f = fit_seen(fine_r, &scored, &pose, &views, rc.floor_z, &score_params);
         if best
             .as_ref()
             .is_none_or(|(_, b)| f.pose_score() > b.pose_score() + 1e-12)

@@ -23,8 +23,9 @@ use super::candidates::CandidateParams;
 use super::icp::Dof;
 use super::per_region::{register_one, RegionAt};
 use super::refine::Schedule;
-use super::region::{prepare_region, RegionParams};
+use super::region::{prepare_cluster, prepare_region, RegionParams};
 use super::score::{decide, Fit, ScoreParams, Verdict};
+use crate::cloud::range_images::{self, RangeImages};
 use crate::cloud::{Aabb, PointCloud};
 
 /// Everything a registration run can be told.
@@ -121,15 +122,18 @@ pub fn register_regions(
     bank: &ModelBank,
     params: &RegisterParams,
 ) -> Vec<RegionOutcome> {
-    register_regions_with(cloud, regions, bank, params, &[])
+    let images = RangeImages::build(cloud, range_images::DEFAULT_BIN_DEG);
+    register_regions_with(cloud, images.as_ref(), regions, bank, params, &[])
 }
 
 /// [`register_regions`], with the models `also` (bank indices) tried on every
 /// region whatever the size preselection says: tracking passes the models of
 /// the facilities it lost, so a machine seen partly, or beside clutter that
-/// grew its cluster, is still tried with its own model.
+/// grew its cluster, is still tried with its own model. `images` are the
+/// scan's range images ([`RangeImages::build`] of `cloud`), when it has stations.
 pub fn register_regions_with(
     cloud: &PointCloud,
+    images: Option<&RangeImages>,
     regions: &[RegionInput],
     bank: &ModelBank,
     params: &RegisterParams,
@@ -151,6 +155,7 @@ pub fn register_regions_with(
                         bounds: &r.bounds,
                         cloud_origin: cloud.origin,
                         index: index as u64,
+                        images,
                     };
                     register_one(&rc, &at, bank, params, also)
                 }
@@ -195,7 +200,19 @@ pub fn register_segmented(
             bounds: r.aabb(),
         })
         .collect();
-    let mut members: Vec<Vec<usize>> = vec![Vec::new(); regions.len()];
+    let members = cluster_members(seg);
+    let images = RangeImages::build(cloud, range_images::DEFAULT_BIN_DEG);
+    let clusters = Clusters {
+        regions: &regions,
+        members: &members,
+        floor_points: &seg.floor_points,
+    };
+    register_clusters(cloud, images.as_ref(), &clusters, bank, params, &[])
+}
+
+/// Per segmented region (in order), the indices of its points.
+pub fn cluster_members(seg: &crate::segment::Segmentation) -> Vec<Vec<usize>> {
+    let mut members: Vec<Vec<usize>> = vec![Vec::new(); seg.regions.len()];
     for (i, &l) in seg.labels.iter().enumerate() {
         if l != crate::segment::LABEL_STRUCTURE && l != crate::segment::LABEL_CLUTTER {
             if let Some(m) = members.get_mut(l as usize - 1) {
@@ -203,13 +220,38 @@ pub fn register_segmented(
             }
         }
     }
+    members
+}
+
+/// Clusters to register on their own points: per region, its box and the
+/// indices of its points in the cloud, and the cloud's floor points (those
+/// under each box join it, so the floor is found).
+#[derive(Debug, Clone, Copy)]
+pub struct Clusters<'a> {
+    pub regions: &'a [RegionInput],
+    pub members: &'a [Vec<usize>],
+    pub floor_points: &'a [usize],
+}
+
+/// Registers each cluster on its own points and the floor under it, every
+/// part of it kept ([`crate::register::region::prepare_cluster`]), with the
+/// models `also` tried on every one (as [`register_regions_with`]).
+pub fn register_clusters(
+    cloud: &PointCloud,
+    images: Option<&RangeImages>,
+    clusters: &Clusters<'_>,
+    bank: &ModelBank,
+    params: &RegisterParams,
+    also: &[usize],
+) -> Vec<RegionOutcome> {
     let region_params = RegionParams {
         remove_floor: params.region.remove_floor && params.dof == Dof::Four,
         ..params.region
     };
-    regions
+    clusters
+        .regions
         .par_iter()
-        .zip(members.par_iter())
+        .zip(clusters.members.par_iter())
         .enumerate()
         .map(|(index, (r, own))| {
             let started = Instant::now();
@@ -217,7 +259,7 @@ pub fn register_segmented(
                 min: sub(r.bounds.min, cloud.origin),
                 max: sub(r.bounds.max, cloud.origin),
             };
-            let mut idx: Vec<usize> = seg
+            let mut idx: Vec<usize> = clusters
                 .floor_points
                 .iter()
                 .copied()
@@ -230,14 +272,15 @@ pub fn register_segmented(
                 sensor_origins: cloud.sensor_origins.clone(),
                 ..Default::default()
             };
-            let mut out = match prepare_region(&sub_cloud, &r.bounds, &region_params) {
+            let mut out = match prepare_cluster(&sub_cloud, &r.bounds, &region_params) {
                 Some(rc) => {
                     let at = RegionAt {
                         bounds: &r.bounds,
                         cloud_origin: cloud.origin,
                         index: index as u64,
+                        images,
                     };
-                    register_one(&rc, &at, bank, params, &[])
+                    register_one(&rc, &at, bank, params, also)
                 }
                 None => empty_outcome(&r.bounds),
             };

@@ -4,6 +4,8 @@
 //! Coordinates are relative to the region's centre (`frame_origin`, cloud-local),
 //! so a region of a georeferenced scan works in small `f32` numbers.
 
+use super::specks::drop_specks;
+use super::extent_profile::{ExtentProfile, ProfileFit};
 use crate::cloud::filters::has_neighbours;
 use crate::cloud::{Aabb, PointCloud};
 use crate::footprint::min_area_footprint;
@@ -55,6 +57,30 @@ pub struct Descriptor {
     pub yaw_deg: f64,
     /// Centre of the observed footprint rectangle (region frame).
     pub center_xy: [f64; 2],
+    /// The view's extents at every yaw: what a model must hold at its yaw.
+    pub profile: ExtentProfile,
+}
+
+impl Descriptor {
+    /// How the view sits in a model's `length_m` × `width_m` footprint: along
+    /// the view's own rectangle, unless another yaw holds it better (a square
+    /// cell seen along its diagonal, [`super::extent_profile`]).
+    pub fn seen_in(&self, length_m: f64, width_m: f64) -> ProfileFit {
+        let own = ProfileFit {
+            length_m: self.length_m,
+            width_m: self.width_m,
+            yaw_deg: self.yaw_deg,
+            center_xy: self.center_xy,
+            ratio: (self.length_m / length_m.max(1e-6)).max(self.width_m / width_m.max(1e-6)),
+        };
+        let other = self.profile.best_fit(length_m, width_m);
+        // Only a clearly better yaw: the profile's 2° steps are coarser than the rectangle.
+        if other.ratio < own.ratio - 0.02 {
+            other
+        } else {
+            own
+        }
+    }
 }
 
 /// A region's points in its own frame.
@@ -74,12 +100,35 @@ pub struct RegionCloud {
     pub bounds: Aabb,
 }
 
-/// Crops `cloud` to `region` (world corners) and prepares the points.
+/// Crops `cloud` to `region` (world corners) and prepares the points: a
+/// region drawn around a machine may catch a neighbour's corner, so only the
+/// main object and what stands close to it are kept.
 /// `None` when the region holds no object points.
 pub fn prepare_region(
     cloud: &PointCloud,
     region: &Aabb,
     params: &RegionParams,
+) -> Option<RegionCloud> {
+    prepare(cloud, region, params, true)
+}
+
+/// [`prepare_region`] of a cloud that holds only one cluster's own points (and
+/// the floor): segmentation already decided what belongs together (the far
+/// panel of a fenced cell, the sides of a machine taller than the scanners),
+/// so every part is kept.
+pub fn prepare_cluster(
+    cloud: &PointCloud,
+    region: &Aabb,
+    params: &RegionParams,
+) -> Option<RegionCloud> {
+    prepare(cloud, region, params, false)
+}
+
+fn prepare(
+    cloud: &PointCloud,
+    region: &Aabb,
+    params: &RegionParams,
+    main_only: bool,
 ) -> Option<RegionCloud> {
     let local = Aabb {
         min: sub3(region.min, cloud.origin),
@@ -112,7 +161,10 @@ pub fn prepare_region(
         }
     }
     remove_strays(&mut pts, params.stray_radius_m);
-    if params.remove_floor {
+    // Groups of strays that kept each other (a few points in the air beside a scanner).
+    let speck = (pts.len() / 400).max(12);
+    drop_specks(&mut pts, params.stray_radius_m, speck);
+    if params.remove_floor && main_only {
         keep_main_cluster(&mut pts, params.cluster_cell_m, params.join_gap_m);
     }
     if pts.is_empty() {
@@ -293,6 +345,7 @@ pub fn describe(pts: &[[f32; 3]], floor_z: f64) -> Descriptor {
         height_m: top - floor_z,
         yaw_deg: f.yaw_deg,
         center_xy,
+        profile: ExtentProfile::of_points(&xy),
     }
 }
 

@@ -6,7 +6,10 @@
 //! * `fitness`: the share of region points within `fit_distance_m` of the model (is the scan explained?);
 //! * `coverage`: the share of the model's surface the scan should see that it does see
 //!   (is the model's shape in the scan?). A sample counts as expected when it faces a
-//!   scanner station (or, without stations, does not face down) and lies above the floor.
+//!   scanner station (or, without stations, does not face down) and lies above the floor;
+//!   with the stations' range images ([`Views::occlusion`]) only when a station facing it
+//!   could also see it: a side hidden behind a neighbour, or behind the machine's own
+//!   near side, is not held against the model.
 //!
 //! The winner has the highest `fitness · coverage`; a close runner-up makes the
 //! placement `uncertain`; a winner that explains too little makes it a `dummy`.
@@ -15,6 +18,7 @@ use nalgebra::{Isometry3, Point3, Vector3};
 use rayon::prelude::*;
 
 use super::prepared::PreparedCloud;
+use crate::cloud::range_images::RangeImages;
 
 /// Distances and thresholds of scoring and the decision.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -34,6 +38,10 @@ pub struct ScoreParams {
     pub close_share: f64,
     /// Region points and model samples scored, at most (evenly strided). Default 5 000.
     pub max_points: usize,
+    /// A model sample is hidden from a station whose return towards it came
+    /// this much before it (m); 0 expects every sample facing a station, as
+    /// without range images. Default 0.15.
+    pub hidden_before_m: f64,
 }
 
 impl Default for ScoreParams {
@@ -46,6 +54,7 @@ impl Default for ScoreParams {
             min_coverage: 0.2,
             close_share: 0.03,
             max_points: 5000,
+            hidden_before_m: 0.15,
         }
     }
 }
@@ -101,8 +110,17 @@ impl<'a> ScoredModel<'a> {
     }
 }
 
-/// Scores `model_from_region`: fitness and RMSE of the region's points against
-/// the model's `fit` level, coverage of its `cover` level by the region's points.
+/// Where a region was seen from.
+#[derive(Debug, Clone, Copy)]
+pub struct Views<'a> {
+    /// Scanner stations (region frame).
+    pub stations: &'a [[f32; 3]],
+    /// The scan's range images and the cloud-local position of the region
+    /// frame's zero; `None` without station point ranges (a merged scan).
+    pub occlusion: Option<(&'a RangeImages, [f64; 3])>,
+}
+
+/// [`fit_seen`] without range images: every sample facing a station is expected.
 pub fn fit(
     region: &PreparedCloud,
     model: &ScoredModel<'_>,
@@ -111,6 +129,24 @@ pub fn fit(
     floor_z: f64,
     params: &ScoreParams,
 ) -> Fit {
+    let views = Views {
+        stations,
+        occlusion: None,
+    };
+    fit_seen(region, model, model_from_region, &views, floor_z, params)
+}
+
+/// Scores `model_from_region`: fitness and RMSE of the region's points against
+/// the model's `fit` level, coverage of its `cover` level by the region's points.
+pub fn fit_seen(
+    region: &PreparedCloud,
+    model: &ScoredModel<'_>,
+    model_from_region: &Isometry3<f64>,
+    views: &Views<'_>,
+    floor_z: f64,
+    params: &ScoreParams,
+) -> Fit {
+    let stations = views.stations;
     let (model_fit, model_cover) = (model.fit, model.cover);
     // Shares and an RMS are estimated well from a few thousand evenly strided
     // points; scoring every point of a large region would cost more than the ICP.
@@ -173,6 +209,7 @@ pub fn fit(
     let rot = region_from_model.rotation;
     let to_region = region_from_model.to_homogeneous();
     let cover_d = params.cover_distance_m as f32;
+    let occlusion = views.occlusion.filter(|_| params.hidden_before_m > 0.0);
     let (expected, seen) = model_cover
         .points
         .par_chunks(512 * cover_stride)
@@ -186,7 +223,10 @@ pub fn fit(
                     continue;
                 }
                 let nw = rot * Vector3::new(n[0] as f64, n[1] as f64, n[2] as f64);
-                let faces = if stations.is_empty() {
+                let faces = if let Some((images, zero)) = occlusion {
+                    let c = [q.x + zero[0], q.y + zero[1], q.z + zero[2]];
+                    visible(images, c, &nw, params.hidden_before_m)
+                } else if stations.is_empty() {
                     nw.z > -0.5
                 } else {
                     stations.iter().any(|s| {
@@ -219,6 +259,21 @@ pub fn fit(
         coverage,
         explained: n_fit as f64 / region_points.len() as f64,
     }
+}
+
+/// Whether some station that a surface at `c` (cloud-local) with normal `n`
+/// faces could see it: its ray towards `c` returned near or beyond it, or not
+/// at all (out of range, an opening). Returns more than `hidden_before_m`
+/// before it from every facing station hide it.
+fn visible(images: &RangeImages, c: [f64; 3], n: &Vector3<f64>, hidden_before_m: f64) -> bool {
+    images.stations().enumerate().any(|(k, s)| {
+        let towards = Vector3::new(s[0] - c[0], s[1] - c[1], s[2] - c[2]);
+        n.dot(&towards) > 0.0
+            && images.look(k, c).is_some_and(|l| {
+                l.returned_m
+                    .is_none_or(|got| got >= l.range_m - hidden_before_m)
+            })
+    })
 }
 
 /// The verdict on a region's ranked candidates.

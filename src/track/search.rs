@@ -65,6 +65,11 @@ pub struct Unexplained {
     /// what is left may be a lost facility that moved beside a tracked one, so it
     /// is registered for lost facilities to claim, but never becomes a new one.
     pub claim_only: bool,
+    /// The cluster's points, and how many of them lie outside tracked boxes.
+    pub points: usize,
+    pub outside: usize,
+    /// The indices of those outside points: what is registered.
+    pub members: Vec<usize>,
 }
 
 /// Unexplained clusters as regions to register: the points of a cluster outside
@@ -91,11 +96,12 @@ pub fn unexplained_regions(
     for (region, pts) in seg.regions.iter().zip(&members) {
         let rbox = region.aabb();
         let near: Vec<&PlacedBox> = boxes.iter().filter(|b| overlaps(&b.world, &rbox)).collect();
-        let outside: Vec<[f64; 3]> = pts
+        let members: Vec<usize> = pts
             .iter()
-            .map(|&i| cloud.world(i))
-            .filter(|w| !near.iter().any(|b| b.contains(*w)))
+            .copied()
+            .filter(|&i| !near.iter().any(|b| b.contains(cloud.world(i))))
             .collect();
+        let outside: Vec<[f64; 3]> = members.iter().map(|&i| cloud.world(i)).collect();
         if pts.is_empty() {
             continue;
         }
@@ -124,6 +130,9 @@ pub fn unexplained_regions(
                 bounds,
             },
             claim_only: unexplained <= 1.0 - explained_share || outside.len() < min_points[1],
+            points: pts.len(),
+            outside: outside.len(),
+            members,
         });
     }
     out

@@ -12,8 +12,6 @@
 //! Without stations the floor decides: the old footprint is empty when the floor
 //! inside it was seen in most cells and hardly any object points stand on it.
 
-use rayon::prelude::*;
-
 use super::crop::CropIndex;
 use crate::cloud::PointCloud;
 use crate::layout::Pose;
@@ -72,58 +70,7 @@ pub struct PlaceEvidence {
 
 use serde::Serialize;
 
-/// Nearest return per angular bin, per station (cloud-local coordinates).
-#[derive(Debug, Clone)]
-pub struct RangeImages {
-    bin_rad: f64,
-    n_el: usize,
-    n_az: usize,
-    stations: Vec<([f64; 3], Vec<f32>)>,
-}
-
-impl RangeImages {
-    /// `None` when the cloud records no station with points.
-    pub fn build(cloud: &PointCloud, params: &VisibilityParams) -> Option<RangeImages> {
-        let bin_rad = params.bin_deg.max(0.01).to_radians();
-        let n_az = (std::f64::consts::TAU / bin_rad).ceil() as usize;
-        let n_el = (std::f64::consts::PI / bin_rad).ceil() as usize + 1;
-        let stations: Vec<([f64; 3], Vec<f32>)> = cloud
-            .sensor_origins
-            .par_iter()
-            .filter(|s| !s.points.is_empty() && s.points.end <= cloud.len())
-            .map(|s| {
-                let o: [f64; 3] = std::array::from_fn(|k| s.position[k] - cloud.origin[k]);
-                let mut image = vec![f32::INFINITY; n_az * n_el];
-                for p in &cloud.points[s.points.clone()] {
-                    let d = [p[0] as f64 - o[0], p[1] as f64 - o[1], p[2] as f64 - o[2]];
-                    if let Some((bin, r)) = bin_of(d, bin_rad, n_az, n_el) {
-                        let slot = &mut image[bin];
-                        *slot = slot.min(r as f32);
-                    }
-                }
-                (o, image)
-            })
-            .collect();
-        (!stations.is_empty()).then_some(RangeImages {
-            bin_rad,
-            n_el,
-            n_az,
-            stations,
-        })
-    }
-}
-
-fn bin_of(d: [f64; 3], bin_rad: f64, n_az: usize, n_el: usize) -> Option<(usize, f64)> {
-    let r = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
-    if r < 1e-6 {
-        return None;
-    }
-    let az = d[1].atan2(d[0]) + std::f64::consts::PI;
-    let el = (d[2] / r).clamp(-1.0, 1.0).asin() + std::f64::consts::FRAC_PI_2;
-    let i = ((az / bin_rad) as usize).min(n_az - 1);
-    let j = ((el / bin_rad) as usize).min(n_el - 1);
-    Some((i * n_el + j, r))
-}
+pub use crate::cloud::range_images::RangeImages;
 
 /// Model samples at the old pose that a scan could test (cloud-local), strided.
 fn place_samples(
@@ -163,18 +110,17 @@ pub fn judge_by_rays(
     let (mut through, mut blocked, mut occupied) = (0, 0, 0);
     for q in &pts {
         let (mut t, mut b, mut o) = (false, false, false);
-        for (s, image) in &images.stations {
-            let d = [q[0] - s[0], q[1] - s[1], q[2] - s[2]];
-            let Some((bin, r)) = bin_of(d, images.bin_rad, images.n_az, images.n_el) else {
+        for k in 0..images.len() {
+            let Some(look) = images.look(k, *q) else {
                 continue;
             };
+            let r = look.range_m;
             if r > params.max_range_m {
                 continue;
             }
-            let got = image[bin] as f64;
-            if !got.is_finite() {
+            let Some(got) = look.returned_m else {
                 continue;
-            }
+            };
             if got > r + tol {
                 t = true;
             } else if got < r - tol {
@@ -320,7 +266,7 @@ mod tests {
 
     fn judge(cloud: &PointCloud) -> PlaceEvidence {
         let params = VisibilityParams::default();
-        let images = RangeImages::build(cloud, &params).expect("stations");
+        let images = RangeImages::build(cloud, params.bin_deg).expect("stations");
         let (entry, samples) = cube();
         let old = Pose::from_xyz_yaw([5.0, 0.0, 0.0], 0.0);
         judge_by_rays(&images, &samples, &entry, &old, cloud.origin, &params)

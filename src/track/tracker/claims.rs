@@ -8,7 +8,7 @@ use std::time::Instant;
 use super::Tracker;
 use crate::cloud::Aabb;
 use crate::layout::{CandidateScore, FacilityId, Placement, Pose, Status};
-use crate::register::pipeline::{register_regions_with, RegionInput};
+use crate::register::pipeline::{register_clusters, register_regions_with, Clusters, RegionInput};
 use crate::register::score::Verdict;
 use crate::segment::segment;
 use crate::track::search::{match_lost, unexplained_regions, Lost, PlacedBox, WellSeen};
@@ -39,7 +39,7 @@ impl Tracker<'_> {
         );
         for r in &regions {
             let b = &r.region.bounds;
-            tracing::debug!(region = %r.region.id, min = ?b.min, max = ?b.max, claim_only = r.claim_only, "unexplained cluster");
+            tracing::debug!(region = %r.region.id, min = ?b.min, max = ?b.max, claim_only = r.claim_only, points = r.points, outside = r.outside, "unexplained cluster");
         }
         let inputs: Vec<RegionInput> = regions.iter().map(|r| r.region.clone()).collect();
         self.inputs = inputs.clone();
@@ -53,9 +53,23 @@ impl Tracker<'_> {
                 entries.iter().position(|e| &e.name == model)
             })
             .collect();
-        self.outcomes = register_regions_with(
+        let images = if inputs.is_empty() {
+            None
+        } else {
+            self.images()
+        };
+        // Each cluster on its own points (outside the tracked boxes): a fenced
+        // cell seen as two far panels stays whole, and no neighbour's corner joins.
+        let members: Vec<Vec<usize>> = regions.iter().map(|r| r.members.clone()).collect();
+        let clusters = Clusters {
+            regions: &inputs,
+            members: &members,
+            floor_points: &seg.floor_points,
+        };
+        self.outcomes = register_clusters(
             self.cloud,
-            &inputs,
+            images.as_deref(),
+            &clusters,
             self.bank,
             &self.params.register,
             &lost_models,
@@ -172,6 +186,20 @@ impl Tracker<'_> {
                 placement_of(&self.outcomes[o], self.bank, &self.params.register.score)
             {
                 np.facility = p.facility.clone();
+                // Still no model fits and each box holds the other's centre: the
+                // same unknown object, its box only drawn from another view.
+                let same_box = np.status == Status::Dummy
+                    && shape_of(&np, self.bank).is_some_and(|(e, _)| {
+                        PlacedBox::new(&e, &np.pose(), self.params.margin_m)
+                            .contains(p.pose().translation())
+                    });
+                if same_box {
+                    tracing::debug!(facility = %p.facility, "a dummy re-found in its own box keeps its pose");
+                    np = Placement {
+                        region: np.region,
+                        ..p.clone()
+                    };
+                }
                 self.placements.push(np);
             }
             self.facilities[k].resolution = Resolution::Found {
@@ -232,8 +260,10 @@ impl Tracker<'_> {
             regions = residuals.len(),
             "step 2d: residuals of claimed clusters registered"
         );
+        let images = self.images();
         let more = register_regions_with(
             self.cloud,
+            images.as_deref(),
             &residuals,
             self.bank,
             &self.params.register,
@@ -254,23 +284,45 @@ impl Tracker<'_> {
     pub(super) fn add_new(&mut self) {
         let mut next =
             FacilityId::next_after(self.previous.placements.iter().map(|p| p.facility.as_str()));
-        for (o, out) in self.outcomes.iter().enumerate() {
-            if self.outcome_used[o]
-                || self.claim_only.get(o).copied().unwrap_or(false)
-                || out.points < self.params.min_new_points
+        // Every facility placed so far: a new one standing inside one of them is
+        // that facility seen again, never an arrival beside its own copy.
+        let mut taken: Vec<PlacedBox> = self
+            .placements
+            .iter()
+            .filter_map(|p| shape_of(p, self.bank).map(|(e, _)| PlacedBox::new(&e, &p.pose(), 0.0)))
+            .collect();
+        taken.extend(self.kept_boxes.iter().cloned());
+        for (o, raw) in self.outcomes.iter().enumerate() {
+            if self.outcome_used[o] || raw.points < self.params.min_new_points {
+                continue;
+            }
+            let residual = self.residual.get(o).copied().unwrap_or(false);
+            let claim_only = self.claim_only.get(o).copied().unwrap_or(false);
+            let out = &raw.preselected_only(&self.params.register.score);
+            // A claim-only cluster (mostly inside tracked boxes) or a residual
+            // makes a new facility only where a library model fits what lies
+            // outside them, well seen: no sliver dummies.
+            if (residual || claim_only) && out.verdict != Verdict::Placed {
+                continue;
+            }
+            if claim_only
+                && out
+                    .candidates
+                    .first()
+                    .is_none_or(|c| c.fit.coverage < self.params.claim_only_min_coverage)
             {
                 continue;
             }
-            if self.residual.get(o).copied().unwrap_or(false) && out.verdict == Verdict::Dummy {
-                continue;
-            }
-            let out = &out.preselected_only(&self.params.register.score);
             let Some(mut np) = placement_of(out, self.bank, &self.params.register.score) else {
                 continue;
             };
             let centre = np.pose().translation();
-            if self.kept_boxes.iter().any(|b| b.contains(centre)) {
+            if taken.iter().any(|b| b.contains(centre)) {
+                tracing::debug!(region = %out.region, model = %np.model, "a new facility inside a placed one's box is not added");
                 continue;
+            }
+            if let Some((e, _)) = shape_of(&np, self.bank) {
+                taken.push(PlacedBox::new(&e, &np.pose(), 0.0));
             }
             np.facility = next.to_string();
             next.0 += 1;

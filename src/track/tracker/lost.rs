@@ -8,7 +8,7 @@ use super::Tracker;
 use crate::layout::{Placement, Pose, Status};
 use crate::track::search::{search_by_hypotheses, search_turned, PlacedBox};
 use crate::track::shapes::shape_of;
-use crate::track::visibility::{judge_by_floor, judge_by_rays, RangeImages};
+use crate::track::visibility::{judge_by_floor, judge_by_rays};
 use crate::track::Resolution;
 
 impl Tracker<'_> {
@@ -102,13 +102,13 @@ impl Tracker<'_> {
         let images = if self.still_lost.is_empty() {
             None
         } else {
-            RangeImages::build(self.cloud, &params.visibility)
+            self.images()
         };
         for &k in &self.still_lost {
             let p = &self.previous.placements[k];
             let old = p.pose();
             let shape = shape_of(p, self.bank);
-            let evidence = shape.as_ref().map(|(entry, samples)| match &images {
+            let evidence = shape.as_ref().map(|(entry, samples)| match images.as_deref() {
                 Some(images) => judge_by_rays(
                     images,
                     samples,

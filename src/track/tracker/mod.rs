@@ -7,6 +7,8 @@
 mod claims;
 mod lost;
 
+use std::cell::OnceCell;
+use std::sync::Arc;
 use std::time::Instant;
 
 use rayon::prelude::*;
@@ -16,6 +18,7 @@ use super::refine::{refine, Refined, Unrefined};
 use super::search::PlacedBox;
 use super::shapes::keep_unmoved_poses;
 use super::{FacilityTrack, Resolution, SearchedRegion, TrackOutcome, TrackParams, TrackTimings};
+use crate::cloud::range_images::RangeImages;
 use crate::cloud::PointCloud;
 use crate::layout::{CandidateScore, Layout, Placement, Pose, Status};
 use crate::register::bank::ModelBank;
@@ -51,6 +54,8 @@ pub(super) struct Tracker<'a> {
     residual: Vec<bool>,
     /// Boxes of facilities kept at their last pose (not observed).
     kept_boxes: Vec<PlacedBox>,
+    /// The scan's range images, built when first needed (`None` inside: no stations).
+    images: OnceCell<Option<Arc<RangeImages>>>,
 }
 
 impl<'a> Tracker<'a> {
@@ -80,7 +85,17 @@ impl<'a> Tracker<'a> {
             inputs: Vec::new(),
             residual: Vec::new(),
             kept_boxes: Vec::new(),
+            images: OnceCell::new(),
         }
+    }
+
+    /// The scan's range images (built on first use), when it has stations.
+    fn images(&self) -> Option<Arc<RangeImages>> {
+        self.images
+            .get_or_init(|| {
+                RangeImages::build(self.cloud, self.params.visibility.bin_deg).map(Arc::new)
+            })
+            .clone()
     }
 
     /// Step 1 only: how many known facilities re-register from their last poses
