@@ -19,7 +19,7 @@ use super::pipeline::{CandidateFit, RegionOutcome, RegisterParams};
 use super::prepared::{PrepareParams, PreparedCloud, Pyramid};
 use super::refine::{fine_steps, refine_pose, scaled_score, typical_spacing_m};
 use super::region::RegionCloud;
-use super::score::{decide, fit_seen, Fit, ScoredModel, Views};
+use super::score::{decide, fit_seen, Fit, ScoredModel, Verdict, Views};
 use crate::cloud::range_images::RangeImages;
 use crate::cloud::Aabb;
 
@@ -52,8 +52,8 @@ pub(super) struct RegionLevels {
 /// (`schedule.settled_fitness`) trust a pose that explains the region's coarse
 /// and middle levels; when the fine result then explains less than that (a
 /// long rack slid along itself from a footprint guess: the middle level cannot
-/// tell 8 cm), the region is registered again without them and the better
-/// outcome kept.
+/// tell 8 cm), or too little of the model is seen to place it, the region is
+/// registered again without them and the better outcome kept.
 pub(super) fn register_one(
     rc: &RegionCloud,
     at: &RegionAt,
@@ -64,7 +64,10 @@ pub(super) fn register_one(
     let (first, settled) = register_once(rc, at, bank, params, also);
     let settled_fitness = params.schedule.settled_fitness;
     let best = |o: &RegionOutcome| o.candidates.first().map(|c| c.fit);
-    let held = best(&first).is_some_and(|f| f.fitness >= settled_fitness);
+    // Held: the fit explains what the early exit trusted, and enough of the
+    // model is seen to place it (a cell turned by 90° fits its fence, not its robot).
+    let held = first.verdict == Verdict::Placed
+        && best(&first).is_some_and(|f| f.fitness >= settled_fitness);
     if !settled || held || params.dof == Dof::Six {
         return first;
     }
