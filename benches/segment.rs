@@ -128,6 +128,7 @@ fn empty_outcome(id: &str) -> RegionOutcome {
         box_extent_m: [0.0; 3],
         points: 0,
         seconds: 0.0,
+        stage_secs: Default::default(),
     }
 }
 

@@ -15,7 +15,7 @@ use super::candidates::{preselect, preselect_any_orientation, set_aside};
 use super::features::{fpfh, Fpfh};
 use super::hypotheses::{coarse_pose, footprint_guesses, Coarse, Guesses};
 use super::icp::Dof;
-use super::pipeline::{CandidateFit, RegionOutcome, RegisterParams};
+use super::pipeline::{CandidateFit, RegionOutcome, RegisterParams, StageSecs};
 use super::prepared::{PrepareParams, PreparedCloud, Pyramid};
 use super::refine::{fine_steps, refine_pose, scaled_score, typical_spacing_m};
 use super::region::RegionCloud;
@@ -65,6 +65,7 @@ pub(super) fn register_one(
             UnitQuaternion::from_axis_angle(&Vector3::z_axis(), desc.yaw_deg.to_radians()),
         );
     let box_extent_m = [desc.length_m, desc.width_m, desc.height_m.max(0.0)];
+    let started = Instant::now();
     let (preselected, aside) = match (params.forced_model, params.dof) {
         (Some(i), _) => (vec![i], Vec::new()),
         (None, Dof::Four) => {
@@ -118,6 +119,7 @@ pub(super) fn register_one(
         },
         ..Default::default()
     };
+    let preselect_secs = started.elapsed().as_secs_f64();
     let started = Instant::now();
     let pyramid = Pyramid::build(&rc.points, None, &levels.voxels_m, &prep);
     let spacing_m = typical_spacing_m(&pyramid.levels[2], params.schedule.spacing_sample_points);
@@ -146,6 +148,7 @@ pub(super) fn register_one(
             }
         })
         .collect();
+    let models_secs = started.elapsed().as_secs_f64() - region_secs;
     let mut guessed: Vec<(usize, Arc<PreparedModel>, Guesses)> = models
         .into_par_iter()
         .filter_map(|(i, model)| {
@@ -192,7 +195,7 @@ pub(super) fn register_one(
             (i, model, c)
         })
         .collect();
-    let coarse_secs = started.elapsed().as_secs_f64() - region_secs;
+    let coarse_secs = started.elapsed().as_secs_f64() - region_secs - models_secs;
     let best_coarse = coarse
         .iter()
         .map(|(_, _, c)| c.best_fitness)
@@ -220,9 +223,16 @@ pub(super) fn register_one(
         levels = ?region.pyramid.levels.iter().map(|l| l.len()).collect::<Vec<_>>(),
         region_secs,
         coarse_secs,
-        fine_secs = started.elapsed().as_secs_f64() - region_secs - coarse_secs,
+        fine_secs = started.elapsed().as_secs_f64() - region_secs - models_secs - coarse_secs,
         "region registered"
     );
+    let stage_secs = StageSecs {
+        preselect: preselect_secs,
+        region: region_secs,
+        models: models_secs,
+        coarse: coarse_secs,
+        fine: started.elapsed().as_secs_f64() - region_secs - models_secs - coarse_secs,
+    };
     fits.sort_by(|a, b| {
         b.fit
             .score()
@@ -245,6 +255,7 @@ pub(super) fn register_one(
         box_extent_m,
         points: rc.points.len(),
         seconds: 0.0,
+        stage_secs,
     }
 }
 

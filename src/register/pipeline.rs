@@ -112,6 +112,23 @@ pub struct RegionOutcome {
     /// Points left in the region after floor and stray removal.
     pub points: usize,
     pub seconds: f64,
+    /// Where [`RegionOutcome::seconds`] went (the crop is the rest).
+    pub stage_secs: StageSecs,
+}
+
+/// The stages of one region's registration, seconds each.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct StageSecs {
+    /// Choosing the candidates from the library's descriptors.
+    pub preselect: f64,
+    /// The region's own pyramid at its levels.
+    pub region: f64,
+    /// Reading (or preparing) the candidates' prepared models.
+    pub models: f64,
+    /// Footprint and RANSAC guesses, coarse ICP.
+    pub coarse: f64,
+    /// Fine ICP and scores.
+    pub fine: f64,
 }
 
 /// Registers every region against the bank's models.
@@ -266,5 +283,6 @@ pub(crate) fn empty_outcome(bounds: &Aabb) -> RegionOutcome {
         box_extent_m: e,
         points: 0,
         seconds: 0.0,
+        stage_secs: StageSecs::default(),
     }
 }
