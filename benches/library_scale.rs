@@ -21,7 +21,9 @@
 //! Arguments: `--seeds N` (default 3), `--scratch DIR` (default
 //! `<tmp>/scan2twin-library-scale`; an existing 1 000-model library there is
 //! reused and its reuse said), `--fresh` (wipe the scratch folder first),
-//! `--models N` (library size, default 1000).
+//! `--models N` (library size, default 1000; a model costs ~20 MB of
+//! catalogue, and the bench refuses a size the disk cannot hold twice over),
+//! `--build-only` (import the libraries and stop).
 
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
@@ -50,6 +52,7 @@ fn main() {
     let args: Vec<String> = std::env::args().collect();
     let seeds: u64 = arg(&args, "--seeds").unwrap_or(3);
     let size: usize = arg(&args, "--models").unwrap_or(1000);
+    let only_build = args.iter().any(|a| a == "--build-only");
     let scratch: PathBuf = arg::<String>(&args, "--scratch")
         .map(PathBuf::from)
         .unwrap_or_else(|| std::env::temp_dir().join("scan2twin-library-scale"));
@@ -65,7 +68,11 @@ fn main() {
         small.failed,
         small.prepare_secs
     );
-    let big_db = build_big(&scratch, &small.records, size);
+    let big_db = build_big(&scratch, &small, size);
+    if only_build {
+        let _ = std::fs::remove_dir_all(&small.dir);
+        return;
+    }
 
     let params = RegisterParams::default();
     let mut totals = [Totals::default(), Totals::default()];
@@ -84,7 +91,12 @@ fn main() {
             let bank = ModelBank::from_library(Library::open(db).expect("library")).expect("bank");
             let bank_secs = t.elapsed().as_secs_f64();
             let t = Instant::now();
-            let out = register_regions(&scan.cloud, &regions, &bank, &RegisterParams { seed, ..params });
+            let out = register_regions(
+                &scan.cloud,
+                &regions,
+                &bank,
+                &RegisterParams { seed, ..params },
+            );
             let wall_secs = t.elapsed().as_secs_f64();
             let ev = evaluate(&out, &gt.placements, 0.02, |m| samples_of(&lib, m));
             let label = if k == 0 { "27" } else { "big" };
@@ -180,7 +192,14 @@ struct Totals {
 }
 
 impl Totals {
-    fn add(&mut self, out: &[RegionOutcome], wall: f64, bank: f64, correct: usize, machines: usize) {
+    fn add(
+        &mut self,
+        out: &[RegionOutcome],
+        wall: f64,
+        bank: f64,
+        correct: usize,
+        machines: usize,
+    ) {
         let s = split(out);
         let t = &mut self.stages;
         t.regions += s.regions;
@@ -216,20 +235,45 @@ impl Totals {
 /// The 1 000-model library in `scratch` (reused when it already holds `size`
 /// models): the shared files plus the variants of [`variants`], imported and
 /// prepared. Returns its catalogue file.
-fn build_big(scratch: &Path, originals: &[ModelRecord], size: usize) -> PathBuf {
+fn build_big(scratch: &Path, small: &BenchLibrary, size: usize) -> PathBuf {
+    let originals = &small.records;
     let db = scratch.join("lib.sqlite");
     let meshes = scratch.join("variants");
     if let Ok(lib) = Library::open(&db) {
         if lib.list().map(|l| l.len()).unwrap_or(0) == size {
+            // Only what is missing or stale is prepared again.
+            let t = Instant::now();
+            let bank = ModelBank::from_library(lib).expect("bank");
+            let stored = bank.store_preparations();
             println!(
-                "{size}-model library: reused from {} (run with --fresh to time the import)",
-                scratch.display()
+                "{size}-model library: reused from {} (run with --fresh to time the import); preparations of {stored} models checked in {:.1} s, {} built",
+                scratch.display(),
+                t.elapsed().as_secs_f64(),
+                bank.preparation_counts().computed
             );
             return db;
         }
     }
     let _ = std::fs::remove_dir_all(scratch);
     std::fs::create_dir_all(&meshes).expect("scratch folder");
+    // A model costs ~20 MB of catalogue (samples + three stored preparation
+    // levels) at the default settings: refuse a library the disk cannot hold
+    // with room to spare, rather than fill a shared machine's disk.
+    let per_model = per_model_bytes(small);
+    let free = free_bytes(scratch);
+    let need = per_model * size as u64;
+    println!(
+        "{size}-model library: ~{:.1} MB per model (as the 27-model library stores them) → ~{:.1} GB; {:.1} GB free",
+        per_model as f64 / 1e6,
+        need as f64 / 1e9,
+        free as f64 / 1e9
+    );
+    assert!(
+        need.saturating_mul(2) < free,
+        "not enough disk for a {size}-model library (~{:.1} GB needed, {:.1} GB free; keep half free): run with a smaller --models",
+        need as f64 / 1e9,
+        free as f64 / 1e9
+    );
     let t = Instant::now();
     let want = size.saturating_sub(originals.len());
     let mut written = 0;
@@ -298,12 +342,49 @@ fn variants(originals: &[ModelRecord]) -> Vec<(String, Mesh)> {
             let length = 0.5 + 0.05 * step as f64;
             let height: f64 = [0.8, 1.0, 1.2][step % 3];
             out.push((
-                format!("param_{family}_l{:03}_h{:03}", (length * 100.0).round(), (height * 100.0).round()),
+                format!(
+                    "param_{family}_l{:03}_h{:03}",
+                    (length * 100.0).round(),
+                    (height * 100.0).round()
+                ),
                 scaled(mesh, [length, 1.0, height]),
             ));
         }
     }
+    // Any prefix (a smaller --models) mixes every kind of variant and model.
+    out.sort_by_key(|(name, _)| fnv1a(name));
     out
+}
+
+fn fnv1a(text: &str) -> u64 {
+    text.bytes().fold(0xcbf2_9ce4_8422_2325, |h, b| {
+        (h ^ b as u64).wrapping_mul(0x0100_0000_01b3)
+    })
+}
+
+/// Catalogue bytes per model of the 27-model library (its file over its models).
+fn per_model_bytes(small: &BenchLibrary) -> u64 {
+    let db = &small.dir;
+    let bytes: u64 = ["lib.sqlite", "lib.sqlite-wal"]
+        .iter()
+        .filter_map(|f| std::fs::metadata(db.join(f)).ok())
+        .map(|m| m.len())
+        .sum();
+    bytes / small.records.len().max(1) as u64
+}
+
+/// Free bytes on the file system holding `dir`.
+fn free_bytes(dir: &Path) -> u64 {
+    use std::os::unix::ffi::OsStrExt;
+    let Ok(path) = std::ffi::CString::new(dir.as_os_str().as_bytes()) else {
+        return 0;
+    };
+    // SAFETY: statvfs only writes the struct it is given; `path` is NUL-terminated.
+    let mut s: libc::statvfs = unsafe { std::mem::zeroed() };
+    if unsafe { libc::statvfs(path.as_ptr(), &mut s) } != 0 {
+        return 0;
+    }
+    s.f_bavail as u64 * s.f_frsize as u64
 }
 
 fn scaled(mesh: &Mesh, f: [f64; 3]) -> Mesh {

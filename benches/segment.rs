@@ -123,6 +123,7 @@ fn empty_outcome(id: &str) -> RegionOutcome {
         candidates: Vec::new(),
         considered: Vec::new(),
         set_aside: Vec::new(),
+        set_aside_more: 0,
         asked: Vec::new(),
         box_world_from_model: Isometry3::identity(),
         box_extent_m: [0.0; 3],

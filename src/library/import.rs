@@ -21,6 +21,7 @@ use serde::Serialize;
 use sha2::{Digest, Sha256};
 
 use super::catalogue::{normalise_tags, Library, ModelKey, NewModel, NewVersion};
+use super::descriptor::ShapeDescriptor;
 use super::error::{Error, Result};
 use super::metadata;
 use super::record::ModelRecord;
@@ -308,9 +309,20 @@ impl Library {
             samples: &samples,
             version,
         })?;
+        let model = self.get(ModelKey::Id(id))?;
+        // The shape descriptor preselection ranks by, from the finest samples.
+        if let Some(finest) = samples
+            .iter()
+            .min_by(|a, b| a.spacing_m.total_cmp(&b.spacing_m))
+        {
+            let d = ShapeDescriptor::of_points(&finest.points, metrics.bounds.min[2]);
+            if let Err(e) = self.store_descriptor(&model.name, &d) {
+                tracing::warn!(file = %path.display(), error = %e, "shape descriptor not stored; registration computes it again");
+            }
+        }
         Ok(Imported {
             status: ImportStatus::Imported,
-            model: self.get(ModelKey::Id(id))?,
+            model,
         })
     }
 }

@@ -75,6 +75,15 @@ pub const MIGRATIONS: &[&str] = &[
         data       BLOB NOT NULL,
         PRIMARY KEY (model_id, levels_key)
     );",
+    // 4: a compact shape descriptor per model (`library::descriptor`), made at
+    // import and read for every model when registration starts, so
+    // preselection ranks a large library without reading samples. `format`
+    // says what made it; one that does not match the code is recomputed.
+    "CREATE TABLE descriptors (
+        model_id INTEGER PRIMARY KEY REFERENCES models(id) ON DELETE CASCADE,
+        format   INTEGER NOT NULL,
+        data     BLOB NOT NULL
+    );",
 ];
 
 /// The schema version this build writes.

@@ -10,6 +10,7 @@
 //! - [`import`]: files and folders into the catalogue, one outcome per file.
 //! - [`metadata`]: pure geometry — footprint rectangle, height, volumes, area.
 //! - [`samples`]: area-weighted, voxel-thinned surface samples with normals.
+//! - [`descriptor`]: a compact shape descriptor per model (top-height profile) for preselection.
 //! - [`filter`]: the JSON filter `{"filters": [...], "tags": [...], "attributes": {...}, "limit": n}`.
 //! - [`attributes`]: planner attributes per model (`type`, `layer`, `colour`, …).
 //! - [`reimport`]: files already catalogued (`force`), unit and size warnings.
@@ -33,6 +34,7 @@
 pub mod attributes;
 pub mod catalogue;
 pub mod convert;
+pub mod descriptor;
 pub mod error;
 pub mod filter;
 pub mod import;

@@ -6,6 +6,12 @@
 //! box allows. Candidates are ranked by how closely their size matches, with
 //! unseen size (model bigger than the observation) penalised half as much as a
 //! model that is too small, and the top K are kept — the paper's filter + top-K.
+//! When the region's and the models' shape descriptors are known (a library
+//! stores one per model, [`crate::library::descriptor`]), the rank adds their
+//! distance times [`CandidateParams::shape_weight`], so among many models of
+//! about the same size (a 1 000-model library's variants and look-alikes) the
+//! ones shaped like the view are fitted. Every model costs one comparison of a
+//! few numbers; none is read before it is chosen.
 //!
 //! In 6 DOF (objects in any orientation) footprint and height mean nothing:
 //! [`preselect_any_orientation`] compares box diagonals instead — a model must
@@ -14,6 +20,26 @@
 
 use super::bank::ModelEntry;
 use super::region::Descriptor;
+use crate::library::descriptor::ShapeDescriptor;
+
+/// The shape of what a region holds and of every model, when known: what
+/// ranks candidates of the same size (module doc).
+#[derive(Debug, Clone, Copy)]
+pub struct Shapes<'a> {
+    pub region: &'a ShapeDescriptor,
+    /// Per model (the same order as the models), `None` when unknown.
+    pub models: &'a [Option<ShapeDescriptor>],
+}
+
+impl Shapes<'_> {
+    /// The shape distance of model `i` to the view; 0 when either is unknown.
+    fn distance(&self, i: usize) -> f64 {
+        match self.models.get(i) {
+            Some(Some(m)) => self.region.distance(m),
+            _ => 0.0,
+        }
+    }
+}
 
 /// Settings of the preselection.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -25,6 +51,9 @@ pub struct CandidateParams {
     pub tolerance: f64,
     /// Extra room beyond the region box a model may take (m), for regions drawn tight. Default 0.1.
     pub region_slack_m: f64,
+    /// Weight of the shape descriptors' distance (0–1) in the rank, against
+    /// the relative size mismatch; 0 ranks by size only. Default 0.5.
+    pub shape_weight: f64,
 }
 
 impl Default for CandidateParams {
@@ -33,6 +62,7 @@ impl Default for CandidateParams {
             top_k: 5,
             tolerance: 0.15,
             region_slack_m: 0.1,
+            shape_weight: 0.5,
         }
     }
 }
@@ -43,6 +73,7 @@ pub fn preselect(
     desc: &Descriptor,
     region_extent: [f64; 3],
     models: &[std::sync::Arc<ModelEntry>],
+    shapes: Option<Shapes<'_>>,
     params: &CandidateParams,
 ) -> Vec<usize> {
     let tol = params.tolerance;
@@ -61,7 +92,7 @@ pub fn preselect(
                 && m.height_m <= region_extent[2] * (1.0 + tol) + params.region_slack_m;
             big_enough && fits
         })
-        .map(|(i, m)| (deviation(desc, m), i))
+        .map(|(i, m)| (rank(desc, m, shapes, i, params), i))
         .collect();
     ranked.sort_by(|a, b| {
         a.0.total_cmp(&b.0)
@@ -71,17 +102,20 @@ pub fn preselect(
     ranked.into_iter().map(|(_, i)| i).collect()
 }
 
-/// The models the size filter set aside that came closest to the view, at most
-/// `max` of them, each with why (a model smaller than what was seen, or bigger
-/// than the region allows) — so a placement says which models it never tried.
+/// The models the preselection set aside that came closest to the view, at
+/// most `max` of them, each with why (a model smaller than what was seen,
+/// bigger than the region allows, or ranked below the best K by size and
+/// shape) — so a placement says which models it never tried — and how many
+/// more were set aside and not listed.
 pub fn set_aside(
     desc: &Descriptor,
     region_extent: [f64; 3],
     models: &[std::sync::Arc<ModelEntry>],
+    shapes: Option<Shapes<'_>>,
     params: &CandidateParams,
     chosen: &[usize],
     max: usize,
-) -> Vec<(usize, String)> {
+) -> (Vec<(usize, String)>, usize) {
     let tol = params.tolerance;
     let region_xy_diag = region_extent[0].hypot(region_extent[1]) + params.region_slack_m;
     let short = region_extent[0].min(region_extent[1]).max(0.0);
@@ -117,15 +151,35 @@ pub fn set_aside(
                     "taller than the region allows: {:.2} m > {:.2} m",
                     m.height_m, region_extent[2]
                 )
+            } else if let Some(sh) = shapes.filter(|_| params.shape_weight > 0.0) {
+                format!(
+                    "size and shape rank below the best {} candidates (size mismatch {:.2}, shape distance {:.2})",
+                    params.top_k,
+                    deviation(desc, m),
+                    sh.distance(i)
+                )
             } else {
                 format!("size ranks below the best {} candidates", params.top_k)
             };
-            (deviation(desc, m), i, reason)
+            (rank(desc, m, shapes, i, params), i, reason)
         })
         .collect();
     out.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+    let more = out.len().saturating_sub(max);
     out.truncate(max);
-    out.into_iter().map(|(_, i, r)| (i, r)).collect()
+    (out.into_iter().map(|(_, i, r)| (i, r)).collect(), more)
+}
+
+/// The rank of model `i` for a view (lower is better): size mismatch plus
+/// the weighted shape distance.
+fn rank(
+    desc: &Descriptor,
+    m: &ModelEntry,
+    shapes: Option<Shapes<'_>>,
+    i: usize,
+    params: &CandidateParams,
+) -> f64 {
+    deviation(desc, m) + shapes.map_or(0.0, |s| params.shape_weight * s.distance(i))
 }
 
 fn diagonal(size: [f64; 3]) -> f64 {
@@ -192,4 +246,119 @@ fn deviation(desc: &Descriptor, m: &ModelEntry) -> f64 {
     one(desc.length_m, m.length_m)
         + one(desc.width_m, m.width_m)
         + 2.0 * one(desc.height_m, m.height_m)
+}
+
+#[cfg(test)]
+mod tests {
+    use std::sync::Arc;
+
+    use super::*;
+    use crate::library::samples::{sample_shape, SampleParams};
+    use crate::mesh::{parametric, primitives::cuboid, Mesh, ModelShape};
+    use crate::register::region::describe;
+
+    fn samples(mesh: &Mesh) -> Vec<[f32; 3]> {
+        sample_shape(
+            &ModelShape::Mesh(mesh.clone()),
+            0.02,
+            3,
+            &SampleParams::default(),
+        )
+        .unwrap()
+        .points
+    }
+
+    fn entry(name: &str, mesh: &Mesh) -> ModelEntry {
+        let b = mesh.bounds().unwrap();
+        let e = b.extent();
+        ModelEntry {
+            name: name.into(),
+            length_m: e[0].max(e[1]),
+            width_m: e[0].min(e[1]),
+            height_m: e[2],
+            footprint_yaw_deg: if e[0] >= e[1] { 0.0 } else { 90.0 },
+            min: b.min,
+            max: b.max,
+            partial: false,
+        }
+    }
+
+    fn scaled(mesh: &Mesh, f: [f64; 3]) -> Mesh {
+        let mut m = mesh.clone();
+        m.map_vertices(|p| [p[0] * f[0], p[1] * f[1], p[2] * f[2]]);
+        m
+    }
+
+    /// The rack among its own scaled and stretched copies, a closed cabinet
+    /// of exactly its box (the ShelfD/ShelfE case) and a machine tool
+    /// stretched to its size; the scan did not see its back face.
+    fn near_duplicates() -> (Vec<(String, Mesh)>, Descriptor, ShapeDescriptor) {
+        let rack = parametric::rack();
+        let mut models = vec![
+            (
+                "cabinet".to_string(),
+                cuboid([-1.5, -0.5, 0.0], [1.5, 0.5, 2.5]),
+            ),
+            (
+                "machine_tool_long".to_string(),
+                scaled(&parametric::machine_tool(), [1.2, 0.4, 1.14]),
+            ),
+        ];
+        for p in [-30, -20, -10, -5, 5, 10, 20, 30] {
+            let s = 1.0 + p as f64 / 100.0;
+            models.push((format!("rack_scaled{p:+}"), scaled(&rack, [s, s, s])));
+            for (axis, label) in ["x", "y", "z"].iter().enumerate() {
+                let mut f = [1.0; 3];
+                f[axis] = s;
+                models.push((format!("rack_stretch{label}{p:+}"), scaled(&rack, f)));
+            }
+        }
+        let view: Vec<[f32; 3]> = samples(&rack)
+            .into_iter()
+            .filter(|p| p[1] > -0.45)
+            .collect();
+        models.push(("rack".to_string(), rack));
+        (
+            models,
+            describe(&view, 0.0),
+            ShapeDescriptor::of_points(&view, 0.0),
+        )
+    }
+
+    #[test]
+    fn the_true_model_stays_in_the_top_k_among_near_duplicates_and_beats_a_same_box_look_alike() {
+        let (models, desc, view) = near_duplicates();
+        let entries: Vec<Arc<ModelEntry>> =
+            models.iter().map(|(n, m)| Arc::new(entry(n, m))).collect();
+        let shapes: Vec<Option<ShapeDescriptor>> = models
+            .iter()
+            .map(|(_, m)| Some(ShapeDescriptor::of_points(&samples(m), 0.0)))
+            .collect();
+        let extent = [3.4, 1.4, 2.8];
+        let params = CandidateParams::default();
+        let with = Some(Shapes {
+            region: &view,
+            models: &shapes,
+        });
+        let chosen = preselect(&desc, extent, &entries, with, &params);
+        let names: Vec<&str> = chosen.iter().map(|&i| entries[i].name.as_str()).collect();
+        assert_eq!(names.len(), params.top_k);
+        assert!(names.contains(&"rack"), "{names:?}");
+        let at = |n: &str| names.iter().position(|&m| m == n);
+        // The cabinet has the rack's box: only the shape keeps it behind.
+        assert!(
+            at("cabinet").is_none_or(|c| c > at("rack").unwrap()),
+            "{names:?}"
+        );
+        let size_only = preselect(&desc, extent, &entries, None, &params);
+        let first = &entries[size_only[0]].name;
+        assert_ne!(
+            first, "rack",
+            "size alone ties the rack with its box twin ({first})"
+        );
+        // Everything not chosen is accounted for: listed or counted.
+        let (aside, more) = set_aside(&desc, extent, &entries, with, &params, &chosen, 5);
+        assert_eq!(aside.len() + more + chosen.len(), entries.len());
+        assert!(aside.iter().all(|(i, _)| !chosen.contains(i)));
+    }
 }

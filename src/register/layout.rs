@@ -106,14 +106,26 @@ pub fn to_layout(
             };
             p.region = o.region.clone();
             p.candidates = o.candidates.iter().map(CandidateScore::from).collect();
+            let listed = o.set_aside.len();
             p.candidates
-                .extend(o.set_aside.iter().map(|(model, why)| CandidateScore {
+                .extend(o.set_aside.iter().enumerate().map(|(k, (model, why))| {
+                // The last one listed also says how many were not.
+                let why = if k + 1 == listed && o.set_aside_more > 0 {
+                    format!(
+                        "{why}; {} more models were set aside by size or shape and are not listed",
+                        o.set_aside_more
+                    )
+                } else {
+                    why.clone()
+                };
+                CandidateScore {
                     model: model.clone(),
                     rmse_m: 0.0,
                     fitness: 0.0,
                     coverage: 0.0,
-                    rejected: Some(why.clone()),
-                }));
+                    rejected: Some(why),
+                }
+            }));
             p.reason = reason(o, score);
             p
         })

@@ -11,7 +11,7 @@ use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 use rayon::prelude::*;
 
 use super::bank::{fpfh_params, Levels, ModelBank, PreparedModel};
-use super::candidates::{preselect, preselect_any_orientation, set_aside};
+use super::candidates::{preselect, preselect_any_orientation, set_aside, Shapes};
 use super::features::{fpfh, Fpfh};
 use super::hypotheses::{coarse_pose, footprint_guesses, Coarse, Guesses};
 use super::icp::Dof;
@@ -21,6 +21,7 @@ use super::refine::{fine_steps, refine_pose, scaled_score, typical_spacing_m};
 use super::region::RegionCloud;
 use super::score::{decide, fit, Fit, ScoredModel};
 use crate::cloud::Aabb;
+use crate::library::descriptor::ShapeDescriptor;
 
 /// Where a region lies: its box, the cloud's origin, its index (for seeds).
 pub(super) struct RegionAt<'a> {
@@ -66,18 +67,32 @@ pub(super) fn register_one(
         );
     let box_extent_m = [desc.length_m, desc.width_m, desc.height_m.max(0.0)];
     let started = Instant::now();
+    let mut set_aside_more = 0;
     let (preselected, aside) = match (params.forced_model, params.dof) {
         (Some(i), _) => (vec![i], Vec::new()),
         (None, Dof::Four) => {
-            let chosen = preselect(&desc, bounds.extent(), bank.entries(), &params.candidates);
-            let aside = set_aside(
+            let view = ShapeDescriptor::of_points(&rc.points, rc.floor_z);
+            let shapes = Some(Shapes {
+                region: &view,
+                models: bank.shapes(),
+            });
+            let chosen = preselect(
                 &desc,
                 bounds.extent(),
                 bank.entries(),
+                shapes,
+                &params.candidates,
+            );
+            let (aside, more) = set_aside(
+                &desc,
+                bounds.extent(),
+                bank.entries(),
+                shapes,
                 &params.candidates,
                 &chosen,
                 params.max_set_aside,
             );
+            set_aside_more = more;
             (chosen, aside)
         }
         (None, Dof::Six) => preselect_any_orientation(
@@ -250,6 +265,7 @@ pub(super) fn register_one(
             .map(|&i| bank.entries()[i].name.clone())
             .collect(),
         set_aside,
+        set_aside_more,
         asked,
         box_world_from_model: box_pose,
         box_extent_m,

@@ -104,6 +104,9 @@ pub struct RegionOutcome {
     pub considered: Vec<String>,
     /// The closest models the size filter set aside, with why.
     pub set_aside: Vec<(String, String)>,
+    /// How many more models were set aside than are listed in `set_aside`
+    /// (a large library sets aside most of its models in every region).
+    pub set_aside_more: usize,
     /// Models tried only because the caller asked (`also`), not preselected.
     pub asked: Vec<String>,
     /// For dummies: the observed box's pose (footprint centre on the floor, yaw) and size.
@@ -278,6 +281,7 @@ pub(crate) fn empty_outcome(bounds: &Aabb) -> RegionOutcome {
         candidates: Vec::new(),
         considered: Vec::new(),
         set_aside: Vec::new(),
+        set_aside_more: 0,
         asked: Vec::new(),
         box_world_from_model: Isometry3::translation(c[0], c[1], bounds.min[2]),
         box_extent_m: e,

@@ -3,6 +3,7 @@
 //! other module speaks SQL. Reads are here, writes in [`write`], what later
 //! steps prepared from a model in [`prepared`].
 
+mod descriptors;
 mod prepared;
 mod write;
 

@@ -17,8 +17,10 @@ use super::features::{FeatureIndex, Fpfh, FpfhParams};
 use super::prepared::{PreparedCloud, Pyramid};
 use super::region::{describe, Descriptor};
 mod preparing;
+mod shapes;
 
 pub use super::sources::{LibrarySamples, MemorySamples, ModelSamples, SampleSource};
+use crate::library::descriptor::ShapeDescriptor;
 use crate::library::{Library, ModelRecord};
 pub use preparing::PreparationCounts;
 
@@ -153,6 +155,9 @@ pub struct ModelBank {
     /// facilities placed with them are still tracked, but are never proposed.
     in_service: Vec<bool>,
     source: Box<dyn SampleSource>,
+    /// Per entry: its stored shape descriptor, read for every model when the
+    /// bank opens (one query); `None` ranks by size only.
+    shapes: Vec<Option<ShapeDescriptor>>,
     prepared: Mutex<BTreeMap<(usize, u8), Arc<PreparedModel>>>,
     /// Models whose samples could not be had, with why: said once, not retried.
     unusable: Mutex<BTreeMap<usize, Unusable>>,
@@ -182,6 +187,7 @@ impl ModelBank {
     pub fn new(entries: Vec<ModelEntry>, source: Box<dyn SampleSource>) -> Self {
         ModelBank {
             in_service: vec![true; entries.len()],
+            shapes: vec![None; entries.len()],
             entries: entries.into_iter().map(Arc::new).collect(),
             source,
             prepared: Mutex::new(BTreeMap::new()),
@@ -196,8 +202,10 @@ impl ModelBank {
     pub fn from_library(library: Library) -> Result<Self, crate::library::Error> {
         let records = library.list_all()?;
         let entries = records.iter().map(ModelEntry::from_record).collect();
+        let shapes = shapes::from_library(&library, &records)?;
         let mut bank = ModelBank::new(entries, Box::new(LibrarySamples(Mutex::new(library))));
         bank.in_service = records.iter().map(|r| !r.retired).collect();
+        bank.shapes = shapes;
         Ok(bank)
     }
 
@@ -208,6 +216,11 @@ impl ModelBank {
 
     pub fn entries(&self) -> &[Arc<ModelEntry>] {
         &self.entries
+    }
+
+    /// Per entry, its shape descriptor when known (see [`shapes`]).
+    pub fn shapes(&self) -> &[Option<ShapeDescriptor>] {
+        &self.shapes
     }
 
     pub fn is_empty(&self) -> bool {
