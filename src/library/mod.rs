@@ -10,7 +10,7 @@
 //! - [`import`]: files and folders into the catalogue, one outcome per file.
 //! - [`metadata`]: pure geometry — footprint rectangle, height, volumes, area.
 //! - [`samples`]: area-weighted, voxel-thinned surface samples with normals.
-//! - [`descriptor`]: a compact shape descriptor per model (top-height profile) for preselection.
+//! - [`descriptor`]: a compact shape descriptor per model (slice occupancy profile) for preselection.
 //! - [`filter`]: the JSON filter `{"filters": [...], "tags": [...], "attributes": {...}, "limit": n}`.
 //! - [`attributes`]: planner attributes per model (`type`, `layer`, `colour`, …).
 //! - [`reimport`]: files already catalogued (`force`), unit and size warnings.

@@ -109,23 +109,23 @@ pub fn to_layout(
             let listed = o.set_aside.len();
             p.candidates
                 .extend(o.set_aside.iter().enumerate().map(|(k, (model, why))| {
-                // The last one listed also says how many were not.
-                let why = if k + 1 == listed && o.set_aside_more > 0 {
-                    format!(
+                    // The last one listed also says how many were not.
+                    let why = if k + 1 == listed && o.set_aside_more > 0 {
+                        format!(
                         "{why}; {} more models were set aside by size or shape and are not listed",
                         o.set_aside_more
                     )
-                } else {
-                    why.clone()
-                };
-                CandidateScore {
-                    model: model.clone(),
-                    rmse_m: 0.0,
-                    fitness: 0.0,
-                    coverage: 0.0,
-                    rejected: Some(why),
-                }
-            }));
+                    } else {
+                        why.clone()
+                    };
+                    CandidateScore {
+                        model: model.clone(),
+                        rmse_m: 0.0,
+                        fitness: 0.0,
+                        coverage: 0.0,
+                        rejected: Some(why),
+                    }
+                }));
             p.reason = reason(o, score);
             p
         })

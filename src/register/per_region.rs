@@ -67,7 +67,6 @@ pub(super) fn register_one(
         );
     let box_extent_m = [desc.length_m, desc.width_m, desc.height_m.max(0.0)];
     let started = Instant::now();
-    let mut set_aside_more = 0;
     let (preselected, aside) = match (params.forced_model, params.dof) {
         (Some(i), _) => (vec![i], Vec::new()),
         (None, Dof::Four) => {
@@ -83,7 +82,7 @@ pub(super) fn register_one(
                 shapes,
                 &params.candidates,
             );
-            let (aside, more) = set_aside(
+            let (aside, _) = set_aside(
                 &desc,
                 bounds.extent(),
                 bank.entries(),
@@ -92,7 +91,6 @@ pub(super) fn register_one(
                 &chosen,
                 params.max_set_aside,
             );
-            set_aside_more = more;
             (chosen, aside)
         }
         (None, Dof::Six) => preselect_any_orientation(
@@ -119,6 +117,15 @@ pub(super) fn register_one(
         .filter(|(i, _)| bank.in_service(*i) && !chosen.contains(i))
         .map(|(i, why)| (bank.entries()[i].name.clone(), why))
         .collect();
+    // The models in service neither tried nor listed (retired ones are neither
+    // candidates nor set aside): the placement says how many.
+    let set_aside_more = match params.forced_model {
+        Some(_) => 0,
+        None => (0..bank.entries().len())
+            .filter(|&i| bank.in_service(i) && !chosen.contains(&i))
+            .count()
+            .saturating_sub(set_aside.len()),
+    };
 
     // One set of voxel levels per region, from the size of what it holds: a small
     // candidate in a big region is compared at the region's scale (preparing a

@@ -102,10 +102,11 @@ pub struct RegionOutcome {
     pub candidates: Vec<CandidateFit>,
     /// Every model the size filter preselected for this region (best size match first).
     pub considered: Vec<String>,
-    /// The closest models the size filter set aside, with why.
+    /// The closest models the size (and shape) ranking set aside, with why.
     pub set_aside: Vec<(String, String)>,
-    /// How many more models were set aside than are listed in `set_aside`
-    /// (a large library sets aside most of its models in every region).
+    /// How many more models in service were not tried than are listed in
+    /// `set_aside` (a large library sets aside most of its models in every
+    /// region); the layout says it with the last one listed.
     pub set_aside_more: usize,
     /// Models tried only because the caller asked (`also`), not preselected.
     pub asked: Vec<String>,

@@ -84,3 +84,88 @@ impl ModelBank {
         self
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use crate::library::descriptor::ShapeDescriptor;
+    use crate::library::{ImportSettings, Library};
+    use crate::register::bank::ModelBank;
+
+    type Stored = Vec<(String, Result<ShapeDescriptor, String>)>;
+
+    fn bank_shapes(db: &std::path::Path) -> Vec<(String, Option<ShapeDescriptor>)> {
+        let bank = ModelBank::from_library(Library::open(db).unwrap()).unwrap();
+        let names = bank.entries().iter().map(|e| e.name.clone());
+        let mut out: Vec<_> = names.zip(bank.shapes().iter().copied()).collect();
+        out.sort_by(|a, b| a.0.cmp(&b.0));
+        out
+    }
+
+    fn sql(db: &std::path::Path, batch: &str) {
+        rusqlite::Connection::open(db)
+            .unwrap()
+            .execute_batch(batch)
+            .unwrap();
+    }
+
+    /// A catalogue written before descriptors existed (schema 3: migration 4
+    /// only adds the descriptors table) opens, migrates, and gets every
+    /// model's descriptor computed once and stored; one of another format is
+    /// reported as such and recomputed, not used.
+    #[test]
+    fn a_catalogue_from_before_descriptors_gets_them_once_and_stale_ones_are_recomputed() {
+        let dir = tempfile::tempdir().unwrap();
+        let db = dir.path().join("library.sqlite");
+        let mut files = Vec::new();
+        for (name, mesh) in [
+            ("rack", crate::mesh::parametric::rack()),
+            ("bench", crate::mesh::parametric::workbench()),
+        ] {
+            let file = dir.path().join(format!("{name}.stl"));
+            crate::mesh::stl_write::write_stl(&file, &mesh).unwrap();
+            files.push(file);
+        }
+        let mut lib = Library::open(&db).unwrap();
+        for o in lib.import(&files, &ImportSettings::default(), |_| {}) {
+            o.result.unwrap();
+        }
+        let fresh: Stored = lib.descriptors().unwrap();
+        assert_eq!(fresh.len(), 2);
+        let want: Vec<_> = fresh
+            .iter()
+            .map(|(n, d)| (n.clone(), Some(*d.as_ref().unwrap())))
+            .collect();
+        drop(lib);
+
+        sql(&db, "DROP TABLE descriptors; PRAGMA user_version = 3;");
+        let lib = Library::open(&db).unwrap();
+        let found: i64 = lib
+            .conn
+            .pragma_query_value(None, "user_version", |r| r.get(0))
+            .unwrap();
+        assert_eq!(found, crate::library::migrations::latest_version());
+        let missing: Stored = lib.descriptors().unwrap();
+        assert!(
+            missing
+                .iter()
+                .all(|(_, d)| d.as_ref().is_err_and(|e| e.contains("no stored"))),
+            "{missing:?}"
+        );
+        drop(lib);
+        assert_eq!(bank_shapes(&db), want);
+        let stored: Stored = Library::open(&db).unwrap().descriptors().unwrap();
+        assert_eq!(stored, fresh);
+
+        sql(&db, "UPDATE descriptors SET format = 1, data = x'00';");
+        let stale: Stored = Library::open(&db).unwrap().descriptors().unwrap();
+        assert!(
+            stale
+                .iter()
+                .all(|(_, d)| d.as_ref().is_err_and(|e| e.contains("format 1"))),
+            "{stale:?}"
+        );
+        assert_eq!(bank_shapes(&db), want);
+        let stored: Stored = Library::open(&db).unwrap().descriptors().unwrap();
+        assert_eq!(stored, fresh);
+    }
+}
