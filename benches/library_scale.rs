@@ -74,7 +74,12 @@ fn main() {
         return;
     }
 
-    let params = RegisterParams::default();
+    // `--params JSON`: registration settings as in the config's [register]
+    // section, e.g. '{"candidates": {"shape_weight": 0}}' (size-only ranking).
+    let params: RegisterParams = arg::<String>(&args, "--params")
+        .map(|j| serde_json::from_str(&j).expect("--params: RegisterParams as JSON"))
+        .unwrap_or_default();
+    println!("candidates: {:?}", params.candidates);
     let mut totals = [Totals::default(), Totals::default()];
     for seed in 1..=seeds {
         let scene_params = RandomSceneParams {
@@ -115,6 +120,9 @@ fn main() {
                 );
             }
             totals[k].add(&out, wall_secs, bank_secs, ev.correct, ev.machines.len());
+            if k == 1 {
+                preselect_at_1000(&scan.cloud, &regions, &bank, &params);
+            }
         }
     }
     let [a, b] = &totals;
@@ -130,6 +138,54 @@ fn main() {
         b.machines
     );
     let _ = std::fs::remove_dir_all(&small.dir);
+}
+
+/// The O(library) part of a region alone at 1 000 entries, whatever the big
+/// library's size: preselection and set-aside over the bank's entries
+/// repeated up to 1 000 (their descriptors with them).
+fn preselect_at_1000(
+    cloud: &scan2twin::cloud::PointCloud,
+    regions: &[scan2twin::register::pipeline::RegionInput],
+    bank: &ModelBank,
+    params: &RegisterParams,
+) {
+    use scan2twin::library::descriptor::ShapeDescriptor;
+    use scan2twin::register::candidates::{preselect, set_aside, Shapes};
+    let n = bank.entries().len().max(1);
+    let entries: Vec<_> = (0..1000).map(|i| bank.entries()[i % n].clone()).collect();
+    let shapes: Vec<_> = (0..1000).map(|i| bank.shapes()[i % n]).collect();
+    let (mut secs, mut count) = (0.0, 0);
+    for r in regions {
+        let Some(rc) =
+            scan2twin::register::region::prepare_region(cloud, &r.bounds, &params.region)
+        else {
+            continue;
+        };
+        let t = Instant::now();
+        let view = ShapeDescriptor::of_points(&rc.points, rc.floor_z);
+        let sh = Some(Shapes {
+            region: &view,
+            models: &shapes,
+        });
+        let ext = r.bounds.extent();
+        let chosen = preselect(&rc.descriptor, ext, &entries, sh, &params.candidates);
+        let aside = set_aside(
+            &rc.descriptor,
+            ext,
+            &entries,
+            sh,
+            &params.candidates,
+            &chosen,
+            params.max_set_aside,
+        );
+        secs += t.elapsed().as_secs_f64();
+        count += 1;
+        std::hint::black_box(aside);
+    }
+    println!(
+        "   preselection over 1 000 entries ({n} repeated): {:.2} ms per region (region descriptor included)",
+        1000.0 * secs / count.max(1) as f64
+    );
 }
 
 /// Per-region stage times, summed over regions (s).
