@@ -11,17 +11,18 @@ use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 use rayon::prelude::*;
 
 use super::bank::{fpfh_params, Levels, ModelBank, PreparedModel};
-use super::candidates::{preselect, preselect_any_orientation, set_aside};
+use super::candidates::{preselect, preselect_any_orientation, set_aside, Shapes};
 use super::features::{fpfh, Fpfh};
 use super::hypotheses::{coarse_pose, footprint_guesses, Coarse, Guesses};
 use super::icp::Dof;
-use super::pipeline::{CandidateFit, RegionOutcome, RegisterParams};
+use super::pipeline::{CandidateFit, RegionOutcome, RegisterParams, StageSecs};
 use super::prepared::{PrepareParams, PreparedCloud, Pyramid};
 use super::refine::{fine_steps, refine_pose, scaled_score, typical_spacing_m};
 use super::region::RegionCloud;
 use super::score::{decide, fit_seen, Fit, ScoredModel, Verdict, Views};
 use crate::cloud::range_images::RangeImages;
 use crate::cloud::Aabb;
+use crate::library::descriptor::ShapeDescriptor;
 
 /// Where a region lies: its box, the cloud's origin, its index (for seeds).
 pub(super) struct RegionAt<'a> {
@@ -108,14 +109,27 @@ fn register_once(
             UnitQuaternion::from_axis_angle(&Vector3::z_axis(), desc.yaw_deg.to_radians()),
         );
     let box_extent_m = [desc.length_m, desc.width_m, desc.height_m.max(0.0)];
+    let started = Instant::now();
     let (preselected, aside) = match (params.forced_model, params.dof) {
         (Some(i), _) => (vec![i], Vec::new()),
         (None, Dof::Four) => {
-            let chosen = preselect(&desc, bounds.extent(), bank.entries(), &params.candidates);
-            let aside = set_aside(
+            let view = ShapeDescriptor::of_points(&rc.points, rc.floor_z);
+            let shapes = Some(Shapes {
+                region: &view,
+                models: bank.shapes(),
+            });
+            let chosen = preselect(
                 &desc,
                 bounds.extent(),
                 bank.entries(),
+                shapes,
+                &params.candidates,
+            );
+            let (aside, _) = set_aside(
+                &desc,
+                bounds.extent(),
+                bank.entries(),
+                shapes,
                 &params.candidates,
                 &chosen,
                 params.max_set_aside,
@@ -146,6 +160,15 @@ fn register_once(
         .filter(|(i, _)| bank.in_service(*i) && !chosen.contains(i))
         .map(|(i, why)| (bank.entries()[i].name.clone(), why))
         .collect();
+    // The models in service neither tried nor listed (retired ones are neither
+    // candidates nor set aside): the placement says how many.
+    let set_aside_more = match params.forced_model {
+        Some(_) => 0,
+        None => (0..bank.entries().len())
+            .filter(|&i| bank.in_service(i) && !chosen.contains(&i))
+            .count()
+            .saturating_sub(set_aside.len()),
+    };
 
     // One set of voxel levels per region, from the size of what it holds: a small
     // candidate in a big region is compared at the region's scale (preparing a
@@ -161,6 +184,7 @@ fn register_once(
         },
         ..Default::default()
     };
+    let preselect_secs = started.elapsed().as_secs_f64();
     let started = Instant::now();
     let pyramid = Pyramid::build(&rc.points, None, &levels.voxels_m, &prep);
     let spacing_m = typical_spacing_m(&pyramid.levels[2], params.schedule.spacing_sample_points);
@@ -189,6 +213,7 @@ fn register_once(
             }
         })
         .collect();
+    let models_secs = started.elapsed().as_secs_f64() - region_secs;
     let mut guessed: Vec<(usize, Arc<PreparedModel>, Guesses)> = models
         .into_par_iter()
         .filter_map(|(i, model)| {
@@ -237,7 +262,7 @@ fn register_once(
         })
         .collect();
     settled |= coarse.iter().any(|(_, _, c)| c.settled);
-    let coarse_secs = started.elapsed().as_secs_f64() - region_secs;
+    let coarse_secs = started.elapsed().as_secs_f64() - region_secs - models_secs;
     let best_coarse = coarse
         .iter()
         .map(|(_, _, c)| c.best_fitness)
@@ -266,9 +291,16 @@ fn register_once(
         levels = ?region.pyramid.levels.iter().map(|l| l.len()).collect::<Vec<_>>(),
         region_secs,
         coarse_secs,
-        fine_secs = started.elapsed().as_secs_f64() - region_secs - coarse_secs,
+        fine_secs = started.elapsed().as_secs_f64() - region_secs - models_secs - coarse_secs,
         "region registered"
     );
+    let stage_secs = StageSecs {
+        preselect: preselect_secs,
+        region: region_secs,
+        models: models_secs,
+        coarse: coarse_secs,
+        fine: started.elapsed().as_secs_f64() - region_secs - models_secs - coarse_secs,
+    };
     fits.sort_by(|a, b| {
         b.fit
             .score()
@@ -286,11 +318,13 @@ fn register_once(
             .map(|&i| bank.entries()[i].name.clone())
             .collect(),
         set_aside,
+        set_aside_more,
         asked,
         box_world_from_model: box_pose,
         box_extent_m,
         points: rc.points.len(),
         seconds: 0.0,
+        stage_secs,
     };
     (outcome, settled)
 }

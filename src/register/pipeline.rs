@@ -103,8 +103,12 @@ pub struct RegionOutcome {
     pub candidates: Vec<CandidateFit>,
     /// Every model the size filter preselected for this region (best size match first).
     pub considered: Vec<String>,
-    /// The closest models the size filter set aside, with why.
+    /// The closest models the size (and shape) ranking set aside, with why.
     pub set_aside: Vec<(String, String)>,
+    /// How many more models in service were not tried than are listed in
+    /// `set_aside` (a large library sets aside most of its models in every
+    /// region); the layout says it with the last one listed.
+    pub set_aside_more: usize,
     /// Models tried only because the caller asked (`also`), not preselected.
     pub asked: Vec<String>,
     /// For dummies: the observed box's pose (footprint centre on the floor, yaw) and size.
@@ -113,6 +117,23 @@ pub struct RegionOutcome {
     /// Points left in the region after floor and stray removal.
     pub points: usize,
     pub seconds: f64,
+    /// Where [`RegionOutcome::seconds`] went (the crop is the rest).
+    pub stage_secs: StageSecs,
+}
+
+/// The stages of one region's registration, seconds each.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct StageSecs {
+    /// Choosing the candidates from the library's descriptors.
+    pub preselect: f64,
+    /// The region's own pyramid at its levels.
+    pub region: f64,
+    /// Reading (or preparing) the candidates' prepared models.
+    pub models: f64,
+    /// Footprint and RANSAC guesses, coarse ICP.
+    pub coarse: f64,
+    /// Fine ICP and scores.
+    pub fine: f64,
 }
 
 /// Registers every region against the bank's models.
@@ -304,10 +325,12 @@ pub(crate) fn empty_outcome(bounds: &Aabb) -> RegionOutcome {
         candidates: Vec::new(),
         considered: Vec::new(),
         set_aside: Vec::new(),
+        set_aside_more: 0,
         asked: Vec::new(),
         box_world_from_model: Isometry3::translation(c[0], c[1], bounds.min[2]),
         box_extent_m: e,
         points: 0,
         seconds: 0.0,
+        stage_secs: StageSecs::default(),
     }
 }
