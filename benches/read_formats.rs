@@ -19,6 +19,13 @@
 //! `SCAN2TWIN_BIN` times another `scan2twin` binary for the whole-process figure;
 //! `READ_BENCH_FORMATS=las,laz` (of `e57`, `las`, `laz`, `ply`) times only those.
 //!
+//! `READ_BENCH_FORMATS` may also name the ascii kinds `ply_ascii`, `pcd_ascii`,
+//! `pcd_binary` and `text` (x y z r g b intensity in each): for those the bench
+//! prints, each from a fresh child process (this binary run as
+//! `read_formats --probe chunks|whole FILE`), the time and the peak resident
+//! set of `io::read_chunks` (default chunk) and of `io::read_cloud`, to show
+//! that streaming keeps memory bounded by the chunk, not the file.
+//!
 //! A benchmark prints figures; it does not assert them.
 
 #![allow(clippy::unwrap_used, clippy::expect_used)]
@@ -35,6 +42,10 @@ const REPEATS: usize = 3;
 const STATIONS: usize = 4;
 
 fn main() {
+    let args: Vec<String> = std::env::args().collect();
+    if args.len() == 4 && args[1] == "--probe" {
+        return probe(&args[2], Path::new(&args[3]));
+    }
     let sizes_m: Vec<usize> = std::env::var("READ_BENCH_SIZES")
         .unwrap_or_else(|_| "5,50".into())
         .split(',')
@@ -59,9 +70,18 @@ fn main() {
         "\n| format | points | MB | scan2twin in-process s | scan2twin `info` s | peer | peer s | peer / in-process | peer / info |"
     );
     println!("|---|---|---|---|---|---|---|---|---|");
+    let only = std::env::var("READ_BENCH_FORMATS").unwrap_or_default();
+    let wants = |kind: &str| only.is_empty() || only.split(',').any(|f| f.trim() == kind);
+    let ascii: Vec<&str> = ASCII_KINDS.into_iter().filter(|k| wants(k)).collect();
+    let binary = ["e57", "las", "laz", "ply"].into_iter().any(wants);
     for millions in sizes_m {
+        if !ascii.is_empty() {
+            ascii_streaming::bench(&dir, millions, &ascii);
+        }
+        if !binary {
+            continue;
+        }
         let files = write_files(&dir, millions);
-        let only = std::env::var("READ_BENCH_FORMATS").unwrap_or_default();
         for (kind, path) in files {
             if only.is_empty() || only.split(',').any(|f| f.trim() == kind.peer().0) {
                 bench_one(kind, &path, &bin);
@@ -72,6 +92,10 @@ fn main() {
         let _ = std::fs::remove_dir_all(&dir);
     }
 }
+
+#[path = "read_formats/ascii_streaming.rs"]
+mod ascii_streaming;
+use ascii_streaming::{probe, ASCII_KINDS};
 
 #[derive(Clone, Copy)]
 enum Kind {
@@ -291,7 +315,7 @@ fn posed_hall(n: usize, seed: u64) -> PointCloud {
 /// Points on the floor, walls and ceiling of a 30 × 20 × 7 m hall and on a
 /// few box-shaped machines, with 3 mm range-like noise: the mix a terrestrial
 /// scan of a factory has, so the file is not unrealistically compressible.
-fn simulated_hall(n: usize, seed: u64) -> PointCloud {
+pub(crate) fn simulated_hall(n: usize, seed: u64) -> PointCloud {
     let machines: [([f64; 3], [f64; 3]); 4] = [
         ([4.0, 3.0, 0.0], [6.0, 1.2, 1.8]),
         ([14.0, 8.0, 0.0], [2.5, 2.5, 2.2]),

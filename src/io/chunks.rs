@@ -9,8 +9,12 @@
 //! This module owns the chunk type, the collector and the dispatch by format; the
 //! decoding itself stays in each format's module.
 
+mod records;
+
 use std::ops::Range;
 use std::path::Path;
+
+pub(crate) use records::{station_ranges, RecordChunker};
 
 use super::{CloudFile, CloudFormat, Result};
 use crate::cloud::{PointCloud, SensorOrigin};
@@ -82,9 +86,9 @@ pub struct ChunkedFile {
 /// Reads any supported scan file, handing `on_chunk` chunks of at most
 /// `chunk_points` points (0 means [`DEFAULT_CHUNK_POINTS`]) in file order.
 ///
-/// LAS/LAZ, E57 and binary PLY decode chunk by chunk in bounded memory. Ascii
-/// PLY, PCD and text are read whole and then handed over in chunks (their files
-/// are the small ones in practice; streaming them is still to do).
+/// Every format decodes chunk by chunk in bounded memory, except PCD's
+/// `binary_compressed`, which is one LZF block by the format: it is
+/// decompressed whole, then handed over in chunks.
 pub fn read_chunks(
     path: &Path,
     chunk_points: usize,
@@ -100,71 +104,23 @@ pub fn read_chunks(
         Some(CloudFormat::Las) => super::las::read_chunks(path, chunk_points, on_chunk),
         Some(CloudFormat::E57) => super::e57::read_chunks(path, chunk_points, on_chunk),
         Some(CloudFormat::Ply) => super::ply::read_chunks(path, chunk_points, on_chunk),
-        _ => {
-            let file = super::read_cloud(path)?;
-            split_into_chunks(file, chunk_points, on_chunk)
-        }
+        Some(CloudFormat::Pcd) => super::pcd::read_chunks(path, chunk_points, on_chunk),
+        Some(CloudFormat::Text) => super::text::read_chunks(path, chunk_points, on_chunk),
+        None => Err(super::Error::unsupported(path, super::UNKNOWN_EXTENSION)),
     }
 }
 
 /// How many points the file's header claims, for progress (`None` when the
-/// format has no count in a header, or the header cannot be read: the read
-/// itself then reports what is wrong).
+/// header cannot be read: the read itself then reports what is wrong). Text
+/// files have no header: theirs is an estimate from the first lines' length.
 pub fn expected_points(path: &Path) -> Option<u64> {
     match CloudFormat::from_extension(path)? {
         CloudFormat::Las => super::las::claimed_points(path),
         CloudFormat::E57 => super::e57::claimed_points(path),
         CloudFormat::Ply => super::ply::claimed_vertices(path),
-        CloudFormat::Pcd | CloudFormat::Text => None,
+        CloudFormat::Pcd => super::pcd::claimed_points(path),
+        CloudFormat::Text => super::text::estimated_points(path),
     }
-}
-
-/// Hands a whole cloud over in chunks (for the readers that do not stream yet).
-pub(crate) fn split_into_chunks(
-    file: CloudFile,
-    chunk_points: usize,
-    on_chunk: &mut dyn FnMut(PointChunk) -> Result<()>,
-) -> Result<ChunkedFile> {
-    let cloud = &file.cloud;
-    let station_of = |i: usize| {
-        cloud
-            .sensor_origins
-            .iter()
-            .position(|s| s.points.contains(&i))
-    };
-    let mut start = 0;
-    while start < cloud.len() {
-        // A chunk never spans two stations.
-        let station = station_of(start);
-        let station_end = station.map_or(cloud.len(), |s| cloud.sensor_origins[s].points.end);
-        let end = (start + chunk_points).min(station_end).min(cloud.len());
-        let range = start..end;
-        on_chunk(PointChunk {
-            origin: cloud.origin,
-            points: cloud.points[range.clone()].to_vec(),
-            intensity: cloud.intensity.as_ref().map(|v| v[range.clone()].to_vec()),
-            colors: cloud
-                .colors
-                .as_ref()
-                .map(|v| Colors::Rgb8(v[range.clone()].to_vec())),
-            normals: cloud.normals.as_ref().map(|v| v[range.clone()].to_vec()),
-            station,
-        })?;
-        start = end;
-    }
-    Ok(ChunkedFile {
-        format: file.format,
-        fields: file.fields,
-        records: file.records,
-        stations: cloud
-            .sensor_origins
-            .iter()
-            .map(|s| Station {
-                position: s.position,
-                world_from_sensor: s.world_from_sensor,
-            })
-            .collect(),
-    })
 }
 
 /// Collects chunks into one [`PointCloud`]. An attribute is kept only if every

@@ -7,7 +7,8 @@
 //! panics, hangs or allocates more than the file's size justifies.
 //!
 //! [`read_chunks`] delivers the same points in bounded chunks (see [`chunks`]);
-//! the LAS/LAZ and E57 whole-file readers are a collect over it.
+//! the LAS/LAZ, E57, PCD and text whole-file readers are a collect over it,
+//! and PLY's shares its decoder (and its origin rule) with it.
 
 pub mod chunks;
 pub mod e57;
@@ -138,12 +139,15 @@ pub fn check_input_file(path: &Path) -> Result<u64> {
     Ok(meta.len())
 }
 
+/// What an unknown extension is told.
+const UNKNOWN_EXTENSION: &str =
+    "unknown scan extension (expected .ply, .pcd, .xyz, .pts, .txt, .csv, .las, .laz or .e57)";
+
 /// Reads any supported scan file.
 pub fn read_cloud(path: &Path) -> Result<CloudFile> {
     check_input_file(path)?;
-    let format = CloudFormat::from_extension(path).ok_or_else(|| {
-        Error::unsupported(path, "unknown scan extension (expected .ply, .pcd, .xyz, .pts, .txt, .csv, .las, .laz or .e57)")
-    })?;
+    let format = CloudFormat::from_extension(path)
+        .ok_or_else(|| Error::unsupported(path, UNKNOWN_EXTENSION))?;
     match format {
         CloudFormat::Ply => ply::read(path).map(|p| p.file),
         CloudFormat::Pcd => pcd::read(path),

@@ -8,26 +8,41 @@
 //! returned, `records` counts them all. `VIEWPOINT tx ty tz qw qx qy qz`
 //! becomes one sensor origin covering every point.
 //!
-//! The header lives in `header`, the LZF decompressor in `lzf`; decoding is the
-//! shared column decoder of [`super::ply`].
+//! The header lives in `header`, the LZF decompressor in `lzf`, the body
+//! reading (in chunks, bounded memory) in `stream`; decoding is the shared
+//! column decoder of [`super::ply`].
 
 mod header;
 mod lzf;
+mod stream;
 
-use std::borrow::Cow;
 use std::path::Path;
 
-use self::header::{Data, Field, Header};
-use super::ply::points::{self, ColorSource, Column, PointLayout};
-use super::ply::scalar::push_token;
-use super::ply::{bytes, Tokens};
-use super::{CloudFile, Error, Result};
-use crate::cloud::SensorOrigin;
+use self::header::{Field, Header};
+use super::chunks::{collect, ChunkedFile, PointChunk};
+use super::ply::points::{ColorSource, Column, PointLayout};
+use super::{CloudFile, Result};
 
-/// Reads a PCD file.
+/// Reads a PCD file (a collect over [`read_chunks`]: one decoder for both).
 pub fn read(path: &Path) -> Result<CloudFile> {
-    let bytes = bytes::load(path)?;
-    from_bytes(&bytes).map_err(|detail| Error::format(path, detail))
+    collect(|reserve, on_chunk| stream::read(path, 0, reserve, on_chunk))
+}
+
+/// Reads a PCD file chunk by chunk (see [`crate::io::chunks`]): `ascii` and
+/// `binary` bodies stream in bounded memory; a `binary_compressed` body is one
+/// LZF block by the format, so it is decompressed whole and then handed out.
+pub fn read_chunks(
+    path: &Path,
+    chunk_points: usize,
+    on_chunk: &mut dyn FnMut(PointChunk) -> Result<()>,
+) -> Result<ChunkedFile> {
+    stream::read(path, chunk_points, &mut |_| {}, on_chunk)
+}
+
+/// The `POINTS` a PCD header claims (for progress), `None` if unreadable.
+pub(crate) fn claimed_points(path: &Path) -> Option<u64> {
+    let head = super::ply::bytes::head(path, header::MAX_HEADER_BYTES + 1).ok()?;
+    header::parse(&head).ok().map(|h| h.points)
 }
 
 /// How the decoded records are laid out.
@@ -35,54 +50,10 @@ pub fn read(path: &Path) -> Result<CloudFile> {
 enum Layout {
     /// One point after another (ascii, binary).
     Interleaved,
-    /// All values of the first field, then the second… (binary_compressed).
-    FieldMajor,
-}
-
-fn from_bytes(bytes: &[u8]) -> std::result::Result<CloudFile, String> {
-    if bytes.is_empty() {
-        return Err("file is empty".into());
-    }
-    let header = header::parse(bytes)?;
-    let body = &bytes[header.data_offset..];
-    let (records, layout): (Cow<'_, [u8]>, Layout) = match header.data {
-        Data::Ascii => (
-            Cow::Owned(transcode_ascii(body, &header)?),
-            Layout::Interleaved,
-        ),
-        Data::Binary => (
-            Cow::Borrowed(binary_block(body, &header)?),
-            Layout::Interleaved,
-        ),
-        Data::BinaryCompressed => (
-            Cow::Owned(decompress_block(body, &header)?),
-            Layout::FieldMajor,
-        ),
-    };
-    // Every branch above returned exactly POINTS × point_step bytes, and a
-    // point takes at least one byte, so the count fits in memory and usize.
-    let count = header.points as usize;
-    let point_layout = point_layout(
-        &header.fields,
-        &field_columns(&header.fields, count, layout),
-    )?;
-    if !point_layout.fits(count, records.len()) {
-        return Err("PCD records are shorter than their fields (internal check)".into());
-    }
-    let mut cloud = points::decode(&records, count, &point_layout).cloud;
-    if let Some(v) = header.viewpoint {
-        cloud.sensor_origins.push(SensorOrigin {
-            position: [v[0], v[1], v[2]],
-            world_from_sensor: world_from_sensor(v),
-            points: 0..cloud.len(),
-        });
-    }
-    Ok(CloudFile {
-        cloud,
-        format: format_name(&header),
-        fields: header.fields.iter().map(|f| f.name.clone()).collect(),
-        records: header.points,
-    })
+    /// All values of the first field, then the second… (binary_compressed):
+    /// `FieldMajor { count, first }` is record `first` onwards of a block of
+    /// `count` records per field.
+    FieldMajor { count: usize, first: usize },
 }
 
 fn format_name(header: &Header) -> String {
@@ -93,93 +64,8 @@ fn format_name(header: &Header) -> String {
     name
 }
 
-/// The binary body, after checking it holds the points the header claims.
-fn binary_block<'a>(body: &'a [u8], header: &Header) -> std::result::Result<&'a [u8], String> {
-    let need = u128::from(header.points) * header.point_step() as u128;
-    if need > body.len() as u128 {
-        return Err(format!(
-            "PCD binary body: POINTS {} × {} bytes = {need} bytes, but only {} bytes follow the header \
-             (byte offset {})",
-            header.points,
-            header.point_step(),
-            body.len(),
-            header.data_offset
-        ));
-    }
-    Ok(&body[..need as usize])
-}
-
-/// The field-major records of a `binary_compressed` body.
-fn decompress_block(body: &[u8], header: &Header) -> std::result::Result<Vec<u8>, String> {
-    let at = header.data_offset;
-    let word = |k: usize| {
-        body.get(4 * k..4 * k + 4)
-            .map(|b| u32::from_le_bytes([b[0], b[1], b[2], b[3]]))
-    };
-    let (Some(compressed), Some(uncompressed)) = (word(0), word(1)) else {
-        return Err(format!(
-            "PCD binary_compressed body at byte offset {at}: file ends inside the size words"
-        ));
-    };
-    let (compressed, uncompressed) = (compressed as usize, uncompressed as usize);
-    let expected = u128::from(header.points) * header.point_step() as u128;
-    if uncompressed as u128 != expected {
-        return Err(format!(
-            "PCD binary_compressed body at byte offset {at}: declares {uncompressed} uncompressed bytes, but \
-             POINTS {} × {} bytes = {expected}",
-            header.points,
-            header.point_step()
-        ));
-    }
-    let payload = body.get(8..8 + compressed).ok_or_else(|| {
-        format!(
-            "PCD binary_compressed body at byte offset {at}: declares {compressed} compressed bytes, only {} follow",
-            body.len().saturating_sub(8)
-        )
-    })?;
-    lzf::decompress(payload, uncompressed).map_err(|e| {
-        format!(
-            "PCD binary_compressed body (payload from byte offset {}): {e}",
-            at + 8
-        )
-    })
-}
-
-/// The ascii body re-encoded as interleaved little-endian records.
-fn transcode_ascii(body: &[u8], header: &Header) -> std::result::Result<Vec<u8>, String> {
-    let step = header.point_step();
-    // A value takes at least two characters and at most 8 bytes: the binary
-    // form is never more than 4× the text, whatever POINTS claims.
-    let cap = (header.points as usize)
-        .saturating_mul(step)
-        .min(body.len().saturating_mul(4));
-    let mut out = Vec::with_capacity(cap);
-    let mut tokens = Tokens::new(body, header.lines + 1);
-    for point in 0..header.points {
-        for field in &header.fields {
-            for _ in 0..field.count {
-                let token = tokens.next_token().ok_or_else(|| {
-                    format!(
-                        "PCD ascii body line {}: file ends at point {point} of {} (POINTS)",
-                        tokens.line(),
-                        header.points
-                    )
-                })?;
-                push_token(&mut out, token, field.ty).map_err(|e| {
-                    format!(
-                        "PCD ascii body line {}: point {point} field '{}': {e}",
-                        tokens.line(),
-                        field.name
-                    )
-                })?;
-            }
-        }
-    }
-    Ok(out)
-}
-
 /// Where the first value of each field lives in the decoded records.
-fn field_columns(fields: &[Field], count: usize, layout: Layout) -> Vec<Column> {
+fn field_columns(fields: &[Field], layout: Layout) -> Vec<Column> {
     let step: usize = fields.iter().map(Field::bytes).sum();
     let mut before = 0usize;
     fields
@@ -187,7 +73,9 @@ fn field_columns(fields: &[Field], count: usize, layout: Layout) -> Vec<Column> 
         .map(|f| {
             let (base, stride) = match layout {
                 Layout::Interleaved => (before, step),
-                Layout::FieldMajor => (before * count, f.bytes()),
+                Layout::FieldMajor { count, first } => {
+                    (before * count + first * f.bytes(), f.bytes())
+                }
             };
             before += f.bytes();
             Column {
@@ -200,7 +88,8 @@ fn field_columns(fields: &[Field], count: usize, layout: Layout) -> Vec<Column> 
         .collect()
 }
 
-fn point_layout(fields: &[Field], columns: &[Column]) -> std::result::Result<PointLayout, String> {
+fn point_layout(fields: &[Field], layout: Layout) -> std::result::Result<PointLayout, String> {
+    let columns = &field_columns(fields, layout);
     let find = |names: &[&str]| {
         fields
             .iter()
@@ -262,6 +151,15 @@ fn world_from_sensor(v: [f64; 7]) -> Option<[[f64; 4]; 4]> {
         ],
         [0.0, 0.0, 0.0, 1.0],
     ])
+}
+
+/// Reads PCD bytes through a temporary file (the unit tests' files).
+#[cfg(test)]
+fn from_bytes(bytes: &[u8]) -> std::result::Result<CloudFile, String> {
+    let dir = tempfile::tempdir().map_err(|e| e.to_string())?;
+    let path = dir.path().join("t.pcd");
+    std::fs::write(&path, bytes).map_err(|e| e.to_string())?;
+    read(&path).map_err(|e| e.to_string())
 }
 
 #[cfg(test)]

@@ -11,10 +11,12 @@
 //!
 //! Vertices that are not finite are dropped (`records` still counts them), and
 //! faces and stations are renumbered to match. Submodules: [`header`] parsing,
-//! `ascii` transcoding, `body` walking, [`points`] decoding (shared with PCD
-//! and text), `write`.
+//! `ascii` tokens and transcoding, `body` walking, [`points`] decoding (shared
+//! with PCD and text), `chunked` and `ascii_stream` reading in bounded memory
+//! (binary and ascii bodies), `write`.
 
 mod ascii;
+mod ascii_stream;
 mod body;
 pub(crate) mod bytes;
 mod chunked;
@@ -106,22 +108,32 @@ fn from_bytes(bytes: &[u8]) -> std::result::Result<PlyFile, String> {
     let mut cloud = decoded.cloud;
     let kept = decoded.kept.as_deref();
     let faces = parts.faces.map(|faces| renumber_faces(faces, kept));
-    cloud.sensor_origins = sensor_origins(&parts.stations, count, kept)?;
+    let ranges = crate::io::chunks::station_ranges(
+        parts.stations.iter().map(|s| (s.first, s.count)),
+        vertex.count,
+        "PLY station",
+    )?;
+    cloud.sensor_origins = sensor_origins(&parts.stations, &ranges, kept);
 
     let version = &header.version;
     Ok(PlyFile {
         file: CloudFile {
             cloud,
             format: format!("PLY {} {version}", header.encoding.name()),
-            fields: vertex
-                .properties
-                .iter()
-                .map(|p| p.name().to_string())
-                .collect(),
+            fields: field_names(vertex),
             records: vertex.count,
         },
         faces,
     })
+}
+
+/// The vertex properties' names, as `info` lists the fields.
+fn field_names(vertex: &Element) -> Vec<String> {
+    vertex
+        .properties
+        .iter()
+        .map(|p| p.name().to_string())
+        .collect()
 }
 
 /// Which vertex property feeds which attribute (see the module doc for names).
@@ -201,13 +213,13 @@ fn renumber_faces(faces: Vec<[u32; 3]>, kept: Option<&[bool]>) -> Vec<[u32; 3]> 
         .collect()
 }
 
-/// Station records as sensor origins, ranges checked against the vertex
-/// count and renumbered after dropped vertices.
+/// Station records as sensor origins over their checked `ranges`,
+/// renumbered after dropped vertices.
 fn sensor_origins(
     stations: &[StationRecord],
-    vertex_count: usize,
+    ranges: &[std::ops::Range<u64>],
     kept: Option<&[bool]>,
-) -> std::result::Result<Vec<SensorOrigin>, String> {
+) -> Vec<SensorOrigin> {
     // kept_before[i] = kept vertices among the first i; built only when needed.
     let kept_before: Option<Vec<usize>> = kept.map(|kept| {
         std::iter::once(0)
@@ -219,28 +231,19 @@ fn sensor_origins(
     });
     stations
         .iter()
-        .enumerate()
-        .map(|(k, s)| {
-            let end = s
-                .first
-                .checked_add(s.count)
-                .filter(|&end| end <= vertex_count as u64)
-                .ok_or_else(|| {
-                    format!(
-                        "PLY station {k}: points {}..{}+{} exceed the {vertex_count} vertices",
-                        s.first, s.first, s.count
-                    )
-                })?;
-            let (start, end) = (s.first as usize, end as usize);
+        .zip(ranges)
+        .map(|(s, r)| {
+            // Checked against the vertex count, which fits in memory.
+            let (start, end) = (r.start as usize, r.end as usize);
             let points = match &kept_before {
                 Some(before) => before[start]..before[end],
                 None => start..end,
             };
-            Ok(SensorOrigin {
+            SensorOrigin {
                 position: s.position,
                 world_from_sensor: None,
                 points,
-            })
+            }
         })
         .collect()
 }

@@ -6,7 +6,7 @@
 use crate::io::ply::scalar::{shorten, ScalarType};
 
 /// A PCD header longer than this is not one (real ones are a few hundred bytes).
-const MAX_HEADER_BYTES: usize = 1 << 16;
+pub(crate) const MAX_HEADER_BYTES: usize = 1 << 16;
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub(crate) enum Data {

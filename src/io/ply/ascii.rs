@@ -8,22 +8,41 @@
 use super::header::{Element, Header, Property};
 use super::scalar::{push_token, read_int, shorten, ScalarType};
 
-/// Whitespace-separated tokens with the line each is on.
-pub(crate) struct Tokens<'a> {
-    bytes: &'a [u8],
+/// A token longer than this is no number: stop growing the buffer for it.
+const MAX_TOKEN_BYTES: usize = 1 << 16;
+
+/// Bytes read from the source at a time.
+const READ_BYTES: usize = 1 << 16;
+
+/// Whitespace-separated tokens of a byte stream, with the line each is on.
+///
+/// Reads its source a block at a time, so a file of any size is tokenized in
+/// bounded memory. A read error ends the tokens as the end of the file would;
+/// the caller then asks [`Tokens::take_io_error`] so it reports the error, not
+/// a truncated file.
+pub(crate) struct Tokens<R> {
+    source: R,
+    buf: Vec<u8>,
     pos: usize,
+    end: usize,
+    eof: bool,
+    io_error: Option<std::io::Error>,
     /// Line the scan position is on.
     scan_line: usize,
     /// Line of the last token returned: where an error is.
     line: usize,
 }
 
-impl<'a> Tokens<'a> {
-    /// Tokens of `bytes`, whose first line is file line `first_line`.
-    pub(crate) fn new(bytes: &'a [u8], first_line: usize) -> Self {
+impl<R: std::io::Read> Tokens<R> {
+    /// Tokens of `source`, whose first line is file line `first_line`.
+    pub(crate) fn new(source: R, first_line: usize) -> Self {
         Tokens {
-            bytes,
+            source,
+            buf: vec![0; READ_BYTES],
             pos: 0,
+            end: 0,
+            eof: false,
+            io_error: None,
             scan_line: first_line,
             line: first_line,
         }
@@ -34,28 +53,81 @@ impl<'a> Tokens<'a> {
         self.line
     }
 
-    pub(crate) fn next_token(&mut self) -> Option<&'a [u8]> {
-        while let Some(&b) = self.bytes.get(self.pos) {
-            if !b.is_ascii_whitespace() {
+    /// The read error that ended the tokens early, if one did.
+    pub(crate) fn take_io_error(&mut self) -> Option<std::io::Error> {
+        self.io_error.take()
+    }
+
+    /// Reads more after `end`, keeping `buf[pos..end]`; false at the end.
+    fn refill(&mut self) -> bool {
+        if self.eof {
+            return false;
+        }
+        if self.pos > 0 {
+            self.buf.copy_within(self.pos..self.end, 0);
+            self.end -= self.pos;
+            self.pos = 0;
+        }
+        if self.end == self.buf.len() {
+            if self.buf.len() >= MAX_TOKEN_BYTES + READ_BYTES {
+                // A "token" this long is no number: hand it out cut, and let
+                // the parser say it is not one.
+                return false;
+            }
+            self.buf.resize(self.buf.len() + READ_BYTES, 0);
+        }
+        loop {
+            match self.source.read(&mut self.buf[self.end..]) {
+                Ok(0) => {
+                    self.eof = true;
+                    return false;
+                }
+                Ok(n) => {
+                    self.end += n;
+                    return true;
+                }
+                Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
+                Err(e) => {
+                    self.io_error = Some(e);
+                    self.eof = true;
+                    return false;
+                }
+            }
+        }
+    }
+
+    pub(crate) fn next_token(&mut self) -> Option<&[u8]> {
+        loop {
+            while self.pos < self.end && self.buf[self.pos].is_ascii_whitespace() {
+                if self.buf[self.pos] == b'\n' {
+                    self.scan_line += 1;
+                }
+                self.pos += 1;
+            }
+            if self.pos < self.end || !self.refill() {
                 break;
             }
-            if b == b'\n' {
-                self.scan_line += 1;
-            }
-            self.pos += 1;
         }
-        let start = self.pos;
-        while let Some(&b) = self.bytes.get(self.pos) {
-            if b.is_ascii_whitespace() {
+        let mut len = 0;
+        loop {
+            while self.pos + len < self.end && !self.buf[self.pos + len].is_ascii_whitespace() {
+                len += 1;
+            }
+            if self.pos + len < self.end {
                 break;
             }
-            self.pos += 1;
+            // The token runs to the end of the buffer: refill keeps it and reads on.
+            if !self.refill() {
+                break;
+            }
         }
-        if self.pos == start {
+        if len == 0 {
             return None;
         }
         self.line = self.scan_line;
-        Some(&self.bytes[start..self.pos])
+        let token = &self.buf[self.pos..self.pos + len];
+        self.pos += len;
+        Some(token)
     }
 }
 
@@ -66,14 +138,16 @@ pub(crate) fn transcode(body: &[u8], header: &Header) -> Result<Vec<u8>, String>
     let mut out = Vec::with_capacity(body.len());
     let mut tokens = Tokens::new(body, header.lines + 1);
     for element in &header.elements {
-        transcode_element(element, &mut tokens, &mut out)?;
+        transcode_records(element, 0..element.count, &mut tokens, &mut out)?;
     }
     Ok(out)
 }
 
-fn transcode_element(
+/// Appends the binary form of `records` of `element` (the next ones in `tokens`).
+pub(crate) fn transcode_records<R: std::io::Read>(
     element: &Element,
-    tokens: &mut Tokens<'_>,
+    records: std::ops::Range<u64>,
+    tokens: &mut Tokens<R>,
     out: &mut Vec<u8>,
 ) -> Result<(), String> {
     if element.properties.is_empty() {
@@ -81,18 +155,19 @@ fn transcode_element(
         // count of them would only burn time.
         return Ok(());
     }
-    for record in 0..element.count {
+    for record in records {
         for property in &element.properties {
             let mut value = |ty: ScalarType, out: &mut Vec<u8>| -> Result<(), String> {
-                let token = tokens.next_token().ok_or_else(|| {
-                    format!(
+                let Some(token) = tokens.next_token() else {
+                    return Err(format!(
                         "PLY ascii body line {}: file ends in element '{}' record {record} of {}",
                         tokens.line(),
                         element.name,
                         element.count
-                    )
-                })?;
-                push_token(out, token, ty).map_err(|e| {
+                    ));
+                };
+                let pushed = push_token(out, token, ty);
+                pushed.map_err(|e| {
                     format!(
                         "PLY ascii body line {}: element '{}' record {record} property '{}': {e}",
                         tokens.line(),
@@ -132,12 +207,43 @@ mod tests {
 
     #[test]
     fn tokens_track_lines() {
-        let mut t = Tokens::new(b"  a b\n\n c\r\n", 10);
+        let mut t = Tokens::new(&b"  a b\n\n c\r\n"[..], 10);
         assert_eq!(t.next_token(), Some(&b"a"[..]));
         assert_eq!(t.next_token(), Some(&b"b"[..]));
         assert_eq!(t.line(), 10);
         assert_eq!(t.next_token(), Some(&b"c"[..]));
         assert_eq!(t.line(), 12);
         assert_eq!(t.next_token(), None);
+    }
+
+    /// A source that hands out one byte per read, so every token crosses a refill.
+    struct Trickle<'a>(&'a [u8]);
+
+    impl std::io::Read for Trickle<'_> {
+        fn read(&mut self, out: &mut [u8]) -> std::io::Result<usize> {
+            let Some((&b, rest)) = self.0.split_first() else {
+                return Ok(0);
+            };
+            out[0] = b;
+            self.0 = rest;
+            Ok(1)
+        }
+    }
+
+    #[test]
+    fn tokens_split_across_reads_come_out_whole() {
+        let text = b"12.5 -3\n\n4e2  x\n";
+        let mut whole = Tokens::new(&text[..], 1);
+        let mut trickle = Tokens::new(Trickle(text), 1);
+        loop {
+            let a = whole.next_token().map(<[u8]>::to_vec);
+            let b = trickle.next_token().map(<[u8]>::to_vec);
+            assert_eq!(a, b);
+            assert_eq!(whole.line(), trickle.line());
+            if a.is_none() {
+                break;
+            }
+        }
+        assert_eq!(trickle.line(), 3);
     }
 }

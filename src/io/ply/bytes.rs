@@ -1,7 +1,8 @@
 //! A whole scan file in memory: mapped when large, read when small.
 //!
-//! Shared by the PLY, PCD and text readers, which all parse from one byte
-//! slice (so every bounds check is against the real file size).
+//! Shared by the PLY, PCD and text readers: the whole-file PLY reader parses
+//! one byte slice (so every bounds check is against the real file size), the
+//! streaming readers map the file or read its head and then stream the body.
 
 use std::path::Path;
 
@@ -95,4 +96,28 @@ pub(crate) fn load(path: &Path) -> Result<FileBytes> {
     std::fs::read(path)
         .map(FileBytes::Owned)
         .map_err(|e| Error::io(path, e))
+}
+
+/// The first `max` bytes of `path` (all of a shorter file), for parsing a
+/// header without loading the body.
+pub(crate) fn head(path: &Path, max: usize) -> Result<Vec<u8>> {
+    use std::io::Read;
+    let file = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
+    let mut head = Vec::new();
+    file.take(max as u64)
+        .read_to_end(&mut head)
+        .map_err(|e| Error::io(path, e))?;
+    if head.is_empty() {
+        return Err(Error::format(path, "file is empty"));
+    }
+    Ok(head)
+}
+
+/// `path` opened and positioned at byte `offset`, for streaming its body.
+pub(crate) fn open_at(path: &Path, offset: usize) -> Result<std::fs::File> {
+    use std::io::Seek;
+    let mut file = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
+    file.seek(std::io::SeekFrom::Start(offset as u64))
+        .map_err(|e| Error::io(path, e))?;
+    Ok(file)
 }

@@ -1,18 +1,17 @@
 //! PLY read chunk by chunk (see [`crate::io::chunks`]) in bounded memory.
 //!
-//! A binary body is mapped, not read: each chunk of vertex records is decoded
-//! as the whole-file reader decodes them (same [`super::points::decode`]) and
-//! the pages behind it are then handed back to the kernel, so the resident set
-//! stays a few chunks large whatever the file's size. Chunks end at station
-//! boundaries (scan2twin's `station` element), so every chunk names its
-//! station. Ascii files (small in practice) are read whole and then split.
+//! A binary body is mapped, not read: each block of vertex records is decoded
+//! as the whole-file reader decodes them (same [`super::points`] decoder, same
+//! origin) and the pages behind it are then handed back to the kernel, so the
+//! resident set stays a few blocks large whatever the file's size. Chunks end
+//! at station boundaries (scan2twin's `station` element), so every chunk names
+//! its station. Ascii bodies are streamed by `ascii_stream`.
 
 use std::path::Path;
 
 use super::body::Body;
-use super::header::{self, Encoding};
-use super::points;
-use crate::io::chunks::{ChunkedFile, Colors, PointChunk, Station};
+use super::header::{self, Encoding, Header};
+use crate::io::chunks::{station_ranges, ChunkedFile, PointChunk, RecordChunker, Station};
 use crate::io::{Error, Result};
 
 /// Reads a PLY file's vertices in chunks of at most `chunk_points`.
@@ -21,17 +20,26 @@ pub(crate) fn read_chunks(
     chunk_points: usize,
     on_chunk: &mut dyn FnMut(PointChunk) -> Result<()>,
 ) -> Result<ChunkedFile> {
-    let bytes = super::bytes::load_streaming(path)?;
     let bad = |detail: String| Error::format(path, detail);
-    if bytes.is_empty() {
-        return Err(bad("file is empty".into()));
-    }
-    let header = header::parse(&bytes).map_err(bad)?;
+    // Twice the header limit: the parse then sees what it would see in the whole file.
+    let head = super::bytes::head(path, 2 * header::MAX_HEADER_BYTES + 1)?;
+    let header = header::parse(&head).map_err(bad)?;
     if header.encoding == Encoding::Ascii {
-        drop(bytes);
-        let file = super::read(path)?.file;
-        return crate::io::chunks::split_into_chunks(file, chunk_points, on_chunk);
+        return super::ascii_stream::read_chunks(path, &header, chunk_points, on_chunk);
     }
+    drop(head);
+    let bytes = super::bytes::load_streaming(path)?;
+    binary_chunks(path, &bytes, &header, chunk_points, on_chunk)
+}
+
+fn binary_chunks(
+    path: &Path,
+    bytes: &super::bytes::FileBytes,
+    header: &Header,
+    chunk_points: usize,
+    on_chunk: &mut dyn FnMut(PointChunk) -> Result<()>,
+) -> Result<ChunkedFile> {
+    let bad = |detail: String| Error::format(path, detail);
     let vertex = header
         .elements
         .iter()
@@ -49,64 +57,24 @@ pub(crate) fn read_chunks(
     let records = parts
         .vertex_records
         .ok_or_else(|| bad("PLY header has no vertex element".into()))?;
+    let ranges = station_ranges(
+        parts.stations.iter().map(|s| (s.first, s.count)),
+        vertex.count,
+        "PLY station",
+    )
+    .map_err(bad)?;
+    // The block holds exactly `count` records of at least one byte each, so the count fits.
     let count = vertex.count as usize;
-    if !layout.fits(count, records.len()) {
-        return Err(bad(
-            "PLY vertex records are shorter than their properties (internal check)".into(),
-        ));
-    }
-    // Station ranges, checked as the whole-file reader checks them.
-    let mut ranges = Vec::with_capacity(parts.stations.len());
-    for (k, s) in parts.stations.iter().enumerate() {
-        let end = s
-            .first
-            .checked_add(s.count)
-            .filter(|&end| end <= count as u64)
-            .ok_or_else(|| {
-                bad(format!(
-                    "PLY station {k}: points {}..{}+{} exceed the {count} vertices",
-                    s.first, s.first, s.count
-                ))
-            })?;
-        ranges.push(s.first as usize..end as usize);
-    }
     let records_start = records.as_ptr() as usize - bytes.as_ptr() as usize;
     let borrowed = matches!(records, std::borrow::Cow::Borrowed(_));
-    let mut file_origin: Option<[f64; 3]> = None;
+    let mut chunker = RecordChunker::new(path, chunk_points, ranges, on_chunk);
+    let block = chunker.block_records();
     let mut start = 0usize;
     let mut released = 0usize;
     while start < count {
-        let station = ranges.iter().position(|r| r.contains(&start));
-        let mut end = (start + chunk_points.max(1)).min(count);
-        if let Some(s) = station {
-            end = end.min(ranges[s].end);
-        }
-        // Never run into the next station's first point.
-        if let Some(next) = ranges
-            .iter()
-            .map(|r| r.start)
-            .filter(|&first| first > start)
-            .min()
-        {
-            end = end.min(next);
-        }
-        let decoded = points::decode(&records[start * stride..end * stride], end - start, &layout);
-        let mut cloud = decoded.cloud;
-        let origin = *file_origin.get_or_insert(cloud.origin);
-        if cloud.origin != origin {
-            let shift: [f64; 3] = std::array::from_fn(|k| cloud.origin[k] - origin[k]);
-            for p in &mut cloud.points {
-                *p = std::array::from_fn(|k| (p[k] as f64 + shift[k]) as f32);
-            }
-        }
-        on_chunk(PointChunk {
-            origin,
-            points: cloud.points,
-            intensity: cloud.intensity,
-            colors: cloud.colors.map(Colors::Rgb8),
-            normals: cloud.normals,
-            station,
-        })?;
+        let end = (start + block).min(count);
+        let span = start * stride..(end * stride).min(records.len());
+        chunker.push_block(&records[span], end - start, &layout)?;
         if borrowed {
             released = bytes.release(records_start + released, records_start + end * stride);
             released -= records_start;
@@ -115,32 +83,26 @@ pub(crate) fn read_chunks(
     }
     Ok(ChunkedFile {
         format: format!("PLY {} {}", header.encoding.name(), header.version),
-        fields: vertex
-            .properties
-            .iter()
-            .map(|p| p.name().to_string())
-            .collect(),
+        fields: super::field_names(vertex),
         records: vertex.count,
-        stations: parts
-            .stations
-            .iter()
-            .map(|s| Station {
-                position: s.position,
-                world_from_sensor: None,
-            })
-            .collect(),
+        stations: stations(&parts.stations),
     })
+}
+
+/// Station records as a chunked read reports them.
+pub(crate) fn stations(records: &[super::body::StationRecord]) -> Vec<Station> {
+    records
+        .iter()
+        .map(|s| Station {
+            position: s.position,
+            world_from_sensor: None,
+        })
+        .collect()
 }
 
 /// The vertex count a PLY header claims (for progress), `None` if unreadable.
 pub(crate) fn claimed_vertices(path: &Path) -> Option<u64> {
-    use std::io::Read;
-    let mut head = Vec::new();
-    std::fs::File::open(path)
-        .ok()?
-        .take(1 << 20)
-        .read_to_end(&mut head)
-        .ok()?;
+    let head = super::bytes::head(path, header::MAX_HEADER_BYTES + 1).ok()?;
     let header = header::parse(&head).ok()?;
     header
         .elements

@@ -8,7 +8,7 @@ use super::scalar::{shorten, ScalarType};
 
 /// Headers longer than this are not PLY headers (Stanford's, with dozens of
 /// `obj_info` lines, take 2 KiB): stop looking for `end_header` there.
-const MAX_HEADER_BYTES: usize = 1 << 20;
+pub(crate) const MAX_HEADER_BYTES: usize = 1 << 20;
 
 /// How the body is written.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

@@ -102,10 +102,46 @@ pub(crate) struct Decoded {
     pub kept: Option<Vec<bool>>,
 }
 
-/// Decodes `count` records. Callers check [`PointLayout::fits`] first; a
-/// value past the end would read as NaN and its point be dropped, never panic.
+/// Records whose bounds choose a file's origin: the first this many. A
+/// streamed file is decoded a block at a time, so the origin cannot wait for
+/// the whole file's bounds; taking it from a fixed prefix gives whole-file and
+/// chunked reads (of any chunk size) the very same origin and offsets.
+pub(crate) const ORIGIN_SAMPLE_RECORDS: usize = 1 << 16;
+
+/// Decodes `count` records, the origin chosen from the first
+/// [`ORIGIN_SAMPLE_RECORDS`] of them. Callers check [`PointLayout::fits`]
+/// first; a value past the end would read as NaN and its point be dropped,
+/// never panic.
 pub(crate) fn decode(bytes: &[u8], count: usize, layout: &PointLayout) -> Decoded {
-    let (origin, mut points, non_finite) = decode_positions(bytes, count, &layout.position);
+    let origin = sample_origin(bytes, count, &layout.position);
+    decode_at(bytes, count, layout, origin)
+}
+
+/// The origin for records whose first ones are these `count`: zero near zero,
+/// else the centre of the first [`ORIGIN_SAMPLE_RECORDS`]' bounds in whole metres.
+pub(crate) fn sample_origin(bytes: &[u8], count: usize, cols: &[Column; 3]) -> [f64; 3] {
+    let stats = (0..count.min(ORIGIN_SAMPLE_RECORDS))
+        .into_par_iter()
+        .with_min_len(CHUNK_RECORDS / 4)
+        .fold(
+            || PositionStats::EMPTY,
+            |mut s, i| {
+                s.add(cols.map(|c| c.get(bytes, i)));
+                s
+            },
+        )
+        .reduce(|| PositionStats::EMPTY, PositionStats::merge);
+    choose_origin(&stats)
+}
+
+/// Decodes `count` records as offsets from `origin`.
+pub(crate) fn decode_at(
+    bytes: &[u8],
+    count: usize,
+    layout: &PointLayout,
+    origin: [f64; 3],
+) -> Decoded {
+    let (mut points, non_finite) = decode_positions(bytes, count, &layout.position, origin);
     let mut normals = layout.normal.map(|cols| {
         (0..count)
             .into_par_iter()
@@ -125,10 +161,7 @@ pub(crate) fn decode(bytes: &[u8], count: usize, layout: &PointLayout) -> Decode
     let kept = if non_finite == 0 {
         None
     } else {
-        let kept: Vec<bool> = points
-            .par_iter()
-            .map(|p| p.iter().all(|v| v.is_finite()))
-            .collect();
+        let kept: Vec<bool> = points.par_iter().map(|p| is_finite(p)).collect();
         retain_kept(&mut points, &kept);
         normals.iter_mut().for_each(|v| retain_kept(v, &kept));
         colors.iter_mut().for_each(|v| retain_kept(v, &kept));
@@ -144,6 +177,10 @@ pub(crate) fn decode(bytes: &[u8], count: usize, layout: &PointLayout) -> Decode
         sensor_origins: Vec::new(),
     };
     Decoded { cloud, kept }
+}
+
+fn is_finite(p: &[f32; 3]) -> bool {
+    p.iter().all(|v| v.is_finite())
 }
 
 /// Keeps the entries whose `kept` flag is set (both in record order).
@@ -188,73 +225,38 @@ impl PositionStats {
     }
 }
 
-/// Decodes positions as offsets from a chosen origin; returns the origin, the
-/// offsets (non-finite ones included) and how many are not finite.
+/// Decodes positions as offsets from `origin` (rounded to `f32` once); returns
+/// them (non-finite ones included, also those too far for an `f32`) and how
+/// many are not finite.
 fn decode_positions(
     bytes: &[u8],
     count: usize,
     cols: &[Column; 3],
-) -> ([f64; 3], Vec<[f32; 3]>, usize) {
-    if cols.iter().all(Column::is_f32_le) {
-        return decode_positions_f32(bytes, count, cols);
-    }
-    // Wider or integer types: find the bounds first, so the offsets can be
-    // taken from the final origin in f64 and rounded to f32 only once.
-    let stats = (0..count)
-        .into_par_iter()
-        .with_min_len(CHUNK_RECORDS)
-        .fold(
-            || PositionStats::EMPTY,
-            |mut s, i| {
-                s.add(cols.map(|c| c.get(bytes, i)));
-                s
-            },
-        )
-        .reduce(|| PositionStats::EMPTY, PositionStats::merge);
-    let origin = choose_origin(&stats);
-    let points = (0..count)
-        .into_par_iter()
-        .map(|i| {
-            let p = cols.map(|c| c.get(bytes, i));
-            [
-                (p[0] - origin[0]) as f32,
-                (p[1] - origin[1]) as f32,
-                (p[2] - origin[2]) as f32,
-            ]
-        })
-        .collect();
-    (origin, points, stats.non_finite)
-}
-
-/// The fast path: little-endian `f32` x, y, z, decoded straight into place.
-fn decode_positions_f32(
-    bytes: &[u8],
-    count: usize,
-    cols: &[Column; 3],
-) -> ([f64; 3], Vec<[f32; 3]>, usize) {
+    origin: [f64; 3],
+) -> (Vec<[f32; 3]>, usize) {
+    let f32_le = cols.iter().all(Column::is_f32_le);
     let mut points = vec![[0f32; 3]; count];
-    let stats = points
+    let non_finite = points
         .par_chunks_mut(CHUNK_RECORDS)
         .enumerate()
         .map(|(chunk, out)| {
             let first = chunk * CHUNK_RECORDS;
-            let mut stats = PositionStats::EMPTY;
+            let mut non_finite = 0usize;
             for (k, p) in out.iter_mut().enumerate() {
                 let i = first + k;
-                *p = cols.map(|c| read_f32_le(bytes, c.at(i)));
-                stats.add(p.map(f64::from));
+                *p = if f32_le && origin == [0.0; 3] {
+                    // The fast path: little-endian f32 straight into place.
+                    cols.map(|c| read_f32_le(bytes, c.at(i)))
+                } else {
+                    let w = cols.map(|c| c.get(bytes, i));
+                    [0, 1, 2].map(|k| (w[k] - origin[k]) as f32)
+                };
+                non_finite += usize::from(!is_finite(p));
             }
-            stats
+            non_finite
         })
-        .reduce(|| PositionStats::EMPTY, PositionStats::merge);
-    let origin = choose_origin(&stats);
-    if origin != [0.0; 3] {
-        // Exact: an f32 minus a nearby whole number of metres is representable.
-        points.par_iter_mut().for_each(|p| {
-            *p = [0, 1, 2].map(|k| (f64::from(p[k]) - origin[k]) as f32);
-        });
-    }
-    (origin, points, stats.non_finite)
+        .sum();
+    (points, non_finite)
 }
 
 /// Zero when the cloud lies near zero; otherwise the centre of its bounds
