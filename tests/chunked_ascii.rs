@@ -117,15 +117,22 @@ fn assert_same(path: &Path) -> CloudFile {
         match (&whole, &chunked) {
             (Ok(w), Ok(c)) => {
                 let at = format!("{} at chunk size {chunk_points}", path.display());
-                // Bit-equal, NaN-free points: compare as bits so -0.0 ≠ 0.0 would show.
+                // Compared as bits, so -0.0 against 0.0 would show too.
                 let bits = |f: &CloudFile| -> Vec<[u32; 3]> {
                     f.cloud.points.iter().map(|p| p.map(f32::to_bits)).collect()
                 };
                 assert_eq!(bits(w), bits(c), "{at}: points");
                 assert_eq!(w.cloud.origin, c.cloud.origin, "{at}: origin");
-                assert_eq!(w.cloud.intensity, c.cloud.intensity, "{at}: intensity");
+                // As bits: real files hold NaN normals, and NaN ≠ NaN.
+                let ibits = |f: &CloudFile| {
+                    f.cloud.intensity.as_ref().map(|v| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>())
+                };
+                let nbits = |f: &CloudFile| {
+                    f.cloud.normals.as_ref().map(|v| v.iter().map(|n| n.map(f32::to_bits)).collect::<Vec<_>>())
+                };
+                assert_eq!(ibits(w), ibits(c), "{at}: intensity");
                 assert_eq!(w.cloud.colors, c.cloud.colors, "{at}: colours");
-                assert_eq!(w.cloud.normals, c.cloud.normals, "{at}: normals");
+                assert_eq!(nbits(w), nbits(c), "{at}: normals");
                 assert_eq!(w.cloud.sensor_origins, c.cloud.sensor_origins, "{at}: stations");
                 assert_eq!(
                     (&w.format, &w.fields, w.records),
