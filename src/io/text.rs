@@ -56,7 +56,11 @@ pub fn read_chunks(
     let pts = ext == "pts";
     let open = || -> Result<RowReader<'_, BufReader<std::fs::File>>> {
         let file = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
-        Ok(RowReader::new(path, BufReader::with_capacity(1 << 16, file), pts))
+        Ok(RowReader::new(
+            path,
+            BufReader::with_capacity(1 << 16, file),
+            pts,
+        ))
     };
     let mut rows = open()?;
     let mut block = Vec::new();

@@ -47,7 +47,7 @@ pub(crate) fn read(
     // VIEWPOINT: one station that recorded every point.
     let (ranges, stations) = match header.viewpoint {
         Some(v) => (
-            vec![0..header.points],
+            std::iter::once(0..header.points).collect(),
             vec![Station {
                 position: [v[0], v[1], v[2]],
                 world_from_sensor: world_from_sensor(v),
@@ -82,7 +82,7 @@ impl Body<'_> {
     }
 
     fn layout(&self, layout: Layout) -> Result<PointLayout> {
-        point_layout(&self.header.fields, layout).map_err(|d| self.bad(d.into()))
+        point_layout(&self.header.fields, layout).map_err(|d| self.bad(d))
     }
 
     fn open(&self) -> Result<std::io::BufReader<std::fs::File>> {
@@ -120,7 +120,11 @@ impl Body<'_> {
         Ok(())
     }
 
-    fn binary(&self, chunker: &mut RecordChunker<'_>, reserve: &mut dyn FnMut(usize)) -> Result<()> {
+    fn binary(
+        &self,
+        chunker: &mut RecordChunker<'_>,
+        reserve: &mut dyn FnMut(usize),
+    ) -> Result<()> {
         let header = self.header;
         let step = header.point_step();
         let need = u128::from(header.points) * step as u128;
@@ -163,7 +167,14 @@ impl Body<'_> {
         reader
             .read_exact(&mut words)
             .map_err(|e| Error::io(self.path, e))?;
-        let word = |k: usize| u32::from_le_bytes([words[4 * k], words[4 * k + 1], words[4 * k + 2], words[4 * k + 3]]);
+        let word = |k: usize| {
+            u32::from_le_bytes([
+                words[4 * k],
+                words[4 * k + 1],
+                words[4 * k + 2],
+                words[4 * k + 3],
+            ])
+        };
         let (compressed, uncompressed) = (word(0) as usize, word(1) as usize);
         let expected = u128::from(header.points) * header.point_step() as u128;
         if uncompressed as u128 != expected {

@@ -161,7 +161,7 @@ pub(crate) fn decode_at(
     let kept = if non_finite == 0 {
         None
     } else {
-        let kept: Vec<bool> = points.par_iter().map(|p| is_finite(p)).collect();
+        let kept: Vec<bool> = points.par_iter().map(is_finite).collect();
         retain_kept(&mut points, &kept);
         normals.iter_mut().for_each(|v| retain_kept(v, &kept));
         colors.iter_mut().for_each(|v| retain_kept(v, &kept));

@@ -216,6 +216,8 @@ impl ColumnStats {
     /// True when every value of `cols` lies in 0–1 and at least one is fractional.
     pub(super) fn unit_floats(&self, cols: &[usize]) -> bool {
         cols.iter().all(|&c| self.all_unit.get(c) == Some(&true))
-            && cols.iter().any(|&c| self.any_fraction.get(c) == Some(&true))
+            && cols
+                .iter()
+                .any(|&c| self.any_fraction.get(c) == Some(&true))
     }
 }
