@@ -2,268 +2,22 @@
 //! in chunks give exactly what the whole-file reader gives — same points,
 //! origin, attributes, stations, format, fields and record count — for chunk
 //! sizes of 1, a few non-divisors and the default, on generated files with
-//! colour, intensity, normals, NaN points and far coordinates, and on the
-//! real PCL and Stanford files; malformed files give the same errors.
+//! colour, intensity, normals, NaN points and far coordinates, and on every
+//! PLY, PCD and text file under the shared data; malformed files give the same
+//! errors, naming the file, the line and the problem.
 
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
-use std::fmt::Write as _;
+#[path = "chunked_ascii/compare.rs"]
+mod compare;
+#[path = "chunked_ascii/files.rs"]
+mod files;
+
 use std::path::{Path, PathBuf};
 
-use scan2twin::cloud::SensorOrigin;
-use scan2twin::io::{self, CloudFile, Colors};
-use scan2twin::rng::Rng;
-
-/// Chunk sizes to try: 1, non-divisors (also of the origin sample), the default.
-const CHUNKS: [usize; 5] = [1, 7, 1000, 65_549, 0];
-
-/// A point as the generators write it.
-struct Point {
-    xyz: [f64; 3],
-    normal: [f32; 3],
-    rgb: [u8; 3],
-    intensity: f32,
-}
-
-/// `n` points near `base` (NaN every 97th when `nans`), deterministic.
-fn points(n: usize, base: [f64; 3], nans: bool, seed: u64) -> Vec<Point> {
-    let mut rng = Rng::new(seed);
-    (0..n)
-        .map(|i| {
-            let mut xyz = [0, 1, 2].map(|k| base[k] + rng.range(-20.0, 20.0));
-            if nans && i % 97 == 5 {
-                xyz = [f64::NAN; 3];
-            }
-            let c = rng.range(-1.0, 1.0) as f32;
-            Point {
-                xyz: xyz.map(|v| (v * 1e4).round() / 1e4),
-                normal: [c, (1.0 - c * c).sqrt(), 0.0],
-                rgb: [rng.below(256) as u8, rng.below(256) as u8, (i % 256) as u8],
-                intensity: rng.below(4096) as f32,
-            }
-        })
-        .collect()
-}
-
-/// The chunks of `path` collected like the whole-file reader collects them,
-/// checking each chunk's size, origin and station on the way.
-fn read_in_chunks(path: &Path, chunk_points: usize) -> Result<CloudFile, String> {
-    let mut cloud = scan2twin::cloud::PointCloud::default();
-    let (mut intensity, mut colors, mut normals) = (Vec::new(), Vec::new(), Vec::new());
-    let (mut has_i, mut has_c, mut has_n) = (true, true, true);
-    let mut ranges: Vec<Option<std::ops::Range<usize>>> = Vec::new();
-    let mut first = true;
-    let limit = if chunk_points == 0 { 65_536 } else { chunk_points };
-    let info = io::read_chunks(path, chunk_points, &mut |chunk| {
-        let n = chunk.points.len();
-        assert!(n <= limit, "chunk of {n} points, asked for {limit}");
-        if first {
-            cloud.origin = chunk.origin;
-            first = false;
-        }
-        assert_eq!(chunk.origin, cloud.origin, "every chunk has the file's origin");
-        let start = cloud.points.len();
-        cloud.points.extend_from_slice(&chunk.points);
-        has_i &= chunk.intensity.as_ref().inspect(|v| intensity.extend_from_slice(v)).is_some();
-        has_n &= chunk.normals.as_ref().inspect(|v| normals.extend_from_slice(v)).is_some();
-        has_c &= match &chunk.colors {
-            Some(Colors::Rgb8(v)) => {
-                colors.extend_from_slice(v);
-                true
-            }
-            _ => false,
-        };
-        if let Some(s) = chunk.station {
-            ranges.resize(ranges.len().max(s + 1), None);
-            let r = ranges[s].get_or_insert(start..start);
-            assert_eq!(r.end, start, "a station's chunks are consecutive");
-            r.end = start + n;
-        }
-        Ok(())
-    })
-    .map_err(|e| e.to_string())?;
-    let any = !cloud.points.is_empty();
-    cloud.intensity = (has_i && any).then_some(intensity);
-    cloud.colors = (has_c && any).then_some(colors);
-    cloud.normals = (has_n && any).then_some(normals);
-    let mut cursor = 0;
-    cloud.sensor_origins = info
-        .stations
-        .iter()
-        .enumerate()
-        .map(|(k, s)| {
-            let points = ranges.get(k).cloned().flatten().unwrap_or(cursor..cursor);
-            cursor = points.end;
-            SensorOrigin {
-                position: s.position,
-                world_from_sensor: s.world_from_sensor,
-                points,
-            }
-        })
-        .collect();
-    Ok(CloudFile {
-        cloud,
-        format: info.format,
-        fields: info.fields,
-        records: info.records,
-    })
-}
-
-/// Whole-file and chunked reads of `path` agree exactly, at every chunk size.
-fn assert_same(path: &Path) -> CloudFile {
-    let whole = io::read_cloud(path).map_err(|e| e.to_string());
-    for chunk_points in CHUNKS {
-        let chunked = read_in_chunks(path, chunk_points);
-        match (&whole, &chunked) {
-            (Ok(w), Ok(c)) => {
-                let at = format!("{} at chunk size {chunk_points}", path.display());
-                // Compared as bits, so -0.0 against 0.0 would show too.
-                let bits = |f: &CloudFile| -> Vec<[u32; 3]> {
-                    f.cloud.points.iter().map(|p| p.map(f32::to_bits)).collect()
-                };
-                assert_eq!(bits(w), bits(c), "{at}: points");
-                assert_eq!(w.cloud.origin, c.cloud.origin, "{at}: origin");
-                // As bits: real files hold NaN normals, and NaN ≠ NaN.
-                let ibits = |f: &CloudFile| {
-                    f.cloud.intensity.as_ref().map(|v| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>())
-                };
-                let nbits = |f: &CloudFile| {
-                    f.cloud.normals.as_ref().map(|v| v.iter().map(|n| n.map(f32::to_bits)).collect::<Vec<_>>())
-                };
-                assert_eq!(ibits(w), ibits(c), "{at}: intensity");
-                assert_eq!(w.cloud.colors, c.cloud.colors, "{at}: colours");
-                assert_eq!(nbits(w), nbits(c), "{at}: normals");
-                assert_eq!(w.cloud.sensor_origins, c.cloud.sensor_origins, "{at}: stations");
-                assert_eq!(
-                    (&w.format, &w.fields, w.records),
-                    (&c.format, &c.fields, c.records),
-                    "{at}: file info"
-                );
-            }
-            (Err(w), Err(c)) => assert_eq!(w, c, "{}: errors differ", path.display()),
-            (w, c) => panic!(
-                "{} at chunk size {chunk_points}: whole {:?}, chunked {:?}",
-                path.display(),
-                w.as_ref().map(|f| f.cloud.len()),
-                c.as_ref().map(|f| f.cloud.len())
-            ),
-        }
-    }
-    whole.unwrap_or_else(|e| panic!("{e}"))
-}
-
-fn ascii_ply(pts: &[Point], lists: bool, late_stations: bool) -> String {
-    let n = pts.len();
-    let mut s = format!(
-        "ply\nformat ascii 1.0\ncomment generated\nelement vertex {n}\nproperty double x\n\
-         property double y\nproperty double z\nproperty float nx\nproperty float ny\nproperty float nz\n\
-         property uchar red\nproperty uchar green\nproperty uchar blue\nproperty float intensity\n"
-    );
-    if lists {
-        s.push_str("property list uchar int tags\n");
-    }
-    let stations = format!(
-        "element station 2\nproperty double x\nproperty double y\nproperty double z\n\
-         property uint first\nproperty uint count\n"
-    );
-    if !late_stations {
-        s = s.replacen("element vertex", &format!("{stations}element vertex"), 1);
-    }
-    s.push_str("element face 2\nproperty list uchar int vertex_indices\n");
-    if late_stations {
-        s.push_str(&stations);
-    }
-    s.push_str("end_header\n");
-    let station_lines = format!("1.5 2.5 3.5 0 {}\n-4 5 6 {} {}\n", n / 3, n / 3, n - n / 3);
-    if !late_stations {
-        s.push_str(&station_lines);
-    }
-    for (i, p) in pts.iter().enumerate() {
-        let [x, y, z] = p.xyz;
-        let [a, b, c] = p.normal;
-        let [r, g, bl] = p.rgb;
-        write!(s, "{x} {y} {z} {a} {b} {c} {r} {g} {bl} {}", p.intensity).unwrap();
-        if lists {
-            write!(s, " {} {}", i % 3, " 9".repeat(i % 3)).unwrap();
-        }
-        s.push('\n');
-    }
-    s.push_str("3 0 1 2\n4 0 1 2 3\n");
-    if late_stations {
-        s.push_str(&station_lines);
-    }
-    s
-}
-
-fn pcd(pts: &[Point], data: &str) -> Vec<u8> {
-    let n = pts.len();
-    let mut out = format!(
-        "# .PCD v0.7\nVERSION 0.7\nFIELDS x y z normal_x normal_y normal_z rgb intensity\n\
-         SIZE 8 8 8 4 4 4 4 4\nTYPE F F F F F F U F\nCOUNT 1 1 1 1 1 1 1 1\nWIDTH {n}\nHEIGHT 1\n\
-         VIEWPOINT 1 2 3 0.5 0.5 0.5 0.5\nPOINTS {n}\nDATA {data}\n"
-    )
-    .into_bytes();
-    let rgb = |p: &Point| u32::from_be_bytes([0, p.rgb[0], p.rgb[1], p.rgb[2]]);
-    if data == "ascii" {
-        for p in pts {
-            let [x, y, z] = p.xyz;
-            let [a, b, c] = p.normal;
-            let line = format!("{x} {y} {z} {a} {b} {c} {} {}\n", rgb(p), p.intensity);
-            out.extend_from_slice(line.as_bytes());
-        }
-        return out;
-    }
-    // Field-major for binary_compressed, interleaved for binary.
-    let fields: [&dyn Fn(&Point) -> Vec<u8>; 8] = [
-        &|p| p.xyz[0].to_le_bytes().to_vec(),
-        &|p| p.xyz[1].to_le_bytes().to_vec(),
-        &|p| p.xyz[2].to_le_bytes().to_vec(),
-        &|p| p.normal[0].to_le_bytes().to_vec(),
-        &|p| p.normal[1].to_le_bytes().to_vec(),
-        &|p| p.normal[2].to_le_bytes().to_vec(),
-        &|p| rgb(p).to_le_bytes().to_vec(),
-        &|p| p.intensity.to_le_bytes().to_vec(),
-    ];
-    if data == "binary" {
-        for p in pts {
-            fields.iter().for_each(|f| out.extend(f(p)));
-        }
-        return out;
-    }
-    let soa: Vec<u8> = fields.iter().flat_map(|f| pts.iter().flat_map(f)).collect();
-    // Valid LZF of literal runs only (32 bytes at most each).
-    let lzf: Vec<u8> = soa
-        .chunks(32)
-        .flat_map(|c| std::iter::once((c.len() - 1) as u8).chain(c.iter().copied()))
-        .collect();
-    out.extend((lzf.len() as u32).to_le_bytes());
-    out.extend((soa.len() as u32).to_le_bytes());
-    out.extend(lzf);
-    out
-}
-
-/// Text rows: `x y z` then what `columns` asks for, with comments and blanks.
-fn text(pts: &[Point], header: Option<&str>, columns: fn(&Point) -> String) -> String {
-    let mut s = String::from("# generated\n\n");
-    if let Some(h) = header {
-        s.push_str(h);
-        s.push('\n');
-    }
-    for (i, p) in pts.iter().enumerate() {
-        let [x, y, z] = p.xyz;
-        writeln!(s, "{x} {y} {z} {}", columns(p)).unwrap();
-        if i % 500 == 3 {
-            s.push_str("// a comment between rows\n\r\n");
-        }
-    }
-    s
-}
-
-fn write(dir: &Path, name: &str, bytes: impl AsRef<[u8]>) -> PathBuf {
-    let path = dir.join(name);
-    std::fs::write(&path, bytes).unwrap();
-    path
-}
+use compare::{agree, assert_same, read_in_chunks, CHUNKS};
+use files::{ascii_ply, pcd, points, text, write, Point};
+use scan2twin::io;
 
 #[test]
 fn ascii_ply_in_chunks_is_the_whole_file_read() {
@@ -281,9 +35,14 @@ fn ascii_ply_in_chunks_is_the_whole_file_read() {
         assert_eq!(f.cloud.len(), finite.len());
         let w = f.cloud.world(finite.len() - 1);
         let last = finite[finite.len() - 1].xyz;
-        assert!((0..3).all(|k| (w[k] - last[k]).abs() < 1e-3), "{w:?} vs {last:?}");
+        assert!(
+            (0..3).all(|k| (w[k] - last[k]).abs() < 1e-3),
+            "{w:?} vs {last:?}"
+        );
         assert_eq!(f.cloud.sensor_origins.len(), 2);
-        assert!(f.cloud.colors.is_some() && f.cloud.normals.is_some() && f.cloud.intensity.is_some());
+        assert!(
+            f.cloud.colors.is_some() && f.cloud.normals.is_some() && f.cloud.intensity.is_some()
+        );
     }
 }
 
@@ -318,20 +77,33 @@ fn text_in_chunks_is_the_whole_file_read() {
         ("rgbi.xyz", &pts, None, rgbi),
         ("normals.txt", &pts, None, normals),
         ("nine.asc", &far, None, nine),
-        ("named.csv", &far, Some("X;Y;Z;Red;Green;Blue;Intensity"), rgbi),
+        (
+            "named.csv",
+            &far,
+            Some("X;Y;Z;Red;Green;Blue;Intensity"),
+            rgbi,
+        ),
         ("plain.xyz", &far, None, |_| String::new()),
-        ("scan.pts", &far, Some("3001"), |p| format!("{} 1 2 3", p.intensity)),
+        ("scan.pts", &far, Some("3001"), |p| {
+            format!("{} 1 2 3", p.intensity)
+        }),
     ];
     for (name, pts, header, columns) in cases {
         let path = write(dir.path(), name, text(pts, header, columns));
         let estimate = io::chunks::expected_points(&path).unwrap();
         let n = pts.len() as f64;
-        assert!((estimate as f64 - n).abs() < 0.1 * n, "{name}: estimate {estimate} for {n}");
+        assert!(
+            (estimate as f64 - n).abs() < 0.1 * n,
+            "{name}: estimate {estimate} for {n}"
+        );
         let f = assert_same(&path);
         assert_eq!(f.records, pts.len() as u64, "{name}");
     }
     let f = io::read_cloud(&dir.path().join("rgbi.xyz")).unwrap();
-    assert_eq!(f.fields, ["x", "y", "z", "red", "green", "blue", "intensity"]);
+    assert_eq!(
+        f.fields,
+        ["x", "y", "z", "red", "green", "blue", "intensity"]
+    );
     let nine = io::read_cloud(&dir.path().join("nine.asc")).unwrap();
     assert!(nine.cloud.colors.is_some() && nine.cloud.normals.is_some());
     let pts_file = io::read_cloud(&dir.path().join("scan.pts")).unwrap();
@@ -348,35 +120,90 @@ fn a_colour_column_that_leaves_0_to_255_late_in_the_file_is_still_seen() {
     // makes the three columns normals, not colour, in chunks as in the whole file.
     let dir = tempfile::tempdir().unwrap();
     let pts = points(70_001, [0.0; 3], false, 6);
-    let mut rows = text(&pts, None, |p| format!("{} {} {}", p.rgb[0], p.rgb[1], p.rgb[2]));
+    let mut rows = text(&pts, None, |p| {
+        format!("{} {} {}", p.rgb[0], p.rgb[1], p.rgb[2])
+    });
     rows.push_str("1 2 3 300 0 0\n");
     let path = write(dir.path(), "late.xyz", rows);
     let f = assert_same(&path);
     assert!(f.cloud.colors.is_none() && f.cloud.normals.is_some());
 }
 
-#[test]
-fn real_ascii_and_compressed_files_read_the_same_in_chunks() {
-    let data = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/data/scans");
-    let files = [
-        "pcl/bun0.pcd",
-        "pcl/sac_plane_test.pcd",
-        "pcl/lamppost.pcd",
-        "pcl/milk_color.pcd",
-        "pcl/office1.pcd",
-        "pcl/table_scene_mug_stereo_textured.pcd",
-        "stanford_bunny/bun000.ply",
-        "stanford_bunny/bun_zipper_res2.ply",
-    ];
-    let present: Vec<PathBuf> = files.iter().map(|f| data.join(f)).filter(|p| p.exists()).collect();
-    assert!(!present.is_empty() || !data.exists(), "no listed file found under {}", data.display());
-    for path in present {
-        let f = assert_same(&path);
-        assert!(f.cloud.len() > 0, "{}", path.display());
-        if path.extension().is_some_and(|e| e == "pcd") {
-            assert_eq!(io::chunks::expected_points(&path), Some(f.records));
+/// Every file under `dir` (recursively) whose extension is one of `exts`.
+fn files_under(dir: &Path, exts: &[&str]) -> Vec<PathBuf> {
+    let mut found = Vec::new();
+    let mut todo = vec![dir.to_path_buf()];
+    while let Some(d) = todo.pop() {
+        let Ok(entries) = std::fs::read_dir(&d) else {
+            continue;
+        };
+        for path in entries.map(|e| e.unwrap().path()) {
+            if path.is_dir() {
+                todo.push(path);
+            } else if path
+                .extension()
+                .and_then(|e| e.to_str())
+                .is_some_and(|e| exts.contains(&e.to_ascii_lowercase().as_str()))
+            {
+                found.push(path);
+            }
         }
     }
+    found.sort();
+    found
+}
+
+#[test]
+fn every_real_ply_pcd_and_text_file_reads_the_same_in_chunks() {
+    let data = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/data/scans");
+    if !data.exists() {
+        eprintln!("{} missing: no real files to read", data.display());
+        return;
+    }
+    // Point clouds: every one must read, whole and in chunks alike.
+    let clouds = files_under(&data, &["ply", "pcd"]);
+    assert!(
+        clouds.len() >= 20,
+        "only {} PLY/PCD files under {}",
+        clouds.len(),
+        data.display()
+    );
+    for path in &clouds {
+        let f = assert_same(path);
+        assert!(f.cloud.len() > 0, "{}", path.display());
+        if path.extension().is_some_and(|e| e == "pcd") {
+            assert_eq!(io::chunks::expected_points(path), Some(f.records));
+        }
+    }
+    // Text files (READMEs, a 4 × 4 transform): whatever the whole-file reader
+    // makes of them, the chunked one makes the same, error or cloud.
+    let texts = files_under(&data, &["txt", "xyz", "csv", "asc", "pts"]);
+    assert!(!texts.is_empty(), "no text file under {}", data.display());
+    let as_clouds = texts.iter().filter(|p| agree(p).is_ok()).count();
+    eprintln!(
+        "{} PLY/PCD files and {} text files ({as_clouds} read as clouds) agree at chunk sizes {CHUNKS:?}",
+        clouds.len(),
+        texts.len()
+    );
+}
+
+/// `text` with line `line_no` (1-based) replaced by `edit` of it.
+fn edit_line(text: &str, line_no: usize, edit: impl Fn(&str) -> String) -> String {
+    let mut lines: Vec<String> = text.lines().map(str::to_string).collect();
+    lines[line_no - 1] = edit(&lines[line_no - 1]);
+    lines.join("\n") + "\n"
+}
+
+/// The line of `text` (1-based) that starts with `prefix`.
+fn line_starting(text: &str, prefix: &str) -> usize {
+    1 + text.lines().position(|l| l.starts_with(prefix)).unwrap()
+}
+
+/// `line` with its second value replaced by `value`.
+fn second_value(line: &str, value: &str) -> String {
+    let mut v: Vec<&str> = line.split(' ').collect();
+    v[1] = value;
+    v.join(" ")
 }
 
 #[test]
@@ -387,35 +214,143 @@ fn malformed_files_fail_the_same_way_in_chunks() {
     let pcd_ascii = String::from_utf8(pcd(&pts, "ascii")).unwrap();
     let pcd_binary = pcd(&pts, "binary");
     let xyz = text(&pts, None, |p| format!("{}", p.intensity));
-    let cases: Vec<(&str, Vec<u8>, &str)> = vec![
-        ("bad_value.ply", ply.replacen("\n1.5 2.5", "\n1.5 oops", 1).into_bytes(), "line"),
-        ("short.ply", ply[..ply.len() - 40].as_bytes().to_vec(), "file ends"),
-        ("face_index.ply", ply.replace("3 0 1 2\n", "3 0 1 999\n").into_bytes(), "out of range"),
-        ("station_range.ply", ply.replacen("-4 5 6 66 134", "-4 5 6 66 135", 1).into_bytes(), "station 1"),
-        ("no_header_end.ply", b"ply\nformat ascii 1.0\nelement vertex 1\n".to_vec(), "end_header"),
-        ("bad_value.pcd", bad_first_row(&pcd_ascii).into_bytes(), "line 12"),
-        ("short_ascii.pcd", pcd_ascii[..pcd_ascii.len() - 30].as_bytes().to_vec(), "file ends at point"),
-        ("short_binary.pcd", pcd_binary[..pcd_binary.len() - 3].to_vec(), "only"),
-        ("bad_data.pcd", pcd_ascii.replace("DATA ascii", "DATA zip").into_bytes(), "unknown DATA"),
-        ("ragged.xyz", format!("{xyz}1 2\n").into_bytes(), "expected 4 values"),
-        ("not_a_number.xyz", format!("{xyz}1 2 x 4\n").into_bytes(), "column 3"),
-        ("comments_only.xyz", b"# nothing\n\n".to_vec(), "no data rows"),
-        ("one_long_line.xyz", vec![b'7'; (1 << 20) + 10], "longer than"),
+    // Vertex 100 of the PLY: after the header and the two station lines.
+    let ply_v100 = line_starting(&ply, "end_header") + 3 + 100;
+    // Point 100 of the PCD: after its 11 header lines.
+    let pcd_p100 = 12 + 100;
+    let xyz_rows = xyz.lines().count();
+    let cases: Vec<(&str, Vec<u8>, Vec<String>)> = vec![
+        (
+            "bad_value.ply",
+            edit_line(&ply, ply_v100, |l| second_value(l, "2.5e")).into_bytes(),
+            vec![
+                format!("line {ply_v100}:"),
+                "'vertex' record 100 property 'y'".into(),
+                "'2.5e' is not a valid".into(),
+            ],
+        ),
+        (
+            "bad_station.ply",
+            ply.replacen("\n1.5 2.5", "\n1.5 oops", 1).into_bytes(),
+            vec![format!("line {}:", ply_v100 - 102), "'oops' is not".into()],
+        ),
+        (
+            "short.ply",
+            ply[..ply.len() - 40].as_bytes().to_vec(),
+            vec!["file ends in element".into()],
+        ),
+        (
+            "short_in_vertices.ply",
+            ply.lines()
+                .take(ply_v100)
+                .collect::<Vec<_>>()
+                .join("\n")
+                .into_bytes(),
+            vec![
+                format!("line {ply_v100}:"),
+                "file ends in element 'vertex' record 101 of 200".into(),
+            ],
+        ),
+        (
+            "face_index.ply",
+            ply.replace("3 0 1 2\n", "3 0 1 999\n").into_bytes(),
+            vec!["out of range".into()],
+        ),
+        (
+            "station_range.ply",
+            ply.replacen("-4 5 6 66 134", "-4 5 6 66 135", 1)
+                .into_bytes(),
+            vec!["station 1".into()],
+        ),
+        (
+            "no_header_end.ply",
+            b"ply\nformat ascii 1.0\nelement vertex 1\n".to_vec(),
+            vec!["end_header".into()],
+        ),
+        (
+            "bad_value.pcd",
+            edit_line(&pcd_ascii, 12, |l| format!("x{l}")).into_bytes(),
+            vec![
+                "line 12:".into(),
+                "point 0 field 'x'".into(),
+                "is not a valid".into(),
+            ],
+        ),
+        (
+            "bad_value_later.pcd",
+            edit_line(&pcd_ascii, pcd_p100, |l| second_value(l, "--1")).into_bytes(),
+            vec![
+                format!("line {pcd_p100}:"),
+                "point 100 field 'y'".into(),
+                "'--1'".into(),
+            ],
+        ),
+        (
+            "short_ascii.pcd",
+            pcd_ascii[..pcd_ascii.len() - 30].as_bytes().to_vec(),
+            vec![
+                format!("line {}:", 11 + 200),
+                "file ends at point 199 of 200 (POINTS)".into(),
+            ],
+        ),
+        (
+            "short_binary.pcd",
+            pcd_binary[..pcd_binary.len() - 3].to_vec(),
+            vec!["only".into()],
+        ),
+        (
+            "bad_data.pcd",
+            pcd_ascii.replace("DATA ascii", "DATA zip").into_bytes(),
+            vec!["unknown DATA".into()],
+        ),
+        (
+            "ragged.xyz",
+            format!("{xyz}1 2\n").into_bytes(),
+            vec![
+                format!("line {}:", xyz_rows + 1),
+                "expected 4 values, found 2".into(),
+            ],
+        ),
+        (
+            "cut_row.xyz",
+            format!("{xyz}1.5 2.5 3.5").into_bytes(),
+            vec![
+                format!("line {}:", xyz_rows + 1),
+                "expected 4 values, found 3".into(),
+            ],
+        ),
+        (
+            "not_a_number.xyz",
+            format!("{xyz}1 2 x 4\n").into_bytes(),
+            vec![
+                format!("line {} column 3:", xyz_rows + 1),
+                "'x' is not a number".into(),
+            ],
+        ),
+        (
+            "comments_only.xyz",
+            b"# nothing\n\n".to_vec(),
+            vec!["no data rows".into()],
+        ),
+        (
+            "one_long_line.xyz",
+            vec![b'7'; (1 << 20) + 10],
+            vec!["line 1 is longer than".into()],
+        ),
     ];
     for (name, bytes, expect) in cases {
         let path = write(dir.path(), name, bytes);
         let whole = io::read_cloud(&path).expect_err(name).to_string();
-        assert!(whole.contains(expect) && whole.contains(name), "{name}: {whole}");
+        assert!(
+            whole.starts_with(&path.display().to_string()),
+            "{name}: {whole}"
+        );
+        for e in &expect {
+            assert!(whole.contains(e.as_str()), "{name}: '{e}' not in: {whole}");
+        }
         for chunk_points in CHUNKS {
             let chunked = read_in_chunks(&path, chunk_points).expect_err(name);
             assert_eq!(whole, chunked, "{name} at chunk size {chunk_points}");
         }
     }
-}
-
-/// The PCD text with its first data row (line 12) starting with a non-number.
-fn bad_first_row(pcd: &str) -> String {
-    let mut lines: Vec<String> = pcd.lines().map(str::to_string).collect();
-    lines[11] = format!("x{}", lines[11]);
-    lines.join("\n") + "\n"
 }
