@@ -65,6 +65,9 @@ fn pcd_in_chunks_is_the_whole_file_read() {
     }
 }
 
+/// A text file case: name, points, header line, extra columns.
+type TextCase<'a> = (&'a str, &'a [Point], Option<&'a str>, fn(&Point) -> String);
+
 #[test]
 fn text_in_chunks_is_the_whole_file_read() {
     let dir = tempfile::tempdir().unwrap();
@@ -73,7 +76,7 @@ fn text_in_chunks_is_the_whole_file_read() {
     let rgbi = |p: &Point| format!("{} {} {} {}", p.rgb[0], p.rgb[1], p.rgb[2], p.intensity);
     let normals = |p: &Point| format!("{} {} {}", p.normal[0], p.normal[1], p.normal[2]);
     let nine = |p: &Point| format!("{} {} {} {}", p.rgb[0], p.rgb[1], p.rgb[2], normals_of(p));
-    let cases: [(&str, &[Point], Option<&str>, fn(&Point) -> String); 6] = [
+    let cases: [TextCase; 6] = [
         ("rgbi.xyz", &pts, None, rgbi),
         ("normals.txt", &pts, None, normals),
         ("nine.asc", &far, None, nine),
@@ -170,7 +173,7 @@ fn every_real_ply_pcd_and_text_file_reads_the_same_in_chunks() {
     );
     for path in &clouds {
         let f = assert_same(path);
-        assert!(f.cloud.len() > 0, "{}", path.display());
+        assert!(!f.cloud.is_empty(), "{}", path.display());
         if path.extension().is_some_and(|e| e == "pcd") {
             assert_eq!(io::chunks::expected_points(path), Some(f.records));
         }
@@ -236,7 +239,7 @@ fn malformed_files_fail_the_same_way_in_chunks() {
         ),
         (
             "short.ply",
-            ply[..ply.len() - 40].as_bytes().to_vec(),
+            ply.as_bytes()[..ply.len() - 40].to_vec(),
             vec!["file ends in element".into()],
         ),
         (
@@ -287,7 +290,7 @@ fn malformed_files_fail_the_same_way_in_chunks() {
         ),
         (
             "short_ascii.pcd",
-            pcd_ascii[..pcd_ascii.len() - 30].as_bytes().to_vec(),
+            pcd_ascii.as_bytes()[..pcd_ascii.len() - 30].to_vec(),
             vec![
                 format!("line {}:", 11 + 200),
                 "file ends at point 199 of 200 (POINTS)".into(),

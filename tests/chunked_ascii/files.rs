@@ -49,9 +49,9 @@ pub fn ascii_ply(pts: &[Point], lists: bool, late_stations: bool) -> String {
     if lists {
         s.push_str("property list uchar int tags\n");
     }
-    let stations = format!(
+    let stations = String::from(
         "element station 2\nproperty double x\nproperty double y\nproperty double z\n\
-         property uint first\nproperty uint count\n"
+         property uint first\nproperty uint count\n",
     );
     if !late_stations {
         s = s.replacen("element vertex", &format!("{stations}element vertex"), 1);
@@ -82,6 +82,9 @@ pub fn ascii_ply(pts: &[Point], lists: bool, late_stations: bool) -> String {
     s
 }
 
+/// One field of a point as PCD bytes.
+type FieldBytes<'a> = dyn Fn(&Point) -> Vec<u8> + 'a;
+
 /// A PCD 0.7 of `pts` (x y z as doubles, normals, packed rgb, intensity) with
 /// DATA `data`: ascii, binary or binary_compressed.
 pub fn pcd(pts: &[Point], data: &str) -> Vec<u8> {
@@ -103,7 +106,7 @@ pub fn pcd(pts: &[Point], data: &str) -> Vec<u8> {
         return out;
     }
     // Field-major for binary_compressed, interleaved for binary.
-    let fields: [&dyn Fn(&Point) -> Vec<u8>; 8] = [
+    let fields: [&FieldBytes<'_>; 8] = [
         &|p| p.xyz[0].to_le_bytes().to_vec(),
         &|p| p.xyz[1].to_le_bytes().to_vec(),
         &|p| p.xyz[2].to_le_bytes().to_vec(),
