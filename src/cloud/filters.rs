@@ -11,6 +11,22 @@ use rayon::prelude::*;
 use super::kdtree::KdTree;
 use super::voxel::{cell_of, KeyMap};
 
+/// The 27 cells about a point's cell, its own first.
+const NEIGHBOUR_CELLS: [[i64; 3]; 27] = {
+    let mut out = [[0i64; 3]; 27];
+    let mut k = 1;
+    let mut n = 0;
+    while n < 27 {
+        let d = [n as i64 % 3 - 1, (n as i64 / 3) % 3 - 1, n as i64 / 9 - 1];
+        if !(d[0] == 0 && d[1] == 0 && d[2] == 0) {
+            out[k] = d;
+            k += 1;
+        }
+        n += 1;
+    }
+    out
+};
+
 /// Which points have at least `min_neighbours` other points within `radius_m`
 /// (distance ≤ radius, squared in `f32`; stray returns and isolated noise do
 /// not). Non-finite points have none. Parallel; deterministic.
@@ -50,24 +66,22 @@ pub fn has_neighbours(points: &[[f32; 3]], radius_m: f32, min_neighbours: usize)
             }
             let c = cell_of(p, radius_m, 0.0);
             let mut found = 0usize;
-            for dz in -1..=1 {
-                for dy in -1..=1 {
-                    for dx in -1..=1 {
-                        let Some(&(s, e)) = ranges.get(&[c[0] + dx, c[1] + dy, c[2] + dz]) else {
-                            continue;
-                        };
-                        for &(_, j) in &order[s as usize..e as usize] {
-                            if j as usize == i {
-                                continue;
-                            }
-                            let q = &points[j as usize];
-                            let d = [p[0] - q[0], p[1] - q[1], p[2] - q[2]];
-                            if d[0] * d[0] + d[1] * d[1] + d[2] * d[2] <= r2 {
-                                found += 1;
-                                if found >= min_neighbours {
-                                    return true;
-                                }
-                            }
+            // The point's own cell first: on a dense surface it alone holds
+            // enough neighbours, and the count stops there.
+            for [dx, dy, dz] in NEIGHBOUR_CELLS {
+                let Some(&(s, e)) = ranges.get(&[c[0] + dx, c[1] + dy, c[2] + dz]) else {
+                    continue;
+                };
+                for &(_, j) in &order[s as usize..e as usize] {
+                    if j as usize == i {
+                        continue;
+                    }
+                    let q = &points[j as usize];
+                    let d = [p[0] - q[0], p[1] - q[1], p[2] - q[2]];
+                    if d[0] * d[0] + d[1] * d[1] + d[2] * d[2] <= r2 {
+                        found += 1;
+                        if found >= min_neighbours {
+                            return true;
                         }
                     }
                 }

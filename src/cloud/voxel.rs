@@ -87,7 +87,22 @@ pub(crate) type KeyMap<V> = HashMap<[i64; 3], V, BuildHasherDefault<KeyHasher>>;
 pub(crate) fn cell_of(p: &[f32; 3], voxel_m: f32, offset_voxels: f32) -> [i64; 3] {
     let inv = 1.0 / voxel_m as f64;
     let off = offset_voxels as f64;
-    [0, 1, 2].map(|a| (p[a] as f64 * inv + off).floor() as i64)
+    [0, 1, 2].map(|a| floor_i64(p[a] as f64 * inv + off))
+}
+
+/// `x.floor() as i64`, bit for bit (saturating, NaN to 0), without the libm
+/// call that `floor` becomes on x86-64 without SSE4.1: the grids of the
+/// segmentation and the voxel filters take it for every point of a scan.
+#[inline]
+pub(crate) fn floor_i64(x: f64) -> i64 {
+    let t = x as i64;
+    // `t` is `x` truncated (exactly representable: |x| < 2⁵² or x is integral);
+    // below zero a fraction truncates upwards.
+    if (t as f64) > x {
+        t.saturating_sub(1)
+    } else {
+        t
+    }
 }
 
 /// Centroid per occupied voxel. A non-positive or non-finite `voxel_m` returns the
@@ -238,6 +253,39 @@ mod tests {
         let n = d.normals.unwrap();
         assert!((n[0][2].abs() - 1.0).abs() < 1e-6);
         assert_eq!(n[1], [1.0, 0.0, 0.0]);
+    }
+
+    #[test]
+    fn floor_i64_is_floor_as_i64() {
+        let mut rng = crate::rng::Rng::new(9);
+        let mut xs: Vec<f64> = vec![
+            0.0,
+            -0.0,
+            0.5,
+            -0.5,
+            1.0,
+            -1.0,
+            -1.0 - f64::EPSILON,
+            1e-300,
+            -1e-300,
+            4503599627370495.5,
+            -4503599627370495.5,
+            9.3e18,
+            -9.3e18,
+            -9.223372036854775808e18,
+            1e300,
+            -1e300,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::NAN,
+            f64::MAX,
+            f64::MIN,
+        ];
+        xs.extend((0..10_000).map(|_| rng.range(-1e4, 1e4)));
+        xs.extend((0..1000).map(|k| k as f64 * 0.1 - 50.0));
+        for x in xs {
+            assert_eq!(floor_i64(x), x.floor() as i64, "{x:e}");
+        }
     }
 
     #[test]

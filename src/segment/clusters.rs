@@ -6,6 +6,8 @@
 //! when the floor between them was never seen (the gap is a shadow); when the
 //! scan saw floor between them they are two machines, however close.
 
+use crate::cloud::voxel::floor_i64;
+
 /// A dense 2-D grid over the xy bounds of the object points.
 pub struct Grid {
     pub min: [f64; 2],
@@ -27,9 +29,9 @@ impl Grid {
     }
 
     pub fn index(&self, x: f64, y: f64) -> Option<usize> {
-        let i = ((x - self.min[0]) / self.cell_m).floor();
-        let j = ((y - self.min[1]) / self.cell_m).floor();
-        if i < 0.0 || j < 0.0 || i >= self.nx as f64 || j >= self.ny as f64 {
+        let i = floor_i64((x - self.min[0]) / self.cell_m);
+        let j = floor_i64((y - self.min[1]) / self.cell_m);
+        if i < 0 || j < 0 || i >= self.nx as i64 || j >= self.ny as i64 {
             return None;
         }
         Some(j as usize * self.nx + i as usize)

@@ -1,73 +1,92 @@
 //! A fast grid for the segmentation's per-point floor and ceiling passes:
-//! [`CellExtremes`], the lowest or highest z per coarse floor cell in a dense
-//! array instead of a `BTreeMap` probed twice per point. (The stray test runs
-//! on [`crate::cloud::filters::has_neighbours`]' hash grid.)
+//! [`CellExtremes`], the lowest and highest z per coarse floor cell in dense
+//! arrays instead of a `BTreeMap` probed twice per point. Each point's cell is
+//! found once (in parallel) and serves both the floor's and the ceiling's
+//! band. (The stray test runs on [`crate::cloud::filters::has_neighbours`]'
+//! hash grid.)
 
-/// The lowest (or highest) z per floor cell of `cell_m`, in a dense array
-/// over the points' footprint; `None` when that array would be too large.
+use rayon::prelude::*;
+
+use crate::cloud::voxel::floor_i64;
+
+/// The lowest and highest z per floor cell of `cell_m`, in dense arrays over
+/// the points' footprint, and every point's cell.
 pub struct CellExtremes {
-    i0: i64,
-    j0: i64,
-    nx: usize,
-    ny: usize,
-    cell_m: f64,
-    z: Vec<f32>,
+    /// Per point, the index of its cell.
+    cell: Vec<u32>,
+    low: Vec<f32>,
+    high: Vec<f32>,
 }
 
 /// Cells of the dense array at most (a 2 km square at 0.5 m).
 const MAX_CELLS: usize = 16 << 20;
 
+/// Points per parallel chunk of the bounds pass.
+const CHUNK: usize = 1 << 15;
+
 impl CellExtremes {
-    pub fn new(points: &[[f32; 3]], cell_m: f64, lowest: bool) -> Option<CellExtremes> {
-        let key = |v: f32| (v as f64 / cell_m).floor() as i64;
-        let (mut lo, mut hi) = ([i64::MAX; 2], [i64::MIN; 2]);
-        for p in points {
-            for a in 0..2 {
-                let k = key(p[a]);
-                lo[a] = lo[a].min(k);
-                hi[a] = hi[a].max(k);
-            }
-        }
+    /// `None` when there are no points or the arrays would be too large.
+    pub fn new(points: &[[f32; 3]], cell_m: f64) -> Option<CellExtremes> {
         if points.is_empty() {
             return None;
         }
+        let key = |v: f32| floor_i64(v as f64 / cell_m);
+        let (lo, hi) = points
+            .par_chunks(CHUNK)
+            .map(|chunk| {
+                let (mut lo, mut hi) = ([i64::MAX; 2], [i64::MIN; 2]);
+                for p in chunk {
+                    for a in 0..2 {
+                        let k = key(p[a]);
+                        lo[a] = lo[a].min(k);
+                        hi[a] = hi[a].max(k);
+                    }
+                }
+                (lo, hi)
+            })
+            .reduce(
+                || ([i64::MAX; 2], [i64::MIN; 2]),
+                |a, b| {
+                    (
+                        [a.0[0].min(b.0[0]), a.0[1].min(b.0[1])],
+                        [a.1[0].max(b.1[0]), a.1[1].max(b.1[1])],
+                    )
+                },
+            );
         let nx = usize::try_from(hi[0].checked_sub(lo[0])?.checked_add(1)?).ok()?;
         let ny = usize::try_from(hi[1].checked_sub(lo[1])?.checked_add(1)?).ok()?;
         if nx.checked_mul(ny)? > MAX_CELLS {
             return None;
         }
-        let init = if lowest {
-            f32::INFINITY
-        } else {
-            f32::NEG_INFINITY
+        let index = |p: &[f32; 3]| -> u32 {
+            let i = key(p[0]).saturating_sub(lo[0]);
+            let j = key(p[1]).saturating_sub(lo[1]);
+            ((i.clamp(0, nx as i64 - 1) as usize) * ny + j.clamp(0, ny as i64 - 1) as usize) as u32
         };
-        let mut grid = CellExtremes {
-            i0: lo[0],
-            j0: lo[1],
-            nx,
-            ny,
-            cell_m,
-            z: vec![init; nx * ny],
-        };
-        for p in points {
-            let c = grid.index(p);
-            let e = &mut grid.z[c];
-            if (lowest && p[2] < *e) || (!lowest && p[2] > *e) {
-                *e = p[2];
+        let cell: Vec<u32> = points.par_iter().map(index).collect();
+        let mut low = vec![f32::INFINITY; nx * ny];
+        let mut high = vec![f32::NEG_INFINITY; nx * ny];
+        for (p, &c) in points.iter().zip(&cell) {
+            let c = c as usize;
+            if p[2] < low[c] {
+                low[c] = p[2];
+            }
+            if p[2] > high[c] {
+                high[c] = p[2];
             }
         }
-        Some(grid)
+        Some(CellExtremes { cell, low, high })
     }
 
-    fn index(&self, p: &[f32; 3]) -> usize {
-        let i = (p[0] as f64 / self.cell_m).floor() as i64 - self.i0;
-        let j = (p[1] as f64 / self.cell_m).floor() as i64 - self.j0;
-        (i.clamp(0, self.nx as i64 - 1) as usize) * self.ny
-            + j.clamp(0, self.ny as i64 - 1) as usize
-    }
-
-    /// The extreme z of `p`'s cell.
-    pub fn at(&self, p: &[f32; 3]) -> f32 {
-        self.z[self.index(p)]
+    /// Indices (ascending) of the points within `band_m` of their cell's lowest
+    /// (or highest) z.
+    pub fn band(&self, points: &[[f32; 3]], band_m: f64, lowest: bool) -> Vec<usize> {
+        let extreme = if lowest { &self.low } else { &self.high };
+        (0..points.len().min(self.cell.len()))
+            .into_par_iter()
+            .filter(|&i| {
+                (points[i][2] - extreme[self.cell[i] as usize]).abs() as f64 <= band_m
+            })
+            .collect()
     }
 }

@@ -1,8 +1,15 @@
 //! The cluster bookkeeping of [`super::segment`]: joining components that
 //! almost touch, cells inside outlines, columns out, outlines of components.
 
+use std::collections::{HashMap, HashSet};
+use std::hash::BuildHasherDefault;
+
 use super::clusters::{self, Grid, Merges};
 use super::{SegmentParams, Structure, LABEL_STRUCTURE};
+use crate::cloud::voxel::{floor_i64, KeyHasher};
+
+type CellMap<V> = HashMap<(i64, i64), V, BuildHasherDefault<KeyHasher>>;
+type CellSet = HashSet<(i64, i64), BuildHasherDefault<KeyHasher>>;
 
 /// Joins components with cells whose centres lie within `radius_cells` of each other.
 pub(super) fn join_near(label: &[u32], grid: &Grid, radius_cells: f64, merges: &mut Merges) {
@@ -68,21 +75,17 @@ pub(super) fn drop_column_cells(
         return 0;
     }
     let cell = params.column_cell_m;
-    let key = |p: &[f32; 3]| {
-        (
-            (p[0] as f64 / cell).floor() as i64,
-            (p[1] as f64 / cell).floor() as i64,
-        )
-    };
-    let mut span: std::collections::HashMap<(i64, i64), (f32, f32)> =
-        std::collections::HashMap::new();
+    let key = |p: &[f32; 3]| (floor_i64(p[0] as f64 / cell), floor_i64(p[1] as f64 / cell));
+    // Keyed with the voxel filters' fast hasher rather than SipHash: it runs
+    // once per object point. Nothing is written out in the maps' order.
+    let mut span: CellMap<(f32, f32)> = CellMap::default();
     for &i in object.iter() {
         let p = &pts[i];
         let e = span.entry(key(p)).or_insert((p[2], p[2]));
         e.0 = e.0.min(p[2]);
         e.1 = e.1.max(p[2]);
     }
-    let mut column: std::collections::HashSet<(i64, i64)> = std::collections::HashSet::new();
+    let mut column: CellSet = CellSet::default();
     for (&(i, j), &(lo, hi)) in &span {
         let (x, y) = ((i as f64 + 0.5) * cell, (j as f64 + 0.5) * cell);
         let room = structure.ceiling_z(x, y) - structure.floor_z(x, y);

@@ -17,6 +17,7 @@ mod params;
 pub mod planes;
 pub mod structure;
 
+use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use crate::cloud::{Aabb, PointCloud};
@@ -136,29 +137,7 @@ pub fn segment(cloud: &PointCloud, params: &SegmentParams) -> Segmentation {
     }
 
     // Classify: floor, ceiling, walls are structure; the rest are object points.
-    let mut object = Vec::new();
-    let mut floor_pts = Vec::new();
-    for (i, p) in pts.iter().enumerate() {
-        let (x, y, z) = (p[0] as f64, p[1] as f64, p[2] as f64);
-        let fz = structure.floor_z(x, y);
-        if z <= fz + params.floor_margin_m {
-            if z >= fz - 3.0 * params.floor_margin_m {
-                floor_pts.push(i);
-            }
-            continue;
-        }
-        if z >= structure.ceiling_z(x, y) - params.floor_margin_m {
-            continue;
-        }
-        if structure
-            .walls
-            .iter()
-            .any(|w| w.distance(*p).abs() <= params.wall_margin_m)
-        {
-            continue;
-        }
-        object.push(i);
-    }
+    let (mut object, floor_pts) = structure::classify(pts, &structure, params);
     // Stray returns hang in the air above machines and would stretch their boxes.
     let object_pts: Vec<[f32; 3]> = object.iter().map(|&i| pts[i]).collect();
     lap("classified");
@@ -208,7 +187,7 @@ pub fn segment(cloud: &PointCloud, params: &SegmentParams) -> Segmentation {
     let grid = Grid::new(lo, hi, cell_m);
     let mut occupied = vec![false; grid.nx * grid.ny];
     let cell_of: Vec<usize> = object
-        .iter()
+        .par_iter()
         .map(|&i| grid.index(pts[i][0] as f64, pts[i][1] as f64).unwrap_or(0))
         .collect();
     for &c in &cell_of {

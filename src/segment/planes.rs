@@ -83,7 +83,7 @@ pub fn best_plane(
     // scored in parallel; the best is the one with most inliers, the earliest
     // on ties, exactly as a sequential loop keeping the first strict maximum.
     use rayon::prelude::*;
-    let gathered: Vec<[f32; 3]> = candidates.iter().map(|&i| points[i]).collect();
+    let gathered = Columns::gather(points, candidates);
     let best = (0..iterations)
         .into_par_iter()
         .filter_map(|it| {
@@ -95,11 +95,7 @@ pub fn best_plane(
             if !orientation.accepts(plane.normal) {
                 return None;
             }
-            let count = gathered
-                .iter()
-                .filter(|p| plane.distance(**p).abs() <= inlier_m)
-                .count();
-            Some((count, it, plane))
+            Some((gathered.inliers(&plane, inlier_m), it, plane))
         })
         .reduce_with(|x, y| {
             if y.0 > x.0 || (y.0 == x.0 && y.1 < x.1) {
@@ -113,6 +109,36 @@ pub fn best_plane(
         return None;
     }
     Some(refine(points, candidates, plane, inlier_m))
+}
+
+/// Candidate points as `f64` columns, converted once for all hypotheses: the
+/// inlier count is then a loop the compiler vectorises, with the very
+/// arithmetic of [`Plane::distance`] (same operations, same order).
+struct Columns {
+    x: Vec<f64>,
+    y: Vec<f64>,
+    z: Vec<f64>,
+}
+
+impl Columns {
+    fn gather(points: &[[f32; 3]], candidates: &[usize]) -> Columns {
+        let column = |k: usize| candidates.iter().map(|&i| points[i][k] as f64).collect();
+        Columns {
+            x: column(0),
+            y: column(1),
+            z: column(2),
+        }
+    }
+
+    fn inliers(&self, plane: &Plane, inlier_m: f64) -> usize {
+        let [a, b, c] = plane.normal;
+        self.x
+            .iter()
+            .zip(&self.y)
+            .zip(&self.z)
+            .map(|((x, y), z)| usize::from((a * x + b * y + c * z - plane.d).abs() <= inlier_m))
+            .sum()
+    }
 }
 
 /// Least-squares refit of a plane to its inliers (normal = smallest eigenvector of the covariance).
@@ -159,6 +185,34 @@ fn refine(points: &[[f32; 3]], candidates: &[usize], plane: Plane, inlier_m: f64
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn column_inlier_counts_match_the_point_distance() {
+        let mut rng = Rng::new(8);
+        let pts: Vec<[f32; 3]> = (0..3000)
+            .map(|_| {
+                [
+                    rng.range(-20.0, 20.0) as f32,
+                    rng.range(-20.0, 20.0) as f32,
+                    rng.range(-1.0, 6.0) as f32,
+                ]
+            })
+            .collect();
+        let idx: Vec<usize> = (0..pts.len()).step_by(2).collect();
+        let columns = Columns::gather(&pts, &idx);
+        for k in 0..200 {
+            let Some(plane) = Plane::through(pts[k], pts[k + 1], pts[k + 2]) else {
+                continue;
+            };
+            for inlier_m in [0.0, 0.01, 0.5] {
+                let want = idx
+                    .iter()
+                    .filter(|&&i| plane.distance(pts[i]).abs() <= inlier_m)
+                    .count();
+                assert_eq!(columns.inliers(&plane, inlier_m), want);
+            }
+        }
+    }
 
     #[test]
     fn finds_a_tilted_floor_among_clutter() {

@@ -3,8 +3,12 @@
 
 use std::collections::BTreeMap;
 
+use rayon::prelude::*;
+
+use super::grids::CellExtremes;
 use super::planes::{best_plane, Orientation, Plane};
 use super::SegmentParams;
+use crate::cloud::voxel::floor_i64;
 
 /// The building's planes, in the cloud's local coordinates.
 #[derive(Debug, Clone, Default)]
@@ -38,15 +42,21 @@ impl Structure {
 }
 
 pub(crate) fn cell_key(x: f64, y: f64, cell_m: f64) -> (i64, i64) {
-    ((x / cell_m).floor() as i64, (y / cell_m).floor() as i64)
+    (floor_i64(x / cell_m), floor_i64(y / cell_m))
 }
 
-/// Per coarse cell, the points within `band_m` of that cell's lowest (or highest) point.
-fn extreme_band(points: &[[f32; 3]], cell_m: f64, band_m: f64, lowest: bool) -> Vec<usize> {
-    if let Some(grid) = super::grids::CellExtremes::new(points, cell_m, lowest) {
-        return (0..points.len())
-            .filter(|&i| (points[i][2] - grid.at(&points[i])).abs() as f64 <= band_m)
-            .collect();
+/// Per coarse cell, the points within `band_m` of that cell's lowest (or
+/// highest) point: from the dense `grid` when there is one, else from a map of
+/// the occupied cells (a site too large for the dense arrays).
+fn extreme_band(
+    points: &[[f32; 3]],
+    grid: Option<&CellExtremes>,
+    cell_m: f64,
+    band_m: f64,
+    lowest: bool,
+) -> Vec<usize> {
+    if let Some(grid) = grid {
+        return grid.band(points, band_m, lowest);
     }
     let mut extreme: BTreeMap<(i64, i64), f32> = BTreeMap::new();
     for p in points {
@@ -142,8 +152,9 @@ pub fn find_structure(points: &[[f32; 3]], params: &SegmentParams) -> Structure 
     };
 
     // Floor: the lowest points of each cell vote; the best horizontal plane is the main floor.
+    let extremes = CellExtremes::new(points, cell_m);
     let low = thin(
-        extreme_band(points, cell_m, 0.15, true),
+        extreme_band(points, extremes.as_ref(), cell_m, 0.15, true),
         params.max_plane_candidates,
     );
     let Some(floor) = best_plane(
@@ -194,7 +205,7 @@ pub fn find_structure(points: &[[f32; 3]], params: &SegmentParams) -> Structure 
 
     // Ceiling: the best horizontal plane among each cell's highest points, well above the floor.
     let high = thin(
-        extreme_band(points, cell_m, 0.15, false),
+        extreme_band(points, extremes.as_ref(), cell_m, 0.15, false),
         params.max_plane_candidates,
     );
     if let Some(c) = best_plane(
@@ -217,7 +228,9 @@ pub fn find_structure(points: &[[f32; 3]], params: &SegmentParams) -> Structure 
     }
 
     // Walls: large vertical planes that reach most of the way from floor to ceiling.
+    drop(extremes);
     let mut cand: Vec<usize> = (0..points.len())
+        .into_par_iter()
         .filter(|&i| {
             let p = points[i];
             let (x, y) = (p[0] as f64, p[1] as f64);
@@ -256,6 +269,52 @@ pub fn find_structure(points: &[[f32; 3]], params: &SegmentParams) -> Structure 
         s.walls.push(plane);
     }
     s
+}
+
+/// Splits the scan by the building's planes: object points (between floor and
+/// ceiling, off the walls) and floor points (within a band about the floor),
+/// both as ascending indices. Per point in parallel.
+pub fn classify(
+    points: &[[f32; 3]],
+    s: &Structure,
+    params: &SegmentParams,
+) -> (Vec<usize>, Vec<usize>) {
+    #[derive(Clone, Copy, PartialEq)]
+    enum Class {
+        Floor,
+        Building,
+        Object,
+    }
+    let class: Vec<Class> = points
+        .par_iter()
+        .map(|p| {
+            let (x, y, z) = (p[0] as f64, p[1] as f64, p[2] as f64);
+            let fz = s.floor_z(x, y);
+            if z <= fz + params.floor_margin_m {
+                if z >= fz - 3.0 * params.floor_margin_m {
+                    return Class::Floor;
+                }
+                return Class::Building;
+            }
+            if z >= s.ceiling_z(x, y) - params.floor_margin_m
+                || s.walls
+                    .iter()
+                    .any(|w| w.distance(*p).abs() <= params.wall_margin_m)
+            {
+                return Class::Building;
+            }
+            Class::Object
+        })
+        .collect();
+    let (mut object, mut floor) = (Vec::new(), Vec::new());
+    for (i, c) in class.into_iter().enumerate() {
+        match c {
+            Class::Object => object.push(i),
+            Class::Floor => floor.push(i),
+            Class::Building => {}
+        }
+    }
+    (object, floor)
 }
 
 fn centroid_xy(points: &[[f32; 3]], idx: &[usize]) -> (f64, f64) {
