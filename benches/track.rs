@@ -16,7 +16,9 @@
 //!    the bank warm (best of 3), with the whole of `track` and its split.
 //!
 //! Arguments: `--seeds N` (default 10), `--speed-only`, `--no-speed`,
-//! `--step1-runs N` (step 1 on the ingested scan N more times, to profile it).
+//! `--step1-runs N` (step 1 on the ingested scan N more times, to profile it),
+//! `--track-runs N` (the whole warm `track` on the ingested scan N more times,
+//! with the median of each step).
 
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
@@ -325,6 +327,28 @@ fn main() {
             println!(
                 "STEP 1 (ingested): {:.3} s per run, {step1_runs} runs",
                 t.elapsed().as_secs_f64() / step1_runs as f64
+            );
+        }
+        let track_runs: usize = args
+            .iter()
+            .position(|a| a == "--track-runs")
+            .and_then(|i| args.get(i + 1))
+            .and_then(|s| s.parse().ok())
+            .unwrap_or(0);
+        if track_runs > 0 {
+            let runs: Vec<TrackOutcome> = (0..track_runs)
+                .map(|_| track(&ingested.cloud, &previous, &bank, &params))
+                .collect();
+            let median = |f: &dyn Fn(&TrackOutcome) -> f64| {
+                let mut v: Vec<f64> = runs.iter().map(f).collect();
+                v.sort_by(f64::total_cmp);
+                v[v.len() / 2]
+            };
+            println!(
+                "TRACK (ingested, median of {track_runs}): {:.3} s = step 1 {:.3} s + segmentation {:.3} s",
+                median(&|o| o.timings.total_secs),
+                median(&|o| o.timings.refine_secs),
+                median(&|o| o.timings.segment_secs),
             );
         }
     }
