@@ -84,9 +84,7 @@ impl CellExtremes {
         let extreme = if lowest { &self.low } else { &self.high };
         (0..points.len().min(self.cell.len()))
             .into_par_iter()
-            .filter(|&i| {
-                (points[i][2] - extreme[self.cell[i] as usize]).abs() as f64 <= band_m
-            })
+            .filter(|&i| (points[i][2] - extreme[self.cell[i] as usize]).abs() as f64 <= band_m)
             .collect()
     }
 }
