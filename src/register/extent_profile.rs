@@ -126,13 +126,21 @@ mod tests {
         }
         let xy: Vec<[f64; 2]> = local
             .iter()
-            .map(|p| [5.0 + p[0] * u[0] + p[1] * v[0], 2.0 + p[0] * u[1] + p[1] * v[1]])
+            .map(|p| {
+                [
+                    5.0 + p[0] * u[0] + p[1] * v[0],
+                    2.0 + p[0] * u[1] + p[1] * v[1],
+                ]
+            })
             .collect();
         let obb = crate::footprint::min_area_footprint(&xy);
         assert!(obb.length_m > 3.5, "the diagonal rectangle: {obb:?}");
         let fit = ExtentProfile::of_points(&xy).best_fit(3.0, 3.0);
         assert!(fit.ratio <= 1.0 + 1e-6, "{fit:?}");
-        assert!((fit.yaw_deg - 30.0).abs() < 1e-9 || (fit.yaw_deg - 120.0).abs() < 1e-9, "{fit:?}");
+        assert!(
+            (fit.yaw_deg - 30.0).abs() < 1e-9 || (fit.yaw_deg - 120.0).abs() < 1e-9,
+            "{fit:?}"
+        );
         let centre = [5.0 + 1.5 * (u[0] + v[0]), 2.0 + 1.5 * (u[1] + v[1])];
         assert!((fit.center_xy[0] - centre[0]).hypot(fit.center_xy[1] - centre[1]) < 1e-4);
     }

@@ -4,8 +4,8 @@
 //! Coordinates are relative to the region's centre (`frame_origin`, cloud-local),
 //! so a region of a georeferenced scan works in small `f32` numbers.
 
-use super::specks::drop_specks;
 use super::extent_profile::{ExtentProfile, ProfileFit};
+use super::specks::drop_specks;
 use crate::cloud::filters::has_neighbours;
 use crate::cloud::{Aabb, PointCloud};
 use crate::footprint::min_area_footprint;

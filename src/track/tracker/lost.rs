@@ -108,24 +108,26 @@ impl Tracker<'_> {
             let p = &self.previous.placements[k];
             let old = p.pose();
             let shape = shape_of(p, self.bank);
-            let evidence = shape.as_ref().map(|(entry, samples)| match images.as_deref() {
-                Some(images) => judge_by_rays(
-                    images,
-                    samples,
-                    entry,
-                    &old,
-                    self.cloud.origin,
-                    &params.visibility,
-                ),
-                None => judge_by_floor(
-                    self.cloud,
-                    &self.index,
-                    samples,
-                    entry,
-                    &old,
-                    &params.visibility,
-                ),
-            });
+            let evidence = shape
+                .as_ref()
+                .map(|(entry, samples)| match images.as_deref() {
+                    Some(images) => judge_by_rays(
+                        images,
+                        samples,
+                        entry,
+                        &old,
+                        self.cloud.origin,
+                        &params.visibility,
+                    ),
+                    None => judge_by_floor(
+                        self.cloud,
+                        &self.index,
+                        samples,
+                        entry,
+                        &old,
+                        &params.visibility,
+                    ),
+                });
             match evidence {
                 Some(e) if e.empty => {
                     self.facilities[k].resolution = Resolution::Removed { evidence: e };
