@@ -72,7 +72,7 @@ pub(super) fn register_one(
     if !settled || held || params.dof == Dof::Six {
         return first;
     }
-    let mut full = params.clone();
+    let mut full = *params;
     full.schedule.settled_fitness = f64::INFINITY;
     let (second, _) = register_once(rc, at, bank, &full, also);
     let score = |o: &RegionOutcome| best(o).map_or(0.0, |f| f.score());
