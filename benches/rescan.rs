@@ -105,16 +105,49 @@ fn judge(
             c.kind, c.facility, c.model
         );
     }
-    for g in &score.false_changes {
+    let rmse_mm = |l: &Layout, facility: &str| {
+        l.placements
+            .iter()
+            .find(|p| p.facility == facility)
+            .map(|p| (p.rmse_m * 1000.0).round())
+    };
+    // The small moves reported (creeps, true or false) with the fits' residuals:
+    // how far a move threshold stands from the pose noise.
+    for g in d
+        .changes
+        .iter()
+        .filter(|g| g.translation_m.is_some_and(|t| t < 0.2))
+    {
         println!(
-            "   false {:?} {} {} ({:?} m, {:?}°; truth {:?})",
+            "   small {:?} {} {}: {:.3} m, {:.1}°, rmse {:?} → {:?} mm",
+            g.kind,
+            g.facility,
+            g.model,
+            g.translation_m.unwrap_or(0.0),
+            g.rotation_deg.unwrap_or(0.0),
+            rmse_mm(&s.previous, &g.facility),
+            rmse_mm(&report.layout, &g.facility),
+        );
+    }
+    for g in &score.false_changes {
+        let rmse_mm = |l: &Layout| rmse_mm(l, &g.facility);
+        println!(
+            "   false {:?} {} {} ({:?} m, {:?}°; rmse {:?} → {:?} mm; truth {:?})",
             g.kind,
             g.facility,
             g.model,
             g.translation_m.map(|v| (v * 1000.0).round() / 1000.0),
             g.rotation_deg.map(|v| (v * 10.0).round() / 10.0),
+            rmse_mm(&s.previous),
+            rmse_mm(&report.layout),
             s.ids.truth_of(&g.facility)
         );
+        if let Some(r) = report.facilities.iter().find(|r| r.facility == g.facility) {
+            println!(
+                "     {:?}; step 1 fitness {:.2}, coverage {:.2}, moved {:?} m",
+                r.resolution, r.step1_fitness, r.step1_coverage, r.step1_translation_m
+            );
+        }
     }
     let site = report.layout.site_from_scan.map(|r| Pose::from_rows(&r));
     (score.all_right(), site)

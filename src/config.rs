@@ -327,6 +327,9 @@ impl Settings {
         if let Some(v) = var("SCAN2TWIN_DIFF_ROTATION_DEG") {
             self.diff.rotation_deg = parse("SCAN2TWIN_DIFF_ROTATION_DEG", v)?;
         }
+        if let Some(v) = var("SCAN2TWIN_DIFF_NOISE_FACTOR") {
+            self.diff.noise_factor = parse("SCAN2TWIN_DIFF_NOISE_FACTOR", v)?;
+        }
         self.apply_daemon_env(&var)
     }
 

@@ -28,6 +28,10 @@ pub struct Args {
     /// Rotations up to this are noise, degrees (default: the config's `[diff]`, else 1).
     #[arg(long, value_name = "DEG")]
     pub rotation_deg: Option<f64>,
+    /// A move must exceed this many fit residuals (`rmse_m`) as well, so a rough
+    /// fit's noise is not a move (default: the config's `[diff]`, else 2; 0 = off).
+    #[arg(long, value_name = "K")]
+    pub noise_factor: Option<f64>,
 }
 
 /// Reads a layout.json, naming the file in every error.
@@ -48,6 +52,8 @@ pub fn run(args: &Args, settings: &scan2twin::config::Settings) -> Result<()> {
     let params = DiffParams {
         translation_m: args.translation_m.unwrap_or(settings.diff.translation_m),
         rotation_deg: args.rotation_deg.unwrap_or(settings.diff.rotation_deg),
+        noise_factor: args.noise_factor.unwrap_or(settings.diff.noise_factor),
+        ..settings.diff
     };
     let mut d = diff(&old, &new, &params);
     if d.from.is_empty() {

@@ -11,6 +11,13 @@ use serde::{Deserialize, Serialize};
 use super::{Layout, Placement, Status};
 
 /// Thresholds below which a pose difference is noise, not a move.
+///
+/// A pose is only as sure as the fit it came from: a small object fitted to a
+/// sparse, noisy scan (an AGV's lidar) is placed a centimetre or two off
+/// whether it moved or not. So the fixed thresholds widen with the fits'
+/// residual: a move counts beyond `noise_factor ×` the larger `rmse_m` of the
+/// two placements (up to `noise_max_m`), a turn beyond the angle that shifts
+/// the facility's far ends by as much.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(default)]
 pub struct DiffParams {
@@ -18,6 +25,12 @@ pub struct DiffParams {
     pub translation_m: f64,
     /// Rotations up to this count as unchanged (default 1°).
     pub rotation_deg: f64,
+    /// How many fit residuals a move must exceed (default 2; 0 = the fixed
+    /// thresholds alone).
+    pub noise_factor: f64,
+    /// The residual widens the translation threshold up to this (default 0.04 m):
+    /// a creep this long is a move however rough the fit.
+    pub noise_max_m: f64,
 }
 
 impl Default for DiffParams {
@@ -25,7 +38,31 @@ impl Default for DiffParams {
         DiffParams {
             translation_m: 0.02,
             rotation_deg: 1.0,
+            noise_factor: 2.0,
+            noise_max_m: 0.04,
         }
+    }
+}
+
+impl DiffParams {
+    /// The thresholds (m, degrees) for one facility's two placements: the fixed
+    /// ones, widened by the fits' residual.
+    pub fn thresholds(&self, before: &Placement, after: &Placement) -> (f64, f64) {
+        let rmse_m = before.rmse_m.max(after.rmse_m);
+        let noise_m =
+            (self.noise_factor.max(0.0) * rmse_m).min(self.noise_max_m.max(self.translation_m));
+        let translation_m = self.translation_m.max(noise_m);
+        let half_length_m = 0.5
+            * before.extent_m[0]
+                .max(before.extent_m[1])
+                .max(after.extent_m[0])
+                .max(after.extent_m[1]);
+        let noise_deg = if half_length_m > 0.0 {
+            (noise_m / half_length_m).atan().to_degrees()
+        } else {
+            0.0
+        };
+        (translation_m, self.rotation_deg.max(noise_deg))
     }
 }
 
@@ -188,9 +225,10 @@ fn compare(before: &Placement, after: &Placement, params: &DiffParams, out: &mut
         return;
     }
     let (translation_m, rotation_deg) = pose_change(before, after);
+    let (noise_m, noise_deg) = params.thresholds(before, after);
     let kind = if before.model != after.model {
         ChangeKind::Replaced
-    } else if translation_m > params.translation_m || rotation_deg > params.rotation_deg {
+    } else if translation_m > noise_m || rotation_deg > noise_deg {
         ChangeKind::Moved
     } else {
         out.unchanged.push(before.facility.clone());
@@ -401,5 +439,43 @@ mod tests {
         assert_eq!(d.changes[0].kind, ChangeKind::Moved);
         assert!((d.changes[0].translation_m.unwrap() - 3.0).abs() < 1e-6);
         assert!(d.changes[0].rotation_deg.unwrap() < 1e-6);
+    }
+
+    #[test]
+    fn a_rough_fits_noise_is_not_a_move_but_a_creep_beyond_it_is() {
+        let one = |shift_m: f64, yaw_deg: f64, rmse_m: f64| {
+            let mut before = placement("F-0001", "pallet", [5.0, 5.0, 0.0], 0.0);
+            before.rmse_m = rmse_m;
+            let mut after = placement("F-0001", "pallet", [5.0 + shift_m, 5.0, 0.0], yaw_deg);
+            after.rmse_m = rmse_m;
+            let (mut old, mut new) = (Layout::default(), Layout::default());
+            old.placements.push(before);
+            new.placements.push(after);
+            diff(&old, &new, &DiffParams::default()).changes.len()
+        };
+        // A sharp fit (3 mm): the fixed 2 cm / 1° hold.
+        assert_eq!(one(0.025, 0.0, 0.003), 1);
+        assert_eq!(one(0.0, 1.5, 0.003), 1);
+        // A sparse, noisy fit (15 mm): 2.5 cm and 1.5° are within its noise.
+        assert_eq!(one(0.025, 0.0, 0.015), 0);
+        assert_eq!(one(0.0, 1.5, 0.015), 0);
+        // A 5 cm creep is a move however rough the fit (the widening stops at 4 cm).
+        assert_eq!(one(0.05, 0.0, 0.015), 1);
+        assert_eq!(one(0.05, 0.0, 0.080), 1);
+        // Turned by 10°, a 2 m pallet's ends move 17 cm: a turn.
+        assert_eq!(one(0.0, 10.0, 0.015), 1);
+        // Off, the fixed thresholds alone decide.
+        let params = DiffParams {
+            noise_factor: 0.0,
+            ..DiffParams::default()
+        };
+        let mut before = placement("F-0001", "pallet", [5.0, 5.0, 0.0], 0.0);
+        before.rmse_m = 0.015;
+        let mut after = placement("F-0001", "pallet", [5.025, 5.0, 0.0], 0.0);
+        after.rmse_m = 0.015;
+        let (mut old, mut new) = (Layout::default(), Layout::default());
+        old.placements.push(before);
+        new.placements.push(after);
+        assert_eq!(diff(&old, &new, &params).changes.len(), 1);
     }
 }

@@ -343,7 +343,12 @@ mod tests {
             .map(|(_, m)| Some(ShapeDescriptor::of_points(&samples(m), 0.0)))
             .collect();
         let extent = [3.4, 1.4, 2.8];
-        let params = CandidateParams::default();
+        // The shape term is off by default (near-duplicate variants are not yet
+        // told apart at scale, benches/library_scale); this is what it does on.
+        let params = CandidateParams {
+            shape_weight: 0.5,
+            ..CandidateParams::default()
+        };
         let with = Some(Shapes {
             region: &view,
             models: &shapes,

@@ -40,6 +40,33 @@ pub struct ProfileFit {
     pub ratio: f64,
 }
 
+/// The box of `xy` along u (at `yaw_rad`) and v (90° further): its extents
+/// along u and v and its centre in the points' frame (m).
+pub fn box_at_yaw(xy: &[[f64; 2]], yaw_rad: f64) -> ([f64; 2], [f64; 2]) {
+    let (u, v) = (
+        [yaw_rad.cos(), yaw_rad.sin()],
+        [-yaw_rad.sin(), yaw_rad.cos()],
+    );
+    let (mut umin, mut umax, mut vmin, mut vmax) = (
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+    );
+    for p in xy {
+        let (a, b) = (p[0] * u[0] + p[1] * u[1], p[0] * v[0] + p[1] * v[1]);
+        umin = umin.min(a);
+        umax = umax.max(a);
+        vmin = vmin.min(b);
+        vmax = vmax.max(b);
+    }
+    let (cu, cv) = (0.5 * (umin + umax), 0.5 * (vmin + vmax));
+    (
+        [umax - umin, vmax - vmin],
+        [cu * u[0] + cv * v[0], cu * u[1] + cv * v[1]],
+    )
+}
+
 impl ExtentProfile {
     /// The profile of an xy point set (its convex hull decides it).
     pub fn of_points(xy: &[[f64; 2]]) -> ExtentProfile {
@@ -55,27 +82,12 @@ impl ExtentProfile {
         let hull = crate::footprint::convex_hull(&centred);
         let hull = if hull.is_empty() { centred } else { hull };
         for (k, step) in steps.iter_mut().enumerate() {
-            let yaw = (k as f64 * STEP_DEG).to_radians();
-            let (u, v) = ([yaw.cos(), yaw.sin()], [-yaw.sin(), yaw.cos()]);
-            let (mut umin, mut umax, mut vmin, mut vmax) = (
-                f64::INFINITY,
-                f64::NEG_INFINITY,
-                f64::INFINITY,
-                f64::NEG_INFINITY,
-            );
-            for p in &hull {
-                let (a, b) = (p[0] * u[0] + p[1] * u[1], p[0] * v[0] + p[1] * v[1]);
-                umin = umin.min(a);
-                umax = umax.max(a);
-                vmin = vmin.min(b);
-                vmax = vmax.max(b);
-            }
-            let (cu, cv) = (0.5 * (umin + umax), 0.5 * (vmin + vmax));
+            let (extent, centre) = box_at_yaw(&hull, (k as f64 * STEP_DEG).to_radians());
             *step = [
-                (umax - umin) as f32,
-                (vmax - vmin) as f32,
-                (c[0] + cu * u[0] + cv * v[0]) as f32,
-                (c[1] + cu * u[1] + cv * v[1]) as f32,
+                extent[0] as f32,
+                extent[1] as f32,
+                (c[0] + centre[0]) as f32,
+                (c[1] + centre[1]) as f32,
             ];
         }
         ExtentProfile { steps }

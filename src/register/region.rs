@@ -321,23 +321,7 @@ pub fn describe(pts: &[[f32; 3]], floor_z: f64) -> Descriptor {
         .map(|p| [p[0] as f64, p[1] as f64])
         .collect();
     let f = min_area_footprint(&xy);
-    let yaw = f.yaw_deg.to_radians();
-    let (u, v) = ([yaw.cos(), yaw.sin()], [-yaw.sin(), yaw.cos()]);
-    let (mut umin, mut umax, mut vmin, mut vmax) = (
-        f64::INFINITY,
-        f64::NEG_INFINITY,
-        f64::INFINITY,
-        f64::NEG_INFINITY,
-    );
-    for p in &xy {
-        let (a, b) = (p[0] * u[0] + p[1] * u[1], p[0] * v[0] + p[1] * v[1]);
-        umin = umin.min(a);
-        umax = umax.max(a);
-        vmin = vmin.min(b);
-        vmax = vmax.max(b);
-    }
-    let (cu, cv) = (0.5 * (umin + umax), 0.5 * (vmin + vmax));
-    let center_xy = [cu * u[0] + cv * v[0], cu * u[1] + cv * v[1]];
+    let (_, center_xy) = super::extent_profile::box_at_yaw(&xy, f.yaw_deg.to_radians());
     let top = pts.iter().map(|p| p[2]).fold(f32::NEG_INFINITY, f32::max) as f64;
     Descriptor {
         length_m: f.length_m,

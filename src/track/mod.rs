@@ -55,6 +55,11 @@ pub struct TrackParams {
     /// (point to plane, m) keeps the last pose: the change is not observable (symmetric
     /// models turn freely under ICP). Default 0.003.
     pub same_surface_m: f64,
+    /// A facility found within `margin_m` of its last pose keeps that pose when
+    /// the scan fits it there about as well: fitness at most `[0]` lower and
+    /// RMSE at most a share `[1]` higher than at the pose found (a move needs
+    /// evidence, not a noisy view's bias). Default [0.02, 0.25].
+    pub hold_last_pose: [f64; 2],
     /// A facility lost near its old place is tried turned by multiples of this (degrees). Default 15.
     pub turn_step_deg: f64,
     /// A cluster is explained when this share of its points lies in tracked boxes. Default 0.7.
@@ -94,6 +99,7 @@ impl Default for TrackParams {
             min_coverage: 0.15,
             max_turn_deg: 15.0,
             same_surface_m: 0.003,
+            hold_last_pose: [0.02, 0.25],
             turn_step_deg: 15.0,
             explained_share: 0.7,
             explain_grow_m: 0.15,
@@ -222,12 +228,13 @@ pub fn count_tracked(
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
     use crate::layout::{Placement, Pose, Status};
     use crate::register::bank::{MemorySamples, ModelEntry, ModelSamples};
 
-    fn cube_bank() -> ModelBank {
+    /// A bank of one model: a 1 m cube's four walls (`cube`), sampled every 1 cm.
+    pub(crate) fn cube_bank() -> ModelBank {
         let entry = ModelEntry {
             name: "cube".into(),
             length_m: 1.0,
@@ -239,9 +246,9 @@ mod tests {
             partial: false,
         };
         let mut points = Vec::new();
-        for i in 0..=20 {
-            for j in 0..=20 {
-                let (u, v) = (-0.5 + i as f32 * 0.05, j as f32 * 0.05);
+        for i in 0..=100 {
+            for j in 0..=100 {
+                let (u, v) = (-0.5 + i as f32 * 0.01, j as f32 * 0.01);
                 points.extend([[u, -0.5, v], [u, 0.5, v], [-0.5, u, v], [0.5, u, v]]);
             }
         }

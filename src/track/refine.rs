@@ -19,7 +19,7 @@ use crate::layout::{Placement, Pose};
 use crate::register::bank::{Levels, ModelBank, ModelEntry};
 use crate::register::prepared::{PrepareParams, PreparedCloud, Pyramid};
 use crate::register::refine::{refine_pose, scaled_score, typical_spacing_m, Schedule, Step};
-use crate::register::region::{prepare_region, RegionParams};
+use crate::register::region::{prepare_region, RegionCloud, RegionParams};
 use crate::register::score::{fit, Fit, ScoredModel};
 use crate::register::symmetry::surface_motion_m;
 
@@ -129,6 +129,92 @@ fn region_levels(
     )
 }
 
+/// The scan's object points in `entry`'s box at `last` grown by the margin,
+/// prepared as a region, and the region's frame in the world.
+fn crop_around(
+    cloud: &PointCloud,
+    index: &CropIndex,
+    entry: &ModelEntry,
+    last: &Pose,
+    params: &TrackParams,
+) -> Result<(RegionCloud, Isometry3<f64>), Unrefined> {
+    let bounds = world_box(entry, last).expanded(params.margin_m);
+    // Only what stands inside the model's own (turned) box: the axis-aligned box
+    // of a long machine standing diagonally also holds its neighbours.
+    let mut sub = index.crop(cloud, &bounds);
+    let inside = super::search::PlacedBox::new(entry, last, params.margin_m);
+    sub.points.retain(|p| {
+        inside.contains([
+            cloud.origin[0] + p[0] as f64,
+            cloud.origin[1] + p[1] as f64,
+            cloud.origin[2] + p[2] as f64,
+        ])
+    });
+    let region_params = RegionParams {
+        remove_floor: params.register.region.remove_floor
+            && params.register.dof == crate::register::icp::Dof::Four,
+        ..params.register.region
+    };
+    let rc = prepare_region(&sub, &bounds, &region_params).ok_or(Unrefined::Empty)?;
+    let world_from_region = Isometry3::translation(
+        cloud.origin[0] + rc.frame_origin[0],
+        cloud.origin[1] + rc.frame_origin[1],
+        cloud.origin[2] + rc.frame_origin[2],
+    );
+    Ok((rc, world_from_region))
+}
+
+/// Scores bank model `model_index` at each of `poses` on the same points: the
+/// scan's object points around `last` (as step 1 crops them). Tracking asks it
+/// whether the scan still fits a facility's last pose as well as a new one.
+pub fn fits_near(
+    cloud: &PointCloud,
+    index: &CropIndex,
+    model_index: usize,
+    last: &Pose,
+    poses: &[Pose],
+    bank: &ModelBank,
+    params: &TrackParams,
+) -> Result<Vec<Fit>, Unrefined> {
+    let entry = bank.entries().get(model_index).ok_or(Unrefined::NoModel)?;
+    let levels = Levels::for_size(entry.diagonal_m());
+    let model = bank
+        .prepared(model_index, levels)
+        .map_err(|_| Unrefined::NoModel)?;
+    let (rc, world_from_region) = crop_around(cloud, index, entry, last, params)?;
+    let voxel = VoxelParams {
+        voxel_m: levels.voxels_m[2],
+        grid_offset_voxels: PrepareParams::default().grid_offset_voxels,
+    };
+    let down = voxel::downsample(&rc.points, None, &voxel).points;
+    let tree = KdTree::build(&down);
+    let fine_r = PreparedCloud {
+        points: down,
+        normals: Vec::new(),
+        curvature: Vec::new(),
+        tree,
+        voxel_m: levels.voxels_m[2],
+    };
+    let sched = &params.register.schedule;
+    let spacing_m = typical_spacing_m(&fine_r, sched.spacing_sample_points);
+    let score_params = scaled_score(&params.register.score, levels.voxels_m[2], spacing_m, sched);
+    let scored = ScoredModel::of(&model);
+    Ok(poses
+        .iter()
+        .map(|pose| {
+            let model_from_region = (world_from_region.inverse() * pose.0).inverse();
+            fit(
+                &fine_r,
+                &scored,
+                &model_from_region,
+                &rc.stations,
+                rc.floor_z,
+                &score_params,
+            )
+        })
+        .collect())
+}
+
 /// Re-registers `placement` from its last pose.
 pub fn refine(
     cloud: &PointCloud,
@@ -171,29 +257,7 @@ pub fn refine_from(
         .prepared(model_index, levels)
         .map_err(|_| Unrefined::NoModel)?;
     let last = *start;
-    let bounds = world_box(entry, &last).expanded(params.margin_m);
-    // Only what stands inside the model's own (turned) box: the axis-aligned box
-    // of a long machine standing diagonally also holds its neighbours.
-    let mut sub = index.crop(cloud, &bounds);
-    let inside = super::search::PlacedBox::new(entry, &last, params.margin_m);
-    sub.points.retain(|p| {
-        inside.contains([
-            cloud.origin[0] + p[0] as f64,
-            cloud.origin[1] + p[1] as f64,
-            cloud.origin[2] + p[2] as f64,
-        ])
-    });
-    let region_params = RegionParams {
-        remove_floor: params.register.region.remove_floor
-            && params.register.dof == crate::register::icp::Dof::Four,
-        ..params.register.region
-    };
-    let rc = prepare_region(&sub, &bounds, &region_params).ok_or(Unrefined::Empty)?;
-    let world_from_region = Isometry3::translation(
-        cloud.origin[0] + rc.frame_origin[0],
-        cloud.origin[1] + rc.frame_origin[1],
-        cloud.origin[2] + rc.frame_origin[2],
-    );
+    let (rc, world_from_region) = crop_around(cloud, index, entry, &last, params)?;
     let model_from_region = (world_from_region.inverse() * last.0).inverse();
 
     let v = levels.voxels_m;
@@ -272,6 +336,55 @@ pub fn refine_from(
 mod tests {
     use super::*;
     use crate::register::icp::tests::l_shape;
+    use crate::rng::Rng;
+
+    /// The cube's walls at `pose` as a scan would show them: every 2 cm, 3 mm noise.
+    fn cube_scan(pose: &Pose, seed: u64) -> PointCloud {
+        let mut rng = Rng::new(seed);
+        let mut points = Vec::new();
+        for i in 0..=50 {
+            for j in 0..=50 {
+                let (u, v) = (-0.5 + i as f64 * 0.02, j as f64 * 0.02);
+                for c in [[u, -0.5, v], [u, 0.5, v], [-0.5, u, v], [0.5, u, v]] {
+                    let w = pose.apply(c);
+                    let mut n = || rng.range(-0.003, 0.003);
+                    points.push([
+                        (w[0] + n()) as f32,
+                        (w[1] + n()) as f32,
+                        (w[2] + n()) as f32,
+                    ]);
+                }
+            }
+        }
+        PointCloud::from_points([0.0; 3], points)
+    }
+
+    /// The last pose fits a scan of the cube standing there better than a pose
+    /// 4 cm off, and worse than the new place of a cube that crept 5 cm.
+    #[test]
+    fn fits_near_tells_a_biased_pose_from_a_creep() {
+        let bank = crate::track::tests::cube_bank();
+        let params = TrackParams::default();
+        let last = Pose::from_xyz_yaw([3.0, 2.0, 0.0], 20.0);
+        let off = Pose::from_xyz_yaw([3.04, 2.0, 0.0], 20.0);
+        let stayed = cube_scan(&last, 1);
+        let index = CropIndex::build(&stayed, 1.0);
+        let f = fits_near(&stayed, &index, 0, &last, &[last, off], &bank, &params).unwrap();
+        assert!(f[0].fitness > 0.9, "{f:?}");
+        assert!(f[0].fitness > f[1].fitness + 0.1, "{f:?}");
+        let crept = cube_scan(&Pose::from_xyz_yaw([3.05, 2.0, 0.0], 20.0), 2);
+        let index = CropIndex::build(&crept, 1.0);
+        let now = Pose::from_xyz_yaw([3.05, 2.0, 0.0], 20.0);
+        let f = fits_near(&crept, &index, 0, &last, &[last, now], &bank, &params).unwrap();
+        assert!(f[1].fitness > f[0].fitness + 0.1, "{f:?}");
+        // Nothing there: nothing to score.
+        let empty = PointCloud::default();
+        let index = CropIndex::build(&empty, 1.0);
+        assert_eq!(
+            fits_near(&empty, &index, 0, &last, &[last], &bank, &params),
+            Err(Unrefined::Empty)
+        );
+    }
 
     #[test]
     fn region_levels_match_the_whole_pyramid_strided() {

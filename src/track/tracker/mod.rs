@@ -2,9 +2,11 @@
 //! holds what the steps hand each other: the placements so far, which known
 //! facilities are still lost, and which unexplained clusters are taken.
 //! Step 1 (re-registration from the last poses) and the outcome are here; the
-//! clusters' steps in [`claims`], the searches for the still lost in [`lost`].
+//! clusters' steps in [`claims`], the searches for the still lost in [`lost`],
+//! the last poses a scan does not reject in [`held`].
 
 mod claims;
+mod held;
 mod lost;
 
 use std::cell::OnceCell;
@@ -201,6 +203,7 @@ impl<'a> Tracker<'a> {
     fn finish(mut self) -> TrackOutcome {
         let searched = self.searched();
         keep_unmoved_poses(&mut self.placements, self.previous, self.bank, self.params);
+        self.hold_unmoved();
         self.placements.sort_by(|a, b| a.facility.cmp(&b.facility));
         self.timings.total_secs = self.started.elapsed().as_secs_f64();
         tracing::info!(timings = ?self.timings, "tracking done");
