@@ -293,7 +293,9 @@ pub fn register_clusters(
                 sensor_origins: cloud.sensor_origins.clone(),
                 ..Default::default()
             };
-            let mut out = match prepare_cluster(&sub_cloud, &r.bounds, &region_params) {
+            let floor_points = idx.len() - own.len();
+            let mut out = match prepare_cluster(&sub_cloud, &r.bounds, &region_params, floor_points)
+            {
                 Some(rc) => {
                     let at = RegionAt {
                         bounds: &r.bounds,

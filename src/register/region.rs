@@ -109,27 +109,34 @@ pub fn prepare_region(
     region: &Aabb,
     params: &RegionParams,
 ) -> Option<RegionCloud> {
-    prepare(cloud, region, params, true)
+    prepare(cloud, region, params, None)
 }
 
-/// [`prepare_region`] of a cloud that holds only one cluster's own points (and
-/// the floor): segmentation already decided what belongs together (the far
-/// panel of a fenced cell, the sides of a machine taller than the scanners),
-/// so every part is kept.
+/// [`prepare_region`] of a cloud that holds only one cluster's own points,
+/// after its first `floor_points` points, the floor under the region's box:
+/// segmentation already decided what belongs together (the far panel of a
+/// fenced cell, the sides of a machine taller than the scanners), so every
+/// part of the cluster is kept. The floor points only help find the floor
+/// plane and are dropped after it, every one: a floor's noise left above the
+/// plane's margin under a long diagonal box would otherwise widen the view.
 pub fn prepare_cluster(
     cloud: &PointCloud,
     region: &Aabb,
     params: &RegionParams,
+    floor_points: usize,
 ) -> Option<RegionCloud> {
-    prepare(cloud, region, params, false)
+    prepare(cloud, region, params, Some(floor_points))
 }
 
+/// `floor_only`: `None` for a region's crop (only its main object is kept),
+/// `Some(n)` for a cluster whose first `n` points are the floor's.
 fn prepare(
     cloud: &PointCloud,
     region: &Aabb,
     params: &RegionParams,
-    main_only: bool,
+    floor_only: Option<usize>,
 ) -> Option<RegionCloud> {
+    let main_only = floor_only.is_none();
     let local = Aabb {
         min: sub3(region.min, cloud.origin),
         max: sub3(region.max, cloud.origin),
@@ -137,12 +144,19 @@ fn prepare(
     let c = local.center();
     let frame = [c[0] as f32, c[1] as f32, c[2] as f32];
     let (lo, hi) = (local.min.map(|v| v as f32), local.max.map(|v| v as f32));
-    let mut pts: Vec<[f32; 3]> = cloud
+    let floor_count = floor_only.unwrap_or(0);
+    let (mut pts, from_floor): (Vec<[f32; 3]>, Vec<bool>) = cloud
         .points
         .iter()
-        .filter(|p| (0..3).all(|k| p[k] >= lo[k] && p[k] <= hi[k]))
-        .map(|p| [p[0] - frame[0], p[1] - frame[1], p[2] - frame[2]])
-        .collect();
+        .enumerate()
+        .filter(|(_, p)| (0..3).all(|k| p[k] >= lo[k] && p[k] <= hi[k]))
+        .map(|(i, p)| {
+            (
+                [p[0] - frame[0], p[1] - frame[1], p[2] - frame[2]],
+                i < floor_count,
+            )
+        })
+        .unzip();
     if pts.is_empty() {
         return None;
     }
@@ -157,8 +171,16 @@ fn prepare(
         if let Some(plane) = best_plane(&pts, &band, horizontal, 0.01, 200, 50, 7) {
             floor_found = true;
             floor_z = plane.z_at(0.0, 0.0);
-            pts.retain(|p| plane.distance(*p) > params.floor_margin_m);
+            let mut floor = from_floor.iter();
+            pts.retain(|p| {
+                let of_floor = floor.next().copied().unwrap_or(false);
+                !of_floor && plane.distance(*p) > params.floor_margin_m
+            });
         }
+    }
+    if !floor_found && floor_count > 0 {
+        let mut floor = from_floor.iter();
+        pts.retain(|_| !floor.next().copied().unwrap_or(false));
     }
     remove_strays(&mut pts, params.stray_radius_m);
     // Groups of strays that kept each other (a few points in the air beside a scanner).
@@ -368,5 +390,42 @@ mod tests {
         }
         keep_main_cluster(&mut pts, 0.05, 0.25);
         assert_eq!(pts.len(), dense + 430);
+    }
+
+    /// A cluster's floor points only find the floor: a patch of floor noise
+    /// above the plane's margin, far from the machine under a large box, does
+    /// not widen the view (a long conveyor standing diagonally).
+    #[test]
+    fn a_clusters_floor_noise_does_not_widen_its_view() {
+        let mut points = Vec::new();
+        for i in 0..120 {
+            for j in 0..120 {
+                let (x, y) = (i as f32 * 0.05, j as f32 * 0.05);
+                // A dense bump of 3.5 cm over 1 × 1 m far from the machine.
+                let z = if x > 4.5 && y < 1.0 { 0.035 } else { 0.0 };
+                points.push([x, y, z]);
+            }
+        }
+        let floor_points = points.len();
+        for i in 0..=60 {
+            for k in 0..=20 {
+                let (x, z) = (1.0 + i as f32 * 0.05, k as f32 * 0.05);
+                points.extend([[x, 3.0, z], [x, 3.5, z]]);
+            }
+        }
+        let cloud = PointCloud::from_points([0.0; 3], points);
+        let region = Aabb {
+            min: [0.0, 0.0, -0.1],
+            max: [6.0, 6.0, 2.0],
+        };
+        let rc = prepare_cluster(&cloud, &region, &RegionParams::default(), floor_points)
+            .expect("a cluster");
+        let d = rc.descriptor;
+        assert!((d.length_m - 3.0).abs() < 0.1, "{d:?}");
+        assert!((d.width_m - 0.5).abs() < 0.1, "{d:?}");
+        assert!(rc.floor_found && (rc.floor_z + rc.frame_origin[2]).abs() < 0.01);
+        // Counted as the cluster's own, the bump would have joined it.
+        let all = prepare_cluster(&cloud, &region, &RegionParams::default(), 0).expect("a cluster");
+        assert!(all.descriptor.width_m > 1.0, "{:?}", all.descriptor);
     }
 }
