@@ -251,7 +251,7 @@ fn compare(before: &Placement, after: &Placement, params: &DiffParams, out: &mut
 /// reduced by `symmetry_deg`, and its box centre, unlike the model's origin,
 /// stays put under such a turn. A layout written before box centres were
 /// recorded takes the other side's (the same model has the same box).
-fn pose_change(before: &Placement, after: &Placement) -> (f64, f64) {
+pub(crate) fn pose_change(before: &Placement, after: &Placement) -> (f64, f64) {
     let (a, b) = (before.pose(), after.pose());
     if before.model != after.model {
         let d = sub(after.centre_m(), before.centre_m());

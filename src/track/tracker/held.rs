@@ -9,12 +9,13 @@
 //! faces where no point is.
 
 use super::Tracker;
+use crate::layout::diff::pose_change;
 use crate::layout::{Placement, Status};
 use crate::track::refine::fits_near;
 
 impl Tracker<'_> {
     /// Puts back the last pose of every facility found within step 1's margin
-    /// of it (same model) where the scan fits the last pose at least as well:
+    /// of it (same model; measured as the diff does) where the scan fits the last pose at least as well:
     /// fitness at most `hold_last_pose[0]` lower, RMSE at most a share
     /// `hold_last_pose[1]` higher.
     pub(super) fn hold_unmoved(&mut self) {
@@ -28,16 +29,21 @@ impl Tracker<'_> {
                 continue;
             }
             let (last, now) = (before.pose(), p.pose());
-            if last.translation_to(&now) > params.margin_m
-                || last.rotation_to_deg(&now) > params.max_turn_deg
-            {
+            // As the diff measures it: between box centres, a turn by the
+            // model's symmetry (a pallet found the other way round) is none.
+            let (moved_m, turned_deg) = pose_change(before, p);
+            if moved_m > params.margin_m || turned_deg > params.max_turn_deg {
                 continue;
             }
             let Some(i) = bank.entries().iter().position(|e| e.name == p.model) else {
                 continue;
             };
-            let Ok(fits) = fits_near(cloud, index, i, &last, &[last, now], bank, params) else {
-                continue;
+            let fits = match fits_near(cloud, index, i, &last, &[last, now], bank, params) {
+                Ok(fits) => fits,
+                Err(e) => {
+                    tracing::debug!(facility = %p.facility, why = ?e, "the last pose cannot be scored");
+                    continue;
+                }
             };
             let (at_last, at_now) = (fits[0], fits[1]);
             let holds = at_last.fitness >= at_now.fitness - fitness_slack
@@ -45,8 +51,8 @@ impl Tracker<'_> {
             tracing::debug!(
                 facility = %p.facility,
                 model = %p.model,
-                moved_m = last.translation_to(&now),
-                turned_deg = last.rotation_to_deg(&now),
+                moved_m,
+                turned_deg,
                 fitness_last = at_last.fitness,
                 fitness_now = at_now.fitness,
                 rmse_last_mm = at_last.rmse_m * 1000.0,
