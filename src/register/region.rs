@@ -7,6 +7,7 @@
 use super::extent_profile::{ExtentProfile, ProfileFit};
 use super::specks::drop_specks;
 use crate::cloud::filters::has_neighbours;
+use crate::cloud::kdtree::KdTree;
 use crate::cloud::{Aabb, PointCloud};
 use crate::footprint::min_area_footprint;
 use crate::segment::clusters::{cell_boxes, components, Grid};
@@ -116,9 +117,10 @@ pub fn prepare_region(
 /// after its first `floor_points` points, the floor under the region's box:
 /// segmentation already decided what belongs together (the far panel of a
 /// fenced cell, the sides of a machine taller than the scanners), so every
-/// part of the cluster is kept. The floor points only help find the floor
-/// plane and are dropped after it, every one: a floor's noise left above the
-/// plane's margin under a long diagonal box would otherwise widen the view.
+/// part of the cluster is kept. The floor points help find the floor plane;
+/// of those left above it only the ones touching the cluster stay (a low fork
+/// the segmentation counted as floor): a floor's noise elsewhere under a long
+/// diagonal box would otherwise widen the view.
 pub fn prepare_cluster(
     cloud: &PointCloud,
     region: &Aabb,
@@ -145,7 +147,7 @@ fn prepare(
     let frame = [c[0] as f32, c[1] as f32, c[2] as f32];
     let (lo, hi) = (local.min.map(|v| v as f32), local.max.map(|v| v as f32));
     let floor_count = floor_only.unwrap_or(0);
-    let (mut pts, from_floor): (Vec<[f32; 3]>, Vec<bool>) = cloud
+    let (mut pts, mut from_floor): (Vec<[f32; 3]>, Vec<bool>) = cloud
         .points
         .iter()
         .enumerate()
@@ -171,14 +173,21 @@ fn prepare(
         if let Some(plane) = best_plane(&pts, &band, horizontal, 0.01, 200, 50, 7) {
             floor_found = true;
             floor_z = plane.z_at(0.0, 0.0);
-            let mut floor = from_floor.iter();
-            pts.retain(|p| {
-                let of_floor = floor.next().copied().unwrap_or(false);
-                !of_floor && plane.distance(*p) > params.floor_margin_m
-            });
+            let (mut kept, mut flags) = (Vec::with_capacity(pts.len()), Vec::new());
+            for (p, &f) in pts.iter().zip(&from_floor) {
+                if plane.distance(*p) > params.floor_margin_m {
+                    kept.push(*p);
+                    flags.push(f);
+                }
+            }
+            pts = kept;
+            from_floor = flags;
         }
     }
-    if !floor_found && floor_count > 0 {
+    if floor_count > 0 && floor_found {
+        pts = attached_to_cluster(&pts, &from_floor, params.stray_radius_m);
+    } else if floor_count > 0 {
+        // No floor plane to measure from: the floor's points all go.
         let mut floor = from_floor.iter();
         pts.retain(|_| !floor.next().copied().unwrap_or(false));
     }
@@ -218,6 +227,41 @@ fn prepare(
         descriptor,
         bounds,
     })
+}
+
+/// The cluster's own points (`from_floor` false) and those of the floor's
+/// points left above the floor plane that reach them through neighbours within
+/// `radius_m` (a low fork the segmentation counted as floor); a floor's noise
+/// elsewhere under the box goes.
+fn attached_to_cluster(pts: &[[f32; 3]], from_floor: &[bool], radius_m: f32) -> Vec<[f32; 3]> {
+    let floor: Vec<[f32; 3]> = pts
+        .iter()
+        .zip(from_floor)
+        .filter(|(_, &f)| f)
+        .map(|(p, _)| *p)
+        .collect();
+    let mut out: Vec<[f32; 3]> = pts
+        .iter()
+        .zip(from_floor)
+        .filter(|(_, &f)| !f)
+        .map(|(p, _)| *p)
+        .collect();
+    if floor.is_empty() {
+        return out;
+    }
+    let tree = KdTree::build(&floor);
+    let mut taken = vec![false; floor.len()];
+    let mut frontier: Vec<[f32; 3]> = out.clone();
+    while let Some(q) = frontier.pop() {
+        for nb in tree.within_radius(&q, radius_m) {
+            if !taken[nb.index] {
+                taken[nb.index] = true;
+                frontier.push(floor[nb.index]);
+                out.push(floor[nb.index]);
+            }
+        }
+    }
+    out
 }
 
 /// Fewer points than this per metre of a footprint cell's height is a
