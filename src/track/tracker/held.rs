@@ -15,9 +15,9 @@ use crate::track::refine::fits_near;
 
 impl Tracker<'_> {
     /// Puts back the last pose of every facility found within step 1's margin
-    /// of it (same model; measured as the diff does) where the scan fits the last pose at least as well:
-    /// fitness at most `hold_last_pose[0]` lower, RMSE at most a share
-    /// `hold_last_pose[1]` higher.
+    /// of it (same model; the move measured as the diff does) where the scan
+    /// fits the last pose about as well: fitness at most `hold_last_pose[0]`
+    /// lower, RMSE at most a share `hold_last_pose[1]` higher.
     pub(super) fn hold_unmoved(&mut self) {
         let (cloud, index, bank, params) = (self.cloud, &self.index, self.bank, self.params);
         let [fitness_slack, rmse_slack] = params.hold_last_pose;
