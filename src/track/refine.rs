@@ -86,27 +86,15 @@ fn region_levels(
     coarse: bool,
 ) -> (Pyramid, PreparedCloud) {
     let level = |k: usize| {
-        let voxel = VoxelParams {
-            voxel_m: voxels_m[k],
-            grid_offset_voxels: prep.grid_offset_voxels,
-        };
-        let down = voxel::downsample(points, None, &voxel).points;
-        let tree = KdTree::build(&down);
-        let stride = down.len().div_ceil(sched.source_points[k].max(1)).max(1);
-        let picked: Vec<[f32; 3]> = down.iter().step_by(stride).copied().collect();
-        let shape = normals::estimate(&picked, &tree, &prep.normals);
+        let whole = whole_level(points, voxels_m[k], prep.grid_offset_voxels);
+        let stride = whole.len().div_ceil(sched.source_points[k].max(1)).max(1);
+        let picked: Vec<[f32; 3]> = whole.points.iter().step_by(stride).copied().collect();
+        let shape = normals::estimate(&picked, &whole.tree, &prep.normals);
         let source = PreparedCloud {
             points: picked,
             normals: shape.normals,
             curvature: shape.curvature,
             tree: KdTree::build(&[]),
-            voxel_m: voxels_m[k],
-        };
-        let whole = PreparedCloud {
-            points: down,
-            normals: Vec::new(),
-            curvature: Vec::new(),
-            tree,
             voxel_m: voxels_m[k],
         };
         (source, whole)
@@ -182,19 +170,12 @@ pub fn fits_near(
         .prepared(model_index, levels)
         .map_err(|_| Unrefined::NoModel)?;
     let (rc, world_from_region) = crop_around(cloud, index, entry, last, params)?;
-    let voxel = VoxelParams {
-        voxel_m: levels.voxels_m[2],
-        grid_offset_voxels: PrepareParams::default().grid_offset_voxels,
-    };
-    let down = voxel::downsample(&rc.points, None, &voxel).points;
-    let tree = KdTree::build(&down);
-    let fine_r = PreparedCloud {
-        points: down,
-        normals: Vec::new(),
-        curvature: Vec::new(),
-        tree,
-        voxel_m: levels.voxels_m[2],
-    };
+    // The fine level exactly as refine_from scores on it.
+    let fine_r = whole_level(
+        &rc.points,
+        levels.voxels_m[2],
+        PrepareParams::default().grid_offset_voxels,
+    );
     let sched = &params.register.schedule;
     let spacing_m = typical_spacing_m(&fine_r, sched.spacing_sample_points);
     let score_params = scaled_score(&params.register.score, levels.voxels_m[2], spacing_m, sched);
@@ -213,6 +194,24 @@ pub fn fits_near(
             )
         })
         .collect())
+}
+
+/// `points` downsampled to `voxel_m` with their KD-tree and no normals: what
+/// scoring reads.
+fn whole_level(points: &[[f32; 3]], voxel_m: f32, grid_offset_voxels: f32) -> PreparedCloud {
+    let voxel = VoxelParams {
+        voxel_m,
+        grid_offset_voxels,
+    };
+    let down = voxel::downsample(points, None, &voxel).points;
+    let tree = KdTree::build(&down);
+    PreparedCloud {
+        points: down,
+        normals: Vec::new(),
+        curvature: Vec::new(),
+        tree,
+        voxel_m,
+    }
 }
 
 /// Re-registers `placement` from its last pose.
