@@ -6,7 +6,7 @@ use rusqlite::params;
 
 use super::Library;
 use crate::library::descriptor::{ShapeDescriptor, FORMAT_VERSION};
-use crate::library::error::{Error, Result};
+use crate::library::error::Result;
 
 impl Library {
     /// Every model's stored descriptor by name (retired versions included),
@@ -56,13 +56,7 @@ impl Library {
                 params![name, FORMAT_VERSION, d.encode()],
             )
             .map_err(|e| self.sql_err(e))?;
-        if written == 0 {
-            return Err(Error::NotFound {
-                db: self.db.clone(),
-                model: format!("{name:?}"),
-            });
-        }
-        Ok(())
+        self.wrote_for(written, name)
     }
 }
 

@@ -162,6 +162,18 @@ impl Library {
         &self.params
     }
 
+    /// `Ok` when a statement keyed by model `name` wrote a row; a model of that
+    /// name that does not exist wrote none.
+    pub(crate) fn wrote_for(&self, written: usize, name: &str) -> Result<()> {
+        if written == 0 {
+            return Err(Error::NotFound {
+                db: self.db.clone(),
+                model: format!("{name:?}"),
+            });
+        }
+        Ok(())
+    }
+
     pub(crate) fn sql_err(&self, source: rusqlite::Error) -> Error {
         Error::Database {
             db: self.db.clone(),

@@ -7,7 +7,7 @@
 use rusqlite::{params, OptionalExtension};
 
 use super::Library;
-use crate::library::error::{Error, Result};
+use crate::library::error::Result;
 
 /// One stored preparation of a model at one set of levels.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -63,13 +63,7 @@ impl Library {
                 params![name, levels_key, row.format, row.params, row.data],
             )
             .map_err(|e| self.sql_err(e))?;
-        if written == 0 {
-            return Err(Error::NotFound {
-                db: self.db.clone(),
-                model: format!("{name:?}"),
-            });
-        }
-        Ok(())
+        self.wrote_for(written, name)
     }
 }
 
