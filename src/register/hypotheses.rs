@@ -73,6 +73,27 @@ fn footprint_hypotheses(
     out
 }
 
+/// `hypotheses` (`model_from_region`) with the region turned about `centre`
+/// by ± each non-zero angle of `offsets_deg`: the turned copies only.
+fn turned_about(
+    hypotheses: &[Isometry3<f64>],
+    centre: [f64; 3],
+    offsets_deg: &[f64],
+) -> Vec<Isometry3<f64>> {
+    let c = Translation3::new(centre[0], centre[1], centre[2]);
+    let mut out = Vec::new();
+    for &a in offsets_deg.iter().filter(|a| **a != 0.0) {
+        for sign in [1.0, -1.0] {
+            let rot = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), sign * a.to_radians());
+            // Turning the model about `centre` in the region's frame.
+            let turn = Isometry3::from_parts(c, rot)
+                * Isometry3::from_parts(c.inverse(), UnitQuaternion::identity());
+            out.extend(hypotheses.iter().map(|h| (turn * h.inverse()).inverse()));
+        }
+    }
+    out
+}
+
 /// A candidate's initial guesses (`model_from_region`), each scored as it
 /// stands: what decides, before any ICP, which candidates and which of their
 /// guesses are worth it.
@@ -132,6 +153,15 @@ pub(super) fn footprint_guesses(
                 ..*desc
             };
             hypotheses.extend(footprint_hypotheses(&fitted, rc.floor_z, model));
+        }
+        if params.schedule.retry {
+            let c = desc.center_xy;
+            let turned = turned_about(
+                &hypotheses,
+                [c[0], c[1], rc.floor_z],
+                &params.schedule.retry_yaw_offsets_deg,
+            );
+            hypotheses.extend(turned);
         }
         g.add(hypotheses, region, model, params);
     }
@@ -255,6 +285,7 @@ pub(super) fn coarse_pose(
     let started = Instant::now();
     let coarse_icp = IcpParams {
         dof: params.dof,
+        method: region.method,
         max_distance_m: sched.coarse_distance_voxels * v[0] as f64,
         max_iterations: sched.iterations[0],
         ..Default::default()
@@ -306,5 +337,33 @@ pub(super) fn coarse_pose(
         starts: tried.into_iter().map(|t| t.3).collect(),
         best_fitness,
         settled,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn turned_guesses_turn_the_model_about_the_views_centre() {
+        let guess = Isometry3::from_parts(
+            Translation3::new(0.3, -0.2, 0.1),
+            UnitQuaternion::from_axis_angle(&Vector3::z_axis(), 0.4),
+        );
+        let centre = [2.0, 1.0, 0.0];
+        let turned = turned_about(&[guess], centre, &[5.0, 0.0]);
+        assert_eq!(turned.len(), 2, "±5°, none for 0");
+        for (t, sign) in turned.iter().zip([1.0, -1.0]) {
+            // The model's pose in the region frame, turned by ±5° about the centre.
+            let (before, after) = (guess.inverse(), t.inverse());
+            let turn = after.rotation.angle_to(&before.rotation).to_degrees();
+            assert!((turn - 5.0).abs() < 1e-9, "turned {turn}°");
+            let yaw = |i: &Isometry3<f64>| i.rotation.euler_angles().2;
+            assert!((yaw(&after) - yaw(&before) - sign * 5f64.to_radians()).abs() < 1e-9);
+            // A model point at the centre stays there.
+            let c = nalgebra::Point3::new(centre[0], centre[1], centre[2]);
+            let m = before.inverse_transform_point(&c);
+            assert!((after.transform_point(&m) - c).norm() < 1e-9);
+        }
     }
 }

@@ -14,10 +14,10 @@ use super::bank::{fpfh_params, Levels, ModelBank, PreparedModel};
 use super::candidates::{preselect, preselect_any_orientation, set_aside, Shapes};
 use super::features::{fpfh, Fpfh};
 use super::hypotheses::{coarse_pose, footprint_guesses, Coarse, Guesses};
-use super::icp::Dof;
+use super::icp::{Dof, Method};
 use super::pipeline::{CandidateFit, RegionOutcome, RegisterParams, StageSecs};
 use super::prepared::{PrepareParams, PreparedCloud, Pyramid};
-use super::refine::{fine_steps, refine_pose, scaled_score, typical_spacing_m};
+use super::refine::{fine_steps, icp_method, refine_pose, scaled_score, typical_spacing_m};
 use super::region::RegionCloud;
 use super::score::{decide, fit_seen, Fit, ScoredModel, Verdict, Views};
 use crate::cloud::range_images::RangeImages;
@@ -47,6 +47,9 @@ pub(super) struct RegionLevels {
     /// The coarse level strided to `schedule.guess_points`: what guesses are
     /// scored on as they stand.
     pub guess_points: Vec<[f32; 3]>,
+    /// ICP's error on this view: point-to-plane in the re-run without early
+    /// exits when the view is sparse ([`icp_method`]), else GICP.
+    pub method: Method,
 }
 
 /// Registers one region. The coarse phase's early exits
@@ -74,6 +77,14 @@ pub(super) fn register_one(
     }
     let mut full = *params;
     full.schedule.settled_fitness = f64::INFINITY;
+    full.schedule.retry = true;
+    let turns = full
+        .schedule
+        .retry_yaw_offsets_deg
+        .iter()
+        .filter(|a| **a != 0.0)
+        .count();
+    full.coarse_hypotheses *= 1 + 2 * turns;
     let (second, _) = register_once(rc, at, bank, &full, also);
     let score = |o: &RegionOutcome| best(o).map_or(0.0, |f| f.score());
     tracing::debug!(
@@ -196,6 +207,11 @@ fn register_once(
         pyramid,
         features: Vec::new(),
         spacing_m,
+        method: if sched.retry {
+            icp_method(spacing_m, levels.voxels_m[0])
+        } else {
+            Method::Gicp
+        },
     };
 
     // Phase 1: coarse poses of every candidate. Phase 2: only candidates whose
@@ -341,7 +357,7 @@ fn fine_pose(
     let fine_r = &region.pyramid.levels[2];
     let v = model.levels.voxels_m;
     let started = Instant::now();
-    let steps = fine_steps(v, &params.schedule);
+    let steps = fine_steps(v, &params.schedule, region.method);
     let score_params = scaled_score(&params.score, v[2], region.spacing_m, &params.schedule);
     let views = Views {
         stations: &rc.stations,

@@ -6,7 +6,7 @@
 use nalgebra::Isometry3;
 use serde::{Deserialize, Serialize};
 
-use super::icp::{align_unscored, Dof, IcpParams};
+use super::icp::{align_unscored, Dof, IcpParams, Method};
 use super::prepared::{PreparedCloud, Pyramid};
 use super::score::ScoreParams;
 
@@ -72,6 +72,16 @@ pub struct Schedule {
     pub cover_spacings: f64,
     /// Points sampled to measure a region's typical spacing, at most. Default 2 000.
     pub spacing_sample_points: usize,
+    /// The re-run without early exits ([`super::per_region`]'s `register_one`)
+    /// also starts from every footprint guess turned by ± each of these angles
+    /// (deg) about the view's centre, and gives coarse ICP that many times more
+    /// guesses: a partial view's rectangle (a pallet jack's handle beside its
+    /// forks, seen from one side) can lie several degrees off the model's,
+    /// beyond coarse ICP's reach on a few hundred points. 0 adds none. Default [4, 8].
+    pub retry_yaw_offsets_deg: [f64; 2],
+    /// Set for that re-run only.
+    #[serde(skip)]
+    pub retry: bool,
 }
 
 impl Default for Schedule {
@@ -97,6 +107,8 @@ impl Default for Schedule {
             score_voxel_m: 0.02,
             cover_spacings: 1.5,
             spacing_sample_points: 2000,
+            retry_yaw_offsets_deg: [4.0, 8.0],
+            retry: false,
         }
     }
 }
@@ -111,15 +123,33 @@ pub struct Step {
     pub max_iterations: usize,
     /// See [`IcpParams::tolerance_voxels`]; 0 is off.
     pub tolerance_voxels: f64,
+    /// GICP, or point-to-plane for a view too sparse for its own covariances
+    /// (see [`icp_method`]).
+    pub method: Method,
+}
+
+/// ICP's error for a region whose finest level's points lie `spacing_m`
+/// apart, aligned at `coarse_voxel_m` first: point-to-plane (the model's
+/// normals only) once the points lie a coarse voxel or more apart, since then
+/// each point's plane covariance comes from neighbours too far away to tell a
+/// plane (a pallet jack's tubes seen with 200 points), and GICP would slide
+/// on them; GICP otherwise.
+pub fn icp_method(spacing_m: f64, coarse_voxel_m: f32) -> Method {
+    if spacing_m >= coarse_voxel_m as f64 {
+        Method::PointToPlane
+    } else {
+        Method::Gicp
+    }
 }
 
 /// The steps of automatic registration's fine phase (middle, then fine level).
-pub fn fine_steps(voxels_m: [f32; 3], schedule: &Schedule) -> [Step; 2] {
+pub fn fine_steps(voxels_m: [f32; 3], schedule: &Schedule, method: Method) -> [Step; 2] {
     [1, 2].map(|level| Step {
         level,
         max_distance_m: schedule.fine_distance_voxels * voxels_m[level] as f64,
         max_iterations: schedule.iterations[level],
         tolerance_voxels: schedule.fine_tolerance_voxels,
+        method,
     })
 }
 
@@ -142,6 +172,7 @@ pub fn refine_pose(
         let source_points = schedule.source_points[step.level.min(2)];
         let params = IcpParams {
             dof,
+            method: step.method,
             max_distance_m: step.max_distance_m,
             max_iterations: step.max_iterations,
             tolerance_voxels: step.tolerance_voxels,
@@ -210,7 +241,7 @@ mod tests {
 
     #[test]
     fn fine_steps_follow_the_levels_voxels() {
-        let steps = fine_steps([0.08, 0.04, 0.02], &Schedule::default());
+        let steps = fine_steps([0.08, 0.04, 0.02], &Schedule::default(), Method::Gicp);
         assert_eq!(steps[0].level, 1);
         assert!((steps[0].max_distance_m - 0.08).abs() < 1e-6);
         assert!((steps[1].max_distance_m - 0.04).abs() < 1e-6);

@@ -17,6 +17,7 @@ use crate::cloud::voxel::{self, VoxelParams};
 use crate::cloud::{Aabb, PointCloud};
 use crate::layout::{Placement, Pose};
 use crate::register::bank::{Levels, ModelBank, ModelEntry};
+use crate::register::icp::Method;
 use crate::register::prepared::{PrepareParams, PreparedCloud, Pyramid};
 use crate::register::refine::{refine_pose, scaled_score, typical_spacing_m, Schedule, Step};
 use crate::register::region::{prepare_region, RegionCloud, RegionParams};
@@ -275,12 +276,14 @@ pub fn refine_from(
         max_distance_m: sched.coarse_distance_voxels * v[0] as f64,
         max_iterations: sched.track_iterations[0],
         tolerance_voxels: sched.track_tolerance_voxels,
+        method: Method::Gicp,
     };
     let fine_steps = [(1, mid_d), (2, fine_d)].map(|(level, max_distance_m)| Step {
         level,
         max_distance_m,
         max_iterations: sched.track_iterations[level],
         tolerance_voxels: sched.track_tolerance_voxels,
+        method: Method::Gicp,
     });
     let steps: Vec<Step> = coarse
         .then_some(coarse_step)
