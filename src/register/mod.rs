@@ -20,6 +20,7 @@ pub mod candidates;
 pub mod coarse;
 pub mod extent_profile;
 pub mod features;
+pub mod fragments;
 mod hypotheses;
 pub mod icp;
 pub mod layout;

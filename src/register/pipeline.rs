@@ -20,6 +20,7 @@ use rayon::prelude::*;
 
 use super::bank::ModelBank;
 use super::candidates::CandidateParams;
+use super::fragments::join_dummy_fragments;
 use super::icp::Dof;
 use super::per_region::{register_one, RegionAt};
 use super::refine::Schedule;
@@ -53,6 +54,10 @@ pub struct RegisterParams {
     pub forced_model: Option<usize>,
     /// Models set aside by size listed per region, at most. Default 5.
     pub max_set_aside: usize,
+    /// Two segmented regions that no model fits alone, at most this far apart
+    /// on the plan, are registered once more as one (metres; 0 = never;
+    /// [`super::fragments`]). Default 0.5.
+    pub join_fragments_m: f64,
     /// The numbers of the coarse and fine phases.
     pub schedule: Schedule,
 }
@@ -71,6 +76,7 @@ impl Default for RegisterParams {
             max_features: 300,
             forced_model: None,
             max_set_aside: 5,
+            join_fragments_m: 0.5,
             schedule: Schedule::default(),
         }
     }
@@ -228,7 +234,16 @@ pub fn register_segmented(
         members: &members,
         floor_points: &seg.floor_points,
     };
-    register_clusters(cloud, images.as_ref(), &clusters, bank, params, &[])
+    let mut outcomes = register_clusters(cloud, images.as_ref(), &clusters, bank, params, &[]);
+    join_dummy_fragments(
+        cloud,
+        images.as_ref(),
+        &clusters,
+        &mut outcomes,
+        bank,
+        params,
+    );
+    outcomes
 }
 
 /// Per segmented region (in order), the indices of its points.
