@@ -81,31 +81,65 @@ pub fn preselect(
     shapes: Option<Shapes<'_>>,
     params: &CandidateParams,
 ) -> Vec<usize> {
-    let tol = params.tolerance;
-    let region_xy_diag = region_extent[0].hypot(region_extent[1]) + params.region_slack_m;
     let mut ranked: Vec<(f64, usize)> = models
         .iter()
         .enumerate()
-        .filter(|(_, m)| {
-            let seen = desc.seen_in(m.length_m, m.width_m);
-            let big_enough = m.length_m >= seen.length_m * (1.0 - tol) - 0.05
-                && m.width_m >= seen.width_m * (1.0 - tol) - 0.05
-                && m.height_m >= desc.height_m * (1.0 - tol) - 0.05;
-            let fits = m.length_m <= region_xy_diag * (1.0 + tol)
-                && m.width_m
-                    <= region_extent[0].min(region_extent[1]).max(0.0) * (1.0 + tol)
-                        + params.region_slack_m
-                && m.height_m <= region_extent[2] * (1.0 + tol) + params.region_slack_m;
-            big_enough && fits
-        })
+        .filter(|(_, m)| big_enough(desc, m, params) && fits_region(m, region_extent, params))
         .map(|(i, m)| (rank(desc, m, shapes, i, params), i))
         .collect();
+    best_k(&mut ranked, models, params.top_k)
+}
+
+/// The models the region's box holds that are smaller than what was seen,
+/// nearest in size first, at most `top_k`: what a view that holds more than
+/// its machine (a bucket against a shelf, clutter in a rough region) is
+/// registered with when no model as big as the view fits.
+pub fn preselect_smaller(
+    desc: &Descriptor,
+    region_extent: [f64; 3],
+    models: &[std::sync::Arc<ModelEntry>],
+    params: &CandidateParams,
+) -> Vec<usize> {
+    let mut ranked: Vec<(f64, usize)> = models
+        .iter()
+        .enumerate()
+        .filter(|(_, m)| !big_enough(desc, m, params) && fits_region(m, region_extent, params))
+        .map(|(i, m)| (deviation(desc, m), i))
+        .collect();
+    best_k(&mut ranked, models, params.top_k)
+}
+
+/// The `k` lowest ranks' indices, ties by name.
+fn best_k(
+    ranked: &mut Vec<(f64, usize)>,
+    models: &[std::sync::Arc<ModelEntry>],
+    k: usize,
+) -> Vec<usize> {
     ranked.sort_by(|a, b| {
         a.0.total_cmp(&b.0)
             .then_with(|| models[a.1].name.cmp(&models[b.1].name))
     });
-    ranked.truncate(params.top_k);
-    ranked.into_iter().map(|(_, i)| i).collect()
+    ranked.truncate(k);
+    ranked.iter().map(|&(_, i)| i).collect()
+}
+
+/// The model is at least as big as what was seen, within the tolerance.
+fn big_enough(desc: &Descriptor, m: &ModelEntry, params: &CandidateParams) -> bool {
+    let tol = params.tolerance;
+    let seen = desc.seen_in(m.length_m, m.width_m);
+    m.length_m >= seen.length_m * (1.0 - tol) - 0.05
+        && m.width_m >= seen.width_m * (1.0 - tol) - 0.05
+        && m.height_m >= desc.height_m * (1.0 - tol) - 0.05
+}
+
+/// The model is no bigger than the region's box allows.
+fn fits_region(m: &ModelEntry, region_extent: [f64; 3], params: &CandidateParams) -> bool {
+    let tol = params.tolerance;
+    let region_xy_diag = region_extent[0].hypot(region_extent[1]) + params.region_slack_m;
+    m.length_m <= region_xy_diag * (1.0 + tol)
+        && m.width_m
+            <= region_extent[0].min(region_extent[1]).max(0.0) * (1.0 + tol) + params.region_slack_m
+        && m.height_m <= region_extent[2] * (1.0 + tol) + params.region_slack_m
 }
 
 /// The models the preselection set aside that came closest to the view, at
@@ -331,6 +365,41 @@ mod tests {
             describe(&view, 0.0),
             ShapeDescriptor::of_points(&view, 0.0),
         )
+    }
+
+    #[test]
+    fn a_view_bigger_than_its_machine_gets_the_smaller_models_that_fit_the_region() {
+        // A 2 × 1 × 1.5 m machine with a bucket against its side: seen 2.6 m long.
+        let machine = cuboid([-1.0, -0.5, 0.0], [1.0, 0.5, 1.5]);
+        let mut view = samples(&machine);
+        view.extend(samples(&cuboid([1.0, -0.2, 0.0], [1.6, 0.2, 0.6])));
+        let desc = describe(&view, 0.0);
+        let models = [
+            ("machine", machine),
+            ("long_one", cuboid([-1.4, -0.5, 0.0], [1.4, 0.5, 1.5])),
+            (
+                "too_big_for_the_region",
+                cuboid([-3.0, -1.0, 0.0], [3.0, 1.0, 1.5]),
+            ),
+            ("tiny", cuboid([-0.1, -0.1, 0.0], [0.1, 0.1, 0.2])),
+        ];
+        let entries: Vec<Arc<ModelEntry>> =
+            models.iter().map(|(n, m)| Arc::new(entry(n, m))).collect();
+        let params = CandidateParams::default();
+        let extent = [2.9, 1.3, 1.8];
+        let normal = preselect(&desc, extent, &entries, None, &params);
+        let names = |v: &[usize]| v.iter().map(|&i| models[i].0).collect::<Vec<_>>();
+        assert_eq!(
+            names(&normal),
+            ["long_one"],
+            "the size says the view is 2.6 m"
+        );
+        let smaller = preselect_smaller(&desc, extent, &entries, &params);
+        assert_eq!(
+            names(&smaller),
+            ["machine", "tiny"],
+            "nearest in size first; none bigger than the region"
+        );
     }
 
     #[test]

@@ -10,11 +10,15 @@
 //! * [`scanned_pair`]: a scanned object into another scan of it (no shared points, clutter).
 //! * [`pipeline`]: regions against the model bank ([`bank`]): candidates
 //!   ([`candidates`], sized by the view's [`extent_profile`]), coarse hypotheses, the one pose refinement ([`refine`],
-//!   which tracking runs too) and the score ([`score`]); its [`layout`].
+//!   which tracking runs too) and the score ([`score`]); its [`layout`]. Each region
+//!   is tried again without early exits, or with models smaller than the view, when
+//!   the first attempt does not hold (`attempts`); segmented fragments of one
+//!   machine are registered as one ([`fragments`]).
 //!
 //! Everything here works on `f32` local coordinates (offsets from a cloud's
 //! origin); only [`pairwise`](fn@pairwise) deals with the clouds' `f64` origins.
 
+mod attempts;
 pub mod bank;
 pub mod candidates;
 pub mod coarse;

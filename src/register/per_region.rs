@@ -19,7 +19,7 @@ use super::pipeline::{CandidateFit, RegionOutcome, RegisterParams, StageSecs};
 use super::prepared::{PrepareParams, PreparedCloud, Pyramid};
 use super::refine::{fine_steps, icp_method, refine_pose, scaled_score, typical_spacing_m};
 use super::region::RegionCloud;
-use super::score::{decide, fit_seen, Fit, ScoredModel, Verdict, Views};
+use super::score::{decide, fit_seen, Fit, ScoredModel, Views};
 use crate::cloud::range_images::RangeImages;
 use crate::cloud::Aabb;
 use crate::library::descriptor::ShapeDescriptor;
@@ -52,55 +52,8 @@ pub(super) struct RegionLevels {
     pub method: Method,
 }
 
-/// Registers one region. The coarse phase's early exits
-/// (`schedule.settled_fitness`) trust a pose that explains the region's coarse
-/// and middle levels; when the fine result then explains less than that (a
-/// long rack slid along itself from a footprint guess: the middle level cannot
-/// tell 8 cm), or too little of the model is seen to place it, the region is
-/// registered again without them and the better outcome kept.
-pub(super) fn register_one(
-    rc: &RegionCloud,
-    at: &RegionAt,
-    bank: &ModelBank,
-    params: &RegisterParams,
-    also: &[usize],
-) -> RegionOutcome {
-    let (first, settled) = register_once(rc, at, bank, params, also);
-    let settled_fitness = params.schedule.settled_fitness;
-    let best = |o: &RegionOutcome| o.candidates.first().map(|c| c.fit);
-    // Held: the fit explains what the early exit trusted, and enough of the
-    // model is seen to place it (a cell turned by 90° fits its fence, not its robot).
-    let held = first.verdict == Verdict::Placed
-        && best(&first).is_some_and(|f| f.fitness >= settled_fitness);
-    if !settled || held || params.dof == Dof::Six {
-        return first;
-    }
-    let mut full = *params;
-    full.schedule.settled_fitness = f64::INFINITY;
-    full.schedule.retry = true;
-    let turns = full
-        .schedule
-        .retry_yaw_offsets_deg
-        .iter()
-        .filter(|a| **a != 0.0)
-        .count();
-    full.coarse_hypotheses *= 1 + 2 * turns;
-    let (second, _) = register_once(rc, at, bank, &full, also);
-    let score = |o: &RegionOutcome| best(o).map_or(0.0, |f| f.score());
-    tracing::debug!(
-        settled_score = score(&first),
-        full_score = score(&second),
-        "region registered again without the early exits"
-    );
-    if score(&second) > score(&first) {
-        second
-    } else {
-        first
-    }
-}
-
 /// One registration of a region, and whether an early exit cut it short.
-fn register_once(
+pub(super) fn register_once(
     rc: &RegionCloud,
     at: &RegionAt,
     bank: &ModelBank,

@@ -18,11 +18,12 @@ use std::time::Instant;
 use nalgebra::Isometry3;
 use rayon::prelude::*;
 
+use super::attempts::register_one;
 use super::bank::ModelBank;
 use super::candidates::CandidateParams;
 use super::fragments::join_dummy_fragments;
 use super::icp::Dof;
-use super::per_region::{register_one, RegionAt};
+use super::per_region::RegionAt;
 use super::refine::Schedule;
 use super::region::{prepare_cluster, prepare_region, RegionParams};
 use super::score::{decide, Fit, ScoreParams, Verdict};
