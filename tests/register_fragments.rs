@@ -7,12 +7,9 @@
 
 mod common;
 
-use std::path::PathBuf;
 use std::sync::Arc;
 
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
-use scan2twin::library::{shape::read_shape, ImportSettings, Library};
-use scan2twin::mesh::ModelShape;
 use scan2twin::register::bank::ModelBank;
 use scan2twin::register::pipeline::{register_segmented, RegisterParams};
 use scan2twin::register::score::Verdict;
@@ -32,27 +29,8 @@ const MODELS: [&str; 5] = [
 #[test]
 fn a_machine_cut_in_two_is_placed_once_whole() {
     let dir = tempfile::tempdir().unwrap();
-    let mut lib = Library::open(&dir.path().join("lib.sqlite")).unwrap();
-    let files: Vec<PathBuf> = MODELS
-        .iter()
-        .map(|m| common::data(&format!("models/{m}")))
-        .collect();
-    let out = lib.import(&files, &ImportSettings::default(), |_| {});
-    assert!(out.iter().all(|o| o.result.is_ok()), "import failed");
-    let row = lib
-        .list()
-        .unwrap()
-        .into_iter()
-        .find(|r| r.name == "ClutteringD_01")
-        .unwrap();
-    let Ok(ModelShape::Mesh(mesh)) = read_shape(&row) else {
-        panic!("a mesh");
-    };
-    let min_z = mesh
-        .vertices
-        .iter()
-        .map(|v| v[2])
-        .fold(f32::INFINITY, f32::min) as f64;
+    let lib = common::models::library_of(&dir.path().join("lib.sqlite"), &MODELS);
+    let (mesh, min_z) = common::models::mesh_of(&lib, "ClutteringD_01");
     let bank = ModelBank::from_library(lib).unwrap();
 
     // Turned a quarter: its 1.5 m side runs along x, from 5.25 to 6.75 m.

@@ -8,14 +8,13 @@
 
 mod common;
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::sync::Arc;
 
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 use scan2twin::cloud::{Aabb, PointCloud};
 use scan2twin::io::read_cloud;
-use scan2twin::library::{shape::read_shape, ImportSettings, Library};
-use scan2twin::mesh::{Mesh, ModelShape};
+use scan2twin::mesh::Mesh;
 use scan2twin::register::bank::ModelBank;
 use scan2twin::register::pipeline::{register_regions, RegionInput, RegisterParams};
 use scan2twin::register::score::Verdict;
@@ -30,25 +29,12 @@ const MODELS: [&str; 4] = [
     "aws_warehouse/DeskC_01.stl",
 ];
 
-/// The bank of [`MODELS`] (kept alive by `dir`) and the pallet jack's mesh.
-fn bank(dir: &Path) -> (ModelBank, Mesh) {
-    let mut lib = Library::open(&dir.join("lib.sqlite")).unwrap();
-    let files: Vec<PathBuf> = MODELS
-        .iter()
-        .map(|m| common::data(&format!("models/{m}")))
-        .collect();
-    let out = lib.import(&files, &ImportSettings::default(), |_| {});
-    assert!(out.iter().all(|o| o.result.is_ok()), "import failed");
-    let row = lib
-        .list()
-        .unwrap()
-        .into_iter()
-        .find(|r| r.name == "PalletJackB_01")
-        .unwrap();
-    let Ok(ModelShape::Mesh(mesh)) = read_shape(&row) else {
-        panic!("the pallet jack is a mesh");
-    };
-    (ModelBank::from_library(lib).unwrap(), mesh)
+/// The bank of [`MODELS`] (its library in `dir`) and the pallet jack's mesh
+/// with its lowest z.
+fn bank(dir: &Path) -> (ModelBank, Mesh, f64) {
+    let lib = common::models::library_of(&dir.join("lib.sqlite"), &MODELS);
+    let (mesh, min_z) = common::models::mesh_of(&lib, "PalletJackB_01");
+    (ModelBank::from_library(lib).unwrap(), mesh, min_z)
 }
 
 /// A region around the box `lo`..`hi` with a margin, floor included.
@@ -69,7 +55,7 @@ fn region_around(lo: [f64; 3], hi: [f64; 3]) -> RegionInput {
 #[test]
 fn a_pallet_jack_seen_with_227_points_is_placed() {
     let dir = tempfile::tempdir().unwrap();
-    let (bank, _) = bank(dir.path());
+    let (bank, _, _) = bank(dir.path());
     let view = read_cloud(Path::new(concat!(
         env!("CARGO_MANIFEST_DIR"),
         "/tests/register_sparse/pallet_jack_view.xyz"
@@ -108,12 +94,7 @@ fn a_pallet_jack_seen_with_227_points_is_placed() {
 #[test]
 fn far_pallet_jacks_seen_from_one_side_are_placed_at_their_poses() {
     let dir = tempfile::tempdir().unwrap();
-    let (bank, mesh) = bank(dir.path());
-    let min_z = mesh
-        .vertices
-        .iter()
-        .map(|v| v[2])
-        .fold(f32::INFINITY, f32::min) as f64;
+    let (bank, mesh, min_z) = bank(dir.path());
 
     let mut worst = (0.0f64, 0.0f64);
     for k in 0..6 {

@@ -17,3 +17,4 @@ pub fn data(rel: &str) -> PathBuf {
 }
 pub mod cli;
 pub mod daemon;
+pub mod models;
