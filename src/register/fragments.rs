@@ -38,11 +38,11 @@ fn better_than_parts(joined: &RegionOutcome, a: &RegionOutcome, b: &RegionOutcom
 /// part's model explains of that part's.
 const FITNESS_SLACK: f64 = 0.02;
 
-/// Tries neighbouring regions of `clusters`, one of them at least a dummy (boxes at most
-/// `params.join_fragments_m` apart on the plan, nearest pairs first, each
-/// region in one pair at most) as one region, and where the union is placed
-/// with a better score than either part, puts it on the part with more
-/// points. Returns how many pairs were joined.
+/// Tries pairs of neighbouring regions of `clusters`, at least one of them a
+/// dummy (boxes at most `params.join_fragments_m` apart on the plan, nearest
+/// pairs first, each region in one pair at most), as one region; where the
+/// union is placed and beats its parts ([`better_than_parts`]), the part with
+/// more points takes it and the other becomes a dummy.
 pub fn join_dummy_fragments(
     cloud: &PointCloud,
     images: Option<&RangeImages>,
@@ -50,9 +50,9 @@ pub fn join_dummy_fragments(
     outcomes: &mut [RegionOutcome],
     bank: &ModelBank,
     params: &RegisterParams,
-) -> usize {
+) {
     if params.join_fragments_m <= 0.0 {
-        return 0;
+        return;
     }
     let dummy = |o: &RegionOutcome| o.verdict == Verdict::Dummy && o.points > 0;
     let mut pairs: Vec<(f64, usize, usize)> = Vec::new();
@@ -72,7 +72,6 @@ pub fn join_dummy_fragments(
     }
     pairs.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)).then(a.2.cmp(&b.2)));
     let mut used = vec![false; outcomes.len()];
-    let mut joined = 0;
     for (gap, i, j) in pairs {
         if used[i] || used[j] {
             continue;
@@ -115,7 +114,7 @@ pub fn join_dummy_fragments(
             gap_m = gap,
             model = %out.candidates[0].model,
             fitness = out.candidates[0].fit.fitness,
-            "two neighbouring regions no model fits alone are one machine"
+            "two neighbouring regions are one machine: the model fits both together better than either alone"
         );
         out.region = kept.clone();
         outcomes[keep] = out;
@@ -123,9 +122,7 @@ pub fn join_dummy_fragments(
         outcomes[if keep == i { j } else { i }].verdict = Verdict::Dummy;
         used[i] = true;
         used[j] = true;
-        joined += 1;
     }
-    joined
 }
 
 #[cfg(test)]
