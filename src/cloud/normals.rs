@@ -3,8 +3,11 @@
 //!
 //! The normal is the eigenvector of the neighbourhood covariance with the
 //! smallest eigenvalue (Hoppe et al. 1992; PCL `NormalEstimation`), flipped to
-//! face a viewpoint when one is given. For Generalized-ICP (Segal, Hähnel and
-//! Thrun, "Generalized-ICP", RSS 2009, §III-B) every surface point is modelled
+//! face a viewpoint when one is given, away from an object's centre when that
+//! is given, else to a fixed side ([`CANONICAL_SIDE`]): FPFH features depend
+//! on the sign, so two clouds of one surface must agree on it.
+//!
+//! For Generalized-ICP (Segal, Hähnel and Thrun, "Generalized-ICP", RSS 2009, §III-B) every surface point is modelled
 //! as a tiny disc: its covariance keeps the PCA eigenvectors but replaces the
 //! eigenvalues by (ε, 1, 1), smallest along the normal — small_gicp's `PLANE`
 //! regularisation. With the eigenvectors that is `C = I − (1 − ε) n nᵀ`.
@@ -26,7 +29,18 @@ pub struct NormalParams {
     pub max_radius_m: f32,
     /// Flip every normal to face this point (local coordinates), e.g. the scanner. Default none.
     pub viewpoint: Option<[f32; 3]>,
+    /// Without a viewpoint: flip every normal to face away from this point
+    /// (an object's centre, so its normals point outward, as a scanner facing
+    /// the object orients them). Default none.
+    pub outward_from: Option<[f32; 3]>,
 }
+
+/// Without a viewpoint or a centre, a normal is turned to have a positive
+/// component along this fixed, oblique direction (1, 2, 3)/√14: the
+/// eigenvector's sign is otherwise whatever the solver gives, and FPFH
+/// features differ with it. Oblique, so that neither floors nor walls lie
+/// across the one great circle where the choice flips.
+const CANONICAL_SIDE: [f32; 3] = [0.267_261_24, 0.534_522_5, 0.801_783_7];
 
 impl Default for NormalParams {
     fn default() -> Self {
@@ -34,6 +48,7 @@ impl Default for NormalParams {
             k_neighbours: 10,
             max_radius_m: f32::INFINITY,
             viewpoint: None,
+            outward_from: None,
         }
     }
 }
@@ -65,11 +80,15 @@ pub fn estimate(points: &[[f32; 3]], tree: &KdTree, params: &NormalParams) -> Lo
             };
             let pts = nb.iter().filter_map(|n| tree.points().get(n.index));
             let (normal, cov, curv) = shape_of(pts);
-            let normal = match params.viewpoint {
-                Some(v) if dot(&normal, &[v[0] - p[0], v[1] - p[1], v[2] - p[2]]) < 0.0 => {
-                    normal.map(|c| -c)
-                }
-                _ => normal,
+            let side = match (params.viewpoint, params.outward_from) {
+                (Some(v), _) => [v[0] - p[0], v[1] - p[1], v[2] - p[2]],
+                (None, Some(c)) => [p[0] - c[0], p[1] - c[1], p[2] - c[2]],
+                (None, None) => CANONICAL_SIDE,
+            };
+            let normal = if dot(&normal, &side) < 0.0 {
+                normal.map(|c| -c)
+            } else {
+                normal
             };
             (normal, cov, curv)
         })
@@ -221,6 +240,35 @@ mod tests {
         }
         let c = plane_covariance(&[0.0, 0.0, 1.0], 1e-3);
         assert!((c[(2, 2)] - 1e-3).abs() < 1e-12 && (c[(0, 0)] - 1.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn normals_face_outward_from_a_centre_else_one_fixed_side() {
+        // A sphere of radius 0.3 m about (1, 2, 3): every normal outward.
+        let c = [1.0f32, 2.0, 3.0];
+        let mut rng = crate::rng::Rng::new(5);
+        let pts: Vec<[f32; 3]> = (0..3000)
+            .map(|_| {
+                let v = Vector3::new(rng.gaussian(), rng.gaussian(), rng.gaussian()).normalize();
+                [0, 1, 2].map(|k| c[k] + 0.3 * v[k] as f32)
+            })
+            .collect();
+        let tree = KdTree::build(&pts);
+        let outward = NormalParams {
+            outward_from: Some(c),
+            ..Default::default()
+        };
+        let shape = estimate(&pts, &tree, &outward);
+        for (p, n) in pts.iter().zip(&shape.normals) {
+            assert!(
+                dot(n, &[p[0] - c[0], p[1] - c[1], p[2] - c[2]]) > 0.0,
+                "{n:?} at {p:?}"
+            );
+        }
+        // Without a viewpoint or a centre: the same side for every point,
+        // whatever the eigen solver's sign.
+        let shape = estimate(&pts, &tree, &NormalParams::default());
+        assert!(shape.normals.iter().all(|n| dot(n, &CANONICAL_SIDE) >= 0.0));
     }
 
     #[test]

@@ -1,7 +1,8 @@
 //! The attempts at one region: a first registration (the size preselection's
 //! candidates, with the coarse phase's early exits), again without the early
 //! exits when the fit does not hold what they trusted, and with the models
-//! smaller than the view when nothing fits at all.
+//! smaller than the view when nothing fits at all; a loose region in 6 DOF
+//! through the places its candidates are found at ([`super::loose`]).
 
 use super::bank::ModelBank;
 use super::candidates::preselect_smaller;
@@ -25,6 +26,9 @@ pub(super) fn register_one(
     params: &RegisterParams,
     also: &[usize],
 ) -> RegionOutcome {
+    if let Some(out) = super::loose::register_loose(rc, at, bank, params, also) {
+        return out;
+    }
     let out = register_one_pass(rc, at, bank, params, also);
     with_smaller_models(out, rc, at, bank, params, also)
 }

@@ -28,6 +28,7 @@ pub mod fragments;
 mod hypotheses;
 pub mod icp;
 pub mod layout;
+mod loose;
 pub mod pairwise;
 mod per_region;
 pub mod pipeline;

@@ -21,7 +21,8 @@ use crate::cloud::kdtree::KdTree;
 
 /// The layout of [`encode`]'s bytes. Bump it whenever the layout, or what a
 /// pyramid or a feature holds, changes: stored data of another version is rebuilt.
-pub const FORMAT_VERSION: u32 = 1;
+/// 2: point models' normals face outward from their centre, unoriented ones a fixed side.
+pub const FORMAT_VERSION: u32 = 2;
 
 /// Leading bytes of every encoding.
 const MAGIC: &[u8; 4] = b"S2TP";

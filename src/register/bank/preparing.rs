@@ -6,6 +6,7 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Arc;
 
 use super::{fpfh_params, Levels, ModelBank, ModelEntry, PreparedModel};
+use crate::cloud::normals::NormalParams;
 use crate::library::PreparedRow;
 use crate::register::features::fpfh;
 use crate::register::prepared::{PrepareParams, Pyramid};
@@ -121,6 +122,18 @@ impl ModelBank {
             Ok(_) => return Err("it has no surface samples".to_string()),
             Err(e) => return Err(format!("its samples could not be loaded ({e})")),
         };
+        // A point model's normals are estimated: outward from its centre, as
+        // a scanner facing the object orients a region's.
+        let prep = match samples.normals {
+            Some(_) => prep,
+            None => PrepareParams {
+                normals: NormalParams {
+                    outward_from: Some(centroid(&samples.points)),
+                    ..prep.normals
+                },
+                ..prep
+            },
+        };
         let pyramid = Pyramid::build(
             &samples.points,
             samples.normals.as_deref(),
@@ -184,4 +197,16 @@ impl ModelBank {
             }
         }
     }
+}
+
+/// The mean of `points` (zero for none).
+fn centroid(points: &[[f32; 3]]) -> [f32; 3] {
+    let n = points.len().max(1) as f64;
+    let mut sum = [0.0f64; 3];
+    for p in points {
+        for k in 0..3 {
+            sum[k] += p[k] as f64;
+        }
+    }
+    sum.map(|v| (v / n) as f32)
 }
