@@ -154,8 +154,9 @@ fn crop_around(
 }
 
 /// Scores bank model `model_index` at each of `poses` on the same points: the
-/// scan's object points around `last` (as step 1 crops them). Tracking asks it
-/// whether the scan still fits a facility's last pose as well as a new one.
+/// scan's object points around `last` (as step 1 crops them), and how many
+/// points the fitness is a share of. Tracking asks it whether the scan still
+/// fits a facility's last pose as well as a new one.
 pub fn fits_near(
     cloud: &PointCloud,
     index: &CropIndex,
@@ -164,7 +165,7 @@ pub fn fits_near(
     poses: &[Pose],
     bank: &ModelBank,
     params: &TrackParams,
-) -> Result<Vec<Fit>, Unrefined> {
+) -> Result<(Vec<Fit>, usize), Unrefined> {
     let entry = bank.entries().get(model_index).ok_or(Unrefined::NoModel)?;
     let levels = Levels::for_size(entry.diagonal_m());
     let model = bank
@@ -181,7 +182,10 @@ pub fn fits_near(
     let spacing_m = typical_spacing_m(&fine_r, sched.spacing_sample_points);
     let score_params = scaled_score(&params.register.score, levels.voxels_m[2], spacing_m, sched);
     let scored = ScoredModel::of(&model);
-    Ok(poses
+    // As `fit` strides the region's points.
+    let stride = fine_r.len().div_ceil(score_params.max_points).max(1);
+    let counted = fine_r.len().div_ceil(stride);
+    let fits = poses
         .iter()
         .map(|pose| {
             let model_from_region = (world_from_region.inverse() * pose.0).inverse();
@@ -194,7 +198,8 @@ pub fn fits_near(
                 &score_params,
             )
         })
-        .collect())
+        .collect();
+    Ok((fits, counted))
 }
 
 /// `points` downsampled to `voxel_m` with their KD-tree and no normals: what
@@ -371,13 +376,14 @@ mod tests {
         let off = Pose::from_xyz_yaw([3.04, 2.0, 0.0], 20.0);
         let stayed = cube_scan(&last, 1);
         let index = CropIndex::build(&stayed, 1.0);
-        let f = fits_near(&stayed, &index, 0, &last, &[last, off], &bank, &params).unwrap();
+        let (f, n) = fits_near(&stayed, &index, 0, &last, &[last, off], &bank, &params).unwrap();
+        assert!(n > 100, "{n} points scored");
         assert!(f[0].fitness > 0.9, "{f:?}");
         assert!(f[0].fitness > f[1].fitness + 0.1, "{f:?}");
         let crept = cube_scan(&Pose::from_xyz_yaw([3.05, 2.0, 0.0], 20.0), 2);
         let index = CropIndex::build(&crept, 1.0);
         let now = Pose::from_xyz_yaw([3.05, 2.0, 0.0], 20.0);
-        let f = fits_near(&crept, &index, 0, &last, &[last, now], &bank, &params).unwrap();
+        let (f, _) = fits_near(&crept, &index, 0, &last, &[last, now], &bank, &params).unwrap();
         assert!(f[1].fitness > f[0].fitness + 0.1, "{f:?}");
         // Nothing there: nothing to score.
         let empty = PointCloud::default();

@@ -17,7 +17,8 @@ impl Tracker<'_> {
     /// Puts back the last pose of every facility found within step 1's margin
     /// of it (same model; the move measured as the diff does) where the scan
     /// fits the last pose about as well: fitness at most `hold_last_pose[0]`
-    /// lower, RMSE at most a share `hold_last_pose[1]` higher.
+    /// lower (or, on a view of few points, within the noise of a share of
+    /// them, [`share_noise`]), RMSE at most a share `hold_last_pose[1]` higher.
     pub(super) fn hold_unmoved(&mut self) {
         let (cloud, index, bank, params) = (self.cloud, &self.index, self.bank, self.params);
         let [fitness_slack, rmse_slack] = params.hold_last_pose;
@@ -38,7 +39,8 @@ impl Tracker<'_> {
             let Some(i) = bank.entries().iter().position(|e| e.name == p.model) else {
                 continue;
             };
-            let fits = match fits_near(cloud, index, i, &last, &[last, now], bank, params) {
+            let (fits, points) = match fits_near(cloud, index, i, &last, &[last, now], bank, params)
+            {
                 Ok(fits) => fits,
                 Err(e) => {
                     tracing::debug!(facility = %p.facility, why = ?e, "the last pose cannot be scored");
@@ -46,7 +48,8 @@ impl Tracker<'_> {
                 }
             };
             let (at_last, at_now) = (fits[0], fits[1]);
-            let holds = at_last.fitness >= at_now.fitness - fitness_slack
+            let slack = fitness_slack.max(share_noise(at_now.fitness, points));
+            let holds = at_last.fitness >= at_now.fitness - slack
                 && at_last.rmse_m <= at_now.rmse_m * (1.0 + rmse_slack);
             tracing::debug!(
                 facility = %p.facility,
@@ -55,6 +58,8 @@ impl Tracker<'_> {
                 turned_deg,
                 fitness_last = at_last.fitness,
                 fitness_now = at_now.fitness,
+                points,
+                slack,
                 rmse_last_mm = at_last.rmse_m * 1000.0,
                 rmse_now_mm = at_now.rmse_m * 1000.0,
                 holds,
@@ -70,6 +75,33 @@ impl Tracker<'_> {
                 p.coverage = at_last.coverage;
             }
         }
+    }
+}
+
+/// Three standard errors of a share `fitness` of `points` points (binomial):
+/// on a sparse view (an AGV's 800 points around a pallet) a pose a
+/// centimetre or two along a flat object explains a few dozen points more or
+/// fewer whether it moved or not, and a difference within this is no evidence
+/// of a move (a 10 cm move of a trash can on such a view explains 46 % more).
+/// A dense view's is below `hold_last_pose[0]`, which then stands.
+fn share_noise(fitness: f64, points: usize) -> f64 {
+    let f = fitness.clamp(0.0, 1.0);
+    3.0 * (f * (1.0 - f) / points.max(1) as f64).sqrt()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::share_noise;
+
+    #[test]
+    fn a_share_of_few_points_is_rough_and_of_many_fine() {
+        assert!((share_noise(0.7, 800) - 0.0486).abs() < 1e-3);
+        assert!(
+            share_noise(0.7, 5000) < 0.02,
+            "a dense view keeps the fixed slack"
+        );
+        assert_eq!(share_noise(1.0, 10), 0.0);
+        assert!(share_noise(0.5, 0).is_finite());
     }
 }
 
