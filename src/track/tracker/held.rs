@@ -89,6 +89,13 @@ fn share_noise(fitness: f64, points: usize) -> f64 {
     3.0 * (f * (1.0 - f) / points.max(1) as f64).sqrt()
 }
 
+/// The same model, seen both times (a dummy's box or a facility kept unseen is
+/// not a pose the scan can confirm).
+fn comparable(before: &Placement, after: &Placement) -> bool {
+    let seen = |s: Status| !matches!(s, Status::NotObserved | Status::Dummy);
+    before.model == after.model && seen(before.status) && seen(after.status)
+}
+
 #[cfg(test)]
 mod tests {
     use super::share_noise;
@@ -103,11 +110,4 @@ mod tests {
         assert_eq!(share_noise(1.0, 10), 0.0);
         assert!(share_noise(0.5, 0).is_finite());
     }
-}
-
-/// The same model, seen both times (a dummy's box or a facility kept unseen is
-/// not a pose the scan can confirm).
-fn comparable(before: &Placement, after: &Placement) -> bool {
-    let seen = |s: Status| !matches!(s, Status::NotObserved | Status::Dummy);
-    before.model == after.model && seen(before.status) && seen(after.status)
 }
