@@ -1,8 +1,9 @@
 //! The attempts at one region: a first registration (the size preselection's
 //! candidates, with the coarse phase's early exits), again without the early
 //! exits when the fit does not hold what they trusted, and with the models
-//! smaller than the view when nothing fits at all; a loose region in 6 DOF
-//! through the places its candidates are found at ([`super::loose`]).
+//! smaller than the view when nothing fits at all; and when still nothing
+//! fits, a loose region in 6 DOF through the places its candidates are found
+//! at ([`super::loose`]).
 
 use super::bank::ModelBank;
 use super::candidates::preselect_smaller;
@@ -26,11 +27,17 @@ pub(super) fn register_one(
     params: &RegisterParams,
     also: &[usize],
 ) -> RegionOutcome {
-    if let Some(out) = super::loose::register_loose(rc, at, bank, params, also) {
+    let out = register_one_pass(rc, at, bank, params, also);
+    let out = with_smaller_models(out, rc, at, bank, params, also);
+    if out.verdict != Verdict::Dummy {
         return out;
     }
-    let out = register_one_pass(rc, at, bank, params, also);
-    with_smaller_models(out, rc, at, bank, params, also)
+    // Nothing fits the region as it stands: in 6 DOF it may hold far more
+    // than its object (a loose region), searched at the candidates' scale.
+    match super::loose::register_loose(rc, at, bank, params, also) {
+        Some(loose) if loose.verdict != Verdict::Dummy => loose,
+        _ => out,
+    }
 }
 
 /// [`register_one`] with the models the size preselection chose (and `also`).

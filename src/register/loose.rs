@@ -1,5 +1,6 @@
 //! A loose region in 6 DOF: one drawn around far more than its object (a
-//! whole cluttered tabletop, a person's rough box around a part on a rack).
+//! whole cluttered tabletop, a person's rough box around a part on a rack),
+//! searched when nothing fits the region as it stands.
 //!
 //! Prepared at the region's own scale, a 25 cm carton in a 2 m scene is a
 //! dozen coarse points, and a few hundred region features strided from the
