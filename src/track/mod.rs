@@ -56,9 +56,10 @@ pub struct TrackParams {
     /// models turn freely under ICP). Default 0.003.
     pub same_surface_m: f64,
     /// A facility found within `margin_m` of its last pose keeps that pose when
-    /// the scan fits it there about as well: fitness at most `[0]` lower and
-    /// RMSE at most a share `[1]` higher than at the pose found (a move needs
-    /// evidence, not a noisy view's bias). Default [0.02, 0.25].
+    /// the scan fits it there about as well: fitness at most `[0]` lower (on
+    /// a view of few points, at most three standard errors of the share, if
+    /// that is more) and RMSE at most a share `[1]` higher than at the pose
+    /// found (a move needs evidence, not a noisy view's bias). Default [0.02, 0.25].
     pub hold_last_pose: [f64; 2],
     /// A facility lost near its old place is tried turned by multiples of this (degrees). Default 15.
     pub turn_step_deg: f64,
