@@ -18,24 +18,7 @@ use scan2twin::register::pairwise::CoarseStage;
 use scan2twin::register::{pairwise, PairwiseParams};
 use scan2twin::rng::Rng;
 
-fn load(rel: &str) -> PointCloud {
-    let path = common::data(rel);
-    scan2twin::io::read_cloud(&path)
-        .unwrap_or_else(|e| panic!("{e}"))
-        .cloud
-}
-
-fn transformed(cloud: &PointCloud, pose: &Isometry3<f64>) -> PointCloud {
-    let points = cloud
-        .points
-        .iter()
-        .map(|p| {
-            let q = pose * Point3::new(p[0] as f64, p[1] as f64, p[2] as f64);
-            [q.x as f32, q.y as f32, q.z as f32]
-        })
-        .collect();
-    PointCloud::from_points(cloud.origin, points)
-}
+use common::clouds::{load, transformed};
 
 /// RMS distance from `source` under `pose` to the nearest `target` point (origins zero).
 fn residual_m(source: &PointCloud, target: &KdTree, pose: &Isometry3<f64>) -> f64 {

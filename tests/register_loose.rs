@@ -10,33 +10,17 @@
 mod common;
 
 use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
-use scan2twin::cloud::{Aabb, PointCloud, SensorOrigin};
+use scan2twin::cloud::{Aabb, SensorOrigin};
 use scan2twin::layout::Layout;
 use scan2twin::library::{ImportSettings, Library};
 use scan2twin::rng::Rng;
 
 use common::cli::{bin, run, scratch};
-
-fn moved(cloud: &PointCloud, pose: &Isometry3<f64>) -> PointCloud {
-    let points = cloud
-        .points
-        .iter()
-        .map(|p| {
-            let q = pose * Point3::new(p[0] as f64, p[1] as f64, p[2] as f64);
-            [q.x as f32, q.y as f32, q.z as f32]
-        })
-        .collect();
-    PointCloud::from_points([0.0; 3], points)
-}
+use common::clouds::{load as read, transformed as moved};
 
 #[test]
 fn milk_carton_found_in_a_region_around_the_whole_scene() {
     let dir = scratch("loose");
-    let read = |rel: &str| {
-        scan2twin::io::read_cloud(&common::data(rel))
-            .unwrap_or_else(|e| panic!("{e}"))
-            .cloud
-    };
     let carton = read("scans/pcl/milk.pcd");
     let scene = read("scans/pcl/milk_cartoon_all_small_clorox.pcd");
     // The carton as a point model (milk.pcd was cut out of the scene: at identity in it).

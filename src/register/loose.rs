@@ -231,7 +231,8 @@ fn places_of(
         .collect();
     found.sort_by(|a, b| b.0.total_cmp(&a.0));
     let same_m = SAME_PLACE_SHARE * diagonal_m(&model.entry.min, &model.entry.max);
-    let centre = box_centre(&model.entry.min, &model.entry.max);
+    let [x, y, z] = model.entry.box_centre_m();
+    let centre = Point3::new(x, y, z);
     let mut distinct: Vec<(f64, Isometry3<f64>)> = Vec::new();
     for (fitness, pose) in found {
         let at = pose * centre;
@@ -297,12 +298,4 @@ fn diagonal_m(min: &[f64; 3], max: &[f64; 3]) -> f64 {
         .map(|k| (max[k] - min[k]).powi(2))
         .sum::<f64>()
         .sqrt()
-}
-
-fn box_centre(min: &[f64; 3], max: &[f64; 3]) -> Point3<f64> {
-    Point3::new(
-        0.5 * (min[0] + max[0]),
-        0.5 * (min[1] + max[1]),
-        0.5 * (min[2] + max[2]),
-    )
 }

@@ -16,5 +16,6 @@ pub fn data(rel: &str) -> PathBuf {
     data_dir().join(rel)
 }
 pub mod cli;
+pub mod clouds;
 pub mod daemon;
 pub mod models;
