@@ -104,14 +104,31 @@ fn run(
         let r = last.expect("ran");
         let (deg, m) = pose_error(&r.target_from_source, truth);
         println!(
-            "scan2twin {name:<28} threads {threads}: {best_ms:7.1} ms  error {:.2} cm {:.3}°  iterations {} rmse {:.3} m fitness {:.3}",
+            "scan2twin {name:<28} threads {threads}: {best_ms:7.1} ms  error {:.2} cm {:.3}° (source points moved {:.2} cm RMS)  iterations {} rmse {:.3} m fitness {:.3}",
             m * 100.0,
             deg,
+            displacement_m(source, &r.target_from_source, truth) * 100.0,
             r.fine.iterations,
             r.fine.rmse_m,
             r.fine.fitness
         );
     }
+}
+
+/// RMS distance between the source points placed by `found` and by `truth`:
+/// one figure for translation and rotation together, as the scan sees them.
+fn displacement_m(source: &PointCloud, found: &Isometry3<f64>, truth: &Isometry3<f64>) -> f64 {
+    let d = truth.inverse() * found;
+    let sq: f64 = source
+        .points
+        .iter()
+        .map(|p| {
+            let o = source.origin;
+            let q = nalgebra::Point3::new(p[0] as f64 + o[0], p[1] as f64 + o[1], p[2] as f64 + o[2]);
+            (d * q - q).norm_squared()
+        })
+        .sum();
+    (sq / source.len().max(1) as f64).sqrt()
 }
 
 /// Where one single-threaded run of the default pipeline spends its time:
@@ -191,7 +208,8 @@ for threads in (1, 2):
     T = res.T_target_source
     d = np.linalg.inv(truth) @ T
     ang = np.degrees(np.arccos(np.clip((np.trace(d[:3, :3]) - 1) / 2, -1, 1)))
-    print(f"small_gicp (python) 0.25 m / 1.0 m         threads {threads}: {best*1e3:7.1f} ms  error {np.linalg.norm(T[:3,3]-truth[:3,3])*100:.2f} cm {ang:.3f}°  iterations {res.iterations}")
+    moved = np.sqrt(np.mean(np.sum((src @ d[:3, :3].T + d[:3, 3] - src) ** 2, axis=1)))
+    print(f"small_gicp (python) 0.25 m / 1.0 m         threads {threads}: {best*1e3:7.1f} ms  error {np.linalg.norm(T[:3,3]-truth[:3,3])*100:.2f} cm {ang:.3f}° (source points moved {moved*100:.2f} cm RMS)  iterations {res.iterations}")
 "#;
 
 fn main() {
