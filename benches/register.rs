@@ -15,6 +15,7 @@
 //!    the same regions and candidates, if Open3D imports.
 //!
 //! Arguments: `--seeds N` (default 5), `--no-open3d`, `--speed-only`,
+//! `--speed-runs N` (warm runs of the paper's workload, best kept; default 3),
 //! `--params JSON` (registration settings as the config's `[register]`
 //! section holds them, e.g. `'{"schedule": {"settled_fitness": 2}}'`).
 
@@ -54,6 +55,12 @@ fn main() {
         .map(|j| serde_json::from_str(j).expect("--params: RegisterParams as JSON"))
         .unwrap_or_default();
     let skip_accuracy = args.iter().any(|a| a == "--speed-only");
+    let speed_runs: usize = args
+        .iter()
+        .position(|a| a == "--speed-runs")
+        .and_then(|i| args.get(i + 1))
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(3);
     let bench = BenchLibrary::build("register");
     let (dir, db, lib, records, candidates, failed) = (
         &bench.dir,
@@ -173,17 +180,37 @@ fn main() {
     let (cold_secs, cold_cpu) = (t.elapsed().as_secs_f64(), cpu_secs() - cpu);
     let (mut warm_secs, mut warm_cpu) = (f64::INFINITY, f64::INFINITY);
     let mut warm = cold.clone();
-    for _ in 0..3 {
+    for _ in 0..speed_runs.max(1) {
         let (t, cpu) = (Instant::now(), cpu_secs());
         warm = register_regions(&scan.cloud, &regions, &bank, &rp);
         warm_secs = warm_secs.min(t.elapsed().as_secs_f64());
         warm_cpu = warm_cpu.min(cpu_secs() - cpu);
     }
+    let t = Instant::now();
+    let images = scan2twin::cloud::range_images::RangeImages::build(
+        &scan.cloud,
+        scan2twin::cloud::range_images::DEFAULT_BIN_DEG,
+    );
+    let images_secs = t.elapsed().as_secs_f64();
+    drop(images);
+    let sum = |f: &dyn Fn(&scan2twin::register::pipeline::StageSecs) -> f64| -> f64 {
+        warm.iter().map(|o| f(&o.stage_secs)).sum()
+    };
+    let own: f64 = warm.iter().map(|o| o.seconds).sum();
+    println!(
+        "SPEED split (warm, last run; stages summed over the 4 regions, which run 2 at a time): the scan's range images {images_secs:.3} s; regions {own:.3} s = crop {:.3} + preselection {:.3} + region pyramid {:.3} + models {:.3} + coarse {:.3} + fine {:.3}",
+        own - sum(&|s| s.preselect + s.region + s.models + s.coarse + s.fine),
+        sum(&|s| s.preselect),
+        sum(&|s| s.region),
+        sum(&|s| s.models),
+        sum(&|s| s.coarse),
+        sum(&|s| s.fine),
+    );
     let ev = evaluate(&warm, &gt.placements, 0.02, |m| samples_of(lib, m));
     let cands: usize = warm.iter().map(|o| o.considered.len()).sum();
     let prep = bank.preparation_counts();
     println!(
-        "SPEED: 4 regions, {cands} candidates in all: cold {cold_secs:.3} s, warm {warm_secs:.3} s (best of 3); CPU time cold {cold_cpu:.3} s, warm {warm_cpu:.3} s; {}/{} right with ADD-S ≤ 2 cm; cold bank: {} models read from the library's stored preparations, {} built",
+        "SPEED: 4 regions, {cands} candidates in all: cold {cold_secs:.3} s, warm {warm_secs:.3} s (best of {speed_runs}); CPU time cold {cold_cpu:.3} s, warm {warm_cpu:.3} s; {}/{} right with ADD-S ≤ 2 cm; cold bank: {} models read from the library's stored preparations, {} built",
         ev.correct,
         ev.machines.len(),
         prep.loaded,
@@ -319,7 +346,7 @@ fn run_open3d_job(
         }
     }
     println!(
-        "OPEN3D: same 4 regions and candidates: {secs:.2} s, {correct}/{} right with ADD-S ≤ 2 cm; scan2twin warm {ours_secs:.3} s ({ours_correct} right): {:.0}× faster",
+        "OPEN3D: same 4 regions and candidates: {secs:.2} s, {correct}/{} right with ADD-S ≤ 2 cm; scan2twin warm {ours_secs:.3} s ({ours_correct} right): {:.1}× faster",
         truth.len(),
         secs / ours_secs
     );

@@ -112,15 +112,44 @@ impl RangeImages {
 }
 
 fn bin_of(d: [f64; 3], bin_rad: f64, n_az: usize, n_el: usize) -> Option<(usize, f64)> {
-    let r = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
+    let flat = (d[0] * d[0] + d[1] * d[1]).sqrt();
+    let r = (flat * flat + d[2] * d[2]).sqrt();
     if r < 1e-6 {
         return None;
     }
-    let az = d[1].atan2(d[0]) + std::f64::consts::PI;
-    let el = (d[2] / r).clamp(-1.0, 1.0).asin() + std::f64::consts::FRAC_PI_2;
-    let i = ((az / bin_rad) as usize).min(n_az - 1);
-    let j = ((el / bin_rad) as usize).min(n_el - 1);
+    let az = atan2_approx(d[1], d[0]) + std::f64::consts::PI;
+    let el = atan2_approx(d[2], flat) + std::f64::consts::FRAC_PI_2;
+    let i = ((az / bin_rad).max(0.0) as usize).min(n_az - 1);
+    let j = ((el / bin_rad).max(0.0) as usize).min(n_el - 1);
     Some((i * n_el + j, r))
+}
+
+/// `y.atan2(x)` within 1e-5 rad (Abramowitz & Stegun 4.4.47 on the octant),
+/// a thousandth of the finest bin: building a station's image calls it for
+/// every point, and libm's atan2 and asin were most of that time.
+fn atan2_approx(y: f64, x: f64) -> f64 {
+    use std::f64::consts::{FRAC_PI_2, PI};
+    let (ax, ay) = (x.abs(), y.abs());
+    let (lo, hi) = if ax < ay { (ax, ay) } else { (ay, ax) };
+    if hi == 0.0 {
+        return 0.0;
+    }
+    let t = lo / hi;
+    let t2 = t * t;
+    let mut a = t
+        * (0.999_866_0
+            + t2 * (-0.330_299_5 + t2 * (0.180_141_0 + t2 * (-0.085_133_0 + t2 * 0.020_835_1))));
+    if ay > ax {
+        a = FRAC_PI_2 - a;
+    }
+    if x < 0.0 {
+        a = PI - a;
+    }
+    if y < 0.0 {
+        -a
+    } else {
+        a
+    }
 }
 
 #[cfg(test)]
@@ -128,6 +157,20 @@ mod tests {
     #![allow(clippy::unwrap_used, clippy::expect_used)]
     use super::*;
     use crate::cloud::SensorOrigin;
+
+    #[test]
+    fn the_approximate_atan2_is_within_a_thousandth_of_a_bin() {
+        let mut worst = 0.0f64;
+        for i in 0..=400 {
+            for j in 0..=400 {
+                let (x, y) = (i as f64 / 20.0 - 10.0, j as f64 / 20.0 - 10.0);
+                let d = (atan2_approx(y, x) - y.atan2(x)).abs();
+                worst = worst.max(d.min(std::f64::consts::TAU - d));
+            }
+        }
+        assert!(worst < 2e-5, "{worst}");
+        assert_eq!(atan2_approx(0.0, 0.0), 0.0);
+    }
 
     /// A station at the zero seeing a wall at x = 5 (y, z within ±1).
     fn wall() -> PointCloud {
