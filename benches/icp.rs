@@ -124,7 +124,8 @@ fn displacement_m(source: &PointCloud, found: &Isometry3<f64>, truth: &Isometry3
         .iter()
         .map(|p| {
             let o = source.origin;
-            let q = nalgebra::Point3::new(p[0] as f64 + o[0], p[1] as f64 + o[1], p[2] as f64 + o[2]);
+            let q =
+                nalgebra::Point3::new(p[0] as f64 + o[0], p[1] as f64 + o[1], p[2] as f64 + o[2]);
             (d * q - q).norm_squared()
         })
         .sum();

@@ -114,9 +114,23 @@ fn main() {
                 split(&out).line()
             );
             for (m, o) in ev.machines.iter().zip(&out).filter(|(m, _)| !m.correct) {
+                let fits: Vec<String> = o
+                    .candidates
+                    .iter()
+                    .map(|c| {
+                        format!(
+                            "{} {:.3}·{:.3}={:.3} rmse {:.1} mm",
+                            c.model,
+                            c.fit.fitness,
+                            c.fit.coverage,
+                            c.fit.score(),
+                            c.fit.rmse_m * 1e3
+                        )
+                    })
+                    .collect();
                 println!(
-                    "   miss {} true {} chose {:?} ADD-S {:?}; considered {:?}",
-                    m.facility, m.true_model, m.chosen_model, m.add_s_m, o.considered
+                    "   miss {} true {} chose {:?} ({:?}) ADD-S {:?}; considered {:?}; fitness·coverage {fits:?}",
+                    m.facility, m.true_model, m.chosen_model, o.verdict, m.add_s_m, o.considered
                 );
             }
             totals[k].add(&out, wall_secs, bank_secs, ev.correct, ev.machines.len());

@@ -57,12 +57,13 @@ impl RangeImages {
             .filter(|s| !s.points.is_empty() && s.points.end <= cloud.len())
             .map(|s| {
                 let o: [f64; 3] = std::array::from_fn(|k| s.position[k] - cloud.origin[k]);
+                let o32 = o.map(|c| c as f32);
                 let mut ranges = vec![f32::INFINITY; n_az * n_el];
                 for p in &cloud.points[s.points.clone()] {
-                    let d = [p[0] as f64 - o[0], p[1] as f64 - o[1], p[2] as f64 - o[2]];
+                    let d = [p[0] - o32[0], p[1] - o32[1], p[2] - o32[2]];
                     if let Some((bin, r)) = bin_of(d, bin_rad, n_az, n_el) {
                         let slot = &mut ranges[bin];
-                        *slot = slot.min(r as f32);
+                        *slot = slot.min(r);
                     }
                 }
                 StationImage {
@@ -102,7 +103,9 @@ impl RangeImages {
             q[1] - s.position[1],
             q[2] - s.position[2],
         ];
+        let d = d.map(|c| c as f32);
         let (bin, r) = bin_of(d, self.bin_rad, self.n_az, self.n_el)?;
+        let r = r as f64;
         let got = s.ranges[bin] as f64;
         Some(Look {
             range_m: r,
@@ -111,24 +114,29 @@ impl RangeImages {
     }
 }
 
-fn bin_of(d: [f64; 3], bin_rad: f64, n_az: usize, n_el: usize) -> Option<(usize, f64)> {
+/// The bin of direction `d` (station to point, cloud-local, m) and its range.
+/// In `f32`: a station's image bins every point of its scan, and single
+/// precision square roots and divisions are half the cost of double ones;
+/// a bin of 0.5° is 8.7 mrad, far above the error of either.
+fn bin_of(d: [f32; 3], bin_rad: f64, n_az: usize, n_el: usize) -> Option<(usize, f32)> {
     let flat = (d[0] * d[0] + d[1] * d[1]).sqrt();
     let r = (flat * flat + d[2] * d[2]).sqrt();
     if r < 1e-6 {
         return None;
     }
-    let az = atan2_approx(d[1], d[0]) + std::f64::consts::PI;
-    let el = atan2_approx(d[2], flat) + std::f64::consts::FRAC_PI_2;
-    let i = ((az / bin_rad).max(0.0) as usize).min(n_az - 1);
-    let j = ((el / bin_rad).max(0.0) as usize).min(n_el - 1);
+    let per_bin = (1.0 / bin_rad) as f32;
+    let az = atan2_approx(d[1], d[0]) + std::f32::consts::PI;
+    let el = atan2_approx(d[2], flat) + std::f32::consts::FRAC_PI_2;
+    let i = ((az * per_bin).max(0.0) as usize).min(n_az - 1);
+    let j = ((el * per_bin).max(0.0) as usize).min(n_el - 1);
     Some((i * n_el + j, r))
 }
 
 /// `y.atan2(x)` within 1e-5 rad (Abramowitz & Stegun 4.4.47 on the octant),
 /// a thousandth of the finest bin: building a station's image calls it for
 /// every point, and libm's atan2 and asin were most of that time.
-fn atan2_approx(y: f64, x: f64) -> f64 {
-    use std::f64::consts::{FRAC_PI_2, PI};
+fn atan2_approx(y: f32, x: f32) -> f32 {
+    use std::f32::consts::{FRAC_PI_2, PI};
     let (ax, ay) = (x.abs(), y.abs());
     let (lo, hi) = if ax < ay { (ax, ay) } else { (ay, ax) };
     if hi == 0.0 {
@@ -137,8 +145,8 @@ fn atan2_approx(y: f64, x: f64) -> f64 {
     let t = lo / hi;
     let t2 = t * t;
     let mut a = t
-        * (0.999_866_0
-            + t2 * (-0.330_299_5 + t2 * (0.180_141_0 + t2 * (-0.085_133_0 + t2 * 0.020_835_1))));
+        * (0.999_866
+            + t2 * (-0.330_299_5 + t2 * (0.180_141 + t2 * (-0.085_133 + t2 * 0.020_835_1))));
     if ay > ax {
         a = FRAC_PI_2 - a;
     }
@@ -164,7 +172,7 @@ mod tests {
         for i in 0..=400 {
             for j in 0..=400 {
                 let (x, y) = (i as f64 / 20.0 - 10.0, j as f64 / 20.0 - 10.0);
-                let d = (atan2_approx(y, x) - y.atan2(x)).abs();
+                let d = (atan2_approx(y as f32, x as f32) as f64 - y.atan2(x)).abs();
                 worst = worst.max(d.min(std::f64::consts::TAU - d));
             }
         }

@@ -1,17 +1,18 @@
 //! The attempts at one region: a first registration (the size preselection's
 //! candidates, with the coarse phase's early exits), again without the early
 //! exits when the fit does not hold what they trusted, and with the models
-//! smaller than the view when nothing fits at all; and when still nothing
+//! ranked next and those smaller than the view when nothing fits at all; and when still nothing
 //! fits, a loose region in 6 DOF through the places its candidates are found
 //! at ([`super::loose`]).
 
 use super::bank::ModelBank;
-use super::candidates::preselect_smaller;
+use super::candidates::{preselect, preselect_smaller, CandidateParams, Shapes};
 use super::icp::Dof;
-use super::per_region::{register_once, RegionAt};
+use super::per_region::{register_once, sort_fits, RegionAt};
 use super::pipeline::{RegionOutcome, RegisterParams};
 use super::region::RegionCloud;
-use super::score::Verdict;
+use super::score::{decide, Fit, Verdict};
+use crate::library::descriptor::ShapeDescriptor;
 
 /// Registers one region. The coarse phase's early exits
 /// (`schedule.settled_fitness`) trust a pose that explains the region's coarse
@@ -19,7 +20,7 @@ use super::score::Verdict;
 /// long rack slid along itself from a footprint guess: the middle level cannot
 /// tell 8 cm), or too little of the model is seen to place it, the region is
 /// registered again without them and the better outcome kept. When nothing
-/// fits, the models smaller than the view are tried too ([`with_smaller_models`]).
+/// fits, the models ranked next and those smaller than the view are tried too ([`widened`]).
 pub(super) fn register_one(
     rc: &RegionCloud,
     at: &RegionAt,
@@ -28,7 +29,7 @@ pub(super) fn register_one(
     also: &[usize],
 ) -> RegionOutcome {
     let out = register_one_pass(rc, at, bank, params, also);
-    let out = with_smaller_models(out, rc, at, bank, params, also);
+    let out = widened(out, rc, at, bank, params, also);
     if out.verdict != Verdict::Dummy {
         return out;
     }
@@ -82,12 +83,15 @@ fn register_one_pass(
     }
 }
 
-/// When nothing as big as the view fits it (`out` a dummy), the region is
-/// registered once more with the models smaller than the view too
-/// ([`preselect_smaller`]): a bucket that touches a shelf, or a person's
-/// rough box, makes the view bigger than its machine. The better outcome is
-/// kept only when it places a model.
-fn with_smaller_models(
+/// When nothing the preselection chose fits (`out` a dummy), the region is
+/// registered once more with the models ranked next by size and shape (a
+/// library of near-duplicates fills the best K with one family's variants,
+/// and a view that holds more than its machine ranks its own model low) and
+/// with the models smaller than the view ([`preselect_smaller`]: a bucket
+/// that touches a shelf, or a person's rough box, makes the view bigger than
+/// its machine). Only those new models are registered; their fits join the
+/// first pass's and the decision is taken again over all of them.
+fn widened(
     out: RegionOutcome,
     rc: &RegionCloud,
     at: &RegionAt,
@@ -98,34 +102,84 @@ fn with_smaller_models(
     if out.verdict != Verdict::Dummy || params.forced_model.is_some() || params.dof == Dof::Six {
         return out;
     }
-    let smaller: Vec<usize> = preselect_smaller(
-        &rc.descriptor,
-        at.bounds.extent(),
-        bank.entries(),
-        &params.candidates,
-    )
-    .into_iter()
-    .filter(|&i| bank.in_service(i) && !also.contains(&i))
-    .collect();
-    if smaller.is_empty() {
+    let k = params.candidates.top_k;
+    let tried = |i: usize| {
+        let name = &bank.entries()[i].name;
+        also.contains(&i) || out.considered.contains(name) || out.asked.contains(name)
+    };
+    let view = ShapeDescriptor::of_points(&rc.points, rc.floor_z);
+    let shapes = Some(Shapes {
+        region: &view,
+        models: bank.shapes(),
+    });
+    let wide = CandidateParams {
+        top_k: 2 * k,
+        ..params.candidates
+    };
+    let extent = at.bounds.extent();
+    let next = preselect(&rc.descriptor, extent, bank.entries(), shapes, &wide);
+    let smaller = preselect_smaller(&rc.descriptor, extent, bank.entries(), &params.candidates);
+    let mut new: Vec<usize> = Vec::new();
+    for i in next.into_iter().chain(smaller) {
+        if bank.in_service(i) && !tried(i) && !new.contains(&i) {
+            new.push(i);
+        }
+    }
+    if new.is_empty() {
         return out;
     }
-    let tried: Vec<usize> = also.iter().chain(&smaller).copied().collect();
-    let mut second = register_one_pass(rc, at, bank, params, &tried);
-    let score = |o: &RegionOutcome| o.candidates.first().map_or(0.0, |c| c.fit.score());
-    if second.verdict == Verdict::Dummy || score(&second) <= score(&out) {
-        return out;
+    let at_new = RegionAt {
+        models: Some(&new),
+        ..*at
+    };
+    let second = register_one_pass(rc, &at_new, bank, params, &[]);
+    let merged = merge(out, second, bank, params);
+    if merged.verdict != Verdict::Dummy {
+        let names: Vec<&str> = new
+            .iter()
+            .map(|&i| bank.entries()[i].name.as_str())
+            .collect();
+        if names.contains(&merged.candidates[0].model.as_str()) {
+            tracing::info!(
+                model = %merged.candidates[0].model,
+                tried = ?names,
+                "none of the best {k} candidates by size fits the view: a model ranked next, or smaller than the view, is placed"
+            );
+        }
     }
-    let names: Vec<&str> = smaller
+    merged
+}
+
+/// The first pass's outcome with a second pass's candidates (models it had
+/// not tried) joined and the decision taken again.
+fn merge(
+    first: RegionOutcome,
+    second: RegionOutcome,
+    bank: &ModelBank,
+    params: &RegisterParams,
+) -> RegionOutcome {
+    let mut out = first;
+    let new = second.considered;
+    out.candidates.extend(second.candidates);
+    sort_fits(&mut out.candidates);
+    let sorted: Vec<Fit> = out.candidates.iter().map(|c| c.fit).collect();
+    out.verdict = decide(&sorted, &params.score);
+    out.set_aside.retain(|(m, _)| !new.contains(m));
+    out.considered.extend(new);
+    let untried = bank
+        .entries()
         .iter()
-        .map(|&i| bank.entries()[i].name.as_str())
-        .collect();
-    tracing::info!(
-        model = %second.candidates[0].model,
-        tried = ?names,
-        "no model as big as the view fits it: a smaller one is placed (the view holds more than its machine)"
-    );
-    // Tried because of the view, not asked for.
-    second.asked.retain(|n| !names.contains(&n.as_str()));
-    second
+        .enumerate()
+        .filter(|(i, e)| {
+            bank.in_service(*i) && !out.considered.contains(&e.name) && !out.asked.contains(&e.name)
+        })
+        .count();
+    out.set_aside_more = untried.saturating_sub(out.set_aside.len());
+    let (a, b) = (&mut out.stage_secs, second.stage_secs);
+    a.preselect += b.preselect;
+    a.region += b.region;
+    a.models += b.models;
+    a.coarse += b.coarse;
+    a.fine += b.fine;
+    out
 }

@@ -126,6 +126,7 @@ pub(super) fn register_loose(
             cloud_origin: at.cloud_origin,
             index: at.index,
             images: at.images,
+            models: None,
         };
         let (out, _) = register_once(&sub, &sub_at, bank, params, also);
         let score = |o: &RegionOutcome| o.candidates.first().map_or(0.0, |c| c.fit.score());

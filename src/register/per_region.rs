@@ -25,12 +25,16 @@ use crate::cloud::Aabb;
 use crate::library::descriptor::ShapeDescriptor;
 
 /// Where a region lies: its box, the cloud's origin, its index (for seeds).
+#[derive(Clone, Copy)]
 pub(super) struct RegionAt<'a> {
     pub bounds: &'a Aabb,
     pub cloud_origin: [f64; 3],
     pub index: u64,
     /// The scan's range images, when its stations' points are known.
     pub images: Option<&'a RangeImages>,
+    /// The models to try in place of the size preselection's (a second pass
+    /// over the models ranked next); `None` preselects.
+    pub models: Option<&'a [usize]>,
 }
 
 /// The region prepared at one set of levels: pyramid and features.
@@ -50,6 +54,17 @@ pub(super) struct RegionLevels {
     /// ICP's error on this view: point-to-plane in the re-run without early
     /// exits when the view is sparse ([`icp_method`]), else GICP.
     pub method: Method,
+}
+
+/// Candidates best first: score, then lower RMSE, then name.
+pub(super) fn sort_fits(fits: &mut [CandidateFit]) {
+    fits.sort_by(|a, b| {
+        b.fit
+            .score()
+            .total_cmp(&a.fit.score())
+            .then(a.fit.rmse_m.total_cmp(&b.fit.rmse_m))
+            .then(a.model.cmp(&b.model))
+    });
 }
 
 /// One registration of a region, and whether an early exit cut it short.
@@ -74,9 +89,10 @@ pub(super) fn register_once(
         );
     let box_extent_m = [desc.length_m, desc.width_m, desc.height_m.max(0.0)];
     let started = Instant::now();
-    let (preselected, aside) = match (params.forced_model, params.dof) {
-        (Some(i), _) => (vec![i], Vec::new()),
-        (None, Dof::Four) => {
+    let (preselected, aside) = match (params.forced_model, at.models, params.dof) {
+        (Some(i), _, _) => (vec![i], Vec::new()),
+        (None, Some(models), _) => (models.to_vec(), Vec::new()),
+        (None, None, Dof::Four) => {
             let view = ShapeDescriptor::of_points(&rc.points, rc.floor_z);
             let shapes = Some(Shapes {
                 region: &view,
@@ -100,7 +116,7 @@ pub(super) fn register_once(
             );
             (chosen, aside)
         }
-        (None, Dof::Six) => preselect_any_orientation(
+        (None, None, Dof::Six) => preselect_any_orientation(
             &desc,
             bounds.extent(),
             bank.entries(),
@@ -270,13 +286,7 @@ pub(super) fn register_once(
         coarse: coarse_secs,
         fine: started.elapsed().as_secs_f64() - region_secs - models_secs - coarse_secs,
     };
-    fits.sort_by(|a, b| {
-        b.fit
-            .score()
-            .total_cmp(&a.fit.score())
-            .then(a.fit.rmse_m.total_cmp(&b.fit.rmse_m))
-            .then(a.model.cmp(&b.model))
-    });
+    sort_fits(&mut fits);
     let sorted: Vec<Fit> = fits.iter().map(|f| f.fit).collect();
     let outcome = RegionOutcome {
         region: String::new(),

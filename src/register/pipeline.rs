@@ -184,6 +184,7 @@ pub fn register_regions_with(
                         cloud_origin: cloud.origin,
                         index: index as u64,
                         images,
+                        models: None,
                     };
                     register_one(&rc, &at, bank, params, also)
                 }
@@ -318,6 +319,7 @@ pub fn register_clusters(
                         cloud_origin: cloud.origin,
                         index: index as u64,
                         images,
+                        models: None,
                     };
                     register_one(&rc, &at, bank, params, also)
                 }

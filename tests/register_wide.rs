@@ -1,0 +1,110 @@
+//! A region whose best-ranked candidates by size all fail is registered again
+//! with the models ranked next: a library of near-duplicates (a 1 000-model
+//! library's variants of one rack) can fill the best K with one family while
+//! the machine's own model ranks just below them. Here K = 1 and a closed box
+//! of the shelf's size (named to rank first in the tie) takes the one place.
+
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+mod common;
+
+use std::sync::Arc;
+
+use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
+use scan2twin::cloud::Aabb;
+use scan2twin::library::{ImportSettings, Library};
+use scan2twin::mesh::{primitives::cuboid, stl_write::write_stl};
+use scan2twin::register::bank::ModelBank;
+use scan2twin::register::candidates::CandidateParams;
+use scan2twin::register::pipeline::{register_regions, RegionInput, RegisterParams};
+use scan2twin::register::score::Verdict;
+use scan2twin::sim::pose::from_matrix;
+use scan2twin::sim::scanner::simulate;
+use scan2twin::sim::scene::{Hall, PlacedModel, ScannerParams, Scene};
+
+#[test]
+fn the_model_ranked_after_the_best_k_is_tried_when_they_all_fail() {
+    let dir = tempfile::tempdir().unwrap();
+    let shelf_file = common::data("models/aws_warehouse/ShelfE_01.stl");
+    let db = dir.path().join("lib.sqlite");
+    let mut lib = Library::open(&db).unwrap();
+    let out = lib.import(
+        std::slice::from_ref(&shelf_file),
+        &ImportSettings::default(),
+        |_| {},
+    );
+    assert!(out.iter().all(|o| o.result.is_ok()));
+    let (mesh, min_z) = common::models::mesh_of(&lib, "ShelfE_01");
+
+    // The decoy: a closed box of the shelf's size (ties rank by name).
+    let (mut lo, mut hi) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
+    for v in &mesh.vertices {
+        for k in 0..3 {
+            lo[k] = lo[k].min(v[k] as f64);
+            hi[k] = hi[k].max(v[k] as f64);
+        }
+    }
+    let decoy = cuboid(lo, hi);
+    let decoy_file = dir.path().join("AA_box.stl");
+    write_stl(&decoy_file, &decoy).unwrap();
+    let out = lib.import(&[decoy_file], &ImportSettings::default(), |_| {});
+    assert!(out.iter().all(|o| o.result.is_ok()));
+    let bank = ModelBank::from_library(lib).unwrap();
+
+    let truth = Isometry3::from_parts(
+        Translation3::new(6.0, 4.5, -min_z),
+        UnitQuaternion::from_axis_angle(&Vector3::z_axis(), 20f64.to_radians()),
+    );
+    let scene = Scene {
+        library: "test".into(),
+        hall: Hall::new([12.0, 9.0, 4.0]),
+        objects: vec![PlacedModel {
+            facility: "F-0001".into(),
+            model: "ShelfE_01".into(),
+            mesh: Arc::new(mesh),
+            world_from_model: from_matrix(&truth.to_homogeneous()),
+        }],
+        stations: vec![[2.0, 1.5, 1.6], [10.0, 1.0, 1.6]],
+        scanner: ScannerParams {
+            step_deg: 0.2,
+            ..Default::default()
+        },
+        seed: 3,
+    };
+    let cloud = simulate(&scene).unwrap().cloud;
+    let (a, b) = scene.objects[0].world_bounds();
+    let region = RegionInput {
+        id: "R1".into(),
+        bounds: Aabb {
+            min: [a[0] - 0.2, a[1] - 0.2, -0.1],
+            max: [b[0] + 0.2, b[1] + 0.2, b[2] + 0.2],
+        },
+    };
+    let params = RegisterParams {
+        candidates: CandidateParams {
+            top_k: 1,
+            ..Default::default()
+        },
+        ..Default::default()
+    };
+    let outcome = &register_regions(&cloud, &[region], &bank, &params)[0];
+    for c in &outcome.candidates {
+        eprintln!(
+            "{} fitness {:.3} coverage {:.3}",
+            c.model, c.fit.fitness, c.fit.coverage
+        );
+    }
+    assert_eq!(
+        outcome.considered.first().map(String::as_str),
+        Some("AA_box")
+    );
+    assert_ne!(outcome.verdict, Verdict::Dummy);
+    let best = &outcome.candidates[0];
+    assert_eq!(best.model, "ShelfE_01");
+    assert!(outcome.considered.iter().any(|m| m == "ShelfE_01"));
+    assert!(outcome.asked.is_empty(), "{:?}", outcome.asked);
+    let off_m = (best.world_from_model.translation.vector - truth.translation.vector)
+        .xy()
+        .norm();
+    assert!(off_m < 0.03, "placed {off_m:.3} m off");
+}
