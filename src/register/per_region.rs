@@ -16,7 +16,7 @@ use super::features::{fpfh, Fpfh};
 use super::hypotheses::{coarse_pose, footprint_guesses, Coarse, Guesses};
 use super::icp::{Dof, Method};
 use super::pipeline::{CandidateFit, RegionOutcome, RegisterParams, StageSecs};
-use super::prepared::{PrepareParams, PreparedCloud, Pyramid};
+use super::prepared::{strided_level, PrepareParams, PreparedCloud, Pyramid};
 use super::refine::{fine_steps, icp_method, refine_pose, scaled_score, typical_spacing_m};
 use super::region::RegionCloud;
 use super::score::{decide, fit_seen, Fit, ScoredModel, Views};
@@ -39,7 +39,11 @@ pub(super) struct RegionAt<'a> {
 
 /// The region prepared at one set of levels: pyramid and features.
 pub(super) struct RegionLevels {
+    /// The coarse level whole; the middle and fine levels strided to the
+    /// schedule's ICP source sizes ([`strided_level`]).
     pub pyramid: Pyramid,
+    /// The whole fine level (points and KD-tree, no normals): what candidates are scored on.
+    pub fine_whole: PreparedCloud,
     /// FPFH of the coarse level; empty until a candidate needs RANSAC.
     pub features: Vec<Fpfh>,
     /// Typical distance between neighbouring points of the finest level (m).
@@ -166,13 +170,38 @@ pub(super) fn register_once(
     };
     let preselect_secs = started.elapsed().as_secs_f64();
     let started = Instant::now();
-    let pyramid = Pyramid::build(&rc.points, None, &levels.voxels_m, &prep);
-    let spacing_m = typical_spacing_m(&pyramid.levels[2], params.schedule.spacing_sample_points);
     let sched = &params.schedule;
+    // The coarse level whole (its features need every normal); the middle and
+    // fine levels as ICP reads them, and the whole fine level for scoring.
+    let coarse = PreparedCloud::new(
+        &rc.points,
+        None,
+        &PrepareParams {
+            voxel_m: levels.voxels_m[0],
+            ..prep
+        },
+    );
+    let (mid, _) = strided_level(
+        &rc.points,
+        levels.voxels_m[1],
+        sched.source_points[1],
+        &prep,
+    );
+    let (fine, fine_whole) = strided_level(
+        &rc.points,
+        levels.voxels_m[2],
+        sched.source_points[2],
+        &prep,
+    );
+    let spacing_m = typical_spacing_m(&fine_whole, sched.spacing_sample_points);
+    let pyramid = Pyramid {
+        levels: vec![coarse, mid, fine],
+    };
     let mut region = RegionLevels {
         coarse_source: pyramid.levels[0].strided_source(sched.source_points[0]),
         guess_points: pyramid.levels[0].strided_source(sched.guess_points).points,
         mid_source: pyramid.levels[1].strided_source(sched.source_points[1]),
+        fine_whole,
         pyramid,
         features: Vec::new(),
         spacing_m,
@@ -273,7 +302,7 @@ pub(super) fn register_once(
     tracing::debug!(
         points = rc.points.len(),
         seen_m = ?[rc.descriptor.length_m, rc.descriptor.width_m, rc.descriptor.height_m],
-        levels = ?region.pyramid.levels.iter().map(|l| l.len()).collect::<Vec<_>>(),
+        levels = ?[region.pyramid.levels[0].len(), region.pyramid.levels[1].len(), region.fine_whole.len()],
         region_secs,
         coarse_secs,
         fine_secs = started.elapsed().as_secs_f64() - region_secs - models_secs - coarse_secs,
@@ -317,7 +346,7 @@ fn fine_pose(
     coarse: &Coarse,
     params: &RegisterParams,
 ) -> Option<(Isometry3<f64>, Fit)> {
-    let fine_r = &region.pyramid.levels[2];
+    let fine_r = &region.fine_whole;
     let v = model.levels.voxels_m;
     let started = Instant::now();
     let steps = fine_steps(v, &params.schedule, region.method);

@@ -98,6 +98,44 @@ impl PreparedCloud {
     }
 }
 
+/// One level as ICP reads a region's: at most `source_points` of the level
+/// (evenly strided, as [`PreparedCloud::strided_source`] picks them) with
+/// their normals, and the whole level's points and KD-tree without normals
+/// (what scoring searches). The normals are estimated from the whole level's
+/// neighbourhoods, so they are those of preparing the whole level and striding
+/// it, at a fraction of the cost: a machine's fine level holds tens of
+/// thousands of points, its ICP source three thousand.
+pub fn strided_level(
+    points: &[[f32; 3]],
+    voxel_m: f32,
+    source_points: usize,
+    params: &PrepareParams,
+) -> (PreparedCloud, PreparedCloud) {
+    let vp = VoxelParams {
+        voxel_m,
+        grid_offset_voxels: params.grid_offset_voxels,
+    };
+    let down = voxel::downsample(points, None, &vp).points;
+    let whole = PreparedCloud {
+        tree: KdTree::build(&down),
+        points: down,
+        normals: Vec::new(),
+        curvature: Vec::new(),
+        voxel_m,
+    };
+    let stride = whole.len().div_ceil(source_points.max(1)).max(1);
+    let picked: Vec<[f32; 3]> = whole.points.iter().step_by(stride).copied().collect();
+    let shape = normals::estimate(&picked, &whole.tree, &params.normals);
+    let source = PreparedCloud {
+        points: picked,
+        normals: shape.normals,
+        curvature: shape.curvature,
+        tree: KdTree::build(&[]),
+        voxel_m,
+    };
+    (source, whole)
+}
+
 /// One [`PreparedCloud`] per voxel size, coarsest first.
 #[derive(Debug)]
 pub struct Pyramid {

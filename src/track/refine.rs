@@ -12,13 +12,13 @@ use nalgebra::Isometry3;
 use super::crop::CropIndex;
 use super::TrackParams;
 use crate::cloud::kdtree::KdTree;
-use crate::cloud::normals::{self, NormalParams};
+use crate::cloud::normals::NormalParams;
 use crate::cloud::voxel::{self, VoxelParams};
 use crate::cloud::{Aabb, PointCloud};
 use crate::layout::{Placement, Pose};
 use crate::register::bank::{Levels, ModelBank, ModelEntry};
 use crate::register::icp::Method;
-use crate::register::prepared::{PrepareParams, PreparedCloud, Pyramid};
+use crate::register::prepared::{strided_level, PrepareParams, PreparedCloud, Pyramid};
 use crate::register::refine::{refine_pose, scaled_score, typical_spacing_m, Schedule, Step};
 use crate::register::region::{prepare_region, RegionCloud, RegionParams};
 use crate::register::score::{fit, Fit, ScoredModel};
@@ -74,11 +74,9 @@ pub fn world_box(entry: &ModelEntry, world_from_model: &Pose) -> Aabb {
 
 /// The region's levels for [`refine_pose`], and its whole fine level (points
 /// and KD-tree, no normals) for scoring. ICP only ever reads the strided source
-/// of a region level ([`Schedule::source_points`]), so normals are estimated
-/// for those points alone, from the whole level's neighbourhoods: the same
-/// normals as preparing the whole level and striding it, at a fraction of the
-/// cost (a machine's fine level holds tens of thousands of points, its source
-/// three thousand). Without `coarse` the coarse level is left empty (not used).
+/// of a region level ([`Schedule::source_points`]), so each level is that
+/// source alone ([`strided_level`]). Without `coarse` the coarse level is left
+/// empty (not used).
 fn region_levels(
     points: &[[f32; 3]],
     voxels_m: &[f32; 3],
@@ -86,20 +84,7 @@ fn region_levels(
     sched: &Schedule,
     coarse: bool,
 ) -> (Pyramid, PreparedCloud) {
-    let level = |k: usize| {
-        let whole = whole_level(points, voxels_m[k], prep.grid_offset_voxels);
-        let stride = whole.len().div_ceil(sched.source_points[k].max(1)).max(1);
-        let picked: Vec<[f32; 3]> = whole.points.iter().step_by(stride).copied().collect();
-        let shape = normals::estimate(&picked, &whole.tree, &prep.normals);
-        let source = PreparedCloud {
-            points: picked,
-            normals: shape.normals,
-            curvature: shape.curvature,
-            tree: KdTree::build(&[]),
-            voxel_m: voxels_m[k],
-        };
-        (source, whole)
-    };
+    let level = |k: usize| strided_level(points, voxels_m[k], sched.source_points[k], prep);
     let empty = || PreparedCloud {
         points: Vec::new(),
         normals: Vec::new(),
