@@ -1,9 +1,9 @@
 //! The attempts at one region: a first registration (the size preselection's
 //! candidates, with the coarse phase's early exits), again without the early
 //! exits when the fit does not hold what they trusted, and with the models
-//! ranked next and those smaller than the view when nothing fits at all; and when still nothing
-//! fits, a loose region in 6 DOF through the places its candidates are found
-//! at ([`super::loose`]).
+//! ranked next and those smaller than the view when nothing fits at all; and
+//! when still nothing fits, a loose region in 6 DOF through the places its
+//! candidates are found at ([`super::loose`]).
 
 use super::bank::ModelBank;
 use super::candidates::{preselect, preselect_smaller, CandidateParams, Shapes};
@@ -20,7 +20,8 @@ use crate::library::descriptor::ShapeDescriptor;
 /// long rack slid along itself from a footprint guess: the middle level cannot
 /// tell 8 cm), or too little of the model is seen to place it, the region is
 /// registered again without them and the better outcome kept. When nothing
-/// fits, the models ranked next and those smaller than the view are tried too ([`widened`]).
+/// fits, the models ranked next and those smaller than the view are tried
+/// too ([`widened`]).
 pub(super) fn register_one(
     rc: &RegionCloud,
     at: &RegionAt,
