@@ -111,18 +111,7 @@ pub fn strided_level(
     source_points: usize,
     params: &PrepareParams,
 ) -> (PreparedCloud, PreparedCloud) {
-    let vp = VoxelParams {
-        voxel_m,
-        grid_offset_voxels: params.grid_offset_voxels,
-    };
-    let down = voxel::downsample(points, None, &vp).points;
-    let whole = PreparedCloud {
-        tree: KdTree::build(&down),
-        points: down,
-        normals: Vec::new(),
-        curvature: Vec::new(),
-        voxel_m,
-    };
+    let whole = whole_level(points, voxel_m, params.grid_offset_voxels);
     let stride = whole.len().div_ceil(source_points.max(1)).max(1);
     let picked: Vec<[f32; 3]> = whole.points.iter().step_by(stride).copied().collect();
     let shape = normals::estimate(&picked, &whole.tree, &params.normals);
@@ -134,6 +123,23 @@ pub fn strided_level(
         voxel_m,
     };
     (source, whole)
+}
+
+/// `points` downsampled at `voxel_m` with their KD-tree, without normals:
+/// what a region's scores search ([`strided_level`]'s whole level).
+pub fn whole_level(points: &[[f32; 3]], voxel_m: f32, grid_offset_voxels: f32) -> PreparedCloud {
+    let vp = VoxelParams {
+        voxel_m,
+        grid_offset_voxels,
+    };
+    let down = voxel::downsample(points, None, &vp).points;
+    PreparedCloud {
+        tree: KdTree::build(&down),
+        points: down,
+        normals: Vec::new(),
+        curvature: Vec::new(),
+        voxel_m,
+    }
 }
 
 /// One [`PreparedCloud`] per voxel size, coarsest first.

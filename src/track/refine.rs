@@ -13,12 +13,13 @@ use super::crop::CropIndex;
 use super::TrackParams;
 use crate::cloud::kdtree::KdTree;
 use crate::cloud::normals::NormalParams;
-use crate::cloud::voxel::{self, VoxelParams};
 use crate::cloud::{Aabb, PointCloud};
 use crate::layout::{Placement, Pose};
 use crate::register::bank::{Levels, ModelBank, ModelEntry};
 use crate::register::icp::Method;
-use crate::register::prepared::{strided_level, PrepareParams, PreparedCloud, Pyramid};
+use crate::register::prepared::{
+    strided_level, whole_level, PrepareParams, PreparedCloud, Pyramid,
+};
 use crate::register::refine::{refine_pose, scaled_score, typical_spacing_m, Schedule, Step};
 use crate::register::region::{prepare_region, RegionCloud, RegionParams};
 use crate::register::score::{fit, Fit, ScoredModel};
@@ -185,24 +186,6 @@ pub fn fits_near(
         })
         .collect();
     Ok((fits, counted))
-}
-
-/// `points` downsampled to `voxel_m` with their KD-tree and no normals: what
-/// scoring reads.
-fn whole_level(points: &[[f32; 3]], voxel_m: f32, grid_offset_voxels: f32) -> PreparedCloud {
-    let voxel = VoxelParams {
-        voxel_m,
-        grid_offset_voxels,
-    };
-    let down = voxel::downsample(points, None, &voxel).points;
-    let tree = KdTree::build(&down);
-    PreparedCloud {
-        points: down,
-        normals: Vec::new(),
-        curvature: Vec::new(),
-        tree,
-        voxel_m,
-    }
 }
 
 /// Re-registers `placement` from its last pose.
