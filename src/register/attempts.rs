@@ -10,7 +10,7 @@ use super::candidates::{preselect, preselect_smaller, CandidateParams, Shapes};
 use super::icp::Dof;
 use super::per_region::{register_once, sort_fits, RegionAt};
 use super::pipeline::{RegionOutcome, RegisterParams};
-use super::region::RegionCloud;
+use super::region::{describe, Descriptor, RegionCloud};
 use super::score::{decide, Fit, Verdict};
 use crate::library::descriptor::ShapeDescriptor;
 
@@ -90,7 +90,8 @@ fn register_one_pass(
 /// and a view that holds more than its machine ranks its own model low) and
 /// with the models smaller than the view ([`preselect_smaller`]: a bucket
 /// that touches a shelf, or a person's rough box, makes the view bigger than
-/// its machine). Only those new models are registered; their fits join the
+/// its machine), and with the models sized for the view's upper part when
+/// that is clearly smaller ([`upper_view`]). Only those new models are registered; their fits join the
 /// first pass's and the decision is taken again over all of them.
 fn widened(
     out: RegionOutcome,
@@ -120,8 +121,11 @@ fn widened(
     let extent = at.bounds.extent();
     let next = preselect(&rc.descriptor, extent, bank.entries(), shapes, &wide);
     let smaller = preselect_smaller(&rc.descriptor, extent, bank.entries(), &params.candidates);
+    let upper = upper_view(rc).map_or_else(Vec::new, |up| {
+        preselect(&up, extent, bank.entries(), None, &params.candidates)
+    });
     let mut new: Vec<usize> = Vec::new();
-    for i in next.into_iter().chain(smaller) {
+    for i in next.into_iter().chain(smaller).chain(upper) {
         if bank.in_service(i) && !tried(i) && !new.contains(&i) {
             new.push(i);
         }
@@ -144,11 +148,43 @@ fn widened(
             tracing::info!(
                 model = %merged.candidates[0].model,
                 tried = ?names,
-                "none of the best {k} candidates by size fits the view: a model ranked next, or smaller than the view, is placed"
+                "none of the best {k} candidates by size fits the view: a model ranked next, smaller than the view or sized for its upper part, is placed"
             );
         }
     }
     merged
+}
+
+/// The view's upper part starts at this share of its height above the floor.
+const UPPER_VIEW_FROM: f64 = 1.0 / 3.0;
+/// The upper part is a view of its own when its footprint is at most this
+/// share of the whole view's.
+const UPPER_VIEW_AREA_SHARE: f64 = 0.8;
+/// ... and holds at least this many points.
+const UPPER_VIEW_MIN_POINTS: usize = 200;
+
+/// The view's part above a third of its height, when its footprint is
+/// clearly smaller than the whole view's: a low neighbour within the join gap
+/// (a table against a rack, a pallet beside a machine) widens the view to
+/// both, and among a large library's many models smaller than that view the
+/// tall machine's own is not among the nearest in size — but its upper part
+/// stands alone (a 3.92 × 0.88 m shelf with a table against it is seen
+/// 3.93 × 1.88 m, and 3.93 × 0.89 m above 0.8 m).
+fn upper_view(rc: &RegionCloud) -> Option<Descriptor> {
+    let whole = &rc.descriptor;
+    let cut_z = rc.floor_z + UPPER_VIEW_FROM * whole.height_m;
+    let upper: Vec<[f32; 3]> = rc
+        .points
+        .iter()
+        .filter(|p| f64::from(p[2]) > cut_z)
+        .copied()
+        .collect();
+    if upper.len() < UPPER_VIEW_MIN_POINTS {
+        return None;
+    }
+    let up = describe(&upper, rc.floor_z);
+    let area = |d: &Descriptor| d.length_m * d.width_m;
+    (area(&up) <= UPPER_VIEW_AREA_SHARE * area(whole)).then_some(up)
 }
 
 /// The first pass's outcome with a second pass's candidates (models it had
