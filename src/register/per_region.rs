@@ -366,7 +366,7 @@ fn fine_pose(
             &params.schedule,
         );
         let scored = ScoredModel::of(model);
-        let f = fit_seen(fine_r, &scored, &pose, &views, rc.floor_z, &score_params);
+        let f = fit_seen(fine_r, &scored, &pose, &views, rc.floor(), &score_params);
         if best
             .as_ref()
             .is_none_or(|(_, b)| f.pose_score() > b.pose_score() + 1e-12)

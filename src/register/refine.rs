@@ -200,6 +200,7 @@ pub fn scaled_score(
         fit_distance_m: score.fit_distance_m * scale,
         cover_distance_m: (score.cover_distance_m * scale).max(schedule.cover_spacings * spacing_m),
         floor_clearance_m: score.floor_clearance_m * scale,
+        sunk_below_m: score.sunk_below_m * scale,
         ..*score
     }
 }

@@ -101,6 +101,16 @@ pub struct RegionCloud {
     pub bounds: Aabb,
 }
 
+impl RegionCloud {
+    /// The floor the region's object stands on, as scoring reads it.
+    pub fn floor(&self) -> super::score::Floor {
+        super::score::Floor {
+            z_m: self.floor_z,
+            found: self.floor_found,
+        }
+    }
+}
+
 /// Crops `cloud` to `region` (world corners) and prepares the points: a
 /// region drawn around a machine may catch a neighbour's corner, so only the
 /// main object and what stands close to it are kept.

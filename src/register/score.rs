@@ -9,7 +9,8 @@
 //!   scanner station (or, without stations, does not face down) and lies above the floor;
 //!   with the stations' range images ([`Views::occlusion`]) only when a station facing it
 //!   could also see it: a side hidden behind a neighbour, or behind the machine's own
-//!   near side, is not held against the model.
+//!   near side, is not held against the model. A sample sunk below a found floor is
+//!   expected and never seen: the scan shows floor where it would stand.
 //!
 //! The winner has the highest `fitness · coverage`; a close runner-up makes the
 //! placement `uncertain`; a winner that explains too little makes it a `dummy`.
@@ -30,6 +31,10 @@ pub struct ScoreParams {
     pub cover_distance_m: f64,
     /// Samples this close above the floor are not expected to be seen (m). Default 0.05.
     pub floor_clearance_m: f64,
+    /// Samples this far below a found floor count as expected and not seen
+    /// (m): a variant 10 % taller than the machine, sunk into the floor, would
+    /// otherwise cover the scan as well as the model standing on it. Default 0.03.
+    pub sunk_below_m: f64,
     /// Below this fitness nothing fits: the placement is a dummy. Default 0.5.
     pub min_fitness: f64,
     /// Below this coverage the placement is uncertain. Default 0.2.
@@ -50,6 +55,7 @@ impl Default for ScoreParams {
             fit_distance_m: 0.025,
             cover_distance_m: 0.03,
             floor_clearance_m: 0.05,
+            sunk_below_m: 0.03,
             min_fitness: 0.5,
             min_coverage: 0.2,
             close_share: 0.03,
@@ -110,6 +116,15 @@ impl<'a> ScoredModel<'a> {
     }
 }
 
+/// The floor a region stands on (region frame).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Floor {
+    /// Its height; the region's lowest point when none was found (m).
+    pub z_m: f64,
+    /// Whether a floor plane was found (only then is a sample below it sunk).
+    pub found: bool,
+}
+
 /// Where a region was seen from.
 #[derive(Debug, Clone, Copy)]
 pub struct Views<'a> {
@@ -126,14 +141,14 @@ pub fn fit(
     model: &ScoredModel<'_>,
     model_from_region: &Isometry3<f64>,
     stations: &[[f32; 3]],
-    floor_z: f64,
+    floor: Floor,
     params: &ScoreParams,
 ) -> Fit {
     let views = Views {
         stations,
         occlusion: None,
     };
-    fit_seen(region, model, model_from_region, &views, floor_z, params)
+    fit_seen(region, model, model_from_region, &views, floor, params)
 }
 
 /// Scores `model_from_region`: fitness and RMSE of the region's points against
@@ -143,7 +158,7 @@ pub fn fit_seen(
     model: &ScoredModel<'_>,
     model_from_region: &Isometry3<f64>,
     views: &Views<'_>,
-    floor_z: f64,
+    floor: Floor,
     params: &ScoreParams,
 ) -> Fit {
     let stations = views.stations;
@@ -219,7 +234,11 @@ pub fn fit_seen(
             for (p, n) in pts.iter().zip(nrm).step_by(cover_stride) {
                 let q =
                     to_region.transform_point(&Point3::new(p[0] as f64, p[1] as f64, p[2] as f64));
-                if q.z < floor_z + params.floor_clearance_m {
+                if floor.found && q.z < floor.z_m - params.sunk_below_m {
+                    expected += 1;
+                    continue;
+                }
+                if q.z < floor.z_m + params.floor_clearance_m {
                     continue;
                 }
                 let nw = rot * Vector3::new(n[0] as f64, n[1] as f64, n[2] as f64);
@@ -299,5 +318,89 @@ pub fn decide(sorted: &[Fit], params: &ScoreParams) -> Verdict {
         Verdict::Uncertain
     } else {
         Verdict::Placed
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::register::prepared::PrepareParams;
+
+    /// Points and outward normals on the four sides and the top of the box
+    /// `[0, 1]² × [z0, z1]`, every 2 cm.
+    fn box_sides(z0: f64, z1: f64) -> (Vec<[f32; 3]>, Vec<[f32; 3]>) {
+        let (mut pts, mut nrm) = (Vec::new(), Vec::new());
+        let steps = |a: f64, b: f64| {
+            let n = ((b - a) / 0.02).round() as usize;
+            (0..=n).map(move |k| a + (b - a) * k as f64 / n as f64)
+        };
+        for u in steps(0.0, 1.0) {
+            for z in steps(z0, z1) {
+                for (p, n) in [
+                    ([u, 0.0, z], [0.0, -1.0, 0.0]),
+                    ([u, 1.0, z], [0.0, 1.0, 0.0]),
+                    ([0.0, u, z], [-1.0, 0.0, 0.0]),
+                    ([1.0, u, z], [1.0, 0.0, 0.0]),
+                ] {
+                    pts.push(p.map(|c| c as f32));
+                    nrm.push(n);
+                }
+            }
+            for v in steps(0.0, 1.0) {
+                pts.push([u as f32, v as f32, z1 as f32]);
+                nrm.push([0.0, 0.0, 1.0]);
+            }
+        }
+        (pts, nrm)
+    }
+
+    #[test]
+    fn a_taller_variant_sunk_into_a_found_floor_covers_less_than_the_model_on_it() {
+        let prep = PrepareParams {
+            voxel_m: 0.02,
+            ..Default::default()
+        };
+        // The scan: the 1 m box standing on the floor at z = 0, seen above it.
+        let (seen, _) = box_sides(0.0, 1.0);
+        let region = PreparedCloud::new(&seen, None, &prep);
+        let level = |z1: f64| {
+            let (p, n) = box_sides(0.0, z1);
+            PreparedCloud::new(&p, Some(&n), &prep)
+        };
+        let (own, taller) = (level(1.0), level(1.1));
+        let scored = |m| ScoredModel {
+            fit: m,
+            cover: m,
+            partial_bounds: None,
+        };
+        let stations = [[3.0f32, 2.5, 1.6], [-2.0, -1.5, 1.6]];
+        let params = ScoreParams::default();
+        let found = Floor {
+            z_m: 0.0,
+            found: true,
+        };
+        // The taller variant sunk 10 cm: its sides run below the floor.
+        let sunk = Isometry3::translation(0.0, 0.0, 0.1);
+        let on_floor = fit(
+            &region,
+            &scored(&own),
+            &Isometry3::identity(),
+            &stations,
+            found,
+            &params,
+        );
+        let variant = fit(&region, &scored(&taller), &sunk, &stations, found, &params);
+        assert!(on_floor.coverage > 0.95, "{on_floor:?}");
+        assert!(
+            variant.score() < on_floor.score() * 0.97,
+            "{variant:?} vs {on_floor:?}"
+        );
+        // Without a floor found, the region's lowest point says nothing.
+        let lowest = Floor {
+            found: false,
+            ..found
+        };
+        let variant = fit(&region, &scored(&taller), &sunk, &stations, lowest, &params);
+        assert!(variant.coverage > 0.95, "{variant:?}");
     }
 }

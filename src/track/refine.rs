@@ -180,7 +180,7 @@ pub fn fits_near(
                 &scored,
                 &model_from_region,
                 &rc.stations,
-                rc.floor_z,
+                rc.floor(),
                 &score_params,
             )
         })
@@ -283,7 +283,7 @@ pub fn refine_from(
         &scored,
         &pose,
         &rc.stations,
-        rc.floor_z,
+        rc.floor(),
         &score_params,
     );
     let world_from_model = world_from_region * pose.inverse();
