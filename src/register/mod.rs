@@ -9,7 +9,8 @@
 //! * [`pairwise`](fn@pairwise): the two-scan pipeline on [`PointCloud`]s.
 //! * [`scanned_pair`]: a scanned object into another scan of it (no shared points, clutter).
 //! * [`pipeline`]: regions against the model bank ([`bank`]): candidates
-//!   ([`candidates`], sized by the view's [`extent_profile`]), coarse hypotheses, the one pose refinement ([`refine`],
+//!   ([`candidates`], sized by what the view measures, [`view`], and its
+//!   [`extent_profile`]), coarse hypotheses, the one pose refinement ([`refine`],
 //!   which tracking runs too) and the score ([`score`]); its [`layout`]. Each region
 //!   is tried again without early exits, or with models smaller than the view, when
 //!   the first attempt does not hold (`attempts`); segmented fragments of one
@@ -41,5 +42,6 @@ pub mod sources;
 mod specks;
 pub mod stored;
 pub mod symmetry;
+pub mod view;
 
 pub use pairwise::{pairwise, PairwiseParams, PairwiseResult};

@@ -6,10 +6,10 @@
 
 use super::extent_profile::{ExtentProfile, ProfileFit};
 use super::specks::drop_specks;
+pub use super::view::describe;
 use crate::cloud::filters::has_neighbours;
 use crate::cloud::kdtree::KdTree;
 use crate::cloud::{Aabb, PointCloud};
-use crate::footprint::min_area_footprint;
 use crate::segment::clusters::{cell_boxes, components, Grid};
 use crate::segment::planes::{best_plane, Orientation};
 use crate::segment::structure::thin;
@@ -387,60 +387,9 @@ fn keep_main_cluster(pts: &mut Vec<[f32; 3]>, cell_m: f64, join_gap_m: f64) {
     });
 }
 
-/// The share of a view's points that may lie above the height it is given:
-/// strays and mixed pixels the filters let through (a few returns above a
-/// trash can made it 8 cm taller than its model, and a 5 %-larger variant
-/// ranked ahead of it in a 1 000-model library).
-const TOP_SHARE_IGNORED: f64 = 0.002;
-
-/// The height below which all but [`TOP_SHARE_IGNORED`] of `pts` lie
-/// (`-inf` for none).
-fn top_z(pts: &[[f32; 3]]) -> f64 {
-    let mut zs: Vec<f32> = pts.iter().map(|p| p[2]).collect();
-    if zs.is_empty() {
-        return f64::NEG_INFINITY;
-    }
-    let k = ((zs.len() as f64 * (1.0 - TOP_SHARE_IGNORED)) as usize).min(zs.len() - 1);
-    *zs.select_nth_unstable_by(k, f32::total_cmp).1 as f64
-}
-
-/// The footprint rectangle and height of object points standing on `floor_z`.
-pub fn describe(pts: &[[f32; 3]], floor_z: f64) -> Descriptor {
-    // A few thousand evenly strided points give the same hull at a fraction of the cost.
-    let stride = (pts.len() / 20_000).max(1);
-    let xy: Vec<[f64; 2]> = pts
-        .iter()
-        .step_by(stride)
-        .map(|p| [p[0] as f64, p[1] as f64])
-        .collect();
-    let f = min_area_footprint(&xy);
-    let (_, center_xy) = super::extent_profile::box_at_yaw(&xy, f.yaw_deg.to_radians());
-    let top = top_z(pts);
-    Descriptor {
-        length_m: f.length_m,
-        width_m: f.width_m,
-        height_m: top - floor_z,
-        yaw_deg: f.yaw_deg,
-        center_xy,
-        profile: ExtentProfile::of_points(&xy),
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn a_few_returns_above_an_object_do_not_make_it_taller() {
-        let mut pts: Vec<[f32; 3]> = (0..10_000)
-            .map(|i| [(i % 100) as f32 * 0.01, (i / 100) as f32 * 0.01, 1.0])
-            .collect();
-        pts.extend([[0.5, 0.5, 1.3], [0.2, 0.4, 1.2]]);
-        let d = describe(&pts, 0.0);
-        assert!((d.height_m - 1.0).abs() < 1e-6, "{}", d.height_m);
-        assert_eq!(top_z(&[]), f64::NEG_INFINITY);
-        assert_eq!(top_z(&[[0.0, 0.0, 2.0]]), 2.0);
-    }
 
     /// A fence panel seen from across the hall, its points a cell or more
     /// apart, stays with the cell it belongs to; a densely seen neighbour a
