@@ -17,6 +17,7 @@ use scan2twin::mesh::{primitives::cuboid, stl_write::write_stl};
 use scan2twin::register::bank::ModelBank;
 use scan2twin::register::candidates::CandidateParams;
 use scan2twin::register::pipeline::{register_regions, RegionInput, RegisterParams};
+use scan2twin::register::region::{prepare_region, RegionParams};
 use scan2twin::register::score::Verdict;
 use scan2twin::sim::pose::from_matrix;
 use scan2twin::sim::scanner::simulate;
@@ -35,21 +36,6 @@ fn the_model_ranked_after_the_best_k_is_tried_when_they_all_fail() {
     );
     assert!(out.iter().all(|o| o.result.is_ok()));
     let (mesh, min_z) = common::models::mesh_of(&lib, "ShelfE_01");
-
-    // The decoy: a closed box of the shelf's size (ties rank by name).
-    let (mut lo, mut hi) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
-    for v in &mesh.vertices {
-        for k in 0..3 {
-            lo[k] = lo[k].min(v[k] as f64);
-            hi[k] = hi[k].max(v[k] as f64);
-        }
-    }
-    let decoy = cuboid(lo, hi);
-    let decoy_file = dir.path().join("AA_box.stl");
-    write_stl(&decoy_file, &decoy).unwrap();
-    let out = lib.import(&[decoy_file], &ImportSettings::default(), |_| {});
-    assert!(out.iter().all(|o| o.result.is_ok()));
-    let bank = ModelBank::from_library(lib).unwrap();
 
     let truth = Isometry3::from_parts(
         Translation3::new(6.0, 4.5, -min_z),
@@ -80,6 +66,20 @@ fn the_model_ranked_after_the_best_k_is_tried_when_they_all_fail() {
             max: [b[0] + 0.2, b[1] + 0.2, b[2] + 0.2],
         },
     };
+    // The decoy: a closed box of the size the shelf is seen at, which ranks
+    // first by size (its deviation from the view is nil).
+    let view = prepare_region(&cloud, &region.bounds, &RegionParams::default())
+        .expect("the shelf is seen")
+        .descriptor;
+    let decoy = cuboid(
+        [0.0, 0.0, 0.0],
+        [view.length_m, view.width_m, view.height_m],
+    );
+    let decoy_file = dir.path().join("AA_box.stl");
+    write_stl(&decoy_file, &decoy).unwrap();
+    let out = lib.import(&[decoy_file], &ImportSettings::default(), |_| {});
+    assert!(out.iter().all(|o| o.result.is_ok()));
+    let bank = ModelBank::from_library(lib).unwrap();
     let params = RegisterParams {
         candidates: CandidateParams {
             top_k: 1,

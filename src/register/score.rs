@@ -9,8 +9,10 @@
 //!   scanner station (or, without stations, does not face down) and lies above the floor;
 //!   with the stations' range images ([`Views::occlusion`]) only when a station facing it
 //!   could also see it: a side hidden behind a neighbour, or behind the machine's own
-//!   near side, is not held against the model. A sample sunk below a found floor is
-//!   expected and never seen: the scan shows floor where it would stand.
+//!   near side, is not held against the model. Each expected sample weighs by the
+//!   cosine of its incidence from the station that sees it best (a surface seen
+//!   edge-on is sampled too sparsely to count against the model). A sample sunk
+//!   below a found floor is expected and never seen: the scan shows floor there.
 //!
 //! The winner has the highest `fitness · coverage`; a close runner-up makes the
 //! placement `uncertain`; a winner that explains too little makes it a `dummy`.
@@ -225,53 +227,62 @@ pub fn fit_seen(
     let to_region = region_from_model.to_homogeneous();
     let cover_d = params.cover_distance_m as f32;
     let occlusion = views.occlusion.filter(|_| params.hidden_before_m > 0.0);
+    // Each expected sample weighs by how squarely its best station sees it
+    // (the cosine of its incidence): a station samples a surface at a grazing
+    // angle far more sparsely than the cover distance, so a table's top seen
+    // edge-on from across the hall cannot say the table is not there.
     let (expected, seen) = model_cover
         .points
         .par_chunks(512 * cover_stride)
         .zip(model_cover.normals.par_chunks(512 * cover_stride))
         .map(|(pts, nrm)| {
-            let (mut expected, mut seen) = (0usize, 0usize);
+            let (mut expected, mut seen) = (0.0f64, 0.0f64);
             for (p, n) in pts.iter().zip(nrm).step_by(cover_stride) {
                 let q =
                     to_region.transform_point(&Point3::new(p[0] as f64, p[1] as f64, p[2] as f64));
                 if floor.found && q.z < floor.z_m - params.sunk_below_m {
-                    expected += 1;
+                    expected += 1.0;
                     continue;
                 }
                 if q.z < floor.z_m + params.floor_clearance_m {
                     continue;
                 }
                 let nw = rot * Vector3::new(n[0] as f64, n[1] as f64, n[2] as f64);
-                let faces = if let Some((images, zero)) = occlusion {
+                let weight = if let Some((images, zero)) = occlusion {
                     let c = [q.x + zero[0], q.y + zero[1], q.z + zero[2]];
                     visible(images, c, &nw, params.hidden_before_m)
                 } else if stations.is_empty() {
-                    nw.z > -0.5
+                    if nw.z > -0.5 {
+                        1.0
+                    } else {
+                        0.0
+                    }
                 } else {
-                    stations.iter().any(|s| {
-                        nw.dot(&(Vector3::new(s[0] as f64, s[1] as f64, s[2] as f64) - q.coords))
-                            > 0.0
-                    })
+                    stations
+                        .iter()
+                        .map(|s| {
+                            incidence_cos(
+                                &nw,
+                                [s[0] as f64 - q.x, s[1] as f64 - q.y, s[2] as f64 - q.z],
+                            )
+                        })
+                        .fold(0.0, f64::max)
                 };
-                if !faces {
+                if weight <= 0.0 {
                     continue;
                 }
-                expected += 1;
+                expected += weight;
                 if region_tree
                     .nearest_within(&[q.x as f32, q.y as f32, q.z as f32], cover_d)
                     .is_some()
                 {
-                    seen += 1;
+                    seen += weight;
                 }
             }
             (expected, seen)
         })
-        .reduce(|| (0, 0), |a, b| (a.0 + b.0, a.1 + b.1));
-    let coverage = if expected > 0 {
-        seen as f64 / expected as f64
-    } else {
-        0.0
-    };
+        .reduce(|| (0.0, 0.0), |a, b| (a.0 + b.0, a.1 + b.1));
+    let coverage = if expected > 0.0 { seen / expected } else { 0.0 };
     Fit {
         rmse_m,
         fitness,
@@ -280,19 +291,37 @@ pub fn fit_seen(
     }
 }
 
-/// Whether some station that a surface at `c` (cloud-local) with normal `n`
-/// faces could see it: its ray towards `c` returned near or beyond it, or not
-/// at all (out of range, an opening). Returns more than `hidden_before_m`
-/// before it from every facing station hide it.
-fn visible(images: &RangeImages, c: [f64; 3], n: &Vector3<f64>, hidden_before_m: f64) -> bool {
-    images.stations().enumerate().any(|(k, s)| {
-        let towards = Vector3::new(s[0] - c[0], s[1] - c[1], s[2] - c[2]);
-        n.dot(&towards) > 0.0
-            && images.look(k, c).is_some_and(|l| {
-                l.returned_m
-                    .is_none_or(|got| got >= l.range_m - hidden_before_m)
-            })
-    })
+/// The cosine between a surface normal `n` and the direction `towards` a
+/// station (0 when the surface faces away).
+fn incidence_cos(n: &Vector3<f64>, towards: [f64; 3]) -> f64 {
+    let t = Vector3::new(towards[0], towards[1], towards[2]);
+    let len = t.norm() * n.norm();
+    if len > 0.0 {
+        (n.dot(&t) / len).max(0.0)
+    } else {
+        0.0
+    }
+}
+
+/// How squarely a station that could see a surface at `c` (cloud-local) with
+/// normal `n` sees it: the largest incidence cosine over the stations it
+/// faces whose ray towards `c` returned near or beyond it, or not at all (out
+/// of range, an opening); 0 when returns more than `hidden_before_m` before
+/// it from every facing station hide it.
+fn visible(images: &RangeImages, c: [f64; 3], n: &Vector3<f64>, hidden_before_m: f64) -> f64 {
+    images
+        .stations()
+        .enumerate()
+        .filter_map(|(k, s)| {
+            let cos = incidence_cos(n, [s[0] - c[0], s[1] - c[1], s[2] - c[2]]);
+            let seen = cos > 0.0
+                && images.look(k, c).is_some_and(|l| {
+                    l.returned_m
+                        .is_none_or(|got| got >= l.range_m - hidden_before_m)
+                });
+            seen.then_some(cos)
+        })
+        .fold(0.0, f64::max)
 }
 
 /// The verdict on a region's ranked candidates.
@@ -402,5 +431,42 @@ mod tests {
         };
         let variant = fit(&region, &scored(&taller), &sunk, &stations, lowest, &params);
         assert!(variant.coverage > 0.95, "{variant:?}");
+    }
+
+    #[test]
+    fn a_top_seen_edge_on_weighs_little_against_the_model() {
+        let prep = PrepareParams {
+            voxel_m: 0.02,
+            ..Default::default()
+        };
+        let (model_points, normals) = box_sides(0.0, 1.0);
+        let model = PreparedCloud::new(&model_points, Some(&normals), &prep);
+        // A station 4 m off the +x side, 5 cm above the top: the side is seen
+        // squarely, the top at a grazing angle and not sampled at all.
+        let seen: Vec<[f32; 3]> = model_points
+            .iter()
+            .zip(&normals)
+            .filter(|(_, n)| n[0] > 0.5)
+            .map(|(p, _)| *p)
+            .collect();
+        let region = PreparedCloud::new(&seen, None, &prep);
+        let scored = ScoredModel {
+            fit: &model,
+            cover: &model,
+            partial_bounds: None,
+        };
+        let floor = Floor {
+            z_m: 0.0,
+            found: true,
+        };
+        let f = fit(
+            &region,
+            &scored,
+            &Isometry3::identity(),
+            &[[5.0, 0.5, 1.05]],
+            floor,
+            &ScoreParams::default(),
+        );
+        assert!(f.coverage > 0.9, "{f:?}");
     }
 }
