@@ -1,7 +1,8 @@
 //! The attempts at one region: a first registration (the size preselection's
 //! candidates, with the coarse phase's early exits), again without the early
 //! exits when the fit does not hold what they trusted, and with the models
-//! ranked next and those smaller than the view when nothing fits at all; and
+//! ranked next, those smaller than the view and those sized for its upper
+//! part when nothing fits at all; and
 //! when still nothing fits, a loose region in 6 DOF through the places its
 //! candidates are found at ([`super::loose`]).
 
@@ -10,8 +11,9 @@ use super::candidates::{preselect, preselect_smaller, CandidateParams, Shapes};
 use super::icp::Dof;
 use super::per_region::{register_once, sort_fits, RegionAt};
 use super::pipeline::{RegionOutcome, RegisterParams};
-use super::region::{describe, Descriptor, RegionCloud};
+use super::region::{Descriptor, RegionCloud};
 use super::score::{decide, Fit, Verdict};
+use super::view::describe;
 use crate::library::descriptor::ShapeDescriptor;
 
 /// Registers one region. The coarse phase's early exits
@@ -91,8 +93,9 @@ fn register_one_pass(
 /// with the models smaller than the view ([`preselect_smaller`]: a bucket
 /// that touches a shelf, or a person's rough box, makes the view bigger than
 /// its machine), and with the models sized for the view's upper part when
-/// that is clearly smaller ([`upper_view`]). Only those new models are registered; their fits join the
-/// first pass's and the decision is taken again over all of them.
+/// that is clearly smaller ([`upper_view`]). Only those new models are
+/// registered; their fits join the first pass's and the decision is taken
+/// again over all of them.
 fn widened(
     out: RegionOutcome,
     rc: &RegionCloud,
