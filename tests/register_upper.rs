@@ -13,37 +13,32 @@ use std::sync::Arc;
 
 use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
 use scan2twin::cloud::Aabb;
-use scan2twin::library::{ImportSettings, Library};
-use scan2twin::mesh::{primitives::cuboid, stl_write::write_stl};
+use scan2twin::library::Library;
+use scan2twin::mesh::primitives::cuboid;
 use scan2twin::register::bank::ModelBank;
-use scan2twin::register::candidates::CandidateParams;
-use scan2twin::register::pipeline::{register_regions, RegionInput, RegisterParams};
+use scan2twin::register::pipeline::RegionInput;
 use scan2twin::register::score::Verdict;
 use scan2twin::sim::pose::from_matrix;
 use scan2twin::sim::scanner::simulate;
 use scan2twin::sim::scene::{Hall, PlacedModel, ScannerParams, Scene};
 
-/// Imports a closed box of `size_m` standing on z = 0, named `name`.
-fn import_box(lib: &mut Library, dir: &Path, name: &str, size_m: [f64; 3]) {
-    let file = dir.join(format!("{name}.stl"));
+/// Imports a closed box of `size_m` standing on z = 0, centred on the origin.
+fn box_of(lib: &mut Library, dir: &Path, name: &str, size_m: [f64; 3]) {
     let half = [size_m[0] / 2.0, size_m[1] / 2.0];
-    write_stl(
-        &file,
-        &cuboid([-half[0], -half[1], 0.0], [half[0], half[1], size_m[2]]),
-    )
-    .unwrap();
-    let out = lib.import(&[file], &ImportSettings::default(), |_| {});
-    assert!(out.iter().all(|o| o.result.is_ok()));
+    common::models::import_cuboid(
+        lib,
+        dir,
+        name,
+        [-half[0], -half[1], 0.0],
+        [half[0], half[1], size_m[2]],
+    );
 }
 
 #[test]
 fn a_tall_machine_is_found_by_its_upper_part_when_a_low_neighbour_widens_the_view() {
     let dir = tempfile::tempdir().unwrap();
     let db = dir.path().join("lib.sqlite");
-    let mut lib = Library::open(&db).unwrap();
-    let shelf_file = common::data("models/aws_warehouse/ShelfE_01.stl");
-    let out = lib.import(&[shelf_file], &ImportSettings::default(), |_| {});
-    assert!(out.iter().all(|o| o.result.is_ok()));
+    let mut lib = common::models::library_of(&db, &["aws_warehouse/ShelfE_01.stl"]);
     let (mesh, min_z) = common::models::mesh_of(&lib, "ShelfE_01");
     let (mut lo, mut hi) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
     for v in &mesh.vertices {
@@ -62,14 +57,14 @@ fn a_tall_machine_is_found_by_its_upper_part_when_a_low_neighbour_widens_the_vie
     // the models ranked next), and one smaller than that view but nearer it
     // in size than the shelf.
     let both = [length_m + 0.08, width_m + 1.05, height_m + 0.05];
-    import_box(&mut lib, dir.path(), "AA_box", both);
-    import_box(
+    box_of(&mut lib, dir.path(), "AA_box", both);
+    box_of(
         &mut lib,
         dir.path(),
         "AB_box",
         [both[0] + 0.1, both[1] + 0.1, both[2] + 0.1],
     );
-    import_box(
+    box_of(
         &mut lib,
         dir.path(),
         "AC_box",
@@ -128,21 +123,7 @@ fn a_tall_machine_is_found_by_its_upper_part_when_a_low_neighbour_widens_the_vie
             max: [b[0].max(d[0]) + 0.1, b[1].max(d[1]) + 0.1, b[2] + 0.2],
         },
     };
-    let params = RegisterParams {
-        candidates: CandidateParams {
-            top_k: 1,
-            ..Default::default()
-        },
-        ..Default::default()
-    };
-    let outcome = &register_regions(&cloud, &[region], &bank, &params)[0];
-    for c in &outcome.candidates {
-        eprintln!(
-            "{} fitness {:.3} coverage {:.3}",
-            c.model, c.fit.fitness, c.fit.coverage
-        );
-    }
-    eprintln!("considered {:?}", outcome.considered);
+    let outcome = common::models::register_top_k(&cloud, region, &bank, 1);
     assert_ne!(outcome.verdict, Verdict::Dummy);
     let best = &outcome.candidates[0];
     assert_eq!(best.model, "ShelfE_01");

@@ -12,11 +12,8 @@ use std::sync::Arc;
 
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 use scan2twin::cloud::Aabb;
-use scan2twin::library::{ImportSettings, Library};
-use scan2twin::mesh::{primitives::cuboid, stl_write::write_stl};
 use scan2twin::register::bank::ModelBank;
-use scan2twin::register::candidates::CandidateParams;
-use scan2twin::register::pipeline::{register_regions, RegionInput, RegisterParams};
+use scan2twin::register::pipeline::RegionInput;
 use scan2twin::register::region::{prepare_region, RegionParams};
 use scan2twin::register::score::Verdict;
 use scan2twin::sim::pose::from_matrix;
@@ -26,15 +23,8 @@ use scan2twin::sim::scene::{Hall, PlacedModel, ScannerParams, Scene};
 #[test]
 fn the_model_ranked_after_the_best_k_is_tried_when_they_all_fail() {
     let dir = tempfile::tempdir().unwrap();
-    let shelf_file = common::data("models/aws_warehouse/ShelfE_01.stl");
     let db = dir.path().join("lib.sqlite");
-    let mut lib = Library::open(&db).unwrap();
-    let out = lib.import(
-        std::slice::from_ref(&shelf_file),
-        &ImportSettings::default(),
-        |_| {},
-    );
-    assert!(out.iter().all(|o| o.result.is_ok()));
+    let mut lib = common::models::library_of(&db, &["aws_warehouse/ShelfE_01.stl"]);
     let (mesh, min_z) = common::models::mesh_of(&lib, "ShelfE_01");
 
     let truth = Isometry3::from_parts(
@@ -71,29 +61,15 @@ fn the_model_ranked_after_the_best_k_is_tried_when_they_all_fail() {
     let view = prepare_region(&cloud, &region.bounds, &RegionParams::default())
         .expect("the shelf is seen")
         .descriptor;
-    let decoy = cuboid(
+    common::models::import_cuboid(
+        &mut lib,
+        dir.path(),
+        "AA_box",
         [0.0, 0.0, 0.0],
         [view.length_m, view.width_m, view.height_m],
     );
-    let decoy_file = dir.path().join("AA_box.stl");
-    write_stl(&decoy_file, &decoy).unwrap();
-    let out = lib.import(&[decoy_file], &ImportSettings::default(), |_| {});
-    assert!(out.iter().all(|o| o.result.is_ok()));
     let bank = ModelBank::from_library(lib).unwrap();
-    let params = RegisterParams {
-        candidates: CandidateParams {
-            top_k: 1,
-            ..Default::default()
-        },
-        ..Default::default()
-    };
-    let outcome = &register_regions(&cloud, &[region], &bank, &params)[0];
-    for c in &outcome.candidates {
-        eprintln!(
-            "{} fitness {:.3} coverage {:.3}",
-            c.model, c.fit.fitness, c.fit.coverage
-        );
-    }
+    let outcome = common::models::register_top_k(&cloud, region, &bank, 1);
     assert_eq!(
         outcome.considered.first().map(String::as_str),
         Some("AA_box")

@@ -7,20 +7,21 @@ use super::extent_profile::ExtentProfile;
 use super::region::Descriptor;
 use crate::footprint::min_area_footprint;
 
-/// The share of a view's points that may lie above the height it is given:
-/// strays and mixed pixels the filters let through (a few returns above a
-/// trash can made it 8 cm taller than its model, and a 5 %-larger variant
-/// ranked ahead of it in a 1 000-model library).
-const TOP_SHARE_IGNORED: f64 = 0.002;
+/// The share of a view's points that may lie above the height it is given,
+/// and beyond each end of its footprint's length and width: strays and mixed
+/// pixels the filters let through (a few returns above a trash can made it
+/// 8 cm taller than its model, and a 5 %-larger variant ranked ahead of it
+/// in a 1 000-model library).
+const STRAY_SHARE: f64 = 0.002;
 
-/// The height below which all but [`TOP_SHARE_IGNORED`] of `pts` lie
+/// The height below which all but [`STRAY_SHARE`] of `pts` lie
 /// (`-inf` for none).
 fn top_z(pts: &[[f32; 3]]) -> f64 {
     let mut zs: Vec<f32> = pts.iter().map(|p| p[2]).collect();
     if zs.is_empty() {
         return f64::NEG_INFINITY;
     }
-    let k = ((zs.len() as f64 * (1.0 - TOP_SHARE_IGNORED)) as usize).min(zs.len() - 1);
+    let k = ((zs.len() as f64 * (1.0 - STRAY_SHARE)) as usize).min(zs.len() - 1);
     *zs.select_nth_unstable_by(k, f32::total_cmp).1 as f64
 }
 
@@ -49,16 +50,12 @@ pub fn describe(pts: &[[f32; 3]], floor_z: f64) -> Descriptor {
     }
 }
 
-/// The share of a view's points that may lie beyond each end of its
-/// footprint's length and width.
-const EDGE_SHARE_IGNORED: f64 = 0.002;
-
-/// Drops the points beyond the [`EDGE_SHARE_IGNORED`] quantiles at both ends
+/// Drops the points beyond the [`STRAY_SHARE`] quantiles at both ends
 /// of the footprint's axes at `yaw_rad`: a face seen densely loses a
 /// millimetre, a lone stray beyond it goes. Fewer than 1 / share points are
 /// kept whole.
 fn trim_edges(xy: &mut Vec<[f64; 2]>, yaw_rad: f64) {
-    let k = (xy.len() as f64 * EDGE_SHARE_IGNORED) as usize;
+    let k = (xy.len() as f64 * STRAY_SHARE) as usize;
     if k == 0 {
         return;
     }
