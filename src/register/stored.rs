@@ -6,6 +6,9 @@
 //! downsampling, normal estimation and features that dominate preparing a
 //! model. KD-trees are not stored: they are rebuilt from the stored points
 //! when the data is read, which costs a small share of preparing from samples.
+//! Everything is stored quantised to 16 bits of its range (a point to a
+//! 65 535th of its level's box, 0.15 mm on a 10 m model): the bytes a region's
+//! candidates read from a large library are what a cold start waits for.
 //!
 //! Each stored preparation carries [`FORMAT_VERSION`] and the text of the
 //! parameters that made it ([`params_text`]); one that does not match the
@@ -22,10 +25,15 @@ use crate::cloud::kdtree::KdTree;
 /// The layout of [`encode`]'s bytes. Bump it whenever the layout, or what a
 /// pyramid or a feature holds, changes: stored data of another version is rebuilt.
 /// 2: point models' normals face outward from their centre, unoriented ones a fixed side.
-pub const FORMAT_VERSION: u32 = 2;
+/// 3: quantised (points as 16-bit offsets in the level's box, normals octahedral,
+///    curvature and features 16-bit): 12 bytes a point instead of 28.
+pub const FORMAT_VERSION: u32 = 3;
 
 /// Leading bytes of every encoding.
 const MAGIC: &[u8; 4] = b"S2TP";
+
+/// Steps of a 16-bit quantity.
+const STEPS: f32 = u16::MAX as f32;
 
 /// The parameters a preparation was made with, as stored beside it:
 /// `source` names the samples (the model file's hash and sample spacing), so
@@ -56,25 +64,119 @@ fn put_f32s(out: &mut Vec<u8>, values: impl IntoIterator<Item = f32>) {
     }
 }
 
+fn put_u16s(out: &mut Vec<u8>, values: impl IntoIterator<Item = u16>) {
+    for v in values {
+        out.extend_from_slice(&v.to_le_bytes());
+    }
+}
+
+/// `v` in `[0, scale]` as a 16-bit step (0 for a zero scale).
+fn quantise(v: f32, scale: f32) -> u16 {
+    if scale > 0.0 {
+        ((v / scale).clamp(0.0, 1.0) * STEPS).round() as u16
+    } else {
+        0
+    }
+}
+
+fn dequantise(q: u16, scale: f32) -> f32 {
+    q as f32 / STEPS * scale
+}
+
+/// A unit normal as two 16-bit octahedral coordinates (Cigolle et al. 2014,
+/// "A survey of efficient representations for independent unit vectors"):
+/// at most ~0.003° off.
+fn octahedral(n: &[f32; 3]) -> [u16; 2] {
+    let l1 = n[0].abs() + n[1].abs() + n[2].abs();
+    let (mut x, mut y) = if l1 > 0.0 {
+        (n[0] / l1, n[1] / l1)
+    } else {
+        (0.0, 0.0)
+    };
+    if l1 > 0.0 && n[2] < 0.0 {
+        (x, y) = ((1.0 - y.abs()) * x.signum(), (1.0 - x.abs()) * y.signum());
+    }
+    [x, y].map(|c| quantise((c + 1.0) * 0.5, 1.0))
+}
+
+fn from_octahedral(q: [u16; 2]) -> [f32; 3] {
+    let [x, y] = q.map(|c| dequantise(c, 1.0) * 2.0 - 1.0);
+    let z = 1.0 - x.abs() - y.abs();
+    let (x, y) = if z < 0.0 {
+        ((1.0 - y.abs()) * x.signum(), (1.0 - x.abs()) * y.signum())
+    } else {
+        (x, y)
+    };
+    let len = (x * x + y * y + z * z).sqrt();
+    [x / len, y / len, z / len]
+}
+
+/// The smallest corner of `points`' box and its extent per axis.
+fn bounds(points: &[[f32; 3]]) -> ([f32; 3], [f32; 3]) {
+    let mut lo = [f32::INFINITY; 3];
+    let mut hi = [f32::NEG_INFINITY; 3];
+    for p in points {
+        for k in 0..3 {
+            lo[k] = lo[k].min(p[k]);
+            hi[k] = hi[k].max(p[k]);
+        }
+    }
+    if points.is_empty() {
+        return ([0.0; 3], [0.0; 3]);
+    }
+    (lo, std::array::from_fn(|k| hi[k] - lo[k]))
+}
+
+/// The largest of `values` (0 for none).
+fn top(values: impl IntoIterator<Item = f32>) -> f32 {
+    values.into_iter().fold(0.0f32, f32::max)
+}
+
 /// A pyramid and its coarse level's features as bytes (little-endian):
-/// magic, version, level count, per level voxel size, point count, curvature
-/// count, points, normals, curvature; then feature count and features.
+/// magic, version, level count; per level voxel size, point count, curvature
+/// count, the points' box (corner, extent), the curvature's maximum, points
+/// (three u16 offsets in the box), normals (two u16 octahedral), curvature
+/// (u16 of the maximum); then feature count, the features' maximum and the
+/// features (u16 of it). What [`decode`] gives back is within 1/65535 of each
+/// range of what was encoded.
 pub fn encode(pyramid: &Pyramid, features: &[Fpfh]) -> Vec<u8> {
     let points: usize = pyramid.levels.iter().map(|l| l.len()).sum();
-    let mut out = Vec::with_capacity(16 + points * 28 + features.len() * FPFH_LEN * 4);
+    let mut out = Vec::with_capacity(16 + points * 12 + features.len() * FPFH_LEN * 2);
     out.extend_from_slice(MAGIC);
     put_u32(&mut out, FORMAT_VERSION as usize);
     put_u32(&mut out, pyramid.levels.len());
     for level in &pyramid.levels {
+        let (lo, extent) = bounds(&level.points);
+        let curvature_max = top(level.curvature.iter().copied());
         put_f32s(&mut out, [level.voxel_m]);
         put_u32(&mut out, level.points.len());
         put_u32(&mut out, level.curvature.len());
-        put_f32s(&mut out, level.points.iter().flatten().copied());
-        put_f32s(&mut out, level.normals.iter().flatten().copied());
-        put_f32s(&mut out, level.curvature.iter().copied());
+        put_f32s(
+            &mut out,
+            lo.into_iter().chain(extent).chain([curvature_max]),
+        );
+        put_u16s(
+            &mut out,
+            level.points.iter().flat_map(|p| {
+                std::array::from_fn::<u16, 3, _>(|k| quantise(p[k] - lo[k], extent[k]))
+            }),
+        );
+        put_u16s(&mut out, level.normals.iter().flat_map(octahedral));
+        put_u16s(
+            &mut out,
+            level.curvature.iter().map(|&c| quantise(c, curvature_max)),
+        );
     }
+    let features_max = top(features.iter().flatten().copied());
     put_u32(&mut out, features.len());
-    put_f32s(&mut out, features.iter().flatten().copied());
+    put_f32s(&mut out, [features_max]);
+    put_u16s(
+        &mut out,
+        features
+            .iter()
+            .flatten()
+            .map(|&v| quantise(v, features_max)),
+    );
     out
 }
 
@@ -103,18 +205,21 @@ impl<'a> Reader<'a> {
         Ok(u32::from_le_bytes([b[0], b[1], b[2], b[3]]) as usize)
     }
 
-    fn f32s(&mut self, n: usize) -> Result<Vec<f32>, String> {
-        let len = n.checked_mul(4).ok_or("count too large")?;
-        Ok(self
-            .take(len)?
-            .chunks_exact(4)
-            .map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]]))
-            .collect())
+    fn f32s<const N: usize>(&mut self) -> Result<[f32; N], String> {
+        let b = self.take(4 * N)?;
+        Ok(std::array::from_fn(|k| {
+            f32::from_le_bytes([b[4 * k], b[4 * k + 1], b[4 * k + 2], b[4 * k + 3]])
+        }))
     }
 
-    fn triples(&mut self, n: usize) -> Result<Vec<[f32; 3]>, String> {
-        let flat = self.f32s(n.checked_mul(3).ok_or("count too large")?)?;
-        Ok(flat.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect())
+    /// `n` groups of `G` u16 values.
+    fn u16s<const G: usize>(&mut self, n: usize) -> Result<Vec<[u16; G]>, String> {
+        let len = n.checked_mul(2 * G).ok_or("count too large")?;
+        Ok(self
+            .take(len)?
+            .chunks_exact(2 * G)
+            .map(|b| std::array::from_fn(|k| u16::from_le_bytes([b[2 * k], b[2 * k + 1]])))
+            .collect())
     }
 }
 
@@ -134,21 +239,32 @@ pub fn decode(bytes: &[u8]) -> Result<(Pyramid, Vec<Fpfh>), String> {
     let n_levels = r.u32()?;
     let mut raw = Vec::with_capacity(n_levels.min(8));
     for _ in 0..n_levels {
-        let voxel_m = r.f32s(1)?[0];
+        let [voxel_m] = r.f32s::<1>()?;
         let (n, n_curvature) = (r.u32()?, r.u32()?);
-        let points = r.triples(n)?;
-        let normals = r.triples(n)?;
-        let curvature = r.f32s(n_curvature)?;
+        let [x, y, z, dx, dy, dz, curvature_max] = r.f32s::<7>()?;
+        let (lo, extent) = ([x, y, z], [dx, dy, dz]);
+        let points: Vec<[f32; 3]> = r
+            .u16s::<3>(n)?
+            .into_iter()
+            .map(|q| std::array::from_fn(|k| lo[k] + dequantise(q[k], extent[k])))
+            .collect();
+        let normals = r.u16s::<2>(n)?.into_iter().map(from_octahedral).collect();
+        let curvature = r
+            .u16s::<1>(n_curvature)?
+            .into_iter()
+            .map(|[q]| dequantise(q, curvature_max))
+            .collect();
         raw.push((voxel_m, points, normals, curvature));
     }
     let n_features = r.u32()?;
-    let flat = r.f32s(n_features.checked_mul(FPFH_LEN).ok_or("count too large")?)?;
+    let [features_max] = r.f32s::<1>()?;
+    let flat = r.u16s::<FPFH_LEN>(n_features)?;
     if r.at != bytes.len() {
         return Err(format!("{} bytes left over", bytes.len() - r.at));
     }
     let features = flat
-        .chunks_exact(FPFH_LEN)
-        .map(|c| std::array::from_fn(|k| c[k]))
+        .into_iter()
+        .map(|q| q.map(|v| dequantise(v, features_max)))
         .collect();
     let levels = raw
         .into_par_iter()
@@ -176,24 +292,75 @@ mod tests {
         (pyramid, f)
     }
 
+    fn close(a: &[f32], b: &[f32], tolerance: f32) -> bool {
+        a.len() == b.len() && a.iter().zip(b).all(|(x, y)| (x - y).abs() <= tolerance)
+    }
+
     #[test]
-    fn round_trip_keeps_every_level_and_feature() {
+    fn round_trip_keeps_every_level_and_feature_within_a_step() {
         let (pyramid, features) = prepared();
-        let (back, back_features) = decode(&encode(&pyramid, &features)).unwrap();
-        assert_eq!(back_features, features);
+        let bytes = encode(&pyramid, &features);
+        let points: usize = pyramid.levels.iter().map(|l| l.len()).sum();
+        assert!(bytes.len() < points * 13 + features.len() * FPFH_LEN * 2 + 200);
+        let (back, back_features) = decode(&bytes).unwrap();
+        let top = features.iter().flatten().fold(0.0f32, |m, &v| m.max(v));
+        assert_eq!(back_features.len(), features.len());
+        for (a, b) in features.iter().zip(&back_features) {
+            assert!(close(a, b, top / 65535.0));
+        }
         assert_eq!(back.levels.len(), 2);
         for (a, b) in pyramid.levels.iter().zip(&back.levels) {
-            assert_eq!(a.points, b.points);
-            assert_eq!(a.normals, b.normals);
-            assert_eq!(a.curvature, b.curvature);
+            // The L-shape spans a few metres: a step is well under 0.1 mm.
+            assert!(close(
+                a.points.as_flattened(),
+                b.points.as_flattened(),
+                1e-4
+            ));
+            assert!(close(
+                a.normals.as_flattened(),
+                b.normals.as_flattened(),
+                1e-4
+            ));
+            assert!(close(&a.curvature, &b.curvature, 1e-5));
             assert_eq!(a.voxel_m, b.voxel_m);
             assert_eq!(b.tree.len(), b.points.len());
-            let q = a.points[a.len() / 2];
-            assert_eq!(
-                a.tree.nearest_within(&q, 1.0).map(|n| n.index),
-                b.tree.nearest_within(&q, 1.0).map(|n| n.index)
-            );
+            let q = b.points[b.len() / 2];
+            let hit = b.tree.nearest_within(&q, 1.0).unwrap();
+            assert_eq!(hit.index, b.len() / 2);
         }
+    }
+
+    #[test]
+    fn every_direction_survives_the_octahedral_code() {
+        let angle_deg = |n: [f32; 3]| {
+            let back = from_octahedral(octahedral(&n));
+            let (a, b) = (n.map(f64::from), back.map(f64::from));
+            let dot: f64 = (0..3).map(|k| a[k] * b[k]).sum();
+            let cross = [
+                a[1] * b[2] - a[2] * b[1],
+                a[2] * b[0] - a[0] * b[2],
+                a[0] * b[1] - a[1] * b[0],
+            ];
+            let sin = cross.iter().map(|c| c * c).sum::<f64>().sqrt();
+            sin.atan2(dot).to_degrees()
+        };
+        let mut worst = 0.0f64;
+        for i in 0..2000 {
+            let (u, v) = (i as f32 * 0.618_034 % 1.0, i as f32 / 2000.0);
+            let (phi, z) = (u * std::f32::consts::TAU, 2.0 * v - 1.0);
+            let r = (1.0 - z * z).sqrt();
+            worst = worst.max(angle_deg([r * phi.cos(), r * phi.sin(), z]));
+        }
+        for n in [
+            [0.0, 0.0, -1.0],
+            [0.0, 0.0, 1.0],
+            [-1.0, 0.0, 0.0],
+            [0.0, -1.0, 0.0],
+        ] {
+            worst = worst.max(angle_deg(n));
+        }
+        // Far finer than any normal estimate.
+        assert!(worst < 0.01, "{worst}°");
     }
 
     #[test]

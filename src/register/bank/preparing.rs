@@ -149,16 +149,21 @@ impl ModelBank {
             secs = started.elapsed().as_secs_f64(),
             "prepared model"
         );
-        if let Some(params) = params {
-            let row = PreparedRow {
-                format: stored::FORMAT_VERSION,
-                params,
-                data: stored::encode(&pyramid, &features),
-            };
-            if let Err(e) = self.source.store_preparation(&entry.name, levels.key, &row) {
-                tracing::warn!(model = %entry.name, problem = %e, "preparation not stored; the next start prepares it again");
-            }
+        let Some(params) = params else {
+            return Ok(PreparedModel::new(entry.clone(), levels, pyramid, features));
+        };
+        let row = PreparedRow {
+            format: stored::FORMAT_VERSION,
+            params,
+            data: stored::encode(&pyramid, &features),
+        };
+        if let Err(e) = self.source.store_preparation(&entry.name, levels.key, &row) {
+            tracing::warn!(model = %entry.name, problem = %e, "preparation not stored; the next start prepares it again");
         }
+        // What is stored is quantised: registering with what a later start
+        // reads keeps the first run's result the same as every later one's.
+        let (pyramid, features) = stored::decode(&row.data)
+            .map_err(|e| format!("its preparation does not read back ({e})"))?;
         Ok(PreparedModel::new(entry.clone(), levels, pyramid, features))
     }
 
