@@ -13,6 +13,7 @@ use super::crop::CropIndex;
 use super::TrackParams;
 use crate::cloud::kdtree::KdTree;
 use crate::cloud::normals::NormalParams;
+use crate::cloud::voxel::{self, VoxelParams};
 use crate::cloud::{Aabb, PointCloud};
 use crate::layout::{Placement, Pose};
 use crate::register::bank::{Levels, ModelBank, ModelEntry};
@@ -73,11 +74,18 @@ pub fn world_box(entry: &ModelEntry, world_from_model: &Pose) -> Aabb {
     }
 }
 
+/// How step 1 aligns at the middle and fine levels: point-to-plane on the
+/// model's normals. From the last pose ICP converges in one or two iterations
+/// there, so the region's own normals (which GICP would also need) cost more
+/// than the alignment itself; a model's normals are its mesh's.
+const STEP_METHOD: Method = Method::PointToPlane;
+
 /// The region's levels for [`refine_pose`], and its whole fine level (points
 /// and KD-tree, no normals) for scoring. ICP only ever reads the strided source
 /// of a region level ([`Schedule::source_points`]), so each level is that
-/// source alone ([`strided_level`]). Without `coarse` the coarse level is left
-/// empty (not used).
+/// source alone: with its normals at the coarse level ([`strided_level`], for
+/// GICP), without at the others ([`STEP_METHOD`]). Without `coarse` the coarse
+/// level is left empty (not used).
 fn region_levels(
     points: &[[f32; 3]],
     voxels_m: &[f32; 3],
@@ -85,7 +93,6 @@ fn region_levels(
     sched: &Schedule,
     coarse: bool,
 ) -> (Pyramid, PreparedCloud) {
-    let level = |k: usize| strided_level(points, voxels_m[k], sched.source_points[k], prep);
     let empty = || PreparedCloud {
         points: Vec::new(),
         normals: Vec::new(),
@@ -93,15 +100,41 @@ fn region_levels(
         tree: KdTree::build(&[]),
         voxel_m: voxels_m[0],
     };
-    let coarse_level = if coarse { level(0).0 } else { empty() };
-    let (mid, _) = level(1);
-    let (fine, fine_whole) = level(2);
+    let coarse_level = if coarse {
+        strided_level(points, voxels_m[0], sched.source_points[0], prep).0
+    } else {
+        empty()
+    };
+    let mid = PreparedCloud {
+        points: strided(points, voxels_m[1], sched.source_points[1], prep),
+        voxel_m: voxels_m[1],
+        ..empty()
+    };
+    let fine_whole = whole_level(points, voxels_m[2], prep.grid_offset_voxels);
+    let fine = fine_whole.strided_source(sched.source_points[2]);
     (
         Pyramid {
             levels: vec![coarse_level, mid, fine],
         },
         fine_whole,
     )
+}
+
+/// `points` downsampled at `voxel_m` and evenly strided to at most
+/// `source_points`, as [`PreparedCloud::strided_source`] picks them (no KD-tree).
+fn strided(
+    points: &[[f32; 3]],
+    voxel_m: f32,
+    source_points: usize,
+    prep: &PrepareParams,
+) -> Vec<[f32; 3]> {
+    let vp = VoxelParams {
+        voxel_m,
+        grid_offset_voxels: prep.grid_offset_voxels,
+    };
+    let down = voxel::downsample(points, None, &vp).points;
+    let stride = down.len().div_ceil(source_points.max(1)).max(1);
+    down.into_iter().step_by(stride).collect()
 }
 
 /// The scan's object points in `entry`'s box at `last` grown by the margin,
@@ -256,7 +289,7 @@ pub fn refine_from(
         max_distance_m,
         max_iterations: sched.track_iterations[level],
         tolerance_voxels: sched.track_tolerance_voxels,
-        method: Method::Gicp,
+        method: STEP_METHOD,
     });
     let steps: Vec<Step> = coarse
         .then_some(coarse_step)
@@ -380,8 +413,13 @@ mod tests {
             let want = whole.levels[k].strided_source(sched.source_points[k]);
             assert!(want.len() < whole.levels[k].len() || k == 0);
             assert_eq!(levels.levels[k].points, want.points, "level {k}");
-            assert_eq!(levels.levels[k].normals, want.normals, "level {k}");
-            assert_eq!(levels.levels[k].curvature, want.curvature, "level {k}");
+            if k == 0 {
+                assert_eq!(levels.levels[k].normals, want.normals, "level {k}");
+                assert_eq!(levels.levels[k].curvature, want.curvature, "level {k}");
+            } else {
+                // Point-to-plane reads the model's normals only.
+                assert!(levels.levels[k].normals.is_empty(), "level {k}");
+            }
         }
         assert_eq!(fine.points, whole.levels[2].points);
         assert_eq!(fine.tree.len(), whole.levels[2].len());
