@@ -32,6 +32,8 @@ pub(super) struct Pending {
     modified: Option<SystemTime>,
     /// When size or time last changed (or the file was first seen).
     since: Instant,
+    /// When the file was first seen.
+    first_seen: Instant,
     /// A close-after-write or a rename into the inbox was seen.
     closed: bool,
     /// Order of first sight, so simultaneous arrivals keep their order.
@@ -218,6 +220,7 @@ pub(super) fn note_event(
             size: u64::MAX,
             modified: None,
             since: Instant::now(),
+            first_seen: Instant::now(),
             closed,
             order: *order,
         }
@@ -250,6 +253,7 @@ pub(super) fn sweep(
                 size: u64::MAX,
                 modified: None,
                 since: Instant::now(),
+                first_seen: Instant::now(),
                 closed: false,
                 order: *order,
             },
@@ -257,29 +261,54 @@ pub(super) fn sweep(
     }
 }
 
+/// How long a file still settling holds back complete files that arrived after
+/// it, at most (besides four times `stable`): a scan copied in slowly must not
+/// stop the queue, but one that needs the sweep's longer wait (no close seen)
+/// must not be overtaken by a later arrival either.
+const HOLD_FOR_EARLIER: Duration = Duration::from_secs(30);
+
 /// The pending files that are complete, in arrival order; they leave `pending`.
+/// A complete file waits while a file seen before it is still settling (for at
+/// most [`HOLD_FOR_EARLIER`] or four times `stable` after that one was first
+/// seen), so scans are taken in the order they arrived.
 pub(super) fn ready(pending: &mut BTreeMap<PathBuf, Pending>, stable: Duration) -> Vec<PathBuf> {
-    let mut done = Vec::new();
+    // Per pending file in arrival order: whether it is complete now, and
+    // whether it may still hold later ones back.
+    let mut looks: Vec<(u64, PathBuf, bool, bool)> = Vec::new();
+    let hold = HOLD_FOR_EARLIER.max(stable * 4);
     pending.retain(|path, p| {
         let Ok(meta) = std::fs::metadata(path) else {
             return false; // gone (renamed away or deleted)
         };
         let modified = meta.modified().ok();
-        if meta.len() != p.size || modified != p.modified {
+        let complete = if meta.len() != p.size || modified != p.modified {
             p.size = meta.len();
             p.modified = modified;
             p.since = Instant::now();
-            return true;
-        }
-        let needed = if p.closed { stable } else { stable * 3 };
-        if p.since.elapsed() >= needed {
-            done.push((p.order, path.clone()));
-            return false;
-        }
+            false
+        } else {
+            let needed = if p.closed { stable } else { stable * 3 };
+            p.since.elapsed() >= needed
+        };
+        looks.push((
+            p.order,
+            path.clone(),
+            complete,
+            p.first_seen.elapsed() < hold,
+        ));
         true
     });
-    done.sort();
-    done.into_iter().map(|(_, p)| p).collect()
+    looks.sort_by_key(|l| l.0);
+    let mut done = Vec::new();
+    for (_, path, complete, holds) in looks {
+        if complete {
+            pending.remove(&path);
+            done.push(path);
+        } else if holds {
+            break;
+        }
+    }
+    done
 }
 
 #[cfg(test)]
@@ -309,6 +338,33 @@ mod tests {
         std::fs::write(&f, b"1234").unwrap();
         assert!(ready(&mut pending, Duration::from_secs(60)).is_empty());
         assert_eq!(ready(&mut pending, Duration::ZERO), vec![f]);
+        assert!(pending.is_empty());
+    }
+
+    /// Files found by the sweep wait three times longer than renamed ones; a
+    /// scan renamed in after them must still be taken after them.
+    #[test]
+    fn a_later_arrival_that_settles_first_waits_for_the_earlier_ones() {
+        let dir = tempfile::tempdir().unwrap();
+        let (a, b) = (dir.path().join("a.ply"), dir.path().join("b.ply"));
+        std::fs::write(&a, b"1").unwrap();
+        let mut pending = BTreeMap::new();
+        let mut order = 0;
+        sweep(dir.path(), &mut pending, &mut order, is_candidate); // a: no close seen
+        std::fs::write(&b, b"2").unwrap();
+        note_event(&mut pending, &mut order, b.clone(), true); // b: renamed in
+        let stable = Duration::from_millis(200);
+        assert!(
+            ready(&mut pending, stable).is_empty(),
+            "first look records sizes"
+        );
+        std::thread::sleep(Duration::from_millis(300));
+        assert!(
+            ready(&mut pending, stable).is_empty(),
+            "b is complete but a, seen first, is still settling"
+        );
+        std::thread::sleep(Duration::from_millis(400));
+        assert_eq!(ready(&mut pending, stable), vec![a, b]);
         assert!(pending.is_empty());
     }
 }

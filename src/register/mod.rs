@@ -30,6 +30,7 @@ mod hypotheses;
 pub mod icp;
 pub mod layout;
 mod loose;
+mod main_object;
 pub mod pairwise;
 mod per_region;
 pub mod pipeline;

@@ -5,12 +5,12 @@
 //! so a region of a georeferenced scan works in small `f32` numbers.
 
 use super::extent_profile::{ExtentProfile, ProfileFit};
+use super::main_object::keep_main_object;
 use super::specks::drop_specks;
 pub use super::view::describe;
 use crate::cloud::filters::has_neighbours;
 use crate::cloud::kdtree::KdTree;
 use crate::cloud::{Aabb, PointCloud};
-use crate::segment::clusters::{cell_boxes, components, Grid};
 use crate::segment::planes::{best_plane, Orientation};
 use crate::segment::structure::thin;
 
@@ -29,7 +29,8 @@ pub struct RegionParams {
     /// Footprint grid cell for finding the region's main object (m). Default 0.05.
     pub cluster_cell_m: f64,
     /// Footprint parts within this of the main object belong to it (m); farther
-    /// ones are a neighbour's corner caught by a rough region. Default 0.25.
+    /// ones are a neighbour's corner caught by a rough region, unless they lie
+    /// wholly inside the region box ([`super::main_object`]). Default 0.25.
     pub join_gap_m: f64,
 }
 
@@ -113,8 +114,9 @@ impl RegionCloud {
 
 /// Crops `cloud` to `region` (world corners) and prepares the points: a
 /// region drawn around a machine may catch a neighbour's corner, so only the
-/// main object and what stands close to it are kept.
-/// `None` when the region holds no object points.
+/// main object, what stands close to it and what stands wholly inside the box
+/// are kept ([`super::main_object`]). `None` when the region holds no object
+/// points.
 pub fn prepare_region(
     cloud: &PointCloud,
     region: &Aabb,
@@ -206,7 +208,11 @@ fn prepare(
     let speck = (pts.len() / 400).max(12);
     drop_specks(&mut pts, params.stray_radius_m, speck);
     if params.remove_floor && main_only {
-        keep_main_cluster(&mut pts, params.cluster_cell_m, params.join_gap_m);
+        let half = [
+            (local.max[0] - local.min[0]) as f32 / 2.0,
+            (local.max[1] - local.min[1]) as f32 / 2.0,
+        ];
+        keep_main_object(&mut pts, Some(([-half[0], -half[1]], half)), params);
     }
     if pts.is_empty() {
         return None;
@@ -274,27 +280,6 @@ fn attached_to_cluster(pts: &[[f32; 3]], from_floor: &[bool], radius_m: f32) -> 
     out
 }
 
-/// Fewer points than this per metre of a footprint cell's height is a
-/// sparsely seen surface (a densely seen one at the 2 cm ingest has over 100).
-const SPARSE_POINTS_PER_M: f64 = 40.0;
-
-/// `occupied` with every cell next to a `from` cell (8-neighbourhood) set too.
-fn reach_from(occupied: &[bool], from: &[bool], grid: &Grid) -> Vec<bool> {
-    let mut out = occupied.to_vec();
-    for (c, _) in from.iter().enumerate().filter(|(_, &f)| f) {
-        let (i, j) = ((c % grid.nx) as i64, (c / grid.nx) as i64);
-        for dj in -1..=1 {
-            for di in -1..=1 {
-                let (a, b) = (i + di, j + dj);
-                if a >= 0 && b >= 0 && a < grid.nx as i64 && b < grid.ny as i64 {
-                    out[b as usize * grid.nx + a as usize] = true;
-                }
-            }
-        }
-    }
-    out
-}
-
 fn sub3(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
     [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
 }
@@ -312,117 +297,9 @@ fn remove_strays(pts: &mut Vec<[f32; 3]>, radius_m: f32) {
     pts.retain(|_| *k.next().unwrap_or(&true));
 }
 
-/// Keeps the region's main object: the footprint component with the most points
-/// and those within `join_gap_m` of it. A box drawn around a turned machine also
-/// catches corners of its neighbours; they would spoil the descriptor and the fit.
-fn keep_main_cluster(pts: &mut Vec<[f32; 3]>, cell_m: f64, join_gap_m: f64) {
-    if pts.is_empty() {
-        return;
-    }
-    let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
-    for p in pts.iter() {
-        for k in 0..2 {
-            lo[k] = lo[k].min(p[k] as f64);
-            hi[k] = hi[k].max(p[k] as f64);
-        }
-    }
-    let grid = Grid::new(lo, hi, cell_m);
-    let cells: Vec<usize> = pts
-        .iter()
-        .map(|p| grid.index(p[0] as f64, p[1] as f64).unwrap_or(0))
-        .collect();
-    let mut occupied = vec![false; grid.nx * grid.ny];
-    let mut per_cell = vec![0u32; grid.nx * grid.ny];
-    let (mut z_lo, mut z_hi) = (
-        vec![f32::INFINITY; grid.nx * grid.ny],
-        vec![f32::NEG_INFINITY; grid.nx * grid.ny],
-    );
-    for (p, &c) in pts.iter().zip(&cells) {
-        occupied[c] = true;
-        per_cell[c] += 1;
-        z_lo[c] = z_lo[c].min(p[2]);
-        z_hi[c] = z_hi[c].max(p[2]);
-    }
-    // A far surface seen at a grazing angle (a fence panel across the hall) has
-    // points a cell or more apart: its sparse cells reach one cell further, so
-    // it stays one component rather than specks that each fall below
-    // `min_points`. Densely seen surfaces (a neighbour close by) do not reach.
-    let sparse: Vec<bool> = (0..occupied.len())
-        .map(|c| {
-            occupied[c]
-                && (per_cell[c] as f64)
-                    < SPARSE_POINTS_PER_M * (z_hi[c] - z_lo[c]).max(0.0) as f64 + 1.0
-        })
-        .collect();
-    let occupied = reach_from(&occupied, &sparse, &grid);
-    let (label, count) = components(&occupied, &grid);
-    if count <= 1 {
-        return;
-    }
-    let mut points_per = vec![0usize; count as usize + 1];
-    for &c in &cells {
-        points_per[label[c] as usize] += 1;
-    }
-    let main = (1..=count as usize)
-        .max_by_key(|&k| (points_per[k], std::cmp::Reverse(k)))
-        .unwrap_or(1);
-    let boxes = cell_boxes(&label, count, &grid);
-    let reach = (join_gap_m / cell_m).ceil() as usize;
-    // Specks (a stray with a neighbour, a glint) never join, however close:
-    // a box gap says little next to a turned machine, whose box covers the region.
-    let min_points = (points_per[main] / 100).max(20);
-    let keep: Vec<bool> = (0..=count as usize)
-        .map(|k| match (boxes[k], boxes[main]) {
-            (Some(b), Some(m)) => {
-                k == main || (points_per[k] >= min_points && b.gap_cells(&m) <= reach)
-            }
-            _ => false,
-        })
-        .collect();
-    let mut i = 0;
-    pts.retain(|_| {
-        let k = keep[label[cells[i]] as usize];
-        i += 1;
-        k
-    });
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    /// A fence panel seen from across the hall, its points a cell or more
-    /// apart, stays with the cell it belongs to; a densely seen neighbour a
-    /// few centimetres away does not join.
-    #[test]
-    fn a_sparsely_seen_panel_stays_with_its_machine() {
-        let mut pts = Vec::new();
-        for k in 0..300 {
-            for h in 0..40 {
-                let z = 0.05 * h as f32;
-                pts.push([0.01 * k as f32, 0.0, z]); // dense panel along x
-                pts.push([0.0, 0.01 * k as f32, z]); // dense panel along y
-            }
-        }
-        let dense = pts.len();
-        for k in 0..43 {
-            for h in 0..10 {
-                // The far panel at x = 3 m: 7 cm between points, as seen grazing.
-                pts.push([3.0, 0.07 * k as f32, 0.2 * h as f32]);
-            }
-        }
-        keep_main_cluster(&mut pts, 0.05, 0.25);
-        assert_eq!(pts.len(), dense + 430, "the sparse panel was dropped");
-        // A speck of a densely seen neighbour 8 cm beside the dense panel (too
-        // few points to keep on its own) is still cut off.
-        for k in 0..10 {
-            for h in 0..10 {
-                pts.push([-0.08 - 0.01 * k as f32, 1.5, 0.02 * h as f32]);
-            }
-        }
-        keep_main_cluster(&mut pts, 0.05, 0.25);
-        assert_eq!(pts.len(), dense + 430);
-    }
 
     /// A cluster's floor points only find the floor: a patch of floor noise
     /// above the plane's margin, far from the machine under a large box, does
