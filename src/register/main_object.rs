@@ -7,7 +7,9 @@
 //! stands wholly inside the region box, clear of its sides: a neighbour's
 //! corner that a rough box caught is cut by the box, while the parts of an
 //! open structure (a shelf's frame seen through, its posts and boards apart by
-//! more than any join gap over floor the stations saw) lie inside it.
+//! more than any join gap over floor the stations saw) lie inside it. That
+//! holds for a box drawn around one object, not for one computed around
+//! leftover points ([`RegionParams::keep_inside_box`]).
 
 use super::region::RegionParams;
 use crate::segment::clusters::{cell_boxes, components, Grid};

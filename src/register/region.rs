@@ -32,6 +32,12 @@ pub struct RegionParams {
     /// ones are a neighbour's corner caught by a rough region, unless they lie
     /// wholly inside the region box ([`super::main_object`]). Default 0.25.
     pub join_gap_m: f64,
+    /// Parts standing wholly inside the region box belong to its object: the
+    /// box was drawn around one object, so what a rough box cut is a
+    /// neighbour's and what it holds whole is the object's. Tracking turns it
+    /// off for the boxes it computes around what a claimed cluster left (a
+    /// facility's own points stand inside those). Default true.
+    pub keep_inside_box: bool,
 }
 
 impl Default for RegionParams {
@@ -43,6 +49,7 @@ impl Default for RegionParams {
             remove_floor: true,
             cluster_cell_m: 0.05,
             join_gap_m: 0.25,
+            keep_inside_box: true,
         }
     }
 }
@@ -212,7 +219,10 @@ fn prepare(
             (local.max[0] - local.min[0]) as f32 / 2.0,
             (local.max[1] - local.min[1]) as f32 / 2.0,
         ];
-        keep_main_object(&mut pts, Some(([-half[0], -half[1]], half)), params);
+        let box_xy = params
+            .keep_inside_box
+            .then_some(([-half[0], -half[1]], half));
+        keep_main_object(&mut pts, box_xy, params);
     }
     if pts.is_empty() {
         return None;

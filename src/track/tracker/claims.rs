@@ -261,12 +261,16 @@ impl Tracker<'_> {
             "step 2d: residuals of claimed clusters registered"
         );
         let images = self.images();
+        // The residual's box holds the claimed facility's own points whole:
+        // only what joins the residual's main part is registered.
+        let mut register = self.params.register;
+        register.region.keep_inside_box = false;
         let more = register_regions_with(
             self.cloud,
             images.as_deref(),
             &residuals,
             self.bank,
-            &self.params.register,
+            &register,
             &[],
         );
         let n = more.len();
