@@ -82,7 +82,7 @@ impl PreparedCloud {
     /// At most `max_points` of the points, evenly strided, for use as an ICP
     /// source (a source's own tree is never searched, so it is left empty).
     pub fn strided_source(&self, max_points: usize) -> PreparedCloud {
-        let stride = self.len().div_ceil(max_points.max(1)).max(1);
+        let stride = stride_for(self.len(), max_points);
         let pick = |v: &Vec<[f32; 3]>| v.iter().step_by(stride).copied().collect::<Vec<_>>();
         PreparedCloud {
             points: pick(&self.points),
@@ -96,6 +96,12 @@ impl PreparedCloud {
     pub fn is_empty(&self) -> bool {
         self.points.is_empty()
     }
+}
+
+/// The step that picks at most `max_points` of `len` points evenly (1 for
+/// every point), as [`PreparedCloud::strided_source`] picks ICP's source.
+pub fn stride_for(len: usize, max_points: usize) -> usize {
+    len.div_ceil(max_points.max(1)).max(1)
 }
 
 /// One level as ICP reads a region's: at most `source_points` of the level

@@ -21,6 +21,7 @@ use super::bank::Levels;
 use super::features::{Fpfh, FpfhParams, FPFH_LEN};
 use super::prepared::{PrepareParams, PreparedCloud, Pyramid};
 use crate::cloud::kdtree::KdTree;
+use crate::cloud::Aabb;
 
 /// The layout of [`encode`]'s bytes. Bump it whenever the layout, or what a
 /// pyramid or a feature holds, changes: stored data of another version is rebuilt.
@@ -111,22 +112,6 @@ fn from_octahedral(q: [u16; 2]) -> [f32; 3] {
     [x / len, y / len, z / len]
 }
 
-/// The smallest corner of `points`' box and its extent per axis.
-fn bounds(points: &[[f32; 3]]) -> ([f32; 3], [f32; 3]) {
-    let mut lo = [f32::INFINITY; 3];
-    let mut hi = [f32::NEG_INFINITY; 3];
-    for p in points {
-        for k in 0..3 {
-            lo[k] = lo[k].min(p[k]);
-            hi[k] = hi[k].max(p[k]);
-        }
-    }
-    if points.is_empty() {
-        return ([0.0; 3], [0.0; 3]);
-    }
-    (lo, std::array::from_fn(|k| hi[k] - lo[k]))
-}
-
 /// The largest of `values` (0 for none).
 fn top(values: impl IntoIterator<Item = f32>) -> f32 {
     values.into_iter().fold(0.0f32, f32::max)
@@ -146,7 +131,9 @@ pub fn encode(pyramid: &Pyramid, features: &[Fpfh]) -> Vec<u8> {
     put_u32(&mut out, FORMAT_VERSION as usize);
     put_u32(&mut out, pyramid.levels.len());
     for level in &pyramid.levels {
-        let (lo, extent) = bounds(&level.points);
+        let (lo, extent) = Aabb::of_points(&level.points).map_or(([0.0; 3], [0.0; 3]), |b| {
+            (b.min.map(|v| v as f32), b.extent().map(|v| v as f32))
+        });
         let curvature_max = top(level.curvature.iter().copied());
         put_f32s(&mut out, [level.voxel_m]);
         put_u32(&mut out, level.points.len());

@@ -19,7 +19,7 @@ use crate::layout::{Placement, Pose};
 use crate::register::bank::{Levels, ModelBank, ModelEntry};
 use crate::register::icp::Method;
 use crate::register::prepared::{
-    strided_level, whole_level, PrepareParams, PreparedCloud, Pyramid,
+    stride_for, strided_level, whole_level, PrepareParams, PreparedCloud, Pyramid,
 };
 use crate::register::refine::{refine_pose, scaled_score, typical_spacing_m, Schedule, Step};
 use crate::register::region::{prepare_region, RegionCloud, RegionParams};
@@ -133,7 +133,7 @@ fn strided(
         grid_offset_voxels: prep.grid_offset_voxels,
     };
     let down = voxel::downsample(points, None, &vp).points;
-    let stride = down.len().div_ceil(source_points.max(1)).max(1);
+    let stride = stride_for(down.len(), source_points);
     down.into_iter().step_by(stride).collect()
 }
 
