@@ -93,7 +93,8 @@ fn main() {
         for (k, db) in [&small.db, &big_db].into_iter().enumerate() {
             let lib = Library::open(db).expect("library");
             let t = Instant::now();
-            let bank = ModelBank::from_library(Library::open(db).expect("library")).expect("bank");
+            let bank = scan2twin::twin::bank_from_library(Library::open(db).expect("library"))
+                .expect("bank");
             let bank_secs = t.elapsed().as_secs_f64();
             let t = Instant::now();
             let out = register_regions(
@@ -313,7 +314,7 @@ fn build_big(scratch: &Path, small: &BenchLibrary, size: usize) -> PathBuf {
         if lib.list().map(|l| l.len()).unwrap_or(0) == size {
             // Only what is missing or stale is prepared again.
             let t = Instant::now();
-            let bank = ModelBank::from_library(lib).expect("bank");
+            let bank = scan2twin::twin::bank_from_library(lib).expect("bank");
             let stored = bank.store_preparations();
             println!(
                 "{size}-model library: reused from {} (run with --fresh to time the import); preparations of {stored} models checked in {:.1} s, {} built",
@@ -360,7 +361,8 @@ fn build_big(scratch: &Path, small: &BenchLibrary, size: usize) -> PathBuf {
     let import_secs = t.elapsed().as_secs_f64();
     let failed = outcomes.iter().filter(|o| o.result.is_err()).count();
     let t = Instant::now();
-    let bank = ModelBank::from_library(Library::open(&db).expect("library")).expect("bank");
+    let bank =
+        scan2twin::twin::bank_from_library(Library::open(&db).expect("library")).expect("bank");
     let stored = bank.store_preparations();
     let prepare_secs = t.elapsed().as_secs_f64();
     let n = lib.list().expect("list").len();

@@ -28,7 +28,6 @@ use std::time::Instant;
 use scan2twin::cloud::PointCloud;
 use scan2twin::layout::Pose;
 use scan2twin::library::Library;
-use scan2twin::register::bank::ModelBank;
 use scan2twin::register::pipeline::{register_regions, RegionInput, RegisterParams};
 use scan2twin::sim::eval::{evaluate, rough_regions};
 use scan2twin::sim::{self, Candidate, GroundTruth, RandomSceneParams};
@@ -89,7 +88,8 @@ fn main() {
         let scan = sim::simulate(&scene).expect("simulate");
         let gt = GroundTruth::of_scene(&scene, Some(&scan));
         let regions = rough_regions(&gt.placements, [0.05, 0.30], seed);
-        let bank = ModelBank::from_library(Library::open(db).expect("library")).expect("bank");
+        let bank =
+            scan2twin::twin::bank_from_library(Library::open(db).expect("library")).expect("bank");
         let t = Instant::now();
         let out = register_regions(
             &scan.cloud,
@@ -164,7 +164,8 @@ fn main() {
     let scan = sim::simulate(&scene).expect("simulate");
     let gt = GroundTruth::of_scene(&scene, Some(&scan));
     let regions = rough_regions(&gt.placements, [0.05, 0.30], 7);
-    let bank = ModelBank::from_library(Library::open(db).expect("library")).expect("bank");
+    let bank =
+        scan2twin::twin::bank_from_library(Library::open(db).expect("library")).expect("bank");
     // The paper registers 5 candidates per region; the library has one model of
     // this size, so the size filter is opened until the 5 closest sizes pass.
     let rp = RegisterParams {

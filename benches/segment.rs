@@ -28,7 +28,6 @@ use std::time::Instant;
 
 use nalgebra::Isometry3;
 use scan2twin::library::Library;
-use scan2twin::register::bank::ModelBank;
 use scan2twin::register::pipeline::{RegionOutcome, RegisterParams};
 use scan2twin::register::score::Verdict;
 use scan2twin::segment::{segment, SegmentParams, LABEL_CLUTTER, LABEL_STRUCTURE};
@@ -159,8 +158,9 @@ fn main() {
         records.len(),
         candidates.len()
     );
-    let bank = register
-        .then(|| ModelBank::from_library(Library::open(db).expect("library")).expect("bank"));
+    let bank = register.then(|| {
+        scan2twin::twin::bank_from_library(Library::open(db).expect("library")).expect("bank")
+    });
 
     let mut total = Figures::default();
     for &machines in &sizes {

@@ -27,7 +27,6 @@ use std::time::Instant;
 use scan2twin::ingest::{ingest, IngestParams};
 use scan2twin::layout::{diff, ChangeKind, DiffParams, Layout};
 use scan2twin::library::Library;
-use scan2twin::register::bank::ModelBank;
 use scan2twin::rng::Rng;
 use scan2twin::sim::layout::{pick_stations, FloorPlan, LayoutParams};
 use scan2twin::sim::scene::{Hall, Scene};
@@ -74,7 +73,8 @@ fn main() {
         records.len(),
         bench.import_secs
     );
-    let bank = || ModelBank::from_library(Library::open(db).expect("library")).expect("bank");
+    let bank =
+        || scan2twin::twin::bank_from_library(Library::open(db).expect("library")).expect("bank");
     let params = TrackParams::default();
     let dp = DiffParams::default();
     let scene_params = RandomSceneParams {

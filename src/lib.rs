@@ -1,42 +1,26 @@
 //! scan2twin keeps a factory's as-is layout current from laser scans.
 //!
-//! Data flows one way through the modules, each owning one step:
+//! The work lives in the crates under `crates/` (see `ARCHITECTURE.md`); this
+//! crate is the command line and a facade that re-exports them under the
+//! module names the integration tests and benches use:
 //!
 //! ```text
-//! scan file ─► io (read any format, in chunks) ─► ingest (voxels on the fly) ─► cloud (PointCloud, voxel, normals, crop)
-//!           ─► align (a rescan into the site frame of the last layout)
-//!           ─► segment (structure out, clusters → regions)
-//!           ─► register (candidates from library → coarse → fine → score)
-//!           ─► track (previous layout: re-register from last poses, keep facility ids)
-//!           ─► layout (placements, diff)
-//! models    ─► mesh (CAD files to triangles, surface samples) ─► library (SQLite catalogue)
-//! sim: a terrestrial-laser-scan simulator producing scans with ground truth.
+//! geom (cloud, io, ingest, mesh, model, layout) ─► library (SQLite catalogue)
+//!      └─► engine (segment, register, align, track) ─┴─► twin (one scan end to end)
+//!           store · export · viz · sim ─► service (daemon, api, alerts, config) ─► cli
 //! ```
-//!
-//! Geometry code is synchronous and pure: it takes parameters with documented
-//! defaults and returns a result that says what went wrong instead of panicking.
 
-pub mod alerts;
-pub mod align;
-pub mod api;
-pub mod cloud;
-pub mod config;
-pub mod daemon;
-pub mod export;
-pub mod footprint;
-pub mod ingest;
-pub mod io;
-pub mod layout;
-pub mod library;
-pub mod mesh;
-pub mod register;
-pub mod rng;
-pub mod scanned;
-pub mod segment;
-pub mod sim;
-pub mod sqlite;
-pub mod store;
-pub mod track;
-pub mod twin;
-pub mod units;
-pub mod viz;
+pub use scan2twin_engine::{align, register, segment, track};
+pub use scan2twin_geom::{cloud, footprint, ingest, io, layout, mesh, model, rng, units};
+pub use scan2twin_service::{alerts, api, config, daemon};
+pub use scan2twin_twin::scanned;
+pub use {
+    scan2twin_export as export, scan2twin_library as library, scan2twin_sim as sim,
+    scan2twin_sqlite as sqlite, scan2twin_store as store, scan2twin_twin as twin,
+    scan2twin_viz as viz,
+};
+
+pub use scan2twin_engine::{AlignParams, RegisterParams, SegmentParams, TrackParams};
+pub use scan2twin_geom::{Change, Diff, DiffParams, Layout, Placement, PointCloud};
+pub use scan2twin_service::Settings;
+pub use scan2twin_twin::{ScanInput, ScanReport, Twin, TwinParams};

@@ -17,7 +17,7 @@ use scan2twin::register::stored::FORMAT_VERSION;
 const MODELS: [&str; 2] = ["ariac/parts_bin.stl", "gazebo/dumpster.stl"];
 
 fn bank(db: &Path) -> ModelBank {
-    ModelBank::from_library(Library::open(db).unwrap()).unwrap()
+    scan2twin::twin::bank_from_library(Library::open(db).unwrap()).unwrap()
 }
 
 /// Model `name` prepared at the levels of its own size, with how the bank got it.

@@ -10,7 +10,6 @@ mod common;
 use std::sync::Arc;
 
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
-use scan2twin::register::bank::ModelBank;
 use scan2twin::register::pipeline::{register_segmented, RegisterParams};
 use scan2twin::register::score::Verdict;
 use scan2twin::segment::{segment, Region, SegmentParams, LABEL_CLUTTER, LABEL_STRUCTURE};
@@ -31,7 +30,7 @@ fn a_machine_cut_in_two_is_placed_once_whole() {
     let dir = tempfile::tempdir().unwrap();
     let lib = common::models::library_of(&dir.path().join("lib.sqlite"), &MODELS);
     let (mesh, min_z) = common::models::mesh_of(&lib, "ClutteringD_01");
-    let bank = ModelBank::from_library(lib).unwrap();
+    let bank = scan2twin::twin::bank_from_library(lib).unwrap();
 
     // Turned a quarter: its 1.5 m side runs along x, from 5.25 to 6.75 m.
     let truth = Isometry3::from_parts(

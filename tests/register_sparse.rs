@@ -34,7 +34,11 @@ const MODELS: [&str; 4] = [
 fn bank(dir: &Path) -> (ModelBank, Mesh, f64) {
     let lib = common::models::library_of(&dir.join("lib.sqlite"), &MODELS);
     let (mesh, min_z) = common::models::mesh_of(&lib, "PalletJackB_01");
-    (ModelBank::from_library(lib).unwrap(), mesh, min_z)
+    (
+        scan2twin::twin::bank_from_library(lib).unwrap(),
+        mesh,
+        min_z,
+    )
 }
 
 /// A region around the box `lo`..`hi` with a margin, floor included.

@@ -15,7 +15,6 @@ use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
 use scan2twin::cloud::Aabb;
 use scan2twin::library::Library;
 use scan2twin::mesh::primitives::cuboid;
-use scan2twin::register::bank::ModelBank;
 use scan2twin::register::pipeline::RegionInput;
 use scan2twin::register::score::Verdict;
 use scan2twin::sim::pose::from_matrix;
@@ -70,7 +69,7 @@ fn a_tall_machine_is_found_by_its_upper_part_when_a_low_neighbour_widens_the_vie
         "AC_box",
         [length_m - 0.4, width_m + 0.4, height_m - 0.1],
     );
-    let bank = ModelBank::from_library(lib).unwrap();
+    let bank = scan2twin::twin::bank_from_library(lib).unwrap();
 
     let truth = Isometry3::from_parts(
         Translation3::new(6.0, 4.5, -min_z),

@@ -12,7 +12,6 @@ use std::sync::Arc;
 
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 use scan2twin::cloud::Aabb;
-use scan2twin::register::bank::ModelBank;
 use scan2twin::register::pipeline::RegionInput;
 use scan2twin::register::region::{prepare_region, RegionParams};
 use scan2twin::register::score::Verdict;
@@ -68,7 +67,7 @@ fn the_model_ranked_after_the_best_k_is_tried_when_they_all_fail() {
         [0.0, 0.0, 0.0],
         [view.length_m, view.width_m, view.height_m],
     );
-    let bank = ModelBank::from_library(lib).unwrap();
+    let bank = scan2twin::twin::bank_from_library(lib).unwrap();
     let outcome = common::models::register_top_k(&cloud, region, &bank, 1);
     assert_eq!(
         outcome.considered.first().map(String::as_str),

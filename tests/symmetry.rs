@@ -11,7 +11,6 @@ mod common;
 use std::path::PathBuf;
 
 use scan2twin::library::{ImportSettings, Library};
-use scan2twin::register::bank::ModelBank;
 
 #[test]
 fn real_models_have_the_turn_symmetries_their_shapes_have() {
@@ -36,7 +35,7 @@ fn real_models_have_the_turn_symmetries_their_shapes_have() {
         .collect();
     let out = lib.import(&files, &ImportSettings::default(), |_| {});
     assert!(out.iter().all(|o| o.result.is_ok()));
-    let bank = ModelBank::from_library(lib).unwrap();
+    let bank = scan2twin::twin::bank_from_library(lib).unwrap();
     let of = |name: &str| {
         let i = bank.entries().iter().position(|e| e.name == name).unwrap();
         bank.turn_symmetry_deg(i)

@@ -66,7 +66,8 @@ fn fixture() -> &'static Fixture {
 }
 
 fn bank() -> ModelBank {
-    ModelBank::from_library(Library::open(&fixture().db).expect("library")).expect("bank")
+    scan2twin::twin::bank_from_library(Library::open(&fixture().db).expect("library"))
+        .expect("bank")
 }
 
 fn first_scene(seed: u64) -> Scene {

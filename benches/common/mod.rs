@@ -75,7 +75,7 @@ impl BenchLibrary {
         let import_secs = t.elapsed().as_secs_f64();
         // As `library import` does: every model's registration preparation stored.
         let t = Instant::now();
-        scan2twin::register::bank::ModelBank::from_library(Library::open(&db).expect("library"))
+        scan2twin::twin::bank_from_library(Library::open(&db).expect("library"))
             .expect("bank")
             .store_preparations();
         let prepare_secs = t.elapsed().as_secs_f64();
@@ -103,10 +103,7 @@ impl BenchLibrary {
 
     /// A fresh model bank over the same catalogue.
     pub fn bank(&self) -> scan2twin::register::bank::ModelBank {
-        scan2twin::register::bank::ModelBank::from_library(
-            Library::open(&self.db).expect("library"),
-        )
-        .expect("bank")
+        scan2twin::twin::bank_from_library(Library::open(&self.db).expect("library")).expect("bank")
     }
 }
 

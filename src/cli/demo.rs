@@ -12,12 +12,14 @@ use std::time::Instant;
 
 use anyhow::{Context, Result};
 
+use scan2twin::layout::{Diff, Layout};
 use scan2twin::library::{shape::read_shape, ImportSettings, Library};
 use scan2twin::mesh::{parametric, stl_write::write_stl, ModelShape};
 use scan2twin::segment::RegionsFile;
 use scan2twin::sim::score::{score_rescan, IdMap};
 use scan2twin::sim::{self, Candidate, GroundTruth, RandomSceneParams, RescanParams};
-use scan2twin::twin::Twin;
+use scan2twin::twin::{ScanReport, Twin};
+use scan2twin::viz::Viz;
 
 #[derive(Debug, clap::Args)]
 pub struct Args {
@@ -139,7 +141,6 @@ pub fn run(args: &Args, settings: &scan2twin::config::Settings) -> Result<()> {
     let records_len = candidates.len();
     let library_secs = started.elapsed().as_secs_f64();
     let data = simulate_pair(&out, &lib_path, &candidates, args.machines, args.seed)?;
-    let (scan1, scan2) = (data.scan1.clone(), data.scan2.clone());
     let simulate_secs = started.elapsed().as_secs_f64() - library_secs;
 
     // 3. Both scans through the twin: the first registered automatically, the
@@ -150,23 +151,7 @@ pub fn run(args: &Args, settings: &scan2twin::config::Settings) -> Result<()> {
         .or_else(|| cfg!(feature = "rerun").then(|| out.join("demo.rrd")));
     let mut viz = super::register::open_viz(rrd.clone(), settings, &lib_path)?;
     let twin = Twin::open(&lib_path, settings.twin_params())?;
-    let first = twin.process(&super::register::scan_input(&scan1, None), None)?;
-    viz.log_scan(&first, None);
-    write_json(
-        &out.join("scan1.regions.json"),
-        &RegionsFile {
-            regions: first.regions.clone(),
-        },
-    )?;
-    let second = twin.process(
-        &super::register::scan_input(&scan2, Some(&first.layout)),
-        Some(&first.layout),
-    )?;
-    viz.log_scan(&second, Some(&first.layout));
-    viz.flush(std::time::Duration::from_secs(30));
-    let (layout1, layout2) = (&first.layout, &second.layout);
-    write_json(&out.join("scan1.layout.json"), layout1)?;
-    write_json(&out.join("scan2.layout.json"), layout2)?;
+    let [first, second] = process_pair(&twin, &mut viz, &out, &data)?;
     let d = second.diff.clone().unwrap_or_default();
     write_json(&out.join("diff.json"), &d)?;
 
@@ -177,7 +162,58 @@ pub fn run(args: &Args, settings: &scan2twin::config::Settings) -> Result<()> {
         "hall: {} machines, scan 1: {} points, scan 2 (rescan from other stations): {} points",
         data.machines, data.points[0], data.points[1]
     );
-    for (name, report) in [("scan 1", &first), ("scan 2", &second)] {
+    print_layouts(&first, &second);
+    println!("changes found ({}):", d.changes.len());
+    for c in &d.changes {
+        println!("  {}", describe(c));
+    }
+    // 5. The demo scores itself.
+    print_score(&twin, &d, [&first.layout, &second.layout], &data);
+    println!(
+        "timings: library {library_secs:.2} s, simulation {simulate_secs:.2} s, total {:.2} s",
+        started.elapsed().as_secs_f64()
+    );
+    println!("files: models/ library.sqlite scan1.ply scan2.ply *.gt.json scan2.changes.json *.regions.json *.layout.json diff.json");
+    if let Some(rrd) = rrd.filter(|_| viz.is_enabled()) {
+        println!(
+            "rerun: {} (look at it with `rerun {}`)",
+            rrd.display(),
+            rrd.display()
+        );
+    }
+    Ok(())
+}
+
+/// Both scans through the twin (the rescan tracked from the first layout),
+/// logged to the viewer; writes the regions of the first and both layouts.
+fn process_pair(
+    twin: &Twin,
+    viz: &mut Viz,
+    out: &Path,
+    data: &DemoScans,
+) -> Result<[ScanReport; 2]> {
+    let first = twin.process(&super::register::scan_input(&data.scan1, None), None)?;
+    viz.log_scan(&first, None);
+    write_json(
+        &out.join("scan1.regions.json"),
+        &RegionsFile {
+            regions: first.regions.clone(),
+        },
+    )?;
+    let second = twin.process(
+        &super::register::scan_input(&data.scan2, Some(&first.layout)),
+        Some(&first.layout),
+    )?;
+    viz.log_scan(&second, Some(&first.layout));
+    viz.flush(std::time::Duration::from_secs(30));
+    write_json(&out.join("scan1.layout.json"), &first.layout)?;
+    write_json(&out.join("scan2.layout.json"), &second.layout)?;
+    Ok([first, second])
+}
+
+/// Each scan's facilities with their model, status, pose and fit.
+fn print_layouts(first: &ScanReport, second: &ScanReport) {
+    for (name, report) in [("scan 1", first), ("scan 2", second)] {
         let (layout, t) = (&report.layout, report.timings);
         println!(
             "{name}: {} facilities found (read {:.2} s, segment {:.2} s, register {:.2} s)",
@@ -200,15 +236,15 @@ pub fn run(args: &Args, settings: &scan2twin::config::Settings) -> Result<()> {
             );
         }
     }
-    println!("changes found ({}):", d.changes.len());
-    for c in &d.changes {
-        println!("  {}", describe(c));
-    }
-    // 5. The demo scores itself: the twin's ids mapped to the simulator's.
+}
+
+/// The diff judged against the simulator's true changes, the twin's ids mapped
+/// to the simulator's.
+fn print_score(twin: &Twin, d: &Diff, [layout1, layout2]: [&Layout; 2], data: &DemoScans) {
     let centre = |p: &scan2twin::layout::Placement| twin.footprint_centre(p);
     let ids = IdMap::by_footprint(layout1, &data.truth[0], &centre, 1.0);
     let score = score_rescan(
-        &d,
+        d,
         layout2,
         &ids,
         &data.true_changes,
@@ -244,19 +280,6 @@ pub fn run(args: &Args, settings: &scan2twin::config::Settings) -> Result<()> {
         data.true_changes.len(),
         score.false_changes.len()
     );
-    println!(
-        "timings: library {library_secs:.2} s, simulation {simulate_secs:.2} s, total {:.2} s",
-        started.elapsed().as_secs_f64()
-    );
-    println!("files: models/ library.sqlite scan1.ply scan2.ply *.gt.json scan2.changes.json *.regions.json *.layout.json diff.json");
-    if let Some(rrd) = rrd.filter(|_| viz.is_enabled()) {
-        println!(
-            "rerun: {} (look at it with `rerun {}`)",
-            rrd.display(),
-            rrd.display()
-        );
-    }
-    Ok(())
 }
 
 /// One reported change as a line: kind, facility, model and motion.

@@ -1,11 +1,13 @@
 //! `scan2twin diff OLD.json NEW.json [--out DIFF.json] [--json]`: facility-level
 //! changes, as a table on a terminal and as diff.json otherwise (piped, `--json`, `--out`).
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 use anyhow::{Context, Result};
 
-use scan2twin::layout::{diff, DiffParams, Layout};
+use scan2twin::layout::{diff, DiffParams};
+
+use super::files::{check_out_dir, read_layout};
 
 #[derive(Debug, clap::Args)]
 #[command(after_help = super::FORMATS_HELP)]
@@ -34,17 +36,9 @@ pub struct Args {
     pub noise_factor: Option<f64>,
 }
 
-/// Reads a layout.json, naming the file in every error.
-pub fn read_layout(path: &Path) -> Result<Layout> {
-    let text = std::fs::read_to_string(path).map_err(|e| scan2twin::io::Error::io(path, e))?;
-    serde_json::from_str(&text)
-        .map_err(|e| scan2twin::io::Error::format(path, format!("not a layout.json: {e}")))
-        .map_err(anyhow::Error::from)
-}
-
 pub fn run(args: &Args, settings: &scan2twin::config::Settings) -> Result<()> {
     if let Some(out) = &args.out {
-        super::register::check_out_dir(out)?;
+        check_out_dir(out)?;
     }
     let old = read_layout(&args.old)?;
     let new = read_layout(&args.new)?;

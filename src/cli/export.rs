@@ -10,8 +10,8 @@ use scan2twin::export::{self, ExportInput, Floor, FloorParams, Format};
 use scan2twin::layout::{Layout, Pose};
 use scan2twin::library::Library;
 
-use super::diff::read_layout;
 use super::exit::BadInput;
+use super::files::read_layout;
 
 #[derive(Debug, clap::Args)]
 #[command(after_help = "\

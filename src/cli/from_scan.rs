@@ -53,11 +53,11 @@ pub struct Args {
 
 pub fn run(args: &Args, settings: &Settings) -> Result<()> {
     // Refused, named, before any work when the library does not exist.
-    let mut library = super::library::open(&args.db, settings)?;
+    let mut library = super::files::open_library(&args.db, settings)?;
     let layout = args
         .layout
         .as_deref()
-        .map(super::diff::read_layout)
+        .map(super::files::read_layout)
         .transpose()?;
     let cut_box = match (&args.facility, &layout) {
         (Some(id), Some(layout)) => facility_box(layout, id, args.layout.as_deref())?,
@@ -137,7 +137,7 @@ fn region_box(args: &Args) -> Result<CutBox> {
         );
     };
     // As `register --regions` reads it: corners in any order, ids unique.
-    let regions = super::register::read_regions(path)?;
+    let regions = super::files::read_regions(path)?;
     let region = match (&args.region_id, regions.as_slice()) {
         (Some(id), regions) => regions
             .iter()

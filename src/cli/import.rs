@@ -12,7 +12,6 @@ use anyhow::Result;
 
 use scan2twin::library::attributes::parse_assignments;
 use scan2twin::library::{ImportProgress, ImportSettings, ImportStatus, Library};
-use scan2twin::register::bank::ModelBank;
 use scan2twin::units::{LengthUnit, UpAxis};
 
 use super::exit::BadInput;
@@ -128,7 +127,7 @@ pub fn run(db: &Path, request: &Request<'_>) -> Result<()> {
 /// what a warm one does.
 fn prepare(lib: Library) -> Result<()> {
     let started = std::time::Instant::now();
-    let bank = ModelBank::from_library(lib)?;
+    let bank = scan2twin::twin::bank_from_library(lib)?;
     let ready = bank.store_preparations();
     let counts = bank.preparation_counts();
     tracing::info!(

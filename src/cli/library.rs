@@ -5,7 +5,7 @@
 //! per-file errors go to stderr. A model is named by its name or by its id.
 
 use std::io::Read;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
 use clap::Subcommand;
@@ -18,6 +18,7 @@ use scan2twin::store::{ModelUse, Store};
 use scan2twin::units::{LengthUnit, UpAxis};
 
 use super::exit::BadInput;
+use super::files::open_library;
 use super::table;
 
 #[derive(Debug, clap::Args)]
@@ -35,10 +36,10 @@ pub enum LibraryCommand {
         #[arg(long, value_name = "FILE")]
         db: Option<PathBuf>,
         /// The files' length unit (default: what the file declares, else m).
-        #[arg(long, value_parser = parse_unit)]
+        #[arg(long)]
         unit: Option<LengthUnit>,
         /// The files' up axis (default: what the file declares, else z).
-        #[arg(long, value_parser = parse_up)]
+        #[arg(long)]
         up: Option<UpAxis>,
         /// A tag for every imported model (repeatable).
         #[arg(long = "tag", value_name = "TAG")]
@@ -91,10 +92,10 @@ pub enum LibraryCommand {
         #[arg(value_name = "MODEL")]
         model: String,
         /// `stl` or `glb`.
-        #[arg(long, value_parser = parse_format)]
+        #[arg(long)]
         format: OutFormat,
         /// The written file's up axis, z or y (default: z for STL, y for GLB).
-        #[arg(long, value_parser = parse_up)]
+        #[arg(long)]
         up: Option<UpAxis>,
         /// The file to write.
         #[arg(long, value_name = "FILE")]
@@ -126,29 +127,9 @@ pub enum LibraryCommand {
         json: bool,
     },
     /// Add tags to a model.
-    Tag {
-        /// The model library (default: var/library.sqlite, or the config's `library`).
-        #[arg(long, value_name = "FILE")]
-        db: Option<PathBuf>,
-        /// The model: its name or its id (as `library import` and `list` print them).
-        #[arg(value_name = "MODEL")]
-        model: String,
-        /// One or more tags.
-        #[arg(required = true, value_name = "TAG")]
-        tags: Vec<String>,
-    },
+    Tag(TagArgs),
     /// Remove tags from a model.
-    Untag {
-        /// The model library (default: var/library.sqlite, or the config's `library`).
-        #[arg(long, value_name = "FILE")]
-        db: Option<PathBuf>,
-        /// The model: its name or its id (as `library import` and `list` print them).
-        #[arg(value_name = "MODEL")]
-        model: String,
-        /// One or more tags.
-        #[arg(required = true, value_name = "TAG")]
-        tags: Vec<String>,
-    },
+    Untag(TagArgs),
     /// Remove a model (its samples and tags too). Refused while the current
     /// layout (`<data_dir>/twin.sqlite`) places it; retired, kept for history,
     /// when only past layouts do.
@@ -162,16 +143,18 @@ pub enum LibraryCommand {
     },
 }
 
-fn parse_unit(s: &str) -> Result<LengthUnit, String> {
-    s.parse()
-}
-
-fn parse_up(s: &str) -> Result<UpAxis, String> {
-    s.parse()
-}
-
-fn parse_format(s: &str) -> Result<OutFormat, String> {
-    s.parse()
+// The arguments of `tag` and `untag` (no doc comment: the variants' docs are their help).
+#[derive(Debug, clap::Args)]
+pub struct TagArgs {
+    /// The model library (default: var/library.sqlite, or the config's `library`).
+    #[arg(long, value_name = "FILE")]
+    db: Option<PathBuf>,
+    /// The model: its name or its id (as `library import` and `list` print them).
+    #[arg(value_name = "MODEL")]
+    model: String,
+    /// One or more tags.
+    #[arg(required = true, value_name = "TAG")]
+    tags: Vec<String>,
 }
 
 /// Where the twin store (if any) places `model`.
@@ -183,23 +166,8 @@ fn model_use(settings: &Settings, model: &str) -> Result<ModelUse> {
     Ok(Store::open(&twin_db)?.model_use(model)?)
 }
 
-fn write_file(path: &std::path::Path, bytes: &[u8]) -> Result<()> {
+fn write_file(path: &Path, bytes: &[u8]) -> Result<()> {
     std::fs::write(path, bytes).with_context(|| format!("writing {}", path.display()))
-}
-
-/// An existing library: reading or editing commands never create one (a typo
-/// in `--db` must not look like an empty library).
-pub(super) fn open(db: &Option<PathBuf>, settings: &Settings) -> Result<Library> {
-    let path = db.clone().unwrap_or_else(|| settings.library_db());
-    if !path.is_file() {
-        return Err(BadInput(format!(
-            "{}: no model library there (create one with `scan2twin library import --db {} FILES…`)",
-            path.display(),
-            path.display()
-        ))
-        .into());
-    }
-    Ok(Library::open(&path)?)
 }
 
 /// The name of the model `key` names: a name, else an id as import and list
@@ -243,14 +211,9 @@ pub fn run(args: &Args, settings: &Settings) -> Result<()> {
         }
         LibraryCommand::ImportFromScan(args) => super::from_scan::run(args, settings),
         LibraryCommand::List { db, all, json } => {
-            let lib = open(db, settings)?;
+            let lib = open_library(db, settings)?;
             let models = if *all { lib.list_all()? } else { lib.list()? };
-            if table::wants_json(*json) {
-                print_json(&models)
-            } else {
-                print!("{}", table::models(&models));
-                Ok(())
-            }
+            print_table_or_json(&models, *json, table::models)
         }
         LibraryCommand::Set {
             db,
@@ -258,7 +221,7 @@ pub fn run(args: &Args, settings: &Settings) -> Result<()> {
             assignments,
         } => {
             let changes = parse_assignments(assignments).map_err(|e| BadInput(e.to_string()))?;
-            let mut lib = open(db, settings)?;
+            let mut lib = open_library(db, settings)?;
             let name = model_name(&lib, model)?;
             print_json(&lib.set_attributes(name.as_str(), &changes)?)
         }
@@ -269,62 +232,81 @@ pub fn run(args: &Args, settings: &Settings) -> Result<()> {
             up,
             out,
         } => {
-            let lib = open(db, settings)?;
+            let lib = open_library(db, settings)?;
             let record = lib.get(model_name(&lib, model)?.as_str())?;
             write_file(out, &convert(&record, *format, *up)?)
         }
-        LibraryCommand::Thumbnail { db, model, out } => {
-            let lib = open(db, settings)?;
-            let png = lib
-                .thumbnail(model_name(&lib, model)?.as_str())?
-                .ok_or_else(|| {
-                    BadInput(format!(
-                        "model {model:?} has no thumbnail (it could not be rendered at import)"
-                    ))
-                })?;
-            write_file(out, &png)
-        }
+        LibraryCommand::Thumbnail { db, model, out } => thumbnail(settings, db, model, out),
         LibraryCommand::Filter { db, filter, json } => {
-            let text = if filter.as_os_str() == "-" {
-                let mut s = String::new();
-                std::io::stdin()
-                    .read_to_string(&mut s)
-                    .context("reading the filter from stdin")?;
-                s
-            } else {
-                std::fs::read_to_string(filter).map_err(|e| scan2twin::io::Error::io(filter, e))?
-            };
-            let parsed =
-                Filter::from_json(&text).with_context(|| format!("filter {}", filter.display()))?;
-            let found = open(db, settings)?.filter(&parsed)?;
-            if table::wants_json(*json) {
-                print_json(&found)
-            } else {
-                print!("{}", table::matches(&found));
-                Ok(())
-            }
+            let parsed = read_filter(filter)?;
+            let found = open_library(db, settings)?.filter(&parsed)?;
+            print_table_or_json(&found, *json, table::matches)
         }
-        LibraryCommand::Tag { db, model, tags } => {
-            let mut lib = open(db, settings)?;
-            let name = model_name(&lib, model)?;
-            print_json(&lib.tag(name.as_str(), tags)?)
+        LibraryCommand::Tag(t) => {
+            let mut lib = open_library(&t.db, settings)?;
+            let name = model_name(&lib, &t.model)?;
+            print_json(&lib.tag(name.as_str(), &t.tags)?)
         }
-        LibraryCommand::Untag { db, model, tags } => {
-            let mut lib = open(db, settings)?;
-            let name = model_name(&lib, model)?;
-            print_json(&lib.untag(name.as_str(), tags)?)
+        LibraryCommand::Untag(t) => {
+            let mut lib = open_library(&t.db, settings)?;
+            let name = model_name(&lib, &t.model)?;
+            print_json(&lib.untag(name.as_str(), &t.tags)?)
         }
-        LibraryCommand::Remove { db, model } => {
-            let mut lib = open(db, settings)?;
-            let name = model_name(&lib, model)?;
-            let used = model_use(settings, &name)?;
-            let done = lib
-                .remove_unless_used(name.as_str(), &used.current_facilities, used.in_history())
-                .map_err(|e| match e {
-                    scan2twin::library::Error::InUse { .. } => BadInput(e.to_string()).into(),
-                    other => anyhow::Error::from(other),
-                })?;
-            print_json(&done)
-        }
+        LibraryCommand::Remove { db, model } => remove(settings, db, model),
     }
+}
+
+/// A table on a terminal, else the JSON (see [`table::wants_json`]).
+fn print_table_or_json<T: serde::Serialize>(
+    rows: &[T],
+    json: bool,
+    as_table: impl Fn(&[T]) -> String,
+) -> Result<()> {
+    if table::wants_json(json) {
+        print_json(&rows)
+    } else {
+        print!("{}", as_table(rows));
+        Ok(())
+    }
+}
+
+/// `library thumbnail`: the PNG rendered at import, written to `out`.
+fn thumbnail(settings: &Settings, db: &Option<PathBuf>, model: &str, out: &Path) -> Result<()> {
+    let lib = open_library(db, settings)?;
+    let png = lib
+        .thumbnail(model_name(&lib, model)?.as_str())?
+        .ok_or_else(|| {
+            BadInput(format!(
+                "model {model:?} has no thumbnail (it could not be rendered at import)"
+            ))
+        })?;
+    write_file(out, &png)
+}
+
+/// The filter file of `library filter` (`-`: stdin).
+fn read_filter(filter: &Path) -> Result<Filter> {
+    let text = if filter.as_os_str() == "-" {
+        let mut s = String::new();
+        std::io::stdin()
+            .read_to_string(&mut s)
+            .context("reading the filter from stdin")?;
+        s
+    } else {
+        std::fs::read_to_string(filter).map_err(|e| scan2twin::io::Error::io(filter, e))?
+    };
+    Filter::from_json(&text).with_context(|| format!("filter {}", filter.display()))
+}
+
+/// `library remove`: refused while the current layout places the model.
+fn remove(settings: &Settings, db: &Option<PathBuf>, model: &str) -> Result<()> {
+    let mut lib = open_library(db, settings)?;
+    let name = model_name(&lib, model)?;
+    let used = model_use(settings, &name)?;
+    let done = lib
+        .remove_unless_used(name.as_str(), &used.current_facilities, used.in_history())
+        .map_err(|e| match e {
+            scan2twin::library::Error::InUse { .. } => BadInput(e.to_string()).into(),
+            other => anyhow::Error::from(other),
+        })?;
+    print_json(&done)
 }

@@ -6,6 +6,7 @@ mod demo;
 mod diff;
 mod exit;
 mod export;
+mod files;
 mod from_scan;
 mod import;
 mod info;

@@ -7,15 +7,14 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
 
-use scan2twin::cloud::Aabb;
 use scan2twin::config::Settings;
 use scan2twin::register::icp::Dof;
-use scan2twin::register::pipeline::{RegionInput, RegisterParams};
-use scan2twin::segment::RegionsFile;
+use scan2twin::register::pipeline::RegisterParams;
 use scan2twin::twin::{ScanInput, ScanReport, Twin};
 use scan2twin::viz::{Viz, VizOptions};
 
 use super::exit::UsageError;
+use super::files::{check_out_dir, read_layout, read_regions};
 
 /// Degrees of freedom of the search.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -73,51 +72,9 @@ pub fn open_viz(file: Option<PathBuf>, settings: &Settings, library: &Path) -> R
     Viz::open_best_effort(&options).map_err(|e| UsageError(format!("--rerun: {e}")).into())
 }
 
-pub(super) fn read_regions(path: &Path) -> Result<Vec<RegionInput>> {
-    let text = std::fs::read_to_string(path).map_err(|e| scan2twin::io::Error::io(path, e))?;
-    let file: RegionsFile = serde_json::from_str(&text)
-        .map_err(|e| scan2twin::io::Error::format(path, format!("not a regions.json: {e}")))?;
-    let mut seen = std::collections::BTreeSet::new();
-    if let Some(r) = file.regions.iter().find(|r| !seen.insert(r.id.as_str())) {
-        return Err(scan2twin::io::Error::format(
-            path,
-            format!("region id {:?} appears more than once; ids name facilities' regions and must be unique", r.id),
-        )
-        .into());
-    }
-    Ok(file
-        .regions
-        .into_iter()
-        .map(|r| RegionInput {
-            bounds: Aabb::from_corners(r.min, r.max),
-            id: r.id,
-        })
-        .collect())
-}
-
-/// Refuses an output path whose folder does not exist, before any work is done.
-pub fn check_out_dir(out: &Path) -> Result<()> {
-    let dir = out.parent().filter(|d| !d.as_os_str().is_empty());
-    if let Some(dir) = dir {
-        if !dir.is_dir() {
-            return Err(UsageError(format!(
-                "{}: the output folder {} does not exist",
-                out.display(),
-                dir.display()
-            ))
-            .into());
-        }
-    }
-    Ok(())
-}
-
 pub fn run(args: &Args, settings: &Settings) -> Result<()> {
     check_out_dir(&args.out)?;
-    let previous = args
-        .initial
-        .as_deref()
-        .map(super::diff::read_layout)
-        .transpose()?;
+    let previous = args.initial.as_deref().map(read_layout).transpose()?;
     let regions = args.regions.as_deref().map(read_regions).transpose()?;
     // Flags override the config, the config the defaults.
     let configured = settings.twin_params().register;

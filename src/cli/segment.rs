@@ -22,7 +22,7 @@ pub struct Args {
 /// Segments with the config's `[ingest]` and `[segment]` settings, as `register` does.
 pub fn run(args: &Args, settings: &Settings) -> Result<()> {
     if let Some(out) = &args.out {
-        super::register::check_out_dir(out)?;
+        super::files::check_out_dir(out)?;
     }
     let started = std::time::Instant::now();
     // The same downsampled cloud `register` segments (the file is never held whole).

@@ -8,7 +8,7 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, Result};
 
 use scan2twin::config::Settings;
-use scan2twin::daemon::dirs::DataDirs;
+use scan2twin::daemon::DataDirs;
 
 #[derive(Debug, clap::Args)]
 pub struct Args {

@@ -149,7 +149,7 @@ fn open_library(path: &Path) -> Result<Library> {
 }
 
 pub fn run(args: &Args, settings: &Settings) -> Result<()> {
-    super::register::check_out_dir(&args.out)?;
+    super::files::check_out_dir(&args.out)?;
     let ext = args
         .out
         .extension()
@@ -168,68 +168,14 @@ pub fn run(args: &Args, settings: &Settings) -> Result<()> {
             return Err(UsageError("give a SCENE.json or --random N, not both".into()).into())
         }
         (None, None) => return Err(UsageError("give a SCENE.json or --random N".into()).into()),
-        (None, Some(n)) => {
-            let lib_path = args
-                .library
-                .clone()
-                .unwrap_or_else(|| settings.library_db());
-            let lib = open_library(&lib_path)?;
-            let cands = candidates(&lib)?;
-            if cands.is_empty() {
-                anyhow::bail!(
-                    "model library {} has no machine-sized meshes to place",
-                    lib_path.display()
-                );
-            }
-            let mut params = RandomSceneParams {
-                machines: n,
-                library: lib_path.display().to_string(),
-                ..Default::default()
-            };
-            if let Some(k) = args.stations {
-                params.stations = k;
-            }
-            if let Some(step) = args.step_deg {
-                params.scanner.step_deg = step;
-            }
-            if let Some(h) = &args.hall_m {
-                params.hall = sim::scene::Hall::new([h[0], h[1], h[2]]);
-            }
-            let scene = sim::random_scene(&cands, &params, args.seed.unwrap_or(1))
-                .context("drawing a random hall")?;
-            (scene, lib_path)
-        }
-        (Some(path), None) => {
-            let text =
-                std::fs::read_to_string(path).map_err(|e| scan2twin::io::Error::io(path, e))?;
-            let file = SceneFile::from_json(&text)
-                .map_err(|e| scan2twin::io::Error::format(path, e.to_string()))?;
-            let lib_path = match (&args.library, file.library.is_empty()) {
-                (Some(l), _) => l.clone(),
-                (None, false) => path.parent().unwrap_or(Path::new(".")).join(&file.library),
-                (None, true) => settings.library_db(),
-            };
-            let lib = open_library(&lib_path)?;
-            let scene = Scene::resolve(&file, |name| {
-                library_mesh(&lib, name).map_err(|e| format!("{e:#}"))
-            })
-            .map_err(|e| scan2twin::io::Error::format(path, e.to_string()))?;
-            (scene, lib_path)
-        }
+        (None, Some(n)) => random_hall(args, settings, n)?,
+        (Some(path), None) => scene_from_file(args, settings, path)?,
     };
     if let Some(seed) = args.seed {
         scene.seed = seed;
     }
     let changes = if args.rescan {
-        let lib = open_library(&lib_path)?;
-        let arrivals = candidates(&lib)?;
-        let params = RescanParams {
-            stations: args.stations,
-            agv: args.agv,
-            ..Default::default()
-        };
-        let r =
-            sim::rescan(&scene, &arrivals, scene.seed, &params).context("generating the rescan")?;
+        let r = rescan_of(args, &scene, &lib_path)?;
         scene = r.scene;
         Some(r.changes)
     } else {
@@ -238,20 +184,7 @@ pub fn run(args: &Args, settings: &Settings) -> Result<()> {
     let drawn_secs = started.elapsed().as_secs_f64();
     let scan = sim::simulate(&scene).context("ray casting the scene")?;
     let scan_secs = started.elapsed().as_secs_f64() - drawn_secs;
-    let gt = GroundTruth::of_scene(&scene, Some(&scan));
-    let scene_path = sidecar(&args.out, "scene.json");
-    // The scene written beside the scan names its library relative to itself,
-    // as a scene's library is read (`simulate NAME.scene.json --rescan` works
-    // from any working directory and after the folder is moved with its library).
-    scene.library = library_from(&scene_path, &lib_path);
-    let outputs = Outputs::before_writing(&args.out, &scene_path);
-    let written = outputs.or_remove(|| {
-        let mut written = sim::write_outputs(&args.out, &scan, &gt, changes.as_ref())?;
-        std::fs::write(&scene_path, scene.to_file().to_json())
-            .map_err(|e| scan2twin::io::Error::io(&scene_path, e))?;
-        written.push(scene_path.clone());
-        Ok(written)
-    })?;
+    let written = write_all(args, &mut scene, &lib_path, &scan, changes.as_ref())?;
     eprintln!(
         "simulated {} points from {} stations ({} machines) in {:.2} s",
         scan.cloud.len(),
@@ -263,4 +196,93 @@ pub fn run(args: &Args, settings: &Settings) -> Result<()> {
         println!("{}", p.display());
     }
     Ok(())
+}
+
+/// A random hall of `n` machines drawn from the library, and the library's path.
+fn random_hall(args: &Args, settings: &Settings, n: usize) -> Result<(Scene, PathBuf)> {
+    let lib_path = args
+        .library
+        .clone()
+        .unwrap_or_else(|| settings.library_db());
+    let lib = open_library(&lib_path)?;
+    let cands = candidates(&lib)?;
+    if cands.is_empty() {
+        anyhow::bail!(
+            "model library {} has no machine-sized meshes to place",
+            lib_path.display()
+        );
+    }
+    let mut params = RandomSceneParams {
+        machines: n,
+        library: lib_path.display().to_string(),
+        ..Default::default()
+    };
+    if let Some(k) = args.stations {
+        params.stations = k;
+    }
+    if let Some(step) = args.step_deg {
+        params.scanner.step_deg = step;
+    }
+    if let Some(h) = &args.hall_m {
+        params.hall = sim::scene::Hall::new([h[0], h[1], h[2]]);
+    }
+    let scene = sim::random_scene(&cands, &params, args.seed.unwrap_or(1))
+        .context("drawing a random hall")?;
+    Ok((scene, lib_path))
+}
+
+/// The scene of a SCENE.json with its models from the library it names (or
+/// `--library`), and the library's path.
+fn scene_from_file(args: &Args, settings: &Settings, path: &Path) -> Result<(Scene, PathBuf)> {
+    let text = std::fs::read_to_string(path).map_err(|e| scan2twin::io::Error::io(path, e))?;
+    let file = SceneFile::from_json(&text)
+        .map_err(|e| scan2twin::io::Error::format(path, e.to_string()))?;
+    let lib_path = match (&args.library, file.library.is_empty()) {
+        (Some(l), _) => l.clone(),
+        (None, false) => path.parent().unwrap_or(Path::new(".")).join(&file.library),
+        (None, true) => settings.library_db(),
+    };
+    let lib = open_library(&lib_path)?;
+    let scene = Scene::resolve(&file, |name| {
+        library_mesh(&lib, name).map_err(|e| format!("{e:#}"))
+    })
+    .map_err(|e| scan2twin::io::Error::format(path, e.to_string()))?;
+    Ok((scene, lib_path))
+}
+
+/// `--rescan`: the scene changed, arrivals drawn from the library.
+fn rescan_of(args: &Args, scene: &Scene, lib_path: &Path) -> Result<sim::Rescan> {
+    let lib = open_library(lib_path)?;
+    let arrivals = candidates(&lib)?;
+    let params = RescanParams {
+        stations: args.stations,
+        agv: args.agv,
+        ..Default::default()
+    };
+    sim::rescan(scene, &arrivals, scene.seed, &params).context("generating the rescan")
+}
+
+/// Writes the scan, its truth, the changes and the scene beside it (none of
+/// them left behind on a failure); returns the paths written.
+fn write_all(
+    args: &Args,
+    scene: &mut Scene,
+    lib_path: &Path,
+    scan: &sim::SimScan,
+    changes: Option<&sim::Changes>,
+) -> Result<Vec<PathBuf>> {
+    let gt = GroundTruth::of_scene(scene, Some(scan));
+    let scene_path = sidecar(&args.out, "scene.json");
+    // The scene written beside the scan names its library relative to itself,
+    // as a scene's library is read (`simulate NAME.scene.json --rescan` works
+    // from any working directory and after the folder is moved with its library).
+    scene.library = library_from(&scene_path, lib_path);
+    let outputs = Outputs::before_writing(&args.out, &scene_path);
+    outputs.or_remove(|| {
+        let mut written = sim::write_outputs(&args.out, scan, &gt, changes)?;
+        std::fs::write(&scene_path, scene.to_file().to_json())
+            .map_err(|e| scan2twin::io::Error::io(&scene_path, e))?;
+        written.push(scene_path.clone());
+        Ok(written)
+    })
 }

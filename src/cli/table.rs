@@ -3,6 +3,8 @@
 
 use std::io::IsTerminal;
 
+use comfy_table::{presets, CellAlignment, Table};
+
 use scan2twin::layout::Diff;
 use scan2twin::library::{FilterMatch, ModelRecord};
 
@@ -18,34 +20,28 @@ pub fn wants_json(asked: bool) -> bool {
     !std::io::stdout().is_terminal()
 }
 
-/// Left-aligned text columns, right-aligned numbers, two spaces between.
+/// Left-aligned text columns, right-aligned numbers, two spaces between, no
+/// borders; widths are display widths (comfy-table), so names in CJK or with
+/// combining accents line up too. Trailing blanks are trimmed from each line.
 pub fn render(header: &[&str], rows: &[Vec<String>], numeric: &[bool]) -> String {
-    let mut widths: Vec<usize> = header.iter().map(|h| h.chars().count()).collect();
+    let mut table = Table::new();
+    table.load_preset(presets::NOTHING);
+    table.set_header(header.to_vec());
     for row in rows {
-        for (w, cell) in widths.iter_mut().zip(row) {
-            *w = (*w).max(cell.chars().count());
+        table.add_row(row.clone());
+    }
+    let last = header.len().saturating_sub(1);
+    for (i, column) in table.column_iter_mut().enumerate() {
+        // The two spaces between columns are the left column's right padding.
+        column.set_padding((0, if i < last { 2 } else { 0 }));
+        if numeric.get(i).copied().unwrap_or(false) {
+            column.set_cell_alignment(CellAlignment::Right);
         }
     }
-    let line = |cells: Vec<&str>| -> String {
-        let mut out = String::new();
-        for (i, (cell, w)) in cells.iter().zip(&widths).enumerate() {
-            if i > 0 {
-                out.push_str("  ");
-            }
-            let pad = w.saturating_sub(cell.chars().count());
-            if numeric.get(i).copied().unwrap_or(false) {
-                out.push_str(&" ".repeat(pad));
-                out.push_str(cell);
-            } else {
-                out.push_str(cell);
-                out.push_str(&" ".repeat(pad));
-            }
-        }
-        out.trim_end().to_string() + "\n"
-    };
-    let mut out = line(header.to_vec());
-    for row in rows {
-        out.push_str(&line(row.iter().map(String::as_str).collect()));
+    let mut out = String::new();
+    for line in table.lines() {
+        out.push_str(line.trim_end());
+        out.push('\n');
     }
     out
 }
@@ -172,5 +168,19 @@ mod tests {
             &[true, false],
         );
         assert_eq!(t, "ID  NAME\n 1  press\n12  x\n");
+    }
+
+    #[test]
+    fn wide_characters_count_by_display_width() {
+        // "プレス" is three characters but six columns wide.
+        let t = render(
+            &["NAME", "N"],
+            &[
+                vec!["プレス".into(), "1".into()],
+                vec!["press".into(), "22".into()],
+            ],
+            &[false, true],
+        );
+        assert_eq!(t, "NAME     N\nプレス   1\npress   22\n");
     }
 }

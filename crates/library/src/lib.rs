@@ -1,0 +1,66 @@
+//! The model library (the paper's module): a SQLite catalogue of CAD models with
+//! the metadata the filter needs and precomputed registration samples.
+//!
+//! It owns the catalogue file (default [`DEFAULT_DB`], `var/library.sqlite`) and
+//! everything stored in it. Reading model files is [`scan2twin_geom::mesh`]'s job;
+//! choosing and placing candidates is registration's.
+//!
+//! - [`catalogue`]: opening (WAL, foreign keys), all SQL, list/get/tag/remove/samples.
+//! - [`migrations`]: the schema as an append-only list of steps (`PRAGMA user_version`).
+//! - [`import`]: files and folders into the catalogue, one outcome per file.
+//! - [`settings`]: how to read the files of one import; [`imported`]: what each file became.
+//! - [`metadata`]: pure geometry — footprint rectangle, height, volumes, area.
+//! - [`samples`]: area-weighted, voxel-thinned surface samples with normals.
+//! - [`descriptor`]: a compact shape descriptor per model (slice occupancy profile) for preselection.
+//! - [`filter`]: the JSON filter `{"filters": [...], "tags": [...], "attributes": {...}, "limit": n}`.
+//! - [`attributes`]: planner attributes per model (`type`, `layer`, `colour`, …).
+//! - [`reimport`]: files already catalogued (`force`), unit and size warnings.
+//! - [`versions`]: a changed file under a name in use becomes a new version.
+//! - [`sidecar`]: `NAME.toml` / `_import.toml` import settings beside model files.
+//! - [`thumbnail`]: a rendered PNG per model, made at import.
+//! - [`convert`]: models out as STL or GLB, metres, z or y up.
+//!
+//! ```no_run
+//! use scan2twin_library::{Filter, ImportSettings, Library};
+//! # fn main() -> Result<(), scan2twin_library::Error> {
+//! let mut lib = Library::open("var/library.sqlite".as_ref())?;
+//! for outcome in lib.import(&["models/".into()], &ImportSettings::default(), |_| {}) {
+//!     if let Err(e) = outcome.result { eprintln!("{e}"); }
+//! }
+//! let shelves = lib.filter(&Filter::from_json(r#"{"filters": [{"criterion": "length", "value": 3.9, "tolerance": 0.05}]}"#)?)?;
+//! let samples = lib.samples(shelves[0].model.name.as_str(), 0.02)?;
+//! # Ok(()) }
+//! ```
+
+pub mod attributes;
+pub mod catalogue;
+pub mod convert;
+pub mod error;
+pub mod filter;
+pub mod import;
+pub mod imported;
+pub mod migrations;
+pub mod reimport;
+pub mod settings;
+pub mod shape;
+pub mod sidecar;
+pub mod thumbnail;
+mod unit_checks;
+pub mod versions;
+mod walk;
+
+// The pure model geometry lives in the geometry crate (the engine reads it
+// without SQLite); the library keeps its old paths.
+pub use scan2twin_geom::model::PreparedRow;
+pub use scan2twin_geom::model::{descriptor, metadata, record, samples};
+
+pub use catalogue::{Library, LibraryParams, ModelKey, DEFAULT_DB};
+pub use error::{Error, Result};
+pub use filter::{Criterion, Filter, FilterMatch, Measure};
+pub use import::ImportProgress;
+pub use imported::{ImportOutcome, ImportStatus, Imported};
+pub use metadata::{Footprint, ModelMetrics};
+pub use record::ModelRecord;
+pub use samples::{SampleParams, Samples};
+pub use settings::ImportSettings;
+pub use versions::{Removal, RemovalOutcome, VersionedImport};

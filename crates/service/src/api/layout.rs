@@ -1,0 +1,145 @@
+//! `/api/v1/layout`, `/facilities`, `/facilities/{id}/history`, `/changes`: the
+//! twin's state and history, read from the store.
+
+use std::sync::Arc;
+
+use axum::extract::State;
+use axum::Json;
+use serde::{Deserialize, Serialize};
+
+use super::error::{ApiError, ApiResult, PathArg, QueryArgs};
+use crate::state::Hub;
+use scan2twin_geom::layout::{Layout, Placement};
+use scan2twin_store::{normalise_time, FacilityRow, HistoryEntry, StoredChange, VersionInfo};
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct AtArgs {
+    /// A scan id (`S-…`), a layout version number, or an RFC 3339 time.
+    pub at: Option<String>,
+}
+
+/// A layout.json with the version it is (an added field).
+#[derive(Debug, Serialize)]
+pub struct VersionedLayout {
+    #[serde(flatten)]
+    pub layout: Layout,
+    pub version: VersionInfo,
+}
+
+/// The layout `at` names (scan id, version or time), or the current one.
+pub async fn resolve(hub: &Arc<Hub>, at: Option<String>) -> ApiResult<(VersionInfo, Layout)> {
+    let found = match at.as_deref() {
+        None | Some("") => hub.db(|s| s.current_layout()).await?,
+        Some(at) if at.starts_with("S-") => {
+            let id = at.to_string();
+            hub.db(move |s| s.layout_of_scan(&id)).await?
+        }
+        Some(at) => match (at.parse::<i64>(), normalise_time(at)) {
+            (Ok(version), _) => hub.db(move |s| s.layout_version(version)).await?,
+            (_, Some(time)) => hub.db(move |s| s.layout_at_time(&time)).await?,
+            _ => {
+                return Err(ApiError::bad_request(format!(
+                    "at={at:?} is neither a scan id (S-…), a version number nor an RFC 3339 time"
+                )))
+            }
+        },
+    };
+    found.ok_or_else(|| match at {
+        None => ApiError::not_found("no layout yet: no scan has been processed"),
+        Some(at) => ApiError::not_found(format!("no layout at {at}")),
+    })
+}
+
+#[utoipa::path(get, path = "/layout", tag = "layout",
+    params(("at" = Option<String>, Query, description = "Scan id (S-…), version number or RFC 3339 time; default current")),
+    responses((status = 200, description = "layout.json with its version", body = serde_json::Value),
+        (status = 400, description = "Unreadable `at`", body = super::openapi::ErrorBody),
+        (status = 404, description = "No layout (at that point)", body = super::openapi::ErrorBody)))]
+pub async fn layout(
+    State(hub): State<Arc<Hub>>,
+    QueryArgs(args): QueryArgs<AtArgs>,
+) -> ApiResult<Json<VersionedLayout>> {
+    let (version, layout) = resolve(&hub, args.at).await?;
+    Ok(Json(VersionedLayout { layout, version }))
+}
+
+#[utoipa::path(get, path = "/layout/versions", tag = "layout",
+    responses((status = 200, description = "Every layout version", body = serde_json::Value)))]
+pub async fn versions(State(hub): State<Arc<Hub>>) -> ApiResult<Json<Vec<VersionInfo>>> {
+    Ok(Json(hub.db(|s| s.versions()).await?))
+}
+
+/// A facility and, unless it was removed, its current placement.
+#[derive(Debug, Serialize)]
+pub struct Facility {
+    #[serde(flatten)]
+    pub row: FacilityRow,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub placement: Option<Placement>,
+}
+
+#[utoipa::path(get, path = "/facilities", tag = "layout",
+    responses((status = 200, description = "Every facility with its current placement", body = serde_json::Value)))]
+pub async fn facilities(State(hub): State<Arc<Hub>>) -> ApiResult<Json<Vec<Facility>>> {
+    let (rows, current) = hub
+        .db(|s| Ok((s.facilities()?, s.current_layout()?)))
+        .await?;
+    let placements = current.map(|(_, l)| l.placements).unwrap_or_default();
+    Ok(Json(
+        rows.into_iter()
+            .map(|row| {
+                let placement = placements.iter().find(|p| p.facility == row.id).cloned();
+                Facility { row, placement }
+            })
+            .collect(),
+    ))
+}
+
+#[derive(Debug, Serialize)]
+pub struct History {
+    pub facility: String,
+    pub history: Vec<HistoryEntry>,
+}
+
+#[utoipa::path(get, path = "/facilities/{id}/history", tag = "layout",
+    params(("id" = String, Path, description = "Facility id, F-…")),
+    responses((status = 200, description = "The facility's placements over the versions", body = serde_json::Value),
+        (status = 404, description = "No such facility", body = super::openapi::ErrorBody)))]
+pub async fn history(
+    State(hub): State<Arc<Hub>>,
+    PathArg(id): PathArg<String>,
+) -> ApiResult<Json<History>> {
+    let key = id.clone();
+    let history = hub
+        .db(move |s| s.facility_history(&key))
+        .await?
+        .ok_or_else(|| ApiError::not_found(format!("no facility {id}")))?;
+    Ok(Json(History {
+        facility: id,
+        history,
+    }))
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SinceArgs {
+    /// RFC 3339; default: every change.
+    pub since: Option<String>,
+}
+
+#[utoipa::path(get, path = "/changes", tag = "layout",
+    params(("since" = Option<String>, Query, description = "RFC 3339; default every change")),
+    responses((status = 200, description = "Changes, oldest first", body = serde_json::Value),
+        (status = 400, description = "Unreadable `since`", body = super::openapi::ErrorBody)))]
+pub async fn changes(
+    State(hub): State<Arc<Hub>>,
+    QueryArgs(args): QueryArgs<SinceArgs>,
+) -> ApiResult<Json<Vec<StoredChange>>> {
+    let since = match args.since.as_deref() {
+        None | Some("") => "0000".to_string(),
+        Some(t) => normalise_time(t)
+            .ok_or_else(|| ApiError::bad_request(format!("since={t:?} is not an RFC 3339 time")))?,
+    };
+    Ok(Json(hub.db(move |s| s.changes_since(&since)).await?))
+}

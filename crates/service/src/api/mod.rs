@@ -1,0 +1,153 @@
+//! The HTTP API under `/api/v1` (DESIGN.md), one file per group of routes.
+//!
+//! Reads go to the store on blocking threads; mutating calls and the event
+//! stream need `Authorization: Bearer <token>` when `[server] token` is set;
+//! JSON bodies are limited to 1 MiB, uploads to `[server] max_upload_mb`;
+//! requests other than uploads and streams time out ([`limits`]). Every error,
+//! including unknown routes and wrong methods, is `{"error": "…"}` with its
+//! status. `/openapi.json` documents every route ([`openapi`]).
+
+mod dashboard;
+mod edit;
+mod error;
+mod export;
+mod layout;
+mod limits;
+mod live;
+mod model;
+mod models;
+pub mod openapi;
+mod scanned;
+mod scans;
+
+use std::sync::Arc;
+
+use axum::extract::{DefaultBodyLimit, Request, State};
+use axum::http::{header, Method, StatusCode};
+use axum::middleware::{self, Next};
+use axum::response::{IntoResponse, Response};
+use axum::routing::get;
+use axum::{Extension, Router};
+use sha2::{Digest, Sha256};
+use subtle::ConstantTimeEq;
+use utoipa::OpenApi;
+use utoipa_axum::router::OpenApiRouter;
+use utoipa_axum::routes;
+
+pub use error::ApiError;
+
+use crate::config::ServerSettings;
+use crate::state::Hub;
+
+/// Largest JSON body, bytes.
+const MAX_JSON_BYTES: usize = 1 << 20;
+
+/// The whole API on `hub`.
+pub fn router(hub: Arc<Hub>) -> Router {
+    let (api, _) = routes(&hub.settings.server).split_for_parts();
+    let doc = openapi::Document(Arc::new(
+        serde_json::to_string_pretty(&openapi()).unwrap_or_default(),
+    ));
+    let api = api
+        .layer(Extension(doc))
+        .method_not_allowed_fallback(method_not_allowed)
+        .fallback(not_found);
+    Router::new()
+        .route("/", get(dashboard::page))
+        .nest("/api/v1", api)
+        .fallback(not_found)
+        .layer(middleware::from_fn_with_state(hub.clone(), authorise))
+        .with_state(hub)
+}
+
+/// The OpenAPI document of [`router`] (the same `routes!` build both).
+pub fn openapi() -> utoipa::openapi::OpenApi {
+    let nested = OpenApiRouter::with_openapi(openapi::ApiDoc::openapi())
+        .nest("/api/v1", routes(&ServerSettings::default()));
+    nested.into_openapi()
+}
+
+/// Every route, each through `routes!` so it is in the document by construction.
+fn routes(server: &ServerSettings) -> OpenApiRouter<Arc<Hub>> {
+    let limit = limits::secs(server.request_timeout_secs);
+    let uploads = OpenApiRouter::new()
+        .routes(routes!(scans::upload))
+        .routes(routes!(models::upload))
+        .layer(DefaultBodyLimit::disable());
+    // Streams and heavy reads (exports compute a floor plan): not cut by the
+    // request timeout, which would only waste the work already under way.
+    let long = OpenApiRouter::new()
+        .routes(routes!(live::events))
+        .routes(routes!(export::export))
+        .routes(routes!(export::kpis))
+        .routes(routes!(model::file))
+        .routes(routes!(scanned::create));
+    OpenApiRouter::new()
+        .routes(routes!(live::health))
+        .routes(routes!(live::metrics))
+        .routes(routes!(openapi::document))
+        .routes(routes!(models::list))
+        .routes(routes!(models::filter))
+        .routes(routes!(model::one, model::put, model::delete))
+        .routes(routes!(model::thumbnail))
+        .routes(routes!(scans::list))
+        .routes(routes!(scans::one))
+        .routes(routes!(layout::layout))
+        .routes(routes!(layout::versions))
+        .routes(routes!(layout::facilities))
+        .routes(routes!(edit::put))
+        .routes(routes!(layout::history))
+        .routes(routes!(layout::changes))
+        .layer(DefaultBodyLimit::max(MAX_JSON_BYTES))
+        .layer(limits::timeout(limit))
+        .layer(middleware::map_response_with_state(
+            limit,
+            limits::explain_timeout,
+        ))
+        .merge(long)
+        .merge(uploads)
+}
+
+async fn not_found(req: Request) -> ApiError {
+    ApiError::not_found(format!("no route {} {}", req.method(), req.uri().path()))
+}
+
+async fn method_not_allowed(req: Request) -> ApiError {
+    ApiError::new(
+        StatusCode::METHOD_NOT_ALLOWED,
+        format!("{} is not allowed on {}", req.method(), req.uri().path()),
+    )
+}
+
+/// Mutating calls, and the event stream, carry the configured bearer token.
+/// Both sides are hashed first, so the constant-time compare does not even
+/// leak the token's length; the token itself is never logged.
+async fn authorise(State(hub): State<Arc<Hub>>, req: Request, next: Next) -> Response {
+    let reading = matches!(*req.method(), Method::GET | Method::HEAD | Method::OPTIONS);
+    let stream = req.uri().path() == "/api/v1/events";
+    if let (true, Some(token)) = (!reading || stream, hub.settings.server.token.as_deref()) {
+        let given = req
+            .headers()
+            .get(header::AUTHORIZATION)
+            .and_then(|v| v.to_str().ok())
+            .and_then(|v| v.strip_prefix("Bearer "))
+            .unwrap_or("");
+        let (given, token) = (
+            Sha256::digest(given.as_bytes()),
+            Sha256::digest(token.as_bytes()),
+        );
+        if !bool::from(given.as_slice().ct_eq(token.as_slice())) {
+            let what = if stream {
+                "the event stream needs a token:"
+            } else {
+                "this call changes the twin:"
+            };
+            return ApiError::new(
+                StatusCode::UNAUTHORIZED,
+                format!("{what} send Authorization: Bearer <token>"),
+            )
+            .into_response();
+        }
+    }
+    next.run(req).await
+}

@@ -1,0 +1,170 @@
+//! Settings: defaults in code, a TOML file (`--config`) overrides them, and
+//! `SCAN2TWIN_<SECTION>_<KEY>` environment variables override the file ([`env`]).
+//!
+//! This module only gathers the sections: each settings type lives with what
+//! it configures (`[schedule]` in `crate::schedule`, `[delivery]` and
+//! `[[webhooks]]` in `crate::alerts`, the geometry's `…Params` in their crates);
+//! `[server]` and `[inbox]`, which belong to the service's edge, are here.
+//!
+//! With no config file everything lives under `./var`: the model library
+//! `var/library.sqlite`, the twin `var/twin.sqlite`, the inbox `var/inbox/`,
+//! quarantined scans `var/quarantine/`, Rerun recordings `var/rerun/`.
+
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+
+mod env;
+mod inbox;
+mod server;
+
+pub use crate::alerts::{DeliveryParams, WebhookSettings};
+pub use crate::schedule::ScheduleSettings;
+pub use inbox::InboxSettings;
+use scan2twin_geom::layout::DiffParams;
+pub use scan2twin_viz::{RerunSettings, RerunSink};
+pub use server::ServerSettings;
+
+/// Every setting, with its default.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Settings {
+    /// Root of everything scan2twin stores. Default `var`.
+    pub data_dir: PathBuf,
+    /// The model library. Default `<data_dir>/library.sqlite`.
+    pub library: Option<PathBuf>,
+    /// Thresholds below which a pose change is noise.
+    pub diff: DiffParams,
+    /// Automatic segmentation of first scans and of tracking's clusters.
+    pub segment: scan2twin_engine::segment::SegmentParams,
+    /// Registration: candidates, hypotheses, the ICP schedule, the score.
+    pub register: scan2twin_engine::register::pipeline::RegisterParams,
+    /// Tracking known facilities through a rescan.
+    pub track: scan2twin_engine::track::TrackParams,
+    /// Site alignment of rescans.
+    pub align: scan2twin_engine::align::AlignParams,
+    /// How scan files are read: the voxel of the streaming downsampling.
+    pub ingest: scan2twin_geom::ingest::IngestParams,
+    /// The daemon's HTTP server.
+    pub server: ServerSettings,
+    /// The scan inbox the daemon watches.
+    pub inbox: InboxSettings,
+    /// Where change notifications are POSTed.
+    pub webhooks: Vec<WebhookSettings>,
+    /// How webhook deliveries are retried.
+    pub delivery: DeliveryParams,
+    /// Scheduled rescans and the overdue watch.
+    pub schedule: ScheduleSettings,
+    /// Planner exports: visTABLE defaults, Plant Simulation classes, aisle width.
+    #[serde(default)]
+    pub export: scan2twin_export::ExportSettings,
+    /// Logging to the Rerun viewer (`viz`).
+    pub rerun: RerunSettings,
+}
+
+impl Default for Settings {
+    fn default() -> Self {
+        Settings {
+            data_dir: PathBuf::from("var"),
+            library: None,
+            diff: DiffParams::default(),
+            segment: Default::default(),
+            register: Default::default(),
+            track: Default::default(),
+            align: Default::default(),
+            ingest: Default::default(),
+            server: ServerSettings::default(),
+            inbox: InboxSettings::default(),
+            webhooks: Vec::new(),
+            delivery: Default::default(),
+            schedule: Default::default(),
+            export: scan2twin_export::ExportSettings::default(),
+            rerun: RerunSettings::default(),
+        }
+    }
+}
+
+/// Why settings could not be loaded.
+#[derive(Debug, thiserror::Error)]
+pub enum Error {
+    #[error("{}: {source}", path.display())]
+    Read {
+        path: PathBuf,
+        source: std::io::Error,
+    },
+    #[error("{}: {detail}", path.display())]
+    Parse { path: PathBuf, detail: String },
+    /// An environment override that names no setting, or whose value does not fit it.
+    #[error("${var}: {detail}")]
+    Env { var: String, detail: String },
+    /// The settings could not be turned into a tree for the environment overlay.
+    #[error("settings cannot be overlaid with the environment: {0}")]
+    Overlay(String),
+}
+
+impl Settings {
+    /// Defaults, then the file (if given), then the environment.
+    pub fn load(file: Option<&Path>) -> Result<Settings, Error> {
+        let s = match file {
+            Some(path) => Settings::read(path)?,
+            None => Settings::default(),
+        };
+        env::overlay(&s, env::process_vars()?)
+    }
+
+    /// Defaults overridden by one TOML file (no environment).
+    fn read(path: &Path) -> Result<Settings, Error> {
+        let text = std::fs::read_to_string(path).map_err(|source| Error::Read {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        toml::from_str(&text).map_err(|e| Error::Parse {
+            path: path.to_path_buf(),
+            detail: e.to_string(),
+        })
+    }
+
+    /// The scan inbox.
+    pub fn inbox_dir(&self) -> PathBuf {
+        self.inbox
+            .dir
+            .clone()
+            .unwrap_or_else(|| self.data_dir.join("inbox"))
+    }
+
+    /// The models inbox.
+    pub fn models_inbox_dir(&self) -> PathBuf {
+        self.inbox
+            .models_dir
+            .clone()
+            .unwrap_or_else(|| self.data_dir.join("models-inbox"))
+    }
+
+    /// The parameters of scan processing these settings give.
+    /// `[register]` and `[segment]` serve first scans and tracking alike.
+    pub fn twin_params(&self) -> scan2twin_twin::TwinParams {
+        let track = scan2twin_engine::track::TrackParams {
+            register: self.register,
+            segment: self.segment.clone(),
+            ..self.track.clone()
+        };
+        scan2twin_twin::TwinParams {
+            align: self.align,
+            segment: self.segment.clone(),
+            register: self.register,
+            track,
+            diff: self.diff,
+            ingest: self.ingest,
+        }
+    }
+
+    /// The model library database.
+    pub fn library_db(&self) -> PathBuf {
+        self.library
+            .clone()
+            .unwrap_or_else(|| self.data_dir.join("library.sqlite"))
+    }
+}
+
+#[cfg(test)]
+mod tests;

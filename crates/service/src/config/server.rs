@@ -1,0 +1,46 @@
+//! `[server]`: the daemon's HTTP server — where it listens, the token mutating
+//! calls carry, upload and request limits. Read by `daemon` (listen) and `api`.
+
+use serde::{Deserialize, Serialize};
+
+/// `[server]`: the HTTP API of `serve`. Its `Debug` never shows the token.
+#[derive(Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct ServerSettings {
+    /// Address and port to listen on. Default `127.0.0.1:8077`; port 0 picks a free one.
+    pub listen: String,
+    /// Bearer token that mutating calls must carry. Default none (then only a
+    /// loopback address may be listened on).
+    pub token: Option<String>,
+    /// Largest scan or model upload, MiB. Default 4096.
+    pub max_upload_mb: u64,
+    /// A request (other than an upload, the event stream or an export) that takes longer
+    /// gets 408, seconds. Default 30.
+    pub request_timeout_secs: f64,
+    /// An upload that sends nothing for this long is cut off with 408, seconds. Default 60.
+    pub upload_idle_secs: f64,
+}
+
+impl Default for ServerSettings {
+    fn default() -> Self {
+        ServerSettings {
+            listen: "127.0.0.1:8077".into(),
+            token: None,
+            max_upload_mb: 4096,
+            request_timeout_secs: 30.0,
+            upload_idle_secs: 60.0,
+        }
+    }
+}
+
+impl std::fmt::Debug for ServerSettings {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("ServerSettings")
+            .field("listen", &self.listen)
+            .field("token", &self.token.as_ref().map(|_| "<redacted>"))
+            .field("max_upload_mb", &self.max_upload_mb)
+            .field("request_timeout_secs", &self.request_timeout_secs)
+            .field("upload_idle_secs", &self.upload_idle_secs)
+            .finish()
+    }
+}

@@ -1,0 +1,224 @@
+//! `scan2twin serve`: the long-running twin.
+//!
+//! ```text
+//! inbox ─► intake (complete files only) ─► store queue ─► worker ─► twin::process
+//!                                    POST /scans ─┘          └─► store (one transaction) ─► events
+//! api (axum) reads and edits the store; SSE subscribers get the committed events;
+//! webhooks (the sender) drains the outbox; schedule runs rescans, watches for overdue.
+//! models inbox ─► models_intake ─► library (new model, version or replacement) ─► events
+//! ```
+//!
+//! Start-up finishes what a crash interrupted (see [`intake::recover`]); SIGTERM
+//! or Ctrl-C stops taking new scans and requests, lets the scan in progress
+//! finish and commit, then closes the store.
+//!
+//! The daemon is the top of the service: it builds the shared [`Hub`]
+//! (`state`), the HTTP router (`api`) and runs the tasks; `api` and `alerts`
+//! never reach back into it.
+
+pub mod intake;
+pub mod models_intake;
+pub mod schedule;
+pub mod webhooks;
+pub mod worker;
+
+use std::net::SocketAddr;
+use std::sync::Arc;
+
+use anyhow::{bail, Context, Result};
+use tokio::net::TcpListener;
+use tokio::sync::watch;
+use tokio::task::JoinHandle;
+
+use crate::config::Settings;
+use crate::schedule::Schedule;
+pub use crate::state::DataDirs;
+use crate::state::Hub;
+use intake::InboxWatch;
+use scan2twin_store::Store;
+use scan2twin_twin::Twin;
+
+/// Why the daemon refused to start with these settings.
+#[derive(Debug, thiserror::Error)]
+#[error("{0}")]
+pub struct StartError(pub String);
+
+/// Runs the daemon until SIGTERM or Ctrl-C. `on_ready` is called with the
+/// address actually listened on (port 0 picks one) once requests are served.
+pub async fn serve(settings: Settings, on_ready: impl FnOnce(SocketAddr, &DataDirs)) -> Result<()> {
+    let (addr, plan) = check(&settings)?;
+    let hub = open(settings).await?;
+    let listener = TcpListener::bind(addr)
+        .await
+        .with_context(|| format!("listening on {addr}"))?;
+    let local = listener.local_addr()?;
+    let (stop, stopped) = watch::channel(false);
+    let tasks = Tasks::start(&hub, plan, listener, &stopped)?;
+    tracing::info!(%local, data = %hub.dirs.data.display(), "serving");
+    on_ready(local, &hub.dirs);
+
+    wait_for_signal().await;
+    tracing::info!("stopping: the scan in progress is finished first");
+    let _ = stop.send(true);
+    tasks.join().await;
+    drop(hub);
+    tracing::info!("stopped");
+    Ok(())
+}
+
+/// The settings the daemon cannot start without: the address to listen on
+/// (a token unless it is a loopback one), the schedule, the webhooks.
+fn check(settings: &Settings) -> Result<(SocketAddr, Option<Schedule>)> {
+    let addr: SocketAddr = settings.server.listen.parse().map_err(|_| {
+        StartError(format!(
+            "[server] listen = {:?} is not an address:port",
+            settings.server.listen
+        ))
+    })?;
+    if !addr.ip().is_loopback() && settings.server.token.is_none() {
+        bail!(StartError(format!(
+            "refusing to listen on {addr} without [server] token (SCAN2TWIN_SERVER_TOKEN): anyone on the network could change the twin"
+        )));
+    }
+    let plan =
+        Schedule::from_settings(&settings.schedule).map_err(|e| StartError(e.to_string()))?;
+    crate::alerts::check(&settings.webhooks, &settings.delivery)
+        .map_err(|e| StartError(e.to_string()))?;
+    Ok((addr, plan))
+}
+
+/// The data folders, the store and the warm twin; then what a crash interrupted is finished.
+async fn open(settings: Settings) -> Result<Arc<Hub>> {
+    let dirs = DataDirs::of(&settings);
+    dirs.create().context("creating the data folders")?;
+    let store = Store::open(&dirs.twin_db)?;
+    let hub = Hub::new(store, dirs, settings);
+    warm_up(&hub).await;
+    intake::recover(&hub)
+        .await
+        .context("recovering after the last stop")?;
+    Ok(hub)
+}
+
+/// The daemon's running tasks; each stops when the shutdown signal turns true.
+struct Tasks {
+    intake: JoinHandle<Result<()>>,
+    models: JoinHandle<()>,
+    worker: JoinHandle<()>,
+    webhooks: JoinHandle<()>,
+    schedule: Option<JoinHandle<()>>,
+    server: JoinHandle<std::io::Result<()>>,
+}
+
+impl Tasks {
+    /// Watches both inboxes (before the daemon says it is ready, so nothing
+    /// dropped after that is missed), then starts every task and the server.
+    fn start(
+        hub: &Arc<Hub>,
+        plan: Option<Schedule>,
+        listener: TcpListener,
+        stopped: &watch::Receiver<bool>,
+    ) -> Result<Tasks> {
+        let inbox_watch = InboxWatch::start(hub).context("watching the inbox")?;
+        let models_watch =
+            InboxWatch::watch(&hub.dirs.models_inbox).context("watching the models inbox")?;
+        let mut server_stop = stopped.clone();
+        let app = crate::api::router(hub.clone());
+        Ok(Tasks {
+            intake: tokio::spawn(intake::run(hub.clone(), inbox_watch, stopped.clone())),
+            models: tokio::spawn(models_intake::run(
+                hub.clone(),
+                models_watch,
+                stopped.clone(),
+            )),
+            worker: tokio::spawn(worker::run(hub.clone(), stopped.clone())),
+            webhooks: tokio::spawn(webhooks::run(hub.clone(), stopped.clone())),
+            schedule: plan.map(|s| tokio::spawn(schedule::run(hub.clone(), s, stopped.clone()))),
+            server: tokio::spawn(async move {
+                axum::serve(listener, app)
+                    .with_graceful_shutdown(async move {
+                        let _ = server_stop.wait_for(|s| *s).await;
+                    })
+                    .await
+            }),
+        })
+    }
+
+    /// Waits for each task to finish (the worker's scan in progress first), logging failures.
+    async fn join(self) {
+        match self.intake.await {
+            Ok(Err(e)) => tracing::error!(error = %e, "the inbox watcher failed"),
+            Err(e) => tracing::error!(error = %e, "the inbox watcher panicked"),
+            Ok(Ok(())) => {}
+        }
+        if let Err(e) = self.models.await {
+            tracing::error!(error = %e, "the models inbox panicked");
+        }
+        if let Err(e) = self.worker.await {
+            tracing::error!(error = %e, "the worker panicked");
+        }
+        if let Err(e) = self.webhooks.await {
+            tracing::error!(error = %e, "the webhook sender panicked");
+        }
+        if let Some(task) = self.schedule {
+            if let Err(e) = task.await {
+                tracing::error!(error = %e, "the scheduler panicked");
+            }
+        }
+        // Open SSE streams would hold the server; they end with the process.
+        let _ = tokio::time::timeout(std::time::Duration::from_secs(5), self.server).await;
+    }
+}
+
+/// Builds the model bank before the first scan arrives, when the library exists.
+async fn warm_up(hub: &Arc<Hub>) {
+    let h = hub.clone();
+    let opened = tokio::task::spawn_blocking(move || {
+        let twin = Twin::open(&h.dirs.library_db, h.settings.twin_params())?;
+        let t = std::time::Instant::now();
+        let prepared = twin.warm_up();
+        tracing::info!(
+            prepared,
+            secs = t.elapsed().as_secs_f64(),
+            "model bank warmed up"
+        );
+        if let Ok(mut slot) = h.twin.lock() {
+            *slot = Some(twin);
+        }
+        Ok::<_, scan2twin_twin::Error>(())
+    })
+    .await;
+    match opened {
+        Ok(Ok(())) => {
+            tracing::info!(library = %hub.dirs.library_db.display(), "model library loaded")
+        }
+        Ok(Err(e)) => {
+            tracing::warn!(error = %e, "scans wait in the queue until the library holds models")
+        }
+        Err(e) => tracing::error!(error = %e, "loading the library failed"),
+    }
+}
+
+async fn wait_for_signal() {
+    let ctrl_c = tokio::signal::ctrl_c();
+    #[cfg(unix)]
+    {
+        let mut term =
+            match tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate()) {
+                Ok(s) => s,
+                Err(e) => {
+                    tracing::error!(error = %e, "cannot listen for SIGTERM; Ctrl-C only");
+                    let _ = ctrl_c.await;
+                    return;
+                }
+            };
+        tokio::select! {
+            _ = ctrl_c => {}
+            _ = term.recv() => {}
+        }
+    }
+    #[cfg(not(unix))]
+    {
+        let _ = ctrl_c.await;
+    }
+}

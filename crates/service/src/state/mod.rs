@@ -1,0 +1,116 @@
+//! The application state: what the daemon's tasks, the API and the webhook
+//! sender share — the store, the warm twin, live events, settings, the data
+//! folders, metrics, the schedule's status and the scan queue's door.
+//!
+//! It sits below `api` and `daemon` (both take an `Arc<Hub>`) and above
+//! `config`, so neither of them needs the other to reach the shared state.
+
+use std::sync::{Arc, Mutex};
+
+use tokio::sync::{broadcast, Notify};
+
+pub mod dirs;
+pub mod metrics;
+pub mod progress;
+pub mod queue;
+pub mod schedule_status;
+
+pub use dirs::DataDirs;
+pub use metrics::Metrics;
+pub use schedule_status::{RunReport, ScheduleStatus, StatusView};
+
+use crate::config::Settings;
+use scan2twin_geom::layout::Change;
+use scan2twin_store::{Store, StoredEvent};
+use scan2twin_twin::Twin;
+
+/// Shared by the intake, the worker and the API. Cloning the `Arc` is shallow.
+pub struct Hub {
+    /// The twin database; every call goes through [`Hub::db`] (off the runtime).
+    pub store: Mutex<Store>,
+    /// The warm twin (`None` until the library exists and holds models).
+    pub twin: Mutex<Option<Twin>>,
+    /// Every committed event, for `GET /events` subscribers.
+    pub events: broadcast::Sender<StoredEvent>,
+    /// Wakes the worker when a scan was queued.
+    pub queued: Notify,
+    pub dirs: DataDirs,
+    pub settings: Settings,
+    pub metrics: Metrics,
+    /// Scheduled rescans and the overdue watch, for `/health`.
+    pub schedule: ScheduleStatus,
+    /// The floor of the last scan an export or KPI call read: (scan file, floor).
+    pub floor_cache: Mutex<Option<(String, scan2twin_export::Floor)>>,
+}
+
+/// Why a store call from async code failed.
+#[derive(Debug, thiserror::Error)]
+pub enum DbError {
+    #[error(transparent)]
+    Store(#[from] scan2twin_store::Error),
+    #[error("the store is unavailable (a task holding it panicked)")]
+    Poisoned,
+    #[error("store task failed: {0}")]
+    Join(String),
+}
+
+impl Hub {
+    pub fn new(store: Store, dirs: DataDirs, settings: Settings) -> Arc<Hub> {
+        let (events, _) = broadcast::channel(1024);
+        Arc::new(Hub {
+            store: Mutex::new(store),
+            twin: Mutex::new(None),
+            events,
+            queued: Notify::new(),
+            dirs,
+            settings,
+            metrics: Metrics::default(),
+            schedule: ScheduleStatus::default(),
+            floor_cache: Mutex::new(None),
+        })
+    }
+
+    /// Runs `f` on the store on a blocking thread, so SQLite never stalls the runtime.
+    pub async fn db<T, F>(self: &Arc<Self>, f: F) -> Result<T, DbError>
+    where
+        T: Send + 'static,
+        F: FnOnce(&mut Store) -> scan2twin_store::Result<T> + Send + 'static,
+    {
+        let hub = self.clone();
+        tokio::task::spawn_blocking(move || {
+            let mut store = hub.store.lock().map_err(|_| DbError::Poisoned)?;
+            Ok(f(&mut store)?)
+        })
+        .await
+        .map_err(|e| DbError::Join(e.to_string()))?
+    }
+
+    /// The webhooks (by URL) that want an event.
+    pub fn webhooks_for(&self, kind: &str, change: Option<&Change>) -> Vec<String> {
+        self.settings
+            .webhooks
+            .iter()
+            .filter(|w| w.wants(kind, change))
+            .map(|w| w.url.clone())
+            .collect()
+    }
+
+    /// Hands committed events to live subscribers (none listening is fine).
+    pub fn publish(&self, events: Vec<StoredEvent>) {
+        for e in events {
+            let _ = self.events.send(e);
+        }
+    }
+
+    /// Records a standalone event (queued, started, failed) and publishes it.
+    pub async fn emit(self: &Arc<Self>, kind: &'static str, scan: Option<String>) {
+        let webhooks = self.webhooks_for(kind, None);
+        match self
+            .db(move |s| s.record_event(kind, scan.as_deref(), &webhooks))
+            .await
+        {
+            Ok(event) => self.publish(vec![event]),
+            Err(e) => tracing::error!(error = %e, kind, "could not record an event"),
+        }
+    }
+}

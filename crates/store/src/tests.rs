@@ -1,0 +1,194 @@
+//! Store round trips: the queue, one committed scan, history and changes.
+
+use super::layouts::NewVersion;
+use super::*;
+use scan2twin_geom::layout::{Change, ChangeKind, Layout, Placement, Pose, Status};
+
+fn layout(facilities: &[(&str, f64)]) -> Layout {
+    Layout {
+        placements: facilities
+            .iter()
+            .map(|(id, x)| {
+                let pose = Pose::from_rows(&[
+                    [1.0, 0.0, 0.0, *x],
+                    [0.0, 1.0, 0.0, 0.0],
+                    [0.0, 0.0, 1.0, 0.0],
+                    [0.0, 0.0, 0.0, 1.0],
+                ]);
+                Placement::new(
+                    id.to_string(),
+                    "conveyor".into(),
+                    Status::Placed,
+                    &pose,
+                    [2.0, 1.0, 1.0],
+                )
+            })
+            .collect(),
+        ..Default::default()
+    }
+}
+
+fn no_webhooks(_: &str, _: Option<&Change>) -> Vec<String> {
+    vec!["hook".into()]
+}
+
+#[test]
+fn the_queue_hands_out_scans_in_arrival_order_once() {
+    let mut s = Store::open_in_memory().unwrap();
+    let a = s
+        .insert_scan("a.ply", "inbox", 10, |id| format!("scans/{id}/a.ply"))
+        .unwrap();
+    let b = s
+        .insert_scan("b.ply", "inbox", 10, |id| format!("scans/{id}/b.ply"))
+        .unwrap();
+    assert_eq!((a.id.as_str(), b.id.as_str()), ("S-000001", "S-000002"));
+    assert_eq!(
+        s.claim_next().unwrap(),
+        None,
+        "receiving scans are not queued yet"
+    );
+    s.mark_queued(&b.id).unwrap();
+    s.mark_queued(&a.id).unwrap();
+    assert_eq!(s.claim_next().unwrap().unwrap().id, "S-000001");
+    assert_eq!(s.requeue_interrupted().unwrap(), 1);
+    let again = s.claim_next().unwrap().unwrap();
+    assert_eq!((again.id.as_str(), again.attempts), ("S-000001", 2));
+    assert_eq!(s.claim_next().unwrap().unwrap().id, "S-000002");
+    assert_eq!(s.claim_next().unwrap(), None);
+}
+
+#[test]
+fn a_committed_scan_is_a_version_with_history_changes_and_events() {
+    let mut s = Store::open_in_memory().unwrap();
+    let scan = s
+        .insert_scan("a.ply", "inbox", 10, |id| id.to_string())
+        .unwrap();
+    s.mark_queued(&scan.id).unwrap();
+    s.claim_next().unwrap();
+    let first = layout(&[("F-0001", 1.0), ("F-0002", 5.0)]);
+    let (v1, events) = s
+        .commit_scan(
+            &scan.id,
+            &serde_json::json!({}),
+            NewVersion {
+                layout: &first,
+                changes: &[],
+                kind: "scan",
+                note: None,
+            },
+            &no_webhooks,
+        )
+        .unwrap();
+    assert_eq!((v1, events.len()), (1, 1));
+    let second = layout(&[("F-0001", 2.0)]);
+    let changes = vec![
+        Change {
+            kind: ChangeKind::Moved,
+            facility: "F-0001".into(),
+            model: "conveyor".into(),
+            model_before: None,
+            translation_m: Some(1.0),
+            rotation_deg: Some(0.0),
+            before: None,
+            after: None,
+        },
+        Change {
+            kind: ChangeKind::Removed,
+            facility: "F-0002".into(),
+            model: "conveyor".into(),
+            model_before: None,
+            translation_m: None,
+            rotation_deg: None,
+            before: None,
+            after: None,
+        },
+    ];
+    let scan2 = s
+        .insert_scan("b.ply", "inbox", 10, |id| id.to_string())
+        .unwrap();
+    let (v2, events) = s
+        .commit_scan(
+            &scan2.id,
+            &serde_json::json!({}),
+            NewVersion {
+                layout: &second,
+                changes: &changes,
+                kind: "scan",
+                note: None,
+            },
+            &no_webhooks,
+        )
+        .unwrap();
+    assert_eq!((v2, events.len()), (2, 3));
+    assert_eq!(s.current_layout().unwrap().unwrap().1, second);
+    assert_eq!(s.layout_of_scan(&scan.id).unwrap().unwrap().1, first);
+    let history = s.facility_history("F-0001").unwrap().unwrap();
+    assert_eq!(history.len(), 2);
+    assert_eq!(s.facility_history("F-9999").unwrap(), None);
+    let removed = s
+        .facilities()
+        .unwrap()
+        .into_iter()
+        .find(|f| f.id == "F-0002")
+        .unwrap();
+    assert_eq!(removed.removed_version, Some(2));
+    assert_eq!(
+        s.changes_since("1970-01-01T00:00:00.000Z").unwrap().len(),
+        2
+    );
+    assert_eq!(s.counts().unwrap(), (2, 2, 2));
+    assert_eq!(s.due_deliveries(100).unwrap().len(), 4);
+    let body: serde_json::Value = serde_json::from_str(&events[1].body).unwrap();
+    assert_eq!(body["type"], "change");
+    assert_eq!(body["change"]["kind"], "moved");
+    assert_eq!(body["scan"], "S-000002");
+}
+
+#[test]
+fn times_in_any_offset_normalise_to_utc_milliseconds() {
+    assert_eq!(
+        normalise_time("2026-12-16T15:00:00+02:00").as_deref(),
+        Some("2026-12-16T13:00:00.000Z")
+    );
+    assert_eq!(normalise_time("yesterday"), None);
+    assert_eq!(now_rfc3339().len(), 24);
+}
+
+#[test]
+fn two_openers_of_a_new_store_both_get_it() {
+    for round in 0..20 {
+        let dir = tempfile::tempdir().unwrap();
+        let db = dir.path().join("twin.sqlite");
+        let openers: Vec<_> = (0..3)
+            .map(|_| {
+                let db = db.clone();
+                std::thread::spawn(move || Store::open(&db).map(|_| ()).map_err(|e| e.to_string()))
+            })
+            .collect();
+        for o in openers {
+            let opened = o.join().unwrap();
+            assert!(opened.is_ok(), "round {round}: {opened:?}");
+        }
+    }
+}
+
+#[test]
+fn a_damaged_scan_row_is_an_error_naming_the_row_and_value() {
+    let mut s = Store::open_in_memory().unwrap();
+    let a = s
+        .insert_scan("a.ply", "inbox", 10, |id| format!("scans/{id}/a.ply"))
+        .unwrap();
+    s.conn
+        .execute("UPDATE scans SET status = 'weird' WHERE id = ?1", [&a.id])
+        .unwrap();
+    let err = s.scan(&a.id).unwrap_err().to_string();
+    assert!(err.contains(&a.id) && err.contains("weird"), "{err}");
+    s.conn
+        .execute(
+            "UPDATE scans SET status = 'done', timings = 'not json' WHERE id = ?1",
+            [&a.id],
+        )
+        .unwrap();
+    let err = s.scan(&a.id).unwrap_err().to_string();
+    assert!(err.contains("timings") && err.contains("not json"), "{err}");
+}
