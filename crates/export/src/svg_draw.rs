@@ -15,6 +15,7 @@ pub(crate) fn status_style(s: Status) -> (&'static str, &'static str, &'static s
         Status::Uncertain => ("#FDE3A0", "#A87400", ""),
         Status::Dummy => ("#E3E3E3", "#666666", ""),
         Status::NotObserved => ("#F4F6FA", "#7A8CA5", "6 4"),
+        Status::Pending => ("#E6F6F8", "#138A96", "3 3"),
     }
 }
 
@@ -26,6 +27,7 @@ pub(crate) fn change_colour(k: ChangeKind) -> &'static str {
         ChangeKind::Removed => "#D62728",
         ChangeKind::Replaced => "#8E44AD",
         ChangeKind::Manual => "#1F77B4",
+        ChangeKind::Appeared => "#17BECF",
     }
 }
 

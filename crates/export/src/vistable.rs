@@ -223,5 +223,6 @@ pub(crate) fn status_name(s: scan2twin_geom::layout::Status) -> &'static str {
         Status::Uncertain => "uncertain",
         Status::Dummy => "dummy",
         Status::NotObserved => "not_observed",
+        Status::Pending => "pending",
     }
 }

@@ -32,7 +32,7 @@ use serde::Serialize;
 
 use bank::load_bank;
 use carry::{keep_manual, renumber_new};
-use scan2twin_engine::align::{align_to_site, AlignParams, SiteAlignment};
+use scan2twin_engine::align::{align_to_site, site_map_of, AlignParams, SiteAlignment};
 use scan2twin_engine::register::bank::ModelBank;
 use scan2twin_engine::register::pipeline::{RegionInput, RegisterParams};
 use scan2twin_engine::segment::{Region, SegmentParams};
@@ -251,7 +251,8 @@ impl Twin {
     ) -> Result<ScanReport, Error> {
         let started = Instant::now();
         let mut timings = StageTimings::default();
-        let previous = previous.filter(|l| !l.placements.is_empty());
+        // A layout with nothing in it but its site map still anchors the next scan.
+        let previous = previous.filter(|l| !l.placements.is_empty() || l.site_map.is_some());
         let mut report = match previous {
             None => {
                 let mut report = self.register_first(&cloud, scan, scan_ref, &mut timings);
@@ -298,6 +299,8 @@ impl Twin {
             }
         };
         self.describe_shapes(&mut report.layout);
+        let older_map = previous.and_then(|p| p.site_map.as_ref());
+        report.layout.site_map = site_map_of(&cloud, older_map, &self.params.align.map);
         let points = Arc::make_mut(&mut report.points);
         points.cloud = cloud;
         if let Some(previous) = previous {

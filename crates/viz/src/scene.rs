@@ -52,6 +52,7 @@ pub fn status_colour(status: Status) -> Rgba {
         Status::Uncertain => [245, 165, 35, 255],
         Status::Dummy => [170, 110, 225, 255],
         Status::NotObserved => [140, 140, 150, 140],
+        Status::Pending => [40, 170, 190, 200],
     }
 }
 
@@ -61,6 +62,7 @@ pub fn status_name(status: Status) -> &'static str {
         Status::Uncertain => "uncertain",
         Status::Dummy => "dummy",
         Status::NotObserved => "not_observed",
+        Status::Pending => "pending",
     }
 }
 

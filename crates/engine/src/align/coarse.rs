@@ -93,32 +93,6 @@ pub struct Peak {
     pub overlap: f64,
 }
 
-/// The floor height of points whose heights are `z`: the lowest 5 cm band
-/// holding at least 30 % as many points as the fullest band (floors are the
-/// largest level surface a scanner sees; tables and tops lie above it), refined
-/// to the mean height within that band. `None` without points.
-pub fn floor_height(z: &[f64]) -> Option<f64> {
-    const BIN_M: f64 = 0.05;
-    let lo = z.iter().copied().fold(f64::INFINITY, f64::min);
-    let hi = z.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-    if !lo.is_finite() || !hi.is_finite() {
-        return None;
-    }
-    let bins = (((hi - lo) / BIN_M) as usize + 1).min(100_000);
-    let mut count = vec![0usize; bins];
-    for v in z {
-        count[(((v - lo) / BIN_M) as usize).min(bins - 1)] += 1;
-    }
-    let max = *count.iter().max()?;
-    let bin = count.iter().position(|&c| c as f64 >= 0.3 * max as f64)?;
-    let (a, b) = (
-        lo + (bin as f64 - 0.5) * BIN_M,
-        lo + (bin as f64 + 1.5) * BIN_M,
-    );
-    let near: Vec<f64> = z.iter().copied().filter(|v| *v >= a && *v <= b).collect();
-    Some(near.iter().sum::<f64>() / near.len().max(1) as f64)
-}
-
 /// A dense occupancy bitmap of a plan, grown by one cell, for fast look-ups.
 pub struct Bitmap {
     lo: [f64; 2],
@@ -285,15 +259,5 @@ mod tests {
         // The scan's origin lands on the site's `shift`.
         let o = best.shift_m;
         assert!((o[0] - shift[0]).hypot(o[1] - shift[1]) < 0.6, "{best:?}");
-    }
-
-    #[test]
-    fn the_floor_is_the_lowest_full_band() {
-        let mut z = vec![0.0; 1000];
-        z.extend(vec![0.9; 400]); // a table top
-        z.extend(vec![-0.8; 50]); // strays below the floor
-        z.extend(vec![7.0; 800]); // the ceiling
-        let f = floor_height(&z).unwrap();
-        assert!(f.abs() < 0.01, "{f}");
     }
 }

@@ -43,12 +43,24 @@ pub(super) fn aligned(
     params: &AlignParams,
 ) -> (Pose, AlignStatus, Hypothesis, Vec<SiteAlignment>) {
     let best = polished[decision.best_index];
-    let fit = refine(prepared, surface, &frames.start_of(&best), params);
+    let fit = refine(
+        prepared,
+        surface,
+        &frames.start_of(&best),
+        frames.free_tilt,
+        params,
+    );
     let pose = frames.to_world(&fit.local);
     let alternatives = alternatives_of(&best, polished, fine_plan, params)
         .into_iter()
         .map(|p| {
-            let f = refine(prepared, surface, &frames.start_of(p), params);
+            let f = refine(
+                prepared,
+                surface,
+                &frames.start_of(p),
+                frames.free_tilt,
+                params,
+            );
             SiteAlignment {
                 site_from_scan: frames.to_world(&f.local),
                 alignment: Alignment {
@@ -87,11 +99,13 @@ pub(super) struct Hypothesis {
 }
 
 /// Robust 4-DOF GICP from `start`, the correspondence distance shrinking
-/// through [`AlignParams::distances_m`].
+/// through [`AlignParams::distances_m`]; with `free_tilt`, the last two
+/// distances run again with all six degrees of freedom.
 fn refine(
     source: &PreparedCloud,
     target: &PreparedCloud,
     start: &Isometry3<f64>,
+    free_tilt: bool,
     params: &AlignParams,
 ) -> Hypothesis {
     let icp = IcpParams {
@@ -111,6 +125,22 @@ fn refine(
             &pose,
             &IcpParams {
                 max_distance_m: d,
+                ..icp
+            },
+        );
+        if !r.degenerate || r.iterations > 0 {
+            pose = r.target_from_source;
+        }
+    }
+    let last = &params.distances_m[params.distances_m.len().saturating_sub(2)..];
+    for &d in last.iter().filter(|_| free_tilt) {
+        let r = icp::align(
+            source,
+            target,
+            &pose,
+            &IcpParams {
+                max_distance_m: d,
+                dof: Dof::Six,
                 ..icp
             },
         );

@@ -17,6 +17,10 @@ pub(super) struct Frames {
     pub(super) o_s: Vector3<f64>,
     pub(super) o_t: Vector3<f64>,
     pub(super) dz_m: f64,
+    /// The fine step's last stages free the tilt too (6-DOF): against a site
+    /// map, whose walls keep their lean, a scan levelled on its floor is still
+    /// turned by what the floor alone cannot say.
+    pub(super) free_tilt: bool,
 }
 
 impl Frames {

@@ -1,7 +1,7 @@
 //! What site alignment compares: the scan's loose points above its floor, the
 //! last layout's model surfaces at their poses, and both as floor plans.
 
-use super::{coarse, AlignParams};
+use super::{coarse, levels, AlignParams};
 use crate::fit::bank::{Levels, ModelBank};
 use crate::fit::prepared::{PrepareParams, PreparedCloud};
 use scan2twin_geom::cloud::PointCloud;
@@ -34,24 +34,34 @@ pub(super) struct ScanBand {
 }
 
 impl ScanBand {
-    pub fn of_cloud(cloud: &PointCloud, params: &AlignParams) -> Option<ScanBand> {
-        let stride = cloud.len().div_ceil(500_000).max(1);
-        let z: Vec<f64> = cloud
-            .points
-            .iter()
-            .step_by(stride)
-            .map(|p| p[2] as f64)
-            .collect();
-        let floor_z = coarse::floor_height(&z)?;
-        let points = coarse::loose_band(
-            &cloud.points,
-            floor_z,
-            params.band_m,
-            params.structure_m,
-            params.cell_m,
-        );
+    /// The band points of `cloud`: only those off the structure (`loose`, to
+    /// compare with facilities' surfaces), or all of them (to compare with a
+    /// site map, walls included).
+    pub fn of_cloud(cloud: &PointCloud, params: &AlignParams, loose: bool) -> Option<ScanBand> {
+        let floor_z = levels::floor_height(&sample_of(cloud))?;
+        let points = if loose {
+            coarse::loose_band(
+                &cloud.points,
+                floor_z,
+                params.band_m,
+                params.structure_m,
+                params.cell_m,
+            )
+        } else {
+            let within = |p: &&[f32; 3]| {
+                let h = p[2] as f64 - floor_z;
+                h >= params.band_m[0] && h <= params.band_m[1]
+            };
+            cloud.points.iter().filter(within).copied().collect()
+        };
         (points.len() >= 100).then_some(ScanBand { floor_z, points })
     }
+}
+
+/// At most ~500 000 of `cloud`'s points, evenly strided (enough for levels).
+pub(super) fn sample_of(cloud: &PointCloud) -> Vec<[f32; 3]> {
+    let stride = cloud.len().div_ceil(500_000).max(1);
+    cloud.points.iter().step_by(stride).copied().collect()
 }
 
 /// The facilities' model surfaces at their poses (local to `origin`).

@@ -8,8 +8,8 @@
 //! which stayed — give yaw and shift. Scanners and AGV lidars are levelled, so
 //! the motion sought is upright (x, y, z, yaw).
 //!
-//! 1. Floor heights: the scan's from its points, the site's from the
-//!    facilities' bases ([`coarse::floor_height`]).
+//! 1. Floor heights: the scan's from the lowest level that covers the plan
+//!    ([`levels`]), the site's from the facilities' bases (or the site map's floor).
 //! 2. Coarse: the floor plans of both (cells with points in a band above the
 //!    floor) are correlated over every yaw by FFT ([`correlate::search`]): the few
 //!    best yaw/shift peaks, wherever the scan lies.
@@ -24,6 +24,11 @@
 //!    machine's few centimetres, so moved machines, walls and clutter fall out.
 //! 5. After tracking, an aligned scan is settled on the facilities that stayed
 //!    ([`settle`]): their common pose change is the alignment's residual.
+//!
+//! When no facility of the last layout has a library model (a first scan of
+//! dummies, an empty hall), steps 2–4 run on the layout's site map instead
+//! ([`map`]): the building and everything in it as the last scan saw it, walls
+//! and columns included on both sides.
 
 mod coarse;
 mod correlate;
@@ -31,6 +36,8 @@ mod fft;
 mod fine;
 mod hypotheses;
 mod inputs;
+mod levels;
+mod map;
 mod params;
 mod settle;
 
@@ -38,6 +45,7 @@ use fine::{aligned, kept_identity};
 use hypotheses::{decide, hypotheses, Frames};
 use inputs::{Plans, ScanBand, SiteSurface};
 
+pub use map::{site_map_of, MapParams};
 pub use params::AlignParams;
 pub use settle::{settle, SettleParams, Settled};
 
@@ -82,7 +90,9 @@ impl SiteAlignment {
 }
 
 /// Aligns `cloud` to the site frame of `site` (module doc). A layout without a
-/// single facility the bank knows cannot anchor anything: the identity.
+/// single facility the bank knows and without a site map cannot anchor
+/// anything: the identity. A scan whose floor is tilted against the site's is
+/// levelled first, and the levelling is part of the pose found.
 pub fn align_to_site(
     cloud: &PointCloud,
     site: &Layout,
@@ -92,11 +102,78 @@ pub fn align_to_site(
     let started = Instant::now();
     let span = tracing::info_span!("align", facilities = site.placements.len());
     let _enter = span.enter();
-    let Some(target) = SiteSurface::of_layout(site, bank, params) else {
-        tracing::warn!("no facility of the last layout has a library model: the scan is taken as in the site frame");
-        return SiteAlignment::identity();
+    let (target, loose) = match SiteSurface::of_layout(site, bank, params) {
+        Some(target) => (target, true),
+        None => match site
+            .site_map
+            .as_ref()
+            .and_then(|m| SiteSurface::of_map(m, params))
+        {
+            Some(target) => {
+                tracing::info!("no facility of the last layout has a library model: aligning on its site map (walls, columns, dummies)");
+                (target, false)
+            }
+            None => {
+                tracing::warn!("no facility of the last layout has a library model and it has no site map: the scan is taken as in the site frame");
+                return SiteAlignment::identity();
+            }
+        },
     };
-    let Some(source) = ScanBand::of_cloud(cloud, params) else {
+    // Levelled on both sides: the scan's floor turned up (L2), and a site
+    // map made of a tilted site holds it levelled (L1); the pose is L1⁻¹·A·L2.
+    // Facilities' surfaces stand in the site frame as it is, so a site with a
+    // tilted floor and library facilities is aligned as before.
+    let site_level = if loose {
+        None
+    } else {
+        site.site_map.as_ref().and_then(map::site_levelling)
+    };
+    let tilted_site = site
+        .site_map
+        .as_ref()
+        .is_some_and(|m| m.floor_normal.is_some());
+    let scan_level = if loose && tilted_site {
+        None
+    } else {
+        levels::scan_levelling(cloud, [0.0, 0.0, 1.0], params.map.level_min_deg)
+    };
+    if site_level.is_none() && scan_level.is_none() {
+        let out = align_upright(cloud, &target, loose, params, started);
+        log(&out);
+        return out;
+    }
+    let l2 = scan_level.unwrap_or_else(Pose::identity);
+    let l1_inv = site_level.map_or_else(Pose::identity, |l| l.inverse());
+    let mut levelled = cloud.clone();
+    into_site(&mut levelled, &l2);
+    let mut out = align_upright(&levelled, &target, loose, params, started);
+    let unlevel = |a: &mut SiteAlignment| {
+        a.site_from_scan = l1_inv.compose(&a.site_from_scan).compose(&l2);
+    };
+    unlevel(&mut out);
+    out.alternatives.iter_mut().for_each(unlevel);
+    if out.alignment.status != AlignStatus::Ambiguous {
+        out.alignment.status = if is_small(&out.site_from_scan, params) {
+            out.site_from_scan = Pose::identity();
+            AlignStatus::Identity
+        } else {
+            AlignStatus::Aligned
+        };
+    }
+    log(&out);
+    out
+}
+
+/// Steps 2–4 of the module doc on a levelled scan, against `target`'s
+/// surface: facilities' (`loose` band points) or a site map's (all of them).
+fn align_upright(
+    cloud: &PointCloud,
+    target: &SiteSurface,
+    loose: bool,
+    params: &AlignParams,
+    started: Instant,
+) -> SiteAlignment {
+    let Some(source) = ScanBand::of_cloud(cloud, params, loose) else {
         tracing::warn!(
             "the scan shows no floor with loose points above it: taken as in the site frame"
         );
@@ -108,9 +185,10 @@ pub fn align_to_site(
         o_s: Vector3::from(cloud.origin),
         o_t: Vector3::from(target.origin),
         dz_m: target.floor_z - source.floor_z,
+        free_tilt: !loose,
     };
     let plans = Plans::of(&source.points, params);
-    let (identity_score, polished) = hypotheses(&plans, &target, &frames, params);
+    let (identity_score, polished) = hypotheses(&plans, target, &frames, params);
     tracing::debug!(secs = started.elapsed().as_secs_f64(), identity_score, candidates = ?polished, "coarse search done");
     let decision = decide(&polished, identity_score, &plans.fine, params);
     let prepared = PreparedCloud::new(
@@ -147,7 +225,6 @@ pub fn align_to_site(
         alternatives,
         secs: started.elapsed().as_secs_f64(),
     };
-    log(&out);
     out
 }
 

@@ -1,6 +1,7 @@
 //! [`AlignParams`]: the settings of site alignment (`[align]` in the config),
 //! with defaults for factory halls.
 
+use super::map::MapParams;
 use super::settle::SettleParams;
 
 /// Settings of site alignment, with defaults for factory halls.
@@ -52,6 +53,9 @@ pub struct AlignParams {
     /// Tracking confirms an alignment when step 1 re-registers at least this
     /// share of the last layout's facilities (and at least two). Default 0.25.
     pub confirm_share: f64,
+    /// The site map each layout keeps of its scan (`[align.map]`), aligned on
+    /// when no facility of the last layout has a library model.
+    pub map: MapParams,
 }
 
 impl Default for AlignParams {
@@ -77,6 +81,7 @@ impl Default for AlignParams {
             alternatives: 6,
             alternative_share: 0.3,
             confirm_share: 0.25,
+            map: MapParams::default(),
         }
     }
 }

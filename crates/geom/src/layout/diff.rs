@@ -69,12 +69,17 @@ impl DiffParams {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum ChangeKind {
+    /// An unknown object seen again where a previous scan first saw it
+    /// (it was `pending`): now a facility.
     Added,
     Removed,
     Moved,
     Replaced,
     /// A person's edit through the API (confirmed, other model, corrected pose, named).
     Manual,
+    /// An unknown object seen for the first time: a `pending` placement, not yet
+    /// a facility (a cart or a pallet stack may be gone by the next scan).
+    Appeared,
 }
 
 /// One facility's change.

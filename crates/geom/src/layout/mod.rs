@@ -8,12 +8,14 @@
 pub mod diff;
 pub mod facility;
 pub mod pose;
+pub mod site_map;
 
 use serde::{Deserialize, Serialize};
 
 pub use diff::{diff, Change, ChangeKind, Diff, DiffParams};
 pub use facility::FacilityId;
 pub use pose::Pose;
+pub use site_map::SiteMap;
 
 /// The model name of a dummy placement (a box of the region's size).
 pub const DUMMY_MODEL: &str = "dummy";
@@ -30,6 +32,9 @@ pub enum Status {
     Dummy,
     /// A known facility the scan did not see enough of; it keeps its last pose.
     NotObserved,
+    /// An unknown object seen once: kept on the plan, reported `appeared`, and a
+    /// facility (`added`) only when the next scan that sees its place sees it again.
+    Pending,
 }
 
 /// The scan a layout was made from.
@@ -206,6 +211,10 @@ pub struct Layout {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub alignment: Option<Alignment>,
     pub placements: Vec<Placement>,
+    /// What the scan saw of the building and everything in it, for aligning
+    /// the next scan where no facility has a library model (`site_map`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub site_map: Option<SiteMap>,
 }
 
 impl Default for Layout {
@@ -216,6 +225,7 @@ impl Default for Layout {
             site_from_scan: None,
             alignment: None,
             placements: Vec::new(),
+            site_map: None,
         }
     }
 }

@@ -20,6 +20,7 @@ fn change_text(c: &Change) -> String {
         ChangeKind::Moved => "moved",
         ChangeKind::Replaced => "replaced",
         ChangeKind::Manual => "manual edit",
+        ChangeKind::Appeared => "appeared",
     };
     let mut text = format!("{kind} {} {}", c.facility, c.model);
     if let Some(before) = &c.model_before {
@@ -53,7 +54,7 @@ pub(super) fn log_changes(
                 let local = local_box(meshes, &c.model, extent_before(&c.facility));
                 ghosts.push((ctx.frame.obb(b, &local), change_text(c)));
             }
-            (ChangeKind::Added | ChangeKind::Replaced, _, Some(a)) => {
+            (ChangeKind::Added | ChangeKind::Appeared | ChangeKind::Replaced, _, Some(a)) => {
                 let local = local_box(meshes, &c.model, [1.0; 3]);
                 highlights.push((ctx.frame.obb(a, &local), change_text(c)));
             }
