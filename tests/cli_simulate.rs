@@ -137,3 +137,86 @@ fn simulate_into_a_missing_folder_or_format_fails_before_any_work() {
     assert!(stderr(&o).contains(".ply or .e57"), "{}", stderr(&o));
     assert!(files_in(&root.join("out")).is_empty());
 }
+
+#[test]
+fn variants_transients_and_their_misuse_reach_the_files_or_a_usage_error() {
+    let dir = tempfile::tempdir().expect("dir");
+    let root = dir.path();
+    setup(root);
+    let text = std::fs::read_to_string(root.join("scenes/scene.json")).expect("scene");
+    let mut scene: serde_json::Value = serde_json::from_str(&text).expect("json");
+    scene["placements"][0]["scan_variant"] = serde_json::json!({"stretch": [1.08, 1.0, 1.0]});
+    std::fs::write(root.join("scenes/variant.json"), scene.to_string()).expect("write");
+    let o = bin(root)
+        .args(["simulate", "scenes/variant.json", "--out", "out/v.ply"])
+        .output()
+        .expect("simulate");
+    assert!(o.status.success(), "{}", stderr(&o));
+    let read = |name: &str| -> serde_json::Value {
+        serde_json::from_str(&std::fs::read_to_string(root.join("out").join(name)).expect(name))
+            .expect("json")
+    };
+    let gt = read("v.gt.json");
+    assert_eq!(gt["placements"][0]["scan_variant"]["stretch"][0], 1.08);
+    assert!(gt["placements"][1].get("scan_variant").is_none());
+    assert_eq!(
+        read("v.scene.json")["placements"][0]["scan_variant"]["stretch"][0],
+        1.08
+    );
+
+    let o = bin(root)
+        .args([
+            "simulate",
+            "out/v.scene.json",
+            "--rescan",
+            "--people",
+            "2",
+            "--carts",
+            "1",
+        ])
+        .args(["--out", "out/r.ply"])
+        .output()
+        .expect("rescan");
+    assert!(o.status.success(), "{}", stderr(&o));
+    let changes = read("r.changes.json");
+    let kinds: Vec<&str> = changes["transients"]
+        .as_array()
+        .expect("transients")
+        .iter()
+        .map(|t| t["kind"].as_str().expect("kind"))
+        .collect();
+    assert_eq!(kinds, ["person", "person", "cart"]);
+    assert!(read("r.scene.json").get("transients").is_none());
+
+    for bad in [
+        vec![
+            "simulate",
+            "scenes/scene.json",
+            "--people",
+            "2",
+            "--out",
+            "out/x.ply",
+        ],
+        vec![
+            "simulate",
+            "scenes/scene.json",
+            "--variants",
+            "0.5",
+            "--out",
+            "out/x.ply",
+        ],
+        vec![
+            "simulate",
+            "scenes/scene.json",
+            "--rescan",
+            "--half",
+            "left",
+            "--out",
+            "out/x.ply",
+        ],
+    ] {
+        let o = bin(root).args(&bad).output().expect("simulate");
+        assert_eq!(o.status.code(), Some(2), "{bad:?}: {}", stderr(&o));
+        assert!(!root.join("out/x.ply").exists());
+    }
+}

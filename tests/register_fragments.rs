@@ -45,6 +45,7 @@ fn a_machine_cut_in_two_is_placed_once_whole() {
             model: "ClutteringD_01".into(),
             mesh: Arc::new(mesh),
             world_from_model: from_matrix(&truth.to_homogeneous()),
+            variant: None,
         }],
         stations: vec![[2.0, 2.0, 1.6], [10.0, 8.0, 1.6]],
         scanner: ScannerParams {
@@ -52,6 +53,7 @@ fn a_machine_cut_in_two_is_placed_once_whole() {
             ..Default::default()
         },
         seed: 5,
+        transients: Vec::new(),
     };
     let cloud = simulate(&scene).unwrap().cloud;
     let mut seg = segment(&cloud, &SegmentParams::default());

@@ -119,6 +119,7 @@ fn far_pallet_jacks_seen_from_one_side_are_placed_at_their_poses() {
                 model: "PalletJackB_01".into(),
                 mesh: Arc::new(mesh.clone()),
                 world_from_model: from_matrix(&truth.to_homogeneous()),
+                variant: None,
             }],
             stations: if k % 2 == 0 {
                 vec![[1.5, 1.5, 1.6]]
@@ -130,6 +131,7 @@ fn far_pallet_jacks_seen_from_one_side_are_placed_at_their_poses() {
                 ..Default::default()
             },
             seed: 7 + k as u64,
+            transients: Vec::new(),
         };
         let mut cloud = simulate(&scene).unwrap().cloud;
         // A merged export: no station origins.

@@ -96,12 +96,14 @@ fn a_tall_machine_is_found_by_its_upper_part_when_a_low_neighbour_widens_the_vie
                 model: "ShelfE_01".into(),
                 mesh: Arc::new(mesh),
                 world_from_model: from_matrix(&truth.to_homogeneous()),
+                variant: None,
             },
             PlacedModel {
                 facility: "F-0002".into(),
                 model: "table".into(),
                 mesh: Arc::new(table),
                 world_from_model: from_matrix(&table_pose.to_homogeneous()),
+                variant: None,
             },
         ],
         stations: vec![[2.0, 1.5, 1.6], [10.0, 1.0, 1.6], [9.0, 8.0, 1.6]],
@@ -110,6 +112,7 @@ fn a_tall_machine_is_found_by_its_upper_part_when_a_low_neighbour_widens_the_vie
             ..Default::default()
         },
         seed: 3,
+        transients: Vec::new(),
     };
     let cloud = simulate(&scene).unwrap().cloud;
     // A region drawn around the shelf and the table together.

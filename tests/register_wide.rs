@@ -38,6 +38,7 @@ fn the_model_ranked_after_the_best_k_is_tried_when_they_all_fail() {
             model: "ShelfE_01".into(),
             mesh: Arc::new(mesh),
             world_from_model: from_matrix(&truth.to_homogeneous()),
+            variant: None,
         }],
         stations: vec![[2.0, 1.5, 1.6], [10.0, 1.0, 1.6]],
         scanner: ScannerParams {
@@ -45,6 +46,7 @@ fn the_model_ranked_after_the_best_k_is_tried_when_they_all_fail() {
             ..Default::default()
         },
         seed: 3,
+        transients: Vec::new(),
     };
     let cloud = simulate(&scene).unwrap().cloud;
     let (a, b) = scene.objects[0].world_bounds();

@@ -25,6 +25,7 @@ fn hall_scene(size_m: [f64; 3], station: [f64; 3], scanner: ScannerParams) -> Sc
         stations: vec![station],
         scanner,
         seed: 7,
+        transients: Vec::new(),
     }
 }
 
@@ -192,6 +193,7 @@ fn a_cube_in_front_of_a_wall_shadows_it_and_hides_its_far_face() {
         model: "cube".into(),
         mesh: Arc::new(box_mesh([-0.5, -0.5, 0.0], [0.5, 0.5, 2.0])),
         world_from_model: pose::upright([5.5, 5.0, 0.0], 0.0),
+        variant: None,
     });
     let scan = sim::simulate(&scene).unwrap();
 
@@ -382,6 +384,7 @@ fn truth_reports_the_model_extent_whatever_its_heading() {
         model: "b".into(),
         mesh,
         world_from_model: pose::upright([4.0, 3.0, 0.0], 0.7),
+        variant: None,
     };
     let t = sim::truth::TruePlacement::of(&o, None);
     for (got, want) in t.extent_m.iter().zip([2.5, 1.0, 1.5]) {

@@ -2,6 +2,9 @@
 //! they all build (every machine-like STL of ../shared/data/models).
 #![allow(dead_code)]
 
+pub mod rescan_judge;
+pub mod scan_files;
+
 use std::path::PathBuf;
 use std::time::Instant;
 

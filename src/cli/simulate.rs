@@ -50,6 +50,70 @@ pub struct Args {
     /// With --rescan: stations along an AGV's path at varying heights.
     #[arg(long)]
     pub agv: bool,
+    /// With --random: this share of the machines (0–1) is scanned as a variant
+    /// of its model — stretched 5–10 % along one or two axes, or 15–30 % of its
+    /// length cut off at one end — while the truth and the library keep the
+    /// model (approximate CAD; the scene file's `scan_variant`).
+    #[arg(long, value_name = "SHARE")]
+    pub variants: Option<f64>,
+    /// With --rescan: people standing or walking in the aisles (transients:
+    /// scanned, no changes; listed in …changes.json `transients`).
+    #[arg(long, value_name = "N")]
+    pub people: Option<usize>,
+    /// With --rescan: carts and pallet stacks in the aisles (transients).
+    #[arg(long, value_name = "N")]
+    pub carts: Option<usize>,
+    /// With --rescan: tripod stations and changes in one half of the hall only
+    /// (x-low, x-high, y-low, y-high); the other half's facilities are listed
+    /// as `unseen` in …changes.json.
+    #[arg(long, value_name = "HALF")]
+    pub half: Option<String>,
+    /// SLAM drift of the stations' poses, growing along their path (in
+    /// station order): the position error at the last station, metres.
+    #[arg(long, value_name = "M")]
+    pub drift_m: Option<f64>,
+    /// SLAM drift: the heading error at the last station, degrees.
+    #[arg(long, value_name = "DEG")]
+    pub drift_deg: Option<f64>,
+}
+
+/// `--half`'s value as a half of the hall.
+fn parse_half(text: &str) -> Result<sim::coverage::Half> {
+    let (axis, low) = match text {
+        "x-low" => (0, true),
+        "x-high" => (0, false),
+        "y-low" => (1, true),
+        "y-high" => (1, false),
+        _ => {
+            return Err(UsageError(format!(
+                "--half {text}: expected x-low, x-high, y-low or y-high"
+            ))
+            .into())
+        }
+    };
+    Ok(sim::coverage::Half { axis, low })
+}
+
+/// Options that only make sense with another one, refused with a message.
+fn check_combinations(args: &Args) -> Result<()> {
+    let rescan_only = [
+        ("--people", args.people.is_some()),
+        ("--carts", args.carts.is_some()),
+        ("--half", args.half.is_some()),
+    ];
+    if let Some((name, _)) = rescan_only.iter().find(|(_, given)| *given && !args.rescan) {
+        return Err(UsageError(format!("{name} needs --rescan")).into());
+    }
+    if args.variants.is_some() && args.random.is_none() {
+        return Err(UsageError(
+            "--variants needs --random (a scene file names each placement's scan_variant)".into(),
+        )
+        .into());
+    }
+    if let Some(v) = args.variants.filter(|v| !(0.0..=1.0).contains(v)) {
+        return Err(UsageError(format!("--variants {v}: a share in [0, 1]")).into());
+    }
+    Ok(())
 }
 
 /// The mesh of a library model, for the simulator.
@@ -162,6 +226,7 @@ pub fn run(args: &Args, settings: &Settings) -> Result<()> {
         ))
         .into());
     }
+    check_combinations(args)?;
     let started = Instant::now();
     let (mut scene, lib_path) = match (&args.scene, args.random) {
         (Some(_), Some(_)) => {
@@ -181,6 +246,12 @@ pub fn run(args: &Args, settings: &Settings) -> Result<()> {
     } else {
         None
     };
+    if let Some(m) = args.drift_m {
+        scene.scanner.drift.end_m = m;
+    }
+    if let Some(deg) = args.drift_deg {
+        scene.scanner.drift.end_yaw_deg = deg;
+    }
     let drawn_secs = started.elapsed().as_secs_f64();
     let scan = sim::simulate(&scene).context("ray casting the scene")?;
     let scan_secs = started.elapsed().as_secs_f64() - drawn_secs;
@@ -226,6 +297,9 @@ fn random_hall(args: &Args, settings: &Settings, n: usize) -> Result<(Scene, Pat
     if let Some(h) = &args.hall_m {
         params.hall = sim::scene::Hall::new([h[0], h[1], h[2]]);
     }
+    if let Some(share) = args.variants {
+        params.variants.share = share;
+    }
     let scene = sim::random_scene(&cands, &params, args.seed.unwrap_or(1))
         .context("drawing a random hall")?;
     Ok((scene, lib_path))
@@ -254,11 +328,14 @@ fn scene_from_file(args: &Args, settings: &Settings, path: &Path) -> Result<(Sce
 fn rescan_of(args: &Args, scene: &Scene, lib_path: &Path) -> Result<sim::Rescan> {
     let lib = open_library(lib_path)?;
     let arrivals = candidates(&lib)?;
-    let params = RescanParams {
+    let mut params = RescanParams {
         stations: args.stations,
         agv: args.agv,
+        half: args.half.as_deref().map(parse_half).transpose()?,
         ..Default::default()
     };
+    params.transients.people = args.people.unwrap_or(0);
+    params.transients.carts = args.carts.unwrap_or(0);
     sim::rescan(scene, &arrivals, scene.seed, &params).context("generating the rescan")
 }
 

@@ -304,6 +304,7 @@ impl Legend<'_> {
         let n = |k: ChangeKind| diff.changes.iter().filter(|c| c.kind == k).count();
         for (k, name, dash) in [
             (ChangeKind::Added, "added", ""),
+            (ChangeKind::Appeared, "appeared (pending: seen once)", "3 3"),
             (ChangeKind::Moved, "moved (dashed: before, arrow)", "7 5"),
             (ChangeKind::Removed, "removed (dashed, crossed)", "7 5"),
             (ChangeKind::Replaced, "replaced (other model)", ""),

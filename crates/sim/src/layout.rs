@@ -12,8 +12,11 @@ use scan2twin_geom::mesh::Mesh;
 use scan2twin_geom::rng::Rng;
 
 use super::footprint::Footprint;
-use super::pose::{self, RowMajor4};
+use super::pose::RowMajor4;
 use super::scene::{facility_id, Hall, PlacedModel, ScannerParams, Scene};
+use super::variant::VariantParams;
+
+pub use super::outline::ModelOutline;
 
 #[derive(Debug, thiserror::Error)]
 pub enum LayoutError {
@@ -167,51 +170,6 @@ impl FloorPlan {
     }
 }
 
-/// A model's outline in its own frame, prepared for many trial placements.
-#[derive(Debug, Clone)]
-pub struct ModelOutline {
-    /// Hull of the vertices' xy, model frame.
-    pub hull: Footprint,
-    /// Centre of the hull's bounds, model frame: this point goes where the draw says.
-    pub center: [f64; 2],
-    /// Lowest z of the model, so it can rest on the floor.
-    pub min_z: f64,
-}
-
-impl ModelOutline {
-    pub fn of(mesh: &Mesh) -> Option<ModelOutline> {
-        let bounds = mesh.bounds()?;
-        let hull = Footprint::hull(
-            mesh.vertices
-                .iter()
-                .map(|v| [f64::from(v[0]), f64::from(v[1])])
-                .collect(),
-        );
-        let center = hull.center()?;
-        Some(ModelOutline {
-            hull,
-            center,
-            min_z: bounds.min[2],
-        })
-    }
-
-    /// The pose that turns the model by `yaw_rad` and puts its outline centre at `at`,
-    /// resting on the floor; and the outline there.
-    pub fn placed(&self, at: [f64; 2], yaw_rad: f64) -> (RowMajor4, Footprint) {
-        let (s, c) = yaw_rad.sin_cos();
-        let rotated_center = [
-            c * self.center[0] - s * self.center[1],
-            s * self.center[0] + c * self.center[1],
-        ];
-        let t = [at[0] - rotated_center[0], at[1] - rotated_center[1]];
-        // `+ 0.0` turns the −0.0 of a model already on the floor into 0.0, which files print plainly.
-        (
-            pose::upright([t[0], t[1], -self.min_z + 0.0], yaw_rad),
-            self.hull.transformed(yaw_rad, t),
-        )
-    }
-}
-
 /// What [`random_scene`] should build.
 #[derive(Debug, Clone, PartialEq)]
 pub struct RandomSceneParams {
@@ -221,6 +179,8 @@ pub struct RandomSceneParams {
     pub scanner: ScannerParams,
     pub layout: LayoutParams,
     pub library: String,
+    /// Machines scanned as a variant of their model (approximate CAD; off by default).
+    pub variants: VariantParams,
 }
 
 impl Default for RandomSceneParams {
@@ -232,6 +192,7 @@ impl Default for RandomSceneParams {
             scanner: ScannerParams::default(),
             layout: LayoutParams::default(),
             library: String::new(),
+            variants: VariantParams::default(),
         }
     }
 }
@@ -271,13 +232,29 @@ pub fn random_scene(
                 model: cand.name.clone(),
                 attempts: params.layout.attempts,
             })?;
-        plan.machines.push(Some(outline));
-        objects.push(PlacedModel {
-            facility: facility_id(k + 1),
-            model: cand.name.clone(),
-            mesh: cand.mesh.clone(),
+        let placed = PlacedModel::new(
+            facility_id(k + 1),
+            cand.name.clone(),
+            cand.mesh.clone(),
             world_from_model,
-        });
+        );
+        // A variant that cannot be made (a cut through a tiny model) or that
+        // would not keep clear of the others (a stretch is larger) is skipped.
+        let variant = params
+            .variants
+            .draw(seed, k)
+            .and_then(|v| placed.clone().with_variant(v).ok())
+            .filter(|v| plan.is_free(&v.footprint(), None));
+        match variant {
+            Some(v) => {
+                plan.machines.push(Some(v.footprint()));
+                objects.push(v);
+            }
+            None => {
+                plan.machines.push(Some(outline));
+                objects.push(placed);
+            }
+        }
     }
     let stations = pick_stations(&plan, params.stations, &mut rng)?;
     Ok(Scene {
@@ -287,6 +264,7 @@ pub fn random_scene(
         stations,
         scanner: params.scanner,
         seed,
+        transients: Vec::new(),
     })
 }
 
@@ -297,7 +275,20 @@ pub fn pick_stations(
     n: usize,
     rng: &mut Rng,
 ) -> Result<Vec<[f64; 3]>, LayoutError> {
-    let [hx, hy, hz] = plan.hall.size_m;
+    let [hx, hy, _] = plan.hall.size_m;
+    pick_stations_in(plan, n, [0.0, 0.0], [hx, hy], rng)
+}
+
+/// [`pick_stations`] within the floor rectangle `lo`–`hi` (part of the hall).
+pub fn pick_stations_in(
+    plan: &FloorPlan,
+    n: usize,
+    lo: [f64; 2],
+    hi: [f64; 2],
+    rng: &mut Rng,
+) -> Result<Vec<[f64; 3]>, LayoutError> {
+    let hz = plan.hall.size_m[2];
+    let (hx, hy) = (hi[0] - lo[0], hi[1] - lo[1]);
     let cols = ((n as f64 * hx / hy).sqrt().ceil() as usize).clamp(1, n.max(1));
     let rows = n.div_ceil(cols).max(1);
     let (cw, ch) = (hx / cols as f64, hy / rows as f64);
@@ -305,7 +296,10 @@ pub fn pick_stations(
     let mut stations = Vec::with_capacity(n);
     for index in 0..n {
         let (ci, ri) = (index % cols, index / cols);
-        let centre = [(ci as f64 + 0.5) * cw, (ri as f64 + 0.5) * ch];
+        let centre = [
+            lo[0] + (ci as f64 + 0.5) * cw,
+            lo[1] + (ri as f64 + 0.5) * ch,
+        ];
         // First inside the middle half of the cell, then anywhere in the hall.
         let xy = (0..plan.params.attempts)
             .map(|a| {
@@ -315,7 +309,7 @@ pub fn pick_stations(
                         centre[1] + rng.range(-0.25, 0.25) * ch,
                     ]
                 } else {
-                    [rng.range(0.0, hx), rng.range(0.0, hy)]
+                    [rng.range(lo[0], hi[0]), rng.range(lo[1], hi[1])]
                 }
             })
             .find(|&xy| plan.station_free(xy))
@@ -419,7 +413,7 @@ mod tests {
                     && hi[0] <= 29.0 + 1e-6
                     && hi[1] <= 19.0 + 1e-6
             );
-            assert!(pose::rigid_problem(&scene.objects[i].world_from_model).is_none());
+            assert!(crate::pose::rigid_problem(&scene.objects[i].world_from_model).is_none());
             assert_eq!(scene.objects[i].world_from_model[2][2], 1.0, "upright");
         }
         // The first five use each candidate once.

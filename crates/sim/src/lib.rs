@@ -11,17 +11,28 @@
 //! - `scene_error`: what is wrong with a scene file or a mesh (below `scene` and `scanner_params`).
 //! - [`scanner_params`]: the scanner's angular step, range, noise and their defaults.
 //! - [`scanner`]: ray casting of the spherical pattern, noise, strays, occlusion → [`SimScan`].
-//! - [`layout`]: random non-overlapping upright layouts and station positions.
+//! - [`layout`]: random non-overlapping upright layouts and station positions
+//!   (`outline`: a model's floor outline for trial placements, re-exported by `layout`).
 //! - [`rescan`]: a changed scene and the list of true changes.
 //! - [`truth`]: `gt.json` and `changes.json`.
 //! - [`score`]: a rescan's diff judged against the true changes.
 //! - [`eval`]: registration judged against the truth (rough regions, ADD-S).
 //! - [`shapes`]: generated boxes and machines for tests and benchmarks.
 //! - [`footprint`], [`pose`]: floor outlines and rigid poses.
+//! - `placed`: placed models (with their scanned [`variant`]) and transients.
+//! - [`drift`]: SLAM drift of a mobile scanner's stations along its path.
+//! - [`transients`]: people and carts in a rescan's aisles (scanned, no facilities).
+//! - [`coverage`]: a rescan whose stations cover half the hall.
+//! - [`variant`]: approximate models (the scanned mesh is a variant of the placed one).
+//! - [`walls`]: machines slid against the walls (dense halls).
 
+pub mod coverage;
+pub mod drift;
 pub mod eval;
 pub mod footprint;
 pub mod layout;
+mod outline;
+mod placed;
 pub mod pose;
 pub mod rescan;
 pub mod scanner;
@@ -30,13 +41,16 @@ pub mod scene;
 mod scene_error;
 pub mod score;
 pub mod shapes;
+pub mod transients;
 pub mod truth;
+pub mod variant;
+pub mod walls;
 
 use std::path::{Path, PathBuf};
 
 pub use layout::{random_scene, Candidate, LayoutParams, RandomSceneParams};
 pub use rescan::{rescan, Rescan, RescanParams};
-pub use scanner::{simulate, SimScan, LABEL_STRAY, LABEL_STRUCTURE};
+pub use scanner::{simulate, SimScan, LABEL_STRAY, LABEL_STRUCTURE, LABEL_TRANSIENT};
 pub use scene::{Scene, SceneFile};
 pub use truth::{Changes, GroundTruth};
 

@@ -12,13 +12,15 @@
 
 use scan2twin_geom::rng::Rng;
 
+use super::coverage::{covered, Half};
 use super::footprint::Footprint;
 use super::layout::{
-    agv_stations, pick_stations, shuffle, Candidate, FloorPlan, LayoutError, LayoutParams,
+    agv_stations, pick_stations_in, shuffle, Candidate, FloorPlan, LayoutError, LayoutParams,
 };
 use super::pose::{self, RowMajor4};
 use super::scene::{PlacedModel, Scene};
-use super::truth::{ChangeKind, Changes, Motion, TrueChange};
+use super::transients::{self, TransientParams};
+use super::truth::{ChangeKind, Changes, Motion, TrueChange, TrueTransient};
 
 #[derive(Debug, thiserror::Error)]
 pub enum RescanError {
@@ -53,6 +55,11 @@ pub struct RescanParams {
     /// A creep shifts by a distance drawn from this range.
     pub creep_m: [f64; 2],
     pub layout: LayoutParams,
+    /// People and carts in the rescan's aisles (none by default).
+    pub transients: TransientParams,
+    /// Tripod stations in this half of the hall only, and the changes too
+    /// (`None`, the default: the whole hall). Ignored for AGV stations.
+    pub half: Option<Half>,
 }
 
 impl Default for RescanParams {
@@ -66,6 +73,8 @@ impl Default for RescanParams {
             turn_deg: [10.0, 90.0],
             creep_m: [0.05, 0.10],
             layout: LayoutParams::default(),
+            transients: TransientParams::default(),
+            half: None,
         }
     }
 }
@@ -95,6 +104,8 @@ pub fn rescan(
     let mut objects = scene.objects.clone();
     let mut order: Vec<usize> = (0..objects.len()).collect();
     shuffle(&mut order, &mut rng);
+    let size = scene.hall.size_m;
+    order.retain(|&k| covered(params.half, size, &objects[k].footprint()));
 
     let mut changes = Vec::new();
     let mut removed = None;
@@ -121,11 +132,11 @@ pub fn rescan(
             }
             Motion::Turn => {
                 let pivot = o.footprint().center().unwrap_or([0.0; 2]);
-                nudge(&plan, o, k, &mut rng, motion, |rng| {
+                nudge(&plan, o, k, &mut rng, (motion, params.half), |rng| {
                     turned(&before, pivot, rng, params)
                 })?
             }
-            Motion::Creep => nudge(&plan, o, k, &mut rng, motion, |rng| {
+            Motion::Creep => nudge(&plan, o, k, &mut rng, (motion, params.half), |rng| {
                 crept(&before, rng, params)
             })?,
         };
@@ -135,16 +146,8 @@ pub fn rescan(
     }
 
     if let Some(arrived) = arrival(scene, arrivals, &plan, &mut rng, params)? {
-        changes.push(TrueChange {
-            kind: ChangeKind::Added,
-            facility: arrived.facility.clone(),
-            model: arrived.model.clone(),
-            motion: None,
-            translation_m: None,
-            rotation_deg: None,
-            before: None,
-            after: Some(arrived.world_from_model),
-        });
+        plan.machines.push(Some(arrived.footprint()));
+        changes.push(addition(&arrived));
         objects.push(arrived);
     }
     if let Some(k) = removed {
@@ -157,10 +160,34 @@ pub fn rescan(
         ..scene.clone()
     };
     new_scene.stations = new_stations(&new_scene, scene.stations.len(), &mut rng, params)?;
+    let mut changes = summary(scene, seed, changes);
+    add_transients_and_unseen(&mut new_scene, &mut changes, &plan, seed, params);
     Ok(Rescan {
         scene: new_scene,
-        changes: summary(scene, seed, changes),
+        changes,
     })
+}
+
+/// People and carts on the free floor of `plan` (own generator: no transients,
+/// no change to the rescan) and the facilities outside the covered half.
+fn add_transients_and_unseen(
+    changed: &mut Scene,
+    changes: &mut Changes,
+    plan: &FloorPlan,
+    seed: u64,
+    params: &RescanParams,
+) {
+    let mut rng = Rng::derive(seed ^ 0x7EA4_5135, 0);
+    changed.transients = transients::place(plan, &changed.stations, &params.transients, &mut rng);
+    changes.transients = changed.transients.iter().map(TrueTransient::of).collect();
+    let size = changed.hall.size_m;
+    changes.unseen = changed
+        .objects
+        .iter()
+        .filter(|o| !covered(params.half, size, &o.footprint()))
+        .map(|o| o.facility.clone())
+        .collect();
+    changes.unseen.sort();
 }
 
 /// A moved machine's true change from `before` to `after`.
@@ -174,6 +201,20 @@ fn moved(motion: Motion, before: RowMajor4, after: RowMajor4, o: &PlacedModel) -
         rotation_deg: Some(pose::rotation_between_deg(&before, &after)),
         before: Some(before),
         after: Some(after),
+    }
+}
+
+/// An arrival's true change.
+fn addition(o: &PlacedModel) -> TrueChange {
+    TrueChange {
+        kind: ChangeKind::Added,
+        facility: o.facility.clone(),
+        model: o.model.clone(),
+        motion: None,
+        translation_m: None,
+        rotation_deg: None,
+        before: None,
+        after: Some(o.world_from_model),
     }
 }
 
@@ -210,15 +251,20 @@ fn large_move(
     let before = o.world_from_model;
     let old_centre = o.footprint().center().unwrap_or([0.0; 2]);
     let far_enough = |after: &RowMajor4| {
-        let c = Footprint::of_mesh(&o.mesh, after)
-            .center()
-            .unwrap_or([0.0; 2]);
+        let outline = o.footprint_at(after);
+        let c = outline.center().unwrap_or([0.0; 2]);
         pose::translation_between_m(&before, after) >= params.min_move_m
             && (c[0] - old_centre[0]).hypot(c[1] - old_centre[1]) >= params.min_move_m
+            && covered(params.half, plan.hall.size_m, &outline)
     };
     // Not ignoring its own slot: the new place is also clear of the old one.
-    plan.draw_free_pose_where(&o.mesh, rng, None, far_enough)
-        .ok_or_else(|| stuck(o, Motion::LargeMove, params.layout.attempts))
+    let (after, outline) = plan
+        .draw_free_pose_where(&o.mesh, rng, None, far_enough)
+        .ok_or_else(|| stuck(o, Motion::LargeMove, params.layout.attempts))?;
+    match o.variant {
+        None => Ok((after, outline)),
+        Some(_) => Ok((after, o.footprint_at(&after))),
+    }
 }
 
 /// A proposed turn in place about `pivot` (the outline's centre), either way.
@@ -239,20 +285,21 @@ fn crept(before: &RowMajor4, rng: &mut Rng, params: &RescanParams) -> RowMajor4 
 }
 
 /// The first of [`MOTION_ATTEMPTS`] proposed poses whose outline is free
-/// (ignoring the machine's own slot `k`).
+/// (ignoring the machine's own slot `k`) and in the covered half, if any.
 fn nudge(
     plan: &FloorPlan,
     o: &PlacedModel,
     k: usize,
     rng: &mut Rng,
-    motion: Motion,
+    (motion, half): (Motion, Option<Half>),
     mut propose: impl FnMut(&mut Rng) -> RowMajor4,
 ) -> Result<(RowMajor4, Footprint), RescanError> {
     (0..MOTION_ATTEMPTS)
         .find_map(|_| {
             let after = propose(rng);
-            let outline = Footprint::of_mesh(&o.mesh, &after);
-            plan.is_free(&outline, Some(k)).then_some((after, outline))
+            let outline = o.footprint_at(&after);
+            (plan.is_free(&outline, Some(k)) && covered(half, plan.hall.size_m, &outline))
+                .then_some((after, outline))
         })
         .ok_or_else(|| stuck(o, motion, MOTION_ATTEMPTS))
 }
@@ -283,18 +330,22 @@ fn arrival(
         return Ok(None);
     }
     let cand = &pool[rng.below(pool.len())];
-    let (after, _) =
-        plan.draw_free_pose(&cand.mesh, rng, None)
-            .ok_or_else(|| LayoutError::NoRoom {
-                model: cand.name.clone(),
-                attempts: params.layout.attempts,
-            })?;
-    Ok(Some(PlacedModel {
-        facility: next_facility_id(scene),
-        model: cand.name.clone(),
-        mesh: cand.mesh.clone(),
-        world_from_model: after,
-    }))
+    let size = plan.hall.size_m;
+    let in_half = |p: &RowMajor4| {
+        params.half.is_none() || covered(params.half, size, &Footprint::of_mesh(&cand.mesh, p))
+    };
+    let (after, _) = plan
+        .draw_free_pose_where(&cand.mesh, rng, None, in_half)
+        .ok_or_else(|| LayoutError::NoRoom {
+            model: cand.name.clone(),
+            attempts: params.layout.attempts,
+        })?;
+    Ok(Some(PlacedModel::new(
+        next_facility_id(scene),
+        cand.name.clone(),
+        cand.mesh.clone(),
+        after,
+    )))
 }
 
 /// Stations of the changed scene (`default_n` unless the params say how many).
@@ -310,7 +361,11 @@ fn new_stations(
     if params.agv {
         agv_stations(&now, n, params.agv_inset_m, params.agv_height_m, rng)
     } else {
-        pick_stations(&now, n, rng)
+        let size = now.hall.size_m;
+        let (lo, hi) = params
+            .half
+            .map_or(([0.0, 0.0], [size[0], size[1]]), |h| h.rect(size));
+        pick_stations_in(&now, n, lo, hi, rng)
     }
 }
 
@@ -329,6 +384,8 @@ fn summary(scene: &Scene, seed: u64, mut changes: Vec<TrueChange>) -> Changes {
         to: format!("rescan seed {seed}"),
         changes,
         unchanged,
+        transients: Vec::new(),
+        unseen: Vec::new(),
     }
 }
 

@@ -21,6 +21,7 @@ use scan2twin_geom::cloud::{PointCloud, SensorOrigin};
 use scan2twin_geom::mesh::Mesh;
 use scan2twin_geom::rng::Rng;
 
+use super::drift;
 use super::pose;
 use super::scene::{check_mesh, Scene, SceneError};
 use super::shapes::box_mesh;
@@ -29,6 +30,8 @@ use super::shapes::box_mesh;
 pub const LABEL_STRUCTURE: u32 = 0;
 /// Label of stray points (dust, mixed pixels), which lie on no surface.
 pub const LABEL_STRAY: u32 = u32::MAX;
+/// Label of points on a transient (a person, a cart): scanned, no facility.
+pub const LABEL_TRANSIENT: u32 = u32::MAX - 1;
 
 /// Closer than this a scanner's receiver is blind; stray returns start here.
 const STRAY_MIN_RANGE_M: f64 = 0.5;
@@ -46,8 +49,12 @@ pub enum ScanError {
 pub struct SimScan {
     /// Points grouped by station; `sensor_origins[s].points` is station `s`'s range.
     pub cloud: PointCloud,
-    /// Per point: [`LABEL_STRUCTURE`], `k + 1` for `scene.objects[k]`, or [`LABEL_STRAY`].
+    /// Per point: [`LABEL_STRUCTURE`], `k + 1` for `scene.objects[k]`,
+    /// [`LABEL_TRANSIENT`] or [`LABEL_STRAY`].
     pub labels: Vec<u32>,
+    /// Per station, the drifted map's error (`drift::station_errors`) the
+    /// station's points and origin were written with; empty without drift.
+    pub station_errors: Vec<pose::RowMajor4>,
 }
 
 impl SimScan {
@@ -55,7 +62,7 @@ impl SimScan {
     pub fn points_per_object(&self, objects: usize) -> Vec<u64> {
         let mut counts = vec![0u64; objects];
         for &l in &self.labels {
-            if l != LABEL_STRUCTURE && l != LABEL_STRAY {
+            if l != LABEL_STRUCTURE && l != LABEL_STRAY && l != LABEL_TRANSIENT {
                 if let Some(c) = counts.get_mut(l as usize - 1) {
                     *c += 1;
                 }
@@ -122,7 +129,11 @@ impl Raycaster {
                     o.model
                 )));
             }
-            add(&o.mesh, &o.world_from_model, k as u32 + 1);
+            add(o.scanned_mesh(), &o.world_from_model, k as u32 + 1);
+        }
+        for t in &scene.transients {
+            check_mesh(&t.mesh).map_err(|d| ScanError::Mesh(format!("transient: {d}")))?;
+            add(&t.mesh, &t.world_from_model, LABEL_TRANSIENT);
         }
         let mesh = if indices.is_empty() {
             None
@@ -221,12 +232,22 @@ pub fn simulate(scene: &Scene) -> Result<SimScan, ScanError> {
 
     // One task per (station, elevation row): ~700 rays each at 0.2°, enough work to
     // amortise scheduling, and 700 × stations tasks keep both cores busy to the end.
+    let errors = (!params.drift.is_off())
+        .then(|| drift::station_errors(&scene.stations, &params.drift, scene.seed));
     let rows: Vec<Row> = (0..scene.stations.len() * n_el)
         .into_par_iter()
-        .map(|task| scan_row(scene, &caster, &azimuth, task / n_el, task % n_el))
+        .map(|task| {
+            let s = task / n_el;
+            let mut row = scan_row(scene, &caster, &azimuth, s, task % n_el);
+            if let Some(e) = &errors {
+                drift_row(&mut row, &e[s]);
+            }
+            row
+        })
         .collect();
 
-    let (points, labels, sensor_origins) = merge_rows(&rows, &scene.stations, n_el);
+    let errors = errors.unwrap_or_default();
+    let (points, labels, sensor_origins) = merge_rows(&rows, &scene.stations, &errors, n_el);
     tracing::info!(points = points.len(), "simulated scan");
     // The hall lies near the world origin, so offsets from zero keep f32 precision.
     let cloud = PointCloud {
@@ -235,7 +256,18 @@ pub fn simulate(scene: &Scene) -> Result<SimScan, ScanError> {
         sensor_origins,
         ..Default::default()
     };
-    Ok(SimScan { cloud, labels })
+    Ok(SimScan {
+        cloud,
+        labels,
+        station_errors: errors,
+    })
+}
+
+/// A row's points where the drifted map puts them (`error`: its station's).
+fn drift_row(row: &mut Row, error: &pose::RowMajor4) {
+    for p in &mut row.points {
+        *p = pose::apply(error, p.map(f64::from)).map(|c| c as f32);
+    }
 }
 
 /// Elevation row `r` of station `s`: one ray per azimuth of `azimuth` (sin, cos).
@@ -279,10 +311,11 @@ fn scan_row(scene: &Scene, caster: &Raycaster, azimuth: &[(f64, f64)], s: usize,
 }
 
 /// The rows in ray order as one cloud's points and labels, with each station's
-/// origin and point range.
+/// origin and point range (origins and axes drifted by `errors` when given).
 fn merge_rows(
     rows: &[Row],
     stations: &[[f64; 3]],
+    errors: &[pose::RowMajor4],
     n_el: usize,
 ) -> (Vec<[f32; 3]>, Vec<u32>, Vec<SensorOrigin>) {
     let total: usize = rows.iter().map(|r| r.points.len()).sum();
@@ -295,11 +328,15 @@ fn merge_rows(
             points.extend_from_slice(&row.points);
             labels.extend_from_slice(&row.labels);
         }
-        let p = stations[s];
+        // Scanner axes are the world's: the pattern starts at azimuth 0 = +x.
+        let mut world_from_sensor = pose::upright(stations[s], 0.0);
+        if let Some(e) = errors.get(s) {
+            world_from_sensor =
+                pose::from_matrix(&(pose::to_matrix(e) * pose::to_matrix(&world_from_sensor)));
+        }
         sensor_origins.push(SensorOrigin {
-            position: p,
-            // Scanner axes are the world's: the pattern starts at azimuth 0 = +x.
-            world_from_sensor: Some(pose::upright(p, 0.0)),
+            position: pose::translation(&world_from_sensor),
+            world_from_sensor: Some(world_from_sensor),
             points: start..points.len(),
         });
     }
@@ -317,12 +354,12 @@ mod tests {
         Scene {
             library: String::new(),
             hall: Hall::new([10.0, 10.0, 4.0]),
-            objects: vec![PlacedModel {
-                facility: "F-0001".into(),
-                model: "cube".into(),
-                mesh: Arc::new(box_mesh([-0.5, -0.5, 0.0], [0.5, 0.5, 1.0])),
-                world_from_model: pose::upright([6.0, 5.0, 0.0], 0.0),
-            }],
+            objects: vec![PlacedModel::new(
+                "F-0001",
+                "cube",
+                Arc::new(box_mesh([-0.5, -0.5, 0.0], [0.5, 0.5, 1.0])),
+                pose::upright([6.0, 5.0, 0.0], 0.0),
+            )],
             stations: vec![[2.0, 5.0, 0.5]],
             scanner: ScannerParams {
                 step_deg: 5.0,
@@ -331,6 +368,7 @@ mod tests {
                 ..Default::default()
             },
             seed: 1,
+            transients: Vec::new(),
         }
     }
 
@@ -389,5 +427,41 @@ mod tests {
         scene.objects.clear();
         let scan = simulate(&scene).unwrap();
         assert!(scan.labels.iter().all(|&l| l == LABEL_STRUCTURE));
+    }
+
+    #[test]
+    fn a_drifted_station_writes_its_points_where_the_drifted_map_puts_them() {
+        let mut scene = scene_with_cube();
+        scene.stations = vec![[2.0, 5.0, 0.5], [4.0, 8.0, 0.7], [8.5, 8.0, 0.7]];
+        let clean = simulate(&scene).unwrap();
+        assert!(clean.station_errors.is_empty());
+        scene.scanner.drift = crate::drift::DriftParams {
+            end_m: 0.05,
+            end_yaw_deg: 0.3,
+            ..Default::default()
+        };
+        let drifted = simulate(&scene).unwrap();
+        assert_eq!(drifted.cloud.len(), clean.cloud.len());
+        assert_eq!(drifted.labels, clean.labels);
+        let errors = &drifted.station_errors;
+        assert_eq!(errors.len(), 3);
+        let last = &drifted.cloud.sensor_origins[2];
+        for i in last.points.clone().step_by(97) {
+            let want = pose::apply(&errors[2], clean.cloud.world(i));
+            let got = drifted.cloud.world(i);
+            assert!(
+                (0..3).all(|k| (got[k] - want[k]).abs() < 1e-4),
+                "{got:?} vs {want:?}"
+            );
+        }
+        // The first station has no drift; the last one's origin moved 5 cm.
+        let first = &drifted.cloud.sensor_origins[0].points;
+        assert_eq!(
+            drifted.cloud.points[first.clone()],
+            clean.cloud.points[first.clone()]
+        );
+        let p = last.position;
+        let horizontal = (p[0] - 8.5).hypot(p[1] - 8.0);
+        assert!((horizontal - 0.05).abs() < 1e-9, "{horizontal}");
     }
 }

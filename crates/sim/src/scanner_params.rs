@@ -2,6 +2,7 @@
 //! geometry), the defaults of the scene file's optional fields, and the
 //! checks that refuse a pattern no real scanner has.
 
+use super::drift::DriftParams;
 use super::scene_error::{invalid, SceneError};
 
 /// Defaults of the optional scene fields, in one place.
@@ -48,6 +49,8 @@ pub struct ScannerParams {
     pub max_range_m: f64,
     /// Share of rays that return a stray point at a random range short of the hit.
     pub stray_share: f64,
+    /// SLAM drift of the stations' poses along their path (default: none).
+    pub drift: DriftParams,
 }
 
 impl Default for ScannerParams {
@@ -59,6 +62,7 @@ impl Default for ScannerParams {
             range_noise_m: defaults::range_noise_m(),
             max_range_m: defaults::max_range_m(),
             stray_share: defaults::stray_share(),
+            drift: DriftParams::default(),
         }
     }
 }
@@ -125,6 +129,9 @@ impl ScannerParams {
         }
         if !(0.0..=1.0).contains(&self.stray_share) {
             return Err(invalid("stray_share", "must lie in [0, 1]"));
+        }
+        if let Some(p) = self.drift.problem() {
+            return Err(invalid("drift", p));
         }
         let rays = self.rays_per_station();
         if rays > MAX_RAYS_PER_STATION {

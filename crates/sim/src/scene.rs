@@ -15,10 +15,13 @@ use serde::{Deserialize, Serialize};
 
 use scan2twin_geom::mesh::Mesh;
 
+use super::drift::DriftParams;
 use super::footprint::Footprint;
+pub use super::placed::{PlacedModel, Transient, TransientKind, Variant};
 use super::pose::{self, RowMajor4};
 use super::scene_error::invalid;
 pub use super::scene_error::{MeshError, SceneError};
+use super::variant::ScanVariant;
 
 /// A scene file exactly as DESIGN.md shows it, plus optional fields with defaults.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -51,6 +54,10 @@ pub struct SceneFile {
     pub elevation_max_deg: f64,
     #[serde(default = "defaults::stray_share")]
     pub stray_share: f64,
+    /// SLAM drift of the stations' poses along their path, in station order
+    /// (default: none).
+    #[serde(default, skip_serializing_if = "DriftParams::is_off")]
+    pub drift: DriftParams,
 }
 
 /// One model in the scene.
@@ -62,6 +69,10 @@ pub struct PlacementSpec {
     /// Stable facility id (`F-0001`); assigned in placement order when absent.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub facility: Option<String>,
+    /// Scan a variant of the model instead of the model itself (an approximate
+    /// CAD model: the library keeps only `model`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub scan_variant: Option<ScanVariant>,
 }
 
 /// Hall columns: explicit floor positions, or a regular grid.
@@ -120,35 +131,6 @@ impl Hall {
     }
 }
 
-/// A model placed in the scene, its mesh in the model frame.
-#[derive(Debug, Clone, PartialEq)]
-pub struct PlacedModel {
-    pub facility: String,
-    pub model: String,
-    pub mesh: Arc<Mesh>,
-    pub world_from_model: RowMajor4,
-}
-
-impl PlacedModel {
-    pub fn footprint(&self) -> Footprint {
-        Footprint::of_mesh(&self.mesh, &self.world_from_model)
-    }
-
-    /// World-space bounds `(min, max)` of the placed mesh.
-    pub fn world_bounds(&self) -> ([f64; 3], [f64; 3]) {
-        let mut lo = [f64::INFINITY; 3];
-        let mut hi = [f64::NEG_INFINITY; 3];
-        for v in &self.mesh.vertices {
-            let w = pose::apply(&self.world_from_model, v.map(f64::from));
-            for k in 0..3 {
-                lo[k] = lo[k].min(w[k]);
-                hi[k] = hi[k].max(w[k]);
-            }
-        }
-        (lo, hi)
-    }
-}
-
 /// A scene ready to scan.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Scene {
@@ -158,6 +140,9 @@ pub struct Scene {
     pub stations: Vec<[f64; 3]>,
     pub scanner: ScannerParams,
     pub seed: u64,
+    /// People and carts in this scan that are no facilities (rescans only;
+    /// a scene file holds none, so the scene written beside a rescan drops them).
+    pub transients: Vec<Transient>,
 }
 
 /// Facility id number `n` (1-based): `F-0001`.
@@ -196,6 +181,7 @@ impl Scene {
             range_noise_m: file.range_noise_m,
             max_range_m: file.max_range_m,
             stray_share: file.stray_share,
+            drift: file.drift,
         };
         scanner.check()?;
         check_stations(&file.stations, hall.size_m)?;
@@ -207,6 +193,7 @@ impl Scene {
             stations: file.stations.clone(),
             scanner,
             seed: file.seed,
+            transients: Vec::new(),
         })
     }
 
@@ -223,6 +210,7 @@ impl Scene {
                     model: o.model.clone(),
                     world_from_model: o.world_from_model,
                     facility: Some(o.facility.clone()),
+                    scan_variant: o.variant.as_ref().map(|v| v.spec.clone()),
                 })
                 .collect(),
             stations: self.stations.clone(),
@@ -236,6 +224,7 @@ impl Scene {
             elevation_min_deg: self.scanner.elevation_min_deg,
             elevation_max_deg: self.scanner.elevation_max_deg,
             stray_share: self.scanner.stray_share,
+            drift: self.scanner.drift,
         }
     }
 }
@@ -340,11 +329,12 @@ where
                 format!("{facility} is used twice"),
             ));
         }
-        objects.push(PlacedModel {
-            facility,
-            model: p.model.clone(),
-            mesh,
-            world_from_model: p.world_from_model,
+        let placed = PlacedModel::new(facility, p.model.clone(), mesh, p.world_from_model);
+        objects.push(match &p.scan_variant {
+            None => placed,
+            Some(v) => placed
+                .with_variant(v.clone())
+                .map_err(|d| invalid(format!("{field}.scan_variant"), d))?,
         });
     }
     Ok(objects)
@@ -428,5 +418,39 @@ mod tests {
     fn grid_columns_keep_off_the_walls() {
         let cs = Hall::grid_columns([30.0, 20.0, 7.0], [10.0, 10.0]);
         assert_eq!(cs, vec![[10.0, 10.0], [20.0, 10.0]]);
+    }
+
+    #[test]
+    fn a_scan_variant_and_a_drift_round_trip_through_the_scene_file() {
+        let mut file = SceneFile::from_json(MINIMAL).unwrap();
+        file.placements[0].scan_variant = Some(ScanVariant {
+            stretch: [1.1, 1.0, 1.0],
+            ..Default::default()
+        });
+        file.drift.end_m = 0.05;
+        let text = file.to_json();
+        assert!(
+            text.contains("scan_variant") && text.contains("end_m"),
+            "{text}"
+        );
+        let scene = Scene::resolve(&SceneFile::from_json(&text).unwrap(), boxes).unwrap();
+        let o = &scene.objects[0];
+        let v = o.variant.as_ref().unwrap();
+        let e = v.mesh.bounds().unwrap().extent();
+        assert!(
+            (e[0] - 1.1).abs() < 1e-5 && (e[1] - 1.0).abs() < 1e-5,
+            "{e:?}"
+        );
+        assert_eq!(scene.scanner.drift.end_m, 0.05);
+        assert_eq!(Scene::resolve(&scene.to_file(), boxes).unwrap(), scene);
+        // The footprint holds the stretched variant.
+        let (lo, hi) = o.world_bounds();
+        assert!((hi[0] - lo[0] - 1.1).abs() < 1e-5);
+        file.placements[0].scan_variant = Some(ScanVariant {
+            stretch: [0.0, 1.0, 1.0],
+            ..Default::default()
+        });
+        let e = Scene::resolve(&file, boxes).unwrap_err().to_string();
+        assert!(e.starts_with("placements[0].scan_variant"), "{e}");
     }
 }

@@ -16,12 +16,19 @@
 //! their places, the same new places are taken, and no more changes were
 //! reported than happened — so a lost id (a move reported as removed plus
 //! added) is still wrong.
+//!
+//! An unknown object seen for the first time is reported `appeared` (a
+//! `pending` placement) and becomes `added` when a later scan sees it again:
+//! a true arrival is found when reported either way. A transient (a person, a
+//! cart) is right when nothing is reported near it or only `appeared`; an
+//! `added`, `moved` or `replaced` near one is a false change. The score counts
+//! both ([`RescanScore::transients_appeared`], [`RescanScore::transients_as_facilities`]).
 
 use std::collections::BTreeMap;
 
 use serde::Serialize;
 
-use super::truth::{ChangeKind as TrueKind, GroundTruth, TrueChange};
+use super::truth::{ChangeKind as TrueKind, GroundTruth, TrueChange, TrueTransient};
 use scan2twin_geom::layout::{Change, ChangeKind, Diff, Layout, Placement};
 
 /// The twin's facility id → the simulator's.
@@ -89,6 +96,11 @@ pub struct RescanScore {
     pub missed: Vec<TrueChange>,
     /// Reported changes no true change explains.
     pub false_changes: Vec<Change>,
+    /// Transients that were reported `appeared` (right: pending, no facility).
+    pub transients_appeared: usize,
+    /// Transients that became a facility: an `added`, `moved` or `replaced`
+    /// placement near them (each also among the false changes).
+    pub transients_as_facilities: usize,
 }
 
 impl RescanScore {
@@ -99,13 +111,28 @@ impl RescanScore {
 
 /// Judges `diff` (of `after`, the rescan's layout) against the `truth` changes;
 /// `ids` maps the first layout's facilities, `after_truth` is the rescan's
-/// ground truth (where arrivals stand). Arrivals count when an added facility's
-/// footprint centre is within `arrival_m` of the true one.
+/// ground truth (where arrivals stand). Arrivals count when an added (or
+/// appeared) facility's footprint centre is within `arrival_m` of the true one.
 pub fn score_rescan(
     diff: &Diff,
     after: &Layout,
     ids: &IdMap,
     truth: &[TrueChange],
+    after_truth: &GroundTruth,
+    centre: &dyn Fn(&Placement) -> [f64; 2],
+    arrival_m: f64,
+) -> RescanScore {
+    score_rescan_with_transients(diff, after, ids, truth, &[], after_truth, centre, arrival_m)
+}
+
+/// [`score_rescan`] of a rescan with `transients` in it (module doc).
+#[allow(clippy::too_many_arguments)]
+pub fn score_rescan_with_transients(
+    diff: &Diff,
+    after: &Layout,
+    ids: &IdMap,
+    truth: &[TrueChange],
+    transients: &[TrueTransient],
     after_truth: &GroundTruth,
     centre: &dyn Fn(&Placement) -> [f64; 2],
     arrival_m: f64,
@@ -118,7 +145,7 @@ pub fn score_rescan(
             !used[*i]
                 && match c.kind {
                     TrueKind::Added => {
-                        g.kind == ChangeKind::Added
+                        matches!(g.kind, ChangeKind::Added | ChangeKind::Appeared)
                             && match (after.facility(&g.facility), arrived.get(&c.facility)) {
                                 (Some(p), Some(t)) => distance(centre(p), *t) <= arrival_m,
                                 _ => false,
@@ -148,6 +175,9 @@ pub fn score_rescan(
     }
     judge_alike(
         diff, after, ids, &arrived, centre, arrival_m, &mut used, &mut score,
+    );
+    judge_transients(
+        diff, after, transients, centre, arrival_m, &mut used, &mut score,
     );
     score.false_changes = diff
         .changes
@@ -229,6 +259,45 @@ fn judge_alike(
     }
 }
 
+/// The changes left unexplained that lie near a transient (within
+/// `arrival_m` of its bounds' half diagonal): an `appeared` there is right
+/// and used, an `added`, `moved` or `replaced` one made it a facility (it
+/// stays a false change). Each transient is counted once per outcome.
+fn judge_transients(
+    diff: &Diff,
+    after: &Layout,
+    transients: &[TrueTransient],
+    centre: &dyn Fn(&Placement) -> [f64; 2],
+    arrival_m: f64,
+    used: &mut [bool],
+    score: &mut RescanScore,
+) {
+    for t in transients {
+        let reach = arrival_m + 0.5 * t.extent_m[0].hypot(t.extent_m[1]);
+        let near = |g: &Change| {
+            after
+                .facility(&g.facility)
+                .is_some_and(|p| distance(centre(p), [t.centre_m[0], t.centre_m[1]]) <= reach)
+        };
+        let (mut appeared, mut facility) = (false, false);
+        for (i, g) in diff.changes.iter().enumerate() {
+            if used[i] || !near(g) {
+                continue;
+            }
+            match g.kind {
+                ChangeKind::Appeared => {
+                    used[i] = true;
+                    appeared = true;
+                }
+                ChangeKind::Added | ChangeKind::Moved | ChangeKind::Replaced => facility = true,
+                _ => {}
+            }
+        }
+        score.transients_appeared += usize::from(appeared);
+        score.transients_as_facilities += usize::from(facility);
+    }
+}
+
 /// Whether two sets of places pair up one to one, each pair within `within_m`
 /// (greedy nearest pairs: the places of one model's changes lie metres apart).
 fn same_places(a: &[[f64; 2]], b: &[[f64; 2]], within_m: f64) -> bool {
@@ -307,6 +376,7 @@ mod tests {
                     world_min_m: [x - 0.5, -0.5, 0.0],
                     world_max_m: [x + 0.5, 0.5, 1.0],
                     points: None,
+                    scan_variant: None,
                 })
                 .collect(),
         }
@@ -446,5 +516,71 @@ mod tests {
             ],
         );
         assert!(s.all_right(), "{s:?}");
+    }
+
+    fn person_at(x: f64) -> TrueTransient {
+        TrueTransient {
+            kind: crate::scene::TransientKind::Person,
+            centre_m: [x, 0.0, 0.9],
+            extent_m: [0.4, 0.55, 1.8],
+        }
+    }
+
+    #[test]
+    fn an_arrival_reported_appeared_is_right() {
+        let after_truth = truth(&[("T-1", "press", 0.0), ("T-9", "press", 10.0)]);
+        let t = [true_change(TrueKind::Added, "T-9", "press")];
+        let after = layout(&[("F-1", "press", 0.0), ("F-3", "press", 10.1)]);
+        for kind in [ChangeKind::Added, ChangeKind::Appeared] {
+            let s = judge(&after, &after_truth, &t, vec![change(kind, "F-3", "press")]);
+            assert!(s.all_right(), "{kind:?}: {s:?}");
+        }
+        let s = judge(
+            &after,
+            &after_truth,
+            &t,
+            vec![change(ChangeKind::Moved, "F-3", "press")],
+        );
+        assert!(!s.all_right());
+    }
+
+    #[test]
+    fn a_transient_is_right_unreported_or_appeared_and_wrong_as_a_facility() {
+        let after_truth = truth(&[("T-1", "press", 0.0)]);
+        let after = layout(&[("F-1", "press", 0.0), ("F-7", "dummy", 6.1)]);
+        let ids = IdMap::default();
+        let centre = |p: &Placement| [p.position_mm[0] / 1000.0, p.position_mm[1] / 1000.0];
+        let people = [person_at(6.0), person_at(12.0)];
+        let run = |g: Vec<Change>| {
+            let diff = Diff {
+                changes: g,
+                ..Default::default()
+            };
+            score_rescan_with_transients(
+                &diff,
+                &after,
+                &ids,
+                &[],
+                &people,
+                &after_truth,
+                &centre,
+                0.5,
+            )
+        };
+        let s = run(vec![change(ChangeKind::Appeared, "F-7", "dummy")]);
+        assert!(s.all_right(), "{s:?}");
+        assert_eq!((s.transients_appeared, s.transients_as_facilities), (1, 0));
+        let s = run(vec![change(ChangeKind::Added, "F-7", "dummy")]);
+        assert_eq!(s.false_changes.len(), 1, "{s:?}");
+        assert_eq!((s.transients_appeared, s.transients_as_facilities), (0, 1));
+        let s = run(vec![]);
+        assert!(s.all_right() && s.transients_appeared == 0);
+        // Without the transients, the same `appeared` is a false change.
+        let diff = Diff {
+            changes: vec![change(ChangeKind::Appeared, "F-7", "dummy")],
+            ..Default::default()
+        };
+        let s = score_rescan(&diff, &after, &ids, &[], &after_truth, &centre, 0.5);
+        assert_eq!(s.false_changes.len(), 1);
     }
 }

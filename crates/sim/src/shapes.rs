@@ -60,6 +60,81 @@ pub fn machine_mesh(seed: u64, size_m: [f64; 3]) -> Mesh {
     mesh
 }
 
+/// A person of `height_m` (1.6–1.9 m): legs, torso, arms, neck and head of
+/// boxes and cylinders, about 0.5 m across the shoulders, facing +x. Walking,
+/// the legs stride and the arms swing; standing, both hang straight.
+pub fn person_mesh(height_m: f64, walking: bool) -> Mesh {
+    let h = height_m;
+    let (hip, shoulder) = (0.47 * h, 0.82 * h);
+    let stride = if walking { 0.16 } else { 0.0 };
+    let mut m = cylinder([stride, 0.1], 0.075, 0.0, hip, 16);
+    m.append(&cylinder([-stride, -0.1], 0.075, 0.0, hip, 16));
+    m.append(&box_mesh([-0.12, -0.19, hip], [0.12, 0.19, shoulder]));
+    let swing = if walking { 0.12 } else { 0.0 };
+    for (side, x) in [(1.0, -swing), (-1.0, swing)] {
+        let (y0, y1) = if side > 0.0 {
+            (0.19, 0.27)
+        } else {
+            (-0.27, -0.19)
+        };
+        m.append(&box_mesh(
+            [x - 0.05, y0, 0.5 * h],
+            [x + 0.05, y1, shoulder - 0.02],
+        ));
+    }
+    m.append(&cylinder([0.0, 0.0], 0.05, shoulder, 0.87 * h, 12));
+    m.append(&cylinder([0.0, 0.0], 0.1, 0.87 * h, h, 16));
+    m
+}
+
+/// A cart (a platform on legs with goods and a push handle) or a pallet stack
+/// (a pallet with boxes on it), 0.6–1.2 m long, drawn from `seed`; footprint
+/// centred on the origin, standing on z = 0.
+pub fn cart_mesh(seed: u64) -> Mesh {
+    let mut rng = Rng::new(seed);
+    let l = rng.range(0.6, 1.2);
+    let w = rng.range(0.6, 0.9_f64.min(l));
+    let (hl, hw) = (0.5 * l, 0.5 * w);
+    if rng.uniform() < 0.5 {
+        // Pallet stack: a 15 cm pallet, then one to three boxes.
+        let mut m = box_mesh([-hl, -hw, 0.0], [hl, hw, 0.15]);
+        let mut z = 0.15;
+        for _ in 0..1 + rng.below(3) {
+            let top = z + rng.range(0.25, 0.4);
+            let inset = rng.range(0.0, 0.08);
+            m.append(&box_mesh(
+                [-hl + inset, -hw + inset, z],
+                [hl - inset, hw - inset, top],
+            ));
+            z = top;
+        }
+        return m;
+    }
+    let deck = rng.range(0.2, 0.3);
+    let mut m = box_mesh([-hl, -hw, deck - 0.04], [hl, hw, deck]);
+    for (sx, sy) in [(-1.0, -1.0), (-1.0, 1.0), (1.0, -1.0), (1.0, 1.0)] {
+        let (x, y) = (sx * (hl - 0.04), sy * (hw - 0.04));
+        m.append(&box_mesh(
+            [x - 0.03, y - 0.03, 0.0],
+            [x + 0.03, y + 0.03, deck - 0.04],
+        ));
+    }
+    let goods = rng.range(0.2, 0.5);
+    m.append(&box_mesh(
+        [-hl + 0.05, -hw + 0.05, deck],
+        [hl * 0.6, hw - 0.05, deck + goods],
+    ));
+    // The handle: two posts at the -x end and a bar across, about 1 m high.
+    for y in [-hw + 0.03, hw - 0.03] {
+        m.append(&box_mesh(
+            [-hl, y - 0.015, deck],
+            [-hl + 0.03, y + 0.015, 1.0],
+        ));
+    }
+    m.append(&box_mesh([-hl, -hw, 0.97], [-hl + 0.03, hw, 1.0]));
+    m
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -90,6 +165,25 @@ mod tests {
         assert!((signed_volume(&s) - 24.0).abs() < 1e-3);
         let c = cylinder([0.0, 0.0], 1.0, 0.0, 2.0, 64);
         assert!((signed_volume(&c) - std::f64::consts::PI * 2.0).abs() < 0.02);
+    }
+
+    #[test]
+    fn people_are_person_sized_and_carts_cart_sized() {
+        for (h, walking) in [(1.6, false), (1.9, true)] {
+            let b = person_mesh(h, walking).bounds().unwrap();
+            let e = b.extent();
+            assert!(
+                (b.max[2] - h).abs() < 1e-5 && b.min[2].abs() < 1e-6,
+                "{b:?}"
+            );
+            assert!((0.45..=0.6).contains(&e[1]), "width {e:?}");
+            assert!(e[0] < 0.6, "depth {e:?}");
+        }
+        for seed in 0..20 {
+            let e = cart_mesh(seed).bounds().unwrap().extent();
+            assert!((0.6..=1.2 + 1e-6).contains(&e[0]), "{seed}: {e:?}");
+            assert!(e[2] >= 0.3 && e[2] <= 1.4, "{seed}: {e:?}");
+        }
     }
 
     #[test]

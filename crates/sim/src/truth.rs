@@ -11,7 +11,8 @@ use serde::{Deserialize, Serialize};
 use super::footprint::Footprint;
 use super::pose::{self, RowMajor4};
 use super::scanner::SimScan;
-use super::scene::{PlacedModel, Scene};
+use super::scene::{PlacedModel, Scene, Transient, TransientKind};
+use super::variant::ScanVariant;
 
 /// The content of `name.gt.json`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -44,6 +45,9 @@ pub struct TruePlacement {
     /// Scan points that landed on this model, when written with a scan.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub points: Option<u64>,
+    /// The scan saw a variant of `model` here (an approximate model), not the model.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub scan_variant: Option<ScanVariant>,
 }
 
 impl TruePlacement {
@@ -63,6 +67,7 @@ impl TruePlacement {
             world_min_m,
             world_max_m,
             points,
+            scan_variant: object.variant.as_ref().map(|v| v.spec.clone()),
         }
     }
 }
@@ -110,7 +115,7 @@ impl GroundTruth {
 }
 
 /// The content of `name.changes.json`: the diff that `scan2twin diff` should find.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct Changes {
     pub from: String,
     pub to: String,
@@ -118,6 +123,36 @@ pub struct Changes {
     pub changes: Vec<TrueChange>,
     /// Facilities that did not move, sorted.
     pub unchanged: Vec<String>,
+    /// People and carts in the rescan: scanned, but no changes (a diff reports
+    /// them as nothing, or at most `appeared`).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub transients: Vec<TrueTransient>,
+    /// Facilities standing (at least partly) outside what the rescan's
+    /// stations cover (a rescan of half the hall): unchanged, sorted; a diff
+    /// must not report them changed. Empty when the rescan covers the hall.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub unseen: Vec<String>,
+}
+
+/// A transient of the rescan, by its world-space bounds.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct TrueTransient {
+    pub kind: TransientKind,
+    /// Centre of its bounds, metres.
+    pub centre_m: [f64; 3],
+    /// Size of its axis-aligned bounds, metres.
+    pub extent_m: [f64; 3],
+}
+
+impl TrueTransient {
+    pub fn of(t: &Transient) -> TrueTransient {
+        let (lo, hi) = t.world_bounds();
+        TrueTransient {
+            kind: t.kind,
+            centre_m: std::array::from_fn(|k| 0.5 * (lo[k] + hi[k])),
+            extent_m: std::array::from_fn(|k| hi[k] - lo[k]),
+        }
+    }
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]

@@ -16,7 +16,7 @@ use scan2twin_engine::segment::{segment, Region};
 use scan2twin_engine::track::boxes::PlacedBox;
 use scan2twin_engine::track::TrackParams;
 use scan2twin_geom::cloud::PointCloud;
-use scan2twin_geom::layout::{Pose, ScanRef};
+use scan2twin_geom::layout::{Pose, ScanRef, DUMMY_MODEL};
 
 impl Twin {
     /// A first scan: the given regions, or automatic segmentation, each registered.
@@ -66,7 +66,7 @@ impl Twin {
             }
         };
         let entries = self.bank.entries();
-        let layout = to_layout(
+        let mut layout = to_layout(
             &outcomes,
             |i| {
                 entries
@@ -76,6 +76,18 @@ impl Twin {
             &self.params.register.score,
             scan_ref,
         );
+        if scan.regions.is_none() {
+            // Segmentation found them: a person in an aisle is not a facility.
+            let new_objects = &self.params.track.new_objects;
+            layout.placements.retain(|p| {
+                let why = (p.model == DUMMY_MODEL).then(|| new_objects.transient(p.extent_m));
+                if let Some(Some(why)) = why {
+                    tracing::info!(region = %p.region, extent_m = ?p.extent_m, why, "a region is not a facility");
+                    return false;
+                }
+                true
+            });
+        }
         ScanReport {
             layout,
             diff: None,

@@ -21,6 +21,7 @@ pub mod edit;
 mod error;
 mod first;
 mod library_bank;
+mod pending;
 mod rescan;
 pub mod scanned;
 
@@ -285,6 +286,8 @@ impl Twin {
                 set_alignment(&mut layout, &site);
                 keep_manual(previous, &mut layout);
                 let mut facilities = out.facilities;
+                let new_objects = &self.params.track.new_objects;
+                pending::settle_new_objects(previous, &mut layout, &mut facilities, new_objects);
                 if let Some(floor) = scan.next_facility {
                     renumber_new(&mut layout, &mut facilities, floor);
                 }

@@ -22,6 +22,7 @@
 
 pub mod boxes;
 pub mod crop;
+pub mod new_objects;
 pub mod refine;
 pub mod search;
 mod shapes;
@@ -118,6 +119,9 @@ pub struct TrackParams {
     /// Step 3's test of a former place (`[track.visibility]`). Default
     /// `VisibilityParams::default()` (each field's default on its doc).
     pub visibility: VisibilityParams,
+    /// What a rescan's new objects are (`[track.new_objects]`): transients
+    /// dropped, the rest pending until seen again.
+    pub new_objects: new_objects::NewObjectParams,
 }
 
 impl Default for TrackParams {
@@ -150,6 +154,7 @@ impl Default for TrackParams {
             register: RegisterParams::default(),
             segment: SegmentParams::default(),
             visibility: VisibilityParams::default(),
+            new_objects: new_objects::NewObjectParams::default(),
         }
     }
 }

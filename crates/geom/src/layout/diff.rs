@@ -8,6 +8,7 @@
 
 use serde::{Deserialize, Serialize};
 
+use super::overlap::footprint_iou;
 use super::{Layout, Placement, Status};
 
 /// Thresholds below which a pose difference is noise, not a move.
@@ -31,6 +32,10 @@ pub struct DiffParams {
     /// The residual widens the translation threshold up to this (default 0.04 m):
     /// a creep this long is a move however rough the fit.
     pub noise_max_m: f64,
+    /// Another model in one place is `replaced` only when the two footprints'
+    /// intersection over union is at least this; else a removal and an
+    /// arrival (default 0.5).
+    pub replaced_min_iou: f64,
 }
 
 impl Default for DiffParams {
@@ -40,6 +45,7 @@ impl Default for DiffParams {
             rotation_deg: 1.0,
             noise_factor: 2.0,
             noise_max_m: 0.04,
+            replaced_min_iou: 0.5,
         }
     }
 }
@@ -136,6 +142,11 @@ pub fn diff(old: &Layout, new: &Layout, params: &DiffParams) -> Diff {
         if old_used[i] || new_used[j] {
             continue;
         }
+        if old_left[i].model != new_left[j].model
+            && footprint_iou(old_left[i], new_left[j]) < params.replaced_min_iou
+        {
+            continue;
+        }
         old_used[i] = true;
         new_used[j] = true;
         let mut renamed = new_left[j].clone();
@@ -143,33 +154,21 @@ pub fn diff(old: &Layout, new: &Layout, params: &DiffParams) -> Diff {
         compare(old_left[i], &renamed, params, &mut out);
     }
     for (p, used) in old_left.iter().zip(&old_used) {
-        if !used {
-            out.changes.push(Change {
-                kind: ChangeKind::Removed,
-                facility: p.facility.clone(),
-                model: p.model.clone(),
-                model_before: None,
-                translation_m: None,
-                rotation_deg: None,
-                before: Some(p.world_from_model),
-                after: None,
-            });
+        // A pending object gone by this scan was a transient: no change.
+        if !used && p.status != Status::Pending {
+            push_whole(ChangeKind::Removed, p, &mut out);
         }
     }
     for (p, used) in new_left.iter().zip(&new_used) {
         if *used || p.status == Status::NotObserved {
             continue;
         }
-        out.changes.push(Change {
-            kind: ChangeKind::Added,
-            facility: p.facility.clone(),
-            model: p.model.clone(),
-            model_before: None,
-            translation_m: None,
-            rotation_deg: None,
-            before: None,
-            after: Some(p.world_from_model),
-        });
+        let kind = if p.status == Status::Pending {
+            ChangeKind::Appeared
+        } else {
+            ChangeKind::Added
+        };
+        push_whole(kind, p, &mut out);
     }
     out.changes
         .sort_by(|a, b| a.facility.cmp(&b.facility).then(a.kind.cmp(&b.kind)));
@@ -240,6 +239,20 @@ fn compare(before: &Placement, after: &Placement, params: &DiffParams, out: &mut
         out.not_observed.push(before.facility.clone());
         return;
     }
+    match (
+        before.status == Status::Pending,
+        after.status == Status::Pending,
+    ) {
+        // Seen again where it first appeared: now a facility.
+        (true, false) => return push_whole(ChangeKind::Added, after, out),
+        // Still only seen once, or not again yet.
+        (true, true) => return,
+        _ => {}
+    }
+    if before.model != after.model && footprint_iou(before, after) < params.replaced_min_iou {
+        push_whole(ChangeKind::Removed, before, out);
+        return push_whole(ChangeKind::Added, after, out);
+    }
     let (translation_m, rotation_deg) = pose_change(before, after);
     let (noise_m, noise_deg) = params.thresholds(before, after);
     let kind = if before.model != after.model {
@@ -259,6 +272,22 @@ fn compare(before: &Placement, after: &Placement, params: &DiffParams, out: &mut
         rotation_deg: Some(rotation_deg),
         before: Some(before.world_from_model),
         after: Some(after.world_from_model),
+    });
+}
+
+/// A change of a whole placement (`added`, `appeared` with its pose after,
+/// `removed` with its pose before).
+fn push_whole(kind: ChangeKind, p: &Placement, out: &mut Diff) {
+    let gone = kind == ChangeKind::Removed;
+    out.changes.push(Change {
+        kind,
+        facility: p.facility.clone(),
+        model: p.model.clone(),
+        model_before: None,
+        translation_m: None,
+        rotation_deg: None,
+        before: gone.then_some(p.world_from_model),
+        after: (!gone).then_some(p.world_from_model),
     });
 }
 
@@ -313,6 +342,73 @@ mod tests {
     use super::*;
     use crate::layout::Pose;
     use crate::rng::Rng;
+
+    #[test]
+    fn a_pending_object_appears_then_is_added_when_seen_again_or_goes_quietly() {
+        let mut cart = placement("F-0002", "dummy", [5.0, 5.0, 0.0], 0.0);
+        cart.status = Status::Pending;
+        let before = Layout {
+            placements: vec![placement("F-0001", "press", [0.0; 3], 0.0)],
+            ..Default::default()
+        };
+        let mut seen_once = before.clone();
+        seen_once.placements.push(cart.clone());
+        let d = diff(&before, &seen_once, &DiffParams::default());
+        assert_eq!(kinds(&d), [(ChangeKind::Appeared, "F-0002")]);
+        // Not seen again yet: nothing; seen again: added; gone: nothing.
+        assert!(diff(&seen_once, &seen_once, &DiffParams::default()).is_empty());
+        let mut again = seen_once.clone();
+        again.placements[1].status = Status::Dummy;
+        assert_eq!(
+            kinds(&diff(&seen_once, &again, &DiffParams::default())),
+            [(ChangeKind::Added, "F-0002")]
+        );
+        assert!(diff(&seen_once, &before, &DiffParams::default()).is_empty());
+    }
+
+    #[test]
+    fn another_model_over_one_end_of_the_old_place_is_a_removal_and_an_arrival() {
+        let mut conveyor = placement("F-0001", "conveyor", [0.0; 3], 0.0);
+        conveyor.extent_m = [9.0, 1.0, 1.0];
+        let mut barrier = placement("F-0002", "barrier", [3.7, 0.3, 0.0], 25.0);
+        barrier.extent_m = [2.0, 0.6, 0.8];
+        let old = Layout {
+            placements: vec![conveyor.clone()],
+            ..Default::default()
+        };
+        let new = Layout {
+            placements: vec![barrier.clone()],
+            ..Default::default()
+        };
+        let d = diff(&old, &new, &DiffParams::default());
+        assert_eq!(
+            kinds(&d),
+            [
+                (ChangeKind::Removed, "F-0001"),
+                (ChangeKind::Added, "F-0002")
+            ]
+        );
+        // The same footprint, another model: replaced.
+        let mut lathe = conveyor.clone();
+        lathe.model = "lathe".into();
+        lathe.facility = "F-0003".into();
+        let d = diff(
+            &old,
+            &Layout {
+                placements: vec![lathe],
+                ..Default::default()
+            },
+            &DiffParams::default(),
+        );
+        assert_eq!(kinds(&d), [(ChangeKind::Replaced, "F-0001")]);
+    }
+
+    fn kinds(d: &Diff) -> Vec<(ChangeKind, &str)> {
+        d.changes
+            .iter()
+            .map(|c| (c.kind, c.facility.as_str()))
+            .collect()
+    }
 
     fn placement(id: &str, model: &str, t: [f64; 3], yaw: f64) -> Placement {
         Placement::new(

@@ -7,6 +7,7 @@
 
 pub mod diff;
 pub mod facility;
+pub mod overlap;
 pub mod pose;
 pub mod site_map;
 
