@@ -214,7 +214,7 @@ fn align_upright(
             params,
         )
     };
-    let out = SiteAlignment {
+    SiteAlignment {
         site_from_scan: pose,
         alignment: Alignment {
             status,
@@ -224,8 +224,7 @@ fn align_upright(
         hypotheses: polished.len(),
         alternatives,
         secs: started.elapsed().as_secs_f64(),
-    };
-    out
+    }
 }
 
 /// A transform within the identity tolerances (too small to tell from noise).
