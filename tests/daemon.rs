@@ -211,7 +211,7 @@ fn two_scans_through_the_inbox_give_the_true_changes_and_the_history() {
         assert!(
             changes
                 .iter()
-                .any(|c| c["kind"] == kind && c["facility"] == id.as_str()),
+                .any(|c| reported_as(c, kind) && c["facility"] == id.as_str()),
             "true {kind} of {id} not reported: {changes:#?}"
         );
     }
@@ -644,10 +644,14 @@ fn a_facility_becomes_a_scanned_model_through_the_api() {
 }
 
 /// The dashboard in a real headless browser (Chromium driven by playwright-core,
-/// `tests/browser/dashboard.js`): it shows the facilities of a processed scan
-/// and moves to the next version by itself when another scan is processed.
+/// `tests/browser/dashboard.js`) against a daemon with tokens and protected
+/// reads (issue 31): signed in as an editor it shows the facilities of a
+/// processed scan, confirms one, moves to the next version by itself when
+/// another scan is processed (live events over a fetch stream with the token),
+/// and says "the layout changed while you were editing" on a 412; signed in as
+/// a viewer it shows no edit control. A screenshot of each is kept.
 #[test]
-fn the_dashboard_shows_the_facilities_and_follows_the_next_scan() {
+fn the_dashboard_signs_in_edits_and_follows_the_next_scan_with_tokens() {
     use std::io::BufRead;
     let browser_dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/browser");
     let ready = Path::new("/usr/bin/chromium").exists()
@@ -658,18 +662,46 @@ fn the_dashboard_shows_the_facilities_and_follows_the_next_scan() {
     }
     let f = fixture();
     let data = data_dir();
-    let daemon = Daemon::start(data.path(), &[]);
+    let tokens = token_env();
+    let env = [
+        ("SCAN2TWIN_SERVER_TOKENS", tokens.as_str()),
+        ("SCAN2TWIN_SERVER_PUBLIC_READS", "false"),
+    ];
+    let daemon = Daemon::start(data.path(), &env);
+    let (status, _) = daemon.get("/layout");
+    assert_eq!(status, 401, "reads are protected");
     let inbox = data.path().join("inbox");
     drop_scan(&f.small, &inbox, "first.ply");
-    daemon.wait_for_scans(1, 300);
-    let (_, layout) = daemon.get("/layout");
-    let facilities = layout["placements"].as_array().map_or(0, |p| p.len());
-    let shot = data.path().join("dashboard.png");
+    let deadline = std::time::Instant::now() + Duration::from_secs(300);
+    let viewer = |path: &str| -> Value {
+        let r = common::daemon::client()
+            .get(daemon.url(path))
+            .header("Authorization", format!("Bearer {VIEWER_TOKEN}"))
+            .send()
+            .expect("GET");
+        serde_json::from_str(&r.text().unwrap_or_default()).unwrap_or(Value::Null)
+    };
+    while viewer("/scans")
+        .as_array()
+        .is_none_or(|s| s.first().is_none_or(|s| s["status"] != "done"))
+    {
+        assert!(std::time::Instant::now() < deadline, "scan 1 never done");
+        std::thread::sleep(Duration::from_millis(250));
+    }
+    let facilities = viewer("/layout")["placements"]
+        .as_array()
+        .map_or(0, |p| p.len());
+    let shots = [
+        data.path().join("dashboard-editor.png"),
+        data.path().join("dashboard-viewer.png"),
+    ];
     let page = daemon.base.trim_end_matches("/api/v1").to_string() + "/";
     let mut node = std::process::Command::new("node")
         .arg(browser_dir.join("dashboard.js"))
         .arg(&page)
-        .arg(&shot)
+        .args(&shots)
+        .env("EDITOR_TOKEN", EDITOR_TOKEN)
+        .env("VIEWER_TOKEN", VIEWER_TOKEN)
         .stdout(std::process::Stdio::piped())
         .spawn()
         .expect("node (with playwright-core from tests/browser)");
@@ -687,24 +719,289 @@ fn the_dashboard_shows_the_facilities_and_follows_the_next_scan() {
     let _ = node.wait();
     let done = done.expect("the browser script finished");
     assert_eq!(done["first"].as_u64(), Some(facilities as u64), "{done}");
+    assert_eq!(
+        done["editor"], "signed in as planner-anna (editor)",
+        "{done}"
+    );
+    assert_eq!(done["confirmed"], true, "the confirm button took: {done}");
     assert!(
         done["version"]
             .as_str()
-            .is_some_and(|v| v.starts_with("v2 ")),
+            .is_some_and(|v| v.starts_with("v3 ")),
         "{done}"
     );
     assert_eq!(done["plan"], true, "the floor plan image loaded: {done}");
+    assert!(
+        done["stale"]
+            .as_str()
+            .is_some_and(|m| m.contains("the layout changed while you were editing")),
+        "{done}"
+    );
+    assert_eq!(
+        done["viewer"], "signed in as viewer-otto (viewer)",
+        "{done}"
+    );
+    assert_eq!(
+        done["viewer_controls"], 0,
+        "a viewer sees no edit control: {done}"
+    );
+    assert_eq!(
+        done["viewer_rows"].as_u64(),
+        done["rows"].as_u64(),
+        "{done}"
+    );
     assert_eq!(
         done["errors"].as_array().map(|e| e.len()),
         Some(0),
         "{done}"
     );
-    let png = std::fs::read(&shot).expect("screenshot");
+    let (_, audit) = (0, viewer("/audit"));
     assert!(
-        png.len() > 10_000 && png.starts_with(b"\x89PNG"),
-        "a real screenshot"
+        audit.as_array().is_some_and(|a| a
+            .iter()
+            .any(|r| r["action"] == "facility_edit" && r["by"] == "planner-anna")),
+        "the browser's confirmation is recorded with its token's name: {audit}"
     );
-    if let Some(dir) = std::env::var_os("SCAN2TWIN_SCREENSHOTS") {
-        let _ = std::fs::copy(&shot, Path::new(&dir).join("dashboard.png"));
+    for shot in &shots {
+        let png = std::fs::read(shot).expect("screenshot");
+        assert!(
+            png.len() > 10_000 && png.starts_with(b"\x89PNG"),
+            "a real screenshot"
+        );
+        if let Some(dir) = std::env::var_os("SCAN2TWIN_SCREENSHOTS") {
+            let name = shot.file_name().unwrap_or_default();
+            let _ = std::fs::copy(shot, Path::new(&dir).join(name));
+        }
     }
+}
+
+/// The editor's token of the tests that run the daemon with tokens.
+const EDITOR_TOKEN: &str = "anna-editor-secret-77";
+/// The viewer's.
+const VIEWER_TOKEN: &str = "otto-viewer-secret-55";
+
+/// `[[server.tokens]]` through the environment: an editor and a viewer, by digest.
+fn token_env() -> String {
+    use sha2::Digest;
+    let hex = |s: &str| -> String {
+        sha2::Sha256::digest(s.as_bytes())
+            .iter()
+            .map(|b| format!("{b:02x}"))
+            .collect()
+    };
+    serde_json::json!([
+        {"name": "planner-anna", "role": "editor", "token_sha256": hex(EDITOR_TOKEN)},
+        {"name": "viewer-otto", "role": "viewer", "token_sha256": hex(VIEWER_TOKEN)},
+    ])
+    .to_string()
+}
+
+/// `PUT path` as the editor, with `If-Match` if given: status, ETag, body, seconds taken.
+fn put_as_editor(
+    daemon: &Daemon,
+    path: &str,
+    body: &str,
+    if_match: Option<&str>,
+) -> (u16, String, Value, f64) {
+    let mut r = common::daemon::client()
+        .put(daemon.url(path))
+        .header("Authorization", format!("Bearer {EDITOR_TOKEN}"))
+        .header("content-type", "application/json")
+        .body(body.to_string());
+    if let Some(tag) = if_match {
+        r = r.header("If-Match", tag);
+    }
+    let t = std::time::Instant::now();
+    let r = r.send().expect("PUT");
+    let secs = t.elapsed().as_secs_f64();
+    let status = r.status().as_u16();
+    let etag = r
+        .headers()
+        .get("etag")
+        .and_then(|v| v.to_str().ok())
+        .unwrap_or("")
+        .to_string();
+    let body = serde_json::from_str(&r.text().unwrap_or_default()).unwrap_or(Value::Null);
+    (status, etag, body, secs)
+}
+
+fn placement_of(layout: &Value, id: &str) -> Option<Value> {
+    layout["placements"]
+        .as_array()
+        .and_then(|a| a.iter().find(|p| p["facility"] == id).cloned())
+}
+
+/// Issue 31: an edit sent while a scan is processed answers at once and
+/// survives the scan's commit (rebased onto its result); an edit of a facility
+/// the scan removed becomes an `edit_dropped` event; a stale `If-Match` is 412;
+/// an edit without one made on an old view applies to the newest layout.
+#[test]
+fn an_edit_during_a_scan_answers_at_once_and_survives_the_scans_commit() {
+    let f = fixture();
+    let data = data_dir();
+    let tokens = token_env();
+    let daemon = Daemon::start(data.path(), &[("SCAN2TWIN_SERVER_TOKENS", &tokens)]);
+    let inbox = data.path().join("inbox");
+    drop_scan(&f.scan1, &inbox, "hall.ply");
+    daemon.wait_for_scans(1, 300);
+    let (_, v1) = daemon.get("/layout");
+    let v1_placements = v1["placements"].as_array().cloned().unwrap_or_default();
+    // The facility the rescan removes (truth), and one it keeps.
+    let truth = json_file(&f.scan2.with_file_name("rescan.changes.json"));
+    let removed_truth = truth["changes"]
+        .as_array()
+        .and_then(|c| c.iter().find(|c| c["kind"] == "removed").cloned())
+        .expect("the rescan removes a machine");
+    let removed = facility_at(
+        &v1_placements,
+        &removed_truth["model"],
+        translation(&removed_truth["before"]),
+    )
+    .expect("the removed machine's facility");
+    let kept = truth["changes"].as_array().map_or(Vec::new(), |c| {
+        c.iter()
+            .filter_map(|c| facility_at(&v1_placements, &c["model"], translation(&c["before"])))
+            .collect::<Vec<_>>()
+    });
+    let id = v1_placements
+        .iter()
+        .filter_map(|p| p["facility"].as_str())
+        .find(|id| !kept.iter().any(|k| k == id))
+        .expect("a facility the rescan leaves alone")
+        .to_string();
+
+    drop_scan(&f.scan2, &inbox, "rescan.ply");
+    let deadline = std::time::Instant::now() + Duration::from_secs(120);
+    while daemon.get("/scans/S-000002").1["status"] != "processing" {
+        assert!(
+            std::time::Instant::now() < deadline,
+            "scan 2 never processing"
+        );
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let body = r#"{"name": "press-A", "confirm": true}"#;
+    let (status, etag, edited, secs) =
+        put_as_editor(&daemon, &format!("/facilities/{id}"), body, None);
+    eprintln!("PUT during scan 2: {status} in {secs:.3} s");
+    assert_eq!(status, 200, "{edited}");
+    assert!(secs < 2.0, "the edit waited {secs:.2} s behind the scan");
+    assert_eq!(
+        (etag.as_str(), edited["version"]["by"].as_str()),
+        ("\"v2\"", Some("planner-anna"))
+    );
+    let (_, scan2) = daemon.get("/scans/S-000002");
+    assert_eq!(
+        scan2["status"], "processing",
+        "the edit was committed while scan 2 ran"
+    );
+    let (status, _, gone, _) = put_as_editor(
+        &daemon,
+        &format!("/facilities/{removed}"),
+        r#"{"name": "gone-B"}"#,
+        None,
+    );
+    assert_eq!(status, 200, "{gone}");
+
+    let scans = daemon.wait_for_scans(2, 300);
+    assert!(scans.iter().all(|s| s["status"] == "done"), "{scans:#?}");
+    let (_, now) = daemon.get("/layout");
+    assert_eq!(
+        (
+            now["version"]["version"].as_i64(),
+            now["version"]["kind"].as_str(),
+            now["scan"]["id"].as_str()
+        ),
+        (Some(4), Some("scan"), Some("S-000002")),
+        "{}",
+        now["version"]
+    );
+    let p = placement_of(&now, &id).expect("the edited facility is in scan 2's layout");
+    assert_eq!(
+        (p["name"].as_str(), p["confirmed"].as_bool()),
+        (Some("press-A"), Some(true)),
+        "{p:#}"
+    );
+    assert!(
+        placement_of(&now, &removed).is_none(),
+        "the rescan removed {removed}"
+    );
+    let note = now["version"]["note"].as_str().unwrap_or("");
+    assert!(
+        note.contains("rebased onto manual edits v2, v3") && note.contains(&removed),
+        "{note}"
+    );
+    let (_, h) = daemon.get(&format!("/facilities/{id}/history"));
+    // Every version holds it: scan 1, the two edits (v3 renamed the removed
+    // one), scan 2; the name shows from the first edit on.
+    let kinds: Vec<(i64, &str, Option<&str>, Option<&str>)> =
+        h["history"].as_array().map_or(Vec::new(), |a| {
+            a.iter()
+                .map(|e| {
+                    let v = &e["version"];
+                    (
+                        v["version"].as_i64().unwrap_or(0),
+                        v["kind"].as_str().unwrap_or(""),
+                        v["by"].as_str(),
+                        e["placement"]["name"].as_str(),
+                    )
+                })
+                .collect()
+        });
+    let anna = Some("planner-anna");
+    let named = Some("press-A");
+    assert_eq!(
+        kinds,
+        vec![
+            (1, "scan", None, None),
+            (2, "manual", anna, named),
+            (3, "manual", anna, named),
+            (4, "scan", None, named)
+        ],
+        "{h:#}"
+    );
+    let (_, audit) = daemon.get("/audit");
+    let dropped = audit
+        .as_array()
+        .and_then(|a| a.iter().find(|r| r["action"] == "edit_dropped").cloned());
+    let dropped = dropped.expect("the dropped edit is in the audit trail");
+    assert_eq!(
+        (dropped["target"].as_str(), dropped["by"].as_str()),
+        (Some(removed.as_str()), Some("planner-anna"))
+    );
+
+    // A stale If-Match: 412 with the current version; without one, the newest.
+    let (status, etag, stale, _) = put_as_editor(
+        &daemon,
+        &format!("/facilities/{id}"),
+        r#"{"name": "press-B"}"#,
+        Some("\"v1\""),
+    );
+    assert_eq!((status, etag.as_str()), (412, "\"v4\""), "{stale}");
+    assert_eq!(stale["current"]["version"], 4);
+    assert!(
+        stale["error"]
+            .as_str()
+            .unwrap_or("")
+            .contains("the layout changed while you were editing"),
+        "{stale}"
+    );
+    let (status, _, fresh, _) = put_as_editor(
+        &daemon,
+        &format!("/facilities/{id}"),
+        r#"{"name": "press-B"}"#,
+        Some("\"v4\""),
+    );
+    assert_eq!(status, 200, "{fresh}");
+    let p = placement_of(&fresh, &id).unwrap_or_default();
+    assert_eq!(
+        (p["name"].as_str(), p["confirmed"].as_bool()),
+        (Some("press-B"), Some(true))
+    );
+    assert_eq!(fresh["scan"]["id"], "S-000002", "built on scan 2's result");
+}
+
+/// Whether change `c` reports a true change of `kind`: an arrival is first
+/// `appeared` (pending until a second scan sees it), later `added`.
+fn reported_as(c: &serde_json::Value, kind: &str) -> bool {
+    c["kind"] == kind || (kind == "added" && c["kind"] == "appeared")
 }

@@ -42,7 +42,7 @@ pub(super) fn insert_event(
 }
 
 /// [`insert_event`] with any extra top-level fields (`change`, `model`).
-fn insert_event_with(
+pub(super) fn insert_event_with(
     tx: &Transaction<'_>,
     kind: &str,
     scan: Option<&str>,

@@ -8,13 +8,21 @@
 //! placements, its changes and its outgoing events — all or nothing, so a crash
 //! at any point leaves either the whole result or none of it.
 //!
+//! Who changed what: manual versions and changes carry the token's name
+//! (`actor`), and every person's call is an [`AuditEntry`]. A person's edit
+//! names the version it was built on and is refused when stale; a scan that
+//! finishes after edits carries them onto its result ([`rebase`]).
+//!
 //! The scans table doubles as the job queue: a scan row moves
 //! `receiving → queued → processing → done | failed`; a row left `processing`
 //! by a crash goes back to `queued` at start-up ([`Store::requeue_interrupted`]).
 
+mod audit;
+mod commit;
 mod events;
 mod layouts;
 mod model_use;
+mod rebase;
 mod scans;
 mod schema;
 
@@ -22,10 +30,12 @@ use std::path::{Path, PathBuf};
 
 use rusqlite::Connection;
 
+pub use audit::AuditEntry;
+pub use commit::{NewVersion, WebhooksFor};
 pub use events::{Delivery, StoredEvent};
-pub use layouts::NewVersion;
 pub use layouts::{FacilityRow, HistoryEntry, StoredChange, VersionInfo};
 pub use model_use::ModelUse;
+pub use rebase::{rebase, Rebased, Touched};
 pub use scans::{ScanRow, ScanStatus};
 
 /// What went wrong in the store.
@@ -46,6 +56,9 @@ pub enum Error {
     Damaged { path: PathBuf, detail: String },
     #[error("no such {what}: {id}")]
     NotFound { what: &'static str, id: String },
+    /// An edit built on `expected` while another version became the newest.
+    #[error("the layout changed: the edit was made on version {expected}, the newest is {}", current.map_or("none".to_string(), |v| v.to_string()))]
+    Stale { expected: i64, current: Option<i64> },
 }
 
 pub type Result<T> = std::result::Result<T, Error>;
@@ -149,6 +162,11 @@ impl Store {
             detail: detail.to_string(),
         }
     }
+}
+
+/// Why a value could not be written as JSON: an error, never an empty row.
+fn json_failed(e: serde_json::Error) -> rusqlite::Error {
+    rusqlite::Error::ToSqlConversionFailure(Box::new(e))
 }
 
 /// Now as RFC 3339 in UTC with milliseconds: fixed width, so text order is time order.

@@ -3,7 +3,8 @@
 use rusqlite::{Connection, TransactionBehavior};
 
 /// Each step brings the schema from version `index` to `index + 1`.
-const MIGRATIONS: &[&str] = &[r#"
+const MIGRATIONS: &[&str] = &[
+    r#"
 CREATE TABLE scans (
     seq         INTEGER PRIMARY KEY AUTOINCREMENT,
     id          TEXT NOT NULL UNIQUE,
@@ -84,7 +85,24 @@ CREATE TABLE deliveries (
     PRIMARY KEY (event_seq, webhook)
 );
 CREATE INDEX deliveries_due ON deliveries(state, next_attempt_at);
-"#];
+"#,
+    // 2: who changed what (issue 31): the token's name on versions and changes,
+    // and the audit trail of every person's call that changed the twin or the library.
+    r#"
+ALTER TABLE layout_versions ADD COLUMN actor TEXT;
+ALTER TABLE changes ADD COLUMN actor TEXT;
+CREATE TABLE audit (
+    seq     INTEGER PRIMARY KEY AUTOINCREMENT,
+    time    TEXT NOT NULL,
+    actor   TEXT,
+    action  TEXT NOT NULL,
+    target  TEXT NOT NULL,
+    version INTEGER,
+    detail  TEXT NOT NULL
+);
+CREATE INDEX audit_time ON audit(time);
+"#,
+];
 
 /// Why the schema could not be brought up to date.
 #[derive(Debug)]

@@ -1,6 +1,6 @@
 //! Store round trips: the queue, one committed scan, history and changes.
 
-use super::layouts::NewVersion;
+use super::NewVersion;
 use super::*;
 use scan2twin_geom::layout::{Change, ChangeKind, Layout, Placement, Pose, Status};
 
@@ -70,11 +70,13 @@ fn a_committed_scan_is_a_version_with_history_changes_and_events() {
         .commit_scan(
             &scan.id,
             &serde_json::json!({}),
+            None,
             NewVersion {
                 layout: &first,
                 changes: &[],
                 kind: "scan",
                 note: None,
+                by: None,
             },
             &no_webhooks,
         )
@@ -110,11 +112,13 @@ fn a_committed_scan_is_a_version_with_history_changes_and_events() {
         .commit_scan(
             &scan2.id,
             &serde_json::json!({}),
+            Some(v1),
             NewVersion {
                 layout: &second,
                 changes: &changes,
                 kind: "scan",
                 note: None,
+                by: None,
             },
             &no_webhooks,
         )
@@ -191,4 +195,108 @@ fn a_damaged_scan_row_is_an_error_naming_the_row_and_value() {
         .unwrap();
     let err = s.scan(&a.id).unwrap_err().to_string();
     assert!(err.contains("timings") && err.contains("not json"), "{err}");
+}
+
+/// Issue 31: an edit built on a stale version is refused; a scan processed
+/// against version 1 while a person named and confirmed a facility in version 2
+/// keeps both; who did it is in the version, the change and the audit trail.
+#[test]
+fn a_stale_edit_is_refused_and_a_scan_keeps_the_edits_made_while_it_ran() {
+    let mut s = Store::open_in_memory().unwrap();
+    let scan = s
+        .insert_scan("a.ply", "inbox", 10, |id| id.to_string())
+        .unwrap();
+    let first = layout(&[("F-0001", 1.0), ("F-0002", 5.0)]);
+    let new = |layout| NewVersion {
+        layout,
+        changes: &[],
+        kind: "scan",
+        note: None,
+        by: None,
+    };
+    let (v1, _) = s
+        .commit_scan(
+            &scan.id,
+            &serde_json::json!({}),
+            None,
+            new(&first),
+            &no_webhooks,
+        )
+        .unwrap();
+    let mut edited = first.clone();
+    edited.placements[0].name = Some("press-A".into());
+    edited.placements[0].confirmed = true;
+    let change = Change {
+        kind: ChangeKind::Manual,
+        facility: "F-0001".into(),
+        model: "conveyor".into(),
+        model_before: None,
+        translation_m: Some(0.0),
+        rotation_deg: Some(0.0),
+        before: None,
+        after: None,
+    };
+    let manual = NewVersion {
+        layout: &edited,
+        changes: std::slice::from_ref(&change),
+        kind: "manual",
+        note: None,
+        by: Some("planner-anna"),
+    };
+    let (v2, events) = s
+        .commit_manual(manual, Some(v1), "facility_edit", &no_webhooks)
+        .unwrap();
+    assert!(
+        events[0].body.contains("\"by\":\"planner-anna\""),
+        "{}",
+        events[0].body
+    );
+    let stale = s.commit_manual(manual, Some(v1), "facility_edit", &no_webhooks);
+    assert!(
+        matches!(
+            stale,
+            Err(crate::Error::Stale {
+                expected: 1,
+                current: Some(2)
+            })
+        ),
+        "{stale:?}"
+    );
+    // The scan started on v1 and saw F-0001 moved and F-0002 gone.
+    let scan2 = s
+        .insert_scan("b.ply", "inbox", 10, |id| id.to_string())
+        .unwrap();
+    let second = layout(&[("F-0001", 2.0)]);
+    let (v3, _) = s
+        .commit_scan(
+            &scan2.id,
+            &serde_json::json!({}),
+            Some(v1),
+            new(&second),
+            &no_webhooks,
+        )
+        .unwrap();
+    let (info, now) = s.current_layout().unwrap().unwrap();
+    assert_eq!((v2, v3, info.version), (2, 3, 3));
+    let p = &now.placements[0];
+    assert_eq!((p.name.as_deref(), p.confirmed), (Some("press-A"), true));
+    assert!(
+        (p.world_from_model[0][3] - 2.0).abs() < 1e-12,
+        "the scan's pose"
+    );
+    assert_eq!(info.note.as_deref(), Some("rebased onto manual edits v2"));
+    let history = s.facility_history("F-0001").unwrap().unwrap();
+    assert_eq!(history[1].version.by.as_deref(), Some("planner-anna"));
+    let changes = s.changes_since("0000").unwrap();
+    assert_eq!(changes[0].by.as_deref(), Some("planner-anna"));
+    let audit = s.audit_since("0000").unwrap();
+    assert_eq!(audit.len(), 1);
+    assert_eq!(
+        (
+            audit[0].action.as_str(),
+            audit[0].target.as_str(),
+            audit[0].by.as_deref()
+        ),
+        ("facility_edit", "F-0001", Some("planner-anna"))
+    );
 }

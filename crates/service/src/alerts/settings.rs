@@ -13,8 +13,9 @@ pub struct WebhookSettings {
     /// Change kinds to send (`added`, `removed`, `moved`, `replaced`, `manual`). Default all.
     #[serde(default)]
     pub kinds: Vec<String>,
-    /// Event types to send (`change`, `scan_done`, `scan_failed`, `overdue`, …).
-    /// Default `change`, `scan_failed`, `overdue`.
+    /// Event types to send (`change`, `scan_done`, `scan_failed`, `overdue`,
+    /// `edit_dropped`, `audit`, …). Default `change`, `scan_failed`, `overdue`,
+    /// `edit_dropped` (a person's edit a scan could not keep).
     #[serde(default)]
     pub events: Vec<String>,
 }
@@ -34,7 +35,7 @@ impl WebhookSettings {
     /// Whether this receiver wants an event of `kind` (with `change`, for `change` events).
     pub fn wants(&self, kind: &str, change: Option<&scan2twin_geom::layout::Change>) -> bool {
         let wanted = if self.events.is_empty() {
-            matches!(kind, "change" | "scan_failed" | "overdue")
+            matches!(kind, "change" | "scan_failed" | "overdue" | "edit_dropped")
         } else {
             self.events
                 .iter()

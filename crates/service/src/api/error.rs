@@ -4,17 +4,21 @@
 use axum::extract::rejection::{JsonRejection, PathRejection, QueryRejection};
 use axum::extract::{FromRequest, FromRequestParts, Request};
 use axum::http::request::Parts;
-use axum::http::StatusCode;
+use axum::http::{HeaderName, HeaderValue, StatusCode};
 use axum::response::{IntoResponse, Response};
 use serde::de::DeserializeOwned;
 
 use crate::state::DbError;
 
-/// An error response.
+/// An error response: `{"error": message, …fields}` with its headers.
 #[derive(Debug)]
 pub struct ApiError {
     pub status: StatusCode,
     pub message: String,
+    /// More top-level fields of the body (412's `current`).
+    pub fields: serde_json::Map<String, serde_json::Value>,
+    /// Headers of the answer (`ETag`, `Retry-After`).
+    pub headers: Vec<(HeaderName, HeaderValue)>,
 }
 
 impl ApiError {
@@ -22,7 +26,23 @@ impl ApiError {
         ApiError {
             status,
             message: message.into(),
+            fields: serde_json::Map::new(),
+            headers: Vec::new(),
         }
+    }
+
+    /// The same error with one more body field.
+    pub fn with_field(mut self, key: &str, value: serde_json::Value) -> Self {
+        self.fields.insert(key.to_string(), value);
+        self
+    }
+
+    /// The same error with one more header (a value that is no header value is left out).
+    pub fn with_header(mut self, name: HeaderName, value: &str) -> Self {
+        if let Ok(v) = HeaderValue::from_str(value) {
+            self.headers.push((name, v));
+        }
+        self
     }
 
     pub fn bad_request(message: impl Into<String>) -> Self {
@@ -42,11 +62,14 @@ impl ApiError {
 
 impl IntoResponse for ApiError {
     fn into_response(self) -> Response {
-        (
-            self.status,
-            axum::Json(serde_json::json!({"error": self.message})),
-        )
-            .into_response()
+        let mut body = serde_json::Map::new();
+        body.insert("error".into(), self.message.into());
+        body.extend(self.fields);
+        let mut r = (self.status, axum::Json(serde_json::Value::Object(body))).into_response();
+        for (name, value) in self.headers {
+            r.headers_mut().insert(name, value);
+        }
+        r
     }
 }
 
@@ -55,6 +78,9 @@ impl From<DbError> for ApiError {
         match e {
             DbError::Store(scan2twin_store::Error::NotFound { what, id }) => {
                 ApiError::not_found(format!("no {what} {id}"))
+            }
+            DbError::Store(stale @ scan2twin_store::Error::Stale { .. }) => {
+                ApiError::new(StatusCode::PRECONDITION_FAILED, stale.to_string())
             }
             other => ApiError::internal(other.to_string()),
         }

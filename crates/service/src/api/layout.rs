@@ -4,6 +4,7 @@
 use std::sync::Arc;
 
 use axum::extract::State;
+use axum::http::{header, HeaderMap};
 use axum::Json;
 use serde::{Deserialize, Serialize};
 
@@ -25,6 +26,14 @@ pub struct VersionedLayout {
     #[serde(flatten)]
     pub layout: Layout,
     pub version: VersionInfo,
+}
+
+/// A layout version in an answer: its body and its `ETag`.
+pub type Versioned = ([(header::HeaderName, String); 1], Json<VersionedLayout>);
+
+/// `v` as an answer with its `ETag`.
+pub(super) fn versioned(v: VersionedLayout) -> Versioned {
+    ([(header::ETAG, v.version.etag())], Json(v))
 }
 
 /// The layout `at` names (scan id, version or time), or the current one.
@@ -53,15 +62,16 @@ pub async fn resolve(hub: &Arc<Hub>, at: Option<String>) -> ApiResult<(VersionIn
 
 #[utoipa::path(get, path = "/layout", tag = "layout",
     params(("at" = Option<String>, Query, description = "Scan id (S-…), version number or RFC 3339 time; default current")),
-    responses((status = 200, description = "layout.json with its version", body = serde_json::Value),
+    responses((status = 200, description = "layout.json with its version; the version's ETag (\"v12\") in the header, for If-Match", body = serde_json::Value,
+            headers(("ETag" = String, description = "\"v<version>\""))),
         (status = 400, description = "Unreadable `at`", body = super::openapi::ErrorBody),
         (status = 404, description = "No layout (at that point)", body = super::openapi::ErrorBody)))]
 pub async fn layout(
     State(hub): State<Arc<Hub>>,
     QueryArgs(args): QueryArgs<AtArgs>,
-) -> ApiResult<Json<VersionedLayout>> {
+) -> ApiResult<Versioned> {
     let (version, layout) = resolve(&hub, args.at).await?;
-    Ok(Json(VersionedLayout { layout, version }))
+    Ok(versioned(VersionedLayout { layout, version }))
 }
 
 #[utoipa::path(get, path = "/layout/versions", tag = "layout",
@@ -80,19 +90,28 @@ pub struct Facility {
 }
 
 #[utoipa::path(get, path = "/facilities", tag = "layout",
-    responses((status = 200, description = "Every facility with its current placement", body = serde_json::Value)))]
-pub async fn facilities(State(hub): State<Arc<Hub>>) -> ApiResult<Json<Vec<Facility>>> {
+    responses((status = 200, description = "Every facility with its current placement; the current version's ETag in the header", body = serde_json::Value)))]
+pub async fn facilities(
+    State(hub): State<Arc<Hub>>,
+) -> ApiResult<(HeaderMap, Json<Vec<Facility>>)> {
     let (rows, current) = hub
         .db(|s| Ok((s.facilities()?, s.current_layout()?)))
         .await?;
+    let mut headers = HeaderMap::new();
+    if let Some(tag) = current.as_ref().and_then(|(v, _)| v.etag().parse().ok()) {
+        headers.insert(header::ETAG, tag);
+    }
     let placements = current.map(|(_, l)| l.placements).unwrap_or_default();
-    Ok(Json(
-        rows.into_iter()
-            .map(|row| {
-                let placement = placements.iter().find(|p| p.facility == row.id).cloned();
-                Facility { row, placement }
-            })
-            .collect(),
+    Ok((
+        headers,
+        Json(
+            rows.into_iter()
+                .map(|row| {
+                    let placement = placements.iter().find(|p| p.facility == row.id).cloned();
+                    Facility { row, placement }
+                })
+                .collect(),
+        ),
     ))
 }
 
@@ -104,7 +123,7 @@ pub struct History {
 
 #[utoipa::path(get, path = "/facilities/{id}/history", tag = "layout",
     params(("id" = String, Path, description = "Facility id, F-…")),
-    responses((status = 200, description = "The facility's placements over the versions", body = serde_json::Value),
+    responses((status = 200, description = "The facility's placements over the versions, each with its version (kind, scan, created_at, note, and `by`: the token's name of a manual version)", body = serde_json::Value),
         (status = 404, description = "No such facility", body = super::openapi::ErrorBody)))]
 pub async fn history(
     State(hub): State<Arc<Hub>>,
@@ -128,6 +147,18 @@ pub struct SinceArgs {
     pub since: Option<String>,
 }
 
+impl SinceArgs {
+    /// `since` in the store's time form; every row when absent.
+    pub fn store_time(&self) -> ApiResult<String> {
+        match self.since.as_deref() {
+            None | Some("") => Ok("0000".to_string()),
+            Some(t) => normalise_time(t).ok_or_else(|| {
+                ApiError::bad_request(format!("since={t:?} is not an RFC 3339 time"))
+            }),
+        }
+    }
+}
+
 #[utoipa::path(get, path = "/changes", tag = "layout",
     params(("since" = Option<String>, Query, description = "RFC 3339; default every change")),
     responses((status = 200, description = "Changes, oldest first", body = serde_json::Value),
@@ -136,10 +167,6 @@ pub async fn changes(
     State(hub): State<Arc<Hub>>,
     QueryArgs(args): QueryArgs<SinceArgs>,
 ) -> ApiResult<Json<Vec<StoredChange>>> {
-    let since = match args.since.as_deref() {
-        None | Some("") => "0000".to_string(),
-        Some(t) => normalise_time(t)
-            .ok_or_else(|| ApiError::bad_request(format!("since={t:?} is not an RFC 3339 time")))?,
-    };
+    let since = args.store_time()?;
     Ok(Json(hub.db(move |s| s.changes_since(&since)).await?))
 }

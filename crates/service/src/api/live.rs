@@ -52,7 +52,7 @@ fn to_sse(e: &StoredEvent) -> Event {
     params(("Last-Event-ID" = Option<String>, Header, description = "Replay the events after this id first")),
     responses(
         (status = 200, description = "Server-sent events; each `data:` is an event body", content_type = "text/event-stream", body = super::openapi::EventBody),
-        (status = 401, description = "A token is configured and was not sent", body = super::openapi::ErrorBody)),
+        (status = 401, description = "Tokens are configured and none (known) was sent: any role may listen", body = super::openapi::ErrorBody)),
     security((), ("bearer" = [])))]
 pub async fn events(
     State(hub): State<Arc<Hub>>,

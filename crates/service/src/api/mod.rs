@@ -1,12 +1,15 @@
 //! The HTTP API under `/api/v1` (DESIGN.md), one file per group of routes.
 //!
-//! Reads go to the store on blocking threads; mutating calls and the event
-//! stream need `Authorization: Bearer <token>` when `[server] token` is set;
+//! Reads go to the store on blocking threads; who may call what is [`auth`]
+//! (named tokens with roles, `Authorization: Bearer <token>`); edits of the
+//! layout are optimistic ([`precondition`]: `ETag`, `If-Match`, 412);
 //! JSON bodies are limited to 1 MiB, uploads to `[server] max_upload_mb`;
 //! requests other than uploads and streams time out ([`limits`]). Every error,
 //! including unknown routes and wrong methods, is `{"error": "…"}` with its
 //! status. `/openapi.json` documents every route ([`openapi`]).
 
+mod audit;
+pub mod auth;
 mod dashboard;
 mod edit;
 mod error;
@@ -17,19 +20,18 @@ mod live;
 mod model;
 mod models;
 pub mod openapi;
+mod precondition;
 mod scanned;
 mod scans;
+mod whoami;
 
 use std::sync::Arc;
 
-use axum::extract::{DefaultBodyLimit, Request, State};
-use axum::http::{header, Method, StatusCode};
-use axum::middleware::{self, Next};
-use axum::response::{IntoResponse, Response};
+use axum::extract::{DefaultBodyLimit, Request};
+use axum::http::StatusCode;
+use axum::middleware;
 use axum::routing::get;
 use axum::{Extension, Router};
-use sha2::{Digest, Sha256};
-use subtle::ConstantTimeEq;
 use utoipa::OpenApi;
 use utoipa_axum::router::OpenApiRouter;
 use utoipa_axum::routes;
@@ -56,7 +58,7 @@ pub fn router(hub: Arc<Hub>) -> Router {
         .route("/", get(dashboard::page))
         .nest("/api/v1", api)
         .fallback(not_found)
-        .layer(middleware::from_fn_with_state(hub.clone(), authorise))
+        .layer(middleware::from_fn_with_state(hub.clone(), auth::authorise))
         .with_state(hub)
 }
 
@@ -98,6 +100,8 @@ fn routes(server: &ServerSettings) -> OpenApiRouter<Arc<Hub>> {
         .routes(routes!(edit::put))
         .routes(routes!(layout::history))
         .routes(routes!(layout::changes))
+        .routes(routes!(audit::list))
+        .routes(routes!(whoami::whoami))
         .layer(DefaultBodyLimit::max(MAX_JSON_BYTES))
         .layer(limits::timeout(limit))
         .layer(middleware::map_response_with_state(
@@ -117,37 +121,4 @@ async fn method_not_allowed(req: Request) -> ApiError {
         StatusCode::METHOD_NOT_ALLOWED,
         format!("{} is not allowed on {}", req.method(), req.uri().path()),
     )
-}
-
-/// Mutating calls, and the event stream, carry the configured bearer token.
-/// Both sides are hashed first, so the constant-time compare does not even
-/// leak the token's length; the token itself is never logged.
-async fn authorise(State(hub): State<Arc<Hub>>, req: Request, next: Next) -> Response {
-    let reading = matches!(*req.method(), Method::GET | Method::HEAD | Method::OPTIONS);
-    let stream = req.uri().path() == "/api/v1/events";
-    if let (true, Some(token)) = (!reading || stream, hub.settings.server.token.as_deref()) {
-        let given = req
-            .headers()
-            .get(header::AUTHORIZATION)
-            .and_then(|v| v.to_str().ok())
-            .and_then(|v| v.strip_prefix("Bearer "))
-            .unwrap_or("");
-        let (given, token) = (
-            Sha256::digest(given.as_bytes()),
-            Sha256::digest(token.as_bytes()),
-        );
-        if !bool::from(given.as_slice().ct_eq(token.as_slice())) {
-            let what = if stream {
-                "the event stream needs a token:"
-            } else {
-                "this call changes the twin:"
-            };
-            return ApiError::new(
-                StatusCode::UNAUTHORIZED,
-                format!("{what} send Authorization: Bearer <token>"),
-            )
-            .into_response();
-        }
-    }
-    next.run(req).await
 }

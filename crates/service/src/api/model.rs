@@ -13,6 +13,7 @@ use axum::response::{IntoResponse, Response};
 use axum::Json;
 use serde::Deserialize;
 
+use super::auth::Caller;
 use super::error::{ApiError, ApiResult, JsonBody, PathArg, QueryArgs};
 use super::models::with_library;
 use crate::state::Hub;
@@ -59,11 +60,13 @@ pub struct ModelEdit {
     request_body(content = serde_json::Value, description = "{\"attributes\": {\"type\": \"conveyor\", \"layer\": \"Logistics\", \"old_key\": null}}"),
     responses((status = 200, description = "The updated model", body = serde_json::Value),
         (status = 400, description = "Malformed attributes", body = super::openapi::ErrorBody),
-        (status = 401, description = "Token missing or wrong", body = super::openapi::ErrorBody),
+        (status = 401, description = "Token missing or unknown", body = super::openapi::ErrorBody),
+        (status = 403, description = "The token's role is too low (editor; admin for a removal)", body = super::openapi::ErrorBody),
         (status = 404, description = "No such model", body = super::openapi::ErrorBody)),
     security((), ("bearer" = [])))]
 pub async fn put(
     State(hub): State<Arc<Hub>>,
+    caller: Caller,
     PathArg(id): PathArg<String>,
     JsonBody(edit): JsonBody<ModelEdit>,
 ) -> ApiResult<Json<ModelRecord>> {
@@ -72,24 +75,29 @@ pub async fn put(
             "nothing to change: send {\"attributes\": {\"key\": \"value\", …}}",
         ));
     }
-    Ok(Json(
-        with_library(&hub, false, move |lib| {
-            let name = get(lib, &id)?.name;
-            lib.set_attributes(name.as_str(), &edit.attributes)
-        })
-        .await?,
-    ))
+    let detail = serde_json::json!({"attributes": edit.attributes});
+    let record = with_library(&hub, false, move |lib| {
+        let name = get(lib, &id)?.name;
+        lib.set_attributes(name.as_str(), &edit.attributes)
+    })
+    .await?;
+    let name = record.name.clone();
+    hub.audit(caller.by(), "model_attributes", name, detail)
+        .await;
+    Ok(Json(record))
 }
 
 #[utoipa::path(delete, path = "/models/{id}", tag = "models",
     params(("id" = String, Path, description = "Catalogue id or model name")),
     responses((status = 200, description = "Removed, or retired (kept for past layouts)", body = serde_json::Value),
-        (status = 401, description = "Token missing or wrong", body = super::openapi::ErrorBody),
+        (status = 401, description = "Token missing or unknown", body = super::openapi::ErrorBody),
+        (status = 403, description = "The token's role is too low (editor; admin for a removal)", body = super::openapi::ErrorBody),
         (status = 404, description = "No such model", body = super::openapi::ErrorBody),
         (status = 409, description = "The current layout places it (facilities named)", body = super::openapi::ErrorBody)),
     security((), ("bearer" = [])))]
 pub async fn delete(
     State(hub): State<Arc<Hub>>,
+    caller: Caller,
     PathArg(id): PathArg<String>,
 ) -> ApiResult<Json<Removal>> {
     let name = with_library(&hub, false, {
@@ -99,12 +107,14 @@ pub async fn delete(
     .await?;
     let asked = name.clone();
     let used = hub.db(move |s| s.model_use(&asked)).await?;
-    Ok(Json(
-        with_library(&hub, false, move |lib| {
-            lib.remove_unless_used(name.as_str(), &used.current_facilities, used.in_history())
-        })
-        .await?,
-    ))
+    let target = name.clone();
+    let removal = with_library(&hub, false, move |lib| {
+        lib.remove_unless_used(name.as_str(), &used.current_facilities, used.in_history())
+    })
+    .await?;
+    let detail = serde_json::to_value(&removal).unwrap_or_default();
+    hub.audit(caller.by(), "model_delete", target, detail).await;
+    Ok(Json(removal))
 }
 
 #[derive(Debug, Deserialize)]

@@ -10,6 +10,7 @@ use axum::http::StatusCode;
 use axum::Json;
 use serde::Deserialize;
 
+use super::auth::Caller;
 use super::error::{ApiError, ApiResult, JsonBody, QueryArgs};
 use super::scans::{check_name, receive};
 use crate::state::Hub;
@@ -62,7 +63,7 @@ pub async fn list(State(hub): State<Arc<Hub>>) -> ApiResult<Json<Vec<ModelRecord
     request_body(content = serde_json::Value, description = "The paper's filter: filters, tags, attributes, limit"),
     responses((status = 200, description = "Matching models, best first", body = serde_json::Value),
         (status = 400, description = "Malformed filter", body = super::openapi::ErrorBody),
-        (status = 401, description = "Token missing or wrong", body = super::openapi::ErrorBody)),
+        (status = 401, description = "Tokens are configured and none (known) was sent: any role may filter", body = super::openapi::ErrorBody)),
     security((), ("bearer" = [])))]
 pub async fn filter(
     State(hub): State<Arc<Hub>>,
@@ -100,11 +101,13 @@ pub struct UploadArgs {
     responses((status = 201, description = "Imported", body = serde_json::Value),
         (status = 200, description = "Already in the library", body = serde_json::Value),
         (status = 400, description = "Bad name or arguments", body = super::openapi::ErrorBody),
-        (status = 401, description = "Token missing or wrong", body = super::openapi::ErrorBody),
+        (status = 401, description = "Token missing or unknown", body = super::openapi::ErrorBody),
+        (status = 403, description = "The token's role is below editor", body = super::openapi::ErrorBody),
         (status = 422, description = "Unreadable model", body = super::openapi::ErrorBody)),
     security((), ("bearer" = [])))]
 pub async fn upload(
     State(hub): State<Arc<Hub>>,
+    caller: Caller,
     QueryArgs(args): QueryArgs<UploadArgs>,
     body: Body,
 ) -> ApiResult<(StatusCode, Json<Imported>)> {
@@ -150,6 +153,10 @@ pub async fn upload(
         scan2twin_library::ImportStatus::AlreadyPresent => StatusCode::OK,
         _ => StatusCode::CREATED,
     };
+    let detail = serde_json::json!({"file_name": args.name, "id": imported.model.id,
+        "status": serde_json::to_value(imported.status).unwrap_or_default()});
+    let name = imported.model.name.clone();
+    hub.audit(caller.by(), "model_upload", name, detail).await;
     Ok((status, Json(imported)))
 }
 

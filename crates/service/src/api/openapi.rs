@@ -44,7 +44,7 @@ pub struct EventBody {
 #[openapi(
     info(
         title = "scan2twin",
-        description = "Keeps a factory's as-is layout current from laser scans. Mutating calls (and the event stream) need `Authorization: Bearer <token>` when the daemon has a token.",
+        description = "Keeps a factory's as-is layout current from laser scans. With tokens configured every call carries `Authorization: Bearer <token>` of a role: viewer (reads when `public_reads = false`, the event stream, the filter), editor (facility edits, scanned models, uploads, model attributes), admin (removals); 401 without a known token, 403 with a role too low. Layout versions have an ETag (\"v12\"); edits take If-Match and answer 412 with the current version when it is stale.",
     ),
     components(schemas(ErrorBody, EventBody)),
     modifiers(&BearerAuth),
@@ -103,6 +103,8 @@ mod tests {
         ("get", "/api/v1/events"),
         ("get", "/api/v1/metrics"),
         ("get", "/api/v1/openapi.json"),
+        ("get", "/api/v1/audit"),
+        ("post", "/api/v1/facilities/{id}/scanned-model"),
     ];
 
     #[test]
@@ -118,6 +120,21 @@ mod tests {
             doc["components"]["securitySchemes"]["bearer"]["scheme"],
             "bearer"
         );
+        // Issue 31: edits take If-Match and may answer 403, 409 and 412.
+        let put = &doc["paths"]["/api/v1/facilities/{id}"]["put"];
+        let params = put["parameters"].as_array().cloned().unwrap_or_default();
+        assert!(
+            params
+                .iter()
+                .any(|p| p["name"] == "If-Match" && p["in"] == "header"),
+            "{put}"
+        );
+        for status in ["401", "403", "409", "412"] {
+            assert!(
+                put["responses"][status].is_object(),
+                "PUT /facilities/{{id}} lacks {status}"
+            );
+        }
     }
 
     #[test]

@@ -7,12 +7,15 @@
 use std::sync::Arc;
 
 use axum::extract::State;
-use axum::http::StatusCode;
+use axum::http::{header, HeaderMap, StatusCode};
 use axum::Json;
 use serde::{Deserialize, Serialize};
 
+use super::auth::Caller;
+use super::edit::{commit_manual, Manual};
 use super::error::{ApiError, ApiResult, JsonBody, PathArg};
 use super::layout::VersionedLayout;
+use super::precondition::{stale, IfMatch};
 use crate::state::Hub;
 use scan2twin_library::{Library, ModelRecord};
 use scan2twin_twin::scanned::{self, box_of, CutParams, Source};
@@ -45,19 +48,32 @@ pub struct Removed {
 }
 
 #[utoipa::path(post, path = "/facilities/{id}/scanned-model", tag = "layout",
-    params(("id" = String, Path, description = "Facility id, F-…")),
+    params(("id" = String, Path, description = "Facility id, F-…"),
+        ("If-Match" = Option<String>, Header, description = "The ETag (\"v12\") of the version the request was made on; 412 when the layout is newer")),
     request_body(content = serde_json::Value, description = "{\"name\": \"press_7\"} and optionally \"margin_m\""),
     responses((status = 201, description = "The model and the new layout version", body = serde_json::Value),
         (status = 400, description = "Bad name, name taken, or nothing to cut in the box", body = super::openapi::ErrorBody),
-        (status = 401, description = "Token missing or wrong", body = super::openapi::ErrorBody),
-        (status = 404, description = "No such facility, no layout, or no library", body = super::openapi::ErrorBody)),
+        (status = 401, description = "Token missing or unknown", body = super::openapi::ErrorBody),
+        (status = 403, description = "The token's role is below editor", body = super::openapi::ErrorBody),
+        (status = 404, description = "No such facility, no layout, or no library", body = super::openapi::ErrorBody),
+        (status = 412, description = "If-Match names an older version; `current` and the ETag are the newest", body = super::openapi::ErrorBody)),
     security((), ("bearer" = [])))]
 pub async fn create(
     State(hub): State<Arc<Hub>>,
+    caller: Caller,
+    headers: HeaderMap,
     PathArg(id): PathArg<String>,
     JsonBody(request): JsonBody<ScannedRequest>,
-) -> ApiResult<(StatusCode, Json<ScannedReply>)> {
+) -> ApiResult<(
+    StatusCode,
+    [(header::HeaderName, String); 1],
+    Json<ScannedReply>,
+)> {
+    let wanted = IfMatch::of(&headers)?;
     let (info, current) = super::layout::resolve(&hub, None).await?;
+    if !wanted.accepts(info.version) {
+        return Err(stale(&wanted, &info));
+    }
     let placement = current
         .facility(&id)
         .cloned()
@@ -77,7 +93,7 @@ pub async fn create(
         scan: current.scan.id.clone().unwrap_or_else(|| scan_path.clone()),
         facility: Some(id.clone()),
     };
-    let (facility, layout_now) = (id.clone(), current.clone());
+    let layout_now = current.clone();
     let ingest = hub.settings.ingest;
     let made = tokio::task::spawn_blocking(move || {
         // Through the ingest: bounded memory on a hall-sized scan.
@@ -103,17 +119,15 @@ pub async fn create(
             }
             other => ApiError::internal(other.to_string()),
         })?;
-        let (layout, change) = scanned::adopt(&layout_now, &facility, &made)
-            .map_err(|e| ApiError::not_found(e.to_string()))?;
-        Ok::<_, ApiError>((made, layout, change))
+        Ok::<_, ApiError>(made)
     })
     .await
     .map_err(|e| ApiError::internal(e.to_string()))??;
-    let (made, layout, change) = made;
-    let versioned = super::edit::commit_manual(&hub, layout, change, Some("scanned model")).await?;
+    let versioned = adopt(&hub, &caller, &wanted, (info, layout_now), &id, &made).await?;
     let c = &made.cut;
     Ok((
         StatusCode::CREATED,
+        [(header::ETAG, versioned.version.etag())],
         Json(ScannedReply {
             model: made.imported.model.clone(),
             points: c.points.len(),
@@ -124,5 +138,42 @@ pub async fn create(
             },
             layout: versioned,
         }),
+    ))
+}
+
+/// The facility switched to the new model in a manual version. The model is in
+/// the library already, so a version that came in between (a scan) does not
+/// undo the request: without `If-Match` the switch is applied to the newest
+/// layout again; with it, 412 (the model stays in the library).
+async fn adopt(
+    hub: &Arc<Hub>,
+    caller: &Caller,
+    wanted: &IfMatch,
+    (mut info, mut layout): (scan2twin_store::VersionInfo, scan2twin_geom::layout::Layout),
+    id: &str,
+    made: &scanned::ScannedModel,
+) -> ApiResult<VersionedLayout> {
+    for _ in 0..4 {
+        let (next, change) =
+            scanned::adopt(&layout, id, made).map_err(|e| ApiError::not_found(e.to_string()))?;
+        let on = Manual {
+            on: info.version,
+            by: caller.by(),
+            action: "scanned_model",
+            note: Some("scanned model"),
+        };
+        match commit_manual(hub, next, change, on).await {
+            Err(e) if e.status == StatusCode::PRECONDITION_FAILED => {
+                (info, layout) = super::layout::resolve(hub, None).await?;
+                if !wanted.is_any() {
+                    return Err(stale(wanted, &info));
+                }
+            }
+            other => return other,
+        }
+    }
+    Err(ApiError::new(
+        StatusCode::CONFLICT,
+        format!("the layout kept changing while {id} switched to its scanned model; the model is in the library, switch with PUT /facilities/{id}"),
     ))
 }

@@ -11,6 +11,7 @@ use futures_util::StreamExt;
 use serde::Deserialize;
 use tokio::io::AsyncWriteExt;
 
+use super::auth::Caller;
 use super::error::{ApiError, ApiResult, PathArg, QueryArgs};
 use crate::state::progress::read_progress;
 use crate::state::queue;
@@ -137,13 +138,15 @@ pub async fn receive(hub: &Hub, body: Body, limit_bytes: u64) -> ApiResult<std::
     request_body(content = Vec<u8>, content_type = "application/octet-stream", description = "The scan file"),
     responses((status = 202, description = "Queued", body = serde_json::Value),
         (status = 400, description = "Bad name or empty body", body = super::openapi::ErrorBody),
-        (status = 401, description = "Token missing or wrong", body = super::openapi::ErrorBody),
+        (status = 401, description = "Token missing or unknown", body = super::openapi::ErrorBody),
+        (status = 403, description = "The token's role is below editor", body = super::openapi::ErrorBody),
         (status = 408, description = "The body stalled", body = super::openapi::ErrorBody),
         (status = 413, description = "Larger than [server] max_upload_mb", body = super::openapi::ErrorBody),
         (status = 415, description = "Unknown scan extension", body = super::openapi::ErrorBody)),
     security((), ("bearer" = [])))]
 pub async fn upload(
     State(hub): State<Arc<Hub>>,
+    caller: Caller,
     QueryArgs(args): QueryArgs<UploadArgs>,
     body: Body,
 ) -> ApiResult<(StatusCode, Json<ScanRow>)> {
@@ -158,5 +161,8 @@ pub async fn upload(
         .await
         .map_err(|e| ApiError::internal(e.to_string()))?;
     let row = hub.db(move |s| s.scan(&id)).await?;
+    let detail = serde_json::json!({"file_name": row.file_name, "bytes": row.bytes});
+    hub.audit(caller.by(), "scan_upload", row.id.clone(), detail)
+        .await;
     Ok((StatusCode::ACCEPTED, Json(row)))
 }

@@ -17,6 +17,7 @@ use serde::{Deserialize, Serialize};
 mod env;
 mod inbox;
 mod server;
+pub mod tokens;
 
 pub use crate::alerts::{DeliveryParams, WebhookSettings};
 pub use crate::schedule::ScheduleSettings;
@@ -24,6 +25,7 @@ pub use inbox::InboxSettings;
 use scan2twin_geom::layout::DiffParams;
 pub use scan2twin_viz::{RerunSettings, RerunSink};
 pub use server::ServerSettings;
+pub use tokens::{Identity, Keys, Role, TokenSettings};
 
 /// Every setting, with its default.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

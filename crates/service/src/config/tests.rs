@@ -42,7 +42,7 @@ fn commented_keys(text: &str) -> BTreeSet<Vec<String>> {
             continue;
         };
         if let Some(table) = body.strip_prefix("[[").and_then(|b| b.strip_suffix("]]")) {
-            out.insert(vec![table.to_string()]);
+            out.insert(table.split('.').map(str::to_string).collect());
         } else if let Some((key, _)) = body.split_once(" = ") {
             let key = key.trim();
             if !key.is_empty()

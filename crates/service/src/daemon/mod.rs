@@ -30,7 +30,7 @@ use tokio::net::TcpListener;
 use tokio::sync::watch;
 use tokio::task::JoinHandle;
 
-use crate::config::Settings;
+use crate::config::{Keys, Settings};
 use crate::schedule::Schedule;
 pub use crate::state::DataDirs;
 use crate::state::Hub;
@@ -46,8 +46,8 @@ pub struct StartError(pub String);
 /// Runs the daemon until SIGTERM or Ctrl-C. `on_ready` is called with the
 /// address actually listened on (port 0 picks one) once requests are served.
 pub async fn serve(settings: Settings, on_ready: impl FnOnce(SocketAddr, &DataDirs)) -> Result<()> {
-    let (addr, plan) = check(&settings)?;
-    let hub = open(settings).await?;
+    let (addr, plan, keys) = check(&settings)?;
+    let hub = open(settings, keys).await?;
     let listener = TcpListener::bind(addr)
         .await
         .with_context(|| format!("listening on {addr}"))?;
@@ -67,32 +67,33 @@ pub async fn serve(settings: Settings, on_ready: impl FnOnce(SocketAddr, &DataDi
 }
 
 /// The settings the daemon cannot start without: the address to listen on
-/// (a token unless it is a loopback one), the schedule, the webhooks.
-fn check(settings: &Settings) -> Result<(SocketAddr, Option<Schedule>)> {
+/// (a token unless it is a loopback one), the tokens, the schedule, the webhooks.
+fn check(settings: &Settings) -> Result<(SocketAddr, Option<Schedule>, Keys)> {
     let addr: SocketAddr = settings.server.listen.parse().map_err(|_| {
         StartError(format!(
             "[server] listen = {:?} is not an address:port",
             settings.server.listen
         ))
     })?;
-    if !addr.ip().is_loopback() && settings.server.token.is_none() {
+    let keys = Keys::load(&settings.server).map_err(|e| StartError(e.to_string()))?;
+    if !addr.ip().is_loopback() && !keys.any() {
         bail!(StartError(format!(
-            "refusing to listen on {addr} without [server] token (SCAN2TWIN_SERVER_TOKEN): anyone on the network could change the twin"
+            "refusing to listen on {addr} without [server] token (SCAN2TWIN_SERVER_TOKEN) or [[server.tokens]]: anyone on the network could change the twin"
         )));
     }
     let plan =
         Schedule::from_settings(&settings.schedule).map_err(|e| StartError(e.to_string()))?;
     crate::alerts::check(&settings.webhooks, &settings.delivery)
         .map_err(|e| StartError(e.to_string()))?;
-    Ok((addr, plan))
+    Ok((addr, plan, keys))
 }
 
 /// The data folders, the store and the warm twin; then what a crash interrupted is finished.
-async fn open(settings: Settings) -> Result<Arc<Hub>> {
+async fn open(settings: Settings, keys: Keys) -> Result<Arc<Hub>> {
     let dirs = DataDirs::of(&settings);
     dirs.create().context("creating the data folders")?;
     let store = Store::open(&dirs.twin_db)?;
-    let hub = Hub::new(store, dirs, settings);
+    let hub = Hub::new(store, dirs, settings, keys);
     warm_up(&hub).await;
     intake::recover(&hub)
         .await
@@ -182,7 +183,7 @@ async fn warm_up(hub: &Arc<Hub>) {
             secs = t.elapsed().as_secs_f64(),
             "model bank warmed up"
         );
-        if let Ok(mut slot) = h.twin.lock() {
+        if let Ok(mut slot) = h.twin.write() {
             *slot = Some(twin);
         }
         Ok::<_, scan2twin_twin::Error>(())

@@ -2,6 +2,11 @@
 //! layout the previous one left. Geometry runs on a blocking thread, so the API
 //! stays responsive; the result is committed in one store transaction.
 //!
+//! The scan is processed against the version current when it started; people
+//! may edit the layout meanwhile (the worker holds the twin only for reading
+//! while it processes, and the store not at all), and the commit carries their
+//! edits onto the scan's result ([`scan2twin_store::rebase`]).
+//!
 //! A scan the twin cannot read (bad format, no points) is quarantined with a
 //! reason and marked `failed`; a passing problem (no library yet, a disk error)
 //! puts it back in the queue and the worker waits before trying again.
@@ -91,8 +96,9 @@ async fn process(hub: &Arc<Hub>, viz: &VizWorker, scan: ScanRow) -> bool {
             Ok((s.current_layout()?, ids))
         })
         .await;
-    let (previous, next_facility) = match state {
+    let (base_version, previous, next_facility) = match state {
         Ok((current, ids)) => (
+            current.as_ref().map(|(info, _)| info.version),
             current.map(|(_, layout)| layout),
             FacilityId::next_after(ids.iter().map(String::as_str)),
         ),
@@ -115,7 +121,7 @@ async fn process(hub: &Arc<Hub>, viz: &VizWorker, scan: ScanRow) -> bool {
     match outcome {
         Ok(report) => {
             let for_viz = viz.is_enabled().then(|| report.clone());
-            let committed = commit(hub, &scan, report).await;
+            let committed = commit(hub, &scan, base_version, report).await;
             if let Some(report) = for_viz.filter(|_| committed) {
                 viz.submit(report, viz_previous);
             }
@@ -136,27 +142,29 @@ enum Failure {
     Passing(String),
 }
 
-/// Opens the twin on first use, rebuilds its bank when the library changed, processes.
+/// Opens the twin on first use, rebuilds its bank when the library changed
+/// (holding the twin for writing), then processes (holding it for reading).
 fn run_twin(
     hub: &Hub,
     input: &ScanInput,
     previous: Option<&Layout>,
 ) -> Result<ScanReport, Failure> {
-    let mut guard = hub
-        .twin
-        .lock()
-        .map_err(|_| Failure::Passing("the twin is unavailable (a task panicked)".into()))?;
-    let passing = |e: scan2twin_twin::Error| Failure::Passing(e.to_string());
-    match guard.as_mut() {
-        Some(twin) => {
-            twin.refresh_library().map_err(passing)?;
-        }
-        None => {
-            let twin =
-                Twin::open(&hub.dirs.library_db, hub.settings.twin_params()).map_err(passing)?;
-            *guard = Some(twin);
+    let unavailable = || Failure::Passing("the twin is unavailable (a task panicked)".into());
+    {
+        let mut guard = hub.twin.write().map_err(|_| unavailable())?;
+        let passing = |e: scan2twin_twin::Error| Failure::Passing(e.to_string());
+        match guard.as_mut() {
+            Some(twin) => {
+                twin.refresh_library().map_err(passing)?;
+            }
+            None => {
+                let twin = Twin::open(&hub.dirs.library_db, hub.settings.twin_params())
+                    .map_err(passing)?;
+                *guard = Some(twin);
+            }
         }
     }
+    let guard = hub.twin.read().map_err(|_| unavailable())?;
     let Some(twin) = guard.as_ref() else {
         return Err(Failure::Passing("the twin could not be opened".into()));
     };
@@ -169,7 +177,12 @@ fn run_twin(
     })
 }
 
-async fn commit(hub: &Arc<Hub>, scan: &ScanRow, report: ScanReport) -> bool {
+async fn commit(
+    hub: &Arc<Hub>,
+    scan: &ScanRow,
+    base_version: Option<i64>,
+    report: ScanReport,
+) -> bool {
     let t = report.timings;
     let timings = serde_json::to_value(t).unwrap_or_default();
     let changes = report
@@ -185,11 +198,13 @@ async fn commit(hub: &Arc<Hub>, scan: &ScanRow, report: ScanReport) -> bool {
             s.commit_scan(
                 &id,
                 &timings,
+                base_version,
                 NewVersion {
                     layout: &layout,
                     changes: &changes,
                     kind: "scan",
                     note: None,
+                    by: None,
                 },
                 &|kind, change| hook_hub.webhooks_for(kind, change),
             )

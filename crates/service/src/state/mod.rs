@@ -5,7 +5,7 @@
 //! It sits below `api` and `daemon` (both take an `Arc<Hub>`) and above
 //! `config`, so neither of them needs the other to reach the shared state.
 
-use std::sync::{Arc, Mutex};
+use std::sync::{Arc, Mutex, RwLock};
 
 use tokio::sync::{broadcast, Notify};
 
@@ -19,7 +19,7 @@ pub use dirs::DataDirs;
 pub use metrics::Metrics;
 pub use schedule_status::{RunReport, ScheduleStatus, StatusView};
 
-use crate::config::Settings;
+use crate::config::{Keys, Settings};
 use scan2twin_geom::layout::Change;
 use scan2twin_store::{Store, StoredEvent};
 use scan2twin_twin::Twin;
@@ -28,8 +28,13 @@ use scan2twin_twin::Twin;
 pub struct Hub {
     /// The twin database; every call goes through [`Hub::db`] (off the runtime).
     pub store: Mutex<Store>,
-    /// The warm twin (`None` until the library exists and holds models).
-    pub twin: Mutex<Option<Twin>>,
+    /// The warm twin (`None` until the library exists and holds models). The
+    /// worker holds it for writing only to open it or refresh its library, and
+    /// for reading while it processes a scan, so an edit's re-fit (a reader)
+    /// never waits behind a whole scan.
+    pub twin: RwLock<Option<Twin>>,
+    /// The API tokens (digests only).
+    pub keys: Keys,
     /// Every committed event, for `GET /events` subscribers.
     pub events: broadcast::Sender<StoredEvent>,
     /// Wakes the worker when a scan was queued.
@@ -55,11 +60,12 @@ pub enum DbError {
 }
 
 impl Hub {
-    pub fn new(store: Store, dirs: DataDirs, settings: Settings) -> Arc<Hub> {
+    pub fn new(store: Store, dirs: DataDirs, settings: Settings, keys: Keys) -> Arc<Hub> {
         let (events, _) = broadcast::channel(1024);
         Arc::new(Hub {
             store: Mutex::new(store),
-            twin: Mutex::new(None),
+            twin: RwLock::new(None),
+            keys,
             events,
             queued: Notify::new(),
             dirs,
@@ -99,6 +105,26 @@ impl Hub {
     pub fn publish(&self, events: Vec<StoredEvent>) {
         for e in events {
             let _ = self.events.send(e);
+        }
+    }
+
+    /// Records who did what outside the layout (an upload, a library change)
+    /// and publishes its `audit` event. The call it records has happened: a
+    /// failure here is logged as lost data, not answered.
+    pub async fn audit(
+        self: &Arc<Self>,
+        by: Option<String>,
+        action: &'static str,
+        target: String,
+        detail: serde_json::Value,
+    ) {
+        let webhooks = self.webhooks_for("audit", None);
+        let recorded = self
+            .db(move |s| s.record_audit(by.as_deref(), action, &target, &detail, &webhooks))
+            .await;
+        match recorded {
+            Ok((_, event)) => self.publish(vec![event]),
+            Err(e) => tracing::error!(error = %e, action, "could not record an audit entry"),
         }
     }
 
