@@ -38,7 +38,7 @@ impl ScanBand {
     /// compare with facilities' surfaces), or all of them (to compare with a
     /// site map, walls included).
     pub fn of_cloud(cloud: &PointCloud, params: &AlignParams, loose: bool) -> Option<ScanBand> {
-        let floor_z = levels::floor_height(&sample_of(cloud))?;
+        let floor_z = levels::floor_height(&levels::sample_of(cloud))?;
         let points = if loose {
             coarse::loose_band(
                 &cloud.points,
@@ -56,12 +56,6 @@ impl ScanBand {
         };
         (points.len() >= 100).then_some(ScanBand { floor_z, points })
     }
-}
-
-/// At most ~500 000 of `cloud`'s points, evenly strided (enough for levels).
-pub(super) fn sample_of(cloud: &PointCloud) -> Vec<[f32; 3]> {
-    let stride = cloud.len().div_ceil(500_000).max(1);
-    cloud.points.iter().step_by(stride).copied().collect()
 }
 
 /// The facilities' model surfaces at their poses (local to `origin`).

@@ -15,6 +15,12 @@ use crate::segment::planes::{best_plane, Orientation};
 use scan2twin_geom::cloud::PointCloud;
 use scan2twin_geom::layout::Pose;
 
+/// At most ~500 000 of `cloud`'s points, evenly strided (enough for levels).
+pub(super) fn sample_of(cloud: &PointCloud) -> Vec<[f32; 3]> {
+    let stride = cloud.len().div_ceil(500_000).max(1);
+    cloud.points.iter().step_by(stride).copied().collect()
+}
+
 /// Height bands (m).
 const BAND_M: f64 = 0.05;
 /// Plan cells a band's cover is counted in (m).
@@ -68,7 +74,7 @@ pub fn levelling(from: [f64; 3], to: [f64; 3], pivot: [f64; 3], min_deg: f64) ->
 /// (from [`floor_normal`] of a stride of its points); `None` when the scan's
 /// floor is within `min_deg` of it or shows no plane.
 pub fn scan_levelling(cloud: &PointCloud, site_up: [f64; 3], min_deg: f64) -> Option<Pose> {
-    let sample = super::inputs::sample_of(cloud);
+    let sample = sample_of(cloud);
     let floor_z = floor_height(&sample)?;
     let normal = floor_normal(&sample, floor_z)?;
     let o = cloud.origin;

@@ -6,7 +6,7 @@
 
 use std::collections::HashMap;
 
-use super::inputs::{sample_of, Plans, SiteSurface};
+use super::inputs::{Plans, SiteSurface};
 use super::{coarse, levels, AlignParams};
 use crate::fit::prepared::{PrepareParams, PreparedCloud};
 use scan2twin_geom::cloud::PointCloud;
@@ -72,7 +72,7 @@ pub fn site_map_of(
     older: Option<&SiteMap>,
     params: &MapParams,
 ) -> Option<SiteMap> {
-    let sample = sample_of(cloud);
+    let sample = levels::sample_of(cloud);
     let floor_local = levels::floor_height(&sample)?;
     let top_m = levels::ceiling_height(&sample, floor_local, 2.0)
         .map_or(params.top_m, |c| params.top_m.min(c - floor_local - 0.2));
