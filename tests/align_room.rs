@@ -19,7 +19,8 @@ use scan2twin::segment::planes::{best_plane, Orientation};
 use scan2twin::twin::{ScanInput, Twin, TwinParams};
 
 /// The NDT tutorial's initial guess for room_scan2 → room_scan1: 0.6931 rad
-/// about z, (1.79387, 0.720047, 0).
+/// about z, (1.79387, 0.720047, 0). (0.6931 is the tutorial's angle, not ln 2.)
+#[allow(clippy::approx_constant)]
 fn tutorial_guess() -> Isometry3<f64> {
     Isometry3::from_parts(
         Translation3::new(1.79387, 0.720047, 0.0),
