@@ -649,7 +649,8 @@ fn a_facility_becomes_a_scanned_model_through_the_api() {
 /// processed scan, confirms one, moves to the next version by itself when
 /// another scan is processed (live events over a fetch stream with the token),
 /// and says "the layout changed while you were editing" on a 412; signed in as
-/// a viewer it shows no edit control. A screenshot of each is kept.
+/// a viewer it shows no edit control. A screenshot of each is taken
+/// (`SCAN2TWIN_TEST_SHOTS=DIR` keeps them).
 #[test]
 fn the_dashboard_signs_in_edits_and_follows_the_next_scan_with_tokens() {
     use std::io::BufRead;
@@ -717,6 +718,13 @@ fn the_dashboard_signs_in_edits_and_follows_the_next_scan_with_tokens() {
         }
     }
     let _ = node.wait();
+    // SCAN2TWIN_TEST_SHOTS=DIR keeps the screenshots there, to be looked at.
+    if let Some(dir) = std::env::var_os("SCAN2TWIN_TEST_SHOTS") {
+        for shot in &shots {
+            let to = Path::new(&dir).join(shot.file_name().expect("a file name"));
+            std::fs::copy(shot, &to).unwrap_or_else(|e| panic!("{}: {e}", to.display()));
+        }
+    }
     let done = done.expect("the browser script finished");
     assert_eq!(done["first"].as_u64(), Some(facilities as u64), "{done}");
     assert_eq!(

@@ -289,6 +289,7 @@ impl Legend<'_> {
             (Status::Uncertain, "uncertain (check the model)"),
             (Status::Dummy, "dummy (no library model fits)"),
             (Status::NotObserved, "not observed (last known pose)"),
+            (Status::Pending, "pending (seen once, not yet a facility)"),
         ] {
             let (fill, stroke, dash) = status_style(s);
             let swatch = self.rect(fill, stroke, 1.5, dash);
