@@ -48,11 +48,7 @@ impl ScanBand {
                 params.cell_m,
             )
         } else {
-            let within = |p: &&[f32; 3]| {
-                let h = p[2] as f64 - floor_z;
-                h >= params.band_m[0] && h <= params.band_m[1]
-            };
-            cloud.points.iter().filter(within).copied().collect()
+            full_band(&cloud.points, floor_z, params.band_m)
         };
         (points.len() >= 100).then_some(ScanBand { floor_z, points })
     }
@@ -120,12 +116,24 @@ impl SiteSurface {
             params.structure_m,
             params.cell_m,
         );
+        SiteSurface::assemble(origin, floor_z, &points, &band, params)
+    }
+
+    /// A surface of `points` (local to `origin`, floor at `floor_z`) whose
+    /// plans are those of `band`; `None` for an empty band.
+    pub fn assemble(
+        origin: [f64; 3],
+        floor_z: f64,
+        points: &[[f32; 3]],
+        band: &[[f32; 3]],
+        params: &AlignParams,
+    ) -> Option<SiteSurface> {
         if band.is_empty() {
             return None;
         }
-        let plans = Plans::of(&band, params);
+        let plans = Plans::of(band, params);
         let surface = PreparedCloud::new(
-            &points,
+            points,
             None,
             &PrepareParams {
                 voxel_m: params.target_voxel_m,
@@ -141,4 +149,16 @@ impl SiteSurface {
             surface,
         })
     }
+}
+
+/// The points of `points` within `band_m` above `floor_z`, walls included.
+pub(super) fn full_band(points: &[[f32; 3]], floor_z: f64, band_m: [f64; 2]) -> Vec<[f32; 3]> {
+    points
+        .iter()
+        .filter(|p| {
+            let h = p[2] as f64 - floor_z;
+            h >= band_m[0] && h <= band_m[1]
+        })
+        .copied()
+        .collect()
 }

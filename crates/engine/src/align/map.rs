@@ -6,9 +6,8 @@
 
 use std::collections::HashMap;
 
-use super::inputs::{Plans, SiteSurface};
-use super::{coarse, levels, AlignParams};
-use crate::fit::prepared::{PrepareParams, PreparedCloud};
+use super::inputs::{full_band, SiteSurface};
+use super::{levels, AlignParams};
 use scan2twin_geom::cloud::PointCloud;
 use scan2twin_geom::layout::site_map::{MapCell, SiteMap, Z_STEP_M};
 use scan2twin_geom::layout::Pose;
@@ -234,33 +233,7 @@ impl SiteSurface {
             })
             .collect();
         let floor_z = map.floor_z_m - origin[2];
-        let band: Vec<[f32; 3]> = points
-            .iter()
-            .filter(|p| {
-                let h = p[2] as f64 - floor_z;
-                h >= params.band_m[0] && h <= params.band_m[1]
-            })
-            .copied()
-            .collect();
-        if band.is_empty() {
-            return None;
-        }
-        let plans = Plans::of(&band, params);
-        let surface = PreparedCloud::new(
-            &points,
-            None,
-            &PrepareParams {
-                voxel_m: params.target_voxel_m,
-                ..Default::default()
-            },
-        );
-        Some(SiteSurface {
-            origin,
-            floor_z,
-            coarse: plans.coarse,
-            middle: coarse::Bitmap::of_plan(&plans.middle),
-            fine: coarse::Bitmap::of_plan(&plans.fine),
-            surface,
-        })
+        let band = full_band(&points, floor_z, params.band_m);
+        SiteSurface::assemble(origin, floor_z, &points, &band, params)
     }
 }
