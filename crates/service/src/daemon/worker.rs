@@ -243,11 +243,15 @@ fn summary(scan: &ScanRow, version: i64, report: &ScanReport) -> String {
             .count()
     };
     let changes = report.diff.as_ref().map_or(&[][..], |d| &d.changes[..]);
+    let pending = match count(Status::Pending) {
+        0 => String::new(),
+        n => format!(" and {n} pending (seen once)"),
+    };
     let mut line = format!(
-        "{} {}: layout v{version}, {} facilities ({} placed, {} uncertain, {} dummy, {} not observed), {} changes, {:.1} s",
+        "{} {}: layout v{version}, {} facilities ({} placed, {} uncertain, {} dummy, {} not observed){pending}, {} changes, {:.1} s",
         scan.id,
         scan.file_name,
-        report.layout.placements.len(),
+        report.layout.placements.len() - count(Status::Pending),
         count(Status::Placed),
         count(Status::Uncertain),
         count(Status::Dummy),
