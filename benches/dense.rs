@@ -1,7 +1,7 @@
 //! Dense halls (prints figures; `cargo bench --bench dense`).
 //!
 //! Per seed: a 24 × 16 × 6 m hall of 14 machines from every machine-like model
-//! of ../shared/data/models, 0.3 m of free floor between machines, 3 of them
+//! of the sample data's models/, 0.3 m of free floor between machines, 3 of them
 //! slid against a wall (5 cm left; `sim::walls`), 3 tripod stations, 5 mm range
 //! noise. Three figures:
 //!

@@ -1,4 +1,4 @@
-//! GICP on the small_gicp pair (../shared/data/scans/small_gicp): best-of-N wall
+//! GICP on the small_gicp pair (tests/data/scans/small_gicp): best-of-N wall
 //! time of the whole pipeline (voxel grid, KD-trees, covariances, GICP) on a
 //! rayon pool of 1 and of 2 threads, its error against `T_target_source.txt`,
 //! and, in the same run, the same figures for the `small_gicp` Python package
@@ -23,10 +23,19 @@ use scan2twin::register::{pairwise, PairwiseParams};
 
 const RUNS: usize = 7;
 
+/// `$SCAN2TWIN_BENCH_DATA`, else `../shared/data` beside the clone when it is there,
+/// else the repository's `tests/data` (which holds the pair).
 fn data_dir() -> PathBuf {
-    std::env::var("SCAN2TWIN_DATA")
-        .map(PathBuf::from)
-        .unwrap_or_else(|_| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/data"))
+    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+    if let Some(dir) = std::env::var_os("SCAN2TWIN_BENCH_DATA") {
+        return PathBuf::from(dir);
+    }
+    let shared = root.join("../shared/data");
+    if shared.is_dir() {
+        shared
+    } else {
+        root.join("tests/data")
+    }
 }
 
 /// The crate's reader; until it reads PLY, a minimal stand-in for this pair's
@@ -215,6 +224,13 @@ for threads in (1, 2):
 
 fn main() {
     let dir = data_dir().join("scans/small_gicp");
+    if !dir.join("source.ply").is_file() {
+        eprintln!(
+            "{}: no source.ply; set SCAN2TWIN_BENCH_DATA to a folder laid out like tests/data",
+            dir.display()
+        );
+        std::process::exit(2);
+    }
     let (source, target) = (load(&dir.join("source.ply")), load(&dir.join("target.ply")));
     let truth = read_truth(&dir.join("T_target_source.txt"));
     println!(

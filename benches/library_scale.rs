@@ -2,7 +2,7 @@
 //! stay as fast and as right with 1 000 models as with the 27 shared ones?
 //!
 //! 1. The 27-model library ([`common::BenchLibrary`]: the machine-like STLs of
-//!    ../shared/data/models) and a 1 000-model one: the same 27 plus generated
+//!    the sample data's models/) and a 1 000-model one: the same 27 plus generated
 //!    variants written as real STL files into a scratch folder and imported the
 //!    way `library import` does (catalogue, samples, thumbnails, then every
 //!    model's stored registration preparation): every model scaled by

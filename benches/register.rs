@@ -1,7 +1,7 @@
 //! Registration benchmark (prints figures; run with `cargo bench --bench register`).
 //!
 //! 1. Accuracy: random simulated halls (8 machines, 3 mm noise, 4 stations at
-//!    0.2°) drawn from a library of every machine-like model in ../shared/data/models
+//!    0.2°) drawn from a library of every machine-like model in the sample data's models/
 //!    (the STL files, incl. look-alikes ShelfD/ShelfE and agv/warehouse_robot, and
 //!    the two assembled KUKA arms; not the loose link parts), rough regions 5–30 cm
 //!    too big on each side; a machine counts when it gets the right model with

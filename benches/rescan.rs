@@ -1,7 +1,7 @@
 //! Rescans as a service receives them (prints figures; `cargo bench --bench rescan`).
 //!
 //! Per seed: a random hall (8 machines from every machine-like model of
-//! ../shared/data/models, columns every 10 m) is scanned and registered
+//! the sample data's models/, columns every 10 m) is scanned and registered
 //! automatically — the *registered* layout, not the ground truth, is the
 //! previous one, as in the daemon. Its facility ids are mapped to the
 //! simulator's by footprint centre. Then, through `Twin::process_cloud`:

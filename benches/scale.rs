@@ -2,7 +2,7 @@
 //! (prints figures; `cargo bench --bench scale`, see the flags below).
 //!
 //! 1. A random 60 × 40 × 8 m hall with columns, 20 machines from every
-//!    machine-like model of ../shared/data/models, 10 stations; the angular step
+//!    machine-like model of the sample data's models/, 10 stations; the angular step
 //!    is set so the scan holds `--points` points (default 100 M, or
 //!    `$SCAN2TWIN_SCALE_POINTS`). Written as PLY and as E57 (`--formats`).
 //! 2. `scan2twin register SCAN --library L --out layout.json` (automatic first

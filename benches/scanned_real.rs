@@ -39,7 +39,7 @@ const VIEWS: [&str; 10] = [
 ];
 
 fn load(rel: &str) -> PointCloud {
-    scan2twin::io::read_cloud(&data().join(rel))
+    scan2twin::io::read_cloud(&common::data_file(rel))
         .unwrap_or_else(|e| panic!("{e}"))
         .cloud
 }

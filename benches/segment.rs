@@ -1,7 +1,7 @@
 //! Segmentation benchmark (prints figures; run with `cargo bench --bench segment`).
 //!
 //! Random simulated halls of 8, 12 and 15 machines drawn from every machine-like
-//! model in ../shared/data/models (the STL files that fit the simulator, ≤ 6 m),
+//! model in the sample data's models/ (the STL files that fit the simulator, ≤ 6 m),
 //! with walls, a grid of columns, 4 stations at 0.2° and 3 mm noise; several seeds.
 //! Segmentation is judged against the simulator's per-point labels:
 //!

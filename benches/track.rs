@@ -1,7 +1,7 @@
 //! Tracking benchmark (prints figures; run with `cargo bench --bench track`).
 //!
 //! 1. Identical rescans: random halls (8 machines from every machine-like model
-//!    in ../shared/data/models, 4 stations at 0.2°) whose ground truth is the
+//!    in the sample data's models/, 4 stations at 0.2°) whose ground truth is the
 //!    previous layout, rescanned unchanged from other stations; every reported
 //!    change is a false one. 10 seeds.
 //! 2. Changed rescans (`sim::rescan`: one large move, one turn, one 5–10 cm creep,

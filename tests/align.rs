@@ -2,7 +2,7 @@
 //! (`Twin::process_cloud`): a rescan in its own frame comes out in the site
 //! frame with the same layout; one already in the site frame keeps the identity;
 //! a merged rescan without station origins still reports a removal.
-//! Real machine models from ../shared/data/models in a simulated hall.
+//! Real machine models from tests/data/models in a simulated hall.
 
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 

@@ -3,11 +3,12 @@
 //! origin, attributes, stations, format, fields and record count — for chunk
 //! sizes of 1, a few non-divisors and the default, on generated files with
 //! colour, intensity, normals, NaN points and far coordinates, and on every
-//! PLY, PCD and text file under the shared data; malformed files give the same
+//! PLY, PCD and text file under tests/data; malformed files give the same
 //! errors, naming the file, the line and the problem.
 
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
+mod common;
 #[path = "chunked_ascii/compare.rs"]
 mod compare;
 #[path = "chunked_ascii/files.rs"]
@@ -158,7 +159,7 @@ fn files_under(dir: &Path, exts: &[&str]) -> Vec<PathBuf> {
 
 #[test]
 fn every_real_ply_pcd_and_text_file_reads_the_same_in_chunks() {
-    let data = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/data/scans");
+    let data = common::data("scans");
     if !data.exists() {
         eprintln!("{} missing: no real files to read", data.display());
         return;

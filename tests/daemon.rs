@@ -1,6 +1,6 @@
 //! The daemon as its users meet it: the real binary on port 0, a real inbox,
 //! real HTTP, `kill -9`. Scans are simulated halls of real machine models
-//! (../shared/data/models) with ground truth.
+//! (tests/data/models) with ground truth.
 
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
@@ -12,7 +12,68 @@ use std::sync::OnceLock;
 use std::time::Duration;
 
 use common::daemon::{drop_scan, run_ok, Daemon};
+use scan2twin::store::testing::TestDatabase;
 use serde_json::Value;
+
+/// The store a test's daemon keeps its twin in: SQLite in its data folder
+/// (today's default), or a fresh PostgreSQL database on the test server
+/// `SCAN2TWIN_TEST_PG_URL` names, passed as `SCAN2TWIN_STORE_URL`. Every test
+/// below runs on both ([`on_both!`]: `NAME::sqlite`, `NAME::postgres`);
+/// without the variable the PostgreSQL variant prints "skipped:
+/// SCAN2TWIN_TEST_PG_URL not set" and returns (under CI it fails: CI always
+/// starts a server, `scripts/postgres run -- …`).
+struct StoreBackend {
+    pg: Option<TestDatabase>,
+}
+
+impl StoreBackend {
+    fn sqlite() -> StoreBackend {
+        StoreBackend { pg: None }
+    }
+
+    fn postgres(test: &str) -> Option<StoreBackend> {
+        let pg = TestDatabase::create(test).expect("a test database")?;
+        Some(StoreBackend { pg: Some(pg) })
+    }
+}
+
+/// `Daemon::start` on the test's store backend.
+fn start(store: &StoreBackend, data: &Path, env: &[(&str, &str)]) -> Daemon {
+    let mut all: Vec<(&str, &str)> = env.to_vec();
+    if let Some(pg) = &store.pg {
+        all.push(("SCAN2TWIN_STORE_URL", pg.url_text()));
+    }
+    Daemon::start(data, &all)
+}
+
+/// `NAME::sqlite` and `NAME::postgres`, each calling `NAME(&StoreBackend)`.
+macro_rules! on_both {
+    ($($name:ident),* $(,)?) => {$(
+        mod $name {
+            #[test]
+            fn sqlite() {
+                super::$name(&super::StoreBackend::sqlite());
+            }
+            #[test]
+            fn postgres() {
+                if let Some(store) = super::StoreBackend::postgres(concat!(stringify!($name), "::postgres")) {
+                    super::$name(&store);
+                }
+            }
+        }
+    )*};
+}
+
+on_both!(
+    two_scans_through_the_inbox_give_the_true_changes_and_the_history,
+    kill_9_while_processing_then_restart_processes_the_scan_exactly_once,
+    twenty_scans_at_once_three_broken_are_taken_in_order_and_quarantined,
+    malformed_requests_get_a_4xx_with_a_message_never_a_500,
+    a_manual_model_change_shows_in_the_layout_and_history_and_survives_the_rescan,
+    a_facility_becomes_a_scanned_model_through_the_api,
+    the_dashboard_signs_in_edits_and_follows_the_next_scan_with_tokens,
+    an_edit_during_a_scan_answers_at_once_and_survives_the_scans_commit,
+);
 
 const MODELS: [&str; 6] = [
     "ariac/conveyor_belt.stl",
@@ -159,11 +220,10 @@ fn facility_at(placements: &[Value], model: &Value, at: [f64; 2]) -> Option<Stri
         .map(|(_, id)| id)
 }
 
-#[test]
-fn two_scans_through_the_inbox_give_the_true_changes_and_the_history() {
+fn two_scans_through_the_inbox_give_the_true_changes_and_the_history(store: &StoreBackend) {
     let f = fixture();
     let data = data_dir();
-    let daemon = Daemon::start(data.path(), &[]);
+    let daemon = start(store, data.path(), &[]);
     let inbox = data.path().join("inbox");
     drop_scan(&f.scan1, &inbox, "hall.ply");
     drop_scan(&f.scan2, &inbox, "rescan.ply");
@@ -255,11 +315,10 @@ fn two_scans_through_the_inbox_give_the_true_changes_and_the_history() {
     assert_eq!(status, 400);
 }
 
-#[test]
-fn kill_9_while_processing_then_restart_processes_the_scan_exactly_once() {
+fn kill_9_while_processing_then_restart_processes_the_scan_exactly_once(store: &StoreBackend) {
     let f = fixture();
     let data = data_dir();
-    let mut daemon = Daemon::start(data.path(), &[]);
+    let mut daemon = start(store, data.path(), &[]);
     let inbox = data.path().join("inbox");
     drop_scan(&f.scan1, &inbox, "hall.ply");
     // Wait until the scan is being processed, then kill the daemon hard.
@@ -276,7 +335,7 @@ fn kill_9_while_processing_then_restart_processes_the_scan_exactly_once() {
         std::thread::sleep(Duration::from_millis(50));
     }
     daemon.kill();
-    let daemon = Daemon::start(data.path(), &[]);
+    let daemon = start(store, data.path(), &[]);
     let scans = daemon.wait_for_scans(1, 300);
     assert_eq!(scans.len(), 1, "{scans:#?}");
     assert_eq!(scans[0]["status"], "done");
@@ -296,7 +355,7 @@ fn kill_9_while_processing_then_restart_processes_the_scan_exactly_once() {
     );
     // A third start finds nothing left to do.
     drop(daemon);
-    let daemon = Daemon::start(data.path(), &[]);
+    let daemon = start(store, data.path(), &[]);
     std::thread::sleep(Duration::from_secs(2));
     let (_, health) = daemon.get("/health");
     assert_eq!(
@@ -310,11 +369,10 @@ fn kill_9_while_processing_then_restart_processes_the_scan_exactly_once() {
     );
 }
 
-#[test]
-fn twenty_scans_at_once_three_broken_are_taken_in_order_and_quarantined() {
+fn twenty_scans_at_once_three_broken_are_taken_in_order_and_quarantined(store: &StoreBackend) {
     let f = fixture();
     let data = data_dir();
-    let daemon = Daemon::start(data.path(), &[]);
+    let daemon = start(store, data.path(), &[]);
     let inbox = data.path().join("inbox");
     let staging = data.path().join("staging");
     std::fs::create_dir_all(&staging).expect("staging");
@@ -393,10 +451,9 @@ fn twenty_scans_at_once_three_broken_are_taken_in_order_and_quarantined() {
     assert!(peak < 2 * 1024 * 1024, "peak RSS {peak} KiB");
 }
 
-#[test]
-fn malformed_requests_get_a_4xx_with_a_message_never_a_500() {
+fn malformed_requests_get_a_4xx_with_a_message_never_a_500(store: &StoreBackend) {
     let data = data_dir();
-    let daemon = Daemon::start(data.path(), &[]);
+    let daemon = start(store, data.path(), &[]);
     let json = "application/json";
     let cases: Vec<(&str, &str, &str, &str)> = vec![
         ("POST", "/models/filter", "{", json),
@@ -505,7 +562,11 @@ fn malformed_requests_get_a_4xx_with_a_message_never_a_500() {
     let (status, v) = daemon.send("POST", "/models/filter", &big, json);
     assert_eq!(status, 413, "{v}");
     drop(daemon);
-    let daemon = Daemon::start(data.path(), &[("SCAN2TWIN_SERVER_MAX_UPLOAD_MB", "1")]);
+    let daemon = start(
+        store,
+        data.path(),
+        &[("SCAN2TWIN_SERVER_MAX_UPLOAD_MB", "1")],
+    );
     let (status, v) = daemon.send(
         "POST",
         "/scans?name=big.ply",
@@ -526,11 +587,12 @@ fn malformed_requests_get_a_4xx_with_a_message_never_a_500() {
     );
 }
 
-#[test]
-fn a_manual_model_change_shows_in_the_layout_and_history_and_survives_the_rescan() {
+fn a_manual_model_change_shows_in_the_layout_and_history_and_survives_the_rescan(
+    store: &StoreBackend,
+) {
     let f = fixture();
     let data = data_dir();
-    let daemon = Daemon::start(data.path(), &[]);
+    let daemon = start(store, data.path(), &[]);
     let inbox = data.path().join("inbox");
     drop_scan(&f.scan1, &inbox, "hall.ply");
     daemon.wait_for_scans(1, 300);
@@ -590,11 +652,10 @@ fn a_manual_model_change_shows_in_the_layout_and_history_and_survives_the_rescan
 /// A facility becomes a scanned model through the API (issue 17): the model
 /// joins the library tagged `scanned`, the facility switches to it in a manual
 /// version; a taken name and an unknown facility are refused.
-#[test]
-fn a_facility_becomes_a_scanned_model_through_the_api() {
+fn a_facility_becomes_a_scanned_model_through_the_api(store: &StoreBackend) {
     let f = fixture();
     let data = data_dir();
-    let daemon = Daemon::start(data.path(), &[]);
+    let daemon = start(store, data.path(), &[]);
     drop_scan(&f.scan1, &data.path().join("inbox"), "hall.ply");
     daemon.wait_for_scans(1, 300);
     let (_, layout) = daemon.get("/layout");
@@ -651,14 +712,13 @@ fn a_facility_becomes_a_scanned_model_through_the_api() {
 /// and says "the layout changed while you were editing" on a 412; signed in as
 /// a viewer it shows no edit control. A screenshot of each is taken
 /// (`SCAN2TWIN_TEST_SHOTS=DIR` keeps them).
-#[test]
-fn the_dashboard_signs_in_edits_and_follows_the_next_scan_with_tokens() {
+fn the_dashboard_signs_in_edits_and_follows_the_next_scan_with_tokens(store: &StoreBackend) {
     use std::io::BufRead;
     let browser_dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/browser");
     let ready = Path::new("/usr/bin/chromium").exists()
         && browser_dir.join("node_modules/playwright-core").exists();
     if !ready && std::env::var_os("CI").is_none() {
-        eprintln!("SKIPPED: needs Debian's chromium and `npm ci` in tests/browser (.ci/run installs both)");
+        eprintln!("SKIPPED: needs Debian's chromium and `npm ci` in tests/browser (scripts/test installs both)");
         return;
     }
     let f = fixture();
@@ -668,7 +728,7 @@ fn the_dashboard_signs_in_edits_and_follows_the_next_scan_with_tokens() {
         ("SCAN2TWIN_SERVER_TOKENS", tokens.as_str()),
         ("SCAN2TWIN_SERVER_PUBLIC_READS", "false"),
     ];
-    let daemon = Daemon::start(data.path(), &env);
+    let daemon = start(store, data.path(), &env);
     let (status, _) = daemon.get("/layout");
     assert_eq!(status, 401, "reads are protected");
     let inbox = data.path().join("inbox");
@@ -843,12 +903,11 @@ fn placement_of(layout: &Value, id: &str) -> Option<Value> {
 /// survives the scan's commit (rebased onto its result); an edit of a facility
 /// the scan removed becomes an `edit_dropped` event; a stale `If-Match` is 412;
 /// an edit without one made on an old view applies to the newest layout.
-#[test]
-fn an_edit_during_a_scan_answers_at_once_and_survives_the_scans_commit() {
+fn an_edit_during_a_scan_answers_at_once_and_survives_the_scans_commit(store: &StoreBackend) {
     let f = fixture();
     let data = data_dir();
     let tokens = token_env();
-    let daemon = Daemon::start(data.path(), &[("SCAN2TWIN_SERVER_TOKENS", &tokens)]);
+    let daemon = start(store, data.path(), &[("SCAN2TWIN_SERVER_TOKENS", &tokens)]);
     let inbox = data.path().join("inbox");
     drop_scan(&f.scan1, &inbox, "hall.ply");
     daemon.wait_for_scans(1, 300);

@@ -4,8 +4,8 @@
 //! SVG floor plan is rendered to PNG; floor utilisation is held against the
 //! simulator's ground truth; an aisle of 0.5 m is flagged.
 //!
-//! Needs `python3` with `openpyxl`, `trimesh` and `numpy` (`.ci/run` installs
-//! them): without them the test fails and says so.
+//! Needs `python3` with `openpyxl`, `trimesh` and `numpy` (`scripts/test` installs
+//! them in `target/pyenv`): without them the test fails and says so.
 
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
@@ -48,13 +48,13 @@ fn export(layout: &Path, format: &str, out: &Path, extra: &[&Path]) -> Value {
 
 /// Fails with instructions when the Python readers are missing.
 fn python_readers() {
-    let probe = Command::new("python3")
+    let probe = Command::new(common::tools::python())
         .args(["-c", "import openpyxl, trimesh, numpy"])
         .output();
     match probe {
         Ok(o) if o.status.success() => {}
         Ok(o) => panic!(
-            "this test reads the exports with Python's openpyxl and trimesh: pip install openpyxl trimesh numpy ({})",
+            "this test reads the exports with Python's openpyxl and trimesh: run scripts/test (it installs them in target/pyenv) or pip install openpyxl trimesh numpy ({})",
             String::from_utf8_lossy(&o.stderr).trim()
         ),
         Err(e) => panic!("this test needs python3 with openpyxl, trimesh and numpy: {e}"),
@@ -134,7 +134,7 @@ fn a_registered_simulated_hall_exports_to_every_format_and_the_readers_agree() {
 
     // XLSX and GLB through openpyxl and trimesh.
     let check = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/export_check/check.py");
-    let py = Command::new("python3")
+    let py = Command::new(common::tools::python())
         .arg(&check)
         .arg(&layout)
         .arg(out.join("plan.xlsx"))

@@ -1,4 +1,4 @@
-//! Mutation fuzzing of every reader: every valid sample file in ../shared/data is
+//! Mutation fuzzing of every reader: every valid sample file in tests/data is
 //! bit-flipped, truncated and has its header numbers edited thousands of times in
 //! all; no reader may panic or hang. Errors are fine, they are what bad input gets.
 

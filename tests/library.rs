@@ -1,4 +1,4 @@
-//! End-to-end tests of the model library on the real models in `../shared/data/models`.
+//! End-to-end tests of the model library on the real models in `tests/data/models`.
 //!
 //! Tests named `needs_readers_…` read STL, COLLADA and STEP files through
 //! `mesh::read_model`, so they fail until the format readers are merged; the

@@ -7,7 +7,7 @@
 //! changed file of a model the current layout uses becomes a new version while
 //! the old layout still resolves its model.
 //!
-//! Needs `python3` with `trimesh`, `numpy` and `openpyxl` (`.ci/run` installs them).
+//! Needs `python3` with `trimesh`, `numpy` and `openpyxl` (`scripts/test` installs them in `target/pyenv`).
 
 mod common;
 
@@ -63,7 +63,7 @@ fn bytes(d: &Daemon, path: &str) -> (u16, Vec<u8>, String) {
 }
 
 fn python(script: &str, args: &[&Path]) -> String {
-    let out = Command::new("python3")
+    let out = Command::new(common::tools::python())
         .arg("-c")
         .arg(script)
         .args(args)

@@ -1,5 +1,5 @@
 //! LAS/LAZ and E57 readers (and the E57 writer) on the real third-party files listed
-//! in `../shared/data/MANIFEST.md`, plus damaged copies of them.
+//! in `tests/data/MANIFEST.md`, plus damaged copies of them.
 //!
 //! Where this reader and the manifest disagree, the test asserts what the file
 //! itself says and the comment explains why (two E57 files: the manifest counts

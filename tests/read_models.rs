@@ -1,4 +1,4 @@
-//! Every model file in `../shared/data/MANIFEST.md` reads through
+//! Every model file in `tests/data/MANIFEST.md` reads through
 //! `scan2twin::mesh::read_model` with the listed triangle count and extents.
 //!
 //! The expected figures are copied from MANIFEST.md's Models table. Its DAE

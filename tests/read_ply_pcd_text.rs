@@ -1,4 +1,4 @@
-//! Every PLY and PCD scan listed in `shared/data/MANIFEST.md` reads with the
+//! Every PLY and PCD scan listed in `tests/data/MANIFEST.md` reads with the
 //! listed valid point count, total record count and extents; plus the few
 //! per-file facts the manifest states in words (faces, intensity, NaNs).
 

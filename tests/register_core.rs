@@ -1,4 +1,4 @@
-//! The registration core on real third-party data (../shared/data/scans):
+//! The registration core on real third-party data (tests/data/scans):
 //! the small_gicp LiDAR pair against its stated ground truth, Stanford bunny
 //! range scans against `bun.conf`, and PCL's milk carton found in its cluttered
 //! Kinect scene with 6-DOF RANSAC + GICP.

@@ -1,5 +1,5 @@
 //! Tracking on simulated rescans of a small hall of real machine models
-//! (../shared/data/models): the layout of the first scan (its ground truth)
+//! (tests/data/models): the layout of the first scan (its ground truth)
 //! carried onto a rescan with one large move, one turn in place, one creep, one
 //! removal and one arrival, from other stations; and onto an identical-layout
 //! rescan from other stations, which must diff empty.

@@ -4,7 +4,7 @@
 //! a labelled box per facility, one arrow per move and a text entry per change.
 //!
 //! Skipped, with a message, only when the `rerun` CLI is not installed; CI
-//! (`.ci/run`) installs it. Built only with the `rerun` feature (default).
+//! (`scripts/test`) installs it in `target/pyenv`. Built only with the `rerun` feature (default).
 
 #![cfg(feature = "rerun")]
 #![allow(clippy::unwrap_used, clippy::expect_used)]
@@ -32,13 +32,14 @@ fn run(cmd: &mut Command) -> String {
 }
 
 fn rerun_cli() -> Option<PathBuf> {
-    let ok = Command::new("rerun")
+    let cli = common::tools::rerun();
+    let ok = Command::new(&cli)
         .arg("--version")
         .output()
         .ok()?
         .status
         .success();
-    ok.then(|| PathBuf::from("rerun"))
+    ok.then_some(cli)
 }
 
 fn scratch(name: &str) -> PathBuf {
@@ -70,7 +71,9 @@ print(json.dumps(out))
 "#;
 
 fn counts(rrd: &Path) -> Counts {
-    let out = run(Command::new("python3").args(["-c", READER]).arg(rrd));
+    let out = run(Command::new(common::tools::python())
+        .args(["-c", READER])
+        .arg(rrd));
     serde_json::from_str(&out).expect("reader json")
 }
 

@@ -1,5 +1,5 @@
 //! What the benchmarks share: where the sample data lives and the model library
-//! they all build (every machine-like STL of ../shared/data/models).
+//! they all build (every machine-like STL of the sample data's models/).
 #![allow(dead_code)]
 
 pub mod rescan_judge;
@@ -12,11 +12,44 @@ use scan2twin::library::{shape::read_shape, ImportSettings, Library};
 use scan2twin::mesh::ModelShape;
 use scan2twin::sim::Candidate;
 
-/// `../shared/data` beside the crate, or `$SCAN2TWIN_DATA`.
+/// The sample data: `$SCAN2TWIN_BENCH_DATA`; else `../shared/data` beside the clone
+/// when it is there (the full collection); else the repository's own `tests/data`,
+/// which holds all of it but `scans/pcl/rs1.pcd` (only `scanned_real` reads that).
+/// A `$SCAN2TWIN_BENCH_DATA` that is not a folder ends the benchmark with a message.
 pub fn data() -> PathBuf {
-    std::env::var_os("SCAN2TWIN_DATA")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/data"))
+    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+    if let Some(dir) = std::env::var_os("SCAN2TWIN_BENCH_DATA") {
+        let dir = PathBuf::from(dir);
+        if !dir.is_dir() {
+            eprintln!(
+                "SCAN2TWIN_BENCH_DATA={}: no such folder (it should hold scans/ and models/ laid out like tests/data)",
+                dir.display()
+            );
+            std::process::exit(2);
+        }
+        return dir;
+    }
+    let shared = root.join("../shared/data");
+    if shared.is_dir() {
+        shared
+    } else {
+        root.join("tests/data")
+    }
+}
+
+/// A file of the sample data; a missing one ends the benchmark with a message that
+/// says where it was looked for and how to point at the full collection.
+pub fn data_file(rel: &str) -> PathBuf {
+    let path = data().join(rel);
+    if !path.is_file() {
+        eprintln!(
+            "{}: missing. This benchmark needs the full sample-data collection \
+             (tests/data/MANIFEST.md lists its sources): set SCAN2TWIN_BENCH_DATA to a folder holding {rel}",
+            path.display()
+        );
+        std::process::exit(2);
+    }
+    path
 }
 
 /// The machine-like model files: the STLs of ariac, aws_warehouse and gazebo (the

@@ -13,7 +13,7 @@ use scan2twin::register::pipeline::{RegionInput, RegisterParams};
 use scan2twin::rng::Rng;
 use scan2twin::twin::{ScanInput, Twin, TwinParams};
 
-use super::common::data;
+use super::common::{data, data_file};
 use super::{moved, random_pose};
 
 /// A mesh's vertices with area-weighted vertex normals (faces wound outward).
@@ -89,7 +89,7 @@ fn centred(points: Vec<[f32; 3]>) -> PointCloud {
 /// milk carton, and a 12 cm ball cut from the middle of the `rs1` scene.
 pub fn clutter_pieces() -> Vec<PointCloud> {
     let load = |rel: &str| {
-        scan2twin::io::read_cloud(&data().join(rel))
+        scan2twin::io::read_cloud(&data_file(rel))
             .expect("clutter")
             .cloud
     };

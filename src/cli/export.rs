@@ -1,5 +1,5 @@
 //! `scan2twin export LAYOUT.json --format … --out PATH [--library F] [--previous OLD.json]`:
-//! planner and viewer exports, and the layout's KPIs on stdout.
+//! planner, viewer, BIM (IFC) and CAD (DXF) exports, and the layout's KPIs on stdout.
 
 use std::path::{Path, PathBuf};
 
@@ -21,6 +21,10 @@ Formats:
             that reads STEM.csv), all written beside PATH, STEM being PATH's file stem
   gltf      one GLB of the whole layout (y-up), a named node per facility
   svg, png  floor plan: footprints, labels, KPIs, changes since --previous
+  ifc       IFC 4 (BIM): site, building, storey; one element per facility with its
+            placement, its model's type and mesh, and the property set Pset_Scan2twin
+  dxf       DXF floor plan (mm): a block per model, an insert per facility on its
+            model's layer, hall outline, structure and labels (compare reads it back)
 
 The hall outline and usable floor area come from the scan named in the layout
 (scan.file, relative to the working directory or the layout's folder) when it is
@@ -91,7 +95,7 @@ pub fn run(args: &Args, settings: &Settings) -> Result<()> {
 }
 
 /// The library given (it must exist), else the configured one if it exists.
-fn open_library(given: Option<&Path>, settings: &Settings) -> Result<Option<Library>> {
+pub(super) fn open_library(given: Option<&Path>, settings: &Settings) -> Result<Option<Library>> {
     let path = match given {
         Some(p) if !p.is_file() => {
             return Err(BadInput(format!("{}: no such model library", p.display())).into())
@@ -106,7 +110,7 @@ fn open_library(given: Option<&Path>, settings: &Settings) -> Result<Option<Libr
 }
 
 /// The floor of the layout's scan: its path as written, else beside the layout.
-fn scan_floor(layout: &Layout, layout_path: &Path) -> Option<Floor> {
+pub(super) fn scan_floor(layout: &Layout, layout_path: &Path) -> Option<Floor> {
     let file = Path::new(&layout.scan.file);
     if layout.scan.file.is_empty() {
         return None;

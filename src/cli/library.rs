@@ -14,7 +14,7 @@ use scan2twin::config::Settings;
 use scan2twin::library::attributes::parse_assignments;
 use scan2twin::library::convert::{convert, OutFormat};
 use scan2twin::library::{Filter, Library, ModelKey};
-use scan2twin::store::{ModelUse, Store};
+use scan2twin::store::{ModelUse, Store, StoreUrl};
 use scan2twin::units::{LengthUnit, UpAxis};
 
 use super::exit::BadInput;
@@ -131,7 +131,8 @@ pub enum LibraryCommand {
     /// Remove tags from a model.
     Untag(TagArgs),
     /// Remove a model (its samples and tags too). Refused while the current
-    /// layout (`<data_dir>/twin.sqlite`) places it; retired, kept for history,
+    /// layout (the twin store: `[store] url`, default `<data_dir>/twin.sqlite`)
+    /// places it; retired, kept for history,
     /// when only past layouts do.
     Remove {
         /// The model library (default: var/library.sqlite, or the config's `library`).
@@ -157,13 +158,15 @@ pub struct TagArgs {
     tags: Vec<String>,
 }
 
-/// Where the twin store (if any) places `model`.
+/// Where the twin store (if any: a SQLite file not made yet places nothing) places `model`.
 fn model_use(settings: &Settings, model: &str) -> Result<ModelUse> {
-    let twin_db = settings.data_dir.join("twin.sqlite");
-    if !twin_db.is_file() {
-        return Ok(ModelUse::default());
+    let url = settings.store_url()?;
+    if let StoreUrl::Sqlite(path) = &url {
+        if !path.is_file() {
+            return Ok(ModelUse::default());
+        }
     }
-    Ok(Store::open(&twin_db)?.model_use(model)?)
+    Ok(Store::open_url(&url)?.model_use(model)?)
 }
 
 fn write_file(path: &Path, bytes: &[u8]) -> Result<()> {

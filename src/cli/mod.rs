@@ -2,6 +2,7 @@
 //! command lives in a file of its own, and every failure becomes one message on
 //! stderr and an exit code (0 done, 1 failed at run time, 2 bad usage, 3 bad input file).
 
+mod compare;
 mod demo;
 mod diff;
 mod exit;
@@ -11,6 +12,7 @@ mod from_scan;
 mod import;
 mod info;
 mod library;
+mod logging;
 mod progress;
 mod register;
 mod segment;
@@ -62,8 +64,10 @@ pub enum Command {
     Info(info::Args),
     /// Facility-level changes between two layouts.
     Diff(diff::Args),
-    /// Planner and viewer exports (visTABLE, Plant Simulation, glTF, SVG/PNG floor plan) and KPIs.
+    /// Planner and viewer exports (visTABLE, Plant Simulation, glTF, SVG/PNG, IFC, DXF) and KPIs.
     Export(export::Args),
+    /// A planned layout (layout.json, visTABLE XLSX, Plant Simulation CSV, DXF) against the as-is one.
+    Compare(compare::Args),
     /// Automatic regions: the building out, one region per facility.
     Segment(segment::Args),
     /// The model library: import, list, filter, tag, untag, remove.
@@ -88,12 +92,16 @@ pub fn run() -> i32 {
             return code;
         }
     };
-    // A daemon's log is its operators' view of it: info by default.
     let serving = matches!(cli.command, Command::Serve(_));
     if !serving {
         quiet_broken_pipe();
     }
-    init_logging(cli.verbose + u8::from(serving), cli.quiet, cli.log_format);
+    logging::init(&logging::Choice {
+        verbose: cli.verbose,
+        quiet: cli.quiet,
+        format: cli.log_format,
+        serving,
+    });
     let settings = match scan2twin::config::Settings::load(cli.config.as_deref()) {
         Ok(s) => s,
         Err(err) => {
@@ -101,16 +109,18 @@ pub fn run() -> i32 {
             return 3;
         }
     };
+    let bars = logging::bars_wanted(cli.log_format, cli.quiet);
     let result = match cli.command {
         Command::Info(args) => info::run(&args),
         Command::Diff(args) => diff::run(&args, &settings),
         Command::Export(args) => export::run(&args, &settings),
+        Command::Compare(args) => compare::run(&args, &settings),
         Command::Segment(args) => segment::run(&args, &settings),
         Command::Library(args) => library::run(&args, &settings),
         Command::Simulate(args) => simulate::run(&args, &settings),
         Command::Register(args) => register::run(&args, &settings),
         Command::Demo(args) => demo::run(&args, &settings),
-        Command::Serve(args) => serve::run(&args, &settings),
+        Command::Serve(args) => serve::run(&args, &settings, bars),
     };
     match result {
         Ok(()) => 0,
@@ -150,26 +160,4 @@ fn report(err: &anyhow::Error) -> String {
         out.push_str(&text);
     }
     out
-}
-
-fn init_logging(verbose: u8, quiet: bool, format: LogFormat) {
-    let level = match (quiet, verbose) {
-        (true, _) => "error",
-        (false, 0) => "warn",
-        (false, 1) => "info",
-        (false, 2) => "debug",
-        _ => "trace",
-    };
-    let filter = tracing_subscriber::EnvFilter::try_from_env("SCAN2TWIN_LOG")
-        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new(level));
-    let builder = tracing_subscriber::fmt()
-        .with_env_filter(filter)
-        .with_writer(std::io::stderr);
-    let _ = match format {
-        LogFormat::Json => builder.json().try_init(),
-        // Colour only for a person at a terminal, never into a log file.
-        LogFormat::Text => builder
-            .with_ansi(std::io::IsTerminal::is_terminal(&std::io::stderr()))
-            .try_init(),
-    };
 }

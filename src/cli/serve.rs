@@ -1,9 +1,13 @@
 //! `scan2twin serve [--demo] [--listen ADDR]`: run the daemon (see
 //! [`scan2twin::daemon`]). With `--demo`, a generated model library is set up
 //! (when none exists) and the demo's scan and rescan are dropped into the inbox
-//! once the daemon listens, so a newcomer sees it work end to end.
+//! once the daemon listens, so a newcomer sees it work end to end. On a
+//! terminal each scan's read shows as a bar (the log then leaves out the
+//! per-10 % records; see `logging`).
 
+use std::collections::HashMap;
 use std::path::{Path, PathBuf};
+use std::sync::Mutex;
 
 use anyhow::{Context, Result};
 
@@ -23,7 +27,8 @@ pub struct Args {
     pub rerun: Option<PathBuf>,
 }
 
-pub fn run(args: &Args, settings: &Settings) -> Result<()> {
+/// Runs the daemon; `bars`: draw a bar per scan being read (stderr is a terminal).
+pub fn run(args: &Args, settings: &Settings, bars: bool) -> Result<()> {
     let mut settings = settings.clone();
     if let Some(listen) = &args.listen {
         settings.server.listen = listen.clone();
@@ -44,6 +49,9 @@ pub fn run(args: &Args, settings: &Settings) -> Result<()> {
     } else {
         None
     };
+    if bars {
+        show_read_bars();
+    }
     let runtime = tokio::runtime::Builder::new_multi_thread()
         .enable_all()
         .build()
@@ -60,6 +68,29 @@ pub fn run(args: &Args, settings: &Settings) -> Result<()> {
             std::thread::spawn(move || drop_into_inbox(&scans, &inbox));
         }
     }))
+}
+
+/// A bar per scan while the daemon reads it, cleared once the read is done (the
+/// scan's line follows when it is processed).
+fn show_read_bars() {
+    let bars: Mutex<HashMap<String, indicatif::ProgressBar>> = Mutex::default();
+    scan2twin_service::state::progress::watch_reads(move |id, p| {
+        let Ok(mut bars) = bars.lock() else {
+            return;
+        };
+        let bar = bars
+            .entry(id.to_string())
+            .or_insert_with(|| super::progress::bar(0, &format!("{id} reading")));
+        if let Some(n) = p.points_expected {
+            bar.set_length(n);
+        }
+        bar.set_position(p.points_read);
+        bar.set_message(format!("{} voxels", p.voxels));
+        if p.done {
+            bar.finish_and_clear();
+            bars.remove(id);
+        }
+    });
 }
 
 /// The demo's library (generated models, unless a library exists) and its two

@@ -1,4 +1,4 @@
-//! Real clouds for geometry tests: one read from the shared data, and a cloud
+//! Real clouds for geometry tests: one read from tests/data, and a cloud
 //! moved by a rigid transform.
 
 use nalgebra::{Isometry3, Point3};

@@ -3,12 +3,13 @@
 
 use std::path::PathBuf;
 
-/// `../shared/data` beside the crate (CI lays it out the same way), or `$SCAN2TWIN_DATA`.
+/// `tests/data` in this repository (its `MANIFEST.md` gives every file's source and
+/// licence), or `$SCAN2TWIN_DATA` for another folder laid out the same way.
 pub fn data_dir() -> PathBuf {
     if let Ok(dir) = std::env::var("SCAN2TWIN_DATA") {
         return PathBuf::from(dir);
     }
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/data")
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/data")
 }
 
 /// A file under the data directory.
@@ -19,3 +20,4 @@ pub mod cli;
 pub mod clouds;
 pub mod daemon;
 pub mod models;
+pub mod tools;

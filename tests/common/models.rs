@@ -1,4 +1,4 @@
-//! A library of shared models (../shared/data/models) for geometry tests, and
+//! A library of shared models (tests/data/models) for geometry tests, and
 //! a model's mesh as the library reads it.
 
 use std::path::{Path, PathBuf};

@@ -11,6 +11,9 @@
 //! - [`glb`]: one binary glTF of the whole layout (y-up), a named node per facility.
 //! - [`svg`] and [`png`]: the floor plan, top view, changes since `previous` coloured.
 //!
+//! [`compare`] reads planned layouts back (layout.json, the visTABLE XLSX, the
+//! Plant Simulation CSV/JSON, DXF) and compares them with an as-is layout.
+//!
 //! The geometry they share: [`plan`] (footprints and planner attributes of each
 //! facility), [`floor`] (hall outline and usable floor area), [`kpis`],
 //! [`geometry`]. Below the formats: `svg_draw` (drawing primitives of the floor
@@ -18,14 +21,23 @@
 //! GLB container). Exports read the library and the scan but never write anywhere:
 //! the caller decides where the bytes go. Same input, same bytes.
 //!
-//! IFC is not offered: no maintained Rust crate writes IFC, and a hand-written
-//! IFC of boxes without the product semantics a BIM tool expects would only
-//! pretend to be one.
+//! - [`ifc`]: IFC 4 (ISO 10303-21 text written here): spatial structure, one
+//!   element per facility with its placement, its model's type and mesh, and
+//!   the property set `Pset_Scan2twin`.
+//! - [`dxf_plan`]: the floor plan as DXF for 2D CAD: a block per model, an
+//!   insert per facility, hall, structure and labels on their own layers.
 
+pub mod compare;
+pub mod dxf_plan;
+mod dxf_tidy;
 pub mod floor;
 pub mod geometry;
 pub mod glb;
 mod glb_doc;
+pub mod ifc;
+mod ifc_body;
+pub mod ifc_class;
+mod ifc_step;
 pub mod kpis;
 pub mod plan;
 pub mod plantsim;
@@ -44,9 +56,10 @@ use std::str::FromStr;
 use scan2twin_geom::layout::{diff, Diff, DiffParams, Layout, Pose};
 use scan2twin_library::Library;
 
+pub use compare::CompareSettings;
 pub use floor::{Floor, FloorParams, FloorSource};
 pub use kpis::Kpis;
-pub use settings::ExportSettings;
+pub use settings::{ExportSettings, IfcUnit};
 
 /// The export formats.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, clap::ValueEnum)]
@@ -56,15 +69,19 @@ pub enum Format {
     Gltf,
     Svg,
     Png,
+    Ifc,
+    Dxf,
 }
 
 impl Format {
-    pub const ALL: [Format; 5] = [
+    pub const ALL: [Format; 7] = [
         Format::Vistable,
         Format::Plantsim,
         Format::Gltf,
         Format::Svg,
         Format::Png,
+        Format::Ifc,
+        Format::Dxf,
     ];
 
     pub fn as_str(self) -> &'static str {
@@ -74,6 +91,8 @@ impl Format {
             Format::Gltf => "gltf",
             Format::Svg => "svg",
             Format::Png => "png",
+            Format::Ifc => "ifc",
+            Format::Dxf => "dxf",
         }
     }
 }
@@ -108,7 +127,9 @@ pub struct ExportFile {
 /// Why an export failed.
 #[derive(Debug, thiserror::Error)]
 pub enum Error {
-    #[error("unknown export format {0:?} (expected vistable, plantsim, gltf, svg or png)")]
+    #[error(
+        "unknown export format {0:?} (expected vistable, plantsim, gltf, svg, png, ifc or dxf)"
+    )]
     UnknownFormat(String),
     /// The layout holds something no export can draw (a non-rigid pose, say).
     #[error("layout: {0}")]
@@ -181,6 +202,8 @@ pub fn render_input(
         Format::Gltf => Ok(vec![glb::write(&prepared, input.stem)?]),
         Format::Svg => Ok(vec![svg::file(&prepared, input.stem)]),
         Format::Png => Ok(vec![png::write(&prepared, input.stem)?]),
+        Format::Ifc => Ok(vec![ifc::write(&prepared, input.stem, settings)?]),
+        Format::Dxf => Ok(vec![dxf_plan::write(&prepared, input.stem)?]),
     }
 }
 
@@ -271,7 +294,7 @@ mod tests {
             assert_eq!(f.as_str().parse::<Format>().unwrap(), f);
         }
         assert_eq!("PNG".parse::<Format>().unwrap(), Format::Png);
-        assert!("ifc"
+        assert!("step"
             .parse::<Format>()
             .unwrap_err()
             .to_string()

@@ -35,6 +35,32 @@ pub struct ExportSettings {
     /// Aisle width check: neighbouring facilities closer than this are flagged.
     /// Default 0.8 m (a common minimum for a walkway between machines).
     pub min_clearance_m: f64,
+    /// IFC export: a model mesh with more triangles than this is decimated (vertex
+    /// clustering) to at most this many before it becomes the type's
+    /// `IfcTriangulatedFaceSet`. Default 20 000 (a machine's look, not its
+    /// manufacturing detail; BIM viewers slow down on millions).
+    pub ifc_max_triangles: usize,
+    /// IFC export: the project's length unit, `"mm"` (default, as planners draw)
+    /// or `"m"`. Every coordinate of the file is in it.
+    pub ifc_unit: IfcUnit,
+}
+
+/// The length unit of an IFC export.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum IfcUnit {
+    Mm,
+    M,
+}
+
+impl IfcUnit {
+    /// File units per metre.
+    pub fn per_m(self) -> f64 {
+        match self {
+            IfcUnit::Mm => 1000.0,
+            IfcUnit::M => 1.0,
+        }
+    }
 }
 
 impl Default for ExportSettings {
@@ -59,6 +85,8 @@ impl Default for ExportSettings {
                 .collect(),
             plantsim_default_class: ".MaterialFlow.SingleProc".into(),
             min_clearance_m: 0.8,
+            ifc_max_triangles: 20_000,
+            ifc_unit: IfcUnit::Mm,
         }
     }
 }

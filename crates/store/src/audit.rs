@@ -4,11 +4,11 @@
 //! edit a scan could not carry over. `actor` is the token's name (`None` when
 //! the daemon has no tokens). `GET /api/v1/audit?since=` lists them.
 
-use rusqlite::{params, Transaction};
 use serde::Serialize;
 
 use super::events::{insert_event_with, StoredEvent};
-use super::{json_failed, now_rfc3339, Result, Store};
+use super::sql::{args, Conn, Value};
+use super::{now_rfc3339, to_json, to_json_value, Result, Store};
 
 /// One audit row.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -28,21 +28,20 @@ pub struct AuditEntry {
     pub detail: serde_json::Value,
 }
 
-/// Writes one audit row inside `tx`; returns its seq.
+/// Writes one audit row inside the transaction; returns its seq.
 pub(super) fn insert_audit(
-    tx: &Transaction<'_>,
+    c: &mut dyn Conn,
     by: Option<&str>,
     action: &str,
     target: &str,
     version: Option<i64>,
     detail: &serde_json::Value,
-) -> rusqlite::Result<i64> {
-    let text = serde_json::to_string(detail).map_err(json_failed)?;
-    tx.execute(
-        "INSERT INTO audit (time, actor, action, target, version, detail) VALUES (?1, ?2, ?3, ?4, ?5, ?6)",
-        params![now_rfc3339(), by, action, target, version, text],
-    )?;
-    Ok(tx.last_insert_rowid())
+) -> Result<i64> {
+    c.query_one(
+        "INSERT INTO audit (time, actor, action, target, version, detail) VALUES (?1, ?2, ?3, ?4, ?5, ?6) RETURNING seq",
+        args![now_rfc3339(), by, action, target, version, Value::Json(to_json(detail)?)],
+    )?
+    .int(0)
 }
 
 impl Store {
@@ -56,50 +55,46 @@ impl Store {
         detail: &serde_json::Value,
         webhooks: &[String],
     ) -> Result<(AuditEntry, StoredEvent)> {
-        let path = self.path.clone();
-        let e = |source| Self::err_at(&path, source);
-        let tx = self.conn.transaction().map_err(e)?;
-        let seq = insert_audit(&tx, by, action, target, None, detail).map_err(e)?;
-        let entry = AuditEntry {
-            seq,
-            time: now_rfc3339(),
-            by: by.map(str::to_string),
-            action: action.to_string(),
-            target: target.to_string(),
-            version: None,
-            detail: detail.clone(),
-        };
-        let value = serde_json::to_value(&entry).map_err(|j| e(json_failed(j)))?;
-        let event =
-            insert_event_with(&tx, "audit", None, &[("audit", &value)], webhooks).map_err(e)?;
-        tx.commit().map_err(e)?;
-        Ok((entry, event))
+        self.write(|c| {
+            let seq = insert_audit(c, by, action, target, None, detail)?;
+            let entry = AuditEntry {
+                seq,
+                time: now_rfc3339(),
+                by: by.map(str::to_string),
+                action: action.to_string(),
+                target: target.to_string(),
+                version: None,
+                detail: detail.clone(),
+            };
+            let value = to_json_value(&entry)?;
+            let event = insert_event_with(c, "audit", None, &[("audit", &value)], webhooks)?;
+            Ok((entry, event))
+        })
     }
 
     /// Audit rows at or after `since` (store time form), oldest first.
-    pub fn audit_since(&self, since: &str) -> Result<Vec<AuditEntry>> {
-        let rows: Vec<(AuditEntry, String)> = self.rows(
-            "SELECT seq, time, actor, action, target, version, detail FROM audit WHERE time >= ?1 ORDER BY seq",
-            [since],
-            |r| {
-                let entry = AuditEntry {
-                    seq: r.get(0)?,
-                    time: r.get(1)?,
-                    by: r.get(2)?,
-                    action: r.get(3)?,
-                    target: r.get(4)?,
-                    version: r.get(5)?,
-                    detail: serde_json::Value::Null,
-                };
-                Ok((entry, r.get(6)?))
-            },
-        )?;
-        rows.into_iter()
-            .map(|(mut entry, text)| {
-                entry.detail = serde_json::from_str(&text)
-                    .map_err(|e| self.damaged(format!("audit row {}: {e}", entry.seq)))?;
-                Ok(entry)
-            })
-            .collect()
+    pub fn audit_since(&mut self, since: &str) -> Result<Vec<AuditEntry>> {
+        self.with_conn(|c| {
+            let rows = c.query(
+                "SELECT seq, time, actor, action, target, version, detail FROM audit WHERE time >= ?1 ORDER BY seq",
+                args![since],
+            )?;
+            let mut out = Vec::with_capacity(rows.len());
+            for r in &rows {
+                let seq = r.int(0)?;
+                let detail = serde_json::from_str(&r.text(6)?)
+                    .map_err(|e| c.damaged(format!("audit row {seq}: {e}")))?;
+                out.push(AuditEntry {
+                    seq,
+                    time: r.text(1)?,
+                    by: r.opt_text(2)?,
+                    action: r.text(3)?,
+                    target: r.text(4)?,
+                    version: r.opt_int(5)?,
+                    detail,
+                });
+            }
+            Ok(out)
+        })
     }
 }

@@ -3,9 +3,9 @@
 //! it. Senders read due deliveries and mark them; SSE clients read events after
 //! the last id they saw. So a crash loses no notification (at least once).
 
-use rusqlite::{params, OptionalExtension, Transaction};
 use serde::Serialize;
 
+use super::sql::{args, Conn, Row};
 use super::{now_rfc3339, Result, Store};
 
 /// One event as stored and sent: `body` is the exact JSON of the contract.
@@ -28,30 +28,30 @@ pub struct Delivery {
     pub attempts: i64,
 }
 
-/// Writes one event inside `tx`, and a pending delivery for each of `webhooks`.
+/// Writes one event inside the transaction, and a pending delivery for each of `webhooks`.
 pub(super) fn insert_event(
-    tx: &Transaction<'_>,
+    c: &mut dyn Conn,
     kind: &str,
     scan: Option<&str>,
     change: Option<&serde_json::Value>,
     webhooks: &[String],
-) -> rusqlite::Result<StoredEvent> {
+) -> Result<StoredEvent> {
     let fields: Vec<(&str, &serde_json::Value)> =
         change.map(|c| ("change", c)).into_iter().collect();
-    insert_event_with(tx, kind, scan, &fields, webhooks)
+    insert_event_with(c, kind, scan, &fields, webhooks)
 }
 
 /// [`insert_event`] with any extra top-level fields (`change`, `model`).
 pub(super) fn insert_event_with(
-    tx: &Transaction<'_>,
+    c: &mut dyn Conn,
     kind: &str,
     scan: Option<&str>,
     fields: &[(&str, &serde_json::Value)],
     webhooks: &[String],
-) -> rusqlite::Result<StoredEvent> {
-    let seq: i64 = tx.query_row("SELECT COALESCE(MAX(seq), 0) + 1 FROM events", [], |r| {
-        r.get(0)
-    })?;
+) -> Result<StoredEvent> {
+    let seq = c
+        .query_one("SELECT COALESCE(MAX(seq), 0) + 1 FROM events", &[])?
+        .int(0)?;
     let id = format!("E-{seq:08}");
     let time = now_rfc3339();
     let mut body = serde_json::json!({"event_id": id, "type": kind, "time": time});
@@ -62,14 +62,14 @@ pub(super) fn insert_event_with(
         body[*key] = (*value).clone();
     }
     let body = body.to_string();
-    tx.execute(
+    c.execute(
         "INSERT INTO events (seq, id, type, time, scan_id, body) VALUES (?1, ?2, ?3, ?4, ?5, ?6)",
-        params![seq, id, kind, time, scan, body],
+        args![seq, id.as_str(), kind, time.as_str(), scan, body.as_str()],
     )?;
     for webhook in webhooks {
-        tx.execute(
+        c.execute(
             "INSERT INTO deliveries (event_seq, webhook, state, next_attempt_at) VALUES (?1, ?2, 'pending', ?3)",
-            params![seq, webhook, time],
+            args![seq, webhook, time.as_str()],
         )?;
     }
     Ok(StoredEvent {
@@ -82,16 +82,31 @@ pub(super) fn insert_event_with(
     })
 }
 
-fn row_to_event(row: &rusqlite::Row<'_>) -> rusqlite::Result<StoredEvent> {
+fn row_to_event(row: &Row) -> Result<StoredEvent> {
     Ok(StoredEvent {
-        seq: row.get(0)?,
-        id: row.get(1)?,
-        kind: row.get(2)?,
-        time: row.get(3)?,
-        scan: row.get(4)?,
-        body: row.get(5)?,
+        seq: row.int(0)?,
+        id: row.text(1)?,
+        kind: row.text(2)?,
+        time: row.text(3)?,
+        scan: row.opt_text(4)?,
+        body: row.text(5)?,
     })
 }
+
+fn row_to_delivery(row: &Row) -> Result<Delivery> {
+    Ok(Delivery {
+        event: row_to_event(row)?,
+        webhook: row.text(6)?,
+        attempts: row.int(7)?,
+    })
+}
+
+const EVENT_COLUMNS: &str = "seq, id, type, time, scan_id, body";
+
+/// Due deliveries (pending, their time come), joined with their events.
+const DUE: &str = "SELECT e.seq, e.id, e.type, e.time, e.scan_id, e.body, d.webhook, d.attempts
+     FROM deliveries d JOIN events e ON e.seq = d.event_seq
+     WHERE d.state = 'pending' AND d.next_attempt_at <= ?1";
 
 impl Store {
     /// An event on its own (scan queued, started, failed; overdue).
@@ -101,14 +116,7 @@ impl Store {
         scan: Option<&str>,
         webhooks: &[String],
     ) -> Result<StoredEvent> {
-        let tx = self
-            .conn
-            .transaction()
-            .map_err(|e| Self::err_at(&self.path, e))?;
-        let event = insert_event(&tx, kind, scan, None, webhooks)
-            .map_err(|e| Self::err_at(&self.path, e))?;
-        tx.commit().map_err(|e| Self::err_at(&self.path, e))?;
-        Ok(event)
+        self.write(|c| insert_event(c, kind, scan, None, webhooks))
     }
 
     /// A library event (`model_imported`, `model_failed`) carrying `"model": {…}`.
@@ -118,101 +126,93 @@ impl Store {
         model: &serde_json::Value,
         webhooks: &[String],
     ) -> Result<StoredEvent> {
-        let tx = self
-            .conn
-            .transaction()
-            .map_err(|e| Self::err_at(&self.path, e))?;
-        let event = insert_event_with(&tx, kind, None, &[("model", model)], webhooks)
-            .map_err(|e| Self::err_at(&self.path, e))?;
-        tx.commit().map_err(|e| Self::err_at(&self.path, e))?;
-        Ok(event)
+        self.write(|c| insert_event_with(c, kind, None, &[("model", model)], webhooks))
     }
 
     /// Events after `seq`, oldest first, at most `limit`.
-    pub fn events_after(&self, seq: i64, limit: usize) -> Result<Vec<StoredEvent>> {
-        let rows = self.rows("SELECT seq, id, type, time, scan_id, body FROM events WHERE seq > ?1 ORDER BY seq LIMIT ?2", params![seq, limit as i64], row_to_event)?;
-        Ok(rows)
+    pub fn events_after(&mut self, seq: i64, limit: usize) -> Result<Vec<StoredEvent>> {
+        self.events_where("seq > ?1 ORDER BY seq LIMIT ?2", args![seq, limit as i64])
+    }
+
+    fn events_where(
+        &mut self,
+        condition: &str,
+        args: &[super::sql::Value],
+    ) -> Result<Vec<StoredEvent>> {
+        self.with_conn(|c| {
+            c.query(
+                &format!("SELECT {EVENT_COLUMNS} FROM events WHERE {condition}"),
+                args,
+            )?
+            .iter()
+            .map(row_to_event)
+            .collect()
+        })
     }
 
     /// The sequence number of an event id (for SSE `Last-Event-ID`).
-    pub fn event_seq(&self, id: &str) -> Result<Option<i64>> {
-        self.conn
-            .query_row("SELECT seq FROM events WHERE id = ?1", [id], |r| r.get(0))
-            .optional()
-            .map_err(|e| self.err(e))
+    pub fn event_seq(&mut self, id: &str) -> Result<Option<i64>> {
+        self.with_conn(|c| {
+            c.query_opt("SELECT seq FROM events WHERE id = ?1", args![id])?
+                .map(|r| r.int(0))
+                .transpose()
+        })
     }
 
     /// The highest event sequence number (0 when none).
-    pub fn last_event_seq(&self) -> Result<i64> {
-        self.conn
-            .query_row("SELECT COALESCE(MAX(seq), 0) FROM events", [], |r| r.get(0))
-            .map_err(|e| self.err(e))
+    pub fn last_event_seq(&mut self) -> Result<i64> {
+        self.with_conn(|c| {
+            c.query_one("SELECT COALESCE(MAX(seq), 0) FROM events", &[])?
+                .int(0)
+        })
     }
 
     /// Deliveries due now, oldest first, at most `limit`.
-    pub fn due_deliveries(&self, limit: usize) -> Result<Vec<Delivery>> {
-        let rows = self.rows(
-            "SELECT e.seq, e.id, e.type, e.time, e.scan_id, e.body, d.webhook, d.attempts
-                 FROM deliveries d JOIN events e ON e.seq = d.event_seq
-                 WHERE d.state = 'pending' AND d.next_attempt_at <= ?1
-                 ORDER BY d.next_attempt_at, e.seq LIMIT ?2",
-            params![now_rfc3339(), limit as i64],
-            |row| {
-                Ok(Delivery {
-                    event: row_to_event(row)?,
-                    webhook: row.get(6)?,
-                    attempts: row.get(7)?,
-                })
-            },
-        )?;
-        Ok(rows)
+    pub fn due_deliveries(&mut self, limit: usize) -> Result<Vec<Delivery>> {
+        self.with_conn(|c| {
+            c.query(
+                &format!("{DUE} ORDER BY d.next_attempt_at, e.seq LIMIT ?2"),
+                args![now_rfc3339(), limit as i64],
+            )?
+            .iter()
+            .map(row_to_delivery)
+            .collect()
+        })
     }
 
     /// Deliveries to one webhook due now, oldest first, at most `limit` (the
     /// sender drains each receiver on its own, so a dead one starves no other).
-    pub fn due_deliveries_for(&self, webhook: &str, limit: usize) -> Result<Vec<Delivery>> {
-        let rows = self.rows(
-            "SELECT e.seq, e.id, e.type, e.time, e.scan_id, e.body, d.webhook, d.attempts
-                 FROM deliveries d JOIN events e ON e.seq = d.event_seq
-                 WHERE d.webhook = ?3 AND d.state = 'pending' AND d.next_attempt_at <= ?1
-                 ORDER BY d.next_attempt_at, e.seq LIMIT ?2",
-            params![now_rfc3339(), limit as i64, webhook],
-            |row| {
-                Ok(Delivery {
-                    event: row_to_event(row)?,
-                    webhook: row.get(6)?,
-                    attempts: row.get(7)?,
-                })
-            },
-        )?;
-        Ok(rows)
+    pub fn due_deliveries_for(&mut self, webhook: &str, limit: usize) -> Result<Vec<Delivery>> {
+        self.with_conn(|c| {
+            c.query(
+                &format!("{DUE} AND d.webhook = ?3 ORDER BY d.next_attempt_at, e.seq LIMIT ?2"),
+                args![now_rfc3339(), limit as i64, webhook],
+            )?
+            .iter()
+            .map(row_to_delivery)
+            .collect()
+        })
     }
 
     /// The newest event of one type (the scheduler's last `overdue`).
-    pub fn last_event_of(&self, kind: &str) -> Result<Option<StoredEvent>> {
-        self.conn
-            .query_row(
-                "SELECT seq, id, type, time, scan_id, body FROM events WHERE type = ?1 ORDER BY seq DESC LIMIT 1",
-                [kind],
-                row_to_event,
-            )
-            .optional()
-            .map_err(|e| self.err(e))
+    pub fn last_event_of(&mut self, kind: &str) -> Result<Option<StoredEvent>> {
+        let mut rows = self.events_where("type = ?1 ORDER BY seq DESC LIMIT 1", args![kind])?;
+        Ok(rows.pop())
     }
 
-    pub fn mark_delivered(&self, event_seq: i64, webhook: &str) -> Result<()> {
-        self.conn
-            .execute(
+    pub fn mark_delivered(&mut self, event_seq: i64, webhook: &str) -> Result<()> {
+        self.with_conn(|c| {
+            c.execute(
                 "UPDATE deliveries SET state = 'delivered', delivered_at = ?3, attempts = attempts + 1 WHERE event_seq = ?1 AND webhook = ?2",
-                params![event_seq, webhook, now_rfc3339()],
+                args![event_seq, webhook, now_rfc3339()],
             )
-            .map_err(|e| self.err(e))?;
+        })?;
         Ok(())
     }
 
     /// A failed attempt: try again at `next_attempt_at`, or give up (`dead`).
     pub fn mark_failed_attempt(
-        &self,
+        &mut self,
         event_seq: i64,
         webhook: &str,
         error: &str,
@@ -222,22 +222,17 @@ impl Store {
             Some(t) => ("pending", t.to_string()),
             None => ("dead", now_rfc3339()),
         };
-        self.conn
-            .execute(
+        self.with_conn(|c| {
+            c.execute(
                 "UPDATE deliveries SET state = ?3, attempts = attempts + 1, last_error = ?4, next_attempt_at = ?5 WHERE event_seq = ?1 AND webhook = ?2",
-                params![event_seq, webhook, state, error, next],
+                args![event_seq, webhook, state, error, next],
             )
-            .map_err(|e| self.err(e))?;
+        })?;
         Ok(())
     }
 
     /// Delivery counts by state (`pending`, `delivered`, `dead`), for metrics.
-    pub fn delivery_counts(&self) -> Result<Vec<(String, i64)>> {
-        let rows = self.rows(
-            "SELECT state, COUNT(*) FROM deliveries GROUP BY state ORDER BY state",
-            [],
-            |r| Ok((r.get(0)?, r.get(1)?)),
-        )?;
-        Ok(rows)
+    pub fn delivery_counts(&mut self) -> Result<Vec<(String, i64)>> {
+        self.count_by("SELECT state, COUNT(*) FROM deliveries GROUP BY state ORDER BY state")
     }
 }

@@ -4,9 +4,9 @@
 //! manual edit adds one. A version holds the whole layout.json, so any version
 //! reads back exactly as it was written.
 
-use rusqlite::{params, OptionalExtension};
 use serde::Serialize;
 
+use super::sql::{args, Conn, Row, Value};
 use super::{Result, Store};
 use scan2twin_geom::layout::{Change, Layout, Placement};
 
@@ -67,162 +67,170 @@ pub struct StoredChange {
     pub change: Change,
 }
 
+/// The columns of a version's header, as [`row_to_version`] reads them.
+const VERSION_COLUMNS: &str = "version, scan_id, kind, created_at, note, actor";
+
 impl Store {
     /// The newest layout version, if any.
-    pub fn current_layout(&self) -> Result<Option<(VersionInfo, Layout)>> {
-        self.layout_where("1 ORDER BY version DESC LIMIT 1", params![])
+    pub fn current_layout(&mut self) -> Result<Option<(VersionInfo, Layout)>> {
+        self.layout_where("TRUE ORDER BY version DESC LIMIT 1", &[])
     }
 
     /// The version a scan produced.
-    pub fn layout_of_scan(&self, scan_id: &str) -> Result<Option<(VersionInfo, Layout)>> {
+    pub fn layout_of_scan(&mut self, scan_id: &str) -> Result<Option<(VersionInfo, Layout)>> {
         self.layout_where(
             "version = (SELECT MAX(version) FROM layout_versions WHERE scan_id = ?1)",
-            params![scan_id],
+            args![scan_id],
         )
     }
 
     /// The version that was current at `time` (store form, see `normalise_time`).
-    pub fn layout_at_time(&self, time: &str) -> Result<Option<(VersionInfo, Layout)>> {
+    pub fn layout_at_time(&mut self, time: &str) -> Result<Option<(VersionInfo, Layout)>> {
         self.layout_where(
             "created_at <= ?1 ORDER BY version DESC LIMIT 1",
-            params![time],
+            args![time],
         )
     }
 
-    pub fn layout_version(&self, version: i64) -> Result<Option<(VersionInfo, Layout)>> {
-        self.layout_where("version = ?1", params![version])
+    pub fn layout_version(&mut self, version: i64) -> Result<Option<(VersionInfo, Layout)>> {
+        self.layout_where("version = ?1", args![version])
     }
 
     /// Every version's header, oldest first.
-    pub fn versions(&self) -> Result<Vec<VersionInfo>> {
-        let rows = self.rows(
-            "SELECT version, scan_id, kind, created_at, note, actor FROM layout_versions ORDER BY version",
-            [],
-            row_to_version,
-        )?;
-        Ok(rows)
+    pub fn versions(&mut self) -> Result<Vec<VersionInfo>> {
+        self.with_conn(|c| {
+            c.query(
+                &format!("SELECT {VERSION_COLUMNS} FROM layout_versions ORDER BY version"),
+                &[],
+            )?
+            .iter()
+            .map(row_to_version)
+            .collect()
+        })
     }
 
     fn layout_where(
-        &self,
+        &mut self,
         condition: &str,
-        args: &[&dyn rusqlite::ToSql],
+        args: &[Value],
     ) -> Result<Option<(VersionInfo, Layout)>> {
-        let row = self
-            .conn
-            .query_row(
-                &format!("SELECT version, scan_id, kind, created_at, note, actor, layout FROM layout_versions WHERE {condition}"),
+        self.with_conn(|c| {
+            let Some(row) = c.query_opt(
+                &format!("SELECT {VERSION_COLUMNS}, layout FROM layout_versions WHERE {condition}"),
                 args,
-                |r| Ok((row_to_version(r)?, r.get::<_, String>(6)?)),
-            )
-            .optional()
-            .map_err(|e| self.err(e))?;
-        match row {
-            None => Ok(None),
-            Some((info, text)) => {
-                let layout = serde_json::from_str(&text)
-                    .map_err(|e| self.damaged(format!("layout version {}: {e}", info.version)))?;
-                Ok(Some((info, layout)))
-            }
-        }
+            )?
+            else {
+                return Ok(None);
+            };
+            let info = row_to_version(&row)?;
+            let layout = serde_json::from_str(&row.text(6)?)
+                .map_err(|e| c.damaged(format!("layout version {}: {e}", info.version)))?;
+            Ok(Some((info, layout)))
+        })
     }
 
     /// Every facility ever seen, by id.
-    pub fn facilities(&self) -> Result<Vec<FacilityRow>> {
-        let rows = self.rows("SELECT id, model, status, first_version, last_version, removed_version FROM facilities ORDER BY id", [], |r| {
+    pub fn facilities(&mut self) -> Result<Vec<FacilityRow>> {
+        let rows = self.with_conn(|c| {
+            c.query("SELECT id, model, status, first_version, last_version, removed_version FROM facilities ORDER BY id", &[])
+        })?;
+        rows.iter()
+            .map(|r| {
                 Ok(FacilityRow {
-                    id: r.get(0)?,
-                    model: r.get(1)?,
-                    status: r.get(2)?,
-                    first_version: r.get(3)?,
-                    last_version: r.get(4)?,
-                    removed_version: r.get(5)?,
+                    id: r.text(0)?,
+                    model: r.text(1)?,
+                    status: r.text(2)?,
+                    first_version: r.int(3)?,
+                    last_version: r.int(4)?,
+                    removed_version: r.opt_int(5)?,
                 })
-            })?;
-        Ok(rows)
+            })
+            .collect()
     }
 
     /// A facility's placement in every version that holds it, oldest first;
     /// `None` when the id was never seen.
-    pub fn facility_history(&self, id: &str) -> Result<Option<Vec<HistoryEntry>>> {
-        let known: Option<String> = self
-            .conn
-            .query_row("SELECT id FROM facilities WHERE id = ?1", [id], |r| {
-                r.get(0)
-            })
-            .optional()
-            .map_err(|e| self.err(e))?;
-        if known.is_none() {
-            return Ok(None);
-        }
-        let rows = self.rows(
-            "SELECT v.version, v.scan_id, v.kind, v.created_at, v.note, v.actor, p.placement
-                 FROM placements p JOIN layout_versions v ON v.version = p.version
-                 WHERE p.facility = ?1 ORDER BY v.version",
-            [id],
-            |r| Ok((row_to_version(r)?, r.get::<_, String>(6)?)),
-        )?;
-        let mut out = Vec::with_capacity(rows.len());
-        for (version, text) in rows {
-            let placement = serde_json::from_str(&text)
-                .map_err(|e| self.damaged(format!("placement of {id}: {e}")))?;
-            out.push(HistoryEntry { version, placement });
-        }
-        Ok(Some(out))
+    pub fn facility_history(&mut self, id: &str) -> Result<Option<Vec<HistoryEntry>>> {
+        self.with_conn(|c| {
+            if c.query_opt("SELECT id FROM facilities WHERE id = ?1", args![id])?
+                .is_none()
+            {
+                return Ok(None);
+            }
+            let rows = c.query(
+                "SELECT v.version, v.scan_id, v.kind, v.created_at, v.note, v.actor, p.placement
+                     FROM placements p JOIN layout_versions v ON v.version = p.version
+                     WHERE p.facility = ?1 ORDER BY v.version",
+                args![id],
+            )?;
+            let mut out = Vec::with_capacity(rows.len());
+            for row in &rows {
+                let placement = serde_json::from_str(&row.text(6)?)
+                    .map_err(|e| c.damaged(format!("placement of {id}: {e}")))?;
+                out.push(HistoryEntry {
+                    version: row_to_version(row)?,
+                    placement,
+                });
+            }
+            Ok(Some(out))
+        })
     }
 
     /// Changes recorded at or after `since` (store time form), oldest first.
-    pub fn changes_since(&self, since: &str) -> Result<Vec<StoredChange>> {
-        type Row = (i64, i64, Option<String>, String, Option<String>, String);
-        let rows: Vec<Row> = self.rows(
-            "SELECT seq, version, scan_id, time, actor, change FROM changes WHERE time >= ?1 ORDER BY seq",
-            [since],
-            |r| {
-                Ok((
-                    r.get(0)?,
-                    r.get(1)?,
-                    r.get(2)?,
-                    r.get(3)?,
-                    r.get(4)?,
-                    r.get::<_, String>(5)?,
-                ))
-            },
-        )?;
-        let mut out = Vec::with_capacity(rows.len());
-        for (seq, version, scan, time, by, text) in rows {
-            let change = serde_json::from_str(&text)
-                .map_err(|e| self.damaged(format!("change {seq}: {e}")))?;
-            out.push(StoredChange {
-                seq,
-                version,
-                scan,
-                time,
-                by,
-                change,
-            });
-        }
-        Ok(out)
+    pub fn changes_since(&mut self, since: &str) -> Result<Vec<StoredChange>> {
+        self.with_conn(|c| {
+            let rows = c.query(
+                "SELECT seq, version, scan_id, time, actor, change FROM changes WHERE time >= ?1 ORDER BY seq",
+                args![since],
+            )?;
+            let mut out = Vec::with_capacity(rows.len());
+            for r in &rows {
+                let seq = r.int(0)?;
+                let change = serde_json::from_str(&r.text(5)?)
+                    .map_err(|e| c.damaged(format!("change {seq}: {e}")))?;
+                out.push(StoredChange {
+                    seq,
+                    version: r.int(1)?,
+                    scan: r.opt_text(2)?,
+                    time: r.text(3)?,
+                    by: r.opt_text(4)?,
+                    change,
+                });
+            }
+            Ok(out)
+        })
     }
 
     /// Counts of stored rows, for checks and metrics: (scans, versions, changes).
-    pub fn counts(&self) -> Result<(i64, i64, i64)> {
-        self.conn
-            .query_row(
+    pub fn counts(&mut self) -> Result<(i64, i64, i64)> {
+        self.with_conn(|c| {
+            let r = c.query_one(
                 "SELECT (SELECT COUNT(*) FROM scans), (SELECT COUNT(*) FROM layout_versions), (SELECT COUNT(*) FROM changes)",
-                [],
-                |r| Ok((r.get(0)?, r.get(1)?, r.get(2)?)),
-            )
-            .map_err(|e| self.err(e))
+                &[],
+            )?;
+            Ok((r.int(0)?, r.int(1)?, r.int(2)?))
+        })
     }
 }
 
-fn row_to_version(r: &rusqlite::Row<'_>) -> rusqlite::Result<VersionInfo> {
+fn row_to_version(r: &Row) -> Result<VersionInfo> {
     Ok(VersionInfo {
-        version: r.get(0)?,
-        scan: r.get(1)?,
-        kind: r.get(2)?,
-        created_at: r.get(3)?,
-        note: r.get(4)?,
-        by: r.get(5)?,
+        version: r.int(0)?,
+        scan: r.opt_text(1)?,
+        kind: r.text(2)?,
+        created_at: r.text(3)?,
+        note: r.opt_text(4)?,
+        by: r.opt_text(5)?,
     })
+}
+
+/// The stored layout text of `version`, read on `c` (a commit reads it inside
+/// its own transaction).
+pub(super) fn layout_text_in(c: &mut dyn Conn, version: i64) -> Result<Option<String>> {
+    c.query_opt(
+        "SELECT layout FROM layout_versions WHERE version = ?1",
+        args![version],
+    )?
+    .map(|r| r.text(0))
+    .transpose()
 }

@@ -1,12 +1,21 @@
 //! The twin's store: scans and their queue, layout versions, facilities, changes
-//! and the notification outbox, in one SQLite database (`var/twin.sqlite`).
+//! and the notification outbox, in one database: SQLite (`var/twin.sqlite`, the
+//! default, nothing to install) or PostgreSQL (a fleet's shared database), named
+//! by `[store] url` ([`StoreSettings`], [`StoreUrl`]).
 //!
-//! All SQL lives in this module, behind [`Store`]'s methods, so another database
-//! could stand behind the same interface. The database runs in WAL mode, so the
-//! API reads while the worker writes; every processed scan is written in one
-//! transaction ([`Store::commit_scan`]): the scan row, the new layout version, its
+//! All SQL lives in this crate, behind [`Store`]'s methods: the daemon, the API
+//! and the CLI hold a `Store` and never see which database stands behind it.
+//! The store's logic (the queue, commits and their rebase, the outbox, the audit
+//! trail) is written once against a small SQL surface ([`sql::Conn`]) that each
+//! backend implements on its driver (`backend_sqlite` on rusqlite,
+//! `backend_pg` on the synchronous `postgres` client); each has its own
+//! migrations (`backend_sqlite::schema`, `backend_pg::schema`). Every processed scan is written in one transaction
+//! ([`Store::commit_scan`]): the scan row, the new layout version, its
 //! placements, its changes and its outgoing events — all or nothing, so a crash
-//! at any point leaves either the whole result or none of it.
+//! at any point leaves either the whole result or none of it. Writing
+//! transactions are serialised (SQLite's write lock, taken at their start; a
+//! transaction-scoped advisory lock in PostgreSQL), so ids handed out as
+//! `MAX + 1` and the staleness check of an edit hold across processes.
 //!
 //! Who changed what: manual versions and changes carry the token's name
 //! (`actor`), and every person's call is an [`AuditEntry`]. A person's edit
@@ -18,17 +27,19 @@
 //! by a crash goes back to `queued` at start-up ([`Store::requeue_interrupted`]).
 
 mod audit;
+mod backend_pg;
+mod backend_sqlite;
 mod commit;
 mod events;
 mod layouts;
 mod model_use;
 mod rebase;
 mod scans;
-mod schema;
+mod sql;
+pub mod testing;
+mod url;
 
-use std::path::{Path, PathBuf};
-
-use rusqlite::Connection;
+use std::path::Path;
 
 pub use audit::AuditEntry;
 pub use commit::{NewVersion, WebhooksFor};
@@ -37,23 +48,35 @@ pub use layouts::{FacilityRow, HistoryEntry, StoredChange, VersionInfo};
 pub use model_use::ModelUse;
 pub use rebase::{rebase, Rebased, Touched};
 pub use scans::{ScanRow, ScanStatus};
+pub use url::{mask_password, StoreSettings, StoreUrl, PASSWORD_VAR};
 
-/// What went wrong in the store.
+use sql::Conn;
+
+/// What went wrong in the store. `location` is the database file, or the
+/// PostgreSQL URL with its password masked.
 #[derive(Debug, thiserror::Error)]
 pub enum Error {
-    #[error("{}: {source}", path.display())]
+    #[error("{location}: {source}")]
     Sqlite {
-        path: PathBuf,
+        location: String,
         source: rusqlite::Error,
     },
-    #[error("{}: schema version {found} is newer than this scan2twin knows ({known}); upgrade scan2twin", path.display())]
+    #[error("{location}: {}", error_chain(source))]
+    Postgres {
+        location: String,
+        source: postgres::Error,
+    },
+    /// A store URL or password that cannot be used.
+    #[error("{location}: {detail}")]
+    Config { location: String, detail: String },
+    #[error("{location}: schema version {found} is newer than this scan2twin knows ({known}); upgrade scan2twin")]
     SchemaTooNew {
-        path: PathBuf,
+        location: String,
         found: i64,
         known: i64,
     },
-    #[error("{}: stored JSON is damaged: {detail}", path.display())]
-    Damaged { path: PathBuf, detail: String },
+    #[error("{location}: stored data is damaged: {detail}")]
+    Damaged { location: String, detail: String },
     #[error("no such {what}: {id}")]
     NotFound { what: &'static str, id: String },
     /// An edit built on `expected` while another version became the newest.
@@ -61,112 +84,143 @@ pub enum Error {
     Stale { expected: i64, current: Option<i64> },
 }
 
+impl Error {
+    /// The error naming `location` where the layer that made it could not.
+    fn at(mut self, here: &str) -> Error {
+        if let Error::Damaged { location, .. } = &mut self {
+            if location.is_empty() {
+                *location = here.to_string();
+            }
+        }
+        self
+    }
+}
+
+/// An error and its causes, `a: b: c` (the driver's own text says only "db error").
+fn error_chain(e: &dyn std::error::Error) -> String {
+    let mut text = e.to_string();
+    let mut cause = e.source();
+    while let Some(c) = cause {
+        text.push_str(&format!(": {c}"));
+        cause = c.source();
+    }
+    text
+}
+
 pub type Result<T> = std::result::Result<T, Error>;
 
+/// The connection behind a store.
+enum Backend {
+    Sqlite(rusqlite::Connection),
+    Postgres(Box<backend_pg::PgClient>),
+}
+
 /// The twin database. Not `Sync`: the daemon keeps it behind a mutex and calls
-/// it off the async runtime.
+/// it off the async runtime (both drivers block).
 pub struct Store {
-    conn: Connection,
-    path: PathBuf,
+    backend: Backend,
+    location: String,
 }
 
 impl std::fmt::Debug for Store {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("Store").field("path", &self.path).finish()
+        f.debug_struct("Store")
+            .field("location", &self.location)
+            .finish()
     }
 }
 
 impl Store {
-    /// Opens (creating it and its folder if needed) and migrates the database.
+    /// Opens (creating it and its folder if needed) and migrates the SQLite database at `path`.
     pub fn open(path: &Path) -> Result<Store> {
-        if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
-            std::fs::create_dir_all(dir).map_err(|e| Error::Sqlite {
-                path: path.to_path_buf(),
-                source: rusqlite::Error::ToSqlConversionFailure(Box::new(e)),
-            })?;
-        }
-        let conn = Connection::open(path).map_err(|source| Error::Sqlite {
-            path: path.to_path_buf(),
-            source,
-        })?;
-        let mut store = Store {
-            conn,
-            path: path.to_path_buf(),
-        };
-        store.configure()?;
-        schema::migrate(&mut store.conn).map_err(|e| store.wrap_migration(e))?;
-        Ok(store)
+        let conn = backend_sqlite::open(path)?;
+        Ok(Store {
+            backend: Backend::Sqlite(conn),
+            location: path.display().to_string(),
+        })
     }
 
-    /// An in-memory store, for tests.
+    /// Opens and migrates the store a URL names (SQLite file or PostgreSQL database).
+    pub fn open_url(url: &StoreUrl) -> Result<Store> {
+        match url {
+            StoreUrl::Sqlite(path) => Store::open(path),
+            StoreUrl::Postgres(pg) => Ok(Store {
+                backend: Backend::Postgres(Box::new(backend_pg::connect(pg)?)),
+                location: pg.shown().to_string(),
+            }),
+        }
+    }
+
+    /// An in-memory SQLite store, for tests.
     pub fn open_in_memory() -> Result<Store> {
-        let path = PathBuf::from(":memory:");
-        let conn = Connection::open_in_memory().map_err(|source| Error::Sqlite {
-            path: path.clone(),
-            source,
-        })?;
-        let mut store = Store { conn, path };
-        store.configure()?;
-        schema::migrate(&mut store.conn).map_err(|e| store.wrap_migration(e))?;
-        Ok(store)
+        Ok(Store {
+            backend: Backend::Sqlite(backend_sqlite::open_in_memory()?),
+            location: ":memory:".into(),
+        })
     }
 
-    pub fn path(&self) -> &Path {
-        &self.path
+    /// The database file, or the PostgreSQL URL with its password masked.
+    pub fn location(&self) -> &str {
+        &self.location
     }
 
-    fn configure(&self) -> Result<()> {
-        scan2twin_sqlite::open_for_sharing(&self.conn).map_err(|e| self.err(e))?;
-        self.conn
-            .execute_batch("PRAGMA synchronous = FULL; PRAGMA foreign_keys = ON;")
-            .map_err(|e| self.err(e))
-    }
-
-    fn wrap_migration(&self, e: schema::MigrateError) -> Error {
-        match e {
-            schema::MigrateError::Sqlite(source) => self.err(source),
-            schema::MigrateError::TooNew { found, known } => Error::SchemaTooNew {
-                path: self.path.clone(),
-                found,
-                known,
-            },
+    /// `postgres` or `sqlite`, for logs and metrics.
+    pub fn backend_name(&self) -> &'static str {
+        match self.backend {
+            Backend::Sqlite(_) => "sqlite",
+            Backend::Postgres(_) => "postgres",
         }
     }
 
-    fn err(&self, source: rusqlite::Error) -> Error {
-        Error::Sqlite {
-            path: self.path.clone(),
-            source,
-        }
+    /// Runs `f` on the connection, each statement on its own (autocommit).
+    fn with_conn<T>(&mut self, f: impl FnOnce(&mut dyn Conn) -> Result<T>) -> Result<T> {
+        let here = &self.location;
+        let done = match &mut self.backend {
+            Backend::Sqlite(c) => f(&mut backend_sqlite::SqliteConn::new(c, here)),
+            Backend::Postgres(c) => c.autocommit(here, f),
+        };
+        done.map_err(|e| e.at(here))
     }
 
-    /// Every row of `sql` with `args`, each read by `read`.
-    fn rows<T, P: rusqlite::Params>(
-        &self,
-        sql: &str,
-        args: P,
-        read: impl FnMut(&rusqlite::Row<'_>) -> rusqlite::Result<T>,
-    ) -> Result<Vec<T>> {
-        let mut stmt = self.conn.prepare(sql).map_err(|e| self.err(e))?;
-        let rows = stmt
-            .query_map(args, read)
-            .map_err(|e| self.err(e))?
-            .collect::<rusqlite::Result<Vec<T>>>()
-            .map_err(|e| self.err(e))?;
-        Ok(rows)
+    /// Runs `f` in one writing transaction: committed when it returns `Ok`,
+    /// rolled back otherwise. Writers are serialised (see the crate's doc).
+    fn write<T>(&mut self, f: impl FnOnce(&mut dyn Conn) -> Result<T>) -> Result<T> {
+        let here = &self.location;
+        let done = match &mut self.backend {
+            Backend::Sqlite(c) => backend_sqlite::write(c, here, f),
+            Backend::Postgres(c) => c.write(here, f),
+        };
+        done.map_err(|e| e.at(here))
     }
 
-    fn damaged(&self, detail: impl std::fmt::Display) -> Error {
-        Error::Damaged {
-            path: self.path.clone(),
-            detail: detail.to_string(),
-        }
+    /// `(name, count)` rows of a `GROUP BY` query, for metrics.
+    fn count_by(&mut self, sql: &str) -> Result<Vec<(String, i64)>> {
+        let rows = self.with_conn(|c| c.query(sql, &[]))?;
+        rows.iter().map(|r| Ok((r.text(0)?, r.int(1)?))).collect()
+    }
+
+    /// Runs one statement outside the store's methods: for tests that damage rows.
+    #[doc(hidden)]
+    pub fn execute_raw(&mut self, sql: &str, args: &[&str]) -> Result<u64> {
+        let args: Vec<sql::Value> = args.iter().map(|a| sql::Value::from(*a)).collect();
+        self.with_conn(|c| c.execute(sql, &args))
     }
 }
 
-/// Why a value could not be written as JSON: an error, never an empty row.
-fn json_failed(e: serde_json::Error) -> rusqlite::Error {
-    rusqlite::Error::ToSqlConversionFailure(Box::new(e))
+/// `value` as a JSON tree (an event's body, an audit entry).
+fn to_json_value<T: serde::Serialize + ?Sized>(value: &T) -> Result<serde_json::Value> {
+    serde_json::to_value(value).map_err(|e| Error::Damaged {
+        location: String::new(),
+        detail: format!("a value cannot be written as JSON: {e}"),
+    })
+}
+
+/// `value` as JSON text for a row: a value that cannot be written is an error, never an empty row.
+fn to_json<T: serde::Serialize + ?Sized>(value: &T) -> Result<String> {
+    serde_json::to_string(value).map_err(|e| Error::Damaged {
+        location: String::new(),
+        detail: format!("a value cannot be written as JSON: {e}"),
+    })
 }
 
 /// Now as RFC 3339 in UTC with milliseconds: fixed width, so text order is time order.

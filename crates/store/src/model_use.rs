@@ -1,9 +1,9 @@
 //! Which layouts name a library model: what keeps a model from being removed
 //! or silently replaced (the library itself knows nothing of layouts).
 
-use rusqlite::params;
 use serde::Serialize;
 
+use super::sql::args;
 use super::{Result, Store};
 
 /// Where a model is placed.
@@ -24,22 +24,28 @@ impl ModelUse {
 
 impl Store {
     /// Where the model called `model` is placed, now and in the history.
-    pub fn model_use(&self, model: &str) -> Result<ModelUse> {
-        let current_facilities = self.rows(
-            "SELECT facility FROM placements
-                 WHERE model = ?1 AND status != 'dummy' AND version = (SELECT MAX(version) FROM layout_versions)
-                 ORDER BY facility",
-            params![model],
-            |r| r.get(0),
-        )?;
-        let versions: Vec<i64> = self.rows(
-            "SELECT COUNT(DISTINCT version) FROM placements WHERE model = ?1 AND status != 'dummy'",
-            params![model],
-            |r| r.get(0),
-        )?;
-        Ok(ModelUse {
-            current_facilities,
-            versions: versions.first().copied().unwrap_or(0),
+    pub fn model_use(&mut self, model: &str) -> Result<ModelUse> {
+        self.with_conn(|c| {
+            let current_facilities = c
+                .query(
+                    "SELECT facility FROM placements
+                         WHERE model = ?1 AND status != 'dummy' AND version = (SELECT MAX(version) FROM layout_versions)
+                         ORDER BY facility",
+                    args![model],
+                )?
+                .iter()
+                .map(|r| r.text(0))
+                .collect::<Result<Vec<String>>>()?;
+            let versions = c
+                .query_one(
+                    "SELECT COUNT(DISTINCT version) FROM placements WHERE model = ?1 AND status != 'dummy'",
+                    args![model],
+                )?
+                .int(0)?;
+            Ok(ModelUse {
+                current_facilities,
+                versions,
+            })
         })
     }
 }

@@ -1,9 +1,9 @@
 //! Scan rows: what arrived, where its file is, and where it stands in the queue.
 
-use rusqlite::{params, OptionalExtension, Row};
 use serde::Serialize;
 
-use super::{now_rfc3339, Result, Store};
+use super::sql::{args, Conn, Row};
+use super::{now_rfc3339, Error, Result, Store};
 
 /// Where a scan stands. Text in the database and in the API.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
@@ -75,60 +75,60 @@ pub struct ScanRow {
 const COLUMNS: &str = "seq, id, file_name, source, path, bytes, sha256, points, status, attempts, error, received_at, started_at, finished_at, timings, version";
 
 /// A scan row whose stored text cannot be read back: the row and the value name it.
-#[derive(Debug, thiserror::Error)]
-#[error("scan {id}: {column} {value:?} {why}")]
-struct BadScanRow {
-    id: String,
-    column: &'static str,
-    value: String,
-    why: String,
+fn bad_row(id: &str, column: &str, value: &str, why: &str) -> Error {
+    Error::Damaged {
+        location: String::new(),
+        detail: format!("scan {id}: {column} {value:?} {why}"),
+    }
 }
 
-fn row_to_scan(row: &Row<'_>) -> rusqlite::Result<ScanRow> {
-    let id: String = row.get(1)?;
-    let status: String = row.get(8)?;
-    let timings: Option<String> = row.get(14)?;
-    let bad = |index: usize, column: &'static str, value: &str, why: String| {
-        rusqlite::Error::FromSqlConversionFailure(
-            index,
-            rusqlite::types::Type::Text,
-            Box::new(BadScanRow {
-                id: id.clone(),
-                column,
-                value: value.to_string(),
-                why,
-            }),
-        )
-    };
+fn row_to_scan(row: &Row) -> Result<ScanRow> {
+    let id = row.text(1)?;
+    let status = row.text(8)?;
     let Some(status_value) = ScanStatus::parse(&status) else {
-        return Err(bad(8, "status", &status, "is not a known status".into()));
+        return Err(bad_row(&id, "status", &status, "is not a known status"));
     };
-    let timings = match timings {
+    let timings = match row.opt_text(14)? {
         Some(text) => Some(
             serde_json::from_str(&text)
-                .map_err(|e| bad(14, "timings", &text, format!("is not JSON: {e}")))?,
+                .map_err(|e| bad_row(&id, "timings", &text, &format!("is not JSON: {e}")))?,
         ),
         None => None,
     };
     Ok(ScanRow {
         progress: None,
-        seq: row.get(0)?,
-        id: id.clone(),
-        file_name: row.get(2)?,
-        source: row.get(3)?,
-        path: row.get(4)?,
-        bytes: row.get(5)?,
-        sha256: row.get(6)?,
-        points: row.get(7)?,
+        seq: row.int(0)?,
+        file_name: row.text(2)?,
+        source: row.text(3)?,
+        path: row.text(4)?,
+        bytes: row.int(5)?,
+        sha256: row.opt_text(6)?,
+        points: row.opt_int(7)?,
         status: status_value,
-        attempts: row.get(9)?,
-        error: row.get(10)?,
-        received_at: row.get(11)?,
-        started_at: row.get(12)?,
-        finished_at: row.get(13)?,
+        attempts: row.int(9)?,
+        error: row.opt_text(10)?,
+        received_at: row.text(11)?,
+        started_at: row.opt_text(12)?,
+        finished_at: row.opt_text(13)?,
         timings,
-        version: row.get(15)?,
+        version: row.opt_int(15)?,
+        id,
     })
+}
+
+/// The scan `id`, read on `c`.
+fn scan_in(c: &mut dyn Conn, id: &str) -> Result<ScanRow> {
+    let row = c.query_opt(
+        &format!("SELECT {COLUMNS} FROM scans WHERE id = ?1"),
+        args![id],
+    )?;
+    match row {
+        Some(row) => row_to_scan(&row),
+        None => Err(Error::NotFound {
+            what: "scan",
+            id: id.to_string(),
+        }),
+    }
 }
 
 impl Store {
@@ -141,165 +141,134 @@ impl Store {
         bytes: u64,
         path_of: impl FnOnce(&str) -> String,
     ) -> Result<ScanRow> {
-        let tx = self
-            .conn
-            .transaction()
-            .map_err(|e| Self::err_at(&self.path, e))?;
-        let next: i64 = tx
-            .query_row("SELECT COALESCE(MAX(seq), 0) + 1 FROM scans", [], |r| {
-                r.get(0)
-            })
-            .map_err(|e| Self::err_at(&self.path, e))?;
-        let id = format!("S-{next:06}");
-        let path = path_of(&id);
-        tx.execute(
-            "INSERT INTO scans (seq, id, file_name, source, path, bytes, status, received_at) VALUES (?1, ?2, ?3, ?4, ?5, ?6, 'receiving', ?7)",
-            params![next, id, file_name, source, path, bytes as i64, now_rfc3339()],
-        )
-        .map_err(|e| Self::err_at(&self.path, e))?;
-        tx.commit().map_err(|e| Self::err_at(&self.path, e))?;
-        self.scan(&id)
-    }
-
-    pub(super) fn err_at(path: &std::path::Path, source: rusqlite::Error) -> super::Error {
-        super::Error::Sqlite {
-            path: path.to_path_buf(),
-            source,
-        }
+        self.write(|c| {
+            let next = c
+                .query_one("SELECT COALESCE(MAX(seq), 0) + 1 FROM scans", &[])?
+                .int(0)?;
+            let id = format!("S-{next:06}");
+            let path = path_of(&id);
+            c.execute(
+                "INSERT INTO scans (seq, id, file_name, source, path, bytes, status, received_at) VALUES (?1, ?2, ?3, ?4, ?5, ?6, 'receiving', ?7)",
+                args![next, id.as_str(), file_name, source, path, bytes as i64, now_rfc3339()],
+            )?;
+            scan_in(c, &id)
+        })
     }
 
     /// The file is in place: the scan joins the queue.
-    pub fn mark_queued(&self, id: &str) -> Result<()> {
-        self.conn
-            .execute(
+    pub fn mark_queued(&mut self, id: &str) -> Result<()> {
+        self.with_conn(|c| {
+            c.execute(
                 "UPDATE scans SET status = 'queued' WHERE id = ?1 AND status = 'receiving'",
-                [id],
+                args![id],
             )
-            .map_err(|e| self.err(e))?;
+        })?;
         Ok(())
     }
 
     /// Forgets a row whose file never arrived (a crash before the move, file gone).
-    pub fn delete_receiving(&self, id: &str) -> Result<()> {
-        self.conn
-            .execute(
+    pub fn delete_receiving(&mut self, id: &str) -> Result<()> {
+        self.with_conn(|c| {
+            c.execute(
                 "DELETE FROM scans WHERE id = ?1 AND status = 'receiving'",
-                [id],
+                args![id],
             )
-            .map_err(|e| self.err(e))?;
+        })?;
         Ok(())
     }
 
     /// Scans a crash left in `receiving`, for start-up to finish or forget.
-    pub fn receiving(&self) -> Result<Vec<ScanRow>> {
+    pub fn receiving(&mut self) -> Result<Vec<ScanRow>> {
         self.scans_where("status = 'receiving'")
     }
 
     /// Start-up after a crash: scans left `processing` go back to the queue
     /// (their result was never committed). Returns how many.
-    pub fn requeue_interrupted(&self) -> Result<usize> {
-        self.conn
-            .execute(
+    pub fn requeue_interrupted(&mut self) -> Result<usize> {
+        let n = self.with_conn(|c| {
+            c.execute(
                 "UPDATE scans SET status = 'queued', started_at = NULL WHERE status = 'processing'",
-                [],
+                &[],
             )
-            .map_err(|e| self.err(e))
+        })?;
+        Ok(n as usize)
     }
 
     /// The oldest queued scan, now marked `processing`, or `None`.
     pub fn claim_next(&mut self) -> Result<Option<ScanRow>> {
-        let tx = self
-            .conn
-            .transaction()
-            .map_err(|e| Self::err_at(&self.path, e))?;
-        let id: Option<String> = tx
-            .query_row(
+        self.write(|c| {
+            let Some(row) = c.query_opt(
                 "SELECT id FROM scans WHERE status = 'queued' ORDER BY seq LIMIT 1",
-                [],
-                |r| r.get(0),
-            )
-            .optional()
-            .map_err(|e| Self::err_at(&self.path, e))?;
-        let Some(id) = id else {
-            return Ok(None);
-        };
-        tx.execute(
-            "UPDATE scans SET status = 'processing', started_at = ?2, attempts = attempts + 1 WHERE id = ?1",
-            params![id, now_rfc3339()],
-        )
-        .map_err(|e| Self::err_at(&self.path, e))?;
-        tx.commit().map_err(|e| Self::err_at(&self.path, e))?;
-        self.scan(&id).map(Some)
+                &[],
+            )?
+            else {
+                return Ok(None);
+            };
+            let id = row.text(0)?;
+            c.execute(
+                "UPDATE scans SET status = 'processing', started_at = ?2, attempts = attempts + 1 WHERE id = ?1",
+                args![id.as_str(), now_rfc3339()],
+            )?;
+            scan_in(c, &id).map(Some)
+        })
     }
 
     /// A scan that will not be processed: its error and where its file went.
-    pub fn fail_scan(&self, id: &str, error: &str, path: &str) -> Result<()> {
-        self.conn
-            .execute(
+    pub fn fail_scan(&mut self, id: &str, error: &str, path: &str) -> Result<()> {
+        self.with_conn(|c| {
+            c.execute(
                 "UPDATE scans SET status = 'failed', error = ?2, path = ?3, finished_at = ?4 WHERE id = ?1",
-                params![id, error, path, now_rfc3339()],
+                args![id, error, path, now_rfc3339()],
             )
-            .map_err(|e| self.err(e))?;
+        })?;
         Ok(())
     }
 
     /// A scan whose processing hit a passing problem goes back to the queue.
-    pub fn retry_scan(&self, id: &str, error: &str) -> Result<()> {
-        self.conn
-            .execute(
+    pub fn retry_scan(&mut self, id: &str, error: &str) -> Result<()> {
+        self.with_conn(|c| {
+            c.execute(
                 "UPDATE scans SET status = 'queued', error = ?2 WHERE id = ?1",
-                params![id, error],
+                args![id, error],
             )
-            .map_err(|e| self.err(e))?;
+        })?;
         Ok(())
     }
 
-    pub fn scan(&self, id: &str) -> Result<ScanRow> {
-        self.conn
-            .query_row(
-                &format!("SELECT {COLUMNS} FROM scans WHERE id = ?1"),
-                [id],
-                row_to_scan,
-            )
-            .optional()
-            .map_err(|e| self.err(e))?
-            .ok_or_else(|| super::Error::NotFound {
-                what: "scan",
-                id: id.to_string(),
-            })
+    pub fn scan(&mut self, id: &str) -> Result<ScanRow> {
+        self.with_conn(|c| scan_in(c, id))
     }
 
     /// Every scan in arrival order.
-    pub fn scans(&self) -> Result<Vec<ScanRow>> {
-        self.scans_where("1")
+    pub fn scans(&mut self) -> Result<Vec<ScanRow>> {
+        self.scans_where("TRUE")
     }
 
     /// How many scans are in each status (statuses with none are left out), for metrics.
-    pub fn scan_counts(&self) -> Result<Vec<(String, i64)>> {
-        self.rows(
-            "SELECT status, COUNT(*) FROM scans GROUP BY status ORDER BY status",
-            [],
-            |r| Ok((r.get(0)?, r.get(1)?)),
-        )
+    pub fn scan_counts(&mut self) -> Result<Vec<(String, i64)>> {
+        self.count_by("SELECT status, COUNT(*) FROM scans GROUP BY status ORDER BY status")
     }
 
     /// Scans waiting or being processed.
-    pub fn queue_depth(&self) -> Result<i64> {
-        self.conn
-            .query_row(
+    pub fn queue_depth(&mut self) -> Result<i64> {
+        self.with_conn(|c| {
+            c.query_one(
                 "SELECT COUNT(*) FROM scans WHERE status IN ('receiving', 'queued', 'processing')",
-                [],
-                |r| r.get(0),
-            )
-            .map_err(|e| self.err(e))
+                &[],
+            )?
+            .int(0)
+        })
     }
 
-    fn scans_where(&self, condition: &str) -> Result<Vec<ScanRow>> {
-        let rows = self.rows(
-            &format!("SELECT {COLUMNS} FROM scans WHERE {condition} ORDER BY seq"),
-            [],
-            row_to_scan,
-        )?;
-        Ok(rows)
+    fn scans_where(&mut self, condition: &str) -> Result<Vec<ScanRow>> {
+        self.with_conn(|c| {
+            c.query(
+                &format!("SELECT {COLUMNS} FROM scans WHERE {condition} ORDER BY seq"),
+                &[],
+            )?
+            .iter()
+            .map(row_to_scan)
+            .collect()
+        })
     }
 }

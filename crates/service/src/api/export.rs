@@ -20,7 +20,7 @@ use scan2twin_library::Library;
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ExportArgs {
-    /// `vistable`, `plantsim`, `gltf`, `svg` or `png`.
+    /// `vistable`, `plantsim`, `gltf`, `svg`, `png`, `ifc` or `dxf`.
     format: String,
     /// Which version (as `GET /layout`); default the current one.
     at: Option<String>,
@@ -81,7 +81,7 @@ fn export_error(e: scan2twin_export::Error) -> ApiError {
 }
 
 #[utoipa::path(get, path = "/layout/export", tag = "layout",
-    params(("format" = String, Query, description = "vistable, plantsim, gltf, svg or png"),
+    params(("format" = String, Query, description = "vistable, plantsim, gltf, svg, png, ifc or dxf"),
         ("at" = Option<String>, Query, description = "Which version (as GET /layout); default current"),
         ("file" = Option<String>, Query, description = "For formats of several files (plantsim): which one; without it, the list")),
     responses((status = 200, description = "The export file (or, for plantsim without `file`, the list of files)", body = Vec<u8>),

@@ -7,7 +7,8 @@
 //! `[server]` and `[inbox]`, which belong to the service's edge, are here.
 //!
 //! With no config file everything lives under `./var`: the model library
-//! `var/library.sqlite`, the twin `var/twin.sqlite`, the inbox `var/inbox/`,
+//! `var/library.sqlite`, the twin `var/twin.sqlite` (or the PostgreSQL database
+//! `[store] url` names), the inbox `var/inbox/`,
 //! quarantined scans `var/quarantine/`, Rerun recordings `var/rerun/`.
 
 use std::path::{Path, PathBuf};
@@ -35,6 +36,8 @@ pub struct Settings {
     pub data_dir: PathBuf,
     /// The model library. Default `<data_dir>/library.sqlite`.
     pub library: Option<PathBuf>,
+    /// The twin's database: SQLite (default `<data_dir>/twin.sqlite`) or PostgreSQL.
+    pub store: scan2twin_store::StoreSettings,
     /// Thresholds below which a pose change is noise.
     pub diff: DiffParams,
     /// Automatic segmentation of first scans and of tracking's clusters.
@@ -60,6 +63,8 @@ pub struct Settings {
     /// Planner exports: visTABLE defaults, Plant Simulation classes, aisle width.
     #[serde(default)]
     pub export: scan2twin_export::ExportSettings,
+    /// Planned against as-is (`compare`): tolerances and the matcher's radius.
+    pub compare: scan2twin_export::CompareSettings,
     /// Logging to the Rerun viewer (`viz`).
     pub rerun: RerunSettings,
 }
@@ -69,6 +74,7 @@ impl Default for Settings {
         Settings {
             data_dir: PathBuf::from("var"),
             library: None,
+            store: Default::default(),
             diff: DiffParams::default(),
             segment: Default::default(),
             register: Default::default(),
@@ -81,6 +87,7 @@ impl Default for Settings {
             delivery: Default::default(),
             schedule: Default::default(),
             export: scan2twin_export::ExportSettings::default(),
+            compare: scan2twin_export::CompareSettings::default(),
             rerun: RerunSettings::default(),
         }
     }
@@ -158,6 +165,12 @@ impl Settings {
             diff: self.diff,
             ingest: self.ingest,
         }
+    }
+
+    /// The twin's database `[store]` names (default `sqlite://<data_dir>/twin.sqlite`),
+    /// its password read (from `password_file` or `SCAN2TWIN_STORE_PASSWORD`).
+    pub fn store_url(&self) -> Result<scan2twin_store::StoreUrl, scan2twin_store::Error> {
+        self.store.resolve(&self.data_dir)
     }
 
     /// The model library database.

@@ -212,3 +212,45 @@ fn a_file_overrides_defaults_and_unknown_keys_are_refused() {
     assert!(err.contains("c.toml") && err.contains("data_dri"), "{err}");
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// `[store]` from the environment: the URL and the password; the settings'
+/// `Debug` (what a log would show) holds neither the password nor a URL's own.
+#[test]
+fn the_store_url_and_password_come_from_the_environment_and_are_never_shown() {
+    let s = overlay(
+        &Settings::default(),
+        vars(&[
+            (
+                "SCAN2TWIN_STORE_URL",
+                "postgres://twin:in-url@db.plant/twin",
+            ),
+            ("SCAN2TWIN_STORE_PASSWORD", "from-env"),
+        ]),
+    )
+    .unwrap();
+    assert_eq!(
+        s.store.url.as_deref(),
+        Some("postgres://twin:in-url@db.plant/twin")
+    );
+    let shown = format!("{s:?}");
+    assert!(
+        !shown.contains("in-url") && !shown.contains("from-env"),
+        "{shown}"
+    );
+    let url = s.store_url().unwrap();
+    assert_eq!(url.to_string(), "postgres://twin:***@db.plant/twin");
+    let default = Settings::default().store_url().unwrap();
+    assert_eq!(default.to_string(), "sqlite://var/twin.sqlite");
+    let bad = overlay(
+        &Settings::default(),
+        vars(&[("SCAN2TWIN_STORE_URL", "mysql://x/y")]),
+    )
+    .unwrap()
+    .store_url()
+    .unwrap_err()
+    .to_string();
+    assert!(
+        bad.contains("mysql://x/y") && bad.contains("postgres://"),
+        "{bad}"
+    );
+}

@@ -92,7 +92,14 @@ fn check(settings: &Settings) -> Result<(SocketAddr, Option<Schedule>, Keys)> {
 async fn open(settings: Settings, keys: Keys) -> Result<Arc<Hub>> {
     let dirs = DataDirs::of(&settings);
     dirs.create().context("creating the data folders")?;
-    let store = Store::open(&dirs.twin_db)?;
+    let url = settings
+        .store_url()
+        .map_err(|e| StartError(format!("[store]: {e}")))?;
+    // Both drivers block (PostgreSQL's on a runtime of its own): off the runtime.
+    let store = tokio::task::spawn_blocking(move || Store::open_url(&url))
+        .await
+        .context("opening the store")??;
+    tracing::info!(store = %store.location(), backend = store.backend_name(), "store opened");
     let hub = Hub::new(store, dirs, settings, keys);
     warm_up(&hub).await;
     intake::recover(&hub)

@@ -157,7 +157,7 @@ fn import(hub: &Hub, file: &Path) -> Result<VersionedImport, IntakeError> {
         // Asked once, for the model in service under this name; an unreadable
         // store counts as "in use", so nothing is replaced on doubt.
         let in_use = |model: &str| match hub.store.lock() {
-            Ok(s) => s.model_use(model).map(|u| u.in_history()).unwrap_or(true),
+            Ok(mut s) => s.model_use(model).map(|u| u.in_history()).unwrap_or(true),
             Err(_) => true,
         };
         lib.import_versioned(&stored, &settings, &in_use)

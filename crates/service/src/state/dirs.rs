@@ -23,7 +23,7 @@ pub struct DataDirs {
     pub models: PathBuf,
     /// Unreadable model files, each with `NAME.reason.txt`.
     pub models_quarantine: PathBuf,
-    /// The twin database.
+    /// Where the twin database is when `[store] url` is unset (SQLite).
     pub twin_db: PathBuf,
     pub library_db: PathBuf,
 }

@@ -1,6 +1,12 @@
-//! The twin database's schema and its migrations, applied in order at open.
+//! The SQLite schema and its migrations, applied in order at open; the
+//! version is SQLite's `user_version`. These steps are what every twin.sqlite
+//! written since the first release holds: they are never edited, only added to
+//! (PostgreSQL has its own list, `backend_pg::schema`).
 
 use rusqlite::{Connection, TransactionBehavior};
+
+use super::err;
+use crate::{Error, Result};
 
 /// Each step brings the schema from version `index` to `index + 1`.
 const MIGRATIONS: &[&str] = &[
@@ -104,21 +110,31 @@ CREATE INDEX audit_time ON audit(time);
 "#,
 ];
 
-/// Why the schema could not be brought up to date.
-#[derive(Debug)]
-pub enum MigrateError {
+/// Applies the migrations the database has not seen, each in its own transaction.
+pub(super) fn migrate(conn: &mut Connection, location: &str) -> Result<()> {
+    steps(conn).map_err(|e| match e {
+        Step::Sqlite(source) => err(location, source),
+        Step::TooNew { found, known } => Error::SchemaTooNew {
+            location: location.to_string(),
+            found,
+            known,
+        },
+    })
+}
+
+/// Why a step failed.
+enum Step {
     Sqlite(rusqlite::Error),
     TooNew { found: i64, known: i64 },
 }
 
-impl From<rusqlite::Error> for MigrateError {
+impl From<rusqlite::Error> for Step {
     fn from(e: rusqlite::Error) -> Self {
-        MigrateError::Sqlite(e)
+        Step::Sqlite(e)
     }
 }
 
-/// Applies the migrations the database has not seen, each in its own transaction.
-pub fn migrate(conn: &mut Connection) -> Result<(), MigrateError> {
+fn steps(conn: &mut Connection) -> std::result::Result<(), Step> {
     let known = MIGRATIONS.len() as i64;
     // Each step holds the write lock while it reads the version again, so two
     // openers of a new store never both create its tables.
@@ -131,7 +147,7 @@ pub fn migrate(conn: &mut Connection) -> Result<(), MigrateError> {
         let tx = conn.transaction_with_behavior(TransactionBehavior::Immediate)?;
         let found: i64 = tx.query_row("PRAGMA user_version", [], |r| r.get(0))?;
         if found > known {
-            return Err(MigrateError::TooNew { found, known });
+            return Err(Step::TooNew { found, known });
         }
         let Some(sql) = MIGRATIONS.get(found.max(0) as usize) else {
             return Ok(());

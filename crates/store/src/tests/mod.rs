@@ -1,8 +1,93 @@
-//! Store round trips: the queue, one committed scan, history and changes.
+//! The store's test suite, run on both backends: every test is a function of
+//! a [`Db`], and [`on_both!`] makes two tests of it, `NAME::sqlite` (a fresh
+//! file) and `NAME::postgres` (a fresh database on the server
+//! `SCAN2TWIN_TEST_PG_URL` names, see [`crate::testing`]). Without that
+//! variable the PostgreSQL variant prints "skipped: SCAN2TWIN_TEST_PG_URL not
+//! set" (past the harness's capture) and returns; under CI it fails instead,
+//! since CI always starts a server (`scripts/postgres run -- …`).
 
 use super::NewVersion;
 use super::*;
+use crate::testing::TestDatabase;
 use scan2twin_geom::layout::{Change, ChangeKind, Layout, Placement, Pose, Status};
+
+mod concurrency;
+mod fixture;
+
+/// One backend's fresh store for a test.
+pub(super) struct Db {
+    url: StoreUrl,
+    _dir: Option<tempfile::TempDir>,
+    _pg: Option<TestDatabase>,
+    /// The test's name, for the databases `fresh` makes.
+    name: String,
+}
+
+impl Db {
+    pub(super) fn sqlite(name: &str) -> Db {
+        let dir = tempfile::tempdir().unwrap();
+        Db {
+            url: StoreUrl::Sqlite(dir.path().join("twin.sqlite")),
+            _dir: Some(dir),
+            _pg: None,
+            name: name.into(),
+        }
+    }
+
+    /// `None` (the skip line printed) without a test server.
+    pub(super) fn postgres(name: &str) -> Option<Db> {
+        let pg = TestDatabase::create(name).unwrap()?;
+        Some(Db {
+            url: pg.url().clone(),
+            _pg: Some(pg),
+            _dir: None,
+            name: name.into(),
+        })
+    }
+
+    /// Another new, empty store on the same backend (`None`: no test server).
+    pub(super) fn fresh(&self, tag: &str) -> Option<Db> {
+        let name = format!("{}_{tag}", self.name);
+        match self.url {
+            StoreUrl::Sqlite(_) => Some(Db::sqlite(&name)),
+            StoreUrl::Postgres(_) => Db::postgres(&name),
+        }
+    }
+
+    /// A handle on this test's store (each call a new connection).
+    pub(super) fn open(&self) -> Store {
+        Store::open_url(&self.url).unwrap()
+    }
+}
+
+/// `NAME::sqlite` and `NAME::postgres`, each calling `NAME(&Db)`.
+macro_rules! on_both {
+    ($($name:ident),* $(,)?) => {$(
+        mod $name {
+            #[test]
+            fn sqlite() {
+                super::$name(&super::Db::sqlite(stringify!($name)));
+            }
+            #[test]
+            fn postgres() {
+                if let Some(db) = super::Db::postgres(concat!(stringify!($name), "::postgres")) {
+                    super::$name(&db);
+                }
+            }
+        }
+    )*};
+}
+pub(super) use on_both;
+
+on_both!(
+    the_queue_hands_out_scans_in_arrival_order_once,
+    a_committed_scan_is_a_version_with_history_changes_and_events,
+    three_openers_of_a_new_store_all_get_it,
+    a_damaged_scan_row_is_an_error_naming_the_row_and_value,
+    a_stale_edit_is_refused_and_a_scan_keeps_the_edits_made_while_it_ran,
+    a_layout_reads_back_bit_for_bit,
+    a_newer_schema_is_refused_by_name,
+);
 
 fn layout(facilities: &[(&str, f64)]) -> Layout {
     Layout {
@@ -32,9 +117,8 @@ fn no_webhooks(_: &str, _: Option<&Change>) -> Vec<String> {
     vec!["hook".into()]
 }
 
-#[test]
-fn the_queue_hands_out_scans_in_arrival_order_once() {
-    let mut s = Store::open_in_memory().unwrap();
+fn the_queue_hands_out_scans_in_arrival_order_once(db: &Db) {
+    let mut s = db.open();
     let a = s
         .insert_scan("a.ply", "inbox", 10, |id| format!("scans/{id}/a.ply"))
         .unwrap();
@@ -57,9 +141,8 @@ fn the_queue_hands_out_scans_in_arrival_order_once() {
     assert_eq!(s.claim_next().unwrap(), None);
 }
 
-#[test]
-fn a_committed_scan_is_a_version_with_history_changes_and_events() {
-    let mut s = Store::open_in_memory().unwrap();
+fn a_committed_scan_is_a_version_with_history_changes_and_events(db: &Db) {
+    let mut s = db.open();
     let scan = s
         .insert_scan("a.ply", "inbox", 10, |id| id.to_string())
         .unwrap();
@@ -158,15 +241,23 @@ fn times_in_any_offset_normalise_to_utc_milliseconds() {
     assert_eq!(now_rfc3339().len(), 24);
 }
 
-#[test]
-fn two_openers_of_a_new_store_both_get_it() {
-    for round in 0..20 {
-        let dir = tempfile::tempdir().unwrap();
-        let db = dir.path().join("twin.sqlite");
+/// Three processes opening a new store at once all get it (its migrations
+/// run once): a new SQLite file, or a new PostgreSQL database.
+fn three_openers_of_a_new_store_all_get_it(db: &Db) {
+    let rounds = if matches!(db.url, StoreUrl::Sqlite(_)) {
+        20
+    } else {
+        5
+    };
+    for round in 0..rounds {
+        let fresh = db.fresh(&format!("openers_{round}"));
+        let Some(fresh) = fresh else { return };
         let openers: Vec<_> = (0..3)
             .map(|_| {
-                let db = db.clone();
-                std::thread::spawn(move || Store::open(&db).map(|_| ()).map_err(|e| e.to_string()))
+                let url = fresh.url.clone();
+                std::thread::spawn(move || {
+                    Store::open_url(&url).map(|_| ()).map_err(|e| e.to_string())
+                })
             })
             .collect();
         for o in openers {
@@ -176,23 +267,29 @@ fn two_openers_of_a_new_store_both_get_it() {
     }
 }
 
-#[test]
-fn a_damaged_scan_row_is_an_error_naming_the_row_and_value() {
-    let mut s = Store::open_in_memory().unwrap();
+fn a_damaged_scan_row_is_an_error_naming_the_row_and_value(db: &Db) {
+    let mut s = db.open();
     let a = s
         .insert_scan("a.ply", "inbox", 10, |id| format!("scans/{id}/a.ply"))
         .unwrap();
-    s.conn
-        .execute("UPDATE scans SET status = 'weird' WHERE id = ?1", [&a.id])
-        .unwrap();
+    s.execute_raw(
+        "UPDATE scans SET status = 'weird' WHERE id = ?1",
+        &[a.id.as_str()],
+    )
+    .unwrap();
     let err = s.scan(&a.id).unwrap_err().to_string();
     assert!(err.contains(&a.id) && err.contains("weird"), "{err}");
-    s.conn
-        .execute(
-            "UPDATE scans SET status = 'done', timings = 'not json' WHERE id = ?1",
-            [&a.id],
-        )
-        .unwrap();
+    let damage = s.execute_raw(
+        "UPDATE scans SET status = 'done', timings = 'not json' WHERE id = ?1",
+        &[a.id.as_str()],
+    );
+    if s.backend_name() == "postgres" {
+        // jsonb refuses what is not JSON: the damage cannot be stored at all.
+        let err = damage.unwrap_err().to_string();
+        assert!(err.contains("json"), "{err}");
+        return;
+    }
+    damage.unwrap();
     let err = s.scan(&a.id).unwrap_err().to_string();
     assert!(err.contains("timings") && err.contains("not json"), "{err}");
 }
@@ -200,9 +297,8 @@ fn a_damaged_scan_row_is_an_error_naming_the_row_and_value() {
 /// Issue 31: an edit built on a stale version is refused; a scan processed
 /// against version 1 while a person named and confirmed a facility in version 2
 /// keeps both; who did it is in the version, the change and the audit trail.
-#[test]
-fn a_stale_edit_is_refused_and_a_scan_keeps_the_edits_made_while_it_ran() {
-    let mut s = Store::open_in_memory().unwrap();
+fn a_stale_edit_is_refused_and_a_scan_keeps_the_edits_made_while_it_ran(db: &Db) {
+    let mut s = db.open();
     let scan = s
         .insert_scan("a.ply", "inbox", 10, |id| id.to_string())
         .unwrap();
@@ -298,5 +394,58 @@ fn a_stale_edit_is_refused_and_a_scan_keeps_the_edits_made_while_it_ran() {
             audit[0].by.as_deref()
         ),
         ("facility_edit", "F-0001", Some("planner-anna"))
+    );
+}
+
+/// Poses and figures that JSON could round badly (thirds, tiny and huge
+/// numbers, negative zero's sign aside) read back exactly: PostgreSQL's jsonb
+/// respells numbers, and nothing may move by a bit.
+fn a_layout_reads_back_bit_for_bit(db: &Db) {
+    let mut s = db.open();
+    let scan = s
+        .insert_scan("a.ply", "inbox", 10, |id| id.to_string())
+        .unwrap();
+    let mut l = layout(&[("F-0001", 1.0 / 3.0), ("F-0002", 612_345.678_901_234_5)]);
+    l.placements[0].world_from_model[0][1] = 1e-13 * std::f64::consts::PI;
+    l.placements[0].rmse_m = 0.1 + 0.2;
+    l.placements[1].world_from_model[1][3] = 5_432_109.876_543_21;
+    l.placements[1].fitness = 2.0f64.sqrt() / 7.0;
+    l.placements[1].world_from_model[2][3] = -1.234_567_890_123_456_7e-7;
+    let new = NewVersion {
+        layout: &l,
+        changes: &[],
+        kind: "scan",
+        note: None,
+        by: None,
+    };
+    s.commit_scan(
+        &scan.id,
+        &serde_json::json!({"total": 1.0 / 7.0}),
+        None,
+        new,
+        &no_webhooks,
+    )
+    .unwrap();
+    let (_, back) = s.current_layout().unwrap().unwrap();
+    assert_eq!(back, l);
+    let history = s.facility_history("F-0002").unwrap().unwrap();
+    assert_eq!(history[0].placement, l.placements[1]);
+    let timings = s.scan(&scan.id).unwrap().timings.unwrap();
+    assert_eq!(timings["total"].as_f64(), Some(1.0 / 7.0));
+}
+
+/// A store whose schema a newer scan2twin wrote is refused, naming both versions.
+fn a_newer_schema_is_refused_by_name(db: &Db) {
+    let mut s = db.open();
+    match s.backend_name() {
+        "sqlite" => s.execute_raw("PRAGMA user_version = 99", &[]),
+        _ => s.execute_raw("UPDATE scan2twin_schema SET version = 99", &[]),
+    }
+    .unwrap();
+    drop(s);
+    let err = Store::open_url(&db.url).unwrap_err().to_string();
+    assert!(
+        err.contains("schema version 99") && err.contains("upgrade"),
+        "{err}"
     );
 }
