@@ -98,6 +98,14 @@ fn a_connection_the_server_ended_is_made_again() {
         )
         .unwrap();
     assert!(ended >= 1, "no connection ended");
+    // pg_terminate_backend only signals: wait (bounded) until the backend is gone.
+    let others = "SELECT pid FROM pg_stat_activity WHERE datname = current_database() AND pid <> pg_backend_pid()";
+    for _ in 0..250 {
+        if other.execute_raw(others, &[]).unwrap() == 0 {
+            break;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
     let _ = s.scans(); // may fail: the driver learns of the end here
     let scans = s.scans().unwrap();
     assert_eq!(scans.len(), 1);
