@@ -20,13 +20,19 @@ pub fn bar(len: u64, what: &str) -> ProgressBar {
 pub fn read_observer(what: &str) -> scan2twin::ingest::ProgressObserver {
     let bar = bar(0, what);
     scan2twin::ingest::ProgressObserver::new(move |p| {
-        if let Some(n) = p.points_expected {
-            bar.set_length(n);
-        }
-        bar.set_position(p.points_read);
-        bar.set_message(format!("{} voxels", p.voxels));
-        if p.done {
-            bar.finish_and_clear();
-        }
+        show_read(&bar, p);
     })
+}
+
+/// Shows one read-progress report on `bar`; true (and the bar cleared) when the read is done.
+pub fn show_read(bar: &ProgressBar, p: &scan2twin::ingest::ReadProgress) -> bool {
+    if let Some(n) = p.points_expected {
+        bar.set_length(n);
+    }
+    bar.set_position(p.points_read);
+    bar.set_message(format!("{} voxels", p.voxels));
+    if p.done {
+        bar.finish_and_clear();
+    }
+    p.done
 }

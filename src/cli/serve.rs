@@ -81,13 +81,7 @@ fn show_read_bars() {
         let bar = bars
             .entry(id.to_string())
             .or_insert_with(|| super::progress::bar(0, &format!("{id} reading")));
-        if let Some(n) = p.points_expected {
-            bar.set_length(n);
-        }
-        bar.set_position(p.points_read);
-        bar.set_message(format!("{} voxels", p.voxels));
-        if p.done {
-            bar.finish_and_clear();
+        if super::progress::show_read(bar, p) {
             bars.remove(id);
         }
     });

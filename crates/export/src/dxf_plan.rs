@@ -183,22 +183,7 @@ fn add_hall(drawing: &mut Drawing, prepared: &Prepared<'_>) {
 /// Runs of structure cells along the raster's rows that no footprint explains.
 fn structure_runs(prepared: &Prepared<'_>) -> Vec<Rect> {
     let r = &prepared.floor.raster;
-    let footprints: Vec<Rect> = prepared
-        .resolved
-        .facilities
-        .iter()
-        .map(|f| f.footprint)
-        .collect();
-    let centre = |i: usize, j: usize| {
-        [
-            r.origin[0] + (i as f64 + 0.5) * r.cell_m,
-            r.origin[1] + (j as f64 + 0.5) * r.cell_m,
-        ]
-    };
-    let standing = |i: usize, j: usize| {
-        r.structure.get(j * r.cols + i).copied().unwrap_or(false)
-            && !footprints.iter().any(|f| f.contains(centre(i, j), 0.3))
-    };
+    let standing = |i: usize, j: usize| prepared.unexplained_structure(i, j);
     let mut runs = Vec::new();
     for j in 0..r.rows {
         let mut i = 0;

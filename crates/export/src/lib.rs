@@ -282,6 +282,23 @@ impl<'a> Prepared<'a> {
             changes,
         })
     }
+
+    /// Whether raster cell (`i` column, `j` row) holds standing structure that no
+    /// facility's footprint (grown by 0.3 m) explains: the walls and columns the
+    /// plan and the DXF draw.
+    pub fn unexplained_structure(&self, i: usize, j: usize) -> bool {
+        let r = &self.floor.raster;
+        let centre = [
+            r.origin[0] + (i as f64 + 0.5) * r.cell_m,
+            r.origin[1] + (j as f64 + 0.5) * r.cell_m,
+        ];
+        r.structure.get(j * r.cols + i).copied().unwrap_or(false)
+            && !self
+                .resolved
+                .facilities
+                .iter()
+                .any(|f| f.footprint.contains(centre, 0.3))
+    }
 }
 
 #[cfg(test)]

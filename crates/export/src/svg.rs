@@ -119,21 +119,7 @@ fn view_of(prepared: &Prepared<'_>, ghosts: &[svg_changes::Ghost]) -> View {
 /// Floor seen (light) and unexplained standing structure (grey), as row runs.
 fn floor_raster(out: &mut String, prepared: &Prepared<'_>, view: &View) {
     let r = &prepared.floor.raster;
-    let rects: Vec<Rect> = prepared
-        .resolved
-        .facilities
-        .iter()
-        .map(|f| f.footprint)
-        .collect();
-    let centre = |i: usize, j: usize| {
-        [
-            r.origin[0] + (i as f64 + 0.5) * r.cell_m,
-            r.origin[1] + (j as f64 + 0.5) * r.cell_m,
-        ]
-    };
-    let is_structure = |i: usize, j: usize| {
-        r.structure[j * r.cols + i] && !rects.iter().any(|f| f.contains(centre(i, j), 0.3))
-    };
+    let is_structure = |i: usize, j: usize| prepared.unexplained_structure(i, j);
     for (layer, colour) in [(0, "#F1EDE2"), (1, "#8C8C8C")] {
         let _ = writeln!(out, r#"<g fill="{colour}" shape-rendering="crispEdges">"#);
         for j in 0..r.rows {
