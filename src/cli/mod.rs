@@ -2,6 +2,7 @@
 //! command lives in a file of its own, and every failure becomes one message on
 //! stderr and an exit code (0 done, 1 failed at run time, 2 bad usage, 3 bad input file).
 
+mod backup;
 mod compare;
 mod demo;
 mod diff;
@@ -15,6 +16,7 @@ mod library;
 mod logging;
 mod progress;
 mod register;
+mod restore;
 mod segment;
 mod serve;
 mod simulate;
@@ -80,6 +82,10 @@ pub enum Command {
     Demo(demo::Args),
     /// Run the daemon: watch the inbox, process every scan, serve the HTTP API.
     Serve(serve::Args),
+    /// Copy the twin database, the library and its model files (while the daemon runs).
+    Backup(backup::Args),
+    /// Put a backup back into a fresh data folder.
+    Restore(restore::Args),
 }
 
 /// Parses the arguments, runs the command and returns the process exit code.
@@ -121,6 +127,8 @@ pub fn run() -> i32 {
         Command::Register(args) => register::run(&args, &settings),
         Command::Demo(args) => demo::run(&args, &settings),
         Command::Serve(args) => serve::run(&args, &settings, bars),
+        Command::Backup(args) => backup::run(&args, &settings),
+        Command::Restore(args) => restore::run(&args, &settings),
     };
     match result {
         Ok(()) => 0,

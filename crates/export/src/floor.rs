@@ -63,6 +63,7 @@ impl Default for FloorParams {
 }
 
 /// Where the hall outline came from.
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "kind", rename_all = "snake_case")]
 pub enum FloorSource {

@@ -20,6 +20,7 @@ use super::floor::{Floor, FloorSource};
 use super::plan::Facility;
 
 /// Footprint area of one layer.
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct LayerArea {
     pub layer: String,
@@ -28,6 +29,7 @@ pub struct LayerArea {
 }
 
 /// The clearance between two facilities (`a` < `b` by id).
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Clearance {
     pub a: String,
@@ -36,6 +38,7 @@ pub struct Clearance {
 }
 
 /// A facility's nearest neighbour.
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Nearest {
     pub facility: String,
@@ -44,6 +47,7 @@ pub struct Nearest {
 }
 
 /// Every KPI of one layout.
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Kpis {
     pub facilities: usize,

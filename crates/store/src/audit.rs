@@ -18,7 +18,7 @@ pub struct AuditEntry {
     /// The token's name.
     pub by: Option<String>,
     /// `facility_edit`, `scanned_model`, `model_upload`, `model_attributes`,
-    /// `model_delete`, `scan_upload`, `edit_dropped`.
+    /// `model_delete`, `scan_upload`, `edit_dropped`, `plan_upload`, `plan_delete`.
     pub action: String,
     /// What it acted on: a facility, model or scan id.
     pub target: String,

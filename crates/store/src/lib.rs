@@ -6,8 +6,8 @@
 //! All SQL lives in this crate, behind [`Store`]'s methods: the daemon, the API
 //! and the CLI hold a `Store` and never see which database stands behind it.
 //! The store's logic (the queue, commits and their rebase, the outbox, the audit
-//! trail) is written once against a small SQL surface ([`sql::Conn`]) that each
-//! backend implements on its driver (`backend_sqlite` on rusqlite,
+//! trail, the planners' uploaded plans) is written once against a small SQL
+//! surface ([`sql::Conn`]) that each backend implements on its driver (`backend_sqlite` on rusqlite,
 //! `backend_pg` on the synchronous `postgres` client); each has its own
 //! migrations (`backend_sqlite::schema`, `backend_pg::schema`). Every processed scan is written in one transaction
 //! ([`Store::commit_scan`]): the scan row, the new layout version, its
@@ -29,12 +29,16 @@
 mod audit;
 mod backend_pg;
 mod backend_sqlite;
+pub mod backup;
 mod commit;
 mod events;
 mod layouts;
 mod model_use;
+mod plans;
+mod queue_age;
 mod rebase;
 mod scans;
+mod size;
 mod sql;
 pub mod testing;
 mod url;
@@ -46,6 +50,7 @@ pub use commit::{NewVersion, WebhooksFor};
 pub use events::{Delivery, StoredEvent};
 pub use layouts::{FacilityRow, HistoryEntry, StoredChange, VersionInfo};
 pub use model_use::ModelUse;
+pub use plans::{NewPlan, PlanInfo};
 pub use rebase::{rebase, Rebased, Touched};
 pub use scans::{ScanRow, ScanStatus};
 pub use url::{mask_password, StoreSettings, StoreUrl, PASSWORD_VAR};

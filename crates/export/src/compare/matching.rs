@@ -18,6 +18,7 @@ use serde::Serialize;
 use super::super::plan::Facility;
 
 /// How a pair was found.
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum MatchedBy {

@@ -26,7 +26,7 @@ mod table;
 
 pub use matching::MatchedBy;
 pub use plan::{read_block_map, Plan, PlanError, PlanFormat, PlanOptions, PlannedFacility};
-pub use read::read_plan;
+pub use read::{read_plan, read_plan_bytes, EXTENSIONS};
 pub use report::{Entry, EntryKind, Report};
 pub use settings::CompareSettings;
 

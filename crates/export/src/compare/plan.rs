@@ -10,13 +10,14 @@
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use scan2twin_geom::layout::{Layout, Placement, Pose, Status};
 use scan2twin_geom::units::LengthUnit;
 
 /// The formats a plan is read from.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum PlanFormat {
     /// scan2twin's own `layout.json`.
@@ -52,13 +53,17 @@ impl Default for PlanOptions {
     }
 }
 
-/// One planned facility, site frame, metres.
-#[derive(Debug, Clone, PartialEq)]
+/// One planned facility, site frame, metres. As JSON (a stored plan) the
+/// pose is `world_from_model`, row-major 4×4 like layout.json's.
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct PlannedFacility {
     /// The facility id when the plan carries one.
     pub facility: Option<String>,
     pub model: String,
     /// `world_from_model` as planned.
+    #[serde(rename = "world_from_model", with = "pose_rows")]
+    #[cfg_attr(feature = "openapi", schema(value_type = Vec<Vec<f64>>))]
     pub pose: Pose,
     /// Length, width, height when the plan states them (m).
     pub extent_m: Option<[f64; 3]>,
@@ -66,14 +71,29 @@ pub struct PlannedFacility {
     pub source: String,
 }
 
-/// A plan as read.
-#[derive(Debug, Clone, PartialEq)]
+/// A plan as read; as JSON it is what the daemon stores of an uploaded plan.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Plan {
     pub file: PathBuf,
     pub format: PlanFormat,
     /// The unit the coordinates were read in.
     pub unit: LengthUnit,
     pub facilities: Vec<PlannedFacility>,
+}
+
+/// A pose as layout.json writes it: row-major 4×4.
+mod pose_rows {
+    use scan2twin_geom::layout::Pose;
+    use serde::{Deserialize, Deserializer, Serialize, Serializer};
+
+    pub fn serialize<S: Serializer>(pose: &Pose, s: S) -> Result<S::Ok, S::Error> {
+        pose.to_rows().serialize(s)
+    }
+
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<Pose, D::Error> {
+        let rows = <[[f64; 4]; 4]>::deserialize(d)?;
+        Pose::parse_rows(&rows).map_err(serde::de::Error::custom)
+    }
 }
 
 /// Why a plan could not be read; every message names the file.
@@ -179,4 +199,49 @@ pub(crate) fn unit_of(options: &PlanOptions, stated: Option<LengthUnit>) -> Leng
 /// The pose of a planned facility: model origin `xyz_m` turned `yaw_deg` about z.
 pub(crate) fn planned_pose(xyz_m: [f64; 3], yaw_deg: f64) -> Pose {
     Pose::from_xyz_yaw(xyz_m, yaw_deg)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn plan() -> Plan {
+        Plan {
+            file: PathBuf::from("hall.xlsx"),
+            format: PlanFormat::Vistable,
+            unit: LengthUnit::Mm,
+            facilities: vec![PlannedFacility {
+                facility: None,
+                model: "press".into(),
+                pose: Pose::from_xyz_yaw([12.345, -6.789, 0.0], 33.3),
+                extent_m: None,
+                source: "row 5".into(),
+            }],
+        }
+    }
+
+    /// A stored plan (the daemon's `plans` table) is this JSON: read back, it
+    /// is the plan that was read, poses to the last bits a 4×4 holds.
+    #[test]
+    fn a_plan_survives_its_json() {
+        let text = serde_json::to_string(&plan()).unwrap();
+        assert!(text.contains("\"world_from_model\":[["), "{text}");
+        let back: Plan = serde_json::from_str(&text).unwrap();
+        let (a, b) = (&plan().facilities[0].pose, &back.facilities[0].pose);
+        assert!(a.translation_to(b) < 1e-12 && a.rotation_to_deg(b) < 1e-9);
+        assert_eq!(
+            (back.format, back.unit, back.file),
+            (
+                PlanFormat::Vistable,
+                LengthUnit::Mm,
+                PathBuf::from("hall.xlsx")
+            )
+        );
+        let mut value: serde_json::Value = serde_json::from_str(&text).unwrap();
+        value["facilities"][0]["world_from_model"][0][0] = 2.0.into();
+        let err = serde_json::from_value::<Plan>(value)
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("not orthonormal"), "{err}");
+    }
 }

@@ -3,6 +3,7 @@
 //! `.xlsx` (the visTABLE sheet of `export --format vistable`, `read_xlsx`),
 //! `.csv` (the Plant Simulation CSV, `read_csv`) and `.dxf` (block inserts
 //! naming library models, `read_dxf`); then the plan's frame to the site's.
+//! [`read_plan_bytes`] reads the same from memory (the daemon's uploads).
 
 use std::path::Path;
 
@@ -16,21 +17,39 @@ pub fn read_plan(path: &Path, options: &PlanOptions) -> Result<Plan, PlanError> 
         .extension()
         .map(|e| e.to_string_lossy().to_ascii_lowercase())
         .unwrap_or_default();
-    let read = |p: &Path| {
-        std::fs::read(p).map_err(|source| PlanError::Io {
-            file: p.to_path_buf(),
-            source,
-        })
-    };
-    let mut plan = match ext.as_str() {
-        "json" => read_json(path, &read(path)?, options)?,
-        "xlsx" => super::read_xlsx::read(path, options)?,
-        "csv" => super::read_csv::read(path, &read(path)?, options)?,
-        "dxf" => super::read_dxf::read(path, &read(path)?, options)?,
+    if !EXTENSIONS.contains(&ext.as_str()) {
+        return Err(PlanError::UnknownFormat {
+            file: path.to_path_buf(),
+            ext,
+        });
+    }
+    let bytes = std::fs::read(path).map_err(|source| PlanError::Io {
+        file: path.to_path_buf(),
+        source,
+    })?;
+    read_plan_bytes(path, &ext, &bytes, options)
+}
+
+/// The file extensions (lower case) a plan is read from.
+pub const EXTENSIONS: &[&str] = &["json", "xlsx", "csv", "dxf"];
+
+/// Reads a plan held in memory (an upload): `ext` (one of [`EXTENSIONS`])
+/// names the format, `file` is what messages and the plan call it.
+pub fn read_plan_bytes(
+    file: &Path,
+    ext: &str,
+    bytes: &[u8],
+    options: &PlanOptions,
+) -> Result<Plan, PlanError> {
+    let mut plan = match ext {
+        "json" => read_json(file, bytes, options)?,
+        "xlsx" => super::read_xlsx::read(file, bytes, options)?,
+        "csv" => super::read_csv::read(file, bytes, options)?,
+        "dxf" => super::read_dxf::read(file, bytes, options)?,
         _ => {
             return Err(PlanError::UnknownFormat {
-                file: path.to_path_buf(),
-                ext,
+                file: file.to_path_buf(),
+                ext: ext.to_string(),
             })
         }
     };

@@ -5,7 +5,9 @@
 
 use std::path::Path;
 
-use calamine::{open_workbook, Data, Reader, Xlsx};
+use std::io::Cursor;
+
+use calamine::{Data, Reader, Xlsx};
 
 use super::plan::{Plan, PlanError, PlanFormat, PlanOptions};
 use super::table::{facilities, Cell};
@@ -13,8 +15,8 @@ use super::table::{facilities, Cell};
 /// The sheet `export --format vistable` writes the facilities to.
 pub const SHEET: &str = "Layout";
 
-pub(crate) fn read(path: &Path, options: &PlanOptions) -> Result<Plan, PlanError> {
-    let mut book: Xlsx<_> = open_workbook(path)
+pub(crate) fn read(path: &Path, bytes: &[u8], options: &PlanOptions) -> Result<Plan, PlanError> {
+    let mut book = Xlsx::new(Cursor::new(bytes))
         .map_err(|e| PlanError::bad(path, format!("not a readable XLSX workbook: {e}")))?;
     let names = book.sheet_names();
     let sheet = names

@@ -11,6 +11,7 @@ use super::matching::MatchedBy;
 use super::plan::PlanFormat;
 
 /// What became of one facility.
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum EntryKind {
@@ -27,6 +28,7 @@ pub enum EntryKind {
 }
 
 /// A pose as planners read it.
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct PlacedAt {
     pub position_mm: [f64; 3],
@@ -43,6 +45,7 @@ impl PlacedAt {
 }
 
 /// How far the as-is pose is from the planned one.
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct Deviation {
     /// As-is model origin minus planned, site frame (mm).
@@ -56,6 +59,7 @@ pub struct Deviation {
 }
 
 /// One line of the report.
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Entry {
     pub kind: EntryKind,
@@ -83,6 +87,7 @@ pub struct Entry {
 }
 
 /// How many facilities of each kind.
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize)]
 pub struct Summary {
     pub matched: usize,
@@ -93,6 +98,7 @@ pub struct Summary {
 }
 
 /// As-is minus planned of the KPIs planners watch.
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct KpiDelta {
     pub occupied_area_m2: f64,
@@ -105,6 +111,7 @@ pub struct KpiDelta {
 }
 
 /// The KPIs of both sides on the same floor, and their difference.
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct KpiComparison {
     pub planned: Kpis,
@@ -134,6 +141,7 @@ impl KpiComparison {
 }
 
 /// The whole report.
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Report {
     /// The plan's file, its format and the unit its coordinates were read in.

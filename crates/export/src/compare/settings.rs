@@ -1,5 +1,6 @@
 //! The `[compare]` section of the config file: when a facility counts as where
-//! the plan puts it, and how far the matcher looks for it. Defaults live here.
+//! the plan puts it, how far the matcher looks for it, and how large a plan the
+//! daemon takes. Defaults live here.
 
 use serde::{Deserialize, Serialize};
 
@@ -20,6 +21,10 @@ pub struct CompareSettings {
     /// only when their footprints overlap. Default 3 m: farther, a planner would
     /// call it another place, so the plan's one is missing and the as-is one unplanned.
     pub match_radius_m: f64,
+    /// The largest plan `POST /api/v1/plans` takes, MiB: a plan is read whole
+    /// into memory (an XLSX is a zip), so this bounds what one upload costs.
+    /// Default 64 MiB, far above a hall's plan (a 1000-row sheet is ~100 KiB).
+    pub max_plan_mb: u64,
 }
 
 impl Default for CompareSettings {
@@ -28,6 +33,7 @@ impl Default for CompareSettings {
             tolerance_mm: 50.0,
             tolerance_deg: 1.0,
             match_radius_m: 3.0,
+            max_plan_mb: 64,
         }
     }
 }

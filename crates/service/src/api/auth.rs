@@ -4,11 +4,11 @@
 //!
 //! | route class | role |
 //! | --- | --- |
-//! | the dashboard page `/`, `/api/v1/openapi.json`, `/api/v1/whoami` | none |
+//! | the dashboard page `/`, `/api/v1/openapi.json`, `/api/v1/whoami`, the probes `/livez`, `/readyz` | none |
 //! | every other GET | none with `public_reads` (default), else viewer |
 //! | `GET /events` (the stream), `POST /models/filter` (a read by POST) | viewer |
-//! | PUT/POST: facility edits, scanned models, uploads, model attributes | editor |
-//! | DELETE: library removals | admin |
+//! | PUT/POST: facility edits, scanned models, uploads (scans, models, plans), model attributes | editor |
+//! | DELETE: library and plan removals | admin |
 //!
 //! With no token configured at all the API is open (the daemon then listens
 //! on loopback only). 401 when no known token was sent, 403 when its role is
@@ -55,7 +55,14 @@ impl<S: Send + Sync> FromRequestParts<S> for Caller {
 
 /// The role `method path` needs, `None` for an open route.
 pub fn needed(method: &Method, path: &str, public_reads: bool) -> Option<Role> {
-    if path == "/" || path == "/api/v1/openapi.json" || path == "/api/v1/whoami" {
+    const OPEN: [&str; 5] = [
+        "/",
+        "/api/v1/openapi.json",
+        "/api/v1/whoami",
+        "/livez",
+        "/readyz",
+    ];
+    if OPEN.contains(&path) {
         return None;
     }
     let read = matches!(*method, Method::GET | Method::HEAD | Method::OPTIONS);

@@ -46,7 +46,7 @@ async fn layouts(hub: &Arc<Hub>, at: Option<String>) -> ApiResult<(Layout, Optio
 }
 
 /// The floor of `layout`'s scan, from the cache when it is that scan's.
-fn floor_of(hub: &Hub, layout: &Layout) -> Option<Floor> {
+pub(super) fn floor_of(hub: &Hub, layout: &Layout) -> Option<Floor> {
     let file = layout.scan.file.clone();
     if let Ok(cache) = hub.floor_cache.lock() {
         if let Some((f, floor)) = cache.as_ref() {
@@ -66,7 +66,7 @@ fn floor_of(hub: &Hub, layout: &Layout) -> Option<Floor> {
     Some(floor)
 }
 
-fn open_library(hub: &Hub) -> Option<Library> {
+pub(super) fn open_library(hub: &Hub) -> Option<Library> {
     let path = &hub.dirs.library_db;
     path.is_file().then(|| Library::open(path).ok()).flatten()
 }

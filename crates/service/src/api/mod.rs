@@ -6,20 +6,28 @@
 //! JSON bodies are limited to 1 MiB, uploads to `[server] max_upload_mb`;
 //! requests other than uploads and streams time out ([`limits`]). Every error,
 //! including unknown routes and wrong methods, is `{"error": "…"}` with its
-//! status. `/openapi.json` documents every route ([`openapi`]).
+//! status. `/openapi.json` documents every route ([`openapi`]). The probes
+//! `/livez`, `/readyz` ([`health`]) and `/metrics` ([`metrics_http`], which also
+//! counts every request) sit at the root, outside `/api/v1`;
+//! uploads pass the start-up and disk [`gate`].
 
 mod audit;
 pub mod auth;
+mod compare;
 mod dashboard;
 mod edit;
 mod error;
 mod export;
+mod gate;
+mod health;
 mod layout;
 mod limits;
 mod live;
+mod metrics_http;
 mod model;
 mod models;
 pub mod openapi;
+mod plans;
 mod precondition;
 mod scanned;
 mod scans;
@@ -54,10 +62,14 @@ pub fn router(hub: Arc<Hub>) -> Router {
         .layer(Extension(doc))
         .method_not_allowed_fallback(method_not_allowed)
         .fallback(not_found);
+    let (probes, _) = probes().split_for_parts();
+    let counted = middleware::from_fn_with_state(hub.clone(), metrics_http::record);
     Router::new()
         .route("/", get(dashboard::page))
-        .nest("/api/v1", api)
+        .merge(probes.route_layer(counted.clone()))
+        .nest("/api/v1", api.route_layer(counted))
         .fallback(not_found)
+        .layer(middleware::from_fn_with_state(hub.clone(), gate::uploads))
         .layer(middleware::from_fn_with_state(hub.clone(), auth::authorise))
         .with_state(hub)
 }
@@ -65,8 +77,20 @@ pub fn router(hub: Arc<Hub>) -> Router {
 /// The OpenAPI document of [`router`] (the same `routes!` build both).
 pub fn openapi() -> utoipa::openapi::OpenApi {
     let nested = OpenApiRouter::with_openapi(openapi::ApiDoc::openapi())
+        .merge(probes())
         .nest("/api/v1", routes(&ServerSettings::default()));
-    nested.into_openapi()
+    let mut doc = nested.into_openapi();
+    gate::document(&mut doc);
+    doc
+}
+
+/// The routes at the root, where probes and scrapers look: `/livez`,
+/// `/readyz`, `/metrics`.
+fn probes() -> OpenApiRouter<Arc<Hub>> {
+    OpenApiRouter::new()
+        .routes(routes!(health::livez))
+        .routes(routes!(health::readyz))
+        .routes(routes!(metrics_http::metrics))
 }
 
 /// Every route, each through `routes!` so it is in the document by construction.
@@ -75,6 +99,7 @@ fn routes(server: &ServerSettings) -> OpenApiRouter<Arc<Hub>> {
     let uploads = OpenApiRouter::new()
         .routes(routes!(scans::upload))
         .routes(routes!(models::upload))
+        .routes(routes!(plans::upload))
         .layer(DefaultBodyLimit::disable());
     // Streams and heavy reads (exports compute a floor plan): not cut by the
     // request timeout, which would only waste the work already under way.
@@ -82,6 +107,8 @@ fn routes(server: &ServerSettings) -> OpenApiRouter<Arc<Hub>> {
         .routes(routes!(live::events))
         .routes(routes!(export::export))
         .routes(routes!(export::kpis))
+        .routes(routes!(compare::report))
+        .routes(routes!(compare::svg))
         .routes(routes!(model::file))
         .routes(routes!(scanned::create));
     OpenApiRouter::new()
@@ -101,6 +128,8 @@ fn routes(server: &ServerSettings) -> OpenApiRouter<Arc<Hub>> {
         .routes(routes!(layout::history))
         .routes(routes!(layout::changes))
         .routes(routes!(audit::list))
+        .routes(routes!(plans::list))
+        .routes(routes!(plans::one, plans::delete))
         .routes(routes!(whoami::whoami))
         .layer(DefaultBodyLimit::max(MAX_JSON_BYTES))
         .layer(limits::timeout(limit))

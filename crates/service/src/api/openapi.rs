@@ -53,6 +53,7 @@ pub struct EventBody {
         (name = "scans", description = "Scans and their queue"),
         (name = "models", description = "The model library"),
         (name = "layout", description = "Layout, facilities, history, changes"),
+        (name = "plans", description = "Planned layouts and the as-is layout against them"),
     )
 )]
 pub struct ApiDoc;
@@ -102,9 +103,18 @@ mod tests {
         ("get", "/api/v1/changes"),
         ("get", "/api/v1/events"),
         ("get", "/api/v1/metrics"),
+        ("get", "/metrics"),
+        ("get", "/livez"),
+        ("get", "/readyz"),
         ("get", "/api/v1/openapi.json"),
         ("get", "/api/v1/audit"),
         ("post", "/api/v1/facilities/{id}/scanned-model"),
+        ("post", "/api/v1/plans"),
+        ("get", "/api/v1/plans"),
+        ("get", "/api/v1/plans/{id}"),
+        ("delete", "/api/v1/plans/{id}"),
+        ("get", "/api/v1/layout/compare"),
+        ("get", "/api/v1/layout/compare.svg"),
     ];
 
     #[test]

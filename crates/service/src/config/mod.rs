@@ -17,12 +17,14 @@ use serde::{Deserialize, Serialize};
 
 mod env;
 mod inbox;
+mod retention;
 mod server;
 pub mod tokens;
 
 pub use crate::alerts::{DeliveryParams, WebhookSettings};
 pub use crate::schedule::ScheduleSettings;
 pub use inbox::InboxSettings;
+pub use retention::RetentionSettings;
 use scan2twin_geom::layout::DiffParams;
 pub use scan2twin_viz::{RerunSettings, RerunSink};
 pub use server::ServerSettings;
@@ -54,6 +56,8 @@ pub struct Settings {
     pub server: ServerSettings,
     /// The scan inbox the daemon watches.
     pub inbox: InboxSettings,
+    /// How long scan files are kept (layouts and history stay).
+    pub retention: RetentionSettings,
     /// Where change notifications are POSTed.
     pub webhooks: Vec<WebhookSettings>,
     /// How webhook deliveries are retried.
@@ -83,6 +87,7 @@ impl Default for Settings {
             ingest: Default::default(),
             server: ServerSettings::default(),
             inbox: InboxSettings::default(),
+            retention: RetentionSettings::default(),
             webhooks: Vec::new(),
             delivery: Default::default(),
             schedule: Default::default(),

@@ -1,6 +1,6 @@
 //! `[server]`: the daemon's HTTP server — where it listens, the tokens callers
 //! carry (`token`, `[[server.tokens]]`, see [`super::tokens`]), whether reads
-//! need one, upload and request limits. Read by `daemon` (listen) and `api`.
+//! need one, upload and request limits, the disk guard. Read by `daemon` (listen) and `api`.
 
 use serde::{Deserialize, Serialize};
 
@@ -28,6 +28,10 @@ pub struct ServerSettings {
     pub request_timeout_secs: f64,
     /// An upload that sends nothing for this long is cut off with 408, seconds. Default 60.
     pub upload_idle_secs: f64,
+    /// Below this much free space where the data folder is, new scans wait in
+    /// the inbox (nothing is lost), uploads get 507 and `/readyz` says why, GB
+    /// (10^9 bytes). Default 1; 0 turns the guard off.
+    pub min_free_disk_gb: f64,
 }
 
 impl Default for ServerSettings {
@@ -40,6 +44,7 @@ impl Default for ServerSettings {
             max_upload_mb: 4096,
             request_timeout_secs: 30.0,
             upload_idle_secs: 60.0,
+            min_free_disk_gb: 1.0,
         }
     }
 }
@@ -54,6 +59,7 @@ impl std::fmt::Debug for ServerSettings {
             .field("max_upload_mb", &self.max_upload_mb)
             .field("request_timeout_secs", &self.request_timeout_secs)
             .field("upload_idle_secs", &self.upload_idle_secs)
+            .field("min_free_disk_gb", &self.min_free_disk_gb)
             .finish()
     }
 }

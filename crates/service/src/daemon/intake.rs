@@ -123,6 +123,10 @@ pub async fn run(
     drain(&inbox, watch, stable, is_candidate, shutdown, |path| {
         let hub = hub.clone();
         async move {
+            // Below the disk guard the file stays; a later sweep offers it again.
+            if !super::disk_guard::admits(&hub) {
+                return;
+            }
             if let Err(e) = accept(&hub, &path, None, "inbox").await {
                 tracing::error!(file = %path.display(), error = %e, "could not take a scan from the inbox; it stays there");
             }

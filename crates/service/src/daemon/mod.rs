@@ -4,11 +4,14 @@
 //! inbox ─► intake (complete files only) ─► store queue ─► worker ─► twin::process
 //!                                    POST /scans ─┘          └─► store (one transaction) ─► events
 //! api (axum) reads and edits the store; SSE subscribers get the committed events;
-//! webhooks (the sender) drains the outbox; schedule runs rescans, watches for overdue.
+//! webhooks (the sender) drains the outbox; schedule runs rescans, watches for overdue;
+//! retention removes old scan files (history stays); disk_guard holds scans in the inbox.
 //! models inbox ─► models_intake ─► library (new model, version or replacement) ─► events
 //! ```
 //!
-//! Start-up finishes what a crash interrupted (see [`intake::recover`]); SIGTERM
+//! The listener binds first and answers while start-up finishes what a crash
+//! interrupted (see [`intake::recover`]) and warms the model bank (`/readyz`
+//! says `warming` until then, `state::readiness`); SIGTERM
 //! or Ctrl-C stops taking new scans and requests, lets the scan in progress
 //! finish and commit, then closes the store.
 //!
@@ -16,8 +19,11 @@
 //! (`state`), the HTTP router (`api`) and runs the tasks; `api` and `alerts`
 //! never reach back into it.
 
+mod disk_guard;
+mod gauges;
 pub mod intake;
 pub mod models_intake;
+mod retention;
 pub mod schedule;
 pub mod webhooks;
 pub mod worker;
@@ -32,6 +38,7 @@ use tokio::task::JoinHandle;
 
 use crate::config::{Keys, Settings};
 use crate::schedule::Schedule;
+use crate::state::readiness::Phase;
 pub use crate::state::DataDirs;
 use crate::state::Hub;
 use intake::InboxWatch;
@@ -44,19 +51,29 @@ use scan2twin_twin::Twin;
 pub struct StartError(pub String);
 
 /// Runs the daemon until SIGTERM or Ctrl-C. `on_ready` is called with the
-/// address actually listened on (port 0 picks one) once requests are served.
+/// address actually listened on (port 0 picks one) once requests are served:
+/// the listener binds first, so `/livez` answers and `/readyz` says `warming`
+/// while the daemon recovers from its last stop and warms the model bank.
 pub async fn serve(settings: Settings, on_ready: impl FnOnce(SocketAddr, &DataDirs)) -> Result<()> {
     let (addr, plan, keys) = check(&settings)?;
-    let hub = open(settings, keys).await?;
     let listener = TcpListener::bind(addr)
         .await
         .with_context(|| format!("listening on {addr}"))?;
     let local = listener.local_addr()?;
+    let hub = open(settings, keys).await?;
     let (stop, stopped) = watch::channel(false);
-    let tasks = Tasks::start(&hub, plan, listener, &stopped)?;
-    tracing::info!(%local, data = %hub.dirs.data.display(), "serving");
+    let server = serve_http(&hub, listener, &stopped);
+    tracing::info!(%local, data = %hub.dirs.data.display(), "serving; starting up");
     on_ready(local, &hub.dirs);
 
+    let tasks = match start_up(&hub, plan, server, &stopped).await {
+        Ok(tasks) => tasks,
+        Err((e, server)) => {
+            let _ = stop.send(true);
+            let _ = tokio::time::timeout(std::time::Duration::from_secs(5), server).await;
+            return Err(e);
+        }
+    };
     wait_for_signal().await;
     tracing::info!("stopping: the scan in progress is finished first");
     let _ = stop.send(true);
@@ -64,6 +81,41 @@ pub async fn serve(settings: Settings, on_ready: impl FnOnce(SocketAddr, &DataDi
     drop(hub);
     tracing::info!("stopped");
     Ok(())
+}
+
+/// Recovery, warm-up, then every task: the daemon is `running` (ready) after it.
+/// On failure the server task is handed back, to be stopped.
+async fn start_up(
+    hub: &Arc<Hub>,
+    plan: Option<Schedule>,
+    server: Server,
+    stopped: &watch::Receiver<bool>,
+) -> std::result::Result<Tasks, (anyhow::Error, Server)> {
+    if let Err(e) = intake::recover(hub).await {
+        return Err((e.context("recovering after the last stop"), server));
+    }
+    hub.readiness.enter(Phase::Warming);
+    warm_up(hub).await;
+    let tasks = Tasks::start(hub, plan, server, stopped)?;
+    hub.readiness.enter(Phase::Running);
+    tracing::info!("started: every task runs (GET /readyz says whether the twin is ready)");
+    Ok(tasks)
+}
+
+/// The HTTP server's task.
+type Server = JoinHandle<std::io::Result<()>>;
+
+/// Serves the API on `listener` until the shutdown signal turns true.
+fn serve_http(hub: &Arc<Hub>, listener: TcpListener, stopped: &watch::Receiver<bool>) -> Server {
+    let mut server_stop = stopped.clone();
+    let app = crate::api::router(hub.clone());
+    tokio::spawn(async move {
+        axum::serve(listener, app)
+            .with_graceful_shutdown(async move {
+                let _ = server_stop.wait_for(|s| *s).await;
+            })
+            .await
+    })
 }
 
 /// The settings the daemon cannot start without: the address to listen on
@@ -88,7 +140,7 @@ fn check(settings: &Settings) -> Result<(SocketAddr, Option<Schedule>, Keys)> {
     Ok((addr, plan, keys))
 }
 
-/// The data folders, the store and the warm twin; then what a crash interrupted is finished.
+/// The data folders and the store (recovery and warm-up follow once the listener serves).
 async fn open(settings: Settings, keys: Keys) -> Result<Arc<Hub>> {
     let dirs = DataDirs::of(&settings);
     dirs.create().context("creating the data folders")?;
@@ -100,12 +152,7 @@ async fn open(settings: Settings, keys: Keys) -> Result<Arc<Hub>> {
         .await
         .context("opening the store")??;
     tracing::info!(store = %store.location(), backend = store.backend_name(), "store opened");
-    let hub = Hub::new(store, dirs, settings, keys);
-    warm_up(&hub).await;
-    intake::recover(&hub)
-        .await
-        .context("recovering after the last stop")?;
-    Ok(hub)
+    Ok(Hub::new(store, dirs, settings, keys))
 }
 
 /// The daemon's running tasks; each stops when the shutdown signal turns true.
@@ -114,24 +161,33 @@ struct Tasks {
     models: JoinHandle<()>,
     worker: JoinHandle<()>,
     webhooks: JoinHandle<()>,
+    retention: JoinHandle<()>,
+    gauges: JoinHandle<()>,
     schedule: Option<JoinHandle<()>>,
-    server: JoinHandle<std::io::Result<()>>,
+    server: Server,
 }
 
 impl Tasks {
     /// Watches both inboxes (before the daemon says it is ready, so nothing
-    /// dropped after that is missed), then starts every task and the server.
+    /// dropped after that is missed; what was dropped before, the first sweep
+    /// finds), then starts every task beside the server.
     fn start(
         hub: &Arc<Hub>,
         plan: Option<Schedule>,
-        listener: TcpListener,
+        server: Server,
         stopped: &watch::Receiver<bool>,
-    ) -> Result<Tasks> {
-        let inbox_watch = InboxWatch::start(hub).context("watching the inbox")?;
-        let models_watch =
-            InboxWatch::watch(&hub.dirs.models_inbox).context("watching the models inbox")?;
-        let mut server_stop = stopped.clone();
-        let app = crate::api::router(hub.clone());
+    ) -> std::result::Result<Tasks, (anyhow::Error, Server)> {
+        let watches = InboxWatch::start(hub)
+            .context("watching the inbox")
+            .and_then(|inbox| {
+                let models = InboxWatch::watch(&hub.dirs.models_inbox)
+                    .context("watching the models inbox")?;
+                Ok((inbox, models))
+            });
+        let (inbox_watch, models_watch) = match watches {
+            Ok(w) => w,
+            Err(e) => return Err((e, server)),
+        };
         Ok(Tasks {
             intake: tokio::spawn(intake::run(hub.clone(), inbox_watch, stopped.clone())),
             models: tokio::spawn(models_intake::run(
@@ -141,14 +197,10 @@ impl Tasks {
             )),
             worker: tokio::spawn(worker::run(hub.clone(), stopped.clone())),
             webhooks: tokio::spawn(webhooks::run(hub.clone(), stopped.clone())),
+            retention: tokio::spawn(retention::run(hub.clone(), stopped.clone())),
+            gauges: tokio::spawn(gauges::run(hub.clone(), stopped.clone())),
             schedule: plan.map(|s| tokio::spawn(schedule::run(hub.clone(), s, stopped.clone()))),
-            server: tokio::spawn(async move {
-                axum::serve(listener, app)
-                    .with_graceful_shutdown(async move {
-                        let _ = server_stop.wait_for(|s| *s).await;
-                    })
-                    .await
-            }),
+            server,
         })
     }
 
@@ -167,6 +219,12 @@ impl Tasks {
         }
         if let Err(e) = self.webhooks.await {
             tracing::error!(error = %e, "the webhook sender panicked");
+        }
+        if let Err(e) = self.retention.await {
+            tracing::error!(error = %e, "retention panicked");
+        }
+        if let Err(e) = self.gauges.await {
+            tracing::error!(error = %e, "the metrics sampler panicked");
         }
         if let Some(task) = self.schedule {
             if let Err(e) = task.await {

@@ -1,9 +1,12 @@
-//! In-process counters and stage-duration histograms for `GET /api/v1/metrics`.
-//! Figures the store already holds (scans by status, facilities, deliveries)
-//! are read from it when the metrics are rendered.
+//! In-process counters and stage-duration histograms for `GET /metrics` (and
+//! its old path `/api/v1/metrics`), with `scan2twin_build_info`, the
+//! `process_*` figures ([`super::process`]), HTTP requests
+//! ([`super::http_metrics`]) and the sampled disk and store sizes. Figures the
+//! store already holds (scans by status, facilities, deliveries) are read from
+//! it when the metrics are rendered.
 
 use std::fmt::Write as _;
-use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::atomic::{AtomicI64, AtomicU64, Ordering};
 use std::sync::Mutex;
 
 /// Upper bounds of the duration buckets, seconds.
@@ -28,7 +31,7 @@ impl Histogram {
 }
 
 /// Counters since the daemon started.
-#[derive(Debug, Default)]
+#[derive(Debug)]
 pub struct Metrics {
     pub scans_processed: AtomicU64,
     pub scans_failed: AtomicU64,
@@ -37,6 +40,31 @@ pub struct Metrics {
     /// Unix seconds of the last processed scan (0: none yet).
     pub last_scan_unix: AtomicU64,
     stages: Mutex<Vec<(&'static str, Histogram)>>,
+    /// Requests by route and status, and their latencies.
+    pub http: super::http_metrics::HttpMetrics,
+    /// Bytes free where the data folder is, as last sampled (-1: not yet).
+    pub disk_free_bytes: AtomicI64,
+    /// The twin database's size, as last sampled (-1: not yet).
+    pub store_bytes: AtomicI64,
+    /// Unix seconds the oldest waiting scan arrived, as last sampled (0: none waits, -1: not yet).
+    pub queue_oldest_unix: AtomicI64,
+}
+
+impl Default for Metrics {
+    fn default() -> Self {
+        Metrics {
+            scans_processed: AtomicU64::new(0),
+            scans_failed: AtomicU64::new(0),
+            webhook_deliveries: AtomicU64::new(0),
+            webhook_failures: AtomicU64::new(0),
+            last_scan_unix: AtomicU64::new(0),
+            stages: Mutex::default(),
+            http: Default::default(),
+            disk_free_bytes: AtomicI64::new(-1),
+            store_bytes: AtomicI64::new(-1),
+            queue_oldest_unix: AtomicI64::new(-1),
+        }
+    }
 }
 
 impl Metrics {
@@ -61,6 +89,14 @@ impl Metrics {
     /// read from the store (`name{labels} value` lines with their HELP/TYPE).
     pub fn render(&self, extra: &str) -> String {
         let mut out = String::new();
+        let _ = writeln!(
+            out,
+            "# HELP scan2twin_build_info The running scan2twin's version.\n# TYPE scan2twin_build_info gauge\nscan2twin_build_info{{version=\"{}\"}} 1",
+            env!("CARGO_PKG_VERSION")
+        );
+        super::process::render(&mut out);
+        self.http.render(&mut out);
+        self.render_sizes(&mut out);
         let counter = |out: &mut String, name: &str, help: &str, v: &AtomicU64| {
             let _ = writeln!(
                 out,
@@ -126,5 +162,37 @@ impl Metrics {
         }
         out.push_str(extra);
         out
+    }
+
+    /// The sampled disk and store sizes (left out until sampled).
+    fn render_sizes(&self, out: &mut String) {
+        for (name, help, value) in [
+            (
+                "scan2twin_disk_free_bytes",
+                "Bytes free where the data folder is.",
+                &self.disk_free_bytes,
+            ),
+            (
+                "scan2twin_store_bytes",
+                "Size of the twin database.",
+                &self.store_bytes,
+            ),
+        ] {
+            let v = value.load(Ordering::Relaxed);
+            if v >= 0 {
+                let _ = writeln!(out, "# HELP {name} {help}\n# TYPE {name} gauge\n{name} {v}");
+            }
+        }
+        let oldest = self.queue_oldest_unix.load(Ordering::Relaxed);
+        if oldest >= 0 {
+            let now = time::OffsetDateTime::now_utc().unix_timestamp();
+            let age = if oldest == 0 {
+                0
+            } else {
+                (now - oldest).max(0)
+            };
+            let name = "scan2twin_queue_oldest_age_seconds";
+            let _ = writeln!(out, "# HELP {name} How long the oldest scan not yet processed has waited (0: none waits).\n# TYPE {name} gauge\n{name} {age}");
+        }
     }
 }

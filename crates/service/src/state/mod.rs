@@ -10,9 +10,13 @@ use std::sync::{Arc, Mutex, RwLock};
 use tokio::sync::{broadcast, Notify};
 
 pub mod dirs;
+pub mod disk;
+pub mod http_metrics;
 pub mod metrics;
+pub mod process;
 pub mod progress;
 pub mod queue;
+pub mod readiness;
 pub mod schedule_status;
 
 pub use dirs::DataDirs;
@@ -46,6 +50,10 @@ pub struct Hub {
     pub schedule: ScheduleStatus,
     /// The floor of the last scan an export or KPI call read: (scan file, floor).
     pub floor_cache: Mutex<Option<(String, scan2twin_export::Floor)>>,
+    /// The start-up phase, for `/readyz` (the listener answers before warm-up).
+    pub readiness: readiness::Readiness,
+    /// `[server] min_free_disk_gb`: new scans wait while the disk is below it.
+    pub disk: disk::DiskGuard,
 }
 
 /// Why a store call from async code failed.
@@ -73,6 +81,8 @@ impl Hub {
             metrics: Metrics::default(),
             schedule: ScheduleStatus::default(),
             floor_cache: Mutex::new(None),
+            readiness: Default::default(),
+            disk: Default::default(),
         })
     }
 

@@ -108,6 +108,23 @@ CREATE TABLE audit (
 );
 CREATE INDEX audit_time ON audit(time);
 "#,
+    // 3: planned layouts (issue 34): a planner's layout as read from its file
+    // (JSON, `plans.rs`), with its name, source file, who uploaded it and when.
+    r#"
+CREATE TABLE plans (
+    id          INTEGER PRIMARY KEY AUTOINCREMENT,
+    name        TEXT NOT NULL,
+    format      TEXT NOT NULL,
+    unit        TEXT NOT NULL,
+    file_name   TEXT NOT NULL,
+    bytes       INTEGER NOT NULL,
+    sha256      TEXT NOT NULL,
+    facilities  INTEGER NOT NULL,
+    uploaded_at TEXT NOT NULL,
+    actor       TEXT,
+    plan        TEXT NOT NULL
+);
+"#,
 ];
 
 /// Applies the migrations the database has not seen, each in its own transaction.

@@ -1,0 +1,69 @@
+//! A small simulated hall and its rescans over three real models, for the
+//! daemon tests that need processed scans quickly (retention, backup).
+#![allow(dead_code)]
+
+use std::ffi::OsStr;
+use std::path::PathBuf;
+
+use super::daemon::run_ok;
+
+/// A library of three real models and a small simulated hall with two rescans.
+pub struct Fixture {
+    _dir: tempfile::TempDir,
+    pub library: PathBuf,
+    /// The hall, then its rescans (seeds 23, 24).
+    pub scans: Vec<PathBuf>,
+}
+
+pub fn fixture() -> Fixture {
+    let dir = tempfile::tempdir().unwrap();
+    let library = dir.path().join("library.sqlite");
+    super::models::library_of(
+        &library,
+        &[
+            "ariac/assembly_table.stl",
+            "gazebo/dumpster.stl",
+            "gazebo/control_console.stl",
+        ],
+    );
+    let hall = dir.path().join("hall.ply");
+    let random: [&OsStr; 17] = [
+        "simulate".as_ref(),
+        "--random".as_ref(),
+        "2".as_ref(),
+        "--library".as_ref(),
+        library.as_os_str(),
+        "--seed".as_ref(),
+        "5".as_ref(),
+        "--hall-m".as_ref(),
+        "10".as_ref(),
+        "8".as_ref(),
+        "4".as_ref(),
+        "--stations".as_ref(),
+        "2".as_ref(),
+        "--step-deg".as_ref(),
+        "0.6".as_ref(),
+        "--out".as_ref(),
+        hall.as_os_str(),
+    ];
+    run_ok(&random);
+    let mut scans = vec![hall];
+    for seed in ["23", "24"] {
+        let out = dir.path().join(format!("rescan-{seed}.ply"));
+        run_ok(&[
+            "simulate".as_ref(),
+            dir.path().join("hall.scene.json").as_os_str(),
+            "--rescan".as_ref(),
+            "--seed".as_ref(),
+            seed.as_ref(),
+            "--out".as_ref(),
+            out.as_os_str(),
+        ]);
+        scans.push(out);
+    }
+    Fixture {
+        _dir: dir,
+        library,
+        scans,
+    }
+}
