@@ -5,7 +5,7 @@
 use std::path::Path;
 
 use super::{Error, Twin};
-use scan2twin_engine::align::{into_site, is_small, settle, SiteAlignment};
+use scan2twin_engine::align::{into_site, is_small, settle, settle_locally, SiteAlignment};
 use scan2twin_engine::track::{count_tracked, track, FacilityTrack, Resolution, TrackOutcome};
 use scan2twin_geom::cloud::PointCloud;
 use scan2twin_geom::layout::{AlignStatus, Layout};
@@ -91,16 +91,28 @@ impl Twin {
             .collect();
         let params = &self.params.align;
         let mut settled = layout.clone();
-        let Some(s) = settle(previous, &mut settled, &tracked, &self.bank, &params.settle) else {
-            return;
-        };
-        if site.alignment.status == AlignStatus::Identity && is_small(&s.correction, params) {
-            return;
+        if let Some(s) = settle(previous, &mut settled, &tracked, &self.bank, &params.settle) {
+            if site.alignment.status != AlignStatus::Identity || !is_small(&s.correction, params) {
+                tracing::info!(agreeing = s.agreeing, shift_m = ?s.correction.translation(), yaw_deg = s.correction.yaw_deg(), "alignment settled on the facilities that stayed");
+                into_site(cloud, &s.correction);
+                site.site_from_scan = s.correction.compose(&site.site_from_scan);
+                site.alignment.status = AlignStatus::Aligned;
+                *layout = settled;
+            }
         }
-        tracing::info!(agreeing = s.agreeing, shift_m = ?s.correction.translation(), yaw_deg = s.correction.yaw_deg(), "alignment settled on the facilities that stayed");
-        into_site(cloud, &s.correction);
-        site.site_from_scan = s.correction.compose(&site.site_from_scan);
-        site.alignment.status = AlignStatus::Aligned;
-        *layout = settled;
+        let corrected = settle_locally(
+            previous,
+            layout,
+            &tracked,
+            &self.bank,
+            &params.settle,
+            &params.local,
+        );
+        if corrected > 0 {
+            tracing::info!(
+                corrected,
+                "facilities corrected by their neighbourhoods (local alignment)"
+            );
+        }
     }
 }

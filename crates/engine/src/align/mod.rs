@@ -24,6 +24,9 @@
 //!    machine's few centimetres, so moved machines, walls and clutter fall out.
 //! 5. After tracking, an aligned scan is settled on the facilities that stayed
 //!    ([`settle`]): their common pose change is the alignment's residual.
+//! 6. Then each facility is corrected by its own neighbourhood
+//!    ([`settle_locally`]): a bent map (an AGV's drifting SLAM) is off by a
+//!    different amount in each part of the hall.
 //!
 //! When no facility of the last layout has a library model (a first scan of
 //! dummies, an empty hall), steps 2–4 run on the layout's site map instead
@@ -39,7 +42,9 @@ mod inputs;
 mod levels;
 mod map;
 mod params;
+mod local;
 mod settle;
+mod upright;
 
 use fine::{aligned, kept_identity};
 use hypotheses::{decide, hypotheses, Frames};
@@ -47,6 +52,7 @@ use inputs::{Plans, ScanBand, SiteSurface};
 
 pub use map::{site_map_of, MapParams};
 pub use params::AlignParams;
+pub use local::{settle_locally, LocalParams};
 pub use settle::{settle, SettleParams, Settled};
 
 use std::time::Instant;

@@ -2,6 +2,7 @@
 //! with defaults for factory halls.
 
 use super::map::MapParams;
+use super::local::LocalParams;
 use super::settle::SettleParams;
 
 /// Settings of site alignment, with defaults for factory halls.
@@ -46,6 +47,9 @@ pub struct AlignParams {
     pub distinct_m: f64,
     /// Settling on the facilities that stayed, after tracking.
     pub settle: SettleParams,
+    /// Correcting each facility by its neighbourhood after settling (`[align.local]`):
+    /// a rescan whose map is bent.
+    pub local: LocalParams,
     /// Distinct hypotheses kept beside an aligned scan's best, at most … Default 6.
     pub alternatives: usize,
     /// … with at least this share of its plan overlap. Default 0.3.
@@ -78,6 +82,7 @@ impl Default for AlignParams {
             distinct_deg: 5.0,
             distinct_m: 1.0,
             settle: SettleParams::default(),
+            local: LocalParams::default(),
             alternatives: 6,
             alternative_share: 0.3,
             confirm_share: 0.25,

@@ -12,8 +12,7 @@
 //! to within `snap_m` / `snap_deg` of its last pose keeps that pose exactly, so
 //! noise never becomes a move.
 
-use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
-
+use super::upright::fit_upright;
 use crate::fit::bank::ModelBank;
 use scan2twin_geom::layout::{Layout, Pose};
 
@@ -58,26 +57,9 @@ pub fn settle(
     bank: &ModelBank,
     params: &SettleParams,
 ) -> Option<Settled> {
-    // Footprint corners of each tracked facility: at its new and at its last pose.
     let pairs: Vec<Vec<([f64; 3], [f64; 3])>> = tracked
         .iter()
-        .filter_map(|id| {
-            let (old, new) = (previous.facility(id)?, layout.facility(id)?);
-            let e = bank.entries().iter().find(|e| e.name == new.model)?;
-            let corners = [
-                [e.min[0], e.min[1], e.min[2]],
-                [e.max[0], e.min[1], e.min[2]],
-                [e.max[0], e.max[1], e.min[2]],
-                [e.min[0], e.max[1], e.min[2]],
-            ];
-            let (po, pn) = (old.pose(), new.pose());
-            Some(
-                corners
-                    .iter()
-                    .map(|c| (pn.apply(*c), po.apply(*c)))
-                    .collect(),
-            )
-        })
+        .filter_map(|id| corner_pairs(previous, layout, id, bank))
         .collect();
     let change = |k: usize| -> Pose {
         let (a, b): (Vec<[f64; 3]>, Vec<[f64; 3]>) = pairs[k].iter().copied().unzip();
@@ -121,43 +103,28 @@ pub fn settle(
     })
 }
 
-/// The upright rigid motion (yaw about z, then x, y, z) taking points `a` onto
-/// `b` in the least-squares sense (2-D Kabsch; height by the mean difference).
-fn fit_upright(a: &[[f64; 3]], b: &[[f64; 3]]) -> Pose {
-    let n = a.len().max(1) as f64;
-    let mean = |v: &[[f64; 3]]| {
-        let s = v
+/// A facility's footprint corners at its new pose (in `layout`) and at its
+/// last (in `previous`), pair by pair; `None` when either layout lacks it or
+/// the bank its model.
+pub(super) fn corner_pairs(
+    previous: &Layout,
+    layout: &Layout,
+    facility: &str,
+    bank: &ModelBank,
+) -> Option<Vec<([f64; 3], [f64; 3])>> {
+    let (old, new) = (previous.facility(facility)?, layout.facility(facility)?);
+    let e = bank.entries().iter().find(|e| e.name == new.model)?;
+    let corners = [
+        [e.min[0], e.min[1], e.min[2]],
+        [e.max[0], e.min[1], e.min[2]],
+        [e.max[0], e.max[1], e.min[2]],
+        [e.min[0], e.max[1], e.min[2]],
+    ];
+    let (po, pn) = (old.pose(), new.pose());
+    Some(
+        corners
             .iter()
-            .fold([0.0; 3], |s, p| [s[0] + p[0], s[1] + p[1], s[2] + p[2]]);
-        s.map(|x| x / n)
-    };
-    let (ma, mb) = (mean(a), mean(b));
-    let (mut sxx, mut sxy) = (0.0, 0.0);
-    for (p, q) in a.iter().zip(b) {
-        let (ax, ay) = (p[0] - ma[0], p[1] - ma[1]);
-        let (bx, by) = (q[0] - mb[0], q[1] - mb[1]);
-        sxx += ax * bx + ay * by;
-        sxy += ax * by - ay * bx;
-    }
-    let yaw = sxy.atan2(sxx);
-    let rot = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), yaw);
-    let ra = rot * Vector3::from(ma);
-    let t = Vector3::from(mb) - ra;
-    Pose(Isometry3::from_parts(Translation3::from(t), rot))
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn an_upright_fit_recovers_a_motion() {
-        let truth = Pose::from_xyz_yaw([0.3, -0.2, 0.01], 1.5);
-        let a: Vec<[f64; 3]> = (0..8)
-            .map(|i| [i as f64 * 3.0, (i % 3) as f64 * 2.0, 0.0])
-            .collect();
-        let b: Vec<[f64; 3]> = a.iter().map(|p| truth.apply(*p)).collect();
-        let got = fit_upright(&a, &b);
-        assert!(got.translation_to(&truth) < 1e-9 && got.rotation_to_deg(&truth) < 1e-9);
-    }
+            .map(|c| (pn.apply(*c), po.apply(*c)))
+            .collect(),
+    )
 }

@@ -6,6 +6,8 @@ use super::refine::Schedule;
 use super::region::RegionParams;
 use super::score::ScoreParams;
 use crate::fit::icp::Dof;
+use scan2twin_geom::cloud::noise::{surface_noise_m, NoiseParams};
+use scan2twin_geom::cloud::PointCloud;
 
 /// Everything a registration run can be told.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -64,6 +66,20 @@ impl Default for RegisterParams {
             schedule: Schedule::default(),
             loose: LooseParams::default(),
         }
+    }
+}
+
+impl RegisterParams {
+    /// These settings for registering `cloud`: the score learns the scan's
+    /// noise ([`ScoreParams::scan_noise_m`]), measured once — settings that
+    /// already carry a figure keep it.
+    pub fn for_scan(&self, cloud: &PointCloud) -> RegisterParams {
+        let mut params = *self;
+        if params.score.scan_noise_m.is_none() {
+            params.score.scan_noise_m = surface_noise_m(cloud, &NoiseParams::default());
+            tracing::debug!(noise_m = ?params.score.scan_noise_m, "the scan's surface noise");
+        }
+        params
     }
 }
 

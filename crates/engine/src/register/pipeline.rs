@@ -37,7 +37,8 @@ pub fn register_regions(
     params: &RegisterParams,
 ) -> Vec<RegionOutcome> {
     let images = RangeImages::build(cloud, range_images::DEFAULT_BIN_DEG);
-    register_regions_with(cloud, images.as_ref(), regions, bank, params, &[])
+    let params = params.for_scan(cloud);
+    register_regions_with(cloud, images.as_ref(), regions, bank, &params, &[])
 }
 
 /// [`register_regions`], with the models `also` (bank indices) tried on every
@@ -92,6 +93,7 @@ pub fn register_segmented(
     bank: &ModelBank,
     params: &RegisterParams,
 ) -> Vec<RegionOutcome> {
+    let params = &params.for_scan(cloud);
     let regions: Vec<RegionInput> = seg
         .regions
         .iter()

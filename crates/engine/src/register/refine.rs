@@ -188,7 +188,8 @@ pub fn refine_pose(
 /// The score's distances for an object prepared at `fine_voxel_m` in a region
 /// whose points lie `spacing_m` apart: distances set for machines scale down
 /// for small objects, and a sparsely sampled far object counts a model sample
-/// as seen within about one scan spacing.
+/// as seen within about one scan spacing. Neither is tighter than
+/// [`ScoreParams::noise_sigmas`] of the scan's measured noise.
 pub fn scaled_score(
     score: &ScoreParams,
     fine_voxel_m: f32,
@@ -196,9 +197,12 @@ pub fn scaled_score(
     schedule: &Schedule,
 ) -> ScoreParams {
     let scale = (fine_voxel_m as f64 / schedule.score_voxel_m).min(1.0);
+    let noise_m = score.noise_sigmas * score.scan_noise_m.unwrap_or(0.0);
     ScoreParams {
-        fit_distance_m: score.fit_distance_m * scale,
-        cover_distance_m: (score.cover_distance_m * scale).max(schedule.cover_spacings * spacing_m),
+        fit_distance_m: (score.fit_distance_m * scale).max(noise_m),
+        cover_distance_m: (score.cover_distance_m * scale)
+            .max(schedule.cover_spacings * spacing_m)
+            .max(noise_m),
         floor_clearance_m: score.floor_clearance_m * scale,
         sunk_below_m: score.sunk_below_m * scale,
         ..*score
@@ -238,6 +242,26 @@ mod tests {
         assert!((small.fit_distance_m - base.fit_distance_m / 4.0).abs() < 1e-6);
         let sparse = scaled_score(&base, 0.02, 0.1, &s);
         assert!((sparse.cover_distance_m - 0.15).abs() < 1e-9);
+    }
+
+    #[test]
+    fn a_noisy_scan_widens_the_distances_a_clean_one_leaves_them() {
+        let s = Schedule::default();
+        let clean = ScoreParams {
+            scan_noise_m: Some(0.002),
+            ..ScoreParams::default()
+        };
+        let small = scaled_score(&clean, 0.005, 0.001, &s);
+        assert!((small.fit_distance_m - 0.00625).abs() < 1e-6, "{small:?}");
+        let noisy = ScoreParams {
+            scan_noise_m: Some(0.015),
+            ..clean
+        };
+        let small = scaled_score(&noisy, 0.005, 0.001, &s);
+        assert!((small.fit_distance_m - 0.0375).abs() < 1e-9);
+        assert!((small.cover_distance_m - 0.0375).abs() < 1e-9);
+        let machine = scaled_score(&noisy, 0.02, 0.005, &s);
+        assert!((machine.fit_distance_m - 0.0375).abs() < 1e-9);
     }
 
     #[test]

@@ -49,6 +49,16 @@ pub struct ScoreParams {
     /// this much before it (m); 0 expects every sample facing a station, as
     /// without range images. Default 0.15.
     pub hidden_before_m: f64,
+    /// The fit and cover distances are at least this many standard deviations
+    /// of the scan's measured noise ([`Self::scan_noise_m`]): an AGV's 1.5 cm
+    /// explains a machine as well as a tripod's 3 mm. Default 2.5.
+    pub noise_sigmas: f64,
+    /// The scan's noise along its surfaces (one standard deviation, m), as the
+    /// engine measured it on the scan being registered
+    /// ([`scan2twin_geom::cloud::noise`]); not a setting. `None`: not measured,
+    /// the distances stand as set.
+    #[serde(skip)]
+    pub scan_noise_m: Option<f64>,
 }
 
 impl Default for ScoreParams {
@@ -63,6 +73,8 @@ impl Default for ScoreParams {
             close_share: 0.03,
             max_points: 5000,
             hidden_before_m: 0.15,
+            noise_sigmas: 2.5,
+            scan_noise_m: None,
         }
     }
 }

@@ -124,6 +124,17 @@ pub struct TrackParams {
     pub new_objects: new_objects::NewObjectParams,
 }
 
+impl TrackParams {
+    /// These settings for tracking on `cloud`: registration's for that scan
+    /// ([`RegisterParams::for_scan`]).
+    pub fn for_scan(&self, cloud: &PointCloud) -> TrackParams {
+        TrackParams {
+            register: self.register.for_scan(cloud),
+            ..self.clone()
+        }
+    }
+}
+
 impl Default for TrackParams {
     fn default() -> Self {
         TrackParams {
@@ -256,7 +267,8 @@ pub fn track(
 ) -> TrackOutcome {
     let span = tracing::info_span!("track", facilities = previous.placements.len());
     let _enter = span.enter();
-    tracker::Tracker::new(cloud, previous, bank, params).run()
+    let params = params.for_scan(cloud);
+    tracker::Tracker::new(cloud, previous, bank, &params).run()
 }
 
 /// How many facilities of `previous` step 1 re-registers from their last poses
@@ -268,7 +280,8 @@ pub fn count_tracked(
     bank: &ModelBank,
     params: &TrackParams,
 ) -> usize {
-    tracker::Tracker::new(cloud, previous, bank, params).count_tracked()
+    let params = params.for_scan(cloud);
+    tracker::Tracker::new(cloud, previous, bank, &params).count_tracked()
 }
 
 #[cfg(test)]

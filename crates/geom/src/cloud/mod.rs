@@ -9,6 +9,7 @@
 mod bounds;
 pub mod filters;
 pub mod kdtree;
+pub mod noise;
 pub mod normals;
 pub mod range_images;
 pub mod voxel;

@@ -112,6 +112,22 @@ pub struct Placement {
     /// turns by it: a scan cannot tell such poses apart.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub symmetry_deg: Option<f64>,
+    /// The local alignment's correction at this facility: a rescan whose map is
+    /// bent (an AGV's drifting SLAM) was shifted and turned here by this beyond
+    /// the one site transform, as its neighbourhood showed; absent when none was applied.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub local_shift: Option<LocalShift>,
+}
+
+/// A local alignment's correction at one facility (see [`Placement::local_shift`]).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct LocalShift {
+    /// How far the correction moved the facility's box centre (site frame, m).
+    pub shift_m: [f64; 3],
+    /// How far it turned it about the vertical (degrees).
+    pub yaw_deg: f64,
+    /// How many neighbouring facilities that stayed showed the correction.
+    pub neighbours: usize,
 }
 
 fn is_false(b: &bool) -> bool {
@@ -145,6 +161,7 @@ impl Placement {
             reason: None,
             box_centre_m: None,
             symmetry_deg: None,
+            local_shift: None,
         }
     }
 

@@ -148,6 +148,16 @@ impl<'a> Tracker<'a> {
                 f.step1_translation_m = Some(r.translation_m);
                 f.step1_rotation_deg = Some(r.rotation_deg);
                 f.step1_moved_surface_m = Some(r.moved_surface_m);
+                tracing::debug!(
+                    facility = %p.facility,
+                    fitness = r.fit.fitness,
+                    coverage = r.fit.coverage,
+                    rmse_m = r.fit.rmse_m,
+                    points = r.points,
+                    moved_m = r.translation_m,
+                    turned_deg = r.rotation_deg,
+                    "step 1: refined from the last pose"
+                );
                 if self.holds(r) {
                     self.accept_refined(p, r);
                     self.facilities.push(f);
