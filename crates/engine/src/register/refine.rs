@@ -189,7 +189,9 @@ pub fn refine_pose(
 /// whose points lie `spacing_m` apart: distances set for machines scale down
 /// for small objects, and a sparsely sampled far object counts a model sample
 /// as seen within about one scan spacing. Neither is tighter than
-/// [`ScoreParams::noise_sigmas`] of the scan's measured noise.
+/// [`ScoreParams::noise_sigmas`] of the scan's measured noise, nor (for that
+/// noise floor) wider than [`ScoreParams::noise_floor_max_voxels`] of the
+/// object's fine voxel: a distance that wide explains any small object.
 pub fn scaled_score(
     score: &ScoreParams,
     fine_voxel_m: f32,
@@ -197,7 +199,8 @@ pub fn scaled_score(
     schedule: &Schedule,
 ) -> ScoreParams {
     let scale = (fine_voxel_m as f64 / schedule.score_voxel_m).min(1.0);
-    let noise_m = score.noise_sigmas * score.scan_noise_m.unwrap_or(0.0);
+    let noise_m = (score.noise_sigmas * score.scan_noise_m.unwrap_or(0.0))
+        .min(score.noise_floor_max_voxels * fine_voxel_m as f64);
     ScoreParams {
         fit_distance_m: (score.fit_distance_m * scale).max(noise_m),
         cover_distance_m: (score.cover_distance_m * scale)
@@ -257,9 +260,10 @@ mod tests {
             scan_noise_m: Some(0.015),
             ..clean
         };
+        // A small object's floor stops at five of its fine voxels (2.5 cm here).
         let small = scaled_score(&noisy, 0.005, 0.001, &s);
-        assert!((small.fit_distance_m - 0.0375).abs() < 1e-9);
-        assert!((small.cover_distance_m - 0.0375).abs() < 1e-9);
+        assert!((small.fit_distance_m - 0.025).abs() < 1e-6, "{small:?}");
+        assert!((small.cover_distance_m - 0.025).abs() < 1e-6);
         let machine = scaled_score(&noisy, 0.02, 0.005, &s);
         assert!((machine.fit_distance_m - 0.0375).abs() < 1e-9);
     }

@@ -53,6 +53,10 @@ pub struct ScoreParams {
     /// of the scan's measured noise ([`Self::scan_noise_m`]): an AGV's 1.5 cm
     /// explains a machine as well as a tripod's 3 mm. Default 2.5.
     pub noise_sigmas: f64,
+    /// The noise floor is at most this many of the object's fine voxels (its
+    /// diagonal / 200 on the library's ladder): a 25 cm carton is not matched
+    /// with an AGV's 4 cm, a 2 m machine is. Default 5.
+    pub noise_floor_max_voxels: f64,
     /// The scan's noise along its surfaces (one standard deviation, m), as the
     /// engine measured it on the scan being registered
     /// ([`scan2twin_geom::cloud::noise`]); not a setting. `None`: not measured,
@@ -74,6 +78,7 @@ impl Default for ScoreParams {
             max_points: 5000,
             hidden_before_m: 0.15,
             noise_sigmas: 2.5,
+            noise_floor_max_voxels: 5.0,
             scan_noise_m: None,
         }
     }
