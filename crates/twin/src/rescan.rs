@@ -5,7 +5,9 @@
 use std::path::Path;
 
 use super::{Error, Twin};
-use scan2twin_engine::align::{into_site, is_small, settle, settle_locally, SiteAlignment};
+use scan2twin_engine::align::{
+    into_site, is_small, settle, settle_locally, settle_stations, SiteAlignment,
+};
 use scan2twin_engine::track::{count_tracked, track, FacilityTrack, Resolution, TrackOutcome};
 use scan2twin_geom::cloud::PointCloud;
 use scan2twin_geom::layout::{AlignStatus, Layout};
@@ -33,6 +35,7 @@ impl Twin {
         let needed = needed.min(eligible);
         if site.alignment.status != AlignStatus::Aligned {
             into_site(cloud, &site.site_from_scan);
+            settle_stations(cloud, previous, &self.bank, params);
             let out = track(cloud, previous, &self.bank, &self.params.track);
             tracing::debug!(searched = ?out.searched, facilities = ?out.facilities, "tracked");
             return Ok((site, out));
@@ -53,6 +56,7 @@ impl Twin {
                         "the best alignment was not confirmed by tracking; a distinct one was"
                     );
                 }
+                settle_stations(&mut moved, previous, &self.bank, params);
                 let out = track(&moved, previous, &self.bank, &self.params.track);
                 tracing::debug!(searched = ?out.searched, facilities = ?out.facilities, "tracked");
                 *cloud = moved;

@@ -108,32 +108,20 @@ fn refine(
     free_tilt: bool,
     params: &AlignParams,
 ) -> Hypothesis {
-    let icp = IcpParams {
-        method: Method::Gicp,
-        dof: Dof::Four,
-        kernel: Kernel::GemanMcClure {
-            scale_share: 1.0 / 3.0,
-        },
-        max_iterations: 15,
-        ..Default::default()
-    };
-    let mut pose = *start;
-    for d in params.distances_m {
-        let r = icp::align(
-            source,
-            target,
-            &pose,
-            &IcpParams {
-                max_distance_m: d,
-                ..icp
-            },
-        );
-        if !r.degenerate || r.iterations > 0 {
-            pose = r.target_from_source;
-        }
+    let icp = robust_icp();
+    let upright = refine_upright(
+        source,
+        target,
+        start,
+        &params.distances_m,
+        params.explained_m,
+    );
+    if !free_tilt {
+        return upright;
     }
+    let mut pose = upright.local;
     let last = &params.distances_m[params.distances_m.len().saturating_sub(2)..];
-    for &d in last.iter().filter(|_| free_tilt) {
+    for &d in last {
         let r = icp::align(
             source,
             target,
@@ -153,5 +141,52 @@ fn refine(
         local: pose,
         explained,
         rmse_m,
+    }
+}
+
+/// Robust 4-DOF GICP (x, y, z, yaw) from `start` through the shrinking
+/// correspondence distances `distances_m`, measured at the end: the share of
+/// `source` within `explained_m` of `target` and its RMSE.
+pub(super) fn refine_upright(
+    source: &PreparedCloud,
+    target: &PreparedCloud,
+    start: &Isometry3<f64>,
+    distances_m: &[f64],
+    explained_m: f64,
+) -> Hypothesis {
+    let icp = robust_icp();
+    let mut pose = *start;
+    for &d in distances_m {
+        let r = icp::align(
+            source,
+            target,
+            &pose,
+            &IcpParams {
+                max_distance_m: d,
+                ..icp
+            },
+        );
+        if !r.degenerate || r.iterations > 0 {
+            pose = r.target_from_source;
+        }
+    }
+    let (explained, rmse_m) = icp::evaluate(&source.points, target, &pose, explained_m);
+    Hypothesis {
+        local: pose,
+        explained,
+        rmse_m,
+    }
+}
+
+/// Upright GICP whose Geman-McClure kernel lets what moved fall out.
+fn robust_icp() -> IcpParams {
+    IcpParams {
+        method: Method::Gicp,
+        dof: Dof::Four,
+        kernel: Kernel::GemanMcClure {
+            scale_share: 1.0 / 3.0,
+        },
+        max_iterations: 15,
+        ..Default::default()
     }
 }

@@ -22,9 +22,11 @@
 //! 4. Fine: robust 4-DOF GICP of the scan's band points onto the facilities'
 //!    model surfaces, the correspondence distance shrinking below a creeping
 //!    machine's few centimetres, so moved machines, walls and clutter fall out.
-//! 5. After tracking, an aligned scan is settled on the facilities that stayed
+//! 5. Before tracking, each station of a multi-station scan is settled on the
+//!    site map alone ([`settle_stations`]): a drifting AGV map straightened.
+//! 6. After tracking, an aligned scan is settled on the facilities that stayed
 //!    ([`settle`]): their common pose change is the alignment's residual.
-//! 6. Then each facility is corrected by its own neighbourhood
+//! 7. Then each facility is corrected by its own neighbourhood
 //!    ([`settle_locally`]): a bent map (an AGV's drifting SLAM) is off by a
 //!    different amount in each part of the hall.
 //!
@@ -40,20 +42,23 @@ mod fine;
 mod hypotheses;
 mod inputs;
 mod levels;
+mod local;
 mod map;
 mod params;
-mod local;
 mod settle;
+mod static_surface;
+mod stations;
 mod upright;
 
 use fine::{aligned, kept_identity};
 use hypotheses::{decide, hypotheses, Frames};
 use inputs::{Plans, ScanBand, SiteSurface};
 
+pub use local::{settle_locally, LocalParams};
 pub use map::{site_map_of, MapParams};
 pub use params::AlignParams;
-pub use local::{settle_locally, LocalParams};
 pub use settle::{settle, SettleParams, Settled};
+pub use stations::{settle_stations, StationParams, StationShift};
 
 use std::time::Instant;
 

@@ -1,9 +1,10 @@
 //! [`AlignParams`]: the settings of site alignment (`[align]` in the config),
 //! with defaults for factory halls.
 
-use super::map::MapParams;
 use super::local::LocalParams;
+use super::map::MapParams;
 use super::settle::SettleParams;
+use super::stations::StationParams;
 
 /// Settings of site alignment, with defaults for factory halls.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -45,6 +46,9 @@ pub struct AlignParams {
     /// Hypotheses this far apart in yaw (degrees) or shift (m) are distinct. Default 5, 1.
     pub distinct_deg: f64,
     pub distinct_m: f64,
+    /// Settling each station of a multi-station rescan on the site map, before
+    /// tracking (`[align.stations]`): a drifting map straightened.
+    pub stations: StationParams,
     /// Settling on the facilities that stayed, after tracking.
     pub settle: SettleParams,
     /// Correcting each facility by its neighbourhood after settling (`[align.local]`):
@@ -81,6 +85,7 @@ impl Default for AlignParams {
             ambiguity_share: 0.9,
             distinct_deg: 5.0,
             distinct_m: 1.0,
+            stations: StationParams::default(),
             settle: SettleParams::default(),
             local: LocalParams::default(),
             alternatives: 6,
