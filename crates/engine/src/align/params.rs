@@ -1,8 +1,10 @@
 //! [`AlignParams`]: the settings of site alignment (`[align]` in the config),
 //! with defaults for factory halls.
 
+use super::local::LocalParams;
 use super::map::MapParams;
 use super::settle::SettleParams;
+use super::stations::StationParams;
 
 /// Settings of site alignment, with defaults for factory halls.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -44,8 +46,14 @@ pub struct AlignParams {
     /// Hypotheses this far apart in yaw (degrees) or shift (m) are distinct. Default 5, 1.
     pub distinct_deg: f64,
     pub distinct_m: f64,
+    /// Settling each station of a multi-station rescan on the site map, before
+    /// tracking (`[align.stations]`): a drifting map straightened.
+    pub stations: StationParams,
     /// Settling on the facilities that stayed, after tracking.
     pub settle: SettleParams,
+    /// Correcting each facility by its neighbourhood after settling (`[align.local]`):
+    /// a rescan whose map is bent.
+    pub local: LocalParams,
     /// Distinct hypotheses kept beside an aligned scan's best, at most … Default 6.
     pub alternatives: usize,
     /// … with at least this share of its plan overlap. Default 0.3.
@@ -77,7 +85,9 @@ impl Default for AlignParams {
             ambiguity_share: 0.9,
             distinct_deg: 5.0,
             distinct_m: 1.0,
+            stations: StationParams::default(),
             settle: SettleParams::default(),
+            local: LocalParams::default(),
             alternatives: 6,
             alternative_share: 0.3,
             confirm_share: 0.25,
