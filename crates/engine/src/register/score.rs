@@ -49,18 +49,14 @@ pub struct ScoreParams {
     /// this much before it (m); 0 expects every sample facing a station, as
     /// without range images. Default 0.15.
     pub hidden_before_m: f64,
-    /// The fit and cover distances are at least this many standard deviations
-    /// of the scan's measured noise ([`Self::scan_noise_m`]): an AGV's 1.5 cm
-    /// explains a machine as well as a tripod's 3 mm. Default 2.5.
+    /// The fit and cover distances are at least this many sigmas of the scan's
+    /// measured noise ([`Self::scan_noise_m`]). Default 2.5.
     pub noise_sigmas: f64,
-    /// The noise floor is at most this many of the object's fine voxels (its
-    /// diagonal / 200 on the library's ladder): a 25 cm carton is not matched
-    /// with an AGV's 4 cm, a 2 m machine is. Default 5.
+    /// That floor is at most this many of the object's fine voxels (its
+    /// diagonal / 200): not a carton matched at an AGV's 4 cm. Default 5.
     pub noise_floor_max_voxels: f64,
-    /// The scan's noise along its surfaces (one standard deviation, m), as the
-    /// engine measured it on the scan being registered
-    /// ([`scan2twin_geom::cloud::noise`]); not a setting. `None`: not measured,
-    /// the distances stand as set.
+    /// The scan's surface noise (one sigma, m) as measured on the scan
+    /// ([`scan2twin_geom::cloud::noise`]); not a setting. `None`: not measured.
     #[serde(skip)]
     pub scan_noise_m: Option<f64>,
 }
