@@ -105,9 +105,10 @@ pub struct StationShift {
     pub applied: bool,
 }
 
-/// Settles every station of `cloud` (already in the site frame) on the site map
-/// of `site` (module doc), and says what it did per station. Nothing for a
-/// scan of one station or a layout without a site map.
+/// Settles every station of `cloud` (already in the site frame) on the
+/// facilities and the site map of `site` (module doc), and says what it did per
+/// station. Nothing when disabled, for a scan of one station, or a layout
+/// without a site map.
 pub fn settle_stations(
     cloud: &mut PointCloud,
     site: &Layout,
