@@ -162,3 +162,26 @@ pub(super) fn full_band(points: &[[f32; 3]], floor_z: f64, band_m: [f64; 2]) -> 
         .copied()
         .collect()
 }
+
+/// `world` points local to their mean rounded to the metre (an origin that
+/// keeps `f32` exact to well below a millimetre over a hall), and that origin.
+pub(super) fn centred(world: &[[f64; 3]]) -> ([f64; 3], Vec<[f32; 3]>) {
+    let n = world.len().max(1) as f64;
+    let origin = world
+        .iter()
+        .fold([0.0; 3], |a, p| {
+            [a[0] + p[0] / n, a[1] + p[1] / n, a[2] + p[2] / n]
+        })
+        .map(f64::round);
+    let local = world
+        .iter()
+        .map(|p| {
+            [
+                (p[0] - origin[0]) as f32,
+                (p[1] - origin[1]) as f32,
+                (p[2] - origin[2]) as f32,
+            ]
+        })
+        .collect();
+    (origin, local)
+}

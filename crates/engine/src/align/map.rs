@@ -6,7 +6,7 @@
 
 use std::collections::HashMap;
 
-use super::inputs::{full_band, SiteSurface};
+use super::inputs::{centred, full_band, SiteSurface};
 use super::{levels, AlignParams};
 use scan2twin_geom::cloud::PointCloud;
 use scan2twin_geom::layout::site_map::{MapCell, SiteMap, Z_STEP_M};
@@ -215,23 +215,7 @@ impl SiteSurface {
         if world.len() < 100 {
             return None;
         }
-        let n = world.len() as f64;
-        let origin = world
-            .iter()
-            .fold([0.0; 3], |a, p| {
-                [a[0] + p[0] / n, a[1] + p[1] / n, a[2] + p[2] / n]
-            })
-            .map(f64::round);
-        let points: Vec<[f32; 3]> = world
-            .iter()
-            .map(|p| {
-                [
-                    (p[0] - origin[0]) as f32,
-                    (p[1] - origin[1]) as f32,
-                    (p[2] - origin[2]) as f32,
-                ]
-            })
-            .collect();
+        let (origin, points) = centred(&world);
         let floor_z = map.floor_z_m - origin[2];
         let band = full_band(&points, floor_z, params.band_m);
         SiteSurface::assemble(origin, floor_z, &points, &band, params)

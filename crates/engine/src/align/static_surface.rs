@@ -8,8 +8,7 @@
 //! other side would be pulled by centimetres. The model is where the machine
 //! is; the map is kept only where there is no model.
 
-use nalgebra::Vector3;
-
+use super::inputs::centred;
 use super::map::site_levelling;
 use crate::fit::bank::{Levels, ModelBank};
 use crate::fit::prepared::{PrepareParams, PreparedCloud};
@@ -59,27 +58,13 @@ impl StaticSurface {
         if world.len() < 100 {
             return None;
         }
-        let n = world.len() as f64;
-        let origin = world
-            .iter()
-            .fold([0.0; 3], |a, p| {
-                [a[0] + p[0] / n, a[1] + p[1] / n, a[2] + p[2] / n]
-            })
-            .map(f64::round);
-        let o = Vector3::from(origin);
-        let local: Vec<[f32; 3]> = world
-            .iter()
-            .map(|p| {
-                let l = Vector3::from(*p) - o;
-                [l.x as f32, l.y as f32, l.z as f32]
-            })
-            .collect();
+        let (origin, local) = centred(&world);
         let top_z = world.iter().map(|p| p[2]).fold(f64::MIN, f64::max);
         let surface = PreparedCloud::new(
             &local,
             None,
             &PrepareParams {
-                voxel_m: voxel_m,
+                voxel_m,
                 ..Default::default()
             },
         );

@@ -328,11 +328,18 @@ mod tests {
 
     #[test]
     fn a_drifted_station_is_put_back_and_a_straight_one_left_exactly_as_read() {
-        let mut params = AlignParams::default();
-        params.stations.enabled = true;
+        let params = AlignParams {
+            stations: StationParams {
+                enabled: true,
+                ..StationParams::default()
+            },
+            ..AlignParams::default()
+        };
         let first = cloud_of(&hall(0.05, 0.0));
-        let mut site = Layout::default();
-        site.site_map = site_map_of(&first, None, &params.map);
+        let site = Layout {
+            site_map: site_map_of(&first, None, &params.map),
+            ..Layout::default()
+        };
         assert!(site.site_map.is_some(), "the hall has a floor");
         // The rescan: another sampling; the stops at x < 10 m are straight, the
         // others were put 3 cm and 0.2° off by the map.
