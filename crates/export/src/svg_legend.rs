@@ -138,10 +138,23 @@ fn title(out: &mut String, prepared: &Prepared<'_>, x: f64) {
         None => "min. clearance n/a".into(),
     };
     let flagged = k.below_min_clearance.len();
+    // Objects seen once are not facilities yet (the daemon's summary says the same).
+    let pending = prepared
+        .layout
+        .placements
+        .iter()
+        .filter(|p| p.status == scan2twin_geom::layout::Status::Pending)
+        .count();
+    let counted = match pending {
+        0 => format!("{} facilities", k.facilities),
+        n => format!(
+            "{} facilities and {n} pending",
+            k.facilities.saturating_sub(n)
+        ),
+    };
     let _ = writeln!(
         out,
-        r##"<text x="{x:.1}" y="60" font-family="{FONT}" font-size="15" fill="#222222">{} facilities · floor utilisation {util} ({:.1} of {:.1} m²) · {} · <tspan fill="{}" font-weight="bold">{flagged} pair{} below {:.2} m</tspan></text>"##,
-        k.facilities,
+        r##"<text x="{x:.1}" y="60" font-family="{FONT}" font-size="15" fill="#222222">{counted} · floor utilisation {util} ({:.1} of {:.1} m²) · {} · <tspan fill="{}" font-weight="bold">{flagged} pair{} below {:.2} m</tspan></text>"##,
         k.occupied_area_m2,
         k.floor_area_m2,
         escape(&clearance),
