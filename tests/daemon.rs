@@ -151,25 +151,7 @@ fn fixture() -> &'static Fixture {
             os(&scan2),
         ]);
         let small = dir.path().join("small.ply");
-        run_ok(&[
-            "simulate".as_ref(),
-            "--random".as_ref(),
-            "2".as_ref(),
-            "--library".as_ref(),
-            os(&library),
-            "--seed".as_ref(),
-            "5".as_ref(),
-            "--hall-m".as_ref(),
-            "10".as_ref(),
-            "8".as_ref(),
-            "4".as_ref(),
-            "--stations".as_ref(),
-            "2".as_ref(),
-            "--step-deg".as_ref(),
-            "0.6".as_ref(),
-            "--out".as_ref(),
-            os(&small),
-        ]);
+        common::halls::small_hall(&library, 2, "0.6", &small);
         Fixture {
             library,
             scan1,

@@ -334,25 +334,7 @@ fn a_changed_file_of_a_model_in_use_becomes_a_new_version_and_the_old_layout_sti
     let work = tempfile::tempdir().unwrap();
     let scan = work.path().join("hall.ply");
     let db = data.path().join("library.sqlite");
-    run_ok(&[
-        "simulate".as_ref(),
-        "--random".as_ref(),
-        "1".as_ref(),
-        "--library".as_ref(),
-        db.as_os_str(),
-        "--seed".as_ref(),
-        "5".as_ref(),
-        "--hall-m".as_ref(),
-        "10".as_ref(),
-        "8".as_ref(),
-        "4".as_ref(),
-        "--stations".as_ref(),
-        "2".as_ref(),
-        "--step-deg".as_ref(),
-        "0.5".as_ref(),
-        "--out".as_ref(),
-        scan.as_os_str(),
-    ]);
+    common::halls::small_hall(&db, 1, "0.5", &scan);
     drop_scan(&scan, &data.path().join("inbox"), "hall.ply");
     let scans = d.wait_for_scans(1, 300);
     assert_eq!(scans[0]["status"], "done", "{scans:#?}");

@@ -173,14 +173,8 @@ fn assert_the_edit(report: &Value, ids: &[String], facilities: usize) {
                     (Some("deviates"), Some("id")),
                     "{e}"
                 );
-                // The plan moved by d: the as-is stands at −d from it.
                 let d = MOVES[k];
-                let off = [
-                    dev["offset_mm"][0].as_f64().unwrap(),
-                    dev["offset_mm"][1].as_f64().unwrap(),
-                ];
-                let err_mm = (off[0] + d[0]).hypot(off[1] + d[1]);
-                let err_deg = (dev["yaw_deg"].as_f64().unwrap() + d[2]).abs();
+                let (err_mm, err_deg) = common::deviation::edit_error(dev, d);
                 worst = (worst.0.max(err_mm), worst.1.max(err_deg));
                 assert!(
                     err_mm < 1.0 && err_deg < 0.1,

@@ -2,8 +2,7 @@
 //! daemon tests that need processed scans quickly (retention, backup).
 #![allow(dead_code)]
 
-use std::ffi::OsStr;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use super::daemon::run_ok;
 
@@ -27,26 +26,7 @@ pub fn fixture() -> Fixture {
         ],
     );
     let hall = dir.path().join("hall.ply");
-    let random: [&OsStr; 17] = [
-        "simulate".as_ref(),
-        "--random".as_ref(),
-        "2".as_ref(),
-        "--library".as_ref(),
-        library.as_os_str(),
-        "--seed".as_ref(),
-        "5".as_ref(),
-        "--hall-m".as_ref(),
-        "10".as_ref(),
-        "8".as_ref(),
-        "4".as_ref(),
-        "--stations".as_ref(),
-        "2".as_ref(),
-        "--step-deg".as_ref(),
-        "0.6".as_ref(),
-        "--out".as_ref(),
-        hall.as_os_str(),
-    ];
-    run_ok(&random);
+    small_hall(&library, 2, "0.6", &hall);
     let mut scans = vec![hall];
     for seed in ["23", "24"] {
         let out = dir.path().join(format!("rescan-{seed}.ply"));
@@ -66,4 +46,29 @@ pub fn fixture() -> Fixture {
         library,
         scans,
     }
+}
+
+/// Simulates a random 10 × 8 × 4 m hall of `machines` models from `library`
+/// (seed 5, two stations at `step_deg`) into `out` (its scene beside it).
+pub fn small_hall(library: &Path, machines: usize, step_deg: &str, out: &Path) {
+    let machines = machines.to_string();
+    run_ok(&[
+        "simulate".as_ref(),
+        "--random".as_ref(),
+        machines.as_ref(),
+        "--library".as_ref(),
+        library.as_os_str(),
+        "--seed".as_ref(),
+        "5".as_ref(),
+        "--hall-m".as_ref(),
+        "10".as_ref(),
+        "8".as_ref(),
+        "4".as_ref(),
+        "--stations".as_ref(),
+        "2".as_ref(),
+        "--step-deg".as_ref(),
+        step_deg.as_ref(),
+        "--out".as_ref(),
+        out.as_os_str(),
+    ]);
 }

@@ -19,6 +19,7 @@ pub fn data(rel: &str) -> PathBuf {
 pub mod cli;
 pub mod clouds;
 pub mod daemon;
+pub mod deviation;
 pub mod halls;
 pub mod models;
 pub mod probes;
