@@ -1,10 +1,17 @@
 #!/bin/sh
 # Checks the deployment files in this folder:
 #  1. scan2twin.service: `systemd-analyze verify` when systemd is installed
-#     (apt-get install -y systemd), always a parse and the hardening keys.
+#     (apt-get install -y systemd), always a parse, the hardening keys and
+#     Type=notify, WatchdogSec=, LoadCredential=, MemoryMax=.
 #  2. Dockerfile: hadolint when installed, always a parse (known instructions,
-#     multi-stage, non-root USER, VOLUME, HEALTHCHECK).
-#  3. scan2twin.toml: the daemon itself starts on it (data in a temporary
+#     multi-stage, non-root USER, VOLUME, HEALTHCHECK, the plans' font).
+#  3. compose.yml: `docker compose config` when Compose is installed, else a
+#     YAML parse (python3-yaml) of its keys, stop_grace_period among them.
+#  4. prometheus/alerts.yml: `promtool check rules` and `promtool test rules`
+#     when promtool is installed (Debian: prometheus), else a YAML parse;
+#     grafana/scan2twin.json: a JSON parse. (tests/deploy_monitoring.rs checks
+#     their metric names against a running daemon.)
+#  5. scan2twin.toml: the daemon itself starts on it (data in a temporary
 #     directory, port 0) — so every section and value is checked by its parser.
 # SCAN2TWIN_BIN names the binary (default target/release, else target/debug).
 set -eu
@@ -31,7 +38,8 @@ awk '
     END { exit bad }
 ' "$unit" || fail "scan2twin.service does not parse"
 for key in 'ExecStart=' 'User=scan2twin' 'ProtectSystem=strict' 'ReadWritePaths=/var/lib/scan2twin' \
-           'NoNewPrivileges=yes' 'Restart=on-failure' 'WantedBy=multi-user.target'; do
+           'NoNewPrivileges=yes' 'Restart=on-failure' 'WantedBy=multi-user.target' \
+           'Type=notify' 'WatchdogSec=' 'LoadCredential=' 'MemoryMax='; do
     grep -q "^$key" "$unit" || fail "scan2twin.service lacks $key"
 done
 if command -v systemd-analyze >/dev/null 2>&1; then
@@ -76,8 +84,47 @@ else
     echo "Dockerfile: parsed (hadolint not installed)"
 fi
 grep -q 'COPY deploy/scan2twin.toml' "$docker" || fail "the image does not ship deploy/scan2twin.toml"
+grep -q 'fonts-dejavu-core' "$docker" || fail "the image has no font for the PNG plans' labels"
 
-# 3. The production config: the daemon starts on it.
+# 3. The compose file.
+compose=$here/compose.yml
+if docker compose version >/dev/null 2>&1; then
+    SCAN2TWIN_SERVER_TOKEN=check docker compose -f "$compose" config -q || fail "docker compose config failed"
+    echo "compose.yml: docker compose config passed"
+elif python3 -c 'import yaml' 2>/dev/null; then
+    python3 - "$compose" <<'PY' || fail "compose.yml does not pass"
+import sys, yaml
+c = yaml.safe_load(open(sys.argv[1]))
+s = c["services"]["scan2twin"]
+for key in ("build", "stop_grace_period", "environment", "volumes", "healthcheck"):
+    assert key in s, f"compose.yml: services.scan2twin has no {key}"
+assert s["stop_grace_period"] not in ("", "10s"), "compose.yml: stop_grace_period must cover a scan"
+assert "scan2twin-data" in c["volumes"], "compose.yml: no scan2twin-data volume"
+PY
+    echo "compose.yml: parsed (docker compose not installed)"
+else
+    grep -q '^ *stop_grace_period:' "$compose" || fail "compose.yml has no stop_grace_period"
+    echo "compose.yml: stop_grace_period found (neither docker compose nor python3-yaml installed)"
+fi
+
+# 4. The Prometheus rules and the Grafana dashboard.
+rules=$here/prometheus/alerts.yml
+if command -v promtool >/dev/null 2>&1; then
+    promtool check rules "$rules" >/dev/null || fail "promtool check rules failed"
+    promtool test rules "$here/prometheus/alerts.test.yml" >/dev/null || fail "promtool test rules failed"
+    echo "prometheus/alerts.yml: promtool check rules and test rules passed"
+elif python3 -c 'import yaml' 2>/dev/null; then
+    python3 -c 'import sys, yaml; g = yaml.safe_load(open(sys.argv[1]))["groups"]; assert all(r["alert"] and r["expr"] for x in g for r in x["rules"])' "$rules" \
+        || fail "prometheus/alerts.yml does not parse"
+    echo "prometheus/alerts.yml: parsed (promtool not installed)"
+fi
+if command -v python3 >/dev/null 2>&1; then
+    python3 -m json.tool "$here/grafana/scan2twin.json" >/dev/null || fail "grafana/scan2twin.json is not JSON"
+    echo "grafana/scan2twin.json: parsed"
+fi
+
+# 5. The production config: the daemon starts on it.
+: > "$tmp/out"
 SCAN2TWIN_DATA_DIR=$tmp/data SCAN2TWIN_SERVER_LISTEN=127.0.0.1:0 SCAN2TWIN_LOG=warn \
     "$bin" --config "$here/scan2twin.toml" serve > "$tmp/out" 2> "$tmp/err" &
 pid=$!

@@ -695,14 +695,9 @@ fn a_facility_becomes_a_scanned_model_through_the_api(store: &StoreBackend) {
 /// a viewer it shows no edit control. A screenshot of each is taken
 /// (`SCAN2TWIN_TEST_SHOTS=DIR` keeps them).
 fn the_dashboard_signs_in_edits_and_follows_the_next_scan_with_tokens(store: &StoreBackend) {
-    use std::io::BufRead;
-    let browser_dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/browser");
-    let ready = Path::new("/usr/bin/chromium").exists()
-        && browser_dir.join("node_modules/playwright-core").exists();
-    if !ready && std::env::var_os("CI").is_none() {
-        eprintln!("SKIPPED: needs Debian's chromium and `npm ci` in tests/browser (scripts/test installs both)");
+    let Some(scripts) = common::browser::scripts("the dashboard test") else {
         return;
-    }
+    };
     let f = fixture();
     let data = data_dir();
     let tokens = token_env();
@@ -739,35 +734,22 @@ fn the_dashboard_signs_in_edits_and_follows_the_next_scan_with_tokens(store: &St
         data.path().join("dashboard-viewer.png"),
     ];
     let page = daemon.base.trim_end_matches("/api/v1").to_string() + "/";
-    let mut node = std::process::Command::new("node")
-        .arg(browser_dir.join("dashboard.js"))
-        .arg(&page)
-        .args(&shots)
-        .env("EDITOR_TOKEN", EDITOR_TOKEN)
-        .env("VIEWER_TOKEN", VIEWER_TOKEN)
-        .stdout(std::process::Stdio::piped())
-        .spawn()
-        .expect("node (with playwright-core from tests/browser)");
-    let out = std::io::BufReader::new(node.stdout.take().expect("stdout"));
-    let mut done = None;
-    for line in out.lines().map_while(Result::ok) {
-        eprintln!("[browser] {line}");
-        if line.starts_with("READY") {
-            drop_scan(&f.small, &inbox, "second.ply");
-        }
-        if let Some(rest) = line.strip_prefix("DONE ") {
-            done = serde_json::from_str::<Value>(rest).ok();
-        }
-    }
-    let _ = node.wait();
+    let done = common::browser::run(
+        &scripts,
+        "dashboard.js",
+        &[page.as_ref(), shots[0].as_ref(), shots[1].as_ref()],
+        &[
+            ("EDITOR_TOKEN", EDITOR_TOKEN),
+            ("VIEWER_TOKEN", VIEWER_TOKEN),
+        ],
+        |line| {
+            if line.starts_with("READY") {
+                drop_scan(&f.small, &inbox, "second.ply");
+            }
+        },
+    );
     // SCAN2TWIN_TEST_SHOTS=DIR keeps the screenshots there, to be looked at.
-    if let Some(dir) = std::env::var_os("SCAN2TWIN_TEST_SHOTS") {
-        for shot in &shots {
-            let to = Path::new(&dir).join(shot.file_name().expect("a file name"));
-            std::fs::copy(shot, &to).unwrap_or_else(|e| panic!("{}: {e}", to.display()));
-        }
-    }
-    let done = done.expect("the browser script finished");
+    common::browser::keep_shots(&shots);
     assert_eq!(done["first"].as_u64(), Some(facilities as u64), "{done}");
     assert_eq!(
         done["editor"], "signed in as planner-anna (editor)",
@@ -832,13 +814,7 @@ const VIEWER_TOKEN: &str = "otto-viewer-secret-55";
 
 /// `[[server.tokens]]` through the environment: an editor and a viewer, by digest.
 fn token_env() -> String {
-    use sha2::Digest;
-    let hex = |s: &str| -> String {
-        sha2::Sha256::digest(s.as_bytes())
-            .iter()
-            .map(|b| format!("{b:02x}"))
-            .collect()
-    };
+    let hex = common::tokens::sha256_hex;
     serde_json::json!([
         {"name": "planner-anna", "role": "editor", "token_sha256": hex(EDITOR_TOKEN)},
         {"name": "viewer-otto", "role": "viewer", "token_sha256": hex(VIEWER_TOKEN)},

@@ -14,8 +14,9 @@ mod harness;
 
 use std::path::{Path, PathBuf};
 
+use common::tokens;
 use harness::{http, Daemon};
-use sha2::{Digest, Sha256};
+use serde_json::Value;
 
 const VIEWER: &str = "viewer-secret-3141";
 const EDITOR: &str = "editor-secret-2718";
@@ -23,13 +24,6 @@ const ADMIN: &str = "admin-secret-1618";
 const LEGACY: &str = "legacy-secret-1414";
 /// A tiny ASCII PLY (three points): a valid upload body.
 const TINY_PLY: &str = "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\nend_header\n0 0 0\n1 0 0\n0 1 0\n";
-
-fn hex_sha256(secret: &str) -> String {
-    Sha256::digest(secret.as_bytes())
-        .iter()
-        .map(|b| format!("{b:02x}"))
-        .collect()
-}
 
 /// A config with the three named tokens (the editor's in a file) and the
 /// legacy token, reads public or not; the library of the small hall copied in.
@@ -40,57 +34,38 @@ fn config(dir: &Path, public_reads: bool) -> PathBuf {
     std::fs::copy(&hall.library, data.join("library.sqlite")).unwrap();
     let editor_file = dir.join("editor.token");
     std::fs::write(&editor_file, format!("{EDITOR}\n")).unwrap();
-    let text = format!(
+    let mut text = format!(
         r#"data_dir = {data:?}
 [server]
 token = {LEGACY:?}
 public_reads = {public_reads}
 [[server.tokens]]
-name = "ops-viewer"
-role = "viewer"
-token_sha256 = "{viewer}"
-[[server.tokens]]
 name = "planner-anna"
 role = "editor"
 token_file = {editor_file:?}
-[[server.tokens]]
-name = "lead-admin"
-role = "admin"
-token_sha256 = "{admin}"
 "#,
         data = data.display().to_string(),
-        viewer = hex_sha256(VIEWER),
-        admin = hex_sha256(ADMIN),
         editor_file = editor_file.display().to_string(),
     );
+    text.push_str(&tokens::tokens_toml(&[
+        ("ops-viewer", "viewer", VIEWER),
+        ("lead-admin", "admin", ADMIN),
+    ]));
     let cfg = dir.join("scan2twin.toml");
     std::fs::write(&cfg, text).unwrap();
     cfg
 }
 
-/// `method path` with `token` (if any) and `body`; the status and the JSON (or text).
-fn call(
-    d: &Daemon,
-    method: &str,
-    path: &str,
-    token: Option<&str>,
-    body: &str,
-) -> (u16, serde_json::Value) {
-    let method = reqwest::Method::from_bytes(method.as_bytes()).unwrap();
-    let mut r = http().request(method, d.url(path));
-    if let Some(t) = token {
-        r = r.header("Authorization", format!("Bearer {t}"));
-    }
-    if body.starts_with('{') {
-        r = r.header("content-type", "application/json");
-    }
-    let r = r.body(body.to_string()).send().unwrap();
-    let status = r.status().as_u16();
-    let text = r.text().unwrap_or_default();
-    (
-        status,
-        serde_json::from_str(&text).unwrap_or(serde_json::Value::String(text)),
-    )
+/// `method path` with `token` (if any) and `body` (sent as JSON when it
+/// starts with `{`); the status and the JSON (or text).
+fn call(d: &Daemon, method: &str, path: &str, token: Option<&str>, body: &str) -> (u16, Value) {
+    let content_type = if body.starts_with('{') {
+        "application/json"
+    } else {
+        ""
+    };
+    let body = (content_type, body.as_bytes().to_vec());
+    tokens::call(method, &d.url(path), token, body, &[])
 }
 
 /// Only the status of a streaming GET (its body never ends).
@@ -217,7 +192,7 @@ fn every_route_class_answers_401_403_or_2xx_by_role_and_records_who() {
     let err = d.stderr();
     assert!(err.contains("serving"), "debug logs were written: {err}");
     for secret in [VIEWER, EDITOR, ADMIN, LEGACY] {
-        for leak in [secret.to_string(), hex_sha256(secret)] {
+        for leak in [secret.to_string(), tokens::sha256_hex(secret)] {
             assert!(
                 !err.contains(&leak) && !out.contains(&leak),
                 "{leak} leaked into the output"

@@ -18,10 +18,11 @@ mod harness;
 
 use std::path::{Path, PathBuf};
 
+use common::browser;
+use common::tokens::{self, Body};
 use harness::{drop_scan, http, wait_for, Daemon};
 use scan2twin::store::testing::TestDatabase;
 use serde_json::{json, Value};
-use sha2::{Digest, Sha256};
 
 const VIEWER: &str = "viewer-secret-plans-1";
 const EDITOR: &str = "editor-secret-plans-2";
@@ -30,13 +31,6 @@ const XLSX: &str = "application/vnd.openxmlformats-officedocument.spreadsheetml.
 
 /// (dx mm, dy mm, turn °) for the first three facilities of the layout.
 const MOVES: [[f64; 3]; 3] = [[250.0, -120.0, 5.0], [-75.5, 0.0, 0.0], [0.0, 0.0, 2.5]];
-
-fn hex_sha256(secret: &str) -> String {
-    Sha256::digest(secret.as_bytes())
-        .iter()
-        .map(|b| format!("{b:02x}"))
-        .collect()
-}
 
 /// A config with a viewer, an editor and an admin token, reads protected, plans
 /// up to 1 MiB; the hall's library in; the store on `pg` when given, else `var/twin.sqlite`.
@@ -49,44 +43,19 @@ fn config(dir: &Path, library: &Path, pg: Option<&TestDatabase>) -> PathBuf {
         text.push_str(&format!("[store]\nurl = {:?}\n", pg.url_text()));
     }
     text.push_str("[compare]\nmax_plan_mb = 1\n[server]\npublic_reads = false\n");
-    for (name, role, token) in [
+    text.push_str(&tokens::tokens_toml(&[
         ("ops-viewer", "viewer", VIEWER),
         ("planner-anna", "editor", EDITOR),
         ("lead-admin", "admin", ADMIN),
-    ] {
-        text.push_str(&format!(
-            "[[server.tokens]]\nname = {name:?}\nrole = {role:?}\ntoken_sha256 = {:?}\n",
-            hex_sha256(token)
-        ));
-    }
+    ]));
     let cfg = dir.join("scan2twin.toml");
     std::fs::write(&cfg, text).unwrap();
     cfg
 }
 
 /// `method path` with `token` and a body of `content_type`; status and JSON (or text).
-fn call(
-    d: &Daemon,
-    method: &str,
-    path: &str,
-    token: Option<&str>,
-    body: (&str, Vec<u8>),
-) -> (u16, Value) {
-    let method = reqwest::Method::from_bytes(method.as_bytes()).unwrap();
-    let mut r = http().request(method, d.url(path));
-    if let Some(t) = token {
-        r = r.header("Authorization", format!("Bearer {t}"));
-    }
-    if !body.0.is_empty() {
-        r = r.header("content-type", body.0);
-    }
-    let r = r.body(body.1).send().unwrap();
-    let status = r.status().as_u16();
-    let text = r.text().unwrap_or_default();
-    (
-        status,
-        serde_json::from_str(&text).unwrap_or(Value::String(text)),
-    )
+fn call(d: &Daemon, method: &str, path: &str, token: Option<&str>, body: Body) -> (u16, Value) {
+    tokens::call(method, &d.url(path), token, body, &[])
 }
 
 fn get(d: &Daemon, path: &str) -> (u16, Value) {
@@ -433,39 +402,25 @@ fn the_plan_view_lists_the_deviations(
     form_file: &Path,
     ids: &[String],
 ) -> bool {
-    use std::io::BufRead;
-    let browser_dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/browser");
-    let ready = Path::new("/usr/bin/chromium").exists()
-        && browser_dir.join("node_modules/playwright-core").exists();
-    if !ready && std::env::var_os("CI").is_none() {
-        eprintln!("SKIPPED the browser step: needs Debian's chromium and `npm ci` in tests/browser (scripts/test installs both)");
+    let Some(scripts) = browser::scripts("the browser step") else {
         return false;
-    }
+    };
     let shot = form_file.with_file_name("dashboard-plans.png");
-    let mut node = std::process::Command::new("node")
-        .arg(browser_dir.join("plans.js"))
-        .arg(format!("http://{}/", d.addr))
-        .arg(&shot)
-        .env("EDITOR_TOKEN", EDITOR)
-        .env("PLAN_ID", id.to_string())
-        .env("PLAN_FILE", form_file)
-        .stdout(std::process::Stdio::piped())
-        .spawn()
-        .expect("node (with playwright-core from tests/browser)");
-    let out = std::io::BufReader::new(node.stdout.take().unwrap());
-    let mut done = None;
-    for line in out.lines().map_while(Result::ok) {
-        eprintln!("[browser] {line}");
-        if let Some(rest) = line.strip_prefix("DONE ") {
-            done = serde_json::from_str::<Value>(rest).ok();
-        }
-    }
-    let _ = node.wait();
-    if let Some(keep) = std::env::var_os("SCAN2TWIN_TEST_SHOTS") {
-        let to = Path::new(&keep).join("dashboard-plans.png");
-        std::fs::copy(&shot, &to).unwrap_or_else(|e| panic!("{}: {e}", to.display()));
-    }
-    let done = done.expect("the browser script finished");
+    let page = format!("http://{}/", d.addr);
+    let plan_id = id.to_string();
+    let plan_file = form_file.display().to_string();
+    let done = browser::run(
+        &scripts,
+        "plans.js",
+        &[page.as_ref(), shot.as_ref()],
+        &[
+            ("EDITOR_TOKEN", EDITOR),
+            ("PLAN_ID", &plan_id),
+            ("PLAN_FILE", &plan_file),
+        ],
+        |_| {},
+    );
+    browser::keep_shots(&[shot]);
     let mut want = ids.to_vec();
     want.sort();
     for view in [&done["api"], &done["form"]] {

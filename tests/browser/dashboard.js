@@ -37,11 +37,11 @@ async function signIn(page, token) {
     const before = await page.locator('#version-text').textContent();
     console.log('READY ' + JSON.stringify({ rows: first, version: before, editor }));
     await page.waitForFunction(() => /^v3 /.test(document.querySelector('#version-text').textContent), null, { timeout: 240000 });
-    await page.waitForSelector('#plan img', { timeout: 30000 });
-    await page.waitForFunction(() => document.querySelector('#plan img').complete && document.querySelector('#plan img').naturalWidth > 0, null, { timeout: 30000 });
+    // The plan is inline SVG since issue 35: one footprint per facility.
+    await page.waitForSelector('#plan svg .fac', { timeout: 30000 });
     const rows = await page.locator('#facilities tr').count();
     const version = await page.locator('#version-text').textContent();
-    const plan = await page.locator('#plan img').evaluate(img => img.complete && img.naturalWidth > 0);
+    const plan = (await page.locator('#plan svg .fac').count()) > 0;
     // An edit made on version 1 while the layout is at 3: the daemon answers 412.
     await page.evaluate('onScreen = 1');
     await page.locator('#facilities tr').last().locator('button', { hasText: 'confirm' }).first().click();

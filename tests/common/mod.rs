@@ -16,6 +16,7 @@ pub fn data_dir() -> PathBuf {
 pub fn data(rel: &str) -> PathBuf {
     data_dir().join(rel)
 }
+pub mod browser;
 pub mod cli;
 pub mod clouds;
 pub mod daemon;
@@ -23,4 +24,5 @@ pub mod deviation;
 pub mod halls;
 pub mod models;
 pub mod probes;
+pub mod tokens;
 pub mod tools;

@@ -11,6 +11,7 @@ use super::sql::{args, Conn, Value};
 use super::{now_rfc3339, to_json, to_json_value, Result, Store};
 
 /// One audit row.
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct AuditEntry {
     pub seq: i64,
@@ -25,6 +26,7 @@ pub struct AuditEntry {
     /// The layout version it made, if any.
     pub version: Option<i64>,
     /// The call's details (the change, the model, the scan).
+    #[cfg_attr(feature = "openapi", schema(value_type = Object))]
     pub detail: serde_json::Value,
 }
 

@@ -11,6 +11,7 @@ use super::{Result, Store};
 use scan2twin_geom::layout::{Change, Layout, Placement};
 
 /// A layout version's header.
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct VersionInfo {
     pub version: i64,

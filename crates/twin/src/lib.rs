@@ -24,6 +24,7 @@ mod library_bank;
 mod pending;
 mod rescan;
 pub mod scanned;
+pub mod workbench;
 
 use std::path::{Path, PathBuf};
 use std::sync::Arc;

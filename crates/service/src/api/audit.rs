@@ -4,24 +4,38 @@
 
 use std::sync::Arc;
 
-use axum::extract::State;
+use axum::extract::{OriginalUri, State};
+use axum::http::HeaderMap;
 use axum::Json;
 
 use super::error::{ApiResult, QueryArgs};
 use super::layout::SinceArgs;
+use super::page::{link, page};
 use crate::state::Hub;
 use scan2twin_store::AuditEntry;
 
 #[utoipa::path(get, path = "/audit", tag = "layout",
-    params(("since" = Option<String>, Query, description = "RFC 3339; default every entry")),
-    responses((status = 200, description = "Audit entries (seq, time, by, action, target, version, detail), oldest first", body = serde_json::Value),
-        (status = 400, description = "Unreadable `since`", body = super::openapi::ErrorBody),
+    params(("since" = Option<String>, Query, description = "RFC 3339; default every entry"),
+        ("limit" = Option<usize>, Query, minimum = 1, maximum = 1000, description = "At most this many entries (a page); default every entry"),
+        ("after" = Option<i64>, Query, description = "The `seq` of the last entry of the previous page")),
+    responses((status = 200, description = "Audit entries (seq, time, by, action, target, version, detail), oldest first; `Link: <…>; rel=\"next\"` when more follow", body = Vec<scan2twin_store::AuditEntry>,
+            headers(("Link" = String, description = "`<…?limit=N&after=SEQ>; rel=\"next\"` when more follow"))),
+        (status = 400, description = "Unreadable `since`, `limit` or `after`", body = super::openapi::ErrorBody),
         (status = 401, description = "public_reads = false and no viewer token", body = super::openapi::ErrorBody)),
     security((), ("bearer" = [])))]
 pub async fn list(
     State(hub): State<Arc<Hub>>,
+    uri: OriginalUri,
     QueryArgs(args): QueryArgs<SinceArgs>,
-) -> ApiResult<Json<Vec<AuditEntry>>> {
+) -> ApiResult<(HeaderMap, Json<Vec<AuditEntry>>)> {
     let since = args.store_time()?;
-    Ok(Json(hub.db(move |s| s.audit_since(&since)).await?))
+    let all = hub.db(move |s| s.audit_since(&since)).await?;
+    let page = page(
+        all,
+        args.limit,
+        args.after.as_deref(),
+        |e| e.seq,
+        "audit seq",
+    )?;
+    Ok((link(&uri, &page), Json(page.items)))
 }

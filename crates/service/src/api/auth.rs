@@ -6,7 +6,7 @@
 //! | --- | --- |
 //! | the dashboard page `/`, `/api/v1/openapi.json`, `/api/v1/whoami`, the probes `/livez`, `/readyz` | none |
 //! | every other GET | none with `public_reads` (default), else viewer |
-//! | `GET /events` (the stream), `POST /models/filter` (a read by POST) | viewer |
+//! | `GET /events` (the stream), `POST /models/filter` (a read by POST), the costly reads: `GET /layout/export`, `/layout/kpis`, `/layout/compare`, `/layout/compare.svg` | viewer |
 //! | PUT/POST: facility edits, scanned models, uploads (scans, models, plans), model attributes | editor |
 //! | DELETE: library and plan removals | admin |
 //!
@@ -53,6 +53,14 @@ impl<S: Send + Sync> FromRequestParts<S> for Caller {
     }
 }
 
+/// The reads that compute from the scan: a viewer token even with `public_reads`.
+const COSTLY: [&str; 4] = [
+    "/api/v1/layout/export",
+    "/api/v1/layout/kpis",
+    "/api/v1/layout/compare",
+    "/api/v1/layout/compare.svg",
+];
+
 /// The role `method path` needs, `None` for an open route.
 pub fn needed(method: &Method, path: &str, public_reads: bool) -> Option<Role> {
     const OPEN: [&str; 5] = [
@@ -69,6 +77,10 @@ pub fn needed(method: &Method, path: &str, public_reads: bool) -> Option<Role> {
     // Both needed a token before roles existed; any token will do now.
     let stream = path == "/api/v1/events" && *method == Method::GET;
     if stream || (*method == Method::POST && path == "/api/v1/models/filter") {
+        return Some(Role::Viewer);
+    }
+    // Computed on demand from the scan (a floor plan, a render): not for anyone.
+    if read && COSTLY.contains(&path) {
         return Some(Role::Viewer);
     }
     if read {
@@ -161,6 +173,13 @@ mod tests {
                 Some(Role::Viewer),
             ),
             (Method::GET, "/api/v1/events", true, Some(Role::Viewer)),
+            (
+                Method::GET,
+                "/api/v1/layout/export",
+                true,
+                Some(Role::Viewer),
+            ),
+            (Method::GET, "/api/v1/layout/kpis", true, Some(Role::Viewer)),
             (
                 Method::PUT,
                 "/api/v1/facilities/F-0001",

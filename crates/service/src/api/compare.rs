@@ -88,7 +88,7 @@ async fn comparison(hub: &Arc<Hub>, args: &CompareArgs) -> ApiResult<(PlanInfo, 
 }
 
 #[utoipa::path(get, path = "/layout/compare", tag = "plans",
-    params(("planned" = i64, Query, description = "The plan's id (GET /plans)"),
+    params(("planned" = i64, Query, example = 1, description = "The plan's id (GET /plans)"),
         ("at" = Option<String>, Query, description = "Which as-is version (as GET /layout); default current"),
         ("version" = Option<i64>, Query, description = "Which as-is version by number (instead of at)")),
     responses((status = 200, description = "Per planned facility: matched, deviates (offset mm, yaw and rotation degrees), missing or other model; then the unplanned; the counts; the KPIs of both and their difference", body = CompareAnswer),
@@ -107,7 +107,7 @@ pub async fn report(
 }
 
 #[utoipa::path(get, path = "/layout/compare.svg", tag = "plans",
-    params(("planned" = i64, Query, description = "The plan's id (GET /plans)"),
+    params(("planned" = i64, Query, example = 1, description = "The plan's id (GET /plans)"),
         ("at" = Option<String>, Query, description = "Which as-is version (as GET /layout); default current"),
         ("version" = Option<i64>, Query, description = "Which as-is version by number (instead of at)")),
     responses((status = 200, description = "The overlay: the plan's outlines dashed, the as-is filled, deviations as arrows with labels", body = String, content_type = "image/svg+xml"),

@@ -1,8 +1,12 @@
 //! `GET /`: the dashboard, one self-contained page (no build step) that reads
-//! the API: the floor plan of any layout version, the facility table, the
-//! latest changes, the KPIs, live updates from `/api/v1/events`, and a person's
-//! confirm / other-model edits through `PUT /api/v1/facilities/{id}`, and the
-//! version on screen against a stored plan (`/api/v1/plans`, `/layout/compare`).
+//! the API: an interactive floor plan of any layout version (inline SVG from
+//! `/api/v1/layout/plan`: pan, zoom, hover, select), the facility table, the
+//! latest changes, the KPIs, live updates from `/api/v1/events`, a person's
+//! confirm / other-model edits through `PUT /api/v1/facilities/{id}`, the
+//! version on screen against a stored plan (`/api/v1/plans`, `/layout/compare`),
+//! and the planner's workbench (docs/workbench.md): regions drawn on the plan
+//! (`/regions`), re-registration (`/facilities/{id}/register`), drag and turn
+//! (through `PUT`), deviation maps (`/facilities/{id}/deviation`).
 
 use axum::response::Html;
 

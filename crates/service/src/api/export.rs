@@ -8,7 +8,8 @@ use axum::extract::State;
 use axum::http::header;
 use axum::response::{IntoResponse, Response};
 use axum::Json;
-use serde::Deserialize;
+use serde::{Deserialize, Serialize};
+use utoipa::ToSchema;
 
 use super::error::{ApiError, ApiResult, QueryArgs};
 use super::layout::resolve;
@@ -28,42 +29,109 @@ pub struct ExportArgs {
     file: Option<String>,
 }
 
+/// The files of an export of several (plantsim), when no `file` is asked for.
+#[derive(Debug, Serialize, ToSchema)]
+pub struct ExportFiles {
+    pub format: &'static str,
+    pub files: Vec<ExportedFile>,
+}
+
+/// One file of an export: ask for it with `?file=NAME`.
+#[derive(Debug, Serialize, ToSchema)]
+pub struct ExportedFile {
+    pub name: String,
+    pub media_type: &'static str,
+    pub bytes: usize,
+}
+
+/// Plant Simulation's JSON file (`?format=plantsim&file=….json`).
+#[derive(Debug, Serialize, ToSchema)]
+#[allow(dead_code)] // the document's, as `ExportJson`
+pub struct PlantsimJson {
+    /// `mm`.
+    pub units: String,
+    /// The scan file of the layout.
+    pub scan: String,
+    /// One row per facility (as the CSV's).
+    pub facilities: Vec<serde_json::Map<String, serde_json::Value>>,
+}
+
+/// A JSON answer of an export: the list of files, or the Plant Simulation JSON file.
+#[derive(Debug, Serialize, ToSchema)]
+#[serde(untagged)]
+#[allow(dead_code)] // the document's: the Plant Simulation file is sent as its bytes
+pub enum ExportJson {
+    Files(ExportFiles),
+    Plantsim(PlantsimJson),
+}
+
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct KpiArgs {
     at: Option<String>,
 }
 
-/// The layout `at` names and the version before it (for the floor plan's changes).
-async fn layouts(hub: &Arc<Hub>, at: Option<String>) -> ApiResult<(Layout, Option<Layout>)> {
+/// The layout `at` names, its version number and the version before it (for
+/// the floor plan's changes).
+pub(super) async fn layouts(
+    hub: &Arc<Hub>,
+    at: Option<String>,
+) -> ApiResult<(i64, Layout, Option<Layout>)> {
     let (info, layout) = resolve(hub, at).await?;
     let before = info.version - 1;
     let previous = hub
         .db(move |s| s.layout_version(before))
         .await?
         .map(|(_, l)| l);
-    Ok((layout, previous))
+    Ok((info.version, layout, previous))
 }
 
-/// The floor of `layout`'s scan, from the cache when it is that scan's.
+/// Runs `make` on a blocking thread with the export input of `layout` against
+/// `previous`: the library, the scan's floor (cached) and the `[diff]` settings.
+pub(super) async fn with_input<T: Send + 'static>(
+    hub: &Arc<Hub>,
+    layout: Layout,
+    previous: Option<Layout>,
+    make: impl FnOnce(&ExportInput<'_>, &Hub) -> T + Send + 'static,
+) -> ApiResult<T> {
+    let worker = hub.clone();
+    tokio::task::spawn_blocking(move || {
+        let library = open_library(&worker);
+        let floor = floor_of(&worker, &layout);
+        let input = ExportInput {
+            previous: previous.as_ref(),
+            library: library.as_ref(),
+            floor: floor.as_ref(),
+            diff: worker.settings.diff,
+            ..ExportInput::new(&layout)
+        };
+        make(&input, &worker)
+    })
+    .await
+    .map_err(|e| ApiError::internal(e.to_string()))
+}
+
+/// The floor of `layout`'s scan, from the cache when it holds that scan's.
+/// A miss reads the scan through the ingest (voxel-downsampled as
+/// `[ingest]` says, in bounded memory), never at full resolution: the floor's
+/// raster cells are far larger than the voxel.
 pub(super) fn floor_of(hub: &Hub, layout: &Layout) -> Option<Floor> {
     let file = layout.scan.file.clone();
-    if let Ok(cache) = hub.floor_cache.lock() {
-        if let Some((f, floor)) = cache.as_ref() {
-            if *f == file {
-                return Some(floor.clone());
+    hub.floor_cache.get_or_compute(&file, || {
+        let path = std::path::Path::new(&file);
+        match scan2twin_geom::ingest::ingest(path, &hub.settings.ingest, None) {
+            Ok(read) => Floor::from_cloud(
+                &read.cloud,
+                &Pose::identity(),
+                &file,
+                &FloorParams::default(),
+            ),
+            Err(e) => {
+                tracing::warn!(scan = %file, error = %e, "floor plan without the scan");
+                None
             }
         }
-    }
-    let floor = Floor::from_scan_file(
-        std::path::Path::new(&file),
-        &Pose::identity(),
-        &FloorParams::default(),
-    )?;
-    if let Ok(mut cache) = hub.floor_cache.lock() {
-        *cache = Some((file, floor.clone()));
-    }
-    Some(floor)
+    })
 }
 
 pub(super) fn open_library(hub: &Hub) -> Option<Library> {
@@ -81,10 +149,13 @@ fn export_error(e: scan2twin_export::Error) -> ApiError {
 }
 
 #[utoipa::path(get, path = "/layout/export", tag = "layout",
-    params(("format" = String, Query, description = "vistable, plantsim, gltf, svg, png, ifc or dxf"),
+    params(("format" = super::schemas::records::ExportFormat, Query, description = "vistable, plantsim, gltf, svg, png, ifc or dxf"),
         ("at" = Option<String>, Query, description = "Which version (as GET /layout); default current"),
         ("file" = Option<String>, Query, description = "For formats of several files (plantsim): which one; without it, the list")),
-    responses((status = 200, description = "The export file (or, for plantsim without `file`, the list of files)", body = Vec<u8>),
+    responses((status = 200, description = "The export file, in its format's media type (or, for plantsim without `file`, the list of files)",
+            content((ExportJson = "application/json"), (Vec<u8> = "application/vnd.openxmlformats-officedocument.spreadsheetml.sheet"),
+                (Vec<u8> = "model/gltf-binary"), (String = "image/svg+xml"), (Vec<u8> = "image/png"),
+                (String = "application/x-step"), (String = "image/vnd.dxf"), (String = "text/csv"), (String = "text/plain"))),
         (status = 400, description = "Unknown format or unreadable arguments", body = super::openapi::ErrorBody),
         (status = 404, description = "No layout (at that point)", body = super::openapi::ErrorBody)))]
 pub async fn export(
@@ -92,33 +163,28 @@ pub async fn export(
     QueryArgs(args): QueryArgs<ExportArgs>,
 ) -> ApiResult<Response> {
     let format: Format = args.format.parse().map_err(export_error)?;
-    let (layout, previous) = layouts(&hub, args.at.clone()).await?;
-    let worker = hub.clone();
-    let files = tokio::task::spawn_blocking(move || {
-        let library = open_library(&worker);
-        let floor = floor_of(&worker, &layout);
-        let input = ExportInput {
-            previous: previous.as_ref(),
-            library: library.as_ref(),
-            floor: floor.as_ref(),
-            diff: worker.settings.diff,
-            ..ExportInput::new(&layout)
-        };
-        scan2twin_export::render_input(format, &input, &worker.settings.export)
+    let (_, layout, previous) = layouts(&hub, args.at.clone()).await?;
+    let files = with_input(&hub, layout, previous, move |input, hub| {
+        scan2twin_export::render_input(format, input, &hub.settings.export)
     })
-    .await
-    .map_err(|e| ApiError::internal(e.to_string()))?
+    .await?
     .map_err(export_error)?;
     let chosen = match (&args.file, files.len()) {
         (None, 1) => files.into_iter().next(),
         (None, _) => {
-            let list: Vec<_> = files
+            let files = files
                 .iter()
-                .map(|f| serde_json::json!({"name": f.name, "media_type": f.media_type, "bytes": f.bytes.len()}))
+                .map(|f| ExportedFile {
+                    name: f.name.clone(),
+                    media_type: f.media_type,
+                    bytes: f.bytes.len(),
+                })
                 .collect();
-            return Ok(
-                Json(serde_json::json!({"format": format.as_str(), "files": list})).into_response(),
-            );
+            let list = ExportFiles {
+                format: format.as_str(),
+                files,
+            };
+            return Ok(Json(ExportJson::Files(list)).into_response());
         }
         (Some(name), _) => Some(files.into_iter().find(|f| f.name == *name).ok_or_else(|| {
             ApiError::not_found(format!("{} export has no file {name:?}", format.as_str()))
@@ -140,26 +206,17 @@ pub async fn export(
 
 #[utoipa::path(get, path = "/layout/kpis", tag = "layout",
     params(("at" = Option<String>, Query, description = "Which version (as GET /layout); default current")),
-    responses((status = 200, description = "Floor utilisation, clearances", body = serde_json::Value),
+    responses((status = 200, description = "Floor utilisation, clearances", body = Kpis),
         (status = 404, description = "No layout (at that point)", body = super::openapi::ErrorBody)))]
 pub async fn kpis(
     State(hub): State<Arc<Hub>>,
     QueryArgs(args): QueryArgs<KpiArgs>,
 ) -> ApiResult<Json<Kpis>> {
-    let (layout, _) = layouts(&hub, args.at).await?;
-    let worker = hub.clone();
-    let kpis = tokio::task::spawn_blocking(move || {
-        let library = open_library(&worker);
-        let floor = floor_of(&worker, &layout);
-        let input = ExportInput {
-            library: library.as_ref(),
-            floor: floor.as_ref(),
-            ..ExportInput::new(&layout)
-        };
-        scan2twin_export::kpis_input(&input, &worker.settings.export)
+    let (_, layout, _) = layouts(&hub, args.at).await?;
+    let kpis = with_input(&hub, layout, None, |input, hub| {
+        scan2twin_export::kpis_input(input, &hub.settings.export)
     })
-    .await
-    .map_err(|e| ApiError::internal(e.to_string()))?
+    .await?
     .map_err(export_error)?;
     Ok(Json(kpis))
 }

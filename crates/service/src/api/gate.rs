@@ -12,7 +12,7 @@ use axum::extract::{Request, State};
 use axum::http::{header, Method, StatusCode};
 use axum::middleware::Next;
 use axum::response::{IntoResponse, Response};
-use utoipa::openapi::{OpenApi, RefOr, ResponseBuilder};
+use utoipa::openapi::{OpenApi, RefOr};
 
 use super::error::ApiError;
 use crate::state::readiness::Phase;
@@ -75,17 +75,7 @@ pub fn document(doc: &mut OpenApi) {
                 "Less free disk than `[server] min_free_disk_gb`; nothing was stored",
             ),
         ] {
-            let response = ResponseBuilder::new()
-                .description(why)
-                .content(
-                    "application/json",
-                    utoipa::openapi::ContentBuilder::new()
-                        .schema(Some(RefOr::Ref(utoipa::openapi::Ref::from_schema_name(
-                            "ErrorBody",
-                        ))))
-                        .build(),
-                )
-                .build();
+            let response = super::errors_doc::error_response(why);
             op.responses
                 .responses
                 .insert(status.to_string(), RefOr::T(response));

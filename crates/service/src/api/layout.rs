@@ -3,12 +3,13 @@
 
 use std::sync::Arc;
 
-use axum::extract::State;
+use axum::extract::{OriginalUri, State};
 use axum::http::{header, HeaderMap};
 use axum::Json;
 use serde::{Deserialize, Serialize};
 
 use super::error::{ApiError, ApiResult, PathArg, QueryArgs};
+use super::page::{link, page, PageArgs};
 use crate::state::Hub;
 use scan2twin_geom::layout::{Layout, Placement};
 use scan2twin_store::{normalise_time, FacilityRow, HistoryEntry, StoredChange, VersionInfo};
@@ -62,7 +63,7 @@ pub async fn resolve(hub: &Arc<Hub>, at: Option<String>) -> ApiResult<(VersionIn
 
 #[utoipa::path(get, path = "/layout", tag = "layout",
     params(("at" = Option<String>, Query, description = "Scan id (S-…), version number or RFC 3339 time; default current")),
-    responses((status = 200, description = "layout.json with its version; the version's ETag (\"v12\") in the header, for If-Match", body = serde_json::Value,
+    responses((status = 200, description = "layout.json with its version; the version's ETag (\"v12\") in the header, for If-Match", body = super::schemas::layout::VersionedLayout,
             headers(("ETag" = String, description = "\"v<version>\""))),
         (status = 400, description = "Unreadable `at`", body = super::openapi::ErrorBody),
         (status = 404, description = "No layout (at that point)", body = super::openapi::ErrorBody)))]
@@ -75,9 +76,24 @@ pub async fn layout(
 }
 
 #[utoipa::path(get, path = "/layout/versions", tag = "layout",
-    responses((status = 200, description = "Every layout version", body = serde_json::Value)))]
-pub async fn versions(State(hub): State<Arc<Hub>>) -> ApiResult<Json<Vec<VersionInfo>>> {
-    Ok(Json(hub.db(|s| s.versions()).await?))
+    params(("limit" = Option<usize>, Query, minimum = 1, maximum = 1000, description = "At most this many versions (a page); default every version"),
+        ("after" = Option<i64>, Query, description = "The `version` of the last version of the previous page")),
+    responses((status = 200, description = "Every layout version (or a page of them), oldest first; `Link: <…>; rel=\"next\"` when more follow", body = Vec<VersionInfo>,
+        headers(("Link" = String, description = "`<…?limit=N&after=VERSION>; rel=\"next\"` when more follow")))))]
+pub async fn versions(
+    State(hub): State<Arc<Hub>>,
+    uri: OriginalUri,
+    QueryArgs(args): QueryArgs<PageArgs>,
+) -> ApiResult<(HeaderMap, Json<Vec<VersionInfo>>)> {
+    let all = hub.db(|s| s.versions()).await?;
+    let page = page(
+        all,
+        args.limit,
+        args.after.as_deref(),
+        |v| v.version,
+        "layout version",
+    )?;
+    Ok((link(&uri, &page), Json(page.items)))
 }
 
 /// A facility and, unless it was removed, its current placement.
@@ -90,14 +106,28 @@ pub struct Facility {
 }
 
 #[utoipa::path(get, path = "/facilities", tag = "layout",
-    responses((status = 200, description = "Every facility with its current placement; the current version's ETag in the header", body = serde_json::Value)))]
+    params(("limit" = Option<usize>, Query, minimum = 1, maximum = 1000, description = "At most this many facilities (a page); default every facility"),
+        ("after" = Option<String>, Query, description = "The `id` of the last facility of the previous page")),
+    responses((status = 200, description = "Every facility (or a page of them, by id) with its current placement; the current version's ETag in the header; `Link: <…>; rel=\"next\"` when more follow", body = Vec<super::schemas::layout::Facility>,
+        headers(("ETag" = String, description = "The current version's, \"v<version>\""),
+            ("Link" = String, description = "`<…?limit=N&after=ID>; rel=\"next\"` when more follow")))))]
 pub async fn facilities(
     State(hub): State<Arc<Hub>>,
+    uri: OriginalUri,
+    QueryArgs(args): QueryArgs<PageArgs>,
 ) -> ApiResult<(HeaderMap, Json<Vec<Facility>>)> {
     let (rows, current) = hub
         .db(|s| Ok((s.facilities()?, s.current_layout()?)))
         .await?;
-    let mut headers = HeaderMap::new();
+    let rows = page(
+        rows,
+        args.limit,
+        args.after.as_deref(),
+        |r| r.id.clone(),
+        "facility id",
+    )?;
+    let mut headers = link(&uri, &rows);
+    let rows = rows.items;
     if let Some(tag) = current.as_ref().and_then(|(v, _)| v.etag().parse().ok()) {
         headers.insert(header::ETAG, tag);
     }
@@ -122,8 +152,8 @@ pub struct History {
 }
 
 #[utoipa::path(get, path = "/facilities/{id}/history", tag = "layout",
-    params(("id" = String, Path, description = "Facility id, F-…")),
-    responses((status = 200, description = "The facility's placements over the versions, each with its version (kind, scan, created_at, note, and `by`: the token's name of a manual version)", body = serde_json::Value),
+    params(("id" = String, Path, example = "F-0001", description = "Facility id, F-…")),
+    responses((status = 200, description = "The facility's placements over the versions, each with its version (kind, scan, created_at, note, and `by`: the token's name of a manual version)", body = super::schemas::layout::History),
         (status = 404, description = "No such facility", body = super::openapi::ErrorBody)))]
 pub async fn history(
     State(hub): State<Arc<Hub>>,
@@ -145,6 +175,10 @@ pub async fn history(
 pub struct SinceArgs {
     /// RFC 3339; default: every change.
     pub since: Option<String>,
+    /// At most this many entries (a page, [`super::page`]).
+    pub limit: Option<usize>,
+    /// The `seq` of the last entry of the previous page.
+    pub after: Option<String>,
 }
 
 impl SinceArgs {
@@ -160,13 +194,25 @@ impl SinceArgs {
 }
 
 #[utoipa::path(get, path = "/changes", tag = "layout",
-    params(("since" = Option<String>, Query, description = "RFC 3339; default every change")),
-    responses((status = 200, description = "Changes, oldest first", body = serde_json::Value),
-        (status = 400, description = "Unreadable `since`", body = super::openapi::ErrorBody)))]
+    params(("since" = Option<String>, Query, description = "RFC 3339; default every change"),
+        ("limit" = Option<usize>, Query, minimum = 1, maximum = 1000, description = "At most this many changes (a page); default every change"),
+        ("after" = Option<i64>, Query, description = "The `seq` of the last change of the previous page")),
+    responses((status = 200, description = "Changes (or a page of them), oldest first; `Link: <…>; rel=\"next\"` when more follow", body = Vec<super::schemas::layout::StoredChange>,
+            headers(("Link" = String, description = "`<…?limit=N&after=SEQ>; rel=\"next\"` when more follow"))),
+        (status = 400, description = "Unreadable `since`, `limit` or `after`", body = super::openapi::ErrorBody)))]
 pub async fn changes(
     State(hub): State<Arc<Hub>>,
+    uri: OriginalUri,
     QueryArgs(args): QueryArgs<SinceArgs>,
-) -> ApiResult<Json<Vec<StoredChange>>> {
+) -> ApiResult<(HeaderMap, Json<Vec<StoredChange>>)> {
     let since = args.store_time()?;
-    Ok(Json(hub.db(move |s| s.changes_since(&since)).await?))
+    let all = hub.db(move |s| s.changes_since(&since)).await?;
+    let page = page(
+        all,
+        args.limit,
+        args.after.as_deref(),
+        |c| c.seq,
+        "change seq",
+    )?;
+    Ok((link(&uri, &page), Json(page.items)))
 }

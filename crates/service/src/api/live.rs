@@ -12,32 +12,62 @@ use axum::Json;
 use futures_util::stream::{self, Stream, StreamExt};
 use tokio_stream::wrappers::BroadcastStream;
 
+use std::collections::BTreeMap;
+
+use serde::Serialize;
+use utoipa::ToSchema;
+
 use super::error::ApiResult;
-use crate::state::Hub;
+use crate::state::{Hub, StatusView};
 use scan2twin_store::StoredEvent;
 
+/// `GET /health`'s body: the daemon's figures (the probes are `/livez`, `/readyz`).
+#[derive(Debug, Serialize, ToSchema)]
+pub struct Health {
+    /// Always `ok` (the process answers; `/readyz` says whether it can work).
+    pub status: &'static str,
+    pub version: &'static str,
+    /// Scans waiting or being processed.
+    pub queue: i64,
+    pub scans: i64,
+    pub layout_versions: i64,
+    pub changes: i64,
+    /// `present` or `missing`: whether the model library file exists.
+    pub library: &'static str,
+    pub schedule: StatusView,
+    pub webhooks: Webhooks,
+}
+
+/// The webhooks part of [`Health`].
+#[derive(Debug, Serialize, ToSchema)]
+pub struct Webhooks {
+    /// Configured receivers.
+    pub receivers: usize,
+    /// Deliveries in the outbox by state (`pending`, `delivered`, `failed`, …).
+    pub deliveries: BTreeMap<String, i64>,
+}
+
 #[utoipa::path(get, path = "/health", tag = "live",
-    responses((status = 200, description = "Queue, counts, library, schedule and webhook state", body = serde_json::Value)))]
-pub async fn health(State(hub): State<Arc<Hub>>) -> ApiResult<Json<serde_json::Value>> {
-    let (queue, (scans, versions, changes), deliveries) = hub
+    responses((status = 200, description = "Queue, counts, library, schedule and webhook state", body = Health)))]
+pub async fn health(State(hub): State<Arc<Hub>>) -> ApiResult<Json<Health>> {
+    let (queue, (scans, layout_versions, changes), deliveries) = hub
         .db(|s| Ok((s.queue_depth()?, s.counts()?, s.delivery_counts()?)))
         .await?;
     let library = hub.dirs.library_db.is_file();
-    let deliveries: serde_json::Map<String, serde_json::Value> = deliveries
-        .into_iter()
-        .map(|(state, n)| (state, n.into()))
-        .collect();
-    Ok(Json(serde_json::json!({
-        "status": "ok",
-        "version": env!("CARGO_PKG_VERSION"),
-        "queue": queue,
-        "scans": scans,
-        "layout_versions": versions,
-        "changes": changes,
-        "library": if library { "present" } else { "missing" },
-        "schedule": hub.schedule.view(),
-        "webhooks": {"receivers": hub.settings.webhooks.len(), "deliveries": deliveries},
-    })))
+    Ok(Json(Health {
+        status: "ok",
+        version: env!("CARGO_PKG_VERSION"),
+        queue,
+        scans,
+        layout_versions,
+        changes,
+        library: if library { "present" } else { "missing" },
+        schedule: hub.schedule.view(),
+        webhooks: Webhooks {
+            receivers: hub.settings.webhooks.len(),
+            deliveries: deliveries.into_iter().collect(),
+        },
+    }))
 }
 
 fn to_sse(e: &StoredEvent) -> Event {

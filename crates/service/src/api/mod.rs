@@ -15,11 +15,15 @@ mod audit;
 pub mod auth;
 mod compare;
 mod dashboard;
+mod deviation;
 mod edit;
 mod error;
+mod errors_doc;
 mod export;
+mod floorplan;
 mod gate;
 mod health;
+mod http_layers;
 mod layout;
 mod limits;
 mod live;
@@ -27,11 +31,16 @@ mod metrics_http;
 mod model;
 mod models;
 pub mod openapi;
+mod page;
 mod plans;
 mod precondition;
+mod regions;
+mod register;
 mod scanned;
 mod scans;
+pub mod schemas;
 mod whoami;
+mod workbench;
 
 use std::sync::Arc;
 
@@ -64,14 +73,16 @@ pub fn router(hub: Arc<Hub>) -> Router {
         .fallback(not_found);
     let (probes, _) = probes().split_for_parts();
     let counted = middleware::from_fn_with_state(hub.clone(), metrics_http::record);
-    Router::new()
+    let server = hub.settings.server.clone();
+    let app = Router::new()
         .route("/", get(dashboard::page))
         .merge(probes.route_layer(counted.clone()))
         .nest("/api/v1", api.route_layer(counted))
         .fallback(not_found)
         .layer(middleware::from_fn_with_state(hub.clone(), gate::uploads))
         .layer(middleware::from_fn_with_state(hub.clone(), auth::authorise))
-        .with_state(hub)
+        .with_state(hub);
+    http_layers::wrap(app, &server)
 }
 
 /// The OpenAPI document of [`router`] (the same `routes!` build both).
@@ -81,6 +92,8 @@ pub fn openapi() -> utoipa::openapi::OpenApi {
         .nest("/api/v1", routes(&ServerSettings::default()));
     let mut doc = nested.into_openapi();
     gate::document(&mut doc);
+    errors_doc::document(&mut doc);
+    http_layers::document(&mut doc);
     doc
 }
 
@@ -95,22 +108,32 @@ fn probes() -> OpenApiRouter<Arc<Hub>> {
 
 /// Every route, each through `routes!` so it is in the document by construction.
 fn routes(server: &ServerSettings) -> OpenApiRouter<Arc<Hub>> {
-    let limit = limits::secs(server.request_timeout_secs);
+    let limit = limits::Limit::requests(server);
     let uploads = OpenApiRouter::new()
         .routes(routes!(scans::upload))
         .routes(routes!(models::upload))
         .routes(routes!(plans::upload))
         .layer(DefaultBodyLimit::disable());
-    // Streams and heavy reads (exports compute a floor plan): not cut by the
-    // request timeout, which would only waste the work already under way.
-    let long = OpenApiRouter::new()
-        .routes(routes!(live::events))
+    // Streams and long work (a model's conversion, a scanned model, the
+    // workbench's fits): not cut by a timeout, which would only waste the
+    // work already under way.
+    // The renders compute a floor plan: cut by their own, longer limit.
+    let renders = OpenApiRouter::new()
         .routes(routes!(export::export))
         .routes(routes!(export::kpis))
         .routes(routes!(compare::report))
         .routes(routes!(compare::svg))
+        .routes(routes!(floorplan::plan));
+    let renders = limits::limited(renders, limits::Limit::exports(server));
+    let long = OpenApiRouter::new()
+        .routes(routes!(live::events))
         .routes(routes!(model::file))
-        .routes(routes!(scanned::create));
+        .routes(routes!(scanned::create))
+        // The workbench (issue 35): registrations of a box, deviation maps.
+        .routes(routes!(regions::candidates))
+        .routes(routes!(regions::accept))
+        .routes(routes!(register::register))
+        .routes(routes!(deviation::deviation));
     OpenApiRouter::new()
         .routes(routes!(live::health))
         .routes(routes!(live::metrics))
@@ -132,12 +155,13 @@ fn routes(server: &ServerSettings) -> OpenApiRouter<Arc<Hub>> {
         .routes(routes!(plans::one, plans::delete))
         .routes(routes!(whoami::whoami))
         .layer(DefaultBodyLimit::max(MAX_JSON_BYTES))
-        .layer(limits::timeout(limit))
+        .layer(limits::timeout(limit.after))
         .layer(middleware::map_response_with_state(
             limit,
             limits::explain_timeout,
         ))
         .merge(long)
+        .merge(renders)
         .merge(uploads)
 }
 

@@ -12,6 +12,7 @@ use axum::http::header;
 use axum::response::{IntoResponse, Response};
 use axum::Json;
 use serde::Deserialize;
+use utoipa::ToSchema;
 
 use super::auth::Caller;
 use super::error::{ApiError, ApiResult, JsonBody, PathArg, QueryArgs};
@@ -34,8 +35,8 @@ fn get(lib: &Library, id: &str) -> scan2twin_library::Result<ModelRecord> {
 }
 
 #[utoipa::path(get, path = "/models/{id}", tag = "models",
-    params(("id" = String, Path, description = "Catalogue id or model name")),
-    responses((status = 200, description = "The model with its metadata and attributes", body = serde_json::Value),
+    params(("id" = String, Path, example = "1", description = "Catalogue id or model name")),
+    responses((status = 200, description = "The model with its metadata and attributes", body = super::schemas::records::ModelRecord),
         (status = 404, description = "No such model", body = super::openapi::ErrorBody)))]
 pub async fn one(
     State(hub): State<Arc<Hub>>,
@@ -47,7 +48,7 @@ pub async fn one(
 }
 
 /// The body of `PUT /models/{id}`.
-#[derive(Debug, Deserialize)]
+#[derive(Debug, Deserialize, ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct ModelEdit {
     /// Attributes to set; `null` or `""` removes one.
@@ -56,9 +57,9 @@ pub struct ModelEdit {
 }
 
 #[utoipa::path(put, path = "/models/{id}", tag = "models",
-    params(("id" = String, Path, description = "Catalogue id or model name")),
-    request_body(content = serde_json::Value, description = "{\"attributes\": {\"type\": \"conveyor\", \"layer\": \"Logistics\", \"old_key\": null}}"),
-    responses((status = 200, description = "The updated model", body = serde_json::Value),
+    params(("id" = String, Path, example = "1", description = "Catalogue id or model name")),
+    request_body(content = ModelEdit, description = "{\"attributes\": {\"type\": \"conveyor\", \"layer\": \"Logistics\", \"old_key\": null}}"),
+    responses((status = 200, description = "The updated model", body = super::schemas::records::ModelRecord),
         (status = 400, description = "Malformed attributes", body = super::openapi::ErrorBody),
         (status = 401, description = "Token missing or unknown", body = super::openapi::ErrorBody),
         (status = 403, description = "The token's role is too low (editor; admin for a removal)", body = super::openapi::ErrorBody),
@@ -88,8 +89,8 @@ pub async fn put(
 }
 
 #[utoipa::path(delete, path = "/models/{id}", tag = "models",
-    params(("id" = String, Path, description = "Catalogue id or model name")),
-    responses((status = 200, description = "Removed, or retired (kept for past layouts)", body = serde_json::Value),
+    params(("id" = String, Path, example = "1", description = "Catalogue id or model name")),
+    responses((status = 200, description = "Removed, or retired (kept for past layouts)", body = super::schemas::records::Removal),
         (status = 401, description = "Token missing or unknown", body = super::openapi::ErrorBody),
         (status = 403, description = "The token's role is too low (editor; admin for a removal)", body = super::openapi::ErrorBody),
         (status = 404, description = "No such model", body = super::openapi::ErrorBody),
@@ -127,10 +128,11 @@ pub struct FileArgs {
 }
 
 #[utoipa::path(get, path = "/models/{id}/file", tag = "models",
-    params(("id" = String, Path, description = "Catalogue id or model name"),
-        ("format" = Option<String>, Query, description = "stl or glb (converted, metres); default: the original file"),
-        ("up" = Option<String>, Query, description = "z or y; default z for stl, y for glb")),
-    responses((status = 200, description = "The model file", body = Vec<u8>),
+    params(("id" = String, Path, example = "1", description = "Catalogue id or model name"),
+        ("format" = Option<super::schemas::records::ModelFormat>, Query, description = "stl or glb (converted, metres); default: the original file"),
+        ("up" = Option<super::schemas::records::UpAxis>, Query, description = "z or y; default z for stl, y for glb")),
+    responses((status = 200, description = "The model file: the original, or converted to STL or GLB",
+            content((Vec<u8> = "application/octet-stream"), (Vec<u8> = "model/stl"), (Vec<u8> = "model/gltf-binary"))),
         (status = 400, description = "Unknown format or up axis", body = super::openapi::ErrorBody),
         (status = 404, description = "No such model", body = super::openapi::ErrorBody),
         (status = 422, description = "Cannot be converted (a point-cloud model)", body = super::openapi::ErrorBody)))]
@@ -194,7 +196,7 @@ pub async fn file(
 }
 
 #[utoipa::path(get, path = "/models/{id}/thumbnail", tag = "models",
-    params(("id" = String, Path, description = "Catalogue id or model name")),
+    params(("id" = String, Path, example = "1", description = "Catalogue id or model name")),
     responses((status = 200, description = "PNG rendered at import", body = Vec<u8>, content_type = "image/png"),
         (status = 404, description = "No such model, or no thumbnail", body = super::openapi::ErrorBody)))]
 pub async fn thumbnail(

@@ -5,13 +5,14 @@ use std::path::Path;
 use std::sync::Arc;
 
 use axum::body::Body;
-use axum::extract::State;
-use axum::http::StatusCode;
+use axum::extract::{OriginalUri, State};
+use axum::http::{HeaderMap, StatusCode};
 use axum::Json;
 use serde::Deserialize;
 
 use super::auth::Caller;
 use super::error::{ApiError, ApiResult, JsonBody, QueryArgs};
+use super::page::{link, page, PageArgs};
 use super::scans::{check_name, receive};
 use crate::state::Hub;
 use scan2twin_library::{Filter, FilterMatch, ImportSettings, Imported, Library, ModelRecord};
@@ -53,15 +54,30 @@ pub(super) async fn with_library<T: Send + 'static>(
 }
 
 #[utoipa::path(get, path = "/models", tag = "models",
-    responses((status = 200, description = "Every library model with its metadata", body = serde_json::Value),
+    params(("limit" = Option<usize>, Query, minimum = 1, maximum = 1000, description = "At most this many models (a page); default every model"),
+        ("after" = Option<String>, Query, description = "The `name` of the last model of the previous page")),
+    responses((status = 200, description = "Every library model (or a page of them) with its metadata, by name; `Link: <…>; rel=\"next\"` when more follow", body = Vec<super::schemas::records::ModelRecord>,
+            headers(("Link" = String, description = "`<…?limit=N&after=NAME>; rel=\"next\"` when more follow"))),
         (status = 404, description = "No library yet", body = super::openapi::ErrorBody)))]
-pub async fn list(State(hub): State<Arc<Hub>>) -> ApiResult<Json<Vec<ModelRecord>>> {
-    Ok(Json(with_library(&hub, false, |lib| lib.list()).await?))
+pub async fn list(
+    State(hub): State<Arc<Hub>>,
+    uri: OriginalUri,
+    QueryArgs(args): QueryArgs<PageArgs>,
+) -> ApiResult<(HeaderMap, Json<Vec<ModelRecord>>)> {
+    let all = with_library(&hub, false, |lib| lib.list()).await?;
+    let page = page(
+        all,
+        args.limit,
+        args.after.as_deref(),
+        |m| m.name.clone(),
+        "model name",
+    )?;
+    Ok((link(&uri, &page), Json(page.items)))
 }
 
 #[utoipa::path(post, path = "/models/filter", tag = "models",
-    request_body(content = serde_json::Value, description = "The paper's filter: filters, tags, attributes, limit"),
-    responses((status = 200, description = "Matching models, best first", body = serde_json::Value),
+    request_body(content = super::schemas::records::Filter, description = "The paper's filter: filters, tags, attributes, limit"),
+    responses((status = 200, description = "Matching models, best first (`limit` of the filter keeps the first ones)", body = Vec<super::schemas::records::FilterMatch>),
         (status = 400, description = "Malformed filter", body = super::openapi::ErrorBody),
         (status = 401, description = "Tokens are configured and none (known) was sent: any role may filter", body = super::openapi::ErrorBody)),
     security((), ("bearer" = [])))]
@@ -98,11 +114,12 @@ pub struct UploadArgs {
         ("up" = Option<String>, Query, description = "z or y"),
         ("tags" = Option<String>, Query, description = "Comma-separated tags")),
     request_body(content = Vec<u8>, content_type = "application/octet-stream", description = "The model file"),
-    responses((status = 201, description = "Imported", body = serde_json::Value),
-        (status = 200, description = "Already in the library", body = serde_json::Value),
+    responses((status = 201, description = "Imported", body = super::schemas::records::Imported),
+        (status = 200, description = "Already in the library", body = super::schemas::records::Imported),
         (status = 400, description = "Bad name or arguments", body = super::openapi::ErrorBody),
         (status = 401, description = "Token missing or unknown", body = super::openapi::ErrorBody),
         (status = 403, description = "The token's role is below editor", body = super::openapi::ErrorBody),
+        (status = 415, description = "Unknown model extension", body = super::openapi::ErrorBody),
         (status = 422, description = "Unreadable model", body = super::openapi::ErrorBody)),
     security((), ("bearer" = [])))]
 pub async fn upload(

@@ -23,12 +23,23 @@ pub struct ErrorBody {
     pub error: String,
 }
 
+/// The body of a 412: the edit's `If-Match` names an older version than the
+/// layout's; `current` is the newest, whose `ETag` the answer carries too.
+#[derive(Debug, Serialize, ToSchema)]
+pub struct StaleBody {
+    /// What was stale, naming the version the edit was made on and the current one.
+    pub error: String,
+    /// The layout's current version.
+    pub current: super::schemas::records::VersionInfo,
+}
+
 /// One event as SSE `data:` and webhook body carry it (DESIGN.md).
 #[derive(Debug, Serialize, ToSchema)]
 pub struct EventBody {
     /// Stable id (`E-…`); receivers de-duplicate on it.
     pub event_id: String,
-    /// `scan_queued`, `scan_started`, `scan_done`, `scan_failed`, `change` or `overdue`.
+    /// `scan_queued`, `scan_started`, `scan_done`, `scan_failed`, `change`,
+    /// `overdue`, `model_imported`, `model_failed` or `audit`.
     #[serde(rename = "type")]
     pub kind: String,
     /// RFC 3339.
@@ -36,7 +47,38 @@ pub struct EventBody {
     /// The scan (`S-…`) the event is about.
     pub scan: Option<String>,
     /// For `change`: the diff change (kind, facility, model, before/after poses).
-    pub change: Option<serde_json::Value>,
+    pub change: Option<super::schemas::layout::Change>,
+    /// For `model_imported` and `model_failed`: the model (or the file that failed).
+    pub model: Option<ModelEvent>,
+    /// For `audit`: the audit entry.
+    pub audit: Option<scan2twin_store::AuditEntry>,
+}
+
+/// The `model` of a `model_imported` or `model_failed` event.
+#[derive(Debug, Serialize, ToSchema)]
+pub struct ModelEvent {
+    /// The file as it arrived in the models inbox.
+    pub file: String,
+    /// Imported: the catalogue id, name, version and import status.
+    pub id: Option<i64>,
+    pub name: Option<String>,
+    pub version: Option<u32>,
+    /// `imported`, `already_present`, `new_version` or `replaced`.
+    pub status: Option<String>,
+    /// The model a new version retired, or a replacement removed.
+    pub previous: Option<String>,
+    /// Failed: why.
+    pub error: Option<String>,
+}
+
+/// An OpenAPI 3.1 document (this one).
+#[derive(Debug, Serialize, ToSchema)]
+pub struct OpenApiDocument {
+    /// `3.1.0`.
+    pub openapi: String,
+    pub info: serde_json::Map<String, serde_json::Value>,
+    pub paths: serde_json::Map<String, serde_json::Value>,
+    pub components: Option<serde_json::Map<String, serde_json::Value>>,
 }
 
 /// The document's fixed parts; paths are added by the router.
@@ -44,9 +86,9 @@ pub struct EventBody {
 #[openapi(
     info(
         title = "scan2twin",
-        description = "Keeps a factory's as-is layout current from laser scans. With tokens configured every call carries `Authorization: Bearer <token>` of a role: viewer (reads when `public_reads = false`, the event stream, the filter), editor (facility edits, scanned models, uploads, model attributes), admin (removals); 401 without a known token, 403 with a role too low. Layout versions have an ETag (\"v12\"); edits take If-Match and answer 412 with the current version when it is stale.",
+        description = "Keeps a factory's as-is layout current from laser scans. With tokens configured every call carries `Authorization: Bearer <token>` of a role: viewer (reads when `public_reads = false`, the event stream, the filter), editor (facility edits, scanned models, uploads, model attributes), admin (removals); 401 without a known token, 403 with a role too low. Layout versions have an ETag (\"v12\"); edits take If-Match and answer 412 with the current version (`{\"error\", \"current\"}`) when it is stale. Every answer carries `X-Request-Id`: the caller's, else a new one; the daemon's log lines of the request name it.",
     ),
-    components(schemas(ErrorBody, EventBody)),
+    components(schemas(ErrorBody, StaleBody, EventBody, super::schemas::records::ExportFormat, super::schemas::records::ModelFormat)),
     modifiers(&BearerAuth),
     tags(
         (name = "live", description = "Health, events, metrics"),
@@ -54,6 +96,7 @@ pub struct EventBody {
         (name = "models", description = "The model library"),
         (name = "layout", description = "Layout, facilities, history, changes"),
         (name = "plans", description = "Planned layouts and the as-is layout against them"),
+        (name = "workbench", description = "The planner's workbench: regions drawn by hand, re-registration on demand, deviation maps, the plan's geometry"),
     )
 )]
 pub struct ApiDoc;
@@ -75,7 +118,7 @@ impl Modify for BearerAuth {
 pub struct Document(pub Arc<String>);
 
 #[utoipa::path(get, path = "/openapi.json", tag = "live",
-    responses((status = 200, description = "This document", content_type = "application/json", body = serde_json::Value)))]
+    responses((status = 200, description = "This document", content_type = "application/json", body = OpenApiDocument)))]
 pub async fn document(Extension(doc): Extension<Document>) -> impl IntoResponse {
     (
         [(header::CONTENT_TYPE, "application/json")],
@@ -115,6 +158,8 @@ mod tests {
         ("delete", "/api/v1/plans/{id}"),
         ("get", "/api/v1/layout/compare"),
         ("get", "/api/v1/layout/compare.svg"),
+        ("post", "/api/v1/regions"),
+        ("post", "/api/v1/facilities/{id}/register"),
     ];
 
     #[test]
@@ -152,8 +197,16 @@ mod tests {
         // Routes added with plain `.route(…)` would be served but undocumented.
         // Only the dashboard page at `/` (HTML, outside `/api/v1`) may be one.
         let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("src/api");
+        let mut files: Vec<std::path::PathBuf> = Vec::new();
         for entry in std::fs::read_dir(&dir).unwrap() {
             let path = entry.unwrap().path();
+            if path.is_dir() {
+                files.extend(std::fs::read_dir(&path).unwrap().map(|e| e.unwrap().path()));
+            } else {
+                files.push(path);
+            }
+        }
+        for path in files {
             let text = std::fs::read_to_string(&path).unwrap();
             let plain = text.matches(concat!(".route", "(\"")).count();
             let page = text.matches(concat!(".route", "(\"/\", ")).count();

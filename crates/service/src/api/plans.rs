@@ -9,7 +9,7 @@ use std::path::Path;
 use std::sync::Arc;
 
 use axum::body::Body;
-use axum::extract::State;
+use axum::extract::{OriginalUri, State};
 use axum::http::{header, HeaderMap, StatusCode};
 use axum::Json;
 use serde::{Deserialize, Serialize};
@@ -18,6 +18,7 @@ use utoipa::ToSchema;
 
 use super::auth::Caller;
 use super::error::{ApiError, ApiResult, PathArg, QueryArgs};
+use super::page::{link, page, PageArgs};
 use super::scans::receive;
 use crate::state::Hub;
 use scan2twin_export::compare::{self, Plan, PlanError, PlanOptions, PlannedFacility};
@@ -224,9 +225,18 @@ fn hex(bytes: &[u8]) -> String {
 }
 
 #[utoipa::path(get, path = "/plans", tag = "plans",
-    responses((status = 200, description = "Every stored plan's header, oldest first", body = Vec<PlanInfo>)))]
-pub async fn list(State(hub): State<Arc<Hub>>) -> ApiResult<Json<Vec<PlanInfo>>> {
-    Ok(Json(hub.db(|s| s.plans()).await?))
+    params(("limit" = Option<usize>, Query, minimum = 1, maximum = 1000, description = "At most this many plans (a page); default every plan"),
+        ("after" = Option<i64>, Query, description = "The `id` of the last plan of the previous page")),
+    responses((status = 200, description = "Every stored plan's header (or a page of them), oldest first; `Link: <…>; rel=\"next\"` when more follow", body = Vec<PlanInfo>,
+        headers(("Link" = String, description = "`<…?limit=N&after=ID>; rel=\"next\"` when more follow")))))]
+pub async fn list(
+    State(hub): State<Arc<Hub>>,
+    uri: OriginalUri,
+    QueryArgs(args): QueryArgs<PageArgs>,
+) -> ApiResult<(HeaderMap, Json<Vec<PlanInfo>>)> {
+    let all = hub.db(|s| s.plans()).await?;
+    let page = page(all, args.limit, args.after.as_deref(), |p| p.id, "plan id")?;
+    Ok((link(&uri, &page), Json(page.items)))
 }
 
 /// The plan `id` names, read back as the export crate's [`Plan`]; 404 when there is none.
@@ -237,7 +247,7 @@ pub(super) async fn stored(hub: &Arc<Hub>, id: i64) -> ApiResult<(PlanInfo, Plan
 }
 
 #[utoipa::path(get, path = "/plans/{id}", tag = "plans",
-    params(("id" = i64, Path, description = "The plan's id")),
+    params(("id" = i64, Path, example = 1, description = "The plan's id")),
     responses((status = 200, description = "The plan's header and its planned facilities", body = StoredPlan),
         (status = 404, description = "No such plan", body = super::openapi::ErrorBody)))]
 pub async fn one(
@@ -252,7 +262,7 @@ pub async fn one(
 }
 
 #[utoipa::path(delete, path = "/plans/{id}", tag = "plans",
-    params(("id" = i64, Path, description = "The plan's id")),
+    params(("id" = i64, Path, example = 1, description = "The plan's id")),
     responses((status = 200, description = "Removed: its header", body = PlanInfo),
         (status = 401, description = "Token missing or unknown", body = super::openapi::ErrorBody),
         (status = 403, description = "The token's role is below admin", body = super::openapi::ErrorBody),

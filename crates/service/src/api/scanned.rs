@@ -21,9 +21,10 @@ use scan2twin_library::{Library, ModelRecord};
 use scan2twin_twin::scanned::{self, box_of, CutParams, Source};
 
 /// The request: the new model's name, and optionally the margin around the box.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Deserialize, utoipa::ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct ScannedRequest {
+    /// The new model's name.
     pub name: String,
     /// Grow the facility's box by this on every side before cutting (m). Default 0.05.
     pub margin_m: Option<f64>,
@@ -50,13 +51,15 @@ pub struct Removed {
 #[utoipa::path(post, path = "/facilities/{id}/scanned-model", tag = "layout",
     params(("id" = String, Path, description = "Facility id, F-…"),
         ("If-Match" = Option<String>, Header, description = "The ETag (\"v12\") of the version the request was made on; 412 when the layout is newer")),
-    request_body(content = serde_json::Value, description = "{\"name\": \"press_7\"} and optionally \"margin_m\""),
-    responses((status = 201, description = "The model and the new layout version", body = serde_json::Value),
+    request_body(content = ScannedRequest, description = "{\"name\": \"press_7\"} and optionally \"margin_m\""),
+    responses((status = 201, description = "The model and the new layout version", body = super::schemas::layout::ScannedReply,
+            headers(("ETag" = String, description = "\"v<version>\" of the new version"))),
         (status = 400, description = "Bad name, name taken, or nothing to cut in the box", body = super::openapi::ErrorBody),
         (status = 401, description = "Token missing or unknown", body = super::openapi::ErrorBody),
         (status = 403, description = "The token's role is below editor", body = super::openapi::ErrorBody),
         (status = 404, description = "No such facility, no layout, or no library", body = super::openapi::ErrorBody),
-        (status = 412, description = "If-Match names an older version; `current` and the ETag are the newest", body = super::openapi::ErrorBody)),
+        (status = 412, description = "If-Match names an older version; `current` and the ETag are the newest", body = super::openapi::StaleBody,
+            headers(("ETag" = String, description = "The current version's entity tag (\"v12\")")))),
     security((), ("bearer" = [])))]
 pub async fn create(
     State(hub): State<Arc<Hub>>,

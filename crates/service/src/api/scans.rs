@@ -4,8 +4,8 @@ use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::Arc;
 
 use axum::body::Body;
-use axum::extract::State;
-use axum::http::StatusCode;
+use axum::extract::{OriginalUri, State};
+use axum::http::{HeaderMap, StatusCode};
 use axum::Json;
 use futures_util::StreamExt;
 use serde::Deserialize;
@@ -13,6 +13,7 @@ use tokio::io::AsyncWriteExt;
 
 use super::auth::Caller;
 use super::error::{ApiError, ApiResult, PathArg, QueryArgs};
+use super::page::{link, page, PageArgs};
 use crate::state::progress::read_progress;
 use crate::state::queue;
 use crate::state::Hub;
@@ -20,18 +21,32 @@ use scan2twin_geom::io::CloudFormat;
 use scan2twin_store::ScanRow;
 
 #[utoipa::path(get, path = "/scans", tag = "scans",
-    responses((status = 200, description = "Every scan, oldest first", body = serde_json::Value)))]
-pub async fn list(State(hub): State<Arc<Hub>>) -> ApiResult<Json<Vec<ScanRow>>> {
-    let mut rows = hub.db(|s| s.scans()).await?;
-    for row in &mut rows {
+    params(("limit" = Option<usize>, Query, minimum = 1, maximum = 1000, description = "At most this many scans (a page); default every scan"),
+        ("after" = Option<i64>, Query, description = "The `seq` of the last scan of the previous page")),
+    responses((status = 200, description = "Every scan (or a page of them), oldest first; `Link: <…>; rel=\"next\"` when more follow", body = Vec<super::schemas::records::ScanRow>,
+            headers(("Link" = String, description = "`<…?limit=N&after=SEQ>; rel=\"next\"` when more scans follow")))))]
+pub async fn list(
+    State(hub): State<Arc<Hub>>,
+    uri: OriginalUri,
+    QueryArgs(args): QueryArgs<PageArgs>,
+) -> ApiResult<(HeaderMap, Json<Vec<ScanRow>>)> {
+    let rows = hub.db(|s| s.scans()).await?;
+    let mut page = page(
+        rows,
+        args.limit,
+        args.after.as_deref(),
+        |r| r.seq,
+        "scan seq",
+    )?;
+    for row in &mut page.items {
         row.progress = read_progress(&row.id);
     }
-    Ok(Json(rows))
+    Ok((link(&uri, &page), Json(page.items)))
 }
 
 #[utoipa::path(get, path = "/scans/{id}", tag = "scans",
-    params(("id" = String, Path, description = "Scan id, S-…")),
-    responses((status = 200, description = "Status, timings and error of one scan, and `progress` of its read (`points_read`, `points_expected`, `voxels`, `fraction` 0–1, `done`) once the daemon has started reading it", body = serde_json::Value),
+    params(("id" = String, Path, example = "S-000001", description = "Scan id, S-…")),
+    responses((status = 200, description = "Status, timings and error of one scan, and `progress` of its read (`points_read`, `points_expected`, `voxels`, `fraction` 0–1, `done`) once the daemon has started reading it", body = super::schemas::records::ScanRow),
         (status = 404, description = "No such scan", body = super::openapi::ErrorBody)))]
 pub async fn one(
     State(hub): State<Arc<Hub>>,
@@ -136,7 +151,7 @@ pub async fn receive(hub: &Hub, body: Body, limit_bytes: u64) -> ApiResult<std::
 #[utoipa::path(post, path = "/scans", tag = "scans",
     params(("name" = String, Query, description = "The scan's plain file name; its extension names the format")),
     request_body(content = Vec<u8>, content_type = "application/octet-stream", description = "The scan file"),
-    responses((status = 202, description = "Queued", body = serde_json::Value),
+    responses((status = 202, description = "Queued", body = super::schemas::records::ScanRow),
         (status = 400, description = "Bad name or empty body", body = super::openapi::ErrorBody),
         (status = 401, description = "Token missing or unknown", body = super::openapi::ErrorBody),
         (status = 403, description = "The token's role is below editor", body = super::openapi::ErrorBody),

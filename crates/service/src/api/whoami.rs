@@ -12,7 +12,7 @@ use super::error::ApiResult;
 use crate::state::Hub;
 
 /// The answer of `GET /whoami`.
-#[derive(Debug, Serialize)]
+#[derive(Debug, Serialize, utoipa::ToSchema)]
 pub struct WhoAmI {
     /// The token's name, `null` without a (known) token.
     pub name: Option<String>,
@@ -25,7 +25,7 @@ pub struct WhoAmI {
 }
 
 #[utoipa::path(get, path = "/whoami", tag = "live",
-    responses((status = 200, description = "{name, role, tokens, public_reads}: the caller's token and what the daemon requires", body = serde_json::Value)),
+    responses((status = 200, description = "{name, role, tokens, public_reads}: the caller's token and what the daemon requires", body = WhoAmI)),
     security((), ("bearer" = [])))]
 pub async fn whoami(State(hub): State<Arc<Hub>>, caller: Caller) -> ApiResult<Json<WhoAmI>> {
     Ok(Json(WhoAmI {

@@ -1,6 +1,6 @@
 //! `[server]`: the daemon's HTTP server — where it listens, the tokens callers
 //! carry (`token`, `[[server.tokens]]`, see [`super::tokens`]), whether reads
-//! need one, upload and request limits, the disk guard. Read by `daemon` (listen) and `api`.
+//! need one, upload and request limits, the disk guard, CORS, the exports' limit and cache. Read by `daemon` (listen) and `api`.
 
 use serde::{Deserialize, Serialize};
 
@@ -32,6 +32,35 @@ pub struct ServerSettings {
     /// the inbox (nothing is lost), uploads get 507 and `/readyz` says why, GB
     /// (10^9 bytes). Default 1; 0 turns the guard off.
     pub min_free_disk_gb: f64,
+    /// Origins whose pages may call the API from a browser (CORS), e.g.
+    /// `["https://planning.example.com"]`; `["*"]` allows any. Default none:
+    /// CORS is off and browsers allow only the daemon's own dashboard.
+    #[serde(deserialize_with = "origins")]
+    pub cors_origins: Vec<String>,
+    /// An export, KPI or comparison that takes longer gets 408 (the floor it
+    /// was computing is kept for the next call), seconds. Default 300.
+    pub export_timeout_secs: f64,
+    /// How many scans' floors (computed from the downsampled scan, for the
+    /// exports' plans and KPIs) are kept in memory. Default 4.
+    pub export_cache_entries: usize,
+}
+
+/// `cors_origins`: each `*` or `http(s)://host[:port]`, without a path.
+fn origins<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Vec<String>, D::Error> {
+    let list = Vec::<String>::deserialize(d)?;
+    for origin in &list {
+        let rest = origin
+            .strip_prefix("https://")
+            .or_else(|| origin.strip_prefix("http://"));
+        let ok = origin == "*"
+            || rest.is_some_and(|r| !r.is_empty() && !r.contains('/') && r.is_ascii());
+        if !ok {
+            return Err(serde::de::Error::custom(format!(
+                "cors_origins: {origin:?} is not an origin (\"*\" or scheme://host[:port], no path)"
+            )));
+        }
+    }
+    Ok(list)
 }
 
 impl Default for ServerSettings {
@@ -45,6 +74,9 @@ impl Default for ServerSettings {
             request_timeout_secs: 30.0,
             upload_idle_secs: 60.0,
             min_free_disk_gb: 1.0,
+            cors_origins: Vec::new(),
+            export_timeout_secs: 300.0,
+            export_cache_entries: 4,
         }
     }
 }
@@ -60,6 +92,9 @@ impl std::fmt::Debug for ServerSettings {
             .field("request_timeout_secs", &self.request_timeout_secs)
             .field("upload_idle_secs", &self.upload_idle_secs)
             .field("min_free_disk_gb", &self.min_free_disk_gb)
+            .field("cors_origins", &self.cors_origins)
+            .field("export_timeout_secs", &self.export_timeout_secs)
+            .field("export_cache_entries", &self.export_cache_entries)
             .finish()
     }
 }

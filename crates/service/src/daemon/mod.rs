@@ -13,7 +13,9 @@
 //! interrupted (see [`intake::recover`]) and warms the model bank (`/readyz`
 //! says `warming` until then, `state::readiness`); SIGTERM
 //! or Ctrl-C stops taking new scans and requests, lets the scan in progress
-//! finish and commit, then closes the store.
+//! finish and commit, then closes the store. Under systemd (`Type=notify`)
+//! [`notify`] says `READY=1` once every task runs, pings the watchdog and says
+//! `STOPPING=1` when the signal comes.
 //!
 //! The daemon is the top of the service: it builds the shared [`Hub`]
 //! (`state`), the HTTP router (`api`) and runs the tasks; `api` and `alerts`
@@ -22,7 +24,9 @@
 mod disk_guard;
 mod gauges;
 pub mod intake;
+mod memory;
 pub mod models_intake;
+mod notify;
 mod retention;
 pub mod schedule;
 pub mod webhooks;
@@ -60,6 +64,9 @@ pub async fn serve(settings: Settings, on_ready: impl FnOnce(SocketAddr, &DataDi
         .await
         .with_context(|| format!("listening on {addr}"))?;
     let local = listener.local_addr()?;
+    let notifier = Arc::new(notify::Notifier::from_env());
+    notifier.status("starting: recovering, then warming the model bank");
+    notifier.start_watchdog();
     let hub = open(settings, keys).await?;
     let (stop, stopped) = watch::channel(false);
     let server = serve_http(&hub, listener, &stopped);
@@ -74,7 +81,9 @@ pub async fn serve(settings: Settings, on_ready: impl FnOnce(SocketAddr, &DataDi
             return Err(e);
         }
     };
+    notifier.ready();
     wait_for_signal().await;
+    notifier.stopping();
     tracing::info!("stopping: the scan in progress is finished first");
     let _ = stop.send(true);
     tasks.join().await;

@@ -40,7 +40,10 @@ pub async fn run(hub: Arc<Hub>, mut shutdown: watch::Receiver<bool>) {
         }
         match hub.db(|s| s.claim_next()).await {
             Ok(Some(scan)) => {
-                if !process(&hub, &viz, scan).await {
+                let processed = process(&hub, &viz, scan).await;
+                // The scan's memory is free: give it back (glibc keeps it otherwise).
+                let _ = tokio::task::spawn_blocking(super::memory::release_freed).await;
+                if !processed {
                     tokio::select! {
                         _ = tokio::time::sleep(RETRY_AFTER) => {}
                         _ = shutdown.changed() => {}

@@ -11,6 +11,7 @@ use tokio::sync::{broadcast, Notify};
 
 pub mod dirs;
 pub mod disk;
+pub mod floor_cache;
 pub mod http_metrics;
 pub mod metrics;
 pub mod process;
@@ -48,8 +49,8 @@ pub struct Hub {
     pub metrics: Metrics,
     /// Scheduled rescans and the overdue watch, for `/health`.
     pub schedule: ScheduleStatus,
-    /// The floor of the last scan an export or KPI call read: (scan file, floor).
-    pub floor_cache: Mutex<Option<(String, scan2twin_export::Floor)>>,
+    /// The floors of the scans exports, KPIs and comparisons last read.
+    pub floor_cache: floor_cache::FloorCache,
     /// The start-up phase, for `/readyz` (the listener answers before warm-up).
     pub readiness: readiness::Readiness,
     /// `[server] min_free_disk_gb`: new scans wait while the disk is below it.
@@ -70,6 +71,7 @@ pub enum DbError {
 impl Hub {
     pub fn new(store: Store, dirs: DataDirs, settings: Settings, keys: Keys) -> Arc<Hub> {
         let (events, _) = broadcast::channel(1024);
+        let floor_cache = floor_cache::FloorCache::new(settings.server.export_cache_entries);
         Arc::new(Hub {
             store: Mutex::new(store),
             twin: RwLock::new(None),
@@ -80,7 +82,7 @@ impl Hub {
             settings,
             metrics: Metrics::default(),
             schedule: ScheduleStatus::default(),
-            floor_cache: Mutex::new(None),
+            floor_cache,
             readiness: Default::default(),
             disk: Default::default(),
         })
@@ -93,7 +95,10 @@ impl Hub {
         F: FnOnce(&mut Store) -> scan2twin_store::Result<T> + Send + 'static,
     {
         let hub = self.clone();
+        // The caller's span (a request's id) on the store's log lines too.
+        let span = tracing::Span::current();
         tokio::task::spawn_blocking(move || {
+            let _in = span.enter();
             let mut store = hub.store.lock().map_err(|_| DbError::Poisoned)?;
             Ok(f(&mut store)?)
         })

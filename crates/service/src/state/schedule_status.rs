@@ -6,7 +6,7 @@ use std::sync::Mutex;
 use serde::Serialize;
 
 /// One finished run of the command, for `/health`.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, utoipa::ToSchema)]
 pub struct RunReport {
     pub started: String,
     /// `ok`, `failed` (non-zero exit or could not start) or `timeout`.
@@ -16,7 +16,7 @@ pub struct RunReport {
 }
 
 /// What `/health` shows of the schedule.
-#[derive(Debug, Clone, Default, Serialize)]
+#[derive(Debug, Clone, Default, Serialize, utoipa::ToSchema)]
 pub struct StatusView {
     pub enabled: bool,
     pub cron: Option<String>,
