@@ -33,7 +33,8 @@
 //! it) and nothing else is. `own_frame` also prints the alignment error at the
 //! hall's corners.
 //!
-//! Arguments: `--seeds N` (default 10), `--only KIND` (one scenario), `--first S` (first seed).
+//! Arguments: `--seeds N` (default 10), `--only KIND` (one scenario), `--first S` (first seed),
+//! `--align-stations` (station alignment on, whatever the default).
 
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
@@ -472,7 +473,12 @@ fn main() {
         bench.import_secs,
         bench.failed
     );
-    let twin = Twin::open(&bench.db, TwinParams::default()).expect("twin");
+    let mut twin_params = TwinParams::default();
+    if args.iter().any(|a| a == "--align-stations") {
+        twin_params.align.stations.enabled = true;
+        println!("station alignment on ([align.stations] enabled)");
+    }
+    let twin = Twin::open(&bench.db, twin_params).expect("twin");
     let scene_params = common::columned_hall();
     let mut tally = Tally::default();
     let mut first_right = (0, 0);

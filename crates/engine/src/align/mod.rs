@@ -47,6 +47,7 @@ mod map;
 mod params;
 mod settle;
 mod static_surface;
+mod station_path;
 mod stations;
 mod upright;
 

@@ -30,6 +30,7 @@ use nalgebra::{Isometry3, Translation3, Vector3};
 
 use super::fine::refine_upright;
 use super::static_surface::StaticSurface;
+use super::station_path::{is_straight, reconcile_path, PathTolerance};
 use super::AlignParams;
 use crate::fit::bank::ModelBank;
 use crate::fit::icp;
@@ -70,6 +71,19 @@ pub struct StationParams {
     pub min_shift_m: f64,
     /// Default 0.02.
     pub min_turn_deg: f64,
+    /// A station's correction farther than this at its position from the median
+    /// of its path window is a fit gone astray: the median is taken; and when
+    /// every station is within this of the scan's common correction, the map is
+    /// straight and none is applied ([`super::station_path`]) (m). Default 0.015.
+    pub path_agree_m: f64,
+    /// The same in heading (degrees). Default 0.1.
+    pub path_agree_deg: f64,
+    /// The path window: the stations up to this many before and after one, in
+    /// the file's order. Default 3.
+    pub path_half_window: usize,
+    /// The map is straight when at least this share of the stations agree with
+    /// the scan's common correction (within `path_agree_*`). Default 0.8.
+    pub straight_share: f64,
 }
 
 impl Default for StationParams {
@@ -85,6 +99,10 @@ impl Default for StationParams {
             max_turn_deg: 1.0,
             min_shift_m: 0.004,
             min_turn_deg: 0.02,
+            path_agree_m: 0.015,
+            path_agree_deg: 0.1,
+            path_half_window: 3,
+            straight_share: 0.8,
         }
     }
 }
@@ -103,6 +121,9 @@ pub struct StationShift {
     pub explained: f64,
     /// Whether the station's points were moved by it.
     pub applied: bool,
+    /// Whether `correction` is its path neighbours' rather than its own fit's
+    /// ([`super::station_path`]).
+    pub from_neighbours: bool,
 }
 
 /// Settles every station of `cloud` (already in the site frame) on the
@@ -129,11 +150,33 @@ pub fn settle_stations(
     // What stands between the floor and the surface's top (a ceiling stays
     // out): the stations' points in that band are fitted.
     let band_z = [map.floor_z_m + params.band_m[0], target.top_z];
+    let mut fits: Vec<Option<StationShift>> = (0..cloud.sensor_origins.len())
+        .map(|k| fit_station(cloud, k, &target, band_z, params))
+        .collect();
+    let positions: Vec<[f64; 3]> = cloud.sensor_origins.iter().map(|s| s.position).collect();
+    let tol = PathTolerance {
+        agree_m: p.path_agree_m,
+        agree_deg: p.path_agree_deg,
+        half_window: p.path_half_window,
+        straight_share: p.straight_share,
+    };
+    let replaced = reconcile_path(&mut fits, &positions, tol);
+    if !replaced.is_empty() {
+        tracing::debug!(stations = ?replaced, "station fits their path window contradicts: its median taken");
+    }
+    let straight = is_straight(&fits, &positions, tol);
+    if straight {
+        tracing::debug!(
+            "every station agrees with the scan's common correction: the map is straight"
+        );
+    }
     let mut out = Vec::new();
-    for k in 0..cloud.sensor_origins.len() {
-        let Some(shift) = fit_station(cloud, k, &target, band_z, params) else {
-            continue;
-        };
+    for mut shift in fits.into_iter().flatten() {
+        let k = shift.station;
+        if shift.from_neighbours {
+            judge(&mut shift, positions[k], p);
+        }
+        shift.applied &= !straight;
         if shift.applied {
             move_station(cloud, k, &shift.correction);
         }
@@ -143,6 +186,7 @@ pub fn settle_stations(
             yaw_deg = shift.correction.yaw_deg(),
             explained_before = shift.explained_before,
             explained = shift.explained,
+            from_neighbours = shift.from_neighbours,
             applied = shift.applied,
             "station settled on the site map"
         );
@@ -211,25 +255,34 @@ fn fit_station(
         p.explained_m,
     );
     let world = Translation3::from(o_t) * fit.local * Translation3::from(-o_t);
-    let correction = Pose(world);
-    let at = station.position;
-    let moved = correction.apply(at);
-    let shift_m = (0..3)
+    let mut shift = StationShift {
+        station: k,
+        correction: Pose(world),
+        shift_m: 0.0,
+        explained_before: before,
+        explained: fit.explained,
+        applied: false,
+        from_neighbours: false,
+    };
+    judge(&mut shift, station.position, p);
+    Some(shift)
+}
+
+/// Sets `shift_m` and whether the correction is applied: the map explains the
+/// station at least as well after it, it is plausible drift, and beyond the noise.
+fn judge(shift: &mut StationShift, at: [f64; 3], p: &StationParams) {
+    let moved = shift.correction.apply(at);
+    shift.shift_m = (0..3)
         .map(|i| (moved[i] - at[i]).powi(2))
         .sum::<f64>()
         .sqrt();
-    let turn_deg = correction.yaw_deg().abs();
-    let better = fit.explained >= p.min_explained && fit.explained >= before;
-    let plausible = shift_m <= p.max_shift_m && turn_deg <= p.max_turn_deg;
-    let beyond_noise = shift_m >= p.min_shift_m || turn_deg >= p.min_turn_deg;
-    Some(StationShift {
-        station: k,
-        correction,
-        shift_m,
-        explained_before: before,
-        explained: fit.explained,
-        applied: better && plausible && beyond_noise,
-    })
+    let turn_deg = shift.correction.yaw_deg().abs();
+    // A correction taken from the path window is judged by its neighbours' fits.
+    let better = shift.from_neighbours
+        || (shift.explained >= p.min_explained && shift.explained >= shift.explained_before);
+    let plausible = shift.shift_m <= p.max_shift_m && turn_deg <= p.max_turn_deg;
+    let beyond_noise = shift.shift_m >= p.min_shift_m || turn_deg >= p.min_turn_deg;
+    shift.applied = better && plausible && beyond_noise;
 }
 
 /// Moves station `k`'s points, normals and pose by the world `correction`.
