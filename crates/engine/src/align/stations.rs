@@ -17,14 +17,20 @@
 //! later steps (settling, local alignment) handle it. A correction within the
 //! noise is not applied, so a tripod scan stays exactly as it was read.
 //!
-//! Off by default (`[align.stations] enabled`): it needs each station's own
-//! points, and the streaming ingest gives a voxel seen by several stations to
-//! the one that saw most of it, with the centroid of all of them. Measured on
-//! `benches/rescan.rs --seeds 2` (session 19): the drift it finds is right (the
-//! last stop 5.4 cm and 0.297° against a simulated 5.0 cm and 0.30°), and
-//! `agv_drift` went 0/2 → 1/2 — but `people_agv` 2/2 → 0/2 (the overlap of a
-//! moved and an unmoved station doubled into new objects) and own-frame
-//! alignment 7.9 → 42 mm. Next: a per-station ingest for multi-station scans.
+//! The stations are then judged together ([`super::station_path`]): a fit its
+//! path window's median contradicts is replaced by that median, and when
+//! nearly every station agrees with the scan's common correction the map is
+//! straight and nothing is moved.
+//!
+//! Off by default (`[align.stations] enabled`). Measured on
+//! `benches/rescan.rs --seeds 2 --align-stations` (session 20, bench profile):
+//! the drift it finds is right (agv_drift seed 1: the last stop 5.2 cm and
+//! 0.30° against a simulated 5.0 cm and 0.30°); agv_drift 0/2 → 1/2 (seed 2:
+//! one false `appeared`), people_agv 2/2, agv 2/2, own_frame 2/2 with the site
+//! frame within 7.9 mm — the other kinds not yet measured with it on, so the
+//! default stays off until they are. What is left: the streaming ingest gives
+//! a voxel seen by several stations to the one that saw most of it, with the
+//! centroid of all, so a station's points are not wholly its own.
 
 use nalgebra::{Isometry3, Translation3, Vector3};
 
@@ -43,10 +49,7 @@ use scan2twin_geom::layout::{Layout, Pose};
 #[serde(default, deny_unknown_fields)]
 pub struct StationParams {
     /// Settle each station of a multi-station rescan on the site map. Default
-    /// false: the streaming ingest shares a voxel between the stations that saw
-    /// it (the majority's), so a station's range holds centroids of several
-    /// stations' points, and moving it leaves the overlap doubled (measured:
-    /// module doc). On a cloud that keeps each station's own points it is right.
+    /// false until every rescan kind is measured with it (module doc).
     pub enabled: bool,
     /// Correspondence distances of the fit, coarse to fine (m); the last is
     /// below a creeping machine's few centimetres. Default [0.15, 0.08, 0.04].
