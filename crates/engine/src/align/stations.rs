@@ -124,8 +124,8 @@ pub struct StationShift {
     pub explained: f64,
     /// Whether the station's points were moved by it.
     pub applied: bool,
-    /// Whether `correction` is its path neighbours' rather than its own fit's
-    /// ([`super::station_path`]).
+    /// Whether `correction` is its path window's median rather than its own
+    /// fit's ([`super::station_path`]).
     pub from_neighbours: bool,
 }
 
@@ -170,7 +170,7 @@ pub fn settle_stations(
     let straight = is_straight(&fits, &positions, tol);
     if straight {
         tracing::debug!(
-            "every station agrees with the scan's common correction: the map is straight"
+            "nearly every station agrees with the scan's common correction: the map is straight"
         );
     }
     let mut out = Vec::new();
