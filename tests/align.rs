@@ -39,7 +39,9 @@ struct Fixture {
 fn fixture() -> &'static Fixture {
     static F: OnceLock<Fixture> = OnceLock::new();
     F.get_or_init(|| {
-        let dir = std::env::temp_dir().join(format!("scan2twin-align-{}", std::process::id()));
+        // One fixed folder under cargo's target tmp, remade on every run: a
+        // static is never dropped, so a per-process temp folder would stay behind.
+        let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("align-fixture");
         let _ = std::fs::remove_dir_all(&dir);
         std::fs::create_dir_all(&dir).expect("temp dir");
         let db = dir.join("lib.sqlite");
