@@ -21,17 +21,7 @@ use std::time::{Duration, Instant};
 const BIN: &str = env!("CARGO_BIN_EXE_scan2twin");
 
 fn run(args: &[&str]) -> f64 {
-    let t = Instant::now();
-    let out = Command::new(BIN)
-        .args(args)
-        .output()
-        .expect("run scan2twin");
-    assert!(
-        out.status.success(),
-        "{args:?}: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    t.elapsed().as_secs_f64()
+    common::run_scan2twin(args)
 }
 
 fn get(url: &str) -> Option<serde_json::Value> {

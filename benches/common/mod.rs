@@ -12,6 +12,22 @@ use scan2twin::library::{shape::read_shape, ImportSettings, Library};
 use scan2twin::mesh::ModelShape;
 use scan2twin::sim::Candidate;
 
+/// Runs the scan2twin binary with `args`; panics with its stderr unless it
+/// succeeds. Returns the seconds it took.
+pub fn run_scan2twin<S: AsRef<std::ffi::OsStr> + std::fmt::Debug>(args: &[S]) -> f64 {
+    let t = Instant::now();
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_scan2twin"))
+        .args(args)
+        .output()
+        .expect("run scan2twin");
+    assert!(
+        out.status.success(),
+        "scan2twin {args:?}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    t.elapsed().as_secs_f64()
+}
+
 /// The sample data: `$SCAN2TWIN_BENCH_DATA`; else `../shared/data` beside the clone
 /// when it is there (the full collection); else the repository's own `tests/data`,
 /// which holds all of it but `scans/pcl/rs1.pcd` (only `scanned_real` reads that).

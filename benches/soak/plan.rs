@@ -3,11 +3,8 @@
 //! files, and the order they go into the inbox.
 
 use std::path::{Path, PathBuf};
-use std::process::Command;
 
 use super::Args;
-
-const BIN: &str = env!("CARGO_BIN_EXE_scan2twin");
 
 /// What one fed file is.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -52,15 +49,7 @@ pub struct Inputs {
 }
 
 fn run(args: &[&std::ffi::OsStr]) {
-    let out = Command::new(BIN)
-        .args(args)
-        .output()
-        .expect("run scan2twin");
-    assert!(
-        out.status.success(),
-        "scan2twin {args:?}: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    super::common::run_scan2twin(args);
 }
 
 impl Inputs {

@@ -219,7 +219,7 @@ mod tests {
         let same: Vec<_> = (0..8)
             .map(|k| {
                 let mut f = fit(k, 0.0, 0.0, positions[k]);
-                f.as_mut().unwrap().correction = common.clone();
+                f.as_mut().unwrap().correction = common;
                 f
             })
             .collect();
