@@ -59,7 +59,8 @@ pub use local::{settle_locally, LocalParams};
 pub use map::{site_map_of, MapParams};
 pub use params::AlignParams;
 pub use settle::{settle, SettleParams, Settled};
-pub use stations::{settle_stations, StationParams, StationShift};
+pub use station_path::StationShift;
+pub use stations::{settle_stations, StationParams};
 
 use std::time::Instant;
 

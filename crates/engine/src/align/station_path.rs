@@ -18,8 +18,26 @@
 //! settling on the facilities (rigid, as the whole scan is) — a tripod survey
 //! stays exactly as it was read.
 
-use super::stations::StationShift;
 use scan2twin_geom::layout::Pose;
+
+/// What station alignment found for one station.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StationShift {
+    /// Index into the cloud's `sensor_origins`.
+    pub station: usize,
+    /// The world correction found (site frame).
+    pub correction: Pose,
+    /// How far it moves the station's position (m).
+    pub shift_m: f64,
+    /// Share of the station's points the map explains before and after the fit.
+    pub explained_before: f64,
+    pub explained: f64,
+    /// Whether the station's points were moved by it.
+    pub applied: bool,
+    /// Whether `correction` is its path window's median rather than its own
+    /// fit's (this module).
+    pub from_neighbours: bool,
+}
 
 /// At least this many fitted stations for a window's median, and for telling
 /// a straight map from a bent one.

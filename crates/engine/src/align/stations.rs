@@ -36,7 +36,7 @@ use nalgebra::{Isometry3, Translation3, Vector3};
 
 use super::fine::refine_upright;
 use super::static_surface::StaticSurface;
-use super::station_path::{is_straight, reconcile_path, PathTolerance};
+use super::station_path::{is_straight, reconcile_path, PathTolerance, StationShift};
 use super::AlignParams;
 use crate::fit::bank::ModelBank;
 use crate::fit::icp;
@@ -108,25 +108,6 @@ impl Default for StationParams {
             straight_share: 0.8,
         }
     }
-}
-
-/// What station alignment found for one station.
-#[derive(Debug, Clone, PartialEq)]
-pub struct StationShift {
-    /// Index into the cloud's `sensor_origins`.
-    pub station: usize,
-    /// The world correction found (site frame).
-    pub correction: Pose,
-    /// How far it moves the station's position (m).
-    pub shift_m: f64,
-    /// Share of the station's points the map explains before and after the fit.
-    pub explained_before: f64,
-    pub explained: f64,
-    /// Whether the station's points were moved by it.
-    pub applied: bool,
-    /// Whether `correction` is its path window's median rather than its own
-    /// fit's ([`super::station_path`]).
-    pub from_neighbours: bool,
 }
 
 /// Settles every station of `cloud` (already in the site frame) on the
