@@ -8,7 +8,7 @@ use serde::Serialize;
 
 use super::events::{insert_event_with, StoredEvent};
 use super::sql::{args, Conn, Value};
-use super::{now_rfc3339, to_json, to_json_value, Result, Store};
+use super::{now_rfc3339, to_json, to_json_value, Result, SiteStore};
 
 /// One audit row.
 #[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
@@ -33,6 +33,7 @@ pub struct AuditEntry {
 /// Writes one audit row inside the transaction; returns its seq.
 pub(super) fn insert_audit(
     c: &mut dyn Conn,
+    site: &str,
     by: Option<&str>,
     action: &str,
     target: &str,
@@ -40,13 +41,13 @@ pub(super) fn insert_audit(
     detail: &serde_json::Value,
 ) -> Result<i64> {
     c.query_one(
-        "INSERT INTO audit (time, actor, action, target, version, detail) VALUES (?1, ?2, ?3, ?4, ?5, ?6) RETURNING seq",
-        args![now_rfc3339(), by, action, target, version, Value::Json(to_json(detail)?)],
+        "INSERT INTO audit (time, actor, action, target, version, detail, site) VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7) RETURNING seq",
+        args![now_rfc3339(), by, action, target, version, Value::Json(to_json(detail)?), site],
     )?
     .int(0)
 }
 
-impl Store {
+impl SiteStore<'_> {
     /// A call outside the layout (the library, a scan upload): its audit row and
     /// an `audit` event carrying it (SSE, and webhooks that ask for `audit`).
     pub fn record_audit(
@@ -57,8 +58,9 @@ impl Store {
         detail: &serde_json::Value,
         webhooks: &[String],
     ) -> Result<(AuditEntry, StoredEvent)> {
-        self.write(|c| {
-            let seq = insert_audit(c, by, action, target, None, detail)?;
+        let site = self.site;
+        self.store.write(|c| {
+            let seq = insert_audit(c, site, by, action, target, None, detail)?;
             let entry = AuditEntry {
                 seq,
                 time: now_rfc3339(),
@@ -69,17 +71,19 @@ impl Store {
                 detail: detail.clone(),
             };
             let value = to_json_value(&entry)?;
-            let event = insert_event_with(c, "audit", None, &[("audit", &value)], webhooks)?;
+            let fields = [("audit", &value)];
+            let event = insert_event_with(c, site, "audit", None, &fields, webhooks)?;
             Ok((entry, event))
         })
     }
 
-    /// Audit rows at or after `since` (store time form), oldest first.
+    /// The site's audit rows at or after `since` (store time form), oldest first.
     pub fn audit_since(&mut self, since: &str) -> Result<Vec<AuditEntry>> {
-        self.with_conn(|c| {
+        let site = self.site;
+        self.store.with_conn(|c| {
             let rows = c.query(
-                "SELECT seq, time, actor, action, target, version, detail FROM audit WHERE time >= ?1 ORDER BY seq",
-                args![since],
+                "SELECT seq, time, actor, action, target, version, detail FROM audit WHERE time >= ?1 AND site = ?2 ORDER BY seq",
+                args![since, site],
             )?;
             let mut out = Vec::with_capacity(rows.len());
             for r in &rows {

@@ -16,7 +16,7 @@ use super::events::{insert_event, insert_event_with, StoredEvent};
 use super::layouts::layout_text_in;
 use super::rebase::{rebase, Rebased, Touched};
 use super::sql::{args, Conn, Value};
-use super::{now_rfc3339, to_json, to_json_value, Error, Result, Store};
+use super::{now_rfc3339, to_json, to_json_value, Error, Result, SiteStore};
 use scan2twin_geom::layout::{Change, Layout};
 
 /// Everything one new layout version writes.
@@ -33,8 +33,8 @@ pub struct NewVersion<'a> {
 /// The webhooks (by URL) that want an event of a kind, with its change.
 pub type WebhooksFor<'a> = &'a dyn Fn(&str, Option<&Change>) -> Vec<String>;
 
-impl Store {
-    /// One processed scan, all or nothing: the scan row `done` with its figures,
+impl SiteStore<'_> {
+    /// One processed scan of the site, all or nothing: the scan row `done` with its figures,
     /// the layout version, its placements and changes, and the events
     /// (`scan_done`, one `change` each, one `edit_dropped` per edit the scan
     /// could not keep) with their webhook deliveries. `base_version` is the
@@ -49,8 +49,9 @@ impl Store {
         new: NewVersion<'_>,
         webhooks: WebhooksFor<'_>,
     ) -> Result<(i64, Vec<StoredEvent>)> {
-        self.write(|c| {
-            let rebased = rebase_since(c, base_version, new.layout)?;
+        let site = self.site;
+        self.store.write(|c| {
+            let rebased = rebase_since(c, site, base_version, new.layout)?;
             let note = rebased
                 .as_ref()
                 .map(|(_, r)| r.note())
@@ -60,21 +61,33 @@ impl Store {
                 note: note.as_deref().or(new.note),
                 ..new
             };
-            let version = write_version(c, Some(scan_id), written)?;
-            c.execute(
-                "UPDATE scans SET status = 'done', error = NULL, points = ?2, sha256 = ?3, timings = ?4, version = ?5, finished_at = ?6 WHERE id = ?1",
+            let version = write_version(c, site, Some(scan_id), written)?;
+            let updated = c.execute(
+                "UPDATE scans SET status = 'done', error = NULL, points = ?2, sha256 = ?3, timings = ?4, version = ?5, finished_at = ?6 WHERE id = ?1 AND site = ?7",
                 args![
                     scan_id,
                     new.layout.scan.points as i64,
                     new.layout.scan.sha256.as_str(),
                     Value::Json(timings.to_string()),
                     version,
-                    now_rfc3339()
+                    now_rfc3339(),
+                    site
                 ],
             )?;
-            let mut events = write_events(c, "scan_done", Some(scan_id), new.changes, webhooks)?;
+            if updated == 0 {
+                return Err(Error::NotFound {
+                    what: "scan of this site",
+                    id: format!("{scan_id} (site {site})"),
+                });
+            }
+            let mut events = write_events(c, site, Some(scan_id), new.changes, webhooks)?;
             if let Some((_, r)) = &rebased {
-                events.extend(write_dropped(c, scan_id, version, &r.dropped, webhooks)?);
+                let dropped = Dropped {
+                    site,
+                    scan_id,
+                    version,
+                };
+                events.extend(write_dropped(c, &dropped, &r.dropped, webhooks)?);
             }
             Ok((version, events))
         })
@@ -90,18 +103,20 @@ impl Store {
         action: &str,
         webhooks: WebhooksFor<'_>,
     ) -> Result<(i64, Vec<StoredEvent>)> {
-        self.write(|c| {
+        let site = self.site;
+        self.store.write(|c| {
             if let Some(expected) = expected_version {
-                let current = newest_version(c)?;
+                let current = newest_version(c, site)?;
                 if current != Some(expected) {
                     return Err(Error::Stale { expected, current });
                 }
             }
-            let version = write_version(c, None, new)?;
+            let version = write_version(c, site, None, new)?;
             let mut events = Vec::new();
             for change in new.changes {
                 let mut value = to_json_value(change)?;
-                insert_audit(c, new.by, action, &change.facility, Some(version), &value)?;
+                let facility = change.facility.as_str();
+                insert_audit(c, site, new.by, action, facility, Some(version), &value)?;
                 if let Some(by) = new.by {
                     value["by"] = by.into();
                 }
@@ -112,15 +127,25 @@ impl Store {
                     ("version", &version.into()),
                 ];
                 let hooks = webhooks("change", Some(change));
-                events.push(insert_event_with(c, "change", None, &fields, &hooks)?);
+                events.push(insert_event_with(c, site, "change", None, &fields, &hooks)?);
             }
             Ok((version, events))
         })
     }
 }
 
-/// The newest version's number, if any.
-fn newest_version(c: &mut dyn Conn) -> Result<Option<i64>> {
+/// The site's newest version's number, if any.
+fn newest_version(c: &mut dyn Conn, site: &str) -> Result<Option<i64>> {
+    c.query_one(
+        "SELECT MAX(version) FROM layout_versions WHERE site = ?1",
+        args![site],
+    )?
+    .opt_int(0)
+}
+
+/// The store's highest version number (every site's): version numbers are
+/// unique across sites.
+fn highest_version(c: &mut dyn Conn) -> Result<Option<i64>> {
     c.query_one("SELECT MAX(version) FROM layout_versions", &[])?
         .opt_int(0)
 }
@@ -139,10 +164,11 @@ fn layout_in(c: &mut dyn Conn, version: i64) -> Result<Option<Layout>> {
 /// ran), `scanned` with their edits carried over; `None` when nothing changed.
 fn rebase_since(
     c: &mut dyn Conn,
+    site: &str,
     base: Option<i64>,
     scanned: &Layout,
 ) -> Result<Option<(Layout, Rebased)>> {
-    let newest = newest_version(c)?;
+    let newest = newest_version(c, site)?;
     let Some(newest) = newest.filter(|n| Some(*n) != base) else {
         return Ok(None);
     };
@@ -155,8 +181,8 @@ fn rebase_since(
     };
     let touched = c
         .query(
-            "SELECT facility, actor, version FROM changes WHERE version > ?1 AND scan_id IS NULL ORDER BY seq",
-            args![base.unwrap_or(0)],
+            "SELECT facility, actor, version FROM changes WHERE version > ?1 AND scan_id IS NULL AND site = ?2 ORDER BY seq",
+            args![base.unwrap_or(0), site],
         )?
         .iter()
         .map(|r| {
@@ -171,14 +197,25 @@ fn rebase_since(
     Ok(Some((r.layout.clone(), r)))
 }
 
+/// Where edits were dropped: the site, the scan and the version it made.
+struct Dropped<'a> {
+    site: &'a str,
+    scan_id: &'a str,
+    version: i64,
+}
+
 /// One `edit_dropped` event (and audit row) per edit whose facility the scan removed.
 fn write_dropped(
     c: &mut dyn Conn,
-    scan_id: &str,
-    version: i64,
+    at: &Dropped<'_>,
     dropped: &[Touched],
     webhooks: WebhooksFor<'_>,
 ) -> Result<Vec<StoredEvent>> {
+    let Dropped {
+        site,
+        scan_id,
+        version,
+    } = *at;
     let mut events = Vec::new();
     for d in dropped {
         let reason = format!(
@@ -187,9 +224,11 @@ fn write_dropped(
         );
         let detail = serde_json::json!({"facility": d.facility, "edit_version": d.version,
             "by": d.by, "reason": reason});
+        let by = d.by.as_deref();
         insert_audit(
             c,
-            d.by.as_deref(),
+            site,
+            by,
             "edit_dropped",
             &d.facility,
             Some(version),
@@ -199,6 +238,7 @@ fn write_dropped(
         let hooks = webhooks("edit_dropped", None);
         events.push(insert_event_with(
             c,
+            site,
             "edit_dropped",
             Some(scan_id),
             &fields,
@@ -209,12 +249,17 @@ fn write_dropped(
 }
 
 /// The version row, its placements, the facilities' state and the changes.
-fn write_version(c: &mut dyn Conn, scan: Option<&str>, new: NewVersion<'_>) -> Result<i64> {
-    let version = newest_version(c)?.unwrap_or(0) + 1;
+fn write_version(
+    c: &mut dyn Conn,
+    site: &str,
+    scan: Option<&str>,
+    new: NewVersion<'_>,
+) -> Result<i64> {
+    let version = highest_version(c)?.unwrap_or(0) + 1;
     let now = now_rfc3339();
     c.execute(
-        "INSERT INTO layout_versions (version, scan_id, kind, created_at, note, layout, actor) VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7)",
-        args![version, scan, new.kind, now.as_str(), new.note, Value::Json(to_json(new.layout)?), new.by],
+        "INSERT INTO layout_versions (version, scan_id, kind, created_at, note, layout, actor, site) VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8)",
+        args![version, scan, new.kind, now.as_str(), new.note, Value::Json(to_json(new.layout)?), new.by, site],
     )?;
     for p in &new.layout.placements {
         let status = name_of(&p.status)?;
@@ -223,22 +268,22 @@ fn write_version(c: &mut dyn Conn, scan: Option<&str>, new: NewVersion<'_>) -> R
             args![version, p.facility.as_str(), p.model.as_str(), status.as_str(), Value::Json(to_json(p)?)],
         )?;
         c.execute(
-            "INSERT INTO facilities (id, model, status, first_version, last_version) VALUES (?1, ?2, ?3, ?4, ?4)
-             ON CONFLICT(id) DO UPDATE SET model = excluded.model, status = excluded.status, last_version = excluded.last_version, removed_version = NULL",
-            args![p.facility.as_str(), p.model.as_str(), status, version],
+            "INSERT INTO facilities (id, model, status, first_version, last_version, site) VALUES (?1, ?2, ?3, ?4, ?4, ?5)
+             ON CONFLICT(site, id) DO UPDATE SET model = excluded.model, status = excluded.status, last_version = excluded.last_version, removed_version = NULL",
+            args![p.facility.as_str(), p.model.as_str(), status, version, site],
         )?;
     }
     for ch in new.changes {
         let kind = name_of(&ch.kind)?;
         if kind == "removed" {
             c.execute(
-                "UPDATE facilities SET status = 'removed', removed_version = ?2 WHERE id = ?1",
-                args![ch.facility.as_str(), version],
+                "UPDATE facilities SET status = 'removed', removed_version = ?2 WHERE id = ?1 AND site = ?3",
+                args![ch.facility.as_str(), version, site],
             )?;
         }
         c.execute(
-            "INSERT INTO changes (version, scan_id, time, kind, facility, change, actor) VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7)",
-            args![version, scan, now.as_str(), kind, ch.facility.as_str(), Value::Json(to_json(ch)?), new.by],
+            "INSERT INTO changes (version, scan_id, time, kind, facility, change, actor, site) VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8)",
+            args![version, scan, now.as_str(), kind, ch.facility.as_str(), Value::Json(to_json(ch)?), new.by, site],
         )?;
     }
     Ok(version)
@@ -255,16 +300,18 @@ fn name_of<T: Serialize>(value: &T) -> Result<String> {
     }
 }
 
-/// The scan's summary event, then one `change` event per change.
+/// The scan's `scan_done` event, then one `change` event per change.
 fn write_events(
     c: &mut dyn Conn,
-    summary: &str,
+    site: &str,
     scan: Option<&str>,
     changes: &[Change],
     webhooks: WebhooksFor<'_>,
 ) -> Result<Vec<StoredEvent>> {
+    let summary = "scan_done";
     let mut events = vec![insert_event(
         c,
+        site,
         summary,
         scan,
         None,
@@ -274,6 +321,7 @@ fn write_events(
         let value = to_json_value(change)?;
         events.push(insert_event(
             c,
+            site,
             "change",
             scan,
             Some(&value),

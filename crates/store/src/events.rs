@@ -6,7 +6,7 @@
 use serde::Serialize;
 
 use super::sql::{args, Conn, Row};
-use super::{now_rfc3339, Result, Store};
+use super::{now_rfc3339, Result, SiteStore, Store};
 
 /// One event as stored and sent: `body` is the exact JSON of the contract.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -17,6 +17,8 @@ pub struct StoredEvent {
     pub kind: String,
     pub time: String,
     pub scan: Option<String>,
+    /// The site it belongs to (also `"site"` in the body).
+    pub site: String,
     pub body: String,
 }
 
@@ -31,6 +33,7 @@ pub struct Delivery {
 /// Writes one event inside the transaction, and a pending delivery for each of `webhooks`.
 pub(super) fn insert_event(
     c: &mut dyn Conn,
+    site: &str,
     kind: &str,
     scan: Option<&str>,
     change: Option<&serde_json::Value>,
@@ -38,12 +41,13 @@ pub(super) fn insert_event(
 ) -> Result<StoredEvent> {
     let fields: Vec<(&str, &serde_json::Value)> =
         change.map(|c| ("change", c)).into_iter().collect();
-    insert_event_with(c, kind, scan, &fields, webhooks)
+    insert_event_with(c, site, kind, scan, &fields, webhooks)
 }
 
 /// [`insert_event`] with any extra top-level fields (`change`, `model`).
 pub(super) fn insert_event_with(
     c: &mut dyn Conn,
+    site: &str,
     kind: &str,
     scan: Option<&str>,
     fields: &[(&str, &serde_json::Value)],
@@ -54,7 +58,7 @@ pub(super) fn insert_event_with(
         .int(0)?;
     let id = format!("E-{seq:08}");
     let time = now_rfc3339();
-    let mut body = serde_json::json!({"event_id": id, "type": kind, "time": time});
+    let mut body = serde_json::json!({"event_id": id, "type": kind, "time": time, "site": site});
     if let Some(scan) = scan {
         body["scan"] = serde_json::Value::from(scan);
     }
@@ -63,8 +67,8 @@ pub(super) fn insert_event_with(
     }
     let body = body.to_string();
     c.execute(
-        "INSERT INTO events (seq, id, type, time, scan_id, body) VALUES (?1, ?2, ?3, ?4, ?5, ?6)",
-        args![seq, id.as_str(), kind, time.as_str(), scan, body.as_str()],
+        "INSERT INTO events (seq, id, type, time, scan_id, body, site) VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7)",
+        args![seq, id.as_str(), kind, time.as_str(), scan, body.as_str(), site],
     )?;
     for webhook in webhooks {
         c.execute(
@@ -78,6 +82,7 @@ pub(super) fn insert_event_with(
         kind: kind.to_string(),
         time,
         scan: scan.map(str::to_string),
+        site: site.to_string(),
         body,
     })
 }
@@ -90,47 +95,76 @@ fn row_to_event(row: &Row) -> Result<StoredEvent> {
         time: row.text(3)?,
         scan: row.opt_text(4)?,
         body: row.text(5)?,
+        site: row.text(6)?,
     })
 }
 
 fn row_to_delivery(row: &Row) -> Result<Delivery> {
     Ok(Delivery {
         event: row_to_event(row)?,
-        webhook: row.text(6)?,
-        attempts: row.int(7)?,
+        webhook: row.text(7)?,
+        attempts: row.int(8)?,
     })
 }
 
-const EVENT_COLUMNS: &str = "seq, id, type, time, scan_id, body";
+const EVENT_COLUMNS: &str = "seq, id, type, time, scan_id, body, site";
 
 /// Due deliveries (pending, their time come), joined with their events.
-const DUE: &str = "SELECT e.seq, e.id, e.type, e.time, e.scan_id, e.body, d.webhook, d.attempts
+const DUE: &str =
+    "SELECT e.seq, e.id, e.type, e.time, e.scan_id, e.body, e.site, d.webhook, d.attempts
      FROM deliveries d JOIN events e ON e.seq = d.event_seq
      WHERE d.state = 'pending' AND d.next_attempt_at <= ?1";
 
-impl Store {
-    /// An event on its own (scan queued, started, failed; overdue).
+impl SiteStore<'_> {
+    /// An event of the site on its own (scan queued, started, failed; overdue).
     pub fn record_event(
         &mut self,
         kind: &str,
         scan: Option<&str>,
         webhooks: &[String],
     ) -> Result<StoredEvent> {
-        self.write(|c| insert_event(c, kind, scan, None, webhooks))
+        let site = self.site;
+        self.store
+            .write(|c| insert_event(c, site, kind, scan, None, webhooks))
     }
 
-    /// A library event (`model_imported`, `model_failed`) carrying `"model": {…}`.
+    /// A library event (`model_imported`, `model_failed`) carrying `"model": {…}`,
+    /// recorded for the site whose request or inbox caused it.
     pub fn record_model_event(
         &mut self,
         kind: &str,
         model: &serde_json::Value,
         webhooks: &[String],
     ) -> Result<StoredEvent> {
-        self.write(|c| insert_event_with(c, kind, None, &[("model", model)], webhooks))
+        let site = self.site;
+        let fields = [("model", model)];
+        self.store
+            .write(|c| insert_event_with(c, site, kind, None, &fields, webhooks))
     }
 
-    /// Events after `seq`, oldest first, at most `limit`.
+    /// The site's events after `seq`, oldest first, at most `limit`.
     pub fn events_after(&mut self, seq: i64, limit: usize) -> Result<Vec<StoredEvent>> {
+        let site = self.site;
+        self.store.events_where(
+            "seq > ?1 AND site = ?3 ORDER BY seq LIMIT ?2",
+            args![seq, limit as i64, site],
+        )
+    }
+
+    /// The site's newest event of one type (the scheduler's last `overdue`).
+    pub fn last_event_of(&mut self, kind: &str) -> Result<Option<StoredEvent>> {
+        let site = self.site;
+        let mut rows = self.store.events_where(
+            "type = ?1 AND site = ?2 ORDER BY seq DESC LIMIT 1",
+            args![kind, site],
+        )?;
+        Ok(rows.pop())
+    }
+}
+
+impl Store {
+    /// Every site's events after `seq`, oldest first, at most `limit`.
+    pub fn all_events_after(&mut self, seq: i64, limit: usize) -> Result<Vec<StoredEvent>> {
         self.events_where("seq > ?1 ORDER BY seq LIMIT ?2", args![seq, limit as i64])
     }
 
@@ -192,12 +226,6 @@ impl Store {
             .map(row_to_delivery)
             .collect()
         })
-    }
-
-    /// The newest event of one type (the scheduler's last `overdue`).
-    pub fn last_event_of(&mut self, kind: &str) -> Result<Option<StoredEvent>> {
-        let mut rows = self.events_where("type = ?1 ORDER BY seq DESC LIMIT 1", args![kind])?;
-        Ok(rows.pop())
     }
 
     pub fn mark_delivered(&mut self, event_seq: i64, webhook: &str) -> Result<()> {

@@ -7,7 +7,7 @@
 use serde::Serialize;
 
 use super::sql::{args, Conn, Row, Value};
-use super::{Result, Store};
+use super::{Result, SiteStore, Store};
 use scan2twin_geom::layout::{Change, Layout, Placement};
 
 /// A layout version's header.
@@ -71,38 +71,52 @@ pub struct StoredChange {
 /// The columns of a version's header, as [`row_to_version`] reads them.
 const VERSION_COLUMNS: &str = "version, scan_id, kind, created_at, note, actor";
 
-impl Store {
-    /// The newest layout version, if any.
+impl SiteStore<'_> {
+    /// The site's newest layout version, if any.
     pub fn current_layout(&mut self) -> Result<Option<(VersionInfo, Layout)>> {
-        self.layout_where("TRUE ORDER BY version DESC LIMIT 1", &[])
+        let site = self.site;
+        self.layout_where("site = ?1 ORDER BY version DESC LIMIT 1", args![site])
     }
 
     /// The version a scan produced.
     pub fn layout_of_scan(&mut self, scan_id: &str) -> Result<Option<(VersionInfo, Layout)>> {
+        let site = self.site;
         self.layout_where(
-            "version = (SELECT MAX(version) FROM layout_versions WHERE scan_id = ?1)",
-            args![scan_id],
+            "version = (SELECT MAX(version) FROM layout_versions WHERE scan_id = ?1) AND site = ?2",
+            args![scan_id, site],
         )
     }
 
     /// The version that was current at `time` (store form, see `normalise_time`).
     pub fn layout_at_time(&mut self, time: &str) -> Result<Option<(VersionInfo, Layout)>> {
+        let site = self.site;
         self.layout_where(
-            "created_at <= ?1 ORDER BY version DESC LIMIT 1",
-            args![time],
+            "created_at <= ?1 AND site = ?2 ORDER BY version DESC LIMIT 1",
+            args![time, site],
+        )
+    }
+
+    /// The site's version before `version` (the one a version's changes are against).
+    pub fn layout_before(&mut self, version: i64) -> Result<Option<(VersionInfo, Layout)>> {
+        let site = self.site;
+        self.layout_where(
+            "version < ?1 AND site = ?2 ORDER BY version DESC LIMIT 1",
+            args![version, site],
         )
     }
 
     pub fn layout_version(&mut self, version: i64) -> Result<Option<(VersionInfo, Layout)>> {
-        self.layout_where("version = ?1", args![version])
+        let site = self.site;
+        self.layout_where("version = ?1 AND site = ?2", args![version, site])
     }
 
-    /// Every version's header, oldest first.
+    /// Every version's header of the site, oldest first.
     pub fn versions(&mut self) -> Result<Vec<VersionInfo>> {
-        self.with_conn(|c| {
+        let site = self.site;
+        self.store.with_conn(|c| {
             c.query(
-                &format!("SELECT {VERSION_COLUMNS} FROM layout_versions ORDER BY version"),
-                &[],
+                &format!("SELECT {VERSION_COLUMNS} FROM layout_versions WHERE site = ?1 ORDER BY version"),
+                args![site],
             )?
             .iter()
             .map(row_to_version)
@@ -115,7 +129,7 @@ impl Store {
         condition: &str,
         args: &[Value],
     ) -> Result<Option<(VersionInfo, Layout)>> {
-        self.with_conn(|c| {
+        self.store.with_conn(|c| {
             let Some(row) = c.query_opt(
                 &format!("SELECT {VERSION_COLUMNS}, layout FROM layout_versions WHERE {condition}"),
                 args,
@@ -130,10 +144,11 @@ impl Store {
         })
     }
 
-    /// Every facility ever seen, by id.
+    /// Every facility ever seen at the site, by id.
     pub fn facilities(&mut self) -> Result<Vec<FacilityRow>> {
-        let rows = self.with_conn(|c| {
-            c.query("SELECT id, model, status, first_version, last_version, removed_version FROM facilities ORDER BY id", &[])
+        let site = self.site;
+        let rows = self.store.with_conn(|c| {
+            c.query("SELECT id, model, status, first_version, last_version, removed_version FROM facilities WHERE site = ?1 ORDER BY id", args![site])
         })?;
         rows.iter()
             .map(|r| {
@@ -152,17 +167,21 @@ impl Store {
     /// A facility's placement in every version that holds it, oldest first;
     /// `None` when the id was never seen.
     pub fn facility_history(&mut self, id: &str) -> Result<Option<Vec<HistoryEntry>>> {
-        self.with_conn(|c| {
-            if c.query_opt("SELECT id FROM facilities WHERE id = ?1", args![id])?
-                .is_none()
+        let site = self.site;
+        self.store.with_conn(|c| {
+            if c.query_opt(
+                "SELECT id FROM facilities WHERE id = ?1 AND site = ?2",
+                args![id, site],
+            )?
+            .is_none()
             {
                 return Ok(None);
             }
             let rows = c.query(
                 "SELECT v.version, v.scan_id, v.kind, v.created_at, v.note, v.actor, p.placement
                      FROM placements p JOIN layout_versions v ON v.version = p.version
-                     WHERE p.facility = ?1 ORDER BY v.version",
-                args![id],
+                     WHERE p.facility = ?1 AND v.site = ?2 ORDER BY v.version",
+                args![id, site],
             )?;
             let mut out = Vec::with_capacity(rows.len());
             for row in &rows {
@@ -179,10 +198,11 @@ impl Store {
 
     /// Changes recorded at or after `since` (store time form), oldest first.
     pub fn changes_since(&mut self, since: &str) -> Result<Vec<StoredChange>> {
-        self.with_conn(|c| {
+        let site = self.site;
+        self.store.with_conn(|c| {
             let rows = c.query(
-                "SELECT seq, version, scan_id, time, actor, change FROM changes WHERE time >= ?1 ORDER BY seq",
-                args![since],
+                "SELECT seq, version, scan_id, time, actor, change FROM changes WHERE time >= ?1 AND site = ?2 ORDER BY seq",
+                args![since, site],
             )?;
             let mut out = Vec::with_capacity(rows.len());
             for r in &rows {
@@ -201,8 +221,10 @@ impl Store {
             Ok(out)
         })
     }
+}
 
-    /// Counts of stored rows, for checks and metrics: (scans, versions, changes).
+impl Store {
+    /// Counts of stored rows of every site, for checks and metrics: (scans, versions, changes).
     pub fn counts(&mut self) -> Result<(i64, i64, i64)> {
         self.with_conn(|c| {
             let r = c.query_one(

@@ -22,6 +22,11 @@
 //! names the version it was built on and is refused when stale; a scan that
 //! finishes after edits carries them onto its result ([`rebase`]).
 //!
+//! Sites ([`SiteStore`], `site.rs`): every scan, version, facility, change,
+//! event, audit row and plan belongs to a site; `store.site("augsburg-hall-3")`
+//! is the handle on one site's rows, and what the fleet shares (the queue's
+//! recovery, deliveries, metrics) stays on `Store`.
+//!
 //! The scans table doubles as the job queue: a scan row moves
 //! `receiving → queued → processing → done | failed`; a row left `processing`
 //! by a crash goes back to `queued` at start-up ([`Store::requeue_interrupted`]).
@@ -38,6 +43,7 @@ mod plans;
 mod queue_age;
 mod rebase;
 mod scans;
+mod site;
 mod size;
 mod sql;
 pub mod testing;
@@ -53,6 +59,7 @@ pub use model_use::ModelUse;
 pub use plans::{NewPlan, PlanInfo};
 pub use rebase::{rebase, Rebased, Touched};
 pub use scans::{ScanRow, ScanStatus};
+pub use site::{check_site_id, SiteStore, DEFAULT_SITE};
 pub use url::{mask_password, StoreSettings, StoreUrl, PASSWORD_VAR};
 
 use sql::Conn;

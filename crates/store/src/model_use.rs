@@ -9,7 +9,8 @@ use super::{Result, Store};
 /// Where a model is placed.
 #[derive(Debug, Clone, Default, PartialEq, Eq, Serialize)]
 pub struct ModelUse {
-    /// Facilities of the current layout placed with the model, by id.
+    /// Facilities of a site's current layout placed with the model, by id
+    /// (the library is the fleet's: every site's current layout counts).
     pub current_facilities: Vec<String>,
     /// How many layout versions (the current one included) name the model.
     pub versions: i64,
@@ -23,13 +24,14 @@ impl ModelUse {
 }
 
 impl Store {
-    /// Where the model called `model` is placed, now and in the history.
+    /// Where the model called `model` is placed, now and in the history, at any site.
     pub fn model_use(&mut self, model: &str) -> Result<ModelUse> {
         self.with_conn(|c| {
             let current_facilities = c
                 .query(
                     "SELECT facility FROM placements
-                         WHERE model = ?1 AND status != 'dummy' AND version = (SELECT MAX(version) FROM layout_versions)
+                         WHERE model = ?1 AND status != 'dummy'
+                           AND version IN (SELECT MAX(version) FROM layout_versions GROUP BY site)
                          ORDER BY facility",
                     args![model],
                 )?

@@ -14,7 +14,7 @@ use serde::de::DeserializeOwned;
 use serde::Serialize;
 
 use super::sql::{args, Row, Value};
-use super::{now_rfc3339, to_json, Result, Store};
+use super::{now_rfc3339, to_json, Result, SiteStore};
 
 /// A stored plan's header: everything but the planned facilities.
 #[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
@@ -57,7 +57,7 @@ pub struct NewPlan<'a> {
 const PLAN_COLUMNS: &str =
     "id, name, format, unit, file_name, bytes, sha256, facilities, uploaded_at, actor";
 
-impl Store {
+impl SiteStore<'_> {
     /// Stores `plan` (its JSON) under `new`'s header; the header with its new id.
     pub fn insert_plan<T: Serialize + ?Sized>(
         &mut self,
@@ -66,11 +66,12 @@ impl Store {
     ) -> Result<PlanInfo> {
         let body = Value::Json(to_json(plan)?);
         let uploaded_at = now_rfc3339();
-        self.write(|c| {
+        let site = self.site;
+        self.store.write(|c| {
             let row = c.query_one(
                 &format!(
-                    "INSERT INTO plans (name, format, unit, file_name, bytes, sha256, facilities, uploaded_at, actor, plan)
-                     VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10) RETURNING {PLAN_COLUMNS}"
+                    "INSERT INTO plans (name, format, unit, file_name, bytes, sha256, facilities, uploaded_at, actor, plan, site)
+                     VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11) RETURNING {PLAN_COLUMNS}"
                 ),
                 args![
                     new.name,
@@ -82,19 +83,21 @@ impl Store {
                     new.facilities,
                     uploaded_at.as_str(),
                     new.by,
-                    body
+                    body,
+                    site
                 ],
             )?;
             row_to_plan(&row)
         })
     }
 
-    /// Every stored plan's header, oldest first.
+    /// Every plan's header of the site, oldest first.
     pub fn plans(&mut self) -> Result<Vec<PlanInfo>> {
-        self.with_conn(|c| {
+        let site = self.site;
+        self.store.with_conn(|c| {
             c.query(
-                &format!("SELECT {PLAN_COLUMNS} FROM plans ORDER BY id"),
-                &[],
+                &format!("SELECT {PLAN_COLUMNS} FROM plans WHERE site = ?1 ORDER BY id"),
+                args![site],
             )?
             .iter()
             .map(row_to_plan)
@@ -104,10 +107,11 @@ impl Store {
 
     /// One plan: its header and the plan read back as `T`; `None` when no plan has the id.
     pub fn plan<T: DeserializeOwned>(&mut self, id: i64) -> Result<Option<(PlanInfo, T)>> {
-        self.with_conn(|c| {
+        let site = self.site;
+        self.store.with_conn(|c| {
             let Some(row) = c.query_opt(
-                &format!("SELECT {PLAN_COLUMNS}, plan FROM plans WHERE id = ?1"),
-                args![id],
+                &format!("SELECT {PLAN_COLUMNS}, plan FROM plans WHERE id = ?1 AND site = ?2"),
+                args![id, site],
             )?
             else {
                 return Ok(None);
@@ -121,10 +125,11 @@ impl Store {
 
     /// Removes a plan; its header, or `None` when no plan has the id.
     pub fn delete_plan(&mut self, id: i64) -> Result<Option<PlanInfo>> {
-        self.write(|c| {
+        let site = self.site;
+        self.store.write(|c| {
             let gone = c.query_opt(
-                &format!("DELETE FROM plans WHERE id = ?1 RETURNING {PLAN_COLUMNS}"),
-                args![id],
+                &format!("DELETE FROM plans WHERE id = ?1 AND site = ?2 RETURNING {PLAN_COLUMNS}"),
+                args![id, site],
             )?;
             gone.as_ref().map(row_to_plan).transpose()
         })

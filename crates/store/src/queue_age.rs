@@ -24,6 +24,7 @@ mod tests {
     #[test]
     fn the_oldest_waiting_scan_is_the_first_not_finished() {
         let mut store = Store::open_in_memory().unwrap();
+        let mut store = store.site(crate::DEFAULT_SITE);
         assert_eq!(store.oldest_queued_at().unwrap(), None);
         let first = store
             .insert_scan("a.ply", "inbox", 1, |id| id.into())

@@ -3,7 +3,7 @@
 use serde::Serialize;
 
 use super::sql::{args, Conn, Row};
-use super::{now_rfc3339, Error, Result, Store};
+use super::{now_rfc3339, Error, Result, SiteStore, Store};
 
 /// Where a scan stands. Text in the database and in the API.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
@@ -44,6 +44,8 @@ impl ScanStatus {
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct ScanRow {
     pub id: String,
+    /// The site it belongs to.
+    pub site: String,
     /// Arrival order (1, 2, …).
     pub seq: i64,
     pub file_name: String,
@@ -72,7 +74,7 @@ pub struct ScanRow {
     pub progress: Option<scan2twin_geom::ingest::ReadProgress>,
 }
 
-const COLUMNS: &str = "seq, id, file_name, source, path, bytes, sha256, points, status, attempts, error, received_at, started_at, finished_at, timings, version";
+const COLUMNS: &str = "seq, id, file_name, source, path, bytes, sha256, points, status, attempts, error, received_at, started_at, finished_at, timings, version, site";
 
 /// A scan row whose stored text cannot be read back: the row and the value name it.
 fn bad_row(id: &str, column: &str, value: &str, why: &str) -> Error {
@@ -112,6 +114,7 @@ fn row_to_scan(row: &Row) -> Result<ScanRow> {
         finished_at: row.opt_text(13)?,
         timings,
         version: row.opt_int(15)?,
+        site: row.text(16)?,
         id,
     })
 }
@@ -131,9 +134,10 @@ fn scan_in(c: &mut dyn Conn, id: &str) -> Result<ScanRow> {
     }
 }
 
-impl Store {
-    /// A new scan row in `receiving`, its id `S-000001`, … in arrival order.
-    /// The caller moves the file to `path` and then calls [`Store::mark_queued`].
+impl SiteStore<'_> {
+    /// A new scan row of this site in `receiving`, its id `S-000001`, … in
+    /// arrival order (ids are unique across sites). The caller moves the file
+    /// to `path` and then calls [`Store::mark_queued`].
     pub fn insert_scan(
         &mut self,
         file_name: &str,
@@ -141,20 +145,85 @@ impl Store {
         bytes: u64,
         path_of: impl FnOnce(&str) -> String,
     ) -> Result<ScanRow> {
-        self.write(|c| {
+        let site = self.site;
+        self.store.write(|c| {
             let next = c
                 .query_one("SELECT COALESCE(MAX(seq), 0) + 1 FROM scans", &[])?
                 .int(0)?;
             let id = format!("S-{next:06}");
             let path = path_of(&id);
             c.execute(
-                "INSERT INTO scans (seq, id, file_name, source, path, bytes, status, received_at) VALUES (?1, ?2, ?3, ?4, ?5, ?6, 'receiving', ?7)",
-                args![next, id.as_str(), file_name, source, path, bytes as i64, now_rfc3339()],
+                "INSERT INTO scans (seq, id, file_name, source, path, bytes, status, received_at, site) VALUES (?1, ?2, ?3, ?4, ?5, ?6, 'receiving', ?7, ?8)",
+                args![next, id.as_str(), file_name, source, path, bytes as i64, now_rfc3339(), site],
             )?;
             scan_in(c, &id)
         })
     }
 
+    /// This site's oldest queued scan, now marked `processing`, or `None`.
+    pub fn claim_next(&mut self) -> Result<Option<ScanRow>> {
+        let site = self.site;
+        self.store
+            .write(|c| claim_where(c, "site = ?1", args![site]))
+    }
+
+    /// This site's scan `id` (another site's is not found).
+    pub fn scan(&mut self, id: &str) -> Result<ScanRow> {
+        let site = self.site;
+        let row = self.store.with_conn(|c| scan_in(c, id))?;
+        if row.site == site {
+            Ok(row)
+        } else {
+            Err(Error::NotFound {
+                what: "scan",
+                id: id.to_string(),
+            })
+        }
+    }
+
+    /// This site's scans in arrival order.
+    pub fn scans(&mut self) -> Result<Vec<ScanRow>> {
+        let site = self.site;
+        self.store.scans_where("site = ?1", args![site])
+    }
+
+    /// This site's scans waiting or being processed.
+    pub fn queue_depth(&mut self) -> Result<i64> {
+        let site = self.site;
+        self.store.with_conn(|c| {
+            c.query_one(
+                "SELECT COUNT(*) FROM scans WHERE site = ?1 AND status IN ('receiving', 'queued', 'processing')",
+                args![site],
+            )?
+            .int(0)
+        })
+    }
+}
+
+/// The oldest queued scan among those `condition` admits, marked `processing`.
+fn claim_where(
+    c: &mut dyn Conn,
+    condition: &str,
+    args: &[super::sql::Value],
+) -> Result<Option<ScanRow>> {
+    let Some(row) = c.query_opt(
+        &format!(
+            "SELECT id FROM scans WHERE status = 'queued' AND {condition} ORDER BY seq LIMIT 1"
+        ),
+        args,
+    )?
+    else {
+        return Ok(None);
+    };
+    let id = row.text(0)?;
+    c.execute(
+        "UPDATE scans SET status = 'processing', started_at = ?2, attempts = attempts + 1 WHERE id = ?1",
+        args![id.as_str(), now_rfc3339()],
+    )?;
+    scan_in(c, &id).map(Some)
+}
+
+impl Store {
     /// The file is in place: the scan joins the queue.
     pub fn mark_queued(&mut self, id: &str) -> Result<()> {
         self.with_conn(|c| {
@@ -179,7 +248,7 @@ impl Store {
 
     /// Scans a crash left in `receiving`, for start-up to finish or forget.
     pub fn receiving(&mut self) -> Result<Vec<ScanRow>> {
-        self.scans_where("status = 'receiving'")
+        self.scans_where("status = 'receiving'", &[])
     }
 
     /// Start-up after a crash: scans left `processing` go back to the queue
@@ -194,23 +263,10 @@ impl Store {
         Ok(n as usize)
     }
 
-    /// The oldest queued scan, now marked `processing`, or `None`.
-    pub fn claim_next(&mut self) -> Result<Option<ScanRow>> {
-        self.write(|c| {
-            let Some(row) = c.query_opt(
-                "SELECT id FROM scans WHERE status = 'queued' ORDER BY seq LIMIT 1",
-                &[],
-            )?
-            else {
-                return Ok(None);
-            };
-            let id = row.text(0)?;
-            c.execute(
-                "UPDATE scans SET status = 'processing', started_at = ?2, attempts = attempts + 1 WHERE id = ?1",
-                args![id.as_str(), now_rfc3339()],
-            )?;
-            scan_in(c, &id).map(Some)
-        })
+    /// The oldest queued scan of any site, now marked `processing`, or `None`
+    /// (one worker for every site, in arrival order; the row names its site).
+    pub fn claim_any(&mut self) -> Result<Option<ScanRow>> {
+        self.write(|c| claim_where(c, "TRUE", &[]))
     }
 
     /// A scan that will not be processed: its error and where its file went.
@@ -235,13 +291,14 @@ impl Store {
         Ok(())
     }
 
-    pub fn scan(&mut self, id: &str) -> Result<ScanRow> {
+    /// The scan `id`, whatever its site (ids are unique across sites).
+    pub fn scan_by_id(&mut self, id: &str) -> Result<ScanRow> {
         self.with_conn(|c| scan_in(c, id))
     }
 
-    /// Every scan in arrival order.
-    pub fn scans(&mut self) -> Result<Vec<ScanRow>> {
-        self.scans_where("TRUE")
+    /// Every site's scans in arrival order.
+    pub fn all_scans(&mut self) -> Result<Vec<ScanRow>> {
+        self.scans_where("TRUE", &[])
     }
 
     /// How many scans are in each status (statuses with none are left out), for metrics.
@@ -249,8 +306,8 @@ impl Store {
         self.count_by("SELECT status, COUNT(*) FROM scans GROUP BY status ORDER BY status")
     }
 
-    /// Scans waiting or being processed.
-    pub fn queue_depth(&mut self) -> Result<i64> {
+    /// Scans of every site waiting or being processed.
+    pub fn total_queue_depth(&mut self) -> Result<i64> {
         self.with_conn(|c| {
             c.query_one(
                 "SELECT COUNT(*) FROM scans WHERE status IN ('receiving', 'queued', 'processing')",
@@ -260,11 +317,11 @@ impl Store {
         })
     }
 
-    fn scans_where(&mut self, condition: &str) -> Result<Vec<ScanRow>> {
+    fn scans_where(&mut self, condition: &str, args: &[super::sql::Value]) -> Result<Vec<ScanRow>> {
         self.with_conn(|c| {
             c.query(
                 &format!("SELECT {COLUMNS} FROM scans WHERE {condition} ORDER BY seq"),
-                &[],
+                args,
             )?
             .iter()
             .map(row_to_scan)

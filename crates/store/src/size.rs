@@ -33,6 +33,7 @@ mod tests {
         assert!(empty > 0);
         for k in 0..200 {
             store
+                .site(crate::DEFAULT_SITE)
                 .record_event("scan_queued", Some(&format!("S-{k:06}")), &[])
                 .unwrap();
         }

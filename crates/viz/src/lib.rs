@@ -5,6 +5,8 @@
 //!
 //! ```text
 //! world/scan/points           the scan, thinned to `max_points`, coloured by segment, floor dimmed
+//! world/scan/ceiling          the structure above the tallest machine (ceiling, upper walls),
+//!                             left out of the 3-D view and the plan by the blueprint
 //! world/scan/stations         where the scanner stood
 //! world/regions               the regions registered (first scans), labelled boxes
 //! world/models/<model>/<st>   each library model's mesh, logged once, one instance per placement
@@ -21,12 +23,19 @@
 //! own behind a queue of one ([`VizWorker`]), so a stalled sink costs scans
 //! nothing; the CLI logs in line and flushes before it exits.
 //!
+//! The daemon's `serve` sink keeps the recording in a gRPC server of its own
+//! ([`live`]: where it listens, which facility is which instance), and
+//! [`web`] hands out the Rerun web viewer bundled in the pinned crate, which
+//! the daemon serves at `/viewer` (docs/viewer.md).
+//!
 //! The Rerun SDK is behind the cargo feature `rerun` (on by default). Built
 //! without it, [`Viz::open`] refuses any sink with [`Error::NotBuilt`], so
-//! `--rerun` says so instead of being silently ignored.
+//! `--rerun` says so instead of being silently ignored, and [`web::asset`]
+//! answers [`web::NoViewer::NotBuilt`].
 
 #[cfg(feature = "rerun")]
 mod blueprint;
+pub mod live;
 #[cfg(feature = "rerun")]
 mod log;
 #[cfg(feature = "rerun")]
@@ -36,6 +45,7 @@ mod recorder;
 #[cfg(feature = "rerun")]
 mod scene;
 mod settings;
+pub mod web;
 mod worker;
 
 use std::path::PathBuf;
@@ -63,6 +73,8 @@ pub enum Error {
     Open { path: PathBuf, detail: String },
     #[error("{url}: cannot connect the Rerun recording: {detail}")]
     Connect { url: String, detail: String },
+    #[error("[rerun] grpc_listen = {listen:?}: cannot serve the recording there: {detail}")]
+    Serve { listen: String, detail: String },
 }
 
 /// Where a recording goes.
@@ -76,6 +88,9 @@ pub enum Target {
     PerScan(PathBuf),
     /// A running viewer over gRPC (`rerun+http://…/proxy`).
     Grpc(String),
+    /// A gRPC server of the recording's own at `listen` (`IP:PORT`), keeping
+    /// at most `memory_mb` MiB for viewers that connect later.
+    Serve { listen: String, memory_mb: u64 },
 }
 
 /// What a [`Viz`] needs besides the scans.
@@ -116,6 +131,10 @@ impl VizOptions {
                 }))
             }
             (None, RerunSink::Grpc) => Target::Grpc(settings.url.clone()),
+            (None, RerunSink::Serve) => Target::Serve {
+                listen: settings.grpc_listen.clone(),
+                memory_mb: settings.serve_memory_mb,
+            },
         };
         VizOptions {
             target,

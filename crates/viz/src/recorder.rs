@@ -1,11 +1,13 @@
 //! The open recording: the Rerun stream (or one per scan), and what was logged
-//! into it already (meshes, the blueprint, the viewer frame's origin).
+//! into it already (meshes, the blueprint, the viewer frame's origin). A
+//! `serve` recording is published in [`super::live`] while it is open.
 
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
 use rerun::{RecordingStream, RecordingStreamBuilder};
 
+use super::live::{self, Served};
 use super::log::{log_scan, Logged};
 use super::meshes::MeshCache;
 use super::scene::Frame;
@@ -35,6 +37,9 @@ impl Recorder {
             Target::Off | Target::PerScan(_) => None,
             Target::File(path) => Some(open_file(path, &options.recording_id)?),
             Target::Grpc(url) => Some(open_grpc(url, &options.recording_id)?),
+            Target::Serve { listen, memory_mb } => {
+                Some(open_serve(listen, *memory_mb, &options.recording_id)?)
+            }
         };
         if let Target::PerScan(dir) = &options.target {
             create_dir(dir)?;
@@ -92,6 +97,10 @@ impl Recorder {
         if let Err(e) = log_scan(&ctx, report, previous, &mut self.meshes, &mut self.logged) {
             tracing::warn!(scan = scan_id.as_deref().unwrap_or("-"), error = %e, "viz: logging the scan failed; the scan itself is not affected");
         }
+        if matches!(self.target, Target::Serve { .. }) {
+            let ids = report.layout.placements.iter();
+            live::set_facilities(ids.map(|p| p.facility.clone()).collect());
+        }
         if matches!(self.target, Target::PerScan(_)) {
             // One file per scan: close it, so it is complete on disk.
             if let Some(s) = self.stream.take() {
@@ -109,6 +118,14 @@ impl Recorder {
     pub fn flush(&self, timeout: Duration) {
         if let Some(s) = &self.stream {
             finish(s, timeout);
+        }
+    }
+}
+
+impl Drop for Recorder {
+    fn drop(&mut self) {
+        if matches!(self.target, Target::Serve { .. }) {
+            live::withdraw();
         }
     }
 }
@@ -149,6 +166,53 @@ fn open_grpc(url: &str, recording_id: &str) -> Result<RecordingStream, Error> {
             url: url.to_string(),
             detail: e.to_string(),
         })
+}
+
+/// A gRPC server of the recording's own at `listen` (port 0: a free one,
+/// found by binding it here first; a port that is taken is refused here, since
+/// Rerun's server thread would only log it). Published in [`live`].
+fn open_serve(listen: &str, memory_mb: u64, recording_id: &str) -> Result<RecordingStream, Error> {
+    let refuse = |detail: String| Error::Serve {
+        listen: listen.to_string(),
+        detail,
+    };
+    let wanted: std::net::SocketAddr = listen
+        .parse()
+        .map_err(|e| refuse(format!("not an IP:PORT ({e})")))?;
+    let addr = std::net::TcpListener::bind(wanted)
+        .and_then(|l| l.local_addr())
+        .map_err(|e| refuse(e.to_string()))?;
+    let options = rerun::ServerOptions {
+        memory_limit: rerun::MemoryLimit::from_bytes(memory_mb.saturating_mul(1 << 20)),
+        ..Default::default()
+    };
+    let stream = builder(recording_id)
+        .serve_grpc_opts(addr.ip().to_string(), addr.port(), options)
+        .map_err(|e| refuse(e.to_string()))?;
+    wait_listening(addr);
+    live::publish(Served {
+        addr,
+        recording_id: recording_id.to_string(),
+    });
+    tracing::info!(%addr, recording = recording_id, "viz: serving the live recording over gRPC (the web viewer is at /viewer)");
+    Ok(stream)
+}
+
+/// Waits (at most 5 s) until the server thread accepts connections, so a
+/// viewer opened right after the start finds it; a WARN when it never does.
+fn wait_listening(addr: std::net::SocketAddr) {
+    let to = if addr.ip().is_unspecified() {
+        std::net::SocketAddr::from(([127, 0, 0, 1], addr.port()))
+    } else {
+        addr
+    };
+    for _ in 0..50 {
+        if std::net::TcpStream::connect_timeout(&to, Duration::from_millis(100)).is_ok() {
+            return;
+        }
+        std::thread::sleep(Duration::from_millis(100));
+    }
+    tracing::warn!(%addr, "viz: the recording's gRPC server does not answer yet");
 }
 
 /// The scan's time (RFC 3339) in ns since the epoch; now when it has none.

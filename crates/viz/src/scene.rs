@@ -300,6 +300,35 @@ fn dim_floor_by_height(points: &mut ThinPoints, boxes: &[(String, Obb)]) {
     }
 }
 
+/// How far above the tallest facility box structure counts as ceiling (m).
+const CEILING_MARGIN_M: f32 = 0.3;
+
+/// Splits off the ceiling: the structure points (grey) higher than
+/// [`CEILING_MARGIN_M`] above the tallest facility box — the ceiling and the
+/// walls' upper part, which hide the machines in a view from above. Without
+/// facilities nothing is split off. Returns (the rest, the ceiling).
+pub fn split_ceiling(points: ThinPoints, boxes: &[(String, Obb)]) -> (ThinPoints, ThinPoints) {
+    let top = boxes
+        .iter()
+        .map(|(_, b)| b.centre[2] + b.half_size[2])
+        .max_by(f32::total_cmp);
+    let Some(top) = top else {
+        return (points, ThinPoints::default());
+    };
+    let from_m = top + CEILING_MARGIN_M;
+    let (mut rest, mut ceiling) = (ThinPoints::default(), ThinPoints::default());
+    for (p, c) in points.positions.into_iter().zip(points.colours) {
+        let to = if c == STRUCTURE && p[2] > from_m {
+            &mut ceiling
+        } else {
+            &mut rest
+        };
+        to.positions.push(p);
+        to.colours.push(c);
+    }
+    (rest, ceiling)
+}
+
 /// A change's moved-arrow: from the old position to the new one.
 pub fn arrow(frame: &Frame, before: &[[f64; 4]; 4], after: &[[f64; 4]; 4]) -> ([f32; 3], [f32; 3]) {
     let a = frame.point([before[0][3], before[1][3], before[2][3]]);
@@ -351,6 +380,28 @@ mod tests {
             "{:?}",
             obb.quaternion
         );
+    }
+
+    #[test]
+    fn the_ceiling_is_the_structure_above_the_tallest_box() {
+        let frame = Frame::default();
+        let local = LocalBox::of_extent([1.0, 1.0, 2.0]);
+        let pose = Pose::from_xyz_yaw([0.0, 0.0, 0.0], 0.0);
+        let boxes = vec![("F-0001".to_string(), frame.obb(&pose.to_rows(), &local))];
+        let points = ThinPoints {
+            positions: vec![
+                [5.0, 0.0, 4.0],
+                [0.0, 0.0, 4.0],
+                [5.0, 0.0, 1.0],
+                [5.0, 0.0, 2.2],
+            ],
+            colours: vec![STRUCTURE, CLUTTER, STRUCTURE, STRUCTURE],
+        };
+        let (rest, ceiling) = split_ceiling(points, &boxes);
+        assert_eq!(ceiling.positions, vec![[5.0, 0.0, 4.0]]);
+        assert_eq!(rest.positions.len(), 3);
+        let none = split_ceiling(rest, &[]).1;
+        assert!(none.positions.is_empty());
     }
 
     #[test]

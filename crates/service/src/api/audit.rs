@@ -11,6 +11,7 @@ use axum::Json;
 use super::error::{ApiResult, QueryArgs};
 use super::layout::SinceArgs;
 use super::page::{link, page};
+use super::site::Site;
 use crate::state::Hub;
 use scan2twin_store::AuditEntry;
 
@@ -25,11 +26,12 @@ use scan2twin_store::AuditEntry;
     security((), ("bearer" = [])))]
 pub async fn list(
     State(hub): State<Arc<Hub>>,
+    site: Site,
     uri: OriginalUri,
     QueryArgs(args): QueryArgs<SinceArgs>,
 ) -> ApiResult<(HeaderMap, Json<Vec<AuditEntry>>)> {
     let since = args.store_time()?;
-    let all = hub.db(move |s| s.audit_since(&since)).await?;
+    let all = hub.db_at(site.id(), move |s| s.audit_since(&since)).await?;
     let page = page(
         all,
         args.limit,

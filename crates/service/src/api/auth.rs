@@ -70,7 +70,9 @@ pub fn needed(method: &Method, path: &str, public_reads: bool) -> Option<Role> {
         "/livez",
         "/readyz",
     ];
-    if OPEN.contains(&path) {
+    // The web viewer's page and files (`api/viewer.rs`) hold no data, and a
+    // browser opening them sends no token.
+    if OPEN.contains(&path) || path == "/viewer" || path.starts_with("/viewer/") {
         return None;
     }
     let read = matches!(*method, Method::GET | Method::HEAD | Method::OPTIONS);
@@ -110,10 +112,23 @@ pub async fn authorise(State(hub): State<Arc<Hub>>, mut req: Request, next: Next
     );
     let sent = bearer(&req).is_some();
     let identity = bearer(&req).and_then(|t| hub.keys.identify(t));
+    let site = addressed_site(&hub, &req);
     if let (Some(need), true) = (need, hub.keys.any()) {
         let call = format!("{} {}", req.method(), req.uri().path());
         match &identity {
             None => return unauthorised(&call, need, sent),
+            Some(who) if site.as_deref().is_some_and(|s| !who.may_use(s)) => {
+                return ApiError::new(
+                    StatusCode::FORBIDDEN,
+                    format!(
+                        "{call} is of site {:?}; the token {:?} may use only the sites {:?}",
+                        site.unwrap_or_default(),
+                        who.name,
+                        who.sites.clone().unwrap_or_default()
+                    ),
+                )
+                .into_response()
+            }
             Some(who) if who.role < need => {
                 return ApiError::new(
                     StatusCode::FORBIDDEN,
@@ -131,6 +146,17 @@ pub async fn authorise(State(hub): State<Arc<Hub>>, mut req: Request, next: Next
     }
     req.extensions_mut().insert(Caller { identity });
     next.run(req).await
+}
+
+/// The site a request addresses (`/api/v1/sites/{site}/…`, else the default
+/// site); `None` for the fleet's own routes (`/api/v1/sites`, `/api/v1/sites/{site}`).
+fn addressed_site(hub: &Hub, req: &Request) -> Option<String> {
+    if let Some(site) = req.extensions().get::<super::site::Site>() {
+        return Some(site.id().to_string());
+    }
+    let path = req.uri().path();
+    let fleet = path == "/api/v1/sites" || path.starts_with("/api/v1/sites/");
+    (!fleet).then(|| hub.sites.default_site().id().to_string())
 }
 
 fn unauthorised(call: &str, need: Role, sent: bool) -> Response {
@@ -164,6 +190,8 @@ mod tests {
             (Method::GET, "/", true, None),
             (Method::GET, "/", false, None),
             (Method::GET, "/api/v1/openapi.json", false, None),
+            (Method::GET, "/viewer", false, None),
+            (Method::GET, "/viewer/re_viewer_bg.wasm", false, None),
             (Method::GET, "/api/v1/layout", true, None),
             (Method::GET, "/api/v1/layout", false, Some(Role::Viewer)),
             (

@@ -17,6 +17,7 @@ use super::error::{ApiError, ApiResult, QueryArgs};
 use super::export::{floor_of, open_library};
 use super::layout::resolve;
 use super::plans::stored;
+use super::site::Site;
 use crate::state::Hub;
 use scan2twin_export::compare::{self, overlay, CompareInput, Comparison, Report};
 use scan2twin_store::PlanInfo;
@@ -56,9 +57,13 @@ fn which(args: &CompareArgs) -> ApiResult<Option<String>> {
 }
 
 /// The comparison the arguments ask for, and the plan and version it is of.
-async fn comparison(hub: &Arc<Hub>, args: &CompareArgs) -> ApiResult<(PlanInfo, i64, Comparison)> {
-    let (info, plan) = stored(hub, args.planned).await?;
-    let (version, layout) = resolve(hub, which(args)?).await?;
+async fn comparison(
+    hub: &Arc<Hub>,
+    site: &Site,
+    args: &CompareArgs,
+) -> ApiResult<(PlanInfo, i64, Comparison)> {
+    let (info, plan) = stored(hub, site, args.planned).await?;
+    let (version, layout) = resolve(hub, site, which(args)?).await?;
     let worker = hub.clone();
     let as_is = match &version.scan {
         Some(scan) => format!("layout version {} (scan {scan})", version.version),
@@ -96,9 +101,10 @@ async fn comparison(hub: &Arc<Hub>, args: &CompareArgs) -> ApiResult<(PlanInfo, 
         (status = 404, description = "No such plan, or no layout (at that point)", body = super::openapi::ErrorBody)))]
 pub async fn report(
     State(hub): State<Arc<Hub>>,
+    site: Site,
     QueryArgs(args): QueryArgs<CompareArgs>,
 ) -> ApiResult<Json<CompareAnswer>> {
-    let (plan, version, comparison) = comparison(&hub, &args).await?;
+    let (plan, version, comparison) = comparison(&hub, &site, &args).await?;
     Ok(Json(CompareAnswer {
         plan,
         version,
@@ -115,9 +121,10 @@ pub async fn report(
         (status = 404, description = "No such plan, or no layout (at that point)", body = super::openapi::ErrorBody)))]
 pub async fn svg(
     State(hub): State<Arc<Hub>>,
+    site: Site,
     QueryArgs(args): QueryArgs<CompareArgs>,
 ) -> ApiResult<Response> {
-    let (_, _, comparison) = comparison(&hub, &args).await?;
+    let (_, _, comparison) = comparison(&hub, &site, &args).await?;
     Ok((
         [(header::CONTENT_TYPE, "image/svg+xml")],
         overlay::svg(&comparison),

@@ -6,7 +6,9 @@
 //! version on screen against a stored plan (`/api/v1/plans`, `/layout/compare`),
 //! and the planner's workbench (docs/workbench.md): regions drawn on the plan
 //! (`/regions`), re-registration (`/facilities/{id}/register`), drag and turn
-//! (through `PUT`), deviation maps (`/facilities/{id}/deviation`).
+//! (through `PUT`), deviation maps (`/facilities/{id}/deviation`), and a
+//! selected facility's link into 3-D (`/viewer?facility=…`, shown when the
+//! daemon serves the viewer: [`super::viewer`]).
 
 use axum::response::Html;
 

@@ -12,6 +12,7 @@ use serde::{Deserialize, Serialize};
 use utoipa::{IntoParams, ToSchema};
 
 use super::error::{ApiError, ApiResult, PathArg, QueryArgs};
+use super::site::Site;
 use super::workbench::{layout_and_scan, with_twin};
 use scan2twin_twin::workbench::{deviation_map, DeviationError, DeviationParams};
 
@@ -60,10 +61,11 @@ pub struct DeviationMap {
         (status = 422, description = "The scan holds no points in the facility's box, or cannot be read", body = super::openapi::ErrorBody)))]
 pub async fn deviation(
     State(hub): State<Arc<Hub>>,
+    site: Site,
     PathArg(id): PathArg<String>,
     QueryArgs(args): QueryArgs<DeviationArgs>,
 ) -> ApiResult<Json<DeviationMap>> {
-    let (info, layout, cloud) = layout_and_scan(&hub, args.at).await?;
+    let (info, layout, cloud) = layout_and_scan(&hub, &site, args.at).await?;
     let placement = layout.facility(&id).cloned().ok_or_else(|| {
         ApiError::not_found(format!("no facility {id} in layout v{}", info.version))
     })?;

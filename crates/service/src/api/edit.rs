@@ -19,6 +19,7 @@ use super::auth::Caller;
 use super::error::{ApiError, ApiResult, JsonBody, PathArg};
 use super::layout::{versioned, Versioned, VersionedLayout};
 use super::precondition::{busy, stale, IfMatch};
+use super::site::Site;
 use crate::state::Hub;
 use scan2twin_geom::layout::{Change, Layout};
 use scan2twin_store::{NewVersion, VersionInfo};
@@ -46,6 +47,7 @@ const RETRY_AFTER_SECS: u64 = 2;
     security((), ("bearer" = [])))]
 pub async fn put(
     State(hub): State<Arc<Hub>>,
+    site: Site,
     caller: Caller,
     headers: HeaderMap,
     PathArg(id): PathArg<String>,
@@ -53,7 +55,7 @@ pub async fn put(
 ) -> ApiResult<Versioned> {
     let wanted = IfMatch::of(&headers)?;
     for _ in 0..MAX_REAPPLY {
-        let (info, current) = super::layout::resolve(&hub, None).await?;
+        let (info, current) = super::layout::resolve(&hub, &site, None).await?;
         if !wanted.accepts(info.version) {
             return Err(stale(&wanted, &info));
         }
@@ -64,10 +66,10 @@ pub async fn put(
             action: "facility_edit",
             note: None,
         };
-        match commit_manual(&hub, layout, change, made).await {
+        match commit_manual(&hub, &site, layout, change, made).await {
             Err(e) if e.status == StatusCode::PRECONDITION_FAILED && wanted.is_any() => continue,
             Err(e) if e.status == StatusCode::PRECONDITION_FAILED => {
-                return Err(stale(&wanted, &newest(&hub).await?))
+                return Err(stale(&wanted, &newest(&hub, &site).await?))
             }
             other => return other.map(versioned),
         }
@@ -79,9 +81,9 @@ pub async fn put(
     .with_header(header::RETRY_AFTER, &RETRY_AFTER_SECS.to_string()))
 }
 
-/// The newest version's header.
-pub(super) async fn newest(hub: &Arc<Hub>) -> ApiResult<VersionInfo> {
-    Ok(super::layout::resolve(hub, None).await?.0)
+/// The site's newest version's header.
+pub(super) async fn newest(hub: &Arc<Hub>, site: &Site) -> ApiResult<VersionInfo> {
+    Ok(super::layout::resolve(hub, site, None).await?.0)
 }
 
 /// `edit` applied to `current` (version `info`) off the runtime; a model
@@ -95,7 +97,7 @@ async fn apply(
 ) -> ApiResult<(Layout, Change)> {
     let scan_path = match (edit.model.is_some(), info.scan.clone()) {
         (false, _) => None,
-        (true, Some(scan)) => match hub.db(move |s| s.scan(&scan)).await {
+        (true, Some(scan)) => match hub.db(move |s| s.scan_by_id(&scan)).await {
             Ok(row) => Some(row.path),
             Err(e) => {
                 tracing::warn!(facility = %id, error = %e, "the layout's scan row is unreadable; the edit is not re-fitted to the scan");
@@ -164,17 +166,18 @@ pub(super) struct Manual {
     pub note: Option<&'static str>,
 }
 
-/// Stores a person's `layout` with its one `manual` change as a new version,
-/// publishes the events (SSE, webhooks) and answers it with its version.
+/// Stores a person's `layout` with its one `manual` change as a new version
+/// of `site`, publishes the events (SSE, webhooks) and answers it with its version.
 pub(super) async fn commit_manual(
     hub: &Arc<Hub>,
+    site: &Site,
     layout: Layout,
     change: Change,
     made: Manual,
 ) -> ApiResult<VersionedLayout> {
     let (stored, hook_hub) = (layout.clone(), hub.clone());
     let (version, events) = hub
-        .db(move |s| {
+        .db_at(site.id(), move |s| {
             s.commit_manual(
                 NewVersion {
                     layout: &stored,
@@ -191,7 +194,7 @@ pub(super) async fn commit_manual(
         .await?;
     hub.publish(events);
     let info = hub
-        .db(move |s| s.layout_version(version))
+        .db_at(site.id(), move |s| s.layout_version(version))
         .await?
         .map(|(info, _)| info)
         .ok_or_else(|| ApiError::internal("the new version vanished"))?;

@@ -120,7 +120,7 @@ mod tests {
         for (path, item) in doc["paths"].as_object().unwrap() {
             for (method, op) in item.as_object().unwrap() {
                 for (status, r) in op["responses"].as_object().unwrap() {
-                    if status.starts_with('2') || path == "/readyz" {
+                    if status.starts_with(['2', '3']) || path == "/readyz" {
                         continue;
                     }
                     let schema = &r["content"]["application/json"]["schema"]["$ref"];

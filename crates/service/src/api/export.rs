@@ -13,6 +13,7 @@ use utoipa::ToSchema;
 
 use super::error::{ApiError, ApiResult, QueryArgs};
 use super::layout::resolve;
+use super::site::Site;
 use crate::state::Hub;
 use scan2twin_export::{ExportInput, Floor, FloorParams, Format, Kpis};
 use scan2twin_geom::layout::{Layout, Pose};
@@ -71,16 +72,17 @@ pub struct KpiArgs {
     at: Option<String>,
 }
 
-/// The layout `at` names, its version number and the version before it (for
-/// the floor plan's changes).
+/// The site's layout `at` names, its version number and the site's version
+/// before it (for the floor plan's changes).
 pub(super) async fn layouts(
     hub: &Arc<Hub>,
+    site: &Site,
     at: Option<String>,
 ) -> ApiResult<(i64, Layout, Option<Layout>)> {
-    let (info, layout) = resolve(hub, at).await?;
-    let before = info.version - 1;
+    let (info, layout) = resolve(hub, site, at).await?;
+    let version = info.version;
     let previous = hub
-        .db(move |s| s.layout_version(before))
+        .db_at(site.id(), move |s| s.layout_before(version))
         .await?
         .map(|(_, l)| l);
     Ok((info.version, layout, previous))
@@ -160,10 +162,11 @@ fn export_error(e: scan2twin_export::Error) -> ApiError {
         (status = 404, description = "No layout (at that point)", body = super::openapi::ErrorBody)))]
 pub async fn export(
     State(hub): State<Arc<Hub>>,
+    site: Site,
     QueryArgs(args): QueryArgs<ExportArgs>,
 ) -> ApiResult<Response> {
     let format: Format = args.format.parse().map_err(export_error)?;
-    let (_, layout, previous) = layouts(&hub, args.at.clone()).await?;
+    let (_, layout, previous) = layouts(&hub, &site, args.at.clone()).await?;
     let files = with_input(&hub, layout, previous, move |input, hub| {
         scan2twin_export::render_input(format, input, &hub.settings.export)
     })
@@ -210,9 +213,10 @@ pub async fn export(
         (status = 404, description = "No layout (at that point)", body = super::openapi::ErrorBody)))]
 pub async fn kpis(
     State(hub): State<Arc<Hub>>,
+    site: Site,
     QueryArgs(args): QueryArgs<KpiArgs>,
 ) -> ApiResult<Json<Kpis>> {
-    let (_, layout, _) = layouts(&hub, args.at).await?;
+    let (_, layout, _) = layouts(&hub, &site, args.at).await?;
     let kpis = with_input(&hub, layout, None, |input, hub| {
         scan2twin_export::kpis_input(input, &hub.settings.export)
     })

@@ -15,6 +15,7 @@ use utoipa::{IntoParams, ToSchema};
 
 use super::error::{ApiError, ApiResult, QueryArgs};
 use super::export::{layouts, with_input};
+use super::site::Site;
 use crate::state::Hub;
 use scan2twin_export::Prepared;
 use scan2twin_geom::layout::ChangeKind;
@@ -78,9 +79,10 @@ pub struct PlanView {
         (status = 404, description = "No layout (at that point)", body = super::openapi::ErrorBody)))]
 pub async fn plan(
     State(hub): State<Arc<Hub>>,
+    site: Site,
     QueryArgs(args): QueryArgs<PlanArgs>,
 ) -> ApiResult<Json<PlanView>> {
-    let (version, layout, previous) = layouts(&hub, args.at).await?;
+    let (version, layout, previous) = layouts(&hub, &site, args.at).await?;
     let view = with_input(&hub, layout, previous, move |input, hub| {
         let prepared = Prepared::new(input, &hub.settings.export)
             .map_err(|e| ApiError::bad_request(e.to_string()))?;

@@ -114,7 +114,7 @@ pub async fn readyz(State(hub): State<Arc<Hub>>) -> (StatusCode, Json<Readiness>
 
 /// The store answers a query (within [`STORE_CHECK_TIMEOUT`]).
 async fn store_check(hub: &Arc<Hub>) -> Check {
-    let query = hub.db(|s| Ok((s.queue_depth()?, s.location().to_string())));
+    let query = hub.db(|s| Ok((s.total_queue_depth()?, s.location().to_string())));
     let (ok, detail) = match tokio::time::timeout(STORE_CHECK_TIMEOUT, query).await {
         Ok(Ok((queue, location))) => (
             true,

@@ -10,6 +10,7 @@ use serde::{Deserialize, Serialize};
 
 use super::error::{ApiError, ApiResult, PathArg, QueryArgs};
 use super::page::{link, page, PageArgs};
+use super::site::Site;
 use crate::state::Hub;
 use scan2twin_geom::layout::{Layout, Placement};
 use scan2twin_store::{normalise_time, FacilityRow, HistoryEntry, StoredChange, VersionInfo};
@@ -37,17 +38,22 @@ pub(super) fn versioned(v: VersionedLayout) -> Versioned {
     ([(header::ETAG, v.version.etag())], Json(v))
 }
 
-/// The layout `at` names (scan id, version or time), or the current one.
-pub async fn resolve(hub: &Arc<Hub>, at: Option<String>) -> ApiResult<(VersionInfo, Layout)> {
+/// The site's layout `at` names (scan id, version or time), or the current one.
+pub async fn resolve(
+    hub: &Arc<Hub>,
+    site: &Site,
+    at: Option<String>,
+) -> ApiResult<(VersionInfo, Layout)> {
+    let site = site.id();
     let found = match at.as_deref() {
-        None | Some("") => hub.db(|s| s.current_layout()).await?,
+        None | Some("") => hub.db_at(site, |s| s.current_layout()).await?,
         Some(at) if at.starts_with("S-") => {
             let id = at.to_string();
-            hub.db(move |s| s.layout_of_scan(&id)).await?
+            hub.db_at(site, move |s| s.layout_of_scan(&id)).await?
         }
         Some(at) => match (at.parse::<i64>(), normalise_time(at)) {
-            (Ok(version), _) => hub.db(move |s| s.layout_version(version)).await?,
-            (_, Some(time)) => hub.db(move |s| s.layout_at_time(&time)).await?,
+            (Ok(version), _) => hub.db_at(site, move |s| s.layout_version(version)).await?,
+            (_, Some(time)) => hub.db_at(site, move |s| s.layout_at_time(&time)).await?,
             _ => {
                 return Err(ApiError::bad_request(format!(
                     "at={at:?} is neither a scan id (S-…), a version number nor an RFC 3339 time"
@@ -69,9 +75,10 @@ pub async fn resolve(hub: &Arc<Hub>, at: Option<String>) -> ApiResult<(VersionIn
         (status = 404, description = "No layout (at that point)", body = super::openapi::ErrorBody)))]
 pub async fn layout(
     State(hub): State<Arc<Hub>>,
+    site: Site,
     QueryArgs(args): QueryArgs<AtArgs>,
 ) -> ApiResult<Versioned> {
-    let (version, layout) = resolve(&hub, args.at).await?;
+    let (version, layout) = resolve(&hub, &site, args.at).await?;
     Ok(versioned(VersionedLayout { layout, version }))
 }
 
@@ -82,10 +89,11 @@ pub async fn layout(
         headers(("Link" = String, description = "`<…?limit=N&after=VERSION>; rel=\"next\"` when more follow")))))]
 pub async fn versions(
     State(hub): State<Arc<Hub>>,
+    site: Site,
     uri: OriginalUri,
     QueryArgs(args): QueryArgs<PageArgs>,
 ) -> ApiResult<(HeaderMap, Json<Vec<VersionInfo>>)> {
-    let all = hub.db(|s| s.versions()).await?;
+    let all = hub.db_at(site.id(), |s| s.versions()).await?;
     let page = page(
         all,
         args.limit,
@@ -113,11 +121,12 @@ pub struct Facility {
             ("Link" = String, description = "`<…?limit=N&after=ID>; rel=\"next\"` when more follow")))))]
 pub async fn facilities(
     State(hub): State<Arc<Hub>>,
+    site: Site,
     uri: OriginalUri,
     QueryArgs(args): QueryArgs<PageArgs>,
 ) -> ApiResult<(HeaderMap, Json<Vec<Facility>>)> {
     let (rows, current) = hub
-        .db(|s| Ok((s.facilities()?, s.current_layout()?)))
+        .db_at(site.id(), |s| Ok((s.facilities()?, s.current_layout()?)))
         .await?;
     let rows = page(
         rows,
@@ -157,11 +166,12 @@ pub struct History {
         (status = 404, description = "No such facility", body = super::openapi::ErrorBody)))]
 pub async fn history(
     State(hub): State<Arc<Hub>>,
+    site: Site,
     PathArg(id): PathArg<String>,
 ) -> ApiResult<Json<History>> {
     let key = id.clone();
     let history = hub
-        .db(move |s| s.facility_history(&key))
+        .db_at(site.id(), move |s| s.facility_history(&key))
         .await?
         .ok_or_else(|| ApiError::not_found(format!("no facility {id}")))?;
     Ok(Json(History {
@@ -202,11 +212,14 @@ impl SinceArgs {
         (status = 400, description = "Unreadable `since`, `limit` or `after`", body = super::openapi::ErrorBody)))]
 pub async fn changes(
     State(hub): State<Arc<Hub>>,
+    site: Site,
     uri: OriginalUri,
     QueryArgs(args): QueryArgs<SinceArgs>,
 ) -> ApiResult<(HeaderMap, Json<Vec<StoredChange>>)> {
     let since = args.store_time()?;
-    let all = hub.db(move |s| s.changes_since(&since)).await?;
+    let all = hub
+        .db_at(site.id(), move |s| s.changes_since(&since))
+        .await?;
     let page = page(
         all,
         args.limit,

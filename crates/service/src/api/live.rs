@@ -18,6 +18,7 @@ use serde::Serialize;
 use utoipa::ToSchema;
 
 use super::error::ApiResult;
+use super::site::Site;
 use crate::state::{Hub, StatusView};
 use scan2twin_store::StoredEvent;
 
@@ -27,6 +28,8 @@ pub struct Health {
     /// Always `ok` (the process answers; `/readyz` says whether it can work).
     pub status: &'static str,
     pub version: &'static str,
+    /// The site addressed (its schedule is `schedule`); the counts are every site's.
+    pub site: String,
     /// Scans waiting or being processed.
     pub queue: i64,
     pub scans: i64,
@@ -49,20 +52,26 @@ pub struct Webhooks {
 
 #[utoipa::path(get, path = "/health", tag = "live",
     responses((status = 200, description = "Queue, counts, library, schedule and webhook state", body = Health)))]
-pub async fn health(State(hub): State<Arc<Hub>>) -> ApiResult<Json<Health>> {
+pub async fn health(State(hub): State<Arc<Hub>>, site: Site) -> ApiResult<Json<Health>> {
     let (queue, (scans, layout_versions, changes), deliveries) = hub
-        .db(|s| Ok((s.queue_depth()?, s.counts()?, s.delivery_counts()?)))
+        .db(|s| Ok((s.total_queue_depth()?, s.counts()?, s.delivery_counts()?)))
         .await?;
+    let schedule = hub
+        .sites
+        .get(site.id())
+        .map(|s| s.schedule.view())
+        .unwrap_or_default();
     let library = hub.dirs.library_db.is_file();
     Ok(Json(Health {
         status: "ok",
         version: env!("CARGO_PKG_VERSION"),
+        site: site.0,
         queue,
         scans,
         layout_versions,
         changes,
         library: if library { "present" } else { "missing" },
-        schedule: hub.schedule.view(),
+        schedule,
         webhooks: Webhooks {
             receivers: hub.settings.webhooks.len(),
             deliveries: deliveries.into_iter().collect(),
@@ -77,7 +86,7 @@ fn to_sse(e: &StoredEvent) -> Event {
         .data(e.body.clone())
 }
 
-/// Live events; a client that sends `Last-Event-ID` first gets what it missed.
+/// Live events of the site; a client that sends `Last-Event-ID` first gets what it missed.
 #[utoipa::path(get, path = "/events", tag = "live",
     params(("Last-Event-ID" = Option<String>, Header, description = "Replay the events after this id first")),
     responses(
@@ -86,6 +95,7 @@ fn to_sse(e: &StoredEvent) -> Event {
     security((), ("bearer" = [])))]
 pub async fn events(
     State(hub): State<Arc<Hub>>,
+    site: Site,
     headers: HeaderMap,
 ) -> ApiResult<impl IntoResponse> {
     // Subscribe before reading the backlog, so nothing falls between the two.
@@ -96,7 +106,7 @@ pub async fn events(
         .map(str::to_string);
     let backlog = match last {
         Some(id) => {
-            hub.db(move |s| {
+            hub.db_at(site.id(), move |s| {
                 let seq = s.event_seq(&id)?.unwrap_or(0);
                 s.events_after(seq, 10_000)
             })
@@ -106,14 +116,17 @@ pub async fn events(
     };
     let after = backlog.last().map(|e| e.seq).unwrap_or(0);
     let replay = stream::iter(backlog.into_iter().map(|e| Ok::<_, Infallible>(to_sse(&e))));
-    let live = live.filter_map(move |item| async move {
-        match item {
-            Ok(e) if e.seq > after => Some(Ok(to_sse(&e))),
-            Ok(_) => None,
-            // A slow client missed events: say so; it can resume with Last-Event-ID.
-            Err(_) => Some(Ok(Event::default()
-                .event("lagged")
-                .data("{\"lagged\": true}"))),
+    let live = live.filter_map(move |item| {
+        let site = site.0.clone();
+        async move {
+            match item {
+                Ok(e) if e.seq > after && e.site == site => Some(Ok(to_sse(&e))),
+                Ok(_) => None,
+                // A slow client missed events: say so; it can resume with Last-Event-ID.
+                Err(_) => Some(Ok(Event::default()
+                    .event("lagged")
+                    .data("{\"lagged\": true}"))),
+            }
         }
     });
     let stream: std::pin::Pin<Box<dyn Stream<Item = Result<Event, Infallible>> + Send>> =
@@ -124,14 +137,21 @@ pub async fn events(
 #[utoipa::path(get, path = "/metrics", tag = "live",
     responses((status = 200, description = "Prometheus text format 0.0.4", content_type = "text/plain", body = String)))]
 pub async fn metrics(State(hub): State<Arc<Hub>>) -> ApiResult<impl IntoResponse> {
+    let sites: Vec<String> = hub.sites.iter().map(|s| s.id().to_string()).collect();
     let (scans, facilities, deliveries, queue) = hub
-        .db(|s| {
+        .db(move |s| {
             let scans = s.scan_counts()?;
-            let facilities = s
-                .current_layout()?
-                .map(|(_, l)| l.placements)
-                .unwrap_or_default();
-            Ok((scans, facilities, s.delivery_counts()?, s.queue_depth()?))
+            let mut facilities = Vec::new();
+            for site in &sites {
+                let current = s.site(site).current_layout()?;
+                facilities.extend(current.map(|(_, l)| l.placements).unwrap_or_default());
+            }
+            Ok((
+                scans,
+                facilities,
+                s.delivery_counts()?,
+                s.total_queue_depth()?,
+            ))
         })
         .await?;
     let mut extra = String::new();
@@ -147,7 +167,7 @@ pub async fn metrics(State(hub): State<Arc<Hub>>) -> ApiResult<impl IntoResponse
             .map_or(0, |(_, n)| *n);
         extra.push_str(&format!("scan2twin_scans{{status=\"{status}\"}} {n}\n"));
     }
-    extra.push_str("# HELP scan2twin_facilities Facilities of the current layout by status.\n# TYPE scan2twin_facilities gauge\n");
+    extra.push_str("# HELP scan2twin_facilities Facilities of every site's current layout by status.\n# TYPE scan2twin_facilities gauge\n");
     for status in ["placed", "uncertain", "dummy", "not_observed"] {
         let n = facilities
             .iter()

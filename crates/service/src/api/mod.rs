@@ -9,7 +9,8 @@
 //! status. `/openapi.json` documents every route ([`openapi`]). The probes
 //! `/livez`, `/readyz` ([`health`]) and `/metrics` ([`metrics_http`], which also
 //! counts every request) sit at the root, outside `/api/v1`;
-//! uploads pass the start-up and disk [`gate`].
+//! uploads pass the start-up and disk [`gate`]. Every route is also served
+//! under `/api/v1/sites/{site}/…` for one site ([`sites`]).
 
 mod audit;
 pub mod auth;
@@ -39,6 +40,9 @@ mod register;
 mod scanned;
 mod scans;
 pub mod schemas;
+pub mod site;
+pub mod sites;
+mod viewer;
 mod whoami;
 mod workbench;
 
@@ -72,16 +76,22 @@ pub fn router(hub: Arc<Hub>) -> Router {
         .method_not_allowed_fallback(method_not_allowed)
         .fallback(not_found);
     let (probes, _) = probes().split_for_parts();
+    let (viewer, _) = viewer::routes().split_for_parts();
     let counted = middleware::from_fn_with_state(hub.clone(), metrics_http::record);
     let server = hub.settings.server.clone();
     let app = Router::new()
         .route("/", get(dashboard::page))
         .merge(probes.route_layer(counted.clone()))
+        .merge(viewer.route_layer(counted.clone()))
         .nest("/api/v1", api.route_layer(counted))
         .fallback(not_found)
         .layer(middleware::from_fn_with_state(hub.clone(), gate::uploads))
         .layer(middleware::from_fn_with_state(hub.clone(), auth::authorise))
-        .with_state(hub);
+        .with_state(hub.clone());
+    // `/api/v1/sites/{site}/…` is taken apart before the routes see the path
+    // (around the whole router, whose routing then runs on the rest).
+    let sites = middleware::from_fn_with_state(hub, sites::address);
+    let app = Router::new().fallback_service(app).layer(sites);
     http_layers::wrap(app, &server)
 }
 
@@ -89,6 +99,7 @@ pub fn router(hub: Arc<Hub>) -> Router {
 pub fn openapi() -> utoipa::openapi::OpenApi {
     let nested = OpenApiRouter::with_openapi(openapi::ApiDoc::openapi())
         .merge(probes())
+        .merge(viewer::routes())
         .nest("/api/v1", routes(&ServerSettings::default()));
     let mut doc = nested.into_openapi();
     gate::document(&mut doc);
@@ -154,6 +165,8 @@ fn routes(server: &ServerSettings) -> OpenApiRouter<Arc<Hub>> {
         .routes(routes!(plans::list))
         .routes(routes!(plans::one, plans::delete))
         .routes(routes!(whoami::whoami))
+        .routes(routes!(sites::list))
+        .routes(routes!(sites::one))
         .layer(DefaultBodyLimit::max(MAX_JSON_BYTES))
         .layer(limits::timeout(limit.after))
         .layer(middleware::map_response_with_state(

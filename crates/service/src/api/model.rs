@@ -17,6 +17,7 @@ use utoipa::ToSchema;
 use super::auth::Caller;
 use super::error::{ApiError, ApiResult, JsonBody, PathArg, QueryArgs};
 use super::models::with_library;
+use super::site::Site;
 use crate::state::Hub;
 use scan2twin_geom::units::UpAxis;
 use scan2twin_library::convert::{convert, OutFormat};
@@ -67,6 +68,7 @@ pub struct ModelEdit {
     security((), ("bearer" = [])))]
 pub async fn put(
     State(hub): State<Arc<Hub>>,
+    site: Site,
     caller: Caller,
     PathArg(id): PathArg<String>,
     JsonBody(edit): JsonBody<ModelEdit>,
@@ -83,7 +85,7 @@ pub async fn put(
     })
     .await?;
     let name = record.name.clone();
-    hub.audit(caller.by(), "model_attributes", name, detail)
+    hub.audit(site.id(), caller.by(), "model_attributes", name, detail)
         .await;
     Ok(Json(record))
 }
@@ -98,6 +100,7 @@ pub async fn put(
     security((), ("bearer" = [])))]
 pub async fn delete(
     State(hub): State<Arc<Hub>>,
+    site: Site,
     caller: Caller,
     PathArg(id): PathArg<String>,
 ) -> ApiResult<Json<Removal>> {
@@ -114,7 +117,8 @@ pub async fn delete(
     })
     .await?;
     let detail = serde_json::to_value(&removal).unwrap_or_default();
-    hub.audit(caller.by(), "model_delete", target, detail).await;
+    hub.audit(site.id(), caller.by(), "model_delete", target, detail)
+        .await;
     Ok(Json(removal))
 }
 

@@ -14,6 +14,7 @@ use super::auth::Caller;
 use super::error::{ApiError, ApiResult, JsonBody, QueryArgs};
 use super::page::{link, page, PageArgs};
 use super::scans::{check_name, receive};
+use super::site::Site;
 use crate::state::Hub;
 use scan2twin_library::{Filter, FilterMatch, ImportSettings, Imported, Library, ModelRecord};
 
@@ -124,6 +125,7 @@ pub struct UploadArgs {
     security((), ("bearer" = [])))]
 pub async fn upload(
     State(hub): State<Arc<Hub>>,
+    site: Site,
     caller: Caller,
     QueryArgs(args): QueryArgs<UploadArgs>,
     body: Body,
@@ -173,7 +175,8 @@ pub async fn upload(
     let detail = serde_json::json!({"file_name": args.name, "id": imported.model.id,
         "status": serde_json::to_value(imported.status).unwrap_or_default()});
     let name = imported.model.name.clone();
-    hub.audit(caller.by(), "model_upload", name, detail).await;
+    hub.audit(site.id(), caller.by(), "model_upload", name, detail)
+        .await;
     Ok((status, Json(imported)))
 }
 

@@ -44,6 +44,8 @@ pub struct EventBody {
     pub kind: String,
     /// RFC 3339.
     pub time: String,
+    /// The site it belongs to (`default` without `[[sites]]`).
+    pub site: String,
     /// The scan (`S-…`) the event is about.
     pub scan: Option<String>,
     /// For `change`: the diff change (kind, facility, model, before/after poses).
@@ -86,7 +88,7 @@ pub struct OpenApiDocument {
 #[openapi(
     info(
         title = "scan2twin",
-        description = "Keeps a factory's as-is layout current from laser scans. With tokens configured every call carries `Authorization: Bearer <token>` of a role: viewer (reads when `public_reads = false`, the event stream, the filter), editor (facility edits, scanned models, uploads, model attributes), admin (removals); 401 without a known token, 403 with a role too low. Layout versions have an ETag (\"v12\"); edits take If-Match and answer 412 with the current version (`{\"error\", \"current\"}`) when it is stale. Every answer carries `X-Request-Id`: the caller's, else a new one; the daemon's log lines of the request name it.",
+        description = "Keeps a factory's as-is layout current from laser scans. With tokens configured every call carries `Authorization: Bearer <token>` of a role: viewer (reads when `public_reads = false`, the event stream, the filter), editor (facility edits, scanned models, uploads, model attributes), admin (removals); 401 without a known token, 403 with a role too low. Layout versions have an ETag (\"v12\"); edits take If-Match and answer 412 with the current version (`{\"error\", \"current\"}`) when it is stale. Every answer carries `X-Request-Id`: the caller's, else a new one; the daemon's log lines of the request name it. Sites: every route below is also served as `/api/v1/sites/{site}/…` for that site (an unknown site is a 404 naming it); the unprefixed routes address the default site; `GET /api/v1/sites` lists them.",
     ),
     components(schemas(ErrorBody, StaleBody, EventBody, super::schemas::records::ExportFormat, super::schemas::records::ModelFormat)),
     modifiers(&BearerAuth),
@@ -97,6 +99,7 @@ pub struct OpenApiDocument {
         (name = "layout", description = "Layout, facilities, history, changes"),
         (name = "plans", description = "Planned layouts and the as-is layout against them"),
         (name = "workbench", description = "The planner's workbench: regions drawn by hand, re-registration on demand, deviation maps, the plan's geometry"),
+        (name = "sites", description = "The sites (plants, halls) the daemon keeps; every route is also served as /api/v1/sites/{site}/… for one site, the unprefixed routes address the default site"),
     )
 )]
 pub struct ApiDoc;

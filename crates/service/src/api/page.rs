@@ -106,7 +106,7 @@ pub fn link<T>(uri: &OriginalUri, page: &Page<T>) -> HeaderMap {
 }
 
 /// `text` as a query value (unreserved characters kept, the rest %-escaped).
-fn encode(text: &str) -> String {
+pub(crate) fn encode(text: &str) -> String {
     text.bytes()
         .map(|b| match b {
             b'A'..=b'Z' | b'a'..=b'z' | b'0'..=b'9' | b'-' | b'_' | b'.' | b'~' => {

@@ -20,6 +20,7 @@ use super::auth::Caller;
 use super::error::{ApiError, ApiResult, PathArg, QueryArgs};
 use super::page::{link, page, PageArgs};
 use super::scans::receive;
+use super::site::Site;
 use crate::state::Hub;
 use scan2twin_export::compare::{self, Plan, PlanError, PlanOptions, PlannedFacility};
 use scan2twin_store::{NewPlan, PlanInfo};
@@ -174,6 +175,7 @@ fn format_name(plan: &Plan) -> String {
     security((), ("bearer" = [])))]
 pub async fn upload(
     State(hub): State<Arc<Hub>>,
+    site: Site,
     caller: Caller,
     headers: HeaderMap,
     QueryArgs(args): QueryArgs<UploadArgs>,
@@ -198,7 +200,7 @@ pub async fn upload(
     let by = caller.by();
     let (stored, who) = (plan.clone(), by.clone());
     let info = hub
-        .db(move |s| {
+        .db_at(site.id(), move |s| {
             let new = NewPlan {
                 name: &name,
                 format: &format_name(&stored),
@@ -214,8 +216,14 @@ pub async fn upload(
         .await?;
     let detail = serde_json::json!({"name": info.name, "file_name": info.file_name,
         "format": info.format, "facilities": info.facilities});
-    hub.audit(by, "plan_upload", format!("plan {}", info.id), detail)
-        .await;
+    hub.audit(
+        site.id(),
+        by,
+        "plan_upload",
+        format!("plan {}", info.id),
+        detail,
+    )
+    .await;
     let planned = plan.facilities;
     Ok((StatusCode::CREATED, Json(StoredPlan { info, planned })))
 }
@@ -231,17 +239,18 @@ fn hex(bytes: &[u8]) -> String {
         headers(("Link" = String, description = "`<…?limit=N&after=ID>; rel=\"next\"` when more follow")))))]
 pub async fn list(
     State(hub): State<Arc<Hub>>,
+    site: Site,
     uri: OriginalUri,
     QueryArgs(args): QueryArgs<PageArgs>,
 ) -> ApiResult<(HeaderMap, Json<Vec<PlanInfo>>)> {
-    let all = hub.db(|s| s.plans()).await?;
+    let all = hub.db_at(site.id(), |s| s.plans()).await?;
     let page = page(all, args.limit, args.after.as_deref(), |p| p.id, "plan id")?;
     Ok((link(&uri, &page), Json(page.items)))
 }
 
-/// The plan `id` names, read back as the export crate's [`Plan`]; 404 when there is none.
-pub(super) async fn stored(hub: &Arc<Hub>, id: i64) -> ApiResult<(PlanInfo, Plan)> {
-    hub.db(move |s| s.plan::<Plan>(id))
+/// The site's plan `id` names, read back as the export crate's [`Plan`]; 404 when there is none.
+pub(super) async fn stored(hub: &Arc<Hub>, site: &Site, id: i64) -> ApiResult<(PlanInfo, Plan)> {
+    hub.db_at(site.id(), move |s| s.plan::<Plan>(id))
         .await?
         .ok_or_else(|| ApiError::not_found(format!("no plan {id} (GET /api/v1/plans lists them)")))
 }
@@ -252,9 +261,10 @@ pub(super) async fn stored(hub: &Arc<Hub>, id: i64) -> ApiResult<(PlanInfo, Plan
         (status = 404, description = "No such plan", body = super::openapi::ErrorBody)))]
 pub async fn one(
     State(hub): State<Arc<Hub>>,
+    site: Site,
     PathArg(id): PathArg<i64>,
 ) -> ApiResult<Json<StoredPlan>> {
-    let (info, plan) = stored(&hub, id).await?;
+    let (info, plan) = stored(&hub, &site, id).await?;
     Ok(Json(StoredPlan {
         info,
         planned: plan.facilities,
@@ -270,16 +280,23 @@ pub async fn one(
     security((), ("bearer" = [])))]
 pub async fn delete(
     State(hub): State<Arc<Hub>>,
+    site: Site,
     caller: Caller,
     PathArg(id): PathArg<i64>,
 ) -> ApiResult<Json<PlanInfo>> {
     let info = hub
-        .db(move |s| s.delete_plan(id))
+        .db_at(site.id(), move |s| s.delete_plan(id))
         .await?
         .ok_or_else(|| ApiError::not_found(format!("no plan {id}")))?;
     let detail = serde_json::json!({"name": info.name, "file_name": info.file_name});
-    hub.audit(caller.by(), "plan_delete", format!("plan {id}"), detail)
-        .await;
+    hub.audit(
+        site.id(),
+        caller.by(),
+        "plan_delete",
+        format!("plan {id}"),
+        detail,
+    )
+    .await;
     Ok(Json(info))
 }
 

@@ -24,6 +24,7 @@ use super::auth::Caller;
 use super::edit::{commit_manual, Manual};
 use super::error::{ApiError, ApiResult, JsonBody};
 use super::precondition::{stale, IfMatch};
+use super::site::Site;
 use super::workbench::{layout_and_scan, refused, with_twin, Candidates};
 use crate::state::Hub;
 use scan2twin_geom::layout::{FacilityId, Pose};
@@ -97,13 +98,14 @@ pub struct Added {
     security((), ("bearer" = [])))]
 pub async fn candidates(
     State(hub): State<Arc<Hub>>,
+    site: Site,
     JsonBody(request): JsonBody<RegionRequest>,
 ) -> ApiResult<Json<Candidates>> {
     let models = match &request.filter {
         Some(f) => Some(filtered_models(&hub, f).await?),
         None => None,
     };
-    let (info, layout, cloud) = layout_and_scan(&hub, None).await?;
+    let (info, layout, cloud) = layout_and_scan(&hub, &site, None).await?;
     let query = BoxQuery {
         id: next_region(&layout),
         corners: [request.min, request.max],
@@ -168,13 +170,14 @@ fn next_region(layout: &scan2twin_geom::layout::Layout) -> String {
     security((), ("bearer" = [])))]
 pub async fn accept(
     State(hub): State<Arc<Hub>>,
+    site: Site,
     caller: Caller,
     headers: HeaderMap,
     JsonBody(request): JsonBody<AcceptRequest>,
 ) -> ApiResult<(StatusCode, [(header::HeaderName, String); 1], Json<Added>)> {
     let wanted = IfMatch::of(&headers)?;
     let model = chosen(&request)?;
-    let (info, layout, cloud) = layout_and_scan(&hub, None).await?;
+    let (info, layout, cloud) = layout_and_scan(&hub, &site, None).await?;
     if !wanted.accepts(info.version) {
         return Err(stale(&wanted, &info));
     }
@@ -187,7 +190,7 @@ pub async fn accept(
     .bounds()
     .map_err(refused)?;
     let new = NewFacility {
-        id: next_id(&hub, &layout).await?,
+        id: next_id(&hub, &site, &layout).await?,
         region: next_region(&layout),
         bounds,
         model,
@@ -207,7 +210,7 @@ pub async fn accept(
         action: "facility_add",
         note: Some("added on the workbench"),
     };
-    let stored = commit_manual(&hub, next, change, made).await.map_err(|e| {
+    let stored = commit_manual(&hub, &site, next, change, made).await.map_err(|e| {
         if e.status == StatusCode::PRECONDITION_FAILED {
             ApiError::new(
                 StatusCode::PRECONDITION_FAILED,
@@ -240,10 +243,16 @@ fn chosen(request: &AcceptRequest) -> ApiResult<Option<(String, Pose)>> {
     }
 }
 
-/// One past every facility id the twin ever issued (and the layout holds).
-async fn next_id(hub: &Arc<Hub>, layout: &scan2twin_geom::layout::Layout) -> ApiResult<String> {
+/// One past every facility id the twin ever issued at the site (and the layout holds).
+async fn next_id(
+    hub: &Arc<Hub>,
+    site: &Site,
+    layout: &scan2twin_geom::layout::Layout,
+) -> ApiResult<String> {
     let ids: Vec<String> = hub
-        .db(|s| Ok(s.facilities()?.into_iter().map(|f| f.id).collect()))
+        .db_at(site.id(), |s| {
+            Ok(s.facilities()?.into_iter().map(|f| f.id).collect())
+        })
         .await?;
     let held = layout.placements.iter().map(|p| p.facility.as_str());
     Ok(FacilityId::next_after(ids.iter().map(String::as_str).chain(held)).to_string())

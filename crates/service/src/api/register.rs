@@ -15,6 +15,7 @@ use serde::Deserialize;
 use utoipa::ToSchema;
 
 use super::error::{ApiError, ApiResult, JsonBody, PathArg};
+use super::site::Site;
 use super::workbench::{layout_and_scan, refused, with_twin, Candidates};
 use crate::state::Hub;
 use scan2twin_geom::layout::Placement;
@@ -50,6 +51,7 @@ pub struct RegisterRequest {
     security((), ("bearer" = [])))]
 pub async fn register(
     State(hub): State<Arc<Hub>>,
+    site: Site,
     PathArg(id): PathArg<String>,
     JsonBody(request): JsonBody<RegisterRequest>,
 ) -> ApiResult<Json<Candidates>> {
@@ -59,7 +61,7 @@ pub async fn register(
             "margin_m must be between 0 and 5 m, got {margin_m}"
         )));
     }
-    let (info, layout, cloud) = layout_and_scan(&hub, None).await?;
+    let (info, layout, cloud) = layout_and_scan(&hub, &site, None).await?;
     let placement = layout
         .facility(&id)
         .ok_or_else(|| ApiError::not_found(format!("no facility {id} in the current layout")))?;

@@ -16,6 +16,7 @@ use super::edit::{commit_manual, Manual};
 use super::error::{ApiError, ApiResult, JsonBody, PathArg};
 use super::layout::VersionedLayout;
 use super::precondition::{stale, IfMatch};
+use super::site::Site;
 use crate::state::Hub;
 use scan2twin_library::{Library, ModelRecord};
 use scan2twin_twin::scanned::{self, box_of, CutParams, Source};
@@ -63,6 +64,7 @@ pub struct Removed {
     security((), ("bearer" = [])))]
 pub async fn create(
     State(hub): State<Arc<Hub>>,
+    site: Site,
     caller: Caller,
     headers: HeaderMap,
     PathArg(id): PathArg<String>,
@@ -73,7 +75,7 @@ pub async fn create(
     Json<ScannedReply>,
 )> {
     let wanted = IfMatch::of(&headers)?;
-    let (info, current) = super::layout::resolve(&hub, None).await?;
+    let (info, current) = super::layout::resolve(&hub, &site, None).await?;
     if !wanted.accepts(info.version) {
         return Err(stale(&wanted, &info));
     }
@@ -82,7 +84,7 @@ pub async fn create(
         .cloned()
         .ok_or_else(|| ApiError::not_found(format!("no facility {id} in the current layout")))?;
     let scan_path = match info.scan.clone() {
-        Some(scan) => hub.db(move |s| s.scan(&scan)).await?.path,
+        Some(scan) => hub.db_at(site.id(), move |s| s.scan(&scan)).await?.path,
         None => current.scan.file.clone(),
     };
     let db = hub.dirs.library_db.clone();
@@ -126,7 +128,12 @@ pub async fn create(
     })
     .await
     .map_err(|e| ApiError::internal(e.to_string()))??;
-    let versioned = adopt(&hub, &caller, &wanted, (info, layout_now), &id, &made).await?;
+    let asked = Asked {
+        site: &site,
+        caller: &caller,
+        wanted: &wanted,
+    };
+    let versioned = adopt(&hub, &asked, (info, layout_now), &id, &made).await?;
     let c = &made.cut;
     Ok((
         StatusCode::CREATED,
@@ -144,18 +151,30 @@ pub async fn create(
     ))
 }
 
+/// Who asked for a scanned model, where, and on which version.
+#[derive(Clone, Copy)]
+struct Asked<'a> {
+    site: &'a Site,
+    caller: &'a Caller,
+    wanted: &'a IfMatch,
+}
+
 /// The facility switched to the new model in a manual version. The model is in
 /// the library already, so a version that came in between (a scan) does not
 /// undo the request: without `If-Match` the switch is applied to the newest
 /// layout again; with it, 412 (the model stays in the library).
 async fn adopt(
     hub: &Arc<Hub>,
-    caller: &Caller,
-    wanted: &IfMatch,
+    asked: &Asked<'_>,
     (mut info, mut layout): (scan2twin_store::VersionInfo, scan2twin_geom::layout::Layout),
     id: &str,
     made: &scanned::ScannedModel,
 ) -> ApiResult<VersionedLayout> {
+    let Asked {
+        site,
+        caller,
+        wanted,
+    } = *asked;
     for _ in 0..4 {
         let (next, change) =
             scanned::adopt(&layout, id, made).map_err(|e| ApiError::not_found(e.to_string()))?;
@@ -165,9 +184,9 @@ async fn adopt(
             action: "scanned_model",
             note: Some("scanned model"),
         };
-        match commit_manual(hub, next, change, on).await {
+        match commit_manual(hub, site, next, change, on).await {
             Err(e) if e.status == StatusCode::PRECONDITION_FAILED => {
-                (info, layout) = super::layout::resolve(hub, None).await?;
+                (info, layout) = super::layout::resolve(hub, site, None).await?;
                 if !wanted.is_any() {
                     return Err(stale(wanted, &info));
                 }

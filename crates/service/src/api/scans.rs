@@ -14,6 +14,7 @@ use tokio::io::AsyncWriteExt;
 use super::auth::Caller;
 use super::error::{ApiError, ApiResult, PathArg, QueryArgs};
 use super::page::{link, page, PageArgs};
+use super::site::Site;
 use crate::state::progress::read_progress;
 use crate::state::queue;
 use crate::state::Hub;
@@ -27,10 +28,11 @@ use scan2twin_store::ScanRow;
             headers(("Link" = String, description = "`<…?limit=N&after=SEQ>; rel=\"next\"` when more scans follow")))))]
 pub async fn list(
     State(hub): State<Arc<Hub>>,
+    site: Site,
     uri: OriginalUri,
     QueryArgs(args): QueryArgs<PageArgs>,
 ) -> ApiResult<(HeaderMap, Json<Vec<ScanRow>>)> {
-    let rows = hub.db(|s| s.scans()).await?;
+    let rows = hub.db_at(site.id(), |s| s.scans()).await?;
     let mut page = page(
         rows,
         args.limit,
@@ -50,9 +52,10 @@ pub async fn list(
         (status = 404, description = "No such scan", body = super::openapi::ErrorBody)))]
 pub async fn one(
     State(hub): State<Arc<Hub>>,
+    site: Site,
     PathArg(id): PathArg<String>,
 ) -> ApiResult<Json<ScanRow>> {
-    let mut row = hub.db(move |s| s.scan(&id)).await?;
+    let mut row = hub.db_at(site.id(), move |s| s.scan(&id)).await?;
     row.progress = read_progress(&row.id);
     Ok(Json(row))
 }
@@ -161,6 +164,7 @@ pub async fn receive(hub: &Hub, body: Body, limit_bytes: u64) -> ApiResult<std::
     security((), ("bearer" = [])))]
 pub async fn upload(
     State(hub): State<Arc<Hub>>,
+    site: Site,
     caller: Caller,
     QueryArgs(args): QueryArgs<UploadArgs>,
     body: Body,
@@ -172,12 +176,18 @@ pub async fn upload(
     )?;
     let limit = hub.settings.server.max_upload_mb.saturating_mul(1 << 20);
     let part = receive(&hub, body, limit).await?;
-    let id = queue::accept(&hub, &part, Some(&args.name), "upload")
+    let id = queue::accept(&hub, site.id(), &part, Some(&args.name), "upload")
         .await
         .map_err(|e| ApiError::internal(e.to_string()))?;
-    let row = hub.db(move |s| s.scan(&id)).await?;
+    let row = hub.db_at(site.id(), move |s| s.scan(&id)).await?;
     let detail = serde_json::json!({"file_name": row.file_name, "bytes": row.bytes});
-    hub.audit(caller.by(), "scan_upload", row.id.clone(), detail)
-        .await;
+    hub.audit(
+        site.id(),
+        caller.by(),
+        "scan_upload",
+        row.id.clone(),
+        detail,
+    )
+    .await;
     Ok((StatusCode::ACCEPTED, Json(row)))
 }

@@ -15,6 +15,7 @@ use utoipa::ToSchema;
 
 use super::error::{ApiError, ApiResult};
 use super::precondition::busy;
+use super::site::Site;
 use crate::state::Hub;
 use scan2twin_geom::cloud::PointCloud;
 use scan2twin_geom::layout::Layout;
@@ -38,11 +39,12 @@ fn cache() -> &'static Mutex<Cached> {
 /// in its site frame.
 pub(super) async fn layout_and_scan(
     hub: &Arc<Hub>,
+    site: &Site,
     at: Option<String>,
 ) -> ApiResult<(VersionInfo, Layout, Arc<PointCloud>)> {
-    let (info, layout) = super::layout::resolve(hub, at).await?;
+    let (info, layout) = super::layout::resolve(hub, site, at).await?;
     let path = match info.scan.clone() {
-        Some(scan) => hub.db(move |s| s.scan(&scan)).await?.path,
+        Some(scan) => hub.db_at(site.id(), move |s| s.scan(&scan)).await?.path,
         None => layout.scan.file.clone(),
     };
     let site = format!("{:?}", layout.site_from_scan);

@@ -19,6 +19,7 @@ mod env;
 mod inbox;
 mod retention;
 mod server;
+mod sites;
 pub mod tokens;
 
 pub use crate::alerts::{DeliveryParams, WebhookSettings};
@@ -28,6 +29,7 @@ pub use retention::RetentionSettings;
 use scan2twin_geom::layout::DiffParams;
 pub use scan2twin_viz::{RerunSettings, RerunSink};
 pub use server::ServerSettings;
+pub use sites::{Site, SiteSettings};
 pub use tokens::{Identity, Keys, Role, TokenSettings};
 
 /// Every setting, with its default.
@@ -54,8 +56,11 @@ pub struct Settings {
     pub ingest: scan2twin_geom::ingest::IngestParams,
     /// The daemon's HTTP server.
     pub server: ServerSettings,
-    /// The scan inbox the daemon watches.
+    /// The scan inbox the daemon watches (the default site's, without `[[sites]]`).
     pub inbox: InboxSettings,
+    /// The plants (or halls) the daemon keeps, each with its inbox and
+    /// schedule; none: one site, `default` (`sites.rs`).
+    pub sites: Vec<SiteSettings>,
     /// How long scan files are kept (layouts and history stay).
     pub retention: RetentionSettings,
     /// Where change notifications are POSTed.
@@ -87,6 +92,7 @@ impl Default for Settings {
             ingest: Default::default(),
             server: ServerSettings::default(),
             inbox: InboxSettings::default(),
+            sites: Vec::new(),
             retention: RetentionSettings::default(),
             webhooks: Vec::new(),
             delivery: Default::default(),
@@ -123,7 +129,12 @@ impl Settings {
             Some(path) => Settings::read(path)?,
             None => Settings::default(),
         };
-        env::overlay(&s, env::process_vars()?)
+        let s = env::overlay(&s, env::process_vars()?)?;
+        s.check_sites().map_err(|detail| Error::Parse {
+            path: file.map_or_else(|| PathBuf::from("the settings"), Path::to_path_buf),
+            detail,
+        })?;
+        Ok(s)
     }
 
     /// Defaults overridden by one TOML file (no environment).

@@ -51,6 +51,9 @@ pub struct TokenSettings {
     /// A file whose content (trailing newline ignored) is the secret.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub token_file: Option<PathBuf>,
+    /// The `[[sites]]` ids the token may use (403 on any other site). Default: every site.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sites: Option<Vec<String>>,
 }
 
 impl std::fmt::Debug for TokenSettings {
@@ -63,6 +66,7 @@ impl std::fmt::Debug for TokenSettings {
                 &self.token_sha256.as_ref().map(|_| "<redacted>"),
             )
             .field("token_file", &self.token_file)
+            .field("sites", &self.sites)
             .finish()
     }
 }
@@ -94,6 +98,7 @@ struct Key {
     name: String,
     role: Role,
     digest: [u8; 32],
+    sites: Option<Vec<String>>,
 }
 
 /// Who a presented token is.
@@ -101,6 +106,17 @@ struct Key {
 pub struct Identity {
     pub name: String,
     pub role: Role,
+    /// The sites it may use; `None`: every site.
+    pub sites: Option<Vec<String>>,
+}
+
+impl Identity {
+    /// Whether the token may call the routes of `site`.
+    pub fn may_use(&self, site: &str) -> bool {
+        self.sites
+            .as_ref()
+            .is_none_or(|sites| sites.iter().any(|s| s == site))
+    }
 }
 
 /// Every usable token, as digests. Empty: the API is open (loopback only).
@@ -132,6 +148,7 @@ impl Keys {
                 name: LEGACY_TOKEN_NAME.into(),
                 role: Role::Admin,
                 digest: Sha256::digest(secret.as_bytes()).into(),
+                sites: None,
             });
         }
         for t in &server.tokens {
@@ -156,6 +173,7 @@ impl Keys {
                 name: t.name.clone(),
                 role: t.role,
                 digest,
+                sites: t.sites.clone(),
             });
         }
         Ok(Keys { keys })
@@ -177,6 +195,7 @@ impl Keys {
                 found = Some(Identity {
                     name: key.name.clone(),
                     role: key.role,
+                    sites: key.sites.clone(),
                 });
             }
         }
@@ -227,6 +246,7 @@ mod tests {
             role,
             token_sha256: None,
             token_file: None,
+            sites: None,
         }
     }
 
@@ -300,5 +320,28 @@ mod tests {
             Keys::load(&short),
             Err(TokenError::BadDigest { .. })
         ));
+    }
+
+    #[test]
+    fn a_token_limited_to_sites_may_use_only_those() {
+        let hex = "0".repeat(64);
+        let server = ServerSettings {
+            tokens: vec![TokenSettings {
+                token_sha256: Some(hex),
+                sites: Some(vec!["pilsen".into()]),
+                ..token("anna", Role::Editor)
+            }],
+            token: Some("legacy".into()),
+            ..ServerSettings::default()
+        };
+        let keys = Keys::load(&server).unwrap();
+        let legacy = keys.identify("legacy").unwrap();
+        assert!(legacy.may_use("pilsen") && legacy.may_use("augsburg"));
+        let anna = Identity {
+            name: "anna".into(),
+            role: Role::Editor,
+            sites: Some(vec!["pilsen".into()]),
+        };
+        assert!(anna.may_use("pilsen") && !anna.may_use("augsburg"));
     }
 }

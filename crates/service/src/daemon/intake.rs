@@ -1,5 +1,7 @@
 //! The inbox: a scan counts as arrived only when it is complete, then it gets a
-//! scan row, moves to its own folder (`scans/S-…/`) and joins the queue.
+//! scan row, moves to its own folder (`scans/S-…/`) and joins the queue. Each
+//! site (`[[sites]]`) has its inbox and its own watcher; a scan from a site's
+//! inbox is that site's scan.
 //!
 //! Complete means: renamed into the inbox (the `NAME.part` → `NAME` idiom) or
 //! closed after writing, and then its size and modification time stayed the same
@@ -56,8 +58,9 @@ pub async fn recover(hub: &Arc<Hub>) -> anyhow::Result<()> {
     let receiving = hub.db(|s| s.receiving()).await?;
     for scan in receiving {
         let target = PathBuf::from(&scan.path);
-        let in_inbox = hub.dirs.inbox.join(&scan.file_name);
-        if !target.exists() && in_inbox.exists() {
+        let inbox = hub.sites.get(&scan.site).map(|s| s.site.inbox.clone());
+        let in_inbox = inbox.map(|dir| dir.join(&scan.file_name));
+        if let Some(in_inbox) = in_inbox.filter(|f| !target.exists() && f.exists()) {
             move_file(&in_inbox, &target)?;
         }
         let id = scan.id.clone();
@@ -84,10 +87,6 @@ pub struct InboxWatch {
 }
 
 impl InboxWatch {
-    pub fn start(hub: &Hub) -> anyhow::Result<InboxWatch> {
-        InboxWatch::watch(&hub.dirs.inbox)
-    }
-
     /// Watches one folder (not recursively) for created, closed and renamed files.
     pub fn watch(inbox: &Path) -> anyhow::Result<InboxWatch> {
         let inbox = inbox.to_path_buf();
@@ -112,22 +111,25 @@ impl InboxWatch {
     }
 }
 
-/// Takes complete files from the inbox until `shutdown` turns true.
+/// Takes complete files from one site's inbox (`site`: its id and folder)
+/// until `shutdown` turns true; each becomes a scan of that site.
 pub async fn run(
     hub: Arc<Hub>,
+    site: (String, PathBuf),
     watch: InboxWatch,
     shutdown: watch::Receiver<bool>,
 ) -> anyhow::Result<()> {
     let stable = Duration::from_millis(hub.settings.inbox.stable_ms);
-    let inbox = hub.dirs.inbox.clone();
+    let (site, inbox) = site;
     drain(&inbox, watch, stable, is_candidate, shutdown, |path| {
         let hub = hub.clone();
+        let site = site.clone();
         async move {
             // Below the disk guard the file stays; a later sweep offers it again.
             if !super::disk_guard::admits(&hub) {
                 return;
             }
-            if let Err(e) = accept(&hub, &path, None, "inbox").await {
+            if let Err(e) = accept(&hub, &site, &path, None, "inbox").await {
                 tracing::error!(file = %path.display(), error = %e, "could not take a scan from the inbox; it stays there");
             }
         }

@@ -2,6 +2,8 @@
 //!
 //! ```text
 //! inbox ─► intake (complete files only) ─► store queue ─► worker ─► twin::process
+//! (one inbox and intake per site, `[[sites]]`; the worker takes every site's
+//! scans in arrival order, each against its own site's last layout)
 //!                                    POST /scans ─┘          └─► store (one transaction) ─► events
 //! api (axum) reads and edits the store; SSE subscribers get the committed events;
 //! webhooks (the sender) drains the outbox; schedule runs rescans, watches for overdue;
@@ -59,7 +61,7 @@ pub struct StartError(pub String);
 /// the listener binds first, so `/livez` answers and `/readyz` says `warming`
 /// while the daemon recovers from its last stop and warms the model bank.
 pub async fn serve(settings: Settings, on_ready: impl FnOnce(SocketAddr, &DataDirs)) -> Result<()> {
-    let (addr, plan, keys) = check(&settings)?;
+    let (addr, plans, keys) = check(&settings)?;
     let listener = TcpListener::bind(addr)
         .await
         .with_context(|| format!("listening on {addr}"))?;
@@ -73,7 +75,7 @@ pub async fn serve(settings: Settings, on_ready: impl FnOnce(SocketAddr, &DataDi
     tracing::info!(%local, data = %hub.dirs.data.display(), "serving; starting up");
     on_ready(local, &hub.dirs);
 
-    let tasks = match start_up(&hub, plan, server, &stopped).await {
+    let tasks = match start_up(&hub, plans, server, &stopped).await {
         Ok(tasks) => tasks,
         Err((e, server)) => {
             let _ = stop.send(true);
@@ -96,7 +98,7 @@ pub async fn serve(settings: Settings, on_ready: impl FnOnce(SocketAddr, &DataDi
 /// On failure the server task is handed back, to be stopped.
 async fn start_up(
     hub: &Arc<Hub>,
-    plan: Option<Schedule>,
+    plans: SitePlans,
     server: Server,
     stopped: &watch::Receiver<bool>,
 ) -> std::result::Result<Tasks, (anyhow::Error, Server)> {
@@ -105,7 +107,7 @@ async fn start_up(
     }
     hub.readiness.enter(Phase::Warming);
     warm_up(hub).await;
-    let tasks = Tasks::start(hub, plan, server, stopped)?;
+    let tasks = Tasks::start(hub, plans, server, stopped)?;
     hub.readiness.enter(Phase::Running);
     tracing::info!("started: every task runs (GET /readyz says whether the twin is ready)");
     Ok(tasks)
@@ -127,9 +129,12 @@ fn serve_http(hub: &Arc<Hub>, listener: TcpListener, stopped: &watch::Receiver<b
     })
 }
 
+/// Each site's checked schedule, by site id (sites without one are left out).
+type SitePlans = Vec<(String, Schedule)>;
+
 /// The settings the daemon cannot start without: the address to listen on
-/// (a token unless it is a loopback one), the tokens, the schedule, the webhooks.
-fn check(settings: &Settings) -> Result<(SocketAddr, Option<Schedule>, Keys)> {
+/// (a token unless it is a loopback one), the tokens, each site's schedule, the webhooks.
+fn check(settings: &Settings) -> Result<(SocketAddr, SitePlans, Keys)> {
     let addr: SocketAddr = settings.server.listen.parse().map_err(|_| {
         StartError(format!(
             "[server] listen = {:?} is not an address:port",
@@ -142,11 +147,19 @@ fn check(settings: &Settings) -> Result<(SocketAddr, Option<Schedule>, Keys)> {
             "refusing to listen on {addr} without [server] token (SCAN2TWIN_SERVER_TOKEN) or [[server.tokens]]: anyone on the network could change the twin"
         )));
     }
-    let plan =
-        Schedule::from_settings(&settings.schedule).map_err(|e| StartError(e.to_string()))?;
+    let mut plans = Vec::new();
+    for site in settings.sites() {
+        let plan = Schedule::from_settings(&site.schedule).map_err(|e| {
+            StartError(match settings.sites.is_empty() {
+                true => e.to_string(),
+                false => format!("[[sites]] {:?}: {e}", site.id),
+            })
+        })?;
+        plans.extend(plan.map(|p| (site.id, p)));
+    }
     crate::alerts::check(&settings.webhooks, &settings.delivery)
         .map_err(|e| StartError(e.to_string()))?;
-    Ok((addr, plan, keys))
+    Ok((addr, plans, keys))
 }
 
 /// The data folders and the store (recovery and warm-up follow once the listener serves).
@@ -161,44 +174,76 @@ async fn open(settings: Settings, keys: Keys) -> Result<Arc<Hub>> {
         .await
         .context("opening the store")??;
     tracing::info!(store = %store.location(), backend = store.backend_name(), "store opened");
-    Ok(Hub::new(store, dirs, settings, keys))
+    let hub = Hub::new(store, dirs, settings, keys);
+    for site in hub.sites.iter() {
+        std::fs::create_dir_all(&site.site.inbox).with_context(|| {
+            format!(
+                "creating site {:?}'s inbox {}",
+                site.id(),
+                site.site.inbox.display()
+            )
+        })?;
+    }
+    warn_unknown_sites(&hub).await;
+    Ok(hub)
+}
+
+/// Sites the store holds rows of that the config does not name: their data
+/// stays but is not served (a renamed site, or `[[sites]]` added to a
+/// single-site store without a `default` site).
+async fn warn_unknown_sites(hub: &Arc<Hub>) {
+    let stored = match hub.db(|s| s.stored_sites()).await {
+        Ok(stored) => stored,
+        Err(e) => return tracing::error!(error = %e, "could not list the stored sites"),
+    };
+    for site in stored.iter().filter(|s| hub.sites.get(s).is_none()) {
+        tracing::warn!(site = %site, configured = ?hub.sites.ids(), "the store holds scans of a site the config does not name; they are not served (add it to [[sites]])");
+    }
 }
 
 /// The daemon's running tasks; each stops when the shutdown signal turns true.
 struct Tasks {
-    intake: JoinHandle<Result<()>>,
+    /// One inbox watcher per site.
+    intake: Vec<JoinHandle<Result<()>>>,
     models: JoinHandle<()>,
     worker: JoinHandle<()>,
     webhooks: JoinHandle<()>,
     retention: JoinHandle<()>,
     gauges: JoinHandle<()>,
-    schedule: Option<JoinHandle<()>>,
+    /// One scheduler per site that has a schedule.
+    schedule: Vec<JoinHandle<()>>,
     server: Server,
 }
 
 impl Tasks {
-    /// Watches both inboxes (before the daemon says it is ready, so nothing
-    /// dropped after that is missed; what was dropped before, the first sweep
-    /// finds), then starts every task beside the server.
+    /// Watches every site's inbox and the models inbox (before the daemon
+    /// says it is ready, so nothing dropped after that is missed; what was
+    /// dropped before, the first sweep finds), then starts every task beside the server.
     fn start(
         hub: &Arc<Hub>,
-        plan: Option<Schedule>,
+        plans: SitePlans,
         server: Server,
         stopped: &watch::Receiver<bool>,
     ) -> std::result::Result<Tasks, (anyhow::Error, Server)> {
-        let watches = InboxWatch::start(hub)
-            .context("watching the inbox")
-            .and_then(|inbox| {
-                let models = InboxWatch::watch(&hub.dirs.models_inbox)
-                    .context("watching the models inbox")?;
-                Ok((inbox, models))
-            });
-        let (inbox_watch, models_watch) = match watches {
+        let watches = site_watches(hub).and_then(|inboxes| {
+            let models =
+                InboxWatch::watch(&hub.dirs.models_inbox).context("watching the models inbox")?;
+            Ok((inboxes, models))
+        });
+        let (inbox_watches, models_watch) = match watches {
             Ok(w) => w,
             Err(e) => return Err((e, server)),
         };
+        let intake = inbox_watches
+            .into_iter()
+            .map(|(site, w)| tokio::spawn(intake::run(hub.clone(), site, w, stopped.clone())))
+            .collect();
+        let schedule = plans
+            .into_iter()
+            .map(|(site, s)| tokio::spawn(schedule::run(hub.clone(), site, s, stopped.clone())))
+            .collect();
         Ok(Tasks {
-            intake: tokio::spawn(intake::run(hub.clone(), inbox_watch, stopped.clone())),
+            intake,
             models: tokio::spawn(models_intake::run(
                 hub.clone(),
                 models_watch,
@@ -208,17 +253,19 @@ impl Tasks {
             webhooks: tokio::spawn(webhooks::run(hub.clone(), stopped.clone())),
             retention: tokio::spawn(retention::run(hub.clone(), stopped.clone())),
             gauges: tokio::spawn(gauges::run(hub.clone(), stopped.clone())),
-            schedule: plan.map(|s| tokio::spawn(schedule::run(hub.clone(), s, stopped.clone()))),
+            schedule,
             server,
         })
     }
 
     /// Waits for each task to finish (the worker's scan in progress first), logging failures.
     async fn join(self) {
-        match self.intake.await {
-            Ok(Err(e)) => tracing::error!(error = %e, "the inbox watcher failed"),
-            Err(e) => tracing::error!(error = %e, "the inbox watcher panicked"),
-            Ok(Ok(())) => {}
+        for intake in self.intake {
+            match intake.await {
+                Ok(Err(e)) => tracing::error!(error = %e, "an inbox watcher failed"),
+                Err(e) => tracing::error!(error = %e, "an inbox watcher panicked"),
+                Ok(Ok(())) => {}
+            }
         }
         if let Err(e) = self.models.await {
             tracing::error!(error = %e, "the models inbox panicked");
@@ -235,7 +282,7 @@ impl Tasks {
         if let Err(e) = self.gauges.await {
             tracing::error!(error = %e, "the metrics sampler panicked");
         }
-        if let Some(task) = self.schedule {
+        for task in self.schedule {
             if let Err(e) = task.await {
                 tracing::error!(error = %e, "the scheduler panicked");
             }
@@ -243,6 +290,19 @@ impl Tasks {
         // Open SSE streams would hold the server; they end with the process.
         let _ = tokio::time::timeout(std::time::Duration::from_secs(5), self.server).await;
     }
+}
+
+/// Each site's inbox watch, with the site's id and folder.
+#[allow(clippy::type_complexity)]
+fn site_watches(hub: &Hub) -> Result<Vec<((String, std::path::PathBuf), InboxWatch)>> {
+    hub.sites
+        .iter()
+        .map(|s| {
+            let watch = InboxWatch::watch(&s.site.inbox)
+                .with_context(|| format!("watching site {:?}'s inbox", s.id()))?;
+            Ok(((s.id().to_string(), s.site.inbox.clone()), watch))
+        })
+        .collect()
 }
 
 /// Builds the model bank before the first scan arrives, when the library exists.

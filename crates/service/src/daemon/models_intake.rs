@@ -91,8 +91,10 @@ async fn take(hub: &Arc<Hub>, path: PathBuf) {
         }
     };
     let webhooks = hub.webhooks_for(kind, None);
+    // The library is the fleet's: the models inbox's events are the default site's.
+    let site = hub.sites.default_site().id().to_string();
     match hub
-        .db(move |s| s.record_model_event(kind, &body, &webhooks))
+        .db(move |s| s.site(&site).record_model_event(kind, &body, &webhooks))
         .await
     {
         Ok(event) => hub.publish(vec![event]),

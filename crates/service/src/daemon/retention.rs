@@ -59,10 +59,20 @@ async fn next_scan_done(events: &mut broadcast::Receiver<StoredEvent>) {
     }
 }
 
-/// One look: which scans' files the limits no longer keep, and their removal.
+/// One look at every site: which scans' files the limits no longer keep, and their removal.
 async fn pass(hub: &Arc<Hub>, limits: &RetentionSettings) {
+    for site in hub.sites.iter() {
+        pass_site(hub, site.id(), limits).await;
+    }
+}
+
+/// One site's look: the limits count that site's scans, and its current
+/// layout's scan always stays.
+async fn pass_site(hub: &Arc<Hub>, site: &str, limits: &RetentionSettings) {
+    let id = site.to_string();
     let listed = hub
-        .db(|s| {
+        .db(move |s| {
+            let mut s = s.site(&id);
             let current = s.current_layout()?.and_then(|(_, l)| l.scan.id);
             Ok((s.scans()?, current))
         })
@@ -83,7 +93,7 @@ async fn pass(hub: &Arc<Hub>, limits: &RetentionSettings) {
             Ok(Ok(Some(freed))) => {
                 tracing::info!(scan = %id, bytes = freed.bytes, files = freed.files, "retention: scan files removed");
                 let detail = serde_json::json!({"bytes": freed.bytes, "files": freed.files});
-                hub.audit(None, "scan_files_pruned", id, detail).await;
+                hub.audit(site, None, "scan_files_pruned", id, detail).await;
             }
             Ok(Ok(None)) => {}
             Ok(Err(e)) => {
@@ -212,6 +222,7 @@ mod tests {
     fn row(seq: i64, status: ScanStatus, received_at: &str) -> ScanRow {
         ScanRow {
             id: format!("S-{seq:06}"),
+            site: "default".into(),
             seq,
             file_name: "hall.ply".into(),
             source: "inbox".into(),

@@ -3,12 +3,15 @@
 //! A cron expression (croner: 5 fields, or 6 with seconds first; UTC) runs the
 //! configured command through `sh -c` with a timeout; the command is expected
 //! to trigger the scanner or fetch a scan into the inbox (it gets
-//! `SCAN2TWIN_INBOX` and `SCAN2TWIN_DATA_DIR` in its environment), and its
+//! `SCAN2TWIN_INBOX`, `SCAN2TWIN_DATA_DIR` and `SCAN2TWIN_SITE` in its
+//! environment), and its
 //! output is logged. Independently, when no scan arrived for `overdue_after`,
 //! an `overdue` event goes through the outbox like every other event (so SSE
 //! and the webhooks that want it get it), and again after each further
 //! `overdue_after` of silence. Both show in `/health` ([`crate::state::ScheduleStatus`]).
 //! Runs never overlap: a tick that comes while the command still runs is skipped.
+//! Each site (`[[sites]]`) has its own schedule task: its command fills that
+//! site's inbox, and its overdue watch counts only that site's scans.
 
 use std::path::PathBuf;
 use std::sync::Arc;
@@ -19,12 +22,20 @@ use time::OffsetDateTime;
 use tokio::sync::watch;
 
 use crate::schedule::Schedule;
-use crate::state::{Hub, RunReport};
+use crate::state::{Hub, RunReport, ScheduleStatus};
 use scan2twin_store::{format_time, normalise_time};
 
-/// Runs the schedule until `shutdown` turns true.
-pub async fn run(hub: Arc<Hub>, schedule: Schedule, shutdown: watch::Receiver<bool>) {
-    hub.schedule.update(|v| {
+/// The status `/health` shows of `site`'s schedule.
+fn status<'h>(hub: &'h Hub, site: &str) -> &'h ScheduleStatus {
+    &hub.sites
+        .get(site)
+        .unwrap_or_else(|| hub.sites.default_site())
+        .schedule
+}
+
+/// Runs `site`'s schedule until `shutdown` turns true.
+pub async fn run(hub: Arc<Hub>, site: String, schedule: Schedule, shutdown: watch::Receiver<bool>) {
+    status(&hub, &site).update(|v| {
         v.enabled = true;
         v.cron = schedule.cron.as_ref().map(|(c, _)| c.pattern.to_string());
         v.overdue_after = schedule.overdue_after.as_ref().map(|(_, t)| t.clone());
@@ -32,6 +43,7 @@ pub async fn run(hub: Arc<Hub>, schedule: Schedule, shutdown: watch::Receiver<bo
     let cron_task = schedule.cron.clone().map(|(cron, command)| {
         tokio::spawn(run_cron(
             hub.clone(),
+            site.clone(),
             cron,
             command,
             schedule.command_timeout,
@@ -39,7 +51,7 @@ pub async fn run(hub: Arc<Hub>, schedule: Schedule, shutdown: watch::Receiver<bo
         ))
     });
     if let Some((after, _)) = schedule.overdue_after {
-        watch_overdue(&hub, after, shutdown).await;
+        watch_overdue(&hub, &site, after, shutdown).await;
     }
     if let Some(task) = cron_task {
         if let Err(e) = task.await {
@@ -50,6 +62,7 @@ pub async fn run(hub: Arc<Hub>, schedule: Schedule, shutdown: watch::Receiver<bo
 
 async fn run_cron(
     hub: Arc<Hub>,
+    site: String,
     cron: Cron,
     command: String,
     timeout: Duration,
@@ -64,7 +77,7 @@ async fn run_cron(
                 return;
             }
         };
-        hub.schedule.update(|v| {
+        status(&hub, &site).update(|v| {
             v.next_run = Some(next.to_rfc3339_opts(chrono::SecondsFormat::Millis, true))
         });
         let wait = (next - now).to_std().unwrap_or(Duration::ZERO);
@@ -74,9 +87,9 @@ async fn run_cron(
         }
         let report = tokio::select! {
             _ = shutdown.changed() => return,
-            r = run_command(&hub, &command, timeout) => r,
+            r = run_command(&hub, &site, &command, timeout) => r,
         };
-        hub.schedule.update(|v| {
+        status(&hub, &site).update(|v| {
             v.runs += 1;
             v.last_run = Some(report);
         });
@@ -84,15 +97,20 @@ async fn run_cron(
 }
 
 /// One run of the command; its output is logged, a timeout kills its process group.
-#[tracing::instrument(name = "scheduled_rescan", skip_all)]
-async fn run_command(hub: &Hub, command: &str, timeout: Duration) -> RunReport {
+#[tracing::instrument(name = "scheduled_rescan", skip(hub, command, timeout))]
+async fn run_command(hub: &Hub, site: &str, command: &str, timeout: Duration) -> RunReport {
+    let inbox = hub
+        .sites
+        .get(site)
+        .map_or_else(|| hub.dirs.inbox.clone(), |s| s.site.inbox.clone());
     let started = OffsetDateTime::now_utc();
     let clock = std::time::Instant::now();
     let mut cmd = tokio::process::Command::new("sh");
     cmd.arg("-c")
         .arg(command)
-        .env("SCAN2TWIN_INBOX", absolute(&hub.dirs.inbox))
+        .env("SCAN2TWIN_INBOX", absolute(&inbox))
         .env("SCAN2TWIN_DATA_DIR", absolute(&hub.dirs.data))
+        .env("SCAN2TWIN_SITE", site)
         .stdin(std::process::Stdio::null())
         .stdout(std::process::Stdio::piped())
         .stderr(std::process::Stdio::piped())
@@ -165,12 +183,19 @@ fn kill_group(pid: Option<u32>) {
     }
 }
 
-/// Emits `overdue` after each `after` without a scan arriving.
-async fn watch_overdue(hub: &Arc<Hub>, after: Duration, mut shutdown: watch::Receiver<bool>) {
+/// Emits `overdue` for `site` after each `after` without a scan of it arriving.
+async fn watch_overdue(
+    hub: &Arc<Hub>,
+    site: &str,
+    after: Duration,
+    mut shutdown: watch::Receiver<bool>,
+) {
     let mut events = hub.events.subscribe();
     let started = OffsetDateTime::now_utc();
+    let id = site.to_string();
     let (last_scan, last_overdue) = hub
-        .db(|s| {
+        .db(move |s| {
+            let mut s = s.site(&id);
             Ok((
                 s.scans()?.into_iter().map(|r| r.received_at).max(),
                 s.last_event_of("overdue")?.map(|e| e.time),
@@ -189,7 +214,8 @@ async fn watch_overdue(hub: &Arc<Hub>, after: Duration, mut shutdown: watch::Rec
         .as_deref()
         .and_then(parse)
         .filter(|t| *t > last_arrival);
-    hub.schedule.update(|v| v.last_scan_at = last_scan.clone());
+    let status = status(hub, site);
+    status.update(|v| v.last_scan_at = last_scan.clone());
     let mut tick = tokio::time::interval(
         Duration::from_millis(500)
             .min(after / 4)
@@ -200,26 +226,22 @@ async fn watch_overdue(hub: &Arc<Hub>, after: Duration, mut shutdown: watch::Rec
             _ = shutdown.changed() => return,
             event = events.recv() => {
                 if let Ok(e) = event {
-                    if e.kind == "scan_queued" {
+                    if e.kind == "scan_queued" && e.site == site {
                         last_arrival = OffsetDateTime::now_utc();
                         last_emitted = None;
-                        hub.schedule.update(|v| { v.overdue = false; v.last_scan_at = Some(e.time.clone()); });
+                        status.update(|v| { v.overdue = false; v.last_scan_at = Some(e.time.clone()); });
                     }
                 }
             }
             _ = tick.tick() => {
                 let since = last_emitted.unwrap_or(last_arrival).max(last_arrival);
                 if OffsetDateTime::now_utc() - since >= after {
-                    tracing::warn!(last_scan = ?last_scan_text(hub), "no scan arrived in time: overdue");
-                    hub.emit("overdue", None).await;
+                    tracing::warn!(site, last_scan = ?status.view().last_scan_at, "no scan arrived in time: overdue");
+                    hub.emit(site, "overdue", None).await;
                     last_emitted = Some(OffsetDateTime::now_utc());
-                    hub.schedule.update(|v| { v.overdue = true; v.overdue_events += 1; });
+                    status.update(|v| { v.overdue = true; v.overdue_events += 1; });
                 }
             }
         }
     }
-}
-
-fn last_scan_text(hub: &Hub) -> Option<String> {
-    hub.schedule.view().last_scan_at
 }

@@ -1,5 +1,6 @@
 //! The worker: one scan at a time, in arrival order, each building on the
-//! layout the previous one left. Geometry runs on a blocking thread, so the API
+//! layout the previous scan of its site left (every site's scans share the
+//! worker; a site's twin never sees another site's layout or facilities). Geometry runs on a blocking thread, so the API
 //! stays responsive; the result is committed in one store transaction.
 //!
 //! The scan is processed against the version current when it started; people
@@ -38,7 +39,7 @@ pub async fn run(hub: Arc<Hub>, mut shutdown: watch::Receiver<bool>) {
         if *shutdown.borrow() {
             break;
         }
-        match hub.db(|s| s.claim_next()).await {
+        match hub.db(|s| s.claim_any()).await {
             Ok(Some(scan)) => {
                 let processed = process(&hub, &viz, scan).await;
                 // The scan's memory is free: give it back (glibc keeps it otherwise).
@@ -92,9 +93,12 @@ fn start_viz(hub: &Hub) -> VizWorker {
 
 /// One scan; false when it hit a passing problem (the worker then waits).
 async fn process(hub: &Arc<Hub>, viz: &VizWorker, scan: ScanRow) -> bool {
-    hub.emit("scan_started", Some(scan.id.clone())).await;
+    hub.emit(&scan.site, "scan_started", Some(scan.id.clone()))
+        .await;
+    let site = scan.site.clone();
     let state = hub
-        .db(|s| {
+        .db(move |s| {
+            let mut s = s.site(&site);
             let ids: Vec<String> = s.facilities()?.into_iter().map(|f| f.id).collect();
             Ok((s.current_layout()?, ids))
         })
@@ -194,11 +198,11 @@ async fn commit(
         .map(|d| d.changes.clone())
         .unwrap_or_default();
     let layout = report.layout.clone();
-    let id = scan.id.clone();
+    let (id, site) = (scan.id.clone(), scan.site.clone());
     let hook_hub = hub.clone();
     let committed = hub
         .db(move |s| {
-            s.commit_scan(
+            s.site(&site).commit_scan(
                 &id,
                 &timings,
                 base_version,
@@ -299,7 +303,8 @@ async fn quarantine(hub: &Arc<Hub>, scan: &ScanRow, reason: &str) {
         tracing::error!(scan = %scan.id, error = %e, "could not mark the scan failed");
     }
     hub.metrics.scans_failed.fetch_add(1, Ordering::Relaxed);
-    hub.emit("scan_failed", Some(scan.id.clone())).await;
+    hub.emit(&scan.site, "scan_failed", Some(scan.id.clone()))
+        .await;
     if let Some(dir) = from.parent() {
         let _ = std::fs::remove_dir(dir); // the scan's own folder, now empty
     }
@@ -322,7 +327,8 @@ async fn retry(hub: &Arc<Hub>, scan: &ScanRow, reason: &str) -> bool {
             tracing::error!(scan = %scan.id, error = %e, "could not mark the given-up scan failed");
         }
         hub.metrics.scans_failed.fetch_add(1, Ordering::Relaxed);
-        hub.emit("scan_failed", Some(scan.id.clone())).await;
+        hub.emit(&scan.site, "scan_failed", Some(scan.id.clone()))
+            .await;
         return true;
     }
     tracing::warn!(scan = %scan.id, reason, attempt = scan.attempts, "scan not processed this time; it stays queued");

@@ -9,7 +9,7 @@ use crate::config::Settings;
 #[derive(Debug, Clone)]
 pub struct DataDirs {
     pub data: PathBuf,
-    /// Watched for arriving scans.
+    /// The default site's scan inbox (each site's is in `[[sites]]`, `Hub::sites`).
     pub inbox: PathBuf,
     /// One folder per accepted scan, `scans/S-…/NAME`.
     pub scans: PathBuf,
@@ -32,7 +32,11 @@ impl DataDirs {
     pub fn of(settings: &Settings) -> DataDirs {
         let data = settings.data_dir.clone();
         DataDirs {
-            inbox: settings.inbox_dir(),
+            inbox: settings
+                .sites()
+                .into_iter()
+                .next()
+                .map_or_else(|| settings.inbox_dir(), |s| s.inbox),
             scans: data.join("scans"),
             quarantine: data.join("quarantine"),
             uploads: data.join("uploads"),

@@ -19,14 +19,16 @@ pub mod progress;
 pub mod queue;
 pub mod readiness;
 pub mod schedule_status;
+pub mod sites;
 
 pub use dirs::DataDirs;
 pub use metrics::Metrics;
 pub use schedule_status::{RunReport, ScheduleStatus, StatusView};
+pub use sites::{SiteState, Sites};
 
 use crate::config::{Keys, Settings};
 use scan2twin_geom::layout::Change;
-use scan2twin_store::{Store, StoredEvent};
+use scan2twin_store::{SiteStore, Store, StoredEvent};
 use scan2twin_twin::Twin;
 
 /// Shared by the intake, the worker and the API. Cloning the `Arc` is shallow.
@@ -47,8 +49,9 @@ pub struct Hub {
     pub dirs: DataDirs,
     pub settings: Settings,
     pub metrics: Metrics,
-    /// Scheduled rescans and the overdue watch, for `/health`.
-    pub schedule: ScheduleStatus,
+    /// The sites (`[[sites]]`, the default one first), each with its
+    /// schedule's status for `/health`.
+    pub sites: Sites,
     /// The floors of the scans exports, KPIs and comparisons last read.
     pub floor_cache: floor_cache::FloorCache,
     /// The start-up phase, for `/readyz` (the listener answers before warm-up).
@@ -72,6 +75,7 @@ impl Hub {
     pub fn new(store: Store, dirs: DataDirs, settings: Settings, keys: Keys) -> Arc<Hub> {
         let (events, _) = broadcast::channel(1024);
         let floor_cache = floor_cache::FloorCache::new(settings.server.export_cache_entries);
+        let sites = Sites::of(&settings);
         Arc::new(Hub {
             store: Mutex::new(store),
             twin: RwLock::new(None),
@@ -81,7 +85,7 @@ impl Hub {
             dirs,
             settings,
             metrics: Metrics::default(),
-            schedule: ScheduleStatus::default(),
+            sites,
             floor_cache,
             readiness: Default::default(),
             disk: Default::default(),
@@ -106,6 +110,17 @@ impl Hub {
         .map_err(|e| DbError::Join(e.to_string()))?
     }
 
+    /// Runs `f` on one site's part of the store ([`scan2twin_store::SiteStore`]),
+    /// on a blocking thread like [`Hub::db`].
+    pub async fn db_at<T, F>(self: &Arc<Self>, site: &str, f: F) -> Result<T, DbError>
+    where
+        T: Send + 'static,
+        F: FnOnce(&mut SiteStore<'_>) -> scan2twin_store::Result<T> + Send + 'static,
+    {
+        let site = site.to_string();
+        self.db(move |s| f(&mut s.site(&site))).await
+    }
+
     /// The webhooks (by URL) that want an event.
     pub fn webhooks_for(&self, kind: &str, change: Option<&Change>) -> Vec<String> {
         self.settings
@@ -128,14 +143,19 @@ impl Hub {
     /// failure here is logged as lost data, not answered.
     pub async fn audit(
         self: &Arc<Self>,
+        site: &str,
         by: Option<String>,
         action: &'static str,
         target: String,
         detail: serde_json::Value,
     ) {
         let webhooks = self.webhooks_for("audit", None);
+        let site = site.to_string();
         let recorded = self
-            .db(move |s| s.record_audit(by.as_deref(), action, &target, &detail, &webhooks))
+            .db(move |s| {
+                s.site(&site)
+                    .record_audit(by.as_deref(), action, &target, &detail, &webhooks)
+            })
             .await;
         match recorded {
             Ok((_, event)) => self.publish(vec![event]),
@@ -143,11 +163,12 @@ impl Hub {
         }
     }
 
-    /// Records a standalone event (queued, started, failed) and publishes it.
-    pub async fn emit(self: &Arc<Self>, kind: &'static str, scan: Option<String>) {
+    /// Records a standalone event of a site (queued, started, failed) and publishes it.
+    pub async fn emit(self: &Arc<Self>, site: &str, kind: &'static str, scan: Option<String>) {
         let webhooks = self.webhooks_for(kind, None);
+        let site = site.to_string();
         match self
-            .db(move |s| s.record_event(kind, scan.as_deref(), &webhooks))
+            .db(move |s| s.site(&site).record_event(kind, scan.as_deref(), &webhooks))
             .await
         {
             Ok(event) => self.publish(vec![event]),

@@ -19,10 +19,11 @@ pub enum AcceptError {
     },
 }
 
-/// Takes a complete file into the twin: scan row, move, queue. Returns the scan
-/// id. `name` is the scan's file name (default: the file's own).
+/// Takes a complete file into `site`'s twin: scan row, move, queue. Returns
+/// the scan id. `name` is the scan's file name (default: the file's own).
 pub async fn accept(
     hub: &Arc<Hub>,
+    site: &str,
     file: &Path,
     name: Option<&str>,
     source: &'static str,
@@ -38,9 +39,10 @@ pub async fn accept(
     let bytes = std::fs::metadata(file).map_err(file_error)?.len();
     let dirs = hub.dirs.clone();
     let name = file_name.clone();
+    let site_id = site.to_string();
     let row = hub
         .db(move |s| {
-            s.insert_scan(&name, source, bytes, |id| {
+            s.site(&site_id).insert_scan(&name, source, bytes, |id| {
                 dirs.scan_file(id, &name).display().to_string()
             })
         })
@@ -48,8 +50,8 @@ pub async fn accept(
     move_file(file, Path::new(&row.path)).map_err(file_error)?;
     let id = row.id.clone();
     hub.db(move |s| s.mark_queued(&id)).await?;
-    tracing::info!(scan = %row.id, file = %file_name, bytes, source, "scan queued");
-    hub.emit("scan_queued", Some(row.id.clone())).await;
+    tracing::info!(scan = %row.id, site, file = %file_name, bytes, source, "scan queued");
+    hub.emit(site, "scan_queued", Some(row.id.clone())).await;
     hub.queued.notify_one();
     Ok(row.id)
 }

@@ -1,5 +1,6 @@
 //! The PostgreSQL schema and its migrations, applied in order at connect; the
-//! version is the one row of `scan2twin_schema`. Step 1 is SQLite's schema 2
+//! version is the one row of `scan2twin_schema`. Step 1 is SQLite's schema 2,
+//! step 2 SQLite's 3, step 3 SQLite's 4
 //! (`backend_sqlite::schema`) in PostgreSQL's types: `BIGINT` numbers, JSON columns
 //! as `jsonb` (layouts, placements, changes, timings, audit details) — except
 //! an event's `body`, whose exact bytes webhooks sign, kept as `TEXT` — and
@@ -123,6 +124,24 @@ CREATE TABLE plans (
     actor       TEXT,
     plan        JSONB NOT NULL
 );
+"#,
+    // 3: sites (SQLite's 4): a `site` on every scan, version, change, event,
+    // audit row and plan (what was stored before belongs to `default`), and
+    // facilities keyed (site, id).
+    r#"
+ALTER TABLE scans ADD COLUMN site TEXT COLLATE "C" NOT NULL DEFAULT 'default';
+CREATE INDEX scans_site ON scans(site, status, seq);
+ALTER TABLE layout_versions ADD COLUMN site TEXT COLLATE "C" NOT NULL DEFAULT 'default';
+CREATE INDEX layout_versions_site ON layout_versions(site, version);
+ALTER TABLE changes ADD COLUMN site TEXT COLLATE "C" NOT NULL DEFAULT 'default';
+CREATE INDEX changes_site_time ON changes(site, time);
+ALTER TABLE events ADD COLUMN site TEXT COLLATE "C" NOT NULL DEFAULT 'default';
+CREATE INDEX events_site ON events(site, seq);
+ALTER TABLE audit ADD COLUMN site TEXT COLLATE "C" NOT NULL DEFAULT 'default';
+ALTER TABLE plans ADD COLUMN site TEXT COLLATE "C" NOT NULL DEFAULT 'default';
+ALTER TABLE facilities ADD COLUMN site TEXT COLLATE "C" NOT NULL DEFAULT 'default';
+ALTER TABLE facilities DROP CONSTRAINT facilities_pkey;
+ALTER TABLE facilities ADD PRIMARY KEY (site, id);
 "#,
 ];
 

@@ -125,6 +125,35 @@ CREATE TABLE plans (
     plan        TEXT NOT NULL
 );
 "#,
+    // 4: sites (issue 32): every scan, version, change, event, audit row and
+    // plan belongs to a site; what was stored before belongs to `default`.
+    // Facility ids are per site: the table is made again keyed (site, id).
+    r#"
+ALTER TABLE scans ADD COLUMN site TEXT NOT NULL DEFAULT 'default';
+CREATE INDEX scans_site ON scans(site, status, seq);
+ALTER TABLE layout_versions ADD COLUMN site TEXT NOT NULL DEFAULT 'default';
+CREATE INDEX layout_versions_site ON layout_versions(site, version);
+ALTER TABLE changes ADD COLUMN site TEXT NOT NULL DEFAULT 'default';
+CREATE INDEX changes_site_time ON changes(site, time);
+ALTER TABLE events ADD COLUMN site TEXT NOT NULL DEFAULT 'default';
+CREATE INDEX events_site ON events(site, seq);
+ALTER TABLE audit ADD COLUMN site TEXT NOT NULL DEFAULT 'default';
+ALTER TABLE plans ADD COLUMN site TEXT NOT NULL DEFAULT 'default';
+CREATE TABLE facilities_by_site (
+    site            TEXT NOT NULL DEFAULT 'default',
+    id              TEXT NOT NULL,
+    model           TEXT NOT NULL,
+    status          TEXT NOT NULL,
+    first_version   INTEGER NOT NULL,
+    last_version    INTEGER NOT NULL,
+    removed_version INTEGER,
+    PRIMARY KEY (site, id)
+);
+INSERT INTO facilities_by_site (site, id, model, status, first_version, last_version, removed_version)
+    SELECT 'default', id, model, status, first_version, last_version, removed_version FROM facilities;
+DROP TABLE facilities;
+ALTER TABLE facilities_by_site RENAME TO facilities;
+"#,
 ];
 
 /// Applies the migrations the database has not seen, each in its own transaction.

@@ -3,6 +3,7 @@
 //! out as `MAX + 1` never collide and the queue hands each scan out once.
 
 use super::{on_both, Db};
+use crate::DEFAULT_SITE;
 
 /// Four handles insert 10 scans each at once, then four claim them all at once:
 /// 40 distinct ids in one unbroken run, each claimed exactly once.
@@ -10,8 +11,9 @@ fn four_handles_writing_at_once_never_collide(db: &Db) {
     let inserted: Vec<Vec<String>> = std::thread::scope(|scope| {
         let workers: Vec<_> = (0..4)
             .map(|w| {
-                let mut s = db.open();
+                let mut s_store = db.open();
                 scope.spawn(move || {
+                    let mut s = s_store.site(DEFAULT_SITE);
                     (0..10)
                         .map(|i| {
                             let row = s
@@ -33,8 +35,9 @@ fn four_handles_writing_at_once_never_collide(db: &Db) {
     let claimed: Vec<Vec<String>> = std::thread::scope(|scope| {
         let workers: Vec<_> = (0..4)
             .map(|_| {
-                let mut s = db.open();
+                let mut s_store = db.open();
                 scope.spawn(move || {
+                    let mut s = s_store.site(DEFAULT_SITE);
                     let mut mine = Vec::new();
                     while let Some(row) = s.claim_next().unwrap() {
                         assert_eq!(row.attempts, 1, "{} claimed twice", row.id);
@@ -49,7 +52,8 @@ fn four_handles_writing_at_once_never_collide(db: &Db) {
     let mut all: Vec<String> = claimed.into_iter().flatten().collect();
     all.sort();
     assert_eq!(all, expected, "every scan claimed exactly once");
-    let mut s = db.open();
+    let mut s_store = db.open();
+    let mut s = s_store.site(DEFAULT_SITE);
     assert_eq!(s.queue_depth().unwrap(), 40, "all processing");
     assert_eq!(s.requeue_interrupted().unwrap(), 40);
 }
@@ -58,8 +62,9 @@ fn four_handles_writing_at_once_never_collide(db: &Db) {
 fn events_from_four_handles_get_distinct_ids(db: &Db) {
     std::thread::scope(|scope| {
         for _ in 0..4 {
-            let mut s = db.open();
+            let mut s_store = db.open();
             scope.spawn(move || {
+                let mut s = s_store.site(DEFAULT_SITE);
                 for _ in 0..10 {
                     s.record_event("overdue", None, &["hook".to_string()])
                         .unwrap();
@@ -67,7 +72,8 @@ fn events_from_four_handles_get_distinct_ids(db: &Db) {
             });
         }
     });
-    let mut s = db.open();
+    let mut s_store = db.open();
+    let mut s = s_store.site(DEFAULT_SITE);
     let events = s.events_after(0, 100).unwrap();
     let ids: Vec<&str> = events.iter().map(|e| e.id.as_str()).collect();
     let expected: Vec<String> = (1..=40).map(|n| format!("E-{n:08}")).collect();
@@ -88,9 +94,11 @@ fn a_connection_the_server_ended_is_made_again() {
     let Some(db) = Db::postgres("a_connection_the_server_ended_is_made_again") else {
         return;
     };
-    let mut s = db.open();
+    let mut s_store = db.open();
+    let mut s = s_store.site(DEFAULT_SITE);
     s.insert_scan("a.ply", "inbox", 1, |id| id.into()).unwrap();
-    let mut other = db.open();
+    let mut other_store = db.open();
+    let mut other = other_store.site(DEFAULT_SITE);
     let ended = other
         .execute_raw(
             "SELECT pg_terminate_backend(pid) FROM pg_stat_activity WHERE datname = current_database() AND pid <> pg_backend_pid()",

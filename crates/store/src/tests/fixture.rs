@@ -1,10 +1,12 @@
 //! A twin.sqlite written by main at a0da4da (schema 2, before the store knew
 //! PostgreSQL; crates/store/tests/data/README.md says how it was made) opens
-//! with every row intact, and the store carries on where it stopped.
+//! with every row intact, and the store carries on where it stopped. Its
+//! migration to sites (schema 4) gives every old row the site `default`; a
+//! second site then starts beside it with nothing of the old site's.
 
 use std::path::PathBuf;
 
-use super::{layout, no_webhooks, NewVersion, Store};
+use super::{layout, no_webhooks, NewVersion, Store, DEFAULT_SITE};
 
 fn fixture_copy() -> (tempfile::TempDir, PathBuf) {
     let src = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/data/twin-a0da4da.sqlite");
@@ -17,7 +19,8 @@ fn fixture_copy() -> (tempfile::TempDir, PathBuf) {
 #[test]
 fn a_store_written_by_a0da4da_opens_with_its_data() {
     let (_dir, db) = fixture_copy();
-    let mut s = Store::open(&db).unwrap();
+    let mut s_store = Store::open(&db).unwrap();
+    let mut s = s_store.site(DEFAULT_SITE);
     let statuses: Vec<(String, String, i64)> = s
         .scans()
         .unwrap()
@@ -69,12 +72,23 @@ fn a_store_written_by_a0da4da_opens_with_its_data() {
     let deliveries: Vec<(&str, i64)> = deliveries.iter().map(|(k, n)| (k.as_str(), *n)).collect();
     assert_eq!(deliveries, [("dead", 1), ("delivered", 1), ("pending", 3)]);
     assert_eq!(s.model_use("press").unwrap().versions, 2);
+    // Sites (schema 4): every row of the old store is the default site's.
+    assert_eq!(s_store.stored_sites().unwrap(), [DEFAULT_SITE]);
+    let mut s = s_store.site(DEFAULT_SITE);
+    assert!(s.scans().unwrap().iter().all(|r| r.site == DEFAULT_SITE));
+    let events = s.events_after(0, 100).unwrap();
+    assert_eq!(events.len(), 7);
+    assert!(events.iter().all(|e| e.site == DEFAULT_SITE));
+    assert_eq!(s.facilities().unwrap().len(), 2);
+    assert!(s_store.site("pilsen").current_layout().unwrap().is_none());
+    assert!(s_store.site("pilsen").facilities().unwrap().is_empty());
 }
 
 #[test]
 fn the_a0da4da_store_carries_on_where_it_stopped() {
     let (_dir, db) = fixture_copy();
-    let mut s = Store::open(&db).unwrap();
+    let mut s_store = Store::open(&db).unwrap();
+    let mut s = s_store.site(DEFAULT_SITE);
     let next = s.claim_next().unwrap().unwrap();
     assert_eq!(next.id, "S-000004");
     let l = layout(&[("F-0001", 1.9)]);
@@ -103,8 +117,39 @@ fn the_a0da4da_store_carries_on_where_it_stopped() {
         )
         .unwrap();
     assert_eq!(entry.seq, 3);
-    drop(s);
+    drop(s_store);
     // Reopened, nothing is migrated again and the new rows are there.
-    let mut s = Store::open(&db).unwrap();
+    let mut s_store = Store::open(&db).unwrap();
+    let mut s = s_store.site(DEFAULT_SITE);
     assert_eq!(s.counts().unwrap(), (5, 4, 3));
+    // Another site starts empty beside the old one: its facility ids begin again.
+    let mut other = s_store.site("pilsen");
+    let scan = other
+        .insert_scan("p.ply", "inbox", 1, |id| id.into())
+        .unwrap();
+    assert_eq!(
+        (scan.id.as_str(), scan.site.as_str()),
+        ("S-000006", "pilsen")
+    );
+    other.mark_queued(&scan.id).unwrap();
+    other.claim_next().unwrap().unwrap();
+    let l = layout(&[("F-0001", 0.5)]);
+    let new = NewVersion {
+        layout: &l,
+        changes: &[],
+        kind: "scan",
+        note: None,
+        by: None,
+    };
+    let (version, _) = other
+        .commit_scan(&scan.id, &serde_json::json!({}), None, new, &no_webhooks)
+        .unwrap();
+    assert_eq!(version, 5);
+    assert_eq!(other.facilities().unwrap().len(), 1);
+    let (v, _) = s_store
+        .site(DEFAULT_SITE)
+        .current_layout()
+        .unwrap()
+        .unwrap();
+    assert_eq!(v.version, 4, "the default site's layout is untouched");
 }

@@ -14,6 +14,7 @@ use scan2twin_geom::layout::{Change, ChangeKind, Layout, Placement, Pose, Status
 mod concurrency;
 mod fixture;
 mod plans;
+mod sites;
 
 /// One backend's fresh store for a test.
 pub(super) struct Db {
@@ -119,7 +120,8 @@ fn no_webhooks(_: &str, _: Option<&Change>) -> Vec<String> {
 }
 
 fn the_queue_hands_out_scans_in_arrival_order_once(db: &Db) {
-    let mut s = db.open();
+    let mut s_store = db.open();
+    let mut s = s_store.site(DEFAULT_SITE);
     let a = s
         .insert_scan("a.ply", "inbox", 10, |id| format!("scans/{id}/a.ply"))
         .unwrap();
@@ -143,7 +145,8 @@ fn the_queue_hands_out_scans_in_arrival_order_once(db: &Db) {
 }
 
 fn a_committed_scan_is_a_version_with_history_changes_and_events(db: &Db) {
-    let mut s = db.open();
+    let mut s_store = db.open();
+    let mut s = s_store.site(DEFAULT_SITE);
     let scan = s
         .insert_scan("a.ply", "inbox", 10, |id| id.to_string())
         .unwrap();
@@ -269,7 +272,8 @@ fn three_openers_of_a_new_store_all_get_it(db: &Db) {
 }
 
 fn a_damaged_scan_row_is_an_error_naming_the_row_and_value(db: &Db) {
-    let mut s = db.open();
+    let mut s_store = db.open();
+    let mut s = s_store.site(DEFAULT_SITE);
     let a = s
         .insert_scan("a.ply", "inbox", 10, |id| format!("scans/{id}/a.ply"))
         .unwrap();
@@ -299,7 +303,8 @@ fn a_damaged_scan_row_is_an_error_naming_the_row_and_value(db: &Db) {
 /// against version 1 while a person named and confirmed a facility in version 2
 /// keeps both; who did it is in the version, the change and the audit trail.
 fn a_stale_edit_is_refused_and_a_scan_keeps_the_edits_made_while_it_ran(db: &Db) {
-    let mut s = db.open();
+    let mut s_store = db.open();
+    let mut s = s_store.site(DEFAULT_SITE);
     let scan = s
         .insert_scan("a.ply", "inbox", 10, |id| id.to_string())
         .unwrap();
@@ -402,7 +407,8 @@ fn a_stale_edit_is_refused_and_a_scan_keeps_the_edits_made_while_it_ran(db: &Db)
 /// numbers, negative zero's sign aside) read back exactly: PostgreSQL's jsonb
 /// respells numbers, and nothing may move by a bit.
 fn a_layout_reads_back_bit_for_bit(db: &Db) {
-    let mut s = db.open();
+    let mut s_store = db.open();
+    let mut s = s_store.site(DEFAULT_SITE);
     let scan = s
         .insert_scan("a.ply", "inbox", 10, |id| id.to_string())
         .unwrap();
@@ -437,13 +443,14 @@ fn a_layout_reads_back_bit_for_bit(db: &Db) {
 
 /// A store whose schema a newer scan2twin wrote is refused, naming both versions.
 fn a_newer_schema_is_refused_by_name(db: &Db) {
-    let mut s = db.open();
+    let mut s_store = db.open();
+    let mut s = s_store.site(DEFAULT_SITE);
     match s.backend_name() {
         "sqlite" => s.execute_raw("PRAGMA user_version = 99", &[]),
         _ => s.execute_raw("UPDATE scan2twin_schema SET version = 99", &[]),
     }
     .unwrap();
-    drop(s);
+    drop(s_store);
     let err = Store::open_url(&db.url).unwrap_err().to_string();
     assert!(
         err.contains("schema version 99") && err.contains("upgrade"),

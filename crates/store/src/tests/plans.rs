@@ -5,7 +5,7 @@
 use serde::{Deserialize, Serialize};
 
 use super::{on_both, Db};
-use crate::{NewPlan, Store};
+use crate::{NewPlan, Store, DEFAULT_SITE};
 
 /// A stand-in for the export crate's plan: the store keeps any JSON type.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -40,7 +40,8 @@ fn new_plan<'a>(name: &'a str, by: Option<&'a str>, facilities: i64) -> NewPlan<
 }
 
 fn a_plan_is_stored_listed_read_back_exactly_and_removed(db: &Db) {
-    let mut s = db.open();
+    let mut s_store = db.open();
+    let mut s = s_store.site(DEFAULT_SITE);
     assert!(s.plans().unwrap().is_empty());
     let first = s
         .insert_plan(
@@ -60,7 +61,8 @@ fn a_plan_is_stored_listed_read_back_exactly_and_removed(db: &Db) {
     );
     assert!(crate::normalise_time(&first.uploaded_at).is_some());
     // Another handle (a new connection) sees the same.
-    let mut other = db.open();
+    let mut other_store = db.open();
+    let mut other = other_store.site(DEFAULT_SITE);
     assert_eq!(other.plans().unwrap(), vec![first.clone(), second.clone()]);
     let (info, back): (_, Planned) = other.plan(second.id).unwrap().unwrap();
     assert_eq!(info, second);
@@ -79,7 +81,8 @@ fn a_plan_is_stored_listed_read_back_exactly_and_removed(db: &Db) {
 /// A stored plan that is not the JSON the caller asks for is an error naming
 /// the plan, never a default.
 fn a_plan_that_does_not_read_as_the_type_is_an_error_naming_it(db: &Db) {
-    let mut s = db.open();
+    let mut s_store = db.open();
+    let mut s = s_store.site(DEFAULT_SITE);
     let info = s
         .insert_plan(&new_plan("odd", None, 0), &serde_json::json!({"other": 1}))
         .unwrap();
@@ -88,7 +91,7 @@ fn a_plan_that_does_not_read_as_the_type_is_an_error_naming_it(db: &Db) {
         err.contains(&format!("plan {}", info.id)) && err.contains("facilities"),
         "{err}"
     );
-    drop(s);
+    drop(s_store);
     // And the store still opens (the migration ran once).
     Store::open_url(&db.url).unwrap();
 }

@@ -151,6 +151,15 @@ fn log_points(
         ctx.frame,
         ctx.max_points,
     );
+    let (thin, ceiling) = scene::split_ceiling(thin, boxes);
+    if !ceiling.positions.is_empty() {
+        scan.log(
+            &["world", "scan", "ceiling"],
+            &Points3D::new(ceiling.positions.iter().copied())
+                .with_colors(ceiling.colours.iter().map(|c| colour(*c)))
+                .with_radii([0.01f32]),
+        )?;
+    }
     if !thin.positions.is_empty() {
         let colours: Vec<Color> = thin.colours.iter().map(|c| colour(*c)).collect();
         scan.log(
@@ -178,6 +187,7 @@ fn log_points(
                     .map(|s| ctx.frame.point(s.position)),
             )
             .with_labels((1..=cloud.sensor_origins.len()).map(|k| format!("station {k}")))
+            .with_show_labels(false)
             .with_colors([colour([255, 255, 255, 255])])
             .with_radii([0.12f32]),
         )?;
@@ -200,8 +210,10 @@ fn log_regions(ctx: &Context<'_>, scan: &mut Scan<'_>, report: &ScanReport) -> R
     }
     scan.log(
         &["world", "regions"],
+        // Labelled, but not shown: a region's label would sit on its facility's.
         &Boxes3D::from_centers_and_half_sizes(centres.iter().copied(), halves.iter().copied())
             .with_labels(labels.iter().cloned())
+            .with_show_labels(false)
             .with_colors([colour(scene::REGION)])
             .with_radii([0.01f32]),
     )?;
@@ -212,6 +224,7 @@ fn log_regions(ctx: &Context<'_>, scan: &mut Scan<'_>, report: &ScanReport) -> R
             halves.iter().map(|h| [h[0], h[1]]),
         )
         .with_labels(labels)
+        .with_show_labels(false)
         .with_colors([colour(scene::REGION)]),
     )
 }

@@ -167,6 +167,8 @@ pub struct ReadProgress {
 #[derive(Debug, Serialize, ToSchema)]
 pub struct ScanRow {
     pub id: String,
+    /// The site it belongs to.
+    pub site: String,
     /// Arrival order (1, 2, …).
     pub seq: i64,
     pub file_name: String,

@@ -1,0 +1,259 @@
+//! Two sites in one daemon (issue 32), the real binary on port 0: a scan
+//! dropped in each site's inbox becomes that site's layout, right and apart
+//! from the other's; events carry their site; `/api/v1/sites/{site}/…`
+//! addresses a site and the unprefixed routes the default one (the first
+//! `[[sites]]`, given here as `SCAN2TWIN_SITES`).
+
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+mod common;
+
+use std::io::{BufRead, BufReader};
+use std::path::Path;
+use std::time::{Duration, Instant};
+
+use common::daemon::{client, drop_scan, run_ok, Daemon};
+use serde_json::Value;
+
+/// A random 10 × 8 × 4 m hall of `machines` models from `library`, seed `seed`, into `out`.
+fn hall(library: &Path, machines: &str, seed: &str, out: &Path) {
+    run_ok(&[
+        "simulate".as_ref(),
+        "--random".as_ref(),
+        machines.as_ref(),
+        "--library".as_ref(),
+        library.as_os_str(),
+        "--seed".as_ref(),
+        seed.as_ref(),
+        "--hall-m".as_ref(),
+        "10".as_ref(),
+        "8".as_ref(),
+        "4".as_ref(),
+        "--stations".as_ref(),
+        "2".as_ref(),
+        "--step-deg".as_ref(),
+        "0.6".as_ref(),
+        "--out".as_ref(),
+        out.as_os_str(),
+    ]);
+}
+
+fn placements(v: &Value) -> Vec<Value> {
+    v["placements"].as_array().cloned().unwrap_or_default()
+}
+
+/// Every true machine of `truth` (a `.gt.json`) has a facility of its model
+/// within 2 m in `layout` (a symmetric model's origin may sit across its
+/// footprint), and the layout holds no other facility.
+fn matches_truth(layout: &Value, truth: &Path) -> bool {
+    let truth: Value = serde_json::from_str(&std::fs::read_to_string(truth).unwrap()).unwrap();
+    let (want, got) = (placements(&truth), placements(layout));
+    let xy = |p: &Value| {
+        let m = &p["world_from_model"];
+        [
+            m[0][3].as_f64().unwrap_or(f64::NAN),
+            m[1][3].as_f64().unwrap_or(f64::NAN),
+        ]
+    };
+    want.len() == got.len()
+        && want.iter().all(|t| {
+            got.iter().any(|g| {
+                let (a, b) = (xy(t), xy(g));
+                g["model"] == t["model"] && (a[0] - b[0]).hypot(a[1] - b[1]) < 2.0
+            })
+        })
+}
+
+/// Polls `/sites/{site}/scans` until one scan is done (at most 120 s).
+fn wait_done(daemon: &Daemon, site: &str) -> Value {
+    let deadline = Instant::now() + Duration::from_secs(120);
+    loop {
+        let (_, scans) = daemon.get(&format!("/sites/{site}/scans"));
+        if let Some(done) = scans
+            .as_array()
+            .and_then(|a| a.iter().find(|s| s["status"] == "done"))
+        {
+            return done.clone();
+        }
+        assert!(Instant::now() < deadline, "{site}: no scan done: {scans:#}");
+        std::thread::sleep(Duration::from_millis(250));
+    }
+}
+
+/// The events `GET {path}` replays from the first one (`Last-Event-ID`),
+/// read until one of type `until` came (at most 200 lines).
+fn replayed_events(daemon: &Daemon, path: &str, until: &str) -> Vec<Value> {
+    let response = client()
+        .get(daemon.url(path))
+        .bearer_auth("fleet-secret")
+        .header("Last-Event-ID", "E-00000000")
+        .send()
+        .unwrap();
+    assert_eq!(response.status(), 200);
+    let mut events = Vec::new();
+    for line in BufReader::new(response).lines().take(200) {
+        let line = line.unwrap();
+        if let Some(data) = line.strip_prefix("data:") {
+            let event: Value = serde_json::from_str(data.trim()).unwrap();
+            let done = event["type"] == until;
+            events.push(event);
+            if done {
+                break;
+            }
+        }
+    }
+    events
+}
+
+#[test]
+fn two_sites_each_get_their_own_layout_events_and_routes() {
+    let dir = tempfile::tempdir().unwrap();
+    let library = dir.path().join("library.sqlite");
+    common::models::library_of(
+        &library,
+        &[
+            "ariac/assembly_table.stl",
+            "gazebo/dumpster.stl",
+            "gazebo/control_console.stl",
+        ],
+    );
+    let (scan_a, scan_b) = (dir.path().join("a.ply"), dir.path().join("b.ply"));
+    hall(&library, "2", "5", &scan_a);
+    hall(&library, "1", "11", &scan_b);
+    let data = dir.path().join("var");
+    std::fs::create_dir_all(&data).unwrap();
+    std::fs::copy(&library, data.join("library.sqlite")).unwrap();
+    let inbox_a = dir.path().join("inbox-augsburg");
+    let sites = serde_json::json!([
+        {"id": "augsburg-hall-3", "inbox": inbox_a},
+        {"id": "pilsen"},
+    ]);
+    // An editor token limited to one site, and a viewer of every site (reads stay public).
+    let secret = dir.path().join("pilsen-token");
+    std::fs::write(&secret, "pilsen-secret\n").unwrap();
+    let fleet = dir.path().join("fleet-token");
+    std::fs::write(&fleet, "fleet-secret\n").unwrap();
+    let tokens = serde_json::json!([
+        {"name": "pilsen-editor", "role": "editor", "token_file": secret, "sites": ["pilsen"]},
+        {"name": "fleet-viewer", "role": "viewer", "token_file": fleet},
+    ]);
+    let env = [
+        ("SCAN2TWIN_SITES", sites.to_string()),
+        ("SCAN2TWIN_SERVER_TOKENS", tokens.to_string()),
+    ];
+    let env: Vec<(&str, &str)> = env.iter().map(|(k, v)| (*k, v.as_str())).collect();
+    let daemon = Daemon::start(&data, &env);
+    drop_scan(&scan_a, &inbox_a, "a.ply");
+    // A site without `inbox` watches <data_dir>/inbox/<id>.
+    drop_scan(&scan_b, &data.join("inbox").join("pilsen"), "b.ply");
+    let done_a = wait_done(&daemon, "augsburg-hall-3");
+    let done_b = wait_done(&daemon, "pilsen");
+    assert_eq!(
+        (done_a["site"].as_str(), done_a["file_name"].as_str()),
+        (Some("augsburg-hall-3"), Some("a.ply"))
+    );
+    assert_eq!(
+        (done_b["site"].as_str(), done_b["file_name"].as_str()),
+        (Some("pilsen"), Some("b.ply"))
+    );
+
+    // Each site's layout is its own hall's, and only its own.
+    let (status, layout_a) = daemon.get("/sites/augsburg-hall-3/layout");
+    assert_eq!(status, 200, "{layout_a}");
+    assert!(
+        matches_truth(&layout_a, &dir.path().join("a.gt.json")),
+        "{layout_a:#}"
+    );
+    let (_, layout_b) = daemon.get("/sites/pilsen/layout");
+    assert!(
+        matches_truth(&layout_b, &dir.path().join("b.gt.json")),
+        "{layout_b:#}"
+    );
+    assert_eq!(layout_b["scan"]["id"], done_b["id"]);
+    let (_, facilities_b) = daemon.get("/sites/pilsen/facilities");
+    assert_eq!(
+        facilities_b.as_array().map(Vec::len),
+        Some(1),
+        "{facilities_b:#}"
+    );
+    let (_, versions_a) = daemon.get("/sites/augsburg-hall-3/layout/versions");
+    assert_eq!(
+        versions_a.as_array().map(Vec::len),
+        Some(1),
+        "{versions_a:#}"
+    );
+
+    // The unprefixed routes address the default site (the first listed).
+    let (_, unprefixed) = daemon.get("/layout");
+    assert_eq!(unprefixed["version"], layout_a["version"]);
+    assert_eq!(daemon.get("/scans").1.as_array().map(Vec::len), Some(1));
+    let other = format!(
+        "/sites/augsburg-hall-3/scans/{}",
+        done_b["id"].as_str().unwrap()
+    );
+    assert_eq!(
+        daemon.get(&other).0,
+        404,
+        "another site's scan is not found"
+    );
+
+    // An unknown site is a 404 naming it; the overview lists both.
+    let (status, err) = daemon.get("/sites/nowhere/layout");
+    assert_eq!(status, 404);
+    let text = err["error"].as_str().unwrap_or("");
+    assert!(
+        text.contains("\"nowhere\"") && text.contains("pilsen"),
+        "{err}"
+    );
+    let (_, overview) = daemon.get("/sites");
+    let ids: Vec<&str> = overview
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter_map(|s| s["id"].as_str())
+        .collect();
+    assert_eq!(ids, ["augsburg-hall-3", "pilsen"]);
+    assert_eq!(overview[1]["last_scan"]["id"], done_b["id"]);
+    assert_eq!(overview[0]["default"], true);
+
+    // The limited token may edit its site only (403 naming the site elsewhere).
+    let put = |path: &str| {
+        let r = client()
+            .put(daemon.url(path))
+            .bearer_auth("pilsen-secret")
+            .header("content-type", "application/json")
+            .body(r#"{"confirm": true}"#)
+            .send()
+            .unwrap();
+        (r.status().as_u16(), r.text().unwrap())
+    };
+    let (status, text) = put("/sites/augsburg-hall-3/facilities/F-0001");
+    assert_eq!(status, 403, "{text}");
+    assert!(
+        text.contains("augsburg-hall-3") && text.contains("pilsen-editor"),
+        "{text}"
+    );
+    assert_eq!(
+        put("/facilities/F-0001").0,
+        403,
+        "unprefixed is the default site"
+    );
+    let (status, text) = put("/sites/pilsen/facilities/F-0001");
+    assert_eq!(status, 200, "{text}");
+
+    // Events carry their site, and a site's stream holds only its own.
+    let events = replayed_events(&daemon, "/sites/pilsen/events", "scan_done");
+    assert!(
+        events.iter().any(|e| e["type"] == "scan_done"),
+        "{events:#?}"
+    );
+    for e in &events {
+        assert_eq!(e["site"], "pilsen", "{e}");
+        assert!(e["scan"].is_null() || e["scan"] == done_b["id"], "{e}");
+    }
+    let events = replayed_events(&daemon, "/events", "scan_done");
+    assert!(
+        events.iter().all(|e| e["site"] == "augsburg-hall-3"),
+        "{events:#?}"
+    );
+}
