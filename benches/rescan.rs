@@ -34,7 +34,8 @@
 //! hall's corners.
 //!
 //! Arguments: `--seeds N` (default 10), `--only KIND` (one scenario), `--first S` (first seed),
-//! `--align-stations` (station alignment on, whatever the default).
+//! `--align-stations` / `--no-align-stations` (station alignment on / off,
+//! whatever the default; it is on by default).
 
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
@@ -433,6 +434,26 @@ fn approximate(
     ) else {
         return;
     };
+    let truth: Vec<String> = re
+        .changes
+        .changes
+        .iter()
+        .map(|c| {
+            format!(
+                "{:?} {} {} {:?} {:.3} m {:.1}°",
+                c.kind,
+                c.facility,
+                c.model,
+                c.motion,
+                c.translation_m.unwrap_or(0.0),
+                c.rotation_deg.unwrap_or(0.0)
+            )
+        })
+        .collect();
+    println!(
+        "   approximate seed {seed}: true changes: {}",
+        truth.join("; ")
+    );
     let scan = sim::simulate(&re.scene).expect("simulate");
     let v = case.judge(
         "approximate",
@@ -476,8 +497,18 @@ fn main() {
     let mut twin_params = TwinParams::default();
     if args.iter().any(|a| a == "--align-stations") {
         twin_params.align.stations.enabled = true;
-        println!("station alignment on ([align.stations] enabled)");
     }
+    if args.iter().any(|a| a == "--no-align-stations") {
+        twin_params.align.stations.enabled = false;
+    }
+    println!(
+        "station alignment {} ([align.stations] enabled)",
+        if twin_params.align.stations.enabled {
+            "on"
+        } else {
+            "off"
+        }
+    );
     let twin = Twin::open(&bench.db, twin_params).expect("twin");
     let scene_params = common::columned_hall();
     let mut tally = Tally::default();

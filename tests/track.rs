@@ -298,3 +298,52 @@ fn register_initial_keeps_ids_through_the_cli() {
     assert_eq!(out.status.code(), Some(2));
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// Every machine scanned as a variant of its model (stretched 5–10 % or cut
+/// 15–30 %): the layout registered on the first scan, carried onto a rescan
+/// from other stations, diffs empty (the models' slide is not a move), and a
+/// 7 cm creep of one of them is reported moved by about that much.
+#[test]
+fn approximate_models_stay_put_and_their_creep_is_seen() {
+    let params = RandomSceneParams {
+        hall: Hall::new([16.0, 12.0, 5.0]),
+        machines: 6,
+        stations: 4,
+        scanner: scan2twin::sim::scene::ScannerParams {
+            step_deg: 0.3,
+            ..Default::default()
+        },
+        variants: scan2twin::sim::variant::VariantParams {
+            share: 1.0,
+            ..Default::default()
+        },
+        ..Default::default()
+    };
+    let scene = sim::random_scene(&fixture().candidates, &params, 23).expect("scene");
+    let (bank, track_params) = (bank(), TrackParams::default());
+    // The first scan's layout as tracking fits it from the truth, with what it saw.
+    let mut first = run(&scene, &layout_of(&scene)).layout;
+    let scan = sim::simulate(&scene).expect("simulate");
+    scan2twin::track::seen::observe(&scan.cloud, &mut first, &bank, &track_params);
+    assert!(first.placements.iter().all(|p| p.seen_m.is_some()));
+
+    let mut again = scene.clone();
+    let plan = FloorPlan::of_scene(&scene, LayoutParams::default());
+    again.stations = pick_stations(&plan, 4, &mut Rng::new(98)).expect("stations");
+    again.seed = 24;
+    let d = diff(&first, &run(&again, &first).layout, &DiffParams::default());
+    assert!(d.changes.is_empty(), "false changes: {:#?}", d.changes);
+
+    let crept = &mut again.objects[0];
+    crept.world_from_model[1][3] += 0.07;
+    let id = crept.facility.clone();
+    let d = diff(&first, &run(&again, &first).layout, &DiffParams::default());
+    let kinds: Vec<_> = d
+        .changes
+        .iter()
+        .map(|c| (c.kind, c.facility.clone()))
+        .collect();
+    assert_eq!(kinds, vec![(ChangeKind::Moved, id)], "{:#?}", d.changes);
+    let moved_m = d.changes[0].translation_m.unwrap_or(0.0);
+    assert!((moved_m - 0.07).abs() < 0.025, "moved {moved_m} m");
+}

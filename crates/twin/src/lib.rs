@@ -303,6 +303,8 @@ impl Twin {
             }
         };
         self.describe_shapes(&mut report.layout);
+        let track = self.params.track.for_scan(&cloud);
+        scan2twin_engine::track::seen::observe(&cloud, &mut report.layout, &self.bank, &track);
         let older_map = previous.and_then(|p| p.site_map.as_ref());
         report.layout.site_map = site_map_of(&cloud, older_map, &self.params.align.map);
         let points = Arc::make_mut(&mut report.points);

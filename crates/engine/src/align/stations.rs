@@ -22,15 +22,17 @@
 //! nearly every station agrees with the scan's common correction the map is
 //! straight and nothing is moved.
 //!
-//! Off by default (`[align.stations] enabled`). Measured on
-//! `benches/rescan.rs --seeds 2 --align-stations` (session 20, bench profile):
-//! the drift it finds is right (agv_drift seed 1: the last stop 5.2 cm and
-//! 0.30° against a simulated 5.0 cm and 0.30°); agv_drift 0/2 → 1/2 (seed 2:
-//! one false `appeared`), people_agv 2/2, agv 2/2, own_frame 2/2 with the site
-//! frame within 7.9 mm — the other kinds not yet measured with it on, so the
-//! default stays off until they are. What is left: the streaming ingest gives
-//! a voxel seen by several stations to the one that saw most of it, with the
-//! centroid of all, so a station's points are not wholly its own.
+//! On by default (`[align.stations] enabled`). Measured on
+//! `benches/rescan.rs --seeds 2 --align-stations` (sessions 20–21, bench
+//! profile): the drift it finds is right (agv_drift seed 1: the last stop
+//! 5.2 cm and 0.30° against a simulated 5.0 cm and 0.30°); agv_drift 0/2 →
+//! 1/2 (seed 2: one false `appeared`), and every other kind as right as with
+//! it off: identical, tls, merged, agv, own_frame (site frame within 7.9 mm),
+//! people_tls, people_agv, half and formats 2/2 each (approximate 0/2 either
+//! way: its misses are tracking's, not alignment's). What is left: the
+//! streaming ingest gives a voxel seen by several stations to the one that saw
+//! most of it, with the centroid of all, so a station's points are not wholly
+//! its own.
 
 use nalgebra::{Isometry3, Translation3, Vector3};
 
@@ -49,7 +51,7 @@ use scan2twin_geom::layout::{Layout, Pose};
 #[serde(default, deny_unknown_fields)]
 pub struct StationParams {
     /// Settle each station of a multi-station rescan on the site map. Default
-    /// false until every rescan kind is measured with it (module doc).
+    /// true (the module doc has the figures).
     pub enabled: bool,
     /// Correspondence distances of the fit, coarse to fine (m); the last is
     /// below a creeping machine's few centimetres. Default [0.15, 0.08, 0.04].
@@ -92,7 +94,7 @@ pub struct StationParams {
 impl Default for StationParams {
     fn default() -> Self {
         StationParams {
-            enabled: false,
+            enabled: true,
             distances_m: [0.15, 0.08, 0.04],
             min_points: 500,
             max_points: 8000,

@@ -25,6 +25,7 @@ pub mod crop;
 pub mod new_objects;
 pub mod refine;
 pub mod search;
+pub mod seen;
 mod shapes;
 mod tracker;
 pub mod visibility;
@@ -122,6 +123,8 @@ pub struct TrackParams {
     /// What a rescan's new objects are (`[track.new_objects]`): transients
     /// dropped, the rest pending until seen again.
     pub new_objects: new_objects::NewObjectParams,
+    /// The box of the scan's points at each placement (`[track.seen]`).
+    pub seen: seen::SeenParams,
 }
 
 impl TrackParams {
@@ -166,6 +169,7 @@ impl Default for TrackParams {
             segment: SegmentParams::default(),
             visibility: VisibilityParams::default(),
             new_objects: new_objects::NewObjectParams::default(),
+            seen: seen::SeenParams::default(),
         }
     }
 }

@@ -117,7 +117,7 @@ fn strided(
 
 /// The scan's object points in `entry`'s box at `last` grown by the margin,
 /// prepared as a region, and the region's frame in the world.
-fn crop_around(
+pub(super) fn crop_around(
     cloud: &PointCloud,
     index: &CropIndex,
     entry: &ModelEntry,

@@ -9,6 +9,7 @@ pub mod diff;
 pub mod facility;
 pub mod overlap;
 pub mod pose;
+pub mod seen;
 pub mod site_map;
 
 use serde::{Deserialize, Serialize};
@@ -16,6 +17,7 @@ use serde::{Deserialize, Serialize};
 pub use diff::{diff, Change, ChangeKind, Diff, DiffParams};
 pub use facility::FacilityId;
 pub use pose::Pose;
+pub use seen::{AxisShift, SeenBox};
 pub use site_map::SiteMap;
 
 /// The model name of a dummy placement (a box of the region's size).
@@ -117,6 +119,11 @@ pub struct Placement {
     /// the one site transform, as its neighbourhood showed; absent when none was applied.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub local_shift: Option<LocalShift>,
+    /// The box of the scan's points around the placement, in the model's frame
+    /// ([`seen`]): the next scan's is compared with it, so a model that only
+    /// resembles the machine is not moved where the machine did not move.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub seen_m: Option<SeenBox>,
 }
 
 /// A local alignment's correction at one facility (see [`Placement::local_shift`]).
@@ -162,6 +169,7 @@ impl Placement {
             box_centre_m: None,
             symmetry_deg: None,
             local_shift: None,
+            seen_m: None,
         }
     }
 

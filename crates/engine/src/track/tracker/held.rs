@@ -9,9 +9,11 @@
 //! faces where no point is.
 
 use super::Tracker;
+use crate::register::score::Fit;
 use crate::track::refine::fits_near;
+use crate::track::seen;
 use scan2twin_geom::layout::diff::pose_change;
-use scan2twin_geom::layout::{Placement, Status};
+use scan2twin_geom::layout::{AxisShift, Placement, Pose, Status};
 
 impl Tracker<'_> {
     /// Puts back the last pose of every facility found within step 1's margin
@@ -19,64 +21,197 @@ impl Tracker<'_> {
     /// fits the last pose about as well: fitness at most `hold_last_pose[0]`
     /// lower (or, on a view of few points, within the noise of a share of
     /// them, [`share_noise`]), RMSE at most a share `hold_last_pose[1]` higher.
+    /// First, where the last scan's points' box is known ([`seen`]), the new
+    /// scan's box at the last pose decides: still → the last pose; crept alike
+    /// at both ends → the last pose moved by that (when the model fits there
+    /// as well as at the last pose); views too unlike → the fits decide.
     pub(super) fn hold_unmoved(&mut self) {
-        let (cloud, index, bank, params) = (self.cloud, &self.index, self.bank, self.params);
-        let [fitness_slack, rmse_slack] = params.hold_last_pose;
-        for p in self.placements.iter_mut() {
-            let Some(before) = self.previous.facility(&p.facility) else {
+        for k in 0..self.placements.len() {
+            let Some(before) = self
+                .previous
+                .facility(&self.placements[k].facility)
+                .cloned()
+            else {
                 continue;
             };
-            if !comparable(before, p) || p.world_from_model == before.world_from_model {
+            if !comparable(&before, &self.placements[k]) {
                 continue;
             }
-            let (last, now) = (before.pose(), p.pose());
-            // As the diff measures it: between box centres, a turn by the
-            // model's symmetry (a pallet found the other way round) is none.
-            let (moved_m, turned_deg) = pose_change(before, p);
-            if moved_m > params.margin_m || turned_deg > params.max_turn_deg {
+            let (moved_m, turned_deg) = pose_change(&before, &self.placements[k]);
+            if moved_m > self.params.margin_m || turned_deg > self.params.max_turn_deg {
                 continue;
             }
-            let Some(i) = bank.entries().iter().position(|e| e.name == p.model) else {
+            let Some(i) = self
+                .bank
+                .entries()
+                .iter()
+                .position(|e| e.name == before.model)
+            else {
                 continue;
             };
-            let (fits, points) = match fits_near(cloud, index, i, &last, &[last, now], bank, params)
-            {
-                Ok(fits) => fits,
-                Err(e) => {
-                    tracing::debug!(facility = %p.facility, why = ?e, "the last pose cannot be scored");
-                    continue;
-                }
-            };
-            let (at_last, at_now) = (fits[0], fits[1]);
-            let slack =
-                fitness_slack.max(share_noise(at_now.fitness, points, params.hold_std_errors));
-            let holds = at_last.fitness >= at_now.fitness - slack
-                && at_last.rmse_m <= at_now.rmse_m * (1.0 + rmse_slack);
-            tracing::debug!(
-                facility = %p.facility,
-                model = %p.model,
-                moved_m,
-                turned_deg,
-                fitness_last = at_last.fitness,
-                fitness_now = at_now.fitness,
-                points,
-                slack,
-                rmse_last_mm = at_last.rmse_m * 1000.0,
-                rmse_now_mm = at_now.rmse_m * 1000.0,
-                holds,
-                "the last pose against the new one"
-            );
-            if holds {
-                // The previous pose exactly as it was written, not re-derived.
-                p.world_from_model = before.world_from_model;
-                p.position_mm = before.position_mm;
-                p.yaw_deg = before.yaw_deg;
-                p.rmse_m = at_last.rmse_m;
-                p.fitness = at_last.fitness;
-                p.coverage = at_last.coverage;
+            if self.by_points_seen(k, i, &before, [moved_m, turned_deg]) {
+                continue;
+            }
+            if self.placements[k].world_from_model != before.world_from_model {
+                self.hold_by_fits(k, i, &before, moved_m, turned_deg);
             }
         }
     }
+
+    /// The seen boxes' verdict on placement `k` (module doc of [`seen`]);
+    /// false when they give none and the fits must decide. Along an axis
+    /// where the machine is longer than its model in both scans the model
+    /// fits anywhere along the difference: ICP's slide there is no evidence,
+    /// and the points' shift is taken as it is.
+    fn by_points_seen(&mut self, k: usize, i: usize, before: &Placement, moved: [f64; 2]) -> bool {
+        let [moved_m, turned_deg] = moved;
+        let p = self.params.seen;
+        if turned_deg > p.max_turn_deg {
+            return false;
+        }
+        let (Some(was), entry) = (before.seen_m, &self.bank.entries()[i]) else {
+            return false;
+        };
+        let last = before.pose();
+        let Some(now) = seen::seen_at(self.cloud, &self.index, entry, &last, self.params) else {
+            return false;
+        };
+        let axes = was.shift_to(&now, p.tolerance_m);
+        let slack = [0, 1].map(|a| {
+            was.length_m(a).min(now.length_m(a)) > entry.max[a] - entry.min[a] + p.tolerance_m
+        });
+        tracing::debug!(facility = %before.facility, model = %before.model, ?axes, ?slack, was = ?was, now = ?now, "the scan's points against the last scan's");
+        let slide = moved_m <= p.max_slide_m;
+        let mut shift = [0.0; 2];
+        for a in 0..2 {
+            match axes[a] {
+                AxisShift::Still => {}
+                AxisShift::Shifted(s) => shift[a] = s,
+                AxisShift::Unclear(_) if slack[a] => {}
+                AxisShift::Unclear(middle_m) if slide && middle_m.abs() <= p.tolerance_m => {}
+                AxisShift::Unclear(_) => return false,
+            }
+        }
+        if shift != [0.0; 2] {
+            return self.shift_by_points(k, i, before, shift, slack);
+        }
+        if self.placements[k].world_from_model == before.world_from_model {
+            return true;
+        }
+        // A move ICP found beyond a slide stands on its fits: a wall beside
+        // the machine keeps one end of its box where it was.
+        if !slide {
+            return false;
+        }
+        let at_last = self.fits_at(i, &last, &[last]).map(|f| f[0]);
+        put_back(&mut self.placements[k], before, at_last);
+        true
+    }
+
+    /// Placement `k` set to its last pose moved by `shift` (model frame, m):
+    /// along the axes without slack only when its model fits there at least
+    /// as well as at the last pose (a view's artefact moves no exact model).
+    fn shift_by_points(
+        &mut self,
+        k: usize,
+        i: usize,
+        before: &Placement,
+        shift: [f64; 2],
+        slack: [bool; 2],
+    ) -> bool {
+        let last = before.pose();
+        let moved = Pose(last.0 * nalgebra::Translation3::new(shift[0], shift[1], 0.0));
+        let now = self.placements[k].pose();
+        if now.translation_to(&moved) <= self.params.seen.tolerance_m {
+            return true;
+        }
+        let Some(fits) = self.fits_at(i, &last, &[last, moved]) else {
+            return false;
+        };
+        let [fitness_slack, _] = self.params.hold_last_pose;
+        let pinned = (0..2).any(|a| shift[a] != 0.0 && !slack[a]);
+        let takes = !pinned || fits[1].fitness >= fits[0].fitness - fitness_slack;
+        tracing::debug!(facility = %before.facility, ?shift, fitness_last = fits[0].fitness, fitness_moved = fits[1].fitness, takes, "a creep the points show");
+        if takes {
+            let p = &mut self.placements[k];
+            p.world_from_model = moved.to_rows();
+            p.position_mm = moved.translation().map(|v| v * 1000.0);
+            p.yaw_deg = moved.yaw_deg();
+            set_fit(p, &fits[1]);
+        }
+        takes
+    }
+
+    /// The fits of bank model `i` at `poses` on the points around `last`.
+    fn fits_at(&self, i: usize, last: &Pose, poses: &[Pose]) -> Option<Vec<Fit>> {
+        let (cloud, index, bank, params) = (self.cloud, &self.index, self.bank, self.params);
+        match fits_near(cloud, index, i, last, poses, bank, params) {
+            Ok((fits, _)) => Some(fits),
+            Err(e) => {
+                tracing::debug!(why = ?e, "the last pose cannot be scored");
+                None
+            }
+        }
+    }
+
+    /// The last pose put back where the scan fits it about as well as the new one.
+    fn hold_by_fits(
+        &mut self,
+        k: usize,
+        i: usize,
+        before: &Placement,
+        moved_m: f64,
+        turned_deg: f64,
+    ) {
+        let (last, now) = (before.pose(), self.placements[k].pose());
+        let (cloud, index, bank, params) = (self.cloud, &self.index, self.bank, self.params);
+        let [fitness_slack, rmse_slack] = params.hold_last_pose;
+        let (fits, points) = match fits_near(cloud, index, i, &last, &[last, now], bank, params) {
+            Ok(fits) => fits,
+            Err(e) => {
+                tracing::debug!(facility = %before.facility, why = ?e, "the last pose cannot be scored");
+                return;
+            }
+        };
+        let (at_last, at_now) = (fits[0], fits[1]);
+        let slack = fitness_slack.max(share_noise(at_now.fitness, points, params.hold_std_errors));
+        let holds = at_last.fitness >= at_now.fitness - slack
+            && at_last.rmse_m <= at_now.rmse_m * (1.0 + rmse_slack);
+        tracing::debug!(
+            facility = %before.facility,
+            model = %before.model,
+            moved_m,
+            turned_deg,
+            fitness_last = at_last.fitness,
+            fitness_now = at_now.fitness,
+            points,
+            slack,
+            rmse_last_mm = at_last.rmse_m * 1000.0,
+            rmse_now_mm = at_now.rmse_m * 1000.0,
+            holds,
+            "the last pose against the new one"
+        );
+        if holds {
+            put_back(&mut self.placements[k], before, Some(at_last));
+        }
+    }
+}
+
+/// The previous pose exactly as it was written, not re-derived, with the
+/// scan's figures there (when scored).
+fn put_back(p: &mut Placement, before: &Placement, at_last: Option<Fit>) {
+    p.world_from_model = before.world_from_model;
+    p.position_mm = before.position_mm;
+    p.yaw_deg = before.yaw_deg;
+    if let Some(f) = at_last {
+        set_fit(p, &f);
+    }
+}
+
+fn set_fit(p: &mut Placement, f: &Fit) {
+    p.rmse_m = f.rmse_m;
+    p.fitness = f.fitness;
+    p.coverage = f.coverage;
 }
 
 /// `std_errors` standard errors (three by default) of a share `fitness` of

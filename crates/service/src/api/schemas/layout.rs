@@ -73,6 +73,14 @@ pub struct LocalShift {
     pub neighbours: u64,
 }
 
+/// The box of the scan's points at a placement, in its model's frame (m).
+#[derive(Debug, Serialize, ToSchema)]
+pub struct SeenBox {
+    pub min_m: [f64; 3],
+    pub max_m: [f64; 3],
+    pub points: u64,
+}
+
 /// One facility in the layout.
 #[derive(Debug, Serialize, ToSchema)]
 pub struct Placement {
@@ -97,6 +105,7 @@ pub struct Placement {
     pub box_centre_m: Option<[f64; 3]>,
     pub symmetry_deg: Option<f64>,
     pub local_shift: Option<LocalShift>,
+    pub seen_m: Option<SeenBox>,
 }
 
 /// What the scan saw of the building, for aligning the next scan.
