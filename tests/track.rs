@@ -90,6 +90,11 @@ fn layout_of(scene: &Scene) -> Layout {
 }
 
 fn run(scene: &Scene, previous: &Layout) -> TrackOutcome {
+    run_on(scene, previous).0
+}
+
+/// [`run`], and the scan it tracked on.
+fn run_on(scene: &Scene, previous: &Layout) -> (TrackOutcome, scan2twin::cloud::PointCloud) {
     let scan = sim::simulate(scene).expect("simulate");
     let out = track(&scan.cloud, previous, &bank(), &TrackParams::default());
     for f in &out.facilities {
@@ -105,7 +110,7 @@ fn run(scene: &Scene, previous: &Layout) -> TrackOutcome {
         );
     }
     eprintln!("{} points; {:?}", scan.cloud.len(), out.timings);
-    out
+    (out, scan.cloud)
 }
 
 /// Translation (m) and rotation (°) of each tracked facility from the truth.
@@ -322,9 +327,9 @@ fn approximate_models_stay_put_and_their_creep_is_seen() {
     let scene = sim::random_scene(&fixture().candidates, &params, 23).expect("scene");
     let (bank, track_params) = (bank(), TrackParams::default());
     // The first scan's layout as tracking fits it from the truth, with what it saw.
-    let mut first = run(&scene, &layout_of(&scene)).layout;
-    let scan = sim::simulate(&scene).expect("simulate");
-    scan2twin::track::seen::observe(&scan.cloud, &mut first, &bank, &track_params);
+    let (out, cloud) = run_on(&scene, &layout_of(&scene));
+    let mut first = out.layout;
+    scan2twin::track::seen::observe(&cloud, &mut first, &bank, &track_params);
     assert!(first.placements.iter().all(|p| p.seen_m.is_some()));
 
     let mut again = scene.clone();
