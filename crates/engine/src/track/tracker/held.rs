@@ -103,14 +103,18 @@ impl Tracker<'_> {
         if !slide {
             return false;
         }
-        let at_last = self.fits_at(i, &last, &[last]).map(|f| f[0]);
+        let at_last = self.fits_at(i, &last, &[last]).map(|(f, _)| f[0]);
         put_back(&mut self.placements[k], before, at_last);
         true
     }
 
-    /// Placement `k` set to its last pose moved by `shift` (model frame, m):
-    /// along the axes without slack only when its model fits there at least
-    /// as well as at the last pose (a view's artefact moves no exact model).
+    /// Placement `k` set to its last pose moved by `shift` (model frame, m).
+    /// Along an axis without slack the model decides: the shift is taken only
+    /// when the model fits there as well as at the best of the last pose and
+    /// ICP's (within the noise of a share of the points, [`share_noise`]). A
+    /// view that sees one end of an exact model further than before moves
+    /// its box, not the machine, and the moved pose then leaves points
+    /// unexplained.
     fn shift_by_points(
         &mut self,
         k: usize,
@@ -125,28 +129,30 @@ impl Tracker<'_> {
         if now.translation_to(&moved) <= self.params.seen.tolerance_m {
             return true;
         }
-        let Some(fits) = self.fits_at(i, &last, &[last, moved]) else {
+        let Some((fits, points)) = self.fits_at(i, &last, &[last, now, moved]) else {
             return false;
         };
-        let [fitness_slack, _] = self.params.hold_last_pose;
+        let best = fits[0].fitness.max(fits[1].fitness);
+        let noise = share_noise(best, points, self.params.hold_std_errors);
         let pinned = (0..2).any(|a| shift[a] != 0.0 && !slack[a]);
-        let takes = !pinned || fits[1].fitness >= fits[0].fitness - fitness_slack;
-        tracing::debug!(facility = %before.facility, ?shift, fitness_last = fits[0].fitness, fitness_moved = fits[1].fitness, takes, "a creep the points show");
+        let takes = !pinned || fits[2].fitness >= best - noise;
+        tracing::debug!(facility = %before.facility, ?shift, fitness_last = fits[0].fitness, fitness_now = fits[1].fitness, fitness_moved = fits[2].fitness, noise, takes, "a creep the points show");
         if takes {
             let p = &mut self.placements[k];
             p.world_from_model = moved.to_rows();
             p.position_mm = moved.translation().map(|v| v * 1000.0);
             p.yaw_deg = moved.yaw_deg();
-            set_fit(p, &fits[1]);
+            set_fit(p, &fits[2]);
         }
         takes
     }
 
-    /// The fits of bank model `i` at `poses` on the points around `last`.
-    fn fits_at(&self, i: usize, last: &Pose, poses: &[Pose]) -> Option<Vec<Fit>> {
+    /// The fits of bank model `i` at `poses` on the points around `last`,
+    /// and how many points they were scored on.
+    fn fits_at(&self, i: usize, last: &Pose, poses: &[Pose]) -> Option<(Vec<Fit>, usize)> {
         let (cloud, index, bank, params) = (self.cloud, &self.index, self.bank, self.params);
         match fits_near(cloud, index, i, last, poses, bank, params) {
-            Ok((fits, _)) => Some(fits),
+            Ok(fits) => Some(fits),
             Err(e) => {
                 tracing::debug!(why = ?e, "the last pose cannot be scored");
                 None
