@@ -271,19 +271,13 @@ impl Twin {
                     });
                 }
                 let t = Instant::now();
-                let (site, out) = self.track_aligned(&mut cloud, previous, site, &scan.path)?;
+                let (site, mut out) = self.track_aligned(&mut cloud, previous, site, &scan.path)?;
                 timings.segment_secs = out.timings.segment_secs;
                 timings.register_secs = t.elapsed().as_secs_f64() - out.timings.segment_secs;
-                let mut layout = out.layout;
+                let mut layout = std::mem::take(&mut out.layout);
                 layout.scan = scan_ref;
                 let mut site = site;
-                self.settle(
-                    previous,
-                    &mut layout,
-                    &out.facilities,
-                    &mut site,
-                    &mut cloud,
-                );
+                self.settle(previous, &mut layout, &out, &mut site, &mut cloud);
                 set_alignment(&mut layout, &site);
                 keep_manual(previous, &mut layout);
                 let mut facilities = out.facilities;

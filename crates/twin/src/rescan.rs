@@ -8,9 +8,9 @@ use super::{Error, Twin};
 use scan2twin_engine::align::{
     into_site, is_small, settle, settle_locally, settle_stations, SiteAlignment,
 };
-use scan2twin_engine::track::{count_tracked, track, FacilityTrack, Resolution, TrackOutcome};
+use scan2twin_engine::track::{count_tracked, track, Resolution, TrackOutcome};
 use scan2twin_geom::cloud::PointCloud;
-use scan2twin_geom::layout::{AlignStatus, Layout};
+use scan2twin_geom::layout::{AlignStatus, Layout, Placement};
 
 impl Twin {
     /// Moves `cloud` into the site frame and tracks `previous` on it. An aligned
@@ -79,34 +79,38 @@ impl Twin {
 
     /// Settles the alignment on the facilities step 1 tracked ([`settle`]). A
     /// scan taken as in the site frame is corrected only when they say it is off
-    /// by more than the identity tolerances.
+    /// by more than the identity tolerances. The evidence is ICP's poses: a
+    /// facility the hold step put back to its last pose (`held`, as ICP had
+    /// placed it) shows the residual there, and keeps its last pose afterwards.
     pub(super) fn settle(
         &self,
         previous: &Layout,
         layout: &mut Layout,
-        facilities: &[FacilityTrack],
+        out: &TrackOutcome,
         site: &mut SiteAlignment,
         cloud: &mut PointCloud,
     ) {
-        let tracked: Vec<&str> = facilities
+        let tracked: Vec<&str> = out
+            .facilities
             .iter()
             .filter(|f| f.resolution == Resolution::Tracked)
             .map(|f| f.facility.as_str())
             .collect();
         let params = &self.params.align;
-        let mut settled = layout.clone();
+        let mut work = with_placements(layout, &out.held);
+        let mut settled = work.clone();
         if let Some(s) = settle(previous, &mut settled, &tracked, &self.bank, &params.settle) {
             if site.alignment.status != AlignStatus::Identity || !is_small(&s.correction, params) {
                 tracing::info!(agreeing = s.agreeing, shift_m = ?s.correction.translation(), yaw_deg = s.correction.yaw_deg(), "alignment settled on the facilities that stayed");
                 into_site(cloud, &s.correction);
                 site.site_from_scan = s.correction.compose(&site.site_from_scan);
                 site.alignment.status = AlignStatus::Aligned;
-                *layout = settled;
+                work = settled;
             }
         }
         let corrected = settle_locally(
             previous,
-            layout,
+            &mut work,
             &tracked,
             &self.bank,
             &params.settle,
@@ -118,5 +122,39 @@ impl Twin {
                 "facilities corrected by their neighbourhoods (local alignment)"
             );
         }
+        poses_from(&mut work, layout, &out.held);
+        *layout = work;
+    }
+}
+
+/// `layout` with each of `placements` in place of its facility's.
+fn with_placements(layout: &Layout, placements: &[Placement]) -> Layout {
+    let mut out = layout.clone();
+    for q in placements {
+        if let Some(p) = out.placements.iter_mut().find(|p| p.facility == q.facility) {
+            *p = q.clone();
+        }
+    }
+    out
+}
+
+/// The poses (exactly as written) and fit figures `decided` gave the facilities of `held`, back
+/// in `work` (their status, reason and local shift stay as settling left them).
+fn poses_from(work: &mut Layout, decided: &Layout, held: &[Placement]) {
+    for h in held {
+        let (Some(p), Some(d)) = (
+            work.placements
+                .iter_mut()
+                .find(|p| p.facility == h.facility),
+            decided.facility(&h.facility),
+        ) else {
+            continue;
+        };
+        p.world_from_model = d.world_from_model;
+        p.position_mm = d.position_mm;
+        p.yaw_deg = d.yaw_deg;
+        p.rmse_m = d.rmse_m;
+        p.fitness = d.fitness;
+        p.coverage = d.coverage;
     }
 }

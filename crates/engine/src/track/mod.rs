@@ -36,7 +36,7 @@ use crate::register::bank::ModelBank;
 use crate::register::pipeline::RegisterParams;
 use crate::segment::SegmentParams;
 use scan2twin_geom::cloud::PointCloud;
-use scan2twin_geom::layout::Layout;
+use scan2twin_geom::layout::{Layout, Placement};
 use visibility::{PlaceEvidence, VisibilityParams};
 
 /// Everything tracking can be told, with defaults for factory halls.
@@ -258,6 +258,10 @@ pub struct TrackOutcome {
     pub facilities: Vec<FacilityTrack>,
     /// The clusters step 1 left unexplained, in segmentation order.
     pub searched: Vec<SearchedRegion>,
+    /// The facilities the hold step put back to their last pose, as ICP had
+    /// placed them. Their held poses no longer show the alignment's residual;
+    /// ICP's do, and settling reads them (`Twin`'s rescan).
+    pub held: Vec<Placement>,
     pub timings: TrackTimings,
 }
 

@@ -13,7 +13,7 @@ use crate::register::score::Fit;
 use crate::track::refine::fits_near;
 use crate::track::seen;
 use scan2twin_geom::layout::diff::pose_change;
-use scan2twin_geom::layout::{AxisShift, Placement, Pose, Status};
+use scan2twin_geom::layout::{AxisShift, Layout, Placement, Pose, Status};
 
 impl Tracker<'_> {
     /// Puts back the last pose of every facility found within step 1's margin
@@ -201,6 +201,24 @@ impl Tracker<'_> {
             put_back(&mut self.placements[k], before, Some(at_last));
         }
     }
+}
+
+/// The placements of `by_icp` that the hold step put back to their pose in
+/// `previous` (their pose in `held` is exactly the last one, and ICP's was not).
+pub(super) fn held_back(
+    by_icp: &[Placement],
+    held: &[Placement],
+    previous: &Layout,
+) -> Vec<Placement> {
+    by_icp
+        .iter()
+        .zip(held)
+        .filter(|(icp, now)| {
+            let last = previous.facility(&now.facility).map(|p| p.world_from_model);
+            last == Some(now.world_from_model) && icp.world_from_model != now.world_from_model
+        })
+        .map(|(icp, _)| icp.clone())
+        .collect()
 }
 
 /// The previous pose exactly as it was written, not re-derived, with the

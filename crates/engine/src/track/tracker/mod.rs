@@ -23,6 +23,7 @@ use super::{FacilityTrack, Resolution, SearchedRegion, TrackOutcome, TrackParams
 use crate::register::bank::ModelBank;
 use crate::register::pipeline::{RegionInput, RegionOutcome};
 use crate::register::score::Verdict;
+use held::held_back;
 use scan2twin_geom::cloud::range_images::RangeImages;
 use scan2twin_geom::cloud::PointCloud;
 use scan2twin_geom::layout::{CandidateScore, Layout, Placement, Pose, Status};
@@ -213,7 +214,9 @@ impl<'a> Tracker<'a> {
     fn finish(mut self) -> TrackOutcome {
         let searched = self.searched();
         keep_unmoved_poses(&mut self.placements, self.previous, self.bank, self.params);
+        let by_icp = self.placements.clone();
         self.hold_unmoved();
+        let held = held_back(&by_icp, &self.placements, self.previous);
         self.placements.sort_by(|a, b| a.facility.cmp(&b.facility));
         self.timings.total_secs = self.started.elapsed().as_secs_f64();
         tracing::info!(timings = ?self.timings, "tracking done");
@@ -225,6 +228,7 @@ impl<'a> Tracker<'a> {
             },
             searched,
             facilities: self.facilities,
+            held,
             timings: self.timings,
         }
     }
