@@ -2,7 +2,9 @@
 //! dropped in each site's inbox becomes that site's layout, right and apart
 //! from the other's; events carry their site; `/api/v1/sites/{site}/…`
 //! addresses a site and the unprefixed routes the default one (the first
-//! `[[sites]]`, given here as `SCAN2TWIN_SITES`).
+//! `[[sites]]`, given here as `SCAN2TWIN_SITES`); the dashboard in headless
+//! Chromium shows both sites' overview, switches to the second site and, with
+//! a token limited to it, shows only that site (tests/browser/sites.js).
 
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
@@ -124,9 +126,10 @@ fn two_sites_each_get_their_own_layout_events_and_routes() {
     std::fs::create_dir_all(&data).unwrap();
     std::fs::copy(&library, data.join("library.sqlite")).unwrap();
     let inbox_a = dir.path().join("inbox-augsburg");
+    // An overdue watch on each: Augsburg's is long, Pilsen's runs out at once.
     let sites = serde_json::json!([
-        {"id": "augsburg-hall-3", "inbox": inbox_a},
-        {"id": "pilsen"},
+        {"id": "augsburg-hall-3", "inbox": inbox_a, "schedule": {"overdue_after": "1h"}},
+        {"id": "pilsen", "schedule": {"overdue_after": "2s"}},
     ]);
     // An editor token limited to one site, and a viewer of every site (reads stay public).
     let secret = dir.path().join("pilsen-token");
@@ -255,5 +258,143 @@ fn two_sites_each_get_their_own_layout_events_and_routes() {
     assert!(
         events.iter().all(|e| e["site"] == "augsburg-hall-3"),
         "{events:#?}"
+    );
+    dashboard_steps(&daemon, dir.path());
+}
+
+/// The facility ids of `site`'s current layout and its version number.
+fn current(daemon: &Daemon, site: &str) -> (Vec<String>, i64) {
+    let (status, layout) = daemon.get(&format!("/sites/{site}/layout"));
+    assert_eq!(status, 200, "{layout}");
+    let mut ids: Vec<String> = placements(&layout)
+        .iter()
+        .filter_map(|p| p["facility"].as_str().map(String::from))
+        .collect();
+    ids.sort();
+    (ids, layout["version"]["version"].as_i64().unwrap())
+}
+
+/// The dashboard's sites in headless Chromium (tests/browser/sites.js):
+/// skipped (outside CI) without Chromium.
+fn dashboard_steps(daemon: &Daemon, dir: &Path) {
+    let Some(scripts) = common::browser::scripts("the dashboard's sites") else {
+        return;
+    };
+    // Pilsen's 2 s watch has run out since its scan (bounded: 10 s).
+    let deadline = Instant::now() + Duration::from_secs(10);
+    while daemon.get("/sites/pilsen").1["overdue"] != true {
+        assert!(Instant::now() < deadline, "pilsen never overdue");
+        std::thread::sleep(Duration::from_millis(200));
+    }
+    let (_, api) = daemon.get("/sites");
+    let shots = [dir.join("sites.png"), dir.join("sites-second.png")];
+    let page = daemon.base.trim_end_matches("/api/v1").to_string() + "/";
+    let t = Instant::now();
+    let done = common::browser::run(
+        &scripts,
+        "sites.js",
+        &[page.as_ref(), shots[0].as_ref(), shots[1].as_ref()],
+        &[
+            ("FLEET_TOKEN", "fleet-secret"),
+            ("SITE_TOKEN", "pilsen-secret"),
+        ],
+        |_| {},
+    );
+    eprintln!("the dashboard's sites: {:.1} s", t.elapsed().as_secs_f64());
+    common::browser::keep_shots(&shots);
+    assert_eq!(done["errors"], serde_json::json!([]), "{done}");
+    assert_eq!(
+        done["fleet"], "signed in as fleet-viewer (viewer)",
+        "{done}"
+    );
+    overview_is_the_apis(&done, &api);
+    let (ids_a, version_a) = current(daemon, "augsburg-hall-3");
+    let (ids_b, version_b) = current(daemon, "pilsen");
+    assert_ne!(ids_a, ids_b, "the two halls differ");
+    // First the default site, then the one clicked: its URL, layout and plan.
+    let sorted = |v: &Value| {
+        let mut ids: Vec<String> = serde_json::from_value(v.clone()).unwrap_or_default();
+        ids.sort();
+        ids
+    };
+    let shows = |panels: &Value, ids: &[String], version: i64| {
+        assert_eq!(sorted(&panels["facilities"]), ids, "the table: {panels}");
+        assert_eq!(sorted(&panels["plan"]), ids, "the plan: {panels}");
+        let text = panels["version"].as_str().unwrap_or("");
+        assert!(text.starts_with(&format!("v{version} ")), "{panels}");
+    };
+    for key in ["first", "back"] {
+        shows(&done[key], &ids_a, version_a);
+        assert_eq!(done[key]["picker"], "augsburg-hall-3", "{key}: {done}");
+    }
+    assert_eq!(
+        done["back"]["search"], "",
+        "back to the page as it opened: {done}"
+    );
+    // The header's figures are the site's own (GET /health counts the fleet's).
+    let summary_of = |panels: &Value| {
+        let summary = panels["summary"].as_str().unwrap_or("").to_string();
+        assert!(summary.starts_with("pilsen: layout v"), "{panels}");
+    };
+    for key in ["second", "forward", "reloaded"] {
+        let panels = &done[key];
+        shows(panels, &ids_b, version_b);
+        summary_of(panels);
+        assert_eq!(panels["search"], "?site=pilsen", "{key}: {panels}");
+        assert_eq!(panels["picker"], "pilsen", "{key}: {panels}");
+    }
+    assert_eq!(done["current"], serde_json::json!(["pilsen"]), "{done}");
+    // The limited token: its site only, no overview, no picker; a link to another site says why.
+    assert_eq!(done["limited"], "signed in as pilsen-editor (editor)");
+    for key in ["limited_panels", "refused"] {
+        let panels = &done[key];
+        shows(panels, &ids_b, version_b);
+        summary_of(panels);
+        assert_eq!(panels["overview"], false, "{key}: {panels}");
+        assert_eq!(panels["picker"], Value::Null, "{key}: {panels}");
+    }
+    let refused = done["refused"]["message"].as_str().unwrap_or("");
+    assert!(
+        refused.contains("\"augsburg-hall-3\"") && refused.contains("pilsen-editor"),
+        "{done}"
+    );
+    assert_eq!(done["refused"]["search"], "?site=pilsen", "{done}");
+    assert_eq!(done["limited_panels"]["message"], Value::Null, "{done}");
+}
+
+/// The overview's rows say what `GET /sites` says.
+fn overview_is_the_apis(done: &Value, api: &Value) {
+    let rows = done["sites"].as_array().unwrap();
+    let api = api.as_array().unwrap();
+    assert_eq!(rows.len(), api.len(), "{done}");
+    assert_eq!(
+        done["picker"],
+        serde_json::json!(["augsburg-hall-3", "pilsen"])
+    );
+    for (row, site) in rows.iter().zip(api) {
+        assert_eq!(row["site"], site["id"], "{row}");
+        assert_eq!(row["last_scan"], site["last_scan"]["id"], "{row}");
+        assert_eq!(row["status"], "done", "{row}");
+        assert_eq!(row["layout"], format!("v{}", site["version"]), "{row}");
+        assert_eq!(row["facilities"], site["facilities"], "{row}");
+        assert_eq!(row["changes_this_week"], site["changes_this_week"], "{row}");
+    }
+    assert!(
+        rows[0]["watch"]
+            .as_str()
+            .unwrap()
+            .starts_with("on time (1h)"),
+        "{done}"
+    );
+    assert!(
+        rows[1]["watch"]
+            .as_str()
+            .unwrap()
+            .starts_with("overdue (2s)"),
+        "{done}"
+    );
+    assert_eq!(
+        rows[0]["current"], true,
+        "the default site opens first: {done}"
     );
 }

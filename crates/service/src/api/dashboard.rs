@@ -8,7 +8,11 @@
 //! (`/regions`), re-registration (`/facilities/{id}/register`), drag and turn
 //! (through `PUT`), deviation maps (`/facilities/{id}/deviation`), and a
 //! selected facility's link into 3-D (`/viewer?facility=…`, shown when the
-//! daemon serves the viewer: [`super::viewer`]).
+//! daemon serves the viewer: [`super::viewer`]). With several sites
+//! (`/api/v1/sites`, [`super::sites`]) it opens with their overview and a
+//! site picker, and every panel reads the chosen site's routes
+//! (`/api/v1/sites/{site}/…`), the choice kept in the page's URL (`?site=…`;
+//! docs/sites.md).
 
 use axum::response::Html;
 

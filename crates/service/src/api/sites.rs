@@ -1,5 +1,6 @@
 //! Sites in the API (issue 32): `GET /api/v1/sites` (every site: its last
-//! scan, whether it is overdue, its changes this week), `GET /api/v1/sites/{site}`,
+//! scan, its current version and facilities, whether it is overdue, its
+//! changes this week: the dashboard's overview), `GET /api/v1/sites/{site}`,
 //! and every route also under `/api/v1/sites/{site}/…`.
 //!
 //! One router serves both forms: [`address`] wraps the whole router, takes
@@ -22,6 +23,7 @@ use super::auth::Caller;
 use super::error::{ApiError, ApiResult};
 use super::site::Site;
 use crate::state::{Hub, SiteState};
+use scan2twin_geom::layout::Status;
 use scan2twin_store::{format_time, ScanStatus};
 
 /// Where the site-prefixed routes start.
@@ -93,8 +95,13 @@ pub struct SiteOverview {
     pub queued: i64,
     /// The current layout version, if any.
     pub version: Option<i64>,
+    /// Facilities of the current version (pending objects, seen once, not counted).
+    pub facilities: usize,
     /// Whether the overdue watch says no scan came in time.
     pub overdue: bool,
+    /// The overdue watch's allowance as configured (`"36h"`); `null`: the
+    /// site has no watch, and `overdue` stays false.
+    pub overdue_after: Option<String>,
     /// Changes recorded in the last 7 days.
     pub changes_this_week: usize,
 }
@@ -103,19 +110,26 @@ pub struct SiteOverview {
 async fn overview(hub: &Arc<Hub>, site: &SiteState) -> ApiResult<SiteOverview> {
     let week_ago = format_time(time::OffsetDateTime::now_utc() - time::Duration::days(7));
     let id = site.id().to_string();
-    let (last, queued, version, changes) = hub
+    let (last, queued, current, changes) = hub
         .db(move |s| {
             let mut s = s.site(&id);
             let last = s.scans()?.pop();
-            let version = s.current_layout()?.map(|(v, _)| v.version);
+            let current = s.current_layout()?.map(|(v, layout)| {
+                let placed = layout.placements.iter();
+                (
+                    v.version,
+                    placed.filter(|p| p.status != Status::Pending).count(),
+                )
+            });
             Ok((
                 last,
                 s.queue_depth()?,
-                version,
+                current,
                 s.changes_since(&week_ago)?.len(),
             ))
         })
         .await?;
+    let schedule = site.schedule.view();
     Ok(SiteOverview {
         id: site.id().to_string(),
         default: site.id() == hub.sites.default_site().id(),
@@ -125,8 +139,10 @@ async fn overview(hub: &Arc<Hub>, site: &SiteState) -> ApiResult<SiteOverview> {
             received_at: r.received_at,
         }),
         queued,
-        version,
-        overdue: site.schedule.view().overdue,
+        version: current.map(|(v, _)| v),
+        facilities: current.map_or(0, |(_, n)| n),
+        overdue: schedule.overdue,
+        overdue_after: schedule.overdue_after,
         changes_this_week: changes,
     })
 }
@@ -136,7 +152,7 @@ fn status_text(s: ScanStatus) -> String {
 }
 
 #[utoipa::path(get, path = "/sites", tag = "sites",
-    responses((status = 200, description = "Every site the daemon keeps (those the caller's token may use), the default one first: its last scan, queue, current version, whether it is overdue and its changes of the last 7 days. Every other route is also served under `/api/v1/sites/{site}/…` for that site; the unprefixed routes address the default site", body = Vec<SiteOverview>)))]
+    responses((status = 200, description = "Every site the daemon keeps (those the caller's token may use), the default one first: its last scan, queue, current version and its facilities, whether it is overdue (and its watch's allowance) and its changes of the last 7 days (the dashboard's overview). Every other route is also served under `/api/v1/sites/{site}/…` for that site; the unprefixed routes address the default site", body = Vec<SiteOverview>)))]
 pub async fn list(
     State(hub): State<Arc<Hub>>,
     caller: Caller,
