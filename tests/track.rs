@@ -71,7 +71,12 @@ fn bank() -> ModelBank {
 }
 
 fn first_scene(seed: u64) -> Scene {
-    let params = RandomSceneParams {
+    sim::random_scene(&fixture().candidates, &hall_params(), seed).expect("scene")
+}
+
+/// A 16 × 12 m hall of six machines scanned from four stations at 0.3°.
+fn hall_params() -> RandomSceneParams {
+    RandomSceneParams {
         hall: Hall::new([16.0, 12.0, 5.0]),
         machines: 6,
         stations: 4,
@@ -80,8 +85,7 @@ fn first_scene(seed: u64) -> Scene {
             ..Default::default()
         },
         ..Default::default()
-    };
-    sim::random_scene(&fixture().candidates, &params, seed).expect("scene")
+    }
 }
 
 /// The first scan's layout: its ground truth, as registration would write it.
@@ -311,18 +315,11 @@ fn register_initial_keeps_ids_through_the_cli() {
 #[test]
 fn approximate_models_stay_put_and_their_creep_is_seen() {
     let params = RandomSceneParams {
-        hall: Hall::new([16.0, 12.0, 5.0]),
-        machines: 6,
-        stations: 4,
-        scanner: scan2twin::sim::scene::ScannerParams {
-            step_deg: 0.3,
-            ..Default::default()
-        },
         variants: scan2twin::sim::variant::VariantParams {
             share: 1.0,
             ..Default::default()
         },
-        ..Default::default()
+        ..hall_params()
     };
     let scene = sim::random_scene(&fixture().candidates, &params, 23).expect("scene");
     let (bank, track_params) = (bank(), TrackParams::default());
