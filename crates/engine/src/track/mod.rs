@@ -21,6 +21,7 @@
 //! The diff ([`scan2twin_geom::layout::diff`]) then compares the layouts by facility id.
 
 pub mod boxes;
+mod building;
 pub mod crop;
 pub mod new_objects;
 pub mod refine;

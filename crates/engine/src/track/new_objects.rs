@@ -20,6 +20,14 @@ pub struct NewObjectParams {
     /// New objects are `pending` (change `appeared`) until seen again; false
     /// adds them at once, as before. Default true.
     pub pending: bool,
+    /// A new dummy with at least this share of its points (those in the site
+    /// map's height band, outside every previous facility) where the last
+    /// scan's site map saw the building (a cell occupied, or next to one) is
+    /// the building seen again — a wall a drifting map bent —, never a
+    /// facility (`track/building.rs`). Above 1 turns it off. Default 0.5.
+    pub building_share: f64,
+    /// … judged only on at least this many such points. Default 200.
+    pub building_min_points: usize,
 }
 
 impl Default for NewObjectParams {
@@ -29,6 +37,8 @@ impl Default for NewObjectParams {
             person_max_side_m: 1.0,
             min_side_m: 0.25,
             pending: true,
+            building_share: 0.5,
+            building_min_points: 200,
         }
     }
 }

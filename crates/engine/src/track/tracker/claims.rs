@@ -10,11 +10,12 @@ use crate::register::pipeline::{register_clusters, register_regions_with, Cluste
 use crate::register::score::Verdict;
 use crate::segment::segment;
 use crate::track::boxes::PlacedBox;
+use crate::track::building::Building;
 use crate::track::search::{match_lost, unexplained_regions, Lost, WellSeen};
 use crate::track::shapes::{placement_of, shape_of};
 use crate::track::{FacilityTrack, Resolution};
 use scan2twin_geom::cloud::Aabb;
-use scan2twin_geom::layout::{CandidateScore, FacilityId, Placement, Pose, Status};
+use scan2twin_geom::layout::{CandidateScore, FacilityId, Placement, Pose, Status, DUMMY_MODEL};
 
 impl Tracker<'_> {
     /// Step 2: the scan segmented; clusters the accepted facilities do not explain, registered.
@@ -286,6 +287,26 @@ impl Tracker<'_> {
         self.inputs.extend(residuals);
     }
 
+    /// Whether outcome `o`'s cluster lies where the last site map saw the
+    /// building ([`Building`], `new_objects.building_share`).
+    fn is_building(&self, building: Option<&Building>, o: usize) -> bool {
+        let (Some(b), Some(input)) = (building, self.inputs.get(o)) else {
+            return false;
+        };
+        let p = &self.params.new_objects;
+        let slack_m = self.params.explain_grow_m;
+        let share = b.share_in(
+            self.cloud,
+            &self.index,
+            &input.bounds,
+            slack_m,
+            p.building_min_points,
+        );
+        let is = share.is_some_and(|s| s >= p.building_share);
+        tracing::debug!(region = %input.id, ?share, is, "a new dummy where the last site map saw the building");
+        is
+    }
+
     /// Step 4: clusters nobody explains are new facilities, `F-<highest + 1>`, ….
     /// One standing inside a facility kept at its last pose is that facility,
     /// seen too poorly to be sure, not an arrival.
@@ -303,6 +324,8 @@ impl Tracker<'_> {
             })
             .collect();
         taken.extend(self.kept_boxes.iter().cloned());
+        let step_m = self.params.dummy_sample_step_m;
+        let building = Building::of(self.previous, self.bank, self.params.explain_grow_m, step_m);
         for (o, raw) in self.outcomes.iter().enumerate() {
             if self.outcome_used[o] || raw.points < self.params.min_new_points {
                 continue;
@@ -327,6 +350,9 @@ impl Tracker<'_> {
             let Some(mut np) = placement_of(out, self.bank, &self.params.register.score) else {
                 continue;
             };
+            if np.model == DUMMY_MODEL && self.is_building(building.as_ref(), o) {
+                continue;
+            }
             let centre = np.pose().translation();
             if taken.iter().any(|b| b.contains(centre)) {
                 tracing::debug!(region = %out.region, model = %np.model, "a new facility inside a placed one's box is not added");
