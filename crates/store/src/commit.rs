@@ -49,8 +49,26 @@ impl SiteStore<'_> {
         new: NewVersion<'_>,
         webhooks: WebhooksFor<'_>,
     ) -> Result<(i64, Vec<StoredEvent>)> {
+        self.commit_scan_held(None, scan_id, timings, base_version, new, webhooks)
+    }
+
+    /// [`SiteStore::commit_scan`]; with `held_by`, refused with
+    /// [`Error::LeaseLost`] (nothing written) unless that worker still holds
+    /// the scan's lease — checked in the same transaction (`lease.rs`).
+    pub(crate) fn commit_scan_held(
+        &mut self,
+        held_by: Option<&str>,
+        scan_id: &str,
+        timings: &serde_json::Value,
+        base_version: Option<i64>,
+        new: NewVersion<'_>,
+        webhooks: WebhooksFor<'_>,
+    ) -> Result<(i64, Vec<StoredEvent>)> {
         let site = self.site;
         self.store.write(|c| {
+            if let Some(worker) = held_by {
+                super::lease::check_held(c, scan_id, worker)?;
+            }
             let rebased = rebase_since(c, site, base_version, new.layout)?;
             let note = rebased
                 .as_ref()

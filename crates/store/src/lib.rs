@@ -28,8 +28,12 @@
 //! recovery, deliveries, metrics) stays on `Store`.
 //!
 //! The scans table doubles as the job queue: a scan row moves
-//! `receiving → queued → processing → done | failed`; a row left `processing`
-//! by a crash goes back to `queued` at start-up ([`Store::requeue_interrupted`]).
+//! `receiving → queued → processing → done | failed`. Workers take scans as
+//! leases ([`Store::claim_lease`], `lease.rs`): several workers — tasks of one
+//! daemon or daemons on one PostgreSQL — share the queue, each scan processed
+//! once, and a scan whose worker died is taken again when its lease expires.
+//! A row left `processing` without a lease goes back to `queued` at start-up
+//! ([`Store::requeue_interrupted`]).
 
 mod audit;
 mod backend_pg;
@@ -38,6 +42,7 @@ pub mod backup;
 mod commit;
 mod events;
 mod layouts;
+mod lease;
 mod model_use;
 mod plans;
 mod queue_age;
@@ -55,6 +60,7 @@ pub use audit::AuditEntry;
 pub use commit::{NewVersion, WebhooksFor};
 pub use events::{Delivery, StoredEvent};
 pub use layouts::{FacilityRow, HistoryEntry, StoredChange, VersionInfo};
+pub use lease::Lease;
 pub use model_use::ModelUse;
 pub use plans::{NewPlan, PlanInfo};
 pub use rebase::{rebase, Rebased, Touched};
@@ -94,6 +100,15 @@ pub enum Error {
     /// An edit built on `expected` while another version became the newest.
     #[error("the layout changed: the edit was made on version {expected}, the newest is {}", current.map_or("none".to_string(), |v| v.to_string()))]
     Stale { expected: i64, current: Option<i64> },
+    /// A worker's result for a scan it no longer holds (its lease expired and
+    /// another worker took the scan, or it was released): nothing was written.
+    #[error("scan {scan}: worker {worker} no longer holds its lease ({now})")]
+    LeaseLost {
+        scan: String,
+        worker: String,
+        /// Where the scan stands now (`processing by …`, `done`, …).
+        now: String,
+    },
 }
 
 impl Error {

@@ -66,6 +66,10 @@ pub struct ScanRow {
     pub timings: Option<serde_json::Value>,
     /// The layout version it produced.
     pub version: Option<i64>,
+    /// The worker that holds its lease, or last held it (`host:pid:index`,
+    /// see `lease.rs`); absent for a scan no worker has taken.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub worker: Option<String>,
     /// How far the daemon's read of the file has come (points read, points
     /// the header claims, voxels, fraction, done), while it is processed and
     /// after, for the daemon's life; absent when this daemon has not read it.
@@ -74,7 +78,7 @@ pub struct ScanRow {
     pub progress: Option<scan2twin_geom::ingest::ReadProgress>,
 }
 
-const COLUMNS: &str = "seq, id, file_name, source, path, bytes, sha256, points, status, attempts, error, received_at, started_at, finished_at, timings, version, site";
+const COLUMNS: &str = "seq, id, file_name, source, path, bytes, sha256, points, status, attempts, error, received_at, started_at, finished_at, timings, version, site, worker";
 
 /// A scan row whose stored text cannot be read back: the row and the value name it.
 fn bad_row(id: &str, column: &str, value: &str, why: &str) -> Error {
@@ -115,12 +119,13 @@ fn row_to_scan(row: &Row) -> Result<ScanRow> {
         timings,
         version: row.opt_int(15)?,
         site: row.text(16)?,
+        worker: row.opt_text(17)?,
         id,
     })
 }
 
 /// The scan `id`, read on `c`.
-fn scan_in(c: &mut dyn Conn, id: &str) -> Result<ScanRow> {
+pub(crate) fn scan_in(c: &mut dyn Conn, id: &str) -> Result<ScanRow> {
     let row = c.query_opt(
         &format!("SELECT {COLUMNS} FROM scans WHERE id = ?1"),
         args![id],
@@ -251,12 +256,16 @@ impl Store {
         self.scans_where("status = 'receiving'", &[])
     }
 
-    /// Start-up after a crash: scans left `processing` go back to the queue
-    /// (their result was never committed). Returns how many.
+    /// Start-up after a crash: scans left `processing` without a lease (taken
+    /// by [`Store::claim_any`] or [`SiteStore::claim_next`], or by a scan2twin
+    /// older than leases) go back to the queue (their result was never
+    /// committed). Returns how many. A leased scan is left to its lease: it
+    /// comes back when the lease expires, or when its worker's daemon releases
+    /// it (`lease.rs`), never while another process may still be working on it.
     pub fn requeue_interrupted(&mut self) -> Result<usize> {
         let n = self.with_conn(|c| {
             c.execute(
-                "UPDATE scans SET status = 'queued', started_at = NULL WHERE status = 'processing'",
+                "UPDATE scans SET status = 'queued', started_at = NULL WHERE status = 'processing' AND lease_until IS NULL",
                 &[],
             )
         })?;

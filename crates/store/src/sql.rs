@@ -111,6 +111,13 @@ pub(crate) trait Conn {
     fn query(&mut self, sql: &str, args: &[Value]) -> Result<Vec<Row>>;
     /// What errors name: the database file, or the URL with its password masked.
     fn location(&self) -> &str;
+    /// What ends a `SELECT` that picks a row to change so that a row another
+    /// transaction holds is stepped over, not waited for: PostgreSQL's
+    /// ` FOR UPDATE SKIP LOCKED`; nothing in SQLite, whose writing
+    /// transaction already holds the whole database (`BEGIN IMMEDIATE`).
+    fn skip_locked(&self) -> &'static str {
+        ""
+    }
 }
 
 impl dyn Conn + '_ {

@@ -21,6 +21,7 @@ mod retention;
 mod server;
 mod sites;
 pub mod tokens;
+mod worker;
 
 pub use crate::alerts::{DeliveryParams, WebhookSettings};
 pub use crate::schedule::ScheduleSettings;
@@ -31,6 +32,7 @@ pub use scan2twin_viz::{RerunSettings, RerunSink};
 pub use server::ServerSettings;
 pub use sites::{Site, SiteSettings};
 pub use tokens::{Identity, Keys, Role, TokenSettings};
+pub use worker::WorkerSettings;
 
 /// Every setting, with its default.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -63,6 +65,8 @@ pub struct Settings {
     pub sites: Vec<SiteSettings>,
     /// How long scan files are kept (layouts and history stay).
     pub retention: RetentionSettings,
+    /// How many scans the daemon processes at once, and their leases.
+    pub worker: WorkerSettings,
     /// Where change notifications are POSTed.
     pub webhooks: Vec<WebhookSettings>,
     /// How webhook deliveries are retried.
@@ -94,6 +98,7 @@ impl Default for Settings {
             inbox: InboxSettings::default(),
             sites: Vec::new(),
             retention: RetentionSettings::default(),
+            worker: WorkerSettings::default(),
             webhooks: Vec::new(),
             delivery: Default::default(),
             schedule: Default::default(),
@@ -130,10 +135,12 @@ impl Settings {
             None => Settings::default(),
         };
         let s = env::overlay(&s, env::process_vars()?)?;
-        s.check_sites().map_err(|detail| Error::Parse {
-            path: file.map_or_else(|| PathBuf::from("the settings"), Path::to_path_buf),
-            detail,
-        })?;
+        s.check_sites()
+            .and_then(|()| s.worker.check())
+            .map_err(|detail| Error::Parse {
+                path: file.map_or_else(|| PathBuf::from("the settings"), Path::to_path_buf),
+                detail,
+            })?;
         Ok(s)
     }
 

@@ -238,6 +238,7 @@ mod tests {
             finished_at: None,
             timings: None,
             version: None,
+            worker: None,
             progress: None,
         }
     }

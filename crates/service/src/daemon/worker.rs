@@ -1,7 +1,13 @@
-//! The worker: one scan at a time, in arrival order, each building on the
-//! layout the previous scan of its site left (every site's scans share the
-//! worker; a site's twin never sees another site's layout or facilities). Geometry runs on a blocking thread, so the API
-//! stays responsive; the result is committed in one store transaction.
+//! The workers: `[worker] count` tasks (one by default), each taking the
+//! oldest queued scan as a lease ([`scan2twin_store::Store::claim_lease`])
+//! that it renews while it works ([`lease`]). A site's scans go one at a time,
+//! in arrival order, each building on the layout the previous scan of its site
+//! left (a site's twin never sees another site's layout or facilities);
+//! different sites' scans run in parallel. Daemons on one PostgreSQL store
+//! share the queue the same way, and a worker killed mid-scan loses its lease
+//! to another. Geometry runs on a blocking thread, so the API stays
+//! responsive; the result is committed in one store transaction, only while
+//! the worker still holds the lease.
 //!
 //! The scan is processed against the version current when it started; people
 //! may edit the layout meanwhile (the worker holds the twin only for reading
@@ -12,17 +18,20 @@
 //! reason and marked `failed`; a passing problem (no library yet, a disk error)
 //! puts it back in the queue and the worker waits before trying again.
 
-use std::path::{Path, PathBuf};
+mod lease;
+mod quarantine;
+mod summary;
+
+use std::path::PathBuf;
 use std::sync::atomic::Ordering;
 use std::sync::Arc;
 use std::time::Duration;
 
 use tokio::sync::watch;
 
-use crate::state::dirs::move_file;
 use crate::state::progress::progress_of;
-use crate::state::Hub;
-use scan2twin_geom::layout::{FacilityId, Layout, Status};
+use crate::state::{DbError, Hub};
+use scan2twin_geom::layout::{FacilityId, Layout};
 use scan2twin_store::{NewVersion, ScanRow};
 use scan2twin_twin::{ScanInput, ScanReport, Twin};
 use scan2twin_viz::{Viz, VizOptions, VizWorker};
@@ -32,16 +41,46 @@ const RETRY_AFTER: Duration = Duration::from_secs(5);
 /// A scan whose processing failed for passing reasons this often is given up.
 const MAX_ATTEMPTS: i64 = 5;
 
-/// Processes queued scans until `shutdown` turns true; the scan in progress is finished first.
-pub async fn run(hub: Arc<Hub>, mut shutdown: watch::Receiver<bool>) {
-    let viz = start_viz(&hub);
+/// Runs `[worker] count` workers until `shutdown` turns true; each finishes
+/// the scan in progress first.
+pub async fn run(hub: Arc<Hub>, shutdown: watch::Receiver<bool>) {
+    let viz = Arc::new(start_viz(&hub));
+    lease::take_back_leases(&hub).await;
+    let name = lease::daemon_name(&hub.settings.worker);
+    let workers: Vec<_> = (0..hub.settings.worker.count)
+        .map(|index| {
+            let worker = format!("{name}:{index}");
+            tracing::info!(%worker, lease_secs = hub.settings.worker.lease_secs, "worker started");
+            tokio::spawn(work(hub.clone(), viz.clone(), worker, shutdown.clone()))
+        })
+        .collect();
+    for w in workers {
+        if let Err(e) = w.await {
+            tracing::error!(error = %e, "a worker panicked");
+        }
+    }
+    if let Ok(viz) = Arc::try_unwrap(viz) {
+        let _ = tokio::task::spawn_blocking(move || viz.stop()).await;
+    }
+    tracing::info!("workers stopped");
+}
+
+/// One worker: claims, processes and commits scans until `shutdown`.
+async fn work(
+    hub: Arc<Hub>,
+    viz: Arc<VizWorker>,
+    worker: String,
+    mut shutdown: watch::Receiver<bool>,
+) {
+    let lease_secs = hub.settings.worker.lease_secs;
     loop {
         if *shutdown.borrow() {
             break;
         }
-        match hub.db(|s| s.claim_any()).await {
+        let me = worker.clone();
+        match hub.db(move |s| s.claim_lease(&me, lease_secs)).await {
             Ok(Some(scan)) => {
-                let processed = process(&hub, &viz, scan).await;
+                let processed = process_leased(&hub, &viz, &worker, scan).await;
                 // The scan's memory is free: give it back (glibc keeps it otherwise).
                 let _ = tokio::task::spawn_blocking(super::memory::release_freed).await;
                 if !processed {
@@ -59,13 +98,30 @@ pub async fn run(hub: Arc<Hub>, mut shutdown: watch::Receiver<bool>) {
                 }
             }
             Err(e) => {
-                tracing::error!(error = %e, "the worker cannot read the queue");
+                tracing::error!(%worker, error = %e, "the worker cannot read the queue");
                 tokio::time::sleep(RETRY_AFTER).await;
             }
         }
     }
-    let _ = tokio::task::spawn_blocking(move || viz.stop()).await;
-    tracing::info!("worker stopped");
+    tracing::info!(%worker, "worker stopped");
+}
+
+/// One claimed scan, its lease renewed meanwhile; false when it hit a passing problem.
+async fn process_leased(hub: &Arc<Hub>, viz: &VizWorker, worker: &str, scan: ScanRow) -> bool {
+    tracing::info!(scan = %scan.id, site = %scan.site, worker, attempt = scan.attempts, "scan claimed");
+    if scan.attempts > MAX_ATTEMPTS {
+        // Taken again after its lease expired this often: it stops its workers.
+        let reason = format!(
+            "given up after {} attempts (its workers stopped while processing it)",
+            scan.attempts - 1
+        );
+        give_up(hub, worker, &scan, &reason).await;
+        return true;
+    }
+    let renewal = lease::Renewal::start(hub, &scan.id, worker);
+    let processed = process(hub, viz, worker, scan).await;
+    renewal.stop().await;
+    processed
 }
 
 /// The Rerun logging of `[rerun]` (`serve --rerun F` set it to a rolling file);
@@ -92,7 +148,7 @@ fn start_viz(hub: &Hub) -> VizWorker {
 }
 
 /// One scan; false when it hit a passing problem (the worker then waits).
-async fn process(hub: &Arc<Hub>, viz: &VizWorker, scan: ScanRow) -> bool {
+async fn process(hub: &Arc<Hub>, viz: &VizWorker, worker: &str, scan: ScanRow) -> bool {
     hub.emit(&scan.site, "scan_started", Some(scan.id.clone()))
         .await;
     let site = scan.site.clone();
@@ -109,7 +165,7 @@ async fn process(hub: &Arc<Hub>, viz: &VizWorker, scan: ScanRow) -> bool {
             current.map(|(_, layout)| layout),
             FacilityId::next_after(ids.iter().map(String::as_str)),
         ),
-        Err(e) => return retry(hub, &scan, &e.to_string()).await,
+        Err(e) => return retry(hub, worker, &scan, &e.to_string()).await,
     };
     let input = ScanInput {
         path: PathBuf::from(&scan.path),
@@ -128,17 +184,17 @@ async fn process(hub: &Arc<Hub>, viz: &VizWorker, scan: ScanRow) -> bool {
     match outcome {
         Ok(report) => {
             let for_viz = viz.is_enabled().then(|| report.clone());
-            let committed = commit(hub, &scan, base_version, report).await;
+            let committed = commit(hub, worker, &scan, base_version, report).await;
             if let Some(report) = for_viz.filter(|_| committed) {
                 viz.submit(report, viz_previous);
             }
             committed
         }
         Err(Failure::BadInput(reason)) => {
-            quarantine(hub, &scan, &reason).await;
+            quarantine::quarantine(hub, worker, &scan, &reason).await;
             true
         }
-        Err(Failure::Passing(reason)) => retry(hub, &scan, &reason).await,
+        Err(Failure::Passing(reason)) => retry(hub, worker, &scan, &reason).await,
     }
 }
 
@@ -157,8 +213,20 @@ fn run_twin(
     previous: Option<&Layout>,
 ) -> Result<ScanReport, Failure> {
     let unavailable = || Failure::Passing("the twin is unavailable (a task panicked)".into());
-    {
-        let mut guard = hub.twin.write().map_err(|_| unavailable())?;
+    // Another worker processing with the twin holds it for reading: this scan
+    // uses the same bank, and a library change reaches it at the next scan
+    // that starts while no other is processed (waiting for the write lock
+    // would make the workers take turns).
+    let mut writing = match hub.twin.try_write() {
+        Ok(guard) => Some(guard),
+        Err(std::sync::TryLockError::WouldBlock) => None,
+        Err(std::sync::TryLockError::Poisoned(_)) => return Err(unavailable()),
+    };
+    let opened = writing.is_some() || hub.twin.read().map_err(|_| unavailable())?.is_some();
+    if !opened {
+        writing = Some(hub.twin.write().map_err(|_| unavailable())?);
+    }
+    if let Some(mut guard) = writing {
         let passing = |e: scan2twin_twin::Error| Failure::Passing(e.to_string());
         match guard.as_mut() {
             Some(twin) => {
@@ -186,6 +254,7 @@ fn run_twin(
 
 async fn commit(
     hub: &Arc<Hub>,
+    worker: &str,
     scan: &ScanRow,
     base_version: Option<i64>,
     report: ScanReport,
@@ -198,11 +267,12 @@ async fn commit(
         .map(|d| d.changes.clone())
         .unwrap_or_default();
     let layout = report.layout.clone();
-    let (id, site) = (scan.id.clone(), scan.site.clone());
+    let (id, site, me) = (scan.id.clone(), scan.site.clone(), worker.to_string());
     let hook_hub = hub.clone();
     let committed = hub
         .db(move |s| {
-            s.site(&site).commit_scan(
+            s.site(&site).commit_leased_scan(
+                &me,
                 &id,
                 &timings,
                 base_version,
@@ -232,108 +302,57 @@ async fn commit(
                 .duration_since(std::time::UNIX_EPOCH)
                 .map_or(0, |d| d.as_secs());
             hub.metrics.last_scan_unix.store(now, Ordering::Relaxed);
-            println!("{}", summary(scan, version, &report));
+            tracing::info!(scan = %scan.id, worker, version, "scan committed");
+            println!("{}", summary::summary(scan, version, &report));
             true
         }
-        Err(e) => retry(hub, scan, &e.to_string()).await,
-    }
-}
-
-/// One line per processed scan, then one per change.
-fn summary(scan: &ScanRow, version: i64, report: &ScanReport) -> String {
-    let count = |s: Status| {
-        report
-            .layout
-            .placements
-            .iter()
-            .filter(|p| p.status == s)
-            .count()
-    };
-    let changes = report.diff.as_ref().map_or(&[][..], |d| &d.changes[..]);
-    let pending = match count(Status::Pending) {
-        0 => String::new(),
-        n => format!(" and {n} pending (seen once)"),
-    };
-    let mut line = format!(
-        "{} {}: layout v{version}, {} facilities ({} placed, {} uncertain, {} dummy, {} not observed){pending}, {} changes, {:.1} s",
-        scan.id,
-        scan.file_name,
-        report.layout.placements.len() - count(Status::Pending),
-        count(Status::Placed),
-        count(Status::Uncertain),
-        count(Status::Dummy),
-        count(Status::NotObserved),
-        changes.len(),
-        report.timings.total_secs
-    );
-    for c in changes {
-        let kind = serde_json::to_value(c.kind)
-            .ok()
-            .and_then(|v| v.as_str().map(str::to_string))
-            .unwrap_or_default();
-        line.push_str(&format!("\n  {kind} {} {}", c.facility, c.model));
-        if let (Some(t), Some(r)) = (c.translation_m, c.rotation_deg) {
-            line.push_str(&format!(" by {t:.2} m, {r:.1}°"));
+        Err(DbError::Store(lost @ scan2twin_store::Error::LeaseLost { .. })) => {
+            tracing::error!(scan = %scan.id, worker, error = %lost, "the result is dropped: another worker took the scan");
+            true
         }
+        Err(e) => retry(hub, worker, scan, &e.to_string()).await,
     }
-    line
 }
 
-/// Moves an unreadable scan to the quarantine with `NAME.reason.txt` beside it.
-async fn quarantine(hub: &Arc<Hub>, scan: &ScanRow, reason: &str) {
-    let from = PathBuf::from(&scan.path);
-    let name = format!("{}-{}", scan.id, scan.file_name);
-    let to = hub.dirs.quarantine.join(&name);
-    let reason_file = hub.dirs.quarantine.join(format!("{name}.reason.txt"));
-    let text = format!(
-        "scan {} ({}) was not processed:\n{reason}\n",
-        scan.id, scan.file_name
-    );
-    let kept_at = match move_quarantined(&from, &to, &reason_file, &text) {
-        Ok(()) => to.display().to_string(),
+/// Back to the queue after a passing failure, or given up after `MAX_ATTEMPTS`.
+async fn retry(hub: &Arc<Hub>, worker: &str, scan: &ScanRow, reason: &str) -> bool {
+    if scan.attempts >= MAX_ATTEMPTS {
+        give_up(hub, worker, scan, reason).await;
+        return true;
+    }
+    tracing::warn!(scan = %scan.id, worker, reason, attempt = scan.attempts, "scan not processed this time; it stays queued");
+    let (id, why, me) = (scan.id.clone(), reason.to_string(), worker.to_string());
+    match hub.db(move |s| s.release_lease(&id, &me, Some(&why))).await {
+        Ok(true) => {}
+        Ok(false) => {
+            tracing::error!(scan = %scan.id, worker, "could not put the scan back in the queue: another worker holds it")
+        }
         Err(e) => {
-            tracing::error!(scan = %scan.id, error = %e, "could not quarantine the file; it stays where it is");
-            scan.path.clone()
+            tracing::error!(scan = %scan.id, error = %e, "could not put the scan back in the queue")
         }
-    };
-    tracing::warn!(scan = %scan.id, file = %scan.file_name, reason, quarantine = %kept_at, "scan quarantined");
-    println!("{} {}: quarantined — {reason}", scan.id, scan.file_name);
-    let (id, reason, kept) = (scan.id.clone(), reason.to_string(), kept_at);
-    if let Err(e) = hub.db(move |s| s.fail_scan(&id, &reason, &kept)).await {
-        tracing::error!(scan = %scan.id, error = %e, "could not mark the scan failed");
+    }
+    false
+}
+
+/// A scan that will not be processed: `failed` with `reason`, its file left in its folder.
+async fn give_up(hub: &Arc<Hub>, worker: &str, scan: &ScanRow, reason: &str) {
+    tracing::error!(scan = %scan.id, worker, reason, attempts = scan.attempts, "scan given up; its file stays in its folder");
+    let (id, why, path, me) = (
+        scan.id.clone(),
+        reason.to_string(),
+        scan.path.clone(),
+        worker.to_string(),
+    );
+    match hub.db(move |s| s.fail_leased(&id, &me, &why, &path)).await {
+        Ok(true) => {}
+        Ok(false) => {
+            return tracing::error!(scan = %scan.id, worker, "could not mark the given-up scan failed: another worker holds it")
+        }
+        Err(e) => {
+            tracing::error!(scan = %scan.id, error = %e, "could not mark the given-up scan failed")
+        }
     }
     hub.metrics.scans_failed.fetch_add(1, Ordering::Relaxed);
     hub.emit(&scan.site, "scan_failed", Some(scan.id.clone()))
         .await;
-    if let Some(dir) = from.parent() {
-        let _ = std::fs::remove_dir(dir); // the scan's own folder, now empty
-    }
-}
-
-fn move_quarantined(from: &Path, to: &Path, reason_file: &Path, text: &str) -> std::io::Result<()> {
-    std::fs::write(reason_file, text)?;
-    if from.exists() {
-        move_file(from, to)?;
-    }
-    Ok(())
-}
-
-/// Back to the queue after a passing failure, or given up after `MAX_ATTEMPTS`.
-async fn retry(hub: &Arc<Hub>, scan: &ScanRow, reason: &str) -> bool {
-    let (id, why, path) = (scan.id.clone(), reason.to_string(), scan.path.clone());
-    if scan.attempts >= MAX_ATTEMPTS {
-        tracing::error!(scan = %scan.id, reason, attempts = scan.attempts, "scan given up; its file stays in its folder");
-        if let Err(e) = hub.db(move |s| s.fail_scan(&id, &why, &path)).await {
-            tracing::error!(scan = %scan.id, error = %e, "could not mark the given-up scan failed");
-        }
-        hub.metrics.scans_failed.fetch_add(1, Ordering::Relaxed);
-        hub.emit(&scan.site, "scan_failed", Some(scan.id.clone()))
-            .await;
-        return true;
-    }
-    tracing::warn!(scan = %scan.id, reason, attempt = scan.attempts, "scan not processed this time; it stays queued");
-    if let Err(e) = hub.db(move |s| s.retry_scan(&id, &why)).await {
-        tracing::error!(scan = %scan.id, error = %e, "could not put the scan back in the queue");
-    }
-    false
 }

@@ -149,6 +149,10 @@ impl<C: GenericClient> Conn for PgConn<'_, C> {
     fn location(&self) -> &str {
         self.location
     }
+
+    fn skip_locked(&self) -> &'static str {
+        " FOR UPDATE SKIP LOCKED"
+    }
 }
 
 /// The one version byte of PostgreSQL's binary `jsonb` format.

@@ -1,6 +1,6 @@
 //! The PostgreSQL schema and its migrations, applied in order at connect; the
 //! version is the one row of `scan2twin_schema`. Step 1 is SQLite's schema 2,
-//! step 2 SQLite's 3, step 3 SQLite's 4
+//! step 2 SQLite's 3, step 3 SQLite's 4, step 4 SQLite's 5
 //! (`backend_sqlite::schema`) in PostgreSQL's types: `BIGINT` numbers, JSON columns
 //! as `jsonb` (layouts, placements, changes, timings, audit details) — except
 //! an event's `body`, whose exact bytes webhooks sign, kept as `TEXT` — and
@@ -142,6 +142,12 @@ ALTER TABLE plans ADD COLUMN site TEXT COLLATE "C" NOT NULL DEFAULT 'default';
 ALTER TABLE facilities ADD COLUMN site TEXT COLLATE "C" NOT NULL DEFAULT 'default';
 ALTER TABLE facilities DROP CONSTRAINT facilities_pkey;
 ALTER TABLE facilities ADD PRIMARY KEY (site, id);
+"#,
+    // 4: leases (SQLite's 5): the worker holding (or that last held) a scan,
+    // and when its lease expires unless renewed.
+    r#"
+ALTER TABLE scans ADD COLUMN worker TEXT;
+ALTER TABLE scans ADD COLUMN lease_until TEXT COLLATE "C";
 "#,
 ];
 

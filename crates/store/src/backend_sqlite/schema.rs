@@ -154,6 +154,12 @@ INSERT INTO facilities_by_site (site, id, model, status, first_version, last_ver
 DROP TABLE facilities;
 ALTER TABLE facilities_by_site RENAME TO facilities;
 "#,
+    // 5: leases (issue 32 item 4): the worker holding (or that last held) a
+    // scan, and when its lease expires unless renewed (`lease.rs`).
+    r#"
+ALTER TABLE scans ADD COLUMN worker TEXT;
+ALTER TABLE scans ADD COLUMN lease_until TEXT;
+"#,
 ];
 
 /// Applies the migrations the database has not seen, each in its own transaction.

@@ -13,6 +13,7 @@ use scan2twin_geom::layout::{Change, ChangeKind, Layout, Placement, Pose, Status
 
 mod concurrency;
 mod fixture;
+mod leases;
 mod plans;
 mod sites;
 

@@ -188,6 +188,9 @@ pub struct ScanRow {
     pub timings: Option<BTreeMap<String, f64>>,
     /// The layout version it produced.
     pub version: Option<i64>,
+    /// The worker holding its lease, or that last held it (`host:pid:index`);
+    /// absent until a worker takes it.
+    pub worker: Option<String>,
     /// The read's progress, once this daemon has started reading it.
     pub progress: Option<ReadProgress>,
 }
