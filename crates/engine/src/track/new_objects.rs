@@ -1,6 +1,7 @@
 //! What a rescan's new objects are before they become facilities
-//! (`[track.new_objects]`): a person standing in an aisle, or anything below a
-//! stated size, never is one; everything else new is `pending` until the next
+//! (`[track.new_objects]`): a person standing in an aisle, anything below a
+//! stated size, or the building seen again where the last site map saw it
+//! (`super::building`), never is one; everything else new is `pending` until the next
 //! scan that sees its place sees it again (a cart or a pallet stack is often
 //! gone by then).
 
