@@ -14,7 +14,7 @@ use std::collections::HashMap;
 
 use super::boxes::PlacedBox;
 use super::crop::CropIndex;
-use super::shapes::shape_of;
+use super::shapes::box_of;
 use crate::register::bank::ModelBank;
 use scan2twin_geom::cloud::{Aabb, PointCloud};
 use scan2twin_geom::layout::site_map::Z_STEP_M;
@@ -36,7 +36,7 @@ pub(super) struct Building {
 impl Building {
     /// `None` without a site map, with one that does not decode, or with a
     /// levelled one (its cells are not of the site frame's plan).
-    pub fn of(previous: &Layout, bank: &ModelBank, grow_m: f64, dummy_step_m: f64) -> Option<Self> {
+    pub fn of(previous: &Layout, bank: &ModelBank, grow_m: f64) -> Option<Self> {
         let map: &SiteMap = previous.site_map.as_ref()?;
         if map.floor_normal.is_some() {
             return None;
@@ -55,9 +55,7 @@ impl Building {
         let facilities = previous
             .placements
             .iter()
-            .filter_map(|p| {
-                shape_of(p, bank, dummy_step_m).map(|(e, _)| PlacedBox::new(&e, &p.pose(), grow_m))
-            })
+            .filter_map(|p| box_of(p, bank).map(|e| PlacedBox::new(&e, &p.pose(), grow_m)))
             .collect();
         Some(Building {
             origin_m: map.origin_m,
@@ -160,7 +158,7 @@ mod tests {
             site_map: site_map_of(&first, None, &MapParams::default()),
             ..Layout::default()
         };
-        let building = Building::of(&previous, &cube_bank(), 0.15, 0.05).expect("a map");
+        let building = Building::of(&previous, &cube_bank(), 0.15).expect("a map");
         // The same wall 4 cm off (a bent map), and a 1 m box on free floor.
         let mut points = hall_with_wall(0.04);
         for i in 0..50 {

@@ -63,20 +63,11 @@ pub(super) fn keep_unmoved_poses(
     }
 }
 
-/// The box and surface samples (model frame) of a placement's model: the bank's
-/// middle level, or for a dummy its box of `extent_m` (footprint centre on the
-/// floor), its sides and top sampled every `dummy_step_m` or a little less.
-pub(super) fn shape_of(
-    p: &Placement,
-    bank: &ModelBank,
-    dummy_step_m: f64,
-) -> Option<(ModelEntry, Vec<[f32; 3]>)> {
-    if let Some(i) = bank.entries().iter().position(|e| e.name == p.model) {
-        let entry = bank.entries()[i].as_ref().clone();
-        let model = bank
-            .prepared(i, Levels::for_size(entry.diagonal_m()))
-            .ok()?;
-        return Some((entry, model.pyramid.levels[1].points.clone()));
+/// The box (model frame) of a placement's model: the bank's entry, or for a
+/// dummy its box of `extent_m` (footprint centre on the floor).
+pub(super) fn box_of(p: &Placement, bank: &ModelBank) -> Option<ModelEntry> {
+    if let Some(e) = bank.entries().iter().find(|e| e.name == p.model) {
+        return Some(e.as_ref().clone());
     }
     if p.status != Status::Dummy {
         return None;
@@ -85,7 +76,7 @@ pub(super) fn shape_of(
     if !(l > 0.0 && w > 0.0 && h > 0.0) {
         return None;
     }
-    let entry = ModelEntry {
+    Some(ModelEntry {
         name: p.model.clone(),
         length_m: l,
         width_m: w,
@@ -94,7 +85,25 @@ pub(super) fn shape_of(
         min: [-0.5 * l, -0.5 * w, 0.0],
         max: [0.5 * l, 0.5 * w, h],
         partial: false,
-    };
+    })
+}
+
+/// The box ([`box_of`]) and surface samples (model frame) of a placement's
+/// model: the bank's middle level, or for a dummy its box's sides and top
+/// sampled every `dummy_step_m` or a little less.
+pub(super) fn shape_of(
+    p: &Placement,
+    bank: &ModelBank,
+    dummy_step_m: f64,
+) -> Option<(ModelEntry, Vec<[f32; 3]>)> {
+    let entry = box_of(p, bank)?;
+    if let Some(i) = bank.entries().iter().position(|e| e.name == p.model) {
+        let model = bank
+            .prepared(i, Levels::for_size(entry.diagonal_m()))
+            .ok()?;
+        return Some((entry, model.pyramid.levels[1].points.clone()));
+    }
+    let [l, w, h] = p.extent_m;
     // The box's four sides and top on a grid.
     let step = dummy_step_m;
     let grid = |a: f64, b: f64| -> Vec<(f64, f64)> {

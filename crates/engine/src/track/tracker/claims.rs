@@ -324,8 +324,7 @@ impl Tracker<'_> {
             })
             .collect();
         taken.extend(self.kept_boxes.iter().cloned());
-        let step_m = self.params.dummy_sample_step_m;
-        let building = Building::of(self.previous, self.bank, self.params.explain_grow_m, step_m);
+        let building = Building::of(self.previous, self.bank, self.params.explain_grow_m);
         for (o, raw) in self.outcomes.iter().enumerate() {
             if self.outcome_used[o] || raw.points < self.params.min_new_points {
                 continue;
