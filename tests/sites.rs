@@ -111,14 +111,7 @@ fn replayed_events(daemon: &Daemon, path: &str, until: &str) -> Vec<Value> {
 fn two_sites_each_get_their_own_layout_events_and_routes() {
     let dir = tempfile::tempdir().unwrap();
     let library = dir.path().join("library.sqlite");
-    common::models::library_of(
-        &library,
-        &[
-            "ariac/assembly_table.stl",
-            "gazebo/dumpster.stl",
-            "gazebo/control_console.stl",
-        ],
-    );
+    common::halls::three_models(&library);
     let (scan_a, scan_b) = (dir.path().join("a.ply"), dir.path().join("b.ply"));
     hall(&library, "2", "5", &scan_a);
     hall(&library, "1", "11", &scan_b);

@@ -14,17 +14,23 @@ pub struct Fixture {
     pub scans: Vec<PathBuf>,
 }
 
-pub fn fixture() -> Fixture {
-    let dir = tempfile::tempdir().unwrap();
-    let library = dir.path().join("library.sqlite");
+/// The library of the three real models at `library`: an assembly table, a
+/// dumpster and a control console.
+pub fn three_models(library: &Path) {
     super::models::library_of(
-        &library,
+        library,
         &[
             "ariac/assembly_table.stl",
             "gazebo/dumpster.stl",
             "gazebo/control_console.stl",
         ],
     );
+}
+
+pub fn fixture() -> Fixture {
+    let dir = tempfile::tempdir().unwrap();
+    let library = dir.path().join("library.sqlite");
+    three_models(&library);
     let hall = dir.path().join("hall.ply");
     small_hall(&library, 2, "0.6", &hall);
     let mut scans = vec![hall];
