@@ -21,8 +21,10 @@ RUN apt-get update \
  && rm -rf /var/lib/apt/lists/* \
  && groupadd --system --gid 10001 scan2twin \
  && useradd --system --uid 10001 --gid 10001 --home-dir /var/lib/scan2twin --shell /usr/sbin/nologin scan2twin \
- && mkdir -p /var/lib/scan2twin \
- && chown 10001:10001 /var/lib/scan2twin
+ && mkdir -p /var/lib/scan2twin/uploads \
+ && chown -R 10001:10001 /var/lib/scan2twin
+# uploads/ exists in the image so that a volume mounted over it (each fleet worker
+# keeps its own: deploy/fleet/compose.yaml) starts out owned by uid 10001.
 COPY --from=build /src/target/release/scan2twin /usr/local/bin/scan2twin
 COPY deploy/scan2twin.toml /etc/scan2twin/scan2twin.toml
 ENV SCAN2TWIN_DATA_DIR=/var/lib/scan2twin \

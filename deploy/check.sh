@@ -13,6 +13,14 @@
 #     their metric names against a running daemon.)
 #  5. scan2twin.toml: the daemon itself starts on it (data in a temporary
 #     directory, port 0) — so every section and value is checked by its parser.
+#  6. The fleet (fleet/, k8s/): deploy/check_fleet.py (with target/deploy-pyenv's
+#     packages when .ci/run made it, strictly; else what the machine's python3
+#     has); `caddy validate` of fleet/Caddyfile when Caddy is installed (Debian:
+#     caddy), for each form of SCAN2TWIN_TLS (Caddy's own CA, ACME, certificate
+#     files: `caddy adapt`, the files being absent); then the daemon starts on
+#     fleet/scan2twin.toml and fleet/worker.toml, their folders and password file
+#     moved into a temporary directory, the store on SQLite (SCAN2TWIN_STORE_URL,
+#     the variable Kubernetes sets it with).
 # SCAN2TWIN_BIN names the binary (default target/release, else target/debug).
 set -eu
 here=$(cd "$(dirname "$0")" && pwd)
@@ -124,17 +132,58 @@ if command -v python3 >/dev/null 2>&1; then
 fi
 
 # 5. The production config: the daemon starts on it.
-: > "$tmp/out"
-SCAN2TWIN_DATA_DIR=$tmp/data SCAN2TWIN_SERVER_LISTEN=127.0.0.1:0 SCAN2TWIN_LOG=warn \
-    "$bin" --config "$here/scan2twin.toml" serve > "$tmp/out" 2> "$tmp/err" &
-pid=$!
-n=0
-until grep -q '^scan2twin serving http://' "$tmp/out"; do
-    if ! kill -0 "$pid" 2>/dev/null; then cat "$tmp/err" >&2; fail "scan2twin.toml: the daemon refused it"; fi
-    n=$((n + 1)); [ "$n" -lt 200 ] || { kill "$pid"; fail "scan2twin.toml: the daemon did not start in 20 s"; }
-    sleep 0.1
+# starts NAME CONFIG [VAR=VALUE…]: the daemon serves on CONFIG (data in $tmp/data,
+# port 0, the variables given), then stops cleanly on SIGTERM.
+starts() {
+    name=$1 config=$2
+    shift 2
+    : > "$tmp/out"
+    env SCAN2TWIN_DATA_DIR="$tmp/data" SCAN2TWIN_SERVER_LISTEN=127.0.0.1:0 SCAN2TWIN_LOG=warn "$@" \
+        "$bin" --config "$config" serve > "$tmp/out" 2> "$tmp/err" &
+    pid=$!
+    n=0
+    until grep -q '^scan2twin serving http://' "$tmp/out"; do
+        if ! kill -0 "$pid" 2>/dev/null; then cat "$tmp/err" >&2; fail "$name: the daemon refused it"; fi
+        n=$((n + 1)); [ "$n" -lt 200 ] || { kill "$pid"; fail "$name: the daemon did not start in 20 s"; }
+        sleep 0.1
+    done
+    kill -TERM "$pid"
+    wait "$pid" || fail "$name: the daemon did not stop cleanly on SIGTERM"
+    rm -rf "$tmp/data"
+    echo "$name: the daemon starts on it and stops cleanly"
+}
+starts scan2twin.toml "$here/scan2twin.toml"
+
+# 6. The fleet: its files (check_fleet.py), then both daemons' configs.
+py=python3
+strict=
+if [ -x "$root/target/deploy-pyenv/bin/python3" ]; then
+    py=$root/target/deploy-pyenv/bin/python3 strict=--require
+fi
+if "$py" -c 'import yaml' 2>/dev/null; then
+    "$py" "$here/check_fleet.py" $strict || fail "the fleet's files do not pass (deploy/check_fleet.py)"
+else
+    echo "fleet/, k8s/: not checked here (no PyYAML: .ci/run runs deploy/check_fleet.py)"
+fi
+if command -v caddy >/dev/null 2>&1; then
+    caddy_env="HOME=$tmp XDG_DATA_HOME=$tmp XDG_CONFIG_HOME=$tmp SCAN2TWIN_DOMAIN=twin.example.invalid"
+    for verb_tls in "validate internal" "validate ops@example.invalid" "adapt /certs/cert.pem /certs/key.pem"; do
+        verb=${verb_tls%% *}
+        # shellcheck disable=SC2086 # caddy_env is words on purpose
+        env $caddy_env SCAN2TWIN_TLS="${verb_tls#* }" caddy "$verb" --config "$here/fleet/Caddyfile" \
+            --adapter caddyfile > "$tmp/caddy.out" 2>&1 || { cat "$tmp/caddy.out" >&2; fail "fleet/Caddyfile: caddy $verb failed (tls ${verb_tls#* })"; }
+    done
+    echo "fleet/Caddyfile: caddy validate passed (tls internal, an ACME e-mail; certificate files adapt)"
+else
+    echo "fleet/Caddyfile: parsed by check_fleet.py (caddy not installed)"
+fi
+printf 'check\n' > "$tmp/db_password"
+for name in scan2twin.toml worker.toml; do
+    # /var/lib/scan2twin (the data folder, the inboxes; -standby the worker's) and the
+    # secret's path move into $tmp; the store is a SQLite file there.
+    sed -e "s#/var/lib/scan2twin#$tmp/data#g" -e "s#/run/secrets/db_password#$tmp/db_password#g" \
+        "$here/fleet/$name" > "$tmp/fleet-$name"
+    starts "fleet/$name" "$tmp/fleet-$name" SCAN2TWIN_STORE_URL="sqlite://$tmp/twin.sqlite" \
+        SCAN2TWIN_WORKER_ID=check-fleet SCAN2TWIN_SERVER_TOKEN=check
 done
-kill -TERM "$pid"
-wait "$pid" || fail "the daemon did not stop cleanly on SIGTERM"
-echo "scan2twin.toml: the daemon starts on it and stops cleanly"
 echo "deploy/: all checks passed"
