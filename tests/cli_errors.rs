@@ -282,3 +282,25 @@ fn a_reader_that_goes_away_ends_the_output_quietly() {
 fn libc_sigpipe() -> i32 {
     13
 }
+
+/// `serve --worker-id` names the daemon in the store's leases; a name the
+/// leases cannot hold (a space) is bad usage, said before anything starts.
+#[test]
+fn a_worker_id_with_a_space_is_refused_naming_the_flag() {
+    let dir = tempfile::tempdir().expect("dir");
+    let out = bin(dir.path())
+        .args(["serve", "--listen", "127.0.0.1:0", "--worker-id", "pod 1"])
+        .env("SCAN2TWIN_DATA_DIR", dir.path())
+        .output()
+        .expect("run scan2twin serve");
+    let err = stderr(&out);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("--worker-id") && err.contains("[worker] id"),
+        "{err}"
+    );
+    assert!(
+        !dir.path().join("twin.sqlite").exists(),
+        "nothing was started"
+    );
+}

@@ -5,6 +5,9 @@
 //! order; then the daemon holding a fifth scan (of a third site) is killed
 //! (`kill -9`) mid-scan and the other takes the scan over when its lease
 //! expires. The second daemon runs two worker tasks (`[worker] count = 2`).
+//! Both daemons carry the same webhook: the receiver gets each `scan_done`
+//! once, never one event twice at the same time (the outbox is drained under
+//! a lease on the receiver, `crates/store/src/deliveries.rs`).
 //!
 //! PostgreSQL only (one SQLite file is not shared between hosts): without
 //! `SCAN2TWIN_TEST_PG_URL` the test prints "skipped: …" and returns
@@ -18,6 +21,7 @@ use std::path::Path;
 use std::time::{Duration, Instant};
 
 use common::daemon::{client, Daemon};
+use common::webhooks::Receiver;
 use scan2twin::store::testing::TestDatabase;
 use serde_json::Value;
 
@@ -69,6 +73,25 @@ fn wait_all_finished(daemon: &Daemon, n: usize, secs: u64) -> Vec<Value> {
     }
 }
 
+/// Waits (at most `secs`) until the receiver got `n` distinct events, then a
+/// moment more for any second copy; every request's event id.
+fn wait_delivered(receiver: &Receiver, n: usize, secs: u64) -> Vec<String> {
+    let deadline = Instant::now() + Duration::from_secs(secs);
+    loop {
+        let ids = receiver.ids();
+        let distinct: std::collections::BTreeSet<&String> = ids.iter().collect();
+        if distinct.len() >= n {
+            std::thread::sleep(Duration::from_millis(1500));
+            return receiver.ids();
+        }
+        assert!(
+            Instant::now() < deadline,
+            "{n} events not delivered in {secs} s: {ids:?}"
+        );
+        std::thread::sleep(Duration::from_millis(100));
+    }
+}
+
 /// The pid in a worker's name (`host:pid:index`).
 fn pid_of(worker: &str) -> u32 {
     let mut parts = worker.rsplit(':');
@@ -86,11 +109,16 @@ fn two_daemons_on_one_postgres_share_the_queue_and_take_over_a_killed_ones_scan(
     let f = common::halls::fixture();
     let sites =
         serde_json::json!([{"id": SITES[0]}, {"id": SITES[1]}, {"id": SITES[2]}]).to_string();
+    // Each POST held 200 ms, so two senders of one event would overlap.
+    let receiver = Receiver::start(Duration::from_millis(200));
+    let hooks = serde_json::json!([{"url": receiver.url, "events": ["scan_done"]}]).to_string();
     let env = [
         ("SCAN2TWIN_STORE_URL", pg.url_text()),
         ("SCAN2TWIN_SITES", sites.as_str()),
         ("SCAN2TWIN_WORKER_LEASE_SECS", "3"),
         ("SCAN2TWIN_WORKER_RENEW_EVERY_SECS", "0.5"),
+        ("SCAN2TWIN_WEBHOOKS", hooks.as_str()),
+        ("SCAN2TWIN_DELIVERY_TIMEOUT_SECS", "1"),
     ];
     let dirs: Vec<tempfile::TempDir> = (0..2).map(|_| tempfile::tempdir().unwrap()).collect();
     // The second daemon runs two worker tasks (`[worker] count`).
@@ -149,6 +177,18 @@ fn two_daemons_on_one_postgres_share_the_queue_and_take_over_a_killed_ones_scan(
     let workers: std::collections::BTreeSet<&str> =
         all.iter().filter_map(|r| r["worker"].as_str()).collect();
     eprintln!("workers that processed the four scans: {workers:?}");
+    // Both daemons send the outbox: each scan_done reaches the receiver once.
+    let ids = wait_delivered(&receiver, 4, 60);
+    assert_eq!(
+        ids.len(),
+        4,
+        "each scan_done once, not once per daemon: {ids:?}"
+    );
+    assert!(
+        receiver.overlapping().is_empty(),
+        "{:?}",
+        receiver.overlapping()
+    );
 
     // A fifth scan, of a third site; the daemon that holds it is killed mid-scan.
     let c1 = upload(&daemons[0], SITES[2], hall, "c1.ply");
@@ -176,5 +216,14 @@ fn two_daemons_on_one_postgres_share_the_queue_and_take_over_a_killed_ones_scan(
     assert_eq!(pid_of(taken["worker"].as_str().unwrap()), pids[1 - killed]);
     let (_, versions) = survivor.get(&format!("/sites/{}/layout/versions", SITES[2]));
     assert_eq!(versions.as_array().map(Vec::len), Some(1), "{versions:#}");
+    // The survivor sends the fifth scan's scan_done (the killed one had
+    // nothing left to send): five events, each once.
+    let ids = wait_delivered(&receiver, 5, 60);
+    assert_eq!(ids.len(), 5, "{ids:?}");
+    assert!(
+        receiver.overlapping().is_empty(),
+        "{:?}",
+        receiver.overlapping()
+    );
     eprintln!("workers test took {:.1} s", started.elapsed().as_secs_f64());
 }

@@ -1,5 +1,6 @@
-//! `scan2twin serve [--demo] [--listen ADDR]`: run the daemon (see
-//! [`scan2twin::daemon`]). With `--demo`, a generated model library is set up
+//! `scan2twin serve [--demo] [--listen ADDR] [--rerun FILE.rrd] [--worker-id ID]`: run
+//! the daemon (see [`scan2twin::daemon`]); `--worker-id` names it in the store's leases
+//! (`[worker] id`). With `--demo`, a generated model library is set up
 //! (when none exists) and the demo's scan and rescan are dropped into the inbox
 //! once the daemon listens, so a newcomer sees it work end to end. On a
 //! terminal each scan's read shows as a bar (the log then leaves out the
@@ -25,6 +26,10 @@ pub struct Args {
     /// Log every scan into this one Rerun file (as `[rerun] sink = "rolling"`, `path = FILE`).
     #[arg(long, value_name = "FILE.rrd")]
     pub rerun: Option<PathBuf>,
+    /// This daemon's name in the store's leases and the log (overrides [worker] id and
+    /// SCAN2TWIN_WORKER_ID; default host:pid). Never two running daemons with one id.
+    #[arg(long, value_name = "ID")]
+    pub worker_id: Option<String>,
 }
 
 /// Runs the daemon; `bars`: draw a bar per scan being read (stderr is a terminal).
@@ -32,6 +37,13 @@ pub fn run(args: &Args, settings: &Settings, bars: bool) -> Result<()> {
     let mut settings = settings.clone();
     if let Some(listen) = &args.listen {
         settings.server.listen = listen.clone();
+    }
+    if let Some(id) = &args.worker_id {
+        settings.worker.id = Some(id.clone());
+        settings
+            .worker
+            .check()
+            .map_err(|e| super::UsageError(format!("--worker-id: {e}")))?;
     }
     if let Some(file) = &args.rerun {
         settings.rerun.sink = scan2twin::config::RerunSink::Rolling;

@@ -26,3 +26,4 @@ pub mod models;
 pub mod probes;
 pub mod tokens;
 pub mod tools;
+pub mod webhooks;

@@ -1,7 +1,8 @@
 //! The outbox: every event the daemon emits is a row, written in the same
 //! transaction as what it reports, with one delivery row per webhook that wants
-//! it. Senders read due deliveries and mark them; SSE clients read events after
-//! the last id they saw. So a crash loses no notification (at least once).
+//! it. Senders take due deliveries under a lease on their receiver and mark
+//! them (`deliveries.rs`); SSE clients read events after the last id they saw.
+//! So a crash loses no notification (at least once).
 
 use serde::Serialize;
 
@@ -99,7 +100,7 @@ fn row_to_event(row: &Row) -> Result<StoredEvent> {
     })
 }
 
-fn row_to_delivery(row: &Row) -> Result<Delivery> {
+pub(super) fn row_to_delivery(row: &Row) -> Result<Delivery> {
     Ok(Delivery {
         event: row_to_event(row)?,
         webhook: row.text(7)?,
@@ -110,7 +111,7 @@ fn row_to_delivery(row: &Row) -> Result<Delivery> {
 const EVENT_COLUMNS: &str = "seq, id, type, time, scan_id, body, site";
 
 /// Due deliveries (pending, their time come), joined with their events.
-const DUE: &str =
+pub(super) const DUE: &str =
     "SELECT e.seq, e.id, e.type, e.time, e.scan_id, e.body, e.site, d.webhook, d.attempts
      FROM deliveries d JOIN events e ON e.seq = d.event_seq
      WHERE d.state = 'pending' AND d.next_attempt_at <= ?1";
@@ -201,7 +202,8 @@ impl Store {
         })
     }
 
-    /// Deliveries due now, oldest first, at most `limit`.
+    /// Deliveries due now, oldest first, at most `limit` (every receiver's;
+    /// the sender takes them receiver by receiver, `deliveries.rs`).
     pub fn due_deliveries(&mut self, limit: usize) -> Result<Vec<Delivery>> {
         self.with_conn(|c| {
             c.query(
@@ -212,51 +214,6 @@ impl Store {
             .map(row_to_delivery)
             .collect()
         })
-    }
-
-    /// Deliveries to one webhook due now, oldest first, at most `limit` (the
-    /// sender drains each receiver on its own, so a dead one starves no other).
-    pub fn due_deliveries_for(&mut self, webhook: &str, limit: usize) -> Result<Vec<Delivery>> {
-        self.with_conn(|c| {
-            c.query(
-                &format!("{DUE} AND d.webhook = ?3 ORDER BY d.next_attempt_at, e.seq LIMIT ?2"),
-                args![now_rfc3339(), limit as i64, webhook],
-            )?
-            .iter()
-            .map(row_to_delivery)
-            .collect()
-        })
-    }
-
-    pub fn mark_delivered(&mut self, event_seq: i64, webhook: &str) -> Result<()> {
-        self.with_conn(|c| {
-            c.execute(
-                "UPDATE deliveries SET state = 'delivered', delivered_at = ?3, attempts = attempts + 1 WHERE event_seq = ?1 AND webhook = ?2",
-                args![event_seq, webhook, now_rfc3339()],
-            )
-        })?;
-        Ok(())
-    }
-
-    /// A failed attempt: try again at `next_attempt_at`, or give up (`dead`).
-    pub fn mark_failed_attempt(
-        &mut self,
-        event_seq: i64,
-        webhook: &str,
-        error: &str,
-        next_attempt_at: Option<&str>,
-    ) -> Result<()> {
-        let (state, next) = match next_attempt_at {
-            Some(t) => ("pending", t.to_string()),
-            None => ("dead", now_rfc3339()),
-        };
-        self.with_conn(|c| {
-            c.execute(
-                "UPDATE deliveries SET state = ?3, attempts = attempts + 1, last_error = ?4, next_attempt_at = ?5 WHERE event_seq = ?1 AND webhook = ?2",
-                args![event_seq, webhook, state, error, next],
-            )
-        })?;
-        Ok(())
     }
 
     /// Delivery counts by state (`pending`, `delivered`, `dead`), for metrics.

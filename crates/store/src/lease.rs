@@ -48,7 +48,7 @@ pub struct Lease {
 }
 
 /// Now plus `lease_secs`, as the store writes times.
-fn expiry(lease_secs: f64) -> String {
+pub(crate) fn expiry(lease_secs: f64) -> String {
     let secs = if lease_secs.is_finite() {
         lease_secs.max(0.0)
     } else {

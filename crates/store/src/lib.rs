@@ -33,14 +33,21 @@
 //! daemon or daemons on one PostgreSQL — share the queue, each scan processed
 //! once, and a scan whose worker died is taken again when its lease expires.
 //! A row left `processing` without a lease goes back to `queued` at start-up
-//! ([`Store::requeue_interrupted`]).
+//! ([`Store::requeue_interrupted`]). The same idea keeps the rest of a fleet's
+//! work single: a webhook receiver is drained by one sender at a time under a
+//! lease on it ([`Store::claim_deliveries`], `deliveries.rs`), a job only one
+//! daemon may run is claimed by name and site ([`Store::claim_job`],
+//! `jobs.rs`), and a site's `overdue` is recorded by one check-and-write
+//! transaction ([`SiteStore::record_overdue_if_silent`], `silence.rs`).
 
 mod audit;
 mod backend_pg;
 mod backend_sqlite;
 pub mod backup;
 mod commit;
+mod deliveries;
 mod events;
+mod jobs;
 mod layouts;
 mod lease;
 mod model_use;
@@ -48,6 +55,7 @@ mod plans;
 mod queue_age;
 mod rebase;
 mod scans;
+mod silence;
 mod site;
 mod size;
 mod sql;
@@ -58,13 +66,16 @@ use std::path::Path;
 
 pub use audit::AuditEntry;
 pub use commit::{NewVersion, WebhooksFor};
+pub use deliveries::ReceiverLease;
 pub use events::{Delivery, StoredEvent};
+pub use jobs::JobLease;
 pub use layouts::{FacilityRow, HistoryEntry, StoredChange, VersionInfo};
 pub use lease::Lease;
 pub use model_use::ModelUse;
 pub use plans::{NewPlan, PlanInfo};
 pub use rebase::{rebase, Rebased, Touched};
 pub use scans::{ScanRow, ScanStatus};
+pub use silence::Silence;
 pub use site::{check_site_id, SiteStore, DEFAULT_SITE};
 pub use url::{mask_password, StoreSettings, StoreUrl, PASSWORD_VAR};
 

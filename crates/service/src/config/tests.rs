@@ -102,9 +102,12 @@ fn the_daemons_settings_take_environment_overrides() {
             ("SCAN2TWIN_SCHEDULE_OVERDUE_AFTER", "36h"),
             ("SCAN2TWIN_SERVER_REQUEST_TIMEOUT_SECS", "7"),
             ("SCAN2TWIN_LOG", "debug"),
+            // A Kubernetes pod's name, from the downward API.
+            ("SCAN2TWIN_WORKER_ID", "scan2twin-5d8f7-0"),
         ]),
     )
     .unwrap();
+    assert_eq!(s.worker.id.as_deref(), Some("scan2twin-5d8f7-0"));
     assert_eq!(
         (s.delivery.max_attempts, s.delivery.retry_base_secs),
         (5, 0.5)

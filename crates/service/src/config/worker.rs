@@ -18,13 +18,16 @@ pub struct WorkerSettings {
     pub count: usize,
     /// A worker's claim on a scan lasts this long unless renewed; a worker
     /// killed mid-scan loses it after this and another worker takes the scan
-    /// (s). Default 60.
+    /// (s). Default 60. The same length holds a webhook receiver's and a
+    /// scheduled job's lease (`daemon::leader`).
     pub lease_secs: f64,
     /// A worker renews its lease this often while it processes (s); well
     /// below `lease_secs`, so a slow store call does not lose it. Default 15.
     pub renew_every_secs: f64,
     /// This daemon's name in the scans' `worker` column and the log
-    /// (`NAME:index`). Default `host:pid`. Two running daemons must never
+    /// (`NAME:index`; `NAME:webhooks`, `NAME:jobs` for its other leases).
+    /// Default `host:pid`; `serve --worker-id` and `SCAN2TWIN_WORKER_ID`
+    /// override it. Two running daemons must never
     /// share one; a daemon started again under the same name takes back at
     /// once the scans its previous run held (a container's pod name fits).
     pub id: Option<String>,

@@ -6,8 +6,9 @@
 //! scans in arrival order, each against its own site's last layout)
 //!                                    POST /scans ─┘          └─► store (one transaction) ─► events
 //! api (axum) reads and edits the store; SSE subscribers get the committed events;
-//! webhooks (the sender) drains the outbox; schedule runs rescans, watches for overdue;
-//! retention removes old scan files (history stays); disk_guard holds scans in the inbox.
+//! webhooks (the sender) drains the outbox; schedule runs rescans, overdue watches for silence;
+//! retention removes old scan files (history stays); disk_guard holds scans in the inbox;
+//! leader: what one daemon of several on one store runs alone (job leases).
 //! models inbox ─► models_intake ─► library (new model, version or replacement) ─► events
 //! ```
 //!
@@ -26,9 +27,11 @@
 mod disk_guard;
 mod gauges;
 pub mod intake;
+mod leader;
 mod memory;
 pub mod models_intake;
 mod notify;
+mod overdue;
 mod retention;
 pub mod schedule;
 pub mod webhooks;
@@ -105,6 +108,7 @@ async fn start_up(
     if let Err(e) = intake::recover(hub).await {
         return Err((e.context("recovering after the last stop"), server));
     }
+    leader::take_back(hub).await;
     hub.readiness.enter(Phase::Warming);
     warm_up(hub).await;
     let tasks = Tasks::start(hub, plans, server, stopped)?;

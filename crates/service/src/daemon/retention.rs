@@ -8,7 +8,10 @@
 //! A scan's files are kept while either limit keeps them; the scan the
 //! current layout was made from (an edit's re-fit and the exports' floor read
 //! it) and scans not yet processed are always kept. Retention looks at
-//! start-up, after every processed scan and every `check_every_secs`.
+//! start-up, after every processed scan and every `check_every_secs`. A
+//! daemon removes files from its own data folder; daemons on one store that
+//! share a data folder take turns (a job lease on the site and the folder,
+//! `retention /srv/…`, `leader`), so a removal is made and audited once.
 
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -59,10 +62,16 @@ async fn next_scan_done(events: &mut broadcast::Receiver<StoredEvent>) {
     }
 }
 
-/// One look at every site: which scans' files the limits no longer keep, and their removal.
+/// One look at every site: which scans' files the limits no longer keep, and
+/// their removal — each site's under a job lease on the site and this data
+/// folder (`leader`), so of several daemons sharing one folder one looks at a
+/// time, while daemons with folders of their own each clean their own.
 async fn pass(hub: &Arc<Hub>, limits: &RetentionSettings) {
+    let folder = std::path::absolute(&hub.dirs.data).unwrap_or_else(|_| hub.dirs.data.clone());
+    let job = format!("retention {}", folder.display());
     for site in hub.sites.iter() {
-        pass_site(hub, site.id(), limits).await;
+        let id = site.id();
+        super::leader::run_alone(hub, &job, id, pass_site(hub, id, limits)).await;
     }
 }
 

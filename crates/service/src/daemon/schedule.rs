@@ -5,13 +5,17 @@
 //! to trigger the scanner or fetch a scan into the inbox (it gets
 //! `SCAN2TWIN_INBOX`, `SCAN2TWIN_DATA_DIR` and `SCAN2TWIN_SITE` in its
 //! environment), and its
-//! output is logged. Independently, when no scan arrived for `overdue_after`,
-//! an `overdue` event goes through the outbox like every other event (so SSE
-//! and the webhooks that want it get it), and again after each further
-//! `overdue_after` of silence. Both show in `/health` ([`crate::state::ScheduleStatus`]).
+//! output is logged. Independently, the overdue watch ([`super::overdue`])
+//! says when no scan arrived for `overdue_after`. Both show in `/health`
+//! ([`crate::state::ScheduleStatus`]).
 //! Runs never overlap: a tick that comes while the command still runs is skipped.
 //! Each site (`[[sites]]`) has its own schedule task: its command fills that
 //! site's inbox, and its overdue watch counts only that site's scans.
+//!
+//! Several daemons on one store run each scheduled command once: a run is
+//! made under the site's `schedule` job lease ([`super::leader::run_alone`]),
+//! so the daemon whose timer fires first runs it and the others skip that
+//! occurrence (their `/health` counts only their own runs).
 
 use std::path::PathBuf;
 use std::sync::Arc;
@@ -23,7 +27,7 @@ use tokio::sync::watch;
 
 use crate::schedule::Schedule;
 use crate::state::{Hub, RunReport, ScheduleStatus};
-use scan2twin_store::{format_time, normalise_time};
+use scan2twin_store::format_time;
 
 /// The status `/health` shows of `site`'s schedule.
 fn status<'h>(hub: &'h Hub, site: &str) -> &'h ScheduleStatus {
@@ -51,7 +55,7 @@ pub async fn run(hub: Arc<Hub>, site: String, schedule: Schedule, shutdown: watc
         ))
     });
     if let Some((after, _)) = schedule.overdue_after {
-        watch_overdue(&hub, &site, after, shutdown).await;
+        super::overdue::watch(&hub, &site, after, status(&hub, &site), shutdown).await;
     }
     if let Some(task) = cron_task {
         if let Err(e) = task.await {
@@ -85,9 +89,18 @@ async fn run_cron(
             _ = shutdown.changed() => return,
             _ = tokio::time::sleep(wait) => {}
         }
+        let run = super::leader::run_alone(
+            &hub,
+            "schedule",
+            &site,
+            run_command(&hub, &site, &command, timeout),
+        );
         let report = tokio::select! {
             _ = shutdown.changed() => return,
-            r = run_command(&hub, &site, &command, timeout) => r,
+            r = run => r,
+        };
+        let Some(report) = report else {
+            continue; // another daemon runs this occurrence
         };
         status(&hub, &site).update(|v| {
             v.runs += 1;
@@ -180,68 +193,5 @@ fn kill_group(pid: Option<u32>) {
         let _ = std::process::Command::new("kill")
             .args(["-s", "KILL", "--", &format!("-{pid}")])
             .status();
-    }
-}
-
-/// Emits `overdue` for `site` after each `after` without a scan of it arriving.
-async fn watch_overdue(
-    hub: &Arc<Hub>,
-    site: &str,
-    after: Duration,
-    mut shutdown: watch::Receiver<bool>,
-) {
-    let mut events = hub.events.subscribe();
-    let started = OffsetDateTime::now_utc();
-    let id = site.to_string();
-    let (last_scan, last_overdue) = hub
-        .db(move |s| {
-            let mut s = s.site(&id);
-            Ok((
-                s.scans()?.into_iter().map(|r| r.received_at).max(),
-                s.last_event_of("overdue")?.map(|e| e.time),
-            ))
-        })
-        .await
-        .unwrap_or_default();
-    let parse = |t: &str| {
-        normalise_time(t).and_then(|n| {
-            OffsetDateTime::parse(&n, &time::format_description::well_known::Rfc3339).ok()
-        })
-    };
-    let mut last_arrival = last_scan.as_deref().and_then(parse).unwrap_or(started);
-    // A restart does not repeat an overdue already sent for this silence.
-    let mut last_emitted = last_overdue
-        .as_deref()
-        .and_then(parse)
-        .filter(|t| *t > last_arrival);
-    let status = status(hub, site);
-    status.update(|v| v.last_scan_at = last_scan.clone());
-    let mut tick = tokio::time::interval(
-        Duration::from_millis(500)
-            .min(after / 4)
-            .max(Duration::from_millis(10)),
-    );
-    loop {
-        tokio::select! {
-            _ = shutdown.changed() => return,
-            event = events.recv() => {
-                if let Ok(e) = event {
-                    if e.kind == "scan_queued" && e.site == site {
-                        last_arrival = OffsetDateTime::now_utc();
-                        last_emitted = None;
-                        status.update(|v| { v.overdue = false; v.last_scan_at = Some(e.time.clone()); });
-                    }
-                }
-            }
-            _ = tick.tick() => {
-                let since = last_emitted.unwrap_or(last_arrival).max(last_arrival);
-                if OffsetDateTime::now_utc() - since >= after {
-                    tracing::warn!(site, last_scan = ?status.view().last_scan_at, "no scan arrived in time: overdue");
-                    hub.emit(site, "overdue", None).await;
-                    last_emitted = Some(OffsetDateTime::now_utc());
-                    status.update(|v| { v.overdue = true; v.overdue_events += 1; });
-                }
-            }
-        }
     }
 }

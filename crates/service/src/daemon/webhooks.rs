@@ -9,10 +9,22 @@
 //! never delays a scan. On shutdown no new POST starts; one in flight finishes
 //! (bounded by `timeout_secs`) — cut short, it would be sent again after the
 //! restart anyway.
+//!
+//! Daemons sharing a store share the outbox: a loop takes its receiver's due
+//! deliveries under a lease on the receiver (the store's `deliveries.rs`,
+//! `[worker] lease_secs`), so one daemon at a time sends to a receiver — in
+//! order, never one delivery twice in parallel — and the pause after a
+//! failure holds for all of them. The lease is renewed by every mark and,
+//! before a POST, when `renew_every_secs` passed since; a loop that finds it
+//! lost stops its batch (the new holder sends what is left), and one whose
+//! daemon died is taken over once the lease ended, its unmarked delivery
+//! sent again (at least once). A POST starts with at least `lease_secs -
+//! renew_every_secs` of its lease left, so keep `[delivery] timeout_secs`
+//! below that and a POST never outlives the lease it was started under.
 
 use std::sync::atomic::Ordering;
 use std::sync::Arc;
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 use reqwest::header::CONTENT_TYPE;
 use tokio::sync::{watch, Semaphore};
@@ -48,7 +60,17 @@ pub async fn run(hub: Arc<Hub>, shutdown: watch::Receiver<bool>) {
             return;
         }
     };
+    let worker = &hub.settings.worker;
+    if params.timeout_secs + worker.renew_every_secs >= worker.lease_secs {
+        tracing::warn!(
+            timeout_secs = params.timeout_secs,
+            renew_every_secs = worker.renew_every_secs,
+            lease_secs = worker.lease_secs,
+            "[delivery] timeout_secs plus [worker] renew_every_secs is not below [worker] lease_secs: with several daemons on one store, a slow POST may outlive its receiver's lease and be sent twice at once"
+        );
+    }
     let slots = Arc::new(Semaphore::new(params.concurrency));
+    let sender = super::leader::holder(&hub, "webhooks");
     let mut loops = JoinSet::new();
     for hook in hub.settings.webhooks.clone() {
         let span = tracing::info_span!("webhook", url = %redacted(&hook.url));
@@ -57,6 +79,7 @@ pub async fn run(hub: Arc<Hub>, shutdown: watch::Receiver<bool>) {
             client: client.clone(),
             hook,
             slots: slots.clone(),
+            sender: sender.clone(),
         };
         loops.spawn(receiver.run(shutdown.clone()).instrument(span));
     }
@@ -84,6 +107,18 @@ struct Receiver {
     client: reqwest::Client,
     hook: WebhookSettings,
     slots: Arc<Semaphore>,
+    /// This daemon's name in the receiver's lease (`NAME:webhooks`).
+    sender: String,
+}
+
+/// How one attempt ended for the loop.
+enum Attempt {
+    /// Marked delivered (or the mark failed: it stays pending, sent again).
+    Sent,
+    /// Failed: the receiver pauses this long.
+    Failed(Duration),
+    /// Another daemon holds the receiver now: this batch stops here.
+    LeaseLost,
 }
 
 impl Receiver {
@@ -102,65 +137,134 @@ impl Receiver {
                 _ = wake.recv(), if pause.is_none() => {}
             }
         }
+        // Stopping: another daemon may take the receiver at once.
+        let (url, me) = (self.hook.url.clone(), self.sender.clone());
+        if let Err(e) = self.hub.db(move |s| s.release_receiver(&url, &me)).await {
+            tracing::warn!(error = %e, "could not end the receiver's lease; it runs out");
+        }
     }
 
-    /// Sends what is due; `Some(pause)` after a failure.
+    /// Sends what is due while this daemon holds the receiver; `Some(pause)`
+    /// after a failure. Returns at once when another daemon holds it.
     async fn drain(&self, shutdown: &watch::Receiver<bool>) -> Option<Duration> {
+        let poll = self.hub.settings.delivery.poll();
         loop {
-            let url = self.hook.url.clone();
-            let due = match self
+            let (url, me) = (self.hook.url.clone(), self.sender.clone());
+            let lease_secs = self.hub.settings.worker.lease_secs;
+            let claimed = self
                 .hub
-                .db(move |s| s.due_deliveries_for(&url, BATCH))
-                .await
-            {
-                Ok(d) => d,
+                .db(move |s| s.claim_deliveries(&url, &me, lease_secs, BATCH))
+                .await;
+            let batch = match claimed {
+                Ok(Some(batch)) if !batch.is_empty() => batch,
+                Ok(_) => return None, // nothing due, or another daemon sends it
                 Err(e) => {
                     tracing::error!(error = %e, "cannot read the outbox");
-                    return Some(self.hub.settings.delivery.poll());
+                    return Some(poll);
                 }
             };
-            let full = due.len() == BATCH;
-            for delivery in due {
+            let mut renewed = Instant::now();
+            for delivery in batch {
                 if *shutdown.borrow() {
                     return None;
                 }
-                if let Some(pause) = self.deliver(delivery).await {
-                    return Some(pause);
+                match self.deliver(delivery, &mut renewed).await {
+                    Attempt::Sent => {}
+                    Attempt::Failed(pause) => return Some(pause),
+                    Attempt::LeaseLost => return None,
                 }
-            }
-            if !full {
-                return None;
             }
         }
     }
 
-    /// One attempt; `Some(backoff)` when it failed.
-    async fn deliver(&self, delivery: Delivery) -> Option<Duration> {
+    /// One attempt under the receiver's lease (renewed first when
+    /// `renew_every_secs` passed since `renewed`).
+    async fn deliver(&self, delivery: Delivery, renewed: &mut Instant) -> Attempt {
         let span = tracing::info_span!("delivery", event = %delivery.event.id, attempt = delivery.attempts + 1);
         async move {
             let sent = match self.slots.acquire().await {
-                Ok(_permit) => self.post(&delivery).await,
+                Ok(_permit) => {
+                    if !self.renew_if_due(renewed).await {
+                        return Attempt::LeaseLost;
+                    }
+                    self.post(&delivery).await
+                }
                 Err(_) => Err(SendError::Transport("the sender is closing".into())),
             };
-            let (seq, url) = (delivery.event.seq, self.hook.url.clone());
             match sent {
-                Ok(()) => {
-                    self.hub
-                        .metrics
-                        .webhook_deliveries
-                        .fetch_add(1, Ordering::Relaxed);
-                    tracing::info!("delivered");
-                    if let Err(e) = self.hub.db(move |s| s.mark_delivered(seq, &url)).await {
-                        // It stays pending and is sent again: at least once.
-                        tracing::error!(error = %e, "could not mark a delivery done");
-                    }
-                    None
-                }
-                Err(why) => Some(self.failed(&delivery, why).await),
+                Ok(()) => self.delivered(&delivery, renewed).await,
+                Err(why) => self.failed(&delivery, why).await,
             }
         }
         .instrument(span)
         .await
+    }
+
+    /// Renews the receiver's lease when `renew_every_secs` passed since
+    /// `renewed`; false when another daemon holds it now.
+    async fn renew_if_due(&self, renewed: &mut Instant) -> bool {
+        let worker = &self.hub.settings.worker;
+        if renewed.elapsed().as_secs_f64() < worker.renew_every_secs {
+            return true;
+        }
+        let (url, me, lease_secs) = (
+            self.hook.url.clone(),
+            self.sender.clone(),
+            worker.lease_secs,
+        );
+        match self
+            .hub
+            .db(move |s| s.renew_receiver(&url, &me, lease_secs))
+            .await
+        {
+            Ok(true) => {
+                *renewed = Instant::now();
+                true
+            }
+            Ok(false) => {
+                tracing::warn!(sender = %self.sender, "the receiver's lease was lost (it ran out and another daemon took the receiver): it sends the rest");
+                false
+            }
+            // The lease still stands until it runs out; the mark renews it.
+            Err(e) => {
+                tracing::warn!(error = %e, "could not renew the receiver's lease");
+                true
+            }
+        }
+    }
+
+    /// Records a delivery the receiver took.
+    async fn delivered(&self, delivery: &Delivery, renewed: &mut Instant) -> Attempt {
+        self.hub
+            .metrics
+            .webhook_deliveries
+            .fetch_add(1, Ordering::Relaxed);
+        tracing::info!("delivered");
+        let (seq, url, me) = (
+            delivery.event.seq,
+            self.hook.url.clone(),
+            self.sender.clone(),
+        );
+        let lease_secs = self.hub.settings.worker.lease_secs;
+        match self
+            .hub
+            .db(move |s| s.mark_delivered_leased(seq, &url, &me, lease_secs))
+            .await
+        {
+            Ok(true) => {
+                *renewed = Instant::now();
+                Attempt::Sent
+            }
+            Ok(false) => {
+                tracing::warn!(sender = %self.sender, "delivered, but another daemon took the receiver meanwhile: it may send this again (at least once)");
+                Attempt::LeaseLost
+            }
+            Err(e) => {
+                // It stays pending and is sent again: at least once.
+                tracing::error!(error = %e, "could not mark a delivery done");
+                Attempt::Sent
+            }
+        }
     }
 
     async fn post(&self, delivery: &Delivery) -> Result<(), SendError> {
@@ -192,7 +296,7 @@ impl Receiver {
     }
 
     /// Records a failed attempt: the next one after the backoff, or dead.
-    async fn failed(&self, delivery: &Delivery, why: SendError) -> Duration {
+    async fn failed(&self, delivery: &Delivery, why: SendError) -> Attempt {
         let params = &self.hub.settings.delivery;
         self.hub
             .metrics
@@ -209,13 +313,16 @@ impl Receiver {
             Some(format_time(at))
         };
         let (seq, url, error) = (delivery.event.seq, self.hook.url.clone(), why.to_string());
-        if let Err(e) = self
+        let (me, lease_secs) = (self.sender.clone(), self.hub.settings.worker.lease_secs);
+        match self
             .hub
-            .db(move |s| s.mark_failed_attempt(seq, &url, &error, next.as_deref()))
+            .db(move |s| s.mark_failed_leased(seq, &url, &me, &error, next.as_deref(), lease_secs))
             .await
         {
-            tracing::error!(error = %e, "could not record a failed delivery");
+            Ok(true) => {}
+            Ok(false) => return Attempt::LeaseLost,
+            Err(e) => tracing::error!(error = %e, "could not record a failed delivery"),
         }
-        delay
+        Attempt::Failed(delay)
     }
 }

@@ -18,7 +18,7 @@
 //! reason and marked `failed`; a passing problem (no library yet, a disk error)
 //! puts it back in the queue and the worker waits before trying again.
 
-mod lease;
+pub(super) mod lease;
 mod quarantine;
 mod summary;
 

@@ -1,6 +1,6 @@
 //! The PostgreSQL schema and its migrations, applied in order at connect; the
 //! version is the one row of `scan2twin_schema`. Step 1 is SQLite's schema 2,
-//! step 2 SQLite's 3, step 3 SQLite's 4, step 4 SQLite's 5
+//! step 2 SQLite's 3, step 3 SQLite's 4, step 4 SQLite's 5, step 5 SQLite's 6
 //! (`backend_sqlite::schema`) in PostgreSQL's types: `BIGINT` numbers, JSON columns
 //! as `jsonb` (layouts, placements, changes, timings, audit details) — except
 //! an event's `body`, whose exact bytes webhooks sign, kept as `TEXT` — and
@@ -148,6 +148,22 @@ ALTER TABLE facilities ADD PRIMARY KEY (site, id);
     r#"
 ALTER TABLE scans ADD COLUMN worker TEXT;
 ALTER TABLE scans ADD COLUMN lease_until TEXT COLLATE "C";
+"#,
+    // 5: receiver and job leases (SQLite's 6).
+    r#"
+CREATE TABLE receiver_leases (
+    webhook     TEXT COLLATE "C" PRIMARY KEY,
+    worker      TEXT NOT NULL,
+    lease_until TEXT COLLATE "C" NOT NULL
+);
+ALTER TABLE deliveries ADD COLUMN worker TEXT;
+CREATE TABLE job_leases (
+    job         TEXT COLLATE "C" NOT NULL,
+    site        TEXT COLLATE "C" NOT NULL,
+    worker      TEXT NOT NULL,
+    lease_until TEXT COLLATE "C" NOT NULL,
+    PRIMARY KEY (job, site)
+);
 "#,
 ];
 

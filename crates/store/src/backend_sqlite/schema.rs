@@ -160,6 +160,25 @@ ALTER TABLE facilities_by_site RENAME TO facilities;
 ALTER TABLE scans ADD COLUMN worker TEXT;
 ALTER TABLE scans ADD COLUMN lease_until TEXT;
 "#,
+    // 6: leases beyond the queue (issue 32 item 4): one lease per webhook
+    // receiver, so one worker at a time drains it, in order (`deliveries.rs`),
+    // each delivery naming the worker that last took it; and one per job that
+    // only one daemon may run (a site's schedule, retention; `jobs.rs`).
+    r#"
+CREATE TABLE receiver_leases (
+    webhook     TEXT PRIMARY KEY,
+    worker      TEXT NOT NULL,
+    lease_until TEXT NOT NULL
+);
+ALTER TABLE deliveries ADD COLUMN worker TEXT;
+CREATE TABLE job_leases (
+    job         TEXT NOT NULL,
+    site        TEXT NOT NULL,
+    worker      TEXT NOT NULL,
+    lease_until TEXT NOT NULL,
+    PRIMARY KEY (job, site)
+);
+"#,
 ];
 
 /// Applies the migrations the database has not seen, each in its own transaction.

@@ -82,6 +82,20 @@ fn a_store_written_by_a0da4da_opens_with_its_data() {
     assert_eq!(s.facilities().unwrap().len(), 2);
     assert!(s_store.site("pilsen").current_layout().unwrap().is_none());
     assert!(s_store.site("pilsen").facilities().unwrap().is_empty());
+    // Leases (schemas 5 and 6): the old outbox's pending deliveries are sent
+    // under a receiver's lease like new ones; no job is held.
+    let pending = s_store.due_deliveries(100).unwrap();
+    assert_eq!(pending.len(), 3, "{pending:?}");
+    let hook = pending[0].webhook.clone();
+    let taken = s_store
+        .claim_deliveries(&hook, "host:1:webhooks", 30.0, 100)
+        .unwrap()
+        .unwrap();
+    assert_eq!(taken[0], pending[0]);
+    assert!(s_store
+        .mark_delivered_leased(taken[0].event.seq, &hook, "host:1:webhooks", 30.0)
+        .unwrap());
+    assert!(s_store.job_leases().unwrap().is_empty());
 }
 
 #[test]

@@ -12,7 +12,9 @@ use crate::testing::TestDatabase;
 use scan2twin_geom::layout::{Change, ChangeKind, Layout, Placement, Pose, Status};
 
 mod concurrency;
+mod delivery_leases;
 mod fixture;
+mod job_leases;
 mod leases;
 mod plans;
 mod sites;

@@ -20,7 +20,7 @@ use crate::config::WorkerSettings;
 use crate::state::Hub;
 
 /// What names this daemon's workers: `[worker] id`, or `host:pid`.
-pub(super) fn daemon_name(settings: &WorkerSettings) -> String {
+pub(in crate::daemon) fn daemon_name(settings: &WorkerSettings) -> String {
     match &settings.id {
         Some(id) => id.clone(),
         None => format!("{}:{}", host_name(), std::process::id()),
@@ -40,7 +40,7 @@ fn host_name() -> String {
 }
 
 /// Whether the lease holder `worker` is a previous run of the daemon named `name`.
-fn is_previous_run(worker: &str, name: &str, configured: bool) -> bool {
+pub(in crate::daemon) fn is_previous_run(worker: &str, name: &str, configured: bool) -> bool {
     let Some((holder, _index)) = worker.rsplit_once(':') else {
         return false;
     };
