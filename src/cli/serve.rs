@@ -90,7 +90,10 @@ fn show_read_bars() {
 /// The demo's library (generated models, unless a library exists) and its two
 /// simulated scans, under `<data_dir>/demo-input`.
 fn prepare_demo(settings: &Settings) -> Result<Vec<PathBuf>> {
-    let dirs = DataDirs::of(settings);
+    let dirs = DataDirs::of(settings)?;
+    let scan2twin::library::LibraryLocation::Sqlite(library) = &dirs.library else {
+        anyhow::bail!("serve --demo seeds a SQLite library: unset [library] url (SCAN2TWIN_LIBRARY_URL) for the demo");
+    };
     let input = dirs.data.join("demo-input");
     std::fs::create_dir_all(&input).with_context(|| format!("creating {}", input.display()))?;
     let input = std::fs::canonicalize(&input).unwrap_or(input);
@@ -98,8 +101,8 @@ fn prepare_demo(settings: &Settings) -> Result<Vec<PathBuf>> {
         "demo: generating the model library and two simulated scans in {}",
         input.display()
     );
-    let candidates = super::demo::build_library(&dirs.library_db, &input, None)?;
-    let scans = super::demo::simulate_pair(&input, &dirs.library_db, &candidates, 8, 1)?;
+    let candidates = super::demo::build_library(library, &input, None)?;
+    let scans = super::demo::simulate_pair(&input, library, &candidates, 8, 1)?;
     println!(
         "demo: {} models, a hall with {} machines; the rescan moves, removes and adds some",
         candidates.len(),

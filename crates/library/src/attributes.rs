@@ -12,9 +12,8 @@
 
 use std::collections::BTreeMap;
 
-use rusqlite::params;
-
 use super::catalogue::{Library, ModelKey};
+use super::sql::args;
 use super::error::{Error, Result};
 use super::record::ModelRecord;
 
@@ -120,17 +119,17 @@ impl Library {
             };
             checked.push((k, v));
         }
-        self.in_transaction(|tx| {
+        self.change(|c| {
             for (k, v) in &checked {
                 match v {
-                    Some(v) => tx.execute(
+                    Some(v) => c.execute(
                         "INSERT INTO attributes (model_id, key, value) VALUES (?1, ?2, ?3)
                          ON CONFLICT (model_id, key) DO UPDATE SET value = excluded.value",
-                        params![id, k, v],
+                        args![id, k, v],
                     ),
-                    None => tx.execute(
+                    None => c.execute(
                         "DELETE FROM attributes WHERE model_id = ?1 AND key = ?2",
-                        params![id, k],
+                        args![id, k],
                     ),
                 }?;
             }
@@ -140,30 +139,22 @@ impl Library {
     }
 
     pub(crate) fn attributes_of(&self, id: i64) -> Result<BTreeMap<String, String>> {
-        let mut stmt = self
-            .conn
-            .prepare("SELECT key, value FROM attributes WHERE model_id = ?1")
-            .map_err(|e| self.sql_err(e))?;
-        let rows = stmt
-            .query_map([id], |r| Ok((r.get(0)?, r.get(1)?)))
-            .map_err(|e| self.sql_err(e))?;
-        rows.map(|r| r.map_err(|e| self.sql_err(e))).collect()
+        let rows = self.read(|c| {
+            c.query(
+                "SELECT key, value FROM attributes WHERE model_id = ?1",
+                args![id],
+            )
+        })?;
+        rows.iter().map(|r| Ok((r.text(0)?, r.text(1)?))).collect()
     }
 
     pub(crate) fn all_attributes(&self) -> Result<BTreeMap<i64, BTreeMap<String, String>>> {
-        let mut stmt = self
-            .conn
-            .prepare("SELECT model_id, key, value FROM attributes")
-            .map_err(|e| self.sql_err(e))?;
-        let rows = stmt
-            .query_map([], |r| {
-                Ok((r.get::<_, i64>(0)?, r.get::<_, String>(1)?, r.get(2)?))
-            })
-            .map_err(|e| self.sql_err(e))?;
+        let rows = self.read(|c| c.query("SELECT model_id, key, value FROM attributes", &[]))?;
         let mut out: BTreeMap<i64, BTreeMap<String, String>> = BTreeMap::new();
         for row in rows {
-            let (id, k, v) = row.map_err(|e| self.sql_err(e))?;
-            out.entry(id).or_default().insert(k, v);
+            out.entry(row.int(0)?)
+                .or_default()
+                .insert(row.text(1)?, row.text(2)?);
         }
         Ok(out)
     }

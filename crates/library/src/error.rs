@@ -1,5 +1,6 @@
-//! The library's error type: every variant names the database or the model file
-//! it is about and says what is wrong.
+//! The library's error type: every variant names the database (the SQLite
+//! file, or the PostgreSQL URL with its password masked) or the model file it
+//! is about and says what is wrong.
 
 use std::path::PathBuf;
 
@@ -12,6 +13,19 @@ pub enum Error {
         db: PathBuf,
         source: rusqlite::Error,
     },
+    /// PostgreSQL refused: the server is unreachable, a query failed.
+    #[error("model library {}: {}", db.display(), error_chain(source))]
+    Postgres {
+        db: PathBuf,
+        source: postgres::Error,
+    },
+    /// A `[library]` URL, password or handle that cannot be used.
+    #[error("model library {location}: {detail}")]
+    Config { location: String, detail: String },
+    /// A stored value that cannot be read back (a wrong column type, a
+    /// missing file of the shared folder).
+    #[error("model library {}: stored data is damaged: {detail}", db.display())]
+    Damaged { db: PathBuf, detail: String },
     /// The catalogue was written by a newer scan2twin.
     #[error("model library {}: schema version {found} is newer than this build understands (up to {supported}); use a newer scan2twin", db.display())]
     SchemaTooNew {
@@ -74,6 +88,18 @@ pub enum Error {
         spacing_m: f64,
         detail: String,
     },
+}
+
+/// An error and its causes, `a: b: c` (the PostgreSQL driver's own text says
+/// only "db error").
+fn error_chain(e: &dyn std::error::Error) -> String {
+    let mut text = e.to_string();
+    let mut cause = e.source();
+    while let Some(c) = cause {
+        text.push_str(&format!(": {c}"));
+        cause = c.source();
+    }
+    text
 }
 
 pub type Result<T> = std::result::Result<T, Error>;

@@ -350,6 +350,10 @@ impl Library {
 
 #[cfg(test)]
 mod tests {
+    use crate::testing::both::{on_both, Db};
+
+    on_both!(import_model_stores_metadata_tags_and_samples, same_bytes_twice_is_already_present_and_names_are_deduplicated, failing_files_are_reported_and_do_not_stop_the_rest, a_model_too_large_for_every_spacing_is_sampled_coarser, empty_tags_are_refused);
+
     use super::*;
     use crate::catalogue::LibraryParams;
     use scan2twin_geom::mesh::primitives::corner_box as box_mesh;
@@ -379,12 +383,11 @@ mod tests {
         }
     }
 
-    #[test]
-    fn import_model_stores_metadata_tags_and_samples() {
+    fn import_model_stores_metadata_tags_and_samples(db: &Db) {
         let dir = scratch("meta");
         let file = dir.join("crate.stl");
         std::fs::write(&file, b"box one").unwrap();
-        let mut lib = Library::open_in_memory(LibraryParams::default()).unwrap();
+        let mut lib = db.open(LibraryParams::default()).unwrap();
         let settings = ImportSettings {
             tags: vec!["pallet ".into(), "box".into()],
             ..Default::default()
@@ -443,15 +446,14 @@ mod tests {
         assert_eq!(json["status"], "imported");
     }
 
-    #[test]
-    fn same_bytes_twice_is_already_present_and_names_are_deduplicated() {
+    fn same_bytes_twice_is_already_present_and_names_are_deduplicated(db: &Db) {
         let dir = scratch("dedupe");
         let (a, b) = (dir.join("a/shelf.stl"), dir.join("b/shelf.stl"));
         std::fs::create_dir_all(a.parent().unwrap()).unwrap();
         std::fs::create_dir_all(b.parent().unwrap()).unwrap();
         std::fs::write(&a, b"first").unwrap();
         std::fs::write(&b, b"second").unwrap();
-        let mut lib = Library::open_in_memory(LibraryParams::default()).unwrap();
+        let mut lib = db.open(LibraryParams::default()).unwrap();
         let s = ImportSettings::default();
         assert_eq!(
             lib.import_model(&a, box_file([1.0; 3]), &s)
@@ -531,12 +533,11 @@ mod tests {
         assert!(err.contains("nope.stl"), "{err}");
     }
 
-    #[test]
-    fn failing_files_are_reported_and_do_not_stop_the_rest() {
+    fn failing_files_are_reported_and_do_not_stop_the_rest(db: &Db) {
         let dir = scratch("fail");
         std::fs::write(dir.join("empty.stl"), b"").unwrap();
         std::fs::write(dir.join("notes.docx"), b"x").unwrap();
-        let mut lib = Library::open_in_memory(LibraryParams::default()).unwrap();
+        let mut lib = db.open(LibraryParams::default()).unwrap();
         let mut seen = Vec::new();
         let outcomes = lib.import(
             &[dir.clone(), dir.join("notes.docx"), dir.join("missing.obj")],
@@ -557,8 +558,7 @@ mod tests {
         assert!(lib.list().unwrap().is_empty());
     }
 
-    #[test]
-    fn a_model_too_large_for_every_spacing_is_sampled_coarser() {
+    fn a_model_too_large_for_every_spacing_is_sampled_coarser(db: &Db) {
         let dir = scratch("huge");
         let file = dir.join("hall.stl");
         std::fs::write(&file, b"hall").unwrap();
@@ -567,18 +567,17 @@ mod tests {
             max_candidates: 1000,
             ..Default::default()
         };
-        let mut lib = Library::open_in_memory(LibraryParams { samples }).unwrap();
+        let mut lib = db.open(LibraryParams { samples }).unwrap();
         lib.import_model(&file, box_file([1.0; 3]), &ImportSettings::default())
             .unwrap();
         assert_eq!(lib.sample_spacings_m("hall").unwrap(), [0.2]);
     }
 
-    #[test]
-    fn empty_tags_are_refused() {
+    fn empty_tags_are_refused(db: &Db) {
         let dir = scratch("tags");
         let file = dir.join("m.stl");
         std::fs::write(&file, b"m").unwrap();
-        let mut lib = Library::open_in_memory(LibraryParams::default()).unwrap();
+        let mut lib = db.open(LibraryParams::default()).unwrap();
         let bad = ImportSettings {
             tags: vec!["  ".into()],
             ..Default::default()

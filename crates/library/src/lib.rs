@@ -1,12 +1,21 @@
-//! The model library (the paper's module): a SQLite catalogue of CAD models with
+//! The model library (the paper's module): a catalogue of CAD models with
 //! the metadata the filter needs and precomputed registration samples.
 //!
-//! It owns the catalogue file (default [`DEFAULT_DB`], `var/library.sqlite`) and
-//! everything stored in it. Reading model files is [`scan2twin_geom::mesh`]'s job;
-//! choosing and placing candidates is registration's.
+//! It owns the catalogue (default [`DEFAULT_DB`], `var/library.sqlite`; for a
+//! fleet, a PostgreSQL database every worker shares, its large blobs in the
+//! shared folder `[library] files`) and everything stored in it. Reading
+//! model files is [`scan2twin_geom::mesh`]'s job; choosing and placing
+//! candidates is registration's. It may use the geometry crate and
+//! `scan2twin-sqlite`, nothing above.
 //!
-//! - [`catalogue`]: opening (WAL, foreign keys), all SQL, list/get/tag/remove/samples.
-//! - [`migrations`]: the schema as an append-only list of steps (`PRAGMA user_version`).
+//! - [`location`]: `[library]` — which database (`sqlite://…`, `postgres://…`),
+//!   the shared folder, the password (never shown).
+//! - `backend`: the connection behind a handle; `backend_sqlite` (WAL, foreign
+//!   keys, [`migrations`]) and `backend_pg` (its own migrations, blobs as
+//!   files of the shared folder); `sql`: the small SQL surface both implement.
+//! - [`catalogue`]: the handle, all SQL, list/get/tag/remove/samples, and the
+//!   library's version counter ([`Library::version`]) that warm banks poll.
+//! - [`migrations`]: SQLite's schema as an append-only list of steps (`PRAGMA user_version`).
 //! - [`import`]: files and folders into the catalogue, one outcome per file.
 //! - [`settings`]: how to read the files of one import; [`imported`]: what each file became.
 //! - [`metadata`]: pure geometry — footprint rectangle, height, volumes, area.
@@ -33,17 +42,23 @@
 //! ```
 
 pub mod attributes;
+mod backend;
+mod backend_pg;
+mod backend_sqlite;
 pub mod catalogue;
 pub mod convert;
 pub mod error;
 pub mod filter;
 pub mod import;
 pub mod imported;
+pub mod location;
 pub mod migrations;
 pub mod reimport;
 pub mod settings;
 pub mod shape;
 pub mod sidecar;
+mod sql;
+pub mod testing;
 pub mod thumbnail;
 mod unit_checks;
 pub mod versions;
@@ -59,6 +74,7 @@ pub use error::{Error, Result};
 pub use filter::{Criterion, Filter, FilterMatch, Measure};
 pub use import::ImportProgress;
 pub use imported::{ImportOutcome, ImportStatus, Imported};
+pub use location::{mask_password, LibraryLocation, LibrarySettings, PgLibrary};
 pub use metadata::{Footprint, ModelMetrics};
 pub use record::ModelRecord;
 pub use samples::{SampleParams, Samples};

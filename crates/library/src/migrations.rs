@@ -1,4 +1,5 @@
-//! The catalogue's schema, as an append-only list of migrations.
+//! The SQLite catalogue's schema, as an append-only list of migrations
+//! (PostgreSQL's are `backend_pg::schema`).
 //!
 //! `PRAGMA user_version` holds how many steps a database has had; opening applies
 //! the rest, each in its own transaction together with the version bump, so a
@@ -84,6 +85,14 @@ pub const MIGRATIONS: &[&str] = &[
         format   INTEGER NOT NULL,
         data     BLOB NOT NULL
     );",
+    // 5: the library's version (`catalogue::counter`), moved on by every
+    // change to the models, so a worker's warm bank can tell it is stale by
+    // reading one row. The PostgreSQL schema starts here (`backend_pg::schema`).
+    "CREATE TABLE IF NOT EXISTS catalogue_state (
+        id      INTEGER PRIMARY KEY CHECK (id = 1),
+        version INTEGER NOT NULL
+    );
+    INSERT INTO catalogue_state (id, version) VALUES (1, 0) ON CONFLICT DO NOTHING;",
 ];
 
 /// The schema version this build writes.

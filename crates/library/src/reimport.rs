@@ -59,10 +59,12 @@ impl Library {
     }
 
     fn family_of(&self, id: i64) -> Result<Option<String>> {
-        self.conn
-            .query_row("SELECT family FROM models WHERE id = ?1", [id], |r| {
-                r.get::<_, Option<String>>(0)
-            })
-            .map_err(|e| self.sql_err(e))
+        let row = self.read(|c| {
+            c.query_one(
+                "SELECT family FROM models WHERE id = ?1",
+                crate::sql::args![id],
+            )
+        })?;
+        row.opt_text(0)
     }
 }

@@ -366,18 +366,13 @@ impl super::Library {
         key: impl Into<super::ModelKey<'a>>,
     ) -> super::Result<Option<Vec<u8>>> {
         let id = self.get(key)?.id;
-        self.conn
-            .query_row(
+        let row = self.read(|c| {
+            c.query_opt(
                 "SELECT png FROM thumbnails WHERE model_id = ?1",
-                [id],
-                |r| r.get(0),
+                crate::sql::args![id],
             )
-            .map(Some)
-            .or_else(|e| match e {
-                rusqlite::Error::QueryReturnedNoRows => Ok(None),
-                e => Err(e),
-            })
-            .map_err(|e| self.sql_err(e))
+        })?;
+        Ok(row.map(|r| r.opt_blob(0)).transpose()?.flatten())
     }
 }
 

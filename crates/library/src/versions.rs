@@ -17,9 +17,8 @@
 
 use std::path::Path;
 
-use rusqlite::params;
-
 use super::catalogue::{Library, ModelKey, NewVersion};
+use super::sql::args;
 use super::error::{Error, Result};
 use super::import::{sha256_file, Incoming};
 use super::imported::{ImportStatus, Imported};
@@ -94,21 +93,14 @@ impl Library {
 
     /// The model in service of a family (`stem`), if any.
     pub fn current_of_family(&self, family: &str) -> Result<Option<ModelRecord>> {
-        let id: Option<i64> = self
-            .conn
-            .query_row(
+        let row = self.read(|c| {
+            c.query_opt(
                 "SELECT id FROM models WHERE retired = 0 AND (family = ?1 OR (family IS NULL AND name = ?1))
                  ORDER BY version DESC LIMIT 1",
-                [family],
-                |r| r.get(0),
+                args![family],
             )
-            .map(Some)
-            .or_else(|e| match e {
-                rusqlite::Error::QueryReturnedNoRows => Ok(None),
-                e => Err(e),
-            })
-            .map_err(|e| self.sql_err(e))?;
-        id.map(|id| self.get(ModelKey::Id(id))).transpose()
+        })?;
+        row.map(|r| self.get(ModelKey::Id(r.int(0)?))).transpose()
     }
 
     /// Imports `path` under its stem as a family: new model, new version or
@@ -170,12 +162,12 @@ impl Library {
             family: family.clone(),
         };
         let mut imported = self.store(incoming, Some((name.clone(), version)))?;
-        self.conn
-            .execute(
+        self.change(|c| {
+            c.execute(
                 "UPDATE models SET retired = 1, superseded_by = ?2, family = ?3 WHERE id = ?1",
-                params![previous.id, name, family],
+                args![previous.id, &name, &family],
             )
-            .map_err(|e| self.sql_err(e))?;
+        })?;
         imported.status = ImportStatus::NewVersion;
         tracing::info!(model = %name, retired = %previous.name, "a changed file of a model in use became a new version");
         let previous = self.get(ModelKey::Id(previous.id))?;
@@ -184,29 +176,31 @@ impl Library {
 
     /// The highest version number of a family (0 when it has none).
     fn last_version(&self, family: &str) -> Result<u32> {
-        let n: i64 = self
-            .conn
-            .query_row(
-                "SELECT COALESCE(MAX(version), 0) FROM models WHERE family = ?1 OR name = ?1",
-                [family],
-                |r| r.get(0),
-            )
-            .map_err(|e| self.sql_err(e))?;
+        let n = self
+            .read(|c| {
+                c.query_one(
+                    "SELECT COALESCE(MAX(version), 0) FROM models WHERE family = ?1 OR name = ?1",
+                    args![family],
+                )
+            })?
+            .int(0)?;
         Ok(n.clamp(0, u32::MAX as i64) as u32)
     }
 
     /// Retires a model: kept for the layouts that name it, no longer a candidate.
     pub fn retire<'a>(&mut self, key: impl Into<ModelKey<'a>>) -> Result<ModelRecord> {
         let id = self.get(key)?.id;
-        self.conn
-            .execute("UPDATE models SET retired = 1 WHERE id = ?1", [id])
-            .map_err(|e| self.sql_err(e))?;
+        self.change(|c| c.execute("UPDATE models SET retired = 1 WHERE id = ?1", args![id]))?;
         self.get(ModelKey::Id(id))
     }
 }
 
 #[cfg(test)]
 mod tests {
+    use crate::testing::both::{on_both, Db};
+
+    on_both!(a_changed_file_in_use_is_a_new_version_and_unused_ones_are_replaced);
+
     use super::*;
     use crate::catalogue::LibraryParams;
     use crate::SampleParams;
@@ -216,8 +210,7 @@ mod tests {
         scan2twin_geom::mesh::stl_write::write_stl(path, &mesh).unwrap();
     }
 
-    #[test]
-    fn a_changed_file_in_use_is_a_new_version_and_unused_ones_are_replaced() {
+    fn a_changed_file_in_use_is_a_new_version_and_unused_ones_are_replaced(db: &Db) {
         let dir = tempfile::tempdir().unwrap();
         let params = LibraryParams {
             samples: SampleParams {
@@ -225,7 +218,7 @@ mod tests {
                 ..Default::default()
             },
         };
-        let mut lib = Library::open_in_memory(params).unwrap();
+        let mut lib = db.open(params).unwrap();
         let (a, b, c) = (
             dir.path().join("a/press.stl"),
             dir.path().join("b/press.stl"),

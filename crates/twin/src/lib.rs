@@ -43,6 +43,7 @@ use scan2twin_geom::cloud::PointCloud;
 use scan2twin_geom::ingest::{ingest, IngestParams, ProgressObserver};
 use scan2twin_geom::layout::{diff, AlignStatus, Diff, DiffParams, FacilityId, Layout, ScanRef};
 use scan2twin_library::import::sha256_file;
+pub use scan2twin_library::LibraryLocation;
 
 pub use error::Error;
 pub use library_bank::bank_from_library;
@@ -140,10 +141,14 @@ impl std::fmt::Debug for ScanPoints {
 
 /// The warm state between scans: the library's bank and the parameters.
 pub struct Twin {
+    library: LibraryLocation,
+    /// The library as errors name it (the file, or the masked URL).
     library_path: PathBuf,
     bank: ModelBank,
     /// `(name, sha256)` of every model the bank was built from, sorted.
     fingerprint: Vec<(String, String)>,
+    /// The library's version when the bank was built (`Library::version`).
+    library_version: i64,
     params: TwinParams,
 }
 
@@ -157,13 +162,17 @@ impl std::fmt::Debug for Twin {
 }
 
 impl Twin {
-    /// A twin on the library at `library_path`, which must exist and hold models.
-    pub fn open(library_path: &Path, params: TwinParams) -> Result<Twin, Error> {
-        let (bank, fingerprint) = load_bank(library_path)?;
+    /// A twin on the library `library` names (a SQLite file, or the fleet's
+    /// PostgreSQL catalogue), which must exist and hold models.
+    pub fn open(library: impl Into<LibraryLocation>, params: TwinParams) -> Result<Twin, Error> {
+        let library = library.into();
+        let loaded = load_bank(&library)?;
         Ok(Twin {
-            library_path: library_path.to_path_buf(),
-            bank,
-            fingerprint,
+            library_path: PathBuf::from(library.to_string()),
+            library,
+            bank: loaded.bank,
+            fingerprint: loaded.fingerprint,
+            library_version: loaded.version,
             params,
         })
     }
@@ -176,8 +185,14 @@ impl Twin {
         &self.bank
     }
 
+    /// The library as messages name it: the file, or the URL with its password masked.
     pub fn library_path(&self) -> &Path {
         &self.library_path
+    }
+
+    /// Where the library is.
+    pub fn library(&self) -> &LibraryLocation {
+        &self.library
     }
 
     /// Registers every region with the library model `name` only (the CLI's

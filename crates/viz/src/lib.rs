@@ -99,8 +99,8 @@ pub struct VizOptions {
     pub target: Target,
     /// Most scan points per scan. Default 1 000 000.
     pub max_points: usize,
-    /// The model library the meshes come from.
-    pub library: PathBuf,
+    /// The model library the meshes come from (a SQLite file or PostgreSQL).
+    pub library: scan2twin_library::LibraryLocation,
     /// Shared by every file of one daemon's life, so the viewer merges them.
     pub recording_id: String,
 }
@@ -110,9 +110,10 @@ impl VizOptions {
     pub fn from_settings(
         settings: &RerunSettings,
         data_dir: &std::path::Path,
-        library: PathBuf,
+        library: impl Into<scan2twin_library::LibraryLocation>,
         cli_file: Option<PathBuf>,
     ) -> VizOptions {
+        let library = library.into();
         let recording_id = new_recording_id();
         let target = match (cli_file, settings.sink) {
             (Some(file), _) => Target::File(file),
@@ -145,11 +146,15 @@ impl VizOptions {
     }
 
     /// One CLI run's options: `--rerun FILE.rrd` or nothing.
-    pub fn for_file(file: Option<PathBuf>, max_points: usize, library: PathBuf) -> VizOptions {
+    pub fn for_file(
+        file: Option<PathBuf>,
+        max_points: usize,
+        library: impl Into<scan2twin_library::LibraryLocation>,
+    ) -> VizOptions {
         VizOptions {
             target: file.map_or(Target::Off, Target::File),
             max_points,
-            library,
+            library: library.into(),
             recording_id: new_recording_id(),
         }
     }

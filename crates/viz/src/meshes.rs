@@ -5,11 +5,10 @@
 //! not a failure.
 
 use std::collections::BTreeMap;
-use std::path::PathBuf;
 use std::sync::Arc;
 
 use scan2twin_geom::mesh::ModelShape;
-use scan2twin_library::{shape::read_shape, Library, ModelKey};
+use scan2twin_library::{shape::read_shape, LibraryLocation, ModelKey};
 
 use super::scene::LocalBox;
 
@@ -41,14 +40,14 @@ pub enum NoMesh {
 /// Meshes by model name, read from the library on first use.
 #[derive(Debug)]
 pub struct MeshCache {
-    library: PathBuf,
+    library: LibraryLocation,
     meshes: BTreeMap<String, Option<Arc<VizMesh>>>,
 }
 
 impl MeshCache {
-    pub fn new(library: PathBuf) -> MeshCache {
+    pub fn new(library: impl Into<LibraryLocation>) -> MeshCache {
         MeshCache {
-            library,
+            library: library.into(),
             meshes: BTreeMap::new(),
         }
     }
@@ -64,7 +63,7 @@ impl MeshCache {
         let mesh = match self.read(model) {
             Ok(m) => Some(Arc::new(m)),
             Err(why) => {
-                tracing::warn!(model, library = %self.library.display(), why = %why, "viz: no mesh for this model; drawn as its box");
+                tracing::warn!(model, library = %self.library, why = %why, "viz: no mesh for this model; drawn as its box");
                 None
             }
         };
@@ -73,10 +72,10 @@ impl MeshCache {
     }
 
     fn read(&self, model: &str) -> Result<VizMesh, NoMesh> {
-        if !self.library.is_file() {
+        if !self.library.exists() {
             return Err(NoMesh::NoLibrary);
         }
-        let library = Library::open(&self.library)?;
+        let library = self.library.open()?;
         let record = library
             .find(ModelKey::Name(model))?
             .ok_or(NoMesh::NotInLibrary)?;
@@ -146,7 +145,7 @@ mod tests {
 
     #[test]
     fn a_missing_library_gives_no_mesh_and_no_error() {
-        let mut cache = MeshCache::new(PathBuf::from("/nonexistent/lib.sqlite"));
+        let mut cache = MeshCache::new(std::path::PathBuf::from("/nonexistent/lib.sqlite"));
         assert!(cache.get("conveyor").is_none());
         assert!(cache.get("dummy").is_none());
     }

@@ -2,10 +2,9 @@
 //! all of them read in one query, so a registration run over a 1 000-model
 //! library ranks candidates without touching any model's samples.
 
-use rusqlite::params;
-
 use super::Library;
 use crate::error::Result;
+use crate::sql::args;
 use scan2twin_geom::model::descriptor::{ShapeDescriptor, FORMAT_VERSION};
 
 impl Library {
@@ -15,27 +14,18 @@ impl Library {
     pub fn descriptors(
         &self,
     ) -> Result<Vec<(String, std::result::Result<ShapeDescriptor, String>)>> {
-        let mut stmt = self
-            .conn
-            .prepare(
+        let rows = self.read(|c| {
+            c.query(
                 "SELECT m.name, d.format, d.data FROM models m
                  LEFT JOIN descriptors d ON d.model_id = m.id ORDER BY m.name",
+                &[],
             )
-            .map_err(|e| self.sql_err(e))?;
-        let rows = stmt
-            .query_map([], |r| {
-                Ok((
-                    r.get::<_, String>(0)?,
-                    r.get::<_, Option<u32>>(1)?,
-                    r.get::<_, Option<Vec<u8>>>(2)?,
-                ))
-            })
-            .map_err(|e| self.sql_err(e))?;
-        let mut out = Vec::new();
+        })?;
+        let mut out = Vec::with_capacity(rows.len());
         for row in rows {
-            let (name, format, data) = row.map_err(|e| self.sql_err(e))?;
+            let (name, format, data) = (row.text(0)?, row.opt_int(1)?, row.opt_blob(2)?);
             let found = match (format, data) {
-                (Some(f), Some(d)) if f == FORMAT_VERSION => ShapeDescriptor::decode(&d),
+                (Some(f), Some(d)) if f == i64::from(FORMAT_VERSION) => ShapeDescriptor::decode(&d),
                 (Some(f), Some(_)) => Err(format!(
                     "stored descriptor has format {f}, this build writes {FORMAT_VERSION}"
                 )),
@@ -46,27 +36,33 @@ impl Library {
         Ok(out)
     }
 
-    /// Stores (or replaces) model `name`'s descriptor.
+    /// Stores (or replaces) model `name`'s descriptor (a cache: the library's
+    /// version stays).
     pub fn store_descriptor(&self, name: &str, d: &ShapeDescriptor) -> Result<()> {
-        let written = self
-            .conn
-            .execute(
-                "INSERT OR REPLACE INTO descriptors (model_id, format, data)
-                 SELECT id, ?2, ?3 FROM models WHERE name = ?1",
-                params![name, FORMAT_VERSION, d.encode()],
+        let written = self.write(|c| {
+            let Some(id) = c.query_opt("SELECT id FROM models WHERE name = ?1", args![name])? else {
+                return Ok(0);
+            };
+            c.execute(
+                "INSERT INTO descriptors (model_id, format, data) VALUES (?1, ?2, ?3)
+                 ON CONFLICT (model_id) DO UPDATE SET format = excluded.format, data = excluded.data",
+                args![id.int(0)?, FORMAT_VERSION, d.encode()],
             )
-            .map_err(|e| self.sql_err(e))?;
+        })?;
         self.wrote_for(written, name)
     }
 }
 
 #[cfg(test)]
 mod tests {
+    use crate::testing::both::{on_both, Db};
+
+    on_both!(import_stores_a_descriptor_that_reads_back_equal_to_a_fresh_one);
+
     use crate::{ImportSettings, Library, LibraryParams};
     use scan2twin_geom::model::descriptor::ShapeDescriptor;
 
-    #[test]
-    fn import_stores_a_descriptor_that_reads_back_equal_to_a_fresh_one() {
+    fn import_stores_a_descriptor_that_reads_back_equal_to_a_fresh_one(db: &Db) {
         let dir = tempfile::tempdir().unwrap();
         let file = dir.path().join("rack.stl");
         scan2twin_geom::mesh::stl_write::write_stl(
@@ -74,7 +70,7 @@ mod tests {
             &scan2twin_geom::mesh::parametric::rack(),
         )
         .unwrap();
-        let mut lib = Library::open_in_memory(LibraryParams::default()).unwrap();
+        let mut lib = db.open(LibraryParams::default()).unwrap();
         for o in lib.import(&[file], &ImportSettings::default(), |_| {}) {
             o.result.unwrap();
         }

@@ -4,63 +4,89 @@
 //! format number and the parameters that made them, and removes them with
 //! the model; it never looks inside.
 
-use rusqlite::{params, OptionalExtension};
-
 use super::Library;
 use crate::error::Result;
+use crate::sql::{args, Conn, Value};
 
 use scan2twin_geom::model::PreparedRow;
 
 impl Library {
     /// The stored preparation of model `name` at `levels_key`, if any.
     pub fn prepared_data(&self, name: &str, levels_key: u8) -> Result<Option<PreparedRow>> {
-        self.conn
-            .query_row(
+        self.read(|c| {
+            let Some(row) = c.query_opt(
                 "SELECT p.format, p.params, p.data FROM prepared p JOIN models m ON m.id = p.model_id
                  WHERE m.name = ?1 AND p.levels_key = ?2",
-                params![name, levels_key],
-                |r| {
-                    Ok(PreparedRow {
-                        format: r.get(0)?,
-                        params: r.get(1)?,
-                        data: r.get(2)?,
-                    })
-                },
-            )
-            .optional()
-            .map_err(|e| self.sql_err(e))
+                args![name, levels_key],
+            )?
+            else {
+                return Ok(None);
+            };
+            Ok(Some(PreparedRow {
+                format: format_of(c, row.int(0)?)?,
+                params: row.text(1)?,
+                data: c.get_blob(row.value(2)?)?,
+            }))
+        })
     }
 
     /// The format and parameters of the stored preparation of model `name`
     /// at `levels_key`, without its data: enough to tell whether it is current.
     pub fn prepared_stamp(&self, name: &str, levels_key: u8) -> Result<Option<(u32, String)>> {
-        self.conn
-            .query_row(
+        self.read(|c| {
+            let row = c.query_opt(
                 "SELECT p.format, p.params FROM prepared p JOIN models m ON m.id = p.model_id
                  WHERE m.name = ?1 AND p.levels_key = ?2",
-                params![name, levels_key],
-                |r| Ok((r.get(0)?, r.get(1)?)),
-            )
-            .optional()
-            .map_err(|e| self.sql_err(e))
+                args![name, levels_key],
+            )?;
+            row.map(|r| Ok((format_of(c, r.int(0)?)?, r.text(1)?)))
+                .transpose()
+        })
     }
 
     /// Stores (or replaces) the preparation of model `name` at `levels_key`.
+    /// A cache of the model, not a change to it: the library's version stays.
     pub fn store_prepared_data(&self, name: &str, levels_key: u8, row: &PreparedRow) -> Result<()> {
-        let written = self
-            .conn
-            .execute(
-                "INSERT OR REPLACE INTO prepared (model_id, levels_key, format, params, data)
-                 SELECT id, ?2, ?3, ?4, ?5 FROM models WHERE name = ?1",
-                params![name, levels_key, row.format, row.params, row.data],
-            )
-            .map_err(|e| self.sql_err(e))?;
+        let written = self.write(|c| {
+            let Some(id) = c.query_opt("SELECT id FROM models WHERE name = ?1", args![name])? else {
+                return Ok(0);
+            };
+            let id = id.int(0)?;
+            let old = c.query(
+                "SELECT data FROM prepared WHERE model_id = ?1 AND levels_key = ?2",
+                args![id, levels_key],
+            )?;
+            let data = c.put_blob(&row.data)?;
+            let n = c.execute(
+                "INSERT INTO prepared (model_id, levels_key, format, params, data) VALUES (?1, ?2, ?3, ?4, ?5)
+                 ON CONFLICT (model_id, levels_key) DO UPDATE
+                 SET format = excluded.format, params = excluded.params, data = excluded.data",
+                &[
+                    Value::Int(id),
+                    Value::from(levels_key),
+                    Value::from(row.format),
+                    Value::from(&row.params),
+                    data,
+                ],
+            )?;
+            c.release_blobs(old.into_iter().flat_map(|r| r.0).collect());
+            Ok(n)
+        })?;
         self.wrote_for(written, name)
     }
 }
 
+/// A stored format number as the `u32` it was written from.
+fn format_of(c: &mut dyn Conn, n: i64) -> Result<u32> {
+    u32::try_from(n).map_err(|_| c.damaged(format!("preparation format {n} is out of range")))
+}
+
 #[cfg(test)]
 mod tests {
+    use crate::testing::both::{on_both, Db};
+
+    on_both!(prepared_rows_are_stored_replaced_and_removed_with_their_model);
+
     use crate::catalogue::LibraryParams;
     use crate::import::ImportSettings;
     use crate::{Library, ModelKey};
@@ -71,19 +97,16 @@ mod tests {
 
     use super::PreparedRow;
 
-    #[test]
-    fn prepared_rows_are_stored_replaced_and_removed_with_their_model() {
+    fn prepared_rows_are_stored_replaced_and_removed_with_their_model(db: &Db) {
         let dir = tempfile::tempdir().unwrap();
-        let mut lib = Library::open_with(
-            &dir.path().join("lib.sqlite"),
+        let mut lib = db.open(
             LibraryParams {
                 samples: SampleParams {
                     spacings_m: vec![0.1],
                     ..Default::default()
                 },
             },
-        )
-        .unwrap();
+        );
         let file = dir.path().join("press.stl");
         std::fs::write(&file, b"press").unwrap();
         let model = ModelFile {

@@ -1,25 +1,29 @@
 //! Reading a model's stored registration samples back, checked against the
 //! point count stored beside them.
 
-use rusqlite::{params, OptionalExtension};
-
 use super::{Library, ModelKey};
 use crate::error::{Error, Result};
+use crate::sql::{args, Value};
 use scan2twin_geom::model::samples::{self, Samples};
 
 impl Library {
     /// The stored registration samples of a model at one spacing (metres).
     pub fn samples<'a>(&self, key: impl Into<ModelKey<'a>>, spacing_m: f64) -> Result<Samples> {
         let model = self.get(key)?;
-        let row: Option<(i64, Vec<u8>, Option<Vec<u8>>)> = self
-            .conn
-            .query_row(
+        let row: Option<(i64, Vec<u8>, Option<Vec<u8>>)> = self.read(|c| {
+            let Some(r) = c.query_opt(
                 "SELECT count, points, normals FROM samples WHERE model_id = ?1 AND spacing_um = ?2",
-                params![model.id, samples::spacing_key_um(spacing_m)],
-                |r| Ok((r.get(0)?, r.get(1)?, r.get(2)?)),
-            )
-            .optional()
-            .map_err(|e| self.sql_err(e))?;
+                args![model.id, samples::spacing_key_um(spacing_m)],
+            )?
+            else {
+                return Ok(None);
+            };
+            let normals = match r.value(2)? {
+                Value::Null => None,
+                stored => Some(c.get_blob(stored)?),
+            };
+            Ok(Some((r.int(0)?, c.get_blob(r.value(1)?)?, normals)))
+        })?;
         let Some((count, points, normals)) = row else {
             let stored = self.sample_spacings_m(ModelKey::Id(model.id))?;
             let stored = if stored.is_empty() {
@@ -70,14 +74,12 @@ impl Library {
     /// The spacings (metres, ascending) stored for a model.
     pub fn sample_spacings_m<'a>(&self, key: impl Into<ModelKey<'a>>) -> Result<Vec<f64>> {
         let id = self.get(key)?.id;
-        let mut stmt = self
-            .conn
-            .prepare("SELECT spacing_um FROM samples WHERE model_id = ?1 ORDER BY spacing_um")
-            .map_err(|e| self.sql_err(e))?;
-        let rows = stmt
-            .query_map([id], |r| r.get::<_, i64>(0))
-            .map_err(|e| self.sql_err(e))?;
-        rows.map(|r| r.map(|um| um as f64 / 1e6).map_err(|e| self.sql_err(e)))
-            .collect()
+        let rows = self.read(|c| {
+            c.query(
+                "SELECT spacing_um FROM samples WHERE model_id = ?1 ORDER BY spacing_um",
+                args![id],
+            )
+        })?;
+        rows.iter().map(|r| Ok(r.int(0)? as f64 / 1e6)).collect()
     }
 }

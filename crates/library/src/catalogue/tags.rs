@@ -3,10 +3,9 @@
 
 use std::collections::BTreeMap;
 
-use rusqlite::params;
-
 use super::{Library, ModelKey};
 use crate::error::{Error, Result};
+use crate::sql::{args, Conn};
 use scan2twin_geom::model::record::ModelRecord;
 
 impl Library {
@@ -25,54 +24,47 @@ impl Library {
         key: impl Into<ModelKey<'a>>,
         tags: &[String],
     ) -> Result<ModelRecord> {
-        self.change_tags(key.into(), tags, |tx, id, tags| {
+        self.change_tags(key.into(), tags, |c, id, tags| {
             for t in tags {
-                tx.execute(
+                c.execute(
                     "DELETE FROM tags WHERE model_id = ?1 AND tag = ?2",
-                    params![id, t],
+                    args![id, t],
                 )?;
             }
             Ok(())
         })
     }
 
-    /// Normalises `tags`, applies `change(tx, id, tags)` to the model in one
+    /// Normalises `tags`, applies `change(conn, id, tags)` to the model in one
     /// transaction and returns its updated record.
     fn change_tags(
         &mut self,
         key: ModelKey<'_>,
         tags: &[String],
-        change: impl FnOnce(&rusqlite::Transaction<'_>, i64, &[String]) -> rusqlite::Result<()>,
+        change: impl FnOnce(&mut dyn Conn, i64, &[String]) -> Result<()>,
     ) -> Result<ModelRecord> {
         let tags = normalise_tags(tags)?;
         let id = self.get(key)?.id;
-        self.in_transaction(|tx| change(tx, id, &tags))?;
+        self.change(|c| change(c, id, &tags))?;
         self.get(ModelKey::Id(id))
     }
 
     pub(super) fn tags_of(&self, id: i64) -> Result<Vec<String>> {
-        let mut stmt = self
-            .conn
-            .prepare("SELECT tag FROM tags WHERE model_id = ?1 ORDER BY tag")
-            .map_err(|e| self.sql_err(e))?;
-        let rows = stmt
-            .query_map([id], |r| r.get(0))
-            .map_err(|e| self.sql_err(e))?;
-        rows.map(|r| r.map_err(|e| self.sql_err(e))).collect()
+        let rows = self.read(|c| {
+            c.query(
+                "SELECT tag FROM tags WHERE model_id = ?1 ORDER BY tag",
+                args![id],
+            )
+        })?;
+        rows.iter().map(|r| r.text(0)).collect()
     }
 
     pub(super) fn all_tags(&self) -> Result<BTreeMap<i64, Vec<String>>> {
-        let mut stmt = self
-            .conn
-            .prepare("SELECT model_id, tag FROM tags ORDER BY model_id, tag")
-            .map_err(|e| self.sql_err(e))?;
-        let rows = stmt
-            .query_map([], |r| Ok((r.get::<_, i64>(0)?, r.get::<_, String>(1)?)))
-            .map_err(|e| self.sql_err(e))?;
+        let rows =
+            self.read(|c| c.query("SELECT model_id, tag FROM tags ORDER BY model_id, tag", &[]))?;
         let mut out: BTreeMap<i64, Vec<String>> = BTreeMap::new();
         for row in rows {
-            let (id, tag) = row.map_err(|e| self.sql_err(e))?;
-            out.entry(id).or_default().push(tag);
+            out.entry(row.int(0)?).or_default().push(row.text(1)?);
         }
         Ok(out)
     }
@@ -93,15 +85,11 @@ pub(crate) fn normalise_tags(tags: &[String]) -> Result<Vec<String>> {
     Ok(out)
 }
 
-pub(super) fn insert_tags(
-    tx: &rusqlite::Transaction<'_>,
-    id: i64,
-    tags: &[String],
-) -> rusqlite::Result<()> {
+pub(super) fn insert_tags(c: &mut dyn Conn, id: i64, tags: &[String]) -> Result<()> {
     for t in tags {
-        tx.execute(
-            "INSERT OR IGNORE INTO tags (model_id, tag) VALUES (?1, ?2)",
-            params![id, t],
+        c.execute(
+            "INSERT INTO tags (model_id, tag) VALUES (?1, ?2) ON CONFLICT DO NOTHING",
+            args![id, t],
         )?;
     }
     Ok(())

@@ -137,8 +137,8 @@ pub(super) fn floor_of(hub: &Hub, layout: &Layout) -> Option<Floor> {
 }
 
 pub(super) fn open_library(hub: &Hub) -> Option<Library> {
-    let path = &hub.dirs.library_db;
-    path.is_file().then(|| Library::open(path).ok()).flatten()
+    let location = &hub.dirs.library;
+    location.exists().then(|| location.open().ok()).flatten()
 }
 
 fn export_error(e: scan2twin_export::Error) -> ApiError {

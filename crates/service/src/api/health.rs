@@ -139,7 +139,7 @@ async fn store_check(hub: &Arc<Hub>) -> Check {
 /// The model bank is built (or, after a library appeared while the daemon
 /// ran, is built with the next scan): the library holds models.
 async fn library_check(hub: &Arc<Hub>, phase: Phase) -> Check {
-    let library = hub.dirs.library_db.display().to_string();
+    let library = hub.dirs.library.to_string();
     let warm = match hub.twin.try_read() {
         Ok(slot) => slot.is_some(),
         // Written only to open the twin or refresh its library.
@@ -151,10 +151,11 @@ async fn library_check(hub: &Arc<Hub>, phase: Phase) -> Check {
     } else if warm {
         (true, format!("{library}: the model bank is warm"))
     } else {
-        let path = hub.dirs.library_db.clone();
+        let location = hub.dirs.library.clone();
         let counted = tokio::task::spawn_blocking(move || {
-            path.is_file()
-                .then(|| scan2twin_library::Library::open(&path).and_then(|l| l.list()))
+            location
+                .exists()
+                .then(|| location.open().and_then(|l| l.list()))
                 .map(|listed| listed.map(|models| models.len()))
         })
         .await;

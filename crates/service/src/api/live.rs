@@ -61,7 +61,7 @@ pub async fn health(State(hub): State<Arc<Hub>>, site: Site) -> ApiResult<Json<H
         .get(site.id())
         .map(|s| s.schedule.view())
         .unwrap_or_default();
-    let library = hub.dirs.library_db.is_file();
+    let library = hub.dirs.library.exists();
     Ok(Json(Health {
         status: "ok",
         version: env!("CARGO_PKG_VERSION"),

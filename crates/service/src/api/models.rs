@@ -24,15 +24,14 @@ pub(super) async fn with_library<T: Send + 'static>(
     create: bool,
     f: impl FnOnce(&mut Library) -> scan2twin_library::Result<T> + Send + 'static,
 ) -> ApiResult<T> {
-    let path = hub.dirs.library_db.clone();
+    let location = hub.dirs.library.clone();
     tokio::task::spawn_blocking(move || {
-        if !create && !path.is_file() {
+        if !create && !location.exists() {
             return Err(ApiError::not_found(format!(
-                "no model library at {} yet (upload a model or run `scan2twin library import`)",
-                path.display()
+                "no model library at {location} yet (upload a model or run `scan2twin library import`)"
             )));
         }
-        let mut lib = Library::open(&path).map_err(|e| ApiError::internal(e.to_string()))?;
+        let mut lib = location.open().map_err(|e| ApiError::internal(e.to_string()))?;
         f(&mut lib).map_err(|e| match e {
             scan2twin_library::Error::Filter(_)
             | scan2twin_library::Error::BadTag(_)

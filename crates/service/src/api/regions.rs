@@ -126,9 +126,9 @@ async fn filtered_models(hub: &Arc<Hub>, f: &RegionFilter) -> ApiResult<Vec<Stri
         attributes: f.attributes.clone(),
         ..Filter::default()
     };
-    let db = hub.dirs.library_db.clone();
+    let location = hub.dirs.library.clone();
     let names = tokio::task::spawn_blocking(move || {
-        let lib = scan2twin_library::Library::open(&db)?;
+        let lib = location.open()?;
         lib.filter(&filter)
     })
     .await

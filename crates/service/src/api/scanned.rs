@@ -87,11 +87,10 @@ pub async fn create(
         Some(scan) => hub.db_at(site.id(), move |s| s.scan(&scan)).await?.path,
         None => current.scan.file.clone(),
     };
-    let db = hub.dirs.library_db.clone();
-    if !db.is_file() {
+    let db = hub.dirs.library.clone();
+    if !db.exists() {
         return Err(ApiError::not_found(format!(
-            "no model library at {} yet",
-            db.display()
+            "no model library at {db} yet"
         )));
     }
     let source = Source {
@@ -105,7 +104,7 @@ pub async fn create(
         let cloud = scan2twin_geom::ingest::ingest(std::path::Path::new(&scan_path), &ingest, None)
             .map_err(|e| ApiError::new(StatusCode::UNPROCESSABLE_ENTITY, e.to_string()))?
             .cloud;
-        let mut library = Library::open(&db).map_err(|e| ApiError::internal(e.to_string()))?;
+        let mut library = db.open().map_err(|e| ApiError::internal(e.to_string()))?;
         let params = CutParams {
             margin_m: request.margin_m.unwrap_or(CutParams::default().margin_m),
             ..CutParams::default()

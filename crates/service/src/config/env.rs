@@ -59,15 +59,35 @@ pub(super) fn overlay(
         let Some(path) = key_path(&tree, &var[PREFIX.len()..], var)? else {
             continue;
         };
-        if path.len() == 1 && tree[&path[0]].is_object() {
-            continue; // a whole section's name (`SCAN2TWIN_INBOX`), not a key
-        }
+        let path = match shorthand(&path) {
+            Some(path) => path,
+            None if path.len() == 1 && tree[&path[0]].is_object() => {
+                continue; // a whole section's name (`SCAN2TWIN_INBOX`), not a key
+            }
+            None => path,
+        };
         result = set(&mut tree, &path, raw).map_err(|detail| Error::Env {
             var: var.clone(),
             detail,
         })?;
     }
     Ok(result)
+}
+
+/// Sections a config file may also give as one value, and the key that value
+/// is: `library = "PATH"` is `[library] path`, so `SCAN2TWIN_LIBRARY=PATH`
+/// still sets the SQLite library's file.
+const SHORTHANDS: [(&str, &str); 1] = [("library", "path")];
+
+/// The key a section's own variable sets, for the sections in [`SHORTHANDS`].
+fn shorthand(path: &[String]) -> Option<Vec<String>> {
+    let [section] = path else {
+        return None;
+    };
+    SHORTHANDS
+        .iter()
+        .find(|(name, _)| name == section)
+        .map(|(name, key)| vec![name.to_string(), key.to_string()])
 }
 
 /// The keys `name` (upper case, `_`-joined) leads to, `None` for a variable that is

@@ -7,8 +7,9 @@
 //! `[server]` and `[inbox]`, which belong to the service's edge, are here.
 //!
 //! With no config file everything lives under `./var`: the model library
-//! `var/library.sqlite`, the twin `var/twin.sqlite` (or the PostgreSQL database
-//! `[store] url` names), the inbox `var/inbox/`,
+//! `var/library.sqlite` (or the PostgreSQL database `[library] url` names, its
+//! files in `[library] files`), the twin `var/twin.sqlite` (or the PostgreSQL
+//! database `[store] url` names), the inbox `var/inbox/`,
 //! quarantined scans `var/quarantine/`, Rerun recordings `var/rerun/`.
 
 use std::path::{Path, PathBuf};
@@ -40,8 +41,11 @@ pub use worker::WorkerSettings;
 pub struct Settings {
     /// Root of everything scan2twin stores. Default `var`.
     pub data_dir: PathBuf,
-    /// The model library. Default `<data_dir>/library.sqlite`.
-    pub library: Option<PathBuf>,
+    /// The model library: a SQLite file (default `<data_dir>/library.sqlite`;
+    /// `library = "PATH"` still reads) or the fleet's PostgreSQL database
+    /// (`[library] url`), and the shared folder of model files (`files`).
+    #[serde(deserialize_with = "scan2twin_library::LibrarySettings::path_or_table")]
+    pub library: scan2twin_library::LibrarySettings,
     /// The twin's database: SQLite (default `<data_dir>/twin.sqlite`) or PostgreSQL.
     pub store: scan2twin_store::StoreSettings,
     /// Thresholds below which a pose change is noise.
@@ -86,7 +90,7 @@ impl Default for Settings {
     fn default() -> Self {
         Settings {
             data_dir: PathBuf::from("var"),
-            library: None,
+            library: Default::default(),
             store: Default::default(),
             diff: DiffParams::default(),
             segment: Default::default(),
@@ -196,11 +200,29 @@ impl Settings {
         self.store.resolve(&self.data_dir)
     }
 
-    /// The model library database.
+    /// The SQLite library file (`[library] path`, default
+    /// `<data_dir>/library.sqlite`), whether or not `url` names another.
     pub fn library_db(&self) -> PathBuf {
         self.library
+            .path
             .clone()
             .unwrap_or_else(|| self.data_dir.join("library.sqlite"))
+    }
+
+    /// The model library `[library]` names (default the SQLite file
+    /// [`Settings::library_db`]), its password read (from `password_file` or
+    /// `SCAN2TWIN_LIBRARY_PASSWORD`).
+    pub fn library_location(
+        &self,
+    ) -> Result<scan2twin_library::LibraryLocation, scan2twin_library::Error> {
+        self.library.resolve(&self.data_dir)
+    }
+
+    /// The folder of model files (uploads, the models inbox, scanned
+    /// objects) and, on PostgreSQL, stored preparations: `[library] files`,
+    /// default `<data_dir>/models`.
+    pub fn library_files(&self) -> PathBuf {
+        self.library.files_dir(&self.data_dir)
     }
 }
 

@@ -139,7 +139,7 @@ fn any_key_takes_an_override_named_after_its_section_and_key() {
     )
     .unwrap();
     assert_eq!(s.data_dir, PathBuf::from("/srv/twin"));
-    assert_eq!(s.library, Some(PathBuf::from("/srv/lib.sqlite")));
+    assert_eq!(s.library.path, Some(PathBuf::from("/srv/lib.sqlite")));
     assert_eq!(serde_json::to_value(s.register.dof).unwrap(), 6);
     assert_eq!(s.segment.plane_inlier_m, 0.02);
     assert_eq!(s.register.candidates.top_k, 9);
@@ -253,4 +253,39 @@ fn the_store_url_and_password_come_from_the_environment_and_are_never_shown() {
         bad.contains("mysql://x/y") && bad.contains("postgres://"),
         "{bad}"
     );
+}
+
+#[test]
+fn the_library_is_a_path_or_a_table_and_takes_its_url_from_the_environment() {
+    let dir = tempfile::tempdir().unwrap();
+    let f = dir.path().join("c.toml");
+    std::fs::write(&f, "library = \"/srv/lib.sqlite\"\n").unwrap();
+    let old = Settings::read(&f).unwrap();
+    assert_eq!(old.library_db(), PathBuf::from("/srv/lib.sqlite"));
+    assert!(matches!(
+        old.library_location().unwrap(),
+        scan2twin_library::LibraryLocation::Sqlite(p) if p == Path::new("/srv/lib.sqlite")
+    ));
+    std::fs::write(
+        &f,
+        "[library]\nurl = \"postgres://s2t@db/fleet\"\nfiles = \"/srv/scan2twin/models\"\n",
+    )
+    .unwrap();
+    let fleet = Settings::read(&f).unwrap();
+    assert_eq!(fleet.library_files(), PathBuf::from("/srv/scan2twin/models"));
+    let scan2twin_library::LibraryLocation::Postgres(pg) = fleet.library_location().unwrap() else {
+        panic!("not postgres");
+    };
+    assert_eq!(pg.shown(), "postgres://s2t@db/fleet");
+    let s = overlay(
+        &Settings::default(),
+        vars(&[
+            ("SCAN2TWIN_LIBRARY_URL", "postgres://s2t@other/lib"),
+            ("SCAN2TWIN_LIBRARY_PASSWORD", "s3cret"),
+        ]),
+    )
+    .unwrap();
+    assert_eq!(s.library.url.as_deref(), Some("postgres://s2t@other/lib"));
+    assert!(!format!("{s:?}").contains("s3cret"));
+    assert_eq!(s.library_files(), PathBuf::from("var/models"));
 }

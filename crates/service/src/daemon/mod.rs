@@ -164,7 +164,7 @@ fn check(settings: &Settings) -> Result<(SocketAddr, SitePlans, Keys)> {
 
 /// The data folders and the store (recovery and warm-up follow once the listener serves).
 async fn open(settings: Settings, keys: Keys) -> Result<Arc<Hub>> {
-    let dirs = DataDirs::of(&settings);
+    let dirs = DataDirs::of(&settings).map_err(|e| StartError(format!("[library]: {e}")))?;
     dirs.create().context("creating the data folders")?;
     let url = settings
         .store_url()
@@ -309,7 +309,7 @@ fn site_watches(hub: &Hub) -> Result<Vec<((String, std::path::PathBuf), InboxWat
 async fn warm_up(hub: &Arc<Hub>) {
     let h = hub.clone();
     let opened = tokio::task::spawn_blocking(move || {
-        let twin = Twin::open(&h.dirs.library_db, h.settings.twin_params())?;
+        let twin = Twin::open(&h.dirs.library, h.settings.twin_params())?;
         let t = std::time::Instant::now();
         let prepared = twin.warm_up();
         tracing::info!(
@@ -325,7 +325,7 @@ async fn warm_up(hub: &Arc<Hub>) {
     .await;
     match opened {
         Ok(Ok(())) => {
-            tracing::info!(library = %hub.dirs.library_db.display(), "model library loaded")
+            tracing::info!(library = %hub.dirs.library, "model library loaded")
         }
         Ok(Err(e)) => {
             tracing::warn!(error = %e, "scans wait in the queue until the library holds models")

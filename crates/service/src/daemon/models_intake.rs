@@ -6,7 +6,8 @@
 //! `[inbox] stable_ms`; files present at start-up are picked up by the sweep).
 //! Its settings are the folder's `_import.toml` and its own `NAME.toml`
 //! ([`scan2twin_library::sidecar`]); both are read, not imported. The file moves
-//! into the library's own store, `<data_dir>/models/<sha256 prefix>/NAME`
+//! into the library's own store, `<[library] files>/<sha256 prefix>/NAME`
+//! (default `<data_dir>/models`; a fleet's shared folder)
 //! (its `NAME.toml` with it), and is imported there; a changed file under
 //! the name of a model that layouts use becomes a new version
 //! ([`scan2twin_library::versions`]). A file that cannot be imported (unreadable,
@@ -27,7 +28,7 @@ use super::intake::{self, InboxWatch};
 use crate::state::dirs::move_file;
 use crate::state::Hub;
 use scan2twin_library::sidecar::{is_sidecar, settings_for};
-use scan2twin_library::{ImportSettings, ImportStatus, Library, VersionedImport};
+use scan2twin_library::{ImportSettings, ImportStatus, VersionedImport};
 
 /// Whether a name in the models inbox is a model candidate (sidecars and
 /// `.reason.txt` notes are not).
@@ -155,7 +156,7 @@ fn import(hub: &Hub, file: &Path) -> Result<VersionedImport, IntakeError> {
             tracing::warn!(file = %sidecar.display(), error = %e, "the sidecar stays in the inbox; the model was imported with it");
         }
     }
-    let result = Library::open(&hub.dirs.library_db).and_then(|mut lib| {
+    let result = hub.dirs.library.open().and_then(|mut lib| {
         // Asked once, for the model in service under this name; an unreadable
         // store counts as "in use", so nothing is replaced on doubt.
         let in_use = |model: &str| match hub.store.lock() {
@@ -193,7 +194,7 @@ fn import(hub: &Hub, file: &Path) -> Result<VersionedImport, IntakeError> {
 /// one (the new model), as `library import` does, so the first scan after it
 /// does not build it.
 fn store_preparations(hub: &Hub) {
-    match Library::open(&hub.dirs.library_db).and_then(scan2twin_twin::bank_from_library) {
+    match hub.dirs.library.open().and_then(scan2twin_twin::bank_from_library) {
         Ok(bank) => {
             bank.store_preparations();
         }

@@ -130,7 +130,7 @@ fn start_viz(hub: &Hub) -> VizWorker {
     let options = VizOptions::from_settings(
         &hub.settings.rerun,
         &hub.dirs.data,
-        hub.dirs.library_db.clone(),
+        hub.dirs.library.clone(),
         None,
     );
     match Viz::open_best_effort(&options) {
@@ -233,7 +233,7 @@ fn run_twin(
                 twin.refresh_library().map_err(passing)?;
             }
             None => {
-                let twin = Twin::open(&hub.dirs.library_db, hub.settings.twin_params())
+                let twin = Twin::open(&hub.dirs.library, hub.settings.twin_params())
                     .map_err(passing)?;
                 *guard = Some(twin);
             }

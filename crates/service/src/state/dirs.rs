@@ -19,19 +19,23 @@ pub struct DataDirs {
     pub uploads: PathBuf,
     /// Watched for arriving model files.
     pub models_inbox: PathBuf,
-    /// The library's own store of model files (uploads and the models inbox).
+    /// The library's own store of model files (uploads and the models inbox):
+    /// `[library] files`, the folder every worker of a fleet mounts.
     pub models: PathBuf,
     /// Unreadable model files, each with `NAME.reason.txt`.
     pub models_quarantine: PathBuf,
     /// Where the twin database is when `[store] url` is unset (SQLite).
     pub twin_db: PathBuf,
-    pub library_db: PathBuf,
+    /// The model library: the SQLite file or the fleet's PostgreSQL catalogue.
+    pub library: scan2twin_library::LibraryLocation,
 }
 
 impl DataDirs {
-    pub fn of(settings: &Settings) -> DataDirs {
+    /// The folders `settings` name; fails when `[library]` names a
+    /// catalogue that cannot be used (a bad URL, an unreadable password file).
+    pub fn of(settings: &Settings) -> Result<DataDirs, scan2twin_library::Error> {
         let data = settings.data_dir.clone();
-        DataDirs {
+        Ok(DataDirs {
             inbox: settings
                 .sites()
                 .into_iter()
@@ -41,12 +45,12 @@ impl DataDirs {
             quarantine: data.join("quarantine"),
             uploads: data.join("uploads"),
             models_inbox: settings.models_inbox_dir(),
-            models: data.join("models"),
+            models: settings.library_files(),
             models_quarantine: data.join("quarantine").join("models"),
             twin_db: data.join("twin.sqlite"),
-            library_db: settings.library_db(),
+            library: settings.library_location()?,
             data,
-        }
+        })
     }
 
     /// Creates every folder (not the databases).

@@ -64,13 +64,10 @@ pub struct ScannedModel {
     pub cut: Cut,
 }
 
-/// `<library folder>/scanned/<name>.ply`.
-pub fn model_path(library_db: &Path, name: &str) -> PathBuf {
-    library_db
-        .parent()
-        .unwrap_or(Path::new("."))
-        .join("scanned")
-        .join(format!("{name}.ply"))
+/// `<library folder>/scanned/<name>.ply`: the SQLite file's folder, or a
+/// fleet's shared folder (`[library] files`) that every worker mounts.
+pub fn model_path(library_files: &Path, name: &str) -> PathBuf {
+    library_files.join("scanned").join(format!("{name}.ply"))
 }
 
 /// The box of an existing placement: a dummy's own box; a model's box from its
@@ -105,7 +102,7 @@ pub fn import_from_scan(
         return Err(Error::NameTaken(name.to_string()));
     }
     let cut = cut::cut(cloud, cut_box, params)?;
-    let file = model_path(library.db_path(), name);
+    let file = model_path(&library.location().files_dir(), name);
     write_points(&file, &cut.points)?;
     let mut attributes = BTreeMap::from([("source_scan".to_string(), source.scan.clone())]);
     if let Some(f) = &source.facility {
