@@ -14,6 +14,7 @@ use anyhow::{bail, Context, Result};
 use serde::{Deserialize, Serialize};
 
 use scan2twin::config::Settings;
+use scan2twin::library::LibraryLocation;
 use scan2twin::store::backup::snapshot_sqlite;
 use scan2twin::store::StoreUrl;
 
@@ -74,7 +75,7 @@ pub fn run(args: &Args, settings: &Settings) -> Result<()> {
     let data = &settings.data_dir;
     let mut copied = vec![TWIN.to_string()];
     snapshot_sqlite(&twin, &args.dir.join(TWIN))?;
-    let library = settings.library_db();
+    let library = sqlite_library(settings, "backup", "pg_dump --format=custom")?;
     if library.is_file() {
         snapshot_sqlite(&library, &args.dir.join(LIBRARY))?;
         copied.push(LIBRARY.into());
@@ -122,6 +123,21 @@ pub(super) fn sqlite_store(settings: &Settings, command: &str, tool: &str) -> Re
         StoreUrl::Postgres(pg) => Err(super::UsageError(format!(
             "[store] url is PostgreSQL ({}): `scan2twin {command}` copies SQLite stores; use `{tool}` (docs/daemon.md, Backup and restore)",
             pg.shown()
+        ))
+        .into()),
+    }
+}
+
+/// The SQLite library file; a PostgreSQL library (`[library] url`) is
+/// refused naming what to use instead (its schema by `pg_dump`, its shared
+/// folder by a file copy).
+pub(super) fn sqlite_library(settings: &Settings, command: &str, tool: &str) -> Result<PathBuf> {
+    match settings.library_location().context("[library]")? {
+        LibraryLocation::Sqlite(path) => Ok(path),
+        LibraryLocation::Postgres(pg) => Err(super::UsageError(format!(
+            "[library] url is PostgreSQL ({}): `scan2twin {command}` copies SQLite libraries; use `{tool} --schema=scan2twin_library` and copy the shared folder {} (docs/library.md)",
+            pg.shown(),
+            pg.files().display()
         ))
         .into()),
     }

@@ -11,7 +11,7 @@ use anyhow::Result;
 use scan2twin::cloud::Aabb;
 use scan2twin::config::Settings;
 use scan2twin::layout::Layout;
-use scan2twin::library::Library;
+use scan2twin::library::{Library, LibraryLocation};
 use scan2twin::register::pipeline::RegionInput;
 use scan2twin::segment::RegionsFile;
 
@@ -65,16 +65,23 @@ pub fn check_out_dir(out: &Path) -> Result<()> {
 }
 
 /// An existing library: reading or editing commands never create one (a typo
-/// in `--db` must not look like an empty library).
+/// in `--db` must not look like an empty library). Without `--db` it is the
+/// library `[library]` names: the SQLite file, or the fleet's PostgreSQL catalogue.
 pub fn open_library(db: &Option<PathBuf>, settings: &Settings) -> Result<Library> {
-    let path = db.clone().unwrap_or_else(|| settings.library_db());
-    if !path.is_file() {
+    let location = library_location(db, settings)?;
+    if !location.exists() {
         return Err(BadInput(format!(
-            "{}: no model library there (create one with `scan2twin library import --db {} FILES…`)",
-            path.display(),
-            path.display()
+            "{location}: no model library there (create one with `scan2twin library import --db {location} FILES…`)"
         ))
         .into());
     }
-    Ok(Library::open(&path)?)
+    Ok(location.open()?)
+}
+
+/// `--db FILE` (a SQLite file), else the library `[library]` names.
+pub fn library_location(db: &Option<PathBuf>, settings: &Settings) -> Result<LibraryLocation> {
+    match db {
+        Some(path) => Ok(LibraryLocation::Sqlite(path.clone())),
+        None => Ok(settings.library_location()?),
+    }
 }

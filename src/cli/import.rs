@@ -11,7 +11,7 @@ use std::path::{Path, PathBuf};
 use anyhow::Result;
 
 use scan2twin::library::attributes::parse_assignments;
-use scan2twin::library::{ImportProgress, ImportSettings, ImportStatus, Library};
+use scan2twin::library::{ImportProgress, ImportSettings, ImportStatus, Library, LibraryLocation};
 use scan2twin::units::{LengthUnit, UpAxis};
 
 use super::exit::BadInput;
@@ -72,14 +72,14 @@ impl Progress {
     }
 }
 
-pub fn run(db: &Path, request: &Request<'_>) -> Result<()> {
+pub fn run(db: &LibraryLocation, request: &Request<'_>) -> Result<()> {
     let mut attributes = std::collections::BTreeMap::new();
     for (k, v) in parse_assignments(request.attributes).map_err(|e| BadInput(e.to_string()))? {
         if let Some(v) = v {
             attributes.insert(k, v);
         }
     }
-    let mut lib = Library::open(db)?;
+    let mut lib = db.open()?;
     let settings = ImportSettings {
         unit: request.unit,
         up: request.up,

@@ -201,7 +201,7 @@ pub fn run(args: &Args, settings: &Settings) -> Result<()> {
             force,
             paths,
         } => {
-            let db = db.clone().unwrap_or_else(|| settings.library_db());
+            let db = super::files::library_location(db, settings)?;
             let request = super::import::Request {
                 unit: *unit,
                 up: *up,

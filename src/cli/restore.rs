@@ -31,7 +31,7 @@ pub fn run(args: &Args, settings: &Settings) -> Result<()> {
     let manifest = read_manifest(&args.dir)?;
     verify(&args.dir, &manifest)?;
     let twin = sqlite_store(settings, "restore", "pg_restore")?;
-    let library = settings.library_db();
+    let library = super::backup::sqlite_library(settings, "restore", "pg_restore")?;
     for target in [&twin, &library] {
         if target.exists() {
             bail!(

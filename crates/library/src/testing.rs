@@ -26,7 +26,7 @@ pub struct TestDatabase {
 }
 
 impl TestDatabase {
-    /// A new empty database whose blobs go to `files`, or `None` — after
+    /// A new empty database whose blobs go to `files` (created), or `None` — after
     /// printing the skip line naming `test` — when `SCAN2TWIN_TEST_PG_URL` is
     /// not set (an error under CI).
     pub fn create(test: &str, files: PathBuf) -> Result<Option<TestDatabase>> {
@@ -42,6 +42,10 @@ impl TestDatabase {
             std::process::id(),
             NEXT.fetch_add(1, Ordering::Relaxed)
         );
+        std::fs::create_dir_all(&files).map_err(|source| Error::Io {
+            path: files.clone(),
+            source,
+        })?;
         run_admin(&admin, &format!("CREATE DATABASE {name}"))?;
         let location = LibraryLocation::Postgres(Box::new(admin.with_dbname(&name, files)));
         Ok(Some(TestDatabase {

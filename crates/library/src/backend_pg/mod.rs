@@ -52,7 +52,19 @@ pub(crate) struct PgClient {
 }
 
 /// Connects (into [`NAMESPACE`]) and brings the schema up to date.
+/// The shared folder must exist first: a missing one is most often a share
+/// that is not mounted, and blobs written to a folder of this machine's own
+/// would be missing on every other worker.
 pub(crate) fn connect(url: &PgLibrary) -> Result<PgClient> {
+    if !url.files().is_dir() {
+        return Err(Error::Config {
+            location: url.shown().to_string(),
+            detail: format!(
+                "the shared folder `[library] files` {} does not exist or is not a folder: mount it (every worker mounts the same folder) or create it",
+                url.files().display()
+            ),
+        });
+    }
     let mut client = connect_client(url)?;
     schema::migrate(&mut client, url.shown())?;
     Ok(PgClient {

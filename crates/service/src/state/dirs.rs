@@ -4,6 +4,7 @@ use std::io;
 use std::path::{Path, PathBuf};
 
 use crate::config::Settings;
+use scan2twin_library::LibraryLocation;
 
 /// Where everything the daemon keeps on disk lives.
 #[derive(Debug, Clone)]
@@ -27,7 +28,7 @@ pub struct DataDirs {
     /// Where the twin database is when `[store] url` is unset (SQLite).
     pub twin_db: PathBuf,
     /// The model library: the SQLite file or the fleet's PostgreSQL catalogue.
-    pub library: scan2twin_library::LibraryLocation,
+    pub library: LibraryLocation,
 }
 
 impl DataDirs {
@@ -53,8 +54,23 @@ impl DataDirs {
         })
     }
 
-    /// Creates every folder (not the databases).
+    /// Creates every folder (not the databases). A fleet's shared folder
+    /// (`[library] files` with a PostgreSQL library) is not created but must
+    /// exist: made here, an unmounted share would quietly become a folder of
+    /// this worker's own that no other worker sees.
     pub fn create(&self) -> io::Result<()> {
+        let shared = matches!(self.library, LibraryLocation::Postgres(_));
+        if shared && !self.models.is_dir() {
+            return Err(io::Error::new(
+                io::ErrorKind::NotFound,
+                format!(
+                    "[library] files {}: the shared folder of the model library {} does not exist; mount it (every worker mounts the same folder) or create it",
+                    self.models.display(),
+                    self.library
+                ),
+            ));
+        }
+        let own = (!shared).then_some(&self.models);
         for dir in [
             &self.data,
             &self.inbox,
@@ -62,9 +78,11 @@ impl DataDirs {
             &self.quarantine,
             &self.uploads,
             &self.models_inbox,
-            &self.models,
             &self.models_quarantine,
-        ] {
+        ]
+        .into_iter()
+        .chain(own)
+        {
             std::fs::create_dir_all(dir)
                 .map_err(|e| io::Error::new(e.kind(), format!("{}: {e}", dir.display())))?;
         }
