@@ -157,6 +157,11 @@ impl PgLibrary {
         &self.files
     }
 
+    /// The URL as given, password included: only for a test's child process.
+    pub(crate) fn raw(&self) -> &str {
+        &self.raw
+    }
+
     /// The same server and credentials, another database (tests).
     pub(crate) fn with_dbname(&self, name: &str, files: PathBuf) -> PgLibrary {
         let raw = replace_dbname(&self.raw, name);

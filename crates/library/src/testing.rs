@@ -59,6 +59,14 @@ impl TestDatabase {
     pub fn location(&self) -> &LibraryLocation {
         &self.location
     }
+
+    /// The URL as text, password included: for a child's `SCAN2TWIN_LIBRARY_URL`.
+    pub fn url_text(&self) -> &str {
+        match &self.location {
+            LibraryLocation::Postgres(pg) => pg.raw(),
+            LibraryLocation::Sqlite(_) => "",
+        }
+    }
 }
 
 impl Drop for TestDatabase {

@@ -19,6 +19,11 @@ use sha2::{Digest, Sha256};
 use crate::error::{Error, Result};
 use crate::sql::{args, Conn, Value};
 
+/// SHA-256 of `data`, lower-case hex (a blob's key).
+fn hex_sha256(data: &[u8]) -> String {
+    Sha256::digest(data).iter().map(|b| format!("{b:02x}")).collect()
+}
+
 /// The shared folder's blob store.
 #[derive(Debug, Clone)]
 pub(crate) struct Blobs {
@@ -60,7 +65,7 @@ impl Blobs {
 
     /// Writes `data` (unless a file of the same bytes is there) and returns its key.
     pub(crate) fn put(&self, data: &[u8]) -> Result<String> {
-        let key = format!("{:x}", Sha256::digest(data));
+        let key = hex_sha256(data);
         let path = self.path_of(&key)?;
         if std::fs::metadata(&path).is_ok_and(|m| m.len() == data.len() as u64) {
             return Ok(key);
@@ -85,7 +90,7 @@ impl Blobs {
             db: path.clone(),
             detail: format!("a blob of the shared folder cannot be read: {e} (is `[library] files` the folder every worker mounts?)"),
         })?;
-        if format!("{:x}", Sha256::digest(&data)) != key {
+        if hex_sha256(&data) != key {
             return Err(Error::Damaged {
                 db: path,
                 detail: "the blob file's bytes do not match its name".into(),

@@ -96,10 +96,6 @@ impl Drop for PgClient {
 }
 
 impl PgClient {
-    pub(crate) fn location(&self) -> &str {
-        self.url.shown()
-    }
-
     fn client(&mut self) -> Result<&mut postgres::Client> {
         if self.client.as_ref().is_some_and(|c| c.is_closed()) {
             tracing::warn!(
