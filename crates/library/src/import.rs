@@ -387,7 +387,7 @@ mod tests {
         let dir = scratch("meta");
         let file = dir.join("crate.stl");
         std::fs::write(&file, b"box one").unwrap();
-        let mut lib = db.open(LibraryParams::default()).unwrap();
+        let mut lib = db.open(LibraryParams::default());
         let settings = ImportSettings {
             tags: vec!["pallet ".into(), "box".into()],
             ..Default::default()
@@ -453,7 +453,7 @@ mod tests {
         std::fs::create_dir_all(b.parent().unwrap()).unwrap();
         std::fs::write(&a, b"first").unwrap();
         std::fs::write(&b, b"second").unwrap();
-        let mut lib = db.open(LibraryParams::default()).unwrap();
+        let mut lib = db.open(LibraryParams::default());
         let s = ImportSettings::default();
         assert_eq!(
             lib.import_model(&a, box_file([1.0; 3]), &s)
@@ -537,7 +537,7 @@ mod tests {
         let dir = scratch("fail");
         std::fs::write(dir.join("empty.stl"), b"").unwrap();
         std::fs::write(dir.join("notes.docx"), b"x").unwrap();
-        let mut lib = db.open(LibraryParams::default()).unwrap();
+        let mut lib = db.open(LibraryParams::default());
         let mut seen = Vec::new();
         let outcomes = lib.import(
             &[dir.clone(), dir.join("notes.docx"), dir.join("missing.obj")],
@@ -567,7 +567,7 @@ mod tests {
             max_candidates: 1000,
             ..Default::default()
         };
-        let mut lib = db.open(LibraryParams { samples }).unwrap();
+        let mut lib = db.open(LibraryParams { samples });
         lib.import_model(&file, box_file([1.0; 3]), &ImportSettings::default())
             .unwrap();
         assert_eq!(lib.sample_spacings_m("hall").unwrap(), [0.2]);
@@ -577,7 +577,7 @@ mod tests {
         let dir = scratch("tags");
         let file = dir.join("m.stl");
         std::fs::write(&file, b"m").unwrap();
-        let mut lib = db.open(LibraryParams::default()).unwrap();
+        let mut lib = db.open(LibraryParams::default());
         let bad = ImportSettings {
             tags: vec!["  ".into()],
             ..Default::default()

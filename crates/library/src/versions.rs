@@ -218,7 +218,7 @@ mod tests {
                 ..Default::default()
             },
         };
-        let mut lib = db.open(params).unwrap();
+        let mut lib = db.open(params);
         let (a, b, c) = (
             dir.path().join("a/press.stl"),
             dir.path().join("b/press.stl"),

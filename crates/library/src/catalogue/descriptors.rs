@@ -59,7 +59,7 @@ mod tests {
 
     on_both!(import_stores_a_descriptor_that_reads_back_equal_to_a_fresh_one);
 
-    use crate::{ImportSettings, Library, LibraryParams};
+    use crate::{ImportSettings, LibraryParams};
     use scan2twin_geom::model::descriptor::ShapeDescriptor;
 
     fn import_stores_a_descriptor_that_reads_back_equal_to_a_fresh_one(db: &Db) {
@@ -70,7 +70,7 @@ mod tests {
             &scan2twin_geom::mesh::parametric::rack(),
         )
         .unwrap();
-        let mut lib = db.open(LibraryParams::default()).unwrap();
+        let mut lib = db.open(LibraryParams::default());
         for o in lib.import(&[file], &ImportSettings::default(), |_| {}) {
             o.result.unwrap();
         }

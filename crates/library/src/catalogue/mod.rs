@@ -330,4 +330,6 @@ impl Library {
 }
 
 #[cfg(test)]
+mod old_file;
+#[cfg(test)]
 mod tests;

@@ -89,7 +89,7 @@ mod tests {
 
     use crate::catalogue::LibraryParams;
     use crate::import::ImportSettings;
-    use crate::{Library, ModelKey};
+    use crate::ModelKey;
     use scan2twin_geom::mesh::primitives::corner_box as box_mesh;
     use scan2twin_geom::mesh::{ModelFile, ModelShape};
     use scan2twin_geom::model::samples::SampleParams;
