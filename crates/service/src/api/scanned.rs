@@ -18,7 +18,7 @@ use super::layout::VersionedLayout;
 use super::precondition::{stale, IfMatch};
 use super::site::Site;
 use crate::state::Hub;
-use scan2twin_library::{Library, ModelRecord};
+use scan2twin_library::ModelRecord;
 use scan2twin_twin::scanned::{self, box_of, CutParams, Source};
 
 /// The request: the new model's name, and optionally the margin around the box.
