@@ -30,14 +30,23 @@ fn model_file(dir: &Path, name: &str, mesh: &Mesh) -> PathBuf {
 }
 
 fn bank_names(twin: &Twin) -> Vec<String> {
-    let mut names: Vec<String> = twin.bank().entries().iter().map(|e| e.name.clone()).collect();
+    let mut names: Vec<String> = twin
+        .bank()
+        .entries()
+        .iter()
+        .map(|e| e.name.clone())
+        .collect();
     names.sort();
     names
 }
 
 /// `import` is `scan2twin library import` with `[library]` set for the
 /// library under test.
-fn another_process_import_reaches_the_bank(location: &LibraryLocation, import: &mut Command, dir: &Path) {
+fn another_process_import_reaches_the_bank(
+    location: &LibraryLocation,
+    import: &mut Command,
+    dir: &Path,
+) {
     let mut lib = location.open().unwrap();
     let rack = model_file(dir, "rack", &parametric::rack());
     for o in lib.import(&[rack], &ImportSettings::default(), |_| {}) {
@@ -50,11 +59,19 @@ fn another_process_import_reaches_the_bank(location: &LibraryLocation, import: &
 
     let bench = model_file(dir, "bench", &parametric::workbench());
     let printed = run(import.arg(&bench));
-    let imported: serde_json::Value = serde_json::from_str(printed.lines().next().unwrap()).unwrap();
+    let imported: serde_json::Value =
+        serde_json::from_str(printed.lines().next().unwrap()).unwrap();
     assert_eq!(imported["status"], "imported", "{printed}");
-    assert_eq!(bank_names(&twin), ["rack"], "the bank changes only when it polls");
+    assert_eq!(
+        bank_names(&twin),
+        ["rack"],
+        "the bank changes only when it polls"
+    );
 
-    assert!(twin.refresh_library().unwrap(), "the other process's import is seen");
+    assert!(
+        twin.refresh_library().unwrap(),
+        "the other process's import is seen"
+    );
     assert_eq!(bank_names(&twin), ["bench", "rack"]);
     assert!(!twin.refresh_library().unwrap(), "and taken once");
 }
@@ -67,7 +84,10 @@ fn another_process_import_reaches_the_bank_sqlite() {
     let mut import = bin();
     import
         .current_dir(&dir)
-        .env("SCAN2TWIN_LIBRARY_URL", format!("sqlite://{}", db.display()))
+        .env(
+            "SCAN2TWIN_LIBRARY_URL",
+            format!("sqlite://{}", db.display()),
+        )
         .args(["-q", "library", "import"]);
     another_process_import_reaches_the_bank(&location, &mut import, &dir);
 }
@@ -111,7 +131,9 @@ fn a_missing_shared_folder_is_refused_naming_it() {
     assert!(!out.status.success());
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(
-        err.contains("not-mounted") && err.contains("shared folder") && err.contains("does not exist"),
+        err.contains("not-mounted")
+            && err.contains("shared folder")
+            && err.contains("does not exist"),
         "{err}"
     );
 }

@@ -6,7 +6,7 @@
 
 use std::cell::OnceCell;
 use std::io::IsTerminal;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 use anyhow::Result;
 

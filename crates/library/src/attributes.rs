@@ -13,9 +13,9 @@
 use std::collections::BTreeMap;
 
 use super::catalogue::{Library, ModelKey};
-use super::sql::args;
 use super::error::{Error, Result};
 use super::record::ModelRecord;
+use super::sql::args;
 
 /// The attribute keys the exports read.
 pub const KNOWN_KEYS: [&str; 6] = [

@@ -352,7 +352,13 @@ impl Library {
 mod tests {
     use crate::testing::both::{on_both, Db};
 
-    on_both!(import_model_stores_metadata_tags_and_samples, same_bytes_twice_is_already_present_and_names_are_deduplicated, failing_files_are_reported_and_do_not_stop_the_rest, a_model_too_large_for_every_spacing_is_sampled_coarser, empty_tags_are_refused);
+    on_both!(
+        import_model_stores_metadata_tags_and_samples,
+        same_bytes_twice_is_already_present_and_names_are_deduplicated,
+        failing_files_are_reported_and_do_not_stop_the_rest,
+        a_model_too_large_for_every_spacing_is_sampled_coarser,
+        empty_tags_are_refused
+    );
 
     use super::*;
     use crate::catalogue::LibraryParams;

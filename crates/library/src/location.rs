@@ -60,7 +60,9 @@ enum PathOrTable {
 impl LibrarySettings {
     /// Reads `library = "PATH"` as well as a `[library]` table (serde's
     /// `deserialize_with`).
-    pub fn path_or_table<'de, D: serde::Deserializer<'de>>(d: D) -> std::result::Result<Self, D::Error> {
+    pub fn path_or_table<'de, D: serde::Deserializer<'de>>(
+        d: D,
+    ) -> std::result::Result<Self, D::Error> {
         Ok(match PathOrTable::deserialize(d)? {
             PathOrTable::Path(path) => LibrarySettings {
                 path: Some(path),
@@ -72,7 +74,9 @@ impl LibrarySettings {
 
     /// The folder for model files and shared preparations.
     pub fn files_dir(&self, data_dir: &Path) -> PathBuf {
-        self.files.clone().unwrap_or_else(|| data_dir.join("models"))
+        self.files
+            .clone()
+            .unwrap_or_else(|| data_dir.join("models"))
     }
 
     /// The catalogue these settings name, its password in place; `data_dir`
@@ -142,7 +146,12 @@ pub struct PgLibrary {
 
 impl std::fmt::Debug for PgLibrary {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        write!(f, "PgLibrary({}, files {})", self.shown, self.files.display())
+        write!(
+            f,
+            "PgLibrary({}, files {})",
+            self.shown,
+            self.files.display()
+        )
     }
 }
 

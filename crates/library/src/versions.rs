@@ -18,12 +18,12 @@
 use std::path::Path;
 
 use super::catalogue::{Library, ModelKey, NewVersion};
-use super::sql::args;
 use super::error::{Error, Result};
 use super::import::{sha256_file, Incoming};
 use super::imported::{ImportStatus, Imported};
 use super::record::ModelRecord;
 use super::settings::ImportSettings;
+use super::sql::args;
 
 /// The family a file belongs to: its stem.
 fn family_of_file(path: &Path) -> Result<String> {

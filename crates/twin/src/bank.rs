@@ -138,7 +138,12 @@ mod tests {
 
     use crate::{Twin, TwinParams};
 
-    fn import(location: &LibraryLocation, dir: &Path, name: &str, mesh: scan2twin_geom::mesh::Mesh) {
+    fn import(
+        location: &LibraryLocation,
+        dir: &Path,
+        name: &str,
+        mesh: scan2twin_geom::mesh::Mesh,
+    ) {
         let file = dir.join(format!("{name}.stl"));
         scan2twin_geom::mesh::stl_write::write_stl(&file, &mesh).unwrap();
         let mut lib = Library::open_location(location, Default::default()).unwrap();
@@ -151,13 +156,28 @@ mod tests {
     /// PostgreSQL: another worker of the fleet): an import through the other
     /// is in the bank after the next refresh; a tag only is no rebuild.
     fn another_handles_import_reaches_the_bank(location: &LibraryLocation, dir: &Path) {
-        import(location, dir, "rack", scan2twin_geom::mesh::parametric::rack());
+        import(
+            location,
+            dir,
+            "rack",
+            scan2twin_geom::mesh::parametric::rack(),
+        );
         let mut twin = Twin::open(location, TwinParams::default()).unwrap();
         assert_eq!(twin.bank().entries().len(), 1);
         assert!(!twin.refresh_library().unwrap(), "nothing changed");
-        import(location, dir, "bench", scan2twin_geom::mesh::parametric::workbench());
+        import(
+            location,
+            dir,
+            "bench",
+            scan2twin_geom::mesh::parametric::workbench(),
+        );
         assert!(twin.refresh_library().unwrap(), "the other handle's import");
-        let mut names: Vec<_> = twin.bank().entries().iter().map(|e| e.name.clone()).collect();
+        let mut names: Vec<_> = twin
+            .bank()
+            .entries()
+            .iter()
+            .map(|e| e.name.clone())
+            .collect();
         names.sort();
         assert_eq!(names, ["bench", "rack"]);
         let mut other = Library::open_location(location, Default::default()).unwrap();

@@ -21,7 +21,10 @@ use crate::sql::{args, Conn, Value};
 
 /// SHA-256 of `data`, lower-case hex (a blob's key).
 fn hex_sha256(data: &[u8]) -> String {
-    Sha256::digest(data).iter().map(|b| format!("{b:02x}")).collect()
+    Sha256::digest(data)
+        .iter()
+        .map(|b| format!("{b:02x}"))
+        .collect()
 }
 
 /// The shared folder's blob store.
@@ -122,7 +125,9 @@ impl Blobs {
             match std::fs::remove_file(&path) {
                 Ok(()) => {}
                 Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
-                Err(e) => tracing::warn!(file = %path.display(), error = %e, "an unused blob file could not be removed"),
+                Err(e) => {
+                    tracing::warn!(file = %path.display(), error = %e, "an unused blob file could not be removed")
+                }
             }
         }
         Ok(())

@@ -112,7 +112,10 @@ impl PgClient {
     }
 
     /// `f` with each statement committed on its own (reads).
-    pub(crate) fn autocommit<T>(&mut self, f: impl FnOnce(&mut dyn Conn) -> Result<T>) -> Result<T> {
+    pub(crate) fn autocommit<T>(
+        &mut self,
+        f: impl FnOnce(&mut dyn Conn) -> Result<T>,
+    ) -> Result<T> {
         let location = self.url.shown().to_string();
         let blobs = self.blobs.clone();
         let client = self.client()?;
@@ -238,7 +241,11 @@ impl<C: GenericClient> Conn for PgConn<'_, C> {
 }
 
 impl ToSql for Value {
-    fn to_sql(&self, ty: &Type, out: &mut bytes::BytesMut) -> std::result::Result<IsNull, BoxError> {
+    fn to_sql(
+        &self,
+        ty: &Type,
+        out: &mut bytes::BytesMut,
+    ) -> std::result::Result<IsNull, BoxError> {
         match self {
             Value::Null => Ok(IsNull::Yes),
             Value::Int(v) => match *ty {

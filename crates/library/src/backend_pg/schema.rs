@@ -117,9 +117,16 @@ pub(super) fn migrate(client: &mut postgres::Client, location: &str) -> Result<(
         tx.batch_execute(sql).map_err(e)?;
     }
     tx.execute("DELETE FROM library_schema", &[]).map_err(e)?;
-    tx.execute("INSERT INTO library_schema (version) VALUES ($1)", &[&known])
-        .map_err(e)?;
+    tx.execute(
+        "INSERT INTO library_schema (version) VALUES ($1)",
+        &[&known],
+    )
+    .map_err(e)?;
     tx.commit().map_err(e)?;
-    tracing::info!(library = location, version = known, "model library schema migrated");
+    tracing::info!(
+        library = location,
+        version = known,
+        "model library schema migrated"
+    );
     Ok(())
 }

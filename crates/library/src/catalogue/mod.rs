@@ -138,7 +138,11 @@ impl Library {
     /// A catalogue that lives in memory only (tests, one-shot runs).
     pub fn open_in_memory(params: LibraryParams) -> Result<Library> {
         let location = LibraryLocation::Sqlite(PathBuf::from(":memory:"));
-        Ok(Library::with_backend(Backend::in_memory()?, location, params))
+        Ok(Library::with_backend(
+            Backend::in_memory()?,
+            location,
+            params,
+        ))
     }
 
     fn with_backend(backend: Backend, location: LibraryLocation, params: LibraryParams) -> Library {
@@ -270,7 +274,8 @@ impl Library {
 
     /// The model whose file has this SHA-256, if catalogued.
     pub fn find_by_sha256(&self, sha256: &str) -> Result<Option<ModelRecord>> {
-        let row = self.read(|c| c.query_opt("SELECT id FROM models WHERE sha256 = ?1", args![sha256]))?;
+        let row =
+            self.read(|c| c.query_opt("SELECT id FROM models WHERE sha256 = ?1", args![sha256]))?;
         match row {
             Some(row) => self.find(ModelKey::Id(row.int(0)?)),
             None => Ok(None),
@@ -286,7 +291,10 @@ impl Library {
         let up = r.text(7)?;
         let up = up.parse::<UpAxis>().map_err(|e| Error::Damaged {
             db: self.db.clone(),
-            detail: format!("model {:?}: up axis {up:?}: {e}", r.opt_text(1).ok().flatten()),
+            detail: format!(
+                "model {:?}: up axis {up:?}: {e}",
+                r.opt_text(1).ok().flatten()
+            ),
         })?;
         Ok(ModelRecord {
             id: r.int(0)?,

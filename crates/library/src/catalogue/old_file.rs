@@ -21,7 +21,10 @@ fn a_library_written_by_main_opens_with_its_models_and_is_migrated() {
         .unwrap()
         .pragma_query_value(None, "user_version", |r| r.get(0))
         .unwrap();
-    assert_eq!(before, 4, "the fixture is of the schema before the version counter");
+    assert_eq!(
+        before, 4,
+        "the fixture is of the schema before the version counter"
+    );
 
     let lib = Library::open(&db).unwrap();
     let names: Vec<String> = lib.list().unwrap().into_iter().map(|m| m.name).collect();
@@ -45,9 +48,19 @@ fn a_library_written_by_main_opens_with_its_models_and_is_migrated() {
     }
     let descriptors = lib.descriptors().unwrap();
     assert_eq!(descriptors.len(), 2);
-    assert!(descriptors.iter().all(|(_, d)| d.is_ok()), "{descriptors:?}");
+    assert!(
+        descriptors.iter().all(|(_, d)| d.is_ok()),
+        "{descriptors:?}"
+    );
 
-    assert_eq!(lib.version().unwrap(), 0, "a migrated library starts at version 0");
-    let after: i64 = lib.with_sqlite(|c| c.pragma_query_value(None, "user_version", |r| r.get(0)).unwrap());
+    assert_eq!(
+        lib.version().unwrap(),
+        0,
+        "a migrated library starts at version 0"
+    );
+    let after: i64 = lib.with_sqlite(|c| {
+        c.pragma_query_value(None, "user_version", |r| r.get(0))
+            .unwrap()
+    });
     assert_eq!(after, crate::migrations::latest_version());
 }

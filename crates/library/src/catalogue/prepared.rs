@@ -99,14 +99,12 @@ mod tests {
 
     fn prepared_rows_are_stored_replaced_and_removed_with_their_model(db: &Db) {
         let dir = tempfile::tempdir().unwrap();
-        let mut lib = db.open(
-            LibraryParams {
-                samples: SampleParams {
-                    spacings_m: vec![0.1],
-                    ..Default::default()
-                },
+        let mut lib = db.open(LibraryParams {
+            samples: SampleParams {
+                spacings_m: vec![0.1],
+                ..Default::default()
             },
-        );
+        });
         let file = dir.path().join("press.stl");
         std::fs::write(&file, b"press").unwrap();
         let model = ModelFile {

@@ -37,7 +37,10 @@ fn add(lib: &mut Library, dir: &Path, name: &str, size: [f32; 3], tags: &[&str])
 }
 
 fn count(lib: &Library, sql: &str, id: i64) -> i64 {
-    lib.read(|c| c.query_one(sql, args![id])).unwrap().int(0).unwrap()
+    lib.read(|c| c.query_one(sql, args![id]))
+        .unwrap()
+        .int(0)
+        .unwrap()
 }
 
 #[test]
@@ -66,7 +69,10 @@ fn file_catalogue_is_migrated_once_in_wal_mode_and_persists() {
     assert_eq!(m.tags, ["machine"]);
     assert!(!m.created.is_empty());
     let stored = count(&lib, "SELECT count FROM samples WHERE model_id = ?1", m.id);
-    assert_eq!(lib.samples("press", 0.1).unwrap().points.len() as i64, stored);
+    assert_eq!(
+        lib.samples("press", 0.1).unwrap().points.len() as i64,
+        stored
+    );
 }
 
 #[test]
@@ -167,8 +173,11 @@ fn every_change_moves_the_version_and_caches_do_not(db: &Db) {
     lib.tag("press", &["machine".into()]).unwrap();
     let tagged = lib.version().unwrap();
     assert!(tagged > imported);
-    lib.set_attributes("press", &[("layer".to_string(), Some("A".to_string()))].into())
-        .unwrap();
+    lib.set_attributes(
+        "press",
+        &[("layer".to_string(), Some("A".to_string()))].into(),
+    )
+    .unwrap();
     let attributed = lib.version().unwrap();
     assert!(attributed > tagged);
     lib.remove("press").unwrap();
@@ -181,7 +190,11 @@ fn an_import_through_one_handle_is_seen_by_another(db: &Db) {
     let before = second.version().unwrap();
     assert!(second.list().unwrap().is_empty());
     add(&mut first, db.dir(), "rack", [3.9, 1.1, 2.5], &["storage"]);
-    assert_ne!(second.version().unwrap(), before, "the other handle sees the version move");
+    assert_ne!(
+        second.version().unwrap(),
+        before,
+        "the other handle sees the version move"
+    );
     let seen = second.get("rack").unwrap();
     assert_eq!(seen.tags, ["storage"]);
     assert_eq!(

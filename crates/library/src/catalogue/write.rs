@@ -70,8 +70,18 @@ fn delete_model(c: &mut dyn Conn, record: &ModelRecord) -> Result<()> {
     for row in c.query("SELECT data FROM prepared WHERE model_id = ?1", args![id])? {
         blobs.extend(row.0);
     }
-    for table in ["samples", "prepared", "tags", "attributes", "thumbnails", "descriptors"] {
-        c.execute(&format!("DELETE FROM {table} WHERE model_id = ?1"), args![id])?;
+    for table in [
+        "samples",
+        "prepared",
+        "tags",
+        "attributes",
+        "thumbnails",
+        "descriptors",
+    ] {
+        c.execute(
+            &format!("DELETE FROM {table} WHERE model_id = ?1"),
+            args![id],
+        )?;
     }
     c.execute(
         "UPDATE models SET superseded_by = NULL WHERE superseded_by = ?1",
@@ -84,8 +94,12 @@ fn delete_model(c: &mut dyn Conn, record: &ModelRecord) -> Result<()> {
 
 /// A name not yet taken: `stem`, else `stem-2`, `stem-3`, …
 fn free_name(c: &mut dyn Conn, stem: &str) -> Result<String> {
-    let mut taken =
-        |name: &str| -> Result<bool> { Ok(c.query_opt("SELECT 1 FROM models WHERE name = ?1", args![name])?.is_some()) };
+    let mut taken = |name: &str| -> Result<bool> {
+        Ok(
+            c.query_opt("SELECT 1 FROM models WHERE name = ?1", args![name])?
+                .is_some(),
+        )
+    };
     if !taken(stem)? {
         return Ok(stem.to_string());
     }

@@ -89,9 +89,7 @@ pub async fn create(
     };
     let db = hub.dirs.library.clone();
     if !db.exists() {
-        return Err(ApiError::not_found(format!(
-            "no model library at {db} yet"
-        )));
+        return Err(ApiError::not_found(format!("no model library at {db} yet")));
     }
     let source = Source {
         scan: current.scan.id.clone().unwrap_or_else(|| scan_path.clone()),

@@ -272,7 +272,10 @@ fn the_library_is_a_path_or_a_table_and_takes_its_url_from_the_environment() {
     )
     .unwrap();
     let fleet = Settings::read(&f).unwrap();
-    assert_eq!(fleet.library_files(), PathBuf::from("/srv/scan2twin/models"));
+    assert_eq!(
+        fleet.library_files(),
+        PathBuf::from("/srv/scan2twin/models")
+    );
     let scan2twin_library::LibraryLocation::Postgres(pg) = fleet.library_location().unwrap() else {
         panic!("not postgres");
     };

@@ -194,7 +194,12 @@ fn import(hub: &Hub, file: &Path) -> Result<VersionedImport, IntakeError> {
 /// one (the new model), as `library import` does, so the first scan after it
 /// does not build it.
 fn store_preparations(hub: &Hub) {
-    match hub.dirs.library.open().and_then(scan2twin_twin::bank_from_library) {
+    match hub
+        .dirs
+        .library
+        .open()
+        .and_then(scan2twin_twin::bank_from_library)
+    {
         Ok(bank) => {
             bank.store_preparations();
         }

@@ -233,8 +233,8 @@ fn run_twin(
                 twin.refresh_library().map_err(passing)?;
             }
             None => {
-                let twin = Twin::open(&hub.dirs.library, hub.settings.twin_params())
-                    .map_err(passing)?;
+                let twin =
+                    Twin::open(&hub.dirs.library, hub.settings.twin_params()).map_err(passing)?;
                 *guard = Some(twin);
             }
         }
