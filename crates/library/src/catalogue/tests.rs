@@ -5,7 +5,7 @@
 use std::path::Path;
 
 use super::*;
-use crate::import::ImportSettings;
+use crate::ImportSettings;
 use crate::testing::both::{on_both, Db};
 use rusqlite::Connection;
 use scan2twin_geom::mesh::primitives::corner_box as box_mesh;
