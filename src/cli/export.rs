@@ -8,7 +8,7 @@ use anyhow::{Context, Result};
 use scan2twin::config::Settings;
 use scan2twin::export::{self, ExportInput, Floor, FloorParams, Format};
 use scan2twin::layout::{Layout, Pose};
-use scan2twin::library::Library;
+use scan2twin::library::{Library, LibraryLocation};
 
 use super::exit::BadInput;
 use super::files::read_layout;
@@ -96,17 +96,18 @@ pub fn run(args: &Args, settings: &Settings) -> Result<()> {
 
 /// The library given (it must exist), else the configured one if it exists.
 pub(super) fn open_library(given: Option<&Path>, settings: &Settings) -> Result<Option<Library>> {
-    let path = match given {
+    let location = match given {
         Some(p) if !p.is_file() => {
             return Err(BadInput(format!("{}: no such model library", p.display())).into())
         }
-        Some(p) => p.to_path_buf(),
-        None => match settings.library_db() {
-            p if p.is_file() => p,
+        Some(p) => LibraryLocation::Sqlite(p.to_path_buf()),
+        // The library `[library]` names (SQLite or PostgreSQL), when there is one.
+        None => match settings.library_location()? {
+            l if l.exists() => l,
             _ => return Ok(None),
         },
     };
-    Ok(Some(Library::open(&path)?))
+    Ok(Some(location.open()?))
 }
 
 /// The floor of the layout's scan: its path as written, else beside the layout.

@@ -8,6 +8,7 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, Result};
 
 use scan2twin::config::Settings;
+use scan2twin::library::LibraryLocation;
 use scan2twin::register::icp::Dof;
 use scan2twin::register::pipeline::RegisterParams;
 use scan2twin::twin::{ScanInput, ScanReport, Twin};
@@ -67,8 +68,12 @@ pub struct Args {
 
 /// The `--rerun FILE.rrd` recording of a CLI run; refused (bad usage) by a
 /// build without Rerun support, a WARN for anything else.
-pub fn open_viz(file: Option<PathBuf>, settings: &Settings, library: &Path) -> Result<Viz> {
-    let options = VizOptions::for_file(file, settings.rerun.max_points, library.to_path_buf());
+pub fn open_viz(
+    file: Option<PathBuf>,
+    settings: &Settings,
+    library: impl Into<LibraryLocation>,
+) -> Result<Viz> {
+    let options = VizOptions::for_file(file, settings.rerun.max_points, library);
     Viz::open_best_effort(&options).map_err(|e| UsageError(format!("--rerun: {e}")).into())
 }
 
@@ -96,12 +101,13 @@ pub fn run(args: &Args, settings: &Settings) -> Result<()> {
         }
         register.candidates.tolerance = t;
     }
-    let lib_path = args
-        .library
-        .clone()
-        .unwrap_or_else(|| settings.library_db());
-    let mut viz = open_viz(args.rerun.clone(), settings, &lib_path)?;
-    let mut twin = Twin::open(&lib_path, settings.twin_params().with_register(register))?;
+    // `--library FILE`, else the library `[library]` names (SQLite or PostgreSQL).
+    let library = match &args.library {
+        Some(file) => LibraryLocation::Sqlite(file.clone()),
+        None => settings.library_location()?,
+    };
+    let mut viz = open_viz(args.rerun.clone(), settings, &library)?;
+    let mut twin = Twin::open(&library, settings.twin_params().with_register(register))?;
     if let Some(model) = &args.model {
         twin.force_model(model)?;
     }

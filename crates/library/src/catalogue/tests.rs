@@ -5,8 +5,8 @@
 use std::path::Path;
 
 use super::*;
-use crate::ImportSettings;
 use crate::testing::both::{on_both, Db};
+use crate::ImportSettings;
 use rusqlite::Connection;
 use scan2twin_geom::mesh::primitives::corner_box as box_mesh;
 use scan2twin_geom::mesh::{ModelFile, ModelShape};
