@@ -180,6 +180,9 @@ fn every_change_moves_the_version_and_caches_do_not(db: &Db) {
     .unwrap();
     let attributed = lib.version().unwrap();
     assert!(attributed > tagged);
+    let press = db.open(coarse()).get("press").unwrap();
+    assert_eq!(press.attributes.get("layer").map(String::as_str), Some("A"));
+    assert_eq!(press.tags, ["machine"]);
     lib.remove("press").unwrap();
     assert!(lib.version().unwrap() > attributed);
 }
