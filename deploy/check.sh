@@ -180,10 +180,10 @@ fi
 printf 'check\n' > "$tmp/db_password"
 for name in scan2twin.toml worker.toml; do
     # /var/lib/scan2twin (the data folder, the inboxes; -standby the worker's) and the
-    # secret's path move into $tmp; the store is a SQLite file there.
+    # secret's path move into $tmp; the store and the library are SQLite files there.
     sed -e "s#/var/lib/scan2twin#$tmp/data#g" -e "s#/run/secrets/db_password#$tmp/db_password#g" \
         "$here/fleet/$name" > "$tmp/fleet-$name"
     starts "fleet/$name" "$tmp/fleet-$name" SCAN2TWIN_STORE_URL="sqlite://$tmp/twin.sqlite" \
-        SCAN2TWIN_WORKER_ID=check-fleet SCAN2TWIN_SERVER_TOKEN=check
+        SCAN2TWIN_LIBRARY_URL="sqlite://$tmp/library.sqlite" SCAN2TWIN_WORKER_ID=check-fleet SCAN2TWIN_SERVER_TOKEN=check
 done
 echo "deploy/: all checks passed"

@@ -23,8 +23,8 @@ data:
 
     # The shared folder every worker mounts at this same path (a Docker volume, a
     # ReadWriteMany claim): scans/ (a scan received by one worker is read by the one that
-    # claims it), quarantine/, models/ (the library's model files), library.sqlite (the model
-    # library, read by every worker), inbox/<site>/ and models-inbox/ (watched by this daemon).
+    # claims it), quarantine/, models/ (the library's model files and stored preparations, read
+    # by every worker), inbox/<site>/ and models-inbox/ (watched by this daemon).
     # uploads/ is each worker's own (a folder mounted over it): uploads in progress are named
     # after the process id, which is 1 in every container.
     data_dir = "/var/lib/scan2twin"
@@ -34,6 +34,14 @@ data:
     url = "postgres://scan2twin@postgres:5432/twin"
     # A Docker secret / a Kubernetes Secret mounted as a file; its first line is the password.
     password_file = "/run/secrets/db_password"
+
+    # One model library for the fleet: the catalogue in the same PostgreSQL (its own schema,
+    # scan2twin_library), the model files and stored preparations on the shared folder; every
+    # worker rebuilds its warm bank when the library's version moves (docs/library.md).
+    [library]
+    url = "postgres://scan2twin@postgres:5432/twin"
+    password_file = "/run/secrets/db_password"
+    files = "/var/lib/scan2twin/models"
 
     [server]
     # In the container; the TLS reverse proxy (Caddy, an Ingress) is what users reach. A token
@@ -119,6 +127,11 @@ data:
     [store]
     url = "postgres://scan2twin@postgres:5432/twin"
     password_file = "/run/secrets/db_password"
+
+    [library]
+    url = "postgres://scan2twin@postgres:5432/twin"
+    password_file = "/run/secrets/db_password"
+    files = "/var/lib/scan2twin/models"
 
     [server]
     listen = "0.0.0.0:8077"

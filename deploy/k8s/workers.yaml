@@ -39,18 +39,6 @@ spec:
         fsGroupChangePolicy: OnRootMismatch
         seccompProfile:
           type: RuntimeDefault
-      # Until the model library moves to PostgreSQL (issue 32 item 3) it is one
-      # SQLite file on the shared folder, and SQLite's write-ahead log needs
-      # every process that opens it on one host: the workers run on the intake
-      # pod's node. Remove this once the library no longer is a file.
-      affinity:
-        podAffinity:
-          requiredDuringSchedulingIgnoredDuringExecution:
-            - labelSelector:
-                matchLabels:
-                  app.kubernetes.io/name: scan2twin
-                  app.kubernetes.io/component: intake
-              topologyKey: kubernetes.io/hostname
       containers:
         - name: scan2twin
           image: scan2twin
