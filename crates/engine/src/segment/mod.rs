@@ -7,7 +7,8 @@
 //! (`join_gap_m`: closer than any walkway), when their outlines overlap or one
 //! stands inside the other, or when the floor between them was never seen; two
 //! machines a walkway apart (0.3 m and more) stay two regions; columns (floor-to-ceiling, small footprint) and clutter
-//! too small to be a facility are dropped. Each remaining cluster is a
+//! too small to be a facility are dropped, and so is [`pipework`]: what runs
+//! overhead and the pipes rising into it from the units. Each remaining cluster is a
 //! [`Region`] as `regions.json` writes it. Pure and deterministic.
 
 pub mod clusters;
@@ -16,6 +17,7 @@ mod grids;
 mod joining;
 mod merging;
 mod params;
+mod pipework;
 pub mod planes;
 pub mod structure;
 
@@ -125,6 +127,8 @@ pub fn segment(cloud: &PointCloud, params: &SegmentParams) -> Segmentation {
     let mut object = drop_strays(pts, object, &mut labels, params, &laps);
     let columns = drop_column_cells(pts, &mut object, &mut labels, &structure, params);
     tracing::debug!(columns, "column points dropped");
+    let pipework = pipework::drop_pipework(pts, &mut object, &mut labels, &structure, params);
+    tracing::debug!(pipework, "pipework points dropped");
     if object.is_empty() {
         return Segmentation::building_only(structure, labels);
     }

@@ -92,6 +92,28 @@ pub struct SegmentParams {
     pub stray_radius_m: f64,
     /// … (the number of others). Default 2.
     pub stray_min_neighbours: usize,
+    /// Pipework (`pipework.rs`): a part resting on nothing seen this high above
+    /// the floor, or a pipe rising this high, is pipework, ducts or trays, never
+    /// a facility (m); 0 turns the step off. Default 2.
+    pub overhead_from_m: f64,
+    /// Pipework: the object points are cut into horizontal slices this high (m). Default 0.1.
+    pub pipe_slice_m: f64,
+    /// Pipework: cells of one slice this close are one part, and a part rests on
+    /// the parts of the slice below this close to it (m). Default 0.1.
+    pub pipe_link_m: f64,
+    /// Pipework: a part at most this wide (and at most `pipe_width_share` of the
+    /// widest part below it) is a pipe's cross-section (m). Default 0.5.
+    pub pipe_max_width_m: f64,
+    /// Pipework: a pipe's cross-section is at most this share of the widest
+    /// part below it. Default 0.6.
+    pub pipe_width_share: f64,
+    /// Pipework: a pipe rising at least this far into a part reaching
+    /// `pipe_spread_m` beyond the unit it rose from turns along the ceiling:
+    /// both are pipework (m). Default 0.5.
+    pub pipe_min_run_m: f64,
+    /// Pipework: how far beyond its unit a part on a pipe reaches to be
+    /// pipework turned along the ceiling (m). Default 0.3.
+    pub pipe_spread_m: f64,
     /// Clutter: clusters lower than this (m), … Default 0.1.
     pub min_height_m: f64,
     /// … with a footprint smaller than this (m²), … Default 0.04.
@@ -145,6 +167,13 @@ impl Default for SegmentParams {
             stray_radius_m: 0.15,
             stray_min_neighbours: 2,
             column_cell_m: 0.1,
+            overhead_from_m: 2.0,
+            pipe_slice_m: 0.1,
+            pipe_link_m: 0.1,
+            pipe_max_width_m: 0.5,
+            pipe_width_share: 0.6,
+            pipe_min_run_m: 0.5,
+            pipe_spread_m: 0.3,
             min_height_m: 0.1,
             min_footprint_m2: 0.04,
             min_points: 100,

@@ -1,0 +1,337 @@
+//! Pipework is not a facility: what runs overhead (pipes, ducts, cable trays,
+//! lamps) and the pipes that rise into it from the units they serve.
+//!
+//! In a piped plant the 2-D footprint of the object points joins every pump to
+//! the pipework overhead and, through it, to the next pump: one region floor to
+//! ceiling, far larger than either unit. This step takes that pipework out of
+//! the object points before the footprint is built (labelled building, like
+//! the walls), so each unit keeps a region of its own size.
+//!
+//! The object points are cut into horizontal slices (`pipe_slice_m` above the
+//! floor); in each slice the occupied cells that touch (within `pipe_link_m`)
+//! are one *part*, and a part rests on the parts of the slice below that it
+//! touches. Going up from the floor, a part is *thin* — a pipe's cross-section —
+//! when it is at most `pipe_max_width_m` wide and at most `pipe_width_share` of
+//! the widest part it stands on; a *run* is thin parts resting on each other
+//! from the top of a unit (a part that is not thin) upwards. Pipework is then:
+//! - a part resting on nothing seen whose lowest slice is `overhead_from_m` or
+//!   more above the floor (hung from the ceiling);
+//! - a wide part resting on a run at least `pipe_min_run_m` long that reaches
+//!   more than `pipe_spread_m` beyond the unit the run rose from (a pipe that
+//!   turns along the ceiling; a machine's head on its column stays within);
+//! - a part resting only on pipework;
+//! - a run that rises into the overhead: it ends (nothing that is kept rests
+//!   on it) `overhead_from_m` or more above the floor, or pipework rests on it
+//!   — the whole run, down to the unit.
+//!
+//! A rack's uprights between its shelves are runs too, but a shelf rests on
+//! them and nothing overhead does: they stay. `overhead_from_m = 0` turns the
+//! step off. Pure and deterministic.
+
+use std::collections::HashMap;
+
+use super::{SegmentParams, Structure, LABEL_STRUCTURE};
+
+/// A part: the touching cells of one slice.
+#[derive(Debug, Clone)]
+struct Part {
+    slice: u32,
+    /// Cell bounds (inclusive) in the slice's grid.
+    lo: [i32; 2],
+    hi: [i32; 2],
+}
+
+impl Part {
+    fn width_m(&self, cell_m: f64) -> f64 {
+        let dx = (self.hi[0] - self.lo[0] + 1) as f64;
+        let dy = (self.hi[1] - self.lo[1] + 1) as f64;
+        dx.max(dy) * cell_m
+    }
+}
+
+/// Cells of object points and the parts they form, slice by slice.
+struct Slices {
+    /// Per object point (in `object`'s order), its cell.
+    cell_of: Vec<u32>,
+    /// Per cell, its part.
+    part_of: Vec<u32>,
+    /// Parts in slice order.
+    parts: Vec<Part>,
+    /// Per part, the parts of the slice below it rests on (sorted, unique).
+    below: Vec<Vec<u32>>,
+}
+
+/// Takes pipework out of `object` (labelled structure); the number of points taken.
+pub(super) fn drop_pipework(
+    pts: &[[f32; 3]],
+    object: &mut Vec<usize>,
+    labels: &mut [u32],
+    structure: &Structure,
+    params: &SegmentParams,
+) -> usize {
+    if params.overhead_from_m <= 0.0 || object.is_empty() {
+        return 0;
+    }
+    let slices = Slices::of(pts, object, structure, params);
+    let pipework = pipework_parts(&slices, params);
+    let before = object.len();
+    let mut k = 0;
+    object.retain(|&i| {
+        let part = slices.part_of[slices.cell_of[k] as usize];
+        k += 1;
+        let pipe = pipework[part as usize];
+        if pipe {
+            labels[i] = LABEL_STRUCTURE;
+        }
+        !pipe
+    });
+    before - object.len()
+}
+
+impl Slices {
+    fn of(
+        pts: &[[f32; 3]],
+        object: &[usize],
+        structure: &Structure,
+        params: &SegmentParams,
+    ) -> Slices {
+        let (cell_m, slice_m) = (params.cell_m, params.pipe_slice_m.max(0.01));
+        let mut index: HashMap<(u32, i32, i32), u32> = HashMap::new();
+        let mut cells: Vec<(u32, i32, i32)> = Vec::new();
+        let cell_of = object
+            .iter()
+            .map(|&i| {
+                let [x, y, z] = pts[i].map(f64::from);
+                let above_m = z - structure.floor_z(x, y);
+                let key = (
+                    (above_m / slice_m).floor().max(0.0) as u32,
+                    (x / cell_m).floor() as i32,
+                    (y / cell_m).floor() as i32,
+                );
+                *index.entry(key).or_insert_with(|| {
+                    cells.push(key);
+                    cells.len() as u32 - 1
+                })
+            })
+            .collect();
+        let reach = (params.pipe_link_m / cell_m).round().max(1.0) as i32;
+        let (part_of, parts) = parts_of(&cells, &index, reach);
+        let below = rests_on(&cells, &index, &part_of, parts.len(), reach);
+        Slices {
+            cell_of,
+            part_of,
+            parts,
+            below,
+        }
+    }
+}
+
+/// Per cell its part, and the parts (numbered in slice order): the cells of
+/// one slice within `reach` cells of each other.
+fn parts_of(
+    cells: &[(u32, i32, i32)],
+    index: &HashMap<(u32, i32, i32), u32>,
+    reach: i32,
+) -> (Vec<u32>, Vec<Part>) {
+    let mut roots: Vec<u32> = (0..cells.len() as u32).collect();
+    for (c, &(s, x, y)) in cells.iter().enumerate() {
+        for dx in -reach..=reach {
+            for dy in -reach..=reach {
+                if let Some(&n) = index.get(&(s, x + dx, y + dy)) {
+                    union(&mut roots, c as u32, n);
+                }
+            }
+        }
+    }
+    // Number the parts by (slice, lowest cell) so the order is the slices'.
+    let mut order: Vec<u32> = (0..cells.len() as u32).collect();
+    order.sort_by_key(|&c| cells[c as usize]);
+    let mut number: HashMap<u32, u32> = HashMap::new();
+    let mut parts: Vec<Part> = Vec::new();
+    let mut part_of = vec![0u32; cells.len()];
+    for c in order {
+        let root = find(&mut roots, c);
+        let (s, x, y) = cells[c as usize];
+        let p = *number.entry(root).or_insert_with(|| {
+            parts.push(Part {
+                slice: s,
+                lo: [x, y],
+                hi: [x, y],
+            });
+            parts.len() as u32 - 1
+        });
+        let part = &mut parts[p as usize];
+        part.lo = [part.lo[0].min(x), part.lo[1].min(y)];
+        part.hi = [part.hi[0].max(x), part.hi[1].max(y)];
+        part_of[c as usize] = p;
+    }
+    (part_of, parts)
+}
+
+/// Per part, the parts of the slice below within `reach` cells of one of its cells.
+fn rests_on(
+    cells: &[(u32, i32, i32)],
+    index: &HashMap<(u32, i32, i32), u32>,
+    part_of: &[u32],
+    n_parts: usize,
+    reach: i32,
+) -> Vec<Vec<u32>> {
+    let mut below: Vec<Vec<u32>> = vec![Vec::new(); n_parts];
+    for (c, &(s, x, y)) in cells.iter().enumerate() {
+        if s == 0 {
+            continue;
+        }
+        let part = part_of[c] as usize;
+        for dx in -reach..=reach {
+            for dy in -reach..=reach {
+                if let Some(&n) = index.get(&(s - 1, x + dx, y + dy)) {
+                    below[part].push(part_of[n as usize]);
+                }
+            }
+        }
+    }
+    for b in &mut below {
+        b.sort_unstable();
+        b.dedup();
+    }
+    below
+}
+
+fn find(roots: &mut [u32], mut c: u32) -> u32 {
+    while roots[c as usize] != c {
+        let up = roots[roots[c as usize] as usize];
+        roots[c as usize] = up;
+        c = up;
+    }
+    c
+}
+
+fn union(roots: &mut [u32], a: u32, b: u32) {
+    let (ra, rb) = (find(roots, a), find(roots, b));
+    if ra != rb {
+        let (lo, hi) = (ra.min(rb), ra.max(rb));
+        roots[hi as usize] = lo;
+    }
+}
+
+/// What the climb from the floor knows of one part.
+#[derive(Debug, Clone)]
+struct Climb {
+    /// Hung from the ceiling, turned along it, or resting only on such parts.
+    overhead: bool,
+    /// The slice its run started in, for a thin part.
+    run_from: Option<u32>,
+    /// The widest part on the way up to it (m).
+    widest_m: f64,
+    /// Cell bounds of the unit it rose from (itself, for a part that is not thin).
+    unit_lo: [i32; 2],
+    unit_hi: [i32; 2],
+}
+
+/// Per part: is it pipework?
+fn pipework_parts(slices: &Slices, params: &SegmentParams) -> Vec<bool> {
+    let climbs = climb(slices, params);
+    let overhead_slice = params.overhead_from_m / params.pipe_slice_m.max(0.01);
+    let mut above: Vec<Vec<u32>> = vec![Vec::new(); slices.parts.len()];
+    for (p, below) in slices.below.iter().enumerate() {
+        for &b in below {
+            above[b as usize].push(p as u32);
+        }
+    }
+    let mut pipe: Vec<bool> = climbs.iter().map(|c| c.overhead).collect();
+    // A run that ends high up rises into the overhead.
+    for (p, c) in climbs.iter().enumerate() {
+        let ends = above[p].iter().all(|&a| climbs[a as usize].overhead);
+        if c.run_from.is_some() && ends && f64::from(slices.parts[p].slice) >= overhead_slice {
+            pipe[p] = true;
+        }
+    }
+    // Down every run that pipework rests on (or that rose into it), to its unit.
+    let mut stack: Vec<u32> = (0..pipe.len() as u32).filter(|&p| pipe[p as usize]).collect();
+    while let Some(p) = stack.pop() {
+        for &b in &slices.below[p as usize] {
+            if !pipe[b as usize] && climbs[b as usize].run_from.is_some() {
+                pipe[b as usize] = true;
+                stack.push(b);
+            }
+        }
+    }
+    pipe
+}
+
+/// The climb from the floor, part by part in slice order.
+fn climb(slices: &Slices, params: &SegmentParams) -> Vec<Climb> {
+    let cell_m = params.cell_m;
+    let slice_m = params.pipe_slice_m.max(0.01);
+    let spread = (params.pipe_spread_m / cell_m).round() as i32;
+    let mut climbs: Vec<Climb> = Vec::with_capacity(slices.parts.len());
+    for (p, part) in slices.parts.iter().enumerate() {
+        let width_m = part.width_m(cell_m);
+        let alone = Climb {
+            overhead: false,
+            run_from: None,
+            widest_m: width_m,
+            unit_lo: part.lo,
+            unit_hi: part.hi,
+        };
+        let below: Vec<&Climb> = slices.below[p]
+            .iter()
+            .map(|&b| &climbs[b as usize])
+            .collect();
+        if below.is_empty() {
+            let hung = f64::from(part.slice) * slice_m >= params.overhead_from_m;
+            climbs.push(Climb {
+                overhead: hung,
+                ..alone
+            });
+            continue;
+        }
+        let kept: Vec<&Climb> = below.into_iter().filter(|c| !c.overhead).collect();
+        if kept.is_empty() {
+            climbs.push(Climb {
+                overhead: true,
+                ..alone
+            });
+            continue;
+        }
+        climbs.push(step_up(part, width_m, &kept, spread, params));
+    }
+    climbs
+}
+
+/// A part resting on the kept parts `below`.
+fn step_up(
+    part: &Part,
+    width_m: f64,
+    below: &[&Climb],
+    spread: i32,
+    params: &SegmentParams,
+) -> Climb {
+    let widest_m = below.iter().map(|c| c.widest_m).fold(0.0, f64::max);
+    let mut unit_lo = below[0].unit_lo;
+    let mut unit_hi = below[0].unit_hi;
+    for c in below {
+        unit_lo = [unit_lo[0].min(c.unit_lo[0]), unit_lo[1].min(c.unit_lo[1])];
+        unit_hi = [unit_hi[0].max(c.unit_hi[0]), unit_hi[1].max(c.unit_hi[1])];
+    }
+    let run_from = below.iter().filter_map(|c| c.run_from).min();
+    let thin = width_m <= params.pipe_max_width_m.min(params.pipe_width_share * widest_m);
+    if thin {
+        return Climb {
+            overhead: false,
+            run_from: Some(run_from.unwrap_or(part.slice)),
+            widest_m,
+            unit_lo,
+            unit_hi,
+        };
+    }
+    let run_m = run_from.map_or(0.0, |s| f64::from(part.slice - s) * params.pipe_slice_m);
+    let beyond = (0..2).any(|d| part.lo[d] < unit_lo[d] - spread || part.hi[d] > unit_hi[d] + spread);
+    Climb {
+        overhead: run_m >= params.pipe_min_run_m && beyond,
+        run_from: None,
+        widest_m: widest_m.max(width_m),
+        unit_lo: part.lo,
+        unit_hi: part.hi,
+    }
+}
