@@ -18,6 +18,8 @@ mod joining;
 mod merging;
 mod params;
 mod pipework;
+#[cfg(test)]
+mod pipework_tests;
 pub mod planes;
 pub mod structure;
 
@@ -125,10 +127,12 @@ pub fn segment(cloud: &PointCloud, params: &SegmentParams) -> Segmentation {
     // Classify: floor, ceiling, walls are structure; the rest are object points.
     let (object, floor_pts) = structure::classify(pts, &structure, params);
     let mut object = drop_strays(pts, object, &mut labels, params, &laps);
-    let columns = drop_column_cells(pts, &mut object, &mut labels, &structure, params);
-    tracing::debug!(columns, "column points dropped");
+    // Pipework first: a pipe rising from a unit to the ceiling would otherwise
+    // be a column, and the column's cells would cut into the unit.
     let pipework = pipework::drop_pipework(pts, &mut object, &mut labels, &structure, params);
     tracing::debug!(pipework, "pipework points dropped");
+    let columns = drop_column_cells(pts, &mut object, &mut labels, &structure, params);
+    tracing::debug!(columns, "column points dropped");
     if object.is_empty() {
         return Segmentation::building_only(structure, labels);
     }
@@ -308,7 +312,7 @@ mod tests {
     use scan2twin_geom::rng::Rng;
 
     /// Points on the visible faces of an axis-aligned box (no bottom).
-    fn box_points(rng: &mut Rng, min: [f64; 3], max: [f64; 3], n: usize, out: &mut Vec<[f32; 3]>) {
+    pub(super) fn box_points(rng: &mut Rng, min: [f64; 3], max: [f64; 3], n: usize, out: &mut Vec<[f32; 3]>) {
         for _ in 0..n {
             let u = rng.uniform();
             let (a, b) = (rng.uniform(), rng.uniform());
@@ -328,7 +332,7 @@ mod tests {
         }
     }
 
-    fn hall(rng: &mut Rng, floor_tilt: f64) -> Vec<[f32; 3]> {
+    pub(super) fn hall(rng: &mut Rng, floor_tilt: f64) -> Vec<[f32; 3]> {
         let mut pts = Vec::new();
         for _ in 0..60_000 {
             let (x, y) = (rng.range(0.0, 20.0), rng.range(0.0, 12.0));

@@ -60,6 +60,10 @@ pub struct SegmentParams {
     /// A wall's length and height are measured between these quantiles of its
     /// inliers (the share ignored at each end: strays). Default 0.01.
     pub wall_extent_trim_share: f64,
+    /// A wall's inliers hold at least this share of the `structure_cell_m`
+    /// cells of its length × height: a surface, not a pipe along the ceiling
+    /// with its risers in one plane. Default 0.4.
+    pub min_wall_cover_share: f64,
     /// Components closer than this are parts of one machine, whatever was seen
     /// between them: two machines this close leave no walkway (m). Default 0.2.
     pub join_gap_m: f64,
@@ -93,7 +97,7 @@ pub struct SegmentParams {
     /// … (the number of others). Default 2.
     pub stray_min_neighbours: usize,
     /// Pipework (`pipework.rs`): a part resting on nothing seen this high above
-    /// the floor, or a pipe rising this high, is pipework, ducts or trays, never
+    /// the floor, or a pipe rising this high into the ceiling, is pipework, ducts or trays, never
     /// a facility (m); 0 turns the step off. Default 2.
     pub overhead_from_m: f64,
     /// Pipework: the object points are cut into horizontal slices this high (m). Default 0.1.
@@ -114,6 +118,9 @@ pub struct SegmentParams {
     /// Pipework: how far beyond its unit a part on a pipe reaches to be
     /// pipework turned along the ceiling (m). Default 0.3.
     pub pipe_spread_m: f64,
+    /// Pipework: a pipe ending this close below a ceiling that was seen rises
+    /// into it (m). Default 0.5.
+    pub pipe_ceiling_gap_m: f64,
     /// Clutter: clusters lower than this (m), … Default 0.1.
     pub min_height_m: f64,
     /// … with a footprint smaller than this (m²), … Default 0.04.
@@ -155,6 +162,7 @@ impl Default for SegmentParams {
             min_wall_height_m: 2.0,
             min_wall_height_share: 0.7,
             wall_extent_trim_share: 0.01,
+            min_wall_cover_share: 0.4,
             join_gap_m: 0.2,
             merge_hull_overlap: 0.2,
             merge_gap_m: 0.45,
@@ -174,6 +182,7 @@ impl Default for SegmentParams {
             pipe_width_share: 0.6,
             pipe_min_run_m: 0.5,
             pipe_spread_m: 0.3,
+            pipe_ceiling_gap_m: 0.5,
             min_height_m: 0.1,
             min_footprint_m2: 0.04,
             min_points: 100,

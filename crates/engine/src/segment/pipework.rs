@@ -20,9 +20,11 @@
 //!   more than `pipe_spread_m` beyond the unit the run rose from (a pipe that
 //!   turns along the ceiling; a machine's head on its column stays within);
 //! - a part resting only on pipework;
-//! - a run that rises into the overhead: it ends (nothing that is kept rests
-//!   on it) `overhead_from_m` or more above the floor, or pipework rests on it
-//!   — the whole run, down to the unit.
+//! - a run that rises into the overhead: pipework rests on it, or it ends
+//!   (nothing that is kept rests on it) within `pipe_ceiling_gap_m` of a
+//!   ceiling that was seen, and `overhead_from_m` or more above the floor — the
+//!   whole run, down to the unit. A thin part that ends lower (a robot's raised
+//!   arm, a stack light) stays with its unit.
 //!
 //! A rack's uprights between its shelves are runs too, but a shelf rests on
 //! them and nothing overhead does: they stay. `overhead_from_m = 0` turns the
@@ -59,6 +61,8 @@ struct Slices {
     parts: Vec<Part>,
     /// Per part, the parts of the slice below it rests on (sorted, unique).
     below: Vec<Vec<u32>>,
+    /// Per part, the ceiling's height above the floor at its centre (m; +∞ unseen).
+    headroom_m: Vec<f64>,
 }
 
 /// Takes pipework out of `object` (labelled structure); the number of points taken.
@@ -69,7 +73,7 @@ pub(super) fn drop_pipework(
     structure: &Structure,
     params: &SegmentParams,
 ) -> usize {
-    if params.overhead_from_m <= 0.0 || object.is_empty() {
+    if params.overhead_from_m <= 0.0 || object.is_empty() || structure.floor.is_none() {
         return 0;
     }
     let slices = Slices::of(pts, object, structure, params);
@@ -117,11 +121,20 @@ impl Slices {
         let reach = (params.pipe_link_m / cell_m).round().max(1.0) as i32;
         let (part_of, parts) = parts_of(&cells, &index, reach);
         let below = rests_on(&cells, &index, &part_of, parts.len(), reach);
+        let headroom_m = parts
+            .iter()
+            .map(|p| {
+                let centre = |d: usize| (f64::from(p.lo[d] + p.hi[d]) / 2.0 + 0.5) * cell_m;
+                let (x, y) = (centre(0), centre(1));
+                structure.ceiling_z(x, y) - structure.floor_z(x, y)
+            })
+            .collect();
         Slices {
             cell_of,
             part_of,
             parts,
             below,
+            headroom_m,
         }
     }
 }
@@ -231,7 +244,7 @@ struct Climb {
 /// Per part: is it pipework?
 fn pipework_parts(slices: &Slices, params: &SegmentParams) -> Vec<bool> {
     let climbs = climb(slices, params);
-    let overhead_slice = params.overhead_from_m / params.pipe_slice_m.max(0.01);
+    let slice_m = params.pipe_slice_m.max(0.01);
     let mut above: Vec<Vec<u32>> = vec![Vec::new(); slices.parts.len()];
     for (p, below) in slices.below.iter().enumerate() {
         for &b in below {
@@ -239,10 +252,13 @@ fn pipework_parts(slices: &Slices, params: &SegmentParams) -> Vec<bool> {
         }
     }
     let mut pipe: Vec<bool> = climbs.iter().map(|c| c.overhead).collect();
-    // A run that ends high up rises into the overhead.
+    // A run that ends under the ceiling rises into it.
     for (p, c) in climbs.iter().enumerate() {
         let ends = above[p].iter().all(|&a| climbs[a as usize].overhead);
-        if c.run_from.is_some() && ends && f64::from(slices.parts[p].slice) >= overhead_slice {
+        let top_m = f64::from(slices.parts[p].slice + 1) * slice_m;
+        let under_ceiling = top_m >= params.overhead_from_m
+            && top_m >= slices.headroom_m[p] - params.pipe_ceiling_gap_m;
+        if c.run_from.is_some() && ends && under_ceiling {
             pipe[p] = true;
         }
     }

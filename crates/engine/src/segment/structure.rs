@@ -268,7 +268,10 @@ impl Planes<'_> {
             None => p.min_wall_height_m,
         };
         let mut walls = Vec::new();
-        for w in 0..p.max_walls {
+        // A plane that is no wall (a pipe and its risers in one plane) is set
+        // aside and the search goes on, at most `max_walls` times.
+        let mut set_aside = 0;
+        while walls.len() < p.max_walls && set_aside < p.max_walls {
             let Some(plane) = best_plane(
                 points,
                 &cand,
@@ -276,7 +279,7 @@ impl Planes<'_> {
                 p.plane_inlier_m,
                 p.plane_iterations,
                 p.min_wall_plane_points,
-                p.seed + 20 + w as u64,
+                p.seed + 20 + (walls.len() + set_aside) as u64,
             ) else {
                 break;
             };
@@ -292,6 +295,10 @@ impl Planes<'_> {
                 break;
             }
             cand.retain(|&i| plane.distance(points[i]).abs() > p.plane_inlier_m);
+            if cover_in_plane(&inliers, &plane, p) < p.min_wall_cover_share {
+                set_aside += 1;
+                continue;
+            }
             walls.push(plane);
         }
         walls
@@ -369,6 +376,36 @@ fn extent_in_plane(inliers: &[[f32; 3]], plane: &Plane, trim: f64) -> (f64, f64)
     let q = |v: &[f64], f: f64| v[((v.len() - 1) as f64 * f) as usize];
     let (lo, hi) = (trim, 1.0 - trim);
     (q(&u, hi) - q(&u, lo), q(&z, hi) - q(&z, lo))
+}
+
+/// The share of a vertical plane's extent (its inliers' length × height, the
+/// outer `wall_extent_trim_share` ignored) whose `structure_cell_m` cells hold
+/// an inlier: a wall is a surface, a pipe along the ceiling with the risers
+/// under it in one plane is lines.
+fn cover_in_plane(inliers: &[[f32; 3]], plane: &Plane, p: &SegmentParams) -> f64 {
+    if inliers.is_empty() {
+        return 0.0;
+    }
+    let along = [-plane.normal[1], plane.normal[0]];
+    let u = |q: &[f32; 3]| along[0] * q[0] as f64 + along[1] * q[1] as f64;
+    let quantiles = |mut v: Vec<f64>| {
+        v.sort_by(f64::total_cmp);
+        let q = |f: f64| v[((v.len() - 1) as f64 * f) as usize];
+        (q(p.wall_extent_trim_share), q(1.0 - p.wall_extent_trim_share))
+    };
+    let (u_lo, u_hi) = quantiles(inliers.iter().map(u).collect());
+    let (z_lo, z_hi) = quantiles(inliers.iter().map(|q| q[2] as f64).collect());
+    let cell_m = p.structure_cell_m;
+    let cells = |lo: f64, hi: f64| ((hi - lo) / cell_m).floor() as i64 + 1;
+    let (nu, nz) = (cells(u_lo, u_hi), cells(z_lo, z_hi));
+    let mut seen = std::collections::HashSet::new();
+    for q in inliers {
+        let (a, b) = (((u(q) - u_lo) / cell_m).floor() as i64, ((q[2] as f64 - z_lo) / cell_m).floor() as i64);
+        if (0..nu).contains(&a) && (0..nz).contains(&b) {
+            seen.insert((a, b));
+        }
+    }
+    seen.len() as f64 / (nu * nz) as f64
 }
 
 #[cfg(test)]
