@@ -312,7 +312,13 @@ mod tests {
     use scan2twin_geom::rng::Rng;
 
     /// Points on the visible faces of an axis-aligned box (no bottom).
-    pub(super) fn box_points(rng: &mut Rng, min: [f64; 3], max: [f64; 3], n: usize, out: &mut Vec<[f32; 3]>) {
+    pub(super) fn box_points(
+        rng: &mut Rng,
+        min: [f64; 3],
+        max: [f64; 3],
+        n: usize,
+        out: &mut Vec<[f32; 3]>,
+    ) {
         for _ in 0..n {
             let u = rng.uniform();
             let (a, b) = (rng.uniform(), rng.uniform());

@@ -118,9 +118,9 @@ pub struct SegmentParams {
     /// Pipework: how far beyond its unit a part on a pipe reaches to be
     /// pipework turned along the ceiling (m). Default 0.3.
     pub pipe_spread_m: f64,
-    /// Pipework: a pipe ending this close below a ceiling that was seen rises
-    /// into it (m). Default 0.5.
-    pub pipe_ceiling_gap_m: f64,
+    /// Pipework: a pipe ending this close under a ceiling that was seen, or
+    /// under pipework, rises into it (m). Default 0.3.
+    pub pipe_gap_m: f64,
     /// Clutter: clusters lower than this (m), … Default 0.1.
     pub min_height_m: f64,
     /// … with a footprint smaller than this (m²), … Default 0.04.
@@ -182,7 +182,7 @@ impl Default for SegmentParams {
             pipe_width_share: 0.6,
             pipe_min_run_m: 0.5,
             pipe_spread_m: 0.3,
-            pipe_ceiling_gap_m: 0.5,
+            pipe_gap_m: 0.3,
             min_height_m: 0.1,
             min_footprint_m2: 0.04,
             min_points: 100,

@@ -20,11 +20,14 @@
 //!   more than `pipe_spread_m` beyond the unit the run rose from (a pipe that
 //!   turns along the ceiling; a machine's head on its column stays within);
 //! - a part resting only on pipework;
-//! - a run that rises into the overhead: pipework rests on it, or it ends
-//!   (nothing that is kept rests on it) within `pipe_ceiling_gap_m` of a
-//!   ceiling that was seen, and `overhead_from_m` or more above the floor — the
-//!   whole run, down to the unit. A thin part that ends lower (a robot's raised
-//!   arm, a stack light) stays with its unit.
+//! - a run (or a part no wider than `pipe_max_width_m`) that rises into the
+//!   overhead: pipework rests on it, or it ends (nothing that is kept rests on
+//!   it) `overhead_from_m` or more above the floor and within `pipe_gap_m`
+//!   under a ceiling that was seen or under pipework (and as close across: an
+//!   elbow unseen) — the whole run, down to the unit. A thin part that ends lower (a robot's raised
+//!   arm, a stack light) stays with its unit;
+//! - a part no wider than `pipe_max_width_m` that pipework rests on, and so on
+//!   down (a riser whose foot was hidden rises from nothing seen).
 //!
 //! A rack's uprights between its shelves are runs too, but a shelf rests on
 //! them and nothing overhead does: they stay. `overhead_from_m = 0` turns the
@@ -63,6 +66,9 @@ struct Slices {
     below: Vec<Vec<u32>>,
     /// Per part, the ceiling's height above the floor at its centre (m; +∞ unseen).
     headroom_m: Vec<f64>,
+    /// The occupied cells (slice, x, y) and where each is in `cells`.
+    cells: Vec<(u32, i32, i32)>,
+    index: HashMap<(u32, i32, i32), u32>,
 }
 
 /// Takes pipework out of `object` (labelled structure); the number of points taken.
@@ -135,6 +141,8 @@ impl Slices {
             parts,
             below,
             headroom_m,
+            cells,
+            index,
         }
     }
 }
@@ -252,27 +260,70 @@ fn pipework_parts(slices: &Slices, params: &SegmentParams) -> Vec<bool> {
         }
     }
     let mut pipe: Vec<bool> = climbs.iter().map(|c| c.overhead).collect();
-    // A run that ends under the ceiling rises into it.
-    for (p, c) in climbs.iter().enumerate() {
-        let ends = above[p].iter().all(|&a| climbs[a as usize].overhead);
+    let narrow = |b: usize| slices.parts[b].width_m(params.cell_m) <= params.pipe_max_width_m;
+    // A pipe that ends high up, just under the ceiling or the pipework, rises into it.
+    let ends_high: Vec<bool> = climbs
+        .iter()
+        .enumerate()
+        .map(|(p, c)| {
+            let ends = above[p].iter().all(|&a| climbs[a as usize].overhead);
+            let top_m = f64::from(slices.parts[p].slice + 1) * slice_m;
+            (c.run_from.is_some() || narrow(p)) && ends && top_m >= params.overhead_from_m
+        })
+        .collect();
+    let under = under_parts(slices, &ends_high, &pipe, params);
+    for p in 0..pipe.len() {
         let top_m = f64::from(slices.parts[p].slice + 1) * slice_m;
-        let under_ceiling = top_m >= params.overhead_from_m
-            && top_m >= slices.headroom_m[p] - params.pipe_ceiling_gap_m;
-        if c.run_from.is_some() && ends && under_ceiling {
+        let under_ceiling = top_m >= slices.headroom_m[p] - params.pipe_gap_m;
+        if ends_high[p] && (under_ceiling || under[p]) {
             pipe[p] = true;
         }
     }
-    // Down every run that pipework rests on (or that rose into it), to its unit.
-    let mut stack: Vec<u32> = (0..pipe.len() as u32).filter(|&p| pipe[p as usize]).collect();
+    // Down every run that pipework rests on (or that rose into it), to its unit,
+    // and down every part no wider than a pipe (a riser whose foot was hidden).
+    let mut stack: Vec<u32> = (0..pipe.len() as u32)
+        .filter(|&p| pipe[p as usize])
+        .collect();
     while let Some(p) = stack.pop() {
         for &b in &slices.below[p as usize] {
-            if !pipe[b as usize] && climbs[b as usize].run_from.is_some() {
+            let b_at = b as usize;
+            if !pipe[b_at] && (climbs[b_at].run_from.is_some() || narrow(b_at)) {
                 pipe[b as usize] = true;
                 stack.push(b);
             }
         }
     }
     pipe
+}
+
+/// Per part of `asked`: does a part of `marked` lie within `pipe_gap_m` above
+/// one of its cells, and within `pipe_gap_m` across (an elbow hidden)?
+fn under_parts(
+    slices: &Slices,
+    asked: &[bool],
+    marked: &[bool],
+    params: &SegmentParams,
+) -> Vec<bool> {
+    let mut under = vec![false; slices.parts.len()];
+    let up_slices = (params.pipe_gap_m / params.pipe_slice_m.max(0.01)).ceil() as u32;
+    let r = (params.pipe_gap_m / params.cell_m).ceil() as i32;
+    for (c, &(s, x, y)) in slices.cells.iter().enumerate() {
+        let part = slices.part_of[c] as usize;
+        if !asked[part] || under[part] {
+            continue;
+        }
+        under[part] = (s + 1..=s + up_slices).any(|up| {
+            (-r..=r).any(|dx| {
+                (-r..=r).any(|dy| {
+                    slices
+                        .index
+                        .get(&(up, x + dx, y + dy))
+                        .is_some_and(|&n| marked[slices.part_of[n as usize] as usize])
+                })
+            })
+        });
+    }
+    under
 }
 
 /// The climb from the floor, part by part in slice order.
@@ -331,7 +382,10 @@ fn step_up(
         unit_hi = [unit_hi[0].max(c.unit_hi[0]), unit_hi[1].max(c.unit_hi[1])];
     }
     let run_from = below.iter().filter_map(|c| c.run_from).min();
-    let thin = width_m <= params.pipe_max_width_m.min(params.pipe_width_share * widest_m);
+    let thin = width_m
+        <= params
+            .pipe_max_width_m
+            .min(params.pipe_width_share * widest_m);
     if thin {
         return Climb {
             overhead: false,
@@ -342,7 +396,8 @@ fn step_up(
         };
     }
     let run_m = run_from.map_or(0.0, |s| f64::from(part.slice - s) * params.pipe_slice_m);
-    let beyond = (0..2).any(|d| part.lo[d] < unit_lo[d] - spread || part.hi[d] > unit_hi[d] + spread);
+    let beyond =
+        (0..2).any(|d| part.lo[d] < unit_lo[d] - spread || part.hi[d] > unit_hi[d] + spread);
     Climb {
         overhead: run_m >= params.pipe_min_run_m && beyond,
         run_from: None,

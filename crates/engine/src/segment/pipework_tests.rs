@@ -18,7 +18,14 @@ fn solid(rng: &mut Rng, (min, max): Box3, per_m2: f64, out: &mut Vec<[f32; 3]>) 
 
 /// Points on a round pipe of `radius_m` from `from` to `to`, which differ in
 /// one coordinate only (a riser, or a pipe along x), about `per_m2` per m².
-fn pipe(rng: &mut Rng, from: [f64; 3], to: [f64; 3], radius_m: f64, per_m2: f64, out: &mut Vec<[f32; 3]>) {
+fn pipe(
+    rng: &mut Rng,
+    from: [f64; 3],
+    to: [f64; 3],
+    radius_m: f64,
+    per_m2: f64,
+    out: &mut Vec<[f32; 3]>,
+) {
     let axis = (0..3).find(|&k| from[k] != to[k]).unwrap_or(2);
     let (u, v) = ((axis + 1) % 3, (axis + 2) % 3);
     let length_m = (to[axis] - from[axis]).abs();
@@ -29,7 +36,11 @@ fn pipe(rng: &mut Rng, from: [f64; 3], to: [f64; 3], radius_m: f64, per_m2: f64,
         p[axis] += t * (to[axis] - from[axis]);
         p[u] += radius_m * a.cos();
         p[v] += radius_m * a.sin();
-        out.push([p[0] as f32, p[1] as f32, (p[2] + 0.002 * rng.gaussian()) as f32]);
+        out.push([
+            p[0] as f32,
+            p[1] as f32,
+            (p[2] + 0.002 * rng.gaussian()) as f32,
+        ]);
     }
 }
 
@@ -66,7 +77,12 @@ fn pumps_keep_their_own_regions_without_their_pipework() {
     let mut pts = hall(&mut rng, 0.0);
     piped_pumps(&mut rng, &mut pts);
     // A cable tray hung from the ceiling, resting on nothing seen.
-    solid(&mut rng, ([2.0, 8.0, 3.0], [14.0, 8.4, 3.1]), 4000.0, &mut pts);
+    solid(
+        &mut rng,
+        ([2.0, 8.0, 3.0], [14.0, 8.4, 3.1]),
+        4000.0,
+        &mut pts,
+    );
     let cloud = PointCloud::from_points([0.0; 3], pts);
     let seg = segment(&cloud, &SegmentParams::default());
     assert_eq!(seg.regions.len(), 3, "{:?}", seg.regions);
@@ -77,7 +93,10 @@ fn pumps_keep_their_own_regions_without_their_pipework() {
         assert!(r.max[2] < 1.2, "pump at {min:?} keeps its riser: {r:?}");
         assert!(r.max[0] - r.min[0] < 1.5, "pump at {min:?} is wider: {r:?}");
     }
-    assert!(region_at(&seg, 12.0, 8.2).is_empty(), "the tray is a region");
+    assert!(
+        region_at(&seg, 12.0, 8.2).is_empty(),
+        "the tray is a region"
+    );
 }
 
 #[test]
@@ -86,26 +105,60 @@ fn tall_facilities_keep_their_upper_parts() {
     let mut pts = hall(&mut rng, 0.0);
     // A rack: four uprights, shelves at 1, 2 and 3 m.
     for (x, y) in [(3.0, 3.0), (5.9, 3.0), (3.0, 3.9), (5.9, 3.9)] {
-        solid(&mut rng, ([x, y, 0.0], [x + 0.1, y + 0.1, 3.1]), 4000.0, &mut pts);
+        solid(
+            &mut rng,
+            ([x, y, 0.0], [x + 0.1, y + 0.1, 3.1]),
+            4000.0,
+            &mut pts,
+        );
     }
     for z in [1.0, 2.0, 3.0] {
-        solid(&mut rng, ([3.0, 3.0, z], [6.0, 4.0, z + 0.1]), 4000.0, &mut pts);
+        solid(
+            &mut rng,
+            ([3.0, 3.0, z], [6.0, 4.0, z + 0.1]),
+            4000.0,
+            &mut pts,
+        );
     }
     // A robot: a base with its arm raised to 2.4 m (the ceiling is at 6 m).
-    solid(&mut rng, ([10.0, 3.0, 0.0], [10.7, 3.7, 0.5]), 4000.0, &mut pts);
-    solid(&mut rng, ([10.25, 3.25, 0.5], [10.5, 3.5, 2.4]), 4000.0, &mut pts);
+    solid(
+        &mut rng,
+        ([10.0, 3.0, 0.0], [10.7, 3.7, 0.5]),
+        4000.0,
+        &mut pts,
+    );
+    solid(
+        &mut rng,
+        ([10.25, 3.25, 0.5], [10.5, 3.5, 2.4]),
+        4000.0,
+        &mut pts,
+    );
     // A conveyor: a belt on four legs.
     for (x, y) in [(13.0, 8.0), (15.9, 8.0), (13.0, 8.5), (15.9, 8.5)] {
-        solid(&mut rng, ([x, y, 0.0], [x + 0.1, y + 0.1, 0.8]), 4000.0, &mut pts);
+        solid(
+            &mut rng,
+            ([x, y, 0.0], [x + 0.1, y + 0.1, 0.8]),
+            4000.0,
+            &mut pts,
+        );
     }
-    solid(&mut rng, ([13.0, 8.0, 0.8], [16.0, 8.6, 0.9]), 4000.0, &mut pts);
+    solid(
+        &mut rng,
+        ([13.0, 8.0, 0.8], [16.0, 8.6, 0.9]),
+        4000.0,
+        &mut pts,
+    );
     let cloud = PointCloud::from_points([0.0; 3], pts);
     let seg = segment(&cloud, &SegmentParams::default());
     assert_eq!(seg.regions.len(), 3, "{:?}", seg.regions);
     for ((x, y), top_m) in [((4.5, 3.5), 3.1), ((10.35, 3.35), 2.4), ((14.5, 8.3), 0.9)] {
         let at = region_at(&seg, x, y);
         assert_eq!(at.len(), 1, "at ({x}, {y}): {at:?}");
-        assert!(at[0].max[2] > top_m - 0.05, "at ({x}, {y}) cut: {:?}", at[0]);
+        assert!(
+            at[0].max[2] > top_m - 0.05,
+            "at ({x}, {y}) cut: {:?}",
+            at[0]
+        );
     }
 }
 

@@ -391,7 +391,10 @@ fn cover_in_plane(inliers: &[[f32; 3]], plane: &Plane, p: &SegmentParams) -> f64
     let quantiles = |mut v: Vec<f64>| {
         v.sort_by(f64::total_cmp);
         let q = |f: f64| v[((v.len() - 1) as f64 * f) as usize];
-        (q(p.wall_extent_trim_share), q(1.0 - p.wall_extent_trim_share))
+        (
+            q(p.wall_extent_trim_share),
+            q(1.0 - p.wall_extent_trim_share),
+        )
     };
     let (u_lo, u_hi) = quantiles(inliers.iter().map(u).collect());
     let (z_lo, z_hi) = quantiles(inliers.iter().map(|q| q[2] as f64).collect());
@@ -400,7 +403,10 @@ fn cover_in_plane(inliers: &[[f32; 3]], plane: &Plane, p: &SegmentParams) -> f64
     let (nu, nz) = (cells(u_lo, u_hi), cells(z_lo, z_hi));
     let mut seen = std::collections::HashSet::new();
     for q in inliers {
-        let (a, b) = (((u(q) - u_lo) / cell_m).floor() as i64, ((q[2] as f64 - z_lo) / cell_m).floor() as i64);
+        let (a, b) = (
+            ((u(q) - u_lo) / cell_m).floor() as i64,
+            ((q[2] as f64 - z_lo) / cell_m).floor() as i64,
+        );
         if (0..nu).contains(&a) && (0..nz).contains(&b) {
             seen.insert((a, b));
         }
