@@ -127,12 +127,10 @@ pub fn segment(cloud: &PointCloud, params: &SegmentParams) -> Segmentation {
     // Classify: floor, ceiling, walls are structure; the rest are object points.
     let (object, floor_pts) = structure::classify(pts, &structure, params);
     let mut object = drop_strays(pts, object, &mut labels, params, &laps);
-    // Pipework first: a pipe rising from a unit to the ceiling would otherwise
-    // be a column, and the column's cells would cut into the unit.
-    let pipework = pipework::drop_pipework(pts, &mut object, &mut labels, &structure, params);
-    tracing::debug!(pipework, "pipework points dropped");
     let columns = drop_column_cells(pts, &mut object, &mut labels, &structure, params);
     tracing::debug!(columns, "column points dropped");
+    let pipework = pipework::drop_pipework(pts, &mut object, &mut labels, &structure, params);
+    tracing::debug!(pipework, "pipework points dropped");
     if object.is_empty() {
         return Segmentation::building_only(structure, labels);
     }

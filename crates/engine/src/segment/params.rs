@@ -91,6 +91,9 @@ pub struct SegmentParams {
     pub max_column_area_m2: f64,
     /// Footprint cell for finding columns (m). Default 0.1.
     pub column_cell_m: f64,
+    /// Columns: a column's cell holds points over at least this share of its
+    /// height (a machine's top under a pipe along the ceiling is no column). Default 0.5.
+    pub column_fill_share: f64,
     /// Object points with fewer than `stray_min_neighbours` others within this
     /// are strays (m). Default 0.15.
     pub stray_radius_m: f64,
@@ -175,6 +178,7 @@ impl Default for SegmentParams {
             stray_radius_m: 0.15,
             stray_min_neighbours: 2,
             column_cell_m: 0.1,
+            column_fill_share: 0.5,
             overhead_from_m: 2.0,
             pipe_slice_m: 0.1,
             pipe_link_m: 0.1,
