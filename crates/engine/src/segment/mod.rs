@@ -22,6 +22,7 @@ mod pipework;
 mod pipework_tests;
 pub mod planes;
 pub mod structure;
+mod wall_extent;
 
 use serde::{Deserialize, Serialize};
 
