@@ -7,7 +7,8 @@
 //! (`join_gap_m`: closer than any walkway), when their outlines overlap or one
 //! stands inside the other, or when the floor between them was never seen; two
 //! machines a walkway apart (0.3 m and more) stay two regions; columns (floor-to-ceiling, small footprint) and clutter
-//! too small to be a facility are dropped. Each remaining cluster is a
+//! too small to be a facility are dropped, and so is [`pipework`]: what runs
+//! overhead and the pipes rising into it from the units. Each remaining cluster is a
 //! [`Region`] as `regions.json` writes it. Pure and deterministic.
 
 pub mod clusters;
@@ -16,8 +17,12 @@ mod grids;
 mod joining;
 mod merging;
 mod params;
+mod pipework;
+#[cfg(test)]
+mod pipework_tests;
 pub mod planes;
 pub mod structure;
+mod wall_extent;
 
 use serde::{Deserialize, Serialize};
 
@@ -125,6 +130,8 @@ pub fn segment(cloud: &PointCloud, params: &SegmentParams) -> Segmentation {
     let mut object = drop_strays(pts, object, &mut labels, params, &laps);
     let columns = drop_column_cells(pts, &mut object, &mut labels, &structure, params);
     tracing::debug!(columns, "column points dropped");
+    let pipework = pipework::drop_pipework(pts, &mut object, &mut labels, &structure, params);
+    tracing::debug!(pipework, "pipework points dropped");
     if object.is_empty() {
         return Segmentation::building_only(structure, labels);
     }
@@ -304,7 +311,13 @@ mod tests {
     use scan2twin_geom::rng::Rng;
 
     /// Points on the visible faces of an axis-aligned box (no bottom).
-    fn box_points(rng: &mut Rng, min: [f64; 3], max: [f64; 3], n: usize, out: &mut Vec<[f32; 3]>) {
+    pub(super) fn box_points(
+        rng: &mut Rng,
+        min: [f64; 3],
+        max: [f64; 3],
+        n: usize,
+        out: &mut Vec<[f32; 3]>,
+    ) {
         for _ in 0..n {
             let u = rng.uniform();
             let (a, b) = (rng.uniform(), rng.uniform());
@@ -324,7 +337,7 @@ mod tests {
         }
     }
 
-    fn hall(rng: &mut Rng, floor_tilt: f64) -> Vec<[f32; 3]> {
+    pub(super) fn hall(rng: &mut Rng, floor_tilt: f64) -> Vec<[f32; 3]> {
         let mut pts = Vec::new();
         for _ in 0..60_000 {
             let (x, y) = (rng.range(0.0, 20.0), rng.range(0.0, 12.0));

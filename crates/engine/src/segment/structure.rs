@@ -7,6 +7,7 @@ use rayon::prelude::*;
 
 use super::grids::CellExtremes;
 use super::planes::{best_plane, Orientation, Plane};
+use super::wall_extent::{cover_in_plane, extent_in_plane};
 use super::SegmentParams;
 use scan2twin_geom::cloud::voxel::floor_i64;
 
@@ -268,7 +269,10 @@ impl Planes<'_> {
             None => p.min_wall_height_m,
         };
         let mut walls = Vec::new();
-        for w in 0..p.max_walls {
+        // A plane that is no wall (a pipe and its risers in one plane) is set
+        // aside and the search goes on, at most `max_walls` times.
+        let mut set_aside = 0;
+        while walls.len() < p.max_walls && set_aside < p.max_walls {
             let Some(plane) = best_plane(
                 points,
                 &cand,
@@ -276,7 +280,7 @@ impl Planes<'_> {
                 p.plane_inlier_m,
                 p.plane_iterations,
                 p.min_wall_plane_points,
-                p.seed + 20 + w as u64,
+                p.seed + 20 + (walls.len() + set_aside) as u64,
             ) else {
                 break;
             };
@@ -292,6 +296,10 @@ impl Planes<'_> {
                 break;
             }
             cand.retain(|&i| plane.distance(points[i]).abs() > p.plane_inlier_m);
+            if cover_in_plane(&inliers, &plane, p) < p.min_wall_cover_share {
+                set_aside += 1;
+                continue;
+            }
             walls.push(plane);
         }
         walls
@@ -350,25 +358,6 @@ fn centroid_xy(points: &[[f32; 3]], idx: &[usize]) -> (f64, f64) {
         (sx + points[i][0] as f64, sy + points[i][1] as f64)
     });
     (sx / n, sy / n)
-}
-
-/// Horizontal length along a vertical plane and vertical span of its inliers,
-/// ignoring the outer `trim` share on each end (stray points).
-fn extent_in_plane(inliers: &[[f32; 3]], plane: &Plane, trim: f64) -> (f64, f64) {
-    if inliers.is_empty() {
-        return (0.0, 0.0);
-    }
-    let along = [-plane.normal[1], plane.normal[0]];
-    let mut u: Vec<f64> = inliers
-        .iter()
-        .map(|p| along[0] * p[0] as f64 + along[1] * p[1] as f64)
-        .collect();
-    let mut z: Vec<f64> = inliers.iter().map(|p| p[2] as f64).collect();
-    u.sort_by(f64::total_cmp);
-    z.sort_by(f64::total_cmp);
-    let q = |v: &[f64], f: f64| v[((v.len() - 1) as f64 * f) as usize];
-    let (lo, hi) = (trim, 1.0 - trim);
-    (q(&u, hi) - q(&u, lo), q(&z, hi) - q(&z, lo))
 }
 
 #[cfg(test)]
