@@ -950,11 +950,13 @@ fn an_edit_during_a_scan_answers_at_once_and_survives_the_scans_commit(store: &S
         placement_of(&now, &removed).is_none(),
         "the rescan removed {removed}"
     );
+    // "v2, v3" when scan 2 read its previous layout before the first edit;
+    // "v3" when it read it just after (it was already `processing`): either
+    // way the first edit is in the layout, as the name above shows.
     let note = now["version"]["note"].as_str().unwrap_or("");
-    assert!(
-        note.contains("rebased onto manual edits v2, v3") && note.contains(&removed),
-        "{note}"
-    );
+    let rebased = note.contains("rebased onto manual edits v2, v3")
+        || note.contains("rebased onto manual edits v3");
+    assert!(rebased && note.contains(&removed), "{note}");
     let (_, h) = daemon.get(&format!("/facilities/{id}/history"));
     // Every version holds it: scan 1, the two edits (v3 renamed the removed
     // one), scan 2; the name shows from the first edit on.
