@@ -41,7 +41,7 @@ fn options(target: Target, db: &std::path::Path) -> VizOptions {
     VizOptions {
         target,
         max_points: 1_000_000,
-        library: db.to_path_buf(),
+        library: scan2twin::library::LibraryLocation::Sqlite(db.to_path_buf()),
         recording_id: "bench".into(),
     }
 }
