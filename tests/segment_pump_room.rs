@@ -3,7 +3,8 @@
 //! the floor; risers climb from them into pipework and trays that run overhead,
 //! 3–3.5 m above the floor, and join the units. The pipework is no facility:
 //! no region reaches into it, and each pump is a region of its own
-//! (docs/img/pump_room_regions.png shows the regions before and after).
+//! (docs/img/pump_room_regions.png shows the regions before and after), with
+//! `[segment] overhead_from_m = 2.0` (the pipework step is off by default).
 
 use std::path::Path;
 
@@ -19,7 +20,9 @@ const PUMP_B_XY: [f64; 2] = [0.6, -3.9];
 
 #[test]
 fn pumps_are_regions_of_their_own_without_the_pipework_overhead() {
-    let settings = Settings::default();
+    let mut settings = Settings::default();
+    // The pipework step is off by default (crates/engine/src/segment/params.rs).
+    settings.segment.overhead_from_m = 2.0;
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join(SCAN);
     let scan = ingest(&path, &settings.ingest, None).unwrap_or_else(|e| panic!("{SCAN}: {e}"));
     let seg = segment(&scan.cloud, &settings.segment);

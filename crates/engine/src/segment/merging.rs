@@ -79,14 +79,14 @@ pub(super) fn drop_column_cells(
     let key = |p: &[f32; 3]| (floor_i64(p[0] as f64 / cell), floor_i64(p[1] as f64 / cell));
     // Keyed with the voxel filters' fast hasher rather than SipHash: it runs
     // once per object point. Nothing is written out in the maps' order.
-    // Per cell: lowest and highest point, and which 64ths of the floor-to-ceiling
-    // height hold a point.
-    let mut span: CellMap<(f32, f32, u64)> = CellMap::default();
+    // Per cell: lowest and highest point, and which 16ths of the floor-to-ceiling
+    // height hold a point (a 5 m room: 31 cm bins, each hit on any scan of a column).
+    let mut span: CellMap<(f32, f32, u16)> = CellMap::default();
     let room_at = |x: f64, y: f64| (structure.floor_z(x, y), structure.ceiling_z(x, y));
     for &i in object.iter() {
         let p = &pts[i];
         let (floor_z, ceiling_z) = room_at(p[0] as f64, p[1] as f64);
-        let bin = ((p[2] as f64 - floor_z) / (ceiling_z - floor_z) * 64.0).clamp(0.0, 63.0) as u32;
+        let bin = ((p[2] as f64 - floor_z) / (ceiling_z - floor_z) * 16.0).clamp(0.0, 15.0) as u32;
         let e = span.entry(key(p)).or_insert((p[2], p[2], 0));
         e.0 = e.0.min(p[2]);
         e.1 = e.1.max(p[2]);
@@ -100,7 +100,7 @@ pub(super) fn drop_column_cells(
         let tall = room.is_finite() && (hi - lo) as f64 >= params.column_height_share * room;
         // Filled, not a machine's top under a pipe along the ceiling.
         let filled = f64::from(bins.count_ones())
-            >= params.column_fill_share * (hi - lo) as f64 / room * 64.0;
+            >= params.column_fill_share * (hi - lo) as f64 / room * 16.0;
         if tall && filled {
             for dj in -1..=1 {
                 for di in -1..=1 {

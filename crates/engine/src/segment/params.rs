@@ -99,9 +99,11 @@ pub struct SegmentParams {
     pub stray_radius_m: f64,
     /// … (the number of others). Default 2.
     pub stray_min_neighbours: usize,
-    /// Pipework (`pipework.rs`): a part resting on nothing seen this high above
-    /// the floor, or a pipe rising this high into the ceiling, is pipework, ducts or trays, never
-    /// a facility (m); 0 turns the step off. Default 2.
+    /// Pipework (`pipework/`): a part resting on nothing seen this high above
+    /// the floor, or a pipe rising this high into the ceiling, is pipework, ducts
+    /// or trays, never a facility (m); 0 turns the step off. Default 0 (off):
+    /// on, it moved the site alignment of a simulated hall in its own frame
+    /// from 6.3 to 38.5 mm (`benches/rescan.rs --only own_frame`); 2 for piped plants.
     pub overhead_from_m: f64,
     /// Pipework: the object points are cut into horizontal slices this high (m). Default 0.1.
     pub pipe_slice_m: f64,
@@ -179,7 +181,7 @@ impl Default for SegmentParams {
             stray_min_neighbours: 2,
             column_cell_m: 0.1,
             column_fill_share: 0.5,
-            overhead_from_m: 2.0,
+            overhead_from_m: 0.0,
             pipe_slice_m: 0.1,
             pipe_link_m: 0.1,
             pipe_max_width_m: 0.5,

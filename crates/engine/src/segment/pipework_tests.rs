@@ -44,6 +44,14 @@ fn pipe(
     }
 }
 
+/// The segmentation settings of a piped plant: the pipework step on.
+fn piped() -> SegmentParams {
+    SegmentParams {
+        overhead_from_m: 2.0,
+        ..SegmentParams::default()
+    }
+}
+
 /// The region whose box holds (x, y) at floor level, if any.
 fn region_at(seg: &Segmentation, x: f64, y: f64) -> Vec<&Region> {
     seg.regions
@@ -84,7 +92,7 @@ fn pumps_keep_their_own_regions_without_their_pipework() {
         &mut pts,
     );
     let cloud = PointCloud::from_points([0.0; 3], pts);
-    let seg = segment(&cloud, &SegmentParams::default());
+    let seg = segment(&cloud, &piped());
     assert_eq!(seg.regions.len(), 3, "{:?}", seg.regions);
     for (min, max) in PUMPS {
         let at = region_at(&seg, (min[0] + max[0]) / 2.0, (min[1] + max[1]) / 2.0);
@@ -149,7 +157,7 @@ fn tall_facilities_keep_their_upper_parts() {
         &mut pts,
     );
     let cloud = PointCloud::from_points([0.0; 3], pts);
-    let seg = segment(&cloud, &SegmentParams::default());
+    let seg = segment(&cloud, &piped());
     assert_eq!(seg.regions.len(), 3, "{:?}", seg.regions);
     for ((x, y), top_m) in [((4.5, 3.5), 3.1), ((10.35, 3.35), 2.4), ((14.5, 8.3), 0.9)] {
         let at = region_at(&seg, x, y);

@@ -269,10 +269,7 @@ impl Planes<'_> {
             None => p.min_wall_height_m,
         };
         let mut walls = Vec::new();
-        // A plane that is no wall (a pipe and its risers in one plane) is set
-        // aside and the search goes on, at most `max_walls` times.
-        let mut set_aside = 0;
-        while walls.len() < p.max_walls && set_aside < p.max_walls {
+        for w in 0..p.max_walls {
             let Some(plane) = best_plane(
                 points,
                 &cand,
@@ -280,7 +277,7 @@ impl Planes<'_> {
                 p.plane_inlier_m,
                 p.plane_iterations,
                 p.min_wall_plane_points,
-                p.seed + 20 + (walls.len() + set_aside) as u64,
+                p.seed + 20 + w as u64,
             ) else {
                 break;
             };
@@ -290,16 +287,14 @@ impl Planes<'_> {
                 .filter(|q| plane.distance(*q).abs() <= p.plane_inlier_m)
                 .collect();
             let (length, z_span) = extent_in_plane(&inliers, &plane, p.wall_extent_trim_share);
+            // A surface, not a pipe along the ceiling with its risers in one plane.
             if length < p.min_wall_length_m
                 || z_span < p.min_wall_height_m.max(p.min_wall_height_share * room)
+                || cover_in_plane(&inliers, &plane, p) < p.min_wall_cover_share
             {
                 break;
             }
             cand.retain(|&i| plane.distance(points[i]).abs() > p.plane_inlier_m);
-            if cover_in_plane(&inliers, &plane, p) < p.min_wall_cover_share {
-                set_aside += 1;
-                continue;
-            }
             walls.push(plane);
         }
         walls
