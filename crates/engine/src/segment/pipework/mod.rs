@@ -91,20 +91,19 @@ fn pipework_parts(slices: &Slices, params: &SegmentParams) -> Vec<bool> {
     }
     let mut pipe: Vec<bool> = climbs.iter().map(|c| c.overhead).collect();
     let narrow = |b: usize| slices.parts[b].width_m(params.cell_m) <= params.pipe_max_width_m;
+    let top_m = |p: usize| f64::from(slices.parts[p].slice + 1) * slice_m;
     // A pipe that ends high up, just under the ceiling or the pipework, rises into it.
     let ends_high: Vec<bool> = climbs
         .iter()
         .enumerate()
         .map(|(p, c)| {
             let ends = above[p].iter().all(|&a| climbs[a as usize].overhead);
-            let top_m = f64::from(slices.parts[p].slice + 1) * slice_m;
-            (c.run_from.is_some() || narrow(p)) && ends && top_m >= params.overhead_from_m
+            (c.run_from.is_some() || narrow(p)) && ends && top_m(p) >= params.overhead_from_m
         })
         .collect();
     let under = under_parts(slices, &ends_high, &pipe, params);
     for p in 0..pipe.len() {
-        let top_m = f64::from(slices.parts[p].slice + 1) * slice_m;
-        let under_ceiling = top_m >= slices.headroom_m[p] - params.pipe_gap_m;
+        let under_ceiling = top_m(p) >= slices.headroom_m[p] - params.pipe_gap_m;
         if ends_high[p] && (under_ceiling || under[p]) {
             pipe[p] = true;
         }
@@ -118,7 +117,7 @@ fn pipework_parts(slices: &Slices, params: &SegmentParams) -> Vec<bool> {
         for &b in &slices.below[p as usize] {
             let b_at = b as usize;
             if !pipe[b_at] && (climbs[b_at].run_from.is_some() || narrow(b_at)) {
-                pipe[b as usize] = true;
+                pipe[b_at] = true;
                 stack.push(b);
             }
         }
