@@ -26,4 +26,5 @@ pub mod models;
 pub mod probes;
 pub mod tokens;
 pub mod tools;
+pub mod truth;
 pub mod webhooks;

@@ -14,6 +14,11 @@
 //! Which facilities stayed is decided with the same test: a tracked facility
 //! whose change its neighbourhood does not explain (within `agree_m` at a
 //! footprint corner) moved itself, and vouches for no one (a few rounds).
+//! Nor does one that no other stayed facility is near enough to judge: alone,
+//! its change is as likely its own move (a machine turned by 10°) as the
+//! map's, and taking it for the map's would carry that move onto every
+//! facility around it. So a correction always rests on at least two tracked
+//! facilities that agree.
 //!
 //! The honest limit: where a whole neighbourhood moved together, its members
 //! explain each other and none is reported moved. A correction larger than a
@@ -148,8 +153,8 @@ fn stayed(anchors: &[Anchor], params: &LocalParams) -> Vec<bool> {
                         let m = field.apply(*new);
                         (0..3).map(|k| (m[k] - old[k]).powi(2)).sum::<f64>().sqrt() < params.agree_m
                     }),
-                    // Nobody near enough to judge it: it counts as it did.
-                    None => stayed[j],
+                    // Nobody near enough to judge it: unconfirmed, it vouches for no one.
+                    None => false,
                 },
             )
             .collect();
@@ -329,6 +334,29 @@ mod tests {
             .iter()
             .filter(|p| p.status == Status::Uncertain);
         assert!(uncertain.count() >= 3, "{:#?}", group.placements);
+    }
+
+    /// A rescan of a hall whose one tracked facility turned by 10° and moved,
+    /// with two facilities found afresh around it: nothing confirms that the
+    /// map bent there, so the found ones keep the poses registration gave.
+    #[test]
+    fn one_facility_that_moved_alone_corrects_no_one() {
+        let previous = cubes(&[([0.0, 0.0], 0.0)]);
+        let mut now = cubes(&[([0.0, 0.0], 0.0), ([3.0, 1.0], 30.0), ([-2.0, 2.0], 70.0)]);
+        let turned = Pose::from_xyz_yaw([0.2, 0.1, 0.0], 10.0).compose(&now.placements[0].pose());
+        now.placements[0].set_pose(&turned);
+        let before = now.clone();
+        let bank = cube_bank();
+        let n = settle_locally(
+            &previous,
+            &mut now,
+            &["F-1"],
+            &bank,
+            &SettleParams::default(),
+            &LocalParams::default(),
+        );
+        assert_eq!(n, 0, "{:#?}", now.placements);
+        assert_eq!(now, before);
     }
 
     #[test]

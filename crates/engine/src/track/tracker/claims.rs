@@ -352,12 +352,17 @@ impl Tracker<'_> {
             if np.model == DUMMY_MODEL && self.is_building(building.as_ref(), o) {
                 continue;
             }
-            let centre = np.pose().translation();
+            // Its box centre, not its model origin: an origin on the edge of the
+            // box (a machine's foot at z = 0) is outside a copy of itself.
+            let shape = shape_of(&np, self.bank, self.params.dummy_sample_step_m);
+            let centre = shape.as_ref().map_or(np.pose().translation(), |(e, _)| {
+                np.pose().apply(e.box_centre_m())
+            });
             if taken.iter().any(|b| b.contains(centre)) {
                 tracing::debug!(region = %out.region, model = %np.model, "a new facility inside a placed one's box is not added");
                 continue;
             }
-            if let Some((e, _)) = shape_of(&np, self.bank, self.params.dummy_sample_step_m) {
+            if let Some((e, _)) = shape {
                 taken.push(PlacedBox::new(&e, &np.pose(), 0.0));
             }
             np.facility = next.to_string();
