@@ -13,12 +13,8 @@
 
 mod common;
 
-use std::io::{BufRead, BufReader};
 use std::path::Path;
-use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
-
-const BIN: &str = env!("CARGO_BIN_EXE_scan2twin");
 
 fn run(args: &[&str]) -> f64 {
     common::run_scan2twin(args)
@@ -107,27 +103,13 @@ fn main() {
         &l2,
     ]);
 
-    let mut child = Command::new(BIN)
-        .args(["-q", "serve", "--listen", "127.0.0.1:0"])
-        .env("SCAN2TWIN_DATA_DIR", &data)
-        .env("SCAN2TWIN_INBOX_STABLE_MS", "200")
-        .stdout(Stdio::piped())
-        .spawn()
-        .expect("serve");
-    let mut lines = BufReader::new(child.stdout.take().expect("stdout")).lines();
-    let base = loop {
-        let line = lines.next().expect("daemon output").expect("line");
-        if let Some(rest) = line.strip_prefix("scan2twin serving http://") {
-            break format!("http://{}/api/v1", rest.split('/').next().unwrap_or(""));
-        }
-    };
-    std::thread::spawn(move || for _ in lines {});
+    let serve = common::serve::Serve::start(&data, &[]);
+    let base = format!("{}/api/v1", serve.base);
     let inbox = data.join("inbox");
     let d1 = daemon_latency(&base, &inbox, &scan1, "hall.ply", 1);
     let d2 = daemon_latency(&base, &inbox, &scan2, "rescan.ply", 2);
     let d3 = daemon_latency(&base, &inbox, &scan2, "rescan-again.ply", 3);
-    let _ = child.kill();
-    let _ = child.wait();
+    drop(serve);
 
     println!("| scan | one-shot CLI (whole process) | daemon (arrival → layout on the API) |");
     println!("|---|---|---|");

@@ -23,9 +23,8 @@
 
 mod common;
 
-use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Stdio};
+use std::process::Command;
 use std::time::{Duration, Instant};
 
 use serde_json::Value;
@@ -34,41 +33,19 @@ const BIN: &str = env!("CARGO_BIN_EXE_scan2twin");
 const SITES: [&str; 3] = ["hall-a", "hall-b", "hall-c"];
 
 /// One `serve` process of the bench.
-struct Daemon {
-    child: Child,
-    base: String,
-    data: PathBuf,
-}
+struct Daemon(common::serve::Serve);
 
 impl Daemon {
-    /// Starts `serve` on port 0 with `env`; returns once it prints its address.
     fn start(data: &Path, env: &[(&str, String)]) -> Daemon {
-        let mut cmd = Command::new(BIN);
-        cmd.args(["-q", "serve", "--listen", "127.0.0.1:0"])
-            .env("SCAN2TWIN_DATA_DIR", data)
-            .env("SCAN2TWIN_INBOX_STABLE_MS", "200")
-            .stdout(Stdio::piped());
-        for (k, v) in env {
-            cmd.env(k, v);
-        }
-        let mut child = cmd.spawn().expect("serve");
-        let mut lines = BufReader::new(child.stdout.take().expect("stdout")).lines();
-        let base = loop {
-            let line = lines.next().expect("daemon output").expect("line");
-            if let Some(rest) = line.strip_prefix("scan2twin serving http://") {
-                break format!("http://{}", rest.split('/').next().unwrap_or(""));
-            }
-        };
-        std::thread::spawn(move || for _ in lines {});
-        Daemon {
-            child,
-            base,
-            data: data.to_path_buf(),
-        }
+        Daemon(common::serve::Serve::start(data, env))
+    }
+
+    fn data(&self) -> &Path {
+        &self.0.data
     }
 
     fn get(&self, path: &str) -> Option<Value> {
-        let r = reqwest::blocking::get(format!("{}{path}", self.base)).ok()?;
+        let r = reqwest::blocking::get(format!("{}{path}", self.0.base)).ok()?;
         if !r.status().is_success() {
             return None;
         }
@@ -79,16 +56,9 @@ impl Daemon {
     fn wait_ready(&self) {
         let deadline = Instant::now() + Duration::from_secs(300);
         while self.get("/readyz").is_none() {
-            assert!(Instant::now() < deadline, "{} never ready", self.base);
+            assert!(Instant::now() < deadline, "{} never ready", self.0.base);
             std::thread::sleep(Duration::from_millis(100));
         }
-    }
-}
-
-impl Drop for Daemon {
-    fn drop(&mut self) {
-        let _ = self.child.kill();
-        let _ = self.child.wait();
     }
 }
 
@@ -164,7 +134,7 @@ fn drop_all(intake: &Daemon, scans: &[PathBuf; 2]) -> Vec<(&'static str, String,
     let mut parts = Vec::new();
     for (k, scan) in scans.iter().enumerate() {
         for site in SITES {
-            let inbox = intake.data.join("inbox").join(site);
+            let inbox = intake.data().join("inbox").join(site);
             std::fs::create_dir_all(&inbox).unwrap();
             let name = format!("scan-{}.ply", k + 1);
             let part = inbox.join(format!("{name}.part"));
@@ -251,7 +221,7 @@ fn run(setup: &Setup, scans: &[PathBuf; 2], env: &[(&str, String)], scratch: &Pa
         rows.iter().filter_map(|r| r["worker"].as_str()).collect();
     let scan_bytes = daemons
         .iter()
-        .map(|d| folder_bytes(&d.data.join("scans")))
+        .map(|d| folder_bytes(&d.data().join("scans")))
         .sum();
     Run {
         makespan_s: latency_s.iter().copied().fold(0.0, f64::max),
@@ -298,20 +268,13 @@ fn simulate(lib: &Path, dir: &Path) -> [PathBuf; 2] {
 /// Imports the bench's models into the PostgreSQL library at `url` (files in
 /// `files`) with `library import`, as an operator would; seconds taken.
 fn import_library(url: &str, files: &Path) -> f64 {
-    let t = Instant::now();
-    let out = Command::new(BIN)
-        .args(["-q", "library", "import"])
-        .args(common::model_files())
-        .env("SCAN2TWIN_LIBRARY_URL", url)
-        .env("SCAN2TWIN_LIBRARY_FILES", files)
-        .output()
-        .expect("library import");
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    t.elapsed().as_secs_f64()
+    common::run_command(
+        Command::new(BIN)
+            .args(["-q", "library", "import"])
+            .args(common::model_files())
+            .env("SCAN2TWIN_LIBRARY_URL", url)
+            .env("SCAN2TWIN_LIBRARY_FILES", files),
+    )
 }
 
 fn main() {

@@ -4,6 +4,7 @@
 
 pub mod rescan_judge;
 pub mod scan_files;
+pub mod serve;
 
 use std::path::PathBuf;
 use std::time::Instant;
@@ -15,14 +16,16 @@ use scan2twin::sim::Candidate;
 /// Runs the scan2twin binary with `args`; panics with its stderr unless it
 /// succeeds. Returns the seconds it took.
 pub fn run_scan2twin<S: AsRef<std::ffi::OsStr> + std::fmt::Debug>(args: &[S]) -> f64 {
+    run_command(std::process::Command::new(env!("CARGO_BIN_EXE_scan2twin")).args(args))
+}
+
+/// Runs `cmd`; panics with its stderr unless it succeeds. Returns the seconds it took.
+pub fn run_command(cmd: &mut std::process::Command) -> f64 {
     let t = Instant::now();
-    let out = std::process::Command::new(env!("CARGO_BIN_EXE_scan2twin"))
-        .args(args)
-        .output()
-        .expect("run scan2twin");
+    let out = cmd.output().expect("run scan2twin");
     assert!(
         out.status.success(),
-        "scan2twin {args:?}: {}",
+        "{cmd:?}: {}",
         String::from_utf8_lossy(&out.stderr)
     );
     t.elapsed().as_secs_f64()
