@@ -6,7 +6,7 @@ import json, subprocess, sys
 
 # Lower layers first; a crate may use crates of lower layers only.
 LAYERS = [
-    ["scan2twin-geom", "scan2twin-sqlite"],
+    ["scan2twin-geom", "scan2twin-sql"],
     ["scan2twin-engine", "scan2twin-library", "scan2twin-store"],
     ["scan2twin-twin", "scan2twin-export", "scan2twin-sim"],
     ["scan2twin-viz"],

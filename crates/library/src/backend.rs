@@ -5,8 +5,10 @@
 //! that holds the library's write lock. The logic itself (in `catalogue`,
 //! `attributes`, `versions`, …) is written once against [`Conn`].
 
+use scan2twin_sql::sqlite::SqliteConn;
+
 use crate::backend_pg::{self, PgClient};
-use crate::backend_sqlite::{self, SqliteConn};
+use crate::backend_sqlite;
 use crate::error::Result;
 use crate::location::LibraryLocation;
 use crate::sql::Conn;

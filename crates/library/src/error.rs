@@ -4,6 +4,8 @@
 
 use std::path::PathBuf;
 
+use scan2twin_sql::error_chain;
+
 /// Everything that can go wrong in the model library.
 #[derive(Debug, thiserror::Error)]
 pub enum Error {
@@ -90,16 +92,41 @@ pub enum Error {
     },
 }
 
-/// An error and its causes, `a: b: c` (the PostgreSQL driver's own text says
-/// only "db error").
-fn error_chain(e: &dyn std::error::Error) -> String {
-    let mut text = e.to_string();
-    let mut cause = e.source();
-    while let Some(c) = cause {
-        text.push_str(&format!(": {c}"));
-        cause = c.source();
+impl From<scan2twin_sql::Error> for Error {
+    /// The shared plumbing's error in the library's words.
+    fn from(e: scan2twin_sql::Error) -> Self {
+        use scan2twin_sql::Error as Sql;
+        match e {
+            Sql::Sqlite { location, source } => Error::Database {
+                db: location.into(),
+                source,
+            },
+            Sql::Postgres { location, source } => Error::Postgres {
+                db: location.into(),
+                source,
+            },
+            Sql::Config { location, detail } => Error::Config { location, detail },
+            Sql::Damaged { location, detail } => Error::Damaged {
+                db: location.into(),
+                detail,
+            },
+            Sql::SchemaTooNew {
+                location,
+                found,
+                known,
+            } => Error::SchemaTooNew {
+                db: location.into(),
+                found,
+                supported: known,
+            },
+            Sql::CreateDir {
+                location, source, ..
+            } => Error::CreateDir {
+                db: location.into(),
+                source,
+            },
+        }
     }
-    text
 }
 
 pub type Result<T> = std::result::Result<T, Error>;

@@ -6,13 +6,16 @@
 //! shared folder `[library] files`) and everything stored in it. Reading
 //! model files is [`scan2twin_geom::mesh`]'s job; choosing and placing
 //! candidates is registration's. It may use the geometry crate and
-//! `scan2twin-sqlite`, nothing above.
+//! `scan2twin-sql` (the SQL plumbing it shares with the twin's store: URLs
+//! and passwords, opening and connecting, the SQL surface, the migration
+//! runners, test databases), nothing above.
 //!
 //! - [`location`]: `[library]` — which database (`sqlite://…`, `postgres://…`),
 //!   the shared folder, the password (never shown).
-//! - `backend`: the connection behind a handle; `backend_sqlite` (WAL, foreign
-//!   keys, [`migrations`]) and `backend_pg` (its own migrations, blobs as
-//!   files of the shared folder); `sql`: the small SQL surface both implement.
+//! - `backend`: the connection behind a handle; `backend_sqlite` (foreign
+//!   keys, [`migrations`]) and `backend_pg` (its own migrations and schema,
+//!   blobs as files of the shared folder); `sql`: the small SQL surface, with
+//!   the large blobs only the catalogue has.
 //! - [`catalogue`]: the handle, all SQL, list/get/tag/remove/samples, and the
 //!   library's version counter ([`Library::version`]) that warm banks poll.
 //! - [`migrations`]: SQLite's schema as an append-only list of steps (`PRAGMA user_version`).

@@ -11,11 +11,20 @@
 //! same rules as the twin's `[store]`.
 
 use std::path::{Path, PathBuf};
-use std::str::FromStr;
 
+use scan2twin_sql::{DbKind, DbUrl, PgUrl};
 use serde::{Deserialize, Serialize};
 
-use crate::error::{Error, Result};
+pub use scan2twin_sql::mask_password;
+
+use crate::error::Result;
+
+/// How messages name the library, and how it names itself to PostgreSQL.
+pub(crate) const KIND: DbKind = DbKind {
+    section: "library",
+    password_var: "SCAN2TWIN_LIBRARY_PASSWORD",
+    application_name: "scan2twin-library",
+};
 
 /// `[library]`. Its `Debug` never shows the password.
 #[derive(Clone, Default, PartialEq, Serialize, Deserialize)]
@@ -82,47 +91,20 @@ impl LibrarySettings {
     /// The catalogue these settings name, its password in place; `data_dir`
     /// places the defaults.
     pub fn resolve(&self, data_dir: &Path) -> Result<LibraryLocation> {
-        let default_file = || {
-            self.path
-                .clone()
-                .unwrap_or_else(|| data_dir.join("library.sqlite"))
-        };
-        let Some(text) = self.url.as_deref().filter(|u| !u.trim().is_empty()) else {
-            return Ok(LibraryLocation::Sqlite(default_file()));
-        };
-        match LibraryLocation::parse(text, self.files_dir(data_dir))? {
-            LibraryLocation::Postgres(mut pg) => {
-                if let Some(password) = self.password(text)? {
-                    pg.config.password(password);
-                }
-                Ok(LibraryLocation::Postgres(pg))
-            }
-            sqlite => Ok(sqlite),
-        }
-    }
-
-    /// The password from `password_file` or `password` (both set is an error).
-    fn password(&self, url: &str) -> Result<Option<String>> {
-        let bad = |detail: String| Error::Config {
-            location: format!("[library] of {}", mask_password(url)),
-            detail,
-        };
-        match (&self.password_file, &self.password) {
-            (Some(_), Some(_)) => Err(bad(
-                "both password_file and password (SCAN2TWIN_LIBRARY_PASSWORD) are set: set one"
-                    .into(),
-            )),
-            (Some(file), None) => {
-                let text = std::fs::read_to_string(file)
-                    .map_err(|e| bad(format!("password_file {}: {e}", file.display())))?;
-                let line = text.lines().next().unwrap_or("").to_string();
-                if line.is_empty() {
-                    return Err(bad(format!("password_file {} is empty", file.display())));
-                }
-                Ok(Some(line))
-            }
-            (None, password) => Ok(password.clone().filter(|p| !p.is_empty())),
-        }
+        let url = DbUrl::resolve(
+            &KIND,
+            self.url.as_deref(),
+            self.password_file.as_deref(),
+            self.password.as_deref(),
+        )?;
+        Ok(match url {
+            None => LibraryLocation::Sqlite(
+                self.path
+                    .clone()
+                    .unwrap_or_else(|| data_dir.join("library.sqlite")),
+            ),
+            Some(url) => LibraryLocation::from_url(url, self.files_dir(data_dir)),
+        })
     }
 }
 
@@ -133,14 +115,11 @@ pub enum LibraryLocation {
     Postgres(Box<PgLibrary>),
 }
 
-/// A catalogue in PostgreSQL: the driver's settings, the URL as shown (masked),
-/// and the shared folder of its large blobs. Its `Debug` is the masked URL.
+/// A catalogue in PostgreSQL: the database (its `Debug` the masked URL) and
+/// the shared folder of its large blobs.
 #[derive(Clone)]
 pub struct PgLibrary {
-    pub(crate) config: postgres::Config,
-    shown: String,
-    /// The URL as given (with any password), for deriving test databases.
-    raw: String,
+    url: PgUrl,
     pub(crate) files: PathBuf,
 }
 
@@ -149,7 +128,7 @@ impl std::fmt::Debug for PgLibrary {
         write!(
             f,
             "PgLibrary({}, files {})",
-            self.shown,
+            self.url.shown(),
             self.files.display()
         )
     }
@@ -158,7 +137,7 @@ impl std::fmt::Debug for PgLibrary {
 impl PgLibrary {
     /// The URL with its password masked, for logs and errors.
     pub fn shown(&self) -> &str {
-        &self.shown
+        self.url.shown()
     }
 
     /// The shared folder.
@@ -166,22 +145,14 @@ impl PgLibrary {
         &self.files
     }
 
-    /// The URL as given, password included: only for a test's child process.
-    pub(crate) fn raw(&self) -> &str {
-        &self.raw
+    /// The database, password included.
+    pub(crate) fn url(&self) -> &PgUrl {
+        &self.url
     }
 
-    /// The same server and credentials, another database (tests).
-    pub(crate) fn with_dbname(&self, name: &str, files: PathBuf) -> PgLibrary {
-        let raw = replace_dbname(&self.raw, name);
-        let mut config = self.config.clone();
-        config.dbname(name);
-        PgLibrary {
-            config,
-            shown: mask_password(&raw),
-            raw,
-            files,
-        }
+    /// The same database with its blobs in `files` (tests).
+    pub(crate) fn new(url: PgUrl, files: PathBuf) -> PgLibrary {
+        PgLibrary { url, files }
     }
 }
 
@@ -214,7 +185,7 @@ impl std::fmt::Display for LibraryLocation {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
             LibraryLocation::Sqlite(path) => write!(f, "{}", path.display()),
-            LibraryLocation::Postgres(pg) => f.write_str(&pg.shown),
+            LibraryLocation::Postgres(pg) => f.write_str(pg.shown()),
         }
     }
 }
@@ -223,39 +194,14 @@ impl LibraryLocation {
     /// Reads `sqlite://PATH`, `postgres://…` or `postgresql://…`; `files` is
     /// the shared folder of a PostgreSQL catalogue.
     pub fn parse(text: &str, files: PathBuf) -> Result<LibraryLocation> {
-        let text = text.trim();
-        let bad = |detail: String| Error::Config {
-            location: mask_password(text),
-            detail,
-        };
-        if let Some(path) = text.strip_prefix("sqlite://") {
-            if path.is_empty() {
-                return Err(bad("a sqlite:// URL needs a file path".into()));
-            }
-            return Ok(LibraryLocation::Sqlite(PathBuf::from(path)));
+        Ok(LibraryLocation::from_url(DbUrl::parse(text, &KIND)?, files))
+    }
+
+    fn from_url(url: DbUrl, files: PathBuf) -> LibraryLocation {
+        match url {
+            DbUrl::Sqlite(path) => LibraryLocation::Sqlite(path),
+            DbUrl::Postgres(url) => LibraryLocation::Postgres(Box::new(PgLibrary::new(*url, files))),
         }
-        if !(text.starts_with("postgres://") || text.starts_with("postgresql://")) {
-            return Err(bad(
-                "not a library URL: use sqlite://PATH or postgres://USER@HOST/DB".into(),
-            ));
-        }
-        let mut config = postgres::Config::from_str(text)
-            .map_err(|e| bad(format!("not a PostgreSQL URL: {e}")))?;
-        if config.get_dbname().is_none() {
-            return Err(bad(
-                "the URL names no database (postgres://USER@HOST/DB)".into()
-            ));
-        }
-        if config.get_connect_timeout().is_none() {
-            config.connect_timeout(std::time::Duration::from_secs(10));
-        }
-        config.application_name("scan2twin-library");
-        Ok(LibraryLocation::Postgres(Box::new(PgLibrary {
-            config,
-            shown: mask_password(text),
-            raw: text.to_string(),
-            files,
-        })))
     }
 
     /// Whether there is a catalogue to read: the SQLite file exists; a
@@ -278,51 +224,6 @@ impl LibraryLocation {
                 .to_path_buf(),
             LibraryLocation::Postgres(pg) => pg.files.clone(),
         }
-    }
-}
-
-/// `url` with the password in its user part and any `password=` parameter
-/// replaced by `***`.
-pub fn mask_password(url: &str) -> String {
-    let (scheme, rest) = match url.split_once("://") {
-        Some((s, r)) => (format!("{s}://"), r),
-        None => (String::new(), url),
-    };
-    let end = rest.find(['/', '?']).unwrap_or(rest.len());
-    let (authority, tail) = rest.split_at(end);
-    let authority = match authority.rsplit_once('@') {
-        Some((user, host)) => match user.split_once(':') {
-            Some((name, _)) => format!("{name}:***@{host}"),
-            None => authority.to_string(),
-        },
-        None => authority.to_string(),
-    };
-    let tail = match tail.split_once('?') {
-        Some((path, query)) => {
-            let params: Vec<String> = query
-                .split('&')
-                .map(|p| match p.split_once('=') {
-                    Some((k, _)) if k.eq_ignore_ascii_case("password") => format!("{k}=***"),
-                    _ => p.to_string(),
-                })
-                .collect();
-            format!("{path}?{}", params.join("&"))
-        }
-        None => tail.to_string(),
-    };
-    format!("{scheme}{authority}{tail}")
-}
-
-/// `url` naming database `name` instead of its own.
-fn replace_dbname(url: &str, name: &str) -> String {
-    let Some((scheme, rest)) = url.split_once("://") else {
-        return url.to_string();
-    };
-    let end = rest.find(['/', '?']).unwrap_or(rest.len());
-    let (authority, tail) = rest.split_at(end);
-    match tail.split_once('?').map(|(_, q)| q) {
-        Some(q) => format!("{scheme}://{authority}/{name}?{q}"),
-        None => format!("{scheme}://{authority}/{name}"),
     }
 }
 
@@ -363,7 +264,7 @@ mod tests {
         let err = LibraryLocation::parse("mysql://x/y", PathBuf::new())
             .unwrap_err()
             .to_string();
-        assert!(err.contains("sqlite://PATH"), "{err}");
+        assert!(err.contains("not a library URL: use sqlite://PATH"), "{err}");
         let err = LibraryLocation::parse("postgres://u:pw@h", PathBuf::new())
             .unwrap_err()
             .to_string();
@@ -379,9 +280,10 @@ mod tests {
         let LibraryLocation::Postgres(pg) = s.resolve(dir.path()).unwrap() else {
             panic!("not postgres")
         };
-        assert_eq!(pg.config.get_password(), Some(&b"from-file"[..]));
+        assert_eq!(pg.url().config().get_password(), Some(&b"from-file"[..]));
         s.password = Some("from-env".into());
         let err = s.resolve(dir.path()).unwrap_err().to_string();
         assert!(err.contains("set one") && !err.contains("from-"), "{err}");
+        assert!(err.contains("[library] of") && err.contains("SCAN2TWIN_LIBRARY_PASSWORD"), "{err}");
     }
 }

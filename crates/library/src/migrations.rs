@@ -2,11 +2,9 @@
 //! (PostgreSQL's are `backend_pg::schema`).
 //!
 //! `PRAGMA user_version` holds how many steps a database has had; opening applies
-//! the rest, each in its own transaction together with the version bump, so a
-//! crash leaves the database at a step boundary. Never edit a released step:
-//! append a new one.
-
-use rusqlite::{Connection, TransactionBehavior};
+//! the rest (`scan2twin_sql::sqlite::migrate`), each in its own transaction
+//! together with the version bump, so a crash leaves the database at a step
+//! boundary. Never edit a released step: append a new one.
 
 /// Step `i` brings a database from version `i` to `i + 1`.
 pub const MIGRATIONS: &[&str] = &[
@@ -98,46 +96,6 @@ pub const MIGRATIONS: &[&str] = &[
 /// The schema version this build writes.
 pub fn latest_version() -> i64 {
     MIGRATIONS.len() as i64
-}
-
-/// Why migrating failed.
-#[derive(Debug)]
-pub enum MigrateError {
-    Sql(rusqlite::Error),
-    TooNew { found: i64 },
-}
-
-impl From<rusqlite::Error> for MigrateError {
-    fn from(e: rusqlite::Error) -> Self {
-        MigrateError::Sql(e)
-    }
-}
-
-/// Brings the database to [`latest_version`].
-///
-/// Each step runs in an IMMEDIATE transaction that reads the version again
-/// once it holds the write lock, so two processes (or threads) opening a new
-/// catalogue at once never both create its tables.
-pub fn migrate(conn: &mut Connection) -> Result<(), MigrateError> {
-    // Up to date (the usual case): no write lock, so a read-only file opens.
-    let current: i64 = conn.pragma_query_value(None, "user_version", |r| r.get(0))?;
-    if current == latest_version() {
-        return Ok(());
-    }
-    loop {
-        let tx = conn.transaction_with_behavior(TransactionBehavior::Immediate)?;
-        let found: i64 = tx.pragma_query_value(None, "user_version", |r| r.get(0))?;
-        if found > latest_version() {
-            return Err(MigrateError::TooNew { found });
-        }
-        let Some(sql) = MIGRATIONS.get(found.max(0) as usize) else {
-            return Ok(());
-        };
-        tx.execute_batch(sql)?;
-        tx.pragma_update(None, "user_version", found.max(0) + 1)?;
-        tx.commit()?;
-        tracing::info!(version = found.max(0) + 1, "model library schema migrated");
-    }
 }
 
 #[cfg(test)]

@@ -1,27 +1,23 @@
 //! Test support for suites that run on both databases (this crate's tests,
 //! the twin's): a fresh PostgreSQL database per test on the server
 //! `SCAN2TWIN_TEST_PG_URL` names, dropped when the test ends, so tests run in
-//! parallel — the same variable and rules as the twin store's
-//! (`scan2twin_store::testing`). `scripts/postgres run -- CMD…` starts a
+//! parallel — the same variable, rules and code as the twin store's
+//! (`scan2twin_sql::testing`). `scripts/postgres run -- CMD…` starts a
 //! throw-away server and sets it; CI always does. Without it a PostgreSQL
 //! variant prints "skipped: SCAN2TWIN_TEST_PG_URL not set" and returns —
 //! never a silent pass; under CI (`CI` set) it fails instead.
 
 use std::path::PathBuf;
-use std::sync::atomic::{AtomicU32, Ordering};
 
-use crate::backend_pg::pg_err;
 use crate::error::{Error, Result};
-use crate::location::{LibraryLocation, PgLibrary};
+use crate::location::{LibraryLocation, PgLibrary, KIND};
 
-/// The variable naming the test server.
-pub const TEST_PG_URL_VAR: &str = "SCAN2TWIN_TEST_PG_URL";
+pub use scan2twin_sql::testing::TEST_PG_URL_VAR;
 
 /// A PostgreSQL library database made for one test; dropped on drop.
 #[derive(Debug)]
 pub struct TestDatabase {
-    admin: PgLibrary,
-    name: String,
+    db: scan2twin_sql::testing::TestDatabase,
     location: LibraryLocation,
 }
 
@@ -30,29 +26,16 @@ impl TestDatabase {
     /// printing the skip line naming `test` — when `SCAN2TWIN_TEST_PG_URL` is
     /// not set (an error under CI).
     pub fn create(test: &str, files: PathBuf) -> Result<Option<TestDatabase>> {
-        let Some(admin) = admin_url()? else {
-            return skipped(test);
+        let Some(db) = scan2twin_sql::testing::TestDatabase::create(test, &KIND, "s2t_lib_test")?
+        else {
+            return Ok(None);
         };
-        static NEXT: AtomicU32 = AtomicU32::new(0);
-        let nanos = std::time::SystemTime::now()
-            .duration_since(std::time::UNIX_EPOCH)
-            .map_or(0, |d| d.subsec_nanos());
-        let name = format!(
-            "s2t_lib_test_{}_{}_{nanos}",
-            std::process::id(),
-            NEXT.fetch_add(1, Ordering::Relaxed)
-        );
         std::fs::create_dir_all(&files).map_err(|source| Error::Io {
             path: files.clone(),
             source,
         })?;
-        run_admin(&admin, &format!("CREATE DATABASE {name}"))?;
-        let location = LibraryLocation::Postgres(Box::new(admin.with_dbname(&name, files)));
-        Ok(Some(TestDatabase {
-            admin,
-            name,
-            location,
-        }))
+        let location = LibraryLocation::Postgres(Box::new(PgLibrary::new(db.url().clone(), files)));
+        Ok(Some(TestDatabase { db, location }))
     }
 
     /// The database as a library location.
@@ -62,78 +45,8 @@ impl TestDatabase {
 
     /// The URL as text, password included: for a child's `SCAN2TWIN_LIBRARY_URL`.
     pub fn url_text(&self) -> &str {
-        match &self.location {
-            LibraryLocation::Postgres(pg) => pg.raw(),
-            LibraryLocation::Sqlite(_) => "",
-        }
+        self.db.url_text()
     }
-}
-
-impl Drop for TestDatabase {
-    fn drop(&mut self) {
-        let sql = format!("DROP DATABASE IF EXISTS {} WITH (FORCE)", self.name);
-        if let Err(e) = run_admin(&self.admin, &sql) {
-            eprintln!("test database {} left behind: {e}", self.name);
-        }
-    }
-}
-
-/// Prints (past the harness's capture) that a PostgreSQL variant was skipped;
-/// under CI a missing server is an error.
-fn skipped(test: &str) -> Result<Option<TestDatabase>> {
-    use std::io::Write;
-    if std::env::var_os("CI").is_some() {
-        return Err(Error::Config {
-            location: TEST_PG_URL_VAR.into(),
-            detail: format!(
-                "{test}: not set under CI: run the tests through scripts/postgres run -- …"
-            ),
-        });
-    }
-    let line = format!(
-        "\n{test}: skipped: {TEST_PG_URL_VAR} not set (scripts/postgres run -- … sets it)\n"
-    );
-    let _ = std::io::stderr().write_all(line.as_bytes());
-    Ok(None)
-}
-
-/// The test server, if the variable is set.
-fn admin_url() -> Result<Option<PgLibrary>> {
-    let Some(text) = std::env::var(TEST_PG_URL_VAR)
-        .ok()
-        .filter(|t| !t.is_empty())
-    else {
-        return Ok(None);
-    };
-    match LibraryLocation::parse(&text, PathBuf::new())? {
-        LibraryLocation::Postgres(pg) => Ok(Some(*pg)),
-        LibraryLocation::Sqlite(_) => Err(Error::Config {
-            location: TEST_PG_URL_VAR.into(),
-            detail: "must be a postgres:// URL".into(),
-        }),
-    }
-}
-
-/// One statement on the test server's own database, on a thread of its own
-/// (the caller may be async code).
-fn run_admin(admin: &PgLibrary, sql: &str) -> Result<()> {
-    let (admin, sql) = (admin.clone(), sql.to_string());
-    let ran = std::thread::spawn(move || {
-        let mut client = admin
-            .config
-            .connect(postgres::NoTls)
-            .map_err(|e| pg_err(admin.shown(), e))?;
-        client
-            .batch_execute(&sql)
-            .map_err(|e| pg_err(admin.shown(), e))
-    })
-    .join();
-    ran.unwrap_or_else(|_| {
-        Err(Error::Config {
-            location: TEST_PG_URL_VAR.into(),
-            detail: "the admin connection panicked".into(),
-        })
-    })
 }
 
 /// The crate's own suites on both backends: [`Db`] and `on_both!`.

@@ -36,7 +36,7 @@ pub fn snapshot_sqlite(src: &Path, dst: &Path) -> Result<u64> {
     }
     let flags = OpenFlags::SQLITE_OPEN_READ_WRITE | OpenFlags::SQLITE_OPEN_NO_MUTEX;
     let from = Connection::open_with_flags(src, flags).map_err(fail(src))?;
-    from.busy_timeout(scan2twin_sqlite::BUSY_TIMEOUT)
+    from.busy_timeout(scan2twin_sql::sqlite::BUSY_TIMEOUT)
         .map_err(fail(src))?;
     let mut to = Connection::open(dst).map_err(fail(dst))?;
     copy_pages(&from, &mut to).map_err(fail(src))?;
@@ -113,7 +113,7 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         let src = dir.path().join("twin.sqlite");
         let writer = Connection::open(&src).unwrap();
-        scan2twin_sqlite::open_for_sharing(&writer).unwrap();
+        scan2twin_sql::sqlite::open_for_sharing(&writer).unwrap();
         writer
             .execute_batch("CREATE TABLE t (n INTEGER); INSERT INTO t VALUES (1), (2);")
             .unwrap();

@@ -7,9 +7,10 @@
 //! and the CLI hold a `Store` and never see which database stands behind it.
 //! The store's logic (the queue, commits and their rebase, the outbox, the audit
 //! trail, the planners' uploaded plans) is written once against a small SQL
-//! surface ([`sql::Conn`]) that each backend implements on its driver (`backend_sqlite` on rusqlite,
-//! `backend_pg` on the synchronous `postgres` client); each has its own
-//! migrations (`backend_sqlite::schema`, `backend_pg::schema`). Every processed scan is written in one transaction
+//! surface ([`sql::Conn`]) that `scan2twin-sql` implements on each driver
+//! (rusqlite, the synchronous `postgres` client) — with the URL and password
+//! handling, the connections and the migration runners; this crate keeps its
+//! own migrations (`backend_sqlite::schema`, `backend_pg::schema`). Every processed scan is written in one transaction
 //! ([`Store::commit_scan`]): the scan row, the new layout version, its
 //! placements, its changes and its outgoing events — all or nothing, so a crash
 //! at any point leaves either the whole result or none of it. Writing
@@ -79,6 +80,9 @@ pub use silence::Silence;
 pub use site::{check_site_id, SiteStore, DEFAULT_SITE};
 pub use url::{mask_password, StoreSettings, StoreUrl, PASSWORD_VAR};
 
+use scan2twin_sql::error_chain;
+use scan2twin_sql::pg::{self, PgClient};
+use scan2twin_sql::sqlite::SqliteConn;
 use sql::Conn;
 
 /// What went wrong in the store. `location` is the database file, or the
@@ -134,15 +138,34 @@ impl Error {
     }
 }
 
-/// An error and its causes, `a: b: c` (the driver's own text says only "db error").
-fn error_chain(e: &dyn std::error::Error) -> String {
-    let mut text = e.to_string();
-    let mut cause = e.source();
-    while let Some(c) = cause {
-        text.push_str(&format!(": {c}"));
-        cause = c.source();
+impl From<scan2twin_sql::Error> for Error {
+    /// The shared plumbing's error in the store's words.
+    fn from(e: scan2twin_sql::Error) -> Self {
+        use scan2twin_sql::Error as Sql;
+        match e {
+            Sql::Sqlite { location, source } => Error::Sqlite { location, source },
+            Sql::Postgres { location, source } => Error::Postgres { location, source },
+            Sql::Config { location, detail } => Error::Config { location, detail },
+            Sql::Damaged { location, detail } => Error::Damaged { location, detail },
+            Sql::SchemaTooNew {
+                location,
+                found,
+                known,
+            } => Error::SchemaTooNew {
+                location,
+                found,
+                known,
+            },
+            Sql::CreateDir {
+                location,
+                dir,
+                source,
+            } => Error::Config {
+                location,
+                detail: format!("cannot create its folder {}: {source}", dir.display()),
+            },
+        }
     }
-    text
 }
 
 pub type Result<T> = std::result::Result<T, Error>;
@@ -150,7 +173,7 @@ pub type Result<T> = std::result::Result<T, Error>;
 /// The connection behind a store.
 enum Backend {
     Sqlite(rusqlite::Connection),
-    Postgres(Box<backend_pg::PgClient>),
+    Postgres(Box<PgClient>),
 }
 
 /// The twin database. Not `Sync`: the daemon keeps it behind a mutex and calls
@@ -183,7 +206,7 @@ impl Store {
         match url {
             StoreUrl::Sqlite(path) => Store::open(path),
             StoreUrl::Postgres(pg) => Ok(Store {
-                backend: Backend::Postgres(Box::new(backend_pg::connect(pg)?)),
+                backend: Backend::Postgres(Box::new(pg::connect(pg, &backend_pg::SCHEMA)?)),
                 location: pg.shown().to_string(),
             }),
         }
@@ -214,8 +237,8 @@ impl Store {
     fn with_conn<T>(&mut self, f: impl FnOnce(&mut dyn Conn) -> Result<T>) -> Result<T> {
         let here = &self.location;
         let done = match &mut self.backend {
-            Backend::Sqlite(c) => f(&mut backend_sqlite::SqliteConn::new(c, here)),
-            Backend::Postgres(c) => c.autocommit(here, f),
+            Backend::Sqlite(c) => f(&mut SqliteConn::new(c, here)),
+            Backend::Postgres(c) => c.autocommit(f),
         };
         done.map_err(|e| e.at(here))
     }
@@ -225,8 +248,8 @@ impl Store {
     fn write<T>(&mut self, f: impl FnOnce(&mut dyn Conn) -> Result<T>) -> Result<T> {
         let here = &self.location;
         let done = match &mut self.backend {
-            Backend::Sqlite(c) => backend_sqlite::write(c, here, f),
-            Backend::Postgres(c) => c.write(here, f),
+            Backend::Sqlite(c) => scan2twin_sql::sqlite::write(c, here, |c| f(c)),
+            Backend::Postgres(c) => c.write(f),
         };
         done.map_err(|e| e.at(here))
     }

@@ -4,71 +4,30 @@
 //! parallel. `scripts/postgres run -- CMD…` starts a throw-away server and sets
 //! the variable; CI always does. Without it a PostgreSQL variant prints
 //! "skipped: SCAN2TWIN_TEST_PG_URL not set" and returns — never a silent pass.
+//! The server, the skip line and the dropping are `scan2twin_sql::testing`'s.
 
-use std::sync::atomic::{AtomicU32, Ordering};
+use super::url::{StoreUrl, KIND};
+use super::Result;
 
-use super::backend_pg::pg_err;
-use super::url::{PgUrl, StoreUrl};
-use super::{Error, Result};
-
-/// The variable naming the test server (any database on it: tests connect there
-/// to create and drop their own).
-pub const TEST_PG_URL_VAR: &str = "SCAN2TWIN_TEST_PG_URL";
-
-/// Says, past the test harness's capture (so it shows in every run), that a
-/// PostgreSQL variant was skipped; under CI (`CI` set) a missing server is a
-/// failure instead, since CI always starts one.
-fn skipped(test: &str) -> Result<Option<TestDatabase>> {
-    use std::io::Write;
-    if std::env::var_os("CI").is_some() {
-        return Err(Error::Config {
-            location: TEST_PG_URL_VAR.into(),
-            detail: format!(
-                "{test}: not set under CI: run the tests through scripts/postgres run -- …"
-            ),
-        });
-    }
-    // One write on a line of its own, so parallel tests' output does not split it.
-    let line = format!(
-        "\n{test}: skipped: {TEST_PG_URL_VAR} not set (scripts/postgres run -- … sets it)\n"
-    );
-    let _ = std::io::stderr().write_all(line.as_bytes());
-    Ok(None)
-}
+pub use scan2twin_sql::testing::TEST_PG_URL_VAR;
 
 /// A database made for one test; dropped (its connections ended) on drop.
 #[derive(Debug)]
 pub struct TestDatabase {
-    admin: PgUrl,
-    name: String,
+    db: scan2twin_sql::testing::TestDatabase,
     url: StoreUrl,
-    raw: String,
 }
 
 impl TestDatabase {
     /// A new empty database, or `None` — after printing the skip line naming
     /// `test` — when `SCAN2TWIN_TEST_PG_URL` is not set (an error under CI).
     pub fn create(test: &str) -> Result<Option<TestDatabase>> {
-        let Some(admin) = admin_url()? else {
-            return skipped(test);
+        let Some(db) = scan2twin_sql::testing::TestDatabase::create(test, &KIND, "s2t_test")?
+        else {
+            return Ok(None);
         };
-        static NEXT: AtomicU32 = AtomicU32::new(0);
-        let nanos = std::time::SystemTime::now()
-            .duration_since(std::time::UNIX_EPOCH)
-            .map_or(0, |d| d.subsec_nanos());
-        let name = format!(
-            "s2t_test_{}_{}_{nanos}",
-            std::process::id(),
-            NEXT.fetch_add(1, Ordering::Relaxed)
-        );
-        run_admin(&admin, &format!("CREATE DATABASE {name}"))?;
-        let (url, raw) = admin.with_dbname(&name);
-        Ok(Some(TestDatabase {
-            admin,
-            name,
-            url: StoreUrl::Postgres(Box::new(url)),
-            raw,
-        }))
+        let url = StoreUrl::Postgres(Box::new(db.url().clone()));
+        Ok(Some(TestDatabase { db, url }))
     }
 
     /// The database as a store URL.
@@ -78,54 +37,6 @@ impl TestDatabase {
 
     /// The URL as text, password included: for a child's `SCAN2TWIN_STORE_URL`.
     pub fn url_text(&self) -> &str {
-        &self.raw
+        self.db.url_text()
     }
-}
-
-impl Drop for TestDatabase {
-    fn drop(&mut self) {
-        let sql = format!("DROP DATABASE IF EXISTS {} WITH (FORCE)", self.name);
-        if let Err(e) = run_admin(&self.admin, &sql) {
-            eprintln!("test database {} left behind: {e}", self.name);
-        }
-    }
-}
-
-/// The test server's URL, if the variable is set.
-fn admin_url() -> Result<Option<PgUrl>> {
-    let Some(text) = std::env::var(TEST_PG_URL_VAR)
-        .ok()
-        .filter(|t| !t.is_empty())
-    else {
-        return Ok(None);
-    };
-    match StoreUrl::parse(&text)? {
-        StoreUrl::Postgres(pg) => Ok(Some(*pg)),
-        StoreUrl::Sqlite(_) => Err(Error::Config {
-            location: TEST_PG_URL_VAR.into(),
-            detail: "must be a postgres:// URL".into(),
-        }),
-    }
-}
-
-/// One statement on the test server's own database, on a thread of its own
-/// (the caller may be async code).
-fn run_admin(admin: &PgUrl, sql: &str) -> Result<()> {
-    let (admin, sql) = (admin.clone(), sql.to_string());
-    let ran = std::thread::spawn(move || {
-        let mut client = admin
-            .config
-            .connect(postgres::NoTls)
-            .map_err(|e| pg_err(admin.shown(), e))?;
-        client
-            .batch_execute(&sql)
-            .map_err(|e| pg_err(admin.shown(), e))
-    })
-    .join();
-    ran.unwrap_or_else(|_| {
-        Err(Error::Config {
-            location: TEST_PG_URL_VAR.into(),
-            detail: "the admin connection panicked".into(),
-        })
-    })
 }

@@ -7,11 +7,8 @@
 //! ids and times in the `C` collation, so text order is the same byte order
 //! SQLite uses whatever the server's locale.
 
-use super::{pg_err, WRITE_LOCK};
-use crate::{Error, Result};
-
 /// Each step brings the schema from version `index` to `index + 1`.
-const MIGRATIONS: &[&str] = &[
+pub(super) const MIGRATIONS: &[&str] = &[
     r#"
 CREATE TABLE scans (
     seq         BIGINT PRIMARY KEY,
@@ -166,43 +163,3 @@ CREATE TABLE job_leases (
 );
 "#,
 ];
-
-/// Brings the schema up to date in one transaction, holding the store's
-/// write lock, so two processes connecting to a new database at once never
-/// both create its tables (PostgreSQL's DDL is transactional).
-pub(super) fn migrate(client: &mut postgres::Client, location: &str) -> Result<()> {
-    let e = |source| pg_err(location, source);
-    let known = MIGRATIONS.len() as i64;
-    let mut tx = client.transaction().map_err(e)?;
-    tx.execute("SELECT pg_advisory_xact_lock($1)", &[&WRITE_LOCK])
-        .map_err(e)?;
-    tx.batch_execute("CREATE TABLE IF NOT EXISTS scan2twin_schema (version BIGINT NOT NULL)")
-        .map_err(e)?;
-    let found: Option<i64> = tx
-        .query_opt("SELECT version FROM scan2twin_schema", &[])
-        .map_err(e)?
-        .map(|r| r.try_get(0))
-        .transpose()
-        .map_err(e)?;
-    let found = found.unwrap_or(0);
-    if found > known {
-        return Err(Error::SchemaTooNew {
-            location: location.to_string(),
-            found,
-            known,
-        });
-    }
-    if found == known {
-        return Ok(()); // the transaction rolls back: nothing was changed
-    }
-    for sql in &MIGRATIONS[found.max(0) as usize..] {
-        tx.batch_execute(sql).map_err(e)?;
-    }
-    tx.execute("DELETE FROM scan2twin_schema", &[]).map_err(e)?;
-    tx.execute(
-        "INSERT INTO scan2twin_schema (version) VALUES ($1)",
-        &[&known],
-    )
-    .map_err(e)?;
-    tx.commit().map_err(e)
-}

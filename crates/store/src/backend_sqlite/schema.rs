@@ -1,15 +1,11 @@
 //! The SQLite schema and its migrations, applied in order at open; the
 //! version is SQLite's `user_version`. These steps are what every twin.sqlite
 //! written since the first release holds: they are never edited, only added to
-//! (PostgreSQL has its own list, `backend_pg::schema`).
-
-use rusqlite::{Connection, TransactionBehavior};
-
-use super::err;
-use crate::{Error, Result};
+//! (PostgreSQL has its own list, `backend_pg::schema`). `scan2twin_sql::sqlite`
+//! runs them.
 
 /// Each step brings the schema from version `index` to `index + 1`.
-const MIGRATIONS: &[&str] = &[
+pub(super) const MIGRATIONS: &[&str] = &[
     r#"
 CREATE TABLE scans (
     seq         INTEGER PRIMARY KEY AUTOINCREMENT,
@@ -180,51 +176,3 @@ CREATE TABLE job_leases (
 );
 "#,
 ];
-
-/// Applies the migrations the database has not seen, each in its own transaction.
-pub(super) fn migrate(conn: &mut Connection, location: &str) -> Result<()> {
-    steps(conn).map_err(|e| match e {
-        Step::Sqlite(source) => err(location, source),
-        Step::TooNew { found, known } => Error::SchemaTooNew {
-            location: location.to_string(),
-            found,
-            known,
-        },
-    })
-}
-
-/// Why a step failed.
-enum Step {
-    Sqlite(rusqlite::Error),
-    TooNew { found: i64, known: i64 },
-}
-
-impl From<rusqlite::Error> for Step {
-    fn from(e: rusqlite::Error) -> Self {
-        Step::Sqlite(e)
-    }
-}
-
-fn steps(conn: &mut Connection) -> std::result::Result<(), Step> {
-    let known = MIGRATIONS.len() as i64;
-    // Each step holds the write lock while it reads the version again, so two
-    // openers of a new store never both create its tables.
-    // Up to date (the usual case): no write lock, so a read-only file opens.
-    let current: i64 = conn.query_row("PRAGMA user_version", [], |r| r.get(0))?;
-    if current == known {
-        return Ok(());
-    }
-    loop {
-        let tx = conn.transaction_with_behavior(TransactionBehavior::Immediate)?;
-        let found: i64 = tx.query_row("PRAGMA user_version", [], |r| r.get(0))?;
-        if found > known {
-            return Err(Step::TooNew { found, known });
-        }
-        let Some(sql) = MIGRATIONS.get(found.max(0) as usize) else {
-            return Ok(());
-        };
-        tx.execute_batch(sql)?;
-        tx.pragma_update(None, "user_version", found.max(0) + 1)?;
-        tx.commit()?;
-    }
-}
