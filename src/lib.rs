@@ -16,8 +16,7 @@ pub use scan2twin_service::{alerts, api, config, daemon};
 pub use scan2twin_twin::scanned;
 pub use {
     scan2twin_export as export, scan2twin_library as library, scan2twin_sim as sim,
-    scan2twin_sql as sql, scan2twin_store as store, scan2twin_twin as twin,
-    scan2twin_viz as viz,
+    scan2twin_sql as sql, scan2twin_store as store, scan2twin_twin as twin, scan2twin_viz as viz,
 };
 
 pub use scan2twin_engine::{AlignParams, RegisterParams, SegmentParams, TrackParams};

@@ -140,16 +140,17 @@ impl Library {
 
     pub(crate) fn attributes_of(&self, id: i64) -> Result<BTreeMap<String, String>> {
         let rows = self.read(|c| {
-            c.query(
+            Ok(c.query(
                 "SELECT key, value FROM attributes WHERE model_id = ?1",
                 args![id],
-            )
+            )?)
         })?;
         rows.iter().map(|r| Ok((r.text(0)?, r.text(1)?))).collect()
     }
 
     pub(crate) fn all_attributes(&self) -> Result<BTreeMap<i64, BTreeMap<String, String>>> {
-        let rows = self.read(|c| c.query("SELECT model_id, key, value FROM attributes", &[]))?;
+        let rows =
+            self.read(|c| Ok(c.query("SELECT model_id, key, value FROM attributes", &[])?))?;
         let mut out: BTreeMap<i64, BTreeMap<String, String>> = BTreeMap::new();
         for row in rows {
             out.entry(row.int(0)?)

@@ -200,7 +200,9 @@ impl LibraryLocation {
     fn from_url(url: DbUrl, files: PathBuf) -> LibraryLocation {
         match url {
             DbUrl::Sqlite(path) => LibraryLocation::Sqlite(path),
-            DbUrl::Postgres(url) => LibraryLocation::Postgres(Box::new(PgLibrary::new(*url, files))),
+            DbUrl::Postgres(url) => {
+                LibraryLocation::Postgres(Box::new(PgLibrary::new(*url, files)))
+            }
         }
     }
 
@@ -264,7 +266,10 @@ mod tests {
         let err = LibraryLocation::parse("mysql://x/y", PathBuf::new())
             .unwrap_err()
             .to_string();
-        assert!(err.contains("not a library URL: use sqlite://PATH"), "{err}");
+        assert!(
+            err.contains("not a library URL: use sqlite://PATH"),
+            "{err}"
+        );
         let err = LibraryLocation::parse("postgres://u:pw@h", PathBuf::new())
             .unwrap_err()
             .to_string();
@@ -284,6 +289,9 @@ mod tests {
         s.password = Some("from-env".into());
         let err = s.resolve(dir.path()).unwrap_err().to_string();
         assert!(err.contains("set one") && !err.contains("from-"), "{err}");
-        assert!(err.contains("[library] of") && err.contains("SCAN2TWIN_LIBRARY_PASSWORD"), "{err}");
+        assert!(
+            err.contains("[library] of") && err.contains("SCAN2TWIN_LIBRARY_PASSWORD"),
+            "{err}"
+        );
     }
 }

@@ -60,11 +60,11 @@ impl Library {
 
     fn family_of(&self, id: i64) -> Result<Option<String>> {
         let row = self.read(|c| {
-            c.query_one(
+            Ok(c.query_one(
                 "SELECT family FROM models WHERE id = ?1",
                 crate::sql::args![id],
-            )
+            )?)
         })?;
-        row.opt_text(0)
+        Ok(row.opt_text(0)?)
     }
 }

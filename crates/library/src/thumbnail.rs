@@ -367,10 +367,10 @@ impl super::Library {
     ) -> super::Result<Option<Vec<u8>>> {
         let id = self.get(key)?.id;
         let row = self.read(|c| {
-            c.query_opt(
+            Ok(c.query_opt(
                 "SELECT png FROM thumbnails WHERE model_id = ?1",
                 crate::sql::args![id],
-            )
+            )?)
         })?;
         Ok(row.map(|r| r.opt_blob(0)).transpose()?.flatten())
     }

@@ -94,11 +94,11 @@ impl Library {
     /// The model in service of a family (`stem`), if any.
     pub fn current_of_family(&self, family: &str) -> Result<Option<ModelRecord>> {
         let row = self.read(|c| {
-            c.query_opt(
+            Ok(c.query_opt(
                 "SELECT id FROM models WHERE retired = 0 AND (family = ?1 OR (family IS NULL AND name = ?1))
                  ORDER BY version DESC LIMIT 1",
                 args![family],
-            )
+            )?)
         })?;
         row.map(|r| self.get(ModelKey::Id(r.int(0)?))).transpose()
     }
@@ -163,10 +163,10 @@ impl Library {
         };
         let mut imported = self.store(incoming, Some((name.clone(), version)))?;
         self.change(|c| {
-            c.execute(
+            Ok(c.execute(
                 "UPDATE models SET retired = 1, superseded_by = ?2, family = ?3 WHERE id = ?1",
                 args![previous.id, &name, &family],
-            )
+            )?)
         })?;
         imported.status = ImportStatus::NewVersion;
         tracing::info!(model = %name, retired = %previous.name, "a changed file of a model in use became a new version");
@@ -178,10 +178,10 @@ impl Library {
     fn last_version(&self, family: &str) -> Result<u32> {
         let n = self
             .read(|c| {
-                c.query_one(
+                Ok(c.query_one(
                     "SELECT COALESCE(MAX(version), 0) FROM models WHERE family = ?1 OR name = ?1",
                     args![family],
-                )
+                )?)
             })?
             .int(0)?;
         Ok(n.clamp(0, u32::MAX as i64) as u32)
@@ -190,7 +190,7 @@ impl Library {
     /// Retires a model: kept for the layouts that name it, no longer a candidate.
     pub fn retire<'a>(&mut self, key: impl Into<ModelKey<'a>>) -> Result<ModelRecord> {
         let id = self.get(key)?.id;
-        self.change(|c| c.execute("UPDATE models SET retired = 1 WHERE id = ?1", args![id]))?;
+        self.change(|c| Ok(c.execute("UPDATE models SET retired = 1 WHERE id = ?1", args![id])?))?;
         self.get(ModelKey::Id(id))
     }
 }

@@ -257,13 +257,18 @@ mod tests {
     #[test]
     fn bad_urls_say_why_in_the_kinds_words() {
         let err = DbUrl::parse("mysql://x/y", &KIND).unwrap_err().to_string();
-        assert!(err.contains("not a thing URL") && err.contains("sqlite://PATH"), "{err}");
+        assert!(
+            err.contains("not a thing URL") && err.contains("sqlite://PATH"),
+            "{err}"
+        );
         let err = DbUrl::parse("postgres://u:pw@h", &KIND)
             .unwrap_err()
             .to_string();
         assert!(err.contains("no database") && !err.contains("pw"), "{err}");
         assert!(DbUrl::parse("sqlite://", &KIND).is_err());
-        assert!(DbUrl::resolve(&KIND, Some("  "), None, None).unwrap().is_none());
+        assert!(DbUrl::resolve(&KIND, Some("  "), None, None)
+            .unwrap()
+            .is_none());
     }
 
     #[test]
@@ -282,7 +287,10 @@ mod tests {
         let err = DbUrl::resolve(&KIND, url, Some(&file), Some("from-env"))
             .unwrap_err()
             .to_string();
-        assert!(err.contains("[thing] of") && err.contains("THING_PASSWORD"), "{err}");
+        assert!(
+            err.contains("[thing] of") && err.contains("THING_PASSWORD"),
+            "{err}"
+        );
         assert!(err.contains("set one") && !err.contains("from-"), "{err}");
         let from_env = pg(DbUrl::resolve(&KIND, url, None, Some("from-env")).unwrap());
         assert_eq!(from_env.config().get_password(), Some(&b"from-env"[..]));

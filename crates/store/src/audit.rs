@@ -40,11 +40,11 @@ pub(super) fn insert_audit(
     version: Option<i64>,
     detail: &serde_json::Value,
 ) -> Result<i64> {
-    c.query_one(
+    Ok(c.query_one(
         "INSERT INTO audit (time, actor, action, target, version, detail, site) VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7) RETURNING seq",
         args![now_rfc3339(), by, action, target, version, Value::Json(to_json(detail)?), site],
     )?
-    .int(0)
+    .int(0)?)
 }
 
 impl SiteStore<'_> {

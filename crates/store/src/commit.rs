@@ -154,18 +154,20 @@ impl SiteStore<'_> {
 
 /// The site's newest version's number, if any.
 fn newest_version(c: &mut dyn Conn, site: &str) -> Result<Option<i64>> {
-    c.query_one(
+    Ok(c.query_one(
         "SELECT MAX(version) FROM layout_versions WHERE site = ?1",
         args![site],
     )?
-    .opt_int(0)
+    .opt_int(0)?)
 }
 
 /// The store's highest version number (every site's): version numbers are
 /// unique across sites.
 fn highest_version(c: &mut dyn Conn) -> Result<Option<i64>> {
-    c.query_one("SELECT MAX(version) FROM layout_versions", &[])?
-        .opt_int(0)
+    Ok(
+        c.query_one("SELECT MAX(version) FROM layout_versions", &[])?
+            .opt_int(0)?,
+    )
 }
 
 /// A stored layout version, read inside the transaction.
@@ -173,7 +175,7 @@ fn layout_in(c: &mut dyn Conn, version: i64) -> Result<Option<Layout>> {
     match layout_text_in(c, version)? {
         Some(text) => serde_json::from_str(&text)
             .map(Some)
-            .map_err(|e| c.damaged(format!("layout version {version}: {e}"))),
+            .map_err(|e| c.damaged(format!("layout version {version}: {e}")).into()),
         None => Ok(None),
     }
 }

@@ -63,11 +63,11 @@ fn holds(c: &mut dyn Conn, webhook: &str, worker: &str) -> Result<bool> {
 
 /// Sets `webhook`'s lease to `worker` until `until`.
 fn take(c: &mut dyn Conn, webhook: &str, worker: &str, until: &str) -> Result<u64> {
-    c.execute(
+    Ok(c.execute(
         "INSERT INTO receiver_leases (webhook, worker, lease_until) VALUES (?1, ?2, ?3) \
          ON CONFLICT (webhook) DO UPDATE SET worker = excluded.worker, lease_until = excluded.lease_until",
         args![webhook, worker, until],
-    )
+    )?)
 }
 
 impl Store {
@@ -126,10 +126,10 @@ impl Store {
     /// when it no longer holds it.
     pub fn renew_receiver(&mut self, webhook: &str, worker: &str, lease_secs: f64) -> Result<bool> {
         let n = self.with_conn(|c| {
-            c.execute(
+            Ok(c.execute(
                 "UPDATE receiver_leases SET lease_until = ?3 WHERE webhook = ?1 AND worker = ?2",
                 args![webhook, worker, expiry(lease_secs)],
-            )
+            )?)
         })?;
         Ok(n == 1)
     }
@@ -138,10 +138,10 @@ impl Store {
     /// died holding it); false when it did not hold it.
     pub fn release_receiver(&mut self, webhook: &str, worker: &str) -> Result<bool> {
         let n = self.with_conn(|c| {
-            c.execute(
+            Ok(c.execute(
                 "DELETE FROM receiver_leases WHERE webhook = ?1 AND worker = ?2",
                 args![webhook, worker],
-            )
+            )?)
         })?;
         Ok(n == 1)
     }
@@ -206,10 +206,10 @@ impl Store {
     /// Every receiver held by a sender (live or expired), by URL.
     pub fn receiver_leases(&mut self) -> Result<Vec<ReceiverLease>> {
         let rows = self.with_conn(|c| {
-            c.query(
+            Ok(c.query(
                 "SELECT webhook, worker, lease_until FROM receiver_leases ORDER BY webhook",
                 &[],
-            )
+            )?)
         })?;
         rows.iter()
             .map(|r| {

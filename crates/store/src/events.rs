@@ -188,17 +188,21 @@ impl Store {
     /// The sequence number of an event id (for SSE `Last-Event-ID`).
     pub fn event_seq(&mut self, id: &str) -> Result<Option<i64>> {
         self.with_conn(|c| {
-            c.query_opt("SELECT seq FROM events WHERE id = ?1", args![id])?
-                .map(|r| r.int(0))
-                .transpose()
+            Ok(
+                c.query_opt("SELECT seq FROM events WHERE id = ?1", args![id])?
+                    .map(|r| r.int(0))
+                    .transpose()?,
+            )
         })
     }
 
     /// The highest event sequence number (0 when none).
     pub fn last_event_seq(&mut self) -> Result<i64> {
         self.with_conn(|c| {
-            c.query_one("SELECT COALESCE(MAX(seq), 0) FROM events", &[])?
-                .int(0)
+            Ok(
+                c.query_one("SELECT COALESCE(MAX(seq), 0) FROM events", &[])?
+                    .int(0)?,
+            )
         })
     }
 

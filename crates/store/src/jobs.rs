@@ -63,10 +63,10 @@ impl Store {
     /// Ends `worker`'s lease on job `job` of `site`; false when it did not hold it.
     pub fn release_job(&mut self, job: &str, site: &str, worker: &str) -> Result<bool> {
         let n = self.with_conn(|c| {
-            c.execute(
+            Ok(c.execute(
                 "DELETE FROM job_leases WHERE job = ?1 AND site = ?2 AND worker = ?3",
                 args![job, site, worker],
-            )
+            )?)
         })?;
         Ok(n == 1)
     }
@@ -74,10 +74,10 @@ impl Store {
     /// Every job held by a worker (live or expired), by job and site.
     pub fn job_leases(&mut self) -> Result<Vec<JobLease>> {
         let rows = self.with_conn(|c| {
-            c.query(
+            Ok(c.query(
                 "SELECT job, site, worker, lease_until FROM job_leases ORDER BY job, site",
                 &[],
-            )
+            )?)
         })?;
         rows.iter()
             .map(|r| {

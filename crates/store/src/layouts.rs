@@ -148,7 +148,7 @@ impl SiteStore<'_> {
     pub fn facilities(&mut self) -> Result<Vec<FacilityRow>> {
         let site = self.site;
         let rows = self.store.with_conn(|c| {
-            c.query("SELECT id, model, status, first_version, last_version, removed_version FROM facilities WHERE site = ?1 ORDER BY id", args![site])
+            Ok(c.query("SELECT id, model, status, first_version, last_version, removed_version FROM facilities WHERE site = ?1 ORDER BY id", args![site])?)
         })?;
         rows.iter()
             .map(|r| {
@@ -250,10 +250,10 @@ fn row_to_version(r: &Row) -> Result<VersionInfo> {
 /// The stored layout text of `version`, read on `c` (a commit reads it inside
 /// its own transaction).
 pub(super) fn layout_text_in(c: &mut dyn Conn, version: i64) -> Result<Option<String>> {
-    c.query_opt(
+    Ok(c.query_opt(
         "SELECT layout FROM layout_versions WHERE version = ?1",
         args![version],
     )?
     .map(|r| r.text(0))
-    .transpose()
+    .transpose()?)
 }

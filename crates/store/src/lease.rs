@@ -93,10 +93,10 @@ impl Store {
     /// when it no longer holds it (another worker took it, or it was released).
     pub fn renew_lease(&mut self, id: &str, worker: &str, lease_secs: f64) -> Result<bool> {
         let n = self.with_conn(|c| {
-            c.execute(
+            Ok(c.execute(
                 "UPDATE scans SET lease_until = ?3 WHERE id = ?1 AND worker = ?2 AND status = 'processing'",
                 args![id, worker, expiry(lease_secs)],
-            )
+            )?)
         })?;
         Ok(n == 1)
     }
@@ -105,10 +105,10 @@ impl Store {
     /// or a dead worker's scan, without); false when `worker` does not hold it.
     pub fn release_lease(&mut self, id: &str, worker: &str, error: Option<&str>) -> Result<bool> {
         let n = self.with_conn(|c| {
-            c.execute(
+            Ok(c.execute(
                 "UPDATE scans SET status = 'queued', lease_until = NULL, error = COALESCE(?3, error) WHERE id = ?1 AND worker = ?2 AND status = 'processing'",
                 args![id, worker, error],
-            )
+            )?)
         })?;
         Ok(n == 1)
     }
@@ -117,10 +117,10 @@ impl Store {
     /// its file went; false when `worker` does not hold it.
     pub fn fail_leased(&mut self, id: &str, worker: &str, error: &str, path: &str) -> Result<bool> {
         let n = self.with_conn(|c| {
-            c.execute(
+            Ok(c.execute(
                 "UPDATE scans SET status = 'failed', lease_until = NULL, error = ?3, path = ?4, finished_at = ?5 WHERE id = ?1 AND worker = ?2 AND status = 'processing'",
                 args![id, worker, error, path, now_rfc3339()],
-            )
+            )?)
         })?;
         Ok(n == 1)
     }
@@ -128,10 +128,10 @@ impl Store {
     /// Every scan held under a lease (live or expired), in arrival order.
     pub fn leases(&mut self) -> Result<Vec<Lease>> {
         let rows = self.with_conn(|c| {
-            c.query(
+            Ok(c.query(
                 "SELECT id, site, worker, lease_until FROM scans WHERE status = 'processing' AND lease_until IS NOT NULL AND worker IS NOT NULL ORDER BY seq",
                 &[],
-            )
+            )?)
         })?;
         rows.iter()
             .map(|r| {

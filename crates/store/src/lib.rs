@@ -256,7 +256,7 @@ impl Store {
 
     /// `(name, count)` rows of a `GROUP BY` query, for metrics.
     fn count_by(&mut self, sql: &str) -> Result<Vec<(String, i64)>> {
-        let rows = self.with_conn(|c| c.query(sql, &[]))?;
+        let rows = self.with_conn(|c| Ok(c.query(sql, &[])?))?;
         rows.iter().map(|r| Ok((r.text(0)?, r.int(1)?))).collect()
     }
 
@@ -264,7 +264,7 @@ impl Store {
     #[doc(hidden)]
     pub fn execute_raw(&mut self, sql: &str, args: &[&str]) -> Result<u64> {
         let args: Vec<sql::Value> = args.iter().map(|a| sql::Value::from(*a)).collect();
-        self.with_conn(|c| c.execute(sql, &args))
+        self.with_conn(|c| Ok(c.execute(sql, &args)?))
     }
 }
 

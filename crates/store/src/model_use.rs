@@ -37,7 +37,7 @@ impl Store {
                 )?
                 .iter()
                 .map(|r| r.text(0))
-                .collect::<Result<Vec<String>>>()?;
+                .collect::<scan2twin_sql::Result<Vec<String>>>()?;
             let versions = c
                 .query_one(
                     "SELECT COUNT(DISTINCT version) FROM placements WHERE model = ?1 AND status != 'dummy'",

@@ -8,11 +8,11 @@ impl Store {
     /// When the oldest scan not yet done or failed arrived (the store's RFC 3339 text); `None`: none waits.
     pub fn oldest_queued_at(&mut self) -> Result<Option<String>> {
         self.with_conn(|c| {
-            c.query_one(
+            Ok(c.query_one(
                 "SELECT MIN(received_at) FROM scans WHERE status IN ('receiving', 'queued', 'processing')",
                 &[],
             )?
-            .opt_text(0)
+            .opt_text(0)?)
         })
     }
 }

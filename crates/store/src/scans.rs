@@ -196,11 +196,11 @@ impl SiteStore<'_> {
     pub fn queue_depth(&mut self) -> Result<i64> {
         let site = self.site;
         self.store.with_conn(|c| {
-            c.query_one(
+            Ok(c.query_one(
                 "SELECT COUNT(*) FROM scans WHERE site = ?1 AND status IN ('receiving', 'queued', 'processing')",
                 args![site],
             )?
-            .int(0)
+            .int(0)?)
         })
     }
 }
@@ -232,10 +232,10 @@ impl Store {
     /// The file is in place: the scan joins the queue.
     pub fn mark_queued(&mut self, id: &str) -> Result<()> {
         self.with_conn(|c| {
-            c.execute(
+            Ok(c.execute(
                 "UPDATE scans SET status = 'queued' WHERE id = ?1 AND status = 'receiving'",
                 args![id],
-            )
+            )?)
         })?;
         Ok(())
     }
@@ -243,10 +243,10 @@ impl Store {
     /// Forgets a row whose file never arrived (a crash before the move, file gone).
     pub fn delete_receiving(&mut self, id: &str) -> Result<()> {
         self.with_conn(|c| {
-            c.execute(
+            Ok(c.execute(
                 "DELETE FROM scans WHERE id = ?1 AND status = 'receiving'",
                 args![id],
-            )
+            )?)
         })?;
         Ok(())
     }
@@ -264,10 +264,10 @@ impl Store {
     /// it (`lease.rs`), never while another process may still be working on it.
     pub fn requeue_interrupted(&mut self) -> Result<usize> {
         let n = self.with_conn(|c| {
-            c.execute(
+            Ok(c.execute(
                 "UPDATE scans SET status = 'queued', started_at = NULL WHERE status = 'processing' AND lease_until IS NULL",
                 &[],
-            )
+            )?)
         })?;
         Ok(n as usize)
     }
@@ -281,10 +281,10 @@ impl Store {
     /// A scan that will not be processed: its error and where its file went.
     pub fn fail_scan(&mut self, id: &str, error: &str, path: &str) -> Result<()> {
         self.with_conn(|c| {
-            c.execute(
+            Ok(c.execute(
                 "UPDATE scans SET status = 'failed', error = ?2, path = ?3, finished_at = ?4 WHERE id = ?1",
                 args![id, error, path, now_rfc3339()],
-            )
+            )?)
         })?;
         Ok(())
     }
@@ -292,10 +292,10 @@ impl Store {
     /// A scan whose processing hit a passing problem goes back to the queue.
     pub fn retry_scan(&mut self, id: &str, error: &str) -> Result<()> {
         self.with_conn(|c| {
-            c.execute(
+            Ok(c.execute(
                 "UPDATE scans SET status = 'queued', error = ?2 WHERE id = ?1",
                 args![id, error],
-            )
+            )?)
         })?;
         Ok(())
     }
@@ -318,11 +318,11 @@ impl Store {
     /// Scans of every site waiting or being processed.
     pub fn total_queue_depth(&mut self) -> Result<i64> {
         self.with_conn(|c| {
-            c.query_one(
+            Ok(c.query_one(
                 "SELECT COUNT(*) FROM scans WHERE status IN ('receiving', 'queued', 'processing')",
                 &[],
             )?
-            .int(0)
+            .int(0)?)
         })
     }
 

@@ -66,12 +66,15 @@ impl Store {
     /// warn about stored sites the config no longer names).
     pub fn stored_sites(&mut self) -> Result<Vec<String>> {
         let rows = self.with_conn(|c| {
-            c.query(
+            Ok(c.query(
                 "SELECT site FROM scans UNION SELECT site FROM layout_versions UNION SELECT site FROM events ORDER BY 1",
                 &[],
-            )
+            )?)
         })?;
-        rows.iter().map(|r| r.text(0)).collect()
+        Ok(rows
+            .iter()
+            .map(|r| r.text(0))
+            .collect::<scan2twin_sql::Result<_>>()?)
     }
 }
 

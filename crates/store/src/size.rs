@@ -13,9 +13,9 @@ impl Store {
             }
             _ => "SELECT pg_database_size(current_database())",
         };
-        let rows = self.with_conn(|c| c.query(sql, &[]))?;
+        let rows = self.with_conn(|c| Ok(c.query(sql, &[])?))?;
         match rows.first() {
-            Some(row) => row.int(0),
+            Some(row) => Ok(row.int(0)?),
             None => Ok(0),
         }
     }

@@ -61,7 +61,10 @@ impl StoreSettings {
             self.password_file.as_deref(),
             self.password.as_deref(),
         )?;
-        Ok(url.map_or_else(|| StoreUrl::Sqlite(data_dir.join("twin.sqlite")), StoreUrl::from))
+        Ok(url.map_or_else(
+            || StoreUrl::Sqlite(data_dir.join("twin.sqlite")),
+            StoreUrl::from,
+        ))
     }
 }
 
@@ -143,7 +146,10 @@ mod tests {
         s.password = Some("from-env".into());
         let err = s.resolve(dir.path()).unwrap_err().to_string();
         assert!(err.contains("set one") && !err.contains("from-"), "{err}");
-        assert!(err.contains("[store] of") && err.contains(PASSWORD_VAR), "{err}");
+        assert!(
+            err.contains("[store] of") && err.contains(PASSWORD_VAR),
+            "{err}"
+        );
         s.password_file = None;
         let StoreUrl::Postgres(pg) = s.resolve(dir.path()).unwrap() else {
             panic!("not postgres")

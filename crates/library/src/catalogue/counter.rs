@@ -21,7 +21,9 @@ pub(super) fn bump(conn: &mut dyn Conn) -> Result<()> {
         &[],
     )?;
     if n != 1 {
-        return Err(conn.damaged("catalogue_state holds no row: the library version is lost"));
+        return Err(conn
+            .damaged("catalogue_state holds no row: the library version is lost".into())
+            .into());
     }
     Ok(())
 }
@@ -31,8 +33,10 @@ impl Library {
     /// models, whichever handle or process made it (see the module doc).
     pub fn version(&self) -> Result<i64> {
         self.read(|c| {
-            c.query_one("SELECT version FROM catalogue_state WHERE id = 1", &[])?
-                .int(0)
+            Ok(
+                c.query_one("SELECT version FROM catalogue_state WHERE id = 1", &[])?
+                    .int(0)?,
+            )
         })
     }
 }

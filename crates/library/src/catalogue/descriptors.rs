@@ -15,11 +15,11 @@ impl Library {
         &self,
     ) -> Result<Vec<(String, std::result::Result<ShapeDescriptor, String>)>> {
         let rows = self.read(|c| {
-            c.query(
+            Ok(c.query(
                 "SELECT m.name, d.format, d.data FROM models m
                  LEFT JOIN descriptors d ON d.model_id = m.id ORDER BY m.name",
                 &[],
-            )
+            )?)
         })?;
         let mut out = Vec::with_capacity(rows.len());
         for row in rows {
@@ -43,11 +43,11 @@ impl Library {
             let Some(id) = c.query_opt("SELECT id FROM models WHERE name = ?1", args![name])? else {
                 return Ok(0);
             };
-            c.execute(
+            Ok(c.execute(
                 "INSERT INTO descriptors (model_id, format, data) VALUES (?1, ?2, ?3)
                  ON CONFLICT (model_id) DO UPDATE SET format = excluded.format, data = excluded.data",
                 args![id.int(0)?, FORMAT_VERSION, d.encode()],
-            )
+            )?)
         })?;
         self.wrote_for(written, name)
     }

@@ -274,8 +274,8 @@ impl Library {
 
     /// The model whose file has this SHA-256, if catalogued.
     pub fn find_by_sha256(&self, sha256: &str) -> Result<Option<ModelRecord>> {
-        let row =
-            self.read(|c| c.query_opt("SELECT id FROM models WHERE sha256 = ?1", args![sha256]))?;
+        let row = self
+            .read(|c| Ok(c.query_opt("SELECT id FROM models WHERE sha256 = ?1", args![sha256])?))?;
         match row {
             Some(row) => self.find(ModelKey::Id(row.int(0)?)),
             None => Ok(None),
@@ -283,7 +283,7 @@ impl Library {
     }
 
     fn query_models(&self, sql: &str, args: &[Value]) -> Result<Vec<ModelRecord>> {
-        let rows = self.read(|c| c.query(sql, args))?;
+        let rows = self.read(|c| Ok(c.query(sql, args)?))?;
         rows.iter().map(|r| self.model_from_row(r)).collect()
     }
 

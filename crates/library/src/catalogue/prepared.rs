@@ -78,7 +78,10 @@ impl Library {
 
 /// A stored format number as the `u32` it was written from.
 fn format_of(c: &mut dyn Conn, n: i64) -> Result<u32> {
-    u32::try_from(n).map_err(|_| c.damaged(format!("preparation format {n} is out of range")))
+    u32::try_from(n).map_err(|_| {
+        c.damaged(format!("preparation format {n} is out of range"))
+            .into()
+    })
 }
 
 #[cfg(test)]

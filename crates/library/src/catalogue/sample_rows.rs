@@ -75,10 +75,10 @@ impl Library {
     pub fn sample_spacings_m<'a>(&self, key: impl Into<ModelKey<'a>>) -> Result<Vec<f64>> {
         let id = self.get(key)?.id;
         let rows = self.read(|c| {
-            c.query(
+            Ok(c.query(
                 "SELECT spacing_um FROM samples WHERE model_id = ?1 ORDER BY spacing_um",
                 args![id],
-            )
+            )?)
         })?;
         rows.iter().map(|r| Ok(r.int(0)? as f64 / 1e6)).collect()
     }

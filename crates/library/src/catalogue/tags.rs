@@ -51,17 +51,20 @@ impl Library {
 
     pub(super) fn tags_of(&self, id: i64) -> Result<Vec<String>> {
         let rows = self.read(|c| {
-            c.query(
+            Ok(c.query(
                 "SELECT tag FROM tags WHERE model_id = ?1 ORDER BY tag",
                 args![id],
-            )
+            )?)
         })?;
-        rows.iter().map(|r| r.text(0)).collect()
+        Ok(rows
+            .iter()
+            .map(|r| r.text(0))
+            .collect::<scan2twin_sql::Result<_>>()?)
     }
 
     pub(super) fn all_tags(&self) -> Result<BTreeMap<i64, Vec<String>>> {
-        let rows =
-            self.read(|c| c.query("SELECT model_id, tag FROM tags ORDER BY model_id, tag", &[]))?;
+        let rows = self
+            .read(|c| Ok(c.query("SELECT model_id, tag FROM tags ORDER BY model_id, tag", &[])?))?;
         let mut out: BTreeMap<i64, Vec<String>> = BTreeMap::new();
         for row in rows {
             out.entry(row.int(0)?).or_default().push(row.text(1)?);

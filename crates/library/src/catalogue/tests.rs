@@ -37,7 +37,7 @@ fn add(lib: &mut Library, dir: &Path, name: &str, size: [f32; 3], tags: &[&str])
 }
 
 fn count(lib: &Library, sql: &str, id: i64) -> i64 {
-    lib.read(|c| c.query_one(sql, args![id]))
+    lib.read(|c| Ok(c.query_one(sql, args![id])?))
         .unwrap()
         .int(0)
         .unwrap()

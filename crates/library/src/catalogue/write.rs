@@ -117,7 +117,7 @@ fn free_name(c: &mut dyn Conn, stem: &str) -> Result<String> {
 fn insert_row(c: &mut dyn Conn, name: &str, m: &NewModel<'_>) -> Result<i64> {
     let x = m.metrics;
     let (lo, hi) = (x.bounds.min, x.bounds.max);
-    c.query_one(
+    Ok(c.query_one(
         "INSERT INTO models (name, path, sha256, format, unit, unit_m, up, triangles, points,
              length_m, width_m, height_m, box_volume_m3, mesh_volume_m3, surface_area_m2, footprint_yaw_deg,
              min_x, min_y, min_z, max_x, max_y, max_z)
@@ -129,7 +129,7 @@ fn insert_row(c: &mut dyn Conn, name: &str, m: &NewModel<'_>) -> Result<i64> {
             lo[0], lo[1], lo[2], hi[0], hi[1], hi[2],
         ],
     )?
-    .int(0)
+    .int(0)?)
 }
 
 /// One spacing's samples; points and normals are large blobs.

@@ -43,8 +43,7 @@ pub fn migrate(client: &mut postgres::Client, location: &str, schema: &PgSchema)
     tx.execute(format!("DELETE FROM {table}").as_str(), &[])
         .map_err(e)?;
     let insert = format!("INSERT INTO {table} (version) VALUES ($1)");
-    tx.execute(insert.as_str(), &[&known])
-        .map_err(e)?;
+    tx.execute(insert.as_str(), &[&known]).map_err(e)?;
     tx.commit().map_err(e)?;
     if let Some(message) = schema.migrated_log {
         tracing::info!(database = location, version = known, "{message}");

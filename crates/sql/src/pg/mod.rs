@@ -189,8 +189,19 @@ mod tests {
         let rows = client
             .write(|c| -> Result<Vec<Row>> {
                 let json = Value::Json(r#"{"a":1}"#.into());
-                let sql = "INSERT INTO t (i, r, s, j, b, f, n) VALUES (?1, ?2, ?3, ?4, ?5, TRUE, ?6)";
-                c.execute(sql, &[7i64.into(), 0.5.into(), "x".into(), json, vec![1u8, 2].into(), 3i64.into()])?;
+                let sql =
+                    "INSERT INTO t (i, r, s, j, b, f, n) VALUES (?1, ?2, ?3, ?4, ?5, TRUE, ?6)";
+                c.execute(
+                    sql,
+                    &[
+                        7i64.into(),
+                        0.5.into(),
+                        "x".into(),
+                        json,
+                        vec![1u8, 2].into(),
+                        3i64.into(),
+                    ],
+                )?;
                 c.query("SELECT i, r, s, j, b, f, n FROM t WHERE s = ?1", args!["x"])
             })
             .unwrap();
@@ -212,6 +223,9 @@ mod tests {
             .write(|c| c.execute("UPDATE sql_test_schema SET version = 9", &[]))
             .unwrap();
         let err = connect(db.url(), &SCHEMA).err().unwrap().to_string();
-        assert!(err.contains("schema version 9") && err.contains("(2)"), "{err}");
+        assert!(
+            err.contains("schema version 9") && err.contains("(2)"),
+            "{err}"
+        );
     }
 }

@@ -72,7 +72,12 @@ mod tests {
         };
         let mut conn = Connection::open_in_memory().unwrap();
         conn.pragma_update(None, "user_version", 9).unwrap();
-        let err = migrate(&mut conn, "f.sqlite", &schema).unwrap_err().to_string();
-        assert!(err.contains("f.sqlite") && err.contains("9") && err.contains("(1)"), "{err}");
+        let err = migrate(&mut conn, "f.sqlite", &schema)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.contains("f.sqlite") && err.contains("9") && err.contains("(1)"),
+            "{err}"
+        );
     }
 }

@@ -30,10 +30,10 @@ fn events(store: &mut Store, n: usize, hooks: &[&str]) -> Vec<i64> {
 fn rows(store: &mut Store, hook: &str) -> Vec<(i64, String, i64, Option<String>)> {
     let rows = store
         .with_conn(|c| {
-            c.query(
+            Ok(c.query(
                 "SELECT event_seq, state, attempts, worker FROM deliveries WHERE webhook = ?1 ORDER BY event_seq",
                 crate::sql::args![hook],
-            )
+            )?)
         })
         .unwrap();
     rows.iter()
