@@ -28,7 +28,7 @@ pub enum Error {
     #[error("{location}: stored data is damaged: {detail}")]
     Damaged { location: String, detail: String },
     /// The database was written by a newer scan2twin.
-    #[error("{location}: schema version {found} is newer than this scan2twin knows ({known})")]
+    #[error("{location}: schema version {found} is newer than this scan2twin knows ({known}); upgrade scan2twin")]
     SchemaTooNew {
         location: String,
         found: i64,

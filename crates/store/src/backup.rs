@@ -26,13 +26,13 @@ pub fn snapshot_sqlite(src: &Path, dst: &Path) -> Result<u64> {
     let here = |p: &Path| p.display().to_string();
     let fail = |p: &Path| {
         let location = here(p);
-        move |source| Error::Sqlite { location, source }
+        move |source| Error::from(scan2twin_sql::sqlite::err(&location, source))
     };
     if dst.exists() {
-        return Err(Error::Config {
-            location: here(dst),
-            detail: "exists already; a backup never overwrites a file".into(),
-        });
+        return Err(Error::config(
+            here(dst),
+            "exists already; a backup never overwrites a file".into(),
+        ));
     }
     let flags = OpenFlags::SQLITE_OPEN_READ_WRITE | OpenFlags::SQLITE_OPEN_NO_MUTEX;
     let from = Connection::open_with_flags(src, flags).map_err(fail(src))?;
@@ -44,20 +44,17 @@ pub fn snapshot_sqlite(src: &Path, dst: &Path) -> Result<u64> {
         .query_row("PRAGMA quick_check", [], |r| r.get(0))
         .map_err(fail(dst))?;
     if check != "ok" {
-        return Err(Error::Damaged {
-            location: here(dst),
-            detail: format!("the copy fails its check: {check}"),
-        });
+        return Err(Error::damaged(
+            here(dst),
+            format!("the copy fails its check: {check}"),
+        ));
     }
     to.pragma_update_and_check(None, "journal_mode", "DELETE", |r| r.get::<_, String>(0))
         .map_err(fail(dst))?;
     drop(to);
     std::fs::metadata(dst)
         .map(|m| m.len())
-        .map_err(|e| Error::Config {
-            location: here(dst),
-            detail: e.to_string(),
-        })
+        .map_err(|e| Error::config(here(dst), e.to_string()))
 }
 
 /// Every page in one step; a lock another connection holds is waited out.
@@ -89,9 +86,11 @@ fn copy_pages(from: &Connection, to: &mut Connection) -> rusqlite::Result<()> {
 /// restored database recorded under its old data folder. `table` and
 /// `column` are the caller's constants, never input.
 pub fn rewrite_prefix(db: &Path, table: &str, column: &str, old: &str, new: &str) -> Result<usize> {
-    let fail = |source| Error::Sqlite {
-        location: db.display().to_string(),
-        source,
+    let fail = |source| {
+        Error::from(scan2twin_sql::sqlite::err(
+            &db.display().to_string(),
+            source,
+        ))
     };
     if old.is_empty() || old == new {
         return Ok(0);

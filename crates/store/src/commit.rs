@@ -313,10 +313,10 @@ fn write_version(
 fn name_of<T: Serialize>(value: &T) -> Result<String> {
     match to_json_value(value)? {
         serde_json::Value::String(name) => Ok(name),
-        other => Err(Error::Damaged {
-            location: String::new(),
-            detail: format!("{other} is not a name"),
-        }),
+        other => Err(Error::damaged(
+            String::new(),
+            format!("{other} is not a name"),
+        )),
     }
 }
 

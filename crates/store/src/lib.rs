@@ -80,36 +80,20 @@ pub use silence::Silence;
 pub use site::{check_site_id, SiteStore, DEFAULT_SITE};
 pub use url::{mask_password, StoreSettings, StoreUrl, PASSWORD_VAR};
 
-use scan2twin_sql::error_chain;
 use scan2twin_sql::pg::{self, PgClient};
 use scan2twin_sql::sqlite::SqliteConn;
+use scan2twin_sql::Error as SqlError;
 use sql::Conn;
 
-/// What went wrong in the store. `location` is the database file, or the
-/// PostgreSQL URL with its password masked.
+/// What went wrong in the store.
 #[derive(Debug, thiserror::Error)]
 pub enum Error {
-    #[error("{location}: {source}")]
-    Sqlite {
-        location: String,
-        source: rusqlite::Error,
-    },
-    #[error("{location}: {}", error_chain(source))]
-    Postgres {
-        location: String,
-        source: postgres::Error,
-    },
-    /// A store URL or password that cannot be used.
-    #[error("{location}: {detail}")]
-    Config { location: String, detail: String },
-    #[error("{location}: schema version {found} is newer than this scan2twin knows ({known}); upgrade scan2twin")]
-    SchemaTooNew {
-        location: String,
-        found: i64,
-        known: i64,
-    },
-    #[error("{location}: stored data is damaged: {detail}")]
-    Damaged { location: String, detail: String },
+    /// The database refused, a store URL or password cannot be used, stored
+    /// data is damaged, or the schema is newer than this scan2twin: the SQL
+    /// layer's errors, each naming the database file, or the PostgreSQL URL
+    /// with its password masked.
+    #[error(transparent)]
+    Sql(#[from] SqlError),
     #[error("no such {what}: {id}")]
     NotFound { what: &'static str, id: String },
     /// An edit built on `expected` while another version became the newest.
@@ -129,42 +113,23 @@ pub enum Error {
 impl Error {
     /// The error naming `location` where the layer that made it could not.
     fn at(mut self, here: &str) -> Error {
-        if let Error::Damaged { location, .. } = &mut self {
+        if let Error::Sql(SqlError::Damaged { location, .. }) = &mut self {
             if location.is_empty() {
                 *location = here.to_string();
             }
         }
         self
     }
-}
 
-impl From<scan2twin_sql::Error> for Error {
-    /// The shared plumbing's error in the store's words.
-    fn from(e: scan2twin_sql::Error) -> Self {
-        use scan2twin_sql::Error as Sql;
-        match e {
-            Sql::Sqlite { location, source } => Error::Sqlite { location, source },
-            Sql::Postgres { location, source } => Error::Postgres { location, source },
-            Sql::Config { location, detail } => Error::Config { location, detail },
-            Sql::Damaged { location, detail } => Error::Damaged { location, detail },
-            Sql::SchemaTooNew {
-                location,
-                found,
-                known,
-            } => Error::SchemaTooNew {
-                location,
-                found,
-                known,
-            },
-            Sql::CreateDir {
-                location,
-                dir,
-                source,
-            } => Error::Config {
-                location,
-                detail: format!("cannot create its folder {}: {source}", dir.display()),
-            },
-        }
+    /// Stored data that cannot be read back; an empty `location` is filled
+    /// in by the handle that ran the statement.
+    fn damaged(location: String, detail: String) -> Error {
+        Error::Sql(SqlError::Damaged { location, detail })
+    }
+
+    /// A file or setting that cannot be used.
+    fn config(location: String, detail: String) -> Error {
+        Error::Sql(SqlError::Config { location, detail })
     }
 }
 
@@ -270,17 +235,21 @@ impl Store {
 
 /// `value` as a JSON tree (an event's body, an audit entry).
 fn to_json_value<T: serde::Serialize + ?Sized>(value: &T) -> Result<serde_json::Value> {
-    serde_json::to_value(value).map_err(|e| Error::Damaged {
-        location: String::new(),
-        detail: format!("a value cannot be written as JSON: {e}"),
+    serde_json::to_value(value).map_err(|e| {
+        Error::damaged(
+            String::new(),
+            format!("a value cannot be written as JSON: {e}"),
+        )
     })
 }
 
 /// `value` as JSON text for a row: a value that cannot be written is an error, never an empty row.
 fn to_json<T: serde::Serialize + ?Sized>(value: &T) -> Result<String> {
-    serde_json::to_string(value).map_err(|e| Error::Damaged {
-        location: String::new(),
-        detail: format!("a value cannot be written as JSON: {e}"),
+    serde_json::to_string(value).map_err(|e| {
+        Error::damaged(
+            String::new(),
+            format!("a value cannot be written as JSON: {e}"),
+        )
     })
 }
 

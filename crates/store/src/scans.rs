@@ -82,10 +82,10 @@ const COLUMNS: &str = "seq, id, file_name, source, path, bytes, sha256, points, 
 
 /// A scan row whose stored text cannot be read back: the row and the value name it.
 fn bad_row(id: &str, column: &str, value: &str, why: &str) -> Error {
-    Error::Damaged {
-        location: String::new(),
-        detail: format!("scan {id}: {column} {value:?} {why}"),
-    }
+    Error::damaged(
+        String::new(),
+        format!("scan {id}: {column} {value:?} {why}"),
+    )
 }
 
 fn row_to_scan(row: &Row) -> Result<ScanRow> {

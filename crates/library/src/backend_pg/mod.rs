@@ -71,11 +71,9 @@ impl PgClient {
         f: impl FnOnce(&mut dyn Conn) -> Result<T>,
     ) -> Result<T> {
         let blobs = &self.blobs;
-        let (out, released) = self.client.on_client(|client, location| {
-            let mut conn = BlobConn::new(client, location, blobs);
-            let out = f(&mut conn)?;
-            Ok::<_, Error>((out, conn.released))
-        })?;
+        let (out, released) = self
+            .client
+            .on_client(|client, location| with_blobs(client, location, blobs, f))?;
         self.collect(released)?;
         Ok(out)
     }
@@ -85,11 +83,9 @@ impl PgClient {
     /// more are removed after it committed.
     pub(crate) fn write<T>(&mut self, f: impl FnOnce(&mut dyn Conn) -> Result<T>) -> Result<T> {
         let blobs = &self.blobs;
-        let (out, released) = self.client.locked(|tx, location| {
-            let mut conn = BlobConn::new(tx, location, blobs);
-            let out = f(&mut conn)?;
-            Ok::<_, Error>((out, conn.released))
-        })?;
+        let (out, released) = self
+            .client
+            .locked(|tx, location| with_blobs(tx, location, blobs, f))?;
         self.collect(released)?;
         Ok(out)
     }
@@ -108,6 +104,19 @@ impl PgClient {
             blobs.remove_unnamed(&mut conn, &released)
         })
     }
+}
+
+/// `f` on `client` as the catalogue's [`Conn`]: its answer, and the blobs
+/// its deleted rows named.
+fn with_blobs<T, C: GenericClient>(
+    client: &mut C,
+    location: &str,
+    blobs: &Blobs,
+    f: impl FnOnce(&mut dyn Conn) -> Result<T>,
+) -> Result<(T, Vec<Value>)> {
+    let mut conn = BlobConn::new(client, location, blobs);
+    let out = f(&mut conn)?;
+    Ok((out, conn.released))
 }
 
 /// A client or a transaction as the catalogue's [`Conn`]: its large blobs
