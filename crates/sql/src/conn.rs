@@ -35,6 +35,12 @@ pub trait Conn {
             .ok_or_else(|| self.damaged(format!("no row from {sql}")))
     }
 
+    /// The first column of every row a query answers, as text (a list of
+    /// names, tags, sites).
+    fn query_texts(&mut self, sql: &str, args: &[Value]) -> Result<Vec<String>> {
+        self.query(sql, args)?.iter().map(|r| r.text(0)).collect()
+    }
+
     /// A stored value that cannot be read back.
     fn damaged(&self, detail: String) -> Error {
         Error::Damaged {

@@ -27,17 +27,13 @@ impl Store {
     /// Where the model called `model` is placed, now and in the history, at any site.
     pub fn model_use(&mut self, model: &str) -> Result<ModelUse> {
         self.with_conn(|c| {
-            let current_facilities = c
-                .query(
-                    "SELECT facility FROM placements
-                         WHERE model = ?1 AND status != 'dummy'
-                           AND version IN (SELECT MAX(version) FROM layout_versions GROUP BY site)
-                         ORDER BY facility",
-                    args![model],
-                )?
-                .iter()
-                .map(|r| r.text(0))
-                .collect::<scan2twin_sql::Result<Vec<String>>>()?;
+            let current_facilities = c.query_texts(
+                "SELECT facility FROM placements
+                     WHERE model = ?1 AND status != 'dummy'
+                       AND version IN (SELECT MAX(version) FROM layout_versions GROUP BY site)
+                     ORDER BY facility",
+                args![model],
+            )?;
             let versions = c
                 .query_one(
                     "SELECT COUNT(DISTINCT version) FROM placements WHERE model = ?1 AND status != 'dummy'",

@@ -65,16 +65,12 @@ impl Store {
     /// Every site that has a scan, a layout version or an event, sorted (to
     /// warn about stored sites the config no longer names).
     pub fn stored_sites(&mut self) -> Result<Vec<String>> {
-        let rows = self.with_conn(|c| {
-            Ok(c.query(
+        self.with_conn(|c| {
+            Ok(c.query_texts(
                 "SELECT site FROM scans UNION SELECT site FROM layout_versions UNION SELECT site FROM events ORDER BY 1",
                 &[],
             )?)
-        })?;
-        Ok(rows
-            .iter()
-            .map(|r| r.text(0))
-            .collect::<scan2twin_sql::Result<_>>()?)
+        })
     }
 }
 

@@ -50,16 +50,12 @@ impl Library {
     }
 
     pub(super) fn tags_of(&self, id: i64) -> Result<Vec<String>> {
-        let rows = self.read(|c| {
-            Ok(c.query(
+        self.read(|c| {
+            Ok(c.query_texts(
                 "SELECT tag FROM tags WHERE model_id = ?1 ORDER BY tag",
                 args![id],
             )?)
-        })?;
-        Ok(rows
-            .iter()
-            .map(|r| r.text(0))
-            .collect::<scan2twin_sql::Result<_>>()?)
+        })
     }
 
     pub(super) fn all_tags(&self) -> Result<BTreeMap<i64, Vec<String>>> {
