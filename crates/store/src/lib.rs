@@ -7,9 +7,10 @@
 //! and the CLI hold a `Store` and never see which database stands behind it.
 //! The store's logic (the queue, commits and their rebase, the outbox, the audit
 //! trail, the planners' uploaded plans) is written once against a small SQL
-//! surface ([`sql::Conn`]) that each backend implements on its driver (`backend_sqlite` on rusqlite,
-//! `backend_pg` on the synchronous `postgres` client); each has its own
-//! migrations (`backend_sqlite::schema`, `backend_pg::schema`). Every processed scan is written in one transaction
+//! surface ([`sql::Conn`]) that `scan2twin-sql` implements on each driver
+//! (rusqlite, the synchronous `postgres` client) — with the URL and password
+//! handling, the connections and the migration runners; this crate keeps its
+//! own migrations (`backend_sqlite::schema`, `backend_pg::schema`). Every processed scan is written in one transaction
 //! ([`Store::commit_scan`]): the scan row, the new layout version, its
 //! placements, its changes and its outgoing events — all or nothing, so a crash
 //! at any point leaves either the whole result or none of it. Writing
@@ -79,33 +80,20 @@ pub use silence::Silence;
 pub use site::{check_site_id, SiteStore, DEFAULT_SITE};
 pub use url::{mask_password, StoreSettings, StoreUrl, PASSWORD_VAR};
 
+use scan2twin_sql::pg::{self, PgClient};
+use scan2twin_sql::sqlite::SqliteConn;
+use scan2twin_sql::Error as SqlError;
 use sql::Conn;
 
-/// What went wrong in the store. `location` is the database file, or the
-/// PostgreSQL URL with its password masked.
+/// What went wrong in the store.
 #[derive(Debug, thiserror::Error)]
 pub enum Error {
-    #[error("{location}: {source}")]
-    Sqlite {
-        location: String,
-        source: rusqlite::Error,
-    },
-    #[error("{location}: {}", error_chain(source))]
-    Postgres {
-        location: String,
-        source: postgres::Error,
-    },
-    /// A store URL or password that cannot be used.
-    #[error("{location}: {detail}")]
-    Config { location: String, detail: String },
-    #[error("{location}: schema version {found} is newer than this scan2twin knows ({known}); upgrade scan2twin")]
-    SchemaTooNew {
-        location: String,
-        found: i64,
-        known: i64,
-    },
-    #[error("{location}: stored data is damaged: {detail}")]
-    Damaged { location: String, detail: String },
+    /// The database refused, a store URL or password cannot be used, stored
+    /// data is damaged, or the schema is newer than this scan2twin: the SQL
+    /// layer's errors, each naming the database file, or the PostgreSQL URL
+    /// with its password masked.
+    #[error(transparent)]
+    Sql(#[from] SqlError),
     #[error("no such {what}: {id}")]
     NotFound { what: &'static str, id: String },
     /// An edit built on `expected` while another version became the newest.
@@ -125,24 +113,24 @@ pub enum Error {
 impl Error {
     /// The error naming `location` where the layer that made it could not.
     fn at(mut self, here: &str) -> Error {
-        if let Error::Damaged { location, .. } = &mut self {
+        if let Error::Sql(SqlError::Damaged { location, .. }) = &mut self {
             if location.is_empty() {
                 *location = here.to_string();
             }
         }
         self
     }
-}
 
-/// An error and its causes, `a: b: c` (the driver's own text says only "db error").
-fn error_chain(e: &dyn std::error::Error) -> String {
-    let mut text = e.to_string();
-    let mut cause = e.source();
-    while let Some(c) = cause {
-        text.push_str(&format!(": {c}"));
-        cause = c.source();
+    /// Stored data that cannot be read back; an empty `location` is filled
+    /// in by the handle that ran the statement.
+    fn damaged(location: String, detail: String) -> Error {
+        Error::Sql(SqlError::Damaged { location, detail })
     }
-    text
+
+    /// A file or setting that cannot be used.
+    fn config(location: String, detail: String) -> Error {
+        Error::Sql(SqlError::Config { location, detail })
+    }
 }
 
 pub type Result<T> = std::result::Result<T, Error>;
@@ -150,7 +138,7 @@ pub type Result<T> = std::result::Result<T, Error>;
 /// The connection behind a store.
 enum Backend {
     Sqlite(rusqlite::Connection),
-    Postgres(Box<backend_pg::PgClient>),
+    Postgres(Box<PgClient>),
 }
 
 /// The twin database. Not `Sync`: the daemon keeps it behind a mutex and calls
@@ -183,7 +171,7 @@ impl Store {
         match url {
             StoreUrl::Sqlite(path) => Store::open(path),
             StoreUrl::Postgres(pg) => Ok(Store {
-                backend: Backend::Postgres(Box::new(backend_pg::connect(pg)?)),
+                backend: Backend::Postgres(Box::new(pg::connect(pg, &backend_pg::SCHEMA)?)),
                 location: pg.shown().to_string(),
             }),
         }
@@ -214,8 +202,8 @@ impl Store {
     fn with_conn<T>(&mut self, f: impl FnOnce(&mut dyn Conn) -> Result<T>) -> Result<T> {
         let here = &self.location;
         let done = match &mut self.backend {
-            Backend::Sqlite(c) => f(&mut backend_sqlite::SqliteConn::new(c, here)),
-            Backend::Postgres(c) => c.autocommit(here, f),
+            Backend::Sqlite(c) => f(&mut SqliteConn::new(c, here)),
+            Backend::Postgres(c) => c.autocommit(f),
         };
         done.map_err(|e| e.at(here))
     }
@@ -225,15 +213,15 @@ impl Store {
     fn write<T>(&mut self, f: impl FnOnce(&mut dyn Conn) -> Result<T>) -> Result<T> {
         let here = &self.location;
         let done = match &mut self.backend {
-            Backend::Sqlite(c) => backend_sqlite::write(c, here, f),
-            Backend::Postgres(c) => c.write(here, f),
+            Backend::Sqlite(c) => scan2twin_sql::sqlite::write(c, here, |c| f(c)),
+            Backend::Postgres(c) => c.write(f),
         };
         done.map_err(|e| e.at(here))
     }
 
     /// `(name, count)` rows of a `GROUP BY` query, for metrics.
     fn count_by(&mut self, sql: &str) -> Result<Vec<(String, i64)>> {
-        let rows = self.with_conn(|c| c.query(sql, &[]))?;
+        let rows = self.with_conn(|c| Ok(c.query(sql, &[])?))?;
         rows.iter().map(|r| Ok((r.text(0)?, r.int(1)?))).collect()
     }
 
@@ -241,23 +229,27 @@ impl Store {
     #[doc(hidden)]
     pub fn execute_raw(&mut self, sql: &str, args: &[&str]) -> Result<u64> {
         let args: Vec<sql::Value> = args.iter().map(|a| sql::Value::from(*a)).collect();
-        self.with_conn(|c| c.execute(sql, &args))
+        self.with_conn(|c| Ok(c.execute(sql, &args)?))
     }
 }
 
 /// `value` as a JSON tree (an event's body, an audit entry).
 fn to_json_value<T: serde::Serialize + ?Sized>(value: &T) -> Result<serde_json::Value> {
-    serde_json::to_value(value).map_err(|e| Error::Damaged {
-        location: String::new(),
-        detail: format!("a value cannot be written as JSON: {e}"),
+    serde_json::to_value(value).map_err(|e| {
+        Error::damaged(
+            String::new(),
+            format!("a value cannot be written as JSON: {e}"),
+        )
     })
 }
 
 /// `value` as JSON text for a row: a value that cannot be written is an error, never an empty row.
 fn to_json<T: serde::Serialize + ?Sized>(value: &T) -> Result<String> {
-    serde_json::to_string(value).map_err(|e| Error::Damaged {
-        location: String::new(),
-        detail: format!("a value cannot be written as JSON: {e}"),
+    serde_json::to_string(value).map_err(|e| {
+        Error::damaged(
+            String::new(),
+            format!("a value cannot be written as JSON: {e}"),
+        )
     })
 }
 
