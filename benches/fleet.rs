@@ -215,7 +215,13 @@ fn run(setup: &Setup, scans: &[PathBuf; 2], env: &[(&str, String)], scratch: &Pa
     let db_growth_bytes = database_bytes(pg.url_text()) - db_before;
     let processing_s = rows
         .iter()
-        .map(|r| r["timings"]["total"].as_f64().unwrap_or(f64::NAN))
+        .map(|r| {
+            let t = &r["timings"];
+            t["total_secs"]
+                .as_f64()
+                .or(t["total"].as_f64())
+                .unwrap_or(f64::NAN)
+        })
         .collect();
     let workers: std::collections::BTreeSet<&str> =
         rows.iter().filter_map(|r| r["worker"].as_str()).collect();
@@ -364,7 +370,7 @@ fn print_estimate(one: &Run) {
         db_per_scan * nightly * 365.0 / 1048576.0
     );
     println!(
-        "- scan files: {:.1} MiB per scan like these → {:.1} GiB a year, {:.1} GiB held with `[retention] keep_days = 90`; a 100 M-point E57 (~1.6 GB) → {:.1} TB a year, {:.1} TB held at 90 days.",
+        "- scan files: {:.1} MiB per scan like these → {:.1} GiB a year, {:.1} GiB held with `[retention] keep_days = 90`; a 100 M-point E57 (1.6 GB at an assumed 16 bytes a point) → {:.1} TB a year, {:.1} TB held at 90 days.",
         file_per_scan / 1048576.0,
         file_per_scan * nightly * 365.0 / 1073741824.0,
         file_per_scan * nightly * 90.0 / 1073741824.0,
