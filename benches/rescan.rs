@@ -35,7 +35,8 @@
 //!
 //! Arguments: `--seeds N` (default 10), `--only KIND` (one scenario), `--first S` (first seed),
 //! `--align-stations` / `--no-align-stations` (station alignment on / off,
-//! whatever the default; it is on by default).
+//! whatever the default; it is on by default), `--overhead-from-m M` (the
+//! segmentation's pipework step, `[segment] overhead_from_m`; 0 turns it off).
 
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
@@ -508,6 +509,15 @@ fn main() {
         } else {
             "off"
         }
+    );
+    if let Some(m) = arg("--overhead-from-m").and_then(|s| s.parse::<f64>().ok()) {
+        twin_params.segment.overhead_from_m = m;
+        twin_params.track.segment.overhead_from_m = m;
+    }
+    println!(
+        "pipework step {} ([segment] overhead_from_m {})",
+        if twin_params.segment.overhead_from_m > 0.0 { "on" } else { "off" },
+        twin_params.segment.overhead_from_m
     );
     let twin = Twin::open(&bench.db, twin_params).expect("twin");
     let scene_params = common::columned_hall();

@@ -63,8 +63,9 @@ impl<'a> Seed<'a> {
             ids,
         };
         let wrong = case.wrong_first(scene);
+        let (worst_mm, worst_deg) = case.worst_first_error_mm_deg(&truth);
         println!(
-            "seed {seed}: first scan {} placements, {} mapped to the truth{}",
+            "seed {seed}: first scan {} placements, {} mapped to the truth (worst {worst_mm:.1} mm, {worst_deg:.2}° from it){}",
             case.previous.placements.len(),
             case.ids.0.len(),
             if wrong.is_empty() {
@@ -74,6 +75,26 @@ impl<'a> Seed<'a> {
             }
         );
         case
+    }
+
+    /// The first-scan placements' largest distance (model origin) and turn from
+    /// the true machine each maps to: the site frame a rescan is aligned to.
+    fn worst_first_error_mm_deg(&self, truth: &GroundTruth) -> (f64, f64) {
+        let mut worst = (0.0f64, 0.0f64);
+        for p in &self.previous.placements {
+            let Some(t) = self
+                .ids
+                .truth_of(&p.facility)
+                .and_then(|f| truth.placements.iter().find(|t| t.facility == f))
+            else {
+                continue;
+            };
+            let pose = p.pose();
+            let true_pose = Pose::from_rows(&t.world_from_model);
+            let mm = pose.translation_to(&true_pose) * 1000.0;
+            worst = (worst.0.max(mm), worst.1.max(pose.rotation_to_deg(&true_pose)));
+        }
+        worst
     }
 
     /// First-scan placements that map to no true machine or to one of another model.

@@ -51,6 +51,9 @@ pub(super) fn drop_pipework(
     }
     let slices = Slices::of(pts, object, structure, params);
     let pipework = pipework_parts(&slices, params);
+    if tracing::enabled!(tracing::Level::DEBUG) {
+        log_pipework(&slices, &pipework, params);
+    }
     let before = object.len();
     let mut k = 0;
     object.retain(|&i| {
@@ -63,6 +66,48 @@ pub(super) fn drop_pipework(
         !pipe
     });
     before - object.len()
+}
+
+/// Logs each connected piece of pipework taken (its points, plan bounds and
+/// heights above the floor), largest first: what the step took, to be looked at.
+fn log_pipework(slices: &Slices, pipework: &[bool], params: &SegmentParams) {
+    let n = slices.parts.len();
+    let mut roots: Vec<u32> = (0..n as u32).collect();
+    for (p, below) in slices.below.iter().enumerate() {
+        for &b in below.iter().filter(|&&b| pipework[p] && pipework[b as usize]) {
+            slices::union(&mut roots, p as u32, b);
+        }
+    }
+    let mut points = vec![0usize; n];
+    for &c in &slices.cell_of {
+        points[slices.part_of[c as usize] as usize] += 1;
+    }
+    // Per piece: points, cell bounds lo/hi, slice range.
+    let mut pieces: std::collections::BTreeMap<u32, (usize, [i32; 2], [i32; 2], [u32; 2])> =
+        std::collections::BTreeMap::new();
+    for (p, part) in slices.parts.iter().enumerate().filter(|&(p, _)| pipework[p]) {
+        let root = slices::find(&mut roots, p as u32);
+        let e = pieces
+            .entry(root)
+            .or_insert((0, part.lo, part.hi, [part.slice, part.slice]));
+        e.0 += points[p];
+        e.1 = [e.1[0].min(part.lo[0]), e.1[1].min(part.lo[1])];
+        e.2 = [e.2[0].max(part.hi[0]), e.2[1].max(part.hi[1])];
+        e.3 = [e.3[0].min(part.slice), e.3[1].max(part.slice)];
+    }
+    let mut pieces: Vec<_> = pieces.into_values().collect();
+    pieces.sort_by_key(|p| std::cmp::Reverse(p.0));
+    let (cell_m, slice_m) = (params.cell_m, params.pipe_slice_m.max(0.01));
+    for (points, lo, hi, slices_from_to) in pieces.iter().take(20) {
+        let plan_m = |c: [i32; 2], up: i32| c.map(|v| f64::from(v + up) * cell_m);
+        tracing::debug!(
+            points,
+            min_m = ?plan_m(*lo, 0),
+            max_m = ?plan_m(*hi, 1),
+            above_floor_m = ?[f64::from(slices_from_to[0]) * slice_m, f64::from(slices_from_to[1] + 1) * slice_m],
+            "pipework piece taken"
+        );
+    }
 }
 
 /// What the climb from the floor knows of one part.

@@ -160,7 +160,7 @@ fn rests_on(
     below
 }
 
-fn find(roots: &mut [u32], mut c: u32) -> u32 {
+pub(super) fn find(roots: &mut [u32], mut c: u32) -> u32 {
     while roots[c as usize] != c {
         let up = roots[roots[c as usize] as usize];
         roots[c as usize] = up;
@@ -169,7 +169,7 @@ fn find(roots: &mut [u32], mut c: u32) -> u32 {
     c
 }
 
-fn union(roots: &mut [u32], a: u32, b: u32) {
+pub(super) fn union(roots: &mut [u32], a: u32, b: u32) {
     let (ra, rb) = (find(roots, a), find(roots, b));
     if ra != rb {
         let (lo, hi) = (ra.min(rb), ra.max(rb));
