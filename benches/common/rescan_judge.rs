@@ -63,9 +63,12 @@ impl<'a> Seed<'a> {
             ids,
         };
         let wrong = case.wrong_first(scene);
-        let (worst_mm, worst_deg) = case.worst_first_error_mm_deg(&truth);
         println!(
-            "seed {seed}: first scan {} placements, {} mapped to the truth (worst {worst_mm:.1} mm, {worst_deg:.2}° from it){}",
+            "seed {seed}: first scan placements from the truth (box centre, turn): {}",
+            case.first_errors(&truth).join("; ")
+        );
+        println!(
+            "seed {seed}: first scan {} placements, {} mapped to the truth{}",
             case.previous.placements.len(),
             case.ids.0.len(),
             if wrong.is_empty() {
@@ -77,24 +80,36 @@ impl<'a> Seed<'a> {
         case
     }
 
-    /// The first-scan placements' largest distance (model origin) and turn from
-    /// the true machine each maps to: the site frame a rescan is aligned to.
-    fn worst_first_error_mm_deg(&self, truth: &GroundTruth) -> (f64, f64) {
-        let mut worst = (0.0f64, 0.0f64);
+    /// Per first-scan placement mapped to a true machine of its model: how far
+    /// its model's box centre lies from the true one (mm) and how far it is
+    /// turned (degrees, modulo 180: a symmetric box found turned is right) —
+    /// the site frame a rescan is aligned to.
+    fn first_errors(&self, truth: &GroundTruth) -> Vec<String> {
+        let mut out = Vec::new();
         for p in &self.previous.placements {
             let Some(t) = self
                 .ids
                 .truth_of(&p.facility)
                 .and_then(|f| truth.placements.iter().find(|t| t.facility == f))
+                .filter(|t| t.model == p.model)
             else {
                 continue;
             };
-            let pose = p.pose();
-            let true_pose = Pose::from_rows(&t.world_from_model);
-            let mm = pose.translation_to(&true_pose) * 1000.0;
-            worst = (worst.0.max(mm), worst.1.max(pose.rotation_to_deg(&true_pose)));
+            let mut at_truth = p.clone();
+            at_truth.world_from_model = t.world_from_model;
+            let (c, w) = (
+                self.twin.footprint_centre(p),
+                self.twin.footprint_centre(&at_truth),
+            );
+            let mm = ((c[0] - w[0]).powi(2) + (c[1] - w[1]).powi(2)).sqrt() * 1000.0;
+            let deg = p.pose().rotation_to_deg(&Pose::from_rows(&t.world_from_model));
+            let deg = deg.min((180.0 - deg).abs());
+            out.push(format!(
+                "{} {} at ({:.1}, {:.1}): {mm:.1} mm, {deg:.3}°",
+                p.facility, p.model, c[0], c[1]
+            ));
         }
-        worst
+        out
     }
 
     /// First-scan placements that map to no true machine or to one of another model.
