@@ -101,9 +101,11 @@ pub struct SegmentParams {
     pub stray_min_neighbours: usize,
     /// Pipework (`pipework/`): a part resting on nothing seen this high above
     /// the floor, or a pipe rising this high into the ceiling, is pipework, ducts
-    /// or trays, never a facility (m); 0 turns the step off. Default 0 (off):
-    /// on, it moved the site alignment of a simulated hall in its own frame
-    /// from 6.3 to 38.5 mm (`benches/rescan.rs --only own_frame`); 2 for piped plants.
+    /// or trays, never a facility (m); 0 turns the step off. Default 0 (off)
+    /// until every rescan kind is measured with it on over several seeds; 2 for
+    /// piped plants. In a simulated hall it takes only stray points hanging
+    /// 2–3 m up (about 50 of 5 M), yet that once tipped the settling of the
+    /// site alignment (6.3 → 38.5 mm; `align::settle` no longer hangs on it).
     pub overhead_from_m: f64,
     /// Pipework: the object points are cut into horizontal slices this high (m). Default 0.1.
     pub pipe_slice_m: f64,
