@@ -516,7 +516,11 @@ fn main() {
     }
     println!(
         "pipework step {} ([segment] overhead_from_m {})",
-        if twin_params.segment.overhead_from_m > 0.0 { "on" } else { "off" },
+        if twin_params.segment.overhead_from_m > 0.0 {
+            "on"
+        } else {
+            "off"
+        },
         twin_params.segment.overhead_from_m
     );
     let twin = Twin::open(&bench.db, twin_params).expect("twin");

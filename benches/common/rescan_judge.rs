@@ -102,7 +102,9 @@ impl<'a> Seed<'a> {
                 self.twin.footprint_centre(&at_truth),
             );
             let mm = ((c[0] - w[0]).powi(2) + (c[1] - w[1]).powi(2)).sqrt() * 1000.0;
-            let deg = p.pose().rotation_to_deg(&Pose::from_rows(&t.world_from_model));
+            let deg = p
+                .pose()
+                .rotation_to_deg(&Pose::from_rows(&t.world_from_model));
             let deg = deg.min((180.0 - deg).abs());
             out.push(format!(
                 "{} {} at ({:.1}, {:.1}): {mm:.1} mm, {deg:.3}°",

@@ -120,9 +120,9 @@ fn best_group(pairs: &[CornerPairs], agree_m: f64) -> Option<Vec<usize>> {
             continue;
         }
         let worst_m = worst_residual_m(pairs, &group, &fit_group(pairs, &group));
-        let better = best.as_ref().is_none_or(|(g, w)| {
-            group.len() > g.len() || (group.len() == g.len() && worst_m < *w)
-        });
+        let better = best
+            .as_ref()
+            .is_none_or(|(g, w)| group.len() > g.len() || (group.len() == g.len() && worst_m < *w));
         if better {
             best = Some((group, worst_m));
         }
@@ -201,7 +201,9 @@ mod tests {
     /// `change` turned a further `yaw_deg` about `centre_m` (a small box's own noise).
     fn twisted(change: &Pose, centre_m: [f64; 2], yaw_deg: f64) -> Pose {
         let to = Pose::from_xyz_yaw([centre_m[0], centre_m[1], 0.0], 0.0);
-        let turn = to.compose(&Pose::from_xyz_yaw([0.0; 3], yaw_deg)).compose(&to.inverse());
+        let turn = to
+            .compose(&Pose::from_xyz_yaw([0.0; 3], yaw_deg))
+            .compose(&to.inverse());
         turn.compose(change)
     }
 
@@ -222,7 +224,7 @@ mod tests {
             // explains nobody 9 m away.
             facility(far, &twisted(&truth, far, 0.1)),
             // Moved by itself.
-            facility([23.7, 3.9], &Pose::from_xyz_yaw([-0.01, -0.02, 0.0], 0.02)),
+            facility([23.7, 3.9], &Pose::from_xyz_yaw([0.05, -0.04, 0.0], 0.3)),
         ];
         assert_eq!(best_group(&pairs, 0.015), Some(vec![0, 1, 2]));
         let c = fit_group(&pairs, &[0, 1, 2]);

@@ -16,9 +16,11 @@
 //! from the top of a unit (a part that is not thin) upwards. Pipework is then:
 //! - a part resting on nothing seen whose lowest slice is `overhead_from_m` or
 //!   more above the floor (hung from the ceiling);
-//! - a wide part resting on a run at least `pipe_min_run_m` long that reaches
-//!   more than `pipe_spread_m` beyond the unit the run rose from (a pipe that
-//!   turns along the ceiling; a machine's head on its column stays within);
+//! - a wide part `overhead_from_m` or more above the floor resting on a run
+//!   at least `pipe_min_run_m` long that reaches more than `pipe_spread_m`
+//!   beyond the unit the run rose from (a pipe that turns along the ceiling; a
+//!   machine's head on its column stays within, and a café table's top on its
+//!   one leg is too low);
 //! - a part resting only on pipework;
 //! - a run (or a part no wider than `pipe_max_width_m`) that rises into the
 //!   overhead: pipework rests on it, or it ends (nothing that is kept rests on
@@ -68,13 +70,19 @@ pub(super) fn drop_pipework(
     before - object.len()
 }
 
+/// One piece of pipework: its points, cell bounds (lo, hi) and slice range.
+type Piece = (usize, [i32; 2], [i32; 2], [u32; 2]);
+
 /// Logs each connected piece of pipework taken (its points, plan bounds and
 /// heights above the floor), largest first: what the step took, to be looked at.
 fn log_pipework(slices: &Slices, pipework: &[bool], params: &SegmentParams) {
     let n = slices.parts.len();
     let mut roots: Vec<u32> = (0..n as u32).collect();
     for (p, below) in slices.below.iter().enumerate() {
-        for &b in below.iter().filter(|&&b| pipework[p] && pipework[b as usize]) {
+        for &b in below
+            .iter()
+            .filter(|&&b| pipework[p] && pipework[b as usize])
+        {
             slices::union(&mut roots, p as u32, b);
         }
     }
@@ -82,10 +90,13 @@ fn log_pipework(slices: &Slices, pipework: &[bool], params: &SegmentParams) {
     for &c in &slices.cell_of {
         points[slices.part_of[c as usize] as usize] += 1;
     }
-    // Per piece: points, cell bounds lo/hi, slice range.
-    let mut pieces: std::collections::BTreeMap<u32, (usize, [i32; 2], [i32; 2], [u32; 2])> =
-        std::collections::BTreeMap::new();
-    for (p, part) in slices.parts.iter().enumerate().filter(|&(p, _)| pipework[p]) {
+    let mut pieces: std::collections::BTreeMap<u32, Piece> = std::collections::BTreeMap::new();
+    for (p, part) in slices
+        .parts
+        .iter()
+        .enumerate()
+        .filter(|&(p, _)| pipework[p])
+    {
         let root = slices::find(&mut roots, p as u32);
         let e = pieces
             .entry(root)
@@ -272,8 +283,10 @@ fn step_up(
     let run_m = run_from.map_or(0.0, |s| f64::from(part.slice - s) * params.pipe_slice_m);
     let beyond =
         (0..2).any(|d| part.lo[d] < unit_lo[d] - spread || part.hi[d] > unit_hi[d] + spread);
+    // Along the ceiling: a table's top on its one leg reaches beyond its foot too.
+    let high = f64::from(part.slice) * params.pipe_slice_m.max(0.01) >= params.overhead_from_m;
     Climb {
-        overhead: run_m >= params.pipe_min_run_m && beyond,
+        overhead: run_m >= params.pipe_min_run_m && beyond && high,
         run_from: None,
         widest_m: widest_m.max(width_m),
         unit_lo: part.lo,
