@@ -92,7 +92,7 @@ struct Run {
     /// Arrival → layout queryable, per scan, seconds (arrival order).
     latency_s: Vec<f64>,
     makespan_s: f64,
-    /// `timings.total` per scan, seconds.
+    /// `timings.total_secs` per scan, seconds.
     processing_s: Vec<f64>,
     db_growth_bytes: i64,
     scan_bytes: u64,
@@ -157,11 +157,19 @@ fn wait_queryable(d: &Daemon, dropped: &[(&str, String, Instant)]) -> (Vec<f64>,
     let mut latency: Vec<Option<f64>> = vec![None; dropped.len()];
     let deadline = Instant::now() + Duration::from_secs(900);
     loop {
+        // Each site's scans once per poll, not once per scan.
+        let lists: Vec<Value> = SITES
+            .iter()
+            .map(|site| {
+                d.get(&format!("/api/v1/sites/{site}/scans"))
+                    .unwrap_or_default()
+            })
+            .collect();
         let mut rows = Vec::new();
         for (k, (site, name, arrived)) in dropped.iter().enumerate() {
-            let list = d
-                .get(&format!("/api/v1/sites/{site}/scans"))
-                .unwrap_or_default();
+            let Some(list) = SITES.iter().position(|s| s == site).map(|i| &lists[i]) else {
+                continue;
+            };
             let Some(row) = list
                 .as_array()
                 .and_then(|l| l.iter().find(|r| r["file_name"] == name.as_str()))
