@@ -14,7 +14,8 @@
 //! * rescan: a `tls` rescan of the hall (`sim::rescan`, the same spacing rules)
 //!   judged as benches/rescan.rs does: every change right and no false one.
 //!
-//! Arguments: `--seeds N` (default 10), `--first S` (first seed).
+//! Arguments: `--seeds N` (default 10), `--first S` (first seed), `--overhead-from-m M`
+//! (the pipework step, `[segment] overhead_from_m`; 0 turns it off).
 
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
@@ -101,7 +102,9 @@ fn main() {
     let seeds = arg("--seeds").unwrap_or(10);
     let first = arg("--first").unwrap_or(1);
     let bench = BenchLibrary::build("dense");
-    let twin = Twin::open(&bench.db, TwinParams::default()).expect("twin");
+    let mut twin_params = TwinParams::default();
+    common::pipework_from_args(&args, &mut twin_params);
+    let twin = Twin::open(&bench.db, twin_params).expect("twin");
     let (mut given, mut auto, mut total, mut rescans, mut rescans_right) = (0, 0, 0, 0, 0);
     for seed in first..first + seeds {
         let scene = dense_hall(&bench, seed);

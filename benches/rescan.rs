@@ -510,19 +510,7 @@ fn main() {
             "off"
         }
     );
-    if let Some(m) = arg("--overhead-from-m").and_then(|s| s.parse::<f64>().ok()) {
-        twin_params.segment.overhead_from_m = m;
-        twin_params.track.segment.overhead_from_m = m;
-    }
-    println!(
-        "pipework step {} ([segment] overhead_from_m {})",
-        if twin_params.segment.overhead_from_m > 0.0 {
-            "on"
-        } else {
-            "off"
-        },
-        twin_params.segment.overhead_from_m
-    );
+    common::pipework_from_args(&args, &mut twin_params);
     let twin = Twin::open(&bench.db, twin_params).expect("twin");
     let scene_params = common::columned_hall();
     let mut tally = Tally::default();

@@ -20,7 +20,8 @@
 //!
 //! Arguments: `--seeds N` (default 3), `--sizes 8,12,15`, `--clearance M` (free floor
 //! between machines, default 0.3 m: closer than segmentation's 0.5 m target),
-//! `--no-register`, `--verbose`.
+//! `--no-register`, `--verbose`, `--overhead-from-m M` (the pipework step,
+//! `[segment] overhead_from_m`; 0 turns it off).
 
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
@@ -30,7 +31,7 @@ use nalgebra::Isometry3;
 use scan2twin::library::Library;
 use scan2twin::register::pipeline::{RegionOutcome, RegisterParams};
 use scan2twin::register::score::Verdict;
-use scan2twin::segment::{segment, SegmentParams, LABEL_CLUTTER, LABEL_STRUCTURE};
+use scan2twin::segment::{segment, LABEL_CLUTTER, LABEL_STRUCTURE};
 use scan2twin::sim::eval::evaluate;
 use scan2twin::sim::scene::Hall;
 use scan2twin::sim::{self, GroundTruth, LayoutParams, RandomSceneParams};
@@ -143,6 +144,9 @@ fn main() {
         .unwrap_or_else(|| vec![8, 12, 15]);
     let register = !args.iter().any(|a| a == "--no-register");
     let verbose = args.iter().any(|a| a == "--verbose");
+    let mut twin_params = scan2twin::twin::TwinParams::default();
+    common::pipework_from_args(&args, &mut twin_params);
+    let segment_params = twin_params.segment;
 
     let bench = BenchLibrary::build("segment");
     let (dir, db, lib, records, candidates, failed) = (
@@ -185,7 +189,7 @@ fn main() {
             let scan = sim::simulate(&scene).expect("simulate");
             let gt = GroundTruth::of_scene(&scene, Some(&scan));
             let t = Instant::now();
-            let seg = segment(&scan.cloud, &SegmentParams::default());
+            let seg = segment(&scan.cloud, &segment_params);
             let segment_secs = t.elapsed().as_secs_f64();
 
             // counts[r][k]: points of region r (0-based) that belong to machine k; k = n for none.

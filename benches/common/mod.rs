@@ -186,3 +186,21 @@ pub fn columned_hall() -> scan2twin::sim::RandomSceneParams {
         ..Default::default()
     }
 }
+
+/// `--overhead-from-m M` among `args`: the segmentation's pipework step
+/// (`[segment] overhead_from_m`; 0 turns it off) set in `params`, the twin's
+/// first-scan and tracking segmentations alike, and said on stdout either way.
+pub fn pipework_from_args(args: &[String], params: &mut scan2twin::twin::TwinParams) {
+    let given = args
+        .iter()
+        .position(|a| a == "--overhead-from-m")
+        .and_then(|i| args.get(i + 1))
+        .and_then(|s| s.parse::<f64>().ok());
+    if let Some(m) = given {
+        params.segment.overhead_from_m = m;
+        params.track.segment.overhead_from_m = m;
+    }
+    let m = params.segment.overhead_from_m;
+    let state = if m > 0.0 { "on" } else { "off" };
+    println!("pipework step {state} ([segment] overhead_from_m {m})");
+}
