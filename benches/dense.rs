@@ -65,6 +65,25 @@ fn dense_hall(bench: &BenchLibrary, seed: u64) -> Scene {
     panic!("seed {seed}: no room for {MACHINES} machines in 20 tries");
 }
 
+/// A rescan of a dense hall: the changes drawn from rescan seed `400 + seed`,
+/// or, where a packed hall has no room for one of them, from the next of
+/// five seeds 1 000 apart (each said).
+fn dense_rescan(
+    scene: &Scene,
+    bench: &BenchLibrary,
+    seed: u64,
+    p: &RescanParams,
+) -> Option<sim::Rescan> {
+    for k in 0..5 {
+        let rescan_seed = 400 + seed + 1000 * k;
+        match sim::rescan(scene, &bench.candidates, rescan_seed, p) {
+            Ok(re) => return Some(re),
+            Err(e) => println!("dense seed {seed}: rescan seed {rescan_seed}: no rescan ({e})"),
+        }
+    }
+    None
+}
+
 /// Machines of `truth` a placement of `layout` (mapped by `ids`) gets right.
 fn automatic_right(bench: &BenchLibrary, case: &Seed, truth: &GroundTruth) -> (usize, Vec<String>) {
     let right = |t: &sim::truth::TruePlacement, p: &Placement| {
@@ -158,14 +177,14 @@ fn main() {
             layout: layout(),
             ..Default::default()
         };
-        match sim::rescan(&scene, &bench.candidates, 400 + seed, &p) {
-            Ok(re) => {
+        match dense_rescan(&scene, &bench, seed, &p) {
+            Some(re) => {
                 let scan = sim::simulate(&re.scene).expect("simulate");
                 let v = case.judge("dense", &re.changes, &re.scene, Input::Cloud(scan.cloud));
                 rescans += 1;
                 rescans_right += usize::from(v.ok);
             }
-            Err(e) => println!("dense seed {seed}: no rescan ({e})"),
+            None => println!("dense seed {seed}: no rescan"),
         }
     }
     let pct = |n: usize| 100.0 * n as f64 / total.max(1) as f64;

@@ -6,6 +6,7 @@
 
 mod main_object;
 mod specks;
+mod walls;
 
 pub use crate::fit::descriptor::{describe, Descriptor};
 use crate::segment::planes::{best_plane, Orientation};
@@ -15,6 +16,7 @@ use scan2twin_geom::cloud::filters::has_neighbours;
 use scan2twin_geom::cloud::kdtree::KdTree;
 use scan2twin_geom::cloud::{Aabb, PointCloud};
 use specks::drop_specks;
+pub use walls::WallParams;
 
 /// Settings of region preparation.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -67,6 +69,8 @@ pub struct RegionParams {
     pub speck_divisor: usize,
     /// … or fewer than this many points. Default 12.
     pub speck_min_points: usize,
+    /// Walls through a region drawn by hand ([`walls`]).
+    pub walls: WallParams,
 }
 
 impl Default for RegionParams {
@@ -89,6 +93,7 @@ impl Default for RegionParams {
             floor_seed: 7,
             speck_divisor: 400,
             speck_min_points: 12,
+            walls: WallParams::default(),
         }
     }
 }
@@ -166,6 +171,9 @@ fn prepare(
     let c = local.center();
     let floor_count = floor_only.unwrap_or(0);
     let (mut pts, mut from_floor) = crop(cloud, &local, floor_count);
+    if params.remove_floor && main_only && params.walls.enabled {
+        drop_walls(cloud, &local, &params.walls, &mut pts, &mut from_floor);
+    }
     if pts.is_empty() {
         return None;
     }
@@ -220,6 +228,37 @@ fn prepare(
         descriptor,
         bounds,
     })
+}
+
+/// Drops the points (relative to `local`'s centre) that lie on a wall through
+/// the box ([`walls`]), with their flags.
+fn drop_walls(
+    cloud: &PointCloud,
+    local: &Aabb,
+    params: &WallParams,
+    pts: &mut Vec<[f32; 3]>,
+    from_floor: &mut Vec<bool>,
+) {
+    let walls = walls::walls_through(cloud, local, params);
+    if walls.is_empty() {
+        return;
+    }
+    let c = local.center();
+    let off_walls = |p: &[f32; 3]| {
+        let xy = [p[0] as f64 + c[0], p[1] as f64 + c[1]];
+        walls.iter().all(|w| w.distance(xy) > params.margin_m)
+    };
+    let keep: Vec<bool> = pts.iter().map(off_walls).collect();
+    let before = pts.len();
+    let mut k = keep.iter();
+    pts.retain(|_| k.next().copied().unwrap_or(true));
+    let mut k = keep.iter();
+    from_floor.retain(|_| k.next().copied().unwrap_or(true));
+    tracing::debug!(
+        walls = walls.len(),
+        dropped = before - pts.len(),
+        "wall points dropped from a region"
+    );
 }
 
 /// The points of `cloud` inside `local` (cloud-local box), relative to its
