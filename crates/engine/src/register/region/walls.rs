@@ -42,7 +42,7 @@ pub struct WallParams {
     pub iterations: usize,
     /// Walls looked for per region (a corner has two). Default 2.
     pub max_walls: usize,
-    /// Slab points the lines are fitted to, at most (evenly thinned). Default 20 000.
+    /// Slab points the lines are fitted to, at most (evenly thinned). Default 4 000.
     pub max_slab_points: usize,
     /// A 0.1 m bin along a wall counts as seen when its supporters span this
     /// much height (m): a wall is seen up the slab, a machine's flat top
@@ -63,7 +63,7 @@ impl Default for WallParams {
             min_points: 40,
             iterations: 200,
             max_walls: 2,
-            max_slab_points: 20_000,
+            max_slab_points: 4_000,
             min_height_span_m: 0.25,
             seed: 11,
         }
@@ -101,7 +101,7 @@ pub(super) fn walls_through(cloud: &PointCloud, local: &Aabb, params: &WallParam
     let mut tries = 0;
     while walls.len() < params.max_walls
         && slab.len() >= params.min_points
-        && tries < 4 * params.max_walls
+        && tries < 2 * params.max_walls + 1
     {
         tries += 1;
         let Some(wall) = best_line(&slab, params, &mut rng) else {
