@@ -19,6 +19,30 @@ pub(crate) enum ScalarType {
     F64,
 }
 
+/// Expands `$get!(T, N)` for the Rust type `T` (of `N` bytes) that the
+/// [`ScalarType`] `$ty` names: one list of the types for every conversion.
+/// With `$f32, $f64` given, the float types expand to those instead (an
+/// integer-only conversion says what a float gives).
+macro_rules! by_type {
+    ($ty:expr, $get:ident) => {
+        by_type!($ty, $get, $get!(f32, 4), $get!(f64, 8))
+    };
+    ($ty:expr, $get:ident, $f32:expr, $f64:expr) => {
+        match $ty {
+            ScalarType::I8 => $get!(i8, 1),
+            ScalarType::U8 => $get!(u8, 1),
+            ScalarType::I16 => $get!(i16, 2),
+            ScalarType::U16 => $get!(u16, 2),
+            ScalarType::I32 => $get!(i32, 4),
+            ScalarType::U32 => $get!(u32, 4),
+            ScalarType::I64 => $get!(i64, 8),
+            ScalarType::U64 => $get!(u64, 8),
+            ScalarType::F32 => $f32,
+            ScalarType::F64 => $f64,
+        }
+    };
+}
+
 impl ScalarType {
     /// Bytes one value takes.
     pub(crate) fn size(self) -> usize {
@@ -68,17 +92,13 @@ impl ScalarType {
 
     /// Smallest and largest value an integer type holds (as `f64`, exact for ≤ 32 bits).
     fn int_range(self) -> (f64, f64) {
-        match self {
-            ScalarType::I8 => (i8::MIN as f64, i8::MAX as f64),
-            ScalarType::U8 => (0.0, u8::MAX as f64),
-            ScalarType::I16 => (i16::MIN as f64, i16::MAX as f64),
-            ScalarType::U16 => (0.0, u16::MAX as f64),
-            ScalarType::I32 => (i32::MIN as f64, i32::MAX as f64),
-            ScalarType::U32 => (0.0, u32::MAX as f64),
-            ScalarType::I64 => (i64::MIN as f64, i64::MAX as f64),
-            ScalarType::U64 => (0.0, u64::MAX as f64),
-            ScalarType::F32 | ScalarType::F64 => (f64::NEG_INFINITY, f64::INFINITY),
+        macro_rules! range {
+            ($t:ty, $n:literal) => {
+                (<$t>::MIN as f64, <$t>::MAX as f64)
+            };
         }
+        let any = (f64::NEG_INFINITY, f64::INFINITY);
+        by_type!(self, range, any, any)
     }
 }
 
@@ -111,18 +131,7 @@ pub(crate) fn read_f64(bytes: &[u8], at: usize, ty: ScalarType, big_endian: bool
             }
         };
     }
-    match ty {
-        ScalarType::I8 => get!(i8, 1),
-        ScalarType::U8 => get!(u8, 1),
-        ScalarType::I16 => get!(i16, 2),
-        ScalarType::U16 => get!(u16, 2),
-        ScalarType::I32 => get!(i32, 4),
-        ScalarType::U32 => get!(u32, 4),
-        ScalarType::I64 => get!(i64, 8),
-        ScalarType::U64 => get!(u64, 8),
-        ScalarType::F32 => get!(f32, 4),
-        ScalarType::F64 => get!(f64, 8),
-    }
+    by_type!(ty, get)
 }
 
 /// An integer value (list counts, vertex indices) at `at`; `None` past the
@@ -139,17 +148,7 @@ pub(crate) fn read_int(bytes: &[u8], at: usize, ty: ScalarType, big_endian: bool
             } as i128)
         }};
     }
-    match ty {
-        ScalarType::I8 => get!(i8, 1),
-        ScalarType::U8 => get!(u8, 1),
-        ScalarType::I16 => get!(i16, 2),
-        ScalarType::U16 => get!(u16, 2),
-        ScalarType::I32 => get!(i32, 4),
-        ScalarType::U32 => get!(u32, 4),
-        ScalarType::I64 => get!(i64, 8),
-        ScalarType::U64 => get!(u64, 8),
-        ScalarType::F32 | ScalarType::F64 => None,
-    }
+    by_type!(ty, get, None, None)
 }
 
 /// The raw 32 bits at `at` (PCD packs RGB into the bits of a float or uint).
@@ -202,18 +201,12 @@ fn parse_integer(text: &str, ty: ScalarType) -> Option<i128> {
 
 /// Appends an integer already known to fit `ty`.
 pub(crate) fn push_int(out: &mut Vec<u8>, value: i128, ty: ScalarType) {
-    match ty {
-        ScalarType::I8 => out.extend_from_slice(&(value as i8).to_le_bytes()),
-        ScalarType::U8 => out.extend_from_slice(&(value as u8).to_le_bytes()),
-        ScalarType::I16 => out.extend_from_slice(&(value as i16).to_le_bytes()),
-        ScalarType::U16 => out.extend_from_slice(&(value as u16).to_le_bytes()),
-        ScalarType::I32 => out.extend_from_slice(&(value as i32).to_le_bytes()),
-        ScalarType::U32 => out.extend_from_slice(&(value as u32).to_le_bytes()),
-        ScalarType::I64 => out.extend_from_slice(&(value as i64).to_le_bytes()),
-        ScalarType::U64 => out.extend_from_slice(&(value as u64).to_le_bytes()),
-        ScalarType::F32 => out.extend_from_slice(&(value as f32).to_le_bytes()),
-        ScalarType::F64 => out.extend_from_slice(&(value as f64).to_le_bytes()),
+    macro_rules! put {
+        ($t:ty, $n:literal) => {
+            out.extend_from_slice(&(value as $t).to_le_bytes())
+        };
     }
+    by_type!(ty, put)
 }
 
 fn type_label(ty: ScalarType) -> &'static str {
