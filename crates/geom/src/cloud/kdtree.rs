@@ -97,13 +97,7 @@ impl KdTree {
             .query(query)
             .nearest_n::<SquaredEuclidean<f32>>(k)
             .execute();
-        found
-            .into_iter()
-            .map(|r| Neighbour {
-                index: r.item as usize,
-                distance_sq_m2: r.distance,
-            })
-            .collect()
+        neighbours(found)
     }
 
     /// Up to `k` nearest points within `max_distance_m`, nearest first.
@@ -121,13 +115,7 @@ impl KdTree {
             .nearest_n::<SquaredEuclidean<f32>>(k)
             .within(max_distance_m * max_distance_m)
             .execute();
-        found
-            .into_iter()
-            .map(|r| Neighbour {
-                index: r.item as usize,
-                distance_sq_m2: r.distance,
-            })
-            .collect()
+        neighbours(found)
     }
 
     /// Every point within `radius_m`, nearest first (ties by index, so the
@@ -140,13 +128,7 @@ impl KdTree {
             .query(query)
             .within::<SquaredEuclidean<f32>>(radius_m * radius_m)
             .execute();
-        let mut out: Vec<Neighbour> = found
-            .into_iter()
-            .map(|r| Neighbour {
-                index: r.item as usize,
-                distance_sq_m2: r.distance,
-            })
-            .collect();
+        let mut out = neighbours(found);
         out.sort_by(|a, b| {
             a.distance_sq_m2
                 .total_cmp(&b.distance_sq_m2)
@@ -154,6 +136,19 @@ impl KdTree {
         });
         out
     }
+}
+
+/// kiddo's answers as [`Neighbour`]s, in the order kiddo gives them.
+fn neighbours<P>(
+    found: impl IntoIterator<Item = kiddo::QueryResultItem<P, u32, f32>>,
+) -> Vec<Neighbour> {
+    found
+        .into_iter()
+        .map(|r| Neighbour {
+            index: r.item as usize,
+            distance_sq_m2: r.distance,
+        })
+        .collect()
 }
 
 #[cfg(test)]
