@@ -244,6 +244,25 @@ fn points_model(
     }
 }
 
+/// Reads `path` whole and hands its bytes to a format's `parse` (every mesh
+/// reader's `read`).
+pub(crate) fn read_with(
+    path: &Path,
+    parse: fn(&Path, &[u8]) -> Result<RawMesh>,
+) -> Result<RawMesh> {
+    let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
+    parse(path, &bytes)
+}
+
+/// The error `"<format>: file is empty"` for an empty file, which no mesh
+/// format allows.
+pub(crate) fn refuse_empty(path: &Path, bytes: &[u8], format: &str) -> Result<()> {
+    if bytes.is_empty() {
+        return Err(Error::format(path, format!("{format}: file is empty")));
+    }
+    Ok(())
+}
+
 /// The three finite coordinates at the front of `words`, for the text mesh
 /// formats (OBJ `v`, STL `vertex`); `what` names the statement in errors,
 /// `err` makes an error that names the file and the line.

@@ -16,15 +16,12 @@ use crate::io::{Error, Result};
 
 /// Reads an OBJ file in its own units and axes.
 pub fn read(path: &Path) -> Result<RawMesh> {
-    let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
-    parse(path, &bytes)
+    super::read_with(path, parse)
 }
 
 /// Parses OBJ text; `path` only names the file in errors.
 pub fn parse(path: &Path, bytes: &[u8]) -> Result<RawMesh> {
-    if bytes.is_empty() {
-        return Err(Error::format(path, "OBJ: file is empty"));
-    }
+    super::refuse_empty(path, bytes, "OBJ")?;
     // OBJ files are ASCII in practice, but names and comments can hold any
     // encoding; decode lossily so a Latin-1 comment is no error.
     let text = String::from_utf8_lossy(bytes);

@@ -25,15 +25,12 @@ const RECORD_LEN: usize = 50;
 
 /// Reads an STL file (binary or ASCII) in its own units and axes.
 pub fn read(path: &Path) -> Result<RawMesh> {
-    let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
-    parse(path, &bytes)
+    super::read_with(path, parse)
 }
 
 /// Parses STL bytes; `path` only names the file in errors.
 pub fn parse(path: &Path, bytes: &[u8]) -> Result<RawMesh> {
-    if bytes.is_empty() {
-        return Err(Error::format(path, "STL: file is empty"));
-    }
+    super::refuse_empty(path, bytes, "STL")?;
     if bytes.len() >= HEADER_LEN {
         let n = binary_count(bytes);
         if (HEADER_LEN as u64) + (RECORD_LEN as u64) * u64::from(n) == bytes.len() as u64 {

@@ -33,15 +33,12 @@ const MAX_DEPTH: usize = 256;
 
 /// Reads a COLLADA file in its own units and axes.
 pub fn read(path: &Path) -> Result<RawMesh> {
-    let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
-    parse(path, &bytes)
+    super::read_with(path, parse)
 }
 
 /// Parses COLLADA bytes; `path` only names the file in errors.
 pub fn parse(path: &Path, bytes: &[u8]) -> Result<RawMesh> {
-    if bytes.is_empty() {
-        return Err(Error::format(path, "COLLADA: file is empty"));
-    }
+    super::refuse_empty(path, bytes, "COLLADA")?;
     let bytes = bytes.strip_prefix(b"\xEF\xBB\xBF").unwrap_or(bytes);
     let text = std::str::from_utf8(bytes).map_err(|e| {
         Error::format(

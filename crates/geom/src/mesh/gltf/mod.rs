@@ -31,15 +31,12 @@ const MAX_DEPTH: usize = 256;
 
 /// Reads a glTF or GLB file in its own units and axes.
 pub fn read(path: &Path) -> Result<RawMesh> {
-    let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
-    parse(path, &bytes)
+    super::read_with(path, parse)
 }
 
 /// Parses glTF JSON or GLB bytes; external buffers are looked up beside `path`.
 pub fn parse(path: &Path, bytes: &[u8]) -> Result<RawMesh> {
-    if bytes.is_empty() {
-        return Err(Error::format(path, "glTF: file is empty"));
-    }
+    super::refuse_empty(path, bytes, "glTF")?;
     // The `gltf` crate indexes its JSON with unchecked `unwrap`s that
     // validation should make safe; catch a panic anyway so no input brings
     // the daemon down.

@@ -39,15 +39,12 @@ const WELD_FRACTION: f64 = 1e-2;
 
 /// Reads a STEP file in its own units (declared in the file) and axes.
 pub fn read(path: &Path) -> Result<RawMesh> {
-    let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
-    parse(path, &bytes)
+    super::read_with(path, parse)
 }
 
 /// Parses STEP bytes; `path` only names the file in errors.
 pub fn parse(path: &Path, bytes: &[u8]) -> Result<RawMesh> {
-    if bytes.is_empty() {
-        return Err(Error::format(path, "STEP: file is empty"));
-    }
+    super::refuse_empty(path, bytes, "STEP")?;
     let text = std::str::from_utf8(bytes).map_err(|e| {
         Error::format(
             path,
