@@ -197,7 +197,9 @@ fn dot(a: &[f32; 3], b: &[f32; 3]) -> f32 {
     a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 }
 
-fn normalized(v: [f32; 3]) -> [f32; 3] {
+/// `v` at unit length; +z when it has none (a voxel whose normals cancel) or
+/// is not finite. Shared by the streamed voxel grid (`ingest::voxels`).
+pub(crate) fn normalized(v: [f32; 3]) -> [f32; 3] {
     let n = dot(&v, &v).sqrt();
     if n > 0.0 && n.is_finite() {
         v.map(|c| c / n)

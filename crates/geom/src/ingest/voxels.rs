@@ -16,7 +16,7 @@
 use rayon::prelude::*;
 
 use super::shard::{pack, shard_of, Shard, Tally, NO_STATION};
-use crate::cloud::voxel::cell_of;
+use crate::cloud::voxel::{cell_of, normalized};
 use crate::cloud::{PointCloud, SensorOrigin};
 use crate::io::{PointChunk, Station};
 
@@ -305,15 +305,6 @@ impl VoxelAccumulator {
             self.tallies[i].count = 0;
         }
         drop.len()
-    }
-}
-
-fn normalized(v: [f32; 3]) -> [f32; 3] {
-    let n = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
-    if n > 0.0 && n.is_finite() {
-        v.map(|c| c / n)
-    } else {
-        [0.0, 0.0, 1.0]
     }
 }
 
