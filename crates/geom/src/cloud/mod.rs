@@ -98,6 +98,19 @@ impl PointCloud {
         names
     }
 
+    /// The first attribute (`normals`, `colors`, `intensity`) whose length is
+    /// not the point count, with that length: a cloud the writers refuse.
+    pub(crate) fn mismatched_attribute(&self) -> Option<(&'static str, usize)> {
+        let n = self.points.len();
+        [
+            ("normals", self.normals.as_ref().map(Vec::len)),
+            ("colors", self.colors.as_ref().map(Vec::len)),
+            ("intensity", self.intensity.as_ref().map(Vec::len)),
+        ]
+        .into_iter()
+        .find_map(|(name, len)| Some((name, len.filter(|&len| len != n)?)))
+    }
+
     /// Appends `other`, re-expressing its offsets relative to this cloud's origin.
     /// Attributes present in only one of the two are dropped, so the invariant holds.
     pub fn append(&mut self, other: &PointCloud) {

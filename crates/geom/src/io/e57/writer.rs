@@ -52,19 +52,12 @@ pub fn write(path: &Path, cloud: &PointCloud) -> Result<()> {
 }
 
 fn check_attributes(path: &Path, cloud: &PointCloud) -> Result<()> {
-    let n = cloud.points.len();
-    let lens = [
-        ("normals", cloud.normals.as_ref().map(Vec::len)),
-        ("colors", cloud.colors.as_ref().map(Vec::len)),
-        ("intensity", cloud.intensity.as_ref().map(Vec::len)),
-    ];
-    for (name, len) in lens {
-        if let Some(len) = len.filter(|&len| len != n) {
-            return Err(Error::format(
-                path,
-                format!("cannot write: cloud has {n} points but {len} {name}"),
-            ));
-        }
+    if let Some((name, len)) = cloud.mismatched_attribute() {
+        let n = cloud.points.len();
+        return Err(Error::format(
+            path,
+            format!("cannot write: cloud has {n} points but {len} {name}"),
+        ));
     }
     Ok(())
 }

@@ -32,18 +32,11 @@ pub(crate) fn write(path: &Path, cloud: &PointCloud) -> Result<()> {
 }
 
 fn check_attributes(cloud: &PointCloud) -> std::result::Result<(), String> {
-    let n = cloud.len();
-    let lens = [
-        ("normals", cloud.normals.as_ref().map(Vec::len)),
-        ("colors", cloud.colors.as_ref().map(Vec::len)),
-        ("intensity", cloud.intensity.as_ref().map(Vec::len)),
-    ];
-    for (name, len) in lens {
-        if let Some(len) = len.filter(|&len| len != n) {
-            return Err(format!(
-                "cannot write PLY: {name} has {len} entries for {n} points"
-            ));
-        }
+    if let Some((name, len)) = cloud.mismatched_attribute() {
+        let n = cloud.len();
+        return Err(format!(
+            "cannot write PLY: {name} has {len} entries for {n} points"
+        ));
     }
     Ok(())
 }
