@@ -94,26 +94,7 @@ fn view_of(prepared: &Prepared<'_>, ghosts: &[svg_changes::Ghost]) -> View {
             .flat_map(|f| f.footprint.corners()),
     );
     pts.extend(ghosts.iter().flat_map(|g| g.rect.corners()));
-    let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
-    for p in &pts {
-        for k in 0..2 {
-            lo[k] = lo[k].min(p[k]);
-            hi[k] = hi[k].max(p[k]);
-        }
-    }
-    if !lo[0].is_finite() {
-        (lo, hi) = ([0.0, 0.0], [10.0, 10.0]);
-    }
-    let (min, max) = ([lo[0] - 1.0, lo[1] - 1.0], [hi[0] + 1.0, hi[1] + 1.0]);
-    let (w, h) = (max[0] - min[0], max[1] - min[1]);
-    let px_per_m = (1500.0 / w).min(1000.0 / h).clamp(2.0, 200.0);
-    View {
-        min,
-        max,
-        px_per_m,
-        left: 60.0,
-        top: 96.0,
-    }
+    View::fitting(&pts, [1500.0, 1000.0], 60.0, 96.0)
 }
 
 /// Floor seen (light) and unexplained standing structure (grey), as row runs.

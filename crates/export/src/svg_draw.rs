@@ -1,7 +1,9 @@
 //! Drawing primitives the floor plan's parts share: the world-to-picture
-//! [`View`], the colours of statuses and changes, lines, haloed labels and XML
-//! escaping. It sits below `svg`, `svg_changes` and `svg_legend`, which all draw
-//! through it, and knows nothing of layouts beyond a status and a change kind.
+//! [`View`] (and the one that fits a set of points), the document's opening,
+//! the colours of statuses and changes, lines, haloed labels and XML escaping.
+//! It sits below `svg`, `svg_changes`, `svg_legend` and the comparison's
+//! overlay, which all draw through it, and knows nothing of layouts beyond a
+//! status and a change kind.
 
 use std::fmt::Write as _;
 
@@ -43,6 +45,32 @@ pub(crate) struct View {
 }
 
 impl View {
+    /// The view of everything at `pts` with one metre of margin (of 0–10 m
+    /// when there is nothing), at the scale that fits `fit_px` (width,
+    /// height), 2–200 px/m; the plan's top left corner at `left`, `top`.
+    pub fn fitting(pts: &[[f64; 2]], fit_px: [f64; 2], left: f64, top: f64) -> View {
+        let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
+        for p in pts {
+            for k in 0..2 {
+                lo[k] = lo[k].min(p[k]);
+                hi[k] = hi[k].max(p[k]);
+            }
+        }
+        if !lo[0].is_finite() {
+            (lo, hi) = ([0.0, 0.0], [10.0, 10.0]);
+        }
+        let (min, max) = ([lo[0] - 1.0, lo[1] - 1.0], [hi[0] + 1.0, hi[1] + 1.0]);
+        let (w, h) = (max[0] - min[0], max[1] - min[1]);
+        let px_per_m = (fit_px[0] / w).min(fit_px[1] / h).clamp(2.0, 200.0);
+        View {
+            min,
+            max,
+            px_per_m,
+            left,
+            top,
+        }
+    }
+
     pub fn px(&self, p: [f64; 2]) -> (f64, f64) {
         (
             self.left + (p[0] - self.min[0]) * self.px_per_m,
@@ -68,6 +96,20 @@ impl View {
             .collect();
         pts.join(" ")
     }
+}
+
+/// The document's opening: the XML declaration, the `<svg>` element of
+/// `width` × `height` pixels and its white background.
+pub(crate) fn open_document(out: &mut String, width: f64, height: f64) {
+    let _ = writeln!(out, r#"<?xml version="1.0" encoding="UTF-8"?>"#);
+    let _ = writeln!(
+        out,
+        r#"<svg xmlns="http://www.w3.org/2000/svg" width="{width:.0}" height="{height:.0}" viewBox="0 0 {width:.0} {height:.0}">"#
+    );
+    let _ = writeln!(
+        out,
+        r##"<rect width="{width:.0}" height="{height:.0}" fill="#FFFFFF"/>"##
+    );
 }
 
 /// ` stroke-dasharray="…"` for a non-empty dash pattern, else nothing.

@@ -6,7 +6,7 @@ use std::collections::BTreeMap;
 use std::fmt::Write as _;
 
 use super::floor::FloorSource;
-use super::svg_draw::{change_colour, dash_attr, escape, status_style, View, FONT};
+use super::svg_draw::{change_colour, dash_attr, escape, open_document, status_style, View, FONT};
 use super::Prepared;
 use scan2twin_geom::layout::{ChangeKind, Status};
 
@@ -100,15 +100,7 @@ pub(crate) fn wrap(
     let width = view.left + plan_w + 40.0 + LEGEND_W + 20.0;
     let height = (view.top + plan_h + 80.0).max(view.top + legend_h + 20.0);
     let mut out = String::new();
-    let _ = writeln!(out, r#"<?xml version="1.0" encoding="UTF-8"?>"#);
-    let _ = writeln!(
-        out,
-        r#"<svg xmlns="http://www.w3.org/2000/svg" width="{width:.0}" height="{height:.0}" viewBox="0 0 {width:.0} {height:.0}">"#
-    );
-    let _ = writeln!(
-        out,
-        r##"<rect width="{width:.0}" height="{height:.0}" fill="#FFFFFF"/>"##
-    );
+    open_document(&mut out, width, height);
     title(&mut out, prepared, view.left);
     out.push_str(body);
     scale_bar(&mut out, view, view.top + plan_h + 48.0);

@@ -9,7 +9,7 @@ use std::fmt::Write as _;
 
 use super::super::geometry::Rect;
 use super::super::svg_changes::{arrow, leave};
-use super::super::svg_draw::{escape, label, line, View, FONT};
+use super::super::svg_draw::{dash_attr, escape, label, line, open_document, View, FONT};
 use super::super::svg_legend::grid;
 use super::super::Error;
 use super::report::{Entry, EntryKind};
@@ -59,22 +59,11 @@ pub fn svg(c: &Comparison) -> String {
             plan_outline(&mut body, &view, e, r);
         }
     }
-    for ((e, p), a) in c
-        .report
-        .facilities
-        .iter()
-        .zip(&rects.planned)
-        .zip(&rects.as_is)
-    {
+    // Labels, then the arrows over them.
+    for (e, p, a) in rects.lines(c) {
         entry_label(&mut body, &view, e, a.as_ref().or(p.as_ref()));
     }
-    for ((e, p), a) in c
-        .report
-        .facilities
-        .iter()
-        .zip(&rects.planned)
-        .zip(&rects.as_is)
-    {
+    for (e, p, a) in rects.lines(c) {
         if let (EntryKind::Deviates, Some(p), Some(a)) = (e.kind, p, a) {
             deviation_arrow(&mut body, &view, p, a);
         }
@@ -118,6 +107,19 @@ impl Rects {
             as_is.push(a);
         }
         Rects { planned, as_is }
+    }
+
+    /// Each report line of `c` with its planned and its as-is footprint.
+    fn lines<'a>(
+        &'a self,
+        c: &'a Comparison,
+    ) -> impl Iterator<Item = (&'a Entry, &'a Option<Rect>, &'a Option<Rect>)> {
+        c.report
+            .facilities
+            .iter()
+            .zip(&self.planned)
+            .zip(&self.as_is)
+            .map(|((e, p), a)| (e, p, a))
     }
 }
 
@@ -213,27 +215,7 @@ fn view_of(c: &Comparison) -> View {
     for f in c.planned.facilities.iter().chain(&c.as_is.facilities) {
         pts.extend(f.footprint.corners());
     }
-    let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
-    for p in &pts {
-        for k in 0..2 {
-            lo[k] = lo[k].min(p[k]);
-            hi[k] = hi[k].max(p[k]);
-        }
-    }
-    if !lo[0].is_finite() {
-        (lo, hi) = ([0.0, 0.0], [10.0, 10.0]);
-    }
-    let (min, max) = ([lo[0] - 1.0, lo[1] - 1.0], [hi[0] + 1.0, hi[1] + 1.0]);
-    let px_per_m = (1400.0 / (max[0] - min[0]))
-        .min(950.0 / (max[1] - min[1]))
-        .clamp(2.0, 200.0);
-    View {
-        min,
-        max,
-        px_per_m,
-        left: 60.0,
-        top: 110.0,
-    }
+    View::fitting(&pts, [1400.0, 950.0], 60.0, 110.0)
 }
 
 /// The document: title with counts and KPI deltas, the plan, the legend.
@@ -242,15 +224,7 @@ fn wrap(c: &Comparison, view: &View, body: &str) -> String {
     let width = view.left + plan_w + 40.0 + LEGEND_W;
     let height = (view.top + plan_h + 50.0).max(view.top + 260.0);
     let mut out = String::new();
-    let _ = writeln!(out, r#"<?xml version="1.0" encoding="UTF-8"?>"#);
-    let _ = writeln!(
-        out,
-        r#"<svg xmlns="http://www.w3.org/2000/svg" width="{width:.0}" height="{height:.0}" viewBox="0 0 {width:.0} {height:.0}">"#
-    );
-    let _ = writeln!(
-        out,
-        r##"<rect width="{width:.0}" height="{height:.0}" fill="#FFFFFF"/>"##
-    );
+    open_document(&mut out, width, height);
     let r = &c.report;
     let s = &r.summary;
     let d = &r.kpis.delta;
@@ -296,46 +270,27 @@ fn legend(out: &mut String, x: f64, top: f64) {
         out,
         r##"<text x="{x:.0}" y="{y:.0}" font-family="{FONT}" font-size="14" font-weight="bold" fill="#111111">Legend</text>"##
     );
+    // An as-is footprint's row: its kind's fill and stroke, no dashes.
+    let as_is = |kind: EntryKind, text: &'static str| {
+        let (fill, stroke) = style(kind);
+        (fill, stroke, "", text)
+    };
     let rows: [(&str, &str, &str, &str); 6] = [
         ("none", PLAN_STROKE, "8 5", "planned (dashed outline)"),
-        (
-            style(EntryKind::Matched).0,
-            style(EntryKind::Matched).1,
-            "",
-            "as-is, where planned",
-        ),
-        (
-            style(EntryKind::Deviates).0,
-            style(EntryKind::Deviates).1,
-            "",
-            "as-is, deviates (arrow: plan → as-is)",
-        ),
+        as_is(EntryKind::Matched, "as-is, where planned"),
+        as_is(EntryKind::Deviates, "as-is, deviates (arrow: plan → as-is)"),
         (
             "#F9D6D5",
             style(EntryKind::Missing).1,
             "8 5",
             "missing (planned, not there)",
         ),
-        (
-            style(EntryKind::Unplanned).0,
-            style(EntryKind::Unplanned).1,
-            "",
-            "unplanned (there, not planned)",
-        ),
-        (
-            style(EntryKind::OtherModel).0,
-            style(EntryKind::OtherModel).1,
-            "",
-            "another model than planned",
-        ),
+        as_is(EntryKind::Unplanned, "unplanned (there, not planned)"),
+        as_is(EntryKind::OtherModel, "another model than planned"),
     ];
     for (fill, stroke, dash, text) in rows {
         y += 26.0;
-        let dash = if dash.is_empty() {
-            String::new()
-        } else {
-            format!(r#" stroke-dasharray="{dash}""#)
-        };
+        let dash = dash_attr(dash);
         let _ = writeln!(
             out,
             r#"<rect x="{x:.0}" y="{:.0}" width="30" height="16" fill="{fill}" stroke="{stroke}" stroke-width="2"{dash}/>"#,
