@@ -64,43 +64,46 @@ pub fn render(out: &mut String) {
     let Some(p) = figures() else {
         return;
     };
-    let mut gauge = |name: &str, help: &str, kind: &str, value: String| {
-        let _ = writeln!(
-            out,
-            "# HELP {name} {help}\n# TYPE {name} {kind}\n{name} {value}"
-        );
-    };
-    gauge(
-        "process_resident_memory_bytes",
-        "Resident memory size in bytes.",
-        "gauge",
-        p.resident_memory_bytes.to_string(),
-    );
-    gauge(
-        "process_virtual_memory_bytes",
-        "Virtual memory size in bytes.",
-        "gauge",
-        p.virtual_memory_bytes.to_string(),
-    );
-    gauge(
-        "process_cpu_seconds_total",
-        "Total user and system CPU time spent in seconds.",
-        "counter",
-        p.cpu_seconds.to_string(),
-    );
-    gauge(
-        "process_open_fds",
-        "Number of open file descriptors.",
-        "gauge",
-        p.open_fds.to_string(),
-    );
-    if let Some(max) = p.max_fds {
-        gauge(
+    // Name, help, type and value of each family; the limit only where known.
+    let families = [
+        (
+            "process_resident_memory_bytes",
+            "Resident memory size in bytes.",
+            "gauge",
+            Some(p.resident_memory_bytes.to_string()),
+        ),
+        (
+            "process_virtual_memory_bytes",
+            "Virtual memory size in bytes.",
+            "gauge",
+            Some(p.virtual_memory_bytes.to_string()),
+        ),
+        (
+            "process_cpu_seconds_total",
+            "Total user and system CPU time spent in seconds.",
+            "counter",
+            Some(p.cpu_seconds.to_string()),
+        ),
+        (
+            "process_open_fds",
+            "Number of open file descriptors.",
+            "gauge",
+            Some(p.open_fds.to_string()),
+        ),
+        (
             "process_max_fds",
             "Maximum number of open file descriptors.",
             "gauge",
-            max.to_string(),
-        );
+            p.max_fds.map(|max| max.to_string()),
+        ),
+    ];
+    for (name, help, kind, value) in families {
+        if let Some(value) = value {
+            let _ = writeln!(
+                out,
+                "# HELP {name} {help}\n# TYPE {name} {kind}\n{name} {value}"
+            );
+        }
     }
 }
 
