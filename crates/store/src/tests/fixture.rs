@@ -6,7 +6,7 @@
 
 use std::path::PathBuf;
 
-use super::{layout, no_webhooks, NewVersion, Store, DEFAULT_SITE};
+use super::{commit, facility_row, layout, Store, DEFAULT_SITE};
 
 fn fixture_copy() -> (tempfile::TempDir, PathBuf) {
     let src = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/data/twin-a0da4da.sqlite");
@@ -57,12 +57,7 @@ fn a_store_written_by_a0da4da_opens_with_its_data() {
         ("F-0001", Some("belt A"), true)
     );
     assert!((p.world_from_model[0][3] - 1.8).abs() < 1e-12);
-    let gone = s
-        .facilities()
-        .unwrap()
-        .into_iter()
-        .find(|f| f.id == "F-0002")
-        .unwrap();
+    let gone = facility_row(&mut s, "F-0002");
     assert_eq!(gone.removed_version, Some(3));
     assert_eq!(s.facility_history("F-0001").unwrap().unwrap().len(), 3);
     assert_eq!(s.changes_since("0000").unwrap().len(), 3);
@@ -106,16 +101,7 @@ fn the_a0da4da_store_carries_on_where_it_stopped() {
     let next = s.claim_next().unwrap().unwrap();
     assert_eq!(next.id, "S-000004");
     let l = layout(&[("F-0001", 1.9)]);
-    let new = NewVersion {
-        layout: &l,
-        changes: &[],
-        kind: "scan",
-        note: None,
-        by: None,
-    };
-    let (version, events) = s
-        .commit_scan(&next.id, &serde_json::json!({}), Some(3), new, &no_webhooks)
-        .unwrap();
+    let (version, events) = commit(&mut s, &next.id, Some(3), &l);
     assert_eq!((version, events[0].id.as_str()), (4, "E-00000008"));
     let added = s
         .insert_scan("new.ply", "inbox", 1, |id| id.into())
@@ -148,16 +134,7 @@ fn the_a0da4da_store_carries_on_where_it_stopped() {
     other.mark_queued(&scan.id).unwrap();
     other.claim_next().unwrap().unwrap();
     let l = layout(&[("F-0001", 0.5)]);
-    let new = NewVersion {
-        layout: &l,
-        changes: &[],
-        kind: "scan",
-        note: None,
-        by: None,
-    };
-    let (version, _) = other
-        .commit_scan(&scan.id, &serde_json::json!({}), None, new, &no_webhooks)
-        .unwrap();
+    let (version, _) = commit(&mut other, &scan.id, None, &l);
     assert_eq!(version, 5);
     assert_eq!(other.facilities().unwrap().len(), 1);
     let (v, _) = s_store

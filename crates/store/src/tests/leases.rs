@@ -6,7 +6,7 @@ use std::collections::BTreeSet;
 use std::sync::Mutex;
 use std::time::{Duration, Instant};
 
-use super::{layout, no_webhooks, on_both, Db, NewVersion};
+use super::{layout, no_webhooks, on_both, scan_version, Db};
 use crate::{Error, ScanStatus, Store};
 
 /// A queued scan of `site`.
@@ -119,13 +119,7 @@ fn an_expired_lease_is_claimed_again_and_a_renewed_one_is_not(db: &Db) {
     assert!(!store.release_lease(&x1, w1, Some("late")).unwrap());
     assert!(!store.fail_leased(&x1, w1, "late", "gone").unwrap());
     let l = layout(&[("F-0001", 1.0)]);
-    let new = NewVersion {
-        layout: &l,
-        changes: &[],
-        kind: "scan",
-        note: None,
-        by: None,
-    };
+    let new = scan_version(&l);
     let timings = serde_json::json!({});
     let lost = store
         .site("x")

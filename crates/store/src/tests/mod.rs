@@ -118,6 +118,44 @@ fn layout(facilities: &[(&str, f64)]) -> Layout {
     }
 }
 
+/// A scan's version of `l`: no changes, no note, by no one.
+fn scan_version(l: &Layout) -> NewVersion<'_> {
+    NewVersion {
+        layout: l,
+        changes: &[],
+        kind: "scan",
+        note: None,
+        by: None,
+    }
+}
+
+/// Commits scan `id` on `s` as a version of `l` made against `base` (no
+/// timings, no changes); the version and its events.
+fn commit(
+    s: &mut SiteStore<'_>,
+    id: &str,
+    base: Option<i64>,
+    l: &Layout,
+) -> (i64, Vec<StoredEvent>) {
+    s.commit_scan(
+        id,
+        &serde_json::json!({}),
+        base,
+        scan_version(l),
+        &no_webhooks,
+    )
+    .unwrap()
+}
+
+/// The row of facility `id` among the site's facilities (panics when absent).
+fn facility_row(s: &mut SiteStore<'_>, id: &str) -> FacilityRow {
+    s.facilities()
+        .unwrap()
+        .into_iter()
+        .find(|f| f.id == id)
+        .unwrap()
+}
+
 fn no_webhooks(_: &str, _: Option<&Change>) -> Vec<String> {
     vec!["hook".into()]
 }
@@ -156,21 +194,7 @@ fn a_committed_scan_is_a_version_with_history_changes_and_events(db: &Db) {
     s.mark_queued(&scan.id).unwrap();
     s.claim_next().unwrap();
     let first = layout(&[("F-0001", 1.0), ("F-0002", 5.0)]);
-    let (v1, events) = s
-        .commit_scan(
-            &scan.id,
-            &serde_json::json!({}),
-            None,
-            NewVersion {
-                layout: &first,
-                changes: &[],
-                kind: "scan",
-                note: None,
-                by: None,
-            },
-            &no_webhooks,
-        )
-        .unwrap();
+    let (v1, events) = commit(&mut s, &scan.id, None, &first);
     assert_eq!((v1, events.len()), (1, 1));
     let second = layout(&[("F-0001", 2.0)]);
     let changes = vec![
@@ -219,12 +243,7 @@ fn a_committed_scan_is_a_version_with_history_changes_and_events(db: &Db) {
     let history = s.facility_history("F-0001").unwrap().unwrap();
     assert_eq!(history.len(), 2);
     assert_eq!(s.facility_history("F-9999").unwrap(), None);
-    let removed = s
-        .facilities()
-        .unwrap()
-        .into_iter()
-        .find(|f| f.id == "F-0002")
-        .unwrap();
+    let removed = facility_row(&mut s, "F-0002");
     assert_eq!(removed.removed_version, Some(2));
     assert_eq!(
         s.changes_since("1970-01-01T00:00:00.000Z").unwrap().len(),
@@ -312,22 +331,7 @@ fn a_stale_edit_is_refused_and_a_scan_keeps_the_edits_made_while_it_ran(db: &Db)
         .insert_scan("a.ply", "inbox", 10, |id| id.to_string())
         .unwrap();
     let first = layout(&[("F-0001", 1.0), ("F-0002", 5.0)]);
-    let new = |layout| NewVersion {
-        layout,
-        changes: &[],
-        kind: "scan",
-        note: None,
-        by: None,
-    };
-    let (v1, _) = s
-        .commit_scan(
-            &scan.id,
-            &serde_json::json!({}),
-            None,
-            new(&first),
-            &no_webhooks,
-        )
-        .unwrap();
+    let (v1, _) = commit(&mut s, &scan.id, None, &first);
     let mut edited = first.clone();
     edited.placements[0].name = Some("press-A".into());
     edited.placements[0].confirmed = true;
@@ -372,15 +376,7 @@ fn a_stale_edit_is_refused_and_a_scan_keeps_the_edits_made_while_it_ran(db: &Db)
         .insert_scan("b.ply", "inbox", 10, |id| id.to_string())
         .unwrap();
     let second = layout(&[("F-0001", 2.0)]);
-    let (v3, _) = s
-        .commit_scan(
-            &scan2.id,
-            &serde_json::json!({}),
-            Some(v1),
-            new(&second),
-            &no_webhooks,
-        )
-        .unwrap();
+    let (v3, _) = commit(&mut s, &scan2.id, Some(v1), &second);
     let (info, now) = s.current_layout().unwrap().unwrap();
     assert_eq!((v2, v3, info.version), (2, 3, 3));
     let p = &now.placements[0];
@@ -421,18 +417,11 @@ fn a_layout_reads_back_bit_for_bit(db: &Db) {
     l.placements[1].world_from_model[1][3] = 5_432_109.876_543_21;
     l.placements[1].fitness = 2.0f64.sqrt() / 7.0;
     l.placements[1].world_from_model[2][3] = -1.234_567_890_123_456_7e-7;
-    let new = NewVersion {
-        layout: &l,
-        changes: &[],
-        kind: "scan",
-        note: None,
-        by: None,
-    };
     s.commit_scan(
         &scan.id,
         &serde_json::json!({"total": 1.0 / 7.0}),
         None,
-        new,
+        scan_version(&l),
         &no_webhooks,
     )
     .unwrap();

@@ -1,21 +1,11 @@
 //! Two sites in one store: each site's versions, facilities, changes, events,
 //! audit rows, plans and queue are its own, while ids stay unique across them.
 
-use super::{layout, no_webhooks, on_both, Db, NewVersion};
+use super::{commit, layout, no_webhooks, on_both, scan_version, Db};
 use crate::{NewPlan, Store};
 
 const A: &str = "augsburg-hall-3";
 const B: &str = "pilsen";
-
-fn version<'a>(l: &'a scan2twin_geom::layout::Layout) -> NewVersion<'a> {
-    NewVersion {
-        layout: l,
-        changes: &[],
-        kind: "scan",
-        note: None,
-        by: None,
-    }
-}
 
 /// A scan of `site`, queued.
 fn queued(store: &mut Store, site: &str, name: &str) -> String {
@@ -58,26 +48,8 @@ fn two_sites_keep_their_versions_events_and_queues_apart(db: &Db) {
     // Versions and facilities: the same facility id at both sites, each its own.
     let at_a = layout(&[("F-0001", 1.0), ("F-0002", 4.0)]);
     let at_b = layout(&[("F-0001", 9.0)]);
-    let (va, events_a) = store
-        .site(A)
-        .commit_scan(
-            &a1,
-            &serde_json::json!({}),
-            None,
-            version(&at_a),
-            &no_webhooks,
-        )
-        .unwrap();
-    let (vb, events_b) = store
-        .site(B)
-        .commit_scan(
-            &b1,
-            &serde_json::json!({}),
-            None,
-            version(&at_b),
-            &no_webhooks,
-        )
-        .unwrap();
+    let (va, events_a) = commit(&mut store.site(A), &a1, None, &at_a);
+    let (vb, events_b) = commit(&mut store.site(B), &b1, None, &at_b);
     assert!(vb > va, "version numbers are one sequence for every site");
     let err = store
         .site(B)
@@ -85,7 +57,7 @@ fn two_sites_keep_their_versions_events_and_queues_apart(db: &Db) {
             &a2,
             &serde_json::json!({}),
             None,
-            version(&at_b),
+            scan_version(&at_b),
             &no_webhooks,
         )
         .unwrap_err();
