@@ -61,8 +61,18 @@ pub use floor::{Floor, FloorParams, FloorSource};
 pub use kpis::Kpis;
 pub use settings::{ExportSettings, IfcUnit};
 
-/// The export formats.
+/// The export formats. The API's document names it `ExportFormat`, with the
+/// names `as_str` gives.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, clap::ValueEnum)]
+#[cfg_attr(
+    feature = "openapi",
+    derive(utoipa::ToSchema),
+    schema(
+        as = ExportFormat,
+        rename_all = "lowercase",
+        description = "An export's format (`GET /layout/export?format=`)."
+    )
+)]
 pub enum Format {
     Vistable,
     Plantsim,

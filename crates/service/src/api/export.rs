@@ -151,7 +151,7 @@ fn export_error(e: scan2twin_export::Error) -> ApiError {
 }
 
 #[utoipa::path(get, path = "/layout/export", tag = "layout",
-    params(("format" = super::schemas::records::ExportFormat, Query, description = "vistable, plantsim, gltf, svg, png, ifc or dxf"),
+    params(("format" = scan2twin_export::Format, Query, description = "vistable, plantsim, gltf, svg, png, ifc or dxf"),
         ("at" = Option<String>, Query, description = "Which version (as GET /layout); default current"),
         ("file" = Option<String>, Query, description = "For formats of several files (plantsim): which one; without it, the list")),
     responses((status = 200, description = "The export file, in its format's media type (or, for plantsim without `file`, the list of files)",

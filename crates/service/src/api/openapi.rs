@@ -90,7 +90,7 @@ pub struct OpenApiDocument {
         title = "scan2twin",
         description = "Keeps a factory's as-is layout current from laser scans. With tokens configured every call carries `Authorization: Bearer <token>` of a role: viewer (reads when `public_reads = false`, the event stream, the filter), editor (facility edits, scanned models, uploads, model attributes), admin (removals); 401 without a known token, 403 with a role too low. Layout versions have an ETag (\"v12\"); edits take If-Match and answer 412 with the current version (`{\"error\", \"current\"}`) when it is stale. Every answer carries `X-Request-Id`: the caller's, else a new one; the daemon's log lines of the request name it. Sites: every route below is also served as `/api/v1/sites/{site}/…` for that site (an unknown site is a 404 naming it); the unprefixed routes address the default site; `GET /api/v1/sites` lists them.",
     ),
-    components(schemas(ErrorBody, StaleBody, EventBody, super::schemas::records::ExportFormat, super::schemas::records::ModelFormat)),
+    components(schemas(ErrorBody, StaleBody, EventBody, scan2twin_export::Format, super::schemas::records::ModelFormat)),
     modifiers(&BearerAuth),
     tags(
         (name = "live", description = "Health, events, metrics"),

@@ -195,19 +195,6 @@ pub struct ScanRow {
     pub progress: Option<ReadProgress>,
 }
 
-/// An export's format (`GET /layout/export?format=`).
-#[derive(Debug, Serialize, ToSchema)]
-#[serde(rename_all = "lowercase")]
-pub enum ExportFormat {
-    Vistable,
-    Plantsim,
-    Gltf,
-    Svg,
-    Png,
-    Ifc,
-    Dxf,
-}
-
 /// A model's converted file (`GET /models/{id}/file?format=`).
 #[derive(Debug, Serialize, ToSchema)]
 #[serde(rename_all = "lowercase")]
