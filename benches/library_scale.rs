@@ -38,14 +38,7 @@ use scan2twin::sim::eval::{evaluate, rough_regions};
 use scan2twin::sim::{self, GroundTruth, RandomSceneParams};
 
 mod common;
-use common::{init_logging, model_files, samples_of, BenchLibrary};
-
-fn arg<T: std::str::FromStr>(args: &[String], name: &str) -> Option<T> {
-    args.iter()
-        .position(|a| a == name)
-        .and_then(|i| args.get(i + 1))
-        .and_then(|s| s.parse().ok())
-}
+use common::{arg, init_logging, model_files, samples_of, BenchLibrary};
 
 fn main() {
     init_logging();

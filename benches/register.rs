@@ -38,12 +38,7 @@ use common::{init_logging, samples_of, BenchLibrary};
 fn main() {
     init_logging();
     let args: Vec<String> = std::env::args().collect();
-    let seeds: u64 = args
-        .iter()
-        .position(|a| a == "--seeds")
-        .and_then(|i| args.get(i + 1))
-        .and_then(|s| s.parse().ok())
-        .unwrap_or(5);
+    let seeds: u64 = common::arg(&args, "--seeds").unwrap_or(5);
     let run_open3d = !args.iter().any(|a| a == "--no-open3d");
     // `--params JSON`: registration settings as in the config's [register]
     // section (for trying schedules without a rebuild).
@@ -54,12 +49,7 @@ fn main() {
         .map(|j| serde_json::from_str(j).expect("--params: RegisterParams as JSON"))
         .unwrap_or_default();
     let skip_accuracy = args.iter().any(|a| a == "--speed-only");
-    let speed_runs: usize = args
-        .iter()
-        .position(|a| a == "--speed-runs")
-        .and_then(|i| args.get(i + 1))
-        .and_then(|s| s.parse().ok())
-        .unwrap_or(3);
+    let speed_runs: usize = common::arg(&args, "--speed-runs").unwrap_or(3);
     let bench = BenchLibrary::build("register");
     let (dir, db, lib, records, candidates, failed) = (
         &bench.dir,

@@ -34,13 +34,6 @@ use scan2twin::twin::{ScanInput, Twin, TwinParams};
 mod common;
 use common::{init_logging, model_files, BenchLibrary};
 
-fn arg(args: &[String], name: &str) -> Option<u64> {
-    args.iter()
-        .position(|a| a == name)
-        .and_then(|i| args.get(i + 1))
-        .and_then(|s| s.parse().ok())
-}
-
 /// ADD (mean distance of `points` between their place at `a` and at `b`) and
 /// ADD-S (mean distance from each point at `a` to the nearest point at `b`: a
 /// symmetric machine turned onto itself is right).
@@ -80,8 +73,8 @@ fn add_m(points: &[[f64; 3]], a: &Pose, b: &Pose) -> (f64, f64) {
 fn main() {
     init_logging();
     let args: Vec<String> = std::env::args().collect();
-    let seeds = arg(&args, "--seeds").unwrap_or(10);
-    let first = arg(&args, "--first").unwrap_or(1);
+    let seeds: u64 = common::arg(&args, "--seeds").unwrap_or(10);
+    let first: u64 = common::arg(&args, "--first").unwrap_or(1);
     let bench = BenchLibrary::build("scanned-hall");
     let scene_params = common::columned_hall();
     let (mut right, mut runs) = (0, 0);

@@ -36,14 +36,7 @@ use scan2twin::sim::scene::Hall;
 use scan2twin::sim::{self, GroundTruth, LayoutParams, RandomSceneParams};
 
 mod common;
-use common::{init_logging, samples_of, BenchLibrary};
-
-fn arg<T: std::str::FromStr>(args: &[String], name: &str) -> Option<T> {
-    args.iter()
-        .position(|a| a == name)
-        .and_then(|i| args.get(i + 1))
-        .and_then(|s| s.parse().ok())
-}
+use common::{arg, init_logging, samples_of, BenchLibrary};
 
 /// The hall for `machines` machines: bigger halls for more machines, columns on a grid.
 fn hall_for(machines: usize) -> Hall {

@@ -49,15 +49,18 @@ fn restationed(scene: &Scene, n: usize, seed: u64) -> Scene {
     again
 }
 
+/// How many facilities tracking kept in its first step (refined in place).
+fn tracked_in_step1(out: &TrackOutcome) -> usize {
+    out.facilities
+        .iter()
+        .filter(|f| f.resolution == scan2twin::track::Resolution::Tracked)
+        .count()
+}
+
 fn main() {
     init_logging();
     let args: Vec<String> = std::env::args().collect();
-    let seeds: u64 = args
-        .iter()
-        .position(|a| a == "--seeds")
-        .and_then(|i| args.get(i + 1))
-        .and_then(|s| s.parse().ok())
-        .unwrap_or(10);
+    let seeds: u64 = common::arg(&args, "--seeds").unwrap_or(10);
     let speed_only = args.iter().any(|a| a == "--speed-only");
     let no_speed = args.iter().any(|a| a == "--no-speed");
     let bench = BenchLibrary::build("track");
@@ -261,11 +264,7 @@ fn main() {
         let cold = track(&read.cloud, &previous, &bank, &params);
         let warm = track(&read.cloud, &previous, &bank, &params);
         let d = diff(&previous, &warm.layout, &dp);
-        let tracked = warm
-            .facilities
-            .iter()
-            .filter(|f| f.resolution == scan2twin::track::Resolution::Tracked)
-            .count();
+        let tracked = tracked_in_step1(&warm);
         println!(
             "SPEED: 50 facilities in {} points: tracking (step 1) {:.2} s warm, {:.2} s cold (models prepared on first use); reading {read_secs:.2} s, segmentation {:.2} s, search {:.2} s, visibility {:.2} s; track warm in all {:.2} s; {tracked}/50 tracked in step 1, {} changes",
             read.cloud.len(),
@@ -292,11 +291,7 @@ fn main() {
         runs.sort_by(|a, b| a.timings.total_secs.total_cmp(&b.timings.total_secs));
         let warm = &runs[0];
         let d = diff(&previous, &warm.layout, &dp);
-        let tracked = warm
-            .facilities
-            .iter()
-            .filter(|f| f.resolution == scan2twin::track::Resolution::Tracked)
-            .count();
+        let tracked = tracked_in_step1(warm);
         let t = &warm.timings;
         println!(
             "SPEED (ingested): 50 facilities, {} points read → {} voxels in {ingest_secs:.2} s; track warm (best of 3) {:.2} s = step 1 {:.2} s + segmentation {:.2} s + search {:.2} s + visibility {:.2} s + rest {:.2} s; {tracked}/50 tracked in step 1, {} changes",
@@ -313,12 +308,7 @@ fn main() {
         print_false(&d, warm);
 
         // `--step1-runs N`: step 1 alone N more times (to profile it).
-        let step1_runs: usize = args
-            .iter()
-            .position(|a| a == "--step1-runs")
-            .and_then(|i| args.get(i + 1))
-            .and_then(|s| s.parse().ok())
-            .unwrap_or(0);
+        let step1_runs: usize = common::arg(&args, "--step1-runs").unwrap_or(0);
         if step1_runs > 0 {
             let t = Instant::now();
             for _ in 0..step1_runs {
@@ -329,12 +319,7 @@ fn main() {
                 t.elapsed().as_secs_f64() / step1_runs as f64
             );
         }
-        let track_runs: usize = args
-            .iter()
-            .position(|a| a == "--track-runs")
-            .and_then(|i| args.get(i + 1))
-            .and_then(|s| s.parse().ok())
-            .unwrap_or(0);
+        let track_runs: usize = common::arg(&args, "--track-runs").unwrap_or(0);
         if track_runs > 0 {
             let runs: Vec<TrackOutcome> = (0..track_runs)
                 .map(|_| track(&ingested.cloud, &previous, &bank, &params))

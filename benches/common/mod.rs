@@ -1,5 +1,6 @@
-//! What the benchmarks share: where the sample data lives and the model library
-//! they all build (every machine-like STL of the sample data's models/).
+//! What the benchmarks share: where the sample data lives, the model library
+//! they all build (every machine-like STL of the sample data's models/), and
+//! reading a flag's value.
 #![allow(dead_code)]
 
 pub mod rescan_judge;
@@ -12,6 +13,15 @@ use std::time::Instant;
 use scan2twin::library::{shape::read_shape, ImportSettings, Library};
 use scan2twin::mesh::ModelShape;
 use scan2twin::sim::Candidate;
+
+/// The value after the flag `name` in `args`, parsed (`None` when the flag is
+/// absent, has no value or its value does not parse).
+pub fn arg<T: std::str::FromStr>(args: &[String], name: &str) -> Option<T> {
+    args.iter()
+        .position(|a| a == name)
+        .and_then(|i| args.get(i + 1))
+        .and_then(|s| s.parse().ok())
+}
 
 /// Runs the scan2twin binary with `args`; panics with its stderr unless it
 /// succeeds. Returns the seconds it took.
