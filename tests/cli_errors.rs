@@ -5,19 +5,17 @@
 
 mod common;
 
+use common::cli::{bin_in, stderr};
+
 use std::path::Path;
-use std::process::{Command, Output};
+use std::process::Command;
 
-fn bin(dir: &Path) -> Command {
-    let mut c = Command::new(env!("CARGO_BIN_EXE_scan2twin"));
-    c.current_dir(dir)
-        .env_remove("SCAN2TWIN_DATA_DIR")
-        .env_remove("SCAN2TWIN_LIBRARY");
+/// `register` of the bunny scan, run in `dir`; the caller adds the flags.
+fn register_bunny(dir: &Path) -> Command {
+    let mut c = bin_in(dir);
+    c.arg("register")
+        .arg(common::data("scans/stanford_bunny/bun000.ply"));
     c
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
 }
 
 #[test]
@@ -46,7 +44,7 @@ fn a_missing_library_is_refused_not_created() {
             "nonexist.sqlite".as_ref(),
         ],
     ] {
-        let o = bin(dir.path()).args(&args).output().expect("run");
+        let o = bin_in(dir.path()).args(&args).output().expect("run");
         assert_eq!(o.status.code(), Some(3), "{args:?}: {}", stderr(&o));
         assert!(stderr(&o).contains("no model library"), "{}", stderr(&o));
     }
@@ -66,14 +64,11 @@ fn an_empty_library_is_an_error_for_register() {
     // A library that exists but holds nothing: one import of a file that fails.
     let bad = dir.path().join("bad.stl");
     std::fs::write(&bad, b"solid x\nendsolid x\n").expect("write");
-    let _ = bin(dir.path())
+    let _ = bin_in(dir.path())
         .args(["library", "import", "--db", "lib.sqlite"])
         .arg(&bad)
         .output();
-    let scan = common::data("scans/stanford_bunny/bun000.ply");
-    let o = bin(dir.path())
-        .arg("register")
-        .arg(&scan)
+    let o = register_bunny(dir.path())
         .args(["--library", "lib.sqlite", "--out", "x.json"])
         .output()
         .expect("run");
@@ -85,9 +80,7 @@ fn an_empty_library_is_an_error_for_register() {
 fn an_output_folder_that_does_not_exist_fails_before_any_work() {
     let dir = tempfile::tempdir().expect("dir");
     let scan = common::data("scans/stanford_bunny/bun000.ply");
-    let o = bin(dir.path())
-        .arg("register")
-        .arg(&scan)
+    let o = register_bunny(dir.path())
         .args(["--library", "x.sqlite", "--out", "/missing/dir/x.json"])
         .output()
         .expect("run");
@@ -98,12 +91,12 @@ fn an_output_folder_that_does_not_exist_fails_before_any_work() {
         stderr(&o)
     );
     assert_eq!(stderr(&o).lines().count(), 1, "one message: {}", stderr(&o));
-    let o = bin(dir.path())
+    let o = bin_in(dir.path())
         .args(["simulate", "--random", "2", "--out", "/missing/dir/s.ply"])
         .output()
         .expect("run");
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
-    let o = bin(dir.path())
+    let o = bin_in(dir.path())
         .arg("segment")
         .arg(&scan)
         .args(["--out", "/missing/dir/r.json"])
@@ -111,7 +104,7 @@ fn an_output_folder_that_does_not_exist_fails_before_any_work() {
         .expect("run");
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
     assert!(stderr(&o).contains("does not exist"), "{}", stderr(&o));
-    let o = bin(dir.path())
+    let o = bin_in(dir.path())
         .args(["diff", "a.json", "b.json", "--out", "/missing/dir/d.json"])
         .output()
         .expect("run");
@@ -121,7 +114,7 @@ fn an_output_folder_that_does_not_exist_fails_before_any_work() {
 #[test]
 fn a_missing_file_is_said_once() {
     let dir = tempfile::tempdir().expect("dir");
-    let o = bin(dir.path())
+    let o = bin_in(dir.path())
         .args(["info", "nothere.ply"])
         .output()
         .expect("run");
@@ -138,18 +131,10 @@ fn a_missing_file_is_said_once() {
 #[test]
 fn the_config_diff_thresholds_apply_and_flags_override_them() {
     let dir = tempfile::tempdir().expect("dir");
-    let layout = |x: f64| {
-        serde_json::json!({"units": "m", "placements": [{
-            "facility": "F-0001", "model": "press", "status": "placed",
-            "world_from_model": [[1, 0, 0, x], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]],
-            "position_mm": [x * 1000.0, 0, 0], "yaw_deg": 0, "extent_m": [1, 1, 1]}]})
-        .to_string()
-    };
-    std::fs::write(dir.path().join("a.json"), layout(0.0)).expect("write");
-    std::fs::write(dir.path().join("b.json"), layout(0.05)).expect("write");
+    common::cli::write_moved_press(dir.path(), 0.05);
     std::fs::write(dir.path().join("c.toml"), "[diff]\ntranslation_m = 0.1\n").expect("write");
     let changes = |extra: &[&str]| -> usize {
-        let o = bin(dir.path())
+        let o = bin_in(dir.path())
             .args(extra)
             .args(["diff", "a.json", "b.json"])
             .output()
@@ -164,7 +149,7 @@ fn the_config_diff_thresholds_apply_and_flags_override_them() {
         0,
         "the config's 10 cm threshold applies"
     );
-    let o = bin(dir.path())
+    let o = bin_in(dir.path())
         .args([
             "--config",
             "c.toml",
@@ -188,16 +173,13 @@ fn the_config_diff_thresholds_apply_and_flags_override_them() {
 fn an_unknown_forced_model_and_duplicate_region_ids_are_refused() {
     let dir = tempfile::tempdir().expect("dir");
     let model = common::data("models/gazebo/dumpster.stl");
-    let o = bin(dir.path())
+    let o = bin_in(dir.path())
         .args(["library", "import", "--db", "lib.sqlite"])
         .arg(&model)
         .output()
         .expect("import");
     assert!(o.status.success(), "{}", stderr(&o));
-    let scan = common::data("scans/stanford_bunny/bun000.ply");
-    let o = bin(dir.path())
-        .arg("register")
-        .arg(&scan)
+    let o = register_bunny(dir.path())
         .args([
             "--library",
             "lib.sqlite",
@@ -218,9 +200,7 @@ fn an_unknown_forced_model_and_duplicate_region_ids_are_refused() {
                         {"id": "R1", "min": [2,0,0], "max": [3,1,1]}]}"#,
     )
     .expect("write");
-    let o = bin(dir.path())
-        .arg("register")
-        .arg(&scan)
+    let o = register_bunny(dir.path())
         .args(["--library", "lib.sqlite", "--out", "x.json", "--regions"])
         .arg(&regions)
         .output()
@@ -231,9 +211,7 @@ fn an_unknown_forced_model_and_duplicate_region_ids_are_refused() {
         "{}",
         stderr(&o)
     );
-    let o = bin(dir.path())
-        .arg("register")
-        .arg(&scan)
+    let o = register_bunny(dir.path())
         .args([
             "--library",
             "lib.sqlite",
@@ -254,7 +232,7 @@ fn a_reader_that_goes_away_ends_the_output_quietly() {
     let dir = tempfile::tempdir().unwrap();
     let scan = common::data("scans/stanford_bunny/bun000.ply");
     for _ in 0..3 {
-        let mut child = bin(dir.path())
+        let mut child = bin_in(dir.path())
             .arg("info")
             .arg(&scan)
             .stdout(std::process::Stdio::piped())
@@ -288,7 +266,7 @@ fn libc_sigpipe() -> i32 {
 #[test]
 fn a_worker_id_with_a_space_is_refused_naming_the_flag() {
     let dir = tempfile::tempdir().expect("dir");
-    let out = bin(dir.path())
+    let out = bin_in(dir.path())
         .args(["serve", "--listen", "127.0.0.1:0", "--worker-id", "pod 1"])
         .env("SCAN2TWIN_DATA_DIR", dir.path())
         .output()

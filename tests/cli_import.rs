@@ -7,25 +7,14 @@
 
 mod common;
 
+use common::cli::{bin_in, stderr};
+
 use std::path::Path;
-use std::process::{Command, Output};
-
-fn bin(dir: &Path) -> Command {
-    let mut c = Command::new(env!("CARGO_BIN_EXE_scan2twin"));
-    c.current_dir(dir)
-        .env_remove("SCAN2TWIN_DATA_DIR")
-        .env_remove("SCAN2TWIN_LIBRARY")
-        .env_remove("SCAN2TWIN_LOG");
-    c
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
+use std::process::Output;
 
 /// Imports into `lib.sqlite` in `dir`; the objects printed, and the output.
 fn import(dir: &Path, extra: &[&str], files: &[&Path]) -> (Vec<serde_json::Value>, Output) {
-    let o = bin(dir)
+    let o = bin_in(dir)
         .args(["library", "import", "--db", "lib.sqlite"])
         .args(extra)
         .args(files)
@@ -146,7 +135,7 @@ fn remove_accepts_the_id_that_import_prints() {
     let (objects, o) = import(dir.path(), &[], &[&pallet]);
     assert!(o.status.success(), "{}", stderr(&o));
     let id = objects[0]["id"].as_i64().expect("id").to_string();
-    let o = bin(dir.path())
+    let o = bin_in(dir.path())
         .args(["library", "remove", "--db", "lib.sqlite", &id])
         .output()
         .expect("remove");
@@ -154,7 +143,7 @@ fn remove_accepts_the_id_that_import_prints() {
     let removed: serde_json::Value = serde_json::from_slice(&o.stdout).expect("json");
     assert_eq!(removed["outcome"], "removed");
     assert_eq!(removed["name"], "euro_pallet");
-    let o = bin(dir.path())
+    let o = bin_in(dir.path())
         .args(["library", "remove", "--db", "lib.sqlite", &id])
         .output()
         .expect("remove");

@@ -7,17 +7,10 @@
 
 mod common;
 
+use common::cli::bin_in;
+
 use std::path::Path;
 use std::process::{Command, Output};
-
-fn bin(dir: &Path) -> Command {
-    let mut c = Command::new(env!("CARGO_BIN_EXE_scan2twin"));
-    c.current_dir(dir)
-        .env_remove("SCAN2TWIN_DATA_DIR")
-        .env_remove("SCAN2TWIN_LIBRARY")
-        .env_remove("SCAN2TWIN_TABLE");
-    c
-}
 
 fn run(cmd: &mut Command) -> String {
     let o: Output = cmd.output().expect("run");
@@ -30,7 +23,7 @@ fn run(cmd: &mut Command) -> String {
 }
 
 fn library(dir: &Path) {
-    run(bin(dir)
+    run(bin_in(dir)
         .args([
             "library",
             "import",
@@ -48,15 +41,15 @@ fn library_list_is_a_table_on_a_terminal_and_json_when_piped() {
     let dir = tempfile::tempdir().expect("dir");
     library(dir.path());
     let list = ["library", "list", "--db", "lib.sqlite"];
-    let piped = run(bin(dir.path()).args(list));
+    let piped = run(bin_in(dir.path()).args(list));
     let models: serde_json::Value = serde_json::from_str(&piped).expect("JSON when piped");
     assert_eq!(models.as_array().map(Vec::len), Some(2));
-    let json = run(bin(dir.path())
+    let json = run(bin_in(dir.path())
         .args(list)
         .arg("--json")
         .env("SCAN2TWIN_TABLE", "1"));
     assert_eq!(json, piped, "--json wins and is the same JSON");
-    let table = run(bin(dir.path()).args(list).env("SCAN2TWIN_TABLE", "1"));
+    let table = run(bin_in(dir.path()).args(list).env("SCAN2TWIN_TABLE", "1"));
     let lines: Vec<&str> = table.lines().collect();
     assert!(
         lines[0].starts_with("ID") && lines[0].contains("NAME"),
@@ -85,10 +78,10 @@ fn library_filter_is_a_table_on_a_terminal_and_json_when_piped() {
     .expect("write");
     let filter = ["library", "filter", "--db", "lib.sqlite", "f.json"];
     let piped: serde_json::Value =
-        serde_json::from_str(&run(bin(dir.path()).args(filter))).expect("JSON when piped");
+        serde_json::from_str(&run(bin_in(dir.path()).args(filter))).expect("JSON when piped");
     assert_eq!(piped[0]["name"], "euro_pallet");
     assert!(piped[0]["deviation"].is_number());
-    let table = run(bin(dir.path()).args(filter).env("SCAN2TWIN_TABLE", "1"));
+    let table = run(bin_in(dir.path()).args(filter).env("SCAN2TWIN_TABLE", "1"));
     assert!(
         table.lines().next().unwrap().contains("DEVIATION"),
         "{table}"
@@ -102,23 +95,15 @@ fn library_filter_is_a_table_on_a_terminal_and_json_when_piped() {
 #[test]
 fn diff_is_a_table_on_a_terminal_and_json_when_piped() {
     let dir = tempfile::tempdir().expect("dir");
-    let layout = |x: f64| {
-        serde_json::json!({"units": "m", "placements": [{
-            "facility": "F-0001", "model": "press", "status": "placed",
-            "world_from_model": [[1, 0, 0, x], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]],
-            "position_mm": [x * 1000.0, 0, 0], "yaw_deg": 0, "extent_m": [1, 1, 1]}]})
-        .to_string()
-    };
-    std::fs::write(dir.path().join("a.json"), layout(0.0)).expect("write");
-    std::fs::write(dir.path().join("b.json"), layout(0.5)).expect("write");
-    let piped = run(bin(dir.path()).args(["diff", "a.json", "b.json"]));
+    common::cli::write_moved_press(dir.path(), 0.5);
+    let piped = run(bin_in(dir.path()).args(["diff", "a.json", "b.json"]));
     let d: serde_json::Value = serde_json::from_str(&piped).expect("JSON when piped");
     assert_eq!(d["changes"][0]["kind"], "moved");
-    let json = run(bin(dir.path())
+    let json = run(bin_in(dir.path())
         .args(["diff", "a.json", "b.json", "--json"])
         .env("SCAN2TWIN_TABLE", "1"));
     assert_eq!(json, piped);
-    let table = run(bin(dir.path())
+    let table = run(bin_in(dir.path())
         .args(["diff", "a.json", "b.json"])
         .env("SCAN2TWIN_TABLE", "1"));
     assert!(
@@ -139,19 +124,21 @@ fn diff_is_a_table_on_a_terminal_and_json_when_piped() {
 fn info_shows_units() {
     let dir = tempfile::tempdir().expect("dir");
     let cube = common::data("models/step/occt-cube.step");
-    let text = run(bin(dir.path()).arg("info").arg(&cube));
+    let text = run(bin_in(dir.path()).arg("info").arg(&cube));
     assert!(
         text.contains("units:      m (the file's mm, converted)"),
         "{text}"
     );
     assert!(text.contains("0.0100 × 0.0100 × 0.0100 m"), "{text}");
-    let json: serde_json::Value =
-        serde_json::from_str(&run(bin(dir.path()).arg("info").arg(&cube).arg("--json")))
-            .expect("json");
+    let json: serde_json::Value = serde_json::from_str(&run(bin_in(dir.path())
+        .arg("info")
+        .arg(&cube)
+        .arg("--json")))
+    .expect("json");
     assert_eq!(json["units"], "m");
     assert_eq!(json["file_unit"], "mm");
     let scan = common::data("scans/stanford_bunny/bun000.ply");
-    let text = run(bin(dir.path()).arg("info").arg(&scan));
+    let text = run(bin_in(dir.path()).arg("info").arg(&scan));
     assert!(text.contains("units:      m"), "{text}");
 }
 

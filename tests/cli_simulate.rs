@@ -5,20 +5,9 @@
 
 mod common;
 
+use common::cli::{bin_in, stderr};
+
 use std::path::Path;
-use std::process::{Command, Output};
-
-fn bin(dir: &Path) -> Command {
-    let mut c = Command::new(env!("CARGO_BIN_EXE_scan2twin"));
-    c.current_dir(dir)
-        .env_remove("SCAN2TWIN_DATA_DIR")
-        .env_remove("SCAN2TWIN_LIBRARY");
-    c
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
 
 fn files_in(dir: &Path) -> Vec<String> {
     let mut names: Vec<String> = std::fs::read_dir(dir)
@@ -34,7 +23,7 @@ fn setup(dir: &Path) {
     for sub in ["lib", "scenes", "out"] {
         std::fs::create_dir(dir.join(sub)).expect("mkdir");
     }
-    let o = bin(dir)
+    let o = bin_in(dir)
         .args(["library", "import", "--db", "lib/lib.sqlite"])
         .arg(common::data("models/ariac/agv.stl"))
         .arg(common::data("models/ariac/kit_tray_table.stl"))
@@ -58,7 +47,7 @@ fn a_scenes_library_is_relative_to_the_scene_file_when_read_and_written() {
     let root = dir.path();
     setup(root);
     // Read relative to the scene file, not to the working directory.
-    let o = bin(root)
+    let o = bin_in(root)
         .args(["simulate", "scenes/scene.json", "--out", "out/s.ply"])
         .output()
         .expect("simulate");
@@ -70,7 +59,7 @@ fn a_scenes_library_is_relative_to_the_scene_file_when_read_and_written() {
     // Written relative to the written scene file.
     assert_eq!(written["library"], "../lib/lib.sqlite");
     // A rescan of the written scene from another working directory finds it.
-    let o = bin(&root.join("lib"))
+    let o = bin_in(&root.join("lib"))
         .args(["simulate", "../out/s.scene.json", "--rescan", "--out"])
         .arg(root.join("out/r.ply"))
         .output()
@@ -95,7 +84,7 @@ fn a_scene_whose_library_is_missing_fails_and_leaves_nothing_behind() {
         text.replace("../lib/lib.sqlite", "lib.sqlite"),
     )
     .expect("write");
-    let o = bin(root)
+    let o = bin_in(root)
         .args([
             "simulate",
             "scenes/typo.json",
@@ -121,7 +110,7 @@ fn simulate_into_a_missing_folder_or_format_fails_before_any_work() {
     let dir = tempfile::tempdir().expect("dir");
     let root = dir.path();
     setup(root);
-    let o = bin(root)
+    let o = bin_in(root)
         .args(["simulate", "scenes/scene.json", "--out", "nowhere/s.ply"])
         .output()
         .expect("simulate");
@@ -129,7 +118,7 @@ fn simulate_into_a_missing_folder_or_format_fails_before_any_work() {
     let e = stderr(&o);
     assert!(e.contains("nowhere") && e.contains("does not exist"), "{e}");
     assert_eq!(e.lines().count(), 1, "one message: {e}");
-    let o = bin(root)
+    let o = bin_in(root)
         .args(["simulate", "scenes/scene.json", "--out", "out/s.xyz"])
         .output()
         .expect("simulate");
@@ -147,7 +136,7 @@ fn variants_transients_and_their_misuse_reach_the_files_or_a_usage_error() {
     let mut scene: serde_json::Value = serde_json::from_str(&text).expect("json");
     scene["placements"][0]["scan_variant"] = serde_json::json!({"stretch": [1.08, 1.0, 1.0]});
     std::fs::write(root.join("scenes/variant.json"), scene.to_string()).expect("write");
-    let o = bin(root)
+    let o = bin_in(root)
         .args(["simulate", "scenes/variant.json", "--out", "out/v.ply"])
         .output()
         .expect("simulate");
@@ -164,7 +153,7 @@ fn variants_transients_and_their_misuse_reach_the_files_or_a_usage_error() {
         1.08
     );
 
-    let o = bin(root)
+    let o = bin_in(root)
         .args([
             "simulate",
             "out/v.scene.json",
@@ -215,7 +204,7 @@ fn variants_transients_and_their_misuse_reach_the_files_or_a_usage_error() {
             "out/x.ply",
         ],
     ] {
-        let o = bin(root).args(&bad).output().expect("simulate");
+        let o = bin_in(root).args(&bad).output().expect("simulate");
         assert_eq!(o.status.code(), Some(2), "{bad:?}: {}", stderr(&o));
         assert!(!root.join("out/x.ply").exists());
     }

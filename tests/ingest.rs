@@ -7,8 +7,9 @@
 
 mod common;
 
+use common::cli::bin_in;
+
 use std::collections::BTreeMap;
-use std::path::Path;
 use std::process::Command;
 use std::sync::{Arc, Mutex};
 
@@ -214,14 +215,6 @@ fn a_cut_or_corrupt_scan_gives_an_error_naming_the_file() {
     }
 }
 
-fn bin(dir: &Path) -> Command {
-    let mut c = Command::new(env!("CARGO_BIN_EXE_scan2twin"));
-    c.current_dir(dir)
-        .env_remove("SCAN2TWIN_DATA_DIR")
-        .env_remove("SCAN2TWIN_LIBRARY");
-    c
-}
-
 fn ok(c: &mut Command) -> String {
     let o = c.output().unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
@@ -243,15 +236,15 @@ fn scene(table_x: f64) -> serde_json::Value {
 fn a_small_halls_rescan_through_the_binary_gives_the_right_layout() {
     let dir = tempfile::tempdir().unwrap();
     let root = dir.path();
-    ok(bin(root)
+    ok(bin_in(root)
         .args(["library", "import", "--db", "lib.sqlite"])
         .arg(common::data("models/ariac/agv.stl"))
         .arg(common::data("models/ariac/kit_tray_table.stl")));
     std::fs::write(root.join("a.json"), scene(8.0).to_string()).unwrap();
     std::fs::write(root.join("b.json"), scene(9.5).to_string()).unwrap();
-    ok(bin(root).args(["simulate", "a.json", "--out", "a.ply"]));
-    ok(bin(root).args(["simulate", "b.json", "--out", "b.e57"]));
-    let summary = ok(bin(root).args([
+    ok(bin_in(root).args(["simulate", "a.json", "--out", "a.ply"]));
+    ok(bin_in(root).args(["simulate", "b.json", "--out", "b.e57"]));
+    let summary = ok(bin_in(root).args([
         "register",
         "a.ply",
         "--library",
@@ -260,7 +253,7 @@ fn a_small_halls_rescan_through_the_binary_gives_the_right_layout() {
         "a.layout.json",
     ]));
     assert!(summary.contains("voxels"), "{summary}");
-    ok(bin(root).args([
+    ok(bin_in(root).args([
         "register",
         "b.e57",
         "--library",
@@ -304,7 +297,7 @@ fn a_small_halls_rescan_through_the_binary_gives_the_right_layout() {
         );
     }
     let diff = String::from_utf8(
-        bin(root)
+        bin_in(root)
             .args(["diff", "a.layout.json", "b.layout.json", "--json"])
             .output()
             .unwrap()
