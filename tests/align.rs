@@ -8,18 +8,18 @@
 
 mod common;
 
+use common::models::Catalogue;
+
 use std::path::PathBuf;
 use std::sync::OnceLock;
 
 use scan2twin::align::into_site;
 use scan2twin::cloud::PointCloud;
 use scan2twin::layout::{AlignStatus, ChangeKind, Layout, Pose, ScanRef};
-use scan2twin::library::{shape::read_shape, ImportSettings, Library};
-use scan2twin::mesh::ModelShape;
 use scan2twin::rng::Rng;
 use scan2twin::sim::layout::{pick_stations, FloorPlan, LayoutParams};
-use scan2twin::sim::scene::{Hall, Scene};
-use scan2twin::sim::{self, Candidate, GroundTruth, RandomSceneParams};
+use scan2twin::sim::scene::Scene;
+use scan2twin::sim::{self, GroundTruth};
 use scan2twin::twin::{ScanInput, ScanReport, Twin, TwinParams};
 
 const MODELS: [&str; 6] = [
@@ -31,53 +31,20 @@ const MODELS: [&str; 6] = [
     "gazebo/jersey_barrier.stl",
 ];
 
-struct Fixture {
-    db: PathBuf,
-    candidates: Vec<Candidate>,
-}
-
-fn fixture() -> &'static Fixture {
-    static F: OnceLock<Fixture> = OnceLock::new();
+fn fixture() -> &'static Catalogue {
+    static F: OnceLock<Catalogue> = OnceLock::new();
+    // One fixed folder under cargo's target tmp, remade on every run: a
+    // static is never dropped, so a per-process temp folder would stay behind.
     F.get_or_init(|| {
-        // One fixed folder under cargo's target tmp, remade on every run: a
-        // static is never dropped, so a per-process temp folder would stay behind.
         let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("align-fixture");
-        let _ = std::fs::remove_dir_all(&dir);
-        std::fs::create_dir_all(&dir).expect("temp dir");
-        let db = dir.join("lib.sqlite");
-        let mut lib = Library::open(&db).expect("library");
-        let files: Vec<PathBuf> = MODELS
-            .iter()
-            .map(|m| common::data(&format!("models/{m}")))
-            .collect();
-        let out = lib.import(&files, &ImportSettings::default(), |_| {});
-        assert!(out.iter().all(|o| o.result.is_ok()), "import failed");
-        let candidates = lib
-            .list()
-            .expect("list")
-            .iter()
-            .filter_map(|r| match read_shape(r) {
-                Ok(ModelShape::Mesh(m)) => Some(Candidate::new(r.name.clone(), m)),
-                _ => None,
-            })
-            .collect();
-        Fixture { db, candidates }
+        Catalogue::make(&dir, &MODELS)
     })
 }
 
-const HALL_M: [f64; 3] = [16.0, 12.0, 5.0];
+const HALL_M: [f64; 3] = common::scenes::SIX_MACHINE_HALL_M;
 
 fn scene(seed: u64) -> Scene {
-    let params = RandomSceneParams {
-        hall: Hall::new(HALL_M),
-        machines: 6,
-        stations: 4,
-        scanner: scan2twin::sim::scene::ScannerParams {
-            step_deg: 0.3,
-            ..Default::default()
-        },
-        ..Default::default()
-    };
+    let params = common::scenes::six_machine_hall();
     sim::random_scene(&fixture().candidates, &params, seed).expect("scene")
 }
 

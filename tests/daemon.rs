@@ -75,14 +75,7 @@ on_both!(
     an_edit_during_a_scan_answers_at_once_and_survives_the_scans_commit,
 );
 
-const MODELS: [&str; 6] = [
-    "ariac/conveyor_belt.stl",
-    "ariac/assembly_table.stl",
-    "aws_warehouse/ShelfD_01.stl",
-    "gazebo/dumpster.stl",
-    "gazebo/control_console.stl",
-    "gazebo/jersey_barrier.stl",
-];
+const MODELS: [&str; 6] = common::models::DAEMON_MACHINES;
 
 /// Made once per test run: a library and simulated scans.
 struct Fixture {
@@ -325,30 +318,25 @@ fn kill_9_while_processing_then_restart_processes_the_scan_exactly_once(store: &
         scans[0]["attempts"], 2,
         "processed again after the kill, once"
     );
-    let (_, health) = daemon.get("/health");
-    assert_eq!(
-        (
-            health["scans"].as_i64(),
-            health["layout_versions"].as_i64(),
-            health["changes"].as_i64()
-        ),
-        (Some(1), Some(1), Some(0)),
-        "{health}"
+    assert_health(
+        &daemon,
+        [("scans", 1), ("layout_versions", 1), ("changes", 0)],
     );
     // A third start finds nothing left to do.
     drop(daemon);
     let daemon = start(store, data.path(), &[]);
     std::thread::sleep(Duration::from_secs(2));
-    let (_, health) = daemon.get("/health");
-    assert_eq!(
-        (
-            health["scans"].as_i64(),
-            health["layout_versions"].as_i64(),
-            health["queue"].as_i64()
-        ),
-        (Some(1), Some(1), Some(0)),
-        "{health}"
+    assert_health(
+        &daemon,
+        [("scans", 1), ("layout_versions", 1), ("queue", 0)],
     );
+}
+
+/// Asserts `/health`'s counts: each named field holds its number.
+fn assert_health(daemon: &Daemon, counts: [(&str, i64); 3]) {
+    let (_, health) = daemon.get("/health");
+    let got = counts.map(|(key, _)| (key, health[key].as_i64()));
+    assert_eq!(got, counts.map(|(key, n)| (key, Some(n))), "{health}");
 }
 
 fn twenty_scans_at_once_three_broken_are_taken_in_order_and_quarantined(store: &StoreBackend) {

@@ -18,16 +18,7 @@ use std::process::Command;
 
 use serde_json::Value;
 
-const MODELS: [&str; 8] = [
-    "ariac/conveyor_belt.stl",
-    "ariac/assembly_table.stl",
-    "ariac/kit_tray_table.stl",
-    "aws_warehouse/ShelfD_01.stl",
-    "aws_warehouse/DeskC_01.stl",
-    "gazebo/dumpster.stl",
-    "gazebo/control_console.stl",
-    "gazebo/jersey_barrier.stl",
-];
+const MODELS: [&str; 8] = common::models::HALL_MACHINES;
 
 fn json(path: &Path) -> Value {
     serde_json::from_str(&std::fs::read_to_string(path).expect("read json")).expect("json")

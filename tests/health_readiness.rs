@@ -22,17 +22,7 @@ fn library() -> &'static PathBuf {
     &LIB.get_or_init(|| {
         let dir = tempfile::tempdir().unwrap();
         let db = dir.path().join("library.sqlite");
-        common::models::library_of(
-            &db,
-            &[
-                "ariac/conveyor_belt.stl",
-                "ariac/assembly_table.stl",
-                "aws_warehouse/ShelfD_01.stl",
-                "gazebo/dumpster.stl",
-                "gazebo/control_console.stl",
-                "gazebo/jersey_barrier.stl",
-            ],
-        );
+        common::models::library_of(&db, &common::models::DAEMON_MACHINES);
         (dir, db)
     })
     .1

@@ -7,15 +7,13 @@
 
 mod common;
 
-use std::sync::Arc;
+use common::scenes::{placed, scanned_hall};
 
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 use scan2twin::register::pipeline::{register_segmented, RegisterParams};
 use scan2twin::register::score::Verdict;
 use scan2twin::segment::{segment, Region, SegmentParams, LABEL_CLUTTER, LABEL_STRUCTURE};
-use scan2twin::sim::pose::from_matrix;
 use scan2twin::sim::scanner::simulate;
-use scan2twin::sim::scene::{Hall, PlacedModel, ScannerParams, Scene};
 
 const MODELS: [&str; 5] = [
     "aws_warehouse/ClutteringD_01.stl",
@@ -37,24 +35,13 @@ fn a_machine_cut_in_two_is_placed_once_whole() {
         Translation3::new(6.0, 5.0, -min_z),
         UnitQuaternion::from_axis_angle(&Vector3::z_axis(), 90f64.to_radians()),
     );
-    let scene = Scene {
-        library: "test".into(),
-        hall: Hall::new([12.0, 10.0, 4.0]),
-        objects: vec![PlacedModel {
-            facility: "F-0001".into(),
-            model: "ClutteringD_01".into(),
-            mesh: Arc::new(mesh),
-            world_from_model: from_matrix(&truth.to_homogeneous()),
-            variant: None,
-        }],
-        stations: vec![[2.0, 2.0, 1.6], [10.0, 8.0, 1.6]],
-        scanner: ScannerParams {
-            step_deg: 0.2,
-            ..Default::default()
-        },
-        seed: 5,
-        transients: Vec::new(),
-    };
+    let scene = scanned_hall(
+        [12.0, 10.0, 4.0],
+        vec![placed("F-0001", "ClutteringD_01", mesh, &truth)],
+        vec![[2.0, 2.0, 1.6], [10.0, 8.0, 1.6]],
+        0.2,
+        5,
+    );
     let cloud = simulate(&scene).unwrap().cloud;
     let mut seg = segment(&cloud, &SegmentParams::default());
     // The machine's region (specks beside the tripods may be regions too).

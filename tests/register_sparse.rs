@@ -8,8 +8,9 @@
 
 mod common;
 
+use common::scenes::{placed, scanned_hall};
+
 use std::path::Path;
-use std::sync::Arc;
 
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 use scan2twin::cloud::{Aabb, PointCloud};
@@ -20,7 +21,6 @@ use scan2twin::register::pipeline::{register_regions, RegionInput, RegisterParam
 use scan2twin::register::score::Verdict;
 use scan2twin::sim::pose::{from_matrix, yaw_deg};
 use scan2twin::sim::scanner::simulate;
-use scan2twin::sim::scene::{Hall, PlacedModel, ScannerParams, Scene};
 
 const MODELS: [&str; 4] = [
     "aws_warehouse/PalletJackB_01.stl",
@@ -111,28 +111,18 @@ fn far_pallet_jacks_seen_from_one_side_are_placed_at_their_poses() {
             Translation3::new(x, y, -min_z),
             UnitQuaternion::from_axis_angle(&Vector3::z_axis(), yaw.to_radians()),
         );
-        let scene = Scene {
-            library: "test".into(),
-            hall: Hall::new([14.0, 10.0, 4.0]),
-            objects: vec![PlacedModel {
-                facility: "F-0001".into(),
-                model: "PalletJackB_01".into(),
-                mesh: Arc::new(mesh.clone()),
-                world_from_model: from_matrix(&truth.to_homogeneous()),
-                variant: None,
-            }],
-            stations: if k % 2 == 0 {
-                vec![[1.5, 1.5, 1.6]]
-            } else {
-                vec![[1.5, 1.5, 1.6], [12.5, 1.0, 0.8]]
-            },
-            scanner: ScannerParams {
-                step_deg: 0.15,
-                ..Default::default()
-            },
-            seed: 7 + k as u64,
-            transients: Vec::new(),
+        let stations = if k % 2 == 0 {
+            vec![[1.5, 1.5, 1.6]]
+        } else {
+            vec![[1.5, 1.5, 1.6], [12.5, 1.0, 0.8]]
         };
+        let scene = scanned_hall(
+            [14.0, 10.0, 4.0],
+            vec![placed("F-0001", "PalletJackB_01", mesh.clone(), &truth)],
+            stations,
+            0.15,
+            7 + k as u64,
+        );
         let mut cloud = simulate(&scene).unwrap().cloud;
         // A merged export: no station origins.
         cloud.sensor_origins.clear();

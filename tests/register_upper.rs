@@ -8,8 +8,9 @@
 
 mod common;
 
+use common::scenes::{placed, scanned_hall};
+
 use std::path::Path;
-use std::sync::Arc;
 
 use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
 use scan2twin::cloud::Aabb;
@@ -17,9 +18,7 @@ use scan2twin::library::Library;
 use scan2twin::mesh::primitives::cuboid;
 use scan2twin::register::pipeline::RegionInput;
 use scan2twin::register::score::Verdict;
-use scan2twin::sim::pose::from_matrix;
 use scan2twin::sim::scanner::simulate;
-use scan2twin::sim::scene::{Hall, PlacedModel, ScannerParams, Scene};
 
 /// Imports a closed box of `size_m` standing on z = 0, centred on the origin.
 fn box_of(lib: &mut Library, dir: &Path, name: &str, size_m: [f64; 3]) {
@@ -87,33 +86,16 @@ fn a_tall_machine_is_found_by_its_upper_part_when_a_low_neighbour_widens_the_vie
         Translation3::new(table_at.x, table_at.y, 0.0),
         truth.rotation,
     );
-    let scene = Scene {
-        library: "test".into(),
-        hall: Hall::new([12.0, 9.0, 4.0]),
-        objects: vec![
-            PlacedModel {
-                facility: "F-0001".into(),
-                model: "ShelfE_01".into(),
-                mesh: Arc::new(mesh),
-                world_from_model: from_matrix(&truth.to_homogeneous()),
-                variant: None,
-            },
-            PlacedModel {
-                facility: "F-0002".into(),
-                model: "table".into(),
-                mesh: Arc::new(table),
-                world_from_model: from_matrix(&table_pose.to_homogeneous()),
-                variant: None,
-            },
+    let scene = scanned_hall(
+        [12.0, 9.0, 4.0],
+        vec![
+            placed("F-0001", "ShelfE_01", mesh, &truth),
+            placed("F-0002", "table", table, &table_pose),
         ],
-        stations: vec![[2.0, 1.5, 1.6], [10.0, 1.0, 1.6], [9.0, 8.0, 1.6]],
-        scanner: ScannerParams {
-            step_deg: 0.2,
-            ..Default::default()
-        },
-        seed: 3,
-        transients: Vec::new(),
-    };
+        vec![[2.0, 1.5, 1.6], [10.0, 1.0, 1.6], [9.0, 8.0, 1.6]],
+        0.2,
+        3,
+    );
     let cloud = simulate(&scene).unwrap().cloud;
     // A region drawn around the shelf and the table together.
     let (a, b) = scene.objects[0].world_bounds();

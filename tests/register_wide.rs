@@ -8,16 +8,14 @@
 
 mod common;
 
-use std::sync::Arc;
+use common::scenes::{placed, scanned_hall};
 
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 use scan2twin::cloud::Aabb;
 use scan2twin::register::pipeline::RegionInput;
 use scan2twin::register::region::{prepare_region, RegionParams};
 use scan2twin::register::score::Verdict;
-use scan2twin::sim::pose::from_matrix;
 use scan2twin::sim::scanner::simulate;
-use scan2twin::sim::scene::{Hall, PlacedModel, ScannerParams, Scene};
 
 #[test]
 fn the_model_ranked_after_the_best_k_is_tried_when_they_all_fail() {
@@ -30,24 +28,13 @@ fn the_model_ranked_after_the_best_k_is_tried_when_they_all_fail() {
         Translation3::new(6.0, 4.5, -min_z),
         UnitQuaternion::from_axis_angle(&Vector3::z_axis(), 20f64.to_radians()),
     );
-    let scene = Scene {
-        library: "test".into(),
-        hall: Hall::new([12.0, 9.0, 4.0]),
-        objects: vec![PlacedModel {
-            facility: "F-0001".into(),
-            model: "ShelfE_01".into(),
-            mesh: Arc::new(mesh),
-            world_from_model: from_matrix(&truth.to_homogeneous()),
-            variant: None,
-        }],
-        stations: vec![[2.0, 1.5, 1.6], [10.0, 1.0, 1.6]],
-        scanner: ScannerParams {
-            step_deg: 0.2,
-            ..Default::default()
-        },
-        seed: 3,
-        transients: Vec::new(),
-    };
+    let scene = scanned_hall(
+        [12.0, 9.0, 4.0],
+        vec![placed("F-0001", "ShelfE_01", mesh, &truth)],
+        vec![[2.0, 1.5, 1.6], [10.0, 1.0, 1.6]],
+        0.2,
+        3,
+    );
     let cloud = simulate(&scene).unwrap().cloud;
     let (a, b) = scene.objects[0].world_bounds();
     let region = RegionInput {

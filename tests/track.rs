@@ -8,60 +8,27 @@
 
 mod common;
 
-use std::path::PathBuf;
+use common::models::Catalogue;
+
 use std::sync::OnceLock;
 
 use scan2twin::layout::{diff, ChangeKind, DiffParams, Layout, Pose};
-use scan2twin::library::{shape::read_shape, ImportSettings, Library};
-use scan2twin::mesh::ModelShape;
+use scan2twin::library::Library;
 use scan2twin::register::bank::ModelBank;
 use scan2twin::rng::Rng;
 use scan2twin::sim::layout::{pick_stations, FloorPlan, LayoutParams};
-use scan2twin::sim::scene::{Hall, Scene};
+use scan2twin::sim::scene::Scene;
 use scan2twin::sim::truth::ChangeKind as TrueKind;
-use scan2twin::sim::{self, Candidate, GroundTruth, RandomSceneParams, RescanParams};
+use scan2twin::sim::{self, GroundTruth, RandomSceneParams, RescanParams};
 use scan2twin::track::{track, Resolution, TrackOutcome, TrackParams};
 
-const MODELS: [&str; 8] = [
-    "ariac/conveyor_belt.stl",
-    "ariac/assembly_table.stl",
-    "ariac/kit_tray_table.stl",
-    "aws_warehouse/ShelfD_01.stl",
-    "aws_warehouse/DeskC_01.stl",
-    "gazebo/dumpster.stl",
-    "gazebo/control_console.stl",
-    "gazebo/jersey_barrier.stl",
-];
+const MODELS: [&str; 8] = common::models::HALL_MACHINES;
 
-struct Fixture {
-    db: PathBuf,
-    candidates: Vec<Candidate>,
-}
-
-fn fixture() -> &'static Fixture {
-    static F: OnceLock<Fixture> = OnceLock::new();
+fn fixture() -> &'static Catalogue {
+    static F: OnceLock<Catalogue> = OnceLock::new();
     F.get_or_init(|| {
         let dir = std::env::temp_dir().join(format!("scan2twin-track-{}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&dir);
-        std::fs::create_dir_all(&dir).expect("temp dir");
-        let db = dir.join("lib.sqlite");
-        let mut lib = Library::open(&db).expect("library");
-        let files: Vec<PathBuf> = MODELS
-            .iter()
-            .map(|m| common::data(&format!("models/{m}")))
-            .collect();
-        let out = lib.import(&files, &ImportSettings::default(), |_| {});
-        assert!(out.iter().all(|o| o.result.is_ok()), "import failed");
-        let candidates = lib
-            .list()
-            .expect("list")
-            .iter()
-            .filter_map(|r| match read_shape(r) {
-                Ok(ModelShape::Mesh(m)) => Some(Candidate::new(r.name.clone(), m)),
-                _ => None,
-            })
-            .collect();
-        Fixture { db, candidates }
+        Catalogue::make(&dir, &MODELS)
     })
 }
 
@@ -71,21 +38,12 @@ fn bank() -> ModelBank {
 }
 
 fn first_scene(seed: u64) -> Scene {
-    sim::random_scene(&fixture().candidates, &hall_params(), seed).expect("scene")
-}
-
-/// A 16 × 12 m hall of six machines scanned from four stations at 0.3°.
-fn hall_params() -> RandomSceneParams {
-    RandomSceneParams {
-        hall: Hall::new([16.0, 12.0, 5.0]),
-        machines: 6,
-        stations: 4,
-        scanner: scan2twin::sim::scene::ScannerParams {
-            step_deg: 0.3,
-            ..Default::default()
-        },
-        ..Default::default()
-    }
+    sim::random_scene(
+        &fixture().candidates,
+        &common::scenes::six_machine_hall(),
+        seed,
+    )
+    .expect("scene")
 }
 
 /// The first scan's layout: its ground truth, as registration would write it.
@@ -319,7 +277,7 @@ fn approximate_models_stay_put_and_their_creep_is_seen() {
             share: 1.0,
             ..Default::default()
         },
-        ..hall_params()
+        ..common::scenes::six_machine_hall()
     };
     let scene = sim::random_scene(&fixture().candidates, &params, 23).expect("scene");
     let (bank, track_params) = (bank(), TrackParams::default());

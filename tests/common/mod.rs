@@ -24,6 +24,7 @@ pub mod deviation;
 pub mod halls;
 pub mod models;
 pub mod probes;
+pub mod scenes;
 pub mod tokens;
 pub mod tools;
 pub mod truth;

@@ -1,10 +1,35 @@
-//! A library of shared models (tests/data/models) for geometry tests, and
-//! a model's mesh as the library reads it.
+//! A library of shared models (tests/data/models) for geometry tests, a
+//! model's mesh as the library reads it, and the library's meshes as the
+//! simulator's candidates ([`Catalogue`]).
 
 use std::path::{Path, PathBuf};
 
 use scan2twin::library::{shape::read_shape, ImportSettings, Library};
 use scan2twin::mesh::{Mesh, ModelShape};
+
+/// Eight machines of tests/data/models (paths under models/) that fill a
+/// small simulated hall: the export and the tracking tests place them.
+pub const HALL_MACHINES: [&str; 8] = [
+    "ariac/conveyor_belt.stl",
+    "ariac/assembly_table.stl",
+    "ariac/kit_tray_table.stl",
+    "aws_warehouse/ShelfD_01.stl",
+    "aws_warehouse/DeskC_01.stl",
+    "gazebo/dumpster.stl",
+    "gazebo/control_console.stl",
+    "gazebo/jersey_barrier.stl",
+];
+
+/// Six of [`HALL_MACHINES`] (no kit tray table, no desk): the library of
+/// the daemon tests that process simulated halls.
+pub const DAEMON_MACHINES: [&str; 6] = [
+    "ariac/conveyor_belt.stl",
+    "ariac/assembly_table.stl",
+    "aws_warehouse/ShelfD_01.stl",
+    "gazebo/dumpster.stl",
+    "gazebo/control_console.stl",
+    "gazebo/jersey_barrier.stl",
+];
 
 /// A library at `db` holding `models` (paths under models/), every import asserted.
 pub fn library_of(db: &Path, models: &[&str]) -> Library {
@@ -16,6 +41,40 @@ pub fn library_of(db: &Path, models: &[&str]) -> Library {
     let out = lib.import(&files, &ImportSettings::default(), |_| {});
     assert!(out.iter().all(|o| o.result.is_ok()), "import failed");
     lib
+}
+
+/// A library of models in its own folder and its meshes as the simulator's
+/// candidates: what the simulated-hall tests place and register against.
+pub struct Catalogue {
+    /// The library's SQLite file.
+    pub db: PathBuf,
+    pub candidates: Vec<scan2twin::sim::Candidate>,
+}
+
+impl Catalogue {
+    /// The library of `models` (paths under models/) in `dir`, which is made
+    /// afresh (anything there before is removed).
+    pub fn make(dir: &Path, models: &[&str]) -> Catalogue {
+        let _ = std::fs::remove_dir_all(dir);
+        std::fs::create_dir_all(dir).expect("temp dir");
+        let db = dir.join("lib.sqlite");
+        let lib = library_of(&db, models);
+        let candidates = candidates_of(&lib);
+        Catalogue { db, candidates }
+    }
+}
+
+/// Every mesh model of `lib` as a simulator candidate under its name (models
+/// that are no mesh, or whose file does not read, are left out).
+pub fn candidates_of(lib: &Library) -> Vec<scan2twin::sim::Candidate> {
+    lib.list()
+        .expect("list")
+        .iter()
+        .filter_map(|r| match read_shape(r) {
+            Ok(ModelShape::Mesh(m)) => Some(scan2twin::sim::Candidate::new(r.name.clone(), m)),
+            _ => None,
+        })
+        .collect()
 }
 
 /// The mesh of the library's model `name`, and its lowest z (model frame).
