@@ -68,20 +68,9 @@ fn import_simulate_register_and_diff_with_look_alike_shelves() {
 
     // Rough regions: the true boxes, 15 cm too big on each side, with the two
     // corners given the other way round (the contract allows any order).
-    let regions: Vec<serde_json::Value> = gt["placements"]
-        .as_array()
-        .expect("placements")
-        .iter()
-        .map(|p| {
-            let grow = |k: &str, d: f64| p[k].as_array().expect("corner").iter().map(|v| v.as_f64().expect("num") + d).collect::<Vec<f64>>();
-            serde_json::json!({"id": p["facility"], "min": grow("world_max_m", 0.15), "max": grow("world_min_m", -0.15)})
-        })
-        .collect();
+    let regions = common::truth::rough_regions(&gt, 0.15, true);
     let regions_path = dir.join("regions.json");
-    write(
-        &regions_path,
-        &serde_json::json!({"regions": regions}).to_string(),
-    );
+    write(&regions_path, &regions.to_string());
     let layout_path = dir.join("layout.json");
     run(bin()
         .arg("register")

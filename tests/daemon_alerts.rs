@@ -106,14 +106,7 @@ fn webhooks_arrive_signed_once_per_change_across_an_outage_and_a_kill_9() {
     assert_eq!(changes[0]["kind"], "moved", "{changes:?}");
 
     // /metrics is Prometheus text and counts the scans.
-    let metrics = parse_prometheus(
-        &http()
-            .get(second.url("/metrics"))
-            .send()
-            .unwrap()
-            .text()
-            .unwrap(),
-    );
+    let metrics = second.metrics();
     assert_eq!(
         metrics["scan2twin_scans_processed_total"], 1.0,
         "one since the restart"
@@ -187,14 +180,7 @@ fn webhooks_arrive_signed_once_per_change_across_an_outage_and_a_kill_9() {
         let health = second.get_json("/health");
         (health["webhooks"]["deliveries"]["delivered"] == 3).then_some(())
     });
-    let metrics = parse_prometheus(
-        &http()
-            .get(second.url("/metrics"))
-            .send()
-            .unwrap()
-            .text()
-            .unwrap(),
-    );
+    let metrics = second.metrics();
     assert_eq!(
         metrics["scan2twin_webhook_outbox{state=\"delivered\"}"],
         3.0

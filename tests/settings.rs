@@ -83,15 +83,9 @@ fn a_register_setting_in_the_config_changes_the_result_and_bad_ones_are_refused(
     let gt: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(dir.join("hall.gt.json")).unwrap()).unwrap();
     let t = &gt["placements"][0];
-    let grow = |k: &str, d: f64| -> Vec<f64> {
-        t[k].as_array()
-            .unwrap()
-            .iter()
-            .map(|v| v.as_f64().unwrap() + d)
-            .collect()
-    };
+    let [lo, hi] = common::truth::grown_corners(t, 0.15);
     let regions = dir.join("regions.json");
-    let region = serde_json::json!({"id": "F-1", "min": grow("world_min_m", -0.15), "max": grow("world_max_m", 0.15)});
+    let region = serde_json::json!({"id": "F-1", "min": lo, "max": hi});
     std::fs::write(
         &regions,
         serde_json::json!({ "regions": [region] }).to_string(),

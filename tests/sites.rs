@@ -14,31 +14,8 @@ use std::io::{BufRead, BufReader};
 use std::path::Path;
 use std::time::{Duration, Instant};
 
-use common::daemon::{client, drop_scan, run_ok, Daemon};
+use common::daemon::{client, drop_scan, Daemon};
 use serde_json::Value;
-
-/// A random 10 × 8 × 4 m hall of `machines` models from `library`, seed `seed`, into `out`.
-fn hall(library: &Path, machines: &str, seed: &str, out: &Path) {
-    run_ok(&[
-        "simulate".as_ref(),
-        "--random".as_ref(),
-        machines.as_ref(),
-        "--library".as_ref(),
-        library.as_os_str(),
-        "--seed".as_ref(),
-        seed.as_ref(),
-        "--hall-m".as_ref(),
-        "10".as_ref(),
-        "8".as_ref(),
-        "4".as_ref(),
-        "--stations".as_ref(),
-        "2".as_ref(),
-        "--step-deg".as_ref(),
-        "0.6".as_ref(),
-        "--out".as_ref(),
-        out.as_os_str(),
-    ]);
-}
 
 fn placements(v: &Value) -> Vec<Value> {
     v["placements"].as_array().cloned().unwrap_or_default()
@@ -113,8 +90,8 @@ fn two_sites_each_get_their_own_layout_events_and_routes() {
     let library = dir.path().join("library.sqlite");
     common::halls::three_models(&library);
     let (scan_a, scan_b) = (dir.path().join("a.ply"), dir.path().join("b.ply"));
-    hall(&library, "2", "5", &scan_a);
-    hall(&library, "1", "11", &scan_b);
+    common::halls::small_hall_seeded(&library, 2, 5, "0.6", &scan_a);
+    common::halls::small_hall_seeded(&library, 1, 11, "0.6", &scan_b);
     let data = dir.path().join("var");
     std::fs::create_dir_all(&data).unwrap();
     std::fs::copy(&library, data.join("library.sqlite")).unwrap();

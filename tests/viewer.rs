@@ -365,23 +365,14 @@ fn browser_steps(d: &Daemon, facility: &str, placements: &[Value], dir: &Path) {
     let Some(scripts) = browser::scripts("the viewer's browser steps") else {
         return;
     };
-    let shots = dir.join("shots");
-    std::fs::create_dir_all(&shots).unwrap();
-    let t = Instant::now();
     let page = format!("{}/", root(d));
-    let done = browser::run(
+    let done = browser::run_shooting(
         &scripts,
         "viewer.js",
-        &[page.as_ref(), shots.as_ref()],
+        &page,
         &[("FACILITY", facility), ("LAST_SCAN", "2")],
-        |_| {},
+        dir,
     );
-    eprintln!("browser steps: {:.1} s", t.elapsed().as_secs_f64());
-    let taken: Vec<PathBuf> = std::fs::read_dir(&shots)
-        .unwrap()
-        .map(|e| e.unwrap().path())
-        .collect();
-    browser::keep_shots(&taken);
     assert!(done.get("failed").is_none(), "{done}");
     assert_eq!(done["errors"], json!([]), "{done}");
     assert_eq!(done["panicked"], false, "{done}");

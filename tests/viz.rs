@@ -147,21 +147,9 @@ fn register_with_rerun_logs_points_regions_meshes_moves_and_changes() {
 
     // First scan: rough regions around the true boxes, logged to first.rrd.
     let gt = json(&dir.join("hall.gt.json"));
-    let regions: Vec<serde_json::Value> = gt["placements"]
-        .as_array()
-        .expect("placements")
-        .iter()
-        .map(|p| {
-            let grow = |k: &str, d: f64| p[k].as_array().expect("corner").iter().map(|v| v.as_f64().expect("num") + d).collect::<Vec<f64>>();
-            serde_json::json!({"id": p["facility"], "min": grow("world_min_m", -0.15), "max": grow("world_max_m", 0.15)})
-        })
-        .collect();
+    let regions = common::truth::rough_regions(&gt, 0.15, false);
     let regions_path = dir.join("regions.json");
-    std::fs::write(
-        &regions_path,
-        serde_json::json!({"regions": regions}).to_string(),
-    )
-    .expect("regions");
+    std::fs::write(&regions_path, regions.to_string()).expect("regions");
     let (layout1, first) = (dir.join("layout1.json"), dir.join("first.rrd"));
     run(bin()
         .arg("register")

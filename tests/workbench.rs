@@ -389,28 +389,19 @@ fn browser_steps(d: &Daemon, agv_id: &str, dir: &Path) -> bool {
     let Some(scripts) = browser::scripts("the browser steps") else {
         return false;
     };
-    let shots = dir.join("shots");
-    std::fs::create_dir_all(&shots).unwrap();
-    let t = Instant::now();
     let page = format!("http://{}/", d.addr);
     let region = json!(TABLE_BOX).to_string();
-    let done = browser::run(
+    let done = browser::run_shooting(
         &scripts,
         "workbench.js",
-        &[page.as_ref(), shots.as_ref()],
+        &page,
         &[
             ("EDITOR_TOKEN", EDITOR),
             ("REGION", &region),
             ("SPOILED", agv_id),
         ],
-        |_| {},
+        dir,
     );
-    eprintln!("browser steps: {:.1} s", t.elapsed().as_secs_f64());
-    let taken: Vec<PathBuf> = std::fs::read_dir(&shots)
-        .unwrap()
-        .map(|e| e.unwrap().path())
-        .collect();
-    browser::keep_shots(&taken);
     assert_eq!(done["errors"], json!([]), "{done}");
     assert_eq!(done["first"], "kit_tray_table", "{done}");
     assert!(

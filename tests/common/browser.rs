@@ -1,7 +1,8 @@
 //! The browser steps of the daemon tests: a playwright script of
 //! tests/browser run by node against a real daemon's dashboard, its lines
 //! echoed, its `DONE {…}` answer read, and its screenshots kept on request
-//! (`SCAN2TWIN_TEST_SHOTS=DIR`). What the page must show is the test's.
+//! (`SCAN2TWIN_TEST_SHOTS=DIR`), or all of that for a script that takes a
+//! page and a screenshot folder. What the page must show is the test's.
 #![allow(dead_code)]
 
 use std::ffi::OsStr;
@@ -66,4 +67,27 @@ pub fn keep_shots(shots: &[PathBuf]) {
         let to = Path::new(&keep).join(shot.file_name().expect("a screenshot's file name"));
         std::fs::copy(shot, &to).unwrap_or_else(|e| panic!("{}: {e}", to.display()));
     }
+}
+
+/// Runs `node DIR/SCRIPT PAGE SHOTS` with `env` ([`run`], no line handler),
+/// `SHOTS` a fresh `work/shots`; says on stderr how long it took, keeps the
+/// screenshots ([`keep_shots`]) and returns the script's `DONE` answer.
+pub fn run_shooting(
+    dir: &Path,
+    script: &str,
+    page: &str,
+    env: &[(&str, &str)],
+    work: &Path,
+) -> Value {
+    let shots = work.join("shots");
+    std::fs::create_dir_all(&shots).expect("the screenshots' folder");
+    let t = std::time::Instant::now();
+    let done = run(dir, script, &[page.as_ref(), shots.as_ref()], env, |_| {});
+    eprintln!("browser steps: {:.1} s", t.elapsed().as_secs_f64());
+    let taken: Vec<PathBuf> = std::fs::read_dir(&shots)
+        .expect("the screenshots' folder")
+        .map(|e| e.expect("a screenshot").path())
+        .collect();
+    keep_shots(&taken);
+    done
 }

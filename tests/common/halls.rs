@@ -57,7 +57,12 @@ pub fn fixture() -> Fixture {
 /// Simulates a random 10 × 8 × 4 m hall of `machines` models from `library`
 /// (seed 5, two stations at `step_deg`) into `out` (its scene beside it).
 pub fn small_hall(library: &Path, machines: usize, step_deg: &str, out: &Path) {
-    let machines = machines.to_string();
+    small_hall_seeded(library, machines, 5, step_deg, out);
+}
+
+/// [`small_hall`] with another seed (another hall of the same size).
+pub fn small_hall_seeded(library: &Path, machines: usize, seed: u64, step_deg: &str, out: &Path) {
+    let (machines, seed) = (machines.to_string(), seed.to_string());
     run_ok(&[
         "simulate".as_ref(),
         "--random".as_ref(),
@@ -65,7 +70,7 @@ pub fn small_hall(library: &Path, machines: usize, step_deg: &str, out: &Path) {
         "--library".as_ref(),
         library.as_os_str(),
         "--seed".as_ref(),
-        "5".as_ref(),
+        seed.as_ref(),
         "--hall-m".as_ref(),
         "10".as_ref(),
         "8".as_ref(),

@@ -1,5 +1,6 @@
 //! A layout checked against the simulator's truth (`…gt.json`): the same
-//! machines, each on the right model and standing where the truth stands.
+//! machines, each on the right model and standing where the truth stands;
+//! and rough regions drawn around the truth's boxes.
 #![allow(dead_code)]
 
 use std::path::Path;
@@ -9,6 +10,40 @@ use serde_json::Value;
 /// How far a placed machine's centre may be from the true one (m): a right
 /// placement is registered to millimetres, a wrong one misses by a machine.
 pub const RIGHT_WITHIN_M: f64 = 0.1;
+
+/// The truth placement `p`'s world box grown by `margin_m` on every side:
+/// its lower and its upper corner (m).
+pub fn grown_corners(p: &Value, margin_m: f64) -> [Vec<f64>; 2] {
+    let grow = |k: &str, d: f64| -> Vec<f64> {
+        p[k].as_array()
+            .expect("corner")
+            .iter()
+            .map(|v| v.as_f64().expect("num") + d)
+            .collect()
+    };
+    [
+        grow("world_min_m", -margin_m),
+        grow("world_max_m", margin_m),
+    ]
+}
+
+/// Rough regions around every placement of the truth `gt`, each box grown by
+/// `margin_m`: the `{"regions": […]}` that `register --regions` reads.
+/// `swapped` gives every region its corners the other way round (the
+/// contract allows either order).
+pub fn rough_regions(gt: &Value, margin_m: f64, swapped: bool) -> Value {
+    let regions: Vec<Value> = gt["placements"]
+        .as_array()
+        .expect("placements")
+        .iter()
+        .map(|p| {
+            let [lo, hi] = grown_corners(p, margin_m);
+            let (min, max) = if swapped { (hi, lo) } else { (lo, hi) };
+            serde_json::json!({"id": p["facility"], "min": min, "max": max})
+        })
+        .collect();
+    serde_json::json!({ "regions": regions })
+}
 
 /// A row-major 4 × 4 pose as JSON (`world_from_model`).
 fn pose(m: &Value) -> [[f64; 4]; 3] {

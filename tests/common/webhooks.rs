@@ -2,7 +2,8 @@
 //! 127.0.0.1 port 0, answers every POST 200 after a short hold (so two
 //! senders of one delivery would overlap), and records each request's
 //! `X-Scan2twin-Event` id and whether another request of the same id was
-//! in flight meanwhile.
+//! in flight meanwhile. [`read_request`] reads one request off a connection
+//! for the other test receivers too.
 #![allow(dead_code)]
 
 use std::collections::BTreeMap;
@@ -78,6 +79,21 @@ fn read_head(reader: &mut BufReader<TcpStream>) -> Option<BTreeMap<String, Strin
     None
 }
 
+/// One whole request off `reader`: its lowercased headers and its body (None
+/// when the peer closed or the body was cut short).
+pub fn read_request(
+    reader: &mut BufReader<TcpStream>,
+) -> Option<(BTreeMap<String, String>, Vec<u8>)> {
+    let headers = read_head(reader)?;
+    let len: usize = headers
+        .get("content-length")
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(0);
+    let mut body = vec![0; len];
+    reader.read_exact(&mut body).ok()?;
+    Some((headers, body))
+}
+
 /// Answers the requests of one connection.
 fn serve(stream: TcpStream, seen: &Mutex<Seen>, hold: Duration) {
     let _ = stream.set_read_timeout(Some(Duration::from_secs(30)));
@@ -85,15 +101,7 @@ fn serve(stream: TcpStream, seen: &Mutex<Seen>, hold: Duration) {
         return;
     };
     let mut reader = BufReader::new(stream);
-    while let Some(headers) = read_head(&mut reader) {
-        let len: usize = headers
-            .get("content-length")
-            .and_then(|v| v.parse().ok())
-            .unwrap_or(0);
-        let mut body = vec![0; len];
-        if reader.read_exact(&mut body).is_err() {
-            return;
-        }
+    while let Some((headers, _body)) = read_request(&mut reader) {
         let id = headers
             .get("x-scan2twin-event")
             .cloned()

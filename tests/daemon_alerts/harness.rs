@@ -4,7 +4,7 @@
 #![allow(dead_code)]
 
 use std::collections::BTreeMap;
-use std::io::{BufRead, BufReader, Read, Write};
+use std::io::{BufRead, BufReader, Write};
 use std::net::{SocketAddr, TcpListener, TcpStream};
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
@@ -118,6 +118,15 @@ impl Daemon {
         serde_json::from_str(&r.text().expect("body")).expect("JSON")
     }
 
+    /// `/metrics`, parsed (see [`parse_prometheus`]).
+    pub fn metrics(&self) -> BTreeMap<String, f64> {
+        let r = http()
+            .get(self.url("/metrics"))
+            .send()
+            .expect("GET /metrics");
+        parse_prometheus(&r.text().expect("body"))
+    }
+
     /// Waits until `n` scans are done (or failed); returns the scans.
     pub fn wait_scans_finished(&self, n: usize, secs: u64) -> Vec<serde_json::Value> {
         wait_for(secs, &format!("{n} scans processed"), || {
@@ -189,33 +198,7 @@ fn serve_one(stream: TcpStream, store: &Mutex<Vec<Received>>) {
     let _ = stream.set_read_timeout(Some(Duration::from_secs(30)));
     let mut writer = stream.try_clone().unwrap();
     let mut reader = BufReader::new(stream);
-    loop {
-        let mut line = String::new();
-        if reader.read_line(&mut line).unwrap_or(0) == 0 {
-            return;
-        }
-        let mut headers = BTreeMap::new();
-        loop {
-            let mut h = String::new();
-            if reader.read_line(&mut h).unwrap_or(0) == 0 {
-                return;
-            }
-            let h = h.trim_end();
-            if h.is_empty() {
-                break;
-            }
-            if let Some((k, v)) = h.split_once(':') {
-                headers.insert(k.trim().to_ascii_lowercase(), v.trim().to_string());
-            }
-        }
-        let len: usize = headers
-            .get("content-length")
-            .and_then(|v| v.parse().ok())
-            .unwrap_or(0);
-        let mut body = vec![0; len];
-        if reader.read_exact(&mut body).is_err() {
-            return;
-        }
+    while let Some((headers, body)) = crate::common::webhooks::read_request(&mut reader) {
         store.lock().unwrap().push(Received { headers, body });
         let _ = writer.write_all(b"HTTP/1.1 200 OK\r\ncontent-length: 0\r\n\r\n");
     }
