@@ -1,4 +1,5 @@
-//! Plane geometry of footprints: turned rectangles, their clearance, polygon areas.
+//! Plane geometry of footprints: turned rectangles, their clearance, polygon
+//! areas, and the closed box a rectangle stands for in the 3-D exports.
 //!
 //! A facility's footprint is the upright rectangle its model occupies on the
 //! floor. The clearance of two footprints is the shortest distance between the
@@ -18,6 +19,25 @@ pub struct Rect {
 }
 
 impl Rect {
+    /// The closed box over the rectangle from `z_m[0]` to `z_m[1]`: its eight
+    /// corners (the rectangle's, counter-clockwise seen from above, at the
+    /// bottom, then at the top) and twelve triangles into them, the bottom
+    /// facing down, the top up and the sides out.
+    pub(crate) fn closed_box(&self, z_m: [f64; 2]) -> (Vec<[f64; 3]>, Vec<[usize; 3]>) {
+        let corners = self.corners();
+        let vertices = z_m
+            .iter()
+            .flat_map(|&z| corners.iter().map(move |c| [c[0], c[1], z]))
+            .collect();
+        let mut triangles = vec![[0, 2, 1], [0, 3, 2], [4, 5, 6], [4, 6, 7]];
+        for i in 0..4 {
+            let j = (i + 1) % 4;
+            triangles.push([i, j, j + 4]);
+            triangles.push([i, j + 4, i + 4]);
+        }
+        (vertices, triangles)
+    }
+
     /// A rectangle of `length_m` × `width_m` at `centre`, its length side at `yaw_rad` from +x.
     pub fn new(centre: [f64; 2], yaw_rad: f64, length_m: f64, width_m: f64) -> Rect {
         Rect {

@@ -125,20 +125,10 @@ fn shape_of(f: &Facility, prepared: &Prepared<'_>) -> Option<Shape> {
 
 /// A closed box over `rect` from `z[0]` to `z[1]`, outward-facing triangles.
 fn box_shape(rect: &Rect, z: [f64; 2]) -> Shape {
-    let c = rect.corners();
-    let vertices: Vec<[f32; 3]> = z
-        .iter()
-        .flat_map(|&h| c.iter().map(move |p| [p[0] as f32, p[1] as f32, h as f32]))
-        .collect();
-    let mut triangles = vec![[0, 2, 1], [0, 3, 2], [4, 5, 6], [4, 6, 7]];
-    for i in 0..4u32 {
-        let j = (i + 1) % 4;
-        triangles.push([i, j, j + 4]);
-        triangles.push([i, j + 4, i + 4]);
-    }
+    let (vertices, triangles) = rect.closed_box(z);
     Shape {
-        vertices,
-        triangles,
+        vertices: vertices.iter().map(|v| v.map(|c| c as f32)).collect(),
+        triangles: triangles.iter().map(|t| t.map(|i| i as u32)).collect(),
     }
 }
 

@@ -53,19 +53,7 @@ pub(crate) fn mesh_body(mesh: &Mesh, max_triangles: usize) -> Option<Body> {
 
 /// The closed box over `rect` (model frame) from `z_m[0]` to `z_m[1]`.
 pub(crate) fn box_body(rect: &Rect, z_m: [f64; 2]) -> Body {
-    let mut vertices = Vec::with_capacity(8);
-    for z in z_m {
-        for c in rect.corners() {
-            vertices.push([c[0], c[1], z]);
-        }
-    }
-    // Corners counter-clockwise seen from above: bottom faces down, top up, sides out.
-    let mut triangles = vec![[0, 2, 1], [0, 3, 2], [4, 5, 6], [4, 6, 7]];
-    for i in 0..4 {
-        let j = (i + 1) % 4;
-        triangles.push([i, j, j + 4]);
-        triangles.push([i, j + 4, i + 4]);
-    }
+    let (vertices, triangles) = rect.closed_box(z_m);
     Body {
         vertices,
         triangles,
