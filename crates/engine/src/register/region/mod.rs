@@ -1,5 +1,6 @@
-//! One region of a scan made ready for registration: cropped, floor and stray
-//! points removed, described by its upright footprint and height.
+//! One region of a scan made ready for registration: cropped, the wall through
+//! a hand-drawn box ([`walls`]), floor and stray points removed, described by
+//! its upright footprint and height.
 //!
 //! Coordinates are relative to the region's centre (`frame_origin`, cloud-local),
 //! so a region of a georeferenced scan works in small `f32` numbers.
