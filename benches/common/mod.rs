@@ -201,12 +201,7 @@ pub fn columned_hall() -> scan2twin::sim::RandomSceneParams {
 /// (`[segment] overhead_from_m`; 0 turns it off) set in `params`, the twin's
 /// first-scan and tracking segmentations alike, and said on stdout either way.
 pub fn pipework_from_args(args: &[String], params: &mut scan2twin::twin::TwinParams) {
-    let given = args
-        .iter()
-        .position(|a| a == "--overhead-from-m")
-        .and_then(|i| args.get(i + 1))
-        .and_then(|s| s.parse::<f64>().ok());
-    if let Some(m) = given {
+    if let Some(m) = arg::<f64>(args, "--overhead-from-m") {
         params.segment.overhead_from_m = m;
         params.track.segment.overhead_from_m = m;
     }
